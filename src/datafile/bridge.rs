@@ -1,0 +1,1 @@
+//! Datafile and script for a pendular bridge between two beads.

@@ -1,0 +1,1 @@
+//! Datafiles and scripts for three beads: trimer, dimer, bridges, chimera.

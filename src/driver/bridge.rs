@@ -1,0 +1,1 @@
+//! Evolver engine for a two-bead pendular bridge.

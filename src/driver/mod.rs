@@ -1,0 +1,55 @@
+//! The evolver engine: drives refinement, convergence checks, error estimates
+//! and the energy-route cross-check for a scene, through an `EvolverRunner`.
+pub mod bridge;
+pub mod three;
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use crate::runner::Precision;
+
+/// Everything the evolver engine needs besides the scene, validated by the CLI.
+#[derive(Clone, Debug)]
+pub struct EvolverOptions {
+    /// Explicit binary (from --evolver or TRIMER_EVOLVER); else found by precision.
+    pub evolver: Option<PathBuf>,
+    pub precision: Precision,
+    /// Keep the .fe, .cmd, log and dumps of every run in this directory.
+    pub keep: Option<PathBuf>,
+    /// Wall-clock limit of one evolver run.
+    pub timeout: Duration,
+    /// Target relative accuracy of the forces.
+    pub tol: f64,
+    /// Model the whole surface instead of using mirror planes.
+    pub full: bool,
+    /// Also compute F12 by the energy route (dE/ds at fixed V).
+    pub check_energy: bool,
+    /// Refinement cap.
+    pub max_refinements: u32,
+}
+
+impl Default for EvolverOptions {
+    fn default() -> Self {
+        EvolverOptions {
+            evolver: None,
+            precision: Precision::Double,
+            keep: None,
+            timeout: Duration::from_secs(600),
+            tol: 1e-3,
+            full: false,
+            check_energy: false,
+            max_refinements: 5,
+        }
+    }
+}
+
+use crate::error::{Result, TrimerError};
+use crate::runner::EvolverRunner;
+use crate::scene::Scene;
+use crate::solution::Solution;
+
+/// Solves a scene with Surface Evolver through `runner`.
+pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<Solution> {
+    let _ = (scene, opts, runner);
+    Err(TrimerError::NoSolution("the evolver engine is not implemented yet".into()))
+}

@@ -1,0 +1,1 @@
+//! Evolver engine for three beads.

@@ -1,0 +1,263 @@
+//! The scene: beads, the wetting angle, the liquid control and the morphology asked for.
+//!
+//! Units are the paper's: bead radius R = 1, surface tension gamma = 1, so lengths
+//! are in R, pressures P = p_liquid - p_vapour in gamma/R, forces in gamma*R.
+//! Angles are stored in degrees (as given on the command line); use
+//! [`Scene::theta0`] for radians.
+//!
+//! Placement follows the paper: bead centres lie in the plane z = 0; beads 1 and
+//! 2 sit on the x axis symmetric about x = 0; for three beads, bead 3 has y > 0
+//! (on the y axis when s13 = s23). Bead indices in this crate are 0-based
+//! (bead 1 of the paper is `beads[0]`).
+//!
+//! Everything a solver needs is validated here, before anything runs.
+
+use nalgebra::{Point3, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Result, TrimerError};
+
+/// Radius of every bead, in units of R.
+pub const BEAD_RADIUS: f64 = 1.0;
+
+/// How the liquid is held: a fixed volume (closed system) or a fixed Laplace
+/// pressure (exchange with a reservoir).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase", tag = "kind", content = "value")]
+pub enum Control {
+    /// Total liquid volume V, in R^3 (> 0).
+    Volume(f64),
+    /// Laplace pressure P = p_liquid - p_vapour, in gamma/R (negative for concave bridges).
+    Pressure(f64),
+}
+
+impl Control {
+    /// Checks the number is allowed; names the field on failure.
+    pub fn validate(&self) -> Result<()> {
+        match *self {
+            Control::Volume(v) => {
+                if !v.is_finite() || v <= 0.0 {
+                    return Err(TrimerError::invalid("volume", v, "must be a finite number > 0 (units of R^3)"));
+                }
+            }
+            Control::Pressure(p) => {
+                if !p.is_finite() {
+                    return Err(TrimerError::invalid("pressure", p, "must be a finite number (units of gamma/R)"));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The liquid morphologies of the paper (section III.A) plus the single bridge.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Morphology {
+    /// One pendular bridge between two beads.
+    Bridge,
+    /// Three coalesced bridges filling the throat of three beads.
+    Trimer,
+    /// Two coalesced bridges at the contacts, throat empty.
+    Dimer,
+    /// Three separate pendular bridges exchanging liquid.
+    Bridges,
+    /// A dimer plus a separate bridge across the gap.
+    Chimera,
+    /// Liquid shape that matches none of the above (e.g. after a decay).
+    Other,
+}
+
+impl std::fmt::Display for Morphology {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let s = match self {
+            Morphology::Bridge => "bridge",
+            Morphology::Trimer => "trimer",
+            Morphology::Dimer => "dimer",
+            Morphology::Bridges => "bridges",
+            Morphology::Chimera => "chimera",
+            Morphology::Other => "other",
+        };
+        f.write_str(s)
+    }
+}
+
+/// A rigid spherical bead.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Bead {
+    pub center: Point3<f64>,
+    pub radius: f64,
+}
+
+/// Surface-to-surface gaps of three beads, s_ij = |r_i - r_j| - 2.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Gaps3 {
+    pub s12: f64,
+    pub s13: f64,
+    pub s23: f64,
+}
+
+impl Gaps3 {
+    pub fn as_array(&self) -> [f64; 3] {
+        [self.s12, self.s13, self.s23]
+    }
+}
+
+/// A complete problem statement for any engine.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Scene {
+    pub beads: Vec<Bead>,
+    /// Young's contact angle in degrees, in [0, 90).
+    pub theta0_deg: f64,
+    pub control: Control,
+    pub morphology: Morphology,
+}
+
+fn check_gap(name: &str, s: f64) -> Result<()> {
+    if !s.is_finite() {
+        return Err(TrimerError::invalid(name, s, "must be a finite number >= 0 (units of R)"));
+    }
+    if s < 0.0 {
+        return Err(TrimerError::invalid(
+            name,
+            s,
+            "must be >= 0: a negative gap means overlapping beads",
+        ));
+    }
+    Ok(())
+}
+
+/// Checks a contact angle in degrees.
+pub fn check_theta(theta_deg: f64) -> Result<()> {
+    if !theta_deg.is_finite() || !(0.0..90.0).contains(&theta_deg) {
+        return Err(TrimerError::invalid("theta", theta_deg, "must be in [0, 90) degrees"));
+    }
+    Ok(())
+}
+
+impl Scene {
+    /// Two beads on the x axis at x = -(1 + s/2) and x = +(1 + s/2).
+    pub fn two_beads(gap: f64, theta0_deg: f64, control: Control) -> Result<Scene> {
+        check_gap("gap s12", gap)?;
+        check_theta(theta0_deg)?;
+        control.validate()?;
+        let h = BEAD_RADIUS + gap / 2.0;
+        Ok(Scene {
+            beads: vec![
+                Bead { center: Point3::new(-h, 0.0, 0.0), radius: BEAD_RADIUS },
+                Bead { center: Point3::new(h, 0.0, 0.0), radius: BEAD_RADIUS },
+            ],
+            theta0_deg,
+            control,
+            morphology: Morphology::Bridge,
+        })
+    }
+
+    /// Three equal beads placed as in the paper (beads 1, 2 on the x axis
+    /// symmetric about x = 0, bead 3 at y > 0).
+    pub fn three_beads(gaps: Gaps3, theta0_deg: f64, control: Control, morphology: Morphology) -> Result<Scene> {
+        check_gap("gap s12", gaps.s12)?;
+        check_gap("gap s13", gaps.s13)?;
+        check_gap("gap s23", gaps.s23)?;
+        check_theta(theta0_deg)?;
+        control.validate()?;
+        if matches!(morphology, Morphology::Bridge | Morphology::Other) {
+            return Err(TrimerError::ImpossibleMorphology {
+                morphology: morphology.to_string(),
+                reason: "three beads take one of trimer, dimer, bridges, chimera".into(),
+            });
+        }
+        let d = 2.0 * BEAD_RADIUS;
+        let (d12, d13, d23) = (d + gaps.s12, d + gaps.s13, d + gaps.s23);
+        // Strict triangle inequality: collinear centres have no unique pair decomposition.
+        let longest = d12.max(d13).max(d23);
+        if 2.0 * longest >= d12 + d13 + d23 - 1e-12 {
+            return Err(TrimerError::invalid(
+                "gaps s12,s13,s23",
+                format!("{},{},{}", gaps.s12, gaps.s13, gaps.s23),
+                "centre distances 2+s_ij must form a non-degenerate triangle (each less than the sum of the other two)",
+            ));
+        }
+        let x3 = (d13 * d13 - d23 * d23) / (2.0 * d12);
+        let y3 = (d13 * d13 - (x3 + d12 / 2.0).powi(2)).sqrt();
+        let scene = Scene {
+            beads: vec![
+                Bead { center: Point3::new(-d12 / 2.0, 0.0, 0.0), radius: BEAD_RADIUS },
+                Bead { center: Point3::new(d12 / 2.0, 0.0, 0.0), radius: BEAD_RADIUS },
+                Bead { center: Point3::new(x3, y3, 0.0), radius: BEAD_RADIUS },
+            ],
+            theta0_deg,
+            control,
+            morphology,
+        };
+        Ok(scene)
+    }
+
+    /// Young's angle in radians.
+    pub fn theta0(&self) -> f64 {
+        self.theta0_deg.to_radians()
+    }
+
+    /// Surface-to-surface gap between beads i and j (0-based).
+    pub fn gap(&self, i: usize, j: usize) -> f64 {
+        let (a, b) = (&self.beads[i], &self.beads[j]);
+        (a.center - b.center).norm() - a.radius - b.radius
+    }
+
+    /// Unit vector from the centre of bead i to the centre of bead j.
+    pub fn unit(&self, i: usize, j: usize) -> Vector3<f64> {
+        (self.beads[j].center - self.beads[i].center).normalize()
+    }
+
+    /// The gaps of a three-bead scene.
+    pub fn gaps3(&self) -> Option<Gaps3> {
+        (self.beads.len() == 3).then(|| Gaps3 { s12: self.gap(0, 1), s13: self.gap(0, 2), s23: self.gap(1, 2) })
+    }
+
+    /// True when bead 3 sits on the y axis, so x = 0 is a mirror plane.
+    pub fn mirror_x(&self) -> bool {
+        self.beads.len() == 3 && (self.gap(0, 2) - self.gap(1, 2)).abs() < 1e-12
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn two_bead_gap_roundtrips() {
+        let s = Scene::two_beads(0.1, 5.0, Control::Volume(0.05)).unwrap();
+        assert!((s.gap(0, 1) - 0.1).abs() < 1e-14);
+    }
+
+    #[test]
+    fn three_bead_gaps_roundtrip() {
+        let g = Gaps3 { s12: 0.1, s13: 0.0, s23: 0.03 };
+        let s = Scene::three_beads(g, 5.0, Control::Volume(0.2), Morphology::Trimer).unwrap();
+        assert!((s.gap(0, 1) - 0.1).abs() < 1e-12);
+        assert!((s.gap(0, 2) - 0.0).abs() < 1e-12);
+        assert!((s.gap(1, 2) - 0.03).abs() < 1e-12);
+        assert!(s.beads[2].center.y > 0.0);
+        assert!(!s.mirror_x());
+    }
+
+    #[test]
+    fn bad_inputs_name_the_field() {
+        let e = Scene::two_beads(-0.1, 5.0, Control::Volume(0.05)).unwrap_err().to_string();
+        assert!(e.contains("gap s12") && e.contains("overlapping"), "{e}");
+        let e = Scene::two_beads(0.1, 90.0, Control::Volume(0.05)).unwrap_err().to_string();
+        assert!(e.contains("theta") && e.contains("[0, 90)"), "{e}");
+        let e = Scene::two_beads(0.1, 5.0, Control::Volume(-1.0)).unwrap_err().to_string();
+        assert!(e.contains("volume"), "{e}");
+        let e = Scene::two_beads(0.1, f64::NAN, Control::Volume(0.1)).unwrap_err().to_string();
+        assert!(e.contains("theta"), "{e}");
+        let e = Scene::two_beads(0.1, 5.0, Control::Pressure(f64::INFINITY)).unwrap_err().to_string();
+        assert!(e.contains("pressure"), "{e}");
+        let g = Gaps3 { s12: 5.0, s13: 0.0, s23: 0.0 };
+        let e = Scene::three_beads(g, 5.0, Control::Volume(0.2), Morphology::Trimer).unwrap_err().to_string();
+        assert!(e.contains("triangle"), "{e}");
+        let g = Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 };
+        let e = Scene::three_beads(g, 5.0, Control::Volume(0.2), Morphology::Bridge).unwrap_err().to_string();
+        assert!(e.contains("impossible morphology"), "{e}");
+    }
+}
