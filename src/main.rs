@@ -24,6 +24,17 @@ struct Cli {
 enum Command {
     /// Solve one scene: two beads (--gaps S) or three (--gaps s12,s13,s23).
     Solve(SolveArgs),
+    /// Print a speed-against-error table for one engine.
+    Bench(BenchArgs),
+}
+
+#[derive(Args, Debug)]
+struct BenchArgs {
+    /// What to benchmark.
+    #[arg(value_enum)]
+    target: trimer::bench::BenchTarget,
+    #[command(flatten)]
+    evolver: EvolverArgs,
 }
 
 /// The liquid control: exactly one of --volume / --pressure.
@@ -176,6 +187,9 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Solve(a) => run_solve(a),
+        Command::Bench(a) => evolver_options(&a.evolver, 1e-3)
+            .and_then(|opts| trimer::bench::run(a.target, &opts))
+            .map(|table| print!("{table}")),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

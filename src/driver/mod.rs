@@ -48,8 +48,12 @@ use crate::runner::EvolverRunner;
 use crate::scene::Scene;
 use crate::solution::Solution;
 
-/// Solves a scene with Surface Evolver through `runner`.
+/// Solves a scene with Surface Evolver through `runner`: two beads go to the
+/// bridge driver, three to the three-bead driver.
 pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<Solution> {
-    let _ = (scene, opts, runner);
-    Err(TrimerError::NoSolution("the evolver engine is not implemented yet".into()))
+    match scene.beads.len() {
+        2 => bridge::solve(scene, opts, runner),
+        3 => three::solve(scene, opts, runner),
+        n => Err(TrimerError::invalid("beads", n, "the evolver engine handles two or three beads")),
+    }
 }

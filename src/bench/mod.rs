@@ -1,0 +1,33 @@
+//! `trimer bench`: speed against error, measured in one run and printed as
+//! tables. Speed targets live here, never in timed unit tests: the machines are
+//! shared and noisy, so each table compares ratios measured in the same run.
+
+pub mod axisym;
+pub mod bridge;
+pub mod trimer;
+
+use crate::driver::EvolverOptions;
+use crate::error::Result;
+
+/// What to benchmark.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum BenchTarget {
+    /// The exact axisymmetric engine: one bridge, and a 10,000-bridge table.
+    Axisym,
+    /// Closed-form models against the exact engine (error table).
+    ClosedForm,
+    /// Evolver on two-bead bridges: time against error per refinement level.
+    Bridge,
+    /// Evolver on the trimer: time against error per refinement level.
+    Trimer,
+}
+
+/// Runs one benchmark and returns its table as text.
+pub fn run(target: BenchTarget, opts: &EvolverOptions) -> Result<String> {
+    match target {
+        BenchTarget::Axisym => axisym::run(),
+        BenchTarget::ClosedForm => axisym::closed_form_errors(),
+        BenchTarget::Bridge => bridge::run(opts),
+        BenchTarget::Trimer => trimer::run(opts),
+    }
+}
