@@ -88,12 +88,12 @@ struct EvolverArgs {
 #[derive(Args, Debug)]
 struct SolveArgs {
     /// Surface gaps: S for two beads, or s12,s13,s23 for three (units of R, >= 0).
-    #[arg(long, value_delimiter = ',', num_args = 1.., required = true)]
+    #[arg(long, value_delimiter = ',', num_args = 1.., required = true, allow_negative_numbers = true)]
     gaps: Vec<f64>,
     #[command(flatten)]
     control: ControlArgs,
     /// Young's contact angle in degrees, in [0, 90).
-    #[arg(long, default_value_t = 5.0)]
+    #[arg(long, default_value_t = 5.0, allow_negative_numbers = true)]
     theta: f64,
     /// Morphology to compute (default: bridge for two beads, trimer for three).
     #[arg(long, value_enum)]

@@ -82,7 +82,10 @@ impl ProcessRunner {
     /// else the Debian binary for `precision` on the PATH (`evolver` for double).
     pub fn locate(explicit: Option<PathBuf>, precision: Precision, keep: Option<PathBuf>) -> Result<Self> {
         let binary = match explicit {
-            Some(p) => p,
+            Some(p) => which::which(&p).map_err(|e| crate::error::TrimerError::EvolverNotFound {
+                binary: p.display().to_string(),
+                detail: e.to_string(),
+            })?,
             None => which::which(precision.binary_name()).map_err(|e| crate::error::TrimerError::EvolverNotFound {
                 binary: precision.binary_name().to_string(),
                 detail: e.to_string(),
