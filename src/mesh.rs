@@ -9,22 +9,29 @@
 use nalgebra::{Point3, Vector3};
 use serde::{Deserialize, Serialize};
 
+/// A mesh vertex.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Vertex {
     /// Evolver's vertex number.
     pub id: usize,
+    /// Position.
     pub pos: Point3<f64>,
     /// Evolver constraint numbers this vertex is on.
     pub constraints: Vec<usize>,
+    /// Evolver's `fixed` attribute.
     pub fixed: bool,
 }
 
+/// A straight mesh edge.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Edge {
+    /// Evolver's edge number.
     pub id: usize,
     /// Tail and head, as indices into `Mesh::vertices`.
     pub v: [usize; 2],
+    /// Evolver constraint numbers this edge is on.
     pub constraints: Vec<usize>,
+    /// Evolver's `fixed` attribute.
     pub fixed: bool,
 }
 
@@ -36,16 +43,21 @@ pub struct OrientedEdge {
     pub reversed: bool,
 }
 
+/// A facet (a triangle in every mesh [`crate::dump::parse_dump`] returns).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Facet {
+    /// Evolver's facet number.
     pub id: usize,
     /// The boundary loop, oriented (normal by the right-hand rule).
     pub edges: Vec<OrientedEdge>,
+    /// Evolver constraint numbers this facet is on.
     pub constraints: Vec<usize>,
 }
 
+/// A body (a volume of liquid) bounded by oriented facets.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Body {
+    /// Evolver's body number.
     pub id: usize,
     /// Facets bounding the body: (index into `Mesh::facets`, reversed?).
     pub facets: Vec<(usize, bool)>,
@@ -57,11 +69,16 @@ pub struct Body {
     pub pressure: Option<f64>,
 }
 
+/// A triangulated surface with its bodies.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Mesh {
+    /// All vertices.
     pub vertices: Vec<Vertex>,
+    /// All edges (ends index `vertices`).
     pub edges: Vec<Edge>,
+    /// All facets (edges index `edges`).
     pub facets: Vec<Facet>,
+    /// All bodies (facets index `facets`).
     pub bodies: Vec<Body>,
 }
 
@@ -73,6 +90,9 @@ impl Mesh {
     }
 
     /// The three vertex indices of a triangular facet, in loop order.
+    ///
+    /// Panics if the facet is not a triangle; meshes from
+    /// [`crate::dump::parse_dump`] are always triangulated.
     pub fn facet_vertices(&self, f: usize) -> [usize; 3] {
         let e = &self.facets[f].edges;
         assert!(e.len() == 3, "facet {} is not a triangle", self.facets[f].id);
@@ -93,5 +113,75 @@ impl Mesh {
     /// Indices of edges that carry evolver constraint `c`.
     pub fn edges_on_constraint(&self, c: usize) -> Vec<usize> {
         (0..self.edges.len()).filter(|&e| self.edges[e].constraints.contains(&c)).collect()
+    }
+
+    /// Indices of vertices that carry evolver constraint `c`.
+    pub fn vertices_on_constraint(&self, c: usize) -> Vec<usize> {
+        (0..self.vertices.len()).filter(|&v| self.vertices[v].constraints.contains(&c)).collect()
+    }
+
+    /// Index of the vertex with evolver number `id`.
+    pub fn vertex_by_id(&self, id: usize) -> Option<usize> {
+        self.vertices.iter().position(|v| v.id == id)
+    }
+
+    /// Index of the facet with evolver number `id`.
+    pub fn facet_by_id(&self, id: usize) -> Option<usize> {
+        self.facets.iter().position(|f| f.id == id)
+    }
+
+    /// Index of the body with evolver number `id`.
+    pub fn body_by_id(&self, id: usize) -> Option<usize> {
+        self.bodies.iter().position(|b| b.id == id)
+    }
+
+    /// Outward vector area of body `b`'s facets (each facet oriented as the
+    /// body uses it). Zero for a closed body.
+    pub fn body_vector_area(&self, b: usize) -> Vector3<f64> {
+        self.bodies[b]
+            .facets
+            .iter()
+            .map(|&(f, rev)| if rev { -self.facet_vector_area(f) } else { self.facet_vector_area(f) })
+            .sum()
+    }
+
+    /// The flux part of body `b`'s volume: (1/3) sum over its facets of
+    /// r . n dA (exact for flat triangles: det(a, b, c) / 6 each). For a closed
+    /// body this is its volume; for a body closed by constraint content
+    /// integrals (wetted caps) or mirror planes, those contributions are missing.
+    pub fn body_facet_volume(&self, b: usize) -> f64 {
+        self.bodies[b]
+            .facets
+            .iter()
+            .map(|&(f, rev)| {
+                let [p, q, r] = self.facet_vertices(f).map(|i| self.vertices[i].pos.coords);
+                let v = p.dot(&q.cross(&r)) / 6.0;
+                if rev { -v } else { v }
+            })
+            .sum()
+    }
+
+    /// Edges that bound exactly one facet (the boundary of an open surface,
+    /// e.g. contact lines and mirror-plane cuts).
+    pub fn boundary_edges(&self) -> Vec<usize> {
+        let mut count = vec![0usize; self.edges.len()];
+        for f in &self.facets {
+            for oe in &f.edges {
+                count[oe.edge] += 1;
+            }
+        }
+        (0..self.edges.len()).filter(|&e| count[e] == 1).collect()
+    }
+
+    /// For every edge, the facets using it, with the orientation they use it in
+    /// (`reversed` true if the facet runs the edge head to tail).
+    pub fn edge_facets(&self) -> Vec<Vec<(usize, bool)>> {
+        let mut out = vec![Vec::new(); self.edges.len()];
+        for (fi, f) in self.facets.iter().enumerate() {
+            for oe in &f.edges {
+                out[oe.edge].push((fi, oe.reversed));
+            }
+        }
+        out
     }
 }
