@@ -380,6 +380,23 @@ enum Outcome {
 /// reused in between.
 fn run_with_timeout(mut command: Command, timeout: Duration) -> std::io::Result<Outcome> {
     command.process_group(0);
+    // Own process group: a Ctrl-C on the terminal no longer reaches evolver, so
+    // have the kernel kill it if the thread that spawned it dies first.
+    #[cfg(target_os = "linux")]
+    // SAFETY: the closure runs in the forked child before exec and only makes
+    // async-signal-safe calls (prctl, getppid, _exit).
+    unsafe {
+        let parent = libc::getpid();
+        command.pre_exec(move || {
+            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL as libc::c_ulong, 0, 0, 0) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            if libc::getppid() != parent {
+                libc::_exit(1);
+            }
+            Ok(())
+        });
+    }
     let mut child = command.spawn()?;
     let pid = child.id() as libc::pid_t;
     let start = Instant::now();

@@ -265,3 +265,40 @@ fn garbage_output_is_a_parse_error_not_a_number() {
     let run = ProcessRunner::new(bin3, None).run(&job("g", "quit 0\n", &["g.dmp"], 10.0)).unwrap();
     assert!(matches!(trimer::dump::parse_dump(run.file("g.dmp").unwrap()), Err(TrimerError::Parse { .. })));
 }
+
+/// If trimer itself dies (e.g. SIGKILL, or Ctrl-C: evolver is in its own
+/// process group so the terminal's signal does not reach it), the kernel kills
+/// the evolver process. The test re-runs this test binary as the dying parent.
+#[test]
+fn evolver_dies_with_its_parent() {
+    if let Some(dir) = std::env::var_os("TRIMER_TEST_PARENT_DIR") {
+        let dir = PathBuf::from(dir);
+        let bin = stand_in(&dir, "ev", &format!("trap '' TERM\necho $$ > {}/ev.pid\nwhile true; do sleep 1; done", dir.display()));
+        let _ = ProcessRunner::new(bin, None).run(&job("orphan", "quit 0\n", &[], 1000.0));
+        unreachable!("the parent is killed before the timeout");
+    }
+    let t = tempfile::tempdir().unwrap();
+    let mut parent = std::process::Command::new(std::env::current_exe().unwrap())
+        .args(["--exact", "evolver_dies_with_its_parent", "--test-threads=1"])
+        .env("TRIMER_TEST_PARENT_DIR", t.path())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let pid_file = t.path().join("ev.pid");
+    let deadline = Instant::now() + Duration::from_secs(20);
+    let ev: i32 = loop {
+        if let Some(p) = std::fs::read_to_string(&pid_file).ok().and_then(|s| s.trim().parse().ok()) {
+            break p;
+        }
+        assert!(Instant::now() < deadline, "stand-in never started");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    parent.kill().unwrap();
+    parent.wait().unwrap();
+    let deadline = Instant::now() + Duration::from_secs(5);
+    while !is_dead(ev) && Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(is_dead(ev), "evolver stand-in {ev} outlived its parent");
+}
