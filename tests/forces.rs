@@ -262,3 +262,129 @@ fn a_free_drop_on_a_real_evolver_sphere_exerts_no_net_force() {
     assert!(imbalance < 5e-3, "net force {f} vs line force {line}");
     assert!(f.x.abs() < 1e-9 && f.y.abs() < 1e-9, "the fourfold-symmetric drop has no sideways force: {f}");
 }
+
+/// Surface of revolution r(x) about the x axis, x in [x0, x1] (k rings) and
+/// phi in [0, phi1] (n segments), triangulated, normals outward, in one body;
+/// edges on the rings at x = 0 carry constraint 2. Columns j >= `flip_from`
+/// use the other diagonal (n/2 makes a full mesh symmetric under z -> -z).
+fn revolution_flip(r: impl Fn(f64) -> f64, x0: f64, x1: f64, k: usize, phi1: f64, n: usize, flip_from: usize) -> Mesh {
+    let mut m = Mesh::default();
+    let closed = (phi1 - 2.0 * PI).abs() < 1e-12;
+    let cols = if closed { n } else { n + 1 };
+    let idx = |i: usize, j: usize| i * cols + (j % cols);
+    for i in 0..=k {
+        let x = x0 + (x1 - x0) * i as f64 / k as f64;
+        for j in 0..cols {
+            let phi = phi1 * j as f64 / n as f64;
+            let on_plane = x.abs() < 1e-12;
+            m.vertices.push(Vertex {
+                id: m.vertices.len() + 1,
+                pos: Point3::new(x, r(x) * phi.cos(), r(x) * phi.sin()),
+                constraints: if on_plane { vec![2] } else { vec![] },
+                fixed: false,
+            });
+        }
+    }
+    let mut edge_of = std::collections::HashMap::new();
+    let mut edge = |m: &mut Mesh, a: usize, b: usize| -> OrientedEdge {
+        let key = (a.min(b), a.max(b));
+        let e = *edge_of.entry(key).or_insert_with(|| {
+            let both = m.vertices[a].constraints.contains(&2) && m.vertices[b].constraints.contains(&2);
+            m.edges.push(Edge { id: m.edges.len() + 1, v: [key.0, key.1], constraints: if both { vec![2] } else { vec![] }, fixed: false });
+            m.edges.len() - 1
+        });
+        OrientedEdge { edge: e, reversed: m.edges[e].v[0] != a }
+    };
+    let mut body = Vec::new();
+    for i in 0..k {
+        for j in 0..n {
+            let (p00, p01, p10, p11) = (idx(i, j), idx(i, j + 1), idx(i + 1, j), idx(i + 1, j + 1));
+            // Outward normal: (phi-direction) x (x-direction) = e_r.
+            let tris = if j < flip_from { [[p00, p11, p10], [p00, p01, p11]] } else { [[p00, p01, p10], [p01, p11, p10]] };
+            for tri in tris {
+                let loop_ = vec![edge(&mut m, tri[0], tri[1]), edge(&mut m, tri[1], tri[2]), edge(&mut m, tri[2], tri[0])];
+                m.facets.push(Facet { id: m.facets.len() + 1, edges: loop_, constraints: vec![] });
+                body.push((m.facets.len() - 1, false));
+            }
+        }
+    }
+    m.bodies.push(Body { id: 1, facets: body, target_volume: None, volume: None, pressure: None });
+    m
+}
+
+fn revolution(r: impl Fn(f64) -> f64, x0: f64, x1: f64, k: usize, phi1: f64, n: usize) -> Mesh {
+    revolution_flip(r, x0, x1, k, phi1, n, usize::MAX)
+}
+
+#[test]
+fn plane_cut_force_converges_to_the_exact_neck_force() {
+    let r = |x: f64| 0.5 + 0.2 * x * x;
+    let pressure = -1.4;
+    let exact = |x0: f64| {
+        let slope = 0.4 * x0;
+        2.0 * PI * r(x0) / (1.0 + slope * slope).sqrt() - pressure * PI * r(x0).powi(2)
+    };
+    // x0 = 0.4 is on a ring of vertices at every level; 0.3137 never is.
+    for (x0, min_order) in [(0.4, 1.8), (0.3137, 1.0)] {
+        let mut errs = Vec::new();
+        for level in 0..4 {
+            let (k, n) = (10 << level, 16 << level);
+            let m = revolution(r, -1.0, 1.0, k, 2.0 * PI, n);
+            let c = trimer::forces::plane_cut_force(&m, Mirror::new(Vector3::x(), x0), &[], pressure).unwrap();
+            assert!(c.vector.y.abs() < 1e-12 && c.vector.z.abs() < 1e-12);
+            errs.push((c.attraction - exact(x0)).abs() / exact(x0));
+        }
+        for w in errs.windows(2) {
+            let order = (w[0] / w[1]).log2();
+            assert!(order > min_order, "x0 {x0}: order {order}: {errs:?}");
+        }
+        assert!(errs[3] < 5e-4, "{errs:?}");
+    }
+    let x0 = 0.3;
+    // A plane that meets nothing, and an open cut (half a surface), are errors.
+    let m = revolution(r, -1.0, 1.0, 10, PI, 16);
+    assert!(trimer::forces::plane_cut_force(&m, Mirror::new(Vector3::x(), 5.0), &[], 0.0).is_err());
+    assert!(trimer::forces::plane_cut_force(&m, Mirror::new(Vector3::x(), x0), &[], 0.0).is_err());
+    // ... closed by the mirror plane z = 0 it is the whole cut again.
+    let half = trimer::forces::plane_cut_force(&m, Mirror::new(Vector3::x(), x0), &[Mirror::z0()], pressure).unwrap();
+    let full = trimer::forces::plane_cut_force(&revolution_flip(r, -1.0, 1.0, 10, 2.0 * PI, 32, 16), Mirror::new(Vector3::x(), x0), &[], pressure).unwrap();
+    assert!((half.attraction - full.attraction).abs() < 1e-12, "{} vs {}", half.attraction, full.attraction);
+}
+
+#[test]
+fn mirror_cut_force_is_length_minus_pressure_times_area() {
+    let r = |x: f64| 0.5 + 0.2 * x * x;
+    let (n, pressure) = (64, -1.4);
+    let exact_polygon = 2.0 * n as f64 * 0.5 * (PI / n as f64).sin() - pressure * n as f64 / 2.0 * 0.25 * (2.0 * PI / n as f64).sin();
+    // Left eighth (x <= 0) and right eighth (x >= 0): the same force.
+    for (a, b) in [(-1.0, 0.0), (0.0, 1.0)] {
+        let m = revolution(r, a, b, 8, PI / 2.0, n / 4);
+        let c = trimer::forces::mirror_cut_force(&m, 2, Mirror::x0(), &[Mirror::y0(), Mirror::z0()], pressure).unwrap();
+        assert!((c.attraction - exact_polygon).abs() < 1e-13, "{} vs {exact_polygon}", c.attraction);
+        assert!((c.area - n as f64 / 2.0 * 0.25 * (2.0 * PI / n as f64).sin()).abs() < 1e-14);
+    }
+    // Without the other mirrors the quarter arc is open: an error.
+    let m = revolution(r, -1.0, 0.0, 8, PI / 2.0, n / 4);
+    assert!(trimer::forces::mirror_cut_force(&m, 2, Mirror::x0(), &[], pressure).is_err());
+    // A mirror not perpendicular to the cut plane is refused.
+    assert!(trimer::forces::mirror_cut_force(&m, 2, Mirror::x0(), &[Mirror::new(Vector3::new(1.0, 1.0, 0.0), 0.0)], pressure).is_err());
+}
+
+#[test]
+fn any_cut_through_a_free_bubble_or_drop_transmits_no_force() {
+    let data = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+    let cube = parse_dump(&std::fs::read_to_string(data.join("cube/cube.dmp")).unwrap()).unwrap();
+    let p = cube.bodies[0].pressure.unwrap();
+    for (normal, d) in [(Vector3::x(), 0.5), (Vector3::new(1.0, 1.0, 0.3).normalize(), 0.9), (Vector3::z(), 0.2)] {
+        let c = trimer::forces::plane_cut_force(&cube, Mirror::new(normal, d), &[], p).unwrap();
+        eprintln!("bubble cut n={:?} d={d}: L {:.4} A {:.4} attraction {:.3e}", normal.as_slice(), c.length, c.area, c.attraction);
+        assert!(c.attraction.abs() < 0.03 * c.length, "{c:?}");
+    }
+    let drop = parse_dump(&std::fs::read_to_string(data.join("drop/drop.dmp")).unwrap()).unwrap();
+    let p = drop.bodies[0].pressure.unwrap();
+    let c = trimer::forces::plane_cut_force(&drop, Mirror::new(Vector3::z(), 1.05), &[], p).unwrap();
+    eprintln!("drop cut z=1.05: L {:.4} A {:.4} attraction {:.3e}", c.length, c.area, c.attraction);
+    assert!(c.attraction.abs() < 0.01 * c.length, "{c:?}");
+    // Below the contact line the plane meets no facet: an error, not zero.
+    assert!(trimer::forces::plane_cut_force(&drop, Mirror::new(Vector3::z(), 0.5), &[], p).is_err());
+}
