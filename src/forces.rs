@@ -309,6 +309,85 @@ pub fn bead_forces(edges: &[ContactEdge], beads: &[Bead], theta0_rad: f64, press
         .collect()
 }
 
+/// Gauss-Legendre nodes and weights on [-1, 1] (4 points: exact to degree 7).
+const GL4: [(f64, f64); 4] = [
+    (-0.861_136_311_594_052_6, 0.347_854_845_137_453_85),
+    (-0.339_981_043_584_856_26, 0.652_145_154_862_546_1),
+    (0.339_981_043_584_856_26, 0.652_145_154_862_546_1),
+    (0.861_136_311_594_052_6, 0.347_854_845_137_453_85),
+];
+
+/// Line force and wetted vector area contributed by the circular arc from `a`
+/// to `b` through the circle that also passes through `third` (a neighbouring
+/// contact vertex). All three lie on the sphere, so the arc does too. None if
+/// the points are (nearly) collinear.
+fn arc_contribution(a: Point3<f64>, b: Point3<f64>, third: Point3<f64>, centre: Point3<f64>, sin_t: f64, cos_t: f64) -> Option<(Vector3<f64>, Vector3<f64>)> {
+    let ab = b - a;
+    let ac = third - a;
+    let w = ab.cross(&ac);
+    let w2 = w.norm_squared();
+    if w2.is_nan() || w2 <= 1e-24 * ab.norm_squared() * ac.norm_squared() {
+        return None;
+    }
+    let q = a + (ac.cross(&w) * ab.norm_squared() + w.cross(&ab) * ac.norm_squared()) / (2.0 * w2);
+    let rho = (a - q).norm();
+    let e1 = (a - q) / rho;
+    let e2 = (w / w2.sqrt()).cross(&e1);
+    let psi_b = ((b - q).dot(&e2)).atan2((b - q).dot(&e1));
+    let mut line = Vector3::zeros();
+    let mut area = Vector3::zeros();
+    for (x, wt) in GL4 {
+        let psi = 0.5 * psi_b * (1.0 + x);
+        let (sn, cs) = psi.sin_cos();
+        let r = q + (e1 * cs + e2 * sn) * rho;
+        let dr = (e2 * cs - e1 * sn) * rho; // d r / d psi
+        let normal = (r - centre).normalize();
+        let t = dr.normalize() * psi_b.signum();
+        let m = normal * sin_t - t.cross(&normal) * cos_t;
+        line += m * (wt * 0.5 * psi_b.abs() * rho);
+        area += (r - centre).cross(&dr) * (wt * 0.25 * psi_b);
+    }
+    Some((line, area))
+}
+
+/// Like [`bead_forces`], but integrated along a smooth contact curve through
+/// the contact vertices instead of the chords: each segment becomes the
+/// circular arc (on the sphere) through its ends and a neighbouring vertex,
+/// averaged over the neighbour before and the one after. Exact for a circular
+/// contact line and fourth order for smooth ones, where the chords are second
+/// order. A segment without neighbours (an open line) stays a chord.
+///
+/// Caveat, measured: evolver's contact vertices minimise an energy whose
+/// constraint integrals run along the chords, and the chord form of
+/// [`bead_forces`] is the one consistent with that discretisation. On the
+/// recorded drop-on-a-sphere dump (16 contact segments, where the exact net
+/// force is zero) the chord forces balance to 1.3e-3 of the line force, this
+/// smooth form only to 1.8e-2. Use it for contact lines sampled from a smooth
+/// curve, or beside [`bead_forces`] as a discretisation check.
+pub fn bead_forces_smooth(edges: &[ContactEdge], beads: &[Bead], theta0_rad: f64, pressure: f64) -> Vec<Vector3<f64>> {
+    let (sin_t, cos_t) = theta0_rad.sin_cos();
+    let scale = edges.iter().map(|e| (e.b - e.a).norm()).fold(0.0, f64::max);
+    let tol = 1e-9 * scale.max(1e-300);
+    let mut out = vec![Vector3::zeros(); beads.len()];
+    for (i, e) in edges.iter().enumerate() {
+        let Some(bead) = beads.get(e.bead) else { continue };
+        let c = bead.center;
+        let same = |j: &usize| *j != i && edges[*j].bead == e.bead;
+        let prev = (0..edges.len()).filter(same).find(|&j| (edges[j].b - e.a).norm() <= tol).map(|j| edges[j].a);
+        let next = (0..edges.len()).filter(same).find(|&j| (edges[j].a - e.b).norm() <= tol).map(|j| edges[j].b);
+        let arcs: Vec<(Vector3<f64>, Vector3<f64>)> =
+            [prev, next].into_iter().flatten().filter_map(|t| arc_contribution(e.a, e.b, t, c, sin_t, cos_t)).collect();
+        let (line, area) = if arcs.is_empty() {
+            (segment_line_force(e, c, sin_t, cos_t).0, 0.5 * (e.a - c).cross(&(e.b - c)))
+        } else {
+            let k = arcs.len() as f64;
+            (arcs.iter().map(|x| x.0).sum::<Vector3<f64>>() / k, arcs.iter().map(|x| x.1).sum::<Vector3<f64>>() / k)
+        };
+        out[e.bead] += line - area * pressure;
+    }
+    out
+}
+
 /// Torque on each bead about its own centre from the line force (the pressure
 /// force on a sphere is radial, so it has none). Zero for an axisymmetric
 /// contact line; a discretisation check otherwise.

@@ -260,6 +260,13 @@ fn a_free_drop_on_a_real_evolver_sphere_exerts_no_net_force() {
     let imbalance = f.norm() / line.norm();
     eprintln!("drop on sphere, {} facets: line force z {:.6}, net force {:?}, relative imbalance {imbalance:.2e}", mesh.facets.len(), line.z, f.as_slice());
     assert!(imbalance < 5e-3, "net force {f} vs line force {line}");
+    // The chord form is the one consistent with evolver's chord-discretised
+    // energy: the smooth-curve form (exact for circles) balances worse here,
+    // because it measures a smooth line at the coarse mesh's contact angle
+    // and pressure. Both must still be small.
+    let smooth = trimer::forces::bead_forces_smooth(&edges, &beads, theta, pressure)[0];
+    eprintln!("  smooth contact curve: net force {:?}", smooth.as_slice());
+    assert!(smooth.norm() > f.norm() && smooth.norm() < 3e-2 * line.norm(), "{smooth} vs {f}");
     assert!(f.x.abs() < 1e-9 && f.y.abs() < 1e-9, "the fourfold-symmetric drop has no sideways force: {f}");
 }
 
@@ -387,4 +394,52 @@ fn any_cut_through_a_free_bubble_or_drop_transmits_no_force() {
     assert!(c.attraction.abs() < 0.01 * c.length, "{c:?}");
     // Below the contact line the plane meets no facet: an error, not zero.
     assert!(trimer::forces::plane_cut_force(&drop, Mirror::new(Vector3::z(), 0.5), &[], p).is_err());
+}
+
+/// A wavy contact loop on the unit sphere at c: polar angle alpha0 + eps cos(3 phi)
+/// about pole p, n segments, counter-clockwise seen from outside.
+fn wavy(c: Point3<f64>, p: Vector3<f64>, n: usize) -> Vec<ContactEdge> {
+    let pt = |k: usize| {
+        let phi = 2.0 * PI * k as f64 / n as f64;
+        circle_point(c, p, 0.6 + 0.08 * (3.0 * phi).cos(), phi)
+    };
+    (0..n).map(|k| ContactEdge { bead: 0, a: pt(k), b: pt(k + 1) }).collect()
+}
+
+#[test]
+fn smooth_contact_curve_is_exact_for_circles_and_fourth_order_otherwise() {
+    use trimer::forces::bead_forces_smooth;
+    let c = Point3::new(-1.05, 0.2, 0.3);
+    let p = Vector3::new(1.0, 0.5, -0.2).normalize();
+    let beads = [bead(c.x, c.y, c.z)];
+    let (theta, pressure) = (f64::to_radians(5.0), -1.3);
+    // Exact on a circle already with 8 segments (up to the 4-point quadrature).
+    for n in [8, 32] {
+        let f = bead_forces_smooth(&arc(0, c, p, 0.6, 0.0, 2.0 * PI, n), &beads, theta, pressure)[0];
+        let exact = p * exact_axial(0.6, theta, pressure);
+        assert!((f - exact).norm() < 1e-9 * exact.norm(), "n {n}: {f} vs {exact}");
+    }
+    // A non-circular loop: reference from Richardson-extrapolated fine chords.
+    let (f1, f2) = (bead_forces(&wavy(c, p, 1 << 14), &beads, theta, pressure)[0], bead_forces(&wavy(c, p, 1 << 15), &beads, theta, pressure)[0]);
+    let reference = (f2 * 4.0 - f1) / 3.0;
+    let mut smooth_err = Vec::new();
+    for n in [24, 48, 96] {
+        let s = bead_forces_smooth(&wavy(c, p, n), &beads, theta, pressure)[0];
+        let chord = bead_forces(&wavy(c, p, n), &beads, theta, pressure)[0];
+        let (es, ec) = ((s - reference).norm(), (chord - reference).norm());
+        assert!(es < ec / 10.0, "n {n}: smooth {es:e} vs chord {ec:e}");
+        eprintln!("wavy loop n {n}: chord error {ec:.3e}, smooth error {es:.3e}");
+        smooth_err.push(es);
+    }
+    for w in smooth_err.windows(2) {
+        let order = (w[0] / w[1]).log2();
+        assert!(order > 3.5, "order {order}: {smooth_err:?}");
+    }
+    // Open arcs fall back to chords at their ends, and reassembled quarter arcs
+    // give the full-circle answer.
+    let beads2 = [bead(-1.05, 0.0, 0.0), bead(1.05, 0.0, 0.0)];
+    let quarter = arc(0, beads2[0].center, Vector3::x(), 0.45, 0.0, PI / 2.0, 8);
+    let rebuilt = reassemble(&quarter, &[Mirror::y0(), Mirror::z0()], &beads2).unwrap();
+    let f = bead_forces_smooth(&rebuilt, &beads2, theta, pressure)[0];
+    assert!((f.x - exact_axial(0.45, theta, pressure)).abs() < 1e-9, "{f}");
 }
