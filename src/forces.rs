@@ -16,6 +16,20 @@
 //! Pair forces: F_i = sum_j F_ij n_ij with n_ij the unit vector from bead i to
 //! bead j and F_ij = F_ji, attractive positive (fitted by least squares for
 //! three beads).
+//!
+//! A second, independent route: the force transmitted across a plane that
+//! cuts only liquid ([`mirror_cut_force`], [`plane_cut_force`]), gamma * L - P * A
+//! for a mirror mid-plane. Measured on a real evolver bridge (s = 0, V = 0.05,
+//! theta0 = 5 deg, 1/8 model; exact F12 = 5.14645; tests/forces.rs):
+//!
+//! | level | facets (1/8) | contact line F12 | neck (mid-plane) F12 |
+//! |---|---|---|---|
+//! | 1 | 48 | -4.85e-2 | -1.88e-2 |
+//! | 2 | 192 | -1.71e-2 | -5.42e-3 |
+//! | 3 | 768 | -5.61e-3 | -1.57e-3 |
+//!
+//! The neck is about 3.5x closer at every level (Richardson over levels 2-3:
+//! -2.9e-4), and a parallel cut at x = 0.03 agrees with it to 1e-4.
 
 use nalgebra::{Matrix3, Point3, Vector3};
 

@@ -443,3 +443,51 @@ fn smooth_contact_curve_is_exact_for_circles_and_fourth_order_otherwise() {
     let f = bead_forces_smooth(&rebuilt, &beads2, theta, pressure)[0];
     assert!((f.x - exact_axial(0.45, theta, pressure)).abs() < 1e-9, "{f}");
 }
+
+/// A real evolver bridge (tests/data/bridge_s0_v0.05: s = 0, V = 0.05,
+/// theta0 = 5 deg, 1/8 model) against the exact F12 = 5.14645: the
+/// contact-line route and the neck route (mirror mid-plane, and a parallel
+/// cut between the beads) both converge from below; the neck is several times
+/// closer at every level, and any cut between the beads gives the same force.
+#[test]
+fn real_bridge_contact_line_and_neck_routes_converge_to_the_exact_force() {
+    let exact = 5.14645;
+    let beads = [bead(-1.0, 0.0, 0.0), bead(1.0, 0.0, 0.0)];
+    let theta = f64::to_radians(5.0);
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/bridge_s0_v0.05");
+    let mut prev: Option<(f64, f64)> = None;
+    let mut necks = Vec::new();
+    for level in 1..=3 {
+        let m = parse_dump(&std::fs::read_to_string(dir.join(format!("bridge_L{level}.dmp"))).unwrap()).unwrap();
+        let p = m.bodies[0].pressure.unwrap();
+        let modelled = contact_edges(&m, &[(2, 1)], &beads).unwrap();
+        let all = reassemble(&modelled, &[Mirror::x0(), Mirror::y0(), Mirror::z0()], &beads).unwrap();
+        check_closed(&all, 1e-9).unwrap();
+        let f = bead_forces(&all, &beads, theta, p);
+        let pf = decompose(&beads, &f).unwrap();
+        assert!(pf.residual < 1e-12, "the mirror images balance exactly: {pf:?}");
+        let neck = trimer::forces::mirror_cut_force(&m, 3, Mirror::x0(), &[Mirror::y0(), Mirror::z0()], p).unwrap();
+        let cut = trimer::forces::plane_cut_force(&m, Mirror::new(Vector3::x(), 0.03), &[Mirror::y0(), Mirror::z0()], p).unwrap();
+        let (e_line, e_neck) = ((pf.f12 - exact) / exact, (neck.attraction - exact) / exact);
+        eprintln!(
+            "bridge L{level}: {} facets, contact line F12 {:.6} ({e_line:+.2e}), neck {:.6} ({e_neck:+.2e}), cut x=0.03 {:.6}",
+            m.facets.len(),
+            pf.f12,
+            neck.attraction,
+            cut.attraction
+        );
+        assert!(e_line < 0.0 && e_neck < 0.0);
+        assert!(e_neck.abs() < e_line.abs() / 2.5, "level {level}");
+        assert!((cut.attraction - neck.attraction).abs() < 2e-4 * exact, "cuts agree: {} vs {}", cut.attraction, neck.attraction);
+        if let Some((l, n)) = prev {
+            assert!(e_line.abs() < l.abs() / 2.5 && e_neck.abs() < n.abs() / 2.5, "each level closes the gap");
+        }
+        prev = Some((e_line, e_neck));
+        necks.push(neck.attraction);
+    }
+    assert!(prev.unwrap().1.abs() < 2e-3);
+    // Second-order Richardson extrapolation of the neck route over levels 2, 3.
+    let extrapolated = necks[2] + (necks[2] - necks[1]) / 3.0;
+    eprintln!("neck extrapolated: {extrapolated:.6} ({:+.2e})", (extrapolated - exact) / exact);
+    assert!(((extrapolated - exact) / exact).abs() < 5e-4);
+}
