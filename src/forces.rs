@@ -22,14 +22,20 @@
 //! for a mirror mid-plane. Measured on a real evolver bridge (s = 0, V = 0.05,
 //! theta0 = 5 deg, 1/8 model; exact F12 = 5.14645; tests/forces.rs):
 //!
-//! | level | facets (1/8) | contact line F12 | neck (mid-plane) F12 |
-//! |---|---|---|---|
-//! | 1 | 48 | -4.85e-2 | -1.88e-2 |
-//! | 2 | 192 | -1.71e-2 | -5.42e-3 |
-//! | 3 | 768 | -5.61e-3 | -1.57e-3 |
+//! | level | facets (1/8) | contact line F12 | neck (mid-plane) F12 | virtual work F12 |
+//! |---|---|---|---|---|
+//! | 1 | 48 | -4.85e-2 | -1.88e-2 | -1.54e-2 |
+//! | 2 | 192 | -1.71e-2 | -5.42e-3 | -3.97e-3 |
+//! | 3 | 768 | -5.61e-3 | -1.57e-3 | -1.03e-3 |
 //!
-//! The neck is about 3.5x closer at every level (Richardson over levels 2-3:
-//! -2.9e-4), and a parallel cut at x = 0.03 agrees with it to 1e-4.
+//! The neck is about 3.5x closer than the contact line at every level
+//! (Richardson over levels 2-3: -2.9e-4), and a parallel cut at x = 0.03
+//! agrees with it to 1e-4. A third route, [`virtual_work_forces`], is the
+//! exact derivative of the discrete energy for a rigid move of a bead with its
+//! contact vertices (the energy route dE/ds from one dump, no extra runs): it
+//! converges 3.9x per level (Richardson: -5e-5). The bridge driver's
+//! finite-difference energy route on the same meshes gave -4.7e-3 and -1.4e-3
+//! at levels 2 and 3.
 
 use nalgebra::{Matrix3, Point3, Vector3};
 
@@ -535,6 +541,74 @@ pub fn decompose(beads: &[Bead], forces: &[Vector3<f64>]) -> Result<PairForces> 
         }
         n => Err(TrimerError::invalid("beads", n, "2 or 3 beads")),
     }
+}
+
+/// The force on each bead as the exact derivative of the discrete energy:
+/// F_i = -dL/dc_i with L = E - P V, for a rigid translation of bead i together
+/// with its contact vertices (free vertices held). At a converged (stationary)
+/// mesh this is the energy route dE/ds at fixed volume, evaluated analytically
+/// from one dump (no shifted re-converged runs): the facet areas and the facet
+/// flux part of the volume, (1/3) sum of r . n dA, change through the contact
+/// vertices; the wetted-area and cap-content line integrals of the shared
+/// formulation depend on u = r - c only, except the cap content
+/// -(1/3) c . (1/2) loop integral of u x du, which gives -(P/3) times the
+/// wetted vector area. `mirrors` rebuild the whole scene from the modelled part
+/// (as in [`reassemble`]); the facets must be oriented by their body.
+///
+/// Valid for datafiles that use `symmetric_content` and the shared cap
+/// integrals (common.md); mirror planes through the origin add nothing.
+pub fn virtual_work_forces(mesh: &Mesh, constraint_to_bead: &[(usize, usize)], beads: &[Bead], pressure: f64, mirrors: &[Mirror]) -> Result<Vec<Vector3<f64>>> {
+    if mesh.bodies.is_empty() {
+        return Err(mesh_error("virtual work needs the body's facet orientation, and the mesh has no body".into()));
+    }
+    let orient = facet_orientation(mesh);
+    // Which bead each contact vertex belongs to.
+    let mut owner: Vec<Option<usize>> = vec![None; mesh.vertices.len()];
+    for &(c, bead) in constraint_to_bead {
+        if bead >= beads.len() {
+            return Err(TrimerError::invalid("contact constraint bead", bead, format!("a bead index below {}", beads.len())));
+        }
+        for v in mesh.vertices_on_constraint(c) {
+            owner[v] = Some(bead);
+        }
+    }
+    let mut modelled = vec![Vector3::zeros(); beads.len()];
+    for f in 0..mesh.facets.len() {
+        let Some(rev) = orient[f] else { continue };
+        let mut tri = mesh.facet_vertices(f);
+        if rev {
+            tri.swap(1, 2);
+        }
+        for k in 0..3 {
+            let (a, b, c) = (tri[k], tri[(k + 1) % 3], tri[(k + 2) % 3]);
+            let Some(bead) = owner[a] else { continue };
+            let (pa, pb, pc) = (mesh.vertices[a].pos, mesh.vertices[b].pos, mesh.vertices[c].pos);
+            let n = (pb - pa).cross(&(pc - pa));
+            let nn = n.norm();
+            if nn == 0.0 {
+                continue;
+            }
+            let grad_area = (n / nn).cross(&(pc - pb)) * 0.5;
+            let grad_volume = pb.coords.cross(&pc.coords) / 6.0;
+            modelled[bead] -= grad_area - grad_volume * pressure;
+        }
+    }
+    let group = reflection_group(mirrors)?;
+    let edges = reassemble(&contact_edges(mesh, constraint_to_bead, beads)?, mirrors, beads)?;
+    let caps = wetted_vector_areas(&edges, beads);
+    let scale = beads.iter().map(|b| b.radius).fold(1.0, f64::max);
+    let mut out: Vec<Vector3<f64>> = caps.iter().map(|s| -s * (pressure / 3.0)).collect();
+    for g in &group {
+        for (i, b) in beads.iter().enumerate() {
+            let img = g.apply(b.center);
+            let j = beads
+                .iter()
+                .position(|o| (o.center - img).norm() < 1e-9 * scale)
+                .ok_or_else(|| TrimerError::invalid("mirror planes", format!("image of bead {}", i + 1), "a symmetry of the scene"))?;
+            out[j] += g.m * modelled[i];
+        }
+    }
+    Ok(out)
 }
 
 /// The force the liquid transmits across a plane that cuts only liquid (no

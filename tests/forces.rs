@@ -267,6 +267,12 @@ fn a_free_drop_on_a_real_evolver_sphere_exerts_no_net_force() {
     let smooth = trimer::forces::bead_forces_smooth(&edges, &beads, theta, pressure)[0];
     eprintln!("  smooth contact curve: net force {:?}", smooth.as_slice());
     assert!(smooth.norm() > f.norm() && smooth.norm() < 3e-2 * line.norm(), "{smooth} vs {f}");
+    // The virtual-work force (derivative of the discrete energy) is small too:
+    // it measures how far the free vertices are from stationary.
+    let vw = trimer::forces::virtual_work_forces(&mesh, &[(1, 0)], &beads, pressure, &[]).unwrap()[0];
+    eprintln!("  virtual work: net force {:?}", vw.as_slice());
+    assert!(vw.norm() < 2e-3 * line.norm(), "{vw}");
+    assert!(trimer::forces::virtual_work_forces(&bodiless, &[(1, 0)], &beads, pressure, &[]).is_err(), "needs body orientation");
     assert!(f.x.abs() < 1e-9 && f.y.abs() < 1e-9, "the fourfold-symmetric drop has no sideways force: {f}");
 }
 
@@ -457,6 +463,7 @@ fn real_bridge_contact_line_and_neck_routes_converge_to_the_exact_force() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/bridge_s0_v0.05");
     let mut prev: Option<(f64, f64)> = None;
     let mut necks = Vec::new();
+    let mut vws = Vec::new();
     for level in 1..=3 {
         let m = parse_dump(&std::fs::read_to_string(dir.join(format!("bridge_L{level}.dmp"))).unwrap()).unwrap();
         let p = m.bodies[0].pressure.unwrap();
@@ -484,7 +491,21 @@ fn real_bridge_contact_line_and_neck_routes_converge_to_the_exact_force() {
         }
         prev = Some((e_line, e_neck));
         necks.push(neck.attraction);
+        // The virtual-work route: the exact derivative of the discrete energy.
+        let vw = trimer::forces::virtual_work_forces(&m, &[(2, 1)], &beads, p, &[Mirror::x0(), Mirror::y0(), Mirror::z0()]).unwrap();
+        let pv = decompose(&beads, &vw).unwrap();
+        assert!(pv.residual < 1e-12);
+        let e_vw = (pv.f12 - exact) / exact;
+        eprintln!("  virtual work F12 {:.6} ({e_vw:+.2e})", pv.f12);
+        assert!(e_vw < 0.0 && e_vw.abs() < e_neck.abs(), "level {level}: virtual work {e_vw:e} vs neck {e_neck:e}");
+        vws.push(pv.f12);
     }
+    // Second order: the error falls about 4x per level.
+    let (d1, d2) = (exact - vws[0], exact - vws[1]);
+    assert!(d1 / d2 > 3.5 && (exact - vws[1]) / (exact - vws[2]) > 3.5, "{vws:?}");
+    let vw_extrapolated = vws[2] + (vws[2] - vws[1]) / 3.0;
+    eprintln!("virtual work extrapolated: {vw_extrapolated:.6} ({:+.2e})", (vw_extrapolated - exact) / exact);
+    assert!(((vw_extrapolated - exact) / exact).abs() < 2e-4);
     assert!(prev.unwrap().1.abs() < 2e-3);
     // Second-order Richardson extrapolation of the neck route over levels 2, 3.
     let extrapolated = necks[2] + (necks[2] - necks[1]) / 3.0;
