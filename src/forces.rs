@@ -573,8 +573,8 @@ pub fn virtual_work_forces(mesh: &Mesh, constraint_to_bead: &[(usize, usize)], b
         }
     }
     let mut modelled = vec![Vector3::zeros(); beads.len()];
-    for f in 0..mesh.facets.len() {
-        let Some(rev) = orient[f] else { continue };
+    for (f, o) in orient.iter().enumerate() {
+        let Some(rev) = *o else { continue };
         let mut tri = mesh.facet_vertices(f);
         if rev {
             tri.swap(1, 2);
