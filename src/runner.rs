@@ -15,7 +15,8 @@
 //! - `NAME.status`: how the process ended (`exit N`, `signal N` or `timeout S`)
 //!   and the wall time, written by [`ProcessRunner`] so that [`ReplayRunner`]
 //!   can replay failures too;
-//! - the job's output files.
+//! - the job's output files;
+//! - and once per kept tree, `DIR/VERSION`: the `evolver -V` version line.
 //!
 //! With `keep = DIR`, job `NAME` runs in `DIR/NAME`, a second job of the same
 //! name in `DIR/NAME-2`, and so on; [`ReplayRunner::new(DIR)`](ReplayRunner::new)
@@ -465,6 +466,11 @@ impl EvolverRunner for ProcessRunner {
         match &self.keep {
             Some(base) => {
                 let dir = fresh_subdir(base, &job.name)?;
+                // Make the kept tree a complete recording for ReplayRunner.
+                let version_file = base.join("VERSION");
+                if let (false, Some(v)) = (version_file.exists(), self.version()) {
+                    write_file(&version_file, &format!("{v}\n"))?;
+                }
                 self.run_in(job, &dir)
             }
             None => {

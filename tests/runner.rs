@@ -224,6 +224,7 @@ fn keep_records_runs_that_replay_identically() {
     assert_eq!(b.log, second.log);
     assert_eq!(b.files, second.files);
     assert_eq!(a.wall.as_millis(), first.wall.as_millis());
+    assert_eq!(replay.version(), r.version(), "the recording carries the evolver version");
 }
 
 #[test]
