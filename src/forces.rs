@@ -16,6 +16,26 @@
 //! Pair forces: F_i = sum_j F_ij n_ij with n_ij the unit vector from bead i to
 //! bead j and F_ij = F_ji, attractive positive (fitted by least squares for
 //! three beads).
+//!
+//! A second, independent route: the force transmitted across a plane that
+//! cuts only liquid ([`mirror_cut_force`], [`plane_cut_force`]), gamma * L - P * A
+//! for a mirror mid-plane. Measured on a real evolver bridge (s = 0, V = 0.05,
+//! theta0 = 5 deg, 1/8 model; exact F12 = 5.14645; tests/forces.rs):
+//!
+//! | level | facets (1/8) | contact line F12 | neck (mid-plane) F12 | virtual work F12 |
+//! |---|---|---|---|---|
+//! | 1 | 48 | -4.85e-2 | -1.88e-2 | -1.54e-2 |
+//! | 2 | 192 | -1.71e-2 | -5.42e-3 | -3.97e-3 |
+//! | 3 | 768 | -5.61e-3 | -1.57e-3 | -1.03e-3 |
+//!
+//! The neck is about 3.5x closer than the contact line at every level
+//! (Richardson over levels 2-3: -2.9e-4), and a parallel cut at x = 0.03
+//! agrees with it to 1e-4. A third route, [`virtual_work_forces`], is the
+//! exact derivative of the discrete energy for a rigid move of a bead with its
+//! contact vertices (the energy route dE/ds from one dump, no extra runs): it
+//! converges 3.9x per level (Richardson: -5e-5). The bridge driver's
+//! finite-difference energy route on the same meshes gave -4.7e-3 and -1.4e-3
+//! at levels 2 and 3.
 
 use nalgebra::{Matrix3, Point3, Vector3};
 
@@ -309,6 +329,85 @@ pub fn bead_forces(edges: &[ContactEdge], beads: &[Bead], theta0_rad: f64, press
         .collect()
 }
 
+/// Gauss-Legendre nodes and weights on [-1, 1] (4 points: exact to degree 7).
+const GL4: [(f64, f64); 4] = [
+    (-0.861_136_311_594_052_6, 0.347_854_845_137_453_85),
+    (-0.339_981_043_584_856_26, 0.652_145_154_862_546_1),
+    (0.339_981_043_584_856_26, 0.652_145_154_862_546_1),
+    (0.861_136_311_594_052_6, 0.347_854_845_137_453_85),
+];
+
+/// Line force and wetted vector area contributed by the circular arc from `a`
+/// to `b` through the circle that also passes through `third` (a neighbouring
+/// contact vertex). All three lie on the sphere, so the arc does too. None if
+/// the points are (nearly) collinear.
+fn arc_contribution(a: Point3<f64>, b: Point3<f64>, third: Point3<f64>, centre: Point3<f64>, sin_t: f64, cos_t: f64) -> Option<(Vector3<f64>, Vector3<f64>)> {
+    let ab = b - a;
+    let ac = third - a;
+    let w = ab.cross(&ac);
+    let w2 = w.norm_squared();
+    if w2.is_nan() || w2 <= 1e-24 * ab.norm_squared() * ac.norm_squared() {
+        return None;
+    }
+    let q = a + (ac.cross(&w) * ab.norm_squared() + w.cross(&ab) * ac.norm_squared()) / (2.0 * w2);
+    let rho = (a - q).norm();
+    let e1 = (a - q) / rho;
+    let e2 = (w / w2.sqrt()).cross(&e1);
+    let psi_b = ((b - q).dot(&e2)).atan2((b - q).dot(&e1));
+    let mut line = Vector3::zeros();
+    let mut area = Vector3::zeros();
+    for (x, wt) in GL4 {
+        let psi = 0.5 * psi_b * (1.0 + x);
+        let (sn, cs) = psi.sin_cos();
+        let r = q + (e1 * cs + e2 * sn) * rho;
+        let dr = (e2 * cs - e1 * sn) * rho; // d r / d psi
+        let normal = (r - centre).normalize();
+        let t = dr.normalize() * psi_b.signum();
+        let m = normal * sin_t - t.cross(&normal) * cos_t;
+        line += m * (wt * 0.5 * psi_b.abs() * rho);
+        area += (r - centre).cross(&dr) * (wt * 0.25 * psi_b);
+    }
+    Some((line, area))
+}
+
+/// Like [`bead_forces`], but integrated along a smooth contact curve through
+/// the contact vertices instead of the chords: each segment becomes the
+/// circular arc (on the sphere) through its ends and a neighbouring vertex,
+/// averaged over the neighbour before and the one after. Exact for a circular
+/// contact line and fourth order for smooth ones, where the chords are second
+/// order. A segment without neighbours (an open line) stays a chord.
+///
+/// Caveat, measured: evolver's contact vertices minimise an energy whose
+/// constraint integrals run along the chords, and the chord form of
+/// [`bead_forces`] is the one consistent with that discretisation. On the
+/// recorded drop-on-a-sphere dump (16 contact segments, where the exact net
+/// force is zero) the chord forces balance to 1.3e-3 of the line force, this
+/// smooth form only to 1.8e-2. Use it for contact lines sampled from a smooth
+/// curve, or beside [`bead_forces`] as a discretisation check.
+pub fn bead_forces_smooth(edges: &[ContactEdge], beads: &[Bead], theta0_rad: f64, pressure: f64) -> Vec<Vector3<f64>> {
+    let (sin_t, cos_t) = theta0_rad.sin_cos();
+    let scale = edges.iter().map(|e| (e.b - e.a).norm()).fold(0.0, f64::max);
+    let tol = 1e-9 * scale.max(1e-300);
+    let mut out = vec![Vector3::zeros(); beads.len()];
+    for (i, e) in edges.iter().enumerate() {
+        let Some(bead) = beads.get(e.bead) else { continue };
+        let c = bead.center;
+        let same = |j: &usize| *j != i && edges[*j].bead == e.bead;
+        let prev = (0..edges.len()).filter(same).find(|&j| (edges[j].b - e.a).norm() <= tol).map(|j| edges[j].a);
+        let next = (0..edges.len()).filter(same).find(|&j| (edges[j].a - e.b).norm() <= tol).map(|j| edges[j].b);
+        let arcs: Vec<(Vector3<f64>, Vector3<f64>)> =
+            [prev, next].into_iter().flatten().filter_map(|t| arc_contribution(e.a, e.b, t, c, sin_t, cos_t)).collect();
+        let (line, area) = if arcs.is_empty() {
+            (segment_line_force(e, c, sin_t, cos_t).0, 0.5 * (e.a - c).cross(&(e.b - c)))
+        } else {
+            let k = arcs.len() as f64;
+            (arcs.iter().map(|x| x.0).sum::<Vector3<f64>>() / k, arcs.iter().map(|x| x.1).sum::<Vector3<f64>>() / k)
+        };
+        out[e.bead] += line - area * pressure;
+    }
+    out
+}
+
 /// Torque on each bead about its own centre from the line force (the pressure
 /// force on a sphere is radial, so it has none). Zero for an axisymmetric
 /// contact line; a discretisation check otherwise.
@@ -442,6 +541,74 @@ pub fn decompose(beads: &[Bead], forces: &[Vector3<f64>]) -> Result<PairForces> 
         }
         n => Err(TrimerError::invalid("beads", n, "2 or 3 beads")),
     }
+}
+
+/// The force on each bead as the exact derivative of the discrete energy:
+/// F_i = -dL/dc_i with L = E - P V, for a rigid translation of bead i together
+/// with its contact vertices (free vertices held). At a converged (stationary)
+/// mesh this is the energy route dE/ds at fixed volume, evaluated analytically
+/// from one dump (no shifted re-converged runs): the facet areas and the facet
+/// flux part of the volume, (1/3) sum of r . n dA, change through the contact
+/// vertices; the wetted-area and cap-content line integrals of the shared
+/// formulation depend on u = r - c only, except the cap content
+/// -(1/3) c . (1/2) loop integral of u x du, which gives -(P/3) times the
+/// wetted vector area. `mirrors` rebuild the whole scene from the modelled part
+/// (as in [`reassemble`]); the facets must be oriented by their body.
+///
+/// Valid for datafiles that use `symmetric_content` and the shared cap
+/// integrals (common.md); mirror planes through the origin add nothing.
+pub fn virtual_work_forces(mesh: &Mesh, constraint_to_bead: &[(usize, usize)], beads: &[Bead], pressure: f64, mirrors: &[Mirror]) -> Result<Vec<Vector3<f64>>> {
+    if mesh.bodies.is_empty() {
+        return Err(mesh_error("virtual work needs the body's facet orientation, and the mesh has no body".into()));
+    }
+    let orient = facet_orientation(mesh);
+    // Which bead each contact vertex belongs to.
+    let mut owner: Vec<Option<usize>> = vec![None; mesh.vertices.len()];
+    for &(c, bead) in constraint_to_bead {
+        if bead >= beads.len() {
+            return Err(TrimerError::invalid("contact constraint bead", bead, format!("a bead index below {}", beads.len())));
+        }
+        for v in mesh.vertices_on_constraint(c) {
+            owner[v] = Some(bead);
+        }
+    }
+    let mut modelled = vec![Vector3::zeros(); beads.len()];
+    for (f, o) in orient.iter().enumerate() {
+        let Some(rev) = *o else { continue };
+        let mut tri = mesh.facet_vertices(f);
+        if rev {
+            tri.swap(1, 2);
+        }
+        for k in 0..3 {
+            let (a, b, c) = (tri[k], tri[(k + 1) % 3], tri[(k + 2) % 3]);
+            let Some(bead) = owner[a] else { continue };
+            let (pa, pb, pc) = (mesh.vertices[a].pos, mesh.vertices[b].pos, mesh.vertices[c].pos);
+            let n = (pb - pa).cross(&(pc - pa));
+            let nn = n.norm();
+            if nn == 0.0 {
+                continue;
+            }
+            let grad_area = (n / nn).cross(&(pc - pb)) * 0.5;
+            let grad_volume = pb.coords.cross(&pc.coords) / 6.0;
+            modelled[bead] -= grad_area - grad_volume * pressure;
+        }
+    }
+    let group = reflection_group(mirrors)?;
+    let edges = reassemble(&contact_edges(mesh, constraint_to_bead, beads)?, mirrors, beads)?;
+    let caps = wetted_vector_areas(&edges, beads);
+    let scale = beads.iter().map(|b| b.radius).fold(1.0, f64::max);
+    let mut out: Vec<Vector3<f64>> = caps.iter().map(|s| -s * (pressure / 3.0)).collect();
+    for g in &group {
+        for (i, b) in beads.iter().enumerate() {
+            let img = g.apply(b.center);
+            let j = beads
+                .iter()
+                .position(|o| (o.center - img).norm() < 1e-9 * scale)
+                .ok_or_else(|| TrimerError::invalid("mirror planes", format!("image of bead {}", i + 1), "a symmetry of the scene"))?;
+            out[j] += g.m * modelled[i];
+        }
+    }
+    Ok(out)
 }
 
 /// The force the liquid transmits across a plane that cuts only liquid (no
