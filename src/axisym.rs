@@ -261,6 +261,11 @@ pub(crate) struct Shot {
 }
 
 const NS: usize = 12;
+/// Residual of the mid-plane condition psi(0) = 0 accepted by the root finders
+/// (the integration noise of psi is of order RTOL).
+const PSI_TOL: f64 = 1e-12;
+/// Relative accuracy to which a target volume, pressure or neck radius is met.
+const TARGET_RTOL: f64 = 1e-12;
 
 fn rhs(p: f64, y: &[f64; NS], dy: &mut [f64; NS]) -> bool {
     let r = y[0];
@@ -386,40 +391,39 @@ fn family_from_shot(shot: Shot) -> Option<FamilyPoint> {
     Some(FamilyPoint { shot, volume, dbeta_drn: dbeta, dp_drn: dp, dv_drn: vb * dbeta + vp * dp })
 }
 
-/// Solves psi(0) = 0 for P at fixed beta (safeguarded Newton with bracketing).
+/// Solves psi(0) = 0 for P at fixed beta: the root where d psi(0)/dP > 0,
+/// which is the large-neck sheet of the family (safeguarded Newton with
+/// bracketing). At a fixed filling angle the residual psi(0; P) has a maximum;
+/// beyond the fold in beta it stays negative and there is no root (fails fast).
 fn solve_p(g: &Geom, beta: f64, p_guess: f64) -> std::result::Result<Shot, Runaway> {
-    let mut lo = f64::NEG_INFINITY; // residual < 0 here
-    let mut hi = f64::INFINITY; // residual > 0 here
+    let mut lo = f64::NEG_INFINITY; // left of the root: residual < 0 and rising
+    let mut hi = f64::INFINITY; // right of the root
     let scale = p_guess.abs().max(1.0);
     let mut step = 0.25 * scale;
     let mut p = p_guess;
-    let mut best: Option<Shot> = None;
-    for _ in 0..200 {
+    for _ in 0..80 {
         let mut newton = f64::NAN;
         match shoot(g, beta, p) {
             Ok(s) => {
-                let res = s.end[1];
-                if res.abs() < 1e-14 {
-                    return Ok(s);
-                }
-                if res < 0.0 {
-                    lo = lo.max(p);
+                let (res, slope) = (s.end[1], s.d_p[1]);
+                if slope > 0.0 {
+                    if res.abs() < PSI_TOL {
+                        return Ok(s);
+                    }
+                    if res < 0.0 { lo = lo.max(p) } else { hi = hi.min(p) }
+                    newton = p - res / slope;
+                    if (newton - p).abs() <= 1e-14 * p.abs().max(1.0) {
+                        return Ok(s);
+                    }
                 } else {
+                    // beyond the maximum of the residual: the root is at smaller P
                     hi = hi.min(p);
                 }
-                if s.d_p[1] > 0.0 {
-                    newton = p - res / s.d_p[1];
-                }
-                let dp = (newton - p).abs();
-                if dp.is_finite() && dp <= 1e-13 * p.abs().max(1.0) {
-                    return Ok(s);
-                }
-                best = Some(s);
             }
             Err(Runaway::High) => hi = hi.min(p),
             Err(Runaway::Low) => lo = lo.max(p),
         }
-        if hi - lo <= 4.0 * f64::EPSILON * p.abs().max(1.0) {
+        if hi - lo <= 1e-13 * p.abs().max(1.0) {
             break;
         }
         p = if newton.is_finite() && newton > lo && newton < hi {
@@ -433,12 +437,11 @@ fn solve_p(g: &Geom, beta: f64, p_guess: f64) -> std::result::Result<Shot, Runaw
             step *= 2.0;
             hi - step
         };
+        if !p.is_finite() || p.abs() > 1e9 {
+            break;
+        }
     }
-    match best {
-        Some(s) if s.end[1].abs() < 1e-10 => Ok(s),
-        Some(s) => Err(if s.end[1] > 0.0 { Runaway::High } else { Runaway::Low }),
-        None => Err(Runaway::Low),
-    }
+    Err(Runaway::Low)
 }
 
 /// Damped Newton in (beta, P) on psi(0) = 0 and one more equation, given as
@@ -449,7 +452,7 @@ fn newton2(g: &Geom, beta0: f64, p0: f64, second: &dyn Fn(&Shot) -> (f64, f64, f
     for _ in 0..40 {
         let r1 = cur.end[1];
         let (r2, b2, p2, tol2) = second(&cur);
-        if r1.abs() < 1e-14 && r2.abs() <= tol2 {
+        if r1.abs() < PSI_TOL && r2.abs() <= tol2 {
             return Some(cur);
         }
         let (b1, p1) = (cur.d_beta[1], cur.d_p[1]);
@@ -486,7 +489,7 @@ fn newton2(g: &Geom, beta0: f64, p0: f64, second: &dyn Fn(&Shot) -> (f64, f64, f
 }
 
 fn correct_at_neck(g: &Geom, rn: f64, beta: f64, p: f64) -> Option<FamilyPoint> {
-    let tol = 1e-14 * rn;
+    let tol = TARGET_RTOL * rn;
     let s = newton2(g, beta, p, &|s: &Shot| (s.end[0] - rn, s.d_beta[0], s.d_p[0], tol))?;
     family_from_shot(s)
 }
@@ -570,17 +573,17 @@ impl Target {
     }
     fn tol(&self) -> f64 {
         match *self {
-            Target::Volume(v) => 1e-13 * v,
-            Target::Pressure(p) => 1e-13 * p.abs().max(1.0),
+            Target::Volume(v) => TARGET_RTOL * v,
+            Target::Pressure(p) => TARGET_RTOL * p.abs().max(1.0),
         }
     }
     fn second(&self) -> impl Fn(&Shot) -> (f64, f64, f64, f64) + '_ {
         move |s: &Shot| match *self {
             Target::Volume(v) => {
                 let (vol, vb, vp) = bridge_volume(s);
-                (vol - v, vb, vp, 1e-13 * v)
+                (vol - v, vb, vp, TARGET_RTOL * v)
             }
-            Target::Pressure(p) => (s.pressure - p, 0.0, 1.0, 0.0),
+            Target::Pressure(p) => (s.pressure - p, 0.0, 1.0, TARGET_RTOL * p.abs().max(1.0)),
         }
     }
 }
@@ -612,7 +615,7 @@ fn beta_guess_pressure(g: &Geom, p: f64) -> f64 {
 /// A first point of the family near filling angle `beta` (trying larger
 /// filling angles if no bridge has this one).
 fn first_point(g: &Geom, beta: f64) -> Option<FamilyPoint> {
-    let mut b = beta.clamp(1e-5, 0.95 * BETA_MAX);
+    let mut b = (1.2 * beta).clamp(1e-5, 0.95 * BETA_MAX);
     for _ in 0..40 {
         if let Ok(s) = solve_p(g, b, toroidal_pressure(g, b))
             && let Some(fp) = family_from_shot(s)
@@ -649,27 +652,64 @@ fn solve_target(g: &Geom, target: Target, branch: Branch) -> Result<FamilyPoint>
         Branch::Unstable => dq < 0.0,
     };
     // fast path: Newton in (beta, P) from the first point
-    if let Some(s) = newton2(g, start.shot.beta, start.shot.pressure, &target.second())
+    let fast = newton2(g, start.shot.beta, start.shot.pressure, &target.second());
+    if let Some(s) = fast
         && let Some(fp) = family_from_shot(s)
     {
         let (q, dq, q0) = target.eval(&fp);
-        if right_side(dq) && (q - q0).abs() <= 10.0 * target.tol() {
+        if right_side(dq) && (q - q0).abs() <= target.tol() {
             return Ok(fp);
         }
     }
     // robust path: bracket the root along the neck radius
     let mut w = Walker::new(g, start);
+    let found = search_neck(start.rn(), start, &mut |rn| w.at(rn), &|fp| {
+        let (q, dq, _) = target.eval(fp);
+        (q, dq)
+    }, target.eval(&start).2, target.tol(), branch);
+    found.map_err(|extreme| {
+        let extra = extreme
+            .map(|(r, q)| {
+                if r < 1e-6 {
+                    " (the quantity increases along the whole family down to vanishing necks: there is no unstable branch at this gap)".to_string()
+                } else {
+                    format!(" (smallest value on the family found: {q:.6e} at neck radius {r:.6}; beyond rupture or below the pressure fold)")
+                }
+            })
+            .unwrap_or_else(|| " (the family ends before reaching it)".into());
+        no_solution(g, target, branch, &extra)
+    })
+}
+
+/// Safeguarded Newton along a family parametrised by a neck radius: finds where
+/// the quantity q (with derivative dq along the family, from `value`) equals
+/// `q0` on the requested branch, Stable where dq > 0 and Unstable where dq < 0.
+/// `eval(rn)` gives the family point at rn, `None` where the family ends. On
+/// failure returns the smallest value of q met (and where).
+pub(crate) fn search_neck<T: Copy>(
+    start_rn: f64,
+    start: T,
+    eval: &mut dyn FnMut(f64) -> Option<T>,
+    value: &dyn Fn(&T) -> (f64, f64),
+    q0: f64,
+    tol: f64,
+    branch: Branch,
+) -> std::result::Result<T, Option<(f64, f64)>> {
+    let right_side = |dq: f64| match branch {
+        Branch::Stable => dq > 0.0,
+        Branch::Unstable => dq < 0.0,
+    };
     let mut lo = 0.0f64; // left of the solution
     let mut hi = f64::INFINITY; // right of the solution
-    let mut rn = start.rn();
+    let mut rn = start_rn;
     let mut cur = Some(start);
     let mut extreme: Option<(f64, f64)> = None;
     for _ in 0..400 {
         let mut next = f64::NAN;
         match cur {
             Some(fp) => {
-                let (q, dq, q0) = target.eval(&fp);
-                if right_side(dq) && (q - q0).abs() <= target.tol() {
+                let (q, dq) = value(&fp);
+                if right_side(dq) && (q - q0).abs() <= tol {
                     return Ok(fp);
                 }
                 match branch {
@@ -690,10 +730,10 @@ fn solve_target(g: &Geom, target: Target, branch: Branch) -> Result<FamilyPoint>
             None => {
                 // the family ends here: pinch-off at small necks, the filling-angle
                 // limit at large ones
-                if rn < start.rn() { lo = rn } else { hi = rn }
+                if rn < start_rn { lo = rn } else { hi = rn }
             }
         }
-        if hi - lo <= 1e-13 * hi.min(1e3) {
+        if hi - lo <= 1e-13 * hi.min(1e3) || hi < 1e-7 {
             break;
         }
         rn = if next.is_finite() && next > lo && next < hi {
@@ -703,13 +743,37 @@ fn solve_target(g: &Geom, target: Target, branch: Branch) -> Result<FamilyPoint>
         } else {
             2.0 * lo.max(rn)
         };
-        cur = w.at(rn);
+        cur = eval(rn);
     }
-    let extra = extreme
-        .map(|(r, q)| format!(" (smallest value on the family found: {q:.6e} at neck radius {r:.6}; beyond rupture or below the pressure fold)"))
-        .unwrap_or_default();
-    Err(no_solution(g, target, branch, &extra))
+    Err(extreme)
 }
+
+/// The family of bridges at fixed gap and contact angle, followed in the neck
+/// radius by predictor-corrector continuation.
+pub struct Family {
+    g: Geom,
+    known: Vec<FamilyPoint>,
+}
+
+impl Family {
+    /// Starts the family at the stable bridge of volume `start_volume`.
+    pub fn new(gap: f64, theta0_rad: f64, start_volume: f64) -> Result<Family> {
+        check_inputs(gap, theta0_rad)?;
+        let g = Geom::new(gap, theta0_rad);
+        let start = solve_target(&g, Target::Volume(start_volume), Branch::Stable)?;
+        Ok(Family { g, known: vec![start] })
+    }
+
+    /// The bridge with neck radius `rn` (either branch; `branch` set from the
+    /// sign of dV/dr_n), `None` where the family does not reach.
+    pub fn at(&mut self, rn: f64) -> Option<AxisymBridge> {
+        let mut w = Walker { g: &self.g, known: std::mem::take(&mut self.known) };
+        let fp = w.at(rn);
+        self.known = w.known;
+        fp.map(|fp| AxisymBridge::from_point(2.0 * (self.g.c - 1.0), self.g.theta, &fp))
+    }
+}
+
 // ---------------------------------------------------------------------------
 // Public API
 // ---------------------------------------------------------------------------
@@ -845,11 +909,8 @@ pub fn bridge_at_filling_angle(gap: f64, theta0_rad: f64, beta: f64) -> Result<O
 /// bridge of volume `start_volume` on the stable branch: one entry per neck
 /// radius in `necks` (`None` where the family does not reach it).
 pub fn family_by_neck(gap: f64, theta0_rad: f64, start_volume: f64, necks: &[f64]) -> Result<Vec<Option<AxisymBridge>>> {
-    check_inputs(gap, theta0_rad)?;
-    let g = Geom::new(gap, theta0_rad);
-    let start = solve_target(&g, Target::Volume(start_volume), Branch::Stable)?;
-    let mut w = Walker::new(&g, start);
-    Ok(necks.iter().map(|&rn| w.at(rn).map(|fp| AxisymBridge::from_point(gap, theta0_rad, &fp))).collect())
+    let mut f = Family::new(gap, theta0_rad, start_volume)?;
+    Ok(necks.iter().map(|&rn| f.at(rn)).collect())
 }
 
 /// The rupture point of a bridge of given volume: the fold of the family.
@@ -1170,3 +1231,4 @@ mod tests {
         }
     }
 }
+
