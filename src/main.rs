@@ -26,6 +26,66 @@ enum Command {
     Solve(SolveArgs),
     /// Print a speed-against-error table for one engine.
     Bench(BenchArgs),
+    /// Largest gap at which a pendular bridge of volume V exists (exact engine).
+    Rupture(RuptureArgs),
+    /// Closed-form bridge force (Willett, Rabinovich) and rupture distances.
+    ClosedForm(ClosedFormArgs),
+    /// Write a DEM look-up table of exact bridges over (s, V, theta) as CSV.
+    Table(TableArgs),
+}
+
+#[derive(Args, Debug)]
+struct RuptureArgs {
+    /// Liquid volume of the bridge (units of R^3, > 0).
+    #[arg(long)]
+    volume: f64,
+    /// Young's contact angle in degrees, in [0, 90).
+    #[arg(long, default_value_t = 5.0)]
+    theta: f64,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args, Debug)]
+struct ClosedFormArgs {
+    /// Closed-form model.
+    #[arg(long, value_enum, default_value_t = trimer::closed_form::Model::Willett)]
+    model: trimer::closed_form::Model,
+    /// Full surface gap s (units of R, >= 0).
+    #[arg(long, alias = "gaps")]
+    gap: f64,
+    /// Liquid volume of the bridge (units of R^3, > 0).
+    #[arg(long)]
+    volume: f64,
+    /// Young's contact angle in degrees, in [0, 90).
+    #[arg(long, default_value_t = 5.0)]
+    theta: f64,
+    /// Bead radii R1,R2 (the models use R = 2 R1 R2 / (R1 + R2)).
+    #[arg(long, value_delimiter = ',', num_args = 2, default_values_t = [1.0, 1.0])]
+    radii: Vec<f64>,
+    /// Also solve the exact bridge (equal unit spheres only) and report the error.
+    #[arg(long)]
+    compare: bool,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args, Debug)]
+struct TableArgs {
+    /// Output CSV file.
+    #[arg(long)]
+    out: PathBuf,
+    /// Gaps: a comma list, or lo:hi:n (n points, linear).
+    #[arg(long, default_value = "0:0.3:25")]
+    gaps: String,
+    /// Volumes: a comma list, or lo:hi:n (linear) or lo:hi:n:log.
+    #[arg(long, default_value = "1e-4:0.1:20:log")]
+    volumes: String,
+    /// Contact angles in degrees: a comma list, or lo:hi:n.
+    #[arg(long, default_value = "0:40:20")]
+    thetas: String,
 }
 
 #[derive(Args, Debug)]
@@ -183,10 +243,105 @@ fn run_solve(a: &SolveArgs) -> Result<(), TrimerError> {
     Ok(())
 }
 
+fn run_rupture(a: &RuptureArgs) -> Result<(), TrimerError> {
+    trimer::scene::check_theta(a.theta)?;
+    let t0 = std::time::Instant::now();
+    let r = trimer::axisym::rupture(a.volume, a.theta.to_radians())?;
+    let b = &r.bridge;
+    let wall = t0.elapsed().as_secs_f64();
+    if a.json {
+        let v = serde_json::json!({
+            "engine": "axisym",
+            "volume": b.volume,
+            "theta0_deg": a.theta,
+            "rupture_gap": r.rupture_gap,
+            "F12": b.force,
+            "F12_contact": b.force_contact,
+            "pressure": b.pressure,
+            "energy": b.energy,
+            "neck_radius": b.neck_radius,
+            "filling_angle_deg": b.filling_angle.to_degrees(),
+            "error_estimate": trimer::axisym::FORCE_ERROR,
+            "wall_s": wall,
+        });
+        println!("{v}");
+    } else {
+        println!("trimer axisym rupture (fold of the bridge family)");
+        println!("  volume           {:.10}", b.volume);
+        println!("  theta0 [deg]     {}", a.theta);
+        println!("  rupture_gap      {:.10}", r.rupture_gap);
+        println!("  F12              {:.10}", b.force);
+        println!("  pressure         {:.10}", b.pressure);
+        println!("  neck_radius      {:.10}", b.neck_radius);
+        println!("  filling angle    {:.6} deg", b.filling_angle.to_degrees());
+        println!("  wall [s]         {wall:.3}");
+    }
+    Ok(())
+}
+
+fn run_closed_form(a: &ClosedFormArgs) -> Result<(), TrimerError> {
+    use trimer::closed_form;
+    trimer::scene::check_theta(a.theta)?;
+    for r in &a.radii {
+        if !(r.is_finite() && *r > 0.0) {
+            return Err(TrimerError::invalid("radii", r, "must be finite numbers > 0"));
+        }
+    }
+    let radius = closed_form::effective_radius(a.radii[0], a.radii[1]);
+    let cf = closed_form::evaluate(a.model, a.gap, a.volume, a.theta.to_radians(), radius)?;
+    let mut v = serde_json::to_value(&cf).expect("closed form serialises");
+    if a.compare {
+        if a.radii != [1.0, 1.0] {
+            return Err(TrimerError::invalid("radii", format!("{:?}", a.radii), "--compare needs equal unit spheres (1,1)"));
+        }
+        match trimer::axisym::solve_bridge(a.gap, a.theta.to_radians(), Control::Volume(a.volume), trimer::axisym::Branch::Stable) {
+            Ok(b) => {
+                v["F12_exact"] = serde_json::json!(b.force);
+                v["relative_error"] = serde_json::json!((cf.f12 - b.force) / b.force);
+            }
+            Err(e) => {
+                v["F12_exact"] = serde_json::Value::Null;
+                v["exact_note"] = serde_json::json!(e.to_string());
+            }
+        }
+    }
+    if a.json {
+        println!("{v}");
+    } else {
+        println!("trimer closed-form result ({})", cf.model);
+        if let serde_json::Value::Object(m) = &v {
+            for (k, x) in m {
+                println!("  {k:<20} {x}");
+            }
+        }
+    }
+    Ok(())
+}
+
+fn run_table(a: &TableArgs) -> Result<(), TrimerError> {
+    let gaps = trimer::bench::axisym::parse_grid("gaps", &a.gaps)?;
+    let volumes = trimer::bench::axisym::parse_grid("volumes", &a.volumes)?;
+    let thetas = trimer::bench::axisym::parse_grid("thetas", &a.thetas)?;
+    let t0 = std::time::Instant::now();
+    let stats = trimer::bench::axisym::write_table(&a.out, &gaps, &volumes, &thetas)?;
+    eprintln!(
+        "trimer table: {} bridges ({} solved, {} without a stable bridge) written to {} in {:.2} s",
+        stats.rows,
+        stats.solved,
+        stats.rows - stats.solved,
+        a.out.display(),
+        t0.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Solve(a) => run_solve(a),
+        Command::Rupture(a) => run_rupture(a),
+        Command::ClosedForm(a) => run_closed_form(a),
+        Command::Table(a) => run_table(a),
         Command::Bench(a) => evolver_options(&a.evolver, 1e-3)
             .and_then(|opts| trimer::bench::run(a.target, &opts))
             .map(|table| print!("{table}")),
