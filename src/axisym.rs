@@ -149,7 +149,8 @@ pub(crate) fn dp45<const N: usize>(
     let mut steps = 0usize;
     while t < t_end {
         steps += 1;
-        if steps > 200_000 {
+        STEPS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        if steps > 20_000 {
             return Err(runaway(&y));
         }
         let last = t + h >= t_end * (1.0 - 1e-14);
@@ -271,7 +272,7 @@ fn rhs(p: f64, y: &[f64; NS], dy: &mut [f64; NS]) -> bool {
     let r = y[0];
     let psi = y[1];
     let (sn, cs) = psi.sin_cos();
-    if !(r > 0.0) || !(cs > 1e-9) {
+    if !(r > 1e-9) || !(cs > 1e-3) {
         return false;
     }
     let sec = 1.0 / cs;
@@ -324,7 +325,13 @@ fn shoot_observed(g: &Geom, beta: f64, p: f64, h_max: f64, observe: &mut dyn FnM
     Ok(Shot { beta, pressure: p, end: [y[0], y[1], y[2], y[3]], d_p: [y[4], y[5], y[6], y[7]], d_beta })
 }
 
+/// Number of profile integrations done by this process (for the benchmarks).
+pub static SHOTS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+/// Number of integration steps (accepted and rejected) done by this process.
+pub static STEPS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
 fn shoot(g: &Geom, beta: f64, p: f64) -> std::result::Result<Shot, Runaway> {
+    SHOTS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     shoot_observed(g, beta, p, f64::INFINITY, &mut |_, _| {})
 }
 
@@ -398,10 +405,12 @@ fn family_from_shot(shot: Shot) -> Option<FamilyPoint> {
 fn solve_p(g: &Geom, beta: f64, p_guess: f64) -> std::result::Result<Shot, Runaway> {
     let mut lo = f64::NEG_INFINITY; // left of the root: residual < 0 and rising
     let mut hi = f64::INFINITY; // right of the root
+    let mut lo_val: Option<(f64, f64)> = None; // (residual, slope) at lo
+    let mut hi_val: Option<(f64, f64)> = None; // at hi, when beyond the maximum
     let scale = p_guess.abs().max(1.0);
     let mut step = 0.25 * scale;
     let mut p = p_guess;
-    for _ in 0..80 {
+    for _ in 0..60 {
         let mut newton = f64::NAN;
         match shoot(g, beta, p) {
             Ok(s) => {
@@ -410,7 +419,13 @@ fn solve_p(g: &Geom, beta: f64, p_guess: f64) -> std::result::Result<Shot, Runaw
                     if res.abs() < PSI_TOL {
                         return Ok(s);
                     }
-                    if res < 0.0 { lo = lo.max(p) } else { hi = hi.min(p) }
+                    if res < 0.0 {
+                        lo = lo.max(p);
+                        lo_val = Some((res, slope));
+                    } else {
+                        hi = hi.min(p);
+                        hi_val = None;
+                    }
                     newton = p - res / slope;
                     if (newton - p).abs() <= 1e-14 * p.abs().max(1.0) {
                         return Ok(s);
@@ -418,10 +433,31 @@ fn solve_p(g: &Geom, beta: f64, p_guess: f64) -> std::result::Result<Shot, Runaw
                 } else {
                     // beyond the maximum of the residual: the root is at smaller P
                     hi = hi.min(p);
+                    hi_val = (res < 0.0).then_some((res, slope));
                 }
             }
-            Err(Runaway::High) => hi = hi.min(p),
-            Err(Runaway::Low) => lo = lo.max(p),
+            Err(Runaway::High) => {
+                hi = hi.min(p);
+                hi_val = None;
+            }
+            Err(Runaway::Low) => {
+                lo = lo.max(p);
+                lo_val = None;
+            }
+        }
+        // the maximum of the residual bracketed: if a parabola through both
+        // slopes puts it clearly below zero, there is no root at this beta
+        if let (Some((rl, sl)), Some((rh, sh))) = (lo_val, hi_val)
+            && hi > lo
+        {
+            let c = (sh - sl) / (hi - lo);
+            if c < 0.0 {
+                let a = rl - sl * sl / (2.0 * c);
+                let b = rh - sh * sh / (2.0 * c);
+                if a.max(b) + 2.0 * (a - b).abs() < -1e-9 {
+                    break;
+                }
+            }
         }
         if hi - lo <= 1e-13 * p.abs().max(1.0) {
             break;
@@ -446,10 +482,10 @@ fn solve_p(g: &Geom, beta: f64, p_guess: f64) -> std::result::Result<Shot, Runaw
 
 /// Damped Newton in (beta, P) on psi(0) = 0 and one more equation, given as
 /// (residual, d/dbeta, d/dP, tolerance) of a shot.
-fn newton2(g: &Geom, beta0: f64, p0: f64, second: &dyn Fn(&Shot) -> (f64, f64, f64, f64)) -> Option<Shot> {
+fn newton2(g: &Geom, beta0: f64, p0: f64, max_iter: usize, second: &dyn Fn(&Shot) -> (f64, f64, f64, f64)) -> Option<Shot> {
     let (mut beta, mut p) = (beta0, p0);
     let mut cur = shoot(g, beta, p).ok()?;
-    for _ in 0..40 {
+    for _ in 0..max_iter {
         let r1 = cur.end[1];
         let (r2, b2, p2, tol2) = second(&cur);
         if r1.abs() < PSI_TOL && r2.abs() <= tol2 {
@@ -471,7 +507,7 @@ fn newton2(g: &Geom, beta0: f64, p0: f64, second: &dyn Fn(&Shot) -> (f64, f64, f
         }
         let mut lambda = 1.0;
         let mut next = None;
-        for _ in 0..12 {
+        for _ in 0..6 {
             let nb = beta + lambda * db;
             if nb > 0.0 && nb <= BETA_MAX {
                 if let Ok(s) = shoot(g, nb, p + lambda * dp) {
@@ -490,7 +526,7 @@ fn newton2(g: &Geom, beta0: f64, p0: f64, second: &dyn Fn(&Shot) -> (f64, f64, f
 
 fn correct_at_neck(g: &Geom, rn: f64, beta: f64, p: f64) -> Option<FamilyPoint> {
     let tol = TARGET_RTOL * rn;
-    let s = newton2(g, beta, p, &|s: &Shot| (s.end[0] - rn, s.d_beta[0], s.d_p[0], tol))?;
+    let s = newton2(g, beta, p, 25, &|s: &Shot| (s.end[0] - rn, s.d_beta[0], s.d_p[0], tol))?;
     family_from_shot(s)
 }
 
@@ -615,14 +651,18 @@ fn beta_guess_pressure(g: &Geom, p: f64) -> f64 {
 /// A first point of the family near filling angle `beta` (trying larger
 /// filling angles if no bridge has this one).
 fn first_point(g: &Geom, beta: f64) -> Option<FamilyPoint> {
-    let mut b = (1.2 * beta).clamp(1e-5, 0.95 * BETA_MAX);
+    // stay above the fold of the filling angle (about 1.1 s at small angles),
+    // below which no bridge has this filling angle
+    let gap = 2.0 * (g.c - 1.0);
+    let floor = if gap > 0.0 { (1.3 * gap + 0.02).min(1.2) } else { 0.0 };
+    let mut b = (1.2 * beta).max(floor).clamp(1e-5, 0.95 * BETA_MAX);
     for _ in 0..40 {
         if let Ok(s) = solve_p(g, b, toroidal_pressure(g, b))
             && let Some(fp) = family_from_shot(s)
         {
             return Some(fp);
         }
-        b = (b * 1.3).min(0.5 * (b + BETA_MAX));
+        b = (b * 1.4).min(0.5 * (b + BETA_MAX));
     }
     None
 }
@@ -652,7 +692,7 @@ fn solve_target(g: &Geom, target: Target, branch: Branch) -> Result<FamilyPoint>
         Branch::Unstable => dq < 0.0,
     };
     // fast path: Newton in (beta, P) from the first point
-    let fast = newton2(g, start.shot.beta, start.shot.pressure, &target.second());
+    let fast = newton2(g, start.shot.beta, start.shot.pressure, 10, &target.second());
     if let Some(s) = fast
         && let Some(fp) = family_from_shot(s)
     {
@@ -701,6 +741,9 @@ pub(crate) fn search_neck<T: Copy>(
     };
     let mut lo = 0.0f64; // left of the solution
     let mut hi = f64::INFINITY; // right of the solution
+    // (q, dq) at lo when lo is on the far side of the fold (dq < 0), and at hi
+    let mut lo_fold: Option<(f64, f64)> = None;
+    let mut hi_val: Option<(f64, f64)> = None;
     let mut rn = start_rn;
     let mut cur = Some(start);
     let mut extreme: Option<(f64, f64)> = None;
@@ -714,14 +757,27 @@ pub(crate) fn search_neck<T: Copy>(
                 }
                 match branch {
                     Branch::Stable => {
-                        if dq <= 0.0 || q < q0 { lo = rn } else { hi = rn }
+                        if dq <= 0.0 || q < q0 {
+                            lo = rn;
+                            lo_fold = (dq <= 0.0 && q > q0).then_some((q, dq));
+                        } else {
+                            hi = rn;
+                            hi_val = Some((q, dq));
+                        }
                     }
                     Branch::Unstable => {
-                        if dq >= 0.0 || q < q0 { hi = rn } else { lo = rn }
+                        if dq >= 0.0 || q < q0 {
+                            hi = rn;
+                            hi_val = (dq >= 0.0 && q > q0).then_some((q, dq));
+                        } else {
+                            lo = rn;
+                            lo_fold = Some((q, dq));
+                        }
                     }
                 }
                 if right_side(dq) {
-                    next = rn - (q - q0) / dq;
+                    // Newton, kept within a factor 2 of the current neck
+                    next = (rn - (q - q0) / dq).clamp(0.5 * rn, 2.0 * rn);
                 }
                 if extreme.is_none_or(|(_, e)| q < e) {
                     extreme = Some((rn, q));
@@ -730,7 +786,32 @@ pub(crate) fn search_neck<T: Copy>(
             None => {
                 // the family ends here: pinch-off at small necks, the filling-angle
                 // limit at large ones
-                if rn < start_rn { lo = rn } else { hi = rn }
+                if rn < start_rn {
+                    lo = rn;
+                    lo_fold = None;
+                } else {
+                    hi = rn;
+                    hi_val = None;
+                }
+            }
+        }
+        // a fold bracketed with both sides above the target: estimate the fold
+        // value from a parabola in rn through the two slopes, and stop when it
+        // is clearly above the target
+        if let (Some((ql, dl)), Some((qh, dh))) = (lo_fold, hi_val)
+            && dl < 0.0
+            && dh > 0.0
+            && ql > q0
+            && qh > q0
+            && hi.is_finite()
+        {
+            let c = (dh - dl) / (hi - lo);
+            let from_lo = ql - dl * dl / (2.0 * c);
+            let from_hi = qh - dh * dh / (2.0 * c);
+            let est = from_lo.min(from_hi);
+            let spread = (from_lo - from_hi).abs();
+            if est - 2.0 * spread > q0 + 1e-6 * q0.abs().max(tol) {
+                return Err(Some((0.5 * (lo + hi), est)));
             }
         }
         if hi - lo <= 1e-13 * hi.min(1e3) || hi < 1e-7 {

@@ -59,6 +59,9 @@ pub struct TableStats {
 /// in volume control. Columns: s, V, theta_deg, status (`ok` or
 /// `no_stable_bridge`: beyond rupture, or `invalid`), F12 (neck), F12_contact,
 /// P, E, neck_radius, filling_angle_deg, dV_dP. Missing numbers are empty.
+/// Gaps are visited in increasing order for each (V, theta): the smallest volume
+/// of a bridge grows with the gap, so once a gap is beyond rupture every larger
+/// gap is too, and those rows are written without solving.
 pub fn write_table(out: &Path, gaps: &[f64], volumes: &[f64], thetas: &[f64]) -> Result<TableStats> {
     let mut w = csv::Writer::from_path(out).map_err(|e| TrimerError::io(out, std::io::Error::other(e)))?;
     let io = |e: csv::Error| TrimerError::io(out, std::io::Error::other(e));
@@ -66,11 +69,22 @@ pub fn write_table(out: &Path, gaps: &[f64], volumes: &[f64], thetas: &[f64]) ->
     let mut stats = TableStats { rows: 0, solved: 0 };
     for &th in thetas {
         crate::scene::check_theta(th)?;
+        let mut sorted = gaps.to_vec();
+        sorted.sort_by(f64::total_cmp);
         for &v in volumes {
-            for &s in gaps {
+            let mut ruptured = false;
+            for &s in &sorted {
                 stats.rows += 1;
                 let key = [format!("{s}"), format!("{v}"), format!("{th}")];
-                match axisym::solve_bridge(s, th.to_radians(), Control::Volume(v), Branch::Stable) {
+                let solved = if ruptured {
+                    Err(TrimerError::NoSolution("beyond the rupture gap found at a smaller gap".into()))
+                } else {
+                    axisym::solve_bridge(s, th.to_radians(), Control::Volume(v), Branch::Stable)
+                };
+                if matches!(solved, Err(TrimerError::NoSolution(_))) {
+                    ruptured = true;
+                }
+                match solved {
                     Ok(b) => {
                         stats.solved += 1;
                         let nums = [b.force, b.force_contact, b.pressure, b.energy, b.neck_radius, b.filling_angle.to_degrees(), b.dvolume_dpressure];
