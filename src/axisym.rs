@@ -259,6 +259,13 @@ pub(crate) struct Shot {
     pub end: [f64; 4],
     pub d_p: [f64; 4],
     pub d_beta: [f64; 4],
+    /// Smallest (x - c)^2 + r^2 - 1 met along the meridian after the contact:
+    /// negative when the liquid surface cuts into the bead (unphysical).
+    pub clearance: f64,
+    /// True when psi takes both signs inside the half meridian: r has an
+    /// interior extremum (an unduloid with necks beside a central bulge), which
+    /// is not a pendular bridge.
+    pub wavy: bool,
 }
 
 const NS: usize = 12;
@@ -312,7 +319,21 @@ fn shoot_observed(g: &Geom, beta: f64, p: f64, h_max: f64, observe: &mut dyn FnM
     let f = |_t: f64, y: &[f64; NS], dy: &mut [f64; NS]| rhs(p, y, dy);
     let atol = [RTOL * sb, RTOL, RTOL * sb * sb * xc.max(1e-300), RTOL * sb * xc.max(1e-300)];
     let run = |y: &[f64; NS]| if y[1] > 0.0 { Runaway::High } else { Runaway::Low };
-    let y = dp45(&f, y0, xc, 4, &atol, RTOL, h_max, &run, observe)?;
+    let mut clearance = f64::INFINITY;
+    let (mut psi_min, mut psi_max) = (0.0f64, 0.0f64);
+    let c = g.c;
+    let mut watch = |t: f64, y: &[f64; NS]| {
+        if t > 0.0 {
+            let x = xc - t;
+            clearance = clearance.min((x - c) * (x - c) + y[0] * y[0] - 1.0);
+            if t < xc {
+                psi_min = psi_min.min(y[1]);
+                psi_max = psi_max.max(y[1]);
+            }
+        }
+        observe(t, y);
+    };
+    let y = dp45(&f, y0, xc, 4, &atol, RTOL, h_max, &run, &mut watch)?;
     let mut fend = [0.0; NS];
     if !rhs(p, &y, &mut fend) {
         return Err(run(&y));
@@ -322,7 +343,7 @@ fn shoot_observed(g: &Geom, beta: f64, p: f64, h_max: f64, observe: &mut dyn FnM
     for i in 0..4 {
         d_beta[i] = y[8 + i] + fend[i] * sb;
     }
-    Ok(Shot { beta, pressure: p, end: [y[0], y[1], y[2], y[3]], d_p: [y[4], y[5], y[6], y[7]], d_beta })
+    Ok(Shot { beta, pressure: p, end: [y[0], y[1], y[2], y[3]], d_p: [y[4], y[5], y[6], y[7]], d_beta, clearance, wavy: psi_min < -1e-9 && psi_max > 1e-9 })
 }
 
 /// Number of profile integrations done by this process (for the benchmarks).
@@ -384,7 +405,8 @@ fn bridge_volume(s: &Shot) -> (f64, f64, f64) {
 }
 
 fn family_from_shot(shot: Shot) -> Option<FamilyPoint> {
-    if !(shot.end[0] > 0.0) {
+    // the neck stays off the axis, and the meniscus must not cut into the bead
+    if !(shot.end[0] > 0.0) || shot.clearance < -1e-10 || shot.wavy {
         return None;
     }
     let (gb, gp, rb, rp) = (shot.d_beta[1], shot.d_p[1], shot.d_beta[0], shot.d_p[0]);
@@ -547,15 +569,19 @@ impl<'a> Walker<'a> {
 
     fn step_from(&self, from: &FamilyPoint, rn: f64) -> Option<FamilyPoint> {
         let d = rn - from.rn();
-        let beta = from.shot.beta + from.dbeta_drn * d;
-        let p = from.shot.pressure + from.dp_drn * d;
+        let (db, dp) = (from.dbeta_drn * d, from.dp_drn * d);
+        let beta = from.shot.beta + db;
+        let p = from.shot.pressure + dp;
         if !(beta > 0.0 && beta <= BETA_MAX) {
             return None;
         }
         let fp = correct_at_neck(self.g, rn, beta, p)?;
-        // reject a jump to another sheet: the corrected point must be close to the prediction
-        let jump = (fp.shot.beta - beta).abs();
-        (jump <= 0.05 + 0.5 * (from.dbeta_drn * d).abs()).then_some(fp)
+        // reject a jump to another sheet of solutions: on a smooth family the
+        // correction is second order in the step, small against the prediction
+        let ps = 1.0 + from.shot.pressure.abs();
+        let pred = (db * db + (dp / ps).powi(2)).sqrt() + (d / from.rn()).abs() * 1e-3;
+        let corr = ((fp.shot.beta - beta).powi(2) + ((fp.shot.pressure - p) / ps).powi(2)).sqrt();
+        (corr <= 0.3 * pred + 1e-9).then_some(fp)
     }
 
     /// The family point with neck radius `rn`, reached from the nearest known
@@ -581,7 +607,7 @@ impl<'a> Walker<'a> {
                 }
                 None => {
                     let half = 0.5 * (from.rn() + target);
-                    if (half - from.rn()).abs() < 1e-6 * from.rn() {
+                    if (half - from.rn()).abs() < 1e-7 * from.rn() {
                         return None;
                     }
                     target = half;
@@ -1095,69 +1121,51 @@ pub fn minimum_volume(gap: f64, theta0_rad: f64) -> Result<Option<AxisymBridge>>
 }
 
 /// The largest gap at which a bridge of volume `volume` exists (the fold of the
-/// stable and unstable branches), with the bridge there.
+/// stable and unstable branches), with the (marginal, stable-side) bridge there.
+///
+/// The smallest volume of a bridge grows with the gap, so the existence of a
+/// stable bridge of volume V is monotone in s: the rupture gap is found by
+/// bisection on existence, to a relative 1e-12 in s. The bridge returned is the
+/// stable one at the largest gap found to hold it; at this distance from the
+/// fold its dV/dr_n is of order 1e-5 and its force within about 1e-6 of the
+/// fold's.
 pub fn rupture(volume: f64, theta0_rad: f64) -> Result<Rupture> {
     check_inputs(0.0, theta0_rad)?;
     Control::Volume(volume).validate()?;
-    // V_min(s) increases with s; bracket s, continuing the fold's filling angle
-    let mut hint = beta_guess_volume(&Geom::new(0.0, theta0_rad), volume);
-    let mut vmin_at = |s: f64| -> Option<FamilyPoint> {
-        let fp = volume_fold(&Geom::new(s, theta0_rad), hint)?;
-        hint = fp.shot.beta;
-        Some(fp)
+    let at = |s: f64| -> Result<Option<AxisymBridge>> {
+        match solve_bridge(s, theta0_rad, Control::Volume(volume), Branch::Stable) {
+            Ok(b) => Ok(Some(b)),
+            Err(TrimerError::NoSolution(_)) => Ok(None),
+            Err(e) => Err(e),
+        }
     };
+    let mut lo_b = at(0.0)?.ok_or_else(|| TrimerError::NoSolution(format!("no stable bridge of volume {volume} even between touching beads")))?;
     let mut s_lo = 0.0;
-    let mut lo_pt: Option<FamilyPoint> = None;
-    let mut s_hi = (1.0 + 0.5 * theta0_rad) * volume.cbrt();
-    let mut hi_pt;
+    let mut s_hi = (1.0 + 0.5 * theta0_rad) * volume.cbrt() * 1.2;
     loop {
-        match vmin_at(s_hi) {
-            Some(fp) if fp.volume > volume => {
-                hi_pt = fp;
-                break;
-            }
-            other => {
+        match at(s_hi)? {
+            Some(b) => {
                 s_lo = s_hi;
-                lo_pt = other;
-                s_hi *= 1.3;
-                if s_hi > 10.0 {
-                    return Err(TrimerError::NoSolution(format!("no rupture gap found below s = 10 for V = {volume}")));
+                lo_b = b;
+                s_hi *= 1.5;
+                if s_hi > 20.0 {
+                    return Err(TrimerError::NoSolution(format!("no rupture gap found below s = 20 for V = {volume}")));
                 }
             }
+            None => break,
         }
     }
-    for _ in 0..100 {
-        if s_hi - s_lo < 1e-13 * s_hi.max(1e-3) || (hi_pt.volume - volume).abs() <= 1e-13 * volume {
-            break;
-        }
-        let mut m = 0.5 * (s_lo + s_hi);
-        if let Some(l) = lo_pt {
-            let fl = l.volume - volume;
-            let fh = hi_pt.volume - volume;
-            let sec = s_lo - fl * (s_hi - s_lo) / (fh - fl);
-            if sec > s_lo + 0.01 * (s_hi - s_lo) && sec < s_hi - 0.01 * (s_hi - s_lo) {
-                m = sec;
-            }
-        }
-        match vmin_at(m) {
-            Some(fp) if fp.volume > volume => {
-                s_hi = m;
-                hi_pt = fp;
-            }
-            other => {
+    while s_hi - s_lo > 1e-12 * s_hi {
+        let m = 0.5 * (s_lo + s_hi);
+        match at(m)? {
+            Some(b) => {
                 s_lo = m;
-                lo_pt = other;
+                lo_b = b;
             }
+            None => s_hi = m,
         }
     }
-    // the bridge of exactly this volume at the fold gap
-    let (gap, fp) = match lo_pt {
-        Some(l) if (l.volume - volume).abs() < (hi_pt.volume - volume).abs() => (s_lo, l),
-        _ => (s_hi, hi_pt),
-    };
-    let mut bridge = AxisymBridge::from_point(gap, theta0_rad, &fp);
-    bridge.branch = Branch::Stable;
-    Ok(Rupture { rupture_gap: gap, bridge })
+    Ok(Rupture { rupture_gap: s_lo, bridge: lo_b })
 }
 
 /// Cross-check by an independent route: shoots the arc-length form of the

@@ -154,7 +154,19 @@ pub fn solve(gaps: [f64; 3], theta0: f64, control: Control, branch: Branch) -> R
             Ok(assess(gaps, [out[0], out[1], out[2]], control))
         }
         Control::Volume(v) => {
-            let mut fam = Family::new(gaps[gi], theta0, v / 3.0)?;
+            // the gap bridge's family, entered at a volume it can hold
+            let mut fam = None;
+            let mut start_v = v / 3.0;
+            for _ in 0..8 {
+                if let Ok(f) = Family::new(gaps[gi], theta0, start_v) {
+                    fam = Some((f, start_v));
+                    break;
+                }
+                start_v *= 3.0;
+            }
+            let (mut fam, start_v) = fam.ok_or_else(|| {
+                TrimerError::NoSolution(format!("no pendular bridge at the widest gap {} holds any volume up to {start_v:.3e}", gaps[gi]))
+            })?;
             let others: Vec<usize> = (0..3).filter(|&i| i != gi).collect();
             let mut eval = |rn: f64| -> Option<[AxisymBridge; 3]> {
                 let g = fam.at(rn)?;
@@ -170,8 +182,8 @@ pub fn solve(gaps: [f64; 3], theta0: f64, control: Control, branch: Branch) -> R
                 let dother: f64 = others.iter().map(|&i| all[i].dvolume_dpressure).sum();
                 (vt, g.dvolume_dneck + dother * g.dpressure_dneck)
             };
-            // start at the gap bridge holding a third of the volume
-            let start_rn = eval_start(&mut eval, gaps[gi], theta0, v)?;
+            // start where the gap bridge holds start_v
+            let start_rn = eval_start(&mut eval, gaps[gi], theta0, start_v)?;
             let start = eval(start_rn).ok_or_else(|| TrimerError::NoSolution("three bridges: no ensemble at the starting pressure".into()))?;
             let found = axisym::search_neck(start_rn, start, &mut eval, &value, v, 1e-12 * v, branch);
             match found {
@@ -185,8 +197,8 @@ pub fn solve(gaps: [f64; 3], theta0: f64, control: Control, branch: Branch) -> R
     }
 }
 
-fn eval_start(eval: &mut dyn FnMut(f64) -> Option<[AxisymBridge; 3]>, gap: f64, theta0: f64, v: f64) -> Result<f64> {
-    let b = axisym::solve_bridge(gap, theta0, Control::Volume(v / 3.0), Branch::Stable)?;
+fn eval_start(eval: &mut dyn FnMut(f64) -> Option<[AxisymBridge; 3]>, gap: f64, theta0: f64, v_gap: f64) -> Result<f64> {
+    let b = axisym::solve_bridge(gap, theta0, Control::Volume(v_gap), Branch::Stable)?;
     let mut rn = b.neck_radius;
     for _ in 0..30 {
         if eval(rn).is_some() {
