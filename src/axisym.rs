@@ -712,11 +712,26 @@ fn solve_target(g: &Geom, target: Target, branch: Branch) -> Result<FamilyPoint>
         Target::Volume(v) => beta_guess_volume(g, v),
         Target::Pressure(p) => beta_guess_pressure(g, p),
     };
-    let start = first_point(g, beta0).ok_or_else(|| no_solution(g, target, branch, ": no bridge found near the first guess"))?;
     let right_side = |dq: f64| match branch {
         Branch::Stable => dq > 0.0,
         Branch::Unstable => dq < 0.0,
     };
+    // fastest path (stable branch): Newton in (beta, P) straight from the guess
+    if branch == Branch::Stable {
+        let p0 = match target {
+            Target::Pressure(p) => p,
+            Target::Volume(_) => toroidal_pressure(g, beta0),
+        };
+        if let Some(s) = newton2(g, beta0, p0, 8, &target.second())
+            && let Some(fp) = family_from_shot(s)
+        {
+            let (q, dq, q0) = target.eval(&fp);
+            if right_side(dq) && (q - q0).abs() <= target.tol() {
+                return Ok(fp);
+            }
+        }
+    }
+    let start = first_point(g, beta0).ok_or_else(|| no_solution(g, target, branch, ": no bridge found near the first guess"))?;
     // fast path: Newton in (beta, P) from the first point
     let fast = newton2(g, start.shot.beta, start.shot.pressure, 10, &target.second());
     if let Some(s) = fast
@@ -1027,97 +1042,64 @@ pub struct Rupture {
     pub rupture_gap: f64,
     /// The (marginal) bridge at that gap.
     pub bridge: AxisymBridge,
-}
-
-/// The fold of the family at fixed gap, dV/dr_n = 0: the smallest volume a
-/// bridge can have there. `None` when the volume increases along the whole
-/// family down to vanishing necks (s = 0).
-fn volume_fold(g: &Geom, beta_hint: f64) -> Option<FamilyPoint> {
-    let start = first_point(g, beta_hint)?;
-    let mut w = Walker::new(g, start);
-    // bracket: lo has dV/dr_n < 0 (unstable side), hi has dV/dr_n > 0
-    let (mut lo, mut hi, mut lo_pt, mut hi_pt);
-    if start.dv_drn > 0.0 {
-        hi = start.rn();
-        hi_pt = start;
-        loop {
-            let r = hi * 0.7;
-            if r < 1e-6 {
-                return None;
-            }
-            match w.at(r) {
-                Some(fp) if fp.dv_drn > 0.0 => {
-                    hi = r;
-                    hi_pt = fp;
-                }
-                Some(fp) => {
-                    lo = r;
-                    lo_pt = Some(fp);
-                    break;
-                }
-                None => return None,
-            }
-        }
-    } else {
-        lo = start.rn();
-        lo_pt = Some(start);
-        loop {
-            let r = lo / 0.7;
-            match w.at(r) {
-                Some(fp) if fp.dv_drn > 0.0 => {
-                    hi = r;
-                    hi_pt = fp;
-                    break;
-                }
-                Some(fp) => {
-                    lo = r;
-                    lo_pt = Some(fp);
-                }
-                None => return None,
-            }
-        }
-    }
-    for _ in 0..200 {
-        if hi - lo < 1e-13 * hi {
-            break;
-        }
-        let mut m = 0.5 * (lo + hi);
-        if let Some(l) = lo_pt {
-            let sec = lo - l.dv_drn * (hi - lo) / (hi_pt.dv_drn - l.dv_drn);
-            if sec > lo + 0.01 * (hi - lo) && sec < hi - 0.01 * (hi - lo) {
-                m = sec;
-            }
-        }
-        match w.at(m) {
-            Some(fp) if fp.dv_drn > 0.0 => {
-                hi = m;
-                hi_pt = fp;
-            }
-            Some(fp) => {
-                lo = m;
-                lo_pt = Some(fp);
-            }
-            None => {
-                lo = m;
-                lo_pt = None;
-            }
-        }
-    }
-    Some(hi_pt)
+    /// True when the end of the stable branch is the fold of the family
+    /// (dV/dr_n = 0, where it meets the unstable branch). False when the
+    /// family of monotone meridians ends first, because the meniscus would
+    /// develop a neck beside a central bulge (theta0 near 90 deg, wide gaps):
+    /// such shapes are outside this engine.
+    pub at_fold: bool,
 }
 
 /// The smallest volume of a bridge at gap `gap` (the fold of the family, where
-/// the stable and unstable branches meet), with the bridge there. `None` at
-/// s = 0, where bridges of any small volume exist.
+/// the stable and unstable branches meet), with the stable bridge there, found
+/// by bisection on the existence of a stable bridge (relative 1e-10 in V).
+/// `None` at s = 0, where bridges of any small volume exist.
 pub fn minimum_volume(gap: f64, theta0_rad: f64) -> Result<Option<AxisymBridge>> {
     check_inputs(gap, theta0_rad)?;
-    let g = Geom::new(gap, theta0_rad);
-    let hint = (gap.max(1e-6)).sqrt().min(1.0);
-    Ok(volume_fold(&g, hint).map(|fp| {
-        let mut b = AxisymBridge::from_point(gap, theta0_rad, &fp);
-        b.branch = Branch::Stable;
-        b
-    }))
+    if gap == 0.0 {
+        return Ok(None);
+    }
+    let at = |v: f64| -> Result<Option<AxisymBridge>> {
+        match solve_bridge(gap, theta0_rad, Control::Volume(v), Branch::Stable) {
+            Ok(b) => Ok(Some(b)),
+            Err(TrimerError::NoSolution(_)) => Ok(None),
+            Err(e) => Err(e),
+        }
+    };
+    // Lian's rupture law inverted, as a first bracket
+    let guess = (gap / (1.0 + 0.5 * theta0_rad)).powi(3);
+    let (mut v_lo, mut v_hi) = (0.3 * guess, 3.0 * guess);
+    let mut hi_b = loop {
+        match at(v_hi)? {
+            Some(b) => break b,
+            None => {
+                v_lo = v_hi;
+                v_hi *= 3.0;
+                if v_hi > 100.0 {
+                    return Ok(None);
+                }
+            }
+        }
+    };
+    while let Some(b) = at(v_lo)? {
+        hi_b = b;
+        v_hi = v_lo;
+        v_lo /= 3.0;
+        if v_lo < 1e-14 {
+            return Ok(None);
+        }
+    }
+    while v_hi - v_lo > 1e-10 * v_hi {
+        let m = 0.5 * (v_lo + v_hi);
+        match at(m)? {
+            Some(b) => {
+                v_hi = m;
+                hi_b = b;
+            }
+            None => v_lo = m,
+        }
+    }
+    Ok(Some(hi_b))
 }
 
 /// The largest gap at which a bridge of volume `volume` exists (the fold of the
@@ -1165,7 +1147,8 @@ pub fn rupture(volume: f64, theta0_rad: f64) -> Result<Rupture> {
             None => s_hi = m,
         }
     }
-    Ok(Rupture { rupture_gap: s_lo, bridge: lo_b })
+    let at_fold = (lo_b.dvolume_dneck * lo_b.neck_radius / lo_b.volume).abs() < 1e-3;
+    Ok(Rupture { rupture_gap: s_lo, bridge: lo_b, at_fold })
 }
 
 /// Cross-check by an independent route: shoots the arc-length form of the

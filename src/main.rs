@@ -255,6 +255,7 @@ fn run_rupture(a: &RuptureArgs) -> Result<(), TrimerError> {
             "volume": b.volume,
             "theta0_deg": a.theta,
             "rupture_gap": r.rupture_gap,
+            "rupture_kind": if r.at_fold { "fold" } else { "end_of_monotone_meridians" },
             "F12": b.force,
             "F12_contact": b.force_contact,
             "pressure": b.pressure,
@@ -266,10 +267,11 @@ fn run_rupture(a: &RuptureArgs) -> Result<(), TrimerError> {
         });
         println!("{v}");
     } else {
-        println!("trimer axisym rupture (fold of the bridge family)");
+        println!("trimer axisym rupture (end of the stable bridge branch)");
         println!("  volume           {:.10}", b.volume);
         println!("  theta0 [deg]     {}", a.theta);
         println!("  rupture_gap      {:.10}", r.rupture_gap);
+        println!("  rupture kind     {}", if r.at_fold { "fold of the family (stable meets unstable)" } else { "end of monotone meridians (a neck would form beside a bulge)" });
         println!("  F12              {:.10}", b.force);
         println!("  pressure         {:.10}", b.pressure);
         println!("  neck_radius      {:.10}", b.neck_radius);

@@ -193,6 +193,7 @@ fn near_rupture_the_branches_stay_apart_and_beyond_there_is_none() {
         let t = f64::to_radians(th);
         let r = axisym::rupture(v, t).unwrap();
         let fold = r.bridge;
+        assert!(r.at_fold);
         assert!(rel(fold.volume, v) < 1e-9);
         assert!(fold.dvolume_dneck.abs() < 1e-4, "not a fold: dV/dr_n = {}", fold.dvolume_dneck);
         for eps in [1e-2, 1e-3, 1e-4] {

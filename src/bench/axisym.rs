@@ -173,13 +173,13 @@ pub fn closed_form_errors() -> Result<String> {
     let mut out = String::new();
     let _ = writeln!(out, "trimer bench closed-form: relative error (F_model - F_exact)/F_exact of the closed forms DEM codes use");
     let _ = writeln!(out, "against the exact axisymmetric bridge (equal unit spheres, volume control, stable branch).");
-    let _ = writeln!(out, "Columns per model: error at s = 0, and the largest |error| over s in [0, 0.9 s*] (s* the exact rupture gap).");
+    let _ = writeln!(out, "Columns per model: error at s = 0, at s = s*/2, and the largest |error| over s in [0, 0.9 s*] (s* the exact rupture gap).");
     let _ = writeln!(out, "Rupture: relative error of the Lian and Willett rupture distances against s*.");
     let _ = writeln!(out);
     let _ = writeln!(
         out,
-        "{:>7} {:>5} {:>9} | {:>8} {:>8} | {:>8} {:>8} | {:>8} {:>8} | {:>7} {:>7}",
-        "V", "th", "s*", "W s=0", "W max", "Wf s=0", "Wf max", "Rb s=0", "Rb max", "Lian", "Willett"
+        "{:>7} {:>4} {:>8} | {:>7} {:>7} {:>7} | {:>7} {:>7} {:>7} | {:>7} {:>7} {:>7} | {:>7} {:>7}",
+        "V", "th", "s*", "W 0", "W s*/2", "W max", "Wf 0", "Wf s*/2", "Wf max", "Rb 0", "Rb s*/2", "Rb max", "Lian", "Willett"
     );
     let volumes = [1e-4, 1e-3, 1e-2, 0.05, 0.1];
     let thetas = [0.0, 10.0, 20.0, 40.0];
@@ -188,15 +188,20 @@ pub fn closed_form_errors() -> Result<String> {
             let t = f64::to_radians(th);
             let srupt = axisym::rupture(v, t)?.rupture_gap;
             let mut at0 = [0.0; 3];
+            let mut half = [0.0; 3];
             let mut worst = [0.0f64; 3];
-            let n = 12;
+            let n = 18;
             for i in 0..=n {
-                let s = 0.9 * srupt * i as f64 / n as f64;
+                // s = 0, 0.05 s*, ..., 0.9 s* (i = 10 is s*/2)
+                let s = 0.05 * srupt * i as f64;
                 let exact = axisym::solve_bridge(s, t, Control::Volume(v), Branch::Stable)?.force;
                 for (k, m) in Model::ALL.iter().enumerate() {
                     let e = (closed_form::force(*m, s, v, t, 1.0)? - exact) / exact;
                     if i == 0 {
                         at0[k] = e;
+                    }
+                    if i == 10 {
+                        half[k] = e;
                     }
                     if e.abs() > worst[k].abs() {
                         worst[k] = e;
@@ -208,15 +213,18 @@ pub fn closed_form_errors() -> Result<String> {
             let pct = |x: f64| format!("{:+.1}%", 100.0 * x);
             let _ = writeln!(
                 out,
-                "{:>7} {:>5} {:>9.5} | {:>8} {:>8} | {:>8} {:>8} | {:>8} {:>8} | {:>7} {:>7}",
+                "{:>7} {:>4} {:>8.5} | {:>7} {:>7} {:>7} | {:>7} {:>7} {:>7} | {:>7} {:>7} {:>7} | {:>7} {:>7}",
                 format!("{v:e}"),
                 th,
                 srupt,
                 pct(at0[0]),
+                pct(half[0]),
                 pct(worst[0]),
                 pct(at0[1]),
+                pct(half[1]),
                 pct(worst[1]),
                 pct(at0[2]),
+                pct(half[2]),
                 pct(worst[2]),
                 pct(lian),
                 pct(will)
@@ -225,7 +233,8 @@ pub fn closed_form_errors() -> Result<String> {
     }
     let _ = writeln!(out);
     let _ = writeln!(out, "W = willett (simplified), Wf = willett-full (fit valid for th < 50 deg, V < 0.1), Rb = rabinovich;");
-    let _ = writeln!(out, "all with R = 2R1R2/(R1+R2) = 1, full gap s, S+ = (s/2) sqrt(R/V). 2 pi cos(th) = {:.4} at th = 0.", 2.0 * PI);
+    let _ = writeln!(out, "all with R = 2R1R2/(R1+R2) = 1, full gap s, S+ = (s/2) sqrt(R/V). The simplified Willett and Rabinovich forms");
+    let _ = writeln!(out, "give 2 pi cos(th) = {:.4} (th = 0) at contact for every V, which the exact force reaches only as V -> 0.", 2.0 * PI);
     Ok(out)
 }
 
