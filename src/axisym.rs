@@ -748,16 +748,16 @@ fn solve_target(g: &Geom, target: Target, branch: Branch) -> Result<FamilyPoint>
         let (q, dq, _) = target.eval(fp);
         (q, dq)
     }, target.eval(&start).2, target.tol(), branch);
-    found.map_err(|extreme| {
-        let extra = extreme
-            .map(|(r, q)| {
-                if r < 1e-6 {
-                    " (the quantity increases along the whole family down to vanishing necks: there is no unstable branch at this gap)".to_string()
-                } else {
-                    format!(" (smallest value on the family found: {q:.6e} at neck radius {r:.6}; beyond rupture or below the pressure fold)")
-                }
-            })
-            .unwrap_or_else(|| " (the family ends before reaching it)".into());
+    let q0 = target.eval(&start).2;
+    found.map_err(|ext| {
+        let extra = match (ext.smallest, ext.largest) {
+            (_, Some((r, q))) if q < q0 && branch == Branch::Stable => format!(
+                " (the largest value on the family of pendular bridges found is {q:.6e}, at neck radius {r:.6}: more would need a filling angle beyond 90 deg, outside this engine)"
+            ),
+            (Some((r, _)), _) if r < 1e-6 => " (the quantity increases along the whole family down to vanishing necks: there is no unstable branch at this gap)".to_string(),
+            (Some((r, q)), _) => format!(" (smallest value on the family found: {q:.6e} at neck radius {r:.6}; beyond rupture or below the pressure fold)"),
+            (None, _) => " (the family ends before reaching it)".into(),
+        };
         no_solution(g, target, branch, &extra)
     })
 }
@@ -766,7 +766,7 @@ fn solve_target(g: &Geom, target: Target, branch: Branch) -> Result<FamilyPoint>
 /// the quantity q (with derivative dq along the family, from `value`) equals
 /// `q0` on the requested branch, Stable where dq > 0 and Unstable where dq < 0.
 /// `eval(rn)` gives the family point at rn, `None` where the family ends. On
-/// failure returns the smallest value of q met (and where).
+/// failure returns the smallest and largest values of q met (and where).
 pub(crate) fn search_neck<T: Copy>(
     start_rn: f64,
     start: T,
@@ -775,7 +775,7 @@ pub(crate) fn search_neck<T: Copy>(
     q0: f64,
     tol: f64,
     branch: Branch,
-) -> std::result::Result<T, Option<(f64, f64)>> {
+) -> std::result::Result<T, Extremes> {
     let right_side = |dq: f64| match branch {
         Branch::Stable => dq > 0.0,
         Branch::Unstable => dq < 0.0,
@@ -788,6 +788,7 @@ pub(crate) fn search_neck<T: Copy>(
     let mut rn = start_rn;
     let mut cur = Some(start);
     let mut extreme: Option<(f64, f64)> = None;
+    let mut largest: Option<(f64, f64)> = None;
     for _ in 0..400 {
         let mut next = f64::NAN;
         match cur {
@@ -823,6 +824,9 @@ pub(crate) fn search_neck<T: Copy>(
                 if extreme.is_none_or(|(_, e)| q < e) {
                     extreme = Some((rn, q));
                 }
+                if largest.is_none_or(|(_, e)| q > e) {
+                    largest = Some((rn, q));
+                }
             }
             None => {
                 // the family ends here: pinch-off at small necks, the filling-angle
@@ -852,7 +856,7 @@ pub(crate) fn search_neck<T: Copy>(
             let est = from_lo.min(from_hi);
             let spread = (from_lo - from_hi).abs();
             if est - 2.0 * spread > q0 + 1e-6 * q0.abs().max(tol) {
-                return Err(Some((0.5 * (lo + hi), est)));
+                return Err(Extremes { smallest: Some((0.5 * (lo + hi), est)), largest });
             }
         }
         if hi - lo <= 1e-13 * hi.min(1e3) || hi < 1e-7 {
@@ -867,7 +871,15 @@ pub(crate) fn search_neck<T: Copy>(
         };
         cur = eval(rn);
     }
-    Err(extreme)
+    Err(Extremes { smallest: extreme, largest })
+}
+
+/// The smallest and largest values (with the neck radius) a failed
+/// [`search_neck`] met.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Extremes {
+    pub smallest: Option<(f64, f64)>,
+    pub largest: Option<(f64, f64)>,
 }
 
 /// The family of bridges at fixed gap and contact angle, followed in the neck

@@ -190,7 +190,7 @@ pub fn solve(gaps: [f64; 3], theta0: f64, control: Control, branch: Branch) -> R
                 Ok(all) => Ok(assess(gaps, all, control)),
                 Err(ext) => Err(TrimerError::NoSolution(format!(
                     "no {branch} ensemble of three bridges with total volume {v} at gaps {gaps:?}{}: volume-exchange instability, the bridge at the widest gap is sucked up",
-                    ext.map(|(_, q)| format!(" (smallest total volume of the ensemble found: {q:.6e})")).unwrap_or_default()
+                    ext.smallest.map(|(_, q)| format!(" (smallest total volume of the ensemble found: {q:.6e})")).unwrap_or_default()
                 ))),
             }
         }

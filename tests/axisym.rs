@@ -383,3 +383,44 @@ fn closed_form_conventions() {
     let f2 = closed_form::force(Model::Willett, 0.0, v, 0.0, closed_form::effective_radius(1.0, 3.0)).unwrap();
     assert!((f2 - 2.0 * PI * 1.5).abs() < 1e-12);
 }
+
+#[test]
+fn three_bridges_in_pressure_control_lose_the_gap_bridge_below_its_pressure_fold() {
+    // the bridge at s = 0.3 (theta0 = 5) exists only above its pressure fold, near
+    // P = -0.74; the bridges at the contacts exist at any P < 0
+    match three([0.3, 0.0, 0.0], Control::Pressure(-3.0)) {
+        Err(TrimerError::NoSolution(m)) => assert!(m.contains("bridge 12") && m.contains("sucked up"), "{m}"),
+        other => panic!("{other:?}"),
+    }
+    let ok = three([0.3, 0.0, 0.0], Control::Pressure(-0.5)).unwrap();
+    assert!(ok.f12 > 0.0);
+}
+
+#[test]
+fn lookup_table_rows_are_the_exact_bridges() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("t.csv");
+    let gaps = [0.0, 0.1, 0.5];
+    let vols = [1e-3, 0.05];
+    let ths = [0.0, 30.0];
+    let st = trimer::bench::axisym::write_table(&out, &gaps, &vols, &ths).unwrap();
+    assert_eq!(st.rows, 12);
+    let mut rd = csv::Reader::from_path(&out).unwrap();
+    let mut n = 0;
+    for rec in rd.records() {
+        let rec = rec.unwrap();
+        n += 1;
+        let (s, v, th): (f64, f64, f64) = (rec[0].parse().unwrap(), rec[1].parse().unwrap(), rec[2].parse().unwrap());
+        match axisym::solve_bridge(s, th.to_radians(), Control::Volume(v), Branch::Stable) {
+            Ok(b) => {
+                assert_eq!(&rec[3], "ok");
+                let f: f64 = rec[4].parse().unwrap();
+                assert!(rel(f, b.force) < 1e-9, "{s} {v} {th}");
+            }
+            Err(_) => assert_eq!(&rec[3], "no_stable_bridge", "{s} {v} {th}"),
+        }
+    }
+    assert_eq!(n, 12);
+    // s = 0.5 is beyond rupture for V = 1e-3
+    assert!(st.solved < 12);
+}
