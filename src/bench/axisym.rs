@@ -116,7 +116,8 @@ pub fn write_table(out: &Path, gaps: &[f64], volumes: &[f64], thetas: &[f64]) ->
 pub fn run() -> Result<String> {
     let mut out = String::new();
     let _ = writeln!(out, "trimer bench axisym: exact two-sphere bridges (release build recommended)");
-    let _ = writeln!(out, "{:<34} {:>12} {:>14} {:>12} {:>10}", "case", "F12", "|Fneck-Fcl|", "time/bridge", "repeats");
+    let _ = writeln!(out, "shots = profile integrations (DP5, rtol 1e-12, with P and beta sensitivities) per bridge");
+    let _ = writeln!(out, "{:<34} {:>12} {:>14} {:>12} {:>8} {:>8}", "case", "F12", "|Fneck-Fcl|", "time/bridge", "shots", "repeats");
     let cases: [(&str, f64, f64, f64, Branch); 7] = [
         ("s=0     V=0.05  th=5  (ref 5.14645)", 0.0, 0.05, 5.0, Branch::Stable),
         ("s=0     V=1e-5  th=0", 0.0, 1e-5, 0.0, Branch::Stable),
@@ -127,6 +128,8 @@ pub fn run() -> Result<String> {
         ("s=0.3   V=0.05  th=5  unstable", 0.3, 0.05, 5.0, Branch::Unstable),
     ];
     for (name, s, v, th, br) in cases {
+        use std::sync::atomic::Ordering;
+        let shots0 = axisym::SHOTS.load(Ordering::Relaxed);
         let t0 = Instant::now();
         let mut n = 0;
         let mut last = None;
@@ -135,9 +138,10 @@ pub fn run() -> Result<String> {
             n += 1;
         }
         let dt = t0.elapsed().as_secs_f64() / n as f64;
+        let shots = (axisym::SHOTS.load(Ordering::Relaxed) - shots0) as f64 / n as f64;
         match last.expect("ran at least once") {
             Ok(b) => {
-                let _ = writeln!(out, "{name:<34} {:>12.8} {:>14.2e} {:>9.1} us {:>10}", b.force, (b.force - b.force_contact).abs(), dt * 1e6, n);
+                let _ = writeln!(out, "{name:<34} {:>12.8} {:>14.2e} {:>9.1} us {:>8.0} {:>8}", b.force, (b.force - b.force_contact).abs(), dt * 1e6, shots, n);
             }
             Err(e) => {
                 let _ = writeln!(out, "{name:<34} {:>12} {e}", "-");
