@@ -57,6 +57,13 @@ fn independent_shot_from_the_neck_reproduces_the_bridge() {
         assert!(rel(vol, v) < 1e-10, "s={s} V={v}: volume from the neck {vol}");
         assert!(rel(area, b.area_lv) < 1e-10, "s={s} V={v}: area {area} vs {}", b.area_lv);
     }
+    // and a small-neck (unstable) bridge, convex at the neck (P > 0)
+    let u = axisym::solve_bridge(0.3, 5f64.to_radians(), Control::Volume(0.05), Branch::Unstable).unwrap();
+    assert!(u.pressure > 0.0);
+    let [beta, theta, vol, _] = axisym::shoot_from_neck(0.3, u.neck_radius, u.pressure).unwrap();
+    assert!((beta - u.filling_angle).abs() < 1e-9);
+    assert!((theta - 5f64.to_radians()).abs() < 1e-7);
+    assert!(rel(vol, 0.05) < 1e-10);
 }
 
 #[test]
