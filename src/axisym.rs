@@ -548,7 +548,7 @@ fn newton2(g: &Geom, beta0: f64, p0: f64, max_iter: usize, second: &dyn Fn(&Shot
 
 fn correct_at_neck(g: &Geom, rn: f64, beta: f64, p: f64) -> Option<FamilyPoint> {
     let tol = TARGET_RTOL * rn;
-    let s = newton2(g, beta, p, 25, &|s: &Shot| (s.end[0] - rn, s.d_beta[0], s.d_p[0], tol))?;
+    let s = newton2(g, beta, p, 8, &|s: &Shot| (s.end[0] - rn, s.d_beta[0], s.d_p[0], tol))?;
     family_from_shot(s)
 }
 
