@@ -1,1 +1,525 @@
 //! Datafile and script for a pendular bridge between two beads.
+//!
+//! Geometry (from [`Scene::two_beads`]): beads at x = -(1+s/2) and +(1+s/2).
+//! The default model is 1/8 of the surface: the part in x >= 0, y >= 0,
+//! z >= 0, bounded by the mirror planes x = 0 (mid-plane), y = 0 and z = 0
+//! and by bead 2's contact line; [`BridgeModel::Full`] is the whole surface
+//! with both contact lines. Constraint numbers are fixed for both models:
+//! 1 = sphere of bead 1 (pole +x), 2 = sphere of bead 2 (pole -x),
+//! 3, 4, 5 = the planes x = 0, y = 0, z = 0.
+//!
+//! The start surface is the toroidal (circle-arc meridian) approximation of
+//! the bridge, sized to the requested volume or pressure and triangulated
+//! here, uniformly in meridian arc length and azimuth; it does not use the
+//! exact engine. Every free vertex is checked to lie outside the beads and the
+//! contact-line vertices are placed exactly on the spheres.
+
+use std::collections::BTreeMap;
+use std::f64::consts::{FRAC_PI_2, PI};
+use std::fmt::Write as _;
+
+use nalgebra::{Point3, Vector3};
+
+use super::{header, plane_constraint, sphere_constraint, write_body, write_elements, SphereConstraint, SurfaceBuilder};
+use crate::error::{Result, TrimerError};
+use crate::scene::{Control, Scene};
+use crate::template::{fill, fmt_num, Values};
+
+const FE_TEMPLATE: &str = include_str!("../../templates/bridge.fe");
+const CMD_TEMPLATE: &str = include_str!("../../templates/bridge.cmd");
+const ENERGY_TEMPLATE: &str = include_str!("../../templates/bridge_energy.cmd");
+
+/// Constraint numbers of the bridge datafiles.
+pub const C_BEAD1: usize = 1;
+pub const C_BEAD2: usize = 2;
+pub const C_PLANE_X: usize = 3;
+pub const C_PLANE_Y: usize = 4;
+pub const C_PLANE_Z: usize = 5;
+
+/// Which part of the surface is modelled.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BridgeModel {
+    /// 1/8 of the surface, mirror planes x = 0, y = 0, z = 0.
+    Eighth,
+    /// The whole surface.
+    Full,
+}
+
+impl BridgeModel {
+    /// How many copies of the modelled part make the whole surface.
+    pub fn images(self) -> f64 {
+        match self {
+            BridgeModel::Eighth => 8.0,
+            BridgeModel::Full => 1.0,
+        }
+    }
+}
+
+/// The toroidal approximation of a bridge: circle-arc meridian of radius
+/// `rho1` centred on the mid-plane at distance `rho2 + rho1` from the axis,
+/// meeting each sphere at the contact angle at filling angle `beta`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Toroid {
+    pub gap: f64,
+    pub theta: f64,
+    pub beta: f64,
+    pub rho1: f64,
+    pub rho2: f64,
+}
+
+impl Toroid {
+    pub fn new(gap: f64, theta: f64, beta: f64) -> Toroid {
+        let xc = gap / 2.0 + 1.0 - beta.cos();
+        let rho1 = xc / (beta + theta).cos();
+        let rho2 = beta.sin() - rho1 * (1.0 - (beta + theta).sin());
+        Toroid { gap, theta, beta, rho1, rho2 }
+    }
+
+    /// x of the contact lines (|x|).
+    pub fn xc(&self) -> f64 {
+        self.gap / 2.0 + 1.0 - self.beta.cos()
+    }
+
+    /// Meridian angle at the contact line (0 at the neck).
+    pub fn psi_c(&self) -> f64 {
+        FRAC_PI_2 - self.beta - self.theta
+    }
+
+    /// Laplace pressure of the toroid at its neck, 1/rho2 - 1/rho1.
+    pub fn pressure(&self) -> f64 {
+        1.0 / self.rho2 - 1.0 / self.rho1
+    }
+
+    /// Liquid volume: the solid of revolution between the contact planes minus
+    /// the two spherical caps inside it.
+    pub fn volume(&self) -> f64 {
+        let (r1, a, x) = (self.rho1, self.rho1 + self.rho2, self.xc());
+        let root = (r1 * r1 - x * x).max(0.0).sqrt();
+        let half_int = a * a * x + r1 * r1 * x - x.powi(3) / 3.0 - a * (x * root + r1 * r1 * (x / r1).asin());
+        let h = 1.0 - self.beta.cos();
+        let cap = PI * h * h * (3.0 - h) / 3.0;
+        2.0 * (PI * half_int - cap)
+    }
+
+    /// Free-surface area (both halves).
+    pub fn area(&self) -> f64 {
+        // surface of revolution of r(psi) = a - rho1 cos psi, ds = rho1 dpsi
+        let (r1, a, pc) = (self.rho1, self.rho1 + self.rho2, self.psi_c());
+        2.0 * 2.0 * PI * r1 * (a * pc - r1 * pc.sin())
+    }
+
+    /// Wetted area (both caps).
+    pub fn wetted_area(&self) -> f64 {
+        2.0 * 2.0 * PI * (1.0 - self.beta.cos())
+    }
+
+    /// Valid when the neck is open and the meridian meets the bead.
+    fn valid(&self) -> bool {
+        self.rho2 > 0.0 && self.rho1 > 0.0 && self.psi_c() > 0.0 && self.rho1.is_finite()
+    }
+
+    /// The toroid with the given control: bisection on the filling angle.
+    pub fn for_control(gap: f64, theta: f64, control: Control) -> Result<Toroid> {
+        let f = |beta: f64| -> f64 {
+            let t = Toroid::new(gap, theta, beta);
+            match control {
+                Control::Volume(v) => t.volume() - v,
+                Control::Pressure(p) => t.pressure() - p,
+            }
+        };
+        // valid filling angles: from tiny up to where the neck or the angle closes
+        let mut hi = (FRAC_PI_2 - theta) * 0.999;
+        while !Toroid::new(gap, theta, hi).valid() && hi > 1e-6 {
+            hi *= 0.98;
+        }
+        let mut lo = 1e-4_f64.min(hi / 2.0);
+        while !Toroid::new(gap, theta, lo).valid() && lo < hi {
+            lo *= 1.5;
+        }
+        let (flo, fhi) = (f(lo), f(hi));
+        if !(flo < 0.0 && fhi > 0.0) {
+            return Err(TrimerError::NoSolution(format!(
+                "no toroidal start bridge for gap {gap}, theta {:.3} deg and {control:?} (filling angles {lo:.3e}..{hi:.3} rad give {flo:.3e}..{fhi:.3e} off target); the bridge may not exist (beyond rupture?)",
+                theta.to_degrees()
+            )));
+        }
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if f(mid) < 0.0 { lo = mid } else { hi = mid }
+        }
+        Ok(Toroid::new(gap, theta, 0.5 * (lo + hi)))
+    }
+
+    /// A point of the surface at meridian angle psi (signed: x < 0 for psi < 0)
+    /// and azimuth phi from the y axis towards z.
+    fn point(&self, psi: f64, phi: f64) -> Point3<f64> {
+        let r = self.rho1 + self.rho2 - self.rho1 * psi.cos();
+        Point3::new(self.rho1 * psi.sin(), r * phi.cos(), r * phi.sin())
+    }
+}
+
+/// How the start surface is triangulated.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Resolution {
+    /// Azimuthal intervals on a quarter turn.
+    pub n_phi: usize,
+}
+
+impl Default for Resolution {
+    fn default() -> Self {
+        Resolution { n_phi: 3 }
+    }
+}
+
+/// A generated bridge problem: the datafile and what it was built from.
+#[derive(Clone, Debug)]
+pub struct BridgeDatafile {
+    pub model: BridgeModel,
+    pub toroid: Toroid,
+    /// x of bead 2's centre.
+    pub bead_x: f64,
+    /// The datafile text.
+    pub text: String,
+    /// The start surface's exact volume and energy of the modelled part, from
+    /// its facets and the exact spherical caps of its contact polygon(s),
+    /// computed here independently of evolver.
+    pub start_volume: f64,
+    pub start_energy: f64,
+    pub facets: usize,
+    /// Body target volume (volume control) of the modelled part.
+    pub target_volume: Option<f64>,
+    pub fixed_pressure: Option<f64>,
+}
+
+/// Builds the start surface and datafile for a two-bead scene.
+pub fn datafile(scene: &Scene, model: BridgeModel, res: Resolution, start_theta_deg: f64) -> Result<BridgeDatafile> {
+    if scene.beads.len() != 2 {
+        return Err(TrimerError::invalid("beads", scene.beads.len(), "a bridge datafile needs two beads"));
+    }
+    if res.n_phi < 2 {
+        return Err(TrimerError::invalid("n_phi", res.n_phi, "at least 2 azimuthal intervals per quarter"));
+    }
+    let gap = scene.gap(0, 1);
+    let bead_x = scene.beads[1].center.x;
+    let theta = scene.theta0();
+    // The start shape: toroid at the start angle with the requested control
+    // (volume control) or the requested pressure at the target angle.
+    let start_theta = start_theta_deg.to_radians();
+    let toroid = match scene.control {
+        Control::Volume(v) => Toroid::for_control(gap, start_theta, Control::Volume(v))?,
+        Control::Pressure(p) => Toroid::for_control(gap, theta, Control::Pressure(p))?,
+    };
+    let n_phi = res.n_phi;
+    let (r_mean, len) = (
+        0.5 * (toroid.rho2 + toroid.beta.sin()),
+        toroid.rho1 * toroid.psi_c(),
+    );
+    let n_t = ((n_phi as f64) * len / (FRAC_PI_2 * r_mean)).round().max(2.0) as usize;
+
+    let mut sb = SurfaceBuilder::default();
+    let (rows, cols, periodic): (Vec<i64>, usize, bool) = match model {
+        BridgeModel::Eighth => ((0..=n_t as i64).collect(), n_phi + 1, false),
+        BridgeModel::Full => ((-(n_t as i64)..=n_t as i64).collect(), 4 * n_phi, true),
+    };
+    let dphi = FRAC_PI_2 / n_phi as f64;
+    let mut grid: Vec<Vec<usize>> = Vec::new();
+    for &i in &rows {
+        let psi = toroid.psi_c() * i as f64 / n_t as f64;
+        let mut row = Vec::new();
+        for j in 0..cols {
+            let phi = dphi * j as f64;
+            let (cphi, sphi) = exact_cos_sin(j, n_phi);
+            let _ = phi;
+            let mut cons = Vec::new();
+            let p = if i.unsigned_abs() as usize == n_t {
+                // exactly on the sphere
+                let (sb_, cb) = (toroid.beta.sin(), toroid.beta.cos());
+                let sign = i.signum() as f64;
+                cons.push(if i > 0 { C_BEAD2 } else { C_BEAD1 });
+                Point3::new(sign * (bead_x - cb), sb_ * cphi, sb_ * sphi)
+            } else {
+                let q = toroid.point(psi, 0.0);
+                Point3::new(if i == 0 { 0.0 } else { q.x }, q.y * cphi, q.y * sphi)
+            };
+            if model == BridgeModel::Eighth {
+                if i == 0 {
+                    cons.push(C_PLANE_X);
+                }
+                if j == n_phi {
+                    cons.push(C_PLANE_Y);
+                }
+                if j == 0 {
+                    cons.push(C_PLANE_Z);
+                }
+            }
+            cons.sort_unstable();
+            row.push(sb.vertex(p, cons));
+        }
+        grid.push(row);
+    }
+    let ncell_j = if periodic { cols } else { cols - 1 };
+    for a in 0..rows.len() - 1 {
+        for j in 0..ncell_j {
+            let j1 = (j + 1) % cols;
+            let (v00, v10, v01, v11) = (grid[a][j], grid[a + 1][j], grid[a][j1], grid[a + 1][j1]);
+            let c = centroid(&sb, &[v00, v10, v01, v11]);
+            let out = Vector3::new(0.0, c.y, c.z);
+            // alternate diagonals so the mesh has no global shear
+            if (a + j) % 2 == 0 {
+                sb.triangle(v00, v10, v11, out);
+                sb.triangle(v00, v11, v01, out);
+            } else {
+                sb.triangle(v00, v10, v01, out);
+                sb.triangle(v10, v11, v01, out);
+            }
+        }
+    }
+    // every free vertex outside both beads
+    for (k, (p, cons)) in sb.vertices.iter().enumerate() {
+        if cons.contains(&C_BEAD1) || cons.contains(&C_BEAD2) {
+            continue;
+        }
+        for b in &scene.beads {
+            let d = (p - b.center).norm();
+            if d <= b.radius {
+                return Err(TrimerError::NoSolution(format!(
+                    "start surface vertex {} at {p:?} is inside a bead (distance {d:.6} from its centre); the toroidal start does not fit this scene",
+                    k + 1
+                )));
+            }
+        }
+    }
+    let el = sb.elements()?;
+    let (start_volume, start_energy) = start_volume_energy(&sb, scene, model, scene.theta0().cos());
+
+    let images = model.images();
+    let (target_volume, fixed_pressure) = match scene.control {
+        Control::Volume(v) => (Some(v / images), None),
+        Control::Pressure(p) => (None, Some(p)),
+    };
+    let mut params = BTreeMap::new();
+    params.insert("bx1".to_string(), -bead_x);
+    params.insert("bx2".to_string(), bead_x);
+    params.insert("by".to_string(), 0.0);
+    params.insert("bz".to_string(), 0.0);
+    params.insert(super::COS_THETA_PARAM.to_string(), start_theta.cos());
+    // Bead 1's constraint is declared in both models (unused by the 1/8
+    // model) so that scripts can name it.
+    let mut constraints = sphere_constraint(&SphereConstraint {
+        id: C_BEAD1,
+        center_params: ["bx1".into(), "by".into(), "bz".into()],
+        pole: Vector3::new(1.0, 0.0, 0.0),
+        radius: 1.0,
+    });
+    constraints.push('\n');
+    constraints.push_str(&sphere_constraint(&SphereConstraint {
+        id: C_BEAD2,
+        center_params: ["bx2".into(), "by".into(), "bz".into()],
+        pole: Vector3::new(-1.0, 0.0, 0.0),
+        radius: 1.0,
+    }));
+    if model == BridgeModel::Eighth {
+        for (id, axis) in [(C_PLANE_X, 0), (C_PLANE_Y, 1), (C_PLANE_Z, 2)] {
+            constraints.push('\n');
+            constraints.push_str(&plane_constraint(id, axis));
+        }
+    }
+    let title = format!(
+        "pendular bridge, gap {}, theta0 {} deg, {:?}, model {:?}",
+        fmt_num(gap),
+        fmt_num(scene.theta0_deg),
+        scene.control,
+        model
+    );
+    let mut v = Values::new();
+    v.set("header", header(&title, &params))
+        .set("constraints", constraints)
+        .set("elements", write_elements(&el))
+        .set("bodies", write_body(el.facets.len(), target_volume, fixed_pressure));
+    let text = fill("bridge.fe", FE_TEMPLATE, &v)?;
+    Ok(BridgeDatafile {
+        model,
+        toroid,
+        bead_x,
+        text,
+        start_volume,
+        start_energy,
+        facets: el.facets.len(),
+        target_volume,
+        fixed_pressure,
+    })
+}
+
+/// cos and sin of j quarter-turn/n steps, exact at multiples of 90 degrees (so
+/// vertices meant to lie in a mirror plane have an exact zero coordinate).
+fn exact_cos_sin(j: usize, n: usize) -> (f64, f64) {
+    if j % n == 0 {
+        match (j / n) % 4 {
+            0 => (1.0, 0.0),
+            1 => (0.0, 1.0),
+            2 => (-1.0, 0.0),
+            _ => (0.0, -1.0),
+        }
+    } else {
+        let phi = FRAC_PI_2 * j as f64 / n as f64;
+        (phi.cos(), phi.sin())
+    }
+}
+
+fn centroid(sb: &SurfaceBuilder, v: &[usize]) -> Point3<f64> {
+    let mut c = Vector3::zeros();
+    for &i in v {
+        c += sb.vertices[i].0.coords;
+    }
+    Point3::from(c / v.len() as f64)
+}
+
+/// Volume and energy of the start surface of the modelled part, computed
+/// directly: volume by the divergence theorem over the facets (planes through
+/// the origin contribute nothing) plus each wetted cap region closed by cones
+/// from the bead centre; energy as facet area minus cos(theta0) times the
+/// wetted cap areas (the caps bounded by the exact circles through the
+/// contact vertices, which all sit at one filling angle in the start).
+fn start_volume_energy(sb: &SurfaceBuilder, scene: &Scene, model: BridgeModel, cos_theta: f64) -> (f64, f64) {
+    let mut vol = 0.0;
+    let mut area = 0.0;
+    for t in &sb.triangles {
+        let [a, b, c] = t.map(|i| sb.vertices[i].0.coords);
+        vol += a.dot(&b.cross(&c)) / 6.0;
+        area += 0.5 * (b - a).cross(&(c - a)).norm();
+    }
+    // Each cap: the contact polygon is a set of chords; the face of the body on
+    // the bead is the spherical cap bounded by the circle through the contact
+    // vertices (exact in the start), closed against the chords by thin
+    // spherical-segment slivers that we neglect at O(chord^3) per chord: the
+    // same discretisation evolver's straight-edge integrals make.
+    // Cap region content via symmetric content: -(1/3)(c . vector area + R * area).
+    let beta = {
+        // filling angle from any contact vertex of bead 2
+        let b2 = scene.beads[1].center;
+        let v = sb.vertices.iter().find(|(_, c)| c.contains(&C_BEAD2)).map(|(p, _)| *p).unwrap_or(b2);
+        let u = v - b2;
+        (-u.x).clamp(-1.0, 1.0).acos()
+    };
+    let frac = match model {
+        BridgeModel::Eighth => 0.25,
+        BridgeModel::Full => 1.0,
+    };
+    let cap_area = 2.0 * PI * (1.0 - beta.cos()) * frac;
+    let ncaps = match model {
+        BridgeModel::Eighth => 1.0,
+        BridgeModel::Full => 2.0,
+    };
+    // vector area of a cap around pole p is p * pi sin^2 beta (full circle);
+    // the quarter cap's vector area along x is a quarter of that (its y and z
+    // parts dot to zero with c = (cx, 0, 0)).
+    let c_dot_vec_area = -scene.beads[1].center.x * PI * beta.sin().powi(2) * frac; // c . (-x) * pi sin^2
+    let cap_content = -(c_dot_vec_area + cap_area) / 3.0;
+    vol += ncaps * cap_content;
+    let energy = area - cos_theta * ncaps * cap_area;
+    (vol, energy)
+}
+
+/// Settings of the relaxation script.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ScriptSettings {
+    /// Levels to produce, as refinement counts relative to the loaded mesh;
+    /// the first entry may be 0 (relax the loaded mesh without refining).
+    pub levels: Vec<u32>,
+    /// Level label of refinement count 0 (so a continuation from a level-k dump
+    /// keeps counting from k).
+    pub level_offset: u32,
+    /// Contact angles (degrees) to pass through at the first level before the
+    /// target angle (continuation); empty for none.
+    pub theta_stages_deg: Vec<f64>,
+    pub theta0_deg: f64,
+    /// `g` steps per block of the grooming loop.
+    pub g_block: u32,
+    /// Cap on groom-and-Newton cycles per level.
+    pub max_cycles: u32,
+    /// Relative energy change of the confirming g pass below which a level is converged.
+    pub g_tol: f64,
+    /// Energy change of a hessian step below which Newton stops.
+    pub h_tol: f64,
+    pub max_hessian: u32,
+    pub images: f64,
+    /// Dump file name pattern, `{}` replaced by the level.
+    pub dump_prefix: String,
+}
+
+impl ScriptSettings {
+    pub fn new(theta0_deg: f64, model: BridgeModel, levels: Vec<u32>) -> ScriptSettings {
+        ScriptSettings {
+            levels,
+            level_offset: 0,
+            theta_stages_deg: Vec::new(),
+            theta0_deg,
+            g_block: 20,
+            max_cycles: 8,
+            g_tol: 1e-6,
+            h_tol: 1e-12,
+            max_hessian: 12,
+            images: model.images(),
+            dump_prefix: "bridge_L".into(),
+        }
+    }
+
+    pub fn dump_name(&self, level: u32) -> String {
+        format!("{}{level}.dmp", self.dump_prefix)
+    }
+
+    /// Level labels this script reports.
+    pub fn level_labels(&self) -> Vec<u32> {
+        self.levels.iter().map(|l| l + self.level_offset).collect()
+    }
+}
+
+/// The relaxation script: continuation in the contact angle, then for each
+/// level refine, relax, Newton, report and dump.
+pub fn script(s: &ScriptSettings) -> Result<String> {
+    let mut stages = String::new();
+    for th in &s.theta_stages_deg {
+        let _ = writeln!(stages, "ctheta := cos({}*pi/180);\nrecalc;\nconverge_level();\nprintf \"TRIMER stage_theta {}\\n\";", fmt_num(*th), fmt_num(*th));
+    }
+    let _ = writeln!(stages, "ctheta := cos({}*pi/180);\nrecalc;", fmt_num(s.theta0_deg));
+    let mut levels = String::new();
+    let mut done = 0u32;
+    for &l in &s.levels {
+        if l < done {
+            return Err(TrimerError::invalid("levels", format!("{:?}", s.levels), "increasing refinement counts"));
+        }
+        let label = l + s.level_offset;
+        let _ = writeln!(levels, "// level {label}");
+        for _ in done..l {
+            levels.push_str("r;\n");
+        }
+        done = l;
+        let _ = writeln!(levels, "printf \"TRIMER level_start {label}\\n\";");
+        let _ = writeln!(levels, "converge_level();");
+        let _ = writeln!(levels, "report_level({label});");
+        let _ = writeln!(levels, "dump \"{}\";", s.dump_name(label));
+    }
+    let mut v = Values::new();
+    v.set("stages", stages)
+        .set("levels", levels)
+        .set("g_block", s.g_block.to_string())
+        .set("max_cycles", s.max_cycles.to_string())
+        .num("g_tol", s.g_tol)
+        .num("h_tol", s.h_tol)
+        .set("max_hessian", s.max_hessian.to_string())
+        .num("images", s.images);
+    fill("bridge.cmd", CMD_TEMPLATE, &v)
+}
+
+/// The energy-route script, run on a converged level dump: re-converge with
+/// Newton only, then shift bead 2 (and bead 1 in the full model) by +-ds/2
+/// with the mesh mapped along, re-converging each state, and print the energies.
+pub fn energy_script(s: &ScriptSettings, ds: f64, one_sided: bool) -> Result<String> {
+    let mut v = Values::new();
+    v.num("ds", ds)
+        .set("one_sided", if one_sided { "1" } else { "0" })
+        .num("h_tol", s.h_tol)
+        .set("max_hessian", s.max_hessian.to_string())
+        .num("images", s.images);
+    fill("bridge_energy.cmd", ENERGY_TEMPLATE, &v)
+}
