@@ -4,8 +4,10 @@
 // datafile's special normal field, so contact-line vertices can move) until
 // a step changes E by less than h_tol; then a confirming plain g block and
 // Newton again. The level is converged when that confirming pass changes E by
-// less than g_tol*|E| and Newton met h_tol; else cycle again, up to
-// max_cycles (reported as gcap 1: not converged).
+// less than max(g_tol*|E|, g_frac*|E - E_previous_level|) (the second term:
+// incomplete tangential relaxation must stay far below the discretisation
+// change that the error estimate works with) and Newton met h_tol; else cycle
+// again, up to max_cycles (reported as gcap 1: not converged).
 // Energies are of the modelled part times `images` (the whole surface).
 quiet on
 hessian_quiet on
@@ -13,6 +15,9 @@ images := {{images}}
 g_block := {{g_block}}
 max_cycles := {{max_cycles}}
 g_tol := {{g_tol}}
+g_frac := {{g_frac}}
+e_level := {{e_level}}
+gtol_abs := 0
 h_tol := {{h_tol}}
 max_hessian := {{max_hessian}}
 cycles := 0
@@ -59,10 +64,12 @@ procedure converge_level() {
     g g_block;
     newton();
     gafter := abs(total_energy - e_newton);
-    if (gafter <= g_tol*abs(total_energy)) and (hcap == 0) then conv := 1;
+    gtol_abs := maximum(g_tol*abs(total_energy), g_frac*abs(total_energy - e_level));
+    if (gafter <= gtol_abs) and (hcap == 0) then conv := 1;
     cycles := cycles + 1;
   };
   gcap := 1 - conv;
+  e_level := total_energy;
 }
 
 procedure report_level(integer lev) {
@@ -78,10 +85,12 @@ procedure report_level(integer lev) {
   printf "TRIMER hcap_%g %g\n", lev, hcap;
   printf "TRIMER hde_%g %.6g\n", lev, images*hde;
   printf "TRIMER gafter_%g %.6g\n", lev, images*gafter;
+  printf "TRIMER gtol_%g %.6g\n", lev, images*gtol_abs;
 }
 
 printf "TRIMER start_energy %.17g\n", images*total_energy;
 printf "TRIMER start_volume %.17g\n", images*body[1].volume;
+if e_level == 0 then e_level := total_energy;
 {{stages}}
 {{levels}}
 printf "TRIMER done 1\n";

@@ -2,7 +2,7 @@
 // Loaded on a converged level dump. Moves bead 2 by +-ds/2 (bead 1 by -+ds/2 in
 // the full model), mapping the mesh along (contact-line vertices rigidly with
 // their bead, free vertices by x -> x + (d/2) * clamp(x/xc, -1, 1), mid-plane
-// vertices fixed), re-converges each state with Newton only (no grooming, so
+// vertices fixed), re-converges each state with Newton only (hessian_seek, then hessian; no grooming, so
 // the mesh connectivity is the same in every state) and prints the energies.
 quiet on
 hessian_quiet on
@@ -19,6 +19,7 @@ dd := 0
 
 procedure newton() {
   hessian_special_normal on;
+  hessian_seek;
   hsteps := 0;
   hde := 1e30;
   while (hsteps < max_hessian) and (hde > h_tol) do {

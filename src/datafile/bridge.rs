@@ -439,6 +439,12 @@ pub struct ScriptSettings {
     pub max_cycles: u32,
     /// Relative energy change of the confirming g pass below which a level is converged.
     pub g_tol: f64,
+    /// Fraction of the level-to-level energy change that the confirming g
+    /// pass may still change E by (see the script).
+    pub g_frac: f64,
+    /// Energy (modelled part) of the previous level, when continuing from a
+    /// dump; None for a fresh start (the start surface's energy is used).
+    pub e_previous_level: Option<f64>,
     /// Energy change of a hessian step below which Newton stops.
     pub h_tol: f64,
     pub max_hessian: u32,
@@ -455,8 +461,10 @@ impl ScriptSettings {
             theta_stages_deg: Vec::new(),
             theta0_deg,
             g_block: 20,
-            max_cycles: 8,
-            g_tol: 1e-6,
+            max_cycles: 20,
+            g_tol: 1e-7,
+            g_frac: 1e-3,
+            e_previous_level: None,
             h_tol: 1e-12,
             max_hessian: 12,
             images: model.images(),
@@ -505,6 +513,8 @@ pub fn script(s: &ScriptSettings) -> Result<String> {
         .set("g_block", s.g_block.to_string())
         .set("max_cycles", s.max_cycles.to_string())
         .num("g_tol", s.g_tol)
+        .num("g_frac", s.g_frac)
+        .num("e_level", s.e_previous_level.unwrap_or(0.0))
         .num("h_tol", s.h_tol)
         .set("max_hessian", s.max_hessian.to_string())
         .num("images", s.images);

@@ -1,12 +1,526 @@
 //! Evolver engine for a two-bead pendular bridge.
+//!
+//! Owns the refinement loop for the bridge: generate the datafile and script
+//! ([`crate::datafile::bridge`]), run them through an [`EvolverRunner`] (one run
+//! yields several refinement levels; further levels continue from the last
+//! level's dump), parse each level's result lines and dump, check the
+//! geometry, compute the contact-line force F12 at every level, estimate its
+//! error over the levels (Richardson extrapolation when the level-to-level
+//! changes fall geometrically, else the last change), refine until the
+//! estimate is below `opts.tol`, and optionally cross-check F12 by the energy
+//! route (dE/ds at fixed volume from shifted, re-converged meshes).
+//!
+//! Failures are never silent numbers: a run error, a vertex inside a bead, a
+//! contact-line vertex off its sphere or volume drift is an error; a level
+//! whose relaxation hit its cycle cap, whose Newton did not settle, or whose
+//! log shows hessian index > 1 or constraint/volume convergence warnings is
+//! marked unconverged, and a solution built on one says `converged: false`.
+
+use std::time::Instant;
+
+use nalgebra::Vector3;
 
 use super::EvolverOptions;
+use crate::datafile::bridge::{
+    datafile, energy_script, script, BridgeModel, Resolution, ScriptSettings, C_BEAD1, C_BEAD2,
+};
+use crate::dump::{parse_dump, parse_results, Results};
 use crate::error::{Result, TrimerError};
-use crate::runner::EvolverRunner;
-use crate::scene::Scene;
-use crate::solution::Solution;
+use crate::mesh::Mesh;
+use crate::runner::{EvolverJob, EvolverRun, EvolverRunner};
+use crate::scene::{Control, Scene};
+use crate::solution::{EngineKind, Provenance, Solution, Termination};
 
+/// Levels produced by the first evolver run (0..=FIRST_LEVELS, capped by
+/// `max_refinements`).
+pub const FIRST_LEVELS: u32 = 3;
+
+/// One converged (or flagged) refinement level.
+#[derive(Clone, Debug)]
+pub struct Level {
+    pub level: u32,
+    pub facets: usize,
+    /// Whole-surface interfacial energy E = A - cos(theta0) A_wet.
+    pub energy: f64,
+    /// Whole-surface liquid volume.
+    pub volume: f64,
+    pub pressure: f64,
+    /// Contact-line pair force (line force plus pressure force), attractive positive.
+    pub f12: f64,
+    /// Total force on each bead (whole surface).
+    pub force_vectors: Vec<Vector3<f64>>,
+    /// Mean radius of the contact line about the bead axis.
+    pub contact_radius: f64,
+    /// Reasons this level is not converged (empty when it is).
+    pub issues: Vec<String>,
+    /// The level's dump (for continuing or the energy route).
+    pub dump: String,
+}
+
+impl Level {
+    pub fn converged(&self) -> bool {
+        self.issues.is_empty()
+    }
+}
+
+/// How a reported value was obtained from the levels.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum EstimateMethod {
+    /// Richardson extrapolation with the observed convergence ratio.
+    Richardson { ratio: f64 },
+    /// The last level's value; error from the change between the last two levels.
+    LastLevel,
+}
+
+/// A value with its estimated absolute error.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Estimate {
+    pub value: f64,
+    pub error: f64,
+    pub method: EstimateMethod,
+    /// The finest level's own value.
+    pub last: f64,
+}
+
+/// Observed ratio of successive level changes, if they fall geometrically
+/// within a plausible range (h^1 .. h^3 over a refinement halving h).
+fn ratio(x: &[f64]) -> Option<f64> {
+    let n = x.len();
+    if n < 3 {
+        return None;
+    }
+    let (d1, d2) = (x[n - 2] - x[n - 3], x[n - 1] - x[n - 2]);
+    if d2 == 0.0 {
+        return Some(8.0);
+    }
+    let r = d1 / d2;
+    (1.8..=9.0).contains(&r).then_some(r)
+}
+
+/// Estimates the limit of a sequence of level values and its error.
+///
+/// The finest value's error is estimated as the last change divided by
+/// (r - 1) when the changes fall geometrically with ratio r, else as the last
+/// change itself. With four or more levels and geometric decay over the last
+/// two triples, the Richardson value x_n + (x_n - x_{n-1})/(r - 1) is used
+/// when its own error estimate (its change between the last two triples, plus
+/// a tenth of the correction) is smaller than the finest value's.
+pub fn estimate(x: &[f64]) -> Estimate {
+    let n = x.len();
+    let last = x[n - 1];
+    if n < 2 {
+        return Estimate { value: last, error: f64::INFINITY, method: EstimateMethod::LastLevel, last };
+    }
+    let d = x[n - 1] - x[n - 2];
+    let raw_err = match ratio(x) {
+        Some(r) => d.abs() / (r - 1.0),
+        None => d.abs(),
+    };
+    let raw = Estimate { value: last, error: raw_err, method: EstimateMethod::LastLevel, last };
+    if n < 4 {
+        return raw;
+    }
+    match (ratio(x), ratio(&x[..n - 1])) {
+        (Some(r), Some(rp)) => {
+            let rich = last + d / (r - 1.0);
+            let rich_prev = x[n - 2] + (x[n - 2] - x[n - 3]) / (rp - 1.0);
+            let err = (rich - rich_prev).abs() + 0.1 * (d / (r - 1.0)).abs();
+            if err < raw_err {
+                Estimate { value: rich, error: err, method: EstimateMethod::Richardson { ratio: r }, last }
+            } else {
+                raw
+            }
+        }
+        _ => raw,
+    }
+}
+
+/// The contact-line force on a bead from the edges of its contact line in
+/// `mesh` (constraint `constraint`): line force gamma (N_s sin theta0 -
+/// n_s cos theta0) per segment plus the pressure force -P * (1/2) sum of
+/// u_a x u_b over the segments (the vector area of the wetted cap; its
+/// closing arcs in mirror planes through the bead axis add nothing to the
+/// axial component). Segments are oriented with the wetted cap on their left
+/// seen from outside the bead: the direction their one facet (oriented out of
+/// the liquid) uses them in. Returns (line force, pressure force) of the
+/// modelled contact line.
+pub fn contact_line_force(mesh: &Mesh, constraint: usize, center: Vector3<f64>, theta0: f64, pressure: f64) -> Result<(Vector3<f64>, Vector3<f64>)> {
+    let ef = mesh.edge_facets();
+    let mut line = Vector3::zeros();
+    let mut vec_area = Vector3::zeros();
+    let mut n = 0;
+    for e in mesh.edges_on_constraint(constraint) {
+        let uses = &ef[e];
+        if uses.len() != 1 {
+            return Err(TrimerError::NotConverged {
+                reason: format!("contact-line edge {} is used by {} facets (expected one)", mesh.edges[e].id, uses.len()),
+            });
+        }
+        let [a, b] = mesh.edges[e].v;
+        let (a, b) = if uses[0].1 { (b, a) } else { (a, b) };
+        let (pa, pb) = (mesh.vertices[a].pos.coords, mesh.vertices[b].pos.coords);
+        let t = pb - pa;
+        let mid = 0.5 * (pa + pb) - center;
+        let ns_out = mid.normalize();
+        let conormal = t.normalize().cross(&ns_out);
+        line += t.norm() * (ns_out * theta0.sin() - conormal * theta0.cos());
+        vec_area += 0.5 * (pa - center).cross(&(pb - center));
+        n += 1;
+    }
+    if n == 0 {
+        return Err(TrimerError::NotConverged { reason: format!("no contact-line edges on constraint {constraint}") });
+    }
+    Ok((line, -pressure * vec_area))
+}
+
+/// Mean distance from the x axis of the vertices on a bead's constraint.
+fn mean_contact_radius(mesh: &Mesh, constraint: usize) -> f64 {
+    let v = mesh.vertices_on_constraint(constraint);
+    v.iter().map(|&i| {
+        let p = mesh.vertices[i].pos;
+        (p.y * p.y + p.z * p.z).sqrt()
+    }).sum::<f64>()
+        / v.len().max(1) as f64
+}
+
+/// Whole-surface bead forces and F12 from a level's mesh.
+fn forces(mesh: &Mesh, scene: &Scene, model: BridgeModel, pressure: f64) -> Result<(f64, Vec<Vector3<f64>>)> {
+    let theta = scene.theta0();
+    let c2 = scene.beads[1].center.coords;
+    let (l2, p2) = contact_line_force(mesh, C_BEAD2, c2, theta, pressure)?;
+    match model {
+        BridgeModel::Eighth => {
+            // the quarter contact line times its 4 images about y = 0, z = 0:
+            // the axial part adds up, the transverse parts cancel; bead 1 is
+            // the mirror image of bead 2 in x = 0.
+            let fx2 = 4.0 * (l2.x + p2.x);
+            Ok((-fx2, vec![Vector3::new(-fx2, 0.0, 0.0), Vector3::new(fx2, 0.0, 0.0)]))
+        }
+        BridgeModel::Full => {
+            let c1 = scene.beads[0].center.coords;
+            let (l1, p1) = contact_line_force(mesh, C_BEAD1, c1, theta, pressure)?;
+            let (f1, f2) = (l1 + p1, l2 + p2);
+            let n12 = scene.unit(0, 1);
+            // F12: the force on bead 1 along n12 (attractive positive); the
+            // mean with bead 2's is the same for a symmetric bridge.
+            let f12 = 0.5 * (f1.dot(&n12) - f2.dot(&n12));
+            Ok((f12, vec![f1, f2]))
+        }
+    }
+}
+
+/// The log text between `TRIMER level_start k` and the next level start.
+fn level_log(log: &str, level: u32) -> &str {
+    let marker = format!("TRIMER level_start {level}\n");
+    let Some(start) = log.find(&marker) else { return "" };
+    let rest = &log[start + marker.len()..];
+    let end = rest.find("TRIMER level_start ").unwrap_or(rest.len());
+    &rest[..end]
+}
+
+/// Convergence warnings in a level's log segment.
+fn log_issues(seg: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    for line in seg.lines() {
+        if let Some(pos) = line.find("Hessian not positive definite. Index:") {
+            let idx: i64 = line[pos + 37..].trim().parse().unwrap_or(i64::MAX);
+            if idx > 1 {
+                out.push(format!("hessian index {idx} > 1 (not a minimum)"));
+            }
+        }
+        for code in ["1792", "1055"] {
+            if line.contains(&format!("WARNING {code}")) {
+                out.push(format!("evolver warning: {}", line.trim()));
+            }
+        }
+    }
+    out.dedup();
+    out
+}
+
+/// Geometry checks on a level's mesh: contact-line vertices on their sphere,
+/// free vertices outside both beads. Violations are errors.
+fn check_geometry(mesh: &Mesh, scene: &Scene, level: u32) -> Result<()> {
+    for v in &mesh.vertices {
+        for (k, b) in scene.beads.iter().enumerate() {
+            let d = (v.pos - b.center).norm();
+            let on = v.constraints.contains(&(k + 1));
+            if on && (d - b.radius).abs() > 1e-8 {
+                return Err(TrimerError::NotConverged {
+                    reason: format!("level {level}: contact-line vertex {} is {:.3e} off bead {}'s sphere", v.id, d - b.radius, k + 1),
+                });
+            }
+            if !on && d < b.radius - 1e-9 {
+                return Err(TrimerError::NotConverged {
+                    reason: format!("level {level}: free vertex {} is inside bead {} (distance {d:.9} from its centre)", v.id, k + 1),
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Reads the levels a run reported.
+fn read_levels(run: &EvolverRun, settings: &ScriptSettings, scene: &Scene, model: BridgeModel) -> Result<Vec<Level>> {
+    let res = parse_results(&run.log)?;
+    let mut out = Vec::new();
+    for label in settings.level_labels() {
+        out.push(read_level(run, &res, settings, scene, model, label)?);
+    }
+    Ok(out)
+}
+
+fn read_level(run: &EvolverRun, res: &Results, s: &ScriptSettings, scene: &Scene, model: BridgeModel, l: u32) -> Result<Level> {
+    let key = |k: &str| format!("{k}_{l}");
+    let energy = res.get(&key("energy"))?;
+    let volume = res.get(&key("volume"))?;
+    let pressure = res.get(&key("pressure"))?;
+    let facets = res.get(&key("facets"))? as usize;
+    let mut issues = Vec::new();
+    if res.get(&key("gcap"))? != 0.0 {
+        issues.push(format!(
+            "level {l}: relaxation hit its cycle cap (last confirming pass changed E by {:.3e} > {:.3e})",
+            res.get(&key("gafter"))?,
+            res.get(&key("gtol"))?
+        ));
+    }
+    if res.get(&key("hcap"))? != 0.0 {
+        issues.push(format!("level {l}: hessian did not settle (last step changed E by {:.3e})", res.get(&key("hde"))?));
+    }
+    issues.extend(log_issues(level_log(&run.log, l)).into_iter().map(|m| format!("level {l}: {m}")));
+    if let Control::Volume(v) = scene.control {
+        if ((volume - v) / v).abs() > 1e-6 {
+            return Err(TrimerError::NotConverged {
+                reason: format!("level {l}: volume drifted to {volume:.9e}, target {v:.9e}"),
+            });
+        }
+    }
+    let dump = run.file(&s.dump_name(l))?.to_string();
+    let mesh = parse_dump(&dump)?;
+    check_geometry(&mesh, scene, l)?;
+    let (f12, force_vectors) = forces(&mesh, scene, model, pressure)?;
+    let contact_radius = mean_contact_radius(&mesh, C_BEAD2);
+    Ok(Level { level: l, facets, energy, volume, pressure, f12, force_vectors, contact_radius, issues, dump })
+}
+
+/// The energy-route force at one level: F12 = +dE/ds at fixed volume from
+/// energies of the mesh moved with the beads and re-converged by Newton.
+#[derive(Clone, Debug)]
+pub struct EnergyRoute {
+    pub level: u32,
+    pub f12: f64,
+    pub ds: f64,
+    /// |E after returning to the original gap - E before|.
+    pub return_error: f64,
+}
+
+fn energy_route(scene: &Scene, level: &Level, s: &ScriptSettings, opts: &EvolverOptions, runner: &dyn EvolverRunner, ds: f64) -> Result<EnergyRoute> {
+    let gap = scene.gap(0, 1);
+    let one_sided = gap < ds;
+    let job = EvolverJob {
+        name: format!("bridge_energy_L{}", level.level),
+        datafile: level.dump.clone(),
+        script: energy_script(s, ds, one_sided)?,
+        outputs: vec![],
+        timeout: opts.timeout,
+    };
+    let run = runner.run(&job)?;
+    let r = parse_results(&run.log)?;
+    let e0 = r.get("e0")?;
+    let f = if one_sided {
+        let (e1, e2) = (r.get("e_p1")?, r.get("e_p2")?);
+        (-3.0 * e0 + 4.0 * e1 - e2) / (2.0 * ds)
+    } else {
+        (r.get("e_p1")? - r.get("e_m1")?) / (2.0 * ds)
+    };
+    let return_error = (r.get("e_back")? - e0).abs();
+    if let Some(w) = log_issues(&run.log).first() {
+        return Err(TrimerError::NotConverged { reason: format!("energy route at level {}: {w}", level.level) });
+    }
+    Ok(EnergyRoute { level: level.level, f12: f, ds, return_error })
+}
+
+/// Everything the driver produced, for benchmarks and tests.
+#[derive(Clone, Debug)]
+pub struct BridgeRun {
+    pub levels: Vec<Level>,
+    pub f12: Estimate,
+    pub pressure: Estimate,
+    pub energy: Estimate,
+    pub volume: Estimate,
+    /// Cumulative wall time after each level's run finished (seconds).
+    pub level_wall_s: Vec<f64>,
+    pub energy_route: Vec<EnergyRoute>,
+    pub termination: Termination,
+}
+
+/// Start contact angle of the continuation for a target angle (degrees):
+/// the toroidal start is already close at any angle, so none is used; the
+/// hook is here for angles where relaxation proves unreliable.
+fn theta_stages(_theta0_deg: f64) -> Vec<f64> {
+    Vec::new()
+}
+
+/// Runs the refinement loop and returns every level (see [`solve`]).
+pub fn run_levels(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<BridgeRun> {
+    if scene.beads.len() != 2 {
+        return Err(TrimerError::invalid("beads", scene.beads.len(), "the bridge driver needs two beads"));
+    }
+    if !(opts.tol.is_finite() && opts.tol > 0.0) {
+        return Err(TrimerError::invalid("tol", opts.tol, "must be a positive relative accuracy"));
+    }
+    let t0 = Instant::now();
+    let model = if opts.full { BridgeModel::Full } else { BridgeModel::Eighth };
+    let df = datafile(scene, model, Resolution::default(), scene.theta0_deg)?;
+    let first = FIRST_LEVELS.min(opts.max_refinements);
+    let mut settings = ScriptSettings::new(scene.theta0_deg, model, (0..=first).collect());
+    settings.theta_stages_deg = theta_stages(scene.theta0_deg);
+    let job = EvolverJob {
+        name: "bridge".into(),
+        datafile: df.text.clone(),
+        script: script(&settings)?,
+        outputs: settings.level_labels().iter().map(|&l| settings.dump_name(l)).collect(),
+        timeout: opts.timeout,
+    };
+    let run = runner.run(&job)?;
+    let mut levels = read_levels(&run, &settings, scene, model)?;
+    let mut level_wall_s = vec![t0.elapsed().as_secs_f64(); levels.len()];
+    let termination = loop {
+        let f: Vec<f64> = levels.iter().map(|l| l.f12).collect();
+        let est = estimate(&f);
+        let last = levels.last().expect("at least one level");
+        if last.converged() && est.error <= opts.tol * est.value.abs() {
+            break Termination::ToleranceReached;
+        }
+        if last.level >= opts.max_refinements {
+            break Termination::MaxRefinements;
+        }
+        // continue from the last level's dump with one more refinement
+        let mut s = ScriptSettings::new(scene.theta0_deg, model, vec![1]);
+        s.level_offset = last.level;
+        s.e_previous_level = Some(last.energy / model.images());
+        let label = last.level + 1;
+        let job = EvolverJob {
+            name: format!("bridge_L{label}"),
+            datafile: last.dump.clone(),
+            script: script(&s)?,
+            outputs: vec![s.dump_name(label)],
+            timeout: opts.timeout,
+        };
+        let run = runner.run(&job)?;
+        levels.extend(read_levels(&run, &s, scene, model)?);
+        level_wall_s.push(t0.elapsed().as_secs_f64());
+    };
+    let series = |g: fn(&Level) -> f64| -> Vec<f64> { levels.iter().map(g).collect() };
+    let f12 = estimate(&series(|l| l.f12));
+    let pressure = estimate(&series(|l| l.pressure));
+    let energy = estimate(&series(|l| l.energy));
+    let volume = estimate(&series(|l| l.volume));
+    let mut energy_route = Vec::new();
+    if opts.check_energy {
+        let s = ScriptSettings::new(scene.theta0_deg, model, vec![]);
+        // the last two levels, so the route's own convergence shows
+        for l in levels.iter().rev().take(2).collect::<Vec<_>>().into_iter().rev() {
+            energy_route.push(energy_route_at(scene, l, &s, opts, runner)?);
+        }
+    }
+    Ok(BridgeRun { levels, f12, pressure, energy, volume, level_wall_s, energy_route, termination })
+}
+
+/// Default shift of the gap for the energy route.
+pub const ENERGY_DS: f64 = 5e-4;
+
+fn energy_route_at(scene: &Scene, l: &Level, s: &ScriptSettings, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<EnergyRoute> {
+    energy_route(scene, l, s, opts, runner, ENERGY_DS)
+}
+
+fn method_name(m: EstimateMethod) -> &'static str {
+    match m {
+        EstimateMethod::Richardson { .. } => "richardson",
+        EstimateMethod::LastLevel => "last_level",
+    }
+}
+
+/// Solves a two-bead bridge with Surface Evolver and fills the Solution contract.
 pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<Solution> {
-    let _ = (scene, opts, runner);
-    Err(TrimerError::NoSolution("not implemented yet".into()))
+    let t0 = Instant::now();
+    let br = run_levels(scene, opts, runner)?;
+    let last = br.levels.last().expect("levels");
+    let converged = last.converged();
+    let termination = if converged {
+        br.termination.clone()
+    } else {
+        Termination::Other(format!("not converged: {}", last.issues.join("; ")))
+    };
+    // the reported values follow the force's estimator
+    let pick = |e: &Estimate| if matches!(br.f12.method, EstimateMethod::Richardson { .. }) { e.value } else { e.last };
+    let volume = match scene.control {
+        Control::Volume(v) => v,
+        Control::Pressure(_) => pick(&br.volume),
+    };
+    let sol = Solution {
+        engine: EngineKind::Evolver,
+        morphology: scene.morphology,
+        requested_morphology: scene.morphology,
+        control: scene.control,
+        theta0_deg: scene.theta0_deg,
+        gaps: vec![scene.gap(0, 1)],
+        volume,
+        pressure: pick(&br.pressure),
+        energy: pick(&br.energy),
+        f12: br.f12.value,
+        f13: None,
+        f23: None,
+        force_vectors: last.force_vectors.iter().map(|v| [v.x, v.y, v.z]).collect(),
+        error_estimate: br.f12.error / br.f12.value.abs(),
+        converged,
+        termination,
+        refinements: Some(last.level),
+        facets: Some(last.facets),
+        wall_s: t0.elapsed().as_secs_f64(),
+        evolver_version: runner.version(),
+        provenance: Provenance {
+            trimer_version: Solution::crate_version(),
+            evolver_binary: runner.binary().map(|p| p.display().to_string()),
+            evolver_version: runner.version(),
+            tol: Some(opts.tol),
+            kept_in: opts.keep.as_ref().map(|p| p.display().to_string()),
+        },
+        details: Default::default(),
+    };
+    let per_level: Vec<serde_json::Value> = br
+        .levels
+        .iter()
+        .zip(&br.level_wall_s)
+        .map(|(l, w)| {
+            serde_json::json!({
+                "level": l.level, "facets": l.facets, "F12": l.f12, "pressure": l.pressure,
+                "energy": l.energy, "volume": l.volume, "contact_radius": l.contact_radius,
+                "converged": l.converged(), "issues": l.issues, "wall_s": w,
+            })
+        })
+        .collect();
+    let mut sol = sol
+        .with_detail("F12_method", method_name(br.f12.method))
+        .with_detail("F12_last_level", br.f12.last)
+        .with_detail("pressure_last_level", br.pressure.last)
+        .with_detail("energy_last_level", br.energy.last)
+        .with_detail("model", if opts.full { "full" } else { "eighth" })
+        .with_detail("levels", per_level);
+    if let EstimateMethod::Richardson { ratio } = br.f12.method {
+        sol = sol.with_detail("F12_richardson_ratio", ratio);
+    }
+    if let Some(er) = br.energy_route.last() {
+        sol = sol
+            .with_detail("F12_energy", er.f12)
+            .with_detail("F12_energy_level", er.level)
+            .with_detail("F12_energy_ds", er.ds)
+            .with_detail("F12_energy_return_error", er.return_error);
+        if br.energy_route.len() == 2 {
+            // energy route converges about 4x per level: Richardson with p = 2
+            let (a, b) = (br.energy_route[0].f12, br.energy_route[1].f12);
+            sol = sol.with_detail("F12_energy_richardson", b + (b - a) / 3.0);
+        }
+    }
+    Ok(sol)
 }
