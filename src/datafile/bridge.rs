@@ -210,11 +210,11 @@ pub fn datafile(scene: &Scene, model: BridgeModel, res: Resolution, start_theta_
         Control::Pressure(p) => Toroid::for_control(gap, theta, Control::Pressure(p))?,
     };
     let n_phi = res.n_phi;
-    let (r_mean, len) = (
-        0.5 * (toroid.rho2 + toroid.beta.sin()),
-        toroid.rho1 * toroid.psi_c(),
-    );
-    let n_t = ((n_phi as f64) * len / (FRAC_PI_2 * r_mean)).round().max(2.0) as usize;
+    // meridian intervals: equal chord sagitta along the meridian (radius rho1)
+    // and around the axis (mean radius), so neither direction dominates the
+    // start surface's discretisation error
+    let r_mean = 0.5 * (toroid.rho2 + toroid.beta.sin());
+    let n_t = ((n_phi as f64) * (toroid.psi_c() / FRAC_PI_2) * (toroid.rho1 / r_mean).sqrt()).round().max(2.0) as usize;
 
     let mut sb = SurfaceBuilder::default();
     let (rows, cols, periodic): (Vec<i64>, usize, bool) = match model {
@@ -532,4 +532,91 @@ pub fn energy_script(s: &ScriptSettings, ds: f64, one_sided: bool) -> Result<Str
         .set("max_hessian", s.max_hessian.to_string())
         .num("images", s.images);
     fill("bridge_energy.cmd", ENERGY_TEMPLATE, &v)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scene(s: f64, v: f64) -> Scene {
+        Scene::two_beads(s, 5.0, Control::Volume(v)).unwrap()
+    }
+
+    #[test]
+    fn toroid_volume_matches_a_numerical_integral() {
+        let t = Toroid::for_control(0.1, 5f64.to_radians(), Control::Volume(0.05)).unwrap();
+        assert!((t.volume() - 0.05).abs() < 1e-12);
+        // slices: pi (r_surface^2 - r_bead^2) over the half bridge, midpoint rule
+        let n = 200_000;
+        let (xc, h) = (t.xc(), 1.0 + 0.1 / 2.0);
+        let mut v = 0.0;
+        for k in 0..n {
+            let x = (k as f64 + 0.5) * xc / n as f64;
+            let r = t.rho1 + t.rho2 - (t.rho1 * t.rho1 - x * x).sqrt();
+            let rb2 = (1.0 - (x - h).powi(2)).max(0.0);
+            v += std::f64::consts::PI * (r * r - rb2) * xc / n as f64;
+        }
+        assert!((2.0 * v - t.volume()).abs() < 1e-8, "{} vs {}", 2.0 * v, t.volume());
+    }
+
+    #[test]
+    fn toroid_meets_the_bead_at_the_contact_angle() {
+        let theta = 20f64.to_radians();
+        let t = Toroid::new(0.05, theta, 0.4);
+        let pc = t.psi_c();
+        let p = t.point(pc, 0.0);
+        let h = 1.0 + 0.025;
+        // on the sphere
+        assert!(((p.x - h).powi(2) + p.y * p.y - 1.0).abs() < 1e-12);
+        // meridian tangent (d/dpsi, pointing away from the bead into the
+        // interface) against the sphere tangent pointing into the wetted cap
+        let tan_surface = -Vector3::new(pc.cos(), pc.sin(), 0.0);
+        let u = Vector3::new(p.x - h, p.y, 0.0);
+        let tan_cap = Vector3::new(-u.y, u.x, 0.0) * -1.0; // rotate u by -90 deg: towards the pole (-x)
+        let tan_cap = if tan_cap.x < 0.0 { tan_cap } else { -tan_cap };
+        let angle = tan_surface.dot(&tan_cap).clamp(-1.0, 1.0).acos();
+        assert!((angle - theta).abs() < 1e-12, "{} vs {}", angle.to_degrees(), 20.0);
+    }
+
+    #[test]
+    fn pressure_control_finds_the_toroid_with_that_pressure() {
+        let t = Toroid::for_control(0.0, 5f64.to_radians(), Control::Pressure(-5.0)).unwrap();
+        assert!((t.pressure() + 5.0).abs() < 1e-10);
+        assert!(Toroid::for_control(3.0, 5f64.to_radians(), Control::Volume(1e-4)).is_err());
+    }
+
+    #[test]
+    fn datafiles_are_deterministic_and_scripts_fill() {
+        for model in [BridgeModel::Eighth, BridgeModel::Full] {
+            let a = datafile(&scene(0.1, 0.05), model, Resolution::default(), 5.0).unwrap();
+            let b = datafile(&scene(0.1, 0.05), model, Resolution::default(), 5.0).unwrap();
+            assert_eq!(a.text, b.text);
+            assert!(a.text.contains("SYMMETRIC_CONTENT") && a.text.contains("constraint 2"));
+            let s = script(&ScriptSettings::new(5.0, model, vec![0, 1, 2])).unwrap();
+            assert!(s.contains("dump \"bridge_L2.dmp\"") && s.trim_end().ends_with("quit 0"));
+            assert!(energy_script(&ScriptSettings::new(5.0, model, vec![]), 1e-3, false).unwrap().contains("quit 0"));
+        }
+        let p = datafile(&Scene::two_beads(0.0, 5.0, Control::Pressure(-5.0)).unwrap(), BridgeModel::Eighth, Resolution::default(), 5.0).unwrap();
+        assert!(p.text.contains(" pressure -5"));
+        assert!(p.target_volume.is_none());
+    }
+
+    #[test]
+    fn start_surface_converges_to_the_toroid_it_approximates() {
+        // volume and energy of the triangulated start, computed from its
+        // facets and exact caps, approach the toroid's analytic values at
+        // second order once the mesh resolves the meridian
+        let sc = scene(0.05, 0.05);
+        let (mut last_dv, mut last_de) = (f64::INFINITY, f64::INFINITY);
+        for n_phi in [8, 16, 32] {
+            let df = datafile(&sc, BridgeModel::Eighth, Resolution { n_phi }, 5.0).unwrap();
+            let e_tor = df.toroid.area() - 5f64.to_radians().cos() * df.toroid.wetted_area();
+            let (dv, de) = ((df.start_volume * 8.0 - 0.05).abs(), (df.start_energy * 8.0 - e_tor).abs());
+            assert!(dv < last_dv / 2.5 && de < last_de / 2.5, "n_phi {n_phi}: errors {dv:e}, {de:e} after {last_dv:e}, {last_de:e}");
+            (last_dv, last_de) = (dv, de);
+        }
+        assert!(last_dv < 1e-3 * 0.05 && last_de < 1e-3);
+        let df = datafile(&sc, BridgeModel::Eighth, Resolution::default(), 5.0).unwrap();
+        assert!(!df.text.contains("NaN"));
+    }
 }

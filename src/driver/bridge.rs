@@ -42,6 +42,8 @@ pub struct Level {
     pub facets: usize,
     /// Whole-surface interfacial energy E = A - cos(theta0) A_wet.
     pub energy: f64,
+    /// Evolver's total energy (whole surface): E, or E - P V under pressure control.
+    pub total_energy: f64,
     /// Whole-surface liquid volume.
     pub volume: f64,
     pub pressure: f64,
@@ -272,9 +274,14 @@ fn read_levels(run: &EvolverRun, settings: &ScriptSettings, scene: &Scene, model
 
 fn read_level(run: &EvolverRun, res: &Results, s: &ScriptSettings, scene: &Scene, model: BridgeModel, l: u32) -> Result<Level> {
     let key = |k: &str| format!("{k}_{l}");
-    let energy = res.get(&key("energy"))?;
+    let total_energy = res.get(&key("energy"))?;
     let volume = res.get(&key("volume"))?;
     let pressure = res.get(&key("pressure"))?;
+    // with a fixed body pressure evolver's total energy is E - P V
+    let energy = match scene.control {
+        Control::Volume(_) => total_energy,
+        Control::Pressure(_) => total_energy + pressure * volume,
+    };
     let facets = res.get(&key("facets"))? as usize;
     let mut issues = Vec::new();
     if res.get(&key("gcap"))? != 0.0 {
@@ -300,7 +307,7 @@ fn read_level(run: &EvolverRun, res: &Results, s: &ScriptSettings, scene: &Scene
     check_geometry(&mesh, scene, l)?;
     let (f12, force_vectors) = forces(&mesh, scene, model, pressure)?;
     let contact_radius = mean_contact_radius(&mesh, C_BEAD2);
-    Ok(Level { level: l, facets, energy, volume, pressure, f12, force_vectors, contact_radius, issues, dump })
+    Ok(Level { level: l, facets, energy, total_energy, volume, pressure, f12, force_vectors, contact_radius, issues, dump })
 }
 
 /// The energy-route force at one level: F12 = +dE/ds at fixed volume from
@@ -354,6 +361,14 @@ pub struct BridgeRun {
     pub termination: Termination,
 }
 
+/// A quantity over the trailing run of converged levels (an unconverged
+/// coarse level is not used by the error estimate; if the finest level is
+/// unconverged, just its value).
+fn series(levels: &[Level], g: fn(&Level) -> f64) -> Vec<f64> {
+    let start = levels.iter().rposition(|l| !l.converged()).map_or(0, |i| i + 1).min(levels.len() - 1);
+    levels[start..].iter().map(g).collect()
+}
+
 /// Start contact angle of the continuation for a target angle (degrees):
 /// the toroidal start is already close at any angle, so none is used; the
 /// hook is here for angles where relaxation proves unreliable.
@@ -386,8 +401,7 @@ pub fn run_levels(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunn
     let mut levels = read_levels(&run, &settings, scene, model)?;
     let mut level_wall_s = vec![t0.elapsed().as_secs_f64(); levels.len()];
     let termination = loop {
-        let f: Vec<f64> = levels.iter().map(|l| l.f12).collect();
-        let est = estimate(&f);
+        let est = estimate(&series(&levels, |l| l.f12));
         let last = levels.last().expect("at least one level");
         if last.converged() && est.error <= opts.tol * est.value.abs() {
             break Termination::ToleranceReached;
@@ -398,7 +412,7 @@ pub fn run_levels(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunn
         // continue from the last level's dump with one more refinement
         let mut s = ScriptSettings::new(scene.theta0_deg, model, vec![1]);
         s.level_offset = last.level;
-        s.e_previous_level = Some(last.energy / model.images());
+        s.e_previous_level = Some(last.total_energy / model.images());
         let label = last.level + 1;
         let job = EvolverJob {
             name: format!("bridge_L{label}"),
@@ -411,11 +425,10 @@ pub fn run_levels(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunn
         levels.extend(read_levels(&run, &s, scene, model)?);
         level_wall_s.push(t0.elapsed().as_secs_f64());
     };
-    let series = |g: fn(&Level) -> f64| -> Vec<f64> { levels.iter().map(g).collect() };
-    let f12 = estimate(&series(|l| l.f12));
-    let pressure = estimate(&series(|l| l.pressure));
-    let energy = estimate(&series(|l| l.energy));
-    let volume = estimate(&series(|l| l.volume));
+    let f12 = estimate(&series(&levels, |l| l.f12));
+    let pressure = estimate(&series(&levels, |l| l.pressure));
+    let energy = estimate(&series(&levels, |l| l.energy));
+    let volume = estimate(&series(&levels, |l| l.volume));
     let mut energy_route = Vec::new();
     if opts.check_energy {
         let s = ScriptSettings::new(scene.theta0_deg, model, vec![]);
@@ -523,4 +536,38 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
         }
     }
     Ok(sol)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn richardson_recovers_a_geometric_limit() {
+        // x_k = 5 - 0.9 * 3^-k: ratio 3, limit 5
+        let x: Vec<f64> = (0..5).map(|k| 5.0 - 0.9 * 3f64.powi(-k)).collect();
+        let e = estimate(&x);
+        assert!(matches!(e.method, EstimateMethod::Richardson { ratio } if (ratio - 3.0).abs() < 1e-9));
+        assert!((e.value - 5.0).abs() < 1e-12, "{e:?}");
+        assert!(e.error < 0.1 * (x[4] - 5.0f64).abs() + 1e-12 && e.error >= (e.value - 5.0).abs());
+    }
+
+    #[test]
+    fn erratic_levels_fall_back_to_the_last_change() {
+        let x = [1.0, 1.5, 1.2, 1.3];
+        let e = estimate(&x);
+        assert_eq!(e.method, EstimateMethod::LastLevel);
+        assert_eq!(e.value, 1.3);
+        assert!((e.error - 0.1).abs() < 1e-12);
+        assert!(estimate(&[2.0]).error.is_infinite());
+    }
+
+    #[test]
+    fn last_level_error_claims_cover_the_truth_for_a_geometric_sequence() {
+        // three levels only: no Richardson, error = last change / (r - 1)
+        let x: Vec<f64> = (0..3).map(|k| 2.0 + 0.5 * 4f64.powi(-k)).collect();
+        let e = estimate(&x);
+        assert_eq!(e.method, EstimateMethod::LastLevel);
+        assert!((e.error - (e.value - 2.0).abs()).abs() < 1e-12, "{e:?}");
+    }
 }
