@@ -26,6 +26,7 @@ use crate::datafile::bridge::{
 };
 use crate::dump::{parse_dump, parse_results, Results};
 use crate::error::{Result, TrimerError};
+use crate::forces::{bead_forces, contact_edges, decompose, reassemble, Mirror};
 use crate::mesh::Mesh;
 use crate::runner::{EvolverJob, EvolverRun, EvolverRunner};
 use crate::scene::{Control, Scene};
@@ -49,6 +50,8 @@ pub struct Level {
     pub pressure: f64,
     /// Contact-line pair force (line force plus pressure force), attractive positive.
     pub f12: f64,
+    /// The same force from bead 2's modelled contact line alone ([`axial_f12`]).
+    pub f12_axial: f64,
     /// Total force on each bead (whole surface).
     pub force_vectors: Vec<Vector3<f64>>,
     /// Mean radius of the contact line about the bead axis.
@@ -185,30 +188,32 @@ fn mean_contact_radius(mesh: &Mesh, constraint: usize) -> f64 {
         / v.len().max(1) as f64
 }
 
-/// Whole-surface bead forces and F12 from a level's mesh.
+/// Whole-surface bead forces and F12 from a level's mesh, with the forces
+/// module: contact edges oriented from their facets, the 1/8 model's quarter
+/// contact line reassembled over the mirror planes into both whole contact
+/// lines, line plus pressure force per bead, F12 from the pair decomposition.
 fn forces(mesh: &Mesh, scene: &Scene, model: BridgeModel, pressure: f64) -> Result<(f64, Vec<Vector3<f64>>)> {
-    let theta = scene.theta0();
-    let c2 = scene.beads[1].center.coords;
-    let (l2, p2) = contact_line_force(mesh, C_BEAD2, c2, theta, pressure)?;
-    match model {
-        BridgeModel::Eighth => {
-            // the quarter contact line times its 4 images about y = 0, z = 0:
-            // the axial part adds up, the transverse parts cancel; bead 1 is
-            // the mirror image of bead 2 in x = 0.
-            let fx2 = 4.0 * (l2.x + p2.x);
-            Ok((-fx2, vec![Vector3::new(-fx2, 0.0, 0.0), Vector3::new(fx2, 0.0, 0.0)]))
-        }
-        BridgeModel::Full => {
-            let c1 = scene.beads[0].center.coords;
-            let (l1, p1) = contact_line_force(mesh, C_BEAD1, c1, theta, pressure)?;
-            let (f1, f2) = (l1 + p1, l2 + p2);
-            let n12 = scene.unit(0, 1);
-            // F12: the force on bead 1 along n12 (attractive positive); the
-            // mean with bead 2's is the same for a symmetric bridge.
-            let f12 = 0.5 * (f1.dot(&n12) - f2.dot(&n12));
-            Ok((f12, vec![f1, f2]))
-        }
-    }
+    let (map, mirrors): (Vec<(usize, usize)>, Vec<Mirror>) = match model {
+        BridgeModel::Eighth => (vec![(C_BEAD2, 1)], vec![Mirror::x0(), Mirror::y0(), Mirror::z0()]),
+        BridgeModel::Full => (vec![(C_BEAD1, 0), (C_BEAD2, 1)], vec![]),
+    };
+    let edges = contact_edges(mesh, &map, &scene.beads)?;
+    let edges = reassemble(&edges, &mirrors, &scene.beads)?;
+    let f = bead_forces(&edges, &scene.beads, scene.theta0(), pressure);
+    let pair = decompose(&scene.beads, &f)?;
+    Ok((pair.f12, f))
+}
+
+/// F12 from bead 2's modelled contact line alone with [`contact_line_force`]
+/// (axial part times the number of images): an independent check of the
+/// forces-module route.
+pub fn axial_f12(mesh: &Mesh, scene: &Scene, model: BridgeModel, pressure: f64) -> Result<f64> {
+    let (l, p) = contact_line_force(mesh, C_BEAD2, scene.beads[1].center.coords, scene.theta0(), pressure)?;
+    let k = match model {
+        BridgeModel::Eighth => 4.0,
+        BridgeModel::Full => 1.0,
+    };
+    Ok(-k * (l.x + p.x))
 }
 
 /// The log text between `TRIMER level_start k` and the next level start.
@@ -307,7 +312,8 @@ fn read_level(run: &EvolverRun, res: &Results, s: &ScriptSettings, scene: &Scene
     check_geometry(&mesh, scene, l)?;
     let (f12, force_vectors) = forces(&mesh, scene, model, pressure)?;
     let contact_radius = mean_contact_radius(&mesh, C_BEAD2);
-    Ok(Level { level: l, facets, energy, total_energy, volume, pressure, f12, force_vectors, contact_radius, issues, dump })
+    let f12_axial = axial_f12(&mesh, scene, model, pressure)?;
+    Ok(Level { f12_axial, level: l, facets, energy, total_energy, volume, pressure, f12, force_vectors, contact_radius, issues, dump })
 }
 
 /// The energy-route force at one level: F12 = +dE/ds at fixed volume from
@@ -507,7 +513,7 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
         .zip(&br.level_wall_s)
         .map(|(l, w)| {
             serde_json::json!({
-                "level": l.level, "facets": l.facets, "F12": l.f12, "pressure": l.pressure,
+                "level": l.level, "facets": l.facets, "F12": l.f12, "F12_axial": l.f12_axial, "pressure": l.pressure,
                 "energy": l.energy, "volume": l.volume, "contact_radius": l.contact_radius,
                 "converged": l.converged(), "issues": l.issues, "wall_s": w,
             })
