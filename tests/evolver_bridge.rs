@@ -1,0 +1,287 @@
+//! The evolver bridge pipeline against the exact axisymmetric engine: real
+//! evolver runs (a small one in the default suite, the acceptance matrix of
+//! issue 2 as #[ignore] tests), a replay of a recorded run that exercises the
+//! driver without evolver, and doctored replays that must be reported as
+//! unconverged or as errors, never as numbers.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use trimer::axisym::{solve_bridge, AxisymBridge, Branch};
+use trimer::datafile::bridge::{datafile, BridgeModel, Resolution};
+use trimer::driver::bridge::{run_levels, solve};
+use trimer::driver::EvolverOptions;
+use trimer::runner::{EvolverJob, EvolverRunner, FnRunner, Precision, ProcessRunner, ReplayRunner};
+use trimer::{Control, Scene, TrimerError};
+
+const THETA: f64 = 5.0;
+
+fn runner() -> ProcessRunner {
+    ProcessRunner::locate(None, Precision::Double, None).expect("evolver is installed (apt-get install -y evolver-nox)")
+}
+
+fn exact(gap: f64, control: Control) -> AxisymBridge {
+    solve_bridge(gap, THETA.to_radians(), control, Branch::Stable).expect("exact bridge")
+}
+
+fn recorded() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/bridge/s0_v0.05")
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    ((a - b) / b).abs()
+}
+
+/// Evolver's volume and energy of the unrelaxed start surface agree with the
+/// generator's own computation (facets plus exact caps), with a difference
+/// that falls at second order (4x per doubling) with the start resolution
+/// (evolver integrates along chords, the generator over exact caps): this fixes the signs of the sphere
+/// constraints' energy and content integrals (a wrong sign is an O(1) error).
+#[test]
+fn evolver_start_volume_and_energy_match_an_independent_computation() {
+    let r = runner();
+    for model in [BridgeModel::Eighth, BridgeModel::Full] {
+        let scene = Scene::two_beads(0.05, THETA, Control::Volume(0.05)).unwrap();
+        let mut last = (f64::INFINITY, f64::INFINITY);
+        for n_phi in [6, 12, 24] {
+            let df = datafile(&scene, model, Resolution { n_phi }, THETA).unwrap();
+            let job = EvolverJob {
+                name: "start".into(),
+                datafile: df.text.clone(),
+                script: "printf \"TRIMER volume %.17g\\n\", body[1].volume\nprintf \"TRIMER energy %.17g\\n\", total_energy\nquit 0\n".into(),
+                outputs: vec![],
+                timeout: Duration::from_secs(60),
+            };
+            let res = trimer::dump::parse_results(&r.run(&job).unwrap().log).unwrap();
+            let (v, e) = (res.get("volume").unwrap(), res.get("energy").unwrap());
+            let (dv, de) = (rel(v, df.start_volume), rel(e, df.start_energy));
+            assert!(dv < 0.05 && de < 0.05, "{model:?} n_phi {n_phi}: evolver V {v} E {e}, generator V {} E {}", df.start_volume, df.start_energy);
+            assert!(dv < last.0 / 3.0 && de < last.1 / 3.0, "{model:?} n_phi {n_phi}: differences {dv:e} {de:e} after {last:?}");
+            last = (dv, de);
+        }
+        assert!(last.0 < 2e-4 && last.1 < 3e-3, "{model:?}: {last:?}");
+    }
+}
+
+/// Default suite: touching beads, V = 0.05, up to 3 refinements (a couple of
+/// seconds). The exact value lies within the error the solution claims, the
+/// error of F12 falls at every level, and the pressure approaches the exact one.
+#[test]
+fn touching_beads_converge_to_the_exact_bridge_within_the_claimed_error() {
+    let scene = Scene::two_beads(0.0, THETA, Control::Volume(0.05)).unwrap();
+    let ex = exact(0.0, Control::Volume(0.05));
+    let opts = EvolverOptions { max_refinements: 3, tol: 1e-2, ..Default::default() };
+    let run = run_levels(&scene, &opts, &runner()).unwrap();
+    assert!(run.levels.last().unwrap().converged(), "{:?}", run.levels.last().unwrap().issues);
+    let errs: Vec<f64> = run.levels.iter().map(|l| (l.f12 - ex.force).abs()).collect();
+    for w in errs.windows(2) {
+        assert!(w[1] < w[0] / 2.0, "F12 error does not fall with refinement: {errs:?}");
+    }
+    let perr: Vec<f64> = run.levels.iter().map(|l| (l.pressure - ex.pressure).abs()).collect();
+    for w in perr.windows(2) {
+        assert!(w[1] < w[0], "P error does not fall with refinement: {perr:?}");
+    }
+    assert!((run.f12.value - ex.force).abs() <= run.f12.error, "F12 {:?} vs exact {}", run.f12, ex.force);
+    assert!(run.f12.error / ex.force < 2e-2);
+    // forces: equal and opposite along the axis
+    let l = run.levels.last().unwrap();
+    assert!((l.force_vectors[0] + l.force_vectors[1]).norm() < 1e-9);
+    assert!((l.f12 - l.f12_axial).abs() < 1e-9, "forces module {} vs axial {}", l.f12, l.f12_axial);
+}
+
+/// The recorded run (tests/data/bridge) replayed through the driver: the
+/// Solution contract is filled, the contact-line F12 is within its claimed
+/// error of the exact value, and the energy route is closer still.
+#[test]
+fn replayed_run_fills_the_solution_contract() {
+    let scene = Scene::two_beads(0.0, THETA, Control::Volume(0.05)).unwrap();
+    let ex = exact(0.0, Control::Volume(0.05));
+    let opts = EvolverOptions { max_refinements: 3, check_energy: true, ..Default::default() };
+    let rr = ReplayRunner::new(recorded()).unwrap();
+    let sol = solve(&scene, &opts, &rr).unwrap();
+    assert_eq!(sol.refinements, Some(3));
+    assert_eq!(sol.facets, Some(768));
+    assert!(sol.converged);
+    assert!(sol.evolver_version.as_deref().unwrap_or("").contains("2.70"));
+    assert!((sol.f12 - ex.force).abs() <= sol.error_estimate * sol.f12.abs(), "{} vs {} (claimed {})", sol.f12, ex.force, sol.error_estimate);
+    let fe = sol.details["F12_energy"].as_f64().unwrap();
+    assert!((fe - ex.force).abs() < (sol.f12 - ex.force).abs(), "energy route {fe}, contact line {}", sol.f12);
+    assert!(rel(fe, ex.force) < 3e-3);
+    assert!(rel(sol.energy, ex.energy) < 2e-3, "E {} vs {}", sol.energy, ex.energy);
+    let json = serde_json::to_value(&sol).unwrap();
+    for k in ["engine", "morphology", "volume", "pressure", "energy", "F12", "force_vectors", "error_estimate", "converged", "refinements", "facets", "wall_s", "evolver_version"] {
+        assert!(json.get(k).is_some(), "missing {k}");
+    }
+    assert_eq!(json["engine"], "evolver");
+}
+
+/// Replays the recording with its log or dump altered by `edit`.
+fn doctored(edit: impl Fn(&str, String) -> String + 'static) -> impl EvolverRunner {
+    let rr = ReplayRunner::new(recorded()).unwrap();
+    FnRunner::new(move |job: &EvolverJob| {
+        let mut run = rr.run(job)?;
+        run.log = edit("log", run.log);
+        for (name, text) in run.files.iter_mut() {
+            *text = edit(name, std::mem::take(text));
+        }
+        Ok(run)
+    })
+}
+
+fn opts3() -> EvolverOptions {
+    EvolverOptions { max_refinements: 3, ..Default::default() }
+}
+
+#[test]
+fn relaxation_cap_or_hessian_index_means_not_converged() {
+    let scene = Scene::two_beads(0.0, THETA, Control::Volume(0.05)).unwrap();
+    let capped = doctored(|name, t| if name == "log" { t.replace("TRIMER gcap_3 0", "TRIMER gcap_3 1") } else { t });
+    let sol = solve(&scene, &opts3(), &capped).unwrap();
+    assert!(!sol.converged);
+    assert!(format!("{:?}", sol.termination).contains("cycle cap"), "{:?}", sol.termination);
+
+    let indefinite = doctored(|name, t| {
+        if name == "log" {
+            t.replace("TRIMER level_start 3\n", "TRIMER level_start 3\nWARNING 1825: Hessian not positive definite. Index: 7\n")
+        } else {
+            t
+        }
+    });
+    let sol = solve(&scene, &opts3(), &indefinite).unwrap();
+    assert!(!sol.converged && format!("{:?}", sol.termination).contains("index 7"));
+}
+
+#[test]
+fn volume_drift_or_a_vertex_inside_a_bead_is_an_error() {
+    let scene = Scene::two_beads(0.0, THETA, Control::Volume(0.05)).unwrap();
+    let drift = doctored(|name, t| {
+        if name == "log" {
+            let line = t.lines().find(|l| l.starts_with("TRIMER volume_2 ")).unwrap().to_string();
+            t.replace(&line, "TRIMER volume_2 0.0502")
+        } else {
+            t
+        }
+    });
+    let e = solve(&scene, &opts3(), &drift).unwrap_err();
+    assert!(matches!(e, TrimerError::NotConverged { .. }) && e.to_string().contains("volume drifted"), "{e}");
+
+    // move a free vertex of the level-1 dump into bead 2
+    let inside = doctored(|name, t| {
+        if name != "bridge_L1.dmp" {
+            return t;
+        }
+        let mut out = String::new();
+        let mut in_vertices = false;
+        let mut done = false;
+        for line in t.lines() {
+            if line.starts_with("vertices") {
+                in_vertices = true;
+            } else if line.starts_with("edges") {
+                in_vertices = false;
+            }
+            let w: Vec<&str> = line.split_whitespace().collect();
+            if in_vertices && !done && w.len() == 4 && w[0].parse::<usize>().is_ok() {
+                out.push_str(&format!("{} 0.5 0.1 0.1\n", w[0]));
+                done = true;
+                continue;
+            }
+            out.push_str(line);
+            out.push('\n');
+        }
+        out
+    });
+    let e = solve(&scene, &opts3(), &inside).unwrap_err();
+    assert!(e.to_string().contains("inside bead 2"), "{e}");
+}
+
+fn full_opts(tol: f64, max_refinements: u32) -> EvolverOptions {
+    EvolverOptions { tol, max_refinements, ..Default::default() }
+}
+
+/// Issue 2 acceptance: theta0 = 5 deg, gaps 0, 0.05, 0.1, V in {0.01, 0.05,
+/// 0.1}: F12 and P within 1e-3 of exact at --tol 1e-3, volume control.
+#[test]
+#[ignore = "long: the acceptance matrix, about 5 minutes"]
+fn acceptance_volume_control() {
+    let mut failures = Vec::new();
+    for gap in [0.0, 0.05, 0.1] {
+        for v in [0.01, 0.05, 0.1] {
+            let scene = Scene::two_beads(gap, THETA, Control::Volume(v)).unwrap();
+            let ex = exact(gap, Control::Volume(v));
+            let sol = solve(&scene, &full_opts(1e-3, 6), &runner()).unwrap();
+            let (ef, ep) = (rel(sol.f12, ex.force), rel(sol.pressure, ex.pressure));
+            eprintln!("s {gap} V {v}: F12 {:.6} ({ef:.2e}, claimed {:.2e}) P {:.6} ({ep:.2e}) level {:?} {:.1} s", sol.f12, sol.error_estimate, sol.pressure, sol.refinements, sol.wall_s);
+            if !(sol.converged && ef < 1e-3 && ep < 1e-3 && sol.error_estimate < 1e-3) {
+                failures.push(format!("s {gap} V {v}: F12 err {ef:.2e} P err {ep:.2e} converged {}", sol.converged));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{failures:#?}");
+}
+
+/// The same matrix in pressure control, at the exact bridges' pressures.
+#[test]
+#[ignore = "long: the acceptance matrix, about 5 minutes"]
+fn acceptance_pressure_control() {
+    let mut failures = Vec::new();
+    for gap in [0.0, 0.05, 0.1] {
+        for v in [0.01, 0.05, 0.1] {
+            let ex = exact(gap, Control::Volume(v));
+            let scene = Scene::two_beads(gap, THETA, Control::Pressure(ex.pressure)).unwrap();
+            let sol = solve(&scene, &full_opts(1e-3, 6), &runner()).unwrap();
+            let (ef, ev) = (rel(sol.f12, ex.force), rel(sol.volume, ex.volume));
+            eprintln!("s {gap} P {:.4}: F12 {:.6} ({ef:.2e}, claimed {:.2e}) V {:.6} ({ev:.2e}) level {:?} {:.1} s", ex.pressure, sol.f12, sol.error_estimate, sol.volume, sol.refinements, sol.wall_s);
+            if !(sol.converged && ef < 1e-3 && ev < 1e-3 && sol.error_estimate < 1e-3) {
+                failures.push(format!("s {gap} V {v}: F12 err {ef:.2e} V err {ev:.2e} converged {}", sol.converged));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{failures:#?}");
+}
+
+/// The contact-line force and the energy-route force agree within 1e-3.
+#[test]
+#[ignore = "long: two bridges to tol 1e-3 plus energy routes"]
+fn contact_line_and_energy_route_agree() {
+    for (gap, v) in [(0.0, 0.05), (0.1, 0.05)] {
+        let scene = Scene::two_beads(gap, THETA, Control::Volume(v)).unwrap();
+        let opts = EvolverOptions { check_energy: true, ..full_opts(1e-3, 6) };
+        let sol = solve(&scene, &opts, &runner()).unwrap();
+        let fe = sol.details["F12_energy_richardson"].as_f64().unwrap();
+        assert!(rel(fe, sol.f12) < 1e-3, "s {gap} V {v}: contact line {} energy route {fe}", sol.f12);
+    }
+}
+
+/// Refinement convergence to level 5: the error of F12 against the exact
+/// bridge falls at every level.
+#[test]
+#[ignore = "long: level 5, about 30 s"]
+fn refinement_convergence_to_level_5() {
+    let scene = Scene::two_beads(0.1, THETA, Control::Volume(0.05)).unwrap();
+    let ex = exact(0.1, Control::Volume(0.05));
+    let run = run_levels(&scene, &full_opts(1e-9, 5), &runner()).unwrap();
+    let errs: Vec<f64> = run.levels.iter().map(|l| rel(l.f12, ex.force)).collect();
+    assert_eq!(run.levels.len(), 6);
+    for w in errs.windows(2) {
+        assert!(w[1] < w[0] / 2.0, "{errs:?}");
+    }
+    assert!(errs[5] < 1e-3, "{errs:?}");
+    assert!(rel(run.f12.value, ex.force) < 3e-4, "{:?}", run.f12);
+}
+
+/// The 1/8 model and the whole surface give the same bridge.
+#[test]
+#[ignore = "long: the whole surface to level 3, about 25 s"]
+fn eighth_and_full_models_agree() {
+    let scene = Scene::two_beads(0.05, THETA, Control::Volume(0.05)).unwrap();
+    let eighth = run_levels(&scene, &full_opts(1e-9, 3), &runner()).unwrap();
+    let full = run_levels(&scene, &EvolverOptions { full: true, ..full_opts(1e-9, 3) }, &runner()).unwrap();
+    for (a, b) in eighth.levels.iter().zip(&full.levels).skip(1) {
+        assert_eq!(a.facets * 8, b.facets);
+        assert!(rel(a.f12, b.f12) < 2e-4, "level {}: F12 {} vs {}", a.level, a.f12, b.f12);
+        assert!(rel(a.pressure, b.pressure) < 2e-4, "level {}: P {} vs {}", a.level, a.pressure, b.pressure);
+        assert!(rel(a.energy, b.energy) < 1e-4);
+    }
+    let l = full.levels.last().unwrap();
+    assert!((l.force_vectors[0] + l.force_vectors[1]).norm() < 1e-6 * l.f12);
+}
