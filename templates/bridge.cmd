@@ -86,6 +86,7 @@ procedure report_level(integer lev) {
   printf "TRIMER hde_%g %.6g\n", lev, images*hde;
   printf "TRIMER gafter_%g %.6g\n", lev, images*gafter;
   printf "TRIMER gtol_%g %.6g\n", lev, images*gtol_abs;
+  printf "TRIMER clock_%g %.6g\n", lev, clock;
 }
 
 printf "TRIMER start_energy %.17g\n", images*total_energy;

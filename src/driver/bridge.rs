@@ -56,6 +56,8 @@ pub struct Level {
     pub force_vectors: Vec<Vector3<f64>>,
     /// Mean radius of the contact line about the bead axis.
     pub contact_radius: f64,
+    /// Evolver's CPU clock at the end of this level, within its run (s).
+    pub clock_s: f64,
     /// Reasons this level is not converged (empty when it is).
     pub issues: Vec<String>,
     /// The level's dump (for continuing or the energy route).
@@ -288,6 +290,7 @@ fn read_level(run: &EvolverRun, res: &Results, s: &ScriptSettings, scene: &Scene
         Control::Pressure(_) => total_energy + pressure * volume,
     };
     let facets = res.get(&key("facets"))? as usize;
+    let clock_s = res.get_opt(&key("clock"))?.unwrap_or(0.0);
     let mut issues = Vec::new();
     if res.get(&key("gcap"))? != 0.0 {
         issues.push(format!(
@@ -313,7 +316,7 @@ fn read_level(run: &EvolverRun, res: &Results, s: &ScriptSettings, scene: &Scene
     let (f12, force_vectors) = forces(&mesh, scene, model, pressure)?;
     let contact_radius = mean_contact_radius(&mesh, C_BEAD2);
     let f12_axial = axial_f12(&mesh, scene, model, pressure)?;
-    Ok(Level { f12_axial, level: l, facets, energy, total_energy, volume, pressure, f12, force_vectors, contact_radius, issues, dump })
+    Ok(Level { f12_axial, clock_s, level: l, facets, energy, total_energy, volume, pressure, f12, force_vectors, contact_radius, issues, dump })
 }
 
 /// The energy-route force at one level: F12 = +dE/ds at fixed volume from
