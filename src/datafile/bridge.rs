@@ -437,6 +437,8 @@ pub struct ScriptSettings {
     pub g_block: u32,
     /// Cap on groom-and-Newton cycles per level.
     pub max_cycles: u32,
+    /// Cycles that groom (u, V) before the rest use plain g.
+    pub groom_cycles: u32,
     /// Relative energy change of the confirming g pass below which a level is converged.
     pub g_tol: f64,
     /// Fraction of the level-to-level energy change that the confirming g
@@ -462,6 +464,7 @@ impl ScriptSettings {
             theta0_deg,
             g_block: 20,
             max_cycles: 20,
+            groom_cycles: 3,
             g_tol: 1e-7,
             g_frac: 1e-3,
             e_previous_level: None,
@@ -512,6 +515,7 @@ pub fn script(s: &ScriptSettings) -> Result<String> {
         .set("levels", levels)
         .set("g_block", s.g_block.to_string())
         .set("max_cycles", s.max_cycles.to_string())
+        .set("groom_cycles", s.groom_cycles.to_string())
         .num("g_tol", s.g_tol)
         .num("g_frac", s.g_frac)
         .num("e_level", s.e_previous_level.unwrap_or(0.0))

@@ -104,14 +104,32 @@ fn ratio(x: &[f64]) -> Option<f64> {
     (1.8..=9.0).contains(&r).then_some(r)
 }
 
+/// The second-order convergence ratio of a uniform refinement (h halves,
+/// errors in h^2 fall 4x).
+pub const SECOND_ORDER_RATIO: f64 = 4.0;
+
+/// Richardson extrapolation of the last triple: the midpoint of the
+/// extrapolations with the observed ratio r and with the second-order ratio 4,
+/// and half their distance. Mesh errors here fall 2.7-3.4x per level, the
+/// observed ratio rising towards 4 as the levels become asymptotic, so the
+/// limit lies between the two.
+fn extrapolate(x: &[f64]) -> Option<(f64, f64, f64)> {
+    let r = ratio(x)?;
+    let n = x.len();
+    let d = x[n - 1] - x[n - 2];
+    let (a, b) = (x[n - 1] + d / (r - 1.0), x[n - 1] + d / (SECOND_ORDER_RATIO - 1.0));
+    Some((0.5 * (a + b), 0.5 * (a - b).abs(), r))
+}
+
 /// Estimates the limit of a sequence of level values and its error.
 ///
 /// The finest value's error is estimated as the last change divided by
 /// (r - 1) when the changes fall geometrically with ratio r, else as the last
-/// change itself. With four or more levels and geometric decay over the last
-/// two triples, the Richardson value x_n + (x_n - x_{n-1})/(r - 1) is used
-/// when its own error estimate (its change between the last two triples, plus
-/// a tenth of the correction) is smaller than the finest value's.
+/// change itself. With three or more levels falling geometrically the
+/// extrapolated value of [`extrapolate`] is used when its error estimate is
+/// smaller: half the spread between the two extrapolations plus the change
+/// of the extrapolated value from the previous triple divided by (r - 1)
+/// (the extrapolations converge at least as fast as the levels).
 pub fn estimate(x: &[f64]) -> Estimate {
     let n = x.len();
     let last = x[n - 1];
@@ -124,21 +142,16 @@ pub fn estimate(x: &[f64]) -> Estimate {
         None => d.abs(),
     };
     let raw = Estimate { value: last, error: raw_err, method: EstimateMethod::LastLevel, last };
-    if n < 4 {
-        return raw;
-    }
-    match (ratio(x), ratio(&x[..n - 1])) {
-        (Some(r), Some(rp)) => {
-            let rich = last + d / (r - 1.0);
-            let rich_prev = x[n - 2] + (x[n - 2] - x[n - 3]) / (rp - 1.0);
-            let err = (rich - rich_prev).abs() + 0.1 * (d / (r - 1.0)).abs();
-            if err < raw_err {
-                Estimate { value: rich, error: err, method: EstimateMethod::Richardson { ratio: r }, last }
-            } else {
-                raw
-            }
-        }
-        _ => raw,
+    let Some((mid, half, r)) = extrapolate(x) else { return raw };
+    let change = match extrapolate(&x[..n - 1]) {
+        Some((mid_prev, _, _)) => (mid - mid_prev).abs() / (r - 1.0),
+        None => raw_err,
+    };
+    let err = half + change;
+    if err < raw_err {
+        Estimate { value: mid, error: err, method: EstimateMethod::Richardson { ratio: r }, last }
+    } else {
+        raw
     }
 }
 
@@ -553,12 +566,16 @@ mod tests {
 
     #[test]
     fn richardson_recovers_a_geometric_limit() {
-        // x_k = 5 - 0.9 * 3^-k: ratio 3, limit 5
+        // second order: x_k = 5 - 0.9 * 4^-k, limit recovered exactly
+        let x: Vec<f64> = (0..5).map(|k| 5.0 - 0.9 * 4f64.powi(-k)).collect();
+        let e = estimate(&x);
+        assert!(matches!(e.method, EstimateMethod::Richardson { ratio } if (ratio - 4.0).abs() < 1e-9));
+        assert!((e.value - 5.0).abs() < 1e-12, "{e:?}");
+        // slower, ratio 3: the claim still covers the truth
         let x: Vec<f64> = (0..5).map(|k| 5.0 - 0.9 * 3f64.powi(-k)).collect();
         let e = estimate(&x);
-        assert!(matches!(e.method, EstimateMethod::Richardson { ratio } if (ratio - 3.0).abs() < 1e-9));
-        assert!((e.value - 5.0).abs() < 1e-12, "{e:?}");
-        assert!(e.error < 0.1 * (x[4] - 5.0f64).abs() + 1e-12 && e.error >= (e.value - 5.0).abs());
+        assert!(matches!(e.method, EstimateMethod::Richardson { .. }));
+        assert!(e.error >= (e.value - 5.0).abs() && e.error < (x[4] - 5.0).abs(), "{e:?}");
     }
 
     #[test]
