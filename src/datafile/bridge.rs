@@ -118,7 +118,8 @@ impl Toroid {
         self.rho2 > 0.0 && self.rho1 > 0.0 && self.psi_c() > 0.0 && self.rho1.is_finite()
     }
 
-    /// The toroid with the given control: bisection on the filling angle.
+    /// The toroid with the given control: bisection on the filling angle (for
+    /// a pressure, on the large-neck branch where P rises with the filling angle).
     pub fn for_control(gap: f64, theta: f64, control: Control) -> Result<Toroid> {
         let f = |beta: f64| -> f64 {
             let t = Toroid::new(gap, theta, beta);
@@ -135,6 +136,20 @@ impl Toroid {
         let mut lo = 1e-4_f64.min(hi / 2.0);
         while !Toroid::new(gap, theta, lo).valid() && lo < hi {
             lo *= 1.5;
+        }
+        if let Control::Pressure(_) = control {
+            // P(beta) falls from +inf (neck closing, small-neck branch) to a
+            // minimum and rises on the large-neck (stable) branch: bisect there
+            let n = 400;
+            let mut best = (f64::INFINITY, lo);
+            for k in 0..=n {
+                let b = lo + (hi - lo) * k as f64 / n as f64;
+                let t = Toroid::new(gap, theta, b);
+                if t.valid() && t.pressure() < best.0 {
+                    best = (t.pressure(), b);
+                }
+            }
+            lo = best.1;
         }
         let (flo, fhi) = (f(lo), f(hi));
         if !(flo < 0.0 && fhi > 0.0) {
@@ -586,6 +601,10 @@ mod tests {
     fn pressure_control_finds_the_toroid_with_that_pressure() {
         let t = Toroid::for_control(0.0, 5f64.to_radians(), Control::Pressure(-5.0)).unwrap();
         assert!((t.pressure() + 5.0).abs() < 1e-10);
+        // with a gap, small filling angles are the small-neck branch (P > 0):
+        // the large-neck toroid is found, with a volume close to the exact one
+        let t = Toroid::for_control(0.05, 5f64.to_radians(), Control::Pressure(-13.427)).unwrap();
+        assert!((t.pressure() + 13.427).abs() < 1e-9 && (t.volume() - 0.01).abs() < 0.002, "{t:?} V {}", t.volume());
         assert!(Toroid::for_control(3.0, 5f64.to_radians(), Control::Volume(1e-4)).is_err());
     }
 
