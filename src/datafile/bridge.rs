@@ -279,8 +279,20 @@ pub fn datafile(scene: &Scene, model: BridgeModel, res: Resolution, start_theta_
             let (v00, v10, v01, v11) = (grid[a][j], grid[a + 1][j], grid[a][j1], grid[a + 1][j1]);
             let c = centroid(&sb, &[v00, v10, v01, v11]);
             let out = Vector3::new(0.0, c.y, c.z);
-            // alternate diagonals so the mesh has no global shear
-            if (a + j) % 2 == 0 {
+            // Alternate diagonals (no global shear), chosen in the frame of
+            // the 1/8 cell this cell is a mirror image of, so that the full
+            // surface is exactly the eight images of the 1/8 model's mesh.
+            let (la, flips_a) = match model {
+                BridgeModel::Eighth => (a, 0),
+                BridgeModel::Full => {
+                    let i = rows[a];
+                    if i >= 0 { (i as usize, 0) } else { ((-i - 1) as usize, 1) }
+                }
+            };
+            let (q, jj) = (j / n_phi, j % n_phi);
+            let (lj, flips_j) = if q % 2 == 1 { (n_phi - 1 - jj, 1) } else { (jj, 0) };
+            let main = ((la + lj) % 2 == 0) ^ ((flips_a + flips_j) % 2 == 1);
+            if main {
                 sb.triangle(v00, v10, v11, out);
                 sb.triangle(v00, v11, v01, out);
             } else {
