@@ -12,11 +12,19 @@ fn row(out: &mut String, key: &str, value: String) {
     out.push_str(&format!("  {key:<16} {value}\n"));
 }
 
+/// A float to 12 decimals with trailing zeros removed (0.10000000000000009 -> 0.1).
+fn trim_float(x: f64) -> String {
+    let s = format!("{x:.12}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" { "0".into() } else { s.to_string() }
+}
+
 /// A short human-readable table.
 pub fn table(sol: &Solution) -> String {
     let mut out = String::new();
     out.push_str(&format!("trimer {} result ({})\n", sol.engine, sol.morphology));
-    let gaps: Vec<String> = sol.gaps.iter().map(|g| format!("{g}")).collect();
+    // Gaps are recomputed from bead centres; print them without the last-ulp noise.
+    let gaps: Vec<String> = sol.gaps.iter().map(|g| trim_float(*g)).collect();
     row(&mut out, "gaps", gaps.join(", "));
     row(&mut out, "theta0 [deg]", format!("{}", sol.theta0_deg));
     row(&mut out, "volume", format!("{:.10}", sol.volume));
@@ -39,7 +47,33 @@ pub fn table(sol: &Solution) -> String {
     }
     row(&mut out, "wall [s]", format!("{:.3}", sol.wall_s));
     for (k, v) in &sol.details {
+        if k == "levels" {
+            continue;
+        }
         row(&mut out, k, v.to_string());
+    }
+    if let Some(serde_json::Value::Array(levels)) = sol.details.get("levels") {
+        out.push_str(&levels_table(levels));
+    }
+    out
+}
+
+/// The per-level record of a mesh engine as a small table (level, facets, F12,
+/// pressure, energy, converged), so a reader sees the convergence at a glance.
+fn levels_table(levels: &[serde_json::Value]) -> String {
+    let num = |l: &serde_json::Value, k: &str| l.get(k).and_then(|v| v.as_f64());
+    let mut out = String::from("  per level:\n    level   facets            F12        pressure          energy  converged\n");
+    for l in levels {
+        let cell = |k: &str, w: usize, p: usize| num(l, k).map_or(format!("{:>w$}", "-"), |x| format!("{x:>w$.p$}"));
+        out.push_str(&format!(
+            "    {:>5} {:>8} {} {} {} {:>10}\n",
+            l.get("level").map_or("-".to_string(), |v| v.to_string()),
+            l.get("facets").map_or("-".to_string(), |v| v.to_string()),
+            cell("F12", 14, 8),
+            cell("pressure", 15, 8),
+            cell("energy", 15, 8),
+            l.get("converged").map_or("-".to_string(), |v| v.to_string()),
+        ));
     }
     out
 }
