@@ -15,6 +15,7 @@
 //! - [`forces`]: contact-line forces and the pair decomposition.
 //! - [`driver`]: the evolver engine (refinement, convergence, error estimates).
 //! - [`report`], [`bench`]: output formats and speed-against-error tables.
+//! - [`sweep`]: scripted parameter sweeps with continuation, decay events and resume.
 
 pub mod axisym;
 pub mod bench;
@@ -30,6 +31,7 @@ pub mod report;
 pub mod runner;
 pub mod scene;
 pub mod solution;
+pub mod sweep;
 pub mod template;
 
 pub use error::{Result, TrimerError};

@@ -32,6 +32,57 @@ enum Command {
     ClosedForm(ClosedFormArgs),
     /// Write a DEM look-up table of exact bridges over (s, V, theta) as CSV.
     Table(TableArgs),
+    /// Sweep gap, volume or pressure with continuation; record decay events; resumable.
+    Sweep(SweepArgs),
+}
+
+#[derive(Args, Debug)]
+struct SweepArgs {
+    /// The swept quantity.
+    #[arg(long, value_enum)]
+    param: trimer::sweep::Param,
+    /// First value of the parameter.
+    #[arg(long, allow_negative_numbers = true)]
+    from: f64,
+    /// Last value of the parameter.
+    #[arg(long, allow_negative_numbers = true)]
+    to: f64,
+    /// Number of intervals (steps + 1 points, both ends included).
+    #[arg(long)]
+    steps: usize,
+    /// forward (from -> to), backward (to -> from) or both (out and back: hysteresis).
+    #[arg(long, value_enum, default_value_t = trimer::sweep::Direction::Forward)]
+    direction: trimer::sweep::Direction,
+    /// Fixed gaps: S (two beads) or s12,s13,s23 (three bridges); a gap sweep moves one of them.
+    #[arg(long, value_delimiter = ',', num_args = 1.., allow_negative_numbers = true)]
+    gaps: Vec<f64>,
+    /// Which gap a three-bead gap sweep moves: 12, 13 or 23.
+    #[arg(long, default_value_t = 12)]
+    pair: u32,
+    /// Fixed liquid volume of a gap sweep.
+    #[arg(long, allow_negative_numbers = true, conflicts_with = "pressure")]
+    volume: Option<f64>,
+    /// Fixed Laplace pressure of a gap sweep.
+    #[arg(long, allow_negative_numbers = true)]
+    pressure: Option<f64>,
+    /// Young's contact angle in degrees, in [0, 90).
+    #[arg(long, default_value_t = 5.0, allow_negative_numbers = true)]
+    theta: f64,
+    /// bridge (two beads) or bridges (three separate bridges).
+    #[arg(long, value_enum, default_value_t = Morphology::Bridge)]
+    morphology: Morphology,
+    /// Engine (only axisym implements sweeps so far).
+    #[arg(long, value_enum, default_value_t = EngineKind::Axisym)]
+    engine: EngineKind,
+    /// Absolute tolerance of the bisection locating a decay (default 1e-6 of |to - from|).
+    #[arg(long)]
+    bisect_tol: Option<f64>,
+    /// Output file; an existing file of the same sweep is resumed.
+    #[arg(long)]
+    out: PathBuf,
+    /// Write JSON lines instead of CSV.
+    #[arg(long)]
+    json_lines: bool,
 }
 
 #[derive(Args, Debug)]
@@ -337,6 +388,54 @@ fn run_table(a: &TableArgs) -> Result<(), TrimerError> {
     Ok(())
 }
 
+fn run_sweep(a: &SweepArgs) -> Result<(), TrimerError> {
+    use trimer::sweep::{Format, SweepSpec};
+    let pair = match a.pair {
+        12 => 0,
+        13 => 1,
+        23 => 2,
+        p => return Err(TrimerError::invalid("pair", p, "must be 12, 13 or 23")),
+    };
+    let control = match (a.volume, a.pressure) {
+        (Some(v), _) => Some(Control::Volume(v)),
+        (_, Some(p)) => Some(Control::Pressure(p)),
+        _ => None,
+    };
+    let spec = SweepSpec {
+        param: a.param,
+        from: a.from,
+        to: a.to,
+        steps: a.steps,
+        direction: a.direction,
+        morphology: a.morphology,
+        gaps: a.gaps.clone(),
+        pair,
+        control,
+        theta_deg: a.theta,
+        engine: a.engine,
+        bisect_tol: a.bisect_tol.unwrap_or_else(|| SweepSpec::default_tol(a.from, a.to)),
+        format: if a.json_lines { Format::JsonLines } else { Format::Csv },
+    }
+    .validated()?;
+    let t0 = std::time::Instant::now();
+    let summary = match spec.engine {
+        EngineKind::Axisym => trimer::sweep::run(&spec, &mut trimer::sweep::AxisymSweep, &a.out)?,
+        e => {
+            return Err(TrimerError::invalid("engine", e, "only --engine axisym implements sweeps so far (the evolver drivers do not implement SweepSolver yet)"));
+        }
+    };
+    eprintln!(
+        "trimer sweep: {} rows kept from an earlier run{}, {} new rows, {} solver calls, {:.2} s -> {}",
+        summary.resumed_rows,
+        if summary.dropped_bytes > 0 { format!(" (a truncated last line of {} bytes dropped)", summary.dropped_bytes) } else { String::new() },
+        summary.new_rows,
+        summary.solver_calls,
+        t0.elapsed().as_secs_f64(),
+        a.out.display()
+    );
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
@@ -344,6 +443,7 @@ fn main() -> ExitCode {
         Command::Rupture(a) => run_rupture(a),
         Command::ClosedForm(a) => run_closed_form(a),
         Command::Table(a) => run_table(a),
+        Command::Sweep(a) => run_sweep(a),
         Command::Bench(a) => evolver_options(&a.evolver, 1e-3)
             .and_then(|opts| trimer::bench::run(a.target, &opts))
             .map(|table| print!("{table}")),

@@ -1,0 +1,746 @@
+//! Parameter sweeps with continuation, decay detection and crash-safe resume.
+//!
+//! This module owns:
+//! - [`SweepSolver`], the one-point interface a sweep drives: solve the scene at
+//!   the next parameter value given the previous converged point's opaque
+//!   per-engine state (`Hint`, e.g. the last evolver dump for the evolver
+//!   drivers), returning a [`Converged`] point or a typed [`PointFailure`];
+//! - [`AxisymSweep`], its implementation over the exact engine (two-bead
+//!   bridges through [`axisym::solve_scene`], three communicating bridges through
+//!   [`crate::bridges::solve_scene`] with their stability verdict);
+//! - [`SweepSpec`] and [`run`]: walk gap, volume or pressure forward, backward or
+//!   out-and-back (hysteresis), record each finished point as one line that is
+//!   flushed and fsynced before the next point starts, and where the branch ends
+//!   (no solution, unstable verdict, other morphology) record an event row with
+//!   the decay kind, the bracket on the grid and its refinement by bisection;
+//! - the output file: a header line recording the sweep's parameters, then one
+//!   row per line (CSV or JSON lines). On start, rows of the same sweep are kept
+//!   and the sweep resumes after the last finished one; a different sweep in the
+//!   file is refused; a truncated last line (killed mid-write) is dropped.
+//!
+//! A resumed sweep writes exactly the bytes an uninterrupted one would, provided
+//! the solver is deterministic given (scene, hint): rows carry no wall times, and
+//! the hint of the last finished point is stored in its row (`warm`) so that the
+//! resumed run starts from the same state.
+
+use std::fs::{File, OpenOptions};
+use std::io::{Read, Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::axisym::{self, Branch};
+use crate::error::{Result, TrimerError};
+use crate::scene::{Control, Gaps3, Morphology, Scene};
+use crate::solution::{EngineKind, Solution};
+
+/// The swept quantity.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Param {
+    /// A surface gap (the only one for two beads; `pair` for three).
+    Gap,
+    /// The liquid volume (volume control).
+    Volume,
+    /// The Laplace pressure (pressure control).
+    Pressure,
+}
+
+impl std::fmt::Display for Param {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Param::Gap => "gap",
+            Param::Volume => "volume",
+            Param::Pressure => "pressure",
+        })
+    }
+}
+
+/// Which way to walk the grid from `from` to `to`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Direction {
+    /// from -> to.
+    Forward,
+    /// to -> from.
+    Backward,
+    /// from -> to, then back from where the out leg stopped (hysteresis).
+    Both,
+}
+
+/// One leg of a sweep: the direction the parameter moves in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Leg {
+    Forward,
+    Backward,
+}
+
+/// How a morphology decays where its branch ends.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DecayKind {
+    /// A bridge ceases to exist (pulled past its rupture gap, or too little liquid).
+    Rupture,
+    /// Contact lines of neighbouring bridges touch: the bridges merge.
+    Coalescence,
+    /// Communicating bridges are unstable against exchanging liquid: the bridge
+    /// at the widest gap is sucked up by the others.
+    VolumeExchange,
+    /// A trimer loses its throat liquid into bridges (evolver drivers).
+    SnapIn,
+    /// Liquid pops out of the throat (evolver drivers).
+    PopOut,
+    /// The liquid surface bursts (evolver drivers).
+    Burst,
+    /// A coalesced morphology splits into separate bridges (evolver drivers).
+    DeCoalescence,
+    /// The solver found a solution of another morphology.
+    MorphologyChanged,
+}
+
+impl std::fmt::Display for DecayKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let s = serde_json::to_value(self).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default();
+        f.write_str(&s)
+    }
+}
+
+/// A converged, stable point of the current morphology.
+#[derive(Clone, Debug)]
+pub struct Converged<H> {
+    pub solution: Solution,
+    /// State handed to the next point as its warm start.
+    pub hint: H,
+}
+
+/// Why a point has no stable solution of the swept morphology.
+#[derive(Debug)]
+pub enum PointFailure {
+    /// The branch ends here: the sweep records a decay event and stops this
+    /// direction (`new_morphology` is what the liquid becomes, when known).
+    Decay {
+        kind: DecayKind,
+        reason: String,
+        new_morphology: Option<Morphology>,
+    },
+    /// The solver itself failed (I/O, evolver crash, timeout): the sweep stops
+    /// with this error; finished points stay in the file and a rerun resumes.
+    Error(TrimerError),
+}
+
+impl From<TrimerError> for PointFailure {
+    fn from(e: TrimerError) -> Self {
+        PointFailure::Error(e)
+    }
+}
+
+/// One point of a sweep, solved with the previous converged point as hint.
+///
+/// `Hint` is engine-specific and opaque to the sweep (the evolver drivers will
+/// use the previous converged dump). It is stored with each finished row as a
+/// string (`encode_hint`) so that a resumed sweep restarts from the same state;
+/// an engine whose hint cannot be stored returns `None` from `decode_hint` and
+/// the resumed point starts cold.
+pub trait SweepSolver {
+    type Hint: Clone;
+    /// The engine recorded in the sweep header.
+    fn engine(&self) -> EngineKind;
+    /// Checks that this engine can sweep `morphology` (before anything runs).
+    fn supports(&self, morphology: Morphology) -> Result<()>;
+    /// Solves `scene`; `hint` is the previous converged point's state, if any.
+    fn solve_point(&mut self, scene: &Scene, hint: Option<&Self::Hint>) -> std::result::Result<Converged<Self::Hint>, PointFailure>;
+    /// The hint as one line of text (no newline), stored in the row.
+    fn encode_hint(&self, _hint: &Self::Hint) -> String {
+        String::new()
+    }
+    /// The hint back from `encode_hint`'s text.
+    fn decode_hint(&self, _text: &str) -> Option<Self::Hint> {
+        None
+    }
+}
+
+/// The exact axisymmetric engine as a sweep solver (stable branch).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct AxisymSweep;
+
+/// State of the exact engine carried between points: the previous pressure.
+/// The exact engine solves every point from scratch (a few profile shots), so
+/// this hint does not steer it; it is kept for the record and the resume path.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AxisymHint {
+    pub pressure: f64,
+}
+
+fn detail_bool(sol: &Solution, key: &str) -> Option<bool> {
+    sol.details.get(key).and_then(|v| v.as_bool())
+}
+
+impl SweepSolver for AxisymSweep {
+    type Hint = AxisymHint;
+
+    fn engine(&self) -> EngineKind {
+        EngineKind::Axisym
+    }
+
+    fn supports(&self, morphology: Morphology) -> Result<()> {
+        match morphology {
+            Morphology::Bridge | Morphology::Bridges => Ok(()),
+            m => Err(TrimerError::ImpossibleMorphology {
+                morphology: m.to_string(),
+                reason: "the axisym engine sweeps only a two-bead bridge (--morphology bridge) or three separate bridges (--morphology bridges)".into(),
+            }),
+        }
+    }
+
+    fn solve_point(&mut self, scene: &Scene, _hint: Option<&AxisymHint>) -> std::result::Result<Converged<AxisymHint>, PointFailure> {
+        let sol = match axisym::solve_scene(scene, Branch::Stable) {
+            Ok(s) => s,
+            Err(TrimerError::NoSolution(reason)) => {
+                let reason = if scene.beads.len() == 3 { format!("three bridges: {reason}") } else { reason };
+                return Err(PointFailure::Decay { kind: DecayKind::Rupture, reason, new_morphology: None });
+            }
+            Err(e) => return Err(PointFailure::Error(e)),
+        };
+        if scene.beads.len() == 3 && detail_bool(&sol, "stable") == Some(false) {
+            let margins: Vec<f64> = sol
+                .details
+                .get("coalescence_margin_deg")
+                .and_then(|v| serde_json::from_value(v.clone()).ok())
+                .unwrap_or_default();
+            let kind = if margins.iter().any(|m| *m <= 0.0) { DecayKind::Coalescence } else { DecayKind::VolumeExchange };
+            let reason = sol.details.get("stability").and_then(|v| v.as_str()).unwrap_or("unstable").to_string();
+            return Err(PointFailure::Decay { kind, reason, new_morphology: None });
+        }
+        let hint = AxisymHint { pressure: sol.pressure };
+        Ok(Converged { solution: sol, hint })
+    }
+
+    fn encode_hint(&self, hint: &AxisymHint) -> String {
+        format!("P={}", hint.pressure)
+    }
+
+    fn decode_hint(&self, text: &str) -> Option<AxisymHint> {
+        text.strip_prefix("P=")?.parse().ok().map(|pressure| AxisymHint { pressure })
+    }
+}
+
+/// Output format of a sweep file.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Format {
+    /// A `# trimer-sweep {...}` header line, a column line, then CSV rows.
+    Csv,
+    /// A `{"trimer_sweep": {...}}` header line, then one JSON object per row.
+    JsonLines,
+}
+
+/// Everything that defines a sweep; recorded in the output's header line.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SweepSpec {
+    pub param: Param,
+    pub from: f64,
+    pub to: f64,
+    /// Number of intervals: the grid has steps + 1 values, from and to included.
+    pub steps: usize,
+    pub direction: Direction,
+    /// `Bridge` (two beads) or `Bridges` (three beads).
+    pub morphology: Morphology,
+    /// Fixed gaps: [s] or [s12, s13, s23]; the swept entry (param gap) is set to `from`.
+    pub gaps: Vec<f64>,
+    /// Which gap a three-bead gap sweep moves (0: s12, 1: s13, 2: s23).
+    pub pair: usize,
+    /// The fixed liquid control of a gap sweep (None when sweeping volume or pressure).
+    pub control: Option<Control>,
+    pub theta_deg: f64,
+    pub engine: EngineKind,
+    /// Absolute tolerance of the bisection that locates a decay (parameter units).
+    pub bisect_tol: f64,
+    pub format: Format,
+}
+
+impl SweepSpec {
+    /// The default bisection tolerance: 1e-6 of the swept range.
+    pub fn default_tol(from: f64, to: f64) -> f64 {
+        1e-6 * (to - from).abs()
+    }
+
+    /// Checks the spec and normalises it (gap count, swept gap); every check a
+    /// sweep needs happens here, before any point is solved.
+    pub fn validated(mut self) -> Result<SweepSpec> {
+        if self.steps == 0 {
+            return Err(TrimerError::invalid("steps", 0, "must be at least 1 (the number of intervals between --from and --to)"));
+        }
+        if !self.from.is_finite() || !self.to.is_finite() {
+            return Err(TrimerError::invalid("from/to", format!("{}..{}", self.from, self.to), "must be finite numbers"));
+        }
+        if self.from == self.to {
+            return Err(TrimerError::invalid("from/to", format!("{} == {}", self.from, self.to), "--from and --to must differ"));
+        }
+        if !(self.bisect_tol.is_finite() && self.bisect_tol > 0.0) {
+            return Err(TrimerError::invalid("bisect-tol", self.bisect_tol, "must be a finite number > 0"));
+        }
+        let beads = match self.morphology {
+            Morphology::Bridge => 2,
+            Morphology::Bridges => 3,
+            m => {
+                return Err(TrimerError::ImpossibleMorphology {
+                    morphology: m.to_string(),
+                    reason: "a sweep follows a two-bead bridge (--morphology bridge) or three separate bridges (--morphology bridges)".into(),
+                });
+            }
+        };
+        match (self.param, self.control) {
+            (Param::Gap, None) => {
+                return Err(TrimerError::invalid("control", "none", "a gap sweep needs a fixed --volume or --pressure"));
+            }
+            (Param::Volume | Param::Pressure, Some(c)) => {
+                return Err(TrimerError::invalid(
+                    "control",
+                    format!("{c:?}"),
+                    format!("a {} sweep sets the control itself: leave out --volume/--pressure", self.param),
+                ));
+            }
+            _ => {}
+        }
+        if beads == 2 {
+            match (self.param, self.gaps.len()) {
+                (Param::Gap, 0 | 1) => self.gaps = vec![self.from],
+                (_, 1) => {}
+                _ => {
+                    return Err(TrimerError::invalid(
+                        "gaps",
+                        format!("{:?}", self.gaps),
+                        "a two-bead bridge takes one gap (--gaps S)",
+                    ));
+                }
+            }
+            self.pair = 0;
+        } else {
+            if self.gaps.len() != 3 {
+                return Err(TrimerError::invalid("gaps", format!("{:?}", self.gaps), "three bridges take three gaps (--gaps s12,s13,s23)"));
+            }
+            if self.pair > 2 {
+                return Err(TrimerError::invalid("pair", self.pair, "must be 12, 13 or 23"));
+            }
+            if self.param == Param::Gap {
+                self.gaps[self.pair] = self.from;
+            }
+        }
+        // Both ends must be valid scenes; every constraint (gap >= 0, triangle
+        // inequality, V > 0, theta) is an interval in the swept value, so the
+        // whole grid is then valid.
+        self.scene(self.from)?;
+        self.scene(self.to)?;
+        Ok(self)
+    }
+
+    /// The grid value at index i (exactly from and to at the ends).
+    pub fn value(&self, i: usize) -> f64 {
+        if i == self.steps { self.to } else { self.from + (self.to - self.from) * (i as f64) / (self.steps as f64) }
+    }
+
+    /// The scene at parameter value x.
+    pub fn scene(&self, x: f64) -> Result<Scene> {
+        let mut gaps = self.gaps.clone();
+        let control = match self.param {
+            Param::Gap => {
+                gaps[self.pair] = x;
+                self.control.ok_or_else(|| TrimerError::invalid("control", "none", "a gap sweep needs --volume or --pressure"))?
+            }
+            Param::Volume => Control::Volume(x),
+            Param::Pressure => Control::Pressure(x),
+        };
+        match self.morphology {
+            Morphology::Bridge => Scene::two_beads(gaps[0], self.theta_deg, control),
+            _ => Scene::three_beads(Gaps3 { s12: gaps[0], s13: gaps[1], s23: gaps[2] }, self.theta_deg, control, self.morphology),
+        }
+    }
+
+    /// The header line (without newline) identifying this sweep in its file.
+    pub fn header(&self) -> String {
+        let json = serde_json::to_string(self).expect("SweepSpec serialises");
+        match self.format {
+            Format::Csv => format!("# trimer-sweep {json}"),
+            Format::JsonLines => format!("{{\"trimer_sweep\":{json}}}"),
+        }
+    }
+
+    fn legs(&self) -> &'static [Leg] {
+        match self.direction {
+            Direction::Forward => &[Leg::Forward],
+            Direction::Backward => &[Leg::Backward],
+            Direction::Both => &[Leg::Forward, Leg::Backward],
+        }
+    }
+}
+
+/// Row kinds of a sweep file.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RowKind {
+    /// A converged, stable point.
+    Point,
+    /// The end of the branch in this leg.
+    Event,
+}
+
+/// One line of a sweep file. For an event row, `param` and the physical
+/// columns are those of the last stable point found by the bisection.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Row {
+    /// Row number, 0-based, contiguous.
+    pub row: usize,
+    pub leg: Leg,
+    pub kind: RowKind,
+    /// Grid index of the point (for an event: of the first failed grid value).
+    pub step: usize,
+    pub param: f64,
+    pub s12: f64,
+    pub s13: Option<f64>,
+    pub s23: Option<f64>,
+    pub volume: Option<f64>,
+    pub pressure: Option<f64>,
+    pub energy: Option<f64>,
+    #[serde(rename = "F12")]
+    pub f12: Option<f64>,
+    #[serde(rename = "F13")]
+    pub f13: Option<f64>,
+    #[serde(rename = "F23")]
+    pub f23: Option<f64>,
+    pub morphology: Morphology,
+    pub decay: Option<DecayKind>,
+    /// Events: the last stable grid value and the first failed one.
+    pub last_stable: Option<f64>,
+    pub first_failed: Option<f64>,
+    /// Events: the bisection bracket (stable side, failed side).
+    pub refined_stable: Option<f64>,
+    pub refined_failed: Option<f64>,
+    pub new_morphology: Option<Morphology>,
+    pub reason: String,
+    /// The solver's hint after this point (`SweepSolver::encode_hint`).
+    pub warm: String,
+}
+
+const COLUMNS: &str = "row,leg,kind,step,param,s12,s13,s23,volume,pressure,energy,F12,F13,F23,morphology,decay,last_stable,first_failed,refined_stable,refined_failed,new_morphology,reason,warm";
+
+fn one_line(s: &str) -> String {
+    s.replace(['\n', '\r'], " ")
+}
+
+impl Row {
+    fn physical(&mut self, sol: &Solution) {
+        if let Some(g) = sol.gaps.first() {
+            self.s12 = *g;
+        }
+        self.s13 = sol.gaps.get(1).copied().or(self.s13);
+        self.s23 = sol.gaps.get(2).copied().or(self.s23);
+        self.volume = Some(sol.volume);
+        self.pressure = Some(sol.pressure);
+        self.energy = Some(sol.energy);
+        self.f12 = Some(sol.f12);
+        self.f13 = sol.f13;
+        self.f23 = sol.f23;
+        self.morphology = sol.morphology;
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn blank(row: usize, leg: Leg, kind: RowKind, step: usize, param: f64, scene: &Scene, morphology: Morphology) -> Row {
+        let three = scene.beads.len() == 3;
+        Row {
+            row,
+            leg,
+            kind,
+            step,
+            param,
+            s12: scene.gap(0, 1),
+            s13: three.then(|| scene.gap(0, 2)),
+            s23: three.then(|| scene.gap(1, 2)),
+            volume: None,
+            pressure: None,
+            energy: None,
+            f12: None,
+            f13: None,
+            f23: None,
+            morphology,
+            decay: None,
+            last_stable: None,
+            first_failed: None,
+            refined_stable: None,
+            refined_failed: None,
+            new_morphology: None,
+            reason: String::new(),
+            warm: String::new(),
+        }
+    }
+
+    fn to_line(&self, format: Format) -> String {
+        let mut r = self.clone();
+        r.reason = one_line(&r.reason);
+        r.warm = one_line(&r.warm);
+        match format {
+            Format::JsonLines => serde_json::to_string(&r).expect("Row serialises") + "\n",
+            Format::Csv => {
+                let mut w = csv::WriterBuilder::new().has_headers(false).from_writer(Vec::new());
+                w.serialize(&r).expect("Row serialises to CSV");
+                String::from_utf8(w.into_inner().expect("in-memory CSV")).expect("CSV is UTF-8")
+            }
+        }
+    }
+
+    fn parse(line: &str, format: Format) -> std::result::Result<Row, String> {
+        match format {
+            Format::JsonLines => serde_json::from_str(line).map_err(|e| e.to_string()),
+            Format::Csv => {
+                let text = format!("{COLUMNS}\n{line}\n");
+                let mut r = csv::ReaderBuilder::new().from_reader(text.as_bytes());
+                r.deserialize().next().ok_or_else(|| "empty CSV row".to_string())?.map_err(|e| e.to_string())
+            }
+        }
+    }
+}
+
+/// The sweep file, open for appending, with the rows already finished.
+pub struct SweepFile {
+    path: PathBuf,
+    file: File,
+    format: Format,
+    /// Rows found on start (resume) plus rows appended since.
+    pub rows: Vec<Row>,
+    /// Bytes of a truncated last line dropped on open (0 if none).
+    pub dropped_bytes: usize,
+}
+
+impl SweepFile {
+    /// Opens (or creates) the output of `spec` before anything is computed.
+    /// A missing directory, or a file holding another sweep, is an error.
+    pub fn open(path: &Path, spec: &SweepSpec) -> Result<SweepFile> {
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        if !dir.is_dir() {
+            return Err(TrimerError::invalid(
+                "out",
+                path.display(),
+                format!("the directory {} does not exist (create it first)", dir.display()),
+            ));
+        }
+        let mut file = OpenOptions::new().read(true).write(true).create(true).truncate(false).open(path).map_err(|e| TrimerError::io(path, e))?;
+        let mut bytes = Vec::new();
+        file.read_to_end(&mut bytes).map_err(|e| TrimerError::io(path, e))?;
+        let header = spec.header();
+        let mut out = SweepFile { path: path.to_path_buf(), file, format: spec.format, rows: Vec::new(), dropped_bytes: 0 };
+        // keep only whole lines: a line is finished when its newline is written
+        let complete = bytes.iter().rposition(|b| *b == b'\n').map_or(0, |i| i + 1);
+        out.dropped_bytes = bytes.len() - complete;
+        let text = std::str::from_utf8(&bytes[..complete]).map_err(|_| TrimerError::invalid("out", path.display(), "is not a trimer sweep file (not UTF-8)"))?;
+        let mut lines = text.lines();
+        match lines.next() {
+            None => {
+                // empty (or only a truncated header): start afresh
+                out.truncate_to(0)?;
+                let mut head = header.clone() + "\n";
+                if spec.format == Format::Csv {
+                    head.push_str(COLUMNS);
+                    head.push('\n');
+                }
+                out.append(&head)?;
+                return Ok(out);
+            }
+            Some(first) if first == header => {}
+            Some(first) => {
+                return Err(TrimerError::invalid(
+                    "out",
+                    path.display(),
+                    format!(
+                        "already holds a different sweep (or another file); refusing to mix sweeps.\n  in the file: {}\n  this sweep:  {}\nuse another --out, or rerun with the same parameters to resume",
+                        first.chars().take(400).collect::<String>(),
+                        header
+                    ),
+                ));
+            }
+        }
+        if spec.format == Format::Csv {
+            match lines.next() {
+                Some(c) if c == COLUMNS => {}
+                None => {
+                    // header finished, column line lost: rewrite it
+                    out.truncate_to(complete)?;
+                    out.append(&format!("{COLUMNS}\n"))?;
+                    return Ok(out);
+                }
+                Some(other) => {
+                    return Err(TrimerError::invalid("out", path.display(), format!("unexpected column line {other:?}")));
+                }
+            }
+        }
+        for (k, line) in lines.enumerate() {
+            let row = Row::parse(line, spec.format).map_err(|e| TrimerError::invalid("out", path.display(), format!("row {k} does not parse ({e}): {line:?}")))?;
+            if row.row != k {
+                return Err(TrimerError::invalid("out", path.display(), format!("rows out of order: line of row {} where row {k} was expected", row.row)));
+            }
+            out.rows.push(row);
+        }
+        out.truncate_to(complete)?;
+        Ok(out)
+    }
+
+    fn truncate_to(&mut self, len: usize) -> Result<()> {
+        self.file.set_len(len as u64).map_err(|e| TrimerError::io(&self.path, e))?;
+        self.file.seek(SeekFrom::End(0)).map_err(|e| TrimerError::io(&self.path, e))?;
+        Ok(())
+    }
+
+    /// Appends text and makes it durable (flush + fsync) before returning.
+    fn append(&mut self, text: &str) -> Result<()> {
+        self.file.write_all(text.as_bytes()).map_err(|e| TrimerError::io(&self.path, e))?;
+        self.file.flush().map_err(|e| TrimerError::io(&self.path, e))?;
+        self.file.sync_data().map_err(|e| TrimerError::io(&self.path, e))
+    }
+
+    fn push(&mut self, row: Row) -> Result<()> {
+        self.append(&row.to_line(self.format))?;
+        self.rows.push(row);
+        Ok(())
+    }
+}
+
+/// What a sweep did.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SweepSummary {
+    /// Rows found in the file on start (kept, not recomputed).
+    pub resumed_rows: usize,
+    /// Rows written by this run.
+    pub new_rows: usize,
+    /// Bytes of a truncated last line dropped on start.
+    pub dropped_bytes: usize,
+    /// Solver calls made by this run (grid points and bisection steps).
+    pub solver_calls: usize,
+}
+
+/// The grid indices of a leg, in walking order.
+fn leg_order(spec: &SweepSpec, leg: Leg, rows: &[Row]) -> Vec<usize> {
+    match (leg, spec.direction) {
+        (Leg::Forward, _) => (0..=spec.steps).collect(),
+        (Leg::Backward, Direction::Both) => {
+            // back from where the out leg stopped: its last stable grid point
+            let turn = rows.iter().filter(|r| r.leg == Leg::Forward && r.kind == RowKind::Point).map(|r| r.step).next_back();
+            match turn {
+                Some(t) => (0..t).rev().collect(),
+                None => Vec::new(),
+            }
+        }
+        (Leg::Backward, _) => (0..=spec.steps).rev().collect(),
+    }
+}
+
+/// Runs (or resumes) the sweep `spec` with `solver`, writing to `out`.
+///
+/// The output is opened, and the spec and the engine's support for the
+/// morphology checked, before the first point is solved. Each finished row is
+/// durable before the next point starts. A solver `Error` stops the sweep with
+/// that error; rerunning resumes after the last finished row.
+pub fn run<S: SweepSolver>(spec: &SweepSpec, solver: &mut S, out: &Path) -> Result<SweepSummary> {
+    let spec = spec.clone().validated()?;
+    solver.supports(spec.morphology)?;
+    if solver.engine() != spec.engine {
+        return Err(TrimerError::invalid("engine", solver.engine(), format!("the sweep names engine {}", spec.engine)));
+    }
+    let mut file = SweepFile::open(out, &spec)?;
+    let mut summary = SweepSummary { resumed_rows: file.rows.len(), dropped_bytes: file.dropped_bytes, ..Default::default() };
+    // the state after the last finished point, from the file
+    let mut hint: Option<S::Hint> = file.rows.iter().rev().find(|r| r.kind == RowKind::Point).and_then(|r| solver.decode_hint(&r.warm));
+    let mut last_solution: Option<Solution> = None;
+    for &leg in spec.legs() {
+        if file.rows.iter().any(|r| r.leg == leg && r.kind == RowKind::Event) {
+            continue; // this leg already ended in an event
+        }
+        let order = leg_order(&spec, leg, &file.rows);
+        let done: Vec<usize> = file.rows.iter().filter(|r| r.leg == leg && r.kind == RowKind::Point).map(|r| r.step).collect();
+        if done.len() > order.len() || done[..] != order[..done.len()] {
+            return Err(TrimerError::invalid("out", out.display(), format!("the {leg:?} rows do not follow this sweep's grid")));
+        }
+        // last stable grid index before the next point: on this leg, else the turn
+        let mut last_stable: Option<usize> = done.last().copied().or_else(|| match leg {
+            Leg::Backward if spec.direction == Direction::Both => order.first().map(|i| i + 1),
+            _ => None,
+        });
+        for &i in &order[done.len()..] {
+            let x = spec.value(i);
+            let scene = spec.scene(x)?;
+            summary.solver_calls += 1;
+            match solver.solve_point(&scene, hint.as_ref()) {
+                Ok(c) => {
+                    let mut row = Row::blank(file.rows.len(), leg, RowKind::Point, i, x, &scene, spec.morphology);
+                    row.physical(&c.solution);
+                    row.warm = solver.encode_hint(&c.hint);
+                    file.push(row)?;
+                    summary.new_rows += 1;
+                    hint = Some(c.hint);
+                    last_solution = Some(c.solution);
+                    last_stable = Some(i);
+                }
+                Err(PointFailure::Error(e)) => return Err(e),
+                Err(PointFailure::Decay { kind, reason, new_morphology }) => {
+                    let mut row = Row::blank(file.rows.len(), leg, RowKind::Event, i, x, &scene, spec.morphology);
+                    row.decay = Some(kind);
+                    row.first_failed = Some(x);
+                    row.new_morphology = new_morphology;
+                    row.reason = reason;
+                    if let Some(j) = last_stable {
+                        let mut lo = spec.value(j);
+                        let mut hi = x;
+                        row.last_stable = Some(lo);
+                        // the stable solution at lo (re-solved when this run has not seen it)
+                        let mut lo_sol = match last_solution.take() {
+                            Some(s) => s,
+                            None => {
+                                summary.solver_calls += 1;
+                                match solver.solve_point(&spec.scene(lo)?, hint.as_ref()) {
+                                    Ok(c) => c.solution,
+                                    Err(PointFailure::Error(e)) => return Err(e),
+                                    Err(PointFailure::Decay { reason, .. }) => {
+                                        return Err(TrimerError::NoSolution(format!(
+                                            "the point {lo} recorded as stable no longer solves ({reason}): the solver is not deterministic"
+                                        )));
+                                    }
+                                }
+                            }
+                        };
+                        let mut lo_hint = hint.clone();
+                        while (hi - lo).abs() > spec.bisect_tol {
+                            let m = 0.5 * (lo + hi);
+                            summary.solver_calls += 1;
+                            match solver.solve_point(&spec.scene(m)?, lo_hint.as_ref()) {
+                                Ok(c) => {
+                                    lo = m;
+                                    lo_sol = c.solution;
+                                    lo_hint = Some(c.hint);
+                                }
+                                Err(PointFailure::Decay { kind, reason, new_morphology }) => {
+                                    hi = m;
+                                    row.decay = Some(kind);
+                                    row.reason = reason;
+                                    row.new_morphology = new_morphology;
+                                }
+                                Err(PointFailure::Error(e)) => return Err(e),
+                            }
+                        }
+                        row.param = lo;
+                        row.physical(&lo_sol);
+                        row.refined_stable = Some(lo);
+                        row.refined_failed = Some(hi);
+                        if let Some(h) = &lo_hint {
+                            row.warm = solver.encode_hint(h);
+                        }
+                    }
+                    file.push(row)?;
+                    summary.new_rows += 1;
+                    break;
+                }
+            }
+        }
+    }
+    Ok(summary)
+}
