@@ -197,8 +197,15 @@ impl SweepSolver for AxisymSweep {
         let sol = match axisym::solve_scene(scene, Branch::Stable) {
             Ok(s) => s,
             Err(TrimerError::NoSolution(reason)) => {
-                let reason = if scene.beads.len() == 3 { format!("three bridges: {reason}") } else { reason };
-                return Err(PointFailure::Decay { kind: DecayKind::Rupture, reason, new_morphology: None });
+                // Two beads: the bridge no longer exists (past its rupture gap,
+                // below its minimum volume or its pressure fold). Three bridges:
+                // the ensemble is lost at its fold in volume control (dV/dP of
+                // the ensemble through zero) or below the gap bridge's pressure
+                // fold in pressure control; both are the volume-exchange limit,
+                // the gap bridge sucked up, and `bridges::solve` says so in its
+                // message ("sucked up"). Anything else is a rupture.
+                let kind = if scene.beads.len() == 3 && reason.contains("sucked up") { DecayKind::VolumeExchange } else { DecayKind::Rupture };
+                return Err(PointFailure::Decay { kind, reason, new_morphology: None });
             }
             Err(e) => return Err(PointFailure::Error(e)),
         };
@@ -500,6 +507,65 @@ impl Row {
     }
 }
 
+/// What a sweep file already holds.
+struct Existing {
+    /// Length of the whole lines (a truncated last line is not counted).
+    complete: usize,
+    header: bool,
+    columns: bool,
+    rows: Vec<Row>,
+}
+
+fn parse_existing(path: &Path, bytes: &[u8], spec: &SweepSpec) -> Result<Existing> {
+    // keep only whole lines: a line is finished once its newline is written
+    let complete = bytes.iter().rposition(|b| *b == b'\n').map_or(0, |i| i + 1);
+    let text = std::str::from_utf8(&bytes[..complete]).map_err(|_| TrimerError::invalid("out", path.display(), "is not a trimer sweep file (not UTF-8)"))?;
+    let mut found = Existing { complete, header: false, columns: false, rows: Vec::new() };
+    let mut lines = text.lines();
+    let header = spec.header();
+    match lines.next() {
+        None => {
+            found.complete = 0;
+            return Ok(found);
+        }
+        Some(first) if first == header => found.header = true,
+        Some(first) => {
+            return Err(TrimerError::invalid(
+                "out",
+                path.display(),
+                format!(
+                    "already holds a different sweep (or another file); refusing to mix sweeps.\n  in the file: {}\n  this sweep:  {}\nuse another --out, or rerun with the same parameters to resume",
+                    first.chars().take(400).collect::<String>(),
+                    header
+                ),
+            ));
+        }
+    }
+    if spec.format == Format::Csv {
+        match lines.next() {
+            Some(c) if c == COLUMNS => found.columns = true,
+            None => return Ok(found),
+            Some(other) => return Err(TrimerError::invalid("out", path.display(), format!("unexpected column line {other:?}"))),
+        }
+    }
+    for (k, line) in lines.enumerate() {
+        let row = Row::parse(line, spec.format).map_err(|e| TrimerError::invalid("out", path.display(), format!("row {k} does not parse ({e}): {line:?}")))?;
+        if row.row != k {
+            return Err(TrimerError::invalid("out", path.display(), format!("rows out of order: line of row {} where row {k} was expected", row.row)));
+        }
+        found.rows.push(row);
+    }
+    Ok(found)
+}
+
+/// The finished rows of the sweep `spec` in the file at `path`, read only (a
+/// truncated last line is ignored; a file of another sweep is an error).
+pub fn read_rows(path: &Path, spec: &SweepSpec) -> Result<Vec<Row>> {
+    let spec = spec.clone().validated()?;
+    let bytes = std::fs::read(path).map_err(|e| TrimerError::io(path, e))?;
+    Ok(parse_existing(path, &bytes, &spec)?.rows)
+}
+
 /// The sweep file, open for appending, with the rows already finished.
 pub struct SweepFile {
     path: PathBuf,
@@ -529,60 +595,17 @@ impl SweepFile {
         let mut file = OpenOptions::new().read(true).write(true).create(true).truncate(false).open(path).map_err(|e| TrimerError::io(path, e))?;
         let mut bytes = Vec::new();
         file.read_to_end(&mut bytes).map_err(|e| TrimerError::io(path, e))?;
-        let header = spec.header();
         let mut out = SweepFile { path: path.to_path_buf(), file, format: spec.format, rows: Vec::new(), dropped_bytes: 0 };
-        // keep only whole lines: a line is finished when its newline is written
-        let complete = bytes.iter().rposition(|b| *b == b'\n').map_or(0, |i| i + 1);
-        out.dropped_bytes = bytes.len() - complete;
-        let text = std::str::from_utf8(&bytes[..complete]).map_err(|_| TrimerError::invalid("out", path.display(), "is not a trimer sweep file (not UTF-8)"))?;
-        let mut lines = text.lines();
-        match lines.next() {
-            None => {
-                // empty (or only a truncated header): start afresh
-                out.truncate_to(0)?;
-                let mut head = header.clone() + "\n";
-                if spec.format == Format::Csv {
-                    head.push_str(COLUMNS);
-                    head.push('\n');
-                }
-                out.append(&head)?;
-                return Ok(out);
-            }
-            Some(first) if first == header => {}
-            Some(first) => {
-                return Err(TrimerError::invalid(
-                    "out",
-                    path.display(),
-                    format!(
-                        "already holds a different sweep (or another file); refusing to mix sweeps.\n  in the file: {}\n  this sweep:  {}\nuse another --out, or rerun with the same parameters to resume",
-                        first.chars().take(400).collect::<String>(),
-                        header
-                    ),
-                ));
-            }
+        let found = parse_existing(path, &bytes, spec)?;
+        out.dropped_bytes = bytes.len() - found.complete;
+        out.rows = found.rows;
+        out.truncate_to(found.complete)?;
+        if !found.header {
+            out.append(&(spec.header() + "\n"))?;
         }
-        if spec.format == Format::Csv {
-            match lines.next() {
-                Some(c) if c == COLUMNS => {}
-                None => {
-                    // header finished, column line lost: rewrite it
-                    out.truncate_to(complete)?;
-                    out.append(&format!("{COLUMNS}\n"))?;
-                    return Ok(out);
-                }
-                Some(other) => {
-                    return Err(TrimerError::invalid("out", path.display(), format!("unexpected column line {other:?}")));
-                }
-            }
+        if !found.columns && spec.format == Format::Csv {
+            out.append(&format!("{COLUMNS}\n"))?;
         }
-        for (k, line) in lines.enumerate() {
-            let row = Row::parse(line, spec.format).map_err(|e| TrimerError::invalid("out", path.display(), format!("row {k} does not parse ({e}): {line:?}")))?;
-            if row.row != k {
-                return Err(TrimerError::invalid("out", path.display(), format!("rows out of order: line of row {} where row {k} was expected", row.row)));
-            }
-            out.rows.push(row);
-        }
-        out.truncate_to(complete)?;
         Ok(out)
     }
 

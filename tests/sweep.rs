@@ -1,0 +1,429 @@
+//! Sweeps: crash-safe resume (an interrupted sweep, resumed, writes exactly the
+//! file of an uninterrupted one), decay events that agree with the exact
+//! engine's own limits (rupture gap, volume exchange, coalescence), no
+//! hysteresis for a single bridge, and bad arguments refused before any point
+//! is solved.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use trimer::axisym::{self, Branch};
+use trimer::bridges;
+use trimer::solution::EngineKind;
+use trimer::sweep::{
+    self, AxisymHint, AxisymSweep, Converged, DecayKind, Direction, Format, Leg, Param, PointFailure, Row, RowKind, SweepSolver, SweepSpec,
+};
+use trimer::{Control, Morphology, Scene, TrimerError};
+
+fn gap_spec(v: f64, theta: f64, from: f64, to: f64, steps: usize, direction: Direction) -> SweepSpec {
+    SweepSpec {
+        param: Param::Gap,
+        from,
+        to,
+        steps,
+        direction,
+        morphology: Morphology::Bridge,
+        gaps: vec![],
+        pair: 0,
+        control: Some(Control::Volume(v)),
+        theta_deg: theta,
+        engine: EngineKind::Axisym,
+        bisect_tol: 1e-7,
+        format: Format::Csv,
+    }
+}
+
+fn three_volume_spec(gaps: [f64; 3], from: f64, to: f64, steps: usize) -> SweepSpec {
+    SweepSpec {
+        param: Param::Volume,
+        from,
+        to,
+        steps,
+        direction: Direction::Forward,
+        morphology: Morphology::Bridges,
+        gaps: gaps.to_vec(),
+        pair: 0,
+        control: None,
+        theta_deg: 5.0,
+        engine: EngineKind::Axisym,
+        bisect_tol: 1e-8,
+        format: Format::Csv,
+    }
+}
+
+fn tmp() -> tempfile::TempDir {
+    tempfile::tempdir().expect("temp dir")
+}
+
+/// The data rows of a sweep file, parsed with the library's own reader.
+fn rows(spec: &SweepSpec, path: &Path) -> Vec<Row> {
+    sweep::read_rows(path, spec).expect("read rows")
+}
+
+/// The exact engine, made to fail hard after `calls` solver calls (a crash).
+struct Crashing {
+    inner: AxisymSweep,
+    calls: usize,
+    limit: usize,
+}
+
+impl SweepSolver for Crashing {
+    type Hint = AxisymHint;
+    fn engine(&self) -> EngineKind {
+        self.inner.engine()
+    }
+    fn supports(&self, m: Morphology) -> trimer::Result<()> {
+        self.inner.supports(m)
+    }
+    fn solve_point(&mut self, scene: &Scene, hint: Option<&AxisymHint>) -> Result<Converged<AxisymHint>, PointFailure> {
+        if self.calls >= self.limit {
+            return Err(PointFailure::Error(TrimerError::NotConverged { reason: "simulated crash".into() }));
+        }
+        self.calls += 1;
+        self.inner.solve_point(scene, hint)
+    }
+    fn encode_hint(&self, h: &AxisymHint) -> String {
+        self.inner.encode_hint(h)
+    }
+    fn decode_hint(&self, t: &str) -> Option<AxisymHint> {
+        self.inner.decode_hint(t)
+    }
+}
+
+/// Counts calls; must never be called by a sweep refused up front.
+#[derive(Default)]
+struct Counting {
+    calls: usize,
+}
+
+impl SweepSolver for Counting {
+    type Hint = ();
+    fn engine(&self) -> EngineKind {
+        EngineKind::Axisym
+    }
+    fn supports(&self, m: Morphology) -> trimer::Result<()> {
+        AxisymSweep.supports(m)
+    }
+    fn solve_point(&mut self, scene: &Scene, _: Option<&()>) -> Result<Converged<()>, PointFailure> {
+        self.calls += 1;
+        let solution = axisym::solve_scene(scene, Branch::Stable)?;
+        Ok(Converged { solution, hint: () })
+    }
+}
+
+#[test]
+fn interrupted_sweep_resumes_to_the_same_file() {
+    let dir = tmp();
+    // out to the rupture, bisect it, and back: points, an event, points
+    for format in [Format::Csv, Format::JsonLines] {
+        let spec = SweepSpec { format, ..gap_spec(0.05, 5.0, 0.0, 0.6, 12, Direction::Both) };
+        let whole = dir.path().join(format!("whole-{format:?}"));
+        let s = sweep::run(&spec, &mut AxisymSweep, &whole).unwrap();
+        let reference = std::fs::read(&whole).unwrap();
+        let all = rows(&spec, &whole);
+        assert_eq!(s.new_rows, all.len());
+        assert!(all.iter().any(|r| r.kind == RowKind::Event), "the sweep should reach the rupture");
+        assert!(all.iter().any(|r| r.leg == Leg::Backward));
+        // crash after k calls: on the out leg, inside the bisection, on the back leg
+        for k in [0, 1, 5, 9, 12, 20, s.solver_calls - 1] {
+            let path = dir.path().join(format!("cut-{format:?}-{k}"));
+            let mut crash = Crashing { inner: AxisymSweep, calls: 0, limit: k };
+            let err = sweep::run(&spec, &mut crash, &path).unwrap_err();
+            assert!(err.to_string().contains("simulated crash"), "{err}");
+            let kept = rows(&spec, &path);
+            // every point finished before the crash is in the file, unchanged
+            assert_eq!(kept[..], all[..kept.len()], "k = {k}");
+            assert!(kept.len() <= k, "k = {k}: {} rows from {k} calls", kept.len());
+            let again = sweep::run(&spec, &mut AxisymSweep, &path).unwrap();
+            assert_eq!(again.resumed_rows, kept.len());
+            assert_eq!(again.resumed_rows + again.new_rows, all.len());
+            assert_eq!(std::fs::read(&path).unwrap(), reference, "k = {k}: the resumed file differs");
+        }
+        // a finished sweep rerun computes nothing
+        let rerun = sweep::run(&spec, &mut AxisymSweep, &whole).unwrap();
+        assert_eq!((rerun.new_rows, rerun.solver_calls), (0, 0));
+        assert_eq!(std::fs::read(&whole).unwrap(), reference);
+    }
+}
+
+#[test]
+fn truncated_last_line_is_dropped_and_recomputed() {
+    let dir = tmp();
+    for format in [Format::Csv, Format::JsonLines] {
+        let spec = SweepSpec { format, ..gap_spec(0.02, 10.0, 0.0, 0.4, 8, Direction::Forward) };
+        let whole = dir.path().join("whole");
+        let _ = std::fs::remove_file(&whole);
+        sweep::run(&spec, &mut AxisymSweep, &whole).unwrap();
+        let reference = std::fs::read(&whole).unwrap();
+        let newlines: Vec<usize> = reference.iter().enumerate().filter(|(_, b)| **b == b'\n').map(|(i, _)| i).collect();
+        // cut in the middle of every line, the header lines included
+        for w in newlines.windows(2) {
+            for cut in [w[0] + 1 + 1, (w[0] + w[1]) / 2, w[1]] {
+                let path = dir.path().join("cut");
+                std::fs::write(&path, &reference[..cut]).unwrap();
+                let s = sweep::run(&spec, &mut AxisymSweep, &path).unwrap();
+                assert_eq!(s.dropped_bytes, cut - (w[0] + 1), "cut at {cut}");
+                assert_eq!(std::fs::read(&path).unwrap(), reference, "cut at byte {cut} ({format:?})");
+            }
+        }
+        // a cut inside the very first line: the header is rewritten
+        let path = dir.path().join("cut0");
+        std::fs::write(&path, &reference[..10]).unwrap();
+        sweep::run(&spec, &mut AxisymSweep, &path).unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), reference);
+    }
+}
+
+#[test]
+fn a_different_sweep_in_the_output_is_refused() {
+    let dir = tmp();
+    let path = dir.path().join("s.csv");
+    let spec = gap_spec(0.05, 5.0, 0.0, 0.3, 3, Direction::Forward);
+    sweep::run(&spec, &mut AxisymSweep, &path).unwrap();
+    let before = std::fs::read(&path).unwrap();
+    for other in [
+        gap_spec(0.06, 5.0, 0.0, 0.3, 3, Direction::Forward),
+        gap_spec(0.05, 5.0, 0.0, 0.3, 4, Direction::Forward),
+        gap_spec(0.05, 5.0, 0.0, 0.3, 3, Direction::Both),
+        SweepSpec { format: Format::JsonLines, ..spec.clone() },
+    ] {
+        let mut c = Counting::default();
+        let err = sweep::run(&other, &mut c, &path).unwrap_err();
+        assert!(err.to_string().contains("different sweep"), "{err}");
+        assert_eq!(c.calls, 0);
+        assert_eq!(std::fs::read(&path).unwrap(), before, "a refused sweep must not touch the file");
+    }
+    // a file that is not a sweep at all is refused too
+    let foreign = dir.path().join("notes.txt");
+    std::fs::write(&foreign, "my notes\nline two\n").unwrap();
+    assert!(sweep::run(&spec, &mut AxisymSweep, &foreign).is_err());
+    assert_eq!(std::fs::read_to_string(&foreign).unwrap(), "my notes\nline two\n");
+}
+
+fn the_event(all: &[Row]) -> &Row {
+    let ev: Vec<&Row> = all.iter().filter(|r| r.kind == RowKind::Event).collect();
+    assert_eq!(ev.len(), 1, "{all:?}");
+    ev[0]
+}
+
+#[test]
+fn gap_sweep_rupture_event_agrees_with_axisym_rupture() {
+    let dir = tmp();
+    for (v, theta) in [(0.05, 5.0), (0.01, 20.0), (0.002, 0.0)] {
+        let r = axisym::rupture(v, f64::to_radians(theta)).unwrap();
+        let spec = gap_spec(v, theta, 0.0, 2.0 * r.rupture_gap + 0.013, 9, Direction::Forward);
+        let path = dir.path().join(format!("r{v}"));
+        sweep::run(&spec, &mut AxisymSweep, &path).unwrap();
+        let all = rows(&spec, &path);
+        let ev = the_event(&all);
+        assert_eq!(ev.decay, Some(DecayKind::Rupture));
+        let (lo, hi) = (ev.refined_stable.unwrap(), ev.refined_failed.unwrap());
+        assert!(hi - lo <= spec.bisect_tol, "bracket {lo}..{hi}");
+        assert!(lo <= r.rupture_gap + 1e-12 && r.rupture_gap <= hi + 1e-12, "V {v}: rupture {} outside [{lo}, {hi}]", r.rupture_gap);
+        // the grid bracket holds it, and every recorded point is before it
+        assert!(ev.last_stable.unwrap() < r.rupture_gap && r.rupture_gap < ev.first_failed.unwrap());
+        assert!(all.iter().filter(|r| r.kind == RowKind::Point).all(|p| p.param < r.rupture_gap));
+        // the event carries the marginal bridge: its volume is V, its force the
+        // rupture force (F ~ sqrt(distance to the fold): 1e-7 in s gives ~1e-3)
+        assert!((ev.volume.unwrap() - v).abs() < 1e-9 * v);
+        let f = ev.f12.unwrap();
+        assert!((f - r.bridge.force).abs() < 5e-3 * r.bridge.force, "F at rupture {f} vs {}", r.bridge.force);
+    }
+}
+
+#[test]
+fn backward_sweep_reproduces_forward_points() {
+    let dir = tmp();
+    // within the bridge's range: no event either way, the same bridges
+    let fwd = gap_spec(0.03, 15.0, 0.0, 0.25, 10, Direction::Forward);
+    let bwd = SweepSpec { direction: Direction::Backward, ..fwd.clone() };
+    let both = SweepSpec { direction: Direction::Both, ..fwd.clone() };
+    let (pf, pb, p2) = (dir.path().join("f"), dir.path().join("b"), dir.path().join("2"));
+    sweep::run(&fwd, &mut AxisymSweep, &pf).unwrap();
+    sweep::run(&bwd, &mut AxisymSweep, &pb).unwrap();
+    sweep::run(&both, &mut AxisymSweep, &p2).unwrap();
+    let f = rows(&fwd, &pf);
+    let mut b = rows(&bwd, &pb);
+    assert_eq!(f.len(), 11);
+    assert_eq!(b.len(), 11);
+    assert!(b.windows(2).all(|w| w[1].param < w[0].param), "a backward sweep walks from to towards from");
+    b.reverse();
+    let close = |x: Option<f64>, y: Option<f64>| (x.unwrap() - y.unwrap()).abs() <= 1e-9 * (1.0 + x.unwrap().abs());
+    for (x, y) in f.iter().zip(&b) {
+        assert_eq!((x.step, x.kind), (y.step, y.kind));
+        assert_eq!(x.param, y.param);
+        assert!(close(x.f12, y.f12) && close(x.pressure, y.pressure) && close(x.energy, y.energy), "{x:?} vs {y:?}");
+    }
+    // out and back: the back leg retraces the out leg (turning at the last point)
+    let t = rows(&both, &p2);
+    let out: Vec<&Row> = t.iter().filter(|r| r.leg == Leg::Forward).collect();
+    let back: Vec<&Row> = t.iter().filter(|r| r.leg == Leg::Backward).collect();
+    assert_eq!((out.len(), back.len()), (11, 10));
+    for y in &back {
+        let x = out.iter().find(|x| x.step == y.step).unwrap();
+        assert!(close(x.f12, y.f12) && close(x.pressure, y.pressure), "hysteresis at step {}: {x:?} vs {y:?}", y.step);
+    }
+    // the forward pull is the physics: F12 falls with the gap at fixed V
+    assert!(f.windows(2).all(|w| w[1].f12.unwrap() < w[0].f12.unwrap()));
+}
+
+#[test]
+fn pressure_sweep_of_a_bridge_ends_at_its_pressure_fold() {
+    // at fixed gap the pressure-stable bridge exists down to a pressure fold;
+    // walking P downwards the branch ends there (a rupture of the bridge)
+    let dir = tmp();
+    let spec = SweepSpec {
+        param: Param::Pressure,
+        control: None,
+        gaps: vec![0.2],
+        bisect_tol: 1e-10,
+        ..gap_spec(0.0, 5.0, 0.5, -20.0, 25, Direction::Forward)
+    };
+    let path = dir.path().join("p");
+    sweep::run(&spec, &mut AxisymSweep, &path).unwrap();
+    let all = rows(&spec, &path);
+    let ev = the_event(&all);
+    assert_eq!(ev.decay, Some(DecayKind::Rupture));
+    let (lo, hi) = (ev.refined_stable.unwrap(), ev.refined_failed.unwrap());
+    // the exact engine agrees: a pressure-stable bridge on the stable side only
+    let at = |p: f64| axisym::solve_bridge(0.2, 5f64.to_radians(), Control::Pressure(p), Branch::Stable);
+    assert!(at(lo).is_ok());
+    assert!(matches!(at(hi), Err(TrimerError::NoSolution(_))));
+    // at the pressure fold the stiffness dP/dV of the bridge vanishes (dV/dP
+    // changes sign through infinity there)
+    let b = at(lo).unwrap();
+    let far = at(0.5).unwrap();
+    assert!(b.dpressure_dvolume().abs() < 1e-2 * far.dpressure_dvolume().abs(), "dP/dV {} at the fold vs {} at P = 0.5", b.dpressure_dvolume(), far.dpressure_dvolume());
+}
+
+#[test]
+fn three_bridge_volume_sweep_finds_the_sucked_up_limit() {
+    // beads 1, 2 apart (s12 = 0.05), both touching bead 3 and each other's
+    // neighbours: draining liquid, the gap bridge is sucked up by the two
+    // bridges at the contacts (paper section III.C.1)
+    let dir = tmp();
+    let gaps = [0.05, 0.0, 0.0];
+    let spec = three_volume_spec(gaps, 0.1, 0.002, 14);
+    let path = dir.path().join("drain");
+    sweep::run(&spec, &mut AxisymSweep, &path).unwrap();
+    let all = rows(&spec, &path);
+    let ev = the_event(&all);
+    assert_eq!(ev.decay, Some(DecayKind::VolumeExchange), "{}", ev.reason);
+    assert!(ev.reason.contains("sucked up"));
+    let (lo, hi) = (ev.refined_stable.unwrap(), ev.refined_failed.unwrap());
+    assert!(lo - hi <= spec.bisect_tol && lo > hi);
+    // bridges::solve's verdict on both sides of the refined limit
+    let t = 5f64.to_radians();
+    let stable = bridges::solve(gaps, t, Control::Volume(lo), Branch::Stable).unwrap();
+    assert!(stable.verdict.stable, "{}", stable.verdict.reason);
+    match bridges::solve(gaps, t, Control::Volume(hi), Branch::Stable) {
+        Err(TrimerError::NoSolution(m)) => assert!(m.contains("sucked up"), "{m}"),
+        other => panic!("expected the volume-exchange limit below {lo}: {other:?}"),
+    }
+    // the limit is the fold of the ensemble: dV/dP of the whole ensemble -> 0
+    let start = bridges::solve(gaps, t, Control::Volume(0.1), Branch::Stable).unwrap();
+    assert!(stable.dvolume_dpressure.abs() < 1e-2 * start.dvolume_dpressure.abs(), "dV/dP {} at the limit vs {} at V = 0.1", stable.dvolume_dpressure, start.dvolume_dpressure);
+    // and the limit is between the paper-level checks of tests/axisym.rs
+    assert!(0.003 < lo && lo < 0.0126, "{lo}");
+}
+
+#[test]
+fn three_bridge_volume_sweep_finds_coalescence() {
+    // filling up touching equilateral beads: the contact lines on each bead
+    // touch when the filling angles reach half the 60 deg between the bridges
+    let dir = tmp();
+    let gaps = [0.0, 0.0, 0.0];
+    let spec = three_volume_spec(gaps, 0.01, 0.5, 10);
+    let path = dir.path().join("fill");
+    sweep::run(&spec, &mut AxisymSweep, &path).unwrap();
+    let all = rows(&spec, &path);
+    let ev = the_event(&all);
+    assert_eq!(ev.decay, Some(DecayKind::Coalescence), "{}", ev.reason);
+    let (lo, hi) = (ev.refined_stable.unwrap(), ev.refined_failed.unwrap());
+    let t = 5f64.to_radians();
+    let below = bridges::solve(gaps, t, Control::Volume(lo), Branch::Stable).unwrap();
+    let above = bridges::solve(gaps, t, Control::Volume(hi), Branch::Stable).unwrap();
+    assert!(below.verdict.stable, "{}", below.verdict.reason);
+    assert!(!above.verdict.stable && above.verdict.reason.contains("coalescence"));
+    for b in below.bridges {
+        assert!((b.filling_angle.to_degrees() - 30.0).abs() < 1e-4, "filling angle {} deg", b.filling_angle.to_degrees());
+    }
+    // each bridge then holds a third of the liquid
+    assert!((below.bridges[0].volume - lo / 3.0).abs() < 1e-9);
+}
+
+#[test]
+fn bad_specs_fail_before_any_point() {
+    let dir = tmp();
+    let path = dir.path().join("x.csv");
+    let base = gap_spec(0.05, 5.0, 0.0, 0.3, 3, Direction::Forward);
+    let cases: Vec<(SweepSpec, PathBuf, &str)> = vec![
+        (SweepSpec { steps: 0, ..base.clone() }, path.clone(), "steps"),
+        (SweepSpec { to: 0.0, ..base.clone() }, path.clone(), "must differ"),
+        (SweepSpec { morphology: Morphology::Trimer, ..base.clone() }, path.clone(), "impossible morphology"),
+        (SweepSpec { control: None, ..base.clone() }, path.clone(), "--volume or --pressure"),
+        (SweepSpec { from: -0.1, ..base.clone() }, path.clone(), "overlapping"),
+        (SweepSpec { bisect_tol: 0.0, ..base.clone() }, path.clone(), "bisect-tol"),
+        (base.clone(), dir.path().join("missing").join("x.csv"), "does not exist"),
+        (base.clone(), dir.path().to_path_buf(), "I/O error"),
+    ];
+    for (spec, out, needle) in cases {
+        let mut c = Counting::default();
+        let err = sweep::run(&spec, &mut c, &out).unwrap_err();
+        assert!(err.to_string().contains(needle), "{needle:?} not in: {err}");
+        assert_eq!(c.calls, 0, "{needle}: the solver ran");
+    }
+    assert!(!path.exists(), "a refused sweep created its output");
+}
+
+fn trimer(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_trimer")).args(args).output().expect("run trimer");
+    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stdout).into_owned(), String::from_utf8_lossy(&out.stderr).into_owned())
+}
+
+#[test]
+fn cli_sweep_writes_resumes_and_refuses_bad_arguments() {
+    let dir = tmp();
+    let out = dir.path().join("cli.csv");
+    let o = out.to_str().unwrap();
+    let args = ["sweep", "--param", "gap", "--from", "0", "--to", "0.6", "--steps", "6", "--volume", "0.05", "--direction", "both", "--out", o];
+    let (code, _, err) = trimer(&args);
+    assert_eq!(code, 0, "{err}");
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert!(text.starts_with("# trimer-sweep {"));
+    assert!(text.contains(",rupture,"));
+    // truncate mid-line and resume from the CLI
+    let cut = text.len() - 7;
+    std::fs::write(&out, &text[..cut]).unwrap();
+    let (code, _, err) = trimer(&args);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("truncated last line"), "{err}");
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), text);
+    // another sweep into the same file
+    let mut other = args.to_vec();
+    other[10] = "0.06";
+    let (code, _, err) = trimer(&other);
+    assert_ne!(code, 0);
+    assert!(err.contains("different sweep"), "{err}");
+    let missing = dir.path().join("no/such/dir/x.csv");
+    let m = missing.to_str().unwrap();
+    let fresh = dir.path().join("fresh.csv");
+    let f = fresh.to_str().unwrap();
+    let bad: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["--to", "0.3", "--steps", "0", "--out", f], "steps"),
+        (vec!["--to", "0", "--steps", "3", "--out", f], "must differ"),
+        (vec!["--to", "0.3", "--steps", "3", "--morphology", "trimer", "--out", f], "impossible morphology"),
+        (vec!["--to", "0.3", "--steps", "3", "--morphology", "blob", "--out", f], "invalid value 'blob'"),
+        (vec!["--to", "0.3", "--steps", "3", "--engine", "evolver", "--out", f], "only --engine axisym"),
+        (vec!["--to", "0.3", "--steps", "3", "--out", m], "does not exist"),
+    ];
+    for (extra, needle) in bad {
+        let mut a = vec!["sweep", "--param", "gap", "--from", "0", "--volume", "0.05"];
+        a.extend(extra);
+        let (code, stdout, err) = trimer(&a);
+        assert_ne!(code, 0, "{a:?}");
+        assert!(stdout.is_empty());
+        assert!(err.contains(needle), "{a:?}: {needle:?} not in {err}");
+        assert!(!fresh.exists(), "{a:?} created the output");
+    }
+}
