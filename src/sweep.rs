@@ -767,3 +767,52 @@ pub fn run<S: SweepSolver>(spec: &SweepSpec, solver: &mut S, out: &Path) -> Resu
     }
     Ok(summary)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec() -> SweepSpec {
+        SweepSpec {
+            param: Param::Gap,
+            from: 0.0,
+            to: 0.3,
+            steps: 3,
+            direction: Direction::Both,
+            morphology: Morphology::Bridge,
+            gaps: vec![],
+            pair: 0,
+            control: Some(Control::Volume(0.05)),
+            theta_deg: 5.0,
+            engine: EngineKind::Axisym,
+            bisect_tol: 1e-6,
+            format: Format::Csv,
+        }
+        .validated()
+        .unwrap()
+    }
+
+    #[test]
+    fn grid_hits_both_ends_exactly() {
+        let s = SweepSpec { from: 0.1, to: 0.7, steps: 7, ..spec() };
+        assert_eq!(s.value(0), 0.1);
+        assert_eq!(s.value(7), 0.7);
+        assert!(s.value(3) > s.value(2));
+    }
+
+    #[test]
+    fn rows_round_trip_in_both_formats_with_awkward_text() {
+        let sc = spec().scene(0.1).unwrap();
+        let mut r = Row::blank(4, Leg::Backward, RowKind::Event, 2, 0.1, &sc, Morphology::Bridge);
+        r.decay = Some(DecayKind::VolumeExchange);
+        r.reason = "a, \"quoted\"\nreason".into();
+        r.f12 = Some(1.0 / 3.0);
+        for f in [Format::Csv, Format::JsonLines] {
+            let line = r.to_line(f);
+            assert_eq!(line.matches('\n').count(), 1, "one row, one line: {line:?}");
+            let back = Row::parse(line.trim_end_matches('\n'), f).unwrap();
+            assert_eq!(back.reason, "a, \"quoted\" reason");
+            assert_eq!(Row { reason: r.reason.clone(), ..back }, r);
+        }
+    }
+}
