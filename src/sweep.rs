@@ -347,8 +347,14 @@ impl SweepSpec {
         if i == self.steps { self.to } else { self.from + (self.to - self.from) * (i as f64) / (self.steps as f64) }
     }
 
-    /// The scene at parameter value x.
+    /// The scene at parameter value x, of the sweep's starting morphology.
     pub fn scene(&self, x: f64) -> Result<Scene> {
+        self.scene_of(x, self.morphology)
+    }
+
+    /// The scene at parameter value x of morphology `m` (after a decay the
+    /// sweep may follow another morphology of the same beads).
+    pub fn scene_of(&self, x: f64, m: Morphology) -> Result<Scene> {
         let mut gaps = self.gaps.clone();
         let control = match self.param {
             Param::Gap => {
@@ -358,9 +364,13 @@ impl SweepSpec {
             Param::Volume => Control::Volume(x),
             Param::Pressure => Control::Pressure(x),
         };
-        match self.morphology {
-            Morphology::Bridge => Scene::two_beads(gaps[0], self.theta_deg, control),
-            _ => Scene::three_beads(Gaps3 { s12: gaps[0], s13: gaps[1], s23: gaps[2] }, self.theta_deg, control, self.morphology),
+        match (self.morphology, m) {
+            (Morphology::Bridge, Morphology::Bridge) => Scene::two_beads(gaps[0], self.theta_deg, control),
+            (Morphology::Bridge, m) => Err(TrimerError::ImpossibleMorphology {
+                morphology: m.to_string(),
+                reason: "two beads only hold a single bridge".into(),
+            }),
+            _ => Scene::three_beads(Gaps3 { s12: gaps[0], s13: gaps[1], s23: gaps[2] }, self.theta_deg, control, m),
         }
     }
 
@@ -658,7 +668,28 @@ fn leg_order(spec: &SweepSpec, leg: Leg, rows: &[Row]) -> Vec<usize> {
     }
 }
 
+/// One solve of morphology `morph`; a solution of another morphology is the
+/// decay "morphology changed" (followed as the new morphology if possible).
+fn solve_as<S: SweepSolver>(solver: &mut S, scene: &Scene, hint: Option<&S::Hint>, morph: Morphology) -> std::result::Result<Converged<S::Hint>, PointFailure> {
+    let c = solver.solve_point(scene, hint)?;
+    if c.solution.morphology != morph {
+        return Err(PointFailure::Decay {
+            kind: DecayKind::MorphologyChanged,
+            reason: format!("asked for {morph}, the solver converged to {}", c.solution.morphology),
+            new_morphology: Some(c.solution.morphology),
+        });
+    }
+    Ok(c)
+}
+
 /// Runs (or resumes) the sweep `spec` with `solver`, writing to `out`.
+///
+/// Where a point decays and the solver names the morphology the liquid turns
+/// into (`new_morphology`, or a solution of another morphology), and the
+/// solver supports it, the event row records it and the leg continues on that
+/// morphology from the same grid point, cold (no hint); otherwise the leg ends.
+/// In `both` mode the way back starts on the morphology the way out ended on
+/// (hysteresis).
 ///
 /// The output is opened, and the spec and the engine's support for the
 /// morphology checked, before the first point is solved. Each finished row is
@@ -672,30 +703,51 @@ pub fn run<S: SweepSolver>(spec: &SweepSpec, solver: &mut S, out: &Path) -> Resu
     }
     let mut file = SweepFile::open(out, &spec)?;
     let mut summary = SweepSummary { resumed_rows: file.rows.len(), dropped_bytes: file.dropped_bytes, ..Default::default() };
-    // the state after the last finished point, from the file
-    let mut hint: Option<S::Hint> = file.rows.iter().rev().find(|r| r.kind == RowKind::Point).and_then(|r| solver.decode_hint(&r.warm));
+    // The state after the last finished row, from the file: the hint of the last
+    // point (none right after a switch of morphology, which starts cold) and the
+    // morphology being followed.
+    let mut hint: Option<S::Hint> = match file.rows.last() {
+        Some(r) if r.kind == RowKind::Event && r.new_morphology.is_some() => None,
+        _ => file.rows.iter().rev().find(|r| r.kind == RowKind::Point).and_then(|r| solver.decode_hint(&r.warm)),
+    };
+    let mut morph = match file.rows.last() {
+        Some(r) => r.new_morphology.unwrap_or(r.morphology),
+        None => spec.morphology,
+    };
     let mut last_solution: Option<Solution> = None;
     for &leg in spec.legs() {
-        if file.rows.iter().any(|r| r.leg == leg && r.kind == RowKind::Event) {
-            continue; // this leg already ended in an event
+        let last_of_leg = file.rows.iter().rev().find(|r| r.leg == leg).cloned();
+        if last_of_leg.as_ref().is_some_and(|r| r.kind == RowKind::Event && r.new_morphology.is_none()) {
+            continue; // this leg already ended in a decay
         }
         let order = leg_order(&spec, leg, &file.rows);
         let done: Vec<usize> = file.rows.iter().filter(|r| r.leg == leg && r.kind == RowKind::Point).map(|r| r.step).collect();
         if done.len() > order.len() || done[..] != order[..done.len()] {
             return Err(TrimerError::invalid("out", out.display(), format!("the {leg:?} rows do not follow this sweep's grid")));
         }
-        // last stable grid index before the next point: on this leg, else the turn
-        let mut last_stable: Option<usize> = done.last().copied().or_else(|| match leg {
-            Leg::Backward if spec.direction == Direction::Both => order.first().map(|i| i + 1),
-            _ => None,
-        });
-        for &i in &order[done.len()..] {
+        // the last stable grid point of the morphology followed, before the next
+        // point: on this leg, else the turn; none right after a switch
+        let mut switched_at: Option<usize> = None;
+        let mut last_stable: Option<usize> = match &last_of_leg {
+            Some(r) if r.kind == RowKind::Event => {
+                switched_at = Some(r.step);
+                None
+            }
+            Some(r) => Some(r.step),
+            None => match leg {
+                Leg::Backward if spec.direction == Direction::Both => order.first().map(|i| i + 1),
+                _ => None,
+            },
+        };
+        let mut k = done.len();
+        while k < order.len() {
+            let i = order[k];
             let x = spec.value(i);
-            let scene = spec.scene(x)?;
+            let scene = spec.scene_of(x, morph)?;
             summary.solver_calls += 1;
-            match solver.solve_point(&scene, hint.as_ref()) {
+            match solve_as(solver, &scene, hint.as_ref(), morph) {
                 Ok(c) => {
-                    let mut row = Row::blank(file.rows.len(), leg, RowKind::Point, i, x, &scene, spec.morphology);
+                    let mut row = Row::blank(file.rows.len(), leg, RowKind::Point, i, x, &scene, morph);
                     row.physical(&c.solution);
                     row.warm = solver.encode_hint(&c.hint);
                     file.push(row)?;
@@ -703,14 +755,15 @@ pub fn run<S: SweepSolver>(spec: &SweepSpec, solver: &mut S, out: &Path) -> Resu
                     hint = Some(c.hint);
                     last_solution = Some(c.solution);
                     last_stable = Some(i);
+                    k += 1;
                 }
                 Err(PointFailure::Error(e)) => return Err(e),
                 Err(PointFailure::Decay { kind, reason, new_morphology }) => {
-                    let mut row = Row::blank(file.rows.len(), leg, RowKind::Event, i, x, &scene, spec.morphology);
+                    let mut row = Row::blank(file.rows.len(), leg, RowKind::Event, i, x, &scene, morph);
                     row.decay = Some(kind);
                     row.first_failed = Some(x);
-                    row.new_morphology = new_morphology;
                     row.reason = reason;
+                    let mut next = new_morphology;
                     if let Some(j) = last_stable {
                         let mut lo = spec.value(j);
                         let mut hi = x;
@@ -720,7 +773,7 @@ pub fn run<S: SweepSolver>(spec: &SweepSpec, solver: &mut S, out: &Path) -> Resu
                             Some(s) => s,
                             None => {
                                 summary.solver_calls += 1;
-                                match solver.solve_point(&spec.scene(lo)?, hint.as_ref()) {
+                                match solve_as(solver, &spec.scene_of(lo, morph)?, hint.as_ref(), morph) {
                                     Ok(c) => c.solution,
                                     Err(PointFailure::Error(e)) => return Err(e),
                                     Err(PointFailure::Decay { reason, .. }) => {
@@ -735,7 +788,7 @@ pub fn run<S: SweepSolver>(spec: &SweepSpec, solver: &mut S, out: &Path) -> Resu
                         while (hi - lo).abs() > spec.bisect_tol {
                             let m = 0.5 * (lo + hi);
                             summary.solver_calls += 1;
-                            match solver.solve_point(&spec.scene(m)?, lo_hint.as_ref()) {
+                            match solve_as(solver, &spec.scene_of(m, morph)?, lo_hint.as_ref(), morph) {
                                 Ok(c) => {
                                     lo = m;
                                     lo_sol = c.solution;
@@ -745,7 +798,7 @@ pub fn run<S: SweepSolver>(spec: &SweepSpec, solver: &mut S, out: &Path) -> Resu
                                     hi = m;
                                     row.decay = Some(kind);
                                     row.reason = reason;
-                                    row.new_morphology = new_morphology;
+                                    next = new_morphology;
                                 }
                                 Err(PointFailure::Error(e)) => return Err(e),
                             }
@@ -758,9 +811,35 @@ pub fn run<S: SweepSolver>(spec: &SweepSpec, solver: &mut S, out: &Path) -> Resu
                             row.warm = solver.encode_hint(h);
                         }
                     }
+                    // follow the new morphology from this grid point, when the
+                    // engine can, and not twice at one point (no ping-pong)
+                    let follow = match next {
+                        Some(m) if switched_at == Some(i) => {
+                            row.reason.push_str(&format!(" [the solver suggests {m}; not followed: a second change of morphology at one point]"));
+                            None
+                        }
+                        Some(m) => match solver.supports(m).and_then(|_| spec.scene_of(x, m).map(|_| ())) {
+                            Ok(()) => Some(m),
+                            Err(e) => {
+                                row.reason.push_str(&format!(" [the solver suggests {m}; not followed: {e}]"));
+                                None
+                            }
+                        },
+                        None => None,
+                    };
+                    row.new_morphology = follow;
                     file.push(row)?;
                     summary.new_rows += 1;
-                    break;
+                    match follow {
+                        Some(m) => {
+                            morph = m;
+                            hint = None;
+                            last_solution = None;
+                            last_stable = None;
+                            switched_at = Some(i);
+                        }
+                        None => break,
+                    }
                 }
             }
         }

@@ -60,14 +60,14 @@ fn rows(spec: &SweepSpec, path: &Path) -> Vec<Row> {
     sweep::read_rows(path, spec).expect("read rows")
 }
 
-/// The exact engine, made to fail hard after `calls` solver calls (a crash).
-struct Crashing {
-    inner: AxisymSweep,
+/// A solver made to fail hard after `limit` solver calls (a crash).
+struct Crashing<S> {
+    inner: S,
     calls: usize,
     limit: usize,
 }
 
-impl SweepSolver for Crashing {
+impl<S: SweepSolver<Hint = AxisymHint>> SweepSolver for Crashing<S> {
     type Hint = AxisymHint;
     fn engine(&self) -> EngineKind {
         self.inner.engine()
@@ -426,4 +426,135 @@ fn cli_sweep_writes_resumes_and_refuses_bad_arguments() {
         assert!(err.contains(needle), "{a:?}: {needle:?} not in {err}");
         assert!(!fresh.exists(), "{a:?} created the output");
     }
+}
+
+/// Three bridges that coalesce into a (mock) trimer, which de-coalesces back
+/// into bridges only below V = 0.12: a stand-in for an engine that follows both
+/// morphologies, to test continuation across a change of morphology.
+struct Coalescing {
+    trimer_template: Option<trimer::Solution>,
+}
+
+const DECOALESCE: f64 = 0.12;
+
+impl SweepSolver for Coalescing {
+    type Hint = AxisymHint;
+    fn engine(&self) -> EngineKind {
+        EngineKind::Axisym
+    }
+    fn supports(&self, m: Morphology) -> trimer::Result<()> {
+        match m {
+            Morphology::Bridges | Morphology::Trimer => Ok(()),
+            m => AxisymSweep.supports(m),
+        }
+    }
+    fn solve_point(&mut self, scene: &Scene, hint: Option<&AxisymHint>) -> Result<Converged<AxisymHint>, PointFailure> {
+        let Control::Volume(v) = scene.control else { panic!("volume sweep") };
+        match scene.morphology {
+            Morphology::Trimer => {
+                if v < DECOALESCE {
+                    return Err(PointFailure::Decay { kind: DecayKind::DeCoalescence, reason: "throat empties".into(), new_morphology: Some(Morphology::Bridges) });
+                }
+                let mut sol = self.trimer_template.clone().unwrap_or_else(|| {
+                    let s = Scene { morphology: Morphology::Bridges, control: Control::Volume(0.05), ..scene.clone() };
+                    axisym::solve_scene(&s, Branch::Stable).unwrap()
+                });
+                self.trimer_template = Some(sol.clone());
+                sol.morphology = Morphology::Trimer;
+                sol.volume = v;
+                sol.f12 = 1.0 + v;
+                Ok(Converged { solution: sol, hint: AxisymHint { pressure: v } })
+            }
+            _ => match AxisymSweep.solve_point(scene, hint) {
+                Err(PointFailure::Decay { kind: DecayKind::Coalescence, reason, .. }) => {
+                    Err(PointFailure::Decay { kind: DecayKind::Coalescence, reason, new_morphology: Some(Morphology::Trimer) })
+                }
+                other => other,
+            },
+        }
+    }
+    fn encode_hint(&self, h: &AxisymHint) -> String {
+        AxisymSweep.encode_hint(h)
+    }
+    fn decode_hint(&self, t: &str) -> Option<AxisymHint> {
+        AxisymSweep.decode_hint(t)
+    }
+}
+
+#[test]
+fn sweep_follows_a_new_morphology_and_shows_hysteresis() {
+    let dir = tmp();
+    let spec = SweepSpec { direction: Direction::Both, ..three_volume_spec([0.0, 0.0, 0.0], 0.01, 0.5, 10) };
+    let whole = dir.path().join("whole");
+    let s = sweep::run(&spec, &mut Coalescing { trimer_template: None }, &whole).unwrap();
+    let all = rows(&spec, &whole);
+    let events: Vec<&Row> = all.iter().filter(|r| r.kind == RowKind::Event).collect();
+    assert_eq!(events.len(), 2, "{all:#?}");
+    // out: bridges coalesce at the exact limit, then the trimer is followed to the end
+    let (up, down) = (events[0], events[1]);
+    assert_eq!((up.leg, up.decay, up.new_morphology), (Leg::Forward, Some(DecayKind::Coalescence), Some(Morphology::Trimer)));
+    assert!((up.refined_stable.unwrap() - 0.187627).abs() < 1e-5, "{up:?}");
+    // back: the trimer holds on to V = 0.12, well below where it formed
+    assert_eq!((down.leg, down.decay, down.new_morphology), (Leg::Backward, Some(DecayKind::DeCoalescence), Some(Morphology::Bridges)));
+    assert!(down.refined_failed.unwrap() < DECOALESCE && DECOALESCE <= down.refined_stable.unwrap());
+    assert!(down.refined_stable.unwrap() - down.refined_failed.unwrap() <= spec.bisect_tol);
+    // every grid point is solved once per leg, in the morphology of its side
+    let pts = |leg: Leg| -> Vec<(usize, Morphology)> { all.iter().filter(|r| r.leg == leg && r.kind == RowKind::Point).map(|r| (r.step, r.morphology)).collect() };
+    let out = pts(Leg::Forward);
+    let back = pts(Leg::Backward);
+    assert_eq!(out.iter().map(|p| p.0).collect::<Vec<_>>(), (0..=10).collect::<Vec<_>>());
+    assert_eq!(back.iter().map(|p| p.0).collect::<Vec<_>>(), (0..10).rev().collect::<Vec<_>>());
+    for (step, m) in &out {
+        let expect = if spec.value(*step) < 0.187627 { Morphology::Bridges } else { Morphology::Trimer };
+        assert_eq!(*m, expect, "way out, step {step}");
+    }
+    for (step, m) in &back {
+        let expect = if spec.value(*step) < DECOALESCE { Morphology::Bridges } else { Morphology::Trimer };
+        assert_eq!(*m, expect, "way back, step {step}");
+    }
+    // hysteresis: at V = 0.157 the way out has bridges, the way back a trimer
+    assert!(out.contains(&(3, Morphology::Bridges)) && back.contains(&(3, Morphology::Trimer)));
+    // and the whole thing resumes to the same bytes after a crash anywhere
+    let reference = std::fs::read(&whole).unwrap();
+    for k in 0..s.solver_calls {
+        let path = dir.path().join(format!("cut{k}"));
+        let mut crash = Crashing { inner: Coalescing { trimer_template: None }, calls: 0, limit: k };
+        assert!(sweep::run(&spec, &mut crash, &path).is_err());
+        sweep::run(&spec, &mut Coalescing { trimer_template: None }, &path).unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), reference, "crash after {k} calls");
+    }
+}
+
+#[test]
+fn a_solution_of_another_morphology_is_a_decay() {
+    // a solver that silently returns another morphology: the sweep notices
+    struct Liar;
+    impl SweepSolver for Liar {
+        type Hint = ();
+        fn engine(&self) -> EngineKind {
+            EngineKind::Axisym
+        }
+        fn supports(&self, m: Morphology) -> trimer::Result<()> {
+            AxisymSweep.supports(m)
+        }
+        fn solve_point(&mut self, scene: &Scene, _: Option<&()>) -> Result<Converged<()>, PointFailure> {
+            let mut solution = axisym::solve_scene(scene, Branch::Stable)?;
+            if scene.control == Control::Volume(0.05) && scene.gap(0, 1) > 0.15 {
+                solution.morphology = Morphology::Other;
+            }
+            Ok(Converged { solution, hint: () })
+        }
+    }
+    let dir = tmp();
+    let spec = gap_spec(0.05, 5.0, 0.0, 0.3, 6, Direction::Forward);
+    let path = dir.path().join("liar");
+    sweep::run(&spec, &mut Liar, &path).unwrap();
+    let all = rows(&spec, &path);
+    let ev = the_event(&all);
+    assert_eq!(ev.decay, Some(DecayKind::MorphologyChanged));
+    assert!((ev.refined_stable.unwrap() - 0.15).abs() <= spec.bisect_tol);
+    // "other" is not a morphology this engine sweeps: the leg ends there
+    assert_eq!(ev.new_morphology, None);
+    assert!(ev.reason.contains("not followed"), "{}", ev.reason);
+    assert_eq!(all.len(), 5);
 }
