@@ -470,9 +470,10 @@ impl Row {
             kind,
             step,
             param,
-            s12: scene.gap(0, 1),
-            s13: three.then(|| scene.gap(0, 2)),
-            s23: three.then(|| scene.gap(1, 2)),
+            // as the engines see them (rounding of the bead positions clamped)
+            s12: scene.gap(0, 1).max(0.0),
+            s13: three.then(|| scene.gap(0, 2).max(0.0)),
+            s23: three.then(|| scene.gap(1, 2).max(0.0)),
             volume: None,
             pressure: None,
             energy: None,
