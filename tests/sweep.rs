@@ -558,3 +558,40 @@ fn a_solution_of_another_morphology_is_a_decay() {
     assert!(ev.reason.contains("not followed"), "{}", ev.reason);
     assert_eq!(all.len(), 5);
 }
+
+#[test]
+fn cli_sweep_killed_mid_run_resumes_to_the_same_file() {
+    // a real SIGKILL of the process while it writes, then the same command again
+    let dir = tmp();
+    let (killed, whole) = (dir.path().join("killed.csv"), dir.path().join("whole.csv"));
+    let args = |out: &Path| -> Vec<String> {
+        ["sweep", "--param", "gap", "--from", "0", "--to", "0.5", "--steps", "800", "--volume", "0.05", "--direction", "both", "--out"]
+            .iter()
+            .map(|s| s.to_string())
+            .chain([out.to_str().unwrap().to_string()])
+            .collect()
+    };
+    let mut child = Command::new(env!("CARGO_BIN_EXE_trimer")).args(args(&killed)).stderr(std::process::Stdio::null()).spawn().unwrap();
+    // kill once a few hundred rows are durable (polling, not timing)
+    let t0 = std::time::Instant::now();
+    loop {
+        let n = std::fs::read(&killed).map(|b| b.iter().filter(|c| **c == b'\n').count()).unwrap_or(0);
+        if n > 300 || t0.elapsed().as_secs() > 120 {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    child.kill().unwrap();
+    let status = child.wait().unwrap();
+    let (code, _, err) = trimer(&args(&whole).iter().map(String::as_str).collect::<Vec<_>>());
+    assert_eq!(code, 0, "{err}");
+    let reference = std::fs::read(&whole).unwrap();
+    let partial = std::fs::read(&killed).unwrap();
+    assert!(!status.success() && partial.len() < reference.len(), "the sweep finished before it was killed: the test did not test");
+    // what was finished before the kill is already exactly the reference
+    let complete = partial.iter().rposition(|c| *c == b'\n').map_or(0, |i| i + 1);
+    assert_eq!(partial[..complete], reference[..complete]);
+    let (code, _, err) = trimer(&args(&killed).iter().map(String::as_str).collect::<Vec<_>>());
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(std::fs::read(&killed).unwrap(), reference, "resumed after SIGKILL, the file differs");
+}
