@@ -1,1 +1,877 @@
-//! Datafiles and scripts for three beads: trimer, dimer, bridges, chimera.
+//! Datafiles and scripts for three beads (issue 4): the symmetry-reduced model
+//! (quarter, half or full surface), the trimer start surface triangulated in
+//! Rust, and the evolver `.fe`/`.cmd` text filled from `templates/three.*`.
+//!
+//! Formulation (common.md): contact-line vertices and edges sit on a level-set
+//! constraint of their bead's sphere, one constraint per wetted cap with its own
+//! pole `p` (unit vector from the bead centre to the throat centre, the incentre
+//! of the three centres). The wetted area of a cap is the line integral of
+//! `(p x u) . du / (1 + p.u)` (u = r - c) along its contact line, oriented as the
+//! free-surface facets traverse it (wet cap on the left seen from outside the
+//! bead); the constraint content closes the body so that evolver's volume is the
+//! true liquid volume of the modelled part (`symmetric_content`). Mirror planes
+//! z = 0 (always) and x = 0 (when s13 = s23) pass through every centre and pole
+//! concerned, so they contribute to neither integral.
+//!
+//! The sphere-constraint and mirror-plane text is written here: the shared
+//! `datafile/mod.rs` helpers of the bridge developer did not exist when this
+//! was written.
+
+use nalgebra::{Point3, Vector3};
+use std::collections::{BTreeMap, HashMap};
+
+use crate::error::{Result, TrimerError};
+use crate::scene::{Bead, Morphology, Scene};
+use crate::template::{Values, fill, fmt_num};
+
+const FE_TEMPLATE: &str = include_str!("../../templates/three.fe");
+const CMD_TEMPLATE: &str = include_str!("../../templates/three.cmd");
+
+/// Evolver constraint number of the mirror plane z = 0.
+pub const CON_PLANE_Z: usize = 1;
+/// Evolver constraint number of the mirror plane x = 0 (quarter model).
+pub const CON_PLANE_X: usize = 2;
+/// Evolver constraint number of the sphere of bead `i` (0-based): 3 + i.
+pub fn con_sphere(bead: usize) -> usize {
+    3 + bead
+}
+/// Evolver constraint number of the one-sided "stay outside bead `i`" guard: 6 + i.
+pub fn con_guard(bead: usize) -> usize {
+    6 + bead
+}
+
+/// How much of the surface is modelled.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ModelKind {
+    /// x >= 0, z >= 0 (needs s13 = s23): mirror planes z = 0 and x = 0.
+    Quarter,
+    /// z >= 0: mirror plane z = 0.
+    Half,
+    /// The whole surface, no mirror planes.
+    Full,
+}
+
+impl ModelKind {
+    /// How many copies of the modelled part make the whole surface.
+    pub fn copies(self) -> f64 {
+        match self {
+            ModelKind::Quarter => 4.0,
+            ModelKind::Half => 2.0,
+            ModelKind::Full => 1.0,
+        }
+    }
+}
+
+/// A mirror plane n . r = 0 through the origin, with its evolver constraint.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MirrorPlane {
+    pub normal: Vector3<f64>,
+    pub constraint: usize,
+}
+
+/// A wetted cap: bead, pole direction and evolver constraint.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Cap {
+    pub bead: usize,
+    pub pole: Vector3<f64>,
+    pub constraint: usize,
+}
+
+/// The modelled part of a three-bead scene.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ThreeModel {
+    pub kind: ModelKind,
+    pub beads: Vec<Bead>,
+    pub mirrors: Vec<MirrorPlane>,
+    /// Caps whose contact lines are (partly) in the modelled part.
+    pub caps: Vec<Cap>,
+    /// Throat centre (incentre of the three bead centres).
+    pub throat: Point3<f64>,
+}
+
+impl ThreeModel {
+    /// The model a scene needs: quarter when s13 = s23 (unless `full`), half
+    /// otherwise, whole surface with `full`.
+    pub fn for_scene(scene: &Scene, full: bool) -> Result<ThreeModel> {
+        let kind = if full {
+            ModelKind::Full
+        } else if scene.mirror_x() {
+            ModelKind::Quarter
+        } else {
+            ModelKind::Half
+        };
+        ThreeModel::new(scene, kind)
+    }
+
+    pub fn new(scene: &Scene, kind: ModelKind) -> Result<ThreeModel> {
+        if scene.beads.len() != 3 {
+            return Err(TrimerError::invalid("beads", scene.beads.len(), "the three-bead model needs three beads"));
+        }
+        if kind == ModelKind::Quarter && !scene.mirror_x() {
+            return Err(TrimerError::invalid(
+                "model",
+                "quarter",
+                "the quarter model needs s13 = s23 (bead 3 on the y axis)",
+            ));
+        }
+        let beads = scene.beads.clone();
+        let c: Vec<Point3<f64>> = beads.iter().map(|b| b.center).collect();
+        // Incentre: weights are the lengths of the opposite sides; always inside.
+        let a = [(c[1] - c[2]).norm(), (c[0] - c[2]).norm(), (c[0] - c[1]).norm()];
+        let sum = a[0] + a[1] + a[2];
+        let throat = Point3::from((a[0] * c[0].coords + a[1] * c[1].coords + a[2] * c[2].coords) / sum);
+        let mut mirrors = vec![MirrorPlane { normal: Vector3::z(), constraint: CON_PLANE_Z }];
+        if kind == ModelKind::Full {
+            mirrors.clear();
+        }
+        if kind == ModelKind::Quarter {
+            mirrors.push(MirrorPlane { normal: Vector3::x(), constraint: CON_PLANE_X });
+        }
+        let cap_beads: &[usize] = if kind == ModelKind::Quarter { &[1, 2] } else { &[0, 1, 2] };
+        let caps = cap_beads
+            .iter()
+            .map(|&i| Cap { bead: i, pole: (throat - c[i]).normalize(), constraint: con_sphere(i) })
+            .collect();
+        Ok(ThreeModel { kind, beads, mirrors, caps, throat })
+    }
+
+    pub fn cap_of(&self, bead: usize) -> Option<&Cap> {
+        self.caps.iter().find(|c| c.bead == bead)
+    }
+}
+
+/// A vertex of the start surface with the constraints it is on.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StartVertex {
+    pub pos: Point3<f64>,
+    /// Bead whose sphere the vertex lies on (contact line), if any.
+    pub sphere: Option<usize>,
+    /// Evolver constraint numbers (spheres and mirror planes).
+    pub constraints: Vec<usize>,
+}
+
+/// The start surface: triangles oriented with the normal pointing out of the
+/// liquid, and the derived edge list (oriented as first used by a facet).
+#[derive(Clone, Debug, PartialEq)]
+pub struct StartMesh {
+    pub vertices: Vec<StartVertex>,
+    /// Vertex indices, counter-clockwise seen from the vapour.
+    pub facets: Vec<[usize; 3]>,
+    /// (tail, head, constraints).
+    pub edges: Vec<(usize, usize, Vec<usize>)>,
+    /// Facet edges as signed 1-based edge numbers (evolver convention).
+    pub facet_edges: Vec<[i64; 3]>,
+}
+
+/// Parameters of the trimer start surface.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrimerStart {
+    /// Angular radius (radians) of the start contact lines around each pole in
+    /// the plane z = 0 (must cover the contacts with the neighbours).
+    pub alpha: f64,
+    /// Angular radius (radians) at the top (perpendicular to z = 0).
+    pub alpha_top: f64,
+    /// Grid cells of each sub-patch along the bottom/top sides.
+    pub nu: usize,
+    /// Grid cells along the seam/outer sides.
+    pub nv: usize,
+    /// Free vertices are kept at least this far outside every bead.
+    pub margin: f64,
+}
+
+impl Default for TrimerStart {
+    fn default() -> Self {
+        TrimerStart { alpha: 55f64.to_radians(), alpha_top: 30f64.to_radians(), nu: 8, nv: 6, margin: 0.03 }
+    }
+}
+
+/// Angular radius of the start contact line at azimuth phi around the pole:
+/// an ellipse in angle, `side` in the plane z = 0 (towards the neighbours) and
+/// `top` at phi = pi/2.
+fn cap_angle(start: &TrimerStart, phi: f64) -> f64 {
+    let (a, b) = (start.alpha, start.alpha_top);
+    a * b / ((b * phi.cos()).powi(2) + (a * phi.sin()).powi(2)).sqrt()
+}
+
+/// Point on the start contact line of a bead with pole `pole` at azimuth phi;
+/// phi = 0, pi lie in z = 0, phi in (0, pi) has z > 0.
+fn circle_point(bead: &Bead, pole: &Vector3<f64>, start: &TrimerStart, phi: f64) -> Point3<f64> {
+    let alpha = cap_angle(start, phi);
+    let e2 = Vector3::z();
+    let e1 = e2.cross(pole).normalize();
+    bead.center + bead.radius * (alpha.cos() * pole + alpha.sin() * (phi.cos() * e1 + phi.sin() * e2))
+}
+
+/// Moves `r` out of every bead to at least `1 + margin` from its centre; if
+/// `plane` is given the point is kept in that plane (n . r = d).
+fn push_out(r: Point3<f64>, beads: &[Bead], margin: f64, plane: Option<(Vector3<f64>, f64)>) -> Point3<f64> {
+    let mut r = r;
+    for _ in 0..20 {
+        let mut moved = false;
+        for b in beads {
+            let d = r - b.center;
+            let lim = b.radius + margin;
+            if d.norm() < lim {
+                let mut target = b.center + d.normalize() * lim;
+                if let Some((n, off)) = plane {
+                    target -= n * (n.dot(&target.coords) - off);
+                }
+                r = target;
+                moved = true;
+            }
+        }
+        if !moved {
+            break;
+        }
+    }
+    r
+}
+
+/// One sub-patch of the upper sheet between the seam (A -> E), the side bead
+/// `side` (B -> C over its top) and bead 3 (D -> E). Returns node positions on an
+/// (nu+1) x (nv+1) grid and per-node sphere tags.
+struct SubPatch {
+    pos: Vec<Vec<Point3<f64>>>,
+    sphere: Vec<Vec<Option<usize>>>,
+}
+
+fn sub_patch(
+    model: &ThreeModel,
+    start: &TrimerStart,
+    side: usize,
+    seam_a: Point3<f64>,
+    seam_e: Point3<f64>,
+    phi_e: f64,
+    seam_plane: (Vector3<f64>, f64),
+) -> SubPatch {
+    let (nu, nv) = (start.nu, start.nv);
+    let beads = &model.beads;
+    let c3 = beads[2].center;
+    let ps = (model.throat - beads[side].center).normalize();
+    let p3 = (model.throat - c3).normalize();
+    // The two z = 0 points of the side bead's circle: C is the one nearer bead 3.
+    let (q0, qpi) = (circle_point(&beads[side], &ps, start, 0.0), circle_point(&beads[side], &ps, start, std::f64::consts::PI));
+    let (phi_b, phi_c) = if (q0 - c3).norm() < (qpi - c3).norm() { (std::f64::consts::PI, 0.0) } else { (0.0, std::f64::consts::PI) };
+    let b = circle_point(&beads[side], &ps, start, phi_b);
+    let cpt = circle_point(&beads[side], &ps, start, phi_c);
+    // D: the z = 0 point of bead 3's circle nearer the side bead.
+    let (d0, dpi) = (circle_point(&beads[2], &p3, start, 0.0), circle_point(&beads[2], &p3, start, std::f64::consts::PI));
+    let cs = beads[side].center;
+    let phi_d = if (d0 - cs).norm() < (dpi - cs).norm() { 0.0 } else { std::f64::consts::PI };
+    let d = circle_point(&beads[2], &p3, start, phi_d);
+    // Where B sits on the bottom side, by length: |AB| against the arc B -> C.
+    let ab = (b - seam_a).norm();
+    let bc = std::f64::consts::PI * start.alpha.sin();
+    let ib = ((nu as f64) * ab / (ab + bc)).round().clamp(1.0, (nu - 2) as f64) as usize;
+    let ub = ib as f64 / nu as f64;
+    let zplane = Some((Vector3::z(), 0.0));
+    let bottom = |u: f64| -> Point3<f64> {
+        if u < ub - 1e-12 {
+            let t = u / ub;
+            push_out(seam_a + t * (b - seam_a), beads, start.margin, zplane)
+        } else {
+            let t = (u - ub) / (1.0 - ub);
+            circle_point(&beads[side], &ps, start, phi_b + t * (phi_c - phi_b))
+        }
+    };
+    let top = |u: f64| -> Point3<f64> { circle_point(&beads[2], &p3, start, phi_e + u * (phi_d - phi_e)) };
+    let left = |v: f64| -> Point3<f64> { push_out(seam_a + v * (seam_e - seam_a), beads, start.margin, Some(seam_plane)) };
+    let right = |v: f64| -> Point3<f64> { push_out(cpt + v * (d - cpt), beads, start.margin, zplane) };
+    let mut pos = vec![vec![Point3::origin(); nv + 1]; nu + 1];
+    let mut sphere = vec![vec![None; nv + 1]; nu + 1];
+    for i in 0..=nu {
+        for j in 0..=nv {
+            let (u, v) = (i as f64 / nu as f64, j as f64 / nv as f64);
+            let p = if j == 0 {
+                bottom(u)
+            } else if j == nv {
+                top(u)
+            } else if i == 0 {
+                left(v)
+            } else if i == nu {
+                right(v)
+            } else {
+                let s = (1.0 - v) * bottom(u).coords + v * top(u).coords + (1.0 - u) * left(v).coords + u * right(v).coords
+                    - ((1.0 - u) * (1.0 - v) * seam_a.coords
+                        + u * (1.0 - v) * cpt.coords
+                        + (1.0 - u) * v * seam_e.coords
+                        + u * v * d.coords);
+                push_out(Point3::from(s), beads, start.margin, None)
+            };
+            pos[i][j] = p;
+            sphere[i][j] = if j == 0 && i >= ib {
+                Some(side)
+            } else if j == nv {
+                Some(2)
+            } else {
+                None
+            };
+        }
+    }
+    SubPatch { pos, sphere }
+}
+
+/// The trimer start surface of `model`: already a trimer (liquid across the
+/// throat, outer menisci at the three pairs), contact lines on circles of
+/// half-angle `alpha` around each pole, every free vertex outside the beads.
+pub fn trimer_start(model: &ThreeModel, start: &TrimerStart) -> Result<StartMesh> {
+    if start.nu < 4 || start.nv < 2 {
+        return Err(TrimerError::invalid("start grid", format!("{}x{}", start.nu, start.nv), "needs nu >= 4, nv >= 2"));
+    }
+    let beads = &model.beads;
+    let (c1, c2, c3) = (beads[0].center, beads[1].center, beads[2].center);
+    let m12 = Point3::from((c1.coords + c2.coords) / 2.0);
+    // Seam plane: vertical plane through m12 and c3 (x = 0 for the quarter).
+    let along = (c3 - m12).normalize();
+    let seam_n = Vector3::z().cross(&along).normalize();
+    let seam_n = if seam_n.x < 0.0 { -seam_n } else { seam_n };
+    let seam_plane = (seam_n, seam_n.dot(&m12.coords));
+    // E: the upper point of bead 3's circle in the seam plane.
+    let p3 = (model.throat - c3).normalize();
+    // Bisection on the seam-plane distance along phi in (0, pi).
+    let dist = |phi: f64| seam_n.dot(&(circle_point(&beads[2], &p3, start, phi) - c3));
+    let (mut lo, mut hi) = (1e-3, std::f64::consts::PI - 1e-3);
+    if dist(lo) * dist(hi) > 0.0 {
+        return Err(TrimerError::NoSolution("trimer start: bead 3's start contact line does not cross the seam plane".into()));
+    }
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if dist(lo) * dist(mid) <= 0.0 { hi = mid } else { lo = mid }
+    }
+    let phi_e = 0.5 * (lo + hi);
+    let seam_e = circle_point(&beads[2], &p3, start, phi_e);
+    // A: the outer 12 meniscus on the seam, as deep as the side circles reach.
+    let ps = (model.throat - c2).normalize();
+    let q = [circle_point(&beads[1], &ps, start, 0.0), circle_point(&beads[1], &ps, start, std::f64::consts::PI)];
+    let bq = if (q[0] - c3).norm() > (q[1] - c3).norm() { q[0] } else { q[1] };
+    let depth = (bq - m12).dot(&along).min(-0.05);
+    let seam_a = m12 + depth * along;
+
+    let mut patches = vec![(sub_patch(model, start, 1, seam_a, seam_e, phi_e, seam_plane), false)];
+    if model.kind != ModelKind::Quarter {
+        patches.push((sub_patch(model, start, 0, seam_a, seam_e, phi_e, seam_plane), true));
+    }
+    let mut builder = Builder::default();
+    for (patch, _) in &patches {
+        let (nu, nv) = (patch.pos.len() - 1, patch.pos[0].len() - 1);
+        let ids: Vec<Vec<usize>> =
+            (0..=nu).map(|i| (0..=nv).map(|j| builder.vertex(patch.pos[i][j], patch.sphere[i][j])).collect()).collect();
+        let mut tris = Vec::new();
+        for i in 0..nu {
+            for j in 0..nv {
+                let (a, b, c, d) = (ids[i][j], ids[i + 1][j], ids[i + 1][j + 1], ids[i][j + 1]);
+                let pa = |k: usize| builder.verts[k].0;
+                if (pa(a) - pa(c)).norm() <= (pa(b) - pa(d)).norm() {
+                    tris.push([a, b, c]);
+                    tris.push([a, c, d]);
+                } else {
+                    tris.push([a, b, d]);
+                    tris.push([b, c, d]);
+                }
+            }
+        }
+        // Orient so that the summed normal points up (+z), out of the liquid.
+        let nz: f64 = tris
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|k| builder.verts[k].0);
+                (b - a).cross(&(c - a)).z
+            })
+            .sum();
+        for t in tris {
+            builder.facets.push(if nz >= 0.0 { t } else { [t[0], t[2], t[1]] });
+        }
+    }
+    if model.kind == ModelKind::Full {
+        let n = builder.facets.len();
+        for f in 0..n {
+            let t = builder.facets[f];
+            let m = t.map(|k| {
+                let (p, s) = builder.verts[k];
+                builder.vertex(Point3::new(p.x, p.y, -p.z), s)
+            });
+            builder.facets.push([m[0], m[2], m[1]]);
+        }
+    }
+    builder.finish(model)
+}
+
+#[derive(Default)]
+struct Builder {
+    verts: Vec<(Point3<f64>, Option<usize>)>,
+    index: HashMap<[i64; 3], usize>,
+    facets: Vec<[usize; 3]>,
+}
+
+impl Builder {
+    /// Adds a vertex, merging with an existing one at the same position.
+    fn vertex(&mut self, p: Point3<f64>, sphere: Option<usize>) -> usize {
+        let key = [p.x, p.y, p.z].map(|x| (x * 1e9).round() as i64);
+        if let Some(&k) = self.index.get(&key) {
+            if self.verts[k].1.is_none() {
+                self.verts[k].1 = sphere;
+            }
+            return k;
+        }
+        self.verts.push((p, sphere));
+        self.index.insert(key, self.verts.len() - 1);
+        self.verts.len() - 1
+    }
+
+    fn finish(self, model: &ThreeModel) -> Result<StartMesh> {
+        // Edges and how many facets use each.
+        let mut edge_of: BTreeMap<(usize, usize), usize> = BTreeMap::new();
+        let mut edges: Vec<(usize, usize)> = Vec::new();
+        let mut uses: Vec<usize> = Vec::new();
+        let mut facet_edges = Vec::with_capacity(self.facets.len());
+        for t in &self.facets {
+            let mut fe = [0i64; 3];
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                let key = (a.min(b), a.max(b));
+                let e = *edge_of.entry(key).or_insert_with(|| {
+                    edges.push((a, b));
+                    uses.push(0);
+                    edges.len() - 1
+                });
+                uses[e] += 1;
+                fe[k] = if edges[e].0 == a { e as i64 + 1 } else { -(e as i64 + 1) };
+            }
+            facet_edges.push(fe);
+        }
+        if let Some(e) = uses.iter().position(|&u| u > 2) {
+            return Err(TrimerError::NoSolution(format!("start mesh: edge {} is used by {} facets", e + 1, uses[e])));
+        }
+        let mut on_boundary = vec![false; self.verts.len()];
+        for (e, &(a, b)) in edges.iter().enumerate() {
+            if uses[e] == 1 {
+                on_boundary[a] = true;
+                on_boundary[b] = true;
+            }
+        }
+        let vertices: Vec<StartVertex> = self
+            .verts
+            .iter()
+            .enumerate()
+            .map(|(k, &(pos, sphere))| {
+                let mut constraints = Vec::new();
+                for m in &model.mirrors {
+                    if on_boundary[k] && m.normal.dot(&pos.coords).abs() < 1e-12 {
+                        constraints.push(m.constraint);
+                    }
+                }
+                if let Some(s) = sphere {
+                    constraints.push(con_sphere(s));
+                }
+                StartVertex { pos, sphere, constraints }
+            })
+            .collect();
+        let edges = edges
+            .iter()
+            .enumerate()
+            .map(|(e, &(a, b))| {
+                let common: Vec<usize> = if uses[e] == 1 {
+                    vertices[a].constraints.iter().copied().filter(|c| vertices[b].constraints.contains(c)).collect()
+                } else {
+                    Vec::new()
+                };
+                (a, b, common)
+            })
+            .collect::<Vec<_>>();
+        // Every boundary edge must be on exactly one constraint.
+        for (e, (a, b, c)) in edges.iter().enumerate() {
+            if uses[e] == 1 && c.len() != 1 {
+                return Err(TrimerError::NoSolution(format!(
+                    "start mesh: boundary edge {} ({:?} -> {:?}) is on constraints {:?}",
+                    e + 1,
+                    vertices[*a].pos,
+                    vertices[*b].pos,
+                    c
+                )));
+            }
+        }
+        Ok(StartMesh { vertices, facets: self.facets, edges, facet_edges })
+    }
+}
+
+/// Geometry of a start mesh checked in Rust, independently of evolver.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StartCheck {
+    /// Volume of the modelled part: free facets plus the wetted caps by
+    /// quadrature over the sphere (not the line integrals evolver uses).
+    pub volume_part: f64,
+    /// Smallest distance of a free vertex from a bead surface.
+    pub min_clearance: f64,
+    /// Largest distance of a contact vertex from its sphere.
+    pub max_sphere_error: f64,
+}
+
+/// Checks a start mesh: clearance of free vertices, contact vertices on their
+/// spheres, and the enclosed volume by an independent route (for the start
+/// circles of half-angle `alpha`).
+pub fn check_start(model: &ThreeModel, mesh: &StartMesh, start: &TrimerStart) -> StartCheck {
+    let mut min_clearance = f64::INFINITY;
+    let mut max_sphere_error: f64 = 0.0;
+    for v in &mesh.vertices {
+        match v.sphere {
+            Some(s) => max_sphere_error = max_sphere_error.max(((v.pos - model.beads[s].center).norm() - 1.0).abs()),
+            None => {
+                for b in &model.beads {
+                    min_clearance = min_clearance.min((v.pos - b.center).norm() - b.radius);
+                }
+            }
+        }
+    }
+    // Free surface: 1/3 sum of r . n dA (exact for flat facets).
+    let mut vol = 0.0;
+    for t in &mesh.facets {
+        let [a, b, c] = t.map(|k| mesh.vertices[k].pos);
+        vol += a.coords.dot(&(b - a).cross(&(c - a))) / 6.0;
+    }
+    // Caps: -(1/3) integral of (c + u) . u dA over the cap part in the model.
+    let inside_model = |r: &Point3<f64>| model.mirrors.iter().all(|m| m.normal.dot(&r.coords) >= 0.0);
+    let (nt, np) = (400usize, 800usize);
+    for cap in &model.caps {
+        let bead = &model.beads[cap.bead];
+        let p = cap.pole;
+        let e1 = if p.z.abs() < 0.9 { Vector3::z().cross(&p).normalize() } else { Vector3::x().cross(&p).normalize() };
+        let e2 = p.cross(&e1);
+        let mut acc = 0.0;
+        for ip in 0..np {
+            let ph = (ip as f64 + 0.5) * std::f64::consts::TAU / np as f64;
+            let alpha = cap_angle(start, ph);
+            for it in 0..nt {
+                let th = (it as f64 + 0.5) * alpha / nt as f64;
+                let u = th.cos() * p + th.sin() * (ph.cos() * e1 + ph.sin() * e2);
+                let r = bead.center + u;
+                if inside_model(&r) {
+                    acc += (bead.center.coords + u).dot(&u) * th.sin() * (alpha / nt as f64);
+                }
+            }
+        }
+        vol -= acc * (std::f64::consts::TAU / np as f64) / 3.0;
+    }
+    StartCheck { volume_part: vol, min_clearance, max_sphere_error }
+}
+
+fn num(x: f64) -> String {
+    fmt_num(x)
+}
+
+/// Evolver expression text for `(p x u)_k` etc., with u = r - c.
+fn cross_terms(a: &Vector3<f64>, c: &Point3<f64>) -> [String; 3] {
+    let u = [format!("(x-({}))", num(c.x)), format!("(y-({}))", num(c.y)), format!("(z-({}))", num(c.z))];
+    // (a x u)_i = a_j u_k - a_k u_j for (i, j, k) cyclic.
+    let term = |j: usize, k: usize| format!("({})*{} - ({})*{}", num(a[j]), u[k], num(a[k]), u[j]);
+    [term(1, 2), term(2, 0), term(0, 1)]
+}
+
+/// The constraint block of one wetted cap.
+fn cap_constraint(cap: &Cap, bead: &Bead) -> String {
+    let c = bead.center;
+    let p = cap.pole;
+    let u = [format!("(x-({}))", num(c.x)), format!("(y-({}))", num(c.y)), format!("(z-({}))", num(c.z))];
+    let denom = format!("(1 + ({})*{} + ({})*{} + ({})*{})", num(p.x), u[0], num(p.y), u[1], num(p.z), u[2]);
+    let pxu = cross_terms(&p, &c);
+    let cxu = cross_terms(&c.coords, &c);
+    let mut s = String::new();
+    s.push_str(&format!(
+        "// bead {} sphere; wetted-cap pole ({:.6}, {:.6}, {:.6})\nconstraint {}\nformula: {}^2 + {}^2 + {}^2 = 1\n",
+        cap.bead + 1,
+        p.x,
+        p.y,
+        p.z,
+        cap.constraint,
+        u[0],
+        u[1],
+        u[2]
+    ));
+    s.push_str("energy:\n");
+    for k in 0..3 {
+        s.push_str(&format!("e{}: -costh*({})/{}\n", k + 1, pxu[k], denom));
+    }
+    s.push_str("content:\n");
+    for k in 0..3 {
+        s.push_str(&format!("c{}: -(0.5*({}) + ({})/{})/3\n", k + 1, cxu[k], pxu[k], denom));
+    }
+    s
+}
+
+/// What the generated datafile starts from.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DatafileSpec {
+    pub theta0_deg: f64,
+    /// Target volume of the modelled part (volume control), or None.
+    pub volume_part: Option<f64>,
+    /// Fixed pressure (pressure control), or None.
+    pub pressure: Option<f64>,
+    pub title: String,
+    /// Keep free vertices outside every bead with one-sided constraints.
+    pub guards: bool,
+}
+
+/// The `.fe` text of a model and its start mesh.
+pub fn datafile(model: &ThreeModel, mesh: &StartMesh, spec: &DatafileSpec) -> Result<String> {
+    let mut constraints = String::new();
+    for m in &model.mirrors {
+        let name = if m.constraint == CON_PLANE_Z { "z" } else { "x" };
+        constraints.push_str(&format!("// mirror plane {name} = 0 (90 degree contact, no energy, no content)\nconstraint {}\nformula: {name} = 0\n\n", m.constraint));
+    }
+    for cap in &model.caps {
+        constraints.push_str(&cap_constraint(cap, &model.beads[cap.bead]));
+        constraints.push('\n');
+    }
+    let guards: Vec<usize> = if spec.guards { (0..3).map(con_guard).collect() } else { Vec::new() };
+    if spec.guards {
+        for (i, b) in model.beads.iter().enumerate() {
+            constraints.push_str(&format!(
+                "// free surface stays outside bead {} (one-sided; hessian ignores it, g honours it)\nconstraint {} nonnegative\nformula: (x-({}))^2 + (y-({}))^2 + (z-({}))^2 = 1\n\n",
+                i + 1,
+                con_guard(i),
+                num(b.center.x),
+                num(b.center.y),
+                num(b.center.z)
+            ));
+        }
+    }
+    let with_guards = |cs: &[usize]| -> Vec<usize> {
+        let mut out = cs.to_vec();
+        if !cs.iter().any(|c| (3..6).contains(c)) {
+            out.extend(&guards);
+        }
+        out
+    };
+    let mut vertices = String::new();
+    for (k, v) in mesh.vertices.iter().enumerate() {
+        vertices.push_str(&format!("{} {} {} {}", k + 1, num(v.pos.x), num(v.pos.y), num(v.pos.z)));
+        let cs = with_guards(&v.constraints);
+        if !cs.is_empty() {
+            let cs: Vec<String> = cs.iter().map(|c| c.to_string()).collect();
+            vertices.push_str(&format!(" constraint {}", cs.join(" ")));
+        }
+        vertices.push('\n');
+    }
+    let mut edges = String::new();
+    for (k, (a, b, cs)) in mesh.edges.iter().enumerate() {
+        edges.push_str(&format!("{} {} {}", k + 1, a + 1, b + 1));
+        let cs = with_guards(cs);
+        if !cs.is_empty() {
+            let cs: Vec<String> = cs.iter().map(|c| c.to_string()).collect();
+            edges.push_str(&format!(" constraint {}", cs.join(" ")));
+        }
+        edges.push('\n');
+    }
+    let mut faces = String::new();
+    for (k, fe) in mesh.facet_edges.iter().enumerate() {
+        faces.push_str(&format!("{} {} {} {}", k + 1, fe[0], fe[1], fe[2]));
+        if spec.guards {
+            let cs: Vec<String> = guards.iter().map(|c| c.to_string()).collect();
+            faces.push_str(&format!(" constraint {}", cs.join(" ")));
+        }
+        faces.push('\n');
+    }
+    let mut body = String::from("1");
+    for k in 0..mesh.facets.len() {
+        if k % 20 == 19 {
+            body.push_str(" \\\n ");
+        }
+        body.push_str(&format!(" {}", k + 1));
+    }
+    match (spec.volume_part, spec.pressure) {
+        (Some(v), None) => body.push_str(&format!(" volume {}", num(v))),
+        (None, Some(p)) => body.push_str(&format!(" pressure {}", num(p))),
+        _ => return Err(TrimerError::invalid("control", "both/neither", "give exactly one of volume or pressure")),
+    }
+    let mut vals = Values::new();
+    vals.set("title", spec.title.clone())
+        .set("model", format!("{:?}", model.kind).to_lowercase())
+        .num("costh", spec.theta0_deg.to_radians().cos())
+        .set("constraints", constraints)
+        .set("vertices", vertices)
+        .set("edges", edges)
+        .set("faces", faces)
+        .set("bodies", body);
+    fill("three.fe", FE_TEMPLATE, &vals)
+}
+
+/// One continuation stage: contact angle and total volume (or pressure).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Stage {
+    pub theta0_deg: f64,
+    /// Target of the modelled part (volume control) or the pressure.
+    pub control: f64,
+}
+
+/// Script settings.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ScriptSpec {
+    pub stages: Vec<Stage>,
+    /// Refinement levels after the continuation (results printed per level).
+    pub levels: u32,
+    /// Relaxation steps per stage (g, with u and V between blocks).
+    pub stage_iters: u32,
+    /// Pressure control instead of volume control.
+    pub pressure_control: bool,
+    /// Dump file name written after the last level ("" for none).
+    pub dump: String,
+    /// Refinements of the start mesh before the continuation.
+    pub pre_refine: u32,
+}
+
+/// The evolver command script (`.cmd`) of the continuation and refinement.
+pub fn script(model: &ThreeModel, spec: &ScriptSpec) -> Result<String> {
+    let c = |i: usize| model.beads[i].center;
+    let mut checks = String::new();
+    // Free vertices: smallest clearance from any bead.
+    checks.push_str("  minclear := 1e9;\n  foreach vertex vv where ");
+    let caps: Vec<String> = model.caps.iter().map(|cp| format!("not on_constraint {}", cp.constraint)).collect();
+    checks.push_str(&caps.join(" and "));
+    checks.push_str(" do {\n");
+    for i in 0..3 {
+        checks.push_str(&format!(
+            "    dd := sqrt((vv.x-({}))^2 + (vv.y-({}))^2 + (vv.z-({}))^2) - 1; if dd < minclear then minclear := dd;\n",
+            num(c(i).x),
+            num(c(i).y),
+            num(c(i).z)
+        ));
+    }
+    checks.push_str("  };\n  minpole := 1e9;\n");
+    for cap in &model.caps {
+        let cc = c(cap.bead);
+        let p = cap.pole;
+        checks.push_str(&format!(
+            "  foreach vertex vv where on_constraint {} do {{ dd := 1 + ({})*(vv.x-({})) + ({})*(vv.y-({})) + ({})*(vv.z-({})); if dd < minpole then minpole := dd; }};\n",
+            cap.constraint,
+            num(p.x),
+            num(cc.x),
+            num(p.y),
+            num(cc.y),
+            num(p.z),
+            num(cc.z)
+        ));
+    }
+    let mut stages = String::new();
+    for (k, st) in spec.stages.iter().enumerate() {
+        let set_control = if spec.pressure_control {
+            format!("body[1].pressure := {};", num(st.control))
+        } else {
+            format!("body[1].target := {};", num(st.control))
+        };
+        stages.push_str(&format!(
+            "stage := {}; costh := {}; {} recalc; relax({}); checks(); report(); stagecheck();\n",
+            k + 1,
+            num(st.theta0_deg.to_radians().cos()),
+            set_control,
+            spec.stage_iters
+        ));
+    }
+    let mut edge_prints = String::new();
+    for cap in &model.caps {
+        edge_prints.push_str(&format!(
+            "  foreach edge ee where on_constraint {} do printf \"TRIMER cedge {} %.17g %.17g %.17g %.17g %.17g %.17g\\n\", ee.vertex[1].x, ee.vertex[1].y, ee.vertex[1].z, ee.vertex[2].x, ee.vertex[2].y, ee.vertex[2].z;\n",
+            cap.constraint, cap.bead
+        ));
+    }
+    let mut vals = Values::new();
+    vals.set("checks", checks)
+        .set("stages", stages)
+        .set("levels", spec.levels.to_string())
+        .set("pre", "r; ".repeat(spec.pre_refine as usize))
+        .set("edge_prints", edge_prints)
+        .set("dump", if spec.dump.is_empty() { String::new() } else { format!("dump \"{}\";", spec.dump) });
+    fill("three.cmd", CMD_TEMPLATE, &vals)
+}
+
+/// A continuation from a large contact angle and the start volume down to the
+/// target angle and volume: `n` stages, theta0 geometric in (theta - target),
+/// the volume interpolated together with it (both quadratic in the stage index).
+pub fn continuation(theta_start: f64, v_start: f64, theta: f64, v: f64, n: usize) -> Vec<Stage> {
+    (0..=n)
+        .map(|k| {
+            let t = k as f64 / n as f64;
+            // Quadratic in t: small steps near the small target angle.
+            let w = (1.0 - t) * (1.0 - t);
+            Stage { theta0_deg: theta + (theta_start - theta) * w, control: v + (v_start - v) * w }
+        })
+        .collect()
+}
+
+/// Convenience for a scene: the quarter/half/full model of a trimer scene and
+/// its start mesh.
+pub fn trimer_model(scene: &Scene, full: bool, start: &TrimerStart) -> Result<(ThreeModel, StartMesh)> {
+    if scene.morphology != Morphology::Trimer {
+        return Err(TrimerError::ImpossibleMorphology {
+            morphology: scene.morphology.to_string(),
+            reason: "only the trimer start surface is implemented in evolver so far".into(),
+        });
+    }
+    let model = ThreeModel::for_scene(scene, full)?;
+    let mesh = trimer_start(&model, start)?;
+    Ok((model, mesh))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{Control, Gaps3};
+
+    fn reference() -> Scene {
+        Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.2), Morphology::Trimer).unwrap()
+    }
+
+    #[test]
+    fn start_mesh_is_outside_and_on_spheres() {
+        for kind in [ModelKind::Quarter, ModelKind::Half, ModelKind::Full] {
+            let model = ThreeModel::new(&reference(), kind).unwrap();
+            let start = TrimerStart::default();
+            let mesh = trimer_start(&model, &start).unwrap();
+            let ck = check_start(&model, &mesh, &start);
+            assert!(ck.min_clearance > 0.0, "{kind:?} {ck:?}");
+            assert!(ck.max_sphere_error < 1e-12, "{kind:?} {ck:?}");
+            assert!(ck.volume_part > 0.0, "{kind:?} {ck:?}");
+            if std::env::var("TRIMER_DEBUG_FE").is_ok() {
+                let spec = DatafileSpec { theta0_deg: 50.0, volume_part: Some(ck.volume_part), pressure: None, title: "debug".into(), guards: std::env::var("GUARDS").is_ok() };
+                let fe = datafile(&model, &mesh, &spec).unwrap();
+                std::fs::write(format!("/tmp/three_{kind:?}.fe"), fe).unwrap();
+                eprintln!("{kind:?}: {ck:?} facets {}", mesh.facets.len());
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod debug_fine {
+    use super::*;
+    use crate::scene::{Control, Gaps3};
+    #[test]
+    #[ignore]
+    fn write_fine() {
+        let scene = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.2), Morphology::Trimer).unwrap();
+        let model = ThreeModel::new(&scene, ModelKind::Quarter).unwrap();
+        let start = TrimerStart { nu: 48, nv: 36, ..TrimerStart::default() };
+        let mesh = trimer_start(&model, &start).unwrap();
+        let ck = check_start(&model, &mesh, &start);
+        eprintln!("{ck:?}");
+        let spec = DatafileSpec { theta0_deg: 50.0, volume_part: Some(ck.volume_part), pressure: None, title: "debug".into(), guards: std::env::var("GUARDS").is_ok() };
+        std::fs::write("/tmp/t3/fine.fe", datafile(&model, &mesh, &spec).unwrap()).unwrap();
+        let atop: f64 = std::env::var("ATOP").map(|s| s.parse().unwrap()).unwrap_or(30.0);
+        let aside: f64 = std::env::var("ASIDE").map(|s| s.parse().unwrap()).unwrap_or(55.0);
+        let start = TrimerStart { alpha_top: atop.to_radians(), alpha: aside.to_radians(), ..TrimerStart::default() };
+        let mesh = trimer_start(&model, &start).unwrap();
+        let ck = check_start(&model, &mesh, &start);
+        eprintln!("coarse {ck:?}");
+        let spec = DatafileSpec { theta0_deg: 50.0, volume_part: Some(ck.volume_part), pressure: None, title: "debug".into(), guards: std::env::var("GUARDS").is_ok() };
+        std::fs::write("/tmp/t3/q.fe", datafile(&model, &mesh, &spec).unwrap()).unwrap();
+        let n: usize = std::env::var("NST").map(|s| s.parse().unwrap()).unwrap_or(8);
+        let sspec = ScriptSpec {
+            stages: continuation(50.0, ck.volume_part, 5.0, 0.05, n),
+            levels: std::env::var("LEV").map(|s| s.parse().unwrap()).unwrap_or(2),
+            stage_iters: 5,
+            pressure_control: false,
+            dump: "q.dmp".into(),
+            pre_refine: std::env::var("PRE").map(|s| s.parse().unwrap()).unwrap_or(1),
+        };
+        std::fs::write("/tmp/t3/q.cmd", script(&model, &sspec).unwrap()).unwrap();
+    }
+}
