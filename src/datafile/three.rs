@@ -13,19 +13,22 @@
 //! z = 0 (always) and x = 0 (when s13 = s23) pass through every centre and pole
 //! concerned, so they contribute to neither integral.
 //!
-//! The sphere-constraint and mirror-plane text is written here: the shared
-//! `datafile/mod.rs` helpers of the bridge developer did not exist when this
-//! was written.
+//! The sphere-constraint, mirror-plane and header text comes from the shared
+//! helpers in `datafile/mod.rs` (bead centres are datafile parameters
+//! `b1x` ... `b3z`, cos(theta0) is `ctheta`).
 
 use nalgebra::{Point3, Vector3};
 use std::collections::{BTreeMap, HashMap};
 
 use crate::error::{Result, TrimerError};
 use crate::scene::{Bead, Morphology, Scene};
+use super::{COS_THETA_PARAM, SphereConstraint, header, plane_constraint, sphere_constraint};
 use crate::template::{Values, fill, fmt_num};
 
 const FE_TEMPLATE: &str = include_str!("../../templates/three.fe");
 const CMD_TEMPLATE: &str = include_str!("../../templates/three.cmd");
+const ENERGY_TEMPLATE: &str = include_str!("../../templates/three_energy.cmd");
+const COMMON_TEMPLATE: &str = include_str!("../../templates/three_common.cmd");
 
 /// Evolver constraint number of the mirror plane z = 0.
 pub const CON_PLANE_Z: usize = 1;
@@ -559,43 +562,10 @@ fn num(x: f64) -> String {
     fmt_num(x)
 }
 
-/// Evolver expression text for `(p x u)_k` etc., with u = r - c.
-fn cross_terms(a: &Vector3<f64>, c: &Point3<f64>) -> [String; 3] {
-    let u = [format!("(x-({}))", num(c.x)), format!("(y-({}))", num(c.y)), format!("(z-({}))", num(c.z))];
-    // (a x u)_i = a_j u_k - a_k u_j for (i, j, k) cyclic.
-    let term = |j: usize, k: usize| format!("({})*{} - ({})*{}", num(a[j]), u[k], num(a[k]), u[j]);
-    [term(1, 2), term(2, 0), term(0, 1)]
-}
-
-/// The constraint block of one wetted cap.
-fn cap_constraint(cap: &Cap, bead: &Bead) -> String {
-    let c = bead.center;
-    let p = cap.pole;
-    let u = [format!("(x-({}))", num(c.x)), format!("(y-({}))", num(c.y)), format!("(z-({}))", num(c.z))];
-    let denom = format!("(1 + ({})*{} + ({})*{} + ({})*{})", num(p.x), u[0], num(p.y), u[1], num(p.z), u[2]);
-    let pxu = cross_terms(&p, &c);
-    let cxu = cross_terms(&c.coords, &c);
-    let mut s = String::new();
-    s.push_str(&format!(
-        "// bead {} sphere; wetted-cap pole ({:.6}, {:.6}, {:.6})\nconstraint {}\nformula: {}^2 + {}^2 + {}^2 = 1\n",
-        cap.bead + 1,
-        p.x,
-        p.y,
-        p.z,
-        cap.constraint,
-        u[0],
-        u[1],
-        u[2]
-    ));
-    s.push_str("energy:\n");
-    for k in 0..3 {
-        s.push_str(&format!("e{}: -costh*({})/{}\n", k + 1, pxu[k], denom));
-    }
-    s.push_str("content:\n");
-    for k in 0..3 {
-        s.push_str(&format!("c{}: -(0.5*({}) + ({})/{})/3\n", k + 1, cxu[k], pxu[k], denom));
-    }
-    s
+/// Datafile parameter names of bead `i`'s centre (scripts move beads by
+/// changing them).
+pub fn center_params(bead: usize) -> [String; 3] {
+    ["x", "y", "z"].map(|k| format!("b{}{k}", bead + 1))
 }
 
 /// What the generated datafile starts from.
@@ -613,25 +583,37 @@ pub struct DatafileSpec {
 
 /// The `.fe` text of a model and its start mesh.
 pub fn datafile(model: &ThreeModel, mesh: &StartMesh, spec: &DatafileSpec) -> Result<String> {
+    let mut params = BTreeMap::new();
+    params.insert(COS_THETA_PARAM.to_string(), spec.theta0_deg.to_radians().cos());
+    for (i, b) in model.beads.iter().enumerate() {
+        let names = center_params(i);
+        for k in 0..3 {
+            params.insert(names[k].clone(), b.center[k]);
+        }
+    }
     let mut constraints = String::new();
     for m in &model.mirrors {
-        let name = if m.constraint == CON_PLANE_Z { "z" } else { "x" };
-        constraints.push_str(&format!("// mirror plane {name} = 0 (90 degree contact, no energy, no content)\nconstraint {}\nformula: {name} = 0\n\n", m.constraint));
+        let axis = if m.constraint == CON_PLANE_Z { 2 } else { 0 };
+        constraints.push_str(&plane_constraint(m.constraint, axis));
+        constraints.push('\n');
     }
     for cap in &model.caps {
-        constraints.push_str(&cap_constraint(cap, &model.beads[cap.bead]));
+        constraints.push_str(&sphere_constraint(&SphereConstraint {
+            id: cap.constraint,
+            center_params: center_params(cap.bead),
+            pole: cap.pole,
+            radius: model.beads[cap.bead].radius,
+        }));
         constraints.push('\n');
     }
     let guards: Vec<usize> = if spec.guards { (0..3).map(con_guard).collect() } else { Vec::new() };
     if spec.guards {
-        for (i, b) in model.beads.iter().enumerate() {
+        for i in 0..3 {
+            let [cx, cy, cz] = center_params(i);
             constraints.push_str(&format!(
-                "// free surface stays outside bead {} (one-sided; hessian ignores it, g honours it)\nconstraint {} nonnegative\nformula: (x-({}))^2 + (y-({}))^2 + (z-({}))^2 = 1\n\n",
-                i + 1,
+                "constraint {}  // one-sided guard: free surface outside bead {} (hessian ignores it, g honours it)\nnonnegative\nformula: (x-{cx})^2 + (y-{cy})^2 + (z-{cz})^2 = 1\n\n",
                 con_guard(i),
-                num(b.center.x),
-                num(b.center.y),
-                num(b.center.z)
+                i + 1
             ));
         }
     }
@@ -642,36 +624,27 @@ pub fn datafile(model: &ThreeModel, mesh: &StartMesh, spec: &DatafileSpec) -> Re
         }
         out
     };
-    let mut vertices = String::new();
+    let list = |cs: &[usize]| -> String {
+        if cs.is_empty() {
+            String::new()
+        } else {
+            let cs: Vec<String> = cs.iter().map(|c| c.to_string()).collect();
+            format!(" constraint {}", cs.join(" "))
+        }
+    };
+    let mut elements = String::from("vertices\n");
     for (k, v) in mesh.vertices.iter().enumerate() {
-        vertices.push_str(&format!("{} {} {} {}", k + 1, num(v.pos.x), num(v.pos.y), num(v.pos.z)));
-        let cs = with_guards(&v.constraints);
-        if !cs.is_empty() {
-            let cs: Vec<String> = cs.iter().map(|c| c.to_string()).collect();
-            vertices.push_str(&format!(" constraint {}", cs.join(" ")));
-        }
-        vertices.push('\n');
+        elements.push_str(&format!("{} {} {} {}{}\n", k + 1, num(v.pos.x), num(v.pos.y), num(v.pos.z), list(&with_guards(&v.constraints))));
     }
-    let mut edges = String::new();
+    elements.push_str("\nedges\n");
     for (k, (a, b, cs)) in mesh.edges.iter().enumerate() {
-        edges.push_str(&format!("{} {} {}", k + 1, a + 1, b + 1));
-        let cs = with_guards(cs);
-        if !cs.is_empty() {
-            let cs: Vec<String> = cs.iter().map(|c| c.to_string()).collect();
-            edges.push_str(&format!(" constraint {}", cs.join(" ")));
-        }
-        edges.push('\n');
+        elements.push_str(&format!("{} {} {}{}\n", k + 1, a + 1, b + 1, list(&with_guards(cs))));
     }
-    let mut faces = String::new();
+    elements.push_str("\nfaces\n");
     for (k, fe) in mesh.facet_edges.iter().enumerate() {
-        faces.push_str(&format!("{} {} {} {}", k + 1, fe[0], fe[1], fe[2]));
-        if spec.guards {
-            let cs: Vec<String> = guards.iter().map(|c| c.to_string()).collect();
-            faces.push_str(&format!(" constraint {}", cs.join(" ")));
-        }
-        faces.push('\n');
+        elements.push_str(&format!("{} {} {} {}{}\n", k + 1, fe[0], fe[1], fe[2], list(&guards)));
     }
-    let mut body = String::from("1");
+    let mut body = String::from("bodies\n1");
     for k in 0..mesh.facets.len() {
         if k % 20 == 19 {
             body.push_str(" \\\n ");
@@ -683,14 +656,12 @@ pub fn datafile(model: &ThreeModel, mesh: &StartMesh, spec: &DatafileSpec) -> Re
         (None, Some(p)) => body.push_str(&format!(" pressure {}", num(p))),
         _ => return Err(TrimerError::invalid("control", "both/neither", "give exactly one of volume or pressure")),
     }
+    body.push('\n');
     let mut vals = Values::new();
-    vals.set("title", spec.title.clone())
+    vals.set("header", header(&spec.title, &params))
         .set("model", format!("{:?}", model.kind).to_lowercase())
-        .num("costh", spec.theta0_deg.to_radians().cos())
         .set("constraints", constraints)
-        .set("vertices", vertices)
-        .set("edges", edges)
-        .set("faces", faces)
+        .set("elements", elements)
         .set("bodies", body);
     fill("three.fe", FE_TEMPLATE, &vals)
 }
@@ -707,50 +678,88 @@ pub struct Stage {
 #[derive(Clone, Debug, PartialEq)]
 pub struct ScriptSpec {
     pub stages: Vec<Stage>,
-    /// Refinement levels after the continuation (results printed per level).
+    /// Refinement levels after the continuation (level 0 is the continuation
+    /// mesh); each level is converged, checked, printed and dumped.
     pub levels: u32,
-    /// Relaxation steps per stage (g, with u and V between blocks).
-    pub stage_iters: u32,
+    /// g steps per grooming block.
+    pub g_block: u32,
+    /// Grooming blocks (g, u, V) per continuation stage.
+    pub stage_blocks: u32,
+    /// Newton stops when a hessian step changes the part's E by less than this.
+    pub h_tol: f64,
+    pub max_hessian: u32,
+    /// Converge cycles per level (groom + Newton + confirm).
+    pub max_cycles: u32,
     /// Pressure control instead of volume control.
     pub pressure_control: bool,
-    /// Dump file name written after the last level ("" for none).
-    pub dump: String,
     /// Refinements of the start mesh before the continuation.
     pub pre_refine: u32,
+    /// Whether the datafile has guard constraints (counted in the checks).
+    pub guards: bool,
+}
+
+impl ScriptSpec {
+    /// Name of the dump of level `l`.
+    pub fn dump_name(l: u32) -> String {
+        format!("three_L{l}.dmp")
+    }
+}
+
+fn common(model: &ThreeModel, g_block: u32, h_tol: f64, max_hessian: u32, max_cycles: u32, guards: bool) -> Result<String> {
+    let cap_cons: Vec<usize> = model.caps.iter().map(|c| c.constraint).collect();
+    let free_where: Vec<String> = cap_cons.iter().map(|c| format!("not on_constraint {c}")).collect();
+    let free_where = free_where.join(" and ");
+    let mut checks = String::new();
+    checks.push_str(&format!("  minclear := 1e9;\n  foreach vertex vv where {free_where} do {{\n"));
+    for i in 0..3 {
+        let [cx, cy, cz] = center_params(i);
+        checks.push_str(&format!("    dd := sqrt((vv.x-{cx})^2 + (vv.y-{cy})^2 + (vv.z-{cz})^2) - 1; if dd < minclear then minclear := dd;\n"));
+    }
+    checks.push_str("  };\n  minpole := 1e9;\n");
+    for cap in &model.caps {
+        let [cx, cy, cz] = center_params(cap.bead);
+        let p = cap.pole;
+        checks.push_str(&format!(
+            "  foreach vertex vv where on_constraint {} do {{ dd := 1 + ({})*(vv.x-{cx}) + ({})*(vv.y-{cy}) + ({})*(vv.z-{cz}); if dd < minpole then minpole := dd; }};\n",
+            cap.constraint,
+            num(p.x),
+            num(p.y),
+            num(p.z)
+        ));
+    }
+    checks.push_str("  ghits := 0;\n");
+    if guards {
+        for i in 0..3 {
+            let g = con_guard(i);
+            checks.push_str(&format!("  foreach vertex vv where on_constraint {g} and hit_constraint {g} do ghits := ghits + 1;\n"));
+        }
+    }
+    let mut move_contacts = String::new();
+    for cap in &model.caps {
+        let (mx, my) = match cap.bead {
+            0 => ("m1x", "0"),
+            1 => ("m2x", "0"),
+            _ => ("m3x", "m3y"),
+        };
+        move_contacts.push_str(&format!("  set vertex x x + {mx} where on_constraint {};\n", cap.constraint));
+        if my != "0" {
+            move_contacts.push_str(&format!("  set vertex y y + {my} where on_constraint {};\n", cap.constraint));
+        }
+    }
+    let mut vals = Values::new();
+    vals.set("images", format!("{}", model.kind.copies()))
+        .set("g_block", g_block.to_string())
+        .num("h_tol", h_tol)
+        .set("max_hessian", max_hessian.to_string())
+        .set("max_cycles", max_cycles.to_string())
+        .set("checks", checks)
+        .set("move_contacts", move_contacts)
+        .set("free_where", free_where);
+    fill("three_common.cmd", COMMON_TEMPLATE, &vals)
 }
 
 /// The evolver command script (`.cmd`) of the continuation and refinement.
 pub fn script(model: &ThreeModel, spec: &ScriptSpec) -> Result<String> {
-    let c = |i: usize| model.beads[i].center;
-    let mut checks = String::new();
-    // Free vertices: smallest clearance from any bead.
-    checks.push_str("  minclear := 1e9;\n  foreach vertex vv where ");
-    let caps: Vec<String> = model.caps.iter().map(|cp| format!("not on_constraint {}", cp.constraint)).collect();
-    checks.push_str(&caps.join(" and "));
-    checks.push_str(" do {\n");
-    for i in 0..3 {
-        checks.push_str(&format!(
-            "    dd := sqrt((vv.x-({}))^2 + (vv.y-({}))^2 + (vv.z-({}))^2) - 1; if dd < minclear then minclear := dd;\n",
-            num(c(i).x),
-            num(c(i).y),
-            num(c(i).z)
-        ));
-    }
-    checks.push_str("  };\n  minpole := 1e9;\n");
-    for cap in &model.caps {
-        let cc = c(cap.bead);
-        let p = cap.pole;
-        checks.push_str(&format!(
-            "  foreach vertex vv where on_constraint {} do {{ dd := 1 + ({})*(vv.x-({})) + ({})*(vv.y-({})) + ({})*(vv.z-({})); if dd < minpole then minpole := dd; }};\n",
-            cap.constraint,
-            num(p.x),
-            num(cc.x),
-            num(p.y),
-            num(cc.y),
-            num(p.z),
-            num(cc.z)
-        ));
-    }
     let mut stages = String::new();
     for (k, st) in spec.stages.iter().enumerate() {
         let set_control = if spec.pressure_control {
@@ -759,28 +768,57 @@ pub fn script(model: &ThreeModel, spec: &ScriptSpec) -> Result<String> {
             format!("body[1].target := {};", num(st.control))
         };
         stages.push_str(&format!(
-            "stage := {}; costh := {}; {} recalc; relax({}); checks(); report(); stagecheck();\n",
+            "stage := {}; ctheta := {}; {} recalc; relax({}); checks(); report(); stagecheck();\n",
             k + 1,
             num(st.theta0_deg.to_radians().cos()),
             set_control,
-            spec.stage_iters
+            spec.stage_blocks
         ));
     }
-    let mut edge_prints = String::new();
-    for cap in &model.caps {
-        edge_prints.push_str(&format!(
-            "  foreach edge ee where on_constraint {} do printf \"TRIMER cedge {} %.17g %.17g %.17g %.17g %.17g %.17g\\n\", ee.vertex[1].x, ee.vertex[1].y, ee.vertex[1].z, ee.vertex[2].x, ee.vertex[2].y, ee.vertex[2].z;\n",
-            cap.constraint, cap.bead
+    let mut levels = String::new();
+    for l in 0..=spec.levels {
+        if l > 0 {
+            levels.push_str("r;\n");
+        }
+        levels.push_str(&format!(
+            "level := {l}; converge_level(); checks(); level_out(); dump \"{}\";\n",
+            ScriptSpec::dump_name(l)
         ));
     }
     let mut vals = Values::new();
-    vals.set("checks", checks)
+    vals.set("common", common(model, spec.g_block, spec.h_tol, spec.max_hessian, spec.max_cycles, spec.guards)?)
+        .set("pre", "r;\n".repeat(spec.pre_refine as usize))
         .set("stages", stages)
-        .set("levels", spec.levels.to_string())
-        .set("pre", "r; ".repeat(spec.pre_refine as usize))
-        .set("edge_prints", edge_prints)
-        .set("dump", if spec.dump.is_empty() { String::new() } else { format!("dump \"{}\";", spec.dump) });
+        .set("levels", levels);
     fill("three.cmd", CMD_TEMPLATE, &vals)
+}
+
+/// One rigid displacement of the beads for the energy route.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BeadMove {
+    pub m1x: f64,
+    pub m2x: f64,
+    pub m3x: f64,
+    pub m3y: f64,
+}
+
+/// The energy-route script: from the loaded dump, apply each move in turn
+/// (moves are cumulative), re-converge with Newton, print `TRIMER e<k> E hde`.
+pub fn energy_script(model: &ThreeModel, moves: &[BeadMove], h_tol: f64, max_hessian: u32) -> Result<String> {
+    let mut text = String::new();
+    for (k, m) in moves.iter().enumerate() {
+        text.push_str(&format!(
+            "m1x := {}; m2x := {}; m3x := {}; m3y := {}; move_beads(); newton(); checks();\nprintf \"TRIMER e{} %.17g %.6g %.17g %.17g\\n\", images*total_energy, images*hde, images*body[1].volume, minclear;\n",
+            num(m.m1x),
+            num(m.m2x),
+            num(m.m3x),
+            num(m.m3y),
+            k + 1
+        ));
+    }
+    let mut vals = Values::new();
+    vals.set("common", common(model, 20, h_tol, max_hessian, 1, false)?).set("moves", text);
+    fill("three_energy.cmd", ENERGY_TEMPLATE, &vals)
 }
 
 /// A continuation from a large contact angle and the start volume down to the
@@ -867,10 +905,14 @@ mod debug_fine {
         let sspec = ScriptSpec {
             stages: continuation(50.0, ck.volume_part, 5.0, 0.05, n),
             levels: std::env::var("LEV").map(|s| s.parse().unwrap()).unwrap_or(2),
-            stage_iters: 5,
+            g_block: 20,
+            stage_blocks: 5,
+            h_tol: 1e-12,
+            max_hessian: 10,
+            max_cycles: 3,
             pressure_control: false,
-            dump: "q.dmp".into(),
             pre_refine: std::env::var("PRE").map(|s| s.parse().unwrap()).unwrap_or(1),
+            guards: true,
         };
         std::fs::write("/tmp/t3/q.cmd", script(&model, &sspec).unwrap()).unwrap();
     }

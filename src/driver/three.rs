@@ -1,12 +1,504 @@
-//! Evolver engine for three beads.
+//! Evolver engine for three beads (issue 4): the trimer run (continuation from
+//! a large contact angle, refinement levels), contact-line forces on every
+//! bead reassembled over the mirror planes, the pair decomposition, the shape
+//! descriptors d and h, the classification of the converged surface, error
+//! estimates over the levels, and the energy route (dE/ds12 with bead 3 kept
+//! touching, dE/dy3 for bead 3 moved along y) from shifted level dumps.
+
+use std::time::{Duration, Instant};
+
+use nalgebra::{Point3, Vector3};
+use serde::Serialize;
 
 use super::EvolverOptions;
+use super::bridge::{Estimate, estimate};
+use crate::datafile::three::{
+    BeadMove, CON_PLANE_Z, DatafileSpec, ModelKind, ScriptSpec, ThreeModel, TrimerStart, check_start, continuation, datafile,
+    energy_script, script, trimer_start,
+};
+use crate::dump::{Results, parse_dump, parse_results};
 use crate::error::{Result, TrimerError};
-use crate::runner::EvolverRunner;
-use crate::scene::Scene;
-use crate::solution::Solution;
+use crate::forces::{Mirror, PairForces, bead_forces, contact_edges, decompose, reassemble};
+use crate::mesh::Mesh;
+use crate::runner::{EvolverJob, EvolverRunner};
+use crate::scene::{Control, Morphology, Scene};
+use crate::solution::{EngineKind, Provenance, Solution, Termination};
 
+/// Contact angle (degrees) the continuation starts from.
+pub const THETA_START_DEG: f64 = 50.0;
+
+/// Tunable settings of a three-bead run (defaults are what was measured to work).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ThreeSettings {
+    pub start: TrimerStart,
+    /// Continuation stages from THETA_START_DEG to theta0.
+    pub stages: usize,
+    /// Refinements of the start mesh before the continuation.
+    pub pre_refine: u32,
+    /// Refinement levels after the continuation (level 0 is the continuation mesh).
+    pub levels: u32,
+    pub g_block: u32,
+    pub stage_blocks: u32,
+    pub h_tol: f64,
+    pub max_hessian: u32,
+    pub max_cycles: u32,
+    /// Step of the energy-route differences (s12 and y3).
+    pub ds: f64,
+}
+
+impl Default for ThreeSettings {
+    fn default() -> Self {
+        ThreeSettings {
+            start: TrimerStart { alpha: 55f64.to_radians(), alpha_top: 15f64.to_radians(), nu: 8, nv: 6, margin: 0.03 },
+            stages: 10,
+            pre_refine: 2,
+            levels: 2,
+            g_block: 20,
+            stage_blocks: 5,
+            h_tol: 1e-12,
+            max_hessian: 10,
+            max_cycles: 3,
+            ds: 1e-3,
+        }
+    }
+}
+
+/// One continuation stage as evolver reported it.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct StageRecord {
+    pub theta0_deg: f64,
+    pub energy: f64,
+    pub volume: f64,
+    pub pressure: f64,
+    pub min_clearance: f64,
+    pub min_pole: f64,
+}
+
+/// One converged refinement level.
+#[derive(Clone, Debug)]
+pub struct Level {
+    pub level: u32,
+    pub facets: usize,
+    /// Whole-surface energy E = A - cos(theta0) A_wet.
+    pub energy: f64,
+    /// Whole-surface volume.
+    pub volume: f64,
+    pub pressure: f64,
+    /// Smallest clearance of a free vertex from a bead surface.
+    pub min_clearance: f64,
+    /// Smallest 1 + p.u over contact vertices (0 at a pole's antipode).
+    pub min_pole: f64,
+    pub hessian_steps: u32,
+    /// |dE| of the last hessian step (whole surface).
+    pub hessian_de: f64,
+    /// |dE| of the confirming g pass after Newton (whole surface).
+    pub g_after: f64,
+    /// Free vertices resting on a guard constraint.
+    pub guard_hits: usize,
+    /// Total force on each bead (line plus pressure), whole surface.
+    pub forces: Vec<Vector3<f64>>,
+    pub pairs: PairForces,
+    /// Meniscus distance d (paper III.A).
+    pub d: Option<f64>,
+    /// Lamella thickness h (None where not defined).
+    pub h: Option<f64>,
+    pub morphology: Morphology,
+    /// Reasons the level is not trustworthy (empty when it is).
+    pub issues: Vec<String>,
+    pub dump: String,
+}
+
+/// The continuation and levels of one scene.
+#[derive(Clone, Debug)]
+pub struct ThreeRun {
+    pub model: ThreeModel,
+    pub stages: Vec<StageRecord>,
+    pub levels: Vec<Level>,
+    pub start_volume: f64,
+    pub wall: Duration,
+    pub log: String,
+}
+
+/// Energy-route forces at one level.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct EnergyRoute {
+    /// dE/ds12 at fixed V, bead 3 kept touching beads 1 and 2 (= F12).
+    pub f12: f64,
+    /// dE/dy3 for bead 3 moved along y (one-sided, second order).
+    pub de_dy3: f64,
+    /// |E after returning to the start| - E0 (reversibility of the moves).
+    pub back_error: f64,
+    pub ds: f64,
+}
+
+fn job_timeout(opts: &EvolverOptions) -> Duration {
+    opts.timeout
+}
+
+fn stage_records(res: &Results) -> Vec<StageRecord> {
+    res.series("stage")
+        .filter(|v| v.len() >= 7)
+        .map(|v| StageRecord {
+            theta0_deg: v[1],
+            energy: v[2],
+            volume: v[3],
+            pressure: v[4],
+            min_clearance: v[5],
+            min_pole: v[6],
+        })
+        .collect()
+}
+
+/// The point where the interface crosses the seam line (through the midpoint
+/// of beads 1, 2 and bead 3's centre, in z = 0), from the boundary edges in
+/// the mirror plane z = 0: the crossing farthest from bead 3.
+fn seam_crossing(mesh: &Mesh, model: &ThreeModel) -> Option<Point3<f64>> {
+    let c = |i: usize| model.beads[i].center;
+    let m12 = Point3::from((c(0).coords + c(1).coords) / 2.0);
+    let along = (c(2) - m12).normalize();
+    let n = Vector3::z().cross(&along);
+    let mut best: Option<(f64, Point3<f64>)> = None;
+    for e in mesh.edges_on_constraint(CON_PLANE_Z) {
+        let [a, b] = mesh.edges[e].v;
+        let (pa, pb) = (mesh.vertices[a].pos, mesh.vertices[b].pos);
+        let (sa, sb) = (n.dot(&(pa - m12)), n.dot(&(pb - m12)));
+        if sa * sb > 0.0 || sa == sb {
+            continue;
+        }
+        let t = sa / (sa - sb);
+        let p = pa + t * (pb - pa);
+        let dist = (p - c(2)).norm();
+        if best.is_none_or(|(d, _)| dist > d) {
+            best = Some((dist, p));
+        }
+    }
+    best.map(|(_, p)| p)
+}
+
+/// Lamella thickness: twice the lowest height of a free vertex above the
+/// interior of the triangle of centres (mirror symmetry in z = 0); None when
+/// the lowest point lies at the triangle's edge (no concave throat meniscus).
+fn lamella(mesh: &Mesh, model: &ThreeModel) -> Option<f64> {
+    let c: Vec<Point3<f64>> = model.beads.iter().map(|b| b.center).collect();
+    let edge_dist = |p: &Point3<f64>| -> Option<f64> {
+        let mut dmin = f64::INFINITY;
+        let mut sign = 0.0;
+        for k in 0..3 {
+            let (a, b) = (c[k], c[(k + 1) % 3]);
+            let t = b - a;
+            let cross = t.x * (p.y - a.y) - t.y * (p.x - a.x);
+            if sign == 0.0 {
+                sign = cross.signum();
+            } else if cross.signum() != sign {
+                return None;
+            }
+            dmin = dmin.min(cross.abs() / (t.x * t.x + t.y * t.y).sqrt());
+        }
+        Some(dmin)
+    };
+    let cap_cons: Vec<usize> = model.caps.iter().map(|c| c.constraint).collect();
+    let mut best: Option<(f64, f64)> = None;
+    for v in &mesh.vertices {
+        if v.pos.z <= 0.0 || v.constraints.iter().any(|k| cap_cons.contains(k)) {
+            continue;
+        }
+        if let Some(de) = edge_dist(&v.pos) {
+            if best.is_none_or(|(z, _)| v.pos.z < z) {
+                best = Some((v.pos.z, de));
+            }
+        }
+    }
+    match best {
+        Some((z, de)) if de > 0.05 => Some(2.0 * z),
+        _ => None,
+    }
+}
+
+/// Classifies the converged surface of the one-body model: a trimer when the
+/// interface crosses the seam line beyond the line of centres of beads 1 and
+/// 2 (liquid spans the gap and fills the throat), a dimer when it crosses
+/// between that line and bead 3.
+pub fn classify(model: &ThreeModel, crossing: Option<Point3<f64>>) -> Morphology {
+    let c = |i: usize| model.beads[i].center;
+    let m12 = Point3::from((c(0).coords + c(1).coords) / 2.0);
+    let along = (c(2) - m12).normalize();
+    match crossing {
+        Some(p) if (p - m12).dot(&along) <= 0.0 => Morphology::Trimer,
+        Some(_) => Morphology::Dimer,
+        None => Morphology::Other,
+    }
+}
+
+fn mirrors_of(model: &ThreeModel) -> Vec<Mirror> {
+    model
+        .mirrors
+        .iter()
+        .map(|m| if m.constraint == CON_PLANE_Z { Mirror::z0() } else { Mirror::x0() })
+        .collect()
+}
+
+/// Forces, decomposition and descriptors of one dumped level.
+pub fn analyse_level(model: &ThreeModel, theta0_rad: f64, pressure: f64, dump: &str) -> Result<(Vec<Vector3<f64>>, PairForces, Option<f64>, Option<f64>, Morphology, usize)> {
+    let mesh = parse_dump(dump)?;
+    let map: Vec<(usize, usize)> = model.caps.iter().map(|c| (c.constraint, c.bead)).collect();
+    let edges = contact_edges(&mesh, &map, &model.beads)?;
+    let full = reassemble(&edges, &mirrors_of(model), &model.beads)?;
+    let forces = bead_forces(&full, &model.beads, theta0_rad, pressure);
+    let pairs = decompose(&model.beads, &forces)?;
+    let crossing = seam_crossing(&mesh, model);
+    let d = crossing.map(|p| (p - model.beads[2].center).norm() - model.beads[2].radius);
+    let h = lamella(&mesh, model);
+    let morph = classify(model, crossing);
+    Ok((forces, pairs, d, h, morph, mesh.facets.len()))
+}
+
+/// Runs the continuation and the refinement levels of a trimer scene.
+pub fn run_levels(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, runner: &dyn EvolverRunner) -> Result<ThreeRun> {
+    let t0 = Instant::now();
+    if scene.morphology != Morphology::Trimer {
+        return Err(TrimerError::ImpossibleMorphology {
+            morphology: scene.morphology.to_string(),
+            reason: "the evolver three-bead engine only builds trimer start surfaces so far (dimer, bridges, chimera: not implemented)".into(),
+        });
+    }
+    let model = ThreeModel::for_scene(scene, opts.full)?;
+    let mesh = trimer_start(&model, &set.start)?;
+    let ck = check_start(&model, &mesh, &set.start);
+    if !(ck.min_clearance > 0.0 && ck.max_sphere_error < 1e-9 && ck.volume_part > 0.0) {
+        return Err(TrimerError::NoSolution(format!("trimer start surface failed its checks: {ck:?}")));
+    }
+    let copies = model.kind.copies();
+    let (target, pressure_control) = match scene.control {
+        Control::Volume(v) => (v / copies, false),
+        Control::Pressure(p) => (p, true),
+    };
+    let spec = DatafileSpec {
+        theta0_deg: THETA_START_DEG,
+        volume_part: Some(ck.volume_part),
+        pressure: None,
+        title: format!("trimer: three beads, gaps {:?}, theta0 {} deg, {:?}", scene.gaps3().map(|g| g.as_array()), scene.theta0_deg, scene.control),
+        guards: true,
+    };
+    let fe = datafile(&model, &mesh, &spec)?;
+    let mut stages = continuation(THETA_START_DEG, ck.volume_part, scene.theta0_deg, if pressure_control { ck.volume_part } else { target }, set.stages);
+    if pressure_control {
+        // Volume continuation in angle at the start volume, then the pressure.
+        stages.push(crate::datafile::three::Stage { theta0_deg: scene.theta0_deg, control: target });
+    }
+    let sspec = ScriptSpec {
+        stages,
+        levels: set.levels,
+        g_block: set.g_block,
+        stage_blocks: set.stage_blocks,
+        h_tol: set.h_tol,
+        max_hessian: set.max_hessian,
+        max_cycles: set.max_cycles,
+        pressure_control: false,
+        pre_refine: set.pre_refine,
+        guards: true,
+    };
+    let mut cmd = script(&model, &sspec)?;
+    if pressure_control {
+        // The last stage switches the body to a fixed pressure.
+        let last = cmd.rfind("body[1].target := ").expect("stage line");
+        let end = cmd[last..].find(';').unwrap() + last;
+        cmd.replace_range(last..end, &format!("unset body[1] target; body[1].pressure := {}", crate::template::fmt_num(target)));
+        cmd = cmd.replace("abs(body[1].volume - body[1].target) > 1e-4*abs(body[1].target)", "0");
+    }
+    let outputs: Vec<String> = (0..=set.levels).map(ScriptSpec::dump_name).collect();
+    let job = EvolverJob { name: "three".into(), datafile: fe, script: cmd, outputs: outputs.clone(), timeout: job_timeout(opts) };
+    let run = runner.run(&job)?;
+    let res = parse_results(&run.log)?;
+    let stages = stage_records(&res);
+    if let Some(f) = res.series("fail").next() {
+        return Err(TrimerError::NotConverged {
+            reason: format!(
+                "continuation stage {} failed its geometry checks (min clearance {:.3e}, min 1+p.u {:.3e}, volume {:.6}); stages: {:?}",
+                f.first().copied().unwrap_or(f64::NAN),
+                f.get(1).copied().unwrap_or(f64::NAN),
+                f.get(2).copied().unwrap_or(f64::NAN),
+                f.get(3).copied().unwrap_or(f64::NAN),
+                stages
+            ),
+        });
+    }
+    let theta = scene.theta0();
+    let mut levels = Vec::new();
+    for (k, v) in res.series("level").enumerate() {
+        if v.len() < 13 {
+            return Err(TrimerError::Parse { what: format!("`TRIMER level` line {k} has {} values, expected 13", v.len()), log_tail: crate::error::log_tail(&run.log, 20) });
+        }
+        if v.iter().any(|x| !x.is_finite()) {
+            return Err(TrimerError::NotConverged { reason: format!("level {k}: non-finite results {v:?} (the evolution blew up)") });
+        }
+        let dump = run.file(&outputs[k])?.to_string();
+        let (forces, pairs, d, h, morph, facets) = analyse_level(&model, theta, v[3], &dump)?;
+        let mut issues = Vec::new();
+        if v[4] < -1e-4 {
+            issues.push(format!("free vertex {:.2e} inside a bead", -v[4]));
+        }
+        if v[5] < 0.05 {
+            issues.push(format!("contact line near its pole's antipode (1+p.u = {:.3})", v[5]));
+        }
+        if v[12] > 0.0 {
+            issues.push(format!("{} free vertices rest on a guard constraint", v[12]));
+        }
+        if v[11] == 0.0 {
+            issues.push(format!("not converged after {} cycles (g after Newton changed E by {:.2e})", v[10], v[9]));
+        }
+        if let Control::Volume(vt) = scene.control {
+            if (v[2] - vt).abs() > 1e-8 * vt.max(1.0) {
+                issues.push(format!("volume {} off target {vt}", v[2]));
+            }
+        }
+        levels.push(Level {
+            level: v[0] as u32,
+            facets,
+            energy: v[1],
+            volume: v[2],
+            pressure: v[3],
+            min_clearance: v[4],
+            min_pole: v[5],
+            hessian_steps: v[7] as u32,
+            hessian_de: v[8],
+            g_after: v[9],
+            guard_hits: v[12] as usize,
+            forces,
+            pairs,
+            d,
+            h,
+            morphology: morph,
+            issues,
+            dump,
+        });
+    }
+    if levels.is_empty() {
+        return Err(TrimerError::Parse { what: "no `TRIMER level` lines".into(), log_tail: crate::error::log_tail(&run.log, 30) });
+    }
+    Ok(ThreeRun { model, stages, levels, start_volume: ck.volume_part * copies, wall: t0.elapsed(), log: run.log })
+}
+
+/// y of bead 3 when it touches beads 1 and 2 at gap s12.
+fn y3_touching(s12: f64) -> f64 {
+    let h = 1.0 + s12 / 2.0;
+    (4.0 - h * h).sqrt()
+}
+
+/// The energy route at one level: F12 = dE/ds12 (central difference, bead 3
+/// kept touching beads 1 and 2), and dE/dy3 (bead 3 moved along y; one-sided
+/// second order). Needs s13 = s23 = 0 for the F12 move to keep contacts.
+pub fn energy_route(scene: &Scene, run: &ThreeRun, level: &Level, ds: f64, set: &ThreeSettings, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<EnergyRoute> {
+    let g = scene.gaps3().ok_or_else(|| TrimerError::invalid("beads", scene.beads.len(), "three beads"))?;
+    if g.s13.abs() > 1e-12 || g.s23.abs() > 1e-12 {
+        return Err(TrimerError::invalid("gaps", format!("{:?}", g.as_array()), "the energy route moves bead 3 touching beads 1 and 2: s13 = s23 = 0"));
+    }
+    let s = g.s12;
+    if s < ds {
+        return Err(TrimerError::invalid("s12", s, format!("at least the energy-route step {ds} (central difference)")));
+    }
+    let dy_p = y3_touching(s + ds) - y3_touching(s);
+    let dy_m = y3_touching(s - ds) - y3_touching(s + ds);
+    let back = y3_touching(s) - y3_touching(s - ds);
+    let moves = [
+        BeadMove { m1x: -ds / 2.0, m2x: ds / 2.0, m3x: 0.0, m3y: dy_p },
+        BeadMove { m1x: ds, m2x: -ds, m3x: 0.0, m3y: dy_m },
+        BeadMove { m1x: -ds / 2.0, m2x: ds / 2.0, m3x: 0.0, m3y: back },
+        BeadMove { m1x: 0.0, m2x: 0.0, m3x: 0.0, m3y: ds },
+        BeadMove { m1x: 0.0, m2x: 0.0, m3x: 0.0, m3y: ds },
+    ];
+    let cmd = energy_script(&run.model, &moves, set.h_tol, set.max_hessian)?;
+    let job = EvolverJob { name: format!("three_energy_L{}", level.level), datafile: level.dump.clone(), script: cmd, outputs: vec![], timeout: job_timeout(opts) };
+    let out = runner.run(&job)?;
+    let res = parse_results(&out.log)?;
+    let e = |k: usize| -> Result<f64> { Ok(res.get_all(&format!("e{k}"))?[0]) };
+    let (e0, ep, em, eb, ey1, ey2) = (e(0)?, e(1)?, e(2)?, e(3)?, e(4)?, e(5)?);
+    Ok(EnergyRoute {
+        f12: (ep - em) / (2.0 * ds),
+        de_dy3: (-3.0 * eb + 4.0 * ey1 - ey2) / (2.0 * ds),
+        back_error: (eb - e0).abs(),
+        ds,
+    })
+}
+
+fn est(levels: &[Level], f: impl Fn(&Level) -> f64) -> Estimate {
+    let x: Vec<f64> = levels.iter().map(f).collect();
+    estimate(&x)
+}
+
+/// Solves a three-bead scene with evolver (trimer morphology).
 pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<Solution> {
-    let _ = (scene, opts, runner);
-    Err(TrimerError::NoSolution("not implemented yet".into()))
+    let t0 = Instant::now();
+    let set = ThreeSettings { levels: opts.max_refinements.min(4), ..ThreeSettings::default() };
+    let run = run_levels(scene, opts, &set, runner)?;
+    let last = run.levels.last().expect("at least one level");
+    let f12 = est(&run.levels, |l| l.pairs.f12);
+    let f13 = est(&run.levels, |l| l.pairs.f13.unwrap_or(f64::NAN));
+    let f23 = est(&run.levels, |l| l.pairs.f23.unwrap_or(f64::NAN));
+    let scale = f12.value.abs().max(f13.value.abs()).max(f23.value.abs()).max(1e-12);
+    let rel_err = f12.error.max(f13.error).max(f23.error) / scale;
+    let issues: Vec<String> = last.issues.clone();
+    let converged = issues.is_empty() && rel_err <= opts.tol;
+    let termination = if converged { Termination::ToleranceReached } else if issues.is_empty() { Termination::MaxRefinements } else { Termination::Other(issues.join("; ")) };
+    let mut sol = Solution {
+        engine: EngineKind::Evolver,
+        morphology: last.morphology,
+        requested_morphology: scene.morphology,
+        control: scene.control,
+        theta0_deg: scene.theta0_deg,
+        gaps: scene.gaps3().map(|g| g.as_array().to_vec()).unwrap_or_default(),
+        volume: last.volume,
+        pressure: last.pressure,
+        energy: last.energy,
+        f12: f12.value,
+        f13: Some(f13.value),
+        f23: Some(f23.value),
+        force_vectors: last.forces.iter().map(|f| [f.x, f.y, f.z]).collect(),
+        error_estimate: rel_err,
+        converged,
+        termination,
+        refinements: Some(last.level),
+        facets: Some(last.facets),
+        wall_s: 0.0,
+        evolver_version: runner.version(),
+        provenance: Provenance {
+            trimer_version: Solution::crate_version(),
+            evolver_binary: runner.binary().map(|p| p.display().to_string()),
+            evolver_version: runner.version(),
+            tol: Some(opts.tol),
+            kept_in: opts.keep.as_ref().map(|p| p.display().to_string()),
+        },
+        details: Default::default(),
+    };
+    let levels_json: Vec<serde_json::Value> = run
+        .levels
+        .iter()
+        .map(|l| {
+            serde_json::json!({
+                "level": l.level, "facets": l.facets, "energy": l.energy, "pressure": l.pressure,
+                "F12": l.pairs.f12, "F13": l.pairs.f13, "F23": l.pairs.f23,
+                "decomposition_residual": l.pairs.residual, "out_of_plane": l.pairs.out_of_plane,
+                "d": l.d, "h": l.h, "issues": l.issues,
+            })
+        })
+        .collect();
+    sol = sol
+        .with_detail("model", run.model.kind)
+        .with_detail("decomposition_residual", last.pairs.residual)
+        .with_detail("out_of_plane", last.pairs.out_of_plane)
+        .with_detail("net_force", {
+            let n: Vector3<f64> = last.forces.iter().sum();
+            n.norm()
+        })
+        .with_detail("d", last.d)
+        .with_detail("h", last.h)
+        .with_detail("F12_last_level", f12.last)
+        .with_detail("F13_last_level", f13.last)
+        .with_detail("levels", levels_json)
+        .with_detail("continuation", &run.stages);
+    if opts.check_energy && run.model.kind != ModelKind::Full {
+        let er = energy_route(scene, &run, last, set.ds, &set, opts, runner)?;
+        sol = sol.with_detail("F12_energy", er.f12).with_detail("dE_dy3", er.de_dy3).with_detail("F3y_contact", last.forces[2].y).with_detail("energy_route_back_error", er.back_error);
+    }
+    sol.wall_s = t0.elapsed().as_secs_f64();
+    Ok(sol)
 }
