@@ -20,7 +20,7 @@ procedure checks() {
 }
 
 procedure report() {
-  printf "TRIMER stage %d %.17g %.17g %.17g %.17g %.17g %.17g %d\n", stage, acos(ctheta)*180/pi, images*total_energy, images*body[1].volume, body[1].pressure, minclear, minpole, facet_count;
+  printf "TRIMER stage %d %.17g %.17g %.17g %.17g %.17g %.17g %d %.3f\n", stage, acos(ctheta)*180/pi, images*total_energy, images*body[1].volume, body[1].pressure, minclear, minpole, facet_count, clock;
 }
 
 procedure stagecheck() {
@@ -99,7 +99,7 @@ procedure converge_level() {
 }
 
 procedure level_out() {
-  printf "TRIMER level %d %.17g %.17g %.17g %.17g %.17g %d %d %.6g %.6g %d %d %d\n", level, images*total_energy, images*body[1].volume, body[1].pressure, minclear, minpole, facet_count, hsteps, images*hde, images*gafter, cycles, conv, ghits;
+  printf "TRIMER level %d %.17g %.17g %.17g %.17g %.17g %d %d %.6g %.6g %d %d %d %.3f\n", level, images*total_energy, images*body[1].volume, body[1].pressure, minclear, minpole, facet_count, hsteps, images*hde, images*gafter, cycles, conv, ghits, clock;
 }
 
 // Moves the beads by (m1x, 0), (m2x, 0), (m3x, m3y) and the mesh with them:

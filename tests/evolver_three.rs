@@ -23,7 +23,12 @@ fn trimer_reference_levels_print() {
     let scene = reference(Control::Volume(0.2));
     let opts = EvolverOptions::default();
     let levels: u32 = std::env::var("LEV").map(|s| s.parse().unwrap()).unwrap_or(2);
-    let set = ThreeSettings { levels, ..ThreeSettings::default() };
+    let model = match std::env::var("MODEL").as_deref() {
+        Ok("half") => Some(trimer::datafile::three::ModelKind::Half),
+        Ok("full") => Some(trimer::datafile::three::ModelKind::Full),
+        _ => None,
+    };
+    let set = ThreeSettings { levels, model, ..ThreeSettings::default() };
     let r = runner();
     let t = std::time::Instant::now();
     let run = run_levels(&scene, &opts, &set, &r).unwrap();
@@ -43,4 +48,60 @@ fn trimer_reference_levels_print() {
         }
     }
     let _ = r.version();
+}
+
+/// Solves the reference trimer with the real evolver and prints the JSON
+/// (`TRIMER_KEEP=DIR` records the run; LEV sets the refinement levels).
+#[test]
+#[ignore]
+fn trimer_solve_print() {
+    let scene = reference(Control::Volume(0.2));
+    let levels: u32 = std::env::var("LEV").map(|s| s.parse().unwrap()).unwrap_or(1);
+    let opts = EvolverOptions { max_refinements: levels, check_energy: true, ..EvolverOptions::default() };
+    let sol = trimer::driver::solve(&scene, &opts, &runner()).unwrap();
+    println!("{}", trimer::report::json(&sol));
+}
+
+/// Replays a recorded real run (reference trimer, levels 0 and 1, energy
+/// route at level 1; tests/data/three/trimer_L1) through the whole driver:
+/// forces from the dumped contact lines, reassembly over the two mirror
+/// planes, pair decomposition, descriptors, stability and the energy route.
+#[test]
+fn trimer_replay_reference() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three/trimer_L1");
+    let replay = trimer::runner::ReplayRunner::new(dir).unwrap();
+    let scene = reference(Control::Volume(0.2));
+    let opts = EvolverOptions { max_refinements: 1, check_energy: true, ..EvolverOptions::default() };
+    let sol = trimer::driver::solve(&scene, &opts, &replay).unwrap();
+    assert_eq!(sol.morphology, Morphology::Trimer);
+    assert!((sol.volume - 0.2).abs() < 1e-9, "volume {}", sol.volume);
+    let (f12, f13, f23) = (sol.f12, sol.f13.unwrap(), sol.f23.unwrap());
+    // The paper: F13 around 6 (close to 2 pi cos 5 deg = 6.26 for V -> 0).
+    assert!((5.8..6.2).contains(&f13), "F13 {f13}");
+    assert!((3.7..4.0).contains(&f12), "F12 {f12}");
+    // Mirror symmetry x -> -x: F13 = F23, no out-of-plane force.
+    assert!((f13 - f23).abs() < 1e-9 * f13, "F13 {f13} F23 {f23}");
+    let oop = sol.details["out_of_plane"].as_f64().unwrap();
+    assert!(oop < 1e-9, "out of plane {oop}");
+    // Net force: zero in the limit; at 6k facets it is the discretisation error.
+    let net = sol.details["net_force"].as_f64().unwrap();
+    assert!(net > 0.0 && net < 2e-2, "net force {net}");
+    // Energy route at the same level: dE/ds12 agrees with the contact line to
+    // the level's discretisation error (both converge from below).
+    let fe = sol.details["F12_energy"].as_f64().unwrap();
+    assert!(fe > f12 && (fe - f12) / f12 < 1e-2, "F12 energy {fe} contact {f12}");
+    // Bead 3 moved along y: dE/dy3 = -F3.y.
+    let de = sol.details["dE_dy3"].as_f64().unwrap();
+    let f3y = sol.details["F3y_contact"].as_f64().unwrap();
+    assert!((de + f3y).abs() / de < 2e-2, "dE/dy3 {de} F3y {f3y}");
+    // d: from bead 3's surface to beyond the gap (trimer); h: a thin lamella.
+    let d = sol.details["d"].as_f64().unwrap();
+    let y3 = scene.beads[2].center.y;
+    assert!(d > y3 - 1.0 && d < 1.2, "d {d}");
+    let h = sol.details["h"].as_f64().unwrap();
+    assert!(h > 0.0 && h < 1.0, "h {h}");
+    assert_eq!(sol.details["stable"], serde_json::json!(true));
+    assert!(sol.details["lowest_eigenvalue"].as_f64().unwrap() > 0.0);
+    // Two levels cannot meet 1e-3: the run says so instead of claiming it.
+    assert!(!sol.converged && sol.error_estimate > 1e-3, "{} {}", sol.converged, sol.error_estimate);
 }

@@ -592,9 +592,13 @@ pub fn datafile(model: &ThreeModel, mesh: &StartMesh, spec: &DatafileSpec) -> Re
         }
     }
     let mut constraints = String::new();
-    for m in &model.mirrors {
-        let axis = if m.constraint == CON_PLANE_Z { 2 } else { 0 };
-        constraints.push_str(&plane_constraint(m.constraint, axis));
+    // Both planes are always declared (unused ones hold no element): evolver's
+    // hessian setup failed with an internal error on a gap in the numbering.
+    for (id, axis) in [(CON_PLANE_Z, 2), (CON_PLANE_X, 0)] {
+        constraints.push_str(&plane_constraint(id, axis));
+        if !model.mirrors.iter().any(|m| m.constraint == id) {
+            constraints.push_str("// (not a mirror of this model: no element is on it)\n");
+        }
         constraints.push('\n');
     }
     for cap in &model.caps {
@@ -696,6 +700,10 @@ pub struct ScriptSpec {
     pub pre_refine: u32,
     /// Whether the datafile has guard constraints (counted in the checks).
     pub guards: bool,
+    /// After the last level: Hessian inertia at 0 (`eigenprobe 0`) and the
+    /// lowest eigenvalues (`ritz`), with the special normal, between
+    /// `TRIMER eig_begin` and `TRIMER eig_end` lines.
+    pub eigen: bool,
 }
 
 impl ScriptSpec {
@@ -784,6 +792,9 @@ pub fn script(model: &ThreeModel, spec: &ScriptSpec) -> Result<String> {
             "level := {l}; converge_level(); checks(); level_out(); dump \"{}\";\n",
             ScriptSpec::dump_name(l)
         ));
+    }
+    if spec.eigen {
+        levels.push_str("printf \"TRIMER eig_begin 1\\n\"; quiet off; hessian_quiet off; setsn(); hessian_special_normal on; eigenprobe 0; ritz(-1, 3); hessian_special_normal off; quiet on; hessian_quiet on; printf \"TRIMER eig_end 1\\n\";\n");
     }
     let mut vals = Values::new();
     vals.set("common", common(model, spec.g_block, spec.h_tol, spec.max_hessian, spec.max_cycles, spec.guards)?)
@@ -913,6 +924,7 @@ mod debug_fine {
             pressure_control: false,
             pre_refine: std::env::var("PRE").map(|s| s.parse().unwrap()).unwrap_or(1),
             guards: true,
+            eigen: true,
         };
         std::fs::write("/tmp/t3/q.cmd", script(&model, &sspec).unwrap()).unwrap();
     }

@@ -44,6 +44,10 @@ pub struct ThreeSettings {
     pub max_cycles: u32,
     /// Step of the energy-route differences (s12 and y3).
     pub ds: f64,
+    /// Force a model (e.g. half on a symmetric scene); None: what the scene needs.
+    pub model: Option<ModelKind>,
+    /// Stability analysis (eigenprobe, ritz) after the last level.
+    pub eigen: bool,
 }
 
 impl Default for ThreeSettings {
@@ -59,6 +63,8 @@ impl Default for ThreeSettings {
             max_hessian: 10,
             max_cycles: 3,
             ds: 1e-3,
+            model: None,
+            eigen: true,
         }
     }
 }
@@ -115,8 +121,54 @@ pub struct ThreeRun {
     pub stages: Vec<StageRecord>,
     pub levels: Vec<Level>,
     pub start_volume: f64,
+    pub stability: Option<Stability>,
     pub wall: Duration,
     pub log: String,
+}
+
+/// Stability of the converged surface (last level), from evolver's Hessian
+/// with the special normal, under the volume constraint in volume control.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Stability {
+    /// Eigenvalues below 0, at 0, above 0 (`eigenprobe 0`).
+    pub counts: [usize; 3],
+    /// Lowest eigenvalues found by `ritz(-1, 3)`, ascending.
+    pub lowest: Vec<f64>,
+}
+
+impl Stability {
+    pub fn stable(&self) -> bool {
+        self.counts[0] == 0 && self.lowest.first().is_none_or(|&l| l > 0.0)
+    }
+}
+
+/// Parses the block between `TRIMER eig_begin` and `TRIMER eig_end`.
+pub fn parse_stability(log: &str) -> Option<Stability> {
+    let start = log.find("TRIMER eig_begin")?;
+    let end = log[start..].find("TRIMER eig_end").map(|e| start + e)?;
+    let block = &log[start..end];
+    let mut counts = None;
+    let mut lowest = Vec::new();
+    for line in block.lines() {
+        let t = line.trim();
+        if let Some(rest) = t.strip_prefix("Eigencounts:") {
+            let nums: Vec<usize> = rest.split(|c: char| !c.is_ascii_digit()).filter(|w| !w.is_empty()).filter_map(|w| w.parse().ok()).collect();
+            if nums.len() == 3 {
+                counts = Some([nums[0], nums[1], nums[2]]);
+            }
+        } else {
+            let mut w = t.split_whitespace();
+            if let (Some(a), Some(b), None) = (w.next(), w.next(), w.next()) {
+                if a.ends_with('.') && a[..a.len() - 1].parse::<usize>().is_ok() {
+                    if let Ok(x) = b.parse::<f64>() {
+                        lowest.push(x);
+                    }
+                }
+            }
+        }
+    }
+    lowest.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    counts.map(|counts| Stability { counts, lowest })
 }
 
 /// Energy-route forces at one level.
@@ -252,16 +304,28 @@ pub fn analyse_level(model: &ThreeModel, theta0_rad: f64, pressure: f64, dump: &
     Ok((forces, pairs, d, h, morph, mesh.facets.len()))
 }
 
-/// Runs the continuation and the refinement levels of a trimer scene.
-pub fn run_levels(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, runner: &dyn EvolverRunner) -> Result<ThreeRun> {
-    let t0 = Instant::now();
+/// The generated first job of a scene: model, independent start check, the
+/// `.fe` datafile and the `.cmd` script (deterministic: same input, same bytes).
+pub struct ThreeJob {
+    pub model: ThreeModel,
+    pub start: crate::datafile::three::StartCheck,
+    pub datafile: String,
+    pub script: String,
+    pub outputs: Vec<String>,
+}
+
+/// Builds the datafile and script of a trimer scene.
+pub fn build_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings) -> Result<ThreeJob> {
     if scene.morphology != Morphology::Trimer {
         return Err(TrimerError::ImpossibleMorphology {
             morphology: scene.morphology.to_string(),
             reason: "the evolver three-bead engine only builds trimer start surfaces so far (dimer, bridges, chimera: not implemented)".into(),
         });
     }
-    let model = ThreeModel::for_scene(scene, opts.full)?;
+    let model = match set.model {
+        Some(kind) => ThreeModel::new(scene, kind)?,
+        None => ThreeModel::for_scene(scene, opts.full)?,
+    };
     let mesh = trimer_start(&model, &set.start)?;
     let ck = check_start(&model, &mesh, &set.start);
     if !(ck.min_clearance > 0.0 && ck.max_sphere_error < 1e-9 && ck.volume_part > 0.0) {
@@ -276,7 +340,13 @@ pub fn run_levels(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, run
         theta0_deg: THETA_START_DEG,
         volume_part: Some(ck.volume_part),
         pressure: None,
-        title: format!("trimer: three beads, gaps {:?}, theta0 {} deg, {:?}", scene.gaps3().map(|g| g.as_array()), scene.theta0_deg, scene.control),
+        title: format!(
+            "trimer: three beads, gaps {:?}, theta0 {} deg, {:?}, {:?} model",
+            scene.gaps3().map(|g| g.as_array()),
+            scene.theta0_deg,
+            scene.control,
+            model.kind
+        ),
         guards: true,
     };
     let fe = datafile(&model, &mesh, &spec)?;
@@ -296,6 +366,7 @@ pub fn run_levels(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, run
         pressure_control: false,
         pre_refine: set.pre_refine,
         guards: true,
+        eigen: set.eigen,
     };
     let mut cmd = script(&model, &sspec)?;
     if pressure_control {
@@ -306,6 +377,24 @@ pub fn run_levels(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, run
         cmd = cmd.replace("abs(body[1].volume - body[1].target) > 1e-4*abs(body[1].target)", "0");
     }
     let outputs: Vec<String> = (0..=set.levels).map(ScriptSpec::dump_name).collect();
+    Ok(ThreeJob { model, start: ck, datafile: fe, script: cmd, outputs })
+}
+
+/// The paper's reference scenes that the evolver engine can build, as
+/// (file stem, scene): the trimer at V = 0.2, s12 = 0.1, theta0 = 5 deg.
+pub fn reference_scenes() -> Result<Vec<(String, Scene)>> {
+    use crate::scene::Gaps3;
+    Ok(vec![(
+        "trimer_V0.2_s12_0.1".to_string(),
+        Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.2), Morphology::Trimer)?,
+    )])
+}
+
+/// Runs the continuation and the refinement levels of a trimer scene.
+pub fn run_levels(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, runner: &dyn EvolverRunner) -> Result<ThreeRun> {
+    let t0 = Instant::now();
+    let ThreeJob { model, start: ck, datafile: fe, script: cmd, outputs } = build_job(scene, opts, set)?;
+    let copies = model.kind.copies();
     let job = EvolverJob { name: "three".into(), datafile: fe, script: cmd, outputs: outputs.clone(), timeout: job_timeout(opts) };
     let run = runner.run(&job)?;
     let res = parse_results(&run.log)?;
@@ -375,7 +464,8 @@ pub fn run_levels(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, run
     if levels.is_empty() {
         return Err(TrimerError::Parse { what: "no `TRIMER level` lines".into(), log_tail: crate::error::log_tail(&run.log, 30) });
     }
-    Ok(ThreeRun { model, stages, levels, start_volume: ck.volume_part * copies, wall: t0.elapsed(), log: run.log })
+    let stability = parse_stability(&run.log);
+    Ok(ThreeRun { model, stages, levels, start_volume: ck.volume_part * copies, stability, wall: t0.elapsed(), log: run.log })
 }
 
 /// y of bead 3 when it touches beads 1 and 2 at gap s12.
@@ -494,7 +584,10 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
         .with_detail("F12_last_level", f12.last)
         .with_detail("F13_last_level", f13.last)
         .with_detail("levels", levels_json)
-        .with_detail("continuation", &run.stages);
+        .with_detail("continuation", &run.stages)
+        .with_detail("stable", run.stability.as_ref().map(|s| s.stable()))
+        .with_detail("lowest_eigenvalue", run.stability.as_ref().and_then(|s| s.lowest.first().copied()))
+        .with_detail("eigencounts", run.stability.as_ref().map(|s| s.counts));
     if opts.check_energy && run.model.kind != ModelKind::Full {
         let er = energy_route(scene, &run, last, set.ds, &set, opts, runner)?;
         sol = sol.with_detail("F12_energy", er.f12).with_detail("dE_dy3", er.de_dy3).with_detail("F3y_contact", last.forces[2].y).with_detail("energy_route_back_error", er.back_error);
