@@ -105,3 +105,24 @@ fn trimer_replay_reference() {
     // Two levels cannot meet 1e-3: the run says so instead of claiming it.
     assert!(!sol.converged && sol.error_estimate > 1e-3, "{} {}", sol.converged, sol.error_estimate);
 }
+
+fn levels_run(scene: &Scene, levels: u32, model: Option<trimer::datafile::three::ModelKind>) -> trimer::driver::three::ThreeRun {
+    let set = ThreeSettings { levels, model, ..ThreeSettings::default() };
+    run_levels(scene, &EvolverOptions::default(), &set, &runner()).unwrap()
+}
+
+/// Issue 4: the same scene in pressure control at the P the volume run
+/// reported gives back the same V and forces (same level, same mesh path).
+#[test]
+#[ignore]
+fn acceptance_pressure_control_gives_back_volume_and_forces() {
+    let vrun = levels_run(&reference(Control::Volume(0.2)), 1, None);
+    let lv = vrun.levels.last().unwrap();
+    let prun = levels_run(&reference(Control::Pressure(lv.pressure)), 1, None);
+    let lp = prun.levels.last().unwrap();
+    eprintln!("volume run: V {} P {} F12 {} F13 {:?}", lv.volume, lv.pressure, lv.pairs.f12, lv.pairs.f13);
+    eprintln!("pressure run: V {} P {} F12 {} F13 {:?} issues {:?}", lp.volume, lp.pressure, lp.pairs.f12, lp.pairs.f13, lp.issues);
+    assert!((lp.volume - 0.2).abs() < 1e-3 * 0.2, "V {}", lp.volume);
+    assert!((lp.pairs.f12 - lv.pairs.f12).abs() < 1e-3 * lv.pairs.f12);
+    assert!((lp.pairs.f13.unwrap() - lv.pairs.f13.unwrap()).abs() < 1e-3 * lv.pairs.f13.unwrap());
+}

@@ -1,9 +1,56 @@
-//! Evolver trimer benchmark: time against error per refinement level.
+//! `trimer bench trimer`: time against error for the reference trimer
+//! (V = 0.2, s12 = 0.1, s13 = s23 = 0, theta0 = 5 deg) in evolver, per
+//! refinement level of the quarter model: evolver CPU time at the end of each
+//! level (continuation included), the contact-line F12 and F13, their error
+//! against the best estimate (Richardson over the finest three levels), and
+//! what extrapolation over the levels so far gives at each level.
+
+use std::fmt::Write as _;
 
 use crate::driver::EvolverOptions;
-use crate::error::{Result, TrimerError};
+use crate::driver::bridge::estimate;
+use crate::driver::three::{ThreeSettings, run_levels};
+use crate::error::Result;
+use crate::runner::ProcessRunner;
+use crate::scene::{Control, Gaps3, Morphology, Scene};
 
 pub fn run(opts: &EvolverOptions) -> Result<String> {
-    let _ = opts;
-    Err(TrimerError::NoSolution("trimer bench not implemented yet".into()))
+    let scene = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.2), Morphology::Trimer)?;
+    let runner = ProcessRunner::locate(opts.evolver.clone(), opts.precision, opts.keep.clone())?;
+    let levels = opts.max_refinements.clamp(2, 3);
+    let set = ThreeSettings { levels, eigen: false, ..ThreeSettings::default() };
+    let run = run_levels(&scene, opts, &set, &runner)?;
+    let f12: Vec<f64> = run.levels.iter().map(|l| l.pairs.f12).collect();
+    let f13: Vec<f64> = run.levels.iter().map(|l| l.pairs.f13.unwrap_or(f64::NAN)).collect();
+    let best12 = estimate(&f12);
+    let best13 = estimate(&f13);
+    let mut out = String::new();
+    let _ = writeln!(out, "trimer bench: reference trimer V = 0.2, s12 = 0.1, theta0 = 5 deg, quarter model, contact-line forces");
+    let cont = run.stages.len();
+    let _ = writeln!(out, "continuation: {cont} stages from {} deg", crate::driver::three::THETA_START_DEG);
+    let _ = writeln!(
+        out,
+        "best estimate (levels 0..{}): F12 = {:.6} +- {:.1e}, F13 = {:.6} +- {:.1e}",
+        levels, best12.value, best12.error, best13.value, best13.error
+    );
+    let _ = writeln!(out, "{:>5} {:>7} {:>8} {:>10} {:>9} {:>10} {:>9} {:>10} {:>9}", "level", "facets", "cpu_s", "F12", "rel_err", "F13", "rel_err", "F12_extr", "rel_err");
+    for (k, l) in run.levels.iter().enumerate() {
+        let ex = estimate(&f12[..=k]);
+        let _ = writeln!(
+            out,
+            "{:>5} {:>7} {:>8.1} {:>10.6} {:>9.1e} {:>10.6} {:>9.1e} {:>10.6} {:>9.1e}",
+            l.level,
+            l.facets,
+            l.clock,
+            f12[k],
+            ((f12[k] - best12.value) / best12.value).abs(),
+            f13[k],
+            ((f13[k] - best13.value) / best13.value).abs(),
+            ex.value,
+            ((ex.value - best12.value) / best12.value).abs()
+        );
+    }
+    let _ = writeln!(out, "half model: not benchmarked (its Newton steps diverge with the special normal; see docs-three.md)");
+    let _ = writeln!(out, "wall {:.1} s", run.wall.as_secs_f64());
+    Ok(out)
 }

@@ -101,6 +101,8 @@ pub struct Level {
     pub g_after: f64,
     /// Free vertices resting on a guard constraint.
     pub guard_hits: usize,
+    /// Evolver's clock (CPU seconds since start) when the level was done.
+    pub clock: f64,
     /// Total force on each bead (line plus pressure), whole surface.
     pub forces: Vec<Vector3<f64>>,
     pub pairs: PairForces,
@@ -373,7 +375,7 @@ pub fn build_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings) -> R
         // The last stage switches the body to a fixed pressure.
         let last = cmd.rfind("body[1].target := ").expect("stage line");
         let end = cmd[last..].find(';').unwrap() + last;
-        cmd.replace_range(last..end, &format!("unset body[1] target; body[1].pressure := {}", crate::template::fmt_num(target)));
+        cmd.replace_range(last..end, &format!("set body[1] pressure {}", crate::template::fmt_num(target)));
         cmd = cmd.replace("abs(body[1].volume - body[1].target) > 1e-4*abs(body[1].target)", "0");
     }
     let outputs: Vec<String> = (0..=set.levels).map(ScriptSpec::dump_name).collect();
@@ -452,6 +454,7 @@ pub fn run_levels(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, run
             hessian_de: v[8],
             g_after: v[9],
             guard_hits: v[12] as usize,
+            clock: v.get(13).copied().unwrap_or(f64::NAN),
             forces,
             pairs,
             d,
