@@ -11,6 +11,7 @@ e_level := 0; gtol_abs := 0; e_prev := 0; e_newton := 0; gafter := 0; cycles := 
 px := 0; py := 0; pz := 0; qx := 0; qy := 0; s1 := 0; s2 := 0; s3 := 0; tt := 0; ex := 0; ey := 0; best := 0;
 nx := 0; ny := 0; nz := 0; nn := 0; d1 := 0; d2 := 0; d3 := 0; w1 := 0; w2 := 0; w3 := 0; ww := 0;
 m1x := 0; m2x := 0; m3x := 0; m3y := 0;
+ptarget := 0; vprev := 0; pprev := 0; vnew := 0; vcur := 0; pcur := 0; slope := 0; pk := 0;
 
 // Geometry checks: smallest clearance of a free vertex from a bead surface,
 // smallest 1 + p.u of a contact vertex (0 at the antipode of its pole), and

@@ -694,8 +694,12 @@ pub struct ScriptSpec {
     pub max_hessian: u32,
     /// Converge cycles per level (groom + Newton + confirm).
     pub max_cycles: u32,
-    /// Pressure control instead of volume control.
+    /// Pressure control instead of volume control (the stages' controls are
+    /// then pressures; unused by the trimer driver, which uses `pressure_target`).
     pub pressure_control: bool,
+    /// After the (volume) continuation: secant steps in volume until the
+    /// body's pressure is this, then the body is switched to fixed pressure.
+    pub pressure_target: Option<f64>,
     /// Refinements of the start mesh before the continuation.
     pub pre_refine: u32,
     /// Whether the datafile has guard constraints (counted in the checks).
@@ -795,6 +799,23 @@ pub fn script(model: &ThreeModel, spec: &ScriptSpec) -> Result<String> {
     }
     if spec.eigen {
         levels.push_str("printf \"TRIMER eig_begin 1\\n\"; quiet off; hessian_quiet off; setsn(); hessian_special_normal on; eigenprobe 0; ritz(-1, 3); hessian_special_normal off; quiet on; hessian_quiet on; printf \"TRIMER eig_end 1\\n\";\n");
+    }
+    if let Some(p) = spec.pressure_target {
+        stages.push_str(&format!(
+            "ptarget := {}; vprev := body[1].volume; pprev := body[1].pressure; vnew := vprev*(ptarget > pprev ? 1.1 : 0.9);\n\
+for (pk := 0; pk < 12; pk++) {{\n\
+  stage := 100 + pk; body[1].target := vnew; recalc; relax({}); checks(); report(); stagecheck();\n\
+  pcur := body[1].pressure; vcur := body[1].volume;\n\
+  if abs(pcur - ptarget) < 1e-4*abs(ptarget) then break;\n\
+  slope := (vcur - vprev)/(pcur - pprev); vprev := vcur; pprev := pcur;\n\
+  vnew := vcur + slope*(ptarget - pcur);\n\
+  if vnew > 1.3*vcur then vnew := 1.3*vcur; if vnew < 0.7*vcur then vnew := 0.7*vcur;\n\
+}};\n\
+set body[1] pressure ptarget; recalc; relax({}); checks(); stage := 200; report();\n",
+            num(p),
+            spec.stage_blocks,
+            spec.stage_blocks
+        ));
     }
     let mut vals = Values::new();
     vals.set("common", common(model, spec.g_block, spec.h_tol, spec.max_hessian, spec.max_cycles, spec.guards)?)
@@ -925,6 +946,7 @@ mod debug_fine {
             pre_refine: std::env::var("PRE").map(|s| s.parse().unwrap()).unwrap_or(1),
             guards: true,
             eigen: true,
+            pressure_target: None,
         };
         std::fs::write("/tmp/t3/q.cmd", script(&model, &sspec).unwrap()).unwrap();
     }

@@ -352,11 +352,9 @@ pub fn build_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings) -> R
         guards: true,
     };
     let fe = datafile(&model, &mesh, &spec)?;
-    let mut stages = continuation(THETA_START_DEG, ck.volume_part, scene.theta0_deg, if pressure_control { ck.volume_part } else { target }, set.stages);
-    if pressure_control {
-        // Volume continuation in angle at the start volume, then the pressure.
-        stages.push(crate::datafile::three::Stage { theta0_deg: scene.theta0_deg, control: target });
-    }
+    // Pressure control: the volume continuation runs at the start volume, then
+    // secant steps in volume find the requested pressure, then it is fixed.
+    let stages = continuation(THETA_START_DEG, ck.volume_part, scene.theta0_deg, if pressure_control { ck.volume_part } else { target }, set.stages);
     let sspec = ScriptSpec {
         stages,
         levels: set.levels,
@@ -366,18 +364,12 @@ pub fn build_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings) -> R
         max_hessian: set.max_hessian,
         max_cycles: set.max_cycles,
         pressure_control: false,
+        pressure_target: pressure_control.then_some(target),
         pre_refine: set.pre_refine,
         guards: true,
         eigen: set.eigen,
     };
-    let mut cmd = script(&model, &sspec)?;
-    if pressure_control {
-        // The last stage switches the body to a fixed pressure.
-        let last = cmd.rfind("body[1].target := ").expect("stage line");
-        let end = cmd[last..].find(';').unwrap() + last;
-        cmd.replace_range(last..end, &format!("set body[1] pressure {}", crate::template::fmt_num(target)));
-        cmd = cmd.replace("abs(body[1].volume - body[1].target) > 1e-4*abs(body[1].target)", "0");
-    }
+    let cmd = script(&model, &sspec)?;
     let outputs: Vec<String> = (0..=set.levels).map(ScriptSpec::dump_name).collect();
     Ok(ThreeJob { model, start: ck, datafile: fe, script: cmd, outputs })
 }
@@ -442,10 +434,13 @@ pub fn run_levels(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, run
                 issues.push(format!("volume {} off target {vt}", v[2]));
             }
         }
+        // In pressure control evolver's total energy includes -P V (the grand
+        // potential); the reported energy is always E = A - cos(theta0) A_wet.
+        let energy = if matches!(scene.control, Control::Pressure(_)) { v[1] + v[3] * v[2] } else { v[1] };
         levels.push(Level {
             level: v[0] as u32,
             facets,
-            energy: v[1],
+            energy,
             volume: v[2],
             pressure: v[3],
             min_clearance: v[4],
