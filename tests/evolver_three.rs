@@ -182,3 +182,40 @@ fn acceptance_quarter_and_full_model_agree() {
     assert!((lq.pairs.f12 - lf.pairs.f12).abs() < 1e-3 * lq.pairs.f12);
     assert!((lq.pairs.f13.unwrap() - lf.pairs.f13.unwrap()).abs() < 1e-3 * lq.pairs.f13.unwrap());
 }
+
+/// The start surface's volume and energy as evolver computes them (facets
+/// plus the caps' line integrals with the per-cap poles) against the
+/// independent Rust route (divergence over the facets plus a quadrature of
+/// the wetted caps over the sphere, and the caps' area by the same
+/// quadrature): checks the signs and orientation of every integrand, for
+/// each model. Real evolver, about a second.
+#[test]
+fn start_volume_and_wetted_area_agree_with_independent_quadrature() {
+    use trimer::datafile::three::{DatafileSpec, ModelKind, ThreeModel, TrimerStart, check_start, datafile, trimer_start};
+    use trimer::runner::EvolverJob;
+    let scene = reference(Control::Volume(0.2));
+    let r = runner();
+    for kind in [ModelKind::Quarter, ModelKind::Half, ModelKind::Full] {
+        let model = ThreeModel::new(&scene, kind).unwrap();
+        let start = TrimerStart { nu: 40, nv: 30, ..ThreeSettings::default().start };
+        let mesh = trimer_start(&model, &start).unwrap();
+        let ck = check_start(&model, &mesh, &start);
+        let theta = 50.0_f64;
+        let spec = DatafileSpec { theta0_deg: theta, volume_part: Some(ck.volume_part), pressure: None, title: "start check".into(), guards: false };
+        let fe = datafile(&model, &mesh, &spec).unwrap();
+        let script = "printf \"TRIMER vol %.17g\\n\", body[1].volume;\nprintf \"TRIMER energy %.17g\\n\", total_energy;\nprintf \"TRIMER area %.17g\\n\", total_area;\nquit 0\n";
+        let job = EvolverJob { name: "start".into(), datafile: fe, script: script.into(), outputs: vec![], timeout: std::time::Duration::from_secs(60) };
+        let run = r.run(&job).unwrap();
+        let res = trimer::dump::parse_results(&run.log).unwrap();
+        let vol = res.get("vol").unwrap();
+        // Wetted area from evolver's energy: E = A_lv - cos(theta) A_wet.
+        let wet = (res.get("area").unwrap() - res.get("energy").unwrap()) / theta.to_radians().cos();
+        let rel = (vol - ck.volume_part).abs() / ck.volume_part;
+        eprintln!("{kind:?}: evolver V {vol} rust V {} (rel {rel:.1e}); evolver A_wet {wet}", ck.volume_part);
+        // The chords of the contact polygon cut the caps: O(h^2), 1e-3 here.
+        assert!(rel < 2e-3, "{kind:?}: evolver volume {vol} vs independent {}", ck.volume_part);
+        let rel_wet = (wet - ck.wetted_area_part).abs() / ck.wetted_area_part;
+        eprintln!("   independent A_wet {} (rel {rel_wet:.1e})", ck.wetted_area_part);
+        assert!(rel_wet < 2e-3, "{kind:?}: wetted area {wet} vs independent {}", ck.wetted_area_part);
+    }
+}

@@ -504,6 +504,8 @@ pub struct StartCheck {
     /// Volume of the modelled part: free facets plus the wetted caps by
     /// quadrature over the sphere (not the line integrals evolver uses).
     pub volume_part: f64,
+    /// Wetted area of the modelled part, by the same quadrature.
+    pub wetted_area_part: f64,
     /// Smallest distance of a free vertex from a bead surface.
     pub min_clearance: f64,
     /// Largest distance of a contact vertex from its sphere.
@@ -535,12 +537,14 @@ pub fn check_start(model: &ThreeModel, mesh: &StartMesh, start: &TrimerStart) ->
     // Caps: -(1/3) integral of (c + u) . u dA over the cap part in the model.
     let inside_model = |r: &Point3<f64>| model.mirrors.iter().all(|m| m.normal.dot(&r.coords) >= 0.0);
     let (nt, np) = (400usize, 800usize);
+    let mut wet = 0.0;
     for cap in &model.caps {
         let bead = &model.beads[cap.bead];
         let p = cap.pole;
         let e1 = if p.z.abs() < 0.9 { Vector3::z().cross(&p).normalize() } else { Vector3::x().cross(&p).normalize() };
         let e2 = p.cross(&e1);
         let mut acc = 0.0;
+        let mut area = 0.0;
         for ip in 0..np {
             let ph = (ip as f64 + 0.5) * std::f64::consts::TAU / np as f64;
             let alpha = cap_angle(start, ph);
@@ -550,12 +554,14 @@ pub fn check_start(model: &ThreeModel, mesh: &StartMesh, start: &TrimerStart) ->
                 let r = bead.center + u;
                 if inside_model(&r) {
                     acc += (bead.center.coords + u).dot(&u) * th.sin() * (alpha / nt as f64);
+                    area += th.sin() * (alpha / nt as f64);
                 }
             }
         }
         vol -= acc * (std::f64::consts::TAU / np as f64) / 3.0;
+        wet += area * (std::f64::consts::TAU / np as f64);
     }
-    StartCheck { volume_part: vol, min_clearance, max_sphere_error }
+    StartCheck { volume_part: vol, wetted_area_part: wet, min_clearance, max_sphere_error }
 }
 
 fn num(x: f64) -> String {

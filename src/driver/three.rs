@@ -516,7 +516,7 @@ fn est(levels: &[Level], f: impl Fn(&Level) -> f64) -> Estimate {
 /// Solves a three-bead scene with evolver (trimer morphology).
 pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<Solution> {
     let t0 = Instant::now();
-    let set = ThreeSettings { levels: opts.max_refinements.min(4), ..ThreeSettings::default() };
+    let set = ThreeSettings { levels: opts.max_refinements.min(3), ..ThreeSettings::default() };
     let run = run_levels(scene, opts, &set, runner)?;
     let last = run.levels.last().expect("at least one level");
     let f12 = est(&run.levels, |l| l.pairs.f12);
@@ -592,4 +592,37 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
     }
     sol.wall_s = t0.elapsed().as_secs_f64();
     Ok(sol)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::Gaps3;
+
+    #[test]
+    fn stability_block_parses_counts_and_lowest() {
+        let log = "x\nTRIMER eig_begin 1\nQuiet OFF.\nEigencounts:    2 <,  0 ==,  3184 > \n  1.   -0.0035653508228\n  2.    0.0047913210770\nIterations: 1000.\nTRIMER eig_end 1\n";
+        let s = parse_stability(log).unwrap();
+        assert_eq!(s.counts, [2, 0, 3184]);
+        assert_eq!(s.lowest, vec![-0.0035653508228, 0.0047913210770]);
+        assert!(!s.stable());
+        assert!(parse_stability("no block").is_none());
+    }
+
+    #[test]
+    fn classification_uses_the_seam_crossing() {
+        let scene = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.2), Morphology::Trimer).unwrap();
+        let model = ThreeModel::new(&scene, ModelKind::Quarter).unwrap();
+        // Beyond the line of centres of beads 1, 2 (y < 0): the liquid spans the gap.
+        assert_eq!(classify(&model, Some(Point3::new(0.0, -0.25, 0.0))), Morphology::Trimer);
+        // Between that line and bead 3: the throat is open at the gap.
+        assert_eq!(classify(&model, Some(Point3::new(0.0, 0.4, 0.0))), Morphology::Dimer);
+        assert_eq!(classify(&model, None), Morphology::Other);
+    }
+
+    #[test]
+    fn touching_bead_three_height() {
+        // s12 = 0: equilateral triangle of side 2.
+        assert!((y3_touching(0.0) - 3f64.sqrt()).abs() < 1e-15);
+    }
 }
