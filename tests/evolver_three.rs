@@ -197,25 +197,30 @@ fn start_volume_and_wetted_area_agree_with_independent_quadrature() {
     let r = runner();
     for kind in [ModelKind::Quarter, ModelKind::Half, ModelKind::Full] {
         let model = ThreeModel::new(&scene, kind).unwrap();
-        let start = TrimerStart { nu: 40, nv: 30, ..ThreeSettings::default().start };
-        let mesh = trimer_start(&model, &start).unwrap();
-        let ck = check_start(&model, &mesh, &start);
-        let theta = 50.0_f64;
-        let spec = DatafileSpec { theta0_deg: theta, volume_part: Some(ck.volume_part), pressure: None, title: "start check".into(), guards: false };
-        let fe = datafile(&model, &mesh, &spec).unwrap();
-        let script = "printf \"TRIMER vol %.17g\\n\", body[1].volume;\nprintf \"TRIMER energy %.17g\\n\", total_energy;\nprintf \"TRIMER area %.17g\\n\", total_area;\nquit 0\n";
-        let job = EvolverJob { name: "start".into(), datafile: fe, script: script.into(), outputs: vec![], timeout: std::time::Duration::from_secs(60) };
-        let run = r.run(&job).unwrap();
-        let res = trimer::dump::parse_results(&run.log).unwrap();
-        let vol = res.get("vol").unwrap();
-        // Wetted area from evolver's energy: E = A_lv - cos(theta) A_wet.
-        let wet = (res.get("area").unwrap() - res.get("energy").unwrap()) / theta.to_radians().cos();
-        let rel = (vol - ck.volume_part).abs() / ck.volume_part;
-        eprintln!("{kind:?}: evolver V {vol} rust V {} (rel {rel:.1e}); evolver A_wet {wet}", ck.volume_part);
-        // The chords of the contact polygon cut the caps: O(h^2), 1e-3 here.
-        assert!(rel < 2e-3, "{kind:?}: evolver volume {vol} vs independent {}", ck.volume_part);
-        let rel_wet = (wet - ck.wetted_area_part).abs() / ck.wetted_area_part;
-        eprintln!("   independent A_wet {} (rel {rel_wet:.1e})", ck.wetted_area_part);
-        assert!(rel_wet < 2e-3, "{kind:?}: wetted area {wet} vs independent {}", ck.wetted_area_part);
+        let mut errs = Vec::new();
+        for (nu, nv) in [(20, 15), (40, 30)] {
+            let start = TrimerStart { nu, nv, ..ThreeSettings::default().start };
+            let mesh = trimer_start(&model, &start).unwrap();
+            let ck = check_start(&model, &mesh, &start);
+            let theta = 50.0_f64;
+            let spec = DatafileSpec { theta0_deg: theta, volume_part: Some(ck.volume_part), pressure: None, title: "start check".into(), guards: false };
+            let fe = datafile(&model, &mesh, &spec).unwrap();
+            let script = "printf \"TRIMER vol %.17g\\n\", body[1].volume;\nprintf \"TRIMER energy %.17g\\n\", total_energy;\nprintf \"TRIMER area %.17g\\n\", total_area;\nquit 0\n";
+            let job = EvolverJob { name: "start".into(), datafile: fe, script: script.into(), outputs: vec![], timeout: std::time::Duration::from_secs(60) };
+            let run = r.run(&job).unwrap();
+            let res = trimer::dump::parse_results(&run.log).unwrap();
+            let vol = res.get("vol").unwrap();
+            // Wetted area from evolver's energy: E = A_lv - cos(theta) A_wet.
+            let wet = (res.get("area").unwrap() - res.get("energy").unwrap()) / theta.to_radians().cos();
+            let ev = (vol - ck.volume_part).abs() / ck.volume_part;
+            let ea = (wet - ck.wetted_area_part).abs() / ck.wetted_area_part;
+            eprintln!("{kind:?} {nu}x{nv}: V evolver {vol} independent {} (rel {ev:.1e}); A_wet evolver {wet} independent {} (rel {ea:.1e})", ck.volume_part, ck.wetted_area_part);
+            errs.push((ev, ea));
+        }
+        // Evolver integrates along the chords of the contact polygon, the
+        // quadrature over the true start curve: they must agree to O(h^2).
+        let (c, f) = (errs[0], errs[1]);
+        assert!(f.0 < 1e-2 && f.1 < 1e-2, "{kind:?}: {errs:?}");
+        assert!(c.0 / f.0 > 3.0 && c.1 / f.1 > 3.0, "{kind:?}: not second order: {errs:?}");
     }
 }
