@@ -21,7 +21,7 @@ use nalgebra::{Point3, Vector3};
 use std::collections::{BTreeMap, HashMap};
 
 use crate::error::{Result, TrimerError};
-use crate::scene::{Bead, Morphology, Scene};
+use crate::scene::{Bead, Scene};
 use super::{COS_THETA_PARAM, SphereConstraint, header, plane_constraint, sphere_constraint};
 use crate::template::{Values, fill, fmt_num};
 
@@ -860,8 +860,8 @@ pub fn energy_script(model: &ThreeModel, moves: &[BeadMove], h_tol: f64, max_hes
 }
 
 /// A continuation from a large contact angle and the start volume down to the
-/// target angle and volume: `n` stages, theta0 geometric in (theta - target),
-/// the volume interpolated together with it (both quadratic in the stage index).
+/// target angle and volume: n + 1 stages, theta0 and the volume moved together,
+/// both quadratic in the stage index (small steps near the small target angle).
 pub fn continuation(theta_start: f64, v_start: f64, theta: f64, v: f64, n: usize) -> Vec<Stage> {
     (0..=n)
         .map(|k| {
@@ -873,24 +873,10 @@ pub fn continuation(theta_start: f64, v_start: f64, theta: f64, v: f64, n: usize
         .collect()
 }
 
-/// Convenience for a scene: the quarter/half/full model of a trimer scene and
-/// its start mesh.
-pub fn trimer_model(scene: &Scene, full: bool, start: &TrimerStart) -> Result<(ThreeModel, StartMesh)> {
-    if scene.morphology != Morphology::Trimer {
-        return Err(TrimerError::ImpossibleMorphology {
-            morphology: scene.morphology.to_string(),
-            reason: "only the trimer start surface is implemented in evolver so far".into(),
-        });
-    }
-    let model = ThreeModel::for_scene(scene, full)?;
-    let mesh = trimer_start(&model, start)?;
-    Ok((model, mesh))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::{Control, Gaps3};
+    use crate::scene::{Control, Gaps3, Morphology};
 
     fn reference() -> Scene {
         Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.2), Morphology::Trimer).unwrap()
@@ -913,47 +899,5 @@ mod tests {
                 eprintln!("{kind:?}: {ck:?} facets {}", mesh.facets.len());
             }
         }
-    }
-}
-
-#[cfg(test)]
-mod debug_fine {
-    use super::*;
-    use crate::scene::{Control, Gaps3};
-    #[test]
-    #[ignore]
-    fn write_fine() {
-        let scene = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.2), Morphology::Trimer).unwrap();
-        let model = ThreeModel::new(&scene, ModelKind::Quarter).unwrap();
-        let start = TrimerStart { nu: 48, nv: 36, ..TrimerStart::default() };
-        let mesh = trimer_start(&model, &start).unwrap();
-        let ck = check_start(&model, &mesh, &start);
-        eprintln!("{ck:?}");
-        let spec = DatafileSpec { theta0_deg: 50.0, volume_part: Some(ck.volume_part), pressure: None, title: "debug".into(), guards: std::env::var("GUARDS").is_ok() };
-        std::fs::write("/tmp/t3/fine.fe", datafile(&model, &mesh, &spec).unwrap()).unwrap();
-        let atop: f64 = std::env::var("ATOP").map(|s| s.parse().unwrap()).unwrap_or(30.0);
-        let aside: f64 = std::env::var("ASIDE").map(|s| s.parse().unwrap()).unwrap_or(55.0);
-        let start = TrimerStart { alpha_top: atop.to_radians(), alpha: aside.to_radians(), ..TrimerStart::default() };
-        let mesh = trimer_start(&model, &start).unwrap();
-        let ck = check_start(&model, &mesh, &start);
-        eprintln!("coarse {ck:?}");
-        let spec = DatafileSpec { theta0_deg: 50.0, volume_part: Some(ck.volume_part), pressure: None, title: "debug".into(), guards: std::env::var("GUARDS").is_ok() };
-        std::fs::write("/tmp/t3/q.fe", datafile(&model, &mesh, &spec).unwrap()).unwrap();
-        let n: usize = std::env::var("NST").map(|s| s.parse().unwrap()).unwrap_or(8);
-        let sspec = ScriptSpec {
-            stages: continuation(50.0, ck.volume_part, 5.0, 0.05, n),
-            levels: std::env::var("LEV").map(|s| s.parse().unwrap()).unwrap_or(2),
-            g_block: 20,
-            stage_blocks: 5,
-            h_tol: 1e-12,
-            max_hessian: 10,
-            max_cycles: 3,
-            pressure_control: false,
-            pre_refine: std::env::var("PRE").map(|s| s.parse().unwrap()).unwrap_or(1),
-            guards: true,
-            eigen: true,
-            pressure_target: None,
-        };
-        std::fs::write("/tmp/t3/q.cmd", script(&model, &sspec).unwrap()).unwrap();
     }
 }

@@ -319,10 +319,11 @@ pub struct ThreeJob {
 /// Builds the datafile and script of a trimer scene.
 pub fn build_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings) -> Result<ThreeJob> {
     if scene.morphology != Morphology::Trimer {
-        return Err(TrimerError::ImpossibleMorphology {
-            morphology: scene.morphology.to_string(),
-            reason: "the evolver three-bead engine only builds trimer start surfaces so far (dimer, bridges, chimera: not implemented)".into(),
-        });
+        return Err(TrimerError::invalid(
+            "morphology",
+            scene.morphology,
+            "trimer for the evolver three-bead engine (its dimer, bridges and chimera start surfaces are not implemented yet; three bridges: --engine axisym)",
+        ));
     }
     let model = match set.model {
         Some(kind) => ThreeModel::new(scene, kind)?,
@@ -516,6 +517,14 @@ fn est(levels: &[Level], f: impl Fn(&Level) -> f64) -> Estimate {
 /// Solves a three-bead scene with evolver (trimer morphology).
 pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<Solution> {
     let t0 = Instant::now();
+    if opts.full || !scene.mirror_x() {
+        return Err(TrimerError::NotConverged {
+            reason: "the three-bead evolver engine converges only in the quarter model (s13 = s23, no --full): \
+                     the half and full models build and pass the continuation, but their Newton steps diverge \
+                     (see docs-three.md); `driver::three::run_levels` still runs them for experiments"
+                .into(),
+        });
+    }
     let set = ThreeSettings { levels: opts.max_refinements.min(3), ..ThreeSettings::default() };
     let run = run_levels(scene, opts, &set, runner)?;
     let last = run.levels.last().expect("at least one level");
