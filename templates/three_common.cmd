@@ -2,6 +2,9 @@
 quiet on
 hessian_quiet on
 images := {{images}}
+// 1: special normal from the filled triangle of centres (trimer: liquid in the
+// throat); 0: from the segments between centres only (dimer: throat empty).
+sn_filled := {{sn_filled}}
 g_block := {{g_block}}
 h_tol := {{h_tol}}
 max_hessian := {{max_hessian}}
@@ -40,15 +43,16 @@ procedure segnear(real ax, real ay, real bx, real by) {
   if dd < best then { best := dd; qx := ex; qy := ey; };
 }
 
-// Special normal: from the nearest point of the (filled) triangle of centres.
+// Special normal: from the nearest point of the (filled) triangle of centres,
+// or of its sides 13 and 23 only (dimer).
 procedure setsn() {
   foreach vertex vv do {
     px := vv.x; py := vv.y; pz := vv.z;
     s1 := (b2x-b1x)*(py-b1y) - (b2y-b1y)*(px-b1x);
     s2 := (b3x-b2x)*(py-b2y) - (b3y-b2y)*(px-b2x);
     s3 := (b1x-b3x)*(py-b3y) - (b1y-b3y)*(px-b3x);
-    if (s1 >= 0 and s2 >= 0 and s3 >= 0) or (s1 <= 0 and s2 <= 0 and s3 <= 0) then { qx := px; qy := py; }
-    else { best := 1e30; segnear(b1x, b1y, b2x, b2y); segnear(b2x, b2y, b3x, b3y); segnear(b3x, b3y, b1x, b1y); };
+    if sn_filled and ((s1 >= 0 and s2 >= 0 and s3 >= 0) or (s1 <= 0 and s2 <= 0 and s3 <= 0)) then { qx := px; qy := py; }
+    else { best := 1e30; if sn_filled then segnear(b1x, b1y, b2x, b2y); segnear(b2x, b2y, b3x, b3y); segnear(b3x, b3y, b1x, b1y); };
     nx := px - qx; ny := py - qy; nz := pz; nn := sqrt(nx^2 + ny^2 + nz^2);
     if nn < 1e-9 then { nx := 0; ny := 0; nz := 1; nn := 1; };
     vv.snv[1] := nx/nn; vv.snv[2] := ny/nn; vv.snv[3] := nz/nn;

@@ -24,7 +24,10 @@ fn trimer_reference_levels_print() {
         Ok(p) => Control::Pressure(p.parse().unwrap()),
         Err(_) => Control::Volume(0.2),
     };
-    let scene = reference(control);
+    let scene = match std::env::var("DIMER_V") {
+        Ok(v) => Scene::three_beads(Gaps3 { s12: 0.0, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(v.parse().unwrap()), Morphology::Dimer).unwrap(),
+        Err(_) => reference(control),
+    };
     let opts = EvolverOptions::default();
     let levels: u32 = std::env::var("LEV").map(|s| s.parse().unwrap()).unwrap_or(2);
     let model = match std::env::var("MODEL").as_deref() {
@@ -32,7 +35,7 @@ fn trimer_reference_levels_print() {
         Ok("full") => Some(trimer::datafile::three::ModelKind::Full),
         _ => None,
     };
-    let set = ThreeSettings { levels, model, ..ThreeSettings::default() };
+    let set = ThreeSettings { levels, model, ..ThreeSettings::for_scene(&scene) };
     let r = runner();
     let t = std::time::Instant::now();
     let run = run_levels(&scene, &opts, &set, &r).unwrap();

@@ -21,7 +21,7 @@ use nalgebra::{Point3, Vector3};
 use std::collections::{BTreeMap, HashMap};
 
 use crate::error::{Result, TrimerError};
-use crate::scene::{Bead, Scene};
+use crate::scene::{Bead, Morphology, Scene};
 use super::{COS_THETA_PARAM, SphereConstraint, header, plane_constraint, sphere_constraint};
 use crate::template::{Values, fill, fmt_num};
 
@@ -91,6 +91,8 @@ pub struct ThreeModel {
     pub caps: Vec<Cap>,
     /// Throat centre (incentre of the three bead centres).
     pub throat: Point3<f64>,
+    /// The morphology the start surface is built for (trimer or dimer).
+    pub morphology: Morphology,
 }
 
 impl ThreeModel {
@@ -108,6 +110,10 @@ impl ThreeModel {
     }
 
     pub fn new(scene: &Scene, kind: ModelKind) -> Result<ThreeModel> {
+        let morphology = match scene.morphology {
+            Morphology::Dimer => Morphology::Dimer,
+            _ => Morphology::Trimer,
+        };
         if scene.beads.len() != 3 {
             return Err(TrimerError::invalid("beads", scene.beads.len(), "the three-bead model needs three beads"));
         }
@@ -134,9 +140,14 @@ impl ThreeModel {
         let cap_beads: &[usize] = if kind == ModelKind::Quarter { &[1, 2] } else { &[0, 1, 2] };
         let caps = cap_beads
             .iter()
-            .map(|&i| Cap { bead: i, pole: (throat - c[i]).normalize(), constraint: con_sphere(i) })
+            .map(|&i| {
+                // Trimer: every cap faces the throat. Dimer (bridges 13 and 23
+                // coalesced on bead 3): beads 1, 2 face bead 3.
+                let aim = if morphology == Morphology::Dimer && i < 2 { c[2] } else { throat };
+                Cap { bead: i, pole: (aim - c[i]).normalize(), constraint: con_sphere(i) }
+            })
             .collect();
-        Ok(ThreeModel { kind, beads, mirrors, caps, throat })
+        Ok(ThreeModel { kind, beads, mirrors, caps, throat, morphology })
     }
 
     pub fn cap_of(&self, bead: usize) -> Option<&Cap> {
@@ -181,11 +192,13 @@ pub struct TrimerStart {
     pub nv: usize,
     /// Free vertices are kept at least this far outside every bead.
     pub margin: f64,
+    /// Dimer only: start meniscus distance d from bead 3's surface.
+    pub dimer_d: f64,
 }
 
 impl Default for TrimerStart {
     fn default() -> Self {
-        TrimerStart { alpha: 55f64.to_radians(), alpha_top: 30f64.to_radians(), nu: 8, nv: 6, margin: 0.03 }
+        TrimerStart { alpha: 55f64.to_radians(), alpha_top: 30f64.to_radians(), nu: 8, nv: 6, margin: 0.03, dimer_d: 0.1 }
     }
 }
 
@@ -250,12 +263,16 @@ fn sub_patch(
 ) -> SubPatch {
     let (nu, nv) = (start.nu, start.nv);
     let beads = &model.beads;
-    let c3 = beads[2].center;
-    let ps = (model.throat - beads[side].center).normalize();
-    let p3 = (model.throat - c3).normalize();
-    // The two z = 0 points of the side bead's circle: C is the one nearer bead 3.
+    let ps = model.cap_of(side).map(|c| c.pole).unwrap_or_else(|| {
+        // Bead 1 in the quarter model: the mirror image of bead 2's pole.
+        let p = model.cap_of(1).expect("bead 2 cap").pole;
+        Vector3::new(-p.x, p.y, p.z)
+    });
+    let p3 = model.cap_of(2).expect("bead 3 cap").pole;
+    // The two z = 0 points of the side bead's contact line: B is the one
+    // nearer the seam's foot A, C the other (outer side of the pair with bead 3).
     let (q0, qpi) = (circle_point(&beads[side], &ps, start, 0.0), circle_point(&beads[side], &ps, start, std::f64::consts::PI));
-    let (phi_b, phi_c) = if (q0 - c3).norm() < (qpi - c3).norm() { (std::f64::consts::PI, 0.0) } else { (0.0, std::f64::consts::PI) };
+    let (phi_b, phi_c) = if (q0 - seam_a).norm() < (qpi - seam_a).norm() { (0.0, std::f64::consts::PI) } else { (std::f64::consts::PI, 0.0) };
     let b = circle_point(&beads[side], &ps, start, phi_b);
     let cpt = circle_point(&beads[side], &ps, start, phi_c);
     // D: the z = 0 point of bead 3's circle nearer the side bead.
@@ -330,8 +347,8 @@ pub fn trimer_start(model: &ThreeModel, start: &TrimerStart) -> Result<StartMesh
     let seam_n = Vector3::z().cross(&along).normalize();
     let seam_n = if seam_n.x < 0.0 { -seam_n } else { seam_n };
     let seam_plane = (seam_n, seam_n.dot(&m12.coords));
-    // E: the upper point of bead 3's circle in the seam plane.
-    let p3 = (model.throat - c3).normalize();
+    // E: the upper point of bead 3's contact line in the seam plane.
+    let p3 = model.cap_of(2).expect("bead 3 cap").pole;
     // Bisection on the seam-plane distance along phi in (0, pi).
     let dist = |phi: f64| seam_n.dot(&(circle_point(&beads[2], &p3, start, phi) - c3));
     let (mut lo, mut hi) = (1e-3, std::f64::consts::PI - 1e-3);
@@ -344,12 +361,18 @@ pub fn trimer_start(model: &ThreeModel, start: &TrimerStart) -> Result<StartMesh
     }
     let phi_e = 0.5 * (lo + hi);
     let seam_e = circle_point(&beads[2], &p3, start, phi_e);
-    // A: the outer 12 meniscus on the seam, as deep as the side circles reach.
-    let ps = (model.throat - c2).normalize();
-    let q = [circle_point(&beads[1], &ps, start, 0.0), circle_point(&beads[1], &ps, start, std::f64::consts::PI)];
-    let bq = if (q[0] - c3).norm() > (q[1] - c3).norm() { q[0] } else { q[1] };
-    let depth = (bq - m12).dot(&along).min(-0.05);
-    let seam_a = m12 + depth * along;
+    // A: trimer, the outer 12 meniscus on the seam, as deep as the side
+    // contact lines reach; dimer, the meniscus in the throat, `dimer_d` from
+    // bead 3's surface.
+    let seam_a = if model.morphology == Morphology::Dimer {
+        c3 - (beads[2].radius + start.dimer_d) * along
+    } else {
+        let ps = model.cap_of(1).expect("bead 2 cap").pole;
+        let q = [circle_point(&beads[1], &ps, start, 0.0), circle_point(&beads[1], &ps, start, std::f64::consts::PI)];
+        let bq = if (q[0] - c3).norm() > (q[1] - c3).norm() { q[0] } else { q[1] };
+        let depth = (bq - m12).dot(&along).min(-0.05);
+        m12 + depth * along
+    };
 
     let mut patches = vec![(sub_patch(model, start, 1, seam_a, seam_e, phi_e, seam_plane), false)];
     if model.kind != ModelKind::Quarter {
@@ -766,6 +789,7 @@ fn common(model: &ThreeModel, g_block: u32, h_tol: f64, max_hessian: u32, max_cy
     }
     let mut vals = Values::new();
     vals.set("images", format!("{}", model.kind.copies()))
+        .set("sn_filled", if model.morphology == Morphology::Dimer { "0" } else { "1" })
         .set("g_block", g_block.to_string())
         .num("h_tol", h_tol)
         .set("max_hessian", max_hessian.to_string())
@@ -876,7 +900,7 @@ pub fn continuation(theta_start: f64, v_start: f64, theta: f64, v: f64, n: usize
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scene::{Control, Gaps3, Morphology};
+    use crate::scene::{Control, Gaps3};
 
     fn reference() -> Scene {
         Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.2), Morphology::Trimer).unwrap()

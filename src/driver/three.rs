@@ -53,7 +53,7 @@ pub struct ThreeSettings {
 impl Default for ThreeSettings {
     fn default() -> Self {
         ThreeSettings {
-            start: TrimerStart { alpha: 55f64.to_radians(), alpha_top: 15f64.to_radians(), nu: 8, nv: 6, margin: 0.03 },
+            start: TrimerStart { alpha: 55f64.to_radians(), alpha_top: 15f64.to_radians(), nu: 8, nv: 6, margin: 0.03, dimer_d: 0.1 },
             stages: 10,
             pre_refine: 2,
             levels: 2,
@@ -66,6 +66,19 @@ impl Default for ThreeSettings {
             model: None,
             eigen: true,
         }
+    }
+}
+
+impl ThreeSettings {
+    /// The defaults for a scene's morphology: the dimer's start caps are
+    /// narrower (bead 1, 2 caps face bead 3 and must stay off the 12 contact).
+    pub fn for_scene(scene: &Scene) -> ThreeSettings {
+        let mut set = ThreeSettings::default();
+        if scene.morphology == Morphology::Dimer {
+            set.start.alpha = 40f64.to_radians();
+            set.start.alpha_top = 20f64.to_radians();
+        }
+        set
     }
 }
 
@@ -318,11 +331,11 @@ pub struct ThreeJob {
 
 /// Builds the datafile and script of a trimer scene.
 pub fn build_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings) -> Result<ThreeJob> {
-    if scene.morphology != Morphology::Trimer {
+    if !matches!(scene.morphology, Morphology::Trimer | Morphology::Dimer) {
         return Err(TrimerError::invalid(
             "morphology",
             scene.morphology,
-            "trimer for the evolver three-bead engine (its dimer, bridges and chimera start surfaces are not implemented yet; three bridges: --engine axisym)",
+            "trimer or dimer for the evolver three-bead engine (its bridges and chimera start surfaces are not implemented yet; three bridges: --engine axisym)",
         ));
     }
     let model = match set.model {
@@ -517,6 +530,15 @@ fn est(levels: &[Level], f: impl Fn(&Level) -> f64) -> Estimate {
 /// Solves a three-bead scene with evolver (trimer morphology).
 pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<Solution> {
     let t0 = Instant::now();
+    if scene.morphology != Morphology::Trimer {
+        return Err(TrimerError::invalid(
+            "morphology",
+            scene.morphology,
+            "trimer for the evolver three-bead engine: the dimer start surface builds and its continuation reaches theta0, \
+             but the surface rests on the guard constraints and Newton fails (see docs-three.md); bridges and chimera \
+             are not implemented (three bridges: --engine axisym)",
+        ));
+    }
     if opts.full || !scene.mirror_x() {
         return Err(TrimerError::NotConverged {
             reason: "the three-bead evolver engine converges only in the quarter model (s13 = s23, no --full): \
@@ -525,7 +547,7 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
                 .into(),
         });
     }
-    let set = ThreeSettings { levels: opts.max_refinements.min(3), ..ThreeSettings::default() };
+    let set = ThreeSettings { levels: opts.max_refinements.min(3), ..ThreeSettings::for_scene(scene) };
     let run = run_levels(scene, opts, &set, runner)?;
     let last = run.levels.last().expect("at least one level");
     let f12 = est(&run.levels, |l| l.pairs.f12);
