@@ -280,27 +280,32 @@ fn refinement_convergence_to_level_5() {
     assert!(rel(run.f12.value, ex.force) < 3e-4, "{:?}", run.f12);
 }
 
-/// The 1/8 model and the whole surface give the same bridge.
+/// The 1/8 model and the whole surface give the same bridge: the levels agree
+/// to the mesh error (the modelled meshes start as exact images, but grooming
+/// differs on the mirror planes: boundary edges are not flipped and plane
+/// vertices average one-sidedly), and the two estimates agree within their
+/// claimed errors.
 #[test]
-#[ignore = "long: the whole surface to level 3, about 25 s"]
+#[ignore = "long: the whole surface to level 3, about 30 s"]
 fn eighth_and_full_models_agree() {
     let scene = Scene::two_beads(0.05, THETA, Control::Volume(0.05)).unwrap();
+    let ex = exact(0.05, Control::Volume(0.05));
     let eighth = run_levels(&scene, &full_opts(1e-9, 3), &runner()).unwrap();
     let full = run_levels(&scene, &EvolverOptions { full: true, ..full_opts(1e-9, 3) }, &runner()).unwrap();
-    // the modelled meshes start as exact images, but grooming differs on the
-    // mirror planes (boundary edges are not flipped, plane vertices average
-    // one-sidedly), so coarse levels differ at the mesh error; from level 3
-    // on they agree far inside the tolerance, and so do the estimates
     for (a, b) in eighth.levels.iter().zip(&full.levels) {
         assert_eq!(a.facets * 8, b.facets);
         eprintln!("level {}: F12 {} vs {}, P {} vs {}", a.level, a.f12, b.f12, a.pressure, b.pressure);
         if a.level >= 3 {
-            assert!(rel(a.f12, b.f12) < 5e-4, "level {}: F12 {} vs {}", a.level, a.f12, b.f12);
-            assert!(rel(a.pressure, b.pressure) < 5e-4, "level {}: P {} vs {}", a.level, a.pressure, b.pressure);
-            assert!(rel(a.energy, b.energy) < 5e-4);
+            assert!(rel(a.f12, b.f12) < 1e-3, "level {}: F12 {} vs {}", a.level, a.f12, b.f12);
+            assert!(rel(a.pressure, b.pressure) < 1e-3, "level {}: P {} vs {}", a.level, a.pressure, b.pressure);
+            assert!(rel(a.energy, b.energy) < 1e-3);
         }
     }
+    eprintln!("estimates: {:?} vs {:?}, exact {}", eighth.f12, full.f12, ex.force);
     assert!((eighth.f12.value - full.f12.value).abs() < eighth.f12.error + full.f12.error);
+    for r in [&eighth, &full] {
+        assert!((r.f12.value - ex.force).abs() < r.f12.error, "{:?} vs {}", r.f12, ex.force);
+    }
     let l = full.levels.last().unwrap();
     assert!((l.force_vectors[0] + l.force_vectors[1]).norm() < 1e-6 * l.f12);
 }

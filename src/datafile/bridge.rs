@@ -165,6 +165,17 @@ impl Toroid {
         Ok(Toroid::new(gap, theta, 0.5 * (lo + hi)))
     }
 
+    /// The toroid of lowest pressure at this gap and angle (the turning point
+    /// of P along the toroidal family; None if the family is empty).
+    pub fn min_pressure(gap: f64, theta: f64) -> Option<Toroid> {
+        let hi = (FRAC_PI_2 - theta) * 0.999;
+        let n = 2000;
+        (1..=n)
+            .map(|k| Toroid::new(gap, theta, hi * k as f64 / n as f64))
+            .filter(|t| t.valid())
+            .min_by(|a, b| a.pressure().total_cmp(&b.pressure()))
+    }
+
     /// A point of the surface at meridian angle psi (signed: x < 0 for psi < 0)
     /// and azimuth phi from the y axis towards z.
     fn point(&self, psi: f64, phi: f64) -> Point3<f64> {

@@ -477,9 +477,69 @@ fn method_name(m: EstimateMethod) -> &'static str {
 }
 
 /// Solves a two-bead bridge with Surface Evolver and fills the Solution contract.
+/// Pressure control where the toroidal start cannot reach the pressure (near
+/// the minimum of P along the bridge family, e.g. s = 0.1, V = 0.01, where the
+/// toroidal approximation's lowest pressure is -6.9 but the bridge's is -8.7):
+/// the volume whose bridge has the requested pressure is found by secant
+/// iteration on volume-controlled solves (to level 3 first, then at the
+/// requested tolerance), starting on the large-neck side of the toroid's
+/// pressure minimum. Returns the final run, its volume, and dF12/dP along the
+/// family there (from the last two level-3 solves).
+fn run_pressure_by_volume(scene: &Scene, p_target: f64, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<(BridgeRun, f64, f64)> {
+    let gap = scene.gap(0, 1);
+    let t = crate::datafile::bridge::Toroid::min_pressure(gap, scene.theta0())
+        .ok_or_else(|| TrimerError::NoSolution(format!("no toroidal bridge family at gap {gap}")))?;
+    let at = |v: f64, o: &EvolverOptions| -> Result<(BridgeRun, f64)> {
+        let sc = Scene::two_beads(gap, scene.theta0_deg, Control::Volume(v))?;
+        let br = run_levels(&sc, o, runner)?;
+        let p = br.pressure.value;
+        Ok((br, p))
+    };
+    let at_f = |v: f64, o: &EvolverOptions| -> Result<(f64, f64)> {
+        let (br, p) = at(v, o)?;
+        Ok((p, br.f12.value))
+    };
+    let coarse = EvolverOptions { max_refinements: opts.max_refinements.min(3), tol: 1e-12, check_energy: false, ..opts.clone() };
+    let (mut v0, mut v1) = (1.5 * t.volume(), 2.25 * t.volume());
+    let ((mut p0, mut f0), (mut p1, mut f1)) = (at_f(v0, &coarse)?, at_f(v1, &coarse)?);
+    let mut slope = (p1 - p0) / (v1 - v0);
+    for _ in 0..8 {
+        if !(slope > 0.0) {
+            return Err(TrimerError::NoSolution(format!(
+                "pressure control at P = {p_target}: dP/dV = {slope:.3e} <= 0 between V = {v0:.4e} and {v1:.4e} (past the pressure-control stability limit)"
+            )));
+        }
+        if ((p1 - p_target) / p_target).abs() < 1e-4 {
+            break;
+        }
+        let v2 = (v1 + (p_target - p1) / slope).clamp(0.5 * v1, 2.0 * v1);
+        let (p2, f2) = at_f(v2, &coarse)?;
+        (v0, p0, f0, v1, p1, f1) = (v1, p1, f1, v2, p2, f2);
+        slope = (p1 - p0) / (v1 - v0);
+    }
+    // at the requested tolerance; one more secant step if the level-3
+    // estimate's pressure was off by more than a quarter of the tolerance
+    let (mut br, mut p) = at(v1, opts)?;
+    let mut v = v1;
+    if ((p - p_target) / p_target).abs() > opts.tol / 4.0 {
+        v += (p_target - p) / slope;
+        (br, p) = at(v, opts)?;
+    }
+    let _ = p;
+    Ok((br, v, (f1 - f0) / (p1 - p0)))
+}
+
 pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<Solution> {
     let t0 = Instant::now();
-    let br = run_levels(scene, opts, runner)?;
+    let mut via_volume = None;
+    let br = match scene.control {
+        Control::Pressure(p) if crate::datafile::bridge::Toroid::for_control(scene.gap(0, 1), scene.theta0(), scene.control).is_err() => {
+            let (br, v, slope) = run_pressure_by_volume(scene, p, opts, runner)?;
+            via_volume = Some((v, slope, p));
+            br
+        }
+        _ => run_levels(scene, opts, runner)?,
+    };
     let last = br.levels.last().expect("levels");
     let converged = last.converged();
     let termination = if converged {
@@ -489,9 +549,16 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
     };
     // the reported values follow the force's estimator
     let pick = |e: &Estimate| if matches!(br.f12.method, EstimateMethod::Richardson { .. }) { e.value } else { e.last };
-    let volume = match scene.control {
-        Control::Volume(v) => v,
-        Control::Pressure(_) => pick(&br.volume),
+    let volume = match (scene.control, via_volume) {
+        (Control::Volume(v), _) => v,
+        (Control::Pressure(_), Some((v, _, _))) => v,
+        (Control::Pressure(_), None) => pick(&br.volume),
+    };
+    // by the volume route, the residual pressure mismatch (plus the pressure's
+    // own error estimate) moves F12 by dF/dP along the family
+    let extra_err = match via_volume {
+        Some((_, df_dp, p)) => df_dp.abs() * ((pick(&br.pressure) - p).abs() + br.pressure.error) / br.f12.value.abs(),
+        None => 0.0,
     };
     let sol = Solution {
         engine: EngineKind::Evolver,
@@ -507,7 +574,7 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
         f13: None,
         f23: None,
         force_vectors: last.force_vectors.iter().map(|v| [v.x, v.y, v.z]).collect(),
-        error_estimate: br.f12.error / br.f12.value.abs(),
+        error_estimate: br.f12.error / br.f12.value.abs() + extra_err,
         converged,
         termination,
         refinements: Some(last.level),
@@ -536,6 +603,7 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
         })
         .collect();
     let mut sol = sol
+        .with_detail("pressure_control", if via_volume.is_some() { "volume_secant" } else { "fixed_body_pressure" })
         .with_detail("F12_method", method_name(br.f12.method))
         .with_detail("F12_last_level", br.f12.last)
         .with_detail("pressure_last_level", br.pressure.last)
