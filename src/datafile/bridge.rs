@@ -118,7 +118,8 @@ impl Toroid {
         self.rho2 > 0.0 && self.rho1 > 0.0 && self.psi_c() > 0.0 && self.rho1.is_finite()
     }
 
-    /// The toroid with the given control: bisection on the filling angle.
+    /// The toroid with the given control: bisection on the filling angle (for
+    /// a pressure, on the large-neck branch where P rises with the filling angle).
     pub fn for_control(gap: f64, theta: f64, control: Control) -> Result<Toroid> {
         let f = |beta: f64| -> f64 {
             let t = Toroid::new(gap, theta, beta);
@@ -136,6 +137,20 @@ impl Toroid {
         while !Toroid::new(gap, theta, lo).valid() && lo < hi {
             lo *= 1.5;
         }
+        if let Control::Pressure(_) = control {
+            // P(beta) falls from +inf (neck closing, small-neck branch) to a
+            // minimum and rises on the large-neck (stable) branch: bisect there
+            let n = 400;
+            let mut best = (f64::INFINITY, lo);
+            for k in 0..=n {
+                let b = lo + (hi - lo) * k as f64 / n as f64;
+                let t = Toroid::new(gap, theta, b);
+                if t.valid() && t.pressure() < best.0 {
+                    best = (t.pressure(), b);
+                }
+            }
+            lo = best.1;
+        }
         let (flo, fhi) = (f(lo), f(hi));
         if !(flo < 0.0 && fhi > 0.0) {
             return Err(TrimerError::NoSolution(format!(
@@ -148,6 +163,17 @@ impl Toroid {
             if f(mid) < 0.0 { lo = mid } else { hi = mid }
         }
         Ok(Toroid::new(gap, theta, 0.5 * (lo + hi)))
+    }
+
+    /// The toroid of lowest pressure at this gap and angle (the turning point
+    /// of P along the toroidal family; None if the family is empty).
+    pub fn min_pressure(gap: f64, theta: f64) -> Option<Toroid> {
+        let hi = (FRAC_PI_2 - theta) * 0.999;
+        let n = 2000;
+        (1..=n)
+            .map(|k| Toroid::new(gap, theta, hi * k as f64 / n as f64))
+            .filter(|t| t.valid())
+            .min_by(|a, b| a.pressure().total_cmp(&b.pressure()))
     }
 
     /// A point of the surface at meridian angle psi (signed: x < 0 for psi < 0)
@@ -210,11 +236,11 @@ pub fn datafile(scene: &Scene, model: BridgeModel, res: Resolution, start_theta_
         Control::Pressure(p) => Toroid::for_control(gap, theta, Control::Pressure(p))?,
     };
     let n_phi = res.n_phi;
-    let (r_mean, len) = (
-        0.5 * (toroid.rho2 + toroid.beta.sin()),
-        toroid.rho1 * toroid.psi_c(),
-    );
-    let n_t = ((n_phi as f64) * len / (FRAC_PI_2 * r_mean)).round().max(2.0) as usize;
+    // meridian intervals: equal chord sagitta along the meridian (radius rho1)
+    // and around the axis (mean radius), so neither direction dominates the
+    // start surface's discretisation error
+    let r_mean = 0.5 * (toroid.rho2 + toroid.beta.sin());
+    let n_t = ((n_phi as f64) * (toroid.psi_c() / FRAC_PI_2) * (toroid.rho1 / r_mean).sqrt()).round().max(2.0) as usize;
 
     let mut sb = SurfaceBuilder::default();
     let (rows, cols, periodic): (Vec<i64>, usize, bool) = match model {
@@ -264,8 +290,20 @@ pub fn datafile(scene: &Scene, model: BridgeModel, res: Resolution, start_theta_
             let (v00, v10, v01, v11) = (grid[a][j], grid[a + 1][j], grid[a][j1], grid[a + 1][j1]);
             let c = centroid(&sb, &[v00, v10, v01, v11]);
             let out = Vector3::new(0.0, c.y, c.z);
-            // alternate diagonals so the mesh has no global shear
-            if (a + j) % 2 == 0 {
+            // Alternate diagonals (no global shear), chosen in the frame of
+            // the 1/8 cell this cell is a mirror image of, so that the full
+            // surface is exactly the eight images of the 1/8 model's mesh.
+            let (la, flips_a) = match model {
+                BridgeModel::Eighth => (a, 0),
+                BridgeModel::Full => {
+                    let i = rows[a];
+                    if i >= 0 { (i as usize, 0) } else { ((-i - 1) as usize, 1) }
+                }
+            };
+            let (q, jj) = (j / n_phi, j % n_phi);
+            let (lj, flips_j) = if q % 2 == 1 { (n_phi - 1 - jj, 1) } else { (jj, 0) };
+            let main = ((la + lj) % 2 == 0) ^ ((flips_a + flips_j) % 2 == 1);
+            if main {
                 sb.triangle(v00, v10, v11, out);
                 sb.triangle(v00, v11, v01, out);
             } else {
@@ -437,6 +475,8 @@ pub struct ScriptSettings {
     pub g_block: u32,
     /// Cap on groom-and-Newton cycles per level.
     pub max_cycles: u32,
+    /// Cycles that groom (u, V) before the rest use plain g.
+    pub groom_cycles: u32,
     /// Relative energy change of the confirming g pass below which a level is converged.
     pub g_tol: f64,
     /// Fraction of the level-to-level energy change that the confirming g
@@ -462,6 +502,7 @@ impl ScriptSettings {
             theta0_deg,
             g_block: 20,
             max_cycles: 20,
+            groom_cycles: 3,
             g_tol: 1e-7,
             g_frac: 1e-3,
             e_previous_level: None,
@@ -512,6 +553,7 @@ pub fn script(s: &ScriptSettings) -> Result<String> {
         .set("levels", levels)
         .set("g_block", s.g_block.to_string())
         .set("max_cycles", s.max_cycles.to_string())
+        .set("groom_cycles", s.groom_cycles.to_string())
         .num("g_tol", s.g_tol)
         .num("g_frac", s.g_frac)
         .num("e_level", s.e_previous_level.unwrap_or(0.0))
@@ -532,4 +574,95 @@ pub fn energy_script(s: &ScriptSettings, ds: f64, one_sided: bool) -> Result<Str
         .set("max_hessian", s.max_hessian.to_string())
         .num("images", s.images);
     fill("bridge_energy.cmd", ENERGY_TEMPLATE, &v)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scene(s: f64, v: f64) -> Scene {
+        Scene::two_beads(s, 5.0, Control::Volume(v)).unwrap()
+    }
+
+    #[test]
+    fn toroid_volume_matches_a_numerical_integral() {
+        let t = Toroid::for_control(0.1, 5f64.to_radians(), Control::Volume(0.05)).unwrap();
+        assert!((t.volume() - 0.05).abs() < 1e-12);
+        // slices: pi (r_surface^2 - r_bead^2) over the half bridge, midpoint rule
+        let n = 200_000;
+        let (xc, h) = (t.xc(), 1.0 + 0.1 / 2.0);
+        let mut v = 0.0;
+        for k in 0..n {
+            let x = (k as f64 + 0.5) * xc / n as f64;
+            let r = t.rho1 + t.rho2 - (t.rho1 * t.rho1 - x * x).sqrt();
+            let rb2 = (1.0 - (x - h).powi(2)).max(0.0);
+            v += std::f64::consts::PI * (r * r - rb2) * xc / n as f64;
+        }
+        assert!((2.0 * v - t.volume()).abs() < 1e-8, "{} vs {}", 2.0 * v, t.volume());
+    }
+
+    #[test]
+    fn toroid_meets_the_bead_at_the_contact_angle() {
+        let theta = 20f64.to_radians();
+        let t = Toroid::new(0.05, theta, 0.4);
+        let pc = t.psi_c();
+        let p = t.point(pc, 0.0);
+        let h = 1.0 + 0.025;
+        // on the sphere
+        assert!(((p.x - h).powi(2) + p.y * p.y - 1.0).abs() < 1e-12);
+        // meridian tangent (d/dpsi, pointing away from the bead into the
+        // interface) against the sphere tangent pointing into the wetted cap
+        let tan_surface = -Vector3::new(pc.cos(), pc.sin(), 0.0);
+        let u = Vector3::new(p.x - h, p.y, 0.0);
+        let tan_cap = Vector3::new(-u.y, u.x, 0.0) * -1.0; // rotate u by -90 deg: towards the pole (-x)
+        let tan_cap = if tan_cap.x < 0.0 { tan_cap } else { -tan_cap };
+        let angle = tan_surface.dot(&tan_cap).clamp(-1.0, 1.0).acos();
+        assert!((angle - theta).abs() < 1e-12, "{} vs {}", angle.to_degrees(), 20.0);
+    }
+
+    #[test]
+    fn pressure_control_finds_the_toroid_with_that_pressure() {
+        let t = Toroid::for_control(0.0, 5f64.to_radians(), Control::Pressure(-5.0)).unwrap();
+        assert!((t.pressure() + 5.0).abs() < 1e-10);
+        // with a gap, small filling angles are the small-neck branch (P > 0):
+        // the large-neck toroid is found, with a volume close to the exact one
+        let t = Toroid::for_control(0.05, 5f64.to_radians(), Control::Pressure(-13.427)).unwrap();
+        assert!((t.pressure() + 13.427).abs() < 1e-9 && (t.volume() - 0.01).abs() < 0.002, "{t:?} V {}", t.volume());
+        assert!(Toroid::for_control(3.0, 5f64.to_radians(), Control::Volume(1e-4)).is_err());
+    }
+
+    #[test]
+    fn datafiles_are_deterministic_and_scripts_fill() {
+        for model in [BridgeModel::Eighth, BridgeModel::Full] {
+            let a = datafile(&scene(0.1, 0.05), model, Resolution::default(), 5.0).unwrap();
+            let b = datafile(&scene(0.1, 0.05), model, Resolution::default(), 5.0).unwrap();
+            assert_eq!(a.text, b.text);
+            assert!(a.text.contains("SYMMETRIC_CONTENT") && a.text.contains("constraint 2"));
+            let s = script(&ScriptSettings::new(5.0, model, vec![0, 1, 2])).unwrap();
+            assert!(s.contains("dump \"bridge_L2.dmp\"") && s.trim_end().ends_with("quit 0"));
+            assert!(energy_script(&ScriptSettings::new(5.0, model, vec![]), 1e-3, false).unwrap().contains("quit 0"));
+        }
+        let p = datafile(&Scene::two_beads(0.0, 5.0, Control::Pressure(-5.0)).unwrap(), BridgeModel::Eighth, Resolution::default(), 5.0).unwrap();
+        assert!(p.text.contains(" pressure -5"));
+        assert!(p.target_volume.is_none());
+    }
+
+    #[test]
+    fn start_surface_converges_to_the_toroid_it_approximates() {
+        // volume and energy of the triangulated start, computed from its
+        // facets and exact caps, approach the toroid's analytic values at
+        // second order once the mesh resolves the meridian
+        let sc = scene(0.05, 0.05);
+        let (mut last_dv, mut last_de) = (f64::INFINITY, f64::INFINITY);
+        for n_phi in [8, 16, 32] {
+            let df = datafile(&sc, BridgeModel::Eighth, Resolution { n_phi }, 5.0).unwrap();
+            let e_tor = df.toroid.area() - 5f64.to_radians().cos() * df.toroid.wetted_area();
+            let (dv, de) = ((df.start_volume * 8.0 - 0.05).abs(), (df.start_energy * 8.0 - e_tor).abs());
+            assert!(dv < last_dv / 2.5 && de < last_de / 2.5, "n_phi {n_phi}: errors {dv:e}, {de:e} after {last_dv:e}, {last_de:e}");
+            (last_dv, last_de) = (dv, de);
+        }
+        assert!(last_dv < 1e-3 * 0.05 && last_de < 1e-3);
+        let df = datafile(&sc, BridgeModel::Eighth, Resolution::default(), 5.0).unwrap();
+        assert!(!df.text.contains("NaN"));
+    }
 }

@@ -26,6 +26,7 @@ use crate::datafile::bridge::{
 };
 use crate::dump::{parse_dump, parse_results, Results};
 use crate::error::{Result, TrimerError};
+use crate::forces::{bead_forces, contact_edges, decompose, reassemble, Mirror};
 use crate::mesh::Mesh;
 use crate::runner::{EvolverJob, EvolverRun, EvolverRunner};
 use crate::scene::{Control, Scene};
@@ -42,15 +43,21 @@ pub struct Level {
     pub facets: usize,
     /// Whole-surface interfacial energy E = A - cos(theta0) A_wet.
     pub energy: f64,
+    /// Evolver's total energy (whole surface): E, or E - P V under pressure control.
+    pub total_energy: f64,
     /// Whole-surface liquid volume.
     pub volume: f64,
     pub pressure: f64,
     /// Contact-line pair force (line force plus pressure force), attractive positive.
     pub f12: f64,
+    /// The same force from bead 2's modelled contact line alone ([`axial_f12`]).
+    pub f12_axial: f64,
     /// Total force on each bead (whole surface).
     pub force_vectors: Vec<Vector3<f64>>,
     /// Mean radius of the contact line about the bead axis.
     pub contact_radius: f64,
+    /// Evolver's CPU clock at the end of this level, within its run (s).
+    pub clock_s: f64,
     /// Reasons this level is not converged (empty when it is).
     pub issues: Vec<String>,
     /// The level's dump (for continuing or the energy route).
@@ -97,14 +104,32 @@ fn ratio(x: &[f64]) -> Option<f64> {
     (1.8..=9.0).contains(&r).then_some(r)
 }
 
+/// The second-order convergence ratio of a uniform refinement (h halves,
+/// errors in h^2 fall 4x).
+pub const SECOND_ORDER_RATIO: f64 = 4.0;
+
+/// Richardson extrapolation of the last triple: the midpoint of the
+/// extrapolations with the observed ratio r and with the second-order ratio 4,
+/// and half their distance. Mesh errors here fall 2.7-3.4x per level, the
+/// observed ratio rising towards 4 as the levels become asymptotic, so the
+/// limit lies between the two.
+fn extrapolate(x: &[f64]) -> Option<(f64, f64, f64)> {
+    let r = ratio(x)?;
+    let n = x.len();
+    let d = x[n - 1] - x[n - 2];
+    let (a, b) = (x[n - 1] + d / (r - 1.0), x[n - 1] + d / (SECOND_ORDER_RATIO - 1.0));
+    Some((0.5 * (a + b), 0.5 * (a - b).abs(), r))
+}
+
 /// Estimates the limit of a sequence of level values and its error.
 ///
 /// The finest value's error is estimated as the last change divided by
 /// (r - 1) when the changes fall geometrically with ratio r, else as the last
-/// change itself. With four or more levels and geometric decay over the last
-/// two triples, the Richardson value x_n + (x_n - x_{n-1})/(r - 1) is used
-/// when its own error estimate (its change between the last two triples, plus
-/// a tenth of the correction) is smaller than the finest value's.
+/// change itself. With three or more levels falling geometrically the
+/// extrapolated value of [`extrapolate`] is used when its error estimate is
+/// smaller: half the spread between the two extrapolations plus the change
+/// of the extrapolated value from the previous triple divided by (r - 1)
+/// (the extrapolations converge at least as fast as the levels).
 pub fn estimate(x: &[f64]) -> Estimate {
     let n = x.len();
     let last = x[n - 1];
@@ -117,21 +142,16 @@ pub fn estimate(x: &[f64]) -> Estimate {
         None => d.abs(),
     };
     let raw = Estimate { value: last, error: raw_err, method: EstimateMethod::LastLevel, last };
-    if n < 4 {
-        return raw;
-    }
-    match (ratio(x), ratio(&x[..n - 1])) {
-        (Some(r), Some(rp)) => {
-            let rich = last + d / (r - 1.0);
-            let rich_prev = x[n - 2] + (x[n - 2] - x[n - 3]) / (rp - 1.0);
-            let err = (rich - rich_prev).abs() + 0.1 * (d / (r - 1.0)).abs();
-            if err < raw_err {
-                Estimate { value: rich, error: err, method: EstimateMethod::Richardson { ratio: r }, last }
-            } else {
-                raw
-            }
-        }
-        _ => raw,
+    let Some((mid, half, r)) = extrapolate(x) else { return raw };
+    let change = match extrapolate(&x[..n - 1]) {
+        Some((mid_prev, _, _)) => (mid - mid_prev).abs() / (r - 1.0),
+        None => raw_err,
+    };
+    let err = half + change;
+    if err < raw_err {
+        Estimate { value: mid, error: err, method: EstimateMethod::Richardson { ratio: r }, last }
+    } else {
+        raw
     }
 }
 
@@ -183,30 +203,32 @@ fn mean_contact_radius(mesh: &Mesh, constraint: usize) -> f64 {
         / v.len().max(1) as f64
 }
 
-/// Whole-surface bead forces and F12 from a level's mesh.
+/// Whole-surface bead forces and F12 from a level's mesh, with the forces
+/// module: contact edges oriented from their facets, the 1/8 model's quarter
+/// contact line reassembled over the mirror planes into both whole contact
+/// lines, line plus pressure force per bead, F12 from the pair decomposition.
 fn forces(mesh: &Mesh, scene: &Scene, model: BridgeModel, pressure: f64) -> Result<(f64, Vec<Vector3<f64>>)> {
-    let theta = scene.theta0();
-    let c2 = scene.beads[1].center.coords;
-    let (l2, p2) = contact_line_force(mesh, C_BEAD2, c2, theta, pressure)?;
-    match model {
-        BridgeModel::Eighth => {
-            // the quarter contact line times its 4 images about y = 0, z = 0:
-            // the axial part adds up, the transverse parts cancel; bead 1 is
-            // the mirror image of bead 2 in x = 0.
-            let fx2 = 4.0 * (l2.x + p2.x);
-            Ok((-fx2, vec![Vector3::new(-fx2, 0.0, 0.0), Vector3::new(fx2, 0.0, 0.0)]))
-        }
-        BridgeModel::Full => {
-            let c1 = scene.beads[0].center.coords;
-            let (l1, p1) = contact_line_force(mesh, C_BEAD1, c1, theta, pressure)?;
-            let (f1, f2) = (l1 + p1, l2 + p2);
-            let n12 = scene.unit(0, 1);
-            // F12: the force on bead 1 along n12 (attractive positive); the
-            // mean with bead 2's is the same for a symmetric bridge.
-            let f12 = 0.5 * (f1.dot(&n12) - f2.dot(&n12));
-            Ok((f12, vec![f1, f2]))
-        }
-    }
+    let (map, mirrors): (Vec<(usize, usize)>, Vec<Mirror>) = match model {
+        BridgeModel::Eighth => (vec![(C_BEAD2, 1)], vec![Mirror::x0(), Mirror::y0(), Mirror::z0()]),
+        BridgeModel::Full => (vec![(C_BEAD1, 0), (C_BEAD2, 1)], vec![]),
+    };
+    let edges = contact_edges(mesh, &map, &scene.beads)?;
+    let edges = reassemble(&edges, &mirrors, &scene.beads)?;
+    let f = bead_forces(&edges, &scene.beads, scene.theta0(), pressure);
+    let pair = decompose(&scene.beads, &f)?;
+    Ok((pair.f12, f))
+}
+
+/// F12 from bead 2's modelled contact line alone with [`contact_line_force`]
+/// (axial part times the number of images): an independent check of the
+/// forces-module route.
+pub fn axial_f12(mesh: &Mesh, scene: &Scene, model: BridgeModel, pressure: f64) -> Result<f64> {
+    let (l, p) = contact_line_force(mesh, C_BEAD2, scene.beads[1].center.coords, scene.theta0(), pressure)?;
+    let k = match model {
+        BridgeModel::Eighth => 4.0,
+        BridgeModel::Full => 1.0,
+    };
+    Ok(-k * (l.x + p.x))
 }
 
 /// The log text between `TRIMER level_start k` and the next level start.
@@ -272,10 +294,16 @@ fn read_levels(run: &EvolverRun, settings: &ScriptSettings, scene: &Scene, model
 
 fn read_level(run: &EvolverRun, res: &Results, s: &ScriptSettings, scene: &Scene, model: BridgeModel, l: u32) -> Result<Level> {
     let key = |k: &str| format!("{k}_{l}");
-    let energy = res.get(&key("energy"))?;
+    let total_energy = res.get(&key("energy"))?;
     let volume = res.get(&key("volume"))?;
     let pressure = res.get(&key("pressure"))?;
+    // with a fixed body pressure evolver's total energy is E - P V
+    let energy = match scene.control {
+        Control::Volume(_) => total_energy,
+        Control::Pressure(_) => total_energy + pressure * volume,
+    };
     let facets = res.get(&key("facets"))? as usize;
+    let clock_s = res.get_opt(&key("clock"))?.unwrap_or(0.0);
     let mut issues = Vec::new();
     if res.get(&key("gcap"))? != 0.0 {
         issues.push(format!(
@@ -300,7 +328,8 @@ fn read_level(run: &EvolverRun, res: &Results, s: &ScriptSettings, scene: &Scene
     check_geometry(&mesh, scene, l)?;
     let (f12, force_vectors) = forces(&mesh, scene, model, pressure)?;
     let contact_radius = mean_contact_radius(&mesh, C_BEAD2);
-    Ok(Level { level: l, facets, energy, volume, pressure, f12, force_vectors, contact_radius, issues, dump })
+    let f12_axial = axial_f12(&mesh, scene, model, pressure)?;
+    Ok(Level { f12_axial, clock_s, level: l, facets, energy, total_energy, volume, pressure, f12, force_vectors, contact_radius, issues, dump })
 }
 
 /// The energy-route force at one level: F12 = +dE/ds at fixed volume from
@@ -354,6 +383,14 @@ pub struct BridgeRun {
     pub termination: Termination,
 }
 
+/// A quantity over the trailing run of converged levels (an unconverged
+/// coarse level is not used by the error estimate; if the finest level is
+/// unconverged, just its value).
+fn series(levels: &[Level], g: fn(&Level) -> f64) -> Vec<f64> {
+    let start = levels.iter().rposition(|l| !l.converged()).map_or(0, |i| i + 1).min(levels.len() - 1);
+    levels[start..].iter().map(g).collect()
+}
+
 /// Start contact angle of the continuation for a target angle (degrees):
 /// the toroidal start is already close at any angle, so none is used; the
 /// hook is here for angles where relaxation proves unreliable.
@@ -386,8 +423,7 @@ pub fn run_levels(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunn
     let mut levels = read_levels(&run, &settings, scene, model)?;
     let mut level_wall_s = vec![t0.elapsed().as_secs_f64(); levels.len()];
     let termination = loop {
-        let f: Vec<f64> = levels.iter().map(|l| l.f12).collect();
-        let est = estimate(&f);
+        let est = estimate(&series(&levels, |l| l.f12));
         let last = levels.last().expect("at least one level");
         if last.converged() && est.error <= opts.tol * est.value.abs() {
             break Termination::ToleranceReached;
@@ -398,7 +434,7 @@ pub fn run_levels(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunn
         // continue from the last level's dump with one more refinement
         let mut s = ScriptSettings::new(scene.theta0_deg, model, vec![1]);
         s.level_offset = last.level;
-        s.e_previous_level = Some(last.energy / model.images());
+        s.e_previous_level = Some(last.total_energy / model.images());
         let label = last.level + 1;
         let job = EvolverJob {
             name: format!("bridge_L{label}"),
@@ -411,11 +447,10 @@ pub fn run_levels(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunn
         levels.extend(read_levels(&run, &s, scene, model)?);
         level_wall_s.push(t0.elapsed().as_secs_f64());
     };
-    let series = |g: fn(&Level) -> f64| -> Vec<f64> { levels.iter().map(g).collect() };
-    let f12 = estimate(&series(|l| l.f12));
-    let pressure = estimate(&series(|l| l.pressure));
-    let energy = estimate(&series(|l| l.energy));
-    let volume = estimate(&series(|l| l.volume));
+    let f12 = estimate(&series(&levels, |l| l.f12));
+    let pressure = estimate(&series(&levels, |l| l.pressure));
+    let energy = estimate(&series(&levels, |l| l.energy));
+    let volume = estimate(&series(&levels, |l| l.volume));
     let mut energy_route = Vec::new();
     if opts.check_energy {
         let s = ScriptSettings::new(scene.theta0_deg, model, vec![]);
@@ -442,9 +477,69 @@ fn method_name(m: EstimateMethod) -> &'static str {
 }
 
 /// Solves a two-bead bridge with Surface Evolver and fills the Solution contract.
+/// Pressure control where the toroidal start cannot reach the pressure (near
+/// the minimum of P along the bridge family, e.g. s = 0.1, V = 0.01, where the
+/// toroidal approximation's lowest pressure is -6.9 but the bridge's is -8.7):
+/// the volume whose bridge has the requested pressure is found by secant
+/// iteration on volume-controlled solves (to level 3 first, then at the
+/// requested tolerance), starting on the large-neck side of the toroid's
+/// pressure minimum. Returns the final run, its volume, and dF12/dP along the
+/// family there (from the last two level-3 solves).
+fn run_pressure_by_volume(scene: &Scene, p_target: f64, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<(BridgeRun, f64, f64)> {
+    let gap = scene.gap(0, 1);
+    let t = crate::datafile::bridge::Toroid::min_pressure(gap, scene.theta0())
+        .ok_or_else(|| TrimerError::NoSolution(format!("no toroidal bridge family at gap {gap}")))?;
+    let at = |v: f64, o: &EvolverOptions| -> Result<(BridgeRun, f64)> {
+        let sc = Scene::two_beads(gap, scene.theta0_deg, Control::Volume(v))?;
+        let br = run_levels(&sc, o, runner)?;
+        let p = br.pressure.value;
+        Ok((br, p))
+    };
+    let at_f = |v: f64, o: &EvolverOptions| -> Result<(f64, f64)> {
+        let (br, p) = at(v, o)?;
+        Ok((p, br.f12.value))
+    };
+    let coarse = EvolverOptions { max_refinements: opts.max_refinements.min(3), tol: 1e-12, check_energy: false, ..opts.clone() };
+    let (mut v0, mut v1) = (1.5 * t.volume(), 2.25 * t.volume());
+    let ((mut p0, mut f0), (mut p1, mut f1)) = (at_f(v0, &coarse)?, at_f(v1, &coarse)?);
+    let mut slope = (p1 - p0) / (v1 - v0);
+    for _ in 0..8 {
+        if !(slope > 0.0) {
+            return Err(TrimerError::NoSolution(format!(
+                "pressure control at P = {p_target}: dP/dV = {slope:.3e} <= 0 between V = {v0:.4e} and {v1:.4e} (past the pressure-control stability limit)"
+            )));
+        }
+        if ((p1 - p_target) / p_target).abs() < 1e-4 {
+            break;
+        }
+        let v2 = (v1 + (p_target - p1) / slope).clamp(0.5 * v1, 2.0 * v1);
+        let (p2, f2) = at_f(v2, &coarse)?;
+        (v0, p0, f0, v1, p1, f1) = (v1, p1, f1, v2, p2, f2);
+        slope = (p1 - p0) / (v1 - v0);
+    }
+    // at the requested tolerance; one more secant step if the level-3
+    // estimate's pressure was off by more than a quarter of the tolerance
+    let (mut br, mut p) = at(v1, opts)?;
+    let mut v = v1;
+    if ((p - p_target) / p_target).abs() > opts.tol / 4.0 {
+        v += (p_target - p) / slope;
+        (br, p) = at(v, opts)?;
+    }
+    let _ = p;
+    Ok((br, v, (f1 - f0) / (p1 - p0)))
+}
+
 pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<Solution> {
     let t0 = Instant::now();
-    let br = run_levels(scene, opts, runner)?;
+    let mut via_volume = None;
+    let br = match scene.control {
+        Control::Pressure(p) if crate::datafile::bridge::Toroid::for_control(scene.gap(0, 1), scene.theta0(), scene.control).is_err() => {
+            let (br, v, slope) = run_pressure_by_volume(scene, p, opts, runner)?;
+            via_volume = Some((v, slope, p));
+            br
+        }
+        _ => run_levels(scene, opts, runner)?,
+    };
     let last = br.levels.last().expect("levels");
     let converged = last.converged();
     let termination = if converged {
@@ -454,9 +549,16 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
     };
     // the reported values follow the force's estimator
     let pick = |e: &Estimate| if matches!(br.f12.method, EstimateMethod::Richardson { .. }) { e.value } else { e.last };
-    let volume = match scene.control {
-        Control::Volume(v) => v,
-        Control::Pressure(_) => pick(&br.volume),
+    let volume = match (scene.control, via_volume) {
+        (Control::Volume(v), _) => v,
+        (Control::Pressure(_), Some((v, _, _))) => v,
+        (Control::Pressure(_), None) => pick(&br.volume),
+    };
+    // by the volume route, the residual pressure mismatch (plus the pressure's
+    // own error estimate) moves F12 by dF/dP along the family
+    let extra_err = match via_volume {
+        Some((_, df_dp, p)) => df_dp.abs() * ((pick(&br.pressure) - p).abs() + br.pressure.error) / br.f12.value.abs(),
+        None => 0.0,
     };
     let sol = Solution {
         engine: EngineKind::Evolver,
@@ -472,7 +574,7 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
         f13: None,
         f23: None,
         force_vectors: last.force_vectors.iter().map(|v| [v.x, v.y, v.z]).collect(),
-        error_estimate: br.f12.error / br.f12.value.abs(),
+        error_estimate: br.f12.error / br.f12.value.abs() + extra_err,
         converged,
         termination,
         refinements: Some(last.level),
@@ -494,13 +596,14 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
         .zip(&br.level_wall_s)
         .map(|(l, w)| {
             serde_json::json!({
-                "level": l.level, "facets": l.facets, "F12": l.f12, "pressure": l.pressure,
+                "level": l.level, "facets": l.facets, "F12": l.f12, "F12_axial": l.f12_axial, "pressure": l.pressure,
                 "energy": l.energy, "volume": l.volume, "contact_radius": l.contact_radius,
                 "converged": l.converged(), "issues": l.issues, "wall_s": w,
             })
         })
         .collect();
     let mut sol = sol
+        .with_detail("pressure_control", if via_volume.is_some() { "volume_secant" } else { "fixed_body_pressure" })
         .with_detail("F12_method", method_name(br.f12.method))
         .with_detail("F12_last_level", br.f12.last)
         .with_detail("pressure_last_level", br.pressure.last)
@@ -523,4 +626,42 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
         }
     }
     Ok(sol)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn richardson_recovers_a_geometric_limit() {
+        // second order: x_k = 5 - 0.9 * 4^-k, limit recovered exactly
+        let x: Vec<f64> = (0..5).map(|k| 5.0 - 0.9 * 4f64.powi(-k)).collect();
+        let e = estimate(&x);
+        assert!(matches!(e.method, EstimateMethod::Richardson { ratio } if (ratio - 4.0).abs() < 1e-9));
+        assert!((e.value - 5.0).abs() < 1e-12, "{e:?}");
+        // slower, ratio 3: the claim still covers the truth
+        let x: Vec<f64> = (0..5).map(|k| 5.0 - 0.9 * 3f64.powi(-k)).collect();
+        let e = estimate(&x);
+        assert!(matches!(e.method, EstimateMethod::Richardson { .. }));
+        assert!(e.error >= (e.value - 5.0).abs() && e.error < (x[4] - 5.0).abs(), "{e:?}");
+    }
+
+    #[test]
+    fn erratic_levels_fall_back_to_the_last_change() {
+        let x = [1.0, 1.5, 1.2, 1.3];
+        let e = estimate(&x);
+        assert_eq!(e.method, EstimateMethod::LastLevel);
+        assert_eq!(e.value, 1.3);
+        assert!((e.error - 0.1).abs() < 1e-12);
+        assert!(estimate(&[2.0]).error.is_infinite());
+    }
+
+    #[test]
+    fn last_level_error_claims_cover_the_truth_for_a_geometric_sequence() {
+        // three levels only: no Richardson, error = last change / (r - 1)
+        let x: Vec<f64> = (0..3).map(|k| 2.0 + 0.5 * 4f64.powi(-k)).collect();
+        let e = estimate(&x);
+        assert_eq!(e.method, EstimateMethod::LastLevel);
+        assert!((e.error - (e.value - 2.0).abs()).abs() < 1e-12, "{e:?}");
+    }
 }
