@@ -46,6 +46,7 @@ fn trimer_reference_levels_print() {
             l.level, l.facets, l.energy, l.pressure, l.pairs.f12, l.pairs.f13.unwrap(), l.pairs.f23.unwrap(), l.pairs.residual, l.pairs.out_of_plane, l.d, l.h, l.morphology, l.issues, l.hessian_de, l.g_after
         );
         eprintln!("   forces {:?}", l.forces);
+        eprintln!("   virtual work: F12 {:.6} F13 {:.6} F3y {:.6} res {:.2e}", l.vw_pairs.f12, l.vw_pairs.f13.unwrap(), l.vw_forces[2].y, l.vw_pairs.residual);
     }
     if std::env::var("ER").is_ok() {
         for l in &run.levels {
@@ -101,6 +102,14 @@ fn trimer_replay_reference() {
     let de = sol.details["dE_dy3"].as_f64().unwrap();
     let f3y = sol.details["F3y_contact"].as_f64().unwrap();
     assert!((de + f3y).abs() / de < 2e-2, "dE/dy3 {de} F3y {f3y}");
+    // The virtual-work forces (exact derivative of the discrete energy from
+    // the one dump) against the shifted-and-reconverged energy route at the
+    // same level: two implementations of dE/dx, 5e-4 apart at level 1.
+    let lv = sol.details["levels"].as_array().unwrap().last().unwrap().clone();
+    let vw12 = lv["F12_virtual_work"].as_f64().unwrap();
+    let vw3y = lv["F3y_virtual_work"].as_f64().unwrap();
+    assert!((vw12 - fe).abs() < 1e-3 * fe, "virtual work F12 {vw12} energy route {fe}");
+    assert!((vw3y + de).abs() < 1e-3 * de, "virtual work F3y {vw3y} dE/dy3 {de}");
     // d: from bead 3's surface to beyond the gap (trimer); h: a thin lamella.
     let d = sol.details["d"].as_f64().unwrap();
     let y3 = scene.beads[2].center.y;

@@ -18,7 +18,7 @@ use crate::datafile::three::{
 };
 use crate::dump::{Results, parse_dump, parse_results};
 use crate::error::{Result, TrimerError};
-use crate::forces::{Mirror, PairForces, bead_forces, contact_edges, decompose, reassemble};
+use crate::forces::{Mirror, PairForces, bead_forces, contact_edges, decompose, reassemble, virtual_work_forces};
 use crate::mesh::Mesh;
 use crate::runner::{EvolverJob, EvolverRunner};
 use crate::scene::{Control, Morphology, Scene};
@@ -119,6 +119,11 @@ pub struct Level {
     /// Total force on each bead (line plus pressure), whole surface.
     pub forces: Vec<Vector3<f64>>,
     pub pairs: PairForces,
+    /// Bead forces as the exact derivative of the discrete energy (infra's
+    /// `virtual_work_forces`: the energy route from the one dump) and their
+    /// pair decomposition.
+    pub vw_forces: Vec<Vector3<f64>>,
+    pub vw_pairs: PairForces,
     /// Meniscus distance d (paper III.A).
     pub d: Option<f64>,
     /// Lamella thickness h (None where not defined).
@@ -304,8 +309,21 @@ fn mirrors_of(model: &ThreeModel) -> Vec<Mirror> {
         .collect()
 }
 
-/// Forces, decomposition and descriptors of one dumped level.
-pub fn analyse_level(model: &ThreeModel, theta0_rad: f64, pressure: f64, dump: &str) -> Result<(Vec<Vector3<f64>>, PairForces, Option<f64>, Option<f64>, Morphology, usize)> {
+/// What one dumped level gives besides evolver's printed numbers.
+pub struct LevelAnalysis {
+    pub forces: Vec<Vector3<f64>>,
+    pub pairs: PairForces,
+    pub vw_forces: Vec<Vector3<f64>>,
+    pub vw_pairs: PairForces,
+    pub d: Option<f64>,
+    pub h: Option<f64>,
+    pub morphology: Morphology,
+    pub facets: usize,
+}
+
+/// Forces (contact line and virtual work), decomposition and descriptors of
+/// one dumped level.
+pub fn analyse_level(model: &ThreeModel, theta0_rad: f64, pressure: f64, dump: &str) -> Result<LevelAnalysis> {
     let mesh = parse_dump(dump)?;
     let map: Vec<(usize, usize)> = model.caps.iter().map(|c| (c.constraint, c.bead)).collect();
     let edges = contact_edges(&mesh, &map, &model.beads)?;
@@ -315,8 +333,10 @@ pub fn analyse_level(model: &ThreeModel, theta0_rad: f64, pressure: f64, dump: &
     let crossing = seam_crossing(&mesh, model);
     let d = crossing.map(|p| (p - model.beads[2].center).norm() - model.beads[2].radius);
     let h = lamella(&mesh, model);
-    let morph = classify(model, crossing);
-    Ok((forces, pairs, d, h, morph, mesh.facets.len()))
+    let morphology = classify(model, crossing);
+    let vw_forces = virtual_work_forces(&mesh, &map, &model.beads, pressure, &mirrors_of(model))?;
+    let vw_pairs = decompose(&model.beads, &vw_forces)?;
+    Ok(LevelAnalysis { forces, pairs, vw_forces, vw_pairs, d, h, morphology, facets: mesh.facets.len() })
 }
 
 /// The generated first job of a scene: model, independent start check, the
@@ -429,7 +449,7 @@ pub fn run_levels(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, run
             return Err(TrimerError::NotConverged { reason: format!("level {k}: non-finite results {v:?} (the evolution blew up)") });
         }
         let dump = run.file(&outputs[k])?.to_string();
-        let (forces, pairs, d, h, morph, facets) = analyse_level(&model, theta, v[3], &dump)?;
+        let LevelAnalysis { forces, pairs, vw_forces, vw_pairs, d, h, morphology: morph, facets } = analyse_level(&model, theta, v[3], &dump)?;
         let mut issues = Vec::new();
         if v[4] < -1e-4 {
             issues.push(format!("free vertex {:.2e} inside a bead", -v[4]));
@@ -466,6 +486,8 @@ pub fn run_levels(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, run
             clock: v.get(13).copied().unwrap_or(f64::NAN),
             forces,
             pairs,
+            vw_forces,
+            vw_pairs,
             d,
             h,
             morphology: morph,
@@ -553,6 +575,8 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
     let f12 = est(&run.levels, |l| l.pairs.f12);
     let f13 = est(&run.levels, |l| l.pairs.f13.unwrap_or(f64::NAN));
     let f23 = est(&run.levels, |l| l.pairs.f23.unwrap_or(f64::NAN));
+    let vw12 = est(&run.levels, |l| l.vw_pairs.f12);
+    let vw13 = est(&run.levels, |l| l.vw_pairs.f13.unwrap_or(f64::NAN));
     let scale = f12.value.abs().max(f13.value.abs()).max(f23.value.abs()).max(1e-12);
     let rel_err = f12.error.max(f13.error).max(f23.error) / scale;
     let issues: Vec<String> = last.issues.clone();
@@ -596,6 +620,7 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
                 "level": l.level, "facets": l.facets, "energy": l.energy, "pressure": l.pressure,
                 "F12": l.pairs.f12, "F13": l.pairs.f13, "F23": l.pairs.f23,
                 "decomposition_residual": l.pairs.residual, "out_of_plane": l.pairs.out_of_plane,
+                "F12_virtual_work": l.vw_pairs.f12, "F13_virtual_work": l.vw_pairs.f13, "F3y_virtual_work": l.vw_forces[2].y,
                 "d": l.d, "h": l.h, "issues": l.issues,
             })
         })
@@ -610,6 +635,10 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
         })
         .with_detail("d", last.d)
         .with_detail("h", last.h)
+        .with_detail("F12_virtual_work", vw12.value)
+        .with_detail("F12_virtual_work_error", vw12.error)
+        .with_detail("F13_virtual_work", vw13.value)
+        .with_detail("F13_virtual_work_error", vw13.error)
         .with_detail("F12_last_level", f12.last)
         .with_detail("F13_last_level", f13.last)
         .with_detail("levels", levels_json)
