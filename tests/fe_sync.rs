@@ -12,7 +12,7 @@ use trimer::driver::three::{ThreeSettings, build_job, reference_scenes};
 #[test]
 fn fe_files_match_the_generator() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("fe");
-    let write = std::env::var_os("TRIMER_WRITE_FE").is_some();
+    let write = std::env::var("TRIMER_WRITE_FE").as_deref() == Ok("1");
     if write {
         std::fs::create_dir_all(&dir).unwrap();
     }

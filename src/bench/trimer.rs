@@ -3,7 +3,8 @@
 //! refinement level of the quarter model: evolver CPU time at the end of each
 //! level (continuation included), the contact-line F12 and F13, their error
 //! against the best estimate (Richardson over the finest three levels), and
-//! what extrapolation over the levels so far gives at each level.
+//! what extrapolation over the levels so far gives at each level; the same for
+//! the virtual-work forces (exact derivative of the discrete energy).
 
 use std::fmt::Write as _;
 
@@ -24,6 +25,9 @@ pub fn run(opts: &EvolverOptions) -> Result<String> {
     let f13: Vec<f64> = run.levels.iter().map(|l| l.pairs.f13.unwrap_or(f64::NAN)).collect();
     let best12 = estimate(&f12);
     let best13 = estimate(&f13);
+    let v12: Vec<f64> = run.levels.iter().map(|l| l.vw_pairs.f12).collect();
+    let v13: Vec<f64> = run.levels.iter().map(|l| l.vw_pairs.f13.unwrap_or(f64::NAN)).collect();
+    let (bv12, bv13) = (estimate(&v12), estimate(&v13));
     let mut out = String::new();
     let _ = writeln!(out, "trimer bench: reference trimer V = 0.2, s12 = 0.1, theta0 = 5 deg, quarter model, contact-line forces");
     let cont = run.stages.len();
@@ -48,6 +52,24 @@ pub fn run(opts: &EvolverOptions) -> Result<String> {
             ((f13[k] - best13.value) / best13.value).abs(),
             ex.value,
             ((ex.value - best12.value) / best12.value).abs()
+        );
+    }
+    let _ = writeln!(out, "virtual-work forces: best F12 = {:.6} +- {:.1e}, F13 = {:.6} +- {:.1e}", bv12.value, bv12.error, bv13.value, bv13.error);
+    let _ = writeln!(out, "{:>5} {:>8} {:>10} {:>9} {:>10} {:>9} {:>10} {:>10}", "level", "cpu_s", "F12_vw", "rel_err", "F13_vw", "rel_err", "F12_r4", "F13_r4");
+    for (k, l) in run.levels.iter().enumerate() {
+        // Richardson with the second-order ratio 4 from the previous level.
+        let r4 = |x: &[f64]| if k == 0 { x[0] } else { x[k] + (x[k] - x[k - 1]) / 3.0 };
+        let _ = writeln!(
+            out,
+            "{:>5} {:>8.1} {:>10.6} {:>9.1e} {:>10.6} {:>9.1e} {:>10.6} {:>10.6}",
+            l.level,
+            l.clock,
+            v12[k],
+            ((v12[k] - bv12.value) / bv12.value).abs(),
+            v13[k],
+            ((v13[k] - bv13.value) / bv13.value).abs(),
+            r4(&v12),
+            r4(&v13)
         );
     }
     let _ = writeln!(out, "half model: not benchmarked (its Newton steps diverge with the special normal; see docs-three.md)");
