@@ -236,3 +236,30 @@ fn start_volume_and_wetted_area_agree_with_independent_quadrature() {
         assert!(c.0 / f.0 > 3.0 && c.1 / f.1 > 3.0, "{kind:?}: not second order: {errs:?}");
     }
 }
+
+/// Issue 4, reference trimer, virtual-work route: the exact derivative of the
+/// discrete energy (one dump per level) extrapolated over levels 0-2 against
+/// the shifted-mesh energy route extrapolated the same way, to 1e-3 for F12
+/// and for the force on bead 3 along y. Measured: 2e-4 and 2.3e-4.
+#[test]
+#[ignore]
+fn acceptance_virtual_work_forces_agree_with_energy_route() {
+    use trimer::driver::bridge::estimate;
+    let scene = reference(Control::Volume(0.2));
+    let set = ThreeSettings { levels: 2, eigen: false, ..ThreeSettings::default() };
+    let opts = EvolverOptions::default();
+    let r = runner();
+    let run = run_levels(&scene, &opts, &set, &r).unwrap();
+    let (mut e12, mut edy) = (Vec::new(), Vec::new());
+    for l in &run.levels {
+        let er = energy_route(&scene, &run, l, set.ds, &set, &opts, &r).unwrap();
+        e12.push(er.f12);
+        edy.push(er.de_dy3);
+    }
+    let v12: Vec<f64> = run.levels.iter().map(|l| l.vw_pairs.f12).collect();
+    let v3y: Vec<f64> = run.levels.iter().map(|l| -l.vw_forces[2].y).collect();
+    let (a, b, c, d) = (estimate(&v12), estimate(&e12), estimate(&v3y), estimate(&edy));
+    eprintln!("F12 vw {a:?}\nF12 energy {b:?}\nF3y vw {c:?}\ndE/dy3 {d:?}");
+    assert!((a.value - b.value).abs() < 1e-3 * b.value);
+    assert!((c.value - d.value).abs() < 1e-3 * d.value);
+}
