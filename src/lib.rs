@@ -14,6 +14,7 @@
 //! - [`dump`], [`mesh`]: parsing evolver output into a typed mesh.
 //! - [`forces`]: contact-line forces and the pair decomposition.
 //! - [`driver`]: the evolver engine (refinement, convergence, error estimates).
+//! - [`stability`]: Hessian eigenvalues of converged states (volume and pressure ensembles).
 //! - [`report`], [`bench`]: output formats and speed-against-error tables.
 
 pub mod axisym;
@@ -30,6 +31,7 @@ pub mod report;
 pub mod runner;
 pub mod scene;
 pub mod solution;
+pub mod stability;
 pub mod template;
 
 pub use error::{Result, TrimerError};
