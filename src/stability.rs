@@ -62,8 +62,12 @@
 
 use std::fmt::Write as _;
 
+use std::time::Duration;
+
+use crate::axisym::AxisymBridge;
 use crate::dump::{parse_results, Results};
 use crate::error::{log_tail, Result, TrimerError};
+use crate::runner::{EvolverJob, EvolverRunner};
 use crate::scene::Control;
 
 /// Which ensemble a Hessian was taken in.
@@ -383,4 +387,40 @@ pub fn parse(log: &str, p: &Probe) -> Result<Vec<Stability>> {
         .into_iter()
         .map(|(ens, tag)| parse_block(log, &tag, ens, p.symmetric_modes_only, p.linear_metric))
         .collect()
+}
+
+/// A job that loads a converged state (a level dump, which is a datafile) and
+/// runs only the probe: the way to test stability without touching a driver's
+/// own script.
+pub fn probe_job(name: &str, dump: &str, p: &Probe, timeout: Duration) -> Result<EvolverJob> {
+    Ok(EvolverJob {
+        name: name.to_string(),
+        datafile: dump.to_string(),
+        script: format!("quiet on\nhessian_quiet on\n{}printf \"TRIMER probe_done 1\\n\";\nquit 0\n", script_fragment(p)?),
+        outputs: vec![],
+        timeout,
+    })
+}
+
+/// Runs [`probe_job`] through `runner` and parses every block.
+pub fn probe_dump(runner: &dyn EvolverRunner, name: &str, dump: &str, p: &Probe, timeout: Duration) -> Result<Vec<Stability>> {
+    let run = runner.run(&probe_job(name, dump, p, timeout)?)?;
+    parse(&run.log, p)
+}
+
+/// The Hessian indices the exact axisymmetric family predicts for a bridge,
+/// for axisymmetric, mid-plane-symmetric perturbations (what the 1/8 model
+/// sees; the exact engine knows nothing about other modes):
+/// (volume ensemble, pressure ensemble).
+///
+/// At fixed gap the equilibria form a one-parameter family (neck radius r_n).
+/// Volume ensemble: the family's volume has a single minimum (the fold, where
+/// the symmetric mode's eigenvalue crosses zero); the large-neck side
+/// (dV/dr_n > 0) has index 0, the small-neck side index 1. Pressure ensemble:
+/// index = volume index + 1 if dP/dV < 0 along the family (the Schur
+/// complement of the volume direction is d(E - P0 V)^2/dV^2 = dP/dV), else + 0.
+pub fn axisym_predicted_index(b: &AxisymBridge) -> (usize, usize) {
+    let v = usize::from(b.dvolume_dneck <= 0.0);
+    let p = v + usize::from(b.dpressure_dvolume() < 0.0);
+    (v, p)
 }
