@@ -316,10 +316,10 @@ fn ritz_report(seg: &str) -> (Option<u64>, Option<f64>) {
     (None, None)
 }
 
-fn count(r: &Results, key: &str) -> Result<usize> {
-    let x = r.get(key)?;
+fn count(r: &Results, key: &str) -> Result<usize, String> {
+    let x = r.get(key).map_err(|_| format!("no usable `TRIMER {key}` line (eigenprobe did not run or failed)"))?;
     if x < 0.0 || x.fract() != 0.0 {
-        return Err(TrimerError::Parse { what: format!("`TRIMER {key}` = {x} is not a count"), log_tail: String::new() });
+        return Err(format!("`TRIMER {key}` = {x} is not a count"));
     }
     Ok(x as usize)
 }
@@ -334,10 +334,10 @@ pub fn parse_block(log: &str, tag: &str, ensemble: Ensemble, symmetric_modes_onl
     if code != ensemble.code() as f64 {
         return Err(bad(format!("the probe tagged `{tag}` ran in ensemble {code}, expected {ensemble}")));
     }
-    let index = count(&r, &format!("{tag}hessian_index")).map_err(|e| bad(e.to_string()))?;
-    let zero = count(&r, &format!("{tag}hessian_zero")).map_err(|e| bad(e.to_string()))?;
-    let dof = count(&r, &format!("{tag}hessian_dof")).map_err(|e| bad(e.to_string()))?;
-    let shift = r.get(&format!("{tag}ritz_shift")).map_err(|e| bad(e.to_string()))?;
+    let index = count(&r, &format!("{tag}hessian_index")).map_err(bad)?;
+    let zero = count(&r, &format!("{tag}hessian_zero")).map_err(bad)?;
+    let dof = count(&r, &format!("{tag}hessian_dof")).map_err(bad)?;
+    let shift = r.get(&format!("{tag}ritz_shift")).map_err(|_| bad(format!("no usable `TRIMER {tag}ritz_shift` line (the shift search failed)")))?;
     let mut eigenvalues = r
         .get_all(&format!("{tag}eigenvalues"))
         .map_err(|_| bad(format!("no eigenvalues from ritz under `TRIMER {tag}eigenvalues` (ritz failed or did not run)")))?
@@ -347,7 +347,7 @@ pub fn parse_block(log: &str, tag: &str, ensemble: Ensemble, symmetric_modes_onl
     }
     eigenvalues.sort_by(f64::total_cmp);
     let lowest = eigenvalues[0];
-    let printed_low = r.get(&format!("{tag}lowest_eigenvalue")).map_err(|e| bad(e.to_string()))?;
+    let printed_low = r.get(&format!("{tag}lowest_eigenvalue")).map_err(|_| bad(format!("no usable `TRIMER {tag}lowest_eigenvalue` line")))?;
     if (printed_low - lowest).abs() > 1e-12 * lowest.abs().max(1.0) {
         return Err(bad(format!("lowest eigenvalue {printed_low} does not match the listed ones {eigenvalues:?}")));
     }
@@ -423,4 +423,65 @@ pub fn axisym_predicted_index(b: &AxisymBridge) -> (usize, usize) {
     let v = usize::from(b.dvolume_dneck <= 0.0);
     let p = v + usize::from(b.dpressure_dvolume() < 0.0);
     (v, p)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fragment_probes_both_ensembles_and_restores_the_volume() {
+        let mut p = Probe::new(Control::Volume(0.1), NormalField::Special, true);
+        p.also_pressure = true;
+        p.prefix = "L3_".into();
+        let s = script_fragment(&p).unwrap();
+        for needle in [
+            "eigenprobe 0;",
+            "ritz(stab_c, stab_n);",
+            "TRIMER L3_hessian_index",
+            "TRIMER L3_pressure_lowest_eigenvalue",
+            "unset body[1] target;",
+            "set body[1] pressure stab_p;",
+            "set body[1] target stab_v;",
+            "hessian_special_normal off;",
+            "linear_metric off;",
+        ] {
+            assert!(s.contains(needle), "missing `{needle}` in\n{s}");
+        }
+        // restore comes after the pressure probe
+        assert!(s.find("TRIMER L3_pressure_lowest").unwrap() < s.find("set body[1] target stab_v").unwrap());
+        // a pressure-controlled state is probed once, with no switching
+        let q = Probe { also_pressure: true, ..Probe::new(Control::Pressure(-5.0), NormalField::Surface, false) };
+        let s = script_fragment(&q).unwrap();
+        assert!(!s.contains("unset body") && !s.contains("hessian_special_normal"));
+        assert_eq!(q.blocks(), vec![(Ensemble::Pressure, String::new())]);
+    }
+
+    #[test]
+    fn bad_probe_settings_are_rejected() {
+        let p = Probe::new(Control::Volume(0.1), NormalField::Surface, true);
+        assert!(script_fragment(&Probe { initial_shift: 0.0, ..p.clone() }).is_err());
+        assert!(script_fragment(&Probe { body: 0, ..p.clone() }).is_err());
+        assert!(script_fragment(&Probe { prefix: "a b".into(), ..p.clone() }).is_err());
+        assert!(script_fragment(&Probe { count: 201, ..p }).is_err());
+    }
+
+    #[test]
+    fn ritz_report_line_is_read() {
+        let seg = "\nIterations: 318. Total eigenvalue changes in last iteration: 2.1197454e-14\n";
+        assert_eq!(ritz_report(seg), (Some(318), Some(2.1197454e-14)));
+        assert_eq!(ritz_report("nothing"), (None, None));
+        let log = "TRIMER x_ritz_begin 1\nIterations: 7. Total eigenvalue changes in last iteration: 1e-3\nTRIMER x_ritz_end 1\n";
+        assert_eq!(ritz_segment(log, "x_").map(ritz_report), Some((Some(7), Some(1e-3))));
+    }
+
+    #[test]
+    fn indices_follow_the_signs_along_the_family() {
+        let b = crate::axisym::solve_bridge(0.1, 5f64.to_radians(), Control::Volume(0.05), crate::axisym::Branch::Stable).unwrap();
+        let flip = |dv: f64, dp: f64| AxisymBridge { dvolume_dneck: dv, dpressure_dneck: dp, ..b };
+        assert_eq!(axisym_predicted_index(&flip(1.0, 1.0)), (0, 0));
+        assert_eq!(axisym_predicted_index(&flip(1.0, -1.0)), (0, 1));
+        assert_eq!(axisym_predicted_index(&flip(-1.0, 1.0)), (1, 2));
+        assert_eq!(axisym_predicted_index(&flip(-1.0, -1.0)), (1, 1));
+    }
 }

@@ -173,20 +173,38 @@ fn eighth_model_sees_only_symmetric_modes() {
     assert!(sf[0].dof > 6 * se[0].dof);
 }
 
-/// Across the pressure fold (exact: V = 0.0061), the fixed-P index flips
-/// where the exact family's dP/dV changes sign (level 3, 1/8 model).
+/// Across the pressure fold the fixed-P index flips where the exact family's
+/// dP/dV changes sign, and the zero crossing of evolver's lowest fixed-P
+/// eigenvalue (linear interpolation between V = 0.005 and 0.006, level 3, 1/8
+/// model) lands on the exact fold V = 0.005860 to within 3% (measured: 0.00576;
+/// 0.00579 at level 4).
 #[test]
 #[ignore]
 fn pressure_index_flips_at_the_exact_pressure_fold() {
+    let th = THETA.to_radians();
+    let (mut lo, mut hi) = (0.004, 0.009);
+    for _ in 0..40 {
+        let m = 0.5 * (lo + hi);
+        let b = solve_bridge(GAP, th, Control::Volume(m), Branch::Stable).unwrap();
+        if b.dpressure_dvolume() < 0.0 { lo = m } else { hi = m }
+    }
+    let fold = 0.5 * (lo + hi);
+    assert!((fold - 0.00586).abs() < 1e-5, "{fold}");
     let r = runner();
-    for v in [0.002, 0.004, 0.009, 0.02] {
+    let mut low = Vec::new();
+    for v in [0.002, 0.004, 0.005, 0.006, 0.009, 0.02] {
         let (iv, ip) = exact_indices(v);
         let levels = converged_levels(Control::Volume(v), 3, false);
         let st = probe_dump(&r, "probe", &levels.last().unwrap().1, &probe(Control::Volume(v), false), T).unwrap();
         eprintln!("V {v}: exact ({iv}, {ip}); evolver ({}, {}) lowest {:.6} / {:.6}", st[0].index, st[1].index, st[0].lowest_eigenvalue, st[1].lowest_eigenvalue);
         check(&st[0], Ensemble::Volume, iv);
         check(&st[1], Ensemble::Pressure, ip);
+        low.push((v, st[1].lowest_eigenvalue));
     }
+    let ((v0, l0), (v1, l1)) = (low[2], low[3]);
+    let crossing = v0 + (v1 - v0) * (-l0) / (l1 - l0);
+    eprintln!("fixed-P eigenvalue crosses zero at V = {crossing:.6}, exact fold {fold:.6}");
+    assert!(((crossing - fold) / fold).abs() < 0.03, "{crossing} vs {fold}");
 }
 
 /// Replays of recorded probe logs (recorded by `record_fixtures`): the parser
