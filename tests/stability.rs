@@ -13,6 +13,9 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use trimer::axisym::{solve_bridge, Branch};
+use trimer::datafile::bridge::{datafile, script, BridgeModel, Resolution, ScriptSettings};
+use trimer::runner::EvolverJob;
+use trimer::stability::script_fragment;
 use trimer::driver::bridge::run_levels;
 use trimer::driver::EvolverOptions;
 use trimer::runner::{EvolverRunner, Precision, ProcessRunner, ReplayRunner};
@@ -205,6 +208,41 @@ fn pressure_index_flips_at_the_exact_pressure_fold() {
     let crossing = v0 + (v1 - v0) * (-l0) / (l1 - l0);
     eprintln!("fixed-P eigenvalue crosses zero at V = {crossing:.6}, exact fold {fold:.6}");
     assert!(((crossing - fold) / fold).abs() < 0.03, "{crossing} vs {fold}");
+}
+
+/// The fragment appended to the bridge generator's own script (after the last
+/// level's dump, before `quit 0`: how a driver wires it in) gives the same
+/// eigenvalues as probing the dumped state in a separate run, and leaves the
+/// body at its volume (the pressure probe is switched back).
+#[test]
+fn fragment_in_the_relaxation_run_matches_a_probe_of_its_dump() {
+    let ctl = Control::Volume(0.003);
+    let scene = Scene::two_beads(GAP, THETA, ctl).unwrap();
+    let df = datafile(&scene, BridgeModel::Eighth, Resolution::default(), THETA).unwrap();
+    let settings = ScriptSettings::new(THETA, BridgeModel::Eighth, vec![0, 1, 2]);
+    let mut p = probe(ctl, false);
+    p.prefix = "L2_".into();
+    let base = script(&settings).unwrap();
+    let at = base.rfind("printf \"TRIMER done 1").unwrap();
+    let tail = "printf \"TRIMER after_volume %.17g\\n\", 8*body[1].volume;\n";
+    let text = format!("{}{}{tail}{}", &base[..at], script_fragment(&p).unwrap(), &base[at..]);
+    let job = EvolverJob { name: "bridge_probe".into(), datafile: df.text, script: text, outputs: vec![settings.dump_name(2)], timeout: T };
+    let r = runner();
+    let run = r.run(&job).unwrap();
+    let in_run = parse(&run.log, &p).unwrap();
+    let res = trimer::dump::parse_results(&run.log).unwrap();
+    assert!((res.get("after_volume").unwrap() - 0.003).abs() < 1e-12);
+    assert_eq!(res.get("gcap_2").unwrap(), 0.0);
+    let mut q = p.clone();
+    q.prefix.clear();
+    let from_dump = probe_dump(&r, "probe_dump", run.file(&settings.dump_name(2)).unwrap(), &q, T).unwrap();
+    for (a, b) in in_run.iter().zip(&from_dump) {
+        assert_eq!((a.ensemble, a.index, a.dof), (b.ensemble, b.index, b.dof));
+        for (x, y) in a.eigenvalues.iter().zip(&b.eigenvalues) {
+            assert!(((x - y) / y).abs() < 1e-6, "{a:?}\n{b:?}");
+        }
+    }
+    check(&in_run[1], Ensemble::Pressure, 1);
 }
 
 /// Replays of recorded probe logs (recorded by `record_fixtures`): the parser
