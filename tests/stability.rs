@@ -245,11 +245,34 @@ fn fragment_in_the_relaxation_run_matches_a_probe_of_its_dump() {
     check(&in_run[1], Ensemble::Pressure, 1);
 }
 
+/// The reference trimer (V = 0.2, s12 = 0.1, 5 deg; the three-bead driver's
+/// quarter model, level 1, 6144 facets of the quarter) is stable against
+/// symmetric perturbations at fixed V and at fixed P (about 30 s). The half
+/// model, which would add the modes that break x = 0, fails in the three-bead
+/// driver at the time of writing (evolver ERROR 2552 in hessian setup).
+#[test]
+#[ignore]
+fn quarter_trimer_reference_is_stable_for_symmetric_modes() {
+    use trimer::driver::three::{run_levels as run_three, ThreeSettings};
+    use trimer::{Gaps3, Morphology};
+    let ctl = Control::Volume(0.2);
+    let scene = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, THETA, ctl, Morphology::Trimer).unwrap();
+    let set = ThreeSettings { levels: 1, eigen: false, ..ThreeSettings::default() };
+    let r = runner();
+    let run = run_three(&scene, &EvolverOptions::default(), &set, &r).unwrap();
+    let last = run.levels.last().unwrap();
+    assert!(last.issues.is_empty() && last.morphology == Morphology::Trimer, "{:?}", last.issues);
+    let st = probe_dump(&r, "probe_trimer", &last.dump, &probe(ctl, false), T).unwrap();
+    eprintln!("{st:?}");
+    check(&st[0], Ensemble::Volume, 0);
+    check(&st[1], Ensemble::Pressure, 0);
+}
+
 /// Replays of recorded probe logs (recorded by `record_fixtures`): the parser
 /// on evolver 2.70's real output, no evolver needed.
 #[test]
 fn recorded_probes_replay() {
-    let cases = [("eighth_v0.05_L2", Control::Volume(0.05), false, (0, 0)), ("eighth_v0.003_L3", Control::Volume(0.003), false, (0, 1)), ("full_v0.003_L2", Control::Volume(0.003), true, (0, 1))];
+    let cases = [("eighth_v0.05_L2", Control::Volume(0.05), false, (0, 0)), ("eighth_v0.003_L3", Control::Volume(0.003), false, (0, 1)), ("full_v0.003_L2", Control::Volume(0.003), true, (0, 1)), ("trimer_quarter_v0.2_L1", Control::Volume(0.2), false, (0, 0))];
     for (case, ctl, full, (iv, ip)) in cases {
         let rr = ReplayRunner::new(data(case)).unwrap();
         let st = probe_dump(&rr, "probe", "", &probe(ctl, full), T).unwrap();
