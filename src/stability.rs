@@ -69,6 +69,7 @@ use crate::dump::{parse_results, Results};
 use crate::error::{log_tail, Result, TrimerError};
 use crate::runner::{EvolverJob, EvolverRunner};
 use crate::scene::Control;
+use crate::solution::Solution;
 
 /// Which ensemble a Hessian was taken in.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
@@ -425,6 +426,25 @@ pub fn axisym_predicted_index(b: &AxisymBridge) -> (usize, usize) {
     (v, p)
 }
 
+/// Adds the probe results to a solution's JSON details: for the first block
+/// (the state's own ensemble) `stable`, `lowest_eigenvalue`, `hessian_index`,
+/// `eigenvalues`, `stability_ensemble`, `stability_symmetric_modes_only`; for a
+/// further pressure block the same keys prefixed `pressure_` (`pressure_stable`,
+/// ...). An empty slice leaves the solution unchanged.
+pub fn annotate(mut sol: Solution, st: &[Stability]) -> Solution {
+    for (k, s) in st.iter().enumerate() {
+        let pre = if k == 0 { String::new() } else { format!("{}_", s.ensemble) };
+        sol = sol
+            .with_detail(&format!("{pre}stable"), s.stable)
+            .with_detail(&format!("{pre}lowest_eigenvalue"), s.lowest_eigenvalue)
+            .with_detail(&format!("{pre}hessian_index"), s.index)
+            .with_detail(&format!("{pre}eigenvalues"), &s.eigenvalues)
+            .with_detail(&format!("{pre}stability_ensemble"), s.ensemble)
+            .with_detail(&format!("{pre}stability_symmetric_modes_only"), s.symmetric_modes_only);
+    }
+    sol
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -464,6 +484,21 @@ mod tests {
         assert!(script_fragment(&Probe { body: 0, ..p.clone() }).is_err());
         assert!(script_fragment(&Probe { prefix: "a b".into(), ..p.clone() }).is_err());
         assert!(script_fragment(&Probe { count: 201, ..p }).is_err());
+    }
+
+    #[test]
+    fn annotate_writes_both_ensembles() {
+        let log = include_str!("../tests/data/stability/eighth_v0.003_L3/probe/probe.log");
+        let mut p = Probe::new(Control::Volume(0.003), NormalField::Special, true);
+        p.also_pressure = true;
+        let st = parse(log, &p).unwrap();
+        let sol = crate::axisym::solve_scene(&crate::Scene::two_beads(0.1, 5.0, Control::Volume(0.003)).unwrap(), crate::axisym::Branch::Stable).unwrap();
+        let sol = annotate(sol, &st);
+        assert_eq!(sol.details["stable"], serde_json::json!(true));
+        assert_eq!(sol.details["pressure_stable"], serde_json::json!(false));
+        assert_eq!(sol.details["pressure_hessian_index"], serde_json::json!(1));
+        assert_eq!(sol.details["stability_ensemble"], serde_json::json!("volume"));
+        assert_eq!(sol.details["stability_symmetric_modes_only"], serde_json::json!(true));
     }
 
     #[test]
