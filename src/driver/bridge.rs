@@ -517,15 +517,25 @@ fn run_pressure_by_volume(scene: &Scene, p_target: f64, opts: &EvolverOptions, r
         (v0, p0, f0, v1, p1, f1) = (v1, p1, f1, v2, p2, f2);
         slope = (p1 - p0) / (v1 - v0);
     }
-    // at the requested tolerance; one more secant step if the level-3
-    // estimate's pressure was off by more than a quarter of the tolerance
-    let (mut br, mut p) = at(v1, opts)?;
+    // at the requested tolerance, secant steps (slope updated from the fine
+    // solves) until the pressure matches to a tenth of the tolerance
     let mut v = v1;
-    if ((p - p_target) / p_target).abs() > opts.tol / 4.0 {
+    let (mut br, mut p) = at(v, opts)?;
+    let mut prev: Option<(f64, f64)> = None;
+    for _ in 0..3 {
+        if ((p - p_target) / p_target).abs() <= opts.tol / 10.0 {
+            break;
+        }
+        if let Some((vp, pp)) = prev {
+            let s = (p - pp) / (v - vp);
+            if s > 0.0 {
+                slope = s;
+            }
+        }
+        prev = Some((v, p));
         v += (p_target - p) / slope;
         (br, p) = at(v, opts)?;
     }
-    let _ = p;
     Ok((br, v, (f1 - f0) / (p1 - p0)))
 }
 
@@ -603,7 +613,6 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
         })
         .collect();
     let mut sol = sol
-        .with_detail("pressure_control", if via_volume.is_some() { "volume_secant" } else { "fixed_body_pressure" })
         .with_detail("F12_method", method_name(br.f12.method))
         .with_detail("F12_last_level", br.f12.last)
         .with_detail("pressure_last_level", br.pressure.last)
@@ -612,6 +621,9 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
         .with_detail("levels", per_level);
     if let EstimateMethod::Richardson { ratio } = br.f12.method {
         sol = sol.with_detail("F12_richardson_ratio", ratio);
+    }
+    if let Control::Pressure(_) = scene.control {
+        sol = sol.with_detail("pressure_control", if via_volume.is_some() { "volume_secant" } else { "fixed_body_pressure" });
     }
     if let Some(er) = br.energy_route.last() {
         sol = sol
