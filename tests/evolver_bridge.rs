@@ -316,3 +316,23 @@ fn eighth_and_full_models_agree() {
     let l = full.levels.last().unwrap();
     assert!((l.force_vectors[0] + l.force_vectors[1]).norm() < 1e-6 * l.f12);
 }
+
+/// Two touching beads: as V shrinks, the evolver F12 rises towards the exact
+/// limit 2 pi cos(theta0), staying below it and on the exact curve (the approach
+/// is slow: the exact bridge is still about 1% low at V = 1e-6).
+#[test]
+#[ignore = "long: three touching-bead bridges, about 1 minute"]
+fn touching_beads_force_rises_towards_two_pi_cos_theta() {
+    let limit = 2.0 * std::f64::consts::PI * THETA.to_radians().cos();
+    let mut last = 0.0;
+    for v in [0.1, 0.05, 0.02] {
+        let scene = Scene::two_beads(0.0, THETA, Control::Volume(v)).unwrap();
+        let sol = solve(&scene, &full_opts(2e-3, 6), &runner()).unwrap();
+        let ex = exact(0.0, Control::Volume(v));
+        eprintln!("V {v}: F12 {:.6} exact {:.6} limit {limit:.6}", sol.f12, ex.force);
+        assert!(sol.f12 > last, "F12 must rise as V shrinks: {} after {last}", sol.f12);
+        assert!(sol.f12 < limit, "F12 {} above the V -> 0 limit {limit}", sol.f12);
+        assert!(rel(sol.f12, ex.force) < 2e-3, "V {v}: {} vs exact {}", sol.f12, ex.force);
+        last = sol.f12;
+    }
+}

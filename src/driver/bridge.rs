@@ -30,7 +30,7 @@ use crate::forces::{bead_forces, contact_edges, decompose, reassemble, Mirror};
 use crate::mesh::Mesh;
 use crate::runner::{EvolverJob, EvolverRun, EvolverRunner};
 use crate::scene::{Control, Scene};
-use crate::solution::{EngineKind, Provenance, Solution, Termination};
+use crate::solution::{EngineKind, Solution, Termination};
 
 /// Levels produced by the first evolver run (0..=FIRST_LEVELS, capped by
 /// `max_refinements`).
@@ -591,13 +591,7 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
         facets: Some(last.facets),
         wall_s: t0.elapsed().as_secs_f64(),
         evolver_version: runner.version(),
-        provenance: Provenance {
-            trimer_version: Solution::crate_version(),
-            evolver_binary: runner.binary().map(|p| p.display().to_string()),
-            evolver_version: runner.version(),
-            tol: Some(opts.tol),
-            kept_in: opts.keep.as_ref().map(|p| p.display().to_string()),
-        },
+        provenance: super::provenance(runner, opts),
         details: Default::default(),
     };
     let per_level: Vec<serde_json::Value> = br

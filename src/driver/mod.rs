@@ -57,3 +57,14 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
         n => Err(TrimerError::invalid("beads", n, "the evolver engine handles two or three beads")),
     }
 }
+
+/// Where an evolver result came from: binary, version, tolerance, kept files.
+pub fn provenance(runner: &dyn EvolverRunner, opts: &EvolverOptions) -> crate::solution::Provenance {
+    crate::solution::Provenance {
+        trimer_version: Solution::crate_version(),
+        evolver_binary: runner.binary().map(|p| p.display().to_string()),
+        evolver_version: runner.version(),
+        tol: Some(opts.tol),
+        kept_in: opts.keep.as_ref().map(|p| p.display().to_string()),
+    }
+}

@@ -22,7 +22,7 @@ use crate::forces::{Mirror, PairForces, bead_forces, contact_edges, decompose, r
 use crate::mesh::Mesh;
 use crate::runner::{EvolverJob, EvolverRunner};
 use crate::scene::{Control, Morphology, Scene};
-use crate::solution::{EngineKind, Provenance, Solution, Termination};
+use crate::solution::{EngineKind, Solution, Termination};
 
 /// Contact angle (degrees) the continuation starts from.
 pub const THETA_START_DEG: f64 = 50.0;
@@ -603,13 +603,7 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
         facets: Some(last.facets),
         wall_s: 0.0,
         evolver_version: runner.version(),
-        provenance: Provenance {
-            trimer_version: Solution::crate_version(),
-            evolver_binary: runner.binary().map(|p| p.display().to_string()),
-            evolver_version: runner.version(),
-            tol: Some(opts.tol),
-            kept_in: opts.keep.as_ref().map(|p| p.display().to_string()),
-        },
+        provenance: super::provenance(runner, opts),
         details: Default::default(),
     };
     let levels_json: Vec<serde_json::Value> = run
