@@ -24,39 +24,7 @@ fn data(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(name)
 }
 
-const CUBE_FE: &str = "// unit cube, volume 1, relaxing towards a sphere
-vertices
-1 0 0 0
-2 1 0 0
-3 1 1 0
-4 0 1 0
-5 0 0 1
-6 1 0 1
-7 1 1 1
-8 0 1 1
-edges
-1 1 2
-2 2 3
-3 3 4
-4 4 1
-5 5 6
-6 6 7
-7 7 8
-8 8 5
-9 1 5
-10 2 6
-11 3 7
-12 4 8
-faces
-1 1 10 -5 -9
-2 2 11 -6 -10
-3 3 12 -7 -11
-4 4 9 -8 -12
-5 5 6 7 8
-6 -4 -3 -2 -1
-bodies
-1 1 2 3 4 5 6 volume 1
-";
+const CUBE_FE: &str = include_str!("data/cube/cube.fe");
 
 /// A drop on the outside of the unit sphere centred at the origin; wetted-cap
 /// pole p = +z. Cap area A = loop integral of (p x u).dr / (1 + p.u) along the
