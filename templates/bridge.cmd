@@ -41,7 +41,9 @@ procedure groom() {
   g g_block;
 }
 
+{{procedures}}
 procedure newton() {
+  {{newton_prelude}}
   hessian_special_normal on;
   hessian_seek;
   hsteps := 0;

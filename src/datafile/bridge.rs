@@ -225,70 +225,34 @@ pub fn datafile(scene: &Scene, model: BridgeModel, res: Resolution, start_theta_
         Control::Pressure(p) => Toroid::for_control(gap, theta, Control::Pressure(p))?,
     };
     let n_phi = res.n_phi;
-    // meridian intervals: equal chord sagitta along the meridian (radius rho1)
-    // and around the axis (mean radius), so neither direction dominates the
-    // start surface's discretisation error
-    let r_mean = 0.5 * (toroid.rho2 + toroid.beta.sin());
-    let n_t = ((n_phi as f64) * (toroid.psi_c() / FRAC_PI_2) * (toroid.rho1 / r_mean).sqrt()).round().max(2.0) as usize;
+    let n_t = PatchSpec::meridian_intervals(&toroid, n_phi);
 
     let mut sb = SurfaceBuilder::default();
-    let (rows, cols, periodic): (Vec<i64>, usize, bool) = match model {
-        BridgeModel::Eighth => ((0..=n_t as i64).collect(), n_phi + 1, false),
-        BridgeModel::Full => ((-(n_t as i64)..=n_t as i64).collect(), 4 * n_phi, true),
+    let spec = match model {
+        BridgeModel::Eighth => PatchSpec {
+            n_phi,
+            n_t,
+            quarters: 1,
+            both_halves: false,
+            cap_minus: C_BEAD1,
+            cap_plus: C_BEAD2,
+            mid_plane: Some(C_PLANE_X),
+            phi_start_plane: Some(C_PLANE_Z),
+            phi_end_plane: Some(C_PLANE_Y),
+        },
+        BridgeModel::Full => PatchSpec {
+            n_phi,
+            n_t,
+            quarters: 4,
+            both_halves: true,
+            cap_minus: C_BEAD1,
+            cap_plus: C_BEAD2,
+            mid_plane: None,
+            phi_start_plane: None,
+            phi_end_plane: None,
+        },
     };
-    let dphi = FRAC_PI_2 / n_phi as f64;
-    let mut grid: Vec<Vec<usize>> = Vec::new();
-    for &i in &rows {
-        let psi = toroid.psi_c() * i as f64 / n_t as f64;
-        let mut row = Vec::new();
-        for j in 0..cols {
-            let phi = dphi * j as f64;
-            let (cphi, sphi) = exact_cos_sin(j, n_phi);
-            let _ = phi;
-            let mut cons = Vec::new();
-            let p = if i.unsigned_abs() as usize == n_t {
-                // exactly on the sphere
-                let (sb_, cb) = (toroid.beta.sin(), toroid.beta.cos());
-                let sign = i.signum() as f64;
-                cons.push(if i > 0 { C_BEAD2 } else { C_BEAD1 });
-                Point3::new(sign * (bead_x - cb), sb_ * cphi, sb_ * sphi)
-            } else {
-                let q = toroid.point(psi, 0.0);
-                Point3::new(if i == 0 { 0.0 } else { q.x }, q.y * cphi, q.y * sphi)
-            };
-            if model == BridgeModel::Eighth {
-                if i == 0 {
-                    cons.push(C_PLANE_X);
-                }
-                if j == n_phi {
-                    cons.push(C_PLANE_Y);
-                }
-                if j == 0 {
-                    cons.push(C_PLANE_Z);
-                }
-            }
-            cons.sort_unstable();
-            row.push(sb.vertex(p, cons));
-        }
-        grid.push(row);
-    }
-    let ncell_j = if periodic { cols } else { cols - 1 };
-    for a in 0..rows.len() - 1 {
-        for j in 0..ncell_j {
-            let j1 = (j + 1) % cols;
-            let (v00, v10, v01, v11) = (grid[a][j], grid[a + 1][j], grid[a][j1], grid[a + 1][j1]);
-            let c = centroid(&sb, &[v00, v10, v01, v11]);
-            let out = Vector3::new(0.0, c.y, c.z);
-            // alternate diagonals so the mesh has no global shear
-            if (a + j) % 2 == 0 {
-                sb.triangle(v00, v10, v11, out);
-                sb.triangle(v00, v11, v01, out);
-            } else {
-                sb.triangle(v00, v10, v01, out);
-                sb.triangle(v10, v11, v01, out);
-            }
-        }
-    }
+    toroid_patch(&mut sb, &toroid, bead_x, &spec, &Placement::identity());
     // every free vertex outside both beads
     for (k, (p, cons)) in sb.vertices.iter().enumerate() {
         if cons.contains(&C_BEAD1) || cons.contains(&C_BEAD2) {
@@ -363,6 +327,134 @@ pub fn datafile(scene: &Scene, model: BridgeModel, res: Resolution, start_theta_
         target_volume,
         fixed_pressure,
     })
+}
+
+/// Which part of a toroidal bridge surface [`toroid_patch`] triangulates, and
+/// the constraints of its boundary vertices.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PatchSpec {
+    /// Azimuthal intervals per quarter turn.
+    pub n_phi: usize,
+    /// Meridian intervals from the neck to a contact line.
+    pub n_t: usize,
+    /// Quarter turns of azimuth from phi = 0 (1, 2 or 3; 4 closes the ring).
+    pub quarters: usize,
+    /// Both halves (psi from -psi_c to psi_c); else the + half only, its neck
+    /// row on `mid_plane`.
+    pub both_halves: bool,
+    /// Sphere constraints of the contact lines at psi = -psi_c and +psi_c.
+    pub cap_minus: usize,
+    pub cap_plus: usize,
+    /// Plane constraint of the neck row of a half patch.
+    pub mid_plane: Option<usize>,
+    /// Plane constraints of the rows at phi = 0 and at the last azimuth (open patches).
+    pub phi_start_plane: Option<usize>,
+    pub phi_end_plane: Option<usize>,
+}
+
+impl PatchSpec {
+    /// A meridian interval count matching `n_phi`: equal chord sagitta along the
+    /// meridian (radius rho1) and around the axis (mean radius), so neither
+    /// direction dominates the start surface's discretisation error.
+    pub fn meridian_intervals(toroid: &Toroid, n_phi: usize) -> usize {
+        let r_mean = 0.5 * (toroid.rho2 + toroid.beta.sin());
+        ((n_phi as f64) * (toroid.psi_c() / FRAC_PI_2) * (toroid.rho1 / r_mean).sqrt()).round().max(2.0) as usize
+    }
+}
+
+/// A rigid placement of a bridge's local frame: the local x axis (bead at +x)
+/// along `e1`, the azimuth phi = 0 along `e2`, phi = 90 deg along e1 x e2, the
+/// mid-point at `origin`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Placement {
+    pub origin: Point3<f64>,
+    pub e1: Vector3<f64>,
+    pub e2: Vector3<f64>,
+}
+
+impl Placement {
+    /// The two-bead bridge's own frame.
+    pub fn identity() -> Placement {
+        Placement { origin: Point3::origin(), e1: Vector3::x(), e2: Vector3::y() }
+    }
+
+    fn e3(&self) -> Vector3<f64> {
+        self.e1.cross(&self.e2)
+    }
+
+    /// Local to global coordinates.
+    pub fn apply(&self, p: Point3<f64>) -> Point3<f64> {
+        if *self == Placement::identity() {
+            return p;
+        }
+        self.origin + self.e1 * p.x + self.e2 * p.y + self.e3() * p.z
+    }
+}
+
+/// Triangulates the toroid (or the part of it that `spec` names) into `sb`,
+/// uniformly in meridian angle and azimuth, placed by `place`; `half_distance`
+/// is the distance from the mid-point to each bead centre. Contact-line
+/// vertices are placed exactly on the spheres; vertices meant to lie in a
+/// mirror plane of the placement get exact zero coordinates when the frame is
+/// axis-aligned. Triangles are oriented away from the bridge axis (out of the
+/// liquid). Returns the vertex grid (rows from the -psi_c or the neck row).
+pub fn toroid_patch(sb: &mut SurfaceBuilder, toroid: &Toroid, half_distance: f64, spec: &PatchSpec, place: &Placement) -> Vec<Vec<usize>> {
+    let (n_phi, n_t) = (spec.n_phi, spec.n_t);
+    let periodic = spec.quarters >= 4;
+    let lo = if spec.both_halves { -(n_t as i64) } else { 0 };
+    let rows: Vec<i64> = (lo..=n_t as i64).collect();
+    let cols = if periodic { 4 * n_phi } else { spec.quarters * n_phi + 1 };
+    let mut grid: Vec<Vec<usize>> = Vec::new();
+    for &i in &rows {
+        let psi = toroid.psi_c() * i as f64 / n_t as f64;
+        let mut row = Vec::new();
+        for j in 0..cols {
+            let (cphi, sphi) = exact_cos_sin(j, n_phi);
+            let mut cons = Vec::new();
+            let p = if i.unsigned_abs() as usize == n_t {
+                // exactly on the sphere
+                let (sb_, cb) = (toroid.beta.sin(), toroid.beta.cos());
+                let sign = i.signum() as f64;
+                cons.push(if i > 0 { spec.cap_plus } else { spec.cap_minus });
+                Point3::new(sign * (half_distance - cb), sb_ * cphi, sb_ * sphi)
+            } else {
+                let q = toroid.point(psi, 0.0);
+                Point3::new(if i == 0 { 0.0 } else { q.x }, q.y * cphi, q.y * sphi)
+            };
+            if !periodic {
+                if let (0, Some(c)) = (i, spec.mid_plane) {
+                    cons.push(c);
+                }
+                if let (true, Some(c)) = (j == cols - 1, spec.phi_end_plane) {
+                    cons.push(c);
+                }
+                if let (0, Some(c)) = (j, spec.phi_start_plane) {
+                    cons.push(c);
+                }
+            }
+            cons.sort_unstable();
+            row.push(sb.vertex(place.apply(p), cons));
+        }
+        grid.push(row);
+    }
+    let ncell_j = if periodic { cols } else { cols - 1 };
+    for a in 0..rows.len() - 1 {
+        for j in 0..ncell_j {
+            let j1 = (j + 1) % cols;
+            let (v00, v10, v01, v11) = (grid[a][j], grid[a + 1][j], grid[a][j1], grid[a + 1][j1]);
+            let c = centroid(sb, &[v00, v10, v01, v11]) - place.origin;
+            let out = c - place.e1 * c.dot(&place.e1);
+            // alternate diagonals so the mesh has no global shear
+            if (a + j) % 2 == 0 {
+                sb.triangle(v00, v10, v11, out);
+                sb.triangle(v00, v11, v01, out);
+            } else {
+                sb.triangle(v00, v10, v01, out);
+                sb.triangle(v10, v11, v01, out);
+            }
+        }
+    }
+    grid
 }
 
 /// cos and sin of j quarter-turn/n steps, exact at multiples of 90 degrees (so
@@ -468,6 +560,11 @@ pub struct ScriptSettings {
     pub images: f64,
     /// Dump file name pattern, `{}` replaced by the level.
     pub dump_prefix: String,
+    /// Extra procedure definitions of the datafile family (empty for the
+    /// two-bead bridge; the three-bridge model sets its special normal field).
+    pub procedures: String,
+    /// Commands run at the start of every Newton phase (empty for the bridge).
+    pub newton_prelude: String,
 }
 
 impl ScriptSettings {
@@ -487,6 +584,8 @@ impl ScriptSettings {
             max_hessian: 12,
             images: model.images(),
             dump_prefix: "bridge_L".into(),
+            procedures: String::new(),
+            newton_prelude: String::new(),
         }
     }
 
@@ -501,7 +600,8 @@ impl ScriptSettings {
 }
 
 /// The relaxation script: continuation in the contact angle, then for each
-/// level refine, relax, Newton, report and dump.
+/// level refine, relax, Newton, report and dump. Also used by the three-bridge
+/// model (one body of separate bridges), with its own procedures and Newton prelude.
 pub fn script(s: &ScriptSettings) -> Result<String> {
     let mut stages = String::new();
     for th in &s.theta_stages_deg {
@@ -536,7 +636,9 @@ pub fn script(s: &ScriptSettings) -> Result<String> {
         .num("e_level", s.e_previous_level.unwrap_or(0.0))
         .num("h_tol", s.h_tol)
         .set("max_hessian", s.max_hessian.to_string())
-        .num("images", s.images);
+        .num("images", s.images)
+        .set("procedures", s.procedures.clone())
+        .set("newton_prelude", s.newton_prelude.clone());
     fill("bridge.cmd", CMD_TEMPLATE, &v)
 }
 

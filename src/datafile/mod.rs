@@ -18,6 +18,7 @@
 //! Output is deterministic: the same inputs give the same bytes.
 pub mod bridge;
 pub mod three;
+pub mod three_bridges;
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;

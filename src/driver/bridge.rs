@@ -232,7 +232,7 @@ pub fn axial_f12(mesh: &Mesh, scene: &Scene, model: BridgeModel, pressure: f64) 
 }
 
 /// The log text between `TRIMER level_start k` and the next level start.
-fn level_log(log: &str, level: u32) -> &str {
+pub(crate) fn level_log(log: &str, level: u32) -> &str {
     let marker = format!("TRIMER level_start {level}\n");
     let Some(start) = log.find(&marker) else { return "" };
     let rest = &log[start + marker.len()..];
@@ -241,7 +241,7 @@ fn level_log(log: &str, level: u32) -> &str {
 }
 
 /// Convergence warnings in a level's log segment.
-fn log_issues(seg: &str) -> Vec<String> {
+pub(crate) fn log_issues(seg: &str) -> Vec<String> {
     let mut out = Vec::new();
     for line in seg.lines() {
         if let Some(pos) = line.find("Hessian not positive definite. Index:") {

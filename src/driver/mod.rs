@@ -2,6 +2,7 @@
 //! and the energy-route cross-check for a scene, through an `EvolverRunner`.
 pub mod bridge;
 pub mod three;
+pub mod three_bridges;
 
 use std::path::PathBuf;
 use std::time::Duration;

@@ -1,0 +1,191 @@
+//! Three separate pendular bridges in Surface Evolver (one datafile, one body
+//! of all bridge facets, so evolver redistributes the liquid) against the
+//! exact axisymmetric three-bridge engine (`trimer::bridges::solve`): the start
+//! surface's volume in evolver against the generator's, a quick coarse real
+//! run in the default suite compared within the error it claims, and the
+//! issue-4 acceptance runs (#[ignore]) at the paper's reference scene
+//! V = 0.116, s12 = 0.1, s13 = s23 = 0, theta0 = 5 deg, in volume and pressure
+//! control, plus quarter against full model.
+
+use std::time::Duration;
+
+use trimer::axisym::Branch;
+use trimer::bridges::{solve as exact_solve, ThreeBridges};
+use trimer::datafile::three_bridges::{datafile, Model};
+use trimer::driver::three_bridges::{run_levels, solve, ThreeBridgesRun};
+use trimer::driver::EvolverOptions;
+use trimer::runner::{EvolverJob, EvolverRunner, Precision, ProcessRunner};
+use trimer::scene::{Gaps3, Morphology};
+use trimer::{Control, Scene};
+
+const THETA: f64 = 5.0;
+
+fn runner() -> ProcessRunner {
+    ProcessRunner::locate(None, Precision::Double, None).expect("evolver is installed (apt-get install -y evolver-nox)")
+}
+
+fn scene(g: [f64; 3], control: Control) -> Scene {
+    Scene::three_beads(Gaps3 { s12: g[0], s13: g[1], s23: g[2] }, THETA, control, Morphology::Bridges).unwrap()
+}
+
+fn exact(g: [f64; 3], control: Control) -> ThreeBridges {
+    exact_solve(g, THETA.to_radians(), control, Branch::Stable).expect("exact three bridges")
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    ((a - b) / b).abs()
+}
+
+fn report(tag: &str, r: &ThreeBridgesRun, ex: &ThreeBridges) {
+    for l in &r.levels {
+        eprintln!(
+            "{tag} L{} facets {} F12 {:.6} F13 {:.6} F23 {:.6} P {:.6} V {:.6} vols {:.6?} resid {:.2e} clock {:.1} issues {:?}",
+            l.level,
+            l.facets,
+            l.pairs.f12,
+            l.pairs.f13.unwrap(),
+            l.pairs.f23.unwrap(),
+            l.pressure,
+            l.volume,
+            l.bridge_volumes,
+            l.pairs.residual,
+            l.clock_s,
+            l.issues
+        );
+    }
+    eprintln!(
+        "{tag} estimate F12 {:.6} +- {:.1e} ({:?}) F13 {:.6} +- {:.1e} F23 {:.6} +- {:.1e} P {:.6} +- {:.1e}",
+        r.f12.value, r.f12.error, r.f12.method, r.f13.value, r.f13.error, r.f23.value, r.f23.error, r.pressure.value, r.pressure.error
+    );
+    eprintln!(
+        "{tag} exact    F12 {:.6} F13 {:.6} F23 {:.6} P {:.6} V {:.6} vols {:.6?}",
+        ex.bridges[0].force,
+        ex.bridges[1].force,
+        ex.bridges[2].force,
+        ex.pressure,
+        ex.volume,
+        ex.bridges.map(|b| b.volume)
+    );
+    eprintln!("{tag} stability {:?}", r.stability.iter().map(|s| (s.ensemble, s.stable, s.index, s.lowest_eigenvalue)).collect::<Vec<_>>());
+}
+
+/// Evolver's volume of the unrelaxed start surface equals the generator's
+/// (facets plus the same cap line integrals, computed in Rust): fixes every
+/// sign and orientation of the caps, poles and placements, in each model.
+#[test]
+fn evolver_start_volume_matches_the_generator() {
+    let r = runner();
+    let sc = scene([0.1, 0.0, 0.0], Control::Volume(0.116));
+    for model in [Model::Quarter, Model::Half, Model::Full] {
+        let df = datafile(&sc, model, 4).unwrap();
+        let job = EvolverJob {
+            name: "start".into(),
+            datafile: df.text.clone(),
+            script: "printf \"TRIMER volume %.17g\\n\", body[1].volume\nquit 0\n".into(),
+            outputs: vec![],
+            timeout: Duration::from_secs(60),
+        };
+        let res = trimer::dump::parse_results(&r.run(&job).unwrap().log).unwrap();
+        let v = res.get("volume").unwrap();
+        assert!(rel(v, df.start_volume) < 1e-5, "{model:?}: evolver {v}, generator {}", df.start_volume);
+    }
+}
+
+/// A coarse real run (levels 0-2, quarter model) at the reference scene:
+/// F12, F13, F23 and P agree with the exact engine within the error the run
+/// claims (plus the level's own discretisation when it claims less), the
+/// bridges' volumes add up and approach the exact split, which evolver found
+/// by itself from a toroid-based start.
+#[test]
+fn coarse_quarter_run_agrees_with_the_exact_engine_within_its_claim() {
+    let (g, v) = ([0.1, 0.0, 0.0], 0.116);
+    let sc = scene(g, Control::Volume(v));
+    let ex = exact(g, Control::Volume(v));
+    let opts = EvolverOptions { max_refinements: 2, tol: 1e-3, ..Default::default() };
+    let r = run_levels(&sc, &opts, &runner()).unwrap();
+    report("coarse", &r, &ex);
+    assert_eq!(r.model, Model::Quarter);
+    let claim = r.force_error().max(2e-3);
+    for (est, k) in [(r.f12, 0), (r.f13, 1), (r.f23, 2)] {
+        let e = rel(est.value, ex.bridges[k].force);
+        assert!(e < 3.0 * claim && e < 0.05, "F{k}: {} vs exact {} (rel {e:.2e}, claim {claim:.2e})", est.value, ex.bridges[k].force);
+    }
+    assert!(rel(r.pressure.value, ex.pressure) < 0.02, "P {} vs {}", r.pressure.value, ex.pressure);
+    let last = r.levels.last().unwrap();
+    assert!(rel(last.bridge_volumes.iter().sum::<f64>(), v) < 1e-5);
+    for k in 0..3 {
+        assert!(rel(last.bridge_volumes[k], ex.bridges[k].volume) < 0.02, "bridge {k}: {:?}", last.bridge_volumes);
+    }
+    // F13 = F23 by the x mirror, and the start split differs from the exact one
+    assert!(rel(last.pairs.f13.unwrap(), last.pairs.f23.unwrap()) < 1e-12);
+    assert!(rel(r.start_volumes[0], ex.bridges[0].volume) > 1e-3);
+}
+
+fn acceptance(control: Control, full: bool) -> (ThreeBridgesRun, ThreeBridges) {
+    let g = [0.1, 0.0, 0.0];
+    let sc = scene(g, control);
+    let ex = exact(g, control);
+    let opts = EvolverOptions { max_refinements: 5, tol: 3e-4, full, ..Default::default() };
+    let r = run_levels(&sc, &opts, &runner()).unwrap();
+    report(if full { "full" } else { "quarter" }, &r, &ex);
+    (r, ex)
+}
+
+fn check_acceptance(r: &ThreeBridgesRun, ex: &ThreeBridges) {
+    assert!(r.levels.last().unwrap().converged(), "{:?}", r.levels.last().unwrap().issues);
+    for (est, k) in [(r.f12, 0), (r.f13, 1), (r.f23, 2)] {
+        let e = rel(est.value, ex.bridges[k].force);
+        assert!(e < 1e-3, "F{k}: {} vs exact {} (rel {e:.2e})", est.value, ex.bridges[k].force);
+        assert!(est.error >= 0.3 * (est.value - ex.bridges[k].force).abs(), "F{k} claim {:.2e} vs actual {:.2e}", est.error, (est.value - ex.bridges[k].force).abs());
+    }
+    assert!(rel(r.pressure.value, ex.pressure) < 1e-3, "P {} vs {}", r.pressure.value, ex.pressure);
+    assert!(r.stability[0].stable, "{:?}", r.stability);
+}
+
+/// Issue 4: three bridges agree with the exact engine (F12, F13, P) to 1e-3
+/// in volume control.
+#[test]
+#[ignore = "long: refinement to 3e-4 claimed error"]
+fn acceptance_volume_control() {
+    let (r, ex) = acceptance(Control::Volume(0.116), false);
+    check_acceptance(&r, &ex);
+    assert!(rel(r.volume.value, 0.116) < 1e-6);
+}
+
+/// The same in pressure control at the exact ensemble's pressure: the volume
+/// comes back too.
+#[test]
+#[ignore = "long: refinement to 3e-4 claimed error"]
+fn acceptance_pressure_control() {
+    let p = exact([0.1, 0.0, 0.0], Control::Volume(0.116)).pressure;
+    let (r, ex) = acceptance(Control::Pressure(p), false);
+    check_acceptance(&r, &ex);
+    assert!(rel(r.volume.value, 0.116) < 1e-3, "V {}", r.volume.value);
+}
+
+/// Quarter and full model agree (to 1e-3, both against the exact engine).
+#[test]
+#[ignore = "long: the full model at 4x the facets"]
+fn acceptance_quarter_and_full_model_agree() {
+    let (q, ex) = acceptance(Control::Volume(0.116), false);
+    let (f, _) = acceptance(Control::Volume(0.116), true);
+    check_acceptance(&f, &ex);
+    for (a, b) in [(q.f12, f.f12), (q.f13, f.f13), (q.f23, f.f23), (q.pressure, f.pressure)] {
+        assert!(rel(a.value, b.value) < 1e-3, "quarter {} full {}", a.value, b.value);
+    }
+}
+
+/// The Solution contract of the driver (through the real coarse run).
+#[test]
+#[ignore = "a second coarse real run; the contract is also covered by the quick run's fields"]
+fn solution_contract() {
+    let sc = scene([0.1, 0.0, 0.0], Control::Volume(0.116));
+    let opts = EvolverOptions { max_refinements: 1, ..Default::default() };
+    let s = solve(&sc, &opts, &runner()).unwrap();
+    let j = serde_json::to_value(&s).unwrap();
+    assert_eq!(j["engine"], "evolver");
+    assert_eq!(j["morphology"], "bridges");
+    for k in ["F13", "F23", "force_vectors", "decomposition_residual", "volumes", "stable", "lowest_eigenvalue"] {
+        assert!(!j[k].is_null(), "missing {k} in {j}");
+    }
+}
