@@ -26,7 +26,7 @@ use super::bridge::{estimate, level_log, log_issues, Estimate, EstimateMethod, F
 use super::EvolverOptions;
 use crate::datafile::bridge::{script, BridgeModel, ScriptSettings};
 use crate::datafile::three_bridges::{
-    cap_content, constraint_beads, datafile, pole, setsn_procedures, Model, PAIRS, PAIR_NAMES,
+    cap_content, constraint_beads, datafile, pole, setsn_procedures, Model, ThreeBridgesDatafile, PAIRS, PAIR_NAMES,
 };
 use crate::dump::{parse_dump, parse_results, Results};
 use crate::error::{Result, TrimerError};
@@ -92,6 +92,8 @@ pub struct ThreeBridgesRun {
     pub termination: Termination,
     /// Probe of the final level (own ensemble, then fixed pressure for a volume state).
     pub stability: Vec<Stability>,
+    /// The level the stability probe ran on ([`stability_level`]).
+    pub stability_level: u32,
     /// Start volumes of bridges 12, 13, 23 (toroids at one pressure).
     pub start_volumes: [f64; 3],
 }
@@ -342,18 +344,9 @@ fn estimates(levels: &[Level]) -> [Estimate; 3] {
     ]
 }
 
-/// Runs the refinement loop and the stability probe (see [`solve`]).
-pub fn run_levels(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<ThreeBridgesRun> {
-    if scene.beads.len() != 3 || scene.morphology != Morphology::Bridges {
-        return Err(TrimerError::invalid("scene", scene.morphology, "three beads with morphology bridges"));
-    }
-    if !(opts.tol.is_finite() && opts.tol > 0.0) {
-        return Err(TrimerError::invalid("tol", opts.tol, "must be a positive relative accuracy"));
-    }
-    let t0 = Instant::now();
+fn first_job(scene: &Scene, opts: &EvolverOptions) -> Result<(EvolverJob, ThreeBridgesDatafile, ScriptSettings)> {
     let model = Model::for_scene(scene, opts.full);
     let df = datafile(scene, model, N_PHI)?;
-    let start_volumes = [df.bridges[0].volume, df.bridges[1].volume, df.bridges[2].volume];
     let first = FIRST_LEVELS.min(opts.max_refinements);
     let s = settings(scene, model, (0..=first).collect());
     let job = EvolverJob {
@@ -363,6 +356,46 @@ pub fn run_levels(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunn
         outputs: s.level_labels().iter().map(|&l| s.dump_name(l)).collect(),
         timeout: opts.timeout,
     };
+    Ok((job, df, s))
+}
+
+/// The first evolver job of a scene (datafile and script of levels
+/// 0..=min(3, max_refinements)): what the driver runs first, and what fe/ keeps.
+pub fn build_job(scene: &Scene, opts: &EvolverOptions) -> Result<EvolverJob> {
+    Ok(first_job(scene, opts)?.0)
+}
+
+/// The paper's reference scene for three bridges (issue 4): V = 0.116,
+/// s12 = 0.1, s13 = s23 = 0, theta0 = 5 deg, volume control; with its fe/ stem.
+pub fn reference_scene() -> Result<(String, Scene)> {
+    let g = crate::scene::Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 };
+    Ok(("bridges_V0.116_s12_0.1".into(), Scene::three_beads(g, 5.0, Control::Volume(0.116), Morphology::Bridges)?))
+}
+
+/// Facets above which the stability probe uses a coarser level: the sign
+/// structure of the Hessian (what `stable` reports) is settled on coarse
+/// meshes (docs-stability.md: same index from 48 to 1536 facets), while
+/// ritz's cost grows steeply with the mesh.
+pub const STABILITY_MAX_FACETS: usize = 6000;
+
+/// The finest converged level with at most [`STABILITY_MAX_FACETS`] facets
+/// (else the coarsest level).
+pub fn stability_level(levels: &[Level]) -> &Level {
+    levels.iter().rev().find(|l| l.facets <= STABILITY_MAX_FACETS && l.converged()).unwrap_or(&levels[0])
+}
+
+/// Runs the refinement loop and the stability probe (see [`solve`]).
+pub fn run_levels(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<ThreeBridgesRun> {
+    if scene.beads.len() != 3 || scene.morphology != Morphology::Bridges {
+        return Err(TrimerError::invalid("scene", scene.morphology, "three beads with morphology bridges"));
+    }
+    if !(opts.tol.is_finite() && opts.tol > 0.0) {
+        return Err(TrimerError::invalid("tol", opts.tol, "must be a positive relative accuracy"));
+    }
+    let t0 = Instant::now();
+    let (job, df, s) = first_job(scene, opts)?;
+    let model = df.model;
+    let start_volumes = [df.bridges[0].volume, df.bridges[1].volume, df.bridges[2].volume];
     let run = runner.run(&job)?;
     let mut levels = read_levels(&run, &s, scene, model)?;
     let mut level_wall_s = vec![t0.elapsed().as_secs_f64(); levels.len()];
@@ -391,10 +424,11 @@ pub fn run_levels(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunn
         level_wall_s.push(t0.elapsed().as_secs_f64());
     };
     let [f12, f13, f23] = estimates(&levels);
-    let last = levels.last().expect("levels");
+    let probed = stability_level(&levels);
     let mut probe = Probe::new(scene.control, NormalField::Special, model != Model::Full);
     probe.also_pressure = true;
-    let stability = stability::probe_dump(runner, &format!("bridges3_probe_L{}", last.level), &last.dump, &probe, opts.timeout)?;
+    let stability = stability::probe_dump(runner, &format!("bridges3_probe_L{}", probed.level), &probed.dump, &probe, opts.timeout)?;
+    let stability_level = probed.level;
     Ok(ThreeBridgesRun {
         model,
         f12,
@@ -408,6 +442,7 @@ pub fn run_levels(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunn
         level_wall_s,
         termination,
         stability,
+        stability_level,
         start_volumes,
     })
 }
@@ -501,7 +536,7 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
         .with_detail("pressure_last_level", br.pressure.last)
         .with_detail("energy_last_level", br.energy.last)
         .with_detail("levels", per_level);
-    Ok(stability::annotate(sol, &br.stability))
+    Ok(stability::annotate(sol.with_detail("stability_level", br.stability_level), &br.stability))
 }
 
 #[cfg(test)]
