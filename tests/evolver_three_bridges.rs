@@ -54,8 +54,9 @@ fn report(tag: &str, r: &ThreeBridgesRun, ex: &ThreeBridges) {
         );
     }
     eprintln!(
-        "{tag} estimate F12 {:.6} +- {:.1e} ({:?}) F13 {:.6} +- {:.1e} F23 {:.6} +- {:.1e} P {:.6} +- {:.1e}",
-        r.f12.value, r.f12.error, r.f12.method, r.f13.value, r.f13.error, r.f23.value, r.f23.error, r.pressure.value, r.pressure.error
+        "{tag} estimate F12 {:.6} +- {:.1e} ({:?}) F13 {:.6} +- {:.1e} F23 {:.6} +- {:.1e} P {:.6} +- {:.1e} V {:.6} +- {:.1e}",
+        r.f12.value, r.f12.error, r.f12.method, r.f13.value, r.f13.error, r.f23.value, r.f23.error, r.pressure.value, r.pressure.error,
+        r.volume.value, r.volume.error
     );
     eprintln!(
         "{tag} exact    F12 {:.6} F13 {:.6} F23 {:.6} P {:.6} V {:.6} vols {:.6?}",
@@ -121,14 +122,17 @@ fn coarse_quarter_run_agrees_with_the_exact_engine_within_its_claim() {
     assert!(rel(r.start_volumes[0], ex.bridges[0].volume) > 1e-3);
 }
 
-fn acceptance(control: Control, full: bool) -> (ThreeBridgesRun, ThreeBridges) {
-    let g = [0.1, 0.0, 0.0];
+fn acceptance_at(g: [f64; 3], control: Control, full: bool, max_refinements: u32, tol: f64) -> (ThreeBridgesRun, ThreeBridges) {
     let sc = scene(g, control);
     let ex = exact(g, control);
-    let opts = EvolverOptions { max_refinements: 5, tol: 3e-4, full, ..Default::default() };
+    let opts = EvolverOptions { max_refinements, tol, full, ..Default::default() };
     let r = run_levels(&sc, &opts, &runner()).unwrap();
-    report(if full { "full" } else { "quarter" }, &r, &ex);
+    report(&format!("{:?}", r.model), &r, &ex);
     (r, ex)
+}
+
+fn acceptance(control: Control, full: bool) -> (ThreeBridgesRun, ThreeBridges) {
+    acceptance_at([0.1, 0.0, 0.0], control, full, 5, 3e-4)
 }
 
 fn check_acceptance(r: &ThreeBridgesRun, ex: &ThreeBridges) {
@@ -136,7 +140,7 @@ fn check_acceptance(r: &ThreeBridgesRun, ex: &ThreeBridges) {
     for (est, k) in [(r.f12, 0), (r.f13, 1), (r.f23, 2)] {
         let e = rel(est.value, ex.bridges[k].force);
         assert!(e < 1e-3, "F{k}: {} vs exact {} (rel {e:.2e})", est.value, ex.bridges[k].force);
-        assert!(est.error >= 0.3 * (est.value - ex.bridges[k].force).abs(), "F{k} claim {:.2e} vs actual {:.2e}", est.error, (est.value - ex.bridges[k].force).abs());
+        assert!(est.error >= (est.value - ex.bridges[k].force).abs(), "F{k} claim {:.2e} vs actual {:.2e}", est.error, (est.value - ex.bridges[k].force).abs());
     }
     assert!(rel(r.pressure.value, ex.pressure) < 1e-3, "P {} vs {}", r.pressure.value, ex.pressure);
     assert!(r.stability[0].stable, "{:?}", r.stability);
@@ -163,16 +167,34 @@ fn acceptance_pressure_control() {
     assert!(rel(r.volume.value, 0.116) < 1e-3, "V {}", r.volume.value);
 }
 
-/// Quarter and full model agree (to 1e-3, both against the exact engine).
+/// Quarter and full model agree to 1e-3, and both with the exact engine (the
+/// full model to level 4, 74k facets, where its claim is below 1e-3).
 #[test]
 #[ignore = "long: the full model at 4x the facets"]
 fn acceptance_quarter_and_full_model_agree() {
-    let (q, ex) = acceptance(Control::Volume(0.116), false);
-    let (f, _) = acceptance(Control::Volume(0.116), true);
+    let g = [0.1, 0.0, 0.0];
+    let (q, ex) = acceptance_at(g, Control::Volume(0.116), false, 4, 1e-3);
+    let (f, _) = acceptance_at(g, Control::Volume(0.116), true, 4, 1e-3);
+    assert_eq!(f.model, Model::Full);
+    check_acceptance(&q, &ex);
     check_acceptance(&f, &ex);
     for (a, b) in [(q.f12, f.f12), (q.f13, f.f13), (q.f23, f.f23), (q.pressure, f.pressure)] {
         assert!(rel(a.value, b.value) < 1e-3, "quarter {} full {}", a.value, b.value);
     }
+    // without the x mirror F13 and F23 are computed separately
+    let l = f.levels.last().unwrap();
+    assert!(rel(l.pairs.f13.unwrap(), l.pairs.f23.unwrap()) < 1e-3);
+}
+
+/// A scene without the x mirror (s13 != s23): the half model, against the
+/// exact engine to 1e-3.
+#[test]
+#[ignore = "long: half model to 1e-3"]
+fn acceptance_half_model_asymmetric_scene() {
+    let g = [0.1, 0.05, 0.0];
+    let (r, ex) = acceptance_at(g, Control::Volume(0.116), false, 4, 1e-3);
+    assert_eq!(r.model, Model::Half);
+    check_acceptance(&r, &ex);
 }
 
 /// The Solution contract of the driver (through the real coarse run).
