@@ -5,7 +5,8 @@
 //! run in the default suite compared within the error it claims, and the
 //! issue-4 acceptance runs (#[ignore]) at the paper's reference scene
 //! V = 0.116, s12 = 0.1, s13 = s23 = 0, theta0 = 5 deg, in volume and pressure
-//! control, plus quarter against full model.
+//! control, plus quarter against full model and the half model; a replay of
+//! a recorded coarse run (the Solution contract) and doctored replays.
 
 use std::time::Duration;
 
@@ -14,7 +15,7 @@ use trimer::bridges::{solve as exact_solve, ThreeBridges};
 use trimer::datafile::three_bridges::{datafile, Model};
 use trimer::driver::three_bridges::{run_levels, solve, ThreeBridgesRun};
 use trimer::driver::EvolverOptions;
-use trimer::runner::{EvolverJob, EvolverRunner, Precision, ProcessRunner};
+use trimer::runner::{EvolverJob, EvolverRunner, FnRunner, Precision, ProcessRunner, ReplayRunner};
 use trimer::scene::{Gaps3, Morphology};
 use trimer::{Control, Scene};
 
@@ -197,17 +198,96 @@ fn acceptance_half_model_asymmetric_scene() {
     check_acceptance(&r, &ex);
 }
 
-/// The Solution contract of the driver (through the real coarse run).
+fn recorded() -> std::path::PathBuf {
+    std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/three_bridges/ref_L2")
+}
+
+fn reference_opts() -> EvolverOptions {
+    EvolverOptions { max_refinements: 2, tol: 1e-3, ..Default::default() }
+}
+
+/// Re-records the replay fixture (levels 0-2 of the reference scene, quarter
+/// model, with the stability probe): `cargo test --release --test
+/// evolver_three_bridges record_fixture -- --ignored`.
 #[test]
-#[ignore = "a second coarse real run; the contract is also covered by the quick run's fields"]
-fn solution_contract() {
-    let sc = scene([0.1, 0.0, 0.0], Control::Volume(0.116));
-    let opts = EvolverOptions { max_refinements: 1, ..Default::default() };
-    let s = solve(&sc, &opts, &runner()).unwrap();
+#[ignore = "writes tests/data/three_bridges/ref_L2"]
+fn record_fixture() {
+    let dir = recorded();
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let r = ProcessRunner::locate(None, Precision::Double, Some(dir.clone())).unwrap();
+    let (_, sc) = trimer::driver::three_bridges::reference_scene().unwrap();
+    solve(&sc, &reference_opts(), &r).unwrap();
+}
+
+/// The driver end to end on a recorded run (no evolver): the Solution
+/// contract, the physics of the coarse levels against the exact engine, and
+/// the generated job equal to the recorded one (the recording is current).
+#[test]
+fn replay_of_a_recorded_run_fills_the_contract() {
+    let (_, sc) = trimer::driver::three_bridges::reference_scene().unwrap();
+    let rec = recorded().join("bridges3/bridges3.fe");
+    let job = trimer::driver::three_bridges::build_job(&sc, &reference_opts()).unwrap();
+    assert_eq!(std::fs::read_to_string(rec).unwrap(), job.datafile, "the recording is stale: re-record with record_fixture");
+    let s = solve(&sc, &reference_opts(), &ReplayRunner::new(recorded()).unwrap()).unwrap();
     let j = serde_json::to_value(&s).unwrap();
     assert_eq!(j["engine"], "evolver");
     assert_eq!(j["morphology"], "bridges");
-    for k in ["F13", "F23", "force_vectors", "decomposition_residual", "volumes", "stable", "lowest_eigenvalue"] {
-        assert!(!j[k].is_null(), "missing {k} in {j}");
+    assert_eq!(j["model"], "quarter");
+    for k in ["F13", "F23", "force_vectors", "decomposition_residual", "volumes", "stable", "lowest_eigenvalue", "pressure_stable", "levels"] {
+        assert!(!j[k].is_null(), "missing {k}");
     }
+    assert_eq!(s.gaps.len(), 3);
+    assert!(s.converged && s.stable_detail());
+    let ex = exact([0.1, 0.0, 0.0], Control::Volume(0.116));
+    let vols: Vec<f64> = serde_json::from_value(j["volumes_last_level"].clone()).unwrap();
+    assert!(rel(vols.iter().sum::<f64>(), 0.116) < 1e-5);
+    for k in 0..3 {
+        assert!(rel(vols[k], ex.bridges[k].volume) < 0.01, "{vols:?}");
+    }
+    for (f, k) in [(s.f12, 0), (s.f13.unwrap(), 1), (s.f23.unwrap(), 2)] {
+        assert!(rel(f, ex.bridges[k].force) < 3.0 * s.error_estimate, "F{k} {f} vs {}", ex.bridges[k].force);
+    }
+    // force balance: the three bead forces add up to zero (each bridge pulls
+    // its two beads equally and oppositely)
+    let net: f64 = (0..3).map(|a| s.force_vectors.iter().map(|v| v[a]).sum::<f64>().powi(2)).sum::<f64>().sqrt();
+    assert!(net < 1e-3 * s.f12, "net force {net}");
+}
+
+trait StableDetail {
+    fn stable_detail(&self) -> bool;
+}
+impl StableDetail for trimer::solution::Solution {
+    fn stable_detail(&self) -> bool {
+        self.details.get("stable") == Some(&serde_json::json!(true))
+    }
+}
+
+/// Doctored recordings are reported, never passed off as numbers: a level
+/// that hit its cycle cap makes the solution unconverged; a volume that
+/// drifted is an error.
+#[test]
+fn doctored_replays_are_reported() {
+    let (_, sc) = trimer::driver::three_bridges::reference_scene().unwrap();
+    let edit = |from: &'static str, to: &'static str| {
+        let replay = ReplayRunner::new(recorded()).unwrap();
+        FnRunner::new(move |job: &EvolverJob| {
+            // the probe moves to the finest converged level: serve the recorded probe
+            let mut job = job.clone();
+            if job.name.starts_with("bridges3_probe") {
+                job.name = "bridges3_probe_L2".into();
+            }
+            let mut run = replay.run(&job)?;
+            if job.name == "bridges3" {
+                assert!(run.log.contains(from), "fixture log lacks `{from}`");
+                run.log = run.log.replace(from, to);
+            }
+            Ok(run)
+        })
+    };
+    let s = solve(&sc, &reference_opts(), &edit("TRIMER gcap_2 0", "TRIMER gcap_2 1")).unwrap();
+    assert!(!s.converged);
+    assert!(matches!(s.termination, trimer::solution::Termination::Other(ref m) if m.contains("cycle cap")));
+    let e = solve(&sc, &reference_opts(), &edit("TRIMER volume_1 0.11", "TRIMER volume_1 0.12")).unwrap_err();
+    assert!(e.to_string().contains("drifted"), "{e}");
 }
