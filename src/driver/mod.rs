@@ -50,10 +50,12 @@ use crate::scene::Scene;
 use crate::solution::Solution;
 
 /// Solves a scene with Surface Evolver through `runner`: two beads go to the
-/// bridge driver, three to the three-bead driver.
+/// bridge driver; three beads with separate bridges to the three-bridges
+/// driver, other three-bead morphologies to the three-bead driver.
 pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<Solution> {
     match scene.beads.len() {
         2 => bridge::solve(scene, opts, runner),
+        3 if scene.morphology == crate::scene::Morphology::Bridges => three_bridges::solve(scene, opts, runner),
         3 => three::solve(scene, opts, runner),
         n => Err(TrimerError::invalid("beads", n, "the evolver engine handles two or three beads")),
     }
