@@ -291,3 +291,14 @@ fn doctored_replays_are_reported() {
     let e = solve(&sc, &reference_opts(), &edit("TRIMER volume_1 0.11", "TRIMER volume_1 0.12")).unwrap_err();
     assert!(e.to_string().contains("drifted"), "{e}");
 }
+
+/// The evolver engine's entry point sends three-bead `bridges` scenes to this
+/// driver (what `trimer solve --gaps s12,s13,s23 --morphology bridges` runs).
+#[test]
+fn engine_entry_point_dispatches_bridges_here() {
+    let (_, sc) = trimer::driver::three_bridges::reference_scene().unwrap();
+    let s = trimer::driver::solve(&sc, &reference_opts(), &ReplayRunner::new(recorded()).unwrap()).unwrap();
+    assert_eq!(s.morphology, Morphology::Bridges);
+    assert_eq!(s.details["model"], "quarter");
+    assert!(s.f13.is_some() && s.f23.is_some());
+}
