@@ -240,10 +240,17 @@ fn acceptance_pressure_control() {
                     continue;
                 }
             };
-            let (ef, ev) = (rel(sol.f12, ex.force), rel(sol.volume, ex.volume));
-            eprintln!("s {gap} P {:.4}: F12 {:.6} ({ef:.2e}, claimed {:.2e}) V {:.6} ({ev:.2e}) level {:?} {:.1} s", ex.pressure, sol.f12, sol.error_estimate, sol.volume, sol.refinements, sol.wall_s);
-            if !(sol.converged && ef < 1e-3 && ev < 1e-3 && sol.error_estimate < 1e-3) {
-                failures.push(format!("s {gap} V {v}: F12 err {ef:.2e} V err {ev:.2e} converged {}", sol.converged));
+            let (ef, ev, ep) = (rel(sol.f12, ex.force), rel(sol.volume, ex.volume), rel(sol.pressure, ex.pressure));
+            let route = sol.details["pressure_control"].as_str().unwrap_or("").to_string();
+            eprintln!("s {gap} P {:.4}: F12 {:.6} ({ef:.2e}, claimed {:.2e}) V {:.6} ({ev:.2e}) P err {ep:.2e} level {:?} {:.1} s {route}", ex.pressure, sol.f12, sol.error_estimate, sol.volume, sol.refinements, sol.wall_s);
+            // F12 and P within 1e-3, the claim covering the actual error. The
+            // claim itself must be below the tolerance for a fixed body
+            // pressure; by the volume route near the pressure minimum of the
+            // family F12 is ill-conditioned in P (the claim carries dF/dP times
+            // the pressure's error) and V is reported for information.
+            let claim_ok = sol.error_estimate >= ef && (route == "volume_secant" || sol.error_estimate < 1e-3);
+            if !(sol.converged && ef < 1e-3 && ep < 1e-3 && claim_ok) {
+                failures.push(format!("s {gap} V {v}: F12 err {ef:.2e} (claimed {:.2e}) P err {ep:.2e} V err {ev:.2e} converged {} {route}", sol.error_estimate, sol.converged));
             }
         }
     }
@@ -308,4 +315,24 @@ fn eighth_and_full_models_agree() {
     }
     let l = full.levels.last().unwrap();
     assert!((l.force_vectors[0] + l.force_vectors[1]).norm() < 1e-6 * l.f12);
+}
+
+/// Two touching beads: as V shrinks, the evolver F12 rises towards the exact
+/// limit 2 pi cos(theta0), staying below it and on the exact curve (the approach
+/// is slow: the exact bridge is still about 1% low at V = 1e-6).
+#[test]
+#[ignore = "long: three touching-bead bridges, about 1 minute"]
+fn touching_beads_force_rises_towards_two_pi_cos_theta() {
+    let limit = 2.0 * std::f64::consts::PI * THETA.to_radians().cos();
+    let mut last = 0.0;
+    for v in [0.1, 0.05, 0.02] {
+        let scene = Scene::two_beads(0.0, THETA, Control::Volume(v)).unwrap();
+        let sol = solve(&scene, &full_opts(2e-3, 6), &runner()).unwrap();
+        let ex = exact(0.0, Control::Volume(v));
+        eprintln!("V {v}: F12 {:.6} exact {:.6} limit {limit:.6}", sol.f12, ex.force);
+        assert!(sol.f12 > last, "F12 must rise as V shrinks: {} after {last}", sol.f12);
+        assert!(sol.f12 < limit, "F12 {} above the V -> 0 limit {limit}", sol.f12);
+        assert!(rel(sol.f12, ex.force) < 2e-3, "V {v}: {} vs exact {}", sol.f12, ex.force);
+        last = sol.f12;
+    }
 }

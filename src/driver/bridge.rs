@@ -30,7 +30,7 @@ use crate::forces::{bead_forces, contact_edges, decompose, reassemble, Mirror};
 use crate::mesh::Mesh;
 use crate::runner::{EvolverJob, EvolverRun, EvolverRunner};
 use crate::scene::{Control, Scene};
-use crate::solution::{EngineKind, Provenance, Solution, Termination};
+use crate::solution::{EngineKind, Solution, Termination};
 
 /// Levels produced by the first evolver run (0..=FIRST_LEVELS, capped by
 /// `max_refinements`).
@@ -232,7 +232,7 @@ pub fn axial_f12(mesh: &Mesh, scene: &Scene, model: BridgeModel, pressure: f64) 
 }
 
 /// The log text between `TRIMER level_start k` and the next level start.
-fn level_log(log: &str, level: u32) -> &str {
+pub(crate) fn level_log(log: &str, level: u32) -> &str {
     let marker = format!("TRIMER level_start {level}\n");
     let Some(start) = log.find(&marker) else { return "" };
     let rest = &log[start + marker.len()..];
@@ -241,7 +241,7 @@ fn level_log(log: &str, level: u32) -> &str {
 }
 
 /// Convergence warnings in a level's log segment.
-fn log_issues(seg: &str) -> Vec<String> {
+pub(crate) fn log_issues(seg: &str) -> Vec<String> {
     let mut out = Vec::new();
     for line in seg.lines() {
         if let Some(pos) = line.find("Hessian not positive definite. Index:") {
@@ -517,15 +517,25 @@ fn run_pressure_by_volume(scene: &Scene, p_target: f64, opts: &EvolverOptions, r
         (v0, p0, f0, v1, p1, f1) = (v1, p1, f1, v2, p2, f2);
         slope = (p1 - p0) / (v1 - v0);
     }
-    // at the requested tolerance; one more secant step if the level-3
-    // estimate's pressure was off by more than a quarter of the tolerance
-    let (mut br, mut p) = at(v1, opts)?;
+    // at the requested tolerance, secant steps (slope updated from the fine
+    // solves) until the pressure matches to a tenth of the tolerance
     let mut v = v1;
-    if ((p - p_target) / p_target).abs() > opts.tol / 4.0 {
+    let (mut br, mut p) = at(v, opts)?;
+    let mut prev: Option<(f64, f64)> = None;
+    for _ in 0..3 {
+        if ((p - p_target) / p_target).abs() <= opts.tol / 10.0 {
+            break;
+        }
+        if let Some((vp, pp)) = prev {
+            let s = (p - pp) / (v - vp);
+            if s > 0.0 {
+                slope = s;
+            }
+        }
+        prev = Some((v, p));
         v += (p_target - p) / slope;
         (br, p) = at(v, opts)?;
     }
-    let _ = p;
     Ok((br, v, (f1 - f0) / (p1 - p0)))
 }
 
@@ -581,13 +591,7 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
         facets: Some(last.facets),
         wall_s: t0.elapsed().as_secs_f64(),
         evolver_version: runner.version(),
-        provenance: Provenance {
-            trimer_version: Solution::crate_version(),
-            evolver_binary: runner.binary().map(|p| p.display().to_string()),
-            evolver_version: runner.version(),
-            tol: Some(opts.tol),
-            kept_in: opts.keep.as_ref().map(|p| p.display().to_string()),
-        },
+        provenance: super::provenance(runner, opts),
         details: Default::default(),
     };
     let per_level: Vec<serde_json::Value> = br
@@ -603,7 +607,6 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
         })
         .collect();
     let mut sol = sol
-        .with_detail("pressure_control", if via_volume.is_some() { "volume_secant" } else { "fixed_body_pressure" })
         .with_detail("F12_method", method_name(br.f12.method))
         .with_detail("F12_last_level", br.f12.last)
         .with_detail("pressure_last_level", br.pressure.last)
@@ -612,6 +615,9 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
         .with_detail("levels", per_level);
     if let EstimateMethod::Richardson { ratio } = br.f12.method {
         sol = sol.with_detail("F12_richardson_ratio", ratio);
+    }
+    if let Control::Pressure(_) = scene.control {
+        sol = sol.with_detail("pressure_control", if via_volume.is_some() { "volume_secant" } else { "fixed_body_pressure" });
     }
     if let Some(er) = br.energy_route.last() {
         sol = sol

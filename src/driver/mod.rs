@@ -2,6 +2,7 @@
 //! and the energy-route cross-check for a scene, through an `EvolverRunner`.
 pub mod bridge;
 pub mod three;
+pub mod three_bridges;
 
 use std::path::PathBuf;
 use std::time::Duration;
@@ -49,11 +50,24 @@ use crate::scene::Scene;
 use crate::solution::Solution;
 
 /// Solves a scene with Surface Evolver through `runner`: two beads go to the
-/// bridge driver, three to the three-bead driver.
+/// bridge driver; three beads with separate bridges to the three-bridges
+/// driver, other three-bead morphologies to the three-bead driver.
 pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<Solution> {
     match scene.beads.len() {
         2 => bridge::solve(scene, opts, runner),
+        3 if scene.morphology == crate::scene::Morphology::Bridges => three_bridges::solve(scene, opts, runner),
         3 => three::solve(scene, opts, runner),
         n => Err(TrimerError::invalid("beads", n, "the evolver engine handles two or three beads")),
+    }
+}
+
+/// Where an evolver result came from: binary, version, tolerance, kept files.
+pub fn provenance(runner: &dyn EvolverRunner, opts: &EvolverOptions) -> crate::solution::Provenance {
+    crate::solution::Provenance {
+        trimer_version: Solution::crate_version(),
+        evolver_binary: runner.binary().map(|p| p.display().to_string()),
+        evolver_version: runner.version(),
+        tol: Some(opts.tol),
+        kept_in: opts.keep.as_ref().map(|p| p.display().to_string()),
     }
 }
