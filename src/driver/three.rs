@@ -24,14 +24,22 @@ use crate::runner::{EvolverJob, EvolverRunner};
 use crate::scene::{Control, Morphology, Scene};
 use crate::solution::{EngineKind, Provenance, Solution, Termination};
 
-/// Contact angle (degrees) the continuation starts from.
+/// Contact angle (degrees) the trimer continuation starts from.
 pub const THETA_START_DEG: f64 = 50.0;
+
+/// Contact angle (degrees) the dimer continuation starts from. From 50 deg the
+/// dimer's throat meniscus runs into the throat on the way down (measured at
+/// V = 0.13, s12 = 0: the seam crossing moves from y = 0.25 past the 12
+/// contact at 5 deg); from 20 deg it stays next to bead 3 (y = 0.70).
+pub const DIMER_THETA_START_DEG: f64 = 20.0;
 
 /// Tunable settings of a three-bead run (defaults are what was measured to work).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ThreeSettings {
     pub start: TrimerStart,
-    /// Continuation stages from THETA_START_DEG to theta0.
+    /// Contact angle (degrees) of the start surface and the first stage.
+    pub theta_start_deg: f64,
+    /// Continuation stages from theta_start_deg to theta0.
     pub stages: usize,
     /// Refinements of the start mesh before the continuation.
     pub pre_refine: u32,
@@ -54,6 +62,7 @@ impl Default for ThreeSettings {
     fn default() -> Self {
         ThreeSettings {
             start: TrimerStart { alpha: 55f64.to_radians(), alpha_top: 15f64.to_radians(), nu: 8, nv: 6, margin: 0.03, dimer_d: 0.1 },
+            theta_start_deg: THETA_START_DEG,
             stages: 10,
             pre_refine: 2,
             levels: 2,
@@ -77,6 +86,9 @@ impl ThreeSettings {
         if scene.morphology == Morphology::Dimer {
             set.start.alpha = 40f64.to_radians();
             set.start.alpha_top = 20f64.to_radians();
+            set.theta_start_deg = DIMER_THETA_START_DEG;
+            // From 20 deg the first stage needs 8 blocks to put the volume on target.
+            set.stage_blocks = 8;
         }
         set
     }
@@ -373,7 +385,7 @@ pub fn build_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings) -> R
         Control::Pressure(p) => (p, true),
     };
     let spec = DatafileSpec {
-        theta0_deg: THETA_START_DEG,
+        theta0_deg: set.theta_start_deg,
         volume_part: Some(ck.volume_part),
         pressure: None,
         title: format!(
@@ -388,7 +400,7 @@ pub fn build_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings) -> R
     let fe = datafile(&model, &mesh, &spec)?;
     // Pressure control: the volume continuation runs at the start volume, then
     // secant steps in volume find the requested pressure, then it is fixed.
-    let stages = continuation(THETA_START_DEG, ck.volume_part, scene.theta0_deg, if pressure_control { ck.volume_part } else { target }, set.stages);
+    let stages = continuation(set.theta_start_deg, ck.volume_part, scene.theta0_deg, if pressure_control { ck.volume_part } else { target }, set.stages);
     let sspec = ScriptSpec {
         stages,
         levels: set.levels,
@@ -556,9 +568,10 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
         return Err(TrimerError::invalid(
             "morphology",
             scene.morphology,
-            "trimer for the evolver three-bead engine: the dimer start surface builds and its continuation reaches theta0, \
-             but the surface rests on the guard constraints and Newton fails (see docs-three.md); bridges and chimera \
-             are not implemented (three bridges: --engine axisym)",
+            "trimer for the evolver three-bead engine: the dimer continuation (from 20 deg) keeps a dimer down to theta0, \
+             but free vertices rest on the guard constraints (the coalescence neck on bead 3, the outer 23 meniscus on \
+             bead 2), and with the guards released the state is a saddle (Hessian index 2) on which Newton diverges, \
+             so no converged dimer (see docs-three.md); bridges and chimera are not implemented (three bridges: --engine axisym)",
         ));
     }
     if opts.full || !scene.mirror_x() {
@@ -684,5 +697,23 @@ mod tests {
     fn touching_bead_three_height() {
         // s12 = 0: equilateral triangle of side 2.
         assert!((y3_touching(0.0) - 3f64.sqrt()).abs() < 1e-15);
+    }
+
+    #[test]
+    fn dimer_continuation_starts_at_its_own_angle() {
+        use crate::scene::Gaps3;
+        let scene = Scene::three_beads(Gaps3 { s12: 0.0, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.13), Morphology::Dimer).unwrap();
+        let set = ThreeSettings::for_scene(&scene);
+        assert_eq!(set.theta_start_deg, DIMER_THETA_START_DEG);
+        let job = build_job(&scene, &EvolverOptions::default(), &set).unwrap();
+        // The datafile's contact angle and the first stage are at 20 deg, the last at theta0.
+        let c20 = format!("{:.17e}", DIMER_THETA_START_DEG.to_radians().cos());
+        assert!(job.datafile.contains(&format!("PARAMETER ctheta = {c20}")), "datafile ctheta");
+        let first = job.script.lines().find(|l| l.starts_with("stage := 1;")).unwrap();
+        let ct: f64 = first.split("ctheta := ").nth(1).unwrap().split(';').next().unwrap().parse().unwrap();
+        assert!((ct - DIMER_THETA_START_DEG.to_radians().cos()).abs() < 1e-15, "{first}");
+        assert!(first.contains("relax(8)"), "{first}");
+        // The trimer keeps the 50 deg start.
+        assert_eq!(ThreeSettings::default().theta_start_deg, THETA_START_DEG);
     }
 }
