@@ -670,7 +670,7 @@ pub fn energy_route(scene: &Scene, run: &ThreeRun, level: &Level, ds: f64, set: 
         BeadMove { m1x: 0.0, m2x: 0.0, m3x: 0.0, m3y: ds },
     ];
     let cmd = energy_script(&run.model, &moves, set.h_tol, set.max_hessian)?;
-    let job = EvolverJob { name: format!("three_energy_L{}", level.level), datafile: level.dump.clone(), script: cmd, outputs: vec![DIMER_DUMP.to_string()], timeout: job_timeout(opts) };
+    let job = EvolverJob { name: format!("three_energy_L{}", level.level), datafile: level.dump.clone(), script: cmd, outputs: vec![], timeout: job_timeout(opts) };
     let out = runner.run(&job)?;
     let res = parse_results(&out.log)?;
     let e = |k: usize| -> Result<f64> { Ok(res.get_all(&format!("e{k}"))?[0]) };
