@@ -3,7 +3,11 @@
 //! bead reassembled over the mirror planes, the pair decomposition, the shape
 //! descriptors d and h, the classification of the converged surface, error
 //! estimates over the levels, and the energy route (dE/ds12 with bead 3 kept
-//! touching, dE/dy3 for bead 3 moved along y) from shifted level dumps.
+//! touching, dE/dy3 for bead 3 moved along y) from shifted level dumps; and
+//! the dimer's gradient flow (`dimer_flow`: continuation from 20 deg, then
+//! relaxation with the seam tracked, classified as stationary, pop-out or
+//! snap-in, and probed with `crate::stability`), which `solve` returns for
+//! `--morphology dimer` because Newton does not converge on the dimer.
 
 use std::time::{Duration, Instant};
 
