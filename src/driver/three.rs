@@ -841,13 +841,7 @@ fn solve_dimer(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner,
         facets: Some(flow.facets),
         wall_s: 0.0,
         evolver_version: runner.version(),
-        provenance: Provenance {
-            trimer_version: Solution::crate_version(),
-            evolver_binary: runner.binary().map(|p| p.display().to_string()),
-            evolver_version: runner.version(),
-            tol: Some(opts.tol),
-            kept_in: opts.keep.as_ref().map(|p| p.display().to_string()),
-        },
+        provenance: super::provenance(runner, opts),
         details: Default::default(),
     };
     let mut sol = sol
