@@ -20,7 +20,7 @@ use std::time::Instant;
 
 use nalgebra::Vector3;
 
-use super::EvolverOptions;
+use super::{check_geometry, read_level_scalars, EvolverOptions, LevelScalars};
 use crate::datafile::bridge::{
     datafile, energy_script, script, BridgeModel, Resolution, ScriptSettings, C_BEAD1, C_BEAD2,
 };
@@ -260,28 +260,6 @@ pub(crate) fn log_issues(seg: &str) -> Vec<String> {
     out
 }
 
-/// Geometry checks on a level's mesh: contact-line vertices on their sphere,
-/// free vertices outside both beads. Violations are errors.
-fn check_geometry(mesh: &Mesh, scene: &Scene, level: u32) -> Result<()> {
-    for v in &mesh.vertices {
-        for (k, b) in scene.beads.iter().enumerate() {
-            let d = (v.pos - b.center).norm();
-            let on = v.constraints.contains(&(k + 1));
-            if on && (d - b.radius).abs() > 1e-8 {
-                return Err(TrimerError::NotConverged {
-                    reason: format!("level {level}: contact-line vertex {} is {:.3e} off bead {}'s sphere", v.id, d - b.radius, k + 1),
-                });
-            }
-            if !on && d < b.radius - 1e-9 {
-                return Err(TrimerError::NotConverged {
-                    reason: format!("level {level}: free vertex {} is inside bead {} (distance {d:.9} from its centre)", v.id, k + 1),
-                });
-            }
-        }
-    }
-    Ok(())
-}
-
 /// Reads the levels a run reported.
 fn read_levels(run: &EvolverRun, settings: &ScriptSettings, scene: &Scene, model: BridgeModel) -> Result<Vec<Level>> {
     let res = parse_results(&run.log)?;
@@ -293,39 +271,10 @@ fn read_levels(run: &EvolverRun, settings: &ScriptSettings, scene: &Scene, model
 }
 
 fn read_level(run: &EvolverRun, res: &Results, s: &ScriptSettings, scene: &Scene, model: BridgeModel, l: u32) -> Result<Level> {
-    let key = |k: &str| format!("{k}_{l}");
-    let total_energy = res.get(&key("energy"))?;
-    let volume = res.get(&key("volume"))?;
-    let pressure = res.get(&key("pressure"))?;
-    // with a fixed body pressure evolver's total energy is E - P V
-    let energy = match scene.control {
-        Control::Volume(_) => total_energy,
-        Control::Pressure(_) => total_energy + pressure * volume,
-    };
-    let facets = res.get(&key("facets"))? as usize;
-    let clock_s = res.get_opt(&key("clock"))?.unwrap_or(0.0);
-    let mut issues = Vec::new();
-    if res.get(&key("gcap"))? != 0.0 {
-        issues.push(format!(
-            "level {l}: relaxation hit its cycle cap (last confirming pass changed E by {:.3e} > {:.3e})",
-            res.get(&key("gafter"))?,
-            res.get(&key("gtol"))?
-        ));
-    }
-    if res.get(&key("hcap"))? != 0.0 {
-        issues.push(format!("level {l}: hessian did not settle (last step changed E by {:.3e})", res.get(&key("hde"))?));
-    }
-    issues.extend(log_issues(level_log(&run.log, l)).into_iter().map(|m| format!("level {l}: {m}")));
-    if let Control::Volume(v) = scene.control {
-        if ((volume - v) / v).abs() > 1e-6 {
-            return Err(TrimerError::NotConverged {
-                reason: format!("level {l}: volume drifted to {volume:.9e}, target {v:.9e}"),
-            });
-        }
-    }
+    let LevelScalars { total_energy, energy, volume, pressure, facets, clock_s, issues } = read_level_scalars(&run.log, res, scene, l)?;
     let dump = run.file(&s.dump_name(l))?.to_string();
     let mesh = parse_dump(&dump)?;
-    check_geometry(&mesh, scene, l)?;
+    check_geometry(&mesh, scene, l, |c| (c == C_BEAD1 || c == C_BEAD2).then(|| c - C_BEAD1))?;
     let (f12, force_vectors) = forces(&mesh, scene, model, pressure)?;
     let contact_radius = mean_contact_radius(&mesh, C_BEAD2);
     let f12_axial = axial_f12(&mesh, scene, model, pressure)?;

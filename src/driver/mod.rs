@@ -71,3 +71,83 @@ pub fn provenance(runner: &dyn EvolverRunner, opts: &EvolverOptions) -> crate::s
         kept_in: opts.keep.as_ref().map(|p| p.display().to_string()),
     }
 }
+
+/// Geometry checks on a level's mesh, shared by the evolver drivers:
+/// contact-line vertices on their sphere, every other vertex outside every
+/// bead. `bead_of` maps an evolver constraint number to the bead whose sphere
+/// it is (None for planes and guards). Violations are errors.
+pub(crate) fn check_geometry(
+    mesh: &crate::mesh::Mesh,
+    scene: &Scene,
+    level: u32,
+    bead_of: impl Fn(usize) -> Option<usize>,
+) -> Result<()> {
+    for v in &mesh.vertices {
+        let on: Vec<usize> = v.constraints.iter().filter_map(|&c| bead_of(c)).collect();
+        for (b, bead) in scene.beads.iter().enumerate() {
+            let d = (v.pos - bead.center).norm();
+            if on.contains(&b) {
+                if (d - bead.radius).abs() > 1e-8 {
+                    return Err(TrimerError::NotConverged {
+                        reason: format!("level {level}: contact-line vertex {} is {:.3e} off bead {}'s sphere", v.id, d - bead.radius, b + 1),
+                    });
+                }
+            } else if d < bead.radius - 1e-9 {
+                return Err(TrimerError::NotConverged {
+                    reason: format!("level {level}: vertex {} is inside bead {} (distance {d:.9} from its centre)", v.id, b + 1),
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The scalar results one level of a level script prints (`templates/bridge.cmd`
+/// conventions: `energy_k`, `volume_k`, `pressure_k`, `facets_k`, `clock_k` and
+/// the convergence flags `gcap_k`, `hcap_k`), with the issues they raise.
+pub(crate) struct LevelScalars {
+    /// evolver's total energy (E - P V under a fixed pressure).
+    pub total_energy: f64,
+    /// The interfacial energy E of the modelled part.
+    pub energy: f64,
+    pub volume: f64,
+    pub pressure: f64,
+    pub facets: usize,
+    pub clock_s: f64,
+    pub issues: Vec<String>,
+}
+
+/// Reads level `l`'s scalars; a volume drift under volume control is an error,
+/// a hit cycle cap, an unsettled hessian or an evolver warning is an issue.
+pub(crate) fn read_level_scalars(log: &str, res: &crate::dump::Results, scene: &Scene, l: u32) -> Result<LevelScalars> {
+    use crate::scene::Control;
+    let key = |k: &str| format!("{k}_{l}");
+    let total_energy = res.get(&key("energy"))?;
+    let volume = res.get(&key("volume"))?;
+    let pressure = res.get(&key("pressure"))?;
+    // with a fixed body pressure evolver's total energy is E - P V
+    let energy = match scene.control {
+        Control::Volume(_) => total_energy,
+        Control::Pressure(_) => total_energy + pressure * volume,
+    };
+    let facets = res.get(&key("facets"))? as usize;
+    let clock_s = res.get_opt(&key("clock"))?.unwrap_or(0.0);
+    let mut issues = Vec::new();
+    if res.get(&key("gcap"))? != 0.0 {
+        issues.push(format!(
+            "level {l}: relaxation hit its cycle cap (last confirming pass changed E by {:.3e} > {:.3e})",
+            res.get(&key("gafter"))?,
+            res.get(&key("gtol"))?
+        ));
+    }
+    if res.get(&key("hcap"))? != 0.0 {
+        issues.push(format!("level {l}: hessian did not settle (last step changed E by {:.3e})", res.get(&key("hde"))?));
+    }
+    issues.extend(bridge::log_issues(bridge::level_log(log, l)).into_iter().map(|m| format!("level {l}: {m}")));
+    if let Control::Volume(v) = scene.control {
+        if ((volume - v) / v).abs() > 1e-6 {
+            return Err(TrimerError::NotConverged { reason: format!("level {l}: volume drifted to {volume:.9e}, target {v:.9e}") });
+        }
+    }
+    Ok(LevelScalars { total_energy, energy, volume, pressure, facets, clock_s, issues })
+}

@@ -22,8 +22,8 @@ use std::time::Instant;
 
 use nalgebra::{Point3, Vector3};
 
-use super::bridge::{estimate, level_log, log_issues, Estimate, EstimateMethod, FIRST_LEVELS};
-use super::EvolverOptions;
+use super::bridge::{estimate, Estimate, EstimateMethod, FIRST_LEVELS};
+use super::{check_geometry, read_level_scalars, EvolverOptions, LevelScalars};
 use crate::datafile::bridge::{script, BridgeModel, ScriptSettings};
 use crate::datafile::three_bridges::{
     cap_content, constraint_beads, datafile, pole, setsn_procedures, Model, ThreeBridgesDatafile, PAIRS, PAIR_NAMES,
@@ -116,29 +116,6 @@ fn mirrors(model: Model) -> Vec<Mirror> {
 /// Bead of a cap constraint.
 fn cap_bead(c: usize) -> Option<usize> {
     constraint_beads().into_iter().find(|&(k, _)| k == c).map(|(_, b)| b)
-}
-
-/// Geometry checks: contact-line vertices on their sphere and outside the
-/// other beads, free vertices outside every bead.
-fn check_geometry(mesh: &Mesh, scene: &Scene, level: u32) -> Result<()> {
-    for v in &mesh.vertices {
-        let on: Vec<usize> = v.constraints.iter().filter_map(|&c| cap_bead(c)).collect();
-        for (b, bead) in scene.beads.iter().enumerate() {
-            let d = (v.pos - bead.center).norm();
-            if on.contains(&b) {
-                if (d - bead.radius).abs() > 1e-8 {
-                    return Err(TrimerError::NotConverged {
-                        reason: format!("level {level}: contact-line vertex {} is {:.3e} off bead {}'s sphere", v.id, d - bead.radius, b + 1),
-                    });
-                }
-            } else if d < bead.radius - 1e-9 {
-                return Err(TrimerError::NotConverged {
-                    reason: format!("level {level}: vertex {} is inside bead {} (distance {d:.9} from its centre)", v.id, b + 1),
-                });
-            }
-        }
-    }
-    Ok(())
 }
 
 /// Volumes of the modelled parts of bridges 12, 13, 23 from a dump: the
@@ -247,36 +224,10 @@ fn coalescence_margin(scene: &Scene, maxr: &[[f64; 2]; 3]) -> [f64; 3] {
 }
 
 fn read_level(run: &EvolverRun, res: &Results, s: &ScriptSettings, scene: &Scene, model: Model, l: u32) -> Result<Level> {
-    let key = |k: &str| format!("{k}_{l}");
-    let total_energy = res.get(&key("energy"))?;
-    let volume = res.get(&key("volume"))?;
-    let pressure = res.get(&key("pressure"))?;
-    let energy = match scene.control {
-        Control::Volume(_) => total_energy,
-        Control::Pressure(_) => total_energy + pressure * volume,
-    };
-    let facets = res.get(&key("facets"))? as usize;
-    let clock_s = res.get_opt(&key("clock"))?.unwrap_or(0.0);
-    let mut issues = Vec::new();
-    if res.get(&key("gcap"))? != 0.0 {
-        issues.push(format!(
-            "level {l}: relaxation hit its cycle cap (last confirming pass changed E by {:.3e} > {:.3e})",
-            res.get(&key("gafter"))?,
-            res.get(&key("gtol"))?
-        ));
-    }
-    if res.get(&key("hcap"))? != 0.0 {
-        issues.push(format!("level {l}: hessian did not settle (last step changed E by {:.3e})", res.get(&key("hde"))?));
-    }
-    issues.extend(log_issues(level_log(&run.log, l)).into_iter().map(|m| format!("level {l}: {m}")));
-    if let Control::Volume(v) = scene.control {
-        if ((volume - v) / v).abs() > 1e-6 {
-            return Err(TrimerError::NotConverged { reason: format!("level {l}: volume drifted to {volume:.9e}, target {v:.9e}") });
-        }
-    }
+    let LevelScalars { total_energy, energy, volume, pressure, facets, clock_s, mut issues } = read_level_scalars(&run.log, res, scene, l)?;
     let dump = run.file(&s.dump_name(l))?.to_string();
     let mesh = parse_dump(&dump)?;
-    check_geometry(&mesh, scene, l)?;
+    check_geometry(&mesh, scene, l, cap_bead)?;
     let edges = contact_edges(&mesh, &model.modelled_caps(), &scene.beads)?;
     let edges = reassemble(&edges, &mirrors(model), &scene.beads)?;
     let force_vectors = bead_forces(&edges, &scene.beads, scene.theta0(), pressure);
