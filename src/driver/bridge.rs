@@ -260,6 +260,19 @@ pub(crate) fn log_issues(seg: &str) -> Vec<String> {
     out
 }
 
+/// The job that continues a level script from the previous level's dump with
+/// one more refinement (level `label`), for the drivers that use
+/// `templates/bridge.cmd` (two-bead bridge, three bridges).
+pub(crate) fn next_level_job(prefix: &str, dump: &str, s: &ScriptSettings, label: u32, opts: &EvolverOptions) -> Result<EvolverJob> {
+    Ok(EvolverJob {
+        name: format!("{prefix}_L{label}"),
+        datafile: dump.to_string(),
+        script: script(s)?,
+        outputs: vec![s.dump_name(label)],
+        timeout: opts.timeout,
+    })
+}
+
 /// Reads the levels a run reported.
 fn read_levels(run: &EvolverRun, settings: &ScriptSettings, scene: &Scene, model: BridgeModel) -> Result<Vec<Level>> {
     let res = parse_results(&run.log)?;
@@ -384,15 +397,7 @@ pub fn run_levels(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunn
         let mut s = ScriptSettings::new(scene.theta0_deg, model, vec![1]);
         s.level_offset = last.level;
         s.e_previous_level = Some(last.total_energy / model.images());
-        let label = last.level + 1;
-        let job = EvolverJob {
-            name: format!("bridge_L{label}"),
-            datafile: last.dump.clone(),
-            script: script(&s)?,
-            outputs: vec![s.dump_name(label)],
-            timeout: opts.timeout,
-        };
-        let run = runner.run(&job)?;
+        let run = runner.run(&next_level_job("bridge", &last.dump, &s, last.level + 1, opts)?)?;
         levels.extend(read_levels(&run, &s, scene, model)?);
         level_wall_s.push(t0.elapsed().as_secs_f64());
     };

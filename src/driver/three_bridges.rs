@@ -22,7 +22,7 @@ use std::time::Instant;
 
 use nalgebra::{Point3, Vector3};
 
-use super::bridge::{estimate, Estimate, EstimateMethod, FIRST_LEVELS};
+use super::bridge::{estimate, next_level_job, Estimate, EstimateMethod, FIRST_LEVELS};
 use super::{check_geometry, read_level_scalars, EvolverOptions, LevelScalars};
 use crate::datafile::bridge::{script, BridgeModel, ScriptSettings};
 use crate::datafile::three_bridges::{
@@ -362,15 +362,7 @@ pub fn run_levels(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunn
         let mut s = settings(scene, model, vec![1]);
         s.level_offset = last.level;
         s.e_previous_level = Some(last.total_energy / model.images());
-        let label = last.level + 1;
-        let job = EvolverJob {
-            name: format!("bridges3_L{label}"),
-            datafile: last.dump.clone(),
-            script: script(&s)?,
-            outputs: vec![s.dump_name(label)],
-            timeout: opts.timeout,
-        };
-        let run = runner.run(&job)?;
+        let run = runner.run(&next_level_job("bridges3", &last.dump, &s, last.level + 1, opts)?)?;
         levels.extend(read_levels(&run, &s, scene, model)?);
         level_wall_s.push(t0.elapsed().as_secs_f64());
     };
