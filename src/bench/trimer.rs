@@ -72,7 +72,7 @@ pub fn run(opts: &EvolverOptions) -> Result<String> {
             r4(&v13)
         );
     }
-    let _ = writeln!(out, "half model: not benchmarked (its Newton steps diverge with the special normal; see docs-three.md)");
+    let _ = writeln!(out, "half model: not benchmarked (its Newton steps diverge with the special normal; see README.md, "Limitations and open problems")");
     let _ = writeln!(out, "wall {:.1} s", run.wall.as_secs_f64());
     Ok(out)
 }
