@@ -181,8 +181,60 @@ fn acceptance_reference_trimer_forces_agree_with_energy_route() {
     assert!((c.value - d.value).abs() < 1e-3 * d.value, "F3y contact {} dE/dy3 {}", c.value, d.value);
 }
 
-/// Issue 4: quarter and full model agree to 1e-3 (level 1). Fails today: the
-/// full (and half) model's Newton steps diverge (docs-three.md).
+/// Issue 4: the half model (mirror z = 0 only) of a symmetric scene (s13 =
+/// s23) against the quarter model, level 1. Both take the same relaxation
+/// path (the half model's 40 grooming blocks before level 0's Newton, given to
+/// the quarter too): the level-1 state depends on the path by more than 1e-3
+/// in F13 (tangential mesh relaxation), so different paths would compare
+/// paths, not models. Measured: F12 6.6e-4, F13 5.6e-5, P 1.6e-5, E 2.7e-5
+/// (relative); the half model's F13 and F23 agree to 6e-5. About 100 s.
+#[test]
+#[ignore]
+fn acceptance_quarter_and_half_model_agree() {
+    use trimer::datafile::three::{ASYM_PRE_NEWTON_BLOCKS, ModelKind};
+    let scene = reference(Control::Volume(0.2));
+    let r = runner();
+    let opts = EvolverOptions::default();
+    let qset = ThreeSettings { levels: 1, pre_newton_blocks: Some(ASYM_PRE_NEWTON_BLOCKS), ..ThreeSettings::default() };
+    let q = run_levels(&scene, &opts, &qset, &r).unwrap();
+    let hset = ThreeSettings { levels: 1, model: Some(ModelKind::Half), ..ThreeSettings::default() };
+    let h = run_levels(&scene, &opts, &hset, &r).unwrap();
+    let (lq, lh) = (q.levels.last().unwrap(), h.levels.last().unwrap());
+    eprintln!("quarter: E {} P {} F12 {} F13 {:?} issues {:?}", lq.energy, lq.pressure, lq.pairs.f12, lq.pairs.f13, lq.issues);
+    eprintln!("half: E {} P {} F12 {} F13 {:?} F23 {:?} issues {:?}", lh.energy, lh.pressure, lh.pairs.f12, lh.pairs.f13, lh.pairs.f23, lh.issues);
+    assert_eq!(h.model.kind, ModelKind::Half);
+    // Newton converged at level 1 in both models.
+    assert!(lq.issues.is_empty() && lh.issues.is_empty(), "{:?} {:?}", lq.issues, lh.issues);
+    let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
+    assert!(rel(lh.energy, lq.energy) < 1e-4, "E {} {}", lh.energy, lq.energy);
+    assert!(rel(lh.pressure, lq.pressure) < 1e-3, "P {} {}", lh.pressure, lq.pressure);
+    assert!(rel(lh.pairs.f12, lq.pairs.f12) < 1e-3, "F12 {} {}", lh.pairs.f12, lq.pairs.f12);
+    let (q13, h13, h23) = (lq.pairs.f13.unwrap(), lh.pairs.f13.unwrap(), lh.pairs.f23.unwrap());
+    assert!(rel(h13, q13) < 1e-3, "F13 {h13} {q13}");
+    // The half model does not impose F13 = F23: it must come out.
+    assert!(rel(h23, h13) < 1e-3, "F13 {h13} F23 {h23}");
+}
+
+/// The half and full models groom before level 0's first Newton phase (their
+/// first special-normal step diverges right after the continuation); the
+/// quarter model's script is unchanged (no such line). No evolver run.
+#[test]
+fn asymmetric_models_groom_before_first_newton() {
+    use trimer::datafile::three::{ASYM_PRE_NEWTON_BLOCKS, ModelKind};
+    use trimer::driver::three::build_job;
+    let scene = reference(Control::Volume(0.2));
+    let line = format!("relax({ASYM_PRE_NEWTON_BLOCKS}); w ");
+    for (kind, expect) in [(ModelKind::Quarter, false), (ModelKind::Half, true), (ModelKind::Full, true)] {
+        let set = ThreeSettings { levels: 1, model: Some(kind), ..ThreeSettings::default() };
+        let job = build_job(&scene, &EvolverOptions::default(), &set).unwrap();
+        assert_eq!(job.script.contains(&line), expect, "{kind:?}");
+        assert_eq!(job.script.matches("converge_level();").count(), 2, "{kind:?}");
+    }
+}
+
+/// Issue 4: quarter and full model agree to 1e-3 (level 1). Failed before the
+/// pre-Newton grooming (Newton diverged); not rerun since (a full level-1 run
+/// has 24k facets), so its state is unknown (docs-three.md).
 #[test]
 #[ignore]
 fn acceptance_quarter_and_full_model_agree() {

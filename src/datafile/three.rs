@@ -737,6 +737,9 @@ pub struct ScriptSpec {
     /// lowest eigenvalues (`ritz`), with the special normal, between
     /// `TRIMER eig_begin` and `TRIMER eig_end` lines.
     pub eigen: bool,
+    /// Grooming blocks between the continuation and level 0's first Newton
+    /// phase (0: none, the line is left out).
+    pub pre_newton_blocks: u32,
 }
 
 impl ScriptSpec {
@@ -800,6 +803,21 @@ fn common(model: &ThreeModel, g_block: u32, h_tol: f64, max_hessian: u32, max_cy
     fill("three_common.cmd", COMMON_TEMPLATE, &vals)
 }
 
+/// Default extra grooming blocks before the first Newton phase of the half
+/// and full models, followed by weeding facets smaller than `EAR_WEED_AREA`.
+/// After the continuation the half model's mirror boundary z = 0 on the outer
+/// 23 meniscus (near (0.86, 0.99, 0)) can carry an "ear": a z = 0 vertex with
+/// two mirror edges and a single sliver facet (area 8e-7, against a mean of
+/// 6e-4). Moving that vertex in the plane changes the energy only through the
+/// sliver, so the special-normal Hessian has a null mode there and the first
+/// `hessian` step diverges (E to 1e9, then "vertex hits more constraints than
+/// dimension of space"). Grooming and weeding remove it; Newton then converges
+/// at levels 0 and 1 (docs-three.md). The quarter model's script is unchanged.
+pub const ASYM_PRE_NEWTON_BLOCKS: u32 = 40;
+
+/// Facet area below which the pre-Newton `w` weeds (ears on the mirror).
+pub const EAR_WEED_AREA: f64 = 1e-5;
+
 /// The evolver command script (`.cmd`) of the continuation and refinement.
 pub fn script(model: &ThreeModel, spec: &ScriptSpec) -> Result<String> {
     let mut stages = String::new();
@@ -821,6 +839,9 @@ pub fn script(model: &ThreeModel, spec: &ScriptSpec) -> Result<String> {
     for l in 0..=spec.levels {
         if l > 0 {
             levels.push_str("r;\n");
+        }
+        if l == 0 && spec.pre_newton_blocks > 0 {
+            levels.push_str(&format!("relax({}); w {};\n", spec.pre_newton_blocks, num(EAR_WEED_AREA)));
         }
         levels.push_str(&format!(
             "level := {l}; converge_level(); checks(); level_out(); dump \"{}\";\n",

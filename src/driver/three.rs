@@ -17,7 +17,7 @@ use serde::Serialize;
 use super::EvolverOptions;
 use super::bridge::{Estimate, estimate};
 use crate::datafile::three::{
-    BeadMove, CON_PLANE_Z, DatafileSpec, ModelKind, ScriptSpec, ThreeModel, TrimerStart, check_start, continuation, datafile,
+    ASYM_PRE_NEWTON_BLOCKS, BeadMove, CON_PLANE_Z, DatafileSpec, ModelKind, ScriptSpec, ThreeModel, TrimerStart, check_start, continuation, datafile,
     energy_script, script, trimer_start,
 };
 use crate::dump::{Results, parse_dump, parse_results};
@@ -60,6 +60,10 @@ pub struct ThreeSettings {
     pub model: Option<ModelKind>,
     /// Stability analysis (eigenprobe, ritz) after the last level.
     pub eigen: bool,
+    /// Grooming blocks before level 0's first Newton phase; None: 0 for the
+    /// quarter model, `ASYM_PRE_NEWTON_BLOCKS` for the half and full models
+    /// (whose first Newton step diverges without them).
+    pub pre_newton_blocks: Option<u32>,
 }
 
 impl Default for ThreeSettings {
@@ -78,6 +82,7 @@ impl Default for ThreeSettings {
             ds: 1e-3,
             model: None,
             eigen: true,
+            pre_newton_blocks: None,
         }
     }
 }
@@ -419,6 +424,9 @@ pub fn build_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings) -> R
         pre_refine: set.pre_refine,
         guards: true,
         eigen: set.eigen,
+        pre_newton_blocks: set
+            .pre_newton_blocks
+            .unwrap_or(if model.kind == ModelKind::Quarter { 0 } else { ASYM_PRE_NEWTON_BLOCKS }),
     };
     let cmd = script(&model, &sspec)?;
     let outputs: Vec<String> = (0..=set.levels).map(ScriptSpec::dump_name).collect();
@@ -704,14 +712,6 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
             scene.morphology,
             "trimer or dimer for the evolver three-bead engine: bridges and chimera are not implemented (three bridges: --engine axisym)",
         ));
-    }
-    if opts.full || !scene.mirror_x() {
-        return Err(TrimerError::NotConverged {
-            reason: "the three-bead evolver engine converges only in the quarter model (s13 = s23, no --full): \
-                     the half and full models build and pass the continuation, but their Newton steps diverge \
-                     (see docs-three.md); `driver::three::run_levels` still runs them for experiments"
-                .into(),
-        });
     }
     let set = ThreeSettings { levels: opts.max_refinements.min(3), ..ThreeSettings::for_scene(scene) };
     let run = run_levels(scene, opts, &set, runner)?;
