@@ -233,8 +233,9 @@ fn asymmetric_models_groom_before_first_newton() {
 }
 
 /// Issue 4: quarter and full model agree to 1e-3 (level 1). Failed before the
-/// pre-Newton grooming (Newton diverged); not rerun since (a full level-1 run
-/// has 24k facets), so its state is unknown (docs-three.md).
+/// pre-Newton grooming (Newton diverged). Since the fix, level 0 of the full
+/// model agrees with the quarter (same path) to 5e-4; level 1 (24k facets)
+/// has not been rerun (docs-three.md).
 #[test]
 #[ignore]
 fn acceptance_quarter_and_full_model_agree() {
