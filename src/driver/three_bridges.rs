@@ -325,7 +325,7 @@ pub fn reference_scene() -> Result<(String, Scene)> {
 
 /// Facets above which the stability probe uses a coarser level: the sign
 /// structure of the Hessian (what `stable` reports) is settled on coarse
-/// meshes (docs-stability.md: same index from 48 to 1536 facets), while
+/// meshes (README.md, stability section: same index from 48 to 1536 facets), while
 /// ritz's cost grows steeply with the mesh.
 pub const STABILITY_MAX_FACETS: usize = 6000;
 
