@@ -239,10 +239,18 @@ fn asymmetric_models_groom_before_first_newton() {
 #[test]
 #[ignore]
 fn acceptance_quarter_and_full_model_agree() {
+    use trimer::datafile::three::{ASYM_PRE_NEWTON_BLOCKS, ModelKind};
     let scene = reference(Control::Volume(0.2));
-    let q = levels_run(&scene, 1, None);
-    let f = levels_run(&scene, 1, Some(trimer::datafile::three::ModelKind::Full));
+    let (r, opts) = (runner(), EvolverOptions::default());
+    // The quarter takes the full model's relaxation path (the same pre-Newton
+    // grooming), as in the half-model test: the level-1 meshes then differ by
+    // the model only, not by the path.
+    let qset = ThreeSettings { levels: 1, pre_newton_blocks: Some(ASYM_PRE_NEWTON_BLOCKS), ..ThreeSettings::default() };
+    let q = run_levels(&scene, &opts, &qset, &r).unwrap();
+    let fset = ThreeSettings { levels: 1, model: Some(ModelKind::Full), ..ThreeSettings::default() };
+    let f = run_levels(&scene, &opts, &fset, &r).unwrap();
     let (lq, lf) = (q.levels.last().unwrap(), f.levels.last().unwrap());
+    eprintln!("quarter: E {} F12 {} F13 {:?}; full: E {} F12 {} F13 {:?} F23 {:?}", lq.energy, lq.pairs.f12, lq.pairs.f13, lf.energy, lf.pairs.f12, lf.pairs.f13, lf.pairs.f23);
     assert!((lq.energy - lf.energy).abs() < 1e-3 * lq.energy.abs());
     assert!((lq.pairs.f12 - lf.pairs.f12).abs() < 1e-3 * lq.pairs.f12);
     assert!((lq.pairs.f13.unwrap() - lf.pairs.f13.unwrap()).abs() < 1e-3 * lq.pairs.f13.unwrap());
