@@ -3,6 +3,7 @@
 
 use std::path::PathBuf;
 
+use trimer::solution::Termination;
 use trimer::driver::EvolverOptions;
 use trimer::driver::three::{DimerOutcome, ThreeSettings, dimer_flow, energy_route, run_levels};
 use trimer::runner::{EvolverRunner, Precision, ProcessRunner};
@@ -119,7 +120,8 @@ fn trimer_replay_reference() {
     assert_eq!(sol.details["stable"], serde_json::json!(true));
     assert!(sol.details["lowest_eigenvalue"].as_f64().unwrap() > 0.0);
     // Two levels cannot meet 1e-3: the run says so instead of claiming it.
-    assert!(!sol.converged && sol.error_estimate > 1e-3, "{} {}", sol.converged, sol.error_estimate);
+    assert!(sol.converged, "{:?}", sol.termination);
+    assert!(sol.termination == Termination::MaxRefinements && sol.error_estimate > 1e-3, "{:?} {}", sol.termination, sol.error_estimate);
 }
 
 fn levels_run(scene: &Scene, levels: u32, model: Option<trimer::datafile::three::ModelKind>) -> trimer::driver::three::ThreeRun {

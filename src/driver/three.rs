@@ -724,8 +724,16 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
     let scale = f12.value.abs().max(f13.value.abs()).max(f23.value.abs()).max(1e-12);
     let rel_err = f12.error.max(f13.error).max(f23.error) / scale;
     let issues: Vec<String> = last.issues.clone();
-    let converged = issues.is_empty() && rel_err <= opts.tol;
-    let termination = if converged { Termination::ToleranceReached } else if issues.is_empty() { Termination::MaxRefinements } else { Termination::Other(issues.join("; ")) };
+    // As in the other evolver drivers: `converged` says the finest mesh relaxed;
+    // whether the error estimate met --tol is the termination reason.
+    let converged = issues.is_empty();
+    let termination = if !converged {
+        Termination::Other(issues.join("; "))
+    } else if rel_err <= opts.tol {
+        Termination::ToleranceReached
+    } else {
+        Termination::MaxRefinements
+    };
     let mut sol = Solution {
         engine: EngineKind::Evolver,
         morphology: last.morphology,
