@@ -1,6 +1,7 @@
 //! The evolver engine: drives refinement, convergence checks, error estimates
 //! and the energy-route cross-check for a scene, through an `EvolverRunner`.
 pub mod bridge;
+pub mod dimer;
 pub mod three;
 pub mod three_bridges;
 
