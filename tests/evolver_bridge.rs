@@ -336,3 +336,83 @@ fn touching_beads_force_rises_towards_two_pi_cos_theta() {
         last = sol.f12;
     }
 }
+
+fn recording(case: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/bridge").join(case)
+}
+
+fn detail_usize(sol: &trimer::Solution, key: &str) -> usize {
+    sol.details.get(key).and_then(|v| v.as_u64()).unwrap_or_else(|| panic!("no integer detail {key}: {:?}", sol.details.keys().collect::<Vec<_>>())) as usize
+}
+
+/// The verdict keys the driver writes, checked against the exact family's
+/// predicted indices (volume ensemble, pressure ensemble) for a
+/// volume-controlled 1/8 bridge.
+fn check_volume_verdict(sol: &trimer::Solution, predicted: (usize, usize)) {
+    assert!(sol.converged);
+    assert_eq!(sol.details["stability_ensemble"], "volume");
+    assert_eq!(sol.details["stability_symmetric_modes_only"], true, "a 1/8 model sees only its symmetric modes");
+    assert_eq!(detail_usize(sol, "hessian_index"), predicted.0, "fixed V");
+    assert_eq!(detail_usize(sol, "pressure_hessian_index"), predicted.1, "fixed P");
+    assert_eq!(sol.details["stable"], predicted.0 == 0);
+    assert_eq!(sol.details["pressure_stable"], predicted.1 == 0);
+    let (lv, lp) = (sol.details["lowest_eigenvalue"].as_f64().unwrap(), sol.details["pressure_lowest_eigenvalue"].as_f64().unwrap());
+    assert_eq!(lv < 0.0, predicted.0 > 0, "fixed-V lowest eigenvalue {lv}");
+    assert_eq!(lp < 0.0, predicted.1 > 0, "fixed-P lowest eigenvalue {lp}");
+    // one more degree of freedom without the constraint: the free lowest is not above the constrained one
+    assert!(lp <= lv + 1e-6 * lv.abs(), "{lp} vs {lv}");
+    // probed on a level of bounded size
+    assert!(detail_usize(sol, "stability_level") <= sol.refinements.unwrap() as usize);
+}
+
+/// Recorded runs at s = 0.1, theta0 = 5 deg, levels 0-3, replayed: the
+/// bridge driver's stability verdict equals the exact engine's prediction
+/// (`axisym_predicted_index`, from the signs of dV/dr_n and dP/dV along the
+/// exact family): V = 0.003 stable at fixed V and unstable (index 1) at fixed
+/// P, V = 0.05 stable in both; under pressure control (fixed body pressure
+/// at V = 0.05's exact P) the state is probed at fixed P and stable.
+#[test]
+fn replayed_bridges_carry_the_exact_engines_stability_verdict() {
+    let opts = EvolverOptions { max_refinements: 3, tol: 1e-2, ..Default::default() };
+    for (case, v) in [("s0.1_v0.003", 0.003), ("s0.1_v0.05", 0.05)] {
+        let scene = Scene::two_beads(0.1, THETA, Control::Volume(v)).unwrap();
+        let predicted = trimer::stability::axisym_predicted_index(&solve_bridge(0.1, THETA.to_radians(), Control::Volume(v), Branch::Stable).unwrap());
+        let sol = solve(&scene, &opts, &ReplayRunner::new(recording(case)).unwrap()).unwrap();
+        check_volume_verdict(&sol, predicted);
+    }
+    assert_eq!(trimer::stability::axisym_predicted_index(&exact(0.1, Control::Volume(0.003))), (0, 1), "the scene the test is about");
+    let ex = exact(0.1, Control::Volume(0.05));
+    let scene = Scene::two_beads(0.1, THETA, Control::Pressure(ex.pressure)).unwrap();
+    let sol = solve(&scene, &opts, &ReplayRunner::new(recording("s0.1_p_v0.05")).unwrap()).unwrap();
+    let at_p = solve_bridge(0.1, THETA.to_radians(), Control::Pressure(ex.pressure), Branch::Stable).unwrap();
+    assert_eq!(sol.details["pressure_control"], "fixed_body_pressure");
+    assert_eq!(sol.details["stability_ensemble"], "pressure");
+    assert_eq!(detail_usize(&sol, "hessian_index"), trimer::stability::axisym_predicted_index(&at_p).1);
+    assert_eq!(sol.details["stable"], true);
+    assert!(sol.details.get("pressure_stable").is_none() && sol.details.get("volume_stable").is_none(), "a fixed-P state is probed in its own ensemble only");
+    assert!(rel(sol.volume, ex.volume) < 1e-2, "V {} vs {}", sol.volume, ex.volume);
+}
+
+/// An unconverged finest level is not probed (no equilibrium, no verdict).
+#[test]
+fn an_unconverged_bridge_gets_no_stability_verdict() {
+    let scene = Scene::two_beads(0.0, THETA, Control::Volume(0.05)).unwrap();
+    let capped = doctored(|name, t| if name == "log" { t.replace("TRIMER gcap_3 0", "TRIMER gcap_3 1") } else { t });
+    let sol = solve(&scene, &opts3(), &capped).unwrap();
+    assert!(!sol.converged);
+    assert!(sol.details.get("stable").is_none() && sol.details.get("stability_level").is_none(), "{:?}", sol.details.keys().collect::<Vec<_>>());
+}
+
+/// The same verdicts from real evolver runs (levels 0-3 and the probe at
+/// level 3, about 5 s each).
+#[test]
+fn real_bridge_stability_verdict_matches_the_exact_engine() {
+    let opts = EvolverOptions { max_refinements: 3, tol: 1e-2, ..Default::default() };
+    for v in [0.003, 0.05] {
+        let scene = Scene::two_beads(0.1, THETA, Control::Volume(v)).unwrap();
+        let predicted = trimer::stability::axisym_predicted_index(&exact(0.1, Control::Volume(v)));
+        let sol = solve(&scene, &opts, &runner()).unwrap();
+        eprintln!("V {v}: index {} (lowest {}), fixed P index {} (lowest {}), {:.1} s", sol.details["hessian_index"], sol.details["lowest_eigenvalue"], sol.details["pressure_hessian_index"], sol.details["pressure_lowest_eigenvalue"], sol.wall_s);
+        check_volume_verdict(&sol, predicted);
+    }
+}

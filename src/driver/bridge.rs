@@ -22,7 +22,7 @@ use nalgebra::Vector3;
 
 use super::{check_geometry, read_level_scalars, EvolverOptions, LevelScalars};
 use crate::datafile::bridge::{
-    datafile, energy_script, script, BridgeModel, Resolution, ScriptSettings, C_BEAD1, C_BEAD2,
+    datafile, energy_script, script, warm_moves, BridgeModel, Resolution, ScriptSettings, C_BEAD1, C_BEAD2,
 };
 use crate::dump::{parse_dump, parse_results, Results};
 use crate::error::{Result, TrimerError};
@@ -31,6 +31,7 @@ use crate::mesh::Mesh;
 use crate::runner::{EvolverJob, EvolverRun, EvolverRunner};
 use crate::scene::{Control, Scene};
 use crate::solution::{EngineKind, Solution, Termination};
+use crate::stability::{self, Ensemble, NormalField, Probe, Stability};
 
 /// Levels produced by the first evolver run (0..=FIRST_LEVELS, capped by
 /// `max_refinements`).
@@ -56,6 +57,9 @@ pub struct Level {
     pub force_vectors: Vec<Vector3<f64>>,
     /// Mean radius of the contact line about the bead axis.
     pub contact_radius: f64,
+    /// Smallest distance of a free (not contact-line) vertex from the bead
+    /// axis: the neck radius of a waisted bridge; near 0 the bridge pinches off.
+    pub neck_radius: f64,
     /// Evolver's CPU clock at the end of this level, within its run (s).
     pub clock_s: f64,
     /// Reasons this level is not converged (empty when it is).
@@ -193,6 +197,15 @@ pub fn contact_line_force(mesh: &Mesh, constraint: usize, center: Vector3<f64>, 
     Ok((line, -pressure * vec_area))
 }
 
+/// Smallest distance from the x axis of the vertices on no bead constraint.
+fn min_free_radius(mesh: &Mesh) -> f64 {
+    mesh.vertices
+        .iter()
+        .filter(|v| !v.constraints.contains(&C_BEAD1) && !v.constraints.contains(&C_BEAD2))
+        .map(|v| (v.pos.y * v.pos.y + v.pos.z * v.pos.z).sqrt())
+        .fold(f64::INFINITY, f64::min)
+}
+
 /// Mean distance from the x axis of the vertices on a bead's constraint.
 fn mean_contact_radius(mesh: &Mesh, constraint: usize) -> f64 {
     let v = mesh.vertices_on_constraint(constraint);
@@ -290,8 +303,9 @@ fn read_level(run: &EvolverRun, res: &Results, s: &ScriptSettings, scene: &Scene
     check_geometry(&mesh, scene, l, |c| (c == C_BEAD1 || c == C_BEAD2).then(|| c - C_BEAD1))?;
     let (f12, force_vectors) = forces(&mesh, scene, model, pressure)?;
     let contact_radius = mean_contact_radius(&mesh, C_BEAD2);
+    let neck_radius = min_free_radius(&mesh);
     let f12_axial = axial_f12(&mesh, scene, model, pressure)?;
-    Ok(Level { f12_axial, clock_s, level: l, facets, energy, total_energy, volume, pressure, f12, force_vectors, contact_radius, issues, dump })
+    Ok(Level { f12_axial, clock_s, level: l, facets, energy, total_energy, volume, pressure, f12, force_vectors, contact_radius, neck_radius, issues, dump })
 }
 
 /// The energy-route force at one level: F12 = +dE/ds at fixed volume from
@@ -360,8 +374,43 @@ fn theta_stages(_theta0_deg: f64) -> Vec<f64> {
     Vec::new()
 }
 
+/// A converged surface of a neighbouring scene to start from instead of the
+/// toroid (sweeps): a level dump of the same model, the level it is, and the
+/// gap and control kind it was converged at.
+#[derive(Clone, Copy, Debug)]
+pub struct WarmStart<'a> {
+    /// The dump text (`bridge_Lk.dmp`).
+    pub dump: &'a str,
+    /// Its refinement level k (the new scene's levels start there).
+    pub level: u32,
+    /// The gap it was converged at.
+    pub gap: f64,
+    /// The control it was converged with (only its kind has to match the new scene).
+    pub control: Control,
+    /// Whether it is a whole-surface (`--full`) dump.
+    pub full: bool,
+}
+
+impl WarmStart<'_> {
+    /// A warm start fits a scene when the model and the control kind match
+    /// (a fixed-volume body is not switched to a fixed pressure or back).
+    pub fn fits(&self, scene: &Scene, opts: &EvolverOptions) -> bool {
+        self.full == opts.full && Ensemble::of(self.control) == Ensemble::of(scene.control) && scene.beads.len() == 2
+    }
+}
+
 /// Runs the refinement loop and returns every level (see [`solve`]).
 pub fn run_levels(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<BridgeRun> {
+    run_levels_from(scene, opts, runner, None)
+}
+
+/// [`run_levels`], optionally warm-started: the first run loads `warm`'s dump,
+/// moves it to `scene` ([`warm_moves`]), relaxes and Newton-converges it at the
+/// dump's level k and refines from there, producing the levels k..=max(k, 3)
+/// that a cold first run would produce (capped by `max_refinements`); then the
+/// refinement loop goes on as usual. Levels below k are not computed, so the
+/// error estimate sees fewer levels (it uses the last four).
+pub fn run_levels_from(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner, warm: Option<&WarmStart>) -> Result<BridgeRun> {
     if scene.beads.len() != 2 {
         return Err(TrimerError::invalid("beads", scene.beads.len(), "the bridge driver needs two beads"));
     }
@@ -370,13 +419,28 @@ pub fn run_levels(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunn
     }
     let t0 = Instant::now();
     let model = if opts.full { BridgeModel::Full } else { BridgeModel::Eighth };
-    let df = datafile(scene, model, Resolution::default(), scene.theta0_deg)?;
     let first = FIRST_LEVELS.min(opts.max_refinements);
-    let mut settings = ScriptSettings::new(scene.theta0_deg, model, (0..=first).collect());
-    settings.theta_stages_deg = theta_stages(scene.theta0_deg);
+    let (name, datafile_text, settings) = match warm {
+        Some(w) => {
+            if !w.fits(scene, opts) {
+                return Err(TrimerError::invalid("warm start", format!("{:?} {}", w.control, if w.full { "full" } else { "eighth" }), "the warm start's model and control kind must match the scene's"));
+            }
+            let k = w.level.min(opts.max_refinements);
+            let mut st = ScriptSettings::new(scene.theta0_deg, model, (0..=first.max(k) - k).collect());
+            st.level_offset = k;
+            st.prelude = warm_moves(w.gap, scene, model)?;
+            ("bridge_warm", w.dump.to_string(), st)
+        }
+        None => {
+            let df = datafile(scene, model, Resolution::default(), scene.theta0_deg)?;
+            let mut st = ScriptSettings::new(scene.theta0_deg, model, (0..=first).collect());
+            st.theta_stages_deg = theta_stages(scene.theta0_deg);
+            ("bridge", df.text, st)
+        }
+    };
     let job = EvolverJob {
-        name: "bridge".into(),
-        datafile: df.text.clone(),
+        name: name.into(),
+        datafile: datafile_text,
         script: script(&settings)?,
         outputs: settings.level_labels().iter().map(|&l| settings.dump_name(l)).collect(),
         timeout: opts.timeout,
@@ -430,7 +494,6 @@ fn method_name(m: EstimateMethod) -> &'static str {
     }
 }
 
-/// Solves a two-bead bridge with Surface Evolver and fills the Solution contract.
 /// Pressure control where the toroidal start cannot reach the pressure (near
 /// the minimum of P along the bridge family, e.g. s = 0.1, V = 0.01, where the
 /// toroidal approximation's lowest pressure is -6.9 but the bridge's is -8.7):
@@ -493,7 +556,82 @@ fn run_pressure_by_volume(scene: &Scene, p_target: f64, opts: &EvolverOptions, r
     Ok((br, v, (f1 - f0) / (p1 - p0)))
 }
 
+/// Facets above which the stability probe uses a coarser level: the index
+/// is settled on coarse meshes (README, stability table: the exact engine's
+/// index at levels 2-3) while ritz's cost grows steeply with the mesh. 1600
+/// takes level 3 (768 facets) of the 1/8 model and level 2 (1536) of the
+/// whole surface; a probe there takes about a second.
+pub const STABILITY_MAX_FACETS: usize = 1600;
+
+/// The level the stability probe runs on: the finest level of the trailing
+/// run of converged levels with at most [`STABILITY_MAX_FACETS`] facets (else
+/// the coarsest of that run); None when the finest level is not converged
+/// (there is no equilibrium to probe).
+pub fn stability_level(levels: &[Level]) -> Option<&Level> {
+    let last = levels.last()?;
+    if !last.converged() {
+        return None;
+    }
+    let start = levels.iter().rposition(|l| !l.converged()).map_or(0, |i| i + 1);
+    let run = &levels[start..];
+    run.iter().rev().find(|l| l.facets <= STABILITY_MAX_FACETS).or(run.first())
+}
+
+/// The stability verdict of a bridge solve: the Hessian of a converged level
+/// ([`stability_level`]) in the scene's own ensemble first (fixed V under
+/// volume control, fixed P under pressure control), then, for a fixed-volume
+/// state, the other ensemble. A pressure-controlled bridge found by the
+/// volume route (`via_volume`: its volume) is a fixed-volume state: it is
+/// probed in both ensembles and the fixed-P block comes first.
+fn probe_stability(scene: &Scene, br: &BridgeRun, via_volume: Option<f64>, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<Option<(u32, Vec<Stability>)>> {
+    let Some(level) = stability_level(&br.levels) else { return Ok(None) };
+    let state_control = match via_volume {
+        Some(v) => Control::Volume(v),
+        None => scene.control,
+    };
+    let mut probe = Probe::new(state_control, NormalField::Special, !opts.full);
+    probe.also_pressure = true;
+    let mut st = stability::probe_dump(runner, &format!("bridge_probe_L{}", level.level), &level.dump, &probe, opts.timeout)?;
+    if via_volume.is_some() {
+        st.reverse();
+    }
+    Ok(Some((level.level, st)))
+}
+
+/// Everything a bridge solve produced (for sweeps: the levels and their dumps).
+#[derive(Clone, Debug)]
+pub struct BridgeOutcome {
+    pub solution: Solution,
+    pub run: BridgeRun,
+    /// The probe's blocks (scene's ensemble first), empty if not probed.
+    pub stability: Vec<Stability>,
+    pub stability_level: Option<u32>,
+}
+
+impl BridgeOutcome {
+    /// The stability verdict in the scene's own ensemble (None: not probed).
+    pub fn stable(&self) -> Option<bool> {
+        self.stability.first().map(|s| s.stable)
+    }
+}
+
+/// Solves a two-bead bridge with Surface Evolver and fills the Solution
+/// contract, with the stability verdict of the converged state in the JSON
+/// details (see [`solve_from`]).
 pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<Solution> {
+    Ok(solve_from(scene, opts, runner, None)?.solution)
+}
+
+/// [`solve`], optionally warm-started from a neighbouring converged surface
+/// ([`run_levels_from`]; the volume route of pressure control always starts
+/// cold), returning the levels too. After convergence the state is probed
+/// ([`probe_stability`]): `stable`, `lowest_eigenvalue`, `hessian_index`,
+/// `eigenvalues`, `stability_ensemble`, `stability_symmetric_modes_only` (true
+/// for the 1/8 model: only mirror-symmetric modes are tested) for the scene's
+/// ensemble, the other ensemble's keys prefixed (`pressure_` or `volume_`),
+/// and `stability_level`. A failed probe is not fatal: its error is in
+/// `stability_error` and there is no verdict.
+pub fn solve_from(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner, warm: Option<&WarmStart>) -> Result<BridgeOutcome> {
     let t0 = Instant::now();
     let mut via_volume = None;
     let br = match scene.control {
@@ -502,7 +640,7 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
             via_volume = Some((v, slope, p));
             br
         }
-        _ => run_levels(scene, opts, runner)?,
+        _ => run_levels_from(scene, opts, runner, warm)?,
     };
     let last = br.levels.last().expect("levels");
     let converged = last.converged();
@@ -555,7 +693,7 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
         .map(|(l, w)| {
             serde_json::json!({
                 "level": l.level, "facets": l.facets, "F12": l.f12, "F12_axial": l.f12_axial, "pressure": l.pressure,
-                "energy": l.energy, "volume": l.volume, "contact_radius": l.contact_radius,
+                "energy": l.energy, "volume": l.volume, "contact_radius": l.contact_radius, "neck_radius": l.neck_radius,
                 "converged": l.converged(), "issues": l.issues, "wall_s": w,
             })
         })
@@ -585,7 +723,20 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
             sol = sol.with_detail("F12_energy_richardson", b + (b - a) / 3.0);
         }
     }
-    Ok(sol)
+    sol = sol.with_detail("neck_radius", last.neck_radius).with_detail("warm_start", warm.is_some() && via_volume.is_none());
+    let (stability, stability_level) = match probe_stability(scene, &br, via_volume.map(|(v, _, _)| v), opts, runner) {
+        Ok(Some((level, st))) => {
+            sol = stability::annotate(sol.with_detail("stability_level", level), &st);
+            (st, Some(level))
+        }
+        Ok(None) => (Vec::new(), None),
+        Err(e) => {
+            sol = sol.with_detail("stability_error", e.to_string());
+            (Vec::new(), None)
+        }
+    };
+    sol.wall_s = t0.elapsed().as_secs_f64();
+    Ok(BridgeOutcome { solution: sol, run: br, stability, stability_level })
 }
 
 #[cfg(test)]
