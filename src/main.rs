@@ -71,9 +71,19 @@ struct SweepArgs {
     /// bridge (two beads) or bridges (three separate bridges).
     #[arg(long, value_enum, default_value_t = Morphology::Bridge)]
     morphology: Morphology,
-    /// Engine (only axisym implements sweeps so far).
+    /// Engine: axisym (exact), or evolver (two-bead bridge only; each point
+    /// restarts from the previous point's converged surface).
     #[arg(long, value_enum, default_value_t = EngineKind::Axisym)]
     engine: EngineKind,
+    /// Evolver: target relative accuracy of F12 per point.
+    #[arg(long, default_value_t = 1e-3)]
+    tol: f64,
+    /// Evolver: start every point from the toroid instead of the previous
+    /// point's surface (to measure what warm starts save).
+    #[arg(long)]
+    cold: bool,
+    #[command(flatten)]
+    evolver: EvolverArgs,
     /// Absolute tolerance of the bisection locating a decay (default 1e-6 of |to - from|).
     #[arg(long)]
     bisect_tol: Option<f64>,
@@ -415,13 +425,33 @@ fn run_sweep(a: &SweepArgs) -> Result<(), TrimerError> {
         engine: a.engine,
         bisect_tol: a.bisect_tol.unwrap_or_else(|| SweepSpec::default_tol(a.from, a.to)),
         format: if a.json_lines { Format::JsonLines } else { Format::Csv },
+        engine_settings: None,
     }
     .validated()?;
     let t0 = std::time::Instant::now();
     let summary = match spec.engine {
         EngineKind::Axisym => trimer::sweep::run(&spec, &mut trimer::sweep::AxisymSweep, &a.out)?,
+        EngineKind::Evolver => {
+            use trimer::sweep::evolver::{supports_morphology, EvolverBridgeSweep, Start};
+            supports_morphology(spec.morphology)?;
+            let opts = evolver_options(&a.evolver, a.tol)?;
+            if let Some(dir) = &opts.keep {
+                std::fs::create_dir_all(dir).map_err(|e| TrimerError::io(dir, e))?;
+            }
+            let runner = ProcessRunner::locate(opts.evolver.clone(), opts.precision, opts.keep.clone())?;
+            let mut solver = EvolverBridgeSweep::new(opts, runner, !a.cold);
+            let spec = SweepSpec { engine_settings: Some(solver.settings()), ..spec };
+            let summary = trimer::sweep::run(&spec, &mut solver, &a.out)?;
+            for start in [Start::Cold, Start::Warm, Start::WarmThenCold] {
+                let w: Vec<f64> = solver.log.iter().filter(|r| r.start == start).map(|r| r.wall_s).collect();
+                if !w.is_empty() {
+                    eprintln!("  {start:?} starts: {} solver calls, {:.2} s each on average", w.len(), w.iter().sum::<f64>() / w.len() as f64);
+                }
+            }
+            summary
+        }
         e => {
-            return Err(TrimerError::invalid("engine", e, "only --engine axisym implements sweeps so far (the evolver drivers do not implement SweepSolver yet)"));
+            return Err(TrimerError::invalid("engine", e, "sweeps run with --engine axisym or --engine evolver"));
         }
     };
     eprintln!(

@@ -7,7 +7,11 @@
 //!   drivers), returning a [`Converged`] point or a typed [`PointFailure`];
 //! - [`AxisymSweep`], its implementation over the exact engine (two-bead
 //!   bridges through [`axisym::solve_scene`], three communicating bridges through
-//!   [`crate::bridges::solve_scene`] with their stability verdict);
+//!   [`crate::bridges::solve_scene`] with their stability verdict), and
+//!   [`evolver::EvolverBridgeSweep`] over the evolver two-bead bridge (warm
+//!   restarts from the previous point's dump);
+//! - [`HintStore`]: hints too big for a row (evolver dumps) live in files
+//!   `<out>.warm/<row>.dmp`, written durably before their row;
 //! - [`SweepSpec`] and [`run`]: walk gap, volume or pressure forward, backward or
 //!   out-and-back (hysteresis), record each finished point as one line that is
 //!   flushed and fsynced before the next point starts, and where the branch ends
@@ -22,6 +26,8 @@
 //! the solver is deterministic given (scene, hint): rows carry no wall times, and
 //! the hint of the last finished point is stored in its row (`warm`) so that the
 //! resumed run starts from the same state.
+
+pub mod evolver;
 
 use std::fs::{File, OpenOptions};
 use std::io::{Read, Seek, SeekFrom, Write};
@@ -158,6 +164,82 @@ pub trait SweepSolver {
     fn decode_hint(&self, _text: &str) -> Option<Self::Hint> {
         None
     }
+    /// The hint of row `store.row()` as its one-line `warm` text; called once
+    /// per stored row, before the row is written. An engine whose hint does
+    /// not fit on a line (an evolver dump) writes it into the sweep's hint
+    /// directory with [`HintStore::write`] (durable before the row is) and
+    /// returns its name. Default: [`SweepSolver::encode_hint`].
+    fn store_hint(&mut self, hint: &Self::Hint, _store: &HintStore) -> Result<String> {
+        Ok(self.encode_hint(hint))
+    }
+    /// The hint back from a row's `warm` text, reading what [`SweepSolver::store_hint`]
+    /// wrote (None: the point after it starts cold). Default: [`SweepSolver::decode_hint`].
+    fn load_hint(&self, text: &str, _store: &HintStore) -> Option<Self::Hint> {
+        self.decode_hint(text)
+    }
+}
+
+/// Where a sweep keeps hints that do not fit in a row: the directory
+/// `<out>.warm` next to the output file (`run.csv` -> `run.csv.warm/`), and
+/// the row a hint belongs to.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HintStore {
+    dir: PathBuf,
+    row: usize,
+}
+
+impl HintStore {
+    /// The hint directory of the sweep output `out`.
+    pub fn dir_for(out: &Path) -> PathBuf {
+        let mut name = out.file_name().map(|n| n.to_os_string()).unwrap_or_default();
+        name.push(".warm");
+        out.with_file_name(name)
+    }
+
+    /// The store of sweep output `out`, for row `row`.
+    pub fn new(out: &Path, row: usize) -> HintStore {
+        HintStore { dir: HintStore::dir_for(out), row }
+    }
+
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// The row the hint belongs to.
+    pub fn row(&self) -> usize {
+        self.row
+    }
+
+    /// The path of file `name` in the store (a plain file name, no directories).
+    pub fn path(&self, name: &str) -> Result<PathBuf> {
+        let plain = !name.is_empty() && name != "." && name != ".." && name.chars().all(|c| c.is_ascii_alphanumeric() || "_-.".contains(c));
+        if !plain {
+            return Err(TrimerError::invalid("hint file", name, "letters, digits, '_', '-', '.' only"));
+        }
+        Ok(self.dir.join(name))
+    }
+
+    /// Writes `text` as file `name` durably: to a temporary file that is
+    /// fsynced, renamed over `name`, and the directory fsynced, so that a crash
+    /// leaves either the old file or the whole new one.
+    pub fn write(&self, name: &str, text: &str) -> Result<()> {
+        let path = self.path(name)?;
+        std::fs::create_dir_all(&self.dir).map_err(|e| TrimerError::io(&self.dir, e))?;
+        let tmp = self.dir.join(format!(".{name}.tmp"));
+        {
+            let mut f = File::create(&tmp).map_err(|e| TrimerError::io(&tmp, e))?;
+            f.write_all(text.as_bytes()).map_err(|e| TrimerError::io(&tmp, e))?;
+            f.sync_all().map_err(|e| TrimerError::io(&tmp, e))?;
+        }
+        std::fs::rename(&tmp, &path).map_err(|e| TrimerError::io(&path, e))?;
+        File::open(&self.dir).and_then(|d| d.sync_all()).map_err(|e| TrimerError::io(&self.dir, e))
+    }
+
+    /// Reads file `name` of the store.
+    pub fn read(&self, name: &str) -> Result<String> {
+        let path = self.path(name)?;
+        std::fs::read_to_string(&path).map_err(|e| TrimerError::io(&path, e))
+    }
 }
 
 /// The exact axisymmetric engine as a sweep solver (stable branch).
@@ -264,6 +346,12 @@ pub struct SweepSpec {
     /// Absolute tolerance of the bisection that locates a decay (parameter units).
     pub bisect_tol: f64,
     pub format: Format,
+    /// Engine settings that change the results (the evolver's tolerance,
+    /// refinement cap, model, warm starts), recorded in the header so that a
+    /// sweep is only resumed with the same ones; None for the exact engine
+    /// (and then not written, so its headers are unchanged).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub engine_settings: Option<serde_json::Value>,
 }
 
 impl SweepSpec {
@@ -709,7 +797,7 @@ pub fn run<S: SweepSolver>(spec: &SweepSpec, solver: &mut S, out: &Path) -> Resu
     // morphology being followed.
     let mut hint: Option<S::Hint> = match file.rows.last() {
         Some(r) if r.kind == RowKind::Event && r.new_morphology.is_some() => None,
-        _ => file.rows.iter().rev().find(|r| r.kind == RowKind::Point).and_then(|r| solver.decode_hint(&r.warm)),
+        _ => file.rows.iter().rev().find(|r| r.kind == RowKind::Point).and_then(|r| solver.load_hint(&r.warm, &HintStore::new(out, r.row))),
     };
     let mut morph = match file.rows.last() {
         Some(r) => r.new_morphology.unwrap_or(r.morphology),
@@ -750,7 +838,7 @@ pub fn run<S: SweepSolver>(spec: &SweepSpec, solver: &mut S, out: &Path) -> Resu
                 Ok(c) => {
                     let mut row = Row::blank(file.rows.len(), leg, RowKind::Point, i, x, &scene, morph);
                     row.physical(&c.solution);
-                    row.warm = solver.encode_hint(&c.hint);
+                    row.warm = solver.store_hint(&c.hint, &HintStore::new(out, row.row))?;
                     file.push(row)?;
                     summary.new_rows += 1;
                     hint = Some(c.hint);
@@ -809,7 +897,7 @@ pub fn run<S: SweepSolver>(spec: &SweepSpec, solver: &mut S, out: &Path) -> Resu
                         row.refined_stable = Some(lo);
                         row.refined_failed = Some(hi);
                         if let Some(h) = &lo_hint {
-                            row.warm = solver.encode_hint(h);
+                            row.warm = solver.store_hint(h, &HintStore::new(out, row.row))?;
                         }
                     }
                     // follow the new morphology from this grid point, when the
@@ -867,6 +955,7 @@ mod tests {
             engine: EngineKind::Axisym,
             bisect_tol: 1e-6,
             format: Format::Csv,
+            engine_settings: None,
         }
         .validated()
         .unwrap()

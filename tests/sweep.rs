@@ -30,6 +30,7 @@ fn gap_spec(v: f64, theta: f64, from: f64, to: f64, steps: usize, direction: Dir
         engine: EngineKind::Axisym,
         bisect_tol: 1e-7,
         format: Format::Csv,
+        engine_settings: None,
     }
 }
 
@@ -48,6 +49,7 @@ fn three_volume_spec(gaps: [f64; 3], from: f64, to: f64, steps: usize) -> SweepS
         engine: EngineKind::Axisym,
         bisect_tol: 1e-8,
         format: Format::Csv,
+        engine_settings: None,
     }
 }
 
@@ -414,7 +416,8 @@ fn cli_sweep_writes_resumes_and_refuses_bad_arguments() {
         (vec!["--to", "0", "--steps", "3", "--out", f], "must differ"),
         (vec!["--to", "0.3", "--steps", "3", "--morphology", "trimer", "--out", f], "impossible morphology"),
         (vec!["--to", "0.3", "--steps", "3", "--morphology", "blob", "--out", f], "invalid value 'blob'"),
-        (vec!["--to", "0.3", "--steps", "3", "--engine", "evolver", "--out", f], "only --engine axisym"),
+        (vec!["--to", "0.3", "--steps", "3", "--engine", "evolver", "--gaps", "0.1,0,0", "--morphology", "bridges", "--out", f], "three-bead evolver sweeps are not implemented"),
+        (vec!["--to", "0.3", "--steps", "3", "--engine", "closed-form", "--out", f], "--engine axisym or --engine evolver"),
         (vec!["--to", "0.3", "--steps", "3", "--out", m], "does not exist"),
     ];
     for (extra, needle) in bad {
@@ -594,4 +597,298 @@ fn cli_sweep_killed_mid_run_resumes_to_the_same_file() {
     let (code, _, err) = trimer(&args(&killed).iter().map(String::as_str).collect::<Vec<_>>());
     assert_eq!(code, 0, "{err}");
     assert_eq!(std::fs::read(&killed).unwrap(), reference, "resumed after SIGKILL, the file differs");
+}
+
+// ---------------------------------------------------------------------------
+// Evolver sweeps of the two-bead bridge (warm restarts from the previous dump)
+
+use std::sync::Mutex;
+
+use trimer::driver::EvolverOptions;
+use trimer::runner::{EvolverJob, EvolverRun, EvolverRunner};
+use trimer::sweep::evolver::{EvolverBridgeSweep, Start};
+use trimer::sweep::HintStore;
+
+fn fnv(text: &str) -> u64 {
+    text.bytes().fold(0xcbf29ce484222325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100000001b3))
+}
+
+/// One recorded evolver job: its inputs (the datafile, or its FNV-1a hash
+/// where the recording keeps only that) and its directory.
+struct RecordedJob {
+    name: String,
+    datafile: Option<String>,
+    datafile_fnv: Option<u64>,
+    script: String,
+    dir: PathBuf,
+}
+
+/// Serves recorded evolver runs by their inputs (name, datafile, script), in
+/// any order: a sweep that issues a job the recording does not hold (other
+/// inputs: e.g. a warm start from a different dump) gets an evolver failure
+/// saying so. Optionally fails with a timeout once `fail_after` jobs have
+/// run (a crash of the sweep), and edits logs (`edit(job index, name, log)`).
+struct ContentReplay {
+    jobs: Vec<RecordedJob>,
+    issued: Mutex<Vec<EvolverJob>>,
+    fail_after: Option<usize>,
+    edit: Box<dyn Fn(usize, &str, String) -> String>,
+}
+
+fn sweep_recording() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/sweep_evolver/gap_v0.05_L2")
+}
+
+impl ContentReplay {
+    fn new(dir: &Path) -> ContentReplay {
+        let mut jobs = Vec::new();
+        for entry in std::fs::read_dir(dir).unwrap() {
+            let d = entry.unwrap().path();
+            if !d.is_dir() {
+                continue;
+            }
+            let dname = d.file_name().unwrap().to_str().unwrap().to_string();
+            let name = match dname.rsplit_once('-') {
+                Some((n, k)) if k.parse::<usize>().is_ok() => n.to_string(),
+                _ => dname.clone(),
+            };
+            let read = |ext: &str| std::fs::read_to_string(d.join(format!("{name}.{ext}"))).ok();
+            jobs.push(RecordedJob {
+                datafile: read("fe"),
+                datafile_fnv: read("fe.fnv").map(|h| u64::from_str_radix(h.trim(), 16).unwrap()),
+                script: read("cmd").expect("recorded script"),
+                name,
+                dir: d,
+            });
+        }
+        ContentReplay { jobs, issued: Mutex::new(Vec::new()), fail_after: None, edit: Box::new(|_, _, log| log) }
+    }
+
+    fn issued(&self) -> Vec<EvolverJob> {
+        self.issued.lock().unwrap().clone()
+    }
+}
+
+impl EvolverRunner for ContentReplay {
+    fn run(&self, job: &EvolverJob) -> trimer::Result<EvolverRun> {
+        let k = {
+            let mut issued = self.issued.lock().unwrap();
+            issued.push(job.clone());
+            issued.len() - 1
+        };
+        if self.fail_after.is_some_and(|n| k >= n) {
+            return Err(TrimerError::EvolverTimeout { job: job.name.clone(), seconds: 0.0, log_tail: "simulated crash".into() });
+        }
+        let found = self.jobs.iter().find(|r| {
+            r.name == job.name
+                && r.script == job.script
+                && match (&r.datafile, r.datafile_fnv) {
+                    (Some(fe), _) => *fe == job.datafile,
+                    (None, Some(h)) => h == fnv(&job.datafile),
+                    (None, None) => false,
+                }
+        });
+        let Some(r) = found else {
+            return Err(TrimerError::EvolverFailed { job: job.name.clone(), reason: "the job is not in the recording".into(), log_tail: String::new() });
+        };
+        let log = std::fs::read_to_string(r.dir.join(format!("{}.log", r.name))).unwrap();
+        let log = (self.edit)(k, &job.name, log);
+        let mut files = std::collections::BTreeMap::new();
+        for o in &job.outputs {
+            files.insert(o.clone(), std::fs::read_to_string(r.dir.join(o)).unwrap());
+        }
+        Ok(EvolverRun { log, files, wall: std::time::Duration::ZERO })
+    }
+
+    fn version(&self) -> Option<String> {
+        Some("recorded".into())
+    }
+}
+
+/// The recorded sweep: gap 0 -> 0.3 in 3 steps at V = 0.05, theta0 = 5 deg,
+/// 1/8 model, tol 1e-2, levels 0-2 (`trimer sweep --engine evolver --param gap
+/// --from 0 --to 0.3 --steps 3 --volume 0.05 --tol 1e-2 --max-refinements 2`).
+fn recorded_opts() -> EvolverOptions {
+    EvolverOptions { tol: 1e-2, max_refinements: 2, ..Default::default() }
+}
+
+fn evolver_solver(runner: ContentReplay) -> EvolverBridgeSweep<ContentReplay> {
+    EvolverBridgeSweep::new(recorded_opts(), runner, true)
+}
+
+fn evolver_spec(solver: &EvolverBridgeSweep<ContentReplay>, bisect_tol: f64) -> SweepSpec {
+    SweepSpec {
+        engine: EngineKind::Evolver,
+        bisect_tol,
+        engine_settings: Some(solver.settings()),
+        ..gap_spec(0.05, 5.0, 0.0, 0.3, 3, Direction::Forward)
+    }
+}
+
+/// Each point after the first restarts evolver from the dump of the point
+/// before (the file the sweep stored for that row), with the beads moved in
+/// the script; the forces are those of the recorded CLI sweep and agree with
+/// the exact engine within the claimed errors.
+#[test]
+fn evolver_sweep_restarts_each_point_from_the_previous_dump() {
+    let dir = tmp();
+    let out = dir.path().join("gap.csv");
+    let mut solver = evolver_solver(ContentReplay::new(&sweep_recording()));
+    let spec = evolver_spec(&solver, 3e-7);
+    let s = sweep::run(&spec, &mut solver, &out).unwrap();
+    assert_eq!((s.new_rows, s.solver_calls), (4, 4));
+    let all = rows(&spec, &out);
+    let jobs = solver.runner.issued();
+    let names: Vec<&str> = jobs.iter().map(|j| j.name.as_str()).collect();
+    assert_eq!(names, ["bridge", "bridge_probe_L2", "bridge_warm", "bridge_probe_L2", "bridge_warm", "bridge_probe_L2", "bridge_warm", "bridge_probe_L2"]);
+    let store = HintStore::new(&out, 0);
+    for (p, row) in all.iter().enumerate() {
+        assert_eq!(row.kind, RowKind::Point);
+        assert!(row.warm.starts_with(&format!("dump={p}.dmp level=0 ")), "{}", row.warm);
+        if p == 0 {
+            continue;
+        }
+        // the warm job loads the previous row's stored dump and moves the beads by the step
+        let warm_job = &jobs[2 * p];
+        let stored = std::fs::read_to_string(store.dir().join(format!("{}.dmp", p - 1))).unwrap();
+        assert_eq!(warm_job.datafile, stored, "point {p} does not start from row {}'s dump", p - 1);
+        assert!(stored.contains("vertices") && stored.contains("bodies"));
+        let ds = all[p].s12 - all[p - 1].s12;
+        assert!(warm_job.script.contains(&format!("warm_ds := {}", trimer::template::fmt_num(ds))), "no move by {ds} in the script");
+    }
+    assert_eq!(solver.log.iter().map(|r| r.start).collect::<Vec<_>>(), [Start::Cold, Start::Warm, Start::Warm, Start::Warm]);
+    // the same rows as the CLI's recorded sweep (same bytes after the header)
+    let cli = std::fs::read_to_string(sweep_recording().parent().unwrap().join("gap_v0.05_L2.csv")).unwrap();
+    let mine = std::fs::read_to_string(&out).unwrap();
+    assert_eq!(mine.lines().skip(1).collect::<Vec<_>>(), cli.lines().skip(1).collect::<Vec<_>>());
+    // physics: each point against the exact bridge, within its claimed error
+    for (row, rec) in all.iter().zip(&solver.log) {
+        let ex = axisym::solve_bridge(row.s12, 5f64.to_radians(), Control::Volume(0.05), Branch::Stable).unwrap();
+        let (f, claim) = (row.f12.unwrap(), rec.error_estimate.unwrap());
+        assert!((f - ex.force).abs() <= claim * f.abs(), "s {}: F12 {f} vs exact {} (claimed {claim:.2e})", row.s12, ex.force);
+        assert!(claim < 0.05, "{claim}");
+    }
+}
+
+/// A sweep stopped after any job (a crash) and rerun resumes from the last
+/// finished point's stored dump: every job of the resumed run is a recorded
+/// one (the same inputs: the warm start reads back the very dump), and the
+/// file ends up byte-identical to the uninterrupted sweep's.
+#[test]
+fn evolver_sweep_resumes_from_the_last_finished_points_dump() {
+    let dir = tmp();
+    let whole = dir.path().join("whole.csv");
+    let mut solver = evolver_solver(ContentReplay::new(&sweep_recording()));
+    let spec = evolver_spec(&solver, 3e-7);
+    sweep::run(&spec, &mut solver, &whole).unwrap();
+    let reference = std::fs::read(&whole).unwrap();
+    let total_jobs = solver.runner.issued().len();
+    for k in 1..total_jobs {
+        let path = dir.path().join(format!("cut{k}.csv"));
+        let mut crash = ContentReplay::new(&sweep_recording());
+        crash.fail_after = Some(k);
+        let mut first = evolver_solver(crash);
+        let err = sweep::run(&spec, &mut first, &path).unwrap_err();
+        assert!(err.to_string().contains("simulated crash"), "{err}");
+        let kept = rows(&spec, &path).len();
+        let mut again = evolver_solver(ContentReplay::new(&sweep_recording()));
+        let s = sweep::run(&spec, &mut again, &path).unwrap();
+        assert_eq!(s.resumed_rows, kept);
+        assert_eq!(std::fs::read(&path).unwrap(), reference, "crash after {k} jobs: the resumed file differs");
+        // the first point of the resumed run is warm whenever a point was finished
+        let starts: Vec<Start> = again.log.iter().map(|r| r.start).collect();
+        assert_eq!(starts.first().copied(), Some(if kept == 0 { Start::Cold } else { Start::Warm }), "k = {k}: {starts:?}");
+        assert!(!starts.contains(&Start::WarmThenCold));
+    }
+}
+
+/// Failed points become decay events: a point whose warm start fails (an
+/// evolver failure) and whose cold retry fails too is a rupture, bisected
+/// from the last stable point's dump; an unstable Hessian verdict is a decay too.
+#[test]
+fn evolver_sweep_records_failed_points_as_decays() {
+    // the fourth point's warm job is not recorded: evolver "fails" for it and for the rest
+    let dir = tmp();
+    let runner = ContentReplay::new(&sweep_recording());
+    let path = dir.path().join("fail.csv");
+    let mut solver = evolver_solver(runner);
+    let spec = evolver_spec(&solver, 0.06);
+    solver.runner.jobs.retain(|j| !(j.name == "bridge_warm" && j.dir.ends_with("bridge_warm-3")));
+    sweep::run(&spec, &mut solver, &path).unwrap();
+    let all = rows(&spec, &path);
+    let ev = the_event(&all);
+    assert_eq!(ev.decay, Some(DecayKind::Rupture));
+    assert!(ev.reason.contains("warm start: evolver run bridge_warm failed") && ev.reason.contains("cold start: evolver run bridge failed"), "{}", ev.reason);
+    assert_eq!((ev.last_stable, ev.first_failed), (Some(spec.value(2)), Some(spec.value(3))));
+    // one bisection step (bracket 0.1 > 0.06), warm-started from the stable side, fails too
+    let (lo, hi) = (ev.refined_stable.unwrap(), ev.refined_failed.unwrap());
+    assert_eq!(lo, spec.value(2));
+    assert!((hi - 0.25).abs() < 1e-12, "{hi}");
+    assert_eq!(solver.log.iter().map(|r| r.start).collect::<Vec<_>>(), [Start::Cold, Start::Warm, Start::Warm, Start::WarmThenCold, Start::WarmThenCold]);
+
+    // an unstable verdict at the third point (its probe doctored to index 1)
+    let mut runner = ContentReplay::new(&sweep_recording());
+    runner.edit = Box::new(|k, name, log| {
+        if k != 5 || name != "bridge_probe_L2" {
+            return log;
+        }
+        log.lines()
+            .map(|l| {
+                let mut w = l.split_whitespace();
+                match (w.next(), w.next()) {
+                    (Some("TRIMER"), Some("hessian_index")) => "TRIMER hessian_index 1".to_string(),
+                    (Some("TRIMER"), Some("ritz_shift")) => "TRIMER ritz_shift -1024".to_string(),
+                    (Some("TRIMER"), Some("lowest_eigenvalue")) => format!("TRIMER lowest_eigenvalue -{}", w.next().unwrap()),
+                    (Some("TRIMER"), Some("eigenvalues")) => {
+                        let v: Vec<&str> = w.collect();
+                        let low = v.iter().min_by(|a, b| a.parse::<f64>().unwrap().total_cmp(&b.parse::<f64>().unwrap())).unwrap();
+                        format!("TRIMER eigenvalues {}", v.iter().map(|x| if x == low { format!("-{x}") } else { x.to_string() }).collect::<Vec<_>>().join(" "))
+                    }
+                    _ => l.to_string(),
+                }
+            })
+            .collect::<Vec<_>>()
+            .join("\n")
+            + "\n"
+    });
+    let path = dir.path().join("unstable.csv");
+    let mut solver = evolver_solver(runner);
+    // no bisection (its steps would overwrite the reason with their own)
+    let spec = evolver_spec(&solver, 0.2);
+    sweep::run(&spec, &mut solver, &path).unwrap();
+    let all = rows(&spec, &path);
+    let ev = the_event(&all);
+    assert_eq!(ev.decay, Some(DecayKind::Rupture));
+    assert!(ev.reason.starts_with("warm start: unstable at fixed V (Hessian index 1"), "{}", ev.reason);
+    assert_eq!((ev.last_stable, ev.first_failed), (Some(spec.value(1)), Some(spec.value(2))));
+    assert_eq!(all.iter().filter(|r| r.kind == RowKind::Point).count(), 2);
+}
+
+/// A real evolver gap sweep (4 points, V = 0.05, theta0 = 5 deg, tol 1e-2,
+/// levels 0-3, about 20 s): every point after the first is warm-started and
+/// converges; its F12 agrees with the exact engine's sweep at the same points
+/// within the claimed error, and the sweep resumes (a rerun computes nothing).
+#[test]
+fn real_evolver_gap_sweep_agrees_with_the_exact_sweep() {
+    let dir = tmp();
+    let runner = trimer::runner::ProcessRunner::locate(None, trimer::runner::Precision::Double, None).expect("evolver is installed (apt-get install -y evolver-nox)");
+    let opts = EvolverOptions { tol: 1e-2, max_refinements: 3, ..Default::default() };
+    let mut solver = EvolverBridgeSweep::new(opts, runner, true);
+    let spec = SweepSpec { engine: EngineKind::Evolver, engine_settings: Some(solver.settings()), ..gap_spec(0.05, 5.0, 0.0, 0.3, 3, Direction::Forward) };
+    let (pe, pa) = (dir.path().join("evolver.csv"), dir.path().join("axisym.csv"));
+    sweep::run(&spec, &mut solver, &pe).unwrap();
+    let exact_spec = SweepSpec { engine: EngineKind::Axisym, engine_settings: None, ..spec.clone() };
+    sweep::run(&exact_spec, &mut AxisymSweep, &pa).unwrap();
+    let (ev, ax) = (rows(&spec, &pe), rows(&exact_spec, &pa));
+    assert_eq!((ev.len(), ax.len()), (4, 4));
+    for ((e, a), rec) in ev.iter().zip(&ax).zip(&solver.log) {
+        let (f, fx, claim) = (e.f12.unwrap(), a.f12.unwrap(), rec.error_estimate.unwrap());
+        eprintln!("s {:.3}: evolver F12 {f:.6} (claimed {claim:.2e}, {:?}, {:.1} s) exact {fx:.6} ({:.2e})", e.s12, rec.start, rec.wall_s, (f - fx).abs() / fx);
+        assert_eq!(e.param, a.param);
+        assert!((f - fx).abs() <= claim * f.abs(), "s {}: F12 {f} vs exact {fx} (claimed {claim:.2e})", e.s12);
+        assert!(claim <= 1e-2);
+    }
+    assert_eq!(solver.log.iter().map(|r| r.start).collect::<Vec<_>>(), [Start::Cold, Start::Warm, Start::Warm, Start::Warm]);
+    let rerun = sweep::run(&spec, &mut solver, &pe).unwrap();
+    assert_eq!((rerun.new_rows, rerun.solver_calls), (0, 0));
 }

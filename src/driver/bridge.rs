@@ -389,6 +389,10 @@ pub struct WarmStart<'a> {
     pub control: Control,
     /// Whether it is a whole-surface (`--full`) dump.
     pub full: bool,
+    /// E(level k) - E(level k - 1) of the whole surface at the dump's scene,
+    /// if known: the scale of the first level's convergence test (see
+    /// [`warm_moves`]).
+    pub level_energy_change: Option<f64>,
 }
 
 impl WarmStart<'_> {
@@ -428,7 +432,10 @@ pub fn run_levels_from(scene: &Scene, opts: &EvolverOptions, runner: &dyn Evolve
             let k = w.level.min(opts.max_refinements);
             let mut st = ScriptSettings::new(scene.theta0_deg, model, (0..=first.max(k) - k).collect());
             st.level_offset = k;
-            st.prelude = warm_moves(w.gap, scene, model)?;
+            st.prelude = warm_moves(w.gap, w.control, scene, model, w.level_energy_change.map(|d| d / model.images()))?;
+            // the same grooming and cycle cap as a cold start: with one grooming
+            // cycle (then plain g) level 1 often hit a cap of 10 cycles, and an
+            // unconverged first level leaves the estimate one level short
             ("bridge_warm", w.dump.to_string(), st)
         }
         None => {
@@ -629,8 +636,10 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
 /// `eigenvalues`, `stability_ensemble`, `stability_symmetric_modes_only` (true
 /// for the 1/8 model: only mirror-symmetric modes are tested) for the scene's
 /// ensemble, the other ensemble's keys prefixed (`pressure_` or `volume_`),
-/// and `stability_level`. A failed probe is not fatal: its error is in
-/// `stability_error` and there is no verdict.
+/// and `stability_level`. A probe that fails on the state (ritz and the
+/// inertia disagree, a probe line missing) is not fatal: its error is in
+/// `stability_error` and there is no verdict; a timeout, a missing evolver or
+/// an I/O error is.
 pub fn solve_from(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner, warm: Option<&WarmStart>) -> Result<BridgeOutcome> {
     let t0 = Instant::now();
     let mut via_volume = None;
@@ -730,6 +739,8 @@ pub fn solve_from(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunn
             (st, Some(level))
         }
         Ok(None) => (Vec::new(), None),
+        // evolver missing, killed at its time limit, or I/O: not a property of the state
+        Err(e @ (TrimerError::EvolverTimeout { .. } | TrimerError::EvolverNotFound { .. } | TrimerError::Io { .. })) => return Err(e),
         Err(e) => {
             sol = sol.with_detail("stability_error", e.to_string());
             (Vec::new(), None)
