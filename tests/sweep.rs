@@ -693,6 +693,12 @@ impl EvolverRunner for ContentReplay {
         };
         let log = std::fs::read_to_string(r.dir.join(format!("{}.log", r.name))).unwrap();
         let log = (self.edit)(k, &job.name, log);
+        // a recorded failure replays as one
+        let status = std::fs::read_to_string(r.dir.join(format!("{}.status", r.name))).unwrap();
+        let first = status.lines().next().unwrap_or("").to_string();
+        if first != "exit 0" {
+            return Err(TrimerError::EvolverFailed { job: job.name.clone(), reason: format!("recorded {first}"), log_tail: String::new() });
+        }
         let mut files = std::collections::BTreeMap::new();
         for o in &job.outputs {
             files.insert(o.clone(), std::fs::read_to_string(r.dir.join(o)).unwrap());
@@ -740,23 +746,29 @@ fn evolver_sweep_restarts_each_point_from_the_previous_dump() {
     let all = rows(&spec, &out);
     let jobs = solver.runner.issued();
     let names: Vec<&str> = jobs.iter().map(|j| j.name.as_str()).collect();
-    assert_eq!(names, ["bridge", "bridge_probe_L2", "bridge_warm", "bridge_probe_L2", "bridge_warm", "bridge_probe_L2", "bridge_warm", "bridge_probe_L2"]);
+    // point 1 (touching beads pulled to s = 0.1) fails warm in the recording
+    // (evolver exits with an internal error at level 1) and is solved cold
+    assert_eq!(
+        names,
+        ["bridge", "bridge_probe_L2", "bridge_warm", "bridge", "bridge_probe_L2", "bridge_warm", "bridge_probe_L2", "bridge_warm", "bridge_probe_L2"]
+    );
+    assert_eq!(solver.log.iter().map(|r| r.start).collect::<Vec<_>>(), [Start::Cold, Start::WarmThenCold, Start::Warm, Start::Warm]);
+    let warm_jobs: Vec<&EvolverJob> = jobs.iter().filter(|j| j.name == "bridge_warm").collect();
     let store = HintStore::new(&out, 0);
     for (p, row) in all.iter().enumerate() {
         assert_eq!(row.kind, RowKind::Point);
-        assert!(row.warm.starts_with(&format!("dump={p}.dmp level=0 ")), "{}", row.warm);
+        assert!(row.warm.starts_with(&format!("dump={p}.dmp level=1 ")), "{}", row.warm);
         if p == 0 {
             continue;
         }
         // the warm job loads the previous row's stored dump and moves the beads by the step
-        let warm_job = &jobs[2 * p];
+        let warm_job = warm_jobs[p - 1];
         let stored = std::fs::read_to_string(store.dir().join(format!("{}.dmp", p - 1))).unwrap();
         assert_eq!(warm_job.datafile, stored, "point {p} does not start from row {}'s dump", p - 1);
         assert!(stored.contains("vertices") && stored.contains("bodies"));
         let ds = all[p].s12 - all[p - 1].s12;
         assert!(warm_job.script.contains(&format!("warm_ds := {}", trimer::template::fmt_num(ds))), "no move by {ds} in the script");
     }
-    assert_eq!(solver.log.iter().map(|r| r.start).collect::<Vec<_>>(), [Start::Cold, Start::Warm, Start::Warm, Start::Warm]);
     // the same rows as the CLI's recorded sweep (same bytes after the header)
     let cli = std::fs::read_to_string(sweep_recording().parent().unwrap().join("gap_v0.05_L2.csv")).unwrap();
     let mine = std::fs::read_to_string(&out).unwrap();
@@ -766,7 +778,7 @@ fn evolver_sweep_restarts_each_point_from_the_previous_dump() {
         let ex = axisym::solve_bridge(row.s12, 5f64.to_radians(), Control::Volume(0.05), Branch::Stable).unwrap();
         let (f, claim) = (row.f12.unwrap(), rec.error_estimate.unwrap());
         assert!((f - ex.force).abs() <= claim * f.abs(), "s {}: F12 {f} vs exact {} (claimed {claim:.2e})", row.s12, ex.force);
-        assert!(claim < 0.05, "{claim}");
+        assert!(claim < 0.1, "{claim}");
     }
 }
 
@@ -795,10 +807,9 @@ fn evolver_sweep_resumes_from_the_last_finished_points_dump() {
         let s = sweep::run(&spec, &mut again, &path).unwrap();
         assert_eq!(s.resumed_rows, kept);
         assert_eq!(std::fs::read(&path).unwrap(), reference, "crash after {k} jobs: the resumed file differs");
-        // the first point of the resumed run is warm whenever a point was finished
+        // the first point of the resumed run starts warm whenever a point was finished
         let starts: Vec<Start> = again.log.iter().map(|r| r.start).collect();
-        assert_eq!(starts.first().copied(), Some(if kept == 0 { Start::Cold } else { Start::Warm }), "k = {k}: {starts:?}");
-        assert!(!starts.contains(&Start::WarmThenCold));
+        assert_eq!(starts.first().map(|s| *s != Start::Cold), Some(kept > 0), "k = {k}: {starts:?}");
     }
 }
 
@@ -824,12 +835,13 @@ fn evolver_sweep_records_failed_points_as_decays() {
     let (lo, hi) = (ev.refined_stable.unwrap(), ev.refined_failed.unwrap());
     assert_eq!(lo, spec.value(2));
     assert!((hi - 0.25).abs() < 1e-12, "{hi}");
-    assert_eq!(solver.log.iter().map(|r| r.start).collect::<Vec<_>>(), [Start::Cold, Start::Warm, Start::Warm, Start::WarmThenCold, Start::WarmThenCold]);
+    assert_eq!(solver.log.iter().map(|r| r.start).collect::<Vec<_>>(), [Start::Cold, Start::WarmThenCold, Start::Warm, Start::WarmThenCold, Start::WarmThenCold]);
 
     // an unstable verdict at the third point (its probe doctored to index 1)
     let mut runner = ContentReplay::new(&sweep_recording());
-    runner.edit = Box::new(|k, name, log| {
-        if k != 5 || name != "bridge_probe_L2" {
+    let probes = std::sync::atomic::AtomicUsize::new(0);
+    runner.edit = Box::new(move |_, name, log| {
+        if name != "bridge_probe_L2" || probes.fetch_add(1, std::sync::atomic::Ordering::SeqCst) != 2 {
             return log;
         }
         log.lines()
@@ -888,7 +900,9 @@ fn real_evolver_gap_sweep_agrees_with_the_exact_sweep() {
         assert!((f - fx).abs() <= claim * f.abs(), "s {}: F12 {f} vs exact {fx} (claimed {claim:.2e})", e.s12);
         assert!(claim <= 1e-2);
     }
-    assert_eq!(solver.log.iter().map(|r| r.start).collect::<Vec<_>>(), [Start::Cold, Start::Warm, Start::Warm, Start::Warm]);
+    // touching beads pulled to s = 0.1 may fail warm (then cold); the rest start warm
+    let starts: Vec<Start> = solver.log.iter().map(|r| r.start).collect();
+    assert!(starts[0] == Start::Cold && starts[1] != Start::Cold && starts[2..] == [Start::Warm, Start::Warm], "{starts:?}");
     let rerun = sweep::run(&spec, &mut solver, &pe).unwrap();
     assert_eq!((rerun.new_rows, rerun.solver_calls), (0, 0));
 }

@@ -7,9 +7,10 @@
 //! new gap with the mesh mapped along and sets the new target volume or fixed
 //! pressure ([`crate::datafile::bridge::warm_moves`]), relaxes and
 //! Newton-converges at level k, then refines as usual
-//! ([`crate::driver::bridge::run_levels_from`]). k is the finest level minus 3,
-//! so the error estimate (which uses the last four levels) sees the same
-//! levels as after a cold start. The hint dump is stored in the sweep's
+//! ([`crate::driver::bridge::run_levels_from`]). k is the finest level minus 3
+//! (at least [`WARM_MIN_LEVEL`] = 1), so the error estimate (which uses the
+//! last four levels) sees the same levels as after a cold start once the
+//! finest level is 4 or more (the default --tol 1e-3 stops at level 4). The hint dump is stored in the sweep's
 //! [`HintStore`] (`<out>.warm/<row>.dmp`) before its row, and the row's `warm`
 //! text names it, so a resumed sweep restarts from the same surface.
 //!
@@ -48,10 +49,14 @@ pub const PINCH_NECK: f64 = 1e-2;
 /// new point the same four levels a cold start would.
 pub const WARM_LEVELS_BELOW_FINEST: u32 = 3;
 
-/// The coarsest level a warm start uses (level 0, 12 facets in the 1/8
-/// model, carries a gap step of 0.1 from touching beads once the move is
-/// made in sub-steps; in one step it blew up).
-pub const WARM_MIN_LEVEL: u32 = 0;
+/// The coarsest level a warm start uses. Level 0 (12 facets in the 1/8
+/// model) carries ordinary steps, but near rupture it fails early: a gap
+/// sweep at V = 0.05 (tol 1e-2, levels to 3, bisection to 0.01) located the
+/// rupture in [0.375, 0.381] from level-0 starts and in [0.381, 0.3875] from
+/// level-1 starts (exact: 0.38816; cold starts fail there at level 0 too).
+/// The price: a sweep to level 3 restarts at level 1, so its error estimate
+/// sees three levels instead of four (a looser, still honest claim).
+pub const WARM_MIN_LEVEL: u32 = 1;
 
 /// The morphologies an evolver sweep follows: the two-bead bridge only.
 pub fn supports_morphology(morphology: Morphology) -> Result<()> {
@@ -89,13 +94,21 @@ impl BridgeHint {
     /// The hint of a solve: its level (finest - 3) dump, at the control of
     /// the evolver state (a pressure found by the volume route is a
     /// fixed-volume state).
-    fn of(scene: &Scene, out: &BridgeOutcome, full: bool) -> Option<BridgeHint> {
+    /// `previous`: the hint this point started from; its level energy change
+    /// is carried over when this point has no level below the hint's (a
+    /// warm-started point begins at that level; the change varies slowly
+    /// along a sweep, and without it the next start's first level gets the
+    /// strict test and often hits its cycle cap).
+    fn of(scene: &Scene, out: &BridgeOutcome, full: bool, previous: Option<&BridgeHint>) -> Option<BridgeHint> {
         let finest = out.run.levels.last()?.level;
         let k = finest.saturating_sub(WARM_LEVELS_BELOW_FINEST).max(WARM_MIN_LEVEL).min(finest);
         let pos = out.run.levels.iter().position(|l| l.level >= k)?;
         let level = &out.run.levels[pos];
         // evolver's energies (E - P V under a fixed pressure), as the script compares them
-        let level_energy_change = pos.checked_sub(1).map(|i| level.total_energy - out.run.levels[i].total_energy);
+        let level_energy_change = pos
+            .checked_sub(1)
+            .map(|i| level.total_energy - out.run.levels[i].total_energy)
+            .or_else(|| previous.filter(|p| p.level == level.level).and_then(|p| p.level_energy_change));
         let control = if out.solution.details.get("pressure_control").and_then(|v| v.as_str()) == Some("volume_secant") {
             Control::Volume(out.solution.volume)
         } else {
@@ -254,7 +267,8 @@ impl<R: EvolverRunner> SweepSolver for EvolverBridgeSweep<R> {
                 record.error_estimate = Some(out.solution.error_estimate);
                 record.finest_level = out.run.levels.last().map(|l| l.level);
                 record.first_level = out.run.levels.first().map(|l| l.level);
-                match BridgeHint::of(scene, &out, self.opts.full) {
+                let started_from = if record.start == Start::Warm { warm } else { None };
+                match BridgeHint::of(scene, &out, self.opts.full, started_from) {
                     Some(hint) => {
                         let mut solution = out.solution;
                         if let Some(w) = &warm_failure {

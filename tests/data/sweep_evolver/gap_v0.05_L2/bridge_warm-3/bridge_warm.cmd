@@ -122,17 +122,11 @@ bx2 := 1.14999999999999991e0;
 bx1 := -1.14999999999999991e0;
 set body[1] target 6.25000000000000035e-3;
 recalc;
-e_level := total_energy + 0;
+e_level := total_energy + 2.30045371253505271e-3;
 ctheta := cos(5.00000000000000000e0*pi/180);
 recalc;
 
-// level 0
-printf "TRIMER level_start 0\n";
-converge_level();
-report_level(0);
-dump "bridge_L0.dmp";
 // level 1
-r;
 printf "TRIMER level_start 1\n";
 converge_level();
 report_level(1);
