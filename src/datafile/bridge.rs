@@ -681,7 +681,8 @@ pub const WARM_MAX_STEPS: usize = 40;
 /// datafile), into the start surface of `to`. In sub-steps (each at most
 /// [`WARM_MAX_STRETCH`] of the bridge's length, [`WARM_MAX_VOLUME_STEP`] in
 /// log volume, [`WARM_MAX_PRESSURE_STEP`] in pressure; at most
-/// [`WARM_MAX_STEPS`]), each followed by 20 gradient steps: the beads move apart
+/// [`WARM_MAX_STEPS`]), each followed by 20 gradient steps and two Newton line
+/// searches (`hessian_seek`, radial special normal): the beads move apart
 /// with the mesh mapped along as in the energy route (contact-line vertices
 /// rigidly with their bead, free vertices between the contact lines
 /// stretched linearly in x, the mid-plane fixed), and the body's target
@@ -747,6 +748,10 @@ pub fn warm_moves(from_gap: f64, from: Control, to: &Scene, model: BridgeModel, 
     let _ = writeln!(s, "  {set_control}");
     let _ = writeln!(s, "  recalc;");
     let _ = writeln!(s, "  g 20;");
+    // Newton line searches with the radial special normal move the contact
+    // line, which gradient steps barely do at small angles; without them a
+    // volume step 0.05 -> 0.035 reached level 1 with Hessian index 3 and Newton diverged
+    let _ = writeln!(s, "  hessian_special_normal on; hessian_seek; hessian_seek; hessian_special_normal off;");
     let _ = writeln!(s, "}};");
     let _ = writeln!(s, "printf \"TRIMER warm_steps %g\\n\", warm_n;");
     let _ = writeln!(s, "bx2 := {};", fmt_num(bx2));

@@ -116,6 +116,7 @@ while warm_i < warm_n do {
   set body[1] target 6.25000000000000035e-3 * exp(log(5.00000000000000028e-2 / 5.00000000000000028e-2) * warm_i / warm_n);
   recalc;
   g 20;
+  hessian_special_normal on; hessian_seek; hessian_seek; hessian_special_normal off;
 };
 printf "TRIMER warm_steps %g\n", warm_n;
 bx2 := 1.05000000000000004e0;
