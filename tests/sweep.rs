@@ -906,3 +906,21 @@ fn real_evolver_gap_sweep_agrees_with_the_exact_sweep() {
     let rerun = sweep::run(&spec, &mut solver, &pe).unwrap();
     assert_eq!((rerun.new_rows, rerun.solver_calls), (0, 0));
 }
+
+/// `trimer sweep --engine evolver` checks for evolver before it writes
+/// anything: a missing binary is the install message, and no output appears.
+#[test]
+fn cli_evolver_sweep_without_evolver_fails_before_writing() {
+    let dir = tmp();
+    let out = dir.path().join("e.csv");
+    let o = out.to_str().unwrap();
+    let run = Command::new(env!("CARGO_BIN_EXE_trimer"))
+        .args(["sweep", "--engine", "evolver", "--param", "gap", "--from", "0", "--to", "0.3", "--steps", "3", "--volume", "0.05", "--out", o])
+        .env("TRIMER_EVOLVER", "/nonexistent/evolver")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(!run.status.success());
+    assert!(err.contains("apt-get install -y evolver-nox"), "{err}");
+    assert!(!out.exists() && !HintStore::dir_for(&out).exists());
+}
