@@ -75,10 +75,19 @@ impl DimerFlow {
     }
 }
 
-/// Runs a dimer scene's continuation and then a gradient flow (see [`DimerFlow`]).
-/// Quarter model (s13 = s23), volume control only.
-pub fn dimer_flow(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, blocks: u32, runner: &dyn EvolverRunner) -> Result<DimerFlow> {
-    use crate::stability::{NormalField, Probe, parse, script_fragment};
+/// The paper's dimer reference scene (issue 4, fe/): V = 0.13, s12 = s13 =
+/// s23 = 0, theta0 = 5 deg, volume control, as (file stem, scene).
+pub fn reference_scene() -> Result<(String, Scene)> {
+    use crate::scene::Gaps3;
+    Ok(("dimer_V0.13_s12_0".to_string(), Scene::three_beads(Gaps3 { s12: 0.0, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.13), Morphology::Dimer)?))
+}
+
+/// The generated dimer job (deterministic): the continuation of
+/// [`super::three::build_job`] followed by the dimer's relaxation (the flow
+/// of `blocks` blocks, the dump, the stability probe), printing `TRIMER`
+/// result lines. This is what `fe/dimer_*.fe`/`.cmd` hold.
+pub fn flow_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, blocks: u32) -> Result<(ThreeModel, EvolverJob, crate::stability::Probe)> {
+    use crate::stability::{NormalField, Probe, script_fragment};
     if scene.morphology != Morphology::Dimer || !matches!(scene.control, Control::Volume(_)) || !scene.mirror_x() || opts.full {
         return Err(TrimerError::invalid("scene", scene.morphology, "a volume-controlled dimer with s13 = s23 (quarter model) for the dimer flow"));
     }
@@ -102,6 +111,19 @@ dump \"{DIMER_DUMP}\";\n"
     cmd.push_str(&script_fragment(&probe)?);
     cmd.push_str("printf \"TRIMER done 1\\n\";\nquit 0\n");
     let ej = EvolverJob { name: "dimer_flow".into(), datafile: job.datafile, script: cmd, outputs: vec![DIMER_DUMP.to_string()], timeout: job_timeout(opts) };
+    Ok((job.model, ej, probe))
+}
+
+/// The job `solve` runs for a dimer scene (the one in `fe/`).
+pub fn solve_job(scene: &Scene, opts: &EvolverOptions) -> Result<EvolverJob> {
+    Ok(flow_job(scene, opts, &ThreeSettings::for_scene(scene), DIMER_SOLVE_BLOCKS)?.1)
+}
+
+/// Runs a dimer scene's continuation and then a gradient flow (see [`DimerFlow`]).
+/// Quarter model (s13 = s23), volume control only.
+pub fn dimer_flow(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, blocks: u32, runner: &dyn EvolverRunner) -> Result<DimerFlow> {
+    use crate::stability::parse;
+    let (model, ej, probe) = flow_job(scene, opts, set, blocks)?;
     let run = runner.run(&ej)?;
     let res = parse_results(&run.log)?;
     let stages = stage_records(&res);
@@ -129,11 +151,11 @@ dump \"{DIMER_DUMP}\";\n"
     };
     let stability = parse(&run.log, &probe).map_err(|e| e.to_string()).and_then(|v| v.into_iter().next().ok_or_else(|| "no probe block".to_string()));
     let p_last = flow.last().map(|v| v[1]).unwrap_or(f64::NAN);
-    let analysis = analyse_level(&job.model, scene.theta0(), p_last, run.file(DIMER_DUMP)?)?;
+    let analysis = analyse_level(&model, scene.theta0(), p_last, run.file(DIMER_DUMP)?)?;
     let facets = analysis.facets;
     Ok(DimerFlow {
         analysis,
-        model: job.model,
+        model,
         facets,
         seam_y,
         d,
