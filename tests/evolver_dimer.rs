@@ -26,17 +26,19 @@ fn check_dimer_window(runner_for: impl Fn(f64) -> Box<dyn EvolverRunner>) {
     for (v, expect, blocks) in DIMER_WINDOW {
         let scene = dimer_scene(v);
         let set = ThreeSettings::for_scene(&scene);
-        let flow = dimer_flow(&scene, &EvolverOptions::default(), &set, blocks, runner_for(v).as_ref()).unwrap();
+        let flow = dimer_flow(&scene, &EvolverOptions::default(), &set, blocks, None, runner_for(v).as_ref()).unwrap();
+        assert_eq!(flow.levels.len(), 1);
+        let flow0 = flow.last();
         eprintln!(
             "V {v}: {:?} d {:.4} seam {:?} E {:?} P {:?} guards {:?} stability {:?}",
-            flow.outcome, flow.d, flow.seam_y, flow.energy, flow.pressure, flow.guard_hits, flow.stability
+            flow0.outcome, flow0.d, flow0.seam_y, flow0.energy, flow0.pressure, flow0.guard_hits, flow0.stability
         );
-        assert_eq!(flow.outcome, expect, "V {v}: seam {:?}", flow.seam_y);
+        assert_eq!(flow.outcome(), expect, "V {v}: seam {:?}", flow0.seam_y);
         if expect == DimerOutcome::Stationary {
             // Open neck, the throat meniscus between bead 3 and the 12 line,
             // and no negative eigenvalue (quarter-symmetric modes).
-            assert!(flow.d > 0.01 && flow.d < 0.5, "d {}", flow.d);
-            let st = flow.stability.as_ref().unwrap();
+            assert!(flow0.d > 0.01 && flow0.d < 0.5, "d {}", flow0.d);
+            let st = flow0.stability.as_ref().unwrap();
             assert_eq!(st.index, 0, "{st:?}");
             assert!(st.lowest_eigenvalue > 0.0, "{st:?}");
             assert!(flow.stable());
@@ -66,20 +68,66 @@ fn dimer_window_replay() {
     check_dimer_window(|v| Box::new(trimer::runner::ReplayRunner::new(dimer_dir(v)).unwrap()));
 }
 
-/// `solve --morphology dimer` on the recorded V = 0.13 flow (same job as the
-/// window test's): a dimer, stable for quarter-symmetric modes, not converged
-/// in the Newton sense (a gradient-flow state), with its forces.
-#[test]
-fn dimer_solve_replay() {
-    let replay = trimer::runner::ReplayRunner::new(dimer_dir(0.13)).unwrap();
-    let sol = trimer::driver::solve(&dimer_scene(0.13), &EvolverOptions::default(), &replay).unwrap();
+fn solve_dir() -> PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three/dimer_solve_V0.13")
+}
+
+/// What `solve --morphology dimer` must show at V = 0.13 (two levels of
+/// gradient flow, 1536 and 6144 facets in the quarter): a dimer at both
+/// levels, stationary with an open neck and of index 0 (quarter-symmetric
+/// modes); F13 = F23 > 0 agreeing between the levels to a few per cent, with
+/// an error estimate from the two levels; not converged in the Newton sense,
+/// and the recorded Newton diagnostic says where it fails: with the neck's
+/// contact line on bead 3 held, Newton converges and lowers E by little
+/// (the rest of the surface is stationary); released, one Newton step raises E.
+fn check_dimer_solve(runner: &dyn EvolverRunner) {
+    // About 3 min of CPU; the 10 min default timeout is too short on a loaded machine.
+    let opts = EvolverOptions { timeout: std::time::Duration::from_secs(1800), ..EvolverOptions::default() };
+    let sol = trimer::driver::solve(&dimer_scene(0.13), &opts, runner).unwrap();
     eprintln!("{}", serde_json::to_string(&sol).unwrap());
     assert_eq!(sol.morphology, Morphology::Dimer);
     assert!(!sol.converged);
+    assert_eq!(sol.refinements, Some(1));
+    assert_eq!(sol.facets, Some(6144));
     assert_eq!(sol.details["stable"], serde_json::json!(true));
     assert!((sol.volume - 0.13).abs() < 1e-12);
+    let levels = sol.details["levels"].as_array().unwrap();
+    assert_eq!(levels.len(), 2);
+    let num = |v: &serde_json::Value| v.as_f64().unwrap();
+    for l in levels {
+        assert_eq!(l["dimer_outcome"], serde_json::json!("Stationary"), "{l}");
+        assert_eq!(l["hessian_index"], serde_json::json!(0), "{l}");
+        assert!(num(&l["lowest_eigenvalue"]) > 0.0, "{l}");
+        let d = num(&l["d"]);
+        assert!(d > 0.01 && d < 0.5, "d {d}");
+    }
     // Mirror symmetry: F13 = F23; beads 1, 2 touch bead 3 through the liquid, so F13 > 0.
     let (f13, f23) = (sol.f13.unwrap(), sol.f23.unwrap());
     assert!((f13 - f23).abs() < 1e-9 * f13.abs(), "F13 {f13} F23 {f23}");
     assert!(f13 > 0.0, "F13 {f13}");
+    let (f13_0, f13_1) = (num(&levels[0]["F13"]), num(&levels[1]["F13"]));
+    assert!((f13_0 - f13_1).abs() < 0.05 * f13_1, "F13 by level {f13_0} {f13_1}");
+    // The estimate is the level change, and not smaller than it.
+    assert!(sol.error_estimate >= (f13_0 - f13_1).abs() / f13_1.abs() * (1.0 - 1e-12), "error {} vs F13 change", sol.error_estimate);
+    assert!(sol.error_estimate < 0.05, "error {}", sol.error_estimate);
+    let nt = &sol.details["newton"];
+    assert!(num(&nt["fixed_neck_last_de"]) <= 1e-10, "{nt}");
+    assert!(num(&nt["fixed_neck_de"]).abs() < 1e-4, "{nt}");
+    assert!(num(&nt["free_step_de"]) > 0.0, "{nt}");
+}
+
+/// The real two-level solve (about 3 min CPU, 7-10 min on the shared machine). With TRIMER_RECORD=1 the run is
+/// kept under tests/data/three/dimer_solve_V0.13 for the replay test.
+#[test]
+#[ignore]
+fn acceptance_dimer_solve_two_levels() {
+    let keep = std::env::var_os("TRIMER_RECORD").is_some().then(solve_dir);
+    let runner = ProcessRunner::locate(None, Precision::Double, keep).expect("evolver installed");
+    check_dimer_solve(&runner);
+}
+
+/// `solve --morphology dimer` on the recorded V = 0.13 two-level run (default suite).
+#[test]
+fn dimer_solve_replay() {
+    check_dimer_solve(&trimer::runner::ReplayRunner::new(solve_dir()).unwrap());
 }
