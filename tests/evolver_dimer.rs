@@ -1,5 +1,6 @@
 //! The dimer in Surface Evolver (issue 4): the paper's dimer window at
-//! s12 = 0 by gradient flow, real runs (ignored) and replays of recorded runs.
+//! s12 = 0 by gradient flow and the two-level `solve` at V = 0.13 (with its
+//! Newton diagnostic), real runs (ignored) and replays of recorded runs.
 
 use std::path::PathBuf;
 
@@ -130,4 +131,26 @@ fn acceptance_dimer_solve_two_levels() {
 #[test]
 fn dimer_solve_replay() {
     check_dimer_solve(&trimer::runner::ReplayRunner::new(solve_dir()).unwrap());
+}
+
+/// The replays above are only meaningful if the recordings are of the jobs
+/// the generator writes today (the replay runner does not compare scripts):
+/// the recorded `.fe`/`.cmd` of every dimer fixture equal the generated ones.
+#[test]
+fn dimer_recordings_are_the_generated_jobs() {
+    use trimer::driver::dimer::{flow_job, solve_job};
+    let opts = EvolverOptions::default();
+    let mut jobs = Vec::new();
+    for (v, _, blocks) in DIMER_WINDOW {
+        let scene = dimer_scene(v);
+        jobs.push((dimer_dir(v), flow_job(&scene, &opts, &ThreeSettings::for_scene(&scene), blocks, None).unwrap().1));
+    }
+    jobs.push((solve_dir(), solve_job(&dimer_scene(0.13), &opts).unwrap()));
+    for (dir, job) in jobs {
+        for (ext, text) in [("fe", &job.datafile), ("cmd", &job.script)] {
+            let path = dir.join(&job.name).join(format!("{}.{ext}", job.name));
+            let recorded = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            assert!(recorded == *text, "{} is not the generated job (re-record with TRIMER_RECORD=1)", path.display());
+        }
+    }
 }
