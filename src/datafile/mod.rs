@@ -17,6 +17,7 @@
 //!
 //! Output is deterministic: the same inputs give the same bytes.
 pub mod bridge;
+pub mod chimera;
 pub mod three;
 pub mod three_bridges;
 

@@ -1,6 +1,7 @@
 //! The evolver engine: drives refinement, convergence checks, error estimates
 //! and the energy-route cross-check for a scene, through an `EvolverRunner`.
 pub mod bridge;
+pub mod chimera;
 pub mod dimer;
 pub mod three;
 pub mod three_bridges;
@@ -57,6 +58,7 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
     match scene.beads.len() {
         2 => bridge::solve(scene, opts, runner),
         3 if scene.morphology == crate::scene::Morphology::Bridges => three_bridges::solve(scene, opts, runner),
+        3 if scene.morphology == crate::scene::Morphology::Chimera => chimera::solve(scene, opts, runner),
         3 => three::solve(scene, opts, runner),
         n => Err(TrimerError::invalid("beads", n, "the evolver engine handles two or three beads")),
     }

@@ -1,0 +1,383 @@
+//! Evolver engine for the chimera (paper III.A: a dimer at the contacts 13,
+//! 23 plus a separate pendular bridge across the gap 12, one liquid body at
+//! one pressure): the dimer's continuation from 20 deg, a gradient flow at
+//! fixed total V with the dimer's throat meniscus and the gap bridge's neck
+//! tracked, the classification of what the surface became, forces on every
+//! cap, the two component volumes, and a stability probe (`crate::stability`,
+//! fixed V, quarter-symmetric modes only). Newton is not used: as on the
+//! dimer (`super::dimer`), the result is a gradient-flow state.
+
+use std::time::Instant;
+
+use nalgebra::Vector3;
+use serde::Serialize;
+
+use super::EvolverOptions;
+use super::three::{analyse_level, stage_records, LevelAnalysis, StageRecord};
+use crate::datafile::chimera::{component_volumes, files, ChimeraModel, ChimeraSettings, StartSplit, CON_GAP_CAP, FLOW_DUMP};
+use crate::dump::{parse_dump, parse_results};
+use crate::error::{log_tail, Result, TrimerError};
+use crate::forces::{bead_forces, contact_edges, reassemble, virtual_work_forces, Mirror};
+use crate::runner::{EvolverJob, EvolverRunner};
+use crate::scene::{Control, Morphology, Scene};
+use crate::solution::{EngineKind, Solution, Termination};
+
+/// What the chimera's gradient flow ended in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ChimeraOutcome {
+    /// Both components persist with open necks, and the dimer's throat
+    /// meniscus and the gap neck moved less than [`STATIONARY_TOL`] over the
+    /// second half of the flow.
+    Chimera,
+    /// The gap bridge's neck closed (radius below [`NECK_CLOSED`]): it drained
+    /// into the dimer.
+    GapDrained,
+    /// The dimer's neck closed onto bead 3 (throat meniscus within
+    /// [`NECK_CLOSED`] of its surface): the dimer de-coalesces into bridges.
+    DeCoalesced,
+    /// The components met: the dimer's throat meniscus reached the gap
+    /// bridge's neck, or the two contact lines on bead 2 came within
+    /// [`CONTACT_MERGED`] (coalescence into a trimer).
+    Merged,
+    /// Still moving at the end of the flow.
+    Moving,
+}
+
+impl ChimeraOutcome {
+    /// The morphology the surface is (or is heading to).
+    pub fn morphology(self) -> Morphology {
+        match self {
+            ChimeraOutcome::Chimera => Morphology::Chimera,
+            ChimeraOutcome::GapDrained => Morphology::Dimer,
+            ChimeraOutcome::DeCoalesced => Morphology::Bridges,
+            ChimeraOutcome::Merged => Morphology::Trimer,
+            ChimeraOutcome::Moving => Morphology::Other,
+        }
+    }
+}
+
+/// Largest movement of the tracked points over the second half of the flow
+/// that counts as stationary (the dimer's value).
+pub const STATIONARY_TOL: f64 = 2e-3;
+/// A neck radius (gap bridge) or meniscus distance (dimer) below this is closed.
+pub const NECK_CLOSED: f64 = 2e-3;
+/// Contact lines on bead 2 nearer than this have merged.
+pub const CONTACT_MERGED: f64 = 5e-3;
+
+/// The tracked points of one flow block, from the vertices on both mirror
+/// planes (x = 0, z = 0).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Track {
+    /// y of the dimer's throat meniscus on the seam (the largest y).
+    pub seam_y: f64,
+    /// y of the gap bridge's neck, top (towards bead 3) and bottom.
+    pub gap_top_y: f64,
+    pub gap_bottom_y: f64,
+    /// Smallest distance between the two contact lines on bead 2.
+    pub cap_separation: f64,
+}
+
+impl Track {
+    pub fn gap_neck_radius(&self) -> f64 {
+        0.5 * (self.gap_top_y - self.gap_bottom_y)
+    }
+}
+
+/// The chimera's flow and its analysis.
+#[derive(Clone, Debug)]
+pub struct ChimeraFlow {
+    pub model: ChimeraModel,
+    pub split: StartSplit,
+    pub stages: Vec<StageRecord>,
+    pub track: Vec<Track>,
+    pub energy: Vec<f64>,
+    pub pressure: Vec<f64>,
+    pub guard_hits: Vec<usize>,
+    /// Meniscus distance of the dimer (seam to bead 3's surface) at the end.
+    pub d: f64,
+    pub outcome: ChimeraOutcome,
+    /// Whole-surface volumes of the dimer and the gap bridge (from the dump).
+    pub dimer_volume: f64,
+    pub gap_volume: f64,
+    /// Evolver's body volume (whole surface).
+    pub volume: f64,
+    /// Contact-line and virtual-work forces of all caps (`analyse_level`;
+    /// its d and morphology are the trimer's and not used here).
+    pub analysis: LevelAnalysis,
+    /// F12 of the gap bridge alone (its cap's contact-line force on bead 1
+    /// projected on n12, attractive positive), and by virtual work.
+    pub gap_f12: f64,
+    pub gap_f12_virtual_work: f64,
+    pub stability: std::result::Result<crate::stability::Stability, String>,
+    pub facets: usize,
+}
+
+impl ChimeraFlow {
+    /// A chimera that is stationary and of Hessian index 0 for the modes the
+    /// quarter model keeps (a necessary condition of metastability).
+    pub fn stable(&self) -> bool {
+        self.outcome == ChimeraOutcome::Chimera && self.stability.as_ref().is_ok_and(|s| s.stable)
+    }
+}
+
+/// Classifies a flow from its tracked points (see [`ChimeraOutcome`]).
+pub fn classify(track: &[Track], y_bead3_bottom: f64) -> ChimeraOutcome {
+    let Some(last) = track.last() else { return ChimeraOutcome::Moving };
+    let d = y_bead3_bottom - last.seam_y;
+    if last.cap_separation < CONTACT_MERGED || last.seam_y <= last.gap_top_y + NECK_CLOSED {
+        return ChimeraOutcome::Merged;
+    }
+    if last.gap_neck_radius() < NECK_CLOSED {
+        return ChimeraOutcome::GapDrained;
+    }
+    if d < NECK_CLOSED {
+        return ChimeraOutcome::DeCoalesced;
+    }
+    let half = &track[(track.len() / 2).saturating_sub(1)..];
+    let drift = half
+        .iter()
+        .map(|t| (t.seam_y - last.seam_y).abs().max((t.gap_top_y - last.gap_top_y).abs()).max((t.gap_bottom_y - last.gap_bottom_y).abs()))
+        .fold(0.0, f64::max);
+    if track.len() >= 2 && drift < STATIONARY_TOL { ChimeraOutcome::Chimera } else { ChimeraOutcome::Moving }
+}
+
+/// The tracked points from the `TRIMER seam y z` lines of one block: the
+/// largest y is the dimer's meniscus, the smallest the gap neck's bottom, the
+/// middle one the gap neck's top.
+fn track_of(seam: &[(f64, f64)], sep: f64) -> Option<Track> {
+    if seam.len() != 3 {
+        return None;
+    }
+    let mut y: Vec<f64> = seam.iter().map(|s| s.0).collect();
+    y.sort_by(|a, b| a.total_cmp(b));
+    Some(Track { seam_y: y[2], gap_top_y: y[1], gap_bottom_y: y[0], cap_separation: sep })
+}
+
+/// Runs a chimera scene: continuation, `set.blocks` flow blocks, dump,
+/// stability probe; then classifies and analyses the final state.
+pub fn chimera_flow(scene: &Scene, opts: &EvolverOptions, set: &ChimeraSettings, runner: &dyn EvolverRunner) -> Result<ChimeraFlow> {
+    use crate::stability::{parse, script_fragment, NormalField, Probe};
+    if opts.full {
+        return Err(TrimerError::invalid("model", "full", "the chimera is built for the quarter model only (s13 = s23 = 0)"));
+    }
+    if !matches!(scene.control, Control::Volume(_)) {
+        return Err(TrimerError::invalid("control", "pressure", "the chimera runs in volume control"));
+    }
+    if set.blocks < 2 {
+        return Err(TrimerError::invalid("flow blocks", set.blocks, "at least 2"));
+    }
+    let model = ChimeraModel::new(scene)?;
+    let probe = Probe::new(scene.control, NormalField::Surface, true);
+    let f = files(scene, &model, set, &script_fragment(&probe)?)?;
+    let job = EvolverJob { name: "chimera_flow".into(), datafile: f.datafile, script: f.script, outputs: vec![FLOW_DUMP.to_string()], timeout: opts.timeout };
+    let run = runner.run(&job)?;
+    let res = parse_results(&run.log)?;
+    let stages = stage_records(&res);
+    if let Some(fl) = res.series("fail").next() {
+        return Err(TrimerError::NotConverged {
+            reason: format!("chimera continuation stage {} failed its geometry checks (min clearance {:.3e}, min 1+p.u {:.3e}); stages: {stages:?}", fl[0], fl.get(1).copied().unwrap_or(f64::NAN), fl.get(2).copied().unwrap_or(f64::NAN)),
+        });
+    }
+    // Pair the flow lines with the seam lines that follow each.
+    let mut track = Vec::new();
+    let (mut energy, mut pressure, mut guard_hits) = (Vec::new(), Vec::new(), Vec::new());
+    let mut pending: Option<f64> = None;
+    let mut seam: Vec<(f64, f64)> = Vec::new();
+    let flush = |sep: Option<f64>, seam: &mut Vec<(f64, f64)>, track: &mut Vec<Track>| -> Result<()> {
+        if let Some(sep) = sep {
+            let t = track_of(seam, sep).ok_or_else(|| TrimerError::Parse {
+                what: format!("chimera flow block {}: {} vertices on both mirror planes, expected 3 (dimer meniscus, gap neck top and bottom)", track.len() + 1, seam.len()),
+                log_tail: log_tail(&run.log, 20),
+            })?;
+            track.push(t);
+        }
+        seam.clear();
+        Ok(())
+    };
+    for line in run.log.lines() {
+        let mut w = line.split_whitespace();
+        if w.next() != Some("TRIMER") {
+            continue;
+        }
+        let key = w.next().unwrap_or("");
+        let nums: Vec<f64> = w.filter_map(|x| x.parse().ok()).collect();
+        match key {
+            "flow" if nums.len() >= 5 => {
+                flush(pending.take(), &mut seam, &mut track)?;
+                energy.push(nums[0]);
+                pressure.push(nums[1]);
+                guard_hits.push(nums[3] as usize);
+                pending = Some(nums[4]);
+            }
+            "seam" if nums.len() >= 2 && pending.is_some() => seam.push((nums[0], nums[1])),
+            _ => {}
+        }
+    }
+    flush(pending.take(), &mut seam, &mut track)?;
+    if track.len() != set.blocks as usize {
+        return Err(TrimerError::Parse { what: format!("chimera flow: {} blocks reported, {} run", track.len(), set.blocks), log_tail: log_tail(&run.log, 20) });
+    }
+    if energy.iter().chain(&pressure).any(|x| !x.is_finite()) {
+        return Err(TrimerError::NotConverged { reason: "chimera flow: non-finite energy or pressure (the evolution blew up)".into() });
+    }
+    let bead3 = &scene.beads[2];
+    let y3 = bead3.center.y - bead3.radius;
+    let outcome = classify(&track, y3);
+    let d = y3 - track.last().map(|t| t.seam_y).unwrap_or(f64::NAN);
+    let p_last = *pressure.last().unwrap_or(&f64::NAN);
+    let dump = run.file(FLOW_DUMP)?;
+    let mesh = parse_dump(dump)?;
+    super::check_geometry(&mesh, scene, 0, |c| model.bead_of(c))?;
+    let (dimer_volume, gap_volume) = component_volumes(&mesh, &model)?;
+    let volume = 4.0 * mesh.bodies.first().and_then(|b| b.volume).unwrap_or(f64::NAN);
+    let analysis = analyse_level(&model.three, scene.theta0(), p_last, dump)?;
+    let mirrors = [Mirror::z0(), Mirror::x0()];
+    let gap_map = [(CON_GAP_CAP, model.gap_cap.bead)];
+    let gap_edges = reassemble(&contact_edges(&mesh, &gap_map, &scene.beads)?, &mirrors, &scene.beads)?;
+    let gap_forces = bead_forces(&gap_edges, &scene.beads, scene.theta0(), p_last);
+    let n12 = scene.unit(0, 1);
+    let gap_f12 = gap_forces[0].dot(&n12);
+    let gap_vw = virtual_work_forces(&mesh, &gap_map, &scene.beads, p_last, &mirrors)?;
+    let gap_f12_virtual_work = gap_vw[0].dot(&n12);
+    let stability = parse(&run.log, &probe).map_err(|e| e.to_string()).and_then(|v| v.into_iter().next().ok_or_else(|| "no probe block".to_string()));
+    let facets = mesh.facets.len();
+    Ok(ChimeraFlow {
+        model,
+        split: f.start.split,
+        stages,
+        track,
+        energy,
+        pressure,
+        guard_hits,
+        d,
+        outcome,
+        dimer_volume,
+        gap_volume,
+        volume,
+        analysis,
+        gap_f12,
+        gap_f12_virtual_work,
+        stability,
+        facets,
+    })
+}
+
+/// `solve` for `--morphology chimera`: [`chimera_flow`] with the default
+/// settings. `converged` is false (a gradient-flow state, no Newton);
+/// `morphology` is what the surface became ([`ChimeraOutcome::morphology`]).
+/// F12, F13, F23 are the virtual-work forces of all caps (the contact-line
+/// ones are in the details as `F*_contact`); `F12_gap` is the gap bridge's own
+/// contact-line F12.
+pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<Solution> {
+    let t0 = Instant::now();
+    let set = ChimeraSettings::default();
+    let flow = chimera_flow(scene, opts, &set, runner)?;
+    Ok(solution(scene, opts, runner, &set, &flow, t0))
+}
+
+/// The result record of a chimera flow.
+pub fn solution(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner, set: &ChimeraSettings, flow: &ChimeraFlow, t0: Instant) -> Solution {
+    let a = &flow.analysis;
+    let net: Vector3<f64> = a.forces.iter().sum();
+    let scale = a.pairs.f12.abs().max(a.pairs.f13.unwrap_or(0.0).abs()).max(1e-12);
+    let what = match flow.outcome {
+        ChimeraOutcome::Chimera => "stationary chimera (dimer and gap bridge, both necks open)",
+        ChimeraOutcome::GapDrained => "the gap bridge drained into the dimer",
+        ChimeraOutcome::DeCoalesced => "the dimer's neck closed onto bead 3 (de-coalescence into bridges)",
+        ChimeraOutcome::Merged => "the dimer and the gap bridge met (coalescence towards a trimer)",
+        ChimeraOutcome::Moving => "still moving at the end of the flow",
+    };
+    let termination = Termination::Other(format!(
+        "chimera gradient flow of {} blocks (no Newton): {what}; {} free vertices on a guard at the end",
+        set.blocks,
+        flow.guard_hits.last().copied().unwrap_or(0)
+    ));
+    let st = flow.stability.as_ref().ok();
+    let last = flow.track.last();
+    let mut sol = Solution {
+        engine: EngineKind::Evolver,
+        morphology: flow.outcome.morphology(),
+        requested_morphology: scene.morphology,
+        control: scene.control,
+        theta0_deg: scene.theta0_deg,
+        gaps: scene.gaps3().map(|g| g.as_array().to_vec()).unwrap_or_default(),
+        volume: flow.volume,
+        pressure: *flow.pressure.last().unwrap_or(&f64::NAN),
+        energy: *flow.energy.last().unwrap_or(&f64::NAN),
+        f12: a.vw_pairs.f12,
+        f13: a.vw_pairs.f13,
+        f23: a.vw_pairs.f23,
+        force_vectors: a.vw_forces.iter().map(|f| [f.x, f.y, f.z]).collect(),
+        error_estimate: net.norm() / scale,
+        converged: false,
+        termination,
+        refinements: Some(0),
+        facets: Some(flow.facets),
+        wall_s: 0.0,
+        evolver_version: runner.version(),
+        provenance: super::provenance(runner, opts),
+        details: Default::default(),
+    }
+    .with_detail("model", "quarter")
+    .with_detail("chimera_outcome", flow.outcome)
+    .with_detail("d", flow.d)
+    .with_detail("volume_dimer", flow.dimer_volume)
+    .with_detail("volume_gap_bridge", flow.gap_volume)
+    .with_detail("gap_neck_radius", last.map(|t| t.gap_neck_radius()))
+    .with_detail("contact_line_separation_bead2", last.map(|t| t.cap_separation))
+    .with_detail("F12_gap", flow.gap_f12)
+    .with_detail("F12_gap_virtual_work", flow.gap_f12_virtual_work)
+    .with_detail("F12_contact", a.pairs.f12)
+    .with_detail("F13_contact", a.pairs.f13)
+    .with_detail("F23_contact", a.pairs.f23)
+    .with_detail("decomposition_residual", a.pairs.residual)
+    .with_detail("net_force", net.norm())
+    .with_detail("start_split", serde_json::json!({"pressure": flow.split.pressure, "dimer": flow.split.dimer_volume, "gap_bridge": flow.split.gap_volume}))
+    .with_detail("track", &flow.track)
+    .with_detail("flow_energy", &flow.energy)
+    .with_detail("guard_hits", &flow.guard_hits)
+    .with_detail("stable", flow.stable())
+    .with_detail("stability_symmetric_modes_only", true)
+    .with_detail("stability_ensemble", "volume")
+    .with_detail("lowest_eigenvalue", st.map(|s| s.lowest_eigenvalue))
+    .with_detail("hessian_index", st.map(|s| s.index))
+    .with_detail("eigenvalues", st.map(|s| s.eigenvalues.clone()));
+    if let Err(e) = &flow.stability {
+        sol = sol.with_detail("stability_error", e);
+    }
+    sol.wall_s = t0.elapsed().as_secs_f64();
+    sol
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn t(seam: f64, top: f64, bottom: f64, sep: f64) -> Track {
+        Track { seam_y: seam, gap_top_y: top, gap_bottom_y: bottom, cap_separation: sep }
+    }
+
+    #[test]
+    fn classification_of_tracks() {
+        let y3 = 0.7;
+        let still = vec![t(0.65, 0.25, -0.25, 0.1); 4];
+        assert_eq!(classify(&still, y3), ChimeraOutcome::Chimera);
+        let moving: Vec<Track> = (0..4).map(|k| t(0.65 - 0.01 * k as f64, 0.25, -0.25, 0.1)).collect();
+        assert_eq!(classify(&moving, y3), ChimeraOutcome::Moving);
+        assert_eq!(classify(&[t(0.65, 0.25, -0.25, 0.1), t(0.699, 0.25, -0.25, 0.1)], y3), ChimeraOutcome::DeCoalesced);
+        assert_eq!(classify(&[t(0.65, 0.001, -0.001, 0.1); 2], y3), ChimeraOutcome::GapDrained);
+        assert_eq!(classify(&[t(0.65, 0.25, -0.25, 0.001); 2], y3), ChimeraOutcome::Merged);
+        assert_eq!(classify(&[t(0.25, 0.25, -0.25, 0.1); 2], y3), ChimeraOutcome::Merged);
+        assert_eq!(classify(&[], y3), ChimeraOutcome::Moving);
+        assert_eq!(ChimeraOutcome::Merged.morphology(), Morphology::Trimer);
+    }
+
+    #[test]
+    fn track_sorts_the_three_mirror_vertices() {
+        let tr = track_of(&[(0.2, 0.0), (0.6, 0.0), (-0.2, 0.0)], 0.3).unwrap();
+        assert_eq!((tr.seam_y, tr.gap_top_y, tr.gap_bottom_y), (0.6, 0.2, -0.2));
+        assert!((tr.gap_neck_radius() - 0.2).abs() < 1e-15);
+        assert!(track_of(&[(0.1, 0.0)], 0.3).is_none());
+    }
+}
