@@ -127,9 +127,9 @@ impl Default for ChimeraSettings {
             stages: 10,
             stage_blocks: 8,
             pre_refine: 2,
-            n_phi: 2,
+            n_phi: 4,
             gap_volume: None,
-            blocks: 40,
+            blocks: 60,
             min_cap_separation: 0.02,
         }
     }
@@ -355,10 +355,15 @@ pub fn files(scene: &Scene, model: &ChimeraModel, set: &ChimeraSettings, probe: 
         pre_newton_blocks: 0,
     };
     let full = script(&model.three, &sspec)?;
-    // The generated levels start at `level := 0; ...`; the flow replaces them.
-    let cut = full
-        .find("\nlevel := 0;")
-        .ok_or_else(|| TrimerError::NoSolution("chimera script: no level section in the generated three-bead script".into()))?;
+    // The generated stages start at `stage := 1; ...` and the levels at
+    // `level := 0; ...`: the stages get a seam print, the flow replaces the levels.
+    let missing = |what: &str| TrimerError::NoSolution(format!("chimera script: no {what} section in the generated three-bead script"));
+    let first = full.find("\nstage := 1;").ok_or_else(|| missing("stage"))?;
+    let cut = full.find("\nlevel := 0;").ok_or_else(|| missing("level"))?;
+    let stages: String = full[first + 1..=cut]
+        .lines()
+        .map(|l| if l.starts_with("stage := ") { format!("{} stage_seam_out();\n", l) } else { format!("{l}\n") })
+        .collect();
     let mut release = String::new();
     for el in ["vertex", "edge", "facet"] {
         for i in 0..3 {
@@ -371,9 +376,10 @@ pub fn files(scene: &Scene, model: &ChimeraModel, set: &ChimeraSettings, probe: 
         .set("dimer_cap", CON_DIMER_CAP2.to_string())
         .set("dump", FLOW_DUMP)
         .set("release_guards", release)
+        .set("stages", stages)
         .set("probe", probe);
     let flow = fill("chimera_flow.cmd", FLOW_TEMPLATE, &vals)?;
-    let script = format!("{}{}", &full[..=cut], flow);
+    let script = format!("{}{}", &full[..=first], flow);
     Ok(ChimeraFiles { start, datafile: fe, script })
 }
 

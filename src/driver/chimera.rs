@@ -38,7 +38,7 @@ pub enum ChimeraOutcome {
     DeCoalesced,
     /// The components met: the dimer's throat meniscus reached the gap
     /// bridge's neck, or the two contact lines on bead 2 came within
-    /// [`CONTACT_MERGED`] (coalescence into a trimer).
+    /// [`CONTACT_MERGED`] or crossed ([`caps_overlap`]): coalescence into a trimer.
     Merged,
     /// Still moving at the end of the flow.
     Moving,
@@ -90,6 +90,9 @@ pub struct ChimeraFlow {
     pub model: ChimeraModel,
     pub split: StartSplit,
     pub stages: Vec<StageRecord>,
+    /// Per continuation stage: the tracked points' y (vertices on both
+    /// mirror planes), largest first (the first is the dimer's meniscus).
+    pub stage_seams: Vec<Vec<f64>>,
     pub track: Vec<Track>,
     pub energy: Vec<f64>,
     pub pressure: Vec<f64>,
@@ -97,6 +100,8 @@ pub struct ChimeraFlow {
     /// Meniscus distance of the dimer (seam to bead 3's surface) at the end.
     pub d: f64,
     pub outcome: ChimeraOutcome,
+    /// The two wetted caps on bead 2 overlap at the end ([`caps_overlap`]).
+    pub caps_overlap: bool,
     /// Whole-surface volumes of the dimer and the gap bridge (from the dump).
     pub dimer_volume: f64,
     pub gap_volume: f64,
@@ -154,6 +159,41 @@ fn track_of(seam: &[(f64, f64)], sep: f64) -> Option<Track> {
     Some(Track { seam_y: y[2], gap_top_y: y[1], gap_bottom_y: y[0], cap_separation: sep })
 }
 
+/// Whether the wetted caps of the gap bridge and the dimer on bead 2 overlap
+/// (their contact lines crossed: the components have met on the bead). Each
+/// cap's contact loop is closed over the mirror z = 0 and projected
+/// gnomonically about its pole; a contact vertex of the other cap inside
+/// that loop (winding number) means overlap. Vertices more than 80 deg from
+/// the pole cannot be inside a cap of the measured size and are skipped.
+pub fn caps_overlap(mesh: &crate::mesh::Mesh, model: &ChimeraModel) -> Result<bool> {
+    use crate::datafile::chimera::CON_DIMER_CAP2;
+    let beads = &model.three.beads;
+    let bead = &beads[1];
+    let dimer_pole = model.three.caps.iter().find(|c| c.constraint == CON_DIMER_CAP2).map(|c| c.pole).ok_or_else(|| TrimerError::NoSolution("chimera model without bead 2's dimer cap".into()))?;
+    let loop_of = |c: usize| -> Result<Vec<crate::forces::ContactEdge>> { reassemble(&contact_edges(mesh, &[(c, 1)], beads)?, &[Mirror::z0()], beads) };
+    let points = |c: usize| -> Vec<nalgebra::Point3<f64>> { mesh.vertices_on_constraint(c).into_iter().map(|v| mesh.vertices[v].pos).collect() };
+    let inside = |loop_: &[crate::forces::ContactEdge], pole: Vector3<f64>, q: nalgebra::Point3<f64>| -> bool {
+        let e1 = if pole.z.abs() < 0.9 { Vector3::z().cross(&pole).normalize() } else { Vector3::x().cross(&pole).normalize() };
+        let e2 = pole.cross(&e1);
+        let proj = |r: nalgebra::Point3<f64>| -> Option<(f64, f64)> {
+            let u = r - bead.center;
+            let h = u.dot(&pole);
+            (h > 0.17 * u.norm()).then(|| (u.dot(&e1) / h, u.dot(&e2) / h))
+        };
+        let Some((qx, qy)) = proj(q) else { return false };
+        let mut wind = 0.0;
+        for e in loop_ {
+            let (Some(a), Some(b)) = (proj(e.a), proj(e.b)) else { return false };
+            let (ax, ay, bx, by) = (a.0 - qx, a.1 - qy, b.0 - qx, b.1 - qy);
+            wind += (ax * by - ay * bx).atan2(ax * bx + ay * by);
+        }
+        wind.abs() > std::f64::consts::PI
+    };
+    let (gap_loop, dimer_loop) = (loop_of(CON_GAP_CAP)?, loop_of(CON_DIMER_CAP2)?);
+    Ok(points(CON_GAP_CAP).into_iter().any(|q| inside(&dimer_loop, dimer_pole, q))
+        || points(CON_DIMER_CAP2).into_iter().any(|q| inside(&gap_loop, model.gap_cap.pole, q)))
+}
+
 /// Runs a chimera scene: continuation, `set.blocks` flow blocks, dump,
 /// stability probe; then classifies and analyses the final state.
 pub fn chimera_flow(scene: &Scene, opts: &EvolverOptions, set: &ChimeraSettings, runner: &dyn EvolverRunner) -> Result<ChimeraFlow> {
@@ -183,6 +223,7 @@ pub fn chimera_flow(scene: &Scene, opts: &EvolverOptions, set: &ChimeraSettings,
     let mut track = Vec::new();
     let (mut energy, mut pressure, mut guard_hits) = (Vec::new(), Vec::new(), Vec::new());
     let mut pending: Option<f64> = None;
+    let mut stage_seams: Vec<Vec<f64>> = Vec::new();
     let mut seam: Vec<(f64, f64)> = Vec::new();
     let flush = |sep: Option<f64>, seam: &mut Vec<(f64, f64)>, track: &mut Vec<Track>| -> Result<()> {
         if let Some(sep) = sep {
@@ -211,10 +252,22 @@ pub fn chimera_flow(scene: &Scene, opts: &EvolverOptions, set: &ChimeraSettings,
                 pending = Some(nums[4]);
             }
             "seam" if nums.len() >= 2 && pending.is_some() => seam.push((nums[0], nums[1])),
+            "stage_seam" if nums.len() >= 2 => {
+                let k = nums[0] as usize;
+                if k >= 1 {
+                    if stage_seams.len() < k {
+                        stage_seams.resize(k, Vec::new());
+                    }
+                    stage_seams[k - 1].push(nums[1]);
+                }
+            }
             _ => {}
         }
     }
     flush(pending.take(), &mut seam, &mut track)?;
+    for s in &mut stage_seams {
+        s.sort_by(|a, b| b.total_cmp(a));
+    }
     if track.len() != set.blocks as usize {
         return Err(TrimerError::Parse { what: format!("chimera flow: {} blocks reported, {} run", track.len(), set.blocks), log_tail: log_tail(&run.log, 20) });
     }
@@ -223,11 +276,12 @@ pub fn chimera_flow(scene: &Scene, opts: &EvolverOptions, set: &ChimeraSettings,
     }
     let bead3 = &scene.beads[2];
     let y3 = bead3.center.y - bead3.radius;
-    let outcome = classify(&track, y3);
-    let d = y3 - track.last().map(|t| t.seam_y).unwrap_or(f64::NAN);
-    let p_last = *pressure.last().unwrap_or(&f64::NAN);
     let dump = run.file(FLOW_DUMP)?;
     let mesh = parse_dump(dump)?;
+    let caps_overlap = caps_overlap(&mesh, &model)?;
+    let outcome = if caps_overlap { ChimeraOutcome::Merged } else { classify(&track, y3) };
+    let d = y3 - track.last().map(|t| t.seam_y).unwrap_or(f64::NAN);
+    let p_last = *pressure.last().unwrap_or(&f64::NAN);
     super::check_geometry(&mesh, scene, 0, |c| model.bead_of(c))?;
     let (dimer_volume, gap_volume) = component_volumes(&mesh, &model)?;
     let volume = 4.0 * mesh.bodies.first().and_then(|b| b.volume).unwrap_or(f64::NAN);
@@ -246,12 +300,14 @@ pub fn chimera_flow(scene: &Scene, opts: &EvolverOptions, set: &ChimeraSettings,
         model,
         split: f.start.split,
         stages,
+        stage_seams,
         track,
         energy,
         pressure,
         guard_hits,
         d,
         outcome,
+        caps_overlap,
         dimer_volume,
         gap_volume,
         volume,
@@ -326,6 +382,7 @@ pub fn solution(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner
     .with_detail("volume_gap_bridge", flow.gap_volume)
     .with_detail("gap_neck_radius", last.map(|t| t.gap_neck_radius()))
     .with_detail("contact_line_separation_bead2", last.map(|t| t.cap_separation))
+    .with_detail("caps_overlap_bead2", flow.caps_overlap)
     .with_detail("F12_gap", flow.gap_f12)
     .with_detail("F12_gap_virtual_work", flow.gap_f12_virtual_work)
     .with_detail("F12_contact", a.pairs.f12)
@@ -335,6 +392,8 @@ pub fn solution(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner
     .with_detail("net_force", net.norm())
     .with_detail("start_split", serde_json::json!({"pressure": flow.split.pressure, "dimer": flow.split.dimer_volume, "gap_bridge": flow.split.gap_volume}))
     .with_detail("track", &flow.track)
+    .with_detail("continuation", &flow.stages)
+    .with_detail("continuation_seams", &flow.stage_seams)
     .with_detail("flow_energy", &flow.energy)
     .with_detail("guard_hits", &flow.guard_hits)
     .with_detail("stable", flow.stable())
