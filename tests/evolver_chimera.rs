@@ -1,0 +1,142 @@
+//! The chimera in Surface Evolver (paper III.A): a dimer plus a separate
+//! bridge across the gap 12, one liquid body. Real runs (ignored) and replays
+//! of recorded runs (default suite) of a metastable chimera and a decay.
+
+use std::path::PathBuf;
+
+use trimer::axisym::{solve_bridge, Branch};
+use trimer::datafile::chimera::ChimeraSettings;
+use trimer::driver::chimera::{chimera_flow, ChimeraFlow, ChimeraOutcome, NECK_CLOSED};
+use trimer::driver::EvolverOptions;
+use trimer::runner::{EvolverRunner, Precision, ProcessRunner, ReplayRunner};
+use trimer::{Control, Gaps3, Morphology, Scene};
+
+fn scene(s12: f64, v: f64) -> Scene {
+    Scene::three_beads(Gaps3 { s12, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(v), Morphology::Chimera).unwrap()
+}
+
+/// (s12, V, what the flow ends in), measured (README, chimera section): the
+/// metastable chimera at V = 0.23 and, at V = 0.20, the dimer's neck closing
+/// onto bead 3 (during the continuation, at 7.4 deg) and staying closed.
+const SCENES: [(f64, f64, ChimeraOutcome); 2] = [(0.1, 0.23, ChimeraOutcome::Chimera), (0.1, 0.2, ChimeraOutcome::DeCoalesced)];
+
+fn dir(s12: f64, v: f64) -> PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("tests/data/chimera/s12_{s12}_V{v}"))
+}
+
+fn check(flow: &ChimeraFlow, s12: f64, v: f64, expect: ChimeraOutcome) {
+    let last = flow.track.last().unwrap();
+    eprintln!(
+        "s12 {s12} V {v}: {:?} P {:.5} E {:.6} d {:.4} V_dimer {:.5} V_gap {:.5} neck {:.4} sep {:.4} F12 {:.4} F13 {:.4} F23 {:.4} F12_gap {:.4} (vw {:.4}) stability {:?}",
+        flow.outcome,
+        flow.pressure.last().unwrap(),
+        flow.energy.last().unwrap(),
+        flow.d,
+        flow.dimer_volume,
+        flow.gap_volume,
+        last.gap_neck_radius(),
+        last.cap_separation,
+        flow.analysis.vw_pairs.f12,
+        flow.analysis.vw_pairs.f13.unwrap(),
+        flow.analysis.vw_pairs.f23.unwrap(),
+        flow.gap_f12,
+        flow.gap_f12_virtual_work,
+        flow.stability
+    );
+    assert_eq!(flow.outcome, expect, "track {:?}", flow.track);
+    // One body: the two components' volumes (facets + caps of each piece,
+    // computed from the dump) add up to evolver's body volume and to V.
+    assert!((flow.volume - v).abs() < 1e-5 * v, "body volume {}", flow.volume);
+    assert!((flow.dimer_volume + flow.gap_volume - flow.volume).abs() < 1e-9, "{} + {} vs {}", flow.dimer_volume, flow.gap_volume, flow.volume);
+    assert!(flow.gap_volume > 0.0 && flow.dimer_volume > flow.gap_volume);
+    // Mirror symmetry x = 0: F13 = F23.
+    let (f13, f23) = (flow.analysis.vw_pairs.f13.unwrap(), flow.analysis.vw_pairs.f23.unwrap());
+    assert!((f13 - f23).abs() < 1e-9 * f13.abs(), "F13 {f13} F23 {f23}");
+    assert!(f13 > 0.0);
+    // The gap bridge is a two-bead bridge at the common pressure: its volume and
+    // F12 against the exact engine at that P (level-0 mesh).
+    let p = *flow.pressure.last().unwrap();
+    let exact = solve_bridge(s12, 5f64.to_radians(), Control::Pressure(p), Branch::Stable).unwrap();
+    let (ev, ef) = ((flow.gap_volume - exact.volume) / exact.volume, (flow.gap_f12_virtual_work - exact.force) / exact.force);
+    eprintln!("  exact gap bridge at P {p:.5}: V {:.5} F12 {:.5} neck {:.4}; rel. errors V {ev:.2e} F12(vw) {ef:.2e} F12(contact) {:.2e}", exact.volume, exact.force, exact.neck_radius, (flow.gap_f12 - exact.force) / exact.force);
+    assert!(ev.abs() < 0.03 && ef.abs() < 0.012, "V {ev:e} F12 {ef:e}");
+    assert!((last.gap_neck_radius() - exact.neck_radius).abs() < 0.02, "neck {} vs {}", last.gap_neck_radius(), exact.neck_radius);
+    match expect {
+        ChimeraOutcome::Chimera => {
+            // both necks open, index 0 for the symmetric modes
+            assert!(flow.d > 10.0 * NECK_CLOSED, "d {}", flow.d);
+            let st = flow.stability.as_ref().unwrap();
+            assert_eq!(st.index, 0, "{st:?}");
+            assert!(st.lowest_eigenvalue > 0.0 && st.symmetric_modes_only);
+            assert!(flow.stable());
+        }
+        ChimeraOutcome::DeCoalesced => {
+            assert!(flow.d < NECK_CLOSED, "d {}", flow.d);
+            assert!(!flow.stable());
+        }
+        _ => {}
+    }
+}
+
+fn run_scenes(runner_for: impl Fn(f64, f64) -> Box<dyn EvolverRunner>) {
+    for (s12, v, expect) in SCENES {
+        let flow = chimera_flow(&scene(s12, v), &EvolverOptions::default(), &ChimeraSettings::default(), runner_for(s12, v).as_ref()).unwrap();
+        check(&flow, s12, v, expect);
+    }
+}
+
+/// Real runs (about 170 s each). With TRIMER_RECORD=1 they are kept under
+/// tests/data/chimera/ for the replay test.
+#[test]
+#[ignore]
+fn acceptance_chimera_and_decay() {
+    let record = std::env::var_os("TRIMER_RECORD").is_some();
+    run_scenes(|s12, v| {
+        let keep = record.then(|| dir(s12, v));
+        Box::new(ProcessRunner::locate(None, Precision::Double, keep).expect("evolver installed"))
+    });
+}
+
+/// Replay of the recorded runs (default suite).
+#[test]
+fn chimera_replay() {
+    run_scenes(|s12, v| Box::new(ReplayRunner::new(dir(s12, v)).unwrap()));
+}
+
+/// `solve --morphology chimera` on the recorded metastable chimera: the JSON
+/// says chimera, not converged (gradient flow), stable for symmetric modes,
+/// with both component volumes.
+#[test]
+fn chimera_solve_replay() {
+    let (s12, v, _) = SCENES[0];
+    let replay = ReplayRunner::new(dir(s12, v)).unwrap();
+    let sol = trimer::driver::solve(&scene(s12, v), &EvolverOptions::default(), &replay).unwrap();
+    assert_eq!(sol.morphology, Morphology::Chimera);
+    assert_eq!(sol.requested_morphology, Morphology::Chimera);
+    assert!(!sol.converged);
+    assert_eq!(sol.details["stable"], serde_json::json!(true));
+    assert_eq!(sol.details["stability_symmetric_modes_only"], serde_json::json!(true));
+    let (vd, vg) = (sol.details["volume_dimer"].as_f64().unwrap(), sol.details["volume_gap_bridge"].as_f64().unwrap());
+    assert!((vd + vg - v).abs() < 1e-5 * v);
+    assert!((sol.f13.unwrap() - sol.f23.unwrap()).abs() < 1e-9);
+}
+
+/// The overlap test of the two wetted caps on bead 2, on the recorded
+/// chimera's dump: apart as recorded; overlapping once the gap bridge's
+/// contact vertices are turned 40 deg about bead 2's centre towards bead 3.
+#[test]
+fn caps_overlap_detects_crossed_contact_lines() {
+    let (s12, v, _) = SCENES[0];
+    let text = std::fs::read_to_string(dir(s12, v).join("chimera_flow/chimera_flow.dmp")).unwrap();
+    let sc = scene(s12, v);
+    let model = trimer::datafile::chimera::ChimeraModel::new(&sc).unwrap();
+    let mesh = trimer::dump::parse_dump(&text).unwrap();
+    assert!(!trimer::driver::chimera::caps_overlap(&mesh, &model).unwrap());
+    let mut turned = mesh.clone();
+    let c = sc.beads[1].center;
+    let rot = nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::z_axis(), -40f64.to_radians());
+    for vtx in turned.vertices.iter_mut().filter(|v| v.constraints.contains(&trimer::datafile::chimera::CON_GAP_CAP)) {
+        vtx.pos = c + rot * (vtx.pos - c);
+    }
+    assert!(trimer::driver::chimera::caps_overlap(&turned, &model).unwrap());
+}
