@@ -15,13 +15,32 @@ fn scene(s12: f64, v: f64) -> Scene {
     Scene::three_beads(Gaps3 { s12, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(v), Morphology::Chimera).unwrap()
 }
 
-/// (s12, V, what the flow ends in), measured (README, chimera section): the
-/// metastable chimera at V = 0.23 and, at V = 0.20, the dimer's neck closing
-/// onto bead 3 (during the continuation, at 7.4 deg) and staying closed.
-const SCENES: [(f64, f64, ChimeraOutcome); 2] = [(0.1, 0.23, ChimeraOutcome::Chimera), (0.1, 0.2, ChimeraOutcome::DeCoalesced)];
+/// A recorded scene: gaps (s12, 0, 0), the volume V of the continuation and
+/// first flow, then volume steps (V_k, blocks), and what the last leg ends
+/// in, measured (README, chimera section).
+struct Case {
+    name: &'static str,
+    s12: f64,
+    v: f64,
+    steps: &'static [(f64, u32)],
+    expect: ChimeraOutcome,
+}
 
-fn dir(s12: f64, v: f64) -> PathBuf {
-    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("tests/data/chimera/s12_{s12}_V{v}"))
+/// The metastable chimera at s12 = 0.1, V = 0.23, and its decays: the
+/// volume lowered to 0.20 (the dimer's neck closes onto bead 3:
+/// de-coalescence) and raised to 0.25 (the components meet: towards a trimer).
+const CASES: [Case; 3] = [
+    Case { name: "s12_0.1_V0.23", s12: 0.1, v: 0.23, steps: &[], expect: ChimeraOutcome::Chimera },
+    Case { name: "s12_0.1_V0.23_to_0.2", s12: 0.1, v: 0.23, steps: &[(0.2, 40)], expect: ChimeraOutcome::DeCoalesced },
+    Case { name: "s12_0.1_V0.23_to_0.25", s12: 0.1, v: 0.23, steps: &[(0.25, 40)], expect: ChimeraOutcome::Merged },
+];
+
+fn dir(name: &str) -> PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("tests/data/chimera/{name}"))
+}
+
+fn settings(c: &Case) -> ChimeraSettings {
+    ChimeraSettings { volume_steps: c.steps.to_vec(), ..ChimeraSettings::default() }
 }
 
 fn check(flow: &ChimeraFlow, s12: f64, v: f64, expect: ChimeraOutcome) {
@@ -54,13 +73,16 @@ fn check(flow: &ChimeraFlow, s12: f64, v: f64, expect: ChimeraOutcome) {
     assert!((f13 - f23).abs() < 1e-9 * f13.abs(), "F13 {f13} F23 {f23}");
     assert!(f13 > 0.0);
     // The gap bridge is a two-bead bridge at the common pressure: its volume and
-    // F12 against the exact engine at that P (level-0 mesh).
-    let p = *flow.pressure.last().unwrap();
-    let exact = solve_bridge(s12, 5f64.to_radians(), Control::Pressure(p), Branch::Stable).unwrap();
-    let (ev, ef) = ((flow.gap_volume - exact.volume) / exact.volume, (flow.gap_f12_virtual_work - exact.force) / exact.force);
-    eprintln!("  exact gap bridge at P {p:.5}: V {:.5} F12 {:.5} neck {:.4}; rel. errors V {ev:.2e} F12(vw) {ef:.2e} F12(contact) {:.2e}", exact.volume, exact.force, exact.neck_radius, (flow.gap_f12 - exact.force) / exact.force);
-    assert!(ev.abs() < 0.03 && ef.abs() < 0.012, "V {ev:e} F12 {ef:e}");
-    assert!((last.gap_neck_radius() - exact.neck_radius).abs() < 0.02, "neck {} vs {}", last.gap_neck_radius(), exact.neck_radius);
+    // F12 against the exact engine at that P (level-0 mesh). Not for a merger:
+    // the state is still moving there.
+    if expect != ChimeraOutcome::Merged {
+        let p = *flow.pressure.last().unwrap();
+        let exact = solve_bridge(s12, 5f64.to_radians(), Control::Pressure(p), Branch::Stable).unwrap();
+        let (ev, ef) = ((flow.gap_volume - exact.volume) / exact.volume, (flow.gap_f12_virtual_work - exact.force) / exact.force);
+        eprintln!("  exact gap bridge at P {p:.5}: V {:.5} F12 {:.5} neck {:.4}; rel. errors V {ev:.2e} F12(vw) {ef:.2e} F12(contact) {:.2e}", exact.volume, exact.force, exact.neck_radius, (flow.gap_f12 - exact.force) / exact.force);
+        assert!(ev.abs() < 0.03 && ef.abs() < 0.012, "V {ev:e} F12 {ef:e}");
+        assert!((last.gap_neck_radius() - exact.neck_radius).abs() < 0.02, "neck {} vs {}", last.gap_neck_radius(), exact.neck_radius);
+    }
     match expect {
         ChimeraOutcome::Chimera => {
             // both necks open, index 0 for the symmetric modes
@@ -74,25 +96,32 @@ fn check(flow: &ChimeraFlow, s12: f64, v: f64, expect: ChimeraOutcome) {
             assert!(flow.d < NECK_CLOSED, "d {}", flow.d);
             assert!(!flow.stable());
         }
+        ChimeraOutcome::Merged => {
+            // the contact lines on bead 2 crossed, or the dimer's meniscus reached the gap neck
+            let last = flow.track.last().unwrap();
+            assert!(flow.caps_overlap || last.seam_y <= last.gap_top_y + NECK_CLOSED, "{last:?}");
+            assert!(!flow.stable());
+        }
         _ => {}
     }
 }
 
-fn run_scenes(runner_for: impl Fn(f64, f64) -> Box<dyn EvolverRunner>) {
-    for (s12, v, expect) in SCENES {
-        let flow = chimera_flow(&scene(s12, v), &EvolverOptions::default(), &ChimeraSettings::default(), runner_for(s12, v).as_ref()).unwrap();
-        check(&flow, s12, v, expect);
+fn run_scenes(runner_for: impl Fn(&str) -> Box<dyn EvolverRunner>) {
+    for c in &CASES {
+        let flow = chimera_flow(&scene(c.s12, c.v), &EvolverOptions::default(), &settings(c), runner_for(c.name).as_ref()).unwrap();
+        let v_end = c.steps.last().map(|s| s.0).unwrap_or(c.v);
+        check(&flow, c.s12, v_end, c.expect);
     }
 }
 
-/// Real runs (about 170 s each). With TRIMER_RECORD=1 they are kept under
+/// Real runs (about 170 s, 230 s, 230 s). With TRIMER_RECORD=1 they are kept under
 /// tests/data/chimera/ for the replay test.
 #[test]
 #[ignore]
 fn acceptance_chimera_and_decay() {
     let record = std::env::var_os("TRIMER_RECORD").is_some();
-    run_scenes(|s12, v| {
-        let keep = record.then(|| dir(s12, v));
+    run_scenes(|name| {
+        let keep = record.then(|| dir(name));
         Box::new(ProcessRunner::locate(None, Precision::Double, keep).expect("evolver installed"))
     });
 }
@@ -100,7 +129,7 @@ fn acceptance_chimera_and_decay() {
 /// Replay of the recorded runs (default suite).
 #[test]
 fn chimera_replay() {
-    run_scenes(|s12, v| Box::new(ReplayRunner::new(dir(s12, v)).unwrap()));
+    run_scenes(|name| Box::new(ReplayRunner::new(dir(name)).unwrap()));
 }
 
 /// `solve --morphology chimera` on the recorded metastable chimera: the JSON
@@ -108,8 +137,8 @@ fn chimera_replay() {
 /// with both component volumes.
 #[test]
 fn chimera_solve_replay() {
-    let (s12, v, _) = SCENES[0];
-    let replay = ReplayRunner::new(dir(s12, v)).unwrap();
+    let (s12, v) = (CASES[0].s12, CASES[0].v);
+    let replay = ReplayRunner::new(dir(CASES[0].name)).unwrap();
     let sol = trimer::driver::solve(&scene(s12, v), &EvolverOptions::default(), &replay).unwrap();
     assert_eq!(sol.morphology, Morphology::Chimera);
     assert_eq!(sol.requested_morphology, Morphology::Chimera);
@@ -126,8 +155,8 @@ fn chimera_solve_replay() {
 /// contact vertices are turned 40 deg about bead 2's centre towards bead 3.
 #[test]
 fn caps_overlap_detects_crossed_contact_lines() {
-    let (s12, v, _) = SCENES[0];
-    let text = std::fs::read_to_string(dir(s12, v).join("chimera_flow/chimera_flow.dmp")).unwrap();
+    let (s12, v) = (CASES[0].s12, CASES[0].v);
+    let text = std::fs::read_to_string(dir(CASES[0].name).join("chimera_flow/chimera_flow.dmp")).unwrap();
     let sc = scene(s12, v);
     let model = trimer::datafile::chimera::ChimeraModel::new(&sc).unwrap();
     let mesh = trimer::dump::parse_dump(&text).unwrap();

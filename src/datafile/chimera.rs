@@ -114,6 +114,10 @@ pub struct ChimeraSettings {
     pub gap_volume: Option<f64>,
     /// Gradient-flow blocks after the continuation (each 10 x (g, u, V) + g).
     pub blocks: u32,
+    /// Volume steps after the first flow: (whole-surface V, blocks) legs,
+    /// each setting the body's target to V and flowing (the decay of a
+    /// chimera on a volume change). Empty: the scene's V only.
+    pub volume_steps: Vec<(f64, u32)>,
     /// Smallest start separation (distance) of the two contact lines on bead 2.
     pub min_cap_separation: f64,
 }
@@ -130,6 +134,7 @@ impl Default for ChimeraSettings {
             n_phi: 4,
             gap_volume: None,
             blocks: 60,
+            volume_steps: Vec::new(),
             min_cap_separation: 0.02,
         }
     }
@@ -323,8 +328,9 @@ pub struct ChimeraFiles {
 /// The `.fe` and `.cmd` of a chimera flow: datafile at the start angle and
 /// start volume; script: the dimer's continuation (`datafile::three::script`,
 /// theta0 and V moved together over `stages`), then `blocks` relaxation blocks
-/// that print `TRIMER flow E P minclear ghits sep` and one `TRIMER seam y z`
-/// per vertex on both mirror planes, then a dump ([`FLOW_DUMP`]), the guards
+/// (and the legs of `volume_steps`) that print `TRIMER flow E P minclear ghits
+/// sep leg` and one `TRIMER seam id y z` per vertex on both mirror planes,
+/// then a dump ([`FLOW_DUMP`]), the guards
 /// released, and `probe` (evolver commands of a stability probe) appended.
 pub fn files(scene: &Scene, model: &ChimeraModel, set: &ChimeraSettings, probe: &str) -> Result<ChimeraFiles> {
     let start = chimera_start(scene, model, set)?;
@@ -371,7 +377,14 @@ pub fn files(scene: &Scene, model: &ChimeraModel, set: &ChimeraSettings, probe: 
         }
     }
     let mut vals = Values::new();
-    vals.set("blocks", set.blocks.to_string())
+    let mut legs = format!("leg := 0; flow_blocks({});\n", set.blocks);
+    for (k, &(vk, nb)) in set.volume_steps.iter().enumerate() {
+        if !(vk > 0.0 && vk.is_finite()) || nb == 0 {
+            return Err(TrimerError::invalid("volume step", format!("({vk}, {nb})"), "a positive volume and at least one block"));
+        }
+        legs.push_str(&format!("leg := {}; body[1].target := {}; recalc; flow_blocks({nb});\n", k + 1, fmt_num(vk / 4.0)));
+    }
+    vals.set("legs", legs)
         .set("gap_cap", CON_GAP_CAP.to_string())
         .set("dimer_cap", CON_DIMER_CAP2.to_string())
         .set("dump", FLOW_DUMP)

@@ -76,6 +76,8 @@ pub struct Track {
     pub gap_bottom_y: f64,
     /// Smallest distance between the two contact lines on bead 2.
     pub cap_separation: f64,
+    /// Flow leg (0: at the scene's V; k: after the k-th volume step).
+    pub leg: usize,
 }
 
 impl Track {
@@ -90,9 +92,8 @@ pub struct ChimeraFlow {
     pub model: ChimeraModel,
     pub split: StartSplit,
     pub stages: Vec<StageRecord>,
-    /// Per continuation stage: the tracked points' y (vertices on both
-    /// mirror planes), largest first (the first is the dimer's meniscus).
-    pub stage_seams: Vec<Vec<f64>>,
+    /// Per continuation stage: y of the dimer's meniscus on the seam.
+    pub stage_seam_y: Vec<f64>,
     pub track: Vec<Track>,
     pub energy: Vec<f64>,
     pub pressure: Vec<f64>,
@@ -147,16 +148,17 @@ pub fn classify(track: &[Track], y_bead3_bottom: f64) -> ChimeraOutcome {
     if track.len() >= 2 && drift < STATIONARY_TOL { ChimeraOutcome::Chimera } else { ChimeraOutcome::Moving }
 }
 
-/// The tracked points from the `TRIMER seam y z` lines of one block: the
-/// largest y is the dimer's meniscus, the smallest the gap neck's bottom, the
-/// middle one the gap neck's top.
-fn track_of(seam: &[(f64, f64)], sep: f64) -> Option<Track> {
+/// The tracked points of one block from its mirror-corner vertices
+/// `(id, y)`: the dimer's meniscus by its id, the gap neck's top and bottom
+/// the other two by y.
+fn track_of(seam: &[(usize, f64)], dimer_id: usize, sep: f64, leg: usize) -> Option<Track> {
     if seam.len() != 3 {
         return None;
     }
-    let mut y: Vec<f64> = seam.iter().map(|s| s.0).collect();
+    let dimer = seam.iter().find(|s| s.0 == dimer_id)?.1;
+    let mut y: Vec<f64> = seam.iter().filter(|s| s.0 != dimer_id).map(|s| s.1).collect();
     y.sort_by(|a, b| a.total_cmp(b));
-    Some(Track { seam_y: y[2], gap_top_y: y[1], gap_bottom_y: y[0], cap_separation: sep })
+    Some(Track { seam_y: dimer, gap_top_y: y[1], gap_bottom_y: y[0], cap_separation: sep, leg })
 }
 
 /// Whether the wetted caps of the gap bridge and the dimer on bead 2 overlap
@@ -219,23 +221,15 @@ pub fn chimera_flow(scene: &Scene, opts: &EvolverOptions, set: &ChimeraSettings,
             reason: format!("chimera continuation stage {} failed its geometry checks (min clearance {:.3e}, min 1+p.u {:.3e}); stages: {stages:?}", fl[0], fl.get(1).copied().unwrap_or(f64::NAN), fl.get(2).copied().unwrap_or(f64::NAN)),
         });
     }
-    // Pair the flow lines with the seam lines that follow each.
-    let mut track = Vec::new();
-    let (mut energy, mut pressure, mut guard_hits) = (Vec::new(), Vec::new(), Vec::new());
-    let mut pending: Option<f64> = None;
-    let mut stage_seams: Vec<Vec<f64>> = Vec::new();
-    let mut seam: Vec<(f64, f64)> = Vec::new();
-    let flush = |sep: Option<f64>, seam: &mut Vec<(f64, f64)>, track: &mut Vec<Track>| -> Result<()> {
-        if let Some(sep) = sep {
-            let t = track_of(seam, sep).ok_or_else(|| TrimerError::Parse {
-                what: format!("chimera flow block {}: {} vertices on both mirror planes, expected 3 (dimer meniscus, gap neck top and bottom)", track.len() + 1, seam.len()),
-                log_tail: log_tail(&run.log, 20),
-            })?;
-            track.push(t);
-        }
-        seam.clear();
-        Ok(())
-    };
+    // Flow lines, each followed by its seam lines; the dimer's meniscus is
+    // the mirror-corner vertex with the largest y after the first stage (the
+    // gap neck's are at +-r, well below it then), followed by its id.
+    struct Block {
+        nums: Vec<f64>,
+        seam: Vec<(usize, f64)>,
+    }
+    let mut blocks: Vec<Block> = Vec::new();
+    let mut stage_seam: Vec<(usize, usize, f64)> = Vec::new();
     for line in run.log.lines() {
         let mut w = line.split_whitespace();
         if w.next() != Some("TRIMER") {
@@ -244,32 +238,47 @@ pub fn chimera_flow(scene: &Scene, opts: &EvolverOptions, set: &ChimeraSettings,
         let key = w.next().unwrap_or("");
         let nums: Vec<f64> = w.filter_map(|x| x.parse().ok()).collect();
         match key {
-            "flow" if nums.len() >= 5 => {
-                flush(pending.take(), &mut seam, &mut track)?;
-                energy.push(nums[0]);
-                pressure.push(nums[1]);
-                guard_hits.push(nums[3] as usize);
-                pending = Some(nums[4]);
-            }
-            "seam" if nums.len() >= 2 && pending.is_some() => seam.push((nums[0], nums[1])),
-            "stage_seam" if nums.len() >= 2 => {
-                let k = nums[0] as usize;
-                if k >= 1 {
-                    if stage_seams.len() < k {
-                        stage_seams.resize(k, Vec::new());
-                    }
-                    stage_seams[k - 1].push(nums[1]);
+            "flow" if nums.len() >= 6 => blocks.push(Block { nums, seam: Vec::new() }),
+            "seam" if nums.len() >= 2 => {
+                if let Some(b) = blocks.last_mut() {
+                    b.seam.push((nums[0] as usize, nums[1]));
                 }
             }
+            "stage_seam" if nums.len() >= 3 => stage_seam.push((nums[0] as usize, nums[1] as usize, nums[2])),
             _ => {}
         }
     }
-    flush(pending.take(), &mut seam, &mut track)?;
-    for s in &mut stage_seams {
-        s.sort_by(|a, b| b.total_cmp(a));
+    let first_corners: Vec<(usize, f64)> = match stage_seam.first() {
+        Some(&(k, _, _)) => stage_seam.iter().filter(|s| s.0 == k).map(|s| (s.1, s.2)).collect(),
+        None => blocks.first().map(|b| b.seam.clone()).unwrap_or_default(),
+    };
+    let dimer_id = first_corners
+        .iter()
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|c| c.0)
+        .ok_or_else(|| TrimerError::Parse { what: "chimera flow: no mirror-corner vertices reported".into(), log_tail: log_tail(&run.log, 20) })?;
+    let n_stages = stage_seam.iter().map(|s| s.0).max().unwrap_or(0);
+    let stage_seam_y: Vec<f64> = (1..=n_stages)
+        .map(|k| stage_seam.iter().find(|s| s.0 == k && s.1 == dimer_id).map(|s| s.2).unwrap_or(f64::NAN))
+        .collect();
+    let mut track = Vec::new();
+    for (k, b) in blocks.iter().enumerate() {
+        let t = track_of(&b.seam, dimer_id, b.nums[4], b.nums[5] as usize).ok_or_else(|| TrimerError::Parse {
+            what: format!(
+                "chimera flow block {}: mirror-corner vertices {:?}, expected 3 with the dimer's (id {dimer_id}) among them",
+                k + 1,
+                b.seam
+            ),
+            log_tail: log_tail(&run.log, 20),
+        })?;
+        track.push(t);
     }
-    if track.len() != set.blocks as usize {
-        return Err(TrimerError::Parse { what: format!("chimera flow: {} blocks reported, {} run", track.len(), set.blocks), log_tail: log_tail(&run.log, 20) });
+    let energy: Vec<f64> = blocks.iter().map(|b| b.nums[0]).collect();
+    let pressure: Vec<f64> = blocks.iter().map(|b| b.nums[1]).collect();
+    let guard_hits: Vec<usize> = blocks.iter().map(|b| b.nums[3] as usize).collect();
+    let expected = set.blocks as usize + set.volume_steps.iter().map(|s| s.1 as usize).sum::<usize>();
+    if track.len() != expected {
+        return Err(TrimerError::Parse { what: format!("chimera flow: {} blocks reported, {expected} run", track.len()), log_tail: log_tail(&run.log, 20) });
     }
     if energy.iter().chain(&pressure).any(|x| !x.is_finite()) {
         return Err(TrimerError::NotConverged { reason: "chimera flow: non-finite energy or pressure (the evolution blew up)".into() });
@@ -279,7 +288,10 @@ pub fn chimera_flow(scene: &Scene, opts: &EvolverOptions, set: &ChimeraSettings,
     let dump = run.file(FLOW_DUMP)?;
     let mesh = parse_dump(dump)?;
     let caps_overlap = caps_overlap(&mesh, &model)?;
-    let outcome = if caps_overlap { ChimeraOutcome::Merged } else { classify(&track, y3) };
+    // Classified on the last leg only (after a volume step the state moves again).
+    let last_leg = track.last().map(|t| t.leg).unwrap_or(0);
+    let leg_track: Vec<Track> = track.iter().copied().filter(|t| t.leg == last_leg).collect();
+    let outcome = if caps_overlap { ChimeraOutcome::Merged } else { classify(&leg_track, y3) };
     let d = y3 - track.last().map(|t| t.seam_y).unwrap_or(f64::NAN);
     let p_last = *pressure.last().unwrap_or(&f64::NAN);
     super::check_geometry(&mesh, scene, 0, |c| model.bead_of(c))?;
@@ -300,7 +312,7 @@ pub fn chimera_flow(scene: &Scene, opts: &EvolverOptions, set: &ChimeraSettings,
         model,
         split: f.start.split,
         stages,
-        stage_seams,
+        stage_seam_y,
         track,
         energy,
         pressure,
@@ -393,7 +405,8 @@ pub fn solution(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner
     .with_detail("start_split", serde_json::json!({"pressure": flow.split.pressure, "dimer": flow.split.dimer_volume, "gap_bridge": flow.split.gap_volume}))
     .with_detail("track", &flow.track)
     .with_detail("continuation", &flow.stages)
-    .with_detail("continuation_seams", &flow.stage_seams)
+    .with_detail("continuation_seam_y", &flow.stage_seam_y)
+    .with_detail("volume_steps", &set.volume_steps)
     .with_detail("flow_energy", &flow.energy)
     .with_detail("guard_hits", &flow.guard_hits)
     .with_detail("stable", flow.stable())
@@ -414,7 +427,7 @@ mod tests {
     use super::*;
 
     fn t(seam: f64, top: f64, bottom: f64, sep: f64) -> Track {
-        Track { seam_y: seam, gap_top_y: top, gap_bottom_y: bottom, cap_separation: sep }
+        Track { seam_y: seam, gap_top_y: top, gap_bottom_y: bottom, cap_separation: sep, leg: 0 }
     }
 
     #[test]
@@ -434,9 +447,14 @@ mod tests {
 
     #[test]
     fn track_sorts_the_three_mirror_vertices() {
-        let tr = track_of(&[(0.2, 0.0), (0.6, 0.0), (-0.2, 0.0)], 0.3).unwrap();
+        let tr = track_of(&[(7, 0.2), (3, 0.6), (9, -0.2)], 3, 0.3, 0).unwrap();
         assert_eq!((tr.seam_y, tr.gap_top_y, tr.gap_bottom_y), (0.6, 0.2, -0.2));
         assert!((tr.gap_neck_radius() - 0.2).abs() < 1e-15);
-        assert!(track_of(&[(0.1, 0.0)], 0.3).is_none());
+        // the dimer's meniscus below the gap neck's top (it ran into the gap bridge)
+        let tr = track_of(&[(7, 0.28), (3, -0.12), (9, -0.28)], 3, 0.3, 0).unwrap();
+        assert_eq!((tr.seam_y, tr.gap_top_y, tr.gap_bottom_y), (-0.12, 0.28, -0.28));
+        assert_eq!(classify(&[tr; 2], 0.7), ChimeraOutcome::Merged);
+        assert!(track_of(&[(3, 0.1)], 3, 0.3, 0).is_none());
+        assert!(track_of(&[(7, 0.2), (4, 0.6), (9, -0.2)], 3, 0.3, 0).is_none());
     }
 }

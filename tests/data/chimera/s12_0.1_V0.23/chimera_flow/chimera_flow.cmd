@@ -154,19 +154,19 @@ r;
 // Continuation and gradient flow of the chimera (templates/chimera_flow.cmd,
 // filled by src/datafile/chimera.rs). The continuation stages are the
 // dimer's (datafile::three::script), each followed by `TRIMER stage_seam
-// stage y z` for the vertices on both mirror planes. Then blocks of
-// relax(10) at fixed total V and theta0. After each block: `TRIMER flow E P
-// minclear ghits sep` (sep: smallest distance between the gap bridge's and
-// the dimer's contact vertices on bead 2) and `TRIMER seam y z` for every
-// vertex on both mirror planes (the dimer's throat meniscus and the gap
-// bridge's neck, top and bottom). Then a dump, the guards released and the
-// stability probe.
-kk := 0; sepmin := 0; sdd := 0;
+// stage id y z` for the vertices on both mirror planes (the dimer's throat
+// meniscus and the gap bridge's neck, top and bottom). Then legs of
+// relax(10) blocks at fixed total V and theta0 (the first at the scene's V,
+// then any volume steps). After each block: `TRIMER flow E P minclear ghits
+// sep leg` (sep: smallest distance between the gap bridge's and the dimer's
+// contact vertices on bead 2) and `TRIMER seam id y z` per mirror-corner
+// vertex. Then a dump, the guards released and the stability probe.
+kk := 0; sepmin := 0; sdd := 0; leg := 0;
 procedure seam_out() {
-  foreach vertex vv where on_constraint 1 and on_constraint 2 do printf "TRIMER seam %.17g %.17g\n", vv.y, vv.z;
+  foreach vertex vv where on_constraint 1 and on_constraint 2 do printf "TRIMER seam %d %.17g %.17g\n", vv.id, vv.y, vv.z;
 }
 procedure stage_seam_out() {
-  foreach vertex vv where on_constraint 1 and on_constraint 2 do printf "TRIMER stage_seam %d %.17g %.17g\n", stage, vv.y, vv.z;
+  foreach vertex vv where on_constraint 1 and on_constraint 2 do printf "TRIMER stage_seam %d %d %.17g %.17g\n", stage, vv.id, vv.y, vv.z;
 }
 procedure capsep() {
   sepmin := 1e9;
@@ -175,6 +175,13 @@ procedure capsep() {
       sdd := sqrt((va.x-vb.x)^2 + (va.y-vb.y)^2 + (va.z-vb.z)^2);
       if sdd < sepmin then sepmin := sdd;
     };
+  };
+}
+procedure flow_blocks(integer nb) {
+  for (kk := 0; kk < nb; kk++) {
+    relax(10); checks(); capsep();
+    printf "TRIMER flow %.17g %.17g %.17g %d %.17g %d\n", images*total_energy, body[1].pressure, minclear, ghits, sepmin, leg;
+    seam_out();
   };
 }
 stage := 1; ctheta := 9.39692620785908428e-1; body[1].target := 4.15620281949709292e-2; recalc; relax(8); checks(); report(); stagecheck(); stage_seam_out();
@@ -190,11 +197,8 @@ stage := 10; ctheta := 9.95963111247987309e-1; body[1].target := 5.7340620281949
 stage := 11; ctheta := 9.96194698091745545e-1; body[1].target := 5.75000000000000025e-2; recalc; relax(8); checks(); report(); stagecheck(); stage_seam_out();
 
 
-for (kk := 0; kk < 60; kk++) {
-  relax(10); checks(); capsep();
-  printf "TRIMER flow %.17g %.17g %.17g %d %.17g\n", images*total_energy, body[1].pressure, minclear, ghits, sepmin;
-  seam_out();
-};
+leg := 0; flow_blocks(60);
+
 dump "chimera_flow.dmp";
 unset vertex constraint 6;
 unset vertex constraint 7;
