@@ -118,7 +118,9 @@ pub struct ChimeraSettings {
     /// each setting the body's target to V and flowing (the decay of a
     /// chimera on a volume change). Empty: the scene's V only.
     pub volume_steps: Vec<(f64, u32)>,
-    /// Smallest start separation (distance) of the two contact lines on bead 2.
+    /// Smallest start separation (angle, radians, seen from bead 2's centre)
+    /// of the two contact lines on bead 2; the gap toroid's start filling
+    /// angle is capped to keep it.
     pub min_cap_separation: f64,
 }
 
@@ -135,7 +137,7 @@ impl Default for ChimeraSettings {
             gap_volume: None,
             blocks: 60,
             volume_steps: Vec::new(),
-            min_cap_separation: 0.02,
+            min_cap_separation: 2f64.to_radians(),
         }
     }
 }
@@ -211,7 +213,9 @@ pub struct ChimeraStart {
     /// Volume of the modelled quarter of the gap bridge: facets plus the cap
     /// line integrals evolver uses.
     pub gap_volume_part: f64,
-    /// Smallest distance between the two contact lines on bead 2.
+    /// Smallest angle (radians, from bead 2's centre) between the two
+    /// contact lines on bead 2: the room the dimer's start cap leaves minus
+    /// the gap toroid's filling angle.
     pub cap_separation: f64,
     /// Smallest clearance of a free vertex from a bead.
     pub min_clearance: f64,
@@ -229,10 +233,43 @@ pub fn chimera_start(scene: &Scene, model: &ChimeraModel, set: &ChimeraSettings)
     if !(ck.min_clearance > 0.0 && ck.max_sphere_error < 1e-9 && ck.volume_part > 0.0) {
         return Err(TrimerError::NoSolution(format!("chimera start: the dimer part failed its checks: {ck:?}")));
     }
-    // The gap bridge: the + half (bead 2's side, x >= 0) of the toroid, z >= 0.
+    // Room for the gap bridge on bead 2: the smallest angle, seen from bead
+    // 2's centre, between the gap pole and the dimer's start contact line
+    // (its edges sampled, so a coarse polygon cannot hide a crossing).
+    let c2 = scene.beads[1].center;
+    let ang = |r: Point3<f64>, pole: Vector3<f64>| (r - c2).normalize().dot(&pole).clamp(-1.0, 1.0).acos();
+    let mut room = f64::INFINITY;
+    let mut dimer_radius: f64 = 0.0;
+    let dimer_pole = model.dimer.cap_of(1).map(|c| c.pole).ok_or_else(|| TrimerError::NoSolution("chimera start: no dimer cap on bead 2".into()))?;
+    for (a, b, cs) in &dimer_mesh.edges {
+        if !cs.contains(&CON_DIMER_CAP2) {
+            continue;
+        }
+        let (pa, pb) = (dimer_mesh.vertices[*a].pos, dimer_mesh.vertices[*b].pos);
+        for k in 0..=16 {
+            let q = c2 + ((pa + (pb - pa) * (k as f64 / 16.0)) - c2).normalize();
+            room = room.min(ang(q, model.gap_cap.pole));
+            dimer_radius = dimer_radius.max(ang(q, dimer_pole));
+        }
+    }
+    if dimer_pole.dot(&model.gap_cap.pole).acos() <= dimer_radius {
+        return Err(TrimerError::NoSolution("chimera start: the dimer's start cap on bead 2 covers the gap pole".into()));
+    }
+    let beta_max = room - set.min_cap_separation;
+    if beta_max < 5f64.to_radians() {
+        return Err(TrimerError::NoSolution(format!(
+            "chimera start: the dimer's start cap on bead 2 leaves {:.1} deg for the gap bridge's contact line (needs 5 deg plus the margin {:.1} deg): narrower dimer start caps",
+            room.to_degrees(),
+            set.min_cap_separation.to_degrees()
+        )));
+    }
+    // The gap bridge: the + half (bead 2's side, x >= 0) of the toroid, z >= 0,
+    // with the exact engine's share of the liquid unless that wets beyond the
+    // room (then less: the flow moves liquid in at the common pressure).
     let theta_start = set.theta_start_deg.to_radians();
     let gap_volume = set.gap_volume.unwrap_or(split.gap_volume);
     let toroid = Toroid::for_control(s12, theta_start, Control::Volume(gap_volume))?;
+    let toroid = if toroid.beta > beta_max { Toroid::new(s12, theta_start, beta_max) } else { toroid };
     let n_t = PatchSpec::meridian_intervals(&toroid, set.n_phi);
     let spec = PatchSpec {
         n_phi: set.n_phi,
@@ -301,19 +338,7 @@ pub fn chimera_start(scene: &Scene, model: &ChimeraModel, set: &ChimeraSettings)
     if !(min_clearance > 0.0) {
         return Err(TrimerError::NoSolution(format!("chimera start: a free vertex is inside a bead (clearance {min_clearance:.3e})")));
     }
-    let on = |c: usize| mesh.vertices.iter().filter(move |sv| sv.constraints.contains(&c)).map(|sv| sv.pos);
-    let mut cap_separation = f64::INFINITY;
-    for a in on(CON_GAP_CAP) {
-        for b in on(CON_DIMER_CAP2) {
-            cap_separation = cap_separation.min((a - b).norm());
-        }
-    }
-    if !(cap_separation > set.min_cap_separation) {
-        return Err(TrimerError::NoSolution(format!(
-            "chimera start: the gap bridge's contact line on bead 2 comes within {cap_separation:.4} of the dimer's (needs > {}): narrower start caps or less gap liquid",
-            set.min_cap_separation
-        )));
-    }
+    let cap_separation = room - toroid.beta;
     Ok(ChimeraStart { mesh, split, toroid, dimer_volume_part: ck.volume_part, gap_volume_part: gap_vol, cap_separation, min_clearance })
 }
 
@@ -473,6 +498,28 @@ mod tests {
         assert!((g.volume - sp.gap_volume).abs() < 1e-12);
         // a narrower gap at the same pressure holds more: each dimer bridge more than the gap bridge
         assert!(sp.dimer_volume / 2.0 > sp.gap_volume, "{sp:?}");
+    }
+
+    #[test]
+    fn impossible_starts_are_typed_errors() {
+        // s12 = 0.15 and little liquid: the pressure needed ruptures the gap bridge
+        assert!(matches!(start_split(0.15, 5f64.to_radians(), 0.02), Err(TrimerError::NoSolution(_))));
+        // a gap bridge too fat for the room the dimer's start cap leaves on
+        // bead 2: its start filling angle is capped, keeping the margin
+        let sc = scene(0.1, 0.15);
+        let model = ChimeraModel::new(&sc).unwrap();
+        let fat = chimera_start(&sc, &model, &ChimeraSettings { gap_volume: Some(0.3), ..Default::default() }).unwrap();
+        assert!((fat.cap_separation - 2f64.to_radians()).abs() < 1e-12, "{}", fat.cap_separation);
+        assert!(fat.toroid.volume() < 0.3);
+        // dimer start caps that leave no room are a typed error
+        let wide = ChimeraSettings { start: TrimerStart { alpha: 56f64.to_radians(), ..ChimeraSettings::default().start }, ..Default::default() };
+        match chimera_start(&sc, &model, &wide) {
+            Err(TrimerError::NoSolution(m)) => assert!(m.contains("leaves"), "{m}"),
+            other => panic!("{:?}", other.map(|s| s.cap_separation)),
+        }
+        // pressure control is refused
+        let sp = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, 5.0, Control::Pressure(-4.0), Morphology::Chimera).unwrap();
+        assert!(chimera_start(&sp, &ChimeraModel::new(&sp).unwrap(), &ChimeraSettings::default()).is_err());
     }
 
     #[test]

@@ -184,16 +184,16 @@ procedure flow_blocks(integer nb) {
     seam_out();
   };
 }
-stage := 1; ctheta := 9.39692620785908428e-1; body[1].target := 4.15620281949709292e-2; recalc; relax(8); checks(); report(); stagecheck(); stage_seam_out();
-stage := 2; ctheta := 9.55536052301472316e-1; body[1].target := 4.45902428379264526e-2; recalc; relax(8); checks(); report(); stagecheck(); stage_seam_out();
-stage := 3; ctheta := 9.67709170481971248e-1; body[1].target := 4.72996980447813950e-2; recalc; relax(8); checks(); report(); stagecheck(); stage_seam_out();
-stage := 4; ctheta := 9.76859298345140847e-1; body[1].target := 4.96903938155357563e-2; recalc; relax(8); checks(); report(); stagecheck(); stage_seam_out();
-stage := 5; ctheta := 9.83571470813385917e-1; body[1].target := 5.17623301501895366e-2; recalc; relax(8); checks(); report(); stagecheck(); stage_seam_out();
-stage := 6; ctheta := 9.88361510467760662e-1; body[1].target := 5.35155070487427359e-2; recalc; relax(8); checks(); report(); stagecheck(); stage_seam_out();
-stage := 7; ctheta := 9.91671162383090388e-1; body[1].target := 5.49499245111953472e-2; recalc; relax(8); checks(); report(); stagecheck(); stage_seam_out();
-stage := 8; ctheta := 9.93864815743533803e-1; body[1].target := 5.60655825375473843e-2; recalc; relax(8); checks(); report(); stagecheck(); stage_seam_out();
-stage := 9; ctheta := 9.95227399981831184e-1; body[1].target := 5.68624811277988404e-2; recalc; relax(8); checks(); report(); stagecheck(); stage_seam_out();
-stage := 10; ctheta := 9.95963111247987309e-1; body[1].target := 5.73406202819497085e-2; recalc; relax(8); checks(); report(); stagecheck(); stage_seam_out();
+stage := 1; ctheta := 9.39692620785908428e-1; body[1].target := 2.99549689112018139e-2; recalc; relax(8); checks(); report(); stagecheck(); stage_seam_out();
+stage := 2; ctheta := 9.55536052301472316e-1; body[1].target := 3.51885248180734689e-2; recalc; relax(8); checks(); report(); stagecheck(); stage_seam_out();
+stage := 3; ctheta := 9.67709170481971248e-1; body[1].target := 3.98711801031691598e-2; recalc; relax(8); checks(); report(); stagecheck(); stage_seam_out();
+stage := 4; ctheta := 9.76859298345140847e-1; body[1].target := 4.40029347664888937e-2; recalc; relax(8); checks(); report(); stagecheck(); stage_seam_out();
+stage := 5; ctheta := 9.83571470813385917e-1; body[1].target := 4.75837888080326565e-2; recalc; relax(8); checks(); report(); stagecheck(); stage_seam_out();
+stage := 6; ctheta := 9.88361510467760662e-1; body[1].target := 5.06137422278004553e-2; recalc; relax(8); checks(); report(); stagecheck(); stage_seam_out();
+stage := 7; ctheta := 9.91671162383090388e-1; body[1].target := 5.30927950257922901e-2; recalc; relax(8); checks(); report(); stagecheck(); stage_seam_out();
+stage := 8; ctheta := 9.93864815743533803e-1; body[1].target := 5.50209472020081677e-2; recalc; relax(8); checks(); report(); stagecheck(); stage_seam_out();
+stage := 9; ctheta := 9.95227399981831184e-1; body[1].target := 5.63981987564480744e-2; recalc; relax(8); checks(); report(); stagecheck(); stage_seam_out();
+stage := 10; ctheta := 9.95963111247987309e-1; body[1].target := 5.72245496891120239e-2; recalc; relax(8); checks(); report(); stagecheck(); stage_seam_out();
 stage := 11; ctheta := 9.96194698091745545e-1; body[1].target := 5.75000000000000025e-2; recalc; relax(8); checks(); report(); stagecheck(); stage_seam_out();
 
 
