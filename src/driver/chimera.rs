@@ -357,8 +357,9 @@ pub fn solution(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner
         ChimeraOutcome::Moving => "still moving at the end of the flow",
     };
     let termination = Termination::Other(format!(
-        "chimera gradient flow of {} blocks (no Newton): {what}; {} free vertices on a guard at the end",
+        "chimera gradient flow of {} blocks{} (no Newton): {what}; {} free vertices on a guard at the end",
         set.blocks,
+        set.volume_steps.iter().map(|(v, n)| format!(", then {n} at V = {v}")).collect::<String>(),
         flow.guard_hits.last().copied().unwrap_or(0)
     ));
     let st = flow.stability.as_ref().ok();
