@@ -98,16 +98,17 @@ fn trimer_replay_reference() {
     // Energy route at the same level: dE/ds12 agrees with the contact line to
     // the level's discretisation error (both converge from below).
     let fe = sol.details["F12_energy"].as_f64().unwrap();
-    assert!(fe > f12 && (fe - f12) / f12 < 1e-2, "F12 energy {fe} contact {f12}");
+    let c12 = sol.details["F12_contact_last_level"].as_f64().unwrap();
+    assert!(fe > c12 && (fe - c12) / c12 < 1e-2, "F12 energy {fe} contact {c12}");
     // Bead 3 moved along y: dE/dy3 = -F3.y.
     let de = sol.details["dE_dy3"].as_f64().unwrap();
     let f3y = sol.details["F3y_contact"].as_f64().unwrap();
     assert!((de + f3y).abs() / de < 2e-2, "dE/dy3 {de} F3y {f3y}");
     // The virtual-work forces (exact derivative of the discrete energy from
     // the one dump) against the shifted-and-reconverged energy route at the
-    // same level: two implementations of dE/dx, 5e-4 apart at level 1.
+    // same level: two implementations of dE/dx, 2.5e-4 (F12) and 6e-4 (F3y) apart at level 1.
     let lv = sol.details["levels"].as_array().unwrap().last().unwrap().clone();
-    let vw12 = lv["F12_virtual_work"].as_f64().unwrap();
+    let vw12 = lv["F12"].as_f64().unwrap();
     let vw3y = lv["F3y_virtual_work"].as_f64().unwrap();
     assert!((vw12 - fe).abs() < 1e-3 * fe, "virtual work F12 {vw12} energy route {fe}");
     assert!((vw3y + de).abs() < 1e-3 * de, "virtual work F3y {vw3y} dE/dy3 {de}");
@@ -117,9 +118,27 @@ fn trimer_replay_reference() {
     assert!(d > y3 - 1.0 && d < 1.2, "d {d}");
     let h = sol.details["h"].as_f64().unwrap();
     assert!(h > 0.0 && h < 1.0, "h {h}");
+    // Stability from `crate::stability` (fixed V, special normal, L2 metric):
+    // the quarter sees only mirror-symmetric modes.
     assert_eq!(sol.details["stable"], serde_json::json!(true));
+    assert_eq!(sol.details["hessian_index"], serde_json::json!(0));
+    assert_eq!(sol.details["stability_ensemble"], serde_json::json!("volume"));
+    assert_eq!(sol.details["stability_symmetric_modes_only"], serde_json::json!(true));
     assert!(sol.details["lowest_eigenvalue"].as_f64().unwrap() > 0.0);
-    // Two levels cannot meet 1e-3: the run says so instead of claiming it.
+    // Reported forces: the virtual-work route, Richardson over levels 0-1 with
+    // the assumed ratio 4; the claim is the whole correction.
+    assert_eq!(sol.details["force_route"], serde_json::json!("virtual_work"));
+    let levels = sol.details["levels"].as_array().unwrap();
+    let (v0, v1) = (levels[0]["F12"].as_f64().unwrap(), levels[1]["F12"].as_f64().unwrap());
+    assert!((sol.f12 - (v1 + (v1 - v0) / 3.0)).abs() < 1e-12, "F12 {} levels {v0} {v1}", sol.f12);
+    let e12 = sol.details["F12_error"].as_f64().unwrap();
+    assert!((e12 - (sol.f12 - v1).abs()).abs() < 1e-12, "F12 error {e12}");
+    assert_eq!(sol.details["convergence_ratio_measured"], serde_json::json!(false));
+    // The contact-line route stays in the details with its own (larger) claim,
+    // and the two extrapolations agree within the sum of their claims.
+    let (c12, ce12) = (sol.details["F12_contact"].as_f64().unwrap(), sol.details["F12_contact_error"].as_f64().unwrap());
+    assert!(ce12 > e12 && (c12 - sol.f12).abs() < ce12 + e12, "contact {c12} +- {ce12}, virtual work {} +- {e12}", sol.f12);
+    // Two levels cannot honestly claim 1e-3 (the claim is 1.4e-3): the run says so.
     assert!(sol.converged, "{:?}", sol.termination);
     assert!(sol.termination == Termination::MaxRefinements && sol.error_estimate > 1e-3, "{:?} {}", sol.termination, sol.error_estimate);
 }
@@ -230,7 +249,9 @@ fn asymmetric_models_groom_before_first_newton() {
         let set = ThreeSettings { levels: 1, model: Some(kind), ..ThreeSettings::default() };
         let job = build_job(&scene, &EvolverOptions::default(), &set).unwrap();
         assert_eq!(job.script.contains(&line), expect, "{kind:?}");
-        assert_eq!(job.script.matches("converge_level();").count(), 2, "{kind:?}");
+        // Level 0 by `converge_level`, the refined level by `converge_refined`.
+        assert_eq!(job.script.matches("converge_level();").count(), 1, "{kind:?}");
+        assert_eq!(job.script.matches("converge_refined();").count(), 1, "{kind:?}");
     }
 }
 
@@ -324,4 +345,27 @@ fn acceptance_virtual_work_forces_agree_with_energy_route() {
     eprintln!("F12 vw {a:?}\nF12 energy {b:?}\nF3y vw {c:?}\ndE/dy3 {d:?}");
     assert!((a.value - b.value).abs() < 1e-3 * b.value);
     assert!((c.value - d.value).abs() < 1e-3 * d.value);
+}
+
+/// Development aid: analyses every `*.dmp` in `$DUMPS` (reference trimer,
+/// quarter model) and prints both force routes. No evolver run.
+#[test]
+#[ignore]
+fn analyse_dumps_print() {
+    use trimer::datafile::three::{ModelKind, ThreeModel};
+    let Ok(dir) = std::env::var("DUMPS") else { return };
+    let scene = reference(Control::Volume(0.2));
+    let model = ThreeModel::new(&scene, ModelKind::Quarter).unwrap();
+    let mut names: Vec<_> = std::fs::read_dir(&dir).unwrap().filter_map(|e| e.ok()).map(|e| e.path()).filter(|p| p.extension().is_some_and(|x| x == "dmp")).collect();
+    names.sort();
+    for p in names {
+        let text = std::fs::read_to_string(&p).unwrap();
+        let mesh = trimer::dump::parse_dump(&text).unwrap();
+        let pressure = mesh.bodies[0].pressure.unwrap();
+        let a = trimer::driver::three::analyse_level(&model, scene.theta0(), pressure, &text).unwrap();
+        eprintln!(
+            "{} facets {} P {:.6} F12 cl {:.6} vw {:.6} F13 cl {:.6} vw {:.6} F3y cl {:.6} vw {:.6}",
+            p.file_name().unwrap().to_string_lossy(), a.facets, pressure, a.pairs.f12, a.vw_pairs.f12, a.pairs.f13.unwrap(), a.vw_pairs.f13.unwrap(), a.forces[2].y, a.vw_forces[2].y
+        );
+    }
 }

@@ -733,10 +733,16 @@ pub struct ScriptSpec {
     pub pre_refine: u32,
     /// Whether the datafile has guard constraints (counted in the checks).
     pub guards: bool,
-    /// After the last level: Hessian inertia at 0 (`eigenprobe 0`) and the
-    /// lowest eigenvalues (`ritz`), with the special normal, between
-    /// `TRIMER eig_begin` and `TRIMER eig_end` lines.
-    pub eigen: bool,
+    /// After the last level: the stability probe of [`crate::stability`]
+    /// (`script_fragment`), after `setsn()` so that the special normal is the
+    /// one Newton used; None: no probe.
+    pub stability: Option<crate::stability::Probe>,
+    /// Converge cycles at level 0 (the continuation mesh). Level 0 creeps
+    /// tangentially (E falls about 1.5e-4 per cycle, the virtual-work F12
+    /// rises about 1e-3) and does not meet the convergence bar in 5 cycles;
+    /// its value enters the estimate only as the coarse end of the
+    /// extrapolation, where that creep lies far inside the claimed error.
+    pub level0_cycles: u32,
     /// Grooming blocks between the continuation and level 0's first Newton
     /// phase (0: none, the line is left out).
     pub pre_newton_blocks: u32,
@@ -836,20 +842,20 @@ pub fn script(model: &ThreeModel, spec: &ScriptSpec) -> Result<String> {
         ));
     }
     let mut levels = String::new();
-    for l in 0..=spec.levels {
-        if l > 0 {
-            levels.push_str("r;\n");
-        }
-        if l == 0 && spec.pre_newton_blocks > 0 {
-            levels.push_str(&format!("relax({}); w {};\n", spec.pre_newton_blocks, num(EAR_WEED_AREA)));
-        }
-        levels.push_str(&format!(
-            "level := {l}; converge_level(); checks(); level_out(); dump \"{}\";\n",
-            ScriptSpec::dump_name(l)
-        ));
+    if spec.pre_newton_blocks > 0 {
+        levels.push_str(&format!("relax({}); w {};\n", spec.pre_newton_blocks, num(EAR_WEED_AREA)));
     }
-    if spec.eigen {
-        levels.push_str("printf \"TRIMER eig_begin 1\\n\"; quiet off; hessian_quiet off; setsn(); hessian_special_normal on; eigenprobe 0; ritz(-1, 3); hessian_special_normal off; quiet on; hessian_quiet on; printf \"TRIMER eig_end 1\\n\";\n");
+    // The line must start with `level := 0;` (the dimer flow cuts the script there).
+    levels.push_str(&format!(
+        "level := 0; max_cycles := {}; converge_level(); checks(); level_out(); dump \"{}\";\n",
+        spec.level0_cycles,
+        ScriptSpec::dump_name(0)
+    ));
+    if spec.levels > 0 {
+        levels.push_str(&refined_levels(1..=spec.levels, spec.max_cycles));
+    }
+    if let Some(p) = &spec.stability {
+        levels.push_str(&stability_lines(p)?);
     }
     if let Some(p) = spec.pressure_target {
         stages.push_str(&format!(
@@ -872,6 +878,63 @@ set body[1] pressure ptarget; recalc; relax({}); checks(); stage := 200; report(
     vals.set("common", common(model, spec.g_block, spec.h_tol, spec.max_hessian, spec.max_cycles, spec.guards)?)
         .set("pre", "r;\n".repeat(spec.pre_refine as usize))
         .set("stages", stages)
+        .set("levels", levels);
+    fill("three.cmd", CMD_TEMPLATE, &vals)
+}
+
+/// Convergence of a refined level: as `converge_level`, but the first cycle
+/// starts with Newton instead of grooming (the refined mesh inherits the
+/// coarser level's tangential relaxation; two grooming blocks on it cost
+/// 60 g steps, 8.8 s of level 1's 14 s, measured). The bar (a confirming g
+/// block plus Newton changes E by < max(1e-9 |E|, 1e-2 |E - E_prev|)) is the
+/// same; later cycles groom first as before.
+const CONVERGE_REFINED: &str = "procedure converge_refined() {
+  cycles := 0;
+  conv := 0;
+  while (cycles < max_cycles) and (conv == 0) do {
+    if cycles > 0 then relax(2);
+    newton();
+    e_newton := total_energy;
+    g g_block;
+    newton();
+    gafter := abs(total_energy - e_newton);
+    gtol_abs := maximum(1e-9*abs(total_energy), 1e-2*abs(total_energy - e_level));
+    if (gafter <= gtol_abs) and (hcap == 0) then conv := 1;
+    cycles := cycles + 1;
+  };
+  e_level := total_energy;
+}
+";
+
+/// Refine, converge, check, print and dump each level of `range`.
+fn refined_levels(range: std::ops::RangeInclusive<u32>, max_cycles: u32) -> String {
+    let mut s = format!("{CONVERGE_REFINED}max_cycles := {max_cycles};\n");
+    for l in range {
+        s.push_str(&format!("r;\nlevel := {l}; converge_refined(); checks(); level_out(); dump \"{}\";\n", ScriptSpec::dump_name(l)));
+    }
+    s
+}
+
+/// The stability probe after the last level (special normal as Newton set it).
+fn stability_lines(p: &crate::stability::Probe) -> Result<String> {
+    Ok(format!("setsn();\n{}", crate::stability::script_fragment(p)?))
+}
+
+/// The script that continues a run from the dump of its level `level - 1`
+/// (loaded as the datafile): refine once, converge with the refined-level
+/// cycles, check, print `TRIMER level` and dump `three_L{level}.dmp`; then the
+/// stability probe if asked. `e_prev_part` is the previous level's evolver
+/// energy of the modelled part (the convergence bar's E_prev).
+pub fn continue_script(model: &ThreeModel, spec: &ScriptSpec, level: u32, e_prev_part: f64) -> Result<String> {
+    let mut levels = format!("e_level := {};\n", num(e_prev_part));
+    levels.push_str(&refined_levels(level..=level, spec.max_cycles));
+    if let Some(p) = &spec.stability {
+        levels.push_str(&stability_lines(p)?);
+    }
+    let mut vals = Values::new();
+    vals.set("common", common(model, spec.g_block, spec.h_tol, spec.max_hessian, spec.max_cycles, spec.guards)?)
+        .set("pre", "")
+        .set("stages", "")
         .set("levels", levels);
     fill("three.cmd", CMD_TEMPLATE, &vals)
 }

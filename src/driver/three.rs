@@ -13,10 +13,9 @@ use nalgebra::{Point3, Vector3};
 use serde::Serialize;
 
 use super::EvolverOptions;
-use super::bridge::{Estimate, estimate};
 use crate::datafile::three::{
-    ASYM_PRE_NEWTON_BLOCKS, BeadMove, CON_PLANE_Z, DatafileSpec, ModelKind, ScriptSpec, ThreeModel, TrimerStart, check_start, continuation, datafile,
-    energy_script, script, trimer_start,
+    ASYM_PRE_NEWTON_BLOCKS, BeadMove, CON_PLANE_Z, DatafileSpec, ModelKind, ScriptSpec, ThreeModel, TrimerStart, check_start, continuation, continue_script,
+    datafile, energy_script, script, trimer_start,
 };
 use crate::dump::{Results, parse_dump, parse_results};
 use crate::error::{Result, TrimerError};
@@ -25,6 +24,7 @@ use crate::mesh::Mesh;
 use crate::runner::{EvolverJob, EvolverRunner};
 use crate::scene::{Control, Morphology, Scene};
 use crate::solution::{EngineKind, Solution, Termination};
+use crate::stability::{NormalField, Probe, Stability};
 
 /// Contact angle (degrees) the trimer continuation starts from.
 pub const THETA_START_DEG: f64 = 50.0;
@@ -56,8 +56,10 @@ pub struct ThreeSettings {
     pub ds: f64,
     /// Force a model (e.g. half on a symmetric scene); None: what the scene needs.
     pub model: Option<ModelKind>,
-    /// Stability analysis (eigenprobe, ritz) after the last level.
+    /// Stability probe ([`crate::stability`]) after the last level of the job.
     pub eigen: bool,
+    /// Converge cycles at level 0 (see `ScriptSpec::level0_cycles`).
+    pub level0_cycles: u32,
     /// Grooming blocks before level 0's first Newton phase; None: 0 for the
     /// quarter model, `ASYM_PRE_NEWTON_BLOCKS` for the half and full models
     /// (whose first Newton step diverges without them).
@@ -80,6 +82,7 @@ impl Default for ThreeSettings {
             ds: 1e-3,
             model: None,
             eigen: true,
+            level0_cycles: 1,
             pre_newton_blocks: None,
         }
     }
@@ -119,6 +122,9 @@ pub struct Level {
     pub facets: usize,
     /// Whole-surface energy E = A - cos(theta0) A_wet.
     pub energy: f64,
+    /// Evolver's total energy of the whole surface as printed (in pressure
+    /// control it includes -P V): the next level's convergence bar uses it.
+    pub evolver_energy: f64,
     /// Whole-surface volume.
     pub volume: f64,
     pub pressure: f64,
@@ -160,54 +166,13 @@ pub struct ThreeRun {
     pub stages: Vec<StageRecord>,
     pub levels: Vec<Level>,
     pub start_volume: f64,
-    pub stability: Option<Stability>,
+    /// The probe of the last level (fixed V in volume control, fixed P in
+    /// pressure control; the state's own ensemble), when one ran and parsed.
+    pub stability: Vec<Stability>,
+    /// Why the probe gave nothing, when it was asked for and failed.
+    pub stability_error: Option<String>,
     pub wall: Duration,
     pub log: String,
-}
-
-/// Stability of the converged surface (last level), from evolver's Hessian
-/// with the special normal, under the volume constraint in volume control.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Stability {
-    /// Eigenvalues below 0, at 0, above 0 (`eigenprobe 0`).
-    pub counts: [usize; 3],
-    /// Lowest eigenvalues found by `ritz(-1, 3)`, ascending.
-    pub lowest: Vec<f64>,
-}
-
-impl Stability {
-    pub fn stable(&self) -> bool {
-        self.counts[0] == 0 && self.lowest.first().is_none_or(|&l| l > 0.0)
-    }
-}
-
-/// Parses the block between `TRIMER eig_begin` and `TRIMER eig_end`.
-pub fn parse_stability(log: &str) -> Option<Stability> {
-    let start = log.find("TRIMER eig_begin")?;
-    let end = log[start..].find("TRIMER eig_end").map(|e| start + e)?;
-    let block = &log[start..end];
-    let mut counts = None;
-    let mut lowest = Vec::new();
-    for line in block.lines() {
-        let t = line.trim();
-        if let Some(rest) = t.strip_prefix("Eigencounts:") {
-            let nums: Vec<usize> = rest.split(|c: char| !c.is_ascii_digit()).filter(|w| !w.is_empty()).filter_map(|w| w.parse().ok()).collect();
-            if nums.len() == 3 {
-                counts = Some([nums[0], nums[1], nums[2]]);
-            }
-        } else {
-            let mut w = t.split_whitespace();
-            if let (Some(a), Some(b), None) = (w.next(), w.next(), w.next()) {
-                if a.ends_with('.') && a[..a.len() - 1].parse::<usize>().is_ok() {
-                    if let Ok(x) = b.parse::<f64>() {
-                        lowest.push(x);
-                    }
-                }
-            }
-        }
-    }
-    lowest.sort_by(|a, b| a.partial_cmp(b).unwrap());
-    counts.map(|counts| Stability { counts, lowest })
 }
 
 /// Energy-route forces at one level.
@@ -409,7 +374,22 @@ pub fn build_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings) -> R
     // Pressure control: the volume continuation runs at the start volume, then
     // secant steps in volume find the requested pressure, then it is fixed.
     let stages = continuation(set.theta_start_deg, ck.volume_part, scene.theta0_deg, if pressure_control { ck.volume_part } else { target }, set.stages);
-    let sspec = ScriptSpec {
+    let sspec = script_spec(&model, set, stages, pressure_control.then_some(target), scene);
+    let cmd = script(&model, &sspec)?;
+    let outputs: Vec<String> = (0..=set.levels).map(ScriptSpec::dump_name).collect();
+    Ok(ThreeJob { model, start: ck, datafile: fe, script: cmd, outputs })
+}
+
+/// The probe the driver runs on its last level: the scene's own ensemble
+/// (fixed V in volume control, fixed P in pressure control), the special
+/// normal Newton converged with, the L2 metric; mirror models see only the
+/// symmetric modes.
+pub fn stability_probe(scene: &Scene, model: &ThreeModel) -> Probe {
+    Probe::new(scene.control, NormalField::Special, model.kind != ModelKind::Full)
+}
+
+fn script_spec(model: &ThreeModel, set: &ThreeSettings, stages: Vec<crate::datafile::three::Stage>, pressure_target: Option<f64>, scene: &Scene) -> ScriptSpec {
+    ScriptSpec {
         stages,
         levels: set.levels,
         g_block: set.g_block,
@@ -418,17 +398,13 @@ pub fn build_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings) -> R
         max_hessian: set.max_hessian,
         max_cycles: set.max_cycles,
         pressure_control: false,
-        pressure_target: pressure_control.then_some(target),
+        pressure_target,
         pre_refine: set.pre_refine,
         guards: true,
-        eigen: set.eigen,
-        pre_newton_blocks: set
-            .pre_newton_blocks
-            .unwrap_or(if model.kind == ModelKind::Quarter { 0 } else { ASYM_PRE_NEWTON_BLOCKS }),
-    };
-    let cmd = script(&model, &sspec)?;
-    let outputs: Vec<String> = (0..=set.levels).map(ScriptSpec::dump_name).collect();
-    Ok(ThreeJob { model, start: ck, datafile: fe, script: cmd, outputs })
+        stability: set.eigen.then(|| stability_probe(scene, model)),
+        level0_cycles: set.level0_cycles,
+        pre_newton_blocks: set.pre_newton_blocks.unwrap_or(if model.kind == ModelKind::Quarter { 0 } else { ASYM_PRE_NEWTON_BLOCKS }),
+    }
 }
 
 /// The paper's reference scenes that the evolver engine can build, as
@@ -441,7 +417,9 @@ pub fn reference_scenes() -> Result<Vec<(String, Scene)>> {
     )])
 }
 
-/// Runs the continuation and the refinement levels of a trimer scene.
+/// Runs the continuation and the refinement levels `0..=set.levels` of a
+/// trimer scene in one evolver job (with the stability probe after the last
+/// level when `set.eigen`).
 pub fn run_levels(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, runner: &dyn EvolverRunner) -> Result<ThreeRun> {
     let t0 = Instant::now();
     let ThreeJob { model, start: ck, datafile: fe, script: cmd, outputs } = build_job(scene, opts, set)?;
@@ -462,6 +440,66 @@ pub fn run_levels(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, run
             ),
         });
     }
+    let levels = parse_levels(scene, &model, &res, &run, &outputs, 0.0)?;
+    if levels.is_empty() {
+        return Err(TrimerError::Parse { what: "no `TRIMER level` lines".into(), log_tail: crate::error::log_tail(&run.log, 30) });
+    }
+    let mut out = ThreeRun { model, stages, levels, start_volume: ck.volume_part * copies, stability: Vec::new(), stability_error: None, wall: Duration::ZERO, log: run.log };
+    if set.eigen {
+        let log = out.log.clone();
+        read_stability(scene, &mut out, &log);
+    }
+    out.wall = t0.elapsed();
+    Ok(out)
+}
+
+fn read_stability(scene: &Scene, run: &mut ThreeRun, log: &str) {
+    match crate::stability::parse(log, &stability_probe(scene, &run.model)) {
+        Ok(st) => {
+            run.stability = st;
+            run.stability_error = None;
+        }
+        Err(e) => {
+            run.stability = Vec::new();
+            run.stability_error = Some(e.to_string());
+        }
+    }
+}
+
+/// Continues a run by one level in a new evolver job: loads the last level's
+/// dump, refines, converges (the refined-level cycles), checks and dumps; the
+/// stability probe follows when `set.eigen`. Evolver's clock restarts in the
+/// new job: the level's `clock` adds the previous level's (CPU time of the
+/// whole chain). The job is named `three_L{level}`.
+pub fn continue_level(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, run: &mut ThreeRun, runner: &dyn EvolverRunner) -> Result<()> {
+    let t0 = Instant::now();
+    let prev = run.levels.last().ok_or_else(|| TrimerError::NoSolution("continue_level: the run has no level".into()))?;
+    let level = prev.level + 1;
+    let copies = run.model.kind.copies();
+    let spec = script_spec(&run.model, set, Vec::new(), None, scene);
+    let cmd = continue_script(&run.model, &spec, level, prev.evolver_energy / copies)?;
+    let outputs = vec![ScriptSpec::dump_name(level)];
+    let job = EvolverJob { name: format!("three_L{level}"), datafile: prev.dump.clone(), script: cmd, outputs: outputs.clone(), timeout: job_timeout(opts) };
+    let out = runner.run(&job)?;
+    let res = parse_results(&out.log)?;
+    let mut new = parse_levels(scene, &run.model, &res, &out, &outputs, prev.clock)?;
+    if new.len() != 1 || new[0].level != level {
+        return Err(TrimerError::Parse { what: format!("continuing to level {level}: {} `TRIMER level` lines", new.len()), log_tail: crate::error::log_tail(&out.log, 30) });
+    }
+    run.levels.append(&mut new);
+    run.log.push_str(&out.log);
+    if set.eigen {
+        read_stability(scene, run, &out.log);
+    } else {
+        run.stability = Vec::new();
+        run.stability_error = None;
+    }
+    run.wall += t0.elapsed();
+    Ok(())
+}
+
+/// The `TRIMER level` lines of a job, each with its dump analysed.
+fn parse_levels(scene: &Scene, model: &ThreeModel, res: &Results, run: &crate::runner::EvolverRun, outputs: &[String], clock_offset: f64) -> Result<Vec<Level>> {
     let theta = scene.theta0();
     let mut levels = Vec::new();
     for (k, v) in res.series("level").enumerate() {
@@ -469,10 +507,10 @@ pub fn run_levels(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, run
             return Err(TrimerError::Parse { what: format!("`TRIMER level` line {k} has {} values, expected 13", v.len()), log_tail: crate::error::log_tail(&run.log, 20) });
         }
         if v.iter().any(|x| !x.is_finite()) {
-            return Err(TrimerError::NotConverged { reason: format!("level {k}: non-finite results {v:?} (the evolution blew up)") });
+            return Err(TrimerError::NotConverged { reason: format!("level {}: non-finite results {v:?} (the evolution blew up)", v[0]) });
         }
         let dump = run.file(&outputs[k])?.to_string();
-        let LevelAnalysis { forces, pairs, vw_forces, vw_pairs, d, h, morphology: morph, facets } = analyse_level(&model, theta, v[3], &dump)?;
+        let LevelAnalysis { forces, pairs, vw_forces, vw_pairs, d, h, morphology: morph, facets } = analyse_level(model, theta, v[3], &dump)?;
         let mut issues = Vec::new();
         if v[4] < -1e-4 {
             issues.push(format!("free vertex {:.2e} inside a bead", -v[4]));
@@ -498,6 +536,7 @@ pub fn run_levels(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, run
             level: v[0] as u32,
             facets,
             energy,
+            evolver_energy: v[1],
             volume: v[2],
             pressure: v[3],
             min_clearance: v[4],
@@ -506,7 +545,7 @@ pub fn run_levels(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, run
             hessian_de: v[8],
             g_after: v[9],
             guard_hits: v[12] as usize,
-            clock: v.get(13).copied().unwrap_or(f64::NAN),
+            clock: clock_offset + v.get(13).copied().unwrap_or(f64::NAN),
             forces,
             pairs,
             vw_forces,
@@ -518,11 +557,7 @@ pub fn run_levels(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, run
             dump,
         });
     }
-    if levels.is_empty() {
-        return Err(TrimerError::Parse { what: "no `TRIMER level` lines".into(), log_tail: crate::error::log_tail(&run.log, 30) });
-    }
-    let stability = parse_stability(&run.log);
-    Ok(ThreeRun { model, stages, levels, start_volume: ck.volume_part * copies, stability, wall: t0.elapsed(), log: run.log })
+    Ok(levels)
 }
 
 /// y of bead 3 when it touches beads 1 and 2 at gap s12.
@@ -567,12 +602,116 @@ pub fn energy_route(scene: &Scene, run: &ThreeRun, level: &Level, ds: f64, set: 
     })
 }
 
-fn est(levels: &[Level], f: impl Fn(&Level) -> f64) -> Estimate {
-    let x: Vec<f64> = levels.iter().map(f).collect();
-    estimate(&x)
+/// Measured convergence ratio per refinement level of the virtual-work
+/// forces on the reference trimer (4.4 and 3.7 for F12, 4.0 for F13 over
+/// levels 0-2): second order, the ratio assumed with two levels.
+pub const VIRTUAL_WORK_RATIO: f64 = 4.0;
+
+/// The slowest measured ratio of the contact-line forces (2.2-2.6 per level
+/// over levels 0-3): the ratio assumed for their two-level estimate.
+pub const CONTACT_LINE_RATIO: f64 = 2.2;
+
+/// Plausible range of a measured ratio (orders h^0.85 .. h^3).
+const RATIO_RANGE: std::ops::RangeInclusive<f64> = 1.8..=8.0;
+
+/// A force extrapolated over refinement levels with its claimed absolute error.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct LevelEstimate {
+    pub value: f64,
+    /// Claimed absolute error of `value`.
+    pub error: f64,
+    /// The finest level's own value.
+    pub last: f64,
+    /// The ratio used: measured (three or more levels, when plausible) or assumed.
+    pub ratio: f64,
+    pub ratio_measured: bool,
+}
+
+/// Richardson extrapolation of level values x_0..x_n (mesh size halving per
+/// level) with the rule the trimer driver reports:
+/// - one level: the value itself, error infinite;
+/// - two levels: the ratio r_a (`assumed_ratio`: 4 for the virtual work) is
+///   assumed; value = x_1 + d/(r_a - 1) with d = x_1 - x_0, and the claimed
+///   error is the whole correction |d|/(r_a - 1) = |value - x_1|: it covers
+///   the limit for any true ratio >= (r_a + 1)/2 (2.5 for r_a = 4), and the
+///   level-0 creep (see `ScriptSpec::level0_cycles`);
+/// - three or more levels: r = d_{n-1}/d_n measured on the last triple; if it
+///   lies in [1.8, 8], value = x_n + d_n/(r - 1) and the error is the larger
+///   of |value - (x_n + d_n/(r_a - 1))| (the ratio's uncertainty) and
+///   |value - value of the previous levels' estimate| (how far the
+///   extrapolations still move); otherwise the two-level rule on the last
+///   pair, its error at least |d_n|.
+pub fn richardson(x: &[f64], assumed_ratio: f64) -> LevelEstimate {
+    let n = x.len();
+    let Some(&last) = x.last() else {
+        return LevelEstimate { value: f64::NAN, error: f64::INFINITY, last: f64::NAN, ratio: assumed_ratio, ratio_measured: false };
+    };
+    if n == 1 || !last.is_finite() {
+        return LevelEstimate { value: last, error: f64::INFINITY, last, ratio: assumed_ratio, ratio_measured: false };
+    }
+    let d = last - x[n - 2];
+    let two = LevelEstimate { value: last + d / (assumed_ratio - 1.0), error: d.abs() / (assumed_ratio - 1.0), last, ratio: assumed_ratio, ratio_measured: false };
+    if n == 2 {
+        return two;
+    }
+    let prev = richardson(&x[..n - 1], assumed_ratio);
+    let d1 = x[n - 2] - x[n - 3];
+    let r = if d == 0.0 { f64::INFINITY } else { d1 / d };
+    if RATIO_RANGE.contains(&r) {
+        let value = last + d / (r - 1.0);
+        let error = (value - two.value).abs().max((value - prev.value).abs());
+        LevelEstimate { value, error, last, ratio: r, ratio_measured: true }
+    } else {
+        LevelEstimate { error: two.error.max(d.abs()).max((two.value - prev.value).abs()), ..two }
+    }
+}
+
+/// The reported estimates of a run: virtual-work F12, F13, F23 (the best
+/// estimator: exact derivative of the discrete energy, second order) and the
+/// contact-line ones (the independent route), each over all levels so far.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct ForceEstimates {
+    pub f12: LevelEstimate,
+    pub f13: LevelEstimate,
+    pub f23: LevelEstimate,
+    pub f12_contact: LevelEstimate,
+    pub f13_contact: LevelEstimate,
+    pub f23_contact: LevelEstimate,
+    /// Largest claimed error of the virtual-work F12, F13, F23 relative to
+    /// the largest of them (what `error_estimate` reports).
+    pub rel_error: f64,
+    /// The same for the contact-line estimates.
+    pub rel_error_contact: f64,
+}
+
+/// [`richardson`] of both routes over `levels`.
+pub fn force_estimates(levels: &[Level]) -> ForceEstimates {
+    let est = |f: &dyn Fn(&Level) -> f64, r: f64| richardson(&levels.iter().map(f).collect::<Vec<_>>(), r);
+    let vw = VIRTUAL_WORK_RATIO;
+    let cl = CONTACT_LINE_RATIO;
+    let f12 = est(&|l| l.vw_pairs.f12, vw);
+    let f13 = est(&|l| l.vw_pairs.f13.unwrap_or(f64::NAN), vw);
+    let f23 = est(&|l| l.vw_pairs.f23.unwrap_or(f64::NAN), vw);
+    let f12_contact = est(&|l| l.pairs.f12, cl);
+    let f13_contact = est(&|l| l.pairs.f13.unwrap_or(f64::NAN), cl);
+    let f23_contact = est(&|l| l.pairs.f23.unwrap_or(f64::NAN), cl);
+    let rel = |a: &LevelEstimate, b: &LevelEstimate, c: &LevelEstimate| {
+        let scale = a.value.abs().max(b.value.abs()).max(c.value.abs()).max(1e-12);
+        a.error.max(b.error).max(c.error) / scale
+    };
+    ForceEstimates { rel_error: rel(&f12, &f13, &f23), rel_error_contact: rel(&f12_contact, &f13_contact, &f23_contact), f12, f13, f23, f12_contact, f13_contact, f23_contact }
 }
 
 /// Solves a three-bead scene with evolver (trimer morphology).
+///
+/// Levels: the first job runs the continuation and levels 0 and 1 (the
+/// fewest an estimate needs); while the virtual-work estimate's relative
+/// error is above `opts.tol` and the level is below min(max_refinements, 3),
+/// one more level runs as its own job from the last dump. The stability
+/// probe ([`stability_probe`]) runs after the last level (in the same job
+/// when the first job is known to be the last). Reported `F12`, `F13`, `F23`
+/// and `error_estimate` are the virtual-work estimates ([`force_estimates`]);
+/// the contact-line ones are in the details (`F12_contact`, ...).
 pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<Solution> {
     let t0 = Instant::now();
     if scene.morphology == Morphology::Dimer {
@@ -585,23 +724,41 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
             "trimer or dimer for the evolver three-bead engine: bridges and chimera are not implemented (three bridges: --engine axisym)",
         ));
     }
-    let set = ThreeSettings { levels: opts.max_refinements.min(3), ..ThreeSettings::for_scene(scene) };
-    let run = run_levels(scene, opts, &set, runner)?;
+    let max_level = opts.max_refinements.min(3);
+    let first = max_level.min(1);
+    let base = ThreeSettings::for_scene(scene);
+    let set = ThreeSettings { levels: first, eigen: first == max_level, ..base.clone() };
+    let mut run = run_levels(scene, opts, &set, runner)?;
+    let mut est = force_estimates(&run.levels);
+    let mut probed = set.eigen;
+    loop {
+        let last = run.levels.last().expect("at least one level");
+        if last.level >= max_level || est.rel_error <= opts.tol || !last.issues.is_empty() {
+            break;
+        }
+        let next_is_last = last.level + 1 >= max_level;
+        let cset = ThreeSettings { eigen: next_is_last, ..base.clone() };
+        continue_level(scene, opts, &cset, &mut run, runner)?;
+        probed = next_is_last;
+        est = force_estimates(&run.levels);
+    }
+    if !probed {
+        // Stopped early (tolerance met or a level failed): probe the last dump.
+        let last = run.levels.last().expect("at least one level");
+        let probe = stability_probe(scene, &run.model);
+        match crate::stability::probe_dump(runner, &format!("three_probe_L{}", last.level), &last.dump, &probe, job_timeout(opts)) {
+            Ok(st) => run.stability = st,
+            Err(e) => run.stability_error = Some(e.to_string()),
+        }
+    }
     let last = run.levels.last().expect("at least one level");
-    let f12 = est(&run.levels, |l| l.pairs.f12);
-    let f13 = est(&run.levels, |l| l.pairs.f13.unwrap_or(f64::NAN));
-    let f23 = est(&run.levels, |l| l.pairs.f23.unwrap_or(f64::NAN));
-    let vw12 = est(&run.levels, |l| l.vw_pairs.f12);
-    let vw13 = est(&run.levels, |l| l.vw_pairs.f13.unwrap_or(f64::NAN));
-    let scale = f12.value.abs().max(f13.value.abs()).max(f23.value.abs()).max(1e-12);
-    let rel_err = f12.error.max(f13.error).max(f23.error) / scale;
     let issues: Vec<String> = last.issues.clone();
     // As in the other evolver drivers: `converged` says the finest mesh relaxed;
     // whether the error estimate met --tol is the termination reason.
     let converged = issues.is_empty();
     let termination = if !converged {
         Termination::Other(issues.join("; "))
-    } else if rel_err <= opts.tol {
+    } else if est.rel_error <= opts.tol {
         Termination::ToleranceReached
     } else {
         Termination::MaxRefinements
@@ -616,11 +773,11 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
         volume: last.volume,
         pressure: last.pressure,
         energy: last.energy,
-        f12: f12.value,
-        f13: Some(f13.value),
-        f23: Some(f23.value),
-        force_vectors: last.forces.iter().map(|f| [f.x, f.y, f.z]).collect(),
-        error_estimate: rel_err,
+        f12: est.f12.value,
+        f13: Some(est.f13.value),
+        f23: Some(est.f23.value),
+        force_vectors: last.vw_forces.iter().map(|f| [f.x, f.y, f.z]).collect(),
+        error_estimate: est.rel_error,
         converged,
         termination,
         refinements: Some(last.level),
@@ -636,37 +793,60 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
         .map(|l| {
             serde_json::json!({
                 "level": l.level, "facets": l.facets, "energy": l.energy, "pressure": l.pressure,
-                "F12": l.pairs.f12, "F13": l.pairs.f13, "F23": l.pairs.f23,
-                "decomposition_residual": l.pairs.residual, "out_of_plane": l.pairs.out_of_plane,
-                "F12_virtual_work": l.vw_pairs.f12, "F13_virtual_work": l.vw_pairs.f13, "F3y_virtual_work": l.vw_forces[2].y,
-                "d": l.d, "h": l.h, "issues": l.issues,
+                "F12": l.vw_pairs.f12, "F13": l.vw_pairs.f13, "F23": l.vw_pairs.f23,
+                "F12_contact": l.pairs.f12, "F13_contact": l.pairs.f13, "F23_contact": l.pairs.f23,
+                "decomposition_residual": l.vw_pairs.residual, "decomposition_residual_contact": l.pairs.residual,
+                "out_of_plane": l.vw_pairs.out_of_plane, "out_of_plane_contact": l.pairs.out_of_plane,
+                "F3y_virtual_work": l.vw_forces[2].y, "F3y_contact": l.forces[2].y,
+                "d": l.d, "h": l.h, "cpu_s": l.clock, "issues": l.issues,
             })
         })
         .collect();
+    let net = |f: &[Vector3<f64>]| f.iter().sum::<Vector3<f64>>().norm();
     sol = sol
         .with_detail("model", run.model.kind)
-        .with_detail("decomposition_residual", last.pairs.residual)
-        .with_detail("out_of_plane", last.pairs.out_of_plane)
-        .with_detail("net_force", {
-            let n: Vector3<f64> = last.forces.iter().sum();
-            n.norm()
-        })
+        .with_detail("force_route", "virtual_work")
+        .with_detail("decomposition_residual", last.vw_pairs.residual)
+        .with_detail("out_of_plane", last.vw_pairs.out_of_plane)
+        .with_detail("net_force", net(&last.vw_forces))
+        .with_detail("net_force_contact", net(&last.forces))
         .with_detail("d", last.d)
         .with_detail("h", last.h)
-        .with_detail("F12_virtual_work", vw12.value)
-        .with_detail("F12_virtual_work_error", vw12.error)
-        .with_detail("F13_virtual_work", vw13.value)
-        .with_detail("F13_virtual_work_error", vw13.error)
-        .with_detail("F12_last_level", f12.last)
-        .with_detail("F13_last_level", f13.last)
+        .with_detail("F12_error", est.f12.error)
+        .with_detail("F13_error", est.f13.error)
+        .with_detail("F23_error", est.f23.error)
+        .with_detail("convergence_ratio", est.f12.ratio)
+        .with_detail("convergence_ratio_measured", est.f12.ratio_measured)
+        .with_detail("F12_last_level", est.f12.last)
+        .with_detail("F13_last_level", est.f13.last)
+        .with_detail("F12_contact", est.f12_contact.value)
+        .with_detail("F13_contact", est.f13_contact.value)
+        .with_detail("F23_contact", est.f23_contact.value)
+        .with_detail("F12_contact_error", est.f12_contact.error)
+        .with_detail("F13_contact_error", est.f13_contact.error)
+        .with_detail("F23_contact_error", est.f23_contact.error)
+        .with_detail("F12_contact_last_level", est.f12_contact.last)
+        .with_detail("F13_contact_last_level", est.f13_contact.last)
+        .with_detail("error_estimate_contact", est.rel_error_contact)
+        .with_detail("force_vectors_contact", last.forces.iter().map(|f| [f.x, f.y, f.z]).collect::<Vec<_>>())
+        .with_detail("cpu_s", last.clock)
         .with_detail("levels", levels_json)
-        .with_detail("continuation", &run.stages)
-        .with_detail("stable", run.stability.as_ref().map(|s| s.stable()))
-        .with_detail("lowest_eigenvalue", run.stability.as_ref().and_then(|s| s.lowest.first().copied()))
-        .with_detail("eigencounts", run.stability.as_ref().map(|s| s.counts));
+        .with_detail("continuation", &run.stages);
+    sol = crate::stability::annotate(sol, &run.stability);
+    if run.stability.is_empty() {
+        sol = sol.with_detail("stable", Option::<bool>::None).with_detail("lowest_eigenvalue", Option::<f64>::None).with_detail("hessian_index", Option::<usize>::None);
+    }
+    if let Some(e) = &run.stability_error {
+        sol = sol.with_detail("stability_error", e);
+    }
     if opts.check_energy && run.model.kind != ModelKind::Full {
-        let er = energy_route(scene, &run, last, set.ds, &set, opts, runner)?;
-        sol = sol.with_detail("F12_energy", er.f12).with_detail("dE_dy3", er.de_dy3).with_detail("F3y_contact", last.forces[2].y).with_detail("energy_route_back_error", er.back_error);
+        let er = energy_route(scene, &run, last, base.ds, &base, opts, runner)?;
+        sol = sol
+            .with_detail("F12_energy", er.f12)
+            .with_detail("dE_dy3", er.de_dy3)
+            .with_detail("F3y_contact", last.forces[2].y)
+            .with_detail("F3y_virtual_work", last.vw_forces[2].y)
+            .with_detail("energy_route_back_error", er.back_error);
     }
     sol.wall_s = t0.elapsed().as_secs_f64();
     Ok(sol)
@@ -678,13 +858,28 @@ mod tests {
     use crate::scene::Gaps3;
 
     #[test]
-    fn stability_block_parses_counts_and_lowest() {
-        let log = "x\nTRIMER eig_begin 1\nQuiet OFF.\nEigencounts:    2 <,  0 ==,  3184 > \n  1.   -0.0035653508228\n  2.    0.0047913210770\nIterations: 1000.\nTRIMER eig_end 1\n";
-        let s = parse_stability(log).unwrap();
-        assert_eq!(s.counts, [2, 0, 3184]);
-        assert_eq!(s.lowest, vec![-0.0035653508228, 0.0047913210770]);
-        assert!(!s.stable());
-        assert!(parse_stability("no block").is_none());
+    fn richardson_rule() {
+        // Exact second-order sequence 1 + c 4^-k: two levels with the assumed
+        // ratio 4 extrapolate exactly and claim the whole correction.
+        let x: Vec<f64> = (0..3).map(|k| 1.0 + 0.3 * 4f64.powi(-k)).collect();
+        let two = richardson(&x[..2], 4.0);
+        assert!((two.value - 1.0).abs() < 1e-14 && !two.ratio_measured);
+        assert!((two.error - (two.value - two.last).abs()).abs() < 1e-14);
+        let three = richardson(&x, 4.0);
+        assert!(three.ratio_measured && (three.ratio - 4.0).abs() < 1e-9 && (three.value - 1.0).abs() < 1e-13 && three.error < 1e-12);
+        // Ratio 3 (first order-ish): two levels assuming 4 miss by 1/2 - 1/3 of
+        // d, inside the claimed error d/3; three levels measure it.
+        let y: Vec<f64> = (0..3).map(|k| 2.0 - 0.9 * 3f64.powi(-k)).collect();
+        let two = richardson(&y[..2], 4.0);
+        assert!((two.value - 2.0).abs() <= two.error, "{two:?}");
+        let three = richardson(&y, 4.0);
+        assert!((three.value - 2.0).abs() < 1e-12 && (three.ratio - 3.0).abs() < 1e-9);
+        assert!(three.error >= (three.value - two.value).abs() - 1e-15);
+        // Implausible ratio (oscillation): no measured extrapolation, error >= last change.
+        let z = [1.0, 1.1, 1.05];
+        let e = richardson(&z, 4.0);
+        assert!(!e.ratio_measured && e.error >= 0.05 - 1e-15, "{e:?}");
+        assert!(richardson(&[1.0], 4.0).error.is_infinite());
     }
 
     #[test]

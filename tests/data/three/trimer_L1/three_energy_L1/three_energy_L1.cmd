@@ -7,6 +7,9 @@
 quiet on
 hessian_quiet on
 images := 4
+// 1: special normal from the filled triangle of centres (trimer: liquid in the
+// throat); 0: from the segments between centres only (dimer: throat empty).
+sn_filled := 1
 g_block := 20
 h_tol := 9.99999999999999980e-13
 max_hessian := 10
@@ -16,6 +19,7 @@ e_level := 0; gtol_abs := 0; e_prev := 0; e_newton := 0; gafter := 0; cycles := 
 px := 0; py := 0; pz := 0; qx := 0; qy := 0; s1 := 0; s2 := 0; s3 := 0; tt := 0; ex := 0; ey := 0; best := 0;
 nx := 0; ny := 0; nz := 0; nn := 0; d1 := 0; d2 := 0; d3 := 0; w1 := 0; w2 := 0; w3 := 0; ww := 0;
 m1x := 0; m2x := 0; m3x := 0; m3y := 0;
+ptarget := 0; vprev := 0; pprev := 0; vnew := 0; vcur := 0; pcur := 0; slope := 0; pk := 0;
 
 // Geometry checks: smallest clearance of a free vertex from a bead surface,
 // smallest 1 + p.u of a contact vertex (0 at the antipode of its pole), and
@@ -54,15 +58,16 @@ procedure segnear(real ax, real ay, real bx, real by) {
   if dd < best then { best := dd; qx := ex; qy := ey; };
 }
 
-// Special normal: from the nearest point of the (filled) triangle of centres.
+// Special normal: from the nearest point of the (filled) triangle of centres,
+// or of its sides 13 and 23 only (dimer).
 procedure setsn() {
   foreach vertex vv do {
     px := vv.x; py := vv.y; pz := vv.z;
     s1 := (b2x-b1x)*(py-b1y) - (b2y-b1y)*(px-b1x);
     s2 := (b3x-b2x)*(py-b2y) - (b3y-b2y)*(px-b2x);
     s3 := (b1x-b3x)*(py-b3y) - (b1y-b3y)*(px-b3x);
-    if (s1 >= 0 and s2 >= 0 and s3 >= 0) or (s1 <= 0 and s2 <= 0 and s3 <= 0) then { qx := px; qy := py; }
-    else { best := 1e30; segnear(b1x, b1y, b2x, b2y); segnear(b2x, b2y, b3x, b3y); segnear(b3x, b3y, b1x, b1y); };
+    if sn_filled and ((s1 >= 0 and s2 >= 0 and s3 >= 0) or (s1 <= 0 and s2 <= 0 and s3 <= 0)) then { qx := px; qy := py; }
+    else { best := 1e30; if sn_filled then segnear(b1x, b1y, b2x, b2y); segnear(b2x, b2y, b3x, b3y); segnear(b3x, b3y, b1x, b1y); };
     nx := px - qx; ny := py - qy; nz := pz; nn := sqrt(nx^2 + ny^2 + nz^2);
     if nn < 1e-9 then { nx := 0; ny := 0; nz := 1; nn := 1; };
     vv.snv[1] := nx/nn; vv.snv[2] := ny/nn; vv.snv[3] := nz/nn;
