@@ -4,7 +4,7 @@
 // F12: s12 -> s12 +- ds with bead 3 kept touching beads 1 and 2.
 // y3: bead 3 moved by +dy, +2dy along y (one-sided, s13 = s23 = 0 would overlap).
 {{common}}
-newton();
+{{unset_guards}}newton();
 printf "TRIMER e0 %.17g %.6g\n", images*total_energy, images*hde;
 {{moves}}
 printf "TRIMER done 1\n";

@@ -18,6 +18,16 @@ fn reference(control: Control) -> Scene {
     Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, 5.0, control, Morphology::Trimer).unwrap()
 }
 
+/// Reference forces of the reference trimer: virtual work extrapolated over
+/// levels 0-3 (98k facets in the quarter) by `richardson` with the measured
+/// ratio, and that estimate's claim (`trimer bench trimer --max-refinements 3`,
+/// README.md last section).
+const REF_F12: f64 = REF_VALUES[0];
+const REF_F12_ERR: f64 = REF_VALUES[1];
+const REF_F13: f64 = REF_VALUES[2];
+const REF_F13_ERR: f64 = REF_VALUES[3];
+const REF_VALUES: [f64; 4] = [3.902434, 2.8e-4, 6.028935, 1.3e-5];
+
 #[test]
 #[ignore]
 fn trimer_reference_levels_print() {
@@ -44,16 +54,16 @@ fn trimer_reference_levels_print() {
     for l in &run.levels {
         eprintln!(
             "L{} facets {} E {:.10} P {:.6} F12 {:.6} F13 {:.6} F23 {:.6} res {:.2e} oop {:.2e} d {:?} h {:?} {:?} issues {:?} hde {:.1e} gafter {:.1e}",
-            l.level, l.facets, l.energy, l.pressure, l.pairs.f12, l.pairs.f13.unwrap(), l.pairs.f23.unwrap(), l.pairs.residual, l.pairs.out_of_plane, l.d, l.h, l.morphology, l.issues, l.hessian_de, l.g_after
+            l.level, l.analysis.facets, l.energy, l.pressure, l.analysis.pairs.f12, l.analysis.pairs.f13.unwrap(), l.analysis.pairs.f23.unwrap(), l.analysis.pairs.residual, l.analysis.pairs.out_of_plane, l.analysis.d, l.analysis.h, l.analysis.morphology, l.issues, l.hessian_de, l.g_after
         );
-        eprintln!("   forces {:?}", l.forces);
-        eprintln!("   virtual work: F12 {:.6} F13 {:.6} F3y {:.6} res {:.2e}", l.vw_pairs.f12, l.vw_pairs.f13.unwrap(), l.vw_forces[2].y, l.vw_pairs.residual);
+        eprintln!("   forces {:?}", l.analysis.forces);
+        eprintln!("   virtual work: F12 {:.6} F13 {:.6} F3y {:.6} res {:.2e}", l.analysis.vw_pairs.f12, l.analysis.vw_pairs.f13.unwrap(), l.analysis.vw_forces[2].y, l.analysis.vw_pairs.residual);
     }
     if std::env::var("ER").is_ok() {
         for l in &run.levels {
             let t = std::time::Instant::now();
-            let er = energy_route(&scene, &run, l, set.ds, &set, &opts, &r).unwrap();
-            eprintln!("L{} energy route {:?} ({:.1} s); contact F12 {:.6} F3y {:.6}", l.level, er, t.elapsed().as_secs_f64(), l.pairs.f12, l.forces[2].y);
+            let er = energy_route(&scene, &run, l, set.energy_step(l.level), &set, &opts, &r).unwrap();
+            eprintln!("L{} energy route {:?} ({:.1} s); contact F12 {:.6} F3y {:.6}", l.level, er, t.elapsed().as_secs_f64(), l.analysis.pairs.f12, l.analysis.forces[2].y);
         }
     }
     let _ = r.version();
@@ -143,6 +153,27 @@ fn trimer_replay_reference() {
     assert!(sol.termination == Termination::MaxRefinements && sol.error_estimate > 1e-3, "{:?} {}", sol.termination, sol.error_estimate);
 }
 
+/// Replays a recorded `--tol 2e-3 --max-refinements 3` run
+/// (tests/data/three/trimer_tol): levels 0-1 claim 1.4e-3, which meets the
+/// tolerance, so no level-2 job runs (the replay has none and would fail);
+/// the stability probe then runs on the level-1 dump as its own job.
+#[test]
+fn trimer_replay_tol_stops_after_two_levels() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three/trimer_tol");
+    let replay = trimer::runner::ReplayRunner::new(dir).unwrap();
+    let scene = reference(Control::Volume(0.2));
+    let opts = EvolverOptions { max_refinements: 3, tol: 2e-3, ..EvolverOptions::default() };
+    let sol = trimer::driver::solve(&scene, &opts, &replay).unwrap();
+    assert_eq!(sol.refinements, Some(1));
+    assert_eq!(sol.termination, Termination::ToleranceReached);
+    assert!(sol.converged && sol.error_estimate <= 2e-3 && sol.error_estimate > 1e-3, "{}", sol.error_estimate);
+    assert_eq!(sol.details["stable"], serde_json::json!(true));
+    assert_eq!(sol.details["hessian_index"], serde_json::json!(0));
+    assert!(sol.details.get("stability_error").is_none());
+    // The same levels as the single-job recording: the same forces.
+    assert!((sol.f12 - 3.901731322875375).abs() < 1e-9 && (sol.f13.unwrap() - 6.028850803150131).abs() < 1e-9, "{} {:?}", sol.f12, sol.f13);
+}
+
 fn levels_run(scene: &Scene, levels: u32, model: Option<trimer::datafile::three::ModelKind>) -> trimer::driver::three::ThreeRun {
     let set = ThreeSettings { levels, model, ..ThreeSettings::default() };
     run_levels(scene, &EvolverOptions::default(), &set, &runner()).unwrap()
@@ -160,46 +191,101 @@ fn acceptance_pressure_control_gives_back_volume_and_forces() {
     let lv = vrun.levels.last().unwrap();
     let prun = levels_run(&reference(Control::Pressure(lv.pressure)), 1, None);
     let lp = prun.levels.last().unwrap();
-    eprintln!("volume run: V {} P {} E {} F12 {} F13 {:?}", lv.volume, lv.pressure, lv.energy, lv.pairs.f12, lv.pairs.f13);
-    eprintln!("pressure run: V {} P {} E {} F12 {} F13 {:?} issues {:?}", lp.volume, lp.pressure, lp.energy, lp.pairs.f12, lp.pairs.f13, lp.issues);
+    eprintln!("volume run: V {} P {} E {} F12 {} F13 {:?}", lv.volume, lv.pressure, lv.energy, lv.analysis.pairs.f12, lv.analysis.pairs.f13);
+    eprintln!("pressure run: V {} P {} E {} F12 {} F13 {:?} issues {:?}", lp.volume, lp.pressure, lp.energy, lp.analysis.pairs.f12, lp.analysis.pairs.f13, lp.issues);
     assert!((lp.volume - 0.2).abs() < 1e-3 * 0.2, "V {}", lp.volume);
     assert!((lp.energy - lv.energy).abs() < 1e-3 * lv.energy.abs(), "E {} {}", lp.energy, lv.energy);
-    let f13 = |r: &trimer::driver::three::ThreeRun, k: usize| r.levels[k].pairs.f13.unwrap();
-    let tol12 = (1e-3 * lv.pairs.f12).max((vrun.levels[1].pairs.f12 - vrun.levels[0].pairs.f12).abs());
+    let f13 = |r: &trimer::driver::three::ThreeRun, k: usize| r.levels[k].analysis.pairs.f13.unwrap();
+    let tol12 = (1e-3 * lv.analysis.pairs.f12).max((vrun.levels[1].analysis.pairs.f12 - vrun.levels[0].analysis.pairs.f12).abs());
     let tol13 = (1e-3 * f13(&vrun, 1)).max((f13(&vrun, 1) - f13(&vrun, 0)).abs());
-    assert!((lp.pairs.f12 - lv.pairs.f12).abs() < tol12, "F12 {} {}", lp.pairs.f12, lv.pairs.f12);
+    assert!((lp.analysis.pairs.f12 - lv.analysis.pairs.f12).abs() < tol12, "F12 {} {}", lp.analysis.pairs.f12, lv.analysis.pairs.f12);
     assert!((f13(&prun, 1) - f13(&vrun, 1)).abs() < tol13, "F13 {} {}", f13(&prun, 1), f13(&vrun, 1));
 }
 
-/// Issue 4, reference trimer: F13 near 6; contact-line F12 against dE/ds12
-/// and the contact-line force on bead 3 against dE/dy3, both extrapolated
-/// over levels 0-2, to 1e-3. Measured: F12 4.4e-4 (passes); y3 2.2e-3 (fails:
-/// see README.md).
+/// Issue 4, reference trimer: the contact-line and the virtual-work forces
+/// against the energy route, all extrapolated from the same levels 0-3
+/// (`LEV` to change) by the driver's rule (`richardson`; measured ratio): F12
+/// against dE/ds12 (bead 3 kept touching) and the force on bead 3 along y
+/// against dE/dy3 (opens s13 and s23 together), each to 1e-3. About 10
+/// minutes (levels 0-2: 2 minutes; there the contact-line F3y misses, 1.2e-3). Measured numbers: README.md (last
+/// section).
 #[test]
 #[ignore]
 fn acceptance_reference_trimer_forces_agree_with_energy_route() {
-    use trimer::driver::bridge::estimate;
+    use trimer::driver::three::{CONTACT_LINE_RATIO, VIRTUAL_WORK_RATIO, richardson};
     let scene = reference(Control::Volume(0.2));
-    let set = ThreeSettings { levels: 2, ..ThreeSettings::default() };
+    let levels: u32 = std::env::var("LEV").map(|s| s.parse().unwrap()).unwrap_or(3);
+    let set = ThreeSettings { levels, eigen: false, ..ThreeSettings::default() };
     let opts = EvolverOptions::default();
     let r = runner();
     let run = run_levels(&scene, &opts, &set, &r).unwrap();
     let mut e12 = Vec::new();
     let mut edy = Vec::new();
     for l in &run.levels {
-        let er = energy_route(&scene, &run, l, set.ds, &set, &opts, &r).unwrap();
+        let er = energy_route(&scene, &run, l, set.energy_step(l.level), &set, &opts, &r).unwrap();
         assert!(er.back_error < 1e-6, "level {} back error {}", l.level, er.back_error);
+        eprintln!("L{} energy route F12 {:.6} dE/dy3 {:.6}; contact F12 {:.6} -F3y {:.6}; virtual work F12 {:.6} -F3y {:.6}", l.level, er.f12, er.de_dy3, l.analysis.pairs.f12, -l.analysis.forces[2].y, l.analysis.vw_pairs.f12, -l.analysis.vw_forces[2].y);
         e12.push(er.f12);
         edy.push(er.de_dy3);
     }
-    let c12: Vec<f64> = run.levels.iter().map(|l| l.pairs.f12).collect();
-    let c3y: Vec<f64> = run.levels.iter().map(|l| -l.forces[2].y).collect();
-    let c13: Vec<f64> = run.levels.iter().map(|l| l.pairs.f13.unwrap()).collect();
-    let (a, b, c, d, f13) = (estimate(&c12), estimate(&e12), estimate(&c3y), estimate(&edy), estimate(&c13));
-    eprintln!("F12 contact {a:?}\nF12 energy {b:?}\nF3y contact {c:?}\ndE/dy3 {d:?}\nF13 {f13:?}");
-    assert!((5.8..6.3).contains(&f13.value), "F13 {f13:?}");
-    assert!((a.value - b.value).abs() < 1e-3 * b.value, "F12 contact {} energy {}", a.value, b.value);
-    assert!((c.value - d.value).abs() < 1e-3 * d.value, "F3y contact {} dE/dy3 {}", c.value, d.value);
+    let col = |f: &dyn Fn(&trimer::driver::three::Level) -> f64| -> Vec<f64> { run.levels.iter().map(f).collect() };
+    let c12 = richardson(&col(&|l| l.analysis.pairs.f12), CONTACT_LINE_RATIO);
+    let c3y = richardson(&col(&|l| -l.analysis.forces[2].y), CONTACT_LINE_RATIO);
+    let c13 = richardson(&col(&|l| l.analysis.pairs.f13.unwrap()), CONTACT_LINE_RATIO);
+    let v12 = richardson(&col(&|l| l.analysis.vw_pairs.f12), VIRTUAL_WORK_RATIO);
+    let v3y = richardson(&col(&|l| -l.analysis.vw_forces[2].y), VIRTUAL_WORK_RATIO);
+    let (b12, bdy) = (richardson(&e12, VIRTUAL_WORK_RATIO), richardson(&edy, VIRTUAL_WORK_RATIO));
+    eprintln!("F12: contact {c12:?}\n     energy  {b12:?}\n     virtual {v12:?}");
+    eprintln!("F3y: contact {c3y:?}\n     dE/dy3  {bdy:?}\n     virtual {v3y:?}\nF13 contact {c13:?}");
+    let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
+    eprintln!("contact vs energy: F12 {:.1e}, y3 {:.1e}; virtual work vs energy: F12 {:.1e}, y3 {:.1e}", rel(c12.value, b12.value), rel(c3y.value, bdy.value), rel(v12.value, b12.value), rel(v3y.value, bdy.value));
+    assert!((5.8..6.3).contains(&c13.value), "F13 {c13:?}");
+    // Every check is evaluated; a failure lists all of them.
+    let checks = [
+        ("virtual work F12 vs dE/ds12", rel(v12.value, b12.value)),
+        ("virtual work F3y vs dE/dy3", rel(v3y.value, bdy.value)),
+        ("contact line F12 vs dE/ds12", rel(c12.value, b12.value)),
+        ("contact line F3y vs dE/dy3", rel(c3y.value, bdy.value)),
+    ];
+    assert!(checks.iter().all(|(_, e)| *e < 1e-3), "not within 1e-3: {checks:?}");
+}
+
+/// Honest error claim: `solve` on levels 0-1 (what 13 s of CPU give) claims
+/// an error that covers the distance of its F12, F13 from the reference
+/// values extrapolated over levels 0-3 (README.md, last section), with the
+/// reference's own claim added to the distance. About 30 s.
+#[test]
+#[ignore]
+fn acceptance_two_level_claim_covers_the_reference() {
+    let scene = reference(Control::Volume(0.2));
+    let opts = EvolverOptions { max_refinements: 1, ..EvolverOptions::default() };
+    let sol = trimer::driver::solve(&scene, &opts, &runner()).unwrap();
+    let (e12, e13) = (sol.details["F12_error"].as_f64().unwrap(), sol.details["F13_error"].as_f64().unwrap());
+    eprintln!("levels 0-1: F12 {} +- {e12:.2e} (ref {REF_F12} +- {REF_F12_ERR:.1e}), F13 {} +- {e13:.2e} (ref {REF_F13} +- {REF_F13_ERR:.1e}); error_estimate {:.2e}", sol.f12, sol.f13.unwrap(), sol.error_estimate);
+    assert!((sol.f12 - REF_F12).abs() + REF_F12_ERR <= e12, "F12 {} +- {e12}", sol.f12);
+    assert!((sol.f13.unwrap() - REF_F13).abs() + REF_F13_ERR <= e13, "F13 {:?} +- {e13}", sol.f13);
+    assert!(sol.error_estimate >= e12.max(e13) / sol.f13.unwrap() - 1e-15);
+}
+
+/// `--tol` stops refinement as soon as the claim meets it: at 1e-3 levels 0-1
+/// claim 1.4e-3, so one more level runs (its own job from the level-1 dump),
+/// whose claim must meet the tolerance and cover the reference; the stability
+/// probe then runs on the level-2 dump. About 60 s.
+#[test]
+#[ignore]
+fn acceptance_tol_stops_refinement_at_the_first_level_that_meets_it() {
+    let scene = reference(Control::Volume(0.2));
+    let opts = EvolverOptions { max_refinements: 3, tol: 1e-3, ..EvolverOptions::default() };
+    let sol = trimer::driver::solve(&scene, &opts, &runner()).unwrap();
+    let (e12, e13) = (sol.details["F12_error"].as_f64().unwrap(), sol.details["F13_error"].as_f64().unwrap());
+    eprintln!("F12 {} +- {e12:.2e}, F13 {:?} +- {e13:.2e}, error_estimate {:.2e}, level {:?}, cpu {} s, wall {:.1} s, stable {}", sol.f12, sol.f13, sol.error_estimate, sol.refinements, sol.details["cpu_s"], sol.wall_s, sol.details["stable"]);
+    assert_eq!(sol.refinements, Some(2));
+    assert_eq!(sol.termination, Termination::ToleranceReached);
+    assert!(sol.error_estimate <= 1e-3 && sol.converged);
+    assert_eq!(sol.details["convergence_ratio_measured"], serde_json::json!(true));
+    assert!((sol.f12 - REF_F12).abs() <= e12 + REF_F12_ERR, "F12 {} +- {e12}", sol.f12);
+    assert!((sol.f13.unwrap() - REF_F13).abs() <= e13 + REF_F13_ERR, "F13 {:?} +- {e13}", sol.f13);
+    assert_eq!(sol.details["stable"], serde_json::json!(true));
 }
 
 /// Issue 4: the half model (mirror z = 0 only) of a symmetric scene (s13 =
@@ -221,16 +307,16 @@ fn acceptance_quarter_and_half_model_agree() {
     let hset = ThreeSettings { levels: 1, model: Some(ModelKind::Half), ..ThreeSettings::default() };
     let h = run_levels(&scene, &opts, &hset, &r).unwrap();
     let (lq, lh) = (q.levels.last().unwrap(), h.levels.last().unwrap());
-    eprintln!("quarter: E {} P {} F12 {} F13 {:?} issues {:?}", lq.energy, lq.pressure, lq.pairs.f12, lq.pairs.f13, lq.issues);
-    eprintln!("half: E {} P {} F12 {} F13 {:?} F23 {:?} issues {:?}", lh.energy, lh.pressure, lh.pairs.f12, lh.pairs.f13, lh.pairs.f23, lh.issues);
+    eprintln!("quarter: E {} P {} F12 {} F13 {:?} issues {:?}", lq.energy, lq.pressure, lq.analysis.pairs.f12, lq.analysis.pairs.f13, lq.issues);
+    eprintln!("half: E {} P {} F12 {} F13 {:?} F23 {:?} issues {:?}", lh.energy, lh.pressure, lh.analysis.pairs.f12, lh.analysis.pairs.f13, lh.analysis.pairs.f23, lh.issues);
     assert_eq!(h.model.kind, ModelKind::Half);
     // Newton converged at level 1 in both models.
     assert!(lq.issues.is_empty() && lh.issues.is_empty(), "{:?} {:?}", lq.issues, lh.issues);
     let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
     assert!(rel(lh.energy, lq.energy) < 1e-4, "E {} {}", lh.energy, lq.energy);
     assert!(rel(lh.pressure, lq.pressure) < 1e-3, "P {} {}", lh.pressure, lq.pressure);
-    assert!(rel(lh.pairs.f12, lq.pairs.f12) < 1e-3, "F12 {} {}", lh.pairs.f12, lq.pairs.f12);
-    let (q13, h13, h23) = (lq.pairs.f13.unwrap(), lh.pairs.f13.unwrap(), lh.pairs.f23.unwrap());
+    assert!(rel(lh.analysis.pairs.f12, lq.analysis.pairs.f12) < 1e-3, "F12 {} {}", lh.analysis.pairs.f12, lq.analysis.pairs.f12);
+    let (q13, h13, h23) = (lq.analysis.pairs.f13.unwrap(), lh.analysis.pairs.f13.unwrap(), lh.analysis.pairs.f23.unwrap());
     assert!(rel(h13, q13) < 1e-3, "F13 {h13} {q13}");
     // The half model does not impose F13 = F23: it must come out.
     assert!(rel(h23, h13) < 1e-3, "F13 {h13} F23 {h23}");
@@ -272,10 +358,10 @@ fn acceptance_quarter_and_full_model_agree() {
     let fset = ThreeSettings { levels: 1, model: Some(ModelKind::Full), ..ThreeSettings::default() };
     let f = run_levels(&scene, &opts, &fset, &r).unwrap();
     let (lq, lf) = (q.levels.last().unwrap(), f.levels.last().unwrap());
-    eprintln!("quarter: E {} F12 {} F13 {:?}; full: E {} F12 {} F13 {:?} F23 {:?}", lq.energy, lq.pairs.f12, lq.pairs.f13, lf.energy, lf.pairs.f12, lf.pairs.f13, lf.pairs.f23);
+    eprintln!("quarter: E {} F12 {} F13 {:?}; full: E {} F12 {} F13 {:?} F23 {:?}", lq.energy, lq.analysis.pairs.f12, lq.analysis.pairs.f13, lf.energy, lf.analysis.pairs.f12, lf.analysis.pairs.f13, lf.analysis.pairs.f23);
     assert!((lq.energy - lf.energy).abs() < 1e-3 * lq.energy.abs());
-    assert!((lq.pairs.f12 - lf.pairs.f12).abs() < 1e-3 * lq.pairs.f12);
-    assert!((lq.pairs.f13.unwrap() - lf.pairs.f13.unwrap()).abs() < 1e-3 * lq.pairs.f13.unwrap());
+    assert!((lq.analysis.pairs.f12 - lf.analysis.pairs.f12).abs() < 1e-3 * lq.analysis.pairs.f12);
+    assert!((lq.analysis.pairs.f13.unwrap() - lf.analysis.pairs.f13.unwrap()).abs() < 1e-3 * lq.analysis.pairs.f13.unwrap());
 }
 
 /// The start surface's volume and energy as evolver computes them (facets
@@ -320,33 +406,6 @@ fn start_volume_and_wetted_area_agree_with_independent_quadrature() {
     }
 }
 
-/// Issue 4, reference trimer, virtual-work route: the exact derivative of the
-/// discrete energy (one dump per level) extrapolated over levels 0-2 against
-/// the shifted-mesh energy route extrapolated the same way, to 1e-3 for F12
-/// and for the force on bead 3 along y. Measured: 2e-4 and 2.3e-4.
-#[test]
-#[ignore]
-fn acceptance_virtual_work_forces_agree_with_energy_route() {
-    use trimer::driver::bridge::estimate;
-    let scene = reference(Control::Volume(0.2));
-    let set = ThreeSettings { levels: 2, eigen: false, ..ThreeSettings::default() };
-    let opts = EvolverOptions::default();
-    let r = runner();
-    let run = run_levels(&scene, &opts, &set, &r).unwrap();
-    let (mut e12, mut edy) = (Vec::new(), Vec::new());
-    for l in &run.levels {
-        let er = energy_route(&scene, &run, l, set.ds, &set, &opts, &r).unwrap();
-        e12.push(er.f12);
-        edy.push(er.de_dy3);
-    }
-    let v12: Vec<f64> = run.levels.iter().map(|l| l.vw_pairs.f12).collect();
-    let v3y: Vec<f64> = run.levels.iter().map(|l| -l.vw_forces[2].y).collect();
-    let (a, b, c, d) = (estimate(&v12), estimate(&e12), estimate(&v3y), estimate(&edy));
-    eprintln!("F12 vw {a:?}\nF12 energy {b:?}\nF3y vw {c:?}\ndE/dy3 {d:?}");
-    assert!((a.value - b.value).abs() < 1e-3 * b.value);
-    assert!((c.value - d.value).abs() < 1e-3 * d.value);
-}
-
 /// Development aid: analyses every `*.dmp` in `$DUMPS` (reference trimer,
 /// quarter model) and prints both force routes. No evolver run.
 #[test]
@@ -368,4 +427,68 @@ fn analyse_dumps_print() {
             p.file_name().unwrap().to_string_lossy(), a.facets, pressure, a.pairs.f12, a.vw_pairs.f12, a.pairs.f13.unwrap(), a.vw_pairs.f13.unwrap(), a.forces[2].y, a.vw_forces[2].y
         );
     }
+}
+
+/// Development aid for the slow contact-line convergence: bead 3's
+/// contact-line force along y per 10-degree bin of the angle psi of the
+/// segment midpoint out of the plane z = 0 (seen from bead 3's centre, around
+/// its pole: psi = 0 where the contact line crosses z = 0 next to the 13 and
+/// 23 contacts, 90 at the top of the throat), for every `three_L*.dmp` in
+/// `$DUMPS`, and the change of each bin between successive levels. No evolver run.
+#[test]
+#[ignore]
+fn contact_line_force_by_angle_print() {
+    use trimer::datafile::three::{ModelKind, ThreeModel};
+    use trimer::forces::{Mirror, contact_edges, line_forces, reassemble};
+    let Ok(dir) = std::env::var("DUMPS") else { return };
+    let scene = reference(Control::Volume(0.2));
+    let model = ThreeModel::new(&scene, ModelKind::Quarter).unwrap();
+    let map: Vec<(usize, usize)> = model.caps.iter().map(|c| (c.constraint, c.bead)).collect();
+    let theta = scene.theta0();
+    let c3 = model.beads[2].center;
+    let mut prev: Option<Vec<f64>> = None;
+    for k in 0..6 {
+        let p = std::path::Path::new(&dir).join(format!("three_L{k}.dmp"));
+        let Ok(text) = std::fs::read_to_string(&p) else { break };
+        let mesh = trimer::dump::parse_dump(&text).unwrap();
+        let pressure = mesh.bodies[0].pressure.unwrap();
+        let edges = contact_edges(&mesh, &map, &model.beads).unwrap();
+        let full = reassemble(&edges, &[Mirror::z0(), Mirror::x0()], &model.beads).unwrap();
+        let mut bins = vec![0.0; 9];
+        let mut len = vec![0.0; 9];
+        for e in full.iter().filter(|e| e.bead == 2) {
+            let line = line_forces(std::slice::from_ref(e), &model.beads, theta)[2];
+            let area = 0.5 * (e.a - c3).cross(&(e.b - c3));
+            let fy = line.y - pressure * area.y;
+            let u = (e.a.coords + e.b.coords) / 2.0 - c3.coords;
+            let psi = u.z.abs().atan2(u.x.abs()).to_degrees();
+            let b = ((psi / 10.0) as usize).min(8);
+            bins[b] += fy;
+            len[b] += (e.b - e.a).norm();
+        }
+        let total: f64 = bins.iter().sum();
+        eprintln!("L{k}: F3y {total:.6}; per bin {:?}; segments' length per bin {:?}", bins.iter().map(|x| format!("{x:.5}")).collect::<Vec<_>>(), len.iter().map(|x| format!("{x:.3}")).collect::<Vec<_>>());
+        if let Some(pb) = &prev {
+            eprintln!("   change from L{}: {:?}", k - 1, bins.iter().zip(pb).map(|(a, b)| format!("{:.5}", a - b)).collect::<Vec<_>>());
+        }
+        prev = Some(bins);
+    }
+}
+
+/// Development aid: the energy route on the dump `$DUMP` (reference trimer,
+/// quarter model; `LEVEL` names the job), printed.
+#[test]
+#[ignore]
+fn energy_route_dump_print() {
+    use trimer::datafile::three::{ModelKind, ThreeModel};
+    let Ok(path) = std::env::var("DUMP") else { return };
+    let scene = reference(Control::Volume(0.2));
+    let model = ThreeModel::new(&scene, ModelKind::Quarter).unwrap();
+    let level: u32 = std::env::var("LEVEL").map(|s| s.parse().unwrap()).unwrap_or(0);
+    let set = ThreeSettings::default();
+    let ds: f64 = std::env::var("DS").map(|s| s.parse().unwrap()).unwrap_or(set.energy_step(level));
+    let dump = std::fs::read_to_string(path).unwrap();
+    let t = std::time::Instant::now();
+    let er = trimer::driver::three::energy_route_dump(&scene, &model, level, &dump, ds, &set, &EvolverOptions::default(), &runner()).unwrap();
+    eprintln!("L{level} energy route {er:?} ({:.1} s)", t.elapsed().as_secs_f64());
 }

@@ -261,7 +261,7 @@ fn quarter_trimer_reference_is_stable_for_symmetric_modes() {
     let r = runner();
     let run = run_three(&scene, &EvolverOptions::default(), &set, &r).unwrap();
     let last = run.levels.last().unwrap();
-    assert!(last.issues.is_empty() && last.morphology == Morphology::Trimer, "{:?}", last.issues);
+    assert!(last.issues.is_empty() && last.analysis.morphology == Morphology::Trimer, "{:?}", last.issues);
     let st = probe_dump(&r, "probe_trimer", &last.dump, &probe(ctl, false), T).unwrap();
     eprintln!("{st:?}");
     check(&st[0], Ensemble::Volume, 0);

@@ -1,16 +1,19 @@
 //! `trimer bench trimer`: time against error for the reference trimer
-//! (V = 0.2, s12 = 0.1, s13 = s23 = 0, theta0 = 5 deg) in evolver, per
-//! refinement level of the quarter model: evolver CPU time at the end of each
-//! level (continuation included), the contact-line F12 and F13, their error
-//! against the best estimate (Richardson over the finest three levels), and
-//! what extrapolation over the levels so far gives at each level; the same for
-//! the virtual-work forces (exact derivative of the discrete energy).
+//! (V = 0.2, s12 = 0.1, s13 = s23 = 0, theta0 = 5 deg) in evolver, quarter
+//! model, one job for the continuation and levels 0..=L (L = 2 or 3 from
+//! `--max-refinements`). Per level: evolver's own CPU clock at the end of the
+//! level (continuation included), and the relative errors of F12 and F13 by
+//! three estimators: the contact line raw, the virtual work raw, and the
+//! virtual work extrapolated over the levels so far
+//! (`driver::three::richardson`, what `trimer solve` reports) with its claim.
+//! The reference is the virtual-work extrapolation over all levels (with its
+//! claim printed): errors of the finest rows are therefore only bounded by
+//! that claim. Ends with what the quarter model and the extrapolation save.
 
 use std::fmt::Write as _;
 
 use crate::driver::EvolverOptions;
-use crate::driver::bridge::estimate;
-use crate::driver::three::{ThreeSettings, run_levels};
+use crate::driver::three::{CONTACT_LINE_RATIO, LevelEstimate, ThreeSettings, VIRTUAL_WORK_RATIO, richardson, run_levels};
 use crate::error::Result;
 use crate::runner::ProcessRunner;
 use crate::scene::{Control, Gaps3, Morphology, Scene};
@@ -21,58 +24,80 @@ pub fn run(opts: &EvolverOptions) -> Result<String> {
     let levels = opts.max_refinements.clamp(2, 3);
     let set = ThreeSettings { levels, eigen: false, ..ThreeSettings::default() };
     let run = run_levels(&scene, opts, &set, &runner)?;
-    let f12: Vec<f64> = run.levels.iter().map(|l| l.pairs.f12).collect();
-    let f13: Vec<f64> = run.levels.iter().map(|l| l.pairs.f13.unwrap_or(f64::NAN)).collect();
-    let best12 = estimate(&f12);
-    let best13 = estimate(&f13);
-    let v12: Vec<f64> = run.levels.iter().map(|l| l.vw_pairs.f12).collect();
-    let v13: Vec<f64> = run.levels.iter().map(|l| l.vw_pairs.f13.unwrap_or(f64::NAN)).collect();
-    let (bv12, bv13) = (estimate(&v12), estimate(&v13));
+    let col = |f: &dyn Fn(&crate::driver::three::Level) -> f64| -> Vec<f64> { run.levels.iter().map(f).collect() };
+    let c12 = col(&|l| l.analysis.pairs.f12);
+    let c13 = col(&|l| l.analysis.pairs.f13.unwrap_or(f64::NAN));
+    let v12 = col(&|l| l.analysis.vw_pairs.f12);
+    let v13 = col(&|l| l.analysis.vw_pairs.f13.unwrap_or(f64::NAN));
+    let (b12, b13) = (richardson(&v12, VIRTUAL_WORK_RATIO), richardson(&v13, VIRTUAL_WORK_RATIO));
+    let (bc12, bc13) = (richardson(&c12, CONTACT_LINE_RATIO), richardson(&c13, CONTACT_LINE_RATIO));
     let mut out = String::new();
-    let _ = writeln!(out, "trimer bench: reference trimer V = 0.2, s12 = 0.1, theta0 = 5 deg, quarter model, contact-line forces");
-    let cont = run.stages.len();
-    let _ = writeln!(out, "continuation: {cont} stages from {} deg", crate::driver::three::THETA_START_DEG);
+    let _ = writeln!(out, "trimer bench: reference trimer V = 0.2, s12 = 0.1, s13 = s23 = 0, theta0 = 5 deg, quarter model");
     let _ = writeln!(
         out,
-        "best estimate (levels 0..{}): F12 = {:.6} +- {:.1e}, F13 = {:.6} +- {:.1e}",
-        levels, best12.value, best12.error, best13.value, best13.error
+        "continuation: {} stages from {} deg, done at {:.1} s CPU (evolver clock)",
+        run.stages.len(),
+        crate::driver::three::THETA_START_DEG,
+        level_start_clock(&run)
     );
-    let _ = writeln!(out, "{:>5} {:>7} {:>8} {:>10} {:>9} {:>10} {:>9} {:>10} {:>9}", "level", "facets", "cpu_s", "F12", "rel_err", "F13", "rel_err", "F12_extr", "rel_err");
+    let show = |name: &str, e: &LevelEstimate| {
+        format!("{name} = {:.6} +- {:.1e} (ratio {:.2}{})", e.value, e.error, e.ratio, if e.ratio_measured { ", measured" } else { ", assumed" })
+    };
+    let _ = writeln!(out, "reference (virtual work, Richardson over levels 0..{levels}): {}, {}", show("F12", &b12), show("F13", &b13));
+    let _ = writeln!(out, "contact line, Richardson over the same levels:          {}, {}", show("F12", &bc12), show("F13", &bc13));
+    let rel = |x: f64, r: f64| ((x - r) / r).abs();
+    let _ = writeln!(out, "relative errors against the reference; claim = the estimator's own claimed relative error (of the larger force, as error_estimate)");
+    let _ = writeln!(
+        out,
+        "{:>5} {:>7} {:>7} | {:>9} {:>9} | {:>9} {:>9} | {:>10} {:>10} {:>9} {:>9} {:>9}",
+        "level", "facets", "cpu_s", "CL F12", "CL F13", "VW F12", "VW F13", "VWx F12", "VWx F13", "err F12", "err F13", "claim"
+    );
     for (k, l) in run.levels.iter().enumerate() {
-        let ex = estimate(&f12[..=k]);
+        let (x12, x13) = (richardson(&v12[..=k], VIRTUAL_WORK_RATIO), richardson(&v13[..=k], VIRTUAL_WORK_RATIO));
+        let claim = x12.error.max(x13.error) / x12.value.abs().max(x13.value.abs());
         let _ = writeln!(
             out,
-            "{:>5} {:>7} {:>8.1} {:>10.6} {:>9.1e} {:>10.6} {:>9.1e} {:>10.6} {:>9.1e}",
+            "{:>5} {:>7} {:>7.1} | {:>9.1e} {:>9.1e} | {:>9.1e} {:>9.1e} | {:>10.6} {:>10.6} {:>9.1e} {:>9.1e} {:>9.1e}",
             l.level,
-            l.facets,
+            l.analysis.facets,
             l.clock,
-            f12[k],
-            ((f12[k] - best12.value) / best12.value).abs(),
-            f13[k],
-            ((f13[k] - best13.value) / best13.value).abs(),
-            ex.value,
-            ((ex.value - best12.value) / best12.value).abs()
+            rel(c12[k], b12.value),
+            rel(c13[k], b13.value),
+            rel(v12[k], b12.value),
+            rel(v13[k], b13.value),
+            x12.value,
+            x13.value,
+            rel(x12.value, b12.value),
+            rel(x13.value, b13.value),
+            claim
         );
     }
-    let _ = writeln!(out, "virtual-work forces: best F12 = {:.6} +- {:.1e}, F13 = {:.6} +- {:.1e}", bv12.value, bv12.error, bv13.value, bv13.error);
-    let _ = writeln!(out, "{:>5} {:>8} {:>10} {:>9} {:>10} {:>9} {:>10} {:>10}", "level", "cpu_s", "F12_vw", "rel_err", "F13_vw", "rel_err", "F12_r4", "F13_r4");
-    for (k, l) in run.levels.iter().enumerate() {
-        // Richardson with the second-order ratio 4 from the previous level.
-        let r4 = |x: &[f64]| if k == 0 { x[0] } else { x[k] + (x[k] - x[k - 1]) / 3.0 };
+    // What the extrapolation saves: the first level whose raw virtual-work
+    // F12 is as good as the levels 0-1 extrapolation, and its CPU time.
+    if run.levels.len() >= 2 {
+        let x1 = richardson(&v12[..2], VIRTUAL_WORK_RATIO);
+        let ex1 = rel(x1.value, b12.value);
+        let raw_match = run.levels.iter().enumerate().skip(2).find(|(k, _)| rel(v12[*k], b12.value) <= ex1);
         let _ = writeln!(
             out,
-            "{:>5} {:>8.1} {:>10.6} {:>9.1e} {:>10.6} {:>9.1e} {:>10.6} {:>10.6}",
-            l.level,
-            l.clock,
-            v12[k],
-            ((v12[k] - bv12.value) / bv12.value).abs(),
-            v13[k],
-            ((v13[k] - bv13.value) / bv13.value).abs(),
-            r4(&v12),
-            r4(&v13)
+            "extrapolation: levels 0-1 extrapolated reach {ex1:.1e} on F12 at {:.1} s CPU; raw virtual work {}",
+            run.levels[1].clock,
+            match raw_match {
+                Some((_, l)) => format!("needs level {} ({} facets, {:.1} s CPU) for that", l.level, l.analysis.facets, l.clock),
+                None => format!("does not reach it by level {} ({:.1e}; about 4x less error and 4x more time per level)", levels, rel(v12[levels as usize], b12.value)),
+            }
         );
     }
-    let _ = writeln!(out, "half model: not benchmarked here (it converges since the ear fix; level 0 costs about 37 s, see README.md)");
+    let _ = writeln!(
+        out,
+        "quarter model: half the facets of the half model (a quarter of the full) at each level, and no pre-Newton grooming; measured by the acceptance tests (README.md): a half-model run to level 0 about 37 s, the quarter-vs-full test to level 1 about 170 s; the issue's half-model prototype reached about 3e-4 in about 45 s"
+    );
     let _ = writeln!(out, "wall {:.1} s", run.wall.as_secs_f64());
     Ok(out)
+}
+
+/// Evolver's clock at the end of the continuation (last stage line), or NaN.
+fn level_start_clock(run: &crate::driver::three::ThreeRun) -> f64 {
+    let res = crate::dump::parse_results(&run.log).ok();
+    res.and_then(|r| r.series("stage").last().and_then(|v| v.get(8).copied())).unwrap_or(f64::NAN)
 }

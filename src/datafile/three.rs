@@ -951,6 +951,16 @@ pub struct BeadMove {
 /// The energy-route script: from the loaded dump, apply each move in turn
 /// (moves are cumulative), re-converge with Newton, print `TRIMER e<k> E hde`.
 pub fn energy_script(model: &ThreeModel, moves: &[BeadMove], h_tol: f64, max_hessian: u32) -> Result<String> {
+    // The guards go first: they are continuation aids (nothing rests on them
+    // at the converged state), and one-sided constraints under Newton after a
+    // move made evolver fail at level 2 (see driver::three::energy_route_dump).
+    let mut unset = String::new();
+    for el in ["vertex", "edge", "facet"] {
+        for i in 0..3 {
+            unset.push_str(&format!("unset {el} constraint {};\n", con_guard(i)));
+        }
+    }
+    unset.push_str("recalc;\n");
     let mut text = String::new();
     for (k, m) in moves.iter().enumerate() {
         text.push_str(&format!(
@@ -963,7 +973,7 @@ pub fn energy_script(model: &ThreeModel, moves: &[BeadMove], h_tol: f64, max_hes
         ));
     }
     let mut vals = Values::new();
-    vals.set("common", common(model, 20, h_tol, max_hessian, 1, false)?).set("moves", text);
+    vals.set("common", common(model, 20, h_tol, max_hessian, 1, false)?).set("unset_guards", unset).set("moves", text);
     fill("three_energy.cmd", ENERGY_TEMPLATE, &vals)
 }
 

@@ -1,11 +1,15 @@
 //! Evolver engine for three beads (issue 4): the trimer run (continuation from
-//! a large contact angle, refinement levels), contact-line forces on every
-//! bead reassembled over the mirror planes, the pair decomposition, the shape
-//! descriptors d and h, the classification of the converged surface, error
-//! estimates over the levels, and the energy route (dE/ds12 with bead 3 kept
-//! touching, dE/dy3 for bead 3 moved along y) from shifted level dumps.
-//! The dimer shares the start, continuation and level analysis of this
-//! module; its own run lives in [`super::dimer`].
+//! a large contact angle, refinement levels, each level after the first two
+//! as its own job so that `--tol` can stop refinement), bead forces by two
+//! routes from each level dump (contact line reassembled over the mirror
+//! planes; virtual work, the exact derivative of the discrete energy), the
+//! pair decomposition, the shape descriptors d and h, the classification of
+//! the converged surface, Richardson estimates over the levels
+//! ([`richardson`]: the reported forces are the virtual-work ones), the
+//! stability probe of [`crate::stability`] on the last level, and the energy
+//! route (dE/ds12 with bead 3 kept touching, dE/dy3 for bead 3 moved along y)
+//! from shifted level dumps. The dimer shares the start, continuation and
+//! level analysis of this module; its own run lives in [`super::dimer`].
 
 use std::time::{Duration, Instant};
 
@@ -52,7 +56,8 @@ pub struct ThreeSettings {
     pub h_tol: f64,
     pub max_hessian: u32,
     pub max_cycles: u32,
-    /// Step of the energy-route differences (s12 and y3).
+    /// Step of the energy-route differences (s12 and y3) at level 0; halved
+    /// per level with the mesh size ([`ThreeSettings::energy_step`]).
     pub ds: f64,
     /// Force a model (e.g. half on a symmetric scene); None: what the scene needs.
     pub model: Option<ModelKind>,
@@ -89,6 +94,15 @@ impl Default for ThreeSettings {
 }
 
 impl ThreeSettings {
+    /// The energy-route step at `level`: `ds / 2^level`. A fixed 1e-3 at level
+    /// 2 (edges 1.4e-3 at the shortest) made Newton meet an indefinite Hessian
+    /// (index 7 to 135) after the second y3 move and the job abort; 2.5e-4
+    /// converges there (measured). The difference error (O(ds^2)) stays far
+    /// below the discretisation error.
+    pub fn energy_step(&self, level: u32) -> f64 {
+        self.ds / f64::from(1u32 << level.min(20))
+    }
+
     /// The defaults for a scene's morphology: the dimer's start caps are
     /// narrower (bead 1, 2 caps face bead 3 and must stay off the 12 contact).
     pub fn for_scene(scene: &Scene) -> ThreeSettings {
@@ -119,7 +133,9 @@ pub struct StageRecord {
 #[derive(Clone, Debug)]
 pub struct Level {
     pub level: u32,
-    pub facets: usize,
+    /// What the level's dump gives: forces by both routes (whole surface),
+    /// their pair decompositions, d, h, the classification and the facet count.
+    pub analysis: LevelAnalysis,
     /// Whole-surface energy E = A - cos(theta0) A_wet.
     pub energy: f64,
     /// Evolver's total energy of the whole surface as printed (in pressure
@@ -139,21 +155,9 @@ pub struct Level {
     pub g_after: f64,
     /// Free vertices resting on a guard constraint.
     pub guard_hits: usize,
-    /// Evolver's clock (CPU seconds since start) when the level was done.
+    /// Evolver's CPU clock (seconds, continuation included, summed over the
+    /// jobs of a run) when the level was done.
     pub clock: f64,
-    /// Total force on each bead (line plus pressure), whole surface.
-    pub forces: Vec<Vector3<f64>>,
-    pub pairs: PairForces,
-    /// Bead forces as the exact derivative of the discrete energy (infra's
-    /// `virtual_work_forces`: the energy route from the one dump) and their
-    /// pair decomposition.
-    pub vw_forces: Vec<Vector3<f64>>,
-    pub vw_pairs: PairForces,
-    /// Meniscus distance d (paper III.A).
-    pub d: Option<f64>,
-    /// Lamella thickness h (None where not defined).
-    pub h: Option<f64>,
-    pub morphology: Morphology,
     /// Reasons the level is not trustworthy (empty when it is).
     pub issues: Vec<String>,
     pub dump: String,
@@ -510,7 +514,7 @@ fn parse_levels(scene: &Scene, model: &ThreeModel, res: &Results, run: &crate::r
             return Err(TrimerError::NotConverged { reason: format!("level {}: non-finite results {v:?} (the evolution blew up)", v[0]) });
         }
         let dump = run.file(&outputs[k])?.to_string();
-        let LevelAnalysis { forces, pairs, vw_forces, vw_pairs, d, h, morphology: morph, facets } = analyse_level(model, theta, v[3], &dump)?;
+        let analysis = analyse_level(model, theta, v[3], &dump)?;
         let mut issues = Vec::new();
         if v[4] < -1e-4 {
             issues.push(format!("free vertex {:.2e} inside a bead", -v[4]));
@@ -534,7 +538,7 @@ fn parse_levels(scene: &Scene, model: &ThreeModel, res: &Results, run: &crate::r
         let energy = if matches!(scene.control, Control::Pressure(_)) { v[1] + v[3] * v[2] } else { v[1] };
         levels.push(Level {
             level: v[0] as u32,
-            facets,
+            analysis,
             energy,
             evolver_energy: v[1],
             volume: v[2],
@@ -546,13 +550,6 @@ fn parse_levels(scene: &Scene, model: &ThreeModel, res: &Results, run: &crate::r
             g_after: v[9],
             guard_hits: v[12] as usize,
             clock: clock_offset + v.get(13).copied().unwrap_or(f64::NAN),
-            forces,
-            pairs,
-            vw_forces,
-            vw_pairs,
-            d,
-            h,
-            morphology: morph,
             issues,
             dump,
         });
@@ -570,6 +567,16 @@ fn y3_touching(s12: f64) -> f64 {
 /// kept touching beads 1 and 2), and dE/dy3 (bead 3 moved along y; one-sided
 /// second order). Needs s13 = s23 = 0 for the F12 move to keep contacts.
 pub fn energy_route(scene: &Scene, run: &ThreeRun, level: &Level, ds: f64, set: &ThreeSettings, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<EnergyRoute> {
+    energy_route_dump(scene, &run.model, level.level, &level.dump, ds, set, opts, runner)
+}
+
+/// [`energy_route`] from a level dump (`level` names the job `three_energy_L{level}`).
+/// The guards are removed first (continuation aids; on the converged surface
+/// at level 2 a Newton step after a move drove vertices onto two guards and
+/// evolver stopped with "hits more constraints than dimension of space"); each
+/// moved state's smallest free-vertex clearance is checked instead.
+#[allow(clippy::too_many_arguments)]
+pub fn energy_route_dump(scene: &Scene, model: &ThreeModel, level: u32, dump: &str, ds: f64, set: &ThreeSettings, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<EnergyRoute> {
     let g = scene.gaps3().ok_or_else(|| TrimerError::invalid("beads", scene.beads.len(), "three beads"))?;
     if g.s13.abs() > 1e-12 || g.s23.abs() > 1e-12 {
         return Err(TrimerError::invalid("gaps", format!("{:?}", g.as_array()), "the energy route moves bead 3 touching beads 1 and 2: s13 = s23 = 0"));
@@ -588,12 +595,20 @@ pub fn energy_route(scene: &Scene, run: &ThreeRun, level: &Level, ds: f64, set: 
         BeadMove { m1x: 0.0, m2x: 0.0, m3x: 0.0, m3y: ds },
         BeadMove { m1x: 0.0, m2x: 0.0, m3x: 0.0, m3y: ds },
     ];
-    let cmd = energy_script(&run.model, &moves, set.h_tol, set.max_hessian)?;
-    let job = EvolverJob { name: format!("three_energy_L{}", level.level), datafile: level.dump.clone(), script: cmd, outputs: vec![], timeout: job_timeout(opts) };
+    let cmd = energy_script(model, &moves, set.h_tol, set.max_hessian)?;
+    let job = EvolverJob { name: format!("three_energy_L{level}"), datafile: dump.to_string(), script: cmd, outputs: vec![], timeout: job_timeout(opts) };
     let out = runner.run(&job)?;
     let res = parse_results(&out.log)?;
-    let e = |k: usize| -> Result<f64> { Ok(res.get_all(&format!("e{k}"))?[0]) };
-    let (e0, ep, em, eb, ey1, ey2) = (e(0)?, e(1)?, e(2)?, e(3)?, e(4)?, e(5)?);
+    let line = |k: usize| -> Result<&[f64]> { res.get_all(&format!("e{k}")) };
+    let mut e = [0.0; 6];
+    for (k, ek) in e.iter_mut().enumerate() {
+        let v = line(k)?;
+        *ek = v[0];
+        if k > 0 && v.get(3).is_some_and(|&c| c < -1e-4) {
+            return Err(TrimerError::NotConverged { reason: format!("energy route level {level}, move {k}: a free vertex is {:.2e} inside a bead", -v[3]) });
+        }
+    }
+    let [e0, ep, em, eb, ey1, ey2] = e;
     Ok(EnergyRoute {
         f12: (ep - em) / (2.0 * ds),
         de_dy3: (-3.0 * eb + 4.0 * ey1 - ey2) / (2.0 * ds),
@@ -689,12 +704,12 @@ pub fn force_estimates(levels: &[Level]) -> ForceEstimates {
     let est = |f: &dyn Fn(&Level) -> f64, r: f64| richardson(&levels.iter().map(f).collect::<Vec<_>>(), r);
     let vw = VIRTUAL_WORK_RATIO;
     let cl = CONTACT_LINE_RATIO;
-    let f12 = est(&|l| l.vw_pairs.f12, vw);
-    let f13 = est(&|l| l.vw_pairs.f13.unwrap_or(f64::NAN), vw);
-    let f23 = est(&|l| l.vw_pairs.f23.unwrap_or(f64::NAN), vw);
-    let f12_contact = est(&|l| l.pairs.f12, cl);
-    let f13_contact = est(&|l| l.pairs.f13.unwrap_or(f64::NAN), cl);
-    let f23_contact = est(&|l| l.pairs.f23.unwrap_or(f64::NAN), cl);
+    let f12 = est(&|l| l.analysis.vw_pairs.f12, vw);
+    let f13 = est(&|l| l.analysis.vw_pairs.f13.unwrap_or(f64::NAN), vw);
+    let f23 = est(&|l| l.analysis.vw_pairs.f23.unwrap_or(f64::NAN), vw);
+    let f12_contact = est(&|l| l.analysis.pairs.f12, cl);
+    let f13_contact = est(&|l| l.analysis.pairs.f13.unwrap_or(f64::NAN), cl);
+    let f23_contact = est(&|l| l.analysis.pairs.f23.unwrap_or(f64::NAN), cl);
     let rel = |a: &LevelEstimate, b: &LevelEstimate, c: &LevelEstimate| {
         let scale = a.value.abs().max(b.value.abs()).max(c.value.abs()).max(1e-12);
         a.error.max(b.error).max(c.error) / scale
@@ -765,7 +780,7 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
     };
     let mut sol = Solution {
         engine: EngineKind::Evolver,
-        morphology: last.morphology,
+        morphology: last.analysis.morphology,
         requested_morphology: scene.morphology,
         control: scene.control,
         theta0_deg: scene.theta0_deg,
@@ -776,12 +791,12 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
         f12: est.f12.value,
         f13: Some(est.f13.value),
         f23: Some(est.f23.value),
-        force_vectors: last.vw_forces.iter().map(|f| [f.x, f.y, f.z]).collect(),
+        force_vectors: last.analysis.vw_forces.iter().map(|f| [f.x, f.y, f.z]).collect(),
         error_estimate: est.rel_error,
         converged,
         termination,
         refinements: Some(last.level),
-        facets: Some(last.facets),
+        facets: Some(last.analysis.facets),
         wall_s: 0.0,
         evolver_version: runner.version(),
         provenance: super::provenance(runner, opts),
@@ -792,13 +807,13 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
         .iter()
         .map(|l| {
             serde_json::json!({
-                "level": l.level, "facets": l.facets, "energy": l.energy, "pressure": l.pressure,
-                "F12": l.vw_pairs.f12, "F13": l.vw_pairs.f13, "F23": l.vw_pairs.f23,
-                "F12_contact": l.pairs.f12, "F13_contact": l.pairs.f13, "F23_contact": l.pairs.f23,
-                "decomposition_residual": l.vw_pairs.residual, "decomposition_residual_contact": l.pairs.residual,
-                "out_of_plane": l.vw_pairs.out_of_plane, "out_of_plane_contact": l.pairs.out_of_plane,
-                "F3y_virtual_work": l.vw_forces[2].y, "F3y_contact": l.forces[2].y,
-                "d": l.d, "h": l.h, "cpu_s": l.clock, "issues": l.issues,
+                "level": l.level, "facets": l.analysis.facets, "energy": l.energy, "pressure": l.pressure,
+                "F12": l.analysis.vw_pairs.f12, "F13": l.analysis.vw_pairs.f13, "F23": l.analysis.vw_pairs.f23,
+                "F12_contact": l.analysis.pairs.f12, "F13_contact": l.analysis.pairs.f13, "F23_contact": l.analysis.pairs.f23,
+                "decomposition_residual": l.analysis.vw_pairs.residual, "decomposition_residual_contact": l.analysis.pairs.residual,
+                "out_of_plane": l.analysis.vw_pairs.out_of_plane, "out_of_plane_contact": l.analysis.pairs.out_of_plane,
+                "F3y_virtual_work": l.analysis.vw_forces[2].y, "F3y_contact": l.analysis.forces[2].y,
+                "d": l.analysis.d, "h": l.analysis.h, "cpu_s": l.clock, "issues": l.issues,
             })
         })
         .collect();
@@ -806,12 +821,12 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
     sol = sol
         .with_detail("model", run.model.kind)
         .with_detail("force_route", "virtual_work")
-        .with_detail("decomposition_residual", last.vw_pairs.residual)
-        .with_detail("out_of_plane", last.vw_pairs.out_of_plane)
-        .with_detail("net_force", net(&last.vw_forces))
-        .with_detail("net_force_contact", net(&last.forces))
-        .with_detail("d", last.d)
-        .with_detail("h", last.h)
+        .with_detail("decomposition_residual", last.analysis.vw_pairs.residual)
+        .with_detail("out_of_plane", last.analysis.vw_pairs.out_of_plane)
+        .with_detail("net_force", net(&last.analysis.vw_forces))
+        .with_detail("net_force_contact", net(&last.analysis.forces))
+        .with_detail("d", last.analysis.d)
+        .with_detail("h", last.analysis.h)
         .with_detail("F12_error", est.f12.error)
         .with_detail("F13_error", est.f13.error)
         .with_detail("F23_error", est.f23.error)
@@ -828,7 +843,7 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
         .with_detail("F12_contact_last_level", est.f12_contact.last)
         .with_detail("F13_contact_last_level", est.f13_contact.last)
         .with_detail("error_estimate_contact", est.rel_error_contact)
-        .with_detail("force_vectors_contact", last.forces.iter().map(|f| [f.x, f.y, f.z]).collect::<Vec<_>>())
+        .with_detail("force_vectors_contact", last.analysis.forces.iter().map(|f| [f.x, f.y, f.z]).collect::<Vec<_>>())
         .with_detail("cpu_s", last.clock)
         .with_detail("levels", levels_json)
         .with_detail("continuation", &run.stages);
@@ -840,12 +855,12 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
         sol = sol.with_detail("stability_error", e);
     }
     if opts.check_energy && run.model.kind != ModelKind::Full {
-        let er = energy_route(scene, &run, last, base.ds, &base, opts, runner)?;
+        let er = energy_route(scene, &run, last, base.energy_step(last.level), &base, opts, runner)?;
         sol = sol
             .with_detail("F12_energy", er.f12)
             .with_detail("dE_dy3", er.de_dy3)
-            .with_detail("F3y_contact", last.forces[2].y)
-            .with_detail("F3y_virtual_work", last.vw_forces[2].y)
+            .with_detail("F3y_contact", last.analysis.forces[2].y)
+            .with_detail("F3y_virtual_work", last.analysis.vw_forces[2].y)
             .with_detail("energy_route_back_error", er.back_error);
     }
     sol.wall_s = t0.elapsed().as_secs_f64();

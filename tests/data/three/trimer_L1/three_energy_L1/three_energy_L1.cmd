@@ -142,17 +142,27 @@ procedure move_beads() {
   recalc;
 }
 
+unset vertex constraint 6;
+unset vertex constraint 7;
+unset vertex constraint 8;
+unset edge constraint 6;
+unset edge constraint 7;
+unset edge constraint 8;
+unset facet constraint 6;
+unset facet constraint 7;
+unset facet constraint 8;
+recalc;
 newton();
 printf "TRIMER e0 %.17g %.6g\n", images*total_energy, images*hde;
-m1x := -5.00000000000000010e-4; m2x := 5.00000000000000010e-4; m3x := 0; m3y := -3.08524979410584876e-4; move_beads(); newton(); checks();
+m1x := -2.50000000000000005e-4; m2x := 2.50000000000000005e-4; m3x := 0; m3y := -1.54237138832780118e-4; move_beads(); newton(); checks();
 printf "TRIMER e1 %.17g %.6g %.17g %.17g\n", images*total_energy, images*hde, images*body[1].volume, minclear;
-m1x := 1.00000000000000002e-3; m2x := -1.00000000000000002e-3; m3x := 0; m3y := 6.16847206955206673e-4; move_beads(); newton(); checks();
+m1x := 5.00000000000000010e-4; m2x := -5.00000000000000010e-4; m3x := 0; m3y := 3.08423589701289913e-4; move_beads(); newton(); checks();
 printf "TRIMER e2 %.17g %.6g %.17g %.17g\n", images*total_energy, images*hde, images*body[1].volume, minclear;
-m1x := -5.00000000000000010e-4; m2x := 5.00000000000000010e-4; m3x := 0; m3y := -3.08322227544621796e-4; move_beads(); newton(); checks();
+m1x := -2.50000000000000005e-4; m2x := 2.50000000000000005e-4; m3x := 0; m3y := -1.54186450868509795e-4; move_beads(); newton(); checks();
 printf "TRIMER e3 %.17g %.6g %.17g %.17g\n", images*total_energy, images*hde, images*body[1].volume, minclear;
-m1x := 0; m2x := 0; m3x := 0; m3y := 1.00000000000000002e-3; move_beads(); newton(); checks();
+m1x := 0; m2x := 0; m3x := 0; m3y := 5.00000000000000010e-4; move_beads(); newton(); checks();
 printf "TRIMER e4 %.17g %.6g %.17g %.17g\n", images*total_energy, images*hde, images*body[1].volume, minclear;
-m1x := 0; m2x := 0; m3x := 0; m3y := 1.00000000000000002e-3; move_beads(); newton(); checks();
+m1x := 0; m2x := 0; m3x := 0; m3y := 5.00000000000000010e-4; move_beads(); newton(); checks();
 printf "TRIMER e5 %.17g %.6g %.17g %.17g\n", images*total_energy, images*hde, images*body[1].volume, minclear;
 
 printf "TRIMER done 1\n";
