@@ -492,3 +492,19 @@ fn energy_route_dump_print() {
     let er = trimer::driver::three::energy_route_dump(&scene, &model, level, &dump, ds, &set, &EvolverOptions::default(), &runner()).unwrap();
     eprintln!("L{level} energy route {er:?} ({:.1} s)", t.elapsed().as_secs_f64());
 }
+
+/// Refined levels start with Newton in volume control (measured 3x faster at
+/// level 1) but groom first in pressure control (Newton on the refined
+/// fixed-P surface aborted); level 0 runs its own cycle count. No evolver run.
+#[test]
+fn refined_levels_groom_first_only_in_pressure_control() {
+    use trimer::driver::three::build_job;
+    let opts = EvolverOptions::default();
+    let set = ThreeSettings { levels: 2, ..ThreeSettings::default() };
+    let v = build_job(&reference(Control::Volume(0.2)), &opts, &set).unwrap().script;
+    let p = build_job(&reference(Control::Pressure(-5.8)), &opts, &set).unwrap().script;
+    assert!(v.contains("if cycles > 0 then relax(2);") && !p.contains("if cycles > 0 then relax(2);"));
+    assert!(p.contains("procedure converge_refined()") && p.contains("    relax(2);\n    newton();"));
+    assert!(v.contains(&format!("level := 0; max_cycles := {};", set.level0_cycles)));
+    assert_eq!(v.matches("converge_refined();").count(), 2);
+}

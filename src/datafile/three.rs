@@ -852,7 +852,7 @@ pub fn script(model: &ThreeModel, spec: &ScriptSpec) -> Result<String> {
         ScriptSpec::dump_name(0)
     ));
     if spec.levels > 0 {
-        levels.push_str(&refined_levels(1..=spec.levels, spec.max_cycles));
+        levels.push_str(&refined_levels(1..=spec.levels, spec.max_cycles, spec.pressure_target.is_some() || spec.pressure_control));
     }
     if let Some(p) = &spec.stability {
         levels.push_str(&stability_lines(p)?);
@@ -887,7 +887,10 @@ set body[1] pressure ptarget; recalc; relax({}); checks(); stage := 200; report(
 /// coarser level's tangential relaxation; two grooming blocks on it cost
 /// 60 g steps, 8.8 s of level 1's 14 s, measured). The bar (a confirming g
 /// block plus Newton changes E by < max(1e-9 |E|, 1e-2 |E - E_prev|)) is the
-/// same; later cycles groom first as before.
+/// same; later cycles groom first as before. In pressure control every cycle
+/// grooms first (`GROOM_FIRST`): Newton on the freshly refined fixed-pressure
+/// surface met an indefinite Hessian (index 166) at level 1 and evolver
+/// aborted (measured on the reference scene at its level-1 pressure).
 const CONVERGE_REFINED: &str = "procedure converge_refined() {
   cycles := 0;
   conv := 0;
@@ -906,9 +909,13 @@ const CONVERGE_REFINED: &str = "procedure converge_refined() {
 }
 ";
 
+/// The first-cycle line of [`CONVERGE_REFINED`] in pressure control.
+const GROOM_FIRST: &str = "    relax(2);";
+
 /// Refine, converge, check, print and dump each level of `range`.
-fn refined_levels(range: std::ops::RangeInclusive<u32>, max_cycles: u32) -> String {
-    let mut s = format!("{CONVERGE_REFINED}max_cycles := {max_cycles};\n");
+fn refined_levels(range: std::ops::RangeInclusive<u32>, max_cycles: u32, groom_first: bool) -> String {
+    let procedure = if groom_first { CONVERGE_REFINED.replace("    if cycles > 0 then relax(2);", GROOM_FIRST) } else { CONVERGE_REFINED.to_string() };
+    let mut s = format!("{procedure}max_cycles := {max_cycles};\n");
     for l in range {
         s.push_str(&format!("r;\nlevel := {l}; converge_refined(); checks(); level_out(); dump \"{}\";\n", ScriptSpec::dump_name(l)));
     }
@@ -927,7 +934,7 @@ fn stability_lines(p: &crate::stability::Probe) -> Result<String> {
 /// energy of the modelled part (the convergence bar's E_prev).
 pub fn continue_script(model: &ThreeModel, spec: &ScriptSpec, level: u32, e_prev_part: f64) -> Result<String> {
     let mut levels = format!("e_level := {};\n", num(e_prev_part));
-    levels.push_str(&refined_levels(level..=level, spec.max_cycles));
+    levels.push_str(&refined_levels(level..=level, spec.max_cycles, spec.pressure_target.is_some() || spec.pressure_control));
     if let Some(p) = &spec.stability {
         levels.push_str(&stability_lines(p)?);
     }

@@ -480,7 +480,13 @@ pub fn continue_level(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings,
     let prev = run.levels.last().ok_or_else(|| TrimerError::NoSolution("continue_level: the run has no level".into()))?;
     let level = prev.level + 1;
     let copies = run.model.kind.copies();
-    let spec = script_spec(&run.model, set, Vec::new(), None, scene);
+    // The loaded dump already has its fixed pressure; the target only tells
+    // the script that this is pressure control (grooming before Newton).
+    let ptarget = match scene.control {
+        Control::Pressure(p) => Some(p),
+        Control::Volume(_) => None,
+    };
+    let spec = script_spec(&run.model, set, Vec::new(), ptarget, scene);
     let cmd = continue_script(&run.model, &spec, level, prev.evolver_energy / copies)?;
     let outputs = vec![ScriptSpec::dump_name(level)];
     let job = EvolverJob { name: format!("three_L{level}"), datafile: prev.dump.clone(), script: cmd, outputs: outputs.clone(), timeout: job_timeout(opts) };
