@@ -171,7 +171,7 @@ fn trimer_replay_tol_stops_after_two_levels() {
     assert_eq!(sol.details["hessian_index"], serde_json::json!(0));
     assert!(sol.details.get("stability_error").is_none());
     // The same levels as the single-job recording: the same forces.
-    assert!((sol.f12 - 3.901731322875375).abs() < 1e-9 && (sol.f13.unwrap() - 6.028850803150131).abs() < 1e-9, "{} {:?}", sol.f12, sol.f13);
+    assert!((sol.f12 - 3.9017313228753987).abs() < 1e-9 && (sol.f13.unwrap() - 6.0288508031501244).abs() < 1e-9, "{} {:?}", sol.f12, sol.f13);
 }
 
 fn levels_run(scene: &Scene, levels: u32, model: Option<trimer::datafile::three::ModelKind>) -> trimer::driver::three::ThreeRun {
@@ -495,7 +495,8 @@ fn energy_route_dump_print() {
 
 /// Refined levels start with Newton in volume control (measured 3x faster at
 /// level 1) but groom first in pressure control (Newton on the refined
-/// fixed-P surface aborted); level 0 runs its own cycle count. No evolver run.
+/// fixed-P surface aborted); level 0 drops the guards and runs its own cycle
+/// count. No evolver run.
 #[test]
 fn refined_levels_groom_first_only_in_pressure_control() {
     use trimer::driver::three::build_job;
@@ -505,6 +506,8 @@ fn refined_levels_groom_first_only_in_pressure_control() {
     let p = build_job(&reference(Control::Pressure(-5.8)), &opts, &set).unwrap().script;
     assert!(v.contains("if cycles > 0 then relax(2);") && !p.contains("if cycles > 0 then relax(2);"));
     assert!(p.contains("procedure converge_refined()") && p.contains("    relax(2);\n    newton();"));
-    assert!(v.contains(&format!("level := 0; max_cycles := {};", set.level0_cycles)));
+    // Level 0: the guards go (continuation aids), then its own cycle count.
+    let l0 = v.lines().find(|l| l.starts_with("level := 0;")).unwrap();
+    assert!(l0.contains("unset vertex constraint 6;") && l0.contains(&format!("max_cycles := {}; converge_level();", set.level0_cycles)), "{l0}");
     assert_eq!(v.matches("converge_refined();").count(), 2);
 }

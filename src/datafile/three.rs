@@ -845,9 +845,15 @@ pub fn script(model: &ThreeModel, spec: &ScriptSpec) -> Result<String> {
     if spec.pre_newton_blocks > 0 {
         levels.push_str(&format!("relax({}); w {};\n", spec.pre_newton_blocks, num(EAR_WEED_AREA)));
     }
-    // The line must start with `level := 0;` (the dimer flow cuts the script there).
+    // The line must start with `level := 0;` (the dimer flow cuts the script
+    // there and keeps its guards). The guards go before the levels: they are
+    // continuation aids, and a vertex resting near one (clearance 1.7e-5
+    // after the half model's pre-Newton grooming) made the first Newton step
+    // of level 1 end in evolver's ERROR 2552 (hessian setup) after failing
+    // to project onto the guard. The level checks report any vertex inside a bead.
     levels.push_str(&format!(
-        "level := 0; max_cycles := {}; converge_level(); checks(); level_out(); dump \"{}\";\n",
+        "level := 0; {}max_cycles := {}; converge_level(); checks(); level_out(); dump \"{}\";\n",
+        if spec.guards { unset_guards_line() } else { String::new() },
         spec.level0_cycles,
         ScriptSpec::dump_name(0)
     ));
@@ -931,10 +937,11 @@ fn stability_lines(p: &crate::stability::Probe) -> Result<String> {
 /// (loaded as the datafile): refine once, converge with the refined-level
 /// cycles, check, print `TRIMER level` and dump `three_L{level}.dmp`; then the
 /// stability probe if asked. `e_prev_part` is the previous level's evolver
-/// energy of the modelled part (the convergence bar's E_prev).
-pub fn continue_script(model: &ThreeModel, spec: &ScriptSpec, level: u32, e_prev_part: f64) -> Result<String> {
+/// energy of the modelled part (the convergence bar's E_prev); `groom_first`
+/// makes the first cycle groom before Newton (always so in pressure control).
+pub fn continue_script(model: &ThreeModel, spec: &ScriptSpec, level: u32, e_prev_part: f64, groom_first: bool) -> Result<String> {
     let mut levels = format!("e_level := {};\n", num(e_prev_part));
-    levels.push_str(&refined_levels(level..=level, spec.max_cycles, spec.pressure_target.is_some() || spec.pressure_control));
+    levels.push_str(&refined_levels(level..=level, spec.max_cycles, groom_first || spec.pressure_target.is_some() || spec.pressure_control));
     if let Some(p) = &spec.stability {
         levels.push_str(&stability_lines(p)?);
     }
@@ -944,6 +951,19 @@ pub fn continue_script(model: &ThreeModel, spec: &ScriptSpec, level: u32, e_prev
         .set("stages", "")
         .set("levels", levels);
     fill("three.cmd", CMD_TEMPLATE, &vals)
+}
+
+/// Evolver commands removing the one-sided guard constraints from every
+/// vertex, edge and facet, then `recalc` (one line).
+fn unset_guards_line() -> String {
+    let mut s = String::new();
+    for el in ["vertex", "edge", "facet"] {
+        for i in 0..3 {
+            s.push_str(&format!("unset {el} constraint {}; ", con_guard(i)));
+        }
+    }
+    s.push_str("recalc; ");
+    s
 }
 
 /// One rigid displacement of the beads for the energy route.
@@ -961,13 +981,7 @@ pub fn energy_script(model: &ThreeModel, moves: &[BeadMove], h_tol: f64, max_hes
     // The guards go first: they are continuation aids (nothing rests on them
     // at the converged state), and one-sided constraints under Newton after a
     // move made evolver fail at level 2 (see driver::three::energy_route_dump).
-    let mut unset = String::new();
-    for el in ["vertex", "edge", "facet"] {
-        for i in 0..3 {
-            unset.push_str(&format!("unset {el} constraint {};\n", con_guard(i)));
-        }
-    }
-    unset.push_str("recalc;\n");
+    let unset = format!("{}\n", unset_guards_line());
     let mut text = String::new();
     for (k, m) in moves.iter().enumerate() {
         text.push_str(&format!(

@@ -160,6 +160,11 @@ pub struct Level {
     pub clock: f64,
     /// Reasons the level is not trustworthy (empty when it is).
     pub issues: Vec<String>,
+    /// A refined level whose first cycle groomed before Newton (pressure
+    /// control, or the retry after Newton first failed).
+    pub groomed_first: bool,
+    /// Why the Newton-first job failed, when the level was redone.
+    pub newton_first_error: Option<String>,
     pub dump: String,
 }
 
@@ -422,9 +427,20 @@ pub fn reference_scenes() -> Result<Vec<(String, Scene)>> {
 }
 
 /// Runs the continuation and the refinement levels `0..=set.levels` of a
-/// trimer scene in one evolver job (with the stability probe after the last
-/// level when `set.eigen`).
+/// trimer scene: one evolver job for the continuation and level 0 (job
+/// `three`), then one job per refined level from the previous level's dump
+/// ([`continue_level`]); the stability probe follows the last level when
+/// `set.eigen`.
 pub fn run_levels(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, runner: &dyn EvolverRunner) -> Result<ThreeRun> {
+    let mut run = run_first_job(scene, opts, &ThreeSettings { levels: 0, eigen: set.eigen && set.levels == 0, ..set.clone() }, runner)?;
+    for k in 1..=set.levels {
+        continue_level(scene, opts, &ThreeSettings { eigen: set.eigen && k == set.levels, ..set.clone() }, &mut run, runner)?;
+    }
+    Ok(run)
+}
+
+/// The continuation and levels `0..=set.levels` in a single job (`three`).
+fn run_first_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, runner: &dyn EvolverRunner) -> Result<ThreeRun> {
     let t0 = Instant::now();
     let ThreeJob { model, start: ck, datafile: fe, script: cmd, outputs } = build_job(scene, opts, set)?;
     let copies = model.kind.copies();
@@ -474,29 +490,29 @@ fn read_stability(scene: &Scene, run: &mut ThreeRun, log: &str) {
 /// dump, refines, converges (the refined-level cycles), checks and dumps; the
 /// stability probe follows when `set.eigen`. Evolver's clock restarts in the
 /// new job: the level's `clock` adds the previous level's (CPU time of the
-/// whole chain). The job is named `three_L{level}`.
+/// whole chain). The job is named `three_L{level}`. In volume control the
+/// first cycle starts with Newton (measured 2.5-3x faster than grooming
+/// first); when that job fails (evolver aborts: measured on the reference
+/// scene after the half model's pre-Newton grooming, level 1, ERROR 2552 in
+/// hessian setup) or blows up, the level is redone from the same dump with
+/// grooming first (job `three_L{level}_groomed`; the level then says so in
+/// `groomed_first`).
 pub fn continue_level(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, run: &mut ThreeRun, runner: &dyn EvolverRunner) -> Result<()> {
     let t0 = Instant::now();
-    let prev = run.levels.last().ok_or_else(|| TrimerError::NoSolution("continue_level: the run has no level".into()))?;
-    let level = prev.level + 1;
-    let copies = run.model.kind.copies();
-    // The loaded dump already has its fixed pressure; the target only tells
-    // the script that this is pressure control (grooming before Newton).
-    let ptarget = match scene.control {
-        Control::Pressure(p) => Some(p),
-        Control::Volume(_) => None,
+    let pressure = matches!(scene.control, Control::Pressure(_));
+    let first = continue_job(scene, opts, set, run, runner, pressure);
+    let (out, level) = match first {
+        Ok(x) => x,
+        Err(e @ (TrimerError::EvolverFailed { .. } | TrimerError::NotConverged { .. })) if !pressure => {
+            let (out, mut level) = continue_job(scene, opts, set, run, runner, true).map_err(|e2| TrimerError::NotConverged {
+                reason: format!("refined level failed with Newton first ({e}) and with grooming first ({e2})"),
+            })?;
+            level.newton_first_error = Some(e.to_string());
+            (out, level)
+        }
+        Err(e) => return Err(e),
     };
-    let spec = script_spec(&run.model, set, Vec::new(), ptarget, scene);
-    let cmd = continue_script(&run.model, &spec, level, prev.evolver_energy / copies)?;
-    let outputs = vec![ScriptSpec::dump_name(level)];
-    let job = EvolverJob { name: format!("three_L{level}"), datafile: prev.dump.clone(), script: cmd, outputs: outputs.clone(), timeout: job_timeout(opts) };
-    let out = runner.run(&job)?;
-    let res = parse_results(&out.log)?;
-    let mut new = parse_levels(scene, &run.model, &res, &out, &outputs, prev.clock)?;
-    if new.len() != 1 || new[0].level != level {
-        return Err(TrimerError::Parse { what: format!("continuing to level {level}: {} `TRIMER level` lines", new.len()), log_tail: crate::error::log_tail(&out.log, 30) });
-    }
-    run.levels.append(&mut new);
+    run.levels.push(level);
     run.log.push_str(&out.log);
     if set.eigen {
         read_stability(scene, run, &out.log);
@@ -506,6 +522,26 @@ pub fn continue_level(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings,
     }
     run.wall += t0.elapsed();
     Ok(())
+}
+
+fn continue_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, run: &ThreeRun, runner: &dyn EvolverRunner, groom_first: bool) -> Result<(crate::runner::EvolverRun, Level)> {
+    let prev = run.levels.last().ok_or_else(|| TrimerError::NoSolution("continue_level: the run has no level".into()))?;
+    let level = prev.level + 1;
+    let copies = run.model.kind.copies();
+    let spec = script_spec(&run.model, set, Vec::new(), None, scene);
+    let cmd = continue_script(&run.model, &spec, level, prev.evolver_energy / copies, groom_first)?;
+    let outputs = vec![ScriptSpec::dump_name(level)];
+    let name = if groom_first && !matches!(scene.control, Control::Pressure(_)) { format!("three_L{level}_groomed") } else { format!("three_L{level}") };
+    let job = EvolverJob { name, datafile: prev.dump.clone(), script: cmd, outputs: outputs.clone(), timeout: job_timeout(opts) };
+    let out = runner.run(&job)?;
+    let res = parse_results(&out.log)?;
+    let mut new = parse_levels(scene, &run.model, &res, &out, &outputs, prev.clock)?;
+    if new.len() != 1 || new[0].level != level {
+        return Err(TrimerError::Parse { what: format!("continuing to level {level}: {} `TRIMER level` lines", new.len()), log_tail: crate::error::log_tail(&out.log, 30) });
+    }
+    let mut l = new.remove(0);
+    l.groomed_first = groom_first;
+    Ok((out, l))
 }
 
 /// The `TRIMER level` lines of a job, each with its dump analysed.
@@ -557,6 +593,8 @@ fn parse_levels(scene: &Scene, model: &ThreeModel, res: &Results, run: &crate::r
             guard_hits: v[12] as usize,
             clock: clock_offset + v.get(13).copied().unwrap_or(f64::NAN),
             issues,
+            groomed_first: false,
+            newton_first_error: None,
             dump,
         });
     }
@@ -820,6 +858,7 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
                 "out_of_plane": l.analysis.vw_pairs.out_of_plane, "out_of_plane_contact": l.analysis.pairs.out_of_plane,
                 "F3y_virtual_work": l.analysis.vw_forces[2].y, "F3y_contact": l.analysis.forces[2].y,
                 "d": l.analysis.d, "h": l.analysis.h, "cpu_s": l.clock, "issues": l.issues,
+                "groomed_first": l.groomed_first, "newton_first_error": l.newton_first_error,
             })
         })
         .collect();

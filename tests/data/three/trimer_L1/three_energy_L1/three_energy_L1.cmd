@@ -142,16 +142,7 @@ procedure move_beads() {
   recalc;
 }
 
-unset vertex constraint 6;
-unset vertex constraint 7;
-unset vertex constraint 8;
-unset edge constraint 6;
-unset edge constraint 7;
-unset edge constraint 8;
-unset facet constraint 6;
-unset facet constraint 7;
-unset facet constraint 8;
-recalc;
+unset vertex constraint 6; unset vertex constraint 7; unset vertex constraint 8; unset edge constraint 6; unset edge constraint 7; unset edge constraint 8; unset facet constraint 6; unset facet constraint 7; unset facet constraint 8; recalc; 
 newton();
 printf "TRIMER e0 %.17g %.6g\n", images*total_energy, images*hde;
 m1x := -2.50000000000000005e-4; m2x := 2.50000000000000005e-4; m3x := 0; m3y := -1.54237138832780118e-4; move_beads(); newton(); checks();

@@ -161,26 +161,7 @@ stage := 9; ctheta := 9.92965508106536943e-1; body[1].target := 4.92296596741915
 stage := 10; ctheta := 9.95479460535586225e-1; body[1].target := 4.98074149185478779e-2; recalc; relax(5); checks(); report(); stagecheck();
 stage := 11; ctheta := 9.96194698091745545e-1; body[1].target := 5.00000000000000028e-2; recalc; relax(5); checks(); report(); stagecheck();
 
-level := 0; max_cycles := 1; converge_level(); checks(); level_out(); dump "three_L0.dmp";
-procedure converge_refined() {
-  cycles := 0;
-  conv := 0;
-  while (cycles < max_cycles) and (conv == 0) do {
-    if cycles > 0 then relax(2);
-    newton();
-    e_newton := total_energy;
-    g g_block;
-    newton();
-    gafter := abs(total_energy - e_newton);
-    gtol_abs := maximum(1e-9*abs(total_energy), 1e-2*abs(total_energy - e_level));
-    if (gafter <= gtol_abs) and (hcap == 0) then conv := 1;
-    cycles := cycles + 1;
-  };
-  e_level := total_energy;
-}
-max_cycles := 3;
-r;
-level := 1; converge_refined(); checks(); level_out(); dump "three_L1.dmp";
+level := 0; unset vertex constraint 6; unset vertex constraint 7; unset vertex constraint 8; unset edge constraint 6; unset edge constraint 7; unset edge constraint 8; unset facet constraint 6; unset facet constraint 7; unset facet constraint 8; recalc; max_cycles := 1; converge_level(); checks(); level_out(); dump "three_L0.dmp";
 
 printf "TRIMER done 1\n";
 quit 0
