@@ -382,7 +382,8 @@ pub fn files(scene: &Scene, model: &ChimeraModel, set: &ChimeraSettings, probe: 
         pressure_target: None,
         pre_refine: set.pre_refine,
         guards: true,
-        eigen: false,
+        stability: None,
+        level0_cycles: 1,
         pre_newton_blocks: 0,
     };
     let full = script(&model.three, &sspec)?;

@@ -780,7 +780,7 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
         return Err(TrimerError::invalid(
             "morphology",
             scene.morphology,
-            "trimer or dimer for the evolver three-bead engine: bridges and chimera are not implemented (three bridges: --engine axisym)",
+            "trimer or dimer for the three-bead driver (bridges and chimera have their own drivers, dispatched by driver::solve)",
         ));
     }
     let max_level = opts.max_refinements.min(3);
