@@ -1,36 +1,67 @@
 //! fe/ holds the generated datafiles and scripts of the paper's reference
-//! scenes (runnable by hand: `cd fe && evolver -x -f NAME.cmd NAME.fe`). This
-//! test regenerates them and asserts they are byte-for-byte what is checked
-//! in (generation is deterministic). To regenerate after a deliberate change:
+//! scenes, each runnable by hand: `cd fe && evolver -x -f NAME.cmd NAME.fe`.
+//! - `trimer_V0.2_s12_0.1`: the trimer (V = 0.2, s12 = 0.1, s13 = s23 = 0);
+//! - `dimer_V0.13_s12_0`: the dimer (V = 0.13, all beads touching), the job
+//!   `solve --morphology dimer` runs (continuation, two flow levels, probes);
+//! - `bridges_V0.116_s12_0.1`: three separate bridges (V = 0.116, s12 = 0.1).
+//!
+//! All at theta0 = 5 deg, quarter model. These tests regenerate each file
+//! twice (generation must be deterministic) and assert it is byte-for-byte
+//! what is checked in. To regenerate after a deliberate change:
 //! `TRIMER_WRITE_FE=1 cargo test --release --test fe_sync`.
 
 use std::path::Path;
 
 use trimer::driver::EvolverOptions;
-use trimer::driver::three::{ThreeSettings, build_job, reference_scenes};
 
-#[test]
-fn fe_files_match_the_generator() {
+/// Checks (or, with TRIMER_WRITE_FE=1, writes) fe/{stem}.fe and .cmd against
+/// the (datafile, script) that `make` generates.
+fn check(stem: &str, make: impl Fn() -> (String, String)) {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("fe");
     let write = std::env::var("TRIMER_WRITE_FE").as_deref() == Ok("1");
     if write {
         std::fs::create_dir_all(&dir).unwrap();
     }
+    let ((fe, cmd), again) = (make(), make());
+    assert_eq!(fe, again.0, "generation of {stem}.fe is not deterministic");
+    assert_eq!(cmd, again.1, "generation of {stem}.cmd is not deterministic");
+    for (ext, text) in [("fe", &fe), ("cmd", &cmd)] {
+        let path = dir.join(format!("{stem}.{ext}"));
+        if write {
+            std::fs::write(&path, text).unwrap();
+        }
+        let on_disk = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e} (regenerate with TRIMER_WRITE_FE=1)", path.display()));
+        assert!(on_disk == *text, "{} differs from the generator (regenerate with TRIMER_WRITE_FE=1 if intended)", path.display());
+    }
+}
+
+#[test]
+fn trimer_fe_files_match_the_generator() {
+    use trimer::driver::three::{ThreeSettings, build_job, reference_scenes};
     let opts = EvolverOptions::default();
     let set = ThreeSettings::default();
     for (stem, scene) in reference_scenes().unwrap() {
-        let a = build_job(&scene, &opts, &set).unwrap();
-        let b = build_job(&scene, &opts, &set).unwrap();
-        assert_eq!(a.datafile, b.datafile, "generation of {stem}.fe is not deterministic");
-        assert_eq!(a.script, b.script, "generation of {stem}.cmd is not deterministic");
-        for (ext, text) in [("fe", &a.datafile), ("cmd", &a.script)] {
-            let path = dir.join(format!("{stem}.{ext}"));
-            if write {
-                std::fs::write(&path, text).unwrap();
-            }
-            let on_disk = std::fs::read_to_string(&path)
-                .unwrap_or_else(|e| panic!("{}: {e} (regenerate with TRIMER_WRITE_FE=1)", path.display()));
-            assert!(on_disk == *text, "{} differs from the generator (regenerate with TRIMER_WRITE_FE=1 if intended)", path.display());
-        }
+        check(&stem, || {
+            let j = build_job(&scene, &opts, &set).unwrap();
+            (j.datafile, j.script)
+        });
     }
+}
+
+#[test]
+fn dimer_fe_files_match_the_generator() {
+    let (stem, scene) = trimer::driver::dimer::reference_scene().unwrap();
+    check(&stem, || {
+        let j = trimer::driver::dimer::solve_job(&scene, &EvolverOptions::default()).unwrap();
+        (j.datafile, j.script)
+    });
+}
+
+#[test]
+fn bridges_fe_files_match_the_generator() {
+    let (stem, scene) = trimer::driver::three_bridges::reference_scene().unwrap();
+    check(&stem, || {
+        let j = trimer::driver::three_bridges::build_job(&scene, &EvolverOptions::default()).unwrap();
+        (j.datafile, j.script)
+    });
 }
