@@ -13,6 +13,7 @@
 //! - [`runner`]: running evolver (process and replay runners).
 //! - [`dump`], [`mesh`]: parsing evolver output into a typed mesh.
 //! - [`forces`]: contact-line forces and the pair decomposition.
+//! - [`minimizer`]: the built-in Rust minimizer (discrete energy, gradient, CG descent).
 //! - [`driver`]: the evolver engine (refinement, convergence, error estimates).
 //! - [`stability`]: Hessian eigenvalues of converged states (volume and pressure ensembles).
 //! - [`report`], [`bench`]: output formats and speed-against-error tables.
@@ -28,6 +29,7 @@ pub mod dump;
 pub mod error;
 pub mod forces;
 pub mod mesh;
+pub mod minimizer;
 pub mod report;
 pub mod runner;
 pub mod scene;
