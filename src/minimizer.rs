@@ -211,9 +211,10 @@ pub fn evaluate(mesh: &Mesh, model: &Model) -> Result<Evaluation> {
 pub enum Termination {
     /// |r| <= gradient_tol * |g_E| (projected gradients).
     GradientTolerance,
-    /// The objective fell by less than energy_tol * |E| over
-    /// `stall_iterations` iterations, or no step along the steepest-descent
-    /// direction lowered it: the round-off floor.
+    /// Over the last `stall_iterations` iterations the objective fell by
+    /// less than energy_tol * |E| and the residual |r| did not halve, or no
+    /// step along the steepest-descent direction lowered the objective (to
+    /// round-off): the floor of double precision for this mesh.
     EnergyStalled,
     /// `max_iterations` reached first.
     MaxIterations,
@@ -341,6 +342,10 @@ fn min_norm_correction(rows: &[(f64, Vector3<f64>)]) -> Vector3<f64> {
     (0..k).map(|i| rows[i].1 * lam[i]).sum()
 }
 
+/// Relative size of energy round-off (sums over ~1e3 facets): a trial point
+/// whose objective is within this of the start's counts as not higher.
+const ROUND_OFF: f64 = 1e-14;
+
 fn dot(a: &[Vector3<f64>], b: &[Vector3<f64>]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x.dot(y)).sum()
 }
@@ -439,13 +444,16 @@ impl<'a> Solver<'a> {
     fn line_search(&mut self, s: &State, d: &[Vector3<f64>], alpha0: f64) -> Result<Option<(State, f64)>> {
         let model = self.model;
         let f0 = s.objective(model);
+        // Energies closer than this are equal to round-off; below it the
+        // slope alone decides.
+        let slack = ROUND_OFF * f0.abs();
         let s0 = dot(&s.residual, d);
         let slope = |st: &State| dot(&st.residual, d);
         let (mut lo, mut slo) = (0.0, s0);
         let mut best: Option<(State, f64)> = None;
         let consider = |st: State, a: f64, best: &mut Option<(State, f64)>| {
             let f = st.objective(model);
-            if f < f0 && best.as_ref().is_none_or(|(b, _)| f < b.objective(model)) {
+            if f <= f0 + slack && best.as_ref().is_none_or(|(b, _)| f < b.objective(model)) {
                 *best = Some((st, a));
             }
         };
@@ -465,7 +473,7 @@ impl<'a> Solver<'a> {
                 }
             };
             shi = slope(&st);
-            let rises = st.objective(model) > f0;
+            let rises = st.objective(model) > f0 + slack;
             consider(st, hi, &mut best);
             if shi >= 0.0 || rises {
                 break;
@@ -486,10 +494,10 @@ impl<'a> Solver<'a> {
             let sa = slope(&st);
             let fa = st.objective(model);
             consider(st, a, &mut best);
-            if sa.abs() <= 0.1 * s0.abs() && fa <= f0 {
+            if sa.abs() <= 0.1 * s0.abs() && fa <= f0 + slack {
                 break;
             }
-            if sa < 0.0 && fa <= f0 {
+            if sa < 0.0 && fa <= f0 + slack {
                 lo = a;
                 sl = sa;
                 if side == -1 {
@@ -532,7 +540,7 @@ pub fn minimize(start: &Mesh, model: &Model, settings: &Settings) -> Result<Mini
     let mut d: Vec<Vector3<f64>> = s.residual.iter().map(|r| -r).collect();
     let mut r_prev: Vec<Vector3<f64>>;
     let mut alpha_guess: Option<f64> = None;
-    let mut history: Vec<f64> = vec![s.objective(model)];
+    let mut history: Vec<(f64, f64)> = vec![(s.objective(model), dot(&s.residual, &s.residual).sqrt())];
     let mut since_restart = 0;
     let mut termination = Termination::MaxIterations;
     let mut iterations = 0;
@@ -544,9 +552,9 @@ pub fn minimize(start: &Mesh, model: &Model, settings: &Settings) -> Result<Mini
         }
         let n_hist = history.len();
         if n_hist > settings.stall_iterations {
-            let old = history[n_hist - 1 - settings.stall_iterations];
-            let now = history[n_hist - 1];
-            if old - now <= settings.energy_tol * now.abs() {
+            let (old, old_r) = history[n_hist - 1 - settings.stall_iterations];
+            let now = history[n_hist - 1].0;
+            if old - now <= settings.energy_tol * now.abs() && rn > 0.5 * old_r {
                 termination = Termination::EnergyStalled;
                 break;
             }
@@ -572,7 +580,7 @@ pub fn minimize(start: &Mesh, model: &Model, settings: &Settings) -> Result<Mini
             Some((next, a)) => {
                 alpha_guess = Some(a);
                 r_prev = std::mem::replace(&mut s, next).residual;
-                history.push(s.objective(model));
+                history.push((s.objective(model), dot(&s.residual, &s.residual).sqrt()));
                 since_restart += 1;
             }
             None if steepest => {

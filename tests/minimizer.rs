@@ -114,33 +114,166 @@ fn gradients_match_finite_differences() {
     }
 }
 
-/// (3) Evolver's converged dumps are stationary for the Rust energy: the
-/// projected residual is small, the Lagrange multiplier is evolver's pressure,
-/// and minimizing from there changes E by < 1e-8 relative.
+fn relaxed_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/minimizer/s0.1_v0.05")
+}
+
+fn relaxed(level: u32) -> (Mesh, trimer::dump::Results) {
+    let d = relaxed_dir();
+    let mesh = parse_dump(&std::fs::read_to_string(d.join(format!("relaxed_L{level}.dmp"))).unwrap()).unwrap();
+    let res = parse_results(&std::fs::read_to_string(d.join(format!("relax_L{level}.log"))).unwrap()).unwrap();
+    (mesh, res)
+}
+
+fn scene_v005() -> Scene {
+    Scene::two_beads(0.1, 5.0, Control::Volume(0.05)).unwrap()
+}
+
+/// (3) Evolver's fully relaxed dumps (tests/data/minimizer: tangential motions
+/// included) are stationary for the Rust energy: E, V, area as evolver printed
+/// them, a small projected residual with evolver's pressure as the Lagrange
+/// multiplier, and minimizing from there changes E by < 1e-8 relative.
 #[test]
-fn evolver_minimum_is_stationary_for_the_rust_energy() {
-    for (case, scene) in cases() {
-        let m = model(&scene);
-        for level in [2, 3] {
-            let mesh = dump(case, level);
-            let p_evolver = mesh.bodies[0].pressure.unwrap();
-            let (residual, p) = stationarity(&mesh, &m).unwrap();
-            let e0 = evaluate(&mesh, &m).unwrap().energy;
-            let t = std::time::Instant::now();
-            let out = minimize(&mesh, &m, &Settings::default()).unwrap();
-            eprintln!(
-                "{case} L{level}: residual {residual:.1e}, P {p:.10} vs evolver {p_evolver:.10} ({:.1e}); minimized: dE/E {:.1e}, {:?} after {} iterations, residual {:.1e}, {:.3} s",
-                rel(p, p_evolver),
-                rel(out.energy, e0),
-                out.termination,
-                out.iterations,
-                out.relative_residual,
-                t.elapsed().as_secs_f64()
-            );
-            assert!(residual < 1e-4, "{case} L{level}: residual {residual:e}");
-            assert!(rel(p, p_evolver) < 1e-8, "{case} L{level}: P {p} vs {p_evolver}");
-            assert!(out.termination.converged(), "{case} L{level}: {:?}", out.termination);
-            assert!(out.energy <= e0 + 1e-15 && rel(out.energy, e0) < 1e-8, "{case} L{level}: {} vs {e0}", out.energy);
+fn evolver_full_minimum_is_stationary_for_the_rust_energy() {
+    let scene = scene_v005();
+    let m = model(&scene);
+    for level in [1, 2] {
+        let (mesh, res) = relaxed(level);
+        let e = evaluate(&mesh, &m).unwrap();
+        assert!(rel(IMAGES * e.energy, res.get("energy").unwrap()) < 1e-12);
+        assert!(rel(IMAGES * e.volume, res.get("volume").unwrap()) < 1e-12);
+        assert!(rel(IMAGES * e.area, res.get("area").unwrap()) < 1e-12);
+        let p_evolver = res.get("pressure").unwrap();
+        let (residual, p) = stationarity(&mesh, &m).unwrap();
+        let out = minimize(&mesh, &m, &Settings::default()).unwrap();
+        eprintln!(
+            "relaxed L{level}: residual {residual:.1e}, P {p:.10} vs evolver {p_evolver:.10} ({:.1e}); minimized: dE/E {:.1e}, {:?} after {} iterations, residual {:.1e}",
+            rel(p, p_evolver),
+            rel(out.energy, e.energy),
+            out.termination,
+            out.iterations,
+            out.relative_residual
+        );
+        assert!(residual < 1e-5, "L{level}: residual {residual:e}");
+        assert!(rel(p, p_evolver) < 1e-7, "L{level}: P {p} vs {p_evolver}");
+        assert_eq!(out.termination, Termination::GradientTolerance, "L{level}");
+        assert!(rel(out.energy, e.energy) < 1e-8, "L{level}: {} vs {}", out.energy, e.energy);
+    }
+}
+
+/// The bridge script's converged dumps are relaxed only in the normal
+/// directions (evolver's `hessian_normal on`): the Rust minimizer lowers their
+/// energy by the tangential relaxation they lack (1e-5 .. 1e-3 relative), and
+/// lands on the energy and pressure evolver reaches when it relaxes the same
+/// dump tangentially too: two independent minimizations of one discrete
+/// energy from one start.
+#[test]
+fn script_dumps_relax_tangentially_to_evolver_full_minimum() {
+    let scene = scene_v005();
+    let m = model(&scene);
+    for level in [1, 2] {
+        let start = dump("s0.1_v0.05", level);
+        let e0 = evaluate(&start, &m).unwrap().energy;
+        let (_, res) = relaxed(level);
+        let (e_ev, p_ev) = (res.get("energy").unwrap() / IMAGES, res.get("pressure").unwrap());
+        let (residual, _) = stationarity(&start, &m).unwrap();
+        let out = minimize(&start, &m, &Settings::default()).unwrap();
+        let drop = (e0 - out.energy) / e0.abs();
+        eprintln!(
+            "script L{level}: residual {residual:.1e}; Rust minimum lowers E by {drop:.2e}, vs evolver full relaxation {:.1e}, P {:.1e}; {:?}",
+            rel(out.energy, e_ev),
+            rel(out.pressure, p_ev),
+            out.termination
+        );
+        assert!(residual > 1e-4, "L{level}: the script dump is not tangentially relaxed ({residual:e})");
+        assert!(drop > 1e-5 && drop < 1e-3, "L{level}: {drop:e}");
+        assert!(out.termination.converged(), "{:?}", out.termination);
+        assert!(rel(out.energy, e_ev) < 1e-10, "L{level}: {} vs {e_ev}", out.energy);
+        assert!(rel(out.pressure, p_ev) < 1e-6, "L{level}: {} vs {p_ev}", out.pressure);
+    }
+}
+
+/// A fixed-seed uniform perturbation in [-a, a] of every coordinate of every
+/// non-fixed vertex (xorshift64; the minimizer projects the vertices back
+/// onto their constraints and the volume).
+fn perturbed(mesh: &Mesh, a: f64, seed: u64) -> Mesh {
+    let mut x = seed;
+    let mut out = mesh.clone();
+    for v in out.vertices.iter_mut().filter(|v| !v.fixed) {
+        for k in 0..3 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let u = (x >> 11) as f64 / (1u64 << 53) as f64;
+            v.pos[k] += a * (2.0 * u - 1.0);
         }
     }
+    out
+}
+
+/// (4) From a perturbed copy (1e-2 per coordinate) of evolver's fully relaxed
+/// dump the Rust minimizer finds evolver's energy (1e-7), pressure (1e-4) and
+/// virtual-work F12 (1e-4) again; over levels 1 and 2 its F12 converges to the
+/// exact engine's at second order (the level-2 error is within the level
+/// change, and Richardson extrapolation agrees to 1e-4).
+#[test]
+fn minimizer_recovers_evolver_minimum_and_force_from_a_perturbed_mesh() {
+    let scene = scene_v005();
+    let m = model(&scene);
+    let exact = solve_bridge(0.1, 5f64.to_radians(), Control::Volume(0.05), Branch::Stable).unwrap();
+    let mut forces = Vec::new();
+    for level in [1, 2] {
+        let (mesh, res) = relaxed(level);
+        let (e_ev, p_ev) = (res.get("energy").unwrap() / IMAGES, res.get("pressure").unwrap());
+        let f_ev = f12(&mesh, &scene, p_ev);
+        let start = perturbed(&mesh, 1e-2, 0x9E37_79B9_7F4A_7C15);
+        let e_start = evaluate(&start, &m).unwrap().energy;
+        let t = std::time::Instant::now();
+        let out = minimize(&start, &m, &Settings::default()).unwrap();
+        let wall = t.elapsed().as_secs_f64();
+        let f = f12(&out.mesh, &scene, out.pressure);
+        eprintln!(
+            "perturbed L{level}: start dE/E {:.1e}; E {:.1e}, P {:.1e}, F12 {f:.8} vs evolver {f_ev:.8} ({:.1e}), exact {:.8}; {:?}, {} iterations, {} evaluations, {wall:.3} s",
+            rel(e_start, e_ev),
+            rel(out.energy, e_ev),
+            rel(out.pressure, p_ev),
+            rel(f, f_ev),
+            exact.force,
+            out.termination,
+            out.iterations,
+            out.evaluations
+        );
+        assert!(rel(e_start, e_ev) > 1e-3, "the perturbation must matter");
+        assert!(out.termination.converged(), "{:?}", out.termination);
+        assert!(rel(out.energy, e_ev) < 1e-7, "L{level}: E {} vs {e_ev}", out.energy);
+        assert!(rel(out.pressure, p_ev) < 1e-4, "L{level}: P {} vs {p_ev}", out.pressure);
+        assert!(rel(f, f_ev) < 1e-4, "L{level}: F12 {f} vs {f_ev}");
+        assert!(rel(8.0 * out.volume, 0.05) < 1e-12);
+        forces.push(f);
+    }
+    let (f1, f2) = (forces[0], forces[1]);
+    let err2 = (f2 - exact.force).abs();
+    let richardson = f2 + (f2 - f1) / 3.0;
+    eprintln!("F12 L1 {f1:.8}, L2 {f2:.8} (error {:.1e}), Richardson {richardson:.8} ({:.1e}), exact {:.8}", err2 / exact.force, rel(richardson, exact.force), exact.force);
+    assert!(err2 < 0.5 * (f2 - f1).abs(), "level-2 error {err2} vs level change {}", f2 - f1);
+    assert!(rel(richardson, exact.force) < 1e-4);
+}
+
+/// The iteration cap is reported as such (not as convergence), and a mesh
+/// whose constraint numbers the model does not define is an error.
+#[test]
+fn termination_reasons_and_errors() {
+    let scene = scene_v005();
+    let m = model(&scene);
+    let (mesh, _) = relaxed(1);
+    let start = perturbed(&mesh, 1e-2, 7);
+    let out = minimize(&start, &m, &Settings { max_iterations: 3, ..Settings::default() }).unwrap();
+    assert_eq!(out.termination, Termination::MaxIterations);
+    assert!(!out.termination.converged() && out.iterations == 3);
+    let mut bad_vertex = mesh.clone();
+    bad_vertex.vertices[0].constraints.push(9);
+    assert!(minimize(&bad_vertex, &m, &Settings::default()).is_err());
+    let mut bad_edge = mesh.clone();
+    bad_edge.edges[0].constraints.push(9);
+    assert!(evaluate(&bad_edge, &m).is_err());
 }
