@@ -18,7 +18,9 @@
 //!   prints for the same mesh, to round-off;
 //! - [`minimize`]: projected nonlinear conjugate gradients with an exact
 //!   (derivative) line search, returning a [`Minimized`] with its
-//!   [`Termination`].
+//!   [`Termination`];
+//! - [`bridge`]: the two-bead bridge solved without evolver (start surface,
+//!   refinement, levels, F12 estimate).
 //!
 //! Constraints, per vertex: fixed vertices never move; a vertex on sphere or
 //! plane constraints is projected back onto the intersection of their level
@@ -32,6 +34,8 @@
 //! r = g_E - P g_V (projected) is small relative to g_E,
 //! |r| <= gradient_tol * |g_E|, or the energy stopped decreasing
 //! (round-off floor), or the iteration cap.
+
+pub mod bridge;
 
 use nalgebra::{Matrix3, Point3, Vector3};
 

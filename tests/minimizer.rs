@@ -277,3 +277,45 @@ fn termination_reasons_and_errors() {
     bad_edge.edges[0].constraints.push(9);
     assert!(evaluate(&bad_edge, &m).is_err());
 }
+
+/// Refinement (evolver's `r`) of evolver's level-0 dump gives the element
+/// counts of evolver's level 1, keeps the surface (area and facet volume,
+/// before projection) and keeps every contact-line edge on exactly one facet.
+#[test]
+fn refinement_matches_evolver_counts_and_keeps_the_surface() {
+    let coarse = dump("s0.1_v0.05", 0);
+    let fine = trimer::minimizer::bridge::refine(&coarse);
+    let l1 = dump("s0.1_v0.05", 1);
+    assert_eq!((fine.vertices.len(), fine.edges.len(), fine.facets.len()), (l1.vertices.len(), l1.edges.len(), l1.facets.len()));
+    assert!(rel(fine.area(), coarse.area()) < 1e-14);
+    assert!(rel(fine.body_facet_volume(0), coarse.body_facet_volume(0)) < 1e-14);
+    let scene = scene_v005();
+    let on_sphere = fine.edges_on_constraint(2).len();
+    assert_eq!(on_sphere, 2 * coarse.edges_on_constraint(2).len());
+    assert_eq!(trimer::forces::contact_edges(&fine, &[(2, 1)], &scene.beads).unwrap().len(), on_sphere);
+}
+
+/// The bridge solved without evolver (toroid start, levels 0-3, 12 to 768
+/// facets of the 1/8 model): F12 converges to the exact engine's at second
+/// order and the estimate over the levels is within its claimed error.
+#[test]
+fn rust_bridge_solve_converges_to_the_exact_bridge() {
+    let scene = scene_v005();
+    let exact = solve_bridge(0.1, 5f64.to_radians(), Control::Volume(0.05), Branch::Stable).unwrap();
+    let t = std::time::Instant::now();
+    let sol = trimer::minimizer::bridge::solve(&scene, 3, &Settings::default()).unwrap();
+    for l in &sol.levels {
+        eprintln!(
+            "rust L{}: {} facets, E {:.10}, P {:.8} ({:.1e}), F12 {:.8} ({:.1e}), {:?} {} it, {:.3} s",
+            l.level, l.facets, l.energy, l.pressure, rel(l.pressure, exact.pressure), l.f12, rel(l.f12, exact.force), l.termination, l.iterations, l.wall_s
+        );
+    }
+    eprintln!("estimate {:?} vs exact {:.8} ({:.1e}); total {:.2} s", sol.f12, exact.force, rel(sol.f12.value, exact.force), t.elapsed().as_secs_f64());
+    let errs: Vec<f64> = sol.levels.iter().map(|l| (l.f12 - exact.force).abs()).collect();
+    for w in errs.windows(2).skip(1) {
+        assert!(w[0] / w[1] > 3.0, "{errs:?}");
+    }
+    assert!((sol.f12.value - exact.force).abs() <= sol.f12.error.max(1e-12), "{:?}", sol.f12);
+    assert!(rel(sol.f12.value, exact.force) < 1e-3);
+    assert!(rel(sol.levels[3].volume, 0.05) < 1e-12);
+}

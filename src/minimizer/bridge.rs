@@ -1,0 +1,224 @@
+//! The two-bead bridge solved by the built-in minimizer alone (no evolver):
+//! the same toroidal start surface the evolver datafile uses
+//! ([`crate::datafile::bridge::toroid_patch`], 1/8 model), relaxed by
+//! [`super::minimize`], refined by [`refine`] (evolver's `r`: every triangle
+//! into four, edge midpoints inheriting and projected onto the edge's
+//! constraints), level after level; F12 per level by virtual work
+//! ([`crate::forces::virtual_work_forces`]) and the estimate over the levels
+//! by the evolver driver's rule ([`crate::driver::bridge::estimate`]).
+//!
+//! No grooming (equiangulation, vertex averaging): the uniform toroid
+//! triangulation and its refinements stay well shaped for the bridges tested.
+
+use std::time::Instant;
+
+use nalgebra::{Point3, Vector3};
+
+use super::{minimize, Minimized, Model, Settings, Termination};
+use crate::datafile::bridge::{toroid_patch, BridgeModel, PatchSpec, Placement, Resolution, Toroid, C_BEAD1, C_BEAD2, C_PLANE_X, C_PLANE_Y, C_PLANE_Z};
+use crate::datafile::SurfaceBuilder;
+use crate::driver::bridge::{estimate, Estimate};
+use crate::error::{Result, TrimerError};
+use crate::forces::{decompose, virtual_work_forces, Mirror};
+use crate::mesh::{Body, Edge, Facet, Mesh, OrientedEdge, Vertex};
+use crate::scene::{Control, Scene};
+
+/// A start surface as a [`Mesh`] with one body made of all its facets
+/// (oriented out of the liquid) and the given target volume.
+pub fn mesh_from_builder(sb: &SurfaceBuilder, target_volume: Option<f64>) -> Result<Mesh> {
+    let el = sb.elements()?;
+    let vertices = el
+        .vertices
+        .iter()
+        .enumerate()
+        .map(|(i, (p, c))| Vertex { id: i + 1, pos: *p, constraints: c.clone(), fixed: false })
+        .collect();
+    let edges = el.edges.iter().enumerate().map(|(i, (a, b, c))| Edge { id: i + 1, v: [*a, *b], constraints: c.clone(), fixed: false }).collect();
+    let facets: Vec<Facet> = el
+        .facets
+        .iter()
+        .enumerate()
+        .map(|(i, f)| Facet {
+            id: i + 1,
+            edges: f.iter().map(|&s| OrientedEdge { edge: s.unsigned_abs() as usize - 1, reversed: s < 0 }).collect(),
+            constraints: Vec::new(),
+        })
+        .collect();
+    let body = Body { id: 1, facets: (0..facets.len()).map(|f| (f, false)).collect(), target_volume, volume: None, pressure: None };
+    Ok(Mesh { vertices, edges, facets, bodies: vec![body] })
+}
+
+/// One refinement (evolver's `r` on a triangulated surface): each edge is
+/// split at its midpoint (the two halves keep its direction and constraints;
+/// the midpoint carries them too and is projected by the next
+/// [`super::minimize`]), each triangle becomes four with its orientation, and
+/// body memberships carry over. Fixed edges give fixed midpoints.
+pub fn refine(mesh: &Mesh) -> Mesh {
+    let mut vertices = mesh.vertices.clone();
+    let mut edges = Vec::with_capacity(2 * mesh.edges.len() + 3 * mesh.facets.len());
+    // For every old edge: midpoint vertex, first half (tail->mid), second half (mid->head).
+    let mut split = Vec::with_capacity(mesh.edges.len());
+    let next_vid = |v: &Vec<Vertex>| v.iter().map(|x| x.id).max().unwrap_or(0) + 1;
+    let mut vid = next_vid(&vertices);
+    for e in &mesh.edges {
+        let [t, h] = e.v;
+        let pos = Point3::from((mesh.vertices[t].pos.coords + mesh.vertices[h].pos.coords) * 0.5);
+        vertices.push(Vertex { id: vid, pos, constraints: e.constraints.clone(), fixed: e.fixed });
+        vid += 1;
+        let m = vertices.len() - 1;
+        edges.push(Edge { id: edges.len() + 1, v: [t, m], constraints: e.constraints.clone(), fixed: e.fixed });
+        edges.push(Edge { id: edges.len() + 1, v: [m, h], constraints: e.constraints.clone(), fixed: e.fixed });
+        split.push((m, edges.len() - 2, edges.len() - 1));
+    }
+    let fwd = |edge: usize| OrientedEdge { edge, reversed: false };
+    let rev = |edge: usize| OrientedEdge { edge, reversed: true };
+    let mut facets = Vec::with_capacity(4 * mesh.facets.len());
+    let mut children = Vec::with_capacity(mesh.facets.len());
+    for f in &mesh.facets {
+        // Per side k (v_k -> v_k+1): midpoint, half from v_k, half to v_k+1.
+        let sides: Vec<(usize, OrientedEdge, OrientedEdge)> = f
+            .edges
+            .iter()
+            .map(|oe| {
+                let (m, first, second) = split[oe.edge];
+                if oe.reversed { (m, rev(second), rev(first)) } else { (m, fwd(first), fwd(second)) }
+            })
+            .collect();
+        let (m0, m1, m2) = (sides[0].0, sides[1].0, sides[2].0);
+        let mut inner = |a: usize, b: usize| {
+            edges.push(Edge { id: edges.len() + 1, v: [a, b], constraints: f.constraints.clone(), fixed: false });
+            edges.len() - 1
+        };
+        let (i01, i12, i20) = (inner(m0, m1), inner(m1, m2), inner(m2, m0));
+        let tris = [
+            [sides[0].1, rev(i20), sides[2].2],
+            [sides[0].2, sides[1].1, rev(i01)],
+            [rev(i12), sides[1].2, sides[2].1],
+            [fwd(i01), fwd(i12), fwd(i20)],
+        ];
+        let first = facets.len();
+        for t in tris {
+            facets.push(Facet { id: facets.len() + 1, edges: t.to_vec(), constraints: f.constraints.clone() });
+        }
+        children.push(first);
+    }
+    let bodies = mesh
+        .bodies
+        .iter()
+        .map(|b| {
+            let facets = b.facets.iter().flat_map(|&(f, r)| (0..4).map(|k| (children[f] + k, r)).collect::<Vec<_>>()).collect();
+            Body { facets, ..b.clone() }
+        })
+        .collect();
+    Mesh { vertices, edges, facets, bodies }
+}
+
+/// The 1/8-model start surface of a two-bead bridge at the scene's contact
+/// angle: the toroid sized to the control, triangulated as the evolver
+/// datafile's (`n_phi` azimuthal intervals per quarter).
+pub fn start_mesh(scene: &Scene, res: Resolution) -> Result<Mesh> {
+    if scene.beads.len() != 2 {
+        return Err(TrimerError::invalid("beads", scene.beads.len(), "two beads for a bridge"));
+    }
+    let toroid = Toroid::for_control(scene.gap(0, 1), scene.theta0(), scene.control)?;
+    let spec = PatchSpec {
+        n_phi: res.n_phi,
+        n_t: PatchSpec::meridian_intervals(&toroid, res.n_phi),
+        quarters: 1,
+        both_halves: false,
+        cap_minus: C_BEAD1,
+        cap_plus: C_BEAD2,
+        mid_plane: Some(C_PLANE_X),
+        phi_start_plane: Some(C_PLANE_Z),
+        phi_end_plane: Some(C_PLANE_Y),
+    };
+    let mut sb = SurfaceBuilder::default();
+    toroid_patch(&mut sb, &toroid, scene.beads[1].center.x, &spec, &Placement::identity());
+    let target = match scene.control {
+        Control::Volume(v) => Some(v / BridgeModel::Eighth.images()),
+        Control::Pressure(_) => None,
+    };
+    mesh_from_builder(&sb, target)
+}
+
+/// One relaxed level of a Rust bridge solve (whole-surface values).
+#[derive(Clone, Debug)]
+pub struct RustLevel {
+    pub level: u32,
+    /// Facets of the modelled 1/8.
+    pub facets: usize,
+    pub energy: f64,
+    pub volume: f64,
+    pub pressure: f64,
+    /// Virtual-work F12 (attractive positive).
+    pub f12: f64,
+    /// Total force on each bead.
+    pub force_vectors: Vec<Vector3<f64>>,
+    pub termination: Termination,
+    pub iterations: usize,
+    pub relative_residual: f64,
+    /// Wall time of this level's minimization (s).
+    pub wall_s: f64,
+}
+
+/// A Rust bridge solve: the levels and the F12 estimate over them.
+#[derive(Clone, Debug)]
+pub struct RustBridge {
+    pub levels: Vec<RustLevel>,
+    /// [`estimate`] over the levels' F12 (absolute error).
+    pub f12: Estimate,
+    /// The finest level's relaxed mesh (1/8 model).
+    pub mesh: Mesh,
+}
+
+/// Whole-surface F12 and bead forces of a relaxed 1/8-model mesh by virtual work.
+pub fn virtual_work_f12(mesh: &Mesh, scene: &Scene, pressure: f64) -> Result<(f64, Vec<Vector3<f64>>)> {
+    let mirrors = [Mirror::x0(), Mirror::y0(), Mirror::z0()];
+    let f = virtual_work_forces(mesh, &[(C_BEAD2, 1)], &scene.beads, pressure, &mirrors)?;
+    Ok((decompose(&scene.beads, &f)?.f12, f))
+}
+
+/// Relaxes `mesh` and reports it as level `level`.
+pub fn relax_level(mesh: &Mesh, scene: &Scene, model: &Model, settings: &Settings, level: u32) -> Result<(RustLevel, Minimized)> {
+    let t = Instant::now();
+    let out = minimize(mesh, model, settings)?;
+    let wall_s = t.elapsed().as_secs_f64();
+    let (f12, force_vectors) = virtual_work_f12(&out.mesh, scene, out.pressure)?;
+    let k = BridgeModel::Eighth.images();
+    let lv = RustLevel {
+        level,
+        facets: out.mesh.facets.len(),
+        energy: k * out.energy,
+        volume: k * out.volume,
+        pressure: out.pressure,
+        f12,
+        force_vectors,
+        termination: out.termination.clone(),
+        iterations: out.iterations,
+        relative_residual: out.relative_residual,
+        wall_s,
+    };
+    Ok((lv, out))
+}
+
+/// Solves a two-bead bridge (1/8 model) without evolver: levels 0..=`max_level`
+/// from the toroid start. A level that does not converge
+/// ([`Termination::converged`]) ends the solve with `NotConverged`.
+pub fn solve(scene: &Scene, max_level: u32, settings: &Settings) -> Result<RustBridge> {
+    let model = Model::bridge(scene, BridgeModel::Eighth)?;
+    let mut mesh = start_mesh(scene, Resolution::default())?;
+    let mut levels = Vec::new();
+    for level in 0..=max_level {
+        if level > 0 {
+            mesh = refine(&mesh);
+        }
+        let (lv, out) = relax_level(&mesh, scene, &model, settings, level)?;
+        if !lv.termination.converged() {
+            return Err(TrimerError::NotConverged { reason: format!("rust minimizer, level {level}: {:?}", lv.termination) });
+        }
+        mesh = out.mesh;
+        levels.push(lv);
+    }
+    let f: Vec<f64> = levels.iter().map(|l| l.f12).collect();
+    Ok(RustBridge { f12: estimate(&f), levels, mesh })
+}
