@@ -219,7 +219,8 @@ struct SolveArgs {
     /// Morphology to compute (default: bridge for two beads, trimer for three).
     #[arg(long, value_enum)]
     morphology: Option<Morphology>,
-    /// Engine: evolver (triangulated surface) or axisym (exact, bridges only).
+    /// Engine: evolver (triangulated surface), axisym (exact, bridges only) or
+    /// rust (the built-in minimizer, two-bead bridges).
     #[arg(long, value_enum, default_value_t = EngineKind::Evolver)]
     engine: EngineKind,
     /// Which solution of an axisymmetric bridge (two exist below rupture).
@@ -295,6 +296,7 @@ fn run_solve(a: &SolveArgs) -> Result<(), TrimerError> {
         EngineKind::ClosedForm => {
             return Err(TrimerError::invalid("engine", "closed-form", "use `trimer closed-form` for the closed-form models"));
         }
+        EngineKind::Rust => trimer::minimizer::bridge::solve_scene(&scene, a.tol, a.evolver.max_refinements)?,
     };
     if a.json {
         println!("{}", trimer::report::json(&sol));

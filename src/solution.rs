@@ -23,6 +23,8 @@ pub enum EngineKind {
     Axisym,
     /// Closed-form approximations (Willett, Rabinovich).
     ClosedForm,
+    /// The built-in minimizer (`crate::minimizer`), two-bead bridges.
+    Rust,
 }
 
 impl std::fmt::Display for EngineKind {
@@ -31,6 +33,7 @@ impl std::fmt::Display for EngineKind {
             EngineKind::Evolver => "evolver",
             EngineKind::Axisym => "axisym",
             EngineKind::ClosedForm => "closed-form",
+            EngineKind::Rust => "rust",
         })
     }
 }

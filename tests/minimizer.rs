@@ -303,7 +303,7 @@ fn rust_bridge_solve_converges_to_the_exact_bridge() {
     let scene = scene_v005();
     let exact = solve_bridge(0.1, 5f64.to_radians(), Control::Volume(0.05), Branch::Stable).unwrap();
     let t = std::time::Instant::now();
-    let sol = trimer::minimizer::bridge::solve(&scene, 3, &Settings::default()).unwrap();
+    let sol = trimer::minimizer::bridge::solve(&scene, 3, 0.0, &Settings::default()).unwrap();
     for l in &sol.levels {
         eprintln!(
             "rust L{}: {} facets, E {:.10}, P {:.8} ({:.1e}), F12 {:.8} ({:.1e}), {:?} {} it, {:.3} s",
@@ -318,4 +318,40 @@ fn rust_bridge_solve_converges_to_the_exact_bridge() {
     assert!((sol.f12.value - exact.force).abs() <= sol.f12.error.max(1e-12), "{:?}", sol.f12);
     assert!(rel(sol.f12.value, exact.force) < 1e-3);
     assert!(rel(sol.levels[3].volume, 0.05) < 1e-12);
+}
+
+/// Pressure control without evolver: at the exact engine's pressure of the
+/// V = 0.05 bridge, the Rust levels find that bridge again (F12 within the
+/// claimed error, the finest volume within the level change of 0.05).
+#[test]
+fn rust_bridge_solve_under_pressure_control() {
+    let exact = solve_bridge(0.1, 5f64.to_radians(), Control::Volume(0.05), Branch::Stable).unwrap();
+    let scene = Scene::two_beads(0.1, 5.0, Control::Pressure(exact.pressure)).unwrap();
+    let sol = trimer::minimizer::bridge::solve(&scene, 3, 0.0, &Settings::default()).unwrap();
+    let v: Vec<f64> = sol.levels.iter().map(|l| l.volume).collect();
+    eprintln!("pressure control: F12 {:?} vs exact {:.8}; volumes {v:?}", sol.f12, exact.force);
+    assert!(sol.levels.iter().all(|l| l.pressure == exact.pressure));
+    assert!((sol.f12.value - exact.force).abs() <= sol.f12.error, "{:?}", sol.f12);
+    assert!(rel(sol.f12.value, exact.force) < 1e-4);
+    assert!((v[3] - 0.05).abs() < (v[3] - v[2]).abs(), "{v:?}");
+}
+
+/// `trimer solve --engine rust` prints the Solution contract with engine
+/// `rust`, F12 within its error estimate of the exact bridge, and refuses
+/// three beads.
+#[test]
+fn cli_solve_engine_rust() {
+    let bin = env!("CARGO_BIN_EXE_trimer");
+    let out = std::process::Command::new(bin).args(["solve", "--engine", "rust", "--gaps", "0.1", "--volume", "0.05", "--json"]).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let exact = solve_bridge(0.1, 5f64.to_radians(), Control::Volume(0.05), Branch::Stable).unwrap();
+    assert_eq!(j["engine"], "rust");
+    assert_eq!(j["converged"], true);
+    assert_eq!(j["termination"], "tolerance_reached");
+    let (f, err) = (j["F12"].as_f64().unwrap(), j["error_estimate"].as_f64().unwrap());
+    assert!(err <= 1e-3 && rel(f, exact.force) <= err, "F12 {f} (claimed {err:e}) vs {}", exact.force);
+    assert_eq!(j["levels"].as_array().unwrap().len(), 4);
+    let three = std::process::Command::new(bin).args(["solve", "--engine", "rust", "--gaps", "0.1,0,0", "--volume", "0.2"]).output().unwrap();
+    assert!(!three.status.success());
 }

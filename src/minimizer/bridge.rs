@@ -17,11 +17,12 @@ use nalgebra::{Point3, Vector3};
 use super::{minimize, Minimized, Model, Settings, Termination};
 use crate::datafile::bridge::{toroid_patch, BridgeModel, PatchSpec, Placement, Resolution, Toroid, C_BEAD1, C_BEAD2, C_PLANE_X, C_PLANE_Y, C_PLANE_Z};
 use crate::datafile::SurfaceBuilder;
-use crate::driver::bridge::{estimate, Estimate};
+use crate::driver::bridge::{estimate, Estimate, EstimateMethod};
 use crate::error::{Result, TrimerError};
 use crate::forces::{decompose, virtual_work_forces, Mirror};
 use crate::mesh::{Body, Edge, Facet, Mesh, OrientedEdge, Vertex};
-use crate::scene::{Control, Scene};
+use crate::scene::{Control, Morphology, Scene};
+use crate::solution::{EngineKind, Provenance, Solution, Termination as SolutionTermination};
 
 /// A start surface as a [`Mesh`] with one body made of all its facets
 /// (oriented out of the liquid) and the given target volume.
@@ -201,13 +202,15 @@ pub fn relax_level(mesh: &Mesh, scene: &Scene, model: &Model, settings: &Setting
     Ok((lv, out))
 }
 
-/// Solves a two-bead bridge (1/8 model) without evolver: levels 0..=`max_level`
-/// from the toroid start. A level that does not converge
+/// Solves a two-bead bridge (1/8 model) without evolver: levels 0, 1, ...
+/// from the toroid start, until the F12 estimate's relative error is at most
+/// `tol` (after at least three levels, so that it is extrapolated) or level
+/// `max_level` is done. A level that does not converge
 /// ([`Termination::converged`]) ends the solve with `NotConverged`.
-pub fn solve(scene: &Scene, max_level: u32, settings: &Settings) -> Result<RustBridge> {
+pub fn solve(scene: &Scene, max_level: u32, tol: f64, settings: &Settings) -> Result<RustBridge> {
     let model = Model::bridge(scene, BridgeModel::Eighth)?;
     let mut mesh = start_mesh(scene, Resolution::default())?;
-    let mut levels = Vec::new();
+    let mut levels: Vec<RustLevel> = Vec::new();
     for level in 0..=max_level {
         if level > 0 {
             mesh = refine(&mesh);
@@ -218,7 +221,74 @@ pub fn solve(scene: &Scene, max_level: u32, settings: &Settings) -> Result<RustB
         }
         mesh = out.mesh;
         levels.push(lv);
+        let f: Vec<f64> = levels.iter().map(|l| l.f12).collect();
+        let e = estimate(&f);
+        if levels.len() >= 3 && e.error <= tol * e.value.abs() {
+            break;
+        }
     }
     let f: Vec<f64> = levels.iter().map(|l| l.f12).collect();
     Ok(RustBridge { f12: estimate(&f), levels, mesh })
+}
+
+/// [`solve`] as a [`Solution`] (engine `rust`): F12 is the estimate over the
+/// levels, volume, pressure and energy the finest level's; `converged` means
+/// every level's minimization converged; `termination` says whether the
+/// estimate reached `tol`. Details: `model`, `levels` (per level: `level`,
+/// `facets`, `F12`, `pressure`, `energy`, `volume`, `converged`,
+/// `termination`, `iterations`, `relative_residual`, `wall_s`), `F12_method`,
+/// `F12_last_level`, `pressure_last_level`.
+pub fn solve_scene(scene: &Scene, tol: f64, max_level: u32) -> Result<Solution> {
+    if scene.beads.len() != 2 {
+        return Err(TrimerError::invalid("engine", "rust", "the rust minimizer solves two-bead bridges only"));
+    }
+    let t = Instant::now();
+    let b = solve(scene, max_level, tol, &Settings::default())?;
+    let last = b.levels.last().expect("at least level 0");
+    let rel_err = b.f12.error / b.f12.value.abs();
+    let levels: Vec<serde_json::Value> = b
+        .levels
+        .iter()
+        .map(|l| {
+            serde_json::json!({
+                "level": l.level, "facets": l.facets, "F12": l.f12, "pressure": l.pressure, "energy": l.energy,
+                "volume": l.volume, "converged": l.termination.converged(), "termination": format!("{:?}", l.termination),
+                "iterations": l.iterations, "relative_residual": l.relative_residual, "wall_s": l.wall_s,
+            })
+        })
+        .collect();
+    let method = match b.f12.method {
+        EstimateMethod::Richardson { .. } => "richardson",
+        EstimateMethod::LastLevel => "last_level",
+    };
+    let sol = Solution {
+        engine: EngineKind::Rust,
+        morphology: Morphology::Bridge,
+        requested_morphology: scene.morphology,
+        control: scene.control,
+        theta0_deg: scene.theta0_deg,
+        gaps: vec![scene.gap(0, 1)],
+        volume: last.volume,
+        pressure: last.pressure,
+        energy: last.energy,
+        f12: b.f12.value,
+        f13: None,
+        f23: None,
+        force_vectors: last.force_vectors.iter().map(|f| [f.x, f.y, f.z]).collect(),
+        error_estimate: rel_err,
+        converged: true,
+        termination: if rel_err <= tol { SolutionTermination::ToleranceReached } else { SolutionTermination::MaxRefinements },
+        refinements: Some(last.level),
+        facets: Some(last.facets),
+        wall_s: t.elapsed().as_secs_f64(),
+        evolver_version: None,
+        provenance: Provenance { trimer_version: Solution::crate_version(), tol: Some(tol), ..Provenance::default() },
+        details: Default::default(),
+    };
+    Ok(sol
+        .with_detail("model", "eighth")
+        .with_detail("levels", levels)
+        .with_detail("F12_method", method)
+        .with_detail("F12_last_level", last.f12)
+        .with_detail("pressure_last_level", last.pressure))
 }
