@@ -4,6 +4,7 @@
 
 pub mod axisym;
 pub mod bridge;
+pub mod minimizer;
 pub mod trimer;
 
 use crate::driver::EvolverOptions;
@@ -20,6 +21,8 @@ pub enum BenchTarget {
     Bridge,
     /// Evolver on the trimer: time against error per refinement level.
     Trimer,
+    /// The built-in Rust minimizer on two-bead bridges, against evolver.
+    Minimizer,
 }
 
 /// Runs one benchmark and returns its table as text.
@@ -29,5 +32,6 @@ pub fn run(target: BenchTarget, opts: &EvolverOptions) -> Result<String> {
         BenchTarget::ClosedForm => axisym::closed_form_errors(),
         BenchTarget::Bridge => bridge::run(opts),
         BenchTarget::Trimer => trimer::run(opts),
+        BenchTarget::Minimizer => minimizer::run(opts),
     }
 }
