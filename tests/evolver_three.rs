@@ -37,7 +37,10 @@ fn trimer_reference_levels_print() {
     };
     let scene = match std::env::var("DIMER_V") {
         Ok(v) => Scene::three_beads(Gaps3 { s12: 0.0, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(v.parse().unwrap()), Morphology::Dimer).unwrap(),
-        Err(_) => reference(control),
+        Err(_) => match (std::env::var("V"), std::env::var("S12")) {
+            (Ok(v), Ok(s)) => Scene::three_beads(Gaps3 { s12: s.parse().unwrap(), s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(v.parse().unwrap()), Morphology::Trimer).unwrap(),
+            _ => reference(control),
+        },
     };
     let opts = EvolverOptions::default();
     let levels: u32 = std::env::var("LEV").map(|s| s.parse().unwrap()).unwrap_or(2);
@@ -46,7 +49,17 @@ fn trimer_reference_levels_print() {
         Ok("full") => Some(trimer::datafile::three::ModelKind::Full),
         _ => None,
     };
-    let set = ThreeSettings { levels, model, ..ThreeSettings::for_scene(&scene) };
+    let mut set = ThreeSettings { levels, model, ..ThreeSettings::for_scene(&scene) };
+    if let Ok(p) = std::env::var("PRE") {
+        set.pre_refine = p.parse().unwrap();
+    }
+    if let Ok(p) = std::env::var("STAGES") {
+        set.stages = p.parse().unwrap();
+    }
+    if let Ok(p) = std::env::var("SBLOCKS") {
+        set.stage_blocks = p.parse().unwrap();
+    }
+    set.eigen = std::env::var("EIGEN").is_ok();
     let r = runner();
     let t = std::time::Instant::now();
     let run = run_levels(&scene, &opts, &set, &r).unwrap();
@@ -57,8 +70,13 @@ fn trimer_reference_levels_print() {
             l.level, l.analysis.facets, l.energy, l.pressure, l.analysis.pairs.f12, l.analysis.pairs.f13.unwrap(), l.analysis.pairs.f23.unwrap(), l.analysis.pairs.residual, l.analysis.pairs.out_of_plane, l.analysis.d, l.analysis.h, l.analysis.morphology, l.issues, l.hessian_de, l.g_after
         );
         eprintln!("   forces {:?}", l.analysis.forces);
-        eprintln!("   virtual work: F12 {:.6} F13 {:.6} F3y {:.6} res {:.2e}", l.analysis.vw_pairs.f12, l.analysis.vw_pairs.f13.unwrap(), l.analysis.vw_forces[2].y, l.analysis.vw_pairs.residual);
+        eprintln!("   virtual work: F12 {:.9} F13 {:.9} F3y {:.6} res {:.2e} clock {:.2}", l.analysis.vw_pairs.f12, l.analysis.vw_pairs.f13.unwrap(), l.analysis.vw_forces[2].y, l.analysis.vw_pairs.residual, l.clock);
     }
+    for st in &run.stages {
+        eprintln!("   stage {:?}", st);
+    }
+    let est = trimer::driver::three::force_estimates(&run.levels);
+    eprintln!("estimate F12 {:?}\n         F13 {:?}\n rel {:.2e}", est.f12, est.f13, est.rel_error);
     if std::env::var("ER").is_ok() {
         for l in &run.levels {
             let t = std::time::Instant::now();
@@ -136,25 +154,27 @@ fn trimer_replay_reference() {
     assert_eq!(sol.details["stability_symmetric_modes_only"], serde_json::json!(true));
     assert!(sol.details["lowest_eigenvalue"].as_f64().unwrap() > 0.0);
     // Reported forces: the virtual-work route, Richardson over levels 0-1 with
-    // the assumed ratio 4; the claim is the whole correction.
+    // the assumed ratio 4; the claim assumes the ratio in [3, 6]
+    // (`VIRTUAL_WORK_RATIO_BOUNDS`): half the whole correction.
     assert_eq!(sol.details["force_route"], serde_json::json!("virtual_work"));
     let levels = sol.details["levels"].as_array().unwrap();
     let (v0, v1) = (levels[0]["F12"].as_f64().unwrap(), levels[1]["F12"].as_f64().unwrap());
     assert!((sol.f12 - (v1 + (v1 - v0) / 3.0)).abs() < 1e-12, "F12 {} levels {v0} {v1}", sol.f12);
     let e12 = sol.details["F12_error"].as_f64().unwrap();
-    assert!((e12 - (sol.f12 - v1).abs()).abs() < 1e-12, "F12 error {e12}");
+    assert!((e12 - (sol.f12 - v1).abs() / 2.0).abs() < 1e-12, "F12 error {e12}");
     assert_eq!(sol.details["convergence_ratio_measured"], serde_json::json!(false));
     // The contact-line route stays in the details with its own (larger) claim,
     // and the two extrapolations agree within the sum of their claims.
     let (c12, ce12) = (sol.details["F12_contact"].as_f64().unwrap(), sol.details["F12_contact_error"].as_f64().unwrap());
     assert!(ce12 > e12 && (c12 - sol.f12).abs() < ce12 + e12, "contact {c12} +- {ce12}, virtual work {} +- {e12}", sol.f12);
-    // Two levels cannot honestly claim 1e-3 (the claim is 1.4e-3): the run says so.
+    // With the bounded ratio two levels claim 7e-4 (1.4e-3 with the whole
+    // correction): the default --tol 1e-3 is met.
     assert!(sol.converged, "{:?}", sol.termination);
-    assert!(sol.termination == Termination::MaxRefinements && sol.error_estimate > 1e-3, "{:?} {}", sol.termination, sol.error_estimate);
+    assert!(sol.termination == Termination::ToleranceReached && sol.error_estimate < 1e-3 && sol.error_estimate > 5e-4, "{:?} {}", sol.termination, sol.error_estimate);
 }
 
 /// Replays a recorded `--tol 2e-3 --max-refinements 3` run
-/// (tests/data/three/trimer_tol): levels 0-1 claim 1.4e-3, which meets the
+/// (tests/data/three/trimer_tol): levels 0-1 claim 7e-4, which meets the
 /// tolerance, so no level-2 job runs (the replay has none and would fail);
 /// the stability probe then runs on the level-1 dump as its own job.
 #[test]
@@ -166,7 +186,7 @@ fn trimer_replay_tol_stops_after_two_levels() {
     let sol = trimer::driver::solve(&scene, &opts, &replay).unwrap();
     assert_eq!(sol.refinements, Some(1));
     assert_eq!(sol.termination, Termination::ToleranceReached);
-    assert!(sol.converged && sol.error_estimate <= 2e-3 && sol.error_estimate > 1e-3, "{}", sol.error_estimate);
+    assert!(sol.converged && sol.error_estimate <= 1e-3 && sol.error_estimate > 5e-4, "{}", sol.error_estimate);
     assert_eq!(sol.details["stable"], serde_json::json!(true));
     assert_eq!(sol.details["hessian_index"], serde_json::json!(0));
     assert!(sol.details.get("stability_error").is_none());

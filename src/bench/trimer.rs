@@ -5,15 +5,18 @@
 //! level (continuation included), and the relative errors of F12 and F13 by
 //! three estimators: the contact line raw, the virtual work raw, and the
 //! virtual work extrapolated over the levels so far
-//! (`driver::three::richardson`, what `trimer solve` reports) with its claim.
-//! The reference is the virtual-work extrapolation over all levels (with its
-//! claim printed): errors of the finest rows are therefore only bounded by
-//! that claim. Ends with what the quarter model and the extrapolation save.
+//! (`driver::three::richardson_bounded`, what `trimer solve` reports) with
+//! its claim (ratio in `VIRTUAL_WORK_RATIO_BOUNDS`), next to the claim the
+//! unbounded rule (`richardson`) would make. The reference is the
+//! virtual-work extrapolation over all levels (with its claim printed):
+//! errors of the finest rows are therefore only bounded by that claim. Ends
+//! with the first level whose claim meets 1e-3 and 1e-4, and what the
+//! quarter model and the extrapolation save.
 
 use std::fmt::Write as _;
 
 use crate::driver::EvolverOptions;
-use crate::driver::three::{CONTACT_LINE_RATIO, LevelEstimate, ThreeSettings, VIRTUAL_WORK_RATIO, richardson, run_levels};
+use crate::driver::three::{CONTACT_LINE_RATIO, LevelEstimate, ThreeSettings, VIRTUAL_WORK_RATIO, VIRTUAL_WORK_RATIO_BOUNDS, richardson, richardson_bounded, run_levels};
 use crate::error::Result;
 use crate::runner::ProcessRunner;
 use crate::scene::{Control, Gaps3, Morphology, Scene};
@@ -29,7 +32,8 @@ pub fn run(opts: &EvolverOptions) -> Result<String> {
     let c13 = col(&|l| l.analysis.pairs.f13.unwrap_or(f64::NAN));
     let v12 = col(&|l| l.analysis.vw_pairs.f12);
     let v13 = col(&|l| l.analysis.vw_pairs.f13.unwrap_or(f64::NAN));
-    let (b12, b13) = (richardson(&v12, VIRTUAL_WORK_RATIO), richardson(&v13, VIRTUAL_WORK_RATIO));
+    let bounded = |x: &[f64]| richardson_bounded(x, VIRTUAL_WORK_RATIO, VIRTUAL_WORK_RATIO_BOUNDS);
+    let (b12, b13) = (bounded(&v12), bounded(&v13));
     let (bc12, bc13) = (richardson(&c12, CONTACT_LINE_RATIO), richardson(&c13, CONTACT_LINE_RATIO));
     let mut out = String::new();
     let _ = writeln!(out, "trimer bench: reference trimer V = 0.2, s12 = 0.1, s13 = s23 = 0, theta0 = 5 deg, quarter model");
@@ -46,18 +50,32 @@ pub fn run(opts: &EvolverOptions) -> Result<String> {
     let _ = writeln!(out, "reference (virtual work, Richardson over levels 0..{levels}): {}, {}", show("F12", &b12), show("F13", &b13));
     let _ = writeln!(out, "contact line, Richardson over the same levels:          {}, {}", show("F12", &bc12), show("F13", &bc13));
     let rel = |x: f64, r: f64| ((x - r) / r).abs();
-    let _ = writeln!(out, "relative errors against the reference; claim = the estimator's own claimed relative error (of the larger force, as error_estimate)");
     let _ = writeln!(
         out,
-        "{:>5} {:>7} {:>7} | {:>9} {:>9} | {:>9} {:>9} | {:>10} {:>10} {:>9} {:>9} {:>9}",
-        "level", "facets", "cpu_s", "CL F12", "CL F13", "VW F12", "VW F13", "VWx F12", "VWx F13", "err F12", "err F13", "claim"
+        "relative errors against the reference; claim = the reported claimed relative error (error_estimate: largest claim over the larger force; two levels: ratio in [{}, {}]); unbnd = the claim of the unbounded rule",
+        VIRTUAL_WORK_RATIO_BOUNDS.lo,
+        VIRTUAL_WORK_RATIO_BOUNDS.hi
     );
+    let _ = writeln!(
+        out,
+        "{:>5} {:>7} {:>7} | {:>9} {:>9} | {:>9} {:>9} | {:>10} {:>10} {:>9} {:>9} {:>9} {:>9} {:>6}",
+        "level", "facets", "cpu_s", "CL F12", "CL F13", "VW F12", "VW F13", "VWx F12", "VWx F13", "err F12", "err F13", "claim", "unbnd", "ratio"
+    );
+    let mut met: [Option<(u32, f64, f64)>; 2] = [None, None];
     for (k, l) in run.levels.iter().enumerate() {
-        let (x12, x13) = (richardson(&v12[..=k], VIRTUAL_WORK_RATIO), richardson(&v13[..=k], VIRTUAL_WORK_RATIO));
-        let claim = x12.error.max(x13.error) / x12.value.abs().max(x13.value.abs());
+        let (x12, x13) = (bounded(&v12[..=k]), bounded(&v13[..=k]));
+        let (u12, u13) = (richardson(&v12[..=k], VIRTUAL_WORK_RATIO), richardson(&v13[..=k], VIRTUAL_WORK_RATIO));
+        let scale = x12.value.abs().max(x13.value.abs());
+        let claim = x12.error.max(x13.error) / scale;
+        let unbounded = u12.error.max(u13.error) / scale;
+        for (m, tol) in met.iter_mut().zip([1e-3, 1e-4]) {
+            if m.is_none() && claim <= tol {
+                *m = Some((l.level, l.clock, rel(x12.value, b12.value).max(rel(x13.value, b13.value))));
+            }
+        }
         let _ = writeln!(
             out,
-            "{:>5} {:>7} {:>7.1} | {:>9.1e} {:>9.1e} | {:>9.1e} {:>9.1e} | {:>10.6} {:>10.6} {:>9.1e} {:>9.1e} {:>9.1e}",
+            "{:>5} {:>7} {:>7.1} | {:>9.1e} {:>9.1e} | {:>9.1e} {:>9.1e} | {:>10.6} {:>10.6} {:>9.1e} {:>9.1e} {:>9.1e} {:>9.1e} {:>6}",
             l.level,
             l.analysis.facets,
             l.clock,
@@ -69,13 +87,25 @@ pub fn run(opts: &EvolverOptions) -> Result<String> {
             x13.value,
             rel(x12.value, b12.value),
             rel(x13.value, b13.value),
-            claim
+            claim,
+            unbounded,
+            if x12.ratio_measured { format!("{:.2}", x12.ratio) } else { "-".into() }
+        );
+    }
+    for (m, tol) in met.iter().zip(["1e-3", "1e-4"]) {
+        let _ = writeln!(
+            out,
+            "claim <= {tol}: {}",
+            match m {
+                Some((lv, clock, err)) => format!("level {lv} at {clock:.1} s CPU (actual error {err:.1e} against the reference)"),
+                None => format!("not reached by level {levels}"),
+            }
         );
     }
     // What the extrapolation saves: the first level whose raw virtual-work
     // F12 is as good as the levels 0-1 extrapolation, and its CPU time.
     if run.levels.len() >= 2 {
-        let x1 = richardson(&v12[..2], VIRTUAL_WORK_RATIO);
+        let x1 = bounded(&v12[..2]);
         let ex1 = rel(x1.value, b12.value);
         let raw_match = run.levels.iter().enumerate().skip(2).find(|(k, _)| rel(v12[*k], b12.value) <= ex1);
         let _ = writeln!(

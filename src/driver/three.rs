@@ -673,6 +673,38 @@ pub const CONTACT_LINE_RATIO: f64 = 2.2;
 /// Plausible range of a measured ratio (orders h^0.85 .. h^3).
 const RATIO_RANGE: std::ops::RangeInclusive<f64> = 1.8..=8.0;
 
+/// Bounds of the per-level convergence ratio d_k / d_{k+1} of the
+/// virtual-work F12 and F13 on the driver's path (continuation, level 0 with
+/// one cycle at 1536 facets, refined levels to the bar), measured over levels
+/// 0-2 on four trimer scenes and levels 0-3 on the reference (README.md, last
+/// section): every measured ratio lies in [3.7, 4.4]. The bounds are wider
+/// than that spread (about 20 % below, 35 % above) and are what the
+/// two-level claim of [`richardson_bounded`] assumes; a third level checks
+/// them on the scene itself.
+pub const VIRTUAL_WORK_RATIO_BOUNDS: RatioBounds = RatioBounds { lo: 3.0, hi: 6.0 };
+
+/// A closed interval of convergence ratios per level (both > 1).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct RatioBounds {
+    pub lo: f64,
+    pub hi: f64,
+}
+
+impl RatioBounds {
+    pub fn contains(&self, r: f64) -> bool {
+        (self.lo..=self.hi).contains(&r)
+    }
+
+    /// The claim per unit last difference when the correction d/(r_a - 1) is
+    /// added but the true tail is d * S with S between 1/(hi - 1) and
+    /// 1/(lo - 1) (any sequence of later ratios inside the bounds):
+    /// max over the bounds of |1/(r - 1) - 1/(r_a - 1)|.
+    pub fn claim_factor(&self, assumed_ratio: f64) -> f64 {
+        let c = 1.0 / (assumed_ratio - 1.0);
+        (1.0 / (self.lo - 1.0) - c).abs().max((1.0 / (self.hi - 1.0) - c).abs())
+    }
+}
+
 /// A force extrapolated over refinement levels with its claimed absolute error.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct LevelEstimate {
@@ -725,6 +757,26 @@ pub fn richardson(x: &[f64], assumed_ratio: f64) -> LevelEstimate {
     }
 }
 
+/// Richardson extrapolation of level values with the per-level ratio
+/// bounded by evidence from other scenes (`bounds`, e.g.
+/// [`VIRTUAL_WORK_RATIO_BOUNDS`]):
+/// - two levels: the value of [`richardson`] (x_1 + d/(r_a - 1)), the claim
+///   |d| * `bounds.claim_factor(r_a)`: the true tail is d * S with S between
+///   1/(hi - 1) and 1/(lo - 1) whenever every later ratio lies in the bounds
+///   (for [3, 6] and r_a = 4: |d|/6, half the whole correction);
+/// - one level, or three or more: [`richardson`] (the ratio is then measured
+///   on the scene itself; its claim is at least how far the value moved from
+///   the two-level value, so it stays consistent with the two-level claim
+///   only if the bounds held: see [`RatioBounds::contains`] on `ratio`).
+pub fn richardson_bounded(x: &[f64], assumed_ratio: f64, bounds: RatioBounds) -> LevelEstimate {
+    let est = richardson(x, assumed_ratio);
+    if x.len() != 2 || !est.error.is_finite() {
+        return est;
+    }
+    let d = x[1] - x[0];
+    LevelEstimate { error: d.abs() * bounds.claim_factor(assumed_ratio), ..est }
+}
+
 /// The reported estimates of a run: virtual-work F12, F13, F23 (the best
 /// estimator: exact derivative of the discrete energy, second order) and the
 /// contact-line ones (the independent route), each over all levels so far.
@@ -743,14 +795,16 @@ pub struct ForceEstimates {
     pub rel_error_contact: f64,
 }
 
-/// [`richardson`] of both routes over `levels`.
+/// Estimates of both routes over `levels`: the virtual work by
+/// [`richardson_bounded`] (ratio 4, bounds [`VIRTUAL_WORK_RATIO_BOUNDS`]), the
+/// contact line by [`richardson`] (its ratios spread 2.2-3.1: no bounds).
 pub fn force_estimates(levels: &[Level]) -> ForceEstimates {
     let est = |f: &dyn Fn(&Level) -> f64, r: f64| richardson(&levels.iter().map(f).collect::<Vec<_>>(), r);
-    let vw = VIRTUAL_WORK_RATIO;
+    let vw_est = |f: &dyn Fn(&Level) -> f64| richardson_bounded(&levels.iter().map(f).collect::<Vec<_>>(), VIRTUAL_WORK_RATIO, VIRTUAL_WORK_RATIO_BOUNDS);
     let cl = CONTACT_LINE_RATIO;
-    let f12 = est(&|l| l.analysis.vw_pairs.f12, vw);
-    let f13 = est(&|l| l.analysis.vw_pairs.f13.unwrap_or(f64::NAN), vw);
-    let f23 = est(&|l| l.analysis.vw_pairs.f23.unwrap_or(f64::NAN), vw);
+    let f12 = vw_est(&|l| l.analysis.vw_pairs.f12);
+    let f13 = vw_est(&|l| l.analysis.vw_pairs.f13.unwrap_or(f64::NAN));
+    let f23 = vw_est(&|l| l.analysis.vw_pairs.f23.unwrap_or(f64::NAN));
     let f12_contact = est(&|l| l.analysis.pairs.f12, cl);
     let f13_contact = est(&|l| l.analysis.pairs.f13.unwrap_or(f64::NAN), cl);
     let f23_contact = est(&|l| l.analysis.pairs.f23.unwrap_or(f64::NAN), cl);
@@ -877,6 +931,8 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
         .with_detail("F23_error", est.f23.error)
         .with_detail("convergence_ratio", est.f12.ratio)
         .with_detail("convergence_ratio_measured", est.f12.ratio_measured)
+        .with_detail("convergence_ratio_bounds", [VIRTUAL_WORK_RATIO_BOUNDS.lo, VIRTUAL_WORK_RATIO_BOUNDS.hi])
+        .with_detail("convergence_ratio_in_bounds", est.f12.ratio_measured.then(|| VIRTUAL_WORK_RATIO_BOUNDS.contains(est.f12.ratio) && VIRTUAL_WORK_RATIO_BOUNDS.contains(est.f13.ratio)))
         .with_detail("F12_last_level", est.f12.last)
         .with_detail("F13_last_level", est.f13.last)
         .with_detail("F12_contact", est.f12_contact.value)
@@ -940,6 +996,38 @@ mod tests {
         let e = richardson(&z, 4.0);
         assert!(!e.ratio_measured && e.error >= 0.05 - 1e-15, "{e:?}");
         assert!(richardson(&[1.0], 4.0).error.is_infinite());
+    }
+
+    #[test]
+    fn bounded_richardson_rule() {
+        let b = RatioBounds { lo: 3.0, hi: 6.0 };
+        // |1/(r-1) - 1/3| is largest at the lower bound: 1/2 - 1/3.
+        assert!((b.claim_factor(4.0) - 1.0 / 6.0).abs() < 1e-15);
+        // Any ratio in the bounds, constant or varying per level: the two-level
+        // claim covers the limit and is half the unbounded one.
+        for (r1, r2) in [(3.0, 3.0), (6.0, 6.0), (3.0, 6.0), (6.0, 3.0), (4.0, 4.0), (3.5, 5.0)] {
+            // x_k = 1 + tail: differences d0, d0/r1, d0/(r1 r2), then r2 forever.
+            let d0 = -0.03;
+            let x0 = 1.0;
+            let x1 = x0 + d0;
+            let x2 = x1 + d0 / r1;
+            let limit = x2 + (d0 / r1) / (r2 - 1.0);
+            let two = richardson_bounded(&[x0, x1], 4.0, b);
+            assert!((two.value - limit).abs() <= two.error * (1.0 + 1e-12), "r {r1} {r2}: {two:?} limit {limit}");
+            assert!((two.error - richardson(&[x0, x1], 4.0).error / 2.0).abs() < 1e-15);
+            // Three levels: the measured-ratio rule, which also covers it.
+            let three = richardson_bounded(&[x0, x1, x2], 4.0, b);
+            assert!(three.ratio_measured && (three.ratio - r1).abs() < 1e-9 && b.contains(three.ratio), "{three:?}");
+            assert_eq!(three, richardson(&[x0, x1, x2], 4.0));
+            assert!((three.value - limit).abs() <= three.error * (1.0 + 1e-12), "r {r1} {r2}: {three:?} limit {limit}");
+        }
+        // A ratio outside the bounds (2 here) breaks the two-level claim; the
+        // third level measures it and falls outside the bounds.
+        let y: Vec<f64> = (0..3).map(|k| 2.0 - 0.9 * 2f64.powi(-k)).collect();
+        let two = richardson_bounded(&y[..2], 4.0, b);
+        assert!((two.value - 2.0).abs() > two.error);
+        assert!(!b.contains(richardson_bounded(&y, 4.0, b).ratio));
+        assert!(richardson_bounded(&[1.0], 4.0, b).error.is_infinite());
     }
 
     #[test]
