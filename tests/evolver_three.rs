@@ -59,6 +59,9 @@ fn trimer_reference_levels_print() {
     if let Ok(p) = std::env::var("SBLOCKS") {
         set.stage_blocks = p.parse().unwrap();
     }
+    if let Ok(p) = std::env::var("REFINE_AT") {
+        set.refine_before_stage = Some(p.parse().unwrap());
+    }
     set.eigen = std::env::var("EIGEN").is_ok();
     let r = runner();
     let t = std::time::Instant::now();
@@ -270,10 +273,11 @@ fn acceptance_reference_trimer_forces_agree_with_energy_route() {
     assert!(checks.iter().all(|(_, e)| *e < 1e-3), "not within 1e-3: {checks:?}");
 }
 
-/// Honest error claim: `solve` on levels 0-1 (what 13 s of CPU give) claims
-/// an error that covers the distance of its F12, F13 from the reference
-/// values extrapolated over levels 0-3 (README.md, last section), with the
-/// reference's own claim added to the distance. About 30 s.
+/// Honest error claim: `solve` on levels 0-1 (what 12 s of CPU give) claims
+/// an error (ratio bounded in [3, 6]) that covers the distance of its F12,
+/// F13 from the reference values extrapolated over levels 0-3 (README.md,
+/// last section), with the reference's own claim added to the distance, and
+/// meets the issue's 1e-3. About 30 s.
 #[test]
 #[ignore]
 fn acceptance_two_level_claim_covers_the_reference() {
@@ -285,24 +289,66 @@ fn acceptance_two_level_claim_covers_the_reference() {
     assert!((sol.f12 - REF_F12).abs() + REF_F12_ERR <= e12, "F12 {} +- {e12}", sol.f12);
     assert!((sol.f13.unwrap() - REF_F13).abs() + REF_F13_ERR <= e13, "F13 {:?} +- {e13}", sol.f13);
     assert!(sol.error_estimate >= e12.max(e13) / sol.f13.unwrap() - 1e-15);
+    assert!(sol.error_estimate <= 1e-3, "{}", sol.error_estimate);
 }
 
-/// `--tol` stops refinement as soon as the claim meets it: at 1e-3 levels 0-1
-/// claim 1.4e-3, so one more level runs (its own job from the level-1 dump),
+/// The bounded two-level claim (`richardson_bounded`, ratio in
+/// `VIRTUAL_WORK_RATIO_BOUNDS`) against a finer reference on two scenes other
+/// than the reference trimer: levels 0-2 by the driver's path, the reference
+/// is the measured-ratio estimate over levels 0-2 with its own claim, which
+/// must lie inside the two-level claim; the measured ratios must lie in the
+/// bounds, and the two-level claim (12 s of CPU) must meet 1e-3. Measured:
+/// V = 0.25, s12 = 0.15: ratios 3.86 / 3.93 (F12 / F13), claim 6.8e-4;
+/// V = 0.2, s12 = 0.05: 3.68 / 3.87, claim 8.7e-4. About 4 min wall.
+#[test]
+#[ignore]
+fn acceptance_bounded_two_level_claim_covers_finer_levels() {
+    use trimer::driver::three::{VIRTUAL_WORK_RATIO, VIRTUAL_WORK_RATIO_BOUNDS, richardson, richardson_bounded};
+    let mut failures = Vec::new();
+    for (v, s12) in [(0.25, 0.15), (0.2, 0.05)] {
+        let scene = Scene::three_beads(Gaps3 { s12, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(v), Morphology::Trimer).unwrap();
+        let set = ThreeSettings { levels: 2, eigen: false, ..ThreeSettings::for_scene(&scene) };
+        let run = run_levels(&scene, &EvolverOptions::default(), &set, &runner()).unwrap();
+        assert!(run.levels[2].issues.is_empty() && run.levels[1].issues.is_empty(), "{:?}", run.levels.iter().map(|l| &l.issues).collect::<Vec<_>>());
+        let f12: Vec<f64> = run.levels.iter().map(|l| l.analysis.vw_pairs.f12).collect();
+        let f13: Vec<f64> = run.levels.iter().map(|l| l.analysis.vw_pairs.f13.unwrap()).collect();
+        let two: Vec<_> = [&f12, &f13].iter().map(|x| richardson_bounded(&x[..2], VIRTUAL_WORK_RATIO, VIRTUAL_WORK_RATIO_BOUNDS)).collect();
+        let fine: Vec<_> = [&f12, &f13].iter().map(|x| richardson(x, VIRTUAL_WORK_RATIO)).collect();
+        let claim = two[0].error.max(two[1].error) / two[0].value.max(two[1].value);
+        eprintln!("V {v} s12 {s12}: two-level F12 {:.6} +- {:.2e}, F13 {:.6} +- {:.2e} (claim {claim:.2e} at {:.1} s CPU); levels 0-2 F12 {:.6} +- {:.2e} ratio {:.3}, F13 {:.6} +- {:.2e} ratio {:.3}",
+            two[0].value, two[0].error, two[1].value, two[1].error, run.levels[1].clock, fine[0].value, fine[0].error, fine[0].ratio, fine[1].value, fine[1].error, fine[1].ratio);
+        for (name, t, f) in [("F12", &two[0], &fine[0]), ("F13", &two[1], &fine[1])] {
+            if !(f.ratio_measured && VIRTUAL_WORK_RATIO_BOUNDS.contains(f.ratio)) {
+                failures.push(format!("V {v} s12 {s12} {name}: ratio {} outside the bounds", f.ratio));
+            }
+            if (t.value - f.value).abs() + f.error > t.error {
+                failures.push(format!("V {v} s12 {s12} {name}: two-level {} +- {} does not cover {} +- {}", t.value, t.error, f.value, f.error));
+            }
+        }
+        if claim > 1e-3 {
+            failures.push(format!("V {v} s12 {s12}: two-level claim {claim:.2e} above 1e-3"));
+        }
+    }
+    assert!(failures.is_empty(), "{failures:?}");
+}
+
+/// `--tol` stops refinement as soon as the claim meets it: at 5e-4 levels 0-1
+/// claim 7e-4, so one more level runs (its own job from the level-1 dump),
 /// whose claim must meet the tolerance and cover the reference; the stability
 /// probe then runs on the level-2 dump. About 60 s.
 #[test]
 #[ignore]
 fn acceptance_tol_stops_refinement_at_the_first_level_that_meets_it() {
     let scene = reference(Control::Volume(0.2));
-    let opts = EvolverOptions { max_refinements: 3, tol: 1e-3, ..EvolverOptions::default() };
+    let opts = EvolverOptions { max_refinements: 3, tol: 5e-4, ..EvolverOptions::default() };
     let sol = trimer::driver::solve(&scene, &opts, &runner()).unwrap();
     let (e12, e13) = (sol.details["F12_error"].as_f64().unwrap(), sol.details["F13_error"].as_f64().unwrap());
     eprintln!("F12 {} +- {e12:.2e}, F13 {:?} +- {e13:.2e}, error_estimate {:.2e}, level {:?}, cpu {} s, wall {:.1} s, stable {}", sol.f12, sol.f13, sol.error_estimate, sol.refinements, sol.details["cpu_s"], sol.wall_s, sol.details["stable"]);
     assert_eq!(sol.refinements, Some(2));
     assert_eq!(sol.termination, Termination::ToleranceReached);
-    assert!(sol.error_estimate <= 1e-3 && sol.converged);
+    assert!(sol.error_estimate <= 5e-4 && sol.converged);
     assert_eq!(sol.details["convergence_ratio_measured"], serde_json::json!(true));
+    assert_eq!(sol.details["convergence_ratio_in_bounds"], serde_json::json!(true));
     assert!((sol.f12 - REF_F12).abs() <= e12 + REF_F12_ERR, "F12 {} +- {e12}", sol.f12);
     assert!((sol.f13.unwrap() - REF_F13).abs() <= e13 + REF_F13_ERR, "F13 {:?} +- {e13}", sol.f13);
     assert_eq!(sol.details["stable"], serde_json::json!(true));

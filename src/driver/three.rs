@@ -69,6 +69,11 @@ pub struct ThreeSettings {
     /// quarter model, `ASYM_PRE_NEWTON_BLOCKS` for the half and full models
     /// (whose first Newton step diverges without them).
     pub pre_newton_blocks: Option<u32>,
+    /// Refine once more just before this continuation stage (1-based; None:
+    /// all stages on the `pre_refine` mesh). With `pre_refine: 1` the early
+    /// stages run on 384 facets and the late ones on 1536 (measured:
+    /// README.md, last section; not the default).
+    pub refine_before_stage: Option<usize>,
 }
 
 impl Default for ThreeSettings {
@@ -89,6 +94,7 @@ impl Default for ThreeSettings {
             eigen: true,
             level0_cycles: 1,
             pre_newton_blocks: None,
+            refine_before_stage: None,
         }
     }
 }
@@ -384,7 +390,14 @@ pub fn build_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings) -> R
     // secant steps in volume find the requested pressure, then it is fixed.
     let stages = continuation(set.theta_start_deg, ck.volume_part, scene.theta0_deg, if pressure_control { ck.volume_part } else { target }, set.stages);
     let sspec = script_spec(&model, set, stages, pressure_control.then_some(target), scene);
-    let cmd = script(&model, &sspec)?;
+    let mut cmd = script(&model, &sspec)?;
+    if let Some(k) = set.refine_before_stage {
+        let at = format!("\nstage := {k}; ");
+        if !cmd.contains(&at) {
+            return Err(TrimerError::invalid("refine_before_stage", k, format!("a continuation stage (1..={})", set.stages + 1)));
+        }
+        cmd = cmd.replacen(&at, &format!("\nr;{at}"), 1);
+    }
     let outputs: Vec<String> = (0..=set.levels).map(ScriptSpec::dump_name).collect();
     Ok(ThreeJob { model, start: ck, datafile: fe, script: cmd, outputs })
 }
@@ -675,12 +688,15 @@ const RATIO_RANGE: std::ops::RangeInclusive<f64> = 1.8..=8.0;
 
 /// Bounds of the per-level convergence ratio d_k / d_{k+1} of the
 /// virtual-work F12 and F13 on the driver's path (continuation, level 0 with
-/// one cycle at 1536 facets, refined levels to the bar), measured over levels
-/// 0-2 on four trimer scenes and levels 0-3 on the reference (README.md, last
-/// section): every measured ratio lies in [3.7, 4.4]. The bounds are wider
-/// than that spread (about 20 % below, 35 % above) and are what the
-/// two-level claim of [`richardson_bounded`] assumes; a third level checks
-/// them on the scene itself.
+/// one cycle at 1536 facets, refined levels to the bar; theta0 = 5 deg,
+/// quarter model), measured 13 Dec 2026 over levels 0-2 (F12 / F13):
+/// reference V = 0.2, s12 = 0.1: 3.70 / 3.97 (levels 1-3: 4.01 / 3.95);
+/// V = 0.25, s12 = 0.15: 3.86 / 3.93; V = 0.25, s12 = 0.1: 3.71 / 3.85;
+/// V = 0.2, s12 = 0.05: 3.68 / 3.87. All lie in [3.68, 4.01]; the bounds
+/// leave about 20 % below and 50 % above. They are what the two-level claim
+/// of [`richardson_bounded`] assumes (a third level measures the ratio on the
+/// scene itself: `convergence_ratio_in_bounds`). Changing the path (level-0
+/// cycles, continuation, the start mesh) invalidates them until re-measured.
 pub const VIRTUAL_WORK_RATIO_BOUNDS: RatioBounds = RatioBounds { lo: 3.0, hi: 6.0 };
 
 /// A closed interval of convergence ratios per level (both > 1).
