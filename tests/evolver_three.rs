@@ -37,7 +37,10 @@ fn trimer_reference_levels_print() {
     };
     let scene = match std::env::var("DIMER_V") {
         Ok(v) => Scene::three_beads(Gaps3 { s12: 0.0, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(v.parse().unwrap()), Morphology::Dimer).unwrap(),
-        Err(_) => reference(control),
+        Err(_) => match (std::env::var("V"), std::env::var("S12")) {
+            (Ok(v), Ok(s)) => Scene::three_beads(Gaps3 { s12: s.parse().unwrap(), s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(v.parse().unwrap()), Morphology::Trimer).unwrap(),
+            _ => reference(control),
+        },
     };
     let opts = EvolverOptions::default();
     let levels: u32 = std::env::var("LEV").map(|s| s.parse().unwrap()).unwrap_or(2);
@@ -46,7 +49,20 @@ fn trimer_reference_levels_print() {
         Ok("full") => Some(trimer::datafile::three::ModelKind::Full),
         _ => None,
     };
-    let set = ThreeSettings { levels, model, ..ThreeSettings::for_scene(&scene) };
+    let mut set = ThreeSettings { levels, model, ..ThreeSettings::for_scene(&scene) };
+    if let Ok(p) = std::env::var("PRE") {
+        set.pre_refine = p.parse().unwrap();
+    }
+    if let Ok(p) = std::env::var("STAGES") {
+        set.stages = p.parse().unwrap();
+    }
+    if let Ok(p) = std::env::var("SBLOCKS") {
+        set.stage_blocks = p.parse().unwrap();
+    }
+    if let Ok(p) = std::env::var("REFINE_AT") {
+        set.refine_before_stage = Some(p.parse().unwrap());
+    }
+    set.eigen = std::env::var("EIGEN").is_ok();
     let r = runner();
     let t = std::time::Instant::now();
     let run = run_levels(&scene, &opts, &set, &r).unwrap();
@@ -57,8 +73,13 @@ fn trimer_reference_levels_print() {
             l.level, l.analysis.facets, l.energy, l.pressure, l.analysis.pairs.f12, l.analysis.pairs.f13.unwrap(), l.analysis.pairs.f23.unwrap(), l.analysis.pairs.residual, l.analysis.pairs.out_of_plane, l.analysis.d, l.analysis.h, l.analysis.morphology, l.issues, l.hessian_de, l.g_after
         );
         eprintln!("   forces {:?}", l.analysis.forces);
-        eprintln!("   virtual work: F12 {:.6} F13 {:.6} F3y {:.6} res {:.2e}", l.analysis.vw_pairs.f12, l.analysis.vw_pairs.f13.unwrap(), l.analysis.vw_forces[2].y, l.analysis.vw_pairs.residual);
+        eprintln!("   virtual work: F12 {:.9} F13 {:.9} F3y {:.6} res {:.2e} clock {:.2}", l.analysis.vw_pairs.f12, l.analysis.vw_pairs.f13.unwrap(), l.analysis.vw_forces[2].y, l.analysis.vw_pairs.residual, l.clock);
     }
+    for st in &run.stages {
+        eprintln!("   stage {:?}", st);
+    }
+    let est = trimer::driver::three::force_estimates(&run.levels);
+    eprintln!("estimate F12 {:?}\n         F13 {:?}\n rel {:.2e}", est.f12, est.f13, est.rel_error);
     if std::env::var("ER").is_ok() {
         for l in &run.levels {
             let t = std::time::Instant::now();
@@ -136,25 +157,27 @@ fn trimer_replay_reference() {
     assert_eq!(sol.details["stability_symmetric_modes_only"], serde_json::json!(true));
     assert!(sol.details["lowest_eigenvalue"].as_f64().unwrap() > 0.0);
     // Reported forces: the virtual-work route, Richardson over levels 0-1 with
-    // the assumed ratio 4; the claim is the whole correction.
+    // the assumed ratio 4; the claim assumes the ratio in [3, 6]
+    // (`VIRTUAL_WORK_RATIO_BOUNDS`): half the whole correction.
     assert_eq!(sol.details["force_route"], serde_json::json!("virtual_work"));
     let levels = sol.details["levels"].as_array().unwrap();
     let (v0, v1) = (levels[0]["F12"].as_f64().unwrap(), levels[1]["F12"].as_f64().unwrap());
     assert!((sol.f12 - (v1 + (v1 - v0) / 3.0)).abs() < 1e-12, "F12 {} levels {v0} {v1}", sol.f12);
     let e12 = sol.details["F12_error"].as_f64().unwrap();
-    assert!((e12 - (sol.f12 - v1).abs()).abs() < 1e-12, "F12 error {e12}");
+    assert!((e12 - (sol.f12 - v1).abs() / 2.0).abs() < 1e-12, "F12 error {e12}");
     assert_eq!(sol.details["convergence_ratio_measured"], serde_json::json!(false));
     // The contact-line route stays in the details with its own (larger) claim,
     // and the two extrapolations agree within the sum of their claims.
     let (c12, ce12) = (sol.details["F12_contact"].as_f64().unwrap(), sol.details["F12_contact_error"].as_f64().unwrap());
     assert!(ce12 > e12 && (c12 - sol.f12).abs() < ce12 + e12, "contact {c12} +- {ce12}, virtual work {} +- {e12}", sol.f12);
-    // Two levels cannot honestly claim 1e-3 (the claim is 1.4e-3): the run says so.
+    // With the bounded ratio two levels claim 7e-4 (1.4e-3 with the whole
+    // correction): the default --tol 1e-3 is met.
     assert!(sol.converged, "{:?}", sol.termination);
-    assert!(sol.termination == Termination::MaxRefinements && sol.error_estimate > 1e-3, "{:?} {}", sol.termination, sol.error_estimate);
+    assert!(sol.termination == Termination::ToleranceReached && sol.error_estimate < 1e-3 && sol.error_estimate > 5e-4, "{:?} {}", sol.termination, sol.error_estimate);
 }
 
 /// Replays a recorded `--tol 2e-3 --max-refinements 3` run
-/// (tests/data/three/trimer_tol): levels 0-1 claim 1.4e-3, which meets the
+/// (tests/data/three/trimer_tol): levels 0-1 claim 7e-4, which meets the
 /// tolerance, so no level-2 job runs (the replay has none and would fail);
 /// the stability probe then runs on the level-1 dump as its own job.
 #[test]
@@ -166,7 +189,7 @@ fn trimer_replay_tol_stops_after_two_levels() {
     let sol = trimer::driver::solve(&scene, &opts, &replay).unwrap();
     assert_eq!(sol.refinements, Some(1));
     assert_eq!(sol.termination, Termination::ToleranceReached);
-    assert!(sol.converged && sol.error_estimate <= 2e-3 && sol.error_estimate > 1e-3, "{}", sol.error_estimate);
+    assert!(sol.converged && sol.error_estimate <= 1e-3 && sol.error_estimate > 5e-4, "{}", sol.error_estimate);
     assert_eq!(sol.details["stable"], serde_json::json!(true));
     assert_eq!(sol.details["hessian_index"], serde_json::json!(0));
     assert!(sol.details.get("stability_error").is_none());
@@ -250,10 +273,11 @@ fn acceptance_reference_trimer_forces_agree_with_energy_route() {
     assert!(checks.iter().all(|(_, e)| *e < 1e-3), "not within 1e-3: {checks:?}");
 }
 
-/// Honest error claim: `solve` on levels 0-1 (what 13 s of CPU give) claims
-/// an error that covers the distance of its F12, F13 from the reference
-/// values extrapolated over levels 0-3 (README.md, last section), with the
-/// reference's own claim added to the distance. About 30 s.
+/// Honest error claim: `solve` on levels 0-1 (what 12 s of CPU give) claims
+/// an error (ratio bounded in [3, 6]) that covers the distance of its F12,
+/// F13 from the reference values extrapolated over levels 0-3 (README.md,
+/// last section), with the reference's own claim added to the distance, and
+/// meets the issue's 1e-3. About 30 s.
 #[test]
 #[ignore]
 fn acceptance_two_level_claim_covers_the_reference() {
@@ -265,24 +289,66 @@ fn acceptance_two_level_claim_covers_the_reference() {
     assert!((sol.f12 - REF_F12).abs() + REF_F12_ERR <= e12, "F12 {} +- {e12}", sol.f12);
     assert!((sol.f13.unwrap() - REF_F13).abs() + REF_F13_ERR <= e13, "F13 {:?} +- {e13}", sol.f13);
     assert!(sol.error_estimate >= e12.max(e13) / sol.f13.unwrap() - 1e-15);
+    assert!(sol.error_estimate <= 1e-3, "{}", sol.error_estimate);
 }
 
-/// `--tol` stops refinement as soon as the claim meets it: at 1e-3 levels 0-1
-/// claim 1.4e-3, so one more level runs (its own job from the level-1 dump),
+/// The bounded two-level claim (`richardson_bounded`, ratio in
+/// `VIRTUAL_WORK_RATIO_BOUNDS`) against a finer reference on two scenes other
+/// than the reference trimer: levels 0-2 by the driver's path, the reference
+/// is the measured-ratio estimate over levels 0-2 with its own claim, which
+/// must lie inside the two-level claim; the measured ratios must lie in the
+/// bounds, and the two-level claim (12 s of CPU) must meet 1e-3. Measured:
+/// V = 0.25, s12 = 0.15: ratios 3.86 / 3.93 (F12 / F13), claim 6.8e-4;
+/// V = 0.2, s12 = 0.05: 3.68 / 3.87, claim 8.7e-4. About 4 min wall.
+#[test]
+#[ignore]
+fn acceptance_bounded_two_level_claim_covers_finer_levels() {
+    use trimer::driver::three::{VIRTUAL_WORK_RATIO, VIRTUAL_WORK_RATIO_BOUNDS, richardson, richardson_bounded};
+    let mut failures = Vec::new();
+    for (v, s12) in [(0.25, 0.15), (0.2, 0.05)] {
+        let scene = Scene::three_beads(Gaps3 { s12, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(v), Morphology::Trimer).unwrap();
+        let set = ThreeSettings { levels: 2, eigen: false, ..ThreeSettings::for_scene(&scene) };
+        let run = run_levels(&scene, &EvolverOptions::default(), &set, &runner()).unwrap();
+        assert!(run.levels[2].issues.is_empty() && run.levels[1].issues.is_empty(), "{:?}", run.levels.iter().map(|l| &l.issues).collect::<Vec<_>>());
+        let f12: Vec<f64> = run.levels.iter().map(|l| l.analysis.vw_pairs.f12).collect();
+        let f13: Vec<f64> = run.levels.iter().map(|l| l.analysis.vw_pairs.f13.unwrap()).collect();
+        let two: Vec<_> = [&f12, &f13].iter().map(|x| richardson_bounded(&x[..2], VIRTUAL_WORK_RATIO, VIRTUAL_WORK_RATIO_BOUNDS)).collect();
+        let fine: Vec<_> = [&f12, &f13].iter().map(|x| richardson(x, VIRTUAL_WORK_RATIO)).collect();
+        let claim = two[0].error.max(two[1].error) / two[0].value.max(two[1].value);
+        eprintln!("V {v} s12 {s12}: two-level F12 {:.6} +- {:.2e}, F13 {:.6} +- {:.2e} (claim {claim:.2e} at {:.1} s CPU); levels 0-2 F12 {:.6} +- {:.2e} ratio {:.3}, F13 {:.6} +- {:.2e} ratio {:.3}",
+            two[0].value, two[0].error, two[1].value, two[1].error, run.levels[1].clock, fine[0].value, fine[0].error, fine[0].ratio, fine[1].value, fine[1].error, fine[1].ratio);
+        for (name, t, f) in [("F12", &two[0], &fine[0]), ("F13", &two[1], &fine[1])] {
+            if !(f.ratio_measured && VIRTUAL_WORK_RATIO_BOUNDS.contains(f.ratio)) {
+                failures.push(format!("V {v} s12 {s12} {name}: ratio {} outside the bounds", f.ratio));
+            }
+            if (t.value - f.value).abs() + f.error > t.error {
+                failures.push(format!("V {v} s12 {s12} {name}: two-level {} +- {} does not cover {} +- {}", t.value, t.error, f.value, f.error));
+            }
+        }
+        if claim > 1e-3 {
+            failures.push(format!("V {v} s12 {s12}: two-level claim {claim:.2e} above 1e-3"));
+        }
+    }
+    assert!(failures.is_empty(), "{failures:?}");
+}
+
+/// `--tol` stops refinement as soon as the claim meets it: at 5e-4 levels 0-1
+/// claim 7e-4, so one more level runs (its own job from the level-1 dump),
 /// whose claim must meet the tolerance and cover the reference; the stability
 /// probe then runs on the level-2 dump. About 60 s.
 #[test]
 #[ignore]
 fn acceptance_tol_stops_refinement_at_the_first_level_that_meets_it() {
     let scene = reference(Control::Volume(0.2));
-    let opts = EvolverOptions { max_refinements: 3, tol: 1e-3, ..EvolverOptions::default() };
+    let opts = EvolverOptions { max_refinements: 3, tol: 5e-4, ..EvolverOptions::default() };
     let sol = trimer::driver::solve(&scene, &opts, &runner()).unwrap();
     let (e12, e13) = (sol.details["F12_error"].as_f64().unwrap(), sol.details["F13_error"].as_f64().unwrap());
     eprintln!("F12 {} +- {e12:.2e}, F13 {:?} +- {e13:.2e}, error_estimate {:.2e}, level {:?}, cpu {} s, wall {:.1} s, stable {}", sol.f12, sol.f13, sol.error_estimate, sol.refinements, sol.details["cpu_s"], sol.wall_s, sol.details["stable"]);
     assert_eq!(sol.refinements, Some(2));
     assert_eq!(sol.termination, Termination::ToleranceReached);
-    assert!(sol.error_estimate <= 1e-3 && sol.converged);
+    assert!(sol.error_estimate <= 5e-4 && sol.converged);
     assert_eq!(sol.details["convergence_ratio_measured"], serde_json::json!(true));
+    assert_eq!(sol.details["convergence_ratio_in_bounds"], serde_json::json!(true));
     assert!((sol.f12 - REF_F12).abs() <= e12 + REF_F12_ERR, "F12 {} +- {e12}", sol.f12);
     assert!((sol.f13.unwrap() - REF_F13).abs() <= e13 + REF_F13_ERR, "F13 {:?} +- {e13}", sol.f13);
     assert_eq!(sol.details["stable"], serde_json::json!(true));
