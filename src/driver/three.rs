@@ -18,7 +18,7 @@ use serde::Serialize;
 
 use super::EvolverOptions;
 use crate::datafile::three::{
-    ASYM_PRE_NEWTON_BLOCKS, BeadMove, CON_PLANE_Z, DatafileSpec, ModelKind, ScriptSpec, ThreeModel, TrimerStart, check_start, continuation, continue_script,
+    ASYM_PRE_NEWTON_BLOCKS, BeadMove, CON_PLANE_Z, DatafileSpec, EAR_WEED_AREA, ModelKind, ScriptSpec, ThreeModel, TrimerStart, check_start, continuation, continue_script,
     datafile, energy_script, script, trimer_start,
 };
 use crate::dump::{Results, parse_dump, parse_results};
@@ -445,19 +445,64 @@ pub fn reference_scenes() -> Result<Vec<(String, Scene)>> {
 /// ([`continue_level`]); the stability probe follows the last level when
 /// `set.eigen`.
 pub fn run_levels(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, runner: &dyn EvolverRunner) -> Result<ThreeRun> {
-    let mut run = run_first_job(scene, opts, &ThreeSettings { levels: 0, eigen: set.eigen && set.levels == 0, ..set.clone() }, runner)?;
+    let mut run = run_level0(scene, opts, &ThreeSettings { levels: 0, eigen: set.eigen && set.levels == 0, ..set.clone() }, runner)?;
     for k in 1..=set.levels {
         continue_level(scene, opts, &ThreeSettings { eigen: set.eigen && k == set.levels, ..set.clone() }, &mut run, runner)?;
     }
     Ok(run)
 }
 
-/// The continuation and levels `0..=set.levels` in a single job (`three`).
-fn run_first_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, runner: &dyn EvolverRunner) -> Result<ThreeRun> {
+/// The first job (continuation and level 0). When it fails in evolver (an
+/// abort or a blow-up after the continuation; ERROR 2552 in hessian setup
+/// measured at V = 0.15, s12 = 0.1) and level 0 did not groom before Newton
+/// (the quarter model's default), the job is redone grooming first: the
+/// half/full models' `ASYM_PRE_NEWTON_BLOCKS` blocks and weeding facets
+/// below `EAR_WEED_AREA` before level 0's Newton (job `three_groomed`;
+/// level 0 then says so in `groomed_first`). When that fails too the error
+/// is `NotConverged` quoting both attempts' log tails. The successful path
+/// runs the same job as before (generated files unchanged).
+fn run_level0(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, runner: &dyn EvolverRunner) -> Result<ThreeRun> {
+    let groomed_already = match set.pre_newton_blocks {
+        Some(n) => n > 0,
+        None => set.model.map(|k| k != ModelKind::Quarter).unwrap_or(opts.full || !scene.mirror_x()),
+    };
+    match run_first_job(scene, opts, set, runner, "three") {
+        Ok(run) => Ok(run),
+        Err(e) if !groomed_already && level0_retryable(&e) => {
+            let groomed = ThreeSettings { pre_newton_blocks: Some(ASYM_PRE_NEWTON_BLOCKS), ..set.clone() };
+            let mut run = run_first_job(scene, opts, &groomed, runner, "three_groomed").map_err(|e2| TrimerError::NotConverged {
+                reason: format!(
+                    "level 0 failed with Newton right after the continuation ({e}) and after {ASYM_PRE_NEWTON_BLOCKS} more grooming blocks and weeding facets below {EAR_WEED_AREA:e} ({e2}); \
+                     the continuation's end state is not close to an equilibrium (measured at V = 0.15, s12 = 0.1: the outer 12 meniscus still recedes into the gap and free vertices run onto the guards; README.md, last section)"
+                ),
+            })?;
+            if let Some(l) = run.levels.first_mut() {
+                l.groomed_first = true;
+                l.newton_first_error = Some(e.to_string());
+            }
+            Ok(run)
+        }
+        Err(e) => Err(e),
+    }
+}
+
+/// First-job failures worth redoing level 0 grooming first: evolver aborted
+/// or reported an error, or level 0's results are non-finite. A failed
+/// continuation check (`TRIMER fail`) or a timeout would only repeat.
+fn level0_retryable(e: &TrimerError) -> bool {
+    match e {
+        TrimerError::EvolverFailed { .. } => true,
+        TrimerError::NotConverged { reason } => reason.contains("blew up"),
+        _ => false,
+    }
+}
+
+/// The continuation and levels `0..=set.levels` in a single job (`name`).
+fn run_first_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, runner: &dyn EvolverRunner, name: &str) -> Result<ThreeRun> {
     let t0 = Instant::now();
     let ThreeJob { model, start: ck, datafile: fe, script: cmd, outputs } = build_job(scene, opts, set)?;
     let copies = model.kind.copies();
-    let job = EvolverJob { name: "three".into(), datafile: fe, script: cmd, outputs: outputs.clone(), timeout: job_timeout(opts) };
+    let job = EvolverJob { name: name.into(), datafile: fe, script: cmd, outputs: outputs.clone(), timeout: job_timeout(opts) };
     let run = runner.run(&job)?;
     let res = parse_results(&run.log)?;
     let stages = stage_records(&res);

@@ -1,0 +1,125 @@
+//! Level 0 of the trimer when its first Newton step fails: the first job is
+//! redone grooming first (`driver::three::run_levels`, job `three_groomed`),
+//! and a second failure is a typed `NotConverged` error quoting both
+//! attempts, never a number. Default tests drive the driver with mock and
+//! replayed runs; the ignored test is the measured failing scene
+//! (V = 0.15, s12 = 0.1, theta0 = 5 deg, quarter model).
+
+use std::cell::RefCell;
+use std::path::PathBuf;
+
+use trimer::driver::EvolverOptions;
+use trimer::driver::three::{ThreeSettings, run_levels};
+use trimer::error::TrimerError;
+use trimer::runner::{EvolverJob, EvolverRunner, FnRunner, Precision, ProcessRunner, ReplayRunner};
+use trimer::{Control, Gaps3, Morphology, Scene};
+
+fn scene(v: f64, s12: f64) -> Scene {
+    Scene::three_beads(Gaps3 { s12, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(v), Morphology::Trimer).unwrap()
+}
+
+fn aborted(job: &EvolverJob) -> TrimerError {
+    TrimerError::EvolverFailed {
+        job: job.name.clone(),
+        reason: "evolver was killed by signal 6 (SIGABRT)".into(),
+        log_tail: "ERROR 2552: Internal error: hessian setup skipped fixed quantity gravity_quant.".into(),
+    }
+}
+
+/// The groomed retry's script grooms and weeds before level 0, the first
+/// job's does not (quarter model); both failing gives `NotConverged` naming
+/// both attempts and quoting evolver's error.
+#[test]
+fn level0_failure_retries_groomed_then_fails_typed() {
+    let jobs: RefCell<Vec<(String, String)>> = RefCell::new(Vec::new());
+    let runner = FnRunner::new(|job: &EvolverJob| {
+        jobs.borrow_mut().push((job.name.clone(), job.script.clone()));
+        Err(aborted(job))
+    });
+    let sc = scene(0.15, 0.1);
+    let set = ThreeSettings { levels: 1, eigen: false, ..ThreeSettings::for_scene(&sc) };
+    let err = run_levels(&sc, &EvolverOptions::default(), &set, &runner).unwrap_err();
+    let jobs = jobs.into_inner();
+    let names: Vec<&str> = jobs.iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(names, ["three", "three_groomed"]);
+    let level0 = |s: &str| s.lines().position(|l| l.starts_with("level := 0;")).expect("level 0 line");
+    let weed = |s: &str| s.lines().position(|l| l.starts_with("relax(40); w "));
+    assert_eq!(weed(&jobs[0].1), None, "the first job must not weed (unchanged quarter script)");
+    let w = weed(&jobs[1].1).expect("the retry weeds");
+    assert!(w < level0(&jobs[1].1), "weeding must come before level 0");
+    match err {
+        TrimerError::NotConverged { reason } => {
+            assert!(reason.contains("`three`") && reason.contains("`three_groomed`"), "{reason}");
+            assert!(reason.contains("ERROR 2552"), "{reason}");
+        }
+        e => panic!("expected NotConverged, got {e}"),
+    }
+}
+
+/// A failed continuation check is not retried (it would only repeat), and a
+/// half model (already grooming before Newton) is not retried either.
+#[test]
+fn level0_no_retry_when_grooming_already_ran() {
+    let count = RefCell::new(0);
+    let runner = FnRunner::new(|job: &EvolverJob| {
+        *count.borrow_mut() += 1;
+        Err(aborted(job))
+    });
+    let sc = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.05 }, 5.0, Control::Volume(0.2), Morphology::Trimer).unwrap();
+    let set = ThreeSettings { levels: 0, eigen: false, ..ThreeSettings::for_scene(&sc) };
+    let err = run_levels(&sc, &EvolverOptions::default(), &set, &runner).unwrap_err();
+    assert_eq!(*count.borrow(), 1);
+    assert!(matches!(err, TrimerError::EvolverFailed { .. }), "{err}");
+}
+
+/// When the groomed retry succeeds (here: the recorded reference first job
+/// replayed), level 0 is used and says it was groomed first and why.
+#[test]
+fn level0_groomed_retry_is_recorded() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three/trimer_L1");
+    let replay = ReplayRunner::new(dir).unwrap();
+    let runner = FnRunner::new(|job: &EvolverJob| {
+        if job.name == "three" {
+            return Err(aborted(job));
+        }
+        assert_eq!(job.name, "three_groomed");
+        replay.run(&EvolverJob { name: "three".into(), ..job.clone() })
+    });
+    let sc = scene(0.2, 0.1);
+    let set = ThreeSettings { levels: 0, eigen: false, ..ThreeSettings::for_scene(&sc) };
+    let run = run_levels(&sc, &EvolverOptions::default(), &set, &runner).unwrap();
+    assert_eq!(run.levels.len(), 1);
+    let l0 = &run.levels[0];
+    assert!(l0.groomed_first);
+    assert!(l0.newton_first_error.as_deref().unwrap_or("").contains("ERROR 2552"));
+    assert!((l0.volume - 0.2).abs() < 1e-9, "volume {}", l0.volume);
+}
+
+/// The measured failing scene, real run (about 40 s). Either it converges
+/// to a trimer (F13 > 0, F13 = F23 by the mirror, finite claim) or it is a
+/// typed `NotConverged` naming both level-0 attempts; a number from a
+/// failed level 0 fails the test. Measured (README.md, last section): the
+/// second outcome: the continuation ends off equilibrium.
+#[test]
+#[ignore]
+fn trimer_v015_s12_01_converges_or_fails_typed() {
+    let keep = std::env::var_os("TRIMER_KEEP").map(PathBuf::from);
+    let runner = ProcessRunner::locate(None, Precision::Double, keep).expect("evolver installed");
+    let sc = scene(0.15, 0.1);
+    let opts = EvolverOptions { max_refinements: 1, ..EvolverOptions::default() };
+    match trimer::driver::solve(&sc, &opts, &runner) {
+        Ok(sol) => {
+            assert_eq!(sol.morphology, Morphology::Trimer);
+            let (f13, f23) = (sol.f13.unwrap(), sol.f23.unwrap());
+            assert!(f13 > 0.0, "F13 {f13}");
+            assert!((f13 - f23).abs() < 1e-9 * f13, "F13 {f13} F23 {f23}");
+            assert!(sol.error_estimate.is_finite(), "claim {}", sol.error_estimate);
+            assert!(sol.converged, "{sol:?}");
+        }
+        Err(TrimerError::NotConverged { reason }) => {
+            assert!(reason.contains("`three`") && reason.contains("`three_groomed`"), "{reason}");
+            eprintln!("V = 0.15, s12 = 0.1: {reason}");
+        }
+        Err(e) => panic!("expected convergence or NotConverged from both level-0 attempts, got {e}"),
+    }
+}
