@@ -7,7 +7,10 @@
 // then any volume steps). After each block: `TRIMER flow E P minclear ghits
 // sep leg` (sep: smallest distance between the gap bridge's and the dimer's
 // contact vertices on bead 2) and `TRIMER seam id y z` per mirror-corner
-// vertex. Then a dump, the guards released and the stability probe.
+// vertex. Then a dump, the guards released and the stability probe. With a
+// second level (empty for the level-0 job): the guards set again,
+// one refinement, relax(10) blocks printing `TRIMER flow1 ...` and `TRIMER
+// seam1 ...` (as above), its dump, the guards released and its probe.
 kk := 0; sepmin := 0; sdd := 0; leg := 0;
 procedure seam_out() {
   foreach vertex vv where on_constraint 1 and on_constraint 2 do printf "TRIMER seam %d %.17g %.17g\n", vv.id, vv.y, vv.z;
@@ -31,10 +34,17 @@ procedure flow_blocks(integer nb) {
     seam_out();
   };
 }
+procedure flow1_blocks(integer nb) {
+  for (kk := 0; kk < nb; kk++) {
+    relax(10); checks(); capsep();
+    printf "TRIMER flow1 %.17g %.17g %.17g %d %.17g %d\n", images*total_energy, body[1].pressure, minclear, ghits, sepmin, leg;
+    foreach vertex vv where on_constraint 1 and on_constraint 2 do printf "TRIMER seam1 %d %.17g %.17g\n", vv.id, vv.y, vv.z;
+  };
+}
 {{stages}}
 {{legs}}
 dump "{{dump}}";
 {{release_guards}}
 {{probe}}
-printf "TRIMER done 1\n";
+{{level1}}printf "TRIMER done 1\n";
 quit 0

@@ -3,7 +3,9 @@
 //! - `trimer_V0.2_s12_0.1`: the trimer (V = 0.2, s12 = 0.1, s13 = s23 = 0);
 //! - `dimer_V0.13_s12_0`: the dimer (V = 0.13, all beads touching), the job
 //!   `solve --morphology dimer` runs (continuation, two flow levels, probes);
-//! - `bridges_V0.116_s12_0.1`: three separate bridges (V = 0.116, s12 = 0.1).
+//! - `bridges_V0.116_s12_0.1`: three separate bridges (V = 0.116, s12 = 0.1);
+//! - `chimera_V0.23_s12_0.1`: the chimera (V = 0.23, s12 = 0.1), the job
+//!   `solve --morphology chimera` runs (continuation, two flow levels, probes).
 //!
 //! All at theta0 = 5 deg, quarter model. These tests regenerate each file
 //! twice (generation must be deterministic) and assert it is byte-for-byte
@@ -62,6 +64,15 @@ fn bridges_fe_files_match_the_generator() {
     let (stem, scene) = trimer::driver::three_bridges::reference_scene().unwrap();
     check(&stem, || {
         let j = trimer::driver::three_bridges::build_job(&scene, &EvolverOptions::default()).unwrap();
+        (j.datafile, j.script)
+    });
+}
+
+#[test]
+fn chimera_fe_files_match_the_generator() {
+    let (stem, scene) = trimer::driver::chimera::reference_scene().unwrap();
+    check(&stem, || {
+        let j = trimer::driver::chimera::solve_job(&scene, &EvolverOptions::default()).unwrap();
         (j.datafile, j.script)
     });
 }

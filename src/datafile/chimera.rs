@@ -46,6 +46,8 @@ pub const CON_DIMER_CAP2: usize = 4;
 pub const CON_DIMER_CAP3: usize = 5;
 /// Name of the dump written at the end of the flow.
 pub const FLOW_DUMP: &str = "chimera_flow.dmp";
+/// Name of the dump written at the end of the level-1 flow (two-level jobs).
+pub const L1_DUMP: &str = "chimera_L1.dmp";
 
 /// The chimera's quarter model.
 #[derive(Clone, Debug, PartialEq)]
@@ -122,6 +124,19 @@ pub struct ChimeraSettings {
     /// of the two contact lines on bead 2; the gap toroid's start filling
     /// angle is capped to keep it.
     pub min_cap_separation: f64,
+    /// Second level: after the level-0 flow, its dump and probe, refine once
+    /// and flow this many more blocks at the last leg's V, then dump
+    /// ([`L1_DUMP`]) and probe again. None: level 0 only.
+    pub l1_blocks: Option<u32>,
+    /// Pressure control: after the volume legs, the body switched from its
+    /// target volume to the fixed pressure P for this many blocks, (P,
+    /// blocks); the level-1 flow then runs at that P too. None: volume control.
+    pub pressure_leg: Option<(f64, u32)>,
+    /// Pressure-controlled scenes: the whole-surface volume of the volume run
+    /// before the switch to fixed P. None: the exact split's volume at P
+    /// ([`split_at_pressure`]; at s12 = 0.1, P = -3.4405 that is 0.2242
+    /// where the volume run at 0.23 reported P = -3.4405).
+    pub pressure_start_volume: Option<f64>,
 }
 
 impl Default for ChimeraSettings {
@@ -138,6 +153,9 @@ impl Default for ChimeraSettings {
             blocks: 60,
             volume_steps: Vec::new(),
             min_cap_separation: 2f64.to_radians(),
+            l1_blocks: None,
+            pressure_leg: None,
+            pressure_start_volume: None,
         }
     }
 }
@@ -199,6 +217,19 @@ pub fn start_split(s12: f64, theta0_rad: f64, volume: f64) -> Result<StartSplit>
     let p = 0.5 * (lo + hi);
     let (d, g) = at(p).ok_or_else(|| TrimerError::NoSolution(format!("chimera start: no bridge at P = {p}")))?;
     Ok(StartSplit { pressure: p, dimer_volume: d, gap_volume: g })
+}
+
+/// The split at a given common pressure P (pressure control): the same
+/// exact-engine bridges as [`start_split`], their volumes at P; the chimera
+/// starts at their sum in volume control and is switched to fixed P after
+/// its first flow (`ChimeraSettings::pressure_leg`).
+pub fn split_at_pressure(s12: f64, theta0_rad: f64, p: f64) -> Result<StartSplit> {
+    if !(p.is_finite() && p < 0.0) {
+        return Err(TrimerError::invalid("pressure", p, "a finite negative pressure (the chimera's bridges are concave)"));
+    }
+    let d = solve_bridge(0.0, theta0_rad, Control::Pressure(p), Branch::Stable)?.volume;
+    let g = solve_bridge(s12, theta0_rad, Control::Pressure(p), Branch::Stable)?.volume;
+    Ok(StartSplit { pressure: p, dimer_volume: 2.0 * d, gap_volume: g })
 }
 
 /// The start surface with its independent checks.
@@ -357,7 +388,11 @@ pub struct ChimeraFiles {
 /// sep leg` and one `TRIMER seam id y z` per vertex on both mirror planes,
 /// then a dump ([`FLOW_DUMP`]), the guards
 /// released, and `probe` (evolver commands of a stability probe) appended.
-pub fn files(scene: &Scene, model: &ChimeraModel, set: &ChimeraSettings, probe: &str) -> Result<ChimeraFiles> {
+/// With `set.l1_blocks`, then the guards set again (as the datafile has
+/// them), one refinement, that many blocks printing `TRIMER flow1 ...` and
+/// `TRIMER seam1 ...`, a dump ([`L1_DUMP`]), the guards released and
+/// `probe_l1` (which must print under other keys than `probe`).
+pub fn files(scene: &Scene, model: &ChimeraModel, set: &ChimeraSettings, probe: &str, probe_l1: &str) -> Result<ChimeraFiles> {
     let start = chimera_start(scene, model, set)?;
     let Control::Volume(v) = scene.control else { unreachable!("chimera_start checked volume control") };
     let part = start.dimer_volume_part + start.gap_volume_part;
@@ -410,7 +445,33 @@ pub fn files(scene: &Scene, model: &ChimeraModel, set: &ChimeraSettings, probe: 
         }
         legs.push_str(&format!("leg := {}; body[1].target := {}; recalc; flow_blocks({nb});\n", k + 1, fmt_num(vk / 4.0)));
     }
+    let level1 = match set.l1_blocks {
+        None => String::new(),
+        Some(nb) if nb >= 2 => {
+            let free: Vec<String> = model.three.caps.iter().map(|c| format!("not on_constraint {}", c.constraint)).collect();
+            let free = free.join(" and ");
+            let mut s = String::from("// level 1: the guards back on the free elements, one refinement, the flow\n");
+            for i in 0..3 {
+                let g = con_guard(i);
+                s.push_str(&format!("set vertex constraint {g} where {free};\nset edge constraint {g} where {free};\nset facet constraint {g};\n"));
+            }
+            s.push_str(&format!("recalc;\nr;\nflow1_blocks({nb});\ndump \"{L1_DUMP}\";\n{release}{probe_l1}\n"));
+            s
+        }
+        Some(nb) => return Err(TrimerError::invalid("level-1 flow blocks", nb, "at least 2")),
+    };
+    if let Some((p, nb)) = set.pressure_leg {
+        if !p.is_finite() || nb == 0 {
+            return Err(TrimerError::invalid("pressure leg", format!("({p}, {nb})"), "a finite pressure and at least one block"));
+        }
+        legs.push_str(&format!(
+            "leg := {}; unset body[1] target; set body[1] pressure {}; recalc; flow_blocks({nb});\n",
+            set.volume_steps.len() + 1,
+            fmt_num(p)
+        ));
+    }
     vals.set("legs", legs)
+        .set("level1", level1)
         .set("gap_cap", CON_GAP_CAP.to_string())
         .set("dimer_cap", CON_DIMER_CAP2.to_string())
         .set("dump", FLOW_DUMP)
@@ -539,7 +600,7 @@ mod tests {
     fn datafile_has_every_cap_and_one_body() {
         let sc = scene(0.1, 0.15);
         let model = ChimeraModel::new(&sc).unwrap();
-        let f = files(&sc, &model, &ChimeraSettings::default(), "").unwrap();
+        let f = files(&sc, &model, &ChimeraSettings::default(), "", "").unwrap();
         for c in [1, 2, 3, 4, 5] {
             assert!(f.datafile.contains(&format!("constraint {c} ")), "constraint {c}");
         }

@@ -14,7 +14,7 @@ use serde::Serialize;
 
 use super::EvolverOptions;
 use super::three::{analyse_level, stage_records, LevelAnalysis, StageRecord};
-use crate::datafile::chimera::{component_volumes, files, ChimeraModel, ChimeraSettings, StartSplit, CON_GAP_CAP, FLOW_DUMP};
+use crate::datafile::chimera::{component_volumes, files, split_at_pressure, ChimeraModel, ChimeraSettings, StartSplit, CON_GAP_CAP, FLOW_DUMP, L1_DUMP};
 use crate::dump::{parse_dump, parse_results};
 use crate::error::{log_tail, Result, TrimerError};
 use crate::forces::{bead_forces, contact_edges, reassemble, virtual_work_forces, Mirror};
@@ -40,6 +40,12 @@ pub enum ChimeraOutcome {
     /// bridge's neck, or the two contact lines on bead 2 came within
     /// [`CONTACT_MERGED`] or crossed ([`caps_overlap`]): coalescence into a trimer.
     Merged,
+    /// Both necks open and stationary as for [`ChimeraOutcome::Chimera`],
+    /// but the two contact lines on bead 2 are nearer than
+    /// [`CONTACT_MERGED`] without crossing: the mesh does not resolve
+    /// whether the components stay apart (evolver does not see the other
+    /// cap, so it cannot merge them).
+    Touching,
     /// Still moving at the end of the flow.
     Moving,
 }
@@ -52,7 +58,7 @@ impl ChimeraOutcome {
             ChimeraOutcome::GapDrained => Morphology::Dimer,
             ChimeraOutcome::DeCoalesced => Morphology::Bridges,
             ChimeraOutcome::Merged => Morphology::Trimer,
-            ChimeraOutcome::Moving => Morphology::Other,
+            ChimeraOutcome::Touching | ChimeraOutcome::Moving => Morphology::Other,
         }
     }
 }
@@ -89,6 +95,10 @@ impl Track {
 /// The chimera's flow and its analysis.
 #[derive(Clone, Debug)]
 pub struct ChimeraFlow {
+    /// Refinement level (0: the continuation mesh; 1: refined once).
+    pub level: u32,
+    /// The last volume step's V (None: the scene's V).
+    pub target_volume: Option<f64>,
     pub model: ChimeraModel,
     pub split: StartSplit,
     pub stages: Vec<StageRecord>,
@@ -131,7 +141,7 @@ impl ChimeraFlow {
 pub fn classify(track: &[Track], y_bead3_bottom: f64) -> ChimeraOutcome {
     let Some(last) = track.last() else { return ChimeraOutcome::Moving };
     let d = y_bead3_bottom - last.seam_y;
-    if last.cap_separation < CONTACT_MERGED || last.seam_y <= last.gap_top_y + NECK_CLOSED {
+    if last.seam_y <= last.gap_top_y + NECK_CLOSED {
         return ChimeraOutcome::Merged;
     }
     if last.gap_neck_radius() < NECK_CLOSED {
@@ -145,7 +155,13 @@ pub fn classify(track: &[Track], y_bead3_bottom: f64) -> ChimeraOutcome {
         .iter()
         .map(|t| (t.seam_y - last.seam_y).abs().max((t.gap_top_y - last.gap_top_y).abs()).max((t.gap_bottom_y - last.gap_bottom_y).abs()))
         .fold(0.0, f64::max);
-    if track.len() >= 2 && drift < STATIONARY_TOL { ChimeraOutcome::Chimera } else { ChimeraOutcome::Moving }
+    let stationary = track.len() >= 2 && drift < STATIONARY_TOL;
+    match (last.cap_separation < CONTACT_MERGED, stationary) {
+        (true, true) => ChimeraOutcome::Touching,
+        (true, false) => ChimeraOutcome::Merged,
+        (false, true) => ChimeraOutcome::Chimera,
+        (false, false) => ChimeraOutcome::Moving,
+    }
 }
 
 /// The tracked points of one block from its mirror-corner vertices
@@ -196,23 +212,111 @@ pub fn caps_overlap(mesh: &crate::mesh::Mesh, model: &ChimeraModel) -> Result<bo
         || points(CON_DIMER_CAP2).into_iter().any(|q| inside(&gap_loop, model.gap_cap.pole, q)))
 }
 
-/// Runs a chimera scene: continuation, `set.blocks` flow blocks, dump,
-/// stability probe; then classifies and analyses the final state.
+/// One flow block as printed: `flow` numbers and the mirror-corner vertices.
+struct Block {
+    nums: Vec<f64>,
+    seam: Vec<(usize, f64)>,
+}
+
+/// The flow blocks printed under `flow_key`, each followed by its `seam_key` lines.
+fn blocks_of(log: &str, flow_key: &str, seam_key: &str) -> Vec<Block> {
+    let mut blocks: Vec<Block> = Vec::new();
+    for line in log.lines() {
+        let mut w = line.split_whitespace();
+        if w.next() != Some("TRIMER") {
+            continue;
+        }
+        let key = w.next().unwrap_or("");
+        let nums: Vec<f64> = w.filter_map(|x| x.parse().ok()).collect();
+        if key == flow_key && nums.len() >= 6 {
+            blocks.push(Block { nums, seam: Vec::new() });
+        } else if key == seam_key && nums.len() >= 2 {
+            if let Some(b) = blocks.last_mut() {
+                b.seam.push((nums[0] as usize, nums[1]));
+            }
+        }
+    }
+    blocks
+}
+
+/// Runs a chimera scene at level 0: continuation, `set.blocks` flow blocks
+/// (and the legs of `set.volume_steps`), dump, stability probe; then
+/// classifies and analyses the final state. `set.l1_blocks` is ignored
+/// (this is the level-0 job, `chimera_flow`; see [`chimera_levels`]).
 pub fn chimera_flow(scene: &Scene, opts: &EvolverOptions, set: &ChimeraSettings, runner: &dyn EvolverRunner) -> Result<ChimeraFlow> {
-    use crate::stability::{parse, script_fragment, NormalField, Probe};
+    let set = ChimeraSettings { l1_blocks: None, ..set.clone() };
+    let mut levels = chimera_levels(scene, opts, &set, runner)?;
+    Ok(levels.remove(0))
+}
+
+/// The evolver job of a chimera scene and its probes (level 0, and level 1
+/// when `set.l1_blocks` is set): job `chimera_flow` for level 0 alone,
+/// `chimera_solve` for two levels (what `solve` runs and `fe/` holds).
+pub fn chimera_job(scene: &Scene, opts: &EvolverOptions, set: &ChimeraSettings) -> Result<(ChimeraModel, StartSplit, EvolverJob, Vec<crate::stability::Probe>)> {
+    use crate::stability::{script_fragment, NormalField, Probe};
     if opts.full {
         return Err(TrimerError::invalid("model", "full", "the chimera is built for the quarter model only (s13 = s23 = 0)"));
-    }
-    if !matches!(scene.control, Control::Volume(_)) {
-        return Err(TrimerError::invalid("control", "pressure", "the chimera runs in volume control"));
     }
     if set.blocks < 2 {
         return Err(TrimerError::invalid("flow blocks", set.blocks, "at least 2"));
     }
+    // Pressure control: the volume run starts at the exact split's volume at
+    // P, then the body is switched to fixed P (`pressure_leg`).
+    let (scene, set) = match scene.control {
+        Control::Volume(_) => (scene.clone(), set.clone()),
+        Control::Pressure(p) => {
+            let v0 = match set.pressure_start_volume {
+                Some(v) => v,
+                None => {
+                    let sp = split_at_pressure(scene.gap(0, 1), scene.theta0(), p)?;
+                    sp.dimer_volume + sp.gap_volume
+                }
+            };
+            let mut vs = scene.clone();
+            vs.control = Control::Volume(v0);
+            let nb = set.pressure_leg.map(|l| l.1).unwrap_or(CHIMERA_PRESSURE_BLOCKS);
+            (vs, ChimeraSettings { pressure_leg: Some((p, nb)), ..set.clone() })
+        }
+    };
+    let (scene, set) = (&scene, &set);
     let model = ChimeraModel::new(scene)?;
-    let probe = Probe::new(scene.control, NormalField::Surface, true);
-    let f = files(scene, &model, set, &script_fragment(&probe)?)?;
-    let job = EvolverJob { name: "chimera_flow".into(), datafile: f.datafile, script: f.script, outputs: vec![FLOW_DUMP.to_string()], timeout: opts.timeout };
+    let control = match set.pressure_leg {
+        Some((p, _)) => Control::Pressure(p),
+        None => scene.control,
+    };
+    let probe = Probe::new(control, NormalField::Surface, true);
+    let (probes, name, outputs) = match set.l1_blocks {
+        None => (vec![probe], "chimera_flow", vec![FLOW_DUMP.to_string()]),
+        Some(_) => (vec![Probe { prefix: "L0_".into(), ..probe.clone() }, probe], "chimera_solve", vec![FLOW_DUMP.to_string(), L1_DUMP.to_string()]),
+    };
+    let p1 = match probes.get(1) {
+        Some(p) => script_fragment(p)?,
+        None => String::new(),
+    };
+    let f = files(scene, &model, set, &script_fragment(&probes[0])?, &p1)?;
+    let job = EvolverJob { name: name.into(), datafile: f.datafile, script: f.script, outputs, timeout: opts.timeout };
+    Ok((model, f.start.split, job, probes))
+}
+
+/// Blocks of the pressure leg the job of `scene` with `set` runs (0 in volume control).
+fn chimera_pressure_blocks(scene: &Scene, set: &ChimeraSettings) -> usize {
+    match (scene.control, set.pressure_leg) {
+        (_, Some((_, nb))) => nb as usize,
+        (Control::Pressure(_), None) => CHIMERA_PRESSURE_BLOCKS as usize,
+        _ => 0,
+    }
+}
+
+/// Blocks at fixed pressure after the volume flow, for a pressure-controlled
+/// scene without an explicit `pressure_leg`.
+pub const CHIMERA_PRESSURE_BLOCKS: u32 = 20;
+
+/// Runs a chimera scene over one level (`set.l1_blocks` None) or two: the
+/// level-0 flow, dump and probe, then (one job) the guards set again, one
+/// refinement, `l1_blocks` more blocks at the last V, dump and probe. Each
+/// level is classified and analysed on its own dump.
+pub fn chimera_levels(scene: &Scene, opts: &EvolverOptions, set: &ChimeraSettings, runner: &dyn EvolverRunner) -> Result<Vec<ChimeraFlow>> {
+    let (model, split, job, probes) = chimera_job(scene, opts, set)?;
     let run = runner.run(&job)?;
     let res = parse_results(&run.log)?;
     let stages = stage_records(&res);
@@ -221,36 +325,19 @@ pub fn chimera_flow(scene: &Scene, opts: &EvolverOptions, set: &ChimeraSettings,
             reason: format!("chimera continuation stage {} failed its geometry checks (min clearance {:.3e}, min 1+p.u {:.3e}); stages: {stages:?}", fl[0], fl.get(1).copied().unwrap_or(f64::NAN), fl.get(2).copied().unwrap_or(f64::NAN)),
         });
     }
-    // Flow lines, each followed by its seam lines; the dimer's meniscus is
-    // the mirror-corner vertex with the largest y after the first stage (the
-    // gap neck's are at +-r, well below it then), followed by its id.
-    struct Block {
-        nums: Vec<f64>,
-        seam: Vec<(usize, f64)>,
-    }
-    let mut blocks: Vec<Block> = Vec::new();
+    // The dimer's meniscus is the mirror-corner vertex with the largest y
+    // after the first stage (the gap neck's are at +-r, well below it then),
+    // followed by its id (evolver keeps ids through refinement).
     let mut stage_seam: Vec<(usize, usize, f64)> = Vec::new();
-    for line in run.log.lines() {
-        let mut w = line.split_whitespace();
-        if w.next() != Some("TRIMER") {
-            continue;
-        }
-        let key = w.next().unwrap_or("");
-        let nums: Vec<f64> = w.filter_map(|x| x.parse().ok()).collect();
-        match key {
-            "flow" if nums.len() >= 6 => blocks.push(Block { nums, seam: Vec::new() }),
-            "seam" if nums.len() >= 2 => {
-                if let Some(b) = blocks.last_mut() {
-                    b.seam.push((nums[0] as usize, nums[1]));
-                }
-            }
-            "stage_seam" if nums.len() >= 3 => stage_seam.push((nums[0] as usize, nums[1] as usize, nums[2])),
-            _ => {}
+    for v in res.series("stage_seam") {
+        if v.len() >= 3 {
+            stage_seam.push((v[0] as usize, v[1] as usize, v[2]));
         }
     }
+    let blocks0 = blocks_of(&run.log, "flow", "seam");
     let first_corners: Vec<(usize, f64)> = match stage_seam.first() {
         Some(&(k, _, _)) => stage_seam.iter().filter(|s| s.0 == k).map(|s| (s.1, s.2)).collect(),
-        None => blocks.first().map(|b| b.seam.clone()).unwrap_or_default(),
+        None => blocks0.first().map(|b| b.seam.clone()).unwrap_or_default(),
     };
     let dimer_id = first_corners
         .iter()
@@ -261,105 +348,186 @@ pub fn chimera_flow(scene: &Scene, opts: &EvolverOptions, set: &ChimeraSettings,
     let stage_seam_y: Vec<f64> = (1..=n_stages)
         .map(|k| stage_seam.iter().find(|s| s.0 == k && s.1 == dimer_id).map(|s| s.2).unwrap_or(f64::NAN))
         .collect();
-    let mut track = Vec::new();
-    for (k, b) in blocks.iter().enumerate() {
-        let t = track_of(&b.seam, dimer_id, b.nums[4], b.nums[5] as usize).ok_or_else(|| TrimerError::Parse {
-            what: format!(
-                "chimera flow block {}: mirror-corner vertices {:?}, expected 3 with the dimer's (id {dimer_id}) among them",
-                k + 1,
-                b.seam
-            ),
-            log_tail: log_tail(&run.log, 20),
-        })?;
-        track.push(t);
+    let expected0 = set.blocks as usize + set.volume_steps.iter().map(|s| s.1 as usize).sum::<usize>() + chimera_pressure_blocks(scene, set);
+    let v_last = set.volume_steps.last().map(|s| s.0);
+    let mut plan = vec![(0u32, blocks0, expected0, FLOW_DUMP)];
+    if let Some(nb) = set.l1_blocks {
+        plan.push((1, blocks_of(&run.log, "flow1", "seam1"), nb as usize, L1_DUMP));
     }
-    let energy: Vec<f64> = blocks.iter().map(|b| b.nums[0]).collect();
-    let pressure: Vec<f64> = blocks.iter().map(|b| b.nums[1]).collect();
-    let guard_hits: Vec<usize> = blocks.iter().map(|b| b.nums[3] as usize).collect();
-    let expected = set.blocks as usize + set.volume_steps.iter().map(|s| s.1 as usize).sum::<usize>();
-    if track.len() != expected {
-        return Err(TrimerError::Parse { what: format!("chimera flow: {} blocks reported, {expected} run", track.len()), log_tail: log_tail(&run.log, 20) });
+    let mut levels = Vec::new();
+    for (k, (level, blocks, expected, dump_name)) in plan.into_iter().enumerate() {
+        let mut track = Vec::new();
+        for (i, b) in blocks.iter().enumerate() {
+            let t = track_of(&b.seam, dimer_id, b.nums[4], b.nums[5] as usize).ok_or_else(|| TrimerError::Parse {
+                what: format!(
+                    "chimera flow level {level} block {}: mirror-corner vertices {:?}, expected 3 with the dimer's (id {dimer_id}) among them",
+                    i + 1,
+                    b.seam
+                ),
+                log_tail: log_tail(&run.log, 20),
+            })?;
+            track.push(t);
+        }
+        let energy: Vec<f64> = blocks.iter().map(|b| b.nums[0]).collect();
+        let pressure: Vec<f64> = blocks.iter().map(|b| b.nums[1]).collect();
+        let guard_hits: Vec<usize> = blocks.iter().map(|b| b.nums[3] as usize).collect();
+        if track.len() != expected {
+            return Err(TrimerError::Parse { what: format!("chimera flow level {level}: {} blocks reported, {expected} run", track.len()), log_tail: log_tail(&run.log, 20) });
+        }
+        if energy.iter().chain(&pressure).any(|x| !x.is_finite()) {
+            return Err(TrimerError::NotConverged { reason: format!("chimera flow level {level}: non-finite energy or pressure (the evolution blew up)") });
+        }
+        let bead3 = &scene.beads[2];
+        let y3 = bead3.center.y - bead3.radius;
+        let dump = run.file(dump_name)?;
+        let mesh = parse_dump(dump)?;
+        let caps_overlap = caps_overlap(&mesh, &model)?;
+        // Classified on the last leg only (after a volume step the state moves again).
+        let last_leg = track.last().map(|t| t.leg).unwrap_or(0);
+        let leg_track: Vec<Track> = track.iter().copied().filter(|t| t.leg == last_leg).collect();
+        let outcome = if caps_overlap { ChimeraOutcome::Merged } else { classify(&leg_track, y3) };
+        let d = y3 - track.last().map(|t| t.seam_y).unwrap_or(f64::NAN);
+        let p_last = *pressure.last().unwrap_or(&f64::NAN);
+        super::check_geometry(&mesh, scene, level, |c| model.bead_of(c))?;
+        let (dimer_volume, gap_volume) = component_volumes(&mesh, &model)?;
+        let volume = 4.0 * mesh.bodies.first().and_then(|b| b.volume).unwrap_or(f64::NAN);
+        let analysis = analyse_level(&model.three, scene.theta0(), p_last, dump)?;
+        let mirrors = [Mirror::z0(), Mirror::x0()];
+        let gap_map = [(CON_GAP_CAP, model.gap_cap.bead)];
+        let gap_edges = reassemble(&contact_edges(&mesh, &gap_map, &scene.beads)?, &mirrors, &scene.beads)?;
+        let gap_forces = bead_forces(&gap_edges, &scene.beads, scene.theta0(), p_last);
+        let n12 = scene.unit(0, 1);
+        let gap_f12 = gap_forces[0].dot(&n12);
+        let gap_vw = virtual_work_forces(&mesh, &gap_map, &scene.beads, p_last, &mirrors)?;
+        let gap_f12_virtual_work = gap_vw[0].dot(&n12);
+        let stability = crate::stability::parse(&run.log, &probes[k]).map_err(|e| e.to_string()).and_then(|v| v.into_iter().next().ok_or_else(|| "no probe block".to_string()));
+        let facets = mesh.facets.len();
+        levels.push(ChimeraFlow {
+            level,
+            target_volume: v_last,
+            model: model.clone(),
+            split,
+            stages: stages.clone(),
+            stage_seam_y: stage_seam_y.clone(),
+            track,
+            energy,
+            pressure,
+            guard_hits,
+            d,
+            outcome,
+            caps_overlap,
+            dimer_volume,
+            gap_volume,
+            volume,
+            analysis,
+            gap_f12,
+            gap_f12_virtual_work,
+            stability,
+            facets,
+        });
     }
-    if energy.iter().chain(&pressure).any(|x| !x.is_finite()) {
-        return Err(TrimerError::NotConverged { reason: "chimera flow: non-finite energy or pressure (the evolution blew up)".into() });
-    }
-    let bead3 = &scene.beads[2];
-    let y3 = bead3.center.y - bead3.radius;
-    let dump = run.file(FLOW_DUMP)?;
-    let mesh = parse_dump(dump)?;
-    let caps_overlap = caps_overlap(&mesh, &model)?;
-    // Classified on the last leg only (after a volume step the state moves again).
-    let last_leg = track.last().map(|t| t.leg).unwrap_or(0);
-    let leg_track: Vec<Track> = track.iter().copied().filter(|t| t.leg == last_leg).collect();
-    let outcome = if caps_overlap { ChimeraOutcome::Merged } else { classify(&leg_track, y3) };
-    let d = y3 - track.last().map(|t| t.seam_y).unwrap_or(f64::NAN);
-    let p_last = *pressure.last().unwrap_or(&f64::NAN);
-    super::check_geometry(&mesh, scene, 0, |c| model.bead_of(c))?;
-    let (dimer_volume, gap_volume) = component_volumes(&mesh, &model)?;
-    let volume = 4.0 * mesh.bodies.first().and_then(|b| b.volume).unwrap_or(f64::NAN);
-    let analysis = analyse_level(&model.three, scene.theta0(), p_last, dump)?;
-    let mirrors = [Mirror::z0(), Mirror::x0()];
-    let gap_map = [(CON_GAP_CAP, model.gap_cap.bead)];
-    let gap_edges = reassemble(&contact_edges(&mesh, &gap_map, &scene.beads)?, &mirrors, &scene.beads)?;
-    let gap_forces = bead_forces(&gap_edges, &scene.beads, scene.theta0(), p_last);
-    let n12 = scene.unit(0, 1);
-    let gap_f12 = gap_forces[0].dot(&n12);
-    let gap_vw = virtual_work_forces(&mesh, &gap_map, &scene.beads, p_last, &mirrors)?;
-    let gap_f12_virtual_work = gap_vw[0].dot(&n12);
-    let stability = parse(&run.log, &probe).map_err(|e| e.to_string()).and_then(|v| v.into_iter().next().ok_or_else(|| "no probe block".to_string()));
-    let facets = mesh.facets.len();
-    Ok(ChimeraFlow {
-        model,
-        split: f.start.split,
-        stages,
-        stage_seam_y,
-        track,
-        energy,
-        pressure,
-        guard_hits,
-        d,
-        outcome,
-        caps_overlap,
-        dimer_volume,
-        gap_volume,
-        volume,
-        analysis,
-        gap_f12,
-        gap_f12_virtual_work,
-        stability,
-        facets,
-    })
+    Ok(levels)
 }
 
-/// `solve` for `--morphology chimera`: [`chimera_flow`] with the default
-/// settings. `converged` is false (a gradient-flow state, no Newton);
-/// `morphology` is what the surface became ([`ChimeraOutcome::morphology`]).
-/// F12, F13, F23 are the virtual-work forces of all caps (the contact-line
-/// ones are in the details as `F*_contact`); `F12_gap` is the gap bridge's own
-/// contact-line F12.
+/// Flow blocks at level 1 in `solve` (8192 facets in the quarter). Measured
+/// on the reference scene (s12 = 0.1, V = 0.23, by hand from the level-0
+/// dump): E settles to 1e-6 within 4 blocks, the pressure and the dimer's
+/// meniscus still creep (the meniscus rises by 1.2e-4 per block after 4,
+/// 5e-5 after 18), so over the second half of 20 blocks it moves about
+/// 6e-4, inside [`STATIONARY_TOL`]. About 5.5 s CPU per block.
+pub const CHIMERA_L1_BLOCKS: u32 = 20;
+
+/// The chimera reference scene of `fe/` (s12 = 0.1, s13 = s23 = 0,
+/// V = 0.23, theta0 = 5 deg, volume control), as (file stem, scene).
+pub fn reference_scene() -> Result<(String, Scene)> {
+    use crate::scene::Gaps3;
+    Ok(("chimera_V0.23_s12_0.1".to_string(), Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.23), Morphology::Chimera)?))
+}
+
+/// The settings `solve` uses: the defaults with [`CHIMERA_L1_BLOCKS`] at level 1.
+pub fn solve_settings() -> ChimeraSettings {
+    ChimeraSettings { l1_blocks: Some(CHIMERA_L1_BLOCKS), ..ChimeraSettings::default() }
+}
+
+/// The job `solve` runs for a chimera scene (the one in `fe/`): two levels.
+pub fn solve_job(scene: &Scene, opts: &EvolverOptions) -> Result<EvolverJob> {
+    Ok(chimera_job(scene, opts, &solve_settings())?.2)
+}
+
+/// `solve` for `--morphology chimera`: [`chimera_levels`] with
+/// [`solve_settings`] (level 0: 60 blocks, 2048 facets in the quarter;
+/// level 1: [`CHIMERA_L1_BLOCKS`], 8192). `converged` is false (a
+/// gradient-flow state, no Newton); `morphology` is what the level-1 surface
+/// is ([`ChimeraOutcome::morphology`]). F12, F13, F23 are the level-1
+/// virtual-work forces of all caps (the contact-line ones are in the details
+/// as `F*_contact`); `F12_gap` is the gap bridge's own contact-line F12.
+/// `error_estimate` is the larger raw two-level change of F12 and F13 over
+/// the larger force (not an extrapolation); `levels` has both levels.
 pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<Solution> {
     let t0 = Instant::now();
-    let set = ChimeraSettings::default();
-    let flow = chimera_flow(scene, opts, &set, runner)?;
-    Ok(solution(scene, opts, runner, &set, &flow, t0))
+    let set = solve_settings();
+    let levels = chimera_levels(scene, opts, &set, runner)?;
+    Ok(solution(scene, opts, runner, &set, &levels, t0))
 }
 
-/// The result record of a chimera flow.
-pub fn solution(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner, set: &ChimeraSettings, flow: &ChimeraFlow, t0: Instant) -> Solution {
-    let a = &flow.analysis;
-    let net: Vector3<f64> = a.forces.iter().sum();
-    let scale = a.pairs.f12.abs().max(a.pairs.f13.unwrap_or(0.0).abs()).max(1e-12);
-    let what = match flow.outcome {
+fn outcome_text(o: ChimeraOutcome) -> &'static str {
+    match o {
         ChimeraOutcome::Chimera => "stationary chimera (dimer and gap bridge, both necks open)",
         ChimeraOutcome::GapDrained => "the gap bridge drained into the dimer",
         ChimeraOutcome::DeCoalesced => "the dimer's neck closed onto bead 3 (de-coalescence into bridges)",
         ChimeraOutcome::Merged => "the dimer and the gap bridge met (coalescence towards a trimer)",
+        ChimeraOutcome::Touching => "stationary, both necks open, but the contact lines on bead 2 nearly touch (unresolved)",
         ChimeraOutcome::Moving => "still moving at the end of the flow",
+    }
+}
+
+/// One level's entry of the `levels` JSON detail.
+fn level_json(l: &ChimeraFlow) -> serde_json::Value {
+    let st = l.stability.as_ref().ok();
+    let a = &l.analysis;
+    let last = l.track.last();
+    serde_json::json!({
+        "level": l.level, "facets": l.facets, "blocks": l.track.len(),
+        "energy": l.energy.last(), "pressure": l.pressure.last(), "volume": l.volume,
+        "F12": a.vw_pairs.f12, "F13": a.vw_pairs.f13, "F23": a.vw_pairs.f23,
+        "F12_contact": a.pairs.f12, "F13_contact": a.pairs.f13, "F23_contact": a.pairs.f23,
+        "F12_gap": l.gap_f12, "F12_gap_virtual_work": l.gap_f12_virtual_work,
+        "d": l.d, "volume_dimer": l.dimer_volume, "volume_gap_bridge": l.gap_volume,
+        "gap_neck_radius": last.map(|t| t.gap_neck_radius()), "contact_line_separation_bead2": last.map(|t| t.cap_separation),
+        "caps_overlap_bead2": l.caps_overlap, "chimera_outcome": l.outcome, "morphology": l.outcome.morphology(), "stable": l.stable(),
+        "guard_hits": l.guard_hits.last(),
+        "hessian_index": st.map(|s| s.index), "lowest_eigenvalue": st.map(|s| s.lowest_eigenvalue), "eigenvalues": st.map(|s| s.eigenvalues.clone()),
+        "stability_error": l.stability.as_ref().err(),
+    })
+}
+
+/// The result record of a chimera run over its levels (the last one
+/// reported; with two levels the error estimate is their raw difference).
+pub fn solution(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner, set: &ChimeraSettings, levels: &[ChimeraFlow], t0: Instant) -> Solution {
+    let flow = levels.last().expect("at least one chimera level");
+    let a = &flow.analysis;
+    let net: Vector3<f64> = a.forces.iter().sum();
+    let scale = a.vw_pairs.f12.abs().max(a.vw_pairs.f13.unwrap_or(0.0).abs()).max(1e-12);
+    let two = (levels.len() >= 2).then(|| &levels[levels.len() - 2]);
+    let diff = |f: &dyn Fn(&ChimeraFlow) -> f64| two.map(|p| (f(flow) - f(p)).abs());
+    let f12_err = diff(&|l| l.analysis.vw_pairs.f12);
+    let f13_err = diff(&|l| l.analysis.vw_pairs.f13.unwrap_or(f64::NAN));
+    let e_err = diff(&|l| *l.energy.last().unwrap_or(&f64::NAN));
+    let p_err = diff(&|l| *l.pressure.last().unwrap_or(&f64::NAN));
+    let error_estimate = match (f12_err, f13_err) {
+        (Some(a), Some(b)) => a.max(b) / scale,
+        _ => net.norm() / scale,
     };
-    let termination = Termination::Other(format!(
-        "chimera gradient flow of {} blocks{} (no Newton): {what}; {} free vertices on a guard at the end",
+    let legs = format!(
+        "{} blocks{}",
         set.blocks,
-        set.volume_steps.iter().map(|(v, n)| format!(", then {n} at V = {v}")).collect::<String>(),
+        set.volume_steps.iter().map(|(v, n)| format!(", then {n} at V = {v}")).collect::<String>()
+    );
+    let outcomes: Vec<String> = levels.iter().map(|l| format!("level {}: {}", l.level, outcome_text(l.outcome))).collect();
+    let termination = Termination::Other(format!(
+        "chimera gradient flow of {legs}{} (no Newton); {}; {} free vertices on a guard at the end",
+        set.l1_blocks.filter(|_| levels.len() >= 2).map(|n| format!(" at level 0, {n} at level 1")).unwrap_or_default(),
+        outcomes.join(", "),
         flow.guard_hits.last().copied().unwrap_or(0)
     ));
     let st = flow.stability.as_ref().ok();
@@ -378,10 +546,10 @@ pub fn solution(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner
         f13: a.vw_pairs.f13,
         f23: a.vw_pairs.f23,
         force_vectors: a.vw_forces.iter().map(|f| [f.x, f.y, f.z]).collect(),
-        error_estimate: net.norm() / scale,
+        error_estimate,
         converged: false,
         termination,
-        refinements: Some(0),
+        refinements: Some(flow.level),
         facets: Some(flow.facets),
         wall_s: 0.0,
         evolver_version: runner.version(),
@@ -390,6 +558,7 @@ pub fn solution(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner
     }
     .with_detail("model", "quarter")
     .with_detail("chimera_outcome", flow.outcome)
+    .with_detail("chimera_outcomes", levels.iter().map(|l| l.outcome).collect::<Vec<_>>())
     .with_detail("d", flow.d)
     .with_detail("volume_dimer", flow.dimer_volume)
     .with_detail("volume_gap_bridge", flow.gap_volume)
@@ -401,6 +570,11 @@ pub fn solution(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner
     .with_detail("F12_contact", a.pairs.f12)
     .with_detail("F13_contact", a.pairs.f13)
     .with_detail("F23_contact", a.pairs.f23)
+    .with_detail("F12_error", f12_err)
+    .with_detail("F13_error", f13_err)
+    .with_detail("energy_error", e_err)
+    .with_detail("pressure_error", p_err)
+    .with_detail("error_kind", if two.is_some() { "raw two-level differences (level 1 minus level 0), not an extrapolation" } else { "net contact-line force over the largest force (one level)" })
     .with_detail("decomposition_residual", a.pairs.residual)
     .with_detail("net_force", net.norm())
     .with_detail("start_split", serde_json::json!({"pressure": flow.split.pressure, "dimer": flow.split.dimer_volume, "gap_bridge": flow.split.gap_volume}))
@@ -410,12 +584,13 @@ pub fn solution(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner
     .with_detail("volume_steps", &set.volume_steps)
     .with_detail("flow_energy", &flow.energy)
     .with_detail("guard_hits", &flow.guard_hits)
-    .with_detail("stable", flow.stable())
+    .with_detail("stable", levels.iter().all(ChimeraFlow::stable))
     .with_detail("stability_symmetric_modes_only", true)
     .with_detail("stability_ensemble", "volume")
     .with_detail("lowest_eigenvalue", st.map(|s| s.lowest_eigenvalue))
     .with_detail("hessian_index", st.map(|s| s.index))
-    .with_detail("eigenvalues", st.map(|s| s.eigenvalues.clone()));
+    .with_detail("eigenvalues", st.map(|s| s.eigenvalues.clone()))
+    .with_detail("levels", levels.iter().map(level_json).collect::<Vec<_>>());
     if let Err(e) = &flow.stability {
         sol = sol.with_detail("stability_error", e);
     }
@@ -440,7 +615,11 @@ mod tests {
         assert_eq!(classify(&moving, y3), ChimeraOutcome::Moving);
         assert_eq!(classify(&[t(0.65, 0.25, -0.25, 0.1), t(0.699, 0.25, -0.25, 0.1)], y3), ChimeraOutcome::DeCoalesced);
         assert_eq!(classify(&[t(0.65, 0.001, -0.001, 0.1); 2], y3), ChimeraOutcome::GapDrained);
-        assert_eq!(classify(&[t(0.65, 0.25, -0.25, 0.001); 2], y3), ChimeraOutcome::Merged);
+        // contact lines on bead 2 closer than CONTACT_MERGED: still closing is a
+        // merger, stationary is "touching" (unresolved), not a chimera
+        assert_eq!(classify(&[t(0.65, 0.25, -0.25, 0.001); 2], y3), ChimeraOutcome::Touching);
+        let closing: Vec<Track> = (0..4).map(|k| t(0.65 - 0.01 * k as f64, 0.25, -0.25, 0.001)).collect();
+        assert_eq!(classify(&closing, y3), ChimeraOutcome::Merged);
         assert_eq!(classify(&[t(0.25, 0.25, -0.25, 0.1); 2], y3), ChimeraOutcome::Merged);
         assert_eq!(classify(&[], y3), ChimeraOutcome::Moving);
         assert_eq!(ChimeraOutcome::Merged.morphology(), Morphology::Trimer);
