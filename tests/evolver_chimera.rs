@@ -132,22 +132,131 @@ fn chimera_replay() {
     run_scenes(|name| Box::new(ReplayRunner::new(dir(name)).unwrap()));
 }
 
-/// `solve --morphology chimera` on the recorded metastable chimera: the JSON
-/// says chimera, not converged (gradient flow), stable for symmetric modes,
-/// with both component volumes.
-#[test]
-fn chimera_solve_replay() {
+/// The recorded two-level solve of the reference chimera (s12 = 0.1, V = 0.23).
+const SOLVE_DIR: &str = "s12_0.1_V0.23_solve";
+
+/// Relative errors (V, F12 by virtual work) of a level's gap bridge against
+/// the exact two-bead bridge at that level's pressure.
+fn gap_errors(l: &serde_json::Value, s12: f64) -> (f64, f64) {
+    let p = l["pressure"].as_f64().unwrap();
+    let exact = solve_bridge(s12, 5f64.to_radians(), Control::Pressure(p), Branch::Stable).unwrap();
+    let ev = (l["volume_gap_bridge"].as_f64().unwrap() - exact.volume) / exact.volume;
+    let ef = (l["F12_gap_virtual_work"].as_f64().unwrap() - exact.force) / exact.force;
+    (ev, ef)
+}
+
+/// `solve --morphology chimera` (two levels) on the recorded reference
+/// chimera: not converged (gradient flow); both levels stationary with open
+/// necks and Hessian index 0 (quarter-symmetric modes); the volumes of the
+/// two components add up to V; F13 = F23; the error estimate is the raw
+/// level difference; and the gap bridge agrees better with the exact
+/// two-bead bridge at the common pressure at level 1 than at level 0
+/// (V and F12): a convergence check that can fail.
+fn check_solve(sol: &trimer::Solution) {
     let (s12, v) = (CASES[0].s12, CASES[0].v);
-    let replay = ReplayRunner::new(dir(CASES[0].name)).unwrap();
-    let sol = trimer::driver::solve(&scene(s12, v), &EvolverOptions::default(), &replay).unwrap();
-    assert_eq!(sol.morphology, Morphology::Chimera);
     assert_eq!(sol.requested_morphology, Morphology::Chimera);
     assert!(!sol.converged);
-    assert_eq!(sol.details["stable"], serde_json::json!(true));
-    assert_eq!(sol.details["stability_symmetric_modes_only"], serde_json::json!(true));
-    let (vd, vg) = (sol.details["volume_dimer"].as_f64().unwrap(), sol.details["volume_gap_bridge"].as_f64().unwrap());
-    assert!((vd + vg - v).abs() < 1e-5 * v);
-    assert!((sol.f13.unwrap() - sol.f23.unwrap()).abs() < 1e-9);
+    assert_eq!(sol.refinements, Some(1));
+    let levels = sol.details["levels"].as_array().unwrap();
+    assert_eq!(levels.len(), 2);
+    assert_eq!(levels[0]["facets"].as_u64(), Some(2048));
+    assert_eq!(levels[1]["facets"].as_u64(), Some(8192));
+    for l in levels {
+        eprintln!("{l}");
+        let outcome = l["chimera_outcome"].as_str().unwrap();
+        // stationary, both necks open, caps apart (a chimera, or one whose contact lines nearly touch)
+        assert!(outcome == "chimera" || outcome == "touching", "{outcome}");
+        assert_eq!(l["caps_overlap_bead2"], serde_json::json!(false));
+        assert!(l["d"].as_f64().unwrap() > 10.0 * NECK_CLOSED && l["gap_neck_radius"].as_f64().unwrap() > 0.2);
+        assert_eq!(l["hessian_index"].as_u64(), Some(0), "{l}");
+        assert!(l["lowest_eigenvalue"].as_f64().unwrap() > 0.0);
+        let (vd, vg) = (l["volume_dimer"].as_f64().unwrap(), l["volume_gap_bridge"].as_f64().unwrap());
+        assert!((vd + vg - v).abs() < 1e-5 * v, "{vd} + {vg}");
+        assert!((l["F13"].as_f64().unwrap() - l["F23"].as_f64().unwrap()).abs() < 1e-9);
+    }
+    // reported values are level 1's; the estimate is the raw level difference
+    assert_eq!(sol.f12, levels[1]["F12"].as_f64().unwrap());
+    let (d12, d13) = ((levels[1]["F12"].as_f64().unwrap() - levels[0]["F12"].as_f64().unwrap()).abs(), (levels[1]["F13"].as_f64().unwrap() - levels[0]["F13"].as_f64().unwrap()).abs());
+    assert!((sol.error_estimate - d12.max(d13) / sol.f12.abs().max(sol.f13.unwrap().abs())).abs() < 1e-12);
+    assert!(sol.details["energy_error"].as_f64().unwrap() > 0.0);
+    // the gap bridge converges towards the exact bridge at the common pressure
+    let (e0, e1) = (gap_errors(&levels[0], s12), gap_errors(&levels[1], s12));
+    eprintln!("gap bridge vs exact: level 0 V {:.3e} F12 {:.3e}; level 1 V {:.3e} F12 {:.3e}", e0.0, e0.1, e1.0, e1.1);
+    assert!(e1.0.abs() < e0.0.abs() && e1.1.abs() < e0.1.abs(), "{e0:?} -> {e1:?}");
+}
+
+/// The real two-level solve of the reference chimera (ignored; about 5 min
+/// CPU). With TRIMER_RECORD=1 it is kept under tests/data/chimera/ for the replay.
+#[test]
+#[ignore]
+fn acceptance_chimera_solve_two_levels() {
+    let keep = std::env::var_os("TRIMER_RECORD").is_some().then(|| dir(SOLVE_DIR));
+    let runner = ProcessRunner::locate(None, Precision::Double, keep).expect("evolver installed");
+    // level 1 (8192 facets, 20 blocks, probe) can outlast the default 10 min on the loaded machine
+    let opts = EvolverOptions { timeout: std::time::Duration::from_secs(1800), ..EvolverOptions::default() };
+    let sol = trimer::driver::solve(&scene(CASES[0].s12, CASES[0].v), &opts, &runner).unwrap();
+    check_solve(&sol);
+}
+
+/// Replay of the recorded two-level solve (default suite).
+#[test]
+fn chimera_solve_replay() {
+    let replay = ReplayRunner::new(dir(SOLVE_DIR)).unwrap();
+    let sol = trimer::driver::solve(&scene(CASES[0].s12, CASES[0].v), &EvolverOptions::default(), &replay).unwrap();
+    check_solve(&sol);
+}
+
+/// Pressure control on the reference scene: the body at the fixed pressure
+/// the volume run (level 0, V = 0.23) reported, starting from the exact
+/// split's volume at that P (0.2242, not the answer), 60 blocks at that
+/// volume, then 40 at fixed P.
+const PRESSURE_DIR: &str = "s12_0.1_P_of_V0.23";
+const PRESSURE_BLOCKS: u32 = 40;
+
+fn pressure_run(volume_run: &ChimeraFlow, runner: &dyn EvolverRunner) -> ChimeraFlow {
+    let p = *volume_run.pressure.last().unwrap();
+    let mut sc = scene(CASES[0].s12, CASES[0].v);
+    sc.control = Control::Pressure(p);
+    let set = ChimeraSettings { pressure_leg: Some((p, PRESSURE_BLOCKS)), ..ChimeraSettings::default() };
+    let opts = EvolverOptions { timeout: std::time::Duration::from_secs(1800), ..EvolverOptions::default() };
+    chimera_flow(&sc, &opts, &set, runner).unwrap()
+}
+
+/// The pressure run gives back the volume run's V and forces (level 0)
+/// within level 0's error (the recorded two-level differences), stays a
+/// chimera and is of index 0 in the pressure ensemble.
+fn check_pressure(pr: &ChimeraFlow, vr: &ChimeraFlow) {
+    let solve = trimer::driver::solve(&scene(CASES[0].s12, CASES[0].v), &EvolverOptions::default(), &ReplayRunner::new(dir(SOLVE_DIR)).unwrap()).unwrap();
+    let (e12, e13) = (solve.details["F12_error"].as_f64().unwrap(), solve.details["F13_error"].as_f64().unwrap());
+    let e_v = solve.details["levels"][1]["volume_gap_bridge"].as_f64().unwrap() - solve.details["levels"][0]["volume_gap_bridge"].as_f64().unwrap();
+    let (a, b) = (&pr.analysis.vw_pairs, &vr.analysis.vw_pairs);
+    eprintln!(
+        "pressure run: {:?} V {:.5} (volume run {:.5}) F12 {:.5} ({:.5}, level error {e12:.2e}) F13 {:.5} ({:.5}, {e13:.2e}) V_gap {:.5} ({:.5}) stability {:?}",
+        pr.outcome, pr.volume, vr.volume, a.f12, b.f12, a.f13.unwrap(), b.f13.unwrap(), pr.gap_volume, vr.gap_volume, pr.stability
+    );
+    assert_eq!(pr.outcome, ChimeraOutcome::Chimera);
+    assert!((pr.volume - vr.volume).abs() < e_v.abs(), "V {} vs {} (level error {e_v:e})", pr.volume, vr.volume);
+    assert!((a.f12 - b.f12).abs() < e12 && (a.f13.unwrap() - b.f13.unwrap()).abs() < e13);
+    let st = pr.stability.as_ref().unwrap();
+    assert_eq!(st.ensemble, trimer::stability::Ensemble::Pressure);
+    assert_eq!(st.index, 0, "{st:?}");
+}
+
+/// Real pressure run (ignored); TRIMER_RECORD=1 keeps it for the replay.
+#[test]
+#[ignore]
+fn acceptance_chimera_pressure_control() {
+    let vr = chimera_flow(&scene(CASES[0].s12, CASES[0].v), &EvolverOptions::default(), &settings(&CASES[0]), &ReplayRunner::new(dir(CASES[0].name)).unwrap()).unwrap();
+    let keep = std::env::var_os("TRIMER_RECORD").is_some().then(|| dir(PRESSURE_DIR));
+    let runner = ProcessRunner::locate(None, Precision::Double, keep).expect("evolver installed");
+    check_pressure(&pressure_run(&vr, &runner), &vr);
+}
+
+/// Replay of the recorded pressure run (default suite).
+#[test]
+fn chimera_pressure_replay() {
+    let vr = chimera_flow(&scene(CASES[0].s12, CASES[0].v), &EvolverOptions::default(), &settings(&CASES[0]), &ReplayRunner::new(dir(CASES[0].name)).unwrap()).unwrap();
+    check_pressure(&pressure_run(&vr, &ReplayRunner::new(dir(PRESSURE_DIR)).unwrap()), &vr);
 }
 
 /// The overlap test of the two wetted caps on bead 2, on the recorded
