@@ -390,7 +390,9 @@ pub fn chimera_levels(scene: &Scene, opts: &EvolverOptions, set: &ChimeraSetting
         let p_last = *pressure.last().unwrap_or(&f64::NAN);
         super::check_geometry(&mesh, scene, level, |c| model.bead_of(c))?;
         let (dimer_volume, gap_volume) = component_volumes(&mesh, &model)?;
-        let volume = 4.0 * mesh.bodies.first().and_then(|b| b.volume).unwrap_or(f64::NAN);
+        // A fixed-pressure body is dumped without its volume: then the two
+        // components' (they equal the body volume to 1e-9 in volume control).
+        let volume = mesh.bodies.first().and_then(|b| b.volume).map(|v| 4.0 * v).unwrap_or(dimer_volume + gap_volume);
         let analysis = analyse_level(&model.three, scene.theta0(), p_last, dump)?;
         let mirrors = [Mirror::z0(), Mirror::x0()];
         let gap_map = [(CON_GAP_CAP, model.gap_cap.bead)];
@@ -465,6 +467,12 @@ pub fn solve_job(scene: &Scene, opts: &EvolverOptions) -> Result<EvolverJob> {
 /// the larger force (not an extrapolation); `levels` has both levels.
 pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<Solution> {
     let t0 = Instant::now();
+    if let Control::Pressure(_) = scene.control {
+        // chimera_levels runs it (pressure_leg), but the check fails: at
+        // s12 = 0.1 the fixed-P flow at the volume run's P stalls at V = 0.2294
+        // (not 0.23) and ends with pressure-ensemble index 1 (README).
+        return Err(TrimerError::invalid("control", "pressure", "the chimera's pressure control is experimental (library: ChimeraSettings::pressure_leg) and does not yet reproduce the volume run; use --volume"));
+    }
     let set = solve_settings();
     let levels = chimera_levels(scene, opts, &set, runner)?;
     Ok(solution(scene, opts, runner, &set, &levels, t0))
