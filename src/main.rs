@@ -68,11 +68,11 @@ struct SweepArgs {
     /// Young's contact angle in degrees, in [0, 90).
     #[arg(long, default_value_t = 5.0, allow_negative_numbers = true)]
     theta: f64,
-    /// bridge (two beads) or bridges (three separate bridges).
+    /// bridge (two beads), bridges (three separate bridges) or trimer (--engine evolver).
     #[arg(long, value_enum, default_value_t = Morphology::Bridge)]
     morphology: Morphology,
-    /// Engine: axisym (exact), or evolver (two-bead bridge only; each point
-    /// restarts from the previous point's converged surface).
+    /// Engine: axisym (exact), or evolver (two-bead bridge or trimer; each
+    /// point restarts from the previous point's converged surface).
     #[arg(long, value_enum, default_value_t = EngineKind::Axisym)]
     engine: EngineKind,
     /// Evolver: target relative accuracy of F12 per point.
@@ -400,6 +400,42 @@ fn run_table(a: &TableArgs) -> Result<(), TrimerError> {
     Ok(())
 }
 
+/// `trimer sweep --engine evolver --morphology trimer`: prints one line per
+/// solver call (start, wall time, F12, F13, d, h, P, stability, claimed error).
+fn run_trimer_sweep(a: &SweepArgs, spec: trimer::sweep::SweepSpec) -> Result<trimer::sweep::SweepSummary, TrimerError> {
+    use trimer::sweep::trimer::TrimerSweep;
+    use trimer::sweep::SweepSpec;
+    let opts = evolver_options(&a.evolver, a.tol)?;
+    if let Some(dir) = &opts.keep {
+        std::fs::create_dir_all(dir).map_err(|e| TrimerError::io(dir, e))?;
+    }
+    let runner = ProcessRunner::locate(opts.evolver.clone(), opts.precision, opts.keep.clone())?;
+    let mut solver = TrimerSweep::new(opts, runner, !a.cold);
+    let spec = SweepSpec { engine_settings: Some(solver.settings()), ..spec };
+    let result = trimer::sweep::run(&spec, &mut solver, &a.out);
+    let o = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{v:.5}"));
+    for r in &solver.log {
+        eprintln!(
+            "  s12 {:.4} V {:.4} {:?} {:.1} s{}: F12 {} F13 {} d {} h {} P {} stable {:?} (lowest {}) err {}{}",
+            r.gaps[0],
+            r.volume,
+            r.start,
+            r.wall_s,
+            r.warm_wall_s.map_or(String::new(), |w| format!(" (warm attempt {w:.1} s)")),
+            o(r.f12),
+            o(r.f13),
+            o(r.d),
+            o(r.h),
+            o(r.pressure),
+            r.stable,
+            o(r.lowest_eigenvalue),
+            r.error_estimate.map_or("-".to_string(), |e| format!("{e:.1e}")),
+            if r.failure.is_empty() { String::new() } else { format!(" FAILED: {}", r.failure.chars().take(300).collect::<String>()) }
+        );
+    }
+    result
+}
+
 fn run_sweep(a: &SweepArgs) -> Result<(), TrimerError> {
     use trimer::sweep::{Format, SweepSpec};
     let pair = match a.pair {
@@ -433,6 +469,7 @@ fn run_sweep(a: &SweepArgs) -> Result<(), TrimerError> {
     let t0 = std::time::Instant::now();
     let summary = match spec.engine {
         EngineKind::Axisym => trimer::sweep::run(&spec, &mut trimer::sweep::AxisymSweep, &a.out)?,
+        EngineKind::Evolver if spec.morphology == Morphology::Trimer => run_trimer_sweep(a, spec)?,
         EngineKind::Evolver => {
             use trimer::sweep::evolver::{supports_morphology, EvolverBridgeSweep, Start};
             supports_morphology(spec.morphology)?;

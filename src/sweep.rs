@@ -28,6 +28,7 @@
 //! resumed run starts from the same state.
 
 pub mod evolver;
+pub mod trimer;
 
 use std::fs::{File, OpenOptions};
 use std::io::{Read, Seek, SeekFrom, Write};
@@ -377,11 +378,11 @@ impl SweepSpec {
         }
         let beads = match self.morphology {
             Morphology::Bridge => 2,
-            Morphology::Bridges => 3,
+            Morphology::Bridges | Morphology::Trimer => 3,
             m => {
                 return Err(TrimerError::ImpossibleMorphology {
                     morphology: m.to_string(),
-                    reason: "a sweep follows a two-bead bridge (--morphology bridge) or three separate bridges (--morphology bridges)".into(),
+                    reason: "a sweep follows a two-bead bridge (--morphology bridge), three separate bridges (--morphology bridges) or a trimer (--morphology trimer, --engine evolver)".into(),
                 });
             }
         };
@@ -412,6 +413,12 @@ impl SweepSpec {
             }
             self.pair = 0;
         } else {
+            if self.gaps.len() != 3 && self.morphology == Morphology::Trimer {
+                return Err(TrimerError::ImpossibleMorphology {
+                    morphology: self.morphology.to_string(),
+                    reason: format!("a trimer needs three beads (--gaps s12,s13,s23), got gaps {:?}", self.gaps),
+                });
+            }
             if self.gaps.len() != 3 {
                 return Err(TrimerError::invalid("gaps", format!("{:?}", self.gaps), "three bridges take three gaps (--gaps s12,s13,s23)"));
             }

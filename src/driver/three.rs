@@ -912,6 +912,38 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
     Ok(sol)
 }
 
+/// Runs a prepared first job of a trimer run (e.g. a sweep's warm restart:
+/// a converged level dump loaded as the datafile, a script that moves it to
+/// the new scene and converges, prints and dumps level 0) and reads it as
+/// [`run_levels`] reads its first job: the `TRIMER stage` records, a
+/// `TRIMER fail` line as `NotConverged`, the `TRIMER level` lines with their
+/// dumps (`job.outputs`, in level order) analysed for `scene` and `model`.
+/// Further levels follow with [`continue_level`]. No stability probe is read.
+pub fn run_prepared_job(scene: &Scene, model: ThreeModel, start_volume: f64, job: &EvolverJob, runner: &dyn EvolverRunner) -> Result<ThreeRun> {
+    let t0 = Instant::now();
+    let run = runner.run(job)?;
+    let res = parse_results(&run.log)?;
+    let stages = stage_records(&res);
+    if let Some(f) = res.series("fail").next() {
+        return Err(TrimerError::NotConverged {
+            reason: format!(
+                "job {} stage {} failed its geometry checks (min clearance {:.3e}, min 1+p.u {:.3e}, volume {:.6}); stages: {:?}",
+                job.name,
+                f.first().copied().unwrap_or(f64::NAN),
+                f.get(1).copied().unwrap_or(f64::NAN),
+                f.get(2).copied().unwrap_or(f64::NAN),
+                f.get(3).copied().unwrap_or(f64::NAN),
+                stages
+            ),
+        });
+    }
+    let levels = parse_levels(scene, &model, &res, &run, &job.outputs, 0.0)?;
+    if levels.is_empty() {
+        return Err(TrimerError::Parse { what: format!("job {}: no `TRIMER level` lines", job.name), log_tail: crate::error::log_tail(&run.log, 30) });
+    }
+    Ok(ThreeRun { model, stages, levels, start_volume, stability: Vec::new(), stability_error: None, wall: t0.elapsed(), log: run.log })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

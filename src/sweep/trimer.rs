@@ -1,0 +1,712 @@
+//! Evolver sweeps of the trimer (three beads, liquid filling the throat):
+//! [`TrimerSweep`], the [`SweepSolver`] over [`crate::driver::three`] whose
+//! hint is the previous converged point's level-1 surface.
+//!
+//! Each point after the first restarts evolver from the previous point's
+//! converged dump at the finest level minus one (level 1 for the default
+//! levels 0-2; [`WARM_LEVELS_BELOW_FINEST`], [`TrimerHint`]): the script (job `three_warm`,
+//! [`warm_script`]) moves the beads to the new gaps in sub-steps of at most
+//! [`GAP_SUBSTEP`] (mesh carried along by `move_beads`), then moves the
+//! target volume in sub-steps of at most [`VOLUME_SUBSTEP`], relaxing and
+//! checking the geometry after each, with the one-sided guards of the cold
+//! continuation put back for the moves; then the guards are removed and the
+//! level is converged (grooming, Newton, confirm: the driver's
+//! `converge_level`), printed and dumped; the finest level and the
+//! stability probe follow as in the driver
+//! ([`crate::driver::three::continue_level`]). The point's estimate is the
+//! two-level extrapolation over the warm level and the finest. A point without a
+//! usable hint, or whose warm start fails numerically, starts cold (the
+//! driver's continuation from 50 deg, [`crate::driver::three::run_levels`]).
+//! The hint dump is stored in the sweep's [`HintStore`]
+//! (`<out>.warm/<row>.dmp`) before its row, and the row's `warm` text names
+//! it together with the point's d, h, claimed error and stability verdict,
+//! so that a resumed sweep restarts from the same surface and classifies the
+//! next failure the same way.
+//!
+//! Outcomes of a point (names as in the paper's section III.A):
+//! - a converged, stable trimer with h >= [`H_BURST`] and d >= [`D_DECOAL`]:
+//!   a point;
+//! - the surface converged as a dimer (the outer meniscus in the gap jumped
+//!   into the throat: the seam crossing moved to bead 3's side of the line of
+//!   centres of beads 1, 2): [`DecayKind::SnapIn`] (the paper's name for the
+//!   instability that ends the trimer branch by such a jump; the pop-out is
+//!   the dimer's reverse jump on increasing volume), new morphology dimer;
+//! - the lamella thickness below [`H_BURST`]: [`DecayKind::Burst`];
+//! - the meniscus distance d below [`D_DECOAL`]: [`DecayKind::DeCoalescence`];
+//! - a negative eigenvalue of the probe (symmetric modes of the quarter
+//!   model) or a failed solve (evolver error, geometry check, not converged,
+//!   after the cold retry): burst when the previous point's h was below
+//!   [`H_NEAR`], de-coalescence when its d was below [`D_NEAR`], otherwise
+//!   [`DecayKind::MorphologyChanged`] (the mode is not identified); the
+//!   reason carries the eigenvalue or the error with evolver's log tail;
+//! - a timeout, a missing evolver, I/O: [`PointFailure::Error`], which stops
+//!   the sweep; a rerun resumes from the last finished point's stored dump.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use super::evolver::Start;
+use super::{Converged, DecayKind, HintStore, PointFailure, SweepSolver};
+use crate::datafile::three::{ModelKind, ScriptSpec, ThreeModel, continue_script};
+use crate::driver::EvolverOptions;
+use crate::driver::three::{ThreeRun, ThreeSettings, continue_level, force_estimates, run_levels, run_prepared_job};
+use crate::error::{Result, TrimerError};
+use crate::runner::{EvolverJob, EvolverRunner};
+use crate::scene::{Control, Gaps3, Morphology, Scene};
+use crate::solution::{EngineKind, Solution, Termination};
+use crate::template::fmt_num;
+
+/// Lamella thickness below which the trimer counts as burst (the paper's
+/// burst: the two throat menisci collide, h -> 0). Level-1 edges in the
+/// throat are about 0.02 long.
+pub const H_BURST: f64 = 0.02;
+
+/// A failed or unstable point whose predecessor had h below this is a burst.
+pub const H_NEAR: f64 = 0.05;
+
+/// Meniscus distance below which the trimer counts as de-coalesced (d -> 0).
+pub const D_DECOAL: f64 = 0.01;
+
+/// A failed or unstable point whose predecessor had d below this is a de-coalescence.
+pub const D_NEAR: f64 = 0.03;
+
+/// Levels a warm start stays below the finest level. Level 0 (1536 facets
+/// in the quarter model) cannot carry the sweep: at s12 = 0.1 its Newton
+/// step blew up (E to 7e8) or evolver aborted ("vertex doesn't converge to
+/// constraint") at V = 0.19 and 0.18, from cold and warm starts alike,
+/// while level 1 converged; so warm starts restart from the previous
+/// point's level-1 dump and refine to level 2.
+pub const WARM_LEVELS_BELOW_FINEST: u32 = 1;
+
+/// Largest change of the total volume per warm sub-step.
+pub const VOLUME_SUBSTEP: f64 = 0.005;
+
+/// Largest change of a gap per warm sub-step.
+pub const GAP_SUBSTEP: f64 = 0.01;
+
+/// The morphologies a trimer sweep follows.
+pub fn supports_morphology(morphology: Morphology) -> Result<()> {
+    match morphology {
+        Morphology::Trimer => Ok(()),
+        m => Err(TrimerError::ImpossibleMorphology {
+            morphology: m.to_string(),
+            reason: "the three-bead evolver sweep follows the trimer only (--morphology trimer); three separate bridges: --engine axisym".into(),
+        }),
+    }
+}
+
+/// The previous converged point: its warm-level surface and its descriptors.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrimerHint {
+    /// The dump's text, of refinement level `level`.
+    pub dump: Arc<str>,
+    pub level: u32,
+    /// Gaps (s12, s13, s23), total volume and contact angle it was converged at.
+    pub gaps: [f64; 3],
+    pub volume: f64,
+    pub theta0_deg: f64,
+    pub model: ModelKind,
+    /// Meniscus distance and lamella thickness at the finest level.
+    pub d: Option<f64>,
+    pub h: Option<f64>,
+    /// The point's claimed relative error and stability verdict (for the record).
+    pub error: f64,
+    pub stable: Option<bool>,
+    pub lowest_eigenvalue: Option<f64>,
+}
+
+/// One solver call of a trimer sweep, for the summary and the tests.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrimerRecord {
+    pub gaps: [f64; 3],
+    pub volume: f64,
+    pub start: Start,
+    /// Wall time of the whole call (both attempts), seconds.
+    pub wall_s: f64,
+    /// Wall time of the warm attempt alone, when it ran.
+    pub warm_wall_s: Option<f64>,
+    pub f12: Option<f64>,
+    pub f13: Option<f64>,
+    pub pressure: Option<f64>,
+    pub d: Option<f64>,
+    pub h: Option<f64>,
+    pub error_estimate: Option<f64>,
+    pub stable: Option<bool>,
+    pub lowest_eigenvalue: Option<f64>,
+    /// What the finest level's surface is.
+    pub morphology: Option<Morphology>,
+    /// Why the point failed (empty if it did not).
+    pub failure: String,
+}
+
+/// The evolver trimer as a sweep solver.
+pub struct TrimerSweep<R: EvolverRunner> {
+    pub opts: EvolverOptions,
+    pub runner: R,
+    /// Restart each point from the previous one's surface (false: every point cold).
+    pub warm: bool,
+    /// One record per solver call, in order.
+    pub log: Vec<TrimerRecord>,
+}
+
+fn gaps_of(scene: &Scene) -> Result<[f64; 3]> {
+    // as the engines see them: rounding of the bead positions clamped
+    scene.gaps3().map(|g| g.as_array().map(|x| x.max(0.0))).ok_or_else(|| TrimerError::invalid("beads", scene.beads.len(), "the trimer sweep needs three beads"))
+}
+
+fn volume_of(scene: &Scene) -> Result<f64> {
+    match scene.control {
+        Control::Volume(v) => Ok(v),
+        Control::Pressure(p) => Err(TrimerError::invalid("control", format!("pressure {p}"), "the trimer sweep runs in volume control (--param volume, or --param gap with --volume)")),
+    }
+}
+
+/// The warm-restart script: from the hint's dump (loaded as the
+/// datafile), move the beads to `scene`'s gaps and the target volume to
+/// `scene`'s, in sub-steps (relax and geometry checks after each, a failed
+/// check prints `TRIMER fail` and stops), then converge, print and dump
+/// the hint's level (the dump name of that level).
+pub fn warm_script(scene: &Scene, model: &ThreeModel, hint: &TrimerHint, set: &ThreeSettings) -> Result<String> {
+    let spec = ScriptSpec {
+        stages: Vec::new(),
+        levels: 0,
+        g_block: set.g_block,
+        stage_blocks: set.stage_blocks,
+        h_tol: set.h_tol,
+        max_hessian: set.max_hessian,
+        max_cycles: set.max_cycles,
+        pressure_control: false,
+        pressure_target: None,
+        pre_refine: 0,
+        guards: true,
+        stability: None,
+        level0_cycles: set.level0_cycles,
+        pre_newton_blocks: 0,
+    };
+    let base = continue_script(model, &spec, 0, 0.0, false)?;
+    let copies = model.kind.copies();
+    // the one-sided guards (continuation aids, removed before level 0 and so
+    // absent from the dump) go back on for the moves: without them grooming
+    // after a volume step of 0.02 pushed free vertices 1.7e-3 into a bead
+    // (measured at s12 = 0.1, V 0.2 -> 0.18)
+    let caps: Vec<String> = model.caps.iter().map(|c| format!("not on_constraint {}", c.constraint)).collect();
+    let free = caps.join(" and ");
+    let guards: Vec<usize> = (0..3).map(crate::datafile::three::con_guard).collect();
+    let mut moves = String::new();
+    for g in &guards {
+        moves.push_str(&format!("set vertex constraint {g} where {free}; set edge constraint {g} where {free}; set facet constraint {g}; "));
+    }
+    moves.push_str("recalc;\n");
+    // gaps: bead centres interpolated linearly in the gaps, each sub-step a
+    // rigid move of the beads with the mesh carried along
+    let new_gaps = gaps_of(scene)?;
+    let dg = (0..3).map(|k| (new_gaps[k] - hint.gaps[k]).abs()).fold(0.0, f64::max);
+    let ng = if dg < 1e-12 { 0 } else { (dg / GAP_SUBSTEP - 1e-9).ceil().max(1.0) as usize };
+    let centres = |t: f64| -> Result<Vec<nalgebra::Point3<f64>>> {
+        let g: Vec<f64> = (0..3).map(|k| hint.gaps[k] + t * (new_gaps[k] - hint.gaps[k])).collect();
+        let sc = Scene::three_beads(Gaps3 { s12: g[0], s13: g[1], s23: g[2] }, scene.theta0_deg, scene.control, scene.morphology)?;
+        Ok(sc.beads.iter().map(|b| b.center).collect())
+    };
+    let mut prev = centres(0.0)?;
+    for k in 1..=ng {
+        let c = if k == ng { scene.beads.iter().map(|b| b.center).collect() } else { centres(k as f64 / ng as f64)? };
+        let m = |i: usize| c[i] - prev[i];
+        moves.push_str(&format!(
+            "stage := {}; m1x := {}; m2x := {}; m3x := {}; m3y := {}; move_beads(); relax({}); checks(); report(); stagecheck();\n",
+            k,
+            fmt_num(m(0).x),
+            fmt_num(m(1).x),
+            fmt_num(m(2).x),
+            fmt_num(m(2).y),
+            set.stage_blocks
+        ));
+        prev = c;
+    }
+    let v = volume_of(scene)?;
+    // (a step of exactly k sub-steps must not become k + 1 by rounding)
+    let nv = ((v - hint.volume).abs() / VOLUME_SUBSTEP - 1e-9).ceil().max(0.0) as usize;
+    for k in 1..=nv {
+        let vk = if k == nv { v } else { hint.volume + (v - hint.volume) * k as f64 / nv as f64 };
+        moves.push_str(&format!(
+            "stage := {}; body[1].target := {}; recalc; relax({}); checks(); report(); stagecheck();\n",
+            100 + k,
+            fmt_num(vk / copies),
+            set.stage_blocks
+        ));
+    }
+    for g in &guards {
+        moves.push_str(&format!("unset vertex constraint {g}; unset edge constraint {g}; unset facet constraint {g}; "));
+    }
+    moves.push_str("recalc;\n");
+    let marker = "r;\nlevel := 0; converge_refined(); checks(); level_out(); dump \"three_L0.dmp\";";
+    if base.matches(marker).count() != 1 {
+        return Err(TrimerError::invalid("warm script", "continue_script", format!("expected one `{marker}` in the generated script")));
+    }
+    Ok(base.replace(
+        marker,
+        &format!(
+            "{moves}level := {}; max_cycles := {}; e_level := 0; converge_level(); checks(); level_out(); dump \"{}\";",
+            hint.level,
+            set.max_cycles,
+            ScriptSpec::dump_name(hint.level)
+        ),
+    ))
+}
+
+/// A failed attempt: physical (numerical trouble or a decay) or not (stop the sweep).
+enum Failed {
+    /// The solve did not deliver a trustworthy surface (retry cold).
+    Numerical(String),
+    /// The surface is there and says the trimer decayed (no retry).
+    Decay { kind: DecayKind, reason: String, new_morphology: Option<Morphology> },
+    Fatal(TrimerError),
+}
+
+/// Errors of a solve: numerical trouble, or fatal (stop the sweep).
+fn failed_of(e: TrimerError) -> Failed {
+    match e {
+        TrimerError::NoSolution(r) => Failed::Numerical(format!("no solution: {r}")),
+        TrimerError::NotConverged { reason } => Failed::Numerical(format!("not converged: {reason}")),
+        TrimerError::EvolverFailed { job, reason, log_tail } => Failed::Numerical(format!("evolver run {job} failed: {reason}; log tail: {log_tail}")),
+        TrimerError::Parse { what, log_tail } => Failed::Numerical(format!("evolver output incomplete: {what}; log tail: {log_tail}")),
+        e => Failed::Fatal(e),
+    }
+}
+
+/// What an unidentified failure (or unstable mode) next to a point with
+/// descriptors (d, h) most likely is.
+fn kind_near(d: Option<f64>, h: Option<f64>) -> DecayKind {
+    if h.is_some_and(|h| h < H_NEAR) {
+        DecayKind::Burst
+    } else if d.is_some_and(|d| d < D_NEAR) {
+        DecayKind::DeCoalescence
+    } else {
+        DecayKind::MorphologyChanged
+    }
+}
+
+fn opt(x: Option<f64>) -> String {
+    x.map_or("none".into(), |v| format!("{v:.4}"))
+}
+
+/// The verdict on a finished run (see the module docs).
+fn verdict(run: &ThreeRun) -> std::result::Result<(), Failed> {
+    let last = run.levels.last().ok_or_else(|| Failed::Numerical("the run has no level".into()))?;
+    if !last.issues.is_empty() {
+        return Err(Failed::Numerical(format!("level {}: {}", last.level, last.issues.join("; "))));
+    }
+    let a = &last.analysis;
+    let (d, h) = (a.d, a.h);
+    match a.morphology {
+        Morphology::Trimer => {}
+        Morphology::Dimer => {
+            return Err(Failed::Decay {
+                kind: DecayKind::SnapIn,
+                reason: format!("the meniscus in the gap snapped into the throat: the surface converged as a dimer (d {}, h {})", opt(d), opt(h)),
+                new_morphology: Some(Morphology::Dimer),
+            });
+        }
+        m => {
+            return Err(Failed::Decay {
+                kind: DecayKind::MorphologyChanged,
+                reason: format!("the interface no longer crosses the seam line: the surface is {m} (h {})", opt(h)),
+                new_morphology: None,
+            });
+        }
+    }
+    if let Some(h) = h.filter(|h| *h < H_BURST) {
+        return Err(Failed::Decay { kind: DecayKind::Burst, reason: format!("lamella thickness h = {h:.4} < {H_BURST} (d {})", opt(d)), new_morphology: None });
+    }
+    if let Some(d) = d.filter(|d| *d < D_DECOAL) {
+        return Err(Failed::Decay { kind: DecayKind::DeCoalescence, reason: format!("meniscus distance d = {d:.4} < {D_DECOAL} (h {})", opt(h)), new_morphology: None });
+    }
+    if let Some(st) = run.stability.first().filter(|s| !s.stable) {
+        return Err(Failed::Decay {
+            kind: kind_near(d, h),
+            reason: format!(
+                "unstable at fixed V (Hessian index {}, lowest eigenvalue {:.4e}, level {}{}; d {}, h {})",
+                st.index,
+                st.lowest_eigenvalue,
+                last.level,
+                if st.symmetric_modes_only { ", symmetric modes" } else { "" },
+                opt(d),
+                opt(h)
+            ),
+            new_morphology: None,
+        });
+    }
+    Ok(())
+}
+
+/// The sweep's record of a finished trimer run.
+fn solution_of(scene: &Scene, run: &ThreeRun, opts: &EvolverOptions, runner: &dyn EvolverRunner, wall_s: f64) -> Solution {
+    let last = run.levels.last().expect("verdict checked the levels");
+    let est = force_estimates(&run.levels);
+    let termination = if est.rel_error <= opts.tol { Termination::ToleranceReached } else { Termination::MaxRefinements };
+    let sol = Solution {
+        engine: EngineKind::Evolver,
+        morphology: last.analysis.morphology,
+        requested_morphology: scene.morphology,
+        control: scene.control,
+        theta0_deg: scene.theta0_deg,
+        gaps: scene.gaps3().map(|g| g.as_array().to_vec()).unwrap_or_default(),
+        volume: last.volume,
+        pressure: last.pressure,
+        energy: last.energy,
+        f12: est.f12.value,
+        f13: Some(est.f13.value),
+        f23: Some(est.f23.value),
+        force_vectors: last.analysis.vw_forces.iter().map(|f| [f.x, f.y, f.z]).collect(),
+        error_estimate: est.rel_error,
+        converged: last.issues.is_empty(),
+        termination,
+        refinements: Some(last.level),
+        facets: Some(last.analysis.facets),
+        wall_s,
+        evolver_version: runner.version(),
+        provenance: crate::driver::provenance(runner, opts),
+        details: Default::default(),
+    }
+    .with_detail("model", run.model.kind)
+    .with_detail("force_route", "virtual_work")
+    .with_detail("d", last.analysis.d)
+    .with_detail("h", last.analysis.h)
+    .with_detail("F12_error", est.f12.error)
+    .with_detail("F13_error", est.f13.error)
+    .with_detail("F12_contact", est.f12_contact.value)
+    .with_detail("F13_contact", est.f13_contact.value)
+    .with_detail("error_estimate_contact", est.rel_error_contact);
+    crate::stability::annotate(sol, &run.stability)
+}
+
+impl<R: EvolverRunner> TrimerSweep<R> {
+    pub fn new(opts: EvolverOptions, runner: R, warm: bool) -> Self {
+        TrimerSweep { opts, runner, warm, log: Vec::new() }
+    }
+
+    /// The finest level of each point: max_refinements clamped to 2..=3. A
+    /// cold point runs levels 0..=finest; a warm one restarts at level
+    /// finest - 1 ([`WARM_LEVELS_BELOW_FINEST`]) and refines once, so its
+    /// estimate sees the two levels the extrapolation needs.
+    pub fn levels(&self) -> u32 {
+        self.opts.max_refinements.clamp(2, 3)
+    }
+
+    /// The level a warm start restarts at.
+    pub fn warm_level(&self) -> u32 {
+        self.levels() - WARM_LEVELS_BELOW_FINEST
+    }
+
+    /// The settings that change results, for the sweep header.
+    pub fn settings(&self) -> serde_json::Value {
+        serde_json::json!({
+            "tol": self.opts.tol,
+            "levels": self.levels(),
+            "model": if self.opts.full { "full" } else { "mirrors" },
+            "precision": self.opts.precision,
+            "warm_starts": self.warm,
+            "volume_substep": VOLUME_SUBSTEP,
+            "gap_substep": GAP_SUBSTEP,
+            "h_burst": H_BURST,
+            "d_decoalescence": D_DECOAL,
+        })
+    }
+
+    fn cold(&self, scene: &Scene) -> Result<ThreeRun> {
+        let set = ThreeSettings { levels: self.levels(), eigen: true, ..ThreeSettings::for_scene(scene) };
+        run_levels(scene, &self.opts, &set, &self.runner)
+    }
+
+    fn warm_run(&self, scene: &Scene, hint: &TrimerHint) -> Result<ThreeRun> {
+        let base = ThreeSettings::for_scene(scene);
+        let model = ThreeModel::for_scene(scene, self.opts.full)?;
+        let script = warm_script(scene, &model, hint, &base)?;
+        let job = EvolverJob { name: "three_warm".into(), datafile: hint.dump.to_string(), script, outputs: vec![ScriptSpec::dump_name(hint.level)], timeout: self.opts.timeout };
+        let mut run = run_prepared_job(scene, model, hint.volume, &job, &self.runner)?;
+        if let Some(l) = run.levels.last().filter(|l| !l.issues.is_empty()) {
+            return Err(TrimerError::NotConverged { reason: format!("warm level {}: {}", l.level, l.issues.join("; ")) });
+        }
+        let levels = self.levels();
+        for k in hint.level + 1..=levels {
+            continue_level(scene, &self.opts, &ThreeSettings { eigen: k == levels, ..base.clone() }, &mut run, &self.runner)?;
+        }
+        Ok(run)
+    }
+
+    fn attempt(&self, scene: &Scene, hint: Option<&TrimerHint>) -> std::result::Result<ThreeRun, Failed> {
+        let run = match hint {
+            Some(h) => self.warm_run(scene, h),
+            None => self.cold(scene),
+        }
+        .map_err(failed_of)?;
+        verdict(&run).map(|_| run)
+    }
+
+    /// A hint fits a scene when its model and contact angle are the scene's.
+    fn fits(&self, scene: &Scene, hint: &TrimerHint) -> bool {
+        hint.level < self.levels() && hint.theta0_deg == scene.theta0_deg && ThreeModel::for_scene(scene, self.opts.full).is_ok_and(|m| m.kind == hint.model) && volume_of(scene).is_ok()
+    }
+}
+
+impl<R: EvolverRunner> SweepSolver for TrimerSweep<R> {
+    type Hint = TrimerHint;
+
+    fn engine(&self) -> EngineKind {
+        EngineKind::Evolver
+    }
+
+    fn supports(&self, morphology: Morphology) -> Result<()> {
+        supports_morphology(morphology)
+    }
+
+    fn solve_point(&mut self, scene: &Scene, hint: Option<&TrimerHint>) -> std::result::Result<Converged<TrimerHint>, PointFailure> {
+        let t0 = Instant::now();
+        let gaps = gaps_of(scene)?;
+        let volume = volume_of(scene)?;
+        let warm = hint.filter(|h| self.warm && self.fits(scene, h));
+        let mut rec = TrimerRecord {
+            gaps,
+            volume,
+            start: if warm.is_some() { Start::Warm } else { Start::Cold },
+            wall_s: 0.0,
+            warm_wall_s: None,
+            f12: None,
+            f13: None,
+            pressure: None,
+            d: None,
+            h: None,
+            error_estimate: None,
+            stable: None,
+            lowest_eigenvalue: None,
+            morphology: None,
+            failure: String::new(),
+        };
+        let mut result = self.attempt(scene, warm);
+        let mut warm_failure = None;
+        if warm.is_some() {
+            rec.warm_wall_s = Some(t0.elapsed().as_secs_f64());
+            if let Err(Failed::Numerical(reason)) = &result {
+                warm_failure = Some(reason.clone());
+                rec.start = Start::WarmThenCold;
+                result = self.attempt(scene, None);
+            }
+        }
+        rec.wall_s = t0.elapsed().as_secs_f64();
+        // the indicators of an unidentified failure: this point's previous one
+        let (pd, ph) = (hint.and_then(|h| h.d), hint.and_then(|h| h.h));
+        let with_warm = |reason: String| match &warm_failure {
+            Some(w) => format!("warm start: {w}; cold start: {reason}"),
+            None => reason,
+        };
+        let outcome = match result {
+            Ok(run) => {
+                let sol = solution_of(scene, &run, &self.opts, &self.runner, rec.wall_s);
+                let last = run.levels.last().expect("verdict checked the levels");
+                let st = run.stability.first();
+                let wl = self.warm_level();
+                let hl = run.levels.iter().find(|l| l.level == wl).unwrap_or(&run.levels[0]);
+                let hint = TrimerHint {
+                    dump: Arc::from(hl.dump.as_str()),
+                    level: hl.level,
+                    gaps,
+                    volume,
+                    theta0_deg: scene.theta0_deg,
+                    model: run.model.kind,
+                    d: last.analysis.d,
+                    h: last.analysis.h,
+                    error: sol.error_estimate,
+                    stable: st.map(|s| s.stable),
+                    lowest_eigenvalue: st.map(|s| s.lowest_eigenvalue),
+                };
+                rec.f12 = Some(sol.f12);
+                rec.f13 = sol.f13;
+                rec.pressure = Some(sol.pressure);
+                rec.d = hint.d;
+                rec.h = hint.h;
+                rec.error_estimate = Some(sol.error_estimate);
+                rec.stable = hint.stable;
+                rec.lowest_eigenvalue = hint.lowest_eigenvalue;
+                rec.morphology = Some(sol.morphology);
+                let sol = match &warm_failure {
+                    Some(w) => sol.with_detail("warm_start_failure", w.as_str()),
+                    None => sol,
+                };
+                Ok(Converged { solution: sol, hint })
+            }
+            Err(Failed::Decay { kind, reason, new_morphology }) => {
+                let reason = with_warm(reason);
+                rec.failure = reason.clone();
+                Err(PointFailure::Decay { kind, reason, new_morphology })
+            }
+            Err(Failed::Numerical(reason)) => {
+                let kind = kind_near(pd, ph);
+                let reason = with_warm(format!("{reason} (previous point: d {}, h {})", opt(pd), opt(ph)));
+                rec.failure = reason.clone();
+                Err(PointFailure::Decay { kind, reason, new_morphology: None })
+            }
+            Err(Failed::Fatal(e)) => {
+                rec.failure = e.to_string();
+                Err(PointFailure::Error(e))
+            }
+        };
+        self.log.push(rec);
+        outcome
+    }
+
+    /// Not used: the hint is stored with [`SweepSolver::store_hint`].
+    fn encode_hint(&self, hint: &TrimerHint) -> String {
+        hint_text("", hint)
+    }
+
+    fn store_hint(&mut self, hint: &TrimerHint, store: &HintStore) -> Result<String> {
+        let name = format!("{}.dmp", store.row());
+        store.write(&name, &hint.dump)?;
+        Ok(hint_text(&name, hint))
+    }
+
+    fn load_hint(&self, text: &str, store: &HintStore) -> Option<TrimerHint> {
+        let mut dump = None;
+        let mut level = None;
+        let (mut gaps, mut volume, mut theta, mut model) = (None, None, None, None);
+        let (mut d, mut h, mut error, mut stable, mut low) = (None, None, None, None, None);
+        let optf = |v: &str| -> Option<Option<f64>> { if v == "none" { Some(None) } else { v.parse().ok().map(Some) } };
+        for word in text.split_whitespace() {
+            let (k, v) = word.split_once('=')?;
+            match k {
+                "dump" => dump = Some(v.to_string()),
+                "level" => level = v.parse().ok(),
+                "gaps" => {
+                    let g: Vec<f64> = v.split(',').map(|x| x.parse().ok()).collect::<Option<_>>()?;
+                    gaps = Some(<[f64; 3]>::try_from(g).ok()?);
+                }
+                "volume" => volume = v.parse().ok(),
+                "theta" => theta = v.parse().ok(),
+                "model" => {
+                    model = Some(match v {
+                        "quarter" => ModelKind::Quarter,
+                        "half" => ModelKind::Half,
+                        "full" => ModelKind::Full,
+                        _ => return None,
+                    })
+                }
+                "d" => d = Some(optf(v)?),
+                "h" => h = Some(optf(v)?),
+                "err" => error = v.parse().ok(),
+                "stable" => {
+                    stable = Some(match v {
+                        "true" => Some(true),
+                        "false" => Some(false),
+                        "none" => None,
+                        _ => return None,
+                    })
+                }
+                "lowest" => low = Some(optf(v)?),
+                _ => return None,
+            }
+        }
+        let dump = store.read(&dump?).ok()?;
+        Some(TrimerHint {
+            dump: Arc::from(dump.as_str()),
+            level: level?,
+            gaps: gaps?,
+            volume: volume?,
+            theta0_deg: theta?,
+            model: model?,
+            d: d?,
+            h: h?,
+            error: error?,
+            stable: stable?,
+            lowest_eigenvalue: low?,
+        })
+    }
+}
+
+/// The one-line `warm` text of a stored hint (exact round trip of every number).
+fn hint_text(name: &str, h: &TrimerHint) -> String {
+    let o = |x: Option<f64>| x.map_or("none".to_string(), |v| v.to_string());
+    let model = match h.model {
+        ModelKind::Quarter => "quarter",
+        ModelKind::Half => "half",
+        ModelKind::Full => "full",
+    };
+    format!(
+        "dump={name} level={} gaps={},{},{} volume={} theta={} model={model} d={} h={} err={} stable={} lowest={}",
+        h.level,
+        h.gaps[0],
+        h.gaps[1],
+        h.gaps[2],
+        h.volume,
+        h.theta0_deg,
+        o(h.d),
+        o(h.h),
+        h.error,
+        h.stable.map_or("none".to_string(), |s| s.to_string()),
+        o(h.lowest_eigenvalue)
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::runner::FnRunner;
+
+    fn solver() -> TrimerSweep<impl EvolverRunner> {
+        let r = FnRunner::new(|_: &EvolverJob| Err(TrimerError::NotConverged { reason: "no runs here".into() }));
+        TrimerSweep::new(EvolverOptions::default(), r, true)
+    }
+
+    fn hint() -> TrimerHint {
+        TrimerHint {
+            dump: Arc::from("// a dump\nvertices\n"),
+            level: 1,
+            gaps: [0.1, 0.0, 0.0],
+            volume: 0.2,
+            theta0_deg: 5.0,
+            model: ModelKind::Quarter,
+            d: Some(0.1 / 3.0),
+            h: None,
+            error: 1.0 / 7.0,
+            stable: Some(true),
+            lowest_eigenvalue: Some(0.123456789012345),
+        }
+    }
+
+    #[test]
+    fn hints_round_trip_through_their_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("v.csv");
+        let store = HintStore::new(&out, 3);
+        let mut s = solver();
+        let h = hint();
+        let text = s.store_hint(&h, &store).unwrap();
+        assert!(!text.contains('\n') && text.starts_with("dump=3.dmp "), "{text}");
+        assert_eq!(s.load_hint(&text, &store), Some(h));
+        assert_eq!(s.load_hint("dump=9.dmp gaps=0.1,0,0", &store), None);
+        assert_eq!(s.load_hint("P=-4", &store), None);
+    }
+
+    #[test]
+    fn warm_script_moves_volume_and_gaps_in_substeps() {
+        let scene = Scene::three_beads(Gaps3 { s12: 0.12, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.18), Morphology::Trimer).unwrap();
+        let model = ThreeModel::for_scene(&scene, false).unwrap();
+        let text = warm_script(&scene, &model, &hint(), &ThreeSettings::for_scene(&scene)).unwrap();
+        // 0.02 in s12: two bead moves; 0.02 in V: four volume sub-steps, the last on target
+        assert_eq!(text.matches("move_beads(); relax(").count(), 2, "{text}");
+        assert_eq!(text.matches("body[1].target := ").count(), 4);
+        assert!(text.contains(&format!("body[1].target := {};", fmt_num(0.18 / 4.0))), "quarter of the total volume");
+        assert!(text.contains("level := 1; max_cycles := 3; e_level := 0; converge_level(); checks(); level_out(); dump \"three_L1.dmp\";"), "{text}");
+        // bead 2 moves out by half the gap change in total
+        let m2: f64 = text.lines().filter_map(|l| l.split("m2x := ").nth(1)).map(|t| t.split(';').next().unwrap().parse::<f64>().unwrap()).sum();
+        assert!((m2 - 0.01).abs() < 1e-12, "{m2}");
+    }
+
+    #[test]
+    fn failures_are_classified() {
+        assert!(matches!(failed_of(TrimerError::EvolverFailed { job: "three_warm".into(), reason: "exit 1".into(), log_tail: "tail".into() }), Failed::Numerical(r) if r.contains("tail")));
+        assert!(matches!(failed_of(TrimerError::EvolverTimeout { job: "three".into(), seconds: 1.0, log_tail: String::new() }), Failed::Fatal(_)));
+        assert_eq!(kind_near(Some(0.2), Some(0.03)), DecayKind::Burst);
+        assert_eq!(kind_near(Some(0.02), Some(0.2)), DecayKind::DeCoalescence);
+        assert_eq!(kind_near(Some(0.2), None), DecayKind::MorphologyChanged);
+        assert!(solver().supports(Morphology::Bridges).is_err() && solver().supports(Morphology::Trimer).is_ok());
+    }
+}
