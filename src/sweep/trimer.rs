@@ -7,11 +7,10 @@
 //! levels 0-2; [`WARM_LEVELS_BELOW_FINEST`], [`TrimerHint`]): the script (job `three_warm`,
 //! [`warm_script`]) moves the beads to the new gaps in sub-steps of at most
 //! [`GAP_SUBSTEP`] (mesh carried along by `move_beads`), then moves the
-//! target volume in sub-steps of at most [`VOLUME_SUBSTEP`], relaxing and
-//! checking the geometry after each, with the one-sided guards of the cold
-//! continuation put back for the moves; then the guards are removed and the
-//! level is converged (grooming, Newton, confirm: the driver's
-//! `converge_level`), printed and dumped; the finest level and the
+//! target volume in sub-steps of at most [`VOLUME_SUBSTEP`],
+//! each sub-step solved by Newton and its geometry checked; then the level
+//! is converged (Newton, a confirming g block, Newton: the driver's
+//! `converge_refined`), printed and dumped; the finest level and the
 //! stability probe follow as in the driver
 //! ([`crate::driver::three::continue_level`]). The point's estimate is the
 //! two-level extrapolation over the warm level and the finest. A point without a
@@ -163,7 +162,7 @@ fn volume_of(scene: &Scene) -> Result<f64> {
 
 /// The warm-restart script: from the hint's dump (loaded as the
 /// datafile), move the beads to `scene`'s gaps and the target volume to
-/// `scene`'s, in sub-steps (relax and geometry checks after each, a failed
+/// `scene`'s, in sub-steps (Newton and geometry checks after each, a failed
 /// check prints `TRIMER fail` and stops), then converge, print and dump
 /// the hint's level (the dump name of that level).
 pub fn warm_script(scene: &Scene, model: &ThreeModel, hint: &TrimerHint, set: &ThreeSettings) -> Result<String> {
@@ -185,18 +184,13 @@ pub fn warm_script(scene: &Scene, model: &ThreeModel, hint: &TrimerHint, set: &T
     };
     let base = continue_script(model, &spec, 0, 0.0, false)?;
     let copies = model.kind.copies();
-    // the one-sided guards (continuation aids, removed before level 0 and so
-    // absent from the dump) go back on for the moves: without them grooming
-    // after a volume step of 0.02 pushed free vertices 1.7e-3 into a bead
-    // (measured at s12 = 0.1, V 0.2 -> 0.18)
-    let caps: Vec<String> = model.caps.iter().map(|c| format!("not on_constraint {}", c.constraint)).collect();
-    let free = caps.join(" and ");
-    let guards: Vec<usize> = (0..3).map(crate::datafile::three::con_guard).collect();
-    let mut moves = String::new();
-    for g in &guards {
-        moves.push_str(&format!("set vertex constraint {g} where {free}; set edge constraint {g} where {free}; set facet constraint {g}; "));
-    }
-    moves.push_str("recalc;\n");
+    // Each sub-step is a Newton solve from the previous state (no grooming,
+    // no guards): from the converged level-1 surface, grooming 2 x 5 blocks
+    // under the guards after a volume step of 0.005 and then Newton met an
+    // indefinite Hessian (index 1 to 8) and evolver aborted, where the cold
+    // start converged (measured at s12 = 0.1, V 0.2 -> 0.195); Newton from a
+    // converged neighbour is what the energy route does after its moves.
+    let mut moves = String::from("e_level := total_energy;\n");
     // gaps: bead centres interpolated linearly in the gaps, each sub-step a
     // rigid move of the beads with the mesh carried along
     let new_gaps = gaps_of(scene)?;
@@ -212,13 +206,12 @@ pub fn warm_script(scene: &Scene, model: &ThreeModel, hint: &TrimerHint, set: &T
         let c = if k == ng { scene.beads.iter().map(|b| b.center).collect() } else { centres(k as f64 / ng as f64)? };
         let m = |i: usize| c[i] - prev[i];
         moves.push_str(&format!(
-            "stage := {}; m1x := {}; m2x := {}; m3x := {}; m3y := {}; move_beads(); relax({}); checks(); report(); stagecheck();\n",
+            "stage := {}; m1x := {}; m2x := {}; m3x := {}; m3y := {}; move_beads(); newton(); checks(); report(); stagecheck();\n",
             k,
             fmt_num(m(0).x),
             fmt_num(m(1).x),
             fmt_num(m(2).x),
-            fmt_num(m(2).y),
-            set.stage_blocks
+            fmt_num(m(2).y)
         ));
         prev = c;
     }
@@ -227,17 +220,8 @@ pub fn warm_script(scene: &Scene, model: &ThreeModel, hint: &TrimerHint, set: &T
     let nv = ((v - hint.volume).abs() / VOLUME_SUBSTEP - 1e-9).ceil().max(0.0) as usize;
     for k in 1..=nv {
         let vk = if k == nv { v } else { hint.volume + (v - hint.volume) * k as f64 / nv as f64 };
-        moves.push_str(&format!(
-            "stage := {}; body[1].target := {}; recalc; relax({}); checks(); report(); stagecheck();\n",
-            100 + k,
-            fmt_num(vk / copies),
-            set.stage_blocks
-        ));
+        moves.push_str(&format!("stage := {}; body[1].target := {}; recalc; newton(); checks(); report(); stagecheck();\n", 100 + k, fmt_num(vk / copies)));
     }
-    for g in &guards {
-        moves.push_str(&format!("unset vertex constraint {g}; unset edge constraint {g}; unset facet constraint {g}; "));
-    }
-    moves.push_str("recalc;\n");
     let marker = "r;\nlevel := 0; converge_refined(); checks(); level_out(); dump \"three_L0.dmp\";";
     if base.matches(marker).count() != 1 {
         return Err(TrimerError::invalid("warm script", "continue_script", format!("expected one `{marker}` in the generated script")));
@@ -245,7 +229,7 @@ pub fn warm_script(scene: &Scene, model: &ThreeModel, hint: &TrimerHint, set: &T
     Ok(base.replace(
         marker,
         &format!(
-            "{moves}level := {}; max_cycles := {}; e_level := 0; converge_level(); checks(); level_out(); dump \"{}\";",
+            "{moves}level := {}; max_cycles := {}; converge_refined(); checks(); level_out(); dump \"{}\";",
             hint.level,
             set.max_cycles,
             ScriptSpec::dump_name(hint.level)
@@ -691,10 +675,10 @@ mod tests {
         let model = ThreeModel::for_scene(&scene, false).unwrap();
         let text = warm_script(&scene, &model, &hint(), &ThreeSettings::for_scene(&scene)).unwrap();
         // 0.02 in s12: two bead moves; 0.02 in V: four volume sub-steps, the last on target
-        assert_eq!(text.matches("move_beads(); relax(").count(), 2, "{text}");
+        assert_eq!(text.matches("move_beads(); newton();").count(), 2, "{text}");
         assert_eq!(text.matches("body[1].target := ").count(), 4);
         assert!(text.contains(&format!("body[1].target := {};", fmt_num(0.18 / 4.0))), "quarter of the total volume");
-        assert!(text.contains("level := 1; max_cycles := 3; e_level := 0; converge_level(); checks(); level_out(); dump \"three_L1.dmp\";"), "{text}");
+        assert!(text.contains("level := 1; max_cycles := 3; converge_refined(); checks(); level_out(); dump \"three_L1.dmp\";"), "{text}");
         // bead 2 moves out by half the gap change in total
         let m2: f64 = text.lines().filter_map(|l| l.split("m2x := ").nth(1)).map(|t| t.split(';').next().unwrap().parse::<f64>().unwrap()).sum();
         assert!((m2 - 0.01).abs() < 1e-12, "{m2}");
