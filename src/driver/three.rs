@@ -876,6 +876,37 @@ pub fn force_estimates(levels: &[Level]) -> ForceEstimates {
     ForceEstimates { rel_error: rel(&f12, &f13, &f23), rel_error_contact: rel(&f12_contact, &f13_contact, &f23_contact), f12, f13, f23, f12_contact, f13_contact, f23_contact }
 }
 
+/// The result record of a finished trimer run: the finest level's state and
+/// the extrapolated virtual-work forces of `est`, no details yet (`solve` and
+/// the trimer sweep add theirs).
+pub fn run_solution(scene: &Scene, run: &ThreeRun, est: &ForceEstimates, converged: bool, termination: Termination, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Solution {
+    let last = run.levels.last().expect("a run has at least one level");
+    Solution {
+        engine: EngineKind::Evolver,
+        morphology: last.analysis.morphology,
+        requested_morphology: scene.morphology,
+        control: scene.control,
+        theta0_deg: scene.theta0_deg,
+        gaps: scene.gaps3().map(|g| g.as_array().to_vec()).unwrap_or_default(),
+        volume: last.volume,
+        pressure: last.pressure,
+        energy: last.energy,
+        f12: est.f12.value,
+        f13: Some(est.f13.value),
+        f23: Some(est.f23.value),
+        force_vectors: last.analysis.vw_forces.iter().map(|f| [f.x, f.y, f.z]).collect(),
+        error_estimate: est.rel_error,
+        converged,
+        termination,
+        refinements: Some(last.level),
+        facets: Some(last.analysis.facets),
+        wall_s: 0.0,
+        evolver_version: runner.version(),
+        provenance: super::provenance(runner, opts),
+        details: Default::default(),
+    }
+}
+
 /// Solves a three-bead scene with evolver (trimer morphology).
 ///
 /// Levels: the first job runs the continuation and levels 0 and 1 (the
@@ -937,30 +968,7 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
     } else {
         Termination::MaxRefinements
     };
-    let mut sol = Solution {
-        engine: EngineKind::Evolver,
-        morphology: last.analysis.morphology,
-        requested_morphology: scene.morphology,
-        control: scene.control,
-        theta0_deg: scene.theta0_deg,
-        gaps: scene.gaps3().map(|g| g.as_array().to_vec()).unwrap_or_default(),
-        volume: last.volume,
-        pressure: last.pressure,
-        energy: last.energy,
-        f12: est.f12.value,
-        f13: Some(est.f13.value),
-        f23: Some(est.f23.value),
-        force_vectors: last.analysis.vw_forces.iter().map(|f| [f.x, f.y, f.z]).collect(),
-        error_estimate: est.rel_error,
-        converged,
-        termination,
-        refinements: Some(last.level),
-        facets: Some(last.analysis.facets),
-        wall_s: 0.0,
-        evolver_version: runner.version(),
-        provenance: super::provenance(runner, opts),
-        details: Default::default(),
-    };
+    let mut sol = run_solution(scene, &run, &est, converged, termination, opts, runner);
     let levels_json: Vec<serde_json::Value> = run
         .levels
         .iter()

@@ -48,7 +48,7 @@ use super::evolver::Start;
 use super::{Converged, DecayKind, HintStore, PointFailure, SweepSolver};
 use crate::datafile::three::{ModelKind, ScriptSpec, ThreeModel, continue_script};
 use crate::driver::EvolverOptions;
-use crate::driver::three::{ThreeRun, ThreeSettings, continue_level, force_estimates, run_levels, run_prepared_job};
+use crate::driver::three::{ThreeRun, ThreeSettings, continue_level, force_estimates, run_levels, run_prepared_job, run_solution};
 use crate::error::{Result, TrimerError};
 use crate::runner::{EvolverJob, EvolverRunner};
 use crate::scene::{Control, Gaps3, Morphology, Scene};
@@ -327,39 +327,18 @@ fn solution_of(scene: &Scene, run: &ThreeRun, opts: &EvolverOptions, runner: &dy
     let last = run.levels.last().expect("verdict checked the levels");
     let est = force_estimates(&run.levels);
     let termination = if est.rel_error <= opts.tol { Termination::ToleranceReached } else { Termination::MaxRefinements };
-    let sol = Solution {
-        engine: EngineKind::Evolver,
-        morphology: last.analysis.morphology,
-        requested_morphology: scene.morphology,
-        control: scene.control,
-        theta0_deg: scene.theta0_deg,
-        gaps: scene.gaps3().map(|g| g.as_array().to_vec()).unwrap_or_default(),
-        volume: last.volume,
-        pressure: last.pressure,
-        energy: last.energy,
-        f12: est.f12.value,
-        f13: Some(est.f13.value),
-        f23: Some(est.f23.value),
-        force_vectors: last.analysis.vw_forces.iter().map(|f| [f.x, f.y, f.z]).collect(),
-        error_estimate: est.rel_error,
-        converged: last.issues.is_empty(),
-        termination,
-        refinements: Some(last.level),
-        facets: Some(last.analysis.facets),
-        wall_s,
-        evolver_version: runner.version(),
-        provenance: crate::driver::provenance(runner, opts),
-        details: Default::default(),
-    }
-    .with_detail("model", run.model.kind)
-    .with_detail("force_route", "virtual_work")
-    .with_detail("d", last.analysis.d)
-    .with_detail("h", last.analysis.h)
-    .with_detail("F12_error", est.f12.error)
-    .with_detail("F13_error", est.f13.error)
-    .with_detail("F12_contact", est.f12_contact.value)
-    .with_detail("F13_contact", est.f13_contact.value)
-    .with_detail("error_estimate_contact", est.rel_error_contact);
+    let mut sol = run_solution(scene, run, &est, last.issues.is_empty(), termination, opts, runner);
+    sol.wall_s = wall_s;
+    let sol = sol
+        .with_detail("model", run.model.kind)
+        .with_detail("force_route", "virtual_work")
+        .with_detail("d", last.analysis.d)
+        .with_detail("h", last.analysis.h)
+        .with_detail("F12_error", est.f12.error)
+        .with_detail("F13_error", est.f13.error)
+        .with_detail("F12_contact", est.f12_contact.value)
+        .with_detail("F13_contact", est.f13_contact.value)
+        .with_detail("error_estimate_contact", est.rel_error_contact);
     crate::stability::annotate(sol, &run.stability)
 }
 
