@@ -15,6 +15,9 @@ use trimer::sweep::{
 };
 use trimer::{Control, Morphology, Scene, TrimerError};
 
+mod common;
+use common::ContentReplay;
+
 fn gap_spec(v: f64, theta: f64, from: f64, to: f64, steps: usize, direction: Direction) -> SweepSpec {
     SweepSpec {
         param: Param::Gap,
@@ -602,113 +605,14 @@ fn cli_sweep_killed_mid_run_resumes_to_the_same_file() {
 // ---------------------------------------------------------------------------
 // Evolver sweeps of the two-bead bridge (warm restarts from the previous dump)
 
-use std::sync::Mutex;
 
 use trimer::driver::EvolverOptions;
-use trimer::runner::{EvolverJob, EvolverRun, EvolverRunner};
+use trimer::runner::EvolverJob;
 use trimer::sweep::evolver::{EvolverBridgeSweep, Start};
 use trimer::sweep::HintStore;
 
-fn fnv(text: &str) -> u64 {
-    text.bytes().fold(0xcbf29ce484222325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100000001b3))
-}
-
-/// One recorded evolver job: its inputs (the datafile, or its FNV-1a hash
-/// where the recording keeps only that) and its directory.
-struct RecordedJob {
-    name: String,
-    datafile: Option<String>,
-    datafile_fnv: Option<u64>,
-    script: String,
-    dir: PathBuf,
-}
-
-/// Serves recorded evolver runs by their inputs (name, datafile, script), in
-/// any order: a sweep that issues a job the recording does not hold (other
-/// inputs: e.g. a warm start from a different dump) gets an evolver failure
-/// saying so. Optionally fails with a timeout once `fail_after` jobs have
-/// run (a crash of the sweep), and edits logs (`edit(job index, name, log)`).
-struct ContentReplay {
-    jobs: Vec<RecordedJob>,
-    issued: Mutex<Vec<EvolverJob>>,
-    fail_after: Option<usize>,
-    edit: Box<dyn Fn(usize, &str, String) -> String>,
-}
-
 fn sweep_recording() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/sweep_evolver/gap_v0.05_L2")
-}
-
-impl ContentReplay {
-    fn new(dir: &Path) -> ContentReplay {
-        let mut jobs = Vec::new();
-        for entry in std::fs::read_dir(dir).unwrap() {
-            let d = entry.unwrap().path();
-            if !d.is_dir() {
-                continue;
-            }
-            let dname = d.file_name().unwrap().to_str().unwrap().to_string();
-            let name = match dname.rsplit_once('-') {
-                Some((n, k)) if k.parse::<usize>().is_ok() => n.to_string(),
-                _ => dname.clone(),
-            };
-            let read = |ext: &str| std::fs::read_to_string(d.join(format!("{name}.{ext}"))).ok();
-            jobs.push(RecordedJob {
-                datafile: read("fe"),
-                datafile_fnv: read("fe.fnv").map(|h| u64::from_str_radix(h.trim(), 16).unwrap()),
-                script: read("cmd").expect("recorded script"),
-                name,
-                dir: d,
-            });
-        }
-        ContentReplay { jobs, issued: Mutex::new(Vec::new()), fail_after: None, edit: Box::new(|_, _, log| log) }
-    }
-
-    fn issued(&self) -> Vec<EvolverJob> {
-        self.issued.lock().unwrap().clone()
-    }
-}
-
-impl EvolverRunner for ContentReplay {
-    fn run(&self, job: &EvolverJob) -> trimer::Result<EvolverRun> {
-        let k = {
-            let mut issued = self.issued.lock().unwrap();
-            issued.push(job.clone());
-            issued.len() - 1
-        };
-        if self.fail_after.is_some_and(|n| k >= n) {
-            return Err(TrimerError::EvolverTimeout { job: job.name.clone(), seconds: 0.0, log_tail: "simulated crash".into() });
-        }
-        let found = self.jobs.iter().find(|r| {
-            r.name == job.name
-                && r.script == job.script
-                && match (&r.datafile, r.datafile_fnv) {
-                    (Some(fe), _) => *fe == job.datafile,
-                    (None, Some(h)) => h == fnv(&job.datafile),
-                    (None, None) => false,
-                }
-        });
-        let Some(r) = found else {
-            return Err(TrimerError::EvolverFailed { job: job.name.clone(), reason: "the job is not in the recording".into(), log_tail: String::new() });
-        };
-        let log = std::fs::read_to_string(r.dir.join(format!("{}.log", r.name))).unwrap();
-        let log = (self.edit)(k, &job.name, log);
-        // a recorded failure replays as one
-        let status = std::fs::read_to_string(r.dir.join(format!("{}.status", r.name))).unwrap();
-        let first = status.lines().next().unwrap_or("").to_string();
-        if first != "exit 0" {
-            return Err(TrimerError::EvolverFailed { job: job.name.clone(), reason: format!("recorded {first}"), log_tail: String::new() });
-        }
-        let mut files = std::collections::BTreeMap::new();
-        for o in &job.outputs {
-            files.insert(o.clone(), std::fs::read_to_string(r.dir.join(o)).unwrap());
-        }
-        Ok(EvolverRun { log, files, wall: std::time::Duration::ZERO })
-    }
-
-    fn version(&self) -> Option<String> {
-        Some("recorded".into())
-    }
 }
 
 /// The recorded sweep: gap 0 -> 0.3 in 3 steps at V = 0.05, theta0 = 5 deg,

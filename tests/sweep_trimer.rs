@@ -9,95 +9,20 @@
 //! model, theta0 = 5 deg); datafiles are kept as their FNV-1a hashes.
 
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
 
 use trimer::driver::EvolverOptions;
-use trimer::runner::{EvolverJob, EvolverRun, EvolverRunner};
+use trimer::runner::EvolverRunner;
 use trimer::scene::Morphology;
 use trimer::solution::EngineKind;
 use trimer::sweep::evolver::Start;
 use trimer::sweep::trimer::TrimerSweep;
 use trimer::sweep::{self, DecayKind, Direction, Format, HintStore, Param, Row, RowKind, SweepSpec};
-use trimer::TrimerError;
 
-fn fnv(text: &str) -> u64 {
-    text.bytes().fold(0xcbf29ce484222325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100000001b3))
-}
-
-struct RecordedJob {
-    name: String,
-    datafile_fnv: u64,
-    script: String,
-    dir: PathBuf,
-}
-
-/// Serves recorded runs by their inputs (name, datafile hash, script); a job
-/// the recording does not hold is an evolver failure. `fail_after`: a
-/// simulated crash (timeout) once that many jobs ran.
-struct Replay {
-    jobs: Vec<RecordedJob>,
-    issued: Mutex<Vec<EvolverJob>>,
-    fail_after: Option<usize>,
-}
+mod common;
+use common::ContentReplay as Replay;
 
 fn recording() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/sweep_trimer/v_s0.1")
-}
-
-impl Replay {
-    fn new(dir: &Path) -> Replay {
-        let mut jobs = Vec::new();
-        for entry in std::fs::read_dir(dir).unwrap() {
-            let d = entry.unwrap().path();
-            if !d.is_dir() {
-                continue;
-            }
-            let dname = d.file_name().unwrap().to_str().unwrap().to_string();
-            let name = match dname.rsplit_once('-') {
-                Some((n, k)) if k.parse::<usize>().is_ok() => n.to_string(),
-                _ => dname.clone(),
-            };
-            let read = |ext: &str| std::fs::read_to_string(d.join(format!("{name}.{ext}"))).unwrap();
-            jobs.push(RecordedJob { datafile_fnv: u64::from_str_radix(read("fe.fnv").trim(), 16).unwrap(), script: read("cmd"), name, dir: d });
-        }
-        Replay { jobs, issued: Mutex::new(Vec::new()), fail_after: None }
-    }
-
-    fn issued(&self) -> Vec<EvolverJob> {
-        self.issued.lock().unwrap().clone()
-    }
-}
-
-impl EvolverRunner for Replay {
-    fn run(&self, job: &EvolverJob) -> trimer::Result<EvolverRun> {
-        let k = {
-            let mut issued = self.issued.lock().unwrap();
-            issued.push(job.clone());
-            issued.len() - 1
-        };
-        if self.fail_after.is_some_and(|n| k >= n) {
-            return Err(TrimerError::EvolverTimeout { job: job.name.clone(), seconds: 0.0, log_tail: "simulated crash".into() });
-        }
-        let h = fnv(&job.datafile);
-        let Some(r) = self.jobs.iter().find(|r| r.name == job.name && r.script == job.script && r.datafile_fnv == h) else {
-            return Err(TrimerError::EvolverFailed { job: job.name.clone(), reason: "the job is not in the recording".into(), log_tail: "(replay)".into() });
-        };
-        let log = std::fs::read_to_string(r.dir.join(format!("{}.log", r.name))).unwrap();
-        let status = std::fs::read_to_string(r.dir.join(format!("{}.status", r.name))).unwrap();
-        let first = status.lines().next().unwrap_or("").to_string();
-        if first != "exit 0" {
-            return Err(TrimerError::EvolverFailed { job: job.name.clone(), reason: format!("recorded {first}"), log_tail: String::new() });
-        }
-        let mut files = std::collections::BTreeMap::new();
-        for o in &job.outputs {
-            files.insert(o.clone(), std::fs::read_to_string(r.dir.join(o)).unwrap());
-        }
-        Ok(EvolverRun { log, files, wall: std::time::Duration::ZERO })
-    }
-
-    fn version(&self) -> Option<String> {
-        Some("recorded".into())
-    }
 }
 
 fn opts() -> EvolverOptions {
