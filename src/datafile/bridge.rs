@@ -216,6 +216,25 @@ pub struct BridgeDatafile {
     pub target_volume: Option<f64>,
     pub fixed_pressure: Option<f64>,
 }
+impl PatchSpec {
+    /// The patch of a two-bead bridge model: the 1/8 (one quarter in phi, the
+    /// x >= 0 half, closed by the three mirror planes) or the whole surface.
+    pub fn for_model(model: BridgeModel, n_phi: usize, n_t: usize) -> PatchSpec {
+        let eighth = model == BridgeModel::Eighth;
+        PatchSpec {
+            n_phi,
+            n_t,
+            quarters: if eighth { 1 } else { 4 },
+            both_halves: !eighth,
+            cap_minus: C_BEAD1,
+            cap_plus: C_BEAD2,
+            mid_plane: eighth.then_some(C_PLANE_X),
+            phi_start_plane: eighth.then_some(C_PLANE_Z),
+            phi_end_plane: eighth.then_some(C_PLANE_Y),
+        }
+    }
+}
+
 
 /// Builds the start surface and datafile for a two-bead scene.
 pub fn datafile(scene: &Scene, model: BridgeModel, res: Resolution, start_theta_deg: f64) -> Result<BridgeDatafile> {
@@ -238,31 +257,9 @@ pub fn datafile(scene: &Scene, model: BridgeModel, res: Resolution, start_theta_
     let n_phi = res.n_phi;
     let n_t = PatchSpec::meridian_intervals(&toroid, n_phi);
 
+
     let mut sb = SurfaceBuilder::default();
-    let spec = match model {
-        BridgeModel::Eighth => PatchSpec {
-            n_phi,
-            n_t,
-            quarters: 1,
-            both_halves: false,
-            cap_minus: C_BEAD1,
-            cap_plus: C_BEAD2,
-            mid_plane: Some(C_PLANE_X),
-            phi_start_plane: Some(C_PLANE_Z),
-            phi_end_plane: Some(C_PLANE_Y),
-        },
-        BridgeModel::Full => PatchSpec {
-            n_phi,
-            n_t,
-            quarters: 4,
-            both_halves: true,
-            cap_minus: C_BEAD1,
-            cap_plus: C_BEAD2,
-            mid_plane: None,
-            phi_start_plane: None,
-            phi_end_plane: None,
-        },
-    };
+    let spec = PatchSpec::for_model(model, n_phi, n_t);
     toroid_patch(&mut sb, &toroid, bead_x, &spec, &Placement::identity());
     // every free vertex outside both beads
     for (k, (p, cons)) in sb.vertices.iter().enumerate() {

@@ -501,28 +501,9 @@ fn level0_retryable(e: &TrimerError) -> bool {
 fn run_first_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, runner: &dyn EvolverRunner, name: &str) -> Result<ThreeRun> {
     let t0 = Instant::now();
     let ThreeJob { model, start: ck, datafile: fe, script: cmd, outputs } = build_job(scene, opts, set)?;
-    let copies = model.kind.copies();
-    let job = EvolverJob { name: name.into(), datafile: fe, script: cmd, outputs: outputs.clone(), timeout: job_timeout(opts) };
-    let run = runner.run(&job)?;
-    let res = parse_results(&run.log)?;
-    let stages = stage_records(&res);
-    if let Some(f) = res.series("fail").next() {
-        return Err(TrimerError::NotConverged {
-            reason: format!(
-                "continuation stage {} failed its geometry checks (min clearance {:.3e}, min 1+p.u {:.3e}, volume {:.6}); stages: {:?}",
-                f.first().copied().unwrap_or(f64::NAN),
-                f.get(1).copied().unwrap_or(f64::NAN),
-                f.get(2).copied().unwrap_or(f64::NAN),
-                f.get(3).copied().unwrap_or(f64::NAN),
-                stages
-            ),
-        });
-    }
-    let levels = parse_levels(scene, &model, &res, &run, &outputs, 0.0)?;
-    if levels.is_empty() {
-        return Err(TrimerError::Parse { what: "no `TRIMER level` lines".into(), log_tail: crate::error::log_tail(&run.log, 30) });
-    }
-    let mut out = ThreeRun { model, stages, levels, start_volume: ck.volume_part * copies, stability: Vec::new(), stability_error: None, wall: Duration::ZERO, log: run.log };
+    let start_volume = ck.volume_part * model.kind.copies();
+    let job = EvolverJob { name: name.into(), datafile: fe, script: cmd, outputs, timeout: job_timeout(opts) };
+    let mut out = run_prepared_job(scene, model, start_volume, &job, runner)?;
     if set.eigen {
         let log = out.log.clone();
         read_stability(scene, &mut out, &log);

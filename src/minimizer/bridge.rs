@@ -15,7 +15,7 @@ use std::time::Instant;
 use nalgebra::{Point3, Vector3};
 
 use super::{minimize, Minimized, Model, Settings, Termination};
-use crate::datafile::bridge::{toroid_patch, BridgeModel, PatchSpec, Placement, Resolution, Toroid, C_BEAD1, C_BEAD2, C_PLANE_X, C_PLANE_Y, C_PLANE_Z};
+use crate::datafile::bridge::{toroid_patch, BridgeModel, PatchSpec, Placement, Resolution, Toroid, C_BEAD2};
 use crate::datafile::SurfaceBuilder;
 use crate::driver::bridge::{estimate, Estimate, EstimateMethod};
 use crate::error::{Result, TrimerError};
@@ -122,17 +122,7 @@ pub fn start_mesh(scene: &Scene, res: Resolution) -> Result<Mesh> {
         return Err(TrimerError::invalid("beads", scene.beads.len(), "two beads for a bridge"));
     }
     let toroid = Toroid::for_control(scene.gap(0, 1), scene.theta0(), scene.control)?;
-    let spec = PatchSpec {
-        n_phi: res.n_phi,
-        n_t: PatchSpec::meridian_intervals(&toroid, res.n_phi),
-        quarters: 1,
-        both_halves: false,
-        cap_minus: C_BEAD1,
-        cap_plus: C_BEAD2,
-        mid_plane: Some(C_PLANE_X),
-        phi_start_plane: Some(C_PLANE_Z),
-        phi_end_plane: Some(C_PLANE_Y),
-    };
+    let spec = PatchSpec::for_model(BridgeModel::Eighth, res.n_phi, PatchSpec::meridian_intervals(&toroid, res.n_phi));
     let mut sb = SurfaceBuilder::default();
     toroid_patch(&mut sb, &toroid, scene.beads[1].center.x, &spec, &Placement::identity());
     let target = match scene.control {
