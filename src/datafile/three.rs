@@ -746,6 +746,12 @@ pub struct ScriptSpec {
     /// Grooming blocks between the continuation and level 0's first Newton
     /// phase (0: none, the line is left out).
     pub pre_newton_blocks: u32,
+    /// Volume continuation at level 0 (volume control): the continuation and
+    /// level 0's first convergence run at the first (total) volume, then
+    /// Newton volume steps ([`volume_step_procedures`], at most
+    /// [`VOLUME_STEP`] each) move it to the second, and level 0 is converged
+    /// again there. None: the continuation goes to the target directly.
+    pub volume_steps: Option<(f64, f64)>,
 }
 
 impl ScriptSpec {
@@ -851,8 +857,15 @@ pub fn script(model: &ThreeModel, spec: &ScriptSpec) -> Result<String> {
     // after the half model's pre-Newton grooming) made the first Newton step
     // of level 1 end in evolver's ERROR 2552 (hessian setup) after failing
     // to project onto the guard. The level checks report any vertex inside a bead.
+    let steps = match spec.volume_steps {
+        Some((from, to)) => {
+            levels.push_str(&volume_step_procedures(model, SQUEEZE_TOL));
+            format!("\n{}converge_level(); ", volume_step_lines(from, to, model.kind.copies()))
+        }
+        None => String::new(),
+    };
     levels.push_str(&format!(
-        "level := 0; {}max_cycles := {}; converge_level(); checks(); level_out(); dump \"{}\";\n",
+        "level := 0; {}max_cycles := {}; converge_level(); {steps}checks(); level_out(); dump \"{}\";\n",
         if spec.guards { unset_guards_line() } else { String::new() },
         spec.level0_cycles,
         ScriptSpec::dump_name(0)
@@ -963,6 +976,86 @@ fn unset_guards_line() -> String {
         }
     }
     s.push_str("recalc; ");
+    s
+}
+
+/// Free vertices closer than this to a bead (at level 0) are merged into
+/// the contact line by [`volume_step_procedures`]' `squeeze()`. Measured at
+/// s12 = 0.1, theta0 = 5 deg, quarter model, level 0 (1536 facets): after
+/// Newton steps of -0.005 in V from 0.2 the first free row next to bead 2's
+/// receding contact line in the throat closes onto the sphere (clearance
+/// 7.5e-4, 5e-4, 2.4e-4, 5.9e-5 at V = 0.195 ... 0.18, then Newton
+/// diverges); legitimate first-row clearances there are about 1e-3.
+pub const SQUEEZE_TOL: f64 = 3e-4;
+
+/// Largest change of the total volume per Newton volume step at level 0:
+/// from the converged reference trimer a step of -0.01 made the first
+/// Newton step indefinite (evolver ERROR 2552), -0.005 converged in 2-3
+/// Newton steps each, down to V = 0.12 with `squeeze()` (measured as above).
+pub const VOLUME_STEP: f64 = 0.005;
+
+/// The procedures of Newton continuation in volume at a fixed mesh:
+/// `squeeze()` and `vstep(target_of_part)`.
+///
+/// A receding contact line at a small contact angle sweeps into the first
+/// row of free vertices next to it: Newton moves each vertex along its
+/// special normal only, so a free vertex cannot slide out of the way and
+/// ends up on (then inside) the sphere, and the next Hessian is indefinite.
+/// `squeeze()` merges every free vertex (off the mirror planes) within
+/// `squeeze_tol` of a bead into its nearest contact-line neighbour on that
+/// bead (evolver `delete` of the edge between them: the contact vertex
+/// stays, the contact line loses no vertex). `vstep(v)` sets the part's
+/// target volume to v, then grooms, Newton, squeeze, grooms, Newton, and
+/// checks: a failed geometry check or a Newton that did not meet `h_tol`
+/// prints `TRIMER fail` and stops the run.
+pub fn volume_step_procedures(model: &ThreeModel, squeeze_tol: f64) -> String {
+    let mut free: Vec<String> = model.caps.iter().map(|c| format!("not on_constraint {}", c.constraint)).collect();
+    free.extend(model.mirrors.iter().map(|m| format!("not on_constraint {}", m.constraint)));
+    let mut s = format!("squeeze_tol := {};\nnsqueeze := 0; sqb := 0; sqd := 0; sqe := 0; sqbest := 0;\n", num(squeeze_tol));
+    s.push_str("procedure squeeze() {\n  nsqueeze := 0;\n");
+    s.push_str(&format!("  foreach vertex vv where {} do {{\n    sqb := 0; sqd := squeeze_tol;\n", free.join(" and ")));
+    for i in 0..3 {
+        let [cx, cy, cz] = center_params(i);
+        s.push_str(&format!("    dd := sqrt((vv.x-{cx})^2 + (vv.y-{cy})^2 + (vv.z-{cz})^2) - 1; if dd < sqd then {{ sqd := dd; sqb := {}; }};\n", i + 1));
+    }
+    s.push_str("    if sqb > 0 then {\n      sqbest := 1e30; sqe := 0;\n");
+    for i in 0..3 {
+        let cons: Vec<String> = model.caps.iter().filter(|c| c.bead == i).map(|c| format!("sqv.on_constraint {}", c.constraint)).collect();
+        if cons.is_empty() {
+            continue;
+        }
+        s.push_str(&format!(
+            "      if sqb == {} then foreach vv.edge sqedge do {{ foreach sqedge.vertex sqv where sqv.id != vv.id and ({}) do {{ if sqedge.length < sqbest then {{ sqbest := sqedge.length; sqe := sqedge.id; }}; }}; }};\n",
+            i + 1,
+            cons.join(" or ")
+        ));
+    }
+    s.push_str("      if sqe > 0 then { delete edge[sqe]; nsqueeze := nsqueeze + 1; };\n    };\n  };\n}\n");
+    s.push_str(
+        r#"procedure vstep(real vpart) {
+  body[1].target := vpart; recalc;
+  relax(2); newton(); squeeze(); relax(2); newton();
+  checks(); report();
+  printf "TRIMER vstep %d %d %d %.6g\n", stage, nsqueeze, hsteps, images*hde;
+  if hcap == 1 then { printf "TRIMER fail %d %.17g %.17g %.17g\n", stage, minclear, minpole, images*body[1].volume; quit 0; };
+  stagecheck();
+}
+"#,
+    );
+    s
+}
+
+/// The Newton volume steps from total volume `from` to `to` (totals; the
+/// part's targets are `/ copies`), at most [`VOLUME_STEP`] each, as
+/// `stage := 300 + k; vstep(...)` lines (stage numbers 301, 302, ...).
+pub fn volume_step_lines(from: f64, to: f64, copies: f64) -> String {
+    let n = ((to - from).abs() / VOLUME_STEP - 1e-9).ceil().max(0.0) as usize;
+    let mut s = String::new();
+    for k in 1..=n {
+        let v = if k == n { to } else { from + (to - from) * k as f64 / n as f64 };
+        s.push_str(&format!("stage := {}; vstep({});
+", 300 + k, num(v / copies)));
+    }
     s
 }
 

@@ -39,6 +39,14 @@ pub const THETA_START_DEG: f64 = 50.0;
 /// contact at 5 deg); from 20 deg it stays next to bead 3 (y = 0.70).
 pub const DIMER_THETA_START_DEG: f64 = 20.0;
 
+/// The total volume the trimer's continuation aims at when a smaller one is
+/// asked for (`ThreeSettings::volume_anchor`). The direct continuation from
+/// 50 degrees ends off equilibrium below about V = 0.195 at s12 = 0.1 (at
+/// V = 0.15 with E = -1.5887, P = -7.554, where the Newton volume steps
+/// from 0.2 reach the equilibrium E = -1.67003, P = -6.8993 at level 0);
+/// at 0.2 it converges for s12 in [0.05, 0.15] (measured).
+pub const TRIMER_VOLUME_ANCHOR: f64 = 0.2;
+
 /// Tunable settings of a three-bead run (defaults are what was measured to work).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ThreeSettings {
@@ -74,6 +82,11 @@ pub struct ThreeSettings {
     /// stages run on 384 facets and the late ones on 1536 (measured:
     /// README.md, last section; not the default).
     pub refine_before_stage: Option<usize>,
+    /// Volume control of a trimer below this total volume: the continuation
+    /// goes to this volume, level 0 converges there, and Newton volume steps
+    /// (`datafile::three::volume_step_procedures`) take it down to the target
+    /// at level 0. None: the continuation goes to every target directly.
+    pub volume_anchor: Option<f64>,
 }
 
 impl Default for ThreeSettings {
@@ -95,6 +108,7 @@ impl Default for ThreeSettings {
             level0_cycles: 1,
             pre_newton_blocks: None,
             refine_before_stage: None,
+            volume_anchor: Some(TRIMER_VOLUME_ANCHOR),
         }
     }
 }
@@ -388,8 +402,20 @@ pub fn build_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings) -> R
     let fe = datafile(&model, &mesh, &spec)?;
     // Pressure control: the volume continuation runs at the start volume, then
     // secant steps in volume find the requested pressure, then it is fixed.
-    let stages = continuation(set.theta_start_deg, ck.volume_part, scene.theta0_deg, if pressure_control { ck.volume_part } else { target }, set.stages);
-    let sspec = script_spec(&model, set, stages, pressure_control.then_some(target), scene);
+    // Volume control of a trimer below the anchor: continuation to the
+    // anchor, then Newton volume steps at level 0.
+    let volume_steps = match (scene.control, scene.morphology, set.volume_anchor) {
+        (Control::Volume(v), Morphology::Trimer, Some(anchor)) if v < anchor => Some((anchor, v)),
+        _ => None,
+    };
+    let continuation_target = match volume_steps {
+        Some((anchor, _)) => anchor / copies,
+        None if pressure_control => ck.volume_part,
+        None => target,
+    };
+    let stages = continuation(set.theta_start_deg, ck.volume_part, scene.theta0_deg, continuation_target, set.stages);
+    let mut sspec = script_spec(&model, set, stages, pressure_control.then_some(target), scene);
+    sspec.volume_steps = volume_steps;
     let mut cmd = script(&model, &sspec)?;
     if let Some(k) = set.refine_before_stage {
         let at = format!("\nstage := {k}; ");
@@ -426,6 +452,7 @@ fn script_spec(model: &ThreeModel, set: &ThreeSettings, stages: Vec<crate::dataf
         stability: set.eigen.then(|| stability_probe(scene, model)),
         level0_cycles: set.level0_cycles,
         pre_newton_blocks: set.pre_newton_blocks.unwrap_or(if model.kind == ModelKind::Quarter { 0 } else { ASYM_PRE_NEWTON_BLOCKS }),
+        volume_steps: None,
     }
 }
 
