@@ -3,7 +3,8 @@
 //! and a second failure is a typed `NotConverged` error quoting both
 //! attempts, never a number. Default tests drive the driver with mock and
 //! replayed runs; the ignored test is the measured failing scene
-//! (V = 0.15, s12 = 0.1, theta0 = 5 deg, quarter model).
+//! (V = 0.15, s12 = 0.1, theta0 = 5 deg, quarter model) reached by the
+//! direct continuation (the default path goes through the volume anchor).
 
 use std::cell::RefCell;
 use std::path::PathBuf;
@@ -95,31 +96,26 @@ fn level0_groomed_retry_is_recorded() {
     assert!((l0.volume - 0.2).abs() < 1e-9, "volume {}", l0.volume);
 }
 
-/// The measured failing scene, real run (about 40 s). Either it converges
-/// to a trimer (F13 > 0, F13 = F23 by the mirror, finite claim) or it is a
-/// typed `NotConverged` naming both level-0 attempts; a number from a
-/// failed level 0 fails the test. Measured (README.md, last section): the
-/// second outcome: the continuation ends off equilibrium.
+/// The measured failing scene, real run, with the anchor switched off
+/// (`volume_anchor: None`: the continuation goes to V = 0.15 directly, as
+/// before the Newton volume steps existed; about 40 s). Its end is off
+/// equilibrium (E -1.5887 against the stepped equilibrium -1.670 at level
+/// 0), level 0's Newton aborts, the groomed retry too: the result must be
+/// a typed `NotConverged` naming both level-0 attempts, never a number.
+/// The default path (through the anchor) converges:
+/// `tests/evolver_three_volume_steps.rs`.
 #[test]
 #[ignore]
-fn trimer_v015_s12_01_converges_or_fails_typed() {
+fn trimer_v015_s12_01_direct_continuation_fails_typed() {
     let keep = std::env::var_os("TRIMER_KEEP").map(PathBuf::from);
     let runner = ProcessRunner::locate(None, Precision::Double, keep).expect("evolver installed");
     let sc = scene(0.15, 0.1);
-    let opts = EvolverOptions { max_refinements: 1, ..EvolverOptions::default() };
-    match trimer::driver::solve(&sc, &opts, &runner) {
-        Ok(sol) => {
-            assert_eq!(sol.morphology, Morphology::Trimer);
-            let (f13, f23) = (sol.f13.unwrap(), sol.f23.unwrap());
-            assert!(f13 > 0.0, "F13 {f13}");
-            assert!((f13 - f23).abs() < 1e-9 * f13, "F13 {f13} F23 {f23}");
-            assert!(sol.error_estimate.is_finite(), "claim {}", sol.error_estimate);
-            assert!(sol.converged, "{sol:?}");
-        }
+    let set = ThreeSettings { levels: 1, eigen: false, volume_anchor: None, ..ThreeSettings::for_scene(&sc) };
+    match run_levels(&sc, &EvolverOptions::default(), &set, &runner) {
         Err(TrimerError::NotConverged { reason }) => {
             assert!(reason.contains("`three`") && reason.contains("`three_groomed`"), "{reason}");
-            eprintln!("V = 0.15, s12 = 0.1: {reason}");
         }
-        Err(e) => panic!("expected convergence or NotConverged from both level-0 attempts, got {e}"),
+        Ok(run) => panic!("the direct continuation was measured to fail here; it returned levels {:?}", run.levels.iter().map(|l| (l.energy, l.pressure)).collect::<Vec<_>>()),
+        Err(e) => panic!("expected NotConverged from both level-0 attempts, got {e}"),
     }
 }

@@ -1,0 +1,130 @@
+//! The trimer below its anchor volume: the continuation goes to
+//! `TRIMER_VOLUME_ANCHOR` (0.2), level 0 converges there, and Newton volume
+//! steps at level 0 (`datafile::three::volume_step_procedures`: groom,
+//! Newton, merge free vertices squeezed onto a bead into the receding
+//! contact line, groom, Newton, check) take it to the target. The script
+//! test needs no evolver; the default evolver test shows that the steps land
+//! on the same state as the direct continuation where both work; the
+//! ignored tests follow the branch far below the anchor.
+
+use std::path::PathBuf;
+
+use trimer::datafile::three::VOLUME_STEP;
+use trimer::driver::EvolverOptions;
+use trimer::driver::three::{TRIMER_VOLUME_ANCHOR, ThreeSettings, build_job, run_levels};
+use trimer::runner::{Precision, ProcessRunner};
+use trimer::{Control, Gaps3, Morphology, Scene};
+
+fn scene(v: f64) -> Scene {
+    Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(v), Morphology::Trimer).unwrap()
+}
+
+fn runner() -> ProcessRunner {
+    let keep = std::env::var_os("TRIMER_KEEP").map(PathBuf::from);
+    ProcessRunner::locate(None, Precision::Double, keep).expect("evolver installed (apt-get install -y evolver-nox)")
+}
+
+/// Below the anchor the script continues to the anchor and then steps the
+/// volume at level 0 in steps of at most `VOLUME_STEP`, ending on the target;
+/// at or above it (and in pressure control) there are no steps.
+#[test]
+fn script_steps_the_volume_only_below_the_anchor() {
+    let opts = EvolverOptions::default();
+    let sc = scene(0.15);
+    let job = build_job(&sc, &opts, &ThreeSettings::for_scene(&sc)).unwrap();
+    let copies = job.model.kind.copies();
+    let script = &job.script;
+    assert!(script.contains("procedure squeeze()") && script.contains("procedure vstep(real vpart)"));
+    let steps: Vec<f64> = script
+        .lines()
+        .filter_map(|l| l.strip_prefix("stage := ").filter(|r| r.contains("vstep(")))
+        .map(|r| r.split("vstep(").nth(1).unwrap().trim_end_matches(");").parse::<f64>().unwrap() * copies)
+        .collect();
+    let n = ((TRIMER_VOLUME_ANCHOR - 0.15) / VOLUME_STEP).round() as usize;
+    assert_eq!(steps.len(), n, "{steps:?}");
+    let mut prev = TRIMER_VOLUME_ANCHOR;
+    for v in &steps {
+        assert!(prev - v > 0.0 && prev - v <= VOLUME_STEP * (1.0 + 1e-9), "step {prev} -> {v}");
+        prev = *v;
+    }
+    assert!((steps[n - 1] - 0.15).abs() < 1e-15);
+    // The continuation's last stage aims at the anchor, not the target.
+    let last_stage = script.lines().filter(|l| l.starts_with("stage := 11;")).next().expect("stage 11");
+    let t: f64 = last_stage.split("body[1].target := ").nth(1).unwrap().split(';').next().unwrap().parse().unwrap();
+    assert!((t * copies - TRIMER_VOLUME_ANCHOR).abs() < 1e-12, "{last_stage}");
+    // The squeeze leaves contact-line and mirror vertices alone.
+    let sq = script.lines().find(|l| l.contains("foreach vertex vv where not on_constraint") && script.contains("sqb := 0")).unwrap();
+    for c in ["not on_constraint 1", "not on_constraint 2", "not on_constraint 4", "not on_constraint 5"] {
+        assert!(script.contains(c), "{sq}");
+    }
+    for (v, ctl) in [(0.2, Control::Volume(0.2)), (0.22, Control::Volume(0.22)), (0.15, Control::Pressure(-6.9))] {
+        let mut sc = scene(v);
+        sc.control = ctl;
+        let job = build_job(&sc, &opts, &ThreeSettings::for_scene(&sc)).unwrap();
+        assert!(!job.script.contains("vstep("), "{ctl:?}");
+    }
+}
+
+/// At V = 0.195 (one step from the anchor) both routes work: the direct
+/// continuation to 0.195 and the continuation to 0.2 plus one Newton volume
+/// step must reach the same level-0 equilibrium, up to the relaxation path.
+/// Measured: the stepped state is the lower one (E -1.955335 against
+/// -1.954182, 5.9e-4 relative; P 1.2e-3, F12 1.0e-3, F13 5.5e-4): the
+/// direct continuation's end still creeps (level 0 runs one convergence
+/// cycle). A wrong step (wrong target, or an off-equilibrium state) would
+/// miss by the change over 0.005 in V: 1.5e-2 in E, 1e-2 in F12. About 40 s.
+#[test]
+fn volume_step_lands_on_the_direct_continuation_state() {
+    let sc = scene(0.195);
+    let opts = EvolverOptions::default();
+    let r = runner();
+    let base = ThreeSettings { levels: 0, eigen: false, ..ThreeSettings::for_scene(&sc) };
+    let stepped = run_levels(&sc, &opts, &base, &r).expect("stepped run");
+    let direct = run_levels(&sc, &opts, &ThreeSettings { volume_anchor: None, ..base.clone() }, &r).expect("direct run");
+    assert!(stepped.stages.len() > direct.stages.len(), "the stepped run records its volume step as a stage");
+    let (a, b) = (&stepped.levels[0], &direct.levels[0]);
+    // (level 0 runs one convergence cycle and may report its tangential
+    // creep as an issue; that creep is what the tolerances below allow)
+    assert!((a.volume - 0.195).abs() < 1e-9 && (b.volume - 0.195).abs() < 1e-9);
+    let rel = |x: f64, y: f64| (x - y).abs() / y.abs();
+    eprintln!(
+        "stepped E {} P {} F12 {} F13 {}; direct E {} P {} F12 {} F13 {}",
+        a.energy,
+        a.pressure,
+        a.analysis.vw_pairs.f12,
+        a.analysis.vw_pairs.f13.unwrap(),
+        b.energy,
+        b.pressure,
+        b.analysis.vw_pairs.f12,
+        b.analysis.vw_pairs.f13.unwrap()
+    );
+    assert!(a.energy <= b.energy + 1e-5, "the Newton-stepped state must not be above the direct one: E {} vs {}", a.energy, b.energy);
+    assert!(rel(a.energy, b.energy) < 1.5e-3, "E {} vs {}", a.energy, b.energy);
+    assert!(rel(a.pressure, b.pressure) < 3e-3, "P {} vs {}", a.pressure, b.pressure);
+    assert!(rel(a.analysis.vw_pairs.f12, b.analysis.vw_pairs.f12) < 3e-3);
+    assert!(rel(a.analysis.vw_pairs.f13.unwrap(), b.analysis.vw_pairs.f13.unwrap()) < 3e-3);
+    assert_eq!(a.analysis.morphology, Morphology::Trimer);
+}
+
+/// Far below the anchor: V = 0.15 at levels 0-1 (where the direct
+/// continuation ended off equilibrium and both level-0 attempts failed).
+/// The trimer must converge, stay a trimer with a thinner lamella than at
+/// 0.2 (h 0.36 there), keep F13 near 2 pi cos(theta0) (the paper: about 6)
+/// and be stable at fixed V. About 80 s.
+#[test]
+#[ignore]
+fn trimer_far_below_the_anchor_converges() {
+    let sc = scene(0.15);
+    let opts = EvolverOptions { max_refinements: 1, ..EvolverOptions::default() };
+    let sol = trimer::driver::solve(&sc, &opts, &runner()).expect("V = 0.15 solves");
+    eprintln!("{}", serde_json::to_string(&sol).unwrap());
+    assert_eq!(sol.morphology, Morphology::Trimer);
+    assert!(sol.converged, "{sol:?}");
+    let (f12, f13) = (sol.f12, sol.f13.unwrap());
+    assert!((5.9..6.3).contains(&f13), "F13 {f13}");
+    assert!((3.3..3.9).contains(&f12), "F12 {f12} (3.90 at V = 0.2)");
+    assert!(sol.error_estimate < 2e-3, "claim {}", sol.error_estimate);
+    let h = sol.details["h"].as_f64().unwrap();
+    assert!(h > 0.0 && h < 0.3, "h {h}");
+    assert_eq!(sol.details["stable"].as_bool(), Some(true), "{:?}", sol.details.get("stable"));
+}
