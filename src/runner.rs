@@ -331,6 +331,15 @@ pub fn find_error_line(log: &str) -> Option<&str> {
     })
 }
 
+/// Whether a script stopped early on purpose: a line `TRIMER fail ...` (a
+/// geometry check failed) or `TRIMER burst ...` (the surface crossed its
+/// mirror image) at the start of a log line, after which the script quits
+/// cleanly without writing its later outputs. Such a run is returned with
+/// the outputs it did write; the driver turns the line into a typed error.
+pub fn stopped_early(log: &str) -> bool {
+    log.lines().any(|l| l.starts_with("TRIMER fail ") || l.starts_with("TRIMER burst "))
+}
+
 /// Shared by the process and the replay runner: turns a finished (or recorded)
 /// run into a result or a typed error.
 fn finish(job: &EvolverJob, dir: &Path, log: String, status: Status, wall: Duration) -> Result<EvolverRun> {
@@ -356,6 +365,7 @@ fn finish(job: &EvolverJob, dir: &Path, log: String, status: Status, wall: Durat
     if let Some(l) = err_line {
         return Err(failed(format!("evolver reported an error: {l}")));
     }
+    let stopped = stopped_early(&log);
     let mut files = BTreeMap::new();
     for o in &job.outputs {
         let p = dir.join(o);
@@ -363,6 +373,8 @@ fn finish(job: &EvolverJob, dir: &Path, log: String, status: Status, wall: Durat
             Ok(bytes) => {
                 files.insert(o.clone(), String::from_utf8_lossy(&bytes).into_owned());
             }
+            // the script said why it stopped; the caller reads that line
+            Err(_) if stopped => {}
             Err(e) => return Err(failed(format!("expected output file `{o}` was not written ({e})"))),
         }
     }

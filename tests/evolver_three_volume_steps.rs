@@ -9,7 +9,7 @@
 
 use std::path::PathBuf;
 
-use trimer::datafile::three::VOLUME_STEP;
+use trimer::datafile::three::{VOLUME_STEP, VOLUME_STEP_REL, volume_step_targets};
 use trimer::driver::EvolverOptions;
 use trimer::driver::three::{TRIMER_VOLUME_ANCHOR, ThreeSettings, build_job, run_levels};
 use trimer::runner::{Precision, ProcessRunner};
@@ -40,14 +40,19 @@ fn script_steps_the_volume_only_below_the_anchor() {
         .filter_map(|l| l.strip_prefix("stage := ").filter(|r| r.contains("vstep(")))
         .map(|r| r.split("vstep(").nth(1).unwrap().trim_end_matches(");").parse::<f64>().unwrap() * copies)
         .collect();
-    let n = ((TRIMER_VOLUME_ANCHOR - 0.15) / VOLUME_STEP).round() as usize;
-    assert_eq!(steps.len(), n, "{steps:?}");
     let mut prev = TRIMER_VOLUME_ANCHOR;
     for v in &steps {
-        assert!(prev - v > 0.0 && prev - v <= VOLUME_STEP * (1.0 + 1e-9), "step {prev} -> {v}");
+        let dv = prev - v;
+        assert!(dv > 0.0 && dv <= 1.1 * VOLUME_STEP.min(VOLUME_STEP_REL * prev), "step {prev} -> {v}");
         prev = *v;
     }
-    assert!((steps[n - 1] - 0.15).abs() < 1e-15);
+    assert!((steps.last().unwrap() - 0.15).abs() < 1e-15);
+    // 0.2 -> 0.15 cannot be done in fewer steps than the rules allow
+    assert!(steps.len() >= ((0.2f64 / 0.15).ln() / (1.0 / (1.0 - VOLUME_STEP_REL)).ln()).floor() as usize, "{steps:?}");
+    let targets = volume_step_targets(TRIMER_VOLUME_ANCHOR, 0.15);
+    assert_eq!(steps.len(), targets.len());
+    assert!(steps.iter().zip(&targets).all(|(a, b)| (a - b).abs() < 1e-15), "{steps:?} {targets:?}");
+    assert!(script.contains("procedure mirrorcheck()") && script.contains("TRIMER burst"));
     // The continuation's last stage aims at the anchor, not the target.
     let last_stage = script.lines().filter(|l| l.starts_with("stage := 11;")).next().expect("stage 11");
     let t: f64 = last_stage.split("body[1].target := ").nth(1).unwrap().split(';').next().unwrap().parse().unwrap();
@@ -127,4 +132,31 @@ fn trimer_far_below_the_anchor_converges() {
     let h = sol.details["h"].as_f64().unwrap();
     assert!(h > 0.0 && h < 0.3, "h {h}");
     assert_eq!(sol.details["stable"].as_bool(), Some(true), "{:?}", sol.details.get("stable"));
+}
+
+/// The recorded run at V = 0.09 (below the branch's end): the volume steps
+/// from the anchor follow the trimer down to V = 0.0947 (P = -8.27)
+/// and at V = 0.0928 the lamella's free vertices pass through the mirror
+/// plane z = 0 (the upper and lower menisci in the throat met: the paper's
+/// burst, h -> 0). The result is a typed `NoSolution` naming the burst and
+/// the volumes that bracket it, not a number and not a retry. The
+/// recording's script is what the generator writes today (else re-record:
+/// `trimer solve --gaps 0.1,0,0 --volume 0.09 --max-refinements 1 --keep DIR`,
+/// about 3 min CPU).
+#[test]
+fn burst_below_the_branch_end_is_a_typed_no_solution() {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/three/trimer_burst_V0.09");
+    let sc = scene(0.09);
+    let set = ThreeSettings { levels: 1, ..ThreeSettings::for_scene(&sc) };
+    let recorded = std::fs::read_to_string(dir.join("three/three.cmd")).unwrap();
+    let job = build_job(&sc, &EvolverOptions::default(), &ThreeSettings { levels: 0, eigen: false, ..set.clone() }).unwrap();
+    assert_eq!(job.script, recorded, "the recording is stale: re-record it");
+    let runner = trimer::runner::ReplayRunner::new(&dir).unwrap();
+    match run_levels(&sc, &EvolverOptions::default(), &set, &runner) {
+        Err(trimer::error::TrimerError::NoSolution(m)) => {
+            assert!(m.contains("bursts") && m.contains("V = 0.09471") && m.contains("V = 0.09282"), "{m}");
+        }
+        Ok(_) => panic!("a burst must not give a number"),
+        Err(e) => panic!("expected NoSolution (burst), got {e}"),
+    }
 }

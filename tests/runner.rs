@@ -134,6 +134,23 @@ fn missing_output_file_is_an_error() {
     assert!(e.to_string().contains("out.dmp") && e.to_string().contains("TRIMER energy 1.5"), "{e}");
 }
 
+/// A script that stops on purpose (`TRIMER fail ...` or `TRIMER burst ...`
+/// at the start of a line, then `quit 0`) is returned with the outputs it
+/// did write, so that the driver can read why it stopped; an echoed
+/// command line containing the same text does not count.
+#[test]
+fn script_stopped_early_returns_its_log_without_outputs() {
+    let t = tempfile::tempdir().unwrap();
+    for line in ["TRIMER fail 3 -0.01 0.5 0.2", "TRIMER burst 338 0.0928 -0.0018"] {
+        let bin = stand_in(t.path(), "ev", &format!("echo '{line}'"));
+        let run = ProcessRunner::new(bin, None).run(&job("j", "quit 0\n", &["out.dmp"], 10.0)).expect("an early stop is not a runner error");
+        assert!(run.log.contains(line) && run.files.is_empty(), "{:?}", run.files);
+    }
+    let bin = stand_in(t.path(), "ev", "echo 'more> { printf \"TRIMER fail %d\", stage; quit 0 }'");
+    let e = ProcessRunner::new(bin, None).run(&job("j", "quit 0\n", &["out.dmp"], 10.0)).unwrap_err();
+    assert!(e.to_string().contains("out.dmp"), "{e}");
+}
+
 fn is_dead(pid: i32) -> bool {
     // Gone, or a zombie waiting for a (possibly non-reaping) init.
     match std::fs::read_to_string(format!("/proc/{pid}/stat")) {

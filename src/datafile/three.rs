@@ -994,6 +994,13 @@ pub const SQUEEZE_TOL: f64 = 3e-4;
 /// Newton steps each, down to V = 0.12 with `squeeze()` (measured as above).
 pub const VOLUME_STEP: f64 = 0.005;
 
+/// Largest relative change of the volume per step (with [`VOLUME_STEP`],
+/// whichever is smaller). Measured at s12 = 0.1: steps of 0.005 failed
+/// below V = 0.12 (first Newton step of 0.12 -> 0.115 indefinite, index 7),
+/// steps of 0.0025 (2.1-3 % there) converged in 3-4 Newton steps each down
+/// to V = 0.0825.
+pub const VOLUME_STEP_REL: f64 = 0.02;
+
 /// The procedures of Newton continuation in volume at a fixed mesh:
 /// `squeeze()` and `vstep(target_of_part)`.
 ///
@@ -1031,12 +1038,30 @@ pub fn volume_step_procedures(model: &ThreeModel, squeeze_tol: f64) -> String {
         ));
     }
     s.push_str("      if sqe > 0 then { delete edge[sqe]; nsqueeze := nsqueeze + 1; };\n    };\n  };\n}\n");
+    // Mirror crossing: the lowest signed distance of a free vertex (off
+    // that mirror) from each mirror plane, on the modelled side positive.
+    // Below zero the surface has passed through its own mirror image: for
+    // z = 0 that is the throat lamella closing (h < 0), the trimer's burst.
+    s.push_str("minmirror := 0;\nprocedure mirrorcheck() {\n  minmirror := 1e9;\n");
+    for m in &model.mirrors {
+        let n = m.normal;
+        s.push_str(&format!(
+            "  foreach vertex vv where {} and not on_constraint {} do {{ dd := ({})*vv.x + ({})*vv.y + ({})*vv.z; if dd < minmirror then minmirror := dd; }};\n",
+            model.caps.iter().map(|c| format!("not on_constraint {}", c.constraint)).collect::<Vec<_>>().join(" and "),
+            m.constraint,
+            num(n.x),
+            num(n.y),
+            num(n.z)
+        ));
+    }
+    s.push_str("}\n");
     s.push_str(
         r#"procedure vstep(real vpart) {
   body[1].target := vpart; recalc;
   relax(2); newton(); squeeze(); relax(2); newton();
-  checks(); report();
-  printf "TRIMER vstep %d %d %d %.6g\n", stage, nsqueeze, hsteps, images*hde;
+  checks(); report(); mirrorcheck();
+  printf "TRIMER vstep %d %d %d %.6g %.17g\n", stage, nsqueeze, hsteps, images*hde, minmirror;
+  if minmirror < 0 then { printf "TRIMER burst %d %.17g %.17g\n", stage, images*body[1].volume, minmirror; quit 0; };
   if hcap == 1 then { printf "TRIMER fail %d %.17g %.17g %.17g\n", stage, minclear, minpole, images*body[1].volume; quit 0; };
   stagecheck();
 }
@@ -1046,17 +1071,30 @@ pub fn volume_step_procedures(model: &ThreeModel, squeeze_tol: f64) -> String {
 }
 
 /// The Newton volume steps from total volume `from` to `to` (totals; the
-/// part's targets are `/ copies`), at most [`VOLUME_STEP`] each, as
-/// `stage := 300 + k; vstep(...)` lines (stage numbers 301, 302, ...).
+/// part's targets are `/ copies`): each at most [`VOLUME_STEP`] and at most
+/// [`VOLUME_STEP_REL`] of the current volume, the last one landing on `to`,
+/// as `stage := 300 + k; vstep(...)` lines (stage numbers 301, 302, ...).
 pub fn volume_step_lines(from: f64, to: f64, copies: f64) -> String {
-    let n = ((to - from).abs() / VOLUME_STEP - 1e-9).ceil().max(0.0) as usize;
     let mut s = String::new();
-    for k in 1..=n {
-        let v = if k == n { to } else { from + (to - from) * k as f64 / n as f64 };
-        s.push_str(&format!("stage := {}; vstep({});
-", 300 + k, num(v / copies)));
+    for (k, v) in volume_step_targets(from, to).iter().enumerate() {
+        s.push_str(&format!("stage := {}; vstep({});\n", 301 + k, num(v / copies)));
     }
     s
+}
+
+/// The total volumes of [`volume_step_lines`]' steps (empty when `from == to`).
+pub fn volume_step_targets(from: f64, to: f64) -> Vec<f64> {
+    let mut out = Vec::new();
+    let mut v = from;
+    let sign = (to - from).signum();
+    while (to - v) * sign > 1e-12 {
+        let dv = VOLUME_STEP.min(VOLUME_STEP_REL * v.abs());
+        // the last step lands on the target; a remainder below a tenth of
+        // a step is folded into the previous one (no needless tiny step)
+        v = if (to - v) * sign <= dv * 1.1 { to } else { v + sign * dv };
+        out.push(v);
+    }
+    out
 }
 
 /// One rigid displacement of the beads for the energy route.

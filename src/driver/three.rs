@@ -1057,6 +1057,19 @@ pub fn run_prepared_job(scene: &Scene, model: ThreeModel, start_volume: f64, job
     let run = runner.run(job)?;
     let res = parse_results(&run.log)?;
     let stages = stage_records(&res);
+    if let Some(b) = res.series("burst").next() {
+        let v = b.get(1).copied().unwrap_or(f64::NAN);
+        let good = stages.iter().rev().nth(1);
+        return Err(TrimerError::NoSolution(format!(
+            "the trimer bursts: in the volume steps of job {} its throat lamella closed between V = {:.5} and V = {v:.5} (the surface crossed its mirror image, lowest free vertex {:.3e} on the wrong side: h < 0), so no trimer exists at the requested volume on this branch (last step that held: E = {:.6}, P = {:.5}; {} continuation and volume steps)",
+            job.name,
+            good.map_or(f64::NAN, |st| st.volume),
+            b.get(2).copied().unwrap_or(f64::NAN),
+            good.map_or(f64::NAN, |st| st.energy),
+            good.map_or(f64::NAN, |st| st.pressure),
+            stages.len()
+        )));
+    }
     if let Some(f) = res.series("fail").next() {
         return Err(TrimerError::NotConverged {
             reason: format!(
