@@ -97,7 +97,7 @@ fn level0_groomed_retry_is_recorded() {
 }
 
 /// The measured failing scene, real run, with the anchor switched off
-/// (`volume_anchor: None`: the continuation goes to V = 0.15 directly, as
+/// (`anchor: None`: the continuation goes to V = 0.15 directly, as
 /// before the Newton volume steps existed; about 40 s). Its end is off
 /// equilibrium (E -1.5887 against the stepped equilibrium -1.670 at level
 /// 0), level 0's Newton aborts, the groomed retry too: the result must be
@@ -110,7 +110,7 @@ fn trimer_v015_s12_01_direct_continuation_fails_typed() {
     let keep = std::env::var_os("TRIMER_KEEP").map(PathBuf::from);
     let runner = ProcessRunner::locate(None, Precision::Double, keep).expect("evolver installed");
     let sc = scene(0.15, 0.1);
-    let set = ThreeSettings { levels: 1, eigen: false, volume_anchor: None, ..ThreeSettings::for_scene(&sc) };
+    let set = ThreeSettings { levels: 1, eigen: false, anchor: None, ..ThreeSettings::for_scene(&sc) };
     match run_levels(&sc, &EvolverOptions::default(), &set, &runner) {
         Err(TrimerError::NotConverged { reason }) => {
             assert!(reason.contains("`three`") && reason.contains("`three_groomed`"), "{reason}");
@@ -118,4 +118,27 @@ fn trimer_v015_s12_01_direct_continuation_fails_typed() {
         Ok(run) => panic!("the direct continuation was measured to fail here; it returned levels {:?}", run.levels.iter().map(|l| (l.energy, l.pressure)).collect::<Vec<_>>()),
         Err(e) => panic!("expected NotConverged from both level-0 attempts, got {e}"),
     }
+}
+
+/// A level whose numbers are finite but absurd (the diverged Newton of the
+/// direct continuation at s12 = 0.15, V = 0.2 printed E = 6e12, V = 6e9 for
+/// level 0) is a blow-up error, retried grooming first like any level-0
+/// blow-up, and never passed on to the next level.
+#[test]
+fn absurd_level_numbers_are_a_blow_up() {
+    let names = RefCell::new(Vec::new());
+    let runner = FnRunner::new(|job: &EvolverJob| {
+        names.borrow_mut().push(job.name.clone());
+        Ok(trimer::runner::EvolverRun {
+            log: "TRIMER level 0 5994187502811.4443 6088455363.9595385 3.57 5.93 1.2e-4 1536 10 3.3e12 1.8e13 1 0 0 11.9\nTRIMER done 1\n".into(),
+            ..Default::default()
+        })
+    });
+    let sc = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.2), Morphology::Trimer).unwrap();
+    let set = ThreeSettings { levels: 1, eigen: false, ..ThreeSettings::for_scene(&sc) };
+    match run_levels(&sc, &EvolverOptions::default(), &set, &runner) {
+        Err(TrimerError::NotConverged { reason }) => assert!(reason.contains("blew up") && reason.contains("after 40 more grooming blocks"), "{reason}"),
+        r => panic!("expected a blow-up error, got {:?}", r.map(|r| r.levels.len())),
+    }
+    assert_eq!(*names.borrow(), ["three", "three_groomed"]);
 }

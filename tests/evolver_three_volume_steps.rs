@@ -9,7 +9,7 @@
 
 use std::path::PathBuf;
 
-use trimer::datafile::three::{VOLUME_STEP, VOLUME_STEP_REL, volume_step_targets};
+use trimer::datafile::three::{GAP_STEP, VOLUME_STEP, VOLUME_STEP_REL, volume_step_targets};
 use trimer::driver::EvolverOptions;
 use trimer::driver::three::{TRIMER_VOLUME_ANCHOR, ThreeSettings, build_job, run_levels};
 use trimer::runner::{Precision, ProcessRunner};
@@ -62,12 +62,47 @@ fn script_steps_the_volume_only_below_the_anchor() {
     for c in ["not on_constraint 1", "not on_constraint 2", "not on_constraint 4", "not on_constraint 5"] {
         assert!(script.contains(c), "{sq}");
     }
-    for (v, ctl) in [(0.2, Control::Volume(0.2)), (0.22, Control::Volume(0.22)), (0.15, Control::Pressure(-6.9))] {
+    // At the anchor itself, and in pressure control, nothing is stepped;
+    // above the anchor's volume the steps go up.
+    for (v, ctl) in [(0.2, Control::Volume(0.2)), (0.15, Control::Pressure(-6.9))] {
         let mut sc = scene(v);
         sc.control = ctl;
         let job = build_job(&sc, &opts, &ThreeSettings::for_scene(&sc)).unwrap();
-        assert!(!job.script.contains("vstep("), "{ctl:?}");
+        assert!(!job.script.contains("vstep(") && !job.script.contains("bstep("), "{ctl:?}");
     }
+    let up = build_job(&scene(0.22), &opts, &ThreeSettings::for_scene(&scene(0.22))).unwrap();
+    assert_eq!(up.script.lines().filter(|l| l.contains("; vstep(")).count(), volume_step_targets(0.2, 0.22).len());
+}
+
+/// Another gap: the datafile is the anchor's (beads at s12 = 0.1), the
+/// continuation and level 0 run there, then Newton bead steps of at most
+/// `GAP_STEP` move the beads to the scene's gaps (bead 3 kept touching) and
+/// their displacements add up to the scene's bead positions.
+#[test]
+fn script_moves_the_beads_from_the_anchor_gaps() {
+    let sc = Scene::three_beads(Gaps3 { s12: 0.15, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.18), Morphology::Trimer).unwrap();
+    let job = build_job(&sc, &EvolverOptions::default(), &ThreeSettings::for_scene(&sc)).unwrap();
+    let param = |name: &str| -> f64 {
+        let l = job.datafile.lines().find(|l| l.starts_with(&format!("PARAMETER {name} = "))).unwrap();
+        l.rsplit(' ').next().unwrap().parse().unwrap()
+    };
+    let anchor = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.2), Morphology::Trimer).unwrap();
+    assert!((param("b2x") - anchor.beads[1].center.x).abs() < 1e-15 && (param("b3y") - anchor.beads[2].center.y).abs() < 1e-15);
+    let val = |l: &str, key: &str| -> f64 { l.split(&format!("{key} := ")).nth(1).unwrap().split(';').next().unwrap().parse().unwrap() };
+    let steps: Vec<&str> = job.script.lines().filter(|l| l.ends_with("bstep();")).collect();
+    assert_eq!(steps.len(), (0.05 / GAP_STEP).round() as usize);
+    let (mut x2, mut y3) = (param("b2x"), param("b3y"));
+    for l in &steps {
+        assert!(val(l, "m2x") > 0.0 && val(l, "m2x") <= GAP_STEP / 2.0 * (1.0 + 1e-9), "{l}");
+        assert!((val(l, "m1x") + val(l, "m2x")).abs() < 1e-15, "{l}");
+        x2 += val(l, "m2x");
+        y3 += val(l, "m3y");
+    }
+    assert!((x2 - sc.beads[1].center.x).abs() < 1e-14 && (y3 - sc.beads[2].center.y).abs() < 1e-14, "{x2} {y3}");
+    // volume first (at the anchor gaps), then the beads
+    let first_b = job.script.find("bstep();").unwrap();
+    let last_v = job.script.rfind("; vstep(").unwrap();
+    assert!(last_v < first_b);
 }
 
 /// At V = 0.195 (one step from the anchor) both routes work: the direct
@@ -85,7 +120,7 @@ fn volume_step_lands_on_the_direct_continuation_state() {
     let r = runner();
     let base = ThreeSettings { levels: 0, eigen: false, ..ThreeSettings::for_scene(&sc) };
     let stepped = run_levels(&sc, &opts, &base, &r).expect("stepped run");
-    let direct = run_levels(&sc, &opts, &ThreeSettings { volume_anchor: None, ..base.clone() }, &r).expect("direct run");
+    let direct = run_levels(&sc, &opts, &ThreeSettings { anchor: None, ..base.clone() }, &r).expect("direct run");
     assert!(stepped.stages.len() > direct.stages.len(), "the stepped run records its volume step as a stage");
     let (a, b) = (&stepped.levels[0], &direct.levels[0]);
     // (level 0 runs one convergence cycle and may report its tangential
@@ -154,7 +189,7 @@ fn burst_below_the_branch_end_is_a_typed_no_solution() {
     let runner = trimer::runner::ReplayRunner::new(&dir).unwrap();
     match run_levels(&sc, &EvolverOptions::default(), &set, &runner) {
         Err(trimer::error::TrimerError::NoSolution(m)) => {
-            assert!(m.contains("bursts") && m.contains("V = 0.09471") && m.contains("V = 0.09282"), "{m}");
+            assert!(m.contains("bursts") && m.contains("lamella closed") && m.contains("V = 0.09471") && m.contains("V = 0.09282"), "{m}");
         }
         Ok(_) => panic!("a burst must not give a number"),
         Err(e) => panic!("expected NoSolution (burst), got {e}"),

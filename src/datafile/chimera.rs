@@ -421,6 +421,7 @@ pub fn files(scene: &Scene, model: &ChimeraModel, set: &ChimeraSettings, probe: 
         level0_cycles: 1,
         pre_newton_blocks: 0,
         volume_steps: None,
+        gap_steps: None,
     };
     let full = script(&model.three, &sspec)?;
     // The generated stages start at `stage := 1; ...` and the levels at

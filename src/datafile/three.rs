@@ -752,6 +752,10 @@ pub struct ScriptSpec {
     /// [`VOLUME_STEP`] each) move it to the second, and level 0 is converged
     /// again there. None: the continuation goes to the target directly.
     pub volume_steps: Option<(f64, f64)>,
+    /// After the volume steps: Newton bead steps from the first gap triple
+    /// (s12, s13, s23; the datafile's bead positions) to the second
+    /// ([`gap_step_lines`]). None: the beads stay where the datafile has them.
+    pub gap_steps: Option<([f64; 3], [f64; 3])>,
 }
 
 impl ScriptSpec {
@@ -857,12 +861,19 @@ pub fn script(model: &ThreeModel, spec: &ScriptSpec) -> Result<String> {
     // after the half model's pre-Newton grooming) made the first Newton step
     // of level 1 end in evolver's ERROR 2552 (hessian setup) after failing
     // to project onto the guard. The level checks report any vertex inside a bead.
-    let steps = match spec.volume_steps {
-        Some((from, to)) => {
-            levels.push_str(&volume_step_procedures(model, SQUEEZE_TOL));
-            format!("\n{}converge_level(); ", volume_step_lines(from, to, model.kind.copies()))
+    let steps = if spec.volume_steps.is_some() || spec.gap_steps.is_some() {
+        levels.push_str(&volume_step_procedures(model, SQUEEZE_TOL));
+        let mut st = String::from("\n");
+        if let Some((from, to)) = spec.volume_steps {
+            st.push_str(&volume_step_lines(from, to, model.kind.copies()));
         }
-        None => String::new(),
+        if let Some((from, to)) = spec.gap_steps {
+            st.push_str(&gap_step_lines(from, to, 501)?);
+        }
+        st.push_str("converge_level(); ");
+        st
+    } else {
+        String::new()
     };
     levels.push_str(&format!(
         "level := 0; {}max_cycles := {}; converge_level(); {steps}checks(); level_out(); dump \"{}\";\n",
@@ -1042,32 +1053,87 @@ pub fn volume_step_procedures(model: &ThreeModel, squeeze_tol: f64) -> String {
     // that mirror) from each mirror plane, on the modelled side positive.
     // Below zero the surface has passed through its own mirror image: for
     // z = 0 that is the throat lamella closing (h < 0), the trimer's burst.
-    s.push_str("minmirror := 0;\nprocedure mirrorcheck() {\n  minmirror := 1e9;\n");
+    s.push_str("minmirror := 0; mirrorhit := 0;\nprocedure mirrorcheck() {\n  minmirror := 1e9; mirrorhit := 0;\n");
     for m in &model.mirrors {
         let n = m.normal;
         s.push_str(&format!(
-            "  foreach vertex vv where {} and not on_constraint {} do {{ dd := ({})*vv.x + ({})*vv.y + ({})*vv.z; if dd < minmirror then minmirror := dd; }};\n",
+            "  foreach vertex vv where {} and not on_constraint {} do {{ dd := ({})*vv.x + ({})*vv.y + ({})*vv.z; if dd < minmirror then {{ minmirror := dd; mirrorhit := {}; }}; }};\n",
             model.caps.iter().map(|c| format!("not on_constraint {}", c.constraint)).collect::<Vec<_>>().join(" and "),
             m.constraint,
             num(n.x),
             num(n.y),
-            num(n.z)
+            num(n.z),
+            m.constraint
         ));
     }
     s.push_str("}\n");
-    s.push_str(
-        r#"procedure vstep(real vpart) {
-  body[1].target := vpart; recalc;
+    s.push_str(STEP_PROCEDURES);
+    s
+}
+
+/// `settle()` after a change of the target volume or of the bead positions:
+/// groom, Newton, squeeze, groom, Newton, then the checks. A crossed mirror
+/// prints `TRIMER burst stage V minmirror mirror_constraint`, a Newton that
+/// did not meet `h_tol` or a failed geometry check prints `TRIMER fail`;
+/// both stop the run. `vstep(v)` sets the part's target volume, `bstep()`
+/// moves the beads by (m1x, 0), (m2x, 0), (m3x, m3y) (`move_beads`); each
+/// then settles.
+const STEP_PROCEDURES: &str = r#"procedure settle() {
   relax(2); newton(); squeeze(); relax(2); newton();
   checks(); report(); mirrorcheck();
   printf "TRIMER vstep %d %d %d %.6g %.17g\n", stage, nsqueeze, hsteps, images*hde, minmirror;
-  if minmirror < 0 then { printf "TRIMER burst %d %.17g %.17g\n", stage, images*body[1].volume, minmirror; quit 0; };
+  if minmirror < 0 then { printf "TRIMER burst %d %.17g %.17g %d\n", stage, images*body[1].volume, minmirror, mirrorhit; quit 0; };
   if hcap == 1 then { printf "TRIMER fail %d %.17g %.17g %.17g\n", stage, minclear, minpole, images*body[1].volume; quit 0; };
   stagecheck();
 }
-"#,
-    );
-    s
+procedure vstep(real vpart) {
+  body[1].target := vpart; recalc;
+  settle();
+}
+procedure bstep() {
+  move_beads();
+  settle();
+}
+"#;
+
+/// Largest change of a gap per Newton bead step ([`gap_step_lines`]).
+/// Measured from the converged level-0 trimer at s12 = 0.1, V = 0.2
+/// (quarter model, bead 3 touching): steps of 0.01 in s12 failed at
+/// s12 = 0.14 (first Newton step indefinite, index 11; with 10 grooming
+/// blocks per step at 0.16); steps of 0.0025 went on to s12 = 0.1775.
+pub const GAP_STEP: f64 = 0.0025;
+
+/// Newton bead steps that move the beads from gaps `from` to gaps `to`:
+/// gaps interpolated linearly (at most [`GAP_STEP`] per step in any gap),
+/// the bead centres of each intermediate triple placed as in
+/// `Scene::three_beads`, each step a `stage := k; m1x := ...; bstep();`
+/// line (stage numbers from `first_stage`). The mesh moves with the beads
+/// (`move_beads`), then settles.
+pub fn gap_step_lines(from: [f64; 3], to: [f64; 3], first_stage: usize) -> Result<String> {
+    let dg = (0..3).map(|k| (to[k] - from[k]).abs()).fold(0.0, f64::max);
+    let n = if dg < 1e-12 { 0 } else { (dg / GAP_STEP - 1e-9).ceil().max(1.0) as usize };
+    let centres = |t: f64| -> Result<Vec<Point3<f64>>> {
+        let g: Vec<f64> = (0..3).map(|k| from[k] + t * (to[k] - from[k])).collect();
+        // (the placement does not depend on the angle, volume or morphology)
+        let sc = Scene::three_beads(crate::scene::Gaps3 { s12: g[0], s13: g[1], s23: g[2] }, 5.0, crate::scene::Control::Volume(1.0), Morphology::Trimer)?;
+        Ok(sc.beads.iter().map(|b| b.center).collect())
+    };
+    let mut prev = centres(0.0)?;
+    let mut s = String::new();
+    for k in 1..=n {
+        let c = centres(k as f64 / n as f64)?;
+        let m = |i: usize| c[i] - prev[i];
+        s.push_str(&format!(
+            "stage := {}; m1x := {}; m2x := {}; m3x := {}; m3y := {}; bstep();\n",
+            first_stage + k - 1,
+            num(m(0).x),
+            num(m(1).x),
+            num(m(2).x),
+            num(m(2).y)
+        ));
+        prev = c;
+    }
+    Ok(s)
 }
 
 /// The Newton volume steps from total volume `from` to `to` (totals; the

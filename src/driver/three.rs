@@ -39,13 +39,29 @@ pub const THETA_START_DEG: f64 = 50.0;
 /// contact at 5 deg); from 20 deg it stays next to bead 3 (y = 0.70).
 pub const DIMER_THETA_START_DEG: f64 = 20.0;
 
-/// The total volume the trimer's continuation aims at when a smaller one is
-/// asked for (`ThreeSettings::volume_anchor`). The direct continuation from
-/// 50 degrees ends off equilibrium below about V = 0.195 at s12 = 0.1 (at
-/// V = 0.15 with E = -1.5887, P = -7.554, where the Newton volume steps
-/// from 0.2 reach the equilibrium E = -1.67003, P = -6.8993 at level 0);
-/// at 0.2 it converges for s12 in [0.05, 0.15] (measured).
-pub const TRIMER_VOLUME_ANCHOR: f64 = 0.2;
+/// The scene the trimer's cold start is built for when another one is asked
+/// for (`ThreeSettings::anchor`): the paper's reference gaps and volume,
+/// where the continuation from 50 degrees ends at equilibrium. Away from it
+/// the direct continuation ends off equilibrium and level 0's Newton
+/// diverges: at s12 = 0.1 below about V = 0.195 (at V = 0.15 it ended at
+/// E = -1.5887, P = -7.554, against the equilibrium E = -1.67003,
+/// P = -6.8993 that the Newton volume steps from the anchor reach at level
+/// 0), and at s12 = 0.15, V = 0.2 (E -1.8016 against -1.8202; level 0 blew
+/// up). From the anchor, Newton volume steps and then Newton bead steps
+/// reach those scenes (measured).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Anchor {
+    /// Gaps s12, s13, s23.
+    pub gaps: [f64; 3],
+    /// Total volume.
+    pub volume: f64,
+}
+
+/// The default [`Anchor`]: s12 = 0.1, bead 3 touching, V = 0.2.
+pub const TRIMER_ANCHOR: Anchor = Anchor { gaps: [0.1, 0.0, 0.0], volume: 0.2 };
+
+/// The total volume of [`TRIMER_ANCHOR`].
+pub const TRIMER_VOLUME_ANCHOR: f64 = TRIMER_ANCHOR.volume;
 
 /// Tunable settings of a three-bead run (defaults are what was measured to work).
 #[derive(Clone, Debug, PartialEq)]
@@ -82,11 +98,13 @@ pub struct ThreeSettings {
     /// stages run on 384 facets and the late ones on 1536 (measured:
     /// README.md, last section; not the default).
     pub refine_before_stage: Option<usize>,
-    /// Volume control of a trimer below this total volume: the continuation
-    /// goes to this volume, level 0 converges there, and Newton volume steps
-    /// (`datafile::three::volume_step_procedures`) take it down to the target
-    /// at level 0. None: the continuation goes to every target directly.
-    pub volume_anchor: Option<f64>,
+    /// Volume control of a trimer at another scene than this one: the start
+    /// surface and the continuation are built for the anchor, level 0
+    /// converges there, then Newton volume steps and Newton bead steps
+    /// (`datafile::three::{volume_step_lines, gap_step_lines}`) take it to
+    /// the scene's volume and gaps at level 0. None: the continuation goes
+    /// to every scene directly.
+    pub anchor: Option<Anchor>,
 }
 
 impl Default for ThreeSettings {
@@ -108,7 +126,7 @@ impl Default for ThreeSettings {
             level0_cycles: 1,
             pre_newton_blocks: None,
             refine_before_stage: None,
-            volume_anchor: Some(TRIMER_VOLUME_ANCHOR),
+            anchor: Some(TRIMER_ANCHOR),
         }
     }
 }
@@ -376,8 +394,25 @@ pub fn build_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings) -> R
         Some(kind) => ThreeModel::new(scene, kind)?,
         None => ThreeModel::for_scene(scene, opts.full)?,
     };
-    let mesh = trimer_start(&model, &set.start)?;
-    let ck = check_start(&model, &mesh, &set.start);
+    // Volume control of a trimer away from the anchor: the datafile and the
+    // continuation are the anchor's (same model kind), then steps.
+    let target_gaps = scene.gaps3().map(|g| g.as_array());
+    let anchored = match (scene.control, scene.morphology, set.anchor, target_gaps) {
+        (Control::Volume(v), Morphology::Trimer, Some(a), Some(g)) => {
+            let same = (0..3).all(|k| (g[k] - a.gaps[k]).abs() < 1e-9) && (v - a.volume).abs() < 1e-12;
+            (!same).then_some((a, v, g))
+        }
+        _ => None,
+    };
+    let built = match anchored {
+        Some((a, _, _)) => {
+            let sc = Scene::three_beads(crate::scene::Gaps3 { s12: a.gaps[0], s13: a.gaps[1], s23: a.gaps[2] }, scene.theta0_deg, Control::Volume(a.volume), scene.morphology)?;
+            ThreeModel::new(&sc, model.kind)?
+        }
+        None => model.clone(),
+    };
+    let mesh = trimer_start(&built, &set.start)?;
+    let ck = check_start(&built, &mesh, &set.start);
     if !(ck.min_clearance > 0.0 && ck.max_sphere_error < 1e-9 && ck.volume_part > 0.0) {
         return Err(TrimerError::NoSolution(format!("trimer start surface failed its checks: {ck:?}")));
     }
@@ -396,27 +431,24 @@ pub fn build_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings) -> R
             scene.theta0_deg,
             scene.control,
             model.kind
-        ),
+        ) + &anchored.map_or(String::new(), |(a, _, _)| format!("; built at the anchor gaps {:?}, V = {} and stepped there at level 0", a.gaps, a.volume)),
         guards: true,
     };
-    let fe = datafile(&model, &mesh, &spec)?;
+    let fe = datafile(&built, &mesh, &spec)?;
     // Pressure control: the volume continuation runs at the start volume, then
     // secant steps in volume find the requested pressure, then it is fixed.
-    // Volume control of a trimer below the anchor: continuation to the
-    // anchor, then Newton volume steps at level 0.
-    let volume_steps = match (scene.control, scene.morphology, set.volume_anchor) {
-        (Control::Volume(v), Morphology::Trimer, Some(anchor)) if v < anchor => Some((anchor, v)),
-        _ => None,
-    };
-    let continuation_target = match volume_steps {
-        Some((anchor, _)) => anchor / copies,
+    let continuation_target = match anchored {
+        Some((a, _, _)) => a.volume / copies,
         None if pressure_control => ck.volume_part,
         None => target,
     };
     let stages = continuation(set.theta_start_deg, ck.volume_part, scene.theta0_deg, continuation_target, set.stages);
-    let mut sspec = script_spec(&model, set, stages, pressure_control.then_some(target), scene);
-    sspec.volume_steps = volume_steps;
-    let mut cmd = script(&model, &sspec)?;
+    let mut sspec = script_spec(&built, set, stages, pressure_control.then_some(target), scene);
+    if let Some((a, v, g)) = anchored {
+        sspec.volume_steps = ((v - a.volume).abs() > 1e-12).then_some((a.volume, v));
+        sspec.gap_steps = (0..3).any(|k| (g[k] - a.gaps[k]).abs() >= 1e-9).then_some((a.gaps, g));
+    }
+    let mut cmd = script(&built, &sspec)?;
     if let Some(k) = set.refine_before_stage {
         let at = format!("\nstage := {k}; ");
         if !cmd.contains(&at) {
@@ -453,6 +485,7 @@ fn script_spec(model: &ThreeModel, set: &ThreeSettings, stages: Vec<crate::dataf
         level0_cycles: set.level0_cycles,
         pre_newton_blocks: set.pre_newton_blocks.unwrap_or(if model.kind == ModelKind::Quarter { 0 } else { ASYM_PRE_NEWTON_BLOCKS }),
         volume_steps: None,
+        gap_steps: None,
     }
 }
 
@@ -500,7 +533,7 @@ fn run_level0(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, runner:
             let mut run = run_first_job(scene, opts, &groomed, runner, "three_groomed").map_err(|e2| TrimerError::NotConverged {
                 reason: format!(
                     "level 0 failed with Newton right after the continuation ({e}) and after {ASYM_PRE_NEWTON_BLOCKS} more grooming blocks and weeding facets below {EAR_WEED_AREA:e} ({e2}); \
-                     the continuation's end state is not close to an equilibrium (measured at V = 0.15, s12 = 0.1: the outer 12 meniscus still recedes into the gap and free vertices run onto the guards; README.md, last section)"
+                     the continuation's end state is probably not close to an equilibrium (measured for the direct continuation at V = 0.15, s12 = 0.1 and at s12 = 0.15, V = 0.2, which is why scenes other than the anchor are reached by Newton steps from it: ThreeSettings::anchor)"
                 ),
             })?;
             if let Some(l) = run.levels.first_mut() {
@@ -620,6 +653,17 @@ fn parse_levels(scene: &Scene, model: &ThreeModel, res: &Results, run: &crate::r
         }
         if v.iter().any(|x| !x.is_finite()) {
             return Err(TrimerError::NotConverged { reason: format!("level {}: non-finite results {v:?} (the evolution blew up)", v[0]) });
+        }
+        // Finite but absurd: a diverged Newton leaves E and V orders of
+        // magnitude off (measured at s12 = 0.15, V = 0.2 by the direct
+        // continuation: level 0 printed E = 6e12, V = 6e9); such a level
+        // must not feed the next one.
+        let volume_off = match scene.control {
+            Control::Volume(vt) => (v[2] - vt).abs() > 1e-3 * vt,
+            Control::Pressure(_) => false,
+        };
+        if volume_off || v[1].abs() > 1e3 {
+            return Err(TrimerError::NotConverged { reason: format!("level {}: E = {:.4e}, V = {:.4e} (the evolution blew up)", v[0], v[1], v[2]) });
         }
         let dump = run.file(&outputs[k])?.to_string();
         let analysis = analyse_level(model, theta, v[3], &dump)?;
@@ -1060,11 +1104,17 @@ pub fn run_prepared_job(scene: &Scene, model: ThreeModel, start_volume: f64, job
     if let Some(b) = res.series("burst").next() {
         let v = b.get(1).copied().unwrap_or(f64::NAN);
         let good = stages.iter().rev().nth(1);
+        let what = if b.get(3).copied() == Some(crate::datafile::three::CON_PLANE_X as f64) {
+            "the surface crossed its mirror image in the plane x = 0".to_string()
+        } else {
+            "its throat lamella closed (the surface crossed its mirror image in the plane z = 0: h < 0)".to_string()
+        };
         return Err(TrimerError::NoSolution(format!(
-            "the trimer bursts: in the volume steps of job {} its throat lamella closed between V = {:.5} and V = {v:.5} (the surface crossed its mirror image, lowest free vertex {:.3e} on the wrong side: h < 0), so no trimer exists at the requested volume on this branch (last step that held: E = {:.6}, P = {:.5}; {} continuation and volume steps)",
+            "the trimer bursts: in the Newton steps of job {} (stage {}) {what}, at V = {v:.5} (lowest free vertex {:.3e} on the wrong side; the last step that held: V = {:.5}, E = {:.6}, P = {:.5}), so this branch of trimers does not reach the requested scene along the path from the anchor; {} continuation and step records",
             job.name,
-            good.map_or(f64::NAN, |st| st.volume),
+            b.first().copied().unwrap_or(f64::NAN),
             b.get(2).copied().unwrap_or(f64::NAN),
+            good.map_or(f64::NAN, |st| st.volume),
             good.map_or(f64::NAN, |st| st.energy),
             good.map_or(f64::NAN, |st| st.pressure),
             stages.len()

@@ -182,6 +182,7 @@ pub fn warm_script(scene: &Scene, model: &ThreeModel, hint: &TrimerHint, set: &T
         level0_cycles: set.level0_cycles,
         pre_newton_blocks: 0,
         volume_steps: None,
+        gap_steps: None,
     };
     let base = continue_script(model, &spec, 0, 0.0, false)?;
     let copies = model.kind.copies();
