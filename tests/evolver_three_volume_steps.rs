@@ -99,6 +99,10 @@ fn script_moves_the_beads_from_the_anchor_gaps() {
         y3 += val(l, "m3y");
     }
     assert!((x2 - sc.beads[1].center.x).abs() < 1e-14 && (y3 - sc.beads[2].center.y).abs() < 1e-14, "{x2} {y3}");
+    // all three beads touching (gaps from the scene carry roundoff of either sign)
+    let touching = Scene::three_beads(Gaps3 { s12: 0.0, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.2), Morphology::Trimer).unwrap();
+    let j0 = build_job(&touching, &EvolverOptions::default(), &ThreeSettings::for_scene(&touching)).expect("s12 = 0 is a valid scene");
+    assert_eq!(j0.script.lines().filter(|l| l.ends_with("bstep();")).count(), (0.1 / GAP_STEP).round() as usize);
     // volume first (at the anchor gaps), then the beads
     let first_b = job.script.find("bstep();").unwrap();
     let last_v = job.script.rfind("; vstep(").unwrap();

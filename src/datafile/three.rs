@@ -1113,7 +1113,8 @@ pub fn gap_step_lines(from: [f64; 3], to: [f64; 3], first_stage: usize) -> Resul
     let dg = (0..3).map(|k| (to[k] - from[k]).abs()).fold(0.0, f64::max);
     let n = if dg < 1e-12 { 0 } else { (dg / GAP_STEP - 1e-9).ceil().max(1.0) as usize };
     let centres = |t: f64| -> Result<Vec<Point3<f64>>> {
-        let g: Vec<f64> = (0..3).map(|k| from[k] + t * (to[k] - from[k])).collect();
+        // (touching pairs come out of `Scene::gaps3` as +-1e-16: clamp)
+        let g: Vec<f64> = (0..3).map(|k| (from[k] + t * (to[k] - from[k])).max(0.0)).collect();
         // (the placement does not depend on the angle, volume or morphology)
         let sc = Scene::three_beads(crate::scene::Gaps3 { s12: g[0], s13: g[1], s23: g[2] }, 5.0, crate::scene::Control::Volume(1.0), Morphology::Trimer)?;
         Ok(sc.beads.iter().map(|b| b.center).collect())
