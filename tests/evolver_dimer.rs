@@ -1,6 +1,7 @@
 //! The dimer in Surface Evolver (issue 4): the paper's dimer window at
-//! s12 = 0 by gradient flow and the two-level `solve` at V = 0.13 (with its
-//! Newton diagnostic), real runs (ignored) and replays of recorded runs.
+//! s12 = 0 by gradient flow and `solve` at V = 0.13 (flow, then Newton
+//! levels 0-2 with squeezed vertices merged), real runs (ignored) and
+//! replays of recorded runs.
 
 use std::path::PathBuf;
 
@@ -73,61 +74,77 @@ fn solve_dir() -> PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three/dimer_solve_V0.13")
 }
 
-/// What `solve --morphology dimer` must show at V = 0.13 (two levels of
-/// gradient flow, 1536 and 6144 facets in the quarter): a dimer at both
-/// levels, stationary with an open neck and of index 0 (quarter-symmetric
-/// modes); F13 = F23 > 0 agreeing between the levels to a few per cent, with
-/// an error estimate from the two levels; not converged in the Newton sense,
-/// and the recorded Newton diagnostic says where it fails: with the neck's
-/// contact line on bead 3 held, Newton converges and lowers E by little
-/// (the rest of the surface is stationary); released, one Newton step raises E.
+/// What `solve --morphology dimer` must show at V = 0.13: the level-0 flow
+/// stationary, then Newton levels 0, 1, 2 (1536, 6144, 24576 facets in the
+/// quarter before merging) each a discrete equilibrium (Newton to h_tol) of a
+/// dimer with an open neck, no free vertex inside a bead, index 0
+/// (quarter-symmetric modes); free vertices merged into the receding contact
+/// line at level 0 (without that Newton diverges); the finest level passes
+/// the trimer's confirming bar, so `converged`. Physics: F13 = F23 > 0, the
+/// level changes of F13 shrink with refinement, the error claim covers at
+/// least the extrapolation's own correction, and the independent
+/// contact-line route, extrapolated, agrees with the virtual work within
+/// the two claims.
 fn check_dimer_solve(runner: &dyn EvolverRunner) {
-    // About 3 min of CPU; the 10 min default timeout is too short on a loaded machine.
-    let opts = EvolverOptions { timeout: std::time::Duration::from_secs(1800), ..EvolverOptions::default() };
+    // About 5 min of CPU; the 10 min default timeout is too short on a loaded machine.
+    let opts = EvolverOptions { timeout: std::time::Duration::from_secs(2400), ..EvolverOptions::default() };
     let sol = trimer::driver::solve(&dimer_scene(0.13), &opts, runner).unwrap();
     eprintln!("{}", serde_json::to_string(&sol).unwrap());
     assert_eq!(sol.morphology, Morphology::Dimer);
-    assert!(!sol.converged);
-    assert_eq!(sol.refinements, Some(1));
-    assert_eq!(sol.facets, Some(6144));
+    assert!(sol.converged, "{:?}", sol.termination);
+    assert_eq!(sol.refinements, Some(2));
+    let facets = sol.facets.unwrap();
+    assert!(facets <= 24576 && facets > 24000, "facets {facets}");
     assert_eq!(sol.details["stable"], serde_json::json!(true));
+    assert_eq!(sol.details["dimer_outcome"], serde_json::json!("Stationary"));
     assert!((sol.volume - 0.13).abs() < 1e-12);
+    let num = |v: &serde_json::Value| v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"));
     let levels = sol.details["levels"].as_array().unwrap();
-    assert_eq!(levels.len(), 2);
-    let num = |v: &serde_json::Value| v.as_f64().unwrap();
-    for l in levels {
-        assert_eq!(l["dimer_outcome"], serde_json::json!("Stationary"), "{l}");
+    assert_eq!(levels.len(), 3);
+    for (k, l) in levels.iter().enumerate() {
+        assert_eq!(l["level"], serde_json::json!(k), "{l}");
         assert_eq!(l["hessian_index"], serde_json::json!(0), "{l}");
         assert!(num(&l["lowest_eigenvalue"]) > 0.0, "{l}");
+        assert!(num(&l["newton_last_de"]) <= 4e-12, "{l}");
+        assert!(num(&l["min_clearance"]) >= 0.0, "{l}");
+        assert!((num(&l["volume"]) - 0.13).abs() < 1e-8, "{l}");
         let d = num(&l["d"]);
         assert!(d > 0.01 && d < 0.5, "d {d}");
+        let z = num(&l["neck_z"]);
+        assert!(z > 0.1, "the neck closed: z {z}");
     }
+    assert!(num(&levels[0]["merges"]) > 0.0, "level 0 merged nothing: {}", levels[0]);
+    assert_eq!(levels[2]["confirmed"], serde_json::json!(true));
+    // The energy falls with refinement (a finer mesh approximates the minimum from above).
+    let e: Vec<f64> = levels.iter().map(|l| num(&l["energy"])).collect();
+    assert!(e[0] > e[1] && e[1] > e[2], "E by level {e:?}");
     // Mirror symmetry: F13 = F23; beads 1, 2 touch bead 3 through the liquid, so F13 > 0.
     let (f13, f23) = (sol.f13.unwrap(), sol.f23.unwrap());
     assert!((f13 - f23).abs() < 1e-9 * f13.abs(), "F13 {f13} F23 {f23}");
     assert!(f13 > 0.0, "F13 {f13}");
-    let (f13_0, f13_1) = (num(&levels[0]["F13"]), num(&levels[1]["F13"]));
-    assert!((f13_0 - f13_1).abs() < 0.05 * f13_1, "F13 by level {f13_0} {f13_1}");
-    // The estimate is the level change, and not smaller than it.
-    assert!(sol.error_estimate >= (f13_0 - f13_1).abs() / f13_1.abs() * (1.0 - 1e-12), "error {} vs F13 change", sol.error_estimate);
-    assert!(sol.error_estimate < 0.05, "error {}", sol.error_estimate);
-    let nt = &sol.details["newton"];
-    assert!(num(&nt["fixed_neck_last_de"]) <= 1e-10, "{nt}");
-    assert!(num(&nt["fixed_neck_de"]).abs() < 1e-4, "{nt}");
-    assert!(num(&nt["free_step_de"]) > 0.0, "{nt}");
+    let f: Vec<f64> = levels.iter().map(|l| num(&l["F13"])).collect();
+    assert!((f[2] - f[1]).abs() < (f[1] - f[0]).abs(), "F13 by level {f:?}");
+    // The claim covers at least the extrapolation's correction of the finest level.
+    let scale = f13.abs().max(sol.f12.abs());
+    assert!(sol.error_estimate * scale >= (f13 - f[2]).abs() * (1.0 - 1e-12), "error {} vs correction {}", sol.error_estimate, f13 - f[2]);
+    assert!(sol.error_estimate < 2e-3, "error {}", sol.error_estimate);
+    // Two routes: the contact-line F13, extrapolated, within both claims of the virtual work.
+    let (fc, fc_err, f13_err) = (num(&sol.details["F13_contact"]), num(&sol.details["F13_contact_error"]), num(&sol.details["F13_error"]));
+    assert!((fc - f13).abs() <= fc_err + f13_err, "F13 contact {fc} +- {fc_err} vs virtual work {f13} +- {f13_err}");
 }
 
-/// The real two-level solve (about 3 min CPU, 7-10 min on the shared machine). With TRIMER_RECORD=1 the run is
-/// kept under tests/data/three/dimer_solve_V0.13 for the replay test.
+/// The real solve (flow and three Newton levels; about 5 min CPU, longer on
+/// the shared machine). With TRIMER_RECORD=1 the run is kept under
+/// tests/data/three/dimer_solve_V0.13 for the replay test.
 #[test]
 #[ignore]
-fn acceptance_dimer_solve_two_levels() {
+fn acceptance_dimer_solve_newton_levels() {
     let keep = std::env::var_os("TRIMER_RECORD").is_some().then(solve_dir);
     let runner = ProcessRunner::locate(None, Precision::Double, keep).expect("evolver installed");
     check_dimer_solve(&runner);
 }
 
-/// `solve --morphology dimer` on the recorded V = 0.13 two-level run (default suite).
+/// `solve --morphology dimer` on the recorded V = 0.13 run (default suite).
 #[test]
 fn dimer_solve_replay() {
     check_dimer_solve(&trimer::runner::ReplayRunner::new(solve_dir()).unwrap());

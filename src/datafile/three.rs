@@ -1045,6 +1045,98 @@ pub fn volume_step_procedures(model: &ThreeModel, squeeze_tol: f64) -> String {
     s
 }
 
+/// Free vertices closer than this to a bead are merged into the contact
+/// line by [`mirror_squeeze_procedures`]' `squeeze_m()` (as [`SQUEEZE_TOL`]
+/// for the trimer). Measured on the dimer (V = 0.13, s12 = 0, theta0 = 5
+/// deg, quarter model): after Newton steps from the flow state, the first
+/// free rows ahead of the neck's receding contact line on bead 3 come to
+/// 1e-5..2e-4 from the sphere or inside it (down to -3.8e-4), while the
+/// clearances left after merging are 3e-4..5e-4.
+pub const MIRROR_SQUEEZE_TOL: f64 = 3e-4;
+
+/// Most Newton steps of `newton_sq()` at one call (merges restart the count
+/// of converged steps, not this cap).
+pub const NEWTON_SQ_MAX_STEPS: u32 = 20;
+
+/// Newton with merging of squeezed vertices, mirror planes included:
+/// evolver text defining `squeeze_m()`, `squeeze_all()` and `newton_sq()`
+/// (after the common procedures: `setsn`, `h_tol`, `hcap`, ...).
+///
+/// `squeeze_m()` is [`volume_step_procedures`]' `squeeze()` extended to the
+/// vertices on the mirror planes: every free vertex (on no cap constraint)
+/// within `squeeze_tol` of a bead, or inside it, is merged into its nearest
+/// contact-line neighbour on that bead (`delete edge`; the contact vertex
+/// survives) that lies on every mirror plane the free vertex lies on, so a
+/// contact vertex on a mirror stays on it and a free vertex on a mirror is
+/// merged only along that mirror (a vertex on two mirrors, the seam, is never
+/// merged). `nsqueeze` counts the vertices actually removed (from
+/// `vertex_count`). `squeeze_all()` repeats it until nothing merges (at most
+/// 10 rounds: a merge can bring another squeezed vertex next to the contact
+/// line). `newton_sq()` runs plain `hessian` steps with the special normal,
+/// each followed by `squeeze_all()`; a step that merged anything does not
+/// count as converged; it stops when a step changes E by at most `h_tol` with
+/// no merge, or after `max_steps` steps (then `hcap` = 1, as `newton()`).
+/// Totals: `nsteps` (steps), `nmerge_newton` (vertices merged).
+///
+/// The trimer's `squeeze()` skips the mirror planes; the dimer needs them:
+/// its receding contact line is the neck's on bead 3 in the mirror x = 0.
+pub fn mirror_squeeze_procedures(model: &ThreeModel, squeeze_tol: f64, max_steps: u32) -> String {
+    let free: Vec<String> = model.caps.iter().map(|c| format!("not on_constraint {}", c.constraint)).collect();
+    let mirrors: Vec<String> = model.mirrors.iter().map(|m| format!("(sqv.on_constraint {c} or not vv.on_constraint {c})", c = m.constraint)).collect();
+    let mut s = format!(
+        "squeeze_tol := {};\nnsqueeze := 0; sqb := 0; sqd := 0; sqe := 0; sqbest := 0; sqvc := 0; sqround := 0; sqn := 0; nsteps := 0; nmerge_newton := 0;\n",
+        num(squeeze_tol)
+    );
+    s.push_str("procedure squeeze_m() {\n  sqvc := vertex_count;\n");
+    s.push_str(&format!("  foreach vertex vv where {} do {{\n    sqb := 0; sqd := squeeze_tol;\n", free.join(" and ")));
+    for i in 0..3 {
+        let [cx, cy, cz] = center_params(i);
+        s.push_str(&format!("    dd := sqrt((vv.x-{cx})^2 + (vv.y-{cy})^2 + (vv.z-{cz})^2) - 1; if dd < sqd then {{ sqd := dd; sqb := {}; }};\n", i + 1));
+    }
+    s.push_str("    if sqb > 0 then {\n      sqbest := 1e30; sqe := 0;\n");
+    for i in 0..3 {
+        let cons: Vec<String> = model.caps.iter().filter(|c| c.bead == i).map(|c| format!("sqv.on_constraint {}", c.constraint)).collect();
+        if cons.is_empty() {
+            continue;
+        }
+        let mut cond = format!("sqv.id != vv.id and ({})", cons.join(" or "));
+        for m in &mirrors {
+            cond.push_str(" and ");
+            cond.push_str(m);
+        }
+        s.push_str(&format!(
+            "      if sqb == {} then foreach vv.edge sqedge do {{ foreach sqedge.vertex sqv where {cond} do {{ if sqedge.length < sqbest then {{ sqbest := sqedge.length; sqe := sqedge.id; }}; }}; }};\n",
+            i + 1
+        ));
+    }
+    s.push_str("      if sqe > 0 then delete edge[sqe];\n    };\n  };\n  nsqueeze := sqvc - vertex_count;\n}\n");
+    s.push_str(&format!(
+        r#"procedure squeeze_all() {{
+  sqround := 0; sqn := 0;
+  do {{ squeeze_m(); sqn := sqn + nsqueeze; sqround := sqround + 1; }} while (nsqueeze > 0) and (sqround < 10);
+  nsqueeze := sqn;
+}}
+procedure newton_sq() {{
+  setsn();
+  hessian_special_normal on;
+  nsteps := 0; nmerge_newton := 0; hde := 1e30;
+  while (nsteps < {max_steps}) and (hde > h_tol) do {{
+    e_prev := total_energy;
+    hessian;
+    hde := abs(total_energy - e_prev);
+    nsteps := nsteps + 1;
+    squeeze_all();
+    if nsqueeze > 0 then {{ nmerge_newton := nmerge_newton + nsqueeze; hde := 1e30; setsn(); }};
+  }};
+  hcap := 0;
+  if hde > h_tol then hcap := 1;
+  hessian_special_normal off;
+}}
+"#
+    ));
+    s
+}
+
 /// The Newton volume steps from total volume `from` to `to` (totals; the
 /// part's targets are `/ copies`), at most [`VOLUME_STEP`] each, as
 /// `stage := 300 + k; vstep(...)` lines (stage numbers 301, 302, ...).

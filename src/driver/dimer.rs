@@ -2,14 +2,13 @@
 //! coalesced next to bead 3, throat empty): the continuation from 20 deg of
 //! [`super::three`], then a gradient flow with the seam crossing tracked,
 //! classified as stationary, pop-out or snap-in, and probed with
-//! `crate::stability`; `solve` continues the flow on a once-refined mesh
-//! (level 1), probes both levels and estimates the error from the two.
-//! It returns a gradient-flow state (`converged: false`) because Newton does
-//! not converge on the dimer: the neck's contact line on bead 3 near the
-//! mirror x = 0 recedes under Newton by more than the distance to the first
-//! row of free vertices, folding the 5-degree wedge there ([`NewtonProbe`]
-//! records this on every solve). Also owns the dimer's `fe/` job
-//! ([`reference_scene`], [`solve_job`]).
+//! `crate::stability`. `solve` then converges the flow state by Newton at
+//! levels 0, 1, 2 (refined once per level), merging the free vertices the
+//! neck's receding contact line on bead 3 squeezes onto the sphere
+//! (`datafile::three::mirror_squeeze_procedures`: the neck is in the mirror
+//! x = 0, so mirror vertices are merged too, along their mirror), probes
+//! every level and extrapolates the forces over the levels. Also owns the
+//! dimer's `fe/` job ([`reference_scene`], [`solve_job`]).
 
 use std::time::Instant;
 
@@ -17,8 +16,10 @@ use nalgebra::Vector3;
 use serde::Serialize;
 
 use super::EvolverOptions;
-use super::bridge::estimate;
-use super::three::{LevelAnalysis, ThreeSettings, analyse_level, build_job, job_timeout, stage_records};
+use super::three::{
+    CONTACT_LINE_RATIO, LevelAnalysis, LevelEstimate, ThreeSettings, VIRTUAL_WORK_RATIO, VIRTUAL_WORK_RATIO_BOUNDS, analyse_level, build_job, job_timeout, richardson,
+    richardson_bounded, stage_records,
+};
 use crate::datafile::three::ThreeModel;
 use crate::dump::parse_results;
 use crate::error::{Result, TrimerError};
@@ -43,23 +44,28 @@ pub enum DimerOutcome {
 }
 
 const DIMER_DUMP: &str = "dimer_flow.dmp";
-const DIMER_DUMP_L1: &str = "dimer_L1.dmp";
 /// Relaxation blocks of the dimer flow at level 0 (measured: at V = 0.13 the
 /// neck leaves the guards after about 50).
 pub const DIMER_SOLVE_BLOCKS: u32 = 50;
-/// Relaxation blocks at level 1 (6144 facets) in `solve` (measured at
-/// V = 0.13: E settles to about 1e-5 and no free vertex rests on a guard
-/// after about 12; the neck's contact line on bead 3 still creeps, by about
-/// 2e-4 in z per block at 16, 1.3e-4 at 24).
-pub const DIMER_L1_BLOCKS: u32 = 16;
+/// Finest Newton level of `solve` (levels 0, 1, 2: 1536, 6144, 24576 facets
+/// in the quarter before merging), capped by `--max-refinements`.
+pub const DIMER_MAX_LEVEL: u32 = 2;
+/// Grooming after each refinement before Newton: `relax(6)` (6 x (g 20, u,
+/// V) + g 20). Measured at V = 0.13: straight after `r` (volume off by
+/// 2.7e-4, free vertices 2.4e-4 from bead 3) the first Newton step diverges
+/// (E to 1e25); after 6 blocks Newton converges in 4-5 steps.
+pub const DIMER_REFINE_RELAX: u32 = 6;
+/// Confirming cycles (groom, Newton, g block, Newton) per level: one at
+/// level 0, which creeps tangentially (E falls by 2.5e-6 per cycle, the
+/// neck's contact line by 3-7e-4 in z, and never meets the bar, like the
+/// trimer's level 0), up to three at refined levels.
+pub const DIMER_L0_CYCLES: u32 = 1;
+pub const DIMER_MAX_CYCLES: u32 = 3;
 
 /// Largest seam movement over the second half of a flow that counts as stationary.
 pub const DIMER_STATIONARY_TOL: f64 = 2e-3;
 /// Seam distance from bead 3 below which the dimer's neck counts as closed.
 pub const DIMER_NECK_CLOSED: f64 = 2e-3;
-/// Contact-line vertices on bead 3 closer than this to the mirror x = 0 are
-/// the neck's contact line (held fixed in the Newton diagnostic).
-pub const DIMER_NECK_HALF_WIDTH: f64 = 0.1;
 
 /// One level of a dimer flow: blocks of (10 x (g, u, V) + g) at fixed V and
 /// theta0 with the one-sided guards on, then a stability probe (surface
@@ -76,9 +82,6 @@ pub struct DimerLevel {
     pub pressure: Vec<f64>,
     /// Free vertices resting on a guard after every block.
     pub guard_hits: Vec<usize>,
-    /// Height z of the neck's contact line on bead 3 in the mirror x = 0
-    /// after every block (level 1 only; empty at level 0).
-    pub neck_z: Vec<f64>,
     pub outcome: DimerOutcome,
     /// The probe of the level's final state (quarter-symmetric modes only), or why it failed.
     pub stability: std::result::Result<crate::stability::Stability, String>,
@@ -95,40 +98,65 @@ impl DimerLevel {
     }
 }
 
-/// What Newton does on the finest flow state (guards released), as evidence
-/// for why the dimer is reported as a gradient-flow state.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
-pub struct NewtonProbe {
-    /// Newton (plain `hessian`) with the neck's contact-line vertices on bead
-    /// 3 (within [`DIMER_NECK_HALF_WIDTH`] of x = 0) held fixed: total change
-    /// of E from the flow state, |dE| of its last step, and its step count.
-    pub fixed_neck_de: f64,
-    pub fixed_neck_last_de: f64,
-    pub fixed_neck_steps: u32,
-    /// Then one free `hessian` step (neck released): its change of E (a
-    /// positive value means the quadratic model failed), the smallest free
-    /// vertex clearance after it (negative: inside a bead), and how far the
-    /// neck's contact line in the mirror moved along z.
-    pub free_step_de: f64,
-    pub free_step_min_clearance: f64,
-    pub free_step_neck_dz: f64,
+/// One Newton level of a dimer solve: the flow state (level 0) or the
+/// refined previous level, groomed ([`DIMER_REFINE_RELAX`]), converged by
+/// `newton_sq()` (Newton with squeezed vertices merged into the contact
+/// line, mirrors included) and confirming cycles, guards released.
+#[derive(Clone, Debug)]
+pub struct NewtonLevel {
+    pub level: u32,
+    /// Whole-surface energy and volume, and the pressure.
+    pub energy: f64,
+    pub volume: f64,
+    pub pressure: f64,
+    /// Smallest clearance of a free vertex from a bead (negative: inside).
+    pub min_clearance: f64,
+    /// Newton steps of the level's first `newton_sq()`, and of its last.
+    pub first_steps: u32,
+    pub last_steps: u32,
+    /// |dE| of the last Newton step (whole surface; at most `h_tol` x 4 when met).
+    pub last_de: f64,
+    /// |dE| over the last confirming g block and Newton (whole surface).
+    pub confirm_de: f64,
+    pub cycles: u32,
+    /// The last Newton met `h_tol` (a discrete equilibrium of the mesh).
+    pub newton_met_tol: bool,
+    /// The confirming pass changed E by less than max(1e-9 |E|, 1e-2 |E -
+    /// E_previous level|) (the trimer's bar; level 0 compares with the flow).
+    pub confirmed: bool,
+    /// Free vertices merged into the contact lines at this level.
+    pub merges: u32,
+    /// Height z of the neck's contact line on bead 3 in the mirror x = 0.
+    pub neck_z: f64,
+    /// Evolver's CPU clock at the end of the level.
+    pub clock: f64,
+    pub stability: std::result::Result<crate::stability::Stability, String>,
+    pub analysis: LevelAnalysis,
 }
 
-impl NewtonProbe {
-    /// Newton with the neck held fixed met the step tolerance.
-    pub fn fixed_neck_converged(&self, h_tol: f64) -> bool {
-        self.fixed_neck_last_de <= h_tol
+impl NewtonLevel {
+    /// Still a dimer: the seam crossing lies between the line of centres 12
+    /// and bead 3, at least [`DIMER_NECK_CLOSED`] from bead 3 (open neck).
+    pub fn is_dimer(&self) -> bool {
+        self.analysis.morphology == Morphology::Dimer && self.analysis.d.is_some_and(|d| d > DIMER_NECK_CLOSED)
+    }
+    /// Newton met its tolerance, the confirming pass met the bar, no free
+    /// vertex inside a bead, and still a dimer.
+    pub fn converged(&self) -> bool {
+        self.newton_met_tol && self.confirmed && self.min_clearance >= 0.0 && self.is_dimer()
     }
 }
 
-/// Gradient flow of a dimer over one or two levels (see [`DimerLevel`]).
+/// Gradient flow of a dimer at level 0 and, for `solve`, the Newton levels after it.
 #[derive(Clone, Debug)]
 pub struct DimerFlow {
-    /// Level 0 (the continuation mesh, 1536 facets in the quarter), then
-    /// level 1 (refined once) if asked for.
+    /// The flow at level 0 (the continuation mesh, 1536 facets in the quarter).
     pub levels: Vec<DimerLevel>,
-    /// Newton diagnostic on the finest level (two-level flows only).
-    pub newton: Option<NewtonProbe>,
+    /// Newton levels 0.. that ran to completion (empty for a flow-only job).
+    pub newton: Vec<NewtonLevel>,
+    /// The level whose Newton did not meet its tolerance within
+    /// [`crate::datafile::three::NEWTON_SQ_MAX_STEPS`] steps (the job stopped there).
+    pub newton_failed_at: Option<u32>,
     pub model: ThreeModel,
 }
 
@@ -136,11 +164,11 @@ impl DimerFlow {
     pub fn last(&self) -> &DimerLevel {
         self.levels.last().expect("a dimer flow has at least one level")
     }
-    /// The finest level's outcome.
+    /// The flow's outcome.
     pub fn outcome(&self) -> DimerOutcome {
         self.last().outcome
     }
-    /// Every level stationary with an open neck and of index 0.
+    /// The flow stationary with an open neck and of index 0.
     pub fn stable(&self) -> bool {
         self.levels.iter().all(DimerLevel::stable)
     }
@@ -173,16 +201,30 @@ fn guard_commands(set: bool) -> String {
     s
 }
 
+fn newton_dump(level: u32) -> String {
+    format!("dimer_N{level}.dmp")
+}
+
+fn newton_probe_prefix(level: u32) -> String {
+    format!("N{level}_")
+}
+
+const FLOW_PROBE_PREFIX: &str = "flow_";
+
 /// The generated dimer job (deterministic): the continuation of
 /// [`super::three::build_job`] followed by the dimer's relaxation, printing
-/// `TRIMER` result lines: the level-0 flow of `blocks` blocks and its dump;
-/// with `l1_blocks`, the level-0 probe, one refinement and `l1_blocks` more
-/// blocks, its dump; then the stability probe of the last level (guards
-/// released) and, for two levels, the Newton diagnostic ([`NewtonProbe`]).
-/// With `l1_blocks = None` the script is the level-0 flow recorded for the
-/// window tests. `solve_job` is what `fe/dimer_*.fe`/`.cmd` hold.
-pub fn flow_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, blocks: u32, l1_blocks: Option<u32>) -> Result<(ThreeModel, EvolverJob, Vec<crate::stability::Probe>)> {
-    use crate::datafile::three::{CON_PLANE_X, con_sphere};
+/// `TRIMER` result lines: the level-0 flow of `blocks` blocks and its dump,
+/// then (guards released) the stability probe of the flow state. With
+/// `newton_to = Some(n)`, Newton levels 0..=n follow: level 0 from the flow
+/// state, level k > 0 after one refinement and [`DIMER_REFINE_RELAX`]
+/// grooming blocks; each converged by `newton_sq()` and confirming cycles
+/// (`TRIMER dlevel ...`), dumped (`dimer_N{k}.dmp`) and probed (prefix
+/// `N{k}_`). A Newton that misses `h_tol` prints `TRIMER newton_fail k`,
+/// writes the remaining dumps (unused) so the job's outputs exist, and ends
+/// the job. With `newton_to = None` the script is the level-0 flow recorded
+/// for the window tests. `solve_job` is what `fe/dimer_*.fe`/`.cmd` hold.
+pub fn flow_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, blocks: u32, newton_to: Option<u32>) -> Result<(ThreeModel, EvolverJob, Vec<crate::stability::Probe>)> {
+    use crate::datafile::three::{CON_PLANE_X, MIRROR_SQUEEZE_TOL, NEWTON_SQ_MAX_STEPS, con_sphere, mirror_squeeze_procedures};
     use crate::stability::{NormalField, Probe, script_fragment};
     if scene.morphology != Morphology::Dimer || !matches!(scene.control, Control::Volume(_)) || !scene.mirror_x() || opts.full {
         return Err(TrimerError::invalid("scene", scene.morphology, "a volume-controlled dimer with s13 = s23 (quarter model) for the dimer flow"));
@@ -200,50 +242,71 @@ for (kk := 0; kk < {blocks}; kk++) {{ relax(10); checks(); printf \"TRIMER flow 
 dump \"{DIMER_DUMP}\";\n"
     ));
     let mut probes = Vec::new();
-    let neck = format!("on_constraint {} and on_constraint {CON_PLANE_X}", con_sphere(2));
-    if let Some(b1) = l1_blocks {
-        let p0 = Probe { prefix: "L0_".into(), ..probe.clone() };
-        cmd.push_str(&guard_commands(false));
-        cmd.push_str(&script_fragment(&p0)?);
-        probes.push(p0);
-        cmd.push_str(&guard_commands(true));
-        cmd.push_str(&format!(
-            "neckz := 0; neckz0 := 0;\nprocedure level1_out() {{ foreach vertex vv where on_constraint 1 and on_constraint 2 do printf \"TRIMER seam1 %.17g\\n\", vv.y; foreach vertex vv where {neck} do printf \"TRIMER neck1 %.17g\\n\", vv.z; }}\n\
-r;\nlevel := 1;\n\
-for (kk := 0; kk < {b1}; kk++) {{ relax(10); checks(); printf \"TRIMER flow1 %.17g %.17g %.17g %d\\n\", images*total_energy, body[1].pressure, minclear, ghits; level1_out(); }};\n\
-dump \"{DIMER_DUMP_L1}\";\n"
-        ));
-    }
+    let mut outputs = vec![DIMER_DUMP.to_string()];
     cmd.push_str(&guard_commands(false));
-    cmd.push_str(&script_fragment(&probe)?);
-    probes.push(probe);
-    if l1_blocks.is_some() {
-        let held = format!("on_constraint {} and x < {}", con_sphere(2), crate::template::fmt_num(DIMER_NECK_HALF_WIDTH));
-        cmd.push_str(&format!(
-            "// Newton diagnostic: the neck's contact line held, then released for one step.\n\
-e_level := total_energy;\nfix vertices where {held};\n\
-hsteps := 0; hde := 1e30;\n\
-while (hsteps < max_hessian) and (hde > h_tol) do {{ e_prev := total_energy; hessian; hde := abs(total_energy - e_prev); hsteps := hsteps + 1; }};\n\
-printf \"TRIMER newton_fixed_neck %.17g %.17g %d\\n\", images*(total_energy - e_level), images*hde, hsteps;\n\
-unfix vertices where {held};\n\
-foreach vertex vv where {neck} do neckz0 := vv.z;\n\
-e_prev := total_energy; hessian; checks();\n\
-foreach vertex vv where {neck} do neckz := vv.z;\n\
-printf \"TRIMER newton_free %.17g %.17g %.17g\\n\", images*(total_energy - e_prev), minclear, neckz - neckz0;\n"
-        ));
+    match newton_to {
+        None => {
+            cmd.push_str(&script_fragment(&probe)?);
+            probes.push(probe);
+        }
+        Some(n) => {
+            let pf = Probe { prefix: FLOW_PROBE_PREFIX.into(), ..probe.clone() };
+            cmd.push_str(&script_fragment(&pf)?);
+            probes.push(pf);
+            cmd.push_str("// Newton levels: Newton with squeezed free vertices merged into the contact line (mirrors included).\n");
+            cmd.push_str(&mirror_squeeze_procedures(&job.model, MIRROR_SQUEEZE_TOL, NEWTON_SQ_MAX_STEPS));
+            let neck = format!("on_constraint {} and on_constraint {CON_PLANE_X}", con_sphere(2));
+            cmd.push_str(&format!(
+                r#"nmerge_level := 0; nsteps_first := 0; neckz := 0;
+procedure dimer_level(integer ncyc) {{
+  newton_sq(); nmerge_level := nmerge_newton; nsteps_first := nsteps;
+  cycles := 0; conv := 0; gafter := 1e30;
+  while (cycles < ncyc) and (conv == 0) and (hcap == 0) do {{
+    relax(2); newton_sq(); nmerge_level := nmerge_level + nmerge_newton;
+    e_newton := total_energy;
+    if hcap == 0 then {{ g g_block; newton_sq(); nmerge_level := nmerge_level + nmerge_newton; gafter := abs(total_energy - e_newton); }};
+    gtol_abs := maximum(1e-9*abs(total_energy), 1e-2*abs(total_energy - e_level));
+    if (gafter <= gtol_abs) and (hcap == 0) then conv := 1;
+    cycles := cycles + 1;
+  }};
+  checks();
+  foreach vertex vv where {neck} do neckz := vv.z;
+  printf "TRIMER dlevel %d %.17g %.17g %.17g %.17g %d %d %d %.6g %.6g %d %d %d %d %.17g %.3f\n", level, images*total_energy, images*body[1].volume, body[1].pressure, minclear, facet_count, nsteps_first, nsteps, images*hde, images*gafter, cycles, conv, hcap, nmerge_level, neckz, clock;
+  e_level := total_energy;
+}}
+e_level := total_energy;
+"#
+            ));
+            for k in 0..=n {
+                if k > 0 {
+                    cmd.push_str(&format!("r;\nrelax({DIMER_REFINE_RELAX});\n"));
+                }
+                let ncyc = if k == 0 { DIMER_L0_CYCLES } else { DIMER_MAX_CYCLES };
+                let rest: String = (k..=n).map(|j| format!(" dump \"{}\";", newton_dump(j))).collect();
+                cmd.push_str(&format!(
+                    "level := {k}; dimer_level({ncyc});\nif hcap == 1 then {{ printf \"TRIMER newton_fail %d\\n\", level;{rest} printf \"TRIMER done 1\\n\"; quit 0; }};\ndump \"{}\";\n",
+                    newton_dump(k)
+                ));
+                outputs.push(newton_dump(k));
+                let pk = Probe { prefix: newton_probe_prefix(k), ..probe.clone() };
+                cmd.push_str(&script_fragment(&pk)?);
+                probes.push(pk);
+            }
+        }
     }
     cmd.push_str("printf \"TRIMER done 1\\n\";\nquit 0\n");
-    let mut outputs = vec![DIMER_DUMP.to_string()];
-    if l1_blocks.is_some() {
-        outputs.push(DIMER_DUMP_L1.to_string());
-    }
-    let ej = EvolverJob { name: if l1_blocks.is_some() { "dimer_solve".into() } else { "dimer_flow".into() }, datafile: job.datafile, script: cmd, outputs, timeout: job_timeout(opts) };
+    let ej = EvolverJob { name: if newton_to.is_some() { "dimer_solve".into() } else { "dimer_flow".into() }, datafile: job.datafile, script: cmd, outputs, timeout: job_timeout(opts) };
     Ok((job.model, ej, probes))
 }
 
-/// The job `solve` runs for a dimer scene (the one in `fe/`): two levels.
+/// The finest Newton level `solve` runs for `opts` (at least 1, at most [`DIMER_MAX_LEVEL`]).
+pub fn solve_level(opts: &EvolverOptions) -> u32 {
+    opts.max_refinements.clamp(1, DIMER_MAX_LEVEL)
+}
+
+/// The job `solve` runs for a dimer scene (the one in `fe/`): the flow and Newton levels 0..=[`solve_level`].
 pub fn solve_job(scene: &Scene, opts: &EvolverOptions) -> Result<EvolverJob> {
-    Ok(flow_job(scene, opts, &ThreeSettings::for_scene(scene), DIMER_SOLVE_BLOCKS, Some(DIMER_L1_BLOCKS))?.1)
+    Ok(flow_job(scene, opts, &ThreeSettings::for_scene(scene), DIMER_SOLVE_BLOCKS, Some(solve_level(opts)))?.1)
 }
 
 fn classify_flow(scene: &Scene, seam_y: &[f64]) -> (f64, DimerOutcome) {
@@ -265,144 +328,221 @@ fn classify_flow(scene: &Scene, seam_y: &[f64]) -> (f64, DimerOutcome) {
 }
 
 /// Runs a dimer scene's continuation and then a gradient flow of `blocks`
-/// blocks at level 0 and, with `l1_blocks`, `l1_blocks` more after one
-/// refinement (see [`flow_job`]). Quarter model (s13 = s23), volume control only.
-pub fn dimer_flow(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, blocks: u32, l1_blocks: Option<u32>, runner: &dyn EvolverRunner) -> Result<DimerFlow> {
+/// blocks at level 0 and, with `newton_to`, the Newton levels of
+/// [`flow_job`]. Quarter model (s13 = s23), volume control only.
+pub fn dimer_flow(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, blocks: u32, newton_to: Option<u32>, runner: &dyn EvolverRunner) -> Result<DimerFlow> {
     use crate::stability::parse;
-    let (model, ej, probes) = flow_job(scene, opts, set, blocks, l1_blocks)?;
+    let (model, ej, probes) = flow_job(scene, opts, set, blocks, newton_to)?;
     let run = runner.run(&ej)?;
     let res = parse_results(&run.log)?;
     let stages = stage_records(&res);
     if res.series("fail").next().is_some() {
         return Err(TrimerError::NotConverged { reason: format!("dimer continuation failed its geometry checks; stages: {stages:?}") });
     }
-    let mut levels = Vec::new();
-    let plan: Vec<(u32, u32, &str, &str, &str)> =
-        std::iter::once((0, blocks, "seam", "flow", DIMER_DUMP)).chain(l1_blocks.map(|b| (1, b, "seam1", "flow1", DIMER_DUMP_L1))).collect();
-    for (k, (level, nb, seam_key, flow_key, dump)) in plan.into_iter().enumerate() {
-        let seam_y: Vec<f64> = res.series(seam_key).filter_map(|v| v.first().copied()).collect();
-        let flow: Vec<&[f64]> = res.series(flow_key).collect();
-        if seam_y.len() != nb as usize || flow.len() != nb as usize || nb < 2 {
-            return Err(TrimerError::Parse {
-                what: format!("dimer flow level {level}: {} seam and {} flow lines for {nb} blocks", seam_y.len(), flow.len()),
-                log_tail: crate::error::log_tail(&run.log, 20),
-            });
-        }
-        let (d, outcome) = classify_flow(scene, &seam_y);
-        let stability = parse(&run.log, &probes[k]).map_err(|e| e.to_string()).and_then(|v| v.into_iter().next().ok_or_else(|| "no probe block".to_string()));
-        let p_last = flow.last().map(|v| v[1]).unwrap_or(f64::NAN);
-        let analysis = analyse_level(&model, scene.theta0(), p_last, run.file(dump)?)?;
-        levels.push(DimerLevel {
-            level,
-            facets: analysis.facets,
-            analysis,
-            seam_y,
-            d,
-            energy: flow.iter().map(|v| v[0]).collect(),
-            pressure: flow.iter().map(|v| v[1]).collect(),
-            guard_hits: flow.iter().map(|v| v.get(3).copied().unwrap_or(0.0) as usize).collect(),
-            neck_z: if level == 1 { res.series("neck1").filter_map(|v| v.first().copied()).collect() } else { Vec::new() },
-            outcome,
-            stability,
+    let probe_of = |p: &crate::stability::Probe| parse(&run.log, p).map_err(|e| e.to_string()).and_then(|v| v.into_iter().next().ok_or_else(|| "no probe block".to_string()));
+    let seam_y: Vec<f64> = res.series("seam").filter_map(|v| v.first().copied()).collect();
+    let flow: Vec<&[f64]> = res.series("flow").collect();
+    if seam_y.len() != blocks as usize || flow.len() != blocks as usize || blocks < 2 {
+        return Err(TrimerError::Parse {
+            what: format!("dimer flow: {} seam and {} flow lines for {blocks} blocks", seam_y.len(), flow.len()),
+            log_tail: crate::error::log_tail(&run.log, 20),
         });
     }
-    let newton = if l1_blocks.is_some() {
-        let f = res.get_all("newton_fixed_neck")?;
-        let g = res.get_all("newton_free")?;
-        if f.len() < 3 || g.len() < 3 {
-            return Err(TrimerError::Parse { what: "dimer Newton diagnostic: short `newton_*` lines".into(), log_tail: crate::error::log_tail(&run.log, 20) });
-        }
-        Some(NewtonProbe {
-            fixed_neck_de: f[0],
-            fixed_neck_last_de: f[1],
-            fixed_neck_steps: f[2] as u32,
-            free_step_de: g[0],
-            free_step_min_clearance: g[1],
-            free_step_neck_dz: g[2],
-        })
-    } else {
-        None
+    let (d, outcome) = classify_flow(scene, &seam_y);
+    let p_last = flow.last().map(|v| v[1]).unwrap_or(f64::NAN);
+    let analysis = analyse_level(&model, scene.theta0(), p_last, run.file(DIMER_DUMP)?)?;
+    let flow_level = DimerLevel {
+        level: 0,
+        facets: analysis.facets,
+        analysis,
+        seam_y,
+        d,
+        energy: flow.iter().map(|v| v[0]).collect(),
+        pressure: flow.iter().map(|v| v[1]).collect(),
+        guard_hits: flow.iter().map(|v| v.get(3).copied().unwrap_or(0.0) as usize).collect(),
+        outcome,
+        stability: probe_of(&probes[0]),
     };
-    Ok(DimerFlow { levels, newton, model })
+    let mut newton = Vec::new();
+    for v in res.series("dlevel") {
+        if v.len() < 16 {
+            return Err(TrimerError::Parse { what: format!("dimer Newton level: short `dlevel` line ({} values)", v.len()), log_tail: crate::error::log_tail(&run.log, 20) });
+        }
+        let level = v[0] as u32;
+        let hcap = v[12] != 0.0;
+        if hcap {
+            continue;
+        }
+        let probe = probes.get(1 + level as usize).ok_or_else(|| TrimerError::Parse { what: format!("dimer Newton level {level} beyond the job's levels"), log_tail: String::new() })?;
+        let analysis = analyse_level(&model, scene.theta0(), v[3], run.file(&newton_dump(level))?)?;
+        newton.push(NewtonLevel {
+            level,
+            energy: v[1],
+            volume: v[2],
+            pressure: v[3],
+            min_clearance: v[4],
+            first_steps: v[6] as u32,
+            last_steps: v[7] as u32,
+            last_de: v[8],
+            confirm_de: v[9],
+            cycles: v[10] as u32,
+            confirmed: v[11] != 0.0,
+            newton_met_tol: !hcap,
+            merges: v[13] as u32,
+            neck_z: v[14],
+            clock: v[15],
+            stability: probe_of(probe),
+            analysis,
+        });
+    }
+    let newton_failed_at = res.series("newton_fail").next().and_then(|v| v.first()).map(|l| *l as u32);
+    Ok(DimerFlow { levels: vec![flow_level], newton, newton_failed_at, model })
 }
 
-/// `solve` for a dimer: the continuation, then the gradient flow of
-/// [`dimer_flow`] with [`DIMER_SOLVE_BLOCKS`] blocks at level 0 (1536 facets
-/// in the quarter) and [`DIMER_L1_BLOCKS`] at level 1 (6144). Newton does not
-/// converge on the dimer (the neck's contact line on bead 3; see
-/// [`NewtonProbe`]), so the result is a gradient-flow state: `converged` is
-/// false and `termination` says what the flow did. Forces (virtual work) and
-/// energy are the level-1 values, `error_estimate` the larger relative
-/// change of F13 and F12 between the levels (scaled by F13). `stable` is the
-/// probes' verdict at both levels for quarter-symmetric modes. The morphology
-/// is `dimer` only when both levels were stationary with an open neck, else
-/// `other` (pop-out or snap-in).
+fn est_over(levels: &[NewtonLevel], f: impl Fn(&NewtonLevel) -> f64, contact: bool) -> LevelEstimate {
+    let x: Vec<f64> = levels.iter().map(f).collect();
+    if contact { richardson(&x, CONTACT_LINE_RATIO) } else { richardson_bounded(&x, VIRTUAL_WORK_RATIO, VIRTUAL_WORK_RATIO_BOUNDS) }
+}
+
+/// `solve` for a dimer: the continuation, the level-0 gradient flow of
+/// [`dimer_flow`] ([`DIMER_SOLVE_BLOCKS`] blocks, 1536 facets in the quarter),
+/// then Newton levels 0..=[`solve_level`] (default 0, 1, 2) with squeezed
+/// vertices merged into the receding contact line. `converged` is true when
+/// the finest level converged ([`NewtonLevel::converged`]: Newton met
+/// `h_tol`, the confirming pass met the trimer's bar, no vertex inside a
+/// bead, still a dimer) and the flow before it was stationary. Forces are
+/// the virtual-work F12, F13, F23 extrapolated over the Newton levels as the
+/// trimer's ([`richardson_bounded`]: with three levels the ratio is measured
+/// on the dimer itself; with two, the trimer's measured ratio bounds are
+/// assumed), `error_estimate` the largest claim over the largest force;
+/// energy and contact-line forces likewise (in the details). `stable` is the
+/// probe of the finest Newton level (quarter-symmetric modes only). The
+/// morphology is `dimer` when the flow was stationary and every Newton level
+/// is still a dimer with an open neck, else `other`. If no Newton level
+/// completed, the flow state is reported (`converged: false`).
 pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner, t0: Instant) -> Result<Solution> {
     let set = ThreeSettings::for_scene(scene);
-    let flow = dimer_flow(scene, opts, &set, DIMER_SOLVE_BLOCKS, Some(DIMER_L1_BLOCKS), runner)?;
-    let last = flow.last();
-    let a = &last.analysis;
-    let net: Vector3<f64> = a.forces.iter().sum();
-    let est = |f: &dyn Fn(&DimerLevel) -> f64| estimate(&flow.levels.iter().map(f).collect::<Vec<_>>());
-    let f12 = est(&|l| l.analysis.vw_pairs.f12);
-    let f13 = est(&|l| l.analysis.vw_pairs.f13.unwrap_or(f64::NAN));
-    let f23 = est(&|l| l.analysis.vw_pairs.f23.unwrap_or(f64::NAN));
-    let e = est(&|l| *l.energy.last().unwrap_or(&f64::NAN));
-    let scale = f13.value.abs().max(f12.value.abs()).max(1e-12);
-    let error_estimate = f12.error.max(f13.error).max(f23.error) / scale;
+    let max_level = solve_level(opts);
+    let flow = dimer_flow(scene, opts, &set, DIMER_SOLVE_BLOCKS, Some(max_level), runner)?;
+    let fl = flow.last();
+    let Control::Volume(volume) = scene.control else { unreachable!("dimer_flow checked volume control") };
     let what = |o: DimerOutcome| match o {
         DimerOutcome::Stationary => "stationary with an open neck",
         DimerOutcome::PopOut => "the neck closed onto bead 3 (pop-out: the dimer decays)",
         DimerOutcome::SnapIn => "the throat meniscus ran past the line of centres 12 (snap-in: the dimer decays)",
         DimerOutcome::Moving => "still moving at the end of the flow",
     };
-    let stationary = flow.levels.iter().all(|l| l.outcome == DimerOutcome::Stationary);
-    let outcomes: Vec<String> = flow.levels.iter().map(|l| format!("level {}: {}", l.level, what(l.outcome))).collect();
-    let termination = Termination::Other(format!(
-        "dimer gradient flow of {DIMER_SOLVE_BLOCKS} + {DIMER_L1_BLOCKS} blocks over two levels (Newton does not converge at the neck's contact line on bead 3); {}; {} free vertices on a guard at the end",
-        outcomes.join(", "),
-        last.guard_hits.last().copied().unwrap_or(0)
-    ));
-    let pressure = *last.pressure.last().unwrap_or(&f64::NAN);
-    let Control::Volume(volume) = scene.control else { unreachable!("dimer_flow checked volume control") };
-    let st = last.stability.as_ref().ok();
+    let nl = &flow.newton;
+    let mut issues: Vec<String> = Vec::new();
+    if fl.outcome != DimerOutcome::Stationary {
+        issues.push(format!("level-0 flow: {}", what(fl.outcome)));
+    }
+    if let Some(k) = flow.newton_failed_at {
+        issues.push(format!("Newton did not meet h_tol at level {k}"));
+    }
+    let finest = nl.last();
+    match finest {
+        None => issues.push("no Newton level completed".into()),
+        Some(l) => {
+            if l.level < max_level {
+                issues.push(format!("finest Newton level {} < {max_level}", l.level));
+            }
+            if !l.confirmed {
+                issues.push(format!("level {}: the confirming pass changed E by {:.3e} (bar not met)", l.level, l.confirm_de));
+            }
+            if l.min_clearance < 0.0 {
+                issues.push(format!("level {}: a free vertex {:.2e} inside a bead", l.level, -l.min_clearance));
+            }
+        }
+    }
+    for l in nl.iter().filter(|l| !l.is_dimer()) {
+        issues.push(format!("level {}: no longer a dimer (d {:?}, {:?})", l.level, l.analysis.d, l.analysis.morphology));
+    }
+    let converged = issues.is_empty() && finest.is_some_and(NewtonLevel::converged);
+    let is_dimer = fl.outcome == DimerOutcome::Stationary && !nl.is_empty() && nl.iter().all(NewtonLevel::is_dimer);
+    // Values of the finest state: the finest Newton level, else the flow.
+    let (a, energy, pressure, facets, level, stability) = match finest {
+        Some(l) => (&l.analysis, l.energy, l.pressure, l.analysis.facets, l.level, &l.stability),
+        None => (&fl.analysis, *fl.energy.last().unwrap_or(&f64::NAN), *fl.pressure.last().unwrap_or(&f64::NAN), fl.facets, 0, &fl.stability),
+    };
+    let (f12, f13, f23, e, f12c, f13c);
+    if nl.is_empty() {
+        let one = |x: f64| LevelEstimate { value: x, error: f64::INFINITY, last: x, ratio: VIRTUAL_WORK_RATIO, ratio_measured: false };
+        f12 = one(a.vw_pairs.f12);
+        f13 = one(a.vw_pairs.f13.unwrap_or(f64::NAN));
+        f23 = one(a.vw_pairs.f23.unwrap_or(f64::NAN));
+        e = one(energy);
+        f12c = one(a.pairs.f12);
+        f13c = one(a.pairs.f13.unwrap_or(f64::NAN));
+    } else {
+        f12 = est_over(nl, |l| l.analysis.vw_pairs.f12, false);
+        f13 = est_over(nl, |l| l.analysis.vw_pairs.f13.unwrap_or(f64::NAN), false);
+        f23 = est_over(nl, |l| l.analysis.vw_pairs.f23.unwrap_or(f64::NAN), false);
+        // Energy: the plain rule (ratio 4 assumed with two levels, the whole correction claimed).
+        e = richardson(&nl.iter().map(|l| l.energy).collect::<Vec<_>>(), VIRTUAL_WORK_RATIO);
+        f12c = est_over(nl, |l| l.analysis.pairs.f12, true);
+        f13c = est_over(nl, |l| l.analysis.pairs.f13.unwrap_or(f64::NAN), true);
+    }
+    let scale = f13.value.abs().max(f12.value.abs()).max(f23.value.abs()).max(1e-12);
+    let error_estimate = f12.error.max(f13.error).max(f23.error) / scale;
+    let termination = if !converged {
+        Termination::Other(issues.join("; "))
+    } else if error_estimate <= opts.tol {
+        Termination::ToleranceReached
+    } else {
+        Termination::MaxRefinements
+    };
+    let st = stability.as_ref().ok();
+    let net: Vector3<f64> = a.vw_forces.iter().sum();
+    let net_contact: Vector3<f64> = a.forces.iter().sum();
     let sol = Solution {
         engine: EngineKind::Evolver,
-        morphology: if stationary { Morphology::Dimer } else { Morphology::Other },
+        morphology: if is_dimer { Morphology::Dimer } else { Morphology::Other },
         requested_morphology: scene.morphology,
         control: scene.control,
         theta0_deg: scene.theta0_deg,
         gaps: scene.gaps3().map(|g| g.as_array().to_vec()).unwrap_or_default(),
         volume,
         pressure,
-        energy: e.last,
-        f12: f12.last,
-        f13: Some(f13.last),
-        f23: Some(f23.last),
+        energy,
+        f12: f12.value,
+        f13: Some(f13.value),
+        f23: Some(f23.value),
         force_vectors: a.vw_forces.iter().map(|f| [f.x, f.y, f.z]).collect(),
         error_estimate,
-        converged: false,
+        converged,
         termination,
-        refinements: Some(last.level),
-        facets: Some(last.facets),
+        refinements: Some(level),
+        facets: Some(facets),
         wall_s: 0.0,
         evolver_version: runner.version(),
         provenance: super::provenance(runner, opts),
         details: Default::default(),
     };
-    let levels_json: Vec<serde_json::Value> = flow
-        .levels
+    let fst = fl.stability.as_ref().ok();
+    let flow_json = serde_json::json!({
+        "facets": fl.facets, "blocks": fl.seam_y.len(), "energy": fl.energy.last(), "pressure": fl.pressure.last(),
+        "F12": fl.analysis.vw_pairs.f12, "F13": fl.analysis.vw_pairs.f13, "F13_contact": fl.analysis.pairs.f13,
+        "d": fl.d, "seam_y": fl.seam_y, "flow_energy": fl.energy, "guard_hits": fl.guard_hits,
+        "dimer_outcome": fl.outcome, "stable": fl.stable(),
+        "hessian_index": fst.map(|s| s.index), "lowest_eigenvalue": fst.map(|s| s.lowest_eigenvalue),
+        "stability_error": fl.stability.as_ref().err(),
+    });
+    let levels_json: Vec<serde_json::Value> = nl
         .iter()
         .map(|l| {
             let st = l.stability.as_ref().ok();
             serde_json::json!({
-                "level": l.level, "facets": l.facets, "blocks": l.seam_y.len(),
-                "energy": l.energy.last(), "pressure": l.pressure.last(),
+                "level": l.level, "facets": l.analysis.facets, "energy": l.energy, "volume": l.volume, "pressure": l.pressure,
                 "F12": l.analysis.vw_pairs.f12, "F13": l.analysis.vw_pairs.f13, "F23": l.analysis.vw_pairs.f23,
                 "F12_contact": l.analysis.pairs.f12, "F13_contact": l.analysis.pairs.f13,
                 "decomposition_residual": l.analysis.vw_pairs.residual,
-                "d": l.d, "seam_y": l.seam_y, "flow_energy": l.energy, "guard_hits": l.guard_hits, "neck_z": l.neck_z,
-                "dimer_outcome": l.outcome, "stable": l.stable(),
+                "net_force": l.analysis.vw_forces.iter().sum::<Vector3<f64>>().norm(),
+                "net_force_contact": l.analysis.forces.iter().sum::<Vector3<f64>>().norm(),
+                "d": l.analysis.d, "neck_z": l.neck_z, "min_clearance": l.min_clearance,
+                "newton_steps_first": l.first_steps, "newton_steps_last": l.last_steps, "newton_last_de": l.last_de,
+                "confirm_de": l.confirm_de, "cycles": l.cycles, "confirmed": l.confirmed, "merges": l.merges,
+                "converged": l.converged(), "cpu_s": l.clock,
                 "hessian_index": st.map(|s| s.index), "lowest_eigenvalue": st.map(|s| s.lowest_eigenvalue), "eigenvalues": st.map(|s| s.eigenvalues.clone()),
                 "stability_error": l.stability.as_ref().err(),
             })
@@ -410,26 +550,38 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner, t
         .collect();
     let mut sol = sol
         .with_detail("model", flow.model.kind)
-        .with_detail("dimer_outcome", last.outcome)
-        .with_detail("d", last.d)
-        .with_detail("seam_y", &last.seam_y)
-        .with_detail("flow_energy", &last.energy)
-        .with_detail("guard_hits", &last.guard_hits)
-        .with_detail("neck_z", &last.neck_z)
-        .with_detail("F12_contact", a.pairs.f12)
-        .with_detail("F13_contact", a.pairs.f13)
+        .with_detail("force_route", "virtual_work")
+        .with_detail("dimer_outcome", fl.outcome)
+        .with_detail("d", a.d)
+        .with_detail("F12_contact", f12c.value)
+        .with_detail("F13_contact", f13c.value)
+        .with_detail("F12_contact_error", f12c.error)
+        .with_detail("F13_contact_error", f13c.error)
         .with_detail("F12_error", f12.error)
         .with_detail("F13_error", f13.error)
+        .with_detail("F23_error", f23.error)
+        .with_detail("F12_last", f12.last)
+        .with_detail("F13_last", f13.last)
+        .with_detail("energy_extrapolated", e.value)
         .with_detail("energy_error", e.error)
+        .with_detail("convergence_ratio_F12", f12.ratio)
+        .with_detail("convergence_ratio_F13", f13.ratio)
+        .with_detail("convergence_ratio_measured", f13.ratio_measured)
+        .with_detail("convergence_ratio_bounds", [VIRTUAL_WORK_RATIO_BOUNDS.lo, VIRTUAL_WORK_RATIO_BOUNDS.hi])
+        .with_detail("convergence_ratio_in_bounds", f13.ratio_measured.then(|| VIRTUAL_WORK_RATIO_BOUNDS.contains(f12.ratio) && VIRTUAL_WORK_RATIO_BOUNDS.contains(f13.ratio)))
         .with_detail("net_force", net.norm())
-        .with_detail("stable", flow.stable())
+        .with_detail("net_force_contact", net_contact.norm())
+        .with_detail("merges", nl.iter().map(|l| l.merges).collect::<Vec<_>>())
+        .with_detail("newton_steps", nl.iter().map(|l| l.first_steps).collect::<Vec<_>>())
+        .with_detail("newton_failed_at", flow.newton_failed_at)
+        .with_detail("stable", is_dimer && st.is_some_and(|s| s.stable))
         .with_detail("stability_symmetric_modes_only", true)
         .with_detail("lowest_eigenvalue", st.map(|s| s.lowest_eigenvalue))
         .with_detail("hessian_index", st.map(|s| s.index))
         .with_detail("eigenvalues", st.map(|s| s.eigenvalues.clone()))
-        .with_detail("levels", levels_json)
-        .with_detail("newton", flow.newton);
-    if let Err(e) = &last.stability {
+        .with_detail("flow", flow_json)
+        .with_detail("levels", levels_json);
+    if let Err(e) = stability {
         sol = sol.with_detail("stability_error", e);
     }
     sol.wall_s = t0.elapsed().as_secs_f64();
