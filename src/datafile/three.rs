@@ -1224,4 +1224,28 @@ mod tests {
             }
         }
     }
+
+    /// The dimer's quarter model: free vertices (on no cap) are candidates,
+    /// mirror vertices included; a merge partner must be on a cap of the
+    /// nearest bead and on every mirror the free vertex is on; bead 1 (no
+    /// cap in the quarter) gets no merge line.
+    #[test]
+    fn mirror_squeeze_keeps_merges_on_the_mirrors() {
+        let scene = Scene::three_beads(Gaps3 { s12: 0.0, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.13), Morphology::Dimer).unwrap();
+        let model = ThreeModel::new(&scene, ModelKind::Quarter).unwrap();
+        let text = mirror_squeeze_procedures(&model, MIRROR_SQUEEZE_TOL, NEWTON_SQ_MAX_STEPS);
+        let caps: Vec<usize> = model.caps.iter().map(|c| c.constraint).collect();
+        assert!(!caps.is_empty() && !model.mirrors.is_empty());
+        let filter = caps.iter().map(|c| format!("not on_constraint {c}")).collect::<Vec<_>>().join(" and ");
+        assert!(text.contains(&format!("foreach vertex vv where {filter} do")), "{text}");
+        for m in &model.mirrors {
+            assert!(text.contains(&format!("(sqv.on_constraint {c} or not vv.on_constraint {c})", c = m.constraint)), "{text}");
+            assert!(!text.contains(&format!("not on_constraint {} and", m.constraint)), "mirror vertices must be candidates: {text}");
+        }
+        for bead in 0..3 {
+            let has_cap = model.caps.iter().any(|c| c.bead == bead);
+            assert_eq!(text.contains(&format!("if sqb == {} then", bead + 1)), has_cap, "bead {bead}");
+        }
+        assert!(text.contains(&format!("while (nsteps < {NEWTON_SQ_MAX_STEPS})")));
+    }
 }
