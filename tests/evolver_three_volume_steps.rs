@@ -199,3 +199,25 @@ fn burst_below_the_branch_end_is_a_typed_no_solution() {
         Err(e) => panic!("expected NoSolution (burst), got {e}"),
     }
 }
+
+/// Three touching beads (s12 = 0, V = 0.2) are an equilateral triangle: by
+/// symmetry F12 = F13 = F23. The quarter model treats the pair 12 (across
+/// the mirror x = 0) and the pairs 13, 23 (on the mirror x = 0) differently,
+/// and the scene is reached by 40 Newton gap steps from the anchor, so
+/// F12 = F13 is an independent check of the steps, the reassembly over the
+/// mirrors and the extrapolation. Measured: F12 5.96098, F13 5.96145
+/// (8e-5 relative; claimed 6.6e-4), stable (lowest 32.4). About 200 s CPU.
+#[test]
+#[ignore]
+fn touching_trimer_has_equal_pair_forces() {
+    let sc = Scene::three_beads(Gaps3 { s12: 0.0, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.2), Morphology::Trimer).unwrap();
+    let opts = EvolverOptions { max_refinements: 1, timeout: std::time::Duration::from_secs(2400), ..EvolverOptions::default() };
+    let sol = trimer::driver::solve(&sc, &opts, &runner()).expect("s12 = 0 solves");
+    eprintln!("{}", serde_json::to_string(&sol).unwrap());
+    assert_eq!(sol.morphology, Morphology::Trimer);
+    let (f12, f13, f23) = (sol.f12, sol.f13.unwrap(), sol.f23.unwrap());
+    let claim = sol.error_estimate * f12.abs().max(f13.abs());
+    assert!((f12 - f13).abs() <= claim, "F12 {f12} F13 {f13} claim {claim}");
+    assert!((f13 - f23).abs() < 1e-9 * f13);
+    assert!((5.5..6.3).contains(&f13), "F13 {f13}");
+}
