@@ -1012,6 +1012,37 @@ pub const VOLUME_STEP: f64 = 0.005;
 /// to V = 0.0825.
 pub const VOLUME_STEP_REL: f64 = 0.02;
 
+/// The search shared by both squeezes: for each vertex `where` all of
+/// `free_where`, the nearest bead within `squeeze_tol` (`sqb`, 1-based, 0
+/// for none) and, if there is one, the shortest edge to a contact vertex
+/// on that bead that also meets every condition of `neighbour_extra`
+/// (`sqe`, 0 for none). Evolver text that opens the vertex loop and the
+/// `if sqb > 0` block; the caller writes the merge and closes both.
+fn merge_search(model: &ThreeModel, free_where: &[String], neighbour_extra: &[String]) -> String {
+    let mut s = format!("  foreach vertex vv where {} do {{\n    sqb := 0; sqd := squeeze_tol;\n", free_where.join(" and "));
+    for i in 0..3 {
+        let [cx, cy, cz] = center_params(i);
+        s.push_str(&format!("    dd := sqrt((vv.x-{cx})^2 + (vv.y-{cy})^2 + (vv.z-{cz})^2) - 1; if dd < sqd then {{ sqd := dd; sqb := {}; }};\n", i + 1));
+    }
+    s.push_str("    if sqb > 0 then {\n      sqbest := 1e30; sqe := 0;\n");
+    for i in 0..3 {
+        let cons: Vec<String> = model.caps.iter().filter(|c| c.bead == i).map(|c| format!("sqv.on_constraint {}", c.constraint)).collect();
+        if cons.is_empty() {
+            continue;
+        }
+        let mut cond = format!("sqv.id != vv.id and ({})", cons.join(" or "));
+        for m in neighbour_extra {
+            cond.push_str(" and ");
+            cond.push_str(m);
+        }
+        s.push_str(&format!(
+            "      if sqb == {} then foreach vv.edge sqedge do {{ foreach sqedge.vertex sqv where {cond} do {{ if sqedge.length < sqbest then {{ sqbest := sqedge.length; sqe := sqedge.id; }}; }}; }};\n",
+            i + 1
+        ));
+    }
+    s
+}
+
 /// The procedures of Newton continuation in volume at a fixed mesh:
 /// `squeeze()` and `vstep(target_of_part)`.
 ///
@@ -1031,23 +1062,7 @@ pub fn volume_step_procedures(model: &ThreeModel, squeeze_tol: f64) -> String {
     free.extend(model.mirrors.iter().map(|m| format!("not on_constraint {}", m.constraint)));
     let mut s = format!("squeeze_tol := {};\nnsqueeze := 0; sqb := 0; sqd := 0; sqe := 0; sqbest := 0;\n", num(squeeze_tol));
     s.push_str("procedure squeeze() {\n  nsqueeze := 0;\n");
-    s.push_str(&format!("  foreach vertex vv where {} do {{\n    sqb := 0; sqd := squeeze_tol;\n", free.join(" and ")));
-    for i in 0..3 {
-        let [cx, cy, cz] = center_params(i);
-        s.push_str(&format!("    dd := sqrt((vv.x-{cx})^2 + (vv.y-{cy})^2 + (vv.z-{cz})^2) - 1; if dd < sqd then {{ sqd := dd; sqb := {}; }};\n", i + 1));
-    }
-    s.push_str("    if sqb > 0 then {\n      sqbest := 1e30; sqe := 0;\n");
-    for i in 0..3 {
-        let cons: Vec<String> = model.caps.iter().filter(|c| c.bead == i).map(|c| format!("sqv.on_constraint {}", c.constraint)).collect();
-        if cons.is_empty() {
-            continue;
-        }
-        s.push_str(&format!(
-            "      if sqb == {} then foreach vv.edge sqedge do {{ foreach sqedge.vertex sqv where sqv.id != vv.id and ({}) do {{ if sqedge.length < sqbest then {{ sqbest := sqedge.length; sqe := sqedge.id; }}; }}; }};\n",
-            i + 1,
-            cons.join(" or ")
-        ));
-    }
+    s.push_str(&merge_search(model, &free, &[]));
     s.push_str("      if sqe > 0 then { delete edge[sqe]; nsqueeze := nsqueeze + 1; };\n    };\n  };\n}\n");
     // Mirror crossing: the lowest signed distance of a free vertex (off
     // that mirror) from each mirror plane, on the modelled side positive.
@@ -1180,27 +1195,7 @@ pub fn mirror_squeeze_procedures(model: &ThreeModel, squeeze_tol: f64, max_steps
         num(squeeze_tol)
     );
     s.push_str("procedure squeeze_m() {\n  sqvc := vertex_count;\n");
-    s.push_str(&format!("  foreach vertex vv where {} do {{\n    sqb := 0; sqd := squeeze_tol;\n", free.join(" and ")));
-    for i in 0..3 {
-        let [cx, cy, cz] = center_params(i);
-        s.push_str(&format!("    dd := sqrt((vv.x-{cx})^2 + (vv.y-{cy})^2 + (vv.z-{cz})^2) - 1; if dd < sqd then {{ sqd := dd; sqb := {}; }};\n", i + 1));
-    }
-    s.push_str("    if sqb > 0 then {\n      sqbest := 1e30; sqe := 0;\n");
-    for i in 0..3 {
-        let cons: Vec<String> = model.caps.iter().filter(|c| c.bead == i).map(|c| format!("sqv.on_constraint {}", c.constraint)).collect();
-        if cons.is_empty() {
-            continue;
-        }
-        let mut cond = format!("sqv.id != vv.id and ({})", cons.join(" or "));
-        for m in &mirrors {
-            cond.push_str(" and ");
-            cond.push_str(m);
-        }
-        s.push_str(&format!(
-            "      if sqb == {} then foreach vv.edge sqedge do {{ foreach sqedge.vertex sqv where {cond} do {{ if sqedge.length < sqbest then {{ sqbest := sqedge.length; sqe := sqedge.id; }}; }}; }};\n",
-            i + 1
-        ));
-    }
+    s.push_str(&merge_search(model, &free, &mirrors));
     s.push_str("      if sqe > 0 then delete edge[sqe];\n    };\n  };\n  nsqueeze := sqvc - vertex_count;\n}\n");
     s.push_str(&format!(
         r#"procedure squeeze_all() {{
