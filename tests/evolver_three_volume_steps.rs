@@ -62,14 +62,20 @@ fn script_steps_the_volume_only_below_the_anchor() {
     for c in ["not on_constraint 1", "not on_constraint 2", "not on_constraint 4", "not on_constraint 5"] {
         assert!(script.contains(c), "{sq}");
     }
-    // At the anchor itself, and in pressure control, nothing is stepped;
-    // above the anchor's volume the steps go up.
-    for (v, ctl) in [(0.2, Control::Volume(0.2)), (0.15, Control::Pressure(-6.9))] {
-        let mut sc = scene(v);
-        sc.control = ctl;
-        let job = build_job(&sc, &opts, &ThreeSettings::for_scene(&sc)).unwrap();
-        assert!(!job.script.contains("vstep(") && !job.script.contains("bstep("), "{ctl:?}");
-    }
+    // At the anchor itself nothing is stepped; above the anchor's volume the
+    // steps go up; in pressure control the continuation goes to the anchor's
+    // volume and Newton volume steps (a secant in P) find the pressure, then
+    // the body is switched to fixed pressure before level 0 converges.
+    let at = build_job(&scene(0.2), &opts, &ThreeSettings::for_scene(&scene(0.2))).unwrap();
+    assert!(!at.script.contains("vstep(") && !at.script.contains("bstep("));
+    let mut pc = scene(0.2);
+    pc.control = Control::Pressure(-6.9);
+    let pj = build_job(&pc, &opts, &ThreeSettings::for_scene(&pc)).unwrap();
+    let secant = pj.script.find("stage := 401 + pk; vstep(vnew);").expect("pressure steps");
+    let fixed = pj.script.find("set body[1] pressure ptarget;").unwrap();
+    let level0 = pj.script.find("level_out(); dump \"three_L0.dmp\"").unwrap();
+    assert!(secant < fixed && fixed < level0);
+    assert!(!pj.script.contains("stage := 100 + pk"), "the direct continuation's secant is not used");
     let up = build_job(&scene(0.22), &opts, &ThreeSettings::for_scene(&scene(0.22))).unwrap();
     assert_eq!(up.script.lines().filter(|l| l.contains("; vstep(")).count(), volume_step_targets(0.2, 0.22).len());
 }
@@ -220,4 +226,27 @@ fn touching_trimer_has_equal_pair_forces() {
     assert!((f12 - f13).abs() <= claim, "F12 {f12} F13 {f13} claim {claim}");
     assert!((f13 - f23).abs() < 1e-9 * f13);
     assert!((5.5..6.3).contains(&f13), "F13 {f13}");
+}
+
+/// Pressure control away from the anchor: the scene at the P that the
+/// volume run at V = 0.15 reported must give back that V and the same
+/// forces (the paper: the forces are the same in both ensembles), within
+/// the two runs' claims. Both are reached from the anchor, the pressure run
+/// by Newton volume steps along the branch (a secant in P). About 5 min.
+#[test]
+#[ignore]
+fn pressure_control_away_from_the_anchor_gives_back_volume_and_forces() {
+    let opts = EvolverOptions { max_refinements: 1, timeout: std::time::Duration::from_secs(2400), ..EvolverOptions::default() };
+    let r = runner();
+    let vsol = trimer::driver::solve(&scene(0.15), &opts, &r).expect("volume run");
+    let mut ps = scene(0.15);
+    ps.control = Control::Pressure(vsol.pressure);
+    let psol = trimer::driver::solve(&ps, &opts, &r).expect("pressure run");
+    eprintln!("V: {}\nP: {}", serde_json::to_string(&vsol).unwrap(), serde_json::to_string(&psol).unwrap());
+    assert_eq!(psol.morphology, Morphology::Trimer);
+    assert!((psol.volume - 0.15).abs() < 1e-3 * 0.15, "V {} back for P {}", psol.volume, vsol.pressure);
+    let claim = |s: &trimer::Solution| s.error_estimate * s.f12.abs().max(s.f13.unwrap().abs());
+    let tol = claim(&vsol) + claim(&psol);
+    assert!((psol.f12 - vsol.f12).abs() <= tol, "F12 {} vs {} (claims {tol})", psol.f12, vsol.f12);
+    assert!((psol.f13.unwrap() - vsol.f13.unwrap()).abs() <= tol, "F13 {:?} vs {:?}", psol.f13, vsol.f13);
 }

@@ -422,6 +422,7 @@ pub fn files(scene: &Scene, model: &ChimeraModel, set: &ChimeraSettings, probe: 
         pre_newton_blocks: 0,
         volume_steps: None,
         gap_steps: None,
+        pressure_steps: None,
     };
     let full = script(&model.three, &sspec)?;
     // The generated stages start at `stage := 1; ...` and the levels at

@@ -756,6 +756,11 @@ pub struct ScriptSpec {
     /// (s12, s13, s23; the datafile's bead positions) to the second
     /// ([`gap_step_lines`]). None: the beads stay where the datafile has them.
     pub gap_steps: Option<([f64; 3], [f64; 3])>,
+    /// After the volume and gap steps: Newton volume steps along the branch
+    /// (secant in P, each step clamped as [`volume_step_lines`]' steps) until
+    /// the body's pressure is this, then the body is switched to fixed
+    /// pressure and level 0 converged there ([`pressure_step_lines`]).
+    pub pressure_steps: Option<f64>,
 }
 
 impl ScriptSpec {
@@ -861,7 +866,7 @@ pub fn script(model: &ThreeModel, spec: &ScriptSpec) -> Result<String> {
     // after the half model's pre-Newton grooming) made the first Newton step
     // of level 1 end in evolver's ERROR 2552 (hessian setup) after failing
     // to project onto the guard. The level checks report any vertex inside a bead.
-    let steps = if spec.volume_steps.is_some() || spec.gap_steps.is_some() {
+    let steps = if spec.volume_steps.is_some() || spec.gap_steps.is_some() || spec.pressure_steps.is_some() {
         levels.push_str(&volume_step_procedures(model, SQUEEZE_TOL));
         let mut st = String::from("\n");
         if let Some((from, to)) = spec.volume_steps {
@@ -869,6 +874,9 @@ pub fn script(model: &ThreeModel, spec: &ScriptSpec) -> Result<String> {
         }
         if let Some((from, to)) = spec.gap_steps {
             st.push_str(&gap_step_lines(from, to, 501)?);
+        }
+        if let Some(p) = spec.pressure_steps {
+            st.push_str(&pressure_step_lines(p));
         }
         st.push_str("converge_level(); ");
         st
@@ -882,7 +890,7 @@ pub fn script(model: &ThreeModel, spec: &ScriptSpec) -> Result<String> {
         ScriptSpec::dump_name(0)
     ));
     if spec.levels > 0 {
-        levels.push_str(&refined_levels(1..=spec.levels, spec.max_cycles, spec.pressure_target.is_some() || spec.pressure_control));
+        levels.push_str(&refined_levels(1..=spec.levels, spec.max_cycles, spec.pressure_target.is_some() || spec.pressure_steps.is_some() || spec.pressure_control));
     }
     if let Some(p) = &spec.stability {
         levels.push_str(&stability_lines(p)?);
@@ -1234,6 +1242,39 @@ pub fn volume_step_lines(from: f64, to: f64, copies: f64) -> String {
         s.push_str(&format!("stage := {}; vstep({});\n", 301 + k, num(v / copies)));
     }
     s
+}
+
+/// Newton volume steps to the pressure `p`: a secant in P over the
+/// branch's volume (the first step 2% towards larger V when P must rise),
+/// each step clamped to [`VOLUME_STEP`] and [`VOLUME_STEP_REL`] of V and
+/// solved by `vstep` (stages 401, 402, ...), until |P - p| < 1e-4 |p| (at
+/// most 80 steps; farther than 1e-3 |p| then is `TRIMER fail`); then the
+/// body is switched to fixed pressure p and level 0 relaxes at it. The
+/// slope dV/dP is updated only from steps that change P by more than
+/// 1e-3 |p|: the pressure after a step scatters by about 5e-4 (the mesh
+/// changes by merges and grooming), and a secant on that scatter wandered
+/// (measured at s12 = 0.1, P = -6.909). (The direct continuation's secant
+/// relaxes by gradient steps between jumps of up to 30% in V.)
+pub fn pressure_step_lines(p: f64) -> String {
+    format!(
+        "ptarget := {}; vprev := body[1].volume; pprev := body[1].pressure; vcur := vprev; pcur := pprev; dvdp := 0;\n\
+vnew := vcur*(ptarget > pcur ? 1.02 : 0.98);\n\
+for (pk := 0; pk < 80; pk++) {{\n\
+  if abs(pcur - ptarget) < 1e-4*abs(ptarget) then break;\n\
+  slope := minimum({step}/images, {rel}*vcur);\n\
+  if vnew > vcur + slope then vnew := vcur + slope; if vnew < vcur - slope then vnew := vcur - slope;\n\
+  stage := 401 + pk; vstep(vnew);\n\
+  pcur := body[1].pressure; vcur := body[1].volume;\n\
+  if abs(pcur - pprev) > 1e-3*abs(ptarget) then dvdp := (vcur - vprev)/(pcur - pprev);\n\
+  vnew := vcur + dvdp*(ptarget - pcur);\n\
+  vprev := vcur; pprev := pcur;\n\
+}};\n\
+if abs(body[1].pressure - ptarget) > 1e-3*abs(ptarget) then {{ printf \"TRIMER fail %d %.17g %.17g %.17g\\n\", 400 + pk, minclear, minpole, images*body[1].volume; quit 0; }};\n\
+set body[1] pressure ptarget; recalc;\n",
+        num(p),
+        step = num(VOLUME_STEP),
+        rel = num(VOLUME_STEP_REL)
+    )
 }
 
 /// The total volumes of [`volume_step_lines`]' steps (empty when `from == to`).

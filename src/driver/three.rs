@@ -394,14 +394,18 @@ pub fn build_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings) -> R
         Some(kind) => ThreeModel::new(scene, kind)?,
         None => ThreeModel::for_scene(scene, opts.full)?,
     };
-    // Volume control of a trimer away from the anchor: the datafile and the
-    // continuation are the anchor's (same model kind), then steps.
+    // A trimer away from the anchor (and every trimer in pressure control):
+    // the datafile and the continuation are the anchor's (same model kind),
+    // then Newton steps in volume, gaps and (pressure control) along the
+    // branch to the pressure. `anchored`: (anchor, target volume or None
+    // in pressure control, target gaps).
     let target_gaps = scene.gaps3().map(|g| g.as_array());
     let anchored = match (scene.control, scene.morphology, set.anchor, target_gaps) {
         (Control::Volume(v), Morphology::Trimer, Some(a), Some(g)) => {
             let same = (0..3).all(|k| (g[k] - a.gaps[k]).abs() < 1e-9) && (v - a.volume).abs() < 1e-12;
-            (!same).then_some((a, v, g))
+            (!same).then_some((a, Some(v), g))
         }
+        (Control::Pressure(_), Morphology::Trimer, Some(a), Some(g)) => Some((a, None, g)),
         _ => None,
     };
     let built = match anchored {
@@ -435,8 +439,9 @@ pub fn build_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings) -> R
         guards: true,
     };
     let fe = datafile(&built, &mesh, &spec)?;
-    // Pressure control: the volume continuation runs at the start volume, then
-    // secant steps in volume find the requested pressure, then it is fixed.
+    // Pressure control without an anchor: the volume continuation runs at
+    // the start volume, then secant steps in volume find the requested
+    // pressure, then it is fixed.
     let continuation_target = match anchored {
         Some((a, _, _)) => a.volume / copies,
         None if pressure_control => ck.volume_part,
@@ -445,8 +450,14 @@ pub fn build_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings) -> R
     let stages = continuation(set.theta_start_deg, ck.volume_part, scene.theta0_deg, continuation_target, set.stages);
     let mut sspec = script_spec(&built, set, stages, pressure_control.then_some(target), scene);
     if let Some((a, v, g)) = anchored {
-        sspec.volume_steps = ((v - a.volume).abs() > 1e-12).then_some((a.volume, v));
+        sspec.volume_steps = v.filter(|v| (v - a.volume).abs() > 1e-12).map(|v| (a.volume, v));
         sspec.gap_steps = (0..3).any(|k| (g[k] - a.gaps[k]).abs() >= 1e-9).then_some((a.gaps, g));
+        if pressure_control {
+            // the pressure is reached by Newton volume steps at level 0, not
+            // by the direct continuation's secant
+            sspec.pressure_steps = Some(target);
+            sspec.pressure_target = None;
+        }
     }
     let mut cmd = script(&built, &sspec)?;
     if let Some(k) = set.refine_before_stage {
@@ -486,6 +497,7 @@ fn script_spec(model: &ThreeModel, set: &ThreeSettings, stages: Vec<crate::dataf
         pre_newton_blocks: set.pre_newton_blocks.unwrap_or(if model.kind == ModelKind::Quarter { 0 } else { ASYM_PRE_NEWTON_BLOCKS }),
         volume_steps: None,
         gap_steps: None,
+        pressure_steps: None,
     }
 }
 

@@ -183,6 +183,7 @@ pub fn warm_script(scene: &Scene, model: &ThreeModel, hint: &TrimerHint, set: &T
         pre_newton_blocks: 0,
         volume_steps: None,
         gap_steps: None,
+        pressure_steps: None,
     };
     let base = continue_script(model, &spec, 0, 0.0, false)?;
     let copies = model.kind.copies();
