@@ -98,12 +98,14 @@ pub struct ThreeSettings {
     /// stages run on 384 facets and the late ones on 1536 (measured:
     /// README.md, last section; not the default).
     pub refine_before_stage: Option<usize>,
-    /// Volume control of a trimer at another scene than this one: the start
-    /// surface and the continuation are built for the anchor, level 0
-    /// converges there, then Newton volume steps and Newton bead steps
-    /// (`datafile::three::{volume_step_lines, gap_step_lines}`) take it to
-    /// the scene's volume and gaps at level 0. None: the continuation goes
-    /// to every scene directly.
+    /// A trimer at another scene than this one (volume control), or any
+    /// pressure-control trimer: the start surface and the continuation are
+    /// built for the anchor, level 0 converges there, then Newton volume
+    /// steps and Newton bead steps (`datafile::three::{volume_step_lines,
+    /// gap_step_lines}`) take it to the scene's volume and gaps at level 0;
+    /// in pressure control volume steps as a secant in P
+    /// (`pressure_step_lines`) find the pressure, which is then fixed.
+    /// None: the continuation goes to every scene directly.
     pub anchor: Option<Anchor>,
 }
 
