@@ -104,6 +104,10 @@ pub enum DecayKind {
     DeCoalescence,
     /// The solver found a solution of another morphology.
     MorphologyChanged,
+    /// The solver could not follow the branch (no trustworthy surface, warm
+    /// or cold): where the sweep stopped, not a physical decay (evolver
+    /// trimer sweep).
+    SolverFailed,
 }
 
 impl std::fmt::Display for DecayKind {

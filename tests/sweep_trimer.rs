@@ -1,12 +1,18 @@
 //! Evolver sweeps of the trimer (`trimer::sweep::trimer`): warm restarts from
-//! the previous point's stored dump, resume after a crash, failures as decay
-//! events (replayed from a recorded real sweep, default suite), and a real
-//! volume sweep down to the end of the trimer branch (`#[ignore]`d).
+//! the previous point's stored level-0 dump, agreement of warm and cold
+//! points, the cold retry of a failed warm start, resume after a crash,
+//! failures as events (replayed from recorded real sweeps, default suite),
+//! and a real volume sweep down to the end of the trimer branch (`#[ignore]`d).
 //!
-//! The recording `tests/data/sweep_trimer/v_s0.1/` is the CLI sweep
+//! The recording `tests/data/sweep_trimer/v_s0.1/` holds the jobs of two CLI
+//! sweeps (quarter model, theta0 = 5 deg, s12 = 0.1, levels 0-1):
 //! `trimer sweep --engine evolver --morphology trimer --param volume --from 0.2
-//! --to 0.195 --steps 1 --gaps 0.1,0,0 --max-refinements 2 --keep DIR` (quarter
-//! model, theta0 = 5 deg); datafiles are kept as their FNV-1a hashes.
+//! --to 0.19 --steps 2 --gaps 0.1,0,0 --max-refinements 1 --keep DIR` (its file
+//! is `v_s0.1.csv`: one cold point, two warm ones; the second warm point's
+//! level 1 aborts Newton-first in evolver and is redone grooming first) and
+//! the same with `--from 0.195 --to 0.19 --steps 1 --cold` (jobs `three-3`,
+//! `three-4`, `three_L1-4`, `three_L1-5`). Datafiles are kept as their FNV-1a
+//! hashes.
 
 use std::path::{Path, PathBuf};
 
@@ -26,7 +32,7 @@ fn recording() -> PathBuf {
 }
 
 fn opts() -> EvolverOptions {
-    EvolverOptions { max_refinements: 2, ..Default::default() }
+    EvolverOptions { max_refinements: 1, ..Default::default() }
 }
 
 fn spec_for<R: EvolverRunner>(solver: &TrimerSweep<R>, from: f64, to: f64, steps: usize, bisect_tol: f64) -> SweepSpec {
@@ -48,22 +54,33 @@ fn spec_for<R: EvolverRunner>(solver: &TrimerSweep<R>, from: f64, to: f64, steps
     }
 }
 
-/// The recorded sweep's spec (bisection tolerance as the CLI's default).
+/// The recorded warm sweep's spec (bisection tolerance as the CLI's default).
 fn recorded_spec<R: EvolverRunner>(solver: &TrimerSweep<R>) -> SweepSpec {
-    spec_for(solver, 0.2, 0.195, 1, SweepSpec::default_tol(0.2, 0.195))
+    spec_for(solver, 0.2, 0.19, 2, SweepSpec::default_tol(0.2, 0.19))
 }
 
 fn rows(spec: &SweepSpec, path: &Path) -> Vec<Row> {
     sweep::read_rows(path, spec).unwrap()
 }
 
-/// The second point restarts from the first point's stored level-1 dump
-/// (the volume moved to its target in a Newton sub-step in the script); in
-/// the recording that warm job aborts (evolver: indefinite Hessian, SIGABRT)
-/// and the point is solved cold; the rows are those of the recorded CLI
-/// sweep; the physics: F13 near 6 (the paper: about 6 at V = 0.2), the
-/// lamella thins and the pressure falls as the volume decreases, the claimed
-/// errors are small, both points stable.
+fn names(jobs: &[trimer::runner::EvolverJob]) -> Vec<String> {
+    jobs.iter().map(|j| j.name.clone()).collect()
+}
+
+/// The claimed error of a row's point (relative to its largest force), from its `warm` text.
+fn claimed(row: &Row) -> f64 {
+    row.warm.split_whitespace().find_map(|w| w.strip_prefix("err=")).unwrap().parse().unwrap()
+}
+
+/// Each point after the first restarts from the previous point's stored
+/// level-0 dump: the script takes the target volume down by the driver's
+/// Newton volume step (`vstep`, 0.005) and converges level 0, then level 1
+/// is refined from it as in a cold run (at V = 0.19 its Newton-first job
+/// aborts in evolver, as recorded, and is redone grooming first). The rows
+/// are those of the recorded CLI sweep; the physics: F13 near 6 (the paper:
+/// about 6 at V = 0.2), as the volume falls the lamella thins, the pressure
+/// falls, F12 falls and F13 rises; the claimed errors are small, every point
+/// stable.
 #[test]
 fn trimer_sweep_restarts_from_the_previous_points_dump() {
     let dir = tempfile::tempdir().unwrap();
@@ -71,34 +88,101 @@ fn trimer_sweep_restarts_from_the_previous_points_dump() {
     let mut solver = TrimerSweep::new(opts(), Replay::new(&recording()), true);
     let spec = recorded_spec(&solver);
     let s = sweep::run(&spec, &mut solver, &out).unwrap();
-    assert_eq!((s.new_rows, s.solver_calls), (2, 2));
-    let names: Vec<String> = solver.runner.issued().iter().map(|j| j.name.clone()).collect();
-    assert_eq!(names, ["three", "three_L1", "three_L2", "three_warm", "three", "three_L1", "three_L1_groomed", "three_L2", "three_L2_groomed"]);
-    assert_eq!(solver.log.iter().map(|r| r.start).collect::<Vec<_>>(), [Start::Cold, Start::WarmThenCold]);
+    assert_eq!((s.new_rows, s.solver_calls), (3, 3));
+    let issued = solver.runner.issued();
+    assert_eq!(names(&issued), ["three", "three_L1", "three_warm", "three_L1", "three_warm", "three_L1", "three_L1_groomed"]);
+    assert_eq!(solver.log.iter().map(|r| r.start).collect::<Vec<_>>(), [Start::Cold, Start::Warm, Start::Warm]);
     let all = rows(&spec, &out);
     assert!(all.iter().all(|r| r.kind == RowKind::Point && r.morphology == Morphology::Trimer));
-    let warm_job = &solver.runner.issued()[3];
-    let stored = std::fs::read_to_string(HintStore::new(&out, 0).dir().join("0.dmp")).unwrap();
-    assert_eq!(warm_job.datafile, stored, "the warm job does not load row 0's dump");
-    assert!(all[0].warm.starts_with("dump=0.dmp level=1 ") && all[1].warm.starts_with("dump=1.dmp level=1 "), "{}", all[0].warm);
-    // 0.2 -> 0.195 in one Newton sub-step (of the quarter model's volume), then level 1 converged
-    assert_eq!(warm_job.script.matches("body[1].target := ").count(), 1);
-    assert!(warm_job.script.contains(&format!("body[1].target := {}; recalc; newton();", trimer::template::fmt_num(0.195 / 4.0))));
-    assert!(warm_job.script.contains("level := 1; max_cycles := 3; converge_refined();"));
+    // each warm job loads the previous row's stored level-0 dump
+    for (row, job) in [(0, &issued[2]), (1, &issued[4])] {
+        let stored = std::fs::read_to_string(HintStore::new(&out, 0).dir().join(format!("{row}.dmp"))).unwrap();
+        assert_eq!(job.datafile, stored, "the warm job does not load row {row}'s dump");
+        assert!(all[row].warm.starts_with(&format!("dump={row}.dmp level=0 ")), "{}", all[row].warm);
+    }
+    // 0.2 -> 0.195: one Newton volume step (of the quarter model's volume),
+    // no bare volume move, then level 0 converged and dumped
+    let warm_job = &issued[2];
+    assert_eq!(warm_job.script.matches("; vstep(").count(), 1);
+    assert!(warm_job.script.contains(&format!("stage := 301; vstep({});", trimer::template::fmt_num(0.195 / 4.0))));
+    assert!(!warm_job.script.contains("body[1].target := 0"), "a volume move outside vstep");
+    assert!(warm_job.script.contains("level := 0; max_cycles := 1; converge_level(); checks(); level_out(); dump \"three_L0.dmp\";"));
+    assert_eq!(warm_job.outputs, ["three_L0.dmp"]);
     // the same bytes as the CLI's recorded file after the header
     let cli = std::fs::read_to_string(recording().parent().unwrap().join("v_s0.1.csv")).unwrap();
     let mine = std::fs::read_to_string(&out).unwrap();
     assert_eq!(mine.lines().skip(1).collect::<Vec<_>>(), cli.lines().skip(1).collect::<Vec<_>>());
     // physics
-    let (a, b) = (&solver.log[0], &solver.log[1]);
-    for r in [a, b] {
+    for r in &solver.log {
         let f13 = r.f13.unwrap();
         assert!((5.5..6.5).contains(&f13), "F13 {f13}");
         assert!(r.error_estimate.unwrap() < 1e-2 && r.stable == Some(true), "{r:?}");
         assert!(r.f12.unwrap() > 0.0 && r.pressure.unwrap() < 0.0);
     }
-    assert!(b.h.unwrap() < a.h.unwrap(), "the lamella thins as V falls: {:?} -> {:?}", a.h, b.h);
-    assert!(b.pressure.unwrap() < a.pressure.unwrap());
+    for w in solver.log.windows(2) {
+        let (a, b) = (&w[0], &w[1]);
+        assert!(b.h.unwrap() < a.h.unwrap(), "the lamella thins as V falls: {:?} -> {:?}", a.h, b.h);
+        assert!(b.pressure.unwrap() < a.pressure.unwrap() && b.f12.unwrap() < a.f12.unwrap() && b.f13.unwrap() > a.f13.unwrap(), "{a:?} -> {b:?}");
+    }
+}
+
+/// Warm and cold points agree. At V = 0.195 the cold run (continuation to
+/// V = 0.2, level 0, one Newton volume step) takes the warm path's steps in
+/// one job: the same surface to rounding. At V = 0.19 the cold run steps
+/// 0.2 -> 0.195 -> 0.19 without converging level 0 in between and merges
+/// four squeezed vertices (1528 level-0 facets) where the warm path merged
+/// one (1534), and its level 1 converged Newton-first where the warm one
+/// groomed first: different meshes, so F12 differs by 1.9e-3 (5e-4
+/// relative); that lies inside both points' claimed errors.
+#[test]
+fn warm_and_cold_points_agree() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut warm = TrimerSweep::new(opts(), Replay::new(&recording()), true);
+    let spec = recorded_spec(&warm);
+    let wpath = dir.path().join("warm.csv");
+    sweep::run(&spec, &mut warm, &wpath).unwrap();
+    let mut cold = TrimerSweep::new(opts(), Replay::new(&recording()), false);
+    let cspec = spec_for(&cold, 0.195, 0.19, 1, 0.05);
+    let cpath = dir.path().join("cold.csv");
+    sweep::run(&cspec, &mut cold, &cpath).unwrap();
+    assert_eq!(cold.log.iter().map(|r| r.start).collect::<Vec<_>>(), [Start::Cold, Start::Cold]);
+    assert!(cold.runner.issued().iter().all(|j| j.name != "three_warm"));
+    let (w, c) = (rows(&spec, &wpath), rows(&cspec, &cpath));
+    let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
+    // V = 0.195: the same path
+    for (a, b) in [(w[1].f12, c[0].f12), (w[1].f13, c[0].f13), (w[1].pressure, c[0].pressure), (w[1].energy, c[0].energy)] {
+        assert!(rel(a.unwrap(), b.unwrap()) < 1e-9, "{a:?} vs {b:?}");
+    }
+    // V = 0.19: inside the claimed errors (relative to the largest force, F13)
+    let (wr, cr) = (&w[2], &c[1]);
+    let f13 = wr.f13.unwrap();
+    for (a, b) in [(wr.f12, cr.f12), (wr.f13, cr.f13)] {
+        let d = (a.unwrap() - b.unwrap()).abs();
+        assert!(d <= claimed(wr) * f13 && d <= claimed(cr) * f13, "warm {a:?} cold {b:?}: {d:e} vs claimed {:e}, {:e}", claimed(wr), claimed(cr));
+    }
+    assert!(rel(wr.energy.unwrap(), cr.energy.unwrap()) < 1e-4 && rel(wr.pressure.unwrap(), cr.pressure.unwrap()) < 1e-3, "{wr:?} {cr:?}");
+}
+
+/// A warm start that fails (evolver: the job is not in the recording) is
+/// retried cold, and the point is the cold point.
+#[test]
+fn a_failed_warm_start_is_retried_cold() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut solver = TrimerSweep::new(opts(), Replay::new(&recording()), true);
+    solver.runner.jobs.retain(|j| j.name != "three_warm");
+    let spec = spec_for(&solver, 0.2, 0.195, 1, 0.05);
+    let path = dir.path().join("fallback.csv");
+    sweep::run(&spec, &mut solver, &path).unwrap();
+    assert_eq!(solver.log.iter().map(|r| r.start).collect::<Vec<_>>(), [Start::Cold, Start::WarmThenCold]);
+    assert_eq!(names(&solver.runner.issued()), ["three", "three_L1", "three_warm", "three", "three_L1"]);
+    let all = rows(&spec, &path);
+    assert!(all.iter().all(|r| r.kind == RowKind::Point), "{all:?}");
+    assert!(solver.log[1].failure.is_empty() && solver.log[1].warm_wall_s.is_some());
+    // and it is the recorded cold point at 0.195
+    let mut cold = TrimerSweep::new(opts(), Replay::new(&recording()), false);
+    let cspec = spec_for(&cold, 0.195, 0.19, 1, 0.05);
+    sweep::run(&cspec, &mut cold, &dir.path().join("cold.csv")).unwrap();
+    assert_eq!(solver.log[1].f12, cold.log[0].f12);
 }
 
 /// A sweep killed after any job and rerun resumes from the last finished
@@ -127,29 +211,31 @@ fn trimer_sweep_resumes_from_the_last_finished_points_dump() {
         assert_eq!(std::fs::read(&path).unwrap(), reference, "crash after {k} jobs: the resumed file differs");
         let starts: Vec<Start> = again.log.iter().map(|r| r.start).collect();
         assert_eq!(starts.first().map(|s| *s != Start::Cold), Some(kept > 0), "k = {k}: {starts:?}");
+        assert!(starts.iter().all(|s| *s != Start::WarmThenCold), "k = {k}: {starts:?}");
     }
 }
 
-/// A point whose warm start fails (evolver: the job is not in the recording)
-/// is retried cold; when that fails too (not recorded either), the point is a decay event with
-/// both reasons and evolver's log tail, bracketed by the last stable point
-/// (h of the previous point is large: the kind is `morphology_changed`, not
-/// a burst); with warm starts off every point starts cold.
+/// A point whose warm start fails and whose cold start fails too (neither
+/// job is in the recording) is an event of kind `solver_failed`, not a
+/// physical decay, with both reasons, evolver's log tail and the previous
+/// point's d and h, bracketed by the last stable point; with warm starts
+/// off every point starts cold.
 #[test]
-fn trimer_sweep_records_failed_points_as_decays() {
+fn trimer_sweep_records_failed_points_as_events() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("fail.csv");
     let mut solver = TrimerSweep::new(opts(), Replay::new(&recording()), true);
-    // the warm job and the second point's cold continuation are not recorded
-    solver.runner.jobs.retain(|j| j.name != "three_warm" && !j.dir.ends_with("three-2"));
+    // the warm jobs and every cold first job but row 0's are not recorded
+    solver.runner.jobs.retain(|j| j.name != "three_warm" && !(j.name == "three" && !j.dir.ends_with("three")));
     // no bisection: the bracket is the grid step
     let spec = spec_for(&solver, 0.2, 0.195, 1, 0.05);
     sweep::run(&spec, &mut solver, &path).unwrap();
     let all = rows(&spec, &path);
     assert_eq!(all.len(), 2);
     let ev = &all[1];
-    assert_eq!((ev.kind, ev.decay), (RowKind::Event, Some(DecayKind::MorphologyChanged)));
+    assert_eq!((ev.kind, ev.decay), (RowKind::Event, Some(DecayKind::SolverFailed)));
     assert!(ev.reason.contains("warm start: evolver run three_warm failed") && ev.reason.contains("(replay)") && ev.reason.contains("cold start:"), "{}", ev.reason);
+    assert!(ev.reason.contains("previous point: d 0.95") && ev.reason.contains(", h 0.36"), "{}", ev.reason);
     assert_eq!((ev.last_stable, ev.first_failed), (Some(0.2), Some(0.195)));
     assert_eq!(solver.log.iter().map(|r| r.start).collect::<Vec<_>>(), [Start::Cold, Start::WarmThenCold]);
 

@@ -1,22 +1,24 @@
 //! Evolver sweeps of the trimer (three beads, liquid filling the throat):
 //! [`TrimerSweep`], the [`SweepSolver`] over [`crate::driver::three`] whose
-//! hint is the previous converged point's level-1 surface.
+//! hint is the previous converged point's level-0 surface.
 //!
 //! Each point after the first restarts evolver from the previous point's
-//! converged dump at the finest level minus one (level 1 for the default
-//! levels 0-2; [`WARM_LEVELS_BELOW_FINEST`], [`TrimerHint`]): the script (job `three_warm`,
-//! [`warm_script`]) moves the beads to the new gaps in sub-steps of at most
-//! [`GAP_SUBSTEP`] (mesh carried along by `move_beads`), then moves the
-//! target volume in sub-steps of at most [`VOLUME_SUBSTEP`],
-//! each sub-step solved by Newton and its geometry checked; then the level
-//! is converged (Newton, a confirming g block, Newton: the driver's
-//! `converge_refined`), printed and dumped; the finest level and the
+//! converged level-0 dump ([`TrimerHint`], [`WARM_LEVEL`]): the script (job
+//! `three_warm`, [`warm_script`]) moves the beads to the new gaps in
+//! sub-steps of at most [`GAP_SUBSTEP`] (mesh carried along by `move_beads`,
+//! Newton after each), then moves the target volume in the driver's Newton
+//! volume steps of at most [`crate::datafile::three::VOLUME_STEP`] (`vstep`:
+//! groom, Newton, merge free vertices squeezed onto a bead into the contact
+//! line, groom, Newton, checks; [`crate::datafile::three::volume_step_procedures`]),
+//! converges level 0 as the cold path does (`converge_level` with the
+//! level-0 cycles), prints and dumps it; the refined levels and the
 //! stability probe follow as in the driver
-//! ([`crate::driver::three::continue_level`]). The point's estimate is the
-//! two-level extrapolation over the warm level and the finest. A point without a
-//! usable hint, or whose warm start fails numerically, starts cold (the
-//! driver's continuation from 50 deg, [`crate::driver::three::run_levels`]).
-//! The hint dump is stored in the sweep's [`HintStore`]
+//! ([`crate::driver::three::continue_level`]). Warm and cold points so have
+//! the same levels and the same estimate. A point without a usable hint, or
+//! whose warm start fails numerically, starts cold (the driver's
+//! continuation from 50 deg, [`crate::driver::three::run_levels`], which
+//! below V = 0.2 also reaches the target by Newton volume steps from its
+//! anchor). The hint dump is stored in the sweep's [`HintStore`]
 //! (`<out>.warm/<row>.dmp`) before its row, and the row's `warm` text names
 //! it together with the point's d, h, claimed error and stability verdict,
 //! so that a resumed sweep restarts from the same surface and classifies the
@@ -30,14 +32,19 @@
 //!   centres of beads 1, 2): [`DecayKind::SnapIn`] (the paper's name for the
 //!   instability that ends the trimer branch by such a jump; the pop-out is
 //!   the dimer's reverse jump on increasing volume), new morphology dimer;
-//! - the lamella thickness below [`H_BURST`]: [`DecayKind::Burst`];
-//! - the meniscus distance d below [`D_DECOAL`]: [`DecayKind::DeCoalescence`];
-//! - a negative eigenvalue of the probe (symmetric modes of the quarter
-//!   model) or a failed solve (evolver error, geometry check, not converged,
-//!   after the cold retry): burst when the previous point's h was below
-//!   [`H_NEAR`], de-coalescence when its d was below [`D_NEAR`], otherwise
-//!   [`DecayKind::MorphologyChanged`] (the mode is not identified); the
-//!   reason carries the eigenvalue or the error with evolver's log tail;
+//! - a converged surface with lamella thickness below [`H_BURST`]:
+//!   [`DecayKind::Burst`];
+//! - a converged surface with meniscus distance d below [`D_DECOAL`]:
+//!   [`DecayKind::DeCoalescence`];
+//! - a negative eigenvalue of the probe on a converged surface (symmetric
+//!   modes of the quarter model): burst when the previous point's h was
+//!   below [`H_NEAR`], de-coalescence when its d was below [`D_NEAR`],
+//!   otherwise [`DecayKind::MorphologyChanged`] (the mode is not
+//!   identified); the reason carries the eigenvalue;
+//! - a failed solve (evolver error, geometry check, not converged), warm and
+//!   then cold: [`DecayKind::SolverFailed`], never a physical decay; the
+//!   reason carries both errors with evolver's log tail and the previous
+//!   point's d and h (so a reader sees how close the branch was to a burst);
 //! - a timeout, a missing evolver, I/O: [`PointFailure::Error`], which stops
 //!   the sweep; a rerun resumes from the last finished point's stored dump.
 
@@ -46,7 +53,7 @@ use std::time::Instant;
 
 use super::evolver::Start;
 use super::{Converged, DecayKind, HintStore, PointFailure, SweepSolver};
-use crate::datafile::three::{ModelKind, ScriptSpec, ThreeModel, continue_script};
+use crate::datafile::three::{ModelKind, SQUEEZE_TOL, ScriptSpec, ThreeModel, VOLUME_STEP, continue_script, volume_step_lines, volume_step_procedures};
 use crate::driver::EvolverOptions;
 use crate::driver::three::{ThreeRun, ThreeSettings, continue_level, force_estimates, run_levels, run_prepared_job, run_solution};
 use crate::error::{Result, TrimerError};
@@ -69,16 +76,15 @@ pub const D_DECOAL: f64 = 0.01;
 /// A failed or unstable point whose predecessor had d below this is a de-coalescence.
 pub const D_NEAR: f64 = 0.03;
 
-/// Levels a warm start stays below the finest level. Level 0 (1536 facets
-/// in the quarter model) cannot carry the sweep: at s12 = 0.1 its Newton
-/// step blew up (E to 7e8) or evolver aborted ("vertex doesn't converge to
-/// constraint") at V = 0.19 and 0.18, from cold and warm starts alike,
-/// while level 1 converged; so warm starts restart from the previous
-/// point's level-1 dump and refine to level 2.
-pub const WARM_LEVELS_BELOW_FINEST: u32 = 1;
-
-/// Largest change of the total volume per warm sub-step.
-pub const VOLUME_SUBSTEP: f64 = 0.005;
+/// The level a warm start restarts at and whose dump is the hint. Level 0
+/// (1536 facets in the quarter model) carries the Newton volume steps
+/// (`vstep`, with the squeeze of free vertices onto the receding contact
+/// line): from a loaded level-1 dump a bare Newton after a volume step of
+/// 0.005 met an indefinite Hessian and evolver aborted (measured at
+/// s12 = 0.1, V 0.2 -> 0.195), while the cold driver's level-0 volume steps
+/// follow the branch from V = 0.2 down to 0.12; restarting at level 0 also
+/// gives warm points the cold points' levels and estimate.
+pub const WARM_LEVEL: u32 = 0;
 
 /// Largest change of a gap per warm sub-step.
 pub const GAP_SUBSTEP: f64 = 0.01;
@@ -160,12 +166,17 @@ fn volume_of(scene: &Scene) -> Result<f64> {
     }
 }
 
-/// The warm-restart script: from the hint's dump (loaded as the
-/// datafile), move the beads to `scene`'s gaps and the target volume to
-/// `scene`'s, in sub-steps (Newton and geometry checks after each, a failed
-/// check prints `TRIMER fail` and stops), then converge, print and dump
-/// the hint's level (the dump name of that level).
+/// The warm-restart script: from the hint's level-0 dump (loaded as the
+/// datafile), move the beads to `scene`'s gaps in sub-steps (Newton and
+/// geometry checks after each), then the target volume to `scene`'s in the
+/// driver's Newton volume steps (`vstep`; a failed check or Newton prints
+/// `TRIMER fail` and stops), then converge level 0 as the cold path does
+/// (`converge_level`, `set.level0_cycles` cycles), check, print `TRIMER
+/// level` and dump `three_L0.dmp`.
 pub fn warm_script(scene: &Scene, model: &ThreeModel, hint: &TrimerHint, set: &ThreeSettings) -> Result<String> {
+    if hint.level != WARM_LEVEL {
+        return Err(TrimerError::invalid("warm hint level", hint.level, format!("a warm start restarts from a level-{WARM_LEVEL} dump")));
+    }
     let spec = ScriptSpec {
         stages: Vec::new(),
         levels: 0,
@@ -183,17 +194,14 @@ pub fn warm_script(scene: &Scene, model: &ThreeModel, hint: &TrimerHint, set: &T
         pre_newton_blocks: 0,
         volume_steps: None,
     };
+    // the common procedures and an (unused) refined-level block, whose level
+    // line is replaced by the warm moves and level 0
     let base = continue_script(model, &spec, 0, 0.0, false)?;
     let copies = model.kind.copies();
-    // Each sub-step is a Newton solve from the previous state (no grooming,
-    // no guards): from the converged level-1 surface, grooming 2 x 5 blocks
-    // under the guards after a volume step of 0.005 and then Newton met an
-    // indefinite Hessian (index 1 to 8) and evolver aborted, where the cold
-    // start converged (measured at s12 = 0.1, V 0.2 -> 0.195); Newton from a
-    // converged neighbour is what the energy route does after its moves.
-    let mut moves = String::from("e_level := total_energy;\n");
+    let mut moves = volume_step_procedures(model, SQUEEZE_TOL);
+    moves.push_str("e_level := 0;\n");
     // gaps: bead centres interpolated linearly in the gaps, each sub-step a
-    // rigid move of the beads with the mesh carried along
+    // rigid move of the beads with the mesh carried along, then Newton
     let new_gaps = gaps_of(scene)?;
     let dg = (0..3).map(|k| (new_gaps[k] - hint.gaps[k]).abs()).fold(0.0, f64::max);
     let ng = if dg < 1e-12 { 0 } else { (dg / GAP_SUBSTEP - 1e-9).ceil().max(1.0) as usize };
@@ -216,25 +224,15 @@ pub fn warm_script(scene: &Scene, model: &ThreeModel, hint: &TrimerHint, set: &T
         ));
         prev = c;
     }
-    let v = volume_of(scene)?;
-    // (a step of exactly k sub-steps must not become k + 1 by rounding)
-    let nv = ((v - hint.volume).abs() / VOLUME_SUBSTEP - 1e-9).ceil().max(0.0) as usize;
-    for k in 1..=nv {
-        let vk = if k == nv { v } else { hint.volume + (v - hint.volume) * k as f64 / nv as f64 };
-        moves.push_str(&format!("stage := {}; body[1].target := {}; recalc; newton(); checks(); report(); stagecheck();\n", 100 + k, fmt_num(vk / copies)));
-    }
+    // volume: the driver's Newton volume steps (stages 301, 302, ...)
+    moves.push_str(&volume_step_lines(hint.volume, volume_of(scene)?, copies));
     let marker = "r;\nlevel := 0; converge_refined(); checks(); level_out(); dump \"three_L0.dmp\";";
     if base.matches(marker).count() != 1 {
         return Err(TrimerError::invalid("warm script", "continue_script", format!("expected one `{marker}` in the generated script")));
     }
     Ok(base.replace(
         marker,
-        &format!(
-            "{moves}level := {}; max_cycles := {}; converge_refined(); checks(); level_out(); dump \"{}\";",
-            hint.level,
-            set.max_cycles,
-            ScriptSpec::dump_name(hint.level)
-        ),
+        &format!("{moves}level := 0; max_cycles := {}; converge_level(); checks(); level_out(); dump \"{}\";", set.level0_cycles, ScriptSpec::dump_name(WARM_LEVEL)),
     ))
 }
 
@@ -348,17 +346,11 @@ impl<R: EvolverRunner> TrimerSweep<R> {
         TrimerSweep { opts, runner, warm, log: Vec::new() }
     }
 
-    /// The finest level of each point: max_refinements clamped to 2..=3. A
-    /// cold point runs levels 0..=finest; a warm one restarts at level
-    /// finest - 1 ([`WARM_LEVELS_BELOW_FINEST`]) and refines once, so its
-    /// estimate sees the two levels the extrapolation needs.
+    /// The finest level of each point: max_refinements clamped to 1..=3.
+    /// Every point runs levels 0..=finest, a cold one from the continuation,
+    /// a warm one from the previous point's level-0 dump ([`WARM_LEVEL`]).
     pub fn levels(&self) -> u32 {
-        self.opts.max_refinements.clamp(2, 3)
-    }
-
-    /// The level a warm start restarts at.
-    pub fn warm_level(&self) -> u32 {
-        self.levels() - WARM_LEVELS_BELOW_FINEST
+        self.opts.max_refinements.clamp(1, 3)
     }
 
     /// The settings that change results, for the sweep header.
@@ -369,7 +361,8 @@ impl<R: EvolverRunner> TrimerSweep<R> {
             "model": if self.opts.full { "full" } else { "mirrors" },
             "precision": self.opts.precision,
             "warm_starts": self.warm,
-            "volume_substep": VOLUME_SUBSTEP,
+            "warm_level": WARM_LEVEL,
+            "volume_substep": VOLUME_STEP,
             "gap_substep": GAP_SUBSTEP,
             "h_burst": H_BURST,
             "d_decoalescence": D_DECOAL,
@@ -385,13 +378,18 @@ impl<R: EvolverRunner> TrimerSweep<R> {
         let base = ThreeSettings::for_scene(scene);
         let model = ThreeModel::for_scene(scene, self.opts.full)?;
         let script = warm_script(scene, &model, hint, &base)?;
-        let job = EvolverJob { name: "three_warm".into(), datafile: hint.dump.to_string(), script, outputs: vec![ScriptSpec::dump_name(hint.level)], timeout: self.opts.timeout };
+        let job = EvolverJob { name: "three_warm".into(), datafile: hint.dump.to_string(), script, outputs: vec![ScriptSpec::dump_name(WARM_LEVEL)], timeout: self.opts.timeout };
         let mut run = run_prepared_job(scene, model, hint.volume, &job, &self.runner)?;
-        if let Some(l) = run.levels.last().filter(|l| !l.issues.is_empty()) {
-            return Err(TrimerError::NotConverged { reason: format!("warm level {}: {}", l.level, l.issues.join("; ")) });
+        // Level 0 runs `level0_cycles` cycles and is not expected to meet the
+        // convergence bar (as in the cold path); its geometry must be sound.
+        if let Some(l) = run.levels.last() {
+            let bad: Vec<&String> = l.issues.iter().filter(|i| !i.starts_with("not converged")).collect();
+            if l.level != WARM_LEVEL || !bad.is_empty() {
+                return Err(TrimerError::NotConverged { reason: format!("warm level {}: {}", l.level, l.issues.join("; ")) });
+            }
         }
         let levels = self.levels();
-        for k in hint.level + 1..=levels {
+        for k in WARM_LEVEL + 1..=levels {
             continue_level(scene, &self.opts, &ThreeSettings { eigen: k == levels, ..base.clone() }, &mut run, &self.runner)?;
         }
         Ok(run)
@@ -406,9 +404,9 @@ impl<R: EvolverRunner> TrimerSweep<R> {
         verdict(&run).map(|_| run)
     }
 
-    /// A hint fits a scene when its model and contact angle are the scene's.
+    /// A hint fits a scene when it is a level-0 surface of the scene's model and contact angle.
     fn fits(&self, scene: &Scene, hint: &TrimerHint) -> bool {
-        hint.level < self.levels() && hint.theta0_deg == scene.theta0_deg && ThreeModel::for_scene(scene, self.opts.full).is_ok_and(|m| m.kind == hint.model) && volume_of(scene).is_ok()
+        hint.level == WARM_LEVEL && hint.theta0_deg == scene.theta0_deg && ThreeModel::for_scene(scene, self.opts.full).is_ok_and(|m| m.kind == hint.model) && volume_of(scene).is_ok()
     }
 }
 
@@ -467,8 +465,7 @@ impl<R: EvolverRunner> SweepSolver for TrimerSweep<R> {
                 let sol = solution_of(scene, &run, &self.opts, &self.runner, rec.wall_s);
                 let last = run.levels.last().expect("verdict checked the levels");
                 let st = run.stability.first();
-                let wl = self.warm_level();
-                let hl = run.levels.iter().find(|l| l.level == wl).unwrap_or(&run.levels[0]);
+                let hl = run.levels.iter().find(|l| l.level == WARM_LEVEL).unwrap_or(&run.levels[0]);
                 let hint = TrimerHint {
                     dump: Arc::from(hl.dump.as_str()),
                     level: hl.level,
@@ -503,7 +500,8 @@ impl<R: EvolverRunner> SweepSolver for TrimerSweep<R> {
                 Err(PointFailure::Decay { kind, reason, new_morphology })
             }
             Err(Failed::Numerical(reason)) => {
-                let kind = kind_near(pd, ph);
+                // the solver lost the branch: no physical claim
+                let kind = DecayKind::SolverFailed;
                 let reason = with_warm(format!("{reason} (previous point: d {}, h {})", opt(pd), opt(ph)));
                 rec.failure = reason.clone();
                 Err(PointFailure::Decay { kind, reason, new_morphology: None })
@@ -622,7 +620,7 @@ mod tests {
     fn hint() -> TrimerHint {
         TrimerHint {
             dump: Arc::from("// a dump\nvertices\n"),
-            level: 1,
+            level: 0,
             gaps: [0.1, 0.0, 0.0],
             volume: 0.2,
             theta0_deg: 5.0,
@@ -653,15 +651,28 @@ mod tests {
     fn warm_script_moves_volume_and_gaps_in_substeps() {
         let scene = Scene::three_beads(Gaps3 { s12: 0.12, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.18), Morphology::Trimer).unwrap();
         let model = ThreeModel::for_scene(&scene, false).unwrap();
-        let text = warm_script(&scene, &model, &hint(), &ThreeSettings::for_scene(&scene)).unwrap();
-        // 0.02 in s12: two bead moves; 0.02 in V: four volume sub-steps, the last on target
+        let set = ThreeSettings::for_scene(&scene);
+        let text = warm_script(&scene, &model, &hint(), &set).unwrap();
+        // 0.02 in s12: two bead moves, each solved by Newton
         assert_eq!(text.matches("move_beads(); newton();").count(), 2, "{text}");
-        assert_eq!(text.matches("body[1].target := ").count(), 4);
-        assert!(text.contains(&format!("body[1].target := {};", fmt_num(0.18 / 4.0))), "quarter of the total volume");
-        assert!(text.contains("level := 1; max_cycles := 3; converge_refined(); checks(); level_out(); dump \"three_L1.dmp\";"), "{text}");
+        // 0.02 in V: four Newton volume steps (vstep) after the moves, the last on target
+        assert!(text.contains("procedure squeeze()") && text.contains("procedure vstep("), "{text}");
+        assert_eq!(text.matches("; vstep(").count(), 4, "{text}");
+        assert!(text.contains(&format!("stage := 304; vstep({});", fmt_num(0.18 / 4.0))), "quarter of the total volume: {text}");
+        let (moves_at, vsteps_at) = (text.rfind("move_beads(); newton();").unwrap(), text.find("stage := 301; vstep(").unwrap());
+        assert!(moves_at < vsteps_at && text.find("procedure vstep(").unwrap() < vsteps_at);
+        // then level 0 as the cold path converges it, printed and dumped
+        let tail = format!("level := 0; max_cycles := {}; converge_level(); checks(); level_out(); dump \"three_L0.dmp\";", set.level0_cycles);
+        assert!(text.contains(&tail) && vsteps_at < text.find(&tail).unwrap(), "{text}");
+        assert!(!text.contains("\nr;\n"), "no refinement in the warm job: {text}");
         // bead 2 moves out by half the gap change in total
         let m2: f64 = text.lines().filter_map(|l| l.split("m2x := ").nth(1)).map(|t| t.split(';').next().unwrap().parse::<f64>().unwrap()).sum();
         assert!((m2 - 0.01).abs() < 1e-12, "{m2}");
+        // only level-0 hints restart
+        let old = TrimerHint { level: 1, ..hint() };
+        assert!(warm_script(&scene, &model, &old, &set).is_err());
+        let s = solver();
+        assert!(s.fits(&scene, &hint()) && !s.fits(&scene, &old));
     }
 
     #[test]

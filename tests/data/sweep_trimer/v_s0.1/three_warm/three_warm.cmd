@@ -166,9 +166,34 @@ procedure converge_refined() {
   e_level := total_energy;
 }
 max_cycles := 3;
-e_level := total_energy;
-stage := 101; body[1].target := 4.87500000000000017e-2; recalc; newton(); checks(); report(); stagecheck();
-level := 1; max_cycles := 3; converge_refined(); checks(); level_out(); dump "three_L1.dmp";
+squeeze_tol := 2.99999999999999974e-4;
+nsqueeze := 0; sqb := 0; sqd := 0; sqe := 0; sqbest := 0;
+procedure squeeze() {
+  nsqueeze := 0;
+  foreach vertex vv where not on_constraint 4 and not on_constraint 5 and not on_constraint 1 and not on_constraint 2 do {
+    sqb := 0; sqd := squeeze_tol;
+    dd := sqrt((vv.x-b1x)^2 + (vv.y-b1y)^2 + (vv.z-b1z)^2) - 1; if dd < sqd then { sqd := dd; sqb := 1; };
+    dd := sqrt((vv.x-b2x)^2 + (vv.y-b2y)^2 + (vv.z-b2z)^2) - 1; if dd < sqd then { sqd := dd; sqb := 2; };
+    dd := sqrt((vv.x-b3x)^2 + (vv.y-b3y)^2 + (vv.z-b3z)^2) - 1; if dd < sqd then { sqd := dd; sqb := 3; };
+    if sqb > 0 then {
+      sqbest := 1e30; sqe := 0;
+      if sqb == 2 then foreach vv.edge sqedge do { foreach sqedge.vertex sqv where sqv.id != vv.id and (sqv.on_constraint 4) do { if sqedge.length < sqbest then { sqbest := sqedge.length; sqe := sqedge.id; }; }; };
+      if sqb == 3 then foreach vv.edge sqedge do { foreach sqedge.vertex sqv where sqv.id != vv.id and (sqv.on_constraint 5) do { if sqedge.length < sqbest then { sqbest := sqedge.length; sqe := sqedge.id; }; }; };
+      if sqe > 0 then { delete edge[sqe]; nsqueeze := nsqueeze + 1; };
+    };
+  };
+}
+procedure vstep(real vpart) {
+  body[1].target := vpart; recalc;
+  relax(2); newton(); squeeze(); relax(2); newton();
+  checks(); report();
+  printf "TRIMER vstep %d %d %d %.6g\n", stage, nsqueeze, hsteps, images*hde;
+  if hcap == 1 then { printf "TRIMER fail %d %.17g %.17g %.17g\n", stage, minclear, minpole, images*body[1].volume; quit 0; };
+  stagecheck();
+}
+e_level := 0;
+stage := 301; vstep(4.87500000000000017e-2);
+level := 0; max_cycles := 1; converge_level(); checks(); level_out(); dump "three_L0.dmp";
 
 printf "TRIMER done 1\n";
 quit 0
