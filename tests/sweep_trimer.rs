@@ -164,7 +164,8 @@ fn warm_and_cold_points_agree() {
 }
 
 /// A warm start that fails (evolver: the job is not in the recording) is
-/// retried cold, and the point is the cold point.
+/// retried warm with fine volume steps (not recorded either), then cold,
+/// and the point is the cold point.
 #[test]
 fn a_failed_warm_start_is_retried_cold() {
     let dir = tempfile::tempdir().unwrap();
@@ -174,7 +175,8 @@ fn a_failed_warm_start_is_retried_cold() {
     let path = dir.path().join("fallback.csv");
     sweep::run(&spec, &mut solver, &path).unwrap();
     assert_eq!(solver.log.iter().map(|r| r.start).collect::<Vec<_>>(), [Start::Cold, Start::WarmThenCold]);
-    assert_eq!(names(&solver.runner.issued()), ["three", "three_L1", "three_warm", "three", "three_L1"]);
+    assert_eq!(names(&solver.runner.issued()), ["three", "three_L1", "three_warm", "three_warm_fine", "three", "three_L1"]);
+    assert!(solver.log[1].fine_volume_steps && solver.log[1].coarse_failure.is_none());
     let all = rows(&spec, &path);
     assert!(all.iter().all(|r| r.kind == RowKind::Point), "{all:?}");
     assert!(solver.log[1].failure.is_empty() && solver.log[1].warm_wall_s.is_some());
@@ -215,8 +217,8 @@ fn trimer_sweep_resumes_from_the_last_finished_points_dump() {
     }
 }
 
-/// A point whose warm start fails and whose cold start fails too (neither
-/// job is in the recording) is an event of kind `solver_failed`, not a
+/// A point whose warm starts (coarse and fine volume steps) fail and whose
+/// cold start fails too (none of the jobs is in the recording) is an event of kind `solver_failed`, not a
 /// physical decay, with both reasons, evolver's log tail and the previous
 /// point's d and h, bracketed by the last stable point; with warm starts
 /// off every point starts cold.
@@ -235,6 +237,7 @@ fn trimer_sweep_records_failed_points_as_events() {
     let ev = &all[1];
     assert_eq!((ev.kind, ev.decay), (RowKind::Event, Some(DecayKind::SolverFailed)));
     assert!(ev.reason.contains("warm start: evolver run three_warm failed") && ev.reason.contains("(replay)") && ev.reason.contains("cold start:"), "{}", ev.reason);
+    assert!(ev.reason.contains("with volume steps of 0.00125: evolver run three_warm_fine failed"), "{}", ev.reason);
     assert!(ev.reason.contains("previous point: d 0.95") && ev.reason.contains(", h 0.36"), "{}", ev.reason);
     assert_eq!((ev.last_stable, ev.first_failed), (Some(0.2), Some(0.195)));
     assert_eq!(solver.log.iter().map(|r| r.start).collect::<Vec<_>>(), [Start::Cold, Start::WarmThenCold]);
@@ -246,11 +249,91 @@ fn trimer_sweep_records_failed_points_as_events() {
     assert!(cold.runner.issued().iter().all(|j| j.name != "three_warm"));
 }
 
-/// A real volume sweep at s12 = 0.1 from V = 0.2 down in steps of 0.02 until
-/// the trimer decays (the paper, Fig. 6: at s12 = 0.09 and 0.05 the branch
-/// ends in a burst as h -> 0). Prints each point and the event; asserts the
-/// sweep ends in an event row bracketed by grid points, with h falling along
-/// the branch. Minutes of evolver time.
+/// The probe lines of a recorded level-1 log rewritten to an unstable state
+/// (Hessian index 1, lowest eigenvalue -34.66, as the Newton-first level 1
+/// measured at V = 0.12; the replay's log edit, the surface is unchanged).
+fn unstable_probe(log: String) -> String {
+    log.lines()
+        .map(|l| {
+            if l == "TRIMER hessian_index 0" {
+                "TRIMER hessian_index 1".to_string()
+            } else if l.starts_with("TRIMER ritz_shift ") {
+                "TRIMER ritz_shift -40".to_string()
+            } else if let Some(rest) = l.strip_prefix("TRIMER eigenvalues ") {
+                format!("TRIMER eigenvalues -34.659763396085502 {}", rest.split_whitespace().take(4).collect::<Vec<_>>().join(" "))
+            } else if l.starts_with("TRIMER lowest_eigenvalue ") {
+                "TRIMER lowest_eigenvalue -34.659763396085502".to_string()
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+/// An unstable verdict on a finest level converged Newton-first is not
+/// trusted: the level is redone from the same level-0 dump grooming first
+/// (Newton converges to saddles too; at V = 0.12 the real sweep's level 1
+/// did, see `TrimerSweep::regroom_unstable`). Here the V = 0.195 point's
+/// Newton-first level 1 is made unstable by editing its log; the groomed
+/// redo (a recorded real run, job `three_L1_groomed-2`) is stable, so the
+/// point stands, with the groomed level's numbers and the Newton-first
+/// eigenvalue on record. When the groomed redo is unstable too (its log
+/// edited as well), the instability is the point's verdict: an event
+/// (`morphology_changed`: the previous point's h = 0.36 and d = 0.95 are
+/// far from a burst or a de-coalescence), not a solver failure.
+#[test]
+fn an_unstable_newton_first_level_is_redone_grooming_first() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut replay = Replay::new(&recording());
+    // jobs: three, three_L1 (V = 0.2), three_warm, three_L1 (V = 0.195), ...
+    replay.edit = Box::new(|k, name, log| if k == 3 && name == "three_L1" { unstable_probe(log) } else { log });
+    let mut solver = TrimerSweep::new(opts(), replay, true);
+    let spec = spec_for(&solver, 0.2, 0.195, 1, 0.05);
+    let path = dir.path().join("regroom.csv");
+    sweep::run(&spec, &mut solver, &path).unwrap();
+    assert_eq!(names(&solver.runner.issued()), ["three", "three_L1", "three_warm", "three_L1", "three_L1_groomed"]);
+    let all = rows(&spec, &path);
+    assert!(all.iter().all(|r| r.kind == RowKind::Point), "{all:?}");
+    let r = &solver.log[1];
+    assert_eq!((r.start, r.stable), (Start::Warm, Some(true)));
+    assert_eq!(r.newton_first_unstable, [-34.659763396085502]);
+    assert!(r.lowest_eigenvalue.unwrap() > 20.0, "{r:?}");
+    // the groomed level 1 is the same equilibrium as the Newton-first one
+    let mut plain = TrimerSweep::new(opts(), Replay::new(&recording()), true);
+    sweep::run(&spec, &mut plain, &dir.path().join("plain.csv")).unwrap();
+    let p = &plain.log[1];
+    assert!(p.newton_first_unstable.is_empty());
+    let claim = p.error_estimate.unwrap() * p.f13.unwrap();
+    assert!((r.f12.unwrap() - p.f12.unwrap()).abs() < claim && (r.f13.unwrap() - p.f13.unwrap()).abs() < claim, "{r:?} vs {p:?}");
+    // (measured: F12 3.87916 groomed first vs 3.87715 Newton-first, P -5.91325 vs -5.91482)
+    assert!(((r.pressure.unwrap() - p.pressure.unwrap()) / p.pressure.unwrap()).abs() < 1e-3, "{r:?} vs {p:?}");
+
+    // both unstable: a decay event, bracketed by the grid step
+    let mut replay = Replay::new(&recording());
+    replay.edit = Box::new(|k, name, log| if (k == 3 && name == "three_L1") || name == "three_L1_groomed" { unstable_probe(log) } else { log });
+    let mut solver = TrimerSweep::new(opts(), replay, true);
+    let path = dir.path().join("unstable.csv");
+    sweep::run(&spec, &mut solver, &path).unwrap();
+    let all = rows(&spec, &path);
+    let ev = &all[1];
+    assert_eq!((ev.kind, ev.decay), (RowKind::Event, Some(DecayKind::MorphologyChanged)), "{}", ev.reason);
+    assert!(ev.reason.contains("unstable at fixed V (Hessian index 1, lowest eigenvalue -3.4660e1, level 1"), "{}", ev.reason);
+    assert_eq!(solver.log[1].newton_first_unstable, [-34.659763396085502]);
+    assert_eq!(names(&solver.runner.issued()), ["three", "three_L1", "three_warm", "three_L1", "three_L1_groomed"]);
+}
+
+/// The real volume sweep at s12 = 0.1 (levels 0-1, warm restarts) from
+/// V = 0.2 down in steps of 0.01 towards 0.08, bisected to 0.0025 where it
+/// ends (the paper, Fig. 6: for s12 below about 0.125 the branch ends in a
+/// burst as the lamella thickness h -> 0). Prints each point and the event.
+/// Asserts what was measured (README, trimer-sweep section): every grid
+/// point from 0.2 down to 0.12 is a stable trimer (at 0.12 after the
+/// Newton-first level 1, a saddle, was redone grooming first), with h
+/// falling and F12 falling along the branch, h(0.12) about 0.107; the sweep
+/// ends in an event below 0.12; an end called a burst has a thin lamella
+/// before it, and an end where evolver failed is `solver_failed`, never a
+/// physical decay. About 15-25 minutes on the shared machine.
 #[test]
 #[ignore]
 fn real_trimer_volume_sweep_finds_the_end_of_the_branch() {
@@ -258,7 +341,7 @@ fn real_trimer_volume_sweep_finds_the_end_of_the_branch() {
     let out = dir.path().join("v.csv");
     let runner = trimer::runner::ProcessRunner::locate(None, trimer::runner::Precision::Double, None).expect("evolver is installed");
     let mut solver = TrimerSweep::new(opts(), runner, true);
-    let spec = spec_for(&solver, 0.2, 0.04, 8, 0.005);
+    let spec = spec_for(&solver, 0.2, 0.08, 12, 0.0025);
     sweep::run(&spec, &mut solver, &out).unwrap();
     for r in &solver.log {
         eprintln!("{r:?}");
@@ -267,6 +350,19 @@ fn real_trimer_volume_sweep_finds_the_end_of_the_branch() {
     let ev = all.last().unwrap();
     eprintln!("event: {:?} at {:?}..{:?}: {}", ev.decay, ev.refined_stable, ev.refined_failed, ev.reason);
     assert_eq!(ev.kind, RowKind::Event);
-    let hs: Vec<f64> = solver.log.iter().filter(|r| r.failure.is_empty()).filter_map(|r| r.h).collect();
-    assert!(hs.windows(2).all(|w| w[1] <= w[0] + 1e-3), "{hs:?}");
+    let points: Vec<&Row> = all.iter().filter(|r| r.kind == RowKind::Point).collect();
+    let vs: Vec<f64> = points.iter().map(|r| r.param).collect();
+    assert!(vs.len() >= 9 && (vs[8] - 0.12).abs() < 1e-9, "the branch must reach V = 0.12 on the grid: {vs:?}");
+    let ok: Vec<&trimer::sweep::trimer::TrimerRecord> = solver.log.iter().filter(|r| r.failure.is_empty()).collect();
+    assert!(ok.iter().all(|r| r.stable == Some(true) && r.error_estimate.unwrap() < 2e-3), "{ok:?}");
+    let hs: Vec<f64> = ok.iter().map(|r| r.h.unwrap()).collect();
+    assert!(hs.windows(2).all(|w| w[1] < w[0]) && ok.windows(2).all(|w| w[1].f12.unwrap() < w[0].f12.unwrap()), "{hs:?}");
+    let at012 = ok.iter().find(|r| (r.volume - 0.12).abs() < 1e-9).unwrap();
+    assert!((0.09..0.12).contains(&at012.h.unwrap()), "{at012:?}");
+    assert!(ev.first_failed.unwrap() < 0.12 && ev.refined_stable.unwrap() <= 0.12 + 1e-9, "{ev:?}");
+    match ev.decay {
+        Some(DecayKind::Burst) => assert!(ok.last().unwrap().h.unwrap() < 0.05, "a burst after h = {:?}", ok.last().unwrap().h),
+        Some(DecayKind::SolverFailed) => assert!(ev.reason.contains("cold start:"), "{}", ev.reason),
+        k => panic!("unexpected end {k:?}: {}", ev.reason),
+    }
 }

@@ -37,7 +37,10 @@
 //! - a converged surface with meniscus distance d below [`D_DECOAL`]:
 //!   [`DecayKind::DeCoalescence`];
 //! - a negative eigenvalue of the probe on a converged surface (symmetric
-//!   modes of the quarter model): burst when the previous point's h was
+//!   modes of the quarter model), on a finest level that was converged
+//!   grooming first (a finest level converged Newton-first and found
+//!   unstable is redone grooming first, [`TrimerSweep::regroom_unstable`]:
+//!   Newton also converges to saddles): burst when the previous point's h was
 //!   below [`H_NEAR`], de-coalescence when its d was below [`D_NEAR`],
 //!   otherwise [`DecayKind::MorphologyChanged`] (the mode is not
 //!   identified); the reason carries the eigenvalue;
@@ -55,7 +58,7 @@ use super::evolver::Start;
 use super::{Converged, DecayKind, HintStore, PointFailure, SweepSolver};
 use crate::datafile::three::{ModelKind, SQUEEZE_TOL, ScriptSpec, ThreeModel, VOLUME_STEP, continue_script, volume_step_lines, volume_step_procedures};
 use crate::driver::EvolverOptions;
-use crate::driver::three::{ThreeRun, ThreeSettings, continue_level, force_estimates, run_levels, run_prepared_job, run_solution};
+use crate::driver::three::{ThreeRun, ThreeSettings, continue_level, force_estimates, run_levels, run_prepared_job, run_solution, stability_probe};
 use crate::error::{Result, TrimerError};
 use crate::runner::{EvolverJob, EvolverRunner};
 use crate::scene::{Control, Gaps3, Morphology, Scene};
@@ -85,6 +88,13 @@ pub const D_NEAR: f64 = 0.03;
 /// follow the branch from V = 0.2 down to 0.12; restarting at level 0 also
 /// gives warm points the cold points' levels and estimate.
 pub const WARM_LEVEL: u32 = 0;
+
+/// The Newton volume step of the second warm attempt, after one with the
+/// driver's [`VOLUME_STEP`] failed numerically. At s12 = 0.1 (level 0)
+/// steps of 0.005 from V = 0.12 failed (evolver ERROR 2552, an indefinite
+/// Hessian) at 0.115 -> 0.11 warm and at 0.12 -> 0.115 cold, while warm
+/// steps of 0.0025 and 0.00125 took the branch to 0.1125 and 0.11125.
+pub const FINE_VOLUME_STEP: f64 = VOLUME_STEP / 4.0;
 
 /// Largest change of a gap per warm sub-step.
 pub const GAP_SUBSTEP: f64 = 0.01;
@@ -140,6 +150,13 @@ pub struct TrimerRecord {
     pub lowest_eigenvalue: Option<f64>,
     /// What the finest level's surface is.
     pub morphology: Option<Morphology>,
+    /// The warm start was redone with [`FINE_VOLUME_STEP`] after the one
+    /// with [`VOLUME_STEP`] failed numerically (`coarse_failure`: why, when the fine one worked).
+    pub fine_volume_steps: bool,
+    pub coarse_failure: Option<String>,
+    /// The lowest eigenvalue of a Newton-first finest level found unstable
+    /// and redone grooming first ([`TrimerSweep::regroom_unstable`]), per attempt that did so.
+    pub newton_first_unstable: Vec<f64>,
     /// Why the point failed (empty if it did not).
     pub failure: String,
 }
@@ -169,11 +186,14 @@ fn volume_of(scene: &Scene) -> Result<f64> {
 /// The warm-restart script: from the hint's level-0 dump (loaded as the
 /// datafile), move the beads to `scene`'s gaps in sub-steps (Newton and
 /// geometry checks after each), then the target volume to `scene`'s in the
-/// driver's Newton volume steps (`vstep`; a failed check or Newton prints
+/// driver's Newton volume steps (`vstep`, at most `volume_step` each; a failed check or Newton prints
 /// `TRIMER fail` and stops), then converge level 0 as the cold path does
 /// (`converge_level`, `set.level0_cycles` cycles), check, print `TRIMER
 /// level` and dump `three_L0.dmp`.
-pub fn warm_script(scene: &Scene, model: &ThreeModel, hint: &TrimerHint, set: &ThreeSettings) -> Result<String> {
+pub fn warm_script(scene: &Scene, model: &ThreeModel, hint: &TrimerHint, set: &ThreeSettings, volume_step: f64) -> Result<String> {
+    if !(volume_step.is_finite() && volume_step > 0.0) {
+        return Err(TrimerError::invalid("volume step", volume_step, "a finite number > 0"));
+    }
     if hint.level != WARM_LEVEL {
         return Err(TrimerError::invalid("warm hint level", hint.level, format!("a warm start restarts from a level-{WARM_LEVEL} dump")));
     }
@@ -225,7 +245,7 @@ pub fn warm_script(scene: &Scene, model: &ThreeModel, hint: &TrimerHint, set: &T
         prev = c;
     }
     // volume: the driver's Newton volume steps (stages 301, 302, ...)
-    moves.push_str(&volume_step_lines(hint.volume, volume_of(scene)?, copies));
+    moves.push_str(&vstep_lines(hint.volume, volume_of(scene)?, copies, volume_step));
     let marker = "r;\nlevel := 0; converge_refined(); checks(); level_out(); dump \"three_L0.dmp\";";
     if base.matches(marker).count() != 1 {
         return Err(TrimerError::invalid("warm script", "continue_script", format!("expected one `{marker}` in the generated script")));
@@ -234,6 +254,22 @@ pub fn warm_script(scene: &Scene, model: &ThreeModel, hint: &TrimerHint, set: &T
         marker,
         &format!("{moves}level := 0; max_cycles := {}; converge_level(); checks(); level_out(); dump \"{}\";", set.level0_cycles, ScriptSpec::dump_name(WARM_LEVEL)),
     ))
+}
+
+/// Newton volume steps from total volume `from` to `to` of at most `step`
+/// each, as `datafile::three::volume_step_lines` writes them (stages 301,
+/// 302, ...; the same text for `step` = [`VOLUME_STEP`]).
+pub fn vstep_lines(from: f64, to: f64, copies: f64, step: f64) -> String {
+    if step == VOLUME_STEP {
+        return volume_step_lines(from, to, copies);
+    }
+    let n = ((to - from).abs() / step - 1e-9).ceil().max(0.0) as usize;
+    let mut s = String::new();
+    for k in 1..=n {
+        let v = if k == n { to } else { from + (to - from) * k as f64 / n as f64 };
+        s.push_str(&format!("stage := {}; vstep({});\n", 300 + k, fmt_num(v / copies)));
+    }
+    s
 }
 
 /// A failed attempt: physical (numerical trouble or a decay) or not (stop the sweep).
@@ -363,6 +399,7 @@ impl<R: EvolverRunner> TrimerSweep<R> {
             "warm_starts": self.warm,
             "warm_level": WARM_LEVEL,
             "volume_substep": VOLUME_STEP,
+            "fine_volume_substep": FINE_VOLUME_STEP,
             "gap_substep": GAP_SUBSTEP,
             "h_burst": H_BURST,
             "d_decoalescence": D_DECOAL,
@@ -374,11 +411,13 @@ impl<R: EvolverRunner> TrimerSweep<R> {
         run_levels(scene, &self.opts, &set, &self.runner)
     }
 
-    fn warm_run(&self, scene: &Scene, hint: &TrimerHint) -> Result<ThreeRun> {
+    /// The warm job (`three_warm`, or `three_warm_fine` with [`FINE_VOLUME_STEP`]) and the refined levels.
+    fn warm_run(&self, scene: &Scene, hint: &TrimerHint, volume_step: f64) -> Result<ThreeRun> {
         let base = ThreeSettings::for_scene(scene);
         let model = ThreeModel::for_scene(scene, self.opts.full)?;
-        let script = warm_script(scene, &model, hint, &base)?;
-        let job = EvolverJob { name: "three_warm".into(), datafile: hint.dump.to_string(), script, outputs: vec![ScriptSpec::dump_name(WARM_LEVEL)], timeout: self.opts.timeout };
+        let script = warm_script(scene, &model, hint, &base, volume_step)?;
+        let name = if volume_step == VOLUME_STEP { "three_warm" } else { "three_warm_fine" };
+        let job = EvolverJob { name: name.into(), datafile: hint.dump.to_string(), script, outputs: vec![ScriptSpec::dump_name(WARM_LEVEL)], timeout: self.opts.timeout };
         let mut run = run_prepared_job(scene, model, hint.volume, &job, &self.runner)?;
         // Level 0 runs `level0_cycles` cycles and is not expected to meet the
         // convergence bar (as in the cold path); its geometry must be sound.
@@ -395,13 +434,81 @@ impl<R: EvolverRunner> TrimerSweep<R> {
         Ok(run)
     }
 
-    fn attempt(&self, scene: &Scene, hint: Option<&TrimerHint>) -> std::result::Result<ThreeRun, Failed> {
-        let run = match hint {
-            Some(h) => self.warm_run(scene, h),
+    /// One attempt: warm from `hint` with Newton volume steps of at most `step`, or cold.
+    fn attempt(&self, scene: &Scene, warm: Option<(&TrimerHint, f64)>, saddles: &mut Vec<f64>) -> std::result::Result<ThreeRun, Failed> {
+        let mut run = match warm {
+            Some((h, step)) => self.warm_run(scene, h, step),
             None => self.cold(scene),
         }
         .map_err(failed_of)?;
+        if let Some(low) = self.regroom_unstable(scene, &mut run).map_err(failed_of)? {
+            saddles.push(low);
+        }
         verdict(&run).map(|_| run)
+    }
+
+    /// When the probe finds the finest level unstable and that level was
+    /// converged Newton-first, redoes it from the same coarser dump grooming
+    /// first (the driver's groomed job `three_L{k}_groomed`, with the probe)
+    /// and replaces it; returns the Newton-first state's lowest eigenvalue.
+    /// Newton converges to any stationary point: at s12 = 0.1, V = 0.12
+    /// level 1 converged Newton-first to a saddle (Hessian index 1, lowest
+    /// eigenvalue -34.66, E = -1.4608594) while grooming first reached
+    /// E = -1.4608725 with index 0 (lowest 25.57; the neighbours at
+    /// V = 0.1225, 0.125 had 25.65, 25.84). A failed groomed job is a
+    /// numerical failure (the instability is then not trusted).
+    pub fn regroom_unstable(&self, scene: &Scene, run: &mut ThreeRun) -> Result<Option<f64>> {
+        let (Some(st), Some(last)) = (run.stability.first(), run.levels.last()) else { return Ok(None) };
+        if st.stable || last.groomed_first || last.level == 0 || run.levels.len() < 2 {
+            return Ok(None);
+        }
+        let low = st.lowest_eigenvalue;
+        let prev = &run.levels[run.levels.len() - 2];
+        let k = last.level;
+        let set = ThreeSettings::for_scene(scene);
+        let probe = stability_probe(scene, &run.model);
+        let spec = ScriptSpec {
+            stages: Vec::new(),
+            levels: self.levels(),
+            g_block: set.g_block,
+            stage_blocks: set.stage_blocks,
+            h_tol: set.h_tol,
+            max_hessian: set.max_hessian,
+            max_cycles: set.max_cycles,
+            pressure_control: false,
+            pressure_target: None,
+            pre_refine: set.pre_refine,
+            guards: true,
+            stability: Some(probe.clone()),
+            level0_cycles: set.level0_cycles,
+            pre_newton_blocks: 0,
+            volume_steps: None,
+        };
+        let script = continue_script(&run.model, &spec, k, prev.evolver_energy / run.model.kind.copies(), true)?;
+        let job = EvolverJob { name: format!("three_L{k}_groomed"), datafile: prev.dump.clone(), script, outputs: vec![ScriptSpec::dump_name(k)], timeout: self.opts.timeout };
+        let t0 = Instant::now();
+        let redo = run_prepared_job(scene, run.model.clone(), run.start_volume, &job, &self.runner)?;
+        let mut level = redo.levels.into_iter().next().filter(|l| l.level == k).ok_or_else(|| TrimerError::NotConverged { reason: format!("the groomed redo of level {k} printed no level {k}") })?;
+        level.clock += prev.clock;
+        level.groomed_first = true;
+        level.newton_first_error = Some(format!(
+            "Newton-first level {k} converged to an unstable state (Hessian index {}, lowest eigenvalue {low:.4e}, E {}): redone grooming first",
+            st.index, last.energy
+        ));
+        match crate::stability::parse(&redo.log, &probe) {
+            Ok(v) => {
+                run.stability = v;
+                run.stability_error = None;
+            }
+            Err(e) => {
+                run.stability = Vec::new();
+                run.stability_error = Some(e.to_string());
+            }
+        }
+        *run.levels.last_mut().expect("checked above") = level;
+        run.log.push_str(&redo.log);
+        run.wall += t0.elapsed();
+        Ok(Some(low))
     }
 
     /// A hint fits a scene when it is a level-0 surface of the scene's model and contact angle.
@@ -441,18 +548,40 @@ impl<R: EvolverRunner> SweepSolver for TrimerSweep<R> {
             stable: None,
             lowest_eigenvalue: None,
             morphology: None,
+            fine_volume_steps: false,
+            coarse_failure: None,
+            newton_first_unstable: Vec::new(),
             failure: String::new(),
         };
-        let mut result = self.attempt(scene, warm);
+        let mut saddles = Vec::new();
+        let mut result = self.attempt(scene, warm.map(|h| (h, VOLUME_STEP)), &mut saddles);
         let mut warm_failure = None;
-        if warm.is_some() {
-            rec.warm_wall_s = Some(t0.elapsed().as_secs_f64());
+        if let Some(h) = warm {
+            // a numerical failure: warm again with fine volume steps (when the
+            // volume moves by more than one), then cold
             if let Err(Failed::Numerical(reason)) = &result {
-                warm_failure = Some(reason.clone());
+                let coarse = reason.clone();
+                if (volume - h.volume).abs() > FINE_VOLUME_STEP * (1.0 + 1e-9) {
+                    rec.fine_volume_steps = true;
+                    result = self.attempt(scene, Some((h, FINE_VOLUME_STEP)), &mut saddles);
+                    warm_failure = match &result {
+                        Err(Failed::Numerical(fine)) => Some(format!("{coarse}; with volume steps of {FINE_VOLUME_STEP}: {fine}")),
+                        _ => None,
+                    };
+                    if warm_failure.is_none() {
+                        rec.coarse_failure = Some(coarse);
+                    }
+                } else {
+                    warm_failure = Some(coarse);
+                }
+            }
+            rec.warm_wall_s = Some(t0.elapsed().as_secs_f64());
+            if warm_failure.is_some() {
                 rec.start = Start::WarmThenCold;
-                result = self.attempt(scene, None);
+                result = self.attempt(scene, None, &mut saddles);
             }
         }
+        rec.newton_first_unstable = saddles;
         rec.wall_s = t0.elapsed().as_secs_f64();
         // the indicators of an unidentified failure: this point's previous one
         let (pd, ph) = (hint.and_then(|h| h.d), hint.and_then(|h| h.h));
@@ -492,6 +621,11 @@ impl<R: EvolverRunner> SweepSolver for TrimerSweep<R> {
                     Some(w) => sol.with_detail("warm_start_failure", w.as_str()),
                     None => sol,
                 };
+                let sol = match &rec.coarse_failure {
+                    Some(c) => sol.with_detail("warm_volume_step", FINE_VOLUME_STEP).with_detail("coarse_warm_start_failure", c.as_str()),
+                    None => sol,
+                };
+                let sol = if rec.newton_first_unstable.is_empty() { sol } else { sol.with_detail("newton_first_unstable_lowest_eigenvalue", rec.newton_first_unstable.clone()) };
                 Ok(Converged { solution: sol, hint })
             }
             Err(Failed::Decay { kind, reason, new_morphology }) => {
@@ -652,7 +786,7 @@ mod tests {
         let scene = Scene::three_beads(Gaps3 { s12: 0.12, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.18), Morphology::Trimer).unwrap();
         let model = ThreeModel::for_scene(&scene, false).unwrap();
         let set = ThreeSettings::for_scene(&scene);
-        let text = warm_script(&scene, &model, &hint(), &set).unwrap();
+        let text = warm_script(&scene, &model, &hint(), &set, VOLUME_STEP).unwrap();
         // 0.02 in s12: two bead moves, each solved by Newton
         assert_eq!(text.matches("move_beads(); newton();").count(), 2, "{text}");
         // 0.02 in V: four Newton volume steps (vstep) after the moves, the last on target
@@ -668,9 +802,16 @@ mod tests {
         // bead 2 moves out by half the gap change in total
         let m2: f64 = text.lines().filter_map(|l| l.split("m2x := ").nth(1)).map(|t| t.split(';').next().unwrap().parse::<f64>().unwrap()).sum();
         assert!((m2 - 0.01).abs() < 1e-12, "{m2}");
+        // the fine warm attempt: 16 volume steps of 0.00125
+        let fine = warm_script(&scene, &model, &hint(), &set, FINE_VOLUME_STEP).unwrap();
+        assert_eq!(fine.matches("; vstep(").count(), 16);
+        assert!(fine.contains(&format!("stage := 316; vstep({});", fmt_num(0.18 / 4.0))));
+        assert_eq!(vstep_lines(0.2, 0.18, 4.0, VOLUME_STEP), volume_step_lines(0.2, 0.18, 4.0));
+        assert_eq!(vstep_lines(0.2, 0.18, 4.0, VOLUME_STEP / 2.0).lines().count(), 8);
+        assert!(warm_script(&scene, &model, &hint(), &set, 0.0).is_err());
         // only level-0 hints restart
         let old = TrimerHint { level: 1, ..hint() };
-        assert!(warm_script(&scene, &model, &old, &set).is_err());
+        assert!(warm_script(&scene, &model, &old, &set, VOLUME_STEP).is_err());
         let s = solver();
         assert!(s.fits(&scene, &hint()) && !s.fits(&scene, &old));
     }
