@@ -333,7 +333,7 @@ fn an_unstable_newton_first_level_is_redone_grooming_first() {
 /// falling and F12 falling along the branch, h(0.12) about 0.107; the sweep
 /// ends in an event below 0.12; an end called a burst has a thin lamella
 /// before it, and an end where evolver failed is `solver_failed`, never a
-/// physical decay. About 15-25 minutes on the shared machine.
+/// physical decay. About 11 minutes on the shared machine.
 #[test]
 #[ignore]
 fn real_trimer_volume_sweep_finds_the_end_of_the_branch() {
@@ -361,7 +361,10 @@ fn real_trimer_volume_sweep_finds_the_end_of_the_branch() {
     assert!((0.09..0.12).contains(&at012.h.unwrap()), "{at012:?}");
     assert!(ev.first_failed.unwrap() < 0.12 && ev.refined_stable.unwrap() <= 0.12 + 1e-9, "{ev:?}");
     match ev.decay {
-        Some(DecayKind::Burst) => assert!(ok.last().unwrap().h.unwrap() < 0.05, "a burst after h = {:?}", ok.last().unwrap().h),
+        Some(DecayKind::Burst) => {
+            assert!(ok.last().unwrap().h.unwrap() < 0.05, "a burst after h = {:?}", ok.last().unwrap().h);
+            assert!(ev.reason.contains("lamella"), "{}", ev.reason);
+        }
         Some(DecayKind::SolverFailed) => assert!(ev.reason.contains("cold start:"), "{}", ev.reason),
         k => panic!("unexpected end {k:?}: {}", ev.reason),
     }

@@ -32,8 +32,9 @@
 //!   centres of beads 1, 2): [`DecayKind::SnapIn`] (the paper's name for the
 //!   instability that ends the trimer branch by such a jump; the pop-out is
 //!   the dimer's reverse jump on increasing volume), new morphology dimer;
-//! - a converged surface with lamella thickness below [`H_BURST`]:
-//!   [`DecayKind::Burst`];
+//! - a converged surface whose lamella crossed its mirror image z = 0 (a
+//!   free vertex over the throat below z = 0, [`throat_low`]: the menisci
+//!   met), or with lamella thickness below [`H_BURST`]: [`DecayKind::Burst`];
 //! - a converged surface with meniscus distance d below [`D_DECOAL`]:
 //!   [`DecayKind::DeCoalescence`];
 //! - a negative eigenvalue of the probe on a converged surface (symmetric
@@ -56,8 +57,10 @@ use std::time::Instant;
 
 use super::evolver::Start;
 use super::{Converged, DecayKind, HintStore, PointFailure, SweepSolver};
-use crate::datafile::three::{ModelKind, SQUEEZE_TOL, ScriptSpec, ThreeModel, VOLUME_STEP, continue_script, volume_step_lines, volume_step_procedures};
+use crate::datafile::three::{CON_PLANE_Z, ModelKind, SQUEEZE_TOL, ScriptSpec, ThreeModel, VOLUME_STEP, continue_script, volume_step_lines, volume_step_procedures};
 use crate::driver::EvolverOptions;
+use crate::dump::parse_dump;
+use crate::mesh::Mesh;
 use crate::driver::three::{ThreeRun, ThreeSettings, continue_level, force_estimates, run_levels, run_prepared_job, run_solution, stability_probe};
 use crate::error::{Result, TrimerError};
 use crate::runner::{EvolverJob, EvolverRunner};
@@ -308,6 +311,38 @@ fn opt(x: Option<f64>) -> String {
     x.map_or("none".into(), |v| format!("{v:.4}"))
 }
 
+/// The lowest free vertex over the throat of a model with the z = 0 mirror:
+/// (its signed height z, the number of free vertices below z = 0), among
+/// vertices off the caps and off the z = 0 mirror whose projection lies
+/// inside the triangle of centres; None without the z = 0 mirror or such a
+/// vertex. A vertex below z = 0 means the modelled lamella has crossed its
+/// mirror image: the two throat menisci have met (h <= 0). The driver's `h`
+/// (`LevelAnalysis::h`) counts only vertices above z = 0 and so stays
+/// positive there (measured at s12 = 0.1, V = 0.09, level 1: its h was
+/// 6e-4 while 29 free vertices lay below z = 0, the lowest at -0.0083).
+pub fn throat_low(mesh: &Mesh, model: &ThreeModel) -> Option<(f64, usize)> {
+    if !model.mirrors.iter().any(|m| m.constraint == CON_PLANE_Z) {
+        return None;
+    }
+    let c: Vec<nalgebra::Point3<f64>> = model.beads.iter().map(|b| b.center).collect();
+    let inside = |p: &nalgebra::Point3<f64>| {
+        let side = |k: usize| {
+            let (a, b) = (c[k], c[(k + 1) % 3]);
+            (b.x - a.x) * (p.y - a.y) - (b.y - a.y) * (p.x - a.x)
+        };
+        let s = [side(0), side(1), side(2)];
+        s.iter().all(|v| *v > 0.0) || s.iter().all(|v| *v < 0.0)
+    };
+    let fixed: Vec<usize> = model.caps.iter().map(|k| k.constraint).chain([CON_PLANE_Z]).collect();
+    let mut low: Option<f64> = None;
+    let mut below = 0;
+    for v in mesh.vertices.iter().filter(|v| !v.constraints.iter().any(|k| fixed.contains(k)) && inside(&v.pos)) {
+        low = Some(low.map_or(v.pos.z, |z: f64| z.min(v.pos.z)));
+        below += usize::from(v.pos.z < 0.0);
+    }
+    low.map(|z| (z, below))
+}
+
 /// The verdict on a finished run (see the module docs).
 fn verdict(run: &ThreeRun) -> std::result::Result<(), Failed> {
     let last = run.levels.last().ok_or_else(|| Failed::Numerical("the run has no level".into()))?;
@@ -316,6 +351,7 @@ fn verdict(run: &ThreeRun) -> std::result::Result<(), Failed> {
     }
     let a = &last.analysis;
     let (d, h) = (a.d, a.h);
+    let low = parse_dump(&last.dump).ok().and_then(|m| throat_low(&m, &run.model));
     match a.morphology {
         Morphology::Trimer => {}
         Morphology::Dimer => {
@@ -332,6 +368,13 @@ fn verdict(run: &ThreeRun) -> std::result::Result<(), Failed> {
                 new_morphology: None,
             });
         }
+    }
+    if let Some((z, n)) = low.filter(|(z, _)| *z < 0.0) {
+        return Err(Failed::Decay {
+            kind: DecayKind::Burst,
+            reason: format!("the lamella crossed its mirror image: {n} free vertices below z = 0 over the throat, the lowest at z = {z:.4} (2 z = {:.4}; the menisci met; d {})", 2.0 * z, opt(d)),
+            new_morphology: None,
+        });
     }
     if let Some(h) = h.filter(|h| *h < H_BURST) {
         return Err(Failed::Decay { kind: DecayKind::Burst, reason: format!("lamella thickness h = {h:.4} < {H_BURST} (d {})", opt(d)), new_morphology: None });
@@ -814,6 +857,33 @@ mod tests {
         assert!(warm_script(&scene, &model, &old, &set, VOLUME_STEP).is_err());
         let s = solver();
         assert!(s.fits(&scene, &hint()) && !s.fits(&scene, &old));
+    }
+
+    #[test]
+    fn the_lowest_throat_vertex_is_signed() {
+        use crate::mesh::Vertex;
+        let scene = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.09), Morphology::Trimer).unwrap();
+        let model = ThreeModel::for_scene(&scene, false).unwrap();
+        let cap = model.caps[0].constraint;
+        let v = |id: usize, x: f64, y: f64, z: f64, constraints: Vec<usize>| Vertex { id, pos: nalgebra::Point3::new(x, y, z), constraints, fixed: false };
+        let mut mesh = Mesh {
+            vertices: vec![
+                v(1, 0.0, 0.5, 0.01, vec![crate::datafile::three::CON_PLANE_X]),
+                v(2, 0.1, 0.5, -0.004, vec![]),
+                v(3, 0.0, -0.3, -0.1, vec![]),
+                v(4, 0.3, 0.5, -0.2, vec![cap]),
+                v(5, 0.0, 0.5, 0.0, vec![CON_PLANE_Z]),
+            ],
+            edges: Vec::new(),
+            facets: Vec::new(),
+            bodies: Vec::new(),
+        };
+        // vertex 3 lies outside the triangle of centres, 4 on a cap, 5 on the mirror
+        assert_eq!(throat_low(&mesh, &model), Some((-0.004, 1)));
+        mesh.vertices.remove(1);
+        assert_eq!(throat_low(&mesh, &model), Some((0.01, 0)));
+        let full = ThreeModel::for_scene(&scene, true).unwrap();
+        assert_eq!(throat_low(&mesh, &full), None);
     }
 
     #[test]
