@@ -11,7 +11,9 @@
 //! is `v_s0.1.csv`: one cold point, two warm ones; the second warm point's
 //! level 1 aborts Newton-first in evolver and is redone grooming first) and
 //! the same with `--from 0.195 --to 0.19 --steps 1 --cold` (jobs `three-3`,
-//! `three-4`, `three_L1-4`, `three_L1-5`). Datafiles are kept as their FNV-1a
+//! `three-4`, `three_L1-4`, `three_L1-5`), plus a groomed level 1 run by
+//! hand (`three_L1_groomed-2`) and the gap sweep of
+//! `trimer_gap_sweep_restarts_warm`. Datafiles are kept as their FNV-1a
 //! hashes.
 
 use std::path::{Path, PathBuf};
@@ -247,6 +249,38 @@ fn trimer_sweep_records_failed_points_as_events() {
     sweep::run(&spec, &mut cold, &dir.path().join("cold.csv")).unwrap();
     assert_eq!(cold.log.iter().map(|r| r.start).collect::<Vec<_>>(), [Start::Cold, Start::Cold]);
     assert!(cold.runner.issued().iter().all(|j| j.name != "three_warm"));
+}
+
+/// A gap sweep restarts warm too: s12 0.1 -> 0.12 at V = 0.2 in two gap
+/// sub-steps of 0.01 (`gstep`: the beads moved with the mesh, then groom,
+/// Newton, squeeze, groom, Newton, as a volume step; recorded CLI sweep
+/// `--param gap --pair 12 --volume 0.2 --from 0.1 --to 0.12 --steps 1
+/// --max-refinements 1`, file `gap_s0.1_0.12.csv`, jobs `three_warm-3`,
+/// `three_L1-6`). A bare Newton after the move blew up there (E to 2e7) and
+/// the point ran cold: F12 3.46401, F13 6.02531, P -5.69987; the warm point
+/// agrees within the claimed error. Physics: widening the 12 gap at fixed
+/// volume lowers F12 (3.90 -> 3.46) and leaves F13 near 6.03.
+#[test]
+fn trimer_gap_sweep_restarts_warm() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut solver = TrimerSweep::new(opts(), Replay::new(&recording()), true);
+    let spec = SweepSpec { param: Param::Gap, from: 0.1, to: 0.12, control: Some(trimer::scene::Control::Volume(0.2)), ..spec_for(&solver, 0.1, 0.12, 1, SweepSpec::default_tol(0.1, 0.12)) };
+    let out = dir.path().join("gap.csv");
+    sweep::run(&spec, &mut solver, &out).unwrap();
+    assert_eq!(names(&solver.runner.issued()), ["three", "three_L1", "three_warm", "three_L1"]);
+    assert_eq!(solver.log.iter().map(|r| r.start).collect::<Vec<_>>(), [Start::Cold, Start::Warm]);
+    let warm_job = &solver.runner.issued()[2];
+    assert_eq!(warm_job.script.matches("; gstep();").count(), 2);
+    assert_eq!(warm_job.script.matches("; vstep(").count(), 0, "the volume does not move");
+    let cli = std::fs::read_to_string(recording().parent().unwrap().join("gap_s0.1_0.12.csv")).unwrap();
+    let mine = std::fs::read_to_string(&out).unwrap();
+    assert_eq!(mine.lines().skip(1).collect::<Vec<_>>(), cli.lines().skip(1).collect::<Vec<_>>());
+    let (a, b) = (&solver.log[0], &solver.log[1]);
+    assert!((b.gaps[0] - 0.12).abs() < 1e-12 && b.stable == Some(true));
+    assert!(a.f12.unwrap() - b.f12.unwrap() > 0.3 && (b.f13.unwrap() - 6.03).abs() < 0.02, "{a:?} {b:?}");
+    let claim = b.error_estimate.unwrap() * b.f13.unwrap();
+    assert!((b.f12.unwrap() - 3.46401).abs() < claim && (b.f13.unwrap() - 6.02531).abs() < claim, "{b:?}");
+    assert!((b.pressure.unwrap() + 5.69987).abs() < 1e-2, "{b:?}");
 }
 
 /// The probe lines of a recorded level-1 log rewritten to an unstable state

@@ -6,7 +6,7 @@
 //! converged level-0 dump ([`TrimerHint`], [`WARM_LEVEL`]): the script (job
 //! `three_warm`, [`warm_script`]) moves the beads to the new gaps in
 //! sub-steps of at most [`GAP_SUBSTEP`] (mesh carried along by `move_beads`,
-//! Newton after each), then moves the target volume in the driver's Newton
+//! then solved as a volume step is: [`GAP_STEP_PROCEDURE`]), then moves the target volume in the driver's Newton
 //! volume steps of at most [`crate::datafile::three::VOLUME_STEP`] (`vstep`:
 //! groom, Newton, merge free vertices squeezed onto a bead into the contact
 //! line, groom, Newton, checks; [`crate::datafile::three::volume_step_procedures`]),
@@ -233,12 +233,15 @@ pub fn warm_script(scene: &Scene, model: &ThreeModel, hint: &TrimerHint, set: &T
         let sc = Scene::three_beads(Gaps3 { s12: g[0], s13: g[1], s23: g[2] }, scene.theta0_deg, scene.control, scene.morphology)?;
         Ok(sc.beads.iter().map(|b| b.center).collect())
     };
+    if ng > 0 {
+        moves.push_str(GAP_STEP_PROCEDURE);
+    }
     let mut prev = centres(0.0)?;
     for k in 1..=ng {
         let c = if k == ng { scene.beads.iter().map(|b| b.center).collect() } else { centres(k as f64 / ng as f64)? };
         let m = |i: usize| c[i] - prev[i];
         moves.push_str(&format!(
-            "stage := {}; m1x := {}; m2x := {}; m3x := {}; m3y := {}; move_beads(); newton(); checks(); report(); stagecheck();\n",
+            "stage := {}; m1x := {}; m2x := {}; m3x := {}; m3y := {}; gstep();\n",
             k,
             fmt_num(m(0).x),
             fmt_num(m(1).x),
@@ -258,6 +261,23 @@ pub fn warm_script(scene: &Scene, model: &ThreeModel, hint: &TrimerHint, set: &T
         &format!("{moves}level := 0; max_cycles := {}; converge_level(); checks(); level_out(); dump \"{}\";", set.level0_cycles, ScriptSpec::dump_name(WARM_LEVEL)),
     ))
 }
+
+/// One warm gap sub-step (`m1x` ... `m3y` set): move the beads with the
+/// mesh, then solve as `vstep` does (groom, Newton, squeeze, groom, Newton,
+/// checks; a Newton that misses `h_tol` or a failed check prints `TRIMER
+/// fail` and stops). A bare Newton after `move_beads` on a loaded level-0
+/// dump blew up (s12 0.1 -> 0.11 at V = 0.2: the first step converged, the
+/// second met an indefinite Hessian, index 330-430, and E went to 2e7).
+/// Needs `volume_step_procedures` (squeeze) before it.
+pub const GAP_STEP_PROCEDURE: &str = r#"procedure gstep() {
+  move_beads();
+  relax(2); newton(); squeeze(); relax(2); newton();
+  checks(); report();
+  printf "TRIMER gstep %d %d %d %.6g\n", stage, nsqueeze, hsteps, images*hde;
+  if hcap == 1 then { printf "TRIMER fail %d %.17g %.17g %.17g\n", stage, minclear, minpole, images*body[1].volume; quit 0; };
+  stagecheck();
+}
+"#;
 
 /// Newton volume steps from total volume `from` to `to` of at most `step`
 /// each, as `datafile::three::volume_step_lines` writes them (stages 301,
@@ -830,13 +850,14 @@ mod tests {
         let model = ThreeModel::for_scene(&scene, false).unwrap();
         let set = ThreeSettings::for_scene(&scene);
         let text = warm_script(&scene, &model, &hint(), &set, VOLUME_STEP).unwrap();
-        // 0.02 in s12: two bead moves, each solved by Newton
-        assert_eq!(text.matches("move_beads(); newton();").count(), 2, "{text}");
+        // 0.02 in s12: two bead moves, each solved as a volume step is
+        assert_eq!(text.matches("; gstep();").count(), 2, "{text}");
+        assert!(text.contains("procedure gstep()"));
         // 0.02 in V: four Newton volume steps (vstep) after the moves, the last on target
         assert!(text.contains("procedure squeeze()") && text.contains("procedure vstep("), "{text}");
         assert_eq!(text.matches("; vstep(").count(), 4, "{text}");
         assert!(text.contains(&format!("stage := 304; vstep({});", fmt_num(0.18 / 4.0))), "quarter of the total volume: {text}");
-        let (moves_at, vsteps_at) = (text.rfind("move_beads(); newton();").unwrap(), text.find("stage := 301; vstep(").unwrap());
+        let (moves_at, vsteps_at) = (text.rfind("; gstep();").unwrap(), text.find("stage := 301; vstep(").unwrap());
         assert!(moves_at < vsteps_at && text.find("procedure vstep(").unwrap() < vsteps_at);
         // then level 0 as the cold path converges it, printed and dumped
         let tail = format!("level := 0; max_cycles := {}; converge_level(); checks(); level_out(); dump \"three_L0.dmp\";", set.level0_cycles);
