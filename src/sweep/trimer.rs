@@ -216,6 +216,7 @@ pub fn warm_script(scene: &Scene, model: &ThreeModel, hint: &TrimerHint, set: &T
         level0_cycles: set.level0_cycles,
         pre_newton_blocks: 0,
         volume_steps: None,
+        gap_steps: None,
     };
     // the common procedures and an (unused) refined-level block, whose level
     // line is replaced by the warm moves and level 0
@@ -546,6 +547,7 @@ impl<R: EvolverRunner> TrimerSweep<R> {
             level0_cycles: set.level0_cycles,
             pre_newton_blocks: 0,
             volume_steps: None,
+            gap_steps: None,
         };
         let script = continue_script(&run.model, &spec, k, prev.evolver_energy / run.model.kind.copies(), true)?;
         let job = EvolverJob { name: format!("three_L{k}_groomed"), datafile: prev.dump.clone(), script, outputs: vec![ScriptSpec::dump_name(k)], timeout: self.opts.timeout };
