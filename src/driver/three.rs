@@ -203,6 +203,13 @@ pub struct Level {
     pub groomed_first: bool,
     /// Why the Newton-first job failed, when the level was redone.
     pub newton_first_error: Option<String>,
+    /// The lowest eigenvalue of the probe on this level's Newton-first
+    /// state, when that state was found unstable and the level was redone
+    /// grooming first ([`regroom_unstable`]; `newton_first_error` then says so).
+    pub newton_first_unstable: Option<f64>,
+    /// Why the groomed redo of an unstable Newton-first level failed (the
+    /// level and its probe are then the Newton-first ones).
+    pub regroom_error: Option<String>,
     pub dump: String,
 }
 
@@ -620,7 +627,56 @@ pub fn continue_level(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings,
         run.stability_error = None;
     }
     run.wall += t0.elapsed();
+    if set.eigen {
+        regroom_unstable(scene, opts, set, run, runner)?;
+    }
     Ok(())
+}
+
+/// When the probe finds the last level unstable and that level was
+/// converged Newton-first (volume control, a refined level), redoes it from
+/// the previous level's dump grooming first with the probe (job
+/// `three_L{k}_groomed`) and replaces it and the probe's verdict; the new
+/// level records the Newton-first state's lowest eigenvalue
+/// (`newton_first_unstable`) and why it was redone (`newton_first_error`).
+/// Newton converges to any stationary point: at s12 = 0.1, V = 0.12 level 1
+/// converged Newton-first to a saddle (Hessian index 1, lowest eigenvalue
+/// -34.66, E = -1.4608594) while grooming first reached E = -1.4608725
+/// with index 0 (lowest 25.57; the neighbours at V = 0.1225, 0.125 had
+/// 25.65, 25.84). When the groomed job fails, the Newton-first level and
+/// its verdict stay and the level records the failure in `regroom_error`.
+/// Returns the Newton-first lowest eigenvalue when the level was redone.
+/// [`continue_level`] calls it after a level with the probe.
+pub fn regroom_unstable(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, run: &mut ThreeRun, runner: &dyn EvolverRunner) -> Result<Option<f64>> {
+    let (Some(st), Some(last)) = (run.stability.first(), run.levels.last()) else { return Ok(None) };
+    if st.stable || last.groomed_first || last.level == 0 || run.levels.len() < 2 || matches!(scene.control, Control::Pressure(_)) {
+        return Ok(None);
+    }
+    let (low, index, energy, k) = (st.lowest_eigenvalue, st.index, last.energy, last.level);
+    let t0 = Instant::now();
+    let eset = ThreeSettings { eigen: true, ..set.clone() };
+    // the redo continues from the previous level, as the Newton-first job did
+    let newton_first = run.levels.pop().expect("checked above");
+    let redo = continue_job(scene, opts, &eset, run, runner, true);
+    run.wall += t0.elapsed();
+    match redo {
+        Ok((out, mut level)) => {
+            level.newton_first_error = Some(format!("Newton-first level {k} converged to an unstable state (Hessian index {index}, lowest eigenvalue {low:.4e}, E {energy}): redone grooming first"));
+            level.newton_first_unstable = Some(low);
+            run.levels.push(level);
+            run.log.push_str(&out.log);
+            read_stability(scene, run, &out.log);
+            Ok(Some(low))
+        }
+        Err(e @ (TrimerError::EvolverTimeout { .. } | TrimerError::EvolverNotFound { .. } | TrimerError::Io { .. })) => {
+            run.levels.push(newton_first);
+            Err(e)
+        }
+        Err(e) => {
+            run.levels.push(Level { regroom_error: Some(e.to_string()), ..newton_first });
+            Ok(None)
+        }
+    }
 }
 
 fn continue_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, run: &ThreeRun, runner: &dyn EvolverRunner, groom_first: bool) -> Result<(crate::runner::EvolverRun, Level)> {
@@ -705,6 +761,8 @@ fn parse_levels(scene: &Scene, model: &ThreeModel, res: &Results, run: &crate::r
             issues,
             groomed_first: false,
             newton_first_error: None,
+            newton_first_unstable: None,
+            regroom_error: None,
             dump,
         });
     }
@@ -1007,6 +1065,9 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
             Ok(st) => run.stability = st,
             Err(e) => run.stability_error = Some(e.to_string()),
         }
+        if regroom_unstable(scene, opts, &base, &mut run, runner)?.is_some() {
+            est = force_estimates(&run.levels);
+        }
     }
     let last = run.levels.last().expect("at least one level");
     let issues: Vec<String> = last.issues.clone();
@@ -1034,6 +1095,7 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
                 "F3y_virtual_work": l.analysis.vw_forces[2].y, "F3y_contact": l.analysis.forces[2].y,
                 "d": l.analysis.d, "h": l.analysis.h, "cpu_s": l.clock, "issues": l.issues,
                 "groomed_first": l.groomed_first, "newton_first_error": l.newton_first_error,
+                "newton_first_unstable_lowest_eigenvalue": l.newton_first_unstable, "regroom_error": l.regroom_error,
             })
         })
         .collect();
@@ -1140,6 +1202,25 @@ pub fn run_prepared_job(scene: &Scene, model: ThreeModel, start_volume: f64, job
     Ok(ThreeRun { model, stages, levels, start_volume, stability: Vec::new(), stability_error: None, wall: t0.elapsed(), log: run.log })
 }
 
+/// Where a trimer burst (the `NoSolution` error [`run_prepared_job`] makes of
+/// a `TRIMER burst` line) happened: the total volume of the step whose
+/// surface crossed a mirror plane and that of the last step that held (None
+/// when the burst was the job's first step), as printed in the message (5
+/// decimals). None for any other error.
+pub fn burst_volumes(e: &TrimerError) -> Option<(f64, Option<f64>)> {
+    let TrimerError::NoSolution(m) = e else { return None };
+    if !m.starts_with("the trimer bursts: ") {
+        return None;
+    }
+    let num_after = |key: &str| -> Option<f64> {
+        let rest = &m[m.find(key)? + key.len()..];
+        let end = rest.find(|c: char| !(c.is_ascii_digit() || c == '.' || c == '-' || c == 'e' || c == '+')).unwrap_or(rest.len());
+        rest[..end].parse().ok()
+    };
+    let at = num_after(" at V = ")?;
+    Some((at, num_after("the last step that held: V = ").filter(|v| v.is_finite())))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1211,6 +1292,16 @@ mod tests {
         // Between that line and bead 3: the throat is open at the gap.
         assert_eq!(classify(&model, Some(Point3::new(0.0, 0.4, 0.0))), Morphology::Dimer);
         assert_eq!(classify(&model, None), Morphology::Other);
+    }
+
+    #[test]
+    fn burst_messages_give_their_volumes() {
+        let e = TrimerError::NoSolution("the trimer bursts: in the Newton steps of job three (stage 331) its throat lamella closed (...), at V = 0.09400 (lowest free vertex -1.000e-3 on the wrong side; the last step that held: V = 0.09600, E = -1.2, P = -8.3), so ...".into());
+        assert_eq!(burst_volumes(&e), Some((0.094, Some(0.096))));
+        let first = TrimerError::NoSolution("the trimer bursts: in the Newton steps of job three_warm (stage 301) ..., at V = 0.09750 (lowest free vertex -1e-3 on the wrong side; the last step that held: V = NaN, E = NaN, P = NaN), so".into());
+        assert_eq!(burst_volumes(&first), Some((0.0975, None)));
+        assert_eq!(burst_volumes(&TrimerError::NoSolution("trimer start surface failed its checks".into())), None);
+        assert_eq!(burst_volumes(&TrimerError::NotConverged { reason: "the trimer bursts: at V = 1".into() }), None);
     }
 
     #[test]
