@@ -142,3 +142,27 @@ fn absurd_level_numbers_are_a_blow_up() {
     }
     assert_eq!(*names.borrow(), ["three", "three_groomed"]);
 }
+
+/// `trimer solve --gaps 0.1,0,0 --volume 0.12 --max-refinements 1`: before
+/// the driver redid unstable Newton-first levels it reported `stable: false`
+/// (lowest eigenvalue -45.8: level 1 converged Newton-first to a saddle).
+/// `driver::three::regroom_unstable` redoes that level grooming first; the
+/// result is a stable trimer, and the level records the Newton-first
+/// eigenvalue when it was redone. About 2-3 minutes.
+#[test]
+#[ignore]
+fn trimer_v012_unstable_newton_first_level_is_redone() {
+    let keep = std::env::var_os("TRIMER_KEEP").map(PathBuf::from);
+    let runner = ProcessRunner::locate(None, Precision::Double, keep).expect("evolver installed");
+    let sc = scene(0.12, 0.1);
+    let sol = trimer::driver::three::solve(&sc, &EvolverOptions { max_refinements: 1, ..Default::default() }, &runner).unwrap();
+    let levels = sol.details["levels"].as_array().unwrap().clone();
+    eprintln!("stable {:?} lowest {:?} F12 {} F13 {:?} P {} E {}; level 1: {}", sol.details.get("stable"), sol.details.get("lowest_eigenvalue"), sol.f12, sol.f13, sol.pressure, sol.energy, levels[1]);
+    assert_eq!(sol.details.get("stable"), Some(&serde_json::json!(true)), "{:?}", sol.details);
+    assert!(sol.details["lowest_eigenvalue"].as_f64().unwrap() > 0.0);
+    if let Some(low) = levels[1]["newton_first_unstable_lowest_eigenvalue"].as_f64() {
+        assert!(low < 0.0 && levels[1]["groomed_first"] == serde_json::json!(true), "{}", levels[1]);
+        assert!(levels[1]["newton_first_error"].as_str().unwrap().contains("unstable state"));
+    }
+    assert!(sol.f12 > 3.0 && sol.f12 < 3.5 && sol.pressure < -7.0, "{} {}", sol.f12, sol.pressure);
+}

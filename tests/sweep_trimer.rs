@@ -4,20 +4,22 @@
 //! failures as events (replayed from recorded real sweeps, default suite),
 //! and a real volume sweep down to the end of the trimer branch (`#[ignore]`d).
 //!
-//! The recording `tests/data/sweep_trimer/v_s0.1/` holds the jobs of two CLI
+//! The recording `tests/data/sweep_trimer/v_s0.1/` holds the jobs of three CLI
 //! sweeps (quarter model, theta0 = 5 deg, s12 = 0.1, levels 0-1):
 //! `trimer sweep --engine evolver --morphology trimer --param volume --from 0.2
 //! --to 0.19 --steps 2 --gaps 0.1,0,0 --max-refinements 1 --keep DIR` (its file
 //! is `v_s0.1.csv`: one cold point, two warm ones; the second warm point's
-//! level 1 aborts Newton-first in evolver and is redone grooming first) and
-//! the same with `--from 0.195 --to 0.19 --steps 1 --cold` (jobs `three-3`,
-//! `three-4`, `three_L1-4`, `three_L1-5`), plus a groomed level 1 run by
-//! hand (`three_L1_groomed-2`) and the gap sweep of
-//! `trimer_gap_sweep_restarts_warm`. Datafiles are kept as their FNV-1a
-//! hashes.
+//! level 1 aborts Newton-first in evolver and is redone grooming first), the
+//! same with `--from 0.195 --to 0.19 --steps 1 --cold` (jobs `three-2`,
+//! `three-3`, `three_L1-4`, `three_L1-5`, `three_L1_groomed-2`) and the gap
+//! sweep of `trimer_gap_sweep_restarts_warm`, plus the groomed redo of the
+//! V = 0.2 level 1 that the driver issues when that level's probe is edited
+//! to unstable (`three_L1_groomed-4`, recorded by running the edited replay
+//! with real evolver behind it). Datafiles are kept as their FNV-1a hashes.
 
 use std::path::{Path, PathBuf};
 
+use trimer::datafile::three::{GAP_STEP, volume_step_targets};
 use trimer::driver::EvolverOptions;
 use trimer::runner::EvolverRunner;
 use trimer::scene::Morphology;
@@ -76,7 +78,7 @@ fn claimed(row: &Row) -> f64 {
 
 /// Each point after the first restarts from the previous point's stored
 /// level-0 dump: the script takes the target volume down by the driver's
-/// Newton volume step (`vstep`, 0.005) and converges level 0, then level 1
+/// Newton volume steps (`vstep`, at most 0.005 and 2 % of V) and converges level 0, then level 1
 /// is refined from it as in a cold run (at V = 0.19 its Newton-first job
 /// aborts in evolver, as recorded, and is redone grooming first). The rows
 /// are those of the recorded CLI sweep; the physics: F13 near 6 (the paper:
@@ -102,11 +104,14 @@ fn trimer_sweep_restarts_from_the_previous_points_dump() {
         assert_eq!(job.datafile, stored, "the warm job does not load row {row}'s dump");
         assert!(all[row].warm.starts_with(&format!("dump={row}.dmp level=0 ")), "{}", all[row].warm);
     }
-    // 0.2 -> 0.195: one Newton volume step (of the quarter model's volume),
-    // no bare volume move, then level 0 converged and dumped
+    // 0.2 -> 0.195: the driver's Newton volume steps (of the quarter model's
+    // volume; at most 2 % of V: 0.196, 0.195), no bare volume move, then
+    // level 0 converged and dumped
     let warm_job = &issued[2];
-    assert_eq!(warm_job.script.matches("; vstep(").count(), 1);
-    assert!(warm_job.script.contains(&format!("stage := 301; vstep({});", trimer::template::fmt_num(0.195 / 4.0))));
+    let nv = volume_step_targets(0.2, 0.195).len();
+    assert_eq!(nv, 2);
+    assert_eq!(warm_job.script.matches("; vstep(").count(), nv);
+    assert!(warm_job.script.contains(&format!("stage := 302; vstep({});", trimer::template::fmt_num(0.195 / 4.0))));
     assert!(!warm_job.script.contains("body[1].target := 0"), "a volume move outside vstep");
     assert!(warm_job.script.contains("level := 0; max_cycles := 1; converge_level(); checks(); level_out(); dump \"three_L0.dmp\";"));
     assert_eq!(warm_job.outputs, ["three_L0.dmp"]);
@@ -129,13 +134,14 @@ fn trimer_sweep_restarts_from_the_previous_points_dump() {
 }
 
 /// Warm and cold points agree. At V = 0.195 the cold run (continuation to
-/// V = 0.2, level 0, one Newton volume step) takes the warm path's steps in
-/// one job: the same surface to rounding. At V = 0.19 the cold run steps
-/// 0.2 -> 0.195 -> 0.19 without converging level 0 in between and merges
-/// four squeezed vertices (1528 level-0 facets) where the warm path merged
-/// one (1534), and its level 1 converged Newton-first where the warm one
-/// groomed first: different meshes, so F12 differs by 1.9e-3 (5e-4
-/// relative); that lies inside both points' claimed errors.
+/// V = 0.2, level 0, the driver's two Newton volume steps 0.196, 0.195)
+/// takes the warm path's steps in one job: the same surface to rounding
+/// (F12 3.877045 both). At V = 0.19 the cold run steps 0.2 -> 0.19 in one
+/// job, the warm path in two with level 0 converged at 0.195 in between,
+/// and level 1 of both aborted Newton-first and was groomed first:
+/// different meshes, so F12 differs by 2.3e-4 (3.852754 warm, 3.852984
+/// cold; 6e-5 relative), inside both points' claimed errors (6.2e-4, 6.6e-4
+/// of F13).
 #[test]
 fn warm_and_cold_points_agree() {
     let dir = tempfile::tempdir().unwrap();
@@ -239,7 +245,7 @@ fn trimer_sweep_records_failed_points_as_events() {
     let ev = &all[1];
     assert_eq!((ev.kind, ev.decay), (RowKind::Event, Some(DecayKind::SolverFailed)));
     assert!(ev.reason.contains("warm start: evolver run three_warm failed") && ev.reason.contains("(replay)") && ev.reason.contains("cold start:"), "{}", ev.reason);
-    assert!(ev.reason.contains("with volume steps of 0.00125: evolver run three_warm_fine failed"), "{}", ev.reason);
+    assert!(ev.reason.contains("with each volume step split in 4: evolver run three_warm_fine failed"), "{}", ev.reason);
     assert!(ev.reason.contains("previous point: d 0.95") && ev.reason.contains(", h 0.36"), "{}", ev.reason);
     assert_eq!((ev.last_stable, ev.first_failed), (Some(0.2), Some(0.195)));
     assert_eq!(solver.log.iter().map(|r| r.start).collect::<Vec<_>>(), [Start::Cold, Start::WarmThenCold]);
@@ -251,15 +257,18 @@ fn trimer_sweep_records_failed_points_as_events() {
     assert!(cold.runner.issued().iter().all(|j| j.name != "three_warm"));
 }
 
-/// A gap sweep restarts warm too: s12 0.1 -> 0.12 at V = 0.2 in two gap
-/// sub-steps of 0.01 (`gstep`: the beads moved with the mesh, then groom,
-/// Newton, squeeze, groom, Newton, as a volume step; recorded CLI sweep
+/// A gap sweep restarts warm too: s12 0.1 -> 0.12 at V = 0.2 in the
+/// driver's Newton bead steps (`bstep`, eight of 0.0025: the beads moved
+/// with the mesh, then settled as a volume step is; recorded CLI sweep
 /// `--param gap --pair 12 --volume 0.2 --from 0.1 --to 0.12 --steps 1
 /// --max-refinements 1`, file `gap_s0.1_0.12.csv`, jobs `three_warm-3`,
-/// `three_L1-6`). A bare Newton after the move blew up there (E to 2e7) and
-/// the point ran cold: F12 3.46401, F13 6.02531, P -5.69987; the warm point
-/// agrees within the claimed error. Physics: widening the 12 gap at fixed
-/// volume lowers F12 (3.90 -> 3.46) and leaves F13 near 6.03.
+/// `three_L1-6`, `three_L1_groomed-3`: level 1 aborted Newton-first and was
+/// redone grooming first). Independent reference: the direct continuation
+/// to s12 = 0.12 (measured before the driver reached scenes from its
+/// anchor) gave F12 3.46401, F13 6.02531, P -5.69987; the warm point
+/// (3.46373, 6.02529, -5.70470) agrees within its claimed error. Physics:
+/// widening the 12 gap at fixed volume lowers F12 (3.90 -> 3.46) and leaves
+/// F13 near 6.03.
 #[test]
 fn trimer_gap_sweep_restarts_warm() {
     let dir = tempfile::tempdir().unwrap();
@@ -267,10 +276,11 @@ fn trimer_gap_sweep_restarts_warm() {
     let spec = SweepSpec { param: Param::Gap, from: 0.1, to: 0.12, control: Some(trimer::scene::Control::Volume(0.2)), ..spec_for(&solver, 0.1, 0.12, 1, SweepSpec::default_tol(0.1, 0.12)) };
     let out = dir.path().join("gap.csv");
     sweep::run(&spec, &mut solver, &out).unwrap();
-    assert_eq!(names(&solver.runner.issued()), ["three", "three_L1", "three_warm", "three_L1"]);
+    assert_eq!(names(&solver.runner.issued()), ["three", "three_L1", "three_warm", "three_L1", "three_L1_groomed"]);
     assert_eq!(solver.log.iter().map(|r| r.start).collect::<Vec<_>>(), [Start::Cold, Start::Warm]);
     let warm_job = &solver.runner.issued()[2];
-    assert_eq!(warm_job.script.matches("; gstep();").count(), 2);
+    assert_eq!(warm_job.script.matches("; bstep();").count(), (0.02 / GAP_STEP).round() as usize);
+    assert!(!warm_job.script.contains("gstep"));
     assert_eq!(warm_job.script.matches("; vstep(").count(), 0, "the volume does not move");
     let cli = std::fs::read_to_string(recording().parent().unwrap().join("gap_s0.1_0.12.csv")).unwrap();
     let mine = std::fs::read_to_string(&out).unwrap();
@@ -305,56 +315,102 @@ fn unstable_probe(log: String) -> String {
         .join("\n")
 }
 
-/// An unstable verdict on a finest level converged Newton-first is not
-/// trusted: the level is redone from the same level-0 dump grooming first
-/// (Newton converges to saddles too; at V = 0.12 the real sweep's level 1
-/// did, see `TrimerSweep::regroom_unstable`). Here the V = 0.195 point's
-/// Newton-first level 1 is made unstable by editing its log; the groomed
-/// redo (a recorded real run, job `three_L1_groomed-2`) is stable, so the
-/// point stands, with the groomed level's numbers and the Newton-first
-/// eigenvalue on record. When the groomed redo is unstable too (its log
-/// edited as well), the instability is the point's verdict: an event
-/// (`morphology_changed`: the previous point's h = 0.36 and d = 0.95 are
-/// far from a burst or a de-coalescence), not a solver failure.
+/// The recording's V = 0.2 Newton-first level 1 (`three_L1`, job 1) made
+/// unstable by the log edit of [`unstable_probe`].
+fn newton_first_saddle() -> Replay {
+    let mut replay = Replay::new(&recording());
+    replay.edit = Box::new(|k, name, log| if k == 1 && name == "three_L1" { unstable_probe(log) } else { log });
+    replay
+}
+
+/// The driver (`trimer solve`) does not trust an unstable verdict on a level
+/// converged Newton-first: `driver::three::regroom_unstable` redoes it from
+/// the previous level's dump grooming first with the probe (Newton converges
+/// to saddles too: at V = 0.12, s12 = 0.1 level 1 did, lowest eigenvalue
+/// -34.66 Newton-first against 25.57 groomed first). Here the reference
+/// scene's Newton-first level 1 is made unstable by editing its log; the
+/// groomed redo (a recorded real run, `three_L1_groomed-2`) is stable, the
+/// result is stable with the groomed level's numbers and the level says it
+/// was redone and why. Physics: the redo is the same equilibrium (forces
+/// within the claimed error of the plain run's, E within 2e-5 relative).
+#[test]
+fn the_driver_redoes_an_unstable_newton_first_level_grooming_first() {
+    let sc = trimer::Scene::three_beads(trimer::Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, 5.0, trimer::Control::Volume(0.2), Morphology::Trimer).unwrap();
+    let replay = newton_first_saddle();
+    let sol = trimer::driver::three::solve(&sc, &opts(), &replay).unwrap();
+    assert_eq!(names(&replay.issued()), ["three", "three_L1", "three_L1_groomed"]);
+    let d = |k: &str| sol.details.get(k).cloned().unwrap_or(serde_json::Value::Null);
+    assert_eq!(d("stable"), serde_json::json!(true), "{:?}", sol.details);
+    assert!(d("lowest_eigenvalue").as_f64().unwrap() > 20.0);
+    let levels = d("levels");
+    let l1 = &levels.as_array().unwrap()[1];
+    assert_eq!(l1["groomed_first"], serde_json::json!(true));
+    assert_eq!(l1["newton_first_unstable_lowest_eigenvalue"].as_f64(), Some(-34.659763396085502));
+    assert!(l1["newton_first_error"].as_str().unwrap().contains("converged to an unstable state (Hessian index 1, lowest eigenvalue -3.4660e1"), "{l1}");
+    assert!(levels.as_array().unwrap()[0]["newton_first_unstable_lowest_eigenvalue"].is_null());
+    // the plain run: Newton-first level 1, stable, no redo
+    let plain_runner = Replay::new(&recording());
+    let plain = trimer::driver::three::solve(&sc, &opts(), &plain_runner).unwrap();
+    assert_eq!(names(&plain_runner.issued()), ["three", "three_L1"]);
+    let claim = plain.error_estimate * plain.f13.unwrap();
+    assert!((sol.f12 - plain.f12).abs() < claim && (sol.f13.unwrap() - plain.f13.unwrap()).abs() < claim, "{} {:?} vs {} {:?}", sol.f12, sol.f13, plain.f12, plain.f13);
+    // (measured: E -1.9956525 groomed first vs -1.9956666 Newton-first, 7e-6 relative: the grooming moves the mesh)
+    assert!(((sol.energy - plain.energy) / plain.energy).abs() < 2e-5, "{} vs {}", sol.energy, plain.energy);
+    // a failed redo keeps the Newton-first level and its verdict, and says why
+    let mut broken = newton_first_saddle();
+    broken.jobs.retain(|j| j.name != "three_L1_groomed");
+    let sol = trimer::driver::three::solve(&sc, &opts(), &broken).unwrap();
+    assert_eq!(sol.details.get("stable"), Some(&serde_json::json!(false)));
+    let l1 = &sol.details["levels"][1];
+    assert!(l1["regroom_error"].as_str().unwrap().contains("not in the recording"), "{l1}");
+    assert_eq!(l1["groomed_first"], serde_json::json!(false));
+}
+
+/// In a sweep the driver's redo stands in for the Newton-first level: the
+/// V = 0.2 point (its level 1 made unstable by the log edit) is a stable
+/// point with the Newton-first eigenvalue on record, and the next point
+/// restarts warm from its (unchanged) level-0 dump. When the groomed redo
+/// is unstable too (its log edited as well), the instability is the
+/// point's verdict: an event (`morphology_changed`: no previous point to
+/// say burst or de-coalescence), not a solver failure.
 #[test]
 fn an_unstable_newton_first_level_is_redone_grooming_first() {
     let dir = tempfile::tempdir().unwrap();
-    let mut replay = Replay::new(&recording());
-    // jobs: three, three_L1 (V = 0.2), three_warm, three_L1 (V = 0.195), ...
-    replay.edit = Box::new(|k, name, log| if k == 3 && name == "three_L1" { unstable_probe(log) } else { log });
-    let mut solver = TrimerSweep::new(opts(), replay, true);
+    let mut solver = TrimerSweep::new(opts(), newton_first_saddle(), true);
     let spec = spec_for(&solver, 0.2, 0.195, 1, 0.05);
     let path = dir.path().join("regroom.csv");
     sweep::run(&spec, &mut solver, &path).unwrap();
-    assert_eq!(names(&solver.runner.issued()), ["three", "three_L1", "three_warm", "three_L1", "three_L1_groomed"]);
+    assert_eq!(names(&solver.runner.issued()), ["three", "three_L1", "three_L1_groomed", "three_warm", "three_L1"]);
     let all = rows(&spec, &path);
     assert!(all.iter().all(|r| r.kind == RowKind::Point), "{all:?}");
-    let r = &solver.log[1];
-    assert_eq!((r.start, r.stable), (Start::Warm, Some(true)));
+    let r = &solver.log[0];
+    assert_eq!((r.start, r.stable), (Start::Cold, Some(true)));
     assert_eq!(r.newton_first_unstable, [-34.659763396085502]);
     assert!(r.lowest_eigenvalue.unwrap() > 20.0, "{r:?}");
+    assert!(solver.log[1].newton_first_unstable.is_empty() && solver.log[1].start == Start::Warm);
     // the groomed level 1 is the same equilibrium as the Newton-first one
     let mut plain = TrimerSweep::new(opts(), Replay::new(&recording()), true);
     sweep::run(&spec, &mut plain, &dir.path().join("plain.csv")).unwrap();
-    let p = &plain.log[1];
+    let p = &plain.log[0];
     assert!(p.newton_first_unstable.is_empty());
     let claim = p.error_estimate.unwrap() * p.f13.unwrap();
     assert!((r.f12.unwrap() - p.f12.unwrap()).abs() < claim && (r.f13.unwrap() - p.f13.unwrap()).abs() < claim, "{r:?} vs {p:?}");
-    // (measured: F12 3.87916 groomed first vs 3.87715 Newton-first, P -5.91325 vs -5.91482)
     assert!(((r.pressure.unwrap() - p.pressure.unwrap()) / p.pressure.unwrap()).abs() < 1e-3, "{r:?} vs {p:?}");
+    // the warm point after it is the plain sweep's (same level-0 hint)
+    assert_eq!(solver.log[1].f12, plain.log[1].f12);
 
-    // both unstable: a decay event, bracketed by the grid step
+    // both unstable: a decay event
     let mut replay = Replay::new(&recording());
-    replay.edit = Box::new(|k, name, log| if (k == 3 && name == "three_L1") || name == "three_L1_groomed" { unstable_probe(log) } else { log });
+    replay.edit = Box::new(|k, name, log| if (k == 1 && name == "three_L1") || name == "three_L1_groomed" { unstable_probe(log) } else { log });
     let mut solver = TrimerSweep::new(opts(), replay, true);
     let path = dir.path().join("unstable.csv");
     sweep::run(&spec, &mut solver, &path).unwrap();
     let all = rows(&spec, &path);
-    let ev = &all[1];
+    let ev = &all[0];
     assert_eq!((ev.kind, ev.decay), (RowKind::Event, Some(DecayKind::MorphologyChanged)), "{}", ev.reason);
     assert!(ev.reason.contains("unstable at fixed V (Hessian index 1, lowest eigenvalue -3.4660e1, level 1"), "{}", ev.reason);
-    assert_eq!(solver.log[1].newton_first_unstable, [-34.659763396085502]);
-    assert_eq!(names(&solver.runner.issued()), ["three", "three_L1", "three_warm", "three_L1", "three_L1_groomed"]);
+    assert_eq!(solver.log[0].newton_first_unstable, [-34.659763396085502]);
+    assert_eq!(names(&solver.runner.issued())[..3], ["three", "three_L1", "three_L1_groomed"]);
 }
 
 /// The real volume sweep at s12 = 0.1 (levels 0-1, warm restarts) from

@@ -4,12 +4,13 @@
 //!
 //! Each point after the first restarts evolver from the previous point's
 //! converged level-0 dump ([`TrimerHint`], [`WARM_LEVEL`]): the script (job
-//! `three_warm`, [`warm_script`]) moves the beads to the new gaps in
-//! sub-steps of at most [`GAP_SUBSTEP`] (mesh carried along by `move_beads`,
-//! then solved as a volume step is: [`GAP_STEP_PROCEDURE`]), then moves the target volume in the driver's Newton
-//! volume steps of at most [`crate::datafile::three::VOLUME_STEP`] (`vstep`:
-//! groom, Newton, merge free vertices squeezed onto a bead into the contact
-//! line, groom, Newton, checks; [`crate::datafile::three::volume_step_procedures`]),
+//! `three_warm`, [`warm_script`]) moves the target volume in the driver's
+//! Newton volume steps (`vstep`, [`crate::datafile::three::volume_step_targets`])
+//! and then the beads to the new gaps in the driver's Newton bead steps
+//! (`bstep`, [`crate::datafile::three::gap_step_lines`]); each step settles
+//! (groom, Newton, merge free vertices squeezed onto a bead into the contact
+//! line, groom, Newton, checks, the mirror check;
+//! [`crate::datafile::three::volume_step_procedures`]), then the script
 //! converges level 0 as the cold path does (`converge_level` with the
 //! level-0 cycles), prints and dumps it; the refined levels and the
 //! stability probe follow as in the driver
@@ -32,16 +33,20 @@
 //!   centres of beads 1, 2): [`DecayKind::SnapIn`] (the paper's name for the
 //!   instability that ends the trimer branch by such a jump; the pop-out is
 //!   the dimer's reverse jump on increasing volume), new morphology dimer;
-//! - a converged surface whose lamella crossed its mirror image z = 0 (a
-//!   free vertex over the throat below z = 0, [`throat_low`]: the menisci
-//!   met), or with lamella thickness below [`H_BURST`]: [`DecayKind::Burst`];
+//! - the driver's burst (a Newton step's surface crossed its mirror image
+//!   z = 0: the throat lamella closed; `TRIMER burst`, the `NoSolution` of
+//!   [`crate::driver::three::run_prepared_job`], read by
+//!   [`crate::driver::three::burst_volumes`]), with the volumes of the last
+//!   step that held and of the crossing in the reason, or a converged
+//!   surface with lamella thickness below [`H_BURST`]: [`DecayKind::Burst`];
 //! - a converged surface with meniscus distance d below [`D_DECOAL`]:
 //!   [`DecayKind::DeCoalescence`];
 //! - a negative eigenvalue of the probe on a converged surface (symmetric
 //!   modes of the quarter model), on a finest level that was converged
-//!   grooming first (a finest level converged Newton-first and found
-//!   unstable is redone grooming first, [`TrimerSweep::regroom_unstable`]:
-//!   Newton also converges to saddles): burst when the previous point's h was
+//!   grooming first (the driver redoes a finest level converged Newton-first
+//!   and found unstable grooming first,
+//!   [`crate::driver::three::regroom_unstable`]: Newton also converges to
+//!   saddles; when that redo fails the point is a numerical failure): burst when the previous point's h was
 //!   below [`H_NEAR`], de-coalescence when its d was below [`D_NEAR`],
 //!   otherwise [`DecayKind::MorphologyChanged`] (the mode is not
 //!   identified); the reason carries the eigenvalue;
@@ -57,14 +62,12 @@ use std::time::Instant;
 
 use super::evolver::Start;
 use super::{Converged, DecayKind, HintStore, PointFailure, SweepSolver};
-use crate::datafile::three::{CON_PLANE_Z, ModelKind, SQUEEZE_TOL, ScriptSpec, ThreeModel, VOLUME_STEP, continue_script, volume_step_lines, volume_step_procedures};
+use crate::datafile::three::{ModelKind, SQUEEZE_TOL, ScriptSpec, ThreeModel, continue_script, gap_step_lines, volume_step_lines, volume_step_procedures, volume_step_targets};
 use crate::driver::EvolverOptions;
-use crate::dump::parse_dump;
-use crate::mesh::Mesh;
-use crate::driver::three::{ThreeRun, ThreeSettings, continue_level, force_estimates, run_levels, run_prepared_job, run_solution, stability_probe};
+use crate::driver::three::{TRIMER_ANCHOR, burst_volumes, ThreeRun, ThreeSettings, continue_level, force_estimates, run_levels, run_prepared_job, run_solution};
 use crate::error::{Result, TrimerError};
 use crate::runner::{EvolverJob, EvolverRunner};
-use crate::scene::{Control, Gaps3, Morphology, Scene};
+use crate::scene::{Control, Morphology, Scene};
 use crate::solution::{EngineKind, Solution, Termination};
 use crate::template::fmt_num;
 
@@ -92,15 +95,14 @@ pub const D_NEAR: f64 = 0.03;
 /// gives warm points the cold points' levels and estimate.
 pub const WARM_LEVEL: u32 = 0;
 
-/// The Newton volume step of the second warm attempt, after one with the
-/// driver's [`VOLUME_STEP`] failed numerically. At s12 = 0.1 (level 0)
-/// steps of 0.005 from V = 0.12 failed (evolver ERROR 2552, an indefinite
-/// Hessian) at 0.115 -> 0.11 warm and at 0.12 -> 0.115 cold, while warm
-/// steps of 0.0025 and 0.00125 took the branch to 0.1125 and 0.11125.
-pub const FINE_VOLUME_STEP: f64 = VOLUME_STEP / 4.0;
-
-/// Largest change of a gap per warm sub-step.
-pub const GAP_SUBSTEP: f64 = 0.01;
+/// The second warm attempt, after one with the driver's Newton volume
+/// steps failed numerically, splits each of those steps
+/// ([`crate::datafile::three::volume_step_targets`]) into this many. At
+/// s12 = 0.1 (level 0) steps of 0.005 from V = 0.12 failed (evolver ERROR
+/// 2552, an indefinite Hessian) at 0.115 -> 0.11 warm and at 0.12 -> 0.115
+/// cold, while warm steps of 0.0025 and 0.00125 took the branch to 0.1125
+/// and 0.11125 (measured before the driver's steps were capped at 2 % of V).
+pub const FINE_VOLUME_SPLIT: usize = 4;
 
 /// The morphologies a trimer sweep follows.
 pub fn supports_morphology(morphology: Morphology) -> Result<()> {
@@ -153,12 +155,12 @@ pub struct TrimerRecord {
     pub lowest_eigenvalue: Option<f64>,
     /// What the finest level's surface is.
     pub morphology: Option<Morphology>,
-    /// The warm start was redone with [`FINE_VOLUME_STEP`] after the one
-    /// with [`VOLUME_STEP`] failed numerically (`coarse_failure`: why, when the fine one worked).
+    /// The warm start was redone with each volume step split in [`FINE_VOLUME_SPLIT`] after the one
+    /// with the driver's steps failed numerically (`coarse_failure`: why, when the fine one worked).
     pub fine_volume_steps: bool,
     pub coarse_failure: Option<String>,
     /// The lowest eigenvalue of a Newton-first finest level found unstable
-    /// and redone grooming first ([`TrimerSweep::regroom_unstable`]), per attempt that did so.
+    /// and redone grooming first (by [`crate::driver::three::regroom_unstable`]), per attempt that did so.
     pub newton_first_unstable: Vec<f64>,
     /// Why the point failed (empty if it did not).
     pub failure: String,
@@ -187,15 +189,18 @@ fn volume_of(scene: &Scene) -> Result<f64> {
 }
 
 /// The warm-restart script: from the hint's level-0 dump (loaded as the
-/// datafile), move the beads to `scene`'s gaps in sub-steps (Newton and
-/// geometry checks after each), then the target volume to `scene`'s in the
-/// driver's Newton volume steps (`vstep`, at most `volume_step` each; a failed check or Newton prints
-/// `TRIMER fail` and stops), then converge level 0 as the cold path does
-/// (`converge_level`, `set.level0_cycles` cycles), check, print `TRIMER
-/// level` and dump `three_L0.dmp`.
-pub fn warm_script(scene: &Scene, model: &ThreeModel, hint: &TrimerHint, set: &ThreeSettings, volume_step: f64) -> Result<String> {
-    if !(volume_step.is_finite() && volume_step > 0.0) {
-        return Err(TrimerError::invalid("volume step", volume_step, "a finite number > 0"));
+/// datafile), move the target volume to `scene`'s in the driver's Newton
+/// volume steps (`vstep`; each split into `split` when > 1), then the beads
+/// to `scene`'s gaps in the driver's Newton bead steps (`bstep`,
+/// [`gap_step_lines`]); every step settles (groom, Newton, squeeze, groom,
+/// Newton, checks) and stops the script with `TRIMER fail` or `TRIMER
+/// burst` when it fails or the surface crosses a mirror plane
+/// ([`volume_step_procedures`]). Then level 0 converges as in the cold path
+/// (`converge_level`, `set.level0_cycles` cycles), is checked, printed
+/// (`TRIMER level`) and dumped as `three_L0.dmp`.
+pub fn warm_script(scene: &Scene, model: &ThreeModel, hint: &TrimerHint, set: &ThreeSettings, split: usize) -> Result<String> {
+    if split == 0 {
+        return Err(TrimerError::invalid("volume step split", split, "at least 1"));
     }
     if hint.level != WARM_LEVEL {
         return Err(TrimerError::invalid("warm hint level", hint.level, format!("a warm start restarts from a level-{WARM_LEVEL} dump")));
@@ -219,40 +224,15 @@ pub fn warm_script(scene: &Scene, model: &ThreeModel, hint: &TrimerHint, set: &T
         gap_steps: None,
     };
     // the common procedures and an (unused) refined-level block, whose level
-    // line is replaced by the warm moves and level 0
+    // line is replaced by the warm steps and level 0
     let base = continue_script(model, &spec, 0, 0.0, false)?;
     let copies = model.kind.copies();
     let mut moves = volume_step_procedures(model, SQUEEZE_TOL);
     moves.push_str("e_level := 0;\n");
-    // gaps: bead centres interpolated linearly in the gaps, each sub-step a
-    // rigid move of the beads with the mesh carried along, then Newton
-    let new_gaps = gaps_of(scene)?;
-    let dg = (0..3).map(|k| (new_gaps[k] - hint.gaps[k]).abs()).fold(0.0, f64::max);
-    let ng = if dg < 1e-12 { 0 } else { (dg / GAP_SUBSTEP - 1e-9).ceil().max(1.0) as usize };
-    let centres = |t: f64| -> Result<Vec<nalgebra::Point3<f64>>> {
-        let g: Vec<f64> = (0..3).map(|k| hint.gaps[k] + t * (new_gaps[k] - hint.gaps[k])).collect();
-        let sc = Scene::three_beads(Gaps3 { s12: g[0], s13: g[1], s23: g[2] }, scene.theta0_deg, scene.control, scene.morphology)?;
-        Ok(sc.beads.iter().map(|b| b.center).collect())
-    };
-    if ng > 0 {
-        moves.push_str(GAP_STEP_PROCEDURE);
-    }
-    let mut prev = centres(0.0)?;
-    for k in 1..=ng {
-        let c = if k == ng { scene.beads.iter().map(|b| b.center).collect() } else { centres(k as f64 / ng as f64)? };
-        let m = |i: usize| c[i] - prev[i];
-        moves.push_str(&format!(
-            "stage := {}; m1x := {}; m2x := {}; m3x := {}; m3y := {}; gstep();\n",
-            k,
-            fmt_num(m(0).x),
-            fmt_num(m(1).x),
-            fmt_num(m(2).x),
-            fmt_num(m(2).y)
-        ));
-        prev = c;
-    }
     // volume: the driver's Newton volume steps (stages 301, 302, ...)
-    moves.push_str(&vstep_lines(hint.volume, volume_of(scene)?, copies, volume_step));
+    moves.push_str(&vstep_lines(hint.volume, volume_of(scene)?, copies, split));
+    // gaps: the driver's Newton bead steps (stages 501, 502, ...)
+    moves.push_str(&gap_step_lines(hint.gaps, gaps_of(scene)?, 501)?);
     let marker = "r;\nlevel := 0; converge_refined(); checks(); level_out(); dump \"three_L0.dmp\";";
     if base.matches(marker).count() != 1 {
         return Err(TrimerError::invalid("warm script", "continue_script", format!("expected one `{marker}` in the generated script")));
@@ -263,35 +243,23 @@ pub fn warm_script(scene: &Scene, model: &ThreeModel, hint: &TrimerHint, set: &T
     ))
 }
 
-/// One warm gap sub-step (`m1x` ... `m3y` set): move the beads with the
-/// mesh, then solve as `vstep` does (groom, Newton, squeeze, groom, Newton,
-/// checks; a Newton that misses `h_tol` or a failed check prints `TRIMER
-/// fail` and stops). A bare Newton after `move_beads` on a loaded level-0
-/// dump blew up (s12 0.1 -> 0.11 at V = 0.2: the first step converged, the
-/// second met an indefinite Hessian, index 330-430, and E went to 2e7).
-/// Needs `volume_step_procedures` (squeeze) before it.
-pub const GAP_STEP_PROCEDURE: &str = r#"procedure gstep() {
-  move_beads();
-  relax(2); newton(); squeeze(); relax(2); newton();
-  checks(); report();
-  printf "TRIMER gstep %d %d %d %.6g\n", stage, nsqueeze, hsteps, images*hde;
-  if hcap == 1 then { printf "TRIMER fail %d %.17g %.17g %.17g\n", stage, minclear, minpole, images*body[1].volume; quit 0; };
-  stagecheck();
-}
-"#;
-
-/// Newton volume steps from total volume `from` to `to` of at most `step`
-/// each, as `datafile::three::volume_step_lines` writes them (stages 301,
-/// 302, ...; the same text for `step` = [`VOLUME_STEP`]).
-pub fn vstep_lines(from: f64, to: f64, copies: f64, step: f64) -> String {
-    if step == VOLUME_STEP {
+/// Newton volume steps from total volume `from` to `to`: the driver's
+/// ([`volume_step_lines`], stages 301, 302, ...) for `split` = 1, each of
+/// its steps ([`volume_step_targets`]) split into `split` equal ones otherwise.
+pub fn vstep_lines(from: f64, to: f64, copies: f64, split: usize) -> String {
+    if split <= 1 {
         return volume_step_lines(from, to, copies);
     }
-    let n = ((to - from).abs() / step - 1e-9).ceil().max(0.0) as usize;
     let mut s = String::new();
-    for k in 1..=n {
-        let v = if k == n { to } else { from + (to - from) * k as f64 / n as f64 };
-        s.push_str(&format!("stage := {}; vstep({});\n", 300 + k, fmt_num(v / copies)));
+    let mut prev = from;
+    let mut k = 0;
+    for v in volume_step_targets(from, to) {
+        for j in 1..=split {
+            let t = if j == split { v } else { prev + (v - prev) * j as f64 / split as f64 };
+            k += 1;
+            s.push_str(&format!("stage := {}; vstep({});\n", 300 + k, fmt_num(t / copies)));
+        }
+        prev = v;
     }
     s
 }
@@ -305,8 +273,14 @@ enum Failed {
     Fatal(TrimerError),
 }
 
-/// Errors of a solve: numerical trouble, or fatal (stop the sweep).
-fn failed_of(e: TrimerError) -> Failed {
+/// Errors of a solve: a burst in the driver's Newton steps (a decay,
+/// bracketed by the step volumes; `prev_volume`: the volume the steps
+/// started from), numerical trouble, or fatal (stop the sweep).
+fn failed_of(e: TrimerError, prev_volume: Option<f64>) -> Failed {
+    if let Some((at, held)) = burst_volumes(&e) {
+        let held = held.or(prev_volume).map_or("the start".to_string(), |v| format!("V = {v:.5}"));
+        return Failed::Decay { kind: DecayKind::Burst, reason: format!("burst between {held} and V = {at:.5} (the throat lamella closed in the Newton steps): {e}"), new_morphology: None };
+    }
     match e {
         TrimerError::NoSolution(r) => Failed::Numerical(format!("no solution: {r}")),
         TrimerError::NotConverged { reason } => Failed::Numerical(format!("not converged: {reason}")),
@@ -332,38 +306,6 @@ fn opt(x: Option<f64>) -> String {
     x.map_or("none".into(), |v| format!("{v:.4}"))
 }
 
-/// The lowest free vertex over the throat of a model with the z = 0 mirror:
-/// (its signed height z, the number of free vertices below z = 0), among
-/// vertices off the caps and off the z = 0 mirror whose projection lies
-/// inside the triangle of centres; None without the z = 0 mirror or such a
-/// vertex. A vertex below z = 0 means the modelled lamella has crossed its
-/// mirror image: the two throat menisci have met (h <= 0). The driver's `h`
-/// (`LevelAnalysis::h`) counts only vertices above z = 0 and so stays
-/// positive there (measured at s12 = 0.1, V = 0.09, level 1: its h was
-/// 6e-4 while 29 free vertices lay below z = 0, the lowest at -0.0083).
-pub fn throat_low(mesh: &Mesh, model: &ThreeModel) -> Option<(f64, usize)> {
-    if !model.mirrors.iter().any(|m| m.constraint == CON_PLANE_Z) {
-        return None;
-    }
-    let c: Vec<nalgebra::Point3<f64>> = model.beads.iter().map(|b| b.center).collect();
-    let inside = |p: &nalgebra::Point3<f64>| {
-        let side = |k: usize| {
-            let (a, b) = (c[k], c[(k + 1) % 3]);
-            (b.x - a.x) * (p.y - a.y) - (b.y - a.y) * (p.x - a.x)
-        };
-        let s = [side(0), side(1), side(2)];
-        s.iter().all(|v| *v > 0.0) || s.iter().all(|v| *v < 0.0)
-    };
-    let fixed: Vec<usize> = model.caps.iter().map(|k| k.constraint).chain([CON_PLANE_Z]).collect();
-    let mut low: Option<f64> = None;
-    let mut below = 0;
-    for v in mesh.vertices.iter().filter(|v| !v.constraints.iter().any(|k| fixed.contains(k)) && inside(&v.pos)) {
-        low = Some(low.map_or(v.pos.z, |z: f64| z.min(v.pos.z)));
-        below += usize::from(v.pos.z < 0.0);
-    }
-    low.map(|z| (z, below))
-}
-
 /// The verdict on a finished run (see the module docs).
 fn verdict(run: &ThreeRun) -> std::result::Result<(), Failed> {
     let last = run.levels.last().ok_or_else(|| Failed::Numerical("the run has no level".into()))?;
@@ -372,7 +314,6 @@ fn verdict(run: &ThreeRun) -> std::result::Result<(), Failed> {
     }
     let a = &last.analysis;
     let (d, h) = (a.d, a.h);
-    let low = parse_dump(&last.dump).ok().and_then(|m| throat_low(&m, &run.model));
     match a.morphology {
         Morphology::Trimer => {}
         Morphology::Dimer => {
@@ -390,13 +331,6 @@ fn verdict(run: &ThreeRun) -> std::result::Result<(), Failed> {
             });
         }
     }
-    if let Some((z, n)) = low.filter(|(z, _)| *z < 0.0) {
-        return Err(Failed::Decay {
-            kind: DecayKind::Burst,
-            reason: format!("the lamella crossed its mirror image: {n} free vertices below z = 0 over the throat, the lowest at z = {z:.4} (2 z = {:.4}; the menisci met; d {})", 2.0 * z, opt(d)),
-            new_morphology: None,
-        });
-    }
     if let Some(h) = h.filter(|h| *h < H_BURST) {
         return Err(Failed::Decay { kind: DecayKind::Burst, reason: format!("lamella thickness h = {h:.4} < {H_BURST} (d {})", opt(d)), new_morphology: None });
     }
@@ -404,6 +338,13 @@ fn verdict(run: &ThreeRun) -> std::result::Result<(), Failed> {
         return Err(Failed::Decay { kind: DecayKind::DeCoalescence, reason: format!("meniscus distance d = {d:.4} < {D_DECOAL} (h {})", opt(h)), new_morphology: None });
     }
     if let Some(st) = run.stability.first().filter(|s| !s.stable) {
+        if let Some(e) = &last.regroom_error {
+            // Newton-first and unstable, and the groomed redo failed: not trusted
+            return Err(Failed::Numerical(format!(
+                "level {} converged Newton-first to an unstable state (Hessian index {}, lowest eigenvalue {:.4e}) and its groomed redo failed: {e}",
+                last.level, st.index, st.lowest_eigenvalue
+            )));
+        }
         return Err(Failed::Decay {
             kind: kind_near(d, h),
             reason: format!(
@@ -462,9 +403,10 @@ impl<R: EvolverRunner> TrimerSweep<R> {
             "precision": self.opts.precision,
             "warm_starts": self.warm,
             "warm_level": WARM_LEVEL,
-            "volume_substep": VOLUME_STEP,
-            "fine_volume_substep": FINE_VOLUME_STEP,
-            "gap_substep": GAP_SUBSTEP,
+            "volume_step": crate::datafile::three::VOLUME_STEP,
+            "volume_step_rel": crate::datafile::three::VOLUME_STEP_REL,
+            "fine_volume_split": FINE_VOLUME_SPLIT,
+            "gap_step": crate::datafile::three::GAP_STEP,
             "h_burst": H_BURST,
             "d_decoalescence": D_DECOAL,
         })
@@ -475,12 +417,12 @@ impl<R: EvolverRunner> TrimerSweep<R> {
         run_levels(scene, &self.opts, &set, &self.runner)
     }
 
-    /// The warm job (`three_warm`, or `three_warm_fine` with [`FINE_VOLUME_STEP`]) and the refined levels.
-    fn warm_run(&self, scene: &Scene, hint: &TrimerHint, volume_step: f64) -> Result<ThreeRun> {
+    /// The warm job (`three_warm`, or `three_warm_fine` with each volume step split in `split`) and the refined levels.
+    fn warm_run(&self, scene: &Scene, hint: &TrimerHint, split: usize) -> Result<ThreeRun> {
         let base = ThreeSettings::for_scene(scene);
         let model = ThreeModel::for_scene(scene, self.opts.full)?;
-        let script = warm_script(scene, &model, hint, &base, volume_step)?;
-        let name = if volume_step == VOLUME_STEP { "three_warm" } else { "three_warm_fine" };
+        let script = warm_script(scene, &model, hint, &base, split)?;
+        let name = if split <= 1 { "three_warm" } else { "three_warm_fine" };
         let job = EvolverJob { name: name.into(), datafile: hint.dump.to_string(), script, outputs: vec![ScriptSpec::dump_name(WARM_LEVEL)], timeout: self.opts.timeout };
         let mut run = run_prepared_job(scene, model, hint.volume, &job, &self.runner)?;
         // Level 0 runs `level0_cycles` cycles and is not expected to meet the
@@ -498,82 +440,18 @@ impl<R: EvolverRunner> TrimerSweep<R> {
         Ok(run)
     }
 
-    /// One attempt: warm from `hint` with Newton volume steps of at most `step`, or cold.
-    fn attempt(&self, scene: &Scene, warm: Option<(&TrimerHint, f64)>, saddles: &mut Vec<f64>) -> std::result::Result<ThreeRun, Failed> {
-        let mut run = match warm {
-            Some((h, step)) => self.warm_run(scene, h, step),
+    /// One attempt: warm from `hint` with the driver's Newton volume steps each split into `split`, or cold.
+    fn attempt(&self, scene: &Scene, warm: Option<(&TrimerHint, usize)>, saddles: &mut Vec<f64>) -> std::result::Result<ThreeRun, Failed> {
+        let run = match warm {
+            Some((h, split)) => self.warm_run(scene, h, split),
             None => self.cold(scene),
         }
-        .map_err(failed_of)?;
-        if let Some(low) = self.regroom_unstable(scene, &mut run).map_err(failed_of)? {
+        .map_err(|e| failed_of(e, Some(warm.map_or(TRIMER_ANCHOR.volume, |(h, _)| h.volume))))?;
+        // (an unstable Newton-first finest level was redone grooming first by the driver)
+        if let Some(low) = run.levels.last().and_then(|l| l.newton_first_unstable) {
             saddles.push(low);
         }
         verdict(&run).map(|_| run)
-    }
-
-    /// When the probe finds the finest level unstable and that level was
-    /// converged Newton-first, redoes it from the same coarser dump grooming
-    /// first (the driver's groomed job `three_L{k}_groomed`, with the probe)
-    /// and replaces it; returns the Newton-first state's lowest eigenvalue.
-    /// Newton converges to any stationary point: at s12 = 0.1, V = 0.12
-    /// level 1 converged Newton-first to a saddle (Hessian index 1, lowest
-    /// eigenvalue -34.66, E = -1.4608594) while grooming first reached
-    /// E = -1.4608725 with index 0 (lowest 25.57; the neighbours at
-    /// V = 0.1225, 0.125 had 25.65, 25.84). A failed groomed job is a
-    /// numerical failure (the instability is then not trusted).
-    pub fn regroom_unstable(&self, scene: &Scene, run: &mut ThreeRun) -> Result<Option<f64>> {
-        let (Some(st), Some(last)) = (run.stability.first(), run.levels.last()) else { return Ok(None) };
-        if st.stable || last.groomed_first || last.level == 0 || run.levels.len() < 2 {
-            return Ok(None);
-        }
-        let low = st.lowest_eigenvalue;
-        let prev = &run.levels[run.levels.len() - 2];
-        let k = last.level;
-        let set = ThreeSettings::for_scene(scene);
-        let probe = stability_probe(scene, &run.model);
-        let spec = ScriptSpec {
-            stages: Vec::new(),
-            levels: self.levels(),
-            g_block: set.g_block,
-            stage_blocks: set.stage_blocks,
-            h_tol: set.h_tol,
-            max_hessian: set.max_hessian,
-            max_cycles: set.max_cycles,
-            pressure_control: false,
-            pressure_target: None,
-            pre_refine: set.pre_refine,
-            guards: true,
-            stability: Some(probe.clone()),
-            level0_cycles: set.level0_cycles,
-            pre_newton_blocks: 0,
-            volume_steps: None,
-            gap_steps: None,
-        };
-        let script = continue_script(&run.model, &spec, k, prev.evolver_energy / run.model.kind.copies(), true)?;
-        let job = EvolverJob { name: format!("three_L{k}_groomed"), datafile: prev.dump.clone(), script, outputs: vec![ScriptSpec::dump_name(k)], timeout: self.opts.timeout };
-        let t0 = Instant::now();
-        let redo = run_prepared_job(scene, run.model.clone(), run.start_volume, &job, &self.runner)?;
-        let mut level = redo.levels.into_iter().next().filter(|l| l.level == k).ok_or_else(|| TrimerError::NotConverged { reason: format!("the groomed redo of level {k} printed no level {k}") })?;
-        level.clock += prev.clock;
-        level.groomed_first = true;
-        level.newton_first_error = Some(format!(
-            "Newton-first level {k} converged to an unstable state (Hessian index {}, lowest eigenvalue {low:.4e}, E {}): redone grooming first",
-            st.index, last.energy
-        ));
-        match crate::stability::parse(&redo.log, &probe) {
-            Ok(v) => {
-                run.stability = v;
-                run.stability_error = None;
-            }
-            Err(e) => {
-                run.stability = Vec::new();
-                run.stability_error = Some(e.to_string());
-            }
-        }
-        *run.levels.last_mut().expect("checked above") = level;
-        run.log.push_str(&redo.log);
-        run.wall += t0.elapsed();
-        Ok(Some(low))
     }
 
     /// A hint fits a scene when it is a level-0 surface of the scene's model and contact angle.
@@ -619,18 +497,18 @@ impl<R: EvolverRunner> SweepSolver for TrimerSweep<R> {
             failure: String::new(),
         };
         let mut saddles = Vec::new();
-        let mut result = self.attempt(scene, warm.map(|h| (h, VOLUME_STEP)), &mut saddles);
+        let mut result = self.attempt(scene, warm.map(|h| (h, 1)), &mut saddles);
         let mut warm_failure = None;
         if let Some(h) = warm {
             // a numerical failure: warm again with fine volume steps (when the
             // volume moves by more than one), then cold
             if let Err(Failed::Numerical(reason)) = &result {
                 let coarse = reason.clone();
-                if (volume - h.volume).abs() > FINE_VOLUME_STEP * (1.0 + 1e-9) {
+                if (volume - h.volume).abs() > 1e-12 {
                     rec.fine_volume_steps = true;
-                    result = self.attempt(scene, Some((h, FINE_VOLUME_STEP)), &mut saddles);
+                    result = self.attempt(scene, Some((h, FINE_VOLUME_SPLIT)), &mut saddles);
                     warm_failure = match &result {
-                        Err(Failed::Numerical(fine)) => Some(format!("{coarse}; with volume steps of {FINE_VOLUME_STEP}: {fine}")),
+                        Err(Failed::Numerical(fine)) => Some(format!("{coarse}; with each volume step split in {FINE_VOLUME_SPLIT}: {fine}")),
                         _ => None,
                     };
                     if warm_failure.is_none() {
@@ -687,7 +565,7 @@ impl<R: EvolverRunner> SweepSolver for TrimerSweep<R> {
                     None => sol,
                 };
                 let sol = match &rec.coarse_failure {
-                    Some(c) => sol.with_detail("warm_volume_step", FINE_VOLUME_STEP).with_detail("coarse_warm_start_failure", c.as_str()),
+                    Some(c) => sol.with_detail("warm_volume_step_split", FINE_VOLUME_SPLIT).with_detail("coarse_warm_start_failure", c.as_str()),
                     None => sol,
                 };
                 let sol = if rec.newton_first_unstable.is_empty() { sol } else { sol.with_detail("newton_first_unstable_lowest_eigenvalue", rec.newton_first_unstable.clone()) };
@@ -810,6 +688,7 @@ fn hint_text(name: &str, h: &TrimerHint) -> String {
 mod tests {
     use super::*;
     use crate::runner::FnRunner;
+    use crate::scene::Gaps3;
 
     fn solver() -> TrimerSweep<impl EvolverRunner> {
         let r = FnRunner::new(|_: &EvolverJob| Err(TrimerError::NotConverged { reason: "no runs here".into() }));
@@ -847,72 +726,64 @@ mod tests {
     }
 
     #[test]
-    fn warm_script_moves_volume_and_gaps_in_substeps() {
+    fn warm_script_moves_volume_and_gaps_in_the_drivers_steps() {
+        use crate::datafile::three::GAP_STEP;
         let scene = Scene::three_beads(Gaps3 { s12: 0.12, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.18), Morphology::Trimer).unwrap();
         let model = ThreeModel::for_scene(&scene, false).unwrap();
         let set = ThreeSettings::for_scene(&scene);
-        let text = warm_script(&scene, &model, &hint(), &set, VOLUME_STEP).unwrap();
-        // 0.02 in s12: two bead moves, each solved as a volume step is
-        assert_eq!(text.matches("; gstep();").count(), 2, "{text}");
-        assert!(text.contains("procedure gstep()"));
-        // 0.02 in V: four Newton volume steps (vstep) after the moves, the last on target
-        assert!(text.contains("procedure squeeze()") && text.contains("procedure vstep("), "{text}");
-        assert_eq!(text.matches("; vstep(").count(), 4, "{text}");
-        assert!(text.contains(&format!("stage := 304; vstep({});", fmt_num(0.18 / 4.0))), "quarter of the total volume: {text}");
-        let (moves_at, vsteps_at) = (text.rfind("; gstep();").unwrap(), text.find("stage := 301; vstep(").unwrap());
-        assert!(moves_at < vsteps_at && text.find("procedure vstep(").unwrap() < vsteps_at);
+        let text = warm_script(&scene, &model, &hint(), &set, 1).unwrap();
+        // 0.02 in V: the driver's Newton volume steps (vstep), the last on target
+        let nv = volume_step_targets(0.2, 0.18).len();
+        assert!(nv >= 4, "{nv}");
+        assert!(text.contains("procedure squeeze()") && text.contains("procedure vstep(") && text.contains("procedure bstep()"), "{text}");
+        assert!(!text.contains("gstep"), "{text}");
+        assert_eq!(text.matches("; vstep(").count(), nv, "{text}");
+        assert!(text.contains(&volume_step_lines(0.2, 0.18, 4.0)), "{text}");
+        assert!(text.contains(&format!("stage := {}; vstep({});", 300 + nv, fmt_num(0.18 / 4.0))), "quarter of the total volume: {text}");
+        // 0.02 in s12: the driver's bead steps after the volume steps
+        let nb = (0.02 / GAP_STEP).round() as usize;
+        assert_eq!(text.matches("; bstep();").count(), nb, "{text}");
+        assert!(text.contains(&gap_step_lines([0.1, 0.0, 0.0], gaps_of(&scene).unwrap(), 501).unwrap()));
+        let (vsteps_at, moves_at) = (text.rfind("; vstep(").unwrap(), text.find("stage := 501; m1x").unwrap());
+        assert!(vsteps_at < moves_at && text.find("procedure bstep(").unwrap() < moves_at);
         // then level 0 as the cold path converges it, printed and dumped
         let tail = format!("level := 0; max_cycles := {}; converge_level(); checks(); level_out(); dump \"three_L0.dmp\";", set.level0_cycles);
-        assert!(text.contains(&tail) && vsteps_at < text.find(&tail).unwrap(), "{text}");
+        assert!(text.contains(&tail) && text.rfind("; bstep();").unwrap() < text.find(&tail).unwrap(), "{text}");
         assert!(!text.contains("\nr;\n"), "no refinement in the warm job: {text}");
         // bead 2 moves out by half the gap change in total
         let m2: f64 = text.lines().filter_map(|l| l.split("m2x := ").nth(1)).map(|t| t.split(';').next().unwrap().parse::<f64>().unwrap()).sum();
         assert!((m2 - 0.01).abs() < 1e-12, "{m2}");
-        // the fine warm attempt: 16 volume steps of 0.00125
-        let fine = warm_script(&scene, &model, &hint(), &set, FINE_VOLUME_STEP).unwrap();
-        assert_eq!(fine.matches("; vstep(").count(), 16);
-        assert!(fine.contains(&format!("stage := 316; vstep({});", fmt_num(0.18 / 4.0))));
-        assert_eq!(vstep_lines(0.2, 0.18, 4.0, VOLUME_STEP), volume_step_lines(0.2, 0.18, 4.0));
-        assert_eq!(vstep_lines(0.2, 0.18, 4.0, VOLUME_STEP / 2.0).lines().count(), 8);
-        assert!(warm_script(&scene, &model, &hint(), &set, 0.0).is_err());
+        // the fine warm attempt: each volume step split in four, the same targets
+        let fine = warm_script(&scene, &model, &hint(), &set, FINE_VOLUME_SPLIT).unwrap();
+        assert_eq!(fine.matches("; vstep(").count(), FINE_VOLUME_SPLIT * nv);
+        assert!(fine.contains(&format!("stage := {}; vstep({});", 300 + FINE_VOLUME_SPLIT * nv, fmt_num(0.18 / 4.0))));
+        for v in volume_step_targets(0.2, 0.18) {
+            assert!(fine.contains(&format!("vstep({});", fmt_num(v / 4.0))), "{v}");
+        }
+        assert_eq!(vstep_lines(0.2, 0.18, 4.0, 1), volume_step_lines(0.2, 0.18, 4.0));
+        assert!(warm_script(&scene, &model, &hint(), &set, 0).is_err());
         // only level-0 hints restart
         let old = TrimerHint { level: 1, ..hint() };
-        assert!(warm_script(&scene, &model, &old, &set, VOLUME_STEP).is_err());
+        assert!(warm_script(&scene, &model, &old, &set, 1).is_err());
         let s = solver();
         assert!(s.fits(&scene, &hint()) && !s.fits(&scene, &old));
     }
 
     #[test]
-    fn the_lowest_throat_vertex_is_signed() {
-        use crate::mesh::Vertex;
-        let scene = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.09), Morphology::Trimer).unwrap();
-        let model = ThreeModel::for_scene(&scene, false).unwrap();
-        let cap = model.caps[0].constraint;
-        let v = |id: usize, x: f64, y: f64, z: f64, constraints: Vec<usize>| Vertex { id, pos: nalgebra::Point3::new(x, y, z), constraints, fixed: false };
-        let mut mesh = Mesh {
-            vertices: vec![
-                v(1, 0.0, 0.5, 0.01, vec![crate::datafile::three::CON_PLANE_X]),
-                v(2, 0.1, 0.5, -0.004, vec![]),
-                v(3, 0.0, -0.3, -0.1, vec![]),
-                v(4, 0.3, 0.5, -0.2, vec![cap]),
-                v(5, 0.0, 0.5, 0.0, vec![CON_PLANE_Z]),
-            ],
-            edges: Vec::new(),
-            facets: Vec::new(),
-            bodies: Vec::new(),
-        };
-        // vertex 3 lies outside the triangle of centres, 4 on a cap, 5 on the mirror
-        assert_eq!(throat_low(&mesh, &model), Some((-0.004, 1)));
-        mesh.vertices.remove(1);
-        assert_eq!(throat_low(&mesh, &model), Some((0.01, 0)));
-        let full = ThreeModel::for_scene(&scene, true).unwrap();
-        assert_eq!(throat_low(&mesh, &full), None);
-    }
-
-    #[test]
     fn failures_are_classified() {
-        assert!(matches!(failed_of(TrimerError::EvolverFailed { job: "three_warm".into(), reason: "exit 1".into(), log_tail: "tail".into() }), Failed::Numerical(r) if r.contains("tail")));
-        assert!(matches!(failed_of(TrimerError::EvolverTimeout { job: "three".into(), seconds: 1.0, log_tail: String::new() }), Failed::Fatal(_)));
+        assert!(matches!(failed_of(TrimerError::EvolverFailed { job: "three_warm".into(), reason: "exit 1".into(), log_tail: "tail".into() }, None), Failed::Numerical(r) if r.contains("tail")));
+        assert!(matches!(failed_of(TrimerError::EvolverTimeout { job: "three".into(), seconds: 1.0, log_tail: String::new() }, None), Failed::Fatal(_)));
+        // the driver's burst in its Newton steps: a decay bracketed by the step volumes
+        let burst = |held: &str| TrimerError::NoSolution(format!("the trimer bursts: in the Newton steps of job three_warm (stage 302) its throat lamella closed, at V = 0.09600 (lowest free vertex -2.000e-3 on the wrong side; the last step that held: V = {held}, E = -1.2, P = -8.3), so"));
+        match failed_of(burst("0.09800"), Some(0.1)) {
+            Failed::Decay { kind: DecayKind::Burst, reason, .. } => assert!(reason.starts_with("burst between V = 0.09800 and V = 0.09600"), "{reason}"),
+            _ => panic!("not a burst"),
+        }
+        match failed_of(burst("NaN"), Some(0.1)) {
+            Failed::Decay { kind: DecayKind::Burst, reason, .. } => assert!(reason.starts_with("burst between V = 0.10000 and V = 0.09600"), "{reason}"),
+            _ => panic!("not a burst"),
+        }
+        assert!(matches!(failed_of(TrimerError::NoSolution("start surface failed".into()), None), Failed::Numerical(_)));
         assert_eq!(kind_near(Some(0.2), Some(0.03)), DecayKind::Burst);
         assert_eq!(kind_near(Some(0.02), Some(0.2)), DecayKind::DeCoalescence);
         assert_eq!(kind_near(Some(0.2), None), DecayKind::MorphologyChanged);

@@ -148,7 +148,7 @@ procedure move_beads() {
 
 
 
-e_level := -4.81577480675446423e-1;
+e_level := -4.81723677157215535e-1;
 procedure converge_refined() {
   cycles := 0;
   conv := 0;

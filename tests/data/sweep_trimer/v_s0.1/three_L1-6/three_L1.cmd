@@ -148,7 +148,7 @@ procedure move_beads() {
 
 
 
-e_level := -4.77957453830146872e-1;
+e_level := -4.78337353332891624e-1;
 procedure converge_refined() {
   cycles := 0;
   conv := 0;

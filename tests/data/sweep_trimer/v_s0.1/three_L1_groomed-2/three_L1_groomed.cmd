@@ -148,7 +148,7 @@ procedure move_beads() {
 
 
 
-e_level := -4.88833696293585807e-1;
+e_level := -4.81605890839091610e-1;
 procedure converge_refined() {
   cycles := 0;
   conv := 0;

@@ -183,25 +183,37 @@ procedure squeeze() {
     };
   };
 }
+minmirror := 0; mirrorhit := 0;
+procedure mirrorcheck() {
+  minmirror := 1e9; mirrorhit := 0;
+  foreach vertex vv where not on_constraint 4 and not on_constraint 5 and not on_constraint 1 do { dd := (0)*vv.x + (0)*vv.y + (1.00000000000000000e0)*vv.z; if dd < minmirror then { minmirror := dd; mirrorhit := 1; }; };
+  foreach vertex vv where not on_constraint 4 and not on_constraint 5 and not on_constraint 2 do { dd := (1.00000000000000000e0)*vv.x + (0)*vv.y + (0)*vv.z; if dd < minmirror then { minmirror := dd; mirrorhit := 2; }; };
+}
+procedure settle() {
+  relax(2); newton(); squeeze(); relax(2); newton();
+  checks(); report(); mirrorcheck();
+  printf "TRIMER vstep %d %d %d %.6g %.17g\n", stage, nsqueeze, hsteps, images*hde, minmirror;
+  if minmirror < 0 then { printf "TRIMER burst %d %.17g %.17g %d\n", stage, images*body[1].volume, minmirror, mirrorhit; quit 0; };
+  if hcap == 1 then { printf "TRIMER fail %d %.17g %.17g %.17g\n", stage, minclear, minpole, images*body[1].volume; quit 0; };
+  stagecheck();
+}
 procedure vstep(real vpart) {
   body[1].target := vpart; recalc;
-  relax(2); newton(); squeeze(); relax(2); newton();
-  checks(); report();
-  printf "TRIMER vstep %d %d %d %.6g\n", stage, nsqueeze, hsteps, images*hde;
-  if hcap == 1 then { printf "TRIMER fail %d %.17g %.17g %.17g\n", stage, minclear, minpole, images*body[1].volume; quit 0; };
-  stagecheck();
+  settle();
+}
+procedure bstep() {
+  move_beads();
+  settle();
 }
 e_level := 0;
-procedure gstep() {
-  move_beads();
-  relax(2); newton(); squeeze(); relax(2); newton();
-  checks(); report();
-  printf "TRIMER gstep %d %d %d %.6g\n", stage, nsqueeze, hsteps, images*hde;
-  if hcap == 1 then { printf "TRIMER fail %d %.17g %.17g %.17g\n", stage, minclear, minpole, images*body[1].volume; quit 0; };
-  stagecheck();
-}
-stage := 1; m1x := -5.00000000000011546e-3; m2x := 5.00000000000011546e-3; m3x := 0; m3y := -3.09439187583349096e-3; gstep();
-stage := 2; m1x := -4.99999999999989342e-3; m2x := 4.99999999999989342e-3; m3x := 0; m3y := -3.11477816677818709e-3; gstep();
+stage := 501; m1x := -1.24999999999997335e-3; m2x := 1.24999999999997335e-3; m3x := 0; m3y := -7.71692849568905714e-4; bstep();
+stage := 502; m1x := -1.24999999999997335e-3; m2x := 1.24999999999997335e-3; m3x := 0; m3y := -7.72961774165858984e-4; bstep();
+stage := 503; m1x := -1.24999999999997335e-3; m2x := 1.24999999999997335e-3; m3x := 0; m3y := -7.74232429755938867e-4; bstep();
+stage := 504; m1x := -1.25000000000019540e-3; m2x := 1.25000000000019540e-3; m3x := 0; m3y := -7.75504822342787392e-4; bstep();
+stage := 505; m1x := -1.24999999999997335e-3; m2x := 1.24999999999997335e-3; m3x := 0; m3y := -7.76778957955581717e-4; bstep();
+stage := 506; m1x := -1.24999999999997335e-3; m2x := 1.24999999999997335e-3; m3x := 0; m3y := -7.78054842651920708e-4; bstep();
+stage := 507; m1x := -1.24999999999997335e-3; m2x := 1.24999999999997335e-3; m3x := 0; m3y := -7.79332482514938363e-4; bstep();
+stage := 508; m1x := -1.24999999999997335e-3; m2x := 1.24999999999997335e-3; m3x := 0; m3y := -7.80611883655746297e-4; bstep();
 level := 0; max_cycles := 1; converge_level(); checks(); level_out(); dump "three_L0.dmp";
 
 printf "TRIMER done 1\n";

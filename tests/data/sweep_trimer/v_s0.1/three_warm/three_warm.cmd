@@ -183,16 +183,31 @@ procedure squeeze() {
     };
   };
 }
-procedure vstep(real vpart) {
-  body[1].target := vpart; recalc;
+minmirror := 0; mirrorhit := 0;
+procedure mirrorcheck() {
+  minmirror := 1e9; mirrorhit := 0;
+  foreach vertex vv where not on_constraint 4 and not on_constraint 5 and not on_constraint 1 do { dd := (0)*vv.x + (0)*vv.y + (1.00000000000000000e0)*vv.z; if dd < minmirror then { minmirror := dd; mirrorhit := 1; }; };
+  foreach vertex vv where not on_constraint 4 and not on_constraint 5 and not on_constraint 2 do { dd := (1.00000000000000000e0)*vv.x + (0)*vv.y + (0)*vv.z; if dd < minmirror then { minmirror := dd; mirrorhit := 2; }; };
+}
+procedure settle() {
   relax(2); newton(); squeeze(); relax(2); newton();
-  checks(); report();
-  printf "TRIMER vstep %d %d %d %.6g\n", stage, nsqueeze, hsteps, images*hde;
+  checks(); report(); mirrorcheck();
+  printf "TRIMER vstep %d %d %d %.6g %.17g\n", stage, nsqueeze, hsteps, images*hde, minmirror;
+  if minmirror < 0 then { printf "TRIMER burst %d %.17g %.17g %d\n", stage, images*body[1].volume, minmirror, mirrorhit; quit 0; };
   if hcap == 1 then { printf "TRIMER fail %d %.17g %.17g %.17g\n", stage, minclear, minpole, images*body[1].volume; quit 0; };
   stagecheck();
 }
+procedure vstep(real vpart) {
+  body[1].target := vpart; recalc;
+  settle();
+}
+procedure bstep() {
+  move_beads();
+  settle();
+}
 e_level := 0;
-stage := 301; vstep(4.87500000000000017e-2);
+stage := 301; vstep(4.90000000000000019e-2);
+stage := 302; vstep(4.87500000000000017e-2);
 level := 0; max_cycles := 1; converge_level(); checks(); level_out(); dump "three_L0.dmp";
 
 printf "TRIMER done 1\n";

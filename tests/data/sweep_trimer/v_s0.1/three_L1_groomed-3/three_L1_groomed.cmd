@@ -33,7 +33,7 @@ procedure checks() {
     dd := sqrt((vv.x-b3x)^2 + (vv.y-b3y)^2 + (vv.z-b3z)^2) - 1; if dd < minclear then minclear := dd;
   };
   minpole := 1e9;
-  foreach vertex vv where on_constraint 4 do { dd := 1 + (-8.73212459828649035e-1)*(vv.x-b2x) + (4.87339717240448167e-1)*(vv.y-b2y) + (0)*(vv.z-b2z); if dd < minpole then minpole := dd; };
+  foreach vertex vv where on_constraint 4 do { dd := 1 + (-8.74642784226795200e-1)*(vv.x-b2x) + (4.84767985741632934e-1)*(vv.y-b2y) + (0)*(vv.z-b2z); if dd < minpole then minpole := dd; };
   foreach vertex vv where on_constraint 5 do { dd := 1 + (0)*(vv.x-b3x) + (-1.00000000000000000e0)*(vv.y-b3y) + (0)*(vv.z-b3z); if dd < minpole then minpole := dd; };
   ghits := 0;
   foreach vertex vv where on_constraint 6 and hit_constraint 6 do ghits := ghits + 1;
@@ -146,50 +146,60 @@ procedure move_beads() {
   recalc;
 }
 
-r;
-r;
 
-stage := 1; ctheta := 6.42787609686539363e-1; body[1].target := 3.07414918547878231e-2; recalc; relax(5); checks(); report(); stagecheck();
-stage := 2; ctheta := 7.49533680610982467e-1; body[1].target := 3.44006084023781369e-2; recalc; relax(5); checks(); report(); stagecheck();
-stage := 3; ctheta := 8.30984469274328230e-1; body[1].target := 3.76745547870642045e-2; recalc; relax(5); checks(); report(); stagecheck();
-stage := 4; ctheta := 8.90610003518877313e-1; body[1].target := 4.05633310088460361e-2; recalc; relax(5); checks(); report(); stagecheck();
-stage := 5; ctheta := 9.32323801215512171e-1; body[1].target := 4.30669370677236180e-2; recalc; relax(5); checks(); report(); stagecheck();
-stage := 6; ctheta := 9.60049854385928714e-1; body[1].target := 4.51853729636969570e-2; recalc; relax(5); checks(); report(); stagecheck();
-stage := 7; ctheta := 9.77415894286095877e-1; body[1].target := 4.69186386967660532e-2; recalc; relax(5); checks(); report(); stagecheck();
-stage := 8; ctheta := 9.87551449704718864e-1; body[1].target := 4.82667342669309066e-2; recalc; relax(5); checks(); report(); stagecheck();
-stage := 9; ctheta := 9.92965508106536943e-1; body[1].target := 4.92296596741915171e-2; recalc; relax(5); checks(); report(); stagecheck();
-stage := 10; ctheta := 9.95479460535586225e-1; body[1].target := 4.98074149185478779e-2; recalc; relax(5); checks(); report(); stagecheck();
-stage := 11; ctheta := 9.96194698091745545e-1; body[1].target := 5.00000000000000028e-2; recalc; relax(5); checks(); report(); stagecheck();
 
-squeeze_tol := 2.99999999999999974e-4;
-nsqueeze := 0; sqb := 0; sqd := 0; sqe := 0; sqbest := 0;
-procedure squeeze() {
-  nsqueeze := 0;
-  foreach vertex vv where not on_constraint 4 and not on_constraint 5 and not on_constraint 1 and not on_constraint 2 do {
-    sqb := 0; sqd := squeeze_tol;
-    dd := sqrt((vv.x-b1x)^2 + (vv.y-b1y)^2 + (vv.z-b1z)^2) - 1; if dd < sqd then { sqd := dd; sqb := 1; };
-    dd := sqrt((vv.x-b2x)^2 + (vv.y-b2y)^2 + (vv.z-b2z)^2) - 1; if dd < sqd then { sqd := dd; sqb := 2; };
-    dd := sqrt((vv.x-b3x)^2 + (vv.y-b3y)^2 + (vv.z-b3z)^2) - 1; if dd < sqd then { sqd := dd; sqb := 3; };
-    if sqb > 0 then {
-      sqbest := 1e30; sqe := 0;
-      if sqb == 2 then foreach vv.edge sqedge do { foreach sqedge.vertex sqv where sqv.id != vv.id and (sqv.on_constraint 4) do { if sqedge.length < sqbest then { sqbest := sqedge.length; sqe := sqedge.id; }; }; };
-      if sqb == 3 then foreach vv.edge sqedge do { foreach sqedge.vertex sqv where sqv.id != vv.id and (sqv.on_constraint 5) do { if sqedge.length < sqbest then { sqbest := sqedge.length; sqe := sqedge.id; }; }; };
-      if sqe > 0 then { delete edge[sqe]; nsqueeze := nsqueeze + 1; };
-    };
+e_level := -4.78337353332891624e-1;
+procedure converge_refined() {
+  cycles := 0;
+  conv := 0;
+  while (cycles < max_cycles) and (conv == 0) do {
+    relax(2);
+    newton();
+    e_newton := total_energy;
+    g g_block;
+    newton();
+    gafter := abs(total_energy - e_newton);
+    gtol_abs := maximum(1e-9*abs(total_energy), 1e-2*abs(total_energy - e_level));
+    if (gafter <= gtol_abs) and (hcap == 0) then conv := 1;
+    cycles := cycles + 1;
   };
+  e_level := total_energy;
 }
-procedure vstep(real vpart) {
-  body[1].target := vpart; recalc;
-  relax(2); newton(); squeeze(); relax(2); newton();
-  checks(); report();
-  printf "TRIMER vstep %d %d %d %.6g\n", stage, nsqueeze, hsteps, images*hde;
-  if hcap == 1 then { printf "TRIMER fail %d %.17g %.17g %.17g\n", stage, minclear, minpole, images*body[1].volume; quit 0; };
-  stagecheck();
-}
-level := 0; unset vertex constraint 6; unset vertex constraint 7; unset vertex constraint 8; unset edge constraint 6; unset edge constraint 7; unset edge constraint 8; unset facet constraint 6; unset facet constraint 7; unset facet constraint 8; recalc; max_cycles := 1; converge_level(); 
-stage := 301; vstep(4.87500000000000017e-2);
-stage := 302; vstep(4.75000000000000006e-2);
-converge_level(); checks(); level_out(); dump "three_L0.dmp";
+max_cycles := 3;
+r;
+level := 1; converge_refined(); checks(); level_out(); dump "three_L1.dmp";
+setsn();
+// stability probe (generated by trimer)
+hessian_normal on;
+hessian_special_normal on;
+linear_metric on;
+eigenprobe 0;
+stab_neg := eigenneg;
+stab_zero := eigenzero;
+stab_dof := eigenneg + eigenzero + eigenpos;
+printf "TRIMER stability_ensemble 0\n";
+printf "TRIMER hessian_index %g\n", stab_neg;
+printf "TRIMER hessian_zero %g\n", stab_zero;
+printf "TRIMER hessian_dof %g\n", stab_dof;
+stab_c := -1.00000000000000000e0;
+stab_tries := 0;
+eigenprobe stab_c;
+while ((eigenneg > 0) or (eigenzero > 0)) and (stab_tries < 60) do { stab_c := 4*stab_c; eigenprobe stab_c; stab_tries := stab_tries + 1 };
+printf "TRIMER ritz_shift %.17g\n", stab_c;
+stab_n := minimum(5, stab_dof);
+printf "TRIMER ritz_begin 1\n";
+quiet off;
+ritz(stab_c, stab_n);
+quiet on;
+printf "TRIMER ritz_end 1\n";
+printf "TRIMER eigenvalues";
+stab_k := 1;
+stab_low := eigenvalues[1];
+while stab_k <= stab_n do { printf " %.17g", eigenvalues[stab_k]; if eigenvalues[stab_k] < stab_low then stab_low := eigenvalues[stab_k]; stab_k := stab_k + 1 };
+printf "\n";
+printf "TRIMER lowest_eigenvalue %.17g\n", stab_low;
+linear_metric off;
+hessian_special_normal off;
 
 printf "TRIMER done 1\n";
 quit 0

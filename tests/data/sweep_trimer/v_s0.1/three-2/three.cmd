@@ -1,0 +1,209 @@
+// Continuation and refinement for three beads (templates/three.cmd, filled by
+// src/datafile/three.rs). Continuation: contact angle and volume lowered
+// together from the start shape, relaxed and checked after every stage (a
+// failed check prints `TRIMER fail` and stops). Then per refinement level:
+// converge (groom, Newton with the special normal, confirm), check, print
+// `TRIMER level ...` and dump the mesh.
+// Procedures shared by the three-bead scripts (templates/three_common.cmd).
+quiet on
+hessian_quiet on
+images := 4
+// 1: special normal from the filled triangle of centres (trimer: liquid in the
+// throat); 0: from the segments between centres only (dimer: throat empty).
+sn_filled := 1
+g_block := 20
+h_tol := 9.99999999999999980e-13
+max_hessian := 10
+max_cycles := 3
+stage := 0; level := 0; minclear := 0; minpole := 0; dd := 0; it := 0; hsteps := 0; hde := 0; hcap := 0;
+e_level := 0; gtol_abs := 0; e_prev := 0; e_newton := 0; gafter := 0; cycles := 0; conv := 0; ghits := 0;
+px := 0; py := 0; pz := 0; qx := 0; qy := 0; s1 := 0; s2 := 0; s3 := 0; tt := 0; ex := 0; ey := 0; best := 0;
+nx := 0; ny := 0; nz := 0; nn := 0; d1 := 0; d2 := 0; d3 := 0; w1 := 0; w2 := 0; w3 := 0; ww := 0;
+m1x := 0; m2x := 0; m3x := 0; m3y := 0;
+ptarget := 0; vprev := 0; pprev := 0; vnew := 0; vcur := 0; pcur := 0; slope := 0; pk := 0;
+
+// Geometry checks: smallest clearance of a free vertex from a bead surface,
+// smallest 1 + p.u of a contact vertex (0 at the antipode of its pole), and
+// how many free vertices rest on a one-sided guard.
+procedure checks() {
+  minclear := 1e9;
+  foreach vertex vv where not on_constraint 4 and not on_constraint 5 do {
+    dd := sqrt((vv.x-b1x)^2 + (vv.y-b1y)^2 + (vv.z-b1z)^2) - 1; if dd < minclear then minclear := dd;
+    dd := sqrt((vv.x-b2x)^2 + (vv.y-b2y)^2 + (vv.z-b2z)^2) - 1; if dd < minclear then minclear := dd;
+    dd := sqrt((vv.x-b3x)^2 + (vv.y-b3y)^2 + (vv.z-b3z)^2) - 1; if dd < minclear then minclear := dd;
+  };
+  minpole := 1e9;
+  foreach vertex vv where on_constraint 4 do { dd := 1 + (-8.73212459828649035e-1)*(vv.x-b2x) + (4.87339717240448167e-1)*(vv.y-b2y) + (0)*(vv.z-b2z); if dd < minpole then minpole := dd; };
+  foreach vertex vv where on_constraint 5 do { dd := 1 + (0)*(vv.x-b3x) + (-1.00000000000000000e0)*(vv.y-b3y) + (0)*(vv.z-b3z); if dd < minpole then minpole := dd; };
+  ghits := 0;
+  foreach vertex vv where on_constraint 6 and hit_constraint 6 do ghits := ghits + 1;
+  foreach vertex vv where on_constraint 7 and hit_constraint 7 do ghits := ghits + 1;
+  foreach vertex vv where on_constraint 8 and hit_constraint 8 do ghits := ghits + 1;
+
+}
+
+procedure report() {
+  printf "TRIMER stage %d %.17g %.17g %.17g %.17g %.17g %.17g %d %.3f\n", stage, acos(ctheta)*180/pi, images*total_energy, images*body[1].volume, body[1].pressure, minclear, minpole, facet_count, clock;
+}
+
+procedure stagecheck() {
+  if minclear < -1e-3 or minpole < 0.05 or abs(body[1].volume - body[1].target) > 1e-4*abs(body[1].target) then {
+    printf "TRIMER fail %d %.17g %.17g %.17g\n", stage, minclear, minpole, images*body[1].volume;
+    quit 0;
+  };
+}
+
+// Segment helper for setsn: nearest point of the segment (ax,ay)-(bx,by).
+procedure segnear(real ax, real ay, real bx, real by) {
+  tt := ((px-ax)*(bx-ax) + (py-ay)*(by-ay))/((bx-ax)^2 + (by-ay)^2);
+  tt := tt < 0 ? 0 : (tt > 1 ? 1 : tt);
+  ex := ax + tt*(bx-ax); ey := ay + tt*(by-ay);
+  dd := (px-ex)^2 + (py-ey)^2;
+  if dd < best then { best := dd; qx := ex; qy := ey; };
+}
+
+// Special normal: from the nearest point of the (filled) triangle of centres,
+// or of its sides 13 and 23 only (dimer).
+procedure setsn() {
+  foreach vertex vv do {
+    px := vv.x; py := vv.y; pz := vv.z;
+    s1 := (b2x-b1x)*(py-b1y) - (b2y-b1y)*(px-b1x);
+    s2 := (b3x-b2x)*(py-b2y) - (b3y-b2y)*(px-b2x);
+    s3 := (b1x-b3x)*(py-b3y) - (b1y-b3y)*(px-b3x);
+    if sn_filled and ((s1 >= 0 and s2 >= 0 and s3 >= 0) or (s1 <= 0 and s2 <= 0 and s3 <= 0)) then { qx := px; qy := py; }
+    else { best := 1e30; if sn_filled then segnear(b1x, b1y, b2x, b2y); segnear(b2x, b2y, b3x, b3y); segnear(b3x, b3y, b1x, b1y); };
+    nx := px - qx; ny := py - qy; nz := pz; nn := sqrt(nx^2 + ny^2 + nz^2);
+    if nn < 1e-9 then { nx := 0; ny := 0; nz := 1; nn := 1; };
+    vv.snv[1] := nx/nn; vv.snv[2] := ny/nn; vv.snv[3] := nz/nn;
+  };
+}
+
+procedure relax(integer nblk) {
+  for (it := 0; it < nblk; it++) { g g_block; u; V; };
+  g g_block;
+}
+
+procedure newton() {
+  setsn();
+  hessian_special_normal on;
+  hessian_seek;
+  hsteps := 0;
+  hde := 1e30;
+  while (hsteps < max_hessian) and (hde > h_tol) do {
+    e_prev := total_energy;
+    hessian;
+    hde := abs(total_energy - e_prev);
+    hsteps := hsteps + 1;
+  };
+  hcap := 0;
+  if hde > h_tol then hcap := 1;
+  hessian_special_normal off;
+}
+
+// Groom, Newton, then a confirming g block and Newton again; converged when
+// the confirming pass changes E by less than max(1e-9 |E|, 1e-2 |E - E_prev
+// level|) (incomplete tangential relaxation far below the discretisation
+// change the error estimate works with) and Newton met h_tol.
+procedure converge_level() {
+  cycles := 0;
+  conv := 0;
+  if e_level == 0 then e_level := total_energy;
+  while (cycles < max_cycles) and (conv == 0) do {
+    relax(2);
+    newton();
+    e_newton := total_energy;
+    g g_block;
+    newton();
+    gafter := abs(total_energy - e_newton);
+    gtol_abs := maximum(1e-9*abs(total_energy), 1e-2*abs(total_energy - e_level));
+    if (gafter <= gtol_abs) and (hcap == 0) then conv := 1;
+    cycles := cycles + 1;
+  };
+  e_level := total_energy;
+}
+
+procedure level_out() {
+  printf "TRIMER level %d %.17g %.17g %.17g %.17g %.17g %d %d %.6g %.6g %d %d %d %.3f\n", level, images*total_energy, images*body[1].volume, body[1].pressure, minclear, minpole, facet_count, hsteps, images*hde, images*gafter, cycles, conv, ghits, clock;
+}
+
+// Moves the beads by (m1x, 0), (m2x, 0), (m3x, m3y) and the mesh with them:
+// contact-line vertices rigidly with their bead, free vertices by a blend of
+// the bead displacements weighted by 1/(clearance^2).
+procedure move_beads() {
+  set vertex x x + m2x where on_constraint 4;
+  set vertex x x + m3x where on_constraint 5;
+  set vertex y y + m3y where on_constraint 5;
+
+  foreach vertex vv where not on_constraint 4 and not on_constraint 5 do {
+    d1 := sqrt((vv.x-b1x)^2 + (vv.y-b1y)^2 + (vv.z-b1z)^2) - 1; w1 := 1/(d1*d1 + 1e-8);
+    d2 := sqrt((vv.x-b2x)^2 + (vv.y-b2y)^2 + (vv.z-b2z)^2) - 1; w2 := 1/(d2*d2 + 1e-8);
+    d3 := sqrt((vv.x-b3x)^2 + (vv.y-b3y)^2 + (vv.z-b3z)^2) - 1; w3 := 1/(d3*d3 + 1e-8);
+    ww := w1 + w2 + w3;
+    vv.x := vv.x + (w1*m1x + w2*m2x + w3*m3x)/ww;
+    vv.y := vv.y + w3*m3y/ww;
+  };
+  b1x := b1x + m1x; b2x := b2x + m2x; b3x := b3x + m3x; b3y := b3y + m3y;
+  recalc;
+}
+
+r;
+r;
+
+stage := 1; ctheta := 6.42787609686539363e-1; body[1].target := 3.07414918547878231e-2; recalc; relax(5); checks(); report(); stagecheck();
+stage := 2; ctheta := 7.49533680610982467e-1; body[1].target := 3.44006084023781369e-2; recalc; relax(5); checks(); report(); stagecheck();
+stage := 3; ctheta := 8.30984469274328230e-1; body[1].target := 3.76745547870642045e-2; recalc; relax(5); checks(); report(); stagecheck();
+stage := 4; ctheta := 8.90610003518877313e-1; body[1].target := 4.05633310088460361e-2; recalc; relax(5); checks(); report(); stagecheck();
+stage := 5; ctheta := 9.32323801215512171e-1; body[1].target := 4.30669370677236180e-2; recalc; relax(5); checks(); report(); stagecheck();
+stage := 6; ctheta := 9.60049854385928714e-1; body[1].target := 4.51853729636969570e-2; recalc; relax(5); checks(); report(); stagecheck();
+stage := 7; ctheta := 9.77415894286095877e-1; body[1].target := 4.69186386967660532e-2; recalc; relax(5); checks(); report(); stagecheck();
+stage := 8; ctheta := 9.87551449704718864e-1; body[1].target := 4.82667342669309066e-2; recalc; relax(5); checks(); report(); stagecheck();
+stage := 9; ctheta := 9.92965508106536943e-1; body[1].target := 4.92296596741915171e-2; recalc; relax(5); checks(); report(); stagecheck();
+stage := 10; ctheta := 9.95479460535586225e-1; body[1].target := 4.98074149185478779e-2; recalc; relax(5); checks(); report(); stagecheck();
+stage := 11; ctheta := 9.96194698091745545e-1; body[1].target := 5.00000000000000028e-2; recalc; relax(5); checks(); report(); stagecheck();
+
+squeeze_tol := 2.99999999999999974e-4;
+nsqueeze := 0; sqb := 0; sqd := 0; sqe := 0; sqbest := 0;
+procedure squeeze() {
+  nsqueeze := 0;
+  foreach vertex vv where not on_constraint 4 and not on_constraint 5 and not on_constraint 1 and not on_constraint 2 do {
+    sqb := 0; sqd := squeeze_tol;
+    dd := sqrt((vv.x-b1x)^2 + (vv.y-b1y)^2 + (vv.z-b1z)^2) - 1; if dd < sqd then { sqd := dd; sqb := 1; };
+    dd := sqrt((vv.x-b2x)^2 + (vv.y-b2y)^2 + (vv.z-b2z)^2) - 1; if dd < sqd then { sqd := dd; sqb := 2; };
+    dd := sqrt((vv.x-b3x)^2 + (vv.y-b3y)^2 + (vv.z-b3z)^2) - 1; if dd < sqd then { sqd := dd; sqb := 3; };
+    if sqb > 0 then {
+      sqbest := 1e30; sqe := 0;
+      if sqb == 2 then foreach vv.edge sqedge do { foreach sqedge.vertex sqv where sqv.id != vv.id and (sqv.on_constraint 4) do { if sqedge.length < sqbest then { sqbest := sqedge.length; sqe := sqedge.id; }; }; };
+      if sqb == 3 then foreach vv.edge sqedge do { foreach sqedge.vertex sqv where sqv.id != vv.id and (sqv.on_constraint 5) do { if sqedge.length < sqbest then { sqbest := sqedge.length; sqe := sqedge.id; }; }; };
+      if sqe > 0 then { delete edge[sqe]; nsqueeze := nsqueeze + 1; };
+    };
+  };
+}
+minmirror := 0; mirrorhit := 0;
+procedure mirrorcheck() {
+  minmirror := 1e9; mirrorhit := 0;
+  foreach vertex vv where not on_constraint 4 and not on_constraint 5 and not on_constraint 1 do { dd := (0)*vv.x + (0)*vv.y + (1.00000000000000000e0)*vv.z; if dd < minmirror then { minmirror := dd; mirrorhit := 1; }; };
+  foreach vertex vv where not on_constraint 4 and not on_constraint 5 and not on_constraint 2 do { dd := (1.00000000000000000e0)*vv.x + (0)*vv.y + (0)*vv.z; if dd < minmirror then { minmirror := dd; mirrorhit := 2; }; };
+}
+procedure settle() {
+  relax(2); newton(); squeeze(); relax(2); newton();
+  checks(); report(); mirrorcheck();
+  printf "TRIMER vstep %d %d %d %.6g %.17g\n", stage, nsqueeze, hsteps, images*hde, minmirror;
+  if minmirror < 0 then { printf "TRIMER burst %d %.17g %.17g %d\n", stage, images*body[1].volume, minmirror, mirrorhit; quit 0; };
+  if hcap == 1 then { printf "TRIMER fail %d %.17g %.17g %.17g\n", stage, minclear, minpole, images*body[1].volume; quit 0; };
+  stagecheck();
+}
+procedure vstep(real vpart) {
+  body[1].target := vpart; recalc;
+  settle();
+}
+procedure bstep() {
+  move_beads();
+  settle();
+}
+level := 0; unset vertex constraint 6; unset vertex constraint 7; unset vertex constraint 8; unset edge constraint 6; unset edge constraint 7; unset edge constraint 8; unset facet constraint 6; unset facet constraint 7; unset facet constraint 8; recalc; max_cycles := 1; converge_level(); 
+stage := 301; vstep(4.90000000000000019e-2);
+stage := 302; vstep(4.87500000000000017e-2);
+converge_level(); checks(); level_out(); dump "three_L0.dmp";
+
+printf "TRIMER done 1\n";
+quit 0
