@@ -418,12 +418,15 @@ fn an_unstable_newton_first_level_is_redone_grooming_first() {
 /// ends (the paper, Fig. 6: for s12 below about 0.125 the branch ends in a
 /// burst as the lamella thickness h -> 0). Prints each point and the event.
 /// Asserts what was measured (README, trimer-sweep section): every grid
-/// point from 0.2 down to 0.12 is a stable trimer (at 0.12 after the
-/// Newton-first level 1, a saddle, was redone grooming first), with h
+/// point from 0.2 down to 0.12 is a stable trimer, with h
 /// falling and F12 falling along the branch, h(0.12) about 0.107; the sweep
 /// ends in an event below 0.12; an end called a burst has a thin lamella
 /// before it, and an end where evolver failed is `solver_failed`, never a
-/// physical decay. About 11 minutes on the shared machine.
+/// physical decay. Measured on the merged code (547 s): stable points down
+/// to V = 0.1, the burst bisected to (0.1, 0.0975) at h = 0.0164 < 0.02; the
+/// grid point 0.09 is the driver's burst (the lamella crossed z = 0 between
+/// V = 0.0941 and 0.0922 in the level-0 Newton steps). About 9 minutes on
+/// the shared machine.
 #[test]
 #[ignore]
 fn real_trimer_volume_sweep_finds_the_end_of_the_branch() {
