@@ -1,15 +1,25 @@
 //! Evolver sweeps of the trimer (`trimer::sweep::trimer`): warm restarts from
-//! the previous point's stored dump, resume after a crash, failures as decay
-//! events (replayed from a recorded real sweep, default suite), and a real
-//! volume sweep down to the end of the trimer branch (`#[ignore]`d).
+//! the previous point's stored level-0 dump, agreement of warm and cold
+//! points, the cold retry of a failed warm start, resume after a crash,
+//! failures as events (replayed from recorded real sweeps, default suite),
+//! and a real volume sweep down to the end of the trimer branch (`#[ignore]`d).
 //!
-//! The recording `tests/data/sweep_trimer/v_s0.1/` is the CLI sweep
+//! The recording `tests/data/sweep_trimer/v_s0.1/` holds the jobs of three CLI
+//! sweeps (quarter model, theta0 = 5 deg, s12 = 0.1, levels 0-1):
 //! `trimer sweep --engine evolver --morphology trimer --param volume --from 0.2
-//! --to 0.195 --steps 1 --gaps 0.1,0,0 --max-refinements 2 --keep DIR` (quarter
-//! model, theta0 = 5 deg); datafiles are kept as their FNV-1a hashes.
+//! --to 0.19 --steps 2 --gaps 0.1,0,0 --max-refinements 1 --keep DIR` (its file
+//! is `v_s0.1.csv`: one cold point, two warm ones; the second warm point's
+//! level 1 aborts Newton-first in evolver and is redone grooming first), the
+//! same with `--from 0.195 --to 0.19 --steps 1 --cold` (jobs `three-2`,
+//! `three-3`, `three_L1-4`, `three_L1-5`, `three_L1_groomed-2`) and the gap
+//! sweep of `trimer_gap_sweep_restarts_warm`, plus the groomed redo of the
+//! V = 0.2 level 1 that the driver issues when that level's probe is edited
+//! to unstable (`three_L1_groomed-4`, recorded by running the edited replay
+//! with real evolver behind it). Datafiles are kept as their FNV-1a hashes.
 
 use std::path::{Path, PathBuf};
 
+use trimer::datafile::three::{GAP_STEP, volume_step_targets};
 use trimer::driver::EvolverOptions;
 use trimer::runner::EvolverRunner;
 use trimer::scene::Morphology;
@@ -26,7 +36,7 @@ fn recording() -> PathBuf {
 }
 
 fn opts() -> EvolverOptions {
-    EvolverOptions { max_refinements: 2, ..Default::default() }
+    EvolverOptions { max_refinements: 1, ..Default::default() }
 }
 
 fn spec_for<R: EvolverRunner>(solver: &TrimerSweep<R>, from: f64, to: f64, steps: usize, bisect_tol: f64) -> SweepSpec {
@@ -48,22 +58,33 @@ fn spec_for<R: EvolverRunner>(solver: &TrimerSweep<R>, from: f64, to: f64, steps
     }
 }
 
-/// The recorded sweep's spec (bisection tolerance as the CLI's default).
+/// The recorded warm sweep's spec (bisection tolerance as the CLI's default).
 fn recorded_spec<R: EvolverRunner>(solver: &TrimerSweep<R>) -> SweepSpec {
-    spec_for(solver, 0.2, 0.195, 1, SweepSpec::default_tol(0.2, 0.195))
+    spec_for(solver, 0.2, 0.19, 2, SweepSpec::default_tol(0.2, 0.19))
 }
 
 fn rows(spec: &SweepSpec, path: &Path) -> Vec<Row> {
     sweep::read_rows(path, spec).unwrap()
 }
 
-/// The second point restarts from the first point's stored level-1 dump
-/// (the volume moved to its target in a Newton sub-step in the script); in
-/// the recording that warm job aborts (evolver: indefinite Hessian, SIGABRT)
-/// and the point is solved cold; the rows are those of the recorded CLI
-/// sweep; the physics: F13 near 6 (the paper: about 6 at V = 0.2), the
-/// lamella thins and the pressure falls as the volume decreases, the claimed
-/// errors are small, both points stable.
+fn names(jobs: &[trimer::runner::EvolverJob]) -> Vec<String> {
+    jobs.iter().map(|j| j.name.clone()).collect()
+}
+
+/// The claimed error of a row's point (relative to its largest force), from its `warm` text.
+fn claimed(row: &Row) -> f64 {
+    row.warm.split_whitespace().find_map(|w| w.strip_prefix("err=")).unwrap().parse().unwrap()
+}
+
+/// Each point after the first restarts from the previous point's stored
+/// level-0 dump: the script takes the target volume down by the driver's
+/// Newton volume steps (`vstep`, at most 0.005 and 2 % of V) and converges level 0, then level 1
+/// is refined from it as in a cold run (at V = 0.19 its Newton-first job
+/// aborts in evolver, as recorded, and is redone grooming first). The rows
+/// are those of the recorded CLI sweep; the physics: F13 near 6 (the paper:
+/// about 6 at V = 0.2), as the volume falls the lamella thins, the pressure
+/// falls, F12 falls and F13 rises; the claimed errors are small, every point
+/// stable.
 #[test]
 fn trimer_sweep_restarts_from_the_previous_points_dump() {
     let dir = tempfile::tempdir().unwrap();
@@ -71,34 +92,107 @@ fn trimer_sweep_restarts_from_the_previous_points_dump() {
     let mut solver = TrimerSweep::new(opts(), Replay::new(&recording()), true);
     let spec = recorded_spec(&solver);
     let s = sweep::run(&spec, &mut solver, &out).unwrap();
-    assert_eq!((s.new_rows, s.solver_calls), (2, 2));
-    let names: Vec<String> = solver.runner.issued().iter().map(|j| j.name.clone()).collect();
-    assert_eq!(names, ["three", "three_L1", "three_L2", "three_warm", "three", "three_L1", "three_L1_groomed", "three_L2", "three_L2_groomed"]);
-    assert_eq!(solver.log.iter().map(|r| r.start).collect::<Vec<_>>(), [Start::Cold, Start::WarmThenCold]);
+    assert_eq!((s.new_rows, s.solver_calls), (3, 3));
+    let issued = solver.runner.issued();
+    assert_eq!(names(&issued), ["three", "three_L1", "three_warm", "three_L1", "three_warm", "three_L1", "three_L1_groomed"]);
+    assert_eq!(solver.log.iter().map(|r| r.start).collect::<Vec<_>>(), [Start::Cold, Start::Warm, Start::Warm]);
     let all = rows(&spec, &out);
     assert!(all.iter().all(|r| r.kind == RowKind::Point && r.morphology == Morphology::Trimer));
-    let warm_job = &solver.runner.issued()[3];
-    let stored = std::fs::read_to_string(HintStore::new(&out, 0).dir().join("0.dmp")).unwrap();
-    assert_eq!(warm_job.datafile, stored, "the warm job does not load row 0's dump");
-    assert!(all[0].warm.starts_with("dump=0.dmp level=1 ") && all[1].warm.starts_with("dump=1.dmp level=1 "), "{}", all[0].warm);
-    // 0.2 -> 0.195 in one Newton sub-step (of the quarter model's volume), then level 1 converged
-    assert_eq!(warm_job.script.matches("body[1].target := ").count(), 1);
-    assert!(warm_job.script.contains(&format!("body[1].target := {}; recalc; newton();", trimer::template::fmt_num(0.195 / 4.0))));
-    assert!(warm_job.script.contains("level := 1; max_cycles := 3; converge_refined();"));
+    // each warm job loads the previous row's stored level-0 dump
+    for (row, job) in [(0, &issued[2]), (1, &issued[4])] {
+        let stored = std::fs::read_to_string(HintStore::new(&out, 0).dir().join(format!("{row}.dmp"))).unwrap();
+        assert_eq!(job.datafile, stored, "the warm job does not load row {row}'s dump");
+        assert!(all[row].warm.starts_with(&format!("dump={row}.dmp level=0 ")), "{}", all[row].warm);
+    }
+    // 0.2 -> 0.195: the driver's Newton volume steps (of the quarter model's
+    // volume; at most 2 % of V: 0.196, 0.195), no bare volume move, then
+    // level 0 converged and dumped
+    let warm_job = &issued[2];
+    let nv = volume_step_targets(0.2, 0.195).len();
+    assert_eq!(nv, 2);
+    assert_eq!(warm_job.script.matches("; vstep(").count(), nv);
+    assert!(warm_job.script.contains(&format!("stage := 302; vstep({});", trimer::template::fmt_num(0.195 / 4.0))));
+    assert!(!warm_job.script.contains("body[1].target := 0"), "a volume move outside vstep");
+    assert!(warm_job.script.contains("level := 0; max_cycles := 1; converge_level(); checks(); level_out(); dump \"three_L0.dmp\";"));
+    assert_eq!(warm_job.outputs, ["three_L0.dmp"]);
     // the same bytes as the CLI's recorded file after the header
     let cli = std::fs::read_to_string(recording().parent().unwrap().join("v_s0.1.csv")).unwrap();
     let mine = std::fs::read_to_string(&out).unwrap();
     assert_eq!(mine.lines().skip(1).collect::<Vec<_>>(), cli.lines().skip(1).collect::<Vec<_>>());
     // physics
-    let (a, b) = (&solver.log[0], &solver.log[1]);
-    for r in [a, b] {
+    for r in &solver.log {
         let f13 = r.f13.unwrap();
         assert!((5.5..6.5).contains(&f13), "F13 {f13}");
         assert!(r.error_estimate.unwrap() < 1e-2 && r.stable == Some(true), "{r:?}");
         assert!(r.f12.unwrap() > 0.0 && r.pressure.unwrap() < 0.0);
     }
-    assert!(b.h.unwrap() < a.h.unwrap(), "the lamella thins as V falls: {:?} -> {:?}", a.h, b.h);
-    assert!(b.pressure.unwrap() < a.pressure.unwrap());
+    for w in solver.log.windows(2) {
+        let (a, b) = (&w[0], &w[1]);
+        assert!(b.h.unwrap() < a.h.unwrap(), "the lamella thins as V falls: {:?} -> {:?}", a.h, b.h);
+        assert!(b.pressure.unwrap() < a.pressure.unwrap() && b.f12.unwrap() < a.f12.unwrap() && b.f13.unwrap() > a.f13.unwrap(), "{a:?} -> {b:?}");
+    }
+}
+
+/// Warm and cold points agree. At V = 0.195 the cold run (continuation to
+/// V = 0.2, level 0, the driver's two Newton volume steps 0.196, 0.195)
+/// takes the warm path's steps in one job: the same surface to rounding
+/// (F12 3.877045 both). At V = 0.19 the cold run steps 0.2 -> 0.19 in one
+/// job, the warm path in two with level 0 converged at 0.195 in between,
+/// and level 1 of both aborted Newton-first and was groomed first:
+/// different meshes, so F12 differs by 2.3e-4 (3.852754 warm, 3.852984
+/// cold; 6e-5 relative), inside both points' claimed errors (6.2e-4, 6.6e-4
+/// of F13).
+#[test]
+fn warm_and_cold_points_agree() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut warm = TrimerSweep::new(opts(), Replay::new(&recording()), true);
+    let spec = recorded_spec(&warm);
+    let wpath = dir.path().join("warm.csv");
+    sweep::run(&spec, &mut warm, &wpath).unwrap();
+    let mut cold = TrimerSweep::new(opts(), Replay::new(&recording()), false);
+    let cspec = spec_for(&cold, 0.195, 0.19, 1, 0.05);
+    let cpath = dir.path().join("cold.csv");
+    sweep::run(&cspec, &mut cold, &cpath).unwrap();
+    assert_eq!(cold.log.iter().map(|r| r.start).collect::<Vec<_>>(), [Start::Cold, Start::Cold]);
+    assert!(cold.runner.issued().iter().all(|j| j.name != "three_warm"));
+    let (w, c) = (rows(&spec, &wpath), rows(&cspec, &cpath));
+    let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
+    // V = 0.195: the same path
+    for (a, b) in [(w[1].f12, c[0].f12), (w[1].f13, c[0].f13), (w[1].pressure, c[0].pressure), (w[1].energy, c[0].energy)] {
+        assert!(rel(a.unwrap(), b.unwrap()) < 1e-9, "{a:?} vs {b:?}");
+    }
+    // V = 0.19: inside the claimed errors (relative to the largest force, F13)
+    let (wr, cr) = (&w[2], &c[1]);
+    let f13 = wr.f13.unwrap();
+    for (a, b) in [(wr.f12, cr.f12), (wr.f13, cr.f13)] {
+        let d = (a.unwrap() - b.unwrap()).abs();
+        assert!(d <= claimed(wr) * f13 && d <= claimed(cr) * f13, "warm {a:?} cold {b:?}: {d:e} vs claimed {:e}, {:e}", claimed(wr), claimed(cr));
+    }
+    assert!(rel(wr.energy.unwrap(), cr.energy.unwrap()) < 1e-4 && rel(wr.pressure.unwrap(), cr.pressure.unwrap()) < 1e-3, "{wr:?} {cr:?}");
+}
+
+/// A warm start that fails (evolver: the job is not in the recording) is
+/// retried warm with fine volume steps (not recorded either), then cold,
+/// and the point is the cold point.
+#[test]
+fn a_failed_warm_start_is_retried_cold() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut solver = TrimerSweep::new(opts(), Replay::new(&recording()), true);
+    solver.runner.jobs.retain(|j| j.name != "three_warm");
+    let spec = spec_for(&solver, 0.2, 0.195, 1, 0.05);
+    let path = dir.path().join("fallback.csv");
+    sweep::run(&spec, &mut solver, &path).unwrap();
+    assert_eq!(solver.log.iter().map(|r| r.start).collect::<Vec<_>>(), [Start::Cold, Start::WarmThenCold]);
+    assert_eq!(names(&solver.runner.issued()), ["three", "three_L1", "three_warm", "three_warm_fine", "three", "three_L1"]);
+    assert!(solver.log[1].fine_volume_steps && solver.log[1].coarse_failure.is_none());
+    let all = rows(&spec, &path);
+    assert!(all.iter().all(|r| r.kind == RowKind::Point), "{all:?}");
+    assert!(solver.log[1].failure.is_empty() && solver.log[1].warm_wall_s.is_some());
+    // and it is the recorded cold point at 0.195
+    let mut cold = TrimerSweep::new(opts(), Replay::new(&recording()), false);
+    let cspec = spec_for(&cold, 0.195, 0.19, 1, 0.05);
+    sweep::run(&cspec, &mut cold, &dir.path().join("cold.csv")).unwrap();
+    assert_eq!(solver.log[1].f12, cold.log[0].f12);
 }
 
 /// A sweep killed after any job and rerun resumes from the last finished
@@ -127,29 +221,32 @@ fn trimer_sweep_resumes_from_the_last_finished_points_dump() {
         assert_eq!(std::fs::read(&path).unwrap(), reference, "crash after {k} jobs: the resumed file differs");
         let starts: Vec<Start> = again.log.iter().map(|r| r.start).collect();
         assert_eq!(starts.first().map(|s| *s != Start::Cold), Some(kept > 0), "k = {k}: {starts:?}");
+        assert!(starts.iter().all(|s| *s != Start::WarmThenCold), "k = {k}: {starts:?}");
     }
 }
 
-/// A point whose warm start fails (evolver: the job is not in the recording)
-/// is retried cold; when that fails too (not recorded either), the point is a decay event with
-/// both reasons and evolver's log tail, bracketed by the last stable point
-/// (h of the previous point is large: the kind is `morphology_changed`, not
-/// a burst); with warm starts off every point starts cold.
+/// A point whose warm starts (coarse and fine volume steps) fail and whose
+/// cold start fails too (none of the jobs is in the recording) is an event of kind `solver_failed`, not a
+/// physical decay, with both reasons, evolver's log tail and the previous
+/// point's d and h, bracketed by the last stable point; with warm starts
+/// off every point starts cold.
 #[test]
-fn trimer_sweep_records_failed_points_as_decays() {
+fn trimer_sweep_records_failed_points_as_events() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("fail.csv");
     let mut solver = TrimerSweep::new(opts(), Replay::new(&recording()), true);
-    // the warm job and the second point's cold continuation are not recorded
-    solver.runner.jobs.retain(|j| j.name != "three_warm" && !j.dir.ends_with("three-2"));
+    // the warm jobs and every cold first job but row 0's are not recorded
+    solver.runner.jobs.retain(|j| j.name != "three_warm" && !(j.name == "three" && !j.dir.ends_with("three")));
     // no bisection: the bracket is the grid step
     let spec = spec_for(&solver, 0.2, 0.195, 1, 0.05);
     sweep::run(&spec, &mut solver, &path).unwrap();
     let all = rows(&spec, &path);
     assert_eq!(all.len(), 2);
     let ev = &all[1];
-    assert_eq!((ev.kind, ev.decay), (RowKind::Event, Some(DecayKind::MorphologyChanged)));
+    assert_eq!((ev.kind, ev.decay), (RowKind::Event, Some(DecayKind::SolverFailed)));
     assert!(ev.reason.contains("warm start: evolver run three_warm failed") && ev.reason.contains("(replay)") && ev.reason.contains("cold start:"), "{}", ev.reason);
+    assert!(ev.reason.contains("with each volume step split in 4: evolver run three_warm_fine failed"), "{}", ev.reason);
+    assert!(ev.reason.contains("previous point: d 0.95") && ev.reason.contains(", h 0.36"), "{}", ev.reason);
     assert_eq!((ev.last_stable, ev.first_failed), (Some(0.2), Some(0.195)));
     assert_eq!(solver.log.iter().map(|r| r.start).collect::<Vec<_>>(), [Start::Cold, Start::WarmThenCold]);
 
@@ -160,11 +257,176 @@ fn trimer_sweep_records_failed_points_as_decays() {
     assert!(cold.runner.issued().iter().all(|j| j.name != "three_warm"));
 }
 
-/// A real volume sweep at s12 = 0.1 from V = 0.2 down in steps of 0.02 until
-/// the trimer decays (the paper, Fig. 6: at s12 = 0.09 and 0.05 the branch
-/// ends in a burst as h -> 0). Prints each point and the event; asserts the
-/// sweep ends in an event row bracketed by grid points, with h falling along
-/// the branch. Minutes of evolver time.
+/// A gap sweep restarts warm too: s12 0.1 -> 0.12 at V = 0.2 in the
+/// driver's Newton bead steps (`bstep`, eight of 0.0025: the beads moved
+/// with the mesh, then settled as a volume step is; recorded CLI sweep
+/// `--param gap --pair 12 --volume 0.2 --from 0.1 --to 0.12 --steps 1
+/// --max-refinements 1`, file `gap_s0.1_0.12.csv`, jobs `three_warm-3`,
+/// `three_L1-6`, `three_L1_groomed-3`: level 1 aborted Newton-first and was
+/// redone grooming first). Independent reference: the direct continuation
+/// to s12 = 0.12 (measured before the driver reached scenes from its
+/// anchor) gave F12 3.46401, F13 6.02531, P -5.69987; the warm point
+/// (3.46373, 6.02529, -5.70470) agrees within its claimed error. Physics:
+/// widening the 12 gap at fixed volume lowers F12 (3.90 -> 3.46) and leaves
+/// F13 near 6.03.
+#[test]
+fn trimer_gap_sweep_restarts_warm() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut solver = TrimerSweep::new(opts(), Replay::new(&recording()), true);
+    let spec = SweepSpec { param: Param::Gap, from: 0.1, to: 0.12, control: Some(trimer::scene::Control::Volume(0.2)), ..spec_for(&solver, 0.1, 0.12, 1, SweepSpec::default_tol(0.1, 0.12)) };
+    let out = dir.path().join("gap.csv");
+    sweep::run(&spec, &mut solver, &out).unwrap();
+    assert_eq!(names(&solver.runner.issued()), ["three", "three_L1", "three_warm", "three_L1", "three_L1_groomed"]);
+    assert_eq!(solver.log.iter().map(|r| r.start).collect::<Vec<_>>(), [Start::Cold, Start::Warm]);
+    let warm_job = &solver.runner.issued()[2];
+    assert_eq!(warm_job.script.matches("; bstep();").count(), (0.02 / GAP_STEP).round() as usize);
+    assert!(!warm_job.script.contains("gstep"));
+    assert_eq!(warm_job.script.matches("; vstep(").count(), 0, "the volume does not move");
+    let cli = std::fs::read_to_string(recording().parent().unwrap().join("gap_s0.1_0.12.csv")).unwrap();
+    let mine = std::fs::read_to_string(&out).unwrap();
+    assert_eq!(mine.lines().skip(1).collect::<Vec<_>>(), cli.lines().skip(1).collect::<Vec<_>>());
+    let (a, b) = (&solver.log[0], &solver.log[1]);
+    assert!((b.gaps[0] - 0.12).abs() < 1e-12 && b.stable == Some(true));
+    assert!(a.f12.unwrap() - b.f12.unwrap() > 0.3 && (b.f13.unwrap() - 6.03).abs() < 0.02, "{a:?} {b:?}");
+    let claim = b.error_estimate.unwrap() * b.f13.unwrap();
+    assert!((b.f12.unwrap() - 3.46401).abs() < claim && (b.f13.unwrap() - 6.02531).abs() < claim, "{b:?}");
+    assert!((b.pressure.unwrap() + 5.69987).abs() < 1e-2, "{b:?}");
+}
+
+/// The probe lines of a recorded level-1 log rewritten to an unstable state
+/// (Hessian index 1, lowest eigenvalue -34.66, as the Newton-first level 1
+/// measured at V = 0.12; the replay's log edit, the surface is unchanged).
+fn unstable_probe(log: String) -> String {
+    log.lines()
+        .map(|l| {
+            if l == "TRIMER hessian_index 0" {
+                "TRIMER hessian_index 1".to_string()
+            } else if l.starts_with("TRIMER ritz_shift ") {
+                "TRIMER ritz_shift -40".to_string()
+            } else if let Some(rest) = l.strip_prefix("TRIMER eigenvalues ") {
+                format!("TRIMER eigenvalues -34.659763396085502 {}", rest.split_whitespace().take(4).collect::<Vec<_>>().join(" "))
+            } else if l.starts_with("TRIMER lowest_eigenvalue ") {
+                "TRIMER lowest_eigenvalue -34.659763396085502".to_string()
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+/// The recording's V = 0.2 Newton-first level 1 (`three_L1`, job 1) made
+/// unstable by the log edit of [`unstable_probe`].
+fn newton_first_saddle() -> Replay {
+    let mut replay = Replay::new(&recording());
+    replay.edit = Box::new(|k, name, log| if k == 1 && name == "three_L1" { unstable_probe(log) } else { log });
+    replay
+}
+
+/// The driver (`trimer solve`) does not trust an unstable verdict on a level
+/// converged Newton-first: `driver::three::regroom_unstable` redoes it from
+/// the previous level's dump grooming first with the probe (Newton converges
+/// to saddles too: at V = 0.12, s12 = 0.1 level 1 did, lowest eigenvalue
+/// -34.66 Newton-first against 25.57 groomed first). Here the reference
+/// scene's Newton-first level 1 is made unstable by editing its log; the
+/// groomed redo (a recorded real run, `three_L1_groomed-2`) is stable, the
+/// result is stable with the groomed level's numbers and the level says it
+/// was redone and why. Physics: the redo is the same equilibrium (forces
+/// within the claimed error of the plain run's, E within 2e-5 relative).
+#[test]
+fn the_driver_redoes_an_unstable_newton_first_level_grooming_first() {
+    let sc = trimer::Scene::three_beads(trimer::Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, 5.0, trimer::Control::Volume(0.2), Morphology::Trimer).unwrap();
+    let replay = newton_first_saddle();
+    let sol = trimer::driver::three::solve(&sc, &opts(), &replay).unwrap();
+    assert_eq!(names(&replay.issued()), ["three", "three_L1", "three_L1_groomed"]);
+    let d = |k: &str| sol.details.get(k).cloned().unwrap_or(serde_json::Value::Null);
+    assert_eq!(d("stable"), serde_json::json!(true), "{:?}", sol.details);
+    assert!(d("lowest_eigenvalue").as_f64().unwrap() > 20.0);
+    let levels = d("levels");
+    let l1 = &levels.as_array().unwrap()[1];
+    assert_eq!(l1["groomed_first"], serde_json::json!(true));
+    assert_eq!(l1["newton_first_unstable_lowest_eigenvalue"].as_f64(), Some(-34.659763396085502));
+    assert!(l1["newton_first_error"].as_str().unwrap().contains("converged to an unstable state (Hessian index 1, lowest eigenvalue -3.4660e1"), "{l1}");
+    assert!(levels.as_array().unwrap()[0]["newton_first_unstable_lowest_eigenvalue"].is_null());
+    // the plain run: Newton-first level 1, stable, no redo
+    let plain_runner = Replay::new(&recording());
+    let plain = trimer::driver::three::solve(&sc, &opts(), &plain_runner).unwrap();
+    assert_eq!(names(&plain_runner.issued()), ["three", "three_L1"]);
+    let claim = plain.error_estimate * plain.f13.unwrap();
+    assert!((sol.f12 - plain.f12).abs() < claim && (sol.f13.unwrap() - plain.f13.unwrap()).abs() < claim, "{} {:?} vs {} {:?}", sol.f12, sol.f13, plain.f12, plain.f13);
+    // (measured: E -1.9956525 groomed first vs -1.9956666 Newton-first, 7e-6 relative: the grooming moves the mesh)
+    assert!(((sol.energy - plain.energy) / plain.energy).abs() < 2e-5, "{} vs {}", sol.energy, plain.energy);
+    // a failed redo keeps the Newton-first level and its verdict, and says why
+    let mut broken = newton_first_saddle();
+    broken.jobs.retain(|j| j.name != "three_L1_groomed");
+    let sol = trimer::driver::three::solve(&sc, &opts(), &broken).unwrap();
+    assert_eq!(sol.details.get("stable"), Some(&serde_json::json!(false)));
+    let l1 = &sol.details["levels"][1];
+    assert!(l1["regroom_error"].as_str().unwrap().contains("not in the recording"), "{l1}");
+    assert_eq!(l1["groomed_first"], serde_json::json!(false));
+}
+
+/// In a sweep the driver's redo stands in for the Newton-first level: the
+/// V = 0.2 point (its level 1 made unstable by the log edit) is a stable
+/// point with the Newton-first eigenvalue on record, and the next point
+/// restarts warm from its (unchanged) level-0 dump. When the groomed redo
+/// is unstable too (its log edited as well), the instability is the
+/// point's verdict: an event (`morphology_changed`: no previous point to
+/// say burst or de-coalescence), not a solver failure.
+#[test]
+fn an_unstable_newton_first_level_is_redone_grooming_first() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut solver = TrimerSweep::new(opts(), newton_first_saddle(), true);
+    let spec = spec_for(&solver, 0.2, 0.195, 1, 0.05);
+    let path = dir.path().join("regroom.csv");
+    sweep::run(&spec, &mut solver, &path).unwrap();
+    assert_eq!(names(&solver.runner.issued()), ["three", "three_L1", "three_L1_groomed", "three_warm", "three_L1"]);
+    let all = rows(&spec, &path);
+    assert!(all.iter().all(|r| r.kind == RowKind::Point), "{all:?}");
+    let r = &solver.log[0];
+    assert_eq!((r.start, r.stable), (Start::Cold, Some(true)));
+    assert_eq!(r.newton_first_unstable, [-34.659763396085502]);
+    assert!(r.lowest_eigenvalue.unwrap() > 20.0, "{r:?}");
+    assert!(solver.log[1].newton_first_unstable.is_empty() && solver.log[1].start == Start::Warm);
+    // the groomed level 1 is the same equilibrium as the Newton-first one
+    let mut plain = TrimerSweep::new(opts(), Replay::new(&recording()), true);
+    sweep::run(&spec, &mut plain, &dir.path().join("plain.csv")).unwrap();
+    let p = &plain.log[0];
+    assert!(p.newton_first_unstable.is_empty());
+    let claim = p.error_estimate.unwrap() * p.f13.unwrap();
+    assert!((r.f12.unwrap() - p.f12.unwrap()).abs() < claim && (r.f13.unwrap() - p.f13.unwrap()).abs() < claim, "{r:?} vs {p:?}");
+    assert!(((r.pressure.unwrap() - p.pressure.unwrap()) / p.pressure.unwrap()).abs() < 1e-3, "{r:?} vs {p:?}");
+    // the warm point after it is the plain sweep's (same level-0 hint)
+    assert_eq!(solver.log[1].f12, plain.log[1].f12);
+
+    // both unstable: a decay event
+    let mut replay = Replay::new(&recording());
+    replay.edit = Box::new(|k, name, log| if (k == 1 && name == "three_L1") || name == "three_L1_groomed" { unstable_probe(log) } else { log });
+    let mut solver = TrimerSweep::new(opts(), replay, true);
+    let path = dir.path().join("unstable.csv");
+    sweep::run(&spec, &mut solver, &path).unwrap();
+    let all = rows(&spec, &path);
+    let ev = &all[0];
+    assert_eq!((ev.kind, ev.decay), (RowKind::Event, Some(DecayKind::MorphologyChanged)), "{}", ev.reason);
+    assert!(ev.reason.contains("unstable at fixed V (Hessian index 1, lowest eigenvalue -3.4660e1, level 1"), "{}", ev.reason);
+    assert_eq!(solver.log[0].newton_first_unstable, [-34.659763396085502]);
+    assert_eq!(names(&solver.runner.issued())[..3], ["three", "three_L1", "three_L1_groomed"]);
+}
+
+/// The real volume sweep at s12 = 0.1 (levels 0-1, warm restarts) from
+/// V = 0.2 down in steps of 0.01 towards 0.08, bisected to 0.0025 where it
+/// ends (the paper, Fig. 6: for s12 below about 0.125 the branch ends in a
+/// burst as the lamella thickness h -> 0). Prints each point and the event.
+/// Asserts what was measured (README, trimer-sweep section): every grid
+/// point from 0.2 down to 0.12 is a stable trimer, with h
+/// falling and F12 falling along the branch, h(0.12) about 0.107; the sweep
+/// ends in an event below 0.12; an end called a burst has a thin lamella
+/// before it, and an end where evolver failed is `solver_failed`, never a
+/// physical decay. Measured on the merged code (547 s): stable points down
+/// to V = 0.1, the burst bisected to (0.1, 0.0975) at h = 0.0164 < 0.02; the
+/// grid point 0.09 is the driver's burst (the lamella crossed z = 0 between
+/// V = 0.0941 and 0.0922 in the level-0 Newton steps). About 9 minutes on
+/// the shared machine.
 #[test]
 #[ignore]
 fn real_trimer_volume_sweep_finds_the_end_of_the_branch() {
@@ -172,7 +434,7 @@ fn real_trimer_volume_sweep_finds_the_end_of_the_branch() {
     let out = dir.path().join("v.csv");
     let runner = trimer::runner::ProcessRunner::locate(None, trimer::runner::Precision::Double, None).expect("evolver is installed");
     let mut solver = TrimerSweep::new(opts(), runner, true);
-    let spec = spec_for(&solver, 0.2, 0.04, 8, 0.005);
+    let spec = spec_for(&solver, 0.2, 0.08, 12, 0.0025);
     sweep::run(&spec, &mut solver, &out).unwrap();
     for r in &solver.log {
         eprintln!("{r:?}");
@@ -181,6 +443,22 @@ fn real_trimer_volume_sweep_finds_the_end_of_the_branch() {
     let ev = all.last().unwrap();
     eprintln!("event: {:?} at {:?}..{:?}: {}", ev.decay, ev.refined_stable, ev.refined_failed, ev.reason);
     assert_eq!(ev.kind, RowKind::Event);
-    let hs: Vec<f64> = solver.log.iter().filter(|r| r.failure.is_empty()).filter_map(|r| r.h).collect();
-    assert!(hs.windows(2).all(|w| w[1] <= w[0] + 1e-3), "{hs:?}");
+    let points: Vec<&Row> = all.iter().filter(|r| r.kind == RowKind::Point).collect();
+    let vs: Vec<f64> = points.iter().map(|r| r.param).collect();
+    assert!(vs.len() >= 9 && (vs[8] - 0.12).abs() < 1e-9, "the branch must reach V = 0.12 on the grid: {vs:?}");
+    let ok: Vec<&trimer::sweep::trimer::TrimerRecord> = solver.log.iter().filter(|r| r.failure.is_empty()).collect();
+    assert!(ok.iter().all(|r| r.stable == Some(true) && r.error_estimate.unwrap() < 2e-3), "{ok:?}");
+    let hs: Vec<f64> = ok.iter().map(|r| r.h.unwrap()).collect();
+    assert!(hs.windows(2).all(|w| w[1] < w[0]) && ok.windows(2).all(|w| w[1].f12.unwrap() < w[0].f12.unwrap()), "{hs:?}");
+    let at012 = ok.iter().find(|r| (r.volume - 0.12).abs() < 1e-9).unwrap();
+    assert!((0.09..0.12).contains(&at012.h.unwrap()), "{at012:?}");
+    assert!(ev.first_failed.unwrap() < 0.12 && ev.refined_stable.unwrap() <= 0.12 + 1e-9, "{ev:?}");
+    match ev.decay {
+        Some(DecayKind::Burst) => {
+            assert!(ok.last().unwrap().h.unwrap() < 0.05, "a burst after h = {:?}", ok.last().unwrap().h);
+            assert!(ev.reason.contains("lamella"), "{}", ev.reason);
+        }
+        Some(DecayKind::SolverFailed) => assert!(ev.reason.contains("cold start:"), "{}", ev.reason),
+        k => panic!("unexpected end {k:?}: {}", ev.reason),
+    }
 }

@@ -1,22 +1,25 @@
 //! Evolver sweeps of the trimer (three beads, liquid filling the throat):
 //! [`TrimerSweep`], the [`SweepSolver`] over [`crate::driver::three`] whose
-//! hint is the previous converged point's level-1 surface.
+//! hint is the previous converged point's level-0 surface.
 //!
 //! Each point after the first restarts evolver from the previous point's
-//! converged dump at the finest level minus one (level 1 for the default
-//! levels 0-2; [`WARM_LEVELS_BELOW_FINEST`], [`TrimerHint`]): the script (job `three_warm`,
-//! [`warm_script`]) moves the beads to the new gaps in sub-steps of at most
-//! [`GAP_SUBSTEP`] (mesh carried along by `move_beads`), then moves the
-//! target volume in sub-steps of at most [`VOLUME_SUBSTEP`],
-//! each sub-step solved by Newton and its geometry checked; then the level
-//! is converged (Newton, a confirming g block, Newton: the driver's
-//! `converge_refined`), printed and dumped; the finest level and the
+//! converged level-0 dump ([`TrimerHint`], [`WARM_LEVEL`]): the script (job
+//! `three_warm`, [`warm_script`]) moves the target volume in the driver's
+//! Newton volume steps (`vstep`, [`crate::datafile::three::volume_step_targets`])
+//! and then the beads to the new gaps in the driver's Newton bead steps
+//! (`bstep`, [`crate::datafile::three::gap_step_lines`]); each step settles
+//! (groom, Newton, merge free vertices squeezed onto a bead into the contact
+//! line, groom, Newton, checks, the mirror check;
+//! [`crate::datafile::three::volume_step_procedures`]), then the script
+//! converges level 0 as the cold path does (`converge_level` with the
+//! level-0 cycles), prints and dumps it; the refined levels and the
 //! stability probe follow as in the driver
-//! ([`crate::driver::three::continue_level`]). The point's estimate is the
-//! two-level extrapolation over the warm level and the finest. A point without a
-//! usable hint, or whose warm start fails numerically, starts cold (the
-//! driver's continuation from 50 deg, [`crate::driver::three::run_levels`]).
-//! The hint dump is stored in the sweep's [`HintStore`]
+//! ([`crate::driver::three::continue_level`]). Warm and cold points so have
+//! the same levels and the same estimate. A point without a usable hint, or
+//! whose warm start fails numerically, starts cold (the driver's
+//! continuation from 50 deg, [`crate::driver::three::run_levels`], which
+//! below V = 0.2 also reaches the target by Newton volume steps from its
+//! anchor). The hint dump is stored in the sweep's [`HintStore`]
 //! (`<out>.warm/<row>.dmp`) before its row, and the row's `warm` text names
 //! it together with the point's d, h, claimed error and stability verdict,
 //! so that a resumed sweep restarts from the same surface and classifies the
@@ -30,14 +33,27 @@
 //!   centres of beads 1, 2): [`DecayKind::SnapIn`] (the paper's name for the
 //!   instability that ends the trimer branch by such a jump; the pop-out is
 //!   the dimer's reverse jump on increasing volume), new morphology dimer;
-//! - the lamella thickness below [`H_BURST`]: [`DecayKind::Burst`];
-//! - the meniscus distance d below [`D_DECOAL`]: [`DecayKind::DeCoalescence`];
-//! - a negative eigenvalue of the probe (symmetric modes of the quarter
-//!   model) or a failed solve (evolver error, geometry check, not converged,
-//!   after the cold retry): burst when the previous point's h was below
-//!   [`H_NEAR`], de-coalescence when its d was below [`D_NEAR`], otherwise
-//!   [`DecayKind::MorphologyChanged`] (the mode is not identified); the
-//!   reason carries the eigenvalue or the error with evolver's log tail;
+//! - the driver's burst (a Newton step's surface crossed its mirror image
+//!   z = 0: the throat lamella closed; `TRIMER burst`, the `NoSolution` of
+//!   [`crate::driver::three::run_prepared_job`], read by
+//!   [`crate::driver::three::burst_volumes`]), with the volumes of the last
+//!   step that held and of the crossing in the reason, or a converged
+//!   surface with lamella thickness below [`H_BURST`]: [`DecayKind::Burst`];
+//! - a converged surface with meniscus distance d below [`D_DECOAL`]:
+//!   [`DecayKind::DeCoalescence`];
+//! - a negative eigenvalue of the probe on a converged surface (symmetric
+//!   modes of the quarter model), on a finest level that was converged
+//!   grooming first (the driver redoes a finest level converged Newton-first
+//!   and found unstable grooming first,
+//!   [`crate::driver::three::regroom_unstable`]: Newton also converges to
+//!   saddles; when that redo fails the point is a numerical failure): burst when the previous point's h was
+//!   below [`H_NEAR`], de-coalescence when its d was below [`D_NEAR`],
+//!   otherwise [`DecayKind::MorphologyChanged`] (the mode is not
+//!   identified); the reason carries the eigenvalue;
+//! - a failed solve (evolver error, geometry check, not converged), warm and
+//!   then cold: [`DecayKind::SolverFailed`], never a physical decay; the
+//!   reason carries both errors with evolver's log tail and the previous
+//!   point's d and h (so a reader sees how close the branch was to a burst);
 //! - a timeout, a missing evolver, I/O: [`PointFailure::Error`], which stops
 //!   the sweep; a rerun resumes from the last finished point's stored dump.
 
@@ -46,12 +62,12 @@ use std::time::Instant;
 
 use super::evolver::Start;
 use super::{Converged, DecayKind, HintStore, PointFailure, SweepSolver};
-use crate::datafile::three::{ModelKind, ScriptSpec, ThreeModel, continue_script};
+use crate::datafile::three::{ModelKind, SQUEEZE_TOL, ScriptSpec, ThreeModel, continue_script, gap_step_lines, volume_step_lines, volume_step_procedures, volume_step_targets};
 use crate::driver::EvolverOptions;
-use crate::driver::three::{ThreeRun, ThreeSettings, continue_level, force_estimates, run_levels, run_prepared_job, run_solution};
+use crate::driver::three::{TRIMER_ANCHOR, burst_volumes, ThreeRun, ThreeSettings, continue_level, force_estimates, run_levels, run_prepared_job, run_solution};
 use crate::error::{Result, TrimerError};
 use crate::runner::{EvolverJob, EvolverRunner};
-use crate::scene::{Control, Gaps3, Morphology, Scene};
+use crate::scene::{Control, Morphology, Scene};
 use crate::solution::{EngineKind, Solution, Termination};
 use crate::template::fmt_num;
 
@@ -69,19 +85,24 @@ pub const D_DECOAL: f64 = 0.01;
 /// A failed or unstable point whose predecessor had d below this is a de-coalescence.
 pub const D_NEAR: f64 = 0.03;
 
-/// Levels a warm start stays below the finest level. Level 0 (1536 facets
-/// in the quarter model) cannot carry the sweep: at s12 = 0.1 its Newton
-/// step blew up (E to 7e8) or evolver aborted ("vertex doesn't converge to
-/// constraint") at V = 0.19 and 0.18, from cold and warm starts alike,
-/// while level 1 converged; so warm starts restart from the previous
-/// point's level-1 dump and refine to level 2.
-pub const WARM_LEVELS_BELOW_FINEST: u32 = 1;
+/// The level a warm start restarts at and whose dump is the hint. Level 0
+/// (1536 facets in the quarter model) carries the Newton volume steps
+/// (`vstep`, with the squeeze of free vertices onto the receding contact
+/// line): from a loaded level-1 dump a bare Newton after a volume step of
+/// 0.005 met an indefinite Hessian and evolver aborted (measured at
+/// s12 = 0.1, V 0.2 -> 0.195), while the cold driver's level-0 volume steps
+/// follow the branch from V = 0.2 down to 0.12; restarting at level 0 also
+/// gives warm points the cold points' levels and estimate.
+pub const WARM_LEVEL: u32 = 0;
 
-/// Largest change of the total volume per warm sub-step.
-pub const VOLUME_SUBSTEP: f64 = 0.005;
-
-/// Largest change of a gap per warm sub-step.
-pub const GAP_SUBSTEP: f64 = 0.01;
+/// The second warm attempt, after one with the driver's Newton volume
+/// steps failed numerically, splits each of those steps
+/// ([`crate::datafile::three::volume_step_targets`]) into this many. At
+/// s12 = 0.1 (level 0) steps of 0.005 from V = 0.12 failed (evolver ERROR
+/// 2552, an indefinite Hessian) at 0.115 -> 0.11 warm and at 0.12 -> 0.115
+/// cold, while warm steps of 0.0025 and 0.00125 took the branch to 0.1125
+/// and 0.11125 (measured before the driver's steps were capped at 2 % of V).
+pub const FINE_VOLUME_SPLIT: usize = 4;
 
 /// The morphologies a trimer sweep follows.
 pub fn supports_morphology(morphology: Morphology) -> Result<()> {
@@ -134,6 +155,13 @@ pub struct TrimerRecord {
     pub lowest_eigenvalue: Option<f64>,
     /// What the finest level's surface is.
     pub morphology: Option<Morphology>,
+    /// The warm start was redone with each volume step split in [`FINE_VOLUME_SPLIT`] after the one
+    /// with the driver's steps failed numerically (`coarse_failure`: why, when the fine one worked).
+    pub fine_volume_steps: bool,
+    pub coarse_failure: Option<String>,
+    /// The lowest eigenvalue of a Newton-first finest level found unstable
+    /// and redone grooming first (by [`crate::driver::three::regroom_unstable`]), per attempt that did so.
+    pub newton_first_unstable: Vec<f64>,
     /// Why the point failed (empty if it did not).
     pub failure: String,
 }
@@ -160,12 +188,23 @@ fn volume_of(scene: &Scene) -> Result<f64> {
     }
 }
 
-/// The warm-restart script: from the hint's dump (loaded as the
-/// datafile), move the beads to `scene`'s gaps and the target volume to
-/// `scene`'s, in sub-steps (Newton and geometry checks after each, a failed
-/// check prints `TRIMER fail` and stops), then converge, print and dump
-/// the hint's level (the dump name of that level).
-pub fn warm_script(scene: &Scene, model: &ThreeModel, hint: &TrimerHint, set: &ThreeSettings) -> Result<String> {
+/// The warm-restart script: from the hint's level-0 dump (loaded as the
+/// datafile), move the target volume to `scene`'s in the driver's Newton
+/// volume steps (`vstep`; each split into `split` when > 1), then the beads
+/// to `scene`'s gaps in the driver's Newton bead steps (`bstep`,
+/// [`gap_step_lines`]); every step settles (groom, Newton, squeeze, groom,
+/// Newton, checks) and stops the script with `TRIMER fail` or `TRIMER
+/// burst` when it fails or the surface crosses a mirror plane
+/// ([`volume_step_procedures`]). Then level 0 converges as in the cold path
+/// (`converge_level`, `set.level0_cycles` cycles), is checked, printed
+/// (`TRIMER level`) and dumped as `three_L0.dmp`.
+pub fn warm_script(scene: &Scene, model: &ThreeModel, hint: &TrimerHint, set: &ThreeSettings, split: usize) -> Result<String> {
+    if split == 0 {
+        return Err(TrimerError::invalid("volume step split", split, "at least 1"));
+    }
+    if hint.level != WARM_LEVEL {
+        return Err(TrimerError::invalid("warm hint level", hint.level, format!("a warm start restarts from a level-{WARM_LEVEL} dump")));
+    }
     let spec = ScriptSpec {
         stages: Vec::new(),
         levels: 0,
@@ -185,59 +224,45 @@ pub fn warm_script(scene: &Scene, model: &ThreeModel, hint: &TrimerHint, set: &T
         gap_steps: None,
         pressure_steps: None,
     };
+    // the common procedures and an (unused) refined-level block, whose level
+    // line is replaced by the warm steps and level 0
     let base = continue_script(model, &spec, 0, 0.0, false)?;
     let copies = model.kind.copies();
-    // Each sub-step is a Newton solve from the previous state (no grooming,
-    // no guards): from the converged level-1 surface, grooming 2 x 5 blocks
-    // under the guards after a volume step of 0.005 and then Newton met an
-    // indefinite Hessian (index 1 to 8) and evolver aborted, where the cold
-    // start converged (measured at s12 = 0.1, V 0.2 -> 0.195); Newton from a
-    // converged neighbour is what the energy route does after its moves.
-    let mut moves = String::from("e_level := total_energy;\n");
-    // gaps: bead centres interpolated linearly in the gaps, each sub-step a
-    // rigid move of the beads with the mesh carried along
-    let new_gaps = gaps_of(scene)?;
-    let dg = (0..3).map(|k| (new_gaps[k] - hint.gaps[k]).abs()).fold(0.0, f64::max);
-    let ng = if dg < 1e-12 { 0 } else { (dg / GAP_SUBSTEP - 1e-9).ceil().max(1.0) as usize };
-    let centres = |t: f64| -> Result<Vec<nalgebra::Point3<f64>>> {
-        let g: Vec<f64> = (0..3).map(|k| hint.gaps[k] + t * (new_gaps[k] - hint.gaps[k])).collect();
-        let sc = Scene::three_beads(Gaps3 { s12: g[0], s13: g[1], s23: g[2] }, scene.theta0_deg, scene.control, scene.morphology)?;
-        Ok(sc.beads.iter().map(|b| b.center).collect())
-    };
-    let mut prev = centres(0.0)?;
-    for k in 1..=ng {
-        let c = if k == ng { scene.beads.iter().map(|b| b.center).collect() } else { centres(k as f64 / ng as f64)? };
-        let m = |i: usize| c[i] - prev[i];
-        moves.push_str(&format!(
-            "stage := {}; m1x := {}; m2x := {}; m3x := {}; m3y := {}; move_beads(); newton(); checks(); report(); stagecheck();\n",
-            k,
-            fmt_num(m(0).x),
-            fmt_num(m(1).x),
-            fmt_num(m(2).x),
-            fmt_num(m(2).y)
-        ));
-        prev = c;
-    }
-    let v = volume_of(scene)?;
-    // (a step of exactly k sub-steps must not become k + 1 by rounding)
-    let nv = ((v - hint.volume).abs() / VOLUME_SUBSTEP - 1e-9).ceil().max(0.0) as usize;
-    for k in 1..=nv {
-        let vk = if k == nv { v } else { hint.volume + (v - hint.volume) * k as f64 / nv as f64 };
-        moves.push_str(&format!("stage := {}; body[1].target := {}; recalc; newton(); checks(); report(); stagecheck();\n", 100 + k, fmt_num(vk / copies)));
-    }
+    let mut moves = volume_step_procedures(model, SQUEEZE_TOL);
+    moves.push_str("e_level := 0;\n");
+    // volume: the driver's Newton volume steps (stages 301, 302, ...)
+    moves.push_str(&vstep_lines(hint.volume, volume_of(scene)?, copies, split));
+    // gaps: the driver's Newton bead steps (stages 501, 502, ...)
+    moves.push_str(&gap_step_lines(hint.gaps, gaps_of(scene)?, 501)?);
     let marker = "r;\nlevel := 0; converge_refined(); checks(); level_out(); dump \"three_L0.dmp\";";
     if base.matches(marker).count() != 1 {
         return Err(TrimerError::invalid("warm script", "continue_script", format!("expected one `{marker}` in the generated script")));
     }
     Ok(base.replace(
         marker,
-        &format!(
-            "{moves}level := {}; max_cycles := {}; converge_refined(); checks(); level_out(); dump \"{}\";",
-            hint.level,
-            set.max_cycles,
-            ScriptSpec::dump_name(hint.level)
-        ),
+        &format!("{moves}level := 0; max_cycles := {}; converge_level(); checks(); level_out(); dump \"{}\";", set.level0_cycles, ScriptSpec::dump_name(WARM_LEVEL)),
     ))
+}
+
+/// Newton volume steps from total volume `from` to `to`: the driver's
+/// ([`volume_step_lines`], stages 301, 302, ...) for `split` = 1, each of
+/// its steps ([`volume_step_targets`]) split into `split` equal ones otherwise.
+pub fn vstep_lines(from: f64, to: f64, copies: f64, split: usize) -> String {
+    if split <= 1 {
+        return volume_step_lines(from, to, copies);
+    }
+    let mut s = String::new();
+    let mut prev = from;
+    let mut k = 0;
+    for v in volume_step_targets(from, to) {
+        for j in 1..=split {
+            let t = if j == split { v } else { prev + (v - prev) * j as f64 / split as f64 };
+            k += 1;
+            s.push_str(&format!("stage := {}; vstep({});\n", 300 + k, fmt_num(t / copies)));
+        }
+        prev = v;
+    }
+    s
 }
 
 /// A failed attempt: physical (numerical trouble or a decay) or not (stop the sweep).
@@ -249,8 +274,14 @@ enum Failed {
     Fatal(TrimerError),
 }
 
-/// Errors of a solve: numerical trouble, or fatal (stop the sweep).
-fn failed_of(e: TrimerError) -> Failed {
+/// Errors of a solve: a burst in the driver's Newton steps (a decay,
+/// bracketed by the step volumes; `prev_volume`: the volume the steps
+/// started from), numerical trouble, or fatal (stop the sweep).
+fn failed_of(e: TrimerError, prev_volume: Option<f64>) -> Failed {
+    if let Some((at, held)) = burst_volumes(&e) {
+        let held = held.or(prev_volume).map_or("the start".to_string(), |v| format!("V = {v:.5}"));
+        return Failed::Decay { kind: DecayKind::Burst, reason: format!("burst between {held} and V = {at:.5} (the throat lamella closed in the Newton steps): {e}"), new_morphology: None };
+    }
     match e {
         TrimerError::NoSolution(r) => Failed::Numerical(format!("no solution: {r}")),
         TrimerError::NotConverged { reason } => Failed::Numerical(format!("not converged: {reason}")),
@@ -308,6 +339,13 @@ fn verdict(run: &ThreeRun) -> std::result::Result<(), Failed> {
         return Err(Failed::Decay { kind: DecayKind::DeCoalescence, reason: format!("meniscus distance d = {d:.4} < {D_DECOAL} (h {})", opt(h)), new_morphology: None });
     }
     if let Some(st) = run.stability.first().filter(|s| !s.stable) {
+        if let Some(e) = &last.regroom_error {
+            // Newton-first and unstable, and the groomed redo failed: not trusted
+            return Err(Failed::Numerical(format!(
+                "level {} converged Newton-first to an unstable state (Hessian index {}, lowest eigenvalue {:.4e}) and its groomed redo failed: {e}",
+                last.level, st.index, st.lowest_eigenvalue
+            )));
+        }
         return Err(Failed::Decay {
             kind: kind_near(d, h),
             reason: format!(
@@ -350,17 +388,11 @@ impl<R: EvolverRunner> TrimerSweep<R> {
         TrimerSweep { opts, runner, warm, log: Vec::new() }
     }
 
-    /// The finest level of each point: max_refinements clamped to 2..=3. A
-    /// cold point runs levels 0..=finest; a warm one restarts at level
-    /// finest - 1 ([`WARM_LEVELS_BELOW_FINEST`]) and refines once, so its
-    /// estimate sees the two levels the extrapolation needs.
+    /// The finest level of each point: max_refinements clamped to 1..=3.
+    /// Every point runs levels 0..=finest, a cold one from the continuation,
+    /// a warm one from the previous point's level-0 dump ([`WARM_LEVEL`]).
     pub fn levels(&self) -> u32 {
-        self.opts.max_refinements.clamp(2, 3)
-    }
-
-    /// The level a warm start restarts at.
-    pub fn warm_level(&self) -> u32 {
-        self.levels() - WARM_LEVELS_BELOW_FINEST
+        self.opts.max_refinements.clamp(1, 3)
     }
 
     /// The settings that change results, for the sweep header.
@@ -371,8 +403,11 @@ impl<R: EvolverRunner> TrimerSweep<R> {
             "model": if self.opts.full { "full" } else { "mirrors" },
             "precision": self.opts.precision,
             "warm_starts": self.warm,
-            "volume_substep": VOLUME_SUBSTEP,
-            "gap_substep": GAP_SUBSTEP,
+            "warm_level": WARM_LEVEL,
+            "volume_step": crate::datafile::three::VOLUME_STEP,
+            "volume_step_rel": crate::datafile::three::VOLUME_STEP_REL,
+            "fine_volume_split": FINE_VOLUME_SPLIT,
+            "gap_step": crate::datafile::three::GAP_STEP,
             "h_burst": H_BURST,
             "d_decoalescence": D_DECOAL,
         })
@@ -383,34 +418,46 @@ impl<R: EvolverRunner> TrimerSweep<R> {
         run_levels(scene, &self.opts, &set, &self.runner)
     }
 
-    fn warm_run(&self, scene: &Scene, hint: &TrimerHint) -> Result<ThreeRun> {
+    /// The warm job (`three_warm`, or `three_warm_fine` with each volume step split in `split`) and the refined levels.
+    fn warm_run(&self, scene: &Scene, hint: &TrimerHint, split: usize) -> Result<ThreeRun> {
         let base = ThreeSettings::for_scene(scene);
         let model = ThreeModel::for_scene(scene, self.opts.full)?;
-        let script = warm_script(scene, &model, hint, &base)?;
-        let job = EvolverJob { name: "three_warm".into(), datafile: hint.dump.to_string(), script, outputs: vec![ScriptSpec::dump_name(hint.level)], timeout: self.opts.timeout };
+        let script = warm_script(scene, &model, hint, &base, split)?;
+        let name = if split <= 1 { "three_warm" } else { "three_warm_fine" };
+        let job = EvolverJob { name: name.into(), datafile: hint.dump.to_string(), script, outputs: vec![ScriptSpec::dump_name(WARM_LEVEL)], timeout: self.opts.timeout };
         let mut run = run_prepared_job(scene, model, hint.volume, &job, &self.runner)?;
-        if let Some(l) = run.levels.last().filter(|l| !l.issues.is_empty()) {
-            return Err(TrimerError::NotConverged { reason: format!("warm level {}: {}", l.level, l.issues.join("; ")) });
+        // Level 0 runs `level0_cycles` cycles and is not expected to meet the
+        // convergence bar (as in the cold path); its geometry must be sound.
+        if let Some(l) = run.levels.last() {
+            let bad: Vec<&String> = l.issues.iter().filter(|i| !i.starts_with("not converged")).collect();
+            if l.level != WARM_LEVEL || !bad.is_empty() {
+                return Err(TrimerError::NotConverged { reason: format!("warm level {}: {}", l.level, l.issues.join("; ")) });
+            }
         }
         let levels = self.levels();
-        for k in hint.level + 1..=levels {
+        for k in WARM_LEVEL + 1..=levels {
             continue_level(scene, &self.opts, &ThreeSettings { eigen: k == levels, ..base.clone() }, &mut run, &self.runner)?;
         }
         Ok(run)
     }
 
-    fn attempt(&self, scene: &Scene, hint: Option<&TrimerHint>) -> std::result::Result<ThreeRun, Failed> {
-        let run = match hint {
-            Some(h) => self.warm_run(scene, h),
+    /// One attempt: warm from `hint` with the driver's Newton volume steps each split into `split`, or cold.
+    fn attempt(&self, scene: &Scene, warm: Option<(&TrimerHint, usize)>, saddles: &mut Vec<f64>) -> std::result::Result<ThreeRun, Failed> {
+        let run = match warm {
+            Some((h, split)) => self.warm_run(scene, h, split),
             None => self.cold(scene),
         }
-        .map_err(failed_of)?;
+        .map_err(|e| failed_of(e, Some(warm.map_or(TRIMER_ANCHOR.volume, |(h, _)| h.volume))))?;
+        // (an unstable Newton-first finest level was redone grooming first by the driver)
+        if let Some(low) = run.levels.last().and_then(|l| l.newton_first_unstable) {
+            saddles.push(low);
+        }
         verdict(&run).map(|_| run)
     }
 
-    /// A hint fits a scene when its model and contact angle are the scene's.
+    /// A hint fits a scene when it is a level-0 surface of the scene's model and contact angle.
     fn fits(&self, scene: &Scene, hint: &TrimerHint) -> bool {
-        hint.level < self.levels() && hint.theta0_deg == scene.theta0_deg && ThreeModel::for_scene(scene, self.opts.full).is_ok_and(|m| m.kind == hint.model) && volume_of(scene).is_ok()
+        hint.level == WARM_LEVEL && hint.theta0_deg == scene.theta0_deg && ThreeModel::for_scene(scene, self.opts.full).is_ok_and(|m| m.kind == hint.model) && volume_of(scene).is_ok()
     }
 }
 
@@ -445,18 +492,40 @@ impl<R: EvolverRunner> SweepSolver for TrimerSweep<R> {
             stable: None,
             lowest_eigenvalue: None,
             morphology: None,
+            fine_volume_steps: false,
+            coarse_failure: None,
+            newton_first_unstable: Vec::new(),
             failure: String::new(),
         };
-        let mut result = self.attempt(scene, warm);
+        let mut saddles = Vec::new();
+        let mut result = self.attempt(scene, warm.map(|h| (h, 1)), &mut saddles);
         let mut warm_failure = None;
-        if warm.is_some() {
-            rec.warm_wall_s = Some(t0.elapsed().as_secs_f64());
+        if let Some(h) = warm {
+            // a numerical failure: warm again with fine volume steps (when the
+            // volume moves by more than one), then cold
             if let Err(Failed::Numerical(reason)) = &result {
-                warm_failure = Some(reason.clone());
+                let coarse = reason.clone();
+                if (volume - h.volume).abs() > 1e-12 {
+                    rec.fine_volume_steps = true;
+                    result = self.attempt(scene, Some((h, FINE_VOLUME_SPLIT)), &mut saddles);
+                    warm_failure = match &result {
+                        Err(Failed::Numerical(fine)) => Some(format!("{coarse}; with each volume step split in {FINE_VOLUME_SPLIT}: {fine}")),
+                        _ => None,
+                    };
+                    if warm_failure.is_none() {
+                        rec.coarse_failure = Some(coarse);
+                    }
+                } else {
+                    warm_failure = Some(coarse);
+                }
+            }
+            rec.warm_wall_s = Some(t0.elapsed().as_secs_f64());
+            if warm_failure.is_some() {
                 rec.start = Start::WarmThenCold;
-                result = self.attempt(scene, None);
+                result = self.attempt(scene, None, &mut saddles);
             }
         }
+        rec.newton_first_unstable = saddles;
         rec.wall_s = t0.elapsed().as_secs_f64();
         // the indicators of an unidentified failure: this point's previous one
         let (pd, ph) = (hint.and_then(|h| h.d), hint.and_then(|h| h.h));
@@ -469,8 +538,7 @@ impl<R: EvolverRunner> SweepSolver for TrimerSweep<R> {
                 let sol = solution_of(scene, &run, &self.opts, &self.runner, rec.wall_s);
                 let last = run.levels.last().expect("verdict checked the levels");
                 let st = run.stability.first();
-                let wl = self.warm_level();
-                let hl = run.levels.iter().find(|l| l.level == wl).unwrap_or(&run.levels[0]);
+                let hl = run.levels.iter().find(|l| l.level == WARM_LEVEL).unwrap_or(&run.levels[0]);
                 let hint = TrimerHint {
                     dump: Arc::from(hl.dump.as_str()),
                     level: hl.level,
@@ -497,6 +565,11 @@ impl<R: EvolverRunner> SweepSolver for TrimerSweep<R> {
                     Some(w) => sol.with_detail("warm_start_failure", w.as_str()),
                     None => sol,
                 };
+                let sol = match &rec.coarse_failure {
+                    Some(c) => sol.with_detail("warm_volume_step_split", FINE_VOLUME_SPLIT).with_detail("coarse_warm_start_failure", c.as_str()),
+                    None => sol,
+                };
+                let sol = if rec.newton_first_unstable.is_empty() { sol } else { sol.with_detail("newton_first_unstable_lowest_eigenvalue", rec.newton_first_unstable.clone()) };
                 Ok(Converged { solution: sol, hint })
             }
             Err(Failed::Decay { kind, reason, new_morphology }) => {
@@ -505,7 +578,8 @@ impl<R: EvolverRunner> SweepSolver for TrimerSweep<R> {
                 Err(PointFailure::Decay { kind, reason, new_morphology })
             }
             Err(Failed::Numerical(reason)) => {
-                let kind = kind_near(pd, ph);
+                // the solver lost the branch: no physical claim
+                let kind = DecayKind::SolverFailed;
                 let reason = with_warm(format!("{reason} (previous point: d {}, h {})", opt(pd), opt(ph)));
                 rec.failure = reason.clone();
                 Err(PointFailure::Decay { kind, reason, new_morphology: None })
@@ -615,6 +689,7 @@ fn hint_text(name: &str, h: &TrimerHint) -> String {
 mod tests {
     use super::*;
     use crate::runner::FnRunner;
+    use crate::scene::Gaps3;
 
     fn solver() -> TrimerSweep<impl EvolverRunner> {
         let r = FnRunner::new(|_: &EvolverJob| Err(TrimerError::NotConverged { reason: "no runs here".into() }));
@@ -624,7 +699,7 @@ mod tests {
     fn hint() -> TrimerHint {
         TrimerHint {
             dump: Arc::from("// a dump\nvertices\n"),
-            level: 1,
+            level: 0,
             gaps: [0.1, 0.0, 0.0],
             volume: 0.2,
             theta0_deg: 5.0,
@@ -652,24 +727,64 @@ mod tests {
     }
 
     #[test]
-    fn warm_script_moves_volume_and_gaps_in_substeps() {
+    fn warm_script_moves_volume_and_gaps_in_the_drivers_steps() {
+        use crate::datafile::three::GAP_STEP;
         let scene = Scene::three_beads(Gaps3 { s12: 0.12, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.18), Morphology::Trimer).unwrap();
         let model = ThreeModel::for_scene(&scene, false).unwrap();
-        let text = warm_script(&scene, &model, &hint(), &ThreeSettings::for_scene(&scene)).unwrap();
-        // 0.02 in s12: two bead moves; 0.02 in V: four volume sub-steps, the last on target
-        assert_eq!(text.matches("move_beads(); newton();").count(), 2, "{text}");
-        assert_eq!(text.matches("body[1].target := ").count(), 4);
-        assert!(text.contains(&format!("body[1].target := {};", fmt_num(0.18 / 4.0))), "quarter of the total volume");
-        assert!(text.contains("level := 1; max_cycles := 3; converge_refined(); checks(); level_out(); dump \"three_L1.dmp\";"), "{text}");
+        let set = ThreeSettings::for_scene(&scene);
+        let text = warm_script(&scene, &model, &hint(), &set, 1).unwrap();
+        // 0.02 in V: the driver's Newton volume steps (vstep), the last on target
+        let nv = volume_step_targets(0.2, 0.18).len();
+        assert!(nv >= 4, "{nv}");
+        assert!(text.contains("procedure squeeze()") && text.contains("procedure vstep(") && text.contains("procedure bstep()"), "{text}");
+        assert!(!text.contains("gstep"), "{text}");
+        assert_eq!(text.matches("; vstep(").count(), nv, "{text}");
+        assert!(text.contains(&volume_step_lines(0.2, 0.18, 4.0)), "{text}");
+        assert!(text.contains(&format!("stage := {}; vstep({});", 300 + nv, fmt_num(0.18 / 4.0))), "quarter of the total volume: {text}");
+        // 0.02 in s12: the driver's bead steps after the volume steps
+        let nb = (0.02 / GAP_STEP).round() as usize;
+        assert_eq!(text.matches("; bstep();").count(), nb, "{text}");
+        assert!(text.contains(&gap_step_lines([0.1, 0.0, 0.0], gaps_of(&scene).unwrap(), 501).unwrap()));
+        let (vsteps_at, moves_at) = (text.rfind("; vstep(").unwrap(), text.find("stage := 501; m1x").unwrap());
+        assert!(vsteps_at < moves_at && text.find("procedure bstep(").unwrap() < moves_at);
+        // then level 0 as the cold path converges it, printed and dumped
+        let tail = format!("level := 0; max_cycles := {}; converge_level(); checks(); level_out(); dump \"three_L0.dmp\";", set.level0_cycles);
+        assert!(text.contains(&tail) && text.rfind("; bstep();").unwrap() < text.find(&tail).unwrap(), "{text}");
+        assert!(!text.contains("\nr;\n"), "no refinement in the warm job: {text}");
         // bead 2 moves out by half the gap change in total
         let m2: f64 = text.lines().filter_map(|l| l.split("m2x := ").nth(1)).map(|t| t.split(';').next().unwrap().parse::<f64>().unwrap()).sum();
         assert!((m2 - 0.01).abs() < 1e-12, "{m2}");
+        // the fine warm attempt: each volume step split in four, the same targets
+        let fine = warm_script(&scene, &model, &hint(), &set, FINE_VOLUME_SPLIT).unwrap();
+        assert_eq!(fine.matches("; vstep(").count(), FINE_VOLUME_SPLIT * nv);
+        assert!(fine.contains(&format!("stage := {}; vstep({});", 300 + FINE_VOLUME_SPLIT * nv, fmt_num(0.18 / 4.0))));
+        for v in volume_step_targets(0.2, 0.18) {
+            assert!(fine.contains(&format!("vstep({});", fmt_num(v / 4.0))), "{v}");
+        }
+        assert_eq!(vstep_lines(0.2, 0.18, 4.0, 1), volume_step_lines(0.2, 0.18, 4.0));
+        assert!(warm_script(&scene, &model, &hint(), &set, 0).is_err());
+        // only level-0 hints restart
+        let old = TrimerHint { level: 1, ..hint() };
+        assert!(warm_script(&scene, &model, &old, &set, 1).is_err());
+        let s = solver();
+        assert!(s.fits(&scene, &hint()) && !s.fits(&scene, &old));
     }
 
     #[test]
     fn failures_are_classified() {
-        assert!(matches!(failed_of(TrimerError::EvolverFailed { job: "three_warm".into(), reason: "exit 1".into(), log_tail: "tail".into() }), Failed::Numerical(r) if r.contains("tail")));
-        assert!(matches!(failed_of(TrimerError::EvolverTimeout { job: "three".into(), seconds: 1.0, log_tail: String::new() }), Failed::Fatal(_)));
+        assert!(matches!(failed_of(TrimerError::EvolverFailed { job: "three_warm".into(), reason: "exit 1".into(), log_tail: "tail".into() }, None), Failed::Numerical(r) if r.contains("tail")));
+        assert!(matches!(failed_of(TrimerError::EvolverTimeout { job: "three".into(), seconds: 1.0, log_tail: String::new() }, None), Failed::Fatal(_)));
+        // the driver's burst in its Newton steps: a decay bracketed by the step volumes
+        let burst = |held: &str| TrimerError::NoSolution(format!("the trimer bursts: in the Newton steps of job three_warm (stage 302) its throat lamella closed, at V = 0.09600 (lowest free vertex -2.000e-3 on the wrong side; the last step that held: V = {held}, E = -1.2, P = -8.3), so"));
+        match failed_of(burst("0.09800"), Some(0.1)) {
+            Failed::Decay { kind: DecayKind::Burst, reason, .. } => assert!(reason.starts_with("burst between V = 0.09800 and V = 0.09600"), "{reason}"),
+            _ => panic!("not a burst"),
+        }
+        match failed_of(burst("NaN"), Some(0.1)) {
+            Failed::Decay { kind: DecayKind::Burst, reason, .. } => assert!(reason.starts_with("burst between V = 0.10000 and V = 0.09600"), "{reason}"),
+            _ => panic!("not a burst"),
+        }
+        assert!(matches!(failed_of(TrimerError::NoSolution("start surface failed".into()), None), Failed::Numerical(_)));
         assert_eq!(kind_near(Some(0.2), Some(0.03)), DecayKind::Burst);
         assert_eq!(kind_near(Some(0.02), Some(0.2)), DecayKind::DeCoalescence);
         assert_eq!(kind_near(Some(0.2), None), DecayKind::MorphologyChanged);

@@ -150,18 +150,60 @@ r;
 r;
 
 stage := 1; ctheta := 6.42787609686539363e-1; body[1].target := 3.07414918547878231e-2; recalc; relax(5); checks(); report(); stagecheck();
-stage := 2; ctheta := 7.49533680610982467e-1; body[1].target := 3.41631084023781353e-2; recalc; relax(5); checks(); report(); stagecheck();
-stage := 3; ctheta := 8.30984469274328230e-1; body[1].target := 3.72245547870642055e-2; recalc; relax(5); checks(); report(); stagecheck();
-stage := 4; ctheta := 8.90610003518877313e-1; body[1].target := 3.99258310088460369e-2; recalc; relax(5); checks(); report(); stagecheck();
-stage := 5; ctheta := 9.32323801215512171e-1; body[1].target := 4.22669370677236159e-2; recalc; relax(5); checks(); report(); stagecheck();
-stage := 6; ctheta := 9.60049854385928714e-1; body[1].target := 4.42478729636969562e-2; recalc; relax(5); checks(); report(); stagecheck();
-stage := 7; ctheta := 9.77415894286095877e-1; body[1].target := 4.58686386967660509e-2; recalc; relax(5); checks(); report(); stagecheck();
-stage := 8; ctheta := 9.87551449704718864e-1; body[1].target := 4.71292342669309069e-2; recalc; relax(5); checks(); report(); stagecheck();
-stage := 9; ctheta := 9.92965508106536943e-1; body[1].target := 4.80296596741915174e-2; recalc; relax(5); checks(); report(); stagecheck();
-stage := 10; ctheta := 9.95479460535586225e-1; body[1].target := 4.85699149185478823e-2; recalc; relax(5); checks(); report(); stagecheck();
-stage := 11; ctheta := 9.96194698091745545e-1; body[1].target := 4.87500000000000017e-2; recalc; relax(5); checks(); report(); stagecheck();
+stage := 2; ctheta := 7.49533680610982467e-1; body[1].target := 3.44006084023781369e-2; recalc; relax(5); checks(); report(); stagecheck();
+stage := 3; ctheta := 8.30984469274328230e-1; body[1].target := 3.76745547870642045e-2; recalc; relax(5); checks(); report(); stagecheck();
+stage := 4; ctheta := 8.90610003518877313e-1; body[1].target := 4.05633310088460361e-2; recalc; relax(5); checks(); report(); stagecheck();
+stage := 5; ctheta := 9.32323801215512171e-1; body[1].target := 4.30669370677236180e-2; recalc; relax(5); checks(); report(); stagecheck();
+stage := 6; ctheta := 9.60049854385928714e-1; body[1].target := 4.51853729636969570e-2; recalc; relax(5); checks(); report(); stagecheck();
+stage := 7; ctheta := 9.77415894286095877e-1; body[1].target := 4.69186386967660532e-2; recalc; relax(5); checks(); report(); stagecheck();
+stage := 8; ctheta := 9.87551449704718864e-1; body[1].target := 4.82667342669309066e-2; recalc; relax(5); checks(); report(); stagecheck();
+stage := 9; ctheta := 9.92965508106536943e-1; body[1].target := 4.92296596741915171e-2; recalc; relax(5); checks(); report(); stagecheck();
+stage := 10; ctheta := 9.95479460535586225e-1; body[1].target := 4.98074149185478779e-2; recalc; relax(5); checks(); report(); stagecheck();
+stage := 11; ctheta := 9.96194698091745545e-1; body[1].target := 5.00000000000000028e-2; recalc; relax(5); checks(); report(); stagecheck();
 
-level := 0; unset vertex constraint 6; unset vertex constraint 7; unset vertex constraint 8; unset edge constraint 6; unset edge constraint 7; unset edge constraint 8; unset facet constraint 6; unset facet constraint 7; unset facet constraint 8; recalc; max_cycles := 1; converge_level(); checks(); level_out(); dump "three_L0.dmp";
+squeeze_tol := 2.99999999999999974e-4;
+nsqueeze := 0; sqb := 0; sqd := 0; sqe := 0; sqbest := 0;
+procedure squeeze() {
+  nsqueeze := 0;
+  foreach vertex vv where not on_constraint 4 and not on_constraint 5 and not on_constraint 1 and not on_constraint 2 do {
+    sqb := 0; sqd := squeeze_tol;
+    dd := sqrt((vv.x-b1x)^2 + (vv.y-b1y)^2 + (vv.z-b1z)^2) - 1; if dd < sqd then { sqd := dd; sqb := 1; };
+    dd := sqrt((vv.x-b2x)^2 + (vv.y-b2y)^2 + (vv.z-b2z)^2) - 1; if dd < sqd then { sqd := dd; sqb := 2; };
+    dd := sqrt((vv.x-b3x)^2 + (vv.y-b3y)^2 + (vv.z-b3z)^2) - 1; if dd < sqd then { sqd := dd; sqb := 3; };
+    if sqb > 0 then {
+      sqbest := 1e30; sqe := 0;
+      if sqb == 2 then foreach vv.edge sqedge do { foreach sqedge.vertex sqv where sqv.id != vv.id and (sqv.on_constraint 4) do { if sqedge.length < sqbest then { sqbest := sqedge.length; sqe := sqedge.id; }; }; };
+      if sqb == 3 then foreach vv.edge sqedge do { foreach sqedge.vertex sqv where sqv.id != vv.id and (sqv.on_constraint 5) do { if sqedge.length < sqbest then { sqbest := sqedge.length; sqe := sqedge.id; }; }; };
+      if sqe > 0 then { delete edge[sqe]; nsqueeze := nsqueeze + 1; };
+    };
+  };
+}
+minmirror := 0; mirrorhit := 0;
+procedure mirrorcheck() {
+  minmirror := 1e9; mirrorhit := 0;
+  foreach vertex vv where not on_constraint 4 and not on_constraint 5 and not on_constraint 1 do { dd := (0)*vv.x + (0)*vv.y + (1.00000000000000000e0)*vv.z; if dd < minmirror then { minmirror := dd; mirrorhit := 1; }; };
+  foreach vertex vv where not on_constraint 4 and not on_constraint 5 and not on_constraint 2 do { dd := (1.00000000000000000e0)*vv.x + (0)*vv.y + (0)*vv.z; if dd < minmirror then { minmirror := dd; mirrorhit := 2; }; };
+}
+procedure settle() {
+  relax(2); newton(); squeeze(); relax(2); newton();
+  checks(); report(); mirrorcheck();
+  printf "TRIMER vstep %d %d %d %.6g %.17g\n", stage, nsqueeze, hsteps, images*hde, minmirror;
+  if minmirror < 0 then { printf "TRIMER burst %d %.17g %.17g %d\n", stage, images*body[1].volume, minmirror, mirrorhit; quit 0; };
+  if hcap == 1 then { printf "TRIMER fail %d %.17g %.17g %.17g\n", stage, minclear, minpole, images*body[1].volume; quit 0; };
+  stagecheck();
+}
+procedure vstep(real vpart) {
+  body[1].target := vpart; recalc;
+  settle();
+}
+procedure bstep() {
+  move_beads();
+  settle();
+}
+level := 0; unset vertex constraint 6; unset vertex constraint 7; unset vertex constraint 8; unset edge constraint 6; unset edge constraint 7; unset edge constraint 8; unset facet constraint 6; unset facet constraint 7; unset facet constraint 8; recalc; max_cycles := 1; converge_level(); 
+stage := 301; vstep(4.90000000000000019e-2);
+stage := 302; vstep(4.87500000000000017e-2);
+converge_level(); checks(); level_out(); dump "three_L0.dmp";
 
 printf "TRIMER done 1\n";
 quit 0
