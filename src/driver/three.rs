@@ -553,7 +553,7 @@ fn run_level0(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, runner:
             let groomed = ThreeSettings { pre_newton_blocks: Some(ASYM_PRE_NEWTON_BLOCKS), ..set.clone() };
             let mut run = run_first_job(scene, opts, &groomed, runner, "three_groomed").map_err(|e2| TrimerError::NotConverged {
                 reason: format!(
-                    "level 0 failed with Newton right after the continuation ({e}) and after {ASYM_PRE_NEWTON_BLOCKS} more grooming blocks and weeding facets below {EAR_WEED_AREA:e} ({e2}); \
+                    "the first job (continuation, level 0 and any Newton steps from the anchor; the last progress line says where it stopped) failed with Newton right after the continuation ({e}) and after {ASYM_PRE_NEWTON_BLOCKS} more grooming blocks and weeding facets below {EAR_WEED_AREA:e} ({e2}); \
                      the continuation's end state is probably not close to an equilibrium (measured for the direct continuation at V = 0.15, s12 = 0.1 and at s12 = 0.15, V = 0.2, which is why scenes other than the anchor are reached by Newton steps from it: ThreeSettings::anchor)"
                 ),
             })?;
