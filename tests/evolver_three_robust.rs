@@ -166,3 +166,25 @@ fn trimer_v012_unstable_newton_first_level_is_redone() {
     }
     assert!(sol.f12 > 3.0 && sol.f12 < 3.5 && sol.pressure < -7.0, "{} {}", sol.f12, sol.pressure);
 }
+
+/// An abort in the Newton steps from the anchor (the runner names the last
+/// progress line, a `TRIMER vstep`) is not retried grooming first: level 0
+/// at the anchor had converged, and the retry only repeated the path to the
+/// same failing step (measured at s12 = 0.15, V = 0.12).
+#[test]
+fn abort_in_the_steps_from_the_anchor_is_not_retried() {
+    let count = RefCell::new(0);
+    let runner = FnRunner::new(|job: &EvolverJob| {
+        *count.borrow_mut() += 1;
+        Err(TrimerError::EvolverFailed {
+            job: job.name.clone(),
+            reason: "evolver was killed by signal 6 (SIGABRT); the script's last progress line: `TRIMER vstep 513 2 3 4.44089e-16 0.0078`".into(),
+            log_tail: "ERROR 2552: Internal error: hessian setup skipped fixed quantity gravity_quant.".into(),
+        })
+    });
+    let sc = Scene::three_beads(Gaps3 { s12: 0.15, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.12), Morphology::Trimer).unwrap();
+    let set = ThreeSettings { levels: 1, eigen: false, ..ThreeSettings::for_scene(&sc) };
+    let err = run_levels(&sc, &EvolverOptions::default(), &set, &runner).unwrap_err();
+    assert_eq!(*count.borrow(), 1, "no groomed retry");
+    assert!(err.to_string().contains("TRIMER vstep 513"), "{err}");
+}

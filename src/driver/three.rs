@@ -569,9 +569,15 @@ fn run_level0(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, runner:
 
 /// First-job failures worth redoing level 0 grooming first: evolver aborted
 /// or reported an error, or level 0's results are non-finite. A failed
-/// continuation check (`TRIMER fail`) or a timeout would only repeat.
+/// continuation check (`TRIMER fail`), a timeout, or an abort in the Newton
+/// steps from the anchor (the last progress line is a `TRIMER vstep`; the
+/// retry repeated the whole path and failed at the same step, measured at
+/// s12 = 0.15, V = 0.12) would only repeat.
 fn level0_retryable(e: &TrimerError) -> bool {
     match e {
+        // a failure in the Newton steps from the anchor (after level 0 at
+        // the anchor converged) is not what grooming before level 0 mends
+        TrimerError::EvolverFailed { reason, .. } if reason.contains("last progress line: `TRIMER vstep") => false,
         TrimerError::EvolverFailed { .. } => true,
         TrimerError::NotConverged { reason } => reason.contains("blew up"),
         _ => false,
