@@ -1037,6 +1037,72 @@ pub fn run_solution(scene: &Scene, run: &ThreeRun, est: &ForceEstimates, converg
     }
 }
 
+/// The full result of a finished trimer run: [`run_solution`] plus the
+/// details (model, force route, descriptors, both force routes with their
+/// errors and convergence ratios, the per-level table, the continuation,
+/// the stability verdict). `solve` and the trimer sweep both report this.
+pub fn run_result(scene: &Scene, run: &ThreeRun, est: &ForceEstimates, converged: bool, termination: Termination, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Solution {
+    let last = run.levels.last().expect("a run has at least one level");
+    let mut sol = run_solution(scene, run, est, converged, termination, opts, runner);
+    let levels_json: Vec<serde_json::Value> = run
+        .levels
+        .iter()
+        .map(|l| {
+            serde_json::json!({
+                "level": l.level, "facets": l.analysis.facets, "energy": l.energy, "pressure": l.pressure,
+                "F12": l.analysis.vw_pairs.f12, "F13": l.analysis.vw_pairs.f13, "F23": l.analysis.vw_pairs.f23,
+                "F12_contact": l.analysis.pairs.f12, "F13_contact": l.analysis.pairs.f13, "F23_contact": l.analysis.pairs.f23,
+                "decomposition_residual": l.analysis.vw_pairs.residual, "decomposition_residual_contact": l.analysis.pairs.residual,
+                "out_of_plane": l.analysis.vw_pairs.out_of_plane, "out_of_plane_contact": l.analysis.pairs.out_of_plane,
+                "F3y_virtual_work": l.analysis.vw_forces[2].y, "F3y_contact": l.analysis.forces[2].y,
+                "d": l.analysis.d, "h": l.analysis.h, "cpu_s": l.clock, "issues": l.issues,
+                "groomed_first": l.groomed_first, "newton_first_error": l.newton_first_error,
+                "newton_first_unstable_lowest_eigenvalue": l.newton_first_unstable, "regroom_error": l.regroom_error,
+            })
+        })
+        .collect();
+    let net = |f: &[Vector3<f64>]| f.iter().sum::<Vector3<f64>>().norm();
+    sol = sol
+        .with_detail("model", run.model.kind)
+        .with_detail("force_route", "virtual_work")
+        .with_detail("decomposition_residual", last.analysis.vw_pairs.residual)
+        .with_detail("out_of_plane", last.analysis.vw_pairs.out_of_plane)
+        .with_detail("net_force", net(&last.analysis.vw_forces))
+        .with_detail("net_force_contact", net(&last.analysis.forces))
+        .with_detail("d", last.analysis.d)
+        .with_detail("h", last.analysis.h)
+        .with_detail("F12_error", est.f12.error)
+        .with_detail("F13_error", est.f13.error)
+        .with_detail("F23_error", est.f23.error)
+        .with_detail("convergence_ratio", est.f12.ratio)
+        .with_detail("convergence_ratio_measured", est.f12.ratio_measured)
+        .with_detail("convergence_ratio_bounds", [VIRTUAL_WORK_RATIO_BOUNDS.lo, VIRTUAL_WORK_RATIO_BOUNDS.hi])
+        .with_detail("convergence_ratio_in_bounds", est.f12.ratio_measured.then(|| VIRTUAL_WORK_RATIO_BOUNDS.contains(est.f12.ratio) && VIRTUAL_WORK_RATIO_BOUNDS.contains(est.f13.ratio)))
+        .with_detail("F12_last_level", est.f12.last)
+        .with_detail("F13_last_level", est.f13.last)
+        .with_detail("F12_contact", est.f12_contact.value)
+        .with_detail("F13_contact", est.f13_contact.value)
+        .with_detail("F23_contact", est.f23_contact.value)
+        .with_detail("F12_contact_error", est.f12_contact.error)
+        .with_detail("F13_contact_error", est.f13_contact.error)
+        .with_detail("F23_contact_error", est.f23_contact.error)
+        .with_detail("F12_contact_last_level", est.f12_contact.last)
+        .with_detail("F13_contact_last_level", est.f13_contact.last)
+        .with_detail("error_estimate_contact", est.rel_error_contact)
+        .with_detail("force_vectors_contact", last.analysis.forces.iter().map(|f| [f.x, f.y, f.z]).collect::<Vec<_>>())
+        .with_detail("cpu_s", last.clock)
+        .with_detail("levels", levels_json)
+        .with_detail("continuation", &run.stages);
+    sol = crate::stability::annotate(sol, &run.stability);
+    if run.stability.is_empty() {
+        sol = sol.with_detail("stable", Option::<bool>::None).with_detail("lowest_eigenvalue", Option::<f64>::None).with_detail("hessian_index", Option::<usize>::None);
+    }
+    if let Some(e) = &run.stability_error {
+        sol = sol.with_detail("stability_error", e);
+    }
+    sol
+}
+
 /// Solves a three-bead scene with evolver (trimer morphology).
 ///
 /// Levels: the first job runs the continuation and levels 0 and 1 (the
@@ -1101,63 +1167,7 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
     } else {
         Termination::MaxRefinements
     };
-    let mut sol = run_solution(scene, &run, &est, converged, termination, opts, runner);
-    let levels_json: Vec<serde_json::Value> = run
-        .levels
-        .iter()
-        .map(|l| {
-            serde_json::json!({
-                "level": l.level, "facets": l.analysis.facets, "energy": l.energy, "pressure": l.pressure,
-                "F12": l.analysis.vw_pairs.f12, "F13": l.analysis.vw_pairs.f13, "F23": l.analysis.vw_pairs.f23,
-                "F12_contact": l.analysis.pairs.f12, "F13_contact": l.analysis.pairs.f13, "F23_contact": l.analysis.pairs.f23,
-                "decomposition_residual": l.analysis.vw_pairs.residual, "decomposition_residual_contact": l.analysis.pairs.residual,
-                "out_of_plane": l.analysis.vw_pairs.out_of_plane, "out_of_plane_contact": l.analysis.pairs.out_of_plane,
-                "F3y_virtual_work": l.analysis.vw_forces[2].y, "F3y_contact": l.analysis.forces[2].y,
-                "d": l.analysis.d, "h": l.analysis.h, "cpu_s": l.clock, "issues": l.issues,
-                "groomed_first": l.groomed_first, "newton_first_error": l.newton_first_error,
-                "newton_first_unstable_lowest_eigenvalue": l.newton_first_unstable, "regroom_error": l.regroom_error,
-            })
-        })
-        .collect();
-    let net = |f: &[Vector3<f64>]| f.iter().sum::<Vector3<f64>>().norm();
-    sol = sol
-        .with_detail("model", run.model.kind)
-        .with_detail("force_route", "virtual_work")
-        .with_detail("decomposition_residual", last.analysis.vw_pairs.residual)
-        .with_detail("out_of_plane", last.analysis.vw_pairs.out_of_plane)
-        .with_detail("net_force", net(&last.analysis.vw_forces))
-        .with_detail("net_force_contact", net(&last.analysis.forces))
-        .with_detail("d", last.analysis.d)
-        .with_detail("h", last.analysis.h)
-        .with_detail("F12_error", est.f12.error)
-        .with_detail("F13_error", est.f13.error)
-        .with_detail("F23_error", est.f23.error)
-        .with_detail("convergence_ratio", est.f12.ratio)
-        .with_detail("convergence_ratio_measured", est.f12.ratio_measured)
-        .with_detail("convergence_ratio_bounds", [VIRTUAL_WORK_RATIO_BOUNDS.lo, VIRTUAL_WORK_RATIO_BOUNDS.hi])
-        .with_detail("convergence_ratio_in_bounds", est.f12.ratio_measured.then(|| VIRTUAL_WORK_RATIO_BOUNDS.contains(est.f12.ratio) && VIRTUAL_WORK_RATIO_BOUNDS.contains(est.f13.ratio)))
-        .with_detail("F12_last_level", est.f12.last)
-        .with_detail("F13_last_level", est.f13.last)
-        .with_detail("F12_contact", est.f12_contact.value)
-        .with_detail("F13_contact", est.f13_contact.value)
-        .with_detail("F23_contact", est.f23_contact.value)
-        .with_detail("F12_contact_error", est.f12_contact.error)
-        .with_detail("F13_contact_error", est.f13_contact.error)
-        .with_detail("F23_contact_error", est.f23_contact.error)
-        .with_detail("F12_contact_last_level", est.f12_contact.last)
-        .with_detail("F13_contact_last_level", est.f13_contact.last)
-        .with_detail("error_estimate_contact", est.rel_error_contact)
-        .with_detail("force_vectors_contact", last.analysis.forces.iter().map(|f| [f.x, f.y, f.z]).collect::<Vec<_>>())
-        .with_detail("cpu_s", last.clock)
-        .with_detail("levels", levels_json)
-        .with_detail("continuation", &run.stages);
-    sol = crate::stability::annotate(sol, &run.stability);
-    if run.stability.is_empty() {
-        sol = sol.with_detail("stable", Option::<bool>::None).with_detail("lowest_eigenvalue", Option::<f64>::None).with_detail("hessian_index", Option::<usize>::None);
-    }
-    if let Some(e) = &run.stability_error {
-        sol = sol.with_detail("stability_error", e);
-    }
+    let mut sol = run_result(scene, &run, &est, converged, termination, opts, runner);
     if opts.check_energy && run.model.kind != ModelKind::Full {
         let er = energy_route(scene, &run, last, base.energy_step(last.level), &base, opts, runner)?;
         sol = sol

@@ -64,7 +64,7 @@ use super::evolver::Start;
 use super::{Converged, DecayKind, HintStore, PointFailure, SweepSolver};
 use crate::datafile::three::{ModelKind, SQUEEZE_TOL, ScriptSpec, ThreeModel, continue_script, gap_step_lines, volume_step_lines, volume_step_procedures, volume_step_targets};
 use crate::driver::EvolverOptions;
-use crate::driver::three::{TRIMER_ANCHOR, burst_volumes, ThreeRun, ThreeSettings, continue_level, force_estimates, run_levels, run_prepared_job, run_solution};
+use crate::driver::three::{TRIMER_ANCHOR, burst_volumes, ThreeRun, ThreeSettings, continue_level, force_estimates, run_levels, run_prepared_job, run_result};
 use crate::error::{Result, TrimerError};
 use crate::runner::{EvolverJob, EvolverRunner};
 use crate::scene::{Control, Morphology, Scene};
@@ -368,19 +368,9 @@ fn solution_of(scene: &Scene, run: &ThreeRun, opts: &EvolverOptions, runner: &dy
     let last = run.levels.last().expect("verdict checked the levels");
     let est = force_estimates(&run.levels);
     let termination = if est.rel_error <= opts.tol { Termination::ToleranceReached } else { Termination::MaxRefinements };
-    let mut sol = run_solution(scene, run, &est, last.issues.is_empty(), termination, opts, runner);
+    let mut sol = run_result(scene, run, &est, last.issues.is_empty(), termination, opts, runner);
     sol.wall_s = wall_s;
-    let sol = sol
-        .with_detail("model", run.model.kind)
-        .with_detail("force_route", "virtual_work")
-        .with_detail("d", last.analysis.d)
-        .with_detail("h", last.analysis.h)
-        .with_detail("F12_error", est.f12.error)
-        .with_detail("F13_error", est.f13.error)
-        .with_detail("F12_contact", est.f12_contact.value)
-        .with_detail("F13_contact", est.f13_contact.value)
-        .with_detail("error_estimate_contact", est.rel_error_contact);
-    crate::stability::annotate(sol, &run.stability)
+    sol
 }
 
 impl<R: EvolverRunner> TrimerSweep<R> {
