@@ -8,35 +8,35 @@
 //! Module map (one concept each):
 //! - [`scene`]: beads, contact angle, control (volume/pressure), morphology; validation.
 //! - [`solution`]: the result record and its JSON contract.
-//! - [`axisym`], [`bridges`], [`closed_form`]: exact and approximate bridge engines.
-//! - [`template`], [`datafile`]: evolver .fe and .cmd generation from `templates/`.
-//! - [`runner`]: running evolver (process and replay runners).
-//! - [`dump`], [`mesh`]: parsing evolver output into a typed mesh.
-//! - [`forces`]: contact-line forces and the pair decomposition.
+//! - [`error`]: typed errors, reported once at the CLI edge.
+//! - [`axisym`]: the exact axisymmetric engine (two-bead bridges, and three
+//!   separate bridges in [`axisym::bridges`]); [`closed_form`]: DEM laws.
+//! - [`evolver`]: the Surface Evolver engine. Shared machinery (the process
+//!   and replay [`evolver::runner`], the [`evolver::dump`] parser, the
+//!   [`evolver::template`] filler, [`evolver::surface`] datafile pieces and the
+//!   Hessian probe [`evolver::stability`]) beside one folder per morphology:
+//!   [`evolver::bridge`], [`evolver::bridges`], [`evolver::trimer`],
+//!   [`evolver::dimer`], [`evolver::chimera`], each with its start surface
+//!   and script (`datafile`) and its level analysis; its templates live in
+//!   `templates/<morphology>/`.
+//! - [`mesh`], [`forces`]: the triangulated surface and the forces on beads
+//!   (contact line, virtual work, pair decomposition), shared by the mesh engines.
 //! - [`minimizer`]: the built-in Rust minimizer (discrete energy, gradient, CG descent).
-//! - [`driver`]: the evolver engine (refinement, convergence, error estimates).
-//! - [`stability`]: Hessian eigenvalues of converged states (volume and pressure ensembles).
 //! - [`report`], [`bench`]: output formats and speed-against-error tables.
 //! - [`sweep`]: scripted parameter sweeps with continuation, decay events and resume.
 
 pub mod axisym;
 pub mod bench;
-pub mod bridges;
 pub mod closed_form;
-pub mod datafile;
-pub mod driver;
-pub mod dump;
+pub mod evolver;
 pub mod error;
 pub mod forces;
 pub mod mesh;
 pub mod minimizer;
 pub mod report;
-pub mod runner;
 pub mod scene;
 pub mod solution;
-pub mod stability;
 pub mod sweep;
-pub mod template;
 
 pub use error::{Result, TrimerError};
 pub use scene::{Bead, Control, Gaps3, Morphology, Scene};

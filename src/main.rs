@@ -8,8 +8,8 @@ use std::time::Duration;
 use clap::{Args, Parser, Subcommand};
 
 use trimer::axisym::Branch;
-use trimer::driver::EvolverOptions;
-use trimer::runner::{Precision, ProcessRunner};
+use trimer::evolver::EvolverOptions;
+use trimer::evolver::runner::{Precision, ProcessRunner};
 use trimer::solution::EngineKind;
 use trimer::{Control, Gaps3, Morphology, Scene, TrimerError};
 
@@ -291,7 +291,7 @@ fn run_solve(a: &SolveArgs) -> Result<(), TrimerError> {
                 std::fs::create_dir_all(dir).map_err(|e| TrimerError::io(dir, e))?;
             }
             let runner = ProcessRunner::locate(opts.evolver.clone(), opts.precision, opts.keep.clone())?;
-            trimer::driver::solve(&scene, &opts, &runner)?
+            trimer::evolver::solve(&scene, &opts, &runner)?
         }
         EngineKind::ClosedForm => {
             return Err(TrimerError::invalid("engine", "closed-form", "use `trimer closed-form` for the closed-form models"));

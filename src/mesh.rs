@@ -43,7 +43,7 @@ pub struct OrientedEdge {
     pub reversed: bool,
 }
 
-/// A facet (a triangle in every mesh [`crate::dump::parse_dump`] returns).
+/// A facet (a triangle in every mesh [`crate::evolver::dump::parse_dump`] returns).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Facet {
     /// Evolver's facet number.
@@ -92,7 +92,7 @@ impl Mesh {
     /// The three vertex indices of a triangular facet, in loop order.
     ///
     /// Panics if the facet is not a triangle; meshes from
-    /// [`crate::dump::parse_dump`] are always triangulated.
+    /// [`crate::evolver::dump::parse_dump`] are always triangulated.
     pub fn facet_vertices(&self, f: usize) -> [usize; 3] {
         let e = &self.facets[f].edges;
         assert!(e.len() == 3, "facet {} is not a triangle", self.facets[f].id);

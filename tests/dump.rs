@@ -16,9 +16,9 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use trimer::TrimerError;
-use trimer::dump::{parse_dump, parse_results};
+use trimer::evolver::dump::{parse_dump, parse_results};
 use trimer::mesh::Mesh;
-use trimer::runner::{EvolverJob, EvolverRunner, Precision, ProcessRunner, ReplayRunner};
+use trimer::evolver::runner::{EvolverJob, EvolverRunner, Precision, ProcessRunner, ReplayRunner};
 
 fn data(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(name)
@@ -126,7 +126,7 @@ fn record_fixtures() {
 }
 
 /// Replays a recorded fixture: (mesh, results).
-fn fixture(name: &str) -> (Mesh, trimer::dump::Results) {
+fn fixture(name: &str) -> (Mesh, trimer::evolver::dump::Results) {
     let job = fixture_jobs().into_iter().find(|j| j.name == name).unwrap();
     let run = ReplayRunner::new(data(name)).unwrap().run(&job).unwrap();
     let mesh = parse_dump(run.file(&format!("{name}.dmp")).unwrap()).unwrap();

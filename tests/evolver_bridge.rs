@@ -8,10 +8,10 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use trimer::axisym::{solve_bridge, AxisymBridge, Branch};
-use trimer::datafile::bridge::{datafile, BridgeModel, Resolution};
-use trimer::driver::bridge::{run_levels, solve};
-use trimer::driver::EvolverOptions;
-use trimer::runner::{EvolverJob, EvolverRunner, FnRunner, Precision, ProcessRunner, ReplayRunner};
+use trimer::evolver::bridge::datafile::{datafile, BridgeModel, Resolution};
+use trimer::evolver::bridge::{run_levels, solve};
+use trimer::evolver::EvolverOptions;
+use trimer::evolver::runner::{EvolverJob, EvolverRunner, FnRunner, Precision, ProcessRunner, ReplayRunner};
 use trimer::{Control, Scene, TrimerError};
 
 const THETA: f64 = 5.0;
@@ -52,7 +52,7 @@ fn evolver_start_volume_and_energy_match_an_independent_computation() {
                 outputs: vec![],
                 timeout: Duration::from_secs(60),
             };
-            let res = trimer::dump::parse_results(&r.run(&job).unwrap().log).unwrap();
+            let res = trimer::evolver::dump::parse_results(&r.run(&job).unwrap().log).unwrap();
             let (v, e) = (res.get("volume").unwrap(), res.get("energy").unwrap());
             let (dv, de) = (rel(v, df.start_volume), rel(e, df.start_energy));
             assert!(dv < 0.05 && de < 0.05, "{model:?} n_phi {n_phi}: evolver V {v} E {e}, generator V {} E {}", df.start_volume, df.start_energy);
@@ -376,18 +376,18 @@ fn replayed_bridges_carry_the_exact_engines_stability_verdict() {
     let opts = EvolverOptions { max_refinements: 3, tol: 1e-2, ..Default::default() };
     for (case, v) in [("s0.1_v0.003", 0.003), ("s0.1_v0.05", 0.05)] {
         let scene = Scene::two_beads(0.1, THETA, Control::Volume(v)).unwrap();
-        let predicted = trimer::stability::axisym_predicted_index(&solve_bridge(0.1, THETA.to_radians(), Control::Volume(v), Branch::Stable).unwrap());
+        let predicted = trimer::evolver::stability::axisym_predicted_index(&solve_bridge(0.1, THETA.to_radians(), Control::Volume(v), Branch::Stable).unwrap());
         let sol = solve(&scene, &opts, &ReplayRunner::new(recording(case)).unwrap()).unwrap();
         check_volume_verdict(&sol, predicted);
     }
-    assert_eq!(trimer::stability::axisym_predicted_index(&exact(0.1, Control::Volume(0.003))), (0, 1), "the scene the test is about");
+    assert_eq!(trimer::evolver::stability::axisym_predicted_index(&exact(0.1, Control::Volume(0.003))), (0, 1), "the scene the test is about");
     let ex = exact(0.1, Control::Volume(0.05));
     let scene = Scene::two_beads(0.1, THETA, Control::Pressure(ex.pressure)).unwrap();
     let sol = solve(&scene, &opts, &ReplayRunner::new(recording("s0.1_p_v0.05")).unwrap()).unwrap();
     let at_p = solve_bridge(0.1, THETA.to_radians(), Control::Pressure(ex.pressure), Branch::Stable).unwrap();
     assert_eq!(sol.details["pressure_control"], "fixed_body_pressure");
     assert_eq!(sol.details["stability_ensemble"], "pressure");
-    assert_eq!(detail_usize(&sol, "hessian_index"), trimer::stability::axisym_predicted_index(&at_p).1);
+    assert_eq!(detail_usize(&sol, "hessian_index"), trimer::evolver::stability::axisym_predicted_index(&at_p).1);
     assert_eq!(sol.details["stable"], true);
     assert!(sol.details.get("pressure_stable").is_none() && sol.details.get("volume_stable").is_none(), "a fixed-P state is probed in its own ensemble only");
     assert!(rel(sol.volume, ex.volume) < 1e-2, "V {} vs {}", sol.volume, ex.volume);
@@ -410,7 +410,7 @@ fn real_bridge_stability_verdict_matches_the_exact_engine() {
     let opts = EvolverOptions { max_refinements: 3, tol: 1e-2, ..Default::default() };
     for v in [0.003, 0.05] {
         let scene = Scene::two_beads(0.1, THETA, Control::Volume(v)).unwrap();
-        let predicted = trimer::stability::axisym_predicted_index(&exact(0.1, Control::Volume(v)));
+        let predicted = trimer::evolver::stability::axisym_predicted_index(&exact(0.1, Control::Volume(v)));
         let sol = solve(&scene, &opts, &runner()).unwrap();
         eprintln!("V {v}: index {} (lowest {}), fixed P index {} (lowest {}), {:.1} s", sol.details["hessian_index"], sol.details["lowest_eigenvalue"], sol.details["pressure_hessian_index"], sol.details["pressure_lowest_eigenvalue"], sol.wall_s);
         check_volume_verdict(&sol, predicted);

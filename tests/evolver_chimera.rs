@@ -5,10 +5,10 @@
 use std::path::PathBuf;
 
 use trimer::axisym::{solve_bridge, Branch};
-use trimer::datafile::chimera::ChimeraSettings;
-use trimer::driver::chimera::{chimera_flow, ChimeraFlow, ChimeraOutcome, NECK_CLOSED};
-use trimer::driver::EvolverOptions;
-use trimer::runner::{EvolverRunner, Precision, ProcessRunner, ReplayRunner};
+use trimer::evolver::chimera::datafile::ChimeraSettings;
+use trimer::evolver::chimera::{chimera_flow, ChimeraFlow, ChimeraOutcome, NECK_CLOSED};
+use trimer::evolver::EvolverOptions;
+use trimer::evolver::runner::{EvolverRunner, Precision, ProcessRunner, ReplayRunner};
 use trimer::{Control, Gaps3, Morphology, Scene};
 
 fn scene(s12: f64, v: f64) -> Scene {
@@ -194,7 +194,7 @@ fn acceptance_chimera_solve_two_levels() {
     let runner = ProcessRunner::locate(None, Precision::Double, keep).expect("evolver installed");
     // level 1 (8192 facets, 20 blocks, probe) can outlast the default 10 min on the loaded machine
     let opts = EvolverOptions { timeout: std::time::Duration::from_secs(1800), ..EvolverOptions::default() };
-    let sol = trimer::driver::solve(&scene(CASES[0].s12, CASES[0].v), &opts, &runner).unwrap();
+    let sol = trimer::evolver::solve(&scene(CASES[0].s12, CASES[0].v), &opts, &runner).unwrap();
     check_solve(&sol);
 }
 
@@ -202,7 +202,7 @@ fn acceptance_chimera_solve_two_levels() {
 #[test]
 fn chimera_solve_replay() {
     let replay = ReplayRunner::new(dir(SOLVE_DIR)).unwrap();
-    let sol = trimer::driver::solve(&scene(CASES[0].s12, CASES[0].v), &EvolverOptions::default(), &replay).unwrap();
+    let sol = trimer::evolver::solve(&scene(CASES[0].s12, CASES[0].v), &EvolverOptions::default(), &replay).unwrap();
     check_solve(&sol);
 }
 
@@ -227,7 +227,7 @@ fn pressure_run(volume_run: &ChimeraFlow, runner: &dyn EvolverRunner) -> Chimera
 /// within level 0's error (the recorded two-level differences), stays a
 /// chimera and is of index 0 in the pressure ensemble.
 fn check_pressure(pr: &ChimeraFlow, vr: &ChimeraFlow) {
-    let solve = trimer::driver::solve(&scene(CASES[0].s12, CASES[0].v), &EvolverOptions::default(), &ReplayRunner::new(dir(SOLVE_DIR)).unwrap()).unwrap();
+    let solve = trimer::evolver::solve(&scene(CASES[0].s12, CASES[0].v), &EvolverOptions::default(), &ReplayRunner::new(dir(SOLVE_DIR)).unwrap()).unwrap();
     // the claimed force error of the level (largest level difference of F12, F13)
     let claim = solve.error_estimate * solve.f12.abs().max(solve.f13.unwrap().abs());
     let (e12, e13) = (claim, claim);
@@ -241,7 +241,7 @@ fn check_pressure(pr: &ChimeraFlow, vr: &ChimeraFlow) {
     assert!((pr.volume - vr.volume).abs() < e_v.abs(), "V {} vs {} (level error {e_v:e})", pr.volume, vr.volume);
     assert!((a.f12 - b.f12).abs() < e12 && (a.f13.unwrap() - b.f13.unwrap()).abs() < e13);
     let st = pr.stability.as_ref().unwrap();
-    assert_eq!(st.ensemble, trimer::stability::Ensemble::Pressure);
+    assert_eq!(st.ensemble, trimer::evolver::stability::Ensemble::Pressure);
     assert_eq!(st.index, 0, "{st:?}");
 }
 
@@ -275,14 +275,14 @@ fn caps_overlap_detects_crossed_contact_lines() {
     let (s12, v) = (CASES[0].s12, CASES[0].v);
     let text = std::fs::read_to_string(dir(CASES[0].name).join("chimera_flow/chimera_flow.dmp")).unwrap();
     let sc = scene(s12, v);
-    let model = trimer::datafile::chimera::ChimeraModel::new(&sc).unwrap();
-    let mesh = trimer::dump::parse_dump(&text).unwrap();
-    assert!(!trimer::driver::chimera::caps_overlap(&mesh, &model).unwrap());
+    let model = trimer::evolver::chimera::datafile::ChimeraModel::new(&sc).unwrap();
+    let mesh = trimer::evolver::dump::parse_dump(&text).unwrap();
+    assert!(!trimer::evolver::chimera::caps_overlap(&mesh, &model).unwrap());
     let mut turned = mesh.clone();
     let c = sc.beads[1].center;
     let rot = nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::z_axis(), -40f64.to_radians());
-    for vtx in turned.vertices.iter_mut().filter(|v| v.constraints.contains(&trimer::datafile::chimera::CON_GAP_CAP)) {
+    for vtx in turned.vertices.iter_mut().filter(|v| v.constraints.contains(&trimer::evolver::chimera::datafile::CON_GAP_CAP)) {
         vtx.pos = c + rot * (vtx.pos - c);
     }
-    assert!(trimer::driver::chimera::caps_overlap(&turned, &model).unwrap());
+    assert!(trimer::evolver::chimera::caps_overlap(&turned, &model).unwrap());
 }

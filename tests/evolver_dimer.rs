@@ -5,10 +5,10 @@
 
 use std::path::PathBuf;
 
-use trimer::driver::EvolverOptions;
-use trimer::driver::dimer::{DimerOutcome, dimer_flow};
-use trimer::driver::three::ThreeSettings;
-use trimer::runner::{EvolverRunner, Precision, ProcessRunner};
+use trimer::evolver::EvolverOptions;
+use trimer::evolver::dimer::{DimerOutcome, dimer_flow};
+use trimer::evolver::trimer::ThreeSettings;
+use trimer::evolver::runner::{EvolverRunner, Precision, ProcessRunner};
 use trimer::{Control, Gaps3, Morphology, Scene};
 
 // --- Dimer window at s12 = 0 (issue 4) ---
@@ -67,7 +67,7 @@ fn acceptance_dimer_window_at_s12_0() {
 /// Replay of the recorded window runs (default suite).
 #[test]
 fn dimer_window_replay() {
-    check_dimer_window(|v| Box::new(trimer::runner::ReplayRunner::new(dimer_dir(v)).unwrap()));
+    check_dimer_window(|v| Box::new(trimer::evolver::runner::ReplayRunner::new(dimer_dir(v)).unwrap()));
 }
 
 fn solve_dir() -> PathBuf {
@@ -88,7 +88,7 @@ fn solve_dir() -> PathBuf {
 fn check_dimer_solve(runner: &dyn EvolverRunner) {
     // About 5 min of CPU; the 10 min default timeout is too short on a loaded machine.
     let opts = EvolverOptions { timeout: std::time::Duration::from_secs(2400), ..EvolverOptions::default() };
-    let sol = trimer::driver::solve(&dimer_scene(0.13), &opts, runner).unwrap();
+    let sol = trimer::evolver::solve(&dimer_scene(0.13), &opts, runner).unwrap();
     eprintln!("{}", serde_json::to_string(&sol).unwrap());
     assert_eq!(sol.morphology, Morphology::Dimer);
     assert!(sol.converged, "{:?}", sol.termination);
@@ -147,7 +147,7 @@ fn acceptance_dimer_solve_newton_levels() {
 /// `solve --morphology dimer` on the recorded V = 0.13 run (default suite).
 #[test]
 fn dimer_solve_replay() {
-    check_dimer_solve(&trimer::runner::ReplayRunner::new(solve_dir()).unwrap());
+    check_dimer_solve(&trimer::evolver::runner::ReplayRunner::new(solve_dir()).unwrap());
 }
 
 /// The replays above are only meaningful if the recordings are of the jobs
@@ -155,7 +155,7 @@ fn dimer_solve_replay() {
 /// the recorded `.fe`/`.cmd` of every dimer fixture equal the generated ones.
 #[test]
 fn dimer_recordings_are_the_generated_jobs() {
-    use trimer::driver::dimer::{flow_job, solve_job};
+    use trimer::evolver::dimer::{flow_job, solve_job};
     let opts = EvolverOptions::default();
     let mut jobs = Vec::new();
     for (v, _, blocks) in DIMER_WINDOW {

@@ -4,9 +4,9 @@
 use std::path::PathBuf;
 
 use trimer::solution::Termination;
-use trimer::driver::EvolverOptions;
-use trimer::driver::three::{ThreeSettings, energy_route, run_levels};
-use trimer::runner::{EvolverRunner, Precision, ProcessRunner};
+use trimer::evolver::EvolverOptions;
+use trimer::evolver::trimer::{ThreeSettings, energy_route, run_levels};
+use trimer::evolver::runner::{EvolverRunner, Precision, ProcessRunner};
 use trimer::{Control, Gaps3, Morphology, Scene};
 
 fn runner() -> ProcessRunner {
@@ -45,8 +45,8 @@ fn trimer_reference_levels_print() {
     let opts = EvolverOptions::default();
     let levels: u32 = std::env::var("LEV").map(|s| s.parse().unwrap()).unwrap_or(2);
     let model = match std::env::var("MODEL").as_deref() {
-        Ok("half") => Some(trimer::datafile::three::ModelKind::Half),
-        Ok("full") => Some(trimer::datafile::three::ModelKind::Full),
+        Ok("half") => Some(trimer::evolver::trimer::datafile::ModelKind::Half),
+        Ok("full") => Some(trimer::evolver::trimer::datafile::ModelKind::Full),
         _ => None,
     };
     let mut set = ThreeSettings { levels, model, ..ThreeSettings::for_scene(&scene) };
@@ -78,7 +78,7 @@ fn trimer_reference_levels_print() {
     for st in &run.stages {
         eprintln!("   stage {:?}", st);
     }
-    let est = trimer::driver::three::force_estimates(&run.levels);
+    let est = trimer::evolver::trimer::force_estimates(&run.levels);
     eprintln!("estimate F12 {:?}\n         F13 {:?}\n rel {:.2e}", est.f12, est.f13, est.rel_error);
     if std::env::var("ER").is_ok() {
         for l in &run.levels {
@@ -98,7 +98,7 @@ fn trimer_solve_print() {
     let scene = reference(Control::Volume(0.2));
     let levels: u32 = std::env::var("LEV").map(|s| s.parse().unwrap()).unwrap_or(1);
     let opts = EvolverOptions { max_refinements: levels, check_energy: true, ..EvolverOptions::default() };
-    let sol = trimer::driver::solve(&scene, &opts, &runner()).unwrap();
+    let sol = trimer::evolver::solve(&scene, &opts, &runner()).unwrap();
     println!("{}", trimer::report::json(&sol));
 }
 
@@ -109,10 +109,10 @@ fn trimer_solve_print() {
 #[test]
 fn trimer_replay_reference() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three/trimer_L1");
-    let replay = trimer::runner::ReplayRunner::new(dir).unwrap();
+    let replay = trimer::evolver::runner::ReplayRunner::new(dir).unwrap();
     let scene = reference(Control::Volume(0.2));
     let opts = EvolverOptions { max_refinements: 1, check_energy: true, ..EvolverOptions::default() };
-    let sol = trimer::driver::solve(&scene, &opts, &replay).unwrap();
+    let sol = trimer::evolver::solve(&scene, &opts, &replay).unwrap();
     assert_eq!(sol.morphology, Morphology::Trimer);
     assert!((sol.volume - 0.2).abs() < 1e-9, "volume {}", sol.volume);
     let (f12, f13, f23) = (sol.f12, sol.f13.unwrap(), sol.f23.unwrap());
@@ -149,7 +149,7 @@ fn trimer_replay_reference() {
     assert!(d > y3 - 1.0 && d < 1.2, "d {d}");
     let h = sol.details["h"].as_f64().unwrap();
     assert!(h > 0.0 && h < 1.0, "h {h}");
-    // Stability from `crate::stability` (fixed V, special normal, L2 metric):
+    // Stability from `crate::evolver::stability` (fixed V, special normal, L2 metric):
     // the quarter sees only mirror-symmetric modes.
     assert_eq!(sol.details["stable"], serde_json::json!(true));
     assert_eq!(sol.details["hessian_index"], serde_json::json!(0));
@@ -183,10 +183,10 @@ fn trimer_replay_reference() {
 #[test]
 fn trimer_replay_tol_stops_after_two_levels() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three/trimer_tol");
-    let replay = trimer::runner::ReplayRunner::new(dir).unwrap();
+    let replay = trimer::evolver::runner::ReplayRunner::new(dir).unwrap();
     let scene = reference(Control::Volume(0.2));
     let opts = EvolverOptions { max_refinements: 3, tol: 2e-3, ..EvolverOptions::default() };
-    let sol = trimer::driver::solve(&scene, &opts, &replay).unwrap();
+    let sol = trimer::evolver::solve(&scene, &opts, &replay).unwrap();
     assert_eq!(sol.refinements, Some(1));
     assert_eq!(sol.termination, Termination::ToleranceReached);
     assert!(sol.converged && sol.error_estimate <= 1e-3 && sol.error_estimate > 5e-4, "{}", sol.error_estimate);
@@ -197,7 +197,7 @@ fn trimer_replay_tol_stops_after_two_levels() {
     assert!((sol.f12 - 3.9017313228753987).abs() < 1e-9 && (sol.f13.unwrap() - 6.0288508031501244).abs() < 1e-9, "{} {:?}", sol.f12, sol.f13);
 }
 
-fn levels_run(scene: &Scene, levels: u32, model: Option<trimer::datafile::three::ModelKind>) -> trimer::driver::three::ThreeRun {
+fn levels_run(scene: &Scene, levels: u32, model: Option<trimer::evolver::trimer::datafile::ModelKind>) -> trimer::evolver::trimer::ThreeRun {
     let set = ThreeSettings { levels, model, ..ThreeSettings::default() };
     run_levels(scene, &EvolverOptions::default(), &set, &runner()).unwrap()
 }
@@ -218,7 +218,7 @@ fn acceptance_pressure_control_gives_back_volume_and_forces() {
     eprintln!("pressure run: V {} P {} E {} F12 {} F13 {:?} issues {:?}", lp.volume, lp.pressure, lp.energy, lp.analysis.pairs.f12, lp.analysis.pairs.f13, lp.issues);
     assert!((lp.volume - 0.2).abs() < 1e-3 * 0.2, "V {}", lp.volume);
     assert!((lp.energy - lv.energy).abs() < 1e-3 * lv.energy.abs(), "E {} {}", lp.energy, lv.energy);
-    let f13 = |r: &trimer::driver::three::ThreeRun, k: usize| r.levels[k].analysis.pairs.f13.unwrap();
+    let f13 = |r: &trimer::evolver::trimer::ThreeRun, k: usize| r.levels[k].analysis.pairs.f13.unwrap();
     let tol12 = (1e-3 * lv.analysis.pairs.f12).max((vrun.levels[1].analysis.pairs.f12 - vrun.levels[0].analysis.pairs.f12).abs());
     let tol13 = (1e-3 * f13(&vrun, 1)).max((f13(&vrun, 1) - f13(&vrun, 0)).abs());
     assert!((lp.analysis.pairs.f12 - lv.analysis.pairs.f12).abs() < tol12, "F12 {} {}", lp.analysis.pairs.f12, lv.analysis.pairs.f12);
@@ -235,7 +235,7 @@ fn acceptance_pressure_control_gives_back_volume_and_forces() {
 #[test]
 #[ignore]
 fn acceptance_reference_trimer_forces_agree_with_energy_route() {
-    use trimer::driver::three::{CONTACT_LINE_RATIO, VIRTUAL_WORK_RATIO, richardson};
+    use trimer::evolver::trimer::{CONTACT_LINE_RATIO, VIRTUAL_WORK_RATIO, richardson};
     let scene = reference(Control::Volume(0.2));
     let levels: u32 = std::env::var("LEV").map(|s| s.parse().unwrap()).unwrap_or(3);
     let set = ThreeSettings { levels, eigen: false, ..ThreeSettings::default() };
@@ -251,7 +251,7 @@ fn acceptance_reference_trimer_forces_agree_with_energy_route() {
         e12.push(er.f12);
         edy.push(er.de_dy3);
     }
-    let col = |f: &dyn Fn(&trimer::driver::three::Level) -> f64| -> Vec<f64> { run.levels.iter().map(f).collect() };
+    let col = |f: &dyn Fn(&trimer::evolver::trimer::Level) -> f64| -> Vec<f64> { run.levels.iter().map(f).collect() };
     let c12 = richardson(&col(&|l| l.analysis.pairs.f12), CONTACT_LINE_RATIO);
     let c3y = richardson(&col(&|l| -l.analysis.forces[2].y), CONTACT_LINE_RATIO);
     let c13 = richardson(&col(&|l| l.analysis.pairs.f13.unwrap()), CONTACT_LINE_RATIO);
@@ -283,7 +283,7 @@ fn acceptance_reference_trimer_forces_agree_with_energy_route() {
 fn acceptance_two_level_claim_covers_the_reference() {
     let scene = reference(Control::Volume(0.2));
     let opts = EvolverOptions { max_refinements: 1, ..EvolverOptions::default() };
-    let sol = trimer::driver::solve(&scene, &opts, &runner()).unwrap();
+    let sol = trimer::evolver::solve(&scene, &opts, &runner()).unwrap();
     let (e12, e13) = (sol.details["F12_error"].as_f64().unwrap(), sol.details["F13_error"].as_f64().unwrap());
     eprintln!("levels 0-1: F12 {} +- {e12:.2e} (ref {REF_F12} +- {REF_F12_ERR:.1e}), F13 {} +- {e13:.2e} (ref {REF_F13} +- {REF_F13_ERR:.1e}); error_estimate {:.2e}", sol.f12, sol.f13.unwrap(), sol.error_estimate);
     assert!((sol.f12 - REF_F12).abs() + REF_F12_ERR <= e12, "F12 {} +- {e12}", sol.f12);
@@ -303,7 +303,7 @@ fn acceptance_two_level_claim_covers_the_reference() {
 #[test]
 #[ignore]
 fn acceptance_bounded_two_level_claim_covers_finer_levels() {
-    use trimer::driver::three::{VIRTUAL_WORK_RATIO, VIRTUAL_WORK_RATIO_BOUNDS, richardson, richardson_bounded};
+    use trimer::evolver::trimer::{VIRTUAL_WORK_RATIO, VIRTUAL_WORK_RATIO_BOUNDS, richardson, richardson_bounded};
     let mut failures = Vec::new();
     for (v, s12) in [(0.25, 0.15), (0.2, 0.05)] {
         let scene = Scene::three_beads(Gaps3 { s12, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(v), Morphology::Trimer).unwrap();
@@ -341,7 +341,7 @@ fn acceptance_bounded_two_level_claim_covers_finer_levels() {
 fn acceptance_tol_stops_refinement_at_the_first_level_that_meets_it() {
     let scene = reference(Control::Volume(0.2));
     let opts = EvolverOptions { max_refinements: 3, tol: 5e-4, ..EvolverOptions::default() };
-    let sol = trimer::driver::solve(&scene, &opts, &runner()).unwrap();
+    let sol = trimer::evolver::solve(&scene, &opts, &runner()).unwrap();
     let (e12, e13) = (sol.details["F12_error"].as_f64().unwrap(), sol.details["F13_error"].as_f64().unwrap());
     eprintln!("F12 {} +- {e12:.2e}, F13 {:?} +- {e13:.2e}, error_estimate {:.2e}, level {:?}, cpu {} s, wall {:.1} s, stable {}", sol.f12, sol.f13, sol.error_estimate, sol.refinements, sol.details["cpu_s"], sol.wall_s, sol.details["stable"]);
     assert_eq!(sol.refinements, Some(2));
@@ -364,7 +364,7 @@ fn acceptance_tol_stops_refinement_at_the_first_level_that_meets_it() {
 #[test]
 #[ignore]
 fn acceptance_quarter_and_half_model_agree() {
-    use trimer::datafile::three::{ASYM_PRE_NEWTON_BLOCKS, ModelKind};
+    use trimer::evolver::trimer::datafile::{ASYM_PRE_NEWTON_BLOCKS, ModelKind};
     let scene = reference(Control::Volume(0.2));
     let r = runner();
     let opts = EvolverOptions::default();
@@ -393,8 +393,8 @@ fn acceptance_quarter_and_half_model_agree() {
 /// quarter model's script is unchanged (no such line). No evolver run.
 #[test]
 fn asymmetric_models_groom_before_first_newton() {
-    use trimer::datafile::three::{ASYM_PRE_NEWTON_BLOCKS, ModelKind};
-    use trimer::driver::three::build_job;
+    use trimer::evolver::trimer::datafile::{ASYM_PRE_NEWTON_BLOCKS, ModelKind};
+    use trimer::evolver::trimer::build_job;
     let scene = reference(Control::Volume(0.2));
     let line = format!("relax({ASYM_PRE_NEWTON_BLOCKS}); w ");
     for (kind, expect) in [(ModelKind::Quarter, false), (ModelKind::Half, true), (ModelKind::Full, true)] {
@@ -413,7 +413,7 @@ fn asymmetric_models_groom_before_first_newton() {
 #[test]
 #[ignore]
 fn acceptance_quarter_and_full_model_agree() {
-    use trimer::datafile::three::{ASYM_PRE_NEWTON_BLOCKS, ModelKind};
+    use trimer::evolver::trimer::datafile::{ASYM_PRE_NEWTON_BLOCKS, ModelKind};
     let scene = reference(Control::Volume(0.2));
     let (r, opts) = (runner(), EvolverOptions::default());
     // The quarter takes the full model's relaxation path (the same pre-Newton
@@ -438,8 +438,8 @@ fn acceptance_quarter_and_full_model_agree() {
 /// each model. Real evolver, about a second.
 #[test]
 fn start_volume_and_wetted_area_agree_with_independent_quadrature() {
-    use trimer::datafile::three::{DatafileSpec, ModelKind, ThreeModel, TrimerStart, check_start, datafile, trimer_start};
-    use trimer::runner::EvolverJob;
+    use trimer::evolver::trimer::datafile::{DatafileSpec, ModelKind, ThreeModel, TrimerStart, check_start, datafile, trimer_start};
+    use trimer::evolver::runner::EvolverJob;
     let scene = reference(Control::Volume(0.2));
     let r = runner();
     for kind in [ModelKind::Quarter, ModelKind::Half, ModelKind::Full] {
@@ -455,7 +455,7 @@ fn start_volume_and_wetted_area_agree_with_independent_quadrature() {
             let script = "printf \"TRIMER vol %.17g\\n\", body[1].volume;\nprintf \"TRIMER energy %.17g\\n\", total_energy;\nprintf \"TRIMER area %.17g\\n\", total_area;\nquit 0\n";
             let job = EvolverJob { name: "start".into(), datafile: fe, script: script.into(), outputs: vec![], timeout: std::time::Duration::from_secs(60) };
             let run = r.run(&job).unwrap();
-            let res = trimer::dump::parse_results(&run.log).unwrap();
+            let res = trimer::evolver::dump::parse_results(&run.log).unwrap();
             let vol = res.get("vol").unwrap();
             // Wetted area from evolver's energy: E = A_lv - cos(theta) A_wet.
             let wet = (res.get("area").unwrap() - res.get("energy").unwrap()) / theta.to_radians().cos();
@@ -477,7 +477,7 @@ fn start_volume_and_wetted_area_agree_with_independent_quadrature() {
 #[test]
 #[ignore]
 fn analyse_dumps_print() {
-    use trimer::datafile::three::{ModelKind, ThreeModel};
+    use trimer::evolver::trimer::datafile::{ModelKind, ThreeModel};
     let Ok(dir) = std::env::var("DUMPS") else { return };
     let scene = reference(Control::Volume(0.2));
     let model = ThreeModel::new(&scene, ModelKind::Quarter).unwrap();
@@ -485,9 +485,9 @@ fn analyse_dumps_print() {
     names.sort();
     for p in names {
         let text = std::fs::read_to_string(&p).unwrap();
-        let mesh = trimer::dump::parse_dump(&text).unwrap();
+        let mesh = trimer::evolver::dump::parse_dump(&text).unwrap();
         let pressure = mesh.bodies[0].pressure.unwrap();
-        let a = trimer::driver::three::analyse_level(&model, scene.theta0(), pressure, &text).unwrap();
+        let a = trimer::evolver::trimer::analyse_level(&model, scene.theta0(), pressure, &text).unwrap();
         eprintln!(
             "{} facets {} P {:.6} F12 cl {:.6} vw {:.6} F13 cl {:.6} vw {:.6} F3y cl {:.6} vw {:.6}",
             p.file_name().unwrap().to_string_lossy(), a.facets, pressure, a.pairs.f12, a.vw_pairs.f12, a.pairs.f13.unwrap(), a.vw_pairs.f13.unwrap(), a.forces[2].y, a.vw_forces[2].y
@@ -504,7 +504,7 @@ fn analyse_dumps_print() {
 #[test]
 #[ignore]
 fn contact_line_force_by_angle_print() {
-    use trimer::datafile::three::{ModelKind, ThreeModel};
+    use trimer::evolver::trimer::datafile::{ModelKind, ThreeModel};
     use trimer::forces::{Mirror, contact_edges, line_forces, reassemble};
     let Ok(dir) = std::env::var("DUMPS") else { return };
     let scene = reference(Control::Volume(0.2));
@@ -516,7 +516,7 @@ fn contact_line_force_by_angle_print() {
     for k in 0..6 {
         let p = std::path::Path::new(&dir).join(format!("three_L{k}.dmp"));
         let Ok(text) = std::fs::read_to_string(&p) else { break };
-        let mesh = trimer::dump::parse_dump(&text).unwrap();
+        let mesh = trimer::evolver::dump::parse_dump(&text).unwrap();
         let pressure = mesh.bodies[0].pressure.unwrap();
         let edges = contact_edges(&mesh, &map, &model.beads).unwrap();
         let full = reassemble(&edges, &[Mirror::z0(), Mirror::x0()], &model.beads).unwrap();
@@ -546,7 +546,7 @@ fn contact_line_force_by_angle_print() {
 #[test]
 #[ignore]
 fn energy_route_dump_print() {
-    use trimer::datafile::three::{ModelKind, ThreeModel};
+    use trimer::evolver::trimer::datafile::{ModelKind, ThreeModel};
     let Ok(path) = std::env::var("DUMP") else { return };
     let scene = reference(Control::Volume(0.2));
     let model = ThreeModel::new(&scene, ModelKind::Quarter).unwrap();
@@ -555,7 +555,7 @@ fn energy_route_dump_print() {
     let ds: f64 = std::env::var("DS").map(|s| s.parse().unwrap()).unwrap_or(set.energy_step(level));
     let dump = std::fs::read_to_string(path).unwrap();
     let t = std::time::Instant::now();
-    let er = trimer::driver::three::energy_route_dump(&scene, &model, level, &dump, ds, &set, &EvolverOptions::default(), &runner()).unwrap();
+    let er = trimer::evolver::trimer::energy_route_dump(&scene, &model, level, &dump, ds, &set, &EvolverOptions::default(), &runner()).unwrap();
     eprintln!("L{level} energy route {er:?} ({:.1} s)", t.elapsed().as_secs_f64());
 }
 
@@ -565,7 +565,7 @@ fn energy_route_dump_print() {
 /// count. No evolver run.
 #[test]
 fn refined_levels_groom_first_only_in_pressure_control() {
-    use trimer::driver::three::build_job;
+    use trimer::evolver::trimer::build_job;
     let opts = EvolverOptions::default();
     let set = ThreeSettings { levels: 2, ..ThreeSettings::default() };
     let v = build_job(&reference(Control::Volume(0.2)), &opts, &set).unwrap().script;

@@ -1,6 +1,6 @@
 //! Three separate pendular bridges in Surface Evolver (one datafile, one body
 //! of all bridge facets, so evolver redistributes the liquid) against the
-//! exact axisymmetric three-bridge engine (`trimer::bridges::solve`): the start
+//! exact axisymmetric three-bridge engine (`trimer::axisym::bridges::solve`): the start
 //! surface's volume in evolver against the generator's, a quick coarse real
 //! run in the default suite compared within the error it claims, and the
 //! issue-4 acceptance runs (#[ignore]) at the paper's reference scene
@@ -11,11 +11,11 @@
 use std::time::Duration;
 
 use trimer::axisym::Branch;
-use trimer::bridges::{solve as exact_solve, ThreeBridges};
-use trimer::datafile::three_bridges::{datafile, Model};
-use trimer::driver::three_bridges::{run_levels, solve, ThreeBridgesRun};
-use trimer::driver::EvolverOptions;
-use trimer::runner::{EvolverJob, EvolverRunner, FnRunner, Precision, ProcessRunner, ReplayRunner};
+use trimer::axisym::bridges::{solve as exact_solve, ThreeBridges};
+use trimer::evolver::bridges::datafile::{datafile, Model};
+use trimer::evolver::bridges::{run_levels, solve, ThreeBridgesRun};
+use trimer::evolver::EvolverOptions;
+use trimer::evolver::runner::{EvolverJob, EvolverRunner, FnRunner, Precision, ProcessRunner, ReplayRunner};
 use trimer::scene::{Gaps3, Morphology};
 use trimer::{Control, Scene};
 
@@ -87,7 +87,7 @@ fn evolver_start_volume_matches_the_generator() {
             outputs: vec![],
             timeout: Duration::from_secs(60),
         };
-        let res = trimer::dump::parse_results(&r.run(&job).unwrap().log).unwrap();
+        let res = trimer::evolver::dump::parse_results(&r.run(&job).unwrap().log).unwrap();
         let v = res.get("volume").unwrap();
         assert!(rel(v, df.start_volume) < 1e-5, "{model:?}: evolver {v}, generator {}", df.start_volume);
     }
@@ -216,7 +216,7 @@ fn record_fixture() {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let r = ProcessRunner::locate(None, Precision::Double, Some(dir.clone())).unwrap();
-    let (_, sc) = trimer::driver::three_bridges::reference_scene().unwrap();
+    let (_, sc) = trimer::evolver::bridges::reference_scene().unwrap();
     solve(&sc, &reference_opts(), &r).unwrap();
 }
 
@@ -225,9 +225,9 @@ fn record_fixture() {
 /// the generated job equal to the recorded one (the recording is current).
 #[test]
 fn replay_of_a_recorded_run_fills_the_contract() {
-    let (_, sc) = trimer::driver::three_bridges::reference_scene().unwrap();
+    let (_, sc) = trimer::evolver::bridges::reference_scene().unwrap();
     let rec = recorded().join("bridges3/bridges3.fe");
-    let job = trimer::driver::three_bridges::build_job(&sc, &reference_opts()).unwrap();
+    let job = trimer::evolver::bridges::build_job(&sc, &reference_opts()).unwrap();
     assert_eq!(std::fs::read_to_string(rec).unwrap(), job.datafile, "the recording is stale: re-record with record_fixture");
     let s = solve(&sc, &reference_opts(), &ReplayRunner::new(recorded()).unwrap()).unwrap();
     let j = serde_json::to_value(&s).unwrap();
@@ -268,7 +268,7 @@ impl StableDetail for trimer::solution::Solution {
 /// drifted is an error.
 #[test]
 fn doctored_replays_are_reported() {
-    let (_, sc) = trimer::driver::three_bridges::reference_scene().unwrap();
+    let (_, sc) = trimer::evolver::bridges::reference_scene().unwrap();
     let edit = |from: &'static str, to: &'static str| {
         let replay = ReplayRunner::new(recorded()).unwrap();
         FnRunner::new(move |job: &EvolverJob| {
@@ -296,8 +296,8 @@ fn doctored_replays_are_reported() {
 /// driver (what `trimer solve --gaps s12,s13,s23 --morphology bridges` runs).
 #[test]
 fn engine_entry_point_dispatches_bridges_here() {
-    let (_, sc) = trimer::driver::three_bridges::reference_scene().unwrap();
-    let s = trimer::driver::solve(&sc, &reference_opts(), &ReplayRunner::new(recorded()).unwrap()).unwrap();
+    let (_, sc) = trimer::evolver::bridges::reference_scene().unwrap();
+    let s = trimer::evolver::solve(&sc, &reference_opts(), &ReplayRunner::new(recorded()).unwrap()).unwrap();
     assert_eq!(s.morphology, Morphology::Bridges);
     assert_eq!(s.details["model"], "quarter");
     assert!(s.f13.is_some() && s.f23.is_some());

@@ -9,10 +9,10 @@
 use std::cell::RefCell;
 use std::path::PathBuf;
 
-use trimer::driver::EvolverOptions;
-use trimer::driver::three::{ThreeSettings, run_levels};
+use trimer::evolver::EvolverOptions;
+use trimer::evolver::trimer::{ThreeSettings, run_levels};
 use trimer::error::TrimerError;
-use trimer::runner::{EvolverJob, EvolverRunner, FnRunner, Precision, ProcessRunner, ReplayRunner};
+use trimer::evolver::runner::{EvolverJob, EvolverRunner, FnRunner, Precision, ProcessRunner, ReplayRunner};
 use trimer::{Control, Gaps3, Morphology, Scene};
 
 fn scene(v: f64, s12: f64) -> Scene {
@@ -129,7 +129,7 @@ fn absurd_level_numbers_are_a_blow_up() {
     let names = RefCell::new(Vec::new());
     let runner = FnRunner::new(|job: &EvolverJob| {
         names.borrow_mut().push(job.name.clone());
-        Ok(trimer::runner::EvolverRun {
+        Ok(trimer::evolver::runner::EvolverRun {
             log: "TRIMER level 0 5994187502811.4443 6088455363.9595385 3.57 5.93 1.2e-4 1536 10 3.3e12 1.8e13 1 0 0 11.9\nTRIMER done 1\n".into(),
             ..Default::default()
         })
@@ -155,7 +155,7 @@ fn trimer_v012_unstable_newton_first_level_is_redone() {
     let keep = std::env::var_os("TRIMER_KEEP").map(PathBuf::from);
     let runner = ProcessRunner::locate(None, Precision::Double, keep).expect("evolver installed");
     let sc = scene(0.12, 0.1);
-    let sol = trimer::driver::three::solve(&sc, &EvolverOptions { max_refinements: 1, ..Default::default() }, &runner).unwrap();
+    let sol = trimer::evolver::trimer::solve(&sc, &EvolverOptions { max_refinements: 1, ..Default::default() }, &runner).unwrap();
     let levels = sol.details["levels"].as_array().unwrap().clone();
     eprintln!("stable {:?} lowest {:?} F12 {} F13 {:?} P {} E {}; level 1: {}", sol.details.get("stable"), sol.details.get("lowest_eigenvalue"), sol.f12, sol.f13, sol.pressure, sol.energy, levels[1]);
     assert_eq!(sol.details.get("stable"), Some(&serde_json::json!(true)), "{:?}", sol.details);

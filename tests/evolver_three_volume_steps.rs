@@ -9,10 +9,10 @@
 
 use std::path::PathBuf;
 
-use trimer::datafile::three::{GAP_STEP, VOLUME_STEP, VOLUME_STEP_REL, volume_step_targets};
-use trimer::driver::EvolverOptions;
-use trimer::driver::three::{TRIMER_VOLUME_ANCHOR, ThreeSettings, build_job, run_levels};
-use trimer::runner::{Precision, ProcessRunner};
+use trimer::evolver::trimer::datafile::{GAP_STEP, VOLUME_STEP, VOLUME_STEP_REL, volume_step_targets};
+use trimer::evolver::EvolverOptions;
+use trimer::evolver::trimer::{TRIMER_VOLUME_ANCHOR, ThreeSettings, build_job, run_levels};
+use trimer::evolver::runner::{Precision, ProcessRunner};
 use trimer::{Control, Gaps3, Morphology, Scene};
 
 fn scene(v: f64) -> Scene {
@@ -166,7 +166,7 @@ fn volume_step_lands_on_the_direct_continuation_state() {
 fn trimer_far_below_the_anchor_converges() {
     let sc = scene(0.15);
     let opts = EvolverOptions { max_refinements: 1, ..EvolverOptions::default() };
-    let sol = trimer::driver::solve(&sc, &opts, &runner()).expect("V = 0.15 solves");
+    let sol = trimer::evolver::solve(&sc, &opts, &runner()).expect("V = 0.15 solves");
     eprintln!("{}", serde_json::to_string(&sol).unwrap());
     assert_eq!(sol.morphology, Morphology::Trimer);
     assert!(sol.converged, "{sol:?}");
@@ -196,7 +196,7 @@ fn burst_below_the_branch_end_is_a_typed_no_solution() {
     let recorded = std::fs::read_to_string(dir.join("three/three.cmd")).unwrap();
     let job = build_job(&sc, &EvolverOptions::default(), &ThreeSettings { levels: 0, eigen: false, ..set.clone() }).unwrap();
     assert_eq!(job.script, recorded, "the recording is stale: re-record it");
-    let runner = trimer::runner::ReplayRunner::new(&dir).unwrap();
+    let runner = trimer::evolver::runner::ReplayRunner::new(&dir).unwrap();
     match run_levels(&sc, &EvolverOptions::default(), &set, &runner) {
         Err(trimer::error::TrimerError::NoSolution(m)) => {
             assert!(m.contains("bursts") && m.contains("lamella closed") && m.contains("V = 0.09471") && m.contains("V = 0.09282"), "{m}");
@@ -218,7 +218,7 @@ fn burst_below_the_branch_end_is_a_typed_no_solution() {
 fn touching_trimer_has_equal_pair_forces() {
     let sc = Scene::three_beads(Gaps3 { s12: 0.0, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.2), Morphology::Trimer).unwrap();
     let opts = EvolverOptions { max_refinements: 1, timeout: std::time::Duration::from_secs(2400), ..EvolverOptions::default() };
-    let sol = trimer::driver::solve(&sc, &opts, &runner()).expect("s12 = 0 solves");
+    let sol = trimer::evolver::solve(&sc, &opts, &runner()).expect("s12 = 0 solves");
     eprintln!("{}", serde_json::to_string(&sol).unwrap());
     assert_eq!(sol.morphology, Morphology::Trimer);
     let (f12, f13, f23) = (sol.f12, sol.f13.unwrap(), sol.f23.unwrap());
@@ -238,10 +238,10 @@ fn touching_trimer_has_equal_pair_forces() {
 fn pressure_control_away_from_the_anchor_gives_back_volume_and_forces() {
     let opts = EvolverOptions { max_refinements: 1, timeout: std::time::Duration::from_secs(2400), ..EvolverOptions::default() };
     let r = runner();
-    let vsol = trimer::driver::solve(&scene(0.15), &opts, &r).expect("volume run");
+    let vsol = trimer::evolver::solve(&scene(0.15), &opts, &r).expect("volume run");
     let mut ps = scene(0.15);
     ps.control = Control::Pressure(vsol.pressure);
-    let psol = trimer::driver::solve(&ps, &opts, &r).expect("pressure run");
+    let psol = trimer::evolver::solve(&ps, &opts, &r).expect("pressure run");
     eprintln!("V: {}\nP: {}", serde_json::to_string(&vsol).unwrap(), serde_json::to_string(&psol).unwrap());
     assert_eq!(psol.morphology, Morphology::Trimer);
     assert!((psol.volume - 0.15).abs() < 1e-3 * 0.15, "V {} back for P {}", psol.volume, vsol.pressure);

@@ -14,7 +14,7 @@
 
 use std::path::Path;
 
-use trimer::driver::EvolverOptions;
+use trimer::evolver::EvolverOptions;
 
 /// Checks (or, with TRIMER_WRITE_FE=1, writes) fe/{stem}.fe and .cmd against
 /// the (datafile, script) that `make` generates.
@@ -39,7 +39,7 @@ fn check(stem: &str, make: impl Fn() -> (String, String)) {
 
 #[test]
 fn trimer_fe_files_match_the_generator() {
-    use trimer::driver::three::{ThreeSettings, build_job, reference_scenes};
+    use trimer::evolver::trimer::{ThreeSettings, build_job, reference_scenes};
     let opts = EvolverOptions::default();
     let set = ThreeSettings::default();
     for (stem, scene) in reference_scenes().unwrap() {
@@ -52,27 +52,27 @@ fn trimer_fe_files_match_the_generator() {
 
 #[test]
 fn dimer_fe_files_match_the_generator() {
-    let (stem, scene) = trimer::driver::dimer::reference_scene().unwrap();
+    let (stem, scene) = trimer::evolver::dimer::reference_scene().unwrap();
     check(&stem, || {
-        let j = trimer::driver::dimer::solve_job(&scene, &EvolverOptions::default()).unwrap();
+        let j = trimer::evolver::dimer::solve_job(&scene, &EvolverOptions::default()).unwrap();
         (j.datafile, j.script)
     });
 }
 
 #[test]
 fn bridges_fe_files_match_the_generator() {
-    let (stem, scene) = trimer::driver::three_bridges::reference_scene().unwrap();
+    let (stem, scene) = trimer::evolver::bridges::reference_scene().unwrap();
     check(&stem, || {
-        let j = trimer::driver::three_bridges::build_job(&scene, &EvolverOptions::default()).unwrap();
+        let j = trimer::evolver::bridges::build_job(&scene, &EvolverOptions::default()).unwrap();
         (j.datafile, j.script)
     });
 }
 
 #[test]
 fn chimera_fe_files_match_the_generator() {
-    let (stem, scene) = trimer::driver::chimera::reference_scene().unwrap();
+    let (stem, scene) = trimer::evolver::chimera::reference_scene().unwrap();
     check(&stem, || {
-        let j = trimer::driver::chimera::solve_job(&scene, &EvolverOptions::default()).unwrap();
+        let j = trimer::evolver::chimera::solve_job(&scene, &EvolverOptions::default()).unwrap();
         (j.datafile, j.script)
     });
 }

@@ -5,7 +5,7 @@
 use std::f64::consts::PI;
 
 use nalgebra::{Point3, Vector3};
-use trimer::dump::parse_dump;
+use trimer::evolver::dump::parse_dump;
 use trimer::forces::{
     ContactEdge, Mirror, bead_forces, bead_torques, check_closed, contact_edges, decompose, line_forces, net_force,
     reassemble, wetted_vector_areas,

@@ -7,8 +7,8 @@
 use std::path::{Path, PathBuf};
 
 use trimer::axisym::{solve_bridge, Branch};
-use trimer::datafile::bridge::BridgeModel;
-use trimer::dump::{parse_dump, parse_results};
+use trimer::evolver::bridge::datafile::BridgeModel;
+use trimer::evolver::dump::{parse_dump, parse_results};
 use trimer::forces::{decompose, virtual_work_forces, Mirror};
 use trimer::mesh::Mesh;
 use trimer::minimizer::{evaluate, minimize, stationarity, Model, Settings, Termination};
@@ -118,7 +118,7 @@ fn relaxed_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/minimizer/s0.1_v0.05")
 }
 
-fn relaxed(level: u32) -> (Mesh, trimer::dump::Results) {
+fn relaxed(level: u32) -> (Mesh, trimer::evolver::dump::Results) {
     let d = relaxed_dir();
     let mesh = parse_dump(&std::fs::read_to_string(d.join(format!("relaxed_L{level}.dmp"))).unwrap()).unwrap();
     let res = parse_results(&std::fs::read_to_string(d.join(format!("relax_L{level}.log"))).unwrap()).unwrap();

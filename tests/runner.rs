@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use trimer::TrimerError;
-use trimer::runner::{EvolverJob, EvolverRunner, Precision, ProcessRunner, ReplayRunner};
+use trimer::evolver::runner::{EvolverJob, EvolverRunner, Precision, ProcessRunner, ReplayRunner};
 
 /// A unit cube of volume 1: evolver relaxes it towards a sphere.
 const CUBE: &str = include_str!("data/cube/cube.fe");
@@ -252,16 +252,16 @@ fn garbage_output_is_a_parse_error_not_a_number() {
     let bin = stand_in(t.path(), "ev", "head -c 3000 /dev/urandom | tr -c 'a-z0-9 \\n' ' '\necho 'energy: 12.5'\necho 'TRIMER energy'");
     let run = ProcessRunner::new(bin.clone(), None).run(&job("g", "quit 0\n", &[], 10.0)).unwrap();
     // A key without a value: found, but unusable.
-    let e = trimer::dump::parse_results(&run.log).unwrap().get("energy").unwrap_err();
+    let e = trimer::evolver::dump::parse_results(&run.log).unwrap().get("energy").unwrap_err();
     assert!(matches!(e, TrimerError::Parse { .. }), "{e:?}");
     assert!(e.to_string().contains("energy: 12.5"), "quotes the tail: {e}");
     let bin2 = stand_in(t.path(), "ev2", "echo 'TRIMER energy 1.0e'\necho done");
     let run = ProcessRunner::new(bin2, None).run(&job("g", "quit 0\n", &[], 10.0)).unwrap();
-    assert!(trimer::dump::parse_results(&run.log).is_err());
+    assert!(trimer::evolver::dump::parse_results(&run.log).is_err());
     // The collected output file is garbage: the dump parser says so.
     let bin3 = stand_in(t.path(), "ev3", "echo 'not a dump' > g.dmp");
     let run = ProcessRunner::new(bin3, None).run(&job("g", "quit 0\n", &["g.dmp"], 10.0)).unwrap();
-    assert!(matches!(trimer::dump::parse_dump(run.file("g.dmp").unwrap()), Err(TrimerError::Parse { .. })));
+    assert!(matches!(trimer::evolver::dump::parse_dump(run.file("g.dmp").unwrap()), Err(TrimerError::Parse { .. })));
 }
 
 /// If trimer itself dies (e.g. SIGKILL, or Ctrl-C: evolver is in its own

@@ -13,13 +13,13 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use trimer::axisym::{solve_bridge, Branch};
-use trimer::datafile::bridge::{datafile, script, BridgeModel, Resolution, ScriptSettings};
-use trimer::runner::EvolverJob;
-use trimer::stability::script_fragment;
-use trimer::driver::bridge::run_levels;
-use trimer::driver::EvolverOptions;
-use trimer::runner::{EvolverRunner, Precision, ProcessRunner, ReplayRunner};
-use trimer::stability::{axisym_predicted_index, parse, probe_dump, probe_job, Ensemble, NormalField, Probe, Stability};
+use trimer::evolver::bridge::datafile::{datafile, script, BridgeModel, Resolution, ScriptSettings};
+use trimer::evolver::runner::EvolverJob;
+use trimer::evolver::stability::script_fragment;
+use trimer::evolver::bridge::run_levels;
+use trimer::evolver::EvolverOptions;
+use trimer::evolver::runner::{EvolverRunner, Precision, ProcessRunner, ReplayRunner};
+use trimer::evolver::stability::{axisym_predicted_index, parse, probe_dump, probe_job, Ensemble, NormalField, Probe, Stability};
 use trimer::{Control, Scene, TrimerError};
 
 const THETA: f64 = 5.0;
@@ -230,7 +230,7 @@ fn fragment_in_the_relaxation_run_matches_a_probe_of_its_dump() {
     let r = runner();
     let run = r.run(&job).unwrap();
     let in_run = parse(&run.log, &p).unwrap();
-    let res = trimer::dump::parse_results(&run.log).unwrap();
+    let res = trimer::evolver::dump::parse_results(&run.log).unwrap();
     assert!((res.get("after_volume").unwrap() - 0.003).abs() < 1e-12);
     assert_eq!(res.get("gcap_2").unwrap(), 0.0);
     let mut q = p.clone();
@@ -253,7 +253,7 @@ fn fragment_in_the_relaxation_run_matches_a_probe_of_its_dump() {
 #[test]
 #[ignore]
 fn quarter_trimer_reference_is_stable_for_symmetric_modes() {
-    use trimer::driver::three::{run_levels as run_three, ThreeSettings};
+    use trimer::evolver::trimer::{run_levels as run_three, ThreeSettings};
     use trimer::{Gaps3, Morphology};
     let ctl = Control::Volume(0.2);
     let scene = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, THETA, ctl, Morphology::Trimer).unwrap();

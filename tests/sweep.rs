@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use trimer::axisym::{self, Branch};
-use trimer::bridges;
+use trimer::axisym::bridges;
 use trimer::solution::EngineKind;
 use trimer::sweep::{
     self, AxisymHint, AxisymSweep, Converged, DecayKind, Direction, Format, Leg, Param, PointFailure, Row, RowKind, SweepSolver, SweepSpec,
@@ -606,8 +606,8 @@ fn cli_sweep_killed_mid_run_resumes_to_the_same_file() {
 // Evolver sweeps of the two-bead bridge (warm restarts from the previous dump)
 
 
-use trimer::driver::EvolverOptions;
-use trimer::runner::EvolverJob;
+use trimer::evolver::EvolverOptions;
+use trimer::evolver::runner::EvolverJob;
 use trimer::sweep::evolver::{EvolverBridgeSweep, Start};
 use trimer::sweep::HintStore;
 
@@ -671,7 +671,7 @@ fn evolver_sweep_restarts_each_point_from_the_previous_dump() {
         assert_eq!(warm_job.datafile, stored, "point {p} does not start from row {}'s dump", p - 1);
         assert!(stored.contains("vertices") && stored.contains("bodies"));
         let ds = all[p].s12 - all[p - 1].s12;
-        assert!(warm_job.script.contains(&format!("warm_ds := {}", trimer::template::fmt_num(ds))), "no move by {ds} in the script");
+        assert!(warm_job.script.contains(&format!("warm_ds := {}", trimer::evolver::template::fmt_num(ds))), "no move by {ds} in the script");
     }
     // the same rows as the CLI's recorded sweep (same bytes after the header)
     let cli = std::fs::read_to_string(sweep_recording().parent().unwrap().join("gap_v0.05_L2.csv")).unwrap();
@@ -787,7 +787,7 @@ fn evolver_sweep_records_failed_points_as_decays() {
 #[test]
 fn real_evolver_gap_sweep_agrees_with_the_exact_sweep() {
     let dir = tmp();
-    let runner = trimer::runner::ProcessRunner::locate(None, trimer::runner::Precision::Double, None).expect("evolver is installed (apt-get install -y evolver-nox)");
+    let runner = trimer::evolver::runner::ProcessRunner::locate(None, trimer::evolver::runner::Precision::Double, None).expect("evolver is installed (apt-get install -y evolver-nox)");
     let opts = EvolverOptions { tol: 1e-2, max_refinements: 3, ..Default::default() };
     let mut solver = EvolverBridgeSweep::new(opts, runner, true);
     let spec = SweepSpec { engine: EngineKind::Evolver, engine_settings: Some(solver.settings()), ..gap_spec(0.05, 5.0, 0.0, 0.3, 3, Direction::Forward) };

@@ -19,9 +19,9 @@
 
 use std::path::{Path, PathBuf};
 
-use trimer::datafile::three::{GAP_STEP, volume_step_targets};
-use trimer::driver::EvolverOptions;
-use trimer::runner::EvolverRunner;
+use trimer::evolver::trimer::datafile::{GAP_STEP, volume_step_targets};
+use trimer::evolver::EvolverOptions;
+use trimer::evolver::runner::EvolverRunner;
 use trimer::scene::Morphology;
 use trimer::solution::EngineKind;
 use trimer::sweep::evolver::Start;
@@ -67,7 +67,7 @@ fn rows(spec: &SweepSpec, path: &Path) -> Vec<Row> {
     sweep::read_rows(path, spec).unwrap()
 }
 
-fn names(jobs: &[trimer::runner::EvolverJob]) -> Vec<String> {
+fn names(jobs: &[trimer::evolver::runner::EvolverJob]) -> Vec<String> {
     jobs.iter().map(|j| j.name.clone()).collect()
 }
 
@@ -111,7 +111,7 @@ fn trimer_sweep_restarts_from_the_previous_points_dump() {
     let nv = volume_step_targets(0.2, 0.195).len();
     assert_eq!(nv, 2);
     assert_eq!(warm_job.script.matches("; vstep(").count(), nv);
-    assert!(warm_job.script.contains(&format!("stage := 302; vstep({});", trimer::template::fmt_num(0.195 / 4.0))));
+    assert!(warm_job.script.contains(&format!("stage := 302; vstep({});", trimer::evolver::template::fmt_num(0.195 / 4.0))));
     assert!(!warm_job.script.contains("body[1].target := 0"), "a volume move outside vstep");
     assert!(warm_job.script.contains("level := 0; max_cycles := 1; converge_level(); checks(); level_out(); dump \"three_L0.dmp\";"));
     assert_eq!(warm_job.outputs, ["three_L0.dmp"]);
@@ -337,7 +337,7 @@ fn newton_first_saddle() -> Replay {
 fn the_driver_redoes_an_unstable_newton_first_level_grooming_first() {
     let sc = trimer::Scene::three_beads(trimer::Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, 5.0, trimer::Control::Volume(0.2), Morphology::Trimer).unwrap();
     let replay = newton_first_saddle();
-    let sol = trimer::driver::three::solve(&sc, &opts(), &replay).unwrap();
+    let sol = trimer::evolver::trimer::solve(&sc, &opts(), &replay).unwrap();
     assert_eq!(names(&replay.issued()), ["three", "three_L1", "three_L1_groomed"]);
     let d = |k: &str| sol.details.get(k).cloned().unwrap_or(serde_json::Value::Null);
     assert_eq!(d("stable"), serde_json::json!(true), "{:?}", sol.details);
@@ -350,7 +350,7 @@ fn the_driver_redoes_an_unstable_newton_first_level_grooming_first() {
     assert!(levels.as_array().unwrap()[0]["newton_first_unstable_lowest_eigenvalue"].is_null());
     // the plain run: Newton-first level 1, stable, no redo
     let plain_runner = Replay::new(&recording());
-    let plain = trimer::driver::three::solve(&sc, &opts(), &plain_runner).unwrap();
+    let plain = trimer::evolver::trimer::solve(&sc, &opts(), &plain_runner).unwrap();
     assert_eq!(names(&plain_runner.issued()), ["three", "three_L1"]);
     let claim = plain.error_estimate * plain.f13.unwrap();
     assert!((sol.f12 - plain.f12).abs() < claim && (sol.f13.unwrap() - plain.f13.unwrap()).abs() < claim, "{} {:?} vs {} {:?}", sol.f12, sol.f13, plain.f12, plain.f13);
@@ -359,7 +359,7 @@ fn the_driver_redoes_an_unstable_newton_first_level_grooming_first() {
     // a failed redo keeps the Newton-first level and its verdict, and says why
     let mut broken = newton_first_saddle();
     broken.jobs.retain(|j| j.name != "three_L1_groomed");
-    let sol = trimer::driver::three::solve(&sc, &opts(), &broken).unwrap();
+    let sol = trimer::evolver::trimer::solve(&sc, &opts(), &broken).unwrap();
     assert_eq!(sol.details.get("stable"), Some(&serde_json::json!(false)));
     let l1 = &sol.details["levels"][1];
     assert!(l1["regroom_error"].as_str().unwrap().contains("not in the recording"), "{l1}");
@@ -432,7 +432,7 @@ fn an_unstable_newton_first_level_is_redone_grooming_first() {
 fn real_trimer_volume_sweep_finds_the_end_of_the_branch() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("v.csv");
-    let runner = trimer::runner::ProcessRunner::locate(None, trimer::runner::Precision::Double, None).expect("evolver is installed");
+    let runner = trimer::evolver::runner::ProcessRunner::locate(None, trimer::evolver::runner::Precision::Double, None).expect("evolver is installed");
     let mut solver = TrimerSweep::new(opts(), runner, true);
     let spec = spec_for(&solver, 0.2, 0.08, 12, 0.0025);
     sweep::run(&spec, &mut solver, &out).unwrap();

@@ -11,10 +11,10 @@
 use std::fmt::Write as _;
 
 use crate::axisym::{solve_bridge, Branch};
-use crate::driver::bridge::{estimate, run_levels, EstimateMethod};
-use crate::driver::EvolverOptions;
+use crate::evolver::bridge::{estimate, run_levels, EstimateMethod};
+use crate::evolver::EvolverOptions;
 use crate::error::Result;
-use crate::runner::ProcessRunner;
+use crate::evolver::runner::ProcessRunner;
 use crate::scene::{Control, Scene};
 
 /// The benchmarked scenes: (gap, volume).

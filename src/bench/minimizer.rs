@@ -14,14 +14,14 @@ use std::fmt::Write as _;
 use std::time::Instant;
 
 use crate::axisym::{solve_bridge, Branch};
-use crate::datafile::bridge::BridgeModel;
-use crate::driver::bridge::{estimate, run_levels};
-use crate::driver::EvolverOptions;
-use crate::dump::parse_dump;
+use crate::evolver::bridge::datafile::BridgeModel;
+use crate::evolver::bridge::{estimate, run_levels};
+use crate::evolver::EvolverOptions;
+use crate::evolver::dump::parse_dump;
 use crate::error::Result;
 use crate::minimizer::bridge::{relax_level, solve};
 use crate::minimizer::{evaluate, Model, Settings};
-use crate::runner::ProcessRunner;
+use crate::evolver::runner::ProcessRunner;
 use crate::scene::{Control, Scene};
 
 /// Levels benchmarked (0..=LEVELS).

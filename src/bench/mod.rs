@@ -7,7 +7,7 @@ pub mod bridge;
 pub mod minimizer;
 pub mod trimer;
 
-use crate::driver::EvolverOptions;
+use crate::evolver::EvolverOptions;
 use crate::error::Result;
 
 /// What to benchmark.

@@ -15,10 +15,10 @@
 
 use std::fmt::Write as _;
 
-use crate::driver::EvolverOptions;
-use crate::driver::three::{CONTACT_LINE_RATIO, LevelEstimate, ThreeSettings, VIRTUAL_WORK_RATIO, VIRTUAL_WORK_RATIO_BOUNDS, richardson, richardson_bounded, run_levels};
+use crate::evolver::EvolverOptions;
+use crate::evolver::trimer::{CONTACT_LINE_RATIO, LevelEstimate, ThreeSettings, VIRTUAL_WORK_RATIO, VIRTUAL_WORK_RATIO_BOUNDS, richardson, richardson_bounded, run_levels};
 use crate::error::Result;
-use crate::runner::ProcessRunner;
+use crate::evolver::runner::ProcessRunner;
 use crate::scene::{Control, Gaps3, Morphology, Scene};
 
 pub fn run(opts: &EvolverOptions) -> Result<String> {
@@ -27,7 +27,7 @@ pub fn run(opts: &EvolverOptions) -> Result<String> {
     let levels = opts.max_refinements.clamp(2, 3);
     let set = ThreeSettings { levels, eigen: false, ..ThreeSettings::default() };
     let run = run_levels(&scene, opts, &set, &runner)?;
-    let col = |f: &dyn Fn(&crate::driver::three::Level) -> f64| -> Vec<f64> { run.levels.iter().map(f).collect() };
+    let col = |f: &dyn Fn(&crate::evolver::trimer::Level) -> f64| -> Vec<f64> { run.levels.iter().map(f).collect() };
     let c12 = col(&|l| l.analysis.pairs.f12);
     let c13 = col(&|l| l.analysis.pairs.f13.unwrap_or(f64::NAN));
     let v12 = col(&|l| l.analysis.vw_pairs.f12);
@@ -41,7 +41,7 @@ pub fn run(opts: &EvolverOptions) -> Result<String> {
         out,
         "continuation: {} stages from {} deg, done at {:.1} s CPU (evolver clock)",
         run.stages.len(),
-        crate::driver::three::THETA_START_DEG,
+        crate::evolver::trimer::THETA_START_DEG,
         level_start_clock(&run)
     );
     let show = |name: &str, e: &LevelEstimate| {
@@ -127,7 +127,7 @@ pub fn run(opts: &EvolverOptions) -> Result<String> {
 }
 
 /// Evolver's clock at the end of the continuation (last stage line), or NaN.
-fn level_start_clock(run: &crate::driver::three::ThreeRun) -> f64 {
-    let res = crate::dump::parse_results(&run.log).ok();
+fn level_start_clock(run: &crate::evolver::trimer::ThreeRun) -> f64 {
+    let res = crate::evolver::dump::parse_results(&run.log).ok();
     res.and_then(|r| r.series("stage").last().and_then(|v| v.get(8).copied())).unwrap_or(f64::NAN)
 }

@@ -1,11 +1,11 @@
 //! The two-bead bridge solved by the built-in minimizer alone (no evolver):
 //! the same toroidal start surface the evolver datafile uses
-//! ([`crate::datafile::bridge::toroid_patch`], 1/8 model), relaxed by
+//! ([`crate::evolver::bridge::datafile::toroid_patch`], 1/8 model), relaxed by
 //! [`super::minimize`], refined by [`refine`] (evolver's `r`: every triangle
 //! into four, edge midpoints inheriting and projected onto the edge's
 //! constraints), level after level; F12 per level by virtual work
 //! ([`crate::forces::virtual_work_forces`]) and the estimate over the levels
-//! by the evolver driver's rule ([`crate::driver::bridge::estimate`]).
+//! by the evolver driver's rule ([`crate::evolver::bridge::estimate`]).
 //!
 //! No grooming (equiangulation, vertex averaging): the uniform toroid
 //! triangulation and its refinements stay well shaped for the bridges tested.
@@ -15,9 +15,9 @@ use std::time::Instant;
 use nalgebra::{Point3, Vector3};
 
 use super::{minimize, Minimized, Model, Settings, Termination};
-use crate::datafile::bridge::{toroid_patch, BridgeModel, PatchSpec, Placement, Resolution, Toroid, C_BEAD2};
-use crate::datafile::SurfaceBuilder;
-use crate::driver::bridge::{estimate, Estimate, EstimateMethod};
+use crate::evolver::bridge::datafile::{toroid_patch, BridgeModel, PatchSpec, Placement, Resolution, Toroid, C_BEAD2};
+use crate::evolver::surface::SurfaceBuilder;
+use crate::evolver::bridge::{estimate, Estimate, EstimateMethod};
 use crate::error::{Result, TrimerError};
 use crate::forces::{decompose, virtual_work_forces, Mirror};
 use crate::mesh::{Body, Edge, Facet, Mesh, OrientedEdge, Vertex};

@@ -1,13 +1,13 @@
 //! Evolver sweeps of the two-bead bridge: [`EvolverBridgeSweep`], the
-//! [`SweepSolver`] over [`crate::driver::bridge`] whose hint is the previous
+//! [`SweepSolver`] over [`crate::evolver::bridge`] whose hint is the previous
 //! converged point's surface.
 //!
 //! Each point after the first restarts evolver from the previous point's
 //! converged level-k dump ([`BridgeHint`]): the script moves the beads to the
 //! new gap with the mesh mapped along and sets the new target volume or fixed
-//! pressure ([`crate::datafile::bridge::warm_moves`]), relaxes and
+//! pressure ([`crate::evolver::bridge::datafile::warm_moves`]), relaxes and
 //! Newton-converges at level k, then refines as usual
-//! ([`crate::driver::bridge::run_levels_from`]). k is the finest level minus 3
+//! ([`crate::evolver::bridge::run_levels_from`]). k is the finest level minus 3
 //! (at least [`WARM_MIN_LEVEL`] = 1), so the error estimate (which uses the
 //! last four levels) sees the same levels as after a cold start once the
 //! finest level is 4 or more (the default --tol 1e-3 stops at level 4). The hint dump is stored in the sweep's
@@ -33,10 +33,10 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use super::{Converged, DecayKind, HintStore, PointFailure, SweepSolver};
-use crate::driver::bridge::{solve_from, BridgeOutcome, WarmStart};
-use crate::driver::EvolverOptions;
+use crate::evolver::bridge::{solve_from, BridgeOutcome, WarmStart};
+use crate::evolver::EvolverOptions;
 use crate::error::{Result, TrimerError};
-use crate::runner::EvolverRunner;
+use crate::evolver::runner::EvolverRunner;
 use crate::scene::{Control, Morphology, Scene};
 use crate::solution::EngineKind;
 
@@ -211,7 +211,7 @@ fn classify(result: Result<BridgeOutcome>) -> std::result::Result<BridgeOutcome,
         let st = &out.stability[0];
         return Err(physical(format!(
             "unstable at fixed {} (Hessian index {}, lowest eigenvalue {:.4e}, level {}{})",
-            if st.ensemble == crate::stability::Ensemble::Volume { "V" } else { "P" },
+            if st.ensemble == crate::evolver::stability::Ensemble::Volume { "V" } else { "P" },
             st.index,
             st.lowest_eigenvalue,
             out.stability_level.unwrap_or(0),
@@ -341,10 +341,10 @@ fn hint_text(name: &str, h: &BridgeHint) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::runner::FnRunner;
+    use crate::evolver::runner::FnRunner;
 
     fn solver() -> EvolverBridgeSweep<impl EvolverRunner> {
-        let r = FnRunner::new(|_: &crate::runner::EvolverJob| Err(TrimerError::NotConverged { reason: "no runs here".into() }));
+        let r = FnRunner::new(|_: &crate::evolver::runner::EvolverJob| Err(TrimerError::NotConverged { reason: "no runs here".into() }));
         EvolverBridgeSweep::new(EvolverOptions::default(), r, true)
     }
 

@@ -1,23 +1,23 @@
 //! Evolver sweeps of the trimer (three beads, liquid filling the throat):
-//! [`TrimerSweep`], the [`SweepSolver`] over [`crate::driver::three`] whose
+//! [`TrimerSweep`], the [`SweepSolver`] over [`crate::evolver::trimer`] whose
 //! hint is the previous converged point's level-0 surface.
 //!
 //! Each point after the first restarts evolver from the previous point's
 //! converged level-0 dump ([`TrimerHint`], [`WARM_LEVEL`]): the script (job
 //! `three_warm`, [`warm_script`]) moves the target volume in the driver's
-//! Newton volume steps (`vstep`, [`crate::datafile::three::volume_step_targets`])
+//! Newton volume steps (`vstep`, [`crate::evolver::trimer::datafile::volume_step_targets`])
 //! and then the beads to the new gaps in the driver's Newton bead steps
-//! (`bstep`, [`crate::datafile::three::gap_step_lines`]); each step settles
+//! (`bstep`, [`crate::evolver::trimer::datafile::gap_step_lines`]); each step settles
 //! (groom, Newton, merge free vertices squeezed onto a bead into the contact
 //! line, groom, Newton, checks, the mirror check;
-//! [`crate::datafile::three::volume_step_procedures`]), then the script
+//! [`crate::evolver::trimer::datafile::volume_step_procedures`]), then the script
 //! converges level 0 as the cold path does (`converge_level` with the
 //! level-0 cycles), prints and dumps it; the refined levels and the
 //! stability probe follow as in the driver
-//! ([`crate::driver::three::continue_level`]). Warm and cold points so have
+//! ([`crate::evolver::trimer::continue_level`]). Warm and cold points so have
 //! the same levels and the same estimate. A point without a usable hint, or
 //! whose warm start fails numerically, starts cold (the driver's
-//! continuation from 50 deg, [`crate::driver::three::run_levels`], which
+//! continuation from 50 deg, [`crate::evolver::trimer::run_levels`], which
 //! below V = 0.2 also reaches the target by Newton volume steps from its
 //! anchor). The hint dump is stored in the sweep's [`HintStore`]
 //! (`<out>.warm/<row>.dmp`) before its row, and the row's `warm` text names
@@ -35,8 +35,8 @@
 //!   the dimer's reverse jump on increasing volume), new morphology dimer;
 //! - the driver's burst (a Newton step's surface crossed its mirror image
 //!   z = 0: the throat lamella closed; `TRIMER burst`, the `NoSolution` of
-//!   [`crate::driver::three::run_prepared_job`], read by
-//!   [`crate::driver::three::burst_volumes`]), with the volumes of the last
+//!   [`crate::evolver::trimer::run_prepared_job`], read by
+//!   [`crate::evolver::trimer::burst_volumes`]), with the volumes of the last
 //!   step that held and of the crossing in the reason, or a converged
 //!   surface with lamella thickness below [`H_BURST`]: [`DecayKind::Burst`];
 //! - a converged surface with meniscus distance d below [`D_DECOAL`]:
@@ -45,7 +45,7 @@
 //!   modes of the quarter model), on a finest level that was converged
 //!   grooming first (the driver redoes a finest level converged Newton-first
 //!   and found unstable grooming first,
-//!   [`crate::driver::three::regroom_unstable`]: Newton also converges to
+//!   [`crate::evolver::trimer::regroom_unstable`]: Newton also converges to
 //!   saddles; when that redo fails the point is a numerical failure): burst when the previous point's h was
 //!   below [`H_NEAR`], de-coalescence when its d was below [`D_NEAR`],
 //!   otherwise [`DecayKind::MorphologyChanged`] (the mode is not
@@ -62,14 +62,14 @@ use std::time::Instant;
 
 use super::evolver::Start;
 use super::{Converged, DecayKind, HintStore, PointFailure, SweepSolver};
-use crate::datafile::three::{ModelKind, SQUEEZE_TOL, ScriptSpec, ThreeModel, continue_script, gap_step_lines, volume_step_lines, volume_step_procedures, volume_step_targets};
-use crate::driver::EvolverOptions;
-use crate::driver::three::{TRIMER_ANCHOR, burst_volumes, ThreeRun, ThreeSettings, continue_level, force_estimates, run_levels, run_prepared_job, run_result};
+use crate::evolver::trimer::datafile::{ModelKind, SQUEEZE_TOL, ScriptSpec, ThreeModel, continue_script, gap_step_lines, volume_step_lines, volume_step_procedures, volume_step_targets};
+use crate::evolver::EvolverOptions;
+use crate::evolver::trimer::{TRIMER_ANCHOR, burst_volumes, ThreeRun, ThreeSettings, continue_level, force_estimates, run_levels, run_prepared_job, run_result};
 use crate::error::{Result, TrimerError};
-use crate::runner::{EvolverJob, EvolverRunner};
+use crate::evolver::runner::{EvolverJob, EvolverRunner};
 use crate::scene::{Control, Morphology, Scene};
 use crate::solution::{EngineKind, Solution, Termination};
-use crate::template::fmt_num;
+use crate::evolver::template::fmt_num;
 
 /// Lamella thickness below which the trimer counts as burst (the paper's
 /// burst: the two throat menisci collide, h -> 0). Level-1 edges in the
@@ -97,7 +97,7 @@ pub const WARM_LEVEL: u32 = 0;
 
 /// The second warm attempt, after one with the driver's Newton volume
 /// steps failed numerically, splits each of those steps
-/// ([`crate::datafile::three::volume_step_targets`]) into this many. At
+/// ([`crate::evolver::trimer::datafile::volume_step_targets`]) into this many. At
 /// s12 = 0.1 (level 0) steps of 0.005 from V = 0.12 failed (evolver ERROR
 /// 2552, an indefinite Hessian) at 0.115 -> 0.11 warm and at 0.12 -> 0.115
 /// cold, while warm steps of 0.0025 and 0.00125 took the branch to 0.1125
@@ -160,7 +160,7 @@ pub struct TrimerRecord {
     pub fine_volume_steps: bool,
     pub coarse_failure: Option<String>,
     /// The lowest eigenvalue of a Newton-first finest level found unstable
-    /// and redone grooming first (by [`crate::driver::three::regroom_unstable`]), per attempt that did so.
+    /// and redone grooming first (by [`crate::evolver::trimer::regroom_unstable`]), per attempt that did so.
     pub newton_first_unstable: Vec<f64>,
     /// Why the point failed (empty if it did not).
     pub failure: String,
@@ -394,10 +394,10 @@ impl<R: EvolverRunner> TrimerSweep<R> {
             "precision": self.opts.precision,
             "warm_starts": self.warm,
             "warm_level": WARM_LEVEL,
-            "volume_step": crate::datafile::three::VOLUME_STEP,
-            "volume_step_rel": crate::datafile::three::VOLUME_STEP_REL,
+            "volume_step": crate::evolver::trimer::datafile::VOLUME_STEP,
+            "volume_step_rel": crate::evolver::trimer::datafile::VOLUME_STEP_REL,
             "fine_volume_split": FINE_VOLUME_SPLIT,
-            "gap_step": crate::datafile::three::GAP_STEP,
+            "gap_step": crate::evolver::trimer::datafile::GAP_STEP,
             "h_burst": H_BURST,
             "d_decoalescence": D_DECOAL,
         })
@@ -678,7 +678,7 @@ fn hint_text(name: &str, h: &TrimerHint) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::runner::FnRunner;
+    use crate::evolver::runner::FnRunner;
     use crate::scene::Gaps3;
 
     fn solver() -> TrimerSweep<impl EvolverRunner> {
@@ -718,7 +718,7 @@ mod tests {
 
     #[test]
     fn warm_script_moves_volume_and_gaps_in_the_drivers_steps() {
-        use crate::datafile::three::GAP_STEP;
+        use crate::evolver::trimer::datafile::GAP_STEP;
         let scene = Scene::three_beads(Gaps3 { s12: 0.12, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.18), Morphology::Trimer).unwrap();
         let model = ThreeModel::for_scene(&scene, false).unwrap();
         let set = ThreeSettings::for_scene(&scene);

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
 use trimer::TrimerError;
-use trimer::runner::{EvolverJob, EvolverRun, EvolverRunner};
+use trimer::evolver::runner::{EvolverJob, EvolverRun, EvolverRunner};
 
 pub fn fnv(text: &str) -> u64 {
     text.bytes().fold(0xcbf29ce484222325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100000001b3))

@@ -2,7 +2,7 @@
 //! three beads (morphology `bridges`) in one evolver datafile.
 //!
 //! Owns: which bridges (and which parts of them) a model holds, the start
-//! surface (the two-bead bridge's toroidal patch, [`super::bridge::toroid_patch`],
+//! surface (the two-bead bridge's toroidal patch, [`crate::evolver::bridge::datafile::toroid_patch`],
 //! placed rigidly along each pair's line of centres), the start volumes (a
 //! common toroid pressure, not the exact engine), the constraint numbering and
 //! the special-normal procedure of the relaxation script.
@@ -25,13 +25,13 @@ use std::fmt::Write as _;
 
 use nalgebra::{Point3, Vector3};
 
-use super::bridge::{toroid_patch, PatchSpec, Placement, Toroid};
-use super::{header, plane_constraint, sphere_constraint, write_body, write_elements, SphereConstraint, SurfaceBuilder};
+use crate::evolver::bridge::datafile::{toroid_patch, PatchSpec, Placement, Toroid};
+use crate::evolver::surface::{header, plane_constraint, sphere_constraint, write_body, write_elements, SphereConstraint, SurfaceBuilder};
 use crate::error::{Result, TrimerError};
 use crate::scene::{Control, Morphology, Scene};
-use crate::template::{fill, fmt_num, Values};
+use crate::evolver::template::{fill, fmt_num, Values};
 
-const FE_TEMPLATE: &str = include_str!("../../templates/three_bridges.fe");
+const FE_TEMPLATE: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/templates/bridges/three_bridges.fe"));
 
 /// Constraint numbers.
 pub const C_PLANE_Z: usize = 1;
@@ -352,7 +352,7 @@ pub fn datafile(scene: &Scene, model: Model, n_phi: usize) -> Result<ThreeBridge
             params.insert(names[a].clone(), bead.center[a]);
         }
     }
-    params.insert(super::COS_THETA_PARAM.to_string(), theta.cos());
+    params.insert(crate::evolver::surface::COS_THETA_PARAM.to_string(), theta.cos());
     let mut constraints = plane_constraint(C_PLANE_Z, 2);
     constraints.push('\n');
     constraints.push_str(&plane_constraint(C_PLANE_X, 0));

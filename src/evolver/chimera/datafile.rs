@@ -4,11 +4,11 @@
 //! mirror planes z = 0 and x = 0).
 //!
 //! Owns: the chimera model (the dimer's [`ThreeModel`] plus one more cap),
-//! the start surface (the dimer start of [`super::three::trimer_start`] and
-//! the two-bead toroidal patch [`super::bridge::toroid_patch`] across the 12
+//! the start surface (the dimer start of [`crate::evolver::trimer::datafile::trimer_start`] and
+//! the two-bead toroidal patch [`crate::evolver::bridge::datafile::toroid_patch`] across the 12
 //! gap, merged into one [`StartMesh`]), the start split of the volume (the
 //! exact engine at one common pressure), the start checks, and the flow
-//! script (the dimer's continuation from [`super::three::script`], then the
+//! script (the dimer's continuation from [`crate::evolver::trimer::datafile::script`], then the
 //! gradient-flow blocks of `templates/chimera_flow.cmd`).
 //!
 //! All facets are one evolver body: with a target volume its multiplier is the
@@ -24,19 +24,19 @@
 
 use nalgebra::{Point3, Vector3};
 
-use super::bridge::{PatchSpec, Placement, Toroid, toroid_patch};
-use super::three::{
+use crate::evolver::bridge::datafile::{PatchSpec, Placement, Toroid, toroid_patch};
+use crate::evolver::trimer::datafile::{
     CON_PLANE_X, CON_PLANE_Z, Cap, DatafileSpec, ModelKind, ScriptSpec, StartMesh, StartVertex, ThreeModel, TrimerStart, check_start, con_guard,
     continuation, datafile, script, trimer_start,
 };
-use super::three_bridges::cap_content;
-use super::SurfaceBuilder;
+use crate::evolver::bridges::datafile::cap_content;
+use crate::evolver::surface::SurfaceBuilder;
 use crate::axisym::{Branch, solve_bridge};
 use crate::error::{Result, TrimerError};
 use crate::scene::{Control, Morphology, Scene};
-use crate::template::{Values, fill, fmt_num};
+use crate::evolver::template::{Values, fill, fmt_num};
 
-const FLOW_TEMPLATE: &str = include_str!("../../templates/chimera_flow.cmd");
+const FLOW_TEMPLATE: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/templates/chimera/chimera_flow.cmd"));
 
 /// Evolver constraint of bead 2's (index 1) gap-bridge cap.
 pub const CON_GAP_CAP: usize = 3;

@@ -20,14 +20,14 @@ use std::fmt::Write as _;
 
 use nalgebra::{Point3, Vector3};
 
-use super::{header, plane_constraint, sphere_constraint, write_body, write_elements, SphereConstraint, SurfaceBuilder};
+use crate::evolver::surface::{header, plane_constraint, sphere_constraint, write_body, write_elements, SphereConstraint, SurfaceBuilder};
 use crate::error::{Result, TrimerError};
 use crate::scene::{Control, Scene};
-use crate::template::{fill, fmt_num, Values};
+use crate::evolver::template::{fill, fmt_num, Values};
 
-const FE_TEMPLATE: &str = include_str!("../../templates/bridge.fe");
-const CMD_TEMPLATE: &str = include_str!("../../templates/bridge.cmd");
-const ENERGY_TEMPLATE: &str = include_str!("../../templates/bridge_energy.cmd");
+const FE_TEMPLATE: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/templates/bridge/bridge.fe"));
+const CMD_TEMPLATE: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/templates/bridge/bridge.cmd"));
+const ENERGY_TEMPLATE: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/templates/bridge/bridge_energy.cmd"));
 
 /// Constraint numbers of the bridge datafiles.
 pub const C_BEAD1: usize = 1;
@@ -289,7 +289,7 @@ pub fn datafile(scene: &Scene, model: BridgeModel, res: Resolution, start_theta_
     params.insert("bx2".to_string(), bead_x);
     params.insert("by".to_string(), 0.0);
     params.insert("bz".to_string(), 0.0);
-    params.insert(super::COS_THETA_PARAM.to_string(), start_theta.cos());
+    params.insert(crate::evolver::surface::COS_THETA_PARAM.to_string(), start_theta.cos());
     // Bead 1's constraint is declared in both models (unused by the 1/8
     // model) so that scripts can name it.
     let mut constraints = sphere_constraint(&SphereConstraint {

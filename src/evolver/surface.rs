@@ -16,10 +16,6 @@
 //!   written as evolver's vertices/edges/faces sections.
 //!
 //! Output is deterministic: the same inputs give the same bytes.
-pub mod bridge;
-pub mod chimera;
-pub mod three;
-pub mod three_bridges;
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -27,7 +23,7 @@ use std::fmt::Write as _;
 use nalgebra::{Point3, Vector3};
 
 use crate::error::{Result, TrimerError};
-use crate::template::fmt_num;
+use crate::evolver::template::fmt_num;
 
 /// Name of the datafile parameter holding cos(theta0) (changed by the scripts
 /// during contact-angle continuation).

@@ -37,6 +37,8 @@
 //! Energy E = A_lv - cos(theta0) A_wetted with A_wetted = 2 * 2 pi (1 - cos beta).
 //! The volume excludes the two spherical caps inside the beads.
 
+pub mod bridges;
+
 use serde::{Deserialize, Serialize};
 use std::f64::consts::{FRAC_PI_2, PI};
 use std::time::Instant;
@@ -1273,7 +1275,7 @@ pub fn solve_scene(scene: &Scene, branch: Branch) -> Result<Solution> {
             let b = solve_bridge(s.max(0.0), scene.theta0(), scene.control, branch)?;
             Ok(bridge_solution(scene, &b, t0.elapsed().as_secs_f64()))
         }
-        (3, Morphology::Bridges) => crate::bridges::solve_scene(scene, branch),
+        (3, Morphology::Bridges) => crate::axisym::bridges::solve_scene(scene, branch),
         (3, m) => Err(TrimerError::ImpossibleMorphology {
             morphology: m.to_string(),
             reason: "the axisymmetric engine models only separate pendular bridges: use --morphology bridges, or --engine evolver".into(),

@@ -1,7 +1,7 @@
 //! Evolver engine for a two-bead pendular bridge.
 //!
 //! Owns the refinement loop for the bridge: generate the datafile and script
-//! ([`crate::datafile::bridge`]), run them through an [`EvolverRunner`] (one run
+//! ([`crate::evolver::bridge::datafile`]), run them through an [`EvolverRunner`] (one run
 //! yields several refinement levels; further levels continue from the last
 //! level's dump), parse each level's result lines and dump, check the
 //! geometry, compute the contact-line force F12 at every level, estimate its
@@ -16,22 +16,24 @@
 //! log shows hessian index > 1 or constraint/volume convergence warnings is
 //! marked unconverged, and a solution built on one says `converged: false`.
 
+pub mod datafile;
+
 use std::time::Instant;
 
 use nalgebra::Vector3;
 
-use super::{check_geometry, read_level_scalars, EvolverOptions, LevelScalars};
-use crate::datafile::bridge::{
+use crate::evolver::{check_geometry, read_level_scalars, EvolverOptions, LevelScalars};
+use crate::evolver::bridge::datafile::{
     datafile, energy_script, script, warm_moves, BridgeModel, Resolution, ScriptSettings, C_BEAD1, C_BEAD2,
 };
-use crate::dump::{parse_dump, parse_results, Results};
+use crate::evolver::dump::{parse_dump, parse_results, Results};
 use crate::error::{Result, TrimerError};
 use crate::forces::{bead_forces, contact_edges, decompose, reassemble, Mirror};
 use crate::mesh::Mesh;
-use crate::runner::{EvolverJob, EvolverRun, EvolverRunner};
+use crate::evolver::runner::{EvolverJob, EvolverRun, EvolverRunner};
 use crate::scene::{Control, Scene};
 use crate::solution::{EngineKind, Solution, Termination};
-use crate::stability::{self, Ensemble, NormalField, Probe, Stability};
+use crate::evolver::stability::{self, Ensemble, NormalField, Probe, Stability};
 
 /// Levels produced by the first evolver run (0..=FIRST_LEVELS, capped by
 /// `max_refinements`).
@@ -511,7 +513,7 @@ fn method_name(m: EstimateMethod) -> &'static str {
 /// family there (from the last two level-3 solves).
 fn run_pressure_by_volume(scene: &Scene, p_target: f64, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<(BridgeRun, f64, f64)> {
     let gap = scene.gap(0, 1);
-    let t = crate::datafile::bridge::Toroid::min_pressure(gap, scene.theta0())
+    let t = crate::evolver::bridge::datafile::Toroid::min_pressure(gap, scene.theta0())
         .ok_or_else(|| TrimerError::NoSolution(format!("no toroidal bridge family at gap {gap}")))?;
     let at = |v: f64, o: &EvolverOptions| -> Result<(BridgeRun, f64)> {
         let sc = Scene::two_beads(gap, scene.theta0_deg, Control::Volume(v))?;
@@ -644,7 +646,7 @@ pub fn solve_from(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunn
     let t0 = Instant::now();
     let mut via_volume = None;
     let br = match scene.control {
-        Control::Pressure(p) if crate::datafile::bridge::Toroid::for_control(scene.gap(0, 1), scene.theta0(), scene.control).is_err() => {
+        Control::Pressure(p) if crate::evolver::bridge::datafile::Toroid::for_control(scene.gap(0, 1), scene.theta0(), scene.control).is_err() => {
             let (br, v, slope) = run_pressure_by_volume(scene, p, opts, runner)?;
             via_volume = Some((v, slope, p));
             br
@@ -692,7 +694,7 @@ pub fn solve_from(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunn
         facets: Some(last.facets),
         wall_s: t0.elapsed().as_secs_f64(),
         evolver_version: runner.version(),
-        provenance: super::provenance(runner, opts),
+        provenance: crate::evolver::provenance(runner, opts),
         details: Default::default(),
     };
     let per_level: Vec<serde_json::Value> = br

@@ -7,7 +7,7 @@
 //!   drivers), returning a [`Converged`] point or a typed [`PointFailure`];
 //! - [`AxisymSweep`], its implementation over the exact engine (two-bead
 //!   bridges through [`axisym::solve_scene`], three communicating bridges through
-//!   [`crate::bridges::solve_scene`] with their stability verdict), and
+//!   [`crate::axisym::bridges::solve_scene`] with their stability verdict), and
 //!   [`evolver::EvolverBridgeSweep`] over the evolver two-bead bridge (warm
 //!   restarts from the previous point's dump);
 //! - [`HintStore`]: hints too big for a row (evolver dumps) live in files

@@ -6,29 +6,31 @@
 //! pair decomposition, the shape descriptors d and h, the classification of
 //! the converged surface, Richardson estimates over the levels
 //! ([`richardson`]: the reported forces are the virtual-work ones), the
-//! stability probe of [`crate::stability`] on the last level, and the energy
+//! stability probe of [`crate::evolver::stability`] on the last level, and the energy
 //! route (dE/ds12 with bead 3 kept touching, dE/dy3 for bead 3 moved along y)
 //! from shifted level dumps. The dimer shares the start, continuation and
-//! level analysis of this module; its own run lives in [`super::dimer`].
+//! level analysis of this module; its own run lives in [`crate::evolver::dimer`].
+
+pub mod datafile;
 
 use std::time::{Duration, Instant};
 
 use nalgebra::{Point3, Vector3};
 use serde::Serialize;
 
-use super::EvolverOptions;
-use crate::datafile::three::{
+use crate::evolver::EvolverOptions;
+use crate::evolver::trimer::datafile::{
     ASYM_PRE_NEWTON_BLOCKS, BeadMove, CON_PLANE_Z, DatafileSpec, EAR_WEED_AREA, ModelKind, ScriptSpec, ThreeModel, TrimerStart, check_start, continuation, continue_script,
     datafile, energy_script, script, trimer_start,
 };
-use crate::dump::{Results, parse_dump, parse_results};
+use crate::evolver::dump::{Results, parse_dump, parse_results};
 use crate::error::{Result, TrimerError};
 use crate::forces::{Mirror, PairForces, bead_forces, contact_edges, decompose, reassemble, virtual_work_forces};
 use crate::mesh::Mesh;
-use crate::runner::{EvolverJob, EvolverRunner};
+use crate::evolver::runner::{EvolverJob, EvolverRunner};
 use crate::scene::{Control, Morphology, Scene};
 use crate::solution::{EngineKind, Solution, Termination};
-use crate::stability::{NormalField, Probe, Stability};
+use crate::evolver::stability::{NormalField, Probe, Stability};
 
 /// Contact angle (degrees) the trimer continuation starts from.
 pub const THETA_START_DEG: f64 = 50.0;
@@ -85,7 +87,7 @@ pub struct ThreeSettings {
     pub ds: f64,
     /// Force a model (e.g. half on a symmetric scene); None: what the scene needs.
     pub model: Option<ModelKind>,
-    /// Stability probe ([`crate::stability`]) after the last level of the job.
+    /// Stability probe ([`crate::evolver::stability`]) after the last level of the job.
     pub eigen: bool,
     /// Converge cycles at level 0 (see `ScriptSpec::level0_cycles`).
     pub level0_cycles: u32,
@@ -384,7 +386,7 @@ pub fn analyse_level(model: &ThreeModel, theta0_rad: f64, pressure: f64, dump: &
 /// `.fe` datafile and the `.cmd` script (deterministic: same input, same bytes).
 pub struct ThreeJob {
     pub model: ThreeModel,
-    pub start: crate::datafile::three::StartCheck,
+    pub start: crate::evolver::trimer::datafile::StartCheck,
     pub datafile: String,
     pub script: String,
     pub outputs: Vec<String>,
@@ -488,7 +490,7 @@ pub fn stability_probe(scene: &Scene, model: &ThreeModel) -> Probe {
     Probe::new(scene.control, NormalField::Special, model.kind != ModelKind::Full)
 }
 
-fn script_spec(model: &ThreeModel, set: &ThreeSettings, stages: Vec<crate::datafile::three::Stage>, pressure_target: Option<f64>, scene: &Scene) -> ScriptSpec {
+fn script_spec(model: &ThreeModel, set: &ThreeSettings, stages: Vec<crate::evolver::trimer::datafile::Stage>, pressure_target: Option<f64>, scene: &Scene) -> ScriptSpec {
     ScriptSpec {
         stages,
         levels: set.levels,
@@ -600,7 +602,7 @@ fn run_first_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, runn
 }
 
 fn read_stability(scene: &Scene, run: &mut ThreeRun, log: &str) {
-    match crate::stability::parse(log, &stability_probe(scene, &run.model)) {
+    match crate::evolver::stability::parse(log, &stability_probe(scene, &run.model)) {
         Ok(st) => {
             run.stability = st;
             run.stability_error = None;
@@ -699,7 +701,7 @@ pub fn regroom_unstable(scene: &Scene, opts: &EvolverOptions, set: &ThreeSetting
     }
 }
 
-fn continue_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, run: &ThreeRun, runner: &dyn EvolverRunner, groom_first: bool) -> Result<(crate::runner::EvolverRun, Level)> {
+fn continue_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, run: &ThreeRun, runner: &dyn EvolverRunner, groom_first: bool) -> Result<(crate::evolver::runner::EvolverRun, Level)> {
     let prev = run.levels.last().ok_or_else(|| TrimerError::NoSolution("continue_level: the run has no level".into()))?;
     let level = prev.level + 1;
     let copies = run.model.kind.copies();
@@ -720,7 +722,7 @@ fn continue_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, run: 
 }
 
 /// The `TRIMER level` lines of a job, each with its dump analysed.
-fn parse_levels(scene: &Scene, model: &ThreeModel, res: &Results, run: &crate::runner::EvolverRun, outputs: &[String], clock_offset: f64) -> Result<Vec<Level>> {
+fn parse_levels(scene: &Scene, model: &ThreeModel, res: &Results, run: &crate::evolver::runner::EvolverRun, outputs: &[String], clock_offset: f64) -> Result<Vec<Level>> {
     let theta = scene.theta0();
     let mut levels = Vec::new();
     for (k, v) in res.series("level").enumerate() {
@@ -1032,7 +1034,7 @@ pub fn run_solution(scene: &Scene, run: &ThreeRun, est: &ForceEstimates, converg
         facets: Some(last.analysis.facets),
         wall_s: 0.0,
         evolver_version: runner.version(),
-        provenance: super::provenance(runner, opts),
+        provenance: crate::evolver::provenance(runner, opts),
         details: Default::default(),
     }
 }
@@ -1093,7 +1095,7 @@ pub fn run_result(scene: &Scene, run: &ThreeRun, est: &ForceEstimates, converged
         .with_detail("cpu_s", last.clock)
         .with_detail("levels", levels_json)
         .with_detail("continuation", &run.stages);
-    sol = crate::stability::annotate(sol, &run.stability);
+    sol = crate::evolver::stability::annotate(sol, &run.stability);
     if run.stability.is_empty() {
         sol = sol.with_detail("stable", Option::<bool>::None).with_detail("lowest_eigenvalue", Option::<f64>::None).with_detail("hessian_index", Option::<usize>::None);
     }
@@ -1116,7 +1118,7 @@ pub fn run_result(scene: &Scene, run: &ThreeRun, est: &ForceEstimates, converged
 pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<Solution> {
     let t0 = Instant::now();
     if scene.morphology == Morphology::Dimer {
-        return super::dimer::solve(scene, opts, runner, t0);
+        return crate::evolver::dimer::solve(scene, opts, runner, t0);
     }
     if scene.morphology != Morphology::Trimer {
         return Err(TrimerError::invalid(
@@ -1147,7 +1149,7 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
         // Stopped early (tolerance met or a level failed): probe the last dump.
         let last = run.levels.last().expect("at least one level");
         let probe = stability_probe(scene, &run.model);
-        match crate::stability::probe_dump(runner, &format!("three_probe_L{}", last.level), &last.dump, &probe, job_timeout(opts)) {
+        match crate::evolver::stability::probe_dump(runner, &format!("three_probe_L{}", last.level), &last.dump, &probe, job_timeout(opts)) {
             Ok(st) => run.stability = st,
             Err(e) => run.stability_error = Some(e.to_string()),
         }
@@ -1196,7 +1198,7 @@ pub fn run_prepared_job(scene: &Scene, model: ThreeModel, start_volume: f64, job
     if let Some(b) = res.series("burst").next() {
         let v = b.get(1).copied().unwrap_or(f64::NAN);
         let good = stages.iter().rev().nth(1);
-        let what = if b.get(3).copied() == Some(crate::datafile::three::CON_PLANE_X as f64) {
+        let what = if b.get(3).copied() == Some(crate::evolver::trimer::datafile::CON_PLANE_X as f64) {
             "the surface crossed its mirror image in the plane x = 0".to_string()
         } else {
             "its throat lamella closed (the surface crossed its mirror image in the plane z = 0: h < 0)".to_string()

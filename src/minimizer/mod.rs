@@ -14,7 +14,7 @@
 //!   2-point Gauss rule evolver uses (`integral_order_1d` = 3); the volume is
 //!   the symmetric content (1/3) sum of r . n dA over the body's facets plus the
 //!   cap content integrand -(1/3) [(c x u)/(2R) + R^2 (p x u)/(R + p.u)], as in
-//!   [`crate::datafile::sphere_constraint`]. Both are the numbers evolver
+//!   [`crate::evolver::surface::sphere_constraint`]. Both are the numbers evolver
 //!   prints for the same mesh, to round-off;
 //! - [`minimize`]: projected nonlinear conjugate gradients with an exact
 //!   (derivative) line search, returning a [`Minimized`] with its
@@ -39,7 +39,7 @@ pub mod bridge;
 
 use nalgebra::{Matrix3, Point3, Vector3};
 
-use crate::datafile::bridge::{BridgeModel, C_BEAD1, C_BEAD2, C_PLANE_X, C_PLANE_Y, C_PLANE_Z};
+use crate::evolver::bridge::datafile::{BridgeModel, C_BEAD1, C_BEAD2, C_PLANE_X, C_PLANE_Y, C_PLANE_Z};
 use crate::error::{Result, TrimerError};
 use crate::mesh::Mesh;
 use crate::scene::{Control, Scene};
@@ -82,7 +82,7 @@ pub struct Model {
 }
 
 impl Model {
-    /// The model of the two-bead bridge datafiles ([`crate::datafile::bridge`]):
+    /// The model of the two-bead bridge datafiles ([`crate::evolver::bridge::datafile`]):
     /// constraints 1, 2 the beads' spheres (poles +x, -x), 3, 4, 5 the planes
     /// x = 0, y = 0, z = 0; the scene's volume divided among the images.
     pub fn bridge(scene: &Scene, model: BridgeModel) -> Result<Model> {

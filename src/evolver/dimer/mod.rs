@@ -1,8 +1,8 @@
 //! Evolver engine for the dimer (two bridges at the contacts 13 and 23,
 //! coalesced next to bead 3, throat empty): the continuation from 20 deg of
-//! [`super::three`], then a gradient flow with the seam crossing tracked,
+//! [`crate::evolver::trimer`], then a gradient flow with the seam crossing tracked,
 //! classified as stationary, pop-out or snap-in, and probed with
-//! `crate::stability`. `solve` then converges the flow state by Newton at
+//! `crate::evolver::stability`. `solve` then converges the flow state by Newton at
 //! levels 0, 1, 2 (refined once per level), merging the free vertices the
 //! neck's receding contact line on bead 3 squeezes onto the sphere
 //! (`datafile::three::mirror_squeeze_procedures`: the neck is in the mirror
@@ -15,15 +15,15 @@ use std::time::Instant;
 use nalgebra::Vector3;
 use serde::Serialize;
 
-use super::EvolverOptions;
-use super::three::{
+use crate::evolver::EvolverOptions;
+use crate::evolver::trimer::{
     CONTACT_LINE_RATIO, LevelAnalysis, LevelEstimate, ThreeSettings, VIRTUAL_WORK_RATIO, VIRTUAL_WORK_RATIO_BOUNDS, analyse_level, build_job, job_timeout, richardson,
     richardson_bounded, stage_records,
 };
-use crate::datafile::three::ThreeModel;
-use crate::dump::parse_results;
+use crate::evolver::trimer::datafile::ThreeModel;
+use crate::evolver::dump::parse_results;
 use crate::error::{Result, TrimerError};
-use crate::runner::{EvolverJob, EvolverRunner};
+use crate::evolver::runner::{EvolverJob, EvolverRunner};
 use crate::scene::{Control, Morphology, Scene};
 use crate::solution::{EngineKind, Solution, Termination};
 
@@ -84,7 +84,7 @@ pub struct DimerLevel {
     pub guard_hits: Vec<usize>,
     pub outcome: DimerOutcome,
     /// The probe of the level's final state (quarter-symmetric modes only), or why it failed.
-    pub stability: std::result::Result<crate::stability::Stability, String>,
+    pub stability: std::result::Result<crate::evolver::stability::Stability, String>,
     /// Forces and descriptors of the final state (from its dump).
     pub analysis: LevelAnalysis,
     pub facets: usize,
@@ -130,7 +130,7 @@ pub struct NewtonLevel {
     pub neck_z: f64,
     /// Evolver's CPU clock at the end of the level.
     pub clock: f64,
-    pub stability: std::result::Result<crate::stability::Stability, String>,
+    pub stability: std::result::Result<crate::evolver::stability::Stability, String>,
     pub analysis: LevelAnalysis,
 }
 
@@ -155,7 +155,7 @@ pub struct DimerFlow {
     /// Newton levels 0.. that ran to completion (empty for a flow-only job).
     pub newton: Vec<NewtonLevel>,
     /// The level whose Newton did not meet its tolerance within
-    /// [`crate::datafile::three::NEWTON_SQ_MAX_STEPS`] steps (the job stopped there).
+    /// [`crate::evolver::trimer::datafile::NEWTON_SQ_MAX_STEPS`] steps (the job stopped there).
     pub newton_failed_at: Option<u32>,
     pub model: ThreeModel,
 }
@@ -182,7 +182,7 @@ pub fn reference_scene() -> Result<(String, Scene)> {
 }
 
 fn guard_commands(set: bool) -> String {
-    use crate::datafile::three::{con_guard, con_sphere};
+    use crate::evolver::trimer::datafile::{con_guard, con_sphere};
     let mut s = String::new();
     if set {
         // As the datafile has them: every element not on a cap constraint.
@@ -212,7 +212,7 @@ fn newton_probe_prefix(level: u32) -> String {
 const FLOW_PROBE_PREFIX: &str = "flow_";
 
 /// The generated dimer job (deterministic): the continuation of
-/// [`super::three::build_job`] followed by the dimer's relaxation, printing
+/// [`crate::evolver::trimer::build_job`] followed by the dimer's relaxation, printing
 /// `TRIMER` result lines: the level-0 flow of `blocks` blocks and its dump,
 /// then (guards released) the stability probe of the flow state. With
 /// `newton_to = Some(n)`, Newton levels 0..=n follow: level 0 from the flow
@@ -223,9 +223,9 @@ const FLOW_PROBE_PREFIX: &str = "flow_";
 /// writes the remaining dumps (unused) so the job's outputs exist, and ends
 /// the job. With `newton_to = None` the script is the level-0 flow recorded
 /// for the window tests. `solve_job` is what `fe/dimer_*.fe`/`.cmd` hold.
-pub fn flow_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, blocks: u32, newton_to: Option<u32>) -> Result<(ThreeModel, EvolverJob, Vec<crate::stability::Probe>)> {
-    use crate::datafile::three::{CON_PLANE_X, MIRROR_SQUEEZE_TOL, NEWTON_SQ_MAX_STEPS, con_sphere, mirror_squeeze_procedures};
-    use crate::stability::{NormalField, Probe, script_fragment};
+pub fn flow_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, blocks: u32, newton_to: Option<u32>) -> Result<(ThreeModel, EvolverJob, Vec<crate::evolver::stability::Probe>)> {
+    use crate::evolver::trimer::datafile::{CON_PLANE_X, MIRROR_SQUEEZE_TOL, NEWTON_SQ_MAX_STEPS, con_sphere, mirror_squeeze_procedures};
+    use crate::evolver::stability::{NormalField, Probe, script_fragment};
     if scene.morphology != Morphology::Dimer || !matches!(scene.control, Control::Volume(_)) || !scene.mirror_x() || opts.full {
         return Err(TrimerError::invalid("scene", scene.morphology, "a volume-controlled dimer with s13 = s23 (quarter model) for the dimer flow"));
     }
@@ -331,7 +331,7 @@ fn classify_flow(scene: &Scene, seam_y: &[f64]) -> (f64, DimerOutcome) {
 /// blocks at level 0 and, with `newton_to`, the Newton levels of
 /// [`flow_job`]. Quarter model (s13 = s23), volume control only.
 pub fn dimer_flow(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, blocks: u32, newton_to: Option<u32>, runner: &dyn EvolverRunner) -> Result<DimerFlow> {
-    use crate::stability::parse;
+    use crate::evolver::stability::parse;
     let (model, ej, probes) = flow_job(scene, opts, set, blocks, newton_to)?;
     let run = runner.run(&ej)?;
     let res = parse_results(&run.log)?;
@@ -339,7 +339,7 @@ pub fn dimer_flow(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, blo
     if res.series("fail").next().is_some() {
         return Err(TrimerError::NotConverged { reason: format!("dimer continuation failed its geometry checks; stages: {stages:?}") });
     }
-    let probe_of = |p: &crate::stability::Probe| parse(&run.log, p).map_err(|e| e.to_string()).and_then(|v| v.into_iter().next().ok_or_else(|| "no probe block".to_string()));
+    let probe_of = |p: &crate::evolver::stability::Probe| parse(&run.log, p).map_err(|e| e.to_string()).and_then(|v| v.into_iter().next().ok_or_else(|| "no probe block".to_string()));
     let seam_y: Vec<f64> = res.series("seam").filter_map(|v| v.first().copied()).collect();
     let flow: Vec<&[f64]> = res.series("flow").collect();
     if seam_y.len() != blocks as usize || flow.len() != blocks as usize || blocks < 2 {
@@ -516,7 +516,7 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner, t
         facets: Some(facets),
         wall_s: 0.0,
         evolver_version: runner.version(),
-        provenance: super::provenance(runner, opts),
+        provenance: crate::evolver::provenance(runner, opts),
         details: Default::default(),
     };
     let fst = fl.stability.as_ref().ok();

@@ -1,15 +1,27 @@
 //! The evolver engine: drives refinement, convergence checks, error estimates
 //! and the energy-route cross-check for a scene, through an `EvolverRunner`.
+//!
+//! Shared machinery sits at this level (runner, dump parser, template filler,
+//! datafile pieces in [`surface`], the stability probe); everything specific
+//! to one morphology lives in its folder (`bridge`, `bridges`, `trimer`,
+//! `dimer`, `chimera`): `datafile.rs` builds its start surface and scripts
+//! from `templates/<morphology>/`, `mod.rs` runs and analyses its levels.
+
 pub mod bridge;
+pub mod bridges;
 pub mod chimera;
 pub mod dimer;
-pub mod three;
-pub mod three_bridges;
+pub mod dump;
+pub mod runner;
+pub mod stability;
+pub mod surface;
+pub mod template;
+pub mod trimer;
 
 use std::path::PathBuf;
 use std::time::Duration;
 
-use crate::runner::Precision;
+use crate::evolver::runner::Precision;
 
 /// Everything the evolver engine needs besides the scene, validated by the CLI.
 #[derive(Clone, Debug)]
@@ -47,7 +59,7 @@ impl Default for EvolverOptions {
 }
 
 use crate::error::{Result, TrimerError};
-use crate::runner::EvolverRunner;
+use crate::evolver::runner::EvolverRunner;
 use crate::scene::Scene;
 use crate::solution::Solution;
 
@@ -57,9 +69,9 @@ use crate::solution::Solution;
 pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<Solution> {
     match scene.beads.len() {
         2 => bridge::solve(scene, opts, runner),
-        3 if scene.morphology == crate::scene::Morphology::Bridges => three_bridges::solve(scene, opts, runner),
+        3 if scene.morphology == crate::scene::Morphology::Bridges => bridges::solve(scene, opts, runner),
         3 if scene.morphology == crate::scene::Morphology::Chimera => chimera::solve(scene, opts, runner),
-        3 => three::solve(scene, opts, runner),
+        3 => trimer::solve(scene, opts, runner),
         n => Err(TrimerError::invalid("beads", n, "the evolver engine handles two or three beads")),
     }
 }
@@ -122,7 +134,7 @@ pub(crate) struct LevelScalars {
 
 /// Reads level `l`'s scalars; a volume drift under volume control is an error,
 /// a hit cycle cap, an unsettled hessian or an evolver warning is an issue.
-pub(crate) fn read_level_scalars(log: &str, res: &crate::dump::Results, scene: &Scene, l: u32) -> Result<LevelScalars> {
+pub(crate) fn read_level_scalars(log: &str, res: &crate::evolver::dump::Results, scene: &Scene, l: u32) -> Result<LevelScalars> {
     use crate::scene::Control;
     let key = |k: &str| format!("{k}_{l}");
     let total_energy = res.get(&key("energy"))?;

@@ -22,13 +22,13 @@ use std::collections::{BTreeMap, HashMap};
 
 use crate::error::{Result, TrimerError};
 use crate::scene::{Bead, Morphology, Scene};
-use super::{COS_THETA_PARAM, SphereConstraint, header, plane_constraint, sphere_constraint};
-use crate::template::{Values, fill, fmt_num};
+use crate::evolver::surface::{COS_THETA_PARAM, SphereConstraint, header, plane_constraint, sphere_constraint};
+use crate::evolver::template::{Values, fill, fmt_num};
 
-const FE_TEMPLATE: &str = include_str!("../../templates/three.fe");
-const CMD_TEMPLATE: &str = include_str!("../../templates/three.cmd");
-const ENERGY_TEMPLATE: &str = include_str!("../../templates/three_energy.cmd");
-const COMMON_TEMPLATE: &str = include_str!("../../templates/three_common.cmd");
+const FE_TEMPLATE: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/templates/trimer/three.fe"));
+const CMD_TEMPLATE: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/templates/trimer/three.cmd"));
+const ENERGY_TEMPLATE: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/templates/trimer/three_energy.cmd"));
+const COMMON_TEMPLATE: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/templates/trimer/three_common.cmd"));
 
 /// Evolver constraint number of the mirror plane z = 0.
 pub const CON_PLANE_Z: usize = 1;
@@ -733,10 +733,10 @@ pub struct ScriptSpec {
     pub pre_refine: u32,
     /// Whether the datafile has guard constraints (counted in the checks).
     pub guards: bool,
-    /// After the last level: the stability probe of [`crate::stability`]
+    /// After the last level: the stability probe of [`crate::evolver::stability`]
     /// (`script_fragment`), after `setsn()` so that the special normal is the
     /// one Newton used; None: no probe.
-    pub stability: Option<crate::stability::Probe>,
+    pub stability: Option<crate::evolver::stability::Probe>,
     /// Converge cycles at level 0 (the continuation mesh). Level 0 creeps
     /// tangentially (E falls about 1.5e-4 per cycle, the virtual-work F12
     /// rises about 1e-3) and does not meet the convergence bar in 5 cycles;
@@ -961,8 +961,8 @@ fn refined_levels(range: std::ops::RangeInclusive<u32>, max_cycles: u32, groom_f
 }
 
 /// The stability probe after the last level (special normal as Newton set it).
-fn stability_lines(p: &crate::stability::Probe) -> Result<String> {
-    Ok(format!("setsn();\n{}", crate::stability::script_fragment(p)?))
+fn stability_lines(p: &crate::evolver::stability::Probe) -> Result<String> {
+    Ok(format!("setsn();\n{}", crate::evolver::stability::script_fragment(p)?))
 }
 
 /// The script that continues a run from the dump of its level `level - 1`

@@ -35,7 +35,7 @@
 //! `<tag>lowest_eigenvalue v`, `<tag>stability_ensemble k` (0 volume, 1
 //! pressure). The tag is `{prefix}` for the state's own ensemble and
 //! `{prefix}pressure_` for the switched probe. [`parse`] reads them back with
-//! [`crate::dump::parse_results`] and fails with a `Parse` error quoting the log
+//! [`crate::evolver::dump::parse_results`] and fails with a `Parse` error quoting the log
 //! tail when a line is missing (evolver did not get that far).
 //!
 //! # Physics of the two ensembles
@@ -65,9 +65,9 @@ use std::fmt::Write as _;
 use std::time::Duration;
 
 use crate::axisym::AxisymBridge;
-use crate::dump::{parse_results, Results};
+use crate::evolver::dump::{parse_results, Results};
 use crate::error::{log_tail, Result, TrimerError};
-use crate::runner::{EvolverJob, EvolverRunner};
+use crate::evolver::runner::{EvolverJob, EvolverRunner};
 use crate::scene::Control;
 use crate::solution::Solution;
 
@@ -276,7 +276,7 @@ fn probe_block(s: &mut String, p: &Probe, ens: Ensemble, tag: &str) {
     let _ = writeln!(s, "printf \"TRIMER {tag}hessian_zero %g\\n\", stab_zero;");
     let _ = writeln!(s, "printf \"TRIMER {tag}hessian_dof %g\\n\", stab_dof;");
     // a shift below every eigenvalue, so H - cI is positive definite
-    let _ = writeln!(s, "stab_c := {};", crate::template::fmt_num(p.initial_shift));
+    let _ = writeln!(s, "stab_c := {};", crate::evolver::template::fmt_num(p.initial_shift));
     let _ = writeln!(s, "stab_tries := 0;");
     let _ = writeln!(s, "eigenprobe stab_c;");
     let _ = writeln!(s, "while ((eigenneg > 0) or (eigenzero > 0)) and (stab_tries < 60) do {{ stab_c := 4*stab_c; eigenprobe stab_c; stab_tries := stab_tries + 1 }};");
@@ -488,7 +488,7 @@ mod tests {
 
     #[test]
     fn annotate_writes_both_ensembles() {
-        let log = include_str!("../tests/data/stability/eighth_v0.003_L3/probe/probe.log");
+        let log = include_str!("../../tests/data/stability/eighth_v0.003_L3/probe/probe.log");
         let mut p = Probe::new(Control::Volume(0.003), NormalField::Special, true);
         p.also_pressure = true;
         let st = parse(log, &p).unwrap();

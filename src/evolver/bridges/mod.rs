@@ -2,7 +2,7 @@
 //! (morphology `bridges`).
 //!
 //! Owns the refinement loop of the three-bridge datafile
-//! ([`crate::datafile::three_bridges`]): one run of the two-bead bridge's
+//! ([`crate::evolver::bridges::datafile`]): one run of the two-bead bridge's
 //! relaxation script (with this model's special-normal procedure) yields the
 //! first levels, further levels continue from the last dump until the error
 //! estimate of F12, F13, F23 (the bridge driver's [`estimate`]) is below
@@ -11,31 +11,33 @@
 //! planes, the pair decomposition, and each bridge's volume computed here from
 //! the dump (facets of its connected component plus its caps' content), which
 //! must add up to evolver's body volume. Then a stability probe of the final
-//! level (evolver's eigenprobe/ritz through [`crate::stability`]): the bridges
+//! level (evolver's eigenprobe/ritz through [`crate::evolver::stability`]): the bridges
 //! are one body, so under volume control the probe sees the liquid-exchange
 //! mode between the bridges. The liquid exchange itself is evolver's: one
 //! body of all bridge facets, whose volume multiplier is the common pressure.
 //!
 //! The integrator dispatches `Morphology::Bridges` of three beads here.
 
+pub mod datafile;
+
 use std::time::Instant;
 
 use nalgebra::{Point3, Vector3};
 
-use super::bridge::{estimate, next_level_job, Estimate, EstimateMethod, FIRST_LEVELS};
-use super::{check_geometry, read_level_scalars, EvolverOptions, LevelScalars};
-use crate::datafile::bridge::{script, BridgeModel, ScriptSettings};
-use crate::datafile::three_bridges::{
+use crate::evolver::bridge::{estimate, next_level_job, Estimate, EstimateMethod, FIRST_LEVELS};
+use crate::evolver::{check_geometry, read_level_scalars, EvolverOptions, LevelScalars};
+use crate::evolver::bridge::datafile::{script, BridgeModel, ScriptSettings};
+use crate::evolver::bridges::datafile::{
     cap_content, constraint_beads, datafile, pole, setsn_procedures, Model, ThreeBridgesDatafile, PAIRS, PAIR_NAMES,
 };
-use crate::dump::{parse_dump, parse_results, Results};
+use crate::evolver::dump::{parse_dump, parse_results, Results};
 use crate::error::{Result, TrimerError};
 use crate::forces::{bead_forces, contact_edges, decompose, reassemble, Mirror, PairForces};
 use crate::mesh::Mesh;
-use crate::runner::{EvolverJob, EvolverRun, EvolverRunner};
+use crate::evolver::runner::{EvolverJob, EvolverRun, EvolverRunner};
 use crate::scene::{Control, Morphology, Scene};
 use crate::solution::{EngineKind, Provenance, Solution, Termination};
-use crate::stability::{self, NormalField, Probe, Stability};
+use crate::evolver::stability::{self, NormalField, Probe, Stability};
 
 /// Azimuthal intervals per quarter turn of the start surface.
 pub const N_PHI: usize = 3;
@@ -485,7 +487,7 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::datafile::three_bridges::cap_constraint;
+    use crate::evolver::bridges::datafile::cap_constraint;
 
     #[test]
     fn whole_volumes_undo_the_model_fractions() {

@@ -3,22 +3,24 @@
 //! one pressure): the dimer's continuation from 20 deg, a gradient flow at
 //! fixed total V with the dimer's throat meniscus and the gap bridge's neck
 //! tracked, the classification of what the surface became, forces on every
-//! cap, the two component volumes, and a stability probe (`crate::stability`,
+//! cap, the two component volumes, and a stability probe (`crate::evolver::stability`,
 //! fixed V, quarter-symmetric modes only). Newton is not used: as on the
 //! dimer (`super::dimer`), the result is a gradient-flow state.
+
+pub mod datafile;
 
 use std::time::Instant;
 
 use nalgebra::Vector3;
 use serde::Serialize;
 
-use super::EvolverOptions;
-use super::three::{analyse_level, stage_records, LevelAnalysis, StageRecord};
-use crate::datafile::chimera::{component_volumes, files, split_at_pressure, ChimeraModel, ChimeraSettings, StartSplit, CON_GAP_CAP, FLOW_DUMP, L1_DUMP};
-use crate::dump::{parse_dump, parse_results};
+use crate::evolver::EvolverOptions;
+use crate::evolver::trimer::{analyse_level, stage_records, LevelAnalysis, StageRecord};
+use crate::evolver::chimera::datafile::{component_volumes, files, split_at_pressure, ChimeraModel, ChimeraSettings, StartSplit, CON_GAP_CAP, FLOW_DUMP, L1_DUMP};
+use crate::evolver::dump::{parse_dump, parse_results};
 use crate::error::{log_tail, Result, TrimerError};
 use crate::forces::{bead_forces, contact_edges, reassemble, virtual_work_forces, Mirror};
-use crate::runner::{EvolverJob, EvolverRunner};
+use crate::evolver::runner::{EvolverJob, EvolverRunner};
 use crate::scene::{Control, Morphology, Scene};
 use crate::solution::{EngineKind, Solution, Termination};
 
@@ -125,7 +127,7 @@ pub struct ChimeraFlow {
     /// projected on n12, attractive positive), and by virtual work.
     pub gap_f12: f64,
     pub gap_f12_virtual_work: f64,
-    pub stability: std::result::Result<crate::stability::Stability, String>,
+    pub stability: std::result::Result<crate::evolver::stability::Stability, String>,
     pub facets: usize,
 }
 
@@ -184,7 +186,7 @@ fn track_of(seam: &[(usize, f64)], dimer_id: usize, sep: f64, leg: usize) -> Opt
 /// that loop (winding number) means overlap. Vertices more than 80 deg from
 /// the pole cannot be inside a cap of the measured size and are skipped.
 pub fn caps_overlap(mesh: &crate::mesh::Mesh, model: &ChimeraModel) -> Result<bool> {
-    use crate::datafile::chimera::CON_DIMER_CAP2;
+    use crate::evolver::chimera::datafile::CON_DIMER_CAP2;
     let beads = &model.three.beads;
     let bead = &beads[1];
     let dimer_pole = model.three.caps.iter().find(|c| c.constraint == CON_DIMER_CAP2).map(|c| c.pole).ok_or_else(|| TrimerError::NoSolution("chimera model without bead 2's dimer cap".into()))?;
@@ -252,8 +254,8 @@ pub fn chimera_flow(scene: &Scene, opts: &EvolverOptions, set: &ChimeraSettings,
 /// The evolver job of a chimera scene and its probes (level 0, and level 1
 /// when `set.l1_blocks` is set): job `chimera_flow` for level 0 alone,
 /// `chimera_solve` for two levels (what `solve` runs and `fe/` holds).
-pub fn chimera_job(scene: &Scene, opts: &EvolverOptions, set: &ChimeraSettings) -> Result<(ChimeraModel, StartSplit, EvolverJob, Vec<crate::stability::Probe>)> {
-    use crate::stability::{script_fragment, NormalField, Probe};
+pub fn chimera_job(scene: &Scene, opts: &EvolverOptions, set: &ChimeraSettings) -> Result<(ChimeraModel, StartSplit, EvolverJob, Vec<crate::evolver::stability::Probe>)> {
+    use crate::evolver::stability::{script_fragment, NormalField, Probe};
     if opts.full {
         return Err(TrimerError::invalid("model", "full", "the chimera is built for the quarter model only (s13 = s23 = 0)"));
     }
@@ -388,7 +390,7 @@ pub fn chimera_levels(scene: &Scene, opts: &EvolverOptions, set: &ChimeraSetting
         let outcome = if caps_overlap { ChimeraOutcome::Merged } else { classify(&leg_track, y3) };
         let d = y3 - track.last().map(|t| t.seam_y).unwrap_or(f64::NAN);
         let p_last = *pressure.last().unwrap_or(&f64::NAN);
-        super::check_geometry(&mesh, scene, level, |c| model.bead_of(c))?;
+        crate::evolver::check_geometry(&mesh, scene, level, |c| model.bead_of(c))?;
         let (dimer_volume, gap_volume) = component_volumes(&mesh, &model)?;
         // A fixed-pressure body is dumped without its volume: then the two
         // components' (they equal the body volume to 1e-9 in volume control).
@@ -402,7 +404,7 @@ pub fn chimera_levels(scene: &Scene, opts: &EvolverOptions, set: &ChimeraSetting
         let gap_f12 = gap_forces[0].dot(&n12);
         let gap_vw = virtual_work_forces(&mesh, &gap_map, &scene.beads, p_last, &mirrors)?;
         let gap_f12_virtual_work = gap_vw[0].dot(&n12);
-        let stability = crate::stability::parse(&run.log, &probes[k]).map_err(|e| e.to_string()).and_then(|v| v.into_iter().next().ok_or_else(|| "no probe block".to_string()));
+        let stability = crate::evolver::stability::parse(&run.log, &probes[k]).map_err(|e| e.to_string()).and_then(|v| v.into_iter().next().ok_or_else(|| "no probe block".to_string()));
         let facets = mesh.facets.len();
         levels.push(ChimeraFlow {
             level,
@@ -561,7 +563,7 @@ pub fn solution(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner
         facets: Some(flow.facets),
         wall_s: 0.0,
         evolver_version: runner.version(),
-        provenance: super::provenance(runner, opts),
+        provenance: crate::evolver::provenance(runner, opts),
         details: Default::default(),
     }
     .with_detail("model", "quarter")
