@@ -23,6 +23,11 @@ pub enum TrimerError {
     #[error("impossible morphology {morphology}: {reason}")]
     ImpossibleMorphology { morphology: String, reason: String },
 
+    /// The chosen engine cannot do what was asked (a morphology, a control,
+    /// an option): refused before any work starts.
+    #[error("the {engine} engine does not support {what}: {reason}")]
+    Unsupported { engine: String, what: String, reason: String },
+
     /// No equilibrium of the requested kind exists (e.g. beyond rupture).
     #[error("no solution: {0}")]
     NoSolution(String),

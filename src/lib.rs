@@ -23,16 +23,22 @@
 //!   (contact line, virtual work, pair decomposition), shared by the mesh engines.
 //! - [`minimizer`]: the built-in Rust minimizer (discrete energy, gradient, CG descent).
 //! - [`report`], [`bench`]: output formats and speed-against-error tables.
+//! - [`engine`]: the one interface every engine implements, and its dispatch.
+//! - [`refine`]: the refinement executor (levels, extrapolation, error, termination).
+//! - [`_topic`]: long-form design notes and measurements.
 //! - [`sweep`]: scripted parameter sweeps with continuation, decay events and resume.
 
+pub mod _topic;
 pub mod axisym;
 pub mod bench;
 pub mod closed_form;
+pub mod engine;
 pub mod evolver;
 pub mod error;
 pub mod forces;
 pub mod mesh;
 pub mod minimizer;
+pub mod refine;
 pub mod report;
 pub mod scene;
 pub mod solution;
