@@ -1,5 +1,6 @@
-//! The `trimer` command line: parses and validates arguments into library types,
-//! runs one engine, prints the result. All physics lives in the library.
+//! The `trimer` command line: parses and validates arguments into library types
+//! (a [`Request`] for `solve`), runs one engine through [`engine::solve`],
+//! prints the result. All physics lives in the library.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -10,6 +11,7 @@ use clap::{Args, Parser, Subcommand};
 use trimer::axisym::Branch;
 use trimer::evolver::EvolverOptions;
 use trimer::evolver::runner::{Precision, ProcessRunner};
+use trimer::engine::{self, Options, Request, RunnerSource};
 use trimer::solution::EngineKind;
 use trimer::{Control, Gaps3, Morphology, Scene, TrimerError};
 
@@ -192,18 +194,18 @@ struct EvolverArgs {
     /// Keep the .fe, .cmd, log and dumps of every run in this directory.
     #[arg(long)]
     keep: Option<PathBuf>,
-    /// Time limit of one evolver run, in seconds.
-    #[arg(long, default_value_t = 600.0)]
-    timeout: f64,
+    /// Time limit of one evolver run, in seconds [default: 600].
+    #[arg(long)]
+    timeout: Option<f64>,
     /// Model the whole surface instead of using mirror planes.
     #[arg(long)]
     full: bool,
     /// Also compute F12 from the energy route (dE/ds at fixed V) and report it.
     #[arg(long)]
     check_energy: bool,
-    /// Largest number of refinement levels.
-    #[arg(long, default_value_t = 5)]
-    max_refinements: u32,
+    /// Largest number of refinement levels [default: 5].
+    #[arg(long)]
+    max_refinements: Option<u32>,
 }
 
 #[derive(Args, Debug)]
@@ -261,43 +263,58 @@ fn scene_from(gaps: &[f64], theta: f64, control: Control, morphology: Option<Mor
     }
 }
 
-fn evolver_options(a: &EvolverArgs, tol: f64) -> Result<EvolverOptions, TrimerError> {
-    if !(a.timeout.is_finite() && a.timeout > 0.0) {
-        return Err(TrimerError::invalid("timeout", a.timeout, "must be a positive number of seconds"));
-    }
-    if !(tol.is_finite() && tol > 0.0 && tol < 1.0) {
-        return Err(TrimerError::invalid("tol", tol, "must be in (0, 1) (relative accuracy)"));
-    }
-    let evolver = a.evolver.clone().or_else(|| std::env::var_os("TRIMER_EVOLVER").map(PathBuf::from));
-    Ok(EvolverOptions {
-        evolver,
-        precision: a.precision,
-        keep: a.keep.clone(),
-        timeout: Duration::from_secs_f64(a.timeout),
+/// The solve options as the user gave them (validated by the engine layer).
+fn options(a: &EvolverArgs, tol: f64, branch: Branch) -> Result<Options, TrimerError> {
+    let timeout = match a.timeout {
+        Some(t) if !(t.is_finite() && t > 0.0) => return Err(TrimerError::invalid("timeout", t, "must be a positive number of seconds")),
+        t => t.map(Duration::from_secs_f64),
+    };
+    let o = Options {
         tol,
+        max_refinements: a.max_refinements,
+        branch,
         full: a.full,
         check_energy: a.check_energy,
-        max_refinements: a.max_refinements,
-    })
+        keep: a.keep.clone(),
+        timeout,
+    };
+    o.validate()?;
+    Ok(o)
 }
 
+/// The evolver options of the commands that drive evolver directly (sweeps, bench).
+fn evolver_options(a: &EvolverArgs, tol: f64) -> Result<EvolverOptions, TrimerError> {
+    let o = options(a, tol, Branch::Stable)?;
+    Ok(EvolverOptions { evolver: evolver_binary(a), precision: a.precision, ..o.evolver() })
+}
+
+/// --evolver, else $TRIMER_EVOLVER, else None (found on PATH by precision).
+fn evolver_binary(a: &EvolverArgs) -> Option<PathBuf> {
+    a.evolver.clone().or_else(|| std::env::var_os("TRIMER_EVOLVER").map(PathBuf::from))
+}
+
+/// Finds the evolver binary and makes the --keep directory.
+fn process_runner(a: &EvolverArgs) -> Result<ProcessRunner, TrimerError> {
+    if let Some(dir) = &a.keep {
+        std::fs::create_dir_all(dir).map_err(|e| TrimerError::io(dir, e))?;
+    }
+    ProcessRunner::locate(evolver_binary(a), a.precision, a.keep.clone())
+}
+
+/// Parse -> validated request -> the engine's support check -> solve -> report.
 fn run_solve(a: &SolveArgs) -> Result<(), TrimerError> {
     let scene = scene_from(&a.gaps, a.theta, a.control.control(), a.morphology)?;
-    let sol = match a.engine {
-        EngineKind::Axisym => trimer::axisym::solve_scene(&scene, a.branch)?,
-        EngineKind::Evolver => {
-            let opts = evolver_options(&a.evolver, a.tol)?;
-            if let Some(dir) = &opts.keep {
-                std::fs::create_dir_all(dir).map_err(|e| TrimerError::io(dir, e))?;
-            }
-            let runner = ProcessRunner::locate(opts.evolver.clone(), opts.precision, opts.keep.clone())?;
-            trimer::evolver::solve(&scene, &opts, &runner)?
-        }
-        EngineKind::ClosedForm => {
-            return Err(TrimerError::invalid("engine", "closed-form", "use `trimer closed-form` for the closed-form models"));
-        }
-        EngineKind::Rust => trimer::minimizer::bridge::solve_scene(&scene, a.tol, a.evolver.max_refinements)?,
-    };
+    let request = Request { scene, options: options(&a.evolver, a.tol, a.branch)? };
+    if a.engine != EngineKind::Evolver && (a.evolver.evolver.is_some() || a.evolver.precision != Precision::Double) {
+        return Err(TrimerError::Unsupported {
+            engine: a.engine.to_string(),
+            what: "--evolver/--precision".into(),
+            reason: "they choose the evolver binary, and this engine runs no evolver".into(),
+        });
+    }
+    let source = RunnerSource::Locate { binary: evolver_binary(&a.evolver), precision: a.evolver.precision, keep: a.evolver.keep.clone() };
+    let engine = engine::for_kind(a.engine, source)?;
+    let sol = engine::solve(engine.as_ref(), &request)?;
     if a.json {
         println!("{}", trimer::report::json(&sol));
     } else {
@@ -406,10 +423,7 @@ fn run_trimer_sweep(a: &SweepArgs, spec: trimer::sweep::SweepSpec) -> Result<tri
     use trimer::sweep::trimer::TrimerSweep;
     use trimer::sweep::SweepSpec;
     let opts = evolver_options(&a.evolver, a.tol)?;
-    if let Some(dir) = &opts.keep {
-        std::fs::create_dir_all(dir).map_err(|e| TrimerError::io(dir, e))?;
-    }
-    let runner = ProcessRunner::locate(opts.evolver.clone(), opts.precision, opts.keep.clone())?;
+    let runner = process_runner(&a.evolver)?;
     let mut solver = TrimerSweep::new(opts, runner, !a.cold);
     let spec = SweepSpec { engine_settings: Some(solver.settings()), ..spec };
     let result = trimer::sweep::run(&spec, &mut solver, &a.out);
@@ -474,10 +488,7 @@ fn run_sweep(a: &SweepArgs) -> Result<(), TrimerError> {
             use trimer::sweep::evolver::{supports_morphology, EvolverBridgeSweep, Start};
             supports_morphology(spec.morphology)?;
             let opts = evolver_options(&a.evolver, a.tol)?;
-            if let Some(dir) = &opts.keep {
-                std::fs::create_dir_all(dir).map_err(|e| TrimerError::io(dir, e))?;
-            }
-            let runner = ProcessRunner::locate(opts.evolver.clone(), opts.precision, opts.keep.clone())?;
+            let runner = process_runner(&a.evolver)?;
             let mut solver = EvolverBridgeSweep::new(opts, runner, !a.cold);
             let spec = SweepSpec { engine_settings: Some(solver.settings()), ..spec };
             let summary = trimer::sweep::run(&spec, &mut solver, &a.out)?;

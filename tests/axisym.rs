@@ -290,7 +290,7 @@ fn solution_contract_of_a_two_bead_scene() {
 
 fn three(gaps: [f64; 3], control: Control) -> trimer::Result<trimer::Solution> {
     let scene = Scene::three_beads(Gaps3 { s12: gaps[0], s13: gaps[1], s23: gaps[2] }, 5.0, control, Morphology::Bridges)?;
-    axisym::solve_scene(&scene, Branch::Stable)
+    trimer::engine::solve(&trimer::engine::Axisym, &trimer::engine::Request::new(scene))
 }
 
 #[test]
@@ -358,8 +358,8 @@ fn three_bridges_volume_exchange_limit() {
     // second-variation test (e1, e2 > 0) and the other fails it, even though the
     // gap bridge of the stable one is already past its own pressure fold
     let scene = Scene::three_beads(Gaps3 { s12: 0.05, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.0126), Morphology::Bridges).unwrap();
-    let st = axisym::solve_scene(&scene, Branch::Stable).unwrap();
-    let un = axisym::solve_scene(&scene, Branch::Unstable).unwrap();
+    let st = axisym::bridges::solve_scene(&scene, Branch::Stable).unwrap();
+    let un = axisym::bridges::solve_scene(&scene, Branch::Unstable).unwrap();
     assert_eq!(st.details["stable"], true, "{}", st.details["stability"]);
     assert_eq!(un.details["stable"], false);
     assert!(un.details["stability"].as_str().unwrap().contains("volume exchange"));

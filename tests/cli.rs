@@ -64,3 +64,22 @@ fn missing_evolver_names_the_install_command() {
     assert!(stdout.trim().is_empty(), "{stdout}");
     assert!(stderr.contains("apt-get install -y evolver-nox"), "{stderr}");
 }
+
+#[test]
+fn options_an_engine_cannot_honour_are_refused_before_any_work() {
+    // The bogus TRIMER_EVOLVER is never reached: each refusal comes first.
+    assert_rejected(&["solve", "--engine", "axisym", "--gaps", "0.1", "--volume", "0.05", "--full"], &["axisym", "--full"]);
+    assert_rejected(&["solve", "--engine", "axisym", "--gaps", "0.1", "--volume", "0.05", "--timeout", "5"], &["axisym", "--timeout"]);
+    assert_rejected(&["solve", "--engine", "axisym", "--gaps", "0.1", "--volume", "0.05", "--max-refinements", "2"], &["axisym", "--max-refinements"]);
+    assert_rejected(&["solve", "--engine", "rust", "--gaps", "0.1", "--volume", "0.05", "--branch", "unstable"], &["rust", "--branch unstable"]);
+    assert_rejected(&["solve", "--engine", "rust", "--gaps", "0.1,0,0", "--volume", "0.2"], &["rust", "trimer"]);
+    assert_rejected(&["solve", "--engine", "axisym", "--gaps", "0.1,0,0", "--volume", "0.2"], &["axisym", "trimer"]);
+    assert_rejected(&["solve", "--gaps", "0.1,0,0", "--volume", "0.2", "--morphology", "bridges", "--check-energy"], &["evolver", "--check-energy"]);
+    assert_rejected(&["solve", "--gaps", "0.1,0,0", "--pressure", "-5", "--morphology", "dimer"], &["evolver", "--pressure", "dimer"]);
+    assert_rejected(&["solve", "--engine", "axisym", "--gaps", "0.1", "--volume", "0.05", "--tol", "0"], &["tol", "(0, 1)"]);
+    assert_rejected(&["solve", "--engine", "rust", "--gaps", "0.1", "--volume", "0.05", "--tol", "2"], &["tol", "(0, 1)"]);
+    assert_rejected(&["solve", "--engine", "rust", "--gaps", "0.1", "--volume", "0.05", "--max-refinements", "0"], &["max-refinements"]);
+    // the refused evolver request never looked for the binary
+    let (_, _, stderr) = trimer(&["solve", "--gaps", "0.1", "--volume", "0.05", "--branch", "unstable"]);
+    assert!(stderr.contains("--branch unstable") && !stderr.contains("not found"), "{stderr}");
+}

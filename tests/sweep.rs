@@ -7,6 +7,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+use trimer::engine::Engine;
 use trimer::axisym::{self, Branch};
 use trimer::axisym::bridges;
 use trimer::solution::EngineKind;
@@ -111,7 +112,7 @@ impl SweepSolver for Counting {
     }
     fn solve_point(&mut self, scene: &Scene, _: Option<&()>) -> Result<Converged<()>, PointFailure> {
         self.calls += 1;
-        let solution = axisym::solve_scene(scene, Branch::Stable)?;
+        let solution = trimer::engine::Axisym.solve(&trimer::engine::Request::new(scene.clone()))?;
         Ok(Converged { solution, hint: () })
     }
 }
@@ -463,7 +464,7 @@ impl SweepSolver for Coalescing {
                 }
                 let mut sol = self.trimer_template.clone().unwrap_or_else(|| {
                     let s = Scene { morphology: Morphology::Bridges, control: Control::Volume(0.05), ..scene.clone() };
-                    axisym::solve_scene(&s, Branch::Stable).unwrap()
+                    trimer::engine::Axisym.solve(&trimer::engine::Request::new(s.clone())).unwrap()
                 });
                 self.trimer_template = Some(sol.clone());
                 sol.morphology = Morphology::Trimer;
@@ -544,7 +545,7 @@ fn a_solution_of_another_morphology_is_a_decay() {
             AxisymSweep.supports(m)
         }
         fn solve_point(&mut self, scene: &Scene, _: Option<&()>) -> Result<Converged<()>, PointFailure> {
-            let mut solution = axisym::solve_scene(scene, Branch::Stable)?;
+            let mut solution = trimer::engine::Axisym.solve(&trimer::engine::Request::new(scene.clone()))?;
             if scene.control == Control::Volume(0.05) && scene.gap(0, 1) > 0.15 {
                 solution.morphology = Morphology::Other;
             }

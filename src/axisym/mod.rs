@@ -1266,22 +1266,16 @@ fn bridge_solution(scene: &Scene, b: &AxisymBridge, wall: f64) -> Solution {
     .with_detail("dV_dP", b.dvolume_dpressure)
 }
 
-/// Solves a two-bead scene (or a three-bead `bridges` scene) exactly.
+/// Solves a two-bead scene exactly (three separate bridges:
+/// [`bridges::solve_scene`]; the engine interface picks the one a scene needs).
 pub fn solve_scene(scene: &Scene, branch: Branch) -> Result<Solution> {
     let t0 = Instant::now();
-    match (scene.beads.len(), scene.morphology) {
-        (2, _) => {
-            let s = scene.gap(0, 1);
-            let b = solve_bridge(s.max(0.0), scene.theta0(), scene.control, branch)?;
-            Ok(bridge_solution(scene, &b, t0.elapsed().as_secs_f64()))
-        }
-        (3, Morphology::Bridges) => crate::axisym::bridges::solve_scene(scene, branch),
-        (3, m) => Err(TrimerError::ImpossibleMorphology {
-            morphology: m.to_string(),
-            reason: "the axisymmetric engine models only separate pendular bridges: use --morphology bridges, or --engine evolver".into(),
-        }),
-        (n, _) => Err(TrimerError::invalid("beads", n, "the axisymmetric engine handles two beads, or three with --morphology bridges")),
+    if scene.beads.len() != 2 {
+        return Err(TrimerError::invalid("beads", scene.beads.len(), "two beads for the exact bridge (three separate bridges: axisym::bridges::solve_scene)"));
     }
+    let s = scene.gap(0, 1);
+    let b = solve_bridge(s.max(0.0), scene.theta0(), scene.control, branch)?;
+    Ok(bridge_solution(scene, &b, t0.elapsed().as_secs_f64()))
 }
 
 #[cfg(test)]

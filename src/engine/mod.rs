@@ -1,3 +1,389 @@
-//! One interface for every engine (exact axisymmetric, Surface Evolver, the
-//! built-in Rust minimizer): what scenes and options it supports, checked
-//! before any work starts, and how it solves one. (Being built: see issue 9.)
+//! One interface for every engine, and the one place that picks an engine.
+//!
+//! An engine turns a [`Request`] (a validated [`Scene`] plus the solve
+//! [`Options`] as the user gave them) into a [`Solution`]. Each engine says
+//! first, in [`Engine::supports`], whether it can honour the whole request:
+//! the bead count, the morphology, the control and every option that was
+//! set. That check runs before any work starts, so an unsupported request is
+//! refused with [`TrimerError::Unsupported`] naming the engine and what it
+//! cannot do, and no option is ever ignored silently.
+//!
+//! | engine | scenes | options it honours |
+//! |---|---|---|
+//! | [`Axisym`] (exact) | two-bead bridge; three separate bridges | `tol` (met to 1e-10), `branch` |
+//! | [`Evolver`] | bridge, bridges, trimer, dimer, chimera | `tol`, `max_refinements`, `full`, `check_energy`, `keep`, `timeout` (per morphology: [`Evolver::supports`]) |
+//! | [`Rust`] (built-in minimizer) | two-bead bridge | `tol`, `max_refinements` |
+//!
+//! Adding an engine: implement [`Engine`] here (or in the engine's module),
+//! add its [`EngineKind`] and a line to [`for_kind`] and to the table above.
+//! Adding an evolver morphology: a folder `src/evolver/<morphology>/`
+//! (`datafile.rs`: start surface and scripts from `templates/<morphology>/`;
+//! `mod.rs`: its run and level analysis), a line in [`crate::evolver::solve`],
+//! its row in [`Evolver::supports`], a generated reference file in `fe/`
+//! (with its line in `tests/fe_sync.rs`) and its tests.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use crate::axisym::Branch;
+use crate::error::{Result, TrimerError};
+use crate::evolver::runner::{EvolverRunner, Precision, ProcessRunner};
+use crate::evolver::EvolverOptions;
+use crate::scene::{Control, Morphology, Scene};
+use crate::solution::{EngineKind, Solution};
+
+/// Default relative accuracy asked of the forces.
+pub const DEFAULT_TOL: f64 = 1e-3;
+
+/// Default cap on refinement levels of the mesh engines.
+pub const DEFAULT_MAX_REFINEMENTS: u32 = 5;
+
+/// Default wall-clock limit of one evolver run.
+pub const DEFAULT_TIMEOUT: Duration = Duration::from_secs(600);
+
+/// The options of one solve as the user gave them: `None` (or `false`) means
+/// not given, so the engine's default applies; a given option must be
+/// honoured or refused ([`Engine::supports`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Options {
+    /// Target relative accuracy of the forces, in (0, 1).
+    pub tol: f64,
+    /// Cap on refinement levels (mesh engines).
+    pub max_refinements: Option<u32>,
+    /// Which axisymmetric bridge: the stable one (default) or the unstable one.
+    pub branch: Branch,
+    /// Model the whole surface instead of using mirror planes (evolver).
+    pub full: bool,
+    /// Also compute F12 by the energy route, dE/ds at fixed V (evolver).
+    pub check_energy: bool,
+    /// Keep every evolver run's files in this directory.
+    pub keep: Option<PathBuf>,
+    /// Wall-clock limit of one evolver run.
+    pub timeout: Option<Duration>,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options { tol: DEFAULT_TOL, max_refinements: None, branch: Branch::Stable, full: false, check_energy: false, keep: None, timeout: None }
+    }
+}
+
+impl Options {
+    /// Checks the ranges every engine shares; names the field on failure.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.tol.is_finite() && self.tol > 0.0 && self.tol < 1.0) {
+            return Err(TrimerError::invalid("tol", self.tol, "must be in (0, 1) (relative accuracy of the forces)"));
+        }
+        if let Some(m) = self.max_refinements {
+            if !(1..=8).contains(&m) {
+                return Err(TrimerError::invalid("max-refinements", m, "must be in [1, 8] (an error estimate needs two levels; level 8 of a trimer does not fit in memory)"));
+            }
+        }
+        if let Some(t) = self.timeout {
+            if t.is_zero() {
+                return Err(TrimerError::invalid("timeout", t.as_secs_f64(), "must be a positive number of seconds"));
+            }
+        }
+        Ok(())
+    }
+
+    /// The evolver engine's options: what was given, defaults for the rest.
+    pub fn evolver(&self) -> EvolverOptions {
+        EvolverOptions {
+            keep: self.keep.clone(),
+            timeout: self.timeout.unwrap_or(DEFAULT_TIMEOUT),
+            tol: self.tol,
+            full: self.full,
+            check_energy: self.check_energy,
+            max_refinements: self.max_refinements.unwrap_or(DEFAULT_MAX_REFINEMENTS),
+            ..EvolverOptions::default()
+        }
+    }
+}
+
+/// One scene to solve and how.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Request {
+    pub scene: Scene,
+    pub options: Options,
+}
+
+impl Request {
+    /// A request with the default options.
+    pub fn new(scene: Scene) -> Request {
+        Request { scene, options: Options::default() }
+    }
+}
+
+/// An engine: what it supports, and how it solves one scene.
+pub trait Engine {
+    /// Which engine this is (recorded in every [`Solution`]).
+    fn kind(&self) -> EngineKind;
+
+    /// Whether this engine can honour the whole request; an
+    /// [`TrimerError::Unsupported`] naming what it cannot do otherwise.
+    /// Runs nothing.
+    fn supports(&self, request: &Request) -> Result<()>;
+
+    /// Solves a request that [`Engine::supports`] accepted.
+    fn solve(&self, request: &Request) -> Result<Solution>;
+}
+
+/// Validates the options, asks the engine whether it supports the request,
+/// then solves it: the order every caller should use.
+pub fn solve(engine: &dyn Engine, request: &Request) -> Result<Solution> {
+    request.options.validate()?;
+    engine.supports(request)?;
+    engine.solve(request)
+}
+
+/// Where the evolver engine gets its runner: one given (tests pass a replay
+/// or a fake), or the process runner located when the first job runs, so
+/// that [`Engine::supports`] refuses a request before anything is looked up.
+pub enum RunnerSource {
+    Given(Box<dyn EvolverRunner>),
+    /// [`ProcessRunner::locate`]: an explicit binary, else one found on PATH
+    /// by precision; `keep` is created if missing.
+    Locate { binary: Option<PathBuf>, precision: Precision, keep: Option<PathBuf> },
+}
+
+/// The engine of a kind (`evolver` is used by the evolver engine only).
+pub fn for_kind(kind: EngineKind, evolver: RunnerSource) -> Result<Box<dyn Engine>> {
+    Ok(match kind {
+        EngineKind::Axisym => Box::new(Axisym),
+        EngineKind::Rust => Box::new(Rust),
+        EngineKind::Evolver => Box::new(Evolver { runner: evolver }),
+        EngineKind::ClosedForm => {
+            return Err(unsupported(kind, "solve", "the closed-form models have their own command: `trimer closed-form`"));
+        }
+    })
+}
+
+fn unsupported(engine: EngineKind, what: impl Into<String>, reason: impl Into<String>) -> TrimerError {
+    TrimerError::Unsupported { engine: engine.to_string(), what: what.into(), reason: reason.into() }
+}
+
+/// Refuses every option in `given` that was set (for engines that have no
+/// use for them).
+fn refuse_given(engine: EngineKind, o: &Options, allowed: &[&str]) -> Result<()> {
+    let given = [
+        ("--max-refinements", o.max_refinements.is_some()),
+        ("--full", o.full),
+        ("--check-energy", o.check_energy),
+        ("--keep", o.keep.is_some()),
+        ("--timeout", o.timeout.is_some()),
+        ("--branch unstable", o.branch == Branch::Unstable),
+    ];
+    for (name, set) in given {
+        if set && !allowed.contains(&name) {
+            let reason = match engine {
+                EngineKind::Axisym => "the exact engine solves an ODE, with no mesh, no evolver run and no refinement levels",
+                EngineKind::Rust => "the built-in minimizer relaxes the 1/8 bridge model in process, refining level by level",
+                _ => "not an option of this engine",
+            };
+            let reason = if name == "--branch unstable" {
+                "it relaxes to a minimum of the energy, and the unstable bridge is a saddle: use --engine axisym for the unstable branch"
+            } else {
+                reason
+            };
+            return Err(unsupported(engine, name, reason));
+        }
+    }
+    Ok(())
+}
+
+/// The exact axisymmetric engine ([`crate::axisym`]).
+pub struct Axisym;
+
+impl Engine for Axisym {
+    fn kind(&self) -> EngineKind {
+        EngineKind::Axisym
+    }
+
+    fn supports(&self, r: &Request) -> Result<()> {
+        match (r.scene.beads.len(), r.scene.morphology) {
+            (2, Morphology::Bridge) | (3, Morphology::Bridges) => {}
+            (_, m) => {
+                return Err(unsupported(
+                    self.kind(),
+                    format!("the {m} morphology"),
+                    "the axisymmetric engine models separate pendular bridges only: two beads, or three with --morphology bridges (use --engine evolver)",
+                ));
+            }
+        }
+        refuse_given(self.kind(), &r.options, &["--branch unstable"])
+    }
+
+    fn solve(&self, r: &Request) -> Result<Solution> {
+        match r.scene.beads.len() {
+            2 => crate::axisym::solve_scene(&r.scene, r.options.branch),
+            _ => crate::axisym::bridges::solve_scene(&r.scene, r.options.branch),
+        }
+    }
+}
+
+/// The built-in Rust minimizer ([`crate::minimizer`]).
+pub struct Rust;
+
+impl Engine for Rust {
+    fn kind(&self) -> EngineKind {
+        EngineKind::Rust
+    }
+
+    fn supports(&self, r: &Request) -> Result<()> {
+        if r.scene.beads.len() != 2 {
+            return Err(unsupported(self.kind(), format!("the {} morphology", r.scene.morphology), "the built-in minimizer solves two-bead bridges only (use --engine evolver)"));
+        }
+        refuse_given(self.kind(), &r.options, &["--max-refinements"])
+    }
+
+    fn solve(&self, r: &Request) -> Result<Solution> {
+        let max = r.options.max_refinements.unwrap_or(DEFAULT_MAX_REFINEMENTS);
+        crate::minimizer::bridge::solve_scene(&r.scene, r.options.tol, max)
+    }
+}
+
+/// The Surface Evolver engine ([`crate::evolver`]), through a runner.
+pub struct Evolver {
+    pub runner: RunnerSource,
+}
+
+impl Engine for Evolver {
+    fn kind(&self) -> EngineKind {
+        EngineKind::Evolver
+    }
+
+    /// Per morphology: the bridge takes both controls, `--full` and
+    /// `--check-energy`; three bridges take both controls and `--full`; the
+    /// trimer takes both controls, `--full`, and `--check-energy` on its
+    /// mirror models; the dimer and the chimera are built for the quarter
+    /// model at fixed volume only. Every evolver morphology takes `--keep`,
+    /// `--timeout` and `--max-refinements`; none takes `--branch unstable`.
+    fn supports(&self, r: &Request) -> Result<()> {
+        let (scene, o) = (&r.scene, &r.options);
+        let m = scene.morphology;
+        let refuse = |what: &str, reason: &str| Err(unsupported(self.kind(), format!("{what} for the {m} morphology"), reason));
+        match (scene.beads.len(), m) {
+            (2, Morphology::Bridge) | (3, Morphology::Bridges | Morphology::Trimer | Morphology::Dimer | Morphology::Chimera) => {}
+            (_, m) => return Err(unsupported(self.kind(), format!("the {m} morphology"), "choose bridge (two beads), or bridges, trimer, dimer or chimera (three beads)")),
+        }
+        refuse_given(self.kind(), o, &["--max-refinements", "--full", "--check-energy", "--keep", "--timeout"])?;
+        let pressure = matches!(scene.control, Control::Pressure(_));
+        match m {
+            Morphology::Bridges if o.check_energy => refuse("--check-energy", "the three-bridge driver has no energy route; each bridge's force is checked against the exact engine instead"),
+            Morphology::Trimer if o.check_energy && (o.full || !scene.mirror_x()) => {
+                refuse("--check-energy", "the trimer's energy route moves beads along the mirror planes of the quarter model (s13 = s23, without --full)")
+            }
+            Morphology::Dimer | Morphology::Chimera if o.full => refuse("--full", "it is built for the quarter model (mirror planes x = 0 and z = 0)"),
+            Morphology::Dimer | Morphology::Chimera if o.check_energy => refuse("--check-energy", "it has no energy route"),
+            Morphology::Dimer | Morphology::Chimera if pressure => refuse("--pressure", "it runs at fixed volume only (use --volume)"),
+            Morphology::Dimer | Morphology::Chimera if !scene.mirror_x() => refuse("s13 != s23", "it is built for the quarter model, which needs s13 = s23"),
+            _ => Ok(()),
+        }
+    }
+
+    fn solve(&self, r: &Request) -> Result<Solution> {
+        let opts = r.options.evolver();
+        match &self.runner {
+            RunnerSource::Given(runner) => crate::evolver::solve(&r.scene, &opts, runner.as_ref()),
+            RunnerSource::Locate { binary, precision, keep } => {
+                if let Some(dir) = keep {
+                    std::fs::create_dir_all(dir).map_err(|e| TrimerError::io(dir, e))?;
+                }
+                let runner = ProcessRunner::locate(binary.clone(), *precision, keep.clone())?;
+                crate::evolver::solve(&r.scene, &EvolverOptions { evolver: binary.clone(), precision: *precision, ..opts }, &runner)
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::Gaps3;
+
+    fn request(scene: Scene, options: Options) -> Request {
+        Request { scene, options }
+    }
+
+    fn two(gap: f64, control: Control) -> Scene {
+        Scene::two_beads(gap, 5.0, control).unwrap()
+    }
+
+    fn three(m: Morphology, control: Control) -> Scene {
+        Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, 5.0, control, m).unwrap()
+    }
+
+    fn refused(engine: &dyn Engine, r: &Request) -> (String, String) {
+        match engine.supports(r) {
+            Err(TrimerError::Unsupported { engine, what, .. }) => (engine, what),
+            other => panic!("expected Unsupported, got {other:?}"),
+        }
+    }
+
+    /// An evolver engine whose runner fails every job: `supports` must decide
+    /// without running anything.
+    fn evolver() -> Evolver {
+        Evolver {
+            runner: RunnerSource::Given(Box::new(crate::evolver::runner::FnRunner::new(|j: &crate::evolver::runner::EvolverJob| {
+                panic!("supports() ran job {}", j.name)
+            }))),
+        }
+    }
+
+    #[test]
+    fn options_out_of_range_name_the_field() {
+        for (o, field) in [
+            (Options { tol: 0.0, ..Options::default() }, "tol"),
+            (Options { tol: 2.0, ..Options::default() }, "tol"),
+            (Options { tol: f64::NAN, ..Options::default() }, "tol"),
+            (Options { max_refinements: Some(0), ..Options::default() }, "max-refinements"),
+            (Options { timeout: Some(Duration::ZERO), ..Options::default() }, "timeout"),
+        ] {
+            match o.validate() {
+                Err(TrimerError::InvalidInput { field: f, .. }) => assert_eq!(f, field),
+                other => panic!("{o:?}: {other:?}"),
+            }
+        }
+        assert!(Options::default().validate().is_ok());
+    }
+
+    #[test]
+    fn every_engine_refuses_what_it_cannot_honour() {
+        let v = Control::Volume(0.05);
+        let bridge = two(0.1, v);
+        // exact engine: no mesh options, no three-bead morphologies but bridges
+        assert_eq!(refused(&Axisym, &request(bridge.clone(), Options { full: true, ..Options::default() })).1, "--full");
+        assert_eq!(refused(&Axisym, &request(bridge.clone(), Options { max_refinements: Some(3), ..Options::default() })).1, "--max-refinements");
+        assert_eq!(refused(&Axisym, &request(bridge.clone(), Options { timeout: Some(DEFAULT_TIMEOUT), ..Options::default() })).1, "--timeout");
+        assert_eq!(refused(&Axisym, &request(three(Morphology::Trimer, Control::Volume(0.2)), Options::default())).0, "axisym");
+        assert!(Axisym.supports(&request(bridge.clone(), Options { branch: Branch::Unstable, ..Options::default() })).is_ok());
+        assert!(Axisym.supports(&request(three(Morphology::Bridges, v), Options::default())).is_ok());
+        // rust: two-bead bridges, its refinement cap, nothing else
+        assert_eq!(refused(&Rust, &request(bridge.clone(), Options { branch: Branch::Unstable, ..Options::default() })).1, "--branch unstable");
+        assert_eq!(refused(&Rust, &request(bridge.clone(), Options { check_energy: true, ..Options::default() })).1, "--check-energy");
+        assert_eq!(refused(&Rust, &request(three(Morphology::Bridges, v), Options::default())).0, "rust");
+        assert!(Rust.supports(&request(bridge.clone(), Options { max_refinements: Some(3), ..Options::default() })).is_ok());
+        // evolver: no unstable branch; per-morphology limits
+        let ev = evolver();
+        assert_eq!(refused(&ev, &request(bridge.clone(), Options { branch: Branch::Unstable, ..Options::default() })).1, "--branch unstable");
+        assert!(ev.supports(&request(bridge, Options { full: true, check_energy: true, keep: Some("k".into()), timeout: Some(DEFAULT_TIMEOUT), ..Options::default() })).is_ok());
+        assert!(refused(&ev, &request(three(Morphology::Dimer, Control::Pressure(-5.0)), Options::default())).1.starts_with("--pressure"));
+        assert!(refused(&ev, &request(three(Morphology::Chimera, Control::Volume(0.23)), Options { full: true, ..Options::default() })).1.starts_with("--full"));
+        assert!(refused(&ev, &request(three(Morphology::Bridges, v), Options { check_energy: true, ..Options::default() })).1.starts_with("--check-energy"));
+        assert!(refused(&ev, &request(three(Morphology::Trimer, Control::Volume(0.2)), Options { full: true, check_energy: true, ..Options::default() })).1.starts_with("--check-energy"));
+        assert!(ev.supports(&request(three(Morphology::Trimer, Control::Pressure(-6.9)), Options { check_energy: true, ..Options::default() })).is_ok());
+        assert!(ev.supports(&request(three(Morphology::Dimer, Control::Volume(0.13)), Options::default())).is_ok());
+    }
+
+    #[test]
+    fn solve_validates_before_asking_the_engine() {
+        let r = request(two(0.1, Control::Volume(0.05)), Options { tol: -1.0, full: true, ..Options::default() });
+        assert!(matches!(solve(&Axisym, &r), Err(TrimerError::InvalidInput { .. })));
+        let r = request(two(0.1, Control::Volume(0.05)), Options { full: true, ..Options::default() });
+        assert!(matches!(solve(&Axisym, &r), Err(TrimerError::Unsupported { .. })));
+        let sol = solve(&Axisym, &request(two(0.1, Control::Volume(0.05)), Options::default())).unwrap();
+        // the exact bridge of the README's quick tour
+        assert!((sol.f12 - 3.17400358).abs() < 1e-8, "{}", sol.f12);
+    }
+}

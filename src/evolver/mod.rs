@@ -63,16 +63,18 @@ use crate::evolver::runner::EvolverRunner;
 use crate::scene::Scene;
 use crate::solution::Solution;
 
-/// Solves a scene with Surface Evolver through `runner`: two beads go to the
-/// bridge driver; three beads with separate bridges to the three-bridges
-/// driver, other three-bead morphologies to the three-bead driver.
+/// Solves a scene with Surface Evolver through `runner`: the one place that
+/// picks a morphology's driver (the engine interface, [`crate::engine`],
+/// checks first that the scene and options are supported).
 pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<Solution> {
-    match scene.beads.len() {
-        2 => bridge::solve(scene, opts, runner),
-        3 if scene.morphology == crate::scene::Morphology::Bridges => bridges::solve(scene, opts, runner),
-        3 if scene.morphology == crate::scene::Morphology::Chimera => chimera::solve(scene, opts, runner),
-        3 => trimer::solve(scene, opts, runner),
-        n => Err(TrimerError::invalid("beads", n, "the evolver engine handles two or three beads")),
+    use crate::scene::Morphology;
+    match (scene.beads.len(), scene.morphology) {
+        (2, _) => bridge::solve(scene, opts, runner),
+        (3, Morphology::Bridges) => bridges::solve(scene, opts, runner),
+        (3, Morphology::Chimera) => chimera::solve(scene, opts, runner),
+        (3, Morphology::Dimer) => dimer::solve(scene, opts, runner, std::time::Instant::now()),
+        (3, _) => trimer::solve(scene, opts, runner),
+        (n, _) => Err(TrimerError::invalid("beads", n, "the evolver engine handles two or three beads")),
     }
 }
 

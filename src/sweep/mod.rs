@@ -6,8 +6,8 @@
 //!   per-engine state (`Hint`, e.g. the last evolver dump for the evolver
 //!   drivers), returning a [`Converged`] point or a typed [`PointFailure`];
 //! - [`AxisymSweep`], its implementation over the exact engine (two-bead
-//!   bridges through [`axisym::solve_scene`], three communicating bridges through
-//!   [`crate::axisym::bridges::solve_scene`] with their stability verdict), and
+//!   bridges and three communicating bridges through the exact engine
+//!   ([`crate::engine::Axisym`] with their stability verdict), and
 //!   [`evolver::EvolverBridgeSweep`] over the evolver two-bead bridge (warm
 //!   restarts from the previous point's dump);
 //! - [`HintStore`]: hints too big for a row (evolver dumps) live in files
@@ -36,7 +36,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::axisym::{self, Branch};
+use crate::engine::Engine;
 use crate::error::{Result, TrimerError};
 use crate::scene::{Control, Gaps3, Morphology, Scene};
 use crate::solution::{EngineKind, Solution};
@@ -281,7 +281,7 @@ impl SweepSolver for AxisymSweep {
     }
 
     fn solve_point(&mut self, scene: &Scene, _hint: Option<&AxisymHint>) -> std::result::Result<Converged<AxisymHint>, PointFailure> {
-        let sol = match axisym::solve_scene(scene, Branch::Stable) {
+        let sol = match crate::engine::Axisym.solve(&crate::engine::Request::new(scene.clone())) {
             Ok(s) => s,
             Err(TrimerError::NoSolution(reason)) => {
                 // Two beads: the bridge no longer exists (past its rupture gap,

@@ -1117,15 +1117,8 @@ pub fn run_result(scene: &Scene, run: &ThreeRun, est: &ForceEstimates, converged
 /// the contact-line ones are in the details (`F12_contact`, ...).
 pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<Solution> {
     let t0 = Instant::now();
-    if scene.morphology == Morphology::Dimer {
-        return crate::evolver::dimer::solve(scene, opts, runner, t0);
-    }
     if scene.morphology != Morphology::Trimer {
-        return Err(TrimerError::invalid(
-            "morphology",
-            scene.morphology,
-            "trimer or dimer for the three-bead driver (bridges and chimera have their own drivers, dispatched by driver::solve)",
-        ));
+        return Err(TrimerError::invalid("morphology", scene.morphology, "trimer for the trimer driver (each morphology has its own driver, dispatched by evolver::solve)"));
     }
     let max_level = opts.max_refinements.min(3);
     let first = max_level.min(1);
