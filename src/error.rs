@@ -3,6 +3,16 @@
 //! Every variant says what went wrong in terms a user can act on: a bad input
 //! names the field and its allowed range; an evolver failure quotes the tail of
 //! its log. No error is ever swallowed into a number.
+//!
+//! Code that acts on a failure (a retry, a sweep's decay verdict) matches the
+//! variant and reads its fields; it never reads the message. So a failure that
+//! callers tell apart has its own variant with its data: a trimer burst
+//! ([`TrimerError::Burst`]) carries the volumes that bracket it, a blow-up
+//! ([`TrimerError::BlowUp`]) its level, energy and volume, a lost ensemble of
+//! three bridges ([`TrimerError::VolumeExchange`]) the bridge that is sucked
+//! up, and an evolver failure ([`TrimerError::EvolverFailed`]) the script's
+//! last progress line as a field. The Display text is the message the user
+//! reads.
 
 use thiserror::Error;
 
@@ -32,15 +42,50 @@ pub enum TrimerError {
     #[error("no solution: {0}")]
     NoSolution(String),
 
+    /// Three communicating bridges (`--morphology bridges`) have no ensemble
+    /// here: the bridge `PAIR_NAMES[bridge]` (12, 13, 23; the one at the
+    /// widest gap) is sucked up, by the other bridges in volume control or by
+    /// the reservoir in pressure control. A sweep records it as the
+    /// volume-exchange limit. `detail` is the sentence the user reads.
+    #[error("no solution: {detail}")]
+    VolumeExchange { bridge: usize, with: ExchangeWith, detail: String },
+
+    /// The trimer burst in the Newton steps of an evolver job: the surface
+    /// crossed its mirror image (`TRIMER burst`), so this branch of trimers
+    /// does not reach the requested scene along the path taken. The crossing
+    /// step's total volume is `volume_burst`; `held` is the last step that
+    /// held (None when the burst was the job's first step). A sweep records
+    /// the burst bracketed by the two volumes.
+    #[error(
+        "no solution: the trimer bursts: in the Newton steps of job {job} (stage {stage}) {plane}, at V = {volume_burst:.5} (lowest free vertex {depth:.3e} on the wrong side; the last step that held: {}), so this branch of trimers does not reach the requested scene along the path from the anchor; {records} continuation and step records",
+        held_text(held)
+    )]
+    Burst {
+        job: String,
+        /// The script's stage number of the crossing step.
+        stage: f64,
+        plane: MirrorPlane,
+        /// Total volume of the step whose surface crossed the plane.
+        volume_burst: f64,
+        /// The lowest free vertex's distance on the wrong side of the plane.
+        depth: f64,
+        held: Option<HeldStep>,
+        /// Continuation and step records the job printed.
+        records: usize,
+    },
+
     /// The Surface Evolver binary could not be found.
     #[error("Surface Evolver binary `{binary}` not found ({detail}); install it with: apt-get install -y evolver-nox  (or pass --evolver PATH / set TRIMER_EVOLVER)")]
     EvolverNotFound { binary: String, detail: String },
 
     /// Evolver exited abnormally, crashed, or reported an error.
-    #[error("evolver run `{job}` failed: {reason}\n--- last lines of the evolver log ---\n{log_tail}")]
+    /// `last_progress` is the script's last progress line (`TRIMER ...`),
+    /// which says how far it got when a tail full of warnings no longer does.
+    #[error("evolver run `{job}` failed: {reason}{}\n--- last lines of the evolver log ---\n{log_tail}", progress_text(last_progress))]
     EvolverFailed {
         job: String,
         reason: String,
+        last_progress: Option<String>,
         log_tail: String,
     },
 
@@ -60,6 +105,12 @@ pub enum TrimerError {
     #[error("not converged: {reason}")]
     NotConverged { reason: String },
 
+    /// The evolution of a refinement level blew up: its printed energy or
+    /// volume is not finite, or orders of magnitude off (a diverged Newton).
+    /// Whole-surface energy and volume as evolver printed them.
+    #[error("not converged: level {level}: E = {energy:.4e}, V = {volume:.4e} (the evolution blew up)")]
+    BlowUp { level: u32, energy: f64, volume: f64 },
+
     /// A template could not be filled (missing placeholder value).
     #[error("template {template}: {reason}")]
     Template { template: String, reason: String },
@@ -70,6 +121,54 @@ pub enum TrimerError {
         #[source]
         source: std::io::Error,
     },
+}
+
+/// Which mirror plane a bursting trimer's surface crossed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MirrorPlane {
+    /// x = 0, the plane of the half model's mirror.
+    X,
+    /// z = 0: the throat lamella closed (h < 0).
+    Throat,
+}
+
+impl std::fmt::Display for MirrorPlane {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            MirrorPlane::X => "the surface crossed its mirror image in the plane x = 0",
+            MirrorPlane::Throat => "its throat lamella closed (the surface crossed its mirror image in the plane z = 0: h < 0)",
+        })
+    }
+}
+
+/// The state of the last Newton step that held before a burst (whole surface).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HeldStep {
+    pub volume: f64,
+    pub energy: f64,
+    pub pressure: f64,
+}
+
+/// What a bridge that is sucked up loses its liquid to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ExchangeWith {
+    /// Volume control: the other bridges (dV/dP of the ensemble through zero).
+    Bridges,
+    /// Pressure control: the reservoir (below the bridge's pressure fold).
+    Reservoir,
+}
+
+fn held_text(held: &Option<HeldStep>) -> String {
+    match held {
+        Some(h) => format!("V = {:.5}, E = {:.6}, P = {:.5}", h.volume, h.energy, h.pressure),
+        None => "none, the burst was the job's first step".into(),
+    }
+}
+
+/// `; the script's last progress line: `...`` when there is one: how an
+/// [`TrimerError::EvolverFailed`] message quotes it after its reason.
+pub(crate) fn progress_text(progress: &Option<String>) -> String {
+    progress.as_ref().map_or(String::new(), |p| format!("; the script's last progress line: `{p}`"))
 }
 
 impl TrimerError {

@@ -7,6 +7,7 @@ use std::f64::consts::{FRAC_PI_2, PI};
 use trimer::axisym::{self, AxisymBridge, Branch};
 use trimer::closed_form::{self, Model};
 use trimer::{Control, Gaps3, Morphology, Scene, TrimerError};
+use trimer::error::ExchangeWith;
 
 fn bridge(s: f64, v: f64, theta_deg: f64) -> AxisymBridge {
     axisym::solve_bridge(s, theta_deg.to_radians(), Control::Volume(v), Branch::Stable)
@@ -350,7 +351,7 @@ fn three_bridges_volume_exchange_limit() {
     // a gap with little liquid: the gap bridge is sucked up by the bridges at
     // the contacts (volume-exchange instability), reported as such
     match three([0.05, 0.0, 0.0], Control::Volume(0.003)) {
-        Err(TrimerError::NoSolution(m)) => assert!(m.contains("sucked up"), "{m}"),
+        Err(e @ TrimerError::VolumeExchange { bridge: 0, with: ExchangeWith::Bridges, .. }) => assert!(e.to_string().contains("sucked up"), "the message says what happened: {e}"),
         other => panic!("{other:?}"),
     }
     // just above the limit two ensembles hold the same total volume: the stable
@@ -376,7 +377,7 @@ fn three_bridges_volume_exchange_limit() {
     assert!(ok.details["dV_dP"].as_f64().unwrap() > 0.0);
     // a wide gap cannot keep its bridge against the contacts unless the liquid
     // is plentiful
-    assert!(matches!(three([0.3, 0.0, 0.0], Control::Volume(0.15)), Err(TrimerError::NoSolution(_))));
+    assert!(matches!(three([0.3, 0.0, 0.0], Control::Volume(0.15)), Err(TrimerError::VolumeExchange { bridge: 0, with: ExchangeWith::Bridges, .. })));
 }
 
 #[test]
@@ -396,7 +397,7 @@ fn three_bridges_in_pressure_control_lose_the_gap_bridge_below_its_pressure_fold
     // the bridge at s = 0.3 (theta0 = 5) exists only above its pressure fold, near
     // P = -0.74; the bridges at the contacts exist at any P < 0
     match three([0.3, 0.0, 0.0], Control::Pressure(-3.0)) {
-        Err(TrimerError::NoSolution(m)) => assert!(m.contains("bridge 12") && m.contains("sucked up"), "{m}"),
+        Err(e @ TrimerError::VolumeExchange { bridge: 0, with: ExchangeWith::Reservoir, .. }) => assert!(e.to_string().contains("bridge 12"), "the message names the bridge: {e}"),
         other => panic!("{other:?}"),
     }
     let ok = three([0.3, 0.0, 0.0], Control::Pressure(-0.5)).unwrap();

@@ -10,7 +10,8 @@ use std::cell::RefCell;
 use std::path::PathBuf;
 
 use trimer::evolver::EvolverOptions;
-use trimer::evolver::trimer::{ThreeSettings, run_levels};
+use trimer::evolver::trimer::datafile::ThreeModel;
+use trimer::evolver::trimer::{ThreeSettings, run_levels, run_prepared_job};
 use trimer::error::TrimerError;
 use trimer::evolver::runner::{EvolverJob, EvolverRunner, FnRunner, Precision, ProcessRunner, ReplayRunner};
 use trimer::{Control, Gaps3, Morphology, Scene};
@@ -23,6 +24,7 @@ fn aborted(job: &EvolverJob) -> TrimerError {
     TrimerError::EvolverFailed {
         job: job.name.clone(),
         reason: "evolver was killed by signal 6 (SIGABRT)".into(),
+        last_progress: None,
         log_tail: "ERROR 2552: Internal error: hessian setup skipped fixed quantity gravity_quant.".into(),
     }
 }
@@ -135,6 +137,15 @@ fn absurd_level_numbers_are_a_blow_up() {
         })
     });
     let sc = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.2), Morphology::Trimer).unwrap();
+    // the job's level is a typed blow-up with its numbers
+    let job = EvolverJob { name: "three".into(), datafile: String::new(), script: String::new(), outputs: vec!["three_L0.dmp".into()], timeout: std::time::Duration::from_secs(1) };
+    let model = ThreeModel::for_scene(&sc, false).unwrap();
+    match run_prepared_job(&sc, model, 0.2, &job, &runner) {
+        Err(TrimerError::BlowUp { level: 0, energy, volume }) => assert!(energy > 5e12 && volume > 6e9, "E {energy} V {volume}"),
+        r => panic!("expected a blow-up, got {:?}", r.map(|r| r.levels.len())),
+    }
+    names.borrow_mut().clear();
+    // in a run it is retried grooming first; both failing quote both attempts
     let set = ThreeSettings { levels: 1, eigen: false, ..ThreeSettings::for_scene(&sc) };
     match run_levels(&sc, &EvolverOptions::default(), &set, &runner) {
         Err(TrimerError::NotConverged { reason }) => assert!(reason.contains("blew up") && reason.contains("after 40 more grooming blocks"), "{reason}"),
@@ -178,7 +189,8 @@ fn abort_in_the_steps_from_the_anchor_is_not_retried() {
         *count.borrow_mut() += 1;
         Err(TrimerError::EvolverFailed {
             job: job.name.clone(),
-            reason: "evolver was killed by signal 6 (SIGABRT); the script's last progress line: `TRIMER vstep 513 2 3 4.44089e-16 0.0078`".into(),
+            reason: "evolver was killed by signal 6 (SIGABRT)".into(),
+            last_progress: Some("TRIMER vstep 513 2 3 4.44089e-16 0.0078".into()),
             log_tail: "ERROR 2552: Internal error: hessian setup skipped fixed quantity gravity_quant.".into(),
         })
     });
@@ -186,5 +198,6 @@ fn abort_in_the_steps_from_the_anchor_is_not_retried() {
     let set = ThreeSettings { levels: 1, eigen: false, ..ThreeSettings::for_scene(&sc) };
     let err = run_levels(&sc, &EvolverOptions::default(), &set, &runner).unwrap_err();
     assert_eq!(*count.borrow(), 1, "no groomed retry");
-    assert!(err.to_string().contains("TRIMER vstep 513"), "{err}");
+    assert!(matches!(&err, TrimerError::EvolverFailed { last_progress: Some(_), .. }), "{err}");
+    assert!(err.to_string().contains("the script's last progress line: `TRIMER vstep 513"), "the message quotes it: {err}");
 }

@@ -183,13 +183,13 @@ fn trimer_far_below_the_anchor_converges() {
 /// from the anchor follow the trimer down to V = 0.0947 (P = -8.27)
 /// and at V = 0.0928 the lamella's free vertices pass through the mirror
 /// plane z = 0 (the upper and lower menisci in the throat met: the paper's
-/// burst, h -> 0). The result is a typed `NoSolution` naming the burst and
-/// the volumes that bracket it, not a number and not a retry. The
+/// burst, h -> 0). The result is a typed `Burst` carrying the volumes that
+/// bracket it, not a number and not a retry. The
 /// recording's script is what the generator writes today (else re-record:
 /// `trimer solve --gaps 0.1,0,0 --volume 0.09 --max-refinements 1 --keep DIR`,
 /// about 3 min CPU).
 #[test]
-fn burst_below_the_branch_end_is_a_typed_no_solution() {
+fn burst_below_the_branch_end_is_a_typed_burst() {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/three/trimer_burst_V0.09");
     let sc = scene(0.09);
     let set = ThreeSettings { levels: 1, ..ThreeSettings::for_scene(&sc) };
@@ -198,11 +198,12 @@ fn burst_below_the_branch_end_is_a_typed_no_solution() {
     assert_eq!(job.script, recorded, "the recording is stale: re-record it");
     let runner = trimer::evolver::runner::ReplayRunner::new(&dir).unwrap();
     match run_levels(&sc, &EvolverOptions::default(), &set, &runner) {
-        Err(trimer::error::TrimerError::NoSolution(m)) => {
-            assert!(m.contains("bursts") && m.contains("lamella closed") && m.contains("V = 0.09471") && m.contains("V = 0.09282"), "{m}");
+        Err(e @ trimer::error::TrimerError::Burst { plane: trimer::error::MirrorPlane::Throat, volume_burst, held: Some(held), .. }) => {
+            assert!((volume_burst - 0.09282).abs() < 5e-6 && (held.volume - 0.09471).abs() < 5e-6 && (held.pressure + 8.27).abs() < 5e-3, "{e}");
+            assert!(e.to_string().contains("lamella closed"), "the message says what burst: {e}");
         }
         Ok(_) => panic!("a burst must not give a number"),
-        Err(e) => panic!("expected NoSolution (burst), got {e}"),
+        Err(e) => panic!("expected a burst of the throat lamella after a step that held, got {e}"),
     }
 }
 

@@ -151,14 +151,15 @@ fn script_stopped_early_returns_its_log_without_outputs() {
     assert!(e.to_string().contains("out.dmp"), "{e}");
 }
 
-/// A crash after the script printed progress names the last progress line
-/// in its reason, even when the log tail is all warnings.
+/// A crash after the script printed progress carries the last progress line
+/// and names it in its message, even when the log tail is all warnings.
 #[test]
 fn crash_reason_names_the_last_progress_line() {
     let t = tempfile::tempdir().unwrap();
     let noise = "for i in $(seq 60); do echo 'WARNING 1825: Hessian not positive definite.'; done";
     let bin = stand_in(t.path(), "ev", &format!("echo 'TRIMER vstep 513 2 3 4e-16 0.0078'; {noise}; kill -ABRT $$"));
     let e = ProcessRunner::new(bin, None).run(&job("j", "quit 0\n", &["out.dmp"], 10.0)).unwrap_err();
+    assert!(matches!(&e, TrimerError::EvolverFailed { last_progress: Some(p), .. } if p == "TRIMER vstep 513 2 3 4e-16 0.0078"), "{e:?}");
     let msg = e.to_string();
     assert!(msg.contains("SIGABRT") && msg.contains("last progress line: `TRIMER vstep 513"), "{msg}");
 }

@@ -14,6 +14,7 @@ use trimer::sweep::{
     self, AxisymHint, AxisymSweep, Converged, DecayKind, Direction, Format, Leg, Param, PointFailure, Row, RowKind, SweepSolver, SweepSpec,
 };
 use trimer::{Control, Morphology, Scene, TrimerError};
+use trimer::error::ExchangeWith;
 
 mod common;
 use common::ContentReplay;
@@ -322,7 +323,7 @@ fn three_bridge_volume_sweep_finds_the_sucked_up_limit() {
     let stable = bridges::solve(gaps, t, Control::Volume(lo), Branch::Stable).unwrap();
     assert!(stable.verdict.stable, "{}", stable.verdict.reason);
     match bridges::solve(gaps, t, Control::Volume(hi), Branch::Stable) {
-        Err(TrimerError::NoSolution(m)) => assert!(m.contains("sucked up"), "{m}"),
+        Err(TrimerError::VolumeExchange { bridge: 0, with: ExchangeWith::Bridges, .. }) => {}
         other => panic!("expected the volume-exchange limit below {lo}: {other:?}"),
     }
     // the limit is the fold of the ensemble: dV/dP of the whole ensemble -> 0

@@ -16,7 +16,9 @@
 //!   e2 = 0 is where dV/dP of the ensemble, sum_i 1/k_i = e2/e3, changes sign
 //!   through zero: the gap bridge is sucked up by the others. In pressure control
 //!   (each bridge exchanging with the reservoir) the condition is k_i > 0 for all;
-//!   below the pressure fold of the gap bridge no bridge exists there at all;
+//!   below the pressure fold of the gap bridge no bridge exists there at all.
+//!   [`solve`] reports an ensemble lost either way as
+//!   [`TrimerError::VolumeExchange`] naming the bridge that is sucked up;
 //! - coalescence: on bead i the two contact circles (half angles beta_ij, beta_ik
 //!   about the directions to beads j and k) touch when beta_ij + beta_ik reaches
 //!   the angle alpha_i between those directions.
@@ -25,7 +27,7 @@ use serde::Serialize;
 use std::time::Instant;
 
 use crate::axisym::{self, AxisymBridge, Branch, Family};
-use crate::error::{Result, TrimerError};
+use crate::error::{ExchangeWith, Result, TrimerError};
 use crate::scene::{Control, Morphology, Scene};
 use crate::solution::{EngineKind, Provenance, Solution, Termination};
 
@@ -143,11 +145,13 @@ pub fn solve(gaps: [f64; 3], theta0: f64, control: Control, branch: Branch) -> R
             let mut out = Vec::with_capacity(3);
             for (i, s) in gaps.iter().enumerate() {
                 let br = if i == gi { branch } else { Branch::Stable };
-                let b = axisym::solve_bridge(*s, theta0, control, br).map_err(|e| {
-                    TrimerError::NoSolution(format!(
+                let b = axisym::solve_bridge(*s, theta0, control, br).map_err(|e| TrimerError::VolumeExchange {
+                    bridge: i,
+                    with: ExchangeWith::Reservoir,
+                    detail: format!(
                         "bridge {} (gap {s}) does not exist at P = {p}: {e}; below the pressure fold the bridge at this gap is sucked up by the reservoir",
                         PAIR_NAMES[i]
-                    ))
+                    ),
                 })?;
                 out.push(b);
             }
@@ -188,10 +192,14 @@ pub fn solve(gaps: [f64; 3], theta0: f64, control: Control, branch: Branch) -> R
             let found = axisym::search_neck(start_rn, start, &mut eval, &value, v, 1e-12 * v, branch);
             match found {
                 Ok(all) => Ok(assess(gaps, all, control)),
-                Err(ext) => Err(TrimerError::NoSolution(format!(
-                    "no {branch} ensemble of three bridges with total volume {v} at gaps {gaps:?}{}: volume-exchange instability, the bridge at the widest gap is sucked up",
-                    ext.smallest.map(|(_, q)| format!(" (smallest total volume of the ensemble found: {q:.6e})")).unwrap_or_default()
-                ))),
+                Err(ext) => Err(TrimerError::VolumeExchange {
+                    bridge: gi,
+                    with: ExchangeWith::Bridges,
+                    detail: format!(
+                        "no {branch} ensemble of three bridges with total volume {v} at gaps {gaps:?}{}: volume-exchange instability, the bridge at the widest gap is sucked up",
+                        ext.smallest.map(|(_, q)| format!(" (smallest total volume of the ensemble found: {q:.6e})")).unwrap_or_default()
+                    ),
+                }),
             }
         }
     }

@@ -35,7 +35,7 @@ use std::time::Instant;
 use super::{Converged, DecayKind, HintStore, PointFailure, SweepSolver};
 use crate::evolver::bridge::{solve_from, BridgeOutcome, WarmStart};
 use crate::evolver::EvolverOptions;
-use crate::error::{Result, TrimerError};
+use crate::error::{progress_text, Result, TrimerError};
 use crate::evolver::runner::EvolverRunner;
 use crate::scene::{Control, Morphology, Scene};
 use crate::solution::EngineKind;
@@ -192,7 +192,8 @@ fn classify(result: Result<BridgeOutcome>) -> std::result::Result<BridgeOutcome,
         Ok(out) => out,
         Err(TrimerError::NoSolution(r)) => return Err(physical(format!("no bridge: {r}"))),
         Err(TrimerError::NotConverged { reason }) => return Err(physical(format!("not converged: {reason}"))),
-        Err(TrimerError::EvolverFailed { job, reason, .. }) => return Err(physical(format!("evolver run {job} failed: {reason}"))),
+        Err(e @ TrimerError::BlowUp { .. }) => return Err(physical(e.to_string())),
+        Err(TrimerError::EvolverFailed { job, reason, last_progress, .. }) => return Err(physical(format!("evolver run {job} failed: {reason}{}", progress_text(&last_progress)))),
         Err(e) => return Err(Failed::Fatal(e)),
     };
     let sol = &out.solution;
@@ -373,7 +374,8 @@ mod tests {
         let phys = |r: Result<BridgeOutcome>| matches!(classify(r), Err(Failed::Physical { kind: DecayKind::Rupture, .. }));
         assert!(phys(Err(TrimerError::NoSolution("beyond rupture".into()))));
         assert!(phys(Err(TrimerError::NotConverged { reason: "vertex inside bead 2".into() })));
-        assert!(phys(Err(TrimerError::EvolverFailed { job: "bridge_warm".into(), reason: "exit 189".into(), log_tail: String::new() })));
+        assert!(phys(Err(TrimerError::EvolverFailed { job: "bridge_warm".into(), reason: "exit 189".into(), last_progress: None, log_tail: String::new() })));
+        assert!(phys(Err(TrimerError::BlowUp { level: 2, energy: f64::NAN, volume: 0.05 })));
         for fatal in [
             TrimerError::EvolverTimeout { job: "bridge".into(), seconds: 1.0, log_tail: String::new() },
             TrimerError::EvolverNotFound { binary: "evolver".into(), detail: String::new() },

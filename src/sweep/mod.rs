@@ -283,16 +283,17 @@ impl SweepSolver for AxisymSweep {
     fn solve_point(&mut self, scene: &Scene, _hint: Option<&AxisymHint>) -> std::result::Result<Converged<AxisymHint>, PointFailure> {
         let sol = match axisym::solve_scene(scene, Branch::Stable) {
             Ok(s) => s,
+            // The three bridges' ensemble is lost at its fold in volume
+            // control (dV/dP of the ensemble through zero) or below the gap
+            // bridge's pressure fold in pressure control: both are the
+            // volume-exchange limit, the gap bridge sucked up.
+            Err(TrimerError::VolumeExchange { detail, .. }) => {
+                return Err(PointFailure::Decay { kind: DecayKind::VolumeExchange, reason: detail, new_morphology: None });
+            }
+            // The bridge no longer exists (past its rupture gap, below its
+            // minimum volume or its pressure fold), or no ensemble of three.
             Err(TrimerError::NoSolution(reason)) => {
-                // Two beads: the bridge no longer exists (past its rupture gap,
-                // below its minimum volume or its pressure fold). Three bridges:
-                // the ensemble is lost at its fold in volume control (dV/dP of
-                // the ensemble through zero) or below the gap bridge's pressure
-                // fold in pressure control; both are the volume-exchange limit,
-                // the gap bridge sucked up, and `bridges::solve` says so in its
-                // message ("sucked up"). Anything else is a rupture.
-                let kind = if scene.beads.len() == 3 && reason.contains("sucked up") { DecayKind::VolumeExchange } else { DecayKind::Rupture };
-                return Err(PointFailure::Decay { kind, reason, new_morphology: None });
+                return Err(PointFailure::Decay { kind: DecayKind::Rupture, reason, new_morphology: None });
             }
             Err(e) => return Err(PointFailure::Error(e)),
         };

@@ -34,9 +34,9 @@
 //!   instability that ends the trimer branch by such a jump; the pop-out is
 //!   the dimer's reverse jump on increasing volume), new morphology dimer;
 //! - the driver's burst (a Newton step's surface crossed its mirror image
-//!   z = 0: the throat lamella closed; `TRIMER burst`, the `NoSolution` of
-//!   [`crate::evolver::trimer::run_prepared_job`], read by
-//!   [`crate::evolver::trimer::burst_volumes`]), with the volumes of the last
+//!   z = 0: the throat lamella closed; `TRIMER burst`, the
+//!   [`TrimerError::Burst`] of [`crate::evolver::trimer::run_prepared_job`]),
+//!   with the volumes of the last
 //!   step that held and of the crossing in the reason, or a converged
 //!   surface with lamella thickness below [`H_BURST`]: [`DecayKind::Burst`];
 //! - a converged surface with meniscus distance d below [`D_DECOAL`]:
@@ -64,8 +64,8 @@ use super::evolver::Start;
 use super::{Converged, DecayKind, HintStore, PointFailure, SweepSolver};
 use crate::evolver::trimer::datafile::{ModelKind, SQUEEZE_TOL, ScriptSpec, ThreeModel, continue_script, gap_step_lines, volume_step_lines, volume_step_procedures, volume_step_targets};
 use crate::evolver::EvolverOptions;
-use crate::evolver::trimer::{TRIMER_ANCHOR, burst_volumes, ThreeRun, ThreeSettings, continue_level, force_estimates, run_levels, run_prepared_job, run_result};
-use crate::error::{Result, TrimerError};
+use crate::evolver::trimer::{TRIMER_ANCHOR, issues_text, LevelIssue, ThreeRun, ThreeSettings, continue_level, force_estimates, run_levels, run_prepared_job, run_result};
+use crate::error::{progress_text, Result, TrimerError};
 use crate::evolver::runner::{EvolverJob, EvolverRunner};
 use crate::scene::{Control, Morphology, Scene};
 use crate::solution::{EngineKind, Solution, Termination};
@@ -278,14 +278,17 @@ enum Failed {
 /// bracketed by the step volumes; `prev_volume`: the volume the steps
 /// started from), numerical trouble, or fatal (stop the sweep).
 fn failed_of(e: TrimerError, prev_volume: Option<f64>) -> Failed {
-    if let Some((at, held)) = burst_volumes(&e) {
-        let held = held.or(prev_volume).map_or("the start".to_string(), |v| format!("V = {v:.5}"));
-        return Failed::Decay { kind: DecayKind::Burst, reason: format!("burst between {held} and V = {at:.5} (the throat lamella closed in the Newton steps): {e}"), new_morphology: None };
+    if let TrimerError::Burst { volume_burst, held, .. } = &e {
+        let held = held.map(|h| h.volume).filter(|v| v.is_finite()).or(prev_volume).map_or("the start".to_string(), |v| format!("V = {v:.5}"));
+        return Failed::Decay { kind: DecayKind::Burst, reason: format!("burst between {held} and V = {volume_burst:.5} (the throat lamella closed in the Newton steps): {e}"), new_morphology: None };
     }
     match e {
         TrimerError::NoSolution(r) => Failed::Numerical(format!("no solution: {r}")),
         TrimerError::NotConverged { reason } => Failed::Numerical(format!("not converged: {reason}")),
-        TrimerError::EvolverFailed { job, reason, log_tail } => Failed::Numerical(format!("evolver run {job} failed: {reason}; log tail: {log_tail}")),
+        e @ TrimerError::BlowUp { .. } => Failed::Numerical(e.to_string()),
+        TrimerError::EvolverFailed { job, reason, last_progress, log_tail } => {
+            Failed::Numerical(format!("evolver run {job} failed: {reason}{}; log tail: {log_tail}", progress_text(&last_progress)))
+        }
         TrimerError::Parse { what, log_tail } => Failed::Numerical(format!("evolver output incomplete: {what}; log tail: {log_tail}")),
         e => Failed::Fatal(e),
     }
@@ -311,7 +314,7 @@ fn opt(x: Option<f64>) -> String {
 fn verdict(run: &ThreeRun) -> std::result::Result<(), Failed> {
     let last = run.levels.last().ok_or_else(|| Failed::Numerical("the run has no level".into()))?;
     if !last.issues.is_empty() {
-        return Err(Failed::Numerical(format!("level {}: {}", last.level, last.issues.join("; "))));
+        return Err(Failed::Numerical(format!("level {}: {}", last.level, issues_text(&last.issues))));
     }
     let a = &last.analysis;
     let (d, h) = (a.d, a.h);
@@ -419,9 +422,9 @@ impl<R: EvolverRunner> TrimerSweep<R> {
         // Level 0 runs `level0_cycles` cycles and is not expected to meet the
         // convergence bar (as in the cold path); its geometry must be sound.
         if let Some(l) = run.levels.last() {
-            let bad: Vec<&String> = l.issues.iter().filter(|i| !i.starts_with("not converged")).collect();
-            if l.level != WARM_LEVEL || !bad.is_empty() {
-                return Err(TrimerError::NotConverged { reason: format!("warm level {}: {}", l.level, l.issues.join("; ")) });
+            let bad = l.issues.iter().any(|i| !matches!(i, LevelIssue::NotConverged { .. }));
+            if l.level != WARM_LEVEL || bad {
+                return Err(TrimerError::NotConverged { reason: format!("warm level {}: {}", l.level, issues_text(&l.issues)) });
             }
         }
         let levels = self.levels();
@@ -762,15 +765,26 @@ mod tests {
 
     #[test]
     fn failures_are_classified() {
-        assert!(matches!(failed_of(TrimerError::EvolverFailed { job: "three_warm".into(), reason: "exit 1".into(), log_tail: "tail".into() }, None), Failed::Numerical(r) if r.contains("tail")));
+        let failed = TrimerError::EvolverFailed { job: "three_warm".into(), reason: "exit 1".into(), last_progress: Some("TRIMER vstep 302 1 2".into()), log_tail: "tail".into() };
+        assert!(matches!(failed_of(failed, None), Failed::Numerical(r) if r.contains("tail") && r.contains("TRIMER vstep 302")));
         assert!(matches!(failed_of(TrimerError::EvolverTimeout { job: "three".into(), seconds: 1.0, log_tail: String::new() }, None), Failed::Fatal(_)));
+        assert!(matches!(failed_of(TrimerError::BlowUp { level: 0, energy: 6e12, volume: 6e9 }, None), Failed::Numerical(_)));
         // the driver's burst in its Newton steps: a decay bracketed by the step volumes
-        let burst = |held: &str| TrimerError::NoSolution(format!("the trimer bursts: in the Newton steps of job three_warm (stage 302) its throat lamella closed, at V = 0.09600 (lowest free vertex -2.000e-3 on the wrong side; the last step that held: V = {held}, E = -1.2, P = -8.3), so"));
-        match failed_of(burst("0.09800"), Some(0.1)) {
+        let burst = |held: Option<f64>| TrimerError::Burst {
+            job: "three_warm".into(),
+            stage: 302.0,
+            plane: crate::error::MirrorPlane::Throat,
+            volume_burst: 0.096,
+            depth: -2e-3,
+            held: held.map(|volume| crate::error::HeldStep { volume, energy: -1.2, pressure: -8.3 }),
+            records: 3,
+        };
+        match failed_of(burst(Some(0.098)), Some(0.1)) {
             Failed::Decay { kind: DecayKind::Burst, reason, .. } => assert!(reason.starts_with("burst between V = 0.09800 and V = 0.09600"), "{reason}"),
             _ => panic!("not a burst"),
         }
-        match failed_of(burst("NaN"), Some(0.1)) {
+        // the job's first step burst: bracketed by the volume the steps started from
+        match failed_of(burst(None), Some(0.1)) {
             Failed::Decay { kind: DecayKind::Burst, reason, .. } => assert!(reason.starts_with("burst between V = 0.10000 and V = 0.09600"), "{reason}"),
             _ => panic!("not a burst"),
         }

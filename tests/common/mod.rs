@@ -84,7 +84,7 @@ impl EvolverRunner for ContentReplay {
                 }
         });
         let Some(r) = found else {
-            return Err(TrimerError::EvolverFailed { job: job.name.clone(), reason: "the job is not in the recording".into(), log_tail: "(replay)".into() });
+            return Err(TrimerError::EvolverFailed { job: job.name.clone(), reason: "the job is not in the recording".into(), last_progress: None, log_tail: "(replay)".into() });
         };
         let log = std::fs::read_to_string(r.dir.join(format!("{}.log", r.name))).unwrap();
         let log = (self.edit)(k, &job.name, log);
@@ -92,7 +92,7 @@ impl EvolverRunner for ContentReplay {
         let status = std::fs::read_to_string(r.dir.join(format!("{}.status", r.name))).unwrap();
         let first = status.lines().next().unwrap_or("").to_string();
         if first != "exit 0" {
-            return Err(TrimerError::EvolverFailed { job: job.name.clone(), reason: format!("recorded {first}"), log_tail: String::new() });
+            return Err(TrimerError::EvolverFailed { job: job.name.clone(), reason: format!("recorded {first}"), last_progress: None, log_tail: String::new() });
         }
         let mut files = std::collections::BTreeMap::new();
         for o in &job.outputs {

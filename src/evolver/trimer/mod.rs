@@ -24,7 +24,7 @@ use crate::evolver::trimer::datafile::{
     datafile, energy_script, script, trimer_start,
 };
 use crate::evolver::dump::{Results, parse_dump, parse_results};
-use crate::error::{Result, TrimerError};
+use crate::error::{HeldStep, MirrorPlane, Result, TrimerError};
 use crate::forces::{Mirror, PairForces, bead_forces, contact_edges, decompose, reassemble, virtual_work_forces};
 use crate::mesh::Mesh;
 use crate::evolver::runner::{EvolverJob, EvolverRunner};
@@ -171,6 +171,47 @@ pub struct StageRecord {
     pub min_pole: f64,
 }
 
+/// Why a level's surface is not trustworthy (numbers from its `TRIMER
+/// level` line). Shown, and serialised in the JSON `levels`, as a sentence.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LevelIssue {
+    /// A free vertex is `depth` inside a bead.
+    InsideBead { depth: f64 },
+    /// A contact line came near its pole's antipode (smallest 1 + p.u).
+    NearAntipode { min_pole: f64 },
+    /// Free vertices resting on a guard constraint.
+    GuardHits { vertices: usize },
+    /// The level's cycles ended before the convergence bar was met; `g_after`
+    /// is |dE| of the confirming g pass after Newton (whole surface). Level 0
+    /// of a warm start is not expected to meet the bar.
+    NotConverged { cycles: u32, g_after: f64 },
+    /// The whole-surface volume is off its target (volume control).
+    VolumeOff { volume: f64, target: f64 },
+}
+
+impl std::fmt::Display for LevelIssue {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            LevelIssue::InsideBead { depth } => write!(f, "free vertex {depth:.2e} inside a bead"),
+            LevelIssue::NearAntipode { min_pole } => write!(f, "contact line near its pole's antipode (1+p.u = {min_pole:.3})"),
+            LevelIssue::GuardHits { vertices } => write!(f, "{vertices} free vertices rest on a guard constraint"),
+            LevelIssue::NotConverged { cycles, g_after } => write!(f, "not converged after {cycles} cycles (g after Newton changed E by {g_after:.2e})"),
+            LevelIssue::VolumeOff { volume, target } => write!(f, "volume {volume} off target {target}"),
+        }
+    }
+}
+
+impl Serialize for LevelIssue {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
+/// A level's issues as one line (`; ` between them), for messages.
+pub fn issues_text(issues: &[LevelIssue]) -> String {
+    issues.iter().map(ToString::to_string).collect::<Vec<_>>().join("; ")
+}
+
 /// One converged refinement level.
 #[derive(Clone, Debug)]
 pub struct Level {
@@ -201,7 +242,7 @@ pub struct Level {
     /// jobs of a run) when the level was done.
     pub clock: f64,
     /// Reasons the level is not trustworthy (empty when it is).
-    pub issues: Vec<String>,
+    pub issues: Vec<LevelIssue>,
     /// A refined level whose first cycle groomed before Newton (pressure
     /// control, or the retry after Newton first failed).
     pub groomed_first: bool,
@@ -579,11 +620,16 @@ fn level0_retryable(e: &TrimerError) -> bool {
     match e {
         // a failure in the Newton steps from the anchor (after level 0 at
         // the anchor converged) is not what grooming before level 0 mends
-        TrimerError::EvolverFailed { reason, .. } if reason.contains("last progress line: `TRIMER vstep") => false,
-        TrimerError::EvolverFailed { .. } => true,
-        TrimerError::NotConverged { reason } => reason.contains("blew up"),
+        TrimerError::EvolverFailed { last_progress: Some(p), .. } if progress_record(p) == Some("vstep") => false,
+        TrimerError::EvolverFailed { .. } | TrimerError::BlowUp { .. } => true,
         _ => false,
     }
+}
+
+/// The record name of a script's progress line (`vstep` in `TRIMER vstep 513 ...`).
+fn progress_record(line: &str) -> Option<&str> {
+    let mut words = line.split_whitespace();
+    (words.next() == Some("TRIMER")).then(|| words.next()).flatten()
 }
 
 /// The continuation and levels `0..=set.levels` in a single job (`name`).
@@ -631,7 +677,7 @@ pub fn continue_level(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings,
     let first = continue_job(scene, opts, set, run, runner, pressure);
     let (out, level) = match first {
         Ok(x) => x,
-        Err(e @ (TrimerError::EvolverFailed { .. } | TrimerError::NotConverged { .. })) if !pressure => {
+        Err(e @ (TrimerError::EvolverFailed { .. } | TrimerError::NotConverged { .. } | TrimerError::BlowUp { .. })) if !pressure => {
             let (out, mut level) = continue_job(scene, opts, set, run, runner, true).map_err(|e2| TrimerError::NotConverged {
                 reason: format!("refined level failed with Newton first ({e}) and with grooming first ({e2})"),
             })?;
@@ -730,7 +776,7 @@ fn parse_levels(scene: &Scene, model: &ThreeModel, res: &Results, run: &crate::e
             return Err(TrimerError::Parse { what: format!("`TRIMER level` line {k} has {} values, expected 13", v.len()), log_tail: crate::error::log_tail(&run.log, 20) });
         }
         if v.iter().any(|x| !x.is_finite()) {
-            return Err(TrimerError::NotConverged { reason: format!("level {}: non-finite results {v:?} (the evolution blew up)", v[0]) });
+            return Err(TrimerError::BlowUp { level: v[0] as u32, energy: v[1], volume: v[2] });
         }
         // Finite but absurd: a diverged Newton leaves E and V orders of
         // magnitude off (measured at s12 = 0.15, V = 0.2 by the direct
@@ -741,26 +787,26 @@ fn parse_levels(scene: &Scene, model: &ThreeModel, res: &Results, run: &crate::e
             Control::Pressure(_) => false,
         };
         if volume_off || v[1].abs() > 1e3 {
-            return Err(TrimerError::NotConverged { reason: format!("level {}: E = {:.4e}, V = {:.4e} (the evolution blew up)", v[0], v[1], v[2]) });
+            return Err(TrimerError::BlowUp { level: v[0] as u32, energy: v[1], volume: v[2] });
         }
         let dump = run.file(&outputs[k])?.to_string();
         let analysis = analyse_level(model, theta, v[3], &dump)?;
         let mut issues = Vec::new();
         if v[4] < -1e-4 {
-            issues.push(format!("free vertex {:.2e} inside a bead", -v[4]));
+            issues.push(LevelIssue::InsideBead { depth: -v[4] });
         }
         if v[5] < 0.05 {
-            issues.push(format!("contact line near its pole's antipode (1+p.u = {:.3})", v[5]));
+            issues.push(LevelIssue::NearAntipode { min_pole: v[5] });
         }
         if v[12] > 0.0 {
-            issues.push(format!("{} free vertices rest on a guard constraint", v[12]));
+            issues.push(LevelIssue::GuardHits { vertices: v[12] as usize });
         }
         if v[11] == 0.0 {
-            issues.push(format!("not converged after {} cycles (g after Newton changed E by {:.2e})", v[10], v[9]));
+            issues.push(LevelIssue::NotConverged { cycles: v[10] as u32, g_after: v[9] });
         }
         if let Control::Volume(vt) = scene.control {
             if (v[2] - vt).abs() > 1e-8 * vt.max(1.0) {
-                issues.push(format!("volume {} off target {vt}", v[2]));
+                issues.push(LevelIssue::VolumeOff { volume: v[2], target: vt });
             }
         }
         // In pressure control evolver's total energy includes -P V (the grand
@@ -1158,7 +1204,7 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
         }
     }
     let last = run.levels.last().expect("at least one level");
-    let issues: Vec<String> = last.issues.clone();
+    let issues: Vec<String> = last.issues.iter().map(ToString::to_string).collect();
     // As in the other evolver drivers: `converged` says the finest mesh relaxed;
     // whether the error estimate met --tol is the termination reason.
     let converged = issues.is_empty();
@@ -1187,7 +1233,8 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
 /// a converged level dump loaded as the datafile, a script that moves it to
 /// the new scene and converges, prints and dumps level 0) and reads it as
 /// [`run_levels`] reads its first job: the `TRIMER stage` records, a
-/// `TRIMER fail` line as `NotConverged`, the `TRIMER level` lines with their
+/// `TRIMER burst` line as [`TrimerError::Burst`], a `TRIMER fail` line as
+/// `NotConverged`, the `TRIMER level` lines with their
 /// dumps (`job.outputs`, in level order) analysed for `scene` and `model`.
 /// Further levels follow with [`continue_level`]. No stability probe is read.
 pub fn run_prepared_job(scene: &Scene, model: ThreeModel, start_volume: f64, job: &EvolverJob, runner: &dyn EvolverRunner) -> Result<ThreeRun> {
@@ -1196,23 +1243,16 @@ pub fn run_prepared_job(scene: &Scene, model: ThreeModel, start_volume: f64, job
     let res = parse_results(&run.log)?;
     let stages = stage_records(&res);
     if let Some(b) = res.series("burst").next() {
-        let v = b.get(1).copied().unwrap_or(f64::NAN);
         let good = stages.iter().rev().nth(1);
-        let what = if b.get(3).copied() == Some(crate::evolver::trimer::datafile::CON_PLANE_X as f64) {
-            "the surface crossed its mirror image in the plane x = 0".to_string()
-        } else {
-            "its throat lamella closed (the surface crossed its mirror image in the plane z = 0: h < 0)".to_string()
-        };
-        return Err(TrimerError::NoSolution(format!(
-            "the trimer bursts: in the Newton steps of job {} (stage {}) {what}, at V = {v:.5} (lowest free vertex {:.3e} on the wrong side; the last step that held: V = {:.5}, E = {:.6}, P = {:.5}), so this branch of trimers does not reach the requested scene along the path from the anchor; {} continuation and step records",
-            job.name,
-            b.first().copied().unwrap_or(f64::NAN),
-            b.get(2).copied().unwrap_or(f64::NAN),
-            good.map_or(f64::NAN, |st| st.volume),
-            good.map_or(f64::NAN, |st| st.energy),
-            good.map_or(f64::NAN, |st| st.pressure),
-            stages.len()
-        )));
+        return Err(TrimerError::Burst {
+            job: job.name.clone(),
+            stage: b.first().copied().unwrap_or(f64::NAN),
+            plane: if b.get(3).copied() == Some(crate::evolver::trimer::datafile::CON_PLANE_X as f64) { MirrorPlane::X } else { MirrorPlane::Throat },
+            volume_burst: b.get(1).copied().unwrap_or(f64::NAN),
+            depth: b.get(2).copied().unwrap_or(f64::NAN),
+            held: good.map(|st| HeldStep { volume: st.volume, energy: st.energy, pressure: st.pressure }),
+            records: stages.len(),
+        });
     }
     if let Some(f) = res.series("fail").next() {
         return Err(TrimerError::NotConverged {
@@ -1232,25 +1272,6 @@ pub fn run_prepared_job(scene: &Scene, model: ThreeModel, start_volume: f64, job
         return Err(TrimerError::Parse { what: format!("job {}: no `TRIMER level` lines", job.name), log_tail: crate::error::log_tail(&run.log, 30) });
     }
     Ok(ThreeRun { model, stages, levels, start_volume, stability: Vec::new(), stability_error: None, wall: t0.elapsed(), log: run.log })
-}
-
-/// Where a trimer burst (the `NoSolution` error [`run_prepared_job`] makes of
-/// a `TRIMER burst` line) happened: the total volume of the step whose
-/// surface crossed a mirror plane and that of the last step that held (None
-/// when the burst was the job's first step), as printed in the message (5
-/// decimals). None for any other error.
-pub fn burst_volumes(e: &TrimerError) -> Option<(f64, Option<f64>)> {
-    let TrimerError::NoSolution(m) = e else { return None };
-    if !m.starts_with("the trimer bursts: ") {
-        return None;
-    }
-    let num_after = |key: &str| -> Option<f64> {
-        let rest = &m[m.find(key)? + key.len()..];
-        let end = rest.find(|c: char| !(c.is_ascii_digit() || c == '.' || c == '-' || c == 'e' || c == '+')).unwrap_or(rest.len());
-        rest[..end].parse().ok()
-    };
-    let at = num_after(" at V = ")?;
-    Some((at, num_after("the last step that held: V = ").filter(|v| v.is_finite())))
 }
 
 #[cfg(test)]
@@ -1327,13 +1348,25 @@ mod tests {
     }
 
     #[test]
-    fn burst_messages_give_their_volumes() {
-        let e = TrimerError::NoSolution("the trimer bursts: in the Newton steps of job three (stage 331) its throat lamella closed (...), at V = 0.09400 (lowest free vertex -1.000e-3 on the wrong side; the last step that held: V = 0.09600, E = -1.2, P = -8.3), so ...".into());
-        assert_eq!(burst_volumes(&e), Some((0.094, Some(0.096))));
-        let first = TrimerError::NoSolution("the trimer bursts: in the Newton steps of job three_warm (stage 301) ..., at V = 0.09750 (lowest free vertex -1e-3 on the wrong side; the last step that held: V = NaN, E = NaN, P = NaN), so".into());
-        assert_eq!(burst_volumes(&first), Some((0.0975, None)));
-        assert_eq!(burst_volumes(&TrimerError::NoSolution("trimer start surface failed its checks".into())), None);
-        assert_eq!(burst_volumes(&TrimerError::NotConverged { reason: "the trimer bursts: at V = 1".into() }), None);
+    fn a_burst_line_is_a_burst_bracketed_by_its_step_volumes() {
+        let scene = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.094), Morphology::Trimer).unwrap();
+        let run = |log: &'static str| {
+            let runner = crate::evolver::runner::FnRunner::new(move |_: &EvolverJob| Ok(crate::evolver::runner::EvolverRun { log: log.into(), ..Default::default() }));
+            let job = EvolverJob { name: "three_warm".into(), datafile: String::new(), script: String::new(), outputs: Vec::new(), timeout: Duration::from_secs(1) };
+            run_prepared_job(&scene, ThreeModel::new(&scene, ModelKind::Quarter).unwrap(), 0.1, &job, &runner).unwrap_err()
+        };
+        // the step at stage 302 crossed z = 0; the one at 301 held
+        let e = run("TRIMER stage 301 5 -1.2 0.096 -8.3 0.01 0.5\nTRIMER stage 302 5 -1.1 0.094 -8.4 0.01 0.5\nTRIMER burst 302 0.094 -0.001 1\n");
+        match &e {
+            TrimerError::Burst { job, plane: MirrorPlane::Throat, volume_burst, held: Some(h), records: 2, .. } => {
+                assert!(job == "three_warm" && *volume_burst == 0.094 && h.volume == 0.096 && h.energy == -1.2, "{e}");
+            }
+            e => panic!("not a throat burst: {e}"),
+        }
+        assert!(e.to_string().contains("its throat lamella closed") && e.to_string().contains("the last step that held: V = 0.09600"), "{e}");
+        // the job's first step crossed x = 0: no step held
+        let first = run("TRIMER stage 301 5 -1.1 0.094 -8.4 0.01 0.5\nTRIMER burst 301 0.094 -0.001 2\n");
+        assert!(matches!(first, TrimerError::Burst { plane: MirrorPlane::X, held: None, .. }), "{first}");
     }
 
     #[test]
