@@ -190,6 +190,113 @@ impl TrimerError {
     }
 }
 
+/// What kind of failure an error is, for a script reading the exit code:
+/// `trimer` exits with [`FailureClass::exit_code`] (0 is success).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FailureClass {
+    /// Bad input: an option or number out of range, an impossible
+    /// morphology, a request the engine does not support. Exit 2, the same as
+    /// a usage error of the argument parser.
+    BadInput,
+    /// The input is valid but no such solution exists: beyond rupture, a
+    /// burst trimer, three bridges past their volume-exchange limit. Exit 3.
+    NoSolution,
+    /// The solver failed: evolver crashed or reported an error, a level did
+    /// not converge or blew up, output that does not parse. Exit 4.
+    SolverFailed,
+    /// An evolver run hit its time limit and was killed. Exit 5.
+    Timeout,
+    /// The environment: evolver not installed, a file that cannot be read or
+    /// written. Exit 6.
+    Environment,
+}
+
+impl FailureClass {
+    pub fn exit_code(self) -> u8 {
+        match self {
+            FailureClass::BadInput => 2,
+            FailureClass::NoSolution => 3,
+            FailureClass::SolverFailed => 4,
+            FailureClass::Timeout => 5,
+            FailureClass::Environment => 6,
+        }
+    }
+}
+
+impl TrimerError {
+    /// The class of this failure (and so the exit code).
+    pub fn class(&self) -> FailureClass {
+        use TrimerError::*;
+        match self {
+            InvalidInput { .. } | ImpossibleMorphology { .. } | Unsupported { .. } => FailureClass::BadInput,
+            NoSolution(_) | VolumeExchange { .. } | Burst { .. } => FailureClass::NoSolution,
+            EvolverFailed { .. } | Parse { .. } | NotConverged { .. } | BlowUp { .. } | Template { .. } => FailureClass::SolverFailed,
+            EvolverTimeout { .. } => FailureClass::Timeout,
+            EvolverNotFound { .. } | Io { .. } => FailureClass::Environment,
+        }
+    }
+
+    /// The variant's name in snake case: the `kind` of the JSON error object.
+    pub fn kind(&self) -> &'static str {
+        use TrimerError::*;
+        match self {
+            InvalidInput { .. } => "invalid_input",
+            ImpossibleMorphology { .. } => "impossible_morphology",
+            Unsupported { .. } => "unsupported",
+            NoSolution(_) => "no_solution",
+            VolumeExchange { .. } => "volume_exchange",
+            Burst { .. } => "burst",
+            EvolverNotFound { .. } => "evolver_not_found",
+            EvolverFailed { .. } => "evolver_failed",
+            EvolverTimeout { .. } => "evolver_timeout",
+            Parse { .. } => "parse",
+            NotConverged { .. } => "not_converged",
+            BlowUp { .. } => "blow_up",
+            Template { .. } => "template",
+            Io { .. } => "io",
+        }
+    }
+
+    /// `{"error": {"kind", "class", "exit_code", "message", ...data}}`: what
+    /// `--json` prints on stdout for a failure, with the variant's fields.
+    pub fn to_json(&self) -> serde_json::Value {
+        use serde_json::json;
+        use TrimerError::*;
+        let data = match self {
+            InvalidInput { field, value, allowed } => json!({"field": field, "value": value, "allowed": allowed}),
+            ImpossibleMorphology { morphology, reason } => json!({"morphology": morphology, "reason": reason}),
+            Unsupported { engine, what, reason } => json!({"engine": engine, "what": what, "reason": reason}),
+            NoSolution(_) | NotConverged { .. } => json!({}),
+            VolumeExchange { bridge, with, .. } => {
+                let pair = ["12", "13", "23"].get(*bridge).copied().unwrap_or("?");
+                let with = match with {
+                    ExchangeWith::Bridges => "bridges",
+                    ExchangeWith::Reservoir => "reservoir",
+                };
+                json!({"bridge": pair, "with": with})
+            }
+            Burst { job, stage, plane, volume_burst, depth, held, records } => json!({
+                "job": job, "stage": stage,
+                "plane": if *plane == MirrorPlane::X { "x" } else { "throat" },
+                "volume_burst": volume_burst, "depth": depth, "records": records,
+                "volume_held": held.map(|h| h.volume), "energy_held": held.map(|h| h.energy), "pressure_held": held.map(|h| h.pressure),
+            }),
+            EvolverNotFound { binary, .. } => json!({"binary": binary}),
+            EvolverFailed { job, reason, last_progress, log_tail } => json!({"job": job, "reason": reason, "last_progress": last_progress, "log_tail": log_tail}),
+            EvolverTimeout { job, seconds, log_tail } => json!({"job": job, "seconds": seconds, "log_tail": log_tail}),
+            Parse { what, log_tail } => json!({"what": what, "log_tail": log_tail}),
+            BlowUp { level, energy, volume } => json!({"level": level, "energy": energy, "volume": volume}),
+            Template { template, .. } => json!({"template": template}),
+            Io { path, .. } => json!({"path": path}),
+        };
+        let mut obj = json!({"kind": self.kind(), "class": format!("{:?}", self.class()), "exit_code": self.class().exit_code(), "message": self.to_string()});
+        if let (Some(o), serde_json::Value::Object(d)) = (obj.as_object_mut(), data) {
+            o.extend(d);
+        }
+        json!({ "error": obj })
+    }
+}
+
 /// The last `n` lines of a log, for error messages.
 pub fn log_tail(log: &str, n: usize) -> String {
     let lines: Vec<&str> = log.lines().collect();
@@ -199,5 +306,38 @@ pub fn log_tail(log: &str, n: usize) -> String {
         "(log is empty)".to_string()
     } else {
         tail
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_class_has_its_exit_code_and_the_json_carries_the_data() {
+        let bad = TrimerError::invalid("volume", -1.0, "must be > 0");
+        assert_eq!(bad.class().exit_code(), 2);
+        let j = bad.to_json();
+        assert_eq!(j["error"]["kind"], "invalid_input");
+        assert_eq!(j["error"]["field"], "volume");
+        assert_eq!(j["error"]["exit_code"], 2);
+        let burst = TrimerError::Burst {
+            job: "three".into(),
+            stage: 3.0,
+            plane: MirrorPlane::Throat,
+            volume_burst: 0.094,
+            depth: 1e-3,
+            held: Some(HeldStep { volume: 0.096, energy: -1.5, pressure: -8.3 }),
+            records: 12,
+        };
+        assert_eq!(burst.class(), FailureClass::NoSolution);
+        assert_eq!(burst.to_json()["error"]["volume_held"], 0.096);
+        assert_eq!(TrimerError::EvolverTimeout { job: "j".into(), seconds: 1.0, log_tail: String::new() }.class().exit_code(), 5);
+        assert_eq!(TrimerError::BlowUp { level: 1, energy: 1e12, volume: 0.2 }.class().exit_code(), 4);
+        assert_eq!(TrimerError::EvolverNotFound { binary: "evolver".into(), detail: String::new() }.class().exit_code(), 6);
+        let codes: std::collections::BTreeSet<u8> =
+            [FailureClass::BadInput, FailureClass::NoSolution, FailureClass::SolverFailed, FailureClass::Timeout, FailureClass::Environment].iter().map(|c| c.exit_code()).collect();
+        assert_eq!(codes.len(), 5, "distinct codes");
+        assert!(!codes.contains(&0) && !codes.contains(&1));
     }
 }

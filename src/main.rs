@@ -16,11 +16,23 @@ use trimer::solution::EngineKind;
 use trimer::{Control, Gaps3, Morphology, Scene, TrimerError};
 
 #[derive(Parser, Debug)]
-#[command(name = "trimer", version, about = "Liquid morphologies and capillary forces between spherical beads (R = 1, gamma = 1)")]
+#[command(
+    name = "trimer",
+    version,
+    about = "Liquid morphologies and capillary forces between spherical beads (R = 1, gamma = 1)",
+    after_help = EXIT_CODES
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
 }
+
+/// The exit codes, by failure class ([`trimer::error::FailureClass`]).
+const EXIT_CODES: &str = "Exit codes: 0 success; 2 bad input (an option out of range, an impossible morphology, an option the engine \
+cannot honour; also usage errors); 3 no such solution (beyond rupture, a burst trimer, a volume-exchange limit); 4 solver \
+failure (evolver crashed or reported an error, a level did not converge or blew up); 5 an evolver run timed out and was \
+killed; 6 environment (evolver not installed, a file that cannot be read or written). With --json a failure prints \
+{\"error\": {\"kind\", \"class\", \"exit_code\", \"message\", ...}} on stdout.";
 
 #[derive(Subcommand, Debug)]
 enum Command {
@@ -516,6 +528,19 @@ fn run_sweep(a: &SweepArgs) -> Result<(), TrimerError> {
     Ok(())
 }
 
+impl Command {
+    /// Whether the command was asked for JSON output (then a failure is a
+    /// JSON error object on stdout too).
+    fn json(&self) -> bool {
+        match self {
+            Command::Solve(a) => a.json,
+            Command::Rupture(a) => a.json,
+            Command::ClosedForm(a) => a.json,
+            Command::Bench(_) | Command::Table(_) | Command::Sweep(_) => false,
+        }
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
@@ -531,8 +556,11 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
+            if cli.command.json() {
+                println!("{}", e.to_json());
+            }
             eprintln!("trimer: error: {e}");
-            ExitCode::FAILURE
+            ExitCode::from(e.class().exit_code())
         }
     }
 }

@@ -83,3 +83,49 @@ fn options_an_engine_cannot_honour_are_refused_before_any_work() {
     let (_, _, stderr) = trimer(&["solve", "--gaps", "0.1", "--volume", "0.05", "--branch", "unstable"]);
     assert!(stderr.contains("--branch unstable") && !stderr.contains("not found"), "{stderr}");
 }
+
+/// Runs trimer with `evolver` replaced by a shell script.
+fn with_fake_evolver(script: &str, args: &[&str]) -> (i32, String, String) {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = tempfile::tempdir().unwrap();
+    let bin = dir.path().join("evolver");
+    std::fs::write(&bin, script).unwrap();
+    std::fs::set_permissions(&bin, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_trimer")).args(args).env("TRIMER_EVOLVER", &bin).output().expect("run trimer");
+    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stdout).into_owned(), String::from_utf8_lossy(&out.stderr).into_owned())
+}
+
+#[test]
+fn exit_codes_tell_the_failure_classes_apart_and_json_reports_them() {
+    let json_error = |stdout: &str| -> serde_json::Value {
+        let v: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap_or_else(|e| panic!("{e}: {stdout}"));
+        v["error"].clone()
+    };
+    // 2: bad input, as clap's usage errors
+    let (code, out, _) = trimer(&["solve", "--gaps", "0.1", "--volume", "-1", "--json"]);
+    assert_eq!(code, 2);
+    let e = json_error(&out);
+    assert_eq!((e["kind"].as_str(), e["field"].as_str()), (Some("invalid_input"), Some("volume")));
+    assert_eq!(trimer(&["solve", "--gaps", "0.1", "--volum", "0.05"]).0, 2);
+    // 3: valid input, no such bridge (far beyond rupture)
+    let (code, out, _) = trimer(&["solve", "--engine", "axisym", "--gaps", "2", "--volume", "0.001", "--json"]);
+    assert_eq!(code, 3);
+    assert_eq!(json_error(&out)["kind"], "no_solution");
+    // 6: evolver not installed
+    let (code, out, _) = trimer(&["solve", "--gaps", "0.1", "--volume", "0.05", "--json"]);
+    assert_eq!(code, 6);
+    assert_eq!(json_error(&out)["kind"], "evolver_not_found");
+    // 4: evolver fails
+    let (code, out, err) = with_fake_evolver("#!/bin/sh\necho 'ERROR 1000: simulated failure'\nexit 1\n", &["solve", "--gaps", "0.1", "--volume", "0.05", "--json"]);
+    assert_eq!(code, 4, "{err}");
+    let e = json_error(&out);
+    assert_eq!(e["kind"], "evolver_failed");
+    assert!(e["log_tail"].as_str().unwrap().contains("simulated failure"), "{e}");
+    // 5: evolver hangs past --timeout and is killed
+    let (code, out, err) = with_fake_evolver("#!/bin/sh\nsleep 60\n", &["solve", "--gaps", "0.1", "--volume", "0.05", "--timeout", "1", "--json"]);
+    assert_eq!(code, 5, "{err}");
+    assert_eq!(json_error(&out)["kind"], "evolver_timeout");
+    // without --json, stdout stays empty on failure
+    let (code, out, _) = trimer(&["solve", "--engine", "axisym", "--gaps", "2", "--volume", "0.001"]);
+    assert_eq!((code, out.trim()), (3, ""));
+}
