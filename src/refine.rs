@@ -1,2 +1,625 @@
-//! The refinement executor shared by every level-by-level solver. (Being
-//! built: see issue 9.)
+//! The refinement executor shared by every level-by-level solver, and the one
+//! rule by which a quantity is extrapolated over the levels and given an error.
+//!
+//! A mesh solver (each evolver morphology, the Rust minimizer) produces
+//! refinement levels; each level halves the edge length. The executor
+//! ([`run`]) owns the loop: it asks the solver ([`LevelSolver`]) for its
+//! first job's level(s) and then for one level more, estimates every sample
+//! ([`Samples`]: F12, F13, F23, P, E, V as the solver has them) after each
+//! step, and stops with a typed [`Termination`]: the force estimate met the
+//! tolerance, the refinement cap was reached, or the solver said why it stops
+//! (a level that did not converge, a gradient-flow state; [`LevelSolver::verdict`]).
+//! A solver only says how to take a step.
+//!
+//! # The rule ([`estimate`])
+//!
+//! The series of a quantity is its values x_0..x_n over the trailing run of
+//! levels that are samples of the discretisation sequence ([`trailing`],
+//! [`LevelSolver::sample`]): by default the converged ones, since a level
+//! that did not relax is not such a sample (when the finest level itself is
+//! not one, the series is that level alone, with an infinite error). A
+//! solver whose assumed bracket was measured on a path that includes a
+//! deliberately short level (the trimer's one-cycle level 0) counts it. With
+//! d = x_n - x_(n-1), the rest of the error is L - x_n = d * S, where
+//! S = sum over j >= 1 of the product of 1/r_(n+1) .. 1/r_(n+j) over the
+//! future per-level ratios r of successive changes. If every future ratio
+//! lies in a bracket [lo, hi] (lo > 1), S lies in [1/(hi - 1), 1/(lo - 1)]:
+//! the limit lies in an interval, the estimate is its centre and the error
+//! its half-width. Which bracket:
+//!
+//! - **Observed** (three or more levels, the observed ratio r = d_(n-1)/d_n
+//!   in [`PLAUSIBLE_RATIO`], h^0.85 .. h^3): the hull of r and the quantity's
+//!   nominal ratio ([`Convergence::nominal`], 4 for a second-order
+//!   quantity). Pre-asymptotic levels show a ratio that still moves towards
+//!   the nominal one (the evolver bridge's F12: 2.7-3.4 rising towards 4), so
+//!   the limit lies between the two extrapolations. That error is only as
+//!   good as the bracket; it is checked against the previous levels: the
+//!   change of the centre from the previous levels' extrapolation is added,
+//!   divided by r - 1 when that one was observed too (extrapolations of one
+//!   kind converge at least as fast as the levels), whole when it was the
+//!   two-level assumed one below. Without a previous
+//!   extrapolation that check is the last level's own bound |d|/(r - 1).
+//!   The finest level itself, with error |d|/(r - 1), is reported instead
+//!   when that claims less (method [`Method::LastLevel`]).
+//! - **Assumed** (two levels, or the ratio not yet observable): the bracket
+//!   measured for this morphology and route on other scenes
+//!   ([`Convergence::assumed`], e.g. the trimer's virtual-work forces:
+//!   [3, 6], measured 3.68-4.01), stated with the constant that carries the
+//!   measurements. Its claim holds as long as the scene's ratios lie in the
+//!   bracket; a third level measures the ratio on the scene itself.
+//! - **None** (no bracket measured, or the observed ratio outside
+//!   [`PLAUSIBLE_RATIO`]: oscillating or erratic levels): the finest value,
+//!   with the last change |d| as its error.
+//!
+//! One level: the value, error infinite. The error bar covers the truth
+//! whenever the levels' ratios stay in the bracket that was used: exactly for
+//! a geometric sequence (then the observed ratio is the true one, one end of
+//! the hull is the limit and the check term is positive), and for any
+//! sequence of ratios inside an assumed bracket (tested below on synthetic
+//! sequences with a known limit).
+//!
+//! The force tolerance is relative: the largest force error over the force
+//! itself (each pair force on its own, [`ForceScale::EachForce`]) or over the
+//! largest pair force ([`ForceScale::LargestForce`], the trimer and dimer,
+//! whose F12 can be small next to F13).
+
+use std::ops::RangeInclusive;
+
+use serde::Serialize;
+
+use crate::error::Result;
+use crate::solution::Termination;
+
+/// Range of an observed per-level ratio that is read as geometric
+/// convergence (orders h^0.85 .. h^3 for a halving of h); outside it the
+/// levels are taken as erratic.
+pub const PLAUSIBLE_RATIO: RangeInclusive<f64> = 1.8..=9.0;
+
+/// A closed interval of per-level convergence ratios, lo > 1 (hi may be
+/// infinite: the quantity may already have converged).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct RatioBracket {
+    pub lo: f64,
+    pub hi: f64,
+}
+
+impl RatioBracket {
+    pub fn contains(&self, r: f64) -> bool {
+        (self.lo..=self.hi).contains(&r)
+    }
+
+    /// The interval of S = (L - x_n)/d for ratios in the bracket:
+    /// [1/(hi - 1), 1/(lo - 1)].
+    fn tail(&self) -> (f64, f64) {
+        (1.0 / (self.hi - 1.0), 1.0 / (self.lo - 1.0))
+    }
+}
+
+/// What is known of how a quantity converges over the levels.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Convergence {
+    /// The asymptotic per-level ratio (4: errors in h^2).
+    pub nominal: f64,
+    /// The bracket measured for this morphology and route on other scenes,
+    /// assumed while the scene's own ratio cannot be observed.
+    pub assumed: Option<RatioBracket>,
+}
+
+impl Convergence {
+    /// A second-order quantity with no bracket measured: two levels give the
+    /// last change as the error.
+    pub const SECOND_ORDER: Convergence = Convergence { nominal: 4.0, assumed: None };
+}
+
+/// How an [`Estimate`] was obtained.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// The centre of the hull of the observed ratio and the nominal one.
+    Richardson { ratio: f64 },
+    /// The centre of the assumed bracket's interval (ratio not observed).
+    Assumed { bracket: RatioBracket },
+    /// The finest level's value (one level, erratic levels, no bracket, or
+    /// the extrapolation claimed no less).
+    LastLevel,
+}
+
+impl Method {
+    /// Whether the value is extrapolated beyond the finest level.
+    pub fn extrapolated(&self) -> bool {
+        !matches!(self, Method::LastLevel)
+    }
+
+    /// The name reported in results (`richardson`, `assumed_ratio`, `last_level`).
+    pub fn name(&self) -> &'static str {
+        match self {
+            Method::Richardson { .. } => "richardson",
+            Method::Assumed { .. } => "assumed_ratio",
+            Method::LastLevel => "last_level",
+        }
+    }
+}
+
+/// A quantity's limit over the levels with its claimed absolute error.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Estimate {
+    pub value: f64,
+    /// Claimed absolute error of `value` (infinite with one level).
+    pub error: f64,
+    /// The finest level's own value.
+    pub last: f64,
+    pub method: Method,
+    /// The observed ratio when one was measured on the last three levels and
+    /// is plausible, else the nominal ratio.
+    pub ratio: f64,
+    /// Whether `ratio` was observed on the scene.
+    pub ratio_measured: bool,
+}
+
+impl Estimate {
+    /// One value, no error estimate.
+    pub fn single(x: f64, nominal: f64) -> Estimate {
+        Estimate { value: x, error: f64::INFINITY, last: x, method: Method::LastLevel, ratio: nominal, ratio_measured: false }
+    }
+}
+
+/// The observed ratio d_(n-1)/d_n of the last three values, if plausible.
+fn observed_ratio(x: &[f64]) -> Option<f64> {
+    let n = x.len();
+    if n < 3 {
+        return None;
+    }
+    let (d1, d) = (x[n - 2] - x[n - 3], x[n - 1] - x[n - 2]);
+    let r = d1 / d;
+    PLAUSIBLE_RATIO.contains(&r).then_some(r)
+}
+
+/// The extrapolation of a series (centre, half-width) by the bracket the
+/// rule uses for it, if any: observed (hull with the nominal ratio) or assumed.
+fn extrapolation(x: &[f64], c: Convergence) -> Option<(f64, f64, Method)> {
+    let n = x.len();
+    if n < 2 {
+        return None;
+    }
+    let d = x[n - 1] - x[n - 2];
+    let (bracket, method) = match observed_ratio(x) {
+        Some(r) => (RatioBracket { lo: r.min(c.nominal), hi: r.max(c.nominal) }, Method::Richardson { ratio: r }),
+        None if n == 2 => (c.assumed?, Method::Assumed { bracket: c.assumed? }),
+        None => return None,
+    };
+    let (s_lo, s_hi) = bracket.tail();
+    Some((x[n - 1] + d * 0.5 * (s_lo + s_hi), 0.5 * d.abs() * (s_hi - s_lo), method))
+}
+
+/// The limit of `x` (one quantity over the trailing converged levels) and
+/// its error by the module's rule.
+pub fn estimate(x: &[f64], c: Convergence) -> Estimate {
+    let n = x.len();
+    let Some(&last) = x.last() else { return Estimate::single(f64::NAN, c.nominal) };
+    if n == 1 || !last.is_finite() {
+        return Estimate::single(last, c.nominal);
+    }
+    let d = last - x[n - 2];
+    let last_level = |error: f64, ratio: Option<f64>| Estimate {
+        value: last,
+        error,
+        last,
+        method: Method::LastLevel,
+        ratio: ratio.unwrap_or(c.nominal),
+        ratio_measured: ratio.is_some(),
+    };
+    if d == 0.0 {
+        return last_level(0.0, None);
+    }
+    match observed_ratio(x) {
+        Some(r) => {
+            // the finest level's own tail; a measured bracket's slowest ratio
+            // still bounds the levels to come
+            let raw = d.abs() / (c.assumed.map_or(r, |b| r.min(b.lo)) - 1.0);
+            let (centre, half, method) = extrapolation(x, c).expect("an observed ratio gives an extrapolation");
+            let check = match extrapolation(&x[..n - 1], c) {
+                // extrapolations of one kind converge at least as fast as the levels
+                Some((prev, _, Method::Richardson { .. })) => (centre - prev).abs() / (r - 1.0),
+                // a two-level assumed one is not of that sequence: its whole distance
+                Some((prev, _, _)) => (centre - prev).abs(),
+                None => raw,
+            };
+            if half + check < raw {
+                Estimate { value: centre, error: half + check, last, method, ratio: r, ratio_measured: true }
+            } else {
+                last_level(raw, Some(r))
+            }
+        }
+        None if n == 2 && c.assumed.is_some() => {
+            let (centre, half, method) = extrapolation(x, c).expect("two levels with a bracket");
+            Estimate { value: centre, error: half, last, method, ratio: c.nominal, ratio_measured: false }
+        }
+        None => last_level(d.abs(), None),
+    }
+}
+
+/// The trailing run of converged levels (see the module doc); the finest
+/// level alone when it did not converge.
+pub fn trailing<L>(levels: &[L], converged: impl Fn(&L) -> bool) -> &[L] {
+    let start = levels.iter().rposition(|l| !converged(l)).map_or(0, |i| i + 1).min(levels.len().saturating_sub(1));
+    &levels[start..]
+}
+
+/// What one level gives the executor (pair forces attractive positive,
+/// gamma R; P gamma/R; E gamma R^2; V R^3), each as the solver reports it.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Samples {
+    pub f12: f64,
+    pub f13: Option<f64>,
+    pub f23: Option<f64>,
+    pub pressure: Option<f64>,
+    pub energy: Option<f64>,
+    pub volume: Option<f64>,
+}
+
+/// How each sampled quantity converges (see [`Convergence`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Priors {
+    /// F12, F13, F23.
+    pub forces: Convergence,
+    pub pressure: Convergence,
+    pub energy: Convergence,
+    pub volume: Convergence,
+}
+
+impl Priors {
+    /// Everything second order, no bracket measured.
+    pub const SECOND_ORDER: Priors =
+        Priors { forces: Convergence::SECOND_ORDER, pressure: Convergence::SECOND_ORDER, energy: Convergence::SECOND_ORDER, volume: Convergence::SECOND_ORDER };
+}
+
+/// What the force tolerance is relative to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ForceScale {
+    /// Each pair force's error over that force.
+    EachForce,
+    /// The largest pair-force error over the largest pair force.
+    LargestForce,
+}
+
+/// The estimates of every sample over the trailing converged levels.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Estimates {
+    pub f12: Estimate,
+    pub f13: Option<Estimate>,
+    pub f23: Option<Estimate>,
+    pub pressure: Option<Estimate>,
+    pub energy: Option<Estimate>,
+    pub volume: Option<Estimate>,
+}
+
+impl Estimates {
+    /// The pair-force estimates present (F12, then F13, F23).
+    pub fn forces(&self) -> Vec<Estimate> {
+        std::iter::once(self.f12).chain(self.f13).chain(self.f23).collect()
+    }
+
+    /// The relative force error the tolerance is tested against.
+    pub fn force_error(&self, scale: ForceScale) -> f64 {
+        let f = self.forces();
+        match scale {
+            ForceScale::EachForce => f.iter().map(|e| e.error / e.value.abs().max(1e-300)).fold(0.0, f64::max),
+            ForceScale::LargestForce => {
+                let big = f.iter().map(|e| e.value.abs()).fold(0.0, f64::max).max(1e-12);
+                f.iter().map(|e| e.error).fold(0.0, f64::max) / big
+            }
+        }
+    }
+}
+
+/// How far to refine.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Plan {
+    /// The finest level allowed.
+    pub max_level: u32,
+    /// Relative force tolerance (see [`Estimates::force_error`]).
+    pub tol: f64,
+    pub scale: ForceScale,
+    /// Fewest converged levels whose estimate may meet the tolerance.
+    pub min_levels: usize,
+}
+
+/// A level-by-level solver: how to take the first step and the next one,
+/// and what a level says. The executor ([`run`]) owns the loop.
+pub trait LevelSolver {
+    type Level;
+    /// Runs the first job (levels from 0, or from a warm start's level, up
+    /// to at most `max_level`).
+    fn start(&mut self, max_level: u32) -> Result<()>;
+    /// Adds one finer level; `last` says it will be the last one allowed.
+    /// Returns false when the solver has no finer level to give.
+    fn refine(&mut self, last: bool) -> Result<bool>;
+    /// The levels so far, coarsest first.
+    fn levels(&self) -> &[Self::Level];
+    /// A level's refinement number.
+    fn level(&self, l: &Self::Level) -> u32;
+    fn samples(&self, l: &Self::Level) -> Samples;
+    /// Why a level is not converged (empty when it is).
+    fn issues(&self, l: &Self::Level) -> Vec<String>;
+    /// Whether the level is a sample of the discretisation sequence, i.e.
+    /// enters the estimates (by default: it converged).
+    fn sample(&self, l: &Self::Level) -> bool {
+        self.issues(l).is_empty()
+    }
+    fn priors(&self) -> Priors;
+    /// Stop refining after the levels so far (e.g. a level that failed).
+    fn stop(&self) -> bool {
+        false
+    }
+    /// The solver's own termination, overriding tolerance and cap (by
+    /// default: the finest level did not converge).
+    fn verdict(&self) -> Option<Termination> {
+        let last = self.levels().last()?;
+        let issues = self.issues(last);
+        (!issues.is_empty()).then(|| Termination::NotConverged { level: self.level(last), issues })
+    }
+}
+
+/// Every sample of `solver`'s levels estimated by the rule.
+pub fn estimates<S: LevelSolver + ?Sized>(solver: &S) -> Estimates {
+    let levels = trailing(solver.levels(), |l| solver.sample(l));
+    let samples: Vec<Samples> = levels.iter().map(|l| solver.samples(l)).collect();
+    let p = solver.priors();
+    let series = |g: &dyn Fn(&Samples) -> Option<f64>, c: Convergence| -> Option<Estimate> {
+        let x: Option<Vec<f64>> = samples.iter().map(g).collect();
+        x.filter(|x| !x.is_empty()).map(|x| estimate(&x, c))
+    };
+    Estimates {
+        f12: series(&|s| Some(s.f12), p.forces).unwrap_or(Estimate::single(f64::NAN, p.forces.nominal)),
+        f13: series(&|s| s.f13, p.forces),
+        f23: series(&|s| s.f23, p.forces),
+        pressure: series(&|s| s.pressure, p.pressure),
+        energy: series(&|s| s.energy, p.energy),
+        volume: series(&|s| s.volume, p.volume),
+    }
+}
+
+/// What the executor returns; the levels stay with the solver.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Outcome {
+    pub estimates: Estimates,
+    /// [`Estimates::force_error`] of `estimates`.
+    pub force_error: f64,
+    pub termination: Termination,
+}
+
+/// Runs `solver` level by level: after each step the estimates; stop when
+/// the finest level converged and the force error is at most `plan.tol`
+/// (with at least `plan.min_levels` converged levels), when the finest
+/// level is `plan.max_level`, when the solver asks to stop or has no finer
+/// level. The termination is the solver's verdict if it has one, else
+/// [`Termination::ToleranceReached`] or [`Termination::MaxRefinements`].
+pub fn run<S: LevelSolver + ?Sized>(solver: &mut S, plan: &Plan) -> Result<Outcome> {
+    solver.start(plan.max_level)?;
+    loop {
+        let est = estimates(solver);
+        let err = est.force_error(plan.scale);
+        let Some(last) = solver.levels().last() else {
+            let no_level = Termination::NotConverged { level: 0, issues: vec!["the first job gave no level".into()] };
+            return Ok(Outcome { estimates: est, force_error: f64::INFINITY, termination: solver.verdict().unwrap_or(no_level) });
+        };
+        let converged = solver.issues(last).is_empty();
+        let enough = trailing(solver.levels(), |l| solver.sample(l)).len() >= plan.min_levels;
+        let done = if converged && enough && err <= plan.tol {
+            Some(Termination::ToleranceReached)
+        } else if solver.level(last) >= plan.max_level || solver.stop() {
+            Some(Termination::MaxRefinements)
+        } else {
+            let next_is_last = solver.level(last) + 1 >= plan.max_level;
+            (!solver.refine(next_is_last)?).then_some(Termination::MaxRefinements)
+        };
+        if let Some(t) = done {
+            return Ok(Outcome { estimates: est, force_error: err, termination: solver.verdict().unwrap_or(t) });
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// x_k = limit + c * prod of 1/r over the first k ratios.
+    fn sequence(limit: f64, c: f64, ratios: &[f64]) -> Vec<f64> {
+        let mut x = vec![limit + c];
+        let mut t = c;
+        for r in ratios {
+            t /= r;
+            x.push(limit + t);
+        }
+        x
+    }
+
+    fn covers(e: &Estimate, limit: f64) -> bool {
+        (e.value - limit).abs() <= e.error * (1.0 + 1e-9) + 1e-15
+    }
+
+    #[test]
+    fn geometric_sequences_are_covered_and_not_grossly_pessimistic() {
+        for r in [2.0, 2.5, 3.0, 4.0, 5.0, 8.0] {
+            for n in 3..=6 {
+                let x = sequence(5.0, -0.9, &vec![r; n - 1]);
+                let e = estimate(&x, Convergence::SECOND_ORDER);
+                let truth_of_last = (x[n - 1] - 5.0).abs();
+                assert!(covers(&e, 5.0), "r {r} n {n}: {e:?}");
+                assert!(e.ratio_measured && (e.ratio - r).abs() < 1e-9, "r {r}: {e:?}");
+                // never worse than the finest level's own tail, which is the truth here
+                assert!(e.error <= truth_of_last * (1.0 + 1e-9), "r {r} n {n}: {e:?} tail {truth_of_last}");
+                if (r - 4.0).abs() < 1e-9 {
+                    continue; // the nominal ratio: below
+                }
+                if n >= 4 && r < 7.0 {
+                    // four levels extrapolate, claiming twice the distance to the limit
+                    assert_eq!(e.method, Method::Richardson { ratio: e.ratio }, "r {r} n {n}");
+                    assert!(e.error < truth_of_last && e.error <= 2.0 * (e.value - 5.0).abs() * (1.0 + 1e-9), "r {r} n {n}: {e:?}");
+                } else {
+                    // the finest level with its observed tail |d|/(r - 1): the truth
+                    assert!((e.error - truth_of_last).abs() <= 1e-9 * truth_of_last, "r {r} n {n}: {e:?}");
+                }
+            }
+        }
+        // the nominal ratio itself: the limit exactly
+        let x = sequence(5.0, -0.9, &[4.0; 4]);
+        let e = estimate(&x, Convergence::SECOND_ORDER);
+        assert!((e.value - 5.0).abs() < 1e-12 && e.error < 1e-12, "{e:?}");
+    }
+
+    #[test]
+    fn an_assumed_bracket_covers_any_ratios_inside_it() {
+        let c = Convergence { nominal: 4.0, assumed: Some(RatioBracket { lo: 3.0, hi: 6.0 }) };
+        for (r1, r2) in [(3.0, 3.0), (6.0, 6.0), (3.0, 6.0), (6.0, 3.0), (4.0, 4.0), (3.5, 5.0)] {
+            // x1 - x0 = d0, then r1 once and r2 forever
+            let (x0, d0) = (1.0, -0.03);
+            let x1 = x0 + d0;
+            let x2 = x1 + d0 / r1;
+            let limit = x2 + (d0 / r1) / (r2 - 1.0);
+            let two = estimate(&[x0, x1], c);
+            assert!(matches!(two.method, Method::Assumed { .. }) && !two.ratio_measured);
+            assert!(covers(&two, limit), "r {r1} {r2}: {two:?} limit {limit}");
+            // half the bracket's spread: (1/2 - 1/5)/2 of the last change
+            assert!((two.error - 0.15 * d0.abs()).abs() < 1e-15, "{two:?}");
+            let three = estimate(&[x0, x1, x2], c);
+            assert!(three.ratio_measured && (three.ratio - r1).abs() < 1e-9, "{three:?}");
+            assert!(covers(&three, limit), "r {r1} {r2}: {three:?} limit {limit}");
+        }
+        // a ratio outside the bracket (2) breaks the two-level claim; the
+        // third level measures it and is covered again
+        let y = sequence(2.0, -0.9, &[2.0; 3]);
+        assert!(!covers(&estimate(&y[..2], c), 2.0));
+        let e = estimate(&y[..3], c);
+        assert!(!c.assumed.unwrap().contains(e.ratio) && covers(&e, 2.0), "{e:?}");
+    }
+
+    #[test]
+    fn two_levels_without_a_bracket_claim_the_last_change() {
+        let e = estimate(&[1.0, 1.25], Convergence::SECOND_ORDER);
+        assert_eq!(e.method, Method::LastLevel);
+        assert_eq!((e.value, e.error), (1.25, 0.25));
+        // covers any monotone tail falling at least 2x per level
+        for r in [2.0, 3.0, 9.0] {
+            let x = sequence(7.0, 0.4, &[r; 1]);
+            assert!(covers(&estimate(&x, Convergence::SECOND_ORDER), 7.0 + 0.0), "r {r}");
+        }
+    }
+
+    #[test]
+    fn erratic_levels_fall_back_to_the_last_change() {
+        let x = [1.0, 1.5, 1.2, 1.3];
+        for c in [Convergence::SECOND_ORDER, Convergence { nominal: 4.0, assumed: Some(RatioBracket { lo: 3.0, hi: 6.0 }) }] {
+            let e = estimate(&x, c);
+            assert_eq!(e.method, Method::LastLevel);
+            assert_eq!(e.value, 1.3);
+            assert!((e.error - 0.1).abs() < 1e-12 && !e.ratio_measured);
+        }
+        assert!(estimate(&[2.0], Convergence::SECOND_ORDER).error.is_infinite());
+        assert!(estimate(&[2.0, f64::NAN], Convergence::SECOND_ORDER).error.is_infinite());
+        // settled levels: nothing left to claim
+        assert_eq!(estimate(&[2.0, 2.0], Convergence::SECOND_ORDER).error, 0.0);
+    }
+
+    /// A synthetic solver: level k has F12 = seq[k]; `bad` levels are not
+    /// converged; it has no level beyond `cap` levels.
+    struct Synthetic {
+        seq: Vec<f64>,
+        first: usize,
+        levels: Vec<(u32, f64)>,
+        bad: Vec<usize>,
+        cap: usize,
+    }
+
+    impl Synthetic {
+        fn new(seq: &[f64], first: usize, bad: &[usize], cap: usize) -> Self {
+            Synthetic { seq: seq.to_vec(), first, levels: Vec::new(), bad: bad.to_vec(), cap }
+        }
+        fn push(&mut self) {
+            let k = self.levels.len();
+            self.levels.push((k as u32, self.seq[k]));
+        }
+    }
+
+    impl LevelSolver for Synthetic {
+        type Level = (u32, f64);
+        fn start(&mut self, max_level: u32) -> Result<()> {
+            for _ in 0..=self.first.min(max_level as usize) {
+                self.push();
+            }
+            Ok(())
+        }
+        fn refine(&mut self, _last: bool) -> Result<bool> {
+            if self.levels.len() >= self.cap {
+                return Ok(false);
+            }
+            self.push();
+            Ok(true)
+        }
+        fn levels(&self) -> &[(u32, f64)] {
+            &self.levels
+        }
+        fn level(&self, l: &(u32, f64)) -> u32 {
+            l.0
+        }
+        fn samples(&self, l: &(u32, f64)) -> Samples {
+            Samples { f12: l.1, ..Samples::default() }
+        }
+        fn issues(&self, l: &(u32, f64)) -> Vec<String> {
+            if self.bad.contains(&(l.0 as usize)) { vec![format!("level {} capped", l.0)] } else { Vec::new() }
+        }
+        fn priors(&self) -> Priors {
+            Priors::SECOND_ORDER
+        }
+    }
+
+    fn plan(max_level: u32, tol: f64) -> Plan {
+        Plan { max_level, tol, scale: ForceScale::EachForce, min_levels: 1 }
+    }
+
+    #[test]
+    fn the_executor_stops_at_the_tolerance_or_the_cap() {
+        // geometric, ratio 3: relative errors of the finest level 1e-1/3^k
+        let seq = sequence(1.0, 0.1, &[3.0; 8]);
+        let mut s = Synthetic::new(&seq, 3, &[], 9);
+        let out = run(&mut s, &plan(8, 1e-4)).unwrap();
+        assert_eq!(out.termination, Termination::ToleranceReached);
+        assert!(out.force_error <= 1e-4 && covers(&out.estimates.f12, 1.0), "{out:?}");
+        let stopped = s.levels.len();
+        assert!((4..9).contains(&stopped), "stopped after {stopped} levels");
+        // one level fewer does not meet it
+        let mut fewer = Synthetic::new(&seq[..stopped - 1], 3, &[], stopped - 1);
+        assert_eq!(run(&mut fewer, &plan(8, 1e-4)).unwrap().termination, Termination::MaxRefinements);
+        // the cap
+        let mut s = Synthetic::new(&seq, 3, &[], 9);
+        let out = run(&mut s, &plan(3, 1e-12)).unwrap();
+        assert_eq!((out.termination, s.levels.len()), (Termination::MaxRefinements, 4));
+        // the first job is capped by max_level
+        let mut s = Synthetic::new(&seq, 3, &[], 9);
+        run(&mut s, &plan(1, 1e-12)).unwrap();
+        assert_eq!(s.levels.len(), 2);
+    }
+
+    #[test]
+    fn an_unconverged_level_is_left_out_and_a_final_one_is_the_verdict() {
+        let seq = sequence(1.0, 0.1, &[3.0; 6]);
+        // level 1 unconverged: the estimate uses levels 2.. only
+        let mut s = Synthetic::new(&seq, 3, &[1], 7);
+        let out = run(&mut s, &plan(6, 1e-12)).unwrap();
+        assert_eq!(out.termination, Termination::MaxRefinements);
+        assert!(covers(&out.estimates.f12, 1.0));
+        // the finest level unconverged: its value alone, no error, and the verdict says why
+        let mut s = Synthetic::new(&seq, 3, &[3], 4);
+        let out = run(&mut s, &plan(6, 1e-3)).unwrap();
+        assert!(out.estimates.f12.error.is_infinite());
+        assert_eq!(out.termination, Termination::NotConverged { level: 3, issues: vec!["level 3 capped".into()] });
+    }
+
+    #[test]
+    fn the_force_scale_sets_what_the_tolerance_is_relative_to() {
+        let e = |value: f64, error: f64| Estimate { value, error, last: value, method: Method::LastLevel, ratio: 4.0, ratio_measured: false };
+        let est = Estimates { f12: e(0.1, 1e-3), f13: Some(e(5.0, 1e-3)), f23: None, pressure: None, energy: None, volume: None };
+        assert!((est.force_error(ForceScale::EachForce) - 1e-2).abs() < 1e-15);
+        assert!((est.force_error(ForceScale::LargestForce) - 2e-4).abs() < 1e-15);
+    }
+}

@@ -38,18 +38,27 @@ impl std::fmt::Display for EngineKind {
     }
 }
 
-/// Why an iterative solve stopped (argmin-style explicit termination reasons).
+/// Why a solve stopped (argmin-style explicit termination reasons). Mesh
+/// engines get it from the refinement executor ([`crate::refine::run`]).
+/// In JSON a reason without data is its snake_case name
+/// (`"tolerance_reached"`), one with data an object under that name
+/// (`{"not_converged": {"level": 3, "issues": [...]}}`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Termination {
     /// The error estimate fell below the requested tolerance.
     ToleranceReached,
-    /// The refinement (or iteration) cap was hit first.
+    /// The refinement cap was hit first (or the solver has no finer level).
     MaxRefinements,
     /// The solution is exact to solver precision (ODE/root-find engines).
     Exact,
-    /// Something else; the string says what.
-    Other(String),
+    /// The finest level (or the solve's own checks of it) did not converge;
+    /// `issues` says why, one reason each.
+    NotConverged { level: u32, issues: Vec<String> },
+    /// The finest level is the end of a fixed gradient flow, not a
+    /// converged equilibrium (the chimera: no Newton); `flow` describes the
+    /// flow and where it ended.
+    GradientFlow { level: u32, flow: String },
 }
 
 /// Where a result came from: enough to reproduce it.

@@ -19,8 +19,9 @@ fn reference(control: Control) -> Scene {
 }
 
 /// Reference forces of the reference trimer: virtual work extrapolated over
-/// levels 0-3 (98k facets in the quarter) by `richardson` with the measured
-/// ratio, and that estimate's claim (`trimer bench trimer --max-refinements 3`,
+/// levels 0-3 (98k facets in the quarter) with the measured ratio (then the
+/// driver's `richardson`; the rule of `trimer::refine` moves them by less
+/// than these claims), and that estimate's claim (`trimer bench trimer --max-refinements 3`,
 /// README.md last section).
 const REF_F12: f64 = REF_VALUES[0];
 const REF_F12_ERR: f64 = REF_VALUES[1];
@@ -156,28 +157,33 @@ fn trimer_replay_reference() {
     assert_eq!(sol.details["stability_ensemble"], serde_json::json!("volume"));
     assert_eq!(sol.details["stability_symmetric_modes_only"], serde_json::json!(true));
     assert!(sol.details["lowest_eigenvalue"].as_f64().unwrap() > 0.0);
-    // Reported forces: the virtual-work route, Richardson over levels 0-1 with
-    // the assumed ratio 4; the claim assumes the ratio in [3, 6]
-    // (`VIRTUAL_WORK_RATIO_BOUNDS`): half the whole correction.
+    // Reported forces: the virtual-work route over levels 0-1 with the ratio
+    // assumed in [3, 6] (`VIRTUAL_WORK_RATIO_BOUNDS`): the centre of the
+    // extrapolations with ratios 3 and 6, x1 + 0.35 d, and half their
+    // spread, 0.15 |d|. (Before `trimer::refine`: x1 + d/3 claiming |d|/6;
+    // the new value lies inside that claim.)
     assert_eq!(sol.details["force_route"], serde_json::json!("virtual_work"));
     let levels = sol.details["levels"].as_array().unwrap();
     let (v0, v1) = (levels[0]["F12"].as_f64().unwrap(), levels[1]["F12"].as_f64().unwrap());
-    assert!((sol.f12 - (v1 + (v1 - v0) / 3.0)).abs() < 1e-12, "F12 {} levels {v0} {v1}", sol.f12);
+    let d = v1 - v0;
+    assert!((sol.f12 - (v1 + 0.35 * d)).abs() < 1e-12, "F12 {} levels {v0} {v1}", sol.f12);
     let e12 = sol.details["F12_error"].as_f64().unwrap();
-    assert!((e12 - (sol.f12 - v1).abs() / 2.0).abs() < 1e-12, "F12 error {e12}");
+    assert!((e12 - 0.15 * d.abs()).abs() < 1e-12, "F12 error {e12}");
+    assert!((sol.f12 - (v1 + d / 3.0)).abs() <= d.abs() / 6.0, "F12 {} left the old claim", sol.f12);
     assert_eq!(sol.details["convergence_ratio_measured"], serde_json::json!(false));
     // The contact-line route stays in the details with its own (larger) claim,
     // and the two extrapolations agree within the sum of their claims.
     let (c12, ce12) = (sol.details["F12_contact"].as_f64().unwrap(), sol.details["F12_contact_error"].as_f64().unwrap());
     assert!(ce12 > e12 && (c12 - sol.f12).abs() < ce12 + e12, "contact {c12} +- {ce12}, virtual work {} +- {e12}", sol.f12);
-    // With the bounded ratio two levels claim 7e-4 (1.4e-3 with the whole
-    // correction): the default --tol 1e-3 is met.
+    // With the bounded ratio two levels claim 6.5e-4 (7.2e-4 before
+    // `trimer::refine`; 1.4e-3 with the whole correction): the default
+    // --tol 1e-3 is met.
     assert!(sol.converged, "{:?}", sol.termination);
     assert!(sol.termination == Termination::ToleranceReached && sol.error_estimate < 1e-3 && sol.error_estimate > 5e-4, "{:?} {}", sol.termination, sol.error_estimate);
 }
 
 /// Replays a recorded `--tol 2e-3 --max-refinements 3` run
-/// (tests/data/three/trimer_tol): levels 0-1 claim 7e-4, which meets the
+/// (tests/data/three/trimer_tol): levels 0-1 claim 6.5e-4, which meets the
 /// tolerance, so no level-2 job runs (the replay has none and would fail);
 /// the stability probe then runs on the level-1 dump as its own job.
 #[test]
@@ -193,9 +199,15 @@ fn trimer_replay_tol_stops_after_two_levels() {
     assert_eq!(sol.details["stable"], serde_json::json!(true));
     assert_eq!(sol.details["hessian_index"], serde_json::json!(0));
     assert!(sol.details.get("stability_error").is_none());
-    // The same levels as the single-job recording: the same forces.
-    assert!((sol.f12 - 3.9017313228753987).abs() < 1e-9 && (sol.f13.unwrap() - 6.0288508031501244).abs() < 1e-9, "{} {:?}", sol.f12, sol.f13);
+    // The same levels as the single-job recording: the same forces (before
+    // `trimer::refine`: 3.9017313228753987, 6.0288508031501244, claims 4.4e-3, 3.9e-3).
+    assert!((sol.f12 - F12_TWO_LEVELS).abs() < 1e-9 && (sol.f13.unwrap() - F13_TWO_LEVELS).abs() < 1e-9, "{} {:?}", sol.f12, sol.f13);
+    assert!((sol.f12 - 3.9017313228753987).abs() < 4.4e-3 && (sol.f13.unwrap() - 6.0288508031501244).abs() < 3.9e-3);
 }
+
+/// F12, F13 of the reference trimer's recorded levels 0-1 as `solve` reports them.
+const F12_TWO_LEVELS: f64 = 3.9021664980302484;
+const F13_TWO_LEVELS: f64 = 6.029243058881631;
 
 fn levels_run(scene: &Scene, levels: u32, model: Option<trimer::evolver::trimer::datafile::ModelKind>) -> trimer::evolver::trimer::ThreeRun {
     let set = ThreeSettings { levels, model, ..ThreeSettings::default() };
@@ -227,7 +239,7 @@ fn acceptance_pressure_control_gives_back_volume_and_forces() {
 
 /// Issue 4, reference trimer: the contact-line and the virtual-work forces
 /// against the energy route, all extrapolated from the same levels 0-3
-/// (`LEV` to change) by the driver's rule (`richardson`; measured ratio): F12
+/// (`LEV` to change) by the rule of `trimer::refine` (measured ratio): F12
 /// against dE/ds12 (bead 3 kept touching) and the force on bead 3 along y
 /// against dE/dy3 (opens s13 and s23 together), each to 1e-3. About 10
 /// minutes (levels 0-2: 2 minutes; there the contact-line F3y misses, 1.2e-3). Measured numbers: README.md (last
@@ -235,7 +247,9 @@ fn acceptance_pressure_control_gives_back_volume_and_forces() {
 #[test]
 #[ignore]
 fn acceptance_reference_trimer_forces_agree_with_energy_route() {
-    use trimer::evolver::trimer::{CONTACT_LINE_RATIO, VIRTUAL_WORK_RATIO, richardson};
+    use trimer::evolver::trimer::{CONTACT_LINE, VIRTUAL_WORK};
+    use trimer::refine::{Convergence, estimate};
+    let richardson = |x: &[f64], c: Convergence| estimate(x, c);
     let scene = reference(Control::Volume(0.2));
     let levels: u32 = std::env::var("LEV").map(|s| s.parse().unwrap()).unwrap_or(3);
     let set = ThreeSettings { levels, eigen: false, ..ThreeSettings::default() };
@@ -252,12 +266,12 @@ fn acceptance_reference_trimer_forces_agree_with_energy_route() {
         edy.push(er.de_dy3);
     }
     let col = |f: &dyn Fn(&trimer::evolver::trimer::Level) -> f64| -> Vec<f64> { run.levels.iter().map(f).collect() };
-    let c12 = richardson(&col(&|l| l.analysis.pairs.f12), CONTACT_LINE_RATIO);
-    let c3y = richardson(&col(&|l| -l.analysis.forces[2].y), CONTACT_LINE_RATIO);
-    let c13 = richardson(&col(&|l| l.analysis.pairs.f13.unwrap()), CONTACT_LINE_RATIO);
-    let v12 = richardson(&col(&|l| l.analysis.vw_pairs.f12), VIRTUAL_WORK_RATIO);
-    let v3y = richardson(&col(&|l| -l.analysis.vw_forces[2].y), VIRTUAL_WORK_RATIO);
-    let (b12, bdy) = (richardson(&e12, VIRTUAL_WORK_RATIO), richardson(&edy, VIRTUAL_WORK_RATIO));
+    let c12 = richardson(&col(&|l| l.analysis.pairs.f12), CONTACT_LINE);
+    let c3y = richardson(&col(&|l| -l.analysis.forces[2].y), CONTACT_LINE);
+    let c13 = richardson(&col(&|l| l.analysis.pairs.f13.unwrap()), CONTACT_LINE);
+    let v12 = richardson(&col(&|l| l.analysis.vw_pairs.f12), VIRTUAL_WORK);
+    let v3y = richardson(&col(&|l| -l.analysis.vw_forces[2].y), VIRTUAL_WORK);
+    let (b12, bdy) = (richardson(&e12, Convergence::SECOND_ORDER), richardson(&edy, Convergence::SECOND_ORDER));
     eprintln!("F12: contact {c12:?}\n     energy  {b12:?}\n     virtual {v12:?}");
     eprintln!("F3y: contact {c3y:?}\n     dE/dy3  {bdy:?}\n     virtual {v3y:?}\nF13 contact {c13:?}");
     let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
@@ -292,7 +306,7 @@ fn acceptance_two_level_claim_covers_the_reference() {
     assert!(sol.error_estimate <= 1e-3, "{}", sol.error_estimate);
 }
 
-/// The bounded two-level claim (`richardson_bounded`, ratio in
+/// The bounded two-level claim (the rule of `trimer::refine`, ratio in
 /// `VIRTUAL_WORK_RATIO_BOUNDS`) against a finer reference on two scenes other
 /// than the reference trimer: levels 0-2 by the driver's path, the reference
 /// is the measured-ratio estimate over levels 0-2 with its own claim, which
@@ -303,7 +317,8 @@ fn acceptance_two_level_claim_covers_the_reference() {
 #[test]
 #[ignore]
 fn acceptance_bounded_two_level_claim_covers_finer_levels() {
-    use trimer::evolver::trimer::{VIRTUAL_WORK_RATIO, VIRTUAL_WORK_RATIO_BOUNDS, richardson, richardson_bounded};
+    use trimer::evolver::trimer::{VIRTUAL_WORK, VIRTUAL_WORK_RATIO_BOUNDS};
+    use trimer::refine::estimate;
     let mut failures = Vec::new();
     for (v, s12) in [(0.25, 0.15), (0.2, 0.05)] {
         let scene = Scene::three_beads(Gaps3 { s12, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(v), Morphology::Trimer).unwrap();
@@ -312,8 +327,8 @@ fn acceptance_bounded_two_level_claim_covers_finer_levels() {
         assert!(run.levels[2].issues.is_empty() && run.levels[1].issues.is_empty(), "{:?}", run.levels.iter().map(|l| &l.issues).collect::<Vec<_>>());
         let f12: Vec<f64> = run.levels.iter().map(|l| l.analysis.vw_pairs.f12).collect();
         let f13: Vec<f64> = run.levels.iter().map(|l| l.analysis.vw_pairs.f13.unwrap()).collect();
-        let two: Vec<_> = [&f12, &f13].iter().map(|x| richardson_bounded(&x[..2], VIRTUAL_WORK_RATIO, VIRTUAL_WORK_RATIO_BOUNDS)).collect();
-        let fine: Vec<_> = [&f12, &f13].iter().map(|x| richardson(x, VIRTUAL_WORK_RATIO)).collect();
+        let two: Vec<_> = [&f12, &f13].iter().map(|x| estimate(&x[..2], VIRTUAL_WORK)).collect();
+        let fine: Vec<_> = [&f12, &f13].iter().map(|x| estimate(x, VIRTUAL_WORK)).collect();
         let claim = two[0].error.max(two[1].error) / two[0].value.max(two[1].value);
         eprintln!("V {v} s12 {s12}: two-level F12 {:.6} +- {:.2e}, F13 {:.6} +- {:.2e} (claim {claim:.2e} at {:.1} s CPU); levels 0-2 F12 {:.6} +- {:.2e} ratio {:.3}, F13 {:.6} +- {:.2e} ratio {:.3}",
             two[0].value, two[0].error, two[1].value, two[1].error, run.levels[1].clock, fine[0].value, fine[0].error, fine[0].ratio, fine[1].value, fine[1].error, fine[1].ratio);

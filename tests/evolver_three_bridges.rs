@@ -287,7 +287,7 @@ fn doctored_replays_are_reported() {
     };
     let s = solve(&sc, &reference_opts(), &edit("TRIMER gcap_2 0", "TRIMER gcap_2 1")).unwrap();
     assert!(!s.converged);
-    assert!(matches!(s.termination, trimer::solution::Termination::Other(ref m) if m.contains("cycle cap")));
+    assert!(matches!(s.termination, trimer::solution::Termination::NotConverged { level: 2, ref issues } if issues.iter().any(|m| m.contains("cycle cap"))), "{:?}", s.termination);
     let e = solve(&sc, &reference_opts(), &edit("TRIMER volume_1 0.11", "TRIMER volume_1 0.12")).unwrap_err();
     assert!(e.to_string().contains("drifted"), "{e}");
 }

@@ -11,7 +11,7 @@
 use std::fmt::Write as _;
 
 use crate::axisym::{solve_bridge, Branch};
-use crate::evolver::bridge::{estimate, run_levels, EstimateMethod};
+use crate::evolver::bridge::{estimate, run_levels};
 use crate::evolver::EvolverOptions;
 use crate::error::Result;
 use crate::evolver::runner::ProcessRunner;
@@ -51,10 +51,7 @@ pub fn run(opts: &EvolverOptions) -> Result<String> {
             let start = upto.iter().rposition(|x| !x.converged()).map_or(0, |i| i + 1).min(k);
             let f: Vec<f64> = upto[start..].iter().map(|x| x.f12).collect();
             let e = estimate(&f);
-            let method = match e.method {
-                EstimateMethod::Richardson { .. } => "richardson",
-                EstimateMethod::LastLevel => "last",
-            };
+            let method = if e.method.extrapolated() { "richardson" } else { "last" };
             let rel = |a: f64, b: f64| ((a - b) / b).abs();
             let _ = writeln!(
                 out,

@@ -5,9 +5,9 @@
 //! level (continuation included), and the relative errors of F12 and F13 by
 //! three estimators: the contact line raw, the virtual work raw, and the
 //! virtual work extrapolated over the levels so far
-//! (`driver::three::richardson_bounded`, what `trimer solve` reports) with
-//! its claim (ratio in `VIRTUAL_WORK_RATIO_BOUNDS`), next to the claim the
-//! unbounded rule (`richardson`) would make. The reference is the
+//! (the rule of [`crate::refine`] with the measured bracket of
+//! `VIRTUAL_WORK`, what `trimer solve` reports) with its claim, next to the
+//! claim the same rule makes without the bracket (`nobrkt`). The reference is the
 //! virtual-work extrapolation over all levels (with its claim printed):
 //! errors of the finest rows are therefore only bounded by that claim. Ends
 //! with the first level whose claim meets 1e-3 and 1e-4, and what the
@@ -16,7 +16,8 @@
 use std::fmt::Write as _;
 
 use crate::evolver::EvolverOptions;
-use crate::evolver::trimer::{CONTACT_LINE_RATIO, LevelEstimate, ThreeSettings, VIRTUAL_WORK_RATIO, VIRTUAL_WORK_RATIO_BOUNDS, richardson, richardson_bounded, run_levels};
+use crate::evolver::trimer::{CONTACT_LINE, ThreeSettings, VIRTUAL_WORK, VIRTUAL_WORK_RATIO_BOUNDS, run_levels};
+use crate::refine::{Convergence, Estimate, estimate};
 use crate::error::Result;
 use crate::evolver::runner::ProcessRunner;
 use crate::scene::{Control, Gaps3, Morphology, Scene};
@@ -32,9 +33,9 @@ pub fn run(opts: &EvolverOptions) -> Result<String> {
     let c13 = col(&|l| l.analysis.pairs.f13.unwrap_or(f64::NAN));
     let v12 = col(&|l| l.analysis.vw_pairs.f12);
     let v13 = col(&|l| l.analysis.vw_pairs.f13.unwrap_or(f64::NAN));
-    let bounded = |x: &[f64]| richardson_bounded(x, VIRTUAL_WORK_RATIO, VIRTUAL_WORK_RATIO_BOUNDS);
+    let bounded = |x: &[f64]| estimate(x, VIRTUAL_WORK);
     let (b12, b13) = (bounded(&v12), bounded(&v13));
-    let (bc12, bc13) = (richardson(&c12, CONTACT_LINE_RATIO), richardson(&c13, CONTACT_LINE_RATIO));
+    let (bc12, bc13) = (estimate(&c12, CONTACT_LINE), estimate(&c13, CONTACT_LINE));
     let mut out = String::new();
     let _ = writeln!(out, "trimer bench: reference trimer V = 0.2, s12 = 0.1, s13 = s23 = 0, theta0 = 5 deg, quarter model");
     let _ = writeln!(
@@ -44,7 +45,7 @@ pub fn run(opts: &EvolverOptions) -> Result<String> {
         crate::evolver::trimer::THETA_START_DEG,
         level_start_clock(&run)
     );
-    let show = |name: &str, e: &LevelEstimate| {
+    let show = |name: &str, e: &Estimate| {
         format!("{name} = {:.6} +- {:.1e} (ratio {:.2}{})", e.value, e.error, e.ratio, if e.ratio_measured { ", measured" } else { ", assumed" })
     };
     let _ = writeln!(out, "reference (virtual work, Richardson over levels 0..{levels}): {}, {}", show("F12", &b12), show("F13", &b13));
@@ -52,19 +53,19 @@ pub fn run(opts: &EvolverOptions) -> Result<String> {
     let rel = |x: f64, r: f64| ((x - r) / r).abs();
     let _ = writeln!(
         out,
-        "relative errors against the reference; claim = the reported claimed relative error (error_estimate: largest claim over the larger force; two levels: ratio in [{}, {}]); unbnd = the claim of the unbounded rule",
+        "relative errors against the reference; claim = the reported claimed relative error (error_estimate: largest claim over the larger force; two levels: ratio in [{}, {}]); nobrkt = the claim without that bracket",
         VIRTUAL_WORK_RATIO_BOUNDS.lo,
         VIRTUAL_WORK_RATIO_BOUNDS.hi
     );
     let _ = writeln!(
         out,
         "{:>5} {:>7} {:>7} | {:>9} {:>9} | {:>9} {:>9} | {:>10} {:>10} {:>9} {:>9} {:>9} {:>9} {:>6}",
-        "level", "facets", "cpu_s", "CL F12", "CL F13", "VW F12", "VW F13", "VWx F12", "VWx F13", "err F12", "err F13", "claim", "unbnd", "ratio"
+        "level", "facets", "cpu_s", "CL F12", "CL F13", "VW F12", "VW F13", "VWx F12", "VWx F13", "err F12", "err F13", "claim", "nobrkt", "ratio"
     );
     let mut met: [Option<(u32, f64, f64)>; 2] = [None, None];
     for (k, l) in run.levels.iter().enumerate() {
         let (x12, x13) = (bounded(&v12[..=k]), bounded(&v13[..=k]));
-        let (u12, u13) = (richardson(&v12[..=k], VIRTUAL_WORK_RATIO), richardson(&v13[..=k], VIRTUAL_WORK_RATIO));
+        let (u12, u13) = (estimate(&v12[..=k], Convergence::SECOND_ORDER), estimate(&v13[..=k], Convergence::SECOND_ORDER));
         let scale = x12.value.abs().max(x13.value.abs());
         let claim = x12.error.max(x13.error) / scale;
         let unbounded = u12.error.max(u13.error) / scale;

@@ -5,7 +5,8 @@
 //! into four, edge midpoints inheriting and projected onto the edge's
 //! constraints), level after level; F12 per level by virtual work
 //! ([`crate::forces::virtual_work_forces`]) and the estimate over the levels
-//! by the evolver driver's rule ([`crate::evolver::bridge::estimate`]).
+//! by the refinement executor ([`crate::refine::run`], the evolver bridge's
+//! second-order priors).
 //!
 //! No grooming (equiangulation, vertex averaging): the uniform toroid
 //! triangulation and its refinements stay well shaped for the bridges tested.
@@ -17,7 +18,8 @@ use nalgebra::{Point3, Vector3};
 use super::{minimize, Minimized, Model, Settings, Termination};
 use crate::evolver::bridge::datafile::{toroid_patch, BridgeModel, PatchSpec, Placement, Resolution, Toroid, C_BEAD2};
 use crate::evolver::surface::SurfaceBuilder;
-use crate::evolver::bridge::{estimate, Estimate, EstimateMethod};
+use crate::evolver::bridge::Estimate;
+use crate::refine::{ForceScale, LevelSolver, Plan, Samples};
 use crate::error::{Result, TrimerError};
 use crate::forces::{decompose, virtual_work_forces, Mirror};
 use crate::mesh::{Body, Edge, Facet, Mesh, OrientedEdge, Vertex};
@@ -156,7 +158,7 @@ pub struct RustLevel {
 #[derive(Clone, Debug)]
 pub struct RustBridge {
     pub levels: Vec<RustLevel>,
-    /// [`estimate`] over the levels' F12 (absolute error).
+    /// [`crate::refine::estimate`] over the levels' F12 (absolute error).
     pub f12: Estimate,
     /// The finest level's relaxed mesh (1/8 model).
     pub mesh: Mesh,
@@ -198,27 +200,77 @@ pub fn relax_level(mesh: &Mesh, scene: &Scene, model: &Model, settings: &Setting
 /// `max_level` is done. A level that does not converge
 /// ([`Termination::converged`]) ends the solve with `NotConverged`.
 pub fn solve(scene: &Scene, max_level: u32, tol: f64, settings: &Settings) -> Result<RustBridge> {
+    Ok(solve_terminated(scene, max_level, tol, settings)?.0)
+}
+
+/// [`solve`] and the executor's termination.
+fn solve_terminated(scene: &Scene, max_level: u32, tol: f64, settings: &Settings) -> Result<(RustBridge, SolutionTermination)> {
     let model = Model::bridge(scene, BridgeModel::Eighth)?;
-    let mut mesh = start_mesh(scene, Resolution::default())?;
-    let mut levels: Vec<RustLevel> = Vec::new();
-    for level in 0..=max_level {
-        if level > 0 {
-            mesh = refine(&mesh);
-        }
-        let (lv, out) = relax_level(&mesh, scene, &model, settings, level)?;
+    let mesh = start_mesh(scene, Resolution::default())?;
+    let mut steps = RustSteps { scene, model, settings, mesh, levels: Vec::new() };
+    let plan = Plan { max_level, tol, scale: ForceScale::EachForce, min_levels: 3 };
+    let out = crate::refine::run(&mut steps, &plan)?;
+    Ok((RustBridge { f12: out.estimates.f12, levels: steps.levels, mesh: steps.mesh }, out.termination))
+}
+
+/// The Rust bridge as a [`LevelSolver`]: level 0 relaxes the toroid start,
+/// each next level the refined last mesh.
+struct RustSteps<'a> {
+    scene: &'a Scene,
+    model: Model,
+    settings: &'a Settings,
+    /// The last relaxed mesh (before the first level: the start mesh).
+    mesh: Mesh,
+    levels: Vec<RustLevel>,
+}
+
+impl RustSteps<'_> {
+    fn relax(&mut self, mesh: &Mesh, level: u32) -> Result<()> {
+        let (lv, out) = relax_level(mesh, self.scene, &self.model, self.settings, level)?;
         if !lv.termination.converged() {
             return Err(TrimerError::NotConverged { reason: format!("rust minimizer, level {level}: {:?}", lv.termination) });
         }
-        mesh = out.mesh;
-        levels.push(lv);
-        let f: Vec<f64> = levels.iter().map(|l| l.f12).collect();
-        let e = estimate(&f);
-        if levels.len() >= 3 && e.error <= tol * e.value.abs() {
-            break;
-        }
+        self.mesh = out.mesh;
+        self.levels.push(lv);
+        Ok(())
     }
-    let f: Vec<f64> = levels.iter().map(|l| l.f12).collect();
-    Ok(RustBridge { f12: estimate(&f), levels, mesh })
+}
+
+impl LevelSolver for RustSteps<'_> {
+    type Level = RustLevel;
+
+    fn start(&mut self, _max_level: u32) -> Result<()> {
+        let start = self.mesh.clone();
+        self.relax(&start, 0)
+    }
+
+    fn refine(&mut self, _last: bool) -> Result<bool> {
+        let level = self.levels.len() as u32;
+        let mesh = refine(&self.mesh);
+        self.relax(&mesh, level)?;
+        Ok(true)
+    }
+
+    fn levels(&self) -> &[RustLevel] {
+        &self.levels
+    }
+
+    fn level(&self, l: &RustLevel) -> u32 {
+        l.level
+    }
+
+    fn samples(&self, l: &RustLevel) -> Samples {
+        Samples { f12: l.f12, ..Samples::default() }
+    }
+
+    /// Every level is converged (one that is not ends the solve with an error).
+    fn issues(&self, _l: &RustLevel) -> Vec<String> {
+        Vec::new()
+    }
+
+    fn priors(&self) -> crate::refine::Priors {
+        crate::evolver::bridge::CONVERGENCE
+    }
 }
 
 /// [`solve`] as a [`Solution`] (engine `rust`): F12 is the estimate over the
@@ -233,7 +285,7 @@ pub fn solve_scene(scene: &Scene, tol: f64, max_level: u32) -> Result<Solution> 
         return Err(TrimerError::invalid("engine", "rust", "the rust minimizer solves two-bead bridges only"));
     }
     let t = Instant::now();
-    let b = solve(scene, max_level, tol, &Settings::default())?;
+    let (b, termination) = solve_terminated(scene, max_level, tol, &Settings::default())?;
     let last = b.levels.last().expect("at least level 0");
     let rel_err = b.f12.error / b.f12.value.abs();
     let levels: Vec<serde_json::Value> = b
@@ -247,10 +299,7 @@ pub fn solve_scene(scene: &Scene, tol: f64, max_level: u32) -> Result<Solution> 
             })
         })
         .collect();
-    let method = match b.f12.method {
-        EstimateMethod::Richardson { .. } => "richardson",
-        EstimateMethod::LastLevel => "last_level",
-    };
+    let method = b.f12.method.name();
     let sol = Solution {
         engine: EngineKind::Rust,
         morphology: Morphology::Bridge,
@@ -267,7 +316,7 @@ pub fn solve_scene(scene: &Scene, tol: f64, max_level: u32) -> Result<Solution> 
         force_vectors: last.force_vectors.iter().map(|f| [f.x, f.y, f.z]).collect(),
         error_estimate: rel_err,
         converged: true,
-        termination: if rel_err <= tol { SolutionTermination::ToleranceReached } else { SolutionTermination::MaxRefinements },
+        termination,
         refinements: Some(last.level),
         facets: Some(last.facets),
         wall_s: t.elapsed().as_secs_f64(),

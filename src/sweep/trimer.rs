@@ -64,11 +64,11 @@ use super::evolver::Start;
 use super::{Converged, DecayKind, HintStore, PointFailure, SweepSolver};
 use crate::evolver::trimer::datafile::{ModelKind, SQUEEZE_TOL, ScriptSpec, ThreeModel, continue_script, gap_step_lines, volume_step_lines, volume_step_procedures, volume_step_targets};
 use crate::evolver::EvolverOptions;
-use crate::evolver::trimer::{TRIMER_ANCHOR, burst_volumes, ThreeRun, ThreeSettings, continue_level, force_estimates, run_levels, run_prepared_job, run_result};
+use crate::evolver::trimer::{TRIMER_ANCHOR, burst_volumes, ThreeRun, ThreeSettings, continue_level, force_estimates, run_levels, run_prepared_job, run_result, termination};
 use crate::error::{Result, TrimerError};
 use crate::evolver::runner::{EvolverJob, EvolverRunner};
 use crate::scene::{Control, Morphology, Scene};
-use crate::solution::{EngineKind, Solution, Termination};
+use crate::solution::{EngineKind, Solution};
 use crate::evolver::template::fmt_num;
 
 /// Lamella thickness below which the trimer counts as burst (the paper's
@@ -367,7 +367,7 @@ fn verdict(run: &ThreeRun) -> std::result::Result<(), Failed> {
 fn solution_of(scene: &Scene, run: &ThreeRun, opts: &EvolverOptions, runner: &dyn EvolverRunner, wall_s: f64) -> Solution {
     let last = run.levels.last().expect("verdict checked the levels");
     let est = force_estimates(&run.levels);
-    let termination = if est.rel_error <= opts.tol { Termination::ToleranceReached } else { Termination::MaxRefinements };
+    let termination = termination(run, &est, opts.tol);
     let mut sol = run_result(scene, run, &est, last.issues.is_empty(), termination, opts, runner);
     sol.wall_s = wall_s;
     sol

@@ -4,10 +4,11 @@
 //! ([`crate::evolver::bridge::datafile`]), run them through an [`EvolverRunner`] (one run
 //! yields several refinement levels; further levels continue from the last
 //! level's dump), parse each level's result lines and dump, check the
-//! geometry, compute the contact-line force F12 at every level, estimate its
-//! error over the levels (Richardson extrapolation when the level-to-level
-//! changes fall geometrically, else the last change), refine until the
-//! estimate is below `opts.tol`, and optionally cross-check F12 by the energy
+//! geometry, compute the contact-line force F12 at every level, and take the
+//! levels through the refinement executor ([`crate::refine::run`]: its rule
+//! estimates F12, P, E and V, second order with no assumed bracket, and it
+//! refines until F12's relative error is below `opts.tol`); optionally
+//! cross-check F12 by the energy
 //! route (dE/ds at fixed volume from shifted, re-converged meshes).
 //!
 //! Failures are never silent numbers: a run error, a vertex inside a bead, a
@@ -32,6 +33,7 @@ use crate::forces::{bead_forces, contact_edges, decompose, reassemble, Mirror};
 use crate::mesh::Mesh;
 use crate::evolver::runner::{EvolverJob, EvolverRun, EvolverRunner};
 use crate::scene::{Control, Scene};
+use crate::refine::{ForceScale, LevelSolver, Plan, Priors, Samples};
 use crate::solution::{EngineKind, Solution, Termination};
 use crate::evolver::stability::{self, Ensemble, NormalField, Probe, Stability};
 
@@ -76,89 +78,16 @@ impl Level {
     }
 }
 
-/// How a reported value was obtained from the levels.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum EstimateMethod {
-    /// Richardson extrapolation with the observed convergence ratio.
-    Richardson { ratio: f64 },
-    /// The last level's value; error from the change between the last two levels.
-    LastLevel,
-}
+pub use crate::refine::{Estimate, Method as EstimateMethod};
 
-/// A value with its estimated absolute error.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Estimate {
-    pub value: f64,
-    pub error: f64,
-    pub method: EstimateMethod,
-    /// The finest level's own value.
-    pub last: f64,
-}
+/// How the bridge's samples converge: second order (the contact-line F12
+/// falls 2.7-3.4x per level, rising towards 4), no bracket measured.
+pub const CONVERGENCE: Priors = Priors::SECOND_ORDER;
 
-/// Observed ratio of successive level changes, if they fall geometrically
-/// within a plausible range (h^1 .. h^3 over a refinement halving h).
-fn ratio(x: &[f64]) -> Option<f64> {
-    let n = x.len();
-    if n < 3 {
-        return None;
-    }
-    let (d1, d2) = (x[n - 2] - x[n - 3], x[n - 1] - x[n - 2]);
-    if d2 == 0.0 {
-        return Some(8.0);
-    }
-    let r = d1 / d2;
-    (1.8..=9.0).contains(&r).then_some(r)
-}
-
-/// The second-order convergence ratio of a uniform refinement (h halves,
-/// errors in h^2 fall 4x).
-pub const SECOND_ORDER_RATIO: f64 = 4.0;
-
-/// Richardson extrapolation of the last triple: the midpoint of the
-/// extrapolations with the observed ratio r and with the second-order ratio 4,
-/// and half their distance. Mesh errors here fall 2.7-3.4x per level, the
-/// observed ratio rising towards 4 as the levels become asymptotic, so the
-/// limit lies between the two.
-fn extrapolate(x: &[f64]) -> Option<(f64, f64, f64)> {
-    let r = ratio(x)?;
-    let n = x.len();
-    let d = x[n - 1] - x[n - 2];
-    let (a, b) = (x[n - 1] + d / (r - 1.0), x[n - 1] + d / (SECOND_ORDER_RATIO - 1.0));
-    Some((0.5 * (a + b), 0.5 * (a - b).abs(), r))
-}
-
-/// Estimates the limit of a sequence of level values and its error.
-///
-/// The finest value's error is estimated as the last change divided by
-/// (r - 1) when the changes fall geometrically with ratio r, else as the last
-/// change itself. With three or more levels falling geometrically the
-/// extrapolated value of [`extrapolate`] is used when its error estimate is
-/// smaller: half the spread between the two extrapolations plus the change
-/// of the extrapolated value from the previous triple divided by (r - 1)
-/// (the extrapolations converge at least as fast as the levels).
+/// The refinement executor's rule ([`crate::refine::estimate`]) for a
+/// bridge quantity over consecutive converged levels.
 pub fn estimate(x: &[f64]) -> Estimate {
-    let n = x.len();
-    let last = x[n - 1];
-    if n < 2 {
-        return Estimate { value: last, error: f64::INFINITY, method: EstimateMethod::LastLevel, last };
-    }
-    let d = x[n - 1] - x[n - 2];
-    let raw_err = match ratio(x) {
-        Some(r) => d.abs() / (r - 1.0),
-        None => d.abs(),
-    };
-    let raw = Estimate { value: last, error: raw_err, method: EstimateMethod::LastLevel, last };
-    let Some((mid, half, r)) = extrapolate(x) else { return raw };
-    let change = match extrapolate(&x[..n - 1]) {
-        Some((mid_prev, _, _)) => (mid - mid_prev).abs() / (r - 1.0),
-        None => raw_err,
-    };
-    let err = half + change;
-    if err < raw_err {
-        Estimate { value: mid, error: err, method: EstimateMethod::Richardson { ratio: r }, last }
-    } else {
-        raw
-    }
+    crate::refine::estimate(x, CONVERGENCE.forces)
 }
 
 /// The contact-line force on a bead from the edges of its contact line in
@@ -361,14 +290,6 @@ pub struct BridgeRun {
     pub termination: Termination,
 }
 
-/// A quantity over the trailing run of converged levels (an unconverged
-/// coarse level is not used by the error estimate; if the finest level is
-/// unconverged, just its value).
-fn series(levels: &[Level], g: fn(&Level) -> f64) -> Vec<f64> {
-    let start = levels.iter().rposition(|l| !l.converged()).map_or(0, |i| i + 1).min(levels.len() - 1);
-    levels[start..].iter().map(g).collect()
-}
-
 /// Start contact angle of the continuation for a target angle (degrees):
 /// the toroidal start is already close at any angle, so none is used; the
 /// hook is here for angles where relaxation proves unreliable.
@@ -423,61 +344,16 @@ pub fn run_levels_from(scene: &Scene, opts: &EvolverOptions, runner: &dyn Evolve
     if !(opts.tol.is_finite() && opts.tol > 0.0) {
         return Err(TrimerError::invalid("tol", opts.tol, "must be a positive relative accuracy"));
     }
-    let t0 = Instant::now();
+    if let Some(w) = warm.filter(|w| !w.fits(scene, opts)) {
+        return Err(TrimerError::invalid("warm start", format!("{:?} {}", w.control, if w.full { "full" } else { "eighth" }), "the warm start's model and control kind must match the scene's"));
+    }
     let model = if opts.full { BridgeModel::Full } else { BridgeModel::Eighth };
-    let first = FIRST_LEVELS.min(opts.max_refinements);
-    let (name, datafile_text, settings) = match warm {
-        Some(w) => {
-            if !w.fits(scene, opts) {
-                return Err(TrimerError::invalid("warm start", format!("{:?} {}", w.control, if w.full { "full" } else { "eighth" }), "the warm start's model and control kind must match the scene's"));
-            }
-            let k = w.level.min(opts.max_refinements);
-            let mut st = ScriptSettings::new(scene.theta0_deg, model, (0..=first.max(k) - k).collect());
-            st.level_offset = k;
-            st.prelude = warm_moves(w.gap, w.control, scene, model, w.level_energy_change.map(|d| d / model.images()))?;
-            // the same grooming and cycle cap as a cold start: with one grooming
-            // cycle (then plain g) level 1 often hit a cap of 10 cycles, and an
-            // unconverged first level leaves the estimate one level short
-            ("bridge_warm", w.dump.to_string(), st)
-        }
-        None => {
-            let df = datafile(scene, model, Resolution::default(), scene.theta0_deg)?;
-            let mut st = ScriptSettings::new(scene.theta0_deg, model, (0..=first).collect());
-            st.theta_stages_deg = theta_stages(scene.theta0_deg);
-            ("bridge", df.text, st)
-        }
-    };
-    let job = EvolverJob {
-        name: name.into(),
-        datafile: datafile_text,
-        script: script(&settings)?,
-        outputs: settings.level_labels().iter().map(|&l| settings.dump_name(l)).collect(),
-        timeout: opts.timeout,
-    };
-    let run = runner.run(&job)?;
-    let mut levels = read_levels(&run, &settings, scene, model)?;
-    let mut level_wall_s = vec![t0.elapsed().as_secs_f64(); levels.len()];
-    let termination = loop {
-        let est = estimate(&series(&levels, |l| l.f12));
-        let last = levels.last().expect("at least one level");
-        if last.converged() && est.error <= opts.tol * est.value.abs() {
-            break Termination::ToleranceReached;
-        }
-        if last.level >= opts.max_refinements {
-            break Termination::MaxRefinements;
-        }
-        // continue from the last level's dump with one more refinement
-        let mut s = ScriptSettings::new(scene.theta0_deg, model, vec![1]);
-        s.level_offset = last.level;
-        s.e_previous_level = Some(last.total_energy / model.images());
-        let run = runner.run(&next_level_job("bridge", &last.dump, &s, last.level + 1, opts)?)?;
-        levels.extend(read_levels(&run, &s, scene, model)?);
-        level_wall_s.push(t0.elapsed().as_secs_f64());
-    };
-    let f12 = estimate(&series(&levels, |l| l.f12));
-    let pressure = estimate(&series(&levels, |l| l.pressure));
-    let energy = estimate(&series(&levels, |l| l.energy));
-    let volume = estimate(&series(&levels, |l| l.volume));
+    let mut steps = BridgeSteps { scene, opts, runner, warm, model, levels: Vec::new(), level_wall_s: Vec::new(), t0: Instant::now() };
+    let plan = Plan { max_level: opts.max_refinements, tol: opts.tol, scale: ForceScale::EachForce, min_levels: 1 };
+    let out = crate::refine::run(&mut steps, &plan)?;
+    let BridgeSteps { levels, level_wall_s, .. } = steps;
+    let est = out.estimates;
+    let (pressure, energy, volume) = (est.pressure.expect("sampled"), est.energy.expect("sampled"), est.volume.expect("sampled"));
     let mut energy_route = Vec::new();
     if opts.check_energy {
         let s = ScriptSettings::new(scene.theta0_deg, model, vec![]);
@@ -486,7 +362,92 @@ pub fn run_levels_from(scene: &Scene, opts: &EvolverOptions, runner: &dyn Evolve
             energy_route.push(energy_route_at(scene, l, &s, opts, runner)?);
         }
     }
-    Ok(BridgeRun { levels, f12, pressure, energy, volume, level_wall_s, energy_route, termination })
+    Ok(BridgeRun { levels, f12: est.f12, pressure, energy, volume, level_wall_s, energy_route, termination: out.termination })
+}
+
+/// The bridge as a [`LevelSolver`]: the first run gives levels 0..=3 (or a
+/// warm start's k..=max(k, 3)), each further run one level from the last
+/// level's dump.
+struct BridgeSteps<'a> {
+    scene: &'a Scene,
+    opts: &'a EvolverOptions,
+    runner: &'a dyn EvolverRunner,
+    warm: Option<&'a WarmStart<'a>>,
+    model: BridgeModel,
+    levels: Vec<Level>,
+    /// Cumulative wall time after each level's run.
+    level_wall_s: Vec<f64>,
+    t0: Instant,
+}
+
+impl LevelSolver for BridgeSteps<'_> {
+    type Level = Level;
+
+    fn start(&mut self, max_level: u32) -> Result<()> {
+        let (scene, model) = (self.scene, self.model);
+        let first = FIRST_LEVELS.min(max_level);
+        let (name, datafile_text, settings) = match self.warm {
+            Some(w) => {
+                let k = w.level.min(max_level);
+                let mut st = ScriptSettings::new(scene.theta0_deg, model, (0..=first.max(k) - k).collect());
+                st.level_offset = k;
+                st.prelude = warm_moves(w.gap, w.control, scene, model, w.level_energy_change.map(|d| d / model.images()))?;
+                // the same grooming and cycle cap as a cold start: with one grooming
+                // cycle (then plain g) level 1 often hit a cap of 10 cycles, and an
+                // unconverged first level leaves the estimate one level short
+                ("bridge_warm", w.dump.to_string(), st)
+            }
+            None => {
+                let df = datafile(scene, model, Resolution::default(), scene.theta0_deg)?;
+                let mut st = ScriptSettings::new(scene.theta0_deg, model, (0..=first).collect());
+                st.theta_stages_deg = theta_stages(scene.theta0_deg);
+                ("bridge", df.text, st)
+            }
+        };
+        let job = EvolverJob {
+            name: name.into(),
+            datafile: datafile_text,
+            script: script(&settings)?,
+            outputs: settings.level_labels().iter().map(|&l| settings.dump_name(l)).collect(),
+            timeout: self.opts.timeout,
+        };
+        let run = self.runner.run(&job)?;
+        self.levels = read_levels(&run, &settings, scene, model)?;
+        self.level_wall_s = vec![self.t0.elapsed().as_secs_f64(); self.levels.len()];
+        Ok(())
+    }
+
+    fn refine(&mut self, _last: bool) -> Result<bool> {
+        let last = self.levels.last().expect("the first run gives a level");
+        // continue from the last level's dump with one more refinement
+        let mut s = ScriptSettings::new(self.scene.theta0_deg, self.model, vec![1]);
+        s.level_offset = last.level;
+        s.e_previous_level = Some(last.total_energy / self.model.images());
+        let run = self.runner.run(&next_level_job("bridge", &last.dump, &s, last.level + 1, self.opts)?)?;
+        self.levels.extend(read_levels(&run, &s, self.scene, self.model)?);
+        self.level_wall_s.push(self.t0.elapsed().as_secs_f64());
+        Ok(true)
+    }
+
+    fn levels(&self) -> &[Level] {
+        &self.levels
+    }
+
+    fn level(&self, l: &Level) -> u32 {
+        l.level
+    }
+
+    fn samples(&self, l: &Level) -> Samples {
+        Samples { f12: l.f12, f13: None, f23: None, pressure: Some(l.pressure), energy: Some(l.energy), volume: Some(l.volume) }
+    }
+
+    fn issues(&self, l: &Level) -> Vec<String> {
+        l.issues.clone()
+    }
+
+    fn priors(&self) -> Priors {
+        CONVERGENCE
+    }
 }
 
 /// Default shift of the gap for the energy route.
@@ -494,13 +455,6 @@ pub const ENERGY_DS: f64 = 5e-4;
 
 fn energy_route_at(scene: &Scene, l: &Level, s: &ScriptSettings, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<EnergyRoute> {
     energy_route(scene, l, s, opts, runner, ENERGY_DS)
-}
-
-fn method_name(m: EstimateMethod) -> &'static str {
-    match m {
-        EstimateMethod::Richardson { .. } => "richardson",
-        EstimateMethod::LastLevel => "last_level",
-    }
 }
 
 /// Pressure control where the toroidal start cannot reach the pressure (near
@@ -655,13 +609,9 @@ pub fn solve_from(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunn
     };
     let last = br.levels.last().expect("levels");
     let converged = last.converged();
-    let termination = if converged {
-        br.termination.clone()
-    } else {
-        Termination::Other(format!("not converged: {}", last.issues.join("; ")))
-    };
+    let termination = br.termination.clone();
     // the reported values follow the force's estimator
-    let pick = |e: &Estimate| if matches!(br.f12.method, EstimateMethod::Richardson { .. }) { e.value } else { e.last };
+    let pick = |e: &Estimate| if br.f12.method.extrapolated() { e.value } else { e.last };
     let volume = match (scene.control, via_volume) {
         (Control::Volume(v), _) => v,
         (Control::Pressure(_), Some((v, _, _))) => v,
@@ -710,7 +660,7 @@ pub fn solve_from(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunn
         })
         .collect();
     let mut sol = sol
-        .with_detail("F12_method", method_name(br.f12.method))
+        .with_detail("F12_method", br.f12.method.name())
         .with_detail("F12_last_level", br.f12.last)
         .with_detail("pressure_last_level", br.pressure.last)
         .with_detail("energy_last_level", br.energy.last)

@@ -4,9 +4,10 @@
 //! Owns the refinement loop of the three-bridge datafile
 //! ([`crate::evolver::bridges::datafile`]): one run of the two-bead bridge's
 //! relaxation script (with this model's special-normal procedure) yields the
-//! first levels, further levels continue from the last dump until the error
-//! estimate of F12, F13, F23 (the bridge driver's [`estimate`]) is below
-//! `opts.tol`. Per level: the result lines, the dump, geometry checks,
+//! first levels, further levels continue from the last dump; the refinement
+//! executor ([`crate::refine::run`], with the two-bead bridge's second-order
+//! priors) estimates F12, F13, F23, P, E, V and stops when each pair force's
+//! relative error is below `opts.tol`. Per level: the result lines, the dump, geometry checks,
 //! contact-line forces of the modelled caps reassembled over the mirror
 //! planes, the pair decomposition, and each bridge's volume computed here from
 //! the dump (facets of its connected component plus its caps' content), which
@@ -24,7 +25,8 @@ use std::time::Instant;
 
 use nalgebra::{Point3, Vector3};
 
-use crate::evolver::bridge::{estimate, next_level_job, Estimate, EstimateMethod, FIRST_LEVELS};
+use crate::evolver::bridge::{estimate, next_level_job, Estimate, FIRST_LEVELS};
+use crate::refine::{ForceScale, LevelSolver, Plan, Priors, Samples};
 use crate::evolver::{check_geometry, read_level_scalars, EvolverOptions, LevelScalars};
 use crate::evolver::bridge::datafile::{script, BridgeModel, ScriptSettings};
 use crate::evolver::bridges::datafile::{
@@ -283,18 +285,67 @@ fn read_levels(run: &EvolverRun, s: &ScriptSettings, scene: &Scene, model: Model
     s.level_labels().into_iter().map(|l| read_level(run, &res, s, scene, model, l)).collect()
 }
 
-/// A quantity over the trailing run of converged levels.
+/// A quantity over the trailing run of converged levels (as the executor's estimates).
 fn series(levels: &[Level], g: impl Fn(&Level) -> f64) -> Vec<f64> {
-    let start = levels.iter().rposition(|l| !l.converged()).map_or(0, |i| i + 1).min(levels.len() - 1);
-    levels[start..].iter().map(g).collect()
+    crate::refine::trailing(levels, Level::converged).iter().map(g).collect()
 }
 
-fn estimates(levels: &[Level]) -> [Estimate; 3] {
-    [
-        estimate(&series(levels, |l| l.pairs.f12)),
-        estimate(&series(levels, |l| l.pairs.f13.unwrap_or(f64::NAN))),
-        estimate(&series(levels, |l| l.pairs.f23.unwrap_or(f64::NAN))),
-    ]
+/// The three bridges as a [`LevelSolver`]: the first run gives levels
+/// 0..=3, each further run one level from the last level's dump.
+struct BridgesSteps<'a> {
+    scene: &'a Scene,
+    opts: &'a EvolverOptions,
+    runner: &'a dyn EvolverRunner,
+    model: Model,
+    /// The first run's job and script settings ([`first_job`]).
+    first: Option<(EvolverJob, ScriptSettings)>,
+    levels: Vec<Level>,
+    level_wall_s: Vec<f64>,
+    t0: Instant,
+}
+
+impl LevelSolver for BridgesSteps<'_> {
+    type Level = Level;
+
+    fn start(&mut self, _max_level: u32) -> Result<()> {
+        // first_job caps its levels by opts.max_refinements, the plan's max_level
+        let (job, s) = self.first.take().expect("started once");
+        let run = self.runner.run(&job)?;
+        self.levels = read_levels(&run, &s, self.scene, self.model)?;
+        self.level_wall_s = vec![self.t0.elapsed().as_secs_f64(); self.levels.len()];
+        Ok(())
+    }
+
+    fn refine(&mut self, _last: bool) -> Result<bool> {
+        let last = self.levels.last().expect("the first run gives a level");
+        let mut s = settings(self.scene, self.model, vec![1]);
+        s.level_offset = last.level;
+        s.e_previous_level = Some(last.total_energy / self.model.images());
+        let run = self.runner.run(&next_level_job("bridges3", &last.dump, &s, last.level + 1, self.opts)?)?;
+        self.levels.extend(read_levels(&run, &s, self.scene, self.model)?);
+        self.level_wall_s.push(self.t0.elapsed().as_secs_f64());
+        Ok(true)
+    }
+
+    fn levels(&self) -> &[Level] {
+        &self.levels
+    }
+
+    fn level(&self, l: &Level) -> u32 {
+        l.level
+    }
+
+    fn samples(&self, l: &Level) -> Samples {
+        Samples { f12: l.pairs.f12, f13: Some(l.pairs.f13.unwrap_or(f64::NAN)), f23: Some(l.pairs.f23.unwrap_or(f64::NAN)), pressure: Some(l.pressure), energy: Some(l.energy), volume: Some(l.volume) }
+    }
+
+    fn issues(&self, l: &Level) -> Vec<String> {
+        l.issues.clone()
+    }
+
+    fn priors(&self) -> Priors {
+        crate::evolver::bridge::CONVERGENCE
+    }
 }
 
 fn first_job(scene: &Scene, opts: &EvolverOptions) -> Result<(EvolverJob, ThreeBridgesDatafile, ScriptSettings)> {
@@ -345,30 +396,16 @@ pub fn run_levels(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunn
     if !(opts.tol.is_finite() && opts.tol > 0.0) {
         return Err(TrimerError::invalid("tol", opts.tol, "must be a positive relative accuracy"));
     }
-    let t0 = Instant::now();
     let (job, df, s) = first_job(scene, opts)?;
     let model = df.model;
     let start_volumes = [df.bridges[0].volume, df.bridges[1].volume, df.bridges[2].volume];
-    let run = runner.run(&job)?;
-    let mut levels = read_levels(&run, &s, scene, model)?;
-    let mut level_wall_s = vec![t0.elapsed().as_secs_f64(); levels.len()];
-    let termination = loop {
-        let err = estimates(&levels).iter().map(|e| e.error / e.value.abs().max(1e-300)).fold(0.0, f64::max);
-        let last = levels.last().expect("at least one level");
-        if last.converged() && err <= opts.tol {
-            break Termination::ToleranceReached;
-        }
-        if last.level >= opts.max_refinements {
-            break Termination::MaxRefinements;
-        }
-        let mut s = settings(scene, model, vec![1]);
-        s.level_offset = last.level;
-        s.e_previous_level = Some(last.total_energy / model.images());
-        let run = runner.run(&next_level_job("bridges3", &last.dump, &s, last.level + 1, opts)?)?;
-        levels.extend(read_levels(&run, &s, scene, model)?);
-        level_wall_s.push(t0.elapsed().as_secs_f64());
-    };
-    let [f12, f13, f23] = estimates(&levels);
+    let mut steps = BridgesSteps { scene, opts, runner, model, first: Some((job, s)), levels: Vec::new(), level_wall_s: Vec::new(), t0: Instant::now() };
+    let plan = Plan { max_level: opts.max_refinements, tol: opts.tol, scale: ForceScale::EachForce, min_levels: 1 };
+    let out = crate::refine::run(&mut steps, &plan)?;
+    let BridgesSteps { levels, level_wall_s, .. } = steps;
+    let est = out.estimates;
+    let termination = out.termination;
+    let (f12, f13, f23) = (est.f12, est.f13.expect("sampled"), est.f23.expect("sampled"));
     let probed = stability_level(&levels);
     let mut probe = Probe::new(scene.control, NormalField::Special, model != Model::Full);
     probe.also_pressure = true;
@@ -379,9 +416,9 @@ pub fn run_levels(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunn
         f12,
         f13,
         f23,
-        pressure: estimate(&series(&levels, |l| l.pressure)),
-        energy: estimate(&series(&levels, |l| l.energy)),
-        volume: estimate(&series(&levels, |l| l.volume)),
+        pressure: est.pressure.expect("sampled"),
+        energy: est.energy.expect("sampled"),
+        volume: est.volume.expect("sampled"),
         bridge_volumes: [0, 1, 2].map(|k| estimate(&series(&levels, |l| l.bridge_volumes[k]))),
         levels,
         level_wall_s,
@@ -390,13 +427,6 @@ pub fn run_levels(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunn
         stability_level,
         start_volumes,
     })
-}
-
-fn method_name(m: EstimateMethod) -> &'static str {
-    match m {
-        EstimateMethod::Richardson { .. } => "richardson",
-        EstimateMethod::LastLevel => "last_level",
-    }
 }
 
 /// Solves three separate pendular bridges of a three-bead scene with Surface
@@ -408,9 +438,8 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
     let br = run_levels(scene, opts, runner)?;
     let last = br.levels.last().expect("levels");
     let converged = last.converged();
-    let termination = if converged { br.termination.clone() } else { Termination::Other(format!("not converged: {}", last.issues.join("; "))) };
-    let richardson = matches!(br.f12.method, EstimateMethod::Richardson { .. });
-    let pick = |e: &Estimate| if richardson { e.value } else { e.last };
+    let termination = br.termination.clone();
+    let pick = |e: &Estimate| if br.f12.method.extrapolated() { e.value } else { e.last };
     let volume = match scene.control {
         Control::Volume(v) => v,
         Control::Pressure(_) => pick(&br.volume),
@@ -473,7 +502,7 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
         .with_detail("start_volumes", br.start_volumes)
         .with_detail("filling_angles_deg", last.filling_angles.map(f64::to_degrees))
         .with_detail("coalescence_margin_deg", last.coalescence_margin.map(f64::to_degrees))
-        .with_detail("F12_method", method_name(br.f12.method))
+        .with_detail("F12_method", br.f12.method.name())
         .with_detail("F12_last_level", br.f12.last)
         .with_detail("F13_last_level", br.f13.last)
         .with_detail("F23_last_level", br.f23.last)

@@ -22,6 +22,7 @@ use crate::error::{log_tail, Result, TrimerError};
 use crate::forces::{bead_forces, contact_edges, reassemble, virtual_work_forces, Mirror};
 use crate::evolver::runner::{EvolverJob, EvolverRunner};
 use crate::scene::{Control, Morphology, Scene};
+use crate::refine::{Estimate, ForceScale, LevelSolver, Outcome, Plan, Priors, Samples};
 use crate::solution::{EngineKind, Solution, Termination};
 
 /// What the chimera's gradient flow ended in.
@@ -476,8 +477,81 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
         return Err(TrimerError::invalid("control", "pressure", "the chimera's pressure control is experimental (library: ChimeraSettings::pressure_leg) and does not yet reproduce the volume run; use --volume"));
     }
     let set = solve_settings();
-    let levels = chimera_levels(scene, opts, &set, runner)?;
-    Ok(solution(scene, opts, runner, &set, &levels, t0))
+    let mut steps = ChimeraSteps { scene, opts, runner, set: &set, levels: Vec::new() };
+    let plan = Plan { max_level: 1, tol: opts.tol, scale: ForceScale::LargestForce, min_levels: 1 };
+    let out = crate::refine::run(&mut steps, &plan)?;
+    Ok(solution(scene, opts, runner, &set, &steps.levels, &out, t0))
+}
+
+/// The chimera as a [`LevelSolver`]: one job runs both levels' flows (level
+/// 1 continues level 0's in the same job), so there is no next step; the
+/// samples are the virtual-work F12 and F13 and the last block's E and P.
+/// No level is an equilibrium (no Newton): the verdict is always
+/// [`Termination::GradientFlow`].
+struct ChimeraSteps<'a> {
+    scene: &'a Scene,
+    opts: &'a EvolverOptions,
+    runner: &'a dyn EvolverRunner,
+    set: &'a ChimeraSettings,
+    levels: Vec<ChimeraFlow>,
+}
+
+impl LevelSolver for ChimeraSteps<'_> {
+    type Level = ChimeraFlow;
+
+    fn start(&mut self, _max_level: u32) -> Result<()> {
+        self.levels = chimera_levels(self.scene, self.opts, self.set, self.runner)?;
+        Ok(())
+    }
+
+    fn refine(&mut self, _last: bool) -> Result<bool> {
+        Ok(false)
+    }
+
+    fn levels(&self) -> &[ChimeraFlow] {
+        &self.levels
+    }
+
+    fn level(&self, l: &ChimeraFlow) -> u32 {
+        l.level
+    }
+
+    fn samples(&self, l: &ChimeraFlow) -> Samples {
+        Samples {
+            f12: l.analysis.vw_pairs.f12,
+            f13: Some(l.analysis.vw_pairs.f13.unwrap_or(f64::NAN)),
+            f23: None,
+            pressure: Some(*l.pressure.last().unwrap_or(&f64::NAN)),
+            energy: Some(*l.energy.last().unwrap_or(&f64::NAN)),
+            volume: None,
+        }
+    }
+
+    /// Every level enters the estimates: each is a flow state of its mesh,
+    /// none an equilibrium (the verdict says so).
+    fn issues(&self, _l: &ChimeraFlow) -> Vec<String> {
+        Vec::new()
+    }
+
+    fn priors(&self) -> Priors {
+        Priors::SECOND_ORDER
+    }
+
+    fn verdict(&self) -> Option<Termination> {
+        let flow = self.levels.last()?;
+        let set = self.set;
+        let legs = format!("{} blocks{}", set.blocks, set.volume_steps.iter().map(|(v, n)| format!(", then {n} at V = {v}")).collect::<String>());
+        let outcomes: Vec<String> = self.levels.iter().map(|l| format!("level {}: {}", l.level, outcome_text(l.outcome))).collect();
+        Some(Termination::GradientFlow {
+            level: flow.level,
+            flow: format!(
+                "chimera gradient flow of {legs}{} (no Newton); {}; {} free vertices on a guard at the end",
+                set.l1_blocks.filter(|_| self.levels.len() >= 2).map(|n| format!(" at level 0, {n} at level 1")).unwrap_or_default(),
+                outcomes.join(", "),
+                flow.guard_hits.last().copied().unwrap_or(0)
+            ),
+        })
+    }
 }
 
 fn outcome_text(o: ChimeraOutcome) -> &'static str {
@@ -511,35 +585,21 @@ fn level_json(l: &ChimeraFlow) -> serde_json::Value {
     })
 }
 
-/// The result record of a chimera run over its levels (the last one
-/// reported; with two levels the error estimate is their raw difference).
-pub fn solution(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner, set: &ChimeraSettings, levels: &[ChimeraFlow], t0: Instant) -> Solution {
+/// The result record of a chimera run over its levels and the executor's
+/// outcome (the last level reported: the estimates of the rule of
+/// [`crate::refine`] with no bracket, whose two-level error is the raw
+/// difference of the levels).
+fn solution(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner, set: &ChimeraSettings, levels: &[ChimeraFlow], out: &Outcome, t0: Instant) -> Solution {
     let flow = levels.last().expect("at least one chimera level");
     let a = &flow.analysis;
     let net: Vector3<f64> = a.forces.iter().sum();
     let scale = a.vw_pairs.f12.abs().max(a.vw_pairs.f13.unwrap_or(0.0).abs()).max(1e-12);
-    let two = (levels.len() >= 2).then(|| &levels[levels.len() - 2]);
-    let diff = |f: &dyn Fn(&ChimeraFlow) -> f64| two.map(|p| (f(flow) - f(p)).abs());
-    let f12_err = diff(&|l| l.analysis.vw_pairs.f12);
-    let f13_err = diff(&|l| l.analysis.vw_pairs.f13.unwrap_or(f64::NAN));
-    let e_err = diff(&|l| *l.energy.last().unwrap_or(&f64::NAN));
-    let p_err = diff(&|l| *l.pressure.last().unwrap_or(&f64::NAN));
-    let error_estimate = match (f12_err, f13_err) {
-        (Some(a), Some(b)) => a.max(b) / scale,
-        _ => net.norm() / scale,
-    };
-    let legs = format!(
-        "{} blocks{}",
-        set.blocks,
-        set.volume_steps.iter().map(|(v, n)| format!(", then {n} at V = {v}")).collect::<String>()
-    );
-    let outcomes: Vec<String> = levels.iter().map(|l| format!("level {}: {}", l.level, outcome_text(l.outcome))).collect();
-    let termination = Termination::Other(format!(
-        "chimera gradient flow of {legs}{} (no Newton); {}; {} free vertices on a guard at the end",
-        set.l1_blocks.filter(|_| levels.len() >= 2).map(|n| format!(" at level 0, {n} at level 1")).unwrap_or_default(),
-        outcomes.join(", "),
-        flow.guard_hits.last().copied().unwrap_or(0)
-    ));
+    let two = levels.len() >= 2;
+    let est = &out.estimates;
+    let err = |e: Option<Estimate>| e.filter(|_| two).map(|e| e.error);
+    let (f12_err, f13_err, e_err, p_err) = (err(Some(est.f12)), err(est.f13), err(est.energy), err(est.pressure));
+    let error_estimate = if two { out.force_error } else { net.norm() / scale };
+    let termination = out.termination.clone();
     let st = flow.stability.as_ref().ok();
     let last = flow.track.last();
     let mut sol = Solution {
@@ -584,7 +644,7 @@ pub fn solution(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner
     .with_detail("F13_error", f13_err)
     .with_detail("energy_error", e_err)
     .with_detail("pressure_error", p_err)
-    .with_detail("error_kind", if two.is_some() { "raw two-level differences (level 1 minus level 0), not an extrapolation" } else { "net contact-line force over the largest force (one level)" })
+    .with_detail("error_kind", if two { "raw two-level differences (level 1 minus level 0), not an extrapolation" } else { "net contact-line force over the largest force (one level)" })
     .with_detail("decomposition_residual", a.pairs.residual)
     .with_detail("net_force", net.norm())
     .with_detail("start_split", serde_json::json!({"pressure": flow.split.pressure, "dimer": flow.split.dimer_volume, "gap_bridge": flow.split.gap_volume}))

@@ -16,10 +16,8 @@ use nalgebra::Vector3;
 use serde::Serialize;
 
 use crate::evolver::EvolverOptions;
-use crate::evolver::trimer::{
-    CONTACT_LINE_RATIO, LevelAnalysis, LevelEstimate, ThreeSettings, VIRTUAL_WORK_RATIO, VIRTUAL_WORK_RATIO_BOUNDS, analyse_level, build_job, job_timeout, richardson,
-    richardson_bounded, stage_records,
-};
+use crate::evolver::trimer::{CONTACT_LINE, LevelAnalysis, ThreeSettings, VIRTUAL_WORK, VIRTUAL_WORK_RATIO, VIRTUAL_WORK_RATIO_BOUNDS, analyse_level, build_job, job_timeout, stage_records};
+use crate::refine::{Convergence, Estimate, ForceScale, LevelSolver, Plan, Priors, RatioBracket, Samples};
 use crate::evolver::trimer::datafile::ThreeModel;
 use crate::evolver::dump::parse_results;
 use crate::error::{Result, TrimerError};
@@ -399,9 +397,124 @@ pub fn dimer_flow(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, blo
     Ok(DimerFlow { levels: vec![flow_level], newton, newton_failed_at, model })
 }
 
-fn est_over(levels: &[NewtonLevel], f: impl Fn(&NewtonLevel) -> f64, contact: bool) -> LevelEstimate {
-    let x: Vec<f64> = levels.iter().map(f).collect();
-    if contact { richardson(&x, CONTACT_LINE_RATIO) } else { richardson_bounded(&x, VIRTUAL_WORK_RATIO, VIRTUAL_WORK_RATIO_BOUNDS) }
+/// How the dimer's energy converges: second order, from the nominal ratio 4
+/// to already converged while the ratio is not observed.
+pub const DIMER_ENERGY: Convergence = Convergence { nominal: VIRTUAL_WORK_RATIO, assumed: Some(RatioBracket { lo: VIRTUAL_WORK_RATIO, hi: f64::INFINITY }) };
+
+/// Why a Newton level is not a converged dimer (empty when it is).
+fn level_issues(l: &NewtonLevel) -> Vec<String> {
+    let mut issues = equilibrium_issues(l);
+    if !l.is_dimer() {
+        issues.push(format!("level {}: no longer a dimer (d {:?}, {:?})", l.level, l.analysis.d, l.analysis.morphology));
+    }
+    issues
+}
+
+/// Why a Newton level is not a discrete equilibrium that passed its checks.
+fn equilibrium_issues(l: &NewtonLevel) -> Vec<String> {
+    let mut issues = Vec::new();
+    if !l.confirmed {
+        issues.push(format!("level {}: the confirming pass changed E by {:.3e} (bar not met)", l.level, l.confirm_de));
+    }
+    if l.min_clearance < 0.0 {
+        issues.push(format!("level {}: a free vertex {:.2e} inside a bead", l.level, -l.min_clearance));
+    }
+    issues
+}
+
+/// The dimer as a [`LevelSolver`]: one job runs the flow and every Newton
+/// level (they cannot be continued one by one), so there is no next step.
+struct DimerSteps<'a> {
+    scene: &'a Scene,
+    opts: &'a EvolverOptions,
+    runner: &'a dyn EvolverRunner,
+    set: ThreeSettings,
+    max_level: u32,
+    flow: Option<DimerFlow>,
+}
+
+impl DimerSteps<'_> {
+    fn flow(&self) -> &DimerFlow {
+        self.flow.as_ref().expect("started")
+    }
+
+    /// Everything that keeps the solve from being a converged dimer.
+    fn solve_issues(&self) -> Vec<String> {
+        let flow = self.flow();
+        let what = |o: DimerOutcome| match o {
+            DimerOutcome::Stationary => "stationary with an open neck",
+            DimerOutcome::PopOut => "the neck closed onto bead 3 (pop-out: the dimer decays)",
+            DimerOutcome::SnapIn => "the throat meniscus ran past the line of centres 12 (snap-in: the dimer decays)",
+            DimerOutcome::Moving => "still moving at the end of the flow",
+        };
+        let mut issues = Vec::new();
+        if flow.last().outcome != DimerOutcome::Stationary {
+            issues.push(format!("level-0 flow: {}", what(flow.last().outcome)));
+        }
+        if let Some(k) = flow.newton_failed_at {
+            issues.push(format!("Newton did not meet h_tol at level {k}"));
+        }
+        match flow.newton.last() {
+            None => issues.push("no Newton level completed".into()),
+            Some(l) => {
+                if l.level < self.max_level {
+                    issues.push(format!("finest Newton level {} < {}", l.level, self.max_level));
+                }
+                // the finest level's own checks (no longer a dimer: every level, below)
+                issues.extend(equilibrium_issues(l));
+            }
+        }
+        for l in flow.newton.iter().filter(|l| !l.is_dimer()) {
+            issues.push(format!("level {}: no longer a dimer (d {:?}, {:?})", l.level, l.analysis.d, l.analysis.morphology));
+        }
+        issues
+    }
+}
+
+impl LevelSolver for DimerSteps<'_> {
+    type Level = NewtonLevel;
+
+    fn start(&mut self, max_level: u32) -> Result<()> {
+        self.flow = Some(dimer_flow(self.scene, self.opts, &self.set, DIMER_SOLVE_BLOCKS, Some(max_level), self.runner)?);
+        Ok(())
+    }
+
+    fn refine(&mut self, _last: bool) -> Result<bool> {
+        Ok(false)
+    }
+
+    fn levels(&self) -> &[NewtonLevel] {
+        self.flow.as_ref().map_or(&[], |f| &f.newton)
+    }
+
+    fn level(&self, l: &NewtonLevel) -> u32 {
+        l.level
+    }
+
+    fn samples(&self, l: &NewtonLevel) -> Samples {
+        let p = &l.analysis.vw_pairs;
+        Samples { f12: p.f12, f13: Some(p.f13.unwrap_or(f64::NAN)), f23: Some(p.f23.unwrap_or(f64::NAN)), energy: Some(l.energy), ..Samples::default() }
+    }
+
+    fn issues(&self, l: &NewtonLevel) -> Vec<String> {
+        level_issues(l)
+    }
+
+    /// Every Newton level that completed (each met `h_tol`: a discrete
+    /// equilibrium of its mesh; the solve's checks are the verdict's).
+    fn sample(&self, _l: &NewtonLevel) -> bool {
+        true
+    }
+
+    fn priors(&self) -> Priors {
+        Priors { forces: VIRTUAL_WORK, energy: DIMER_ENERGY, ..Priors::SECOND_ORDER }
+    }
+
+    fn verdict(&self) -> Option<Termination> {
+        let issues = self.solve_issues();
+        let level = self.flow().newton.last().map_or(0, |l| l.level);
+        (!issues.is_empty()).then_some(Termination::NotConverged { level, issues })
+    }
 }
 
 /// `solve` for a dimer: the continuation, the level-0 gradient flow of
@@ -411,53 +524,27 @@ fn est_over(levels: &[NewtonLevel], f: impl Fn(&NewtonLevel) -> f64, contact: bo
 /// the finest level converged ([`NewtonLevel::converged`]: Newton met
 /// `h_tol`, the confirming pass met the trimer's bar, no vertex inside a
 /// bead, still a dimer) and the flow before it was stationary. Forces are
-/// the virtual-work F12, F13, F23 extrapolated over the Newton levels as the
-/// trimer's ([`richardson_bounded`]: with three levels the ratio is measured
-/// on the dimer itself; with two, the trimer's measured ratio bounds are
-/// assumed), `error_estimate` the largest claim over the largest force;
+/// the virtual-work F12, F13, F23 extrapolated over the Newton levels by the
+/// refinement executor with the trimer's priors ([`VIRTUAL_WORK`]: with three
+/// levels the ratio is measured on the dimer itself; with two, the trimer's
+/// measured ratio bracket is assumed), `error_estimate` the largest claim
+/// over the largest force;
 /// energy and contact-line forces likewise (in the details). `stable` is the
 /// probe of the finest Newton level (quarter-symmetric modes only). The
 /// morphology is `dimer` when the flow was stationary and every Newton level
 /// is still a dimer with an open neck, else `other`. If no Newton level
 /// completed, the flow state is reported (`converged: false`).
 pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner, t0: Instant) -> Result<Solution> {
-    let set = ThreeSettings::for_scene(scene);
     let max_level = solve_level(opts);
-    let flow = dimer_flow(scene, opts, &set, DIMER_SOLVE_BLOCKS, Some(max_level), runner)?;
+    let mut steps = DimerSteps { scene, opts, runner, set: ThreeSettings::for_scene(scene), max_level, flow: None };
+    let plan = Plan { max_level, tol: opts.tol, scale: ForceScale::LargestForce, min_levels: 1 };
+    let out = crate::refine::run(&mut steps, &plan)?;
+    let issues = steps.solve_issues();
+    let flow = steps.flow.expect("started");
     let fl = flow.last();
     let Control::Volume(volume) = scene.control else { unreachable!("dimer_flow checked volume control") };
-    let what = |o: DimerOutcome| match o {
-        DimerOutcome::Stationary => "stationary with an open neck",
-        DimerOutcome::PopOut => "the neck closed onto bead 3 (pop-out: the dimer decays)",
-        DimerOutcome::SnapIn => "the throat meniscus ran past the line of centres 12 (snap-in: the dimer decays)",
-        DimerOutcome::Moving => "still moving at the end of the flow",
-    };
     let nl = &flow.newton;
-    let mut issues: Vec<String> = Vec::new();
-    if fl.outcome != DimerOutcome::Stationary {
-        issues.push(format!("level-0 flow: {}", what(fl.outcome)));
-    }
-    if let Some(k) = flow.newton_failed_at {
-        issues.push(format!("Newton did not meet h_tol at level {k}"));
-    }
     let finest = nl.last();
-    match finest {
-        None => issues.push("no Newton level completed".into()),
-        Some(l) => {
-            if l.level < max_level {
-                issues.push(format!("finest Newton level {} < {max_level}", l.level));
-            }
-            if !l.confirmed {
-                issues.push(format!("level {}: the confirming pass changed E by {:.3e} (bar not met)", l.level, l.confirm_de));
-            }
-            if l.min_clearance < 0.0 {
-                issues.push(format!("level {}: a free vertex {:.2e} inside a bead", l.level, -l.min_clearance));
-            }
-        }
-    }
-    for l in nl.iter().filter(|l| !l.is_dimer()) {
-        issues.push(format!("level {}: no longer a dimer (d {:?}, {:?})", l.level, l.analysis.d, l.analysis.morphology));
-    }
     let converged = issues.is_empty() && finest.is_some_and(NewtonLevel::converged);
     let is_dimer = fl.outcome == DimerOutcome::Stationary && !nl.is_empty() && nl.iter().all(NewtonLevel::is_dimer);
     // Values of the finest state: the finest Newton level, else the flow.
@@ -467,7 +554,7 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner, t
     };
     let (f12, f13, f23, e, f12c, f13c);
     if nl.is_empty() {
-        let one = |x: f64| LevelEstimate { value: x, error: f64::INFINITY, last: x, ratio: VIRTUAL_WORK_RATIO, ratio_measured: false };
+        let one = |x: f64| Estimate::single(x, VIRTUAL_WORK_RATIO);
         f12 = one(a.vw_pairs.f12);
         f13 = one(a.vw_pairs.f13.unwrap_or(f64::NAN));
         f23 = one(a.vw_pairs.f23.unwrap_or(f64::NAN));
@@ -475,23 +562,15 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner, t
         f12c = one(a.pairs.f12);
         f13c = one(a.pairs.f13.unwrap_or(f64::NAN));
     } else {
-        f12 = est_over(nl, |l| l.analysis.vw_pairs.f12, false);
-        f13 = est_over(nl, |l| l.analysis.vw_pairs.f13.unwrap_or(f64::NAN), false);
-        f23 = est_over(nl, |l| l.analysis.vw_pairs.f23.unwrap_or(f64::NAN), false);
-        // Energy: the plain rule (ratio 4 assumed with two levels, the whole correction claimed).
-        e = richardson(&nl.iter().map(|l| l.energy).collect::<Vec<_>>(), VIRTUAL_WORK_RATIO);
-        f12c = est_over(nl, |l| l.analysis.pairs.f12, true);
-        f13c = est_over(nl, |l| l.analysis.pairs.f13.unwrap_or(f64::NAN), true);
+        let est = out.estimates;
+        (f12, f13, f23, e) = (est.f12, est.f13.expect("sampled"), est.f23.expect("sampled"), est.energy.expect("sampled"));
+        // the independent contact-line route over the same levels
+        let contact = |g: &dyn Fn(&NewtonLevel) -> f64| crate::refine::estimate(&nl.iter().map(g).collect::<Vec<_>>(), CONTACT_LINE);
+        f12c = contact(&|l| l.analysis.pairs.f12);
+        f13c = contact(&|l| l.analysis.pairs.f13.unwrap_or(f64::NAN));
     }
-    let scale = f13.value.abs().max(f12.value.abs()).max(f23.value.abs()).max(1e-12);
-    let error_estimate = f12.error.max(f13.error).max(f23.error) / scale;
-    let termination = if !converged {
-        Termination::Other(issues.join("; "))
-    } else if error_estimate <= opts.tol {
-        Termination::ToleranceReached
-    } else {
-        Termination::MaxRefinements
-    };
+    let error_estimate = if nl.is_empty() { f64::INFINITY } else { out.force_error };
+    let termination = out.termination;
     let st = stability.as_ref().ok();
     let net: Vector3<f64> = a.vw_forces.iter().sum();
     let net_contact: Vector3<f64> = a.forces.iter().sum();

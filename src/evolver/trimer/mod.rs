@@ -4,8 +4,9 @@
 //! routes from each level dump (contact line reassembled over the mirror
 //! planes; virtual work, the exact derivative of the discrete energy), the
 //! pair decomposition, the shape descriptors d and h, the classification of
-//! the converged surface, Richardson estimates over the levels
-//! ([`richardson`]: the reported forces are the virtual-work ones), the
+//! the converged surface, the levels run by the refinement executor
+//! ([`crate::refine::run`]; the reported forces are the virtual-work ones,
+//! estimated with the ratio bracket [`VIRTUAL_WORK_RATIO_BOUNDS`]), the
 //! stability probe of [`crate::evolver::stability`] on the last level, and the energy
 //! route (dE/ds12 with bead 3 kept touching, dE/dy3 for bead 3 moved along y)
 //! from shifted level dumps. The dimer shares the start, continuation and
@@ -29,6 +30,7 @@ use crate::forces::{Mirror, PairForces, bead_forces, contact_edges, decompose, r
 use crate::mesh::Mesh;
 use crate::evolver::runner::{EvolverJob, EvolverRunner};
 use crate::scene::{Control, Morphology, Scene};
+use crate::refine::{Convergence, Estimate, ForceScale, LevelSolver, Plan, Priors, RatioBracket, Samples};
 use crate::solution::{EngineKind, Solution, Termination};
 use crate::evolver::stability::{NormalField, Probe, Stability};
 
@@ -853,15 +855,12 @@ pub fn energy_route_dump(scene: &Scene, model: &ThreeModel, level: u32, dump: &s
 
 /// Measured convergence ratio per refinement level of the virtual-work
 /// forces on the reference trimer (4.4 and 3.7 for F12, 4.0 for F13 over
-/// levels 0-2): second order, the ratio assumed with two levels.
+/// levels 0-2): second order, the nominal ratio of [`VIRTUAL_WORK`].
 pub const VIRTUAL_WORK_RATIO: f64 = 4.0;
 
 /// The slowest measured ratio of the contact-line forces (2.2-2.6 per level
-/// over levels 0-3): the ratio assumed for their two-level estimate.
+/// over levels 0-3): the nominal ratio of [`CONTACT_LINE`].
 pub const CONTACT_LINE_RATIO: f64 = 2.2;
-
-/// Plausible range of a measured ratio (orders h^0.85 .. h^3).
-const RATIO_RANGE: std::ops::RangeInclusive<f64> = 1.8..=8.0;
 
 /// Bounds of the per-level convergence ratio d_k / d_{k+1} of the
 /// virtual-work F12 and F13 on the driver's path (continuation, level 0 with
@@ -870,117 +869,33 @@ const RATIO_RANGE: std::ops::RangeInclusive<f64> = 1.8..=8.0;
 /// reference V = 0.2, s12 = 0.1: 3.70 / 3.97 (levels 1-3: 4.01 / 3.95);
 /// V = 0.25, s12 = 0.15: 3.86 / 3.93; V = 0.25, s12 = 0.1: 3.71 / 3.85;
 /// V = 0.2, s12 = 0.05: 3.68 / 3.87. All lie in [3.68, 4.01]; the bounds
-/// leave about 20 % below and 50 % above. They are what the two-level claim
-/// of [`richardson_bounded`] assumes (a third level measures the ratio on the
-/// scene itself: `convergence_ratio_in_bounds`). Changing the path (level-0
-/// cycles, continuation, the start mesh) invalidates them until re-measured.
-pub const VIRTUAL_WORK_RATIO_BOUNDS: RatioBounds = RatioBounds { lo: 3.0, hi: 6.0 };
+/// leave about 20 % below and 50 % above. They are the bracket the
+/// two-level estimate assumes ([`VIRTUAL_WORK`], the rule of
+/// [`crate::refine`]; a third level measures the ratio on the scene itself:
+/// `convergence_ratio_in_bounds`). Changing the path (level-0 cycles,
+/// continuation, the start mesh) invalidates them until re-measured.
+pub const VIRTUAL_WORK_RATIO_BOUNDS: RatioBracket = RatioBracket { lo: 3.0, hi: 6.0 };
 
-/// A closed interval of convergence ratios per level (both > 1).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
-pub struct RatioBounds {
-    pub lo: f64,
-    pub hi: f64,
-}
+/// How the virtual-work forces converge: second order, the measured bracket
+/// [`VIRTUAL_WORK_RATIO_BOUNDS`] while the ratio is not observed.
+pub const VIRTUAL_WORK: Convergence = Convergence { nominal: VIRTUAL_WORK_RATIO, assumed: Some(VIRTUAL_WORK_RATIO_BOUNDS) };
 
-impl RatioBounds {
-    pub fn contains(&self, r: f64) -> bool {
-        (self.lo..=self.hi).contains(&r)
-    }
-
-    /// The claim per unit last difference when the correction d/(r_a - 1) is
-    /// added but the true tail is d * S with S between 1/(hi - 1) and
-    /// 1/(lo - 1) (any sequence of later ratios inside the bounds):
-    /// max over the bounds of |1/(r - 1) - 1/(r_a - 1)|.
-    pub fn claim_factor(&self, assumed_ratio: f64) -> f64 {
-        let c = 1.0 / (assumed_ratio - 1.0);
-        (1.0 / (self.lo - 1.0) - c).abs().max((1.0 / (self.hi - 1.0) - c).abs())
-    }
-}
-
-/// A force extrapolated over refinement levels with its claimed absolute error.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
-pub struct LevelEstimate {
-    pub value: f64,
-    /// Claimed absolute error of `value`.
-    pub error: f64,
-    /// The finest level's own value.
-    pub last: f64,
-    /// The ratio used: measured (three or more levels, when plausible) or assumed.
-    pub ratio: f64,
-    pub ratio_measured: bool,
-}
-
-/// Richardson extrapolation of level values x_0..x_n (mesh size halving per
-/// level) with the rule the trimer driver reports:
-/// - one level: the value itself, error infinite;
-/// - two levels: the ratio r_a (`assumed_ratio`: 4 for the virtual work) is
-///   assumed; value = x_1 + d/(r_a - 1) with d = x_1 - x_0, and the claimed
-///   error is the whole correction |d|/(r_a - 1) = |value - x_1|: it covers
-///   the limit for any true ratio >= (r_a + 1)/2 (2.5 for r_a = 4), and the
-///   level-0 creep (see `ScriptSpec::level0_cycles`);
-/// - three or more levels: r = d_{n-1}/d_n measured on the last triple; if it
-///   lies in [1.8, 8], value = x_n + d_n/(r - 1) and the error is the larger
-///   of |value - (x_n + d_n/(r_a - 1))| (the ratio's uncertainty) and
-///   |value - value of the previous levels' estimate| (how far the
-///   extrapolations still move); otherwise the two-level rule on the last
-///   pair, its error at least |d_n|.
-pub fn richardson(x: &[f64], assumed_ratio: f64) -> LevelEstimate {
-    let n = x.len();
-    let Some(&last) = x.last() else {
-        return LevelEstimate { value: f64::NAN, error: f64::INFINITY, last: f64::NAN, ratio: assumed_ratio, ratio_measured: false };
-    };
-    if n == 1 || !last.is_finite() {
-        return LevelEstimate { value: last, error: f64::INFINITY, last, ratio: assumed_ratio, ratio_measured: false };
-    }
-    let d = last - x[n - 2];
-    let two = LevelEstimate { value: last + d / (assumed_ratio - 1.0), error: d.abs() / (assumed_ratio - 1.0), last, ratio: assumed_ratio, ratio_measured: false };
-    if n == 2 {
-        return two;
-    }
-    let prev = richardson(&x[..n - 1], assumed_ratio);
-    let d1 = x[n - 2] - x[n - 3];
-    let r = if d == 0.0 { f64::INFINITY } else { d1 / d };
-    if RATIO_RANGE.contains(&r) {
-        let value = last + d / (r - 1.0);
-        let error = (value - two.value).abs().max((value - prev.value).abs());
-        LevelEstimate { value, error, last, ratio: r, ratio_measured: true }
-    } else {
-        LevelEstimate { error: two.error.max(d.abs()).max((two.value - prev.value).abs()), ..two }
-    }
-}
-
-/// Richardson extrapolation of level values with the per-level ratio
-/// bounded by evidence from other scenes (`bounds`, e.g.
-/// [`VIRTUAL_WORK_RATIO_BOUNDS`]):
-/// - two levels: the value of [`richardson`] (x_1 + d/(r_a - 1)), the claim
-///   |d| * `bounds.claim_factor(r_a)`: the true tail is d * S with S between
-///   1/(hi - 1) and 1/(lo - 1) whenever every later ratio lies in the bounds
-///   (for [3, 6] and r_a = 4: |d|/6, half the whole correction);
-/// - one level, or three or more: [`richardson`] (the ratio is then measured
-///   on the scene itself; its claim is at least how far the value moved from
-///   the two-level value, so it stays consistent with the two-level claim
-///   only if the bounds held: see [`RatioBounds::contains`] on `ratio`).
-pub fn richardson_bounded(x: &[f64], assumed_ratio: f64, bounds: RatioBounds) -> LevelEstimate {
-    let est = richardson(x, assumed_ratio);
-    if x.len() != 2 || !est.error.is_finite() {
-        return est;
-    }
-    let d = x[1] - x[0];
-    LevelEstimate { error: d.abs() * bounds.claim_factor(assumed_ratio), ..est }
-}
+/// How the contact-line forces converge: at least [`CONTACT_LINE_RATIO`]
+/// per level (measured 2.2-3.1: no upper bound assumed).
+pub const CONTACT_LINE: Convergence = Convergence { nominal: CONTACT_LINE_RATIO, assumed: Some(RatioBracket { lo: CONTACT_LINE_RATIO, hi: f64::INFINITY }) };
 
 /// The reported estimates of a run: virtual-work F12, F13, F23 (the best
 /// estimator: exact derivative of the discrete energy, second order) and the
-/// contact-line ones (the independent route), each over all levels so far.
+/// contact-line ones (the independent route), each over all levels (see
+/// [`force_estimates`]).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct ForceEstimates {
-    pub f12: LevelEstimate,
-    pub f13: LevelEstimate,
-    pub f23: LevelEstimate,
-    pub f12_contact: LevelEstimate,
-    pub f13_contact: LevelEstimate,
-    pub f23_contact: LevelEstimate,
+    pub f12: Estimate,
+    pub f13: Estimate,
+    pub f23: Estimate,
+    pub f12_contact: Estimate,
+    pub f13_contact: Estimate,
+    pub f23_contact: Estimate,
     /// Largest claimed error of the virtual-work F12, F13, F23 relative to
     /// the largest of them (what `error_estimate` reports).
     pub rel_error: f64,
@@ -988,24 +903,101 @@ pub struct ForceEstimates {
     pub rel_error_contact: f64,
 }
 
-/// Estimates of both routes over `levels`: the virtual work by
-/// [`richardson_bounded`] (ratio 4, bounds [`VIRTUAL_WORK_RATIO_BOUNDS`]), the
-/// contact line by [`richardson`] (its ratios spread 2.2-3.1: no bounds).
+/// Estimates of both routes over `levels` by the rule of [`crate::refine`]:
+/// the virtual work with [`VIRTUAL_WORK`], the contact line with
+/// [`CONTACT_LINE`]. Every level is a sample: level 0 runs one cycle by
+/// design (it says `not converged after 1 cycles`) and its creep is inside
+/// the bracket measured on that path, the levels after it are converged
+/// (refinement stops at the first that is not), and a finest level that is
+/// not makes the solve `not_converged`.
 pub fn force_estimates(levels: &[Level]) -> ForceEstimates {
-    let est = |f: &dyn Fn(&Level) -> f64, r: f64| richardson(&levels.iter().map(f).collect::<Vec<_>>(), r);
-    let vw_est = |f: &dyn Fn(&Level) -> f64| richardson_bounded(&levels.iter().map(f).collect::<Vec<_>>(), VIRTUAL_WORK_RATIO, VIRTUAL_WORK_RATIO_BOUNDS);
-    let cl = CONTACT_LINE_RATIO;
-    let f12 = vw_est(&|l| l.analysis.vw_pairs.f12);
-    let f13 = vw_est(&|l| l.analysis.vw_pairs.f13.unwrap_or(f64::NAN));
-    let f23 = vw_est(&|l| l.analysis.vw_pairs.f23.unwrap_or(f64::NAN));
-    let f12_contact = est(&|l| l.analysis.pairs.f12, cl);
-    let f13_contact = est(&|l| l.analysis.pairs.f13.unwrap_or(f64::NAN), cl);
-    let f23_contact = est(&|l| l.analysis.pairs.f23.unwrap_or(f64::NAN), cl);
-    let rel = |a: &LevelEstimate, b: &LevelEstimate, c: &LevelEstimate| {
+    let est = |f: &dyn Fn(&Level) -> f64, c: Convergence| crate::refine::estimate(&levels.iter().map(f).collect::<Vec<_>>(), c);
+    let f12 = est(&|l| l.analysis.vw_pairs.f12, VIRTUAL_WORK);
+    let f13 = est(&|l| l.analysis.vw_pairs.f13.unwrap_or(f64::NAN), VIRTUAL_WORK);
+    let f23 = est(&|l| l.analysis.vw_pairs.f23.unwrap_or(f64::NAN), VIRTUAL_WORK);
+    let f12_contact = est(&|l| l.analysis.pairs.f12, CONTACT_LINE);
+    let f13_contact = est(&|l| l.analysis.pairs.f13.unwrap_or(f64::NAN), CONTACT_LINE);
+    let f23_contact = est(&|l| l.analysis.pairs.f23.unwrap_or(f64::NAN), CONTACT_LINE);
+    let rel = |a: &Estimate, b: &Estimate, c: &Estimate| {
         let scale = a.value.abs().max(b.value.abs()).max(c.value.abs()).max(1e-12);
         a.error.max(b.error).max(c.error) / scale
     };
     ForceEstimates { rel_error: rel(&f12, &f13, &f23), rel_error_contact: rel(&f12_contact, &f13_contact, &f23_contact), f12, f13, f23, f12_contact, f13_contact, f23_contact }
+}
+
+/// Why a finished trimer run stopped, for runs whose levels were not chosen
+/// by the executor (sweeps, a level redone after the probe): the finest
+/// level's issues, else whether `est` met `tol`.
+pub fn termination(run: &ThreeRun, est: &ForceEstimates, tol: f64) -> Termination {
+    match run.levels.last() {
+        Some(l) if !l.issues.is_empty() => Termination::NotConverged { level: l.level, issues: l.issues.clone() },
+        _ if est.rel_error <= tol => Termination::ToleranceReached,
+        _ => Termination::MaxRefinements,
+    }
+}
+
+/// The trimer as a [`LevelSolver`]: the first job runs the continuation and
+/// levels 0..=min(1, max), each further job one level from the last dump;
+/// the stability probe runs in the job of the last allowed level.
+struct TrimerSteps<'a> {
+    scene: &'a Scene,
+    opts: &'a EvolverOptions,
+    runner: &'a dyn EvolverRunner,
+    base: ThreeSettings,
+    run: Option<ThreeRun>,
+    /// Whether the finest level's job ran the stability probe.
+    probed: bool,
+}
+
+impl LevelSolver for TrimerSteps<'_> {
+    type Level = Level;
+
+    fn start(&mut self, max_level: u32) -> Result<()> {
+        let first = max_level.min(1);
+        let set = ThreeSettings { levels: first, eigen: first == max_level, ..self.base.clone() };
+        self.run = Some(run_levels(self.scene, self.opts, &set, self.runner)?);
+        self.probed = set.eigen;
+        Ok(())
+    }
+
+    fn refine(&mut self, last: bool) -> Result<bool> {
+        let run = self.run.as_mut().expect("started");
+        let cset = ThreeSettings { eigen: last, ..self.base.clone() };
+        continue_level(self.scene, self.opts, &cset, run, self.runner)?;
+        self.probed = last;
+        Ok(true)
+    }
+
+    fn levels(&self) -> &[Level] {
+        self.run.as_ref().map_or(&[], |r| &r.levels)
+    }
+
+    fn level(&self, l: &Level) -> u32 {
+        l.level
+    }
+
+    fn samples(&self, l: &Level) -> Samples {
+        let p = &l.analysis.vw_pairs;
+        Samples { f12: p.f12, f13: Some(p.f13.unwrap_or(f64::NAN)), f23: Some(p.f23.unwrap_or(f64::NAN)), ..Samples::default() }
+    }
+
+    fn issues(&self, l: &Level) -> Vec<String> {
+        l.issues.clone()
+    }
+
+    /// Every level (see [`force_estimates`]).
+    fn sample(&self, _l: &Level) -> bool {
+        true
+    }
+
+    fn priors(&self) -> Priors {
+        Priors { forces: VIRTUAL_WORK, ..Priors::SECOND_ORDER }
+    }
+
+    /// A level with issues ends the refinement (the next would start from it).
+    fn stop(&self) -> bool {
+        self.levels().last().is_some_and(|l| !l.issues.is_empty())
+    }
 }
 
 /// The result record of a finished trimer run: the finest level's state and
@@ -1127,24 +1119,12 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
             "trimer or dimer for the three-bead driver (bridges and chimera have their own drivers, dispatched by driver::solve)",
         ));
     }
-    let max_level = opts.max_refinements.min(3);
-    let first = max_level.min(1);
     let base = ThreeSettings::for_scene(scene);
-    let set = ThreeSettings { levels: first, eigen: first == max_level, ..base.clone() };
-    let mut run = run_levels(scene, opts, &set, runner)?;
+    let mut steps = TrimerSteps { scene, opts, runner, base: base.clone(), run: None, probed: false };
+    let plan = Plan { max_level: opts.max_refinements.min(3), tol: opts.tol, scale: ForceScale::LargestForce, min_levels: 1 };
+    let mut termination = crate::refine::run(&mut steps, &plan)?.termination;
+    let (mut run, probed) = (steps.run.expect("started"), steps.probed);
     let mut est = force_estimates(&run.levels);
-    let mut probed = set.eigen;
-    loop {
-        let last = run.levels.last().expect("at least one level");
-        if last.level >= max_level || est.rel_error <= opts.tol || !last.issues.is_empty() {
-            break;
-        }
-        let next_is_last = last.level + 1 >= max_level;
-        let cset = ThreeSettings { eigen: next_is_last, ..base.clone() };
-        continue_level(scene, opts, &cset, &mut run, runner)?;
-        probed = next_is_last;
-        est = force_estimates(&run.levels);
-    }
     if !probed {
         // Stopped early (tolerance met or a level failed): probe the last dump.
         let last = run.levels.last().expect("at least one level");
@@ -1155,20 +1135,13 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
         }
         if regroom_unstable(scene, opts, &base, &mut run, runner)?.is_some() {
             est = force_estimates(&run.levels);
+            termination = self::termination(&run, &est, opts.tol);
         }
     }
     let last = run.levels.last().expect("at least one level");
-    let issues: Vec<String> = last.issues.clone();
     // As in the other evolver drivers: `converged` says the finest mesh relaxed;
     // whether the error estimate met --tol is the termination reason.
-    let converged = issues.is_empty();
-    let termination = if !converged {
-        Termination::Other(issues.join("; "))
-    } else if est.rel_error <= opts.tol {
-        Termination::ToleranceReached
-    } else {
-        Termination::MaxRefinements
-    };
+    let converged = last.issues.is_empty();
     let mut sol = run_result(scene, &run, &est, converged, termination, opts, runner);
     if opts.check_energy && run.model.kind != ModelKind::Full {
         let er = energy_route(scene, &run, last, base.energy_step(last.level), &base, opts, runner)?;
@@ -1259,60 +1232,20 @@ mod tests {
     use crate::scene::Gaps3;
 
     #[test]
-    fn richardson_rule() {
-        // Exact second-order sequence 1 + c 4^-k: two levels with the assumed
-        // ratio 4 extrapolate exactly and claim the whole correction.
-        let x: Vec<f64> = (0..3).map(|k| 1.0 + 0.3 * 4f64.powi(-k)).collect();
-        let two = richardson(&x[..2], 4.0);
-        assert!((two.value - 1.0).abs() < 1e-14 && !two.ratio_measured);
-        assert!((two.error - (two.value - two.last).abs()).abs() < 1e-14);
-        let three = richardson(&x, 4.0);
-        assert!(three.ratio_measured && (three.ratio - 4.0).abs() < 1e-9 && (three.value - 1.0).abs() < 1e-13 && three.error < 1e-12);
-        // Ratio 3 (first order-ish): two levels assuming 4 miss by 1/2 - 1/3 of
-        // d, inside the claimed error d/3; three levels measure it.
-        let y: Vec<f64> = (0..3).map(|k| 2.0 - 0.9 * 3f64.powi(-k)).collect();
-        let two = richardson(&y[..2], 4.0);
-        assert!((two.value - 2.0).abs() <= two.error, "{two:?}");
-        let three = richardson(&y, 4.0);
-        assert!((three.value - 2.0).abs() < 1e-12 && (three.ratio - 3.0).abs() < 1e-9);
-        assert!(three.error >= (three.value - two.value).abs() - 1e-15);
-        // Implausible ratio (oscillation): no measured extrapolation, error >= last change.
-        let z = [1.0, 1.1, 1.05];
-        let e = richardson(&z, 4.0);
-        assert!(!e.ratio_measured && e.error >= 0.05 - 1e-15, "{e:?}");
-        assert!(richardson(&[1.0], 4.0).error.is_infinite());
-    }
-
-    #[test]
-    fn bounded_richardson_rule() {
-        let b = RatioBounds { lo: 3.0, hi: 6.0 };
-        // |1/(r-1) - 1/3| is largest at the lower bound: 1/2 - 1/3.
-        assert!((b.claim_factor(4.0) - 1.0 / 6.0).abs() < 1e-15);
-        // Any ratio in the bounds, constant or varying per level: the two-level
-        // claim covers the limit and is half the unbounded one.
-        for (r1, r2) in [(3.0, 3.0), (6.0, 6.0), (3.0, 6.0), (6.0, 3.0), (4.0, 4.0), (3.5, 5.0)] {
-            // x_k = 1 + tail: differences d0, d0/r1, d0/(r1 r2), then r2 forever.
-            let d0 = -0.03;
-            let x0 = 1.0;
-            let x1 = x0 + d0;
-            let x2 = x1 + d0 / r1;
-            let limit = x2 + (d0 / r1) / (r2 - 1.0);
-            let two = richardson_bounded(&[x0, x1], 4.0, b);
-            assert!((two.value - limit).abs() <= two.error * (1.0 + 1e-12), "r {r1} {r2}: {two:?} limit {limit}");
-            assert!((two.error - richardson(&[x0, x1], 4.0).error / 2.0).abs() < 1e-15);
-            // Three levels: the measured-ratio rule, which also covers it.
-            let three = richardson_bounded(&[x0, x1, x2], 4.0, b);
-            assert!(three.ratio_measured && (three.ratio - r1).abs() < 1e-9 && b.contains(three.ratio), "{three:?}");
-            assert_eq!(three, richardson(&[x0, x1, x2], 4.0));
-            assert!((three.value - limit).abs() <= three.error * (1.0 + 1e-12), "r {r1} {r2}: {three:?} limit {limit}");
+    fn two_level_claims_follow_the_measured_brackets() {
+        // virtual work: the bracket [3, 6] around the nominal 4; its claim
+        // covers every ratio inside it, half the whole correction x1 - x0 over 3
+        let (x0, x1) = (4.0, 3.97);
+        let d = x1 - x0;
+        let e = crate::refine::estimate(&[x0, x1], VIRTUAL_WORK);
+        assert!((e.value - (x1 + 0.35 * d)).abs() < 1e-15 && (e.error - 0.15 * d.abs()).abs() < 1e-15, "{e:?}");
+        for r in [3.0, 4.0, 6.0] {
+            assert!((x1 + d / (r - 1.0) - e.value).abs() <= e.error * (1.0 + 1e-12), "ratio {r}: {e:?}");
         }
-        // A ratio outside the bounds (2 here) breaks the two-level claim; the
-        // third level measures it and falls outside the bounds.
-        let y: Vec<f64> = (0..3).map(|k| 2.0 - 0.9 * 2f64.powi(-k)).collect();
-        let two = richardson_bounded(&y[..2], 4.0, b);
-        assert!((two.value - 2.0).abs() > two.error);
-        assert!(!b.contains(richardson_bounded(&y, 4.0, b).ratio));
-        assert!(richardson_bounded(&[1.0], 4.0, b).error.is_infinite());
+        // contact line: anything from the nominal 2.2 to already converged
+        let c = crate::refine::estimate(&[x0, x1], CONTACT_LINE);
+        assert!((c.value - (x1 + d / 2.4)).abs() < 1e-15 && (c.error - d.abs() / 2.4).abs() < 1e-15, "{c:?}");
+        assert!(VIRTUAL_WORK_RATIO_BOUNDS.contains(VIRTUAL_WORK_RATIO) && !VIRTUAL_WORK_RATIO_BOUNDS.contains(2.5));
     }
 
     #[test]
