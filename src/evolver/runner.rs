@@ -22,6 +22,10 @@
 //! name in `DIR/NAME-2`, and so on; [`ReplayRunner::new(DIR)`](ReplayRunner::new)
 //! serves the k-th run of `NAME` from the same k-th directory, so a kept run is
 //! a recording.
+//!
+//! A recording may keep any of its files gzip-compressed as `FILE.gz` (the
+//! replay reads `FILE`, else `FILE.gz`; see [`read_recorded`]): evolver dumps
+//! are text and shrink about threefold, which keeps the test recordings small.
 
 use std::collections::{BTreeMap, HashMap};
 use std::fs;
@@ -207,7 +211,7 @@ impl ProcessRunner {
         };
         write_file(&dir.join(format!("{}.status", job.name)), &status.record(wall))?;
         let log = read_lossy(&log_path)?;
-        finish(job, dir, log, status, wall)
+        finish(job, dir, log, status, wall, |p| fs::read(p))
     }
 }
 
@@ -230,6 +234,27 @@ fn write_file(path: &Path, text: &str) -> Result<()> {
 fn read_lossy(path: &Path) -> Result<String> {
     let bytes = fs::read(path).map_err(|e| TrimerError::io(path, e))?;
     Ok(String::from_utf8_lossy(&bytes).into_owned())
+}
+
+/// Reads a file of a recording: `path` itself, or else its gzip-compressed
+/// copy `path.gz` (decompressed); text is read lossily as UTF-8. A missing
+/// file is the error of the plain path.
+pub fn read_recorded(path: &Path) -> std::io::Result<String> {
+    read_recorded_bytes(path).map(|b| String::from_utf8_lossy(&b).into_owned())
+}
+
+fn read_recorded_bytes(path: &Path) -> std::io::Result<Vec<u8>> {
+    match fs::read(path) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            let mut gz = path.as_os_str().to_owned();
+            gz.push(".gz");
+            let Ok(file) = fs::File::open(&gz) else { return Err(e) };
+            let mut bytes = Vec::new();
+            std::io::Read::read_to_end(&mut flate2::read::GzDecoder::new(file), &mut bytes)?;
+            Ok(bytes)
+        }
+        other => other,
+    }
 }
 
 /// Job names become file names: keep them plain.
@@ -342,7 +367,7 @@ pub fn stopped_early(log: &str) -> bool {
 
 /// Shared by the process and the replay runner: turns a finished (or recorded)
 /// run into a result or a typed error.
-fn finish(job: &EvolverJob, dir: &Path, log: String, status: Status, wall: Duration) -> Result<EvolverRun> {
+fn finish(job: &EvolverJob, dir: &Path, log: String, status: Status, wall: Duration, read: fn(&Path) -> std::io::Result<Vec<u8>>) -> Result<EvolverRun> {
     let tail = || log_tail(&log, LOG_TAIL_LINES);
     // The script's last progress line (`TRIMER ...`) says how far it got,
     // which a tail full of warnings may no longer show.
@@ -379,7 +404,7 @@ fn finish(job: &EvolverJob, dir: &Path, log: String, status: Status, wall: Durat
     let mut files = BTreeMap::new();
     for o in &job.outputs {
         let p = dir.join(o);
-        match fs::read(&p) {
+        match read(&p) {
             Ok(bytes) => {
                 files.insert(o.clone(), String::from_utf8_lossy(&bytes).into_owned());
             }
@@ -542,7 +567,8 @@ pub fn version_line(text: &str) -> Option<String> {
 /// Serves recorded runs from a directory laid out as a `--keep` directory (see
 /// the module docs): the k-th run of job `NAME` is read from `DIR/NAME` (k = 1),
 /// `DIR/NAME-k` (k > 1), or, if there is no such subdirectory, from `DIR`
-/// itself. Recorded failures replay as the same errors. The job's datafile and
+/// itself; any of its files may be stored as `FILE.gz` ([`read_recorded`]).
+/// Recorded failures replay as the same errors. The job's datafile and
 /// script are not compared with the recording.
 #[derive(Debug)]
 pub struct ReplayRunner {
@@ -583,12 +609,12 @@ impl EvolverRunner for ReplayRunner {
         check_job(job)?;
         let dir = self.job_dir(&job.name);
         let log_path = dir.join(format!("{}.log", job.name));
-        let log = read_lossy(&log_path)?;
-        let (status, wall) = fs::read_to_string(dir.join(format!("{}.status", job.name)))
+        let log = read_recorded(&log_path).map_err(|e| TrimerError::io(&log_path, e))?;
+        let (status, wall) = read_recorded(&dir.join(format!("{}.status", job.name)))
             .ok()
             .and_then(|t| Status::parse(&t))
             .unwrap_or((Status::Exit(0), Duration::ZERO));
-        finish(job, &dir, log, status, wall)
+        finish(job, &dir, log, status, wall, read_recorded_bytes)
     }
 
     /// The content of `DIR/VERSION` if the recording has one.
@@ -638,6 +664,20 @@ mod tests {
             assert_eq!(t, s);
             assert_eq!(w, Duration::from_millis(1500));
         }
+    }
+
+    #[test]
+    fn recorded_files_are_read_plain_or_gzipped() {
+        use std::io::Write;
+        let t = tempfile::tempdir().unwrap();
+        fs::write(t.path().join("a.log"), "plain\n").unwrap();
+        let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::default());
+        gz.write_all(b"TRIMER level 0 1 2\n").unwrap();
+        fs::write(t.path().join("b.dmp.gz"), gz.finish().unwrap()).unwrap();
+        assert_eq!(read_recorded(&t.path().join("a.log")).unwrap(), "plain\n");
+        assert_eq!(read_recorded(&t.path().join("b.dmp")).unwrap(), "TRIMER level 0 1 2\n");
+        let e = read_recorded(&t.path().join("c.dmp")).unwrap_err();
+        assert_eq!(e.kind(), std::io::ErrorKind::NotFound);
     }
 
     #[test]
