@@ -1,27 +1,28 @@
 //! Evolver sweeps of the trimer (`trimer::sweep::trimer`): warm restarts from
-//! the previous point's stored level-0 dump, agreement of warm and cold
-//! points, the cold retry of a failed warm start, resume after a crash,
-//! failures as events (replayed from recorded real sweeps, default suite),
-//! and a real volume sweep down to the end of the trimer branch (`#[ignore]`d).
+//! the previous point's stored level-0 dump, resume after a crash and
+//! failures as events on a small recorded real sweep (default suite); the
+//! control flow around failing or unstable jobs (the cold retry of a failed
+//! warm start, the groomed redo of an aborted or unstable Newton-first
+//! level, gap sweeps) against a fake evolver; and a real volume sweep down
+//! to the end of the trimer branch (`#[ignore]`d).
 //!
-//! The recording `tests/data/sweep_trimer/v_s0.1/` holds the jobs of three CLI
-//! sweeps (quarter model, theta0 = 5 deg, s12 = 0.1, levels 0-1):
-//! `trimer sweep --engine evolver --morphology trimer --param volume --from 0.2
-//! --to 0.19 --steps 2 --gaps 0.1,0,0 --max-refinements 1 --keep DIR` (its file
-//! is `v_s0.1.csv`: one cold point, two warm ones; the second warm point's
-//! level 1 aborts Newton-first in evolver and is redone grooming first), the
-//! same with `--from 0.195 --to 0.19 --steps 1 --cold` (jobs `three-2`,
-//! `three-3`, `three_L1-4`, `three_L1-5`, `three_L1_groomed-2`) and the gap
-//! sweep of `trimer_gap_sweep_restarts_warm`, plus the groomed redo of the
-//! V = 0.2 level 1 that the driver issues when that level's probe is edited
-//! to unstable (`three_L1_groomed-4`, recorded by running the edited replay
-//! with real evolver behind it). Datafiles are kept as their FNV-1a hashes.
+//! The recording `tests/data/sweep_trimer/v_s0.1/` holds the jobs of the
+//! first two points of the CLI sweep (quarter model, theta0 = 5 deg,
+//! s12 = 0.1, levels 0-1) `trimer sweep --engine evolver --morphology
+//! trimer --param volume --from 0.2 --to 0.19 --steps 2 --gaps 0.1,0,0
+//! --max-refinements 1 --keep DIR` (its file is `v_s0.1.csv`; the test
+//! sweeps run its first two points, 0.2 cold and 0.195 warm). Datafiles are
+//! kept as their FNV-1a hashes, the dumps gzipped. The fake evolver
+//! ([`common::FakeEvolver`]) answers the jobs a test scripts with these
+//! four real answers: `three` (continuation and level 0 at V = 0.2),
+//! `three_L1` (level 1 at 0.2), `three_warm` (level 0 at 0.195 from the
+//! 0.2 dump), `three_L1-2` (level 1 at 0.195).
 
 use std::path::{Path, PathBuf};
 
 use trimer::evolver::trimer::datafile::{GAP_STEP, volume_step_targets};
 use trimer::evolver::EvolverOptions;
-use trimer::evolver::runner::EvolverRunner;
+use trimer::evolver::runner::{EvolverJob, EvolverRunner, read_recorded};
 use trimer::scene::Morphology;
 use trimer::solution::EngineKind;
 use trimer::sweep::evolver::Start;
@@ -30,6 +31,7 @@ use trimer::sweep::{self, DecayKind, Direction, Format, HintStore, Param, Row, R
 
 mod common;
 use common::ContentReplay as Replay;
+use common::{FakeEvolver, Reply};
 
 fn recording() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/sweep_trimer/v_s0.1")
@@ -58,9 +60,31 @@ fn spec_for<R: EvolverRunner>(solver: &TrimerSweep<R>, from: f64, to: f64, steps
     }
 }
 
-/// The recorded warm sweep's spec (bisection tolerance as the CLI's default).
+/// The first two points of the recorded warm sweep: V = 0.2 (cold), 0.195
+/// (warm; bisection tolerance as the CLI's default).
 fn recorded_spec<R: EvolverRunner>(solver: &TrimerSweep<R>) -> SweepSpec {
-    spec_for(solver, 0.2, 0.19, 2, SweepSpec::default_tol(0.2, 0.19))
+    spec_for(solver, 0.2, 0.195, 1, SweepSpec::default_tol(0.2, 0.19))
+}
+
+/// Whether a job continues from the recorded level-0 dump at V = 0.2 (the
+/// first point's; the other level-0 dump of the recording is at 0.195).
+fn from_v02_dump(job: &EvolverJob) -> bool {
+    static DUMP: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    *DUMP.get_or_init(|| read_recorded(&recording().join("three/three_L0.dmp")).unwrap()) == job.datafile
+}
+
+/// The fake evolver's answer to job `k` of a sweep 0.2 -> 0.195 when every
+/// job succeeds: the real answer of the point the job belongs to. The first
+/// job is the cold start at 0.2; any later level-0 job (warm, with fine
+/// volume steps, or a cold retry) is at 0.195; a level-1 job (Newton-first
+/// or groomed first) belongs to the point whose level-0 dump it loads.
+fn answer(k: usize, job: &EvolverJob) -> Reply {
+    match job.name.as_str() {
+        "three" if k == 0 => Reply::Recorded("three"),
+        "three" | "three_groomed" | "three_warm" | "three_warm_fine" => Reply::Recorded("three_warm"),
+        _ if from_v02_dump(job) => Reply::Recorded("three_L1"),
+        _ => Reply::Recorded("three_L1-2"),
+    }
 }
 
 fn rows(spec: &SweepSpec, path: &Path) -> Vec<Row> {
@@ -71,20 +95,13 @@ fn names(jobs: &[trimer::evolver::runner::EvolverJob]) -> Vec<String> {
     jobs.iter().map(|j| j.name.clone()).collect()
 }
 
-/// The claimed error of a row's point (relative to its largest force), from its `warm` text.
-fn claimed(row: &Row) -> f64 {
-    row.warm.split_whitespace().find_map(|w| w.strip_prefix("err=")).unwrap().parse().unwrap()
-}
-
-/// Each point after the first restarts from the previous point's stored
-/// level-0 dump: the script takes the target volume down by the driver's
-/// Newton volume steps (`vstep`, at most 0.005 and 2 % of V) and converges level 0, then level 1
-/// is refined from it as in a cold run (at V = 0.19 its Newton-first job
-/// aborts in evolver, as recorded, and is redone grooming first). The rows
-/// are those of the recorded CLI sweep; the physics: F13 near 6 (the paper:
-/// about 6 at V = 0.2), as the volume falls the lamella thins, the pressure
-/// falls, F12 falls and F13 rises; the claimed errors are small, every point
-/// stable.
+/// The second point restarts from the first point's stored level-0 dump:
+/// the script takes the target volume down by the driver's Newton volume
+/// steps (`vstep`, at most 0.005 and 2 % of V) and converges level 0, then
+/// level 1 is refined from it as in a cold run. The rows are those of the
+/// recorded CLI sweep; the physics: F13 near 6 (the paper: about 6 at
+/// V = 0.2), as the volume falls the lamella thins, the pressure falls, F12
+/// falls and F13 rises; the claimed errors are small, every point stable.
 #[test]
 fn trimer_sweep_restarts_from_the_previous_points_dump() {
     let dir = tempfile::tempdir().unwrap();
@@ -92,18 +109,16 @@ fn trimer_sweep_restarts_from_the_previous_points_dump() {
     let mut solver = TrimerSweep::new(opts(), Replay::new(&recording()), true);
     let spec = recorded_spec(&solver);
     let s = sweep::run(&spec, &mut solver, &out).unwrap();
-    assert_eq!((s.new_rows, s.solver_calls), (3, 3));
+    assert_eq!((s.new_rows, s.solver_calls), (2, 2));
     let issued = solver.runner.issued();
-    assert_eq!(names(&issued), ["three", "three_L1", "three_warm", "three_L1", "three_warm", "three_L1", "three_L1_groomed"]);
-    assert_eq!(solver.log.iter().map(|r| r.start).collect::<Vec<_>>(), [Start::Cold, Start::Warm, Start::Warm]);
+    assert_eq!(names(&issued), ["three", "three_L1", "three_warm", "three_L1"]);
+    assert_eq!(solver.log.iter().map(|r| r.start).collect::<Vec<_>>(), [Start::Cold, Start::Warm]);
     let all = rows(&spec, &out);
     assert!(all.iter().all(|r| r.kind == RowKind::Point && r.morphology == Morphology::Trimer));
-    // each warm job loads the previous row's stored level-0 dump
-    for (row, job) in [(0, &issued[2]), (1, &issued[4])] {
-        let stored = std::fs::read_to_string(HintStore::new(&out, 0).dir().join(format!("{row}.dmp"))).unwrap();
-        assert_eq!(job.datafile, stored, "the warm job does not load row {row}'s dump");
-        assert!(all[row].warm.starts_with(&format!("dump={row}.dmp level=0 ")), "{}", all[row].warm);
-    }
+    // the warm job loads the previous row's stored level-0 dump
+    let stored = std::fs::read_to_string(HintStore::new(&out, 0).dir().join("0.dmp")).unwrap();
+    assert_eq!(issued[2].datafile, stored, "the warm job does not load row 0's dump");
+    assert!(all[0].warm.starts_with("dump=0.dmp level=0 "), "{}", all[0].warm);
     // 0.2 -> 0.195: the driver's Newton volume steps (of the quarter model's
     // volume; at most 2 % of V: 0.196, 0.195), no bare volume move, then
     // level 0 converged and dumped
@@ -115,10 +130,10 @@ fn trimer_sweep_restarts_from_the_previous_points_dump() {
     assert!(!warm_job.script.contains("body[1].target := 0"), "a volume move outside vstep");
     assert!(warm_job.script.contains("level := 0; max_cycles := 1; converge_level(); checks(); level_out(); dump \"three_L0.dmp\";"));
     assert_eq!(warm_job.outputs, ["three_L0.dmp"]);
-    // the same bytes as the CLI's recorded file after the header
+    // the same bytes as the CLI's recorded file (its column header and first two rows) after the spec line
     let cli = std::fs::read_to_string(recording().parent().unwrap().join("v_s0.1.csv")).unwrap();
     let mine = std::fs::read_to_string(&out).unwrap();
-    assert_eq!(mine.lines().skip(1).collect::<Vec<_>>(), cli.lines().skip(1).collect::<Vec<_>>());
+    assert_eq!(mine.lines().skip(1).collect::<Vec<_>>(), cli.lines().skip(1).take(3).collect::<Vec<_>>());
     // physics
     for r in &solver.log {
         let f13 = r.f13.unwrap();
@@ -133,66 +148,81 @@ fn trimer_sweep_restarts_from_the_previous_points_dump() {
     }
 }
 
-/// Warm and cold points agree. At V = 0.195 the cold run (continuation to
-/// V = 0.2, level 0, the driver's two Newton volume steps 0.196, 0.195)
-/// takes the warm path's steps in one job: the same surface to rounding
-/// (F12 3.877045 both). At V = 0.19 the cold run steps 0.2 -> 0.19 in one
-/// job, the warm path in two with level 0 converged at 0.195 in between,
-/// and level 1 of both aborted Newton-first and was groomed first:
-/// different meshes, so F12 differs by 2.3e-4 (3.852754 warm, 3.852984
-/// cold; 6e-5 relative), inside both points' claimed errors (6.2e-4, 6.6e-4
-/// of F13).
+/// A warm point whose Newton-first level 1 aborts in evolver (as recorded
+/// at V = 0.19: `free(): corrupted unsorted chunks`, signal 6) is redone
+/// from the same level-0 dump grooming first (`three_L1_groomed`), and the
+/// point is the groomed level's. Fake evolver: the warm level 1 fails, its
+/// groomed redo gets the real level-1 answer at 0.195.
 #[test]
-fn warm_and_cold_points_agree() {
+fn an_aborted_newton_first_level_is_redone_grooming_first_in_a_sweep() {
     let dir = tempfile::tempdir().unwrap();
-    let mut warm = TrimerSweep::new(opts(), Replay::new(&recording()), true);
-    let spec = recorded_spec(&warm);
-    let wpath = dir.path().join("warm.csv");
-    sweep::run(&spec, &mut warm, &wpath).unwrap();
-    let mut cold = TrimerSweep::new(opts(), Replay::new(&recording()), false);
-    let cspec = spec_for(&cold, 0.195, 0.19, 1, 0.05);
-    let cpath = dir.path().join("cold.csv");
-    sweep::run(&cspec, &mut cold, &cpath).unwrap();
-    assert_eq!(cold.log.iter().map(|r| r.start).collect::<Vec<_>>(), [Start::Cold, Start::Cold]);
-    assert!(cold.runner.issued().iter().all(|j| j.name != "three_warm"));
-    let (w, c) = (rows(&spec, &wpath), rows(&cspec, &cpath));
-    let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
-    // V = 0.195: the same path
-    for (a, b) in [(w[1].f12, c[0].f12), (w[1].f13, c[0].f13), (w[1].pressure, c[0].pressure), (w[1].energy, c[0].energy)] {
-        assert!(rel(a.unwrap(), b.unwrap()) < 1e-9, "{a:?} vs {b:?}");
-    }
-    // V = 0.19: inside the claimed errors (relative to the largest force, F13)
-    let (wr, cr) = (&w[2], &c[1]);
-    let f13 = wr.f13.unwrap();
-    for (a, b) in [(wr.f12, cr.f12), (wr.f13, cr.f13)] {
-        let d = (a.unwrap() - b.unwrap()).abs();
-        assert!(d <= claimed(wr) * f13 && d <= claimed(cr) * f13, "warm {a:?} cold {b:?}: {d:e} vs claimed {:e}, {:e}", claimed(wr), claimed(cr));
-    }
-    assert!(rel(wr.energy.unwrap(), cr.energy.unwrap()) < 1e-4 && rel(wr.pressure.unwrap(), cr.pressure.unwrap()) < 1e-3, "{wr:?} {cr:?}");
+    let fake = FakeEvolver::new(&recording(), |k, job| match job.name.as_str() {
+        "three_L1" if k == 3 => Reply::Failed("evolver was killed by signal 6 (SIGABRT)"),
+        _ => answer(k, job),
+    });
+    let mut solver = TrimerSweep::new(opts(), fake, true);
+    let spec = recorded_spec(&solver);
+    sweep::run(&spec, &mut solver, &dir.path().join("v.csv")).unwrap();
+    let issued = solver.runner.issued();
+    assert_eq!(names(&issued), ["three", "three_L1", "three_warm", "three_L1", "three_L1_groomed"]);
+    // the redo loads the level-0 dump the Newton-first job loaded
+    assert_eq!(issued[4].datafile, issued[3].datafile);
+    assert_ne!(issued[4].script, issued[3].script);
+    assert_eq!(solver.log.iter().map(|r| r.start).collect::<Vec<_>>(), [Start::Cold, Start::Warm]);
+    assert!(solver.log.iter().all(|r| r.failure.is_empty() && r.stable == Some(true)), "{:?}", solver.log);
+    // the point is the groomed level's answer: that of the real sweep
+    let mut real = TrimerSweep::new(opts(), Replay::new(&recording()), true);
+    sweep::run(&spec, &mut real, &dir.path().join("real.csv")).unwrap();
+    assert_eq!((solver.log[1].f12, solver.log[1].f13, solver.log[1].h), (real.log[1].f12, real.log[1].f13, real.log[1].h));
+    // every level 1 at 0.195 failing (Newton-first and groomed first, warm,
+    // warm with fine steps and cold): the point is a solver failure, not physics
+    let fake = FakeEvolver::new(&recording(), |k, job| match job.name.as_str() {
+        "three_L1" | "three_L1_groomed" if !from_v02_dump(job) => Reply::Failed("evolver was killed by signal 6 (SIGABRT)"),
+        _ => answer(k, job),
+    });
+    let mut solver = TrimerSweep::new(opts(), fake, true);
+    let path = dir.path().join("both.csv");
+    // no bisection: the bracket is the grid step
+    let spec = spec_for(&solver, 0.2, 0.195, 1, 0.05);
+    sweep::run(&spec, &mut solver, &path).unwrap();
+    assert_eq!(names(&solver.runner.issued())[2..], ["three_warm", "three_L1", "three_L1_groomed", "three_warm_fine", "three_L1", "three_L1_groomed", "three", "three_L1", "three_L1_groomed"]);
+    let all = rows(&spec, &path);
+    assert_eq!((all[1].kind, all[1].decay), (RowKind::Event, Some(DecayKind::SolverFailed)), "{}", all[1].reason);
+    assert!(all[1].reason.contains("grooming first"), "{}", all[1].reason);
+    assert_eq!((all[1].last_stable, all[1].first_failed), (Some(0.2), Some(0.195)));
 }
 
-/// A warm start that fails (evolver: the job is not in the recording) is
-/// retried warm with fine volume steps (not recorded either), then cold,
-/// and the point is the cold point.
+/// A warm start that fails is retried warm with fine volume steps, then
+/// cold, and the point is the cold point. Fake evolver: the two warm jobs
+/// fail, the cold retry gets the real answers at 0.195.
 #[test]
 fn a_failed_warm_start_is_retried_cold() {
     let dir = tempfile::tempdir().unwrap();
-    let mut solver = TrimerSweep::new(opts(), Replay::new(&recording()), true);
-    solver.runner.jobs.retain(|j| j.name != "three_warm");
+    let fake = FakeEvolver::new(&recording(), |k, job| match job.name.as_str() {
+        "three_warm" | "three_warm_fine" => Reply::Failed("scripted warm failure"),
+        _ => answer(k, job),
+    });
+    let mut solver = TrimerSweep::new(opts(), fake, true);
     let spec = spec_for(&solver, 0.2, 0.195, 1, 0.05);
     let path = dir.path().join("fallback.csv");
     sweep::run(&spec, &mut solver, &path).unwrap();
     assert_eq!(solver.log.iter().map(|r| r.start).collect::<Vec<_>>(), [Start::Cold, Start::WarmThenCold]);
-    assert_eq!(names(&solver.runner.issued()), ["three", "three_L1", "three_warm", "three_warm_fine", "three", "three_L1"]);
+    let issued = solver.runner.issued();
+    assert_eq!(names(&issued), ["three", "three_L1", "three_warm", "three_warm_fine", "three", "three_L1"]);
     assert!(solver.log[1].fine_volume_steps && solver.log[1].coarse_failure.is_none());
+    // the fine warm start splits each of the driver's volume steps in 4, from the same dump
+    assert_eq!(issued[3].datafile, issued[2].datafile);
+    assert_eq!(issued[3].script.matches("; vstep(").count(), 4 * issued[2].script.matches("; vstep(").count());
+    // the cold retry starts from a generated datafile, not from the hint
+    assert_ne!(issued[4].datafile, issued[2].datafile);
+    assert!(issued[4].datafile.starts_with("// trimer: three beads"), "{}", &issued[4].datafile[..80]);
     let all = rows(&spec, &path);
     assert!(all.iter().all(|r| r.kind == RowKind::Point), "{all:?}");
     assert!(solver.log[1].failure.is_empty() && solver.log[1].warm_wall_s.is_some());
-    // and it is the recorded cold point at 0.195
-    let mut cold = TrimerSweep::new(opts(), Replay::new(&recording()), false);
-    let cspec = spec_for(&cold, 0.195, 0.19, 1, 0.05);
-    sweep::run(&cspec, &mut cold, &dir.path().join("cold.csv")).unwrap();
-    assert_eq!(solver.log[1].f12, cold.log[0].f12);
+    // and it is the point of the cold answer (the real one at 0.195)
+    let mut real = TrimerSweep::new(opts(), Replay::new(&recording()), true);
+    sweep::run(&spec, &mut real, &dir.path().join("real.csv")).unwrap();
+    assert_eq!(solver.log[1].f12, real.log[1].f12);
 }
 
 /// A sweep killed after any job and rerun resumes from the last finished
@@ -250,52 +280,49 @@ fn trimer_sweep_records_failed_points_as_events() {
     assert_eq!((ev.last_stable, ev.first_failed), (Some(0.2), Some(0.195)));
     assert_eq!(solver.log.iter().map(|r| r.start).collect::<Vec<_>>(), [Start::Cold, Start::WarmThenCold]);
 
-    let mut cold = TrimerSweep::new(opts(), Replay::new(&recording()), false);
+    // warm starts off (fake evolver, every job answered)
+    let mut cold = TrimerSweep::new(opts(), FakeEvolver::new(&recording(), answer), false);
     let spec = spec_for(&cold, 0.2, 0.195, 1, 0.05);
     sweep::run(&spec, &mut cold, &dir.path().join("cold.csv")).unwrap();
     assert_eq!(cold.log.iter().map(|r| r.start).collect::<Vec<_>>(), [Start::Cold, Start::Cold]);
-    assert!(cold.runner.issued().iter().all(|j| j.name != "three_warm"));
+    assert_eq!(names(&cold.runner.issued()), ["three", "three_L1", "three", "three_L1"]);
 }
 
 /// A gap sweep restarts warm too: s12 0.1 -> 0.12 at V = 0.2 in the
 /// driver's Newton bead steps (`bstep`, eight of 0.0025: the beads moved
-/// with the mesh, then settled as a volume step is; recorded CLI sweep
-/// `--param gap --pair 12 --volume 0.2 --from 0.1 --to 0.12 --steps 1
-/// --max-refinements 1`, file `gap_s0.1_0.12.csv`, jobs `three_warm-3`,
-/// `three_L1-6`, `three_L1_groomed-3`: level 1 aborted Newton-first and was
-/// redone grooming first). Independent reference: the direct continuation
-/// to s12 = 0.12 (measured before the driver reached scenes from its
-/// anchor) gave F12 3.46401, F13 6.02531, P -5.69987; the warm point
-/// (3.46373, 6.02529, -5.70470) agrees within its claimed error. Physics:
-/// widening the 12 gap at fixed volume lowers F12 (3.90 -> 3.46) and leaves
-/// F13 near 6.03.
+/// with the mesh, then settled as a volume step is), from the first point's
+/// stored level-0 dump, with no volume step. Fake evolver: the warm job is
+/// answered with the real level-0 answer at s12 = 0.1 (what this test
+/// checks is the job the sweep issues, not the answer's physics; the
+/// physics of a warm gap step is measured by the ignored real sweeps).
 #[test]
 fn trimer_gap_sweep_restarts_warm() {
     let dir = tempfile::tempdir().unwrap();
-    let mut solver = TrimerSweep::new(opts(), Replay::new(&recording()), true);
+    let fake = FakeEvolver::new(&recording(), |k, job| match job.name.as_str() {
+        "three_warm" => Reply::Recorded("three"),
+        _ => answer(k, job),
+    });
+    let mut solver = TrimerSweep::new(opts(), fake, true);
     let spec = SweepSpec { param: Param::Gap, from: 0.1, to: 0.12, control: Some(trimer::scene::Control::Volume(0.2)), ..spec_for(&solver, 0.1, 0.12, 1, SweepSpec::default_tol(0.1, 0.12)) };
     let out = dir.path().join("gap.csv");
     sweep::run(&spec, &mut solver, &out).unwrap();
-    assert_eq!(names(&solver.runner.issued()), ["three", "three_L1", "three_warm", "three_L1", "three_L1_groomed"]);
+    let issued = solver.runner.issued();
+    assert_eq!(names(&issued), ["three", "three_L1", "three_warm", "three_L1"]);
     assert_eq!(solver.log.iter().map(|r| r.start).collect::<Vec<_>>(), [Start::Cold, Start::Warm]);
-    let warm_job = &solver.runner.issued()[2];
+    let warm_job = &issued[2];
+    let stored = std::fs::read_to_string(HintStore::new(&out, 0).dir().join("0.dmp")).unwrap();
+    assert_eq!(warm_job.datafile, stored, "the warm job does not load row 0's dump");
     assert_eq!(warm_job.script.matches("; bstep();").count(), (0.02 / GAP_STEP).round() as usize);
     assert!(!warm_job.script.contains("gstep"));
     assert_eq!(warm_job.script.matches("; vstep(").count(), 0, "the volume does not move");
-    let cli = std::fs::read_to_string(recording().parent().unwrap().join("gap_s0.1_0.12.csv")).unwrap();
-    let mine = std::fs::read_to_string(&out).unwrap();
-    assert_eq!(mine.lines().skip(1).collect::<Vec<_>>(), cli.lines().skip(1).collect::<Vec<_>>());
-    let (a, b) = (&solver.log[0], &solver.log[1]);
-    assert!((b.gaps[0] - 0.12).abs() < 1e-12 && b.stable == Some(true));
-    assert!(a.f12.unwrap() - b.f12.unwrap() > 0.3 && (b.f13.unwrap() - 6.03).abs() < 0.02, "{a:?} {b:?}");
-    let claim = b.error_estimate.unwrap() * b.f13.unwrap();
-    assert!((b.f12.unwrap() - 3.46401).abs() < claim && (b.f13.unwrap() - 6.02531).abs() < claim, "{b:?}");
-    assert!((b.pressure.unwrap() + 5.69987).abs() < 1e-2, "{b:?}");
+    let all = rows(&spec, &out);
+    assert!(all.iter().all(|r| r.kind == RowKind::Point), "{all:?}");
+    assert!((solver.log[1].gaps[0] - 0.12).abs() < 1e-12 && (solver.log[0].gaps[0] - 0.1).abs() < 1e-12);
 }
 
 /// The probe lines of a recorded level-1 log rewritten to an unstable state
 /// (Hessian index 1, lowest eigenvalue -34.66, as the Newton-first level 1
-/// measured at V = 0.12; the replay's log edit, the surface is unchanged).
+/// measured at V = 0.12; the fake evolver's log edit, the surface is unchanged).
 fn unstable_probe(log: String) -> String {
     log.lines()
         .map(|l| {
@@ -315,28 +342,54 @@ fn unstable_probe(log: String) -> String {
         .join("\n")
 }
 
-/// The recording's V = 0.2 Newton-first level 1 (`three_L1`, job 1) made
-/// unstable by the log edit of [`unstable_probe`].
-fn newton_first_saddle() -> Replay {
-    let mut replay = Replay::new(&recording());
-    replay.edit = Box::new(|k, name, log| if k == 1 && name == "three_L1" { unstable_probe(log) } else { log });
-    replay
+/// The saddle's energy excess over the groomed minimum, as measured at
+/// V = 0.12 (E -1.4608594 Newton-first against -1.4608725 groomed first).
+const SADDLE_EXCESS: f64 = 1.31e-5;
+
+/// A recorded level-1 log made the saddle's: [`unstable_probe`] and the
+/// level's energy raised by [`SADDLE_EXCESS`], so that a result built on
+/// the Newton-first level differs from one built on the groomed redo.
+fn saddle(log: String) -> String {
+    unstable_probe(log)
+        .lines()
+        .map(|l| match l.strip_prefix("TRIMER level 1 ") {
+            Some(rest) => {
+                let (e, tail) = rest.split_once(' ').unwrap();
+                format!("TRIMER level 1 {:?} {tail}", e.parse::<f64>().unwrap() + SADDLE_EXCESS)
+            }
+            None => l.to_string(),
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+/// The fake evolver's scene of the regroom tests: every job answered as in
+/// [`answer`], but the V = 0.2 Newton-first level 1 (`three_L1`, job 1)
+/// converged to a saddle ([`saddle`]); its groomed redo (`three_L1_groomed`)
+/// gets the real level-1 answer, or fails when `redo_fails`.
+fn newton_first_saddle(redo_fails: bool) -> FakeEvolver {
+    let mut fake = FakeEvolver::new(&recording(), move |k, job| match job.name.as_str() {
+        "three_L1_groomed" if redo_fails => Reply::Failed("the groomed redo is not in the recording (fake evolver)"),
+        _ => answer(k, job),
+    });
+    fake.edit = Box::new(|k, name, log| if k == 1 && name == "three_L1" { saddle(log) } else { log });
+    fake
 }
 
 /// The driver (`trimer solve`) does not trust an unstable verdict on a level
 /// converged Newton-first: `driver::three::regroom_unstable` redoes it from
 /// the previous level's dump grooming first with the probe (Newton converges
 /// to saddles too: at V = 0.12, s12 = 0.1 level 1 did, lowest eigenvalue
-/// -34.66 Newton-first against 25.57 groomed first). Here the reference
-/// scene's Newton-first level 1 is made unstable by editing its log; the
-/// groomed redo (a recorded real run, `three_L1_groomed-2`) is stable, the
-/// result is stable with the groomed level's numbers and the level says it
-/// was redone and why. Physics: the redo is the same equilibrium (forces
-/// within the claimed error of the plain run's, E within 2e-5 relative).
+/// -34.66 Newton-first against 25.57 groomed first). Here (fake evolver)
+/// the reference scene's Newton-first level 1 is a saddle ([`saddle`]); the
+/// groomed redo gets the real level-1 answer: the result is stable with the
+/// groomed level's numbers (those of the plain real run, not the saddle's
+/// energy) and the level says it was redone and why. A failed redo keeps
+/// the Newton-first level, its verdict and its energy.
 #[test]
 fn the_driver_redoes_an_unstable_newton_first_level_grooming_first() {
     let sc = trimer::Scene::three_beads(trimer::Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, 5.0, trimer::Control::Volume(0.2), Morphology::Trimer).unwrap();
-    let replay = newton_first_saddle();
+    let replay = newton_first_saddle(false);
     let sol = trimer::evolver::trimer::solve(&sc, &opts(), &replay).unwrap();
     assert_eq!(names(&replay.issued()), ["three", "three_L1", "three_L1_groomed"]);
     let d = |k: &str| sol.details.get(k).cloned().unwrap_or(serde_json::Value::Null);
@@ -352,14 +405,12 @@ fn the_driver_redoes_an_unstable_newton_first_level_grooming_first() {
     let plain_runner = Replay::new(&recording());
     let plain = trimer::evolver::trimer::solve(&sc, &opts(), &plain_runner).unwrap();
     assert_eq!(names(&plain_runner.issued()), ["three", "three_L1"]);
-    let claim = plain.error_estimate * plain.f13.unwrap();
-    assert!((sol.f12 - plain.f12).abs() < claim && (sol.f13.unwrap() - plain.f13.unwrap()).abs() < claim, "{} {:?} vs {} {:?}", sol.f12, sol.f13, plain.f12, plain.f13);
-    // (measured: E -1.9956525 groomed first vs -1.9956666 Newton-first, 7e-6 relative: the grooming moves the mesh)
-    assert!(((sol.energy - plain.energy) / plain.energy).abs() < 2e-5, "{} vs {}", sol.energy, plain.energy);
+    assert_eq!((sol.f12, sol.f13, sol.energy), (plain.f12, plain.f13, plain.energy), "the result is not the groomed level's");
     // a failed redo keeps the Newton-first level and its verdict, and says why
-    let mut broken = newton_first_saddle();
-    broken.jobs.retain(|j| j.name != "three_L1_groomed");
+    let broken = newton_first_saddle(true);
     let sol = trimer::evolver::trimer::solve(&sc, &opts(), &broken).unwrap();
+    assert_eq!(names(&broken.issued()), ["three", "three_L1", "three_L1_groomed"]);
+    assert!(sol.energy > plain.energy, "the saddle's energy is kept: {} vs {}", sol.energy, plain.energy);
     assert_eq!(sol.details.get("stable"), Some(&serde_json::json!(false)));
     let l1 = &sol.details["levels"][1];
     assert!(l1["regroom_error"].as_str().unwrap().contains("not in the recording"), "{l1}");
@@ -376,7 +427,7 @@ fn the_driver_redoes_an_unstable_newton_first_level_grooming_first() {
 #[test]
 fn an_unstable_newton_first_level_is_redone_grooming_first() {
     let dir = tempfile::tempdir().unwrap();
-    let mut solver = TrimerSweep::new(opts(), newton_first_saddle(), true);
+    let mut solver = TrimerSweep::new(opts(), newton_first_saddle(false), true);
     let spec = spec_for(&solver, 0.2, 0.195, 1, 0.05);
     let path = dir.path().join("regroom.csv");
     sweep::run(&spec, &mut solver, &path).unwrap();
@@ -388,19 +439,18 @@ fn an_unstable_newton_first_level_is_redone_grooming_first() {
     assert_eq!(r.newton_first_unstable, [-34.659763396085502]);
     assert!(r.lowest_eigenvalue.unwrap() > 20.0, "{r:?}");
     assert!(solver.log[1].newton_first_unstable.is_empty() && solver.log[1].start == Start::Warm);
-    // the groomed level 1 is the same equilibrium as the Newton-first one
+    // the point is the groomed level's (the plain real sweep's point), and
+    // the warm point after it restarts from the same level-0 dump
     let mut plain = TrimerSweep::new(opts(), Replay::new(&recording()), true);
     sweep::run(&spec, &mut plain, &dir.path().join("plain.csv")).unwrap();
     let p = &plain.log[0];
     assert!(p.newton_first_unstable.is_empty());
-    let claim = p.error_estimate.unwrap() * p.f13.unwrap();
-    assert!((r.f12.unwrap() - p.f12.unwrap()).abs() < claim && (r.f13.unwrap() - p.f13.unwrap()).abs() < claim, "{r:?} vs {p:?}");
-    assert!(((r.pressure.unwrap() - p.pressure.unwrap()) / p.pressure.unwrap()).abs() < 1e-3, "{r:?} vs {p:?}");
-    // the warm point after it is the plain sweep's (same level-0 hint)
+    assert_eq!((r.f12, r.f13, r.pressure, r.h), (p.f12, p.f13, p.pressure, p.h), "{r:?} vs {p:?}");
+    assert_eq!(solver.runner.issued()[3].datafile, plain.runner.issued()[2].datafile, "the redo changed the level-0 hint");
     assert_eq!(solver.log[1].f12, plain.log[1].f12);
 
     // both unstable: a decay event
-    let mut replay = Replay::new(&recording());
+    let mut replay = FakeEvolver::new(&recording(), answer);
     replay.edit = Box::new(|k, name, log| if (k == 1 && name == "three_L1") || name == "three_L1_groomed" { unstable_probe(log) } else { log });
     let mut solver = TrimerSweep::new(opts(), replay, true);
     let path = dir.path().join("unstable.csv");

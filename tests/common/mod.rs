@@ -1,14 +1,55 @@
 //! Test support shared by the sweep tests: a replay runner that serves
-//! recorded evolver runs by their inputs.
+//! recorded evolver runs by their inputs ([`ContentReplay`]), and a fake
+//! evolver that answers each job as the test scripts it ([`FakeEvolver`]),
+//! from the job directories of a small real recording. Files of a recording
+//! may be stored gzip-compressed (`FILE.gz`, read by
+//! [`trimer::evolver::runner::read_recorded`]).
+
+#![allow(dead_code)] // each test crate uses its own part
 
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
 use trimer::TrimerError;
-use trimer::evolver::runner::{EvolverJob, EvolverRun, EvolverRunner};
+use trimer::evolver::runner::{EvolverJob, EvolverRun, EvolverRunner, read_recorded};
 
 pub fn fnv(text: &str) -> u64 {
     text.bytes().fold(0xcbf29ce484222325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100000001b3))
+}
+
+/// The job name recorded in a job directory `NAME` or `NAME-k`.
+fn recorded_name(dir: &Path) -> String {
+    let dname = dir.file_name().unwrap().to_str().unwrap();
+    match dname.rsplit_once('-') {
+        Some((n, k)) if k.parse::<usize>().is_ok() => n.to_string(),
+        _ => dname.to_string(),
+    }
+}
+
+/// Answers `job` with what the recorded job directory `dir` holds: `log`
+/// (the recorded log, possibly edited by the caller), a recorded failure as
+/// an evolver failure, else the job's output files read from `dir`.
+fn serve(dir: &Path, job: &EvolverJob, log: String) -> trimer::Result<EvolverRun> {
+    let status = read_recorded(&dir.join(format!("{}.status", recorded_name(dir)))).unwrap();
+    let first = status.lines().next().unwrap_or("").to_string();
+    if first != "exit 0" {
+        return Err(TrimerError::EvolverFailed { job: job.name.clone(), reason: format!("recorded {first}"), log_tail: String::new() });
+    }
+    let mut files = std::collections::BTreeMap::new();
+    for o in &job.outputs {
+        let text = read_recorded(&dir.join(o)).unwrap_or_else(|e| panic!("job {}: {}: {e}", job.name, dir.join(o).display()));
+        files.insert(o.clone(), text);
+    }
+    Ok(EvolverRun { log, files, wall: std::time::Duration::ZERO })
+}
+
+fn recorded_log(dir: &Path) -> String {
+    read_recorded(&dir.join(format!("{}.log", recorded_name(dir)))).unwrap()
+}
+
+/// The crash `fail_after` simulates: the run times out.
+fn crash(job: &EvolverJob) -> TrimerError {
+    TrimerError::EvolverTimeout { job: job.name.clone(), seconds: 0.0, log_tail: "simulated crash".into() }
 }
 
 /// One recorded evolver job: its inputs (the datafile, or its FNV-1a hash
@@ -33,7 +74,6 @@ pub struct ContentReplay {
     pub edit: Box<dyn Fn(usize, &str, String) -> String>,
 }
 
-
 impl ContentReplay {
     pub fn new(dir: &Path) -> ContentReplay {
         let mut jobs = Vec::new();
@@ -42,12 +82,8 @@ impl ContentReplay {
             if !d.is_dir() {
                 continue;
             }
-            let dname = d.file_name().unwrap().to_str().unwrap().to_string();
-            let name = match dname.rsplit_once('-') {
-                Some((n, k)) if k.parse::<usize>().is_ok() => n.to_string(),
-                _ => dname.clone(),
-            };
-            let read = |ext: &str| std::fs::read_to_string(d.join(format!("{name}.{ext}"))).ok();
+            let name = recorded_name(&d);
+            let read = |ext: &str| read_recorded(&d.join(format!("{name}.{ext}"))).ok();
             jobs.push(RecordedJob {
                 datafile: read("fe"),
                 datafile_fnv: read("fe.fnv").map(|h| u64::from_str_radix(h.trim(), 16).unwrap()),
@@ -72,7 +108,7 @@ impl EvolverRunner for ContentReplay {
             issued.len() - 1
         };
         if self.fail_after.is_some_and(|n| k >= n) {
-            return Err(TrimerError::EvolverTimeout { job: job.name.clone(), seconds: 0.0, log_tail: "simulated crash".into() });
+            return Err(crash(job));
         }
         let found = self.jobs.iter().find(|r| {
             r.name == job.name
@@ -86,22 +122,72 @@ impl EvolverRunner for ContentReplay {
         let Some(r) = found else {
             return Err(TrimerError::EvolverFailed { job: job.name.clone(), reason: "the job is not in the recording".into(), log_tail: "(replay)".into() });
         };
-        let log = std::fs::read_to_string(r.dir.join(format!("{}.log", r.name))).unwrap();
-        let log = (self.edit)(k, &job.name, log);
-        // a recorded failure replays as one
-        let status = std::fs::read_to_string(r.dir.join(format!("{}.status", r.name))).unwrap();
-        let first = status.lines().next().unwrap_or("").to_string();
-        if first != "exit 0" {
-            return Err(TrimerError::EvolverFailed { job: job.name.clone(), reason: format!("recorded {first}"), log_tail: String::new() });
-        }
-        let mut files = std::collections::BTreeMap::new();
-        for o in &job.outputs {
-            files.insert(o.clone(), std::fs::read_to_string(r.dir.join(o)).unwrap());
-        }
-        Ok(EvolverRun { log, files, wall: std::time::Duration::ZERO })
+        let log = (self.edit)(k, &job.name, recorded_log(&r.dir));
+        serve(&r.dir, job, log)
     }
 
     fn version(&self) -> Option<String> {
         Some("recorded".into())
+    }
+}
+
+/// What the fake evolver answers to one job.
+pub enum Reply {
+    /// The answer recorded in this job directory of the recording (`NAME` or
+    /// `NAME-k`): its log (after `edit`), its recorded exit status, and the
+    /// job's output files as found there. The job's inputs are not looked at:
+    /// the test says which real answer stands for which job.
+    Recorded(&'static str),
+    /// evolver fails on the job (an evolver failure quoting `(fake evolver)`
+    /// as its log tail), with this reason.
+    Failed(&'static str),
+}
+
+/// A fake evolver for orchestration tests: job `k` (counted from 0) is
+/// answered with `script(k, job)`, so a test scripts a scene (which job
+/// fails, which real answer each job gets) and asserts what the driver or
+/// the sweep does with the answers. Like [`ContentReplay`] it records the
+/// issued jobs, edits logs and simulates a crash after `fail_after` jobs.
+pub struct FakeEvolver {
+    pub dir: PathBuf,
+    script: Box<dyn Fn(usize, &EvolverJob) -> Reply>,
+    pub edit: Box<dyn Fn(usize, &str, String) -> String>,
+    pub fail_after: Option<usize>,
+    issued: Mutex<Vec<EvolverJob>>,
+}
+
+impl FakeEvolver {
+    /// Answers from the job directories of the recording `dir`.
+    pub fn new(dir: &Path, script: impl Fn(usize, &EvolverJob) -> Reply + 'static) -> FakeEvolver {
+        FakeEvolver { dir: dir.to_path_buf(), script: Box::new(script), edit: Box::new(|_, _, log| log), fail_after: None, issued: Mutex::new(Vec::new()) }
+    }
+
+    pub fn issued(&self) -> Vec<EvolverJob> {
+        self.issued.lock().unwrap().clone()
+    }
+}
+
+impl EvolverRunner for FakeEvolver {
+    fn run(&self, job: &EvolverJob) -> trimer::Result<EvolverRun> {
+        let k = {
+            let mut issued = self.issued.lock().unwrap();
+            issued.push(job.clone());
+            issued.len() - 1
+        };
+        if self.fail_after.is_some_and(|n| k >= n) {
+            return Err(crash(job));
+        }
+        match (self.script)(k, job) {
+            Reply::Failed(reason) => Err(TrimerError::EvolverFailed { job: job.name.clone(), reason: reason.into(), log_tail: "(fake evolver)".into() }),
+            Reply::Recorded(d) => {
+                let dir = self.dir.join(d);
+                let log = (self.edit)(k, &job.name, recorded_log(&dir));
+                serve(&dir, job, log)
+            }
+        }
+    }
+
+    fn version(&self) -> Option<String> {
+        Some("fake".into())
     }
 }
