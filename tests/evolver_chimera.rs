@@ -273,7 +273,7 @@ fn chimera_pressure_replay() {
 #[test]
 fn caps_overlap_detects_crossed_contact_lines() {
     let (s12, v) = (CASES[0].s12, CASES[0].v);
-    let text = std::fs::read_to_string(dir(CASES[0].name).join("chimera_flow/chimera_flow.dmp")).unwrap();
+    let text = trimer::evolver::runner::read_recorded(&dir(CASES[0].name).join("chimera_flow/chimera_flow.dmp")).unwrap();
     let sc = scene(s12, v);
     let model = trimer::evolver::chimera::datafile::ChimeraModel::new(&sc).unwrap();
     let mesh = trimer::evolver::dump::parse_dump(&text).unwrap();

@@ -166,7 +166,7 @@ fn dimer_recordings_are_the_generated_jobs() {
     for (dir, job) in jobs {
         for (ext, text) in [("fe", &job.datafile), ("cmd", &job.script)] {
             let path = dir.join(&job.name).join(format!("{}.{ext}", job.name));
-            let recorded = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            let recorded = trimer::evolver::runner::read_recorded(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
             assert!(recorded == *text, "{} is not the generated job (re-record with TRIMER_RECORD=1)", path.display());
         }
     }

@@ -465,7 +465,7 @@ fn real_bridge_contact_line_and_neck_routes_converge_to_the_exact_force() {
     let mut necks = Vec::new();
     let mut vws = Vec::new();
     for level in 1..=3 {
-        let m = parse_dump(&std::fs::read_to_string(dir.join(format!("bridge_L{level}.dmp"))).unwrap()).unwrap();
+        let m = parse_dump(&trimer::evolver::runner::read_recorded(&dir.join(format!("bridge_L{level}.dmp"))).unwrap()).unwrap();
         let p = m.bodies[0].pressure.unwrap();
         let modelled = contact_edges(&m, &[(2, 1)], &beads).unwrap();
         let all = reassemble(&modelled, &[Mirror::x0(), Mirror::y0(), Mirror::z0()], &beads).unwrap();

@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 use trimer::axisym::{solve_bridge, Branch};
 use trimer::evolver::bridge::datafile::BridgeModel;
 use trimer::evolver::dump::{parse_dump, parse_results};
+use trimer::evolver::runner::read_recorded;
 use trimer::forces::{decompose, virtual_work_forces, Mirror};
 use trimer::mesh::Mesh;
 use trimer::minimizer::{evaluate, minimize, stationarity, Model, Settings, Termination};
@@ -30,7 +31,7 @@ fn cases() -> Vec<(&'static str, Scene)> {
 }
 
 fn dump(case: &str, level: u32) -> Mesh {
-    parse_dump(&std::fs::read_to_string(dir(case).join(format!("bridge_L{level}.dmp"))).unwrap()).unwrap()
+    parse_dump(&read_recorded(&dir(case).join(format!("bridge_L{level}.dmp"))).unwrap()).unwrap()
 }
 
 fn model(scene: &Scene) -> Model {
@@ -59,7 +60,7 @@ fn rel(a: f64, b: f64) -> f64 {
 fn energy_volume_and_area_of_evolver_dumps_match_evolver() {
     let mut checked = 0;
     for (case, scene) in cases() {
-        let res = parse_results(&std::fs::read_to_string(dir(case).join("bridge.log")).unwrap()).unwrap();
+        let res = parse_results(&read_recorded(&dir(case).join("bridge.log")).unwrap()).unwrap();
         let m = model(&scene);
         for level in 0..=3 {
             let e = evaluate(&dump(case, level), &m).unwrap();
@@ -120,7 +121,7 @@ fn relaxed_dir() -> PathBuf {
 
 fn relaxed(level: u32) -> (Mesh, trimer::evolver::dump::Results) {
     let d = relaxed_dir();
-    let mesh = parse_dump(&std::fs::read_to_string(d.join(format!("relaxed_L{level}.dmp"))).unwrap()).unwrap();
+    let mesh = parse_dump(&read_recorded(&d.join(format!("relaxed_L{level}.dmp"))).unwrap()).unwrap();
     let res = parse_results(&std::fs::read_to_string(d.join(format!("relax_L{level}.log"))).unwrap()).unwrap();
     (mesh, res)
 }
