@@ -265,8 +265,8 @@ fn trimer_sweep_records_failed_points_as_events() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("fail.csv");
     let mut solver = TrimerSweep::new(opts(), Replay::new(&recording()), true);
-    // the warm jobs and every cold first job but row 0's are not recorded
-    solver.runner.jobs.retain(|j| j.name != "three_warm" && !(j.name == "three" && !j.dir.ends_with("three")));
+    // the warm jobs are not recorded, nor is any cold first job but row 0's
+    solver.runner.jobs.retain(|j| j.name != "three_warm");
     // no bisection: the bracket is the grid step
     let spec = spec_for(&solver, 0.2, 0.195, 1, 0.05);
     sweep::run(&spec, &mut solver, &path).unwrap();

@@ -52,6 +52,12 @@ fn crash(job: &EvolverJob) -> TrimerError {
     TrimerError::EvolverTimeout { job: job.name.clone(), seconds: 0.0, log_tail: "simulated crash".into() }
 }
 
+/// A log edit: `(job index, job name, log) -> log`.
+pub type LogEdit = Box<dyn Fn(usize, &str, String) -> String>;
+
+/// A fake evolver's script: `(job index, job) -> reply`.
+type Script = Box<dyn Fn(usize, &EvolverJob) -> Reply>;
+
 /// One recorded evolver job: its inputs (the datafile, or its FNV-1a hash
 /// where the recording keeps only that) and its directory.
 pub struct RecordedJob {
@@ -71,7 +77,7 @@ pub struct ContentReplay {
     pub jobs: Vec<RecordedJob>,
     issued: Mutex<Vec<EvolverJob>>,
     pub fail_after: Option<usize>,
-    pub edit: Box<dyn Fn(usize, &str, String) -> String>,
+    pub edit: LogEdit,
 }
 
 impl ContentReplay {
@@ -150,8 +156,8 @@ pub enum Reply {
 /// issued jobs, edits logs and simulates a crash after `fail_after` jobs.
 pub struct FakeEvolver {
     pub dir: PathBuf,
-    script: Box<dyn Fn(usize, &EvolverJob) -> Reply>,
-    pub edit: Box<dyn Fn(usize, &str, String) -> String>,
+    script: Script,
+    pub edit: LogEdit,
     pub fail_after: Option<usize>,
     issued: Mutex<Vec<EvolverJob>>,
 }
