@@ -129,5 +129,5 @@ pub fn run(opts: &EvolverOptions) -> Result<String> {
 /// Evolver's clock at the end of the continuation (last stage line), or NaN.
 fn level_start_clock(run: &crate::evolver::trimer::ThreeRun) -> f64 {
     let res = crate::evolver::dump::parse_results(&run.log).ok();
-    res.and_then(|r| r.series("stage").last().and_then(|v| v.get(8).copied())).unwrap_or(f64::NAN)
+    res.and_then(|r| r.last::<crate::evolver::protocol::StageLine>().ok().flatten()).map_or(f64::NAN, |st| st.clock_s)
 }

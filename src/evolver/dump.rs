@@ -1,7 +1,8 @@
 //! Parsing evolver output: the labelled `TRIMER key value...` result lines a
 //! command script prints, and evolver's dump files into a [`crate::mesh::Mesh`].
 //!
-//! Result lines: a command script prints `printf "TRIMER energy %.17g\n", ...`;
+//! Result lines: a command script prints `printf "TRIMER energy %.17g\n", ...`
+//! (the typed records and their statements are in [`crate::evolver::protocol`]);
 //! every log line whose first word is `TRIMER` is `TRIMER <key> <number>...`.
 //! Echoed input (`Enter command: printf "TRIMER ..."`) never starts with the
 //! word, so it is not mistaken for a result.
@@ -23,6 +24,7 @@ use std::collections::HashMap;
 use nalgebra::Point3;
 
 use crate::error::{Result, TrimerError, log_tail};
+use crate::evolver::protocol::{ProtocolError, Record};
 use crate::mesh::{Body, Edge, Facet, Mesh, OrientedEdge, Vertex};
 
 /// Lines of the log (or dump) quoted by parse errors.
@@ -81,6 +83,47 @@ impl Results {
     /// True if at least one `TRIMER key` line was printed.
     pub fn contains(&self, key: &str) -> bool {
         self.entries.iter().any(|(k, _)| k == key)
+    }
+
+    /// A protocol error as a `Parse` error quoting this log's tail.
+    pub(crate) fn protocol_error(&self, e: ProtocolError) -> TrimerError {
+        self.missing(e.to_string())
+    }
+
+    /// Every line of record `R` (under its own key), in log order.
+    pub(crate) fn records<R: Record>(&self) -> Result<Vec<R>> {
+        self.records_keyed(R::KEY)
+    }
+
+    /// Every line of record `R` printed under `key` (numbered keys such as
+    /// `e3`, or one record printed under two keys such as `flow1`).
+    pub(crate) fn records_keyed<R: Record>(&self, key: &str) -> Result<Vec<R>> {
+        self.series(key).map(|v| R::from_values(key, v).map_err(|e| self.protocol_error(e))).collect()
+    }
+
+    /// The last line of record `R`, if any.
+    pub(crate) fn last<R: Record>(&self) -> Result<Option<R>> {
+        Ok(self.records::<R>()?.pop())
+    }
+
+    /// The first line of record `R`, if any.
+    pub(crate) fn first<R: Record>(&self) -> Result<Option<R>> {
+        Ok(self.records::<R>()?.into_iter().next())
+    }
+
+    /// The last line of record `R` printed under `key`; missing, or a nan or
+    /// infinite field (the evolution failed), is an error.
+    pub(crate) fn require_last_keyed<R: Record>(&self, key: &str) -> Result<R> {
+        let r = self.records_keyed::<R>(key)?.pop().ok_or_else(|| self.protocol_error(ProtocolError::Missing { key: key.to_string() }))?;
+        if !r.all_finite() {
+            return Err(self.protocol_error(ProtocolError::NotFinite { key: key.to_string(), values: r.values() }));
+        }
+        Ok(r)
+    }
+
+    /// The last line of record `R`; missing or non-finite is an error.
+    pub(crate) fn require_last<R: Record>(&self) -> Result<R> {
+        self.require_last_keyed(R::KEY)
     }
 
     /// All keys, in order of first appearance.

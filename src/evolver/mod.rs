@@ -12,6 +12,7 @@ pub mod bridges;
 pub mod chimera;
 pub mod dimer;
 pub mod dump;
+pub mod protocol;
 pub mod runner;
 pub mod stability;
 pub mod surface;
@@ -117,9 +118,8 @@ pub(crate) fn check_geometry(
     Ok(())
 }
 
-/// The scalar results one level of a level script prints (`templates/bridge.cmd`
-/// conventions: `energy_k`, `volume_k`, `pressure_k`, `facets_k`, `clock_k` and
-/// the convergence flags `gcap_k`, `hcap_k`), with the issues they raise.
+/// The scalar results one level of a bridge script prints
+/// ([`crate::evolver::protocol::LevelReport`]), with the issues they raise.
 pub(crate) struct LevelScalars {
     /// evolver's total energy (E - P V under a fixed pressure).
     pub total_energy: f64,
@@ -135,28 +135,21 @@ pub(crate) struct LevelScalars {
 /// Reads level `l`'s scalars; a volume drift under volume control is an error,
 /// a hit cycle cap, an unsettled hessian or an evolver warning is an issue.
 pub(crate) fn read_level_scalars(log: &str, res: &crate::evolver::dump::Results, scene: &Scene, l: u32) -> Result<LevelScalars> {
+    use crate::evolver::protocol::{LevelReport, LevelScalarSet};
     use crate::scene::Control;
-    let key = |k: &str| format!("{k}_{l}");
-    let total_energy = res.get(&key("energy"))?;
-    let volume = res.get(&key("volume"))?;
-    let pressure = res.get(&key("pressure"))?;
+    let r = LevelReport::read(res, l)?;
+    let (total_energy, volume, pressure) = (r.total_energy, r.volume, r.pressure);
     // with a fixed body pressure evolver's total energy is E - P V
     let energy = match scene.control {
         Control::Volume(_) => total_energy,
         Control::Pressure(_) => total_energy + pressure * volume,
     };
-    let facets = res.get(&key("facets"))? as usize;
-    let clock_s = res.get_opt(&key("clock"))?.unwrap_or(0.0);
     let mut issues = Vec::new();
-    if res.get(&key("gcap"))? != 0.0 {
-        issues.push(format!(
-            "level {l}: relaxation hit its cycle cap (last confirming pass changed E by {:.3e} > {:.3e})",
-            res.get(&key("gafter"))?,
-            res.get(&key("gtol"))?
-        ));
+    if r.cycle_cap {
+        issues.push(format!("level {l}: relaxation hit its cycle cap (last confirming pass changed E by {:.3e} > {:.3e})", r.g_after, r.g_tol));
     }
-    if res.get(&key("hcap"))? != 0.0 {
-        issues.push(format!("level {l}: hessian did not settle (last step changed E by {:.3e})", res.get(&key("hde"))?));
+    if r.hessian_cap {
+        issues.push(format!("level {l}: hessian did not settle (last step changed E by {:.3e})", r.hessian_de));
     }
     issues.extend(bridge::log_issues(bridge::level_log(log, l)).into_iter().map(|m| format!("level {l}: {m}")));
     if let Control::Volume(v) = scene.control {
@@ -164,5 +157,5 @@ pub(crate) fn read_level_scalars(log: &str, res: &crate::evolver::dump::Results,
             return Err(TrimerError::NotConverged { reason: format!("level {l}: volume drifted to {volume:.9e}, target {v:.9e}") });
         }
     }
-    Ok(LevelScalars { total_energy, energy, volume, pressure, facets, clock_s, issues })
+    Ok(LevelScalars { total_energy, energy, volume, pressure, facets: r.facets, clock_s: r.clock_s, issues })
 }

@@ -62,7 +62,7 @@ use std::time::Instant;
 
 use super::evolver::Start;
 use super::{Converged, DecayKind, HintStore, PointFailure, SweepSolver};
-use crate::evolver::trimer::datafile::{ModelKind, SQUEEZE_TOL, ScriptSpec, ThreeModel, continue_script, gap_step_lines, volume_step_lines, volume_step_procedures, volume_step_targets};
+use crate::evolver::trimer::datafile::{ModelKind, SQUEEZE_TOL, ScriptSpec, ThreeModel, restart_script, gap_step_lines, volume_step_lines, volume_step_procedures, volume_step_targets};
 use crate::evolver::EvolverOptions;
 use crate::evolver::trimer::{TRIMER_ANCHOR, burst_volumes, ThreeRun, ThreeSettings, continue_level, force_estimates, run_levels, run_prepared_job, run_result};
 use crate::error::{Result, TrimerError};
@@ -224,24 +224,14 @@ pub fn warm_script(scene: &Scene, model: &ThreeModel, hint: &TrimerHint, set: &T
         gap_steps: None,
         pressure_steps: None,
     };
-    // the common procedures and an (unused) refined-level block, whose level
-    // line is replaced by the warm steps and level 0
-    let base = continue_script(model, &spec, 0, 0.0, false)?;
     let copies = model.kind.copies();
-    let mut moves = volume_step_procedures(model, SQUEEZE_TOL);
+    let mut moves = volume_step_procedures(model, SQUEEZE_TOL)?;
     moves.push_str("e_level := 0;\n");
     // volume: the driver's Newton volume steps (stages 301, 302, ...)
     moves.push_str(&vstep_lines(hint.volume, volume_of(scene)?, copies, split));
     // gaps: the driver's Newton bead steps (stages 501, 502, ...)
     moves.push_str(&gap_step_lines(hint.gaps, gaps_of(scene)?, 501)?);
-    let marker = "r;\nlevel := 0; converge_refined(); checks(); level_out(); dump \"three_L0.dmp\";";
-    if base.matches(marker).count() != 1 {
-        return Err(TrimerError::invalid("warm script", "continue_script", format!("expected one `{marker}` in the generated script")));
-    }
-    Ok(base.replace(
-        marker,
-        &format!("{moves}level := 0; max_cycles := {}; converge_level(); checks(); level_out(); dump \"{}\";", set.level0_cycles, ScriptSpec::dump_name(WARM_LEVEL)),
-    ))
+    restart_script(model, &spec, &moves, set.level0_cycles)
 }
 
 /// Newton volume steps from total volume `from` to `to`: the driver's

@@ -78,21 +78,7 @@ procedure converge_level() {
 }
 
 procedure report_level(integer lev) {
-  printf "TRIMER energy_%g %.17g\n", lev, images*total_energy;
-  printf "TRIMER volume_%g %.17g\n", lev, images*body[1].volume;
-  printf "TRIMER pressure_%g %.17g\n", lev, body[1].pressure;
-  printf "TRIMER area_%g %.17g\n", lev, images*total_area;
-  printf "TRIMER facets_%g %g\n", lev, facet_count;
-  printf "TRIMER vertices_%g %g\n", lev, vertex_count;
-  printf "TRIMER cycles_%g %g\n", lev, cycles;
-  printf "TRIMER gcap_%g %g\n", lev, gcap;
-  printf "TRIMER hsteps_%g %g\n", lev, hsteps;
-  printf "TRIMER hcap_%g %g\n", lev, hcap;
-  printf "TRIMER hde_%g %.6g\n", lev, images*hde;
-  printf "TRIMER gafter_%g %.6g\n", lev, images*gafter;
-  printf "TRIMER gtol_%g %.6g\n", lev, images*gtol_abs;
-  printf "TRIMER clock_%g %.6g\n", lev, clock;
-}
+{{report_level}}}
 
 printf "TRIMER start_energy %.17g\n", images*total_energy;
 printf "TRIMER start_volume %.17g\n", images*body[1].volume;

@@ -13,10 +13,10 @@
 // seam1 ...` (as above), its dump, the guards released and its probe.
 kk := 0; sepmin := 0; sdd := 0; leg := 0;
 procedure seam_out() {
-  foreach vertex vv where on_constraint 1 and on_constraint 2 do printf "TRIMER seam %d %.17g %.17g\n", vv.id, vv.y, vv.z;
+  foreach vertex vv where on_constraint 1 and on_constraint 2 do {{print_seam}};
 }
 procedure stage_seam_out() {
-  foreach vertex vv where on_constraint 1 and on_constraint 2 do printf "TRIMER stage_seam %d %d %.17g %.17g\n", stage, vv.id, vv.y, vv.z;
+  foreach vertex vv where on_constraint 1 and on_constraint 2 do {{print_stage_seam}};
 }
 procedure capsep() {
   sepmin := 1e9;
@@ -30,15 +30,15 @@ procedure capsep() {
 procedure flow_blocks(integer nb) {
   for (kk := 0; kk < nb; kk++) {
     relax(10); checks(); capsep();
-    printf "TRIMER flow %.17g %.17g %.17g %d %.17g %d\n", images*total_energy, body[1].pressure, minclear, ghits, sepmin, leg;
+    {{print_flow}};
     seam_out();
   };
 }
 procedure flow1_blocks(integer nb) {
   for (kk := 0; kk < nb; kk++) {
     relax(10); checks(); capsep();
-    printf "TRIMER flow1 %.17g %.17g %.17g %d %.17g %d\n", images*total_energy, body[1].pressure, minclear, ghits, sepmin, leg;
-    foreach vertex vv where on_constraint 1 and on_constraint 2 do printf "TRIMER seam1 %d %.17g %.17g\n", vv.id, vv.y, vv.z;
+    {{print_flow1}};
+    foreach vertex vv where on_constraint 1 and on_constraint 2 do {{print_seam1}};
   };
 }
 {{stages}}

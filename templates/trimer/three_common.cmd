@@ -24,12 +24,12 @@ procedure checks() {
 }
 
 procedure report() {
-  printf "TRIMER stage %d %.17g %.17g %.17g %.17g %.17g %.17g %d %.3f\n", stage, acos(ctheta)*180/pi, images*total_energy, images*body[1].volume, body[1].pressure, minclear, minpole, facet_count, clock;
+  {{print_stage}};
 }
 
 procedure stagecheck() {
   if minclear < -1e-3 or minpole < 0.05 or abs(body[1].volume - body[1].target) > 1e-4*abs(body[1].target) then {
-    printf "TRIMER fail %d %.17g %.17g %.17g\n", stage, minclear, minpole, images*body[1].volume;
+    {{print_fail}};
     quit 0;
   };
 }
@@ -104,7 +104,7 @@ procedure converge_level() {
 }
 
 procedure level_out() {
-  printf "TRIMER level %d %.17g %.17g %.17g %.17g %.17g %d %d %.6g %.6g %d %d %d %.3f\n", level, images*total_energy, images*body[1].volume, body[1].pressure, minclear, minpole, facet_count, hsteps, images*hde, images*gafter, cycles, conv, ghits, clock;
+  {{print_level}};
 }
 
 // Moves the beads by (m1x, 0), (m2x, 0), (m3x, m3y) and the mesh with them:

@@ -5,7 +5,7 @@
 // y3: bead 3 moved by +dy, +2dy along y (one-sided, s13 = s23 = 0 would overlap).
 {{common}}
 {{unset_guards}}newton();
-printf "TRIMER e0 %.17g %.6g\n", images*total_energy, images*hde;
+{{print_e0}};
 {{moves}}
 printf "TRIMER done 1\n";
 quit 0

@@ -24,6 +24,7 @@ use crate::evolver::surface::{header, plane_constraint, sphere_constraint, write
 use crate::error::{Result, TrimerError};
 use crate::scene::{Control, Scene};
 use crate::evolver::template::{fill, fmt_num, Values};
+use crate::evolver::protocol::{LevelScalarSet, LevelReport};
 
 const FE_TEMPLATE: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/templates/bridge/bridge.fe"));
 const CMD_TEMPLATE: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/templates/bridge/bridge.cmd"));
@@ -659,7 +660,8 @@ pub fn script(s: &ScriptSettings) -> Result<String> {
         .set("max_hessian", s.max_hessian.to_string())
         .num("images", s.images)
         .set("procedures", s.procedures.clone())
-        .set("newton_prelude", s.newton_prelude.clone());
+        .set("newton_prelude", s.newton_prelude.clone())
+        .set("report_level", LevelReport::printf_lines("  ", "lev"));
     fill("bridge.cmd", CMD_TEMPLATE, &v)
 }
 

@@ -27,7 +27,7 @@ use nalgebra::{Point3, Vector3};
 use crate::evolver::bridge::datafile::{PatchSpec, Placement, Toroid, toroid_patch};
 use crate::evolver::trimer::datafile::{
     CON_PLANE_X, CON_PLANE_Z, Cap, DatafileSpec, ModelKind, ScriptSpec, StartMesh, StartVertex, ThreeModel, TrimerStart, check_start, con_guard,
-    continuation, datafile, script, trimer_start,
+    continuation, datafile, script_head, stage_lines, trimer_start,
 };
 use crate::evolver::bridges::datafile::cap_content;
 use crate::evolver::surface::SurfaceBuilder;
@@ -35,6 +35,7 @@ use crate::axisym::{Branch, solve_bridge};
 use crate::error::{Result, TrimerError};
 use crate::scene::{Control, Morphology, Scene};
 use crate::evolver::template::{Values, fill, fmt_num};
+use crate::evolver::protocol::{ChimeraFlowLine, ChimeraSeamLine, Record, StageSeamLine};
 
 const FLOW_TEMPLATE: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/templates/chimera/chimera_flow.cmd"));
 
@@ -424,16 +425,10 @@ pub fn files(scene: &Scene, model: &ChimeraModel, set: &ChimeraSettings, probe: 
         gap_steps: None,
         pressure_steps: None,
     };
-    let full = script(&model.three, &sspec)?;
-    // The generated stages start at `stage := 1; ...` and the levels at
-    // `level := 0; ...`: the stages get a seam print, the flow replaces the levels.
-    let missing = |what: &str| TrimerError::NoSolution(format!("chimera script: no {what} section in the generated three-bead script"));
-    let first = full.find("\nstage := 1;").ok_or_else(|| missing("stage"))?;
-    let cut = full.find("\nlevel := 0;").ok_or_else(|| missing("level"))?;
-    let stages: String = full[first + 1..=cut]
-        .lines()
-        .map(|l| if l.starts_with("stage := ") { format!("{} stage_seam_out();\n", l) } else { format!("{l}\n") })
-        .collect();
+    // The three-bead script's head and continuation stages, each stage
+    // followed by a seam print; the flow takes the place of the levels.
+    let head = script_head(&model.three, &sspec)?;
+    let stages = format!("{}\n", stage_lines(&sspec, " stage_seam_out();"));
     let mut release = String::new();
     for el in ["vertex", "edge", "facet"] {
         for i in 0..3 {
@@ -480,9 +475,14 @@ pub fn files(scene: &Scene, model: &ChimeraModel, set: &ChimeraSettings, probe: 
         .set("dump", FLOW_DUMP)
         .set("release_guards", release)
         .set("stages", stages)
-        .set("probe", probe);
+        .set("probe", probe)
+        .set("print_seam", ChimeraSeamLine::printf().to_string())
+        .set("print_seam1", ChimeraSeamLine::printf().key("seam1").to_string())
+        .set("print_stage_seam", StageSeamLine::printf().to_string())
+        .set("print_flow", ChimeraFlowLine::printf().to_string())
+        .set("print_flow1", ChimeraFlowLine::printf().key("flow1").to_string());
     let flow = fill("chimera_flow.cmd", FLOW_TEMPLATE, &vals)?;
-    let script = format!("{}{}", &full[..=first], flow);
+    let script = format!("{head}{flow}");
     Ok(ChimeraFiles { start, datafile: fe, script })
 }
 

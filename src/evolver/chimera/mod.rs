@@ -18,6 +18,7 @@ use crate::evolver::EvolverOptions;
 use crate::evolver::trimer::{analyse_level, stage_records, LevelAnalysis, StageRecord};
 use crate::evolver::chimera::datafile::{component_volumes, files, split_at_pressure, ChimeraModel, ChimeraSettings, StartSplit, CON_GAP_CAP, FLOW_DUMP, L1_DUMP};
 use crate::evolver::dump::{parse_dump, parse_results};
+use crate::evolver::protocol::{ChimeraFlowLine, ChimeraSeamLine, FailLine, ProtocolError, Record, StageSeamLine};
 use crate::error::{log_tail, Result, TrimerError};
 use crate::forces::{bead_forces, contact_edges, reassemble, virtual_work_forces, Mirror};
 use crate::evolver::runner::{EvolverJob, EvolverRunner};
@@ -214,14 +215,16 @@ pub fn caps_overlap(mesh: &crate::mesh::Mesh, model: &ChimeraModel) -> Result<bo
         || points(CON_DIMER_CAP2).into_iter().any(|q| inside(&gap_loop, model.gap_cap.pole, q)))
 }
 
-/// One flow block as printed: `flow` numbers and the mirror-corner vertices.
+/// One flow block as printed: its `flow` record and the mirror-corner vertices (id, y).
 struct Block {
-    nums: Vec<f64>,
+    flow: ChimeraFlowLine,
     seam: Vec<(usize, f64)>,
 }
 
-/// The flow blocks printed under `flow_key`, each followed by its `seam_key` lines.
-fn blocks_of(log: &str, flow_key: &str, seam_key: &str) -> Vec<Block> {
+/// The flow blocks printed under `flow_key`, each followed by its `seam_key`
+/// lines (log order pairs them); a malformed record is a `Parse` error.
+fn blocks_of(log: &str, flow_key: &str, seam_key: &str) -> Result<Vec<Block>> {
+    let bad = |e: ProtocolError| TrimerError::Parse { what: e.to_string(), log_tail: log_tail(log, 20) };
     let mut blocks: Vec<Block> = Vec::new();
     for line in log.lines() {
         let mut w = line.split_whitespace();
@@ -229,16 +232,16 @@ fn blocks_of(log: &str, flow_key: &str, seam_key: &str) -> Vec<Block> {
             continue;
         }
         let key = w.next().unwrap_or("");
-        let nums: Vec<f64> = w.filter_map(|x| x.parse().ok()).collect();
-        if key == flow_key && nums.len() >= 6 {
-            blocks.push(Block { nums, seam: Vec::new() });
-        } else if key == seam_key && nums.len() >= 2 {
+        if key == flow_key {
+            blocks.push(Block { flow: ChimeraFlowLine::parse_line(flow_key, line).map_err(bad)?, seam: Vec::new() });
+        } else if key == seam_key {
+            let v = ChimeraSeamLine::parse_line(seam_key, line).map_err(bad)?;
             if let Some(b) = blocks.last_mut() {
-                b.seam.push((nums[0] as usize, nums[1]));
+                b.seam.push((v.id, v.y));
             }
         }
     }
-    blocks
+    Ok(blocks)
 }
 
 /// Runs a chimera scene at level 0: continuation, `set.blocks` flow blocks
@@ -321,22 +324,20 @@ pub fn chimera_levels(scene: &Scene, opts: &EvolverOptions, set: &ChimeraSetting
     let (model, split, job, probes) = chimera_job(scene, opts, set)?;
     let run = runner.run(&job)?;
     let res = parse_results(&run.log)?;
-    let stages = stage_records(&res);
-    if let Some(fl) = res.series("fail").next() {
+    let stages = stage_records(&res)?;
+    if let Some(fl) = res.first::<FailLine>()? {
         return Err(TrimerError::NotConverged {
-            reason: format!("chimera continuation stage {} failed its geometry checks (min clearance {:.3e}, min 1+p.u {:.3e}); stages: {stages:?}", fl[0], fl.get(1).copied().unwrap_or(f64::NAN), fl.get(2).copied().unwrap_or(f64::NAN)),
+            reason: format!("chimera continuation stage {} failed its geometry checks (min clearance {:.3e}, min 1+p.u {:.3e}); stages: {stages:?}", fl.stage, fl.min_clearance, fl.min_pole),
         });
     }
     // The dimer's meniscus is the mirror-corner vertex with the largest y
     // after the first stage (the gap neck's are at +-r, well below it then),
     // followed by its id (evolver keeps ids through refinement).
     let mut stage_seam: Vec<(usize, usize, f64)> = Vec::new();
-    for v in res.series("stage_seam") {
-        if v.len() >= 3 {
-            stage_seam.push((v[0] as usize, v[1] as usize, v[2]));
-        }
+    for v in res.records::<StageSeamLine>()? {
+        stage_seam.push((v.stage as usize, v.id, v.y));
     }
-    let blocks0 = blocks_of(&run.log, "flow", "seam");
+    let blocks0 = blocks_of(&run.log, "flow", "seam")?;
     let first_corners: Vec<(usize, f64)> = match stage_seam.first() {
         Some(&(k, _, _)) => stage_seam.iter().filter(|s| s.0 == k).map(|s| (s.1, s.2)).collect(),
         None => blocks0.first().map(|b| b.seam.clone()).unwrap_or_default(),
@@ -354,13 +355,13 @@ pub fn chimera_levels(scene: &Scene, opts: &EvolverOptions, set: &ChimeraSetting
     let v_last = set.volume_steps.last().map(|s| s.0);
     let mut plan = vec![(0u32, blocks0, expected0, FLOW_DUMP)];
     if let Some(nb) = set.l1_blocks {
-        plan.push((1, blocks_of(&run.log, "flow1", "seam1"), nb as usize, L1_DUMP));
+        plan.push((1, blocks_of(&run.log, "flow1", "seam1")?, nb as usize, L1_DUMP));
     }
     let mut levels = Vec::new();
     for (k, (level, blocks, expected, dump_name)) in plan.into_iter().enumerate() {
         let mut track = Vec::new();
         for (i, b) in blocks.iter().enumerate() {
-            let t = track_of(&b.seam, dimer_id, b.nums[4], b.nums[5] as usize).ok_or_else(|| TrimerError::Parse {
+            let t = track_of(&b.seam, dimer_id, b.flow.cap_separation, b.flow.leg as usize).ok_or_else(|| TrimerError::Parse {
                 what: format!(
                     "chimera flow level {level} block {}: mirror-corner vertices {:?}, expected 3 with the dimer's (id {dimer_id}) among them",
                     i + 1,
@@ -370,9 +371,9 @@ pub fn chimera_levels(scene: &Scene, opts: &EvolverOptions, set: &ChimeraSetting
             })?;
             track.push(t);
         }
-        let energy: Vec<f64> = blocks.iter().map(|b| b.nums[0]).collect();
-        let pressure: Vec<f64> = blocks.iter().map(|b| b.nums[1]).collect();
-        let guard_hits: Vec<usize> = blocks.iter().map(|b| b.nums[3] as usize).collect();
+        let energy: Vec<f64> = blocks.iter().map(|b| b.flow.energy).collect();
+        let pressure: Vec<f64> = blocks.iter().map(|b| b.flow.pressure).collect();
+        let guard_hits: Vec<usize> = blocks.iter().map(|b| b.flow.guard_hits).collect();
         if track.len() != expected {
             return Err(TrimerError::Parse { what: format!("chimera flow level {level}: {} blocks reported, {expected} run", track.len()), log_tail: log_tail(&run.log, 20) });
         }

@@ -22,6 +22,7 @@ use crate::evolver::trimer::{
 };
 use crate::evolver::trimer::datafile::ThreeModel;
 use crate::evolver::dump::parse_results;
+use crate::evolver::protocol::{DimerFlowLine, DimerLevelLine, DimerSeamLine, FailLine, NewtonFailLine};
 use crate::error::{Result, TrimerError};
 use crate::evolver::runner::{EvolverJob, EvolverRunner};
 use crate::scene::{Control, Morphology, Scene};
@@ -335,13 +336,13 @@ pub fn dimer_flow(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, blo
     let (model, ej, probes) = flow_job(scene, opts, set, blocks, newton_to)?;
     let run = runner.run(&ej)?;
     let res = parse_results(&run.log)?;
-    let stages = stage_records(&res);
-    if res.series("fail").next().is_some() {
+    let stages = stage_records(&res)?;
+    if res.first::<FailLine>()?.is_some() {
         return Err(TrimerError::NotConverged { reason: format!("dimer continuation failed its geometry checks; stages: {stages:?}") });
     }
     let probe_of = |p: &crate::evolver::stability::Probe| parse(&run.log, p).map_err(|e| e.to_string()).and_then(|v| v.into_iter().next().ok_or_else(|| "no probe block".to_string()));
-    let seam_y: Vec<f64> = res.series("seam").filter_map(|v| v.first().copied()).collect();
-    let flow: Vec<&[f64]> = res.series("flow").collect();
+    let seam_y: Vec<f64> = res.records::<DimerSeamLine>()?.iter().map(|s| s.y).collect();
+    let flow = res.records::<DimerFlowLine>()?;
     if seam_y.len() != blocks as usize || flow.len() != blocks as usize || blocks < 2 {
         return Err(TrimerError::Parse {
             what: format!("dimer flow: {} seam and {} flow lines for {blocks} blocks", seam_y.len(), flow.len()),
@@ -349,7 +350,7 @@ pub fn dimer_flow(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, blo
         });
     }
     let (d, outcome) = classify_flow(scene, &seam_y);
-    let p_last = flow.last().map(|v| v[1]).unwrap_or(f64::NAN);
+    let p_last = flow.last().map_or(f64::NAN, |b| b.pressure);
     let analysis = analyse_level(&model, scene.theta0(), p_last, run.file(DIMER_DUMP)?)?;
     let flow_level = DimerLevel {
         level: 0,
@@ -357,45 +358,41 @@ pub fn dimer_flow(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, blo
         analysis,
         seam_y,
         d,
-        energy: flow.iter().map(|v| v[0]).collect(),
-        pressure: flow.iter().map(|v| v[1]).collect(),
-        guard_hits: flow.iter().map(|v| v.get(3).copied().unwrap_or(0.0) as usize).collect(),
+        energy: flow.iter().map(|b| b.energy).collect(),
+        pressure: flow.iter().map(|b| b.pressure).collect(),
+        guard_hits: flow.iter().map(|b| b.guard_hits).collect(),
         outcome,
         stability: probe_of(&probes[0]),
     };
     let mut newton = Vec::new();
-    for v in res.series("dlevel") {
-        if v.len() < 16 {
-            return Err(TrimerError::Parse { what: format!("dimer Newton level: short `dlevel` line ({} values)", v.len()), log_tail: crate::error::log_tail(&run.log, 20) });
-        }
-        let level = v[0] as u32;
-        let hcap = v[12] != 0.0;
-        if hcap {
+    for v in res.records::<DimerLevelLine>()? {
+        let level = v.level;
+        if v.hcap {
             continue;
         }
         let probe = probes.get(1 + level as usize).ok_or_else(|| TrimerError::Parse { what: format!("dimer Newton level {level} beyond the job's levels"), log_tail: String::new() })?;
-        let analysis = analyse_level(&model, scene.theta0(), v[3], run.file(&newton_dump(level))?)?;
+        let analysis = analyse_level(&model, scene.theta0(), v.pressure, run.file(&newton_dump(level))?)?;
         newton.push(NewtonLevel {
             level,
-            energy: v[1],
-            volume: v[2],
-            pressure: v[3],
-            min_clearance: v[4],
-            first_steps: v[6] as u32,
-            last_steps: v[7] as u32,
-            last_de: v[8],
-            confirm_de: v[9],
-            cycles: v[10] as u32,
-            confirmed: v[11] != 0.0,
-            newton_met_tol: !hcap,
-            merges: v[13] as u32,
-            neck_z: v[14],
-            clock: v[15],
+            energy: v.energy,
+            volume: v.volume,
+            pressure: v.pressure,
+            min_clearance: v.min_clearance,
+            first_steps: v.first_steps,
+            last_steps: v.last_steps,
+            last_de: v.last_de,
+            confirm_de: v.confirm_de,
+            cycles: v.cycles,
+            confirmed: v.confirmed,
+            newton_met_tol: !v.hcap,
+            merges: v.merges,
+            neck_z: v.neck_z,
+            clock: v.clock_s,
             stability: probe_of(probe),
             analysis,
         });
     }
-    let newton_failed_at = res.series("newton_fail").next().and_then(|v| v.first()).map(|l| *l as u32);
+    let newton_failed_at = res.first::<NewtonFailLine>()?.map(|f| f.level);
     Ok(DimerFlow { levels: vec![flow_level], newton, newton_failed_at, model })
 }
 

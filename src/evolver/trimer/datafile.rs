@@ -24,9 +24,11 @@ use crate::error::{Result, TrimerError};
 use crate::scene::{Bead, Morphology, Scene};
 use crate::evolver::surface::{COS_THETA_PARAM, SphereConstraint, header, plane_constraint, sphere_constraint};
 use crate::evolver::template::{Values, fill, fmt_num};
+use crate::evolver::protocol::{BurstLine, EnergyMoveLine, EnergyStartLine, FailLine, LevelLine, Record, StageLine, StepLine};
 
 const FE_TEMPLATE: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/templates/trimer/three.fe"));
 const CMD_TEMPLATE: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/templates/trimer/three.cmd"));
+const HEAD_TEMPLATE: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/templates/trimer/three_head.cmd"));
 const ENERGY_TEMPLATE: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/templates/trimer/three_energy.cmd"));
 const COMMON_TEMPLATE: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/templates/trimer/three_common.cmd"));
 
@@ -705,6 +707,8 @@ pub struct Stage {
     pub theta0_deg: f64,
     /// Target of the modelled part (volume control) or the pressure.
     pub control: f64,
+    /// Refine the mesh once before this stage (`r;` on the line before it).
+    pub refine_first: bool,
 }
 
 /// Script settings.
@@ -820,7 +824,10 @@ fn common(model: &ThreeModel, g_block: u32, h_tol: f64, max_hessian: u32, max_cy
         .set("max_cycles", max_cycles.to_string())
         .set("checks", checks)
         .set("move_contacts", move_contacts)
-        .set("free_where", free_where);
+        .set("free_where", free_where)
+        .set("print_stage", StageLine::printf().to_string())
+        .set("print_fail", FailLine::printf().to_string())
+        .set("print_level", LevelLine::printf().to_string());
     fill("three_common.cmd", COMMON_TEMPLATE, &vals)
 }
 
@@ -839,8 +846,9 @@ pub const ASYM_PRE_NEWTON_BLOCKS: u32 = 40;
 /// Facet area below which the pre-Newton `w` weeds (ears on the mirror).
 pub const EAR_WEED_AREA: f64 = 1e-5;
 
-/// The evolver command script (`.cmd`) of the continuation and refinement.
-pub fn script(model: &ThreeModel, spec: &ScriptSpec) -> Result<String> {
+/// The continuation stages of `spec`, one line each (`stage := k; ...`),
+/// `after` appended to each stage's commands (the chimera prints its seam).
+pub fn stage_lines(spec: &ScriptSpec, after: &str) -> String {
     let mut stages = String::new();
     for (k, st) in spec.stages.iter().enumerate() {
         let set_control = if spec.pressure_control {
@@ -849,13 +857,30 @@ pub fn script(model: &ThreeModel, spec: &ScriptSpec) -> Result<String> {
             format!("body[1].target := {};", num(st.control))
         };
         stages.push_str(&format!(
-            "stage := {}; ctheta := {}; {} recalc; relax({}); checks(); report(); stagecheck();\n",
+            "{}stage := {}; ctheta := {}; {} recalc; relax({}); checks(); report(); stagecheck();{after}\n",
+            if st.refine_first { "r;\n" } else { "" },
             k + 1,
             num(st.theta0_deg.to_radians().cos()),
             set_control,
             spec.stage_blocks
         ));
     }
+    stages
+}
+
+/// The start of every three-bead script (`templates/trimer/three_head.cmd`):
+/// the common procedures and `spec.pre_refine` refinements, up to the
+/// continuation stages.
+pub fn script_head(model: &ThreeModel, spec: &ScriptSpec) -> Result<String> {
+    let mut vals = Values::new();
+    vals.set("common", common(model, spec.g_block, spec.h_tol, spec.max_hessian, spec.max_cycles, spec.guards)?)
+        .set("pre", "r;\n".repeat(spec.pre_refine as usize));
+    fill("three_head.cmd", HEAD_TEMPLATE, &vals)
+}
+
+/// The evolver command script (`.cmd`) of the continuation and refinement.
+pub fn script(model: &ThreeModel, spec: &ScriptSpec) -> Result<String> {
+    let mut stages = stage_lines(spec, "");
     let mut levels = String::new();
     if spec.pre_newton_blocks > 0 {
         levels.push_str(&format!("relax({}); w {};\n", spec.pre_newton_blocks, num(EAR_WEED_AREA)));
@@ -867,7 +892,7 @@ pub fn script(model: &ThreeModel, spec: &ScriptSpec) -> Result<String> {
     // of level 1 end in evolver's ERROR 2552 (hessian setup) after failing
     // to project onto the guard. The level checks report any vertex inside a bead.
     let steps = if spec.volume_steps.is_some() || spec.gap_steps.is_some() || spec.pressure_steps.is_some() {
-        levels.push_str(&volume_step_procedures(model, SQUEEZE_TOL));
+        levels.push_str(&volume_step_procedures(model, SQUEEZE_TOL)?);
         let mut st = String::from("\n");
         if let Some((from, to)) = spec.volume_steps {
             st.push_str(&volume_step_lines(from, to, model.kind.copies()));
@@ -890,7 +915,7 @@ pub fn script(model: &ThreeModel, spec: &ScriptSpec) -> Result<String> {
         ScriptSpec::dump_name(0)
     ));
     if spec.levels > 0 {
-        levels.push_str(&refined_levels(1..=spec.levels, spec.max_cycles, spec.pressure_target.is_some() || spec.pressure_steps.is_some() || spec.pressure_control));
+        levels.push_str(&refined_levels(1..=spec.levels, spec.max_cycles, spec.pressure_target.is_some() || spec.pressure_steps.is_some() || spec.pressure_control)?);
     }
     if let Some(p) = &spec.stability {
         levels.push_str(&stability_lines(p)?);
@@ -913,10 +938,7 @@ set body[1] pressure ptarget; recalc; relax({}); checks(); stage := 200; report(
         ));
     }
     let mut vals = Values::new();
-    vals.set("common", common(model, spec.g_block, spec.h_tol, spec.max_hessian, spec.max_cycles, spec.guards)?)
-        .set("pre", "r;\n".repeat(spec.pre_refine as usize))
-        .set("stages", stages)
-        .set("levels", levels);
+    vals.set("head", script_head(model, spec)?).set("stages", stages).set("levels", levels);
     fill("three.cmd", CMD_TEMPLATE, &vals)
 }
 
@@ -926,38 +948,34 @@ set body[1] pressure ptarget; recalc; relax({}); checks(); stage := 200; report(
 /// 60 g steps, 8.8 s of level 1's 14 s, measured). The bar (a confirming g
 /// block plus Newton changes E by < max(1e-9 |E|, 1e-2 |E - E_prev|)) is the
 /// same; later cycles groom first as before. In pressure control every cycle
-/// grooms first (`GROOM_FIRST`): Newton on the freshly refined fixed-pressure
+/// grooms first: Newton on the freshly refined fixed-pressure
 /// surface met an indefinite Hessian (index 166) at level 1 and evolver
 /// aborted (measured on the reference scene at its level-1 pressure).
-const CONVERGE_REFINED: &str = "procedure converge_refined() {
-  cycles := 0;
-  conv := 0;
-  while (cycles < max_cycles) and (conv == 0) do {
-    if cycles > 0 then relax(2);
-    newton();
-    e_newton := total_energy;
-    g g_block;
-    newton();
-    gafter := abs(total_energy - e_newton);
-    gtol_abs := maximum(1e-9*abs(total_energy), 1e-2*abs(total_energy - e_level));
-    if (gafter <= gtol_abs) and (hcap == 0) then conv := 1;
-    cycles := cycles + 1;
-  };
-  e_level := total_energy;
-}
-";
+/// (`templates/trimer/converge_refined.cmd`; `{{first_cycle_groom}}` is the
+/// first-cycle grooming line.)
+const CONVERGE_REFINED_TEMPLATE: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/templates/trimer/converge_refined.cmd"));
 
-/// The first-cycle line of [`CONVERGE_REFINED`] in pressure control.
-const GROOM_FIRST: &str = "    relax(2);";
-
-/// Refine, converge, check, print and dump each level of `range`.
-fn refined_levels(range: std::ops::RangeInclusive<u32>, max_cycles: u32, groom_first: bool) -> String {
-    let procedure = if groom_first { CONVERGE_REFINED.replace("    if cycles > 0 then relax(2);", GROOM_FIRST) } else { CONVERGE_REFINED.to_string() };
-    let mut s = format!("{procedure}max_cycles := {max_cycles};\n");
+/// Refine, converge, check, print and dump each level of `range`;
+/// `groom_first` grooms before the first Newton too (pressure control).
+fn refined_levels(range: std::ops::RangeInclusive<u32>, max_cycles: u32, groom_first: bool) -> Result<String> {
+    let mut s = converge_refined_procedure(groom_first)?;
+    s.push_str(&format!("max_cycles := {max_cycles};\n"));
     for l in range {
-        s.push_str(&format!("r;\nlevel := {l}; converge_refined(); checks(); level_out(); dump \"{}\";\n", ScriptSpec::dump_name(l)));
+        s.push_str(&refined_level_line(l));
     }
-    s
+    Ok(s)
+}
+
+/// The `converge_refined()` procedure of `templates/trimer/converge_refined.cmd`.
+fn converge_refined_procedure(groom_first: bool) -> Result<String> {
+    let mut vals = Values::new();
+    vals.set("first_cycle_groom", if groom_first { "relax(2);" } else { "if cycles > 0 then relax(2);" });
+    fill("converge_refined.cmd", CONVERGE_REFINED_TEMPLATE, &vals)
+}
+
+/// One refined level: refine, converge, check, print, dump.
+fn refined_level_line(l: u32) -> String {
+    format!("r;\nlevel := {l}; converge_refined(); checks(); level_out(); dump \"{}\";\n", ScriptSpec::dump_name(l))
 }
 
 /// The stability probe after the last level (special normal as Newton set it).
@@ -973,15 +991,31 @@ fn stability_lines(p: &crate::evolver::stability::Probe) -> Result<String> {
 /// makes the first cycle groom before Newton (always so in pressure control).
 pub fn continue_script(model: &ThreeModel, spec: &ScriptSpec, level: u32, e_prev_part: f64, groom_first: bool) -> Result<String> {
     let mut levels = format!("e_level := {};\n", num(e_prev_part));
-    levels.push_str(&refined_levels(level..=level, spec.max_cycles, groom_first || spec.pressure_target.is_some() || spec.pressure_control));
+    levels.push_str(&refined_levels(level..=level, spec.max_cycles, groom_first || spec.pressure_target.is_some() || spec.pressure_control)?);
     if let Some(p) = &spec.stability {
         levels.push_str(&stability_lines(p)?);
     }
+    let spec = ScriptSpec { pre_refine: 0, ..spec.clone() };
     let mut vals = Values::new();
-    vals.set("common", common(model, spec.g_block, spec.h_tol, spec.max_hessian, spec.max_cycles, spec.guards)?)
-        .set("pre", "")
-        .set("stages", "")
-        .set("levels", levels);
+    vals.set("head", script_head(model, &spec)?).set("stages", "").set("levels", levels);
+    fill("three.cmd", CMD_TEMPLATE, &vals)
+}
+
+/// The script of a restart from a converged level-0 dump (loaded as the
+/// datafile; a sweep's warm start): the common procedures, `steps` (evolver
+/// commands moving the loaded state to the new scene, e.g. the Newton volume
+/// and bead steps of [`volume_step_procedures`]), then level 0 converged with
+/// `level0_cycles` cycles of `converge_level`, checked, printed and dumped.
+/// The refined-level procedure is defined but unused: the script text is
+/// what the sweep recordings were made with.
+pub fn restart_script(model: &ThreeModel, spec: &ScriptSpec, steps: &str, level0_cycles: u32) -> Result<String> {
+    let mut levels = format!("e_level := {};\n", num(0.0));
+    levels.push_str(&converge_refined_procedure(false)?);
+    levels.push_str(&format!("max_cycles := {};\n{steps}", spec.max_cycles));
+    levels.push_str(&format!("level := 0; max_cycles := {level0_cycles}; converge_level(); checks(); level_out(); dump \"{}\";\n", ScriptSpec::dump_name(0)));
+    let spec = ScriptSpec { pre_refine: 0, ..spec.clone() };
+    let mut vals = Values::new();
+    vals.set("head", script_head(model, &spec)?).set("stages", "").set("levels", levels);
     fill("three.cmd", CMD_TEMPLATE, &vals)
 }
 
@@ -1065,7 +1099,7 @@ fn merge_search(model: &ThreeModel, free_where: &[String], neighbour_extra: &[St
 /// target volume to v, then grooms, Newton, squeeze, grooms, Newton, and
 /// checks: a failed geometry check or a Newton that did not meet `h_tol`
 /// prints `TRIMER fail` and stops the run.
-pub fn volume_step_procedures(model: &ThreeModel, squeeze_tol: f64) -> String {
+pub fn volume_step_procedures(model: &ThreeModel, squeeze_tol: f64) -> Result<String> {
     let mut free: Vec<String> = model.caps.iter().map(|c| format!("not on_constraint {}", c.constraint)).collect();
     free.extend(model.mirrors.iter().map(|m| format!("not on_constraint {}", m.constraint)));
     let mut s = format!("squeeze_tol := {};\nnsqueeze := 0; sqb := 0; sqd := 0; sqe := 0; sqbest := 0;\n", num(squeeze_tol));
@@ -1090,8 +1124,12 @@ pub fn volume_step_procedures(model: &ThreeModel, squeeze_tol: f64) -> String {
         ));
     }
     s.push_str("}\n");
-    s.push_str(STEP_PROCEDURES);
-    s
+    let mut vals = Values::new();
+    vals.set("print_step", StepLine::printf().to_string())
+        .set("print_burst", BurstLine::printf().to_string())
+        .set("print_fail", FailLine::printf().to_string());
+    s.push_str(&fill("step_procedures.cmd", STEP_TEMPLATE, &vals)?);
+    Ok(s)
 }
 
 /// `settle()` after a change of the target volume or of the bead positions:
@@ -1101,23 +1139,7 @@ pub fn volume_step_procedures(model: &ThreeModel, squeeze_tol: f64) -> String {
 /// both stop the run. `vstep(v)` sets the part's target volume, `bstep()`
 /// moves the beads by (m1x, 0), (m2x, 0), (m3x, m3y) (`move_beads`); each
 /// then settles.
-const STEP_PROCEDURES: &str = r#"procedure settle() {
-  relax(2); newton(); squeeze(); relax(2); newton();
-  checks(); report(); mirrorcheck();
-  printf "TRIMER vstep %d %d %d %.6g %.17g\n", stage, nsqueeze, hsteps, images*hde, minmirror;
-  if minmirror < 0 then { printf "TRIMER burst %d %.17g %.17g %d\n", stage, images*body[1].volume, minmirror, mirrorhit; quit 0; };
-  if hcap == 1 then { printf "TRIMER fail %d %.17g %.17g %.17g\n", stage, minclear, minpole, images*body[1].volume; quit 0; };
-  stagecheck();
-}
-procedure vstep(real vpart) {
-  body[1].target := vpart; recalc;
-  settle();
-}
-procedure bstep() {
-  move_beads();
-  settle();
-}
-"#;
+const STEP_TEMPLATE: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/templates/trimer/step_procedures.cmd"));
 
 /// Largest change of a gap per Newton bead step ([`gap_step_lines`]).
 /// Measured from the converged level-0 trimer at s12 = 0.1, V = 0.2
@@ -1269,10 +1291,11 @@ for (pk := 0; pk < 80; pk++) {{\n\
   vnew := vcur + dvdp*(ptarget - pcur);\n\
   vprev := vcur; pprev := pcur;\n\
 }};\n\
-if abs(body[1].pressure - ptarget) > 1e-3*abs(ptarget) then {{ printf \"TRIMER fail %d %.17g %.17g %.17g\\n\", 400 + pk, minclear, minpole, images*body[1].volume; quit 0; }};\n\
+if abs(body[1].pressure - ptarget) > 1e-3*abs(ptarget) then {{ {fail}; quit 0; }};\n\
 set body[1] pressure ptarget; recalc;\n",
         num(p),
         step = num(VOLUME_STEP),
+        fail = FailLine::printf().expr("stage", "400 + pk"),
         rel = num(VOLUME_STEP_REL)
     )
 }
@@ -1311,16 +1334,19 @@ pub fn energy_script(model: &ThreeModel, moves: &[BeadMove], h_tol: f64, max_hes
     let mut text = String::new();
     for (k, m) in moves.iter().enumerate() {
         text.push_str(&format!(
-            "m1x := {}; m2x := {}; m3x := {}; m3y := {}; move_beads(); newton(); checks();\nprintf \"TRIMER e{} %.17g %.6g %.17g %.17g\\n\", images*total_energy, images*hde, images*body[1].volume, minclear;\n",
+            "m1x := {}; m2x := {}; m3x := {}; m3y := {}; move_beads(); newton(); checks();\n{};\n",
             num(m.m1x),
             num(m.m2x),
             num(m.m3x),
             num(m.m3y),
-            k + 1
+            EnergyMoveLine::printf().key(format!("{}{}", EnergyMoveLine::KEY, k + 1))
         ));
     }
     let mut vals = Values::new();
-    vals.set("common", common(model, 20, h_tol, max_hessian, 1, false)?).set("unset_guards", unset).set("moves", text);
+    vals.set("common", common(model, 20, h_tol, max_hessian, 1, false)?)
+        .set("unset_guards", unset)
+        .set("print_e0", EnergyStartLine::printf().to_string())
+        .set("moves", text);
     fill("three_energy.cmd", ENERGY_TEMPLATE, &vals)
 }
 
@@ -1333,7 +1359,7 @@ pub fn continuation(theta_start: f64, v_start: f64, theta: f64, v: f64, n: usize
             let t = k as f64 / n as f64;
             // Quadratic in t: small steps near the small target angle.
             let w = (1.0 - t) * (1.0 - t);
-            Stage { theta0_deg: theta + (theta_start - theta) * w, control: v + (v_start - v) * w }
+            Stage { theta0_deg: theta + (theta_start - theta) * w, control: v + (v_start - v) * w, refine_first: false }
         })
         .collect()
 }

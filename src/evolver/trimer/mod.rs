@@ -24,6 +24,7 @@ use crate::evolver::trimer::datafile::{
     datafile, energy_script, script, trimer_start,
 };
 use crate::evolver::dump::{Results, parse_dump, parse_results};
+use crate::evolver::protocol::{BurstLine, EnergyMoveLine, EnergyStartLine, FailLine, LevelLine, Record, StageLine};
 use crate::error::{Result, TrimerError};
 use crate::forces::{Mirror, PairForces, bead_forces, contact_edges, decompose, reassemble, virtual_work_forces};
 use crate::mesh::Mesh;
@@ -249,18 +250,19 @@ pub(crate) fn job_timeout(opts: &EvolverOptions) -> Duration {
     opts.timeout
 }
 
-pub(crate) fn stage_records(res: &Results) -> Vec<StageRecord> {
-    res.series("stage")
-        .filter(|v| v.len() >= 7)
-        .map(|v| StageRecord {
-            theta0_deg: v[1],
-            energy: v[2],
-            volume: v[3],
-            pressure: v[4],
-            min_clearance: v[5],
-            min_pole: v[6],
+pub(crate) fn stage_records(res: &Results) -> Result<Vec<StageRecord>> {
+    Ok(res
+        .records::<StageLine>()?
+        .into_iter()
+        .map(|st| StageRecord {
+            theta0_deg: st.theta0_deg,
+            energy: st.energy,
+            volume: st.volume,
+            pressure: st.pressure,
+            min_clearance: st.min_clearance,
+            min_pole: st.min_pole,
         })
-        .collect()
+        .collect())
 }
 
 /// The point where the interface crosses the seam line (through the midpoint
@@ -458,7 +460,12 @@ pub fn build_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings) -> R
         None if pressure_control => ck.volume_part,
         None => target,
     };
-    let stages = continuation(set.theta_start_deg, ck.volume_part, scene.theta0_deg, continuation_target, set.stages);
+    let mut stages = continuation(set.theta_start_deg, ck.volume_part, scene.theta0_deg, continuation_target, set.stages);
+    if let Some(k) = set.refine_before_stage {
+        let n = stages.len();
+        let st = k.checked_sub(1).and_then(|i| stages.get_mut(i)).ok_or_else(|| TrimerError::invalid("refine_before_stage", k, format!("a continuation stage (1..={n})")))?;
+        st.refine_first = true;
+    }
     let mut sspec = script_spec(&built, set, stages, pressure_control.then_some(target), scene);
     if let Some((a, v, g)) = anchored {
         sspec.volume_steps = v.filter(|v| (v - a.volume).abs() > 1e-12).map(|v| (a.volume, v));
@@ -470,14 +477,7 @@ pub fn build_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings) -> R
             sspec.pressure_target = None;
         }
     }
-    let mut cmd = script(&built, &sspec)?;
-    if let Some(k) = set.refine_before_stage {
-        let at = format!("\nstage := {k}; ");
-        if !cmd.contains(&at) {
-            return Err(TrimerError::invalid("refine_before_stage", k, format!("a continuation stage (1..={})", set.stages + 1)));
-        }
-        cmd = cmd.replacen(&at, &format!("\nr;{at}"), 1);
-    }
+    let cmd = script(&built, &sspec)?;
     let outputs: Vec<String> = (0..=set.levels).map(ScriptSpec::dump_name).collect();
     Ok(ThreeJob { model, start: ck, datafile: fe, script: cmd, outputs })
 }
@@ -725,61 +725,58 @@ fn continue_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, run: 
 fn parse_levels(scene: &Scene, model: &ThreeModel, res: &Results, run: &crate::evolver::runner::EvolverRun, outputs: &[String], clock_offset: f64) -> Result<Vec<Level>> {
     let theta = scene.theta0();
     let mut levels = Vec::new();
-    for (k, v) in res.series("level").enumerate() {
-        if v.len() < 13 {
-            return Err(TrimerError::Parse { what: format!("`TRIMER level` line {k} has {} values, expected 13", v.len()), log_tail: crate::error::log_tail(&run.log, 20) });
-        }
-        if v.iter().any(|x| !x.is_finite()) {
-            return Err(TrimerError::NotConverged { reason: format!("level {}: non-finite results {v:?} (the evolution blew up)", v[0]) });
+    for (k, v) in res.records::<LevelLine>()?.into_iter().enumerate() {
+        if !v.all_finite() {
+            return Err(TrimerError::NotConverged { reason: format!("level {}: non-finite results {v:?} (the evolution blew up)", v.level) });
         }
         // Finite but absurd: a diverged Newton leaves E and V orders of
         // magnitude off (measured at s12 = 0.15, V = 0.2 by the direct
         // continuation: level 0 printed E = 6e12, V = 6e9); such a level
         // must not feed the next one.
         let volume_off = match scene.control {
-            Control::Volume(vt) => (v[2] - vt).abs() > 1e-3 * vt,
+            Control::Volume(vt) => (v.volume - vt).abs() > 1e-3 * vt,
             Control::Pressure(_) => false,
         };
-        if volume_off || v[1].abs() > 1e3 {
-            return Err(TrimerError::NotConverged { reason: format!("level {}: E = {:.4e}, V = {:.4e} (the evolution blew up)", v[0], v[1], v[2]) });
+        if volume_off || v.evolver_energy.abs() > 1e3 {
+            return Err(TrimerError::NotConverged { reason: format!("level {}: E = {:.4e}, V = {:.4e} (the evolution blew up)", v.level, v.evolver_energy, v.volume) });
         }
         let dump = run.file(&outputs[k])?.to_string();
-        let analysis = analyse_level(model, theta, v[3], &dump)?;
+        let analysis = analyse_level(model, theta, v.pressure, &dump)?;
         let mut issues = Vec::new();
-        if v[4] < -1e-4 {
-            issues.push(format!("free vertex {:.2e} inside a bead", -v[4]));
+        if v.min_clearance < -1e-4 {
+            issues.push(format!("free vertex {:.2e} inside a bead", -v.min_clearance));
         }
-        if v[5] < 0.05 {
-            issues.push(format!("contact line near its pole's antipode (1+p.u = {:.3})", v[5]));
+        if v.min_pole < 0.05 {
+            issues.push(format!("contact line near its pole's antipode (1+p.u = {:.3})", v.min_pole));
         }
-        if v[12] > 0.0 {
-            issues.push(format!("{} free vertices rest on a guard constraint", v[12]));
+        if v.guard_hits > 0 {
+            issues.push(format!("{} free vertices rest on a guard constraint", v.guard_hits));
         }
-        if v[11] == 0.0 {
-            issues.push(format!("not converged after {} cycles (g after Newton changed E by {:.2e})", v[10], v[9]));
+        if !v.converged {
+            issues.push(format!("not converged after {} cycles (g after Newton changed E by {:.2e})", v.cycles, v.g_after));
         }
         if let Control::Volume(vt) = scene.control {
-            if (v[2] - vt).abs() > 1e-8 * vt.max(1.0) {
-                issues.push(format!("volume {} off target {vt}", v[2]));
+            if (v.volume - vt).abs() > 1e-8 * vt.max(1.0) {
+                issues.push(format!("volume {} off target {vt}", v.volume));
             }
         }
         // In pressure control evolver's total energy includes -P V (the grand
         // potential); the reported energy is always E = A - cos(theta0) A_wet.
-        let energy = if matches!(scene.control, Control::Pressure(_)) { v[1] + v[3] * v[2] } else { v[1] };
+        let energy = if matches!(scene.control, Control::Pressure(_)) { v.evolver_energy + v.pressure * v.volume } else { v.evolver_energy };
         levels.push(Level {
-            level: v[0] as u32,
+            level: v.level,
             analysis,
             energy,
-            evolver_energy: v[1],
-            volume: v[2],
-            pressure: v[3],
-            min_clearance: v[4],
-            min_pole: v[5],
-            hessian_steps: v[7] as u32,
-            hessian_de: v[8],
-            g_after: v[9],
-            guard_hits: v[12] as usize,
-            clock: clock_offset + v.get(13).copied().unwrap_or(f64::NAN),
+            evolver_energy: v.evolver_energy,
+            volume: v.volume,
+            pressure: v.pressure,
+            min_clearance: v.min_clearance,
+            min_pole: v.min_pole,
+            hessian_steps: v.hessian_steps,
+            hessian_de: v.hessian_de,
+            g_after: v.g_after,
+            guard_hits: v.guard_hits,
+            clock: clock_offset + v.clock_s,
             issues,
             groomed_first: false,
             newton_first_error: None,
@@ -833,13 +830,12 @@ pub fn energy_route_dump(scene: &Scene, model: &ThreeModel, level: u32, dump: &s
     let job = EvolverJob { name: format!("three_energy_L{level}"), datafile: dump.to_string(), script: cmd, outputs: vec![], timeout: job_timeout(opts) };
     let out = runner.run(&job)?;
     let res = parse_results(&out.log)?;
-    let line = |k: usize| -> Result<&[f64]> { res.get_all(&format!("e{k}")) };
-    let mut e = [0.0; 6];
-    for (k, ek) in e.iter_mut().enumerate() {
-        let v = line(k)?;
-        *ek = v[0];
-        if k > 0 && v.get(3).is_some_and(|&c| c < -1e-4) {
-            return Err(TrimerError::NotConverged { reason: format!("energy route level {level}, move {k}: a free vertex is {:.2e} inside a bead", -v[3]) });
+    let mut e = [res.require_last::<EnergyStartLine>()?.energy; 6];
+    for (k, ek) in e.iter_mut().enumerate().skip(1) {
+        let mv = res.require_last_keyed::<EnergyMoveLine>(&format!("{}{k}", EnergyMoveLine::KEY))?;
+        *ek = mv.energy;
+        if mv.min_clearance < -1e-4 {
+            return Err(TrimerError::NotConverged { reason: format!("energy route level {level}, move {k}: a free vertex is {:.2e} inside a bead", -mv.min_clearance) });
         }
     }
     let [e0, ep, em, eb, ey1, ey2] = e;
@@ -1194,11 +1190,11 @@ pub fn run_prepared_job(scene: &Scene, model: ThreeModel, start_volume: f64, job
     let t0 = Instant::now();
     let run = runner.run(job)?;
     let res = parse_results(&run.log)?;
-    let stages = stage_records(&res);
-    if let Some(b) = res.series("burst").next() {
-        let v = b.get(1).copied().unwrap_or(f64::NAN);
+    let stages = stage_records(&res)?;
+    if let Some(b) = res.first::<BurstLine>()? {
+        let v = b.volume;
         let good = stages.iter().rev().nth(1);
-        let what = if b.get(3).copied() == Some(crate::evolver::trimer::datafile::CON_PLANE_X as f64) {
+        let what = if b.mirror_constraint == crate::evolver::trimer::datafile::CON_PLANE_X {
             "the surface crossed its mirror image in the plane x = 0".to_string()
         } else {
             "its throat lamella closed (the surface crossed its mirror image in the plane z = 0: h < 0)".to_string()
@@ -1206,23 +1202,23 @@ pub fn run_prepared_job(scene: &Scene, model: ThreeModel, start_volume: f64, job
         return Err(TrimerError::NoSolution(format!(
             "the trimer bursts: in the Newton steps of job {} (stage {}) {what}, at V = {v:.5} (lowest free vertex {:.3e} on the wrong side; the last step that held: V = {:.5}, E = {:.6}, P = {:.5}), so this branch of trimers does not reach the requested scene along the path from the anchor; {} continuation and step records",
             job.name,
-            b.first().copied().unwrap_or(f64::NAN),
-            b.get(2).copied().unwrap_or(f64::NAN),
+            b.stage,
+            b.min_mirror,
             good.map_or(f64::NAN, |st| st.volume),
             good.map_or(f64::NAN, |st| st.energy),
             good.map_or(f64::NAN, |st| st.pressure),
             stages.len()
         )));
     }
-    if let Some(f) = res.series("fail").next() {
+    if let Some(f) = res.first::<FailLine>()? {
         return Err(TrimerError::NotConverged {
             reason: format!(
                 "job {} stage {} failed its geometry checks (min clearance {:.3e}, min 1+p.u {:.3e}, volume {:.6}); stages: {:?}",
                 job.name,
-                f.first().copied().unwrap_or(f64::NAN),
-                f.get(1).copied().unwrap_or(f64::NAN),
-                f.get(2).copied().unwrap_or(f64::NAN),
-                f.get(3).copied().unwrap_or(f64::NAN),
+                f.stage,
+                f.min_clearance,
+                f.min_pole,
+                f.volume,
                 stages
             ),
         });
