@@ -22,7 +22,12 @@ use crate::evolver::trimer::{
 };
 use crate::evolver::trimer::datafile::ThreeModel;
 use crate::evolver::dump::parse_results;
-use crate::evolver::protocol::{DimerFlowLine, DimerLevelLine, DimerSeamLine, FailLine, NewtonFailLine};
+use crate::evolver::protocol::{DimerFlowLine, DimerLevelLine, DimerSeamLine, FailLine, NewtonFailLine, Record};
+use crate::evolver::template::{Values, fill};
+
+/// The dimer's Newton level procedure `dimer_level(ncyc)` (`{{neck}}`: the
+/// condition selecting the neck vertex; `{{print_dlevel}}`: its record).
+const LEVEL_TEMPLATE: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/templates/dimer/dimer_level.cmd"));
 use crate::error::{Result, TrimerError};
 use crate::evolver::runner::{EvolverJob, EvolverRunner};
 use crate::scene::{Control, Morphology, Scene};
@@ -238,9 +243,11 @@ pub fn flow_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, block
     let probe = Probe::new(scene.control, NormalField::Surface, true);
     let mut cmd = job.script[..=cut].to_string();
     cmd.push_str(&format!(
-        "kk := 0;\nprocedure seam_out() {{ foreach vertex vv where on_constraint 1 and on_constraint 2 do printf \"TRIMER seam %.17g\\n\", vv.y; }}\n\
-for (kk := 0; kk < {blocks}; kk++) {{ relax(10); checks(); printf \"TRIMER flow %.17g %.17g %.17g %d\\n\", images*total_energy, body[1].pressure, minclear, ghits; seam_out(); }};\n\
-dump \"{DIMER_DUMP}\";\n"
+        "kk := 0;\nprocedure seam_out() {{ foreach vertex vv where on_constraint 1 and on_constraint 2 do {}; }}\n\
+for (kk := 0; kk < {blocks}; kk++) {{ relax(10); checks(); {}; seam_out(); }};\n\
+dump \"{DIMER_DUMP}\";\n",
+        DimerSeamLine::printf(),
+        DimerFlowLine::printf()
     ));
     let mut probes = Vec::new();
     let mut outputs = vec![DIMER_DUMP.to_string()];
@@ -257,27 +264,9 @@ dump \"{DIMER_DUMP}\";\n"
             cmd.push_str("// Newton levels: Newton with squeezed free vertices merged into the contact line (mirrors included).\n");
             cmd.push_str(&mirror_squeeze_procedures(&job.model, MIRROR_SQUEEZE_TOL, NEWTON_SQ_MAX_STEPS));
             let neck = format!("on_constraint {} and on_constraint {CON_PLANE_X}", con_sphere(2));
-            cmd.push_str(&format!(
-                r#"nmerge_level := 0; nsteps_first := 0; neckz := 0;
-procedure dimer_level(integer ncyc) {{
-  newton_sq(); nmerge_level := nmerge_newton; nsteps_first := nsteps;
-  cycles := 0; conv := 0; gafter := 1e30;
-  while (cycles < ncyc) and (conv == 0) and (hcap == 0) do {{
-    relax(2); newton_sq(); nmerge_level := nmerge_level + nmerge_newton;
-    e_newton := total_energy;
-    if hcap == 0 then {{ g g_block; newton_sq(); nmerge_level := nmerge_level + nmerge_newton; gafter := abs(total_energy - e_newton); }};
-    gtol_abs := maximum(1e-9*abs(total_energy), 1e-2*abs(total_energy - e_level));
-    if (gafter <= gtol_abs) and (hcap == 0) then conv := 1;
-    cycles := cycles + 1;
-  }};
-  checks();
-  foreach vertex vv where {neck} do neckz := vv.z;
-  printf "TRIMER dlevel %d %.17g %.17g %.17g %.17g %d %d %d %.6g %.6g %d %d %d %d %.17g %.3f\n", level, images*total_energy, images*body[1].volume, body[1].pressure, minclear, facet_count, nsteps_first, nsteps, images*hde, images*gafter, cycles, conv, hcap, nmerge_level, neckz, clock;
-  e_level := total_energy;
-}}
-e_level := total_energy;
-"#
-            ));
+            let mut vals = Values::new();
+            vals.set("neck", neck).set("print_dlevel", DimerLevelLine::printf().to_string());
+            cmd.push_str(&fill("dimer_level.cmd", LEVEL_TEMPLATE, &vals)?);
             for k in 0..=n {
                 if k > 0 {
                     cmd.push_str(&format!("r;\nrelax({DIMER_REFINE_RELAX});\n"));
@@ -285,7 +274,8 @@ e_level := total_energy;
                 let ncyc = if k == 0 { DIMER_L0_CYCLES } else { DIMER_MAX_CYCLES };
                 let rest: String = (k..=n).map(|j| format!(" dump \"{}\";", newton_dump(j))).collect();
                 cmd.push_str(&format!(
-                    "level := {k}; dimer_level({ncyc});\nif hcap == 1 then {{ printf \"TRIMER newton_fail %d\\n\", level;{rest} printf \"TRIMER done 1\\n\"; quit 0; }};\ndump \"{}\";\n",
+                    "level := {k}; dimer_level({ncyc});\nif hcap == 1 then {{ {};{rest} printf \"TRIMER done 1\\n\"; quit 0; }};\ndump \"{}\";\n",
+                    NewtonFailLine::printf(),
                     newton_dump(k)
                 ));
                 outputs.push(newton_dump(k));
