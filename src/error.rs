@@ -63,7 +63,7 @@ pub enum TrimerError {
     Burst {
         job: String,
         /// The script's stage number of the crossing step.
-        stage: f64,
+        stage: u32,
         plane: MirrorPlane,
         /// Total volume of the step whose surface crossed the plane.
         volume_burst: f64,
@@ -323,7 +323,7 @@ mod tests {
         assert_eq!(j["error"]["exit_code"], 2);
         let burst = TrimerError::Burst {
             job: "three".into(),
-            stage: 3.0,
+            stage: 3,
             plane: MirrorPlane::Throat,
             volume_burst: 0.094,
             depth: 1e-3,

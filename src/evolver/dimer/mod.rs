@@ -20,6 +20,12 @@ use crate::evolver::trimer::{CONTACT_LINE, LevelAnalysis, ThreeSettings, VIRTUAL
 use crate::refine::{Convergence, Estimate, ForceScale, LevelSolver, Plan, Priors, RatioBracket, Samples};
 use crate::evolver::trimer::datafile::ThreeModel;
 use crate::evolver::dump::parse_results;
+use crate::evolver::protocol::{DimerFlowLine, DimerLevelLine, DimerSeamLine, FailLine, NewtonFailLine, Record};
+use crate::evolver::template::{Values, fill};
+
+/// The dimer's Newton level procedure `dimer_level(ncyc)` (`{{neck}}`: the
+/// condition selecting the neck vertex; `{{print_dlevel}}`: its record).
+const LEVEL_TEMPLATE: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/templates/dimer/dimer_level.cmd"));
 use crate::error::{Result, TrimerError};
 use crate::evolver::runner::{EvolverJob, EvolverRunner};
 use crate::scene::{Control, Morphology, Scene};
@@ -235,9 +241,11 @@ pub fn flow_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, block
     let probe = Probe::new(scene.control, NormalField::Surface, true);
     let mut cmd = job.script[..=cut].to_string();
     cmd.push_str(&format!(
-        "kk := 0;\nprocedure seam_out() {{ foreach vertex vv where on_constraint 1 and on_constraint 2 do printf \"TRIMER seam %.17g\\n\", vv.y; }}\n\
-for (kk := 0; kk < {blocks}; kk++) {{ relax(10); checks(); printf \"TRIMER flow %.17g %.17g %.17g %d\\n\", images*total_energy, body[1].pressure, minclear, ghits; seam_out(); }};\n\
-dump \"{DIMER_DUMP}\";\n"
+        "kk := 0;\nprocedure seam_out() {{ foreach vertex vv where on_constraint 1 and on_constraint 2 do {}; }}\n\
+for (kk := 0; kk < {blocks}; kk++) {{ relax(10); checks(); {}; seam_out(); }};\n\
+dump \"{DIMER_DUMP}\";\n",
+        DimerSeamLine::printf(),
+        DimerFlowLine::printf()
     ));
     let mut probes = Vec::new();
     let mut outputs = vec![DIMER_DUMP.to_string()];
@@ -254,27 +262,9 @@ dump \"{DIMER_DUMP}\";\n"
             cmd.push_str("// Newton levels: Newton with squeezed free vertices merged into the contact line (mirrors included).\n");
             cmd.push_str(&mirror_squeeze_procedures(&job.model, MIRROR_SQUEEZE_TOL, NEWTON_SQ_MAX_STEPS));
             let neck = format!("on_constraint {} and on_constraint {CON_PLANE_X}", con_sphere(2));
-            cmd.push_str(&format!(
-                r#"nmerge_level := 0; nsteps_first := 0; neckz := 0;
-procedure dimer_level(integer ncyc) {{
-  newton_sq(); nmerge_level := nmerge_newton; nsteps_first := nsteps;
-  cycles := 0; conv := 0; gafter := 1e30;
-  while (cycles < ncyc) and (conv == 0) and (hcap == 0) do {{
-    relax(2); newton_sq(); nmerge_level := nmerge_level + nmerge_newton;
-    e_newton := total_energy;
-    if hcap == 0 then {{ g g_block; newton_sq(); nmerge_level := nmerge_level + nmerge_newton; gafter := abs(total_energy - e_newton); }};
-    gtol_abs := maximum(1e-9*abs(total_energy), 1e-2*abs(total_energy - e_level));
-    if (gafter <= gtol_abs) and (hcap == 0) then conv := 1;
-    cycles := cycles + 1;
-  }};
-  checks();
-  foreach vertex vv where {neck} do neckz := vv.z;
-  printf "TRIMER dlevel %d %.17g %.17g %.17g %.17g %d %d %d %.6g %.6g %d %d %d %d %.17g %.3f\n", level, images*total_energy, images*body[1].volume, body[1].pressure, minclear, facet_count, nsteps_first, nsteps, images*hde, images*gafter, cycles, conv, hcap, nmerge_level, neckz, clock;
-  e_level := total_energy;
-}}
-e_level := total_energy;
-"#
-            ));
+            let mut vals = Values::new();
+            vals.set("neck", neck).set("print_dlevel", DimerLevelLine::printf().to_string());
+            cmd.push_str(&fill("dimer_level.cmd", LEVEL_TEMPLATE, &vals)?);
             for k in 0..=n {
                 if k > 0 {
                     cmd.push_str(&format!("r;\nrelax({DIMER_REFINE_RELAX});\n"));
@@ -282,7 +272,8 @@ e_level := total_energy;
                 let ncyc = if k == 0 { DIMER_L0_CYCLES } else { DIMER_MAX_CYCLES };
                 let rest: String = (k..=n).map(|j| format!(" dump \"{}\";", newton_dump(j))).collect();
                 cmd.push_str(&format!(
-                    "level := {k}; dimer_level({ncyc});\nif hcap == 1 then {{ printf \"TRIMER newton_fail %d\\n\", level;{rest} printf \"TRIMER done 1\\n\"; quit 0; }};\ndump \"{}\";\n",
+                    "level := {k}; dimer_level({ncyc});\nif hcap == 1 then {{ {};{rest} printf \"TRIMER done 1\\n\"; quit 0; }};\ndump \"{}\";\n",
+                    NewtonFailLine::printf(),
                     newton_dump(k)
                 ));
                 outputs.push(newton_dump(k));
@@ -333,13 +324,13 @@ pub fn dimer_flow(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, blo
     let (model, ej, probes) = flow_job(scene, opts, set, blocks, newton_to)?;
     let run = runner.run(&ej)?;
     let res = parse_results(&run.log)?;
-    let stages = stage_records(&res);
-    if res.series("fail").next().is_some() {
+    let stages = stage_records(&res)?;
+    if res.first::<FailLine>()?.is_some() {
         return Err(TrimerError::NotConverged { reason: format!("dimer continuation failed its geometry checks; stages: {stages:?}") });
     }
     let probe_of = |p: &crate::evolver::stability::Probe| parse(&run.log, p).map_err(|e| e.to_string()).and_then(|v| v.into_iter().next().ok_or_else(|| "no probe block".to_string()));
-    let seam_y: Vec<f64> = res.series("seam").filter_map(|v| v.first().copied()).collect();
-    let flow: Vec<&[f64]> = res.series("flow").collect();
+    let seam_y: Vec<f64> = res.records::<DimerSeamLine>()?.iter().map(|s| s.y).collect();
+    let flow = res.records::<DimerFlowLine>()?;
     if seam_y.len() != blocks as usize || flow.len() != blocks as usize || blocks < 2 {
         return Err(TrimerError::Parse {
             what: format!("dimer flow: {} seam and {} flow lines for {blocks} blocks", seam_y.len(), flow.len()),
@@ -347,7 +338,7 @@ pub fn dimer_flow(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, blo
         });
     }
     let (d, outcome) = classify_flow(scene, &seam_y);
-    let p_last = flow.last().map(|v| v[1]).unwrap_or(f64::NAN);
+    let p_last = flow.last().map_or(f64::NAN, |b| b.pressure);
     let analysis = analyse_level(&model, scene.theta0(), p_last, run.file(DIMER_DUMP)?)?;
     let flow_level = DimerLevel {
         level: 0,
@@ -355,45 +346,41 @@ pub fn dimer_flow(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, blo
         analysis,
         seam_y,
         d,
-        energy: flow.iter().map(|v| v[0]).collect(),
-        pressure: flow.iter().map(|v| v[1]).collect(),
-        guard_hits: flow.iter().map(|v| v.get(3).copied().unwrap_or(0.0) as usize).collect(),
+        energy: flow.iter().map(|b| b.energy).collect(),
+        pressure: flow.iter().map(|b| b.pressure).collect(),
+        guard_hits: flow.iter().map(|b| b.guard_hits).collect(),
         outcome,
         stability: probe_of(&probes[0]),
     };
     let mut newton = Vec::new();
-    for v in res.series("dlevel") {
-        if v.len() < 16 {
-            return Err(TrimerError::Parse { what: format!("dimer Newton level: short `dlevel` line ({} values)", v.len()), log_tail: crate::error::log_tail(&run.log, 20) });
-        }
-        let level = v[0] as u32;
-        let hcap = v[12] != 0.0;
-        if hcap {
+    for v in res.records::<DimerLevelLine>()? {
+        let level = v.level;
+        if v.hcap {
             continue;
         }
         let probe = probes.get(1 + level as usize).ok_or_else(|| TrimerError::Parse { what: format!("dimer Newton level {level} beyond the job's levels"), log_tail: String::new() })?;
-        let analysis = analyse_level(&model, scene.theta0(), v[3], run.file(&newton_dump(level))?)?;
+        let analysis = analyse_level(&model, scene.theta0(), v.pressure, run.file(&newton_dump(level))?)?;
         newton.push(NewtonLevel {
             level,
-            energy: v[1],
-            volume: v[2],
-            pressure: v[3],
-            min_clearance: v[4],
-            first_steps: v[6] as u32,
-            last_steps: v[7] as u32,
-            last_de: v[8],
-            confirm_de: v[9],
-            cycles: v[10] as u32,
-            confirmed: v[11] != 0.0,
-            newton_met_tol: !hcap,
-            merges: v[13] as u32,
-            neck_z: v[14],
-            clock: v[15],
+            energy: v.energy,
+            volume: v.volume,
+            pressure: v.pressure,
+            min_clearance: v.min_clearance,
+            first_steps: v.first_steps,
+            last_steps: v.last_steps,
+            last_de: v.last_de,
+            confirm_de: v.confirm_de,
+            cycles: v.cycles,
+            confirmed: v.confirmed,
+            newton_met_tol: !v.hcap,
+            merges: v.merges,
+            neck_z: v.neck_z,
+            clock: v.clock_s,
             stability: probe_of(probe),
             analysis,
         });
     }
-    let newton_failed_at = res.series("newton_fail").next().and_then(|v| v.first()).map(|l| *l as u32);
+    let newton_failed_at = res.first::<NewtonFailLine>()?.map(|f| f.level);
     Ok(DimerFlow { levels: vec![flow_level], newton, newton_failed_at, model })
 }
 
