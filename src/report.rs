@@ -46,13 +46,18 @@ pub fn table(sol: &Solution) -> String {
         row(&mut out, "facets", f.to_string());
     }
     row(&mut out, "wall [s]", format!("{:.3}", sol.wall_s));
-    for (k, v) in &sol.details {
+    // the engine's details as they appear in the JSON, one row per key
+    let details = match serde_json::to_value(&sol.details).expect("details serialise") {
+        serde_json::Value::Object(m) => m,
+        _ => Default::default(),
+    };
+    for (k, v) in &details {
         if k == "levels" {
             continue;
         }
         row(&mut out, k, v.to_string());
     }
-    if let Some(serde_json::Value::Array(levels)) = sol.details.get("levels") {
+    if let Some(serde_json::Value::Array(levels)) = details.get("levels") {
         out.push_str(&levels_table(levels));
     }
     out

@@ -4,14 +4,16 @@
 //! project's public contract (`engine`, `morphology`, `volume`, `pressure`,
 //! `energy`, `F12`, `F13`, `F23`, `force_vectors`, `error_estimate`,
 //! `converged`, `refinements`, `facets`, `wall_s`, `evolver_version`); engine
-//! specific quantities go into `details`, which is flattened into the same
-//! object. Every result says how accurate it is (`error_estimate`) and where it
+//! specific quantities go into the typed [`details::Details`], which is
+//! flattened into the same object. Every result says how accurate it is (`error_estimate`) and where it
 //! came from (`provenance`).
 
 use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
 
 use crate::scene::{Control, Morphology};
+
+pub mod details;
+pub use details::Details;
 
 /// Which engine produced a result.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
@@ -111,16 +113,10 @@ pub struct Solution {
     /// Engine-specific quantities (neck radius, filling angles, energy-route
     /// force, d, h, stability, ...), flattened into the JSON object.
     #[serde(flatten)]
-    pub details: BTreeMap<String, serde_json::Value>,
+    pub details: Details,
 }
 
 impl Solution {
-    /// Adds an engine-specific quantity.
-    pub fn with_detail(mut self, key: &str, value: impl Serialize) -> Self {
-        self.details.insert(key.to_string(), serde_json::to_value(value).expect("serialisable detail"));
-        self
-    }
-
     /// The trimer crate version, for provenance.
     pub fn crate_version() -> String {
         env!("CARGO_PKG_VERSION").to_string()

@@ -288,6 +288,11 @@ fn solution_contract_of_a_two_bead_scene() {
     assert!(sol.force_vectors[0][0] > 0.0);
 }
 
+/// The exact three-bridge details of a solution.
+fn bridges(sol: &trimer::Solution) -> &trimer::solution::details::AxisymBridgesDetails {
+    sol.details.axisym_bridges().expect("axisym bridges details")
+}
+
 fn three(gaps: [f64; 3], control: Control) -> trimer::Result<trimer::Solution> {
     let scene = Scene::three_beads(Gaps3 { s12: gaps[0], s13: gaps[1], s23: gaps[2] }, 5.0, control, Morphology::Bridges)?;
     axisym::solve_scene(&scene, Branch::Stable)
@@ -330,7 +335,7 @@ fn three_bridges_in_pressure_control_are_independent_bridges() {
         let f = [sol.f12, sol.f13.unwrap(), sol.f23.unwrap()][k];
         assert!(rel(f, b.force) < 1e-9, "pair {k}");
     }
-    assert!(rel(sol.volume, sol.details["volumes"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).sum()) < 1e-12);
+    assert!(rel(sol.volume, bridges(&sol).volumes.iter().sum()) < 1e-12);
 }
 
 #[test]
@@ -338,11 +343,11 @@ fn three_bridges_coalesce_when_contact_lines_touch() {
     // touching equilateral beads: the contact circles on a bead touch at
     // beta12 + beta13 = 60 deg, i.e. at a volume of about 0.1 per bridge
     let sol = three([0.0, 0.0, 0.0], Control::Volume(0.5)).unwrap();
-    assert_eq!(sol.details["stable"], false);
-    let why = sol.details["stability"].as_str().unwrap();
+    assert!(!bridges(&sol).stable);
+    let why = &bridges(&sol).stability;
     assert!(why.contains("coalescence"), "{why}");
     let small = three([0.0, 0.0, 0.0], Control::Volume(0.03)).unwrap();
-    assert_eq!(small.details["stable"], true, "{}", small.details["stability"]);
+    assert!(bridges(&small).stable, "{}", bridges(&small).stability);
 }
 
 #[test]
@@ -360,20 +365,20 @@ fn three_bridges_volume_exchange_limit() {
     let scene = Scene::three_beads(Gaps3 { s12: 0.05, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.0126), Morphology::Bridges).unwrap();
     let st = axisym::solve_scene(&scene, Branch::Stable).unwrap();
     let un = axisym::solve_scene(&scene, Branch::Unstable).unwrap();
-    assert_eq!(st.details["stable"], true, "{}", st.details["stability"]);
-    assert_eq!(un.details["stable"], false);
-    assert!(un.details["stability"].as_str().unwrap().contains("volume exchange"));
-    let k12 = st.details["bridges"][0]["dV_dP"].as_f64().unwrap();
+    assert!(bridges(&st).stable, "{}", bridges(&st).stability);
+    assert!(!bridges(&un).stable);
+    assert!(bridges(&un).stability.contains("volume exchange"));
+    let k12 = bridges(&st).bridges[0].dv_dp;
     assert!(k12 < 0.0, "the stable ensemble's gap bridge sits between its folds here: dV12/dP = {k12}");
     for sol in [&st, &un] {
-        let v: f64 = sol.details["volumes"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).sum();
+        let v: f64 = bridges(sol).volumes.iter().sum();
         assert!(rel(v, 0.0126) < 1e-10);
     }
     assert!(st.f12 > un.f12);
     // with more liquid the ensemble is comfortably stable, dV/dP > 0
     let ok = three([0.05, 0.0, 0.0], Control::Volume(0.1)).unwrap();
-    assert_eq!(ok.details["stable"], true, "{}", ok.details["stability"]);
-    assert!(ok.details["dV_dP"].as_f64().unwrap() > 0.0);
+    assert!(bridges(&ok).stable, "{}", bridges(&ok).stability);
+    assert!(bridges(&ok).dv_dp > 0.0);
     // a wide gap cannot keep its bridge against the contacts unless the liquid
     // is plentiful
     assert!(matches!(three([0.3, 0.0, 0.0], Control::Volume(0.15)), Err(TrimerError::NoSolution(_))));

@@ -13,6 +13,8 @@ use trimer::evolver::bridge::{run_levels, solve};
 use trimer::evolver::EvolverOptions;
 use trimer::evolver::runner::{EvolverJob, EvolverRunner, FnRunner, Precision, ProcessRunner, ReplayRunner};
 use trimer::{Control, Scene, TrimerError};
+use trimer::evolver::stability::Ensemble;
+use trimer::solution::details::{EvolverBridgeDetails, PressureRoute};
 
 const THETA: f64 = 5.0;
 
@@ -107,9 +109,11 @@ fn replayed_run_fills_the_solution_contract() {
     assert!((sol.f12 - ex.force).abs() <= sol.error_estimate * sol.f12.abs(), "{} vs {} (claimed {})", sol.f12, ex.force, sol.error_estimate);
     // the energy route at levels 2 and 3: each closer to exact than the
     // contact line at its level, the finer one within 3e-3
-    let fe = sol.details["F12_energy"].as_f64().unwrap();
-    assert_eq!(sol.details["F12_energy_level"], 3);
-    assert!((fe - ex.force).abs() < (sol.details["F12_last_level"].as_f64().unwrap() - ex.force).abs(), "energy route {fe}");
+    let det = bridge(&sol);
+    let er = det.energy_route.as_ref().expect("--check-energy ran the energy route");
+    let fe = er.f12;
+    assert_eq!(er.level, 3);
+    assert!((fe - ex.force).abs() < (det.f12_last_level - ex.force).abs(), "energy route {fe}");
     assert!(rel(fe, ex.force) < 3e-3, "energy route {fe} vs {}", ex.force);
     assert!(rel(sol.energy, ex.energy) < 2e-3, "E {} vs {}", sol.energy, ex.energy);
     let json = serde_json::to_value(&sol).unwrap();
@@ -241,16 +245,16 @@ fn acceptance_pressure_control() {
                 }
             };
             let (ef, ev, ep) = (rel(sol.f12, ex.force), rel(sol.volume, ex.volume), rel(sol.pressure, ex.pressure));
-            let route = sol.details["pressure_control"].as_str().unwrap_or("").to_string();
-            eprintln!("s {gap} P {:.4}: F12 {:.6} ({ef:.2e}, claimed {:.2e}) V {:.6} ({ev:.2e}) P err {ep:.2e} level {:?} {:.1} s {route}", ex.pressure, sol.f12, sol.error_estimate, sol.volume, sol.refinements, sol.wall_s);
+            let route = bridge(&sol).pressure_control;
+            eprintln!("s {gap} P {:.4}: F12 {:.6} ({ef:.2e}, claimed {:.2e}) V {:.6} ({ev:.2e}) P err {ep:.2e} level {:?} {:.1} s {route:?}", ex.pressure, sol.f12, sol.error_estimate, sol.volume, sol.refinements, sol.wall_s);
             // F12 and P within 1e-3, the claim covering the actual error. The
             // claim itself must be below the tolerance for a fixed body
             // pressure; by the volume route near the pressure minimum of the
             // family F12 is ill-conditioned in P (the claim carries dF/dP times
             // the pressure's error) and V is reported for information.
-            let claim_ok = sol.error_estimate >= ef && (route == "volume_secant" || sol.error_estimate < 1e-3);
+            let claim_ok = sol.error_estimate >= ef && (route == Some(PressureRoute::VolumeSecant) || sol.error_estimate < 1e-3);
             if !(sol.converged && ef < 1e-3 && ep < 1e-3 && claim_ok) {
-                failures.push(format!("s {gap} V {v}: F12 err {ef:.2e} (claimed {:.2e}) P err {ep:.2e} V err {ev:.2e} converged {} {route}", sol.error_estimate, sol.converged));
+                failures.push(format!("s {gap} V {v}: F12 err {ef:.2e} (claimed {:.2e}) P err {ep:.2e} V err {ev:.2e} converged {} {route:?}", sol.error_estimate, sol.converged));
             }
         }
     }
@@ -265,7 +269,7 @@ fn contact_line_and_energy_route_agree() {
         let scene = Scene::two_beads(gap, THETA, Control::Volume(v)).unwrap();
         let opts = EvolverOptions { check_energy: true, ..full_opts(1e-3, 6) };
         let sol = solve(&scene, &opts, &runner()).unwrap();
-        let fe = sol.details["F12_energy_richardson"].as_f64().unwrap();
+        let fe = bridge(&sol).energy_route.as_ref().and_then(|er| er.richardson).expect("two energy-route levels");
         assert!(rel(fe, sol.f12) < 1e-3, "s {gap} V {v}: contact line {} energy route {fe}", sol.f12);
     }
 }
@@ -341,8 +345,9 @@ fn recording(case: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/bridge").join(case)
 }
 
-fn detail_usize(sol: &trimer::Solution, key: &str) -> usize {
-    sol.details.get(key).and_then(|v| v.as_u64()).unwrap_or_else(|| panic!("no integer detail {key}: {:?}", sol.details.keys().collect::<Vec<_>>())) as usize
+/// The evolver bridge details of a solution.
+fn bridge(sol: &trimer::Solution) -> &EvolverBridgeDetails {
+    sol.details.evolver_bridge().expect("evolver bridge details")
 }
 
 /// The verdict keys the driver writes, checked against the exact family's
@@ -350,19 +355,22 @@ fn detail_usize(sol: &trimer::Solution, key: &str) -> usize {
 /// volume-controlled 1/8 bridge.
 fn check_volume_verdict(sol: &trimer::Solution, predicted: (usize, usize)) {
     assert!(sol.converged);
-    assert_eq!(sol.details["stability_ensemble"], "volume");
-    assert_eq!(sol.details["stability_symmetric_modes_only"], true, "a 1/8 model sees only its symmetric modes");
-    assert_eq!(detail_usize(sol, "hessian_index"), predicted.0, "fixed V");
-    assert_eq!(detail_usize(sol, "pressure_hessian_index"), predicted.1, "fixed P");
-    assert_eq!(sol.details["stable"], predicted.0 == 0);
-    assert_eq!(sol.details["pressure_stable"], predicted.1 == 0);
-    let (lv, lp) = (sol.details["lowest_eigenvalue"].as_f64().unwrap(), sol.details["pressure_lowest_eigenvalue"].as_f64().unwrap());
+    let st = &bridge(sol).stability;
+    let (v, p) = (st.verdict.as_ref().expect("fixed-V verdict"), st.other_ensemble.as_ref().expect("fixed-P verdict"));
+    assert_eq!(v.stability_ensemble, Ensemble::Volume);
+    assert_eq!(p.stability_ensemble, Ensemble::Pressure);
+    assert!(v.stability_symmetric_modes_only, "a 1/8 model sees only its symmetric modes");
+    assert_eq!(v.hessian_index, predicted.0, "fixed V");
+    assert_eq!(p.hessian_index, predicted.1, "fixed P");
+    assert_eq!(v.stable, predicted.0 == 0);
+    assert_eq!(p.stable, predicted.1 == 0);
+    let (lv, lp) = (v.lowest_eigenvalue, p.lowest_eigenvalue);
     assert_eq!(lv < 0.0, predicted.0 > 0, "fixed-V lowest eigenvalue {lv}");
     assert_eq!(lp < 0.0, predicted.1 > 0, "fixed-P lowest eigenvalue {lp}");
     // one more degree of freedom without the constraint: the free lowest is not above the constrained one
     assert!(lp <= lv + 1e-6 * lv.abs(), "{lp} vs {lv}");
     // probed on a level of bounded size
-    assert!(detail_usize(sol, "stability_level") <= sol.refinements.unwrap() as usize);
+    assert!(st.stability_level.expect("probe level") <= sol.refinements.unwrap());
 }
 
 /// Recorded runs at s = 0.1, theta0 = 5 deg, levels 0-3, replayed: the
@@ -385,11 +393,13 @@ fn replayed_bridges_carry_the_exact_engines_stability_verdict() {
     let scene = Scene::two_beads(0.1, THETA, Control::Pressure(ex.pressure)).unwrap();
     let sol = solve(&scene, &opts, &ReplayRunner::new(recording("s0.1_p_v0.05")).unwrap()).unwrap();
     let at_p = solve_bridge(0.1, THETA.to_radians(), Control::Pressure(ex.pressure), Branch::Stable).unwrap();
-    assert_eq!(sol.details["pressure_control"], "fixed_body_pressure");
-    assert_eq!(sol.details["stability_ensemble"], "pressure");
-    assert_eq!(detail_usize(&sol, "hessian_index"), trimer::evolver::stability::axisym_predicted_index(&at_p).1);
-    assert_eq!(sol.details["stable"], true);
-    assert!(sol.details.get("pressure_stable").is_none() && sol.details.get("volume_stable").is_none(), "a fixed-P state is probed in its own ensemble only");
+    let det = bridge(&sol);
+    assert_eq!(det.pressure_control, Some(PressureRoute::FixedBodyPressure));
+    let v = det.stability.verdict.as_ref().expect("fixed-P verdict");
+    assert_eq!(v.stability_ensemble, Ensemble::Pressure);
+    assert_eq!(v.hessian_index, trimer::evolver::stability::axisym_predicted_index(&at_p).1);
+    assert!(v.stable);
+    assert!(det.stability.other_ensemble.is_none(), "a fixed-P state is probed in its own ensemble only");
     assert!(rel(sol.volume, ex.volume) < 1e-2, "V {} vs {}", sol.volume, ex.volume);
 }
 
@@ -400,7 +410,10 @@ fn an_unconverged_bridge_gets_no_stability_verdict() {
     let capped = doctored(|name, t| if name == "log" { t.replace("TRIMER gcap_3 0", "TRIMER gcap_3 1") } else { t });
     let sol = solve(&scene, &opts3(), &capped).unwrap();
     assert!(!sol.converged);
-    assert!(sol.details.get("stable").is_none() && sol.details.get("stability_level").is_none(), "{:?}", sol.details.keys().collect::<Vec<_>>());
+    let st = &bridge(&sol).stability;
+    assert!(st.verdict.is_none() && st.stability_level.is_none(), "{st:?}");
+    let json = serde_json::to_value(&sol).unwrap();
+    assert!(json.get("stable").is_none() && json.get("stability_level").is_none(), "{json}");
 }
 
 /// The same verdicts from real evolver runs (levels 0-3 and the probe at
@@ -412,7 +425,7 @@ fn real_bridge_stability_verdict_matches_the_exact_engine() {
         let scene = Scene::two_beads(0.1, THETA, Control::Volume(v)).unwrap();
         let predicted = trimer::evolver::stability::axisym_predicted_index(&exact(0.1, Control::Volume(v)));
         let sol = solve(&scene, &opts, &runner()).unwrap();
-        eprintln!("V {v}: index {} (lowest {}), fixed P index {} (lowest {}), {:.1} s", sol.details["hessian_index"], sol.details["lowest_eigenvalue"], sol.details["pressure_hessian_index"], sol.details["pressure_lowest_eigenvalue"], sol.wall_s);
+        eprintln!("V {v}: {:?}, {:.1} s", bridge(&sol).stability, sol.wall_s);
         check_volume_verdict(&sol, predicted);
     }
 }

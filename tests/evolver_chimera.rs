@@ -10,6 +10,7 @@ use trimer::evolver::chimera::{chimera_flow, ChimeraFlow, ChimeraOutcome, NECK_C
 use trimer::evolver::EvolverOptions;
 use trimer::evolver::runner::{EvolverRunner, Precision, ProcessRunner, ReplayRunner};
 use trimer::{Control, Gaps3, Morphology, Scene};
+use trimer::solution::details::ChimeraLevel;
 
 fn scene(s12: f64, v: f64) -> Scene {
     Scene::three_beads(Gaps3 { s12, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(v), Morphology::Chimera).unwrap()
@@ -137,11 +138,11 @@ const SOLVE_DIR: &str = "s12_0.1_V0.23_solve";
 
 /// Relative errors (V, F12 by virtual work) of a level's gap bridge against
 /// the exact two-bead bridge at that level's pressure.
-fn gap_errors(l: &serde_json::Value, s12: f64) -> (f64, f64) {
-    let p = l["pressure"].as_f64().unwrap();
+fn gap_errors(l: &ChimeraLevel, s12: f64) -> (f64, f64) {
+    let p = l.pressure.unwrap();
     let exact = solve_bridge(s12, 5f64.to_radians(), Control::Pressure(p), Branch::Stable).unwrap();
-    let ev = (l["volume_gap_bridge"].as_f64().unwrap() - exact.volume) / exact.volume;
-    let ef = (l["F12_gap_virtual_work"].as_f64().unwrap() - exact.force) / exact.force;
+    let ev = (l.volume_gap_bridge - exact.volume) / exact.volume;
+    let ef = (l.f12_gap_virtual_work - exact.force) / exact.force;
     (ev, ef)
 }
 
@@ -157,28 +158,28 @@ fn check_solve(sol: &trimer::Solution) {
     assert_eq!(sol.requested_morphology, Morphology::Chimera);
     assert!(!sol.converged);
     assert_eq!(sol.refinements, Some(1));
-    let levels = sol.details["levels"].as_array().unwrap();
+    let det = sol.details.chimera().expect("chimera details");
+    let levels = &det.levels;
     assert_eq!(levels.len(), 2);
-    assert_eq!(levels[0]["facets"].as_u64(), Some(2048));
-    assert_eq!(levels[1]["facets"].as_u64(), Some(8192));
+    assert_eq!(levels[0].facets, 2048);
+    assert_eq!(levels[1].facets, 8192);
     for l in levels {
-        eprintln!("{l}");
-        let outcome = l["chimera_outcome"].as_str().unwrap();
+        eprintln!("{l:?}");
         // stationary, both necks open, caps apart (a chimera, or one whose contact lines nearly touch)
-        assert!(outcome == "chimera" || outcome == "touching", "{outcome}");
-        assert_eq!(l["caps_overlap_bead2"], serde_json::json!(false));
-        assert!(l["d"].as_f64().unwrap() > 10.0 * NECK_CLOSED && l["gap_neck_radius"].as_f64().unwrap() > 0.2);
-        assert_eq!(l["hessian_index"].as_u64(), Some(0), "{l}");
-        assert!(l["lowest_eigenvalue"].as_f64().unwrap() > 0.0);
-        let (vd, vg) = (l["volume_dimer"].as_f64().unwrap(), l["volume_gap_bridge"].as_f64().unwrap());
+        assert!(matches!(l.chimera_outcome, ChimeraOutcome::Chimera | ChimeraOutcome::Touching), "{:?}", l.chimera_outcome);
+        assert!(!l.caps_overlap_bead2);
+        assert!(l.d > 10.0 * NECK_CLOSED && l.gap_neck_radius.unwrap() > 0.2);
+        assert_eq!(l.probe.hessian_index, Some(0), "{l:?}");
+        assert!(l.probe.lowest_eigenvalue.unwrap() > 0.0);
+        let (vd, vg) = (l.volume_dimer, l.volume_gap_bridge);
         assert!((vd + vg - v).abs() < 1e-5 * v, "{vd} + {vg}");
-        assert!((l["F13"].as_f64().unwrap() - l["F23"].as_f64().unwrap()).abs() < 1e-9);
+        assert!((l.f13.unwrap() - l.f23.unwrap()).abs() < 1e-9);
     }
     // reported values are level 1's; the estimate is the raw level difference
-    assert_eq!(sol.f12, levels[1]["F12"].as_f64().unwrap());
-    let (d12, d13) = ((levels[1]["F12"].as_f64().unwrap() - levels[0]["F12"].as_f64().unwrap()).abs(), (levels[1]["F13"].as_f64().unwrap() - levels[0]["F13"].as_f64().unwrap()).abs());
+    assert_eq!(sol.f12, levels[1].f12);
+    let (d12, d13) = ((levels[1].f12 - levels[0].f12).abs(), (levels[1].f13.unwrap() - levels[0].f13.unwrap()).abs());
     assert!((sol.error_estimate - d12.max(d13) / sol.f12.abs().max(sol.f13.unwrap().abs())).abs() < 1e-12);
-    assert!(sol.details["energy_error"].as_f64().unwrap() > 0.0);
+    assert!(det.energy_error.unwrap() > 0.0);
     // the gap bridge converges towards the exact bridge at the common pressure
     let (e0, e1) = (gap_errors(&levels[0], s12), gap_errors(&levels[1], s12));
     eprintln!("gap bridge vs exact: level 0 V {:.3e} F12 {:.3e}; level 1 V {:.3e} F12 {:.3e}", e0.0, e0.1, e1.0, e1.1);
@@ -231,7 +232,8 @@ fn check_pressure(pr: &ChimeraFlow, vr: &ChimeraFlow) {
     // the claimed force error of the level (largest level difference of F12, F13)
     let claim = solve.error_estimate * solve.f12.abs().max(solve.f13.unwrap().abs());
     let (e12, e13) = (claim, claim);
-    let e_v = solve.details["levels"][1]["volume_gap_bridge"].as_f64().unwrap() - solve.details["levels"][0]["volume_gap_bridge"].as_f64().unwrap();
+    let levels = &solve.details.chimera().expect("chimera details").levels;
+    let e_v = levels[1].volume_gap_bridge - levels[0].volume_gap_bridge;
     let (a, b) = (&pr.analysis.vw_pairs, &vr.analysis.vw_pairs);
     eprintln!(
         "pressure run: {:?} V {:.5} (volume run {:.5}) F12 {:.5} ({:.5}, level error {e12:.2e}) F13 {:.5} ({:.5}, {e13:.2e}) V_gap {:.5} ({:.5}) stability {:?}",

@@ -95,41 +95,41 @@ fn check_dimer_solve(runner: &dyn EvolverRunner) {
     assert_eq!(sol.refinements, Some(2));
     let facets = sol.facets.unwrap();
     assert!(facets <= 24576 && facets > 24000, "facets {facets}");
-    assert_eq!(sol.details["stable"], serde_json::json!(true));
-    assert_eq!(sol.details["dimer_outcome"], serde_json::json!("Stationary"));
+    let det = sol.details.dimer().expect("dimer details");
+    assert_eq!(det.stability.stable(), Some(true));
+    assert_eq!(det.dimer_outcome, trimer::evolver::dimer::DimerOutcome::Stationary);
     assert!((sol.volume - 0.13).abs() < 1e-12);
-    let num = |v: &serde_json::Value| v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"));
-    let levels = sol.details["levels"].as_array().unwrap();
+    let levels = &det.levels;
     assert_eq!(levels.len(), 3);
     for (k, l) in levels.iter().enumerate() {
-        assert_eq!(l["level"], serde_json::json!(k), "{l}");
-        assert_eq!(l["hessian_index"], serde_json::json!(0), "{l}");
-        assert!(num(&l["lowest_eigenvalue"]) > 0.0, "{l}");
-        assert!(num(&l["newton_last_de"]) <= 4e-12, "{l}");
-        assert!(num(&l["min_clearance"]) >= 0.0, "{l}");
-        assert!((num(&l["volume"]) - 0.13).abs() < 1e-8, "{l}");
-        let d = num(&l["d"]);
+        assert_eq!(l.level as usize, k, "{l:?}");
+        assert_eq!(l.probe.hessian_index, Some(0), "{l:?}");
+        assert!(l.probe.lowest_eigenvalue.unwrap() > 0.0, "{l:?}");
+        assert!(l.newton_last_de <= 4e-12, "{l:?}");
+        assert!(l.min_clearance >= 0.0, "{l:?}");
+        assert!((l.volume - 0.13).abs() < 1e-8, "{l:?}");
+        let d = l.d.unwrap();
         assert!(d > 0.01 && d < 0.5, "d {d}");
-        let z = num(&l["neck_z"]);
+        let z = l.neck_z;
         assert!(z > 0.1, "the neck closed: z {z}");
     }
-    assert!(num(&levels[0]["merges"]) > 0.0, "level 0 merged nothing: {}", levels[0]);
-    assert_eq!(levels[2]["confirmed"], serde_json::json!(true));
+    assert!(levels[0].merges > 0, "level 0 merged nothing: {:?}", levels[0]);
+    assert!(levels[2].confirmed);
     // The energy falls with refinement (a finer mesh approximates the minimum from above).
-    let e: Vec<f64> = levels.iter().map(|l| num(&l["energy"])).collect();
+    let e: Vec<f64> = levels.iter().map(|l| l.energy).collect();
     assert!(e[0] > e[1] && e[1] > e[2], "E by level {e:?}");
     // Mirror symmetry: F13 = F23; beads 1, 2 touch bead 3 through the liquid, so F13 > 0.
     let (f13, f23) = (sol.f13.unwrap(), sol.f23.unwrap());
     assert!((f13 - f23).abs() < 1e-9 * f13.abs(), "F13 {f13} F23 {f23}");
     assert!(f13 > 0.0, "F13 {f13}");
-    let f: Vec<f64> = levels.iter().map(|l| num(&l["F13"])).collect();
+    let f: Vec<f64> = levels.iter().map(|l| l.f13.unwrap()).collect();
     assert!((f[2] - f[1]).abs() < (f[1] - f[0]).abs(), "F13 by level {f:?}");
     // The claim covers at least the extrapolation's correction of the finest level.
     let scale = f13.abs().max(sol.f12.abs());
     assert!(sol.error_estimate * scale >= (f13 - f[2]).abs() * (1.0 - 1e-12), "error {} vs correction {}", sol.error_estimate, f13 - f[2]);
     assert!(sol.error_estimate < 2e-3, "error {}", sol.error_estimate);
     // Two routes: the contact-line F13, extrapolated, within both claims of the virtual work.
-    let (fc, fc_err, f13_err) = (num(&sol.details["F13_contact"]), num(&sol.details["F13_contact_error"]), num(&sol.details["F13_error"]));
+    let (fc, fc_err, f13_err) = (det.f13_contact, det.f13_contact_error, det.f13_error);
     assert!((fc - f13).abs() <= fc_err + f13_err, "F13 contact {fc} +- {fc_err} vs virtual work {f13} +- {f13_err}");
 }
 

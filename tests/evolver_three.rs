@@ -4,6 +4,7 @@
 use std::path::PathBuf;
 
 use trimer::solution::Termination;
+use trimer::solution::details::ForceRoute;
 use trimer::evolver::EvolverOptions;
 use trimer::evolver::trimer::{ThreeSettings, energy_route, run_levels};
 use trimer::evolver::runner::{EvolverRunner, Precision, ProcessRunner};
@@ -121,54 +122,56 @@ fn trimer_replay_reference() {
     assert!((3.7..4.0).contains(&f12), "F12 {f12}");
     // Mirror symmetry x -> -x: F13 = F23, no out-of-plane force.
     assert!((f13 - f23).abs() < 1e-9 * f13, "F13 {f13} F23 {f23}");
-    let oop = sol.details["out_of_plane"].as_f64().unwrap();
+    let det = sol.details.trimer().expect("trimer details");
+    let oop = det.out_of_plane;
     assert!(oop < 1e-9, "out of plane {oop}");
     // Net force: zero in the limit; at 6k facets it is the discretisation error.
-    let net = sol.details["net_force"].as_f64().unwrap();
+    let net = det.net_force;
     assert!(net > 0.0 && net < 2e-2, "net force {net}");
     // Energy route at the same level: dE/ds12 agrees with the contact line to
     // the level's discretisation error (both converge from below).
-    let fe = sol.details["F12_energy"].as_f64().unwrap();
-    let c12 = sol.details["F12_contact_last_level"].as_f64().unwrap();
+    let er = det.energy_route.as_ref().expect("--check-energy ran the energy route");
+    let fe = er.f12;
+    let c12 = det.f12_contact_last_level;
     assert!(fe > c12 && (fe - c12) / c12 < 1e-2, "F12 energy {fe} contact {c12}");
     // Bead 3 moved along y: dE/dy3 = -F3.y.
-    let de = sol.details["dE_dy3"].as_f64().unwrap();
-    let f3y = sol.details["F3y_contact"].as_f64().unwrap();
+    let de = er.de_dy3;
+    let f3y = er.f3y_contact;
     assert!((de + f3y).abs() / de < 2e-2, "dE/dy3 {de} F3y {f3y}");
     // The virtual-work forces (exact derivative of the discrete energy from
     // the one dump) against the shifted-and-reconverged energy route at the
     // same level: two implementations of dE/dx, 2.5e-4 (F12) and 6e-4 (F3y) apart at level 1.
-    let lv = sol.details["levels"].as_array().unwrap().last().unwrap().clone();
-    let vw12 = lv["F12"].as_f64().unwrap();
-    let vw3y = lv["F3y_virtual_work"].as_f64().unwrap();
+    let lv = det.levels.last().unwrap();
+    let vw12 = lv.f12;
+    let vw3y = lv.f3y_virtual_work;
     assert!((vw12 - fe).abs() < 1e-3 * fe, "virtual work F12 {vw12} energy route {fe}");
     assert!((vw3y + de).abs() < 1e-3 * de, "virtual work F3y {vw3y} dE/dy3 {de}");
     // d: from bead 3's surface to beyond the gap (trimer); h: a thin lamella.
-    let d = sol.details["d"].as_f64().unwrap();
+    let d = det.d.unwrap();
     let y3 = scene.beads[2].center.y;
     assert!(d > y3 - 1.0 && d < 1.2, "d {d}");
-    let h = sol.details["h"].as_f64().unwrap();
+    let h = det.h.unwrap();
     assert!(h > 0.0 && h < 1.0, "h {h}");
     // Stability from `crate::evolver::stability` (fixed V, special normal, L2 metric):
     // the quarter sees only mirror-symmetric modes.
-    assert_eq!(sol.details["stable"], serde_json::json!(true));
-    assert_eq!(sol.details["hessian_index"], serde_json::json!(0));
-    assert_eq!(sol.details["stability_ensemble"], serde_json::json!("volume"));
-    assert_eq!(sol.details["stability_symmetric_modes_only"], serde_json::json!(true));
-    assert!(sol.details["lowest_eigenvalue"].as_f64().unwrap() > 0.0);
+    let v = det.stability.verdict.as_ref().expect("probed");
+    assert!(v.stable);
+    assert_eq!(v.hessian_index, 0);
+    assert_eq!(v.stability_ensemble, trimer::evolver::stability::Ensemble::Volume);
+    assert!(v.stability_symmetric_modes_only);
+    assert!(v.lowest_eigenvalue > 0.0);
     // Reported forces: the virtual-work route, Richardson over levels 0-1 with
     // the assumed ratio 4; the claim assumes the ratio in [3, 6]
     // (`VIRTUAL_WORK_RATIO_BOUNDS`): half the whole correction.
-    assert_eq!(sol.details["force_route"], serde_json::json!("virtual_work"));
-    let levels = sol.details["levels"].as_array().unwrap();
-    let (v0, v1) = (levels[0]["F12"].as_f64().unwrap(), levels[1]["F12"].as_f64().unwrap());
+    assert_eq!(det.force_route, ForceRoute::VirtualWork);
+    let (v0, v1) = (det.levels[0].f12, det.levels[1].f12);
     assert!((sol.f12 - (v1 + (v1 - v0) / 3.0)).abs() < 1e-12, "F12 {} levels {v0} {v1}", sol.f12);
-    let e12 = sol.details["F12_error"].as_f64().unwrap();
+    let e12 = det.f12_error;
     assert!((e12 - (sol.f12 - v1).abs() / 2.0).abs() < 1e-12, "F12 error {e12}");
-    assert_eq!(sol.details["convergence_ratio_measured"], serde_json::json!(false));
+    assert!(!det.ratio.measured);
     // The contact-line route stays in the details with its own (larger) claim,
     // and the two extrapolations agree within the sum of their claims.
-    let (c12, ce12) = (sol.details["F12_contact"].as_f64().unwrap(), sol.details["F12_contact_error"].as_f64().unwrap());
+    let (c12, ce12) = (det.f12_contact, det.f12_contact_error);
     assert!(ce12 > e12 && (c12 - sol.f12).abs() < ce12 + e12, "contact {c12} +- {ce12}, virtual work {} +- {e12}", sol.f12);
     // With the bounded ratio two levels claim 7e-4 (1.4e-3 with the whole
     // correction): the default --tol 1e-3 is met.
@@ -190,9 +193,10 @@ fn trimer_replay_tol_stops_after_two_levels() {
     assert_eq!(sol.refinements, Some(1));
     assert_eq!(sol.termination, Termination::ToleranceReached);
     assert!(sol.converged && sol.error_estimate <= 1e-3 && sol.error_estimate > 5e-4, "{}", sol.error_estimate);
-    assert_eq!(sol.details["stable"], serde_json::json!(true));
-    assert_eq!(sol.details["hessian_index"], serde_json::json!(0));
-    assert!(sol.details.get("stability_error").is_none());
+    let st = &sol.details.trimer().unwrap().stability;
+    assert_eq!(st.stable(), Some(true));
+    assert_eq!(st.verdict.as_ref().map(|v| v.hessian_index), Some(0));
+    assert!(st.stability_error.is_none());
     // The same levels as the single-job recording: the same forces.
     assert!((sol.f12 - 3.9017313228753987).abs() < 1e-9 && (sol.f13.unwrap() - 6.0288508031501244).abs() < 1e-9, "{} {:?}", sol.f12, sol.f13);
 }
@@ -284,7 +288,8 @@ fn acceptance_two_level_claim_covers_the_reference() {
     let scene = reference(Control::Volume(0.2));
     let opts = EvolverOptions { max_refinements: 1, ..EvolverOptions::default() };
     let sol = trimer::evolver::solve(&scene, &opts, &runner()).unwrap();
-    let (e12, e13) = (sol.details["F12_error"].as_f64().unwrap(), sol.details["F13_error"].as_f64().unwrap());
+    let det = sol.details.trimer().unwrap();
+    let (e12, e13) = (det.f12_error, det.f13_error);
     eprintln!("levels 0-1: F12 {} +- {e12:.2e} (ref {REF_F12} +- {REF_F12_ERR:.1e}), F13 {} +- {e13:.2e} (ref {REF_F13} +- {REF_F13_ERR:.1e}); error_estimate {:.2e}", sol.f12, sol.f13.unwrap(), sol.error_estimate);
     assert!((sol.f12 - REF_F12).abs() + REF_F12_ERR <= e12, "F12 {} +- {e12}", sol.f12);
     assert!((sol.f13.unwrap() - REF_F13).abs() + REF_F13_ERR <= e13, "F13 {:?} +- {e13}", sol.f13);
@@ -342,16 +347,17 @@ fn acceptance_tol_stops_refinement_at_the_first_level_that_meets_it() {
     let scene = reference(Control::Volume(0.2));
     let opts = EvolverOptions { max_refinements: 3, tol: 5e-4, ..EvolverOptions::default() };
     let sol = trimer::evolver::solve(&scene, &opts, &runner()).unwrap();
-    let (e12, e13) = (sol.details["F12_error"].as_f64().unwrap(), sol.details["F13_error"].as_f64().unwrap());
-    eprintln!("F12 {} +- {e12:.2e}, F13 {:?} +- {e13:.2e}, error_estimate {:.2e}, level {:?}, cpu {} s, wall {:.1} s, stable {}", sol.f12, sol.f13, sol.error_estimate, sol.refinements, sol.details["cpu_s"], sol.wall_s, sol.details["stable"]);
+    let det = sol.details.trimer().unwrap();
+    let (e12, e13) = (det.f12_error, det.f13_error);
+    eprintln!("F12 {} +- {e12:.2e}, F13 {:?} +- {e13:.2e}, error_estimate {:.2e}, level {:?}, cpu {} s, wall {:.1} s, stable {:?}", sol.f12, sol.f13, sol.error_estimate, sol.refinements, det.cpu_s, sol.wall_s, sol.details.stable());
     assert_eq!(sol.refinements, Some(2));
     assert_eq!(sol.termination, Termination::ToleranceReached);
     assert!(sol.error_estimate <= 5e-4 && sol.converged);
-    assert_eq!(sol.details["convergence_ratio_measured"], serde_json::json!(true));
-    assert_eq!(sol.details["convergence_ratio_in_bounds"], serde_json::json!(true));
+    assert!(det.ratio.measured);
+    assert_eq!(det.ratio.in_bounds, Some(true));
     assert!((sol.f12 - REF_F12).abs() <= e12 + REF_F12_ERR, "F12 {} +- {e12}", sol.f12);
     assert!((sol.f13.unwrap() - REF_F13).abs() <= e13 + REF_F13_ERR, "F13 {:?} +- {e13}", sol.f13);
-    assert_eq!(sol.details["stable"], serde_json::json!(true));
+    assert_eq!(sol.details.stable(), Some(true));
 }
 
 /// Issue 4: the half model (mirror z = 0 only) of a symmetric scene (s13 =

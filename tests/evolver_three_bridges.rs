@@ -234,11 +234,11 @@ fn replay_of_a_recorded_run_fills_the_contract() {
     assert_eq!(j["engine"], "evolver");
     assert_eq!(j["morphology"], "bridges");
     assert_eq!(j["model"], "quarter");
-    for k in ["F13", "F23", "force_vectors", "decomposition_residual", "volumes", "stable", "lowest_eigenvalue", "pressure_stable", "levels"] {
+    for k in ["F13", "F23", "force_vectors", "decomposition_residual", "volumes", "stable", "lowest_eigenvalue", "other_ensemble", "levels"] {
         assert!(!j[k].is_null(), "missing {k}");
     }
     assert_eq!(s.gaps.len(), 3);
-    assert!(s.converged && s.stable_detail());
+    assert!(s.converged && s.details.stable() == Some(true));
     let ex = exact([0.1, 0.0, 0.0], Control::Volume(0.116));
     let vols: Vec<f64> = serde_json::from_value(j["volumes_last_level"].clone()).unwrap();
     assert!(rel(vols.iter().sum::<f64>(), 0.116) < 1e-5);
@@ -252,15 +252,6 @@ fn replay_of_a_recorded_run_fills_the_contract() {
     // its two beads equally and oppositely)
     let net: f64 = (0..3).map(|a| s.force_vectors.iter().map(|v| v[a]).sum::<f64>().powi(2)).sum::<f64>().sqrt();
     assert!(net < 1e-3 * s.f12, "net force {net}");
-}
-
-trait StableDetail {
-    fn stable_detail(&self) -> bool;
-}
-impl StableDetail for trimer::solution::Solution {
-    fn stable_detail(&self) -> bool {
-        self.details.get("stable") == Some(&serde_json::json!(true))
-    }
 }
 
 /// Doctored recordings are reported, never passed off as numbers: a level
@@ -299,6 +290,6 @@ fn engine_entry_point_dispatches_bridges_here() {
     let (_, sc) = trimer::evolver::bridges::reference_scene().unwrap();
     let s = trimer::evolver::solve(&sc, &reference_opts(), &ReplayRunner::new(recorded()).unwrap()).unwrap();
     assert_eq!(s.morphology, Morphology::Bridges);
-    assert_eq!(s.details["model"], "quarter");
+    assert_eq!(s.details.evolver_bridges().map(|d| d.model), Some(trimer::solution::details::MeshModel::Quarter));
     assert!(s.f13.is_some() && s.f23.is_some());
 }

@@ -156,13 +156,15 @@ fn trimer_v012_unstable_newton_first_level_is_redone() {
     let runner = ProcessRunner::locate(None, Precision::Double, keep).expect("evolver installed");
     let sc = scene(0.12, 0.1);
     let sol = trimer::evolver::trimer::solve(&sc, &EvolverOptions { max_refinements: 1, ..Default::default() }, &runner).unwrap();
-    let levels = sol.details["levels"].as_array().unwrap().clone();
-    eprintln!("stable {:?} lowest {:?} F12 {} F13 {:?} P {} E {}; level 1: {}", sol.details.get("stable"), sol.details.get("lowest_eigenvalue"), sol.f12, sol.f13, sol.pressure, sol.energy, levels[1]);
-    assert_eq!(sol.details.get("stable"), Some(&serde_json::json!(true)), "{:?}", sol.details);
-    assert!(sol.details["lowest_eigenvalue"].as_f64().unwrap() > 0.0);
-    if let Some(low) = levels[1]["newton_first_unstable_lowest_eigenvalue"].as_f64() {
-        assert!(low < 0.0 && levels[1]["groomed_first"] == serde_json::json!(true), "{}", levels[1]);
-        assert!(levels[1]["newton_first_error"].as_str().unwrap().contains("unstable state"));
+    let det = sol.details.trimer().expect("trimer details");
+    let v = det.stability.verdict.as_ref();
+    eprintln!("stable {:?} lowest {:?} F12 {} F13 {:?} P {} E {}; level 1: {:?}", v.map(|v| v.stable), v.map(|v| v.lowest_eigenvalue), sol.f12, sol.f13, sol.pressure, sol.energy, det.levels[1]);
+    let v = v.expect("probed");
+    assert!(v.stable && v.lowest_eigenvalue > 0.0, "{:?}", det.stability);
+    let l1 = &det.levels[1];
+    if let Some(low) = l1.newton_first_unstable_lowest_eigenvalue {
+        assert!(low < 0.0 && l1.groomed_first, "{l1:?}");
+        assert!(l1.newton_first_error.as_deref().unwrap().contains("unstable state"));
     }
     assert!(sol.f12 > 3.0 && sol.f12 < 3.5 && sol.pressure < -7.0, "{} {}", sol.f12, sol.pressure);
 }

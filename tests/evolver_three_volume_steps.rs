@@ -174,9 +174,9 @@ fn trimer_far_below_the_anchor_converges() {
     assert!((5.9..6.3).contains(&f13), "F13 {f13}");
     assert!((3.3..3.9).contains(&f12), "F12 {f12} (3.90 at V = 0.2)");
     assert!(sol.error_estimate < 2e-3, "claim {}", sol.error_estimate);
-    let h = sol.details["h"].as_f64().unwrap();
+    let h = sol.details.trimer().and_then(|d| d.h).unwrap();
     assert!(h > 0.0 && h < 0.3, "h {h}");
-    assert_eq!(sol.details["stable"].as_bool(), Some(true), "{:?}", sol.details.get("stable"));
+    assert_eq!(sol.details.stable(), Some(true), "{:?}", sol.details.stability());
 }
 
 /// The recorded run at V = 0.09 (below the branch's end): the volume steps

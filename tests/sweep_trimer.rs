@@ -339,15 +339,15 @@ fn the_driver_redoes_an_unstable_newton_first_level_grooming_first() {
     let replay = newton_first_saddle();
     let sol = trimer::evolver::trimer::solve(&sc, &opts(), &replay).unwrap();
     assert_eq!(names(&replay.issued()), ["three", "three_L1", "three_L1_groomed"]);
-    let d = |k: &str| sol.details.get(k).cloned().unwrap_or(serde_json::Value::Null);
-    assert_eq!(d("stable"), serde_json::json!(true), "{:?}", sol.details);
-    assert!(d("lowest_eigenvalue").as_f64().unwrap() > 20.0);
-    let levels = d("levels");
-    let l1 = &levels.as_array().unwrap()[1];
-    assert_eq!(l1["groomed_first"], serde_json::json!(true));
-    assert_eq!(l1["newton_first_unstable_lowest_eigenvalue"].as_f64(), Some(-34.659763396085502));
-    assert!(l1["newton_first_error"].as_str().unwrap().contains("converged to an unstable state (Hessian index 1, lowest eigenvalue -3.4660e1"), "{l1}");
-    assert!(levels.as_array().unwrap()[0]["newton_first_unstable_lowest_eigenvalue"].is_null());
+    let det = sol.details.trimer().expect("trimer details");
+    let v = det.stability.verdict.as_ref().expect("probed");
+    assert!(v.stable, "{:?}", det.stability);
+    assert!(v.lowest_eigenvalue > 20.0);
+    let l1 = &det.levels[1];
+    assert!(l1.groomed_first);
+    assert_eq!(l1.newton_first_unstable_lowest_eigenvalue, Some(-34.659763396085502));
+    assert!(l1.newton_first_error.as_deref().unwrap().contains("converged to an unstable state (Hessian index 1, lowest eigenvalue -3.4660e1"), "{l1:?}");
+    assert!(det.levels[0].newton_first_unstable_lowest_eigenvalue.is_none());
     // the plain run: Newton-first level 1, stable, no redo
     let plain_runner = Replay::new(&recording());
     let plain = trimer::evolver::trimer::solve(&sc, &opts(), &plain_runner).unwrap();
@@ -360,10 +360,10 @@ fn the_driver_redoes_an_unstable_newton_first_level_grooming_first() {
     let mut broken = newton_first_saddle();
     broken.jobs.retain(|j| j.name != "three_L1_groomed");
     let sol = trimer::evolver::trimer::solve(&sc, &opts(), &broken).unwrap();
-    assert_eq!(sol.details.get("stable"), Some(&serde_json::json!(false)));
-    let l1 = &sol.details["levels"][1];
-    assert!(l1["regroom_error"].as_str().unwrap().contains("not in the recording"), "{l1}");
-    assert_eq!(l1["groomed_first"], serde_json::json!(false));
+    assert_eq!(sol.details.stable(), Some(false));
+    let l1 = &sol.details.trimer().unwrap().levels[1];
+    assert!(l1.regroom_error.as_deref().unwrap().contains("not in the recording"), "{l1:?}");
+    assert!(!l1.groomed_first);
 }
 
 /// In a sweep the driver's redo stands in for the Newton-first level: the

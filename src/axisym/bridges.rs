@@ -27,6 +27,7 @@ use std::time::Instant;
 use crate::axisym::{self, AxisymBridge, Branch, Family};
 use crate::error::{Result, TrimerError};
 use crate::scene::{Control, Morphology, Scene};
+use crate::solution::details::{AxisymBridgeRow, AxisymBridgesDetails, Details, Pair};
 use crate::solution::{EngineKind, Provenance, Solution, Termination};
 
 /// The pairs in the order 12, 13, 23 (0-based bead indices).
@@ -232,28 +233,12 @@ pub fn solve_scene(scene: &Scene, branch: Branch) -> Result<Solution> {
         .iter()
         .map(|b| axisym::FORCE_ERROR.max((b.force - b.force_contact).abs() / b.force.abs().max(1e-300)))
         .fold(0.0, f64::max);
-    #[derive(Serialize)]
-    struct BridgeDetail {
-        pair: &'static str,
-        gap: f64,
-        volume: f64,
-        pressure: f64,
-        neck_radius: f64,
-        filling_angle_deg: f64,
-        #[serde(rename = "F_neck")]
-        f_neck: f64,
-        #[serde(rename = "F_contact")]
-        f_contact: f64,
-        #[serde(rename = "dV_dP")]
-        dv_dp: f64,
-        branch: Branch,
-    }
-    let details: Vec<BridgeDetail> = t
+    let rows: Vec<AxisymBridgeRow> = t
         .bridges
         .iter()
-        .enumerate()
-        .map(|(i, b)| BridgeDetail {
-            pair: PAIR_NAMES[i],
+        .zip(Pair::ALL)
+        .map(|(b, pair)| AxisymBridgeRow {
+            pair,
             gap: b.gap,
             volume: b.volume,
             pressure: b.pressure,
@@ -287,15 +272,16 @@ pub fn solve_scene(scene: &Scene, branch: Branch) -> Result<Solution> {
         wall_s: t0.elapsed().as_secs_f64(),
         evolver_version: None,
         provenance: Provenance { trimer_version: Solution::crate_version(), tol: Some(axisym::RTOL), ..Default::default() },
-        details: Default::default(),
-    }
-    .with_detail("bridges", details)
-    .with_detail("volumes", t.bridges.map(|b| b.volume))
-    .with_detail("stable", t.verdict.stable)
-    .with_detail("stability", if t.verdict.stable { "stable".to_string() } else { t.verdict.reason.clone() })
-    .with_detail("dV_dP", t.dvolume_dpressure)
-    .with_detail("coalescence_margin_deg", t.coalescence_margin.map(f64::to_degrees))
-    .with_detail("branch", branch))
+        details: Details::AxisymBridges(Box::new(AxisymBridgesDetails {
+            bridges: rows,
+            volumes: t.bridges.map(|b| b.volume),
+            stable: t.verdict.stable,
+            stability: if t.verdict.stable { "stable".to_string() } else { t.verdict.reason.clone() },
+            dv_dp: t.dvolume_dpressure,
+            coalescence_margin_deg: t.coalescence_margin.map(f64::to_degrees),
+            branch,
+        })),
+    })
 }
 
 #[cfg(test)]

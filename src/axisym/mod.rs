@@ -46,6 +46,7 @@ use std::time::Instant;
 use crate::error::{Result, TrimerError};
 use crate::scene::{Control, Morphology, Scene};
 use crate::solution::{EngineKind, Provenance, Solution, Termination};
+use crate::solution::details::{AxisymBridgeDetails, Details};
 
 /// Which of the two bridge solutions at given (s, V) to return.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
@@ -1254,16 +1255,17 @@ fn bridge_solution(scene: &Scene, b: &AxisymBridge, wall: f64) -> Solution {
         wall_s: wall,
         evolver_version: None,
         provenance: Provenance { trimer_version: Solution::crate_version(), tol: Some(RTOL), ..Default::default() },
-        details: Default::default(),
+        details: Details::AxisymBridge(AxisymBridgeDetails {
+            neck_radius: b.neck_radius,
+            filling_angle_deg: b.filling_angle.to_degrees(),
+            branch: b.branch,
+            f12_neck: b.force,
+            f12_contact: b.force_contact,
+            area_lv: b.area_lv,
+            area_wetted: b.area_wetted,
+            dv_dp: b.dvolume_dpressure,
+        }),
     }
-    .with_detail("neck_radius", b.neck_radius)
-    .with_detail("filling_angle_deg", b.filling_angle.to_degrees())
-    .with_detail("branch", b.branch)
-    .with_detail("F12_neck", b.force)
-    .with_detail("F12_contact", b.force_contact)
-    .with_detail("area_lv", b.area_lv)
-    .with_detail("area_wetted", b.area_wetted)
-    .with_detail("dV_dP", b.dvolume_dpressure)
 }
 
 /// Solves a two-bead scene (or a three-bead `bridges` scene) exactly.

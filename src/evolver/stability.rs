@@ -69,7 +69,6 @@ use crate::evolver::dump::{parse_results, Results};
 use crate::error::{log_tail, Result, TrimerError};
 use crate::evolver::runner::{EvolverJob, EvolverRunner};
 use crate::scene::Control;
-use crate::solution::Solution;
 
 /// Which ensemble a Hessian was taken in.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
@@ -426,25 +425,6 @@ pub fn axisym_predicted_index(b: &AxisymBridge) -> (usize, usize) {
     (v, p)
 }
 
-/// Adds the probe results to a solution's JSON details: for the first block
-/// (the state's own ensemble) `stable`, `lowest_eigenvalue`, `hessian_index`,
-/// `eigenvalues`, `stability_ensemble`, `stability_symmetric_modes_only`; for a
-/// further pressure block the same keys prefixed `pressure_` (`pressure_stable`,
-/// ...). An empty slice leaves the solution unchanged.
-pub fn annotate(mut sol: Solution, st: &[Stability]) -> Solution {
-    for (k, s) in st.iter().enumerate() {
-        let pre = if k == 0 { String::new() } else { format!("{}_", s.ensemble) };
-        sol = sol
-            .with_detail(&format!("{pre}stable"), s.stable)
-            .with_detail(&format!("{pre}lowest_eigenvalue"), s.lowest_eigenvalue)
-            .with_detail(&format!("{pre}hessian_index"), s.index)
-            .with_detail(&format!("{pre}eigenvalues"), &s.eigenvalues)
-            .with_detail(&format!("{pre}stability_ensemble"), s.ensemble)
-            .with_detail(&format!("{pre}stability_symmetric_modes_only"), s.symmetric_modes_only);
-    }
-    sol
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -487,18 +467,22 @@ mod tests {
     }
 
     #[test]
-    fn annotate_writes_both_ensembles() {
+    fn both_ensembles_land_in_the_json() {
         let log = include_str!("../../tests/data/stability/eighth_v0.003_L3/probe/probe.log");
         let mut p = Probe::new(Control::Volume(0.003), NormalField::Special, true);
         p.also_pressure = true;
         let st = parse(log, &p).unwrap();
-        let sol = crate::axisym::solve_scene(&crate::Scene::two_beads(0.1, 5.0, Control::Volume(0.003)).unwrap(), crate::axisym::Branch::Stable).unwrap();
-        let sol = annotate(sol, &st);
-        assert_eq!(sol.details["stable"], serde_json::json!(true));
-        assert_eq!(sol.details["pressure_stable"], serde_json::json!(false));
-        assert_eq!(sol.details["pressure_hessian_index"], serde_json::json!(1));
-        assert_eq!(sol.details["stability_ensemble"], serde_json::json!("volume"));
-        assert_eq!(sol.details["stability_symmetric_modes_only"], serde_json::json!(true));
+        let d = crate::solution::details::StabilityDetails::from_blocks(&st);
+        assert_eq!(d.stable(), Some(true));
+        let j = serde_json::to_value(&d).unwrap();
+        assert_eq!(j["stable"], serde_json::json!(true));
+        assert_eq!(j["stability_ensemble"], serde_json::json!("volume"));
+        assert_eq!(j["stability_symmetric_modes_only"], serde_json::json!(true));
+        assert_eq!(j["other_ensemble"]["stable"], serde_json::json!(false));
+        assert_eq!(j["other_ensemble"]["hessian_index"], serde_json::json!(1));
+        assert_eq!(j["other_ensemble"]["stability_ensemble"], serde_json::json!("pressure"));
+        assert!(j.get("stability_level").is_none() && j.get("stability_error").is_none());
+        assert_eq!(serde_json::to_value(crate::solution::details::StabilityDetails::from_blocks(&[])).unwrap(), serde_json::json!({}));
     }
 
     #[test]

@@ -23,6 +23,7 @@ use crate::forces::{decompose, virtual_work_forces, Mirror};
 use crate::mesh::{Body, Edge, Facet, Mesh, OrientedEdge, Vertex};
 use crate::scene::{Control, Morphology, Scene};
 use crate::solution::{EngineKind, Provenance, Solution, Termination as SolutionTermination};
+use crate::solution::details::{Details, EstimateRule, MeshModel, RustBridgeDetails, RustLevelRow};
 
 /// A start surface as a [`Mesh`] with one body made of all its facets
 /// (oriented out of the liquid) and the given target volume.
@@ -236,20 +237,31 @@ pub fn solve_scene(scene: &Scene, tol: f64, max_level: u32) -> Result<Solution> 
     let b = solve(scene, max_level, tol, &Settings::default())?;
     let last = b.levels.last().expect("at least level 0");
     let rel_err = b.f12.error / b.f12.value.abs();
-    let levels: Vec<serde_json::Value> = b
-        .levels
-        .iter()
-        .map(|l| {
-            serde_json::json!({
-                "level": l.level, "facets": l.facets, "F12": l.f12, "pressure": l.pressure, "energy": l.energy,
-                "volume": l.volume, "converged": l.termination.converged(), "termination": format!("{:?}", l.termination),
-                "iterations": l.iterations, "relative_residual": l.relative_residual, "wall_s": l.wall_s,
+    let details = RustBridgeDetails {
+        model: MeshModel::Eighth,
+        levels: b
+            .levels
+            .iter()
+            .map(|l| RustLevelRow {
+                level: l.level,
+                facets: l.facets,
+                f12: l.f12,
+                pressure: l.pressure,
+                energy: l.energy,
+                volume: l.volume,
+                converged: l.termination.converged(),
+                termination: format!("{:?}", l.termination),
+                iterations: l.iterations,
+                relative_residual: l.relative_residual,
+                wall_s: l.wall_s,
             })
-        })
-        .collect();
-    let method = match b.f12.method {
-        EstimateMethod::Richardson { .. } => "richardson",
-        EstimateMethod::LastLevel => "last_level",
+            .collect(),
+        f12_method: match b.f12.method {
+            EstimateMethod::Richardson { .. } => EstimateRule::Richardson,
+            EstimateMethod::LastLevel => EstimateRule::LastLevel,
+        },
+        f12_last_level: last.f12,
+        pressure_last_level: last.pressure,
     };
     let sol = Solution {
         engine: EngineKind::Rust,
@@ -273,12 +285,7 @@ pub fn solve_scene(scene: &Scene, tol: f64, max_level: u32) -> Result<Solution> 
         wall_s: t.elapsed().as_secs_f64(),
         evolver_version: None,
         provenance: Provenance { trimer_version: Solution::crate_version(), tol: Some(tol), ..Provenance::default() },
-        details: Default::default(),
+        details: Details::RustBridge(details),
     };
-    Ok(sol
-        .with_detail("model", "eighth")
-        .with_detail("levels", levels)
-        .with_detail("F12_method", method)
-        .with_detail("F12_last_level", last.f12)
-        .with_detail("pressure_last_level", last.pressure))
+    Ok(sol)
 }

@@ -38,6 +38,7 @@ use crate::evolver::EvolverOptions;
 use crate::error::{Result, TrimerError};
 use crate::evolver::runner::EvolverRunner;
 use crate::scene::{Control, Morphology, Scene};
+use crate::solution::details::{Details, PressureRoute};
 use crate::solution::EngineKind;
 
 /// Neck radius (free vertex closest to the axis) below which the bridge is
@@ -109,7 +110,8 @@ impl BridgeHint {
             .checked_sub(1)
             .map(|i| level.total_energy - out.run.levels[i].total_energy)
             .or_else(|| previous.filter(|p| p.level == level.level).and_then(|p| p.level_energy_change));
-        let control = if out.solution.details.get("pressure_control").and_then(|v| v.as_str()) == Some("volume_secant") {
+        let by_volume = out.solution.details.evolver_bridge().and_then(|d| d.pressure_control) == Some(PressureRoute::VolumeSecant);
+        let control = if by_volume {
             Control::Volume(out.solution.volume)
         } else {
             scene.control
@@ -199,7 +201,7 @@ fn classify(result: Result<BridgeOutcome>) -> std::result::Result<BridgeOutcome,
     if !sol.converged {
         return Err(physical(format!("not converged: {:?}", sol.termination)));
     }
-    let neck = sol.details.get("neck_radius").and_then(|v| v.as_f64()).unwrap_or(f64::INFINITY);
+    let neck = sol.details.evolver_bridge().map_or(f64::INFINITY, |d| d.neck_radius);
     if neck < PINCH_NECK {
         return Err(Failed::Physical {
             kind: DecayKind::MorphologyChanged,
@@ -271,8 +273,8 @@ impl<R: EvolverRunner> SweepSolver for EvolverBridgeSweep<R> {
                 match BridgeHint::of(scene, &out, self.opts.full, started_from) {
                     Some(hint) => {
                         let mut solution = out.solution;
-                        if let Some(w) = &warm_failure {
-                            solution = solution.with_detail("warm_start_failure", w.as_str());
+                        if let (Some(w), Details::EvolverBridge(d)) = (&warm_failure, &mut solution.details) {
+                            d.sweep.warm_start_failure = Some(w.clone());
                         }
                         Ok(Converged { solution, hint })
                     }

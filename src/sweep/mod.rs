@@ -259,10 +259,6 @@ pub struct AxisymHint {
     pub pressure: f64,
 }
 
-fn detail_bool(sol: &Solution, key: &str) -> Option<bool> {
-    sol.details.get(key).and_then(|v| v.as_bool())
-}
-
 impl SweepSolver for AxisymSweep {
     type Hint = AxisymHint;
 
@@ -296,15 +292,9 @@ impl SweepSolver for AxisymSweep {
             }
             Err(e) => return Err(PointFailure::Error(e)),
         };
-        if scene.beads.len() == 3 && detail_bool(&sol, "stable") == Some(false) {
-            let margins: Vec<f64> = sol
-                .details
-                .get("coalescence_margin_deg")
-                .and_then(|v| serde_json::from_value(v.clone()).ok())
-                .unwrap_or_default();
-            let kind = if margins.iter().any(|m| *m <= 0.0) { DecayKind::Coalescence } else { DecayKind::VolumeExchange };
-            let reason = sol.details.get("stability").and_then(|v| v.as_str()).unwrap_or("unstable").to_string();
-            return Err(PointFailure::Decay { kind, reason, new_morphology: None });
+        if let Some(d) = sol.details.axisym_bridges().filter(|d| !d.stable) {
+            let kind = if d.coalescence_margin_deg.iter().any(|m| *m <= 0.0) { DecayKind::Coalescence } else { DecayKind::VolumeExchange };
+            return Err(PointFailure::Decay { kind, reason: d.stability.clone(), new_morphology: None });
         }
         let hint = AxisymHint { pressure: sol.pressure };
         Ok(Converged { solution: sol, hint })

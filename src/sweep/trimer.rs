@@ -68,6 +68,7 @@ use crate::evolver::trimer::{TRIMER_ANCHOR, burst_volumes, ThreeRun, ThreeSettin
 use crate::error::{Result, TrimerError};
 use crate::evolver::runner::{EvolverJob, EvolverRunner};
 use crate::scene::{Control, Morphology, Scene};
+use crate::solution::details::{Details, TrimerSweepNotes};
 use crate::solution::{EngineKind, Solution, Termination};
 use crate::evolver::template::fmt_num;
 
@@ -525,7 +526,7 @@ impl<R: EvolverRunner> SweepSolver for TrimerSweep<R> {
         };
         let outcome = match result {
             Ok(run) => {
-                let sol = solution_of(scene, &run, &self.opts, &self.runner, rec.wall_s);
+                let mut sol = solution_of(scene, &run, &self.opts, &self.runner, rec.wall_s);
                 let last = run.levels.last().expect("verdict checked the levels");
                 let st = run.stability.first();
                 let hl = run.levels.iter().find(|l| l.level == WARM_LEVEL).unwrap_or(&run.levels[0]);
@@ -551,15 +552,14 @@ impl<R: EvolverRunner> SweepSolver for TrimerSweep<R> {
                 rec.stable = hint.stable;
                 rec.lowest_eigenvalue = hint.lowest_eigenvalue;
                 rec.morphology = Some(sol.morphology);
-                let sol = match &warm_failure {
-                    Some(w) => sol.with_detail("warm_start_failure", w.as_str()),
-                    None => sol,
-                };
-                let sol = match &rec.coarse_failure {
-                    Some(c) => sol.with_detail("warm_volume_step_split", FINE_VOLUME_SPLIT).with_detail("coarse_warm_start_failure", c.as_str()),
-                    None => sol,
-                };
-                let sol = if rec.newton_first_unstable.is_empty() { sol } else { sol.with_detail("newton_first_unstable_lowest_eigenvalue", rec.newton_first_unstable.clone()) };
+                if let Details::EvolverTrimer(d) = &mut sol.details {
+                    d.sweep = TrimerSweepNotes {
+                        warm_start_failure: warm_failure.clone(),
+                        warm_volume_step_split: rec.coarse_failure.is_some().then_some(FINE_VOLUME_SPLIT),
+                        coarse_warm_start_failure: rec.coarse_failure.clone(),
+                        newton_first_unstable_lowest_eigenvalue: rec.newton_first_unstable.clone(),
+                    };
+                }
                 Ok(Converged { solution: sol, hint })
             }
             Err(Failed::Decay { kind, reason, new_morphology }) => {

@@ -33,6 +33,7 @@ use crate::mesh::Mesh;
 use crate::evolver::runner::{EvolverJob, EvolverRun, EvolverRunner};
 use crate::scene::{Control, Scene};
 use crate::solution::{EngineKind, Solution, Termination};
+use crate::solution::details::{BridgeEnergyRoute, Details, EstimateRule, EvolverBridgeDetails, EvolverBridgeLevel, MeshModel, PressureRoute, StabilityDetails};
 use crate::evolver::stability::{self, Ensemble, NormalField, Probe, Stability};
 
 /// Levels produced by the first evolver run (0..=FIRST_LEVELS, capped by
@@ -496,10 +497,11 @@ fn energy_route_at(scene: &Scene, l: &Level, s: &ScriptSettings, opts: &EvolverO
     energy_route(scene, l, s, opts, runner, ENERGY_DS)
 }
 
-fn method_name(m: EstimateMethod) -> &'static str {
+/// The JSON name of an estimate's rule.
+pub fn rule_of(m: EstimateMethod) -> EstimateRule {
     match m {
-        EstimateMethod::Richardson { .. } => "richardson",
-        EstimateMethod::LastLevel => "last_level",
+        EstimateMethod::Richardson { .. } => EstimateRule::Richardson,
+        EstimateMethod::LastLevel => EstimateRule::LastLevel,
     }
 }
 
@@ -673,7 +675,69 @@ pub fn solve_from(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunn
         Some((_, df_dp, p)) => df_dp.abs() * ((pick(&br.pressure) - p).abs() + br.pressure.error) / br.f12.value.abs(),
         None => 0.0,
     };
-    let sol = Solution {
+    let levels: Vec<EvolverBridgeLevel> = br
+        .levels
+        .iter()
+        .zip(&br.level_wall_s)
+        .map(|(l, &wall_s)| EvolverBridgeLevel {
+            level: l.level,
+            facets: l.facets,
+            f12: l.f12,
+            f12_axial: l.f12_axial,
+            pressure: l.pressure,
+            energy: l.energy,
+            volume: l.volume,
+            contact_radius: l.contact_radius,
+            neck_radius: l.neck_radius,
+            converged: l.converged(),
+            issues: l.issues.clone(),
+            wall_s,
+        })
+        .collect();
+    let energy_route = br.energy_route.last().map(|er| BridgeEnergyRoute {
+        f12: er.f12,
+        level: er.level,
+        ds: er.ds,
+        return_error: er.return_error,
+        // energy route converges about 4x per level: Richardson with p = 2
+        richardson: (br.energy_route.len() == 2).then(|| {
+            let (a, b) = (br.energy_route[0].f12, br.energy_route[1].f12);
+            b + (b - a) / 3.0
+        }),
+    });
+    let (stability, stability_level, stability_details) = match probe_stability(scene, &br, via_volume.map(|(v, _, _)| v), opts, runner) {
+        Ok(Some((level, st))) => {
+            let d = StabilityDetails { stability_level: Some(level), ..StabilityDetails::from_blocks(&st) };
+            (st, Some(level), d)
+        }
+        Ok(None) => (Vec::new(), None, StabilityDetails::default()),
+        // evolver missing, killed at its time limit, or I/O: not a property of the state
+        Err(e @ (TrimerError::EvolverTimeout { .. } | TrimerError::EvolverNotFound { .. } | TrimerError::Io { .. })) => return Err(e),
+        Err(e) => (Vec::new(), None, StabilityDetails { stability_error: Some(e.to_string()), ..Default::default() }),
+    };
+    let details = EvolverBridgeDetails {
+        model: if opts.full { MeshModel::Full } else { MeshModel::Eighth },
+        f12_method: rule_of(br.f12.method),
+        f12_richardson_ratio: match br.f12.method {
+            EstimateMethod::Richardson { ratio } => Some(ratio),
+            EstimateMethod::LastLevel => None,
+        },
+        f12_last_level: br.f12.last,
+        pressure_last_level: br.pressure.last,
+        energy_last_level: br.energy.last,
+        pressure_control: match scene.control {
+            Control::Pressure(_) if via_volume.is_some() => Some(PressureRoute::VolumeSecant),
+            Control::Pressure(_) => Some(PressureRoute::FixedBodyPressure),
+            Control::Volume(_) => None,
+        },
+        energy_route,
+        neck_radius: last.neck_radius,
+        warm_start: warm.is_some() && via_volume.is_none(),
+        stability: stability_details,
+        levels,
+        sweep: Default::default(),
+    };
+    let mut sol = Solution {
         engine: EngineKind::Evolver,
         morphology: scene.morphology,
         requested_morphology: scene.morphology,
@@ -692,61 +756,10 @@ pub fn solve_from(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunn
         termination,
         refinements: Some(last.level),
         facets: Some(last.facets),
-        wall_s: t0.elapsed().as_secs_f64(),
+        wall_s: 0.0,
         evolver_version: runner.version(),
         provenance: crate::evolver::provenance(runner, opts),
-        details: Default::default(),
-    };
-    let per_level: Vec<serde_json::Value> = br
-        .levels
-        .iter()
-        .zip(&br.level_wall_s)
-        .map(|(l, w)| {
-            serde_json::json!({
-                "level": l.level, "facets": l.facets, "F12": l.f12, "F12_axial": l.f12_axial, "pressure": l.pressure,
-                "energy": l.energy, "volume": l.volume, "contact_radius": l.contact_radius, "neck_radius": l.neck_radius,
-                "converged": l.converged(), "issues": l.issues, "wall_s": w,
-            })
-        })
-        .collect();
-    let mut sol = sol
-        .with_detail("F12_method", method_name(br.f12.method))
-        .with_detail("F12_last_level", br.f12.last)
-        .with_detail("pressure_last_level", br.pressure.last)
-        .with_detail("energy_last_level", br.energy.last)
-        .with_detail("model", if opts.full { "full" } else { "eighth" })
-        .with_detail("levels", per_level);
-    if let EstimateMethod::Richardson { ratio } = br.f12.method {
-        sol = sol.with_detail("F12_richardson_ratio", ratio);
-    }
-    if let Control::Pressure(_) = scene.control {
-        sol = sol.with_detail("pressure_control", if via_volume.is_some() { "volume_secant" } else { "fixed_body_pressure" });
-    }
-    if let Some(er) = br.energy_route.last() {
-        sol = sol
-            .with_detail("F12_energy", er.f12)
-            .with_detail("F12_energy_level", er.level)
-            .with_detail("F12_energy_ds", er.ds)
-            .with_detail("F12_energy_return_error", er.return_error);
-        if br.energy_route.len() == 2 {
-            // energy route converges about 4x per level: Richardson with p = 2
-            let (a, b) = (br.energy_route[0].f12, br.energy_route[1].f12);
-            sol = sol.with_detail("F12_energy_richardson", b + (b - a) / 3.0);
-        }
-    }
-    sol = sol.with_detail("neck_radius", last.neck_radius).with_detail("warm_start", warm.is_some() && via_volume.is_none());
-    let (stability, stability_level) = match probe_stability(scene, &br, via_volume.map(|(v, _, _)| v), opts, runner) {
-        Ok(Some((level, st))) => {
-            sol = stability::annotate(sol.with_detail("stability_level", level), &st);
-            (st, Some(level))
-        }
-        Ok(None) => (Vec::new(), None),
-        // evolver missing, killed at its time limit, or I/O: not a property of the state
-        Err(e @ (TrimerError::EvolverTimeout { .. } | TrimerError::EvolverNotFound { .. } | TrimerError::Io { .. })) => return Err(e),
-        Err(e) => {
-            sol = sol.with_detail("stability_error", e.to_string());
-            (Vec::new(), None)
-        }
+        details: Details::EvolverBridge(Box::new(details)),
     };
     sol.wall_s = t0.elapsed().as_secs_f64();
     Ok(BridgeOutcome { solution: sol, run: br, stability, stability_level })

@@ -24,7 +24,7 @@ use std::time::Instant;
 
 use nalgebra::{Point3, Vector3};
 
-use crate::evolver::bridge::{estimate, next_level_job, Estimate, EstimateMethod, FIRST_LEVELS};
+use crate::evolver::bridge::{estimate, next_level_job, rule_of, Estimate, EstimateMethod, FIRST_LEVELS};
 use crate::evolver::{check_geometry, read_level_scalars, EvolverOptions, LevelScalars};
 use crate::evolver::bridge::datafile::{script, BridgeModel, ScriptSettings};
 use crate::evolver::bridges::datafile::{
@@ -36,6 +36,7 @@ use crate::forces::{bead_forces, contact_edges, decompose, reassemble, Mirror, P
 use crate::mesh::Mesh;
 use crate::evolver::runner::{EvolverJob, EvolverRun, EvolverRunner};
 use crate::scene::{Control, Morphology, Scene};
+use crate::solution::details::{Details, EvolverBridgesDetails, EvolverBridgesLevel, MeshModel, StabilityDetails};
 use crate::solution::{EngineKind, Provenance, Solution, Termination};
 use crate::evolver::stability::{self, NormalField, Probe, Stability};
 
@@ -392,13 +393,6 @@ pub fn run_levels(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunn
     })
 }
 
-fn method_name(m: EstimateMethod) -> &'static str {
-    match m {
-        EstimateMethod::Richardson { .. } => "richardson",
-        EstimateMethod::LastLevel => "last_level",
-    }
-}
-
 /// Solves three separate pendular bridges of a three-bead scene with Surface
 /// Evolver and fills the Solution contract (engine evolver, morphology
 /// bridges, F12/F13/F23 with their force vectors and decomposition residual,
@@ -448,40 +442,55 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
             tol: Some(opts.tol),
             kept_in: opts.keep.as_ref().map(|p| p.display().to_string()),
         },
-        details: Default::default(),
+        details: Details::EvolverBridges(Box::new(EvolverBridgesDetails {
+            model: match br.model {
+                Model::Quarter => MeshModel::Quarter,
+                Model::Half => MeshModel::Half,
+                Model::Full => MeshModel::Full,
+            },
+            decomposition_residual: last.pairs.residual,
+            out_of_plane: last.pairs.out_of_plane,
+            volumes: br.bridge_volumes.map(|e| pick(&e)),
+            volumes_last_level: last.bridge_volumes,
+            start_volumes: br.start_volumes,
+            filling_angles_deg: last.filling_angles.map(f64::to_degrees),
+            coalescence_margin_deg: last.coalescence_margin.map(f64::to_degrees),
+            f12_method: rule_of(br.f12.method),
+            f12_last_level: br.f12.last,
+            f13_last_level: br.f13.last,
+            f23_last_level: br.f23.last,
+            f12_error: br.f12.error,
+            f13_error: br.f13.error,
+            f23_error: br.f23.error,
+            pressure_last_level: br.pressure.last,
+            energy_last_level: br.energy.last,
+            stability: StabilityDetails { stability_level: Some(br.stability_level), ..StabilityDetails::from_blocks(&br.stability) },
+            levels: br
+                .levels
+                .iter()
+                .zip(&br.level_wall_s)
+                .map(|(l, &wall_s)| EvolverBridgesLevel {
+                    level: l.level,
+                    facets: l.facets,
+                    f12: l.pairs.f12,
+                    f13: l.pairs.f13,
+                    f23: l.pairs.f23,
+                    decomposition_residual: l.pairs.residual,
+                    out_of_plane: l.pairs.out_of_plane,
+                    pressure: l.pressure,
+                    energy: l.energy,
+                    volume: l.volume,
+                    volumes: l.bridge_volumes,
+                    filling_angles_deg: l.filling_angles.map(f64::to_degrees),
+                    converged: l.converged(),
+                    issues: l.issues.clone(),
+                    clock_s: l.clock_s,
+                    wall_s,
+                })
+                .collect(),
+        })),
     };
-    let per_level: Vec<serde_json::Value> = br
-        .levels
-        .iter()
-        .zip(&br.level_wall_s)
-        .map(|(l, w)| {
-            serde_json::json!({
-                "level": l.level, "facets": l.facets, "F12": l.pairs.f12, "F13": l.pairs.f13, "F23": l.pairs.f23,
-                "decomposition_residual": l.pairs.residual, "out_of_plane": l.pairs.out_of_plane,
-                "pressure": l.pressure, "energy": l.energy, "volume": l.volume, "volumes": l.bridge_volumes,
-                "filling_angles_deg": l.filling_angles.map(f64::to_degrees),
-                "converged": l.converged(), "issues": l.issues, "clock_s": l.clock_s, "wall_s": w,
-            })
-        })
-        .collect();
-    let sol = sol
-        .with_detail("model", br.model.name())
-        .with_detail("decomposition_residual", last.pairs.residual)
-        .with_detail("out_of_plane", last.pairs.out_of_plane)
-        .with_detail("volumes", br.bridge_volumes.map(|e| pick(&e)))
-        .with_detail("volumes_last_level", last.bridge_volumes)
-        .with_detail("start_volumes", br.start_volumes)
-        .with_detail("filling_angles_deg", last.filling_angles.map(f64::to_degrees))
-        .with_detail("coalescence_margin_deg", last.coalescence_margin.map(f64::to_degrees))
-        .with_detail("F12_method", method_name(br.f12.method))
-        .with_detail("F12_last_level", br.f12.last)
-        .with_detail("F13_last_level", br.f13.last)
-        .with_detail("F23_last_level", br.f23.last)
-        .with_detail("F_errors", [br.f12.error, br.f13.error, br.f23.error])
-        .with_detail("pressure_last_level", br.pressure.last)
-        .with_detail("energy_last_level", br.energy.last)
-        .with_detail("levels", per_level);
-    Ok(stability::annotate(sol.with_detail("stability_level", br.stability_level), &br.stability))
+    Ok(sol)
 }
 
 #[cfg(test)]

@@ -22,10 +22,11 @@ use crate::error::{log_tail, Result, TrimerError};
 use crate::forces::{bead_forces, contact_edges, reassemble, virtual_work_forces, Mirror};
 use crate::evolver::runner::{EvolverJob, EvolverRunner};
 use crate::scene::{Control, Morphology, Scene};
+use crate::solution::details::{ChimeraDetails, ChimeraErrorKind, ChimeraLevel, ChimeraStartSplit, Details, HessianVerdict, LevelProbe, MeshModel, StabilityDetails};
 use crate::solution::{EngineKind, Solution, Termination};
 
 /// What the chimera's gradient flow ended in.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ChimeraOutcome {
     /// Both components persist with open necks, and the dimer's throat
@@ -75,7 +76,7 @@ pub const CONTACT_MERGED: f64 = 5e-3;
 
 /// The tracked points of one flow block, from the vertices on both mirror
 /// planes (x = 0, z = 0).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct Track {
     /// y of the dimer's throat meniscus on the seam (the largest y).
     pub seam_y: f64,
@@ -491,24 +492,37 @@ fn outcome_text(o: ChimeraOutcome) -> &'static str {
     }
 }
 
-/// One level's entry of the `levels` JSON detail.
-fn level_json(l: &ChimeraFlow) -> serde_json::Value {
-    let st = l.stability.as_ref().ok();
+/// One level's row of the chimera's `levels`.
+fn level_row(l: &ChimeraFlow) -> ChimeraLevel {
     let a = &l.analysis;
     let last = l.track.last();
-    serde_json::json!({
-        "level": l.level, "facets": l.facets, "blocks": l.track.len(),
-        "energy": l.energy.last(), "pressure": l.pressure.last(), "volume": l.volume,
-        "F12": a.vw_pairs.f12, "F13": a.vw_pairs.f13, "F23": a.vw_pairs.f23,
-        "F12_contact": a.pairs.f12, "F13_contact": a.pairs.f13, "F23_contact": a.pairs.f23,
-        "F12_gap": l.gap_f12, "F12_gap_virtual_work": l.gap_f12_virtual_work,
-        "d": l.d, "volume_dimer": l.dimer_volume, "volume_gap_bridge": l.gap_volume,
-        "gap_neck_radius": last.map(|t| t.gap_neck_radius()), "contact_line_separation_bead2": last.map(|t| t.cap_separation),
-        "caps_overlap_bead2": l.caps_overlap, "chimera_outcome": l.outcome, "morphology": l.outcome.morphology(), "stable": l.stable(),
-        "guard_hits": l.guard_hits.last(),
-        "hessian_index": st.map(|s| s.index), "lowest_eigenvalue": st.map(|s| s.lowest_eigenvalue), "eigenvalues": st.map(|s| s.eigenvalues.clone()),
-        "stability_error": l.stability.as_ref().err(),
-    })
+    ChimeraLevel {
+        level: l.level,
+        facets: l.facets,
+        blocks: l.track.len(),
+        energy: l.energy.last().copied(),
+        pressure: l.pressure.last().copied(),
+        volume: l.volume,
+        f12: a.vw_pairs.f12,
+        f13: a.vw_pairs.f13,
+        f23: a.vw_pairs.f23,
+        f12_contact: a.pairs.f12,
+        f13_contact: a.pairs.f13,
+        f23_contact: a.pairs.f23,
+        f12_gap: l.gap_f12,
+        f12_gap_virtual_work: l.gap_f12_virtual_work,
+        d: l.d,
+        volume_dimer: l.dimer_volume,
+        volume_gap_bridge: l.gap_volume,
+        gap_neck_radius: last.map(|t| t.gap_neck_radius()),
+        contact_line_separation_bead2: last.map(|t| t.cap_separation),
+        caps_overlap_bead2: l.caps_overlap,
+        chimera_outcome: l.outcome,
+        morphology: l.outcome.morphology(),
+        stable: l.stable(),
+        guard_hits: l.guard_hits.last().copied(),
+        probe: LevelProbe::from(&l.stability),
+    }
 }
 
 /// The result record of a chimera run over its levels (the last one
@@ -540,8 +554,43 @@ pub fn solution(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner
         outcomes.join(", "),
         flow.guard_hits.last().copied().unwrap_or(0)
     ));
-    let st = flow.stability.as_ref().ok();
     let last = flow.track.last();
+    // the finest level's probe; `stable` asks every level to be a stable chimera
+    // (quarter model: symmetric modes only)
+    let stable = levels.iter().all(ChimeraFlow::stable);
+    let verdict = flow.stability.as_ref().ok().map(|s| HessianVerdict { stable, stability_symmetric_modes_only: true, ..HessianVerdict::from(s) });
+    let details = ChimeraDetails {
+        model: MeshModel::Quarter,
+        chimera_outcome: flow.outcome,
+        chimera_outcomes: levels.iter().map(|l| l.outcome).collect(),
+        d: flow.d,
+        volume_dimer: flow.dimer_volume,
+        volume_gap_bridge: flow.gap_volume,
+        gap_neck_radius: last.map(|t| t.gap_neck_radius()),
+        contact_line_separation_bead2: last.map(|t| t.cap_separation),
+        caps_overlap_bead2: flow.caps_overlap,
+        f12_gap: flow.gap_f12,
+        f12_gap_virtual_work: flow.gap_f12_virtual_work,
+        f12_contact: a.pairs.f12,
+        f13_contact: a.pairs.f13,
+        f23_contact: a.pairs.f23,
+        f12_error: f12_err,
+        f13_error: f13_err,
+        energy_error: e_err,
+        pressure_error: p_err,
+        error_kind: if two.is_some() { ChimeraErrorKind::TwoLevelDifference } else { ChimeraErrorKind::NetForce },
+        decomposition_residual: a.pairs.residual,
+        net_force: net.norm(),
+        start_split: ChimeraStartSplit { pressure: flow.split.pressure, dimer: flow.split.dimer_volume, gap_bridge: flow.split.gap_volume },
+        track: flow.track.clone(),
+        continuation: flow.stages.clone(),
+        continuation_seam_y: flow.stage_seam_y.clone(),
+        volume_steps: set.volume_steps.clone(),
+        flow_energy: flow.energy.clone(),
+        guard_hits: flow.guard_hits.clone(),
+        stability: StabilityDetails { verdict, stability_error: flow.stability.as_ref().err().cloned(), ..Default::default() },
+        levels: levels.iter().map(level_row).collect(),
+    };
     let mut sol = Solution {
         engine: EngineKind::Evolver,
         morphology: flow.outcome.morphology(),
@@ -564,46 +613,8 @@ pub fn solution(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner
         wall_s: 0.0,
         evolver_version: runner.version(),
         provenance: crate::evolver::provenance(runner, opts),
-        details: Default::default(),
-    }
-    .with_detail("model", "quarter")
-    .with_detail("chimera_outcome", flow.outcome)
-    .with_detail("chimera_outcomes", levels.iter().map(|l| l.outcome).collect::<Vec<_>>())
-    .with_detail("d", flow.d)
-    .with_detail("volume_dimer", flow.dimer_volume)
-    .with_detail("volume_gap_bridge", flow.gap_volume)
-    .with_detail("gap_neck_radius", last.map(|t| t.gap_neck_radius()))
-    .with_detail("contact_line_separation_bead2", last.map(|t| t.cap_separation))
-    .with_detail("caps_overlap_bead2", flow.caps_overlap)
-    .with_detail("F12_gap", flow.gap_f12)
-    .with_detail("F12_gap_virtual_work", flow.gap_f12_virtual_work)
-    .with_detail("F12_contact", a.pairs.f12)
-    .with_detail("F13_contact", a.pairs.f13)
-    .with_detail("F23_contact", a.pairs.f23)
-    .with_detail("F12_error", f12_err)
-    .with_detail("F13_error", f13_err)
-    .with_detail("energy_error", e_err)
-    .with_detail("pressure_error", p_err)
-    .with_detail("error_kind", if two.is_some() { "raw two-level differences (level 1 minus level 0), not an extrapolation" } else { "net contact-line force over the largest force (one level)" })
-    .with_detail("decomposition_residual", a.pairs.residual)
-    .with_detail("net_force", net.norm())
-    .with_detail("start_split", serde_json::json!({"pressure": flow.split.pressure, "dimer": flow.split.dimer_volume, "gap_bridge": flow.split.gap_volume}))
-    .with_detail("track", &flow.track)
-    .with_detail("continuation", &flow.stages)
-    .with_detail("continuation_seam_y", &flow.stage_seam_y)
-    .with_detail("volume_steps", &set.volume_steps)
-    .with_detail("flow_energy", &flow.energy)
-    .with_detail("guard_hits", &flow.guard_hits)
-    .with_detail("stable", levels.iter().all(ChimeraFlow::stable))
-    .with_detail("stability_symmetric_modes_only", true)
-    .with_detail("stability_ensemble", "volume")
-    .with_detail("lowest_eigenvalue", st.map(|s| s.lowest_eigenvalue))
-    .with_detail("hessian_index", st.map(|s| s.index))
-    .with_detail("eigenvalues", st.map(|s| s.eigenvalues.clone()))
-    .with_detail("levels", levels.iter().map(level_json).collect::<Vec<_>>());
-    if let Err(e) = &flow.stability {
-        sol = sol.with_detail("stability_error", e);
-    }
+        details: Details::EvolverChimera(Box::new(details)),
+    };
     sol.wall_s = t0.elapsed().as_secs_f64();
     sol
 }

@@ -21,14 +21,16 @@ use crate::evolver::trimer::{
     richardson_bounded, stage_records,
 };
 use crate::evolver::trimer::datafile::ThreeModel;
+use crate::evolver::trimer::mesh_model;
 use crate::evolver::dump::parse_results;
 use crate::error::{Result, TrimerError};
 use crate::evolver::runner::{EvolverJob, EvolverRunner};
 use crate::scene::{Control, Morphology, Scene};
+use crate::solution::details::{Details, DimerDetails, DimerFlowDetails, DimerLevelRow, ForceRoute, HessianVerdict, LevelProbe, RatioCheck, StabilityDetails};
 use crate::solution::{EngineKind, Solution, Termination};
 
 /// How a dimer evolved under gradient descent after its continuation.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
 pub enum DimerOutcome {
     /// The seam crossing stayed put (moved less than [`DIMER_STATIONARY_TOL`]
     /// over the second half of the flow) with an open neck.
@@ -492,10 +494,91 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner, t
     } else {
         Termination::MaxRefinements
     };
-    let st = stability.as_ref().ok();
     let net: Vector3<f64> = a.vw_forces.iter().sum();
     let net_contact: Vector3<f64> = a.forces.iter().sum();
-    let sol = Solution {
+    let flow_details = DimerFlowDetails {
+        facets: fl.facets,
+        blocks: fl.seam_y.len(),
+        energy: fl.energy.last().copied(),
+        pressure: fl.pressure.last().copied(),
+        f12: fl.analysis.vw_pairs.f12,
+        f13: fl.analysis.vw_pairs.f13,
+        f13_contact: fl.analysis.pairs.f13,
+        d: fl.d,
+        seam_y: fl.seam_y.clone(),
+        flow_energy: fl.energy.clone(),
+        guard_hits: fl.guard_hits.clone(),
+        dimer_outcome: fl.outcome,
+        stable: fl.stable(),
+        probe: LevelProbe::from(&fl.stability),
+    };
+    let levels = nl
+        .iter()
+        .map(|l| DimerLevelRow {
+            level: l.level,
+            facets: l.analysis.facets,
+            energy: l.energy,
+            volume: l.volume,
+            pressure: l.pressure,
+            f12: l.analysis.vw_pairs.f12,
+            f13: l.analysis.vw_pairs.f13,
+            f23: l.analysis.vw_pairs.f23,
+            f12_contact: l.analysis.pairs.f12,
+            f13_contact: l.analysis.pairs.f13,
+            decomposition_residual: l.analysis.vw_pairs.residual,
+            net_force: l.analysis.vw_forces.iter().sum::<Vector3<f64>>().norm(),
+            net_force_contact: l.analysis.forces.iter().sum::<Vector3<f64>>().norm(),
+            d: l.analysis.d,
+            neck_z: l.neck_z,
+            min_clearance: l.min_clearance,
+            newton_steps_first: l.first_steps,
+            newton_steps_last: l.last_steps,
+            newton_last_de: l.last_de,
+            confirm_de: l.confirm_de,
+            cycles: l.cycles,
+            confirmed: l.confirmed,
+            merges: l.merges,
+            converged: l.converged(),
+            cpu_s: l.clock,
+            probe: LevelProbe::from(&l.stability),
+        })
+        .collect();
+    // the finest state's probe; `stable` also requires that it is still a dimer
+    // (quarter model: symmetric modes only)
+    let verdict = stability.as_ref().ok().map(|s| HessianVerdict { stable: is_dimer && s.stable, stability_symmetric_modes_only: true, ..HessianVerdict::from(s) });
+    let details = DimerDetails {
+        model: mesh_model(flow.model.kind),
+        force_route: ForceRoute::VirtualWork,
+        dimer_outcome: fl.outcome,
+        d: a.d,
+        f12_contact: f12c.value,
+        f13_contact: f13c.value,
+        f12_contact_error: f12c.error,
+        f13_contact_error: f13c.error,
+        f12_error: f12.error,
+        f13_error: f13.error,
+        f23_error: f23.error,
+        f12_last_level: f12.last,
+        f13_last_level: f13.last,
+        energy_extrapolated: e.value,
+        energy_error: e.error,
+        ratio: RatioCheck {
+            f12: f12.ratio,
+            f13: f13.ratio,
+            measured: f13.ratio_measured,
+            bounds: [VIRTUAL_WORK_RATIO_BOUNDS.lo, VIRTUAL_WORK_RATIO_BOUNDS.hi],
+            in_bounds: f13.ratio_measured.then(|| VIRTUAL_WORK_RATIO_BOUNDS.contains(f12.ratio) && VIRTUAL_WORK_RATIO_BOUNDS.contains(f13.ratio)),
+        },
+        net_force: net.norm(),
+        net_force_contact: net_contact.norm(),
+        merges: nl.iter().map(|l| l.merges).collect(),
+        newton_steps: nl.iter().map(|l| l.first_steps).collect(),
+        newton_failed_at: flow.newton_failed_at,
+        stability: StabilityDetails { verdict, stability_error: stability.as_ref().err().cloned(), ..Default::default() },
+        flow: flow_details,
+        levels,
+    };
+    let mut sol = Solution {
         engine: EngineKind::Evolver,
         morphology: if is_dimer { Morphology::Dimer } else { Morphology::Other },
         requested_morphology: scene.morphology,
@@ -517,73 +600,8 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner, t
         wall_s: 0.0,
         evolver_version: runner.version(),
         provenance: crate::evolver::provenance(runner, opts),
-        details: Default::default(),
+        details: Details::EvolverDimer(Box::new(details)),
     };
-    let fst = fl.stability.as_ref().ok();
-    let flow_json = serde_json::json!({
-        "facets": fl.facets, "blocks": fl.seam_y.len(), "energy": fl.energy.last(), "pressure": fl.pressure.last(),
-        "F12": fl.analysis.vw_pairs.f12, "F13": fl.analysis.vw_pairs.f13, "F13_contact": fl.analysis.pairs.f13,
-        "d": fl.d, "seam_y": fl.seam_y, "flow_energy": fl.energy, "guard_hits": fl.guard_hits,
-        "dimer_outcome": fl.outcome, "stable": fl.stable(),
-        "hessian_index": fst.map(|s| s.index), "lowest_eigenvalue": fst.map(|s| s.lowest_eigenvalue),
-        "stability_error": fl.stability.as_ref().err(),
-    });
-    let levels_json: Vec<serde_json::Value> = nl
-        .iter()
-        .map(|l| {
-            let st = l.stability.as_ref().ok();
-            serde_json::json!({
-                "level": l.level, "facets": l.analysis.facets, "energy": l.energy, "volume": l.volume, "pressure": l.pressure,
-                "F12": l.analysis.vw_pairs.f12, "F13": l.analysis.vw_pairs.f13, "F23": l.analysis.vw_pairs.f23,
-                "F12_contact": l.analysis.pairs.f12, "F13_contact": l.analysis.pairs.f13,
-                "decomposition_residual": l.analysis.vw_pairs.residual,
-                "net_force": l.analysis.vw_forces.iter().sum::<Vector3<f64>>().norm(),
-                "net_force_contact": l.analysis.forces.iter().sum::<Vector3<f64>>().norm(),
-                "d": l.analysis.d, "neck_z": l.neck_z, "min_clearance": l.min_clearance,
-                "newton_steps_first": l.first_steps, "newton_steps_last": l.last_steps, "newton_last_de": l.last_de,
-                "confirm_de": l.confirm_de, "cycles": l.cycles, "confirmed": l.confirmed, "merges": l.merges,
-                "converged": l.converged(), "cpu_s": l.clock,
-                "hessian_index": st.map(|s| s.index), "lowest_eigenvalue": st.map(|s| s.lowest_eigenvalue), "eigenvalues": st.map(|s| s.eigenvalues.clone()),
-                "stability_error": l.stability.as_ref().err(),
-            })
-        })
-        .collect();
-    let mut sol = sol
-        .with_detail("model", flow.model.kind)
-        .with_detail("force_route", "virtual_work")
-        .with_detail("dimer_outcome", fl.outcome)
-        .with_detail("d", a.d)
-        .with_detail("F12_contact", f12c.value)
-        .with_detail("F13_contact", f13c.value)
-        .with_detail("F12_contact_error", f12c.error)
-        .with_detail("F13_contact_error", f13c.error)
-        .with_detail("F12_error", f12.error)
-        .with_detail("F13_error", f13.error)
-        .with_detail("F23_error", f23.error)
-        .with_detail("F12_last", f12.last)
-        .with_detail("F13_last", f13.last)
-        .with_detail("energy_extrapolated", e.value)
-        .with_detail("energy_error", e.error)
-        .with_detail("convergence_ratio_F12", f12.ratio)
-        .with_detail("convergence_ratio_F13", f13.ratio)
-        .with_detail("convergence_ratio_measured", f13.ratio_measured)
-        .with_detail("convergence_ratio_bounds", [VIRTUAL_WORK_RATIO_BOUNDS.lo, VIRTUAL_WORK_RATIO_BOUNDS.hi])
-        .with_detail("convergence_ratio_in_bounds", f13.ratio_measured.then(|| VIRTUAL_WORK_RATIO_BOUNDS.contains(f12.ratio) && VIRTUAL_WORK_RATIO_BOUNDS.contains(f13.ratio)))
-        .with_detail("net_force", net.norm())
-        .with_detail("net_force_contact", net_contact.norm())
-        .with_detail("merges", nl.iter().map(|l| l.merges).collect::<Vec<_>>())
-        .with_detail("newton_steps", nl.iter().map(|l| l.first_steps).collect::<Vec<_>>())
-        .with_detail("newton_failed_at", flow.newton_failed_at)
-        .with_detail("stable", is_dimer && st.is_some_and(|s| s.stable))
-        .with_detail("stability_symmetric_modes_only", true)
-        .with_detail("lowest_eigenvalue", st.map(|s| s.lowest_eigenvalue))
-        .with_detail("hessian_index", st.map(|s| s.index))
-        .with_detail("eigenvalues", st.map(|s| s.eigenvalues.clone()))
-        .with_detail("flow", flow_json)
-        .with_detail("levels", levels_json);
-    if let Err(e) = stability {
-        sol = sol.with_detail("stability_error", e);
-    }
     sol.wall_s = t0.elapsed().as_secs_f64();
     Ok(sol)
 }

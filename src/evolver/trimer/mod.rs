@@ -29,6 +29,7 @@ use crate::forces::{Mirror, PairForces, bead_forces, contact_edges, decompose, r
 use crate::mesh::Mesh;
 use crate::evolver::runner::{EvolverJob, EvolverRunner};
 use crate::scene::{Control, Morphology, Scene};
+use crate::solution::details::{Details, ForceRoute, MeshModel, RatioCheck, StabilityDetails, TrimerDetails, TrimerEnergyRoute, TrimerLevel};
 use crate::solution::{EngineKind, Solution, Termination};
 use crate::evolver::stability::{NormalField, Probe, Stability};
 
@@ -161,7 +162,7 @@ impl ThreeSettings {
 }
 
 /// One continuation stage as evolver reported it.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct StageRecord {
     pub theta0_deg: f64,
     pub energy: f64,
@@ -1008,11 +1009,85 @@ pub fn force_estimates(levels: &[Level]) -> ForceEstimates {
     ForceEstimates { rel_error: rel(&f12, &f13, &f23), rel_error_contact: rel(&f12_contact, &f13_contact, &f23_contact), f12, f13, f23, f12_contact, f13_contact, f23_contact }
 }
 
-/// The result record of a finished trimer run: the finest level's state and
-/// the extrapolated virtual-work forces of `est`, no details yet (`solve` and
-/// the trimer sweep add theirs).
-pub fn run_solution(scene: &Scene, run: &ThreeRun, est: &ForceEstimates, converged: bool, termination: Termination, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Solution {
+/// The result record of a finished trimer run: the finest level's state,
+/// the extrapolated virtual-work forces of `est`, and the details (model,
+/// force route, descriptors, both force routes with their errors and
+/// convergence ratios, the per-level table, the continuation, the stability
+/// verdict). `solve` and the trimer sweep both report this.
+pub fn run_result(scene: &Scene, run: &ThreeRun, est: &ForceEstimates, converged: bool, termination: Termination, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Solution {
     let last = run.levels.last().expect("a run has at least one level");
+    let levels = run
+        .levels
+        .iter()
+        .map(|l| {
+            let (a, c) = (&l.analysis.vw_pairs, &l.analysis.pairs);
+            TrimerLevel {
+                level: l.level,
+                facets: l.analysis.facets,
+                energy: l.energy,
+                pressure: l.pressure,
+                f12: a.f12,
+                f13: a.f13,
+                f23: a.f23,
+                f12_contact: c.f12,
+                f13_contact: c.f13,
+                f23_contact: c.f23,
+                decomposition_residual: a.residual,
+                decomposition_residual_contact: c.residual,
+                out_of_plane: a.out_of_plane,
+                out_of_plane_contact: c.out_of_plane,
+                f3y_virtual_work: l.analysis.vw_forces[2].y,
+                f3y_contact: l.analysis.forces[2].y,
+                d: l.analysis.d,
+                h: l.analysis.h,
+                cpu_s: l.clock,
+                issues: l.issues.clone(),
+                groomed_first: l.groomed_first,
+                newton_first_error: l.newton_first_error.clone(),
+                newton_first_unstable_lowest_eigenvalue: l.newton_first_unstable,
+                regroom_error: l.regroom_error.clone(),
+            }
+        })
+        .collect();
+    let net = |f: &[Vector3<f64>]| f.iter().sum::<Vector3<f64>>().norm();
+    let details = TrimerDetails {
+        model: mesh_model(run.model.kind),
+        force_route: ForceRoute::VirtualWork,
+        decomposition_residual: last.analysis.vw_pairs.residual,
+        out_of_plane: last.analysis.vw_pairs.out_of_plane,
+        net_force: net(&last.analysis.vw_forces),
+        net_force_contact: net(&last.analysis.forces),
+        d: last.analysis.d,
+        h: last.analysis.h,
+        f12_error: est.f12.error,
+        f13_error: est.f13.error,
+        f23_error: est.f23.error,
+        ratio: RatioCheck {
+            f12: est.f12.ratio,
+            f13: est.f13.ratio,
+            measured: est.f12.ratio_measured,
+            bounds: [VIRTUAL_WORK_RATIO_BOUNDS.lo, VIRTUAL_WORK_RATIO_BOUNDS.hi],
+            in_bounds: est.f12.ratio_measured.then(|| VIRTUAL_WORK_RATIO_BOUNDS.contains(est.f12.ratio) && VIRTUAL_WORK_RATIO_BOUNDS.contains(est.f13.ratio)),
+        },
+        f12_last_level: est.f12.last,
+        f13_last_level: est.f13.last,
+        f12_contact: est.f12_contact.value,
+        f13_contact: est.f13_contact.value,
+        f23_contact: est.f23_contact.value,
+        f12_contact_error: est.f12_contact.error,
+        f13_contact_error: est.f13_contact.error,
+        f23_contact_error: est.f23_contact.error,
+        f12_contact_last_level: est.f12_contact.last,
+        f13_contact_last_level: est.f13_contact.last,
+        error_estimate_contact: est.rel_error_contact,
+        force_vectors_contact: last.analysis.forces.iter().map(|f| [f.x, f.y, f.z]).collect(),
+        cpu_s: last.clock,
+        levels,
+        continuation: run.stages.clone(),
+        stability: StabilityDetails { stability_error: run.stability_error.clone(), ..StabilityDetails::from_blocks(&run.stability) },
+        energy_route: None,
+        sweep: Default::default(),
+    };
     Solution {
         engine: EngineKind::Evolver,
         morphology: last.analysis.morphology,
@@ -1035,74 +1110,17 @@ pub fn run_solution(scene: &Scene, run: &ThreeRun, est: &ForceEstimates, converg
         wall_s: 0.0,
         evolver_version: runner.version(),
         provenance: crate::evolver::provenance(runner, opts),
-        details: Default::default(),
+        details: Details::EvolverTrimer(Box::new(details)),
     }
 }
 
-/// The full result of a finished trimer run: [`run_solution`] plus the
-/// details (model, force route, descriptors, both force routes with their
-/// errors and convergence ratios, the per-level table, the continuation,
-/// the stability verdict). `solve` and the trimer sweep both report this.
-pub fn run_result(scene: &Scene, run: &ThreeRun, est: &ForceEstimates, converged: bool, termination: Termination, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Solution {
-    let last = run.levels.last().expect("a run has at least one level");
-    let mut sol = run_solution(scene, run, est, converged, termination, opts, runner);
-    let levels_json: Vec<serde_json::Value> = run
-        .levels
-        .iter()
-        .map(|l| {
-            serde_json::json!({
-                "level": l.level, "facets": l.analysis.facets, "energy": l.energy, "pressure": l.pressure,
-                "F12": l.analysis.vw_pairs.f12, "F13": l.analysis.vw_pairs.f13, "F23": l.analysis.vw_pairs.f23,
-                "F12_contact": l.analysis.pairs.f12, "F13_contact": l.analysis.pairs.f13, "F23_contact": l.analysis.pairs.f23,
-                "decomposition_residual": l.analysis.vw_pairs.residual, "decomposition_residual_contact": l.analysis.pairs.residual,
-                "out_of_plane": l.analysis.vw_pairs.out_of_plane, "out_of_plane_contact": l.analysis.pairs.out_of_plane,
-                "F3y_virtual_work": l.analysis.vw_forces[2].y, "F3y_contact": l.analysis.forces[2].y,
-                "d": l.analysis.d, "h": l.analysis.h, "cpu_s": l.clock, "issues": l.issues,
-                "groomed_first": l.groomed_first, "newton_first_error": l.newton_first_error,
-                "newton_first_unstable_lowest_eigenvalue": l.newton_first_unstable, "regroom_error": l.regroom_error,
-            })
-        })
-        .collect();
-    let net = |f: &[Vector3<f64>]| f.iter().sum::<Vector3<f64>>().norm();
-    sol = sol
-        .with_detail("model", run.model.kind)
-        .with_detail("force_route", "virtual_work")
-        .with_detail("decomposition_residual", last.analysis.vw_pairs.residual)
-        .with_detail("out_of_plane", last.analysis.vw_pairs.out_of_plane)
-        .with_detail("net_force", net(&last.analysis.vw_forces))
-        .with_detail("net_force_contact", net(&last.analysis.forces))
-        .with_detail("d", last.analysis.d)
-        .with_detail("h", last.analysis.h)
-        .with_detail("F12_error", est.f12.error)
-        .with_detail("F13_error", est.f13.error)
-        .with_detail("F23_error", est.f23.error)
-        .with_detail("convergence_ratio", est.f12.ratio)
-        .with_detail("convergence_ratio_measured", est.f12.ratio_measured)
-        .with_detail("convergence_ratio_bounds", [VIRTUAL_WORK_RATIO_BOUNDS.lo, VIRTUAL_WORK_RATIO_BOUNDS.hi])
-        .with_detail("convergence_ratio_in_bounds", est.f12.ratio_measured.then(|| VIRTUAL_WORK_RATIO_BOUNDS.contains(est.f12.ratio) && VIRTUAL_WORK_RATIO_BOUNDS.contains(est.f13.ratio)))
-        .with_detail("F12_last_level", est.f12.last)
-        .with_detail("F13_last_level", est.f13.last)
-        .with_detail("F12_contact", est.f12_contact.value)
-        .with_detail("F13_contact", est.f13_contact.value)
-        .with_detail("F23_contact", est.f23_contact.value)
-        .with_detail("F12_contact_error", est.f12_contact.error)
-        .with_detail("F13_contact_error", est.f13_contact.error)
-        .with_detail("F23_contact_error", est.f23_contact.error)
-        .with_detail("F12_contact_last_level", est.f12_contact.last)
-        .with_detail("F13_contact_last_level", est.f13_contact.last)
-        .with_detail("error_estimate_contact", est.rel_error_contact)
-        .with_detail("force_vectors_contact", last.analysis.forces.iter().map(|f| [f.x, f.y, f.z]).collect::<Vec<_>>())
-        .with_detail("cpu_s", last.clock)
-        .with_detail("levels", levels_json)
-        .with_detail("continuation", &run.stages);
-    sol = crate::evolver::stability::annotate(sol, &run.stability);
-    if run.stability.is_empty() {
-        sol = sol.with_detail("stable", Option::<bool>::None).with_detail("lowest_eigenvalue", Option::<f64>::None).with_detail("hessian_index", Option::<usize>::None);
+/// The JSON name of a three-bead model.
+pub fn mesh_model(kind: ModelKind) -> MeshModel {
+    match kind {
+        ModelKind::Quarter => MeshModel::Quarter,
+        ModelKind::Half => MeshModel::Half,
+        ModelKind::Full => MeshModel::Full,
     }
-    if let Some(e) = &run.stability_error {
-        sol = sol.with_detail("stability_error", e);
-    }
-    sol
 }
 
 /// Solves a three-bead scene with evolver (trimer morphology).
@@ -1172,12 +1190,15 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
     let mut sol = run_result(scene, &run, &est, converged, termination, opts, runner);
     if opts.check_energy && run.model.kind != ModelKind::Full {
         let er = energy_route(scene, &run, last, base.energy_step(last.level), &base, opts, runner)?;
-        sol = sol
-            .with_detail("F12_energy", er.f12)
-            .with_detail("dE_dy3", er.de_dy3)
-            .with_detail("F3y_contact", last.analysis.forces[2].y)
-            .with_detail("F3y_virtual_work", last.analysis.vw_forces[2].y)
-            .with_detail("energy_route_back_error", er.back_error);
+        if let Details::EvolverTrimer(d) = &mut sol.details {
+            d.energy_route = Some(TrimerEnergyRoute {
+                f12: er.f12,
+                de_dy3: er.de_dy3,
+                f3y_contact: last.analysis.forces[2].y,
+                f3y_virtual_work: last.analysis.vw_forces[2].y,
+                back_error: er.back_error,
+            });
+        }
     }
     sol.wall_s = t0.elapsed().as_secs_f64();
     Ok(sol)
