@@ -109,6 +109,7 @@ fn replayed_run_fills_the_solution_contract() {
     assert!((sol.f12 - ex.force).abs() <= sol.error_estimate * sol.f12.abs(), "{} vs {} (claimed {})", sol.f12, ex.force, sol.error_estimate);
     // the energy route at levels 2 and 3: each closer to exact than the
     // contact line at its level, the finer one within 3e-3
+    assert_eq!(serde_json::from_str::<trimer::Solution>(&trimer::report::json(&sol)).unwrap(), sol, "the JSON reads back");
     let det = bridge(&sol);
     let er = det.energy_route.as_ref().expect("--check-energy ran the energy route");
     let fe = er.f12;

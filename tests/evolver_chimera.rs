@@ -158,6 +158,7 @@ fn check_solve(sol: &trimer::Solution) {
     assert_eq!(sol.requested_morphology, Morphology::Chimera);
     assert!(!sol.converged);
     assert_eq!(sol.refinements, Some(1));
+    assert_eq!(&serde_json::from_str::<trimer::Solution>(&trimer::report::json(sol)).unwrap(), sol, "the JSON reads back");
     let det = sol.details.chimera().expect("chimera details");
     let levels = &det.levels;
     assert_eq!(levels.len(), 2);

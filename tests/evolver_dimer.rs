@@ -95,6 +95,7 @@ fn check_dimer_solve(runner: &dyn EvolverRunner) {
     assert_eq!(sol.refinements, Some(2));
     let facets = sol.facets.unwrap();
     assert!(facets <= 24576 && facets > 24000, "facets {facets}");
+    assert_eq!(serde_json::from_str::<trimer::Solution>(&trimer::report::json(&sol)).unwrap(), sol, "the JSON reads back");
     let det = sol.details.dimer().expect("dimer details");
     assert_eq!(det.stability.stable(), Some(true));
     assert_eq!(det.dimer_outcome, trimer::evolver::dimer::DimerOutcome::Stationary);

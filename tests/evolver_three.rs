@@ -122,6 +122,7 @@ fn trimer_replay_reference() {
     assert!((3.7..4.0).contains(&f12), "F12 {f12}");
     // Mirror symmetry x -> -x: F13 = F23, no out-of-plane force.
     assert!((f13 - f23).abs() < 1e-9 * f13, "F13 {f13} F23 {f23}");
+    assert_eq!(serde_json::from_str::<trimer::Solution>(&trimer::report::json(&sol)).unwrap(), sol, "the JSON reads back");
     let det = sol.details.trimer().expect("trimer details");
     let oop = det.out_of_plane;
     assert!(oop < 1e-9, "out of plane {oop}");

@@ -231,6 +231,7 @@ fn replay_of_a_recorded_run_fills_the_contract() {
     assert_eq!(std::fs::read_to_string(rec).unwrap(), job.datafile, "the recording is stale: re-record with record_fixture");
     let s = solve(&sc, &reference_opts(), &ReplayRunner::new(recorded()).unwrap()).unwrap();
     let j = serde_json::to_value(&s).unwrap();
+    assert_eq!(serde_json::from_value::<trimer::Solution>(j.clone()).unwrap(), s, "the JSON reads back");
     assert_eq!(j["engine"], "evolver");
     assert_eq!(j["morphology"], "bridges");
     assert_eq!(j["model"], "quarter");

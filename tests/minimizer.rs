@@ -352,6 +352,10 @@ fn cli_solve_engine_rust() {
     let (f, err) = (j["F12"].as_f64().unwrap(), j["error_estimate"].as_f64().unwrap());
     assert!(err <= 1e-3 && rel(f, exact.force) <= err, "F12 {f} (claimed {err:e}) vs {}", exact.force);
     assert_eq!(j["levels"].as_array().unwrap().len(), 4);
+    // the JSON reads back as the rust engine's typed details
+    let sol: trimer::Solution = serde_json::from_slice(&out.stdout).unwrap();
+    let d = sol.details.rust_bridge().expect("rust details");
+    assert_eq!((d.levels.len(), d.f12_last_level), (4, d.levels[3].f12));
     let three = std::process::Command::new(bin).args(["solve", "--engine", "rust", "--gaps", "0.1,0,0", "--volume", "0.2"]).output().unwrap();
     assert!(!three.status.success());
 }

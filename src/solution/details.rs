@@ -836,3 +836,30 @@ pub struct RustBridgeDetails {
     pub f12_last_level: f64,
     pub pressure_last_level: f64,
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::axisym::{solve_scene, Branch};
+    use crate::scene::{Control, Gaps3, Morphology, Scene};
+    use crate::solution::Solution;
+
+    /// The JSON of a solution reads back into the same variant and values.
+    fn round_trip(sol: &Solution) {
+        let back: Solution = serde_json::from_str(&crate::report::json(sol)).unwrap();
+        assert_eq!(&back, sol);
+    }
+
+    #[test]
+    fn exact_engine_details_round_trip_through_json() {
+        let two = solve_scene(&Scene::two_beads(0.1, 5.0, Control::Volume(0.05)).unwrap(), Branch::Stable).unwrap();
+        assert!(two.details.axisym_bridge().is_some_and(|d| d.neck_radius > 0.0));
+        round_trip(&two);
+        let scene = Scene::three_beads(Gaps3 { s12: 0.05, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.1), Morphology::Bridges).unwrap();
+        let three = solve_scene(&scene, Branch::Stable).unwrap();
+        assert_eq!(three.details.stable(), Some(true));
+        let j = serde_json::to_value(&three).unwrap();
+        assert_eq!(j["bridges"][1]["pair"], "13");
+        assert_eq!(j["stability"], "stable");
+        round_trip(&three);
+    }
+}
