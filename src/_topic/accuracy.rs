@@ -6,36 +6,26 @@
 //! times vary 2-5x between runs; compare ratios within one `trimer bench` run.
 //! Evolver 2.70a (Debian, double precision), theta0 = 5 deg unless noted.
 //!
-//! # Error estimators (as of this writing)
+//! # Error estimators
 //!
-//! The refinement executor (`refine`) is to replace these with one rule; until
-//! then each driver has its own:
-//!
-//! - **Two-bead bridge and three bridges** (`evolver::bridge::estimate`): with
-//!   r the ratio of successive changes (accepted in \[1.8, 9\]) the finest
-//!   level's error is its last change/(r - 1). With three geometric levels the
-//!   Richardson value is the midpoint of the extrapolations with the observed
-//!   ratio and with the second-order ratio 4 (mesh errors fall 2.7-3.4x per
-//!   level here, rising towards 4), claimed to half their spread plus the
-//!   change from the previous triple/(r - 1); it is reported when its claim is
-//!   smaller (`F12_method`). P and E use the same estimator.
-//! - **Trimer** (`evolver::trimer::richardson`, `richardson_bounded`): the
-//!   virtual-work forces. Two levels: value x1 + d/3 (d = x1 - x0, ratio 4
-//!   assumed), claim |d| times max over r in \[3, 6\] of |1/(r - 1) - 1/3|,
-//!   i.e. |d|/6 (`VIRTUAL_WORK_RATIO_BOUNDS`). That holds whenever every later
-//!   per-level ratio lies in \[3, 6\]; the measured ratios over levels 0-2 on
-//!   four scenes (V in \[0.2, 0.25\], s12 in \[0.05, 0.15\]) all lie in
-//!   \[3.68, 4.01\]. Three or more levels: the ratio measured on the last triple
-//!   (if in \[1.8, 8\]), claim the larger of the distance to the ratio-4 value
-//!   and the change from the previous levels' estimate. `error_estimate` is the
-//!   largest claim over the largest force. The contact-line route uses the same
-//!   rule with its slowest measured ratio, 2.2, and no bounds. JSON
-//!   `convergence_ratio_in_bounds` says whether the scene's own ratio (with
-//!   three levels) lies in the bounds. The bounds were measured on one path
-//!   (continuation, one level-0 cycle at 1536 facets); changing the path
-//!   invalidates them until re-measured.
-//! - **Dimer**: the trimer's rule over its Newton levels. **Chimera**: the raw
-//!   difference of its two levels.
+//! Every level-by-level solver (evolver bridge, three bridges, trimer, dimer,
+//! chimera; the Rust minimizer) runs through the one refinement executor,
+//! `trimer::refine`, whose module doc states the one rule: the error left
+//! after the finest level is its last change d times a factor S in
+//! \[1/(hi - 1), 1/(lo - 1)\] when every later per-level ratio lies in
+//! \[lo, hi\]; the value reported is the centre of that interval and the
+//! error its half-width. The bracket is the observed ratio and the nominal
+//! second-order 4 when three levels show a ratio in \[1.8, 9\]; a bracket
+//! measured for the morphology with two levels (the trimer's virtual-work
+//! forces: \[3, 6\], measured 3.68-4.01 over levels 0-2 on four scenes with V
+//! in \[0.2, 0.25\], s12 in \[0.05, 0.15\], on one path: continuation, one
+//! level-0 cycle at 1536 facets; changing the path invalidates it until
+//! re-measured); otherwise the finest value with its last change as the
+//! error. `error_estimate` is relative to each force for the bridges and the
+//! Rust minimizer, and to the largest force for the three-bead morphologies.
+//! JSON `F12_method` names the branch of the rule, and
+//! `convergence_ratio_in_bounds` says whether a scene's own measured ratio
+//! lies in the assumed bracket.
 //!
 //! # Exact engine (`trimer bench axisym`)
 //!
