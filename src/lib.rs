@@ -23,6 +23,7 @@
 //!   (contact line, virtual work, pair decomposition), shared by the mesh engines.
 //! - [`minimizer`]: the built-in Rust minimizer (discrete energy, gradient, CG descent).
 //! - [`report`], [`bench`]: output formats and speed-against-error tables.
+//! - [`export`]: the whole liquid surface (mirror images unfolded) and the beads as .obj/.ply/.vtk/.vtu files.
 //! - [`engine`]: the one interface every engine implements, and its dispatch.
 //! - [`refine`]: the refinement executor (levels, extrapolation, error, termination).
 //! - [`_topic`]: long-form design notes and measurements.
@@ -35,6 +36,7 @@ pub mod closed_form;
 pub mod engine;
 pub mod evolver;
 pub mod error;
+pub mod export;
 pub mod forces;
 pub mod mesh;
 pub mod minimizer;
