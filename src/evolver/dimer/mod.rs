@@ -237,11 +237,9 @@ pub fn flow_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, block
     }
     let set = ThreeSettings { levels: 0, eigen: false, ..set.clone() };
     let job = build_job(scene, opts, &set)?;
-    // The generated script's levels start at the line `level := 0; ...`;
-    // the flow replaces them.
-    let cut = job.script.find("\nlevel := 0;").ok_or_else(|| TrimerError::NoSolution("dimer flow: no level section in the generated script".into()))?;
+    // The flow runs the generated continuation and replaces its levels.
     let probe = Probe::new(scene.control, NormalField::Surface, true);
-    let mut cmd = job.script[..=cut].to_string();
+    let mut cmd = job.continuation.clone();
     cmd.push_str(&format!(
         "kk := 0;\nprocedure seam_out() {{ foreach vertex vv where on_constraint 1 and on_constraint 2 do {}; }}\n\
 for (kk := 0; kk < {blocks}; kk++) {{ relax(10); checks(); {}; seam_out(); }};\n\

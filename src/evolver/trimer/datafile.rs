@@ -880,13 +880,27 @@ pub fn script_head(model: &ThreeModel, spec: &ScriptSpec) -> Result<String> {
 
 /// The evolver command script (`.cmd`) of the continuation and refinement.
 pub fn script(model: &ThreeModel, spec: &ScriptSpec) -> Result<String> {
+    Ok(script_parts(model, spec)?.script)
+}
+
+/// A generated script and its continuation part: everything before the
+/// level section (`level := 0; ...`), which the dimer flow runs on its own
+/// and follows with its relaxation instead of the levels.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ScriptParts {
+    pub continuation: String,
+    pub script: String,
+}
+
+/// [`script`] with its continuation part.
+pub fn script_parts(model: &ThreeModel, spec: &ScriptSpec) -> Result<ScriptParts> {
     let mut stages = stage_lines(spec, "");
     let mut levels = String::new();
     if spec.pre_newton_blocks > 0 {
         levels.push_str(&format!("relax({}); w {};\n", spec.pre_newton_blocks, num(EAR_WEED_AREA)));
     }
-    // The line must start with `level := 0;` (the dimer flow cuts the script
-    // there and keeps its guards). The guards go before the levels: they are
+    // The level section starts here (`ScriptParts::continuation` ends just
+    // before it; the dimer flow keeps the continuation and its guards). The guards go before the levels: they are
     // continuation aids, and a vertex resting near one (clearance 1.7e-5
     // after the half model's pre-Newton grooming) made the first Newton step
     // of level 1 end in evolver's ERROR 2552 (hessian setup) after failing
@@ -908,6 +922,7 @@ pub fn script(model: &ThreeModel, spec: &ScriptSpec) -> Result<String> {
     } else {
         String::new()
     };
+    let levels_before = levels.len();
     levels.push_str(&format!(
         "level := 0; {}max_cycles := {}; converge_level(); {steps}checks(); level_out(); dump \"{}\";\n",
         if spec.guards { unset_guards_line() } else { String::new() },
@@ -937,9 +952,14 @@ set body[1] pressure ptarget; recalc; relax({}); checks(); stage := 200; report(
             spec.stage_blocks
         ));
     }
+    let head = script_head(model, spec)?;
+    // the template is `{{head}}{{stages}}\n{{levels}}...`
+    let continuation = format!("{head}{stages}\n{}", &levels[..levels_before]);
     let mut vals = Values::new();
-    vals.set("head", script_head(model, spec)?).set("stages", stages).set("levels", levels);
-    fill("three.cmd", CMD_TEMPLATE, &vals)
+    vals.set("head", head).set("stages", stages).set("levels", levels);
+    let script = fill("three.cmd", CMD_TEMPLATE, &vals)?;
+    debug_assert!(script.starts_with(&continuation));
+    Ok(ScriptParts { continuation, script })
 }
 
 /// Convergence of a refined level: as `converge_level`, but the first cycle

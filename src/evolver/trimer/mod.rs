@@ -22,7 +22,7 @@ use serde::Serialize;
 use crate::evolver::EvolverOptions;
 use crate::evolver::trimer::datafile::{
     ASYM_PRE_NEWTON_BLOCKS, BeadMove, CON_PLANE_Z, DatafileSpec, EAR_WEED_AREA, ModelKind, ScriptSpec, ThreeModel, TrimerStart, check_start, continuation, continue_script,
-    datafile, energy_script, script, trimer_start,
+    datafile, energy_script, script_parts, trimer_start,
 };
 use crate::evolver::dump::{Results, parse_dump, parse_results};
 use crate::evolver::protocol::{BurstLine, EnergyMoveLine, EnergyStartLine, FailLine, LevelLine, Record, StageLine};
@@ -435,6 +435,8 @@ pub struct ThreeJob {
     pub start: crate::evolver::trimer::datafile::StartCheck,
     pub datafile: String,
     pub script: String,
+    /// The script's continuation part (before its levels).
+    pub continuation: String,
     pub outputs: Vec<String>,
 }
 
@@ -521,9 +523,9 @@ pub fn build_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings) -> R
             sspec.pressure_target = None;
         }
     }
-    let cmd = script(&built, &sspec)?;
+    let parts = script_parts(&built, &sspec)?;
     let outputs: Vec<String> = (0..=set.levels).map(ScriptSpec::dump_name).collect();
-    Ok(ThreeJob { model, start: ck, datafile: fe, script: cmd, outputs })
+    Ok(ThreeJob { model, start: ck, datafile: fe, script: parts.script, continuation: parts.continuation, outputs })
 }
 
 /// The probe the driver runs on its last level: the scene's own ensemble
@@ -638,7 +640,7 @@ fn progress_record(line: &str) -> Option<&str> {
 /// The continuation and levels `0..=set.levels` in a single job (`name`).
 fn run_first_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, runner: &dyn EvolverRunner, name: &str) -> Result<ThreeRun> {
     let t0 = Instant::now();
-    let ThreeJob { model, start: ck, datafile: fe, script: cmd, outputs } = build_job(scene, opts, set)?;
+    let ThreeJob { model, start: ck, datafile: fe, script: cmd, outputs, .. } = build_job(scene, opts, set)?;
     let start_volume = ck.volume_part * model.kind.copies();
     let job = EvolverJob { name: name.into(), datafile: fe, script: cmd, outputs, timeout: job_timeout(opts) };
     let mut out = run_prepared_job(scene, model, start_volume, &job, runner)?;
