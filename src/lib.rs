@@ -27,12 +27,16 @@
 //! - [`engine`]: the one interface every engine implements, and its dispatch.
 //! - [`refine`]: the refinement executor (levels, extrapolation, error, termination).
 //! - [`_topic`]: long-form design notes and measurements.
+//! - [`cleanup`]: what a run stopped by a signal or a `kill -9` must not leave behind;
+//!   [`durable`]: output files written whole or not at all.
 //! - [`sweep`]: scripted parameter sweeps with continuation, decay events and resume.
 
 pub mod _topic;
 pub mod axisym;
 pub mod bench;
+pub mod cleanup;
 pub mod closed_form;
+pub mod durable;
 pub mod engine;
 pub mod evolver;
 pub mod error;

@@ -55,20 +55,46 @@ pub struct TableStats {
     pub solved: usize,
 }
 
+/// Checks every value of the table's grid before anything is solved: a
+/// bad contact angle at the end of the grid must not cost the whole run.
+pub fn check_table_grid(gaps: &[f64], volumes: &[f64], thetas: &[f64]) -> Result<()> {
+    if let Some(s) = gaps.iter().find(|s| !(s.is_finite() && **s >= 0.0)) {
+        return Err(TrimerError::invalid("gaps", s, "every gap must be a finite number >= 0 (units of R)"));
+    }
+    if let Some(v) = volumes.iter().find(|v| !(v.is_finite() && **v > 0.0)) {
+        return Err(TrimerError::invalid("volumes", v, "every volume must be a finite number > 0 (units of R^3)"));
+    }
+    if let Some(th) = thetas.iter().find(|th| crate::scene::check_theta(**th).is_err()) {
+        return Err(TrimerError::invalid("thetas", th, "every contact angle must be in [0, 90) degrees"));
+    }
+    Ok(())
+}
+
 /// Writes the DEM look-up table: one CSV row per (s, V, theta), stable bridges
 /// in volume control. Columns: s, V, theta_deg, status (`ok` or
-/// `no_stable_bridge`: beyond rupture, or `invalid`), F12 (neck), F12_contact,
+/// `no_stable_bridge`: beyond rupture), F12 (neck), F12_contact,
 /// P, E, neck_radius, filling_angle_deg, dV_dP. Missing numbers are empty.
 /// Gaps are visited in increasing order for each (V, theta): the smallest volume
 /// of a bridge grows with the gap, so once a gap is beyond rupture every larger
 /// gap is too, and those rows are written without solving.
+///
+/// The grid is checked ([`check_table_grid`]) and the output opened before
+/// the first bridge; the table is written to a temporary file that replaces
+/// `out` only once it is complete ([`crate::durable::AtomicFile`]), so a
+/// failure leaves an older table as it was.
 pub fn write_table(out: &Path, gaps: &[f64], volumes: &[f64], thetas: &[f64]) -> Result<TableStats> {
-    let mut w = csv::Writer::from_path(out).map_err(|e| TrimerError::io(out, std::io::Error::other(e)))?;
+    check_table_grid(gaps, volumes, thetas)?;
+    let mut file = crate::durable::AtomicFile::create(out)?;
+    let stats = write_rows(&mut csv::Writer::from_writer(file.writer()), out, gaps, volumes, thetas)?;
+    file.commit()?;
+    Ok(stats)
+}
+
+fn write_rows(w: &mut csv::Writer<&mut dyn std::io::Write>, out: &Path, gaps: &[f64], volumes: &[f64], thetas: &[f64]) -> Result<TableStats> {
     let io = |e: csv::Error| TrimerError::io(out, std::io::Error::other(e));
     w.write_record(["s", "V", "theta_deg", "status", "F12", "F12_contact", "P", "E", "neck_radius", "filling_angle_deg", "dV_dP"]).map_err(io)?;
     let mut stats = TableStats { rows: 0, solved: 0 };
     for &th in thetas {
-        crate::scene::check_theta(th)?;
         let mut sorted = gaps.to_vec();
         sorted.sort_by(f64::total_cmp);
         for &v in volumes {

@@ -23,6 +23,11 @@
 //! serves the k-th run of `NAME` from the same k-th directory, so a kept run is
 //! a recording.
 //!
+//! Without `keep`, a job runs in a fresh `TMPDIR/trimer-evolver-*` directory
+//! that is removed when the run ends, also when trimer is stopped by SIGINT or
+//! SIGTERM (then the evolver's whole process group is killed first), and, at
+//! the next start, when a `kill -9` left it behind: see [`crate::cleanup`].
+//!
 //! A recording may keep any of its files gzip-compressed as `FILE.gz` (the
 //! replay reads `FILE`, else `FILE.gz`; see [`read_recorded`]): evolver dumps
 //! are text and shrink about threefold, which keeps the test recordings small.
@@ -438,7 +443,8 @@ fn run_with_timeout(mut command: Command, timeout: Duration) -> std::io::Result<
             Ok(())
         });
     }
-    let mut child = command.spawn()?;
+    // registered for the signal handler's kill (crate::cleanup)
+    let (mut child, group) = crate::cleanup::spawn_in_group(&mut command)?;
     let pid = child.id() as libc::pid_t;
     let start = Instant::now();
     let mut pause = Duration::from_millis(1);
@@ -447,11 +453,13 @@ fn run_with_timeout(mut command: Command, timeout: Duration) -> std::io::Result<
             // SAFETY: killpg only sends a signal; the group id is our child's pid,
             // still held by its unreaped zombie.
             unsafe { libc::killpg(pid, libc::SIGKILL) };
+            drop(group);
             return Ok(Outcome::Exited(child.wait()?));
         }
         if start.elapsed() >= timeout {
             // SAFETY: as above; the leader is alive or a zombie, so the group id is ours.
             unsafe { libc::killpg(pid, libc::SIGKILL) };
+            drop(group);
             let _ = child.wait()?;
             return Ok(Outcome::TimedOut);
         }
@@ -514,10 +522,12 @@ impl EvolverRunner for ProcessRunner {
                 self.run_in(job, &dir)
             }
             None => {
-                let tmp = tempfile::Builder::new()
-                    .prefix("trimer-evolver-")
-                    .tempdir()
-                    .map_err(|e| TrimerError::io(std::env::temp_dir(), e))?;
+                // once per process: the run directories of killed runs go
+                static STALE: std::sync::Once = std::sync::Once::new();
+                STALE.call_once(|| {
+                    crate::cleanup::remove_stale_run_dirs(&std::env::temp_dir());
+                });
+                let tmp = crate::cleanup::RunDir::new()?;
                 self.run_in(job, tmp.path())
             }
         }
@@ -527,7 +537,7 @@ impl EvolverRunner for ProcessRunner {
     fn version(&self) -> Option<String> {
         self.version
             .get_or_init(|| {
-                let tmp = tempfile::tempdir().ok()?;
+                let tmp = crate::cleanup::RunDir::new().ok()?;
                 let log_path = tmp.path().join("version.log");
                 let f = fs::File::create(&log_path).ok()?;
                 let mut c = Command::new(&self.binary);
