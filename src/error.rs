@@ -115,6 +115,11 @@ pub enum TrimerError {
     #[error("template {template}: {reason}")]
     Template { template: String, reason: String },
 
+    /// Another process is writing the same output (a sweep's `--out`): its
+    /// exclusive lock is held, by `holder` when the kernel names it.
+    #[error("{path} is being written by another trimer ({}); refusing a second writer: wait for it to finish, or use another --out", holder_text(holder))]
+    OutputLocked { path: String, holder: Option<u32> },
+
     #[error("I/O error on {path}: {source}")]
     Io {
         path: String,
@@ -156,6 +161,13 @@ pub enum ExchangeWith {
     Bridges,
     /// Pressure control: the reservoir (below the bridge's pressure fold).
     Reservoir,
+}
+
+fn holder_text(holder: &Option<u32>) -> String {
+    match holder {
+        Some(pid) => format!("pid {pid} holds its lock"),
+        None => "a process the kernel does not name holds its lock".into(),
+    }
 }
 
 fn held_text(held: &Option<HeldStep>) -> String {
@@ -232,7 +244,7 @@ impl TrimerError {
             NoSolution(_) | VolumeExchange { .. } | Burst { .. } => FailureClass::NoSolution,
             EvolverFailed { .. } | Parse { .. } | NotConverged { .. } | BlowUp { .. } | Template { .. } => FailureClass::SolverFailed,
             EvolverTimeout { .. } => FailureClass::Timeout,
-            EvolverNotFound { .. } | Io { .. } => FailureClass::Environment,
+            EvolverNotFound { .. } | Io { .. } | OutputLocked { .. } => FailureClass::Environment,
         }
     }
 
@@ -254,6 +266,7 @@ impl TrimerError {
             BlowUp { .. } => "blow_up",
             Template { .. } => "template",
             Io { .. } => "io",
+            OutputLocked { .. } => "output_locked",
         }
     }
 
@@ -288,6 +301,7 @@ impl TrimerError {
             BlowUp { level, energy, volume } => json!({"level": level, "energy": energy, "volume": volume}),
             Template { template, .. } => json!({"template": template}),
             Io { path, .. } => json!({"path": path}),
+            OutputLocked { path, holder } => json!({"path": path, "holder_pid": holder}),
         };
         let mut obj = json!({"kind": self.kind(), "class": format!("{:?}", self.class()), "exit_code": self.class().exit_code(), "message": self.to_string()});
         if let (Some(o), serde_json::Value::Object(d)) = (obj.as_object_mut(), data) {

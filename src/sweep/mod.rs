@@ -20,7 +20,11 @@
 //! - the output file: a header line recording the sweep's parameters, then one
 //!   row per line (CSV or JSON lines). On start, rows of the same sweep are kept
 //!   and the sweep resumes after the last finished one; a different sweep in the
-//!   file is refused; a truncated last line (killed mid-write) is dropped.
+//!   file is refused; a truncated last line (killed mid-write) is dropped; a
+//!   corrupt row is refused naming its line, and `--repair` drops it when it
+//!   is the last one;
+//! - the lock: an open sweep file holds an exclusive `flock`, so a second
+//!   sweep on the same `--out` is refused at once, naming the holder's pid.
 //!
 //! A resumed sweep writes exactly the bytes an uninterrupted one would, provided
 //! the solver is deterministic given (scene, hint): rows carry no wall times, and
@@ -615,22 +619,35 @@ struct Existing {
     header: bool,
     columns: bool,
     rows: Vec<Row>,
+    /// The corrupt last line dropped by `repair` (1-based), if any.
+    repaired_line: Option<usize>,
 }
 
-fn parse_existing(path: &Path, bytes: &[u8], spec: &SweepSpec) -> Result<Existing> {
+/// Reads what a sweep file holds. A row that does not parse, or is out of
+/// order, is an error naming its line (1-based, as an editor shows it); with
+/// `repair`, such a row on the last line (a damaged final write) is dropped
+/// instead (`Existing::repaired_line`), and one followed by more rows is still
+/// an error (the file needs a look, not a silent cut).
+fn parse_existing(path: &Path, bytes: &[u8], spec: &SweepSpec, repair: bool) -> Result<Existing> {
     // keep only whole lines: a line is finished once its newline is written
     let complete = bytes.iter().rposition(|b| *b == b'\n').map_or(0, |i| i + 1);
     let text = std::str::from_utf8(&bytes[..complete]).map_err(|_| TrimerError::invalid("out", path.display(), "is not a trimer sweep file (not UTF-8)"))?;
-    let mut found = Existing { complete, header: false, columns: false, rows: Vec::new() };
-    let mut lines = text.lines();
+    let mut found = Existing { complete, header: false, columns: false, rows: Vec::new(), repaired_line: None };
+    // (1-based line number, byte offset of its start, text without newline)
+    let mut offset = 0;
+    let mut lines = text.split_inclusive('\n').enumerate().map(|(i, l)| {
+        let start = offset;
+        offset += l.len();
+        (i + 1, start, l.trim_end_matches('\n').trim_end_matches('\r'))
+    });
     let header = spec.header();
     match lines.next() {
         None => {
             found.complete = 0;
             return Ok(found);
         }
-        Some(first) if first == header => found.header = true,
-        Some(first) => {
+        Some((_, _, first)) if first == header => found.header = true,
+        Some((_, _, first)) => {
             return Err(TrimerError::invalid(
                 "out",
                 path.display(),
@@ -644,17 +661,37 @@ fn parse_existing(path: &Path, bytes: &[u8], spec: &SweepSpec) -> Result<Existin
     }
     if spec.format == Format::Csv {
         match lines.next() {
-            Some(c) if c == COLUMNS => found.columns = true,
+            Some((_, _, c)) if c == COLUMNS => found.columns = true,
             None => return Ok(found),
-            Some(other) => return Err(TrimerError::invalid("out", path.display(), format!("unexpected column line {other:?}"))),
+            Some((n, _, other)) => return Err(TrimerError::invalid("out", path.display(), format!("line {n}: unexpected column line {other:?} (expected {COLUMNS:?})"))),
         }
     }
-    for (k, line) in lines.enumerate() {
-        let row = Row::parse(line, spec.format).map_err(|e| TrimerError::invalid("out", path.display(), format!("row {k} does not parse ({e}): {line:?}")))?;
-        if row.row != k {
-            return Err(TrimerError::invalid("out", path.display(), format!("rows out of order: line of row {} where row {k} was expected", row.row)));
+    let mut lines = lines.peekable();
+    while let Some((n, start, line)) = lines.next() {
+        let k = found.rows.len();
+        let problem = match Row::parse(line, spec.format) {
+            Ok(row) if row.row == k => {
+                found.rows.push(row);
+                continue;
+            }
+            Ok(row) => format!("holds row {} where row {k} was expected", row.row),
+            Err(e) => format!("row {k} does not parse ({e})"),
+        };
+        let last = lines.peek().is_none();
+        if repair && last {
+            found.complete = start;
+            found.repaired_line = Some(n);
+            break;
         }
-        found.rows.push(row);
+        let how = if last {
+            "it is the last line, most likely a damaged final write: rerun with --repair to drop it (that point is computed again)"
+        } else if repair {
+            "--repair drops only a corrupt last line, and more rows follow this one: fix or delete the line by hand, or use another --out"
+        } else {
+            "more rows follow it: fix or delete the line by hand (a corrupt last line alone is dropped by --repair), or use another --out"
+        };
+        let shown: String = line.chars().take(200).collect();
+        return Err(TrimerError::invalid("out", path.display(), format!("line {n} {problem}: {shown:?}; {how}")));
     }
     Ok(found)
 }
@@ -664,10 +701,13 @@ fn parse_existing(path: &Path, bytes: &[u8], spec: &SweepSpec) -> Result<Existin
 pub fn read_rows(path: &Path, spec: &SweepSpec) -> Result<Vec<Row>> {
     let spec = spec.clone().validated()?;
     let bytes = std::fs::read(path).map_err(|e| TrimerError::io(path, e))?;
-    Ok(parse_existing(path, &bytes, &spec)?.rows)
+    Ok(parse_existing(path, &bytes, &spec, false)?.rows)
 }
 
-/// The sweep file, open for appending, with the rows already finished.
+/// The sweep file, open for appending, with the rows already finished. It
+/// holds an exclusive `flock` on the file for as long as it is open, so two
+/// sweeps never append to one file; the kernel drops the lock when the
+/// process ends, however it ends, so a killed sweep leaves no stale lock.
 pub struct SweepFile {
     path: PathBuf,
     file: File,
@@ -676,12 +716,21 @@ pub struct SweepFile {
     pub rows: Vec<Row>,
     /// Bytes of a truncated last line dropped on open (0 if none).
     pub dropped_bytes: usize,
+    /// The corrupt last line that `--repair` dropped on open (1-based), if any.
+    pub repaired_line: Option<usize>,
 }
 
 impl SweepFile {
     /// Opens (or creates) the output of `spec` before anything is computed.
     /// A missing directory, or a file holding another sweep, is an error.
     pub fn open(path: &Path, spec: &SweepSpec) -> Result<SweepFile> {
+        SweepFile::open_with(path, spec, false)
+    }
+
+    /// [`SweepFile::open`]; with `repair`, a corrupt last row is dropped
+    /// (and recomputed by the sweep) instead of refused. Another process
+    /// writing the file is [`TrimerError::OutputLocked`].
+    pub fn open_with(path: &Path, spec: &SweepSpec, repair: bool) -> Result<SweepFile> {
         let dir = match path.parent() {
             Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
             _ => PathBuf::from("."),
@@ -694,11 +743,13 @@ impl SweepFile {
             ));
         }
         let mut file = OpenOptions::new().read(true).write(true).create(true).truncate(false).open(path).map_err(|e| TrimerError::io(path, e))?;
+        lock_exclusive(&file, path)?;
         let mut bytes = Vec::new();
         file.read_to_end(&mut bytes).map_err(|e| TrimerError::io(path, e))?;
-        let mut out = SweepFile { path: path.to_path_buf(), file, format: spec.format, rows: Vec::new(), dropped_bytes: 0 };
-        let found = parse_existing(path, &bytes, spec)?;
+        let mut out = SweepFile { path: path.to_path_buf(), file, format: spec.format, rows: Vec::new(), dropped_bytes: 0, repaired_line: None };
+        let found = parse_existing(path, &bytes, spec, repair)?;
         out.dropped_bytes = bytes.len() - found.complete;
+        out.repaired_line = found.repaired_line;
         out.rows = found.rows;
         out.truncate_to(found.complete)?;
         if !found.header {
@@ -730,6 +781,46 @@ impl SweepFile {
     }
 }
 
+/// Takes an exclusive `flock` on `file`, without waiting: held by another
+/// open file (another sweep) is [`TrimerError::OutputLocked`] with the
+/// holder's pid from `/proc/locks` when the kernel lists it.
+fn lock_exclusive(file: &File, path: &Path) -> Result<()> {
+    use std::os::unix::io::AsRawFd;
+    loop {
+        // SAFETY: flock on a file descriptor we own; it only takes a lock.
+        if unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) } == 0 {
+            return Ok(());
+        }
+        let e = std::io::Error::last_os_error();
+        match e.raw_os_error() {
+            Some(libc::EINTR) => continue,
+            Some(libc::EWOULDBLOCK) => return Err(TrimerError::OutputLocked { path: path.display().to_string(), holder: lock_holder(file) }),
+            _ => return Err(TrimerError::io(path, e)),
+        }
+    }
+}
+
+/// The pid holding a `flock` on `file`'s inode, from `/proc/locks`
+/// (`N: FLOCK ADVISORY WRITE PID MAJ:MIN:INODE START END`, device in hex).
+fn lock_holder(file: &File) -> Option<u32> {
+    use std::os::unix::fs::MetadataExt;
+    let m = file.metadata().ok()?;
+    let dev = m.dev();
+    let (major, minor) = (((dev >> 8) & 0xfff) | ((dev >> 32) & !0xfff), (dev & 0xff) | ((dev >> 12) & !0xff));
+    let locks = std::fs::read_to_string("/proc/locks").ok()?;
+    locks.lines().find_map(|l| {
+        let f: Vec<&str> = l.split_whitespace().collect();
+        // a blocked waiter's line has "->" after the number
+        let f = if f.get(1) == Some(&"->") { &f[1..] } else { &f[..] };
+        if f.get(1) != Some(&"FLOCK") {
+            return None;
+        }
+        let mut id = f.get(5)?.split(':');
+        let (maj, min, ino) = (u64::from_str_radix(id.next()?, 16).ok()?, u64::from_str_radix(id.next()?, 16).ok()?, id.next()?.parse::<u64>().ok()?);
+        ((maj, min, ino) == (major, minor, m.ino())).then(|| f.get(4)?.parse().ok()).flatten()
+    })
+}
+
 /// What a sweep did.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct SweepSummary {
@@ -739,6 +830,8 @@ pub struct SweepSummary {
     pub new_rows: usize,
     /// Bytes of a truncated last line dropped on start.
     pub dropped_bytes: usize,
+    /// The corrupt last line dropped on start by `--repair` (1-based).
+    pub repaired_line: Option<usize>,
     /// Solver calls made by this run (grid points and bisection steps).
     pub solver_calls: usize,
 }
@@ -787,13 +880,19 @@ fn solve_as<S: SweepSolver>(solver: &mut S, scene: &Scene, hint: Option<&S::Hint
 /// durable before the next point starts. A solver `Error` stops the sweep with
 /// that error; rerunning resumes after the last finished row.
 pub fn run<S: SweepSolver>(spec: &SweepSpec, solver: &mut S, out: &Path) -> Result<SweepSummary> {
+    run_with(spec, solver, out, false)
+}
+
+/// [`run`]; with `repair`, a corrupt last row of the output is dropped and
+/// recomputed instead of refused ([`SweepFile::open_with`]).
+pub fn run_with<S: SweepSolver>(spec: &SweepSpec, solver: &mut S, out: &Path, repair: bool) -> Result<SweepSummary> {
     let spec = spec.clone().validated()?;
     solver.supports(spec.morphology)?;
     if solver.engine() != spec.engine {
         return Err(TrimerError::invalid("engine", solver.engine(), format!("the sweep names engine {}", spec.engine)));
     }
-    let mut file = SweepFile::open(out, &spec)?;
-    let mut summary = SweepSummary { resumed_rows: file.rows.len(), dropped_bytes: file.dropped_bytes, ..Default::default() };
+    let mut file = SweepFile::open_with(out, &spec, repair)?;
+    let mut summary = SweepSummary { resumed_rows: file.rows.len(), dropped_bytes: file.dropped_bytes, repaired_line: file.repaired_line, ..Default::default() };
     // The state after the last finished row, from the file: the hint of the last
     // point (none right after a switch of morphology, which starts cold) and the
     // morphology being followed.
