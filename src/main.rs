@@ -31,7 +31,7 @@ struct Cli {
 const EXIT_CODES: &str = "Exit codes: 0 success; 2 bad input (an option out of range, an impossible morphology, an option the engine \
 cannot honour; also usage errors); 3 no such solution (beyond rupture, a burst trimer, a volume-exchange limit); 4 solver \
 failure (evolver crashed or reported an error, a level did not converge or blew up); 5 an evolver run timed out and was \
-killed; 6 environment (evolver not installed, a file that cannot be read or written). With --json a failure prints \
+killed; 6 environment (evolver not installed, a file that cannot be read or written, a sweep output another trimer is writing). With --json a failure prints \
 {\"error\": {\"kind\", \"class\", \"exit_code\", \"message\", ...}} on stdout.";
 
 #[derive(Subcommand, Debug)]
@@ -70,9 +70,9 @@ struct SweepArgs {
     /// Fixed gaps: S (two beads) or s12,s13,s23 (three bridges); a gap sweep moves one of them.
     #[arg(long, value_delimiter = ',', num_args = 1.., allow_negative_numbers = true)]
     gaps: Vec<f64>,
-    /// Which gap a three-bead gap sweep moves: 12, 13 or 23.
-    #[arg(long, default_value_t = 12)]
-    pair: u32,
+    /// Which gap a three-bead gap sweep moves: 12, 13 or 23 [default: 12].
+    #[arg(long)]
+    pair: Option<u32>,
     /// Fixed liquid volume of a gap sweep.
     #[arg(long, allow_negative_numbers = true, conflicts_with = "pressure")]
     volume: Option<f64>,
@@ -89,9 +89,9 @@ struct SweepArgs {
     /// point restarts from the previous point's converged surface).
     #[arg(long, value_enum, default_value_t = EngineKind::Axisym)]
     engine: EngineKind,
-    /// Evolver: target relative accuracy of F12 per point.
-    #[arg(long, default_value_t = 1e-3)]
-    tol: f64,
+    /// Evolver: target relative accuracy of F12 per point [default: 1e-3].
+    #[arg(long, allow_negative_numbers = true)]
+    tol: Option<f64>,
     /// Evolver: start every point from the toroid instead of the previous
     /// point's surface (to measure what warm starts save).
     #[arg(long)]
@@ -107,6 +107,10 @@ struct SweepArgs {
     /// Write JSON lines instead of CSV.
     #[arg(long)]
     json_lines: bool,
+    /// Drop a corrupt last row of --out (a damaged final write) and compute
+    /// that point again, instead of refusing the file.
+    #[arg(long)]
+    repair: bool,
 }
 
 #[derive(Args, Debug)]
@@ -305,6 +309,73 @@ fn evolver_binary(a: &EvolverArgs) -> Option<PathBuf> {
     a.evolver.clone().or_else(|| std::env::var_os("TRIMER_EVOLVER").map(PathBuf::from))
 }
 
+/// The evolver options that were given, by their flag (`--precision` counts
+/// when it is not the default).
+fn given_evolver_options(a: &EvolverArgs) -> Vec<&'static str> {
+    [
+        ("--evolver", a.evolver.is_some()),
+        ("--precision", a.precision != Precision::Double),
+        ("--keep", a.keep.is_some()),
+        ("--timeout", a.timeout.is_some()),
+        ("--full", a.full),
+        ("--check-energy", a.check_energy),
+        ("--max-refinements", a.max_refinements.is_some()),
+    ]
+    .into_iter()
+    .filter_map(|(name, set)| set.then_some(name))
+    .collect()
+}
+
+/// The first of `given` options, refused for `engine` in `command` with `reason`.
+fn refuse_first(given: &[&str], engine: &str, command: &str, reason: &str) -> Result<(), TrimerError> {
+    match given.first() {
+        Some(name) => Err(TrimerError::Unsupported { engine: engine.into(), what: format!("{name} in `trimer {command}`"), reason: reason.into() }),
+        None => Ok(()),
+    }
+}
+
+/// A sweep's options that its engine and beads cannot honour, refused
+/// before any work: `--pair` outside a three-bead gap sweep, the evolver's
+/// options with the exact engine.
+fn check_sweep_options(a: &SweepArgs) -> Result<(), TrimerError> {
+    if let Some(p) = a.pair {
+        if a.morphology == Morphology::Bridge || a.gaps.len() == 1 {
+            return Err(TrimerError::invalid("pair", p, "only a three-bead gap sweep (--gaps s12,s13,s23) chooses the gap it moves; two beads have one gap"));
+        }
+        if a.param != trimer::sweep::Param::Gap {
+            return Err(TrimerError::invalid("pair", p, format!("only a gap sweep (--param gap) chooses the gap it moves; this is a {} sweep", a.param)));
+        }
+    }
+    if a.engine == EngineKind::Axisym {
+        let mut given = given_evolver_options(&a.evolver);
+        given.extend(a.cold.then_some("--cold"));
+        given.extend(a.tol.is_some().then_some("--tol"));
+        refuse_first(&given, "axisym", "sweep", "the exact engine solves every point to 1e-10 from scratch: no evolver run, mesh, refinement levels or warm start (use --engine evolver)")?;
+    }
+    Ok(())
+}
+
+/// The options each benchmark honours; any other given one is refused.
+fn check_bench_options(a: &BenchArgs) -> Result<(), TrimerError> {
+    use trimer::bench::BenchTarget;
+    let given = given_evolver_options(&a.evolver);
+    let command = format!("bench {}", clap::ValueEnum::to_possible_value(&a.target).map_or_else(String::new, |v| v.get_name().to_string()));
+    let (engine, honoured, why): (&str, &[&str], &str) = match a.target {
+        BenchTarget::Axisym => ("axisym", &[], "this benchmark runs the exact engine only, no evolver"),
+        BenchTarget::ClosedForm => ("closed-form", &[], "this benchmark compares the closed forms with the exact engine, no evolver"),
+        BenchTarget::Bridge => ("evolver", &["--evolver", "--precision", "--keep", "--timeout", "--full", "--max-refinements"], "this benchmark measures the contact-line and virtual-work forces, not the energy route"),
+        BenchTarget::Trimer => ("evolver", &["--evolver", "--precision", "--keep", "--timeout", "--max-refinements"], "this benchmark runs the quarter-model trimer, without the energy route"),
+        BenchTarget::Minimizer => ("rust", &["--evolver", "--precision", "--keep", "--timeout"], "this benchmark compares the 1/8 bridge models of both engines over a fixed set of levels"),
+    };
+    let refused: Vec<&str> = given.into_iter().filter(|g| !honoured.contains(g)).collect();
+    refuse_first(&refused, engine, &command, why)?;
+    match (a.target, a.evolver.max_refinements) {
+        (BenchTarget::Bridge, Some(m)) if m > 5 => Err(TrimerError::invalid("max-refinements", m, "bench bridge runs at most 5 levels")),
+        (BenchTarget::Trimer, Some(m)) if !(2..=3).contains(&m) => Err(TrimerError::invalid("max-refinements", m, "bench trimer runs 2 or 3 levels")),
+        _ => Ok(()),
+    }
+}
+
 /// Finds the evolver binary and makes the --keep directory.
 fn process_runner(a: &EvolverArgs) -> Result<ProcessRunner, TrimerError> {
     if let Some(dir) = &a.keep {
@@ -434,11 +505,11 @@ fn run_table(a: &TableArgs) -> Result<(), TrimerError> {
 fn run_trimer_sweep(a: &SweepArgs, spec: trimer::sweep::SweepSpec) -> Result<trimer::sweep::SweepSummary, TrimerError> {
     use trimer::sweep::trimer::TrimerSweep;
     use trimer::sweep::SweepSpec;
-    let opts = evolver_options(&a.evolver, a.tol)?;
+    let opts = evolver_options(&a.evolver, a.tol.unwrap_or(engine::DEFAULT_TOL))?;
     let runner = process_runner(&a.evolver)?;
     let mut solver = TrimerSweep::new(opts, runner, !a.cold);
     let spec = SweepSpec { engine_settings: Some(solver.settings()), ..spec };
-    let result = trimer::sweep::run(&spec, &mut solver, &a.out);
+    let result = trimer::sweep::run_with(&spec, &mut solver, &a.out, a.repair);
     let o = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{v:.5}"));
     for r in &solver.log {
         eprintln!(
@@ -464,7 +535,8 @@ fn run_trimer_sweep(a: &SweepArgs, spec: trimer::sweep::SweepSpec) -> Result<tri
 
 fn run_sweep(a: &SweepArgs) -> Result<(), TrimerError> {
     use trimer::sweep::{Format, SweepSpec};
-    let pair = match a.pair {
+    check_sweep_options(a)?;
+    let pair = match a.pair.unwrap_or(12) {
         12 => 0,
         13 => 1,
         23 => 2,
@@ -494,16 +566,16 @@ fn run_sweep(a: &SweepArgs) -> Result<(), TrimerError> {
     .validated()?;
     let t0 = std::time::Instant::now();
     let summary = match spec.engine {
-        EngineKind::Axisym => trimer::sweep::run(&spec, &mut trimer::sweep::AxisymSweep, &a.out)?,
+        EngineKind::Axisym => trimer::sweep::run_with(&spec, &mut trimer::sweep::AxisymSweep, &a.out, a.repair)?,
         EngineKind::Evolver if spec.morphology == Morphology::Trimer => run_trimer_sweep(a, spec)?,
         EngineKind::Evolver => {
             use trimer::sweep::evolver::{supports_morphology, EvolverBridgeSweep, Start};
             supports_morphology(spec.morphology)?;
-            let opts = evolver_options(&a.evolver, a.tol)?;
+            let opts = evolver_options(&a.evolver, a.tol.unwrap_or(engine::DEFAULT_TOL))?;
             let runner = process_runner(&a.evolver)?;
             let mut solver = EvolverBridgeSweep::new(opts, runner, !a.cold);
             let spec = SweepSpec { engine_settings: Some(solver.settings()), ..spec };
-            let summary = trimer::sweep::run(&spec, &mut solver, &a.out)?;
+            let summary = trimer::sweep::run_with(&spec, &mut solver, &a.out, a.repair)?;
             for start in [Start::Cold, Start::Warm, Start::WarmThenCold] {
                 let w: Vec<f64> = solver.log.iter().filter(|r| r.start == start).map(|r| r.wall_s).collect();
                 if !w.is_empty() {
@@ -517,9 +589,10 @@ fn run_sweep(a: &SweepArgs) -> Result<(), TrimerError> {
         }
     };
     eprintln!(
-        "trimer sweep: {} rows kept from an earlier run{}, {} new rows, {} solver calls, {:.2} s -> {}",
+        "trimer sweep: {} rows kept from an earlier run{}{}, {} new rows, {} solver calls, {:.2} s -> {}",
         summary.resumed_rows,
         if summary.dropped_bytes > 0 { format!(" (a truncated last line of {} bytes dropped)", summary.dropped_bytes) } else { String::new() },
+        summary.repaired_line.map_or(String::new(), |n| format!(" (--repair dropped the corrupt line {n})")),
         summary.new_rows,
         summary.solver_calls,
         t0.elapsed().as_secs_f64(),
@@ -549,7 +622,8 @@ fn main() -> ExitCode {
         Command::ClosedForm(a) => run_closed_form(a),
         Command::Table(a) => run_table(a),
         Command::Sweep(a) => run_sweep(a),
-        Command::Bench(a) => evolver_options(&a.evolver, 1e-3)
+        Command::Bench(a) => check_bench_options(a)
+            .and_then(|()| evolver_options(&a.evolver, 1e-3))
             .and_then(|opts| trimer::bench::run(a.target, &opts))
             .map(|table| print!("{table}")),
     };
