@@ -12,7 +12,7 @@
 //! |---|---|---|
 //! | [`Axisym`] (exact) | two-bead bridge; three separate bridges | `tol` (met to 1e-10), `branch` |
 //! | [`Evolver`] | bridge, bridges, trimer, dimer, chimera | `tol`, `max_refinements`, `full`, `check_energy`, `keep`, `timeout` (per morphology: [`Evolver::supports`]) |
-//! | [`Rust`] (built-in minimizer) | two-bead bridge | `tol`, `max_refinements` |
+//! | [`Rust`] (built-in minimizer) | two-bead bridge; three separate bridges | `tol`, `max_refinements`; `full` (three bridges) |
 //!
 //! Adding an engine: implement [`Engine`] here (or in the engine's module),
 //! add its [`EngineKind`] and a line to [`for_kind`] and to the table above.
@@ -178,7 +178,7 @@ fn refuse_given(engine: EngineKind, o: &Options, allowed: &[&str]) -> Result<()>
         if set && !allowed.contains(&name) {
             let reason = match engine {
                 EngineKind::Axisym => "the exact engine solves an ODE, with no mesh, no evolver run and no refinement levels",
-                EngineKind::Rust => "the built-in minimizer relaxes the 1/8 bridge model in process, refining level by level",
+                EngineKind::Rust => "the built-in minimizer relaxes its mesh in process, refining level by level",
                 _ => "not an option of this engine",
             };
             let reason = if name == "--branch unstable" {
@@ -230,16 +230,27 @@ impl Engine for Rust {
         EngineKind::Rust
     }
 
+    /// The two-bead bridge (1/8 model) and three separate bridges (the
+    /// evolver driver's quarter/half model, or `--full`); the trimer, dimer
+    /// and chimera are refused.
     fn supports(&self, r: &Request) -> Result<()> {
-        if r.scene.beads.len() != 2 {
-            return Err(unsupported(self.kind(), format!("the {} morphology", r.scene.morphology), "the built-in minimizer solves two-bead bridges only (use --engine evolver)"));
+        match (r.scene.beads.len(), r.scene.morphology) {
+            (2, Morphology::Bridge) => refuse_given(self.kind(), &r.options, &["--max-refinements"]),
+            (3, Morphology::Bridges) => refuse_given(self.kind(), &r.options, &["--max-refinements", "--full"]),
+            (_, m) => Err(unsupported(
+                self.kind(),
+                format!("the {m} morphology"),
+                "the built-in minimizer solves the two-bead bridge and three separate bridges (--morphology bridges) only; not yet the trimer, dimer or chimera (use --engine evolver)",
+            )),
         }
-        refuse_given(self.kind(), &r.options, &["--max-refinements"])
     }
 
     fn solve(&self, r: &Request) -> Result<Solution> {
         let max = r.options.max_refinements.unwrap_or(DEFAULT_MAX_REFINEMENTS);
-        crate::minimizer::bridge::solve_scene(&r.scene, r.options.tol, max)
+        match r.scene.beads.len() {
+            2 => crate::minimizer::bridge::solve_scene(&r.scene, r.options.tol, max),
+            _ => crate::minimizer::bridges::solve_scene(&r.scene, r.options.tol, max, r.options.full),
+        }
     }
 }
 
@@ -359,10 +370,16 @@ mod tests {
         assert_eq!(refused(&Axisym, &request(three(Morphology::Trimer, Control::Volume(0.2)), Options::default())).0, "axisym");
         assert!(Axisym.supports(&request(bridge.clone(), Options { branch: Branch::Unstable, ..Options::default() })).is_ok());
         assert!(Axisym.supports(&request(three(Morphology::Bridges, v), Options::default())).is_ok());
-        // rust: two-bead bridges, its refinement cap, nothing else
+        // rust: the two-bead bridge and three bridges, its refinement cap (and --full for three bridges)
         assert_eq!(refused(&Rust, &request(bridge.clone(), Options { branch: Branch::Unstable, ..Options::default() })).1, "--branch unstable");
         assert_eq!(refused(&Rust, &request(bridge.clone(), Options { check_energy: true, ..Options::default() })).1, "--check-energy");
-        assert_eq!(refused(&Rust, &request(three(Morphology::Bridges, v), Options::default())).0, "rust");
+        assert!(Rust.supports(&request(three(Morphology::Bridges, v), Options { full: true, max_refinements: Some(3), ..Options::default() })).is_ok());
+        assert_eq!(refused(&Rust, &request(three(Morphology::Bridges, v), Options { check_energy: true, ..Options::default() })).1, "--check-energy");
+        for m in [Morphology::Trimer, Morphology::Dimer, Morphology::Chimera] {
+            let (engine, what) = refused(&Rust, &request(three(m, v), Options::default()));
+            assert_eq!((engine.as_str(), what), ("rust", format!("the {m} morphology")));
+        }
+        assert_eq!(refused(&Rust, &request(bridge.clone(), Options { full: true, ..Options::default() })).1, "--full");
         assert!(Rust.supports(&request(bridge.clone(), Options { max_refinements: Some(3), ..Options::default() })).is_ok());
         // evolver: no unstable branch; per-morphology limits
         let ev = evolver();

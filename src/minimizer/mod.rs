@@ -21,6 +21,8 @@
 //!   [`Termination`];
 //! - [`bridge`]: the two-bead bridge solved without evolver (start surface,
 //!   refinement, levels, F12 estimate).
+//! - [`bridges`]: three separate bridges (one body, one volume constraint
+//!   whose multiplier is their common pressure), F12, F13, F23 estimates.
 //!
 //! Constraints, per vertex: fixed vertices never move; a vertex on sphere or
 //! plane constraints is projected back onto the intersection of their level
@@ -36,6 +38,7 @@
 //! (round-off floor), or the iteration cap.
 
 pub mod bridge;
+pub mod bridges;
 
 use nalgebra::{Matrix3, Point3, Vector3};
 
@@ -391,7 +394,17 @@ impl<'a> Solver<'a> {
         self.evaluations += 1;
         if let Control::Volume(v0) = self.model.control {
             let mut k = 0;
-            while (eval.volume - v0).abs() > 1e-14 * v0.abs().max(1e-300) {
+            let scale = v0.abs().max(1e-300);
+            let mut last_miss = f64::INFINITY;
+            while (eval.volume - v0).abs() > 1e-14 * scale {
+                // The volume sum's round-off grows with the mesh (about 2e-14
+                // relative at 4608 facets): a miss below 1e-12 that a
+                // correction no longer halves is that floor, not a failure.
+                let miss = (eval.volume - v0).abs();
+                if miss <= 1e-12 * scale && miss > 0.5 * last_miss {
+                    break;
+                }
+                last_miss = miss;
                 k += 1;
                 if k > 30 || !eval.volume.is_finite() {
                     return Err(TrimerError::NotConverged { reason: format!("volume could not be restored: {} vs target {v0}", eval.volume) });

@@ -15,7 +15,8 @@
 //! never key strings. Serialisation is untagged, and reading back tries the
 //! variants in order: each struct before the rust bridge's has a required
 //! key no other variant has (`force_vectors_contact`, `dimer_outcome`,
-//! `chimera_outcome`, `start_volumes`, `warm_start`, `bridges`, `F12_neck`),
+//! `chimera_outcome`, `volumes_last_level`, `bridge_volumes`, `warm_start`,
+//! `bridges`, `F12_neck`),
 //! so a solution's JSON reads back into the variant it came from.
 //!
 //! Detail keys unified when the map became typed (old -> new):
@@ -58,6 +59,8 @@ pub enum Details {
     EvolverChimera(Box<ChimeraDetails>),
     /// Surface Evolver, three separate bridges.
     EvolverBridges(Box<EvolverBridgesDetails>),
+    /// Built-in Rust minimizer, three separate bridges.
+    RustBridges(Box<RustBridgesDetails>),
     /// Surface Evolver, two-bead bridge.
     EvolverBridge(Box<EvolverBridgeDetails>),
     /// Exact axisymmetric engine, three separate bridges.
@@ -81,6 +84,9 @@ impl Details {
     pub fn evolver_bridges(&self) -> Option<&EvolverBridgesDetails> {
         if let Details::EvolverBridges(d) = self { Some(d) } else { None }
     }
+    pub fn rust_bridges(&self) -> Option<&RustBridgesDetails> {
+        if let Details::RustBridges(d) = self { Some(d) } else { None }
+    }
     pub fn evolver_bridge(&self) -> Option<&EvolverBridgeDetails> {
         if let Details::EvolverBridge(d) = self { Some(d) } else { None }
     }
@@ -102,7 +108,7 @@ impl Details {
             Details::EvolverChimera(d) => Some(&d.stability),
             Details::EvolverBridges(d) => Some(&d.stability),
             Details::EvolverBridge(d) => Some(&d.stability),
-            Details::AxisymBridges(_) | Details::AxisymBridge(_) | Details::RustBridge(_) => None,
+            Details::AxisymBridges(_) | Details::AxisymBridge(_) | Details::RustBridge(_) | Details::RustBridges(_) => None,
         }
     }
 
@@ -848,6 +854,65 @@ pub struct RustBridgeDetails {
     #[serde(rename = "F12_last_level")]
     pub f12_last_level: f64,
     pub pressure_last_level: f64,
+}
+
+/// One refinement level of the Rust minimizer's three bridges.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RustBridgesLevelRow {
+    pub level: u32,
+    pub facets: usize,
+    #[serde(rename = "F12")]
+    pub f12: f64,
+    #[serde(rename = "F13")]
+    pub f13: Option<f64>,
+    #[serde(rename = "F23")]
+    pub f23: Option<f64>,
+    pub decomposition_residual: f64,
+    pub pressure: f64,
+    pub energy: f64,
+    pub volume: f64,
+    /// Bridges 12, 13, 23.
+    pub bridge_volumes: [f64; 3],
+    pub converged: bool,
+    /// The minimizer's stopping reason.
+    pub termination: String,
+    pub iterations: usize,
+    pub relative_residual: f64,
+    pub wall_s: f64,
+    /// Why the level is not a converged three-bridge state (empty if it is).
+    pub issues: Vec<String>,
+}
+
+/// Three separate bridges by the built-in minimizer: the evolver engine's
+/// keys where they mean the same (no stability probe).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RustBridgesDetails {
+    pub model: MeshModel,
+    pub decomposition_residual: f64,
+    pub out_of_plane: f64,
+    /// Bridges 12, 13, 23 on the finest level, and the start toroids'.
+    pub bridge_volumes: [f64; 3],
+    pub start_volumes: [f64; 3],
+    pub filling_angles_deg: [f64; 3],
+    pub coalescence_margin_deg: [f64; 3],
+    #[serde(rename = "F12_method")]
+    pub f12_method: EstimateRule,
+    #[serde(rename = "F12_last_level")]
+    pub f12_last_level: f64,
+    #[serde(rename = "F13_last_level")]
+    pub f13_last_level: f64,
+    #[serde(rename = "F23_last_level")]
+    pub f23_last_level: f64,
+    /// Absolute error claims of the forces.
+    #[serde(rename = "F12_error")]
+    pub f12_error: f64,
+    #[serde(rename = "F13_error")]
+    pub f13_error: f64,
+    #[serde(rename = "F23_error")]
+    pub f23_error: f64,
+    pub pressure_last_level: f64,
+    pub energy_last_level: f64,
+    pub levels: Vec<RustBridgesLevelRow>,
 }
 
 #[cfg(test)]

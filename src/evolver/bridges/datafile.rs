@@ -254,9 +254,21 @@ pub fn center_params(b: usize) -> [String; 3] {
     ["x", "y", "z"].map(|a| format!("b{}{a}", b + 1))
 }
 
-/// Builds the start surface and datafile. `n_phi`: azimuthal intervals per
-/// quarter turn of every bridge.
-pub fn datafile(scene: &Scene, model: Model, n_phi: usize) -> Result<ThreeBridgesDatafile> {
+/// The start surface of a model: the toroidal bridges at one pressure
+/// ([`start_bridges`]), the modelled part of each triangulated by
+/// [`toroid_patch`] along its pair's line of centres, with this module's
+/// constraint numbers. Shared by the datafile and by the built-in
+/// minimizer's three bridges ([`crate::minimizer::bridges`]).
+#[derive(Clone, Debug)]
+pub struct StartSurface {
+    pub surface: SurfaceBuilder,
+    /// Bridges 12, 13, 23.
+    pub bridges: Vec<StartBridge>,
+}
+
+/// Builds the [`StartSurface`] of a scene and model. `n_phi`: azimuthal
+/// intervals per quarter turn of every bridge.
+pub fn start_surface(scene: &Scene, model: Model, n_phi: usize) -> Result<StartSurface> {
     if scene.beads.len() != 3 {
         return Err(TrimerError::invalid("beads", scene.beads.len(), "a three-bridge datafile needs three beads"));
     }
@@ -338,6 +350,14 @@ pub fn datafile(scene: &Scene, model: Model, n_phi: usize) -> Result<ThreeBridge
             }
         }
     }
+    Ok(StartSurface { surface: sb, bridges })
+}
+
+/// Builds the start surface and datafile. `n_phi`: azimuthal intervals per
+/// quarter turn of every bridge.
+pub fn datafile(scene: &Scene, model: Model, n_phi: usize) -> Result<ThreeBridgesDatafile> {
+    let theta = scene.theta0();
+    let StartSurface { surface: sb, bridges } = start_surface(scene, model, n_phi)?;
     let el = sb.elements()?;
     let start_volume = builder_volume(&sb, scene);
     let images = model.images();

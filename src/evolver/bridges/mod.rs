@@ -110,7 +110,7 @@ impl ThreeBridgesRun {
     }
 }
 
-fn mirrors(model: Model) -> Vec<Mirror> {
+pub(crate) fn mirrors(model: Model) -> Vec<Mirror> {
     match model {
         Model::Quarter => vec![Mirror::z0(), Mirror::x0()],
         Model::Half => vec![Mirror::z0()],
@@ -179,7 +179,7 @@ pub fn modelled_bridge_volumes(mesh: &Mesh, scene: &Scene, model: Model) -> Resu
 
 /// Whole bridge volumes from the modelled parts (bridge 23 is the image of 13
 /// in the quarter model).
-fn whole_bridge_volumes(part: [f64; 3], model: Model) -> [f64; 3] {
+pub(crate) fn whole_bridge_volumes(part: [f64; 3], model: Model) -> [f64; 3] {
     match model {
         Model::Quarter => [4.0 * part[0], 2.0 * part[1], 2.0 * part[1]],
         _ => {
@@ -191,7 +191,7 @@ fn whole_bridge_volumes(part: [f64; 3], model: Model) -> [f64; 3] {
 
 /// Mean filling angle per bridge and, per bead, the largest angular radius of
 /// each of its caps (radians), from the modelled contact vertices.
-fn contact_angles(mesh: &Mesh, scene: &Scene, model: Model) -> ([f64; 3], [[f64; 2]; 3]) {
+pub(crate) fn contact_angles(mesh: &Mesh, scene: &Scene, model: Model) -> ([f64; 3], [[f64; 2]; 3]) {
     let mut sum = [0.0; 3];
     let mut n = [0usize; 3];
     let mut maxr = [[0.0f64; 2]; 3]; // per bridge, per end
@@ -217,7 +217,7 @@ fn contact_angles(mesh: &Mesh, scene: &Scene, model: Model) -> ([f64; 3], [[f64;
     (mean, maxr)
 }
 
-fn coalescence_margin(scene: &Scene, maxr: &[[f64; 2]; 3]) -> [f64; 3] {
+pub(crate) fn coalescence_margin(scene: &Scene, maxr: &[[f64; 2]; 3]) -> [f64; 3] {
     // bead b carries the caps of the two bridges containing it
     [0, 1, 2].map(|b| {
         let caps: Vec<(usize, usize)> =
