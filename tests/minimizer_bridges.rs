@@ -4,7 +4,7 @@
 //! pressure and bridge volumes over the levels, both controls, both models,
 //! the hard cases, and the CLI contract. The level-3 agreement within 1e-4
 //! (and within the claimed errors) is the ignored test at the end (about
-//! 2.5 minutes on one core).
+//! 3 minutes: 170 s measured on the shared 2-core machine).
 
 use trimer::axisym::Branch;
 use trimer::minimizer::bridges::{solve, RustBridges};
@@ -166,8 +166,9 @@ fn cli_solve_engine_rust_bridges() {
 
 /// Level 3 (4608 facets quarter, 9216 half): every pair force within 1e-4 of
 /// the exact engine and within its own claimed error, at two contact angles,
-/// symmetric and asymmetric gaps, and under pressure control. About 2.5
-/// minutes (quarter scenes ~16 s, half ~45 s each).
+/// symmetric and asymmetric gaps, and under pressure control. About 3
+/// minutes (measured 170 s: quarter scenes 14-24 s, half 49-64 s each);
+/// errors 3e-7..3.4e-6, claims 2.6e-6..1.6e-5.
 #[test]
 #[ignore]
 fn rust_bridges_match_the_exact_engine_within_1e4_and_their_error() {
