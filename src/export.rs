@@ -307,6 +307,74 @@ pub fn unfold(mesh: &Mesh, mirrors: &[Mirror]) -> Result<TriSurface> {
     Ok(TriSurface { vertices: merger.points, triangles })
 }
 
+/// The converged liquid surface a solve hands out (in
+/// [`crate::solution::Solution::surface`], with `surface` set in the solve
+/// options), before it is made whole: what [`MeshExport`] writes and
+/// [`crate::render`] draws, from [`LiquidSurface::whole`].
+#[derive(Clone, Debug, PartialEq)]
+pub enum LiquidSurface {
+    /// A mesh engine's finest level: the modelled part and the model's own
+    /// mirror planes (none for a whole-surface model), unfolded by [`unfold`].
+    Modelled { mesh: Mesh, mirrors: Vec<Mirror> },
+    /// The exact engine's bridges, each revolved ([`axisym_bridge_surface`])
+    /// and placed between its pair of beads.
+    Exact(Vec<PlacedBridge>),
+}
+
+/// An exact bridge and where it sits: `origin` the midpoint of its two bead
+/// centres, `axis` from the first bead of the pair to the second (units of R).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlacedBridge {
+    pub bridge: AxisymBridge,
+    pub origin: Point3<f64>,
+    pub axis: Vector3<f64>,
+}
+
+impl PlacedBridge {
+    /// The bridge between beads `a` and `b`.
+    pub fn between(bridge: AxisymBridge, a: &Bead, b: &Bead) -> PlacedBridge {
+        PlacedBridge { bridge, origin: Point3::from((a.center.coords + b.center.coords) / 2.0), axis: b.center - a.center }
+    }
+}
+
+/// Meridian samples of an exported exact bridge (contact line to mid-plane).
+pub const EXACT_MERIDIAN_SAMPLES: usize = 200;
+
+/// Azimuthal segments of an exported exact bridge.
+pub const EXACT_AZIMUTH_SEGMENTS: usize = 128;
+
+impl LiquidSurface {
+    /// An evolver level's surface: its dump parsed
+    /// ([`crate::evolver::dump::parse_dump`]) with the model's mirrors.
+    pub fn from_dump(dump: &str, mirrors: Vec<Mirror>) -> Result<LiquidSurface> {
+        Ok(LiquidSurface::Modelled { mesh: crate::evolver::dump::parse_dump(dump)?, mirrors })
+    }
+
+    /// The whole liquid surface: a mesh model unfolded ([`unfold`]), or the
+    /// exact bridges revolved ([`EXACT_MERIDIAN_SAMPLES`] x
+    /// [`EXACT_AZIMUTH_SEGMENTS`]) and placed, appended in pair order.
+    pub fn whole(&self) -> Result<TriSurface> {
+        self.whole_sampled(EXACT_MERIDIAN_SAMPLES, EXACT_AZIMUTH_SEGMENTS)
+    }
+
+    /// [`LiquidSurface::whole`] with exact bridges sampled `n_meridian`
+    /// (contact line to mid-plane) x `n_azimuth` (a picture needs fewer
+    /// triangles than a mesh file); a mesh model is unfolded as it is.
+    pub fn whole_sampled(&self, n_meridian: usize, n_azimuth: usize) -> Result<TriSurface> {
+        match self {
+            LiquidSurface::Modelled { mesh, mirrors } => unfold(mesh, mirrors),
+            LiquidSurface::Exact(bridges) => {
+                let mut all = TriSurface::default();
+                for b in bridges {
+                    let s = axisym_bridge_surface(&b.bridge, n_meridian, n_azimuth)?;
+                    all.append(&s.placed(b.origin, b.axis)?);
+                }
+                Ok(all)
+            }
+        }
+    }
+}
+
 /// A point of a meridian in a plane through the x axis: `x` along the axis,
 /// `r` (> 0) the distance from it (units of R).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -533,7 +601,7 @@ fn dir_of(path: &Path) -> &Path {
     }
 }
 
-fn temp_beside(path: &Path) -> Result<NamedTempFile> {
+pub(crate) fn temp_beside(path: &Path) -> Result<NamedTempFile> {
     let dir = dir_of(path);
     let name = path.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     tempfile::Builder::new().prefix(&format!(".{name}.")).suffix(".tmp").tempfile_in(dir).map_err(|e| TrimerError::io(path, e))
@@ -611,7 +679,7 @@ pub fn write_mesh(path: impl AsRef<Path>, liquid: &TriSurface, beads: &[Bead], o
     MeshExport::create(path, options)?.finish(liquid, beads)
 }
 
-fn write_and_persist(mut tmp: NamedTempFile, path: &Path, body: impl FnOnce(&mut dyn Write) -> std::io::Result<()>) -> Result<()> {
+pub(crate) fn write_and_persist(mut tmp: NamedTempFile, path: &Path, body: impl FnOnce(&mut dyn Write) -> std::io::Result<()>) -> Result<()> {
     let io = |e| TrimerError::io(path, e);
     {
         let mut w = BufWriter::new(tmp.as_file_mut());

@@ -41,6 +41,7 @@ pub mod forces;
 pub mod mesh;
 pub mod minimizer;
 pub mod refine;
+pub mod render;
 pub mod report;
 pub mod scene;
 pub mod solution;

@@ -12,6 +12,7 @@ use trimer::axisym::Branch;
 use trimer::evolver::EvolverOptions;
 use trimer::evolver::runner::{Precision, ProcessRunner};
 use trimer::engine::{self, Options, Request, RunnerSource};
+use trimer::export::{ExportOptions, MeshExport};
 use trimer::solution::EngineKind;
 use trimer::{Control, Gaps3, Morphology, Scene, TrimerError};
 
@@ -246,6 +247,15 @@ struct SolveArgs {
     /// Print one JSON object instead of a table.
     #[arg(long)]
     json: bool,
+    /// Write the converged liquid surface, whole (mirror images unfolded), and
+    /// the beads: .obj (beads as objects bead1, ...), .ply, .vtk or .vtu (beads
+    /// in NAME.beads.EXT beside it). Checked before the solve.
+    #[arg(long, value_name = "FILE")]
+    export_mesh: Option<PathBuf>,
+    /// Draw the solved scene (beads and liquid, from above and from the side)
+    /// as an SVG picture. Checked before the solve.
+    #[arg(long, value_name = "FILE.svg")]
+    render: Option<PathBuf>,
     #[command(flatten)]
     evolver: EvolverArgs,
 }
@@ -289,6 +299,7 @@ fn options(a: &EvolverArgs, tol: f64, branch: Branch) -> Result<Options, TrimerE
         check_energy: a.check_energy,
         keep: a.keep.clone(),
         timeout,
+        surface: false,
     };
     o.validate()?;
     Ok(o)
@@ -316,7 +327,11 @@ fn process_runner(a: &EvolverArgs) -> Result<ProcessRunner, TrimerError> {
 /// Parse -> validated request -> the engine's support check -> solve -> report.
 fn run_solve(a: &SolveArgs) -> Result<(), TrimerError> {
     let scene = scene_from(&a.gaps, a.theta, a.control.control(), a.morphology)?;
-    let request = Request { scene, options: options(&a.evolver, a.tol, a.branch)? };
+    let surface = a.export_mesh.is_some() || a.render.is_some();
+    let request = Request { scene, options: Options { surface, ..options(&a.evolver, a.tol, a.branch)? } };
+    // The output files are opened first: a bad name or directory fails before any work.
+    let export = a.export_mesh.as_ref().map(|p| MeshExport::create(p, ExportOptions::default())).transpose()?;
+    let picture = a.render.as_ref().map(trimer::render::SvgFile::create).transpose()?;
     if a.engine != EngineKind::Evolver && (a.evolver.evolver.is_some() || a.evolver.precision != Precision::Double) {
         return Err(TrimerError::Unsupported {
             engine: a.engine.to_string(),
@@ -326,11 +341,50 @@ fn run_solve(a: &SolveArgs) -> Result<(), TrimerError> {
     }
     let source = RunnerSource::Locate { binary: evolver_binary(&a.evolver), precision: a.evolver.precision, keep: a.evolver.keep.clone() };
     let engine = engine::for_kind(a.engine, source)?;
-    let sol = engine::solve(engine.as_ref(), &request)?;
+    let mut sol = engine::solve(engine.as_ref(), &request)?;
+    if surface {
+        write_surface(&mut sol, &request.scene, export, picture)?;
+    }
     if a.json {
         println!("{}", trimer::report::json(&sol));
     } else {
         print!("{}", trimer::report::table(&sol));
+    }
+    Ok(())
+}
+
+/// Makes the solution's surface whole and writes the mesh and the picture
+/// asked for, recording what was written in `sol.output`.
+fn write_surface(sol: &mut trimer::Solution, scene: &Scene, export: Option<MeshExport>, picture: Option<trimer::render::SvgFile>) -> Result<(), TrimerError> {
+    use trimer::solution::WrittenFile;
+    let Some(surface) = sol.output.surface.as_ref() else {
+        return Err(TrimerError::Unsupported {
+            engine: sol.engine.to_string(),
+            what: engine::SURFACE_OPTION.into(),
+            reason: "the engine returned no surface".into(),
+        });
+    };
+    if let Some(exp) = export {
+        let w = exp.finish(&surface.whole()?, &scene.beads)?;
+        sol.output.mesh_export = Some(WrittenFile {
+            path: w.path.display().to_string(),
+            beads_path: w.beads_path.map(|p| p.display().to_string()),
+            vertices: w.vertices,
+            triangles: w.triangles,
+            polygons: None,
+        });
+    }
+    if let Some(svg) = picture {
+        let pic = trimer::render::render_scene(surface, &scene.beads, &trimer::render::RenderOptions::default())?;
+        let polygons = pic.polygons.iter().map(|(l, b)| l + b).sum();
+        let path = svg.finish(&pic)?;
+        sol.output.render = Some(WrittenFile {
+            path: path.display().to_string(),
+            beads_path: None,
+            vertices: pic.liquid_vertices,
+            triangles: pic.liquid_triangles,
+            polygons: Some(polygons),
+        });
     }
     Ok(())
 }

@@ -60,6 +60,14 @@ pub fn table(sol: &Solution) -> String {
     if let Some(serde_json::Value::Array(levels)) = details.get("levels") {
         out.push_str(&levels_table(levels));
     }
+    if let Some(w) = &sol.output.mesh_export {
+        let beads = w.beads_path.as_ref().map_or(String::new(), |p| format!("; beads in {p}"));
+        row(&mut out, "mesh written", format!("{} ({} vertices, {} triangles{beads})", w.path, w.vertices, w.triangles));
+    }
+    if let Some(w) = &sol.output.render {
+        let drawn = w.polygons.map_or(String::new(), |n| format!("; {n} polygons drawn"));
+        row(&mut out, "picture written", format!("{} (liquid {} vertices, {} triangles{drawn})", w.path, w.vertices, w.triangles));
+    }
     out
 }
 

@@ -123,6 +123,56 @@ pub struct Solution {
     /// force, d, h, stability, ...), flattened into the JSON object.
     #[serde(flatten)]
     pub details: Details,
+    /// What the solve handed out besides the numbers: the surface (not in
+    /// the JSON) and the files written from it; the key `output` is absent
+    /// when no file was written.
+    #[serde(default, skip_serializing_if = "Output::is_empty")]
+    pub output: Output,
+}
+
+/// What a solve produced besides the numbers.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Output {
+    /// The converged liquid surface, when the solve was asked for it
+    /// ([`crate::engine::Options::surface`], for `--export-mesh` and
+    /// `--render`); not in the JSON (None after a round trip).
+    #[serde(skip)]
+    pub surface: Option<crate::export::LiquidSurface>,
+    /// What `--export-mesh` wrote (set by the command line after the solve).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub mesh_export: Option<WrittenFile>,
+    /// What `--render` wrote (set by the command line after the solve).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub render: Option<WrittenFile>,
+}
+
+impl Output {
+    /// An output carrying `surface` (None: not asked for).
+    pub fn with_surface(surface: Option<crate::export::LiquidSurface>) -> Output {
+        Output { surface, ..Output::default() }
+    }
+
+    /// No file written (the JSON has no `output` key then).
+    pub fn is_empty(&self) -> bool {
+        self.mesh_export.is_none() && self.render.is_none()
+    }
+}
+
+/// A file a solve wrote besides its result: the path, and the liquid
+/// surface's size in it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WrittenFile {
+    pub path: String,
+    /// The bead companion file (mesh formats other than .obj).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub beads_path: Option<String>,
+    /// Vertices and triangles of the whole liquid surface written or drawn.
+    pub vertices: usize,
+    pub triangles: usize,
+    /// A picture's polygons drawn, over all its views (the triangles facing
+    /// the viewer, liquid and beads).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub polygons: Option<usize>,
 }
 
 impl Solution {

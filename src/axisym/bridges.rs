@@ -289,6 +289,9 @@ pub fn solve_scene(scene: &Scene, branch: Branch) -> Result<Solution> {
             coalescence_margin_deg: t.coalescence_margin.map(f64::to_degrees),
             branch,
         })),
+        output: crate::solution::Output::with_surface(Some(crate::export::LiquidSurface::Exact(
+            PAIRS.iter().zip(&t.bridges).map(|(&(i, j), b)| crate::export::PlacedBridge::between(*b, &scene.beads[i], &scene.beads[j])).collect(),
+        ))),
     })
 }
 

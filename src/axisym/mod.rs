@@ -1265,6 +1265,8 @@ fn bridge_solution(scene: &Scene, b: &AxisymBridge, wall: f64) -> Solution {
             area_wetted: b.area_wetted,
             dv_dp: b.dvolume_dpressure,
         }),
+        // a copy of the bridge (the surface is revolved only when exported or rendered)
+        output: crate::solution::Output::with_surface(Some(crate::export::LiquidSurface::Exact(vec![crate::export::PlacedBridge::between(*b, &scene.beads[0], &scene.beads[1])]))),
     }
 }
 

@@ -10,9 +10,9 @@
 //!
 //! | engine | scenes | options it honours |
 //! |---|---|---|
-//! | [`Axisym`] (exact) | two-bead bridge; three separate bridges | `tol` (met to 1e-10), `branch` |
-//! | [`Evolver`] | bridge, bridges, trimer, dimer, chimera | `tol`, `max_refinements`, `full`, `check_energy`, `keep`, `timeout` (per morphology: [`Evolver::supports`]) |
-//! | [`Rust`] (built-in minimizer) | two-bead bridge | `tol`, `max_refinements` |
+//! | [`Axisym`] (exact) | two-bead bridge; three separate bridges | `tol` (met to 1e-10), `branch`, `surface` (surfaces of revolution) |
+//! | [`Evolver`] | bridge, bridges, trimer, dimer, chimera | `tol`, `max_refinements`, `full`, `check_energy`, `keep`, `timeout`, `surface` (the finest level's dump) (per morphology: [`Evolver::supports`]) |
+//! | [`Rust`] (built-in minimizer) | two-bead bridge | `tol`, `max_refinements`, `surface` (the final 1/8 mesh) |
 //!
 //! Adding an engine: implement [`Engine`] here (or in the engine's module),
 //! add its [`EngineKind`] and a line to [`for_kind`] and to the table above.
@@ -60,11 +60,14 @@ pub struct Options {
     pub keep: Option<PathBuf>,
     /// Wall-clock limit of one evolver run.
     pub timeout: Option<Duration>,
+    /// Hand out the converged liquid surface in
+    /// [`crate::solution::Output::surface`] (`--export-mesh`, `--render`).
+    pub surface: bool,
 }
 
 impl Default for Options {
     fn default() -> Self {
-        Options { tol: DEFAULT_TOL, max_refinements: None, branch: Branch::Stable, full: false, check_energy: false, keep: None, timeout: None }
+        Options { tol: DEFAULT_TOL, max_refinements: None, branch: Branch::Stable, full: false, check_energy: false, keep: None, timeout: None, surface: false }
     }
 }
 
@@ -96,6 +99,7 @@ impl Options {
             full: self.full,
             check_energy: self.check_energy,
             max_refinements: self.max_refinements.unwrap_or(DEFAULT_MAX_REFINEMENTS),
+            surface: self.surface,
             ..EvolverOptions::default()
         }
     }
@@ -134,7 +138,12 @@ pub trait Engine {
 pub fn solve(engine: &dyn Engine, request: &Request) -> Result<Solution> {
     request.options.validate()?;
     engine.supports(request)?;
-    engine.solve(request)
+    let mut sol = engine.solve(request)?;
+    // Engines whose surface costs nothing to keep always hand it out; drop it unless asked.
+    if !request.options.surface {
+        sol.output.surface = None;
+    }
+    Ok(sol)
 }
 
 /// Where the evolver engine gets its runner: one given (tests pass a replay
@@ -163,6 +172,10 @@ fn unsupported(engine: EngineKind, what: impl Into<String>, reason: impl Into<St
     TrimerError::Unsupported { engine: engine.to_string(), what: what.into(), reason: reason.into() }
 }
 
+/// The name [`Engine::supports`] uses for [`Options::surface`]: an engine
+/// without a surface to hand out refuses it under this name.
+pub const SURFACE_OPTION: &str = "--export-mesh/--render";
+
 /// Refuses every option in `given` that was set (for engines that have no
 /// use for them).
 fn refuse_given(engine: EngineKind, o: &Options, allowed: &[&str]) -> Result<()> {
@@ -173,6 +186,7 @@ fn refuse_given(engine: EngineKind, o: &Options, allowed: &[&str]) -> Result<()>
         ("--keep", o.keep.is_some()),
         ("--timeout", o.timeout.is_some()),
         ("--branch unstable", o.branch == Branch::Unstable),
+        (SURFACE_OPTION, o.surface),
     ];
     for (name, set) in given {
         if set && !allowed.contains(&name) {
@@ -211,7 +225,7 @@ impl Engine for Axisym {
                 ));
             }
         }
-        refuse_given(self.kind(), &r.options, &["--branch unstable"])
+        refuse_given(self.kind(), &r.options, &["--branch unstable", SURFACE_OPTION])
     }
 
     fn solve(&self, r: &Request) -> Result<Solution> {
@@ -234,7 +248,7 @@ impl Engine for Rust {
         if r.scene.beads.len() != 2 {
             return Err(unsupported(self.kind(), format!("the {} morphology", r.scene.morphology), "the built-in minimizer solves two-bead bridges only (use --engine evolver)"));
         }
-        refuse_given(self.kind(), &r.options, &["--max-refinements"])
+        refuse_given(self.kind(), &r.options, &["--max-refinements", SURFACE_OPTION])
     }
 
     fn solve(&self, r: &Request) -> Result<Solution> {
@@ -267,7 +281,8 @@ impl Engine for Evolver {
             (2, Morphology::Bridge) | (3, Morphology::Bridges | Morphology::Trimer | Morphology::Dimer | Morphology::Chimera) => {}
             (_, m) => return Err(unsupported(self.kind(), format!("the {m} morphology"), "choose bridge (two beads), or bridges, trimer, dimer or chimera (three beads)")),
         }
-        refuse_given(self.kind(), o, &["--max-refinements", "--full", "--check-energy", "--keep", "--timeout"])?;
+        // Every evolver morphology's driver dumps its finest level: all hand out a surface.
+        refuse_given(self.kind(), o, &["--max-refinements", "--full", "--check-energy", "--keep", "--timeout", SURFACE_OPTION])?;
         let pressure = matches!(scene.control, Control::Pressure(_));
         match m {
             Morphology::Bridges if o.check_energy => refuse("--check-energy", "the three-bridge driver has no energy route; each bridge's force is checked against the exact engine instead"),

@@ -42,6 +42,9 @@ pub struct EvolverOptions {
     pub check_energy: bool,
     /// Refinement cap.
     pub max_refinements: u32,
+    /// Hand out the finest level's surface in the solution
+    /// ([`crate::solution::Output::surface`]).
+    pub surface: bool,
 }
 
 impl Default for EvolverOptions {
@@ -55,6 +58,7 @@ impl Default for EvolverOptions {
             full: false,
             check_energy: false,
             max_refinements: 5,
+            surface: false,
         }
     }
 }

@@ -335,6 +335,7 @@ pub fn solve_scene(scene: &Scene, tol: f64, max_level: u32) -> Result<Solution> 
         evolver_version: None,
         provenance: Provenance { trimer_version: Solution::crate_version(), tol: Some(tol), ..Provenance::default() },
         details: Details::RustBridge(details),
+        output: crate::solution::Output::with_surface(Some(crate::export::LiquidSurface::Modelled { mesh: b.mesh, mirrors: crate::evolver::bridge::model_mirrors(BridgeModel::Eighth) })),
     };
     Ok(sol)
 }

@@ -153,15 +153,24 @@ fn mean_contact_radius(mesh: &Mesh, constraint: usize) -> f64 {
 /// contact line reassembled over the mirror planes into both whole contact
 /// lines, line plus pressure force per bead, F12 from the pair decomposition.
 fn forces(mesh: &Mesh, scene: &Scene, model: BridgeModel, pressure: f64) -> Result<(f64, Vec<Vector3<f64>>)> {
-    let (map, mirrors): (Vec<(usize, usize)>, Vec<Mirror>) = match model {
-        BridgeModel::Eighth => (vec![(C_BEAD2, 1)], vec![Mirror::x0(), Mirror::y0(), Mirror::z0()]),
-        BridgeModel::Full => (vec![(C_BEAD1, 0), (C_BEAD2, 1)], vec![]),
+    let map: Vec<(usize, usize)> = match model {
+        BridgeModel::Eighth => vec![(C_BEAD2, 1)],
+        BridgeModel::Full => vec![(C_BEAD1, 0), (C_BEAD2, 1)],
     };
+    let mirrors = model_mirrors(model);
     let edges = contact_edges(mesh, &map, &scene.beads)?;
     let edges = reassemble(&edges, &mirrors, &scene.beads)?;
     let f = bead_forces(&edges, &scene.beads, scene.theta0(), pressure);
     let pair = decompose(&scene.beads, &f)?;
     Ok((pair.f12, f))
+}
+
+/// The mirror planes of a bridge model (x = y = z = 0 for the 1/8 model).
+pub fn model_mirrors(model: BridgeModel) -> Vec<Mirror> {
+    match model {
+        BridgeModel::Eighth => vec![Mirror::x0(), Mirror::y0(), Mirror::z0()],
+        BridgeModel::Full => vec![],
+    }
 }
 
 /// F12 from bead 2's modelled contact line alone with [`contact_line_force`]
@@ -691,6 +700,9 @@ pub fn solve_from(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunn
         levels,
         sweep: Default::default(),
     };
+    // The finest level's surface, when asked (--export-mesh, --render).
+    let model = if opts.full { BridgeModel::Full } else { BridgeModel::Eighth };
+    let surface = if opts.surface { Some(crate::export::LiquidSurface::from_dump(&last.dump, model_mirrors(model))?) } else { None };
     let mut sol = Solution {
         engine: EngineKind::Evolver,
         morphology: scene.morphology,
@@ -714,6 +726,7 @@ pub fn solve_from(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunn
         evolver_version: runner.version(),
         provenance: crate::evolver::provenance(runner, opts),
         details: Details::EvolverBridge(Box::new(details)),
+        output: crate::solution::Output::with_surface(surface),
     };
     sol.wall_s = t0.elapsed().as_secs_f64();
     Ok(BridgeOutcome { solution: sol, run: br, stability, stability_level })

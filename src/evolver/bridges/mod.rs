@@ -450,6 +450,8 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
     } else {
         Morphology::Other
     };
+    // The finest level's surface, when asked (--export-mesh, --render).
+    let surface = if opts.surface { Some(crate::export::LiquidSurface::from_dump(&last.dump, mirrors(br.model))?) } else { None };
     let sol = Solution {
         engine: EngineKind::Evolver,
         morphology,
@@ -525,6 +527,7 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
                 })
                 .collect(),
         })),
+        output: crate::solution::Output::with_surface(surface),
     };
     Ok(sol)
 }

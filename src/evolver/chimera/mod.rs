@@ -675,6 +675,7 @@ fn solution(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner, se
         evolver_version: runner.version(),
         provenance: crate::evolver::provenance(runner, opts),
         details: Details::EvolverChimera(Box::new(details)),
+        output: crate::solution::Output::with_surface(opts.surface.then(|| a.surface())),
     };
     sol.wall_s = t0.elapsed().as_secs_f64();
     sol

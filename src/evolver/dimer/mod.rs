@@ -667,6 +667,7 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner, t
         evolver_version: runner.version(),
         provenance: crate::evolver::provenance(runner, opts),
         details: Details::EvolverDimer(Box::new(details)),
+        output: crate::solution::Output::with_surface(opts.surface.then(|| a.surface())),
     };
     sol.wall_s = t0.elapsed().as_secs_f64();
     Ok(sol)

@@ -408,6 +408,17 @@ pub struct LevelAnalysis {
     pub h: Option<f64>,
     pub morphology: Morphology,
     pub facets: usize,
+    /// The level's mesh (the modelled part) and the model's mirror planes:
+    /// the surface `--export-mesh` and `--render` make whole.
+    pub mesh: Mesh,
+    pub mirrors: Vec<Mirror>,
+}
+
+impl LevelAnalysis {
+    /// The level's liquid surface (a copy of its mesh).
+    pub fn surface(&self) -> crate::export::LiquidSurface {
+        crate::export::LiquidSurface::Modelled { mesh: self.mesh.clone(), mirrors: self.mirrors.clone() }
+    }
 }
 
 /// Forces (contact line and virtual work), decomposition and descriptors of
@@ -425,7 +436,8 @@ pub fn analyse_level(model: &ThreeModel, theta0_rad: f64, pressure: f64, dump: &
     let morphology = classify(model, crossing);
     let vw_forces = virtual_work_forces(&mesh, &map, &model.beads, pressure, &mirrors_of(model))?;
     let vw_pairs = decompose(&model.beads, &vw_forces)?;
-    Ok(LevelAnalysis { forces, pairs, vw_forces, vw_pairs, d, h, morphology, facets: mesh.facets.len() })
+    let facets = mesh.facets.len();
+    Ok(LevelAnalysis { forces, pairs, vw_forces, vw_pairs, d, h, morphology, facets, mesh, mirrors: mirrors_of(model) })
 }
 
 /// The generated first job of a scene: model, independent start check, the
@@ -1145,6 +1157,7 @@ pub fn run_result(scene: &Scene, run: &ThreeRun, est: &ForceEstimates, converged
         evolver_version: runner.version(),
         provenance: crate::evolver::provenance(runner, opts),
         details: Details::EvolverTrimer(Box::new(details)),
+        output: crate::solution::Output::with_surface(opts.surface.then(|| last.analysis.surface())),
     }
 }
 

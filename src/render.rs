@@ -1,0 +1,288 @@
+//! Render: a picture of a solved scene (the beads and the whole liquid
+//! surface) as SVG, made here without a plotting crate.
+//!
+//! What is drawn: the whole liquid surface ([`crate::export::LiquidSurface::whole`],
+//! the same triangles `--export-mesh` writes) and each bead as an icosphere
+//! ([`crate::export::bead_sphere`]), in an orthographic projection per
+//! [`View`] (the paper's Fig. 1a: from above, along z; Fig. 3-like: from the
+//! side, along the bead-3 axis). One panel per view, side by side.
+//!
+//! How: back faces are dropped (triangles whose outward normal points away
+//! from the viewer: the liquid body and the beads together are one closed
+//! solid whose outer boundary is what is seen, and every surface here is
+//! oriented outward), the rest drawn far to near by the depth of their
+//! centroids (painter's algorithm; exact for the convex beads, and for a
+//! liquid surface whose triangles are small against its curvature), each
+//! filled with a Lambert shade (ambient plus diffuse from a fixed light over
+//! the viewer's shoulder). Each polygon is stroked in its own fill colour so
+//! antialiasing leaves no hairline seams; a thin circle outlines each bead.
+//!
+//! Picture structure (what the tests read back): one `<g class="view"
+//! id="top|side">` per panel holding one `<path class="l|b" d="M..L.. ..z"
+//! color="#rrggbb">` per drawn triangle (l: liquid, b: bead; filled and
+//! stroked in `color` by the picture's style sheet) in drawing order, then one `<circle class="bead-outline">` per
+//! bead at its projected centre and radius (pixels, the panel's own
+//! coordinates: x right, y down).
+//!
+//! Durable writes as in [`crate::export`]: [`SvgFile::create`] checks the
+//! `.svg` extension and creates the temporary file before the solve;
+//! [`SvgFile::finish`] writes, syncs and renames it over the target.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use nalgebra::{Point3, Vector3};
+use tempfile::NamedTempFile;
+
+use crate::error::{Result, TrimerError};
+use crate::export::{bead_sphere, temp_beside, write_and_persist, LiquidSurface, TriSurface};
+use crate::scene::Bead;
+
+/// An orthographic view: the direction to the viewer and the direction that
+/// is up on the page (made perpendicular to the first).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct View {
+    /// The panel's id in the SVG (`top`, `side`).
+    pub name: &'static str,
+    pub toward_viewer: Vector3<f64>,
+    pub up: Vector3<f64>,
+}
+
+impl View {
+    /// From above: looking down the z axis, x to the right, y up the page.
+    pub fn top() -> View {
+        View { name: "top", toward_viewer: Vector3::z(), up: Vector3::y() }
+    }
+
+    /// From the side, along the bead-3 axis (the line from the midpoint of
+    /// beads 1 and 2 to bead 3; the y axis for two beads), the viewer on the
+    /// side of beads 1 and 2, z up the page.
+    pub fn side(beads: &[Bead]) -> View {
+        let axis = match beads {
+            [a, b, c, ..] => (c.center.coords - (a.center.coords + b.center.coords) / 2.0).try_normalize(1e-12),
+            _ => None,
+        };
+        View { name: "side", toward_viewer: -axis.unwrap_or_else(Vector3::y), up: Vector3::z() }
+    }
+
+    /// (right, up, toward the viewer): an orthonormal right-handed frame.
+    fn frame(&self) -> Result<(Vector3<f64>, Vector3<f64>, Vector3<f64>)> {
+        let w = self.toward_viewer.try_normalize(1e-12);
+        let up = w.and_then(|w| (self.up - w * self.up.dot(&w)).try_normalize(1e-9));
+        match (w, up) {
+            (Some(w), Some(up)) => Ok((up.cross(&w), up, w)),
+            _ => Err(TrimerError::invalid("view", self.name, "a non-zero viewing direction and an up direction not along it")),
+        }
+    }
+}
+
+/// Meridian samples (contact line to mid-plane) of an exact bridge in a picture.
+pub const RENDER_MERIDIAN_SAMPLES: usize = 24;
+
+/// Azimuthal segments of an exact bridge in a picture.
+pub const RENDER_AZIMUTH_SEGMENTS: usize = 64;
+
+/// The picture of a solved scene's surface: [`render_svg`] of
+/// `surface` made whole (exact bridges sampled at [`RENDER_MERIDIAN_SAMPLES`]
+/// x [`RENDER_AZIMUTH_SEGMENTS`]) and `beads`, from above and from the side.
+pub fn render_scene(surface: &LiquidSurface, beads: &[Bead], opts: &RenderOptions) -> Result<Picture> {
+    let whole = surface.whole_sampled(RENDER_MERIDIAN_SAMPLES, RENDER_AZIMUTH_SEGMENTS)?;
+    render_svg(&whole, beads, &[View::top(), View::side(beads)], opts)
+}
+
+/// How big and how fine the picture is.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RenderOptions {
+    /// Width and height of one panel, in pixels.
+    pub panel_px: f64,
+    /// Icosphere subdivisions of each bead (20 * 4^k triangles).
+    pub bead_subdivisions: u32,
+}
+
+impl Default for RenderOptions {
+    /// 480 px panels, beads of 1280 triangles.
+    fn default() -> Self {
+        RenderOptions { panel_px: 480.0, bead_subdivisions: 3 }
+    }
+}
+
+/// A rendered picture: the SVG text and what it holds.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Picture {
+    pub svg: String,
+    /// Polygons drawn per view (liquid, beads), in the order of the views.
+    pub polygons: Vec<(usize, usize)>,
+    /// Size of the whole liquid surface drawn from.
+    pub liquid_vertices: usize,
+    pub liquid_triangles: usize,
+}
+
+/// Base colours (sRGB 0..1) of the liquid and of the beads.
+const LIQUID: [f64; 3] = [0.25, 0.55, 0.95];
+const BEAD: [f64; 3] = [0.80, 0.78, 0.74];
+/// Ambient share of the shade; the rest is diffuse.
+const AMBIENT: f64 = 0.35;
+
+fn shade(base: [f64; 3], n: &Vector3<f64>, light: &Vector3<f64>) -> String {
+    let k = AMBIENT + (1.0 - AMBIENT) * n.dot(light).max(0.0);
+    let c = base.map(|b| (255.0 * (b * k).clamp(0.0, 1.0)).round() as u8);
+    format!("#{:02x}{:02x}{:02x}", c[0], c[1], c[2])
+}
+
+/// A point in pixels, to 0.1 px, without trailing zeros ("12.5 7").
+fn px(p: (f64, f64)) -> String {
+    let f = |x: f64| {
+        let s = format!("{:.1}", x);
+        let s = s.strip_suffix(".0").unwrap_or(&s).to_string();
+        if s == "-0" { "0".to_string() } else { s }
+    };
+    format!("{} {}", f(p.0), f(p.1))
+}
+
+/// A triangle ready to draw.
+struct Face {
+    depth: f64,
+    liquid: bool,
+    pts: [(f64, f64); 3],
+    fill: String,
+}
+
+/// The picture of `liquid` and `beads` in `views` (one panel each).
+/// Errors (`InvalidInput`): no view, a panel size outside 16..=8192 px, a
+/// bad view, a bad bead, a surface with a bad index.
+pub fn render_svg(liquid: &TriSurface, beads: &[Bead], views: &[View], opts: &RenderOptions) -> Result<Picture> {
+    if views.is_empty() {
+        return Err(TrimerError::invalid("views", 0, "at least one view"));
+    }
+    if !(16.0..=8192.0).contains(&opts.panel_px) {
+        return Err(TrimerError::invalid("panel size", opts.panel_px, "16 to 8192 pixels"));
+    }
+    let n = liquid.vertices.len();
+    if let Some(t) = liquid.triangles.iter().find(|t| t.iter().any(|&i| i >= n)) {
+        return Err(TrimerError::invalid("liquid surface", format!("triangle {t:?}"), format!("vertex indices below {n}")));
+    }
+    let spheres: Vec<TriSurface> = beads.iter().map(|b| bead_sphere(b, opts.bead_subdivisions)).collect::<Result<_>>()?;
+    let size = opts.panel_px;
+    let mut svg = String::new();
+    let width = size * views.len() as f64;
+    let _ = writeln!(svg, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
+    let _ = writeln!(
+        svg,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{size}" viewBox="0 0 {width} {size}" stroke-linejoin="round" stroke-width="0.6">"#
+    );
+    // Each path is filled and stroked in its own colour (no hairline seams).
+    let _ = writeln!(svg, "<style>path{{fill:currentColor;stroke:currentColor}}</style>");
+    let _ = writeln!(svg, "<title>trimer: beads and liquid surface ({} liquid triangles)</title>", liquid.triangles.len());
+    let _ = writeln!(svg, r#"<rect width="{width}" height="{size}" fill="white"/>"#);
+    let mut polygons = Vec::with_capacity(views.len());
+    for (k, view) in views.iter().enumerate() {
+        let (right, up, w) = view.frame()?;
+        // Light from the upper left, over the viewer's shoulder.
+        let light = (w * 2.0 + up - right).normalize();
+        // Fit every bead and the liquid into the panel with a margin.
+        let project = |p: &Point3<f64>| (p.coords.dot(&right), p.coords.dot(&up));
+        let (mut lo, mut hi) = ((f64::INFINITY, f64::INFINITY), (f64::NEG_INFINITY, f64::NEG_INFINITY));
+        let mut grow = |x: f64, y: f64, r: f64| {
+            lo = (lo.0.min(x - r), lo.1.min(y - r));
+            hi = (hi.0.max(x + r), hi.1.max(y + r));
+        };
+        for b in beads {
+            let (x, y) = project(&b.center);
+            grow(x, y, b.radius);
+        }
+        for p in &liquid.vertices {
+            let (x, y) = project(p);
+            grow(x, y, 0.0);
+        }
+        if !(lo.0.is_finite() && hi.0.is_finite()) {
+            return Err(TrimerError::invalid("scene", "nothing to draw", "beads or a liquid surface"));
+        }
+        let extent = (hi.0 - lo.0).max(hi.1 - lo.1).max(1e-9);
+        let scale = 0.9 * size / extent;
+        let (cx, cy) = ((lo.0 + hi.0) / 2.0, (lo.1 + hi.1) / 2.0);
+        let x0 = k as f64 * size;
+        let to_px = |p: &Point3<f64>| {
+            let (x, y) = project(p);
+            (x0 + size / 2.0 + scale * (x - cx), size / 2.0 - scale * (y - cy))
+        };
+        let mut faces = Vec::new();
+        let parts = std::iter::once((liquid, true)).chain(spheres.iter().map(|s| (s, false)));
+        for (s, is_liquid) in parts {
+            for t in &s.triangles {
+                let [a, b, c] = t.map(|i| s.vertices[i]);
+                let normal = (b - a).cross(&(c - a));
+                let Some(unit) = normal.try_normalize(0.0) else { continue };
+                if unit.dot(&w) <= 0.0 {
+                    continue; // facing away
+                }
+                let depth = (a.coords + b.coords + c.coords).dot(&w) / 3.0;
+                faces.push(Face { depth, liquid: is_liquid, pts: [to_px(&a), to_px(&b), to_px(&c)], fill: shade(if is_liquid { LIQUID } else { BEAD }, &unit, &light) });
+            }
+        }
+        faces.sort_by(|a, b| a.depth.total_cmp(&b.depth));
+        let _ = writeln!(svg, r#"<g class="view" id="{}">"#, view.name);
+        let _ = writeln!(svg, r#"<text x="{}" y="18" font-family="sans-serif" font-size="14">{}</text>"#, x0 + 8.0, match view.name {
+            "top" => "from above (along z)",
+            "side" => "from the side (along the bead-3 axis)",
+            other => other,
+        });
+        let mut counts = (0, 0);
+        for f in &faces {
+            let [p, q, r] = f.pts;
+            let _ = writeln!(
+                svg,
+                r#"<path class="{}" d="M{}L{} {}z" color="{}"/>"#,
+                if f.liquid { "l" } else { "b" },
+                px(p),
+                px(q),
+                px(r),
+                f.fill
+            );
+            if f.liquid {
+                counts.0 += 1;
+            } else {
+                counts.1 += 1;
+            }
+        }
+        for b in beads {
+            let (x, y) = to_px(&b.center);
+            let _ = writeln!(svg, r##"<circle class="bead-outline" cx="{x:.2}" cy="{y:.2}" r="{:.2}" fill="none" stroke="#555"/>"##, scale * b.radius);
+        }
+        let _ = writeln!(svg, "</g>");
+        polygons.push(counts);
+    }
+    let _ = writeln!(svg, "</svg>");
+    Ok(Picture { svg, polygons, liquid_vertices: liquid.vertices.len(), liquid_triangles: liquid.triangles.len() })
+}
+
+/// An SVG picture opened before the work (see the module doc).
+#[derive(Debug)]
+pub struct SvgFile {
+    path: PathBuf,
+    tmp: NamedTempFile,
+}
+
+impl SvgFile {
+    /// Checks the extension (`.svg`, field `render`) and creates the
+    /// temporary file beside `path` (`Io` if the directory is missing or
+    /// not writable).
+    pub fn create(path: impl AsRef<Path>) -> Result<SvgFile> {
+        let path = path.as_ref().to_path_buf();
+        let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+        if ext.as_deref() != Some("svg") {
+            return Err(TrimerError::invalid("render", path.display(), "a file name ending in .svg"));
+        }
+        let tmp = temp_beside(&path)?;
+        Ok(SvgFile { path, tmp })
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Writes the picture and moves it into place.
+    pub fn finish(self, picture: &Picture) -> Result<PathBuf> {
+        write_and_persist(self.tmp, &self.path, |w| w.write_all(picture.svg.as_bytes()))?;
+        Ok(self.path)
+    }
+}
