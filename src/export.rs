@@ -20,6 +20,10 @@
 //!   [`AxisymBridge::profile`] samples (contact line to mid-plane, mirrored to
 //!   the other bead), running from contact circle to contact circle; and
 //!   [`TriSurface::placed`] to put it between any pair of beads.
+//! - [`LiquidSurface`]: what a solve hands out (`Solution::output.surface`,
+//!   asked for with `engine::Options::surface`): a mesh model with its
+//!   mirrors, or exact bridges placed between their pairs
+//!   ([`PlacedBridge`]); [`LiquidSurface::whole`] makes it whole.
 //! - [`bead_sphere`] (an icosphere), and the writers: [`MeshExport`] /
 //!   [`write_mesh`], the format chosen by the extension ([`MeshFormat`]).
 //!
@@ -308,7 +312,7 @@ pub fn unfold(mesh: &Mesh, mirrors: &[Mirror]) -> Result<TriSurface> {
 }
 
 /// The converged liquid surface a solve hands out (in
-/// [`crate::solution::Solution::surface`], with `surface` set in the solve
+/// [`crate::solution::Output::surface`], with `surface` set in the solve
 /// options), before it is made whole: what [`MeshExport`] writes and
 /// [`crate::render`] draws, from [`LiquidSurface::whole`].
 #[derive(Clone, Debug, PartialEq)]

@@ -14,15 +14,21 @@
 //! centroids (painter's algorithm; exact for the convex beads, and for a
 //! liquid surface whose triangles are small against its curvature), each
 //! filled with a Lambert shade (ambient plus diffuse from a fixed light over
-//! the viewer's shoulder). Each polygon is stroked in its own fill colour so
-//! antialiasing leaves no hairline seams; a thin circle outlines each bead.
+//! the viewer's shoulder). Each triangle is stroked in its own fill colour so
+//! antialiasing leaves no hairline seams; a circle under everything outlines
+//! each bead's visible silhouette.
+//!
+//! Size: about 80 bytes per drawn triangle, and about half the triangles face
+//! the viewer: a picture of a fine level is megabytes (a level-3 trimer,
+//! 98k triangles whole, about 8 MB for both views). Exact bridges are drawn
+//! coarser than they are exported ([`RENDER_MERIDIAN_SAMPLES`]).
 //!
 //! Picture structure (what the tests read back): one `<g class="view"
-//! id="top|side">` per panel holding one `<path class="l|b" d="M..L.. ..z"
-//! color="#rrggbb">` per drawn triangle (l: liquid, b: bead; filled and
-//! stroked in `color` by the picture's style sheet) in drawing order, then one `<circle class="bead-outline">` per
-//! bead at its projected centre and radius (pixels, the panel's own
-//! coordinates: x right, y down).
+//! id="top|side">` per panel holding first one `<circle class="bead-outline">`
+//! per bead at its projected centre and radius (pixels, the panel's own
+//! coordinates: x right, y down), then one `<path class="l|b" d="M..L.. ..z"
+//! color="#rrggbb">` per drawn triangle in drawing order (l: liquid, b: bead;
+//! filled and stroked in `color` by the picture's style sheet).
 //!
 //! Durable writes as in [`crate::export`]: [`SvgFile::create`] checks the
 //! `.svg` extension and creates the temporary file before the solve;
@@ -226,6 +232,12 @@ pub fn render_svg(liquid: &TriSurface, beads: &[Bead], views: &[View], opts: &Re
             "side" => "from the side (along the bead-3 axis)",
             other => other,
         });
+        // Outlines under everything: half of each stroke shows outside its
+        // bead where nothing nearer covers it (the visible silhouette).
+        for b in beads {
+            let (x, y) = to_px(&b.center);
+            let _ = writeln!(svg, r##"<circle class="bead-outline" cx="{x:.2}" cy="{y:.2}" r="{:.2}" fill="none" stroke="#555" stroke-width="1.6"/>"##, scale * b.radius);
+        }
         let mut counts = (0, 0);
         for f in &faces {
             let [p, q, r] = f.pts;
@@ -243,10 +255,6 @@ pub fn render_svg(liquid: &TriSurface, beads: &[Bead], views: &[View], opts: &Re
             } else {
                 counts.1 += 1;
             }
-        }
-        for b in beads {
-            let (x, y) = to_px(&b.center);
-            let _ = writeln!(svg, r##"<circle class="bead-outline" cx="{x:.2}" cy="{y:.2}" r="{:.2}" fill="none" stroke="#555"/>"##, scale * b.radius);
         }
         let _ = writeln!(svg, "</g>");
         polygons.push(counts);

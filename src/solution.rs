@@ -6,7 +6,11 @@
 //! `converged`, `refinements`, `facets`, `wall_s`, `evolver_version`); engine
 //! specific quantities go into the typed [`details::Details`], which is
 //! flattened into the same object. Every result says how accurate it is (`error_estimate`) and where it
-//! came from (`provenance`).
+//! came from (`provenance`). The optional key `output` says which files
+//! `--export-mesh` / `--render` wrote (`output.mesh_export`, `output.render`:
+//! `path`, `beads_path`, `vertices` and `triangles` of the whole liquid
+//! surface, a picture's `polygons`); it is absent when none was written. The
+//! surface itself ([`Output::surface`]) is never serialised.
 
 use serde::{Deserialize, Serialize};
 

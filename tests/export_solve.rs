@@ -348,3 +348,29 @@ fn solve_writes_the_mesh_and_the_picture_and_says_so() {
     assert_eq!(code, 0);
     assert!(text.contains("mesh written     b.vtk") && text.contains("picture written  b.svg"), "{text}");
 }
+
+/// Writes docs/trimer.svg and docs/dimer.svg, the README's pictures, from the
+/// recorded level-0 dumps (tests/data/three; the finer levels make pictures
+/// of megabytes), seen from above: `cargo test --release --test export_solve -- --ignored docs_pictures`.
+#[test]
+#[ignore]
+fn docs_pictures() {
+    use trimer::evolver::trimer::datafile::ThreeModel;
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three");
+    let dimer = Scene::three_beads(Gaps3 { s12: 0.0, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.13), Morphology::Dimer).unwrap();
+    for (name, scene, dump) in [
+        ("trimer", trimer_scene(), data.join("trimer_L1/three/three_L0.dmp")),
+        ("dimer", dimer, data.join("dimer_solve_V0.13/dimer_solve/dimer_N0.dmp")),
+    ] {
+        let model = ThreeModel::for_scene(&scene, false).unwrap();
+        let mirrors = model.mirrors.iter().map(|m| trimer::forces::Mirror::new(m.normal, 0.0)).collect();
+        let text = trimer::evolver::runner::read_recorded(&dump).unwrap();
+        let surface = LiquidSurface::from_dump(&text, mirrors).unwrap();
+        // The view from above only (the paper's Fig. 1a), to keep each file near 250 KB.
+        let whole = surface.whole().unwrap();
+        let pic = render_svg(&whole, &scene.beads, &[View::top()], &RenderOptions { panel_px: 400.0, bead_subdivisions: 2 }).unwrap();
+        let out = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("docs/{name}.svg"));
+        trimer::render::SvgFile::create(&out).unwrap().finish(&pic).unwrap();
+        eprintln!("{}: {} bytes, polygons {:?}", out.display(), pic.svg.len(), pic.polygons);
+    }
+}
