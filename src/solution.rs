@@ -134,8 +134,10 @@ pub struct Solution {
     pub output: Output,
 }
 
-/// What a solve produced besides the numbers.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+/// What a solve produced besides the numbers. Equality compares the files
+/// written, not the surface: the surface is a by-product that a JSON round
+/// trip drops (and the exact engine always hands out), not part of the result.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct Output {
     /// The converged liquid surface, when the solve was asked for it
     /// ([`crate::engine::Options::surface`], for `--export-mesh` and
@@ -148,6 +150,12 @@ pub struct Output {
     /// What `--render` wrote (set by the command line after the solve).
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub render: Option<WrittenFile>,
+}
+
+impl PartialEq for Output {
+    fn eq(&self, other: &Output) -> bool {
+        self.mesh_export == other.mesh_export && self.render == other.render
+    }
 }
 
 impl Output {

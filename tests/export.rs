@@ -227,7 +227,7 @@ fn relaxed_eighth_bridge_unfolds_to_the_whole_outward_annulus() {
 #[test]
 fn evolver_dump_of_the_eighth_bridge_unfolds() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/minimizer/s0.1_v0.05/relaxed_L1.dmp");
-    let part = parse_dump(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let part = parse_dump(&trimer::evolver::runner::read_recorded(&path).unwrap()).unwrap();
     let scene = bridge_scene();
     let whole = unfold(&part, &eighth()).unwrap();
     // evolver keeps contact vertices on the sphere to its constraint tolerance
