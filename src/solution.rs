@@ -6,7 +6,11 @@
 //! `converged`, `refinements`, `facets`, `wall_s`, `evolver_version`); engine
 //! specific quantities go into the typed [`details::Details`], which is
 //! flattened into the same object. Every result says how accurate it is (`error_estimate`) and where it
-//! came from (`provenance`).
+//! came from (`provenance`). The optional key `output` says which files
+//! `--export-mesh` / `--render` wrote (`output.mesh_export`, `output.render`:
+//! `path`, `beads_path`, `vertices` and `triangles` of the whole liquid
+//! surface, a picture's `polygons`); it is absent when none was written. The
+//! surface itself ([`Output::surface`]) is never serialised.
 
 use serde::{Deserialize, Serialize};
 
@@ -123,6 +127,64 @@ pub struct Solution {
     /// force, d, h, stability, ...), flattened into the JSON object.
     #[serde(flatten)]
     pub details: Details,
+    /// What the solve handed out besides the numbers: the surface (not in
+    /// the JSON) and the files written from it; the key `output` is absent
+    /// when no file was written.
+    #[serde(default, skip_serializing_if = "Output::is_empty")]
+    pub output: Output,
+}
+
+/// What a solve produced besides the numbers. Equality compares the files
+/// written, not the surface: the surface is a by-product that a JSON round
+/// trip drops (and the exact engine always hands out), not part of the result.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct Output {
+    /// The converged liquid surface, when the solve was asked for it
+    /// ([`crate::engine::Options::surface`], for `--export-mesh` and
+    /// `--render`); not in the JSON (None after a round trip).
+    #[serde(skip)]
+    pub surface: Option<crate::export::LiquidSurface>,
+    /// What `--export-mesh` wrote (set by the command line after the solve).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub mesh_export: Option<WrittenFile>,
+    /// What `--render` wrote (set by the command line after the solve).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub render: Option<WrittenFile>,
+}
+
+impl PartialEq for Output {
+    fn eq(&self, other: &Output) -> bool {
+        self.mesh_export == other.mesh_export && self.render == other.render
+    }
+}
+
+impl Output {
+    /// An output carrying `surface` (None: not asked for).
+    pub fn with_surface(surface: Option<crate::export::LiquidSurface>) -> Output {
+        Output { surface, ..Output::default() }
+    }
+
+    /// No file written (the JSON has no `output` key then).
+    pub fn is_empty(&self) -> bool {
+        self.mesh_export.is_none() && self.render.is_none()
+    }
+}
+
+/// A file a solve wrote besides its result: the path, and the liquid
+/// surface's size in it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WrittenFile {
+    pub path: String,
+    /// The bead companion file (mesh formats other than .obj).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub beads_path: Option<String>,
+    /// Vertices and triangles of the whole liquid surface written or drawn.
+    pub vertices: usize,
+    pub triangles: usize,
+    /// A picture's polygons drawn, over all its views (the triangles facing
+    /// the viewer, liquid and beads).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub polygons: Option<usize>,
 }
 
 impl Solution {

@@ -356,5 +356,6 @@ pub fn solve_scene(scene: &Scene, tol: f64, max_level: u32, full: bool) -> Resul
         evolver_version: None,
         provenance: Provenance { trimer_version: Solution::crate_version(), tol: Some(tol), ..Provenance::default() },
         details: Details::RustBridges(Box::new(details)),
+        output: Default::default(),
     })
 }
