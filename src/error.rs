@@ -237,7 +237,7 @@ impl TrimerError {
     }
 
     /// The variant's name in snake case: the `kind` of the JSON error object.
-    pub fn kind(&self) -> &'static str {
+    pub(crate) fn kind(&self) -> &'static str {
         use TrimerError::*;
         match self {
             InvalidInput { .. } => "invalid_input",
@@ -298,7 +298,7 @@ impl TrimerError {
 }
 
 /// The last `n` lines of a log, for error messages.
-pub fn log_tail(log: &str, n: usize) -> String {
+pub(crate) fn log_tail(log: &str, n: usize) -> String {
     let lines: Vec<&str> = log.lines().collect();
     let start = lines.len().saturating_sub(n);
     let tail = lines[start..].join("\n");

@@ -98,7 +98,7 @@ pub struct Gaps3 {
 }
 
 impl Gaps3 {
-    pub fn as_array(&self) -> [f64; 3] {
+    pub(crate) fn as_array(&self) -> [f64; 3] {
         [self.s12, self.s13, self.s23]
     }
 }
@@ -210,12 +210,12 @@ impl Scene {
     }
 
     /// The gaps of a three-bead scene.
-    pub fn gaps3(&self) -> Option<Gaps3> {
+    pub(crate) fn gaps3(&self) -> Option<Gaps3> {
         (self.beads.len() == 3).then(|| Gaps3 { s12: self.gap(0, 1), s13: self.gap(0, 2), s23: self.gap(1, 2) })
     }
 
     /// True when bead 3 sits on the y axis, so x = 0 is a mirror plane.
-    pub fn mirror_x(&self) -> bool {
+    pub(crate) fn mirror_x(&self) -> bool {
         self.beads.len() == 3 && (self.gap(0, 2) - self.gap(1, 2)).abs() < 1e-12
     }
 }

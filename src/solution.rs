@@ -127,7 +127,7 @@ pub struct Solution {
 
 impl Solution {
     /// The trimer crate version, for provenance.
-    pub fn crate_version() -> String {
+    pub(crate) fn crate_version() -> String {
         env!("CARGO_PKG_VERSION").to_string()
     }
 }
