@@ -73,14 +73,14 @@ use crate::solution::Termination;
 /// Range of an observed per-level ratio that is read as geometric
 /// convergence (orders h^0.85 .. h^3 for a halving of h); outside it the
 /// levels are taken as erratic.
-pub const PLAUSIBLE_RATIO: RangeInclusive<f64> = 1.8..=9.0;
+pub(crate) const PLAUSIBLE_RATIO: RangeInclusive<f64> = 1.8..=9.0;
 
 /// A closed interval of per-level convergence ratios, lo > 1 (hi may be
 /// infinite: the quantity may already have converged).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct RatioBracket {
-    pub lo: f64,
-    pub hi: f64,
+    pub(crate) lo: f64,
+    pub(crate) hi: f64,
 }
 
 impl RatioBracket {
@@ -99,10 +99,10 @@ impl RatioBracket {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Convergence {
     /// The asymptotic per-level ratio (4: errors in h^2).
-    pub nominal: f64,
+    pub(crate) nominal: f64,
     /// The bracket measured for this morphology and route on other scenes,
     /// assumed while the scene's own ratio cannot be observed.
-    pub assumed: Option<RatioBracket>,
+    pub(crate) assumed: Option<RatioBracket>,
 }
 
 impl Convergence {
@@ -126,17 +126,8 @@ pub enum Method {
 
 impl Method {
     /// Whether the value is extrapolated beyond the finest level.
-    pub fn extrapolated(&self) -> bool {
+    pub(crate) fn extrapolated(&self) -> bool {
         !matches!(self, Method::LastLevel)
-    }
-
-    /// The name reported in results (`richardson`, `assumed_ratio`, `last_level`).
-    pub fn name(&self) -> &'static str {
-        match self {
-            Method::Richardson { .. } => "richardson",
-            Method::Assumed { .. } => "assumed_ratio",
-            Method::LastLevel => "last_level",
-        }
     }
 }
 
@@ -158,7 +149,7 @@ pub struct Estimate {
 
 impl Estimate {
     /// One value, no error estimate.
-    pub fn single(x: f64, nominal: f64) -> Estimate {
+    pub(crate) fn single(x: f64, nominal: f64) -> Estimate {
         Estimate { value: x, error: f64::INFINITY, last: x, method: Method::LastLevel, ratio: nominal, ratio_measured: false }
     }
 }
@@ -240,7 +231,7 @@ pub fn estimate(x: &[f64], c: Convergence) -> Estimate {
 
 /// The trailing run of converged levels (see the module doc); the finest
 /// level alone when it did not converge.
-pub fn trailing<L>(levels: &[L], converged: impl Fn(&L) -> bool) -> &[L] {
+pub(crate) fn trailing<L>(levels: &[L], converged: impl Fn(&L) -> bool) -> &[L] {
     let start = levels.iter().rposition(|l| !converged(l)).map_or(0, |i| i + 1).min(levels.len().saturating_sub(1));
     &levels[start..]
 }
@@ -248,34 +239,34 @@ pub fn trailing<L>(levels: &[L], converged: impl Fn(&L) -> bool) -> &[L] {
 /// What one level gives the executor (pair forces attractive positive,
 /// gamma R; P gamma/R; E gamma R^2; V R^3), each as the solver reports it.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Samples {
-    pub f12: f64,
-    pub f13: Option<f64>,
-    pub f23: Option<f64>,
-    pub pressure: Option<f64>,
-    pub energy: Option<f64>,
-    pub volume: Option<f64>,
+pub(crate) struct Samples {
+    pub(crate) f12: f64,
+    pub(crate) f13: Option<f64>,
+    pub(crate) f23: Option<f64>,
+    pub(crate) pressure: Option<f64>,
+    pub(crate) energy: Option<f64>,
+    pub(crate) volume: Option<f64>,
 }
 
 /// How each sampled quantity converges (see [`Convergence`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Priors {
+pub(crate) struct Priors {
     /// F12, F13, F23.
-    pub forces: Convergence,
-    pub pressure: Convergence,
-    pub energy: Convergence,
-    pub volume: Convergence,
+    pub(crate) forces: Convergence,
+    pub(crate) pressure: Convergence,
+    pub(crate) energy: Convergence,
+    pub(crate) volume: Convergence,
 }
 
 impl Priors {
     /// Everything second order, no bracket measured.
-    pub const SECOND_ORDER: Priors =
+    pub(crate) const SECOND_ORDER: Priors =
         Priors { forces: Convergence::SECOND_ORDER, pressure: Convergence::SECOND_ORDER, energy: Convergence::SECOND_ORDER, volume: Convergence::SECOND_ORDER };
 }
 
 /// What the force tolerance is relative to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ForceScale {
+pub(crate) enum ForceScale {
     /// Each pair force's error over that force.
     EachForce,
     /// The largest pair-force error over the largest pair force.
@@ -284,23 +275,23 @@ pub enum ForceScale {
 
 /// The estimates of every sample over the trailing converged levels.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Estimates {
-    pub f12: Estimate,
-    pub f13: Option<Estimate>,
-    pub f23: Option<Estimate>,
-    pub pressure: Option<Estimate>,
-    pub energy: Option<Estimate>,
-    pub volume: Option<Estimate>,
+pub(crate) struct Estimates {
+    pub(crate) f12: Estimate,
+    pub(crate) f13: Option<Estimate>,
+    pub(crate) f23: Option<Estimate>,
+    pub(crate) pressure: Option<Estimate>,
+    pub(crate) energy: Option<Estimate>,
+    pub(crate) volume: Option<Estimate>,
 }
 
 impl Estimates {
     /// The pair-force estimates present (F12, then F13, F23).
-    pub fn forces(&self) -> Vec<Estimate> {
+    pub(crate) fn forces(&self) -> Vec<Estimate> {
         std::iter::once(self.f12).chain(self.f13).chain(self.f23).collect()
     }
 
     /// The relative force error the tolerance is tested against.
-    pub fn force_error(&self, scale: ForceScale) -> f64 {
+    pub(crate) fn force_error(&self, scale: ForceScale) -> f64 {
         let f = self.forces();
         match scale {
             ForceScale::EachForce => f.iter().map(|e| e.error / e.value.abs().max(1e-300)).fold(0.0, f64::max),
@@ -314,19 +305,19 @@ impl Estimates {
 
 /// How far to refine.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Plan {
+pub(crate) struct Plan {
     /// The finest level allowed.
-    pub max_level: u32,
+    pub(crate) max_level: u32,
     /// Relative force tolerance (see [`Estimates::force_error`]).
-    pub tol: f64,
-    pub scale: ForceScale,
+    pub(crate) tol: f64,
+    pub(crate) scale: ForceScale,
     /// Fewest converged levels whose estimate may meet the tolerance.
-    pub min_levels: usize,
+    pub(crate) min_levels: usize,
 }
 
 /// A level-by-level solver: how to take the first step and the next one,
 /// and what a level says. The executor ([`run`]) owns the loop.
-pub trait LevelSolver {
+pub(crate) trait LevelSolver {
     type Level;
     /// Runs the first job (levels from 0, or from a warm start's level, up
     /// to at most `max_level`).
@@ -361,7 +352,7 @@ pub trait LevelSolver {
 }
 
 /// Every sample of `solver`'s levels estimated by the rule.
-pub fn estimates<S: LevelSolver + ?Sized>(solver: &S) -> Estimates {
+pub(crate) fn estimates<S: LevelSolver + ?Sized>(solver: &S) -> Estimates {
     let levels = trailing(solver.levels(), |l| solver.sample(l));
     let samples: Vec<Samples> = levels.iter().map(|l| solver.samples(l)).collect();
     let p = solver.priors();
@@ -381,11 +372,11 @@ pub fn estimates<S: LevelSolver + ?Sized>(solver: &S) -> Estimates {
 
 /// What the executor returns; the levels stay with the solver.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Outcome {
-    pub estimates: Estimates,
+pub(crate) struct Outcome {
+    pub(crate) estimates: Estimates,
     /// [`Estimates::force_error`] of `estimates`.
-    pub force_error: f64,
-    pub termination: Termination,
+    pub(crate) force_error: f64,
+    pub(crate) termination: Termination,
 }
 
 /// Runs `solver` level by level: after each step the estimates; stop when
@@ -394,7 +385,7 @@ pub struct Outcome {
 /// level is `plan.max_level`, when the solver asks to stop or has no finer
 /// level. The termination is the solver's verdict if it has one, else
 /// [`Termination::ToleranceReached`] or [`Termination::MaxRefinements`].
-pub fn run<S: LevelSolver + ?Sized>(solver: &mut S, plan: &Plan) -> Result<Outcome> {
+pub(crate) fn run<S: LevelSolver + ?Sized>(solver: &mut S, plan: &Plan) -> Result<Outcome> {
     solver.start(plan.max_level)?;
     loop {
         let est = estimates(solver);
