@@ -84,7 +84,7 @@ pub struct Mesh {
 
 impl Mesh {
     /// Tail and head vertex indices of an oriented edge.
-    pub fn oriented_ends(&self, oe: OrientedEdge) -> [usize; 2] {
+    pub(crate) fn oriented_ends(&self, oe: OrientedEdge) -> [usize; 2] {
         let [a, b] = self.edges[oe.edge].v;
         if oe.reversed { [b, a] } else { [a, b] }
     }
@@ -100,7 +100,7 @@ impl Mesh {
     }
 
     /// Vector area (normal times area) of facet `f`.
-    pub fn facet_vector_area(&self, f: usize) -> Vector3<f64> {
+    pub(crate) fn facet_vector_area(&self, f: usize) -> Vector3<f64> {
         let [a, b, c] = self.facet_vertices(f).map(|i| self.vertices[i].pos);
         0.5 * (b - a).cross(&(c - a))
     }
@@ -123,16 +123,6 @@ impl Mesh {
     /// Index of the vertex with evolver number `id`.
     pub fn vertex_by_id(&self, id: usize) -> Option<usize> {
         self.vertices.iter().position(|v| v.id == id)
-    }
-
-    /// Index of the facet with evolver number `id`.
-    pub fn facet_by_id(&self, id: usize) -> Option<usize> {
-        self.facets.iter().position(|f| f.id == id)
-    }
-
-    /// Index of the body with evolver number `id`.
-    pub fn body_by_id(&self, id: usize) -> Option<usize> {
-        self.bodies.iter().position(|b| b.id == id)
     }
 
     /// Outward vector area of body `b`'s facets (each facet oriented as the
