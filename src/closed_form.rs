@@ -43,9 +43,9 @@ pub enum Model {
 }
 
 impl Model {
-    pub const ALL: [Model; 3] = [Model::Willett, Model::WillettFull, Model::Rabinovich];
+    pub(crate) const ALL: [Model; 3] = [Model::Willett, Model::WillettFull, Model::Rabinovich];
 
-    pub fn name(&self) -> &'static str {
+    pub(crate) fn name(&self) -> &'static str {
         match self {
             Model::Willett => "willett",
             Model::WillettFull => "willett-full",
@@ -92,7 +92,7 @@ fn check(gap: f64, volume: f64, theta0: f64, radius: f64) -> Result<()> {
 }
 
 /// Willett's dimensionless half separation S+ = (s/2) sqrt(R/V).
-pub fn willett_separation(gap: f64, volume: f64, radius: f64) -> f64 {
+pub(crate) fn willett_separation(gap: f64, volume: f64, radius: f64) -> f64 {
     0.5 * gap * (radius / volume).sqrt()
 }
 
