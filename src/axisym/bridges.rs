@@ -33,7 +33,7 @@ use crate::solution::details::{AxisymBridgeRow, AxisymBridgesDetails, Details, P
 use crate::solution::{EngineKind, Provenance, Solution, Termination};
 
 /// The pairs in the order 12, 13, 23 (0-based bead indices).
-pub const PAIRS: [(usize, usize); 3] = [(0, 1), (0, 2), (1, 2)];
+pub(crate) const PAIRS: [(usize, usize); 3] = [(0, 1), (0, 2), (1, 2)];
 const PAIR_NAMES: [&str; 3] = ["12", "13", "23"];
 
 /// Stability verdict of an ensemble.

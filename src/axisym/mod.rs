@@ -69,13 +69,13 @@ impl std::fmt::Display for Branch {
 }
 
 /// Relative tolerance of the profile integration.
-pub const RTOL: f64 = 1e-12;
+pub(crate) const RTOL: f64 = 1e-12;
 /// Relative error quoted for forces of this engine (the integration tolerance
 /// propagated to the forces, checked by the neck/contact agreement).
 pub const FORCE_ERROR: f64 = 1e-10;
 /// Largest filling angle this engine follows (the contact line stays on the
 /// near hemisphere of each bead).
-pub const BETA_MAX: f64 = FRAC_PI_2;
+pub(crate) const BETA_MAX: f64 = FRAC_PI_2;
 
 // ---------------------------------------------------------------------------
 // Dormand-Prince 5(4)
@@ -236,8 +236,8 @@ pub(crate) fn dp45<const N: usize>(
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Geom {
     /// Half distance of the centres, c = 1 + s/2.
-    pub c: f64,
-    pub theta: f64,
+    pub(crate) c: f64,
+    pub(crate) theta: f64,
 }
 
 impl Geom {
@@ -256,19 +256,19 @@ impl Geom {
 /// integrals, with their derivatives with respect to P and beta.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Shot {
-    pub beta: f64,
-    pub pressure: f64,
+    pub(crate) beta: f64,
+    pub(crate) pressure: f64,
     /// r, psi, V_profile (half, including the cap), A_lv (half) at x = 0.
-    pub end: [f64; 4],
-    pub d_p: [f64; 4],
-    pub d_beta: [f64; 4],
+    pub(crate) end: [f64; 4],
+    pub(crate) d_p: [f64; 4],
+    pub(crate) d_beta: [f64; 4],
     /// Smallest (x - c)^2 + r^2 - 1 met along the meridian after the contact:
     /// negative when the liquid surface cuts into the bead (unphysical).
-    pub clearance: f64,
+    pub(crate) clearance: f64,
     /// True when psi takes both signs inside the half meridian: r has an
     /// interior extremum (an unduloid with necks beside a central bulge), which
     /// is not a pendular bridge.
-    pub wavy: bool,
+    pub(crate) wavy: bool,
 }
 
 const NS: usize = 12;
@@ -350,9 +350,9 @@ fn shoot_observed(g: &Geom, beta: f64, p: f64, h_max: f64, observe: &mut dyn FnM
 }
 
 /// Number of profile integrations done by this process (for the benchmarks).
-pub static SHOTS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+pub(crate) static SHOTS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
 /// Number of integration steps (accepted and rejected) done by this process.
-pub static STEPS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+pub(crate) static STEPS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
 
 fn shoot(g: &Geom, beta: f64, p: f64) -> std::result::Result<Shot, Runaway> {
     SHOTS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
@@ -384,11 +384,11 @@ fn toroidal_pressure(g: &Geom, beta: f64) -> f64 {
 /// dV/dr_n = 0.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct FamilyPoint {
-    pub shot: Shot,
-    pub volume: f64,
-    pub dbeta_drn: f64,
-    pub dp_drn: f64,
-    pub dv_drn: f64,
+    pub(crate) shot: Shot,
+    pub(crate) volume: f64,
+    pub(crate) dbeta_drn: f64,
+    pub(crate) dp_drn: f64,
+    pub(crate) dv_drn: f64,
 }
 
 impl FamilyPoint {
@@ -881,20 +881,20 @@ pub(crate) fn search_neck<T: Copy>(
 /// [`search_neck`] met.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Extremes {
-    pub smallest: Option<(f64, f64)>,
-    pub largest: Option<(f64, f64)>,
+    pub(crate) smallest: Option<(f64, f64)>,
+    pub(crate) largest: Option<(f64, f64)>,
 }
 
 /// The family of bridges at fixed gap and contact angle, followed in the neck
 /// radius by predictor-corrector continuation.
-pub struct Family {
+pub(crate) struct Family {
     g: Geom,
     known: Vec<FamilyPoint>,
 }
 
 impl Family {
     /// Starts the family at the stable bridge of volume `start_volume`.
-    pub fn new(gap: f64, theta0_rad: f64, start_volume: f64) -> Result<Family> {
+    pub(crate) fn new(gap: f64, theta0_rad: f64, start_volume: f64) -> Result<Family> {
         check_inputs(gap, theta0_rad)?;
         let g = Geom::new(gap, theta0_rad);
         let start = solve_target(&g, Target::Volume(start_volume), Branch::Stable)?;
@@ -903,7 +903,7 @@ impl Family {
 
     /// The bridge with neck radius `rn` (either branch; `branch` set from the
     /// sign of dV/dr_n), `None` where the family does not reach.
-    pub fn at(&mut self, rn: f64) -> Option<AxisymBridge> {
+    pub(crate) fn at(&mut self, rn: f64) -> Option<AxisymBridge> {
         let mut w = Walker { g: &self.g, known: std::mem::take(&mut self.known) };
         let fp = w.at(rn);
         self.known = w.known;
@@ -1042,14 +1042,6 @@ pub fn bridge_at_filling_angle(gap: f64, theta0_rad: f64, beta: f64) -> Result<O
     Ok(solve_p(&g, beta, toroidal_pressure(&g, beta)).ok().and_then(family_from_shot).map(|fp| AxisymBridge::from_point(gap, theta0_rad, &fp)))
 }
 
-/// The family at fixed gap followed by continuation in the neck radius from the
-/// bridge of volume `start_volume` on the stable branch: one entry per neck
-/// radius in `necks` (`None` where the family does not reach it).
-pub fn family_by_neck(gap: f64, theta0_rad: f64, start_volume: f64, necks: &[f64]) -> Result<Vec<Option<AxisymBridge>>> {
-    let mut f = Family::new(gap, theta0_rad, start_volume)?;
-    Ok(necks.iter().map(|&rn| f.at(rn)).collect())
-}
-
 /// The rupture point of a bridge of given volume: the fold of the family.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Rupture {
@@ -1063,58 +1055,6 @@ pub struct Rupture {
     /// develop a neck beside a central bulge (theta0 near 90 deg, wide gaps):
     /// such shapes are outside this engine.
     pub at_fold: bool,
-}
-
-/// The smallest volume of a bridge at gap `gap` (the fold of the family, where
-/// the stable and unstable branches meet), with the stable bridge there, found
-/// by bisection on the existence of a stable bridge (relative 1e-10 in V).
-/// `None` at s = 0, where bridges of any small volume exist.
-pub fn minimum_volume(gap: f64, theta0_rad: f64) -> Result<Option<AxisymBridge>> {
-    check_inputs(gap, theta0_rad)?;
-    if gap == 0.0 {
-        return Ok(None);
-    }
-    let at = |v: f64| -> Result<Option<AxisymBridge>> {
-        match solve_bridge(gap, theta0_rad, Control::Volume(v), Branch::Stable) {
-            Ok(b) => Ok(Some(b)),
-            Err(TrimerError::NoSolution(_)) => Ok(None),
-            Err(e) => Err(e),
-        }
-    };
-    // Lian's rupture law inverted, as a first bracket
-    let guess = (gap / (1.0 + 0.5 * theta0_rad)).powi(3);
-    let (mut v_lo, mut v_hi) = (0.3 * guess, 3.0 * guess);
-    let mut hi_b = loop {
-        match at(v_hi)? {
-            Some(b) => break b,
-            None => {
-                v_lo = v_hi;
-                v_hi *= 3.0;
-                if v_hi > 100.0 {
-                    return Ok(None);
-                }
-            }
-        }
-    };
-    while let Some(b) = at(v_lo)? {
-        hi_b = b;
-        v_hi = v_lo;
-        v_lo /= 3.0;
-        if v_lo < 1e-14 {
-            return Ok(None);
-        }
-    }
-    while v_hi - v_lo > 1e-10 * v_hi {
-        let m = 0.5 * (v_lo + v_hi);
-        match at(m)? {
-            Some(b) => {
-                v_hi = m;
-                hi_b = b;
-            }
-            None => v_lo = m,
-        }
-    }
-    Ok(Some(hi_b))
 }
 
 /// The largest gap at which a bridge of volume `volume` exists (the fold of the
