@@ -29,7 +29,7 @@ use crate::solution::details::{Details, MeshModel, RustBridgeDetails, RustLevelR
 
 /// A start surface as a [`Mesh`] with one body made of all its facets
 /// (oriented out of the liquid) and the given target volume.
-pub fn mesh_from_builder(sb: &SurfaceBuilder, target_volume: Option<f64>) -> Result<Mesh> {
+pub(crate) fn mesh_from_builder(sb: &SurfaceBuilder, target_volume: Option<f64>) -> Result<Mesh> {
     let el = sb.elements()?;
     let vertices = el
         .vertices
@@ -120,7 +120,7 @@ pub fn refine(mesh: &Mesh) -> Mesh {
 /// The 1/8-model start surface of a two-bead bridge at the scene's contact
 /// angle: the toroid sized to the control, triangulated as the evolver
 /// datafile's (`n_phi` azimuthal intervals per quarter).
-pub fn start_mesh(scene: &Scene, res: Resolution) -> Result<Mesh> {
+pub(crate) fn start_mesh(scene: &Scene, res: Resolution) -> Result<Mesh> {
     if scene.beads.len() != 2 {
         return Err(TrimerError::invalid("beads", scene.beads.len(), "two beads for a bridge"));
     }
@@ -161,19 +161,17 @@ pub struct RustBridge {
     pub levels: Vec<RustLevel>,
     /// [`crate::refine::estimate`] over the levels' F12 (absolute error).
     pub f12: Estimate,
-    /// The finest level's relaxed mesh (1/8 model).
-    pub mesh: Mesh,
 }
 
 /// Whole-surface F12 and bead forces of a relaxed 1/8-model mesh by virtual work.
-pub fn virtual_work_f12(mesh: &Mesh, scene: &Scene, pressure: f64) -> Result<(f64, Vec<Vector3<f64>>)> {
+pub(crate) fn virtual_work_f12(mesh: &Mesh, scene: &Scene, pressure: f64) -> Result<(f64, Vec<Vector3<f64>>)> {
     let mirrors = [Mirror::x0(), Mirror::y0(), Mirror::z0()];
     let f = virtual_work_forces(mesh, &[(C_BEAD2, 1)], &scene.beads, pressure, &mirrors)?;
     Ok((decompose(&scene.beads, &f)?.f12, f))
 }
 
 /// Relaxes `mesh` and reports it as level `level`.
-pub fn relax_level(mesh: &Mesh, scene: &Scene, model: &Model, settings: &Settings, level: u32) -> Result<(RustLevel, Minimized)> {
+pub(crate) fn relax_level(mesh: &Mesh, scene: &Scene, model: &Model, settings: &Settings, level: u32) -> Result<(RustLevel, Minimized)> {
     let t = Instant::now();
     let out = minimize(mesh, model, settings)?;
     let wall_s = t.elapsed().as_secs_f64();
@@ -211,7 +209,7 @@ fn solve_terminated(scene: &Scene, max_level: u32, tol: f64, settings: &Settings
     let mut steps = RustSteps { scene, model, settings, mesh, levels: Vec::new() };
     let plan = Plan { max_level, tol, scale: ForceScale::EachForce, min_levels: 3 };
     let out = crate::refine::run(&mut steps, &plan)?;
-    Ok((RustBridge { f12: out.estimates.f12, levels: steps.levels, mesh: steps.mesh }, out.termination))
+    Ok((RustBridge { f12: out.estimates.f12, levels: steps.levels }, out.termination))
 }
 
 /// The Rust bridge as a [`LevelSolver`]: level 0 relaxes the toroid start,
@@ -281,7 +279,7 @@ impl LevelSolver for RustSteps<'_> {
 /// `facets`, `F12`, `pressure`, `energy`, `volume`, `converged`,
 /// `termination`, `iterations`, `relative_residual`, `wall_s`), `F12_method`,
 /// `F12_last_level`, `pressure_last_level`.
-pub fn solve_scene(scene: &Scene, tol: f64, max_level: u32) -> Result<Solution> {
+pub(crate) fn solve_scene(scene: &Scene, tol: f64, max_level: u32) -> Result<Solution> {
     if scene.beads.len() != 2 {
         return Err(TrimerError::invalid("engine", "rust", "the rust minimizer solves two-bead bridges only"));
     }

@@ -46,7 +46,7 @@ use crate::scene::{Control, Scene};
 
 /// The geometry behind one evolver constraint number.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Constraint {
+pub(crate) enum Constraint {
     /// A bead's sphere |r - c| = R; edges on it carry the wetted-area and
     /// cap-content line integrals with this pole (unit vector from the centre
     /// into the cap).
@@ -73,12 +73,12 @@ impl Constraint {
 pub struct Model {
     /// (evolver constraint number, geometry). Constraint numbers on the mesh
     /// that are not listed here are an error in [`evaluate`].
-    pub constraints: Vec<(usize, Constraint)>,
+    pub(crate) constraints: Vec<(usize, Constraint)>,
     /// cos(theta0).
-    pub cos_theta: f64,
+    pub(crate) cos_theta: f64,
     /// Volume or pressure control, for the modelled part (a volume is the
     /// modelled part's, i.e. the whole volume divided by the number of images).
-    pub control: Control,
+    pub(crate) control: Control,
 }
 
 impl Model {
@@ -263,8 +263,6 @@ pub struct Minimized {
     pub mesh: Mesh,
     /// E = area - cos(theta0) * wetted area of the modelled part.
     pub energy: f64,
-    pub area: f64,
-    pub wetted_area: f64,
     pub volume: f64,
     /// The Lagrange multiplier of the volume (volume control) or the imposed
     /// pressure (pressure control).
@@ -620,8 +618,6 @@ pub fn minimize(start: &Mesh, model: &Model, settings: &Settings) -> Result<Mini
     Ok(Minimized {
         mesh,
         energy: s.eval.energy,
-        area: s.eval.area,
-        wetted_area: s.eval.wetted_area,
         volume: s.eval.volume,
         pressure: s.pressure,
         iterations,
