@@ -45,7 +45,7 @@ impl Results {
     /// The values of the last `TRIMER key ...` line; a missing key, or a
     /// non-finite value (nan, inf: the evolution blew up), is a `Parse` error
     /// quoting the log tail.
-    pub fn get_all(&self, key: &str) -> Result<&[f64]> {
+    pub(crate) fn get_all(&self, key: &str) -> Result<&[f64]> {
         let v = self
             .entries
             .iter()
@@ -69,19 +69,21 @@ impl Results {
     }
 
     /// The value of `key` if present (None if missing), erroring only on a
-    /// present but unusable (non-finite or multi-valued) line.
-    pub fn get_opt(&self, key: &str) -> Result<Option<f64>> {
+    /// present but unusable (non-finite or multi-valued) line. Read by the tests.
+    #[cfg(test)]
+    pub(crate) fn get_opt(&self, key: &str) -> Result<Option<f64>> {
         if self.contains(key) { self.get(key).map(Some) } else { Ok(None) }
     }
 
     /// Every `TRIMER key ...` line's values, in log order (e.g. one per
     /// refinement level). Values are not checked for finiteness here.
-    pub fn series<'a>(&'a self, key: &'a str) -> impl Iterator<Item = &'a [f64]> + 'a {
+    pub(crate) fn series<'a>(&'a self, key: &'a str) -> impl Iterator<Item = &'a [f64]> + 'a {
         self.entries.iter().filter(move |(k, _)| k == key).map(|(_, v)| v.as_slice())
     }
 
-    /// True if at least one `TRIMER key` line was printed.
-    pub fn contains(&self, key: &str) -> bool {
+    /// True if at least one `TRIMER key` line was printed. Read by the tests.
+    #[cfg(test)]
+    pub(crate) fn contains(&self, key: &str) -> bool {
         self.entries.iter().any(|(k, _)| k == key)
     }
 
@@ -126,8 +128,9 @@ impl Results {
         self.require_last_keyed(R::KEY)
     }
 
-    /// All keys, in order of first appearance.
-    pub fn keys(&self) -> Vec<&str> {
+    /// All keys, in order of first appearance. Read by the tests.
+    #[cfg(test)]
+    pub(crate) fn keys(&self) -> Vec<&str> {
         let mut out: Vec<&str> = Vec::new();
         for (k, _) in &self.entries {
             if !out.contains(&k.as_str()) {

@@ -12,10 +12,10 @@ pub mod bridges;
 pub mod chimera;
 pub mod dimer;
 pub mod dump;
-pub mod protocol;
+pub(crate) mod protocol;
 pub mod runner;
 pub mod stability;
-pub mod surface;
+pub(crate) mod surface;
 pub mod template;
 pub mod trimer;
 
@@ -80,7 +80,7 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
 }
 
 /// Where an evolver result came from: binary, version, tolerance, kept files.
-pub fn provenance(runner: &dyn EvolverRunner, opts: &EvolverOptions) -> crate::solution::Provenance {
+pub(crate) fn provenance(runner: &dyn EvolverRunner, opts: &EvolverOptions) -> crate::solution::Provenance {
     crate::solution::Provenance {
         trimer_version: Solution::crate_version(),
         evolver_binary: runner.binary().map(|p| p.display().to_string()),
@@ -124,14 +124,14 @@ pub(crate) fn check_geometry(
 /// ([`crate::evolver::protocol::LevelReport`]), with the issues they raise.
 pub(crate) struct LevelScalars {
     /// evolver's total energy (E - P V under a fixed pressure).
-    pub total_energy: f64,
+    pub(crate) total_energy: f64,
     /// The interfacial energy E of the modelled part.
-    pub energy: f64,
-    pub volume: f64,
-    pub pressure: f64,
-    pub facets: usize,
-    pub clock_s: f64,
-    pub issues: Vec<String>,
+    pub(crate) energy: f64,
+    pub(crate) volume: f64,
+    pub(crate) pressure: f64,
+    pub(crate) facets: usize,
+    pub(crate) clock_s: f64,
+    pub(crate) issues: Vec<String>,
 }
 
 /// Reads level `l`'s scalars; a volume drift under volume control is an error,

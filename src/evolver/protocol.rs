@@ -35,7 +35,7 @@ use thiserror::Error;
 
 /// Why a printed record could not be read.
 #[derive(Clone, Debug, PartialEq, Error)]
-pub enum ProtocolError {
+pub(crate) enum ProtocolError {
     /// No line with the record's key.
     #[error("no `TRIMER {key}` line")]
     Missing { key: String },
@@ -118,9 +118,9 @@ impl FieldValue for bool {
 /// One field of a record: its name, printf conversion and evolver expression.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) struct Field {
-    pub name: &'static str,
-    pub conv: &'static str,
-    pub expr: &'static str,
+    pub(crate) name: &'static str,
+    pub(crate) conv: &'static str,
+    pub(crate) expr: &'static str,
 }
 
 /// A record a script prints as `TRIMER <KEY> <fields...>`.
@@ -172,14 +172,14 @@ pub(crate) struct Printf {
 
 impl Printf {
     /// Prints under `key` instead of the record's own (numbered keys).
-    pub fn key(mut self, key: impl Into<String>) -> Self {
+    pub(crate) fn key(mut self, key: impl Into<String>) -> Self {
         self.key = key.into();
         self
     }
 
     /// Prints `expr` for field `name` at this site. Panics on a name the
     /// record does not have (a generator bug the unit tests catch).
-    pub fn expr(mut self, name: &str, expr: impl Into<String>) -> Self {
+    pub(crate) fn expr(mut self, name: &str, expr: impl Into<String>) -> Self {
         let f = self.fields.iter_mut().find(|f| f.0 == name).unwrap_or_else(|| panic!("record `{}` has no field `{name}`", self.key));
         f.2 = expr.into();
         self

@@ -38,7 +38,7 @@ use std::time::{Duration, Instant};
 use crate::error::{Result, TrimerError, log_tail};
 
 /// How many log lines an error quotes.
-pub const LOG_TAIL_LINES: usize = 30;
+pub(crate) const LOG_TAIL_LINES: usize = 30;
 
 /// Which evolver build to use (Debian: evolver-nox-d / -ld / -q).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
@@ -54,17 +54,8 @@ pub enum Precision {
 }
 
 impl Precision {
-    /// The Debian binary name for this precision.
-    pub fn binary_name(self) -> &'static str {
-        match self {
-            Precision::Double => "evolver-nox-d",
-            Precision::Long => "evolver-nox-ld",
-            Precision::Quad => "evolver-nox-q",
-        }
-    }
-
     /// Binary names to look for on the PATH, best first.
-    pub fn candidates(self) -> &'static [&'static str] {
+    pub(crate) fn candidates(self) -> &'static [&'static str] {
         match self {
             Precision::Double => &["evolver-nox-d", "evolver"],
             Precision::Long => &["evolver-nox-ld"],
@@ -125,9 +116,9 @@ pub trait EvolverRunner {
 #[derive(Clone, Debug)]
 pub struct ProcessRunner {
     /// The evolver executable.
-    pub binary: PathBuf,
+    pub(crate) binary: PathBuf,
     /// If set, every job runs in (and leaves behind) a subdirectory of this one.
-    pub keep: Option<PathBuf>,
+    pub(crate) keep: Option<PathBuf>,
     version: OnceLock<Option<String>>,
 }
 
@@ -340,7 +331,7 @@ fn signal_name(s: i32) -> &'static str {
 /// The first line of the log where evolver reports an error (with `-x` it then
 /// exits, but its exit code is the error number mod 256, which can be 0).
 /// Echoed input (`Enter command:` / `more>` lines) is not an error report.
-pub fn find_error_line(log: &str) -> Option<&str> {
+pub(crate) fn find_error_line(log: &str) -> Option<&str> {
     log.lines().map(str::trim).find(|l| {
         if l.starts_with("Enter command:") || l.starts_with("more>") {
             return false;
@@ -361,7 +352,7 @@ pub fn find_error_line(log: &str) -> Option<&str> {
 /// mirror image) at the start of a log line, after which the script quits
 /// cleanly without writing its later outputs. Such a run is returned with
 /// the outputs it did write; the driver turns the line into a typed error.
-pub fn stopped_early(log: &str) -> bool {
+pub(crate) fn stopped_early(log: &str) -> bool {
     log.lines().any(|l| l.starts_with("TRIMER fail ") || l.starts_with("TRIMER burst "))
 }
 
@@ -549,7 +540,7 @@ impl EvolverRunner for ProcessRunner {
 
 /// Extracts the version line from `evolver -V` output, e.g.
 /// `Surface Evolver Version 2.70a (Debian 2.70+ds-8+b1), August 27, 2013, 64-bit.`
-pub fn version_line(text: &str) -> Option<String> {
+pub(crate) fn version_line(text: &str) -> Option<String> {
     let lines = || text.lines().map(str::trim);
     lines()
         .find(|l| l.starts_with("Surface Evolver Version"))
@@ -566,7 +557,7 @@ pub fn version_line(text: &str) -> Option<String> {
 #[derive(Debug)]
 pub struct ReplayRunner {
     /// The recording's root directory.
-    pub dir: PathBuf,
+    pub(crate) dir: PathBuf,
     counts: Mutex<HashMap<String, usize>>,
     version: Option<String>,
 }
@@ -619,7 +610,7 @@ impl EvolverRunner for ReplayRunner {
 /// A runner backed by a closure, for unit tests of code that drives evolver.
 pub struct FnRunner<F: Fn(&EvolverJob) -> Result<EvolverRun>> {
     /// Called for every job.
-    pub f: F,
+    pub(crate) f: F,
 }
 
 impl<F: Fn(&EvolverJob) -> Result<EvolverRun>> FnRunner<F> {

@@ -82,7 +82,7 @@ pub enum Ensemble {
 
 impl Ensemble {
     /// The ensemble of a control.
-    pub fn of(control: Control) -> Ensemble {
+    pub(crate) fn of(control: Control) -> Ensemble {
         match control {
             Control::Volume(_) => Ensemble::Volume,
             Control::Pressure(_) => Ensemble::Pressure,
@@ -121,25 +121,25 @@ pub enum NormalField {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Probe {
     /// The ensemble the evolver state is in (the scene's control).
-    pub ensemble: Ensemble,
+    pub(crate) ensemble: Ensemble,
     /// For a volume-ensemble state: also probe the same state at fixed
     /// pressure (its volume multiplier). Ignored for a pressure-ensemble state.
     pub also_pressure: bool,
     /// Number of lowest eigenvalues to compute (at least 1).
     pub count: usize,
-    pub normal: NormalField,
+    pub(crate) normal: NormalField,
     /// Use the L2 metric (mesh-independent eigenvalues). Off: plain Euclidean
     /// eigenvalues of H (same signs, values scale with the mesh).
-    pub linear_metric: bool,
+    pub(crate) linear_metric: bool,
     /// Evolver body number (1-based) whose volume/pressure is switched.
-    pub body: usize,
+    pub(crate) body: usize,
     /// Prefix of every result key (e.g. `L3_` to probe several levels in one log).
     pub prefix: String,
     /// First trial shift of ritz (negative; multiplied by 4 until it lies
     /// below every eigenvalue).
-    pub initial_shift: f64,
+    pub(crate) initial_shift: f64,
     /// The model has mirror-plane constraints, so only symmetric modes are tested.
-    pub symmetric_modes_only: bool,
+    pub(crate) symmetric_modes_only: bool,
 }
 
 impl Probe {
@@ -195,7 +195,7 @@ pub struct Stability {
     /// LDL^T factorisation, not from ritz).
     pub index: usize,
     /// Number of exactly zero pivots.
-    pub zero: usize,
+    pub(crate) zero: usize,
     /// Degrees of freedom of the Hessian (negative + zero + positive).
     pub dof: usize,
     /// index == 0, no zero pivot, lowest eigenvalue > 0.
@@ -209,7 +209,7 @@ pub struct Stability {
     /// Evolver's ritz iteration count and its last total eigenvalue change,
     /// if it printed them.
     pub ritz_iterations: Option<u64>,
-    pub ritz_last_change: Option<f64>,
+    pub(crate) ritz_last_change: Option<f64>,
     /// Values are eigenvalues of H q = lambda M q with the L2 metric M.
     pub linear_metric: bool,
 }
@@ -325,7 +325,7 @@ fn count(r: &Results, key: &str) -> Result<usize, String> {
 }
 
 /// Reads one probe block (tag as in [`Probe::blocks`]) from a log.
-pub fn parse_block(log: &str, tag: &str, ensemble: Ensemble, symmetric_modes_only: bool, linear_metric: bool) -> Result<Stability> {
+pub(crate) fn parse_block(log: &str, tag: &str, ensemble: Ensemble, symmetric_modes_only: bool, linear_metric: bool) -> Result<Stability> {
     let r = parse_results(log)?;
     let bad = |what: String| TrimerError::Parse { what, log_tail: log_tail(log, 30) };
     let code = r.get(&format!("{tag}stability_ensemble")).map_err(|_| {

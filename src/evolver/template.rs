@@ -11,21 +11,21 @@ use crate::error::{Result, TrimerError};
 
 /// Values for one template fill, in insertion-independent (sorted) order.
 #[derive(Clone, Debug, Default)]
-pub struct Values(BTreeMap<String, String>);
+pub(crate) struct Values(BTreeMap<String, String>);
 
 impl Values {
-    pub fn new() -> Self {
+    pub(crate) fn new() -> Self {
         Self::default()
     }
 
     /// Sets a raw string value.
-    pub fn set(&mut self, key: &str, value: impl Into<String>) -> &mut Self {
+    pub(crate) fn set(&mut self, key: &str, value: impl Into<String>) -> &mut Self {
         self.0.insert(key.to_string(), value.into());
         self
     }
 
     /// Sets a float with full precision (round-trippable).
-    pub fn num(&mut self, key: &str, x: f64) -> &mut Self {
+    pub(crate) fn num(&mut self, key: &str, x: f64) -> &mut Self {
         self.set(key, fmt_num(x))
     }
 }
@@ -40,7 +40,7 @@ pub fn fmt_num(x: f64) -> String {
 }
 
 /// Fills `text` (the template called `name`, for messages) with `values`.
-pub fn fill(name: &str, text: &str, values: &Values) -> Result<String> {
+pub(crate) fn fill(name: &str, text: &str, values: &Values) -> Result<String> {
     let mut out = String::with_capacity(text.len() + 256);
     let mut used = std::collections::BTreeSet::new();
     let mut rest = text;
