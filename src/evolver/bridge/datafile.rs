@@ -31,11 +31,11 @@ const CMD_TEMPLATE: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/te
 const ENERGY_TEMPLATE: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/templates/bridge/bridge_energy.cmd"));
 
 /// Constraint numbers of the bridge datafiles.
-pub const C_BEAD1: usize = 1;
-pub const C_BEAD2: usize = 2;
-pub const C_PLANE_X: usize = 3;
-pub const C_PLANE_Y: usize = 4;
-pub const C_PLANE_Z: usize = 5;
+pub(crate) const C_BEAD1: usize = 1;
+pub(crate) const C_BEAD2: usize = 2;
+pub(crate) const C_PLANE_X: usize = 3;
+pub(crate) const C_PLANE_Y: usize = 4;
+pub(crate) const C_PLANE_Z: usize = 5;
 
 /// Which part of the surface is modelled.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -48,7 +48,7 @@ pub enum BridgeModel {
 
 impl BridgeModel {
     /// How many copies of the modelled part make the whole surface.
-    pub fn images(self) -> f64 {
+    pub(crate) fn images(self) -> f64 {
         match self {
             BridgeModel::Eighth => 8.0,
             BridgeModel::Full => 1.0,
@@ -60,16 +60,16 @@ impl BridgeModel {
 /// `rho1` centred on the mid-plane at distance `rho2 + rho1` from the axis,
 /// meeting each sphere at the contact angle at filling angle `beta`.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Toroid {
-    pub gap: f64,
-    pub theta: f64,
-    pub beta: f64,
-    pub rho1: f64,
-    pub rho2: f64,
+pub(crate) struct Toroid {
+    pub(crate) gap: f64,
+    pub(crate) theta: f64,
+    pub(crate) beta: f64,
+    pub(crate) rho1: f64,
+    pub(crate) rho2: f64,
 }
 
 impl Toroid {
-    pub fn new(gap: f64, theta: f64, beta: f64) -> Toroid {
+    pub(crate) fn new(gap: f64, theta: f64, beta: f64) -> Toroid {
         let xc = gap / 2.0 + 1.0 - beta.cos();
         let rho1 = xc / (beta + theta).cos();
         let rho2 = beta.sin() - rho1 * (1.0 - (beta + theta).sin());
@@ -77,23 +77,23 @@ impl Toroid {
     }
 
     /// x of the contact lines (|x|).
-    pub fn xc(&self) -> f64 {
+    pub(crate) fn xc(&self) -> f64 {
         self.gap / 2.0 + 1.0 - self.beta.cos()
     }
 
     /// Meridian angle at the contact line (0 at the neck).
-    pub fn psi_c(&self) -> f64 {
+    pub(crate) fn psi_c(&self) -> f64 {
         FRAC_PI_2 - self.beta - self.theta
     }
 
     /// Laplace pressure of the toroid at its neck, 1/rho2 - 1/rho1.
-    pub fn pressure(&self) -> f64 {
+    pub(crate) fn pressure(&self) -> f64 {
         1.0 / self.rho2 - 1.0 / self.rho1
     }
 
     /// Liquid volume: the solid of revolution between the contact planes minus
     /// the two spherical caps inside it.
-    pub fn volume(&self) -> f64 {
+    pub(crate) fn volume(&self) -> f64 {
         let (r1, a, x) = (self.rho1, self.rho1 + self.rho2, self.xc());
         let root = (r1 * r1 - x * x).max(0.0).sqrt();
         let half_int = a * a * x + r1 * r1 * x - x.powi(3) / 3.0 - a * (x * root + r1 * r1 * (x / r1).asin());
@@ -102,15 +102,17 @@ impl Toroid {
         2.0 * (PI * half_int - cap)
     }
 
-    /// Free-surface area (both halves).
-    pub fn area(&self) -> f64 {
+    /// Free-surface area (both halves); the tests' analytic reference.
+    #[cfg(test)]
+    pub(crate) fn area(&self) -> f64 {
         // surface of revolution of r(psi) = a - rho1 cos psi, ds = rho1 dpsi
         let (r1, a, pc) = (self.rho1, self.rho1 + self.rho2, self.psi_c());
         2.0 * 2.0 * PI * r1 * (a * pc - r1 * pc.sin())
     }
 
-    /// Wetted area (both caps).
-    pub fn wetted_area(&self) -> f64 {
+    /// Wetted area (both caps); the tests' analytic reference.
+    #[cfg(test)]
+    pub(crate) fn wetted_area(&self) -> f64 {
         2.0 * 2.0 * PI * (1.0 - self.beta.cos())
     }
 
@@ -121,7 +123,7 @@ impl Toroid {
 
     /// The toroid with the given control: bisection on the filling angle (for
     /// a pressure, on the large-neck branch where P rises with the filling angle).
-    pub fn for_control(gap: f64, theta: f64, control: Control) -> Result<Toroid> {
+    pub(crate) fn for_control(gap: f64, theta: f64, control: Control) -> Result<Toroid> {
         let f = |beta: f64| -> f64 {
             let t = Toroid::new(gap, theta, beta);
             match control {
@@ -168,7 +170,7 @@ impl Toroid {
 
     /// The toroid of lowest pressure at this gap and angle (the turning point
     /// of P along the toroidal family; None if the family is empty).
-    pub fn min_pressure(gap: f64, theta: f64) -> Option<Toroid> {
+    pub(crate) fn min_pressure(gap: f64, theta: f64) -> Option<Toroid> {
         let hi = (FRAC_PI_2 - theta) * 0.999;
         let n = 2000;
         (1..=n)
@@ -201,10 +203,10 @@ impl Default for Resolution {
 /// A generated bridge problem: the datafile and what it was built from.
 #[derive(Clone, Debug)]
 pub struct BridgeDatafile {
-    pub model: BridgeModel,
-    pub toroid: Toroid,
-    /// x of bead 2's centre.
-    pub bead_x: f64,
+    /// The toroid the start surface triangulates (read by the tests, which
+    /// compare the start surface with it).
+    #[cfg(test)]
+    pub(crate) toroid: Toroid,
     /// The datafile text.
     pub text: String,
     /// The start surface's exact volume and energy of the modelled part, from
@@ -212,15 +214,14 @@ pub struct BridgeDatafile {
     /// computed here independently of evolver.
     pub start_volume: f64,
     pub start_energy: f64,
-    pub facets: usize,
-    /// Body target volume (volume control) of the modelled part.
-    pub target_volume: Option<f64>,
-    pub fixed_pressure: Option<f64>,
+    /// Body target volume (volume control) of the modelled part (read by the tests).
+    #[cfg(test)]
+    pub(crate) target_volume: Option<f64>,
 }
 impl PatchSpec {
     /// The patch of a two-bead bridge model: the 1/8 (one quarter in phi, the
     /// x >= 0 half, closed by the three mirror planes) or the whole surface.
-    pub fn for_model(model: BridgeModel, n_phi: usize, n_t: usize) -> PatchSpec {
+    pub(crate) fn for_model(model: BridgeModel, n_phi: usize, n_t: usize) -> PatchSpec {
         let eighth = model == BridgeModel::Eighth;
         PatchSpec {
             n_phi,
@@ -326,46 +327,44 @@ pub fn datafile(scene: &Scene, model: BridgeModel, res: Resolution, start_theta_
         .set("bodies", write_body(el.facets.len(), target_volume, fixed_pressure));
     let text = fill("bridge.fe", FE_TEMPLATE, &v)?;
     Ok(BridgeDatafile {
-        model,
+        #[cfg(test)]
         toroid,
-        bead_x,
         text,
         start_volume,
         start_energy,
-        facets: el.facets.len(),
+        #[cfg(test)]
         target_volume,
-        fixed_pressure,
     })
 }
 
 /// Which part of a toroidal bridge surface [`toroid_patch`] triangulates, and
 /// the constraints of its boundary vertices.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PatchSpec {
+pub(crate) struct PatchSpec {
     /// Azimuthal intervals per quarter turn.
-    pub n_phi: usize,
+    pub(crate) n_phi: usize,
     /// Meridian intervals from the neck to a contact line.
-    pub n_t: usize,
+    pub(crate) n_t: usize,
     /// Quarter turns of azimuth from phi = 0 (1, 2 or 3; 4 closes the ring).
-    pub quarters: usize,
+    pub(crate) quarters: usize,
     /// Both halves (psi from -psi_c to psi_c); else the + half only, its neck
     /// row on `mid_plane`.
-    pub both_halves: bool,
+    pub(crate) both_halves: bool,
     /// Sphere constraints of the contact lines at psi = -psi_c and +psi_c.
-    pub cap_minus: usize,
-    pub cap_plus: usize,
+    pub(crate) cap_minus: usize,
+    pub(crate) cap_plus: usize,
     /// Plane constraint of the neck row of a half patch.
-    pub mid_plane: Option<usize>,
+    pub(crate) mid_plane: Option<usize>,
     /// Plane constraints of the rows at phi = 0 and at the last azimuth (open patches).
-    pub phi_start_plane: Option<usize>,
-    pub phi_end_plane: Option<usize>,
+    pub(crate) phi_start_plane: Option<usize>,
+    pub(crate) phi_end_plane: Option<usize>,
 }
 
 impl PatchSpec {
     /// A meridian interval count matching `n_phi`: equal chord sagitta along the
     /// meridian (radius rho1) and around the axis (mean radius), so neither
     /// direction dominates the start surface's discretisation error.
-    pub fn meridian_intervals(toroid: &Toroid, n_phi: usize) -> usize {
+    pub(crate) fn meridian_intervals(toroid: &Toroid, n_phi: usize) -> usize {
         let r_mean = 0.5 * (toroid.rho2 + toroid.beta.sin());
         ((n_phi as f64) * (toroid.psi_c() / FRAC_PI_2) * (toroid.rho1 / r_mean).sqrt()).round().max(2.0) as usize
     }
@@ -375,15 +374,15 @@ impl PatchSpec {
 /// along `e1`, the azimuth phi = 0 along `e2`, phi = 90 deg along e1 x e2, the
 /// mid-point at `origin`.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Placement {
-    pub origin: Point3<f64>,
-    pub e1: Vector3<f64>,
-    pub e2: Vector3<f64>,
+pub(crate) struct Placement {
+    pub(crate) origin: Point3<f64>,
+    pub(crate) e1: Vector3<f64>,
+    pub(crate) e2: Vector3<f64>,
 }
 
 impl Placement {
     /// The two-bead bridge's own frame.
-    pub fn identity() -> Placement {
+    pub(crate) fn identity() -> Placement {
         Placement { origin: Point3::origin(), e1: Vector3::x(), e2: Vector3::y() }
     }
 
@@ -392,7 +391,7 @@ impl Placement {
     }
 
     /// Local to global coordinates.
-    pub fn apply(&self, p: Point3<f64>) -> Point3<f64> {
+    pub(crate) fn apply(&self, p: Point3<f64>) -> Point3<f64> {
         if *self == Placement::identity() {
             return p;
         }
@@ -407,7 +406,7 @@ impl Placement {
 /// mirror plane of the placement get exact zero coordinates when the frame is
 /// axis-aligned. Triangles are oriented away from the bridge axis (out of the
 /// liquid). Returns the vertex grid (rows from the -psi_c or the neck row).
-pub fn toroid_patch(sb: &mut SurfaceBuilder, toroid: &Toroid, half_distance: f64, spec: &PatchSpec, place: &Placement) -> Vec<Vec<usize>> {
+pub(crate) fn toroid_patch(sb: &mut SurfaceBuilder, toroid: &Toroid, half_distance: f64, spec: &PatchSpec, place: &Placement) -> Vec<Vec<usize>> {
     let (n_phi, n_t) = (spec.n_phi, spec.n_t);
     let periodic = spec.quarters >= 4;
     let lo = if spec.both_halves { -(n_t as i64) } else { 0 };
@@ -550,42 +549,39 @@ fn start_volume_energy(sb: &SurfaceBuilder, scene: &Scene, model: BridgeModel, c
 pub struct ScriptSettings {
     /// Levels to produce, as refinement counts relative to the loaded mesh;
     /// the first entry may be 0 (relax the loaded mesh without refining).
-    pub levels: Vec<u32>,
+    pub(crate) levels: Vec<u32>,
     /// Level label of refinement count 0 (so a continuation from a level-k dump
     /// keeps counting from k).
-    pub level_offset: u32,
-    /// Contact angles (degrees) to pass through at the first level before the
-    /// target angle (continuation); empty for none.
-    pub theta_stages_deg: Vec<f64>,
-    pub theta0_deg: f64,
+    pub(crate) level_offset: u32,
+    pub(crate) theta0_deg: f64,
     /// `g` steps per block of the grooming loop.
-    pub g_block: u32,
+    pub(crate) g_block: u32,
     /// Cap on groom-and-Newton cycles per level.
-    pub max_cycles: u32,
+    pub(crate) max_cycles: u32,
     /// Cycles that groom (u, V) before the rest use plain g.
-    pub groom_cycles: u32,
+    pub(crate) groom_cycles: u32,
     /// Relative energy change of the confirming g pass below which a level is converged.
-    pub g_tol: f64,
+    pub(crate) g_tol: f64,
     /// Fraction of the level-to-level energy change that the confirming g
     /// pass may still change E by (see the script).
-    pub g_frac: f64,
+    pub(crate) g_frac: f64,
     /// Energy (modelled part) of the previous level, when continuing from a
     /// dump; None for a fresh start (the start surface's energy is used).
-    pub e_previous_level: Option<f64>,
+    pub(crate) e_previous_level: Option<f64>,
     /// Energy change of a hessian step below which Newton stops.
-    pub h_tol: f64,
-    pub max_hessian: u32,
-    pub images: f64,
+    pub(crate) h_tol: f64,
+    pub(crate) max_hessian: u32,
+    pub(crate) images: f64,
     /// Dump file name pattern, `{}` replaced by the level.
-    pub dump_prefix: String,
+    pub(crate) dump_prefix: String,
     /// Extra procedure definitions of the datafile family (empty for the
     /// two-bead bridge; the three-bridge model sets its special normal field).
-    pub procedures: String,
+    pub(crate) procedures: String,
     /// Commands run at the start of every Newton phase (empty for the bridge).
-    pub newton_prelude: String,
+    pub(crate) newton_prelude: String,
     /// Commands run once on the loaded surface before the first level (a warm
     /// start's move to the new scene, [`warm_moves`]; empty otherwise).
-    pub prelude: String,
+    pub(crate) prelude: String,
 }
 
 impl ScriptSettings {
@@ -593,7 +589,6 @@ impl ScriptSettings {
         ScriptSettings {
             levels,
             level_offset: 0,
-            theta_stages_deg: Vec::new(),
             theta0_deg,
             g_block: 20,
             max_cycles: 20,
@@ -616,19 +611,16 @@ impl ScriptSettings {
     }
 
     /// Level labels this script reports.
-    pub fn level_labels(&self) -> Vec<u32> {
+    pub(crate) fn level_labels(&self) -> Vec<u32> {
         self.levels.iter().map(|l| l + self.level_offset).collect()
     }
 }
 
-/// The relaxation script: continuation in the contact angle, then for each
-/// level refine, relax, Newton, report and dump. Also used by the three-bridge
+/// The relaxation script: the prelude and the target contact angle, then for
+/// each level refine, relax, Newton, report and dump. Also used by the three-bridge
 /// model (one body of separate bridges), with its own procedures and Newton prelude.
 pub fn script(s: &ScriptSettings) -> Result<String> {
     let mut stages = s.prelude.clone();
-    for th in &s.theta_stages_deg {
-        let _ = writeln!(stages, "ctheta := cos({}*pi/180);\nrecalc;\nconverge_level();\nprintf \"TRIMER stage_theta {}\\n\";", fmt_num(*th), fmt_num(*th));
-    }
     let _ = writeln!(stages, "ctheta := cos({}*pi/180);\nrecalc;", fmt_num(s.theta0_deg));
     let mut levels = String::new();
     let mut done = 0u32;
@@ -667,13 +659,13 @@ pub fn script(s: &ScriptSettings) -> Result<String> {
 
 /// Sub-steps of a warm start's move: at most this relative stretch of the
 /// bridge's length (2 x_c) per step.
-pub const WARM_MAX_STRETCH: f64 = 0.1;
+pub(crate) const WARM_MAX_STRETCH: f64 = 0.1;
 /// ... at most this relative volume change per step (log ratio).
-pub const WARM_MAX_VOLUME_STEP: f64 = 0.1;
+pub(crate) const WARM_MAX_VOLUME_STEP: f64 = 0.1;
 /// ... at most this pressure change per step, relative to |P| + 1.
-pub const WARM_MAX_PRESSURE_STEP: f64 = 0.1;
+pub(crate) const WARM_MAX_PRESSURE_STEP: f64 = 0.1;
 /// ... and never more than this many steps.
-pub const WARM_MAX_STEPS: usize = 40;
+pub(crate) const WARM_MAX_STEPS: usize = 40;
 
 /// Commands that turn a converged bridge surface of the same model, converged
 /// at gap `from_gap` with control `from` (a level dump loaded as the
@@ -698,7 +690,7 @@ pub const WARM_MAX_STEPS: usize = 40;
 /// (`level_energy_change`, modelled part) and `e_level` is set that far above
 /// the moved surface's energy (without it: the moved energy itself, a
 /// stricter test).
-pub fn warm_moves(from_gap: f64, from: Control, to: &Scene, model: BridgeModel, level_energy_change: Option<f64>) -> Result<String> {
+pub(crate) fn warm_moves(from_gap: f64, from: Control, to: &Scene, model: BridgeModel, level_energy_change: Option<f64>) -> Result<String> {
     if to.beads.len() != 2 {
         return Err(TrimerError::invalid("beads", to.beads.len(), "a bridge warm start needs two beads"));
     }
@@ -771,7 +763,7 @@ pub fn warm_moves(from_gap: f64, from: Control, to: &Scene, model: BridgeModel, 
 /// The energy-route script, run on a converged level dump: re-converge with
 /// Newton only, then shift bead 2 (and bead 1 in the full model) by +-ds/2
 /// with the mesh mapped along, re-converging each state, and print the energies.
-pub fn energy_script(s: &ScriptSettings, ds: f64, one_sided: bool) -> Result<String> {
+pub(crate) fn energy_script(s: &ScriptSettings, ds: f64, one_sided: bool) -> Result<String> {
     let mut v = Values::new();
     v.num("ds", ds)
         .set("one_sided", if one_sided { "1" } else { "0" })

@@ -40,7 +40,7 @@ use crate::evolver::stability::{self, Ensemble, NormalField, Probe, Stability};
 
 /// Levels produced by the first evolver run (0..=FIRST_LEVELS, capped by
 /// `max_refinements`).
-pub const FIRST_LEVELS: u32 = 3;
+pub(crate) const FIRST_LEVELS: u32 = 3;
 
 /// One converged (or flagged) refinement level.
 #[derive(Clone, Debug)]
@@ -50,9 +50,9 @@ pub struct Level {
     /// Whole-surface interfacial energy E = A - cos(theta0) A_wet.
     pub energy: f64,
     /// Evolver's total energy (whole surface): E, or E - P V under pressure control.
-    pub total_energy: f64,
+    pub(crate) total_energy: f64,
     /// Whole-surface liquid volume.
-    pub volume: f64,
+    pub(crate) volume: f64,
     pub pressure: f64,
     /// Contact-line pair force (line force plus pressure force), attractive positive.
     pub f12: f64,
@@ -61,12 +61,12 @@ pub struct Level {
     /// Total force on each bead (whole surface).
     pub force_vectors: Vec<Vector3<f64>>,
     /// Mean radius of the contact line about the bead axis.
-    pub contact_radius: f64,
+    pub(crate) contact_radius: f64,
     /// Smallest distance of a free (not contact-line) vertex from the bead
     /// axis: the neck radius of a waisted bridge; near 0 the bridge pinches off.
-    pub neck_radius: f64,
+    pub(crate) neck_radius: f64,
     /// Evolver's CPU clock at the end of this level, within its run (s).
-    pub clock_s: f64,
+    pub(crate) clock_s: f64,
     /// Reasons this level is not converged (empty when it is).
     pub issues: Vec<String>,
     /// The level's dump (for continuing or the energy route).
@@ -79,15 +79,15 @@ impl Level {
     }
 }
 
-pub use crate::refine::{Estimate, Method as EstimateMethod};
+pub(crate) use crate::refine::{Estimate, Method as EstimateMethod};
 
 /// How the bridge's samples converge: second order (the contact-line F12
 /// falls 2.7-3.4x per level, rising towards 4), no bracket measured.
-pub const CONVERGENCE: Priors = Priors::SECOND_ORDER;
+pub(crate) const CONVERGENCE: Priors = Priors::SECOND_ORDER;
 
 /// The refinement executor's rule ([`crate::refine::estimate`]) for a
 /// bridge quantity over consecutive converged levels.
-pub fn estimate(x: &[f64]) -> Estimate {
+pub(crate) fn estimate(x: &[f64]) -> Estimate {
     crate::refine::estimate(x, CONVERGENCE.forces)
 }
 
@@ -100,7 +100,7 @@ pub fn estimate(x: &[f64]) -> Estimate {
 /// seen from outside the bead: the direction their one facet (oriented out of
 /// the liquid) uses them in. Returns (line force, pressure force) of the
 /// modelled contact line.
-pub fn contact_line_force(mesh: &Mesh, constraint: usize, center: Vector3<f64>, theta0: f64, pressure: f64) -> Result<(Vector3<f64>, Vector3<f64>)> {
+pub(crate) fn contact_line_force(mesh: &Mesh, constraint: usize, center: Vector3<f64>, theta0: f64, pressure: f64) -> Result<(Vector3<f64>, Vector3<f64>)> {
     let ef = mesh.edge_facets();
     let mut line = Vector3::zeros();
     let mut vec_area = Vector3::zeros();
@@ -167,7 +167,7 @@ fn forces(mesh: &Mesh, scene: &Scene, model: BridgeModel, pressure: f64) -> Resu
 /// F12 from bead 2's modelled contact line alone with [`contact_line_force`]
 /// (axial part times the number of images): an independent check of the
 /// forces-module route.
-pub fn axial_f12(mesh: &Mesh, scene: &Scene, model: BridgeModel, pressure: f64) -> Result<f64> {
+pub(crate) fn axial_f12(mesh: &Mesh, scene: &Scene, model: BridgeModel, pressure: f64) -> Result<f64> {
     let (l, p) = contact_line_force(mesh, C_BEAD2, scene.beads[1].center.coords, scene.theta0(), pressure)?;
     let k = match model {
         BridgeModel::Eighth => 4.0,
@@ -243,12 +243,12 @@ fn read_level(run: &EvolverRun, res: &Results, s: &ScriptSettings, scene: &Scene
 /// The energy-route force at one level: F12 = +dE/ds at fixed volume from
 /// energies of the mesh moved with the beads and re-converged by Newton.
 #[derive(Clone, Debug)]
-pub struct EnergyRoute {
-    pub level: u32,
-    pub f12: f64,
-    pub ds: f64,
+pub(crate) struct EnergyRoute {
+    pub(crate) level: u32,
+    pub(crate) f12: f64,
+    pub(crate) ds: f64,
     /// |E after returning to the original gap - E before|.
-    pub return_error: f64,
+    pub(crate) return_error: f64,
 }
 
 fn energy_route(scene: &Scene, level: &Level, s: &ScriptSettings, opts: &EvolverOptions, runner: &dyn EvolverRunner, ds: f64) -> Result<EnergyRoute> {
@@ -282,47 +282,40 @@ fn energy_route(scene: &Scene, level: &Level, s: &ScriptSettings, opts: &Evolver
 pub struct BridgeRun {
     pub levels: Vec<Level>,
     pub f12: Estimate,
-    pub pressure: Estimate,
-    pub energy: Estimate,
-    pub volume: Estimate,
+    pub(crate) pressure: Estimate,
+    pub(crate) energy: Estimate,
+    pub(crate) volume: Estimate,
     /// Cumulative wall time after each level's run finished (seconds).
-    pub level_wall_s: Vec<f64>,
-    pub energy_route: Vec<EnergyRoute>,
-    pub termination: Termination,
-}
-
-/// Start contact angle of the continuation for a target angle (degrees):
-/// the toroidal start is already close at any angle, so none is used; the
-/// hook is here for angles where relaxation proves unreliable.
-fn theta_stages(_theta0_deg: f64) -> Vec<f64> {
-    Vec::new()
+    pub(crate) level_wall_s: Vec<f64>,
+    pub(crate) energy_route: Vec<EnergyRoute>,
+    pub(crate) termination: Termination,
 }
 
 /// A converged surface of a neighbouring scene to start from instead of the
 /// toroid (sweeps): a level dump of the same model, the level it is, and the
 /// gap and control kind it was converged at.
 #[derive(Clone, Copy, Debug)]
-pub struct WarmStart<'a> {
+pub(crate) struct WarmStart<'a> {
     /// The dump text (`bridge_Lk.dmp`).
-    pub dump: &'a str,
+    pub(crate) dump: &'a str,
     /// Its refinement level k (the new scene's levels start there).
-    pub level: u32,
+    pub(crate) level: u32,
     /// The gap it was converged at.
-    pub gap: f64,
+    pub(crate) gap: f64,
     /// The control it was converged with (only its kind has to match the new scene).
-    pub control: Control,
+    pub(crate) control: Control,
     /// Whether it is a whole-surface (`--full`) dump.
-    pub full: bool,
+    pub(crate) full: bool,
     /// E(level k) - E(level k - 1) of the whole surface at the dump's scene,
     /// if known: the scale of the first level's convergence test (see
     /// [`warm_moves`]).
-    pub level_energy_change: Option<f64>,
+    pub(crate) level_energy_change: Option<f64>,
 }
 
 impl WarmStart<'_> {
     /// A warm start fits a scene when the model and the control kind match
     /// (a fixed-volume body is not switched to a fixed pressure or back).
-    pub fn fits(&self, scene: &Scene, opts: &EvolverOptions) -> bool {
+    pub(crate) fn fits(&self, scene: &Scene, opts: &EvolverOptions) -> bool {
         self.full == opts.full && Ensemble::of(self.control) == Ensemble::of(scene.control) && scene.beads.len() == 2
     }
 }
@@ -338,7 +331,7 @@ pub fn run_levels(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunn
 /// that a cold first run would produce (capped by `max_refinements`); then the
 /// refinement loop goes on as usual. Levels below k are not computed, so the
 /// error estimate sees fewer levels (it uses the last four).
-pub fn run_levels_from(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner, warm: Option<&WarmStart>) -> Result<BridgeRun> {
+pub(crate) fn run_levels_from(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner, warm: Option<&WarmStart>) -> Result<BridgeRun> {
     if scene.beads.len() != 2 {
         return Err(TrimerError::invalid("beads", scene.beads.len(), "the bridge driver needs two beads"));
     }
@@ -400,8 +393,7 @@ impl LevelSolver for BridgeSteps<'_> {
             }
             None => {
                 let df = datafile(scene, model, Resolution::default(), scene.theta0_deg)?;
-                let mut st = ScriptSettings::new(scene.theta0_deg, model, (0..=first).collect());
-                st.theta_stages_deg = theta_stages(scene.theta0_deg);
+                let st = ScriptSettings::new(scene.theta0_deg, model, (0..=first).collect());
                 ("bridge", df.text, st)
             }
         };
@@ -452,14 +444,14 @@ impl LevelSolver for BridgeSteps<'_> {
 }
 
 /// Default shift of the gap for the energy route.
-pub const ENERGY_DS: f64 = 5e-4;
+pub(crate) const ENERGY_DS: f64 = 5e-4;
 
 fn energy_route_at(scene: &Scene, l: &Level, s: &ScriptSettings, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<EnergyRoute> {
     energy_route(scene, l, s, opts, runner, ENERGY_DS)
 }
 
 /// The JSON name of an estimate's rule.
-pub fn rule_of(m: EstimateMethod) -> EstimateRule {
+pub(crate) fn rule_of(m: EstimateMethod) -> EstimateRule {
     m.into()
 }
 
@@ -530,13 +522,13 @@ fn run_pressure_by_volume(scene: &Scene, p_target: f64, opts: &EvolverOptions, r
 /// index at levels 2-3) while ritz's cost grows steeply with the mesh. 1600
 /// takes level 3 (768 facets) of the 1/8 model and level 2 (1536) of the
 /// whole surface; a probe there takes about a second.
-pub const STABILITY_MAX_FACETS: usize = 1600;
+pub(crate) const STABILITY_MAX_FACETS: usize = 1600;
 
 /// The level the stability probe runs on: the finest level of the trailing
 /// run of converged levels with at most [`STABILITY_MAX_FACETS`] facets (else
 /// the coarsest of that run); None when the finest level is not converged
 /// (there is no equilibrium to probe).
-pub fn stability_level(levels: &[Level]) -> Option<&Level> {
+pub(crate) fn stability_level(levels: &[Level]) -> Option<&Level> {
     let last = levels.last()?;
     if !last.converged() {
         return None;
@@ -569,17 +561,17 @@ fn probe_stability(scene: &Scene, br: &BridgeRun, via_volume: Option<f64>, opts:
 
 /// Everything a bridge solve produced (for sweeps: the levels and their dumps).
 #[derive(Clone, Debug)]
-pub struct BridgeOutcome {
-    pub solution: Solution,
-    pub run: BridgeRun,
+pub(crate) struct BridgeOutcome {
+    pub(crate) solution: Solution,
+    pub(crate) run: BridgeRun,
     /// The probe's blocks (scene's ensemble first), empty if not probed.
-    pub stability: Vec<Stability>,
-    pub stability_level: Option<u32>,
+    pub(crate) stability: Vec<Stability>,
+    pub(crate) stability_level: Option<u32>,
 }
 
 impl BridgeOutcome {
     /// The stability verdict in the scene's own ensemble (None: not probed).
-    pub fn stable(&self) -> Option<bool> {
+    pub(crate) fn stable(&self) -> Option<bool> {
         self.stability.first().map(|s| s.stable)
     }
 }
@@ -602,7 +594,7 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
 /// inertia disagree, a probe line missing) is not fatal: its error is in
 /// `stability_error` and there is no verdict; a timeout, a missing evolver or
 /// an I/O error is.
-pub fn solve_from(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner, warm: Option<&WarmStart>) -> Result<BridgeOutcome> {
+pub(crate) fn solve_from(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner, warm: Option<&WarmStart>) -> Result<BridgeOutcome> {
     let t0 = Instant::now();
     let mut via_volume = None;
     let br = match scene.control {
