@@ -34,20 +34,20 @@ use crate::evolver::template::{fill, fmt_num, Values};
 const FE_TEMPLATE: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/templates/bridges/three_bridges.fe"));
 
 /// Constraint numbers.
-pub const C_PLANE_Z: usize = 1;
-pub const C_PLANE_X: usize = 2;
+pub(crate) const C_PLANE_Z: usize = 1;
+pub(crate) const C_PLANE_X: usize = 2;
 
 /// The pairs of the three bridges, in the order 12, 13, 23 (0-based beads).
-pub const PAIRS: [(usize, usize); 3] = [(0, 1), (0, 2), (1, 2)];
-pub const PAIR_NAMES: [&str; 3] = ["12", "13", "23"];
+pub(crate) const PAIRS: [(usize, usize); 3] = [(0, 1), (0, 2), (1, 2)];
+pub(crate) const PAIR_NAMES: [&str; 3] = ["12", "13", "23"];
 
 /// Sphere constraint of bead `pair.0` (`end` 0) or `pair.1` (`end` 1) for bridge k.
-pub fn cap_constraint(k: usize, end: usize) -> usize {
+pub(crate) fn cap_constraint(k: usize, end: usize) -> usize {
     3 + 2 * k + end
 }
 
 /// (constraint, bead) for every cap constraint of the datafile.
-pub fn constraint_beads() -> Vec<(usize, usize)> {
+pub(crate) fn constraint_beads() -> Vec<(usize, usize)> {
     let mut v = Vec::new();
     for (k, &(i, j)) in PAIRS.iter().enumerate() {
         v.push((cap_constraint(k, 0), i));
@@ -70,7 +70,7 @@ pub enum Model {
 impl Model {
     /// The model a scene needs: full on request, else quarter when x = 0 is a
     /// mirror plane, else half.
-    pub fn for_scene(scene: &Scene, full: bool) -> Model {
+    pub(crate) fn for_scene(scene: &Scene, full: bool) -> Model {
         if full {
             Model::Full
         } else if scene.mirror_x() {
@@ -81,7 +81,7 @@ impl Model {
     }
 
     /// Mirror images of the modelled part that make the whole surface.
-    pub fn images(self) -> f64 {
+    pub(crate) fn images(self) -> f64 {
         match self {
             Model::Quarter => 4.0,
             Model::Half => 2.0,
@@ -91,7 +91,7 @@ impl Model {
 
     /// Fraction of bridge k (0: 12, 1: 13, 2: 23) that the model holds
     /// (0 for a bridge that is only a mirror image).
-    pub fn fraction(self, k: usize) -> f64 {
+    pub(crate) fn fraction(self, k: usize) -> f64 {
         match (self, k) {
             (Model::Quarter, 0) => 0.25,
             (Model::Quarter, 1) => 0.5,
@@ -102,14 +102,14 @@ impl Model {
     }
 
     /// The modelled cap constraints with their beads (for the contact-line forces).
-    pub fn modelled_caps(self) -> Vec<(usize, usize)> {
+    pub(crate) fn modelled_caps(self) -> Vec<(usize, usize)> {
         match self {
             Model::Quarter => vec![(cap_constraint(0, 1), 1), (cap_constraint(1, 0), 0), (cap_constraint(1, 1), 2)],
             _ => constraint_beads(),
         }
     }
 
-    pub fn name(self) -> &'static str {
+    pub(crate) fn name(self) -> &'static str {
         match self {
             Model::Quarter => "quarter",
             Model::Half => "half",
@@ -118,32 +118,16 @@ impl Model {
     }
 }
 
-/// One bridge of the start surface.
-#[derive(Clone, Debug)]
-pub struct StartBridge {
-    /// 0: 12, 1: 13, 2: 23.
-    pub k: usize,
-    pub toroid: Toroid,
-    /// The toroid's whole volume.
-    pub volume: f64,
-    /// Fraction of the bridge in the model (0: mirror image only).
-    pub fraction: f64,
-}
-
 /// A generated three-bridge problem.
 #[derive(Clone, Debug)]
 pub struct ThreeBridgesDatafile {
-    pub model: Model,
+    pub(crate) model: Model,
     pub text: String,
-    /// Bridges 12, 13, 23 of the start surface.
-    pub bridges: Vec<StartBridge>,
+    /// Closed-form volume of each whole toroidal start bridge (12, 13, 23).
+    pub(crate) toroid_volumes: [f64; 3],
     /// Volume of the modelled part of the start surface, from its facets and
     /// the same cap line integrals evolver uses ([`cap_content`]).
     pub start_volume: f64,
-    pub facets: usize,
-    /// Body target volume (modelled part) or fixed pressure.
-    pub target_volume: Option<f64>,
-    pub fixed_pressure: Option<f64>,
 }
 
 /// Toroidal start bridges for the scene's three pairs at one common toroid
@@ -152,7 +136,7 @@ pub struct ThreeBridgesDatafile {
 /// the pressure on the large-neck branch). If no common pressure is found the
 /// volume is split equally. This is the closed-form (circle-arc meridian)
 /// approximation, independent of the exact engine.
-pub fn start_bridges(scene: &Scene, theta: f64) -> Result<[Toroid; 3]> {
+pub(crate) fn start_bridges(scene: &Scene, theta: f64) -> Result<[Toroid; 3]> {
     let gaps = PAIRS.map(|(i, j)| scene.gap(i, j).max(0.0));
     let at = |p: f64| -> Result<[Toroid; 3]> {
         let t = [0, 1, 2].map(|k| Toroid::for_control(gaps[k], theta, Control::Pressure(p)));
@@ -217,7 +201,7 @@ const GAUSS5: [(f64, f64); 5] = [
 /// outside the bead: -(1/3) [ c . (1/2) sum u_a x u_b / R + R A_cap ], with the
 /// cap area A_cap the line integral of R (p x u) . dr / (R + p.u) by 5-point
 /// Gauss quadrature per segment (the formulation's content integrand).
-pub fn cap_content(segments: &[(Point3<f64>, Point3<f64>)], center: Point3<f64>, pole: Vector3<f64>, radius: f64) -> f64 {
+pub(crate) fn cap_content(segments: &[(Point3<f64>, Point3<f64>)], center: Point3<f64>, pole: Vector3<f64>, radius: f64) -> f64 {
     let mut vec_area = Vector3::zeros();
     let mut area = 0.0;
     for &(a, b) in segments {
@@ -233,7 +217,7 @@ pub fn cap_content(segments: &[(Point3<f64>, Point3<f64>)], center: Point3<f64>,
 }
 
 /// Pole of bridge k's cap on its bead `end` (0: bead i, towards j; 1: bead j, towards i).
-pub fn pole(scene: &Scene, k: usize, end: usize) -> Vector3<f64> {
+pub(crate) fn pole(scene: &Scene, k: usize, end: usize) -> Vector3<f64> {
     let (i, j) = PAIRS[k];
     let e = scene.unit(i, j);
     if end == 0 { e } else { -e }
@@ -250,7 +234,7 @@ fn placement(scene: &Scene, k: usize) -> Placement {
 }
 
 /// Datafile parameter names of bead b's centre.
-pub fn center_params(b: usize) -> [String; 3] {
+pub(crate) fn center_params(b: usize) -> [String; 3] {
     ["x", "y", "z"].map(|a| format!("b{}{a}", b + 1))
 }
 
@@ -275,11 +259,9 @@ pub fn datafile(scene: &Scene, model: Model, n_phi: usize) -> Result<ThreeBridge
     let theta = scene.theta0();
     let toroids = start_bridges(scene, theta)?;
     let mut sb = SurfaceBuilder::default();
-    let mut bridges = Vec::new();
     for (k, &(i, j)) in PAIRS.iter().enumerate() {
         let t = toroids[k];
         let fraction = model.fraction(k);
-        bridges.push(StartBridge { k, toroid: t, volume: t.volume(), fraction });
         if fraction == 0.0 {
             continue;
         }
@@ -385,7 +367,7 @@ pub fn datafile(scene: &Scene, model: Model, n_phi: usize) -> Result<ThreeBridge
         .set("elements", write_elements(&el))
         .set("bodies", write_body(el.facets.len(), target_volume, fixed_pressure));
     let text = fill("three_bridges.fe", FE_TEMPLATE, &v)?;
-    Ok(ThreeBridgesDatafile { model, text, bridges, start_volume, facets: el.facets.len(), target_volume, fixed_pressure })
+    Ok(ThreeBridgesDatafile { model, text, toroid_volumes: toroids.map(|t| t.volume()), start_volume })
 }
 
 /// Volume of a start surface's modelled part: facet symmetric content plus
@@ -430,7 +412,7 @@ fn builder_volume(sb: &SurfaceBuilder, scene: &Scene) -> f64 {
 /// then, for the contact-line vertices, radial from their own bridge's
 /// segment (a contact vertex of a thick bridge can lie nearer another pair's
 /// segment). Bead centres are read from the datafile parameters.
-pub fn setsn_procedures() -> String {
+pub(crate) fn setsn_procedures() -> String {
     let mut s = String::from(
         "sn_px := 0; sn_py := 0; sn_pz := 0; sn_qx := 0; sn_qy := 0; sn_qz := 0; sn_t := 0; sn_d := 0; sn_best := 0;\n\
          sn_ex := 0; sn_ey := 0; sn_ez := 0; sn_nx := 0; sn_ny := 0; sn_nz := 0; sn_nn := 0;\n\
@@ -471,16 +453,6 @@ pub fn setsn_procedures() -> String {
     s
 }
 
-/// The closed-form volume of the toroidal start bridges (whole surface), for checks.
-pub fn toroid_total(df: &ThreeBridgesDatafile) -> f64 {
-    df.bridges.iter().map(|b| b.volume).sum()
-}
-
-/// The modelled fraction of the toroids' volume.
-pub fn toroid_modelled(df: &ThreeBridgesDatafile) -> f64 {
-    df.bridges.iter().map(|b| b.volume * b.fraction).sum()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -488,6 +460,13 @@ mod tests {
 
     fn scene(g: [f64; 3], c: Control) -> Scene {
         Scene::three_beads(Gaps3 { s12: g[0], s13: g[1], s23: g[2] }, 5.0, c, Morphology::Bridges).unwrap()
+    }
+
+    /// The closed-form volume of the modelled part of the scene's toroidal
+    /// start bridges (the toroids [`datafile`] triangulates).
+    fn toroid_modelled(sc: &Scene, model: Model) -> f64 {
+        let t = start_bridges(sc, sc.theta0()).unwrap();
+        (0..3).map(|k| t[k].volume() * model.fraction(k)).sum()
     }
 
     #[test]
@@ -513,13 +492,12 @@ mod tests {
         for model in [Model::Quarter, Model::Half, Model::Full] {
             let err = |n| {
                 let df = datafile(&sc, model, n).unwrap();
-                (df.start_volume - toroid_modelled(&df)).abs()
+                (df.start_volume - toroid_modelled(&sc, model)).abs()
             };
             let (e4, e32) = (err(4), err(32));
             assert!(e32 < e4 / 10.0, "{model:?}: {e4:e} -> {e32:e}");
-            let df = datafile(&sc, model, 32).unwrap();
-            assert!(e32 < 1e-3 * toroid_modelled(&df), "{model:?}: {e32:e}");
-            assert!(((toroid_modelled(&df) * model.images()) - 0.116).abs() < 1e-9);
+            assert!(e32 < 1e-3 * toroid_modelled(&sc, model), "{model:?}: {e32:e}");
+            assert!(((toroid_modelled(&sc, model) * model.images()) - 0.116).abs() < 1e-9);
             // the models are exact fractions of one another
             if model == Model::Quarter {
                 quarter_err = e32;
@@ -531,7 +509,8 @@ mod tests {
         let sc = scene([0.1, 0.05, 0.0], Control::Pressure(-6.0));
         assert!(datafile(&sc, Model::Quarter, 4).is_err());
         let df = datafile(&sc, Model::Half, 16).unwrap();
-        assert!((df.start_volume - toroid_modelled(&df)).abs() < 3e-3 * toroid_modelled(&df), "{} vs {}", df.start_volume, toroid_modelled(&df));
+        let toroids = toroid_modelled(&sc, Model::Half);
+        assert!((df.start_volume - toroids).abs() < 3e-3 * toroids, "{} vs {toroids}", df.start_volume);
         assert!(df.text.contains(" pressure -6"));
     }
 

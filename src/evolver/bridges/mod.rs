@@ -43,7 +43,7 @@ use crate::solution::{EngineKind, Provenance, Solution, Termination};
 use crate::evolver::stability::{self, NormalField, Probe, Stability};
 
 /// Azimuthal intervals per quarter turn of the start surface.
-pub const N_PHI: usize = 3;
+pub(crate) const N_PHI: usize = 3;
 
 /// One refinement level.
 #[derive(Clone, Debug)]
@@ -54,7 +54,7 @@ pub struct Level {
     /// Whole-surface E = A - cos(theta0) A_wet.
     pub energy: f64,
     /// Evolver's total energy times the images (E - P V under pressure control).
-    pub total_energy: f64,
+    pub(crate) total_energy: f64,
     /// Whole-surface volume (evolver's body).
     pub volume: f64,
     pub pressure: f64,
@@ -64,10 +64,10 @@ pub struct Level {
     /// Volumes of bridges 12, 13, 23 from the dump.
     pub bridge_volumes: [f64; 3],
     /// Mean filling angle (radians) of each bridge's contact lines.
-    pub filling_angles: [f64; 3],
+    pub(crate) filling_angles: [f64; 3],
     /// On beads 1, 2, 3: angle between its two bridges' axes minus the largest
     /// angular radii of their contact lines (radians); negative = overlap.
-    pub coalescence_margin: [f64; 3],
+    pub(crate) coalescence_margin: [f64; 3],
     pub clock_s: f64,
     /// Reasons this level is not converged (empty when it is).
     pub issues: Vec<String>,
@@ -89,16 +89,16 @@ pub struct ThreeBridgesRun {
     pub f13: Estimate,
     pub f23: Estimate,
     pub pressure: Estimate,
-    pub energy: Estimate,
+    pub(crate) energy: Estimate,
     pub volume: Estimate,
-    pub bridge_volumes: [Estimate; 3],
+    pub(crate) bridge_volumes: [Estimate; 3],
     /// Cumulative wall time after each level (s).
-    pub level_wall_s: Vec<f64>,
-    pub termination: Termination,
+    pub(crate) level_wall_s: Vec<f64>,
+    pub(crate) termination: Termination,
     /// Probe of the final level (own ensemble, then fixed pressure for a volume state).
     pub stability: Vec<Stability>,
     /// The level the stability probe ran on ([`stability_level`]).
-    pub stability_level: u32,
+    pub(crate) stability_level: u32,
     /// Start volumes of bridges 12, 13, 23 (toroids at one pressure).
     pub start_volumes: [f64; 3],
 }
@@ -127,7 +127,7 @@ fn cap_bead(c: usize) -> Option<usize> {
 /// facets of each connected component (oriented as body 1 uses them) plus the
 /// content of its caps' contact lines ([`cap_content`]); a component is
 /// assigned to the bridge whose cap constraints its vertices carry.
-pub fn modelled_bridge_volumes(mesh: &Mesh, scene: &Scene, model: Model) -> Result<[f64; 3]> {
+pub(crate) fn modelled_bridge_volumes(mesh: &Mesh, scene: &Scene, model: Model) -> Result<[f64; 3]> {
     let body = mesh.bodies.first().ok_or_else(|| TrimerError::NotConverged { reason: "dump has no body".into() })?;
     let mut rev = vec![false; mesh.facets.len()];
     for &(f, r) in &body.facets {
@@ -381,11 +381,11 @@ pub fn reference_scene() -> Result<(String, Scene)> {
 /// structure of the Hessian (what `stable` reports) is settled on coarse
 /// meshes (README.md, stability section: same index from 48 to 1536 facets), while
 /// ritz's cost grows steeply with the mesh.
-pub const STABILITY_MAX_FACETS: usize = 6000;
+pub(crate) const STABILITY_MAX_FACETS: usize = 6000;
 
 /// The finest converged level with at most [`STABILITY_MAX_FACETS`] facets
 /// (else the coarsest level).
-pub fn stability_level(levels: &[Level]) -> &Level {
+pub(crate) fn stability_level(levels: &[Level]) -> &Level {
     levels.iter().rev().find(|l| l.facets <= STABILITY_MAX_FACETS && l.converged()).unwrap_or(&levels[0])
 }
 
@@ -399,7 +399,7 @@ pub fn run_levels(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunn
     }
     let (job, df, s) = first_job(scene, opts)?;
     let model = df.model;
-    let start_volumes = [df.bridges[0].volume, df.bridges[1].volume, df.bridges[2].volume];
+    let start_volumes = df.toroid_volumes;
     let mut steps = BridgesSteps { scene, opts, runner, model, first: Some((job, s)), levels: Vec::new(), level_wall_s: Vec::new(), t0: Instant::now() };
     let plan = Plan { max_level: opts.max_refinements, tol: opts.tol, scale: ForceScale::EachForce, min_levels: 1 };
     let out = crate::refine::run(&mut steps, &plan)?;
