@@ -140,7 +140,7 @@ fn absurd_level_numbers_are_a_blow_up() {
     // the job's level is a typed blow-up with its numbers
     let job = EvolverJob { name: "three".into(), datafile: String::new(), script: String::new(), outputs: vec!["three_L0.dmp".into()], timeout: std::time::Duration::from_secs(1) };
     let model = ThreeModel::for_scene(&sc, false).unwrap();
-    match run_prepared_job(&sc, model, 0.2, &job, &runner) {
+    match run_prepared_job(&sc, model, &job, &runner) {
         Err(TrimerError::BlowUp { level: 0, energy, volume }) => assert!(energy > 5e12 && volume > 6e9, "E {energy} V {volume}"),
         r => panic!("expected a blow-up, got {:?}", r.map(|r| r.levels.len())),
     }

@@ -75,16 +75,16 @@ use crate::evolver::template::fmt_num;
 /// Lamella thickness below which the trimer counts as burst (the paper's
 /// burst: the two throat menisci collide, h -> 0). Level-1 edges in the
 /// throat are about 0.02 long.
-pub const H_BURST: f64 = 0.02;
+pub(crate) const H_BURST: f64 = 0.02;
 
 /// A failed or unstable point whose predecessor had h below this is a burst.
-pub const H_NEAR: f64 = 0.05;
+pub(crate) const H_NEAR: f64 = 0.05;
 
 /// Meniscus distance below which the trimer counts as de-coalesced (d -> 0).
-pub const D_DECOAL: f64 = 0.01;
+pub(crate) const D_DECOAL: f64 = 0.01;
 
 /// A failed or unstable point whose predecessor had d below this is a de-coalescence.
-pub const D_NEAR: f64 = 0.03;
+pub(crate) const D_NEAR: f64 = 0.03;
 
 /// The level a warm start restarts at and whose dump is the hint. Level 0
 /// (1536 facets in the quarter model) carries the Newton volume steps
@@ -94,7 +94,7 @@ pub const D_NEAR: f64 = 0.03;
 /// s12 = 0.1, V 0.2 -> 0.195), while the cold driver's level-0 volume steps
 /// follow the branch from V = 0.2 down to 0.12; restarting at level 0 also
 /// gives warm points the cold points' levels and estimate.
-pub const WARM_LEVEL: u32 = 0;
+pub(crate) const WARM_LEVEL: u32 = 0;
 
 /// The second warm attempt, after one with the driver's Newton volume
 /// steps failed numerically, splits each of those steps
@@ -103,10 +103,10 @@ pub const WARM_LEVEL: u32 = 0;
 /// 2552, an indefinite Hessian) at 0.115 -> 0.11 warm and at 0.12 -> 0.115
 /// cold, while warm steps of 0.0025 and 0.00125 took the branch to 0.1125
 /// and 0.11125 (measured before the driver's steps were capped at 2 % of V).
-pub const FINE_VOLUME_SPLIT: usize = 4;
+pub(crate) const FINE_VOLUME_SPLIT: usize = 4;
 
 /// The morphologies a trimer sweep follows.
-pub fn supports_morphology(morphology: Morphology) -> Result<()> {
+pub(crate) fn supports_morphology(morphology: Morphology) -> Result<()> {
     match morphology {
         Morphology::Trimer => Ok(()),
         m => Err(TrimerError::ImpossibleMorphology {
@@ -120,20 +120,20 @@ pub fn supports_morphology(morphology: Morphology) -> Result<()> {
 #[derive(Clone, Debug, PartialEq)]
 pub struct TrimerHint {
     /// The dump's text, of refinement level `level`.
-    pub dump: Arc<str>,
-    pub level: u32,
+    pub(crate) dump: Arc<str>,
+    pub(crate) level: u32,
     /// Gaps (s12, s13, s23), total volume and contact angle it was converged at.
-    pub gaps: [f64; 3],
-    pub volume: f64,
-    pub theta0_deg: f64,
-    pub model: ModelKind,
+    pub(crate) gaps: [f64; 3],
+    pub(crate) volume: f64,
+    pub(crate) theta0_deg: f64,
+    pub(crate) model: ModelKind,
     /// Meniscus distance and lamella thickness at the finest level.
-    pub d: Option<f64>,
-    pub h: Option<f64>,
+    pub(crate) d: Option<f64>,
+    pub(crate) h: Option<f64>,
     /// The point's claimed relative error and stability verdict (for the record).
-    pub error: f64,
-    pub stable: Option<bool>,
-    pub lowest_eigenvalue: Option<f64>,
+    pub(crate) error: f64,
+    pub(crate) stable: Option<bool>,
+    pub(crate) lowest_eigenvalue: Option<f64>,
 }
 
 /// One solver call of a trimer sweep, for the summary and the tests.
@@ -155,7 +155,7 @@ pub struct TrimerRecord {
     pub stable: Option<bool>,
     pub lowest_eigenvalue: Option<f64>,
     /// What the finest level's surface is.
-    pub morphology: Option<Morphology>,
+    pub(crate) morphology: Option<Morphology>,
     /// The warm start was redone with each volume step split in [`FINE_VOLUME_SPLIT`] after the one
     /// with the driver's steps failed numerically (`coarse_failure`: why, when the fine one worked).
     pub fine_volume_steps: bool,
@@ -169,10 +169,10 @@ pub struct TrimerRecord {
 
 /// The evolver trimer as a sweep solver.
 pub struct TrimerSweep<R: EvolverRunner> {
-    pub opts: EvolverOptions,
+    pub(crate) opts: EvolverOptions,
     pub runner: R,
     /// Restart each point from the previous one's surface (false: every point cold).
-    pub warm: bool,
+    pub(crate) warm: bool,
     /// One record per solver call, in order.
     pub log: Vec<TrimerRecord>,
 }
@@ -199,7 +199,7 @@ fn volume_of(scene: &Scene) -> Result<f64> {
 /// ([`volume_step_procedures`]). Then level 0 converges as in the cold path
 /// (`converge_level`, `set.level0_cycles` cycles), is checked, printed
 /// (`TRIMER level`) and dumped as `three_L0.dmp`.
-pub fn warm_script(scene: &Scene, model: &ThreeModel, hint: &TrimerHint, set: &ThreeSettings, split: usize) -> Result<String> {
+pub(crate) fn warm_script(scene: &Scene, model: &ThreeModel, hint: &TrimerHint, set: &ThreeSettings, split: usize) -> Result<String> {
     if split == 0 {
         return Err(TrimerError::invalid("volume step split", split, "at least 1"));
     }
@@ -238,7 +238,7 @@ pub fn warm_script(scene: &Scene, model: &ThreeModel, hint: &TrimerHint, set: &T
 /// Newton volume steps from total volume `from` to `to`: the driver's
 /// ([`volume_step_lines`], stages 301, 302, ...) for `split` = 1, each of
 /// its steps ([`volume_step_targets`]) split into `split` equal ones otherwise.
-pub fn vstep_lines(from: f64, to: f64, copies: f64, split: usize) -> String {
+pub(crate) fn vstep_lines(from: f64, to: f64, copies: f64, split: usize) -> String {
     if split <= 1 {
         return volume_step_lines(from, to, copies);
     }
@@ -375,7 +375,7 @@ impl<R: EvolverRunner> TrimerSweep<R> {
     /// The finest level of each point: max_refinements clamped to 1..=3.
     /// Every point runs levels 0..=finest, a cold one from the continuation,
     /// a warm one from the previous point's level-0 dump ([`WARM_LEVEL`]).
-    pub fn levels(&self) -> u32 {
+    pub(crate) fn levels(&self) -> u32 {
         self.opts.max_refinements.clamp(1, 3)
     }
 
@@ -409,7 +409,7 @@ impl<R: EvolverRunner> TrimerSweep<R> {
         let script = warm_script(scene, &model, hint, &base, split)?;
         let name = if split <= 1 { "three_warm" } else { "three_warm_fine" };
         let job = EvolverJob { name: name.into(), datafile: hint.dump.to_string(), script, outputs: vec![ScriptSpec::dump_name(WARM_LEVEL)], timeout: self.opts.timeout };
-        let mut run = run_prepared_job(scene, model, hint.volume, &job, &self.runner)?;
+        let mut run = run_prepared_job(scene, model, &job, &self.runner)?;
         // Level 0 runs `level0_cycles` cycles and is not expected to meet the
         // convergence bar (as in the cold path); its geometry must be sound.
         if let Some(l) = run.levels.last() {

@@ -33,15 +33,15 @@ const ENERGY_TEMPLATE: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "
 const COMMON_TEMPLATE: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/templates/trimer/three_common.cmd"));
 
 /// Evolver constraint number of the mirror plane z = 0.
-pub const CON_PLANE_Z: usize = 1;
+pub(crate) const CON_PLANE_Z: usize = 1;
 /// Evolver constraint number of the mirror plane x = 0 (quarter model).
-pub const CON_PLANE_X: usize = 2;
+pub(crate) const CON_PLANE_X: usize = 2;
 /// Evolver constraint number of the sphere of bead `i` (0-based): 3 + i.
-pub fn con_sphere(bead: usize) -> usize {
+pub(crate) fn con_sphere(bead: usize) -> usize {
     3 + bead
 }
 /// Evolver constraint number of the one-sided "stay outside bead `i`" guard: 6 + i.
-pub fn con_guard(bead: usize) -> usize {
+pub(crate) fn con_guard(bead: usize) -> usize {
     6 + bead
 }
 
@@ -70,16 +70,16 @@ impl ModelKind {
 
 /// A mirror plane n . r = 0 through the origin, with its evolver constraint.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct MirrorPlane {
-    pub normal: Vector3<f64>,
-    pub constraint: usize,
+pub(crate) struct MirrorPlane {
+    pub(crate) normal: Vector3<f64>,
+    pub(crate) constraint: usize,
 }
 
 /// A wetted cap: bead, pole direction and evolver constraint.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Cap {
     pub bead: usize,
-    pub pole: Vector3<f64>,
+    pub(crate) pole: Vector3<f64>,
     pub constraint: usize,
 }
 
@@ -88,13 +88,13 @@ pub struct Cap {
 pub struct ThreeModel {
     pub kind: ModelKind,
     pub beads: Vec<Bead>,
-    pub mirrors: Vec<MirrorPlane>,
+    pub(crate) mirrors: Vec<MirrorPlane>,
     /// Caps whose contact lines are (partly) in the modelled part.
     pub caps: Vec<Cap>,
     /// Throat centre (incentre of the three bead centres).
-    pub throat: Point3<f64>,
+    pub(crate) throat: Point3<f64>,
     /// The morphology the start surface is built for (trimer or dimer).
-    pub morphology: Morphology,
+    pub(crate) morphology: Morphology,
 }
 
 impl ThreeModel {
@@ -152,32 +152,32 @@ impl ThreeModel {
         Ok(ThreeModel { kind, beads, mirrors, caps, throat, morphology })
     }
 
-    pub fn cap_of(&self, bead: usize) -> Option<&Cap> {
+    pub(crate) fn cap_of(&self, bead: usize) -> Option<&Cap> {
         self.caps.iter().find(|c| c.bead == bead)
     }
 }
 
 /// A vertex of the start surface with the constraints it is on.
 #[derive(Clone, Debug, PartialEq)]
-pub struct StartVertex {
-    pub pos: Point3<f64>,
+pub(crate) struct StartVertex {
+    pub(crate) pos: Point3<f64>,
     /// Bead whose sphere the vertex lies on (contact line), if any.
-    pub sphere: Option<usize>,
+    pub(crate) sphere: Option<usize>,
     /// Evolver constraint numbers (spheres and mirror planes).
-    pub constraints: Vec<usize>,
+    pub(crate) constraints: Vec<usize>,
 }
 
 /// The start surface: triangles oriented with the normal pointing out of the
 /// liquid, and the derived edge list (oriented as first used by a facet).
 #[derive(Clone, Debug, PartialEq)]
 pub struct StartMesh {
-    pub vertices: Vec<StartVertex>,
+    pub(crate) vertices: Vec<StartVertex>,
     /// Vertex indices, counter-clockwise seen from the vapour.
-    pub facets: Vec<[usize; 3]>,
+    pub(crate) facets: Vec<[usize; 3]>,
     /// (tail, head, constraints).
-    pub edges: Vec<(usize, usize, Vec<usize>)>,
+    pub(crate) edges: Vec<(usize, usize, Vec<usize>)>,
     /// Facet edges as signed 1-based edge numbers (evolver convention).
-    pub facet_edges: Vec<[i64; 3]>,
+    pub(crate) facet_edges: Vec<[i64; 3]>,
 }
 
 /// Parameters of the trimer start surface.
@@ -532,9 +532,9 @@ pub struct StartCheck {
     /// Wetted area of the modelled part, by the same quadrature.
     pub wetted_area_part: f64,
     /// Smallest distance of a free vertex from a bead surface.
-    pub min_clearance: f64,
+    pub(crate) min_clearance: f64,
     /// Largest distance of a contact vertex from its sphere.
-    pub max_sphere_error: f64,
+    pub(crate) max_sphere_error: f64,
 }
 
 /// Checks a start mesh: clearance of free vertices, contact vertices on their
@@ -595,7 +595,7 @@ fn num(x: f64) -> String {
 
 /// Datafile parameter names of bead `i`'s centre (scripts move beads by
 /// changing them).
-pub fn center_params(bead: usize) -> [String; 3] {
+pub(crate) fn center_params(bead: usize) -> [String; 3] {
     ["x", "y", "z"].map(|k| format!("b{}{k}", bead + 1))
 }
 
@@ -703,73 +703,73 @@ pub fn datafile(model: &ThreeModel, mesh: &StartMesh, spec: &DatafileSpec) -> Re
 
 /// One continuation stage: contact angle and total volume (or pressure).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Stage {
-    pub theta0_deg: f64,
+pub(crate) struct Stage {
+    pub(crate) theta0_deg: f64,
     /// Target of the modelled part (volume control) or the pressure.
-    pub control: f64,
+    pub(crate) control: f64,
     /// Refine the mesh once before this stage (`r;` on the line before it).
-    pub refine_first: bool,
+    pub(crate) refine_first: bool,
 }
 
 /// Script settings.
 #[derive(Clone, Debug, PartialEq)]
-pub struct ScriptSpec {
-    pub stages: Vec<Stage>,
+pub(crate) struct ScriptSpec {
+    pub(crate) stages: Vec<Stage>,
     /// Refinement levels after the continuation (level 0 is the continuation
     /// mesh); each level is converged, checked, printed and dumped.
-    pub levels: u32,
+    pub(crate) levels: u32,
     /// g steps per grooming block.
-    pub g_block: u32,
+    pub(crate) g_block: u32,
     /// Grooming blocks (g, u, V) per continuation stage.
-    pub stage_blocks: u32,
+    pub(crate) stage_blocks: u32,
     /// Newton stops when a hessian step changes the part's E by less than this.
-    pub h_tol: f64,
-    pub max_hessian: u32,
+    pub(crate) h_tol: f64,
+    pub(crate) max_hessian: u32,
     /// Converge cycles per level (groom + Newton + confirm).
-    pub max_cycles: u32,
+    pub(crate) max_cycles: u32,
     /// Pressure control instead of volume control (the stages' controls are
     /// then pressures; unused by the trimer driver, which uses `pressure_target`).
-    pub pressure_control: bool,
+    pub(crate) pressure_control: bool,
     /// After the (volume) continuation: secant steps in volume until the
     /// body's pressure is this, then the body is switched to fixed pressure.
-    pub pressure_target: Option<f64>,
+    pub(crate) pressure_target: Option<f64>,
     /// Refinements of the start mesh before the continuation.
-    pub pre_refine: u32,
+    pub(crate) pre_refine: u32,
     /// Whether the datafile has guard constraints (counted in the checks).
-    pub guards: bool,
+    pub(crate) guards: bool,
     /// After the last level: the stability probe of [`crate::evolver::stability`]
     /// (`script_fragment`), after `setsn()` so that the special normal is the
     /// one Newton used; None: no probe.
-    pub stability: Option<crate::evolver::stability::Probe>,
+    pub(crate) stability: Option<crate::evolver::stability::Probe>,
     /// Converge cycles at level 0 (the continuation mesh). Level 0 creeps
     /// tangentially (E falls about 1.5e-4 per cycle, the virtual-work F12
     /// rises about 1e-3) and does not meet the convergence bar in 5 cycles;
     /// its value enters the estimate only as the coarse end of the
     /// extrapolation, where that creep lies far inside the claimed error.
-    pub level0_cycles: u32,
+    pub(crate) level0_cycles: u32,
     /// Grooming blocks between the continuation and level 0's first Newton
     /// phase (0: none, the line is left out).
-    pub pre_newton_blocks: u32,
+    pub(crate) pre_newton_blocks: u32,
     /// Volume continuation at level 0 (volume control): the continuation and
     /// level 0's first convergence run at the first (total) volume, then
     /// Newton volume steps ([`volume_step_procedures`], at most
     /// [`VOLUME_STEP`] each) move it to the second, and level 0 is converged
     /// again there. None: the continuation goes to the target directly.
-    pub volume_steps: Option<(f64, f64)>,
+    pub(crate) volume_steps: Option<(f64, f64)>,
     /// After the volume steps: Newton bead steps from the first gap triple
     /// (s12, s13, s23; the datafile's bead positions) to the second
     /// ([`gap_step_lines`]). None: the beads stay where the datafile has them.
-    pub gap_steps: Option<([f64; 3], [f64; 3])>,
+    pub(crate) gap_steps: Option<([f64; 3], [f64; 3])>,
     /// After the volume and gap steps: Newton volume steps along the branch
     /// (secant in P, each step clamped as [`volume_step_lines`]' steps) until
     /// the body's pressure is this, then the body is switched to fixed
     /// pressure and level 0 converged there ([`pressure_step_lines`]).
-    pub pressure_steps: Option<f64>,
+    pub(crate) pressure_steps: Option<f64>,
 }
 
 impl ScriptSpec {
     /// Name of the dump of level `l`.
-    pub fn dump_name(l: u32) -> String {
+    pub(crate) fn dump_name(l: u32) -> String {
         format!("three_L{l}.dmp")
     }
 }
@@ -844,11 +844,11 @@ fn common(model: &ThreeModel, g_block: u32, h_tol: f64, max_hessian: u32, max_cy
 pub const ASYM_PRE_NEWTON_BLOCKS: u32 = 40;
 
 /// Facet area below which the pre-Newton `w` weeds (ears on the mirror).
-pub const EAR_WEED_AREA: f64 = 1e-5;
+pub(crate) const EAR_WEED_AREA: f64 = 1e-5;
 
 /// The continuation stages of `spec`, one line each (`stage := k; ...`),
 /// `after` appended to each stage's commands (the chimera prints its seam).
-pub fn stage_lines(spec: &ScriptSpec, after: &str) -> String {
+pub(crate) fn stage_lines(spec: &ScriptSpec, after: &str) -> String {
     let mut stages = String::new();
     for (k, st) in spec.stages.iter().enumerate() {
         let set_control = if spec.pressure_control {
@@ -871,7 +871,7 @@ pub fn stage_lines(spec: &ScriptSpec, after: &str) -> String {
 /// The start of every three-bead script (`templates/trimer/three_head.cmd`):
 /// the common procedures and `spec.pre_refine` refinements, up to the
 /// continuation stages.
-pub fn script_head(model: &ThreeModel, spec: &ScriptSpec) -> Result<String> {
+pub(crate) fn script_head(model: &ThreeModel, spec: &ScriptSpec) -> Result<String> {
     let mut vals = Values::new();
     vals.set("common", common(model, spec.g_block, spec.h_tol, spec.max_hessian, spec.max_cycles, spec.guards)?)
         .set("pre", "r;\n".repeat(spec.pre_refine as usize));
@@ -879,7 +879,7 @@ pub fn script_head(model: &ThreeModel, spec: &ScriptSpec) -> Result<String> {
 }
 
 /// The evolver command script (`.cmd`) of the continuation and refinement.
-pub fn script(model: &ThreeModel, spec: &ScriptSpec) -> Result<String> {
+pub(crate) fn script(model: &ThreeModel, spec: &ScriptSpec) -> Result<String> {
     let mut stages = stage_lines(spec, "");
     let mut levels = String::new();
     if spec.pre_newton_blocks > 0 {
@@ -989,7 +989,7 @@ fn stability_lines(p: &crate::evolver::stability::Probe) -> Result<String> {
 /// stability probe if asked. `e_prev_part` is the previous level's evolver
 /// energy of the modelled part (the convergence bar's E_prev); `groom_first`
 /// makes the first cycle groom before Newton (always so in pressure control).
-pub fn continue_script(model: &ThreeModel, spec: &ScriptSpec, level: u32, e_prev_part: f64, groom_first: bool) -> Result<String> {
+pub(crate) fn continue_script(model: &ThreeModel, spec: &ScriptSpec, level: u32, e_prev_part: f64, groom_first: bool) -> Result<String> {
     let mut levels = format!("e_level := {};\n", num(e_prev_part));
     levels.push_str(&refined_levels(level..=level, spec.max_cycles, groom_first || spec.pressure_target.is_some() || spec.pressure_control)?);
     if let Some(p) = &spec.stability {
@@ -1008,7 +1008,7 @@ pub fn continue_script(model: &ThreeModel, spec: &ScriptSpec, level: u32, e_prev
 /// `level0_cycles` cycles of `converge_level`, checked, printed and dumped.
 /// The refined-level procedure is defined but unused: the script text is
 /// what the sweep recordings were made with.
-pub fn restart_script(model: &ThreeModel, spec: &ScriptSpec, steps: &str, level0_cycles: u32) -> Result<String> {
+pub(crate) fn restart_script(model: &ThreeModel, spec: &ScriptSpec, steps: &str, level0_cycles: u32) -> Result<String> {
     let mut levels = format!("e_level := {};\n", num(0.0));
     levels.push_str(&converge_refined_procedure(false)?);
     levels.push_str(&format!("max_cycles := {};\n{steps}", spec.max_cycles));
@@ -1039,7 +1039,7 @@ fn unset_guards_line() -> String {
 /// receding contact line in the throat closes onto the sphere (clearance
 /// 7.5e-4, 5e-4, 2.4e-4, 5.9e-5 at V = 0.195 ... 0.18, then Newton
 /// diverges); legitimate first-row clearances there are about 1e-3.
-pub const SQUEEZE_TOL: f64 = 3e-4;
+pub(crate) const SQUEEZE_TOL: f64 = 3e-4;
 
 /// Largest change of the total volume per Newton volume step at level 0:
 /// from the converged reference trimer a step of -0.01 made the first
@@ -1099,7 +1099,7 @@ fn merge_search(model: &ThreeModel, free_where: &[String], neighbour_extra: &[St
 /// target volume to v, then grooms, Newton, squeeze, grooms, Newton, and
 /// checks: a failed geometry check or a Newton that did not meet `h_tol`
 /// prints `TRIMER fail` and stops the run.
-pub fn volume_step_procedures(model: &ThreeModel, squeeze_tol: f64) -> Result<String> {
+pub(crate) fn volume_step_procedures(model: &ThreeModel, squeeze_tol: f64) -> Result<String> {
     let mut free: Vec<String> = model.caps.iter().map(|c| format!("not on_constraint {}", c.constraint)).collect();
     free.extend(model.mirrors.iter().map(|m| format!("not on_constraint {}", m.constraint)));
     let mut s = format!("squeeze_tol := {};\nnsqueeze := 0; sqb := 0; sqd := 0; sqe := 0; sqbest := 0;\n", num(squeeze_tol));
@@ -1154,7 +1154,7 @@ pub const GAP_STEP: f64 = 0.0025;
 /// `Scene::three_beads`, each step a `stage := k; m1x := ...; bstep();`
 /// line (stage numbers from `first_stage`). The mesh moves with the beads
 /// (`move_beads`), then settles.
-pub fn gap_step_lines(from: [f64; 3], to: [f64; 3], first_stage: usize) -> Result<String> {
+pub(crate) fn gap_step_lines(from: [f64; 3], to: [f64; 3], first_stage: usize) -> Result<String> {
     let dg = (0..3).map(|k| (to[k] - from[k]).abs()).fold(0.0, f64::max);
     let n = if dg < 1e-12 { 0 } else { (dg / GAP_STEP - 1e-9).ceil().max(1.0) as usize };
     let centres = |t: f64| -> Result<Vec<Point3<f64>>> {
@@ -1189,11 +1189,11 @@ pub fn gap_step_lines(from: [f64; 3], to: [f64; 3], first_stage: usize) -> Resul
 /// free rows ahead of the neck's receding contact line on bead 3 come to
 /// 1e-5..2e-4 from the sphere or inside it (down to -3.8e-4), while the
 /// clearances left after merging are 3e-4..5e-4.
-pub const MIRROR_SQUEEZE_TOL: f64 = 3e-4;
+pub(crate) const MIRROR_SQUEEZE_TOL: f64 = 3e-4;
 
 /// Most Newton steps of `newton_sq()` at one call (merges restart the count
 /// of converged steps, not this cap).
-pub const NEWTON_SQ_MAX_STEPS: u32 = 20;
+pub(crate) const NEWTON_SQ_MAX_STEPS: u32 = 20;
 
 /// Newton with merging of squeezed vertices, mirror planes included:
 /// evolver text defining `squeeze_m()`, `squeeze_all()` and `newton_sq()`
@@ -1217,7 +1217,7 @@ pub const NEWTON_SQ_MAX_STEPS: u32 = 20;
 ///
 /// The trimer's `squeeze()` skips the mirror planes; the dimer needs them:
 /// its receding contact line is the neck's on bead 3 in the mirror x = 0.
-pub fn mirror_squeeze_procedures(model: &ThreeModel, squeeze_tol: f64, max_steps: u32) -> String {
+pub(crate) fn mirror_squeeze_procedures(model: &ThreeModel, squeeze_tol: f64, max_steps: u32) -> String {
     let free: Vec<String> = model.caps.iter().map(|c| format!("not on_constraint {}", c.constraint)).collect();
     let mirrors: Vec<String> = model.mirrors.iter().map(|m| format!("(sqv.on_constraint {c} or not vv.on_constraint {c})", c = m.constraint)).collect();
     let mut s = format!(
@@ -1258,7 +1258,7 @@ procedure newton_sq() {{
 /// part's targets are `/ copies`): each at most [`VOLUME_STEP`] and at most
 /// [`VOLUME_STEP_REL`] of the current volume, the last one landing on `to`,
 /// as `stage := 300 + k; vstep(...)` lines (stage numbers 301, 302, ...).
-pub fn volume_step_lines(from: f64, to: f64, copies: f64) -> String {
+pub(crate) fn volume_step_lines(from: f64, to: f64, copies: f64) -> String {
     let mut s = String::new();
     for (k, v) in volume_step_targets(from, to).iter().enumerate() {
         s.push_str(&format!("stage := {}; vstep({});\n", 301 + k, num(v / copies)));
@@ -1277,7 +1277,7 @@ pub fn volume_step_lines(from: f64, to: f64, copies: f64) -> String {
 /// changes by merges and grooming), and a secant on that scatter wandered
 /// (measured at s12 = 0.1, P = -6.909). (The direct continuation's secant
 /// relaxes by gradient steps between jumps of up to 30% in V.)
-pub fn pressure_step_lines(p: f64) -> String {
+pub(crate) fn pressure_step_lines(p: f64) -> String {
     format!(
         "ptarget := {}; vprev := body[1].volume; pprev := body[1].pressure; vcur := vprev; pcur := pprev; dvdp := 0;\n\
 vnew := vcur*(ptarget > pcur ? 1.02 : 0.98);\n\
@@ -1317,16 +1317,16 @@ pub fn volume_step_targets(from: f64, to: f64) -> Vec<f64> {
 
 /// One rigid displacement of the beads for the energy route.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct BeadMove {
-    pub m1x: f64,
-    pub m2x: f64,
-    pub m3x: f64,
-    pub m3y: f64,
+pub(crate) struct BeadMove {
+    pub(crate) m1x: f64,
+    pub(crate) m2x: f64,
+    pub(crate) m3x: f64,
+    pub(crate) m3y: f64,
 }
 
 /// The energy-route script: from the loaded dump, apply each move in turn
 /// (moves are cumulative), re-converge with Newton, print `TRIMER e<k> E hde`.
-pub fn energy_script(model: &ThreeModel, moves: &[BeadMove], h_tol: f64, max_hessian: u32) -> Result<String> {
+pub(crate) fn energy_script(model: &ThreeModel, moves: &[BeadMove], h_tol: f64, max_hessian: u32) -> Result<String> {
     // The guards go first: they are continuation aids (nothing rests on them
     // at the converged state), and one-sided constraints under Newton after a
     // move made evolver fail at level 2 (see driver::three::energy_route_dump).
@@ -1353,7 +1353,7 @@ pub fn energy_script(model: &ThreeModel, moves: &[BeadMove], h_tol: f64, max_hes
 /// A continuation from a large contact angle and the start volume down to the
 /// target angle and volume: n + 1 stages, theta0 and the volume moved together,
 /// both quadratic in the stage index (small steps near the small target angle).
-pub fn continuation(theta_start: f64, v_start: f64, theta: f64, v: f64, n: usize) -> Vec<Stage> {
+pub(crate) fn continuation(theta_start: f64, v_start: f64, theta: f64, v: f64, n: usize) -> Vec<Stage> {
     (0..=n)
         .map(|k| {
             let t = k as f64 / n as f64;

@@ -37,13 +37,13 @@ use crate::solution::{EngineKind, Solution, Termination};
 use crate::evolver::stability::{NormalField, Probe, Stability};
 
 /// Contact angle (degrees) the trimer continuation starts from.
-pub const THETA_START_DEG: f64 = 50.0;
+pub(crate) const THETA_START_DEG: f64 = 50.0;
 
 /// Contact angle (degrees) the dimer continuation starts from. From 50 deg the
 /// dimer's throat meniscus runs into the throat on the way down (measured at
 /// V = 0.13, s12 = 0: the seam crossing moves from y = 0.25 past the 12
 /// contact at 5 deg); from 20 deg it stays next to bead 3 (y = 0.70).
-pub const DIMER_THETA_START_DEG: f64 = 20.0;
+pub(crate) const DIMER_THETA_START_DEG: f64 = 20.0;
 
 /// The scene the trimer's cold start is built for when another one is asked
 /// for (`ThreeSettings::anchor`): the paper's reference gaps and volume,
@@ -58,13 +58,13 @@ pub const DIMER_THETA_START_DEG: f64 = 20.0;
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Anchor {
     /// Gaps s12, s13, s23.
-    pub gaps: [f64; 3],
+    pub(crate) gaps: [f64; 3],
     /// Total volume.
-    pub volume: f64,
+    pub(crate) volume: f64,
 }
 
 /// The default [`Anchor`]: s12 = 0.1, bead 3 touching, V = 0.2.
-pub const TRIMER_ANCHOR: Anchor = Anchor { gaps: [0.1, 0.0, 0.0], volume: 0.2 };
+pub(crate) const TRIMER_ANCHOR: Anchor = Anchor { gaps: [0.1, 0.0, 0.0], volume: 0.2 };
 
 /// The total volume of [`TRIMER_ANCHOR`].
 pub const TRIMER_VOLUME_ANCHOR: f64 = TRIMER_ANCHOR.volume;
@@ -167,12 +167,12 @@ impl ThreeSettings {
 /// One continuation stage as evolver reported it.
 #[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct StageRecord {
-    pub theta0_deg: f64,
-    pub energy: f64,
-    pub volume: f64,
-    pub pressure: f64,
-    pub min_clearance: f64,
-    pub min_pole: f64,
+    pub(crate) theta0_deg: f64,
+    pub(crate) energy: f64,
+    pub(crate) volume: f64,
+    pub(crate) pressure: f64,
+    pub(crate) min_clearance: f64,
+    pub(crate) min_pole: f64,
 }
 
 /// Why a level's surface is not trustworthy (numbers from its `TRIMER
@@ -212,7 +212,7 @@ impl Serialize for LevelIssue {
 }
 
 /// A level's issues as one line (`; ` between them), for messages.
-pub fn issues_text(issues: &[LevelIssue]) -> String {
+pub(crate) fn issues_text(issues: &[LevelIssue]) -> String {
     issues.iter().map(ToString::to_string).collect::<Vec<_>>().join("; ")
 }
 
@@ -227,21 +227,14 @@ pub struct Level {
     pub energy: f64,
     /// Evolver's total energy of the whole surface as printed (in pressure
     /// control it includes -P V): the next level's convergence bar uses it.
-    pub evolver_energy: f64,
+    pub(crate) evolver_energy: f64,
     /// Whole-surface volume.
     pub volume: f64,
     pub pressure: f64,
-    /// Smallest clearance of a free vertex from a bead surface.
-    pub min_clearance: f64,
-    /// Smallest 1 + p.u over contact vertices (0 at a pole's antipode).
-    pub min_pole: f64,
-    pub hessian_steps: u32,
     /// |dE| of the last hessian step (whole surface).
     pub hessian_de: f64,
     /// |dE| of the confirming g pass after Newton (whole surface).
     pub g_after: f64,
-    /// Free vertices resting on a guard constraint.
-    pub guard_hits: usize,
     /// Evolver's CPU clock (seconds, continuation included, summed over the
     /// jobs of a run) when the level was done.
     pub clock: f64,
@@ -255,10 +248,10 @@ pub struct Level {
     /// The lowest eigenvalue of the probe on this level's Newton-first
     /// state, when that state was found unstable and the level was redone
     /// grooming first ([`regroom_unstable`]; `newton_first_error` then says so).
-    pub newton_first_unstable: Option<f64>,
+    pub(crate) newton_first_unstable: Option<f64>,
     /// Why the groomed redo of an unstable Newton-first level failed (the
     /// level and its probe are then the Newton-first ones).
-    pub regroom_error: Option<String>,
+    pub(crate) regroom_error: Option<String>,
     pub dump: String,
 }
 
@@ -268,14 +261,13 @@ pub struct ThreeRun {
     pub model: ThreeModel,
     pub stages: Vec<StageRecord>,
     pub levels: Vec<Level>,
-    pub start_volume: f64,
     /// The probe of the last level (fixed V in volume control, fixed P in
     /// pressure control; the state's own ensemble), when one ran and parsed.
-    pub stability: Vec<Stability>,
+    pub(crate) stability: Vec<Stability>,
     /// Why the probe gave nothing, when it was asked for and failed.
-    pub stability_error: Option<String>,
-    pub wall: Duration,
-    pub log: String,
+    pub(crate) stability_error: Option<String>,
+    pub(crate) wall: Duration,
+    pub(crate) log: String,
 }
 
 /// Energy-route forces at one level.
@@ -287,7 +279,7 @@ pub struct EnergyRoute {
     pub de_dy3: f64,
     /// |E after returning to the start| - E0 (reversibility of the moves).
     pub back_error: f64,
-    pub ds: f64,
+    pub(crate) ds: f64,
 }
 
 pub(crate) fn job_timeout(opts: &EvolverOptions) -> Duration {
@@ -378,7 +370,7 @@ fn lamella(mesh: &Mesh, model: &ThreeModel) -> Option<f64> {
 /// interface crosses the seam line beyond the line of centres of beads 1 and
 /// 2 (liquid spans the gap and fills the throat), a dimer when it crosses
 /// between that line and bead 3.
-pub fn classify(model: &ThreeModel, crossing: Option<Point3<f64>>) -> Morphology {
+pub(crate) fn classify(model: &ThreeModel, crossing: Option<Point3<f64>>) -> Morphology {
     let c = |i: usize| model.beads[i].center;
     let m12 = Point3::from((c(0).coords + c(1).coords) / 2.0);
     let along = (c(2) - m12).normalize();
@@ -428,14 +420,14 @@ pub fn analyse_level(model: &ThreeModel, theta0_rad: f64, pressure: f64, dump: &
     Ok(LevelAnalysis { forces, pairs, vw_forces, vw_pairs, d, h, morphology, facets: mesh.facets.len() })
 }
 
-/// The generated first job of a scene: model, independent start check, the
-/// `.fe` datafile and the `.cmd` script (deterministic: same input, same bytes).
+/// The generated first job of a scene (its start surface passed the
+/// independent start check): model, the `.fe` datafile and the `.cmd` script
+/// (deterministic: same input, same bytes).
 pub struct ThreeJob {
     pub model: ThreeModel,
-    pub start: crate::evolver::trimer::datafile::StartCheck,
     pub datafile: String,
     pub script: String,
-    pub outputs: Vec<String>,
+    pub(crate) outputs: Vec<String>,
 }
 
 /// Builds the datafile and script of a trimer scene.
@@ -523,14 +515,14 @@ pub fn build_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings) -> R
     }
     let cmd = script(&built, &sspec)?;
     let outputs: Vec<String> = (0..=set.levels).map(ScriptSpec::dump_name).collect();
-    Ok(ThreeJob { model, start: ck, datafile: fe, script: cmd, outputs })
+    Ok(ThreeJob { model, datafile: fe, script: cmd, outputs })
 }
 
 /// The probe the driver runs on its last level: the scene's own ensemble
 /// (fixed V in volume control, fixed P in pressure control), the special
 /// normal Newton converged with, the L2 metric; mirror models see only the
 /// symmetric modes.
-pub fn stability_probe(scene: &Scene, model: &ThreeModel) -> Probe {
+pub(crate) fn stability_probe(scene: &Scene, model: &ThreeModel) -> Probe {
     Probe::new(scene.control, NormalField::Special, model.kind != ModelKind::Full)
 }
 
@@ -638,10 +630,9 @@ fn progress_record(line: &str) -> Option<&str> {
 /// The continuation and levels `0..=set.levels` in a single job (`name`).
 fn run_first_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, runner: &dyn EvolverRunner, name: &str) -> Result<ThreeRun> {
     let t0 = Instant::now();
-    let ThreeJob { model, start: ck, datafile: fe, script: cmd, outputs } = build_job(scene, opts, set)?;
-    let start_volume = ck.volume_part * model.kind.copies();
+    let ThreeJob { model, datafile: fe, script: cmd, outputs } = build_job(scene, opts, set)?;
     let job = EvolverJob { name: name.into(), datafile: fe, script: cmd, outputs, timeout: job_timeout(opts) };
-    let mut out = run_prepared_job(scene, model, start_volume, &job, runner)?;
+    let mut out = run_prepared_job(scene, model, &job, runner)?;
     if set.eigen {
         let log = out.log.clone();
         read_stability(scene, &mut out, &log);
@@ -674,7 +665,7 @@ fn read_stability(scene: &Scene, run: &mut ThreeRun, log: &str) {
 /// hessian setup) or blows up, the level is redone from the same dump with
 /// grooming first (job `three_L{level}_groomed`; the level then says so in
 /// `groomed_first`).
-pub fn continue_level(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, run: &mut ThreeRun, runner: &dyn EvolverRunner) -> Result<()> {
+pub(crate) fn continue_level(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, run: &mut ThreeRun, runner: &dyn EvolverRunner) -> Result<()> {
     let t0 = Instant::now();
     let pressure = matches!(scene.control, Control::Pressure(_));
     let first = continue_job(scene, opts, set, run, runner, pressure);
@@ -718,7 +709,7 @@ pub fn continue_level(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings,
 /// its verdict stay and the level records the failure in `regroom_error`.
 /// Returns the Newton-first lowest eigenvalue when the level was redone.
 /// [`continue_level`] calls it after a level with the probe.
-pub fn regroom_unstable(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, run: &mut ThreeRun, runner: &dyn EvolverRunner) -> Result<Option<f64>> {
+pub(crate) fn regroom_unstable(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, run: &mut ThreeRun, runner: &dyn EvolverRunner) -> Result<Option<f64>> {
     let (Some(st), Some(last)) = (run.stability.first(), run.levels.last()) else { return Ok(None) };
     if st.stable || last.groomed_first || last.level == 0 || run.levels.len() < 2 || matches!(scene.control, Control::Pressure(_)) {
         return Ok(None);
@@ -819,12 +810,8 @@ fn parse_levels(scene: &Scene, model: &ThreeModel, res: &Results, run: &crate::e
             evolver_energy: v.evolver_energy,
             volume: v.volume,
             pressure: v.pressure,
-            min_clearance: v.min_clearance,
-            min_pole: v.min_pole,
-            hessian_steps: v.hessian_steps,
             hessian_de: v.hessian_de,
             g_after: v.g_after,
-            guard_hits: v.guard_hits,
             clock: clock_offset + v.clock_s,
             issues,
             groomed_first: false,
@@ -899,11 +886,11 @@ pub fn energy_route_dump(scene: &Scene, model: &ThreeModel, level: u32, dump: &s
 /// Measured convergence ratio per refinement level of the virtual-work
 /// forces on the reference trimer (4.4 and 3.7 for F12, 4.0 for F13 over
 /// levels 0-2): second order, the nominal ratio of [`VIRTUAL_WORK`].
-pub const VIRTUAL_WORK_RATIO: f64 = 4.0;
+pub(crate) const VIRTUAL_WORK_RATIO: f64 = 4.0;
 
 /// The slowest measured ratio of the contact-line forces (2.2-2.6 per level
 /// over levels 0-3): the nominal ratio of [`CONTACT_LINE`].
-pub const CONTACT_LINE_RATIO: f64 = 2.2;
+pub(crate) const CONTACT_LINE_RATIO: f64 = 2.2;
 
 /// Bounds of the per-level convergence ratio d_k / d_{k+1} of the
 /// virtual-work F12 and F13 on the driver's path (continuation, level 0 with
@@ -935,15 +922,15 @@ pub const CONTACT_LINE: Convergence = Convergence { nominal: CONTACT_LINE_RATIO,
 pub struct ForceEstimates {
     pub f12: Estimate,
     pub f13: Estimate,
-    pub f23: Estimate,
-    pub f12_contact: Estimate,
-    pub f13_contact: Estimate,
-    pub f23_contact: Estimate,
+    pub(crate) f23: Estimate,
+    pub(crate) f12_contact: Estimate,
+    pub(crate) f13_contact: Estimate,
+    pub(crate) f23_contact: Estimate,
     /// Largest claimed error of the virtual-work F12, F13, F23 relative to
     /// the largest of them (what `error_estimate` reports).
     pub rel_error: f64,
     /// The same for the contact-line estimates.
-    pub rel_error_contact: f64,
+    pub(crate) rel_error_contact: f64,
 }
 
 /// Estimates of both routes over `levels` by the rule of [`crate::refine`]:
@@ -971,7 +958,7 @@ pub fn force_estimates(levels: &[Level]) -> ForceEstimates {
 /// Why a finished trimer run stopped, for runs whose levels were not chosen
 /// by the executor (sweeps, a level redone after the probe): the finest
 /// level's issues, else whether `est` met `tol`.
-pub fn termination(run: &ThreeRun, est: &ForceEstimates, tol: f64) -> Termination {
+pub(crate) fn termination(run: &ThreeRun, est: &ForceEstimates, tol: f64) -> Termination {
     match run.levels.last() {
         Some(l) if !l.issues.is_empty() => Termination::NotConverged { level: l.level, issues: l.issues.iter().map(ToString::to_string).collect() },
         _ if est.rel_error <= tol => Termination::ToleranceReached,
@@ -1048,7 +1035,7 @@ impl LevelSolver for TrimerSteps<'_> {
 /// force route, descriptors, both force routes with their errors and
 /// convergence ratios, the per-level table, the continuation, the stability
 /// verdict). `solve` and the trimer sweep both report this.
-pub fn run_result(scene: &Scene, run: &ThreeRun, est: &ForceEstimates, converged: bool, termination: Termination, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Solution {
+pub(crate) fn run_result(scene: &Scene, run: &ThreeRun, est: &ForceEstimates, converged: bool, termination: Termination, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Solution {
     let last = run.levels.last().expect("a run has at least one level");
     let levels = run
         .levels
@@ -1149,7 +1136,7 @@ pub fn run_result(scene: &Scene, run: &ThreeRun, est: &ForceEstimates, converged
 }
 
 /// The JSON name of a three-bead model.
-pub fn mesh_model(kind: ModelKind) -> MeshModel {
+pub(crate) fn mesh_model(kind: ModelKind) -> MeshModel {
     match kind {
         ModelKind::Quarter => MeshModel::Quarter,
         ModelKind::Half => MeshModel::Half,
@@ -1220,7 +1207,7 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
 /// `NotConverged`, the `TRIMER level` lines with their
 /// dumps (`job.outputs`, in level order) analysed for `scene` and `model`.
 /// Further levels follow with [`continue_level`]. No stability probe is read.
-pub fn run_prepared_job(scene: &Scene, model: ThreeModel, start_volume: f64, job: &EvolverJob, runner: &dyn EvolverRunner) -> Result<ThreeRun> {
+pub fn run_prepared_job(scene: &Scene, model: ThreeModel, job: &EvolverJob, runner: &dyn EvolverRunner) -> Result<ThreeRun> {
     let t0 = Instant::now();
     let run = runner.run(job)?;
     let res = parse_results(&run.log)?;
@@ -1254,7 +1241,7 @@ pub fn run_prepared_job(scene: &Scene, model: ThreeModel, start_volume: f64, job
     if levels.is_empty() {
         return Err(TrimerError::Parse { what: format!("job {}: no `TRIMER level` lines", job.name), log_tail: crate::error::log_tail(&run.log, 30) });
     }
-    Ok(ThreeRun { model, stages, levels, start_volume, stability: Vec::new(), stability_error: None, wall: t0.elapsed(), log: run.log })
+    Ok(ThreeRun { model, stages, levels, stability: Vec::new(), stability_error: None, wall: t0.elapsed(), log: run.log })
 }
 
 #[cfg(test)]
@@ -1296,7 +1283,7 @@ mod tests {
         let run = |log: &'static str| {
             let runner = crate::evolver::runner::FnRunner::new(move |_: &EvolverJob| Ok(crate::evolver::runner::EvolverRun { log: log.into(), ..Default::default() }));
             let job = EvolverJob { name: "three_warm".into(), datafile: String::new(), script: String::new(), outputs: Vec::new(), timeout: Duration::from_secs(1) };
-            run_prepared_job(&scene, ThreeModel::new(&scene, ModelKind::Quarter).unwrap(), 0.1, &job, &runner).unwrap_err()
+            run_prepared_job(&scene, ThreeModel::new(&scene, ModelKind::Quarter).unwrap(), &job, &runner).unwrap_err()
         };
         // the step at stage 302 crossed z = 0; the one at 301 held
         let e = run("TRIMER stage 301 5 -1.2 0.096 -8.3 0.01 0.5 384 1.0\nTRIMER stage 302 5 -1.1 0.094 -8.4 0.01 0.5 384 1.5\nTRIMER burst 302 0.094 -0.001 1\n");
