@@ -52,33 +52,32 @@ pub enum DimerOutcome {
 const DIMER_DUMP: &str = "dimer_flow.dmp";
 /// Relaxation blocks of the dimer flow at level 0 (measured: at V = 0.13 the
 /// neck leaves the guards after about 50).
-pub const DIMER_SOLVE_BLOCKS: u32 = 50;
+pub(crate) const DIMER_SOLVE_BLOCKS: u32 = 50;
 /// Finest Newton level of `solve` (levels 0, 1, 2: 1536, 6144, 24576 facets
 /// in the quarter before merging), capped by `--max-refinements`.
-pub const DIMER_MAX_LEVEL: u32 = 2;
+pub(crate) const DIMER_MAX_LEVEL: u32 = 2;
 /// Grooming after each refinement before Newton: `relax(6)` (6 x (g 20, u,
 /// V) + g 20). Measured at V = 0.13: straight after `r` (volume off by
 /// 2.7e-4, free vertices 2.4e-4 from bead 3) the first Newton step diverges
 /// (E to 1e25); after 6 blocks Newton converges in 4-5 steps.
-pub const DIMER_REFINE_RELAX: u32 = 6;
+pub(crate) const DIMER_REFINE_RELAX: u32 = 6;
 /// Confirming cycles (groom, Newton, g block, Newton) per level: one at
 /// level 0, which creeps tangentially (E falls by 2.5e-6 per cycle, the
 /// neck's contact line by 3-7e-4 in z, and never meets the bar, like the
 /// trimer's level 0), up to three at refined levels.
-pub const DIMER_L0_CYCLES: u32 = 1;
-pub const DIMER_MAX_CYCLES: u32 = 3;
+pub(crate) const DIMER_L0_CYCLES: u32 = 1;
+pub(crate) const DIMER_MAX_CYCLES: u32 = 3;
 
 /// Largest seam movement over the second half of a flow that counts as stationary.
-pub const DIMER_STATIONARY_TOL: f64 = 2e-3;
+pub(crate) const DIMER_STATIONARY_TOL: f64 = 2e-3;
 /// Seam distance from bead 3 below which the dimer's neck counts as closed.
-pub const DIMER_NECK_CLOSED: f64 = 2e-3;
+pub(crate) const DIMER_NECK_CLOSED: f64 = 2e-3;
 
 /// One level of a dimer flow: blocks of (10 x (g, u, V) + g) at fixed V and
 /// theta0 with the one-sided guards on, then a stability probe (surface
 /// normal, L2 metric) of the state with the guards released.
 #[derive(Clone, Debug)]
 pub struct DimerLevel {
-    pub level: u32,
     /// Seam crossing (interface on x = 0, z = 0) y after every block.
     pub seam_y: Vec<f64>,
     /// Distance of the last seam crossing from bead 3's surface (the paper's d).
@@ -92,14 +91,14 @@ pub struct DimerLevel {
     /// The probe of the level's final state (quarter-symmetric modes only), or why it failed.
     pub stability: std::result::Result<crate::evolver::stability::Stability, String>,
     /// Forces and descriptors of the final state (from its dump).
-    pub analysis: LevelAnalysis,
-    pub facets: usize,
+    pub(crate) analysis: LevelAnalysis,
+    pub(crate) facets: usize,
 }
 
 impl DimerLevel {
     /// Stationary with an open neck and a Hessian of index 0 (for the modes the
     /// quarter model keeps). Not a converged state: guards may still be touched.
-    pub fn stable(&self) -> bool {
+    pub(crate) fn stable(&self) -> bool {
         self.outcome == DimerOutcome::Stationary && self.stability.as_ref().is_ok_and(|s| s.stable)
     }
 }
@@ -109,46 +108,46 @@ impl DimerLevel {
 /// `newton_sq()` (Newton with squeezed vertices merged into the contact
 /// line, mirrors included) and confirming cycles, guards released.
 #[derive(Clone, Debug)]
-pub struct NewtonLevel {
-    pub level: u32,
+pub(crate) struct NewtonLevel {
+    pub(crate) level: u32,
     /// Whole-surface energy and volume, and the pressure.
-    pub energy: f64,
-    pub volume: f64,
-    pub pressure: f64,
+    pub(crate) energy: f64,
+    pub(crate) volume: f64,
+    pub(crate) pressure: f64,
     /// Smallest clearance of a free vertex from a bead (negative: inside).
-    pub min_clearance: f64,
+    pub(crate) min_clearance: f64,
     /// Newton steps of the level's first `newton_sq()`, and of its last.
-    pub first_steps: u32,
-    pub last_steps: u32,
+    pub(crate) first_steps: u32,
+    pub(crate) last_steps: u32,
     /// |dE| of the last Newton step (whole surface; at most `h_tol` x 4 when met).
-    pub last_de: f64,
+    pub(crate) last_de: f64,
     /// |dE| over the last confirming g block and Newton (whole surface).
-    pub confirm_de: f64,
-    pub cycles: u32,
+    pub(crate) confirm_de: f64,
+    pub(crate) cycles: u32,
     /// The last Newton met `h_tol` (a discrete equilibrium of the mesh).
-    pub newton_met_tol: bool,
+    pub(crate) newton_met_tol: bool,
     /// The confirming pass changed E by less than max(1e-9 |E|, 1e-2 |E -
     /// E_previous level|) (the trimer's bar; level 0 compares with the flow).
-    pub confirmed: bool,
+    pub(crate) confirmed: bool,
     /// Free vertices merged into the contact lines at this level.
-    pub merges: u32,
+    pub(crate) merges: u32,
     /// Height z of the neck's contact line on bead 3 in the mirror x = 0.
-    pub neck_z: f64,
+    pub(crate) neck_z: f64,
     /// Evolver's CPU clock at the end of the level.
-    pub clock: f64,
-    pub stability: std::result::Result<crate::evolver::stability::Stability, String>,
-    pub analysis: LevelAnalysis,
+    pub(crate) clock: f64,
+    pub(crate) stability: std::result::Result<crate::evolver::stability::Stability, String>,
+    pub(crate) analysis: LevelAnalysis,
 }
 
 impl NewtonLevel {
     /// Still a dimer: the seam crossing lies between the line of centres 12
     /// and bead 3, at least [`DIMER_NECK_CLOSED`] from bead 3 (open neck).
-    pub fn is_dimer(&self) -> bool {
+    pub(crate) fn is_dimer(&self) -> bool {
         self.analysis.morphology == Morphology::Dimer && self.analysis.d.is_some_and(|d| d > DIMER_NECK_CLOSED)
     }
     /// Newton met its tolerance, the confirming pass met the bar, no free
     /// vertex inside a bead, and still a dimer.
-    pub fn converged(&self) -> bool {
+    pub(crate) fn converged(&self) -> bool {
         self.newton_met_tol && self.confirmed && self.min_clearance >= 0.0 && self.is_dimer()
     }
 }
@@ -159,11 +158,11 @@ pub struct DimerFlow {
     /// The flow at level 0 (the continuation mesh, 1536 facets in the quarter).
     pub levels: Vec<DimerLevel>,
     /// Newton levels 0.. that ran to completion (empty for a flow-only job).
-    pub newton: Vec<NewtonLevel>,
+    pub(crate) newton: Vec<NewtonLevel>,
     /// The level whose Newton did not meet its tolerance within
     /// [`crate::evolver::trimer::datafile::NEWTON_SQ_MAX_STEPS`] steps (the job stopped there).
-    pub newton_failed_at: Option<u32>,
-    pub model: ThreeModel,
+    pub(crate) newton_failed_at: Option<u32>,
+    pub(crate) model: ThreeModel,
 }
 
 impl DimerFlow {
@@ -291,7 +290,7 @@ dump \"{DIMER_DUMP}\";\n",
 }
 
 /// The finest Newton level `solve` runs for `opts` (at least 1, at most [`DIMER_MAX_LEVEL`]).
-pub fn solve_level(opts: &EvolverOptions) -> u32 {
+pub(crate) fn solve_level(opts: &EvolverOptions) -> u32 {
     opts.max_refinements.clamp(1, DIMER_MAX_LEVEL)
 }
 
@@ -343,7 +342,6 @@ pub fn dimer_flow(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, blo
     let p_last = flow.last().map_or(f64::NAN, |b| b.pressure);
     let analysis = analyse_level(&model, scene.theta0(), p_last, run.file(DIMER_DUMP)?)?;
     let flow_level = DimerLevel {
-        level: 0,
         facets: analysis.facets,
         analysis,
         seam_y,
@@ -388,7 +386,7 @@ pub fn dimer_flow(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, blo
 
 /// How the dimer's energy converges: second order, from the nominal ratio 4
 /// to already converged while the ratio is not observed.
-pub const DIMER_ENERGY: Convergence = Convergence { nominal: VIRTUAL_WORK_RATIO, assumed: Some(RatioBracket { lo: VIRTUAL_WORK_RATIO, hi: f64::INFINITY }) };
+pub(crate) const DIMER_ENERGY: Convergence = Convergence { nominal: VIRTUAL_WORK_RATIO, assumed: Some(RatioBracket { lo: VIRTUAL_WORK_RATIO, hi: f64::INFINITY }) };
 
 /// Why a Newton level is not a converged dimer (empty when it is).
 fn level_issues(l: &NewtonLevel) -> Vec<String> {
@@ -523,7 +521,7 @@ impl LevelSolver for DimerSteps<'_> {
 /// morphology is `dimer` when the flow was stationary and every Newton level
 /// is still a dimer with an open neck, else `other`. If no Newton level
 /// completed, the flow state is reported (`converged: false`).
-pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner, t0: Instant) -> Result<Solution> {
+pub(crate) fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner, t0: Instant) -> Result<Solution> {
     let max_level = solve_level(opts);
     let mut steps = DimerSteps { scene, opts, runner, set: ThreeSettings::for_scene(scene), max_level, flow: None };
     let plan = Plan { max_level, tol: opts.tol, scale: ForceScale::LargestForce, min_levels: 1 };
