@@ -41,25 +41,24 @@ const FLOW_TEMPLATE: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/t
 
 /// Evolver constraint of bead 2's (index 1) gap-bridge cap.
 pub const CON_GAP_CAP: usize = 3;
-/// Evolver constraint of bead 2's dimer cap (the dimer's numbering).
-pub const CON_DIMER_CAP2: usize = 4;
-/// Evolver constraint of bead 3's cap.
-pub const CON_DIMER_CAP3: usize = 5;
+/// Evolver constraint of bead 2's dimer cap (the dimer's numbering; bead
+/// 3's cap is constraint 5).
+pub(crate) const CON_DIMER_CAP2: usize = 4;
 /// Name of the dump written at the end of the flow.
-pub const FLOW_DUMP: &str = "chimera_flow.dmp";
+pub(crate) const FLOW_DUMP: &str = "chimera_flow.dmp";
 /// Name of the dump written at the end of the level-1 flow (two-level jobs).
-pub const L1_DUMP: &str = "chimera_L1.dmp";
+pub(crate) const L1_DUMP: &str = "chimera_L1.dmp";
 
 /// The chimera's quarter model.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ChimeraModel {
     /// The dimer's model with the gap cap appended to `caps` (what the
     /// datafile and scripts are generated from).
-    pub three: ThreeModel,
+    pub(crate) three: ThreeModel,
     /// The dimer's model alone (its start surface and start check).
-    pub dimer: ThreeModel,
+    pub(crate) dimer: ThreeModel,
     /// Bead 2's gap-bridge cap.
-    pub gap_cap: Cap,
+    pub(crate) gap_cap: Cap,
 }
 
 impl ChimeraModel {
@@ -85,13 +84,8 @@ impl ChimeraModel {
         Ok(ChimeraModel { three, dimer, gap_cap })
     }
 
-    /// (constraint, bead) of every modelled cap, for the contact-line forces.
-    pub fn cap_map(&self) -> Vec<(usize, usize)> {
-        self.three.caps.iter().map(|c| (c.constraint, c.bead)).collect()
-    }
-
     /// The bead a sphere constraint belongs to (None for planes and guards).
-    pub fn bead_of(&self, constraint: usize) -> Option<usize> {
+    pub(crate) fn bead_of(&self, constraint: usize) -> Option<usize> {
         self.three.caps.iter().find(|c| c.constraint == constraint).map(|c| c.bead)
     }
 }
@@ -166,17 +160,17 @@ impl Default for ChimeraSettings {
 /// (13 and 23, s = 0) and the gap bridge across s12, all at one pressure P,
 /// with 2 V_bridge(0, P) + V_gap(s12, P) = V (bisection in P).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct StartSplit {
-    pub pressure: f64,
+pub(crate) struct StartSplit {
+    pub(crate) pressure: f64,
     /// Whole dimer volume (both bridges).
-    pub dimer_volume: f64,
+    pub(crate) dimer_volume: f64,
     /// Whole gap-bridge volume.
-    pub gap_volume: f64,
+    pub(crate) gap_volume: f64,
 }
 
 /// See [`StartSplit`]. Errors when no common pressure gives a gap bridge (the
 /// gap is too wide for the liquid).
-pub fn start_split(s12: f64, theta0_rad: f64, volume: f64) -> Result<StartSplit> {
+pub(crate) fn start_split(s12: f64, theta0_rad: f64, volume: f64) -> Result<StartSplit> {
     let at = |p: f64| -> Option<(f64, f64)> {
         let d = solve_bridge(0.0, theta0_rad, Control::Pressure(p), Branch::Stable).ok()?.volume;
         let g = solve_bridge(s12, theta0_rad, Control::Pressure(p), Branch::Stable).ok()?.volume;
@@ -224,7 +218,7 @@ pub fn start_split(s12: f64, theta0_rad: f64, volume: f64) -> Result<StartSplit>
 /// exact-engine bridges as [`start_split`], their volumes at P; the chimera
 /// starts at their sum in volume control and is switched to fixed P after
 /// its first flow (`ChimeraSettings::pressure_leg`).
-pub fn split_at_pressure(s12: f64, theta0_rad: f64, p: f64) -> Result<StartSplit> {
+pub(crate) fn split_at_pressure(s12: f64, theta0_rad: f64, p: f64) -> Result<StartSplit> {
     if !(p.is_finite() && p < 0.0) {
         return Err(TrimerError::invalid("pressure", p, "a finite negative pressure (the chimera's bridges are concave)"));
     }
@@ -235,26 +229,26 @@ pub fn split_at_pressure(s12: f64, theta0_rad: f64, p: f64) -> Result<StartSplit
 
 /// The start surface with its independent checks.
 #[derive(Clone, Debug, PartialEq)]
-pub struct ChimeraStart {
-    pub mesh: StartMesh,
-    pub split: StartSplit,
+pub(crate) struct ChimeraStart {
+    pub(crate) mesh: StartMesh,
+    pub(crate) split: StartSplit,
     /// The gap bridge's start toroid (at the start contact angle).
-    pub toroid: Toroid,
+    pub(crate) toroid: Toroid,
     /// Volume of the modelled dimer part (quadrature route of `check_start`).
-    pub dimer_volume_part: f64,
+    pub(crate) dimer_volume_part: f64,
     /// Volume of the modelled quarter of the gap bridge: facets plus the cap
     /// line integrals evolver uses.
-    pub gap_volume_part: f64,
+    pub(crate) gap_volume_part: f64,
     /// Smallest angle (radians, from bead 2's centre) between the two
     /// contact lines on bead 2: the room the dimer's start cap leaves minus
     /// the gap toroid's filling angle.
-    pub cap_separation: f64,
+    pub(crate) cap_separation: f64,
     /// Smallest clearance of a free vertex from a bead.
-    pub min_clearance: f64,
+    pub(crate) min_clearance: f64,
 }
 
 /// Builds and checks the chimera's start surface.
-pub fn chimera_start(scene: &Scene, model: &ChimeraModel, set: &ChimeraSettings) -> Result<ChimeraStart> {
+pub(crate) fn chimera_start(scene: &Scene, model: &ChimeraModel, set: &ChimeraSettings) -> Result<ChimeraStart> {
     let Control::Volume(v) = scene.control else {
         return Err(TrimerError::invalid("control", "pressure", "the chimera runs in volume control"));
     };
@@ -376,10 +370,10 @@ pub fn chimera_start(scene: &Scene, model: &ChimeraModel, set: &ChimeraSettings)
 
 /// The generated job of a chimera scene.
 #[derive(Clone, Debug)]
-pub struct ChimeraFiles {
-    pub start: ChimeraStart,
-    pub datafile: String,
-    pub script: String,
+pub(crate) struct ChimeraFiles {
+    pub(crate) start: ChimeraStart,
+    pub(crate) datafile: String,
+    pub(crate) script: String,
 }
 
 /// The `.fe` and `.cmd` of a chimera flow: datafile at the start angle and
@@ -393,7 +387,7 @@ pub struct ChimeraFiles {
 /// them), one refinement, that many blocks printing `TRIMER flow1 ...` and
 /// `TRIMER seam1 ...`, a dump ([`L1_DUMP`]), the guards released and
 /// `probe_l1` (which must print under other keys than `probe`).
-pub fn files(scene: &Scene, model: &ChimeraModel, set: &ChimeraSettings, probe: &str, probe_l1: &str) -> Result<ChimeraFiles> {
+pub(crate) fn files(scene: &Scene, model: &ChimeraModel, set: &ChimeraSettings, probe: &str, probe_l1: &str) -> Result<ChimeraFiles> {
     let start = chimera_start(scene, model, set)?;
     let Control::Volume(v) = scene.control else { unreachable!("chimera_start checked volume control") };
     let part = start.dimer_volume_part + start.gap_volume_part;
@@ -491,7 +485,7 @@ pub fn files(scene: &Scene, model: &ChimeraModel, set: &ChimeraSettings, probe: 
 /// plus the contents of the caps its contact lines bound; `(dimer, gap)`,
 /// quarter model times 4. The gap component is the one bounded by
 /// [`CON_GAP_CAP`]. Errors if the mesh is not two pieces as expected.
-pub fn component_volumes(mesh: &crate::mesh::Mesh, model: &ChimeraModel) -> Result<(f64, f64)> {
+pub(crate) fn component_volumes(mesh: &crate::mesh::Mesh, model: &ChimeraModel) -> Result<(f64, f64)> {
     use crate::forces::contact_edges;
     let nf = mesh.facets.len();
     // union-find over facets sharing an edge

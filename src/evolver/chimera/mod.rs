@@ -57,7 +57,7 @@ pub enum ChimeraOutcome {
 
 impl ChimeraOutcome {
     /// The morphology the surface is (or is heading to).
-    pub fn morphology(self) -> Morphology {
+    pub(crate) fn morphology(self) -> Morphology {
         match self {
             ChimeraOutcome::Chimera => Morphology::Chimera,
             ChimeraOutcome::GapDrained => Morphology::Dimer,
@@ -70,11 +70,11 @@ impl ChimeraOutcome {
 
 /// Largest movement of the tracked points over the second half of the flow
 /// that counts as stationary (the dimer's value).
-pub const STATIONARY_TOL: f64 = 2e-3;
+pub(crate) const STATIONARY_TOL: f64 = 2e-3;
 /// A neck radius (gap bridge) or meniscus distance (dimer) below this is closed.
 pub const NECK_CLOSED: f64 = 2e-3;
 /// Contact lines on bead 2 nearer than this have merged.
-pub const CONTACT_MERGED: f64 = 5e-3;
+pub(crate) const CONTACT_MERGED: f64 = 5e-3;
 
 /// The tracked points of one flow block, from the vertices on both mirror
 /// planes (x = 0, z = 0).
@@ -84,11 +84,11 @@ pub struct Track {
     pub seam_y: f64,
     /// y of the gap bridge's neck, top (towards bead 3) and bottom.
     pub gap_top_y: f64,
-    pub gap_bottom_y: f64,
+    pub(crate) gap_bottom_y: f64,
     /// Smallest distance between the two contact lines on bead 2.
     pub cap_separation: f64,
     /// Flow leg (0: at the scene's V; k: after the k-th volume step).
-    pub leg: usize,
+    pub(crate) leg: usize,
 }
 
 impl Track {
@@ -101,18 +101,15 @@ impl Track {
 #[derive(Clone, Debug)]
 pub struct ChimeraFlow {
     /// Refinement level (0: the continuation mesh; 1: refined once).
-    pub level: u32,
-    /// The last volume step's V (None: the scene's V).
-    pub target_volume: Option<f64>,
-    pub model: ChimeraModel,
-    pub split: StartSplit,
-    pub stages: Vec<StageRecord>,
+    pub(crate) level: u32,
+    pub(crate) split: StartSplit,
+    pub(crate) stages: Vec<StageRecord>,
     /// Per continuation stage: y of the dimer's meniscus on the seam.
-    pub stage_seam_y: Vec<f64>,
+    pub(crate) stage_seam_y: Vec<f64>,
     pub track: Vec<Track>,
     pub energy: Vec<f64>,
     pub pressure: Vec<f64>,
-    pub guard_hits: Vec<usize>,
+    pub(crate) guard_hits: Vec<usize>,
     /// Meniscus distance of the dimer (seam to bead 3's surface) at the end.
     pub d: f64,
     pub outcome: ChimeraOutcome,
@@ -131,7 +128,7 @@ pub struct ChimeraFlow {
     pub gap_f12: f64,
     pub gap_f12_virtual_work: f64,
     pub stability: std::result::Result<crate::evolver::stability::Stability, String>,
-    pub facets: usize,
+    pub(crate) facets: usize,
 }
 
 impl ChimeraFlow {
@@ -143,7 +140,7 @@ impl ChimeraFlow {
 }
 
 /// Classifies a flow from its tracked points (see [`ChimeraOutcome`]).
-pub fn classify(track: &[Track], y_bead3_bottom: f64) -> ChimeraOutcome {
+pub(crate) fn classify(track: &[Track], y_bead3_bottom: f64) -> ChimeraOutcome {
     let Some(last) = track.last() else { return ChimeraOutcome::Moving };
     let d = y_bead3_bottom - last.seam_y;
     if last.seam_y <= last.gap_top_y + NECK_CLOSED {
@@ -259,7 +256,7 @@ pub fn chimera_flow(scene: &Scene, opts: &EvolverOptions, set: &ChimeraSettings,
 /// The evolver job of a chimera scene and its probes (level 0, and level 1
 /// when `set.l1_blocks` is set): job `chimera_flow` for level 0 alone,
 /// `chimera_solve` for two levels (what `solve` runs and `fe/` holds).
-pub fn chimera_job(scene: &Scene, opts: &EvolverOptions, set: &ChimeraSettings) -> Result<(ChimeraModel, StartSplit, EvolverJob, Vec<crate::evolver::stability::Probe>)> {
+pub(crate) fn chimera_job(scene: &Scene, opts: &EvolverOptions, set: &ChimeraSettings) -> Result<(ChimeraModel, StartSplit, EvolverJob, Vec<crate::evolver::stability::Probe>)> {
     use crate::evolver::stability::{script_fragment, NormalField, Probe};
     if opts.full {
         return Err(TrimerError::invalid("model", "full", "the chimera is built for the quarter model only (s13 = s23 = 0)"));
@@ -316,13 +313,13 @@ fn chimera_pressure_blocks(scene: &Scene, set: &ChimeraSettings) -> usize {
 
 /// Blocks at fixed pressure after the volume flow, for a pressure-controlled
 /// scene without an explicit `pressure_leg`.
-pub const CHIMERA_PRESSURE_BLOCKS: u32 = 20;
+pub(crate) const CHIMERA_PRESSURE_BLOCKS: u32 = 20;
 
 /// Runs a chimera scene over one level (`set.l1_blocks` None) or two: the
 /// level-0 flow, dump and probe, then (one job) the guards set again, one
 /// refinement, `l1_blocks` more blocks at the last V, dump and probe. Each
 /// level is classified and analysed on its own dump.
-pub fn chimera_levels(scene: &Scene, opts: &EvolverOptions, set: &ChimeraSettings, runner: &dyn EvolverRunner) -> Result<Vec<ChimeraFlow>> {
+pub(crate) fn chimera_levels(scene: &Scene, opts: &EvolverOptions, set: &ChimeraSettings, runner: &dyn EvolverRunner) -> Result<Vec<ChimeraFlow>> {
     let (model, split, job, probes) = chimera_job(scene, opts, set)?;
     let run = runner.run(&job)?;
     let res = parse_results(&run.log)?;
@@ -354,7 +351,6 @@ pub fn chimera_levels(scene: &Scene, opts: &EvolverOptions, set: &ChimeraSetting
         .map(|k| stage_seam.iter().find(|s| s.0 == k && s.1 == dimer_id).map(|s| s.2).unwrap_or(f64::NAN))
         .collect();
     let expected0 = set.blocks as usize + set.volume_steps.iter().map(|s| s.1 as usize).sum::<usize>() + chimera_pressure_blocks(scene, set);
-    let v_last = set.volume_steps.last().map(|s| s.0);
     let mut plan = vec![(0u32, blocks0, expected0, FLOW_DUMP)];
     if let Some(nb) = set.l1_blocks {
         plan.push((1, blocks_of(&run.log, "flow1", "seam1")?, nb as usize, L1_DUMP));
@@ -411,8 +407,6 @@ pub fn chimera_levels(scene: &Scene, opts: &EvolverOptions, set: &ChimeraSetting
         let facets = mesh.facets.len();
         levels.push(ChimeraFlow {
             level,
-            target_volume: v_last,
-            model: model.clone(),
             split,
             stages: stages.clone(),
             stage_seam_y: stage_seam_y.clone(),
@@ -442,7 +436,7 @@ pub fn chimera_levels(scene: &Scene, opts: &EvolverOptions, set: &ChimeraSetting
 /// meniscus still creep (the meniscus rises by 1.2e-4 per block after 4,
 /// 5e-5 after 18), so over the second half of 20 blocks it moves about
 /// 6e-4, inside [`STATIONARY_TOL`]. About 5.5 s CPU per block.
-pub const CHIMERA_L1_BLOCKS: u32 = 20;
+pub(crate) const CHIMERA_L1_BLOCKS: u32 = 20;
 
 /// The chimera reference scene of `fe/` (s12 = 0.1, s13 = s23 = 0,
 /// V = 0.23, theta0 = 5 deg, volume control), as (file stem, scene).
@@ -452,7 +446,7 @@ pub fn reference_scene() -> Result<(String, Scene)> {
 }
 
 /// The settings `solve` uses: the defaults with [`CHIMERA_L1_BLOCKS`] at level 1.
-pub fn solve_settings() -> ChimeraSettings {
+pub(crate) fn solve_settings() -> ChimeraSettings {
     ChimeraSettings { l1_blocks: Some(CHIMERA_L1_BLOCKS), ..ChimeraSettings::default() }
 }
 
@@ -470,7 +464,7 @@ pub fn solve_job(scene: &Scene, opts: &EvolverOptions) -> Result<EvolverJob> {
 /// as `F*_contact`); `F12_gap` is the gap bridge's own contact-line F12.
 /// `error_estimate` is the larger raw two-level change of F12 and F13 over
 /// the larger force (not an extrapolation); `levels` has both levels.
-pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<Solution> {
+pub(crate) fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<Solution> {
     let t0 = Instant::now();
     if let Control::Pressure(_) = scene.control {
         // chimera_levels runs it (pressure_leg), but the check fails: at
