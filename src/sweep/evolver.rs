@@ -43,12 +43,12 @@ use crate::solution::EngineKind;
 
 /// Neck radius (free vertex closest to the axis) below which the bridge is
 /// taken to have pinched off into two drops.
-pub const PINCH_NECK: f64 = 1e-2;
+pub(crate) const PINCH_NECK: f64 = 1e-2;
 
 /// Levels a warm start stays below the previous point's finest level: the
 /// estimator uses the last four levels, so a restart at (finest - 3) gives the
 /// new point the same four levels a cold start would.
-pub const WARM_LEVELS_BELOW_FINEST: u32 = 3;
+pub(crate) const WARM_LEVELS_BELOW_FINEST: u32 = 3;
 
 /// The coarsest level a warm start uses. Level 0 (12 facets in the 1/8
 /// model) carries ordinary steps, but near rupture it fails early: a gap
@@ -57,7 +57,7 @@ pub const WARM_LEVELS_BELOW_FINEST: u32 = 3;
 /// level-1 starts (exact: 0.38816; cold starts fail there at level 0 too).
 /// The price: a sweep to level 3 restarts at level 1, so its error estimate
 /// sees three levels instead of four (a looser, still honest claim).
-pub const WARM_MIN_LEVEL: u32 = 1;
+pub(crate) const WARM_MIN_LEVEL: u32 = 1;
 
 /// The morphologies an evolver sweep follows: the two-bead bridge only.
 pub fn supports_morphology(morphology: Morphology) -> Result<()> {
@@ -74,17 +74,17 @@ pub fn supports_morphology(morphology: Morphology) -> Result<()> {
 #[derive(Clone, Debug, PartialEq)]
 pub struct BridgeHint {
     /// The level dump's text.
-    pub dump: Arc<str>,
+    pub(crate) dump: Arc<str>,
     /// Its refinement level.
-    pub level: u32,
+    pub(crate) level: u32,
     /// Gap and control it was converged at.
-    pub gap: f64,
-    pub control: Control,
+    pub(crate) gap: f64,
+    pub(crate) control: Control,
     /// Whole-surface model.
-    pub full: bool,
+    pub(crate) full: bool,
     /// Whole-surface energy change from the level below to this one at the
     /// hint's scene (the scale of the warm level's convergence test).
-    pub level_energy_change: Option<f64>,
+    pub(crate) level_energy_change: Option<f64>,
 }
 
 impl BridgeHint {
@@ -134,28 +134,28 @@ pub enum Start {
 /// One solver call of a sweep, for the summary and the tests.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PointRecord {
-    pub gap: f64,
-    pub control: Control,
+    pub(crate) gap: f64,
+    pub(crate) control: Control,
     pub start: Start,
     /// Wall time of the whole call (both attempts), seconds.
     pub wall_s: f64,
     /// F12 and its claimed relative error, when the point converged.
-    pub f12: Option<f64>,
+    pub(crate) f12: Option<f64>,
     pub error_estimate: Option<f64>,
     /// Finest level, and the level the (last) attempt started at.
-    pub finest_level: Option<u32>,
-    pub first_level: Option<u32>,
+    pub(crate) finest_level: Option<u32>,
+    pub(crate) first_level: Option<u32>,
     /// Why the point failed (empty if it did not).
-    pub failure: String,
+    pub(crate) failure: String,
 }
 
 /// The evolver two-bead bridge as a sweep solver.
 pub struct EvolverBridgeSweep<R: EvolverRunner> {
-    pub opts: EvolverOptions,
+    pub(crate) opts: EvolverOptions,
     pub runner: R,
     /// Restart each point from the previous one's surface (false: every point
     /// cold, to measure what warm starts save).
-    pub warm: bool,
+    pub(crate) warm: bool,
     /// One record per solver call, in order.
     pub log: Vec<PointRecord>,
 }

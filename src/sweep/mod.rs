@@ -211,12 +211,12 @@ impl HintStore {
     }
 
     /// The row the hint belongs to.
-    pub fn row(&self) -> usize {
+    pub(crate) fn row(&self) -> usize {
         self.row
     }
 
     /// The path of file `name` in the store (a plain file name, no directories).
-    pub fn path(&self, name: &str) -> Result<PathBuf> {
+    pub(crate) fn path(&self, name: &str) -> Result<PathBuf> {
         let plain = !name.is_empty() && name != "." && name != ".." && name.chars().all(|c| c.is_ascii_alphanumeric() || "_-.".contains(c));
         if !plain {
             return Err(TrimerError::invalid("hint file", name, "letters, digits, '_', '-', '.' only"));
@@ -227,7 +227,7 @@ impl HintStore {
     /// Writes `text` as file `name` durably: to a temporary file that is
     /// fsynced, renamed over `name`, and the directory fsynced, so that a crash
     /// leaves either the old file or the whole new one.
-    pub fn write(&self, name: &str, text: &str) -> Result<()> {
+    pub(crate) fn write(&self, name: &str, text: &str) -> Result<()> {
         let path = self.path(name)?;
         std::fs::create_dir_all(&self.dir).map_err(|e| TrimerError::io(&self.dir, e))?;
         let tmp = self.dir.join(format!(".{name}.tmp"));
@@ -241,7 +241,7 @@ impl HintStore {
     }
 
     /// Reads file `name` of the store.
-    pub fn read(&self, name: &str) -> Result<String> {
+    pub(crate) fn read(&self, name: &str) -> Result<String> {
         let path = self.path(name)?;
         std::fs::read_to_string(&path).map_err(|e| TrimerError::io(&path, e))
     }
@@ -438,13 +438,13 @@ impl SweepSpec {
     }
 
     /// The scene at parameter value x, of the sweep's starting morphology.
-    pub fn scene(&self, x: f64) -> Result<Scene> {
+    pub(crate) fn scene(&self, x: f64) -> Result<Scene> {
         self.scene_of(x, self.morphology)
     }
 
     /// The scene at parameter value x of morphology `m` (after a decay the
     /// sweep may follow another morphology of the same beads).
-    pub fn scene_of(&self, x: f64, m: Morphology) -> Result<Scene> {
+    pub(crate) fn scene_of(&self, x: f64, m: Morphology) -> Result<Scene> {
         let mut gaps = self.gaps.clone();
         let control = match self.param {
             Param::Gap => {
@@ -465,7 +465,7 @@ impl SweepSpec {
     }
 
     /// The header line (without newline) identifying this sweep in its file.
-    pub fn header(&self) -> String {
+    pub(crate) fn header(&self) -> String {
         let json = serde_json::to_string(self).expect("SweepSpec serialises");
         match self.format {
             Format::Csv => format!("# trimer-sweep {json}"),
@@ -668,20 +668,20 @@ pub fn read_rows(path: &Path, spec: &SweepSpec) -> Result<Vec<Row>> {
 }
 
 /// The sweep file, open for appending, with the rows already finished.
-pub struct SweepFile {
+pub(crate) struct SweepFile {
     path: PathBuf,
     file: File,
     format: Format,
     /// Rows found on start (resume) plus rows appended since.
-    pub rows: Vec<Row>,
+    pub(crate) rows: Vec<Row>,
     /// Bytes of a truncated last line dropped on open (0 if none).
-    pub dropped_bytes: usize,
+    pub(crate) dropped_bytes: usize,
 }
 
 impl SweepFile {
     /// Opens (or creates) the output of `spec` before anything is computed.
     /// A missing directory, or a file holding another sweep, is an error.
-    pub fn open(path: &Path, spec: &SweepSpec) -> Result<SweepFile> {
+    pub(crate) fn open(path: &Path, spec: &SweepSpec) -> Result<SweepFile> {
         let dir = match path.parent() {
             Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
             _ => PathBuf::from("."),
