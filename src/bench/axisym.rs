@@ -113,7 +113,7 @@ pub fn write_table(out: &Path, gaps: &[f64], volumes: &[f64], thetas: &[f64]) ->
 }
 
 /// Time per bridge and for a 10,000-bridge look-up table.
-pub fn run() -> Result<String> {
+pub(crate) fn run() -> Result<String> {
     let mut out = String::new();
     let _ = writeln!(out, "trimer bench axisym: exact two-sphere bridges (release build recommended)");
     let _ = writeln!(out, "shots = profile integrations (DP5, rtol 1e-12, with P and beta sensitivities) per bridge");
@@ -173,7 +173,7 @@ pub fn run() -> Result<String> {
 }
 
 /// Error of each closed form against the exact engine over s, V, theta.
-pub fn closed_form_errors() -> Result<String> {
+pub(crate) fn closed_form_errors() -> Result<String> {
     let mut out = String::new();
     let _ = writeln!(out, "trimer bench closed-form: relative error (F_model - F_exact)/F_exact of the closed forms DEM codes use");
     let _ = writeln!(out, "against the exact axisymmetric bridge (equal unit spheres, volume control, stable branch).");

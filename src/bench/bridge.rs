@@ -18,9 +18,9 @@ use crate::evolver::runner::ProcessRunner;
 use crate::scene::{Control, Scene};
 
 /// The benchmarked scenes: (gap, volume).
-pub const SCENES: [(f64, f64); 3] = [(0.0, 0.05), (0.1, 0.05), (0.05, 0.01)];
+pub(crate) const SCENES: [(f64, f64); 3] = [(0.0, 0.05), (0.1, 0.05), (0.05, 0.01)];
 
-pub fn run(opts: &EvolverOptions) -> Result<String> {
+pub(crate) fn run(opts: &EvolverOptions) -> Result<String> {
     let runner = ProcessRunner::locate(opts.evolver.clone(), opts.precision, opts.keep.clone())?;
     let mut out = String::new();
     let theta = 5.0;

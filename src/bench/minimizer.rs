@@ -25,9 +25,9 @@ use crate::evolver::runner::ProcessRunner;
 use crate::scene::{Control, Scene};
 
 /// Levels benchmarked (0..=LEVELS).
-pub const LEVELS: u32 = 3;
+pub(crate) const LEVELS: u32 = 3;
 
-pub fn run(opts: &EvolverOptions) -> Result<String> {
+pub(crate) fn run(opts: &EvolverOptions) -> Result<String> {
     let runner = ProcessRunner::locate(opts.evolver.clone(), opts.precision, opts.keep.clone());
     let mut out = String::new();
     let theta = 5.0;

@@ -3,9 +3,9 @@
 //! shared and noisy, so each table compares ratios measured in the same run.
 
 pub mod axisym;
-pub mod bridge;
-pub mod minimizer;
-pub mod trimer;
+pub(crate) mod bridge;
+pub(crate) mod minimizer;
+pub(crate) mod trimer;
 
 use crate::evolver::EvolverOptions;
 use crate::error::Result;

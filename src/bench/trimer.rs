@@ -22,7 +22,7 @@ use crate::error::Result;
 use crate::evolver::runner::ProcessRunner;
 use crate::scene::{Control, Gaps3, Morphology, Scene};
 
-pub fn run(opts: &EvolverOptions) -> Result<String> {
+pub(crate) fn run(opts: &EvolverOptions) -> Result<String> {
     let scene = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.2), Morphology::Trimer)?;
     let runner = ProcessRunner::locate(opts.evolver.clone(), opts.precision, opts.keep.clone())?;
     let levels = opts.max_refinements.clamp(2, 3);
