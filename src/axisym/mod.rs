@@ -118,12 +118,18 @@ pub(crate) enum Runaway {
     Low,
 }
 
+/// A right-hand side f(t, y, dy) for [`dp45`]: writes y' into dy, or returns
+/// false where it is singular.
+pub(crate) type Rhs<'a, const N: usize> = dyn Fn(f64, &[f64; N], &mut [f64; N]) -> bool + 'a;
+
 /// Integrates y' = f(t, y) from t = 0 to t = t_end with DP5(4); error control on
 /// the first `nc` components with absolute scales `atol`. `f` returns `None`
 /// where the right-hand side is singular; the runaway direction is then decided
 /// by `runaway(y)`. `observe` sees every accepted (t, y).
+// the integrator's controls are independent numbers; a struct would only rename them
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn dp45<const N: usize>(
-    f: &dyn Fn(f64, &[f64; N], &mut [f64; N]) -> bool,
+    f: &Rhs<'_, N>,
     y0: [f64; N],
     t_end: f64,
     nc: usize,
@@ -282,7 +288,7 @@ fn rhs(p: f64, y: &[f64; NS], dy: &mut [f64; NS]) -> bool {
     let r = y[0];
     let psi = y[1];
     let (sn, cs) = psi.sin_cos();
-    if !(r > 1e-9) || !(cs > 1e-3) {
+    if r.is_nan() || r <= 1e-9 || cs.is_nan() || cs <= 1e-3 {
         return false;
     }
     let sec = 1.0 / cs;
@@ -409,12 +415,12 @@ fn bridge_volume(s: &Shot) -> (f64, f64, f64) {
 
 fn family_from_shot(shot: Shot) -> Option<FamilyPoint> {
     // the neck stays off the axis, and the meniscus must not cut into the bead
-    if !(shot.end[0] > 0.0) || shot.clearance < -1e-10 || shot.wavy {
+    if shot.end[0].is_nan() || shot.end[0] <= 0.0 || shot.clearance < -1e-10 || shot.wavy {
         return None;
     }
     let (gb, gp, rb, rp) = (shot.d_beta[1], shot.d_p[1], shot.d_beta[0], shot.d_p[0]);
     let det = gb * rp - gp * rb;
-    if !(det.abs() > 0.0) || !det.is_finite() {
+    if det == 0.0 || !det.is_finite() {
         return None;
     }
     let dbeta = -gp / det;
@@ -518,7 +524,7 @@ fn newton2(g: &Geom, beta0: f64, p0: f64, max_iter: usize, second: &dyn Fn(&Shot
         }
         let (b1, p1) = (cur.d_beta[1], cur.d_p[1]);
         let det = b1 * p2 - p1 * b2;
-        if !(det.abs() > 0.0) || !det.is_finite() {
+        if det == 0.0 || !det.is_finite() {
             return None;
         }
         let mut db = -(r1 * p2 - p1 * r2) / det;
@@ -534,11 +540,12 @@ fn newton2(g: &Geom, beta0: f64, p0: f64, max_iter: usize, second: &dyn Fn(&Shot
         let mut next = None;
         for _ in 0..6 {
             let nb = beta + lambda * db;
-            if nb > 0.0 && nb <= BETA_MAX {
-                if let Ok(s) = shoot(g, nb, p + lambda * dp) {
-                    next = Some(s);
-                    break;
-                }
+            if nb > 0.0
+                && nb <= BETA_MAX
+                && let Ok(s) = shoot(g, nb, p + lambda * dp)
+            {
+                next = Some(s);
+                break;
             }
             lambda *= 0.5;
         }
@@ -590,7 +597,7 @@ impl<'a> Walker<'a> {
     /// The family point with neck radius `rn`, reached from the nearest known
     /// point in at most 2^12 sub-steps; `None` where the family ends.
     fn at(&mut self, rn: f64) -> Option<FamilyPoint> {
-        if !(rn > 0.0) {
+        if rn.is_nan() || rn <= 0.0 {
             return None;
         }
         let mut from = self.nearest(rn);
@@ -1079,17 +1086,12 @@ pub fn rupture(volume: f64, theta0_rad: f64) -> Result<Rupture> {
     let mut lo_b = at(0.0)?.ok_or_else(|| TrimerError::NoSolution(format!("no stable bridge of volume {volume} even between touching beads")))?;
     let mut s_lo = 0.0;
     let mut s_hi = (1.0 + 0.5 * theta0_rad) * volume.cbrt() * 1.2;
-    loop {
-        match at(s_hi)? {
-            Some(b) => {
-                s_lo = s_hi;
-                lo_b = b;
-                s_hi *= 1.5;
-                if s_hi > 20.0 {
-                    return Err(TrimerError::NoSolution(format!("no rupture gap found below s = 20 for V = {volume}")));
-                }
-            }
-            None => break,
+    while let Some(b) = at(s_hi)? {
+        s_lo = s_hi;
+        lo_b = b;
+        s_hi *= 1.5;
+        if s_hi > 20.0 {
+            return Err(TrimerError::NoSolution(format!("no rupture gap found below s = 20 for V = {volume}")));
         }
     }
     while s_hi - s_lo > 1e-12 * s_hi {
@@ -1116,7 +1118,7 @@ pub fn shoot_from_neck(gap: f64, neck_radius: f64, pressure: f64) -> Result<[f64
     // state: x, r, psi, V (pi r^2 dx), A (2 pi r dl)
     let f = |_t: f64, y: &[f64; 5], dy: &mut [f64; 5]| {
         let (sn, cs) = y[2].sin_cos();
-        if !(y[1] > 0.0) {
+        if y[1].is_nan() || y[1] <= 0.0 {
             return false;
         }
         dy[0] = cs;
@@ -1130,8 +1132,10 @@ pub fn shoot_from_neck(gap: f64, neck_radius: f64, pressure: f64) -> Result<[f64
     // integrate a generous arc length with small steps, stop at the first crossing
     let l_max = 4.0 * c;
     let h_max = l_max / 4000.0;
-    let mut last: Option<(f64, [f64; 5])> = None;
-    let mut cross: Option<((f64, [f64; 5]), (f64, [f64; 5]))> = None;
+    // (arc length, state) samples of the meridian
+    type Sample = (f64, [f64; 5]);
+    let mut last: Option<Sample> = None;
+    let mut cross: Option<(Sample, Sample)> = None;
     let atol = [RTOL, RTOL, RTOL, RTOL, RTOL];
     let run = |_: &[f64; 5]| Runaway::Low;
     let _ = dp45(&f, [0.0, neck_radius, 0.0, 0.0, 0.0], l_max, 5, &atol, RTOL, h_max, &run, &mut |t, y| {
