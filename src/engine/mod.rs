@@ -74,15 +74,15 @@ impl Options {
         if !(self.tol.is_finite() && self.tol > 0.0 && self.tol < 1.0) {
             return Err(TrimerError::invalid("tol", self.tol, "must be in (0, 1) (relative accuracy of the forces)"));
         }
-        if let Some(m) = self.max_refinements {
-            if !(1..=8).contains(&m) {
-                return Err(TrimerError::invalid("max-refinements", m, "must be in [1, 8] (an error estimate needs two levels; level 8 of a trimer does not fit in memory)"));
-            }
+        if let Some(m) = self.max_refinements
+            && !(1..=8).contains(&m)
+        {
+            return Err(TrimerError::invalid("max-refinements", m, "must be in [1, 8] (an error estimate needs two levels; level 8 of a trimer does not fit in memory)"));
         }
-        if let Some(t) = self.timeout {
-            if t.is_zero() {
-                return Err(TrimerError::invalid("timeout", t.as_secs_f64(), "must be a positive number of seconds"));
-            }
+        if let Some(t) = self.timeout
+            && t.is_zero()
+        {
+            return Err(TrimerError::invalid("timeout", t.as_secs_f64(), "must be a positive number of seconds"));
         }
         Ok(())
     }
