@@ -154,10 +154,10 @@ pub(crate) fn read_level_scalars(log: &str, res: &crate::evolver::dump::Results,
         issues.push(format!("level {l}: hessian did not settle (last step changed E by {:.3e})", r.hessian_de));
     }
     issues.extend(bridge::log_issues(bridge::level_log(log, l)).into_iter().map(|m| format!("level {l}: {m}")));
-    if let Control::Volume(v) = scene.control {
-        if ((volume - v) / v).abs() > 1e-6 {
-            return Err(TrimerError::NotConverged { reason: format!("level {l}: volume drifted to {volume:.9e}, target {v:.9e}") });
-        }
+    if let Control::Volume(v) = scene.control
+        && ((volume - v) / v).abs() > 1e-6
+    {
+        return Err(TrimerError::NotConverged { reason: format!("level {l}: volume drifted to {volume:.9e}, target {v:.9e}") });
     }
     Ok(LevelScalars { total_energy, energy, volume, pressure, facets: r.facets, clock_s: r.clock_s, issues })
 }

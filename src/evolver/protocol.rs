@@ -596,7 +596,7 @@ mod tests {
     fn level_line_round_trip() {
         let want = LevelLine {
             level: 2,
-            evolver_energy: 4.1234567890123456,
+            evolver_energy: 4.123_456_789_012_345,
             volume: 0.2,
             pressure: -7.25e-3,
             min_clearance: 1.5e-5,

@@ -85,7 +85,7 @@ mod tests {
 
     #[test]
     fn numbers_roundtrip() {
-        for x in [0.1, -1.0 / 3.0, 1e-300, 6.283185307179586] {
+        for x in [0.1, -1.0 / 3.0, 1e-300, std::f64::consts::TAU] {
             assert_eq!(fmt_num(x).parse::<f64>().unwrap(), x);
         }
     }
