@@ -477,7 +477,7 @@ pub(crate) fn toroid_patch(sb: &mut SurfaceBuilder, toroid: &Toroid, half_distan
 /// cos and sin of j quarter-turn/n steps, exact at multiples of 90 degrees (so
 /// vertices meant to lie in a mirror plane have an exact zero coordinate).
 fn exact_cos_sin(j: usize, n: usize) -> (f64, f64) {
-    if j % n == 0 {
+    if j.is_multiple_of(n) {
         match (j / n) % 4 {
             0 => (1.0, 0.0),
             1 => (0.0, 1.0),

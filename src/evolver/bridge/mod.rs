@@ -482,7 +482,7 @@ fn run_pressure_by_volume(scene: &Scene, p_target: f64, opts: &EvolverOptions, r
     let ((mut p0, mut f0), (mut p1, mut f1)) = (at_f(v0, &coarse)?, at_f(v1, &coarse)?);
     let mut slope = (p1 - p0) / (v1 - v0);
     for _ in 0..8 {
-        if !(slope > 0.0) {
+        if slope.is_nan() || slope <= 0.0 {
             return Err(TrimerError::NoSolution(format!(
                 "pressure control at P = {p_target}: dP/dV = {slope:.3e} <= 0 between V = {v0:.4e} and {v1:.4e} (past the pressure-control stability limit)"
             )));
