@@ -166,19 +166,19 @@ pub(crate) fn start_bridges(scene: &Scene, theta: f64) -> Result<[Toroid; 3]> {
                     Err(_) => break,
                 }
             }
-            if let (Some((mut lo, mut hi)), Ok(t_hi)) = (bracket, at(p_hi)) {
-                if total(&t_hi) > v {
-                    for _ in 0..100 {
-                        let mid = 0.5 * (lo + hi);
-                        match at(mid) {
-                            Ok(t) if total(&t) < v => lo = mid,
-                            Ok(_) => hi = mid,
-                            Err(_) => lo = mid,
-                        }
+            if let (Some((mut lo, mut hi)), Ok(t_hi)) = (bracket, at(p_hi))
+                && total(&t_hi) > v
+            {
+                for _ in 0..100 {
+                    let mid = 0.5 * (lo + hi);
+                    match at(mid) {
+                        Ok(t) if total(&t) < v => lo = mid,
+                        Ok(_) => hi = mid,
+                        Err(_) => lo = mid,
                     }
-                    if let Ok(t) = at(0.5 * (lo + hi)) {
-                        return Ok(t);
-                    }
+                }
+                if let Ok(t) = at(0.5 * (lo + hi)) {
+                    return Ok(t);
                 }
             }
             let third = Control::Volume(v / 3.0);
@@ -189,19 +189,22 @@ pub(crate) fn start_bridges(scene: &Scene, theta: f64) -> Result<[Toroid; 3]> {
 
 /// Gauss-Legendre nodes and weights on [0, 1] (5 points).
 const GAUSS5: [(f64, f64); 5] = [
-    (0.046_910_077_030_668_00, 0.118_463_442_528_094_54),
+    (0.046_910_077_030_668, 0.118_463_442_528_094_54),
     (0.230_765_344_947_158_45, 0.239_314_335_249_683_23),
     (0.5, 0.284_444_444_444_444_44),
     (0.769_234_655_052_841_6, 0.239_314_335_249_683_23),
     (0.953_089_922_969_332, 0.118_463_442_528_094_54),
 ];
 
+/// A straight contact-line segment (a, b).
+pub(crate) type Segment = (Point3<f64>, Point3<f64>);
+
 /// Content (symmetric-content volume share) of the wetted cap face bounded by
 /// contact-line segments (a, b), oriented with the cap on their left seen from
 /// outside the bead: -(1/3) [ c . (1/2) sum u_a x u_b / R + R A_cap ], with the
 /// cap area A_cap the line integral of R (p x u) . dr / (R + p.u) by 5-point
 /// Gauss quadrature per segment (the formulation's content integrand).
-pub(crate) fn cap_content(segments: &[(Point3<f64>, Point3<f64>)], center: Point3<f64>, pole: Vector3<f64>, radius: f64) -> f64 {
+pub(crate) fn cap_content(segments: &[Segment], center: Point3<f64>, pole: Vector3<f64>, radius: f64) -> f64 {
     let mut vec_area = Vector3::zeros();
     let mut area = 0.0;
     for &(a, b) in segments {
@@ -330,8 +333,8 @@ pub fn datafile(scene: &Scene, model: Model, n_phi: usize) -> Result<ThreeBridge
     let mut params = BTreeMap::new();
     for (b, bead) in scene.beads.iter().enumerate() {
         let names = center_params(b);
-        for a in 0..3 {
-            params.insert(names[a].clone(), bead.center[a]);
+        for (name, &x) in names.into_iter().zip(bead.center.coords.iter()) {
+            params.insert(name, x);
         }
     }
     params.insert(crate::evolver::surface::COS_THETA_PARAM.to_string(), theta.cos());
@@ -375,7 +378,7 @@ pub fn datafile(scene: &Scene, model: Model, n_phi: usize) -> Result<ThreeBridge
 /// constraint, run in their one facet's direction: the cap on the left).
 fn builder_volume(sb: &SurfaceBuilder, scene: &Scene) -> f64 {
     let mut vol = 0.0;
-    let mut segs: BTreeMap<usize, Vec<(Point3<f64>, Point3<f64>)>> = BTreeMap::new();
+    let mut segs: BTreeMap<usize, Vec<Segment>> = BTreeMap::new();
     let mut count: BTreeMap<(usize, usize), i32> = BTreeMap::new();
     for t in &sb.triangles {
         let [a, b, c] = t.map(|i| sb.vertices[i].0.coords);

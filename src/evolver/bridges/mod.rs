@@ -153,20 +153,20 @@ pub(crate) fn modelled_bridge_volumes(mesh: &Mesh, scene: &Scene, model: Model) 
     for f in 0..mesh.facets.len() {
         let root = find(&mut parent, f);
         let vs = mesh.facet_vertices(f);
-        if let std::collections::btree_map::Entry::Vacant(e) = comp_bridge.entry(root) {
-            if let Some(c) = vs.iter().flat_map(|&v| mesh.vertices[v].constraints.iter()).find(|&&c| cap_bead(c).is_some()) {
-                e.insert((c - 3) / 2);
-            }
+        if let std::collections::btree_map::Entry::Vacant(e) = comp_bridge.entry(root)
+            && let Some(c) = vs.iter().flat_map(|&v| mesh.vertices[v].constraints.iter()).find(|&&c| cap_bead(c).is_some())
+        {
+            e.insert((c - 3) / 2);
         }
     }
-    for f in 0..mesh.facets.len() {
+    for (f, &reversed) in rev.iter().enumerate() {
         let root = find(&mut parent, f);
         let k = *comp_bridge.get(&root).ok_or_else(|| TrimerError::NotConverged {
             reason: format!("facet {} belongs to a piece of surface that touches no bead", mesh.facets[f].id),
         })?;
         let [p, q, r] = mesh.facet_vertices(f).map(|i| mesh.vertices[i].pos.coords);
         let v = p.dot(&q.cross(&r)) / 6.0;
-        vol[k] += if rev[f] { -v } else { v };
+        vol[k] += if reversed { -v } else { v };
     }
     for (c, b) in model.modelled_caps() {
         let k = (c - 3) / 2;
