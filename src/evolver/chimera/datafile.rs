@@ -361,7 +361,7 @@ pub(crate) fn chimera_start(scene: &Scene, model: &ChimeraModel, set: &ChimeraSe
             }
         }
     }
-    if !(min_clearance > 0.0) {
+    if min_clearance.is_nan() || min_clearance <= 0.0 {
         return Err(TrimerError::NoSolution(format!("chimera start: a free vertex is inside a bead (clearance {min_clearance:.3e})")));
     }
     let cap_separation = room - toroid.beta;
@@ -519,9 +519,9 @@ pub(crate) fn component_volumes(mesh: &crate::mesh::Mesh, model: &ChimeraModel) 
         .ok_or_else(|| TrimerError::NoSolution("chimera mesh: the gap bridge has no contact line".into()))?;
     let (mut vd, mut vg) = (0.0, 0.0);
     let mut roots = std::collections::BTreeSet::new();
-    for f in 0..nf {
+    for (f, &reversed) in rev.iter().enumerate() {
         let [a, b, c] = mesh.facet_vertices(f).map(|i| mesh.vertices[i].pos.coords);
-        let s = if rev[f] == Some(true) { -1.0 } else { 1.0 };
+        let s = if reversed == Some(true) { -1.0 } else { 1.0 };
         let vol = s * a.dot(&b.cross(&c)) / 6.0;
         let r = find(&mut parent, f);
         roots.insert(r);
