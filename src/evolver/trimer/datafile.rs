@@ -618,8 +618,8 @@ pub fn datafile(model: &ThreeModel, mesh: &StartMesh, spec: &DatafileSpec) -> Re
     params.insert(COS_THETA_PARAM.to_string(), spec.theta0_deg.to_radians().cos());
     for (i, b) in model.beads.iter().enumerate() {
         let names = center_params(i);
-        for k in 0..3 {
-            params.insert(names[k].clone(), b.center[k]);
+        for (name, &x) in names.into_iter().zip(b.center.coords.iter()) {
+            params.insert(name, x);
         }
     }
     let mut constraints = String::new();

@@ -354,10 +354,10 @@ fn lamella(mesh: &Mesh, model: &ThreeModel) -> Option<f64> {
         if v.pos.z <= 0.0 || v.constraints.iter().any(|k| cap_cons.contains(k)) {
             continue;
         }
-        if let Some(de) = edge_dist(&v.pos) {
-            if best.is_none_or(|(z, _)| v.pos.z < z) {
-                best = Some((v.pos.z, de));
-            }
+        if let Some(de) = edge_dist(&v.pos)
+            && best.is_none_or(|(z, _)| v.pos.z < z)
+        {
+            best = Some((v.pos.z, de));
         }
     }
     match best {
@@ -795,10 +795,10 @@ fn parse_levels(scene: &Scene, model: &ThreeModel, res: &Results, run: &crate::e
         if !v.converged {
             issues.push(LevelIssue::NotConverged { cycles: v.cycles, g_after: v.g_after });
         }
-        if let Control::Volume(vt) = scene.control {
-            if (v.volume - vt).abs() > 1e-8 * vt.max(1.0) {
-                issues.push(LevelIssue::VolumeOff { volume: v.volume, target: vt });
-            }
+        if let Control::Volume(vt) = scene.control
+            && (v.volume - vt).abs() > 1e-8 * vt.max(1.0)
+        {
+            issues.push(LevelIssue::VolumeOff { volume: v.volume, target: vt });
         }
         // In pressure control evolver's total energy includes -P V (the grand
         // potential); the reported energy is always E = A - cos(theta0) A_wet.
