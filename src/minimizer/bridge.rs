@@ -63,12 +63,10 @@ pub fn refine(mesh: &Mesh) -> Mesh {
     // For every old edge: midpoint vertex, first half (tail->mid), second half (mid->head).
     let mut split = Vec::with_capacity(mesh.edges.len());
     let next_vid = |v: &Vec<Vertex>| v.iter().map(|x| x.id).max().unwrap_or(0) + 1;
-    let mut vid = next_vid(&vertices);
-    for e in &mesh.edges {
+    for (vid, e) in (next_vid(&vertices)..).zip(&mesh.edges) {
         let [t, h] = e.v;
         let pos = Point3::from((mesh.vertices[t].pos.coords + mesh.vertices[h].pos.coords) * 0.5);
         vertices.push(Vertex { id: vid, pos, constraints: e.constraints.clone(), fixed: e.fixed });
-        vid += 1;
         let m = vertices.len() - 1;
         edges.push(Edge { id: edges.len() + 1, v: [t, m], constraints: e.constraints.clone(), fixed: e.fixed });
         edges.push(Edge { id: edges.len() + 1, v: [m, h], constraints: e.constraints.clone(), fixed: e.fixed });

@@ -163,7 +163,7 @@ pub fn evaluate(mesh: &Mesh, model: &Model) -> Result<Evaluation> {
         let [a, b, c] = ids.map(|i| mesh.vertices[i].pos.coords);
         let nrm = (b - a).cross(&(c - a));
         let len = nrm.norm();
-        if !(len > 0.0) {
+        if len.is_nan() || len <= 0.0 {
             return Err(TrimerError::NotConverged { reason: format!("facet {} is degenerate (zero area)", mesh.facets[f].id) });
         }
         area += 0.5 * len;
