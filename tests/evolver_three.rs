@@ -543,7 +543,7 @@ fn contact_line_force_by_angle_print() {
         let edges = contact_edges(&mesh, &map, &model.beads).unwrap();
         let full = reassemble(&edges, &[Mirror::z0(), Mirror::x0()], &model.beads).unwrap();
         let mut bins = vec![0.0; 9];
-        let mut len = vec![0.0; 9];
+        let mut len = [0.0; 9];
         for e in full.iter().filter(|e| e.bead == 2) {
             let line = line_forces(std::slice::from_ref(e), &model.beads, theta)[2];
             let area = 0.5 * (e.a - c3).cross(&(e.b - c3));

@@ -54,7 +54,7 @@ fn script_steps_the_volume_only_below_the_anchor() {
     assert!(steps.iter().zip(&targets).all(|(a, b)| (a - b).abs() < 1e-15), "{steps:?} {targets:?}");
     assert!(script.contains("procedure mirrorcheck()") && script.contains("TRIMER burst"));
     // The continuation's last stage aims at the anchor, not the target.
-    let last_stage = script.lines().filter(|l| l.starts_with("stage := 11;")).next().expect("stage 11");
+    let last_stage = script.lines().find(|l| l.starts_with("stage := 11;")).expect("stage 11");
     let t: f64 = last_stage.split("body[1].target := ").nth(1).unwrap().split(';').next().unwrap().parse().unwrap();
     assert!((t * copies - TRIMER_VOLUME_ANCHOR).abs() < 1e-12, "{last_stage}");
     // The squeeze leaves contact-line and mirror vertices alone.

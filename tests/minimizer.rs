@@ -26,7 +26,7 @@ fn cases() -> Vec<(&'static str, Scene)> {
         ("s0.1_v0.05", v(0.1, 0.05)),
         ("s0.1_v0.003", v(0.1, 0.003)),
         ("s0_v0.05", v(0.0, 0.05)),
-        ("s0.1_p_v0.05", Scene::two_beads(0.1, 5.0, Control::Pressure(-4.336_720_391_054_772_5)).unwrap()),
+        ("s0.1_p_v0.05", Scene::two_beads(0.1, 5.0, Control::Pressure(-4.336_720_391_054_772)).unwrap()),
     ]
 }
 

@@ -398,7 +398,7 @@ fn the_driver_redoes_an_unstable_newton_first_level_grooming_first() {
     assert!(v.lowest_eigenvalue > 20.0);
     let l1 = &det.levels[1];
     assert!(l1.groomed_first);
-    assert_eq!(l1.newton_first_unstable_lowest_eigenvalue, Some(-34.659763396085502));
+    assert_eq!(l1.newton_first_unstable_lowest_eigenvalue, Some(-34.659_763_396_085_5));
     assert!(l1.newton_first_error.as_deref().unwrap().contains("converged to an unstable state (Hessian index 1, lowest eigenvalue -3.4660e1"), "{l1:?}");
     assert!(det.levels[0].newton_first_unstable_lowest_eigenvalue.is_none());
     // the plain run: Newton-first level 1, stable, no redo
@@ -436,7 +436,7 @@ fn an_unstable_newton_first_level_is_redone_grooming_first() {
     assert!(all.iter().all(|r| r.kind == RowKind::Point), "{all:?}");
     let r = &solver.log[0];
     assert_eq!((r.start, r.stable), (Start::Cold, Some(true)));
-    assert_eq!(r.newton_first_unstable, [-34.659763396085502]);
+    assert_eq!(r.newton_first_unstable, [-34.659_763_396_085_5]);
     assert!(r.lowest_eigenvalue.unwrap() > 20.0, "{r:?}");
     assert!(solver.log[1].newton_first_unstable.is_empty() && solver.log[1].start == Start::Warm);
     // the point is the groomed level's (the plain real sweep's point), and
@@ -459,7 +459,7 @@ fn an_unstable_newton_first_level_is_redone_grooming_first() {
     let ev = &all[0];
     assert_eq!((ev.kind, ev.decay), (RowKind::Event, Some(DecayKind::MorphologyChanged)), "{}", ev.reason);
     assert!(ev.reason.contains("unstable at fixed V (Hessian index 1, lowest eigenvalue -3.4660e1, level 1"), "{}", ev.reason);
-    assert_eq!(solver.log[0].newton_first_unstable, [-34.659763396085502]);
+    assert_eq!(solver.log[0].newton_first_unstable, [-34.659_763_396_085_5]);
     assert_eq!(names(&solver.runner.issued())[..3], ["three", "three_L1", "three_L1_groomed"]);
 }
 
