@@ -192,10 +192,10 @@ impl Merger {
         for di in -1..=1 {
             for dj in -1..=1 {
                 for dk in -1..=1 {
-                    if let Some(list) = self.cells.get(&[i + di, j + dj, k + dk]) {
-                        if let Some(&q) = list.iter().find(|&&q| (self.points[q] - p).norm() <= self.tol) {
-                            return q;
-                        }
+                    if let Some(list) = self.cells.get(&[i + di, j + dj, k + dk])
+                        && let Some(&q) = list.iter().find(|&&q| (self.points[q] - p).norm() <= self.tol)
+                    {
+                        return q;
                     }
                 }
             }
@@ -271,7 +271,7 @@ pub fn unfold(mesh: &Mesh, mirrors: &[Mirror]) -> Result<TriSurface> {
         .iter()
         .flat_map(|t| (0..3).map(move |k| (mesh.vertices[t[k]].pos - mesh.vertices[t[(k + 1) % 3]].pos).norm()))
         .fold(f64::INFINITY, f64::min);
-    if !(shortest > 0.0) {
+    if shortest.is_nan() || shortest <= 0.0 {
         return Err(TrimerError::invalid("mesh", "a zero-length facet edge", "distinct vertices on every facet edge"));
     }
     if let Some((a, b)) = orientation_defect(&part) {

@@ -189,7 +189,7 @@ pub struct WrittenFile {
 
 impl Solution {
     /// The trimer crate version, for provenance.
-    pub fn crate_version() -> String {
+    pub(crate) fn crate_version() -> String {
         env!("CARGO_PKG_VERSION").to_string()
     }
 }

@@ -45,8 +45,8 @@ fn level_errors(b: &RustBridges, ex: &Solution) -> Vec<[f64; 4]> {
 /// Errors falling at second order: by more than 3 from each level to the next.
 fn assert_second_order(errs: &[[f64; 4]]) {
     for w in errs.windows(2) {
-        for q in 0..4 {
-            assert!(w[0][q] / w[1][q] > 3.0, "quantity {q}: {errs:?}");
+        for (q, (coarse, fine)) in w[0].iter().zip(&w[1]).enumerate() {
+            assert!(coarse / fine > 3.0, "quantity {q}: {errs:?}");
         }
     }
 }

@@ -12,10 +12,10 @@ pub mod bridges;
 pub mod chimera;
 pub mod dimer;
 pub mod dump;
-pub mod protocol;
+pub(crate) mod protocol;
 pub mod runner;
 pub mod stability;
-pub mod surface;
+pub(crate) mod surface;
 pub mod template;
 pub mod trimer;
 
@@ -84,7 +84,7 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
 }
 
 /// Where an evolver result came from: binary, version, tolerance, kept files.
-pub fn provenance(runner: &dyn EvolverRunner, opts: &EvolverOptions) -> crate::solution::Provenance {
+pub(crate) fn provenance(runner: &dyn EvolverRunner, opts: &EvolverOptions) -> crate::solution::Provenance {
     crate::solution::Provenance {
         trimer_version: Solution::crate_version(),
         evolver_binary: runner.binary().map(|p| p.display().to_string()),
@@ -128,14 +128,14 @@ pub(crate) fn check_geometry(
 /// ([`crate::evolver::protocol::LevelReport`]), with the issues they raise.
 pub(crate) struct LevelScalars {
     /// evolver's total energy (E - P V under a fixed pressure).
-    pub total_energy: f64,
+    pub(crate) total_energy: f64,
     /// The interfacial energy E of the modelled part.
-    pub energy: f64,
-    pub volume: f64,
-    pub pressure: f64,
-    pub facets: usize,
-    pub clock_s: f64,
-    pub issues: Vec<String>,
+    pub(crate) energy: f64,
+    pub(crate) volume: f64,
+    pub(crate) pressure: f64,
+    pub(crate) facets: usize,
+    pub(crate) clock_s: f64,
+    pub(crate) issues: Vec<String>,
 }
 
 /// Reads level `l`'s scalars; a volume drift under volume control is an error,
@@ -158,10 +158,10 @@ pub(crate) fn read_level_scalars(log: &str, res: &crate::evolver::dump::Results,
         issues.push(format!("level {l}: hessian did not settle (last step changed E by {:.3e})", r.hessian_de));
     }
     issues.extend(bridge::log_issues(bridge::level_log(log, l)).into_iter().map(|m| format!("level {l}: {m}")));
-    if let Control::Volume(v) = scene.control {
-        if ((volume - v) / v).abs() > 1e-6 {
-            return Err(TrimerError::NotConverged { reason: format!("level {l}: volume drifted to {volume:.9e}, target {v:.9e}") });
-        }
+    if let Control::Volume(v) = scene.control
+        && ((volume - v) / v).abs() > 1e-6
+    {
+        return Err(TrimerError::NotConverged { reason: format!("level {l}: volume drifted to {volume:.9e}, target {v:.9e}") });
     }
     Ok(LevelScalars { total_energy, energy, volume, pressure, facets: r.facets, clock_s: r.clock_s, issues })
 }

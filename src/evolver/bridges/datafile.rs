@@ -123,7 +123,6 @@ impl Model {
 pub struct StartBridge {
     /// 0: 12, 1: 13, 2: 23.
     pub k: usize,
-    pub toroid: Toroid,
     /// The toroid's whole volume.
     pub volume: f64,
     /// Fraction of the bridge in the model (0: mirror image only).
@@ -152,7 +151,7 @@ pub struct ThreeBridgesDatafile {
 /// the pressure on the large-neck branch). If no common pressure is found the
 /// volume is split equally. This is the closed-form (circle-arc meridian)
 /// approximation, independent of the exact engine.
-pub fn start_bridges(scene: &Scene, theta: f64) -> Result<[Toroid; 3]> {
+pub(crate) fn start_bridges(scene: &Scene, theta: f64) -> Result<[Toroid; 3]> {
     let gaps = PAIRS.map(|(i, j)| scene.gap(i, j).max(0.0));
     let at = |p: f64| -> Result<[Toroid; 3]> {
         let t = [0, 1, 2].map(|k| Toroid::for_control(gaps[k], theta, Control::Pressure(p)));
@@ -182,19 +181,19 @@ pub fn start_bridges(scene: &Scene, theta: f64) -> Result<[Toroid; 3]> {
                     Err(_) => break,
                 }
             }
-            if let (Some((mut lo, mut hi)), Ok(t_hi)) = (bracket, at(p_hi)) {
-                if total(&t_hi) > v {
-                    for _ in 0..100 {
-                        let mid = 0.5 * (lo + hi);
-                        match at(mid) {
-                            Ok(t) if total(&t) < v => lo = mid,
-                            Ok(_) => hi = mid,
-                            Err(_) => lo = mid,
-                        }
+            if let (Some((mut lo, mut hi)), Ok(t_hi)) = (bracket, at(p_hi))
+                && total(&t_hi) > v
+            {
+                for _ in 0..100 {
+                    let mid = 0.5 * (lo + hi);
+                    match at(mid) {
+                        Ok(t) if total(&t) < v => lo = mid,
+                        Ok(_) => hi = mid,
+                        Err(_) => lo = mid,
                     }
-                    if let Ok(t) = at(0.5 * (lo + hi)) {
-                        return Ok(t);
-                    }
+                }
+                if let Ok(t) = at(0.5 * (lo + hi)) {
+                    return Ok(t);
                 }
             }
             let third = Control::Volume(v / 3.0);
@@ -205,7 +204,7 @@ pub fn start_bridges(scene: &Scene, theta: f64) -> Result<[Toroid; 3]> {
 
 /// Gauss-Legendre nodes and weights on [0, 1] (5 points).
 const GAUSS5: [(f64, f64); 5] = [
-    (0.046_910_077_030_668_00, 0.118_463_442_528_094_54),
+    (0.046_910_077_030_668, 0.118_463_442_528_094_54),
     (0.230_765_344_947_158_45, 0.239_314_335_249_683_23),
     (0.5, 0.284_444_444_444_444_44),
     (0.769_234_655_052_841_6, 0.239_314_335_249_683_23),
@@ -261,7 +260,7 @@ pub fn center_params(b: usize) -> [String; 3] {
 /// minimizer's three bridges ([`crate::minimizer::bridges`]).
 #[derive(Clone, Debug)]
 pub struct StartSurface {
-    pub surface: SurfaceBuilder,
+    pub(crate) surface: SurfaceBuilder,
     /// Bridges 12, 13, 23.
     pub bridges: Vec<StartBridge>,
 }
@@ -291,7 +290,7 @@ pub fn start_surface(scene: &Scene, model: Model, n_phi: usize) -> Result<StartS
     for (k, &(i, j)) in PAIRS.iter().enumerate() {
         let t = toroids[k];
         let fraction = model.fraction(k);
-        bridges.push(StartBridge { k, toroid: t, volume: t.volume(), fraction });
+        bridges.push(StartBridge { k, volume: t.volume(), fraction });
         if fraction == 0.0 {
             continue;
         }
@@ -368,8 +367,8 @@ pub fn datafile(scene: &Scene, model: Model, n_phi: usize) -> Result<ThreeBridge
     let mut params = BTreeMap::new();
     for (b, bead) in scene.beads.iter().enumerate() {
         let names = center_params(b);
-        for a in 0..3 {
-            params.insert(names[a].clone(), bead.center[a]);
+        for (name, &x) in names.into_iter().zip(bead.center.coords.iter()) {
+            params.insert(name, x);
         }
     }
     params.insert(crate::evolver::surface::COS_THETA_PARAM.to_string(), theta.cos());
@@ -408,12 +407,15 @@ pub fn datafile(scene: &Scene, model: Model, n_phi: usize) -> Result<ThreeBridge
     Ok(ThreeBridgesDatafile { model, text, bridges, start_volume, facets: el.facets.len(), target_volume, fixed_pressure })
 }
 
+/// A contact-line segment (tail, head).
+type Segment = (Point3<f64>, Point3<f64>);
+
 /// Volume of a start surface's modelled part: facet symmetric content plus
 /// the cap contents of its contact lines (boundary edges on a cap
 /// constraint, run in their one facet's direction: the cap on the left).
 fn builder_volume(sb: &SurfaceBuilder, scene: &Scene) -> f64 {
     let mut vol = 0.0;
-    let mut segs: BTreeMap<usize, Vec<(Point3<f64>, Point3<f64>)>> = BTreeMap::new();
+    let mut segs: BTreeMap<usize, Vec<Segment>> = BTreeMap::new();
     let mut count: BTreeMap<(usize, usize), i32> = BTreeMap::new();
     for t in &sb.triangles {
         let [a, b, c] = t.map(|i| sb.vertices[i].0.coords);
