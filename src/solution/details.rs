@@ -868,7 +868,7 @@ mod tests {
         assert!(two.details.axisym_bridge().is_some_and(|d| d.neck_radius > 0.0));
         round_trip(&two);
         let scene = Scene::three_beads(Gaps3 { s12: 0.05, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.1), Morphology::Bridges).unwrap();
-        let three = solve_scene(&scene, Branch::Stable).unwrap();
+        let three = crate::axisym::bridges::solve_scene(&scene, Branch::Stable).unwrap();
         assert_eq!(three.details.stable(), Some(true));
         let j = serde_json::to_value(&three).unwrap();
         assert_eq!(j["bridges"][1]["pair"], "13");
