@@ -28,6 +28,11 @@
 //! - [`_topic`]: long-form design notes and measurements.
 //! - [`sweep`]: scripted parameter sweeps with continuation, decay events and resume.
 
+// Public docs link to the pub(crate) constants and helpers that carry the
+// design notes; they resolve because `cargo doc` documents private items
+// (.cargo/config.toml).
+#![allow(rustdoc::private_intra_doc_links)]
+
 pub mod _topic;
 pub mod axisym;
 pub mod bench;
