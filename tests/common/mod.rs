@@ -47,6 +47,20 @@ fn recorded_log(dir: &Path) -> String {
     read_recorded(&dir.join(format!("{}.log", recorded_name(dir)))).unwrap()
 }
 
+/// Logs `job` as the k-th issued job and returns k, or the simulated crash
+/// once `fail_after` jobs have run (shared by both test runners).
+fn record(issued: &Mutex<Vec<EvolverJob>>, fail_after: Option<usize>, job: &EvolverJob) -> trimer::Result<usize> {
+    let k = {
+        let mut issued = issued.lock().unwrap();
+        issued.push(job.clone());
+        issued.len() - 1
+    };
+    if fail_after.is_some_and(|n| k >= n) {
+        return Err(crash(job));
+    }
+    Ok(k)
+}
+
 /// The crash `fail_after` simulates: the run times out.
 fn crash(job: &EvolverJob) -> TrimerError {
     TrimerError::EvolverTimeout { job: job.name.clone(), seconds: 0.0, log_tail: "simulated crash".into() }
@@ -108,14 +122,7 @@ impl ContentReplay {
 
 impl EvolverRunner for ContentReplay {
     fn run(&self, job: &EvolverJob) -> trimer::Result<EvolverRun> {
-        let k = {
-            let mut issued = self.issued.lock().unwrap();
-            issued.push(job.clone());
-            issued.len() - 1
-        };
-        if self.fail_after.is_some_and(|n| k >= n) {
-            return Err(crash(job));
-        }
+        let k = record(&self.issued, self.fail_after, job)?;
         let found = self.jobs.iter().find(|r| {
             r.name == job.name
                 && r.script == job.script
@@ -175,14 +182,7 @@ impl FakeEvolver {
 
 impl EvolverRunner for FakeEvolver {
     fn run(&self, job: &EvolverJob) -> trimer::Result<EvolverRun> {
-        let k = {
-            let mut issued = self.issued.lock().unwrap();
-            issued.push(job.clone());
-            issued.len() - 1
-        };
-        if self.fail_after.is_some_and(|n| k >= n) {
-            return Err(crash(job));
-        }
+        let k = record(&self.issued, self.fail_after, job)?;
         match (self.script)(k, job) {
             Reply::Failed(reason) => Err(TrimerError::EvolverFailed { job: job.name.clone(), reason: reason.into(), last_progress: None, log_tail: "(fake evolver)".into() }),
             Reply::Recorded(d) => {
