@@ -3,8 +3,8 @@
 //! ([`trimer::axisym::bridges`]): second-order convergence of the forces,
 //! pressure and bridge volumes over the levels, both controls, both models,
 //! the hard cases, and the CLI contract. The level-3 agreement within 1e-4
-//! (and within the claimed errors) is the ignored test at the end (about
-//! 3 minutes: 170 s measured on the shared 2-core machine).
+//! (and within the claimed errors) is the test at the end (8 s with the
+//! Newton solver; it took 170 s with conjugate gradients alone).
 
 use trimer::axisym::Branch;
 use trimer::minimizer::bridges::{solve, RustBridges};
@@ -166,11 +166,11 @@ fn cli_solve_engine_rust_bridges() {
 
 /// Level 3 (4608 facets quarter, 9216 half): every pair force within 1e-4 of
 /// the exact engine and within its own claimed error, at two contact angles,
-/// symmetric and asymmetric gaps, and under pressure control. About 3
-/// minutes (measured 170 s: quarter scenes 14-24 s, half 49-64 s each);
-/// errors 3e-7..3.4e-6, claims 2.6e-6..1.6e-5.
+/// symmetric and asymmetric gaps, and under pressure control. Measured with
+/// Newton (CG warm-up of 30 iterations per level, then 5-6 Newton steps to
+/// |r|/|g| ~ 1e-12): 8.2 s in all (quarter scenes 1.0-1.3 s, half 2.3-2.4 s;
+/// CG alone took 170 s); errors 3.2e-7..3.8e-6, claims 2.6e-6..1.6e-5.
 #[test]
-#[ignore]
 fn rust_bridges_match_the_exact_engine_within_1e4_and_their_error() {
     let cases = [
         scene([0.1, 0.05, 0.05], 5.0, Control::Volume(0.1)),

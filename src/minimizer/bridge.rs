@@ -15,7 +15,7 @@ use std::time::Instant;
 
 use nalgebra::{Point3, Vector3};
 
-use super::{minimize, Minimized, Model, Settings, Termination};
+use super::{relax, Minimized, Model, Settings, Termination};
 use crate::evolver::bridge::datafile::{toroid_patch, BridgeModel, PatchSpec, Placement, Resolution, Toroid, C_BEAD2};
 use crate::evolver::surface::SurfaceBuilder;
 use crate::evolver::bridge::Estimate;
@@ -173,7 +173,7 @@ pub fn virtual_work_f12(mesh: &Mesh, scene: &Scene, pressure: f64) -> Result<(f6
 /// Relaxes `mesh` and reports it as level `level`.
 pub fn relax_level(mesh: &Mesh, scene: &Scene, model: &Model, settings: &Settings, level: u32) -> Result<(RustLevel, Minimized)> {
     let t = Instant::now();
-    let out = minimize(mesh, model, settings)?;
+    let out = relax(mesh, model, settings)?;
     let wall_s = t.elapsed().as_secs_f64();
     let (f12, force_vectors) = virtual_work_f12(&out.mesh, scene, out.pressure)?;
     let k = BridgeModel::Eighth.images();

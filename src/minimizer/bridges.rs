@@ -36,7 +36,7 @@ use std::time::Instant;
 use nalgebra::Vector3;
 
 use super::bridge::{mesh_from_builder, refine};
-use super::{minimize, Constraint, Model as MinModel, Settings, Termination};
+use super::{relax, Constraint, Model as MinModel, Settings, Termination};
 use crate::error::{Result, TrimerError};
 use crate::evolver::bridges::datafile::{constraint_beads, pole, start_surface, Model, C_PLANE_X, C_PLANE_Z, PAIRS, PAIR_NAMES};
 use crate::evolver::bridges::{coalescence_margin, contact_angles, mirrors, modelled_bridge_volumes, whole_bridge_volumes, N_PHI};
@@ -132,7 +132,7 @@ struct Steps<'a> {
 impl Steps<'_> {
     fn relax(&mut self, start: &Mesh, level: u32) -> Result<()> {
         let t = Instant::now();
-        let out = minimize(start, &self.min_model, self.settings)?;
+        let out = relax(start, &self.min_model, self.settings)?;
         let wall_s = t.elapsed().as_secs_f64();
         let (scene, model) = (self.scene, self.model);
         let k = model.images();

@@ -19,6 +19,15 @@
 //! - [`minimize`]: projected nonlinear conjugate gradients with an exact
 //!   (derivative) line search, returning a [`Minimized`] with its
 //!   [`Termination`];
+//! - [`hessian`]: the exact sparse Hessians of E and V;
+//! - [`newton`]: Newton's method on the constrained problem (tangent bases
+//!   for the vertex constraints, the volume's multiplier as pressure, sparse
+//!   factorisation by faer), quadratically convergent to |r|/|g| ~ 1e-12;
+//! - [`relax`]: the solver the level solvers and callers use (default: 30
+//!   CG iterations, then Newton; [`Method`]), also the entry point to relax a
+//!   parsed evolver dump;
+//! - [`stability`]: lowest eigenvalues and index of the constrained Hessian
+//!   with the evolver probe's definitions;
 //! - [`bridge`]: the two-bead bridge solved without evolver (start surface,
 //!   refinement, levels, F12 estimate).
 //! - [`bridges`]: three separate bridges (one body, one volume constraint
@@ -39,6 +48,9 @@
 
 pub mod bridge;
 pub mod bridges;
+pub mod hessian;
+pub mod newton;
+pub mod stability;
 
 use nalgebra::{Matrix3, Point3, Vector3};
 
@@ -237,9 +249,20 @@ impl Termination {
     }
 }
 
+/// Which solver [`relax`] runs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Method {
+    /// [`minimize`] alone (projected nonlinear conjugate gradients).
+    ConjugateGradient,
+    /// At most `cg_warmup` CG iterations (stopping early if CG converges),
+    /// then [`newton::newton`].
+    Newton { cg_warmup: usize },
+}
+
 /// Solver settings.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Settings {
+    /// CG iteration cap ([`minimize`]).
     pub max_iterations: usize,
     /// Stop when |r| <= gradient_tol * |g_E| (Euclidean norms over all
     /// vertices of the projected residual r = g_E - P g_V and of the
@@ -251,11 +274,24 @@ pub struct Settings {
     pub stall_iterations: usize,
     /// Restart the conjugate directions with steepest descent this often.
     pub restart_every: usize,
+    /// The solver of [`relax`] (the level solvers [`bridge`] and
+    /// [`bridges`] relax through it).
+    pub method: Method,
+    /// Newton step cap ([`newton::newton`]).
+    pub newton_max_iterations: usize,
 }
 
 impl Default for Settings {
     fn default() -> Settings {
-        Settings { max_iterations: 20_000, gradient_tol: 1e-10, energy_tol: 1e-15, stall_iterations: 50, restart_every: 200 }
+        Settings {
+            max_iterations: 20_000,
+            gradient_tol: 1e-10,
+            energy_tol: 1e-15,
+            stall_iterations: 50,
+            restart_every: 200,
+            method: Method::Newton { cg_warmup: 30 },
+            newton_max_iterations: 60,
+        }
     }
 }
 
@@ -270,16 +306,24 @@ pub struct Minimized {
     /// The Lagrange multiplier of the volume (volume control) or the imposed
     /// pressure (pressure control).
     pub pressure: f64,
+    /// All iterations (CG iterations plus Newton steps).
     pub iterations: usize,
+    /// Newton steps (0 for [`minimize`]).
+    pub newton_iterations: usize,
     /// Energy-and-gradient evaluations.
     pub evaluations: usize,
     /// Final |r| / |g_E|.
     pub relative_residual: f64,
+    /// Final KKT residual sqrt(|r|^2 + (V - V0)^2) (absolute; r the projected
+    /// g_E - P g_V; no volume term under pressure control).
+    pub kkt_residual: f64,
+    /// Newton: |r| / |g_E| before every step and at the end (empty for CG).
+    pub residual_history: Vec<f64>,
     pub termination: Termination,
 }
 
 /// Per-vertex constraint geometry for projections.
-struct Constrained {
+pub(crate) struct Constrained {
     /// For each vertex: None if fixed, else its constraints.
     cons: Vec<Option<Vec<Constraint>>>,
 }
@@ -351,12 +395,12 @@ fn min_norm_correction(rows: &[(f64, Vector3<f64>)]) -> Vector3<f64> {
 /// whose objective is within this of the start's counts as not higher.
 const ROUND_OFF: f64 = 1e-14;
 
-fn dot(a: &[Vector3<f64>], b: &[Vector3<f64>]) -> f64 {
+pub(crate) fn dot(a: &[Vector3<f64>], b: &[Vector3<f64>]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x.dot(y)).sum()
 }
 
 /// One state along the descent: mesh, evaluation, pressure, residual.
-struct State {
+pub(crate) struct State {
     mesh: Mesh,
     eval: Evaluation,
     pressure: f64,
@@ -378,7 +422,7 @@ impl State {
     }
 }
 
-struct Solver<'a> {
+pub(crate) struct Solver<'a> {
     model: &'a Model,
     cons: Constrained,
     evaluations: usize,
@@ -623,6 +667,11 @@ pub fn minimize(start: &Mesh, model: &Model, settings: &Settings) -> Result<Mini
         }
     }
     let relative_residual = dot(&s.residual, &s.residual).sqrt() / s.ge_norm.max(1e-300);
+    let dv = match model.control {
+        Control::Volume(v0) => s.eval.volume - v0,
+        Control::Pressure(_) => 0.0,
+    };
+    let kkt_residual = (dot(&s.residual, &s.residual) + dv * dv).sqrt();
     let mut mesh = s.mesh;
     if let Some(b) = mesh.bodies.first_mut() {
         b.volume = Some(s.eval.volume);
@@ -634,10 +683,46 @@ pub fn minimize(start: &Mesh, model: &Model, settings: &Settings) -> Result<Mini
         volume: s.eval.volume,
         pressure: s.pressure,
         iterations,
+        newton_iterations: 0,
         evaluations: solver.evaluations,
         relative_residual,
+        kkt_residual,
+        residual_history: Vec::new(),
         termination,
     })
+}
+
+/// Relaxes `mesh` (a mesh on `model`'s constraints: a start surface, a
+/// refined level, or a parsed evolver dump with [`Model::bridge`] or the
+/// three-bead models) to the discrete minimum with `settings.method`
+/// (default: a few CG iterations, then Newton to |r|/|g_E| <= 1e-10). The
+/// result's [`Minimized::termination`] says why it stopped; check
+/// [`Termination::converged`]. Errors only for an unusable mesh (as
+/// [`minimize`]).
+pub fn relax(mesh: &Mesh, model: &Model, settings: &Settings) -> Result<Minimized> {
+    match settings.method {
+        Method::ConjugateGradient => minimize(mesh, model, settings),
+        Method::Newton { cg_warmup } => {
+            let warm = if cg_warmup > 0 {
+                let cg = minimize(mesh, model, &Settings { max_iterations: cg_warmup, ..settings.clone() })?;
+                if !matches!(cg.termination, Termination::MaxIterations | Termination::GradientTolerance) {
+                    // CG stalled or diverged in the warm-up: Newton from the start.
+                    None
+                } else {
+                    Some(cg)
+                }
+            } else {
+                None
+            };
+            let from = warm.as_ref().map_or(mesh, |w| &w.mesh);
+            let mut out = newton::newton(from, model, settings)?;
+            if let Some(w) = warm {
+                out.iterations += w.iterations;
+                out.evaluations += w.evaluations;
+            }
+            Ok(out)
+        }
+    }
 }
 
 /// The projected residual |r| / |g_E| of a mesh as it stands (after

@@ -1,0 +1,175 @@
+//! The second-order core of the built-in minimizer: the exact Hessian
+//! ([`trimer::minimizer::hessian`]) against differences of the exact
+//! gradient, Newton's method ([`trimer::minimizer::newton`]) converging
+//! quadratically to |r|/|g| <= 1e-10, and the Rust stability verdict
+//! ([`trimer::minimizer::stability`]) against the exact engine's prediction.
+
+use trimer::axisym::{solve_bridge, Branch};
+use trimer::evolver::bridge::datafile::{BridgeModel, Resolution};
+use trimer::evolver::stability::Ensemble;
+use trimer::mesh::Mesh;
+use trimer::minimizer::hessian::hessians;
+use trimer::minimizer::newton::newton;
+use trimer::minimizer::stability::{stability, StabilityOptions};
+use trimer::minimizer::{bridge, bridges, evaluate, relax, Method, Model, Settings, Termination};
+use trimer::scene::{Control, Gaps3, Morphology, Scene};
+
+fn rel(a: f64, b: f64) -> f64 {
+    ((a - b) / b).abs()
+}
+
+fn bridge_scene(v: f64) -> Scene {
+    Scene::two_beads(0.1, 5.0, Control::Volume(v)).unwrap()
+}
+
+/// A fixed-seed perturbation in [-a, a] of every coordinate (xorshift64), so
+/// that no symmetry hides an error.
+fn perturbed(mesh: &Mesh, a: f64, seed: u64) -> Mesh {
+    let mut x = seed;
+    let mut out = mesh.clone();
+    for v in out.vertices.iter_mut() {
+        for k in 0..3 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let u = (x >> 11) as f64 / (1u64 << 53) as f64;
+            v.pos[k] += a * (2.0 * u - 1.0);
+        }
+    }
+    out
+}
+
+/// Worst |central difference of the gradient - Hessian column| over all 3N
+/// columns, relative to the largest Hessian entry, for E and V.
+fn hessian_fd_error(mesh: &Mesh, model: &Model) -> (f64, f64) {
+    let h = hessians(mesh, model).unwrap();
+    let n = mesh.vertices.len();
+    let scale = |bh: &trimer::minimizer::hessian::BlockHessian| bh.blocks.values().map(|m| m.amax()).fold(0.0, f64::max);
+    let (se, sv) = (scale(&h.energy), scale(&h.volume));
+    let step = 1e-5;
+    let (mut we, mut wv) = (0.0f64, 0.0f64);
+    for j in 0..3 * n {
+        let at = |s: f64| {
+            let mut p = mesh.clone();
+            p.vertices[j / 3].pos[j % 3] += s;
+            evaluate(&p, model).unwrap()
+        };
+        let (a, b) = (at(step), at(-step));
+        for i in 0..3 * n {
+            let fe = (a.grad_energy[i / 3][i % 3] - b.grad_energy[i / 3][i % 3]) / (2.0 * step);
+            let fv = (a.grad_volume[i / 3][i % 3] - b.grad_volume[i / 3][i % 3]) / (2.0 * step);
+            we = we.max((fe - h.energy.entry(i, j)).abs() / se);
+            wv = wv.max((fv - h.volume.entry(i, j)).abs() / sv);
+        }
+    }
+    (we, wv)
+}
+
+/// The analytic Hessians of E and V equal central differences of the exact
+/// gradients (step 1e-5) on every entry: the bridge's level-1 start mesh
+/// (1/8 model, 48 facets) and the three-bridge start mesh (quarter model),
+/// both perturbed off their constraints by 1e-2 (the formulas hold
+/// everywhere), at theta0 = 5 and 60 deg. Measured worst errors relative to
+/// the largest entry: ~1e-10 (E) and ~1e-11 (V); a sign error in any one
+/// term gives O(1).
+#[test]
+fn hessian_matches_finite_differences_of_the_gradient() {
+    for theta in [5.0, 60.0] {
+        let sc = Scene::two_beads(0.1, theta, Control::Volume(0.05)).unwrap();
+        let m = Model::bridge(&sc, BridgeModel::Eighth).unwrap();
+        let mesh = perturbed(&bridge::refine(&bridge::start_mesh(&sc, Resolution::default()).unwrap()), 1e-2, 11);
+        let (we, wv) = hessian_fd_error(&mesh, &m);
+        eprintln!("bridge theta {theta}: {} vertices, worst E {we:.1e}, V {wv:.1e}", mesh.vertices.len());
+        assert!(we < 1e-6 && wv < 1e-6, "bridge theta {theta}: E {we:e}, V {wv:e}");
+        let sc3 = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.05, s23: 0.05 }, theta, Control::Volume(0.1), Morphology::Bridges).unwrap();
+        let model3 = trimer::evolver::bridges::datafile::Model::for_scene(&sc3, false);
+        let m3 = bridges::minimizer_model(&sc3, model3).unwrap();
+        let (mesh3, _) = bridges::start_mesh(&sc3, model3).unwrap();
+        let mesh3 = perturbed(&mesh3, 1e-2, 5);
+        let (we, wv) = hessian_fd_error(&mesh3, &m3);
+        eprintln!("three bridges theta {theta}: {} vertices, worst E {we:.1e}, V {wv:.1e}", mesh3.vertices.len());
+        assert!(we < 1e-6 && wv < 1e-6, "three bridges theta {theta}: E {we:e}, V {wv:e}");
+    }
+}
+
+fn newton_only() -> Settings {
+    Settings { method: Method::Newton { cg_warmup: 0 }, ..Settings::default() }
+}
+
+/// Newton from a refined relaxed mesh (the situation after every refinement)
+/// converges quadratically: once |r|/|g| < 1e-3 each step squares the
+/// residual up to a constant (r_{k+1} <= 100 r_k^2 in relative terms, above
+/// the round-off floor), the
+/// step ratios r_{k+1}/r_k fall over the last three steps (superlinear), and
+/// it ends at <= 1e-10. Measured (volume control, level 2, 192 facets):
+/// 0.86, 0.82, 0.81, 1.6e-2, 1.6e-2, 2.5e-3, 1.9e-5, 1.7e-8, 2.3e-14.
+#[test]
+fn newton_converges_quadratically_after_a_refinement() {
+    for control in [Control::Volume(0.05), Control::Pressure(-4.336_720_391_054_772)] {
+        let sc = Scene::two_beads(0.1, 5.0, control).unwrap();
+        let m = Model::bridge(&sc, BridgeModel::Eighth).unwrap();
+        let l1 = relax(&bridge::start_mesh(&sc, Resolution::default()).unwrap(), &m, &Settings::default()).unwrap();
+        let l1 = relax(&bridge::refine(&l1.mesh), &m, &Settings::default()).unwrap();
+        let out = newton(&bridge::refine(&l1.mesh), &m, &newton_only()).unwrap();
+        eprintln!("{control:?}: {:?} after {} steps, history {:?}, kkt {:.1e}", out.termination, out.newton_iterations, out.residual_history, out.kkt_residual);
+        assert_eq!(out.termination, Termination::GradientTolerance);
+        assert!(out.relative_residual <= 1e-10 && out.kkt_residual <= 1e-10);
+        let h = &out.residual_history;
+        let mut quadratic_steps = 0;
+        for w in h.windows(2) {
+            // (where 100 r_k^2 lies above the round-off floor ~1e-14)
+            if w[0] < 1e-3 && 100.0 * w[0] * w[0] > 1e-13 {
+                assert!(w[1] <= 100.0 * w[0] * w[0], "not quadratic: {h:?}");
+                quadratic_steps += 1;
+            }
+        }
+        assert!(quadratic_steps >= 1, "{h:?}");
+        let k = h.len();
+        assert!(k >= 4, "{h:?}");
+        let ratios: Vec<f64> = (k - 3..k).map(|i| h[i] / h[i - 1]).collect();
+        assert!(ratios[2] < ratios[1] && ratios[1] < ratios[0] && ratios[2] < 1e-4, "not superlinear: {ratios:?} in {h:?}");
+        assert!(out.newton_iterations <= 8, "{h:?}");
+    }
+}
+
+/// The bridge solved with Newton at levels 0-4 (12 to 3072 facets): every
+/// level reaches |r|/|g| <= 1e-10, F12 converges to the exact engine at
+/// second order and the estimate over the levels covers its actual error
+/// (the CG solver's level-4 claim 1.16e-6 did not cover its 2.05e-6).
+#[test]
+fn newton_bridge_levels_0_to_4_reach_1e10_and_cover_the_exact_error() {
+    let sc = bridge_scene(0.05);
+    let exact = solve_bridge(0.1, 5f64.to_radians(), Control::Volume(0.05), Branch::Stable).unwrap();
+    let sol = bridge::solve(&sc, 4, 0.0, &Settings::default()).unwrap();
+    for l in &sol.levels {
+        eprintln!("L{} {} facets F12 {:.9} ({:.2e}) {:?} {} it |r|/|g| {:.1e} {:.2} s", l.level, l.facets, l.f12, rel(l.f12, exact.force), l.termination, l.iterations, l.relative_residual, l.wall_s);
+        assert!(l.relative_residual <= 1e-10, "L{}: {:e}", l.level, l.relative_residual);
+    }
+    let est = sol.f12;
+    eprintln!("estimate {est:?}: actual {:.2e}, claimed {:.2e}", rel(est.value, exact.force), est.error / exact.force);
+    assert!((est.value - exact.force).abs() <= est.error, "{est:?} vs {}", exact.force);
+    assert!(rel(est.value, exact.force) < 1e-5);
+}
+
+/// Stability of the relaxed exact-bridge mesh (level 2, 1/8 model): index 0
+/// and positive lowest eigenvalue at fixed V, as the exact engine predicts
+/// for the stable branch (axisym_predicted_index); at V = 0.003 (between the
+/// pressure fold and the volume fold) stable at fixed V and index 1 at
+/// fixed P, as predicted.
+#[test]
+fn stability_of_the_bridge_matches_the_exact_prediction() {
+    for v in [0.05, 0.003] {
+        let sc = bridge_scene(v);
+        let m = Model::bridge(&sc, BridgeModel::Eighth).unwrap();
+        let sol = bridge::solve(&sc, 2, 0.0, &Settings::default()).unwrap();
+        let ex = solve_bridge(0.1, 5f64.to_radians(), Control::Volume(v), Branch::Stable).unwrap();
+        let (pv, pp) = trimer::evolver::stability::axisym_predicted_index(&ex);
+        let opts = StabilityOptions::new(true);
+        let sv = stability(&sol.mesh, &m, Ensemble::Volume, &opts).unwrap();
+        let sp = stability(&sol.mesh, &m, Ensemble::Pressure, &opts).unwrap();
+        eprintln!("V {v}: volume {sv:?}\n pressure {sp:?}; predicted ({pv}, {pp})");
+        assert_eq!((sv.hessian_index, sp.hessian_index), (pv, pp), "V {v}");
+        assert_eq!(sv.stable, pv == 0);
+        assert_eq!(sp.stable, pp == 0);
+    }
+}
