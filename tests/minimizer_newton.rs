@@ -173,3 +173,62 @@ fn stability_of_the_bridge_matches_the_exact_prediction() {
         assert_eq!(sp.stable, pp == 0);
     }
 }
+
+/// The Rust verdict against evolver's probe on the same mesh: evolver's
+/// fully relaxed level-2 dump of the V = 0.05 bridge (tests/data/minimizer,
+/// 192 facets of the 1/8 model), probed by evolver (`hessian_normal` along
+/// the surface normal, `linear_metric`, both ensembles) and by
+/// [`stability`]: the same index and the same verdict in both ensembles, and
+/// the lowest eigenvalues agree (printed; the two normal fields differ only
+/// on the contact line).
+#[test]
+fn stability_matches_evolver_probe_on_the_same_dump() {
+    use trimer::evolver::runner::{Precision, ProcessRunner};
+    use trimer::evolver::stability::{probe_dump, NormalField, Probe};
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/minimizer/s0.1_v0.05/relaxed_L2.dmp");
+    let text = trimer::evolver::runner::read_recorded(&path).unwrap();
+    let mesh = trimer::evolver::dump::parse_dump(&text).unwrap();
+    let sc = bridge_scene(0.05);
+    let m = Model::bridge(&sc, BridgeModel::Eighth).unwrap();
+    let runner = ProcessRunner::locate(None, Precision::Double, None).expect("evolver is installed");
+    let mut probe = Probe::new(Control::Volume(0.05), NormalField::Surface, true);
+    probe.also_pressure = true;
+    let ev = probe_dump(&runner, "rust_vs_evolver", &text, &probe, std::time::Duration::from_secs(120)).unwrap();
+    let opts = StabilityOptions::new(true);
+    for (st, ens) in ev.iter().zip([Ensemble::Volume, Ensemble::Pressure]) {
+        let ours = stability(&mesh, &m, ens, &opts).unwrap();
+        eprintln!("{ens}: evolver index {} {:?}\n  rust index {} {:?}", st.index, st.eigenvalues, ours.hessian_index, ours.eigenvalues);
+        assert_eq!(st.ensemble, ens);
+        assert_eq!((ours.hessian_index, ours.stable), (st.index, st.stable), "{ens}");
+        for (a, b) in ours.eigenvalues.iter().zip(&st.eigenvalues) {
+            assert!(rel(*a, *b) < 3e-3, "{ens}: {:?} vs evolver {:?}", ours.eigenvalues, st.eigenvalues);
+        }
+    }
+}
+
+/// The verdict lands in the rust engines' details with the evolver keys:
+/// the bridge (V = 0.05, levels 0-3) stable in both ensembles, probed on
+/// level 3; three bridges (quarter model, s = 0.1, 0.05, 0.05, V = 0.1) stable
+/// at fixed V as the exact engine finds them, probed on level 2 (1152
+/// facets; level 3 exceeds MAX_FACETS).
+#[test]
+fn stability_verdicts_in_the_rust_details() {
+    let sol = bridge::solve_scene(&bridge_scene(0.05), 0.0, 3).unwrap();
+    let j = serde_json::to_value(&sol).unwrap();
+    eprintln!("bridge: stable {} index {} lowest {} level {}", j["stable"], j["hessian_index"], j["lowest_eigenvalue"], j["stability_level"]);
+    assert_eq!((j["stable"].as_bool(), j["hessian_index"].as_u64(), j["stability_level"].as_u64()), (Some(true), Some(0), Some(3)));
+    assert_eq!(j["stability_ensemble"], "volume");
+    assert_eq!(j["other_ensemble"]["stable"], true);
+    assert!(j["lowest_eigenvalue"].as_f64().unwrap() > 0.0);
+    let back: trimer::Solution = serde_json::from_value(j).unwrap();
+    assert_eq!(back.details.stable(), Some(true));
+    let sc = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.05, s23: 0.05 }, 5.0, Control::Volume(0.1), Morphology::Bridges).unwrap();
+    let ex = trimer::axisym::bridges::solve_scene(&sc, Branch::Stable).unwrap();
+    let b = bridges::solve_scene(&sc, 0.0, 3, false).unwrap();
+    let st = b.details.stability().unwrap();
+    eprintln!("three bridges: {st:?}; exact stable {:?}", ex.details.stable());
+    assert_eq!(st.stability_level, Some(2));
+    assert_eq!(b.details.stable(), ex.details.stable());
+    assert_eq!(b.details.stable(), Some(true));
+    assert_eq!(st.verdict.as_ref().unwrap().hessian_index, 0);
+}

@@ -25,7 +25,7 @@ use crate::forces::{decompose, virtual_work_forces, Mirror};
 use crate::mesh::{Body, Edge, Facet, Mesh, OrientedEdge, Vertex};
 use crate::scene::{Control, Morphology, Scene};
 use crate::solution::{EngineKind, Provenance, Solution, Termination as SolutionTermination};
-use crate::solution::details::{Details, MeshModel, RustBridgeDetails, RustLevelRow};
+use crate::solution::details::{Details, MeshModel, RustBridgeDetails, RustLevelRow, StabilityDetails};
 
 /// A start surface as a [`Mesh`] with one body made of all its facets
 /// (oriented out of the liquid) and the given target volume.
@@ -161,6 +161,9 @@ pub struct RustBridge {
     pub f12: Estimate,
     /// The finest level's relaxed mesh (1/8 model).
     pub mesh: Mesh,
+    /// The Rust Hessian's verdict on the finest level with at most
+    /// [`super::stability::MAX_FACETS`] facets (1/8 model: symmetric modes only).
+    pub stability: StabilityDetails,
 }
 
 /// Whole-surface F12 and bead forces of a relaxed 1/8-model mesh by virtual work.
@@ -206,10 +209,14 @@ pub fn solve(scene: &Scene, max_level: u32, tol: f64, settings: &Settings) -> Re
 fn solve_terminated(scene: &Scene, max_level: u32, tol: f64, settings: &Settings) -> Result<(RustBridge, SolutionTermination)> {
     let model = Model::bridge(scene, BridgeModel::Eighth)?;
     let mesh = start_mesh(scene, Resolution::default())?;
-    let mut steps = RustSteps { scene, model, settings, mesh, levels: Vec::new() };
+    let mut steps = RustSteps { scene, model, settings, mesh, levels: Vec::new(), probe: None };
     let plan = Plan { max_level, tol, scale: ForceScale::EachForce, min_levels: 3 };
     let out = crate::refine::run(&mut steps, &plan)?;
-    Ok((RustBridge { f12: out.estimates.f12, levels: steps.levels, mesh: steps.mesh }, out.termination))
+    let stability = match &steps.probe {
+        Some((level, mesh)) => super::stability::details(mesh, &steps.model, *level, true),
+        None => StabilityDetails::default(),
+    };
+    Ok((RustBridge { f12: out.estimates.f12, levels: steps.levels, mesh: steps.mesh, stability }, out.termination))
 }
 
 /// The Rust bridge as a [`LevelSolver`]: level 0 relaxes the toroid start,
@@ -221,6 +228,8 @@ struct RustSteps<'a> {
     /// The last relaxed mesh (before the first level: the start mesh).
     mesh: Mesh,
     levels: Vec<RustLevel>,
+    /// The finest level small enough for the stability probe, and its mesh.
+    probe: Option<(u32, Mesh)>,
 }
 
 impl RustSteps<'_> {
@@ -228,6 +237,9 @@ impl RustSteps<'_> {
         let (lv, out) = relax_level(mesh, self.scene, &self.model, self.settings, level)?;
         if !lv.termination.converged() {
             return Err(TrimerError::NotConverged { reason: format!("rust minimizer, level {level}: {:?}", lv.termination) });
+        }
+        if lv.facets <= super::stability::MAX_FACETS {
+            self.probe = Some((level, out.mesh.clone()));
         }
         self.mesh = out.mesh;
         self.levels.push(lv);
@@ -309,6 +321,7 @@ pub fn solve_scene(scene: &Scene, tol: f64, max_level: u32) -> Result<Solution> 
         f12_method: b.f12.method.into(),
         f12_last_level: last.f12,
         pressure_last_level: last.pressure,
+        stability: b.stability.clone(),
     };
     let sol = Solution {
         engine: EngineKind::Rust,

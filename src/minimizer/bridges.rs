@@ -44,7 +44,7 @@ use crate::forces::{decompose, virtual_work_forces, PairForces};
 use crate::mesh::Mesh;
 use crate::refine::{ForceScale, LevelSolver, Plan, Priors, Samples};
 use crate::scene::{Control, Morphology, Scene};
-use crate::solution::details::{Details, MeshModel, RustBridgesDetails, RustBridgesLevelRow};
+use crate::solution::details::{Details, MeshModel, RustBridgesDetails, RustBridgesLevelRow, StabilityDetails};
 use crate::solution::{EngineKind, Provenance, Solution, Termination as SolutionTermination};
 
 /// The minimizer's model of a three-bridge mesh: the constraint numbers of
@@ -127,6 +127,8 @@ struct Steps<'a> {
     /// The last relaxed mesh (before level 0: the start mesh).
     mesh: Mesh,
     levels: Vec<BridgesLevel>,
+    /// The finest converged level small enough for the stability probe.
+    probe: Option<(u32, Mesh)>,
 }
 
 impl Steps<'_> {
@@ -181,6 +183,9 @@ impl Steps<'_> {
             wall_s,
             issues,
         });
+        if out.mesh.facets.len() <= super::stability::MAX_FACETS && self.levels.last().is_some_and(|l| l.issues.is_empty()) {
+            self.probe = Some((level, out.mesh.clone()));
+        }
         self.mesh = out.mesh;
         Ok(())
     }
@@ -245,6 +250,9 @@ pub struct RustBridges {
     pub start_volumes: [f64; 3],
     /// The finest level's relaxed mesh (modelled part).
     pub mesh: Mesh,
+    /// The Rust Hessian's verdict on the finest converged level with at most
+    /// [`super::stability::MAX_FACETS`] facets.
+    pub stability: StabilityDetails,
 }
 
 impl RustBridges {
@@ -265,10 +273,14 @@ pub fn solve(scene: &Scene, max_level: u32, tol: f64, full: bool, settings: &Set
     let model = Model::for_scene(scene, full);
     let min_model = minimizer_model(scene, model)?;
     let (mesh, start_volumes) = start_mesh(scene, model)?;
-    let mut steps = Steps { scene, start_volumes, model, min_model, settings, mesh, levels: Vec::new() };
+    let mut steps = Steps { scene, start_volumes, model, min_model, settings, mesh, levels: Vec::new(), probe: None };
     let plan = Plan { max_level, tol, scale: ForceScale::EachForce, min_levels: 3 };
     let out = crate::refine::run(&mut steps, &plan)?;
-    Ok(RustBridges { model, levels: steps.levels, estimates: out.estimates, termination: out.termination, start_volumes, mesh: steps.mesh })
+    let stability = match &steps.probe {
+        Some((level, mesh)) => super::stability::details(mesh, &steps.min_model, *level, model != Model::Full),
+        None => StabilityDetails::default(),
+    };
+    Ok(RustBridges { model, levels: steps.levels, estimates: out.estimates, termination: out.termination, start_volumes, mesh: steps.mesh, stability })
 }
 
 /// [`solve`] as a [`Solution`] (engine `rust`, the evolver engine's
@@ -332,6 +344,7 @@ pub fn solve_scene(scene: &Scene, tol: f64, max_level: u32, full: bool) -> Resul
                 issues: l.issues.clone(),
             })
             .collect(),
+        stability: b.stability.clone(),
     };
     Ok(Solution {
         engine: EngineKind::Rust,

@@ -41,7 +41,7 @@ use crate::error::{Result, TrimerError};
 use crate::evolver::stability::Ensemble;
 use crate::mesh::Mesh;
 use crate::scene::Control;
-use crate::solution::details::HessianVerdict;
+use crate::solution::details::{HessianVerdict, StabilityDetails};
 
 /// The largest number of normal DOFs [`stability`] accepts (dense O(m^3)).
 pub const MAX_DOF: usize = 6000;
@@ -198,4 +198,27 @@ pub fn stability(mesh: &Mesh, model: &Model, ensemble: Ensemble, opts: &Stabilit
         stability_ensemble: ensemble,
         stability_symmetric_modes_only: opts.symmetric_modes_only,
     })
+}
+
+/// Largest level (facets of the modelled part) the level solvers probe:
+/// the sign structure is settled on coarse meshes and the dense
+/// eigen-decomposition grows as the cube of the mesh.
+pub const MAX_FACETS: usize = 3100;
+
+/// The verdicts a solve reports: the state's own ensemble first (fixed V
+/// under volume control, fixed P under pressure control), then, for a
+/// fixed-volume state, the pressure ensemble at its multiplier; as
+/// [`StabilityDetails`] with the level probed.
+pub fn details(mesh: &Mesh, model: &Model, level: u32, symmetric_modes_only: bool) -> StabilityDetails {
+    let opts = StabilityOptions::new(symmetric_modes_only);
+    let own = Ensemble::of(model.control);
+    let run = || -> Result<(HessianVerdict, Option<HessianVerdict>)> {
+        let first = stability(mesh, model, own, &opts)?;
+        let other = if own == Ensemble::Volume { Some(stability(mesh, model, Ensemble::Pressure, &opts)?) } else { None };
+        Ok((first, other))
+    };
+    match run() {
+        Ok((v, o)) => StabilityDetails { verdict: Some(v), other_ensemble: o, stability_level: Some(level), stability_error: None },
+        Err(e) => StabilityDetails { stability_level: Some(level), stability_error: Some(e.to_string()), ..StabilityDetails::default() },
+    }
 }

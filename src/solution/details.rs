@@ -108,7 +108,9 @@ impl Details {
             Details::EvolverChimera(d) => Some(&d.stability),
             Details::EvolverBridges(d) => Some(&d.stability),
             Details::EvolverBridge(d) => Some(&d.stability),
-            Details::AxisymBridges(_) | Details::AxisymBridge(_) | Details::RustBridge(_) | Details::RustBridges(_) => None,
+            Details::RustBridge(d) => Some(&d.stability),
+            Details::RustBridges(d) => Some(&d.stability),
+            Details::AxisymBridges(_) | Details::AxisymBridge(_) => None,
         }
     }
 
@@ -854,6 +856,10 @@ pub struct RustBridgeDetails {
     #[serde(rename = "F12_last_level")]
     pub f12_last_level: f64,
     pub pressure_last_level: f64,
+    /// The Rust Hessian's verdict ([`crate::minimizer::stability`], the
+    /// evolver probe's definitions and keys).
+    #[serde(flatten)]
+    pub stability: StabilityDetails,
 }
 
 /// One refinement level of the Rust minimizer's three bridges.
@@ -913,6 +919,9 @@ pub struct RustBridgesDetails {
     pub pressure_last_level: f64,
     pub energy_last_level: f64,
     pub levels: Vec<RustBridgesLevelRow>,
+    /// The Rust Hessian's verdict on a converged level (`stability_level`).
+    #[serde(flatten)]
+    pub stability: StabilityDetails,
 }
 
 #[cfg(test)]
