@@ -194,3 +194,27 @@ fn rust_bridges_match_the_exact_engine_within_1e4_and_their_error() {
         assert_eq!(b.termination, Termination::ToleranceReached);
     }
 }
+
+/// Level 4 (18432 facets quarter, 36864 half) with Newton: every level at
+/// |r|/|g| <= 1e-10, and every pair force's estimate within its claimed
+/// error of the exact engine (the claims must cover the actual error at the
+/// finest level too), symmetric and asymmetric gaps. Ignored: see the
+/// commit message for the measured time.
+#[test]
+#[ignore]
+fn rust_bridges_level_4_claims_cover_the_exact_error() {
+    for sc in [scene([0.1, 0.05, 0.05], 5.0, Control::Volume(0.1)), scene([0.1, 0.05, 0.0], 30.0, Control::Volume(0.1))] {
+        let ex = exact(&sc);
+        let t = std::time::Instant::now();
+        let b = solve(&sc, 4, 0.0, false, &Settings::default()).unwrap();
+        print(&b, &ex);
+        assert!(b.levels.iter().all(|l| l.relative_residual <= 1e-10), "{:?}", b.levels.iter().map(|l| l.relative_residual).collect::<Vec<_>>());
+        let e = &b.estimates;
+        for (name, est, x) in [("F12", e.f12, ex.f12), ("F13", e.f13.unwrap(), ex.f13.unwrap()), ("F23", e.f23.unwrap(), ex.f23.unwrap())] {
+            eprintln!("{name}: {:.9} error {:.1e}, claimed {:.1e} ({:?})", est.value, rel(est.value, x), est.error / x, est.method);
+            assert!((est.value - x).abs() <= est.error, "{name} {est:?} vs {x}");
+            assert!(rel(est.value, x) < 1e-5, "{name} {est:?} vs {x}");
+        }
+        eprintln!("{} levels in {:.1} s", b.levels.len(), t.elapsed().as_secs_f64());
+    }
+}

@@ -102,7 +102,9 @@ fn newton_only() -> Settings {
 /// the round-off floor), the
 /// step ratios r_{k+1}/r_k fall over the last three steps (superlinear), and
 /// it ends at <= 1e-10. Measured (volume control, level 2, 192 facets):
-/// 0.86, 0.82, 0.81, 1.6e-2, 1.6e-2, 2.5e-3, 1.9e-5, 1.7e-8, 2.3e-14.
+/// 0.86, 0.82, 0.81, 1.6e-2 (a CG fallback burst: the first Newton steps on
+/// the fresh refinement are not descent directions), 1.6e-2, 2.5e-3,
+/// 1.9e-5, 1.7e-8, 2.5e-14.
 #[test]
 fn newton_converges_quadratically_after_a_refinement() {
     for control in [Control::Volume(0.05), Control::Pressure(-4.336_720_391_054_772)] {
@@ -231,4 +233,59 @@ fn stability_verdicts_in_the_rust_details() {
     assert_eq!(b.details.stable(), ex.details.stable());
     assert_eq!(b.details.stable(), Some(true));
     assert_eq!(st.verdict.as_ref().unwrap().hessian_index, 0);
+}
+
+/// The relax-from-dump entry point: evolver's bridge-script dumps (relaxed
+/// only along the normals) relaxed by [`relax`] (default: Newton) land on the
+/// energy and pressure evolver reaches when it relaxes the same dumps
+/// tangentially too (tests/data/minimizer), at |r|/|g| <= 1e-10, in a few
+/// Newton steps.
+#[test]
+fn relax_an_evolver_dump_with_newton() {
+    use trimer::evolver::dump::{parse_dump, parse_results};
+    use trimer::evolver::runner::read_recorded;
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+    let sc = bridge_scene(0.05);
+    let m = Model::bridge(&sc, BridgeModel::Eighth).unwrap();
+    for level in [1, 2] {
+        let dump = parse_dump(&read_recorded(&root.join(format!("bridge/s0.1_v0.05/bridge/bridge_L{level}.dmp"))).unwrap()).unwrap();
+        let res = parse_results(&std::fs::read_to_string(root.join(format!("minimizer/s0.1_v0.05/relax_L{level}.log"))).unwrap()).unwrap();
+        let (e_ev, p_ev) = (res.get("energy").unwrap() / 8.0, res.get("pressure").unwrap());
+        let out = relax(&dump, &m, &Settings::default()).unwrap();
+        eprintln!(
+            "L{level}: {:?}, {} Newton steps, {} iterations, |r|/|g| {:.1e}, E {:.1e}, P {:.1e}",
+            out.termination,
+            out.newton_iterations,
+            out.iterations,
+            out.relative_residual,
+            rel(out.energy, e_ev),
+            rel(out.pressure, p_ev)
+        );
+        assert_eq!(out.termination, Termination::GradientTolerance);
+        assert!(out.relative_residual <= 1e-10 && out.newton_iterations <= 10);
+        assert!(rel(out.energy, e_ev) < 1e-10, "L{level}: {} vs {e_ev}", out.energy);
+        assert!(rel(out.pressure, p_ev) < 1e-6, "L{level}: {} vs {p_ev}", out.pressure);
+    }
+}
+
+/// A saddle of the discrete energy: evolver's level-2 dump of the touching
+/// bridge (s = 0, V = 0.05; relaxed by evolver along the normals only) has
+/// tangential modes of negative curvature, where the Newton step is not a
+/// descent direction and CG bursts stall near |r|/|g| ~ 3e-5 (before the
+/// Levenberg-Marquardt shifts: Diverged after 5 fallbacks). relax() now gets
+/// off the saddle and converges to <= 1e-10 (measured: 5 CG bursts, then
+/// shifted steps, 29 Newton steps and 309 iterations in all, 8.7e-14).
+#[test]
+fn relax_gets_off_a_saddle_of_an_evolver_dump() {
+    use trimer::evolver::runner::{Precision, ProcessRunner};
+    let runner = ProcessRunner::locate(None, Precision::Double, None).expect("evolver is installed");
+    let sc = Scene::two_beads(0.0, 5.0, Control::Volume(0.05)).unwrap();
+    let o = trimer::evolver::EvolverOptions { tol: 1e-12, max_refinements: 2, check_energy: false, ..Default::default() };
+    let br = trimer::evolver::bridge::run_levels(&sc, &o, &runner).unwrap();
+    let m = Model::bridge(&sc, BridgeModel::Eighth).unwrap();
+    let dump = trimer::evolver::dump::parse_dump(&br.levels[2].dump).unwrap();
+    let out = relax(&dump, &m, &Settings::default()).unwrap();
+    eprintln!("{:?} after {} Newton steps, {} iterations, |r|/|g| {:.1e}", out.termination, out.newton_iterations, out.iterations, out.relative_residual);
+    assert_eq!(out.termination, Termination::GradientTolerance);
+    assert!(out.relative_residual <= 1e-10);
 }

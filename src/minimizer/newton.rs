@@ -26,21 +26,26 @@
 //! Safeguard: a step is accepted when the projected residual |r| falls
 //! (|r_new| <= (1 - 1e-4 alpha) |r|) and it is a descent direction of the
 //! objective (l . dx < 0: positive curvature along it), halving alpha up to
-//! [`BACKTRACKS`] times; a singular KKT matrix is retried with a small shift.
+//! [`BACKTRACKS`] times; a singular matrix is retried with a small shift.
 //! When no step is accepted, a burst of conjugate-gradient iterations
-//! ([`super::minimize`]) moves the mesh on, up to [`FALLBACKS`] times. Stops
+//! ([`super::minimize`]) moves the mesh on, up to [`FALLBACKS`] times; after
+//! those, Levenberg-Marquardt steps (K + sigma I, sigma from twice the
+//! rejected step's Rayleigh quotient, then ten times more, up to [`SHIFTS`]
+//! tries), accepted on |r| or on an Armijo decrease of the objective, take
+//! the iteration off saddles of the discrete energy (tangential modes of
+//! negative curvature, as on evolver's touching-bridge level-2 dump). Stops
 //! ([`super::Termination`]): `GradientTolerance` (|r| <= gradient_tol |g_E|),
 //! `EnergyStalled` (below |r|/|g_E| = [`FLOOR`] no step lowers |r|: the
 //! round-off floor), `MaxIterations` (`newton_max_iterations`), `Diverged`
-//! (no acceptable step and the fallbacks made no progress, or the
-//! factorisation failed even shifted).
+//! (no acceptable step, shifted or not, after the fallbacks, or a fallback
+//! that made no progress).
 
 use faer::prelude::*;
 use faer::sparse::{SparseColMat, Triplet};
 use nalgebra::{Matrix3, Vector3};
 
 use super::hessian::hessians;
-use super::{dot, minimize, Constrained, Constraint, Minimized, Model, Settings, Solver, State, Termination};
+use super::{dot, minimize, Constrained, Constraint, Minimized, Model, Settings, Solver, State, Termination, ROUND_OFF};
 use crate::error::Result;
 use crate::mesh::Mesh;
 use crate::scene::Control;
@@ -53,6 +58,12 @@ pub const FALLBACKS: usize = 5;
 pub const FALLBACK_CG: usize = 50;
 /// Below this |r|/|g_E| a step that does not lower |r| is the round-off floor.
 pub const FLOOR: f64 = 1e-11;
+/// Steps tried per iteration: Newton, then Levenberg-Marquardt shifts when
+/// the Newton step is not a descent direction or is not accepted (see
+/// [`newton`]); they take the iteration off a saddle of the discrete energy
+/// (seen on evolver's touching-bead level-2 dump, whose tangential modes
+/// have negative curvature).
+pub const SHIFTS: usize = 8;
 
 /// Per-vertex orthonormal tangent bases and the DOF numbering.
 pub(crate) struct TangentBasis {
@@ -222,17 +233,18 @@ impl Factor {
 /// and y = z1 + z2 dP, so that only the sparse K is factorised (a dense
 /// border row makes the sparse LU's fill explode: 5.5 s against 0.2 s at
 /// 4688 DOF).
-fn newton_step(s: &State, model: &Model, cons: &Constrained) -> Result<Option<(Vec<Vector3<f64>>, f64)>> {
+fn newton_step(s: &State, model: &Model, cons: &Constrained, extra_shift: f64) -> Result<Option<(Vec<Vector3<f64>>, f64)>> {
     let tb = TangentBasis::new(&s.mesh, cons);
     let trip = reduced_hessian(s, model, cons, &tb)?;
     let l: Vec<Vector3<f64>> = s.eval.grad_energy.iter().zip(&s.eval.grad_volume).map(|(e, v)| e - v * s.pressure).collect();
     let rhs: Vec<f64> = tb.reduce(&l).iter().map(|x| -x).collect();
     let n = tb.dof;
     let scale = trip.iter().filter(|t| t.row == t.col).map(|t| t.val.abs()).fold(0.0, f64::max).max(1e-300);
-    for shift in [0.0, 1e-10, 1e-7] {
+    for singular in [0.0, 1e-10, 1e-7] {
+        let shift = extra_shift + singular * scale;
         let mut tr = trip.clone();
         if shift > 0.0 {
-            tr.extend((0..n).map(|a| Triplet::new(a, a, shift * scale)));
+            tr.extend((0..n).map(|a| Triplet::new(a, a, shift)));
         }
         let Some(f) = Factor::new(n, &tr) else { continue };
         let z1 = f.solve(&rhs);
@@ -252,6 +264,12 @@ fn newton_step(s: &State, model: &Model, cons: &Constrained) -> Result<Option<(V
         }
     }
     Ok(None)
+}
+
+/// The largest diagonal entry of the reduced Hessian (the shifts' scale).
+fn diag_scale(s: &State, model: &Model, cons: &Constrained) -> Result<f64> {
+    let tb = TangentBasis::new(&s.mesh, cons);
+    Ok(reduced_hessian(s, model, cons, &tb)?.iter().filter(|t| t.row == t.col).map(|t| t.val.abs()).fold(0.0, f64::max).max(1e-300))
 }
 
 fn rel_residual(s: &State) -> f64 {
@@ -293,15 +311,37 @@ pub fn newton(start: &Mesh, model: &Model, settings: &Settings) -> Result<Minimi
         steps += 1;
         let r0 = dot(&s.residual, &s.residual).sqrt();
         let mut accepted = None;
-        if let Some((dx, _dp)) = newton_step(&s, model, &cons)? {
-            let l: Vec<Vector3<f64>> = s.eval.grad_energy.iter().zip(&s.eval.grad_volume).map(|(e, v)| e - v * s.pressure).collect();
-            let descent = dot(&l, &dx) < 0.0 || rr < FLOOR * 1e3;
-            if descent {
+        let l: Vec<Vector3<f64>> = s.eval.grad_energy.iter().zip(&s.eval.grad_volume).map(|(e, v)| e - v * s.pressure).collect();
+        let f0 = s.objective(model);
+        let slack = ROUND_OFF * f0.abs();
+        // Newton, then (no descent: negative curvature along the step, or
+        // not accepted) a CG burst, and after FALLBACKS of those
+        // Levenberg-Marquardt shifts: first twice the step's
+        // Rayleigh quotient y.Ky/y.y = -l.dx/|dx|^2 (so that this direction
+        // gets positive curvature), then ten times more each time, up to a
+        // scaled gradient step.
+        let scale = diag_scale(&s, model, &cons)?;
+        let mut shift = 0.0;
+        // The shifts only once the CG fallbacks are used up: far from the
+        // minimum (a fresh refinement) a CG burst gains more than small
+        // shifted steps.
+        let tries = if fallbacks < FALLBACKS { 1 } else { SHIFTS };
+        for _ in 0..tries {
+            let Some((dx, _dp)) = newton_step(&s, model, &cons, shift)? else { break };
+            let slope = dot(&l, &dx);
+            let curvature = -slope / dot(&dx, &dx).max(1e-300);
+            let next_shift = if shift == 0.0 { (2.0 * curvature.abs()).max(1e-6 * scale) } else { 10.0 * shift };
+            if slope < 0.0 || (shift == 0.0 && rr < FLOOR * 1e3) {
                 let mut alpha = 1.0;
                 for _ in 0..=BACKTRACKS {
                     if let Ok(t) = solver.moved(&s, &dx, alpha) {
                         let r1 = dot(&t.residual, &t.residual).sqrt();
-                        if r1 <= (1.0 - 1e-4 * alpha) * r0 {
+                        let f1 = t.objective(model);
+                        let residual_falls = r1 <= (1.0 - 1e-4 * alpha) * r0;
+                        // shifted steps (descent by construction) may also
+                        // be accepted on an Armijo decrease of the objective
+                        let energy_falls = shift > 0.0 && f1 <= f0 + 1e-4 * alpha * slope && f1 < f0 - slack;
+                        if residual_falls || energy_falls {
                             accepted = Some(t);
                             break;
                         }
@@ -309,6 +349,10 @@ pub fn newton(start: &Mesh, model: &Model, settings: &Settings) -> Result<Minimi
                     alpha *= 0.5;
                 }
             }
+            if accepted.is_some() || shift > scale {
+                break;
+            }
+            shift = next_shift;
         }
         match accepted {
             Some(t) => s = t,
@@ -327,7 +371,7 @@ pub fn newton(start: &Mesh, model: &Model, settings: &Settings) -> Result<Minimi
                 }
                 s = next;
             }
-            None => break Termination::Diverged(format!("newton: no acceptable step after {FALLBACKS} conjugate-gradient fallbacks at |r|/|g| = {rr:.2e}")),
+            None => break Termination::Diverged(format!("newton: no acceptable step, shifted or not, after {FALLBACKS} conjugate-gradient fallbacks at |r|/|g| = {rr:.2e}")),
         }
     };
     let relative_residual = rel_residual(&s);
