@@ -198,8 +198,9 @@ fn rust_bridges_match_the_exact_engine_within_1e4_and_their_error() {
 /// Level 4 (18432 facets quarter, 36864 half) with Newton: every level at
 /// |r|/|g| <= 1e-10, and every pair force's estimate within its claimed
 /// error of the exact engine (the claims must cover the actual error at the
-/// finest level too), symmetric and asymmetric gaps. Ignored: see the
-/// commit message for the measured time.
+/// finest level too), symmetric and asymmetric gaps. Ignored (35 s
+/// measured: quarter 17.4 s, half 17.9 s, level 4 alone 13-16 s); errors
+/// 2.6e-8..2.7e-7, claims 1.4e-7..1.4e-6.
 #[test]
 #[ignore]
 fn rust_bridges_level_4_claims_cover_the_exact_error() {
