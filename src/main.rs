@@ -248,9 +248,16 @@ struct SolveArgs {
     /// Target relative accuracy of the forces.
     #[arg(long, default_value_t = 1e-3)]
     tol: f64,
-    /// Print one JSON object instead of a table.
+    /// Print one JSON object instead of the summary.
     #[arg(long)]
     json: bool,
+    /// After the summary, print the engine's raw details (every detail key,
+    /// the per-level table).
+    #[arg(long, conflicts_with = "json")]
+    verbose: bool,
+    /// No progress display on stderr (it shows only when stderr is a terminal).
+    #[arg(long)]
+    quiet: bool,
     /// Write the converged liquid surface, whole (mirror images unfolded), and
     /// the beads: .obj (beads as objects bead1, ...), .ply, .vtk or .vtu (beads
     /// in NAME.beads.EXT beside it). Checked before the solve.
@@ -418,8 +425,10 @@ fn run_solve(a: &SolveArgs) -> Result<(), TrimerError> {
     }
     if a.json {
         println!("{}", trimer::report::json(&sol));
+    } else if a.verbose {
+        print!("{}", trimer::report::verbose(&sol));
     } else {
-        print!("{}", trimer::report::table(&sol));
+        print!("{}", trimer::report::summary(&sol));
     }
     Ok(())
 }
@@ -484,16 +493,7 @@ fn run_rupture(a: &RuptureArgs) -> Result<(), TrimerError> {
         });
         println!("{v}");
     } else {
-        println!("trimer axisym rupture (end of the stable bridge branch)");
-        println!("  volume           {:.10}", b.volume);
-        println!("  theta0 [deg]     {}", a.theta);
-        println!("  rupture_gap      {:.10}", r.rupture_gap);
-        println!("  rupture kind     {}", if r.at_fold { "fold of the family (stable meets unstable)" } else { "end of monotone meridians (a neck would form beside a bulge)" });
-        println!("  F12              {:.10}", b.force);
-        println!("  pressure         {:.10}", b.pressure);
-        println!("  neck_radius      {:.10}", b.neck_radius);
-        println!("  filling angle    {:.6} deg", b.filling_angle.to_degrees());
-        println!("  wall [s]         {wall:.3}");
+        print!("{}", trimer::report::rupture_text(&r, a.theta, wall));
     }
     Ok(())
 }
@@ -508,31 +508,30 @@ fn run_closed_form(a: &ClosedFormArgs) -> Result<(), TrimerError> {
     }
     let radius = closed_form::effective_radius(a.radii[0], a.radii[1]);
     let cf = closed_form::evaluate(a.model, a.gap, a.volume, a.theta.to_radians(), radius)?;
-    let mut v = serde_json::to_value(&cf).expect("closed form serialises");
-    if a.compare {
+    let exact = if a.compare {
         if a.radii != [1.0, 1.0] {
             return Err(TrimerError::invalid("radii", format!("{:?}", a.radii), "--compare needs equal unit spheres (1,1)"));
         }
-        match trimer::axisym::solve_bridge(a.gap, a.theta.to_radians(), Control::Volume(a.volume), trimer::axisym::Branch::Stable) {
-            Ok(b) => {
-                v["F12_exact"] = serde_json::json!(b.force);
-                v["relative_error"] = serde_json::json!((cf.f12 - b.force) / b.force);
-            }
-            Err(e) => {
-                v["F12_exact"] = serde_json::Value::Null;
-                v["exact_note"] = serde_json::json!(e.to_string());
-            }
-        }
-    }
+        Some(trimer::axisym::solve_bridge(a.gap, a.theta.to_radians(), Control::Volume(a.volume), trimer::axisym::Branch::Stable).map(|b| b.force).map_err(|e| e.to_string()))
+    } else {
+        None
+    };
     if a.json {
+        let mut v = serde_json::to_value(&cf).expect("closed form serialises");
+        match &exact {
+            Some(Ok(f)) => {
+                v["F12_exact"] = serde_json::json!(f);
+                v["relative_error"] = serde_json::json!((cf.f12 - f) / f);
+            }
+            Some(Err(e)) => {
+                v["F12_exact"] = serde_json::Value::Null;
+                v["exact_note"] = serde_json::json!(e);
+            }
+            None => {}
+        }
         println!("{v}");
     } else {
-        println!("trimer closed-form result ({})", cf.model);
-        if let serde_json::Value::Object(m) = &v {
-            for (k, x) in m {
-                println!("  {k:<20} {x}");
-            }
-        }
+        print!("{}", trimer::report::closed_form_text(&cf, exact));
     }
     Ok(())
 }
