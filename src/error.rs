@@ -81,12 +81,15 @@ pub enum TrimerError {
     /// Evolver exited abnormally, crashed, or reported an error.
     /// `last_progress` is the script's last progress line (`TRIMER ...`),
     /// which says how far it got when a tail full of warnings no longer does.
-    #[error("evolver run `{job}` failed: {reason}{}\n--- last lines of the evolver log ---\n{log_tail}", progress_text(last_progress))]
+    /// `fault` is the known evolver fault the log shows, with what it means
+    /// for the scene and what to try ([`crate::evolver::faults`]).
+    #[error("evolver run `{job}` failed: {reason}{}{}\n--- last lines of the evolver log ---\n{log_tail}", progress_text(last_progress), fault.as_ref().map_or(String::new(), |f| f.to_string()))]
     EvolverFailed {
         job: String,
         reason: String,
         last_progress: Option<String>,
         log_tail: String,
+        fault: Option<crate::evolver::faults::Fault>,
     },
 
     /// Evolver ran past its time limit; its whole process group was killed.
@@ -295,7 +298,7 @@ impl TrimerError {
                 "volume_held": held.map(|h| h.volume), "energy_held": held.map(|h| h.energy), "pressure_held": held.map(|h| h.pressure),
             }),
             EvolverNotFound { binary, .. } => json!({"binary": binary}),
-            EvolverFailed { job, reason, last_progress, log_tail } => json!({"job": job, "reason": reason, "last_progress": last_progress, "log_tail": log_tail}),
+            EvolverFailed { job, reason, last_progress, log_tail, fault } => json!({"job": job, "reason": reason, "last_progress": last_progress, "log_tail": log_tail, "fault": fault}),
             EvolverTimeout { job, seconds, log_tail } => json!({"job": job, "seconds": seconds, "log_tail": log_tail}),
             Parse { what, log_tail } => json!({"what": what, "log_tail": log_tail}),
             BlowUp { level, energy, volume } => json!({"level": level, "energy": energy, "volume": volume}),

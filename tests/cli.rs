@@ -132,3 +132,23 @@ fn exit_codes_tell_the_failure_classes_apart_and_json_reports_them() {
     let (code, out, _) = trimer(&["solve", "--engine", "axisym", "--gaps", "2", "--volume", "0.001"]);
     assert_eq!((code, out.trim()), (3, ""));
 }
+
+/// Evolver's internal message at V = 1e-9, s = 0 gets a sentence saying what
+/// it means for the scene and what to try, as a typed `fault` in the JSON
+/// error (kind `hessian_setup`) and in the message on stderr.
+#[test]
+fn a_known_evolver_fault_says_what_it_means_and_what_to_try() {
+    let script = "#!/bin/sh\necho 'Enter command: hessian'\necho 'ERROR 2552: Internal error: hessian setup skipped fixed quantity gravity_quant.'\nkill -ABRT $$\n";
+    let (code, out, err) = with_fake_evolver(script, &["solve", "--gaps", "0", "--volume", "1e-9", "--json"]);
+    assert_eq!(code, 4, "{err}");
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap_or_else(|e| panic!("{e}: {out}"));
+    let f = &v["error"]["fault"];
+    assert_eq!(f["kind"], "hessian_setup", "{v}");
+    assert!(f["evolver_said"].as_str().unwrap().starts_with("ERROR 2552"), "{f}");
+    assert!(f["what_to_try"].as_str().unwrap().contains("larger volume"), "{f}");
+    assert!(err.contains("what it means:") && err.contains("--engine axisym"), "{err}");
+    // an unknown failure has no fault
+    let (_, out, _) = with_fake_evolver("#!/bin/sh\necho 'ERROR 1000: simulated failure'\nexit 1\n", &["solve", "--gaps", "0.1", "--volume", "0.05", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    assert!(v["error"]["fault"].is_null(), "{v}");
+}

@@ -26,6 +26,7 @@ fn aborted(job: &EvolverJob) -> TrimerError {
         reason: "evolver was killed by signal 6 (SIGABRT)".into(),
         last_progress: None,
         log_tail: "ERROR 2552: Internal error: hessian setup skipped fixed quantity gravity_quant.".into(),
+        fault: None,
     }
 }
 
@@ -194,6 +195,7 @@ fn abort_in_the_steps_from_the_anchor_is_not_retried() {
             reason: "evolver was killed by signal 6 (SIGABRT)".into(),
             last_progress: Some("TRIMER vstep 513 2 3 4.44089e-16 0.0078".into()),
             log_tail: "ERROR 2552: Internal error: hessian setup skipped fixed quantity gravity_quant.".into(),
+            fault: None,
         })
     });
     let sc = Scene::three_beads(Gaps3 { s12: 0.15, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.12), Morphology::Trimer).unwrap();

@@ -12,6 +12,7 @@ pub mod bridges;
 pub mod chimera;
 pub mod dimer;
 pub mod dump;
+pub mod faults;
 pub(crate) mod protocol;
 pub mod runner;
 pub mod stability;

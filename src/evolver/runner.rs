@@ -368,7 +368,17 @@ fn finish(job: &EvolverJob, dir: &Path, log: String, status: Status, wall: Durat
     // The script's last progress line (`TRIMER ...`) says how far it got,
     // which a tail full of warnings may no longer show.
     let progress = log.lines().rev().find(|l| l.starts_with("TRIMER ")).map(|l| l.trim().to_string());
-    let failed = |reason: String| TrimerError::EvolverFailed { job: job.name.clone(), reason, last_progress: progress.clone(), log_tail: tail() };
+    let signal = match status {
+        Status::Signal(s) => Some(s),
+        _ => None,
+    };
+    let failed = |reason: String| TrimerError::EvolverFailed {
+        job: job.name.clone(),
+        reason,
+        last_progress: progress.clone(),
+        log_tail: tail(),
+        fault: super::faults::diagnose(&log, signal),
+    };
     let err_line = find_error_line(&log).map(|s| s.to_string());
     match status {
         Status::Timeout(seconds) => {

@@ -376,7 +376,7 @@ mod tests {
         let phys = |r: Result<BridgeOutcome>| matches!(classify(r), Err(Failed::Physical { kind: DecayKind::Rupture, .. }));
         assert!(phys(Err(TrimerError::NoSolution("beyond rupture".into()))));
         assert!(phys(Err(TrimerError::NotConverged { reason: "vertex inside bead 2".into() })));
-        assert!(phys(Err(TrimerError::EvolverFailed { job: "bridge_warm".into(), reason: "exit 189".into(), last_progress: None, log_tail: String::new() })));
+        assert!(phys(Err(TrimerError::EvolverFailed { job: "bridge_warm".into(), reason: "exit 189".into(), last_progress: None, log_tail: String::new(), fault: None })));
         assert!(phys(Err(TrimerError::BlowUp { level: 2, energy: f64::NAN, volume: 0.05 })));
         for fatal in [
             TrimerError::EvolverTimeout { job: "bridge".into(), seconds: 1.0, log_tail: String::new() },

@@ -277,7 +277,7 @@ fn failed_of(e: TrimerError, prev_volume: Option<f64>) -> Failed {
         TrimerError::NoSolution(r) => Failed::Numerical(format!("no solution: {r}")),
         TrimerError::NotConverged { reason } => Failed::Numerical(format!("not converged: {reason}")),
         e @ TrimerError::BlowUp { .. } => Failed::Numerical(e.to_string()),
-        TrimerError::EvolverFailed { job, reason, last_progress, log_tail } => {
+        TrimerError::EvolverFailed { job, reason, last_progress, log_tail, .. } => {
             Failed::Numerical(format!("evolver run {job} failed: {reason}{}; log tail: {log_tail}", progress_text(&last_progress)))
         }
         TrimerError::Parse { what, log_tail } => Failed::Numerical(format!("evolver output incomplete: {what}; log tail: {log_tail}")),
@@ -755,7 +755,7 @@ mod tests {
 
     #[test]
     fn failures_are_classified() {
-        let failed = TrimerError::EvolverFailed { job: "three_warm".into(), reason: "exit 1".into(), last_progress: Some("TRIMER vstep 302 1 2".into()), log_tail: "tail".into() };
+        let failed = TrimerError::EvolverFailed { job: "three_warm".into(), reason: "exit 1".into(), last_progress: Some("TRIMER vstep 302 1 2".into()), log_tail: "tail".into(), fault: None };
         assert!(matches!(failed_of(failed, None), Failed::Numerical(r) if r.contains("tail") && r.contains("TRIMER vstep 302")));
         assert!(matches!(failed_of(TrimerError::EvolverTimeout { job: "three".into(), seconds: 1.0, log_tail: String::new() }, None), Failed::Fatal(_)));
         assert!(matches!(failed_of(TrimerError::BlowUp { level: 0, energy: 6e12, volume: 6e9 }, None), Failed::Numerical(_)));

@@ -33,7 +33,7 @@ fn serve(dir: &Path, job: &EvolverJob, log: String) -> trimer::Result<EvolverRun
     let status = read_recorded(&dir.join(format!("{}.status", recorded_name(dir)))).unwrap();
     let first = status.lines().next().unwrap_or("").to_string();
     if first != "exit 0" {
-        return Err(TrimerError::EvolverFailed { job: job.name.clone(), reason: format!("recorded {first}"), last_progress: None, log_tail: String::new() });
+        return Err(TrimerError::EvolverFailed { job: job.name.clone(), reason: format!("recorded {first}"), last_progress: None, log_tail: String::new(), fault: None });
     }
     let mut files = std::collections::BTreeMap::new();
     for o in &job.outputs {
@@ -133,7 +133,7 @@ impl EvolverRunner for ContentReplay {
                 }
         });
         let Some(r) = found else {
-            return Err(TrimerError::EvolverFailed { job: job.name.clone(), reason: "the job is not in the recording".into(), last_progress: None, log_tail: "(replay)".into() });
+            return Err(TrimerError::EvolverFailed { job: job.name.clone(), reason: "the job is not in the recording".into(), last_progress: None, log_tail: "(replay)".into(), fault: None });
         };
         let log = (self.edit)(k, &job.name, recorded_log(&r.dir));
         serve(&r.dir, job, log)
@@ -184,7 +184,7 @@ impl EvolverRunner for FakeEvolver {
     fn run(&self, job: &EvolverJob) -> trimer::Result<EvolverRun> {
         let k = record(&self.issued, self.fail_after, job)?;
         match (self.script)(k, job) {
-            Reply::Failed(reason) => Err(TrimerError::EvolverFailed { job: job.name.clone(), reason: reason.into(), last_progress: None, log_tail: "(fake evolver)".into() }),
+            Reply::Failed(reason) => Err(TrimerError::EvolverFailed { job: job.name.clone(), reason: reason.into(), last_progress: None, log_tail: "(fake evolver)".into(), fault: None }),
             Reply::Recorded(d) => {
                 let dir = self.dir.join(d);
                 let log = (self.edit)(k, &job.name, recorded_log(&dir));
