@@ -89,7 +89,7 @@ pub enum TrimerError {
         reason: String,
         last_progress: Option<String>,
         log_tail: String,
-        fault: Option<crate::evolver::faults::Fault>,
+        fault: Option<Box<crate::evolver::faults::Fault>>,
     },
 
     /// Evolver ran past its time limit; its whole process group was killed.

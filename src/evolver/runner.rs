@@ -377,7 +377,7 @@ fn finish(job: &EvolverJob, dir: &Path, log: String, status: Status, wall: Durat
         reason,
         last_progress: progress.clone(),
         log_tail: tail(),
-        fault: super::faults::diagnose(&log, signal),
+        fault: super::faults::diagnose(&log, signal).map(Box::new),
     };
     let err_line = find_error_line(&log).map(|s| s.to_string());
     match status {
