@@ -112,6 +112,9 @@ struct SweepArgs {
     /// that point again, instead of refusing the file.
     #[arg(long)]
     repair: bool,
+    /// No progress display on stderr (it shows only when stderr is a terminal).
+    #[arg(long)]
+    quiet: bool,
 }
 
 #[derive(Args, Debug)]
@@ -419,7 +422,13 @@ fn run_solve(a: &SolveArgs) -> Result<(), TrimerError> {
     }
     let source = RunnerSource::Locate { binary: evolver_binary(&a.evolver), precision: a.evolver.precision, keep: a.evolver.keep.clone() };
     let engine = engine::for_kind(a.engine, source)?;
-    let mut sol = engine::solve(engine.as_ref(), &request)?;
+    let progress = trimer::progress::Terminal::for_stderr(a.quiet);
+    let solved = trimer::progress::scoped(progress.clone(), || {
+        trimer::progress::report(trimer::progress::Event::Stage(format!("solving the {} with {}", request.scene.morphology, a.engine)));
+        engine::solve(engine.as_ref(), &request)
+    });
+    progress.finish();
+    let mut sol = solved?;
     if surface {
         write_surface(&mut sol, &request.scene, export, picture)?;
     }
@@ -618,6 +627,26 @@ fn run_sweep(a: &SweepArgs) -> Result<(), TrimerError> {
     }
     .validated()?;
     let t0 = std::time::Instant::now();
+    let progress = trimer::progress::Terminal::for_stderr(a.quiet);
+    let summary = trimer::progress::scoped(progress.clone(), || sweep_with_engine(a, spec));
+    progress.finish();
+    let summary = summary?;
+    eprintln!(
+        "trimer sweep: {} rows kept from an earlier run{}{}, {} new rows, {} solver calls, {:.2} s -> {}",
+        summary.resumed_rows,
+        if summary.dropped_bytes > 0 { format!(" (a truncated last line of {} bytes dropped)", summary.dropped_bytes) } else { String::new() },
+        summary.repaired_line.map_or(String::new(), |n| format!(" (--repair dropped the corrupt line {n})")),
+        summary.new_rows,
+        summary.solver_calls,
+        t0.elapsed().as_secs_f64(),
+        a.out.display()
+    );
+    Ok(())
+}
+
+/// Runs the validated sweep `spec` with the engine it names.
+fn sweep_with_engine(a: &SweepArgs, spec: trimer::sweep::SweepSpec) -> Result<trimer::sweep::SweepSummary, TrimerError> {
+    use trimer::sweep::SweepSpec;
     let summary = match spec.engine {
         EngineKind::Axisym => trimer::sweep::run_with(&spec, &mut trimer::sweep::AxisymSweep, &a.out, a.repair)?,
         EngineKind::Evolver if spec.morphology == Morphology::Trimer => run_trimer_sweep(a, spec)?,
@@ -641,17 +670,7 @@ fn run_sweep(a: &SweepArgs) -> Result<(), TrimerError> {
             return Err(TrimerError::invalid("engine", e, "sweeps run with --engine axisym or --engine evolver"));
         }
     };
-    eprintln!(
-        "trimer sweep: {} rows kept from an earlier run{}{}, {} new rows, {} solver calls, {:.2} s -> {}",
-        summary.resumed_rows,
-        if summary.dropped_bytes > 0 { format!(" (a truncated last line of {} bytes dropped)", summary.dropped_bytes) } else { String::new() },
-        summary.repaired_line.map_or(String::new(), |n| format!(" (--repair dropped the corrupt line {n})")),
-        summary.new_rows,
-        summary.solver_calls,
-        t0.elapsed().as_secs_f64(),
-        a.out.display()
-    );
-    Ok(())
+    Ok(summary)
 }
 
 impl Command {

@@ -338,6 +338,11 @@ pub(crate) trait LevelSolver {
         self.issues(l).is_empty()
     }
     fn priors(&self) -> Priors;
+    /// Facets of the level's modelled part, for the progress display (None:
+    /// the solver does not say).
+    fn facets(&self, _l: &Self::Level) -> Option<usize> {
+        None
+    }
     /// Stop refining after the levels so far (e.g. a level that failed).
     fn stop(&self) -> bool {
         false
@@ -394,6 +399,7 @@ pub(crate) fn run<S: LevelSolver + ?Sized>(solver: &mut S, plan: &Plan) -> Resul
             let no_level = Termination::NotConverged { level: 0, issues: vec!["the first job gave no level".into()] };
             return Ok(Outcome { estimates: est, force_error: f64::INFINITY, termination: solver.verdict().unwrap_or(no_level) });
         };
+        crate::progress::report(crate::progress::Event::Level { level: solver.level(last), facets: solver.facets(last), force_error: err });
         let converged = solver.issues(last).is_empty();
         let enough = trailing(solver.levels(), |l| solver.sample(l)).len() >= plan.min_levels;
         let done = if converged && enough && err <= plan.tol {

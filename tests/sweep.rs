@@ -830,3 +830,33 @@ fn cli_evolver_sweep_without_evolver_fails_before_writing() {
     assert!(err.contains("apt-get install -y evolver-nox"), "{err}");
     assert!(!out.exists() && !HintStore::dir_for(&out).exists());
 }
+
+/// The progress a sweep reports (to a recording sink): its stage, then the
+/// grid points done out of the total, one more per point; a leg that ends in
+/// a decay drops its remaining points from the total, so the last event is
+/// "all done". A resumed run starts from the rows it kept.
+#[test]
+fn a_sweep_reports_points_done_out_of_the_total() {
+    use std::rc::Rc;
+    use trimer::progress::{scoped, Event, Recording};
+    let dir = tmp();
+    let r = axisym::rupture(0.05, 5f64.to_radians()).unwrap();
+    // 10 grid points, rupture after the fifth or so
+    let spec = gap_spec(0.05, 5.0, 0.0, 2.0 * r.rupture_gap + 0.013, 9, Direction::Forward);
+    let path = dir.path().join("p.csv");
+    let rec = Rc::new(Recording::default());
+    scoped(rec.clone(), || sweep::run(&spec, &mut AxisymSweep, &path)).unwrap();
+    let points_rows = rows(&spec, &path).iter().filter(|r| r.kind == RowKind::Point).count();
+    let ev = rec.events();
+    assert!(matches!(&ev[0], Event::Stage(s) if s.contains("sweep gap")), "{ev:?}");
+    let pts: Vec<(usize, usize)> = ev.iter().filter_map(|e| if let Event::Points { done, total, resumed: 0 } = e { Some((*done, *total)) } else { None }).collect();
+    assert_eq!(pts.first(), Some(&(0, 10)), "{pts:?}");
+    assert_eq!(pts.last(), Some(&(points_rows, points_rows)), "{pts:?}");
+    assert!(pts.windows(2).all(|w| w[1].0 >= w[0].0 && w[1].0 <= w[0].0 + 1 && w[1].0 <= w[1].1), "{pts:?}");
+    assert!((3..10).contains(&points_rows), "{points_rows}");
+    // the rerun finds everything done: it starts and ends at the kept rows
+    let again = Rc::new(Recording::default());
+    scoped(again.clone(), || sweep::run(&spec, &mut AxisymSweep, &path)).unwrap();
+    let last = again.events().into_iter().rev().find(|e| matches!(e, Event::Points { .. }));
+    assert_eq!(last, Some(Event::Points { done: points_rows, total: points_rows, resumed: points_rows }));
+}

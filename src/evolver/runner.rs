@@ -512,6 +512,7 @@ fn run_dir_name(name: &str, k: usize) -> String {
 impl EvolverRunner for ProcessRunner {
     fn run(&self, job: &EvolverJob) -> Result<EvolverRun> {
         check_job(job)?;
+        crate::progress::report(crate::progress::Event::Stage(format!("evolver job {}", job.name)));
         match &self.keep {
             Some(base) => {
                 let dir = fresh_subdir(base, &job.name)?;

@@ -905,12 +905,25 @@ pub fn run_with<S: SweepSolver>(spec: &SweepSpec, solver: &mut S, out: &Path, re
         None => spec.morphology,
     };
     let mut last_solution: Option<Solution> = None;
+    // progress: grid points done out of those the legs will walk (a leg that
+    // ends in a decay drops the rest of its points from the total)
+    let per_leg = spec.steps + 1;
+    let mut total = per_leg * spec.legs().len();
+    let resumed = file.rows.iter().filter(|r| r.kind == RowKind::Point).count();
+    let mut points_done = resumed;
+    let points = |done: usize, total: usize| crate::progress::report(crate::progress::Event::Points { done, total: total.max(done), resumed });
+    crate::progress::report(crate::progress::Event::Stage(format!("sweep {} ({} {})", spec.param, spec.engine, spec.morphology)));
+    points(points_done, total);
     for &leg in spec.legs() {
         let last_of_leg = file.rows.iter().rev().find(|r| r.leg == leg).cloned();
         if last_of_leg.as_ref().is_some_and(|r| r.kind == RowKind::Event && r.new_morphology.is_none()) {
+            total -= per_leg - file.rows.iter().filter(|r| r.leg == leg && r.kind == RowKind::Point).count().min(per_leg);
+            points(points_done, total);
             continue; // this leg already ended in a decay
         }
         let order = leg_order(&spec, leg, &file.rows);
+        total = total + order.len() - per_leg;
+        points(points_done, total);
         let done: Vec<usize> = file.rows.iter().filter(|r| r.leg == leg && r.kind == RowKind::Point).map(|r| r.step).collect();
         if done.len() > order.len() || done[..] != order[..done.len()] {
             return Err(TrimerError::invalid("out", out.display(), format!("the {leg:?} rows do not follow this sweep's grid")));
@@ -946,6 +959,8 @@ pub fn run_with<S: SweepSolver>(spec: &SweepSpec, solver: &mut S, out: &Path, re
                     last_solution = Some(c.solution);
                     last_stable = Some(i);
                     k += 1;
+                    points_done += 1;
+                    points(points_done, total);
                 }
                 Err(PointFailure::Error(e)) => return Err(e),
                 Err(PointFailure::Decay { kind, reason, new_morphology }) => {
@@ -1028,7 +1043,11 @@ pub fn run_with<S: SweepSolver>(spec: &SweepSpec, solver: &mut S, out: &Path, re
                             last_stable = None;
                             switched_at = Some(i);
                         }
-                        None => break,
+                        None => {
+                            total -= order.len() - k;
+                            points(points_done, total);
+                            break;
+                        }
                     }
                 }
             }

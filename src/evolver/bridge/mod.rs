@@ -439,6 +439,10 @@ impl LevelSolver for BridgeSteps<'_> {
         l.level
     }
 
+    fn facets(&self, l: &Level) -> Option<usize> {
+        Some(l.facets)
+    }
+
     fn samples(&self, l: &Level) -> Samples {
         Samples { f12: l.f12, f13: None, f23: None, pressure: Some(l.pressure), energy: Some(l.energy), volume: Some(l.volume) }
     }

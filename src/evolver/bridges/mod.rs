@@ -336,6 +336,10 @@ impl LevelSolver for BridgesSteps<'_> {
         l.level
     }
 
+    fn facets(&self, l: &Level) -> Option<usize> {
+        Some(l.facets)
+    }
+
     fn samples(&self, l: &Level) -> Samples {
         Samples { f12: l.pairs.f12, f13: Some(l.pairs.f13.unwrap_or(f64::NAN)), f23: Some(l.pairs.f23.unwrap_or(f64::NAN)), pressure: Some(l.pressure), energy: Some(l.energy), volume: Some(l.volume) }
     }

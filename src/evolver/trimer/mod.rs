@@ -1020,6 +1020,10 @@ impl LevelSolver for TrimerSteps<'_> {
         l.level
     }
 
+    fn facets(&self, l: &Level) -> Option<usize> {
+        Some(l.analysis.facets)
+    }
+
     fn samples(&self, l: &Level) -> Samples {
         let p = &l.analysis.vw_pairs;
         Samples { f12: p.f12, f13: Some(p.f13.unwrap_or(f64::NAN)), f23: Some(p.f23.unwrap_or(f64::NAN)), ..Samples::default() }
