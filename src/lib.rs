@@ -29,6 +29,7 @@
 //! - [`_topic`]: long-form design notes and measurements.
 //! - [`cleanup`]: what a run stopped by a signal or a `kill -9` must not leave behind;
 //!   [`durable`]: output files written whole or not at all.
+//! - [`plot`]: `trimer plot`: SVG line plots of sweep, table and bench files.
 //! - [`progress`]: progress events of long commands and their sinks (terminal, none, recording).
 //! - [`sweep`]: scripted parameter sweeps with continuation, decay events and resume.
 
@@ -50,6 +51,7 @@ pub mod export;
 pub mod forces;
 pub mod mesh;
 pub mod minimizer;
+pub mod plot;
 pub mod progress;
 pub mod refine;
 pub mod render;

@@ -49,6 +49,33 @@ enum Command {
     Table(TableArgs),
     /// Sweep gap, volume or pressure with continuation; record decay events; resumable.
     Sweep(SweepArgs),
+    /// Plot columns of a sweep, table or bench file as an SVG line plot
+    /// (axes with units, a legend, a sweep's decay events marked).
+    Plot(PlotArgs),
+}
+
+#[derive(Args, Debug)]
+struct PlotArgs {
+    /// The file: a sweep or table CSV, or the text `trimer bench` prints.
+    csv: PathBuf,
+    /// The column on the x axis.
+    #[arg(long)]
+    x: String,
+    /// The column(s) on the y axis, comma separated.
+    #[arg(long, value_delimiter = ',', num_args = 1.., required = true)]
+    y: Vec<String>,
+    /// The picture (.svg). Checked before the file is read.
+    #[arg(long, value_name = "FILE.svg")]
+    out: PathBuf,
+    /// Logarithmic x axis.
+    #[arg(long)]
+    log_x: bool,
+    /// Logarithmic y axis.
+    #[arg(long)]
+    log_y: bool,
+    /// Title (default: "Y against X").
+    #[arg(long)]
+    title: Option<String>,
 }
 
 #[derive(Args, Debug)]
@@ -176,6 +203,10 @@ struct BenchArgs {
     /// What to benchmark.
     #[arg(value_enum)]
     target: trimer::bench::BenchTarget,
+    /// Also draw the time-against-error table as a log-log SVG plot (bench
+    /// bridge and minimizer). Checked before the benchmark runs.
+    #[arg(long, value_name = "FILE.svg")]
+    plot: Option<PathBuf>,
     #[command(flatten)]
     evolver: EvolverArgs,
 }
@@ -478,6 +509,36 @@ fn write_surface(sol: &mut trimer::Solution, scene: &Scene, export: Option<MeshE
     Ok(())
 }
 
+fn run_plot(a: &PlotArgs) -> Result<(), TrimerError> {
+    let file = trimer::plot::PlotFile::create(&a.out)?;
+    let tables = trimer::plot::read_table(&a.csv)?;
+    let spec = trimer::plot::PlotSpec { x: a.x.clone(), y: a.y.clone(), log_x: a.log_x, log_y: a.log_y, title: a.title.clone() };
+    let svg = trimer::plot::plot_svg(&tables, &spec)?;
+    let path = file.finish(&svg)?;
+    eprintln!("trimer plot: {} against {} from {} -> {}", a.y.join(", "), a.x, a.csv.display(), path.display());
+    Ok(())
+}
+
+fn run_bench(a: &BenchArgs) -> Result<(), TrimerError> {
+    use trimer::bench::BenchTarget;
+    check_bench_options(a)?;
+    let plot = match (&a.plot, a.target) {
+        (None, _) => None,
+        (Some(p), BenchTarget::Bridge | BenchTarget::Minimizer) => Some(trimer::plot::PlotFile::create(p)?),
+        (Some(p), _) => return Err(TrimerError::invalid("plot", p.display(), "only bench bridge and bench minimizer print a time-against-error table to plot")),
+    };
+    let opts = evolver_options(&a.evolver, 1e-3)?;
+    let table = trimer::bench::run(a.target, &opts)?;
+    print!("{table}");
+    if let Some(file) = plot {
+        let name = clap::ValueEnum::to_possible_value(&a.target).map_or_else(String::new, |v| v.get_name().to_string());
+        let svg = trimer::plot::bench_plot(&table, &format!("trimer bench {name}: error against time"))?;
+        let path = file.finish(&svg)?;
+        eprintln!("trimer bench: plot written to {}", path.display());
+    }
+    Ok(())
+}
+
 fn run_rupture(a: &RuptureArgs) -> Result<(), TrimerError> {
     trimer::scene::check_theta(a.theta)?;
     let t0 = std::time::Instant::now();
@@ -681,7 +742,7 @@ impl Command {
             Command::Solve(a) => a.json,
             Command::Rupture(a) => a.json,
             Command::ClosedForm(a) => a.json,
-            Command::Bench(_) | Command::Table(_) | Command::Sweep(_) => false,
+            Command::Bench(_) | Command::Table(_) | Command::Sweep(_) | Command::Plot(_) => false,
         }
     }
 }
@@ -694,10 +755,8 @@ fn main() -> ExitCode {
         Command::ClosedForm(a) => run_closed_form(a),
         Command::Table(a) => run_table(a),
         Command::Sweep(a) => run_sweep(a),
-        Command::Bench(a) => check_bench_options(a)
-            .and_then(|()| evolver_options(&a.evolver, 1e-3))
-            .and_then(|opts| trimer::bench::run(a.target, &opts))
-            .map(|table| print!("{table}")),
+        Command::Bench(a) => run_bench(a),
+        Command::Plot(a) => run_plot(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
