@@ -142,6 +142,14 @@ struct SweepArgs {
     /// No progress display on stderr (it shows only when stderr is a terminal).
     #[arg(long)]
     quiet: bool,
+    /// Write each grid point's liquid surface (and the beads) to
+    /// DIR/point-NNNN.EXT, NNNN the point's row in --out. Made and checked
+    /// before the first point.
+    #[arg(long, value_name = "DIR")]
+    export_mesh_dir: Option<PathBuf>,
+    /// Format of --export-mesh-dir's files.
+    #[arg(long, value_parser = ["obj", "ply", "vtk", "vtu"], default_value = "vtu", requires = "export_mesh_dir")]
+    mesh_format: String,
 }
 
 #[derive(Args, Debug)]
@@ -625,14 +633,14 @@ fn run_table(a: &TableArgs) -> Result<(), TrimerError> {
 
 /// `trimer sweep --engine evolver --morphology trimer`: prints one line per
 /// solver call (start, wall time, F12, F13, d, h, P, stability, claimed error).
-fn run_trimer_sweep(a: &SweepArgs, spec: trimer::sweep::SweepSpec) -> Result<trimer::sweep::SweepSummary, TrimerError> {
+fn run_trimer_sweep(a: &SweepArgs, spec: trimer::sweep::SweepSpec, meshes: Option<&trimer::sweep::MeshDir>) -> Result<trimer::sweep::SweepSummary, TrimerError> {
     use trimer::sweep::trimer::TrimerSweep;
     use trimer::sweep::SweepSpec;
     let opts = evolver_options(&a.evolver, a.tol.unwrap_or(engine::DEFAULT_TOL))?;
     let runner = process_runner(&a.evolver)?;
     let mut solver = TrimerSweep::new(opts, runner, !a.cold);
     let spec = SweepSpec { engine_settings: Some(solver.settings()), ..spec };
-    let result = trimer::sweep::run_with(&spec, &mut solver, &a.out, a.repair);
+    let result = trimer::sweep::run_exporting(&spec, &mut solver, &a.out, a.repair, meshes);
     let o = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{v:.5}"));
     for r in &solver.log {
         eprintln!(
@@ -687,9 +695,16 @@ fn run_sweep(a: &SweepArgs) -> Result<(), TrimerError> {
         engine_settings: None,
     }
     .validated()?;
+    let meshes = match &a.export_mesh_dir {
+        Some(dir) => {
+            let format = trimer::export::MeshFormat::from_path(std::path::Path::new(&format!("point.{}", a.mesh_format)))?;
+            Some(trimer::sweep::MeshDir::create(dir, format)?)
+        }
+        None => None,
+    };
     let t0 = std::time::Instant::now();
     let progress = trimer::progress::Terminal::for_stderr(a.quiet);
-    let summary = trimer::progress::scoped(progress.clone(), || sweep_with_engine(a, spec));
+    let summary = trimer::progress::scoped(progress.clone(), || sweep_with_engine(a, spec, meshes.as_ref()));
     progress.finish();
     let summary = summary?;
     eprintln!(
@@ -706,11 +721,11 @@ fn run_sweep(a: &SweepArgs) -> Result<(), TrimerError> {
 }
 
 /// Runs the validated sweep `spec` with the engine it names.
-fn sweep_with_engine(a: &SweepArgs, spec: trimer::sweep::SweepSpec) -> Result<trimer::sweep::SweepSummary, TrimerError> {
+fn sweep_with_engine(a: &SweepArgs, spec: trimer::sweep::SweepSpec, meshes: Option<&trimer::sweep::MeshDir>) -> Result<trimer::sweep::SweepSummary, TrimerError> {
     use trimer::sweep::SweepSpec;
     let summary = match spec.engine {
-        EngineKind::Axisym => trimer::sweep::run_with(&spec, &mut trimer::sweep::AxisymSweep, &a.out, a.repair)?,
-        EngineKind::Evolver if spec.morphology == Morphology::Trimer => run_trimer_sweep(a, spec)?,
+        EngineKind::Axisym => trimer::sweep::run_exporting(&spec, &mut trimer::sweep::AxisymSweep, &a.out, a.repair, meshes)?,
+        EngineKind::Evolver if spec.morphology == Morphology::Trimer => run_trimer_sweep(a, spec, meshes)?,
         EngineKind::Evolver => {
             use trimer::sweep::evolver::{supports_morphology, EvolverBridgeSweep, Start};
             supports_morphology(spec.morphology)?;
@@ -718,7 +733,7 @@ fn sweep_with_engine(a: &SweepArgs, spec: trimer::sweep::SweepSpec) -> Result<tr
             let runner = process_runner(&a.evolver)?;
             let mut solver = EvolverBridgeSweep::new(opts, runner, !a.cold);
             let spec = SweepSpec { engine_settings: Some(solver.settings()), ..spec };
-            let summary = trimer::sweep::run_with(&spec, &mut solver, &a.out, a.repair)?;
+            let summary = trimer::sweep::run_exporting(&spec, &mut solver, &a.out, a.repair, meshes)?;
             for start in [Start::Cold, Start::Warm, Start::WarmThenCold] {
                 let w: Vec<f64> = solver.log.iter().filter(|r| r.start == start).map(|r| r.wall_s).collect();
                 if !w.is_empty() {

@@ -860,3 +860,103 @@ fn a_sweep_reports_points_done_out_of_the_total() {
     let last = again.events().into_iter().rev().find(|e| matches!(e, Event::Points { .. }));
     assert_eq!(last, Some(Event::Points { done: points_rows, total: points_rows, resumed: points_rows }));
 }
+
+/// `--export-mesh-dir`: each grid point's liquid surface goes to
+/// DIR/point-NNNN.EXT (NNNN its row); event rows and bisection steps write
+/// none; every liquid vertex is outside the beads, and the bridge spans them.
+#[test]
+fn a_sweep_writes_one_mesh_per_point_named_by_its_row() {
+    use trimer::export::MeshFormat;
+    use trimer::sweep::MeshDir;
+    let dir = tmp();
+    let r = axisym::rupture(0.05, 5f64.to_radians()).unwrap();
+    let spec = gap_spec(0.05, 5.0, 0.0, 2.0 * r.rupture_gap + 0.013, 6, Direction::Forward);
+    let out = dir.path().join("m.csv");
+    let meshes = MeshDir::create(dir.path().join("meshes/obj"), MeshFormat::Obj).unwrap();
+    sweep::run_exporting(&spec, &mut AxisymSweep, &out, false, Some(&meshes)).unwrap();
+    let all = rows(&spec, &out);
+    let mut written: Vec<String> = std::fs::read_dir(dir.path().join("meshes/obj")).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    written.sort();
+    let points: Vec<&Row> = all.iter().filter(|r| r.kind == RowKind::Point).collect();
+    assert!(all.iter().any(|r| r.kind == RowKind::Event) && points.len() >= 3, "{all:?}");
+    assert_eq!(written, points.iter().map(|p| format!("point-{:04}.obj", p.row)).collect::<Vec<_>>());
+    for p in &points {
+        let text = std::fs::read_to_string(meshes.path_of(p.row)).unwrap();
+        assert!(text.contains("o liquid") && text.contains("o bead1") && text.contains("o bead2"));
+        // the liquid's vertices (before the first bead object): outside both beads, between them
+        let liquid = text.split("o bead1").next().unwrap();
+        let centre = 1.0 + p.s12 / 2.0;
+        let vs: Vec<[f64; 3]> = liquid.lines().filter_map(|l| l.strip_prefix("v ")).map(|l| {
+            let x: Vec<f64> = l.split_whitespace().map(|w| w.parse().unwrap()).collect();
+            [x[0], x[1], x[2]]
+        }).collect();
+        assert!(vs.len() > 100, "{}", vs.len());
+        for v in &vs {
+            for c in [-centre, centre] {
+                let d = ((v[0] - c).powi(2) + v[1].powi(2) + v[2].powi(2)).sqrt();
+                assert!(d >= 1.0 - 1e-6, "row {}: vertex {v:?} inside a bead ({d})", p.row);
+            }
+        }
+        let (lo, hi) = vs.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v[0]), b.max(v[0])));
+        assert!(lo < -p.s12 / 2.0 && hi > p.s12 / 2.0, "row {}: the bridge spans {lo}..{hi}", p.row);
+    }
+    // .vtu (the CLI's default format) is valid XML with the triangles in it
+    let vtu = MeshDir::create(dir.path().join("vtu"), MeshFormat::Vtu).unwrap();
+    let out2 = dir.path().join("m2.csv");
+    sweep::run_exporting(&SweepSpec { steps: 1, to: 0.1, ..spec.clone() }, &mut AxisymSweep, &out2, false, Some(&vtu)).unwrap();
+    let text = std::fs::read_to_string(vtu.path_of(1)).unwrap();
+    let doc = roxmltree::Document::parse(&text).unwrap();
+    assert!(doc.descendants().any(|n| n.has_tag_name("Piece") && n.attribute("NumberOfCells").is_some_and(|c| c.parse::<usize>().unwrap() > 100)));
+    assert!(vtu.path_of(1).with_file_name("point-0001.beads.vtu").exists());
+}
+
+/// A bad mesh directory, or a solver that hands out no surface, fails before
+/// the first point (no sweep file is created).
+#[test]
+fn a_bad_mesh_dir_or_a_solver_without_surfaces_fails_before_any_point() {
+    use trimer::export::MeshFormat;
+    use trimer::sweep::MeshDir;
+    let dir = tmp();
+    let file = dir.path().join("a-file");
+    std::fs::write(&file, "x").unwrap();
+    let e = MeshDir::create(&file, MeshFormat::Vtu).unwrap_err();
+    assert!(e.to_string().contains("export-mesh-dir") && e.to_string().contains("is a file"), "{e}");
+    assert!(MeshDir::create(file.join("sub"), MeshFormat::Vtu).is_err());
+    let meshes = MeshDir::create(dir.path().join("m"), MeshFormat::Vtu).unwrap();
+    let out = dir.path().join("never.csv");
+    let mut solver = Counting::default();
+    let e = sweep::run_exporting(&gap_spec(0.05, 5.0, 0.0, 0.2, 2, Direction::Forward), &mut solver, &out, false, Some(&meshes)).unwrap_err();
+    assert!(matches!(&e, TrimerError::Unsupported { what, .. } if what == "--export-mesh-dir"), "{e}");
+    assert_eq!(solver.calls, 0);
+    assert!(!out.exists());
+    // the CLI: a file as the directory is refused, the sweep never starts
+    let o = dir.path().join("cli.csv");
+    let (code, _, err) = trimer(&["sweep", "--param", "gap", "--from", "0", "--to", "0.2", "--steps", "2", "--volume", "0.05", "--out", o.to_str().unwrap(), "--export-mesh-dir", file.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(!o.exists());
+}
+
+/// The evolver bridge sweep (replayed from its recording) writes each
+/// point's whole surface: the mirror images of the 1/8 model unfolded.
+#[test]
+fn an_evolver_sweep_exports_each_points_whole_surface() {
+    use trimer::export::MeshFormat;
+    use trimer::sweep::MeshDir;
+    let dir = tmp();
+    let out = dir.path().join("gap.csv");
+    let mut solver = evolver_solver(ContentReplay::new(&sweep_recording()));
+    let spec = evolver_spec(&solver, 3e-7);
+    let meshes = MeshDir::create(dir.path().join("m"), MeshFormat::Obj).unwrap();
+    let s = sweep::run_exporting(&spec, &mut solver, &out, false, Some(&meshes)).unwrap();
+    assert_eq!(s.new_rows, 4);
+    for row in 0..4 {
+        let text = std::fs::read_to_string(meshes.path_of(row)).unwrap();
+        let liquid = text.split("o bead1").next().unwrap();
+        let xs: Vec<f64> = liquid.lines().filter_map(|l| l.strip_prefix("v ")).map(|l| l.split_whitespace().next().unwrap().parse().unwrap()).collect();
+        // whole: vertices on both sides of every mirror plane (x here)
+        assert!(xs.iter().any(|x| *x < -0.1) && xs.iter().any(|x| *x > 0.1), "row {row}");
+    }
+    // the rows are those of the sweep without meshes
+    let cli = std::fs::read_to_string(sweep_recording().parent().unwrap().join("gap_v0.05_L2.csv")).unwrap();
+    assert_eq!(std::fs::read_to_string(&out).unwrap().lines().skip(1).collect::<Vec<_>>(), cli.lines().skip(1).collect::<Vec<_>>());
+}

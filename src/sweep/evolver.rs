@@ -242,6 +242,18 @@ impl<R: EvolverRunner> SweepSolver for EvolverBridgeSweep<R> {
         supports_morphology(morphology)
     }
 
+    /// The finest level's surface, unfolded by the sweep runner.
+    fn exports_surfaces(&self) -> Result<()> {
+        Ok(())
+    }
+
+    fn solve_point_with_surface(&mut self, scene: &Scene, hint: Option<&BridgeHint>) -> std::result::Result<Converged<BridgeHint>, PointFailure> {
+        let was = std::mem::replace(&mut self.opts.surface, true);
+        let r = self.solve_point(scene, hint);
+        self.opts.surface = was;
+        r
+    }
+
     fn solve_point(&mut self, scene: &Scene, hint: Option<&BridgeHint>) -> std::result::Result<Converged<BridgeHint>, PointFailure> {
         let t0 = Instant::now();
         let warm = hint.filter(|h| self.warm && h.warm_start().fits(scene, &self.opts));

@@ -186,6 +186,62 @@ pub trait SweepSolver {
     fn load_hint(&self, text: &str, _store: &HintStore) -> Option<Self::Hint> {
         self.decode_hint(text)
     }
+    /// Whether this solver can hand out each point's liquid surface (for
+    /// `--export-mesh-dir`); asked before the first point. Default: no.
+    fn exports_surfaces(&self) -> Result<()> {
+        Err(TrimerError::Unsupported {
+            engine: self.engine().to_string(),
+            what: "--export-mesh-dir".into(),
+            reason: "this sweep's solver hands out no surface".into(),
+        })
+    }
+    /// [`SweepSolver::solve_point`] with the liquid surface in the solution
+    /// (`Solution::output.surface`), for a grid point whose mesh is written.
+    /// Default: `solve_point`.
+    fn solve_point_with_surface(&mut self, scene: &Scene, hint: Option<&Self::Hint>) -> std::result::Result<Converged<Self::Hint>, PointFailure> {
+        self.solve_point(scene, hint)
+    }
+}
+
+/// Where a sweep writes the liquid surface of each grid point it solves
+/// (`--export-mesh-dir DIR --mesh-format obj|ply|vtk|vtu`): `DIR/point-NNNN.EXT`,
+/// NNNN the point's `row` in the sweep file (the beads beside it as for
+/// `--export-mesh`: in the .obj, else `point-NNNN.beads.EXT`). Event rows and
+/// bisection steps write none. The directory is made and checked writable
+/// when this is created, before the first point.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MeshDir {
+    dir: PathBuf,
+    format: crate::export::MeshFormat,
+}
+
+impl MeshDir {
+    pub fn create(dir: impl AsRef<Path>, format: crate::export::MeshFormat) -> Result<MeshDir> {
+        let dir = dir.as_ref().to_path_buf();
+        if dir.exists() && !dir.is_dir() {
+            return Err(TrimerError::invalid("export-mesh-dir", dir.display(), "is a file; give a directory (it is created when missing)"));
+        }
+        std::fs::create_dir_all(&dir).map_err(|e| TrimerError::io(&dir, e))?;
+        // writable: a probe file, removed at once
+        tempfile::tempfile_in(&dir).map_err(|e| TrimerError::io(&dir, e))?;
+        Ok(MeshDir { dir, format })
+    }
+
+    /// The mesh file of sweep row `row`.
+    pub fn path_of(&self, row: usize) -> PathBuf {
+        self.dir.join(format!("point-{row:04}.{}", self.format.extension()))
+    }
+
+    fn write(&self, row: usize, sol: &Solution, scene: &Scene) -> Result<()> {
+        let surface = sol.output.surface.as_ref().ok_or_else(|| TrimerError::Unsupported {
+            engine: sol.engine.to_string(),
+            what: "--export-mesh-dir".into(),
+            reason: "the solver returned no surface for this point".into(),
+        })?;
+        let exp = crate::export::MeshExport::create(self.path_of(row), crate::export::ExportOptions::default())?;
+        exp.finish(&surface.whole()?, &scene.beads)?;
+        Ok(())
+    }
 }
 
 /// Where a sweep keeps hints that do not fit in a row: the directory
@@ -281,28 +337,15 @@ impl SweepSolver for AxisymSweep {
     }
 
     fn solve_point(&mut self, scene: &Scene, _hint: Option<&AxisymHint>) -> std::result::Result<Converged<AxisymHint>, PointFailure> {
-        let sol = match crate::engine::Axisym.solve(&crate::engine::Request::new(scene.clone())) {
-            Ok(s) => s,
-            // The three bridges' ensemble is lost at its fold in volume
-            // control (dV/dP of the ensemble through zero) or below the gap
-            // bridge's pressure fold in pressure control: both are the
-            // volume-exchange limit, the gap bridge sucked up.
-            Err(TrimerError::VolumeExchange { detail, .. }) => {
-                return Err(PointFailure::Decay { kind: DecayKind::VolumeExchange, reason: detail, new_morphology: None });
-            }
-            // The bridge no longer exists (past its rupture gap, below its
-            // minimum volume or its pressure fold), or no ensemble of three.
-            Err(TrimerError::NoSolution(reason)) => {
-                return Err(PointFailure::Decay { kind: DecayKind::Rupture, reason, new_morphology: None });
-            }
-            Err(e) => return Err(PointFailure::Error(e)),
-        };
-        if let Some(d) = sol.details.axisym_bridges().filter(|d| !d.stable) {
-            let kind = if d.coalescence_margin_deg.iter().any(|m| *m <= 0.0) { DecayKind::Coalescence } else { DecayKind::VolumeExchange };
-            return Err(PointFailure::Decay { kind, reason: d.stability.clone(), new_morphology: None });
-        }
-        let hint = AxisymHint { pressure: sol.pressure };
-        Ok(Converged { solution: sol, hint })
+        axisym_point(scene, false)
+    }
+
+    fn exports_surfaces(&self) -> Result<()> {
+        Ok(())
+    }
+
+    fn solve_point_with_surface(&mut self, scene: &Scene, _hint: Option<&AxisymHint>) -> std::result::Result<Converged<AxisymHint>, PointFailure> {
+        axisym_point(scene, true)
     }
 
     fn encode_hint(&self, hint: &AxisymHint) -> String {
@@ -312,6 +355,33 @@ impl SweepSolver for AxisymSweep {
     fn decode_hint(&self, text: &str) -> Option<AxisymHint> {
         text.strip_prefix("P=")?.parse().ok().map(|pressure| AxisymHint { pressure })
     }
+}
+
+/// One point of the exact engine (with its surfaces of revolution when `surface`).
+fn axisym_point(scene: &Scene, surface: bool) -> std::result::Result<Converged<AxisymHint>, PointFailure> {
+    let request = crate::engine::Request { scene: scene.clone(), options: crate::engine::Options { surface, ..Default::default() } };
+    let sol = match crate::engine::Axisym.solve(&request) {
+        Ok(s) => s,
+        // The three bridges' ensemble is lost at its fold in volume
+        // control (dV/dP of the ensemble through zero) or below the gap
+        // bridge's pressure fold in pressure control: both are the
+        // volume-exchange limit, the gap bridge sucked up.
+        Err(TrimerError::VolumeExchange { detail, .. }) => {
+            return Err(PointFailure::Decay { kind: DecayKind::VolumeExchange, reason: detail, new_morphology: None });
+        }
+        // The bridge no longer exists (past its rupture gap, below its
+        // minimum volume or its pressure fold), or no ensemble of three.
+        Err(TrimerError::NoSolution(reason)) => {
+            return Err(PointFailure::Decay { kind: DecayKind::Rupture, reason, new_morphology: None });
+        }
+        Err(e) => return Err(PointFailure::Error(e)),
+    };
+    if let Some(d) = sol.details.axisym_bridges().filter(|d| !d.stable) {
+        let kind = if d.coalescence_margin_deg.iter().any(|m| *m <= 0.0) { DecayKind::Coalescence } else { DecayKind::VolumeExchange };
+        return Err(PointFailure::Decay { kind, reason: d.stability.clone(), new_morphology: None });
+    }
+    let hint = AxisymHint { pressure: sol.pressure };
+    Ok(Converged { solution: sol, hint })
 }
 
 /// Output format of a sweep file.
@@ -854,8 +924,8 @@ fn leg_order(spec: &SweepSpec, leg: Leg, rows: &[Row]) -> Vec<usize> {
 
 /// One solve of morphology `morph`; a solution of another morphology is the
 /// decay "morphology changed" (followed as the new morphology if possible).
-fn solve_as<S: SweepSolver>(solver: &mut S, scene: &Scene, hint: Option<&S::Hint>, morph: Morphology) -> std::result::Result<Converged<S::Hint>, PointFailure> {
-    let c = solver.solve_point(scene, hint)?;
+fn solve_as<S: SweepSolver>(solver: &mut S, scene: &Scene, hint: Option<&S::Hint>, morph: Morphology, surface: bool) -> std::result::Result<Converged<S::Hint>, PointFailure> {
+    let c = if surface { solver.solve_point_with_surface(scene, hint)? } else { solver.solve_point(scene, hint)? };
     if c.solution.morphology != morph {
         return Err(PointFailure::Decay {
             kind: DecayKind::MorphologyChanged,
@@ -886,8 +956,17 @@ pub fn run<S: SweepSolver>(spec: &SweepSpec, solver: &mut S, out: &Path) -> Resu
 /// [`run`]; with `repair`, a corrupt last row of the output is dropped and
 /// recomputed instead of refused ([`SweepFile::open_with`]).
 pub fn run_with<S: SweepSolver>(spec: &SweepSpec, solver: &mut S, out: &Path, repair: bool) -> Result<SweepSummary> {
+    run_exporting(spec, solver, out, repair, None)
+}
+
+/// [`run_with`], writing each grid point's liquid surface into `meshes`
+/// ([`MeshDir`]); the solver's support for it is checked before any point.
+pub fn run_exporting<S: SweepSolver>(spec: &SweepSpec, solver: &mut S, out: &Path, repair: bool, meshes: Option<&MeshDir>) -> Result<SweepSummary> {
     let spec = spec.clone().validated()?;
     solver.supports(spec.morphology)?;
+    if meshes.is_some() {
+        solver.exports_surfaces()?;
+    }
     if solver.engine() != spec.engine {
         return Err(TrimerError::invalid("engine", solver.engine(), format!("the sweep names engine {}", spec.engine)));
     }
@@ -948,10 +1027,13 @@ pub fn run_with<S: SweepSolver>(spec: &SweepSpec, solver: &mut S, out: &Path, re
             let x = spec.value(i);
             let scene = spec.scene_of(x, morph)?;
             summary.solver_calls += 1;
-            match solve_as(solver, &scene, hint.as_ref(), morph) {
+            match solve_as(solver, &scene, hint.as_ref(), morph, meshes.is_some()) {
                 Ok(c) => {
                     let mut row = Row::blank(file.rows.len(), leg, RowKind::Point, i, x, &scene, morph);
                     row.physical(&c.solution);
+                    if let Some(m) = meshes {
+                        m.write(row.row, &c.solution, &scene)?;
+                    }
                     row.warm = solver.store_hint(&c.hint, &HintStore::new(out, row.row))?;
                     file.push(row)?;
                     summary.new_rows += 1;
@@ -978,7 +1060,7 @@ pub fn run_with<S: SweepSolver>(spec: &SweepSpec, solver: &mut S, out: &Path, re
                             Some(s) => s,
                             None => {
                                 summary.solver_calls += 1;
-                                match solve_as(solver, &spec.scene_of(lo, morph)?, hint.as_ref(), morph) {
+                                match solve_as(solver, &spec.scene_of(lo, morph)?, hint.as_ref(), morph, false) {
                                     Ok(c) => c.solution,
                                     Err(PointFailure::Error(e)) => return Err(e),
                                     Err(PointFailure::Decay { reason, .. }) => {
@@ -993,7 +1075,7 @@ pub fn run_with<S: SweepSolver>(spec: &SweepSpec, solver: &mut S, out: &Path, re
                         while (hi - lo).abs() > spec.bisect_tol {
                             let m = 0.5 * (lo + hi);
                             summary.solver_calls += 1;
-                            match solve_as(solver, &spec.scene_of(m, morph)?, lo_hint.as_ref(), morph) {
+                            match solve_as(solver, &spec.scene_of(m, morph)?, lo_hint.as_ref(), morph, false) {
                                 Ok(c) => {
                                     lo = m;
                                     lo_sol = c.solution;

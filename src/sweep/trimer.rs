@@ -456,6 +456,18 @@ impl<R: EvolverRunner> SweepSolver for TrimerSweep<R> {
         supports_morphology(morphology)
     }
 
+    /// The finest level's surface, unfolded by the sweep runner.
+    fn exports_surfaces(&self) -> Result<()> {
+        Ok(())
+    }
+
+    fn solve_point_with_surface(&mut self, scene: &Scene, hint: Option<&TrimerHint>) -> std::result::Result<Converged<TrimerHint>, PointFailure> {
+        let was = std::mem::replace(&mut self.opts.surface, true);
+        let r = self.solve_point(scene, hint);
+        self.opts.surface = was;
+        r
+    }
+
     fn solve_point(&mut self, scene: &Scene, hint: Option<&TrimerHint>) -> std::result::Result<Converged<TrimerHint>, PointFailure> {
         let t0 = Instant::now();
         let gaps = gaps_of(scene)?;
