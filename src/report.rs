@@ -277,7 +277,7 @@ pub fn quantities(sol: &Solution) -> Vec<Quantity> {
 fn termination_text(sol: &Solution) -> String {
     let tol = sol.provenance.tol;
     let levels = match (sol.refinements, sol.facets) {
-        (Some(r), Some(f)) => format!(", {} levels (finest {r}), {f} facets in the modelled part", r + 1),
+        (Some(r), Some(f)) => format!(", finest level {r}, {f} facets in the modelled part"),
         (Some(r), None) => format!(", finest level {r}"),
         _ => String::new(),
     };
@@ -409,7 +409,7 @@ pub fn rupture_text(r: &crate::axisym::Rupture, theta_deg: f64, wall_s: f64) -> 
     let rel = |x: f64| with_error(x, crate::axisym::FORCE_ERROR * x.abs());
     let mut out = String::from("trimer axisym rupture: the end of the stable bridge branch\n");
     out.push_str(&format!("  given     V = {} R^3, theta0 = {} deg\n", echo(b.volume), echo(theta_deg)));
-    let kind = if r.at_fold { "fold of the family (stable meets unstable)" } else { "end of monotone meridians (a neck would form beside a bulge), located to about 1e-4" };
+    let kind = if r.at_fold { "fold of the family: stable meets unstable" } else { "end of monotone meridians: a neck would form beside a bulge; located to about 1e-4" };
     out.push_str(&format!("  s_rupture = {} R   ({kind})\n", if r.at_fold { rel(r.rupture_gap) } else { with_error(r.rupture_gap, 1e-4) }));
     out.push_str(&format!("  F12 = {} gamma R\n", rel(b.force)));
     out.push_str(&format!("  P   = {} gamma/R\n", rel(b.pressure)));
