@@ -641,6 +641,7 @@ fn run_trimer_sweep(a: &SweepArgs, spec: trimer::sweep::SweepSpec, meshes: Optio
     let mut solver = TrimerSweep::new(opts, runner, !a.cold);
     let spec = SweepSpec { engine_settings: Some(solver.settings()), ..spec };
     let result = trimer::sweep::run_exporting(&spec, &mut solver, &a.out, a.repair, meshes);
+    trimer::progress::finish_current();
     let o = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{v:.5}"));
     for r in &solver.log {
         eprintln!(
@@ -734,6 +735,7 @@ fn sweep_with_engine(a: &SweepArgs, spec: trimer::sweep::SweepSpec, meshes: Opti
             let mut solver = EvolverBridgeSweep::new(opts, runner, !a.cold);
             let spec = SweepSpec { engine_settings: Some(solver.settings()), ..spec };
             let summary = trimer::sweep::run_exporting(&spec, &mut solver, &a.out, a.repair, meshes)?;
+            trimer::progress::finish_current();
             for start in [Start::Cold, Start::Warm, Start::WarmThenCold] {
                 let w: Vec<f64> = solver.log.iter().filter(|r| r.start == start).map(|r| r.wall_s).collect();
                 if !w.is_empty() {

@@ -165,6 +165,15 @@ pub fn scoped<R>(sink: Rc<dyn Progress>, f: impl FnOnce() -> R) -> R {
     f()
 }
 
+/// Finishes (clears) the installed sink's display, if any: before a
+/// command prints its own lines to stderr.
+pub fn finish_current() {
+    let sink = CURRENT.with(|c| c.borrow().clone());
+    if let Some(s) = sink {
+        s.finish();
+    }
+}
+
 /// Hands `event` to the installed sink, if any.
 pub fn report(event: Event) {
     let sink = CURRENT.with(|c| c.borrow().clone());

@@ -346,7 +346,7 @@ fn solve_writes_the_mesh_and_the_picture_and_says_so() {
     // The text output names the files too.
     let (code, text, _) = trimer_cli(&args[..args.len() - 1], dir.path());
     assert_eq!(code, 0);
-    assert!(text.contains("mesh written     b.vtk") && text.contains("picture written  b.svg"), "{text}");
+    assert!(text.contains("mesh      b.vtk") && text.contains("picture   b.svg"), "{text}");
 }
 
 /// Writes docs/trimer.svg and docs/dimer.svg, the README's pictures, from the
