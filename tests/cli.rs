@@ -152,3 +152,24 @@ fn a_known_evolver_fault_says_what_it_means_and_what_to_try() {
     let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
     assert!(v["error"]["fault"].is_null(), "{v}");
 }
+
+/// The default text is the summary (units, error bars, inputs as given);
+/// `--verbose` adds the raw details; `--json` is the JSON object alone. Off
+/// a terminal no progress reaches stderr.
+#[test]
+fn summary_verbose_and_json_outputs() {
+    let args = ["solve", "--engine", "axisym", "--gaps", "0.1", "--volume", "0.05"];
+    let (code, out, err) = trimer(&args);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.is_empty(), "progress or noise on a non-terminal stderr: {err}");
+    assert!(out.contains("s = 0.1 R, V = 0.05 R^3, theta0 = 5 deg") && out.contains("F12 = 3.17400358") && out.contains("gamma R"), "{out}");
+    assert!(!out.contains("F12_contact") && !out.contains("per level"), "{out}");
+    let (code, verbose, _) = trimer(&[&args[..], &["--verbose"]].concat());
+    assert_eq!(code, 0);
+    assert!(verbose.contains("F12 = 3.17400358") && verbose.contains("F12_contact") && verbose.contains("details (as in --json)"), "{verbose}");
+    let (code, json, err) = trimer(&[&args[..], &["--json", "--quiet"]].concat());
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(json.trim()).unwrap();
+    assert_eq!(v["engine"], "axisym");
+    assert_eq!(trimer(&[&args[..], &["--json", "--verbose"]].concat()).0, 2, "--verbose and --json exclude each other");
+}
