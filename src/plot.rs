@@ -7,7 +7,7 @@
 //!   tables `trimer bench` prints ([`read_bench`]: one table per `## scene`
 //!   section, whitespace-separated columns under a header line that starts
 //!   with `level`; a repeated column name gets a suffix, `err`, `err.1`);
-//! - the units of the columns a user plots ([`unit`]: F in gamma R, P in
+//! - the units of the columns a user plots ([`unit()`]: F in gamma R, P in
 //!   gamma/R, E in gamma R^2, V in R^3, gaps in R, times in s, errors
 //!   relative), on the axis labels;
 //! - the plot ([`plot_svg`]): one line per y column (and per sweep leg and
