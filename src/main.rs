@@ -49,6 +49,33 @@ enum Command {
     Table(TableArgs),
     /// Sweep gap, volume or pressure with continuation; record decay events; resumable.
     Sweep(SweepArgs),
+    /// Plot columns of a sweep, table or bench file as an SVG line plot
+    /// (axes with units, a legend, a sweep's decay events marked).
+    Plot(PlotArgs),
+}
+
+#[derive(Args, Debug)]
+struct PlotArgs {
+    /// The file: a sweep or table CSV, or the text `trimer bench` prints.
+    csv: PathBuf,
+    /// The column on the x axis.
+    #[arg(long)]
+    x: String,
+    /// The column(s) on the y axis, comma separated.
+    #[arg(long, value_delimiter = ',', num_args = 1.., required = true)]
+    y: Vec<String>,
+    /// The picture (.svg). Checked before the file is read.
+    #[arg(long, value_name = "FILE.svg")]
+    out: PathBuf,
+    /// Logarithmic x axis.
+    #[arg(long)]
+    log_x: bool,
+    /// Logarithmic y axis.
+    #[arg(long)]
+    log_y: bool,
+    /// Title (default: "Y against X").
+    #[arg(long)]
+    title: Option<String>,
 }
 
 #[derive(Args, Debug)]
@@ -112,6 +139,17 @@ struct SweepArgs {
     /// that point again, instead of refusing the file.
     #[arg(long)]
     repair: bool,
+    /// No progress display on stderr (it shows only when stderr is a terminal).
+    #[arg(long)]
+    quiet: bool,
+    /// Write each grid point's liquid surface (and the beads) to
+    /// DIR/point-NNNN.EXT, NNNN the point's row in --out. Made and checked
+    /// before the first point.
+    #[arg(long, value_name = "DIR")]
+    export_mesh_dir: Option<PathBuf>,
+    /// Format of --export-mesh-dir's files.
+    #[arg(long, value_parser = ["obj", "ply", "vtk", "vtu"], default_value = "vtu", requires = "export_mesh_dir")]
+    mesh_format: String,
 }
 
 #[derive(Args, Debug)]
@@ -173,6 +211,10 @@ struct BenchArgs {
     /// What to benchmark.
     #[arg(value_enum)]
     target: trimer::bench::BenchTarget,
+    /// Also draw the time-against-error table as a log-log SVG plot (bench
+    /// bridge and minimizer). Checked before the benchmark runs.
+    #[arg(long, value_name = "FILE.svg")]
+    plot: Option<PathBuf>,
     #[command(flatten)]
     evolver: EvolverArgs,
 }
@@ -248,9 +290,16 @@ struct SolveArgs {
     /// Target relative accuracy of the forces.
     #[arg(long, default_value_t = 1e-3)]
     tol: f64,
-    /// Print one JSON object instead of a table.
+    /// Print one JSON object instead of the summary.
     #[arg(long)]
     json: bool,
+    /// After the summary, print the engine's raw details (every detail key,
+    /// the per-level table).
+    #[arg(long, conflicts_with = "json")]
+    verbose: bool,
+    /// No progress display on stderr (it shows only when stderr is a terminal).
+    #[arg(long)]
+    quiet: bool,
     /// Write the converged liquid surface, whole (mirror images unfolded), and
     /// the beads: .obj (beads as objects bead1, ...), .ply, .vtk or .vtu (beads
     /// in NAME.beads.EXT beside it). Checked before the solve.
@@ -412,14 +461,22 @@ fn run_solve(a: &SolveArgs) -> Result<(), TrimerError> {
     }
     let source = RunnerSource::Locate { binary: evolver_binary(&a.evolver), precision: a.evolver.precision, keep: a.evolver.keep.clone() };
     let engine = engine::for_kind(a.engine, source)?;
-    let mut sol = engine::solve(engine.as_ref(), &request)?;
+    let progress = trimer::progress::Terminal::for_stderr(a.quiet);
+    let solved = trimer::progress::scoped(progress.clone(), || {
+        trimer::progress::report(trimer::progress::Event::Stage(format!("solving the {} with {}", request.scene.morphology, a.engine)));
+        engine::solve(engine.as_ref(), &request)
+    });
+    progress.finish();
+    let mut sol = solved?;
     if surface {
         write_surface(&mut sol, &request.scene, export, picture)?;
     }
     if a.json {
         println!("{}", trimer::report::json(&sol));
+    } else if a.verbose {
+        print!("{}", trimer::report::verbose(&sol));
     } else {
-        print!("{}", trimer::report::table(&sol));
+        print!("{}", trimer::report::summary(&sol));
     }
     Ok(())
 }
@@ -460,6 +517,36 @@ fn write_surface(sol: &mut trimer::Solution, scene: &Scene, export: Option<MeshE
     Ok(())
 }
 
+fn run_plot(a: &PlotArgs) -> Result<(), TrimerError> {
+    let file = trimer::plot::PlotFile::create(&a.out)?;
+    let tables = trimer::plot::read_table(&a.csv)?;
+    let spec = trimer::plot::PlotSpec { x: a.x.clone(), y: a.y.clone(), log_x: a.log_x, log_y: a.log_y, title: a.title.clone() };
+    let svg = trimer::plot::plot_svg(&tables, &spec)?;
+    let path = file.finish(&svg)?;
+    eprintln!("trimer plot: {} against {} from {} -> {}", a.y.join(", "), a.x, a.csv.display(), path.display());
+    Ok(())
+}
+
+fn run_bench(a: &BenchArgs) -> Result<(), TrimerError> {
+    use trimer::bench::BenchTarget;
+    check_bench_options(a)?;
+    let plot = match (&a.plot, a.target) {
+        (None, _) => None,
+        (Some(p), BenchTarget::Bridge | BenchTarget::Minimizer) => Some(trimer::plot::PlotFile::create(p)?),
+        (Some(p), _) => return Err(TrimerError::invalid("plot", p.display(), "only bench bridge and bench minimizer print a time-against-error table to plot")),
+    };
+    let opts = evolver_options(&a.evolver, 1e-3)?;
+    let table = trimer::bench::run(a.target, &opts)?;
+    print!("{table}");
+    if let Some(file) = plot {
+        let name = clap::ValueEnum::to_possible_value(&a.target).map_or_else(String::new, |v| v.get_name().to_string());
+        let svg = trimer::plot::bench_plot(&table, &format!("trimer bench {name}: error against time"))?;
+        let path = file.finish(&svg)?;
+        eprintln!("trimer bench: plot written to {}", path.display());
+    }
+    Ok(())
+}
+
 fn run_rupture(a: &RuptureArgs) -> Result<(), TrimerError> {
     trimer::scene::check_theta(a.theta)?;
     let t0 = std::time::Instant::now();
@@ -484,16 +571,7 @@ fn run_rupture(a: &RuptureArgs) -> Result<(), TrimerError> {
         });
         println!("{v}");
     } else {
-        println!("trimer axisym rupture (end of the stable bridge branch)");
-        println!("  volume           {:.10}", b.volume);
-        println!("  theta0 [deg]     {}", a.theta);
-        println!("  rupture_gap      {:.10}", r.rupture_gap);
-        println!("  rupture kind     {}", if r.at_fold { "fold of the family (stable meets unstable)" } else { "end of monotone meridians (a neck would form beside a bulge)" });
-        println!("  F12              {:.10}", b.force);
-        println!("  pressure         {:.10}", b.pressure);
-        println!("  neck_radius      {:.10}", b.neck_radius);
-        println!("  filling angle    {:.6} deg", b.filling_angle.to_degrees());
-        println!("  wall [s]         {wall:.3}");
+        print!("{}", trimer::report::rupture_text(&r, a.theta, wall));
     }
     Ok(())
 }
@@ -508,31 +586,30 @@ fn run_closed_form(a: &ClosedFormArgs) -> Result<(), TrimerError> {
     }
     let radius = closed_form::effective_radius(a.radii[0], a.radii[1]);
     let cf = closed_form::evaluate(a.model, a.gap, a.volume, a.theta.to_radians(), radius)?;
-    let mut v = serde_json::to_value(&cf).expect("closed form serialises");
-    if a.compare {
+    let exact = if a.compare {
         if a.radii != [1.0, 1.0] {
             return Err(TrimerError::invalid("radii", format!("{:?}", a.radii), "--compare needs equal unit spheres (1,1)"));
         }
-        match trimer::axisym::solve_bridge(a.gap, a.theta.to_radians(), Control::Volume(a.volume), trimer::axisym::Branch::Stable) {
-            Ok(b) => {
-                v["F12_exact"] = serde_json::json!(b.force);
-                v["relative_error"] = serde_json::json!((cf.f12 - b.force) / b.force);
-            }
-            Err(e) => {
-                v["F12_exact"] = serde_json::Value::Null;
-                v["exact_note"] = serde_json::json!(e.to_string());
-            }
-        }
-    }
+        Some(trimer::axisym::solve_bridge(a.gap, a.theta.to_radians(), Control::Volume(a.volume), trimer::axisym::Branch::Stable).map(|b| b.force).map_err(|e| e.to_string()))
+    } else {
+        None
+    };
     if a.json {
+        let mut v = serde_json::to_value(&cf).expect("closed form serialises");
+        match &exact {
+            Some(Ok(f)) => {
+                v["F12_exact"] = serde_json::json!(f);
+                v["relative_error"] = serde_json::json!((cf.f12 - f) / f);
+            }
+            Some(Err(e)) => {
+                v["F12_exact"] = serde_json::Value::Null;
+                v["exact_note"] = serde_json::json!(e);
+            }
+            None => {}
+        }
         println!("{v}");
     } else {
-        println!("trimer closed-form result ({})", cf.model);
-        if let serde_json::Value::Object(m) = &v {
-            for (k, x) in m {
-                println!("  {k:<20} {x}");
-            }
-        }
+        print!("{}", trimer::report::closed_form_text(&cf, exact));
     }
     Ok(())
 }
@@ -556,14 +633,15 @@ fn run_table(a: &TableArgs) -> Result<(), TrimerError> {
 
 /// `trimer sweep --engine evolver --morphology trimer`: prints one line per
 /// solver call (start, wall time, F12, F13, d, h, P, stability, claimed error).
-fn run_trimer_sweep(a: &SweepArgs, spec: trimer::sweep::SweepSpec) -> Result<trimer::sweep::SweepSummary, TrimerError> {
+fn run_trimer_sweep(a: &SweepArgs, spec: trimer::sweep::SweepSpec, meshes: Option<&trimer::sweep::MeshDir>) -> Result<trimer::sweep::SweepSummary, TrimerError> {
     use trimer::sweep::trimer::TrimerSweep;
     use trimer::sweep::SweepSpec;
     let opts = evolver_options(&a.evolver, a.tol.unwrap_or(engine::DEFAULT_TOL))?;
     let runner = process_runner(&a.evolver)?;
     let mut solver = TrimerSweep::new(opts, runner, !a.cold);
     let spec = SweepSpec { engine_settings: Some(solver.settings()), ..spec };
-    let result = trimer::sweep::run_with(&spec, &mut solver, &a.out, a.repair);
+    let result = trimer::sweep::run_exporting(&spec, &mut solver, &a.out, a.repair, meshes);
+    trimer::progress::finish_current();
     let o = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{v:.5}"));
     for r in &solver.log {
         eprintln!(
@@ -618,30 +696,18 @@ fn run_sweep(a: &SweepArgs) -> Result<(), TrimerError> {
         engine_settings: None,
     }
     .validated()?;
-    let t0 = std::time::Instant::now();
-    let summary = match spec.engine {
-        EngineKind::Axisym => trimer::sweep::run_with(&spec, &mut trimer::sweep::AxisymSweep, &a.out, a.repair)?,
-        EngineKind::Evolver if spec.morphology == Morphology::Trimer => run_trimer_sweep(a, spec)?,
-        EngineKind::Evolver => {
-            use trimer::sweep::evolver::{supports_morphology, EvolverBridgeSweep, Start};
-            supports_morphology(spec.morphology)?;
-            let opts = evolver_options(&a.evolver, a.tol.unwrap_or(engine::DEFAULT_TOL))?;
-            let runner = process_runner(&a.evolver)?;
-            let mut solver = EvolverBridgeSweep::new(opts, runner, !a.cold);
-            let spec = SweepSpec { engine_settings: Some(solver.settings()), ..spec };
-            let summary = trimer::sweep::run_with(&spec, &mut solver, &a.out, a.repair)?;
-            for start in [Start::Cold, Start::Warm, Start::WarmThenCold] {
-                let w: Vec<f64> = solver.log.iter().filter(|r| r.start == start).map(|r| r.wall_s).collect();
-                if !w.is_empty() {
-                    eprintln!("  {start:?} starts: {} solver calls, {:.2} s each on average", w.len(), w.iter().sum::<f64>() / w.len() as f64);
-                }
-            }
-            summary
+    let meshes = match &a.export_mesh_dir {
+        Some(dir) => {
+            let format = trimer::export::MeshFormat::from_path(std::path::Path::new(&format!("point.{}", a.mesh_format)))?;
+            Some(trimer::sweep::MeshDir::create(dir, format)?)
         }
-        e => {
-            return Err(TrimerError::invalid("engine", e, "sweeps run with --engine axisym or --engine evolver"));
-        }
+        None => None,
     };
+    let t0 = std::time::Instant::now();
+    let progress = trimer::progress::Terminal::for_stderr(a.quiet);
+    let summary = trimer::progress::scoped(progress.clone(), || sweep_with_engine(a, spec, meshes.as_ref()));
+    progress.finish();
+    let summary = summary?;
     eprintln!(
         "trimer sweep: {} rows kept from an earlier run{}{}, {} new rows, {} solver calls, {:.2} s -> {}",
         summary.resumed_rows,
@@ -655,6 +721,36 @@ fn run_sweep(a: &SweepArgs) -> Result<(), TrimerError> {
     Ok(())
 }
 
+/// Runs the validated sweep `spec` with the engine it names.
+fn sweep_with_engine(a: &SweepArgs, spec: trimer::sweep::SweepSpec, meshes: Option<&trimer::sweep::MeshDir>) -> Result<trimer::sweep::SweepSummary, TrimerError> {
+    use trimer::sweep::SweepSpec;
+    let summary = match spec.engine {
+        EngineKind::Axisym => trimer::sweep::run_exporting(&spec, &mut trimer::sweep::AxisymSweep, &a.out, a.repair, meshes)?,
+        EngineKind::Evolver if spec.morphology == Morphology::Trimer => run_trimer_sweep(a, spec, meshes)?,
+        EngineKind::Evolver => {
+            use trimer::sweep::evolver::{supports_morphology, EvolverBridgeSweep, Start};
+            supports_morphology(spec.morphology)?;
+            let opts = evolver_options(&a.evolver, a.tol.unwrap_or(engine::DEFAULT_TOL))?;
+            let runner = process_runner(&a.evolver)?;
+            let mut solver = EvolverBridgeSweep::new(opts, runner, !a.cold);
+            let spec = SweepSpec { engine_settings: Some(solver.settings()), ..spec };
+            let summary = trimer::sweep::run_exporting(&spec, &mut solver, &a.out, a.repair, meshes)?;
+            trimer::progress::finish_current();
+            for start in [Start::Cold, Start::Warm, Start::WarmThenCold] {
+                let w: Vec<f64> = solver.log.iter().filter(|r| r.start == start).map(|r| r.wall_s).collect();
+                if !w.is_empty() {
+                    eprintln!("  {start:?} starts: {} solver calls, {:.2} s each on average", w.len(), w.iter().sum::<f64>() / w.len() as f64);
+                }
+            }
+            summary
+        }
+        e => {
+            return Err(TrimerError::invalid("engine", e, "sweeps run with --engine axisym or --engine evolver"));
+        }
+    };
+    Ok(summary)
+}
+
 impl Command {
     /// Whether the command was asked for JSON output (then a failure is a
     /// JSON error object on stdout too).
@@ -663,7 +759,7 @@ impl Command {
             Command::Solve(a) => a.json,
             Command::Rupture(a) => a.json,
             Command::ClosedForm(a) => a.json,
-            Command::Bench(_) | Command::Table(_) | Command::Sweep(_) => false,
+            Command::Bench(_) | Command::Table(_) | Command::Sweep(_) | Command::Plot(_) => false,
         }
     }
 }
@@ -676,10 +772,8 @@ fn main() -> ExitCode {
         Command::ClosedForm(a) => run_closed_form(a),
         Command::Table(a) => run_table(a),
         Command::Sweep(a) => run_sweep(a),
-        Command::Bench(a) => check_bench_options(a)
-            .and_then(|()| evolver_options(&a.evolver, 1e-3))
-            .and_then(|opts| trimer::bench::run(a.target, &opts))
-            .map(|table| print!("{table}")),
+        Command::Bench(a) => run_bench(a),
+        Command::Plot(a) => run_plot(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -132,3 +132,44 @@ fn exit_codes_tell_the_failure_classes_apart_and_json_reports_them() {
     let (code, out, _) = trimer(&["solve", "--engine", "axisym", "--gaps", "2", "--volume", "0.001"]);
     assert_eq!((code, out.trim()), (3, ""));
 }
+
+/// Evolver's internal message at V = 1e-9, s = 0 gets a sentence saying what
+/// it means for the scene and what to try, as a typed `fault` in the JSON
+/// error (kind `hessian_setup`) and in the message on stderr.
+#[test]
+fn a_known_evolver_fault_says_what_it_means_and_what_to_try() {
+    let script = "#!/bin/sh\necho 'Enter command: hessian'\necho 'ERROR 2552: Internal error: hessian setup skipped fixed quantity gravity_quant.'\nkill -ABRT $$\n";
+    let (code, out, err) = with_fake_evolver(script, &["solve", "--gaps", "0", "--volume", "1e-9", "--json"]);
+    assert_eq!(code, 4, "{err}");
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap_or_else(|e| panic!("{e}: {out}"));
+    let f = &v["error"]["fault"];
+    assert_eq!(f["kind"], "hessian_setup", "{v}");
+    assert!(f["evolver_said"].as_str().unwrap().starts_with("ERROR 2552"), "{f}");
+    assert!(f["what_to_try"].as_str().unwrap().contains("larger volume"), "{f}");
+    assert!(err.contains("what it means:") && err.contains("--engine axisym"), "{err}");
+    // an unknown failure has no fault
+    let (_, out, _) = with_fake_evolver("#!/bin/sh\necho 'ERROR 1000: simulated failure'\nexit 1\n", &["solve", "--gaps", "0.1", "--volume", "0.05", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    assert!(v["error"]["fault"].is_null(), "{v}");
+}
+
+/// The default text is the summary (units, error bars, inputs as given);
+/// `--verbose` adds the raw details; `--json` is the JSON object alone. Off
+/// a terminal no progress reaches stderr.
+#[test]
+fn summary_verbose_and_json_outputs() {
+    let args = ["solve", "--engine", "axisym", "--gaps", "0.1", "--volume", "0.05"];
+    let (code, out, err) = trimer(&args);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.is_empty(), "progress or noise on a non-terminal stderr: {err}");
+    assert!(out.contains("s = 0.1 R, V = 0.05 R^3, theta0 = 5 deg") && out.contains("F12 = 3.17400358") && out.contains("gamma R"), "{out}");
+    assert!(!out.contains("F12_contact") && !out.contains("per level"), "{out}");
+    let (code, verbose, _) = trimer(&[&args[..], &["--verbose"]].concat());
+    assert_eq!(code, 0);
+    assert!(verbose.contains("F12 = 3.17400358") && verbose.contains("F12_contact") && verbose.contains("details (as in --json)"), "{verbose}");
+    let (code, json, err) = trimer(&[&args[..], &["--json", "--quiet"]].concat());
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(json.trim()).unwrap();
+    assert_eq!(v["engine"], "axisym");
+    assert_eq!(trimer(&[&args[..], &["--json", "--verbose"]].concat()).0, 2, "--verbose and --json exclude each other");
+}

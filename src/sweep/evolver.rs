@@ -242,6 +242,18 @@ impl<R: EvolverRunner> SweepSolver for EvolverBridgeSweep<R> {
         supports_morphology(morphology)
     }
 
+    /// The finest level's surface, unfolded by the sweep runner.
+    fn exports_surfaces(&self) -> Result<()> {
+        Ok(())
+    }
+
+    fn solve_point_with_surface(&mut self, scene: &Scene, hint: Option<&BridgeHint>) -> std::result::Result<Converged<BridgeHint>, PointFailure> {
+        let was = std::mem::replace(&mut self.opts.surface, true);
+        let r = self.solve_point(scene, hint);
+        self.opts.surface = was;
+        r
+    }
+
     fn solve_point(&mut self, scene: &Scene, hint: Option<&BridgeHint>) -> std::result::Result<Converged<BridgeHint>, PointFailure> {
         let t0 = Instant::now();
         let warm = hint.filter(|h| self.warm && h.warm_start().fits(scene, &self.opts));
@@ -376,7 +388,7 @@ mod tests {
         let phys = |r: Result<BridgeOutcome>| matches!(classify(r), Err(Failed::Physical { kind: DecayKind::Rupture, .. }));
         assert!(phys(Err(TrimerError::NoSolution("beyond rupture".into()))));
         assert!(phys(Err(TrimerError::NotConverged { reason: "vertex inside bead 2".into() })));
-        assert!(phys(Err(TrimerError::EvolverFailed { job: "bridge_warm".into(), reason: "exit 189".into(), last_progress: None, log_tail: String::new() })));
+        assert!(phys(Err(TrimerError::EvolverFailed { job: "bridge_warm".into(), reason: "exit 189".into(), last_progress: None, log_tail: String::new(), fault: None })));
         assert!(phys(Err(TrimerError::BlowUp { level: 2, energy: f64::NAN, volume: 0.05 })));
         for fatal in [
             TrimerError::EvolverTimeout { job: "bridge".into(), seconds: 1.0, log_tail: String::new() },

@@ -277,7 +277,7 @@ fn failed_of(e: TrimerError, prev_volume: Option<f64>) -> Failed {
         TrimerError::NoSolution(r) => Failed::Numerical(format!("no solution: {r}")),
         TrimerError::NotConverged { reason } => Failed::Numerical(format!("not converged: {reason}")),
         e @ TrimerError::BlowUp { .. } => Failed::Numerical(e.to_string()),
-        TrimerError::EvolverFailed { job, reason, last_progress, log_tail } => {
+        TrimerError::EvolverFailed { job, reason, last_progress, log_tail, .. } => {
             Failed::Numerical(format!("evolver run {job} failed: {reason}{}; log tail: {log_tail}", progress_text(&last_progress)))
         }
         TrimerError::Parse { what, log_tail } => Failed::Numerical(format!("evolver output incomplete: {what}; log tail: {log_tail}")),
@@ -454,6 +454,18 @@ impl<R: EvolverRunner> SweepSolver for TrimerSweep<R> {
 
     fn supports(&self, morphology: Morphology) -> Result<()> {
         supports_morphology(morphology)
+    }
+
+    /// The finest level's surface, unfolded by the sweep runner.
+    fn exports_surfaces(&self) -> Result<()> {
+        Ok(())
+    }
+
+    fn solve_point_with_surface(&mut self, scene: &Scene, hint: Option<&TrimerHint>) -> std::result::Result<Converged<TrimerHint>, PointFailure> {
+        let was = std::mem::replace(&mut self.opts.surface, true);
+        let r = self.solve_point(scene, hint);
+        self.opts.surface = was;
+        r
     }
 
     fn solve_point(&mut self, scene: &Scene, hint: Option<&TrimerHint>) -> std::result::Result<Converged<TrimerHint>, PointFailure> {
@@ -755,7 +767,7 @@ mod tests {
 
     #[test]
     fn failures_are_classified() {
-        let failed = TrimerError::EvolverFailed { job: "three_warm".into(), reason: "exit 1".into(), last_progress: Some("TRIMER vstep 302 1 2".into()), log_tail: "tail".into() };
+        let failed = TrimerError::EvolverFailed { job: "three_warm".into(), reason: "exit 1".into(), last_progress: Some("TRIMER vstep 302 1 2".into()), log_tail: "tail".into(), fault: None };
         assert!(matches!(failed_of(failed, None), Failed::Numerical(r) if r.contains("tail") && r.contains("TRIMER vstep 302")));
         assert!(matches!(failed_of(TrimerError::EvolverTimeout { job: "three".into(), seconds: 1.0, log_tail: String::new() }, None), Failed::Fatal(_)));
         assert!(matches!(failed_of(TrimerError::BlowUp { level: 0, energy: 6e12, volume: 6e9 }, None), Failed::Numerical(_)));
