@@ -233,7 +233,8 @@ pub enum Termination {
     /// Over the last `stall_iterations` iterations the objective fell by
     /// less than energy_tol * |E| and the residual |r| did not halve, or no
     /// step along the steepest-descent direction lowered the objective (to
-    /// round-off): the floor of double precision for this mesh.
+    /// round-off): the floor of double precision for this mesh. Newton: below
+    /// |r|/|g_E| = [`newton::FLOOR`] no step lowers |r|.
     EnergyStalled,
     /// `max_iterations` reached first.
     MaxIterations,
@@ -705,8 +706,8 @@ pub fn relax(mesh: &Mesh, model: &Model, settings: &Settings) -> Result<Minimize
         Method::Newton { cg_warmup } => {
             let warm = if cg_warmup > 0 {
                 let cg = minimize(mesh, model, &Settings { max_iterations: cg_warmup, ..settings.clone() })?;
-                if !matches!(cg.termination, Termination::MaxIterations | Termination::GradientTolerance) {
-                    // CG stalled or diverged in the warm-up: Newton from the start.
+                if matches!(cg.termination, Termination::Diverged(_)) {
+                    // CG diverged in the warm-up: Newton from the start.
                     None
                 } else {
                     Some(cg)
