@@ -30,6 +30,7 @@
 //! - [`cleanup`]: what a run stopped by a signal or a `kill -9` must not leave behind;
 //!   [`durable`]: output files written whole or not at all.
 //! - [`sweep`]: scripted parameter sweeps with continuation, decay events and resume.
+//! - [`diagram`]: stability diagrams as sharded, parallel, resumable task lists of sweeps; line location and landmarks.
 
 // Public docs link to the pub(crate) constants and helpers that carry the
 // design notes; they resolve because `cargo doc` documents private items
@@ -41,6 +42,7 @@ pub mod axisym;
 pub mod bench;
 pub mod cleanup;
 pub mod closed_form;
+pub mod diagram;
 pub mod durable;
 pub mod engine;
 pub mod evolver;

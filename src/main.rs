@@ -49,6 +49,50 @@ enum Command {
     Table(TableArgs),
     /// Sweep gap, volume or pressure with continuation; record decay events; resumable.
     Sweep(SweepArgs),
+    /// Stability diagram: one resumable sweep per family, in parallel (--jobs) or sharded (--shard K/N).
+    Diagram(DiagramArgs),
+    /// Join the shard directories of one diagram into the files an unsharded run writes.
+    Merge(MergeArgs),
+}
+
+#[derive(Args, Debug)]
+struct DiagramArgs {
+    /// The plane: volume (V, s12) or pressure (P, s12).
+    #[arg(long, value_enum, default_value_t = trimer::diagram::Plane::Volume)]
+    plane: trimer::diagram::Plane,
+    /// Young's contact angle in degrees, in [0, 90).
+    #[arg(long, default_value_t = 5.0, allow_negative_numbers = true)]
+    theta: f64,
+    /// trimer (three beads, s13 = s23 = 0, evolver) or bridge (two beads, exact engine: its rupture line).
+    #[arg(long, value_enum, default_value_t = trimer::diagram::System::Trimer)]
+    system: trimer::diagram::System,
+    /// coarse (a quick look) or paper (the paper's two digits).
+    #[arg(long, value_enum, default_value_t = trimer::diagram::Resolution::Coarse)]
+    resolution: trimer::diagram::Resolution,
+    /// The families' fixed values instead of the resolution's (trimer: s12 values; bridge: V or P).
+    #[arg(long, value_delimiter = ',', num_args = 1.., allow_negative_numbers = true)]
+    values: Option<Vec<f64>>,
+    /// Tasks run at once [default: the number of cores].
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Compute only shard K of N (tasks i with i % N == K - 1); join the shards with `trimer merge`.
+    #[arg(long)]
+    shard: Option<trimer::diagram::Shard>,
+    /// Output directory (created; the same options resume a run in it).
+    #[arg(long)]
+    out: PathBuf,
+    #[command(flatten)]
+    evolver: EvolverArgs,
+}
+
+#[derive(Args, Debug)]
+struct MergeArgs {
+    /// The shard directories (all shards of one diagram).
+    #[arg(required = true)]
+    dirs: Vec<PathBuf>,
+    /// Output directory of the whole diagram.
+    #[arg(long)]
+    out: PathBuf,
 }
 
 #[derive(Args, Debug)]
@@ -655,6 +699,30 @@ fn run_sweep(a: &SweepArgs) -> Result<(), TrimerError> {
     Ok(())
 }
 
+fn run_diagram(a: &DiagramArgs) -> Result<(), TrimerError> {
+    use trimer::diagram::{self, DiagramSpec, Engines, RunOptions, Shard};
+    let opts = evolver_options(&a.evolver, engine::DEFAULT_TOL)?;
+    let spec = DiagramSpec { system: a.system, plane: a.plane, theta_deg: a.theta, resolution: a.resolution, values: a.values.clone(), engine_settings: None }.validated()?;
+    let engines = Engines::for_system(spec.system, &opts)?;
+    let spec = DiagramSpec { engine_settings: engines.settings(), ..spec };
+    let jobs = a.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let t0 = std::time::Instant::now();
+    let progress = std::sync::Arc::new(diagram::progress::Stderr::default());
+    let s = diagram::run(&spec, &a.out, RunOptions { jobs, shard: a.shard.unwrap_or(Shard::WHOLE) }, &engines, progress)?;
+    eprintln!(
+        "trimer diagram: {} of {} tasks, {} rows kept, {} new rows, {} solver calls, {:.1} s with {jobs} jobs -> {}{}",
+        s.tasks_in_shard,
+        s.tasks_total,
+        s.resumed_rows,
+        s.new_rows,
+        s.solver_calls,
+        t0.elapsed().as_secs_f64(),
+        a.out.display(),
+        if s.outputs_written { " (lines.csv, landmarks.json, diagram.svg, ...)" } else { " (a shard: join with trimer merge)" }
+    );
+    Ok(())
+}
+
 impl Command {
     /// Whether the command was asked for JSON output (then a failure is a
     /// JSON error object on stdout too).
@@ -663,7 +731,7 @@ impl Command {
             Command::Solve(a) => a.json,
             Command::Rupture(a) => a.json,
             Command::ClosedForm(a) => a.json,
-            Command::Bench(_) | Command::Table(_) | Command::Sweep(_) => false,
+            Command::Bench(_) | Command::Table(_) | Command::Sweep(_) | Command::Diagram(_) | Command::Merge(_) => false,
         }
     }
 }
@@ -676,6 +744,8 @@ fn main() -> ExitCode {
         Command::ClosedForm(a) => run_closed_form(a),
         Command::Table(a) => run_table(a),
         Command::Sweep(a) => run_sweep(a),
+        Command::Diagram(a) => run_diagram(a),
+        Command::Merge(a) => trimer::diagram::merge(&a.dirs, &a.out).map(|()| eprintln!("trimer merge: {} shards -> {}", a.dirs.len(), a.out.display())),
         Command::Bench(a) => check_bench_options(a)
             .and_then(|()| evolver_options(&a.evolver, 1e-3))
             .and_then(|opts| trimer::bench::run(a.target, &opts))

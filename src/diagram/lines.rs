@@ -1,0 +1,343 @@
+//! From the finished rows of each task's sweep to the diagram: one line point
+//! per family (where its sweep ended in a decay), the d(V) and h(V) curves,
+//! each task's outcome, and the landmarks read off adjacent families.
+//!
+//! A line point's kind is the sweep's decay kind; how it is placed follows
+//! the kind ([`crate::diagram::locate`]): folds (snap-in, pop-out, rupture,
+//! volume exchange) from the fold indicator, burst from h, de-coalescence
+//! from d, the rest (coalescence, an unidentified unstable mode) from the
+//! bisection bracket. A sweep that ended because the solver lost the branch
+//! (`solver_failed`) or at the end of its grid gives no line point; its
+//! outcome in `tasks.csv` says so.
+//!
+//! Landmarks (trimer, volume plane; families sorted by s12):
+//! - the kink: between the last family (in s12) ending in a burst and the
+//!   next one ending in a snap-in; s12 is the midpoint of the two (their
+//!   half spacing is its uncertainty), V the burst and snap-in lines'
+//!   volumes interpolated there (uncertainty: half their difference plus
+//!   the points' own);
+//! - the cusp: where the snap-in fold ends, between the last family ending
+//!   in a snap-in and the next one ending in a de-coalescence (its d falls
+//!   continuously); s12 as for the kink, V the snap-in line extrapolated
+//!   from its last two points (uncertainty: the change of V over the
+//!   bracket);
+//! - the dimer window: needs a dimer continuation at s12 = 0, which no sweep
+//!   has: reported as not computed.
+
+use serde::Serialize;
+
+use super::locate::{self, Bracket, Location, Method};
+use super::trace::PointTrace;
+use super::{Plane, System, Task, paper};
+use crate::scene::{Control, Morphology};
+use crate::sweep::{DecayKind, Leg, Param, Row, RowKind};
+
+/// The kind of a stability line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LineKind {
+    SnapIn,
+    PopOut,
+    Burst,
+    #[serde(rename = "decoalescence")]
+    DeCoalescence,
+    /// Separate bridges merge (the three-bridge coalescence line).
+    Coalescence,
+    /// A bridge ends at its fold (two beads; or too little liquid).
+    Rupture,
+    /// Communicating bridges exchange liquid until one is sucked up.
+    VolumeExchange,
+    /// The branch became unstable in a mode the sweep did not identify.
+    Unidentified,
+}
+
+impl LineKind {
+    pub fn name(&self) -> &'static str {
+        match self {
+            LineKind::SnapIn => "snap_in",
+            LineKind::PopOut => "pop_out",
+            LineKind::Burst => "burst",
+            LineKind::DeCoalescence => "decoalescence",
+            LineKind::Coalescence => "coalescence",
+            LineKind::Rupture => "rupture",
+            LineKind::VolumeExchange => "volume_exchange",
+            LineKind::Unidentified => "unidentified",
+        }
+    }
+
+    fn of(kind: DecayKind) -> Option<LineKind> {
+        Some(match kind {
+            DecayKind::SnapIn => LineKind::SnapIn,
+            DecayKind::PopOut => LineKind::PopOut,
+            DecayKind::Burst => LineKind::Burst,
+            DecayKind::DeCoalescence => LineKind::DeCoalescence,
+            DecayKind::Coalescence => LineKind::Coalescence,
+            DecayKind::Rupture => LineKind::Rupture,
+            DecayKind::VolumeExchange => LineKind::VolumeExchange,
+            DecayKind::MorphologyChanged => LineKind::Unidentified,
+            DecayKind::SolverFailed => return None,
+        })
+    }
+
+    /// What the liquid most likely becomes (the paper's section III.A).
+    fn after(&self) -> &'static str {
+        match self {
+            LineKind::SnapIn => "dimer",
+            LineKind::PopOut => "trimer",
+            LineKind::Burst | LineKind::DeCoalescence => "bridges",
+            LineKind::Coalescence => "other",
+            LineKind::Rupture => "none",
+            LineKind::VolumeExchange => "bridges",
+            LineKind::Unidentified => "other",
+        }
+    }
+}
+
+/// One located point of a stability line (a row of `lines.csv`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct LinePoint {
+    pub line: LineKind,
+    pub s12: f64,
+    /// The volume and pressure at the point: the located one exactly as
+    /// located, the other that of the last stable point of the family.
+    pub volume: Option<f64>,
+    pub pressure: Option<f64>,
+    pub morphology_before: Morphology,
+    pub morphology_after: String,
+    /// Which coordinate was located (`volume`, `s12`, `pressure`).
+    pub located: &'static str,
+    pub location: Location,
+    pub bracket: Option<Bracket>,
+    pub task: String,
+}
+
+/// One stable point of a family (a row of `curves.csv`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct CurvePoint {
+    pub task: String,
+    pub s12: f64,
+    pub volume: Option<f64>,
+    pub pressure: Option<f64>,
+    pub trace: PointTrace,
+}
+
+/// How a task's sweep ended (a row of `tasks.csv`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Outcome {
+    pub task: String,
+    pub fixed: f64,
+    /// `line` (a line point), `solver_failed`, `end_of_grid`, `decayed_at_start`.
+    pub end: String,
+    pub points: usize,
+    pub reason: String,
+}
+
+/// The family's result.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FamilyResult {
+    pub line: Option<LinePoint>,
+    pub curve: Vec<CurvePoint>,
+    pub outcome: Outcome,
+}
+
+/// Whether a sweep's rows are complete: ended in a decay that is not
+/// followed, or reached the last grid point.
+pub fn complete(task: &Task, rows: &[Row]) -> bool {
+    match rows.last() {
+        Some(r) if r.kind == RowKind::Event => r.new_morphology.is_none(),
+        Some(r) => r.step == task.sweep.steps,
+        None => false,
+    }
+}
+
+/// The family result of one task's (complete) rows.
+pub fn family(task: &Task, rows: &[Row]) -> FamilyResult {
+    let mut curve = Vec::new();
+    let mut family: Vec<(f64, PointTrace)> = Vec::new();
+    let mut line = None;
+    let mut end = ("end_of_grid".to_string(), String::new());
+    for r in rows.iter().filter(|r| r.leg == Leg::Forward) {
+        match r.kind {
+            RowKind::Point => {
+                let t = PointTrace::of_warm(&r.warm).unwrap_or_default();
+                curve.push(CurvePoint { task: task.name.clone(), s12: r.s12, volume: r.volume, pressure: r.pressure, trace: t });
+                family.push((r.param, t));
+            }
+            RowKind::Event => {
+                let Some(kind) = r.decay else { continue };
+                let Some(lk) = LineKind::of(kind) else {
+                    end = ("solver_failed".into(), r.reason.clone());
+                    break;
+                };
+                let bracket = match (r.refined_stable, r.refined_failed) {
+                    (Some(s), Some(f)) => Some(Bracket { stable: s, failed: f }),
+                    _ => None,
+                };
+                if let (Some(s), Some(t)) = (r.refined_stable, PointTrace::of_warm(&r.warm))
+                    && family.last().is_none_or(|(x, _)| *x != s)
+                {
+                    family.push((s, t));
+                    curve.push(CurvePoint { task: task.name.clone(), s12: r.s12, volume: r.volume, pressure: r.pressure, trace: t });
+                }
+                let pick = |f: fn(&PointTrace) -> Option<f64>| -> Vec<(f64, f64)> { family.iter().filter_map(|(x, t)| f(t).map(|y| (*x, y))).collect() };
+                let location = match lk {
+                    LineKind::SnapIn | LineKind::PopOut | LineKind::Rupture | LineKind::VolumeExchange => locate::fold(&pick(|t| t.lambda), bracket),
+                    LineKind::Burst => locate::zero(&pick(|t| t.h), bracket),
+                    LineKind::DeCoalescence => locate::zero(&pick(|t| t.d), bracket),
+                    LineKind::Coalescence | LineKind::Unidentified => locate::fold(&[], bracket),
+                };
+                let Some(location) = location else {
+                    end = ("decayed_at_start".into(), r.reason.clone());
+                    break;
+                };
+                let (mut s12, mut volume, mut pressure) = (r.s12, r.volume, r.pressure);
+                let located = match task.sweep.param {
+                    Param::Volume => {
+                        volume = Some(location.value);
+                        "volume"
+                    }
+                    Param::Pressure => {
+                        pressure = Some(location.value);
+                        "pressure"
+                    }
+                    Param::Gap => {
+                        s12 = location.value;
+                        match task.sweep.control {
+                            Some(Control::Volume(v)) => volume = Some(v),
+                            Some(Control::Pressure(p)) => pressure = Some(p),
+                            None => {}
+                        }
+                        "s12"
+                    }
+                };
+                line = Some(LinePoint {
+                    line: lk,
+                    s12,
+                    volume,
+                    pressure,
+                    morphology_before: r.morphology,
+                    morphology_after: r.new_morphology.map_or_else(|| lk.after().to_string(), |m| m.to_string()),
+                    located,
+                    location,
+                    bracket,
+                    task: task.name.clone(),
+                });
+                end = ("line".into(), r.reason.clone());
+                break;
+            }
+        }
+    }
+    let points = rows.iter().filter(|r| r.kind == RowKind::Point).count();
+    FamilyResult { line, curve, outcome: Outcome { task: task.name.clone(), fixed: task.fixed, end: end.0, points, reason: end.1 } }
+}
+
+/// A landmark's value in the plane and its uncertainty.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Landmark {
+    /// V (volume plane) or P (pressure plane), and s12; null: not computed.
+    pub control: Option<f64>,
+    pub s12: Option<f64>,
+    pub control_uncertainty: Option<f64>,
+    pub s12_uncertainty: Option<f64>,
+    /// How it was found, or why it was not.
+    pub method: String,
+}
+
+impl Landmark {
+    fn none(why: impl Into<String>) -> Landmark {
+        Landmark { control: None, s12: None, control_uncertainty: None, s12_uncertainty: None, method: why.into() }
+    }
+}
+
+/// The landmarks of a diagram, from its line points (task order).
+pub struct Landmarks {
+    pub cusp: Landmark,
+    pub kink: Landmark,
+    /// The dimer window's (min, max) at s12 = 0 and why it is (not) known.
+    pub dimer_window: (Option<f64>, Option<f64>, Option<f64>, String),
+}
+
+fn control_of(p: &LinePoint, plane: Plane) -> Option<f64> {
+    match plane {
+        Plane::Volume => p.volume,
+        Plane::Pressure => p.pressure,
+    }
+}
+
+/// The landmarks of `system` in `plane` from its line points.
+pub fn landmarks(system: System, plane: Plane, points: &[LinePoint]) -> Landmarks {
+    let no_dimer = (None, None, None, "not computed: the dimer window needs a dimer continuation at s12 = 0, which no sweep has (the evolver dimer Newton-converges at V = 0.13 only)".to_string());
+    if system != System::Trimer {
+        let why = "not applicable: the diagram is of the two-bead bridge";
+        return Landmarks { cusp: Landmark::none(why), kink: Landmark::none(why), dimer_window: (None, None, None, why.into()) };
+    }
+    let mut pts: Vec<&LinePoint> = points.iter().filter(|p| p.located != "s12" && control_of(p, plane).is_some()).collect();
+    pts.sort_by(|a, b| a.s12.total_cmp(&b.s12));
+    let of = |k: LineKind| -> Vec<&LinePoint> { pts.iter().copied().filter(|p| p.line == k).collect() };
+    let between = |lo: LineKind, hi: LineKind| pts.windows(2).find(|w| w[0].line == lo && w[1].line == hi).map(|w| (w[0], w[1]));
+    let kink = match between(LineKind::Burst, LineKind::SnapIn) {
+        Some((a, b)) => {
+            let s = 0.5 * (a.s12 + b.s12);
+            // each line extended to s: by its two nearest points when it has two
+            let at = |line: &[&LinePoint], near: &LinePoint| -> f64 {
+                let i = line.iter().position(|p| std::ptr::eq(*p, near)).unwrap_or(0);
+                let other = if near.line == LineKind::Burst { i.checked_sub(1) } else { Some(i + 1).filter(|j| *j < line.len()) };
+                match other.map(|j| line[j]) {
+                    Some(o) if o.s12 != near.s12 => {
+                        let (v0, v1) = (control_of(near, plane).unwrap_or(f64::NAN), control_of(o, plane).unwrap_or(f64::NAN));
+                        v0 + (v1 - v0) * (s - near.s12) / (o.s12 - near.s12)
+                    }
+                    _ => control_of(near, plane).unwrap_or(f64::NAN),
+                }
+            };
+            let (burst, snap) = (of(LineKind::Burst), of(LineKind::SnapIn));
+            let (ea, eb) = (at(&burst, a), at(&snap, b));
+            let v = 0.5 * (ea + eb);
+            let u = 0.5 * (ea - eb).abs() + a.location.uncertainty.max(b.location.uncertainty);
+            Landmark {
+                control: Some(v),
+                s12: Some(s),
+                control_uncertainty: Some(u),
+                s12_uncertainty: Some(0.5 * (b.s12 - a.s12)),
+                method: format!("between the families s12 = {} (burst) and {} (snap-in): s12 their midpoint, the control where the two lines, extended linearly, reach it", a.s12, b.s12),
+            }
+        }
+        None => Landmark::none("not found: no family ending in a burst next (in s12) to one ending in a snap-in"),
+    };
+    let cusp = match between(LineKind::SnapIn, LineKind::DeCoalescence) {
+        Some((a, b)) => {
+            let s = 0.5 * (a.s12 + b.s12);
+            let snap = of(LineKind::SnapIn);
+            let va = control_of(a, plane).unwrap_or(f64::NAN);
+            let slope = match snap.iter().rposition(|p| std::ptr::eq(*p, a)).and_then(|i| i.checked_sub(1)).map(|j| snap[j]) {
+                Some(o) if o.s12 != a.s12 => (va - control_of(o, plane).unwrap_or(f64::NAN)) / (a.s12 - o.s12),
+                _ => 0.0,
+            };
+            let v = va + slope * (s - a.s12);
+            Landmark {
+                control: Some(v),
+                s12: Some(s),
+                control_uncertainty: Some((slope * (b.s12 - a.s12)).abs() * 0.5 + a.location.uncertainty),
+                s12_uncertainty: Some(0.5 * (b.s12 - a.s12)),
+                method: format!("between the families s12 = {} (snap-in, a fold) and {} (continuous de-coalescence): s12 their midpoint, the control on the snap-in line extended linearly", a.s12, b.s12),
+            }
+        }
+        None => Landmark::none("not found: no family ending in a snap-in next (in s12) to one ending in a continuous de-coalescence"),
+    };
+    Landmarks { cusp, kink, dimer_window: no_dimer }
+}
+
+/// The paper's landmark values (volume plane).
+pub(crate) fn paper_values() -> serde_json::Value {
+    serde_json::json!({
+        "source": "Semprebon et al., Phys. Rev. E 94, 012907 (2016), section III.A, theta0 = 5 deg",
+        "cusp": {"volume": paper::CUSP.0, "s12": paper::CUSP.1},
+        "kink": {"volume": paper::KINK.0, "s12": paper::KINK.1},
+        "dimer_window": {"s12": 0.0, "volume_min": paper::DIMER_WINDOW.0, "volume_max": paper::DIMER_WINDOW.1},
+    })
+}
+
+/// Whether a method string names an extrapolation (for the tests' reading).
+pub fn extrapolated(m: Method) -> bool {
+    matches!(m, Method::EigenvalueExtrapolation | Method::DescriptorExtrapolation)
+}

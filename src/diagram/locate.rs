@@ -1,0 +1,286 @@
+//! Locating one point of a stability line along one family of solutions, as a
+//! continuation tool does, and saying how well it is known.
+//!
+//! A family is followed in one control x (the volume of a trimer at fixed
+//! s12, the gap of a bridge at fixed V, ...) from stable point to stable
+//! point until the solver's verdict changes; the sweep's bisection leaves a
+//! bracket (last stable x, first decayed x) around the change. Two kinds of
+//! line point are located from the stable points before it:
+//!
+//! - a **fold** (snap-in, pop-out, the bridge's rupture): the lowest
+//!   eigenvalue lambda of the constrained Hessian goes through zero where the
+//!   stable branch meets the unstable one. Generically lambda ~ a sqrt(|x_c -
+//!   x|) there; more precisely x is a smooth function of lambda with an
+//!   extremum at the fold, x = x_c + a lambda^2 + b lambda^3 + ...:
+//!   [`fold`] fits three such models through the last stable points
+//!   ([`extrapolate_fold`]; their spread is the uncertainty) and checks the
+//!   result against the bisection bracket;
+//! - a **zero of a shape descriptor** (burst: h -> 0, de-coalescence: d ->
+//!   0): [`zero`] extrapolates the descriptor itself the same way. The
+//!   sweep's bracket there is where the descriptor crossed the solver's
+//!   threshold (not zero), so it only bounds the zero from the stable side.
+//!
+//! Every result is a [`Location`]: the value, an absolute uncertainty and the
+//! [`Method`] that gave it. Rules, in order:
+//! - extrapolation needs at least two stable points with the quantity > 0
+//!   whose line (or parabola) reaches zero ahead of the last point, in the
+//!   direction of the walk; with two points only, its uncertainty is half the
+//!   extrapolated distance from the last point (no second estimate to compare);
+//! - a fold with a bracket: when the extrapolated value lies in the
+//!   bracket, the intersection of its interval (value +- uncertainty) with
+//!   the bracket (midpoint and half width), if narrower than the bracket;
+//!   otherwise the bracket's midpoint with half its width (method
+//!   [`Method::Bisection`], or [`Method::BisectionExtrapolationDisagrees`]
+//!   when the extrapolation fell outside the bracket);
+//! - a descriptor zero: the extrapolated value when it lies beyond the last
+//!   stable point; otherwise the bracket's midpoint as for a fold.
+
+use serde::{Deserialize, Serialize};
+
+/// How a line point was located.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// The lowest eigenvalue squared extrapolated to zero (a fold), inside the
+    /// bisection bracket when there is one.
+    EigenvalueExtrapolation,
+    /// A shape descriptor (d or h) extrapolated to zero.
+    DescriptorExtrapolation,
+    /// The midpoint of the bisection bracket (last stable, first decayed).
+    Bisection,
+    /// The midpoint of the bracket; the extrapolation fell outside it (the
+    /// family is not near its fold's square-root regime, or the verdict is
+    /// not a fold).
+    BisectionExtrapolationDisagrees,
+}
+
+impl std::fmt::Display for Method {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let s = serde_json::to_value(self).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default();
+        f.write_str(&s)
+    }
+}
+
+/// A located point of a line in the family's control.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Location {
+    pub value: f64,
+    /// Absolute uncertainty of `value`.
+    pub uncertainty: f64,
+    pub method: Method,
+}
+
+/// The bisection bracket: the last stable value and the first decayed one.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Bracket {
+    pub stable: f64,
+    pub failed: f64,
+}
+
+impl Bracket {
+    fn contains(&self, x: f64) -> bool {
+        let (lo, hi) = if self.stable <= self.failed { (self.stable, self.failed) } else { (self.failed, self.stable) };
+        (lo..=hi).contains(&x)
+    }
+
+    fn midpoint(&self) -> Location {
+        Location { value: 0.5 * (self.stable + self.failed), uncertainty: 0.5 * (self.failed - self.stable).abs(), method: Method::Bisection }
+    }
+}
+
+/// An extrapolated zero and its spread.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Estimate {
+    pub value: f64,
+    pub uncertainty: f64,
+}
+
+/// Where y(x) reaches zero ahead of the last of `pts` (x, y), walking in the
+/// direction the x values go: a straight line through the last two points
+/// and a parabola through the last three (the estimate; the straight line's
+/// difference to it is the uncertainty). Points with y <= 0 or non-finite
+/// are skipped (they are not on the stable side). None when fewer than two
+/// points remain or no zero lies ahead.
+pub fn extrapolate_zero(pts: &[(f64, f64)]) -> Option<Estimate> {
+    let p: Vec<(f64, f64)> = pts.iter().copied().filter(|(x, y)| x.is_finite() && y.is_finite() && *y > 0.0).collect();
+    if p.len() < 2 {
+        return None;
+    }
+    let n = p.len();
+    let (x1, y1) = p[n - 2];
+    let (x2, y2) = p[n - 1];
+    if x1 == x2 {
+        return None;
+    }
+    let dir = (x2 - x1).signum();
+    let ahead = |x: f64| (x - x2) * dir >= 0.0;
+    // straight line through the last two
+    let slope = (y2 - y1) / (x2 - x1);
+    let linear = (slope != 0.0).then(|| x2 - y2 / slope).filter(|x| ahead(*x));
+    // parabola through the last three: the zero ahead nearest the last point
+    let quadratic = (n >= 3).then(|| p[n - 3]).and_then(|(x0, y0)| {
+        if x0 == x1 || x0 == x2 {
+            return None;
+        }
+        // Newton form: y = y2 + b (x - x2) + c (x - x2)(x - x1)
+        let d01 = (y1 - y0) / (x1 - x0);
+        let c = (slope - d01) / (x2 - x0);
+        // in t = x - x2: y2 + b t + c t (t + x2 - x1) = c t^2 + (b + c (x2 - x1)) t + y2
+        let (a2, a1, a0) = (c, slope + c * (x2 - x1), y2);
+        let roots: Vec<f64> = if a2.abs() < 1e-14 * (a1.abs() + a0.abs()) {
+            if a1 == 0.0 { vec![] } else { vec![-a0 / a1] }
+        } else {
+            let disc = a1 * a1 - 4.0 * a2 * a0;
+            if disc < 0.0 {
+                vec![]
+            } else {
+                // numerically stable pair of roots
+                let q = -0.5 * (a1 + a1.signum() * disc.sqrt());
+                let mut r = Vec::new();
+                if q != 0.0 {
+                    r.push(a0 / q);
+                    r.push(q / a2);
+                }
+                r
+            }
+        };
+        roots.into_iter().map(|t| x2 + t).filter(|x| ahead(*x)).min_by(|a, b| (a - x2).abs().total_cmp(&(b - x2).abs()))
+    });
+    match (quadratic, linear) {
+        (Some(q), Some(l)) => Some(Estimate { value: q, uncertainty: (q - l).abs().max(1e-12 * (q.abs() + 1.0)) }),
+        (Some(q), None) => Some(Estimate { value: q, uncertainty: (q - x2).abs() }),
+        (None, Some(l)) => Some(Estimate { value: l, uncertainty: 0.5 * (l - x2).abs() }),
+        (None, None) => None,
+    }
+}
+
+/// Where the fold indicator lambda reaches zero ahead of the last of `pts`
+/// (x, lambda). Along the family the state is a smooth function of lambda
+/// and x has its extremum at the fold, so x(lambda) = x_c + a lambda^2 + b
+/// lambda^3 + c lambda^4 + ... (lambda ~ sqrt(|x_c - x|) to leading order;
+/// lambda^2 is not smooth in x when b != 0). Three models are fitted: x_c +
+/// a lambda^2 through the last two points, and x_c + a lambda^2 + b lambda^3
+/// and x_c + a lambda^2 + c lambda^4 through the last three. The estimate is
+/// the lambda^4 model (on the exact bridge's rupture fold the most accurate,
+/// 5-10x better than the others from the same points); the uncertainty is
+/// [`SAFETY`] times its largest difference to the other two, which bounds
+/// its error on the bridge's rupture (by 5x and more) and on toy families
+/// with a strong lambda^3 term (by 1.3x at lambda = 2 sqrt(e) (1 + 1.5
+/// sqrt(e)), e = V - V_c up to 0.05).
+pub const SAFETY: f64 = 2.0;
+
+/// [`extrapolate_fold`]'s estimate.
+pub fn extrapolate_fold(pts: &[(f64, f64)]) -> Option<Estimate> {
+    let p: Vec<(f64, f64)> = pts.iter().copied().filter(|(x, l)| x.is_finite() && l.is_finite() && *l > 0.0).collect();
+    if p.len() < 2 {
+        return None;
+    }
+    let n = p.len();
+    let (x1, l1) = p[n - 2];
+    let (x2, l2) = p[n - 1];
+    if x1 == x2 || l1 == l2 {
+        return None;
+    }
+    let dir = (x2 - x1).signum();
+    let ahead = |x: f64| x.is_finite() && (x - x2) * dir >= 0.0;
+    let a = (x2 - x1) / (l2 * l2 - l1 * l1);
+    let two = Some(x2 - a * l2 * l2).filter(|x| ahead(*x));
+    // x = x_c + a l^2 + b l^k through the last three points (Cramer's rule)
+    let three = |k: i32| -> Option<f64> {
+        let rows = [p.get(n.checked_sub(3)?).copied()?, p[n - 2], p[n - 1]];
+        let m: Vec<[f64; 3]> = rows.iter().map(|&(_, l)| [1.0, l * l, l.powi(k)]).collect();
+        let det3 = |m: &[[f64; 3]]| m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
+        let d = det3(&m);
+        if d == 0.0 || !d.is_finite() {
+            return None;
+        }
+        let mut mc = m.clone();
+        for (r, &(x, _)) in mc.iter_mut().zip(&rows) {
+            r[0] = x;
+        }
+        Some(det3(&mc) / d).filter(|x| ahead(*x))
+    };
+    let (even, odd) = (three(4), three(3));
+    let value = even.or(odd).or(two)?;
+    let others: Vec<f64> = [even, odd, two].into_iter().flatten().collect();
+    let uncertainty = if others.len() == 1 {
+        // one model only: half the distance extrapolated
+        0.5 * (value - x2).abs()
+    } else {
+        SAFETY * others.iter().map(|o| (o - value).abs()).fold(0.0, f64::max).max(1e-12 * (value.abs() + 1.0))
+    };
+    Some(Estimate { value, uncertainty })
+}
+
+/// The fold of a family from its stable points (x, lowest eigenvalue), in
+/// walking order, and the bisection bracket when the sweep found one.
+pub fn fold(points: &[(f64, f64)], bracket: Option<Bracket>) -> Option<Location> {
+    combine(extrapolate_fold(points), bracket, Method::EigenvalueExtrapolation, true)
+}
+
+/// Where a shape descriptor (x, d or h) of the stable points reaches zero.
+pub fn zero(points: &[(f64, f64)], bracket: Option<Bracket>) -> Option<Location> {
+    combine(extrapolate_zero(points), bracket, Method::DescriptorExtrapolation, false)
+}
+
+fn combine(est: Option<Estimate>, bracket: Option<Bracket>, method: Method, inside: bool) -> Option<Location> {
+    let extrapolated = est.map(|e| Location { value: e.value, uncertainty: e.uncertainty, method });
+    let Some(b) = bracket else { return extrapolated };
+    let mid = b.midpoint();
+    let Some(e) = extrapolated else { return Some(mid) };
+    let fits = if inside { b.contains(e.value) } else { (e.value - b.stable) * (b.failed - b.stable) >= 0.0 };
+    if !fits {
+        return Some(Location { method: Method::BisectionExtrapolationDisagrees, ..mid });
+    }
+    if inside {
+        // the fold is in the bracket: intersect the two intervals
+        let (blo, bhi) = if b.stable <= b.failed { (b.stable, b.failed) } else { (b.failed, b.stable) };
+        let (lo, hi) = ((e.value - e.uncertainty).max(blo), (e.value + e.uncertainty).min(bhi));
+        if hi - lo >= bhi - blo {
+            return Some(mid);
+        }
+        return Some(Location { value: 0.5 * (lo + hi), uncertainty: 0.5 * (hi - lo), method });
+    }
+    Some(e)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_square_root_fold_is_found_from_two_and_three_points() {
+        // lambda = a sqrt(Vc - V), walking down in V towards Vc = 0.0937
+        let (a, vc) = (2.5, 0.0937);
+        let pts: Vec<(f64, f64)> = [0.2, 0.15, 0.12, 0.1].iter().map(|&v| (v, a * f64::sqrt(v - vc))).collect();
+        let l = fold(&pts, None).unwrap();
+        assert!((l.value - vc).abs() < 1e-12 && l.uncertainty < 1e-9, "{l:?}");
+        assert_eq!(l.method, Method::EigenvalueExtrapolation);
+        let l2 = fold(&pts[..2], None).unwrap();
+        assert!((l2.value - vc).abs() < 1e-12, "two points of an exact sqrt law: {l2:?}");
+    }
+
+    #[test]
+    fn a_fold_outside_its_bracket_falls_back_to_bisection() {
+        let pts = [(0.2, 1.0), (0.15, 0.8), (0.12, 0.7)];
+        let b = Bracket { stable: 0.12, failed: 0.115 };
+        let l = fold(&pts, Some(b)).unwrap();
+        assert_eq!(l.method, Method::BisectionExtrapolationDisagrees);
+        assert!((l.value - 0.1175).abs() < 1e-15 && (l.uncertainty - 0.0025).abs() < 1e-15);
+        // no usable points: the bracket alone
+        assert_eq!(fold(&[], Some(b)).unwrap().method, Method::Bisection);
+        assert!(fold(&[], None).is_none());
+        // eigenvalue growing towards the decay: no zero ahead
+        assert!(fold(&[(0.2, 0.5), (0.15, 0.6)], None).is_none());
+    }
+
+    #[test]
+    fn a_descriptor_zero_may_lie_beyond_the_threshold_bracket() {
+        // h = 2 (V - 0.09) + 30 (V - 0.09)^2; the solver stops at h < 0.02
+        let h = |v: f64| 2.0 * (v - 0.09) + 30.0 * (v - 0.09) * (v - 0.09);
+        let pts: Vec<(f64, f64)> = [0.14, 0.12, 0.1].iter().map(|&v| (v, h(v))).collect();
+        let l = zero(&pts, Some(Bracket { stable: 0.1, failed: 0.098 })).unwrap();
+        assert_eq!(l.method, Method::DescriptorExtrapolation);
+        assert!((l.value - 0.09).abs() < 1e-12, "{l:?}");
+    }
+}

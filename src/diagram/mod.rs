@@ -1,0 +1,525 @@
+//! Stability diagrams: the lines where a morphology stops being a stable
+//! solution, computed as a deterministic list of independent sweeps, run in
+//! parallel, sharded across machines and merged.
+//!
+//! # Method
+//! A diagram ([`DiagramSpec`]) is a list of [`Task`]s, each one resumable
+//! sweep ([`crate::sweep`]) of one family at one fixed value of the other
+//! control: for the trimer's volume plane, one volume sweep per s12 (from
+//! V = 0.2, or 0.28 at paper resolution, downwards, s13 = s23 = 0), which
+//! follows the trimer until it snaps in, bursts or de-coalesces; for the
+//! exact engine's two-bead bridge ([`System::Bridge`], the cheap system the
+//! machinery is tested on), one gap sweep per volume (or pressure) up to the
+//! rupture fold. The list depends on the spec only, so shard K of N is
+//! `tasks[i]` for `i % N == K - 1` and any shard can run anywhere.
+//!
+//! Each sweep runs through [`trace::Traced`], which stores with every row the
+//! point's fold indicator (the lowest eigenvalue of the constrained Hessian,
+//! or the exact bridge's dV/dr_n) and the shape descriptors d, h. The sweep's
+//! decay event gives the line's kind (snap-in, burst, de-coalescence,
+//! rupture, ...) and its bisection bracket; [`locate`] then places the line
+//! point as a continuation tool would: a fold by extrapolating the squared
+//! eigenvalue to zero from the last stable points (checked against the
+//! bracket), a burst or de-coalescence by extrapolating h or d to zero, and
+//! says how it was located and how accurately ([`lines`]). The landmarks
+//! (kink where the burst and snap-in lines meet, cusp where the snap-in fold
+//! ends) are read off adjacent sweeps, with the s12 spacing as their
+//! uncertainty.
+//!
+//! What is not computed: the dimer's pop-out line and the dimer window need a
+//! dimer continuation, which no sweep has (the evolver dimer Newton-converges
+//! at V = 0.13 only), and the trimer's pressure plane needs trimer pressure
+//! sweeps (refused before any work). The outputs say so instead of guessing.
+//!
+//! # Files
+//! `DIR/diagram.json` (the spec, shard and task names: a rerun with another
+//! spec is refused, the same one resumes), `DIR/tasks/NAME.csv` (one sweep
+//! file per task, with its `.warm` hints; every finished point is durable
+//! before the next starts, so a killed run loses none), and, when the whole
+//! task list is present (an unsharded run, or [`merge`]): `lines.csv`,
+//! `landmarks.json`, `tasks.csv`, `curves.csv` (the d(V), h(V) curves),
+//! `diagram.svg`, `curves_d.svg`, `curves_h.svg`. These depend only on the
+//! task files, which depend only on the spec, so a merge of shards writes the
+//! same bytes as an unsharded run. A run holds a `flock` on `DIR/.lock`.
+
+pub mod lines;
+pub mod locate;
+mod output;
+pub mod progress;
+mod svg;
+pub mod trace;
+
+use std::fs::OpenOptions;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Result, TrimerError};
+use crate::evolver::EvolverOptions;
+use crate::evolver::runner::ProcessRunner;
+use crate::scene::{Control, Morphology};
+use crate::solution::EngineKind;
+use crate::sweep::{self, Direction, Format, Param, SweepSpec, SweepSummary};
+
+use progress::Progress;
+use trace::Traced;
+
+/// The plane of the diagram: the fixed control of each family.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Plane {
+    /// Volume control: lines in the (V, s12) plane.
+    Volume,
+    /// Pressure control: lines in the (P, s12) plane.
+    Pressure,
+}
+
+/// How finely the plane is sampled.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Resolution {
+    /// A quick look: few families, coarse steps.
+    Coarse,
+    /// The paper's two digits: denser families and steps.
+    Paper,
+}
+
+/// What the diagram is of.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum System {
+    /// Three beads, s13 = s23 = 0, the trimer followed in volume per s12 (evolver).
+    Trimer,
+    /// Two beads, the exact bridge followed in gap per volume or pressure
+    /// (its rupture line; instant, the machinery's test system).
+    Bridge,
+}
+
+/// Everything that defines a diagram; recorded in `DIR/diagram.json`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DiagramSpec {
+    pub system: System,
+    pub plane: Plane,
+    pub theta_deg: f64,
+    pub resolution: Resolution,
+    /// The fixed value of each family (trimer: s12; bridge: V or P) instead
+    /// of the resolution's list.
+    pub values: Option<Vec<f64>>,
+    /// The evolver settings that change results (the trimer sweep's), or None.
+    pub engine_settings: Option<serde_json::Value>,
+}
+
+/// One independent piece of a diagram: one sweep.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Task {
+    /// Position in the diagram's task list (the shard key).
+    pub index: usize,
+    /// File stem of its sweep, `DIR/tasks/NAME.csv`.
+    pub name: String,
+    /// The fixed value (s12, V or P).
+    pub fixed: f64,
+    pub sweep: SweepSpec,
+}
+
+/// Shard K of N (1-based K).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Shard {
+    pub k: usize,
+    pub n: usize,
+}
+
+impl Shard {
+    pub const WHOLE: Shard = Shard { k: 1, n: 1 };
+
+    /// Whether task `index` belongs to this shard.
+    pub fn owns(&self, index: usize) -> bool {
+        index % self.n == self.k - 1
+    }
+}
+
+impl std::str::FromStr for Shard {
+    type Err = TrimerError;
+    fn from_str(s: &str) -> Result<Shard> {
+        let bad = || TrimerError::invalid("shard", s, "K/N with 1 <= K <= N (e.g. 2/8; under SLURM: $SLURM_ARRAY_TASK_ID/N)");
+        let (k, n) = s.split_once('/').ok_or_else(bad)?;
+        let (k, n): (usize, usize) = (k.trim().parse().map_err(|_| bad())?, n.trim().parse().map_err(|_| bad())?);
+        if k == 0 || n == 0 || k > n {
+            return Err(bad());
+        }
+        Ok(Shard { k, n })
+    }
+}
+
+impl std::fmt::Display for Shard {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}/{}", self.k, self.n)
+    }
+}
+
+/// The paper's values (Semprebon et al. 2016, section III.A, theta0 = 5 deg).
+pub mod paper {
+    /// The cusp (bifurcation point) (V*, s12*).
+    pub const CUSP: (f64, f64) = (0.26, 0.22);
+    /// The kink where snap-in and burst lines meet (V, s12).
+    pub const KINK: (f64, f64) = (0.09, 0.125);
+    /// Stable dimers at s12 = 0 for V between these.
+    pub const DIMER_WINDOW: (f64, f64) = (0.115, 0.15);
+}
+
+impl DiagramSpec {
+    /// The default fixed values of each family.
+    fn default_values(&self) -> Vec<f64> {
+        match (self.system, self.plane, self.resolution) {
+            (System::Trimer, _, Resolution::Coarse) => vec![0.05, 0.1, 0.15, 0.2, 0.25],
+            (System::Trimer, _, Resolution::Paper) => (0..13).map(|i| round6(0.03 + 0.02 * i as f64)).collect(),
+            (System::Bridge, Plane::Volume, Resolution::Coarse) => vec![0.005, 0.01, 0.02, 0.05, 0.1],
+            (System::Bridge, Plane::Volume, Resolution::Paper) => (0..20).map(|i| round6(0.001 * 200f64.powf(i as f64 / 19.0))).collect(),
+            (System::Bridge, Plane::Pressure, Resolution::Coarse) => vec![-8.0, -4.0, -2.0, -1.0],
+            (System::Bridge, Plane::Pressure, Resolution::Paper) => (0..16).map(|i| round6(-16.0 * 0.5f64.powf(i as f64 / 3.0))).collect(),
+        }
+    }
+
+    /// The fixed values of the families, in task order.
+    pub fn values(&self) -> Vec<f64> {
+        self.values.clone().unwrap_or_else(|| self.default_values())
+    }
+
+    /// Checks the spec before any work: the plane the system can do, theta0,
+    /// the fixed values (finite, distinct, in range).
+    pub fn validated(self) -> Result<DiagramSpec> {
+        if !(self.theta_deg.is_finite() && (0.0..90.0).contains(&self.theta_deg)) {
+            return Err(TrimerError::invalid("theta", self.theta_deg, "must be in [0, 90) degrees"));
+        }
+        if self.system == System::Trimer && self.plane == Plane::Pressure {
+            return Err(TrimerError::Unsupported {
+                engine: "evolver".into(),
+                what: "--plane pressure for the trimer".into(),
+                reason: "the trimer is followed in volume only (no trimer pressure sweeps yet); use --plane volume".into(),
+            });
+        }
+        let values = self.values();
+        if values.is_empty() {
+            return Err(TrimerError::invalid("values", "[]", "at least one family"));
+        }
+        for (i, v) in values.iter().enumerate() {
+            let ok = match (self.system, self.plane) {
+                (System::Trimer, _) => (0.0..=1.0).contains(v),
+                (System::Bridge, Plane::Volume) => v.is_finite() && *v > 0.0,
+                (System::Bridge, Plane::Pressure) => v.is_finite() && *v < 0.0,
+            };
+            if !ok {
+                let allowed = match (self.system, self.plane) {
+                    (System::Trimer, _) => "s12 values in [0, 1]",
+                    (System::Bridge, Plane::Volume) => "volumes > 0",
+                    (System::Bridge, Plane::Pressure) => "pressures < 0 (concave bridges; they rupture on opening the gap)",
+                };
+                return Err(TrimerError::invalid("values", v, allowed));
+            }
+            if values[..i].contains(v) {
+                return Err(TrimerError::invalid("values", v, "distinct values (this one is listed twice)"));
+            }
+        }
+        Ok(self)
+    }
+
+    /// The task list: one sweep per fixed value, in the order of [`DiagramSpec::values`].
+    pub fn tasks(&self) -> Result<Vec<Task>> {
+        let fine = self.resolution == Resolution::Paper;
+        self.values()
+            .into_iter()
+            .enumerate()
+            .map(|(index, fixed)| {
+                let sweep = match self.system {
+                    System::Trimer => {
+                        let (from, to, steps, tol) = if fine { (0.28, 0.06, 22, 0.00125) } else { (0.2, 0.04, 8, 0.0025) };
+                        SweepSpec {
+                            param: Param::Volume,
+                            from,
+                            to,
+                            steps,
+                            direction: Direction::Forward,
+                            morphology: Morphology::Trimer,
+                            gaps: vec![fixed, 0.0, 0.0],
+                            pair: 0,
+                            control: None,
+                            theta_deg: self.theta_deg,
+                            engine: EngineKind::Evolver,
+                            bisect_tol: tol,
+                            format: Format::Csv,
+                            engine_settings: self.engine_settings.clone(),
+                        }
+                    }
+                    System::Bridge => {
+                        let (control, scale) = match self.plane {
+                            Plane::Volume => (Control::Volume(fixed), fixed.cbrt()),
+                            // at theta0 = 5 the bridge at P ruptures near s = 0.28 / sqrt(|P|)
+                            Plane::Pressure => (Control::Pressure(fixed), 0.25 / fixed.abs().sqrt()),
+                        };
+                        let to = round6(1.5 * (1.0 + 0.5 * self.theta_deg.to_radians()) * scale);
+                        let (steps, tol) = if fine { (32, 1e-6) } else { (8, 1e-3 * to) };
+                        SweepSpec {
+                            param: Param::Gap,
+                            from: 0.0,
+                            to,
+                            steps,
+                            direction: Direction::Forward,
+                            morphology: Morphology::Bridge,
+                            gaps: vec![],
+                            pair: 0,
+                            control: Some(control),
+                            theta_deg: self.theta_deg,
+                            engine: EngineKind::Axisym,
+                            bisect_tol: tol,
+                            format: Format::Csv,
+                            engine_settings: None,
+                        }
+                    }
+                };
+                let key = match self.system {
+                    System::Trimer => "s12",
+                    System::Bridge if self.plane == Plane::Volume => "V",
+                    System::Bridge => "P",
+                };
+                Ok(Task { index, name: format!("{index:03}_{key}{fixed}"), fixed, sweep: sweep.validated()? })
+            })
+            .collect()
+    }
+}
+
+fn round6(x: f64) -> f64 {
+    (x * 1e6).round() / 1e6
+}
+
+/// Runs the sweep of one task into its file (the executor's one hook: tests
+/// substitute a runner that crashes or counts).
+pub trait TaskRunner: Sync {
+    fn run(&self, task: &Task, out: &Path, progress: Arc<dyn Progress>) -> Result<SweepSummary>;
+}
+
+/// The engines themselves: the exact bridge, or the evolver trimer (each
+/// task its own [`crate::sweep::trimer::TrimerSweep`] and runner, each
+/// evolver run its own process and directory).
+pub struct Engines {
+    trimer: Option<(EvolverOptions, ProcessRunner)>,
+}
+
+impl Engines {
+    /// For `system`: the trimer locates evolver now (missing: an error
+    /// before any work).
+    pub fn for_system(system: System, opts: &EvolverOptions) -> Result<Engines> {
+        let trimer = match system {
+            System::Trimer => Some((opts.clone(), ProcessRunner::locate(opts.evolver.clone(), opts.precision, opts.keep.clone())?)),
+            System::Bridge => None,
+        };
+        Ok(Engines { trimer })
+    }
+
+    /// The settings that change results, for [`DiagramSpec::engine_settings`].
+    pub fn settings(&self) -> Option<serde_json::Value> {
+        self.trimer.as_ref().map(|(o, r)| crate::sweep::trimer::TrimerSweep::new(o.clone(), r.clone(), true).settings())
+    }
+}
+
+impl TaskRunner for Engines {
+    fn run(&self, task: &Task, out: &Path, progress: Arc<dyn Progress>) -> Result<SweepSummary> {
+        match (task.sweep.engine, &self.trimer) {
+            (EngineKind::Axisym, _) => sweep::run(&task.sweep, &mut Traced::new(sweep::AxisymSweep, progress, &task.name), out),
+            (EngineKind::Evolver, Some((o, r))) => {
+                let inner = crate::sweep::trimer::TrimerSweep::new(o.clone(), r.clone(), true);
+                sweep::run(&task.sweep, &mut Traced::new(inner, progress, &task.name), out)
+            }
+            (e, _) => Err(TrimerError::invalid("engine", e, "the diagram's engines were not set up for this task")),
+        }
+    }
+}
+
+/// How to run a diagram.
+#[derive(Clone, Copy, Debug)]
+pub struct RunOptions {
+    /// Worker threads (tasks run concurrently).
+    pub jobs: usize,
+    pub shard: Shard,
+}
+
+/// What a run did.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RunSummary {
+    /// Tasks in the whole diagram and in this shard.
+    pub tasks_total: usize,
+    pub tasks_in_shard: usize,
+    /// Rows found in the task files on start, and written by this run.
+    pub resumed_rows: usize,
+    pub new_rows: usize,
+    pub solver_calls: usize,
+    /// The final outputs were written (the whole task list is in DIR).
+    pub outputs_written: bool,
+}
+
+/// The manifest `DIR/diagram.json`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+struct Manifest {
+    trimer_diagram: DiagramSpec,
+    /// None for a whole diagram (unsharded or merged).
+    shard: Option<Shard>,
+    /// The names of the tasks this directory holds.
+    tasks: Vec<String>,
+}
+
+impl Manifest {
+    fn text(&self) -> String {
+        serde_json::to_string_pretty(self).expect("manifest serialises") + "\n"
+    }
+}
+
+/// Opens `dir` for a run: creates it, takes its lock, and checks or writes
+/// its manifest (another diagram there is refused).
+fn open_dir(dir: &Path, manifest: &Manifest) -> Result<std::fs::File> {
+    std::fs::create_dir_all(dir.join("tasks")).map_err(|e| TrimerError::io(dir, e))?;
+    let lock_path = dir.join(".lock");
+    let lock = OpenOptions::new().create(true).truncate(false).write(true).open(&lock_path).map_err(|e| TrimerError::io(&lock_path, e))?;
+    {
+        use std::os::unix::io::AsRawFd;
+        // SAFETY: flock on a file descriptor we own; it only takes a lock.
+        if unsafe { libc::flock(lock.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) } != 0 {
+            return Err(TrimerError::OutputLocked { path: dir.display().to_string(), holder: None });
+        }
+    }
+    let path = dir.join("diagram.json");
+    match std::fs::read_to_string(&path) {
+        Ok(old) => {
+            let same = serde_json::from_str::<Manifest>(&old).is_ok_and(|m| m == *manifest);
+            if !same {
+                return Err(TrimerError::invalid(
+                    "out",
+                    dir.display(),
+                    format!("holds another diagram (or shard); refusing to mix.\n  in {}: {}\n  this run: {}use another --out, or the same options to resume", path.display(), old.trim(), manifest.text()),
+                ));
+            }
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => output::write_atomic(&path, &manifest.text())?,
+        Err(e) => return Err(TrimerError::io(&path, e)),
+    }
+    Ok(lock)
+}
+
+fn task_path(dir: &Path, task: &Task) -> PathBuf {
+    dir.join("tasks").join(format!("{}.csv", task.name))
+}
+
+/// A rough count of the solver calls of a sweep: its grid and a bisection.
+fn estimate(task: &Task) -> usize {
+    let s = &task.sweep;
+    let width = (s.to - s.from).abs() / s.steps as f64;
+    s.steps + 1 + (width / s.bisect_tol).log2().ceil().max(0.0) as usize
+}
+
+/// Runs (or resumes) shard `opts.shard` of the diagram `spec` in `dir`, with
+/// `opts.jobs` tasks at a time; writes the final outputs when the shard is
+/// the whole diagram. A task whose sweep fails stops only itself: the others
+/// finish, then the first error is returned (rerunning resumes).
+pub fn run(spec: &DiagramSpec, dir: &Path, opts: RunOptions, runner: &dyn TaskRunner, progress: Arc<dyn Progress>) -> Result<RunSummary> {
+    let spec = spec.clone().validated()?;
+    if opts.jobs == 0 {
+        return Err(TrimerError::invalid("jobs", 0, "at least 1"));
+    }
+    let all = spec.tasks()?;
+    let mine: Vec<Task> = all.iter().filter(|t| opts.shard.owns(t.index)).cloned().collect();
+    let whole = opts.shard.n == 1;
+    let manifest = Manifest { trimer_diagram: spec.clone(), shard: (!whole).then_some(opts.shard), tasks: mine.iter().map(|t| t.name.clone()).collect() };
+    let _lock = open_dir(dir, &manifest)?;
+    let labels: Vec<String> = mine.iter().map(|t| t.name.clone()).collect();
+    let estimates: Vec<usize> = mine.iter().map(estimate).collect();
+    progress.begin(&labels, &estimates);
+    let next = AtomicUsize::new(0);
+    let results: Mutex<Vec<(usize, Result<SweepSummary>)>> = Mutex::new(Vec::new());
+    std::thread::scope(|scope| {
+        for _ in 0..opts.jobs.min(mine.len()) {
+            scope.spawn(|| {
+                loop {
+                    let i = next.fetch_add(1, Ordering::SeqCst);
+                    let Some(task) = mine.get(i) else { break };
+                    let path = task_path(dir, task);
+                    let done = sweep::read_rows(&path, &task.sweep).map(|r| r.len()).unwrap_or(0);
+                    progress.task_started(&task.name, done);
+                    let r = runner.run(task, &path, progress.clone());
+                    progress.task_finished(&task.name, r.is_ok());
+                    results.lock().unwrap_or_else(|e| e.into_inner()).push((i, r));
+                }
+            });
+        }
+    });
+    let mut results = results.into_inner().unwrap_or_else(|e| e.into_inner());
+    results.sort_by_key(|(i, _)| *i);
+    let mut summary = RunSummary { tasks_total: all.len(), tasks_in_shard: mine.len(), ..Default::default() };
+    let mut first_error = None;
+    for (i, r) in results {
+        match r {
+            Ok(s) => {
+                summary.resumed_rows += s.resumed_rows;
+                summary.new_rows += s.new_rows;
+                summary.solver_calls += s.solver_calls;
+            }
+            Err(e) => {
+                eprintln!("diagram: task {} stopped: {e}", mine[i].name);
+                first_error.get_or_insert(e);
+            }
+        }
+    }
+    if let Some(e) = first_error {
+        return Err(e);
+    }
+    if whole {
+        output::finish(dir, &spec, &all)?;
+        summary.outputs_written = true;
+    }
+    Ok(summary)
+}
+
+/// Joins the shard directories `inputs` (all shards of one diagram, each
+/// once) into `out`: copies their task files and writes the outputs an
+/// unsharded run writes (the same bytes).
+pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<()> {
+    let mut shards: Vec<(Manifest, PathBuf)> = Vec::new();
+    for d in inputs {
+        let path = d.join("diagram.json");
+        let text = std::fs::read_to_string(&path).map_err(|e| TrimerError::io(&path, e))?;
+        let m: Manifest = serde_json::from_str(&text).map_err(|e| TrimerError::invalid("merge input", path.display(), format!("is not a trimer diagram manifest ({e})")))?;
+        shards.push((m, d.clone()));
+    }
+    let Some((first, _)) = shards.first() else {
+        return Err(TrimerError::invalid("merge inputs", "none", "at least one shard directory"));
+    };
+    let spec = first.trimer_diagram.clone();
+    let n = first.shard.map_or(1, |s| s.n);
+    let mut owner: Vec<Option<&Path>> = vec![None; n];
+    for (m, d) in &shards {
+        if m.trimer_diagram != spec {
+            return Err(TrimerError::invalid("merge input", d.display(), "holds a shard of another diagram than the first input"));
+        }
+        let s = m.shard.unwrap_or(Shard::WHOLE);
+        if s.n != n {
+            return Err(TrimerError::invalid("merge input", d.display(), format!("is shard {s}, the first input is of {n} shards")));
+        }
+        if owner[s.k - 1].replace(d).is_some() {
+            return Err(TrimerError::invalid("merge input", d.display(), format!("shard {s} is given twice")));
+        }
+    }
+    if let Some(k) = owner.iter().position(|o| o.is_none()) {
+        return Err(TrimerError::invalid("merge inputs", inputs.len(), format!("shard {}/{n} is missing", k + 1)));
+    }
+    let all = spec.tasks()?;
+    let manifest = Manifest { trimer_diagram: spec.clone(), shard: None, tasks: all.iter().map(|t| t.name.clone()).collect() };
+    let _lock = open_dir(out, &manifest)?;
+    for t in &all {
+        let from = task_path(owner[t.index % n].expect("every shard present"), t);
+        let to = task_path(out, t);
+        if from == to {
+            continue;
+        }
+        let text = std::fs::read_to_string(&from).map_err(|e| TrimerError::io(&from, e))?;
+        output::write_atomic(&to, &text)?;
+    }
+    output::finish(out, &spec, &all)
+}
