@@ -341,3 +341,54 @@ pub(crate) fn paper_values() -> serde_json::Value {
 pub fn extrapolated(m: Method) -> bool {
     matches!(m, Method::EigenvalueExtrapolation | Method::DescriptorExtrapolation)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pt(line: LineKind, s12: f64, v: f64, u: f64) -> LinePoint {
+        LinePoint {
+            line,
+            s12,
+            volume: Some(v),
+            pressure: Some(-5.0),
+            morphology_before: Morphology::Trimer,
+            morphology_after: line.after().into(),
+            located: "volume",
+            location: Location { value: v, uncertainty: u, method: Method::Bisection },
+            bracket: None,
+            task: format!("s12{s12}"),
+        }
+    }
+
+    /// Burst lines at small s12, snap-in in the middle, continuous
+    /// de-coalescence at large s12: the kink between the last burst and the
+    /// first snap-in, the cusp between the last snap-in and the first
+    /// de-coalescence, each with half the family spacing as its s12 uncertainty.
+    #[test]
+    fn kink_and_cusp_are_read_off_adjacent_families() {
+        // burst V = 0.08 + 0.1 (s - 0.05); snap-in V = 0.09 + 1.4 (s - 0.125)
+        let burst = |s: f64| 0.08 + 0.1 * (s - 0.05);
+        let snap = |s: f64| 0.09 + 1.4 * (s - 0.125);
+        let pts = vec![
+            pt(LineKind::Burst, 0.05, burst(0.05), 1e-3),
+            pt(LineKind::Burst, 0.10, burst(0.10), 1e-3),
+            pt(LineKind::SnapIn, 0.15, snap(0.15), 2e-3),
+            pt(LineKind::SnapIn, 0.20, snap(0.20), 2e-3),
+            pt(LineKind::DeCoalescence, 0.25, 0.05, 1e-3),
+        ];
+        let lm = landmarks(System::Trimer, Plane::Volume, &pts);
+        let k = &lm.kink;
+        assert!(k.s12 == Some(0.125) && (k.s12_uncertainty.unwrap() - 0.025).abs() < 1e-15, "{k:?}");
+        let (v, u) = (k.control.unwrap(), k.control_uncertainty.unwrap());
+        // the two lines extended to s12 = 0.125: 0.0875 and 0.09
+        assert!((v - 0.08875).abs() < 1e-12 && (u - (0.00125 + 2e-3)).abs() < 1e-12, "{k:?}");
+        let c = &lm.cusp;
+        assert_eq!(c.s12, Some(0.225));
+        assert!((c.control.unwrap() - snap(0.225)).abs() < 1e-12, "{c:?}");
+        assert!(lm.dimer_window.0.is_none() && lm.dimer_window.3.starts_with("not computed"));
+        // no burst next to a snap-in: no kink, said so
+        let lm = landmarks(System::Trimer, Plane::Volume, &pts[2..]);
+        assert!(lm.kink.control.is_none() && lm.kink.method.starts_with("not found"));
+    }
+}
