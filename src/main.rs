@@ -53,6 +53,26 @@ enum Command {
     Diagram(DiagramArgs),
     /// Join the shard directories of one diagram into the files an unsharded run writes.
     Merge(MergeArgs),
+    /// Recompute the paper's diagram (DIR/diagram) and write DIR/report.md: paper value, computed, difference, verdict.
+    Reproduce(ReproduceArgs),
+}
+
+#[derive(Args, Debug)]
+struct ReproduceArgs {
+    /// coarse or paper resolution of the diagram.
+    #[arg(long, value_enum, default_value_t = trimer::diagram::Resolution::Coarse)]
+    resolution: trimer::diagram::Resolution,
+    /// The diagram's s12 families instead of the resolution's.
+    #[arg(long, value_delimiter = ',', num_args = 1..)]
+    values: Option<Vec<f64>>,
+    /// Tasks run at once [default: the number of cores].
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Output directory (the same options resume).
+    #[arg(long)]
+    out: PathBuf,
+    #[command(flatten)]
+    evolver: EvolverArgs,
 }
 
 #[derive(Args, Debug)]
@@ -699,6 +719,19 @@ fn run_sweep(a: &SweepArgs) -> Result<(), TrimerError> {
     Ok(())
 }
 
+fn run_reproduce(a: &ReproduceArgs) -> Result<(), TrimerError> {
+    use trimer::diagram::{Plane, System};
+    let d = DiagramArgs { plane: Plane::Volume, theta: 5.0, system: System::Trimer, resolution: a.resolution, values: a.values.clone(), jobs: a.jobs, shard: None, out: a.out.join("diagram"), evolver: a.evolver.clone() };
+    std::fs::create_dir_all(&a.out).map_err(|e| TrimerError::io(&a.out, e))?;
+    let run = run_diagram(&d);
+    let why = run.as_ref().err().map(|e| format!("the diagram run stopped ({e}); rerun to resume"));
+    let report = trimer::diagram::reproduce::report(&d.out, why.as_deref());
+    let path = a.out.join("report.md");
+    std::fs::write(&path, report).map_err(|e| TrimerError::io(&path, e))?;
+    eprintln!("trimer reproduce: -> {}", path.display());
+    run
+}
+
 fn run_diagram(a: &DiagramArgs) -> Result<(), TrimerError> {
     use trimer::diagram::{self, DiagramSpec, Engines, RunOptions, Shard};
     let opts = evolver_options(&a.evolver, engine::DEFAULT_TOL)?;
@@ -731,7 +764,7 @@ impl Command {
             Command::Solve(a) => a.json,
             Command::Rupture(a) => a.json,
             Command::ClosedForm(a) => a.json,
-            Command::Bench(_) | Command::Table(_) | Command::Sweep(_) | Command::Diagram(_) | Command::Merge(_) => false,
+            Command::Bench(_) | Command::Table(_) | Command::Sweep(_) | Command::Diagram(_) | Command::Merge(_) | Command::Reproduce(_) => false,
         }
     }
 }
@@ -745,6 +778,7 @@ fn main() -> ExitCode {
         Command::Table(a) => run_table(a),
         Command::Sweep(a) => run_sweep(a),
         Command::Diagram(a) => run_diagram(a),
+        Command::Reproduce(a) => run_reproduce(a),
         Command::Merge(a) => trimer::diagram::merge(&a.dirs, &a.out).map(|()| eprintln!("trimer merge: {} shards -> {}", a.dirs.len(), a.out.display())),
         Command::Bench(a) => check_bench_options(a)
             .and_then(|()| evolver_options(&a.evolver, 1e-3))

@@ -46,6 +46,7 @@ pub mod lines;
 pub mod locate;
 mod output;
 pub mod progress;
+pub mod reproduce;
 mod svg;
 pub mod trace;
 
