@@ -391,4 +391,59 @@ mod tests {
         let lm = landmarks(System::Trimer, Plane::Volume, &pts[2..]);
         assert!(lm.kink.control.is_none() && lm.kink.method.starts_with("not found"));
     }
+
+    fn row(i: usize, kind: RowKind, step: usize, v: f64, warm: String) -> Row {
+        Row {
+            row: i,
+            leg: Leg::Forward,
+            kind,
+            step,
+            param: v,
+            s12: 0.1,
+            s13: Some(0.0),
+            s23: Some(0.0),
+            volume: Some(v),
+            pressure: Some(-6.0),
+            energy: Some(-1.0),
+            f12: Some(3.9),
+            f13: Some(6.0),
+            f23: Some(6.0),
+            morphology: Morphology::Trimer,
+            decay: None,
+            last_stable: None,
+            first_failed: None,
+            refined_stable: None,
+            refined_failed: None,
+            new_morphology: None,
+            reason: String::new(),
+            warm,
+        }
+    }
+
+    /// A trimer family bursting (h -> 0 at V = 0.0937, the sweep's threshold
+    /// crossed between 0.1025 and 0.1): the line point is the zero of h
+    /// extrapolated from the last stable points, beyond the threshold bracket.
+    #[test]
+    fn a_burst_is_placed_where_h_reaches_zero() {
+        let spec = super::super::DiagramSpec { system: System::Trimer, plane: Plane::Volume, theta_deg: 5.0, resolution: super::super::Resolution::Coarse, values: Some(vec![0.1]), engine_settings: None };
+        let task = spec.tasks().unwrap().remove(0);
+        let h = |v: f64| 1.5 * (v - 0.0937) + 4.0 * (v - 0.0937) * (v - 0.0937);
+        let warm = |v: f64| format!("dump=x.dmp #diag lambda=0.5 d=0.3 h={}", h(v));
+        let mut rows: Vec<Row> = (0..5).map(|i| task.sweep.value(i)).enumerate().map(|(i, v)| row(i, RowKind::Point, i, v, warm(v))).collect();
+        let mut ev = row(5, RowKind::Event, 5, 0.1025, warm(0.1025));
+        (ev.decay, ev.refined_stable, ev.refined_failed) = (Some(DecayKind::Burst), Some(0.1025), Some(0.1));
+        rows.push(ev);
+        assert!(complete(&task, &rows));
+        let f = family(&task, &rows);
+        let l = f.line.unwrap();
+        assert_eq!((l.line, l.located, l.location.method), (LineKind::Burst, "volume", Method::DescriptorExtrapolation));
+        assert!((l.volume.unwrap() - 0.0937).abs() < 1e-12 && l.s12 == 0.1, "{l:?}");
+        assert_eq!((l.morphology_before, l.morphology_after.as_str()), (Morphology::Trimer, "bridges"));
+        assert_eq!(f.curve.len(), 6, "the grid points and the refined last stable one");
+        assert_eq!(f.outcome.end, "line");
+        // a sweep that lost the branch: no line point, said so
+        rows.last_mut().unwrap().decay = Some(DecayKind::SolverFailed);
+        let f = family(&task, &rows);
+        assert!(f.line.is_none() && f.outcome.end == "solver_failed");
+    }
 }
