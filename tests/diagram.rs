@@ -80,6 +80,23 @@ fn the_rupture_fold_is_located_within_its_uncertainty() {
     }
 }
 
+/// Paper resolution (20 volumes from 1e-3 to 0.2, 32 grid steps,
+/// bisection to 1e-6): every rupture gap within its uncertainty (measured:
+/// errors 1e-9 to 6e-8, at most 0.58 of the claimed uncertainty; 738 solver
+/// calls, 4.0 s with --jobs 1 and 3.2 s with --jobs 2 on the shared machine).
+#[test]
+fn the_rupture_line_at_paper_resolution() {
+    let t = tempfile::tempdir().unwrap();
+    run(&DiagramSpec { resolution: Resolution::Paper, ..spec(Plane::Volume) }, t.path(), Shard::WHOLE, 2, &engines()).unwrap();
+    let rows = csv_rows(&t.path().join("lines.csv"));
+    assert_eq!(rows.len(), 20);
+    for r in rows {
+        let (v, s12, u): (f64, f64, f64) = (r["volume"].parse().unwrap(), r["s12"].parse().unwrap(), r["uncertainty"].parse().unwrap());
+        let exact = axisym::rupture(v, 5f64.to_radians()).unwrap().rupture_gap;
+        assert!((s12 - exact).abs() <= u && u < 1e-6, "V {v}: {s12} +- {u}, exact {exact}");
+    }
+}
+
 /// The same fold from grid points alone (no bracket), with the indicator
 /// the diagram uses (dV/dr_n r_n / V of the exact bridge at fixed V).
 #[test]
