@@ -479,8 +479,10 @@ pub fn run(spec: &DiagramSpec, dir: &Path, opts: RunOptions, runner: &dyn TaskRu
 }
 
 /// Joins the shard directories `inputs` (all shards of one diagram, each
-/// once) into `out`: copies their task files and writes the outputs an
-/// unsharded run writes (the same bytes).
+/// once) into `out` (a new directory, or an earlier merge of the same
+/// diagram): copies their task files and writes the outputs an unsharded run
+/// writes (the same bytes). The evolver hints (`tasks/NAME.csv.warm/`) stay
+/// in the shard directories, where a resumed shard needs them.
 pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<()> {
     let mut shards: Vec<(Manifest, PathBuf)> = Vec::new();
     for d in inputs {
