@@ -446,6 +446,9 @@ pub fn run(spec: &DiagramSpec, dir: &Path, opts: RunOptions, runner: &dyn TaskRu
                     progress.task_started(&task.name, done);
                     let r = runner.run(task, &path, progress.clone());
                     progress.task_finished(&task.name, r.is_ok());
+                    if let Err(e) = &r {
+                        eprintln!("diagram: task {} stopped: {e} (its finished points are kept; rerun to resume)", task.name);
+                    }
                     results.lock().unwrap_or_else(|e| e.into_inner()).push((i, r));
                 }
             });
@@ -455,7 +458,7 @@ pub fn run(spec: &DiagramSpec, dir: &Path, opts: RunOptions, runner: &dyn TaskRu
     results.sort_by_key(|(i, _)| *i);
     let mut summary = RunSummary { tasks_total: all.len(), tasks_in_shard: mine.len(), ..Default::default() };
     let mut first_error = None;
-    for (i, r) in results {
+    for (_, r) in results {
         match r {
             Ok(s) => {
                 summary.resumed_rows += s.resumed_rows;
@@ -463,7 +466,6 @@ pub fn run(spec: &DiagramSpec, dir: &Path, opts: RunOptions, runner: &dyn TaskRu
                 summary.solver_calls += s.solver_calls;
             }
             Err(e) => {
-                eprintln!("diagram: task {} stopped: {e}", mine[i].name);
                 first_error.get_or_insert(e);
             }
         }
