@@ -32,6 +32,7 @@
 //! - [`plot`]: `trimer plot`: SVG line plots of sweep, table and bench files.
 //! - [`progress`]: progress events of long commands and their sinks (terminal, none, recording).
 //! - [`sweep`]: scripted parameter sweeps with continuation, decay events and resume.
+//! - [`diagram`]: stability diagrams as sharded, parallel, resumable task lists of sweeps; line location and landmarks.
 
 // Public docs link to the pub(crate) constants and helpers that carry the
 // design notes; they resolve because `cargo doc` documents private items
@@ -43,6 +44,7 @@ pub mod axisym;
 pub mod bench;
 pub mod cleanup;
 pub mod closed_form;
+pub mod diagram;
 pub mod durable;
 pub mod engine;
 pub mod evolver;
