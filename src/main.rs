@@ -642,12 +642,12 @@ fn run_trimer_sweep(a: &SweepArgs, spec: trimer::sweep::SweepSpec, meshes: Optio
     let spec = SweepSpec { engine_settings: Some(solver.settings()), ..spec };
     let result = trimer::sweep::run_exporting(&spec, &mut solver, &a.out, a.repair, meshes);
     trimer::progress::finish_current();
-    let o = |x: Option<f64>| x.map_or("-".to_string(), |v| format!("{v:.5}"));
+    let o = |x: Option<f64>| x.map_or("-".to_string(), |v| trimer::report::significant(v, 6));
     for r in &solver.log {
         eprintln!(
-            "  s12 {:.4} V {:.4} {:?} {:.1} s{}: F12 {} F13 {} d {} h {} P {} stable {:?} (lowest {}) err {}{}",
-            r.gaps[0],
-            r.volume,
+            "  s12 {} V {} {:?} {:.1} s{}: F12 {} F13 {} d {} h {} P {} stable {:?} (lowest {}) err {}{}",
+            trimer::report::echo(r.gaps[0]),
+            trimer::report::echo(r.volume),
             r.start,
             r.wall_s,
             r.warm_wall_s.map_or(String::new(), |w| format!(" (warm attempt {w:.1} s)")),
