@@ -377,6 +377,7 @@ fn check_bench_options(a: &BenchArgs) -> Result<(), TrimerError> {
         BenchTarget::Bridge => ("evolver", &["--evolver", "--precision", "--keep", "--timeout", "--full", "--max-refinements"], "this benchmark measures the contact-line and virtual-work forces, not the energy route"),
         BenchTarget::Trimer => ("evolver", &["--evolver", "--precision", "--keep", "--timeout", "--max-refinements"], "this benchmark runs the quarter-model trimer, without the energy route"),
         BenchTarget::Minimizer => ("rust", &["--evolver", "--precision", "--keep", "--timeout"], "this benchmark compares the 1/8 bridge models of both engines over a fixed set of levels"),
+        BenchTarget::Calibrate => ("evolver", &["--evolver", "--precision", "--keep", "--timeout"], "this benchmark runs a fixed matrix and fixed levels"),
     };
     let refused: Vec<&str> = given.into_iter().filter(|g| !honoured.contains(g)).collect();
     refuse_first(&refused, engine, &command, why)?;

@@ -28,19 +28,29 @@
 //! its half-width. Which bracket:
 //!
 //! - **Observed** (three or more levels, the observed ratio r = d_(n-1)/d_n
-//!   in [`PLAUSIBLE_RATIO`], h^0.85 .. h^3): the hull of r and the quantity's
-//!   nominal ratio ([`Convergence::nominal`], 4 for a second-order
-//!   quantity). Pre-asymptotic levels show a ratio that still moves towards
-//!   the nominal one (the evolver bridge's F12: 2.7-3.4 rising towards 4), so
-//!   the limit lies between the two extrapolations. That error is only as
-//!   good as the bracket; it is checked against the previous levels: the
-//!   change of the centre from the previous levels' extrapolation is added,
-//!   divided by r - 1 when that one was observed too (extrapolations of one
-//!   kind converge at least as fast as the levels), whole when it was the
-//!   two-level assumed one below. Without a previous
-//!   extrapolation that check is the last level's own bound |d|/(r - 1).
-//!   The finest level itself, with error |d|/(r - 1), is reported instead
-//!   when that claims less (method [`Method::LastLevel`]).
+//!   in [`PLAUSIBLE_RATIO`], h^0.85 .. h^3): future ratios from
+//!   lo = min(r, nominal) / (1 + [`RATIO_SPREAD`]) to
+//!   [`RATIO_FASTER`] * max(r, nominal) ([`Convergence::nominal`], 4 for a
+//!   second-order quantity; a measured bracket's lower end lowers lo too). Pre-asymptotic levels show a ratio that still
+//!   moves (the evolver bridge's contact-line F12: 2.6-3.0 rising towards
+//!   4; its virtual-work F12: 4-6 falling towards 4) and ratios scatter by a
+//!   few per cent level to level, so the slowest future ratio is taken a
+//!   little below the slower of r and the nominal one, and the fastest
+//!   well above the faster. That error
+//!   is checked against the previous levels: the change of the centre from
+//!   the previous levels' extrapolation (observed, or the two-level
+//!   assumed one) is added, divided by r - 1 (the extrapolations converge at
+//!   least as fast as the levels). Without a previous extrapolation that
+//!   check is the last level's own bound |d|/(lo - 1). The finest level
+//!   itself, with error |d|/(lo - 1), is reported instead when that claims
+//!   less (method [`Method::LastLevel`]).
+//!
+//!   Calibration (`trimer bench calibrate`, against the exact engine; the
+//!   numbers are in that bench's output and the commit that set
+//!   [`RATIO_SPREAD`]): the previous rule (hull of r and the nominal ratio,
+//!   no spread) covered 88% of the evolver bridge's F12 points (p90 of
+//!   claimed/actual 71) and 75% of its P points; this one covers all of
+//!   them; see the README's accuracy line for this rule's numbers.
 //! - **Assumed** (two levels, or the ratio not yet observable): the bracket
 //!   measured for this morphology and route on other scenes
 //!   ([`Convergence::assumed`], e.g. the trimer's virtual-work forces:
@@ -49,7 +59,8 @@
 //!   bracket; a third level measures the ratio on the scene itself.
 //! - **None** (no bracket measured, or the observed ratio outside
 //!   [`PLAUSIBLE_RATIO`]: oscillating or erratic levels): the finest value,
-//!   with the last change |d| as its error.
+//!   with the last change |d| as its error (the larger of the last two
+//!   changes with three or more levels).
 //!
 //! One level: the value, error infinite. The error bar covers the truth
 //! whenever the levels' ratios stay in the bracket that was used: exactly for
@@ -58,17 +69,20 @@
 //! sequence of ratios inside an assumed bracket (tested below on synthetic
 //! sequences with a known limit).
 //!
-//! The force tolerance is relative: the largest force error over the force
-//! itself (each pair force on its own, [`ForceScale::EachForce`]) or over the
-//! largest pair force ([`ForceScale::LargestForce`], the trimer and dimer,
-//! whose F12 can be small next to F13).
+//! The force tolerance is relative and holds for every pair force on its
+//! own: each pair force's error over that force ([`ForceScale::EachForce`],
+//! two beads), for three beads with the force floored at [`PAIR_FLOOR`] of
+//! the largest pair force ([`ForceScale::EachPair`]: a dimer's F12 across a
+//! dry gap, near zero, is held to tol * 1% of F13, not to its own tiny
+//! value). Each reported estimate carries its own error bar
+//! ([`Estimates::error_bars`], the solution's `errors`).
 
 use std::ops::RangeInclusive;
 
 use serde::Serialize;
 
 use crate::error::Result;
-use crate::solution::Termination;
+use crate::solution::{ErrorBars, Termination};
 
 /// Range of an observed per-level ratio that is read as geometric
 /// convergence (orders h^0.85 .. h^3 for a halving of h); outside it the
@@ -89,9 +103,9 @@ impl RatioBracket {
     }
 
     /// The interval of S = (L - x_n)/d for ratios in the bracket:
-    /// [1/(hi - 1), 1/(lo - 1)].
+    /// [1/(hi - 1), 1/(lo - 1)] (0 for an infinite hi).
     fn tail(&self) -> (f64, f64) {
-        (1.0 / (self.hi - 1.0), 1.0 / (self.lo - 1.0))
+        (if self.hi.is_finite() { 1.0 / (self.hi - 1.0) } else { 0.0 }, 1.0 / (self.lo - 1.0))
     }
 }
 
@@ -165,6 +179,35 @@ fn observed_ratio(x: &[f64]) -> Option<f64> {
     PLAUSIBLE_RATIO.contains(&r).then_some(r)
 }
 
+/// How much slower than the slower of the observed and the nominal ratio
+/// the future ratios may be: the observed bracket's lower end is
+/// min(r, nominal) / (1 + RATIO_SPREAD). Calibrated on the bridge matrix
+/// (`trimer bench calibrate`): level-to-level ratios scatter by a few per
+/// cent about their trend (evolver at theta0 = 60 deg: 3.99, 3.99, 3.83),
+/// which the hull of r and the nominal ratio alone did not cover (claimed
+/// 1.5e-6, actual 2.8e-5); 0.1 and 0.15 cover every point of the evolver
+/// matrix, 0.15 also the rust one.
+pub(crate) const RATIO_SPREAD: f64 = 0.15;
+
+/// How much faster than the faster of the observed and the nominal ratio
+/// the future ratios may be: the observed bracket's upper end is
+/// RATIO_FASTER * max(r, nominal). The virtual-work forces of coarse
+/// levels converge faster than second order and accelerate (evolver
+/// bridge, theta0 = 5 deg: ratios 4.2, 4.4, 5.9, then 8.4), which a bracket
+/// ending at 1.15 max(r, 4) missed (91% covered); 2 covers the matrix (an
+/// infinite end does too, but moves the centre off the limit of clean
+/// ratio-4 sequences: the median actual error of the rust bridge's
+/// estimates rose from 5.6e-4 to 6.8e-4).
+pub(crate) const RATIO_FASTER: f64 = 2.0;
+
+/// The bracket of future ratios when the ratio r is observed: from
+/// min(r, nominal, the assumed bracket's lower end) / (1 + [`RATIO_SPREAD`])
+/// to [`RATIO_FASTER`] * max(r, nominal).
+fn observed_bracket(r: f64, c: Convergence) -> RatioBracket {
+    let slowest = c.assumed.map_or(r.min(c.nominal), |b| r.min(c.nominal).min(b.lo));
+    RatioBracket { lo: (slowest / (1.0 + RATIO_SPREAD)).max(1.0 + 1e-9), hi: RATIO_FASTER * r.max(c.nominal) }
+}
+
 /// The extrapolation of a series (centre, half-width) by the bracket the
 /// rule uses for it, if any: observed (hull with the nominal ratio) or assumed.
 fn extrapolation(x: &[f64], c: Convergence) -> Option<(f64, f64, Method)> {
@@ -174,7 +217,7 @@ fn extrapolation(x: &[f64], c: Convergence) -> Option<(f64, f64, Method)> {
     }
     let d = x[n - 1] - x[n - 2];
     let (bracket, method) = match observed_ratio(x) {
-        Some(r) => (RatioBracket { lo: r.min(c.nominal), hi: r.max(c.nominal) }, Method::Richardson { ratio: r }),
+        Some(r) => (observed_bracket(r, c), Method::Richardson { ratio: r }),
         None if n == 2 => (c.assumed?, Method::Assumed { bracket: c.assumed? }),
         None => return None,
     };
@@ -204,15 +247,14 @@ pub fn estimate(x: &[f64], c: Convergence) -> Estimate {
     }
     match observed_ratio(x) {
         Some(r) => {
-            // the finest level's own tail; a measured bracket's slowest ratio
-            // still bounds the levels to come
-            let raw = d.abs() / (c.assumed.map_or(r, |b| r.min(b.lo)) - 1.0);
+            // the finest level's own tail, by the slowest ratio of the bracket
+            let raw = d.abs() / (observed_bracket(r, c).lo - 1.0);
             let (centre, half, method) = extrapolation(x, c).expect("an observed ratio gives an extrapolation");
             let check = match extrapolation(&x[..n - 1], c) {
-                // extrapolations of one kind converge at least as fast as the levels
-                Some((prev, _, Method::Richardson { .. })) => (centre - prev).abs() / (r - 1.0),
-                // a two-level assumed one is not of that sequence: its whole distance
-                Some((prev, _, _)) => (centre - prev).abs(),
+                // the extrapolations converge at least as fast as the levels
+                // (measured on the matrix for the observed ones and for an
+                // assumed two-level one before them: 100% covered)
+                Some((prev, _, _)) => (centre - prev).abs() / (r - 1.0),
                 None => raw,
             };
             if half + check < raw {
@@ -225,6 +267,9 @@ pub fn estimate(x: &[f64], c: Convergence) -> Estimate {
             let (centre, half, method) = extrapolation(x, c).expect("two levels with a bracket");
             Estimate { value: centre, error: half, last, method, ratio: c.nominal, ratio_measured: false }
         }
+        // erratic levels: the larger of the last two changes (the last one
+        // alone missed rust bridges whose coarse levels jump, theta0 = 60-80 deg)
+        None if n >= 3 => last_level(d.abs().max((x[n - 2] - x[n - 3]).abs()), None),
         None => last_level(d.abs(), None),
     }
 }
@@ -267,11 +312,17 @@ impl Priors {
 /// What the force tolerance is relative to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum ForceScale {
-    /// Each pair force's error over that force.
+    /// Each pair force's error over that force (two beads: F12).
     EachForce,
-    /// The largest pair-force error over the largest pair force.
-    LargestForce,
+    /// Three beads: each pair force's error over that force, the force
+    /// floored at [`PAIR_FLOOR`] times the largest pair force (a pair force
+    /// near zero, e.g. a dimer's dry gap, is held to tol times that floor).
+    EachPair,
 }
+
+/// The floor of a pair force's scale under [`ForceScale::EachPair`], as a
+/// fraction of the largest pair force.
+pub(crate) const PAIR_FLOOR: f64 = 1e-2;
 
 /// The estimates of every sample over the trailing converged levels.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -290,16 +341,43 @@ impl Estimates {
         std::iter::once(self.f12).chain(self.f13).chain(self.f23).collect()
     }
 
-    /// The relative force error the tolerance is tested against.
+    /// The relative force error the tolerance is tested against: the
+    /// largest over the pair forces of [`Estimates::pair_errors`].
     pub(crate) fn force_error(&self, scale: ForceScale) -> f64 {
+        self.pair_errors(scale).into_iter().fold(0.0, f64::max)
+    }
+
+    /// Each pair force's relative error (F12, then F13, F23) by `scale`.
+    pub(crate) fn pair_errors(&self, scale: ForceScale) -> Vec<f64> {
         let f = self.forces();
-        match scale {
-            ForceScale::EachForce => f.iter().map(|e| e.error / e.value.abs().max(1e-300)).fold(0.0, f64::max),
-            ForceScale::LargestForce => {
-                let big = f.iter().map(|e| e.value.abs()).fold(0.0, f64::max).max(1e-12);
-                f.iter().map(|e| e.error).fold(0.0, f64::max) / big
-            }
-        }
+        let floor = match scale {
+            ForceScale::EachForce => 1e-300,
+            ForceScale::EachPair => PAIR_FLOOR * f.iter().map(|e| e.value.abs()).fold(0.0, f64::max).max(1e-12),
+        };
+        f.iter().map(|e| e.error / e.value.abs().max(floor)).collect()
+    }
+
+    /// The error bar of each reported estimate, relative to it (see
+    /// [`error_bars`]; the pressure reported as its estimate).
+    pub(crate) fn error_bars(&self, scale: ForceScale) -> ErrorBars {
+        let forces = self.forces();
+        error_bars(&forces, scale, self.pressure.map(|p| (p, p.value)))
+    }
+}
+
+/// The error bars of reported values: each pair force's (reported as its
+/// estimate) relative by `scale` (`forces`: F12, or F12, F13, F23), and the
+/// pressure's claim for the value reported, |reported - estimate| + error
+/// (the finest level's value is reported when F12 is not extrapolated),
+/// over |P|.
+pub(crate) fn error_bars(forces: &[Estimate], scale: ForceScale, pressure: Option<(Estimate, f64)>) -> ErrorBars {
+    let est = Estimates { f12: forces[0], f13: forces.get(1).copied(), f23: forces.get(2).copied(), pressure: None, energy: None, volume: None };
+    let e = est.pair_errors(scale);
+    ErrorBars {
+        f12: Some(e[0]),
+        f13: e.get(1).copied(),
+        f23: e.get(2).copied(),
+        pressure: pressure.map(|(p, reported)| ((reported - p.value).abs() + p.error) / reported.abs().max(1e-300)),
     }
 }
 
@@ -438,25 +516,31 @@ mod tests {
                 let truth_of_last = (x[n - 1] - 5.0).abs();
                 assert!(covers(&e, 5.0), "r {r} n {n}: {e:?}");
                 assert!(e.ratio_measured && (e.ratio - r).abs() < 1e-9, "r {r}: {e:?}");
-                // never worse than the finest level's own tail, which is the truth here
-                assert!(e.error <= truth_of_last * (1.0 + 1e-9), "r {r} n {n}: {e:?} tail {truth_of_last}");
-                if (r - 4.0).abs() < 1e-9 {
-                    continue; // the nominal ratio: below
-                }
-                if n >= 4 && r < 7.0 {
-                    // four levels extrapolate, claiming twice the distance to the limit
+                // never worse than the finest level's tail at the bracket's slowest ratio
+                let lo = r.min(4.0) / (1.0 + RATIO_SPREAD);
+                assert!(e.error <= truth_of_last * (r - 1.0) / (lo - 1.0) * (1.0 + 1e-9), "r {r} n {n}: {e:?} tail {truth_of_last}");
+                if n >= 4 && r <= 5.0 {
+                    // four levels extrapolate: the claim is below the finest
+                    // level's own error (near the nominal ratio; a much faster
+                    // one is bounded by the nominal ratio's tail, above)
                     assert_eq!(e.method, Method::Richardson { ratio: e.ratio }, "r {r} n {n}");
-                    assert!(e.error < truth_of_last && e.error <= 2.0 * (e.value - 5.0).abs() * (1.0 + 1e-9), "r {r} n {n}: {e:?}");
-                } else {
-                    // the finest level with its observed tail |d|/(r - 1): the truth
-                    assert!((e.error - truth_of_last).abs() <= 1e-9 * truth_of_last, "r {r} n {n}: {e:?}");
+                    assert!(e.error < truth_of_last, "r {r} n {n}: {e:?}");
                 }
             }
         }
-        // the nominal ratio itself: the limit exactly
-        let x = sequence(5.0, -0.9, &[4.0; 4]);
-        let e = estimate(&x, Convergence::SECOND_ORDER);
-        assert!((e.value - 5.0).abs() < 1e-12 && e.error < 1e-12, "{e:?}");
+    }
+
+    #[test]
+    fn the_ratio_spread_covers_scattered_ratios_that_the_hull_did_not() {
+        // the evolver bridge at theta0 = 60, s = 0.1, V = 0.05 (#13): ratios
+        // 3.99, 3.99, then 3.83; the hull of the observed ratio and 4 claimed
+        // 1.5e-6 against 2.8e-5 after four levels
+        let x = sequence(1.0, -0.047, &[3.98, 3.96, 3.89, 4.04, 4.0, 4.0, 4.0, 4.0, 4.0, 4.0, 4.0, 4.0]);
+        let limit = 1.0;
+        let e = estimate(&x[..4], Convergence::SECOND_ORDER);
+        assert!(covers(&e, limit), "{e:?}");
+        // and not more than ~10x pessimistic
+        assert!(e.error < 10.0 * (e.value - limit).abs().max(1e-6), "{e:?}");
     }
 
     #[test]
@@ -498,13 +582,14 @@ mod tests {
     }
 
     #[test]
-    fn erratic_levels_fall_back_to_the_last_change() {
+    fn erratic_levels_fall_back_to_the_last_changes() {
         let x = [1.0, 1.5, 1.2, 1.3];
         for c in [Convergence::SECOND_ORDER, Convergence { nominal: 4.0, assumed: Some(RatioBracket { lo: 3.0, hi: 6.0 }) }] {
             let e = estimate(&x, c);
             assert_eq!(e.method, Method::LastLevel);
             assert_eq!(e.value, 1.3);
-            assert!((e.error - 0.1).abs() < 1e-12 && !e.ratio_measured);
+            // the larger of the last two changes
+            assert!((e.error - 0.3).abs() < 1e-12 && !e.ratio_measured, "{e:?}");
         }
         assert!(estimate(&[2.0], Convergence::SECOND_ORDER).error.is_infinite());
         assert!(estimate(&[2.0, f64::NAN], Convergence::SECOND_ORDER).error.is_infinite());
@@ -611,6 +696,13 @@ mod tests {
         let e = |value: f64, error: f64| Estimate { value, error, last: value, method: Method::LastLevel, ratio: 4.0, ratio_measured: false };
         let est = Estimates { f12: e(0.1, 1e-3), f13: Some(e(5.0, 1e-3)), f23: None, pressure: None, energy: None, volume: None };
         assert!((est.force_error(ForceScale::EachForce) - 1e-2).abs() < 1e-15);
-        assert!((est.force_error(ForceScale::LargestForce) - 2e-4).abs() < 1e-15);
+        // every pair on its own: F12's 1e-2 is what the tolerance sees
+        assert!((est.force_error(ForceScale::EachPair) - 1e-2).abs() < 1e-15);
+        // a pair force below the floor (1% of the largest) is held to the floor
+        let dry = Estimates { f12: e(1e-4, 1e-4), ..est };
+        assert!((est.force_error(ForceScale::EachPair) - 1e-2).abs() < 1e-15);
+        assert!((dry.pair_errors(ForceScale::EachPair)[0] - 2e-3).abs() < 1e-15, "{:?}", dry.pair_errors(ForceScale::EachPair));
+        let bars = est.error_bars(ForceScale::EachPair);
+        assert_eq!((bars.f13, bars.f23, bars.pressure), (Some(2e-4), None, None));
     }
 }

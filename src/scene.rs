@@ -214,10 +214,130 @@ impl Scene {
         (self.beads.len() == 3).then(|| Gaps3 { s12: self.gap(0, 1), s13: self.gap(0, 2), s23: self.gap(1, 2) })
     }
 
+    /// Refuses, before any work, a pressure-controlled three-bead scene that
+    /// the physics excludes (two beads need no such check: the bridge's
+    /// start is the exact engine's bridge, whose absence is the refusal).
+    ///
+    /// - Three separate bridges ([`Morphology::Bridges`]) at pressure P:
+    ///   every pair's stable pendular bridge at P must exist (the exact
+    ///   engine, [`crate::axisym::solve_bridge`]) and the two wetted caps on
+    ///   each bead must not meet: beta_ij + beta_ik below the angle between
+    ///   the bead's two neighbours (60 deg for equal gaps), else the bridges
+    ///   have coalesced. The filling angle grows with P on the stable
+    ///   family, so this holds below one pressure P_sep, found by bisection
+    ///   and named in the error (at theta0 = 5 deg and gaps 0.1: P_sep = -2.1;
+    ///   every P > 0 is refused).
+    /// - The trimer, dimer and chimera at P: each gap's meniscus is bounded
+    ///   by the pendular bridge across it, which at filling angles up to
+    ///   90 deg reaches at most the pressure P_max(s_ij, theta0) of the
+    ///   exact family ([`max_bridge_pressure`]); P above the smallest
+    ///   P_max over the pairs is refused. This bound is necessary, not
+    ///   sufficient.
+    pub fn check_physics(&self) -> Result<()> {
+        let (Some(g), Control::Pressure(p)) = (self.gaps3(), self.control) else { return Ok(()) };
+        let theta = self.theta0();
+        let gaps = g.as_array();
+        let morph = self.morphology.to_string();
+        match self.morphology {
+            Morphology::Bridges => {
+                // bead k's neighbours: pairs (index into gaps) meeting at bead k
+                let pairs = [(0usize, 1usize), (0, 2), (1, 2)];
+                let angle = |k: usize| {
+                    let o: Vec<usize> = (0..3).filter(|&j| j != k).collect();
+                    self.unit(k, o[0]).dot(&self.unit(k, o[1])).clamp(-1.0, 1.0).acos()
+                };
+                let pair_index = |a: usize, b: usize| pairs.iter().position(|&q| q == (a.min(b), a.max(b))).expect("pair");
+                // None: fine; Some(reason): not three separate stable bridges at pressure q
+                let violation = |q: f64| -> Result<Option<String>> {
+                    let mut beta = [0.0; 3];
+                    for k in 0..3 {
+                        match crate::axisym::solve_bridge(gaps[k], theta, Control::Pressure(q), crate::axisym::Branch::Stable) {
+                            Ok(b) => beta[k] = b.filling_angle,
+                            Err(TrimerError::NoSolution(m)) => return Ok(Some(format!("bridge {}{}: {m}", pairs[k].0 + 1, pairs[k].1 + 1))),
+                            Err(e) => return Err(e),
+                        }
+                    }
+                    for k in 0..3 {
+                        let o: Vec<usize> = (0..3).filter(|&j| j != k).collect();
+                        let (a, b) = (beta[pair_index(k, o[0])], beta[pair_index(k, o[1])]);
+                        if a + b >= angle(k) {
+                            return Ok(Some(format!(
+                                "on bead {} the wetted caps of its two bridges meet (filling angles {:.1} + {:.1} deg >= {:.1} deg between its neighbours): the bridges have coalesced",
+                                k + 1,
+                                a.to_degrees(),
+                                b.to_degrees(),
+                                angle(k).to_degrees()
+                            )));
+                        }
+                    }
+                    Ok(None)
+                };
+                let Some(why) = violation(p)? else { return Ok(()) };
+                // the bound: bisection between a pressure that holds and p
+                let mut lo = -1.0f64.max(p.abs()) * 2.0;
+                let mut k = 0;
+                while violation(lo)?.is_some() && k < 30 {
+                    lo *= 2.0;
+                    k += 1;
+                }
+                let bound = if violation(lo)?.is_none() {
+                    let mut hi = p;
+                    for _ in 0..40 {
+                        let m = 0.5 * (lo + hi);
+                        if violation(m)?.is_none() { lo = m } else { hi = m }
+                    }
+                    format!("; three separate stable bridges exist here only for P < {lo:.4}")
+                } else {
+                    String::new()
+                };
+                Err(TrimerError::ImpossibleMorphology { morphology: morph, reason: format!("at P = {p} and theta0 = {} deg: {why}{bound} (exact axisymmetric bridges)", self.theta0_deg) })
+            }
+            Morphology::Trimer | Morphology::Dimer | Morphology::Chimera => {
+                let mut worst: Option<(usize, f64)> = None;
+                for (k, &s) in gaps.iter().enumerate() {
+                    let m = max_bridge_pressure(s, theta)?;
+                    if worst.is_none_or(|(_, w)| m < w) {
+                        worst = Some((k, m));
+                    }
+                }
+                let (k, bound) = worst.expect("three pairs");
+                if p <= bound {
+                    return Ok(());
+                }
+                let name = ["s12", "s13", "s23"][k];
+                Err(TrimerError::ImpossibleMorphology {
+                    morphology: morph,
+                    reason: format!(
+                        "at P = {p} the meniscus across gap {name} = {} would need a pressure above {bound:.4}, the largest of any pendular bridge across that gap at theta0 = {} deg with filling angles up to 90 deg (exact axisymmetric family); the liquid has no such shape between these beads",
+                        gaps[k], self.theta0_deg
+                    ),
+                })
+            }
+            Morphology::Bridge | Morphology::Other => Ok(()),
+        }
+    }
+
     /// True when bead 3 sits on the y axis, so x = 0 is a mirror plane.
     pub(crate) fn mirror_x(&self) -> bool {
         self.beads.len() == 3 && (self.gap(0, 2) - self.gap(1, 2)).abs() < 1e-12
     }
+}
+
+/// The largest pressure of a stable pendular bridge across gap `gap` at
+/// contact angle `theta` (radians) with a filling angle up to 90 deg: the
+/// exact family ([`crate::axisym::bridge_at_filling_angle`]) sampled every
+/// 0.5 deg of filling angle, the stable (large-neck) bridges only.
+pub fn max_bridge_pressure(gap: f64, theta: f64) -> Result<f64> {
+    let mut best = f64::NEG_INFINITY;
+    for k in 1..=180 {
+        let beta = (k as f64 * 0.5).to_radians();
+        if let Some(b) = crate::axisym::bridge_at_filling_angle(gap, theta, beta)?
+            && b.dvolume_dneck > 0.0
+        {
+            best = best.max(b.pressure);
+        }
+    }
+    Ok(best)
 }
 
 #[cfg(test)]
@@ -259,5 +379,32 @@ mod tests {
         let g = Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 };
         let e = Scene::three_beads(g, 5.0, Control::Volume(0.2), Morphology::Bridge).unwrap_err().to_string();
         assert!(e.contains("impossible morphology"), "{e}");
+    }
+
+    #[test]
+    fn pressure_controlled_three_bead_scenes_beyond_the_physics_are_refused() {
+        let g = Gaps3 { s12: 0.1, s13: 0.1, s23: 0.1 };
+        // three separate bridges at P > 0: the caps meet long before (P_sep < 0)
+        let sc = Scene::three_beads(g, 5.0, Control::Pressure(0.5), Morphology::Bridges).unwrap();
+        let e = sc.check_physics().unwrap_err();
+        assert!(matches!(e, TrimerError::ImpossibleMorphology { .. }), "{e}");
+        let msg = e.to_string();
+        let bound: f64 = msg.split("only for P < ").nth(1).and_then(|t| t.split(' ').next()).and_then(|t| t.parse().ok()).expect(&msg);
+        assert!(bound < 0.0, "{msg}");
+        // just below the bound it is accepted, just above refused
+        let at = |q: f64| Scene::three_beads(g, 5.0, Control::Pressure(q), Morphology::Bridges).unwrap().check_physics();
+        assert!(at(bound - 0.05).is_ok() && at(bound + 0.05).is_err(), "bound {bound}");
+        // the exact bridges there: the caps just meet at 60 deg
+        let b = crate::axisym::solve_bridge(0.1, 5f64.to_radians(), Control::Pressure(bound), crate::axisym::Branch::Stable).unwrap();
+        assert!((2.0 * b.filling_angle.to_degrees() - 60.0).abs() < 0.1, "{}", b.filling_angle.to_degrees());
+        // a trimer at P = +2 (above the largest pendular-bridge pressure at s = 0.1)
+        let sc = Scene::three_beads(g, 5.0, Control::Pressure(2.0), Morphology::Trimer).unwrap();
+        let pmax = max_bridge_pressure(0.1, 5f64.to_radians()).unwrap();
+        assert!(pmax > 0.9 && pmax < 1.1, "{pmax}");
+        let msg = sc.check_physics().unwrap_err().to_string();
+        assert!(msg.contains("s12") && msg.contains(&format!("{pmax:.4}")), "{msg}");
+        // negative pressures and volume control pass
+        assert!(Scene::three_beads(g, 5.0, Control::Pressure(-5.0), Morphology::Trimer).unwrap().check_physics().is_ok());
+        assert!(Scene::three_beads(g, 5.0, Control::Volume(0.05), Morphology::Bridges).unwrap().check_physics().is_ok());
     }
 }

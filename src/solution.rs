@@ -111,8 +111,15 @@ pub struct Solution {
     pub f23: Option<f64>,
     /// Total capillary force on each bead (gamma R), in the scene's frame.
     pub force_vectors: Vec<[f64; 3]>,
-    /// Estimated relative error of F12 (of the largest pair force for three beads).
+    /// Estimated relative error of the forces: the largest of the pair
+    /// forces' relative errors in `errors` (for three beads each pair force
+    /// floored at 1% of the largest, [`crate::refine::PAIR_FLOOR`]).
     pub error_estimate: f64,
+    /// The error bar of each reported estimate on its own, relative to it
+    /// (`errors.F12`, `F13`, `F23`, `pressure`); absent when the engine
+    /// gives none.
+    #[serde(default, skip_serializing_if = "ErrorBars::is_empty")]
+    pub errors: ErrorBars,
     pub converged: bool,
     pub termination: Termination,
     /// Refinement levels used (mesh engines), null for exact engines.
@@ -132,6 +139,30 @@ pub struct Solution {
     /// when no file was written.
     #[serde(default, skip_serializing_if = "Output::is_empty")]
     pub output: Output,
+}
+
+/// Claimed relative errors of the reported estimates, one each.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ErrorBars {
+    #[serde(rename = "F12", skip_serializing_if = "Option::is_none", default)]
+    pub f12: Option<f64>,
+    #[serde(rename = "F13", skip_serializing_if = "Option::is_none", default)]
+    pub f13: Option<f64>,
+    #[serde(rename = "F23", skip_serializing_if = "Option::is_none", default)]
+    pub f23: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub pressure: Option<f64>,
+}
+
+impl ErrorBars {
+    pub fn is_empty(&self) -> bool {
+        *self == ErrorBars::default()
+    }
+
+    /// The largest pair-force error bar (0 with none).
+    pub fn pair_max(&self) -> f64 {
+        [self.f12, self.f13, self.f23].into_iter().flatten().fold(0.0, f64::max)
+    }
 }
 
 /// What a solve produced besides the numbers. Equality compares the files

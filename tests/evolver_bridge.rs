@@ -430,3 +430,45 @@ fn real_bridge_stability_verdict_matches_the_exact_engine() {
         check_volume_verdict(&sol, predicted);
     }
 }
+
+/// Large contact angles (#13): at theta0 = 70 and 89 deg (s = 0.2, V = 0.1,
+/// convex bridges at P = 2.91 and 4.83) the toroidal start used to fail
+/// ("no toroidal start bridge ... beyond rupture?"); the start is now the
+/// exact bridge, and evolver converges to it within the claimed error
+/// (measured, loaded machine: theta0 = 70: 1.2e-5 off, claimed 2.7e-5;
+/// 89: 4e-5 off, claimed 4.6e-5; about 6 s each).
+#[test]
+fn large_contact_angles_start_from_the_exact_bridge_and_converge_to_it() {
+    let opts = EvolverOptions { max_refinements: 4, tol: 1e-3, ..Default::default() };
+    for theta in [70.0, 89.0] {
+        let scene = Scene::two_beads(0.2, theta, Control::Volume(0.1)).unwrap();
+        let ex = solve_bridge(0.2, f64::to_radians(theta), Control::Volume(0.1), Branch::Stable).unwrap();
+        assert!(ex.pressure > 0.0, "a convex bridge");
+        let sol = solve(&scene, &opts, &runner()).unwrap();
+        eprintln!("theta {theta}: F12 {} exact {} (rel {:.2e}, claimed {:.2e}), {:?}", sol.f12, ex.force, rel(sol.f12, ex.force), sol.error_estimate, sol.termination);
+        assert!(sol.converged);
+        assert!(rel(sol.f12, ex.force) <= sol.error_estimate && sol.error_estimate <= 1e-3, "theta {theta}");
+        assert_eq!(sol.errors.f12, Some(sol.error_estimate));
+        let pe = sol.errors.pressure.expect("a pressure error bar under volume control");
+        assert!(rel(sol.pressure, ex.pressure) <= pe, "theta {theta}: P {} vs {} claimed {pe:.2e}", sol.pressure, ex.pressure);
+    }
+}
+
+/// A bridge the exact engine does not have is refused before any evolver
+/// run, with the exact engine's reason naming the request: P = +2 at
+/// s = 0.1, theta0 = 5 deg (the largest pressure on the stable family,
+/// at a filling angle of 90 deg, is 1.05; before #13 the volume route
+/// reported a bridge of volume 2.44).
+#[test]
+fn a_pressure_without_a_stable_bridge_is_refused_before_any_run() {
+    let never = FnRunner::new(|job: &EvolverJob| -> Result<trimer::evolver::runner::EvolverRun, TrimerError> { panic!("no evolver run expected, got {}", job.name) });
+    let scene = Scene::two_beads(0.1, THETA, Control::Pressure(2.0)).unwrap();
+    let e = solve(&scene, &EvolverOptions::default(), &never).unwrap_err();
+    let msg = e.to_string();
+    assert!(matches!(e, TrimerError::NoSolution(_)), "{msg}");
+    assert!(msg.contains("pressure 2") && msg.contains("gap s = 0.1") && msg.contains("1.050"), "{msg}");
+    // beyond rupture at fixed volume: the same, naming the volume
+    let scene = Scene::two_beads(0.5, THETA, Control::Volume(0.01)).unwrap();
+    let msg = solve(&scene, &EvolverOptions::default(), &never).unwrap_err().to_string();
+    assert!(msg.contains("volume 0.01") && msg.contains("gap s = 0.5") && !msg.contains("toroid"), "{msg}");
+}

@@ -1192,6 +1192,7 @@ fn bridge_solution(scene: &Scene, b: &AxisymBridge, wall: f64) -> Solution {
         // bead 1 at -x is pulled towards +x by an attractive force
         force_vectors: vec![[f, 0.0, 0.0], [-f, 0.0, 0.0]],
         error_estimate: error,
+        errors: crate::solution::ErrorBars { f12: Some(error), pressure: Some(FORCE_ERROR), ..Default::default() },
         converged: true,
         termination: Termination::Exact,
         refinements: None,

@@ -4,6 +4,7 @@
 
 pub mod axisym;
 pub(crate) mod bridge;
+pub(crate) mod calibrate;
 pub(crate) mod minimizer;
 pub(crate) mod trimer;
 
@@ -23,6 +24,9 @@ pub enum BenchTarget {
     Trimer,
     /// The built-in Rust minimizer on two-bead bridges, against evolver.
     Minimizer,
+    /// The error bars of the rust and evolver bridges against the exact
+    /// engine over a test matrix: coverage and pessimism.
+    Calibrate,
 }
 
 /// Runs one benchmark and returns its table as text.
@@ -33,5 +37,6 @@ pub fn run(target: BenchTarget, opts: &EvolverOptions) -> Result<String> {
         BenchTarget::Bridge => bridge::run(opts),
         BenchTarget::Trimer => trimer::run(opts),
         BenchTarget::Minimizer => minimizer::run(opts),
+        BenchTarget::Calibrate => calibrate::run(opts),
     }
 }

@@ -138,6 +138,8 @@ pub trait Engine {
 pub fn solve(engine: &dyn Engine, request: &Request) -> Result<Solution> {
     request.options.validate()?;
     engine.supports(request)?;
+    // physically impossible requests, refused from the physics before any work
+    request.scene.check_physics()?;
     let mut sol = engine.solve(request)?;
     // Engines whose surface costs nothing to keep always hand it out; drop it unless asked.
     if !request.options.surface {

@@ -1,6 +1,6 @@
 //! The two-bead bridge solved by the built-in minimizer alone (no evolver):
-//! the same toroidal start surface the evolver datafile uses
-//! ([`crate::evolver::bridge::datafile::toroid_patch`], 1/8 model), relaxed by
+//! the same start surface the evolver datafile uses (the exact axisymmetric
+//! bridge, [`crate::evolver::bridge::datafile::start_meridian`], 1/8 model), relaxed by
 //! [`super::minimize`], refined by [`refine`] (evolver's `r`: every triangle
 //! into four, edge midpoints inheriting and projected onto the edge's
 //! constraints), level after level; F12 per level by virtual work
@@ -16,7 +16,7 @@ use std::time::Instant;
 use nalgebra::{Point3, Vector3};
 
 use super::{minimize, Minimized, Model, Settings, Termination};
-use crate::evolver::bridge::datafile::{toroid_patch, BridgeModel, PatchSpec, Placement, Resolution, Toroid, C_BEAD2};
+use crate::evolver::bridge::datafile::{meridian_patch, start_meridian, BridgeModel, PatchSpec, Placement, Resolution, C_BEAD2};
 use crate::evolver::surface::SurfaceBuilder;
 use crate::evolver::bridge::Estimate;
 use crate::refine::{ForceScale, LevelSolver, Plan, Samples};
@@ -116,16 +116,31 @@ pub fn refine(mesh: &Mesh) -> Mesh {
 }
 
 /// The 1/8-model start surface of a two-bead bridge at the scene's contact
-/// angle: the toroid sized to the control, triangulated as the evolver
-/// datafile's (`n_phi` azimuthal intervals per quarter).
+/// angle: the exact axisymmetric bridge of the control
+/// ([`start_meridian`]), triangulated as the evolver datafile's (`n_phi`
+/// azimuthal intervals per quarter). A pressure at which the exact bridge
+/// is not stable against a reservoir (dP/dV <= 0) is refused.
 pub fn start_mesh(scene: &Scene, res: Resolution) -> Result<Mesh> {
     if scene.beads.len() != 2 {
         return Err(TrimerError::invalid("beads", scene.beads.len(), "two beads for a bridge"));
     }
-    let toroid = Toroid::for_control(scene.gap(0, 1), scene.theta0(), scene.control)?;
-    let spec = PatchSpec::for_model(BridgeModel::Eighth, res.n_phi, PatchSpec::meridian_intervals(&toroid, res.n_phi));
+    let (exact, meridian) = start_meridian(scene.gap(0, 1), scene.theta0(), scene.control, res.n_phi)?;
+    if let Control::Pressure(p) = scene.control
+        && exact.dpressure_dvolume() <= 0.0
+    {
+        // the minimizer holds the pressure: such a state drifts away (the
+        // calibration matrix saw F12 off by 93-100% at theta0 = 45-60 deg)
+        return Err(TrimerError::NoSolution(format!(
+            "the bridge at P = {p} (gap {}, theta0 {} deg) is not stable at fixed pressure (dP/dV = {:.4} <= 0 along the exact family): the rust minimizer holds the pressure and cannot converge to it; its volume is V = {:.6} (solve with --volume for that state, or --engine evolver, which solves it at its volume)",
+            scene.gap(0, 1),
+            scene.theta0_deg,
+            exact.dpressure_dvolume(),
+            exact.volume
+        )));
+    }
+    let spec = PatchSpec::for_model(BridgeModel::Eighth, res.n_phi, meridian.n_t());
     let mut sb = SurfaceBuilder::default();
-    toroid_patch(&mut sb, &toroid, scene.beads[1].center.x, &spec, &Placement::identity());
+    meridian_patch(&mut sb, &meridian, scene.beads[1].center.x, &spec, &Placement::identity());
     let target = match scene.control {
         Control::Volume(v) => Some(v / BridgeModel::Eighth.images()),
         Control::Pressure(_) => None,
@@ -159,6 +174,8 @@ pub struct RustBridge {
     pub levels: Vec<RustLevel>,
     /// [`crate::refine::estimate`] over the levels' F12 (absolute error).
     pub f12: Estimate,
+    /// The same over the levels' pressure.
+    pub pressure: Estimate,
     /// The finest level's relaxed mesh (1/8 model).
     pub mesh: Mesh,
 }
@@ -209,7 +226,8 @@ fn solve_terminated(scene: &Scene, max_level: u32, tol: f64, settings: &Settings
     let mut steps = RustSteps { scene, model, settings, mesh, levels: Vec::new() };
     let plan = Plan { max_level, tol, scale: ForceScale::EachForce, min_levels: 3 };
     let out = crate::refine::run(&mut steps, &plan)?;
-    Ok((RustBridge { f12: out.estimates.f12, levels: steps.levels, mesh: steps.mesh }, out.termination))
+    let pressure = out.estimates.pressure.expect("sampled");
+    Ok((RustBridge { f12: out.estimates.f12, pressure, levels: steps.levels, mesh: steps.mesh }, out.termination))
 }
 
 /// The Rust bridge as a [`LevelSolver`]: level 0 relaxes the toroid start,
@@ -259,7 +277,7 @@ impl LevelSolver for RustSteps<'_> {
     }
 
     fn samples(&self, l: &RustLevel) -> Samples {
-        Samples { f12: l.f12, ..Samples::default() }
+        Samples { f12: l.f12, pressure: Some(l.pressure), ..Samples::default() }
     }
 
     /// Every level is converged (one that is not ends the solve with an error).
@@ -325,6 +343,12 @@ pub fn solve_scene(scene: &Scene, tol: f64, max_level: u32) -> Result<Solution> 
         f23: None,
         force_vectors: last.force_vectors.iter().map(|f| [f.x, f.y, f.z]).collect(),
         error_estimate: rel_err,
+        errors: crate::solution::ErrorBars {
+            f12: Some(rel_err),
+            // the finest level's pressure is reported
+            pressure: matches!(scene.control, Control::Volume(_)).then(|| crate::refine::error_bars(&[b.f12], ForceScale::EachForce, Some((b.pressure, last.pressure))).pressure).flatten(),
+            ..Default::default()
+        },
         converged: true,
         termination,
         refinements: Some(last.level),

@@ -348,6 +348,7 @@ pub fn solve_scene(scene: &Scene, tol: f64, max_level: u32, full: bool) -> Resul
         f23: Some(f23.value),
         force_vectors: last.force_vectors.iter().map(|f| [f.x, f.y, f.z]).collect(),
         error_estimate: b.force_error(),
+        errors: crate::refine::error_bars(&[f12, f13, f23], ForceScale::EachForce, None),
         converged: last.issues.is_empty(),
         termination: b.termination.clone(),
         refinements: Some(last.level),

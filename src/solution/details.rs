@@ -330,8 +330,13 @@ pub struct AxisymBridgesDetails {
 pub struct EvolverBridgeLevel {
     pub level: u32,
     pub facets: usize,
+    /// The level's virtual-work F12 (what the estimate uses).
     #[serde(rename = "F12")]
     pub f12: f64,
+    /// The level's contact-line F12 (forces module route).
+    #[serde(rename = "F12_contact", default)]
+    pub f12_contact: f64,
+    /// The contact-line F12 from bead 2's modelled line alone.
     #[serde(rename = "F12_axial")]
     pub f12_axial: f64,
     pub pressure: f64,

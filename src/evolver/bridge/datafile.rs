@@ -8,10 +8,11 @@
 //! 1 = sphere of bead 1 (pole +x), 2 = sphere of bead 2 (pole -x),
 //! 3, 4, 5 = the planes x = 0, y = 0, z = 0.
 //!
-//! The start surface is the toroidal (circle-arc meridian) approximation of
-//! the bridge, sized to the requested volume or pressure and triangulated
-//! here, uniformly in meridian arc length and azimuth; it does not use the
-//! exact engine. Every free vertex is checked to lie outside the beads and the
+//! The start surface is the exact axisymmetric bridge at the requested
+//! volume or pressure ([`start_meridian`]), triangulated here uniformly in
+//! meridian arc length and azimuth; the toroidal (circle-arc meridian)
+//! approximation ([`Toroid`], [`toroid_patch`]) remains the start of the
+//! three-bead bridges and the chimera. Every free vertex is checked to lie outside the beads and the
 //! contact-line vertices are placed exactly on the spheres.
 
 use std::collections::BTreeMap;
@@ -102,20 +103,6 @@ impl Toroid {
         2.0 * (PI * half_int - cap)
     }
 
-    /// Free-surface area (both halves); the tests' analytic reference.
-    #[cfg(test)]
-    pub(crate) fn area(&self) -> f64 {
-        // surface of revolution of r(psi) = a - rho1 cos psi, ds = rho1 dpsi
-        let (r1, a, pc) = (self.rho1, self.rho1 + self.rho2, self.psi_c());
-        2.0 * 2.0 * PI * r1 * (a * pc - r1 * pc.sin())
-    }
-
-    /// Wetted area (both caps); the tests' analytic reference.
-    #[cfg(test)]
-    pub(crate) fn wetted_area(&self) -> f64 {
-        2.0 * 2.0 * PI * (1.0 - self.beta.cos())
-    }
-
     /// Valid when the neck is open and the meridian meets the bead.
     fn valid(&self) -> bool {
         self.rho2 > 0.0 && self.rho1 > 0.0 && self.psi_c() > 0.0 && self.rho1.is_finite()
@@ -168,17 +155,6 @@ impl Toroid {
         Ok(Toroid::new(gap, theta, 0.5 * (lo + hi)))
     }
 
-    /// The toroid of lowest pressure at this gap and angle (the turning point
-    /// of P along the toroidal family; None if the family is empty).
-    pub(crate) fn min_pressure(gap: f64, theta: f64) -> Option<Toroid> {
-        let hi = (FRAC_PI_2 - theta) * 0.999;
-        let n = 2000;
-        (1..=n)
-            .map(|k| Toroid::new(gap, theta, hi * k as f64 / n as f64))
-            .filter(|t| t.valid())
-            .min_by(|a, b| a.pressure().total_cmp(&b.pressure()))
-    }
-
     /// A point of the surface at meridian angle psi (signed: x < 0 for psi < 0)
     /// and azimuth phi from the y axis towards z.
     fn point(&self, psi: f64, phi: f64) -> Point3<f64> {
@@ -203,10 +179,10 @@ impl Default for Resolution {
 /// A generated bridge problem: the datafile and what it was built from.
 #[derive(Clone, Debug)]
 pub struct BridgeDatafile {
-    /// The toroid the start surface triangulates (read by the tests, which
-    /// compare the start surface with it).
+    /// The exact bridge the start surface triangulates (read by the tests,
+    /// which compare the start surface with it).
     #[cfg(test)]
-    pub(crate) toroid: Toroid,
+    pub(crate) exact: crate::axisym::AxisymBridge,
     /// The datafile text.
     pub text: String,
     /// The start surface's exact volume and energy of the modelled part, from
@@ -252,17 +228,17 @@ pub fn datafile(scene: &Scene, model: BridgeModel, res: Resolution, start_theta_
     // The start shape: toroid at the start angle with the requested control
     // (volume control) or the requested pressure at the target angle.
     let start_theta = start_theta_deg.to_radians();
-    let toroid = match scene.control {
-        Control::Volume(v) => Toroid::for_control(gap, start_theta, Control::Volume(v))?,
-        Control::Pressure(p) => Toroid::for_control(gap, theta, Control::Pressure(p))?,
-    };
     let n_phi = res.n_phi;
-    let n_t = PatchSpec::meridian_intervals(&toroid, n_phi);
-
+    // volume control starts at the start angle, pressure control at the target one
+    let meridian_theta = if matches!(scene.control, Control::Volume(_)) { start_theta } else { theta };
+    let (exact, meridian) = start_meridian(gap, meridian_theta, scene.control, n_phi)?;
+    #[cfg(not(test))]
+    let _ = exact;
+    let n_t = meridian.n_t();
 
     let mut sb = SurfaceBuilder::default();
     let spec = PatchSpec::for_model(model, n_phi, n_t);
-    toroid_patch(&mut sb, &toroid, bead_x, &spec, &Placement::identity());
+    meridian_patch(&mut sb, &meridian, bead_x, &spec, &Placement::identity());
     // every free vertex outside both beads
     for (k, (p, cons)) in sb.vertices.iter().enumerate() {
         if cons.contains(&C_BEAD1) || cons.contains(&C_BEAD2) {
@@ -328,13 +304,28 @@ pub fn datafile(scene: &Scene, model: BridgeModel, res: Resolution, start_theta_
     let text = fill("bridge.fe", FE_TEMPLATE, &v)?;
     Ok(BridgeDatafile {
         #[cfg(test)]
-        toroid,
+        exact,
         text,
         start_volume,
         start_energy,
         #[cfg(test)]
         target_volume,
     })
+}
+
+/// The start meridian of a two-bead bridge: the exact axisymmetric bridge
+/// ([`crate::axisym::solve_bridge`], stable branch) at the scene's gap, angle
+/// and control, sampled by [`Meridian::exact`]. Seeding from the exact
+/// profile covers every (s, V, theta0) where the exact engine finds a stable
+/// bridge (convex ones too, theta0 up to 90 deg, where the toroid's meridian
+/// does not meet the bead) and starts the relaxation at the answer. When
+/// the exact engine finds none, its error is returned: it names the
+/// requested gap, angle and volume or pressure, and why (beyond rupture,
+/// below the pressure fold, filling angle beyond 90 deg).
+pub(crate) fn start_meridian(gap: f64, theta: f64, control: Control, n_phi: usize) -> Result<(crate::axisym::AxisymBridge, Meridian)> {
+    let b = crate::axisym::solve_bridge(gap, theta, control, crate::axisym::Branch::Stable)?;
+    let m = Meridian::exact(&b, n_phi)?;
+    Ok((b, m))
 }
 
 /// Which part of a toroidal bridge surface [`toroid_patch`] triangulates, and
@@ -407,27 +398,95 @@ impl Placement {
 /// axis-aligned. Triangles are oriented away from the bridge axis (out of the
 /// liquid). Returns the vertex grid (rows from the -psi_c or the neck row).
 pub(crate) fn toroid_patch(sb: &mut SurfaceBuilder, toroid: &Toroid, half_distance: f64, spec: &PatchSpec, place: &Placement) -> Vec<Vec<usize>> {
+    meridian_patch(sb, &Meridian::of_toroid(toroid, spec.n_t), half_distance, spec, place)
+}
+
+/// A bridge meridian sampled for a start surface: `rows[i]` = (x, r) of row
+/// i from the neck (x = 0) to the contact line (the last row, at filling
+/// angle `beta`, placed exactly on the sphere by [`meridian_patch`]).
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct Meridian {
+    pub(crate) beta: f64,
+    pub(crate) rows: Vec<(f64, f64)>,
+}
+
+impl Meridian {
+    /// The toroid's circle-arc meridian, uniform in meridian angle.
+    pub(crate) fn of_toroid(t: &Toroid, n_t: usize) -> Meridian {
+        let rows = (0..=n_t)
+            .map(|i| {
+                let q = t.point(t.psi_c() * i as f64 / n_t as f64, 0.0);
+                (if i == 0 { 0.0 } else { q.x }, q.y)
+            })
+            .collect();
+        Meridian { beta: t.beta, rows }
+    }
+
+    /// The exact axisymmetric bridge's meridian ([`crate::axisym`]), uniform
+    /// in arc length, with as many intervals as the toroid rule gives a
+    /// circle arc of the same length and turning ([`PatchSpec::meridian_intervals`]):
+    /// n_t = n_phi sqrt(L * turning / r_mean) / (pi/2), at least 2.
+    pub(crate) fn exact(b: &crate::axisym::AxisymBridge, n_phi: usize) -> Result<Meridian> {
+        // (x, r, psi) from the contact line to the mid-plane: reverse it
+        let mut pts = b.profile(400)?;
+        pts.reverse();
+        if pts.len() < 2 {
+            return Err(TrimerError::NoSolution("the exact bridge profile has no points".into()));
+        }
+        pts[0][0] = 0.0;
+        let mut s = vec![0.0];
+        let mut turning = 0.0;
+        for w in pts.windows(2) {
+            let l = ((w[1][0] - w[0][0]).powi(2) + (w[1][1] - w[0][1]).powi(2)).sqrt();
+            s.push(s.last().unwrap() + l);
+            turning += (w[1][2] - w[0][2]).abs();
+        }
+        let len = *s.last().unwrap();
+        let r_mean = 0.5 * (b.neck_radius + b.filling_angle.sin());
+        let n_t = ((n_phi as f64) * (len * turning / r_mean).sqrt() / FRAC_PI_2).round().max(2.0) as usize;
+        let mut rows = Vec::with_capacity(n_t + 1);
+        let mut k = 0;
+        for i in 0..=n_t {
+            let target = len * i as f64 / n_t as f64;
+            while k + 2 < s.len() && s[k + 1] < target {
+                k += 1;
+            }
+            let t = ((target - s[k]) / (s[k + 1] - s[k]).max(1e-300)).clamp(0.0, 1.0);
+            rows.push((pts[k][0] + t * (pts[k + 1][0] - pts[k][0]), pts[k][1] + t * (pts[k + 1][1] - pts[k][1])));
+        }
+        Ok(Meridian { beta: b.filling_angle, rows })
+    }
+
+    /// Meridian intervals from the neck to the contact line.
+    pub(crate) fn n_t(&self) -> usize {
+        self.rows.len() - 1
+    }
+}
+
+/// [`toroid_patch`] for any sampled meridian (`spec.n_t` must be its
+/// [`Meridian::n_t`]).
+pub(crate) fn meridian_patch(sb: &mut SurfaceBuilder, meridian: &Meridian, half_distance: f64, spec: &PatchSpec, place: &Placement) -> Vec<Vec<usize>> {
     let (n_phi, n_t) = (spec.n_phi, spec.n_t);
+    debug_assert_eq!(n_t, meridian.n_t());
     let periodic = spec.quarters >= 4;
     let lo = if spec.both_halves { -(n_t as i64) } else { 0 };
     let rows: Vec<i64> = (lo..=n_t as i64).collect();
     let cols = if periodic { 4 * n_phi } else { spec.quarters * n_phi + 1 };
     let mut grid: Vec<Vec<usize>> = Vec::new();
     for &i in &rows {
-        let psi = toroid.psi_c() * i as f64 / n_t as f64;
         let mut row = Vec::new();
         for j in 0..cols {
             let (cphi, sphi) = exact_cos_sin(j, n_phi);
             let mut cons = Vec::new();
             let p = if i.unsigned_abs() as usize == n_t {
                 // exactly on the sphere
-                let (sb_, cb) = (toroid.beta.sin(), toroid.beta.cos());
+                let (sb_, cb) = (meridian.beta.sin(), meridian.beta.cos());
                 let sign = i.signum() as f64;
                 cons.push(if i > 0 { spec.cap_plus } else { spec.cap_minus });
                 Point3::new(sign * (half_distance - cb), sb_ * cphi, sb_ * sphi)
             } else {
-                let q = toroid.point(psi, 0.0);
-                Point3::new(if i == 0 { 0.0 } else { q.x }, q.y * cphi, q.y * sphi)
+                let (x, r) = meridian.rows[i.unsigned_abs() as usize];
+                Point3::new(if i == 0 { 0.0 } else { i.signum() as f64 * x }, r * cphi, r * sphi)
             };
             if !periodic {
                 if let (0, Some(c)) = (i, spec.mid_plane) {
@@ -845,7 +904,7 @@ mod tests {
     }
 
     #[test]
-    fn start_surface_converges_to_the_toroid_it_approximates() {
+    fn start_surface_converges_to_the_exact_bridge_it_samples() {
         // volume and energy of the triangulated start, computed from its
         // facets and exact caps, approach the toroid's analytic values at
         // second order once the mesh resolves the meridian
@@ -853,7 +912,7 @@ mod tests {
         let (mut last_dv, mut last_de) = (f64::INFINITY, f64::INFINITY);
         for n_phi in [8, 16, 32] {
             let df = datafile(&sc, BridgeModel::Eighth, Resolution { n_phi }, 5.0).unwrap();
-            let e_tor = df.toroid.area() - 5f64.to_radians().cos() * df.toroid.wetted_area();
+            let e_tor = df.exact.energy;
             let (dv, de) = ((df.start_volume * 8.0 - 0.05).abs(), (df.start_energy * 8.0 - e_tor).abs());
             assert!(dv < last_dv / 2.5 && de < last_de / 2.5, "n_phi {n_phi}: errors {dv:e}, {de:e} after {last_dv:e}, {last_de:e}");
             (last_dv, last_de) = (dv, de);

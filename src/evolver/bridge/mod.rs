@@ -4,10 +4,12 @@
 //! ([`crate::evolver::bridge::datafile`]), run them through an [`EvolverRunner`] (one run
 //! yields several refinement levels; further levels continue from the last
 //! level's dump), parse each level's result lines and dump, check the
-//! geometry, compute the contact-line force F12 at every level, and take the
-//! levels through the refinement executor ([`crate::refine::run`]: its rule
-//! estimates F12, P, E and V, second order with no assumed bracket, and it
-//! refines until F12's relative error is below `opts.tol`); optionally
+//! geometry, compute F12 at every level by virtual work (the exact
+//! derivative of the level's discrete energy; the contact-line force is kept
+//! beside it per level), and take the levels through the refinement executor
+//! ([`crate::refine::run`]: its rule estimates F12, P, E and V, second order
+//! with no assumed bracket, and it refines until F12's relative error is
+//! below `opts.tol`); optionally
 //! cross-check F12 by the energy
 //! route (dE/ds at fixed volume from shifted, re-converged meshes).
 //!
@@ -34,7 +36,7 @@ use crate::mesh::Mesh;
 use crate::evolver::runner::{EvolverJob, EvolverRun, EvolverRunner};
 use crate::scene::{Control, Scene};
 use crate::refine::{ForceScale, LevelSolver, Plan, Priors, Samples};
-use crate::solution::{EngineKind, Solution, Termination};
+use crate::solution::{EngineKind, ErrorBars, Solution, Termination};
 use crate::solution::details::{BridgeEnergyRoute, Details, EstimateRule, EvolverBridgeDetails, EvolverBridgeLevel, MeshModel, PressureRoute, StabilityDetails};
 use crate::evolver::stability::{self, Ensemble, NormalField, Probe, Stability};
 
@@ -54,11 +56,15 @@ pub struct Level {
     /// Whole-surface liquid volume.
     pub(crate) volume: f64,
     pub pressure: f64,
-    /// Contact-line pair force (line force plus pressure force), attractive positive.
+    /// Virtual-work pair force ([`crate::forces::virtual_work_forces`]: the
+    /// exact derivative of the level's discrete energy), attractive
+    /// positive: the force the estimate uses.
     pub f12: f64,
-    /// The same force from bead 2's modelled contact line alone ([`axial_f12`]).
+    /// Contact-line pair force (line force plus pressure force).
+    pub f12_contact: f64,
+    /// The contact-line force from bead 2's modelled contact line alone ([`axial_f12`]).
     pub f12_axial: f64,
-    /// Total force on each bead (whole surface).
+    /// Total virtual-work force on each bead (whole surface).
     pub force_vectors: Vec<Vector3<f64>>,
     /// Mean radius of the contact line about the bead axis.
     pub(crate) contact_radius: f64,
@@ -165,6 +171,22 @@ fn forces(mesh: &Mesh, scene: &Scene, model: BridgeModel, pressure: f64) -> Resu
     Ok((pair.f12, f))
 }
 
+/// Whole-surface bead forces and F12 by virtual work on a level's mesh
+/// ([`crate::forces::virtual_work_forces`]; the datafile uses
+/// `symmetric_content` and the shared cap integrals). The calibration
+/// matrix (`trimer bench calibrate`, theta0 = 5 deg) puts its level-3 error
+/// 10-20x below the contact line's (s = 0.1, V = 0.05: 3.4e-4 against
+/// 6.1e-3), converging at ratios 4-6 where the contact line's are 2.6-3.0.
+fn virtual_work(mesh: &Mesh, scene: &Scene, model: BridgeModel, pressure: f64) -> Result<(f64, Vec<Vector3<f64>>)> {
+    let map: Vec<(usize, usize)> = match model {
+        BridgeModel::Eighth => vec![(C_BEAD2, 1)],
+        BridgeModel::Full => vec![(C_BEAD1, 0), (C_BEAD2, 1)],
+    };
+    let f = crate::forces::virtual_work_forces(mesh, &map, &scene.beads, pressure, &model_mirrors(model))?;
+    let pair = decompose(&scene.beads, &f)?;
+    Ok((pair.f12, f))
+}
+
 /// The mirror planes of a bridge model (x = y = z = 0 for the 1/8 model).
 pub fn model_mirrors(model: BridgeModel) -> Vec<Mirror> {
     match model {
@@ -242,11 +264,12 @@ fn read_level(run: &EvolverRun, res: &Results, s: &ScriptSettings, scene: &Scene
     let dump = run.file(&s.dump_name(l))?.to_string();
     let mesh = parse_dump(&dump)?;
     check_geometry(&mesh, scene, l, |c| (c == C_BEAD1 || c == C_BEAD2).then(|| c - C_BEAD1))?;
-    let (f12, force_vectors) = forces(&mesh, scene, model, pressure)?;
+    let (f12_contact, _) = forces(&mesh, scene, model, pressure)?;
+    let (f12, force_vectors) = virtual_work(&mesh, scene, model, pressure)?;
     let contact_radius = mean_contact_radius(&mesh, C_BEAD2);
     let neck_radius = min_free_radius(&mesh);
     let f12_axial = axial_f12(&mesh, scene, model, pressure)?;
-    Ok(Level { f12_axial, clock_s, level: l, facets, energy, total_energy, volume, pressure, f12, force_vectors, contact_radius, neck_radius, issues, dump })
+    Ok(Level { f12_axial, f12_contact, clock_s, level: l, facets, energy, total_energy, volume, pressure, f12, force_vectors, contact_radius, neck_radius, issues, dump })
 }
 
 /// The energy-route force at one level: F12 = +dE/ds at fixed volume from
@@ -464,18 +487,16 @@ pub(crate) fn rule_of(m: EstimateMethod) -> EstimateRule {
     m.into()
 }
 
-/// Pressure control where the toroidal start cannot reach the pressure (near
-/// the minimum of P along the bridge family, e.g. s = 0.1, V = 0.01, where the
-/// toroidal approximation's lowest pressure is -6.9 but the bridge's is -8.7):
-/// the volume whose bridge has the requested pressure is found by secant
-/// iteration on volume-controlled solves (to level 3 first, then at the
-/// requested tolerance), starting on the large-neck side of the toroid's
-/// pressure minimum. Returns the final run, its volume, and dF12/dP along the
-/// family there (from the last two level-3 solves).
-fn run_pressure_by_volume(scene: &Scene, p_target: f64, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<(BridgeRun, f64, f64)> {
+/// Pressure control of a bridge that is not stable at fixed pressure
+/// (dP/dV < 0 along the family: convex bridges at large contact angles,
+/// e.g. theta0 = 70 deg, s = 0.2, P = 2.91): the volume whose bridge has the
+/// requested pressure is found by secant iteration on volume-controlled
+/// solves (to level 3 first, then at the requested tolerance), starting at
+/// the exact bridge's volume `v_exact` (and 2% more). Returns the final run,
+/// its volume, and dF12/dP along the family there (from the last two
+/// level-3 solves).
+fn run_pressure_by_volume(scene: &Scene, p_target: f64, v_exact: f64, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<(BridgeRun, f64, f64)> {
     let gap = scene.gap(0, 1);
-    let t = crate::evolver::bridge::datafile::Toroid::min_pressure(gap, scene.theta0())
-        .ok_or_else(|| TrimerError::NoSolution(format!("no toroidal bridge family at gap {gap}")))?;
     let at = |v: f64, o: &EvolverOptions| -> Result<(BridgeRun, f64)> {
         let sc = Scene::two_beads(gap, scene.theta0_deg, Control::Volume(v))?;
         let br = run_levels(&sc, o, runner)?;
@@ -487,13 +508,13 @@ fn run_pressure_by_volume(scene: &Scene, p_target: f64, opts: &EvolverOptions, r
         Ok((p, br.f12.value))
     };
     let coarse = EvolverOptions { max_refinements: opts.max_refinements.min(3), tol: 1e-12, check_energy: false, ..opts.clone() };
-    let (mut v0, mut v1) = (1.5 * t.volume(), 2.25 * t.volume());
+    let (mut v0, mut v1) = (v_exact, 1.02 * v_exact);
     let ((mut p0, mut f0), (mut p1, mut f1)) = (at_f(v0, &coarse)?, at_f(v1, &coarse)?);
     let mut slope = (p1 - p0) / (v1 - v0);
     for _ in 0..8 {
-        if slope.is_nan() || slope <= 0.0 {
+        if slope.is_nan() || slope == 0.0 {
             return Err(TrimerError::NoSolution(format!(
-                "pressure control at P = {p_target}: dP/dV = {slope:.3e} <= 0 between V = {v0:.4e} and {v1:.4e} (past the pressure-control stability limit)"
+                "pressure control at P = {p_target}: dP/dV = {slope:.3e} between V = {v0:.4e} and {v1:.4e} (at the pressure fold)"
             )));
         }
         if ((p1 - p_target) / p_target).abs() < 1e-4 {
@@ -606,11 +627,22 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
 pub(crate) fn solve_from(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner, warm: Option<&WarmStart>) -> Result<BridgeOutcome> {
     let t0 = Instant::now();
     let mut via_volume = None;
+    // Pressure control: the exact bridge says whether one exists (else its
+    // error, naming the request, is the answer) and whether it is stable at
+    // fixed pressure (dP/dV > 0: solved at that pressure); one that is not
+    // (a convex bridge at a large angle) is solved at the volume with that
+    // pressure and reported as such (`pressure_control: volume_secant`, its
+    // volume, the probe's verdict in both ensembles).
     let br = match scene.control {
-        Control::Pressure(p) if crate::evolver::bridge::datafile::Toroid::for_control(scene.gap(0, 1), scene.theta0(), scene.control).is_err() => {
-            let (br, v, slope) = run_pressure_by_volume(scene, p, opts, runner)?;
-            via_volume = Some((v, slope, p));
-            br
+        Control::Pressure(p) => {
+            let exact = crate::axisym::solve_bridge(scene.gap(0, 1), scene.theta0(), scene.control, crate::axisym::Branch::Stable)?;
+            if exact.dpressure_dvolume() > 0.0 {
+                run_levels_from(scene, opts, runner, warm)?
+            } else {
+                let (br, v, slope) = run_pressure_by_volume(scene, p, exact.volume, opts, runner)?;
+                via_volume = Some((v, slope, p));
+                br
+            }
         }
         _ => run_levels_from(scene, opts, runner, warm)?,
     };
@@ -638,6 +670,7 @@ pub(crate) fn solve_from(scene: &Scene, opts: &EvolverOptions, runner: &dyn Evol
             level: l.level,
             facets: l.facets,
             f12: l.f12,
+            f12_contact: l.f12_contact,
             f12_axial: l.f12_axial,
             pressure: l.pressure,
             energy: l.energy,
@@ -710,6 +743,11 @@ pub(crate) fn solve_from(scene: &Scene, opts: &EvolverOptions, runner: &dyn Evol
         f23: None,
         force_vectors: last.force_vectors.iter().map(|v| [v.x, v.y, v.z]).collect(),
         error_estimate: br.f12.error / br.f12.value.abs() + extra_err,
+        errors: ErrorBars {
+            f12: Some(br.f12.error / br.f12.value.abs() + extra_err),
+            pressure: matches!(scene.control, Control::Volume(_)).then(|| ((pick(&br.pressure) - br.pressure.value).abs() + br.pressure.error) / pick(&br.pressure).abs()),
+            ..ErrorBars::default()
+        },
         converged,
         termination,
         refinements: Some(last.level),
@@ -729,35 +767,35 @@ mod tests {
     use super::*;
 
     #[test]
-    fn richardson_recovers_a_geometric_limit() {
-        // second order: x_k = 5 - 0.9 * 4^-k, limit recovered exactly
-        let x: Vec<f64> = (0..5).map(|k| 5.0 - 0.9 * 4f64.powi(-k)).collect();
-        let e = estimate(&x);
-        assert!(matches!(e.method, EstimateMethod::Richardson { ratio } if (ratio - 4.0).abs() < 1e-9));
-        assert!((e.value - 5.0).abs() < 1e-12, "{e:?}");
-        // slower, ratio 3: the claim still covers the truth
-        let x: Vec<f64> = (0..5).map(|k| 5.0 - 0.9 * 3f64.powi(-k)).collect();
-        let e = estimate(&x);
-        assert!(matches!(e.method, EstimateMethod::Richardson { .. }));
-        assert!(e.error >= (e.value - 5.0).abs() && e.error < (x[4] - 5.0).abs(), "{e:?}");
+    fn richardson_covers_a_geometric_limit() {
+        // second order and slower: x_k = 5 - 0.9 r^-k; the claim covers the
+        // limit and is below the finest level's own error
+        for r in [4.0, 3.0] {
+            let x: Vec<f64> = (0..5).map(|k| 5.0 - 0.9 * f64::powi(r, -k)).collect();
+            let e = estimate(&x);
+            assert!(matches!(e.method, EstimateMethod::Richardson { ratio } if (ratio - r).abs() < 1e-9), "{e:?}");
+            assert!(e.error >= (e.value - 5.0).abs() && e.error < (x[4] - 5.0).abs(), "{e:?}");
+        }
     }
 
     #[test]
-    fn erratic_levels_fall_back_to_the_last_change() {
+    fn erratic_levels_fall_back_to_the_last_changes() {
         let x = [1.0, 1.5, 1.2, 1.3];
         let e = estimate(&x);
         assert_eq!(e.method, EstimateMethod::LastLevel);
         assert_eq!(e.value, 1.3);
-        assert!((e.error - 0.1).abs() < 1e-12);
+        assert!((e.error - 0.3).abs() < 1e-12);
         assert!(estimate(&[2.0]).error.is_infinite());
     }
 
     #[test]
     fn last_level_error_claims_cover_the_truth_for_a_geometric_sequence() {
-        // three levels only: no Richardson, error = last change / (r - 1)
+        // three levels only: no Richardson, error = last change / (lo - 1),
+        // lo = 4 / (1 + spread): covers, within 1.3x of the truth
         let x: Vec<f64> = (0..3).map(|k| 2.0 + 0.5 * 4f64.powi(-k)).collect();
         let e = estimate(&x);
         assert_eq!(e.method, EstimateMethod::LastLevel);
-        assert!((e.error - (e.value - 2.0).abs()).abs() < 1e-12, "{e:?}");
+        let truth = (e.value - 2.0).abs();
+        assert!(e.error >= truth && e.error <= 1.3 * truth, "{e:?}");
     }
 }

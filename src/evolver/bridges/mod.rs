@@ -467,6 +467,7 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
         f23: Some(br.f23.value),
         force_vectors: last.force_vectors.iter().map(|v| [v.x, v.y, v.z]).collect(),
         error_estimate: br.force_error(),
+        errors: crate::refine::error_bars(&[br.f12, br.f13, br.f23], ForceScale::EachForce, Some((br.pressure, pick(&br.pressure)))),
         converged,
         termination,
         refinements: Some(last.level),

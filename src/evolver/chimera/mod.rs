@@ -474,7 +474,7 @@ pub(crate) fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRu
     }
     let set = solve_settings();
     let mut steps = ChimeraSteps { scene, opts, runner, set: &set, levels: Vec::new() };
-    let plan = Plan { max_level: 1, tol: opts.tol, scale: ForceScale::LargestForce, min_levels: 1 };
+    let plan = Plan { max_level: 1, tol: opts.tol, scale: ForceScale::EachPair, min_levels: 1 };
     let out = crate::refine::run(&mut steps, &plan)?;
     Ok(solution(scene, opts, runner, &set, &steps.levels, &out, t0))
 }
@@ -661,6 +661,7 @@ fn solution(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner, se
         f23: a.vw_pairs.f23,
         force_vectors: a.vw_forces.iter().map(|f| [f.x, f.y, f.z]).collect(),
         error_estimate,
+        errors: if two { out.estimates.error_bars(ForceScale::EachPair) } else { Default::default() },
         converged: false,
         termination,
         refinements: Some(flow.level),

@@ -522,7 +522,7 @@ impl LevelSolver for DimerSteps<'_> {
 pub(crate) fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner, t0: Instant) -> Result<Solution> {
     let max_level = solve_level(opts);
     let mut steps = DimerSteps { scene, opts, runner, set: ThreeSettings::for_scene(scene), max_level, flow: None };
-    let plan = Plan { max_level, tol: opts.tol, scale: ForceScale::LargestForce, min_levels: 1 };
+    let plan = Plan { max_level, tol: opts.tol, scale: ForceScale::EachPair, min_levels: 1 };
     let out = crate::refine::run(&mut steps, &plan)?;
     let issues = steps.solve_issues();
     let flow = steps.flow.expect("started");
@@ -655,6 +655,7 @@ pub(crate) fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRu
         f23: Some(f23.value),
         force_vectors: a.vw_forces.iter().map(|f| [f.x, f.y, f.z]).collect(),
         error_estimate,
+        errors: if error_estimate.is_finite() { crate::refine::error_bars(&[f12, f13, f23], ForceScale::EachPair, None) } else { Default::default() },
         converged,
         termination,
         refinements: Some(level),

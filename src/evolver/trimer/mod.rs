@@ -940,8 +940,9 @@ pub struct ForceEstimates {
     pub(crate) f12_contact: Estimate,
     pub(crate) f13_contact: Estimate,
     pub(crate) f23_contact: Estimate,
-    /// Largest claimed error of the virtual-work F12, F13, F23 relative to
-    /// the largest of them (what `error_estimate` reports).
+    /// Largest claimed relative error of the virtual-work F12, F13, F23,
+    /// each over its own force floored at 1% of the largest (what
+    /// `error_estimate` reports; [`crate::refine::ForceScale::EachPair`]).
     pub rel_error: f64,
     /// The same for the contact-line estimates.
     pub(crate) rel_error_contact: f64,
@@ -962,10 +963,8 @@ pub fn force_estimates(levels: &[Level]) -> ForceEstimates {
     let f12_contact = est(&|l| l.analysis.pairs.f12, CONTACT_LINE);
     let f13_contact = est(&|l| l.analysis.pairs.f13.unwrap_or(f64::NAN), CONTACT_LINE);
     let f23_contact = est(&|l| l.analysis.pairs.f23.unwrap_or(f64::NAN), CONTACT_LINE);
-    let rel = |a: &Estimate, b: &Estimate, c: &Estimate| {
-        let scale = a.value.abs().max(b.value.abs()).max(c.value.abs()).max(1e-12);
-        a.error.max(b.error).max(c.error) / scale
-    };
+    // every pair on its own, floored at 1% of the largest (crate::refine::ForceScale::EachPair)
+    let rel = |a: &Estimate, b: &Estimate, c: &Estimate| crate::refine::error_bars(&[*a, *b, *c], ForceScale::EachPair, None).pair_max();
     ForceEstimates { rel_error: rel(&f12, &f13, &f23), rel_error_contact: rel(&f12_contact, &f13_contact, &f23_contact), f12, f13, f23, f12_contact, f13_contact, f23_contact }
 }
 
@@ -1138,6 +1137,7 @@ pub(crate) fn run_result(scene: &Scene, run: &ThreeRun, est: &ForceEstimates, co
         f23: Some(est.f23.value),
         force_vectors: last.analysis.vw_forces.iter().map(|f| [f.x, f.y, f.z]).collect(),
         error_estimate: est.rel_error,
+        errors: crate::refine::error_bars(&[est.f12, est.f13, est.f23], ForceScale::EachPair, None),
         converged,
         termination,
         refinements: Some(last.level),
@@ -1176,7 +1176,7 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
     }
     let base = ThreeSettings::for_scene(scene);
     let mut steps = TrimerSteps { scene, opts, runner, base: base.clone(), run: None, probed: false };
-    let plan = Plan { max_level: opts.max_refinements.min(3), tol: opts.tol, scale: ForceScale::LargestForce, min_levels: 1 };
+    let plan = Plan { max_level: opts.max_refinements.min(3), tol: opts.tol, scale: ForceScale::EachPair, min_levels: 1 };
     let mut termination = crate::refine::run(&mut steps, &plan)?.termination;
     let (mut run, probed) = (steps.run.expect("started"), steps.probed);
     let mut est = force_estimates(&run.levels);
