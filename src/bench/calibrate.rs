@@ -164,6 +164,7 @@ pub(crate) fn rust_levels(scene: &Scene, max_level: u32) -> Result<Levels> {
 
 /// The cases of the rust bridge at one matrix scene (None: skipped, no
 /// exact bridge; an engine error is returned).
+#[cfg(test)]
 pub(crate) fn rust_cases(theta: f64, gap: f64, volume: f64, pressure_control: bool, max_level: u32) -> Result<Option<Vec<Case>>> {
     let Some((scene, exact)) = reference(theta, gap, volume, pressure_control)? else { return Ok(None) };
     let levels = rust_levels(&scene, max_level)?;
@@ -184,7 +185,9 @@ struct Tally {
 }
 
 impl Tally {
-    fn record(&mut self, engine: CalEngine, theta: f64, gap: f64, volume: f64, pc: bool, exact: (f64, f64), levels: &Levels) {
+    /// Records one scene, `at` = (theta0, s, V, pressure control).
+    fn record(&mut self, engine: CalEngine, at: (f64, f64, f64, bool), exact: (f64, f64), levels: &Levels) {
+        let (theta, gap, volume, pc) = at;
         let mut line = format!("#raw {} {theta} {gap} {volume} {} {:.15e} {:.15e}", engine.name(), if pc { "P" } else { "V" }, exact.0, exact.1);
         for l in levels {
             let _ = write!(line, " {:.15e} {:.15e} {}", l.0, l.1, u8::from(l.2));
@@ -262,7 +265,7 @@ pub(crate) fn rust_part() -> Result<String> {
                         continue;
                     };
                     match rust_levels(&scene, 3) {
-                        Ok(levels) => rust.record(CalEngine::Rust, theta, gap, volume, pc, exact, &levels),
+                        Ok(levels) => rust.record(CalEngine::Rust, (theta, gap, volume, pc), exact, &levels),
                         // refused: not stable at fixed pressure (see minimizer::bridge::start_mesh)
                         Err(TrimerError::NoSolution(_)) => rust.refused += 1,
                         Err(e) => rust.failed.push(format!("theta {theta} s {gap} V {volume} {}: {e}", if pc { "P" } else { "V" })),
@@ -300,9 +303,9 @@ pub(crate) fn evolver_part(opts: &EvolverOptions) -> Result<String> {
             match run_levels(&scene, &o, &runner) {
                 Ok(br) => {
                     let levels: Levels = br.levels.iter().map(|l| (l.f12, l.pressure, l.converged())).collect();
-                    ev.record(CalEngine::Evolver, theta, gap, volume, pc, exact, &levels);
+                    ev.record(CalEngine::Evolver, (theta, gap, volume, pc), exact, &levels);
                     let contact: Levels = br.levels.iter().map(|l| (l.f12_contact, l.pressure, l.converged())).collect();
-                    vw.record(CalEngine::EvolverContactLine, theta, gap, volume, pc, exact, &contact);
+                    vw.record(CalEngine::EvolverContactLine, (theta, gap, volume, pc), exact, &contact);
                 }
                 Err(e) => ev.failed.push(format!("theta {theta} s {gap} V {volume} {}: {e}", if pc { "P" } else { "V" })),
             }
