@@ -219,8 +219,9 @@ impl Scene {
     /// start is the exact engine's bridge, whose absence is the refusal).
     ///
     /// - Three separate bridges ([`Morphology::Bridges`]) at pressure P:
-    ///   every pair's stable pendular bridge at P must exist (the exact
-    ///   engine, [`crate::axisym::solve_bridge`]) and the two wetted caps on
+    ///   where every pair's stable pendular bridge at P exists (the exact
+    ///   engine, [`crate::axisym::solve_bridge`]; a missing one is left to
+    ///   the engine's typed volume-exchange error), the two wetted caps on
     ///   each bead must not meet: beta_ij + beta_ik below the angle between
     ///   the bead's two neighbours (60 deg for equal gaps), else the bridges
     ///   have coalesced. The filling angle grows with P on the stable
@@ -253,7 +254,9 @@ impl Scene {
                     for k in 0..3 {
                         match crate::axisym::solve_bridge(gaps[k], theta, Control::Pressure(q), crate::axisym::Branch::Stable) {
                             Ok(b) => beta[k] = b.filling_angle,
-                            Err(TrimerError::NoSolution(m)) => return Ok(Some(format!("bridge {}{}: {m}", pairs[k].0 + 1, pairs[k].1 + 1))),
+                            // a missing bridge is the engine's to report (typed:
+                            // the volume exchange with the reservoir)
+                            Err(TrimerError::NoSolution(_)) => return Ok(None),
                             Err(e) => return Err(e),
                         }
                     }
