@@ -405,8 +405,11 @@ fn three_bridges_in_pressure_control_lose_the_gap_bridge_below_its_pressure_fold
         Err(e @ TrimerError::VolumeExchange { bridge: 0, with: ExchangeWith::Reservoir, .. }) => assert!(e.to_string().contains("bridge 12"), "the message names the bridge: {e}"),
         other => panic!("{other:?}"),
     }
-    let ok = three([0.3, 0.0, 0.0], Control::Pressure(-0.5)).unwrap();
-    assert!(ok.f12 > 0.0);
+    // at -0.5 the caps of bridges 12 and 13 on bead 1 overlap (32 + 47 deg
+    // > 54.9 deg): refused from the physics (#13); separate bridges need
+    // P < -0.743, where the gap bridge is at its pressure fold (-0.743):
+    // at s = 0.3 there is no pressure for three separate stable bridges
+    assert!(matches!(three([0.3, 0.0, 0.0], Control::Pressure(-0.5)), Err(TrimerError::ImpossibleMorphology { .. })));
 }
 
 #[test]

@@ -88,7 +88,8 @@ fn touching_beads_converge_to_the_exact_bridge_within_the_claimed_error() {
     // forces: equal and opposite along the axis
     let l = run.levels.last().unwrap();
     assert!((l.force_vectors[0] + l.force_vectors[1]).norm() < 1e-9);
-    assert!((l.f12 - l.f12_axial).abs() < 1e-9, "forces module {} vs axial {}", l.f12, l.f12_axial);
+    // the contact-line force by the forces module and from bead 2's line alone agree
+    assert!((l.f12_contact - l.f12_axial).abs() < 1e-9, "forces module {} vs axial {}", l.f12_contact, l.f12_axial);
 }
 
 /// The recorded run (tests/data/bridge) replayed through the driver: the
@@ -114,7 +115,9 @@ fn replayed_run_fills_the_solution_contract() {
     let er = det.energy_route.as_ref().expect("--check-energy ran the energy route");
     let fe = er.f12;
     assert_eq!(er.level, 3);
-    assert!((fe - ex.force).abs() < (det.f12_last_level - ex.force).abs(), "energy route {fe}");
+    // (the reported F12 is the virtual-work one, closer still; the contact line's is the comparison)
+    let contact = det.levels.last().unwrap().f12_contact;
+    assert!((fe - ex.force).abs() < (contact - ex.force).abs(), "energy route {fe}");
     assert!(rel(fe, ex.force) < 3e-3, "energy route {fe} vs {}", ex.force);
     assert!(rel(sol.energy, ex.energy) < 2e-3, "E {} vs {}", sol.energy, ex.energy);
     let json = serde_json::to_value(&sol).unwrap();
