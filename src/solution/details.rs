@@ -15,7 +15,7 @@
 //! never key strings. Serialisation is untagged, and reading back tries the
 //! variants in order: each struct before the rust bridge's has a required
 //! key no other variant has (`force_vectors_contact`, `dimer_outcome`,
-//! `chimera_outcome`, `volumes_last_level`, `bridge_volumes`, `warm_start`,
+//! `start_relaxation`, `chimera_outcome`, `volumes_last_level`, `bridge_volumes`, `warm_start`,
 //! `bridges`, `F12_neck`),
 //! so a solution's JSON reads back into the variant it came from.
 //!
@@ -51,6 +51,9 @@ use crate::scene::Morphology;
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(untagged)]
 pub enum Details {
+    /// Built-in Rust minimizer, three-bead trimer or dimer (first: its
+    /// required key `start_relaxation` is its own).
+    RustThree(Box<RustThreeDetails>),
     /// Surface Evolver, three-bead trimer.
     EvolverTrimer(Box<TrimerDetails>),
     /// Surface Evolver, three-bead dimer.
@@ -96,6 +99,9 @@ impl Details {
     pub fn axisym_bridge(&self) -> Option<&AxisymBridgeDetails> {
         if let Details::AxisymBridge(d) = self { Some(d) } else { None }
     }
+    pub fn rust_three(&self) -> Option<&RustThreeDetails> {
+        if let Details::RustThree(d) = self { Some(d) } else { None }
+    }
     pub fn rust_bridge(&self) -> Option<&RustBridgeDetails> {
         if let Details::RustBridge(d) = self { Some(d) } else { None }
     }
@@ -108,7 +114,7 @@ impl Details {
             Details::EvolverChimera(d) => Some(&d.stability),
             Details::EvolverBridges(d) => Some(&d.stability),
             Details::EvolverBridge(d) => Some(&d.stability),
-            Details::AxisymBridges(_) | Details::AxisymBridge(_) | Details::RustBridge(_) | Details::RustBridges(_) => None,
+            Details::AxisymBridges(_) | Details::AxisymBridge(_) | Details::RustBridge(_) | Details::RustBridges(_) | Details::RustThree(_) => None,
         }
     }
 
@@ -913,6 +919,122 @@ pub struct RustBridgesDetails {
     pub pressure_last_level: f64,
     pub energy_last_level: f64,
     pub levels: Vec<RustBridgesLevelRow>,
+}
+
+/// What relaxing the start (an evolver level dump) in Rust did to it: the
+/// "does evolver's answer move" check. `*_start` are the dump's values
+/// (virtual-work forces at evolver's pressure), `*_relaxed` the Rust
+/// level's; whole-surface energies.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StartRelaxation {
+    pub energy_start: f64,
+    pub energy_relaxed: f64,
+    pub pressure_start: f64,
+    pub pressure_relaxed: f64,
+    #[serde(rename = "F12_start")]
+    pub f12_start: f64,
+    #[serde(rename = "F12_relaxed")]
+    pub f12_relaxed: f64,
+    #[serde(rename = "F13_start")]
+    pub f13_start: f64,
+    #[serde(rename = "F13_relaxed")]
+    pub f13_relaxed: f64,
+    #[serde(rename = "F23_start")]
+    pub f23_start: f64,
+    #[serde(rename = "F23_relaxed")]
+    pub f23_relaxed: f64,
+    /// Largest displacement of a vertex.
+    pub max_vertex_move: f64,
+    /// Minimizer iterations of the relaxation.
+    pub iterations: usize,
+}
+
+/// One level of a rust trimer/dimer solve.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RustThreeLevelRow {
+    pub level: u32,
+    pub facets: usize,
+    #[serde(rename = "F12")]
+    pub f12: f64,
+    #[serde(rename = "F13")]
+    pub f13: Option<f64>,
+    #[serde(rename = "F23")]
+    pub f23: Option<f64>,
+    #[serde(rename = "F12_contact")]
+    pub f12_contact: f64,
+    #[serde(rename = "F13_contact")]
+    pub f13_contact: Option<f64>,
+    #[serde(rename = "F23_contact")]
+    pub f23_contact: Option<f64>,
+    pub pressure: f64,
+    pub energy: f64,
+    pub volume: f64,
+    pub d: Option<f64>,
+    pub h: Option<f64>,
+    /// Smallest distance of a free vertex from a bead (negative: inside).
+    pub min_clearance: f64,
+    pub converged: bool,
+    /// The minimizer's stopping reason.
+    pub termination: String,
+    pub iterations: usize,
+    pub relative_residual: f64,
+    pub wall_s: f64,
+    pub issues: Vec<String>,
+}
+
+/// The trimer or dimer by the built-in minimizer from an evolver start:
+/// the evolver trimer's keys where they mean the same (no stability probe),
+/// the start and what its relaxation did, and error bars of P and E.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RustThreeDetails {
+    pub model: MeshModel,
+    /// Where the start surface came from (`evolver level 0 dump`).
+    pub start: String,
+    /// Wall time of getting the start (the evolver job), s.
+    pub start_wall_s: f64,
+    pub start_relaxation: StartRelaxation,
+    pub force_route: ForceRoute,
+    pub decomposition_residual: f64,
+    pub out_of_plane: f64,
+    pub net_force: f64,
+    pub net_force_contact: f64,
+    pub d: Option<f64>,
+    pub h: Option<f64>,
+    #[serde(rename = "F12_method")]
+    pub f12_method: EstimateRule,
+    /// Absolute error claims of the virtual-work forces.
+    #[serde(rename = "F12_error")]
+    pub f12_error: f64,
+    #[serde(rename = "F13_error")]
+    pub f13_error: f64,
+    #[serde(rename = "F23_error")]
+    pub f23_error: f64,
+    #[serde(rename = "F12_last_level")]
+    pub f12_last_level: f64,
+    #[serde(rename = "F13_last_level")]
+    pub f13_last_level: f64,
+    #[serde(rename = "F23_last_level")]
+    pub f23_last_level: f64,
+    /// The contact-line route over the same levels, with its errors.
+    #[serde(rename = "F12_contact")]
+    pub f12_contact: f64,
+    #[serde(rename = "F13_contact")]
+    pub f13_contact: f64,
+    #[serde(rename = "F23_contact")]
+    pub f23_contact: f64,
+    #[serde(rename = "F12_contact_error")]
+    pub f12_contact_error: f64,
+    #[serde(rename = "F13_contact_error")]
+    pub f13_contact_error: f64,
+    #[serde(rename = "F23_contact_error")]
+    pub f23_contact_error: f64,
+    /// Absolute error claims of the reported P (0 under pressure control) and E.
+    pub pressure_error: f64,
+    pub energy_error: f64,
+    pub pressure_last_level: f64,
+    pub energy_last_level: f64,
+    pub min_clearance: f64,
+    pub levels: Vec<RustThreeLevelRow>,
 }
 
 #[cfg(test)]

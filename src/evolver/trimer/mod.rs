@@ -381,7 +381,7 @@ pub(crate) fn classify(model: &ThreeModel, crossing: Option<Point3<f64>>) -> Mor
     }
 }
 
-fn mirrors_of(model: &ThreeModel) -> Vec<Mirror> {
+pub(crate) fn mirrors_of(model: &ThreeModel) -> Vec<Mirror> {
     model
         .mirrors
         .iter()
@@ -416,7 +416,11 @@ impl LevelAnalysis {
 /// Forces (contact line and virtual work), decomposition and descriptors of
 /// one dumped level.
 pub fn analyse_level(model: &ThreeModel, theta0_rad: f64, pressure: f64, dump: &str) -> Result<LevelAnalysis> {
-    let mesh = parse_dump(dump)?;
+    analyse_mesh(model, theta0_rad, pressure, parse_dump(dump)?)
+}
+
+/// [`analyse_level`] of a parsed (or Rust-relaxed) mesh of the model.
+pub fn analyse_mesh(model: &ThreeModel, theta0_rad: f64, pressure: f64, mesh: Mesh) -> Result<LevelAnalysis> {
     let map: Vec<(usize, usize)> = model.caps.iter().map(|c| (c.constraint, c.bead)).collect();
     let edges = contact_edges(&mesh, &map, &model.beads)?;
     let full = reassemble(&edges, &mirrors_of(model), &model.beads)?;

@@ -1,0 +1,65 @@
+//! The built-in minimizer on three-bead meshes: a recorded evolver trimer
+//! level-0 dump (tests/data/three/trimer_L1: the anchor s12 = 0.1, bead 3
+//! touching, V = 0.2, theta0 = 5 deg, quarter model, 1536 facets) relaxed
+//! in Rust: "relax evolver's answer and see whether it moves".
+
+use std::path::Path;
+
+use trimer::evolver::dump::parse_dump;
+use trimer::evolver::runner::read_recorded;
+use trimer::evolver::trimer::datafile::ThreeModel;
+use trimer::evolver::trimer::{analyse_level, VIRTUAL_WORK};
+use trimer::minimizer::trimer::{solve_from_start, trimer_shape, without_guards, Start};
+use trimer::refine::estimate;
+use trimer::scene::Gaps3;
+use trimer::{Control, Morphology, Scene};
+
+fn recorded(p: &str) -> String {
+    read_recorded(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three/trimer_L1").join(p)).unwrap()
+}
+
+/// Evolver's printed pressure of levels 0 and 1 (`TRIMER level` lines of the recording).
+const P_EVOLVER: [f64; 2] = [-5.7867738671212994, -5.812582258065512];
+/// Evolver's printed whole-surface energy of level 0.
+const E_EVOLVER_L0: f64 = -1.9837018617411335;
+
+/// Relaxing evolver's level 0 in Rust (normal motion, 1.0 s): the energy
+/// does not go up (measured: down by 3.9e-6, evolver's level 0 runs one
+/// converge cycle by design), the volume stays 0.2 (to 1e-12), no free
+/// vertex ends inside a bead, the mesh stays a trimer, and the forces move
+/// by less than evolver's own error claim for the scene (its two-level
+/// estimate, virtual work: measured F12 moves 1.5e-3, F13 1.1e-3, the
+/// claim is 3.9e-3 on F13).
+#[test]
+fn evolver_level0_relaxed_in_rust_lowers_e_keeps_v_and_moves_forces_less_than_the_claim() {
+    let scene = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.2), Morphology::Trimer).unwrap();
+    let model = ThreeModel::for_scene(&scene, false).unwrap();
+    let d0 = recorded("three/three_L0.dmp");
+    let d1 = recorded("three_L1/three_L1.dmp");
+    // evolver's claim: its virtual-work estimate over its levels 0, 1
+    let (a0, a1) = (analyse_level(&model, scene.theta0(), P_EVOLVER[0], &d0).unwrap(), analyse_level(&model, scene.theta0(), P_EVOLVER[1], &d1).unwrap());
+    let f13 = estimate(&[a0.vw_pairs.f13.unwrap(), a1.vw_pairs.f13.unwrap()], VIRTUAL_WORK);
+    let f12 = estimate(&[a0.vw_pairs.f12, a1.vw_pairs.f12], VIRTUAL_WORK);
+    let claim = f12.error.max(f13.error);
+    assert!(claim > 1e-3 && claim < 1e-2, "evolver's claim {claim}");
+
+    let start = Start { mesh: without_guards(&parse_dump(&d0).unwrap()), level: 0, source: "recorded evolver level 0 dump".into(), pressure: P_EVOLVER[0], wall_s: 0.0 };
+    let r = solve_from_start(&scene, &model, &start, 0, 1e-3, trimer_shape).unwrap();
+    assert_eq!(r.levels.len(), 1);
+    let l = &r.levels[0];
+    let s = &r.start_relaxation;
+    eprintln!("{s:?}\n{} it, res {:.2e}, {:.2} s", l.iterations, l.relative_residual, l.wall_s);
+    assert!(l.issues.is_empty(), "{:?}", l.issues);
+    assert!(l.termination.converged() && l.relative_residual < 1e-7, "{:?} {}", l.termination, l.relative_residual);
+    // the Rust energy of the dump is evolver's
+    assert!((s.energy_start - E_EVOLVER_L0).abs() < 1e-10, "{} vs {E_EVOLVER_L0}", s.energy_start);
+    assert!(s.energy_relaxed <= s.energy_start + 1e-12, "E went up: {s:?}");
+    assert!(s.energy_start - s.energy_relaxed < 1e-4, "E fell by more than a converge cycle: {s:?}");
+    assert!((l.volume - 0.2).abs() < 1e-12, "volume {}", l.volume);
+    assert!(l.min_clearance > 0.0, "clearance {}", l.min_clearance);
+    for (name, a, b) in [("F12", s.f12_start, s.f12_relaxed), ("F13", s.f13_start, s.f13_relaxed), ("F23", s.f23_start, s.f23_relaxed)] {
+        assert!((a - b).abs() < claim, "{name} moved {:.3e} (evolver's claim {claim:.3e})", (a - b).abs());
+    }
+    // the relaxation did something (the dump is one cycle from converged) but not much
+    assert!(s.max_vertex_move > 1e-6 && s.max_vertex_move < 1e-2, "{s:?}");
+}
