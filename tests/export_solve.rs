@@ -114,7 +114,7 @@ fn replayed_trimer() -> (Scene, Solution) {
 fn rust_bridge_surface_is_the_whole_annulus_between_the_contact_lines() {
     let scene = Scene::two_beads(0.1, 5.0, Control::Volume(0.05)).unwrap();
     let request = with_surface(scene.clone(), Options { max_refinements: Some(1), tol: 0.5, ..Options::default() });
-    let sol = engine::solve(&engine::Rust, &request).unwrap();
+    let sol = engine::solve(&engine::Rust::default(), &request).unwrap();
     let (mesh, images) = modelled(&sol);
     assert_eq!(images, 8, "the 1/8 model");
     assert_eq!(Some(mesh.facets.len()), sol.facets, "the finest level's mesh");
@@ -125,7 +125,7 @@ fn rust_bridge_surface_is_the_whole_annulus_between_the_contact_lines() {
     let body: f64 = (0..mesh.bodies.len()).map(|b| mesh.body_facet_volume(b)).sum();
     assert!((whole.flux_volume() - 8.0 * body).abs() < 1e-12 * body.abs().max(1.0));
     // Not asked for: not handed out.
-    let plain = engine::solve(&engine::Rust, &Request { scene, options: Options { max_refinements: Some(1), tol: 0.5, ..Options::default() } }).unwrap();
+    let plain = engine::solve(&engine::Rust::default(), &Request { scene, options: Options { max_refinements: Some(1), tol: 0.5, ..Options::default() } }).unwrap();
     assert!(plain.output.surface.is_none());
 }
 

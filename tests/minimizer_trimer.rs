@@ -63,3 +63,22 @@ fn evolver_level0_relaxed_in_rust_lowers_e_keeps_v_and_moves_forces_less_than_th
     // the relaxation did something (the dump is one cycle from converged) but not much
     assert!(s.max_vertex_move > 1e-6 && s.max_vertex_move < 1e-2, "{s:?}");
 }
+
+/// Exploration: the recorded dimer's Newton level 0 (V = 0.13, s = 0)
+/// relaxed and refined in Rust. Set MAXL for more levels.
+#[test]
+#[ignore]
+fn dimer_level0_relaxed_in_rust() {
+    use trimer::minimizer::dimer::dimer_shape;
+    let scene = Scene::three_beads(Gaps3 { s12: 0.0, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.13), Morphology::Dimer).unwrap();
+    let model = ThreeModel::for_scene(&scene, false).unwrap();
+    let d0 = read_recorded(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three/dimer_solve_V0.13/dimer_solve/dimer_N0.dmp")).unwrap();
+    let start = Start { mesh: without_guards(&parse_dump(&d0).unwrap()), level: 0, source: "recorded".into(), pressure: -4.1406129442389092, wall_s: 0.0 };
+    let max: u32 = std::env::var("MAXL").ok().and_then(|s| s.parse().ok()).unwrap_or(0);
+    let r = solve_from_start(&scene, &model, &start, max, 1e-9, dimer_shape).unwrap();
+    eprintln!("{:?}", r.start_relaxation);
+    for l in &r.levels {
+        eprintln!("L{} facets {} E {:.9} P {:.7} F12 {:.6} F13 {:.6} it {} res {:.2e} {:.1}s clear {:.2e} d {:?} {:?}", l.level, l.facets, l.energy, l.pressure, l.analysis.vw_pairs.f12, l.analysis.vw_pairs.f13.unwrap(), l.iterations, l.relative_residual, l.wall_s, l.min_clearance, l.analysis.d, l.issues);
+    }
+    eprintln!("{:?}\n{:?}", r.estimates, r.termination);
+}

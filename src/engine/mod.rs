@@ -12,7 +12,7 @@
 //! |---|---|---|
 //! | [`Axisym`] (exact) | two-bead bridge; three separate bridges | `tol` (met to 1e-10), `branch`, `surface` (surfaces of revolution) |
 //! | [`Evolver`] | bridge, bridges, trimer, dimer, chimera | `tol`, `max_refinements`, `full`, `check_energy`, `keep`, `timeout`, `surface` (the finest level's dump) (per morphology: [`Evolver::supports`]) |
-//! | [`Rust`] (built-in minimizer) | two-bead bridge; three separate bridges | `tol`, `max_refinements`; `full` (three bridges); `surface` (two-bead bridge: the final 1/8 mesh) |
+//! | [`Rust`] (built-in minimizer) | two-bead bridge; three separate bridges; trimer, dimer (from an evolver level-0 start) | `tol`, `max_refinements`; `full` (three bridges, trimer); `keep`, `timeout` (the trimer's/dimer's evolver start); `surface` (bridge, trimer, dimer) |
 //!
 //! Adding an engine: implement [`Engine`] here (or in the engine's module),
 //! add its [`EngineKind`] and a line to [`for_kind`] and to the table above.
@@ -160,7 +160,7 @@ pub enum RunnerSource {
 pub fn for_kind(kind: EngineKind, evolver: RunnerSource) -> Result<Box<dyn Engine>> {
     Ok(match kind {
         EngineKind::Axisym => Box::new(Axisym),
-        EngineKind::Rust => Box::new(Rust),
+        EngineKind::Rust => Box::new(Rust { evolver }),
         EngineKind::Evolver => Box::new(Evolver { runner: evolver }),
         EngineKind::ClosedForm => {
             return Err(unsupported(kind, "solve", "the closed-form models have their own command: `trimer closed-form`"));
@@ -236,33 +236,87 @@ impl Engine for Axisym {
     }
 }
 
-/// The built-in Rust minimizer ([`crate::minimizer`]).
-pub struct Rust;
+/// The built-in Rust minimizer ([`crate::minimizer`]). Two-bead bridges and
+/// three separate bridges run no evolver; the trimer and the dimer start
+/// from an evolver level-0 dump ([`crate::minimizer::trimer`]), run by
+/// `evolver` (the runner is located only then).
+pub struct Rust {
+    pub evolver: RunnerSource,
+}
+
+impl Default for Rust {
+    /// Evolver (for the trimer's and dimer's start) located on PATH when needed.
+    fn default() -> Rust {
+        Rust { evolver: RunnerSource::Locate { binary: None, precision: Precision::default(), keep: None } }
+    }
+}
+
+/// Whether the engine of `kind` runs evolver for `scene` (the evolver
+/// engine always; the rust engine for the trimer's and dimer's start).
+pub fn runs_evolver(kind: EngineKind, scene: &Scene) -> bool {
+    match kind {
+        EngineKind::Evolver => true,
+        EngineKind::Rust => matches!(scene.morphology, Morphology::Trimer | Morphology::Dimer) && scene.beads.len() == 3,
+        _ => false,
+    }
+}
 
 impl Engine for Rust {
     fn kind(&self) -> EngineKind {
         EngineKind::Rust
     }
 
-    /// The two-bead bridge (1/8 model) and three separate bridges (the
-    /// evolver driver's quarter/half model, or `--full`); the trimer, dimer
-    /// and chimera are refused.
+    /// The two-bead bridge (1/8 model), three separate bridges (the
+    /// evolver driver's quarter/half model, or `--full`), the trimer (both
+    /// controls, `--full`; `--keep`, `--timeout` apply to its evolver start
+    /// job) and the dimer (s13 = s23, volume control; `--keep`,
+    /// `--timeout`); the chimera is refused.
     fn supports(&self, r: &Request) -> Result<()> {
-        match (r.scene.beads.len(), r.scene.morphology) {
-            (2, Morphology::Bridge) => refuse_given(self.kind(), &r.options, &["--max-refinements", SURFACE_OPTION]),
-            (3, Morphology::Bridges) => refuse_given(self.kind(), &r.options, &["--max-refinements", "--full"]),
+        let (scene, o) = (&r.scene, &r.options);
+        let refuse = |what: &str, reason: &str| Err(unsupported(self.kind(), format!("{what} for the {} morphology", scene.morphology), reason));
+        match (scene.beads.len(), scene.morphology) {
+            (2, Morphology::Bridge) => refuse_given(self.kind(), o, &["--max-refinements", SURFACE_OPTION]),
+            (3, Morphology::Bridges) => refuse_given(self.kind(), o, &["--max-refinements", "--full"]),
+            (3, Morphology::Trimer) => refuse_given(self.kind(), o, &["--max-refinements", "--full", "--keep", "--timeout", SURFACE_OPTION]),
+            (3, Morphology::Dimer) => {
+                refuse_given(self.kind(), o, &["--max-refinements", "--keep", "--timeout", SURFACE_OPTION])?;
+                if matches!(scene.control, Control::Pressure(_)) {
+                    refuse("--pressure", "its evolver start runs at fixed volume only (use --volume)")
+                } else if !scene.mirror_x() {
+                    refuse("s13 != s23", "its evolver start is built for the quarter model, which needs s13 = s23")
+                } else {
+                    Ok(())
+                }
+            }
             (_, m) => Err(unsupported(
                 self.kind(),
                 format!("the {m} morphology"),
-                "the built-in minimizer solves the two-bead bridge and three separate bridges (--morphology bridges) only; not yet the trimer, dimer or chimera (use --engine evolver)",
+                "the built-in minimizer solves the two-bead bridge, three separate bridges (--morphology bridges), the trimer and the dimer; not the chimera (use --engine evolver)",
             )),
         }
     }
 
     fn solve(&self, r: &Request) -> Result<Solution> {
         let max = r.options.max_refinements.unwrap_or(DEFAULT_MAX_REFINEMENTS);
-        match r.scene.beads.len() {
-            2 => crate::minimizer::bridge::solve_scene(&r.scene, r.options.tol, max),
+        match (r.scene.beads.len(), r.scene.morphology) {
+            (2, _) => crate::minimizer::bridge::solve_scene(&r.scene, r.options.tol, max),
+            (_, Morphology::Trimer | Morphology::Dimer) => {
+                // the evolver start job: level 0 only; the levels above it are Rust's
+                let opts = EvolverOptions { max_refinements: max, ..r.options.evolver() };
+                let three = |runner: &dyn EvolverRunner| match r.scene.morphology {
+                    Morphology::Dimer => crate::minimizer::dimer::solve_scene(&r.scene, &opts, runner),
+                    _ => crate::minimizer::trimer::solve_scene(&r.scene, &opts, runner),
+                };
+                match &self.evolver {
+                    RunnerSource::Given(runner) => three(runner.as_ref()),
+                    RunnerSource::Locate { binary, precision, keep } => {
+                        if let Some(dir) = keep {
+                            std::fs::create_dir_all(dir).map_err(|e| TrimerError::io(dir, e))?;
+                        }
+                        three(&ProcessRunner::locate(binary.clone(), *precision, keep.clone())?)
+                    }
+                }
+            }
             _ => crate::minimizer::bridges::solve_scene(&r.scene, r.options.tol, max, r.options.full),
         }
     }
@@ -386,16 +440,25 @@ mod tests {
         assert!(Axisym.supports(&request(bridge.clone(), Options { branch: Branch::Unstable, ..Options::default() })).is_ok());
         assert!(Axisym.supports(&request(three(Morphology::Bridges, v), Options::default())).is_ok());
         // rust: the two-bead bridge and three bridges, its refinement cap (and --full for three bridges)
-        assert_eq!(refused(&Rust, &request(bridge.clone(), Options { branch: Branch::Unstable, ..Options::default() })).1, "--branch unstable");
-        assert_eq!(refused(&Rust, &request(bridge.clone(), Options { check_energy: true, ..Options::default() })).1, "--check-energy");
-        assert!(Rust.supports(&request(three(Morphology::Bridges, v), Options { full: true, max_refinements: Some(3), ..Options::default() })).is_ok());
-        assert_eq!(refused(&Rust, &request(three(Morphology::Bridges, v), Options { check_energy: true, ..Options::default() })).1, "--check-energy");
-        for m in [Morphology::Trimer, Morphology::Dimer, Morphology::Chimera] {
-            let (engine, what) = refused(&Rust, &request(three(m, v), Options::default()));
-            assert_eq!((engine.as_str(), what), ("rust", format!("the {m} morphology")));
-        }
-        assert_eq!(refused(&Rust, &request(bridge.clone(), Options { full: true, ..Options::default() })).1, "--full");
-        assert!(Rust.supports(&request(bridge.clone(), Options { max_refinements: Some(3), ..Options::default() })).is_ok());
+        let rust = Rust::default();
+        assert_eq!(refused(&rust, &request(bridge.clone(), Options { branch: Branch::Unstable, ..Options::default() })).1, "--branch unstable");
+        assert_eq!(refused(&rust, &request(bridge.clone(), Options { check_energy: true, ..Options::default() })).1, "--check-energy");
+        assert!(rust.supports(&request(three(Morphology::Bridges, v), Options { full: true, max_refinements: Some(3), ..Options::default() })).is_ok());
+        assert_eq!(refused(&rust, &request(three(Morphology::Bridges, v), Options { check_energy: true, ..Options::default() })).1, "--check-energy");
+        let (engine, what) = refused(&rust, &request(three(Morphology::Chimera, v), Options::default()));
+        assert_eq!((engine.as_str(), what), ("rust", "the chimera morphology".to_string()));
+        // trimer and dimer: from an evolver start; the options that do not apply are refused
+        let rust_ev = Rust { evolver: evolver().runner };
+        assert!(rust_ev.supports(&request(three(Morphology::Trimer, Control::Volume(0.2)), Options { full: true, keep: Some("k".into()), timeout: Some(DEFAULT_TIMEOUT), max_refinements: Some(2), surface: true, ..Options::default() })).is_ok());
+        assert!(rust_ev.supports(&request(three(Morphology::Trimer, Control::Pressure(-6.9)), Options::default())).is_ok());
+        assert_eq!(refused(&rust_ev, &request(three(Morphology::Trimer, Control::Volume(0.2)), Options { check_energy: true, ..Options::default() })).1, "--check-energy");
+        assert_eq!(refused(&rust_ev, &request(three(Morphology::Trimer, Control::Volume(0.2)), Options { branch: Branch::Unstable, ..Options::default() })).1, "--branch unstable");
+        assert!(rust_ev.supports(&request(three(Morphology::Dimer, Control::Volume(0.13)), Options::default())).is_ok());
+        assert_eq!(refused(&rust_ev, &request(three(Morphology::Dimer, Control::Volume(0.13)), Options { full: true, ..Options::default() })).1, "--full");
+        assert!(refused(&rust_ev, &request(three(Morphology::Dimer, Control::Pressure(-4.0)), Options::default())).1.starts_with("--pressure"));
+        assert!(runs_evolver(EngineKind::Rust, &three(Morphology::Trimer, v)) && !runs_evolver(EngineKind::Rust, &three(Morphology::Bridges, v)));
+        assert_eq!(refused(&rust, &request(bridge.clone(), Options { full: true, ..Options::default() })).1, "--full");
+        assert!(rust.supports(&request(bridge.clone(), Options { max_refinements: Some(3), ..Options::default() })).is_ok());
         // evolver: no unstable branch; per-morphology limits
         let ev = evolver();
         assert_eq!(refused(&ev, &request(bridge.clone(), Options { branch: Branch::Unstable, ..Options::default() })).1, "--branch unstable");

@@ -39,6 +39,7 @@
 
 pub mod bridge;
 pub mod bridges;
+pub mod dimer;
 pub mod trimer;
 
 use nalgebra::{Matrix3, Point3, Vector3};

@@ -228,6 +228,12 @@ pub fn settings() -> Settings {
     Settings { gradient_tol: 1e-8, ..Settings::default() }
 }
 
+/// A relaxed level whose normal residual |r|/|g_E| is above this is not
+/// converged, whatever stopped the minimizer (an energy stall at 3.2e-3
+/// was measured on the dimer's level 1, where a free vertex reached bead 3:
+/// the squeeze evolver's dimer does and this module does not).
+pub const RESIDUAL_BAR: f64 = 1e-6;
+
 /// Smallest distance of a free vertex (on no sphere constraint) from a
 /// bead's surface; negative: inside.
 pub fn min_clearance(mesh: &Mesh, model: &ThreeModel) -> f64 {
@@ -326,6 +332,9 @@ impl Steps<'_> {
         let mut issues = Vec::new();
         if !out.termination.converged() {
             issues.push(format!("level {level}: the minimizer stopped with {:?} at |r|/|g| = {:.2e} after {} iterations", out.termination, out.relative_residual, out.iterations));
+        }
+        if out.relative_residual > RESIDUAL_BAR {
+            issues.push(format!("level {level}: the normal residual |r|/|g| = {:.2e} is above {RESIDUAL_BAR:e} ({:?} after {} iterations)", out.relative_residual, out.termination, out.iterations));
         }
         if clearance < -1e-4 {
             issues.push(format!("level {level}: a free vertex is {:.2e} inside a bead", -clearance));

@@ -1,0 +1,56 @@
+//! The dimer (bridges 13 and 23 coalesced next to bead 3, throat empty;
+//! s13 = s23, quarter model, volume control) relaxed and refined by the
+//! built-in minimizer, as [`super::trimer`] does the trimer: the start is
+//! the evolver dimer's Newton level 0 (its continuation from 20 deg, the
+//! 50-block gradient flow, Newton with squeezed vertices merged; job
+//! `dimer_solve` run to level 0 only), parsed and stripped of its guards;
+//! then [`super::trimer::solve_from_start`] relaxes it in Rust (normal
+//! motion) and refines level by level, with the dimer's level check
+//! ([`dimer_shape`]: still a dimer with an open neck). The details say
+//! `start: evolver dimer Newton level 0 dump`.
+
+use std::time::Instant;
+
+use super::trimer::{solution, solve_from_start, without_guards, Start};
+use crate::error::{Result, TrimerError};
+use crate::evolver::dimer::{dimer_flow, DIMER_NECK_CLOSED, DIMER_SOLVE_BLOCKS};
+use crate::evolver::runner::EvolverRunner;
+use crate::evolver::trimer::datafile::ThreeModel;
+use crate::evolver::trimer::{LevelAnalysis, ThreeSettings};
+use crate::evolver::EvolverOptions;
+use crate::scene::{Control, Morphology, Scene};
+use crate::solution::Solution;
+
+/// The dimer's level check: the seam crossing lies between the line of
+/// centres 12 and bead 3, more than [`DIMER_NECK_CLOSED`] from bead 3 (an
+/// open neck), as the evolver dimer's `is_dimer`.
+pub fn dimer_shape(a: &LevelAnalysis) -> Option<String> {
+    let open = a.d.is_some_and(|d| d > DIMER_NECK_CLOSED);
+    (a.morphology != Morphology::Dimer || !open).then(|| format!("no longer a dimer with an open neck (classified {}, d {:?})", a.morphology, a.d))
+}
+
+/// The start of a rust dimer solve: the evolver dimer job to its Newton
+/// level 0, that level's dump without its guards.
+pub fn evolver_start(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<(ThreeModel, Start)> {
+    let t = Instant::now();
+    let flow = dimer_flow(scene, opts, &ThreeSettings::for_scene(scene), DIMER_SOLVE_BLOCKS, Some(0), runner)?;
+    let Some(l0) = flow.newton.first() else {
+        return Err(TrimerError::NotConverged {
+            reason: format!("the evolver dimer start job gave no Newton level 0 (flow outcome {:?}, Newton failed at {:?})", flow.outcome(), flow.newton_failed_at),
+        });
+    };
+    let mesh = without_guards(&l0.analysis.mesh);
+    Ok((flow.model.clone(), Start { mesh, level: l0.level, source: "evolver dimer Newton level 0 dump".into(), pressure: l0.pressure, wall_s: t.elapsed().as_secs_f64() }))
+}
+
+/// `--engine rust --morphology dimer`: [`evolver_start`], then
+/// [`solve_from_start`] to `opts.max_refinements` or `opts.tol`.
+pub fn solve_scene(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<Solution> {
+    if scene.beads.len() != 3 || scene.morphology != Morphology::Dimer || !matches!(scene.control, Control::Volume(_)) || !scene.mirror_x() {
+        return Err(TrimerError::invalid("scene", scene.morphology, "three beads with morphology dimer, s13 = s23 and volume control"));
+    }
+    let t = Instant::now();
+    let (model, start) = evolver_start(scene, opts, runner)?;
+    let r = solve_from_start(scene, &model, &start, opts.max_refinements, opts.tol, dimer_shape)?;
+    Ok(solution(scene, r, &start, opts.tol, t.elapsed().as_secs_f64(), runner.version()))
+}
