@@ -120,6 +120,12 @@ pub enum TrimerError {
     #[error("{path} is being written by another trimer ({}); refusing a second writer: wait for it to finish, or use another --out", holder_text(holder))]
     OutputLocked { path: String, holder: Option<u32> },
 
+    /// `--cross-check`: the evolver and rust results differ by more than
+    /// their combined error bars (or one did not converge); `report` is the
+    /// whole cross-check ([`crate::check::CrossCheck::json`]).
+    #[error("cross-check failed: {}", reasons.join("; "))]
+    CrossCheckDisagrees { reasons: Vec<String>, report: Box<serde_json::Value> },
+
     #[error("I/O error on {path}: {source}")]
     Io {
         path: String,
@@ -221,6 +227,9 @@ pub enum FailureClass {
     /// The environment: evolver not installed, a file that cannot be read or
     /// written. Exit 6.
     Environment,
+    /// A check the user asked for failed: `--cross-check` found the engines
+    /// disagreeing beyond their error bars. Exit 7.
+    CheckFailed,
 }
 
 impl FailureClass {
@@ -231,6 +240,7 @@ impl FailureClass {
             FailureClass::SolverFailed => 4,
             FailureClass::Timeout => 5,
             FailureClass::Environment => 6,
+            FailureClass::CheckFailed => 7,
         }
     }
 }
@@ -245,6 +255,7 @@ impl TrimerError {
             EvolverFailed { .. } | Parse { .. } | NotConverged { .. } | BlowUp { .. } | Template { .. } => FailureClass::SolverFailed,
             EvolverTimeout { .. } => FailureClass::Timeout,
             EvolverNotFound { .. } | Io { .. } | OutputLocked { .. } => FailureClass::Environment,
+            CrossCheckDisagrees { .. } => FailureClass::CheckFailed,
         }
     }
 
@@ -267,6 +278,7 @@ impl TrimerError {
             Template { .. } => "template",
             Io { .. } => "io",
             OutputLocked { .. } => "output_locked",
+            CrossCheckDisagrees { .. } => "cross_check_disagrees",
         }
     }
 
@@ -302,6 +314,7 @@ impl TrimerError {
             Template { template, .. } => json!({"template": template}),
             Io { path, .. } => json!({"path": path}),
             OutputLocked { path, holder } => json!({"path": path, "holder_pid": holder}),
+            CrossCheckDisagrees { reasons, report } => json!({"reasons": reasons, "cross_check": report["cross_check"]}),
         };
         let mut obj = json!({"kind": self.kind(), "class": format!("{:?}", self.class()), "exit_code": self.class().exit_code(), "message": self.to_string()});
         if let (Some(o), serde_json::Value::Object(d)) = (obj.as_object_mut(), data) {
@@ -350,8 +363,8 @@ mod tests {
         assert_eq!(TrimerError::BlowUp { level: 1, energy: 1e12, volume: 0.2 }.class().exit_code(), 4);
         assert_eq!(TrimerError::EvolverNotFound { binary: "evolver".into(), detail: String::new() }.class().exit_code(), 6);
         let codes: std::collections::BTreeSet<u8> =
-            [FailureClass::BadInput, FailureClass::NoSolution, FailureClass::SolverFailed, FailureClass::Timeout, FailureClass::Environment].iter().map(|c| c.exit_code()).collect();
-        assert_eq!(codes.len(), 5, "distinct codes");
+            [FailureClass::BadInput, FailureClass::NoSolution, FailureClass::SolverFailed, FailureClass::Timeout, FailureClass::Environment, FailureClass::CheckFailed].iter().map(|c| c.exit_code()).collect();
+        assert_eq!(codes.len(), 6, "distinct codes");
         assert!(!codes.contains(&0) && !codes.contains(&1));
     }
 }

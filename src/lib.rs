@@ -24,7 +24,8 @@
 //! - [`minimizer`]: the built-in Rust minimizer (discrete energy, gradient, CG descent).
 //! - [`report`], [`bench`]: output formats and speed-against-error tables.
 //! - [`export`]: the whole liquid surface (mirror images unfolded) and the beads as .obj/.ply/.vtk/.vtu files.
-//! - [`engine`]: the one interface every engine implements, and its dispatch.
+//! - [`engine`]: the one interface every engine implements, and its dispatch;
+//!   [`check`]: the evolver-against-rust cross-check (`solve --cross-check`).
 //! - [`refine`]: the refinement executor (levels, extrapolation, error, termination).
 //! - [`_topic`]: long-form design notes and measurements.
 //! - [`cleanup`]: what a run stopped by a signal or a `kill -9` must not leave behind;
@@ -39,6 +40,7 @@
 pub mod _topic;
 pub mod axisym;
 pub mod bench;
+pub mod check;
 pub mod cleanup;
 pub mod closed_form;
 pub mod durable;

@@ -260,8 +260,28 @@ struct SolveArgs {
     /// as an SVG picture. Checked before the solve.
     #[arg(long, value_name = "FILE.svg")]
     render: Option<PathBuf>,
+    /// Solve with the evolver and the rust engine and compare F12, F13, F23,
+    /// P and E: both values with their error bars, the difference, whether
+    /// it lies within the combined error bars. Exit 0 when consistent, 7
+    /// when not (with --json then an `error` object holding the report).
+    #[arg(long, conflicts_with_all = ["engine", "export_mesh", "render"])]
+    cross_check: bool,
     #[command(flatten)]
     evolver: EvolverArgs,
+}
+
+/// `solve --cross-check`: both engines on one request, report, verdict.
+fn run_cross_check(a: &SolveArgs, request: &Request) -> Result<(), TrimerError> {
+    let source = || RunnerSource::Locate { binary: evolver_binary(&a.evolver), precision: a.evolver.precision, keep: a.evolver.keep.clone() };
+    let evolver = engine::for_kind(EngineKind::Evolver, source())?;
+    let rust = engine::for_kind(EngineKind::Rust, source())?;
+    let check = trimer::check::run(request, evolver.as_ref(), rust.as_ref())?;
+    if !a.json {
+        print!("{}", check.text());
+    } else if check.consistent {
+        println!("{}", check.json());
+    }
+    check.verdict().map(|_| ())
 }
 
 fn scene_from(gaps: &[f64], theta: f64, control: Control, morphology: Option<Morphology>) -> Result<Scene, TrimerError> {
@@ -400,6 +420,9 @@ fn run_solve(a: &SolveArgs) -> Result<(), TrimerError> {
     let scene = scene_from(&a.gaps, a.theta, a.control.control(), a.morphology)?;
     let surface = a.export_mesh.is_some() || a.render.is_some();
     let request = Request { scene, options: Options { surface, ..options(&a.evolver, a.tol, a.branch)? } };
+    if a.cross_check {
+        return run_cross_check(a, &request);
+    }
     // The output files are opened first: a bad name or directory fails before any work.
     let export = a.export_mesh.as_ref().map(|p| MeshExport::create(p, ExportOptions::default())).transpose()?;
     let picture = a.render.as_ref().map(trimer::render::SvgFile::create).transpose()?;

@@ -1,0 +1,85 @@
+//! `trimer solve --cross-check` (trimer::check): the evolver and rust
+//! engines on one scene, compared within their error bars; against the
+//! recorded anchor trimer (tests/data/three/trimer_L1: evolver levels 0 and
+//! 1, whose level-0 job is also the rust engine's start) and fakes.
+
+mod common;
+
+use std::path::Path;
+
+use trimer::check::{compare, run};
+use trimer::engine::{Evolver, Options, Request, Rust, RunnerSource};
+use trimer::error::FailureClass;
+use trimer::evolver::runner::ReplayRunner;
+use trimer::scene::Gaps3;
+use trimer::{Control, Morphology, Scene, TrimerError};
+
+fn anchor() -> Scene {
+    Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.2), Morphology::Trimer).unwrap()
+}
+
+fn replay() -> RunnerSource {
+    RunnerSource::Given(Box::new(ReplayRunner::new(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three/trimer_L1")).unwrap()))
+}
+
+/// The anchor, evolver replayed (levels 0-1) against rust from the same
+/// level-0 job (levels 0-1 in Rust, about 13 s): F12, F13, F23, P and E
+/// agree within the combined error bars (measured: F12 3.90217 vs
+/// 3.89917, difference 3.0e-3, combined 7.7e-3; F13 6.02924 vs 6.02428,
+/// 5.0e-3 against 6.6e-3; P -5.81258 vs -5.80778, 4.8e-3 against 5.1e-2; E
+/// -1.99567 vs -1.99566, 1e-5 against 2.4e-2), the report says so and
+/// the verdict is Ok. The same comparison with the rust F13 moved by twice
+/// the combined error disagrees: exit class CheckFailed (7), the report in
+/// the error's JSON.
+#[test]
+fn anchor_trimer_evolver_and_rust_agree_within_their_error_bars() {
+    let request = Request { scene: anchor(), options: Options { max_refinements: Some(1), ..Options::default() } };
+    let check = run(&request, &Evolver { runner: replay() }, &Rust { evolver: replay() }).unwrap();
+    let text = check.text();
+    eprintln!("{text}");
+    let names: Vec<&str> = check.quantities.iter().map(|q| q.quantity.as_str()).collect();
+    assert_eq!(names, ["F12", "F13", "F23", "pressure", "energy"]);
+    for q in &check.quantities {
+        let c = q.combined_error.unwrap_or_else(|| panic!("{} has no error bar", q.quantity));
+        assert!(q.within == Some(true) && q.difference.abs() <= c, "{q:?}");
+        assert!(c > 0.0 && c < 0.05 * q.evolver.value.abs(), "{q:?}: bars too wide to mean anything");
+    }
+    assert!(check.consistent && check.reasons.is_empty(), "{:?}", check.reasons);
+    assert!(text.contains("consistent: every difference lies within"), "{text}");
+    let j = check.json();
+    assert_eq!(j["cross_check"]["consistent"], true);
+    assert_eq!(j["cross_check"]["rust"]["start"], "evolver level 0 dump");
+    assert_eq!(j["cross_check"]["evolver"]["engine"], "evolver");
+    assert_eq!(j["cross_check"]["quantities"][1]["quantity"], "F13");
+    assert!(check.clone().verdict().is_ok());
+
+    // The rust F13 moved by twice the combined error: not consistent.
+    let f13 = &check.quantities[1];
+    let mut rust = check.rust.clone();
+    rust.f13 = Some(f13.rust.value + 2.0 * f13.combined_error.unwrap());
+    let bad = compare(check.evolver.clone(), rust);
+    assert!(!bad.consistent && bad.quantities[1].within == Some(false) && bad.quantities[0].within == Some(true));
+    assert!(bad.text().contains("NOT consistent: F13"), "{}", bad.text());
+    let e = bad.verdict().unwrap_err();
+    assert!(matches!(e, TrimerError::CrossCheckDisagrees { .. }), "{e}");
+    assert_eq!(e.class(), FailureClass::CheckFailed);
+    assert_eq!(e.class().exit_code(), 7);
+    let j = e.to_json();
+    assert_eq!(j["error"]["kind"], "cross_check_disagrees");
+    assert_eq!(j["error"]["cross_check"]["consistent"], false);
+    assert!(j["error"]["reasons"][0].as_str().unwrap().starts_with("F13"));
+}
+
+/// Nothing runs when either engine refuses the request (the chimera: the
+/// rust engine has none), and an evolver failure is the check's failure.
+#[test]
+fn a_refused_or_failing_engine_stops_the_check() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three/trimer_L1");
+    let chimera = Request::new(Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.23), Morphology::Chimera).unwrap());
+    let panics = || RunnerSource::Given(Box::new(common::FakeEvolver::new(&dir, |_, j| panic!("job {} ran", j.name))));
+    let e = run(&chimera, &Evolver { runner: panics() }, &Rust { evolver: panics() }).unwrap_err();
+    assert!(matches!(e, TrimerError::Unsupported { ref engine, .. } if engine == "rust"), "{e}");
+    let fails = || RunnerSource::Given(Box::new(common::FakeEvolver::new(&dir, |_, _| common::Reply::Failed("boom"))));
+    let e = run(&Request::new(anchor()), &Evolver { runner: fails() }, &Rust { evolver: fails() }).unwrap_err();
+    assert_eq!(e.class(), FailureClass::SolverFailed, "{e}");
+}
