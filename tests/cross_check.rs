@@ -83,3 +83,19 @@ fn a_refused_or_failing_engine_stops_the_check() {
     let e = run(&Request::new(anchor()), &Evolver { runner: fails() }, &Rust { evolver: fails() }).unwrap_err();
     assert_eq!(e.class(), FailureClass::SolverFailed, "{e}");
 }
+
+/// The real thing (evolver installed; `cargo test --release --test
+/// cross_check -- --ignored`): `--cross-check` at the anchor, evolver run
+/// live for both engines' jobs. Asserts what the replay asserts: consistent,
+/// every quantity within its combined error bar, rust from the evolver
+/// level-0 dump.
+#[test]
+#[ignore]
+fn live_anchor_cross_check_is_consistent() {
+    let locate = || RunnerSource::Locate { binary: None, precision: Default::default(), keep: None };
+    let check = run(&Request::new(anchor()), &Evolver { runner: locate() }, &Rust { evolver: locate() }).unwrap();
+    eprintln!("{}", check.text());
+    assert!(check.consistent, "{:?}", check.reasons);
+    assert!(check.quantities.iter().all(|q| q.within == Some(true)), "{:?}", check.quantities);
+    assert_eq!(check.rust.details.rust_three().map(|d| d.start.as_str()), Some("evolver level 0 dump"));
+}
