@@ -19,9 +19,9 @@ fn recorded(p: &str) -> String {
 }
 
 /// Evolver's printed pressure of levels 0 and 1 (`TRIMER level` lines of the recording).
-const P_EVOLVER: [f64; 2] = [-5.7867738671212994, -5.812582258065512];
+const P_EVOLVER: [f64; 2] = [-5.786_773_867_121_299, -5.812582258065512];
 /// Evolver's printed whole-surface energy of level 0.
-const E_EVOLVER_L0: f64 = -1.9837018617411335;
+const E_EVOLVER_L0: f64 = -1.983_701_861_741_133_5;
 
 /// Relaxing evolver's level 0 in Rust (normal motion, 1.0 s): the energy
 /// does not go up (measured: down by 3.9e-6, evolver's level 0 runs one
@@ -79,7 +79,7 @@ fn dimer_level0_relaxed_in_rust() {
     let scene = Scene::three_beads(Gaps3 { s12: 0.0, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.13), Morphology::Dimer).unwrap();
     let model = ThreeModel::for_scene(&scene, false).unwrap();
     let d0 = read_recorded(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three/dimer_solve_V0.13/dimer_solve/dimer_N0.dmp")).unwrap();
-    let start = Start { mesh: without_guards(&parse_dump(&d0).unwrap()), level: 0, source: "recorded".into(), pressure: -4.1406129442389092, wall_s: 0.0 };
+    let start = Start { mesh: without_guards(&parse_dump(&d0).unwrap()), level: 0, source: "recorded".into(), pressure: -4.140_612_944_238_909, wall_s: 0.0 };
     let max: u32 = std::env::var("MAXL").ok().and_then(|s| s.parse().ok()).unwrap_or(0);
     let r = solve_from_start(&scene, &model, &start, max, 1e-9, dimer_shape).unwrap();
     eprintln!("{:?}", r.start_relaxation);

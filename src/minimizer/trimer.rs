@@ -132,8 +132,8 @@ fn vertex_normals(mesh: &Mesh) -> Vec<Vector3<f64>> {
             sign[f] = if rev { -1.0 } else { 1.0 };
         }
     }
-    for f in 0..mesh.facets.len() {
-        let va = mesh.facet_vector_area(f) * sign[f];
+    for (f, s) in sign.iter().enumerate() {
+        let va = mesh.facet_vector_area(f) * *s;
         for i in mesh.facet_vertices(f) {
             n[i] += va;
         }
