@@ -61,17 +61,20 @@ fn evolver_level0_relaxed_in_rust_lowers_e_keeps_v_and_moves_forces_less_than_th
         assert!((a - b).abs() < claim, "{name} moved {:.3e} (evolver's claim {claim:.3e})", (a - b).abs());
     }
     // the relaxation did something (the dump is one cycle from converged) but not much
-    assert!(s.max_vertex_move > 1e-6 && s.max_vertex_move < 1e-2, "{s:?}");
+    let mv = s.max_vertex_move.expect("no merges at level 0");
+    assert!(mv > 1e-6 && mv < 1e-2, "{s:?}");
 }
 
 /// The recorded evolver dimer's Newton level 0 (V = 0.13, s = 0,
 /// tests/data/three/dimer_solve_V0.13) relaxed and refined in Rust (MAXL
 /// levels above 0, default 0). Measured with MAXL=1: level 0 relaxes in 355
 /// iterations (0.9 s), E -1.5665903 (evolver -1.5665900), P -4.14304
-/// (evolver -4.14061), F13 5.10622 (dump 5.10323), d 0.0264; level 1 (6120
-/// facets) stalls at |r|/|g| = 3.2e-3 with a free vertex 1.4e-5 inside
-/// bead 3 (evolver merges 6 squeezed vertices there), so it is reported not
-/// converged (E -1.570498 against evolver's -1.570547).
+/// (evolver -4.14061), F13 5.10622 (dump 5.10323), d 0.0264; level 1 (6117
+/// facets after 2 squeeze merges; without the squeeze it stalled at |r|/|g|
+/// = 3.2e-3 with a free vertex 1.4e-5 inside bead 3) 1261 iterations, 40 s
+/// on a loaded machine, E -1.5704986 (evolver -1.5705471), P -4.14415
+/// (evolver -4.14397), F13 5.10834; two-level F13 5.10908 +- 3.2e-4
+/// against evolver's 5.10890 +- 3.9e-4.
 #[test]
 #[ignore]
 fn dimer_level0_relaxed_in_rust() {
@@ -84,7 +87,7 @@ fn dimer_level0_relaxed_in_rust() {
     let r = solve_from_start(&scene, &model, &start, max, 1e-9, dimer_shape).unwrap();
     eprintln!("{:?}", r.start_relaxation);
     for l in &r.levels {
-        eprintln!("L{} facets {} E {:.9} P {:.7} F12 {:.6} F13 {:.6} it {} res {:.2e} {:.1}s clear {:.2e} d {:?} {:?}", l.level, l.facets, l.energy, l.pressure, l.analysis.vw_pairs.f12, l.analysis.vw_pairs.f13.unwrap(), l.iterations, l.relative_residual, l.wall_s, l.min_clearance, l.analysis.d, l.issues);
+        eprintln!("L{} facets {} E {:.9} P {:.7} F12 {:.6} F13 {:.6} it {} res {:.2e} {:.1}s clear {:.2e} merges {} d {:?} {:?}", l.level, l.facets, l.energy, l.pressure, l.analysis.vw_pairs.f12, l.analysis.vw_pairs.f13.unwrap(), l.iterations, l.relative_residual, l.wall_s, l.min_clearance, l.merges, l.analysis.d, l.issues);
     }
     eprintln!("{:?}\n{:?}", r.estimates, r.termination);
     let l0 = &r.levels[0];

@@ -5,9 +5,12 @@
 //! 50-block gradient flow, Newton with squeezed vertices merged; job
 //! `dimer_solve` run to level 0 only), parsed and stripped of its guards;
 //! then [`super::trimer::solve_from_start`] relaxes it in Rust (normal
-//! motion) and refines level by level, with the dimer's level check
+//! motion, squeezing free vertices into the receding contact lines) and
+//! refines level by level, with the dimer's level check
 //! ([`dimer_shape`]: still a dimer with an open neck). The details say
-//! `start: evolver dimer Newton level 0 dump`.
+//! `start: evolver dimer Newton level 0 dump`. Measured on the recorded
+//! V = 0.13 start: two-level F13 5.10908 +- 3.2e-4 against evolver's
+//! 5.10890 +- 3.9e-4 (tests/minimizer_trimer.rs).
 
 use std::time::Instant;
 

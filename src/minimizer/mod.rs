@@ -40,6 +40,7 @@
 pub mod bridge;
 pub mod bridges;
 pub mod dimer;
+pub mod squeeze;
 pub mod trimer;
 
 use nalgebra::{Matrix3, Point3, Vector3};

@@ -46,10 +46,13 @@
 //! converges to; the full-freedom descent slides vertices tangentially
 //! without end on these meshes (measured, see [`relax_normal`]). [`relax`]
 //! is the one call into a minimizer (today the projected CG
-//! [`super::minimize`]; the exact-Hessian Newton replaces it there). No
-//! other mesh upkeep (equiangulation, vertex averaging, squeeze): a level
-//! whose facets degenerate or whose free vertex ends inside a bead says so
-//! in its issues and ends the refinement.
+//! [`super::minimize`]; the exact-Hessian Newton replaces it there). Mesh
+//! upkeep: the squeeze of evolver's scripts ([`super::squeeze`]: a free
+//! vertex closer than [`SQUEEZE_TOL_L0`] / 4^level to a bead merges into
+//! the contact line), between the rounds; no equiangulation or vertex
+//! averaging. A level whose residual stays above [`RESIDUAL_BAR`] or whose
+//! free vertex ends inside a bead says so in its issues and ends the
+//! refinement.
 //!
 //! Measured on the recorded anchor level-0 dump (tests/data/three/trimer_L1,
 //! s12 = 0.1, V = 0.2, 1536 facets): level 0 relaxes in 405 CG iterations
@@ -65,6 +68,7 @@ use std::time::Instant;
 use nalgebra::Vector3;
 
 use super::bridge::refine;
+use super::squeeze::squeeze;
 use super::{minimize, Constraint, Minimized, Model as MinModel, Settings, Termination};
 use crate::error::{Result, TrimerError};
 use crate::evolver::trimer::datafile::{con_guard, con_sphere, ThreeModel, CON_PLANE_X, CON_PLANE_Z};
@@ -196,10 +200,18 @@ fn on_normal_lines(mesh: &Mesh, model: &MinModel) -> Result<(Mesh, MinModel)> {
 /// equilibrium it finds is the kind evolver's levels are. The returned
 /// mesh has the scene's constraints only; its residual is the last
 /// round's (normal components).
-pub(crate) fn relax_normal(mesh: &Mesh, model: &MinModel, settings: &Settings) -> Result<Minimized> {
+pub(crate) fn relax_normal(mesh: &Mesh, model: &MinModel, settings: &Settings, squeeze_tol: f64) -> Result<(Minimized, usize)> {
     let mut cur = mesh.clone();
-    let (mut iterations, mut evaluations) = (0, 0);
+    let (mut iterations, mut evaluations, mut merges) = (0, 0, 0);
     let mut last: Option<Minimized> = None;
+    let spheres: Vec<(usize, nalgebra::Point3<f64>, f64)> = model
+        .constraints
+        .iter()
+        .filter_map(|(id, c)| match *c {
+            Constraint::Sphere { center, radius, .. } => Some((*id, center, radius)),
+            Constraint::Plane { .. } => None,
+        })
+        .collect();
     for _ in 0..NORMAL_ROUNDS {
         let (held, hm) = on_normal_lines(&cur, model)?;
         let out = relax(&held, &hm, settings)?;
@@ -207,10 +219,12 @@ pub(crate) fn relax_normal(mesh: &Mesh, model: &MinModel, settings: &Settings) -
         evaluations += out.evaluations;
         let moved = cur.vertices.iter().zip(&out.mesh.vertices).map(|(a, b)| (a.pos - b.pos).norm()).fold(0.0, f64::max);
         let mut next = out.mesh.clone();
-        for (v, orig) in next.vertices.iter_mut().zip(&mesh.vertices) {
-            v.constraints = orig.constraints.clone();
+        for v in next.vertices.iter_mut() {
+            v.constraints.retain(|&c| c < NORMAL_ID0);
         }
-        let done = moved <= NORMAL_MOVE_TOL || !out.termination.converged();
+        let merged = squeeze(&mut next, &spheres, squeeze_tol);
+        merges += merged;
+        let done = merged == 0 && (moved <= NORMAL_MOVE_TOL || !out.termination.converged());
         cur = next.clone();
         last = Some(Minimized { mesh: next, ..out });
         if done {
@@ -218,8 +232,16 @@ pub(crate) fn relax_normal(mesh: &Mesh, model: &MinModel, settings: &Settings) -
         }
     }
     let out = last.expect("at least one round");
-    Ok(Minimized { iterations, evaluations, ..out })
+    Ok((Minimized { iterations, evaluations, ..out }, merges))
 }
+
+/// Free vertices closer than this to a bead at level k, divided by 4^k,
+/// are merged into the contact line ([`squeeze`]; evolver's squeeze
+/// tolerance at level 0, [`crate::evolver::trimer::datafile`]'s 3e-4).
+/// The scaling keeps legitimate first rows (measured: closest free vertex
+/// 9.5e-4 at level 0 and 3.0e-4 at level 1 on the anchor trimer) clear of
+/// it, while the dimer's level 1 drove one to -1.4e-5.
+pub const SQUEEZE_TOL_L0: f64 = 3e-4;
 
 /// Settings of the trimer levels: the CG's defaults with a residual bar of
 /// 1e-8 (|r|/|g_E| of the normal components; met in 400-1000 iterations
@@ -230,8 +252,8 @@ pub fn settings() -> Settings {
 
 /// A relaxed level whose normal residual |r|/|g_E| is above this is not
 /// converged, whatever stopped the minimizer (an energy stall at 3.2e-3
-/// was measured on the dimer's level 1, where a free vertex reached bead 3:
-/// the squeeze evolver's dimer does and this module does not).
+/// was measured on the dimer's level 1 before the squeeze, where a free
+/// vertex had reached bead 3).
 pub const RESIDUAL_BAR: f64 = 1e-6;
 
 /// Smallest distance of a free vertex (on no sphere constraint) from a
@@ -271,6 +293,8 @@ pub struct ThreeLevel {
     /// Forces by both routes, d, h, classification, the relaxed mesh.
     pub analysis: LevelAnalysis,
     pub min_clearance: f64,
+    /// Free vertices merged into a contact line at this level ([`squeeze`]).
+    pub merges: usize,
     pub termination: Termination,
     pub iterations: usize,
     pub relative_residual: f64,
@@ -280,7 +304,12 @@ pub struct ThreeLevel {
 
 /// What the relaxation of the start did to it (see [`StartRelaxation`]).
 fn start_relaxation(before: &LevelAnalysis, before_energy: f64, before_pressure: f64, start: &Mesh, after: &ThreeLevel) -> StartRelaxation {
-    let moved = start.vertices.iter().zip(&after.analysis.mesh.vertices).map(|(a, b)| (a.pos - b.pos).norm()).fold(0.0, f64::max);
+    // vertex by vertex (not comparable when the level merged vertices)
+    let moved = if start.vertices.len() == after.analysis.mesh.vertices.len() {
+        Some(start.vertices.iter().zip(&after.analysis.mesh.vertices).map(|(a, b)| (a.pos - b.pos).norm()).fold(0.0, f64::max))
+    } else {
+        None
+    };
     let a = &after.analysis.vw_pairs;
     let b = &before.vw_pairs;
     StartRelaxation {
@@ -324,7 +353,8 @@ struct Steps<'a> {
 impl Steps<'_> {
     fn relax_level(&mut self, start: &Mesh, level: u32) -> Result<()> {
         let t = Instant::now();
-        let out = relax_normal(start, &self.min_model, &self.settings)?;
+        let tol = SQUEEZE_TOL_L0 / 4f64.powi(level as i32);
+        let (out, merges) = relax_normal(start, &self.min_model, &self.settings, tol)?;
         let wall_s = t.elapsed().as_secs_f64();
         let k = self.model.kind.copies();
         let clearance = min_clearance(&out.mesh, self.model);
@@ -350,6 +380,7 @@ impl Steps<'_> {
             pressure: out.pressure,
             analysis,
             min_clearance: clearance,
+            merges,
             termination: out.termination,
             iterations: out.iterations,
             relative_residual: out.relative_residual,
@@ -501,6 +532,7 @@ pub(crate) fn solution(scene: &Scene, r: RustThree, start: &Start, tol: f64, wal
                 d: l.analysis.d,
                 h: l.analysis.h,
                 min_clearance: l.min_clearance,
+                merges: l.merges,
                 converged: l.issues.is_empty(),
                 termination: format!("{:?}", l.termination),
                 iterations: l.iterations,

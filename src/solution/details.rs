@@ -943,8 +943,9 @@ pub struct StartRelaxation {
     pub f23_start: f64,
     #[serde(rename = "F23_relaxed")]
     pub f23_relaxed: f64,
-    /// Largest displacement of a vertex.
-    pub max_vertex_move: f64,
+    /// Largest displacement of a vertex (None when the relaxation merged
+    /// vertices: then they no longer pair up).
+    pub max_vertex_move: Option<f64>,
     /// Minimizer iterations of the relaxation.
     pub iterations: usize,
 }
@@ -973,6 +974,8 @@ pub struct RustThreeLevelRow {
     pub h: Option<f64>,
     /// Smallest distance of a free vertex from a bead (negative: inside).
     pub min_clearance: f64,
+    /// Free vertices merged into a receding contact line at this level.
+    pub merges: usize,
     pub converged: bool,
     /// The minimizer's stopping reason.
     pub termination: String,
