@@ -3,6 +3,8 @@
 //! touching, V = 0.2, theta0 = 5 deg, quarter model, 1536 facets) relaxed
 //! in Rust: "relax evolver's answer and see whether it moves".
 
+mod common;
+
 use std::path::Path;
 
 use trimer::evolver::dump::parse_dump;
@@ -93,4 +95,27 @@ fn dimer_level0_relaxed_in_rust() {
     let l0 = &r.levels[0];
     assert!(l0.issues.is_empty() && r.start_relaxation.energy_relaxed <= r.start_relaxation.energy_start + 1e-12, "{:?}", l0.issues);
     assert!((l0.volume - 0.13).abs() < 1e-12);
+}
+
+/// The rust dimer's start: the evolver dimer job run to its Newton level 0
+/// only (the fake answers with the recorded V = 0.13 run, its levels 1 and
+/// 2 cut from the log), that level's dump parsed without its guards, at
+/// evolver's level-0 pressure.
+#[test]
+fn rust_dimer_starts_from_the_evolver_dimers_newton_level_0() {
+    use trimer::minimizer::dimer::evolver_start;
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three/dimer_solve_V0.13");
+    let mut fake = common::FakeEvolver::new(&dir, |_, _| common::Reply::Recorded("dimer_solve"));
+    fake.edit = Box::new(|_, _, log| log.lines().filter(|l| !l.starts_with("TRIMER dlevel 1") && !l.starts_with("TRIMER dlevel 2")).collect::<Vec<_>>().join("\n"));
+    let scene = Scene::three_beads(Gaps3 { s12: 0.0, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.13), Morphology::Dimer).unwrap();
+    let (model, start) = evolver_start(&scene, &trimer::evolver::EvolverOptions::default(), &fake).unwrap();
+    let jobs = fake.issued();
+    assert_eq!(jobs.len(), 1);
+    assert_eq!(jobs[0].outputs, ["dimer_flow.dmp", "dimer_N0.dmp"], "the flow and Newton level 0 only");
+    assert_eq!(start.level, 0);
+    assert_eq!(start.source, "evolver dimer Newton level 0 dump");
+    assert!((start.pressure + 4.140_612_944_238_909).abs() < 1e-12, "{}", start.pressure);
+    assert_eq!(start.mesh.facets.len(), 1530);
+    assert!(start.mesh.vertices.iter().all(|v| v.constraints.iter().all(|c| *c <= 5)), "guards left");
+    assert_eq!(model.caps.len(), 2, "quarter model: caps on beads 2 and 3");
 }
