@@ -72,7 +72,8 @@ fn options_an_engine_cannot_honour_are_refused_before_any_work() {
     assert_rejected(&["solve", "--engine", "axisym", "--gaps", "0.1", "--volume", "0.05", "--timeout", "5"], &["axisym", "--timeout"]);
     assert_rejected(&["solve", "--engine", "axisym", "--gaps", "0.1", "--volume", "0.05", "--max-refinements", "2"], &["axisym", "--max-refinements"]);
     assert_rejected(&["solve", "--engine", "rust", "--gaps", "0.1", "--volume", "0.05", "--branch", "unstable"], &["rust", "--branch unstable"]);
-    assert_rejected(&["solve", "--engine", "rust", "--gaps", "0.1,0,0", "--volume", "0.2"], &["rust", "trimer"]);
+    assert_rejected(&["solve", "--engine", "rust", "--gaps", "0.1,0,0", "--volume", "0.23", "--morphology", "chimera"], &["rust", "chimera"]);
+    assert_rejected(&["solve", "--engine", "rust", "--gaps", "0.1,0,0", "--volume", "0.2", "--check-energy"], &["rust", "--check-energy"]);
     assert_rejected(&["solve", "--engine", "axisym", "--gaps", "0.1,0,0", "--volume", "0.2"], &["axisym", "trimer"]);
     assert_rejected(&["solve", "--gaps", "0.1,0,0", "--volume", "0.2", "--morphology", "bridges", "--check-energy"], &["evolver", "--check-energy"]);
     assert_rejected(&["solve", "--gaps", "0.1,0,0", "--pressure", "-5", "--morphology", "dimer"], &["evolver", "--pressure", "dimer"]);

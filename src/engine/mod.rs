@@ -302,6 +302,7 @@ impl Engine for Rust {
             (2, _) => crate::minimizer::bridge::solve_scene(&r.scene, r.options.tol, max),
             (_, Morphology::Trimer | Morphology::Dimer) => {
                 // the evolver start job: level 0 only; the levels above it are Rust's
+                let max = r.options.max_refinements.unwrap_or(crate::minimizer::trimer::DEFAULT_MAX_LEVEL);
                 let opts = EvolverOptions { max_refinements: max, ..r.options.evolver() };
                 let three = |runner: &dyn EvolverRunner| match r.scene.morphology {
                     Morphology::Dimer => crate::minimizer::dimer::solve_scene(&r.scene, &opts, runner),

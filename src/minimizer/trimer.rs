@@ -117,6 +117,12 @@ pub(crate) fn relax(mesh: &Mesh, model: &MinModel, settings: &Settings) -> Resul
     minimize(mesh, model, settings)
 }
 
+/// The finest level of `--engine rust` for the trimer and dimer unless
+/// `--max-refinements` says otherwise (the evolver trimer's cap is 3):
+/// level 1 takes 12-40 s of CG at 6144 facets in the quarter, level 2
+/// (24 576) several times that, level 3 is beyond the CG.
+pub const DEFAULT_MAX_LEVEL: u32 = 2;
+
 /// Rounds of normal relaxation per level at most ([`relax_normal`]).
 pub const NORMAL_ROUNDS: usize = 40;
 
