@@ -339,7 +339,7 @@ fn rust_bridge_solve_under_pressure_control() {
 
 /// `trimer solve --engine rust` prints the Solution contract with engine
 /// `rust`, F12 within its error estimate of the exact bridge, and refuses
-/// three beads.
+/// the chimera.
 #[test]
 fn cli_solve_engine_rust() {
     let bin = env!("CARGO_BIN_EXE_trimer");
@@ -357,6 +357,7 @@ fn cli_solve_engine_rust() {
     let sol: trimer::Solution = serde_json::from_slice(&out.stdout).unwrap();
     let d = sol.details.rust_bridge().expect("rust details");
     assert_eq!((d.levels.len(), d.f12_last_level), (4, d.levels[3].f12));
-    let three = std::process::Command::new(bin).args(["solve", "--engine", "rust", "--gaps", "0.1,0,0", "--volume", "0.2"]).output().unwrap();
-    assert!(!three.status.success());
+    // the chimera is evolver's only (the trimer and dimer start from an evolver dump)
+    let three = std::process::Command::new(bin).args(["solve", "--engine", "rust", "--gaps", "0.1,0,0", "--volume", "0.23", "--morphology", "chimera"]).output().unwrap();
+    assert_eq!(three.status.code(), Some(2), "{}", String::from_utf8_lossy(&three.stderr));
 }
