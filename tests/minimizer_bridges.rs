@@ -159,9 +159,10 @@ fn cli_solve_engine_rust_bridges() {
     let ex = exact(&scene([0.1, 0.05, 0.05], 5.0, Control::Volume(0.1)));
     assert!(rel(sol.f13.unwrap(), ex.f13.unwrap()) < 6e-3 && rel(sol.f12, ex.f12) < 6e-3, "{} {:?}", sol.f12, sol.f13);
     assert!(rel(d.bridge_volumes.iter().sum(), 0.1) < 1e-9);
-    let trimer = std::process::Command::new(bin).args(["solve", "--engine", "rust", "--morphology", "trimer", "--gaps", "0.1,0,0", "--volume", "0.2"]).output().unwrap();
-    assert_eq!(trimer.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&trimer.stderr).contains("trimer"));
+    // the chimera is evolver's only (the rust trimer and dimer start from an evolver dump)
+    let chimera = std::process::Command::new(bin).args(["solve", "--engine", "rust", "--morphology", "chimera", "--gaps", "0.1,0,0", "--volume", "0.23"]).output().unwrap();
+    assert_eq!(chimera.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&chimera.stderr).contains("chimera"));
 }
 
 /// Level 3 (4608 facets quarter, 9216 half): every pair force within 1e-4 of
