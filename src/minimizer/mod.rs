@@ -48,9 +48,12 @@
 
 pub mod bridge;
 pub mod bridges;
+pub mod dimer;
 pub mod hessian;
 pub mod newton;
+pub mod squeeze;
 pub mod stability;
+pub mod trimer;
 
 use nalgebra::{Matrix3, Point3, Vector3};
 

@@ -1,0 +1,121 @@
+//! The built-in minimizer on three-bead meshes: a recorded evolver trimer
+//! level-0 dump (tests/data/three/trimer_L1: the anchor s12 = 0.1, bead 3
+//! touching, V = 0.2, theta0 = 5 deg, quarter model, 1536 facets) relaxed
+//! in Rust: "relax evolver's answer and see whether it moves".
+
+mod common;
+
+use std::path::Path;
+
+use trimer::evolver::dump::parse_dump;
+use trimer::evolver::runner::read_recorded;
+use trimer::evolver::trimer::datafile::ThreeModel;
+use trimer::evolver::trimer::{analyse_level, VIRTUAL_WORK};
+use trimer::minimizer::trimer::{solve_from_start, trimer_shape, without_guards, Start};
+use trimer::refine::estimate;
+use trimer::scene::Gaps3;
+use trimer::{Control, Morphology, Scene};
+
+fn recorded(p: &str) -> String {
+    read_recorded(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three/trimer_L1").join(p)).unwrap()
+}
+
+/// Evolver's printed pressure of levels 0 and 1 (`TRIMER level` lines of the recording).
+const P_EVOLVER: [f64; 2] = [-5.786_773_867_121_299, -5.812582258065512];
+/// Evolver's printed whole-surface energy of level 0.
+const E_EVOLVER_L0: f64 = -1.983_701_861_741_133_5;
+
+/// Relaxing evolver's level 0 in Rust (normal motion, 1.0 s): the energy
+/// does not go up (measured: down by 3.9e-6, evolver's level 0 runs one
+/// converge cycle by design), the volume stays 0.2 (to 1e-12), no free
+/// vertex ends inside a bead, the mesh stays a trimer, and the forces move
+/// by less than evolver's own error claim for the scene (its two-level
+/// estimate, virtual work: measured F12 moves 1.5e-3, F13 1.1e-3, the
+/// claim is 3.9e-3 on F13).
+#[test]
+fn evolver_level0_relaxed_in_rust_lowers_e_keeps_v_and_moves_forces_less_than_the_claim() {
+    let scene = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.2), Morphology::Trimer).unwrap();
+    let model = ThreeModel::for_scene(&scene, false).unwrap();
+    let d0 = recorded("three/three_L0.dmp");
+    let d1 = recorded("three_L1/three_L1.dmp");
+    // evolver's claim: its virtual-work estimate over its levels 0, 1
+    let (a0, a1) = (analyse_level(&model, scene.theta0(), P_EVOLVER[0], &d0).unwrap(), analyse_level(&model, scene.theta0(), P_EVOLVER[1], &d1).unwrap());
+    let f13 = estimate(&[a0.vw_pairs.f13.unwrap(), a1.vw_pairs.f13.unwrap()], VIRTUAL_WORK);
+    let f12 = estimate(&[a0.vw_pairs.f12, a1.vw_pairs.f12], VIRTUAL_WORK);
+    let claim = f12.error.max(f13.error);
+    assert!(claim > 1e-3 && claim < 1e-2, "evolver's claim {claim}");
+
+    let start = Start { mesh: without_guards(&parse_dump(&d0).unwrap()), level: 0, source: "recorded evolver level 0 dump".into(), pressure: P_EVOLVER[0], wall_s: 0.0 };
+    let r = solve_from_start(&scene, &model, &start, 0, 1e-3, trimer_shape).unwrap();
+    assert_eq!(r.levels.len(), 1);
+    let l = &r.levels[0];
+    let s = &r.start_relaxation;
+    eprintln!("{s:?}\n{} it, res {:.2e}, {:.2} s", l.iterations, l.relative_residual, l.wall_s);
+    assert!(l.issues.is_empty(), "{:?}", l.issues);
+    assert!(l.termination.converged() && l.relative_residual < 1e-7, "{:?} {}", l.termination, l.relative_residual);
+    // the Rust energy of the dump is evolver's
+    assert!((s.energy_start - E_EVOLVER_L0).abs() < 1e-10, "{} vs {E_EVOLVER_L0}", s.energy_start);
+    assert!(s.energy_relaxed <= s.energy_start + 1e-12, "E went up: {s:?}");
+    assert!(s.energy_start - s.energy_relaxed < 1e-4, "E fell by more than a converge cycle: {s:?}");
+    assert!((l.volume - 0.2).abs() < 1e-12, "volume {}", l.volume);
+    assert!(l.min_clearance > 0.0, "clearance {}", l.min_clearance);
+    for (name, a, b) in [("F12", s.f12_start, s.f12_relaxed), ("F13", s.f13_start, s.f13_relaxed), ("F23", s.f23_start, s.f23_relaxed)] {
+        assert!((a - b).abs() < claim, "{name} moved {:.3e} (evolver's claim {claim:.3e})", (a - b).abs());
+    }
+    // the relaxation did something (the dump is one cycle from converged) but not much
+    let mv = s.max_vertex_move.expect("no merges at level 0");
+    assert!(mv > 1e-6 && mv < 1e-2, "{s:?}");
+}
+
+/// The recorded evolver dimer's Newton level 0 (V = 0.13, s = 0,
+/// tests/data/three/dimer_solve_V0.13) relaxed and refined in Rust (MAXL
+/// levels above 0, default 0). Measured with MAXL=1: level 0 relaxes in 355
+/// iterations (0.9 s), E -1.5665903 (evolver -1.5665900), P -4.14304
+/// (evolver -4.14061), F13 5.10622 (dump 5.10323), d 0.0264; level 1 (6117
+/// facets after 2 squeeze merges; without the squeeze it stalled at |r|/|g|
+/// = 3.2e-3 with a free vertex 1.4e-5 inside bead 3) 1261 iterations, 40 s
+/// on a loaded machine, E -1.5704986 (evolver -1.5705471), P -4.14415
+/// (evolver -4.14397), F13 5.10834; two-level F13 5.10908 +- 3.2e-4
+/// against evolver's 5.10890 +- 3.9e-4.
+#[test]
+#[ignore]
+fn dimer_level0_relaxed_in_rust() {
+    use trimer::minimizer::dimer::dimer_shape;
+    let scene = Scene::three_beads(Gaps3 { s12: 0.0, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.13), Morphology::Dimer).unwrap();
+    let model = ThreeModel::for_scene(&scene, false).unwrap();
+    let d0 = read_recorded(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three/dimer_solve_V0.13/dimer_solve/dimer_N0.dmp")).unwrap();
+    let start = Start { mesh: without_guards(&parse_dump(&d0).unwrap()), level: 0, source: "recorded".into(), pressure: -4.140_612_944_238_909, wall_s: 0.0 };
+    let max: u32 = std::env::var("MAXL").ok().and_then(|s| s.parse().ok()).unwrap_or(0);
+    let r = solve_from_start(&scene, &model, &start, max, 1e-9, dimer_shape).unwrap();
+    eprintln!("{:?}", r.start_relaxation);
+    for l in &r.levels {
+        eprintln!("L{} facets {} E {:.9} P {:.7} F12 {:.6} F13 {:.6} it {} res {:.2e} {:.1}s clear {:.2e} merges {} d {:?} {:?}", l.level, l.facets, l.energy, l.pressure, l.analysis.vw_pairs.f12, l.analysis.vw_pairs.f13.unwrap(), l.iterations, l.relative_residual, l.wall_s, l.min_clearance, l.merges, l.analysis.d, l.issues);
+    }
+    eprintln!("{:?}\n{:?}", r.estimates, r.termination);
+    let l0 = &r.levels[0];
+    assert!(l0.issues.is_empty() && r.start_relaxation.energy_relaxed <= r.start_relaxation.energy_start + 1e-12, "{:?}", l0.issues);
+    assert!((l0.volume - 0.13).abs() < 1e-12);
+}
+
+/// The rust dimer's start: the evolver dimer job run to its Newton level 0
+/// only (the fake answers with the recorded V = 0.13 run, its levels 1 and
+/// 2 cut from the log), that level's dump parsed without its guards, at
+/// evolver's level-0 pressure.
+#[test]
+fn rust_dimer_starts_from_the_evolver_dimers_newton_level_0() {
+    use trimer::minimizer::dimer::evolver_start;
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three/dimer_solve_V0.13");
+    let mut fake = common::FakeEvolver::new(&dir, |_, _| common::Reply::Recorded("dimer_solve"));
+    fake.edit = Box::new(|_, _, log| log.lines().filter(|l| !l.starts_with("TRIMER dlevel 1") && !l.starts_with("TRIMER dlevel 2")).collect::<Vec<_>>().join("\n"));
+    let scene = Scene::three_beads(Gaps3 { s12: 0.0, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.13), Morphology::Dimer).unwrap();
+    let (model, start) = evolver_start(&scene, &trimer::evolver::EvolverOptions::default(), &fake).unwrap();
+    let jobs = fake.issued();
+    assert_eq!(jobs.len(), 1);
+    assert_eq!(jobs[0].outputs, ["dimer_flow.dmp", "dimer_N0.dmp"], "the flow and Newton level 0 only");
+    assert_eq!(start.level, 0);
+    assert_eq!(start.source, "evolver dimer Newton level 0 dump");
+    assert!((start.pressure + 4.140_612_944_238_909).abs() < 1e-12, "{}", start.pressure);
+    assert_eq!(start.mesh.facets.len(), 1530);
+    assert!(start.mesh.vertices.iter().all(|v| v.constraints.iter().all(|c| *c <= 5)), "guards left");
+    assert_eq!(model.caps.len(), 2, "quarter model: caps on beads 2 and 3");
+}
