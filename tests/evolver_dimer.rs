@@ -128,7 +128,15 @@ fn check_dimer_solve(runner: &dyn EvolverRunner) {
     // The claim covers at least the extrapolation's correction of the finest level.
     let scale = f13.abs().max(sol.f12.abs());
     assert!(sol.error_estimate * scale >= (f13 - f[2]).abs() * (1.0 - 1e-12), "error {} vs correction {}", sol.error_estimate, f13 - f[2]);
-    assert!(sol.error_estimate < 2e-3, "error {}", sol.error_estimate);
+    // Per pair (ForceScale::EachPair): F13's own bar is small; the dry-gap
+    // F12 (~0.03) is held to 1% of F13 as its floor, so its relative bar,
+    // and with it error_estimate (the largest pair's), is larger (~1e-2).
+    let f13_bar = sol.errors.f13.unwrap();
+    assert!(f13_bar < 2e-3, "F13 error {f13_bar}");
+    let f12_bar = sol.errors.f12.unwrap();
+    assert!((sol.error_estimate - f12_bar.max(f13_bar)).abs() <= 1e-12, "error_estimate {} is not the largest pair bar ({f12_bar}, {f13_bar})", sol.error_estimate);
+    // The bar is F12's absolute error over the floor (1% of the largest pair force, F13 here).
+    assert!((f12_bar * 0.01 * f13 - det.f12_error).abs() <= 1e-9, "F12 bar {f12_bar} vs absolute error {}", det.f12_error);
     // Two routes: the contact-line F13, extrapolated, within both claims of the virtual work.
     let (fc, fc_err, f13_err) = (det.f13_contact, det.f13_contact_error, det.f13_error);
     assert!((fc - f13).abs() <= fc_err + f13_err, "F13 contact {fc} +- {fc_err} vs virtual work {f13} +- {f13_err}");
