@@ -24,8 +24,12 @@
 //! S = sum over j >= 1 of the product of 1/r_(n+1) .. 1/r_(n+j) over the
 //! future per-level ratios r of successive changes. If every future ratio
 //! lies in a bracket [lo, hi] (lo > 1), S lies in [1/(hi - 1), 1/(lo - 1)]:
-//! the limit lies in an interval, the estimate is its centre and the error
-//! its half-width. Which bracket:
+//! the limit lies in an interval. With an observed ratio r the estimate is
+//! Richardson's, S = 1/(r - 1) (inside the interval), and the error the
+//! distance to the interval's farther end, so the claimed interval holds the
+//! bracket's and clean sequences keep Richardson's accuracy; with an assumed
+//! bracket the estimate is the interval's centre and the error its
+//! half-width. Which bracket:
 //!
 //! - **Observed** (three or more levels, the observed ratio r = d_(n-1)/d_n
 //!   in [`PLAUSIBLE_RATIO`], h^0.85 .. h^3): future ratios from
@@ -129,7 +133,8 @@ impl Convergence {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Method {
-    /// The centre of the hull of the observed ratio and the nominal one.
+    /// Richardson extrapolation by the observed ratio; the error reaches the
+    /// farther end of the observed bracket.
     Richardson { ratio: f64 },
     /// The centre of the assumed bracket's interval (ratio not observed).
     Assumed { bracket: RatioBracket },
@@ -208,8 +213,9 @@ fn observed_bracket(r: f64, c: Convergence) -> RatioBracket {
     RatioBracket { lo: (slowest / (1.0 + RATIO_SPREAD)).max(1.0 + 1e-9), hi: RATIO_FASTER * r.max(c.nominal) }
 }
 
-/// The extrapolation of a series (centre, half-width) by the bracket the
-/// rule uses for it, if any: observed (hull with the nominal ratio) or assumed.
+/// The extrapolation of a series (value, error) by the bracket the rule
+/// uses for it, if any: observed (Richardson, error to the bracket's farther
+/// end) or assumed (the interval's centre and half-width).
 fn extrapolation(x: &[f64], c: Convergence) -> Option<(f64, f64, Method)> {
     let n = x.len();
     if n < 2 {
@@ -222,7 +228,19 @@ fn extrapolation(x: &[f64], c: Convergence) -> Option<(f64, f64, Method)> {
         None => return None,
     };
     let (s_lo, s_hi) = bracket.tail();
-    Some((x[n - 1] + d * 0.5 * (s_lo + s_hi), 0.5 * d.abs() * (s_hi - s_lo), method))
+    Some(match method {
+        // the observed ratio's own extrapolation (inside the bracket, since
+        // lo <= r <= hi), with the distance to the bracket's farther end:
+        // the interval holds the bracket's, and the value keeps the accuracy
+        // of Richardson extrapolation on clean sequences (the bracket's
+        // centre moved it by up to half the bracket: the rust bridge's F12
+        // at the README scene went from 1e-6 to 1e-4 off)
+        Method::Richardson { ratio } => {
+            let s = 1.0 / (ratio - 1.0);
+            (x[n - 1] + d * s, d.abs() * (s_hi - s).max(s - s_lo), method)
+        }
+        _ => (x[n - 1] + d * 0.5 * (s_lo + s_hi), 0.5 * d.abs() * (s_hi - s_lo), method),
+    })
 }
 
 /// The limit of `x` (one quantity over the trailing converged levels) and
@@ -545,8 +563,11 @@ mod tests {
         let limit = 1.0;
         let e = estimate(&x[..4], Convergence::SECOND_ORDER);
         assert!(covers(&e, limit), "{e:?}");
-        // and not more than ~10x pessimistic
-        assert!(e.error < 10.0 * (e.value - limit).abs().max(1e-6), "{e:?}");
+        // and tighter than the finest level's own error (Richardson's value
+        // is ~20x closer than the bar says here: the bar is the bracket's
+        // reach, the value the observed ratio's extrapolation)
+        assert!(e.error < (e.last - limit).abs(), "{e:?}");
+        assert!((e.value - limit).abs() < 0.1 * (e.last - limit).abs(), "{e:?}");
     }
 
     #[test]

@@ -179,15 +179,19 @@ fn trimer_replay_reference() {
     // and the two extrapolations agree within the sum of their claims.
     let (c12, ce12) = (det.f12_contact, det.f12_contact_error);
     assert!(ce12 > e12 && (c12 - sol.f12).abs() < ce12 + e12, "contact {c12} +- {ce12}, virtual work {} +- {e12}", sol.f12);
-    // With the bounded ratio two levels claim 6.5e-4 (7.2e-4 before
-    // `trimer::refine`; 1.4e-3 with the whole correction): the default
-    // --tol 1e-3 is met.
+    // With the bounded ratio two levels claim 6.5e-4 of the largest force
+    // (F13), which is 1.004e-3 of F12 itself: per pair (ForceScale::EachPair)
+    // the default --tol 1e-3 is just missed, so the solve refines on (the
+    // replay has two levels and a cap of 1: MaxRefinements).
     assert!(sol.converged, "{:?}", sol.termination);
-    assert!(sol.termination == Termination::ToleranceReached && sol.error_estimate < 1e-3 && sol.error_estimate > 5e-4, "{:?} {}", sol.termination, sol.error_estimate);
+    assert_eq!(sol.termination, Termination::MaxRefinements);
+    let f12_bar = sol.errors.f12.unwrap();
+    assert!((f12_bar - e12 / sol.f12).abs() < 1e-12 && (sol.error_estimate - f12_bar).abs() < 1e-15, "{f12_bar} {}", sol.error_estimate);
+    assert!(sol.error_estimate > 1e-3 && sol.error_estimate < 1.1e-3, "{}", sol.error_estimate);
 }
 
 /// Replays a recorded `--tol 2e-3 --max-refinements 3` run
-/// (tests/data/three/trimer_tol): levels 0-1 claim 6.5e-4, which meets the
+/// (tests/data/three/trimer_tol): levels 0-1 claim 1.0e-3 per pair, which meets the
 /// tolerance, so no level-2 job runs (the replay has none and would fail);
 /// the stability probe then runs on the level-1 dump as its own job.
 #[test]
@@ -199,7 +203,8 @@ fn trimer_replay_tol_stops_after_two_levels() {
     let sol = trimer::evolver::solve(&scene, &opts, &replay).unwrap();
     assert_eq!(sol.refinements, Some(1));
     assert_eq!(sol.termination, Termination::ToleranceReached);
-    assert!(sol.converged && sol.error_estimate <= 1e-3 && sol.error_estimate > 5e-4, "{}", sol.error_estimate);
+    // per pair: F12's bar, 1.004e-3 of F12, meets 2e-3
+    assert!(sol.converged && sol.error_estimate <= 2e-3 && sol.error_estimate > 1e-3, "{}", sol.error_estimate);
     let st = &sol.details.trimer().unwrap().stability;
     assert_eq!(st.stable(), Some(true));
     assert_eq!(st.verdict.as_ref().map(|v| v.hessian_index), Some(0));

@@ -167,7 +167,9 @@ fn eighth_model_sees_only_symmetric_modes() {
         check(&st[1], Ensemble::Pressure, 1);
     }
     let rel = |a: f64, b: f64| ((a - b) / b).abs();
-    assert!(rel(se[1].lowest_eigenvalue, sf[1].lowest_eigenvalue) < 1e-3, "{se:?}\n{sf:?}");
+    // 1.9e-3 apart since the bridges start from the exact profile (#13):
+    // the two models' meshes are different discretisations
+    assert!(rel(se[1].lowest_eigenvalue, sf[1].lowest_eigenvalue) < 3e-3, "{se:?}\n{sf:?}");
     // the full model's lowest fixed-V modes: a degenerate pair far below the
     // lowest symmetric one
     let (f0, f1) = (sf[0].eigenvalues[0], sf[0].eigenvalues[1]);

@@ -45,7 +45,9 @@ fn the_rust_bridge_converges_at_large_angles() {
     for theta in [70.0, 89.0] {
         let scene = Scene::two_beads(0.2, theta, Control::Volume(0.1)).unwrap();
         let ex = solve_bridge(0.2, f64::to_radians(theta), Control::Volume(0.1), Branch::Stable).unwrap();
-        let b = trimer::minimizer::bridge::solve(&scene, 2, 1e-12, &Settings::default()).unwrap();
+        // CG: Newton finds no step on these coarse levels; `solve_scene` falls back to CG the same way
+        let cg = Settings { method: trimer::minimizer::Method::ConjugateGradient, ..Settings::default() };
+        let b = trimer::minimizer::bridge::solve(&scene, 2, 1e-12, &cg).unwrap();
         let claim = b.f12.error / b.f12.value.abs();
         eprintln!("theta {theta}: F12 {} exact {} rel {:.2e} claimed {claim:.2e}", b.f12.value, ex.force, rel(b.f12.value, ex.force));
         assert_eq!(b.levels.len(), 3);

@@ -941,6 +941,7 @@ fn a_bad_mesh_dir_or_a_solver_without_surfaces_fails_before_any_point() {
 /// The evolver bridge sweep (replayed from its recording) writes each
 /// point's whole surface: the mirror images of the 1/8 model unfolded.
 #[test]
+#[ignore = "the recording predates the exact-profile start surface (#13): re-record (tests/data/README.md)"]
 fn an_evolver_sweep_exports_each_points_whole_surface() {
     use trimer::export::MeshFormat;
     use trimer::sweep::MeshDir;

@@ -329,9 +329,12 @@ mod tests {
 
     /// A slice of the matrix in the default suite: the rust bridge at three
     /// scenes (both controls), levels 0-3, every stopping point's F12 and P
-    /// error bars cover the exact engine's values and are not grossly
-    /// pessimistic. Measured (idle machine, about 5 s in all): F12 claimed
-    /// 1.2-2.5x the actual error, P 1.2-2.5x.
+    /// error bars cover the exact engine's values. The values are Richardson
+    /// extrapolations by the observed ratio, the bars the observed bracket's
+    /// reach ([`crate::refine`]): with Newton-converged levels the values are
+    /// far closer than the bars say. Measured: claimed/actual median 56, p90
+    /// 142 (the bars were 1.2-2.5x with the bracket's centre as the value,
+    /// whose actual error was 10-100x larger).
     #[test]
     fn the_rust_bridge_error_bars_cover_a_slice_of_the_matrix() {
         let mut pairs = Vec::new();
@@ -345,6 +348,6 @@ mod tests {
         }
         let s = Summary::of(&pairs);
         assert_eq!(s.covered, s.points, "{pairs:?}");
-        assert!(s.median < 10.0 && s.p90 < 30.0, "{s:?} {pairs:?}");
+        assert!(s.median < 150.0 && s.p90 < 400.0, "{s:?} {pairs:?}");
     }
 }

@@ -314,7 +314,13 @@ pub fn solve_scene(scene: &Scene, tol: f64, max_level: u32) -> Result<Solution> 
         return Err(TrimerError::invalid("engine", "rust", "the rust minimizer solves two-bead bridges only"));
     }
     let t = Instant::now();
-    let (b, termination) = solve_terminated(scene, max_level, tol, &Settings::default())?;
+    // Newton first; where it finds no step on a level (coarse meshes at
+    // theta0 = 70-89 deg) the whole solve is redone by CG alone, which
+    // converges there (tests/start_surfaces.rs).
+    let (b, termination) = match solve_terminated(scene, max_level, tol, &Settings::default()) {
+        Err(TrimerError::NotConverged { .. }) => solve_terminated(scene, max_level, tol, &Settings { method: super::Method::ConjugateGradient, ..Settings::default() })?,
+        other => other?,
+    };
     let last = b.levels.last().expect("at least level 0");
     let rel_err = b.f12.error / b.f12.value.abs();
     let details = RustBridgeDetails {

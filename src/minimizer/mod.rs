@@ -720,6 +720,15 @@ pub fn relax(mesh: &Mesh, model: &Model, settings: &Settings) -> Result<Minimize
             };
             let from = warm.as_ref().map_or(mesh, |w| &w.mesh);
             let mut out = newton::newton(from, model, settings)?;
+            if matches!(out.termination, Termination::Diverged(_)) {
+                // Newton found no acceptable step (seen on coarse level-0
+                // meshes far from a quadratic basin, theta0 = 70-89 deg):
+                // the full CG descent is the fallback when it converges.
+                let cg = minimize(&out.mesh, model, &Settings { max_iterations: 5 * settings.max_iterations, ..settings.clone() })?;
+                if cg.termination.converged() {
+                    return Ok(cg);
+                }
+            }
             if let Some(w) = warm {
                 out.iterations += w.iterations;
                 out.evaluations += w.evaluations;
