@@ -417,6 +417,44 @@ pub(crate) struct State {
 }
 
 impl State {
+    /// |r| / |g_E| (projected).
+    pub(crate) fn relative_residual(&self) -> f64 {
+        dot(&self.residual, &self.residual).sqrt() / self.ge_norm.max(1e-300)
+    }
+
+    /// The KKT residual norm sqrt(|r|^2 + (V - V0)^2).
+    pub(crate) fn kkt_residual(&self, model: &Model) -> f64 {
+        let dv = match model.control {
+            Control::Volume(v0) => self.eval.volume - v0,
+            Control::Pressure(_) => 0.0,
+        };
+        (dot(&self.residual, &self.residual) + dv * dv).sqrt()
+    }
+
+    /// The final state as a [`Minimized`], the body's volume and pressure
+    /// set on its mesh (CG and Newton end the same way).
+    pub(crate) fn into_minimized(self, model: &Model, counts: Counts, residual_history: Vec<f64>, termination: Termination) -> Minimized {
+        let relative_residual = self.relative_residual();
+        let kkt_residual = self.kkt_residual(model);
+        let mut mesh = self.mesh;
+        if let Some(b) = mesh.bodies.first_mut() {
+            b.volume = Some(self.eval.volume);
+            b.pressure = Some(self.pressure);
+        }
+        Minimized {
+            mesh,
+            energy: self.eval.energy,
+            volume: self.eval.volume,
+            pressure: self.pressure,
+            iterations: counts.iterations,
+            newton_iterations: counts.newton_iterations,
+            evaluations: counts.evaluations,
+            relative_residual,
+            kkt_residual,
+            residual_history,
+            termination,
+        }
+    }
     /// The objective: E at fixed volume, E - P V at fixed pressure.
     fn objective(&self, model: &Model) -> f64 {
         match model.control {
@@ -670,30 +708,14 @@ pub fn minimize(start: &Mesh, model: &Model, settings: &Settings) -> Result<Mini
             break;
         }
     }
-    let relative_residual = dot(&s.residual, &s.residual).sqrt() / s.ge_norm.max(1e-300);
-    let dv = match model.control {
-        Control::Volume(v0) => s.eval.volume - v0,
-        Control::Pressure(_) => 0.0,
-    };
-    let kkt_residual = (dot(&s.residual, &s.residual) + dv * dv).sqrt();
-    let mut mesh = s.mesh;
-    if let Some(b) = mesh.bodies.first_mut() {
-        b.volume = Some(s.eval.volume);
-        b.pressure = Some(s.pressure);
-    }
-    Ok(Minimized {
-        mesh,
-        energy: s.eval.energy,
-        volume: s.eval.volume,
-        pressure: s.pressure,
-        iterations,
-        newton_iterations: 0,
-        evaluations: solver.evaluations,
-        relative_residual,
-        kkt_residual,
-        residual_history: Vec::new(),
-        termination,
-    })
+    Ok(s.into_minimized(model, Counts { iterations, newton_iterations: 0, evaluations: solver.evaluations }, Vec::new(), termination))
+}
+
+/// What a descent counted, for [`State::into_minimized`].
+pub(crate) struct Counts {
+    pub(crate) iterations: usize,
+    pub(crate) newton_iterations: usize,
+    pub(crate) evaluations: usize,
 }
 
 /// Relaxes `mesh` (a mesh on `model`'s constraints: a start surface, a

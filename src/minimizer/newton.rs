@@ -45,7 +45,7 @@ use faer::sparse::{SparseColMat, Triplet};
 use nalgebra::{Matrix3, Vector3};
 
 use super::hessian::hessians;
-use super::{dot, minimize, Constrained, Constraint, Minimized, Model, Settings, Solver, State, Termination, ROUND_OFF};
+use super::{dot, minimize, Constrained, Counts, Constraint, Minimized, Model, Settings, Solver, State, Termination, ROUND_OFF};
 use crate::error::Result;
 use crate::mesh::Mesh;
 use crate::scene::Control;
@@ -272,19 +272,6 @@ fn diag_scale(s: &State, model: &Model, cons: &Constrained) -> Result<f64> {
     Ok(reduced_hessian(s, model, cons, &tb)?.iter().filter(|t| t.row == t.col).map(|t| t.val.abs()).fold(0.0, f64::max).max(1e-300))
 }
 
-fn rel_residual(s: &State) -> f64 {
-    dot(&s.residual, &s.residual).sqrt() / s.ge_norm.max(1e-300)
-}
-
-/// The KKT residual norm sqrt(|r|^2 + (V - V0)^2) of a state.
-fn kkt_norm(s: &State, model: &Model) -> f64 {
-    let dv = match model.control {
-        Control::Volume(v0) => s.eval.volume - v0,
-        Control::Pressure(_) => 0.0,
-    };
-    (dot(&s.residual, &s.residual) + dv * dv).sqrt()
-}
-
 /// Newton's method from `start` (see the module docs). `settings`:
 /// `gradient_tol` (stop at |r| <= gradient_tol |g_E|) and
 /// `newton_max_iterations`; the CG fallback bursts use the CG settings.
@@ -300,7 +287,7 @@ pub fn newton(start: &Mesh, model: &Model, settings: &Settings) -> Result<Minimi
     let mut cg_iterations = 0;
     let mut fallbacks = 0;
     let termination = loop {
-        let rr = rel_residual(&s);
+        let rr = s.relative_residual();
         history.push(rr);
         if rr <= settings.gradient_tol {
             break Termination::GradientTolerance;
@@ -364,9 +351,9 @@ pub fn newton(start: &Mesh, model: &Model, settings: &Settings) -> Result<Minimi
                 cg_iterations += out.iterations;
                 solver.evaluations += out.evaluations;
                 let next = solver.settle(out.mesh)?;
-                if rel_residual(&next) >= rr && !matches!(out.termination, Termination::MaxIterations) {
+                if next.relative_residual() >= rr && !matches!(out.termination, Termination::MaxIterations) {
                     s = next;
-                    history.push(rel_residual(&s));
+                    history.push(s.relative_residual());
                     break if out.termination.converged() { out.termination } else { Termination::Diverged(format!("newton: no acceptable step and CG ended with {:?}", out.termination)) };
                 }
                 s = next;
@@ -374,24 +361,5 @@ pub fn newton(start: &Mesh, model: &Model, settings: &Settings) -> Result<Minimi
             None => break Termination::Diverged(format!("newton: no acceptable step, shifted or not, after {FALLBACKS} conjugate-gradient fallbacks at |r|/|g| = {rr:.2e}")),
         }
     };
-    let relative_residual = rel_residual(&s);
-    let kkt_residual = kkt_norm(&s, model);
-    let mut mesh = s.mesh;
-    if let Some(b) = mesh.bodies.first_mut() {
-        b.volume = Some(s.eval.volume);
-        b.pressure = Some(s.pressure);
-    }
-    Ok(Minimized {
-        mesh,
-        energy: s.eval.energy,
-        volume: s.eval.volume,
-        pressure: s.pressure,
-        iterations: steps + cg_iterations,
-        newton_iterations: steps,
-        evaluations: solver.evaluations,
-        relative_residual,
-        kkt_residual,
-        residual_history: history,
-        termination,
-    })
+    Ok(s.into_minimized(model, Counts { iterations: steps + cg_iterations, newton_iterations: steps, evaluations: solver.evaluations }, history, termination))
 }
