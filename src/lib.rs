@@ -53,6 +53,7 @@ pub mod evolver;
 pub mod error;
 pub mod export;
 pub mod forces;
+pub mod image;
 pub mod mesh;
 pub mod minimizer;
 pub mod plot;

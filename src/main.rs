@@ -128,9 +128,12 @@ struct PlotArgs {
     /// The column(s) on the y axis, comma separated.
     #[arg(long, value_delimiter = ',', num_args = 1.., required = true)]
     y: Vec<String>,
-    /// The picture (.svg). Checked before the file is read.
-    #[arg(long, value_name = "FILE.svg")]
+    /// The picture, .svg or .png by the extension. Checked before the file is read.
+    #[arg(long, value_name = "FILE.svg|FILE.png")]
     out: PathBuf,
+    /// Picture size in pixels, WIDTHxHEIGHT.
+    #[arg(long, value_name = "WxH", default_value = "900x560", value_parser = parse_size)]
+    size: (u32, u32),
     /// Logarithmic x axis.
     #[arg(long)]
     log_x: bool,
@@ -275,9 +278,9 @@ struct BenchArgs {
     /// What to benchmark.
     #[arg(value_enum)]
     target: trimer::bench::BenchTarget,
-    /// Also draw the time-against-error table as a log-log SVG plot (bench
-    /// bridge and minimizer). Checked before the benchmark runs.
-    #[arg(long, value_name = "FILE.svg")]
+    /// Also draw the time-against-error table as a log-log plot, .svg or
+    /// .png (bench bridge and minimizer). Checked before the benchmark runs.
+    #[arg(long, value_name = "FILE.svg|FILE.png")]
     plot: Option<PathBuf>,
     #[command(flatten)]
     evolver: EvolverArgs,
@@ -370,8 +373,8 @@ struct SolveArgs {
     #[arg(long, value_name = "FILE")]
     export_mesh: Option<PathBuf>,
     /// Draw the solved scene (beads and liquid, from above and from the side)
-    /// as an SVG picture. Checked before the solve.
-    #[arg(long, value_name = "FILE.svg")]
+    /// as a picture, .svg or .png by the extension. Checked before the solve.
+    #[arg(long, value_name = "FILE.svg|FILE.png")]
     render: Option<PathBuf>,
     /// Solve with the evolver and the rust engine and compare F12, F13, F23,
     /// P and E: both values with their error bars, the difference, whether
@@ -539,7 +542,7 @@ fn run_solve(a: &SolveArgs) -> Result<(), TrimerError> {
     }
     // The output files are opened first: a bad name or directory fails before any work.
     let export = a.export_mesh.as_ref().map(|p| MeshExport::create(p, ExportOptions::default())).transpose()?;
-    let picture = a.render.as_ref().map(trimer::render::SvgFile::create).transpose()?;
+    let picture = a.render.as_ref().map(trimer::render::PictureFile::create).transpose()?;
     if !engine::runs_evolver(a.engine, &request.scene) && (a.evolver.evolver.is_some() || a.evolver.precision != Precision::Double) {
         return Err(TrimerError::Unsupported {
             engine: a.engine.to_string(),
@@ -571,7 +574,7 @@ fn run_solve(a: &SolveArgs) -> Result<(), TrimerError> {
 
 /// Makes the solution's surface whole and writes the mesh and the picture
 /// asked for, recording what was written in `sol.output`.
-fn write_surface(sol: &mut trimer::Solution, scene: &Scene, export: Option<MeshExport>, picture: Option<trimer::render::SvgFile>) -> Result<(), TrimerError> {
+fn write_surface(sol: &mut trimer::Solution, scene: &Scene, export: Option<MeshExport>, picture: Option<trimer::render::PictureFile>) -> Result<(), TrimerError> {
     use trimer::solution::WrittenFile;
     let Some(surface) = sol.output.surface.as_ref() else {
         return Err(TrimerError::Unsupported {
@@ -605,12 +608,23 @@ fn write_surface(sol: &mut trimer::Solution, scene: &Scene, export: Option<MeshE
     Ok(())
 }
 
+/// `900x560` -> (900, 560); each 16..=16384.
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let bad = || format!("{s:?} is not WIDTHxHEIGHT in pixels, each 16 to 16384 (e.g. 900x560)");
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
+    let (w, h): (u32, u32) = (w.trim().parse().map_err(|_| bad())?, h.trim().parse().map_err(|_| bad())?);
+    if !(16..=16384).contains(&w) || !(16..=16384).contains(&h) {
+        return Err(bad());
+    }
+    Ok((w, h))
+}
+
 fn run_plot(a: &PlotArgs) -> Result<(), TrimerError> {
     let file = trimer::plot::PlotFile::create(&a.out)?;
     let tables = trimer::plot::read_table(&a.csv)?;
     let spec = trimer::plot::PlotSpec { x: a.x.clone(), y: a.y.clone(), log_x: a.log_x, log_y: a.log_y, title: a.title.clone() };
-    let svg = trimer::plot::plot_svg(&tables, &spec)?;
-    let path = file.finish(&svg)?;
+    let image = trimer::plot::plot_image(&tables, &spec, file.format(), a.size)?;
+    let path = file.finish(&image)?;
     eprintln!("trimer plot: {} against {} from {} -> {}", a.y.join(", "), a.x, a.csv.display(), path.display());
     Ok(())
 }
@@ -620,7 +634,7 @@ fn run_bench(a: &BenchArgs) -> Result<(), TrimerError> {
     check_bench_options(a)?;
     let plot = match (&a.plot, a.target) {
         (None, _) => None,
-        (Some(p), BenchTarget::Bridge | BenchTarget::Minimizer) => Some(trimer::plot::PlotFile::create(p)?),
+        (Some(p), BenchTarget::Bridge | BenchTarget::Minimizer) => Some(trimer::plot::PlotFile::create_as("plot", p)?),
         (Some(p), _) => return Err(TrimerError::invalid("plot", p.display(), "only bench bridge and bench minimizer print a time-against-error table to plot")),
     };
     let opts = evolver_options(&a.evolver, 1e-3)?;
@@ -628,8 +642,8 @@ fn run_bench(a: &BenchArgs) -> Result<(), TrimerError> {
     print!("{table}");
     if let Some(file) = plot {
         let name = clap::ValueEnum::to_possible_value(&a.target).map_or_else(String::new, |v| v.get_name().to_string());
-        let svg = trimer::plot::bench_plot(&table, &format!("trimer bench {name}: error against time"))?;
-        let path = file.finish(&svg)?;
+        let image = trimer::plot::bench_plot(&table, &format!("trimer bench {name}: error against time"), file.format())?;
+        let path = file.finish(&image)?;
         eprintln!("trimer bench: plot written to {}", path.display());
     }
     Ok(())

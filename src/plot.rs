@@ -13,19 +13,25 @@
 //! - the plot ([`plot_svg`]): one line per y column (and per sweep leg and
 //!   per bench section), a legend, the decay events of a sweep file marked
 //!   with a cross and their kind, optional log axes;
-//! - [`PlotFile`]: the output, checked (`.svg`, a writable directory) before
-//!   any work and written whole or not at all.
-//!
-//! PNG is not built in: the plotters bitmap backend needs a font file at
-//! run time to draw text; convert the SVG instead (rsvg-convert, inkscape).
+//! - [`PlotFile`]: the output, checked (`.svg` or `.png`, a writable
+//!   directory) before any work and written whole or not at all;
+//! - [`plot_image`]: the same chart calls on plotters' SVG backend or on its
+//!   bitmap backend, encoded as PNG, at a chosen size ([`PLOT_SIZE`] by
+//!   default); the font is embedded ([`crate::image`]), so a PNG needs
+//!   nothing at run time.
 
 use std::path::{Path, PathBuf};
 
 use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
+use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use crate::durable::AtomicFile;
 use crate::error::{Result, TrimerError};
+use crate::image::{draw_png, register_font, ImageFormat};
+
+/// The plot's size in pixels unless one is given (`trimer plot --size`).
+pub const PLOT_SIZE: (u32, u32) = (900, 560);
 
 /// One table: column names and text cells, with a name when it is one of
 /// several (a bench section).
@@ -176,31 +182,40 @@ pub struct PlotSpec {
     pub title: Option<String>,
 }
 
-/// The plot's output file: `.svg` only, its directory writable; checked when
-/// created (before any work), replaced only when the plot is complete.
+/// The plot's output file: `.svg` or `.png` (field `field` in the error),
+/// its directory writable; checked when created (before any work), replaced
+/// only when the plot is complete.
 pub struct PlotFile {
     file: AtomicFile,
+    format: ImageFormat,
 }
 
 impl PlotFile {
+    /// `create_as("out", path)`.
     pub fn create(path: impl AsRef<Path>) -> Result<PlotFile> {
+        PlotFile::create_as("out", path)
+    }
+
+    /// The file `path`, its format from the extension; `field` names the
+    /// option in the error (`out`, `plot`).
+    pub fn create_as(field: &str, path: impl AsRef<Path>) -> Result<PlotFile> {
         let path = path.as_ref();
-        let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
-        match ext.as_deref() {
-            Some("svg") => {}
-            Some("png") => return Err(TrimerError::invalid("out", path.display(), "a file name ending in .svg (PNG is not built in: convert the SVG, e.g. rsvg-convert -o plot.png plot.svg)")),
-            _ => return Err(TrimerError::invalid("out", path.display(), "a file name ending in .svg")),
-        }
-        Ok(PlotFile { file: AtomicFile::create(path)? })
+        let format = ImageFormat::from_path(field, path)?;
+        Ok(PlotFile { file: AtomicFile::create(path)?, format })
     }
 
     pub fn path(&self) -> PathBuf {
         self.file.path().to_path_buf()
     }
 
-    pub fn finish(mut self, svg: &str) -> Result<PathBuf> {
+    pub fn format(&self) -> ImageFormat {
+        self.format
+    }
+
+    /// Writes the picture (SVG text or PNG bytes) and moves it into place.
+    pub fn finish(mut self, image: &[u8]) -> Result<PathBuf> {
         let path = self.path();
-        self.file.writer().write_all(svg.as_bytes()).map_err(|e| TrimerError::io(&path, e))?;
+        self.file.writer().write_all(image).map_err(|e| TrimerError::io(&path, e))?;
         self.file.commit()?;
         Ok(path)
     }
@@ -238,8 +253,17 @@ fn check_columns(tables: &[Table], spec: &PlotSpec) -> Result<()> {
     Ok(())
 }
 
-/// The SVG plot of `spec`'s columns of `tables`.
-pub fn plot_svg(tables: &[Table], spec: &PlotSpec) -> Result<String> {
+/// What a plot draws, on either backend.
+struct Prepared {
+    lines: Vec<Line>,
+    marks: Vec<Mark>,
+    x: (f64, f64),
+    y: (f64, f64),
+    labels: (String, String),
+}
+
+/// The lines, marks, ranges and axis labels of `spec`'s columns of `tables`.
+fn prepare(tables: &[Table], spec: &PlotSpec) -> Result<Prepared> {
     check_columns(tables, spec)?;
     let keep = |x: f64, log: bool| !log || x > 0.0;
     let mut lines = Vec::new();
@@ -306,30 +330,62 @@ pub fn plot_svg(tables: &[Table], spec: &PlotSpec) -> Result<String> {
     let (y0, y1) = range(all.iter().map(|p| p.1).collect(), spec.log_y);
     let sweep_param = tables.first().and_then(|t| t.sweep_param.clone());
     let labels = (axis_label(std::slice::from_ref(&spec.x), sweep_param.as_deref()), axis_label(&spec.y, sweep_param.as_deref()));
-    let mut svg = String::new();
-    let drawn = match (spec.log_x, spec.log_y) {
-        (false, false) => draw(&mut svg, x0..x1, y0..y1, &lines, &marks, &labels, spec),
-        (true, false) => draw(&mut svg, (x0..x1).log_scale(), y0..y1, &lines, &marks, &labels, spec),
-        (false, true) => draw(&mut svg, x0..x1, (y0..y1).log_scale(), &lines, &marks, &labels, spec),
-        (true, true) => draw(&mut svg, (x0..x1).log_scale(), (y0..y1).log_scale(), &lines, &marks, &labels, spec),
-    };
-    drawn.map_err(|e| TrimerError::io("plot", std::io::Error::other(e)))?;
-    Ok(svg)
+    Ok(Prepared { lines, marks, x: (x0, x1), y: (y0, y1), labels })
 }
 
-/// Draws the lines and marks on axes `xr`, `yr` into `svg`.
-fn draw<XR, YR>(svg: &mut String, xr: XR, yr: YR, lines: &[Line], marks: &[Mark], labels: &(String, String), spec: &PlotSpec) -> std::result::Result<(), String>
+/// The SVG plot of `spec`'s columns of `tables`, at [`PLOT_SIZE`].
+pub fn plot_svg(tables: &[Table], spec: &PlotSpec) -> Result<String> {
+    let bytes = plot_image(tables, spec, ImageFormat::Svg, PLOT_SIZE)?;
+    Ok(String::from_utf8(bytes).expect("plotters writes UTF-8 SVG"))
+}
+
+/// The plot of `spec`'s columns of `tables` as an SVG or PNG file's bytes,
+/// `size` (width, height) pixels.
+pub fn plot_image(tables: &[Table], spec: &PlotSpec, format: ImageFormat, size: (u32, u32)) -> Result<Vec<u8>> {
+    let p = prepare(tables, spec)?;
+    let failed = |e: String| TrimerError::io("plot", std::io::Error::other(e));
+    match format {
+        ImageFormat::Svg => {
+            if !(16..=16384).contains(&size.0) || !(16..=16384).contains(&size.1) {
+                return Err(TrimerError::invalid("size", format!("{}x{}", size.0, size.1), "16 to 16384 pixels each way"));
+            }
+            register_font();
+            let mut svg = String::new();
+            {
+                let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
+                on_axes(&root, &p, spec).map_err(failed)?;
+            }
+            Ok(svg.into_bytes())
+        }
+        ImageFormat::Png => draw_png(size.0, size.1, |root| on_axes(root, &p, spec)),
+    }
+}
+
+/// Draws `p` on `root`, with the axes' scales (linear or log) of `spec`.
+fn on_axes<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, p: &Prepared, spec: &PlotSpec) -> std::result::Result<(), String> {
+    let ((x0, x1), (y0, y1)) = (p.x, p.y);
+    match (spec.log_x, spec.log_y) {
+        (false, false) => draw(root, x0..x1, y0..y1, p, spec),
+        (true, false) => draw(root, (x0..x1).log_scale(), y0..y1, p, spec),
+        (false, true) => draw(root, x0..x1, (y0..y1).log_scale(), p, spec),
+        (true, true) => draw(root, (x0..x1).log_scale(), (y0..y1).log_scale(), p, spec),
+    }
+}
+
+/// Draws the lines and marks on axes `xr`, `yr` on `root`.
+fn draw<DB, XR, YR>(root: &DrawingArea<DB, Shift>, xr: XR, yr: YR, p: &Prepared, spec: &PlotSpec) -> std::result::Result<(), String>
 where
+    DB: DrawingBackend,
     XR: AsRangedCoord<Value = f64>,
     YR: AsRangedCoord<Value = f64>,
     XR::CoordDescType: ValueFormatter<f64>,
     YR::CoordDescType: ValueFormatter<f64>,
 {
     let s = |e: &dyn std::fmt::Display| e.to_string();
-    let root = SVGBackend::with_string(svg, (900, 560)).into_drawing_area();
+    let (lines, marks, labels) = (&p.lines, &p.marks, &p.labels);
     root.fill(&WHITE).map_err(|e| s(&e))?;
     let title = spec.title.clone().unwrap_or_else(|| format!("{} against {}", spec.y.join(", "), spec.x));
-    let mut chart = ChartBuilder::on(&root)
+    let mut chart = ChartBuilder::on(root)
         .caption(title, ("sans-serif", 22))
         .margin(16)
         .x_label_area_size(50)
@@ -364,14 +420,14 @@ where
 /// The time-against-error plot of a `trimer bench` text (`trimer bench
 /// --plot`): x the time column (`time_s`, `cpu_s`, `evolver_s`), y every
 /// error column, log-log.
-pub fn bench_plot(text: &str, title: &str) -> Result<String> {
+pub fn bench_plot(text: &str, title: &str, format: ImageFormat) -> Result<Vec<u8>> {
     let tables = read_bench(text);
     let first = tables.first().cloned().ok_or_else(|| TrimerError::invalid("plot", title, "this benchmark prints no time-against-error table (use bench bridge or bench minimizer)"))?;
     let x = ["time_s", "cpu_s", "evolver_s"].into_iter().find(|c| first.index(c).is_some()).ok_or_else(|| TrimerError::invalid("plot", title, "the table has no time column"))?;
     let y: Vec<String> = first.columns.iter().filter(|c| unit(c, None) == Some("relative")).cloned().collect();
     // every section has the same columns (one benchmark)
     let tables: Vec<Table> = tables.into_iter().filter(|t| t.columns == first.columns).collect();
-    plot_svg(&tables, &PlotSpec { x: x.into(), y, log_x: true, log_y: true, title: Some(title.into()) })
+    plot_image(&tables, &PlotSpec { x: x.into(), y, log_x: true, log_y: true, title: Some(title.into()) }, format, PLOT_SIZE)
 }
 
 #[cfg(test)]

@@ -1,5 +1,6 @@
 //! Render: a picture of a solved scene (the beads and the whole liquid
-//! surface) as SVG, made here without a plotting crate.
+//! surface) as SVG, made here without a plotting crate, or as PNG (the same
+//! drawing rasterised by plotters' bitmap backend, [`Picture::png`]).
 //!
 //! What is drawn: the whole liquid surface ([`crate::export::LiquidSurface::whole`],
 //! the same triangles `--export-mesh` writes) and each bead as an icosphere
@@ -30,9 +31,10 @@
 //! color="#rrggbb">` per drawn triangle in drawing order (l: liquid, b: bead;
 //! filled and stroked in `color` by the picture's style sheet).
 //!
-//! Durable writes as in [`crate::export`]: [`SvgFile::create`] checks the
-//! `.svg` extension and creates the temporary file before the solve;
-//! [`SvgFile::finish`] writes, syncs and renames it over the target.
+//! Durable writes as in [`crate::export`]: [`PictureFile::create`] checks
+//! the extension (`.svg` or `.png`) and creates the temporary file before
+//! the solve; [`PictureFile::finish`] writes, syncs and renames it over the
+//! target.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -42,6 +44,7 @@ use tempfile::NamedTempFile;
 
 use crate::error::{Result, TrimerError};
 use crate::export::{bead_sphere, temp_beside, write_and_persist, LiquidSurface, TriSurface};
+use crate::image::ImageFormat;
 use crate::scene::Bead;
 
 /// An orthographic view: the direction to the viewer and the direction that
@@ -121,6 +124,9 @@ pub struct Picture {
     /// Size of the whole liquid surface drawn from.
     pub liquid_vertices: usize,
     pub liquid_triangles: usize,
+    /// What the SVG draws, kept for [`Picture::png`].
+    panels: Vec<Panel>,
+    size: f64,
 }
 
 /// Base colours (sRGB 0..1) of the liquid and of the beads.
@@ -129,10 +135,9 @@ const BEAD: [f64; 3] = [0.80, 0.78, 0.74];
 /// Ambient share of the shade; the rest is diffuse.
 const AMBIENT: f64 = 0.35;
 
-fn shade(base: [f64; 3], n: &Vector3<f64>, light: &Vector3<f64>) -> String {
+fn shade(base: [f64; 3], n: &Vector3<f64>, light: &Vector3<f64>) -> [u8; 3] {
     let k = AMBIENT + (1.0 - AMBIENT) * n.dot(light).max(0.0);
-    let c = base.map(|b| (255.0 * (b * k).clamp(0.0, 1.0)).round() as u8);
-    format!("#{:02x}{:02x}{:02x}", c[0], c[1], c[2])
+    base.map(|b| (255.0 * (b * k).clamp(0.0, 1.0)).round() as u8)
 }
 
 /// A point in pixels, to 0.1 px, without trailing zeros ("12.5 7").
@@ -146,11 +151,23 @@ fn px(p: (f64, f64)) -> String {
 }
 
 /// A triangle ready to draw.
+#[derive(Clone, Debug, PartialEq)]
 struct Face {
     depth: f64,
     liquid: bool,
     pts: [(f64, f64); 3],
-    fill: String,
+    rgb: [u8; 3],
+}
+
+/// One view's drawing, in the picture's pixels: its caption, the bead
+/// outlines (centre, radius) and the faces far to near.
+#[derive(Clone, Debug, PartialEq)]
+struct Panel {
+    name: &'static str,
+    x0: f64,
+    caption: &'static str,
+    outlines: Vec<((f64, f64), f64)>,
+    faces: Vec<Face>,
 }
 
 /// The picture of `liquid` and `beads` in `views` (one panel each).
@@ -169,18 +186,7 @@ pub fn render_svg(liquid: &TriSurface, beads: &[Bead], views: &[View], opts: &Re
     }
     let spheres: Vec<TriSurface> = beads.iter().map(|b| bead_sphere(b, opts.bead_subdivisions)).collect::<Result<_>>()?;
     let size = opts.panel_px;
-    let mut svg = String::new();
-    let width = size * views.len() as f64;
-    let _ = writeln!(svg, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
-    let _ = writeln!(
-        svg,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{size}" viewBox="0 0 {width} {size}" stroke-linejoin="round" stroke-width="0.6">"#
-    );
-    // Each path is filled and stroked in its own colour (no hairline seams).
-    let _ = writeln!(svg, "<style>path{{fill:currentColor;stroke:currentColor}}</style>");
-    let _ = writeln!(svg, "<title>trimer: beads and liquid surface ({} liquid triangles)</title>", liquid.triangles.len());
-    let _ = writeln!(svg, r#"<rect width="{width}" height="{size}" fill="white"/>"#);
-    let mut polygons = Vec::with_capacity(views.len());
+    let mut panels = Vec::with_capacity(views.len());
     for (k, view) in views.iter().enumerate() {
         let (right, up, w) = view.frame()?;
         // Light from the upper left, over the viewer's shoulder.
@@ -222,75 +228,121 @@ pub fn render_svg(liquid: &TriSurface, beads: &[Bead], views: &[View], opts: &Re
                     continue; // facing away
                 }
                 let depth = (a.coords + b.coords + c.coords).dot(&w) / 3.0;
-                faces.push(Face { depth, liquid: is_liquid, pts: [to_px(&a), to_px(&b), to_px(&c)], fill: shade(if is_liquid { LIQUID } else { BEAD }, &unit, &light) });
+                faces.push(Face { depth, liquid: is_liquid, pts: [to_px(&a), to_px(&b), to_px(&c)], rgb: shade(if is_liquid { LIQUID } else { BEAD }, &unit, &light) });
             }
         }
         faces.sort_by(|a, b| a.depth.total_cmp(&b.depth));
-        let _ = writeln!(svg, r#"<g class="view" id="{}">"#, view.name);
-        let _ = writeln!(svg, r#"<text x="{}" y="18" font-family="sans-serif" font-size="14">{}</text>"#, x0 + 8.0, match view.name {
+        let caption = match view.name {
             "top" => "from above (along z)",
             "side" => "from the side (along the bead-3 axis)",
             other => other,
-        });
-        // Outlines under everything: half of each stroke shows outside its
-        // bead where nothing nearer covers it (the visible silhouette).
-        for b in beads {
-            let (x, y) = to_px(&b.center);
-            let _ = writeln!(svg, r##"<circle class="bead-outline" cx="{x:.2}" cy="{y:.2}" r="{:.2}" fill="none" stroke="#555" stroke-width="1.6"/>"##, scale * b.radius);
-        }
-        let mut counts = (0, 0);
-        for f in &faces {
-            let [p, q, r] = f.pts;
-            let _ = writeln!(
-                svg,
-                r#"<path class="{}" d="M{}L{} {}z" color="{}"/>"#,
-                if f.liquid { "l" } else { "b" },
-                px(p),
-                px(q),
-                px(r),
-                f.fill
-            );
-            if f.liquid {
-                counts.0 += 1;
-            } else {
-                counts.1 += 1;
-            }
-        }
-        let _ = writeln!(svg, "</g>");
-        polygons.push(counts);
+        };
+        let outlines = beads.iter().map(|b| (to_px(&b.center), scale * b.radius)).collect();
+        panels.push(Panel { name: view.name, x0, caption, outlines, faces });
     }
-    let _ = writeln!(svg, "</svg>");
-    Ok(Picture { svg, polygons, liquid_vertices: liquid.vertices.len(), liquid_triangles: liquid.triangles.len() })
+    let polygons = panels.iter().map(|p| (p.faces.iter().filter(|f| f.liquid).count(), p.faces.iter().filter(|f| !f.liquid).count())).collect();
+    let svg = svg_of(&panels, size, liquid.triangles.len());
+    Ok(Picture { svg, polygons, liquid_vertices: liquid.vertices.len(), liquid_triangles: liquid.triangles.len(), panels, size })
 }
 
-/// An SVG picture opened before the work (see the module doc).
+/// The SVG text of `panels` (the structure in the module doc).
+fn svg_of(panels: &[Panel], size: f64, liquid_triangles: usize) -> String {
+    let mut svg = String::new();
+    let width = size * panels.len() as f64;
+    let _ = writeln!(svg, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
+    let _ = writeln!(
+        svg,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{size}" viewBox="0 0 {width} {size}" stroke-linejoin="round" stroke-width="0.6">"#
+    );
+    // Each path is filled and stroked in its own colour (no hairline seams).
+    let _ = writeln!(svg, "<style>path{{fill:currentColor;stroke:currentColor}}</style>");
+    let _ = writeln!(svg, "<title>trimer: beads and liquid surface ({liquid_triangles} liquid triangles)</title>");
+    let _ = writeln!(svg, r#"<rect width="{width}" height="{size}" fill="white"/>"#);
+    for p in panels {
+        let _ = writeln!(svg, r#"<g class="view" id="{}">"#, p.name);
+        let _ = writeln!(svg, r#"<text x="{}" y="18" font-family="sans-serif" font-size="14">{}</text>"#, p.x0 + 8.0, p.caption);
+        // Outlines under everything: half of each stroke shows outside its
+        // bead where nothing nearer covers it (the visible silhouette).
+        for ((x, y), r) in &p.outlines {
+            let _ = writeln!(svg, r##"<circle class="bead-outline" cx="{x:.2}" cy="{y:.2}" r="{r:.2}" fill="none" stroke="#555" stroke-width="1.6"/>"##);
+        }
+        for f in &p.faces {
+            let [a, b, c] = f.pts;
+            let [r, g, bl] = f.rgb;
+            let _ = writeln!(svg, r#"<path class="{}" d="M{}L{} {}z" color="{}"/>"#, if f.liquid { "l" } else { "b" }, px(a), px(b), px(c), format_args!("#{r:02x}{g:02x}{bl:02x}"));
+        }
+        let _ = writeln!(svg, "</g>");
+    }
+    let _ = writeln!(svg, "</svg>");
+    svg
+}
+
+impl Picture {
+    /// The picture as PNG bytes, the SVG's size in pixels: the same panels,
+    /// outlines and faces, drawn with plotters' bitmap backend (each face
+    /// filled, then its edges drawn in its colour, the raster form of the
+    /// SVG's same-colour stroke that leaves no seams), the captions in the
+    /// embedded font ([`crate::image`]).
+    pub fn png(&self) -> Result<Vec<u8>> {
+        use plotters::prelude::*;
+        let (w, h) = ((self.size * self.panels.len() as f64).round() as u32, self.size.round() as u32);
+        let ip = |p: (f64, f64)| (p.0.round() as i32, p.1.round() as i32);
+        crate::image::draw_png(w, h, |root| {
+            let e = |e: &dyn std::fmt::Display| e.to_string();
+            root.fill(&WHITE).map_err(|x| e(&x))?;
+            let outline = RGBColor(0x55, 0x55, 0x55).stroke_width(2);
+            for p in &self.panels {
+                for (c, r) in &p.outlines {
+                    root.draw(&Circle::new(ip(*c), r.round() as i32, outline)).map_err(|x| e(&x))?;
+                }
+                for f in &p.faces {
+                    let color = RGBColor(f.rgb[0], f.rgb[1], f.rgb[2]);
+                    let pts: Vec<(i32, i32)> = f.pts.iter().map(|q| ip(*q)).collect();
+                    root.draw(&Polygon::new(pts.clone(), color.filled())).map_err(|x| e(&x))?;
+                    root.draw(&PathElement::new(vec![pts[0], pts[1], pts[2], pts[0]], color)).map_err(|x| e(&x))?;
+                }
+                root.draw(&Text::new(p.caption, ((p.x0 + 8.0) as i32, 6), ("sans-serif", 14).into_font())).map_err(|x| e(&x))?;
+            }
+            Ok(())
+        })
+    }
+}
+
+/// A picture file opened before the work (see the module doc): SVG or
+/// PNG by the extension.
 #[derive(Debug)]
-pub struct SvgFile {
+pub struct PictureFile {
     path: PathBuf,
+    format: ImageFormat,
     tmp: NamedTempFile,
 }
 
-impl SvgFile {
-    /// Checks the extension (`.svg`, field `render`) and creates the
-    /// temporary file beside `path` (`Io` if the directory is missing or
-    /// not writable).
-    pub fn create(path: impl AsRef<Path>) -> Result<SvgFile> {
+impl PictureFile {
+    /// Checks the extension (`.svg` or `.png`, field `render`) and creates
+    /// the temporary file beside `path` (`Io` if the directory is missing
+    /// or not writable).
+    pub fn create(path: impl AsRef<Path>) -> Result<PictureFile> {
         let path = path.as_ref().to_path_buf();
-        let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
-        if ext.as_deref() != Some("svg") {
-            return Err(TrimerError::invalid("render", path.display(), "a file name ending in .svg"));
-        }
+        let format = ImageFormat::from_path("render", &path)?;
         let tmp = temp_beside(&path)?;
-        Ok(SvgFile { path, tmp })
+        Ok(PictureFile { path, format, tmp })
     }
 
     pub fn path(&self) -> &Path {
         &self.path
     }
 
-    /// Writes the picture and moves it into place.
+    pub fn format(&self) -> ImageFormat {
+        self.format
+    }
+
+    /// Writes the picture in the file's format and moves it into place.
     pub fn finish(self, picture: &Picture) -> Result<PathBuf> {
-        write_and_persist(self.tmp, &self.path, |w| w.write_all(picture.svg.as_bytes()))?;
+        let bytes = match self.format {
+            ImageFormat::Svg => picture.svg.clone().into_bytes(),
+            ImageFormat::Png => picture.png()?,
+        };
+        write_and_persist(self.tmp, &self.path, |w| w.write_all(&bytes))?;
         Ok(self.path)
     }
 }

@@ -307,7 +307,7 @@ fn trimer_cli(args: &[&str], cwd: &Path) -> (i32, String, String) {
 fn bad_export_and_render_names_are_refused_before_any_work() {
     let dir = tempfile::tempdir().unwrap();
     let trimer = ["solve", "--gaps", "0.1,0,0", "--volume", "0.2"];
-    for (flag, file, field) in [("--export-mesh", "out.xyz", "export-mesh"), ("--render", "out.png", "render")] {
+    for (flag, file, field) in [("--export-mesh", "out.xyz", "export-mesh"), ("--render", "out.gif", "render")] {
         let args: Vec<&str> = trimer.iter().copied().chain([flag, file, "--json"]).collect();
         let (code, stdout, stderr) = trimer_cli(&args, dir.path());
         // 2: bad input (a started solve would fail on the bogus evolver: 6).
@@ -370,7 +370,68 @@ fn docs_pictures() {
         let whole = surface.whole().unwrap();
         let pic = render_svg(&whole, &scene.beads, &[View::top()], &RenderOptions { panel_px: 400.0, bead_subdivisions: 2 }).unwrap();
         let out = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("docs/{name}.svg"));
-        trimer::render::SvgFile::create(&out).unwrap().finish(&pic).unwrap();
+        trimer::render::PictureFile::create(&out).unwrap().finish(&pic).unwrap();
         eprintln!("{}: {} bytes, polygons {:?}", out.display(), pic.svg.len(), pic.polygons);
     }
+}
+
+/// Decodes a PNG: (width, height, RGB pixels row by row).
+fn decode_png(bytes: &[u8]) -> (u32, u32, Vec<[u8; 3]>) {
+    let mut r = png::Decoder::new(std::io::Cursor::new(bytes)).read_info().expect("a PNG header");
+    let mut buf = vec![0; r.output_buffer_size().unwrap()];
+    let info = r.next_frame(&mut buf).expect("PNG image data");
+    assert_eq!((info.color_type, info.bit_depth), (png::ColorType::Rgb, png::BitDepth::Eight));
+    (info.width, info.height, buf[..info.buffer_size()].chunks(3).map(|c| [c[0], c[1], c[2]]).collect())
+}
+
+/// Liquid pixels are blue (LIQUID shaded), bead pixels grey.
+fn is_liquid(p: [u8; 3]) -> bool {
+    p[2] > p[0] + 40
+}
+fn is_bead(p: [u8; 3]) -> bool {
+    p != [255, 255, 255] && p[0].abs_diff(p[2]) < 30 && p[0] > 60
+}
+
+#[test]
+fn a_png_render_of_a_bridge_shows_the_beads_and_the_liquid_where_the_svg_puts_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let args = ["solve", "--gaps", "0.3", "--volume", "0.1", "--theta", "20", "--engine", "axisym", "--render", "b.png", "--json"];
+    let (code, stdout, stderr) = trimer_cli(&args, dir.path());
+    assert_eq!(code, 0, "{stderr}");
+    let v: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap();
+    assert_eq!(v["output"]["render"]["path"], "b.png");
+    let (w, h, px) = decode_png(&std::fs::read(dir.path().join("b.png")).unwrap());
+    assert_eq!((w, h), (960, 480), "two 480 px panels");
+    let mut colours = px.clone();
+    colours.sort();
+    colours.dedup();
+    assert!(colours.len() > 30, "{} distinct colours (shading)", colours.len());
+    // The same picture as SVG: the outlines give where beads and liquid are.
+    let (code, _, stderr) = trimer_cli(&["solve", "--gaps", "0.3", "--volume", "0.1", "--theta", "20", "--engine", "axisym", "--render", "b.svg"], dir.path());
+    assert_eq!(code, 0, "{stderr}");
+    let p = panels(&std::fs::read_to_string(dir.path().join("b.svg")).unwrap());
+    let at = |x: f64, y: f64| px[y.round() as usize * w as usize + x.round() as usize];
+    for name in ["top", "side"] {
+        let [(x1, y1, r1), (x2, _, _)] = p[name].outlines[..] else { panic!("two outlines") };
+        assert!(is_bead(at(x1, y1)) && is_bead(at(x2, y1)), "{name}: bead centres {:?} {:?}", at(x1, y1), at(x2, y1));
+        assert!(is_liquid(at((x1 + x2) / 2.0, y1)), "{name}: the neck {:?}", at((x1 + x2) / 2.0, y1));
+        assert_eq!(at(x1, y1 - 1.3 * r1), [255, 255, 255], "{name}: background above the bead");
+    }
+}
+
+#[test]
+fn a_png_render_of_a_trimer_has_liquid_in_the_throat() {
+    let (scene, sol) = replayed_trimer();
+    let whole = sol.output.surface.as_ref().unwrap().whole().unwrap();
+    let pic = render_svg(&whole, &scene.beads, &[View::top()], &RenderOptions { panel_px: 300.0, bead_subdivisions: 1 }).unwrap();
+    let (w, h, px) = decode_png(&pic.png().unwrap());
+    assert_eq!((w, h), (300, 300));
+    let p = panels(&pic.svg);
+    let c = &p["top"].outlines;
+    let (cx, cy) = (c.iter().map(|o| o.0).sum::<f64>() / 3.0, c.iter().map(|o| o.1).sum::<f64>() / 3.0);
+    let at = |x: f64, y: f64| px[y.round() as usize * w as usize + x.round() as usize];
+    assert!(is_liquid(at(cx, cy)), "the throat {:?}", at(cx, cy));
+    assert!(c.iter().all(|o| is_bead(at(o.0, o.1))), "bead centres");
+    let liquid = px.iter().filter(|p| is_liquid(**p)).count();
+    assert!(liquid > 100, "{liquid} liquid pixels");
 }

@@ -71,7 +71,8 @@ fn a_bench_table_plot_is_svg_with_named_axes() {
         assert!(texts.iter().any(|t| t == want), "no text {want:?} in {texts:?}");
     }
     // what `trimer bench --plot` draws from the same text: every error column, log-log
-    let svg = trimer::plot::bench_plot(BENCH, "bench bridge").unwrap();
+    let svg = trimer::plot::bench_plot(BENCH, "bench bridge", trimer::image::ImageFormat::Svg).unwrap();
+    let svg = String::from_utf8(svg).unwrap();
     let doc = roxmltree::Document::parse(&svg).unwrap();
     let texts: Vec<&str> = doc.descendants().filter_map(|n| n.text()).map(str::trim).collect();
     assert!(texts.contains(&"time_s [s]") && texts.contains(&"err, err.1, claimed, P_err [relative]"), "{texts:?}");
@@ -97,7 +98,7 @@ fn a_bad_output_is_refused_before_any_work() {
     let d = tempfile::tempdir().unwrap();
     // the output is checked first: the missing input is never read
     let missing = d.path().join("missing.csv");
-    for out in ["plot.png", "plot.pdf", "no/such/dir/plot.svg"] {
+    for out in ["plot.pdf", "plot", "no/such/dir/plot.png"] {
         let o = d.path().join(out);
         let (code, _, err) = trimer(&["plot", missing.to_str().unwrap(), "--x", "param", "--y", "F12", "--out", o.to_str().unwrap()]);
         assert_eq!(code, 2, "{out}: {err}");
@@ -105,10 +106,49 @@ fn a_bad_output_is_refused_before_any_work() {
     }
     // bench: the plot file and the target are checked before the benchmark runs
     // (no evolver is looked for)
-    let (code, _, err) = trimer(&["bench", "bridge", "--plot", d.path().join("b.png").to_str().unwrap()]);
+    let (code, _, err) = trimer(&["bench", "bridge", "--plot", d.path().join("b.gif").to_str().unwrap()]);
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains(".svg") && !err.contains("not found"), "{err}");
+    assert!(err.contains("invalid plot") && err.contains(".svg or .png") && !err.contains("not found"), "{err}");
+    let (code, _, err) = trimer(&["plot", missing.to_str().unwrap(), "--x", "a", "--y", "b", "--out", d.path().join("p.png").to_str().unwrap(), "--size", "8x8"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--size") && err.contains("16 to 16384"), "{err}");
     let (code, out, err) = trimer(&["bench", "axisym", "--plot", d.path().join("b.svg").to_str().unwrap()]);
     assert_eq!(code, 2, "{err}");
     assert!(out.is_empty() && err.contains("bench bridge and bench minimizer"), "{err}");
+}
+
+/// Decodes a PNG: (width, height, RGB pixels).
+fn decode_png(bytes: &[u8]) -> (u32, u32, Vec<[u8; 3]>) {
+    let mut r = png::Decoder::new(std::io::Cursor::new(bytes)).read_info().expect("a PNG header");
+    let mut buf = vec![0; r.output_buffer_size().unwrap()];
+    let info = r.next_frame(&mut buf).expect("PNG image data");
+    assert_eq!((info.color_type, info.bit_depth), (png::ColorType::Rgb, png::BitDepth::Eight));
+    (info.width, info.height, buf[..info.buffer_size()].chunks(3).map(|c| [c[0], c[1], c[2]]).collect())
+}
+
+#[test]
+fn a_png_plot_decodes_at_the_requested_size_with_lines_marks_and_text() {
+    let d = tempfile::tempdir().unwrap();
+    let csv = d.path().join("drain.csv");
+    let c = csv.to_str().unwrap();
+    let (code, _, err) = trimer(&["sweep", "--param", "volume", "--from", "0.1", "--to", "0.002", "--steps", "14", "--morphology", "bridges", "--gaps", "0.05,0,0", "--out", c]);
+    assert_eq!(code, 0, "{err}");
+    let out = d.path().join("drain.PNG");
+    let (code, _, err) = trimer(&["plot", c, "--x", "param", "--y", "F12,F13", "--out", out.to_str().unwrap(), "--size", "640x400"]);
+    assert_eq!(code, 0, "{err}");
+    let (w, h, px) = decode_png(&std::fs::read(&out).unwrap());
+    assert_eq!((w, h), (640, 400));
+    let mut colours: Vec<[u8; 3]> = px.clone();
+    colours.sort();
+    colours.dedup();
+    assert!(colours.len() > 20, "{} distinct colours", colours.len());
+    // white background, dark text and axes, the red decay crosses
+    let count = |f: &dyn Fn(&[u8; 3]) -> bool| px.iter().filter(|p| f(p)).count();
+    assert!(count(&|p| *p == [255, 255, 255]) > px.len() / 2);
+    assert!(count(&|p| p.iter().all(|&c| c < 80)) > 500, "text and axes");
+    assert!(count(&|p| p[0] > 200 && p[1] < 60 && p[2] < 60) > 50, "red decay marks");
+    // bench --plot's PNG: the default size
+    let bytes = trimer::plot::bench_plot(BENCH, "bench bridge", trimer::image::ImageFormat::Png).unwrap();
+    let (w, h, _) = decode_png(&bytes);
+    assert_eq!((w, h), trimer::plot::PLOT_SIZE);
 }
