@@ -13,6 +13,12 @@
 //! up, and an evolver failure ([`TrimerError::EvolverFailed`]) the script's
 //! last progress line as a field. The Display text is the message the user
 //! reads.
+//!
+//! A retried job that fails twice ([`TrimerError::AttemptsFailed`]: the
+//! trimer's level 0 and refined levels are redone grooming first) keeps both
+//! errors typed, so what they carry survives the wrapping: the known evolver
+//! fault of either ([`TrimerError::fault`], the JSON `error.fault`) and each
+//! attempt's own JSON error object (`error.attempts`).
 
 use thiserror::Error;
 
@@ -107,6 +113,11 @@ pub enum TrimerError {
     /// A minimisation did not meet its convergence criterion.
     #[error("not converged: {reason}")]
     NotConverged { reason: String },
+
+    /// A job and its retry both failed; `reason` says what was tried (and
+    /// quotes both errors), `attempts` holds the errors in the order tried.
+    #[error("not converged: {reason}")]
+    AttemptsFailed { reason: String, attempts: Vec<TrimerError> },
 
     /// The evolution of a refinement level blew up: its printed energy or
     /// volume is not finite, or orders of magnitude off (a diverged Newton).
@@ -255,10 +266,20 @@ impl TrimerError {
         match self {
             InvalidInput { .. } | ImpossibleMorphology { .. } | Unsupported { .. } => FailureClass::BadInput,
             NoSolution(_) | VolumeExchange { .. } | Burst { .. } => FailureClass::NoSolution,
-            EvolverFailed { .. } | Parse { .. } | NotConverged { .. } | BlowUp { .. } | Template { .. } => FailureClass::SolverFailed,
+            EvolverFailed { .. } | Parse { .. } | NotConverged { .. } | AttemptsFailed { .. } | BlowUp { .. } | Template { .. } => FailureClass::SolverFailed,
             EvolverTimeout { .. } => FailureClass::Timeout,
             EvolverNotFound { .. } | Io { .. } | OutputLocked { .. } => FailureClass::Environment,
             CrossCheckDisagrees { .. } => FailureClass::CheckFailed,
+        }
+    }
+
+    /// The known evolver fault this failure shows: an evolver failure's own,
+    /// or the first one among a retried job's attempts.
+    pub fn fault(&self) -> Option<&crate::evolver::faults::Fault> {
+        match self {
+            TrimerError::EvolverFailed { fault, .. } => fault.as_deref(),
+            TrimerError::AttemptsFailed { attempts, .. } => attempts.iter().find_map(TrimerError::fault),
+            _ => None,
         }
     }
 
@@ -277,6 +298,7 @@ impl TrimerError {
             EvolverTimeout { .. } => "evolver_timeout",
             Parse { .. } => "parse",
             NotConverged { .. } => "not_converged",
+            AttemptsFailed { .. } => "attempts_failed",
             BlowUp { .. } => "blow_up",
             Template { .. } => "template",
             Io { .. } => "io",
@@ -311,6 +333,7 @@ impl TrimerError {
             }),
             EvolverNotFound { binary, .. } => json!({"binary": binary}),
             EvolverFailed { job, reason, last_progress, log_tail, fault } => json!({"job": job, "reason": reason, "last_progress": last_progress, "log_tail": log_tail, "fault": fault}),
+            AttemptsFailed { attempts, .. } => json!({"fault": self.fault(), "attempts": attempts.iter().map(|a| a.to_json()["error"].clone()).collect::<Vec<_>>()}),
             EvolverTimeout { job, seconds, log_tail } => json!({"job": job, "seconds": seconds, "log_tail": log_tail}),
             Parse { what, log_tail } => json!({"what": what, "log_tail": log_tail}),
             BlowUp { level, energy, volume } => json!({"level": level, "energy": energy, "volume": volume}),

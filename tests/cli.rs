@@ -154,6 +154,33 @@ fn a_known_evolver_fault_says_what_it_means_and_what_to_try() {
     assert!(v["error"]["fault"].is_null(), "{v}");
 }
 
+/// The fault survives a retry: the trimer's first job failing with evolver's
+/// Hessian message is redone grooming first; both failing is one
+/// `attempts_failed` error (exit 4) that keeps both evolver errors typed,
+/// and its `fault` is theirs, in the JSON and as sentences on stderr.
+#[test]
+fn a_known_fault_survives_the_trimer_retry() {
+    let script = "#!/bin/sh\necho 'Enter command: hessian'\necho 'ERROR 2552: Internal error: hessian setup skipped fixed quantity gravity_quant.'\nkill -ABRT $$\n";
+    let args = ["solve", "--gaps", "0.1,0,0", "--volume", "0.2", "--max-refinements", "1"];
+    let with_json: Vec<&str> = args.iter().copied().chain(["--json"]).collect();
+    let (code, out, err) = with_fake_evolver(script, &with_json);
+    assert_eq!(code, 4, "{err}");
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap_or_else(|e| panic!("{e}: {out}"));
+    let e = &v["error"];
+    assert_eq!(e["kind"], "attempts_failed", "{e}");
+    assert_eq!(e["class"], "SolverFailed");
+    let attempts = e["attempts"].as_array().unwrap();
+    let jobs: Vec<&str> = attempts.iter().map(|a| a["job"].as_str().unwrap()).collect();
+    assert_eq!(jobs, ["three", "three_groomed"], "{e}");
+    assert!(attempts.iter().all(|a| a["kind"] == "evolver_failed" && a["fault"]["kind"] == "hessian_setup"), "{e}");
+    assert_eq!(e["fault"]["kind"], "hessian_setup", "{e}");
+    assert!(e["fault"]["evolver_said"].as_str().unwrap().starts_with("ERROR 2552"), "{e}");
+    // text: the sentences on stderr, nothing on stdout
+    let (code, out, err) = with_fake_evolver(script, &args);
+    assert_eq!((code, out.as_str()), (4, ""));
+    assert!(err.contains("what it means:") && err.contains("what to try:") && err.contains("larger volume"), "{err}");
+}
+
 /// The default text is the summary (units, error bars, inputs as given);
 /// `--verbose` adds the raw details; `--json` is the JSON object alone. Off
 /// a terminal no progress reaches stderr.

@@ -1,6 +1,6 @@
 //! Level 0 of the trimer when its first Newton step fails: the first job is
 //! redone grooming first (`driver::three::run_levels`, job `three_groomed`),
-//! and a second failure is a typed `NotConverged` error quoting both
+//! and a second failure is a typed `AttemptsFailed` error quoting and keeping both
 //! attempts, never a number. Default tests drive the driver with mock and
 //! replayed runs; the ignored test is the measured failing scene
 //! (V = 0.15, s12 = 0.1, theta0 = 5 deg, quarter model) reached by the
@@ -31,8 +31,8 @@ fn aborted(job: &EvolverJob) -> TrimerError {
 }
 
 /// The groomed retry's script grooms and weeds before level 0, the first
-/// job's does not (quarter model); both failing gives `NotConverged` naming
-/// both attempts and quoting evolver's error.
+/// job's does not (quarter model); both failing gives `AttemptsFailed`
+/// naming both attempts, quoting evolver's error and keeping both errors.
 #[test]
 fn level0_failure_retries_groomed_then_fails_typed() {
     let jobs: RefCell<Vec<(String, String)>> = RefCell::new(Vec::new());
@@ -51,12 +51,17 @@ fn level0_failure_retries_groomed_then_fails_typed() {
     assert_eq!(weed(&jobs[0].1), None, "the first job must not weed (unchanged quarter script)");
     let w = weed(&jobs[1].1).expect("the retry weeds");
     assert!(w < level0(&jobs[1].1), "weeding must come before level 0");
-    match err {
-        TrimerError::NotConverged { reason } => {
+    match &err {
+        TrimerError::AttemptsFailed { reason, attempts } => {
             assert!(reason.contains("`three`") && reason.contains("`three_groomed`"), "{reason}");
             assert!(reason.contains("ERROR 2552"), "{reason}");
+            let jobs: Vec<&str> = attempts.iter().map(|a| match a {
+                TrimerError::EvolverFailed { job, .. } => job.as_str(),
+                e => panic!("expected the evolver failures, got {e}"),
+            }).collect();
+            assert_eq!(jobs, ["three", "three_groomed"]);
         }
-        e => panic!("expected NotConverged, got {e}"),
+        e => panic!("expected AttemptsFailed, got {e}"),
     }
 }
 
@@ -104,7 +109,7 @@ fn level0_groomed_retry_is_recorded() {
 /// before the Newton volume steps existed; about 40 s). Its end is off
 /// equilibrium (E -1.5887 against the stepped equilibrium -1.670 at level
 /// 0), level 0's Newton aborts, the groomed retry too: the result must be
-/// a typed `NotConverged` naming both level-0 attempts, never a number.
+/// a typed `AttemptsFailed` naming both level-0 attempts, never a number.
 /// The default path (through the anchor) converges:
 /// `tests/evolver_three_volume_steps.rs`.
 #[test]
@@ -115,11 +120,11 @@ fn trimer_v015_s12_01_direct_continuation_fails_typed() {
     let sc = scene(0.15, 0.1);
     let set = ThreeSettings { levels: 1, eigen: false, anchor: None, ..ThreeSettings::for_scene(&sc) };
     match run_levels(&sc, &EvolverOptions::default(), &set, &runner) {
-        Err(TrimerError::NotConverged { reason }) => {
+        Err(TrimerError::AttemptsFailed { reason, .. }) => {
             assert!(reason.contains("`three`") && reason.contains("`three_groomed`"), "{reason}");
         }
         Ok(run) => panic!("the direct continuation was measured to fail here; it returned levels {:?}", run.levels.iter().map(|l| (l.energy, l.pressure)).collect::<Vec<_>>()),
-        Err(e) => panic!("expected NotConverged from both level-0 attempts, got {e}"),
+        Err(e) => panic!("expected AttemptsFailed from both level-0 attempts, got {e}"),
     }
 }
 
@@ -149,7 +154,10 @@ fn absurd_level_numbers_are_a_blow_up() {
     // in a run it is retried grooming first; both failing quote both attempts
     let set = ThreeSettings { levels: 1, eigen: false, ..ThreeSettings::for_scene(&sc) };
     match run_levels(&sc, &EvolverOptions::default(), &set, &runner) {
-        Err(TrimerError::NotConverged { reason }) => assert!(reason.contains("blew up") && reason.contains("after 40 more grooming blocks"), "{reason}"),
+        Err(TrimerError::AttemptsFailed { reason, attempts }) => {
+            assert!(reason.contains("blew up") && reason.contains("after 40 more grooming blocks"), "{reason}");
+            assert!(attempts.iter().all(|a| matches!(a, TrimerError::BlowUp { level: 0, .. })), "{attempts:?}");
+        }
         r => panic!("expected a blow-up error, got {:?}", r.map(|r| r.levels.len())),
     }
     assert_eq!(*names.borrow(), ["three", "three_groomed"]);

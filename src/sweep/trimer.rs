@@ -276,7 +276,7 @@ fn failed_of(e: TrimerError, prev_volume: Option<f64>) -> Failed {
     match e {
         TrimerError::NoSolution(r) => Failed::Numerical(format!("no solution: {r}")),
         TrimerError::NotConverged { reason } => Failed::Numerical(format!("not converged: {reason}")),
-        e @ TrimerError::BlowUp { .. } => Failed::Numerical(e.to_string()),
+        e @ (TrimerError::BlowUp { .. } | TrimerError::AttemptsFailed { .. }) => Failed::Numerical(e.to_string()),
         TrimerError::EvolverFailed { job, reason, last_progress, log_tail, .. } => {
             Failed::Numerical(format!("evolver run {job} failed: {reason}{}; log tail: {log_tail}", progress_text(&last_progress)))
         }

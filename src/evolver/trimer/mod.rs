@@ -607,12 +607,16 @@ fn run_level0(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, runner:
         Ok(run) => Ok(run),
         Err(e) if !groomed_already && level0_retryable(&e) => {
             let groomed = ThreeSettings { pre_newton_blocks: Some(ASYM_PRE_NEWTON_BLOCKS), ..set.clone() };
-            let mut run = run_first_job(scene, opts, &groomed, runner, "three_groomed").map_err(|e2| TrimerError::NotConverged {
-                reason: format!(
-                    "the first job (continuation, level 0 and any Newton steps from the anchor; the last progress line says where it stopped) failed with Newton right after the continuation ({e}) and after {ASYM_PRE_NEWTON_BLOCKS} more grooming blocks and weeding facets below {EAR_WEED_AREA:e} ({e2}); \
-                     the continuation's end state is probably not close to an equilibrium (measured for the direct continuation at V = 0.15, s12 = 0.1 and at s12 = 0.15, V = 0.2, which is why scenes other than the anchor are reached by Newton steps from it: ThreeSettings::anchor)"
-                ),
-            })?;
+            let mut run = match run_first_job(scene, opts, &groomed, runner, "three_groomed") {
+                Ok(run) => run,
+                Err(e2) => return Err(TrimerError::AttemptsFailed {
+                    reason: format!(
+                        "the first job (continuation, level 0 and any Newton steps from the anchor; the last progress line says where it stopped) failed with Newton right after the continuation ({e}) and after {ASYM_PRE_NEWTON_BLOCKS} more grooming blocks and weeding facets below {EAR_WEED_AREA:e} ({e2}); \
+                         the continuation's end state is probably not close to an equilibrium (measured for the direct continuation at V = 0.15, s12 = 0.1 and at s12 = 0.15, V = 0.2, which is why scenes other than the anchor are reached by Newton steps from it: ThreeSettings::anchor)"
+                    ),
+                    attempts: vec![e, e2],
+                }),
+            };
             if let Some(l) = run.levels.first_mut() {
                 l.groomed_first = true;
                 l.newton_first_error = Some(e.to_string());
@@ -690,9 +694,10 @@ pub(crate) fn continue_level(scene: &Scene, opts: &EvolverOptions, set: &ThreeSe
     let (out, level) = match first {
         Ok(x) => x,
         Err(e @ (TrimerError::EvolverFailed { .. } | TrimerError::NotConverged { .. } | TrimerError::BlowUp { .. })) if !pressure => {
-            let (out, mut level) = continue_job(scene, opts, set, run, runner, true).map_err(|e2| TrimerError::NotConverged {
-                reason: format!("refined level failed with Newton first ({e}) and with grooming first ({e2})"),
-            })?;
+            let (out, mut level) = match continue_job(scene, opts, set, run, runner, true) {
+                Ok(x) => x,
+                Err(e2) => return Err(TrimerError::AttemptsFailed { reason: format!("refined level failed with Newton first ({e}) and with grooming first ({e2})"), attempts: vec![e, e2] }),
+            };
             level.newton_first_error = Some(e.to_string());
             (out, level)
         }
