@@ -104,6 +104,15 @@ struct DiagramArgs {
     /// Output directory (created; the same options resume a run in it).
     #[arg(long)]
     out: PathBuf,
+    /// Write each point's liquid surface (and the beads) to
+    /// DIR/TASK/point-NNNN.EXT: TASK the task's sweep (tasks/TASK.csv), NNNN
+    /// the point's row in it. Shards may share DIR. Made and checked before
+    /// any work.
+    #[arg(long, value_name = "DIR")]
+    export_mesh_dir: Option<PathBuf>,
+    /// Format of --export-mesh-dir's files.
+    #[arg(long, value_parser = ["obj", "ply", "vtk", "vtu"], default_value = "vtu", requires = "export_mesh_dir")]
+    mesh_format: String,
     #[command(flatten)]
     evolver: EvolverArgs,
 }
@@ -855,7 +864,7 @@ fn sweep_with_engine(a: &SweepArgs, spec: trimer::sweep::SweepSpec, meshes: Opti
 
 fn run_reproduce(a: &ReproduceArgs) -> Result<(), TrimerError> {
     use trimer::diagram::{Plane, System};
-    let d = DiagramArgs { plane: Plane::Volume, theta: 5.0, system: System::Trimer, resolution: a.resolution, values: a.values.clone(), jobs: a.jobs, shard: None, out: a.out.join("diagram"), evolver: a.evolver.clone() };
+    let d = DiagramArgs { plane: Plane::Volume, theta: 5.0, system: System::Trimer, resolution: a.resolution, values: a.values.clone(), jobs: a.jobs, shard: None, out: a.out.join("diagram"), export_mesh_dir: None, mesh_format: "vtu".into(), evolver: a.evolver.clone() };
     std::fs::create_dir_all(&a.out).map_err(|e| TrimerError::io(&a.out, e))?;
     let run = run_diagram(&d);
     let why = run.as_ref().err().map(|e| format!("the diagram run stopped ({e}); rerun to resume"));
@@ -870,7 +879,10 @@ fn run_diagram(a: &DiagramArgs) -> Result<(), TrimerError> {
     use trimer::diagram::{self, DiagramSpec, Engines, RunOptions, Shard};
     let opts = evolver_options(&a.evolver, engine::DEFAULT_TOL)?;
     let spec = DiagramSpec { system: a.system, plane: a.plane, theta_deg: a.theta, resolution: a.resolution, values: a.values.clone(), engine_settings: None }.validated()?;
-    let engines = Engines::for_system(spec.system, &opts)?;
+    let mut engines = Engines::for_system(spec.system, &opts)?;
+    if let Some(dir) = &a.export_mesh_dir {
+        engines = engines.exporting_meshes(dir, trimer::export::MeshFormat::from_path(std::path::Path::new(&format!("point.{}", a.mesh_format)))?)?;
+    }
     let spec = DiagramSpec { engine_settings: engines.settings(), ..spec };
     let jobs = a.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let t0 = std::time::Instant::now();

@@ -330,3 +330,66 @@ fn the_cli_runs_shards_and_merges() {
     assert_eq!(go(&["diagram", "--system", "bridge", "--shard", "3/2", "--out", "x"]).status.code(), Some(2));
     assert_eq!(go(&["diagram", "--plane", "pressure", "--out", t.path().join("p").to_str().unwrap()]).status.code(), Some(2), "trimer pressure plane refused");
 }
+
+/// `--export-mesh-dir`: each task's grid points write their surfaces to
+/// DIR/TASK/point-NNNN.EXT (NNNN the row in tasks/TASK.csv); shards writing
+/// into one DIR give the files of an unsharded run, byte for byte, and the
+/// diagram itself is the one a run without meshes writes. Every liquid
+/// vertex is outside the beads, and the bridge spans the gap.
+#[test]
+fn a_diagram_writes_one_mesh_per_point_named_by_task_and_row() {
+    use trimer::export::MeshFormat;
+    let t = tempfile::tempdir().unwrap();
+    let sp = DiagramSpec { values: Some(vec![0.02, 0.1]), ..spec(Plane::Volume) };
+    let (plain, whole, sharded) = (t.path().join("plain"), t.path().join("whole"), t.path().join("sharded"));
+    let (m_whole, m_sharded) = (t.path().join("m_whole"), t.path().join("m_sharded"));
+    run(&sp, &plain, Shard::WHOLE, 1, &engines()).unwrap();
+    run(&sp, &whole, Shard::WHOLE, 2, &engines().exporting_meshes(&m_whole, MeshFormat::Obj).unwrap()).unwrap();
+    assert_eq!(files(&plain), files(&whole), "meshes change no result");
+    let (a, b, merged) = (sharded.join("a"), sharded.join("b"), sharded.join("merged"));
+    run(&sp, &a, Shard { k: 1, n: 2 }, 1, &engines().exporting_meshes(&m_sharded, MeshFormat::Obj).unwrap()).unwrap();
+    run(&sp, &b, Shard { k: 2, n: 2 }, 1, &engines().exporting_meshes(&m_sharded, MeshFormat::Obj).unwrap()).unwrap();
+    diagram::merge(&[a, b], &merged).unwrap();
+    let meshes = files(&m_whole);
+    assert!(meshes == files(&m_sharded), "shards into one DIR give the unsharded files");
+    let mut expected = Vec::new();
+    for task in sp.tasks().unwrap() {
+        let rows = sweep::read_rows(&whole.join("tasks").join(format!("{}.csv", task.name)), &task.sweep).unwrap();
+        let points: Vec<&sweep::Row> = rows.iter().filter(|r| r.kind == sweep::RowKind::Point).collect();
+        assert!(points.len() >= 3 && rows.len() > points.len(), "{}: {rows:?}", task.name);
+        for p in points {
+            let name = PathBuf::from(&task.name).join(format!("point-{:04}.obj", p.row));
+            let text = String::from_utf8(meshes[&name].clone()).unwrap();
+            let gap = p.s12;
+            let liquid = text.split("o bead1").next().unwrap();
+            let vs: Vec<Vec<f64>> = liquid.lines().filter_map(|l| l.strip_prefix("v ")).map(|l| l.split_whitespace().map(|w| w.parse().unwrap()).collect()).collect();
+            assert!(vs.len() > 100 && text.contains("o bead2"), "{}", name.display());
+            let c = 1.0 + gap / 2.0;
+            for v in &vs {
+                for x in [-c, c] {
+                    let d = ((v[0] - x).powi(2) + v[1].powi(2) + v[2].powi(2)).sqrt();
+                    assert!(d >= 1.0 - 1e-6, "{}: vertex {v:?} inside a bead ({d})", name.display());
+                }
+            }
+            let (lo, hi) = vs.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(v[0]), h.max(v[0])));
+            assert!(lo < -gap / 2.0 && hi > gap / 2.0, "{}: spans {lo}..{hi}", name.display());
+            expected.push(name);
+        }
+    }
+    expected.sort();
+    assert_eq!(meshes.keys().cloned().collect::<Vec<_>>(), expected, "one file per point, nothing else");
+    // the CLI: the default format, a refused file as DIR, --mesh-format alone refused
+    let bin = env!("CARGO_BIN_EXE_trimer");
+    let go = |args: &[&str]| Command::new(bin).args(args).output().unwrap();
+    let (o, m) = (t.path().join("cli"), t.path().join("cli_m"));
+    let out = go(&["diagram", "--system", "bridge", "--values", "0.05", "--out", o.to_str().unwrap(), "--export-mesh-dir", m.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let task = std::fs::read_dir(&m).unwrap().next().unwrap().unwrap().path();
+    assert!(task.join("point-0000.vtu").exists() && task.join("point-0000.beads.vtu").exists(), "{}", task.display());
+    let file = t.path().join("a-file");
+    std::fs::write(&file, "x").unwrap();
+    let out = go(&["diagram", "--system", "bridge", "--values", "0.05", "--out", t.path().join("never").to_str().unwrap(), "--export-mesh-dir", file.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(!t.path().join("never").exists(), "refused before any work");
+    assert_eq!(go(&["diagram", "--system", "bridge", "--out", t.path().join("x").to_str().unwrap(), "--mesh-format", "obj"]).status.code(), Some(2));
+}

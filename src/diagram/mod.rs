@@ -41,6 +41,9 @@
 //! `diagram.svg`, `curves_d.svg`, `curves_h.svg`. These depend only on the
 //! task files, which depend only on the spec, so a merge of shards writes the
 //! same bytes as an unsharded run. A run holds a `flock` on `DIR/.lock`.
+//! With `--export-mesh-dir MESHES`, every grid point's surface goes to
+//! `MESHES/TASK/point-NNNN.EXT` ([`Engines::exporting_meshes`]): named by
+//! task and row, so shards may share MESHES and give an unsharded run's files.
 
 pub mod lines;
 pub mod locate;
@@ -301,9 +304,11 @@ pub trait TaskRunner: Sync {
 
 /// The engines themselves: the exact bridge, or the evolver trimer (each
 /// task its own [`crate::sweep::trimer::TrimerSweep`] and runner, each
-/// evolver run its own process and directory).
+/// evolver run its own process and directory); optionally writing each
+/// point's surface ([`Engines::exporting_meshes`]).
 pub struct Engines {
     trimer: Option<(EvolverOptions, ProcessRunner)>,
+    meshes: Option<(PathBuf, crate::export::MeshFormat)>,
 }
 
 impl Engines {
@@ -314,7 +319,19 @@ impl Engines {
             System::Trimer => Some((opts.clone(), ProcessRunner::locate(opts.evolver.clone(), opts.precision, opts.keep.clone())?)),
             System::Bridge => None,
         };
-        Ok(Engines { trimer })
+        Ok(Engines { trimer, meshes: None })
+    }
+
+    /// Each task's sweep writes its grid points' surfaces to
+    /// `dir/TASK/point-NNNN.EXT` (TASK the task's name, NNNN the row in its
+    /// sweep file: [`sweep::MeshDir`]), so shards writing into one `dir`
+    /// never collide and give the files an unsharded run gives. `dir` is
+    /// made and checked writable now, before any work. Not part of the
+    /// spec (it changes no result); a resumed task writes its new points'.
+    pub fn exporting_meshes(mut self, dir: &Path, format: crate::export::MeshFormat) -> Result<Engines> {
+        sweep::MeshDir::create(dir, format)?;
+        self.meshes = Some((dir.to_path_buf(), format));
+        Ok(self)
     }
 
     /// The settings that change results, for [`DiagramSpec::engine_settings`].
@@ -325,11 +342,13 @@ impl Engines {
 
 impl TaskRunner for Engines {
     fn run(&self, task: &Task, out: &Path, progress: Arc<dyn Progress>) -> Result<SweepSummary> {
+        let meshes = self.meshes.as_ref().map(|(dir, format)| sweep::MeshDir::create(dir.join(&task.name), *format)).transpose()?;
+        let meshes = meshes.as_ref();
         match (task.sweep.engine, &self.trimer) {
-            (EngineKind::Axisym, _) => sweep::run(&task.sweep, &mut Traced::new(sweep::AxisymSweep, progress, &task.name), out),
+            (EngineKind::Axisym, _) => sweep::run_exporting(&task.sweep, &mut Traced::new(sweep::AxisymSweep, progress, &task.name), out, false, meshes),
             (EngineKind::Evolver, Some((o, r))) => {
                 let inner = crate::sweep::trimer::TrimerSweep::new(o.clone(), r.clone(), true);
-                sweep::run(&task.sweep, &mut Traced::new(inner, progress, &task.name), out)
+                sweep::run_exporting(&task.sweep, &mut Traced::new(inner, progress, &task.name), out, false, meshes)
             }
             (e, _) => Err(TrimerError::invalid("engine", e, "the diagram's engines were not set up for this task")),
         }

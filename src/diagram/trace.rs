@@ -110,6 +110,20 @@ impl<S> Traced<S> {
     }
 }
 
+impl<S: SweepSolver> Traced<S> {
+    /// The inner solver's point (with its surface when `surface`), reported
+    /// to the progress sink, with its trace.
+    fn traced(&mut self, scene: &Scene, hint: Option<&TracedHint<S::Hint>>, surface: bool) -> std::result::Result<Converged<TracedHint<S::Hint>>, PointFailure> {
+        let inner = hint.map(|h| &h.inner);
+        let r = if surface { self.inner.solve_point_with_surface(scene, inner) } else { self.inner.solve_point(scene, inner) };
+        let at = format!("{} s12={:.4} {}", self.label, scene.gap(0, 1).max(0.0), control_text(scene));
+        self.progress.point(&self.label, &at);
+        let c = r?;
+        let trace = PointTrace::of(scene, &c.solution);
+        Ok(Converged { solution: c.solution, hint: TracedHint { inner: c.hint, trace } })
+    }
+}
+
 fn control_text(scene: &Scene) -> String {
     match scene.control {
         Control::Volume(v) => format!("V={v:.5}"),
@@ -128,13 +142,16 @@ impl<S: SweepSolver> SweepSolver for Traced<S> {
         self.inner.supports(morphology)
     }
 
+    fn exports_surfaces(&self) -> Result<()> {
+        self.inner.exports_surfaces()
+    }
+
+    fn solve_point_with_surface(&mut self, scene: &Scene, hint: Option<&Self::Hint>) -> std::result::Result<Converged<Self::Hint>, PointFailure> {
+        self.traced(scene, hint, true)
+    }
+
     fn solve_point(&mut self, scene: &Scene, hint: Option<&Self::Hint>) -> std::result::Result<Converged<Self::Hint>, PointFailure> {
-        let r = self.inner.solve_point(scene, hint.map(|h| &h.inner));
-        let at = format!("{} s12={:.4} {}", self.label, scene.gap(0, 1).max(0.0), control_text(scene));
-        self.progress.point(&self.label, &at);
-        let c = r?;
-        let trace = PointTrace::of(scene, &c.solution);
-        Ok(Converged { solution: c.solution, hint: TracedHint { inner: c.hint, trace } })
+        self.traced(scene, hint, false)
     }
 
     fn store_hint(&mut self, hint: &Self::Hint, store: &HintStore) -> Result<String> {
