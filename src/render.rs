@@ -6,7 +6,10 @@
 //! the same triangles `--export-mesh` writes) and each bead as an icosphere
 //! ([`crate::export::bead_sphere`]), in an orthographic projection per
 //! [`View`] (the paper's Fig. 1a: from above, along z; Fig. 3-like: from the
-//! side, along the bead-3 axis). One panel per view, side by side.
+//! side, along the bead-3 axis), and a section ([`View::cut`], Fig. 3b: the
+//! cut along the symmetry plane, the beads' discs and the liquid interface's
+//! curves, each liquid triangle crossing the plane giving one segment). One
+//! panel per view, side by side; [`render_scene`] draws all three.
 //!
 //! How: back faces are dropped (triangles whose outward normal points away
 //! from the viewer: the liquid body and the beads together are one closed
@@ -29,7 +32,9 @@
 //! per bead at its projected centre and radius (pixels, the panel's own
 //! coordinates: x right, y down), then one `<path class="l|b" d="M..L.. ..z"
 //! color="#rrggbb">` per drawn triangle in drawing order (l: liquid, b: bead;
-//! filled and stroked in `color` by the picture's style sheet).
+//! filled and stroked in `color` by the picture's style sheet). A section's
+//! panel holds one `<circle class="bead-cut">` per bead the plane cuts and
+//! one `<path class="cut" d="Mx yLx y...">` of the interface's segments.
 //!
 //! Durable writes as in [`crate::export`]: [`PictureFile::create`] checks
 //! the extension (`.svg` or `.png`) and creates the temporary file before
@@ -55,12 +60,15 @@ pub struct View {
     pub name: &'static str,
     pub toward_viewer: Vector3<f64>,
     pub up: Vector3<f64>,
+    /// A section instead of a projection: the plane through this point,
+    /// normal to `toward_viewer` (the paper's Fig. 3b cut).
+    pub section: Option<Point3<f64>>,
 }
 
 impl View {
     /// From above: looking down the z axis, x to the right, y up the page.
     pub fn top() -> View {
-        View { name: "top", toward_viewer: Vector3::z(), up: Vector3::y() }
+        View { name: "top", toward_viewer: Vector3::z(), up: Vector3::y(), section: None }
     }
 
     /// From the side, along the bead-3 axis (the line from the midpoint of
@@ -71,7 +79,25 @@ impl View {
             [a, b, c, ..] => (c.center.coords - (a.center.coords + b.center.coords) / 2.0).try_normalize(1e-12),
             _ => None,
         };
-        View { name: "side", toward_viewer: -axis.unwrap_or_else(Vector3::y), up: Vector3::z() }
+        View { name: "side", toward_viewer: -axis.unwrap_or_else(Vector3::y), up: Vector3::z(), section: None }
+    }
+
+    /// The cut along a symmetry plane (the paper's Fig. 3b): for three
+    /// beads the plane normal to the line of beads 1 and 2 through their
+    /// midpoint (through the gap s12, bead 3 and the throat), z up the page;
+    /// for two beads the plane z = 0 through both centres (the meridian
+    /// profile of the bridge), y up the page.
+    pub fn cut(beads: &[Bead]) -> View {
+        match beads {
+            [a, b] => View { name: "cut", toward_viewer: Vector3::z(), up: Vector3::y(), section: Some(Point3::from((a.center.coords + b.center.coords) / 2.0)) },
+            [a, b, ..] => View {
+                name: "cut",
+                toward_viewer: (b.center - a.center).try_normalize(1e-12).unwrap_or_else(Vector3::x),
+                up: Vector3::z(),
+                section: Some(Point3::from((a.center.coords + b.center.coords) / 2.0)),
+            },
+            _ => View { name: "cut", toward_viewer: Vector3::z(), up: Vector3::y(), section: Some(Point3::origin()) },
+        }
     }
 
     /// (right, up, toward the viewer): an orthonormal right-handed frame.
@@ -93,10 +119,34 @@ pub const RENDER_AZIMUTH_SEGMENTS: usize = 64;
 
 /// The picture of a solved scene's surface: [`render_svg`] of
 /// `surface` made whole (exact bridges sampled at [`RENDER_MERIDIAN_SAMPLES`]
-/// x [`RENDER_AZIMUTH_SEGMENTS`]) and `beads`, from above and from the side.
+/// x [`RENDER_AZIMUTH_SEGMENTS`]) and `beads`, from above, from the side and
+/// cut along the symmetry plane.
 pub fn render_scene(surface: &LiquidSurface, beads: &[Bead], opts: &RenderOptions) -> Result<Picture> {
     let whole = surface.whole_sampled(RENDER_MERIDIAN_SAMPLES, RENDER_AZIMUTH_SEGMENTS)?;
-    render_svg(&whole, beads, &[View::top(), View::side(beads)], opts)
+    render_svg(&whole, beads, &[View::top(), View::side(beads), View::cut(beads)], opts)
+}
+
+/// The section of `s` by the plane through `o` with unit normal `w`: one
+/// segment per triangle that crosses it. A vertex on the plane counts as on
+/// its positive side, so a mirror seam lying in the plane gives each of its
+/// edges once (from the triangle on the negative side).
+fn section(s: &TriSurface, o: &Point3<f64>, w: &Vector3<f64>) -> Vec<[Point3<f64>; 2]> {
+    let mut out = Vec::new();
+    for t in &s.triangles {
+        let p = t.map(|i| s.vertices[i]);
+        let d = p.map(|q| (q - o).dot(w));
+        let mut pts = Vec::with_capacity(2);
+        for (a, b) in [(0, 1), (1, 2), (2, 0)] {
+            if (d[a] >= 0.0) != (d[b] >= 0.0) {
+                let f = d[a] / (d[a] - d[b]);
+                pts.push(p[a] + (p[b] - p[a]) * f);
+            }
+        }
+        if let [a, b] = pts[..] {
+            out.push([a, b]);
+        }
+    }
+    out
 }
 
 /// How big and how fine the picture is.
@@ -168,6 +218,10 @@ struct Panel {
     caption: &'static str,
     outlines: Vec<((f64, f64), f64)>,
     faces: Vec<Face>,
+    /// A section: the beads' discs (centre, radius) and the liquid
+    /// interface's segments, in pixels.
+    discs: Vec<((f64, f64), f64)>,
+    segments: Vec<[(f64, f64); 2]>,
 }
 
 /// The picture of `liquid` and `beads` in `views` (one panel each).
@@ -189,6 +243,11 @@ pub fn render_svg(liquid: &TriSurface, beads: &[Bead], views: &[View], opts: &Re
     let mut panels = Vec::with_capacity(views.len());
     for (k, view) in views.iter().enumerate() {
         let (right, up, w) = view.frame()?;
+        let x0 = k as f64 * size;
+        if let Some(o) = view.section {
+            panels.push(section_panel(liquid, beads, (right, up, w), &o, x0, size, view.name)?);
+            continue;
+        }
         // Light from the upper left, over the viewer's shoulder.
         let light = (w * 2.0 + up - right).normalize();
         // Fit every bead and the liquid into the panel with a margin.
@@ -212,7 +271,6 @@ pub fn render_svg(liquid: &TriSurface, beads: &[Bead], views: &[View], opts: &Re
         let extent = (hi.0 - lo.0).max(hi.1 - lo.1).max(1e-9);
         let scale = 0.9 * size / extent;
         let (cx, cy) = ((lo.0 + hi.0) / 2.0, (lo.1 + hi.1) / 2.0);
-        let x0 = k as f64 * size;
         let to_px = |p: &Point3<f64>| {
             let (x, y) = project(p);
             (x0 + size / 2.0 + scale * (x - cx), size / 2.0 - scale * (y - cy))
@@ -238,11 +296,58 @@ pub fn render_svg(liquid: &TriSurface, beads: &[Bead], views: &[View], opts: &Re
             other => other,
         };
         let outlines = beads.iter().map(|b| (to_px(&b.center), scale * b.radius)).collect();
-        panels.push(Panel { name: view.name, x0, caption, outlines, faces });
+        panels.push(Panel { name: view.name, x0, caption, outlines, faces, discs: Vec::new(), segments: Vec::new() });
     }
     let polygons = panels.iter().map(|p| (p.faces.iter().filter(|f| f.liquid).count(), p.faces.iter().filter(|f| !f.liquid).count())).collect();
     let svg = svg_of(&panels, size, liquid.triangles.len());
     Ok(Picture { svg, polygons, liquid_vertices: liquid.vertices.len(), liquid_triangles: liquid.triangles.len(), panels, size })
+}
+
+/// The panel of a section view: the plane through `o` normal to `w`, seen
+/// with `right`, `up` across the page, fitted to what it cuts (the whole
+/// scene when it cuts nothing).
+fn section_panel(liquid: &TriSurface, beads: &[Bead], (right, up, w): (Vector3<f64>, Vector3<f64>, Vector3<f64>), o: &Point3<f64>, x0: f64, size: f64, name: &'static str) -> Result<Panel> {
+    let plane = |p: &Point3<f64>| ((p - o).dot(&right), (p - o).dot(&up));
+    let discs: Vec<((f64, f64), f64)> = beads
+        .iter()
+        .filter_map(|b| {
+            let d = (b.center - o).dot(&w);
+            (d.abs() < b.radius).then(|| (plane(&b.center), (b.radius * b.radius - d * d).sqrt()))
+        })
+        .collect();
+    let segments: Vec<[(f64, f64); 2]> = section(liquid, o, &w).iter().map(|[a, b]| [plane(a), plane(b)]).collect();
+    let (mut lo, mut hi) = ((f64::INFINITY, f64::INFINITY), (f64::NEG_INFINITY, f64::NEG_INFINITY));
+    let mut grow = |x: f64, y: f64, r: f64| {
+        lo = (lo.0.min(x - r), lo.1.min(y - r));
+        hi = (hi.0.max(x + r), hi.1.max(y + r));
+    };
+    for ((x, y), r) in &discs {
+        grow(*x, *y, *r);
+    }
+    for (x, y) in segments.iter().flatten() {
+        grow(*x, *y, 0.0);
+    }
+    if discs.is_empty() && segments.is_empty() {
+        for b in beads {
+            let (x, y) = plane(&b.center);
+            grow(x, y, b.radius);
+        }
+    }
+    if !(lo.0.is_finite() && hi.0.is_finite()) {
+        return Err(TrimerError::invalid("scene", "nothing to draw", "beads or a liquid surface"));
+    }
+    let scale = 0.9 * size / (hi.0 - lo.0).max(hi.1 - lo.1).max(1e-9);
+    let (cx, cy) = ((lo.0 + hi.0) / 2.0, (lo.1 + hi.1) / 2.0);
+    let to_px = |(x, y): (f64, f64)| (x0 + size / 2.0 + scale * (x - cx), size / 2.0 - scale * (y - cy));
+    Ok(Panel {
+        name,
+        x0,
+        caption: "cut along the symmetry plane",
+        outlines: Vec::new(),
+        faces: Vec::new(),
+        discs: discs.iter().map(|(c, r)| (to_px(*c), scale * r)).collect(),
+        segments: segments.iter().map(|[a, b]| [to_px(*a), to_px(*b)]).collect(),
+    })
 }
 
 /// The SVG text of `panels` (the structure in the module doc).
@@ -255,7 +360,7 @@ fn svg_of(panels: &[Panel], size: f64, liquid_triangles: usize) -> String {
         r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{size}" viewBox="0 0 {width} {size}" stroke-linejoin="round" stroke-width="0.6">"#
     );
     // Each path is filled and stroked in its own colour (no hairline seams).
-    let _ = writeln!(svg, "<style>path{{fill:currentColor;stroke:currentColor}}</style>");
+    let _ = writeln!(svg, "<style>path{{fill:currentColor;stroke:currentColor}} path.cut{{fill:none;stroke:#1f5fbf;stroke-width:2}}</style>");
     let _ = writeln!(svg, "<title>trimer: beads and liquid surface ({liquid_triangles} liquid triangles)</title>");
     let _ = writeln!(svg, r#"<rect width="{width}" height="{size}" fill="white"/>"#);
     for p in panels {
@@ -265,6 +370,13 @@ fn svg_of(panels: &[Panel], size: f64, liquid_triangles: usize) -> String {
         // bead where nothing nearer covers it (the visible silhouette).
         for ((x, y), r) in &p.outlines {
             let _ = writeln!(svg, r##"<circle class="bead-outline" cx="{x:.2}" cy="{y:.2}" r="{r:.2}" fill="none" stroke="#555" stroke-width="1.6"/>"##);
+        }
+        for ((x, y), r) in &p.discs {
+            let _ = writeln!(svg, r##"<circle class="bead-cut" cx="{x:.2}" cy="{y:.2}" r="{r:.2}" fill="#cdc7bd" stroke="#555" stroke-width="1.6"/>"##);
+        }
+        if !p.segments.is_empty() {
+            let d: String = p.segments.iter().map(|[a, b]| format!("M{}L{}", px(*a), px(*b))).collect();
+            let _ = writeln!(svg, r#"<path class="cut" d="{d}"/>"#);
         }
         for f in &p.faces {
             let [a, b, c] = f.pts;
@@ -294,6 +406,14 @@ impl Picture {
             for p in &self.panels {
                 for (c, r) in &p.outlines {
                     root.draw(&Circle::new(ip(*c), r.round() as i32, outline)).map_err(|x| e(&x))?;
+                }
+                for (c, r) in &p.discs {
+                    root.draw(&Circle::new(ip(*c), r.round() as i32, RGBColor(0xcd, 0xc7, 0xbd).filled())).map_err(|x| e(&x))?;
+                    root.draw(&Circle::new(ip(*c), r.round() as i32, outline)).map_err(|x| e(&x))?;
+                }
+                let cut = RGBColor(0x1f, 0x5f, 0xbf).stroke_width(2);
+                for [a, b] in &p.segments {
+                    root.draw(&PathElement::new(vec![ip(*a), ip(*b)], cut)).map_err(|x| e(&x))?;
                 }
                 for f in &p.faces {
                     let color = RGBColor(f.rgb[0], f.rgb[1], f.rgb[2]);

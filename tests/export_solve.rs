@@ -401,7 +401,7 @@ fn a_png_render_of_a_bridge_shows_the_beads_and_the_liquid_where_the_svg_puts_th
     let v: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap();
     assert_eq!(v["output"]["render"]["path"], "b.png");
     let (w, h, px) = decode_png(&std::fs::read(dir.path().join("b.png")).unwrap());
-    assert_eq!((w, h), (960, 480), "two 480 px panels");
+    assert_eq!((w, h), (1440, 480), "three 480 px panels");
     let mut colours = px.clone();
     colours.sort();
     colours.dedup();
@@ -434,4 +434,74 @@ fn a_png_render_of_a_trimer_has_liquid_in_the_throat() {
     assert!(c.iter().all(|o| is_bead(at(o.0, o.1))), "bead centres");
     let liquid = px.iter().filter(|p| is_liquid(**p)).count();
     assert!(liquid > 100, "{liquid} liquid pixels");
+}
+
+/// The cut along the symmetry plane (`View::cut`, the paper's Fig. 3b): for
+/// the exact bridge, the plane through both centres shows the two bead discs
+/// of radius 1 at the centre distance 2 + s and the meridian profile, whose
+/// points all lie outside both discs and whose narrowest point is the exact
+/// neck radius; for the trimer (s12 = 0.1), the plane x = 0 cuts bead 3 only,
+/// and the liquid's interface lies outside it, above and below the bead
+/// plane (the two menisci in the throat).
+#[test]
+fn the_cut_shows_the_profile_outside_the_beads() {
+    let scene = Scene::two_beads(0.3, 20.0, Control::Volume(0.1)).unwrap();
+    let sol = engine::solve(&Axisym, &with_surface(scene.clone(), Options::default())).unwrap();
+    let exact = trimer::axisym::solve_bridge(0.3, 20f64.to_radians(), Control::Volume(0.1), trimer::axisym::Branch::Stable).unwrap();
+    let pic = render_scene(sol.output.surface.as_ref().unwrap(), &scene.beads, &RenderOptions { panel_px: 400.0, bead_subdivisions: 1 }).unwrap();
+    let cut = cut_panel(&pic.svg);
+    let [(x1, y1, r1), (x2, y2, r2)] = cut.discs[..] else { panic!("two discs: {:?}", cut.discs) };
+    assert!((y1 - y2).abs() < 1e-6 && (r1 - r2).abs() < 1e-6);
+    assert!(((x2 - x1) / r1 - 2.3).abs() < 1e-3, "centre distance 2 + s in radii");
+    let (mx, my) = ((x1 + x2) / 2.0, y1);
+    let to_r = |p: &(f64, f64)| ((p.0 - mx) / r1, (my - p.1) / r1);
+    let pts: Vec<(f64, f64)> = cut.segments.iter().flatten().map(to_r).collect();
+    assert!(pts.len() > 40, "{}", pts.len());
+    for (x, y) in &pts {
+        for c in [-1.15, 1.15] {
+            let d = ((x - c).powi(2) + y * y).sqrt();
+            assert!(d > 1.0 - 2e-3, "profile point ({x}, {y}) inside a bead ({d}); 0.1 px rounding");
+        }
+    }
+    // both halves of the profile, and its narrowest point at the exact neck
+    let neck = pts.iter().filter(|p| p.1 > 0.0).map(|p| p.1).fold(f64::INFINITY, f64::min);
+    assert!(pts.iter().any(|p| p.1 < 0.0));
+    assert!((neck - exact.neck_radius).abs() < 2e-3, "neck {neck} against {}", exact.neck_radius);
+
+    let (scene, sol) = replayed_trimer();
+    let pic = render_scene(sol.output.surface.as_ref().unwrap(), &scene.beads, &RenderOptions { panel_px: 400.0, bead_subdivisions: 1 }).unwrap();
+    let cut = cut_panel(&pic.svg);
+    let [(x3, y3, r3)] = cut.discs[..] else { panic!("bead 3 only: {:?}", cut.discs) };
+    let pts: Vec<(f64, f64)> = cut.segments.iter().flatten().map(|p| ((p.0 - x3) / r3, (y3 - p.1) / r3)).collect();
+    assert!(pts.len() > 20, "{}", pts.len());
+    assert!(pts.iter().all(|(x, y)| (x * x + y * y).sqrt() > 1.0 - 2e-3), "interface inside bead 3");
+    assert!(pts.iter().any(|p| p.1 > 0.05) && pts.iter().any(|p| p.1 < -0.05), "menisci above and below the bead plane");
+    // the PNG draws the same panels
+    let (w, h, _) = decode_png(&pic.png().unwrap());
+    assert_eq!((w, h), (1200, 400));
+}
+
+struct Cut {
+    discs: Vec<(f64, f64, f64)>,
+    segments: Vec<[(f64, f64); 2]>,
+}
+
+/// The `cut` panel of a picture: its bead discs and interface segments.
+fn cut_panel(svg: &str) -> Cut {
+    let doc = roxmltree::Document::parse(svg).unwrap();
+    let g = doc.descendants().find(|n| n.attribute("id") == Some("cut")).expect("a cut panel");
+    let f = |n: &roxmltree::Node, k: &str| n.attribute(k).unwrap().parse::<f64>().unwrap();
+    let discs = g.descendants().filter(|n| n.attribute("class") == Some("bead-cut")).map(|n| (f(&n, "cx"), f(&n, "cy"), f(&n, "r"))).collect();
+    let mut segments = Vec::new();
+    for n in g.descendants().filter(|n| n.attribute("class") == Some("cut")) {
+        for seg in n.attribute("d").unwrap().split('M').filter(|s| !s.is_empty()) {
+            let (a, b) = seg.split_once('L').unwrap();
+            let p = |s: &str| {
+                let v: Vec<f64> = s.split_whitespace().map(|x| x.parse().unwrap()).collect();
+                (v[0], v[1])
+            };
+            segments.push([p(a), p(b)]);
+        }
+    }
+    Cut { discs, segments }
 }
