@@ -32,7 +32,9 @@ struct Cli {
 const EXIT_CODES: &str = "Exit codes: 0 success; 2 bad input (an option out of range, an impossible morphology, an option the engine \
 cannot honour; also usage errors); 3 no such solution (beyond rupture, a burst trimer, a volume-exchange limit); 4 solver \
 failure (evolver crashed or reported an error, a level did not converge or blew up); 5 an evolver run timed out and was \
-killed; 6 environment (evolver not installed, a file that cannot be read or written, a sweep output another trimer is writing). With --json a failure prints \
+killed; 6 environment (evolver not installed, a file that cannot be read or written, a sweep output another trimer is writing); \
+7 check failed (solve --cross-check: evolver and rust differ by more than their combined error bars); 130 / 143 stopped by \
+SIGINT / SIGTERM (evolver's process group killed, its run directory removed). With --json a failure prints \
 {\"error\": {\"kind\", \"class\", \"exit_code\", \"message\", ...}} on stdout.";
 
 #[derive(Subcommand, Debug)]

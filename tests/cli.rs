@@ -88,6 +88,20 @@ fn options_an_engine_cannot_honour_are_refused_before_any_work() {
     assert!(stderr.contains("--branch unstable") && !stderr.contains("not found"), "{stderr}");
 }
 
+/// `trimer --help` documents every exit code: each failure class's and the
+/// two signal codes.
+#[test]
+fn help_documents_every_exit_code() {
+    use trimer::error::FailureClass::*;
+    let (code, out, _) = trimer(&["--help"]);
+    assert_eq!(code, 0);
+    let help = out.split("Exit codes:").nth(1).unwrap_or_else(|| panic!("no exit codes in --help: {out}"));
+    let classes = [BadInput, NoSolution, SolverFailed, Timeout, Environment, CheckFailed];
+    for c in classes.iter().map(|c| c.exit_code().to_string()).chain(["0".into(), "130".into(), "143".into()]) {
+        assert!(help.split(|ch: char| !ch.is_ascii_digit()).any(|w| w == c), "exit code {c} not in --help: {help}");
+    }
+}
+
 /// Runs trimer with `evolver` replaced by a shell script.
 fn with_fake_evolver(script: &str, args: &[&str]) -> (i32, String, String) {
     use std::os::unix::fs::PermissionsExt;
