@@ -215,3 +215,27 @@ fn summary_verbose_and_json_outputs() {
     assert_eq!(v["engine"], "axisym");
     assert_eq!(trimer(&[&args[..], &["--json", "--verbose"]].concat()).0, 2, "--verbose and --json exclude each other");
 }
+
+/// Progress shows on a terminal's stderr (a pseudo-terminal from util-linux
+/// `script`): the sweep's stage and points done / total with the time left;
+/// `--quiet` silences it and the closing summary line remains.
+#[test]
+fn progress_shows_on_a_terminal_and_quiet_silences_it() {
+    let d = tempfile::tempdir().unwrap();
+    let run = |quiet: bool| {
+        let out = d.path().join(format!("s{quiet}.csv"));
+        let cmd = format!(
+            "{} sweep --param volume --from 0.1 --to 0.002 --steps 14 --morphology bridges --gaps 0.05,0,0 --out {}{}",
+            env!("CARGO_BIN_EXE_trimer"),
+            out.display(),
+            if quiet { " --quiet" } else { "" }
+        );
+        let o = Command::new("script").args(["-qec", &cmd, "/dev/null"]).output().expect("util-linux script runs");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stdout).into_owned()
+    };
+    let shown = run(false);
+    assert!(shown.contains("sweep volume (axisym bridges)") && shown.contains("/15 points") && shown.contains("left"), "{shown}");
+    let quiet = run(true);
+    assert!(!quiet.contains("points,") && quiet.contains("trimer sweep: 0 rows kept"), "{quiet}");
+}
