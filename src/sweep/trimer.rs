@@ -265,10 +265,40 @@ enum Failed {
     Fatal(TrimerError),
 }
 
+/// Deepest mirror crossing (below z = 0, in R) that still counts as the
+/// lamella closing rather than a Newton step that blew up. A closing lamella
+/// crosses by a fraction of a level-0 edge (about 0.04); the blown-up steps
+/// measured at s12 = 0.1 (V 0.17 -> 0.16 and 0.165 -> 0.1625, grooming one
+/// block per step instead of two) threw vertices 1.1e5 and 4.9e8 across, at
+/// a body volume of 2.73 and -1263 (Newton had hit its step cap).
+pub(crate) const BURST_MAX_DEPTH: f64 = 0.1;
+
+/// Whether a mirror crossing is the trimer's burst: the surface is sane at
+/// the crossing (depth within [`BURST_MAX_DEPTH`], the volume between the
+/// steps' start and target within 10 % of the target). Otherwise the Newton
+/// step blew up: numerical trouble (retried with finer steps, then cold),
+/// not a line point.
+fn plausible_burst(volume_burst: f64, depth: f64, from: Option<f64>, target: Option<f64>) -> bool {
+    let in_range = match (from, target) {
+        (Some(a), Some(b)) => {
+            let slack = 0.1 * b.abs();
+            volume_burst >= a.min(b) - slack && volume_burst <= a.max(b) + slack
+        }
+        _ => true,
+    };
+    volume_burst.is_finite() && depth.is_finite() && depth >= -BURST_MAX_DEPTH && in_range
+}
+
 /// Errors of a solve: a burst in the driver's Newton steps (a decay,
 /// bracketed by the step volumes; `prev_volume`: the volume the steps
-/// started from), numerical trouble, or fatal (stop the sweep).
-fn failed_of(e: TrimerError, prev_volume: Option<f64>) -> Failed {
+/// started from, `target`: the scene's), a blown-up Newton step or other
+/// numerical trouble, or fatal (stop the sweep).
+fn failed_of(e: TrimerError, prev_volume: Option<f64>, target: Option<f64>) -> Failed {
+    if let TrimerError::Burst { volume_burst, depth, .. } = &e
+        && !plausible_burst(*volume_burst, *depth, prev_volume, target)
+    {
+        return Failed::Numerical(format!("a Newton step blew up (not a burst: crossing depth {depth:.3e}, volume {volume_burst:.5}): {e}"));
+    }
     if let TrimerError::Burst { volume_burst, held, .. } = &e {
         let held = held.map(|h| h.volume).filter(|v| v.is_finite()).or(prev_volume).map_or("the start".to_string(), |v| format!("V = {v:.5}"));
         return Failed::Decay { kind: DecayKind::Burst, reason: format!("burst between {held} and V = {volume_burst:.5} (the throat lamella closed in the Newton steps): {e}"), new_morphology: None };
@@ -431,7 +461,7 @@ impl<R: EvolverRunner> TrimerSweep<R> {
             Some((h, split)) => self.warm_run(scene, h, split),
             None => self.cold(scene),
         }
-        .map_err(|e| failed_of(e, Some(warm.map_or(TRIMER_ANCHOR.volume, |(h, _)| h.volume))))?;
+        .map_err(|e| failed_of(e, Some(warm.map_or(TRIMER_ANCHOR.volume, |(h, _)| h.volume)), volume_of(scene).ok()))?;
         // (an unstable Newton-first finest level was redone grooming first by the driver)
         if let Some(low) = run.levels.last().and_then(|l| l.newton_first_unstable) {
             saddles.push(low);
@@ -768,9 +798,9 @@ mod tests {
     #[test]
     fn failures_are_classified() {
         let failed = TrimerError::EvolverFailed { job: "three_warm".into(), reason: "exit 1".into(), last_progress: Some("TRIMER vstep 302 1 2".into()), log_tail: "tail".into(), fault: None };
-        assert!(matches!(failed_of(failed, None), Failed::Numerical(r) if r.contains("tail") && r.contains("TRIMER vstep 302")));
-        assert!(matches!(failed_of(TrimerError::EvolverTimeout { job: "three".into(), seconds: 1.0, log_tail: String::new() }, None), Failed::Fatal(_)));
-        assert!(matches!(failed_of(TrimerError::BlowUp { level: 0, energy: 6e12, volume: 6e9 }, None), Failed::Numerical(_)));
+        assert!(matches!(failed_of(failed, None, None), Failed::Numerical(r) if r.contains("tail") && r.contains("TRIMER vstep 302")));
+        assert!(matches!(failed_of(TrimerError::EvolverTimeout { job: "three".into(), seconds: 1.0, log_tail: String::new() }, None, None), Failed::Fatal(_)));
+        assert!(matches!(failed_of(TrimerError::BlowUp { level: 0, energy: 6e12, volume: 6e9 }, None, None), Failed::Numerical(_)));
         // the driver's burst in its Newton steps: a decay bracketed by the step volumes
         let burst = |held: Option<f64>| TrimerError::Burst {
             job: "three_warm".into(),
@@ -781,16 +811,31 @@ mod tests {
             held: held.map(|volume| crate::error::HeldStep { volume, energy: -1.2, pressure: -8.3 }),
             records: 3,
         };
-        match failed_of(burst(Some(0.098)), Some(0.1)) {
+        match failed_of(burst(Some(0.098)), Some(0.1), Some(0.095)) {
             Failed::Decay { kind: DecayKind::Burst, reason, .. } => assert!(reason.starts_with("burst between V = 0.09800 and V = 0.09600"), "{reason}"),
             _ => panic!("not a burst"),
         }
         // the job's first step burst: bracketed by the volume the steps started from
-        match failed_of(burst(None), Some(0.1)) {
+        match failed_of(burst(None), Some(0.1), None) {
             Failed::Decay { kind: DecayKind::Burst, reason, .. } => assert!(reason.starts_with("burst between V = 0.10000 and V = 0.09600"), "{reason}"),
             _ => panic!("not a burst"),
         }
-        assert!(matches!(failed_of(TrimerError::NoSolution("start surface failed".into()), None), Failed::Numerical(_)));
+        assert!(matches!(failed_of(TrimerError::NoSolution("start surface failed".into()), None, None), Failed::Numerical(_)));
+        // the blown-up Newton steps measured at s12 = 0.1: numerical, not a burst
+        let blown = |volume_burst: f64, depth: f64| TrimerError::Burst {
+            job: "three_warm".into(),
+            stage: 301,
+            plane: crate::error::MirrorPlane::Throat,
+            volume_burst,
+            depth,
+            held: None,
+            records: 1,
+        };
+        assert!(matches!(failed_of(blown(-1262.65, -4.88e8), Some(0.165), Some(0.1625)), Failed::Numerical(r) if r.contains("blew up")));
+        assert!(matches!(failed_of(blown(2.73, -1.1e5), Some(0.17), Some(0.16)), Failed::Numerical(_)));
+        assert!(matches!(failed_of(blown(0.161, -0.5), Some(0.17), Some(0.16)), Failed::Numerical(_)), "too deep");
+        assert!(matches!(failed_of(blown(0.05, -1e-3), Some(0.17), Some(0.16)), Failed::Numerical(_)), "volume far outside the steps");
+        assert!(matches!(failed_of(blown(0.161, -2e-3), Some(0.17), Some(0.16)), Failed::Decay { kind: DecayKind::Burst, .. }));
         assert_eq!(kind_near(Some(0.2), Some(0.03)), DecayKind::Burst);
         assert_eq!(kind_near(Some(0.02), Some(0.2)), DecayKind::DeCoalescence);
         assert_eq!(kind_near(Some(0.2), None), DecayKind::MorphologyChanged);
