@@ -74,6 +74,13 @@ struct ReproduceArgs {
     /// Output directory (the same options resume).
     #[arg(long)]
     out: PathBuf,
+    /// No progress on stderr (a bar on a terminal, else one line per point).
+    #[arg(long)]
+    quiet: bool,
+    /// Write the report from DIR/diagram as it stands (e.g. a `merge
+    /// --partial` snapshot), without running anything.
+    #[arg(long)]
+    no_run: bool,
     #[command(flatten)]
     evolver: EvolverArgs,
 }
@@ -104,6 +111,9 @@ struct DiagramArgs {
     /// Output directory (created; the same options resume a run in it).
     #[arg(long)]
     out: PathBuf,
+    /// No progress on stderr (a bar on a terminal, else one line per point).
+    #[arg(long)]
+    quiet: bool,
     #[command(flatten)]
     evolver: EvolverArgs,
 }
@@ -116,6 +126,10 @@ struct MergeArgs {
     /// Output directory of the whole diagram.
     #[arg(long)]
     out: PathBuf,
+    /// Allow unfinished or missing tasks: the outputs of the finished ones
+    /// (a snapshot of a run still going; landmarks.json says "partial").
+    #[arg(long)]
+    partial: bool,
 }
 
 #[derive(Args, Debug)]
@@ -841,9 +855,9 @@ fn sweep_with_engine(a: &SweepArgs, spec: trimer::sweep::SweepSpec, meshes: Opti
 
 fn run_reproduce(a: &ReproduceArgs) -> Result<(), TrimerError> {
     use trimer::diagram::{Plane, System};
-    let d = DiagramArgs { plane: Plane::Volume, theta: 5.0, system: System::Trimer, resolution: a.resolution, values: a.values.clone(), jobs: a.jobs, shard: None, out: a.out.join("diagram"), evolver: a.evolver.clone() };
+    let d = DiagramArgs { plane: Plane::Volume, theta: 5.0, system: System::Trimer, resolution: a.resolution, values: a.values.clone(), jobs: a.jobs, shard: None, out: a.out.join("diagram"), quiet: a.quiet, evolver: a.evolver.clone() };
     std::fs::create_dir_all(&a.out).map_err(|e| TrimerError::io(&a.out, e))?;
-    let run = run_diagram(&d);
+    let run = if a.no_run { Ok(()) } else { run_diagram(&d) };
     let why = run.as_ref().err().map(|e| format!("the diagram run stopped ({e}); rerun to resume"));
     let report = trimer::diagram::reproduce::report(&d.out, why.as_deref());
     let path = a.out.join("report.md");
@@ -854,14 +868,41 @@ fn run_reproduce(a: &ReproduceArgs) -> Result<(), TrimerError> {
 
 fn run_diagram(a: &DiagramArgs) -> Result<(), TrimerError> {
     use trimer::diagram::{self, DiagramSpec, Engines, RunOptions, Shard};
-    let opts = evolver_options(&a.evolver, engine::DEFAULT_TOL)?;
+    let mut opts = evolver_options(&a.evolver, engine::DEFAULT_TOL)?;
+    if a.evolver.max_refinements.is_none() {
+        // the diagram's default levels: level 1 (coarse) or 2 (paper)
+        opts.max_refinements = diagram::default_refinements(a.resolution);
+    }
     let spec = DiagramSpec { system: a.system, plane: a.plane, theta_deg: a.theta, resolution: a.resolution, values: a.values.clone(), engine_settings: None }.validated()?;
     let engines = Engines::for_system(spec.system, &opts)?;
     let spec = DiagramSpec { engine_settings: engines.settings(), ..spec };
     let jobs = a.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let t0 = std::time::Instant::now();
-    let progress = std::sync::Arc::new(diagram::progress::Stderr::default());
-    let s = diagram::run(&spec, &a.out, RunOptions { jobs, shard: a.shard.unwrap_or(Shard::WHOLE) }, &engines, progress)?;
+    let load0 = diagram::reproduce::loadavg();
+    let progress = std::sync::Arc::new(diagram::progress::Display::for_stderr(a.quiet));
+    let shard = a.shard.unwrap_or(Shard::WHOLE);
+    let s = diagram::run(&spec, &a.out, RunOptions { jobs, shard }, &engines, progress.clone());
+    progress.finish();
+    if a.out.join("diagram.json").exists() && !matches!(s, Err(TrimerError::OutputLocked { .. })) {
+        // the run's record (also of a stopped run): what `trimer reproduce` reports the timing from
+        let rec = diagram::reproduce::RunRecord {
+            jobs,
+            shard: shard.to_string(),
+            cores: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            wall_s: t0.elapsed().as_secs_f64(),
+            loadavg_start: load0,
+            loadavg_end: diagram::reproduce::loadavg(),
+            tasks: progress.task_times().into_iter().map(|(task, wall_s, calls)| diagram::reproduce::TaskTime { task, wall_s, calls }).collect(),
+            outcome: match &s {
+                Ok(_) => "finished".into(),
+                Err(e) => format!("stopped: {e}"),
+            },
+        };
+        if let Err(e) = rec.append(&a.out) {
+            eprintln!("trimer diagram: could not record the run's timing: {e}");
+        }
+    }
+    let s = s?;
     eprintln!(
         "trimer diagram: {} of {} tasks, {} rows kept, {} new rows, {} solver calls, {:.1} s with {jobs} jobs -> {}{}",
         s.tasks_in_shard,
@@ -901,7 +942,7 @@ fn main() -> ExitCode {
         Command::Plot(a) => run_plot(a),
         Command::Diagram(a) => run_diagram(a),
         Command::Reproduce(a) => run_reproduce(a),
-        Command::Merge(a) => trimer::diagram::merge(&a.dirs, &a.out).map(|()| eprintln!("trimer merge: {} shards -> {}", a.dirs.len(), a.out.display())),
+        Command::Merge(a) => trimer::diagram::merge_with(&a.dirs, &a.out, a.partial).map(|()| eprintln!("trimer merge: {} shards -> {}", a.dirs.len(), a.out.display())),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

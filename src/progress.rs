@@ -103,7 +103,7 @@ impl Terminal {
         indicatif::ProgressStyle::with_template("{spinner} [{elapsed}] {msg}").unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner())
     }
 
-    fn bar_style() -> indicatif::ProgressStyle {
+    pub(crate) fn bar_style() -> indicatif::ProgressStyle {
         indicatif::ProgressStyle::with_template("[{elapsed}] {bar:30} {pos}/{len} points, ~{eta} left  {msg}").unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
     }
 
@@ -144,6 +144,21 @@ impl Progress for Terminal {
     fn finish(&self) {
         self.bar.finish_and_clear();
     }
+}
+
+/// The terminal bar for a run whose work is spread over threads (the
+/// diagram's tasks; [`crate::diagram::progress::Display`]): the same style as
+/// [`Terminal`]'s sweep bar, `Send + Sync` (indicatif's bar is), on stderr
+/// only when it is a terminal and not `quiet`; None otherwise.
+pub fn shared_bar(quiet: bool) -> Option<indicatif::ProgressBar> {
+    use std::io::IsTerminal;
+    if quiet || !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let bar = indicatif::ProgressBar::with_draw_target(Some(0), indicatif::ProgressDrawTarget::stderr());
+    bar.set_style(Terminal::bar_style());
+    bar.enable_steady_tick(Duration::from_millis(500));
+    Some(bar)
 }
 
 thread_local! {

@@ -193,6 +193,39 @@ fn the_outputs_have_their_schema() {
     assert!(svg.contains(">rupture<"), "the line is labelled");
     let tasks = csv_rows(&t.path().join("tasks.csv"));
     assert!(tasks.iter().all(|r| r["end"] == "line"), "{tasks:?}");
+    assert_eq!((lm["partial"].as_bool(), lm["unfinished_tasks"].as_array().map(Vec::len)), (Some(false), Some(0)));
+    assert!(!t.path().join("pressure").exists(), "the derived pressure plane is the trimer's");
+}
+
+/// A snapshot of an unfinished run (`merge --partial`): the outputs of the
+/// finished tasks, the unfinished ones named in tasks.csv and
+/// landmarks.json; the finished tasks' line points are those of the whole
+/// run. Without --partial the same merge is refused.
+#[test]
+fn a_partial_merge_reports_the_finished_tasks() {
+    let t = tempfile::tempdir().unwrap();
+    let (whole, snap) = (t.path().join("whole"), t.path().join("snap"));
+    let sp = spec(Plane::Volume);
+    run(&sp, &whole, Shard::WHOLE, 2, &engines()).unwrap();
+    let full = csv_rows(&whole.join("lines.csv"));
+    // one task missing, one cut after its first row (as a killed run leaves them)
+    let names: Vec<String> = sp.tasks().unwrap().iter().map(|t| t.name.clone()).collect();
+    std::fs::remove_file(whole.join("tasks").join(format!("{}.csv", names[1]))).unwrap();
+    let cut = whole.join("tasks").join(format!("{}.csv", names[3]));
+    let text = std::fs::read_to_string(&cut).unwrap();
+    let keep: Vec<&str> = text.lines().take(3).collect();
+    std::fs::write(&cut, keep.join("\n") + "\n").unwrap();
+    assert!(diagram::merge(std::slice::from_ref(&whole), &snap).is_err(), "unfinished tasks refused without --partial");
+    let snap2 = t.path().join("snap2");
+    diagram::merge_with(std::slice::from_ref(&whole), &snap2, true).unwrap();
+    let lm: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(snap2.join("landmarks.json")).unwrap()).unwrap();
+    assert_eq!(lm["partial"], true);
+    assert_eq!(lm["unfinished_tasks"], serde_json::json!([names[1], names[3]]));
+    let lines = csv_rows(&snap2.join("lines.csv"));
+    let expect: Vec<_> = full.iter().filter(|r| r["task"] != names[1] && r["task"] != names[3]).cloned().collect();
+    assert_eq!(lines, expect);
+    let tasks = csv_rows(&snap2.join("tasks.csv"));
+    assert_eq!(tasks.iter().filter(|r| r["end"] == "unfinished").map(|r| r["task"].clone()).collect::<Vec<_>>(), vec![names[1].clone(), names[3].clone()]);
 }
 
 /// Shards 1/2 and 2/2, merged, are the unsharded run byte for byte (every

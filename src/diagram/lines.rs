@@ -23,6 +23,9 @@
 //!   bracket);
 //! - the dimer window: needs a dimer continuation at s12 = 0, which no sweep
 //!   has: reported as not computed.
+//!
+//! The pressure plane of the same families ([`pressure_point`]) gives line
+//! points located in P; the landmarks are read off them by the same rules.
 
 use serde::Serialize;
 
@@ -231,6 +234,63 @@ pub fn family(task: &Task, rows: &[Row]) -> FamilyResult {
     FamilyResult { line, curve, outcome: Outcome { task: task.name.clone(), fixed: task.fixed, end: end.0, points, reason: end.1 } }
 }
 
+/// The pressure-plane line point of a trimer volume family, derived from
+/// its stable points (no run of its own).
+///
+/// The pressure ensemble's stable set lies inside the volume ensemble's
+/// (fixing V constrains the variations), and its stability changes only
+/// where P is extremal along the family (a fold in P). So along a volume
+/// family walked towards smaller V, with P falling at first (dV/dP > 0,
+/// stable at fixed P), the pressure-controlled trimer ends at the first
+/// minimum of P ([`locate::extremum`]; line `snap_in`, located `pressure`,
+/// its V the parabola's vertex) if P turns before the family's volume-plane
+/// end; otherwise where the volume-plane line ends it (burst,
+/// de-coalescence, or the volume fold itself), with P interpolated there
+/// from the two nearest stable points (uncertainty: |dP/dV| times the
+/// volume point's uncertainty, plus the change of P over the bracket when
+/// only the bracket places it). A family whose P rises from its first step
+/// is unstable at fixed P from its start: no point.
+pub fn pressure_point(fam: &FamilyResult) -> Option<LinePoint> {
+    let mut pts: Vec<(f64, f64)> = fam.curve.iter().filter_map(|c| Some((c.volume?, c.pressure?))).collect();
+    pts.dedup_by(|a, b| a.0 == b.0);
+    if pts.len() >= 2 && pts[1].1 > pts[0].1 && pts[1].0 < pts[0].0 {
+        return None;
+    }
+    let s12 = fam.curve.first().map(|c| c.s12)?;
+    let task = fam.outcome.task.clone();
+    if let Some((v, loc)) = locate::extremum(&pts) {
+        return Some(LinePoint {
+            line: LineKind::SnapIn,
+            s12,
+            volume: Some(v),
+            pressure: Some(loc.value),
+            morphology_before: Morphology::Trimer,
+            morphology_after: LineKind::SnapIn.after().into(),
+            located: "pressure",
+            location: loc,
+            bracket: None,
+            task,
+        });
+    }
+    let vp = fam.line.as_ref().filter(|l| l.located == "volume")?;
+    let v = vp.volume?;
+    let n = pts.len();
+    if n < 2 {
+        return None;
+    }
+    let ((v0, p0), (v1, p1)) = (pts[n - 2], pts[n - 1]);
+    let slope = if v1 != v0 { (p1 - p0) / (v1 - v0) } else { 0.0 };
+    let p = p1 + slope * (v - v1);
+    let uncertainty = (slope * vp.location.uncertainty).abs().max(1e-12 * p.abs());
+    Some(LinePoint {
+        pressure: Some(p),
+        located: "pressure",
+        location: Location { value: p, uncertainty, method: Method::Interpolation },
+        bracket: None,
+        ..vp.clone()
+    })
+}
+
 /// A landmark's value in the plane and its uncertainty.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Landmark {
@@ -327,14 +387,22 @@ pub fn landmarks(system: System, plane: Plane, points: &[LinePoint]) -> Landmark
     Landmarks { cusp, kink, dimer_window: no_dimer }
 }
 
-/// The paper's landmark values (volume plane).
-pub(crate) fn paper_values() -> serde_json::Value {
-    serde_json::json!({
-        "source": "Semprebon et al., Phys. Rev. E 94, 012907 (2016), section III.A, theta0 = 5 deg",
-        "cusp": {"volume": paper::CUSP.0, "s12": paper::CUSP.1},
-        "kink": {"volume": paper::KINK.0, "s12": paper::KINK.1},
-        "dimer_window": {"s12": 0.0, "volume_min": paper::DIMER_WINDOW.0, "volume_max": paper::DIMER_WINDOW.1},
-    })
+/// The paper's landmark values in `plane`.
+pub(crate) fn paper_values(plane: Plane) -> serde_json::Value {
+    match plane {
+        Plane::Volume => serde_json::json!({
+            "source": "Semprebon et al., Phys. Rev. E 94, 012907 (2016), section III.A, theta0 = 5 deg",
+            "cusp": {"volume": paper::CUSP.0, "s12": paper::CUSP.1},
+            "kink": {"volume": paper::KINK.0, "s12": paper::KINK.1},
+            "dimer_window": {"s12": 0.0, "volume_min": paper::DIMER_WINDOW.0, "volume_max": paper::DIMER_WINDOW.1},
+        }),
+        Plane::Pressure => serde_json::json!({
+            "source": "Semprebon et al., Phys. Rev. E 94, 012907 (2016), the capillary-forces section, theta0 = 5 deg",
+            "cusp": {"pressure": paper::PRESSURE_CUSP.0, "s12": paper::PRESSURE_CUSP.1},
+            "kink": {"pressure": paper::PRESSURE_KINK.0, "s12": paper::PRESSURE_KINK.1},
+            "kink_also_stated": {"pressure": paper::PRESSURE_KINK_ALSO.0, "s12": paper::PRESSURE_KINK_ALSO.1},
+        }),
+    }
 }
 
 /// Whether a method string names an extrapolation (for the tests' reading).
@@ -392,6 +460,48 @@ mod tests {
         assert!(lm.kink.control.is_none() && lm.kink.method.starts_with("not found"));
     }
 
+    fn curve(vp: &[(f64, f64)]) -> Vec<CurvePoint> {
+        vp.iter().map(|&(v, p)| CurvePoint { task: "t".into(), s12: 0.2, volume: Some(v), pressure: Some(p), trace: PointTrace::default() }).collect()
+    }
+
+    fn fam(curve: Vec<CurvePoint>, line: Option<LinePoint>) -> FamilyResult {
+        FamilyResult { line, curve, outcome: Outcome { task: "t".into(), fixed: 0.2, end: "line".into(), points: 0, reason: String::new() } }
+    }
+
+    /// The pressure plane of one volume family: P(V) = -6 + 40 (V - 0.165)^2
+    /// walked down from 0.28 turns at V = 0.165 before the family's snap-in
+    /// at V = 0.15: the pressure-controlled trimer ends there, at P = -6
+    /// (the parabola's vertex, exact for a parabola); with P monotonic down
+    /// to the volume-plane line, it ends at that line, P interpolated and
+    /// its uncertainty |dP/dV| times the line's; with P rising from the start
+    /// (unstable at fixed P) there is no point.
+    #[test]
+    fn the_pressure_plane_ends_at_the_first_minimum_of_p_or_the_volume_line() {
+        let p = |v: f64| -6.0 + 40.0 * (v - 0.165) * (v - 0.165);
+        let vs: Vec<f64> = (0..9).map(|i| 0.28 - 0.02 * i as f64).collect();
+        let snap = pt(LineKind::SnapIn, 0.2, 0.15, 2e-3);
+        let f = fam(curve(&vs.iter().map(|&v| (v, p(v))).collect::<Vec<_>>()), Some(snap.clone()));
+        let l = pressure_point(&f).unwrap();
+        assert_eq!((l.line, l.located, l.location.method), (LineKind::SnapIn, "pressure", Method::ParabolaExtremum));
+        assert!((l.pressure.unwrap() + 6.0).abs() < 1e-12 && (l.volume.unwrap() - 0.165).abs() < 1e-12, "{l:?}");
+        // monotonic: P at the volume line, linear from the last two points
+        let q = |v: f64| -8.0 + 20.0 * (v - 0.1);
+        let f = fam(curve(&vs.iter().map(|&v| (v, q(v))).collect::<Vec<_>>()), Some(snap.clone()));
+        let l = pressure_point(&f).unwrap();
+        assert_eq!((l.line, l.location.method), (LineKind::SnapIn, Method::Interpolation));
+        assert!((l.pressure.unwrap() - q(0.15)).abs() < 1e-12 && (l.location.uncertainty - 20.0 * 2e-3).abs() < 1e-12, "{l:?}");
+        // P rising as V falls from the first step: unstable at fixed P throughout
+        let f = fam(curve(&vs.iter().map(|&v| (v, -q(v))).collect::<Vec<_>>()), Some(snap));
+        assert!(pressure_point(&f).is_none());
+        // the landmarks read off pressure-plane points the same way (kink between burst and snap-in)
+        let mk = |line, s12: f64, pr: f64| LinePoint { pressure: Some(pr), located: "pressure", location: Location { value: pr, uncertainty: 0.1, method: Method::Interpolation }, ..pt(line, s12, 0.1, 1e-3) };
+        let pts = [mk(LineKind::Burst, 0.1, -8.2), mk(LineKind::SnapIn, 0.15, -7.6), mk(LineKind::DeCoalescence, 0.25, -5.0)];
+        let lm = landmarks(System::Trimer, Plane::Pressure, &pts);
+        assert_eq!(lm.kink.s12, Some(0.125));
+        assert!((lm.kink.control.unwrap() + 7.9).abs() < 1e-12, "{:?}", lm.kink);
+        assert_eq!(lm.cusp.s12, Some(0.2));
+    }
+
     fn row(i: usize, kind: RowKind, step: usize, v: f64, warm: String) -> Row {
         Row {
             row: i,
@@ -435,12 +545,17 @@ mod tests {
         rows.push(ev);
         assert!(complete(&task, &rows));
         let f = family(&task, &rows);
-        let l = f.line.unwrap();
+        let l = f.line.clone().unwrap();
         assert_eq!((l.line, l.located, l.location.method), (LineKind::Burst, "volume", Method::DescriptorExtrapolation));
         assert!((l.volume.unwrap() - 0.0937).abs() < 1e-12 && l.s12 == 0.1, "{l:?}");
         assert_eq!((l.morphology_before, l.morphology_after.as_str()), (Morphology::Trimer, "bridges"));
         assert_eq!(f.curve.len(), 6, "the grid points and the refined last stable one");
         assert_eq!(f.outcome.end, "line");
+        // the pressure plane from the same family: P falls monotonically to
+        // the burst, so the burst at P interpolated to V = 0.0937 from the last two points
+        let pp = pressure_point(&f).unwrap();
+        assert_eq!((pp.line, pp.located, pp.location.method), (LineKind::Burst, "pressure", Method::Interpolation));
+        assert!(pp.pressure.unwrap().is_finite() && pp.volume == l.volume, "{pp:?}");
         // a sweep that lost the branch: no line point, said so
         rows.last_mut().unwrap().decay = Some(DecayKind::SolverFailed);
         let f = family(&task, &rows);

@@ -52,6 +52,14 @@ pub enum Method {
     /// family is not near its fold's square-root regime, or the verdict is
     /// not a fold).
     BisectionExtrapolationDisagrees,
+    /// The extremum of a conjugate quantity along the family (P along a
+    /// volume family: the fold of the pressure ensemble), from the parabola
+    /// through the first discrete extremum and its two neighbours.
+    ParabolaExtremum,
+    /// The other control's value at a line point located in the family's own
+    /// control, interpolated linearly between the two stable points nearest
+    /// to it (P at a volume-plane burst, for the pressure plane).
+    Interpolation,
 }
 
 impl std::fmt::Display for Method {
@@ -223,6 +231,44 @@ pub fn zero(points: &[(f64, f64)], bracket: Option<Bracket>) -> Option<Location>
     combine(extrapolate_zero(points), bracket, Method::DescriptorExtrapolation, false)
 }
 
+/// The first extremum of y along the walk of `points` (x, y) (in walking
+/// order): the first interior point after which y turns back against its
+/// initial trend, refined by the parabola through it and its two
+/// neighbours. Returns (x at the vertex, y at the vertex located): the
+/// uncertainty of y is the parabola's correction |y* - y_k| over the discrete
+/// extremum (at least 1e-12 |y|), so a flat, well-sampled extremum is known
+/// well and a sharp one only as well as the sampling. None when y is
+/// monotonic over the points (no extremum reached) or turns at the first
+/// step (no trend to turn against).
+pub fn extremum(points: &[(f64, f64)]) -> Option<(f64, Location)> {
+    if points.len() < 3 {
+        return None;
+    }
+    let step = points[1].1 - points[0].1;
+    if step == 0.0 || !step.is_finite() {
+        return None;
+    }
+    let trend = step.signum();
+    let k = (1..points.len() - 1).find(|&k| (points[k + 1].1 - points[k].1) * trend < 0.0)?;
+    let ((x0, y0), (x1, y1), (x2, y2)) = (points[k - 1], points[k], points[k + 1]);
+    // y = y1 + b (x - x1) + c (x - x1)^2 through the three points
+    let (d0, d2) = (x0 - x1, x2 - x1);
+    let det = d0 * d2 * (d2 - d0);
+    if det == 0.0 {
+        return None;
+    }
+    let c = ((y2 - y1) * d0 - (y0 - y1) * d2) / det;
+    let b = ((y0 - y1) * d2 * d2 - (y2 - y1) * d0 * d0) / det;
+    let (x, y) = if c != 0.0 {
+        let dx = (-b / (2.0 * c)).clamp(d0.min(d2), d0.max(d2));
+        (x1 + dx, y1 + b * dx + c * dx * dx)
+    } else {
+        (x1, y1)
+    };
+    let uncertainty = (y - y1).abs().max(1e-12 * y.abs());
+    Some((x, Location { value: y, uncertainty, method: Method::ParabolaExtremum }))
+}
+
 fn combine(est: Option<Estimate>, bracket: Option<Bracket>, method: Method, inside: bool) -> Option<Location> {
     let extrapolated = est.map(|e| Location { value: e.value, uncertainty: e.uncertainty, method });
     let Some(b) = bracket else { return extrapolated };
@@ -272,6 +318,29 @@ mod tests {
         assert!(fold(&[], None).is_none());
         // eigenvalue growing towards the decay: no zero ahead
         assert!(fold(&[(0.2, 0.5), (0.15, 0.6)], None).is_none());
+    }
+
+    /// P(V) = -8 + 30 (V - 0.1)^2 walked down from V = 0.2 in steps of
+    /// 0.02: the first minimum is that of the parabola, exactly; a cubic
+    /// term moves the vertex by what the claimed uncertainty covers.
+    #[test]
+    fn the_first_extremum_is_the_parabola_vertex() {
+        let walk: Vec<f64> = (0..8).map(|i| 0.2 - 0.02 * i as f64).collect();
+        let p = |v: f64| -8.0 + 30.0 * (v - 0.1) * (v - 0.1);
+        let pts: Vec<(f64, f64)> = walk.iter().map(|&v| (v, p(v))).collect();
+        let (x, l) = extremum(&pts).unwrap();
+        assert!((x - 0.1).abs() < 1e-12 && (l.value + 8.0).abs() < 1e-12, "{x} {l:?}");
+        assert_eq!(l.method, Method::ParabolaExtremum);
+        // off the grid, with a cubic term: the true minimum within the claim
+        let q = |v: f64| -8.0 + 30.0 * (v - 0.093) * (v - 0.093) + 200.0 * (v - 0.093).powi(3);
+        let pts: Vec<(f64, f64)> = walk.iter().map(|&v| (v, q(v))).collect();
+        let (_, l) = extremum(&pts).unwrap();
+        let truth = (0..100_001).map(|i| q(0.06 + 0.06 * i as f64 / 1e5)).fold(f64::INFINITY, f64::min);
+        assert!((l.value - truth).abs() <= l.uncertainty && l.uncertainty < 3e-3, "{l:?} vs {truth}");
+        // monotonic: no extremum; a turn at the first step: no trend
+        assert!(extremum(&pts[..3]).is_none());
+        assert!(extremum(&[(0.2, 1.0), (0.18, 0.5), (0.16, 0.6)]).is_some());
+        assert!(extremum(&[(0.2, 1.0), (0.18, 1.0), (0.16, 0.6)]).is_none());
     }
 
     #[test]

@@ -26,10 +26,26 @@
 //! ends) are read off adjacent sweeps, with the s12 spacing as their
 //! uncertainty.
 //!
+//! The trimer's pressure plane needs no runs of its own: the pressure
+//! ensemble's stable set lies inside the volume ensemble's, so each volume
+//! family also gives where the pressure-controlled trimer ends (the first
+//! minimum of P along it, or the volume-plane line if that comes first;
+//! [`lines::pressure_point`]). A volume-plane trimer diagram writes it into
+//! `DIR/pressure/`; `--plane pressure` for the trimer is refused and says so.
+//!
+//! Cost (coarse, measured on the shared 2-core machine at load 8-12): the
+//! sweep's own default of three levels took 5-13 min of wall time per
+//! point; the diagram defaults to level 1 (coarse) or 2 (paper)
+//! ([`default_refinements`]), which took 0.5-13 min per point at that load
+//! (the long ones: V 0.12 -> 0.10 at s12 = 0.1, nine Newton volume steps of
+//! 2 % with a Newton-first level 1 that evolver aborted and a groomed redo).
+//! Grooming one block per Newton volume step instead of two cut the warm
+//! level-0 job from 32.7 s to 13.0 s of evolver CPU but blew up at s12 = 0.1,
+//! V 0.165 -> 0.1625 where two blocks hold: not used.
+//!
 //! What is not computed: the dimer's pop-out line and the dimer window need a
 //! dimer continuation, which no sweep has (the evolver dimer Newton-converges
-//! at V = 0.13 only), and the trimer's pressure plane needs trimer pressure
-//! sweeps (refused before any work). The outputs say so instead of guessing.
+//! at V = 0.13 only). The outputs say so instead of guessing.
 //!
 //! # Files
 //! `DIR/diagram.json` (the spec, shard and task names: a rerun with another
@@ -38,7 +54,11 @@
 //! before the next starts, so a killed run loses none), and, when the whole
 //! task list is present (an unsharded run, or [`merge`]): `lines.csv`,
 //! `landmarks.json`, `tasks.csv`, `curves.csv` (the d(V), h(V) curves),
-//! `diagram.svg`, `curves_d.svg`, `curves_h.svg`. These depend only on the
+//! `diagram.svg`, `curves_d.svg`, `curves_h.svg` (and `pressure/` with the
+//! same files for a trimer volume plane). [`merge_with`] `partial` writes them
+//! from the finished tasks of a run still going (`"partial": true`). The
+//! command line appends one timing record per invocation to `runs.jsonl`
+//! ([`reproduce::RunRecord`]). The outputs depend only on the
 //! task files, which depend only on the spec, so a merge of shards writes the
 //! same bytes as an unsharded run. A run holds a `flock` on `DIR/.lock`.
 
@@ -167,6 +187,12 @@ pub mod paper {
     pub const KINK: (f64, f64) = (0.09, 0.125);
     /// Stable dimers at s12 = 0 for V between these.
     pub const DIMER_WINDOW: (f64, f64) = (0.115, 0.15);
+    /// The pressure plane (section III.C): the kink (P, s12) where burst and
+    /// snap-in meet, stated as (-8.0, 0.12) and, two sentences later, as
+    /// (-8.5, 0.12); the cusp (-2.3, 0.4), outside the paper's plotted range.
+    pub const PRESSURE_KINK: (f64, f64) = (-8.0, 0.12);
+    pub const PRESSURE_KINK_ALSO: (f64, f64) = (-8.5, 0.12);
+    pub const PRESSURE_CUSP: (f64, f64) = (-2.3, 0.4);
 }
 
 impl DiagramSpec {
@@ -197,7 +223,7 @@ impl DiagramSpec {
             return Err(TrimerError::Unsupported {
                 engine: "evolver".into(),
                 what: "--plane pressure for the trimer".into(),
-                reason: "the trimer is followed in volume only (no trimer pressure sweeps yet); use --plane volume".into(),
+                reason: "the trimer's pressure plane is derived from its volume families (no trimer pressure sweeps): run --plane volume, whose DIR/pressure/ holds the pressure-plane lines and landmarks".into(),
             });
         }
         let values = self.values();
@@ -234,7 +260,7 @@ impl DiagramSpec {
             .map(|(index, fixed)| {
                 let sweep = match self.system {
                     System::Trimer => {
-                        let (from, to, steps, tol) = if fine { (0.28, 0.06, 22, 0.00125) } else { (0.2, 0.04, 8, 0.0025) };
+                        let (from, to, steps, tol) = trimer_grid(self.resolution, fixed);
                         SweepSpec {
                             param: Param::Volume,
                             from,
@@ -289,6 +315,35 @@ impl DiagramSpec {
     }
 }
 
+/// The finest refinement level of each trimer point when `--max-refinements`
+/// is not given: 1 (6144 facets in the quarter model) for coarse, 2 for
+/// paper. The sweep's own default (3 levels) cost 5-13 min of wall time per
+/// point on the loaded machine (load 5-11 on 2 cores); level 1 took 0.5-2 min
+/// per warm point there, 15-40 s of evolver CPU.
+pub fn default_refinements(resolution: Resolution) -> u32 {
+    match resolution {
+        Resolution::Coarse => 1,
+        Resolution::Paper => 2,
+    }
+}
+
+/// The volume grid of the trimer family at `s12`: (from, to, steps,
+/// bisection tolerance). The sweep must start on the trimer branch, above
+/// the snap-in line, which rises from the kink (V ~ 0.09, s12 ~ 0.125) to
+/// the cusp (~0.26, ~0.22): coarse families above s12 = 0.16 start at
+/// V = 0.28, the others at 0.2 (below 0.16 the snap-in and burst lie under
+/// 0.15, and each grid point above costs a solve). Coarse steps are 0.02 in
+/// V with a bisection to 0.005 (the fold and zero extrapolations place the
+/// line inside that bracket); paper steps 0.01 from 0.28, bisection to
+/// 0.00125.
+pub(crate) fn trimer_grid(resolution: Resolution, s12: f64) -> (f64, f64, usize, f64) {
+    match resolution {
+        Resolution::Paper => (0.28, 0.06, 22, 0.00125),
+        Resolution::Coarse if s12 > 0.16 => (0.28, 0.04, 12, 0.005),
+        Resolution::Coarse => (0.2, 0.04, 8, 0.005),
+    }
+}
+
 fn round6(x: f64) -> f64 {
     (x * 1e6).round() / 1e6
 }
@@ -317,9 +372,13 @@ impl Engines {
         Ok(Engines { trimer })
     }
 
+    fn trimer_sweep(&self, o: &EvolverOptions, r: &ProcessRunner) -> crate::sweep::trimer::TrimerSweep<ProcessRunner> {
+        crate::sweep::trimer::TrimerSweep::new(o.clone(), r.clone(), true)
+    }
+
     /// The settings that change results, for [`DiagramSpec::engine_settings`].
     pub fn settings(&self) -> Option<serde_json::Value> {
-        self.trimer.as_ref().map(|(o, r)| crate::sweep::trimer::TrimerSweep::new(o.clone(), r.clone(), true).settings())
+        self.trimer.as_ref().map(|(o, r)| self.trimer_sweep(o, r).settings())
     }
 }
 
@@ -328,7 +387,7 @@ impl TaskRunner for Engines {
         match (task.sweep.engine, &self.trimer) {
             (EngineKind::Axisym, _) => sweep::run(&task.sweep, &mut Traced::new(sweep::AxisymSweep, progress, &task.name), out),
             (EngineKind::Evolver, Some((o, r))) => {
-                let inner = crate::sweep::trimer::TrimerSweep::new(o.clone(), r.clone(), true);
+                let inner = self.trimer_sweep(o, r);
                 sweep::run(&task.sweep, &mut Traced::new(inner, progress, &task.name), out)
             }
             (e, _) => Err(TrimerError::invalid("engine", e, "the diagram's engines were not set up for this task")),
@@ -486,6 +545,14 @@ pub fn run(spec: &DiagramSpec, dir: &Path, opts: RunOptions, runner: &dyn TaskRu
 /// writes (the same bytes). The evolver hints (`tasks/NAME.csv.warm/`) stay
 /// in the shard directories, where a resumed shard needs them.
 pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<()> {
+    merge_with(inputs, out, false)
+}
+
+/// [`merge`]; with `partial`, unfinished or missing tasks are allowed (a
+/// snapshot of a run still going, or stopped): the outputs then come from
+/// the finished tasks, and `landmarks.json` says `"partial": true` and names
+/// the others. The inputs are only read (a running shard keeps its lock).
+pub fn merge_with(inputs: &[PathBuf], out: &Path, partial: bool) -> Result<()> {
     let mut shards: Vec<(Manifest, PathBuf)> = Vec::new();
     for d in inputs {
         let path = d.join("diagram.json");
@@ -523,8 +590,11 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<()> {
         if from == to {
             continue;
         }
-        let text = std::fs::read_to_string(&from).map_err(|e| TrimerError::io(&from, e))?;
+        let text = match std::fs::read_to_string(&from) {
+            Err(e) if partial && e.kind() == std::io::ErrorKind::NotFound => continue,
+            r => r.map_err(|e| TrimerError::io(&from, e))?,
+        };
         output::write_atomic(&to, &text)?;
     }
-    output::finish(out, &spec, &all)
+    output::write_outputs(out, &spec, &all, partial)
 }

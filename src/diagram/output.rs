@@ -61,24 +61,58 @@ fn curve_row(c: &CurvePoint) -> Vec<String> {
     vec![c.task.clone(), c.s12.to_string(), num(c.volume), num(c.pressure), num(c.trace.d), num(c.trace.h), num(c.trace.lambda)]
 }
 
-/// Reads every task's rows; all must be complete.
-fn families(dir: &Path, tasks: &[Task]) -> Result<Vec<FamilyResult>> {
-    tasks
-        .iter()
-        .map(|t| {
-            let path = task_path(dir, t);
-            let rows = sweep::read_rows(&path, &t.sweep)?;
-            if !lines::complete(t, &rows) {
+/// Reads every task's rows; all must be complete, unless `partial` (then an
+/// unfinished or missing task gives its stable points so far and no line
+/// point, and is named in the second list).
+fn families(dir: &Path, tasks: &[Task], partial: bool) -> Result<(Vec<FamilyResult>, Vec<String>)> {
+    let mut fams = Vec::new();
+    let mut unfinished = Vec::new();
+    for t in tasks {
+        let path = task_path(dir, t);
+        let rows = match sweep::read_rows(&path, &t.sweep) {
+            Err(_) if partial && !path.exists() => Vec::new(),
+            r => r?,
+        };
+        if !lines::complete(t, &rows) {
+            if !partial {
                 return Err(TrimerError::invalid("diagram", dir.display(), format!("task {} is not finished ({} rows): rerun the diagram (or that shard) to resume it", t.name, rows.len())));
             }
-            Ok(lines::family(t, &rows))
-        })
-        .collect()
+            let mut f = lines::family(t, &rows);
+            f.line = None;
+            f.outcome.end = "unfinished".into();
+            unfinished.push(t.name.clone());
+            fams.push(f);
+            continue;
+        }
+        fams.push(lines::family(t, &rows));
+    }
+    Ok((fams, unfinished))
 }
 
 /// Writes the final outputs of the diagram in `dir` from its task files.
 pub(crate) fn finish(dir: &Path, spec: &DiagramSpec, tasks: &[Task]) -> Result<()> {
-    let fams = families(dir, tasks)?;
+    write_outputs(dir, spec, tasks, false)
+}
+
+/// Writes the outputs from the task files; with `partial`, from the
+/// finished tasks only (unfinished ones are listed in `tasks.csv` and
+/// `landmarks.json`). A trimer volume-plane diagram also writes the pressure
+/// plane derived from the same families into `DIR/pressure/`
+/// ([`lines::pressure_point`]).
+pub(crate) fn write_outputs(dir: &Path, spec: &DiagramSpec, tasks: &[Task], partial: bool) -> Result<()> {
+    let (fams, unfinished) = families(dir, tasks, partial)?;
+    write_plane(dir, spec, &fams, &unfinished)?;
+    if spec.system == super::System::Trimer && spec.plane == Plane::Volume {
+        let pdir = dir.join("pressure");
+        std::fs::create_dir_all(&pdir).map_err(|e| TrimerError::io(&pdir, e))?;
+        let pspec = DiagramSpec { plane: Plane::Pressure, ..spec.clone() };
+        let pfams: Vec<FamilyResult> = fams.iter().map(|f| FamilyResult { line: if f.outcome.end == "unfinished" { None } else { lines::pressure_point(f) }, ..f.clone() }).collect();
+        write_plane(&pdir, &pspec, &pfams, &unfinished)?;
+    }
+    Ok(())
+}
+
+fn write_plane(dir: &Path, spec: &DiagramSpec, fams: &[FamilyResult], unfinished: &[String]) -> Result<()> {
     let points: Vec<LinePoint> = fams.iter().filter_map(|f| f.line.clone()).collect();
     let curves: Vec<&CurvePoint> = fams.iter().flat_map(|f| f.curve.iter()).collect();
     write_atomic(&dir.join("lines.csv"), &csv_text(&LINES_COLUMNS, points.iter().map(line_row)))?;
@@ -89,10 +123,10 @@ pub(crate) fn finish(dir: &Path, spec: &DiagramSpec, tasks: &[Task]) -> Result<(
     });
     write_atomic(&dir.join("tasks.csv"), &csv_text(&TASKS_COLUMNS, outcomes))?;
     let lm = lines::landmarks(spec.system, spec.plane, &points);
-    write_atomic(&dir.join("landmarks.json"), &(serde_json::to_string_pretty(&landmarks_json(spec, &lm)).expect("JSON") + "\n"))?;
+    write_atomic(&dir.join("landmarks.json"), &(serde_json::to_string_pretty(&landmarks_json(spec, &lm, unfinished)).expect("JSON") + "\n"))?;
     write_atomic(&dir.join("diagram.svg"), &diagram_svg(spec, &points, &lm))?;
     for (name, what, f) in [("curves_d.svg", "d", (|c: &CurvePoint| c.trace.d) as fn(&CurvePoint) -> Option<f64>), ("curves_h.svg", "h", |c: &CurvePoint| c.trace.h)] {
-        write_atomic(&dir.join(name), &curves_svg(spec, &fams, what, f))?;
+        write_atomic(&dir.join(name), &curves_svg(spec, fams, what, f))?;
     }
     Ok(())
 }
@@ -106,7 +140,7 @@ fn ctl(plane: Plane) -> &'static str {
 
 /// `landmarks.json`: cusp and kink with the plane's control and s12, the
 /// dimer window, each with its uncertainty and method, and the paper's values.
-fn landmarks_json(spec: &DiagramSpec, lm: &lines::Landmarks) -> serde_json::Value {
+fn landmarks_json(spec: &DiagramSpec, lm: &lines::Landmarks, unfinished: &[String]) -> serde_json::Value {
     let c = ctl(spec.plane);
     let one = |l: &lines::Landmark| {
         serde_json::json!({
@@ -124,7 +158,9 @@ fn landmarks_json(spec: &DiagramSpec, lm: &lines::Landmarks) -> serde_json::Valu
         "cusp": one(&lm.cusp),
         "kink": one(&lm.kink),
         "dimer_window": {"s12": 0.0, format!("{c}_min"): lo, format!("{c}_max"): hi, "uncertainty": u, "method": why},
-        "paper": lines::paper_values(),
+        "partial": !unfinished.is_empty(),
+        "unfinished_tasks": unfinished,
+        "paper": lines::paper_values(spec.plane),
     })
 }
 
@@ -156,10 +192,14 @@ fn diagram_svg(spec: &DiagramSpec, points: &[LinePoint], lm: &lines::Landmarks) 
     };
     plot.markers.extend(mark(&lm.cusp, "cusp", "star"));
     plot.markers.extend(mark(&lm.kink, "kink", "diamond"));
-    if spec.system == super::System::Trimer && spec.plane == Plane::Volume && spec.theta_deg == 5.0 {
-        let p = super::paper::CUSP;
+    if spec.system == super::System::Trimer && spec.theta_deg == 5.0 {
+        let (cusp, kink) = match spec.plane {
+            Plane::Volume => (super::paper::CUSP, super::paper::KINK),
+            Plane::Pressure => (super::paper::PRESSURE_CUSP, super::paper::PRESSURE_KINK),
+        };
+        let p = cusp;
         plot.markers.push(Marker { x: p.0, y: p.1, label: "cusp (paper)".into(), symbol: "star", hollow: true });
-        let p = super::paper::KINK;
+        let p = kink;
         plot.markers.push(Marker { x: p.0, y: p.1, label: "kink (paper)".into(), symbol: "diamond", hollow: true });
     }
     plot.render()

@@ -9,15 +9,116 @@
 //! descriptor thresholds, resolution) rather than tuning anything. A number
 //! that was not computed says so and why; nothing is filled in.
 //!
-//! Computed so far: the volume-plane diagram's landmarks from
-//! `DIR/diagram/landmarks.json`. Not yet: the dimer window (no dimer
-//! continuation), the pressure plane, the forces of trimers and three
+//! Computed: the volume-plane landmarks from `DIR/diagram/landmarks.json`,
+//! the pressure-plane landmarks derived from the same families
+//! (`DIR/diagram/pressure/landmarks.json`), every located line point of
+//! both planes, and the measured wall time of the diagram's runs
+//! (`DIR/diagram/runs.jsonl`, one [`RunRecord`] per invocation, resumed
+//! ones included) with the `--jobs` scaling model. A diagram whose run has
+//! not finished is reported from its finished families (`landmarks.json`
+//! says `partial`), and the report says which are missing. Not computed: the
+//! dimer window (no dimer continuation), the forces of trimers and three
 //! bridges against V and P, the mean curvature at trimer decay.
+//!
+//! # The `--jobs` model
+//! The tasks (one sweep per family) are independent and each runs its
+//! points in sequence, so with J workers on a machine with enough free
+//! cores the wall time is about max(T_longest, sum(T_task) / J), and with
+//! `--shard K/N`, N >= tasks, on a cluster, T_longest. On a shared machine
+//! each evolver process gets about cores / load of a core, so the measured
+//! times scale with the load average recorded beside them.
 
 use std::fmt::Write;
+use std::io::Write as _;
 use std::path::Path;
 
+use serde::{Deserialize, Serialize};
+
 use super::paper;
+
+/// One task's time in one run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TaskTime {
+    pub task: String,
+    pub wall_s: f64,
+    /// Solver calls this run made for it.
+    pub calls: usize,
+}
+
+/// One invocation of `trimer diagram` (a line of `DIR/runs.jsonl`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunRecord {
+    pub jobs: usize,
+    pub shard: String,
+    pub cores: usize,
+    pub wall_s: f64,
+    /// The 1-minute load average at the start and the end (Linux), if known.
+    pub loadavg_start: Option<f64>,
+    pub loadavg_end: Option<f64>,
+    pub tasks: Vec<TaskTime>,
+    /// `finished`, or `stopped: <why>`.
+    pub outcome: String,
+}
+
+impl RunRecord {
+    /// Appends the record to `dir/runs.jsonl`.
+    pub fn append(&self, dir: &Path) -> crate::error::Result<()> {
+        let path = dir.join("runs.jsonl");
+        let mut f = std::fs::OpenOptions::new().create(true).append(true).open(&path).map_err(|e| crate::error::TrimerError::io(&path, e))?;
+        let line = serde_json::to_string(self).expect("record serialises") + "\n";
+        f.write_all(line.as_bytes()).and_then(|_| f.sync_all()).map_err(|e| crate::error::TrimerError::io(&path, e))
+    }
+
+    /// The records in `dir/runs.jsonl` (unreadable lines skipped).
+    pub fn read_all(dir: &Path) -> Vec<RunRecord> {
+        std::fs::read_to_string(dir.join("runs.jsonl")).map(|t| t.lines().filter_map(|l| serde_json::from_str(l).ok()).collect()).unwrap_or_default()
+    }
+}
+
+/// The 1-minute load average (Linux `/proc/loadavg`), if readable.
+pub fn loadavg() -> Option<f64> {
+    std::fs::read_to_string("/proc/loadavg").ok()?.split_whitespace().next()?.parse().ok()
+}
+
+/// The timing section: each run, the sums, and the model's prediction.
+fn timing_section(s: &mut String, dir: &Path) {
+    let runs = RunRecord::read_all(dir);
+    let _ = writeln!(s, "\n## Wall time\n");
+    if runs.is_empty() {
+        let _ = writeln!(s, "No run records (`runs.jsonl`) in `{}`.", dir.display());
+        return;
+    }
+    let o = |x: Option<f64>| x.map_or("?".to_string(), |v| format!("{v:.1}"));
+    let _ = writeln!(s, "| run | jobs | cores | load (start, end) | wall | solver calls | outcome |\n|---|---|---|---|---|---|---|");
+    let mut per_task: std::collections::BTreeMap<String, (f64, usize)> = Default::default();
+    let (mut wall, mut loads) = (0.0, Vec::new());
+    for (i, r) in runs.iter().enumerate() {
+        let calls: usize = r.tasks.iter().map(|t| t.calls).sum();
+        let _ = writeln!(s, "| {} | {} | {} | {}, {} | {} | {calls} | {} |", i + 1, r.jobs, r.cores, o(r.loadavg_start), o(r.loadavg_end), super::progress::duration_text(r.wall_s), r.outcome.chars().take(120).collect::<String>());
+        wall += r.wall_s;
+        loads.extend(r.loadavg_start.into_iter().chain(r.loadavg_end));
+        for t in &r.tasks {
+            let e = per_task.entry(t.task.clone()).or_default();
+            e.0 += t.wall_s;
+            e.1 += t.calls;
+        }
+    }
+    let sum: f64 = per_task.values().map(|t| t.0).sum();
+    let calls: usize = per_task.values().map(|t| t.1).sum();
+    let longest = per_task.values().map(|t| t.0).fold(0.0, f64::max);
+    let load = if loads.is_empty() { f64::NAN } else { loads.iter().sum::<f64>() / loads.len() as f64 };
+    let _ = writeln!(s, "\nTotal {} over {} run(s); per task (all runs): {}.", super::progress::duration_text(wall), runs.len(), per_task.iter().map(|(k, v)| format!("{k} {} ({} calls)", super::progress::duration_text(v.0), v.1)).collect::<Vec<_>>().join(", "));
+    if calls > 0 {
+        let _ = writeln!(s, "Mean {:.0} s per solver call at a mean load average of {load:.1} on {} cores.", sum / calls as f64, runs[0].cores);
+    }
+    let _ = writeln!(
+        s,
+        "Model (module docs): wall(J) ~ max(T_longest, sum T_task / J) = {} for J = 1, {} for J = 2 at the same load; a cluster with one shard per task: {}.",
+        super::progress::duration_text(sum.max(longest)),
+        super::progress::duration_text(longest.max(sum / 2.0)),
+        super::progress::duration_text(longest)
+    );
+}
 
 /// Half a unit of the last digit of a number as the paper prints it.
 fn rounding(text: &str) -> f64 {
@@ -50,24 +151,55 @@ fn verdict(l: &Line) -> (String, String, String) {
     }
 }
 
-/// The report for the volume-plane diagram in `diagram_dir` (its
-/// `landmarks.json`, if it exists; `why_missing` says why not otherwise).
+/// A landmark's (value, uncertainty) from a parsed `landmarks.json`, or why not.
+fn landmark(lm: Option<&serde_json::Value>, missing: &str, name: &str, key: &str) -> Result<(f64, f64), String> {
+    let Some(lm) = lm else { return Err(missing.to_string()) };
+    let o = &lm[name];
+    match (o[key].as_f64(), o["uncertainty"][key].as_f64()) {
+        (Some(v), Some(u)) => Ok((v, u)),
+        _ => Err(o["method"].as_str().unwrap_or("not in landmarks.json").to_string()),
+    }
+}
+
+fn read_json(path: &Path) -> Option<serde_json::Value> {
+    std::fs::read_to_string(path).ok().and_then(|t| serde_json::from_str(&t).ok())
+}
+
+fn table(s: &mut String, rows: &[Line]) {
+    let _ = writeln!(s, "| quantity | paper | computed | difference | verdict |\n|---|---|---|---|---|");
+    for r in rows {
+        let (c, d, v) = verdict(r);
+        let _ = writeln!(s, "| {} | {} | {c} | {d} | {v} |", r.what, r.paper);
+    }
+}
+
+/// The located line points of `dir/lines.csv` as a markdown table.
+fn lines_section(s: &mut String, dir: &Path, title: &str) {
+    let Ok(mut r) = csv::Reader::from_path(dir.join("lines.csv")) else { return };
+    let rows: Vec<csv::StringRecord> = r.records().filter_map(|x| x.ok()).collect();
+    let _ = writeln!(s, "\n### {title}: located line points ({})\n", rows.len());
+    if rows.is_empty() {
+        return;
+    }
+    let _ = writeln!(s, "| line | s12 | V | P | located | uncertainty | method | task |\n|---|---|---|---|---|---|---|---|");
+    let short = |x: &str| x.parse::<f64>().map_or(x.to_string(), |v| format!("{v:.4}"));
+    for x in rows {
+        let g = |i: usize| x.get(i).unwrap_or("");
+        let _ = writeln!(s, "| {} | {} | {} | {} | {} | {} | {} | {} |", g(0), short(g(1)), short(g(2)), short(g(3)), g(6), short(g(7)), g(8), g(11));
+    }
+}
+
+/// The report for the diagram in `diagram_dir` (its `landmarks.json` and
+/// `pressure/landmarks.json`, if they exist; `why_missing` says why not
+/// otherwise).
 pub fn report(diagram_dir: &Path, why_missing: Option<&str>) -> String {
-    let lm: Option<serde_json::Value> = std::fs::read_to_string(diagram_dir.join("landmarks.json")).ok().and_then(|t| serde_json::from_str(&t).ok());
-    let get = |name: &str, key: &str| -> Result<(f64, f64), String> {
-        let Some(lm) = &lm else {
-            return Err(why_missing.unwrap_or("the diagram was not computed").to_string());
-        };
-        let o = &lm[name];
-        match (o[key].as_f64(), o["uncertainty"][key].as_f64()) {
-            (Some(v), Some(u)) => Ok((v, u)),
-            _ => Err(o["method"].as_str().unwrap_or("not in landmarks.json").to_string()),
-        }
-    };
+    let missing = why_missing.unwrap_or("the diagram was not computed");
+    let lm = read_json(&diagram_dir.join("landmarks.json"));
+    let plm = read_json(&diagram_dir.join("pressure").join("landmarks.json"));
+    let get = |name: &str, key: &str| landmark(lm.as_ref(), missing, name, key);
+    let pget = |name: &str, key: &str| landmark(plm.as_ref(), missing, name, key);
     let dimer = |key: &str| -> Result<(f64, f64), String> {
-        let Some(lm) = &lm else {
-            return Err(why_missing.unwrap_or("the diagram was not computed").to_string());
-        };
+        let Some(lm) = &lm else { return Err(missing.to_string()) };
         let o = &lm["dimer_window"];
         match (o[key].as_f64(), o["uncertainty"].as_f64()) {
             (Some(v), Some(u)) => Ok((v, u)),
@@ -76,6 +208,9 @@ pub fn report(diagram_dir: &Path, why_missing: Option<&str>) -> String {
     };
     let f = |x: f64| format!("{x}");
     let (cv, cs, kv, ks, dlo, dhi) = (f(paper::CUSP.0), f(paper::CUSP.1), f(paper::KINK.0), f(paper::KINK.1), f(paper::DIMER_WINDOW.0), f(paper::DIMER_WINDOW.1));
+    // as printed (their last digit sets the rounding allowance): -8.0, not -8
+    let printed = |x: f64| format!("{x:.1}");
+    let (pcp, pcs, pkp, pks, pkp2) = (printed(paper::PRESSURE_CUSP.0), printed(paper::PRESSURE_CUSP.1), printed(paper::PRESSURE_KINK.0), f(paper::PRESSURE_KINK.1), printed(paper::PRESSURE_KINK_ALSO.0));
     let rows = [
         Line { what: "cusp (bifurcation point) V*", paper: &cv, computed: get("cusp", "volume") },
         Line { what: "cusp s12*", paper: &cs, computed: get("cusp", "s12") },
@@ -85,18 +220,36 @@ pub fn report(diagram_dir: &Path, why_missing: Option<&str>) -> String {
         Line { what: "dimer window at s12 = 0, V min", paper: &dlo, computed: dimer("volume_min") },
         Line { what: "dimer window at s12 = 0, V max", paper: &dhi, computed: dimer("volume_max") },
     ];
+    let prows = [
+        Line { what: "kink P (first statement)", paper: &pkp, computed: pget("kink", "pressure") },
+        Line { what: "kink P (second statement)", paper: &pkp2, computed: pget("kink", "pressure") },
+        Line { what: "kink s12", paper: &pks, computed: pget("kink", "s12") },
+        Line { what: "cusp P*", paper: &pcp, computed: pget("cusp", "pressure") },
+        Line { what: "cusp s12*", paper: &pcs, computed: pget("cusp", "s12") },
+    ];
     let mut s = String::new();
     let _ = writeln!(s, "# trimer reproduce: Semprebon et al., Phys. Rev. E 94, 012907 (2016)\n");
-    let _ = writeln!(s, "theta0 = 5 deg, s13 = s23 = 0, volume control. Diagram: `{}`.\n", diagram_dir.display());
-    let _ = writeln!(s, "| quantity | paper | computed | difference | verdict |\n|---|---|---|---|---|");
-    for r in &rows {
-        let (c, d, v) = verdict(r);
-        let _ = writeln!(s, "| {} | {} | {c} | {d} | {v} |", r.what, r.paper);
+    let _ = writeln!(s, "theta0 = 5 deg, s13 = s23 = 0. Diagram: `{}`.\n", diagram_dir.display());
+    if let Some(lm) = &lm
+        && lm["partial"].as_bool() == Some(true)
+    {
+        let names: Vec<&str> = lm["unfinished_tasks"].as_array().map(|a| a.iter().filter_map(|x| x.as_str()).collect()).unwrap_or_default();
+        let _ = writeln!(s, "**Partial:** computed from the finished families only; unfinished: {} (rerun the diagram with the same options to resume).\n", names.join(", "));
     }
+    let _ = writeln!(s, "## Volume plane (Fig. 5c)\n");
+    table(&mut s, &rows);
+    let _ = writeln!(
+        s,
+        "\n## Pressure plane (Fig. 9 d-f), derived from the volume families\n\nThe pressure-controlled trimer ends at the first minimum of P along each volume family (its fold at fixed P) or where the volume-plane line ends it, whichever comes first (`diagram::lines::pressure_point`).\n"
+    );
+    table(&mut s, &prows);
+    let _ = writeln!(s, "\n## Line points\n");
+    lines_section(&mut s, diagram_dir, "volume plane");
+    lines_section(&mut s, &diagram_dir.join("pressure"), "pressure plane");
+    timing_section(&mut s, diagram_dir);
     let _ = writeln!(s, "\n## Not yet computed\n");
     for what in [
-        "the pressure-plane diagram (no trimer pressure sweeps yet)",
-        "the pop-out line and the dimer window (no dimer continuation: the evolver dimer Newton-converges at V = 0.13 only)",
+        "the pop-out line and the dimer window, in both planes (no dimer continuation: the evolver dimer Newton-converges at V = 0.13 only)",
         "trimer and three-bridge forces against V and P (Fig. 7)",
         "the mean curvature at trimer decay against s12 (Fig. 6c, numerical curve)",
     ] {
@@ -128,6 +281,30 @@ mod tests {
         assert!(r.contains("| kink (snap-in meets burst) V | 0.09 | 0.0935 +- 0.0020 | +0.0035 | agrees"), "{r}");
         assert!(r.contains("not computed: not found: no snap-in family"), "{r}");
         assert!(r.contains("not computed: no dimer"), "{r}");
+        // the pressure plane, a partial run and its timing records
+        std::fs::create_dir_all(t.path().join("pressure")).unwrap();
+        let plm = serde_json::json!({"kink": {"pressure": -8.3, "s12": 0.125, "uncertainty": {"pressure": 0.2, "s12": 0.025}, "method": "between"}, "cusp": {"method": "not found"}});
+        std::fs::write(t.path().join("pressure").join("landmarks.json"), plm.to_string()).unwrap();
+        let rec = |wall: f64, calls: usize| RunRecord {
+            jobs: 1,
+            shard: "1/1".into(),
+            cores: 2,
+            wall_s: wall,
+            loadavg_start: Some(8.0),
+            loadavg_end: Some(10.0),
+            tasks: vec![TaskTime { task: "000_a".into(), wall_s: wall * 0.75, calls }, TaskTime { task: "001_b".into(), wall_s: wall * 0.25, calls }],
+            outcome: "finished".into(),
+        };
+        rec(400.0, 2).append(t.path()).unwrap();
+        rec(200.0, 2).append(t.path()).unwrap();
+        assert_eq!(RunRecord::read_all(t.path()).len(), 2);
+        let r = report(t.path(), None);
+        // -8.3 +- 0.2 against -8.0 (+-0.05): 0.3 > 0.25 disagrees; against -8.5: agrees
+        assert!(r.contains("| kink P (first statement) | -8.0 | -8.3000 +- 0.2000 | -0.3000 | DISAGREES"), "{r}");
+        assert!(r.contains("| kink P (second statement) | -8.5 | -8.3000 +- 0.2000 | +0.2000 | agrees"), "{r}");
+        // tasks 450 s and 150 s (8 calls in all): J = 1 600 s, J = 2 max(450, 300) = 450 s
+        assert!(r.contains("Mean 75 s per solver call at a mean load average of 9.0 on 2 cores."), "{r}");
+        assert!(r.contains("= 10m00s for J = 1, 7m30s for J = 2 at the same load; a cluster with one shard per task: 7m30s."), "{r}");
         let lm2 = serde_json::json!({"kink": {"volume": 0.2, "s12": 0.125, "uncertainty": {"volume": 0.01, "s12": 0.0}}});
         std::fs::write(t.path().join("landmarks.json"), lm2.to_string()).unwrap();
         assert!(report(t.path(), None).contains("| 0.2000 +- 0.0100 | +0.1100 | DISAGREES"));
