@@ -189,6 +189,35 @@ fn lines_section(s: &mut String, dir: &Path, title: &str) {
     }
 }
 
+/// For each family of a partial diagram that has not reached its line yet
+/// (`tasks.csv` end `unfinished`): where its stable points so far put a fold
+/// (lowest eigenvalue, [`super::locate::extrapolate_fold`]) and the zeros of h
+/// and d ([`super::locate::extrapolate_zero`]). A forecast from the walk so
+/// far, labelled as such, never a line point.
+fn forecast_section(s: &mut String, dir: &Path) {
+    let (Ok(mut tasks), Ok(mut curves)) = (csv::Reader::from_path(dir.join("tasks.csv")), csv::Reader::from_path(dir.join("curves.csv"))) else { return };
+    let open: Vec<String> = tasks.records().filter_map(|r| r.ok()).filter(|r| r.get(2) == Some("unfinished")).filter_map(|r| r.get(0).map(str::to_string)).collect();
+    let rows: Vec<csv::StringRecord> = curves.records().filter_map(|r| r.ok()).collect();
+    let mut any = false;
+    for task in &open {
+        let col = |i: usize| -> Vec<(f64, f64)> {
+            rows.iter().filter(|r| r.get(0) == Some(task.as_str())).filter_map(|r| Some((r.get(2)?.parse().ok()?, r.get(i)?.parse().ok()?))).collect()
+        };
+        let (lambda, d, h) = (col(6), col(4), col(5));
+        if lambda.is_empty() {
+            continue;
+        }
+        if !any {
+            let _ = writeln!(s, "\n## Forecast for unfinished families (from their stable points so far; not line points)\n");
+            let _ = writeln!(s, "| task | stable points | last V | fold (lowest eigenvalue -> 0) | h -> 0 | d -> 0 |\n|---|---|---|---|---|---|");
+            any = true;
+        }
+        let e = |x: Option<super::locate::Estimate>| x.map_or("none ahead".to_string(), |e| format!("V = {:.4} +- {:.4}", e.value, e.uncertainty));
+        let last = lambda.last().map_or(f64::NAN, |p| p.0);
+        let _ = writeln!(s, "| {task} | {} | {last:.4} | {} | {} | {} |", lambda.len(), e(super::locate::extrapolate_fold(&lambda)), e(super::locate::extrapolate_zero(&h)), e(super::locate::extrapolate_zero(&d)));
+    }
+}
+
 /// The report for the diagram in `diagram_dir` (its `landmarks.json` and
 /// `pressure/landmarks.json`, if they exist; `why_missing` says why not
 /// otherwise).
@@ -246,6 +275,7 @@ pub fn report(diagram_dir: &Path, why_missing: Option<&str>) -> String {
     let _ = writeln!(s, "\n## Line points\n");
     lines_section(&mut s, diagram_dir, "volume plane");
     lines_section(&mut s, &diagram_dir.join("pressure"), "pressure plane");
+    forecast_section(&mut s, diagram_dir);
     timing_section(&mut s, diagram_dir);
     let _ = writeln!(s, "\n## Not yet computed\n");
     for what in [
@@ -305,6 +335,15 @@ mod tests {
         // tasks 450 s and 150 s (8 calls in all): J = 1 600 s, J = 2 max(450, 300) = 450 s
         assert!(r.contains("Mean 75 s per solver call at a mean load average of 9.0 on 2 cores."), "{r}");
         assert!(r.contains("= 10m00s for J = 1, 7m30s for J = 2 at the same load; a cluster with one shard per task: 7m30s."), "{r}");
+        // an unfinished family whose eigenvalue falls as 2 sqrt(V - 0.1): its fold forecast at V = 0.1
+        std::fs::write(t.path().join("tasks.csv"), "task,fixed,end,points,reason\n001_s120.15,0.15,unfinished,3,\n").unwrap();
+        let mut c = String::from("task,s12,volume,pressure,d,h,lambda\n");
+        for v in [0.2, 0.18, 0.16] {
+            c.push_str(&format!("001_s120.15,0.15,{v},-6,0.9,0.3,{}\n", 2.0 * f64::sqrt(v - 0.1)));
+        }
+        std::fs::write(t.path().join("curves.csv"), c).unwrap();
+        let r = report(t.path(), None);
+        assert!(r.contains("| 001_s120.15 | 3 | 0.1600 | V = 0.1000 +- 0.0000 | none ahead | none ahead |"), "{r}");
         let lm2 = serde_json::json!({"kink": {"volume": 0.2, "s12": 0.125, "uncertainty": {"volume": 0.01, "s12": 0.0}}});
         std::fs::write(t.path().join("landmarks.json"), lm2.to_string()).unwrap();
         assert!(report(t.path(), None).contains("| 0.2000 +- 0.0100 | +0.1100 | DISAGREES"));
