@@ -212,7 +212,11 @@ fn forecast_section(s: &mut String, dir: &Path) {
             let _ = writeln!(s, "| task | stable points | last V | fold (lowest eigenvalue -> 0) | h -> 0 | d -> 0 |\n|---|---|---|---|---|---|");
             any = true;
         }
-        let e = |x: Option<super::locate::Estimate>| x.map_or("none ahead".to_string(), |e| format!("V = {:.4} +- {:.4}", e.value, e.uncertainty));
+        let e = |x: Option<super::locate::Estimate>| match x {
+            Some(e) if e.value > 0.0 => format!("V = {:.4} +- {:.4}", e.value, e.uncertainty),
+            Some(_) => "none at V > 0".to_string(),
+            None => "none ahead".to_string(),
+        };
         let last = lambda.last().map_or(f64::NAN, |p| p.0);
         let _ = writeln!(s, "| {task} | {} | {last:.4} | {} | {} | {} |", lambda.len(), e(super::locate::extrapolate_fold(&lambda)), e(super::locate::extrapolate_zero(&h)), e(super::locate::extrapolate_zero(&d)));
     }
