@@ -31,6 +31,16 @@ pub enum Control {
     Pressure(f64),
 }
 
+/// As the user gives it: `V = 0.05` or `P = -2`.
+impl std::fmt::Display for Control {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Control::Volume(v) => write!(f, "V = {v}"),
+            Control::Pressure(p) => write!(f, "P = {p}"),
+        }
+    }
+}
+
 impl Control {
     /// Checks the number is allowed; names the field on failure.
     pub fn validate(&self) -> Result<()> {

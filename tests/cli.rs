@@ -71,7 +71,8 @@ fn options_an_engine_cannot_honour_are_refused_before_any_work() {
     assert_rejected(&["solve", "--engine", "axisym", "--gaps", "0.1", "--volume", "0.05", "--full"], &["axisym", "--full"]);
     assert_rejected(&["solve", "--engine", "axisym", "--gaps", "0.1", "--volume", "0.05", "--timeout", "5"], &["axisym", "--timeout"]);
     assert_rejected(&["solve", "--engine", "axisym", "--gaps", "0.1", "--volume", "0.05", "--max-refinements", "2"], &["axisym", "--max-refinements"]);
-    assert_rejected(&["solve", "--engine", "rust", "--gaps", "0.1", "--volume", "0.05", "--branch", "unstable"], &["rust", "--branch unstable"]);
+    assert_rejected(&["solve", "--engine", "rust", "--gaps", "0.1", "--pressure", "2", "--branch", "unstable"], &["rust", "--branch unstable with --pressure"]);
+    assert_rejected(&["solve", "--engine", "rust", "--morphology", "bridges", "--gaps", "0.1,0.05,0.05", "--volume", "0.1", "--branch", "unstable"], &["rust", "--branch unstable"]);
     assert_rejected(&["solve", "--engine", "rust", "--gaps", "0.1,0,0", "--volume", "0.23", "--morphology", "chimera"], &["rust", "chimera"]);
     assert_rejected(&["solve", "--engine", "rust", "--gaps", "0.1,0,0", "--volume", "0.2", "--check-energy"], &["rust", "--check-energy"]);
     assert_rejected(&["solve", "--engine", "axisym", "--gaps", "0.1,0,0", "--volume", "0.2"], &["axisym", "trimer"]);

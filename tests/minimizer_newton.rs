@@ -215,7 +215,7 @@ fn stability_matches_evolver_probe_on_the_same_dump() {
 /// facets; level 3 exceeds MAX_FACETS).
 #[test]
 fn stability_verdicts_in_the_rust_details() {
-    let sol = bridge::solve_scene(&bridge_scene(0.05), 0.0, 3).unwrap();
+    let sol = bridge::solve_scene(&bridge_scene(0.05), 0.0, 3, trimer::axisym::Branch::Stable).unwrap();
     let j = serde_json::to_value(&sol).unwrap();
     eprintln!("bridge: stable {} index {} lowest {} level {}", j["stable"], j["hessian_index"], j["lowest_eigenvalue"], j["stability_level"]);
     assert_eq!((j["stable"].as_bool(), j["hessian_index"].as_u64(), j["stability_level"].as_u64()), (Some(true), Some(0), Some(3)));

@@ -12,7 +12,7 @@
 //! |---|---|---|
 //! | [`Axisym`] (exact) | two-bead bridge; three separate bridges | `tol` (met to 1e-10), `branch`, `surface` (surfaces of revolution) |
 //! | [`Evolver`] | bridge, bridges, trimer, dimer, chimera | `tol`, `max_refinements`, `full`, `check_energy`, `keep`, `timeout`, `surface` (the finest level's dump) (per morphology: [`Evolver::supports`]) |
-//! | [`Rust`] (built-in minimizer) | two-bead bridge; three separate bridges; trimer, dimer (from an evolver level-0 start) | `tol`, `max_refinements`; `full` (three bridges, trimer); `keep`, `timeout` (the trimer's/dimer's evolver start); `surface` (bridge, trimer, dimer) |
+//! | [`Rust`] (built-in minimizer) | two-bead bridge; three separate bridges; trimer, dimer (from an evolver level-0 start) | `tol`, `max_refinements`; `branch` (bridge: saddle-mode Newton from the exact unstable profile); `full` (three bridges, trimer); `keep`, `timeout` (the trimer's/dimer's evolver start); `surface` (bridge, trimer, dimer) |
 //!
 //! Adding an engine: implement [`Engine`] here (or in the engine's module),
 //! add its [`EngineKind`] and a line to [`for_kind`] and to the table above.
@@ -198,7 +198,10 @@ fn refuse_given(engine: EngineKind, o: &Options, allowed: &[&str]) -> Result<()>
                 _ => "not an option of this engine",
             };
             let reason = if name == "--branch unstable" {
-                "it relaxes to a minimum of the energy, and the unstable bridge is a saddle: use --engine axisym for the unstable branch"
+                match engine {
+                    EngineKind::Rust => "this morphology is relaxed to a minimum of the energy, and the unstable state is a saddle; the unstable branch is solved for the two-bead bridge only (--engine rust or axisym)",
+                    _ => "it relaxes to a minimum of the energy, and the unstable bridge is a saddle: use --engine axisym or --engine rust (two-bead bridge) for the unstable branch",
+                }
             } else {
                 reason
             };
@@ -277,7 +280,14 @@ impl Engine for Rust {
         let (scene, o) = (&r.scene, &r.options);
         let refuse = |what: &str, reason: &str| Err(unsupported(self.kind(), format!("{what} for the {} morphology", scene.morphology), reason));
         match (scene.beads.len(), scene.morphology) {
-            (2, Morphology::Bridge) => refuse_given(self.kind(), o, &["--max-refinements", SURFACE_OPTION]),
+            (2, Morphology::Bridge) => {
+                refuse_given(self.kind(), o, &["--max-refinements", "--branch unstable", SURFACE_OPTION])?;
+                if o.branch == Branch::Unstable && matches!(scene.control, Control::Pressure(_)) {
+                    // the neck-pinned pre-relaxation at fixed P slides off (index 2 there)
+                    return Err(unsupported(self.kind(), "--branch unstable with --pressure", "the unstable bridge is solved at fixed volume only (saddle-mode Newton from the exact profile); give --volume, or use --engine axisym"));
+                }
+                Ok(())
+            }
             (3, Morphology::Bridges) => refuse_given(self.kind(), o, &["--max-refinements", "--full"]),
             (3, Morphology::Trimer) => refuse_given(self.kind(), o, &["--max-refinements", "--full", "--keep", "--timeout", SURFACE_OPTION]),
             (3, Morphology::Dimer) => {
@@ -301,7 +311,7 @@ impl Engine for Rust {
     fn solve(&self, r: &Request) -> Result<Solution> {
         let max = r.options.max_refinements.unwrap_or(DEFAULT_MAX_REFINEMENTS);
         match (r.scene.beads.len(), r.scene.morphology) {
-            (2, _) => crate::minimizer::bridge::solve_scene(&r.scene, r.options.tol, max),
+            (2, _) => crate::minimizer::bridge::solve_scene(&r.scene, r.options.tol, max, r.options.branch),
             (_, Morphology::Trimer | Morphology::Dimer) => {
                 // the evolver start job: level 0 only; the levels above it are Rust's
                 let max = r.options.max_refinements.unwrap_or(crate::minimizer::trimer::DEFAULT_MAX_LEVEL);
@@ -444,7 +454,10 @@ mod tests {
         assert!(Axisym.supports(&request(three(Morphology::Bridges, v), Options::default())).is_ok());
         // rust: the two-bead bridge and three bridges, its refinement cap (and --full for three bridges)
         let rust = Rust::default();
-        assert_eq!(refused(&rust, &request(bridge.clone(), Options { branch: Branch::Unstable, ..Options::default() })).1, "--branch unstable");
+        // the unstable two-bead bridge by saddle-mode Newton; not for three bridges
+        assert!(rust.supports(&request(bridge.clone(), Options { branch: Branch::Unstable, ..Options::default() })).is_ok());
+        assert_eq!(refused(&rust, &request(two(0.1, Control::Pressure(2.0)), Options { branch: Branch::Unstable, ..Options::default() })).1, "--branch unstable with --pressure");
+        assert_eq!(refused(&rust, &request(three(Morphology::Bridges, v), Options { branch: Branch::Unstable, ..Options::default() })).1, "--branch unstable");
         assert_eq!(refused(&rust, &request(bridge.clone(), Options { check_energy: true, ..Options::default() })).1, "--check-energy");
         assert!(rust.supports(&request(three(Morphology::Bridges, v), Options { full: true, max_refinements: Some(3), ..Options::default() })).is_ok());
         assert_eq!(refused(&rust, &request(three(Morphology::Bridges, v), Options { check_energy: true, ..Options::default() })).1, "--check-energy");

@@ -16,10 +16,11 @@ use std::time::Instant;
 use nalgebra::{Point3, Vector3};
 
 use super::{relax, Minimized, Model, Settings, Termination};
-use crate::evolver::bridge::datafile::{meridian_patch, start_meridian, BridgeModel, PatchSpec, Placement, Resolution, C_BEAD2};
+use crate::evolver::bridge::datafile::{meridian_patch, start_meridian, BridgeModel, PatchSpec, Placement, Resolution, C_BEAD2, C_PLANE_X};
 use crate::evolver::surface::SurfaceBuilder;
 use crate::evolver::bridge::Estimate;
 use crate::refine::{ForceScale, LevelSolver, Plan, Samples};
+use crate::axisym::Branch;
 use crate::error::{Result, TrimerError};
 use crate::forces::{decompose, virtual_work_forces, Mirror};
 use crate::mesh::{Body, Edge, Facet, Mesh, OrientedEdge, Vertex};
@@ -121,11 +122,19 @@ pub fn refine(mesh: &Mesh) -> Mesh {
 /// azimuthal intervals per quarter). A pressure at which the exact bridge
 /// is not stable against a reservoir (dP/dV <= 0) is refused.
 pub fn start_mesh(scene: &Scene, res: Resolution) -> Result<Mesh> {
+    start_mesh_on(scene, res, Branch::Stable)
+}
+
+/// [`start_mesh`] from the exact bridge on `branch` (the unstable one:
+/// the small-neck profile, the start of the saddle-mode solve; no
+/// fixed-pressure refusal, since that solve does not descend).
+pub fn start_mesh_on(scene: &Scene, res: Resolution, branch: Branch) -> Result<Mesh> {
     if scene.beads.len() != 2 {
         return Err(TrimerError::invalid("beads", scene.beads.len(), "two beads for a bridge"));
     }
-    let (exact, meridian) = start_meridian(scene.gap(0, 1), scene.theta0(), scene.control, res.n_phi)?;
+    let (exact, meridian) = start_meridian(scene.gap(0, 1), scene.theta0(), scene.control, branch, res.n_phi)?;
     if let Control::Pressure(p) = scene.control
+        && branch == Branch::Stable
         && exact.dpressure_dvolume() <= 0.0
     {
         // the minimizer holds the pressure: such a state drifts away (the
@@ -219,20 +228,68 @@ pub fn relax_level(mesh: &Mesh, scene: &Scene, model: &Model, settings: &Setting
 /// `max_level` is done. A level that does not converge
 /// ([`Termination::converged`]) ends the solve with `NotConverged`.
 pub fn solve(scene: &Scene, max_level: u32, tol: f64, settings: &Settings) -> Result<RustBridge> {
-    Ok(solve_terminated(scene, max_level, tol, settings)?.0)
+    Ok(solve_terminated(scene, Branch::Stable, max_level, tol, settings)?.0)
 }
 
-/// [`solve`] and the executor's termination.
-fn solve_terminated(scene: &Scene, max_level: u32, tol: f64, settings: &Settings) -> Result<(RustBridge, SolutionTermination)> {
+/// The unstable bridge (a saddle of the energy: index 1 at fixed volume),
+/// as [`solve`] but started from the exact unstable profile
+/// ([`start_mesh_on`]) and relaxed at every level by saddle-mode Newton
+/// ([`super::Method::Saddle`], whatever `settings.method` says): Newton on
+/// the KKT system converges to the stationary point it starts next to, where
+/// CG (or a descent safeguard) would slide off to the stable bridge or to
+/// rupture. The result is checked: its Hessian ([`super::stability`], on the
+/// finest level small enough to probe) must have a negative eigenvalue in
+/// the control's ensemble, else `NotConverged` (it is not the unstable state).
+pub fn solve_unstable(scene: &Scene, max_level: u32, tol: f64, settings: &Settings) -> Result<RustBridge> {
+    Ok(solve_terminated(scene, Branch::Unstable, max_level, tol, settings)?.0)
+}
+
+/// [`solve`] (or [`solve_unstable`]) and the executor's termination.
+fn solve_terminated(scene: &Scene, branch: Branch, max_level: u32, tol: f64, settings: &Settings) -> Result<(RustBridge, SolutionTermination)> {
     let model = Model::bridge(scene, BridgeModel::Eighth)?;
-    let mesh = start_mesh(scene, Resolution::default())?;
-    let mut steps = RustSteps { scene, model, settings, mesh, levels: Vec::new(), probe: None };
+    let mesh = match branch {
+        Branch::Stable => start_mesh_on(scene, Resolution::default(), branch)?,
+        // at n_phi = 3 the level-0 saddle can be discretely stable (index 0,
+        // theta0 5, s 0.38, V 0.05); at 6 it has index 1 at every level tested
+        Branch::Unstable => start_mesh_on(scene, Resolution { n_phi: UNSTABLE_N_PHI }, branch)?,
+    };
+    let saddle = Settings { method: super::Method::Saddle, ..settings.clone() };
+    let settings = if branch == Branch::Unstable { &saddle } else { settings };
+    let mut steps = RustSteps { scene, model, settings, mesh, levels: Vec::new(), probe: None, branch };
     let plan = Plan { max_level, tol, scale: ForceScale::EachForce, min_levels: 3 };
     let out = crate::refine::run(&mut steps, &plan)?;
     let stability = match &steps.probe {
         Some((level, mesh)) => super::stability::details(mesh, &steps.model, *level, true),
         None => StabilityDetails::default(),
     };
+    if branch == Branch::Unstable {
+        match &stability.verdict {
+            Some(v) if v.hessian_index >= 1 => {}
+            Some(v) => {
+                return Err(TrimerError::NotConverged {
+                    reason: format!(
+                        "--branch unstable (gap {}, theta0 {} deg, {}): the rust minimizer converged to a state with no unstable mode (Hessian index 0, lowest eigenvalue {:.4e} at level {}): not the unstable bridge",
+                        scene.gap(0, 1),
+                        scene.theta0_deg,
+                        scene.control,
+                        v.lowest_eigenvalue,
+                        stability.stability_level.unwrap_or(0)
+                    ),
+                });
+            }
+            None => {
+                return Err(TrimerError::NotConverged {
+                    reason: format!(
+                        "--branch unstable (gap {}, theta0 {} deg, {}): the stability probe that checks the result is the unstable bridge gave no verdict ({})",
+                        scene.gap(0, 1),
+                        scene.theta0_deg,
+                        scene.control,
+                        stability.stability_error.as_deref().unwrap_or("no level small enough to probe")
+                    ),
+                });
+            }
+        }
+    }
     let pressure = out.estimates.pressure.expect("sampled");
     Ok((RustBridge { f12: out.estimates.f12, pressure, levels: steps.levels, mesh: steps.mesh, stability }, out.termination))
 }
@@ -248,12 +305,57 @@ struct RustSteps<'a> {
     levels: Vec<RustLevel>,
     /// The finest level small enough for the stability probe, and its mesh.
     probe: Option<(u32, Mesh)>,
+    branch: Branch,
+}
+
+/// Azimuthal intervals per quarter of the unstable bridge's level 0.
+const UNSTABLE_N_PHI: usize = 6;
+
+/// The unstable start's pre-relaxation: the exact unstable profile with its
+/// neck row (the vertices on the mid-plane x = 0) held fixed, relaxed by the
+/// default minimizer. Holding the neck removes the unstable mode, so the
+/// descent stays by the saddle, and it moves the other vertices to their
+/// discrete places along the surface (the exact profile's arc-length
+/// sampling is not the discrete optimum; from it even normal-only Newton
+/// finds no step). The result, unconverged or not, is only a start.
+fn pin_neck_and_relax(mesh: &Mesh, model: &Model) -> Mesh {
+    let mut pinned = mesh.clone();
+    for v in pinned.vertices.iter_mut() {
+        if v.constraints.contains(&C_PLANE_X) {
+            v.fixed = true;
+        }
+    }
+    match relax(&pinned, model, &Settings::default()) {
+        Ok(out) => {
+            let mut m = out.mesh;
+            for (v, orig) in m.vertices.iter_mut().zip(&mesh.vertices) {
+                v.fixed = orig.fixed;
+            }
+            m
+        }
+        Err(_) => mesh.clone(),
+    }
 }
 
 impl RustSteps<'_> {
     fn relax(&mut self, mesh: &Mesh, level: u32) -> Result<()> {
         let (lv, out) = relax_level(mesh, self.scene, &self.model, self.settings, level)?;
         if !lv.termination.converged() {
+            if self.branch == Branch::Unstable {
+                return Err(TrimerError::NotConverged {
+                    reason: format!(
+                        "--branch unstable (gap {}, theta0 {} deg, {}): saddle-mode Newton did not converge to the unstable bridge at level {level} ({} facets): {:?}{}",
+                        self.scene.gap(0, 1),
+                        self.scene.theta0_deg,
+                        self.scene.control,
+                        lv.facets,
+                        lv.termination,
+                        crate::axisym::solve_bridge(self.scene.gap(0, 1), self.scene.theta0(), self.scene.control, Branch::Unstable)
+                            .map(|b| format!("; the exact unstable bridge has neck radius {:.4} (thinner than the 1/8 mesh resolves; necks down to 0.04 are solved: use --engine axisym for this one)", b.neck_radius))
+                            .unwrap_or_default()
+                    ),
+                });
+            }
             return Err(TrimerError::NotConverged { reason: format!("rust minimizer, level {level}: {:?}", lv.termination) });
         }
         if lv.facets <= super::stability::MAX_FACETS {
@@ -269,7 +371,10 @@ impl LevelSolver for RustSteps<'_> {
     type Level = RustLevel;
 
     fn start(&mut self, _max_level: u32) -> Result<()> {
-        let start = self.mesh.clone();
+        let start = match self.branch {
+            Branch::Stable => self.mesh.clone(),
+            Branch::Unstable => pin_neck_and_relax(&self.mesh, &self.model),
+        };
         self.relax(&start, 0)
     }
 
@@ -309,22 +414,26 @@ impl LevelSolver for RustSteps<'_> {
 /// `facets`, `F12`, `pressure`, `energy`, `volume`, `converged`,
 /// `termination`, `iterations`, `relative_residual`, `wall_s`), `F12_method`,
 /// `F12_last_level`, `pressure_last_level`.
-pub fn solve_scene(scene: &Scene, tol: f64, max_level: u32) -> Result<Solution> {
+pub fn solve_scene(scene: &Scene, tol: f64, max_level: u32, branch: Branch) -> Result<Solution> {
     if scene.beads.len() != 2 {
         return Err(TrimerError::invalid("engine", "rust", "the rust minimizer solves two-bead bridges only"));
     }
     let t = Instant::now();
     // Newton first; where it finds no step on a level (coarse meshes at
     // theta0 = 70-89 deg) the whole solve is redone by CG alone, which
-    // converges there (tests/start_surfaces.rs).
-    let (b, termination) = match solve_terminated(scene, max_level, tol, &Settings::default()) {
-        Err(TrimerError::NotConverged { .. }) => solve_terminated(scene, max_level, tol, &Settings { method: super::Method::ConjugateGradient, ..Settings::default() })?,
+    // converges there (tests/start_surfaces.rs). The unstable branch has
+    // no such fallback: CG descends off the saddle.
+    let (b, termination) = match solve_terminated(scene, branch, max_level, tol, &Settings::default()) {
+        Err(TrimerError::NotConverged { .. }) if branch == Branch::Stable => {
+            solve_terminated(scene, branch, max_level, tol, &Settings { method: super::Method::ConjugateGradient, ..Settings::default() })?
+        }
         other => other?,
     };
     let last = b.levels.last().expect("at least level 0");
     let rel_err = b.f12.error / b.f12.value.abs();
     let details = RustBridgeDetails {
         model: MeshModel::Eighth,
+        branch,
         levels: b
             .levels
             .iter()

@@ -261,6 +261,14 @@ pub enum Method {
     /// At most `cg_warmup` CG iterations (stopping early if CG converges),
     /// then [`newton::newton`].
     Newton { cg_warmup: usize },
+    /// [`newton::newton`] alone, converging to the stationary point nearest
+    /// the start whatever its curvature (a constrained saddle such as the
+    /// unstable bridge): a step is accepted when the KKT residual falls, with
+    /// no descent test, no CG warm-up or fallback and no Levenberg-Marquardt
+    /// shift (each of those descends off a saddle). It needs a start close to
+    /// the stationary point (the exact profile); where no step lowers the
+    /// residual it ends `Diverged`.
+    Saddle,
 }
 
 /// Solver settings.
@@ -728,6 +736,7 @@ pub(crate) struct Counts {
 pub fn relax(mesh: &Mesh, model: &Model, settings: &Settings) -> Result<Minimized> {
     match settings.method {
         Method::ConjugateGradient => minimize(mesh, model, settings),
+        Method::Saddle => newton::newton(mesh, model, settings),
         Method::Newton { cg_warmup } => {
             let warm = if cg_warmup > 0 {
                 let cg = minimize(mesh, model, &Settings { max_iterations: cg_warmup, ..settings.clone() })?;

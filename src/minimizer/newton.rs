@@ -39,6 +39,19 @@
 //! round-off floor), `MaxIterations` (`newton_max_iterations`), `Diverged`
 //! (no acceptable step, shifted or not, after the fallbacks, or a fallback
 //! that made no progress).
+//!
+//! Saddle mode ([`super::Method::Saddle`]): Newton in the normal DOFs only
+//! (one per vertex along its projected volume gradient,
+//! [`TangentBasis::normal`], as evolver's `hessian_normal`), accepted on the
+//! normal residual |T_n^T r| falling alone (no descent test), with no CG
+//! burst and no shift, so that the iteration converges to the stationary
+//! point it starts next to, whatever its index: the unstable bridge
+//! ([`super::bridge::solve_unstable`]). `GradientTolerance` then means
+//! |T_n^T r| <= gradient_tol |g_E|; the tangential residual is left as the
+//! start had it. Measured: with all three DOFs per vertex the step is huge
+//! along the soft tangential modes of the indefinite system (|dx| 0.2 from
+//! |r|/|g| = 5e-3) and no step lowers |r|; normal-only Newton converges
+//! quadratically at levels 0-4 from each refined level.
 
 use faer::prelude::*;
 use faer::sparse::{SparseColMat, Triplet};
@@ -116,6 +129,30 @@ impl TangentBasis {
             let b = match c {
                 None => (Matrix3::zeros(), 0),
                 Some(c) => complement(&c.iter().map(|k| k.level(&v.pos).1).collect::<Vec<_>>()),
+            };
+            offset.push(dof);
+            dof += b.1;
+            basis.push(b);
+        }
+        TangentBasis { basis, offset, dof }
+    }
+
+    /// One DOF per vertex along its normal (the projected volume gradient,
+    /// as [`super::stability`] and evolver's `hessian_normal`): the saddle
+    /// mode's unknowns, free of the soft tangential (slither) modes whose
+    /// near-zero curvature makes the full Newton step huge on an indefinite
+    /// system.
+    pub(crate) fn normal(s: &State, cons: &Constrained) -> TangentBasis {
+        let mut basis = Vec::with_capacity(s.mesh.vertices.len());
+        let mut offset = Vec::with_capacity(s.mesh.vertices.len());
+        let mut dof = 0;
+        for (i, t) in s.tv.iter().enumerate() {
+            let b = if cons.cons[i].is_some() && t.norm() > 1e-8 * s.eval.grad_volume[i].norm() && t.norm() > 0.0 {
+                let mut m = Matrix3::zeros();
+                m.set_column(0, &t.normalize());
+                (m, 1)
+            } else {
+                (Matrix3::zeros(), 0)
             };
             offset.push(dof);
             dof += b.1;
@@ -233,8 +270,8 @@ impl Factor {
 /// and y = z1 + z2 dP, so that only the sparse K is factorised (a dense
 /// border row makes the sparse LU's fill explode: 5.5 s against 0.2 s at
 /// 4688 DOF).
-fn newton_step(s: &State, model: &Model, cons: &Constrained, extra_shift: f64) -> Result<Option<(Vec<Vector3<f64>>, f64)>> {
-    let tb = TangentBasis::new(&s.mesh, cons);
+fn newton_step(s: &State, model: &Model, cons: &Constrained, extra_shift: f64, normal: bool) -> Result<Option<(Vec<Vector3<f64>>, f64)>> {
+    let tb = if normal { TangentBasis::normal(s, cons) } else { TangentBasis::new(&s.mesh, cons) };
     let trip = reduced_hessian(s, model, cons, &tb)?;
     let l: Vec<Vector3<f64>> = s.eval.grad_energy.iter().zip(&s.eval.grad_volume).map(|(e, v)| e - v * s.pressure).collect();
     let rhs: Vec<f64> = tb.reduce(&l).iter().map(|x| -x).collect();
@@ -266,6 +303,17 @@ fn newton_step(s: &State, model: &Model, cons: &Constrained, extra_shift: f64) -
     Ok(None)
 }
 
+/// |r| (projected), or with `normal` its normal part |T_n^T r| (the saddle
+/// mode's measure, [`TangentBasis::normal`]).
+fn residual_norm(s: &State, cons: &Constrained, normal: bool) -> f64 {
+    if normal {
+        let tb = TangentBasis::normal(s, cons);
+        tb.reduce(&s.residual).iter().map(|x| x * x).sum::<f64>().sqrt()
+    } else {
+        dot(&s.residual, &s.residual).sqrt()
+    }
+}
+
 /// The largest diagonal entry of the reduced Hessian (the shifts' scale).
 fn diag_scale(s: &State, model: &Model, cons: &Constrained) -> Result<f64> {
     let tb = TangentBasis::new(&s.mesh, cons);
@@ -286,8 +334,10 @@ pub fn newton(start: &Mesh, model: &Model, settings: &Settings) -> Result<Minimi
     let mut steps = 0;
     let mut cg_iterations = 0;
     let mut fallbacks = 0;
+    // saddle mode (Method::Saddle): residual decrease only, no fallbacks
+    let saddle = matches!(settings.method, super::Method::Saddle);
     let termination = loop {
-        let rr = s.relative_residual();
+        let rr = if saddle { residual_norm(&s, &cons, true) / s.ge_norm.max(1e-300) } else { s.relative_residual() };
         history.push(rr);
         if rr <= settings.gradient_tol {
             break Termination::GradientTolerance;
@@ -296,7 +346,7 @@ pub fn newton(start: &Mesh, model: &Model, settings: &Settings) -> Result<Minimi
             break Termination::MaxIterations;
         }
         steps += 1;
-        let r0 = dot(&s.residual, &s.residual).sqrt();
+        let r0 = residual_norm(&s, &cons, saddle);
         let mut accepted = None;
         let l: Vec<Vector3<f64>> = s.eval.grad_energy.iter().zip(&s.eval.grad_volume).map(|(e, v)| e - v * s.pressure).collect();
         let f0 = s.objective(model);
@@ -312,23 +362,23 @@ pub fn newton(start: &Mesh, model: &Model, settings: &Settings) -> Result<Minimi
         // The shifts only once the CG fallbacks are used up: far from the
         // minimum (a fresh refinement) a CG burst gains more than small
         // shifted steps.
-        let tries = if fallbacks < FALLBACKS { 1 } else { SHIFTS };
+        let tries = if fallbacks < FALLBACKS || saddle { 1 } else { SHIFTS };
         for _ in 0..tries {
-            let Some((dx, _dp)) = newton_step(&s, model, &cons, shift)? else { break };
+            let Some((dx, _dp)) = newton_step(&s, model, &cons, shift, saddle)? else { break };
             let slope = dot(&l, &dx);
             let curvature = -slope / dot(&dx, &dx).max(1e-300);
             let next_shift = if shift == 0.0 { (2.0 * curvature.abs()).max(1e-6 * scale) } else { 10.0 * shift };
-            if slope < 0.0 || (shift == 0.0 && rr < FLOOR * 1e3) {
+            if slope < 0.0 || saddle || (shift == 0.0 && rr < FLOOR * 1e3) {
                 let mut alpha = 1.0;
                 for _ in 0..=BACKTRACKS {
                     if let Ok(t) = solver.moved(&s, &dx, alpha) {
-                        let r1 = dot(&t.residual, &t.residual).sqrt();
+                        let r1 = residual_norm(&t, &cons, saddle);
                         let f1 = t.objective(model);
                         let residual_falls = r1 <= (1.0 - 1e-4 * alpha) * r0;
                         // shifted steps (descent by construction) may also
                         // be accepted on an Armijo decrease of the objective
                         let energy_falls = shift > 0.0 && f1 <= f0 + 1e-4 * alpha * slope && f1 < f0 - slack;
-                        if residual_falls || energy_falls {
+                        if residual_falls || (energy_falls && !saddle) {
                             accepted = Some(t);
                             break;
                         }
@@ -344,6 +394,7 @@ pub fn newton(start: &Mesh, model: &Model, settings: &Settings) -> Result<Minimi
         match accepted {
             Some(t) => s = t,
             None if rr <= FLOOR => break Termination::EnergyStalled,
+            None if saddle => break Termination::Diverged(format!("newton (saddle mode): no step lowers the KKT residual at |r|/|g| = {rr:.2e}")),
             None if fallbacks < FALLBACKS => {
                 fallbacks += 1;
                 let cg = Settings { max_iterations: FALLBACK_CG, ..settings.clone() };

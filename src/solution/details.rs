@@ -861,6 +861,10 @@ pub struct RustLevelRow {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RustBridgeDetails {
     pub model: MeshModel,
+    /// Which exact bridge the solve started from and converged to
+    /// (`--branch`; the unstable one by saddle-mode Newton).
+    #[serde(default)]
+    pub branch: Branch,
     pub levels: Vec<RustLevelRow>,
     #[serde(rename = "F12_method")]
     pub f12_method: EstimateRule,

@@ -231,7 +231,7 @@ pub fn datafile(scene: &Scene, model: BridgeModel, res: Resolution, start_theta_
     let n_phi = res.n_phi;
     // volume control starts at the start angle, pressure control at the target one
     let meridian_theta = if matches!(scene.control, Control::Volume(_)) { start_theta } else { theta };
-    let (exact, meridian) = start_meridian(gap, meridian_theta, scene.control, n_phi)?;
+    let (exact, meridian) = start_meridian(gap, meridian_theta, scene.control, crate::axisym::Branch::Stable, n_phi)?;
     #[cfg(not(test))]
     let _ = exact;
     let n_t = meridian.n_t();
@@ -314,7 +314,7 @@ pub fn datafile(scene: &Scene, model: BridgeModel, res: Resolution, start_theta_
 }
 
 /// The start meridian of a two-bead bridge: the exact axisymmetric bridge
-/// ([`crate::axisym::solve_bridge`], stable branch) at the scene's gap, angle
+/// ([`crate::axisym::solve_bridge`], on `branch`) at the scene's gap, angle
 /// and control, sampled by [`Meridian::exact`]. Seeding from the exact
 /// profile covers every (s, V, theta0) where the exact engine finds a stable
 /// bridge (convex ones too, theta0 up to 90 deg, where the toroid's meridian
@@ -322,8 +322,8 @@ pub fn datafile(scene: &Scene, model: BridgeModel, res: Resolution, start_theta_
 /// the exact engine finds none, its error is returned: it names the
 /// requested gap, angle and volume or pressure, and why (beyond rupture,
 /// below the pressure fold, filling angle beyond 90 deg).
-pub(crate) fn start_meridian(gap: f64, theta: f64, control: Control, n_phi: usize) -> Result<(crate::axisym::AxisymBridge, Meridian)> {
-    let b = crate::axisym::solve_bridge(gap, theta, control, crate::axisym::Branch::Stable)?;
+pub(crate) fn start_meridian(gap: f64, theta: f64, control: Control, branch: crate::axisym::Branch, n_phi: usize) -> Result<(crate::axisym::AxisymBridge, Meridian)> {
+    let b = crate::axisym::solve_bridge(gap, theta, control, branch)?;
     let m = Meridian::exact(&b, n_phi)?;
     Ok((b, m))
 }
