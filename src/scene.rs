@@ -221,7 +221,10 @@ impl Scene {
 
     /// The gaps of a three-bead scene.
     pub(crate) fn gaps3(&self) -> Option<Gaps3> {
-        (self.beads.len() == 3).then(|| Gaps3 { s12: self.gap(0, 1), s13: self.gap(0, 2), s23: self.gap(1, 2) })
+        // touching beads (s = 0) come back from the positions as -2e-16:
+        // the gaps were validated >= 0, so that is round-off
+        let g = |i: usize, j: usize| self.gap(i, j).max(0.0);
+        (self.beads.len() == 3).then(|| Gaps3 { s12: g(0, 1), s13: g(0, 2), s23: g(1, 2) })
     }
 
     /// Refuses, before any work, a pressure-controlled three-bead scene that
@@ -243,7 +246,12 @@ impl Scene {
     ///   90 deg reaches at most the pressure P_max(s_ij, theta0) of the
     ///   exact family ([`max_bridge_pressure`]); P above the smallest
     ///   P_max over the pairs is refused. This bound is necessary, not
-    ///   sufficient.
+    ///   sufficient. Below it, 0 < P <= P_max is refused too (field
+    ///   `pressure`, allowed P <= 0): at fixed P the state must be a local
+    ///   minimum of G = E - P V, and the paper's region of such trimers and
+    ///   dimers in the (s12, P) plane (Semprebon et al., Sec. IV, the
+    ///   pressure-controlled case) lies below its cusp at P* = -2.3; such a
+    ///   request used to run until evolver's 600 s timeout.
     pub fn check_physics(&self) -> Result<()> {
         let (Some(g), Control::Pressure(p)) = (self.gaps3(), self.control) else { return Ok(()) };
         let theta = self.theta0();
@@ -315,6 +323,15 @@ impl Scene {
                 }
                 let (k, bound) = worst.expect("three pairs");
                 if p <= bound {
+                    if p > 0.0 {
+                        return Err(TrimerError::invalid(
+                            "pressure",
+                            p,
+                            format!(
+                                "must be <= 0 for the {morph} at fixed pressure (allowed: P <= 0; at fixed P the liquid must be a local minimum of G = E - P V, and the paper's region of such trimers and dimers in the (s12, P) plane lies below its cusp at P* = -2.3; P above {bound:.4}, the largest pendular-bridge pressure across these gaps, has no liquid shape at all). A trimer with a large volume can have P > 0 at fixed volume: give --volume"
+                            ),
+                        ));
+                    }
                     return Ok(());
                 }
                 let name = ["s12", "s13", "s23"][k];
@@ -416,8 +433,21 @@ mod tests {
         assert!(pmax > 0.9 && pmax < 1.1, "{pmax}");
         let msg = sc.check_physics().unwrap_err().to_string();
         assert!(msg.contains("s12") && msg.contains(&format!("{pmax:.4}")), "{msg}");
+        // 0 < P <= P_max: refused as an out-of-range pressure, for each morphology of one liquid body
+        for m in [Morphology::Trimer, Morphology::Dimer, Morphology::Chimera] {
+            for q in [1e-3, 0.5, pmax] {
+                match Scene::three_beads(g, 5.0, Control::Pressure(q), m).unwrap().check_physics() {
+                    Err(TrimerError::InvalidInput { field, allowed, .. }) => assert!(field == "pressure" && allowed.contains("P <= 0"), "{allowed}"),
+                    other => panic!("{m} at P = {q}: {other:?}"),
+                }
+            }
+        }
         // negative pressures and volume control pass
         assert!(Scene::three_beads(g, 5.0, Control::Pressure(-5.0), Morphology::Trimer).unwrap().check_physics().is_ok());
+        assert!(Scene::three_beads(g, 5.0, Control::Pressure(-0.01), Morphology::Trimer).unwrap().check_physics().is_ok());
+        // touching beads (the paper's s13 = s23 = 0): their gaps' round-off is no invalid gap
+        let touching = Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 };
+        assert!(Scene::three_beads(touching, 5.0, Control::Pressure(-5.0), Morphology::Trimer).unwrap().check_physics().is_ok());
         assert!(Scene::three_beads(g, 5.0, Control::Volume(0.05), Morphology::Bridges).unwrap().check_physics().is_ok());
     }
 }

@@ -84,6 +84,16 @@ fn options_an_engine_cannot_honour_are_refused_before_any_work() {
     // the rust three-bridge solve hands out no surface yet: refused, not ignored
     assert_rejected(&["solve", "--engine", "rust", "--morphology", "bridges", "--gaps", "0.1,0.05,0.05", "--volume", "0.1", "--export-mesh", "/tmp/never-written.obj"], &["rust", "--export-mesh"]);
     assert!(!std::path::Path::new("/tmp/never-written.obj").exists());
+    // a trimer at 0 < P (the paper's fixed-P trimers lie below P* = -2.3):
+    // refused at once as an out-of-range pressure, by every engine, with the
+    // allowed range; it used to run until the 600 s evolver timeout
+    for engine in ["evolver", "rust"] {
+        let (code, stdout, _) = trimer(&["solve", "--engine", engine, "--gaps", "0.1,0,0", "--pressure", "0.5", "--json"]);
+        assert_eq!(code, 2, "{stdout}");
+        let j: serde_json::Value = serde_json::from_str(stdout.lines().next().unwrap()).unwrap();
+        assert_eq!(j["error"]["field"], "pressure", "{stdout}");
+        assert!(j["error"]["allowed"].as_str().unwrap().contains("P <= 0"), "{stdout}");
+    }
     // the refused evolver request never looked for the binary
     let (_, _, stderr) = trimer(&["solve", "--gaps", "0.1", "--volume", "0.05", "--branch", "unstable"]);
     assert!(stderr.contains("--branch unstable") && !stderr.contains("not found"), "{stderr}");
