@@ -6,8 +6,8 @@
 //! reason, naming what was asked. No evolver needed.
 
 use trimer::axisym::{solve_bridge, Branch};
-use trimer::evolver::bridge::datafile::{datafile, BridgeModel, Resolution};
 use trimer::minimizer::Settings;
+use trimer::evolver::bridge::datafile::{datafile, BridgeModel, Resolution};
 use trimer::{Control, Scene, TrimerError};
 
 fn rel(a: f64, b: f64) -> f64 {
@@ -35,23 +35,24 @@ fn the_start_surface_at_large_angles_is_the_exact_bridge() {
     }
 }
 
-/// The rust bridge at theta0 = 70 and 89 deg (s = 0.2, V = 0.1): levels
-/// 0-2 from the exact start, F12 within the claimed error of the exact
-/// engine's (measured at 70 deg: 1.4e-3 off, claimed 4.9e-2: three levels
-/// whose ratio is not yet plausible claim the larger of the last two
-/// changes).
+/// The rust bridge at theta0 = 70 and 89 deg (s = 0.2, V = 0.1) through
+/// `solve_scene` at the default tol 1e-3: full-DOF Newton finds no step on
+/// the coarse levels, the normal-mode Newton redo converges (index 0), and
+/// F12 and P lie within their claims of the exact engine's. Measured
+/// (relative): 70 deg 1.5e-5 off, claimed 3.8e-4, 0.9 s (CG alone took
+/// 11 s); 89 deg 9.6e-5 off, claimed 8.5e-4, 5.9 s, most of it the failed
+/// full-DOF Newton attempt (CG alone hit its iteration cap at level 3).
 #[test]
 fn the_rust_bridge_converges_at_large_angles() {
     for theta in [70.0, 89.0] {
         let scene = Scene::two_beads(0.2, theta, Control::Volume(0.1)).unwrap();
         let ex = solve_bridge(0.2, f64::to_radians(theta), Control::Volume(0.1), Branch::Stable).unwrap();
-        // CG: Newton finds no step on these coarse levels; `solve_scene` falls back to CG the same way
-        let cg = Settings { method: trimer::minimizer::Method::ConjugateGradient, ..Settings::default() };
-        let b = trimer::minimizer::bridge::solve(&scene, 2, 1e-12, &cg).unwrap();
-        let claim = b.f12.error / b.f12.value.abs();
-        eprintln!("theta {theta}: F12 {} exact {} rel {:.2e} claimed {claim:.2e}", b.f12.value, ex.force, rel(b.f12.value, ex.force));
-        assert_eq!(b.levels.len(), 3);
-        assert!(rel(b.f12.value, ex.force) <= claim && claim < 0.1, "theta {theta}");
+        let sol = trimer::minimizer::bridge::solve_scene(&scene, 1e-3, 5, Branch::Stable).unwrap();
+        let claim = sol.errors.f12.unwrap();
+        eprintln!("theta {theta}: F12 {} exact {} rel {:.2e} claimed {claim:.2e}, {:.2} s", sol.f12, ex.force, rel(sol.f12, ex.force), sol.wall_s);
+        assert!(rel(sol.f12, ex.force) <= claim && claim <= 1e-3, "theta {theta}");
+        assert!(rel(sol.pressure, ex.pressure) <= sol.errors.pressure.unwrap(), "theta {theta}: P {} vs {}", sol.pressure, ex.pressure);
+        assert_eq!(sol.details.stability().and_then(|s| s.stable()), Some(true));
     }
 }
 

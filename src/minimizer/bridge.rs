@@ -420,13 +420,18 @@ pub fn solve_scene(scene: &Scene, tol: f64, max_level: u32, branch: Branch) -> R
     }
     let t = Instant::now();
     // Newton first; where it finds no step on a level (coarse meshes at
-    // theta0 = 70-89 deg) the whole solve is redone by CG alone, which
-    // converges there (tests/start_surfaces.rs). The unstable branch has
-    // no such fallback: CG descends off the saddle.
+    // theta0 = 70-89 deg: the full-DOF step runs along soft tangential
+    // modes) the whole solve is redone by normal-mode Newton
+    // (Method::Saddle), kept only when its Hessian index is 0 (the stable
+    // bridge), and else by CG alone (tests/start_surfaces.rs: at s 0.2,
+    // V 0.1 the normal-mode solve takes 0.1-0.2 s where CG took 11 s at
+    // 70 deg and hit its cap at 89). The unstable branch has no such fallback:
+    // CG descends off the saddle.
     let (b, termination) = match solve_terminated(scene, branch, max_level, tol, &Settings::default()) {
-        Err(TrimerError::NotConverged { .. }) if branch == Branch::Stable => {
-            solve_terminated(scene, branch, max_level, tol, &Settings { method: super::Method::ConjugateGradient, ..Settings::default() })?
-        }
+        Err(TrimerError::NotConverged { .. }) if branch == Branch::Stable => match solve_terminated(scene, branch, max_level, tol, &Settings { method: super::Method::Saddle, ..Settings::default() }) {
+            Ok(r) if r.0.stability.verdict.as_ref().is_some_and(|v| v.hessian_index == 0 && v.stable) => r,
+            _ => solve_terminated(scene, branch, max_level, tol, &Settings { method: super::Method::ConjugateGradient, ..Settings::default() })?,
+        },
         other => other?,
     };
     let last = b.levels.last().expect("at least level 0");
