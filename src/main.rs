@@ -352,7 +352,7 @@ struct SolveArgs {
     #[arg(long, value_enum, default_value_t = Branch::Stable)]
     branch: Branch,
     /// Target relative accuracy of the forces.
-    #[arg(long, default_value_t = 1e-3)]
+    #[arg(long, default_value_t = 1e-3, allow_negative_numbers = true)]
     tol: f64,
     /// Print one JSON object instead of the summary.
     #[arg(long)]

@@ -80,6 +80,8 @@ fn options_an_engine_cannot_honour_are_refused_before_any_work() {
     assert_rejected(&["solve", "--gaps", "0.1,0,0", "--pressure", "-5", "--morphology", "dimer"], &["evolver", "--pressure", "dimer"]);
     assert_rejected(&["solve", "--engine", "axisym", "--gaps", "0.1", "--volume", "0.05", "--tol", "0"], &["tol", "(0, 1)"]);
     assert_rejected(&["solve", "--engine", "rust", "--gaps", "0.1", "--volume", "0.05", "--tol", "2"], &["tol", "(0, 1)"]);
+    // a negative tol is the same range error, not a parse error (it used to parse only as --tol=-1)
+    assert_rejected(&["solve", "--engine", "axisym", "--gaps", "0.1", "--volume", "0.05", "--tol", "-1"], &["tol", "(0, 1)"]);
     assert_rejected(&["solve", "--engine", "rust", "--gaps", "0.1", "--volume", "0.05", "--max-refinements", "0"], &["max-refinements"]);
     // the rust three-bridge solve hands out no surface yet: refused, not ignored
     assert_rejected(&["solve", "--engine", "rust", "--morphology", "bridges", "--gaps", "0.1,0.05,0.05", "--volume", "0.1", "--export-mesh", "/tmp/never-written.obj"], &["rust", "--export-mesh"]);
