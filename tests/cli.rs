@@ -71,7 +71,8 @@ fn options_an_engine_cannot_honour_are_refused_before_any_work() {
     assert_rejected(&["solve", "--engine", "axisym", "--gaps", "0.1", "--volume", "0.05", "--full"], &["axisym", "--full"]);
     assert_rejected(&["solve", "--engine", "axisym", "--gaps", "0.1", "--volume", "0.05", "--timeout", "5"], &["axisym", "--timeout"]);
     assert_rejected(&["solve", "--engine", "axisym", "--gaps", "0.1", "--volume", "0.05", "--max-refinements", "2"], &["axisym", "--max-refinements"]);
-    assert_rejected(&["solve", "--engine", "rust", "--gaps", "0.1", "--volume", "0.05", "--branch", "unstable"], &["rust", "--branch unstable"]);
+    assert_rejected(&["solve", "--engine", "rust", "--gaps", "0.1", "--pressure", "2", "--branch", "unstable"], &["rust", "--branch unstable with --pressure"]);
+    assert_rejected(&["solve", "--engine", "rust", "--morphology", "bridges", "--gaps", "0.1,0.05,0.05", "--volume", "0.1", "--branch", "unstable"], &["rust", "--branch unstable"]);
     assert_rejected(&["solve", "--engine", "rust", "--gaps", "0.1,0,0", "--volume", "0.23", "--morphology", "chimera"], &["rust", "chimera"]);
     assert_rejected(&["solve", "--engine", "rust", "--gaps", "0.1,0,0", "--volume", "0.2", "--check-energy"], &["rust", "--check-energy"]);
     assert_rejected(&["solve", "--engine", "axisym", "--gaps", "0.1,0,0", "--volume", "0.2"], &["axisym", "trimer"]);
@@ -79,10 +80,22 @@ fn options_an_engine_cannot_honour_are_refused_before_any_work() {
     assert_rejected(&["solve", "--gaps", "0.1,0,0", "--pressure", "-5", "--morphology", "dimer"], &["evolver", "--pressure", "dimer"]);
     assert_rejected(&["solve", "--engine", "axisym", "--gaps", "0.1", "--volume", "0.05", "--tol", "0"], &["tol", "(0, 1)"]);
     assert_rejected(&["solve", "--engine", "rust", "--gaps", "0.1", "--volume", "0.05", "--tol", "2"], &["tol", "(0, 1)"]);
+    // a negative tol is the same range error, not a parse error (it used to parse only as --tol=-1)
+    assert_rejected(&["solve", "--engine", "axisym", "--gaps", "0.1", "--volume", "0.05", "--tol", "-1"], &["tol", "(0, 1)"]);
     assert_rejected(&["solve", "--engine", "rust", "--gaps", "0.1", "--volume", "0.05", "--max-refinements", "0"], &["max-refinements"]);
     // the rust three-bridge solve hands out no surface yet: refused, not ignored
     assert_rejected(&["solve", "--engine", "rust", "--morphology", "bridges", "--gaps", "0.1,0.05,0.05", "--volume", "0.1", "--export-mesh", "/tmp/never-written.obj"], &["rust", "--export-mesh"]);
     assert!(!std::path::Path::new("/tmp/never-written.obj").exists());
+    // a trimer at 0 < P (the paper's fixed-P trimers lie below P* = -2.3):
+    // refused at once as an out-of-range pressure, by every engine, with the
+    // allowed range; it used to run until the 600 s evolver timeout
+    for engine in ["evolver", "rust"] {
+        let (code, stdout, _) = trimer(&["solve", "--engine", engine, "--gaps", "0.1,0,0", "--pressure", "0.5", "--json"]);
+        assert_eq!(code, 2, "{stdout}");
+        let j: serde_json::Value = serde_json::from_str(stdout.lines().next().unwrap()).unwrap();
+        assert_eq!(j["error"]["field"], "pressure", "{stdout}");
+        assert!(j["error"]["allowed"].as_str().unwrap().contains("P <= 0"), "{stdout}");
+    }
     // the refused evolver request never looked for the binary
     let (_, _, stderr) = trimer(&["solve", "--gaps", "0.1", "--volume", "0.05", "--branch", "unstable"]);
     assert!(stderr.contains("--branch unstable") && !stderr.contains("not found"), "{stderr}");
