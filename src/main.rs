@@ -279,6 +279,10 @@ struct BenchArgs {
     /// bridge and minimizer). Checked before the benchmark runs.
     #[arg(long, value_name = "FILE.svg")]
     plot: Option<PathBuf>,
+    /// bench calibrate: re-derive the tables under the current error rule
+    /// from the `#raw` lines of an earlier run's output (no engine runs).
+    #[arg(long, value_name = "FILE")]
+    replay: Option<PathBuf>,
     #[command(flatten)]
     evolver: EvolverArgs,
 }
@@ -623,6 +627,14 @@ fn run_bench(a: &BenchArgs) -> Result<(), TrimerError> {
         (Some(p), BenchTarget::Bridge | BenchTarget::Minimizer) => Some(trimer::plot::PlotFile::create(p)?),
         (Some(p), _) => return Err(TrimerError::invalid("plot", p.display(), "only bench bridge and bench minimizer print a time-against-error table to plot")),
     };
+    if let Some(file) = &a.replay {
+        if a.target != BenchTarget::Calibrate {
+            return Err(TrimerError::invalid("replay", file.display(), "only bench calibrate replays an earlier run's #raw lines"));
+        }
+        let text = std::fs::read_to_string(file).map_err(|e| TrimerError::io(file, e))?;
+        print!("{}", trimer::bench::replay_calibration(&text));
+        return Ok(());
+    }
     let opts = evolver_options(&a.evolver, 1e-3)?;
     let table = trimer::bench::run(a.target, &opts)?;
     print!("{table}");

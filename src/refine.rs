@@ -32,29 +32,30 @@
 //! half-width. Which bracket:
 //!
 //! - **Observed** (three or more levels, the observed ratio r = d_(n-1)/d_n
-//!   in [`PLAUSIBLE_RATIO`], h^0.85 .. h^3): future ratios from
-//!   lo = min(r, nominal) / (1 + [`RATIO_SPREAD`]) to
-//!   [`RATIO_FASTER`] * max(r, nominal) ([`Convergence::nominal`], 4 for a
-//!   second-order quantity; a measured bracket's lower end lowers lo too). Pre-asymptotic levels show a ratio that still
-//!   moves (the evolver bridge's contact-line F12: 2.6-3.0 rising towards
-//!   4; its virtual-work F12: 4-6 falling towards 4) and ratios scatter by a
-//!   few per cent level to level, so the slowest future ratio is taken a
-//!   little below the slower of r and the nominal one, and the fastest
-//!   well above the faster. That error
-//!   is checked against the previous levels: the change of the centre from
-//!   the previous levels' extrapolation (observed, or the two-level
-//!   assumed one) is added, divided by r - 1 (the extrapolations converge at
-//!   least as fast as the levels). Without a previous extrapolation that
-//!   check is the last level's own bound |d|/(lo - 1). The finest level
-//!   itself, with error |d|/(lo - 1), is reported instead when that claims
-//!   less (method [`Method::LastLevel`]).
+//!   in [`PLAUSIBLE_RATIO`], h^0.85 .. h^3): future ratios within
+//!   r -+ sigma, sigma = scale * (delta + relative * r) ([`RatioSpread`]),
+//!   where delta is how much the ratio itself moved: |r - r_prev| with four
+//!   or more levels (r_prev = d_(n-2)/d_(n-1), when plausible), else
+//!   |r - nominal| ([`Convergence::nominal`], 4 for a second-order
+//!   quantity). The lower end is kept in [`PLAUSIBLE_RATIO`]; a quantity
+//!   with an assumed bracket (a morphology not in the calibration matrix)
+//!   has the bracket widened to hold it. The error is
+//!   |d| * (1/(lo - 1) - 1/(r - 1)) (the farther end) plus a floor
+//!   `floor` * |value| for what does not scale with the mesh. Several
+//!   levels whose ratios agree thus give a tight bar, a ratio that still
+//!   moves (pre-asymptotic levels) a wide one.
 //!
-//!   Calibration (`trimer bench calibrate`, against the exact engine; the
-//!   numbers are in that bench's output and the commit that set
-//!   [`RATIO_SPREAD`]): the previous rule (hull of r and the nominal ratio,
-//!   no spread) covered 88% of the evolver bridge's F12 points (p90 of
-//!   claimed/actual 71) and 75% of its P points; this one covers all of
-//!   them; see the README's accuracy line for this rule's numbers.
+//!   Calibration (`trimer bench calibrate`, against the exact engine over
+//!   theta0 0-80, s 0-0.3, V 1e-3-0.3, both controls): `scale`, `relative`
+//!   and `floor` are fitted per engine and quantity (the constants of
+//!   [`RatioSpread`]), the evolver ones on a fit set of scenes and checked
+//!   on held-out ones. The rule this replaced (bracket from
+//!   min(r, 4)/1.15 to 2 max(r, 4), error to the farther end plus the
+//!   change from the previous extrapolation, taken whole) covered as much
+//!   but was 50-300x pessimistic once the levels were Newton-converged
+//!   (rust bridge, 4 levels: median 56); that rule is kept in the bench for
+//!   the comparison ([`crate::bench::calibrate`]). The numbers are in that
+//!   bench's output and the README's accuracy line.
 //! - **Assumed** (two levels, or the ratio not yet observable): the bracket
 //!   measured for this morphology and route on other scenes
 //!   ([`Convergence::assumed`], e.g. the trimer's virtual-work forces:
@@ -68,10 +69,10 @@
 //!
 //! One level: the value, error infinite. The error bar covers the truth
 //! whenever the levels' ratios stay in the bracket that was used: exactly for
-//! a geometric sequence (then the observed ratio is the true one, one end of
-//! the hull is the limit and the check term is positive), and for any
-//! sequence of ratios inside an assumed bracket (tested below on synthetic
-//! sequences with a known limit).
+//! a geometric sequence (then the observed ratio is the true one and the
+//! value the limit), and for any sequence of ratios inside an assumed
+//! bracket (tested below on synthetic sequences with a known limit); how
+//! often real levels stay inside is what the calibration matrix measures.
 //!
 //! The force tolerance is relative and holds for every pair force on its
 //! own: each pair force's error over that force ([`ForceScale::EachForce`],
@@ -121,12 +122,56 @@ pub struct Convergence {
     /// The bracket measured for this morphology and route on other scenes,
     /// assumed while the scene's own ratio cannot be observed.
     pub(crate) assumed: Option<RatioBracket>,
+    /// How far the future ratios may lie from an observed one.
+    pub(crate) spread: RatioSpread,
 }
 
 impl Convergence {
     /// A second-order quantity with no bracket measured: two levels give the
-    /// last change as the error.
-    pub const SECOND_ORDER: Convergence = Convergence { nominal: 4.0, assumed: None };
+    /// last change as the error; an observed ratio gets the evolver bridge's
+    /// spread (the widest calibrated one).
+    pub const SECOND_ORDER: Convergence = Convergence { nominal: 4.0, assumed: None, spread: RatioSpread::EVOLVER_BRIDGE };
+
+    /// This convergence with another ratio spread.
+    pub(crate) const fn with_spread(self, spread: RatioSpread) -> Convergence {
+        Convergence { spread, ..self }
+    }
+}
+
+/// How far the future per-level ratios may lie from the observed ratio r:
+/// within r -+ sigma, sigma = `scale` * (delta + `relative` * r), where delta
+/// is the ratio's own movement, |r - r_prev| over the last four levels, or
+/// |r - nominal| with three; and a floor `floor` * |value| on the error for
+/// what does not scale with the mesh (minimizer residual, round-off).
+/// Fitted per engine and quantity on `trimer bench calibrate`'s matrix (see
+/// the constants).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct RatioSpread {
+    pub(crate) scale: f64,
+    pub(crate) relative: f64,
+    pub(crate) floor: f64,
+}
+
+impl RatioSpread {
+    /// The Rust minimizer's bridge (F12 and P): Newton-converged levels
+    /// whose ratios hold within a few per cent (3.90, 3.96 at the README
+    /// scene), so the ratio's own movement carries the bar; 1.5x it and
+    /// 0.5% of r fitted on the rust matrix (levels 0-3, 149 scenes: 98.6% of
+    /// the F12 and 97.7% of the P points covered, claimed/actual median 3.7,
+    /// p90 11-14; the floor stands for Newton's residual, |r|/|g| < 1e-11).
+    pub const RUST_BRIDGE: RatioSpread = RatioSpread { scale: 1.5, relative: 0.005, floor: 1e-7 };
+    /// The evolver bridge's virtual-work F12: ratios move by up to 1 from
+    /// level to level (4.29, 4.19, then 5.07 at the README scene) and the
+    /// levels carry a mesh-path noise of order 1e-5..1e-4 (tangential
+    /// relaxation, grooming), so 12% of r and a floor 5e-5; fitted on
+    /// [`crate::bench::calibrate::EVOLVER_FIT`] (levels 0-3, 17 scenes:
+    /// every F12 point covered, claimed/actual median 8, p90 58; 1 and 10%
+    /// missed one of 34).
+    pub const EVOLVER_BRIDGE: RatioSpread = RatioSpread { scale: 1.0, relative: 0.12, floor: 5e-5 };
+    /// The evolver bridge's pressure: ratios drift down (3.82, 3.66, 3.32 at
+    /// the README scene); 10% of r and the same floor cover the fit set's
+    /// P points (claimed/actual median 6.4, p90 15).
+    pub const EVOLVER_BRIDGE_PRESSURE: RatioSpread = RatioSpread { scale: 1.0, relative: 0.1, floor: 5e-5 };
 }
 
 /// How an [`Estimate`] was obtained.
@@ -134,12 +179,12 @@ impl Convergence {
 #[serde(rename_all = "snake_case")]
 pub enum Method {
     /// Richardson extrapolation by the observed ratio; the error reaches the
-    /// farther end of the observed bracket.
+    /// farther end of the ratio's calibrated spread.
     Richardson { ratio: f64 },
     /// The centre of the assumed bracket's interval (ratio not observed).
     Assumed { bracket: RatioBracket },
-    /// The finest level's value (one level, erratic levels, no bracket, or
-    /// the extrapolation claimed no less).
+    /// The finest level's value (one level, erratic levels, or two levels
+    /// and no bracket).
     LastLevel,
 }
 
@@ -184,63 +229,45 @@ fn observed_ratio(x: &[f64]) -> Option<f64> {
     PLAUSIBLE_RATIO.contains(&r).then_some(r)
 }
 
-/// How much slower than the slower of the observed and the nominal ratio
-/// the future ratios may be: the observed bracket's lower end is
-/// min(r, nominal) / (1 + RATIO_SPREAD). Calibrated on the bridge matrix
-/// (`trimer bench calibrate`): level-to-level ratios scatter by a few per
-/// cent about their trend (evolver at theta0 = 60 deg: 3.99, 3.99, 3.83),
-/// which the hull of r and the nominal ratio alone did not cover (claimed
-/// 1.5e-6, actual 2.8e-5); 0.1 and 0.15 cover every point of the evolver
-/// matrix, 0.15 also the rust one.
-pub(crate) const RATIO_SPREAD: f64 = 0.15;
-
-/// How much faster than the faster of the observed and the nominal ratio
-/// the future ratios may be: the observed bracket's upper end is
-/// RATIO_FASTER * max(r, nominal). The virtual-work forces of coarse
-/// levels converge faster than second order and accelerate (evolver
-/// bridge, theta0 = 5 deg: ratios 4.2, 4.4, 5.9, then 8.4), which a bracket
-/// ending at 1.15 max(r, 4) missed (91% covered); 2 covers the matrix (an
-/// infinite end does too, but moves the centre off the limit of clean
-/// ratio-4 sequences: the median actual error of the rust bridge's
-/// estimates rose from 5.6e-4 to 6.8e-4).
-pub(crate) const RATIO_FASTER: f64 = 2.0;
-
-/// The bracket of future ratios when the ratio r is observed: from
-/// min(r, nominal, the assumed bracket's lower end) / (1 + [`RATIO_SPREAD`])
-/// to [`RATIO_FASTER`] * max(r, nominal).
-fn observed_bracket(r: f64, c: Convergence) -> RatioBracket {
-    let slowest = c.assumed.map_or(r.min(c.nominal), |b| r.min(c.nominal).min(b.lo));
-    RatioBracket { lo: (slowest / (1.0 + RATIO_SPREAD)).max(1.0 + 1e-9), hi: RATIO_FASTER * r.max(c.nominal) }
+/// The bracket of future ratios around an observed ratio r: r -+ sigma
+/// ([`RatioSpread`]; delta = |r - r_prev| when the ratio one level back is
+/// observable and plausible, else |r - nominal|), its lower end at least
+/// the plausible range's, widened to the assumed bracket when one was
+/// measured (morphologies without a calibration matrix keep it).
+fn observed_bracket(x: &[f64], r: f64, c: Convergence) -> RatioBracket {
+    let delta = observed_ratio(&x[..x.len() - 1]).map_or((r - c.nominal).abs(), |p| (r - p).abs());
+    let sigma = c.spread.scale * (delta + c.spread.relative * r);
+    let b = RatioBracket { lo: (r - sigma).max(*PLAUSIBLE_RATIO.start()), hi: r + sigma };
+    match c.assumed {
+        Some(a) => RatioBracket { lo: b.lo.min(a.lo), hi: b.hi.max(a.hi) },
+        None => b,
+    }
 }
 
 /// The extrapolation of a series (value, error) by the bracket the rule
 /// uses for it, if any: observed (Richardson, error to the bracket's farther
-/// end) or assumed (the interval's centre and half-width).
+/// end plus the spread's floor) or assumed (the interval's centre and
+/// half-width).
 fn extrapolation(x: &[f64], c: Convergence) -> Option<(f64, f64, Method)> {
     let n = x.len();
     if n < 2 {
         return None;
     }
     let d = x[n - 1] - x[n - 2];
-    let (bracket, method) = match observed_ratio(x) {
-        Some(r) => (observed_bracket(r, c), Method::Richardson { ratio: r }),
-        None if n == 2 => (c.assumed?, Method::Assumed { bracket: c.assumed? }),
-        None => return None,
-    };
-    let (s_lo, s_hi) = bracket.tail();
-    Some(match method {
-        // the observed ratio's own extrapolation (inside the bracket, since
-        // lo <= r <= hi), with the distance to the bracket's farther end:
-        // the interval holds the bracket's, and the value keeps the accuracy
-        // of Richardson extrapolation on clean sequences (the bracket's
-        // centre moved it by up to half the bracket: the rust bridge's F12
-        // at the README scene went from 1e-6 to 1e-4 off)
-        Method::Richardson { ratio } => {
-            let s = 1.0 / (ratio - 1.0);
-            (x[n - 1] + d * s, d.abs() * (s_hi - s).max(s - s_lo), method)
+    match observed_ratio(x) {
+        Some(r) => {
+            let (s_lo, s_hi) = observed_bracket(x, r, c).tail();
+            let s = 1.0 / (r - 1.0);
+            let value = x[n - 1] + d * s;
+            Some((value, d.abs() * (s_hi - s).max(s - s_lo) + c.spread.floor * value.abs(), Method::Richardson { ratio: r }))
         }
-        _ => (x[n - 1] + d * 0.5 * (s_lo + s_hi), 0.5 * d.abs() * (s_hi - s_lo), method),
-    })
+        None if n == 2 => {
+            let b = c.assumed?;
+            let (s_lo, s_hi) = b.tail();
+            Some((x[n - 1] + d * 0.5 * (s_lo + s_hi), 0.5 * d.abs() * (s_hi - s_lo), Method::Assumed { bracket: b }))
+        }
+        None => None,
+    }
 }
 
 /// The limit of `x` (one quantity over the trailing converged levels) and
@@ -261,29 +288,13 @@ pub fn estimate(x: &[f64], c: Convergence) -> Estimate {
         ratio_measured: ratio.is_some(),
     };
     if d == 0.0 {
-        return last_level(0.0, None);
+        return last_level(c.spread.floor * last.abs(), None);
     }
-    match observed_ratio(x) {
-        Some(r) => {
-            // the finest level's own tail, by the slowest ratio of the bracket
-            let raw = d.abs() / (observed_bracket(r, c).lo - 1.0);
-            let (centre, half, method) = extrapolation(x, c).expect("an observed ratio gives an extrapolation");
-            let check = match extrapolation(&x[..n - 1], c) {
-                // the extrapolations converge at least as fast as the levels
-                // (measured on the matrix for the observed ones and for an
-                // assumed two-level one before them: 100% covered)
-                Some((prev, _, _)) => (centre - prev).abs() / (r - 1.0),
-                None => raw,
-            };
-            if half + check < raw {
-                Estimate { value: centre, error: half + check, last, method, ratio: r, ratio_measured: true }
-            } else {
-                last_level(raw, Some(r))
-            }
-        }
-        None if n == 2 && c.assumed.is_some() => {
-            let (centre, half, method) = extrapolation(x, c).expect("two levels with a bracket");
-            Estimate { value: centre, error: half, last, method, ratio: c.nominal, ratio_measured: false }
+    match extrapolation(x, c) {
+        Some((value, error, method)) => {
+            let measured = matches!(method, Method::Richardson { .. });
+            let ratio = if let Method::Richardson { ratio } = method { ratio } else { c.nominal };
+            Estimate { value, error, last, method, ratio, ratio_measured: measured }
         }
         // erratic levels: the larger of the last two changes (the last one
         // alone missed rust bridges whose coarse levels jump, theta0 = 60-80 deg)
@@ -533,25 +544,49 @@ mod tests {
 
     #[test]
     fn geometric_sequences_are_covered_and_not_grossly_pessimistic() {
-        for r in [2.0, 2.5, 3.0, 4.0, 5.0, 8.0] {
-            for n in 3..=6 {
-                let x = sequence(5.0, -0.9, &vec![r; n - 1]);
-                let e = estimate(&x, Convergence::SECOND_ORDER);
-                let truth_of_last = (x[n - 1] - 5.0).abs();
-                assert!(covers(&e, 5.0), "r {r} n {n}: {e:?}");
-                assert!(e.ratio_measured && (e.ratio - r).abs() < 1e-9, "r {r}: {e:?}");
-                // never worse than the finest level's tail at the bracket's slowest ratio
-                let lo = r.min(4.0) / (1.0 + RATIO_SPREAD);
-                assert!(e.error <= truth_of_last * (r - 1.0) / (lo - 1.0) * (1.0 + 1e-9), "r {r} n {n}: {e:?} tail {truth_of_last}");
-                if n >= 4 && r <= 5.0 {
-                    // four levels extrapolate: the claim is below the finest
-                    // level's own error (near the nominal ratio; a much faster
-                    // one is bounded by the nominal ratio's tail, above)
+        for spread in [RatioSpread::RUST_BRIDGE, RatioSpread::EVOLVER_BRIDGE, RatioSpread::EVOLVER_BRIDGE_PRESSURE] {
+            let c = Convergence::SECOND_ORDER.with_spread(spread);
+            for r in [2.0, 2.5, 3.0, 4.0, 5.0, 8.0] {
+                for n in 3..=6 {
+                    let x = sequence(5.0, -0.9, &vec![r; n - 1]);
+                    let e = estimate(&x, c);
+                    let truth_of_last = (x[n - 1] - 5.0).abs();
+                    assert!(covers(&e, 5.0), "r {r} n {n}: {e:?}");
+                    assert!(e.ratio_measured && (e.ratio - r).abs() < 1e-9, "r {r}: {e:?}");
                     assert_eq!(e.method, Method::Richardson { ratio: e.ratio }, "r {r} n {n}");
-                    assert!(e.error < truth_of_last, "r {r} n {n}: {e:?}");
+                    // a steady ratio (four or more levels): the bar is the
+                    // spread's own share, sigma = scale * relative * r, far
+                    // below the finest level's error
+                    if n >= 4 {
+                        let sigma = spread.scale * spread.relative * r;
+                        let lo = (r - sigma).max(*PLAUSIBLE_RATIO.start());
+                        let s = 1.0 / (r - 1.0);
+                        let bound = truth_of_last * (r - 1.0) * (1.0 / (lo - 1.0) - s).max(s - 1.0 / (r + sigma - 1.0));
+                        assert!(e.error <= bound * (1.0 + 1e-9) + spread.floor * 5.0, "r {r} n {n}: {e:?} bound {bound}");
+                        assert!(e.error < 0.5 * truth_of_last + spread.floor * 5.0, "r {r} n {n}: {e:?}");
+                    }
                 }
             }
         }
+    }
+
+    #[test]
+    fn a_moving_ratio_widens_the_bar() {
+        // the same last two changes (ratio 4), the ratio one level back 4 or 5
+        let c = Convergence::SECOND_ORDER.with_spread(RatioSpread::RUST_BRIDGE);
+        let steady = estimate(&sequence(1.0, 0.1, &[4.0, 4.0, 4.0]), c);
+        // (changes of the second: ratios 5.33, then 4)
+        let moving = estimate(&sequence(1.0, 0.1, &[5.0, 4.0, 4.0]), c);
+        assert_eq!((steady.ratio_measured, moving.ratio_measured), (true, true));
+        assert!((moving.ratio - 4.0).abs() < 1e-9, "{moving:?}");
+        let (sd, md) = ((steady.last - 1.0).abs(), (moving.last - 1.0).abs());
+        assert!(moving.error / md > 5.0 * steady.error / sd, "{steady:?} {moving:?}");
+        // three levels: the distance of r from the nominal ratio is the movement
+        let three = estimate(&sequence(1.0, 0.1, &[6.0, 6.0]), c);
+        let sigma = RatioSpread::RUST_BRIDGE.scale * (2.0 + RatioSpread::RUST_BRIDGE.relative * 6.0);
+        let d = (three.last - sequence(1.0, 0.1, &[6.0])[1]).abs();
+        let floor = RatioSpread::RUST_BRIDGE.floor * three.value.abs();
+        assert!((three.error - d * (1.0 / (6.0 - sigma - 1.0) - 1.0 / 5.0) - floor).abs() < 1e-12, "{three:?}");
     }
 
     #[test]
@@ -561,18 +596,16 @@ mod tests {
         // 1.5e-6 against 2.8e-5 after four levels
         let x = sequence(1.0, -0.047, &[3.98, 3.96, 3.89, 4.04, 4.0, 4.0, 4.0, 4.0, 4.0, 4.0, 4.0, 4.0]);
         let limit = 1.0;
-        let e = estimate(&x[..4], Convergence::SECOND_ORDER);
+        let e = estimate(&x[..4], crate::evolver::bridge::CONVERGENCE.forces);
         assert!(covers(&e, limit), "{e:?}");
-        // and tighter than the finest level's own error (Richardson's value
-        // is ~20x closer than the bar says here: the bar is the bracket's
-        // reach, the value the observed ratio's extrapolation)
+        // and tighter than the finest level's own error
         assert!(e.error < (e.last - limit).abs(), "{e:?}");
         assert!((e.value - limit).abs() < 0.1 * (e.last - limit).abs(), "{e:?}");
     }
 
     #[test]
     fn an_assumed_bracket_covers_any_ratios_inside_it() {
-        let c = Convergence { nominal: 4.0, assumed: Some(RatioBracket { lo: 3.0, hi: 6.0 }) };
+        let c = Convergence { nominal: 4.0, assumed: Some(RatioBracket { lo: 3.0, hi: 6.0 }), spread: RatioSpread::EVOLVER_BRIDGE };
         for (r1, r2) in [(3.0, 3.0), (6.0, 6.0), (3.0, 6.0), (6.0, 3.0), (4.0, 4.0), (3.5, 5.0)] {
             // x1 - x0 = d0, then r1 once and r2 forever
             let (x0, d0) = (1.0, -0.03);
@@ -611,7 +644,7 @@ mod tests {
     #[test]
     fn erratic_levels_fall_back_to_the_last_changes() {
         let x = [1.0, 1.5, 1.2, 1.3];
-        for c in [Convergence::SECOND_ORDER, Convergence { nominal: 4.0, assumed: Some(RatioBracket { lo: 3.0, hi: 6.0 }) }] {
+        for c in [Convergence::SECOND_ORDER, Convergence { nominal: 4.0, assumed: Some(RatioBracket { lo: 3.0, hi: 6.0 }), spread: RatioSpread::EVOLVER_BRIDGE }] {
             let e = estimate(&x, c);
             assert_eq!(e.method, Method::LastLevel);
             assert_eq!(e.value, 1.3);
@@ -620,8 +653,9 @@ mod tests {
         }
         assert!(estimate(&[2.0], Convergence::SECOND_ORDER).error.is_infinite());
         assert!(estimate(&[2.0, f64::NAN], Convergence::SECOND_ORDER).error.is_infinite());
-        // settled levels: nothing left to claim
-        assert_eq!(estimate(&[2.0, 2.0], Convergence::SECOND_ORDER).error, 0.0);
+        // settled levels: nothing left to claim but the floor
+        let c = Convergence::SECOND_ORDER;
+        assert_eq!(estimate(&[2.0, 2.0], c).error, c.spread.floor * 2.0);
     }
 
     /// A synthetic solver: level k has F12 = seq[k]; `bad` levels are not

@@ -13,14 +13,18 @@
 //! `trimer::refine`, whose module doc states the one rule: the error left
 //! after the finest level is its last change d times a factor S in
 //! \[1/(hi - 1), 1/(lo - 1)\] when every later per-level ratio lies in
-//! \[lo, hi\]; the value reported is the centre of that interval and the
-//! error its half-width. The bracket is the observed ratio and the nominal
-//! second-order 4 when three levels show a ratio in \[1.8, 9\]; a bracket
-//! measured for the morphology with two levels (the trimer's virtual-work
-//! forces: \[3, 6\], measured 3.68-4.01 over levels 0-2 on four scenes with V
-//! in \[0.2, 0.25\], s12 in \[0.05, 0.15\], on one path: continuation, one
-//! level-0 cycle at 1536 facets; changing the path invalidates it until
-//! re-measured); otherwise the finest value with its last change as the
+//! \[lo, hi\]. With three or more levels whose ratio r lies in \[1.8, 9\]
+//! the value is Richardson's (S = 1/(r - 1)) and the bracket r -+ sigma,
+//! sigma growing with how much the ratio itself moved over the last levels
+//! (or its distance from the nominal 4 with three), with a floor for mesh
+//! noise; the constants are fitted per engine on `trimer bench calibrate`'s
+//! matrix (`refine::RatioSpread`). With two levels, a bracket measured for
+//! the morphology (the trimer's virtual-work forces: \[3, 6\], measured
+//! 3.68-4.01 over levels 0-2 on four scenes with V in \[0.2, 0.25\], s12 in
+//! \[0.05, 0.15\], on one path: continuation, one level-0 cycle at 1536
+//! facets; changing the path invalidates it until re-measured) gives the
+//! interval's centre and half-width; otherwise the finest value with its
+//! last change as the
 //! error. `error_estimate` is relative to each force for the bridges and the
 //! Rust minimizer, and to the largest force for the three-bead morphologies.
 //! JSON `F12_method` names the branch of the rule, and

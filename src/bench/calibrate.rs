@@ -4,25 +4,33 @@
 //! For every scene of the matrix (theta0, s, V, both controls: volume V, or
 //! the pressure of the exact bridge of volume V; scenes without an exact
 //! stable bridge are skipped), an engine is run through a fixed range of
-//! levels once, and the refinement rule ([`crate::refine::estimate`], with
-//! the engine's priors) is applied to every prefix of levels at which the
-//! engine's solve may stop (the rust bridge after three or more levels, the
-//! evolver bridge after its first run, levels 0..=3, or later). Each such
-//! point is a case: its claimed relative error of F12 (and of P under
-//! volume control) against the actual one. The summary per engine and
-//! quantity: coverage (claimed >= actual), and the pessimism claimed/actual
-//! (median, 90th percentile; actual errors below [`ACTUAL_FLOOR`] count as
-//! that floor, the exact engine's own accuracy being 1e-10).
+//! levels once (rust 0..=3 over the whole matrix; evolver 0..=3 over
+//! [`EVOLVER_FIT`] and [`EVOLVER_HELD_OUT`], on two threads), and the
+//! refinement rule ([`crate::refine::estimate`], with the engine's priors)
+//! is applied to every prefix of three or more levels (where a solve may
+//! stop). Each such point is a case: its claimed relative error of F12
+//! (and of P under volume control) against the actual one. The summary per
+//! engine, control and quantity: coverage (claimed >= actual) and the
+//! pessimism claimed/actual (median, 90th percentile; actual errors below
+//! [`ACTUAL_FLOOR`] count as that floor, the exact engine's own accuracy
+//! being 1e-10) and the median actual error, for the rule in force and, on
+//! the same levels, for the previous rule ([`estimate_session5`], at the
+//! stopping points a solve had then: the evolver bridge's first run gave
+//! four levels); then the worst cases. The evolver
+//! rows are split into the scenes the rule's constants were fitted on and
+//! those held out. The `#raw` lines (also on stderr as they come) carry
+//! every scene's levels: `trimer bench calibrate --replay FILE` re-derives
+//! the tables from them under the current rule without running an engine.
 
 use std::fmt::Write as _;
 
 use crate::axisym::{solve_bridge, Branch};
 use crate::error::{Result, TrimerError};
-use crate::evolver::bridge::{estimate, run_levels};
+use crate::evolver::bridge::run_levels;
 use crate::evolver::runner::ProcessRunner;
 use crate::evolver::EvolverOptions;
 use crate::minimizer::Settings;
-use crate::refine::trailing;
+use crate::refine::{trailing, Convergence, Priors, PLAUSIBLE_RATIO};
 use crate::scene::{Control, Scene};
 
 /// Relative errors below this count as this (the pessimism's denominator).
@@ -33,9 +41,9 @@ pub(crate) const THETAS: [f64; 6] = [0.0, 5.0, 30.0, 45.0, 60.0, 80.0];
 pub(crate) const GAPS: [f64; 4] = [0.0, 0.05, 0.1, 0.3];
 pub(crate) const VOLUMES: [f64; 4] = [1e-3, 0.01, 0.05, 0.3];
 
-/// The evolver subset (theta0, s, V): a coarse cut of the matrix plus the
-/// scenes whose claims failed before (#13).
-pub(crate) const EVOLVER_SCENES: [(f64, f64, f64); 10] = [
+/// The evolver scenes the error rule was fitted on (theta0, s, V): a coarse
+/// cut of the matrix plus the scenes whose claims failed before (#13).
+pub(crate) const EVOLVER_FIT: [(f64, f64, f64); 10] = [
     (5.0, 0.05, 0.01),
     (5.0, 0.1, 0.05),
     (5.0, 0.3, 0.3),
@@ -46,6 +54,32 @@ pub(crate) const EVOLVER_SCENES: [(f64, f64, f64); 10] = [
     (60.0, 0.1, 0.05),
     (45.0, 0.05, 0.02),
     (5.0, 0.07, 0.03),
+];
+
+/// The evolver scenes held out of the fit (theta0, s, V): the rule's
+/// constants were fixed before these were run, so their coverage and
+/// pessimism validate it.
+pub(crate) const EVOLVER_HELD_OUT: [(f64, f64, f64); 20] = [
+    (0.0, 0.0, 0.01),
+    (0.0, 0.1, 0.1),
+    (0.0, 0.2, 0.3),
+    (5.0, 0.0, 0.001),
+    (5.0, 0.2, 0.1),
+    (15.0, 0.05, 0.05),
+    (15.0, 0.3, 0.2),
+    (20.0, 0.1, 0.02),
+    (30.0, 0.02, 0.003),
+    (30.0, 0.1, 0.1),
+    (30.0, 0.25, 0.3),
+    (45.0, 0.0, 0.2),
+    (45.0, 0.15, 0.05),
+    (60.0, 0.0, 0.01),
+    (60.0, 0.2, 0.2),
+    (70.0, 0.05, 0.1),
+    (70.0, 0.1, 0.3),
+    (80.0, 0.0, 0.03),
+    (80.0, 0.05, 0.01),
+    (80.0, 0.2, 0.3),
 ];
 
 /// A mesh engine's levels of one scene: (F12, P, converged) per level.
@@ -62,6 +96,8 @@ pub(crate) enum CalEngine {
 }
 
 impl CalEngine {
+    const ALL: [CalEngine; 3] = [CalEngine::Rust, CalEngine::Evolver, CalEngine::EvolverContactLine];
+
     fn name(self) -> &'static str {
         match self {
             CalEngine::Rust => "rust",
@@ -69,12 +105,143 @@ impl CalEngine {
             CalEngine::EvolverContactLine => "evolver-contact-line",
         }
     }
-    /// Fewest levels at which the engine's solve may stop.
-    fn first_stop(self) -> usize {
+
+    /// The priors the engine's bridge solve estimates with.
+    fn priors(self) -> Priors {
         match self {
-            CalEngine::Rust => 3,
-            CalEngine::Evolver | CalEngine::EvolverContactLine => 4,
+            CalEngine::Rust => crate::minimizer::bridge::PRIORS,
+            CalEngine::Evolver | CalEngine::EvolverContactLine => crate::evolver::bridge::CONVERGENCE,
         }
+    }
+}
+
+/// A rule: a quantity's levels and its convergence to (value, claimed
+/// absolute error).
+pub(crate) type Rule = fn(&[f64], Convergence) -> (f64, f64);
+
+/// The rule in force ([`crate::refine::estimate`]).
+pub(crate) fn calibrated(x: &[f64], c: Convergence) -> (f64, f64) {
+    let e = crate::refine::estimate(x, c);
+    (e.value, e.error)
+}
+
+/// The rule before the calibration (session 5, kept for the comparison):
+/// with an observed plausible ratio r, the bracket from min(r, 4)/1.15 to
+/// 2 max(r, 4); the value Richardson's, the error the distance to the
+/// bracket's farther end plus the change from the previous levels'
+/// extrapolation over (r - 1), or the finest level with |d|/(lo - 1) when
+/// that claims less; else the last change (the larger of the last two with
+/// three or more levels). Bridges only (no assumed bracket).
+pub(crate) fn estimate_session5(x: &[f64], _c: Convergence) -> (f64, f64) {
+    let n = x.len();
+    let last = x[n - 1];
+    if n < 2 {
+        return (last, f64::INFINITY);
+    }
+    let d = last - x[n - 2];
+    if d == 0.0 {
+        return (last, 0.0);
+    }
+    let ratio = |x: &[f64]| -> Option<f64> {
+        let n = x.len();
+        (n >= 3).then(|| (x[n - 2] - x[n - 3]) / (x[n - 1] - x[n - 2])).filter(|r| PLAUSIBLE_RATIO.contains(r))
+    };
+    let bracket = |r: f64| ((r.min(4.0) / 1.15).max(1.0 + 1e-9), 2.0 * r.max(4.0));
+    let ext = |x: &[f64]| -> Option<f64> {
+        let r = ratio(x)?;
+        let d = x[x.len() - 1] - x[x.len() - 2];
+        Some(x[x.len() - 1] + d / (r - 1.0))
+    };
+    match ratio(x) {
+        Some(r) => {
+            let (lo, hi) = bracket(r);
+            let s = 1.0 / (r - 1.0);
+            let half = d.abs() * (1.0 / (lo - 1.0) - s).max(s - 1.0 / (hi - 1.0));
+            let raw = d.abs() / (lo - 1.0);
+            let value = last + d * s;
+            let check = ext(&x[..n - 1]).map_or(raw, |p| (value - p).abs() / (r - 1.0));
+            if half + check < raw { (value, half + check) } else { (last, raw) }
+        }
+        None if n >= 3 => (last, d.abs().max((x[n - 2] - x[n - 3]).abs())),
+        None => (last, d.abs()),
+    }
+}
+
+/// One scene's run: where, the exact (F12, P), the levels.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct Run {
+    pub(crate) engine: CalEngine,
+    pub(crate) theta: f64,
+    pub(crate) gap: f64,
+    pub(crate) volume: f64,
+    pub(crate) pressure_control: bool,
+    pub(crate) exact: (f64, f64),
+    pub(crate) levels: Levels,
+}
+
+impl Run {
+    /// Whether the scene is in [`EVOLVER_HELD_OUT`].
+    fn held_out(&self) -> bool {
+        EVOLVER_HELD_OUT.contains(&(self.theta, self.gap, self.volume))
+    }
+
+    /// The `#raw` line: engine theta0 s V V|P exact F12, P, then F12 P
+    /// converged per level.
+    fn raw(&self) -> String {
+        // {:e}: the shortest form that reads back to the same f64
+        let mut line = format!(
+            "#raw {} {} {} {} {} {:e} {:e}",
+            self.engine.name(),
+            self.theta,
+            self.gap,
+            self.volume,
+            if self.pressure_control { "P" } else { "V" },
+            self.exact.0,
+            self.exact.1
+        );
+        for l in &self.levels {
+            let _ = write!(line, " {:e} {:e} {}", l.0, l.1, u8::from(l.2));
+        }
+        line
+    }
+
+    /// A `#raw` line read back (None: not one).
+    fn parse(line: &str) -> Option<Run> {
+        let t: Vec<&str> = line.strip_prefix("#raw ")?.split_whitespace().collect();
+        let name = *t.first()?;
+        let engine = CalEngine::ALL.into_iter().find(|e| e.name() == name)?;
+        let num = |i: usize| t.get(i).and_then(|v| v.parse::<f64>().ok());
+        let rest = t.get(7..)?;
+        if rest.len() % 3 != 0 {
+            return None;
+        }
+        let levels = rest.chunks(3).map(|c| Some((c[0].parse().ok()?, c[1].parse().ok()?, c[2] == "1"))).collect::<Option<Levels>>()?;
+        Some(Run { engine, theta: num(1)?, gap: num(2)?, volume: num(3)?, pressure_control: *t.get(4)? == "P", exact: (num(5)?, num(6)?), levels })
+    }
+
+    /// The cases of this run under `rule`: every prefix of `first` or more
+    /// levels.
+    pub(crate) fn cases(&self, rule: Rule, first: usize) -> Vec<Case> {
+        let rel = |a: f64, b: f64| ((a - b) / b).abs();
+        let priors = self.engine.priors();
+        (first..=self.levels.len())
+            .map(|n| {
+                let run = trailing(&self.levels[..n], |l| l.2);
+                let f: Vec<f64> = run.iter().map(|l| l.0).collect();
+                let p: Vec<f64> = run.iter().map(|l| l.1).collect();
+                let (fv, fe) = rule(&f, priors.forces);
+                let (pv, pe) = rule(&p, priors.pressure);
+                Case {
+                    theta: self.theta,
+                    gap: self.gap,
+                    volume: self.volume,
+                    pressure_control: self.pressure_control,
+                    levels: n,
+                    f12: (fe / fv.abs(), rel(fv, self.exact.0)),
+                    pressure: (!self.pressure_control).then(|| (pe / pv.abs(), rel(pv, self.exact.1))),
+                }
+            })
+            .collect()
     }
 }
 
@@ -87,31 +254,10 @@ pub(crate) struct Case {
     pub(crate) volume: f64,
     pub(crate) pressure_control: bool,
     pub(crate) levels: usize,
+    /// (claimed, actual) of F12.
     pub(crate) f12: (f64, f64),
     /// (claimed, actual) of P, under volume control.
     pub(crate) pressure: Option<(f64, f64)>,
-}
-
-/// The cases of one scene's levels against the exact bridge.
-pub(crate) fn cases(engine: CalEngine, theta: f64, gap: f64, volume: f64, pressure_control: bool, exact: (f64, f64), levels: &Levels) -> Vec<Case> {
-    let rel = |a: f64, b: f64| ((a - b) / b).abs();
-    (engine.first_stop()..=levels.len())
-        .map(|n| {
-            let run = trailing(&levels[..n], |l| l.2);
-            let f: Vec<f64> = run.iter().map(|l| l.0).collect();
-            let p: Vec<f64> = run.iter().map(|l| l.1).collect();
-            let (ef, ep) = (estimate(&f), estimate(&p));
-            Case {
-                theta,
-                gap,
-                volume,
-                pressure_control,
-                levels: n,
-                f12: (ef.error / ef.value.abs(), rel(ef.value, exact.0)),
-                pressure: (!pressure_control).then(|| (ep.error / ep.value.abs(), rel(ep.value, exact.1))),
-            }
-        })
-        .collect()
 }
 
 /// Coverage and pessimism of (claimed, actual) pairs.
@@ -121,15 +267,20 @@ pub(crate) struct Summary {
     pub(crate) covered: usize,
     pub(crate) median: f64,
     pub(crate) p90: f64,
+    /// The median actual error (how good the values are).
+    pub(crate) actual_median: f64,
 }
 
 impl Summary {
     pub(crate) fn of(pairs: &[(f64, f64)]) -> Summary {
         let covered = pairs.iter().filter(|(c, a)| c >= a).count();
-        let mut r: Vec<f64> = pairs.iter().map(|(c, a)| c / a.max(ACTUAL_FLOOR)).collect();
-        r.sort_by(f64::total_cmp);
-        let q = |f: f64| if r.is_empty() { f64::NAN } else { r[((r.len() - 1) as f64 * f).round() as usize] };
-        Summary { points: pairs.len(), covered, median: q(0.5), p90: q(0.9) }
+        let quantile = |mut v: Vec<f64>, f: f64| {
+            v.sort_by(f64::total_cmp);
+            if v.is_empty() { f64::NAN } else { v[((v.len() - 1) as f64 * f).round() as usize] }
+        };
+        let r: Vec<f64> = pairs.iter().map(|(c, a)| c / a.max(ACTUAL_FLOOR)).collect();
+        let actual_median = quantile(pairs.iter().map(|p| p.1).collect(), 0.5);
+        Summary { points: pairs.len(), covered, median: quantile(r.clone(), 0.5), p90: quantile(r, 0.9), actual_median }
     }
     pub(crate) fn coverage(&self) -> f64 {
         self.covered as f64 / self.points.max(1) as f64
@@ -162,38 +313,82 @@ pub(crate) fn rust_levels(scene: &Scene, max_level: u32) -> Result<Levels> {
     Ok(b.levels.iter().map(|l| (l.f12, l.pressure, true)).collect())
 }
 
-/// The cases of the rust bridge at one matrix scene (None: skipped, no
-/// exact bridge; an engine error is returned).
+/// The rust bridge's run at one matrix scene (None: skipped, no exact
+/// bridge; an engine error is returned).
 #[cfg(test)]
-pub(crate) fn rust_cases(theta: f64, gap: f64, volume: f64, pressure_control: bool, max_level: u32) -> Result<Option<Vec<Case>>> {
+pub(crate) fn rust_run(theta: f64, gap: f64, volume: f64, pressure_control: bool, max_level: u32) -> Result<Option<Run>> {
     let Some((scene, exact)) = reference(theta, gap, volume, pressure_control)? else { return Ok(None) };
     let levels = rust_levels(&scene, max_level)?;
-    Ok(Some(cases(CalEngine::Rust, theta, gap, volume, pressure_control, exact, &levels)))
+    Ok(Some(Run { engine: CalEngine::Rust, theta, gap, volume, pressure_control, exact, levels }))
 }
 
 /// What one engine's part of the matrix gave.
 #[derive(Default)]
-struct Tally {
+pub(crate) struct Tally {
     scenes: usize,
     skipped: usize,
     /// Refused by the engine before any work (a pressure not stable at fixed P).
     refused: usize,
     failed: Vec<String>,
-    cases: Vec<Case>,
-    /// Per scene: the exact (F12, P) and the levels, for re-deriving the rule.
-    raw: Vec<String>,
+    pub(crate) runs: Vec<Run>,
 }
 
 impl Tally {
-    /// Records one scene, `at` = (theta0, s, V, pressure control).
-    fn record(&mut self, engine: CalEngine, at: (f64, f64, f64, bool), exact: (f64, f64), levels: &Levels) {
-        let (theta, gap, volume, pc) = at;
-        let mut line = format!("#raw {} {theta} {gap} {volume} {} {:.15e} {:.15e}", engine.name(), if pc { "P" } else { "V" }, exact.0, exact.1);
-        for l in levels {
-            let _ = write!(line, " {:.15e} {:.15e} {}", l.0, l.1, u8::from(l.2));
+    fn absorb(&mut self, o: Tally) {
+        self.scenes += o.scenes;
+        self.skipped += o.skipped;
+        self.refused += o.refused;
+        self.failed.extend(o.failed);
+        self.runs.extend(o.runs);
+    }
+
+    /// Records one run (its `#raw` line on stderr as it comes too: a long
+    /// matrix run leaves its data behind).
+    fn record(&mut self, run: Run) {
+        eprintln!("{}", run.raw());
+        self.runs.push(run);
+    }
+}
+
+/// The summary lines of `runs` under `rule` (cases from `first` levels):
+/// per control and quantity.
+pub(crate) fn summaries(runs: &[&Run], rule: Rule, first: usize) -> Vec<(&'static str, &'static str, Summary)> {
+    let mut out = Vec::new();
+    for (ctl, pc) in [("V", false), ("P", true)] {
+        let cases: Vec<Case> = runs.iter().filter(|r| r.pressure_control == pc).flat_map(|r| r.cases(rule, first)).collect();
+        let f: Vec<(f64, f64)> = cases.iter().map(|c| c.f12).collect();
+        let p: Vec<(f64, f64)> = cases.iter().filter_map(|c| c.pressure).collect();
+        out.push((ctl, "F12", Summary::of(&f)));
+        if !pc {
+            out.push((ctl, "P", Summary::of(&p)));
         }
-        self.raw.push(line);
-        self.cases.extend(cases(engine, theta, gap, volume, pc, exact, levels));
+    }
+    out
+}
+
+/// Where a solve with the session-5 rule could stop: the rust bridge after
+/// three levels, the evolver bridge after its first run's four.
+fn session5_first(engine: CalEngine) -> usize {
+    if engine == CalEngine::Rust { 3 } else { 4 }
+}
+
+fn print_summaries(out: &mut String, engine: CalEngine, set: &str, runs: &[&Run]) {
+    for (rule_name, rule, first) in [("calibrated", calibrated as Rule, 3), ("session-5", estimate_session5 as Rule, session5_first(engine))] {
+        for (ctl, q, s) in summaries(runs, rule, first) {
+            if s.points == 0 {
+                continue;
+            }
+            let _ = writeln!(
+                out,
+                "# {} {set} {rule_name:>10} ctl {ctl} {q:>3}: {:>4} points, covered {:>5.1}%, claimed/actual median {:>7.2}, p90 {:>8.2}; actual median {:.1e}",
+                engine.name(),
+                s.points,
+                100.0 * s.coverage(),
+                s.median,
+                s.p90,
+                s.actual_median
+            );
+        }
     }
 }
 
@@ -203,52 +398,87 @@ fn print_part(out: &mut String, engine: CalEngine, t: &Tally) {
         let _ = writeln!(out, "#   failed: {f}");
     }
     let _ = writeln!(out, "{:>6} {:>5} {:>6} {:>4} {:>3} {:>10} {:>10} {:>8} {:>10} {:>10}", "theta", "s", "V", "ctl", "n", "F12_claim", "F12_actual", "ratio", "P_claim", "P_actual");
-    for c in &t.cases {
-        let (pc, pa) = c.pressure.map_or((String::from("-"), String::from("-")), |(a, b)| (format!("{a:.2e}"), format!("{b:.2e}")));
-        let _ = writeln!(
-            out,
-            "{:>6} {:>5} {:>6} {:>4} {:>3} {:>10.2e} {:>10.2e} {:>8.2} {:>10} {:>10}{}",
-            c.theta,
-            c.gap,
-            c.volume,
-            if c.pressure_control { "P" } else { "V" },
-            c.levels,
-            c.f12.0,
-            c.f12.1,
-            c.f12.0 / c.f12.1.max(ACTUAL_FLOOR),
-            pc,
-            pa,
-            if c.f12.0 < c.f12.1 { "  UNDER" } else { "" }
-        );
+    let mut all = Vec::new();
+    for r in &t.runs {
+        for c in r.cases(calibrated, 3) {
+            let (pc, pa) = c.pressure.map_or((String::from("-"), String::from("-")), |(a, b)| (format!("{a:.2e}"), format!("{b:.2e}")));
+            let under = c.f12.0 < c.f12.1 || c.pressure.is_some_and(|(a, b)| a < b);
+            let _ = writeln!(
+                out,
+                "{:>6} {:>5} {:>6} {:>4} {:>3} {:>10.2e} {:>10.2e} {:>8.2} {:>10} {:>10}{}",
+                c.theta,
+                c.gap,
+                c.volume,
+                if c.pressure_control { "P" } else { "V" },
+                c.levels,
+                c.f12.0,
+                c.f12.1,
+                c.f12.0 / c.f12.1.max(ACTUAL_FLOOR),
+                pc,
+                pa,
+                if under { "  UNDER" } else { "" }
+            );
+            all.push(c);
+        }
     }
-    for r in &t.raw {
-        let _ = writeln!(out, "{r}");
+    for r in &t.runs {
+        let _ = writeln!(out, "{}", r.raw());
     }
-    let f: Vec<(f64, f64)> = t.cases.iter().map(|c| c.f12).collect();
-    let p: Vec<(f64, f64)> = t.cases.iter().filter_map(|c| c.pressure).collect();
-    for (name, s) in [("F12", Summary::of(&f)), ("P", Summary::of(&p))] {
-        let _ = writeln!(
-            out,
-            "# {} {name}: {} points, covered {} ({:.1}%), claimed/actual median {:.2}, 90th percentile {:.2}",
-            engine.name(),
-            s.points,
-            s.covered,
-            100.0 * s.coverage(),
-            s.median,
-            s.p90
-        );
+    let runs: Vec<&Run> = t.runs.iter().collect();
+    if engine == CalEngine::Rust {
+        print_summaries(out, engine, "all", &runs);
+    } else {
+        let (held, fit): (Vec<&Run>, Vec<&Run>) = runs.iter().partition(|r| r.held_out());
+        print_summaries(out, engine, "fit", &fit);
+        print_summaries(out, engine, "held-out", &held);
+        print_summaries(out, engine, "all", &runs);
+    }
+    // the worst cases: the smallest claimed/actual, F12 and P together
+    let mut worst: Vec<(f64, String)> = all
+        .iter()
+        .flat_map(|c| {
+            let at = format!("theta {} s {} V {} ctl {} n {}", c.theta, c.gap, c.volume, if c.pressure_control { "P" } else { "V" }, c.levels);
+            let f = (c.f12.0 / c.f12.1.max(ACTUAL_FLOOR), format!("{at} F12 claimed {:.2e} actual {:.2e}", c.f12.0, c.f12.1));
+            std::iter::once(f).chain(c.pressure.map(|p| (p.0 / p.1.max(ACTUAL_FLOOR), format!("{at} P claimed {:.2e} actual {:.2e}", p.0, p.1))))
+        })
+        .collect();
+    worst.sort_by(|a, b| a.0.total_cmp(&b.0));
+    for (ratio, w) in worst.iter().take(5) {
+        let _ = writeln!(out, "# {} worst: {w} (claimed/actual {ratio:.2})", engine.name());
     }
 }
 
 /// Runs the matrix: the rust bridge over the whole matrix (levels 0..=3),
-/// the evolver bridge over [`EVOLVER_SCENES`] (levels 0..=4, both controls)
-/// when evolver is found.
+/// the evolver bridge over [`EVOLVER_FIT`] and [`EVOLVER_HELD_OUT`] (levels
+/// 0..=[`EVOLVER_MAX_LEVEL`], both controls) when evolver is found.
 pub(crate) fn run(opts: &EvolverOptions) -> Result<String> {
     let mut out = String::new();
     let _ = writeln!(out, "# calibration of the F12 and P error bars against the exact engine (relative errors; n = levels used)");
+    // the evolver part first: its data is the costly one (on stderr as it comes)
+    let evolver = evolver_part(opts)?;
     out.push_str(&rust_part()?);
-    out.push_str(&evolver_part(opts)?);
+    out.push_str(&evolver);
     Ok(out)
+}
+
+/// The tables of a previous run's `#raw` lines under the current rule.
+pub(crate) fn replay(text: &str) -> String {
+    let mut out = String::new();
+    let _ = writeln!(out, "# calibration replayed from #raw lines (relative errors; n = levels used)");
+    for engine in CalEngine::ALL {
+        // a line may be there twice (stderr and stdout of one run)
+        let mut runs: Vec<Run> = Vec::new();
+        for r in text.lines().filter_map(Run::parse).filter(|r| r.engine == engine) {
+            if !runs.contains(&r) {
+                runs.push(r);
+            }
+        }
+        let t = Tally { scenes: runs.len(), runs, ..Tally::default() };
+        if !t.runs.is_empty() {
+            print_part(&mut out, engine, &t);
+        }
+    }
+    out
 }
 
 /// The rust bridge over the whole matrix.
@@ -265,7 +495,7 @@ pub(crate) fn rust_part() -> Result<String> {
                         continue;
                     };
                     match rust_levels(&scene, 3) {
-                        Ok(levels) => rust.record(CalEngine::Rust, (theta, gap, volume, pc), exact, &levels),
+                        Ok(levels) => rust.record(Run { engine: CalEngine::Rust, theta, gap, volume, pressure_control: pc, exact, levels }),
                         // refused: not stable at fixed pressure (see minimizer::bridge::start_mesh)
                         Err(TrimerError::NoSolution(_)) => rust.refused += 1,
                         Err(e) => rust.failed.push(format!("theta {theta} s {gap} V {volume} {}: {e}", if pc { "P" } else { "V" })),
@@ -278,7 +508,37 @@ pub(crate) fn rust_part() -> Result<String> {
     Ok(out)
 }
 
-/// The evolver bridge over [`EVOLVER_SCENES`] (nothing without evolver).
+/// The finest evolver level of the matrix: a solve at the default --tol
+/// stops at or before it.
+pub(crate) const EVOLVER_MAX_LEVEL: u32 = 3;
+
+/// The evolver bridge's virtual-work and contact-line tallies over `scenes`.
+fn evolver_scenes(scenes: &[(f64, f64, f64)], o: &EvolverOptions, runner: &ProcessRunner) -> Result<(Tally, Tally)> {
+    let mut ev = Tally::default();
+    let mut cl = Tally::default();
+    for &(theta, gap, volume) in scenes {
+        for pc in [false, true] {
+            ev.scenes += 1;
+            cl.scenes += 1;
+            let Some((scene, exact)) = reference(theta, gap, volume, pc)? else {
+                ev.skipped += 1;
+                cl.skipped += 1;
+                continue;
+            };
+            match run_levels(&scene, o, runner) {
+                Ok(br) => {
+                    let run = |engine: CalEngine, levels: Levels| Run { engine, theta, gap, volume, pressure_control: pc, exact, levels };
+                    ev.record(run(CalEngine::Evolver, br.levels.iter().map(|l| (l.f12, l.pressure, l.converged())).collect()));
+                    cl.record(run(CalEngine::EvolverContactLine, br.levels.iter().map(|l| (l.f12_contact, l.pressure, l.converged())).collect()));
+                }
+                Err(e) => ev.failed.push(format!("theta {theta} s {gap} V {volume} {}: {e}", if pc { "P" } else { "V" })),
+            }
+        }
+    }
+    Ok((ev, cl))
+}
+
+/// The evolver bridge over [`EVOLVER_FIT`] and [`EVOLVER_HELD_OUT`] (nothing without evolver).
 pub(crate) fn evolver_part(opts: &EvolverOptions) -> Result<String> {
     let mut out = String::new();
     let runner = match ProcessRunner::locate(opts.evolver.clone(), opts.precision, opts.keep.clone()) {
@@ -288,31 +548,18 @@ pub(crate) fn evolver_part(opts: &EvolverOptions) -> Result<String> {
             return Ok(out);
         }
     };
-    let mut ev = Tally::default();
-    let mut vw = Tally::default();
-    let o = EvolverOptions { tol: 1e-12, max_refinements: opts.max_refinements.min(4), check_energy: false, ..opts.clone() };
-    for (theta, gap, volume) in EVOLVER_SCENES {
-        for pc in [false, true] {
-            ev.scenes += 1;
-            vw.scenes += 1;
-            let Some((scene, exact)) = reference(theta, gap, volume, pc)? else {
-                ev.skipped += 1;
-                vw.skipped += 1;
-                continue;
-            };
-            match run_levels(&scene, &o, &runner) {
-                Ok(br) => {
-                    let levels: Levels = br.levels.iter().map(|l| (l.f12, l.pressure, l.converged())).collect();
-                    ev.record(CalEngine::Evolver, (theta, gap, volume, pc), exact, &levels);
-                    let contact: Levels = br.levels.iter().map(|l| (l.f12_contact, l.pressure, l.converged())).collect();
-                    vw.record(CalEngine::EvolverContactLine, (theta, gap, volume, pc), exact, &contact);
-                }
-                Err(e) => ev.failed.push(format!("theta {theta} s {gap} V {volume} {}: {e}", if pc { "P" } else { "V" })),
-            }
-        }
-    }
+    let o = EvolverOptions { tol: 1e-12, max_refinements: opts.max_refinements.min(EVOLVER_MAX_LEVEL), check_energy: false, ..opts.clone() };
+    // the two sets on two threads (one evolver process each)
+    let (fit, held_out) = std::thread::scope(|sc| {
+        let fit = sc.spawn(|| evolver_scenes(&EVOLVER_FIT, &o, &runner));
+        let held_out = evolver_scenes(&EVOLVER_HELD_OUT, &o, &runner);
+        (fit.join().expect("the fit set's thread"), held_out)
+    });
+    let ((mut ev, mut cl), (ev2, cl2)) = (fit?, held_out?);
+    ev.absorb(ev2);
+    cl.absorb(cl2);
     print_part(&mut out, CalEngine::Evolver, &ev);
-    print_part(&mut out, CalEngine::EvolverContactLine, &vw);
+    print_part(&mut out, CalEngine::EvolverContactLine, &cl);
     Ok(out)
 }
 
@@ -320,34 +567,46 @@ pub(crate) fn evolver_part(opts: &EvolverOptions) -> Result<String> {
 mod tests {
     use super::*;
 
-    /// The evolver part of the matrix alone (costly: a few minutes).
+    /// The evolver part of the matrix alone (costly: 20-40 min on a loaded
+    /// machine, two evolver processes).
     #[test]
     #[ignore]
     fn evolver_part_prints() {
         println!("{}", evolver_part(&EvolverOptions::default()).unwrap());
     }
 
-    /// A slice of the matrix in the default suite: the rust bridge at three
-    /// scenes (both controls), levels 0-3, every stopping point's F12 and P
-    /// error bars cover the exact engine's values. The values are Richardson
-    /// extrapolations by the observed ratio, the bars the observed bracket's
-    /// reach ([`crate::refine`]): with Newton-converged levels the values are
-    /// far closer than the bars say. Measured: claimed/actual median 56, p90
-    /// 142 (the bars were 1.2-2.5x with the bracket's centre as the value,
-    /// whose actual error was 10-100x larger).
+    /// A slice of the matrix in the default suite (about 2 s): the rust
+    /// bridge at six scenes (theta0 0-45, s 0-0.3, V 0.01-0.3, both
+    /// controls), levels 0-3, every stopping point (3 and 4 levels) of F12
+    /// and P. The calibrated rule covers every one of them and is at most a
+    /// few times pessimistic (measured: median 3.8, p90 10.8); the rule it
+    /// replaced, on the same levels, also covered them but claimed median
+    /// 56x, p90 320x the actual error, and fails these bounds.
     #[test]
-    fn the_rust_bridge_error_bars_cover_a_slice_of_the_matrix() {
-        let mut pairs = Vec::new();
-        for (theta, gap, volume, pc) in [(5.0, 0.1, 0.05, false), (30.0, 0.0, 0.05, true), (45.0, 0.05, 0.01, false)] {
-            let cases = rust_cases(theta, gap, volume, pc, 3).unwrap().expect("an exact bridge");
-            assert_eq!(cases.len(), 2, "stops after 3 and 4 levels");
-            for c in cases {
-                pairs.push(c.f12);
-                pairs.extend(c.pressure);
-            }
+    fn the_rust_bridge_error_bars_cover_a_slice_of_the_matrix_and_are_not_grossly_pessimistic() {
+        let mut runs = Vec::new();
+        for (theta, gap, volume, pc) in [(5.0, 0.1, 0.05, false), (30.0, 0.0, 0.05, true), (45.0, 0.05, 0.01, false), (0.0, 0.05, 0.01, false), (30.0, 0.1, 0.3, false), (5.0, 0.3, 0.3, true)] {
+            runs.push(rust_run(theta, gap, volume, pc, 3).unwrap().expect("an exact bridge"));
         }
-        let s = Summary::of(&pairs);
-        assert_eq!(s.covered, s.points, "{pairs:?}");
-        assert!(s.median < 150.0 && s.p90 < 400.0, "{s:?} {pairs:?}");
+        let pairs = |rule: Rule| -> Vec<(f64, f64)> {
+            runs.iter().flat_map(|r| r.cases(rule, 3)).flat_map(|c| std::iter::once(c.f12).chain(c.pressure)).collect()
+        };
+        let new = Summary::of(&pairs(calibrated));
+        assert_eq!(new.points, 20, "{new:?}");
+        assert_eq!(new.covered, new.points, "{:?}", pairs(calibrated));
+        assert!(new.median < 6.0 && new.p90 < 20.0, "{new:?} {:?}", pairs(calibrated));
+        let old = Summary::of(&pairs(estimate_session5));
+        assert!(old.median > 6.0 || old.p90 > 20.0, "the previous rule passes too: {old:?}");
+    }
+
+    #[test]
+    fn raw_lines_replay_to_the_same_runs() {
+        let run = Run { engine: CalEngine::Evolver, theta: 45.0, gap: 0.15, volume: 0.05, pressure_control: true, exact: (3.1, -4.2), levels: vec![(3.0, -4.0, true), (3.05, -4.1, false), (3.0812345678901234, -4.15, true)] };
+        let back = Run::parse(&run.raw()).expect("a raw line");
+        assert_eq!(back, run);
+        assert!(back.held_out());
+        assert_eq!(Run::parse("#raw nonsense 1 2"), None);
+        let text = replay(&format!("{}\n{}\n", run.raw(), run.raw()));
+        assert!(text.contains("## evolver bridge: 1 scenes"), "{text}");
     }
 }

@@ -40,3 +40,9 @@ pub fn run(target: BenchTarget, opts: &EvolverOptions) -> Result<String> {
         BenchTarget::Calibrate => calibrate::run(opts),
     }
 }
+
+/// `bench calibrate --replay`: the calibration tables of an earlier run's
+/// `#raw` lines under the current error rule.
+pub fn replay_calibration(raw: &str) -> String {
+    calibrate::replay(raw)
+}

@@ -213,6 +213,13 @@ pub fn relax_level(mesh: &Mesh, scene: &Scene, model: &Model, settings: &Setting
     Ok((lv, out))
 }
 
+/// How the rust bridge's samples converge: second order, with the ratio
+/// spread calibrated on its matrix ([`crate::refine::RatioSpread::RUST_BRIDGE`]).
+pub(crate) const PRIORS: crate::refine::Priors = {
+    let c = crate::refine::Convergence::SECOND_ORDER.with_spread(crate::refine::RatioSpread::RUST_BRIDGE);
+    crate::refine::Priors { forces: c, pressure: c, ..crate::refine::Priors::SECOND_ORDER }
+};
+
 /// Solves a two-bead bridge (1/8 model) without evolver: levels 0, 1, ...
 /// from the toroid start, until the F12 estimate's relative error is at most
 /// `tol` (after at least three levels, so that it is extrapolated) or level
@@ -298,7 +305,7 @@ impl LevelSolver for RustSteps<'_> {
     }
 
     fn priors(&self) -> crate::refine::Priors {
-        crate::evolver::bridge::CONVERGENCE
+        PRIORS
     }
 }
 

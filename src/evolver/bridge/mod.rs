@@ -35,7 +35,7 @@ use crate::forces::{bead_forces, contact_edges, decompose, reassemble, Mirror};
 use crate::mesh::Mesh;
 use crate::evolver::runner::{EvolverJob, EvolverRun, EvolverRunner};
 use crate::scene::{Control, Scene};
-use crate::refine::{ForceScale, LevelSolver, Plan, Priors, Samples};
+use crate::refine::{Convergence, ForceScale, LevelSolver, Plan, Priors, RatioSpread, Samples};
 use crate::solution::{EngineKind, ErrorBars, Solution, Termination};
 use crate::solution::details::{BridgeEnergyRoute, Details, EstimateRule, EvolverBridgeDetails, EvolverBridgeLevel, MeshModel, PressureRoute, StabilityDetails};
 use crate::evolver::stability::{self, Ensemble, NormalField, Probe, Stability};
@@ -88,8 +88,15 @@ impl Level {
 pub(crate) use crate::refine::{Estimate, Method as EstimateMethod};
 
 /// How the bridge's samples converge: second order (the contact-line F12
-/// falls 2.7-3.4x per level, rising towards 4), no bracket measured.
-pub(crate) const CONVERGENCE: Priors = Priors::SECOND_ORDER;
+/// falls 2.7-3.4x per level, rising towards 4), no bracket measured; the
+/// observed ratio's spread calibrated on the matrix for the virtual-work
+/// F12 and for P ([`RatioSpread::EVOLVER_BRIDGE`],
+/// [`RatioSpread::EVOLVER_BRIDGE_PRESSURE`]).
+pub(crate) const CONVERGENCE: Priors = Priors {
+    forces: Convergence::SECOND_ORDER.with_spread(RatioSpread::EVOLVER_BRIDGE),
+    pressure: Convergence::SECOND_ORDER.with_spread(RatioSpread::EVOLVER_BRIDGE_PRESSURE),
+    ..Priors::SECOND_ORDER
+};
 
 /// The refinement executor's rule ([`crate::refine::estimate`]) for a
 /// bridge quantity over consecutive converged levels.
@@ -359,7 +366,7 @@ pub fn run_levels(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunn
 
 /// [`run_levels`], optionally warm-started: the first run loads `warm`'s dump,
 /// moves it to `scene` ([`warm_moves`]), relaxes and Newton-converges it at the
-/// dump's level k and refines from there, producing the levels k..=max(k, 3)
+/// dump's level k and refines from there, producing the levels k..=max(k, FIRST_LEVELS)
 /// that a cold first run would produce (capped by `max_refinements`); then the
 /// refinement loop goes on as usual. Levels below k are not computed, so the
 /// error estimate sees fewer levels (it uses the last four).
@@ -391,8 +398,8 @@ pub(crate) fn run_levels_from(scene: &Scene, opts: &EvolverOptions, runner: &dyn
     Ok(BridgeRun { levels, f12: est.f12, pressure, energy, volume, level_wall_s, energy_route, termination: out.termination })
 }
 
-/// The bridge as a [`LevelSolver`]: the first run gives levels 0..=3 (or a
-/// warm start's k..=max(k, 3)), each further run one level from the last
+/// The bridge as a [`LevelSolver`]: the first run gives levels 0..=[`FIRST_LEVELS`] (or a
+/// warm start's k..=max(k, FIRST_LEVELS)), each further run one level from the last
 /// level's dump.
 struct BridgeSteps<'a> {
     scene: &'a Scene,

@@ -17,7 +17,7 @@ use serde::Serialize;
 
 use crate::evolver::EvolverOptions;
 use crate::evolver::trimer::{CONTACT_LINE, LevelAnalysis, ThreeSettings, VIRTUAL_WORK, VIRTUAL_WORK_RATIO, VIRTUAL_WORK_RATIO_BOUNDS, analyse_level, build_job, job_timeout, stage_records};
-use crate::refine::{Convergence, Estimate, ForceScale, LevelSolver, Plan, Priors, RatioBracket, Samples};
+use crate::refine::{Convergence, Estimate, ForceScale, LevelSolver, Plan, Priors, RatioBracket, RatioSpread, Samples};
 use crate::evolver::trimer::datafile::ThreeModel;
 use crate::evolver::trimer::mesh_model;
 use crate::evolver::dump::parse_results;
@@ -384,7 +384,7 @@ pub fn dimer_flow(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, blo
 
 /// How the dimer's energy converges: second order, from the nominal ratio 4
 /// to already converged while the ratio is not observed.
-pub(crate) const DIMER_ENERGY: Convergence = Convergence { nominal: VIRTUAL_WORK_RATIO, assumed: Some(RatioBracket { lo: VIRTUAL_WORK_RATIO, hi: f64::INFINITY }) };
+pub(crate) const DIMER_ENERGY: Convergence = Convergence { nominal: VIRTUAL_WORK_RATIO, assumed: Some(RatioBracket { lo: VIRTUAL_WORK_RATIO, hi: f64::INFINITY }), spread: RatioSpread::EVOLVER_BRIDGE };
 
 /// Why a Newton level is not a converged dimer (empty when it is).
 fn level_issues(l: &NewtonLevel) -> Vec<String> {

@@ -31,7 +31,7 @@ use crate::forces::{Mirror, PairForces, bead_forces, contact_edges, decompose, r
 use crate::mesh::Mesh;
 use crate::evolver::runner::{EvolverJob, EvolverRunner};
 use crate::scene::{Control, Morphology, Scene};
-use crate::refine::{Convergence, Estimate, ForceScale, LevelSolver, Plan, Priors, RatioBracket, Samples};
+use crate::refine::{Convergence, Estimate, ForceScale, LevelSolver, Plan, Priors, RatioBracket, RatioSpread, Samples};
 use crate::solution::details::{Details, ForceRoute, MeshModel, RatioCheck, StabilityDetails, TrimerDetails, TrimerEnergyRoute, TrimerLevel};
 use crate::solution::{EngineKind, Solution, Termination};
 use crate::evolver::stability::{NormalField, Probe, Stability};
@@ -926,11 +926,11 @@ pub const VIRTUAL_WORK_RATIO_BOUNDS: RatioBracket = RatioBracket { lo: 3.0, hi: 
 
 /// How the virtual-work forces converge: second order, the measured bracket
 /// [`VIRTUAL_WORK_RATIO_BOUNDS`] while the ratio is not observed.
-pub const VIRTUAL_WORK: Convergence = Convergence { nominal: VIRTUAL_WORK_RATIO, assumed: Some(VIRTUAL_WORK_RATIO_BOUNDS) };
+pub const VIRTUAL_WORK: Convergence = Convergence { nominal: VIRTUAL_WORK_RATIO, assumed: Some(VIRTUAL_WORK_RATIO_BOUNDS), spread: RatioSpread::EVOLVER_BRIDGE };
 
 /// How the contact-line forces converge: at least [`CONTACT_LINE_RATIO`]
 /// per level (measured 2.2-3.1: no upper bound assumed).
-pub const CONTACT_LINE: Convergence = Convergence { nominal: CONTACT_LINE_RATIO, assumed: Some(RatioBracket { lo: CONTACT_LINE_RATIO, hi: f64::INFINITY }) };
+pub const CONTACT_LINE: Convergence = Convergence { nominal: CONTACT_LINE_RATIO, assumed: Some(RatioBracket { lo: CONTACT_LINE_RATIO, hi: f64::INFINITY }), spread: RatioSpread::EVOLVER_BRIDGE };
 
 /// The reported estimates of a run: virtual-work F12, F13, F23 (the best
 /// estimator: exact derivative of the discrete energy, second order) and the
