@@ -100,8 +100,10 @@ fn touching_beads_converge_to_the_exact_bridge_within_the_claimed_error() {
 fn replayed_run_fills_the_solution_contract() {
     let scene = Scene::two_beads(0.0, THETA, Control::Volume(0.05)).unwrap();
     let ex = exact(0.0, Control::Volume(0.05));
-    let opts = EvolverOptions { max_refinements: 3, check_energy: true, ..Default::default() };
-    let rr = ReplayRunner::new(recorded()).unwrap();
+    // the recording's levels 0-3 were one run ([`replay`]); a tolerance
+    // level 2 cannot meet takes the driver to level 3
+    let opts = EvolverOptions { max_refinements: 3, check_energy: true, tol: 1e-6, ..Default::default() };
+    let rr = replay(recorded());
     let sol = solve(&scene, &opts, &rr).unwrap();
     assert_eq!(sol.refinements, Some(3));
     assert_eq!(sol.facets, Some(768));
@@ -127,9 +129,35 @@ fn replayed_run_fills_the_solution_contract() {
     assert_eq!(json["engine"], "evolver");
 }
 
+/// A recording of one run of levels 0-3 replayed for the driver, whose
+/// first run now gives levels 0-2 and whose continuation job `bridge_L3`
+/// reads level 3: that job gets the recorded run (its log and dumps hold
+/// level 3).
+fn replay(dir: PathBuf) -> impl EvolverRunner {
+    // its own runner for level 3: the recorded run is the first of its name there
+    Replay3 { rr: ReplayRunner::new(dir.clone()).unwrap(), level3: ReplayRunner::new(dir).unwrap() }
+}
+
+struct Replay3 {
+    rr: ReplayRunner,
+    level3: ReplayRunner,
+}
+
+impl EvolverRunner for Replay3 {
+    fn run(&self, job: &EvolverJob) -> trimer::error::Result<trimer::evolver::runner::EvolverRun> {
+        if job.name == "bridge_L3" {
+            return self.level3.run(&EvolverJob { name: "bridge".into(), ..job.clone() });
+        }
+        self.rr.run(job)
+    }
+    fn version(&self) -> Option<String> {
+        self.rr.version()
+    }
+}
+
 /// Replays the recording with its log or dump altered by `edit`.
 fn doctored(edit: impl Fn(&str, String) -> String + 'static) -> impl EvolverRunner {
-    let rr = ReplayRunner::new(recorded()).unwrap();
+    let rr = replay(recorded());
     FnRunner::new(move |job: &EvolverJob| {
         let mut run = rr.run(job)?;
         run.log = edit("log", run.log);
@@ -140,8 +168,9 @@ fn doctored(edit: impl Fn(&str, String) -> String + 'static) -> impl EvolverRunn
     })
 }
 
+/// Levels 0-3, all of the recording (a tolerance level 2 cannot meet).
 fn opts3() -> EvolverOptions {
-    EvolverOptions { max_refinements: 3, ..Default::default() }
+    EvolverOptions { max_refinements: 3, tol: 1e-6, ..Default::default() }
 }
 
 #[test]
@@ -385,17 +414,18 @@ fn check_volume_verdict(sol: &trimer::Solution, predicted: (usize, usize)) {
 /// at V = 0.05's exact P) the state is probed at fixed P and stable.
 #[test]
 fn replayed_bridges_carry_the_exact_engines_stability_verdict() {
-    let opts = EvolverOptions { max_refinements: 3, tol: 1e-2, ..Default::default() };
+    // to level 3, where the recordings' probes ran (a tolerance level 2 cannot meet)
+    let opts = EvolverOptions { max_refinements: 3, tol: 1e-6, ..Default::default() };
     for (case, v) in [("s0.1_v0.003", 0.003), ("s0.1_v0.05", 0.05)] {
         let scene = Scene::two_beads(0.1, THETA, Control::Volume(v)).unwrap();
         let predicted = trimer::evolver::stability::axisym_predicted_index(&solve_bridge(0.1, THETA.to_radians(), Control::Volume(v), Branch::Stable).unwrap());
-        let sol = solve(&scene, &opts, &ReplayRunner::new(recording(case)).unwrap()).unwrap();
+        let sol = solve(&scene, &opts, &replay(recording(case))).unwrap();
         check_volume_verdict(&sol, predicted);
     }
     assert_eq!(trimer::evolver::stability::axisym_predicted_index(&exact(0.1, Control::Volume(0.003))), (0, 1), "the scene the test is about");
     let ex = exact(0.1, Control::Volume(0.05));
     let scene = Scene::two_beads(0.1, THETA, Control::Pressure(ex.pressure)).unwrap();
-    let sol = solve(&scene, &opts, &ReplayRunner::new(recording("s0.1_p_v0.05")).unwrap()).unwrap();
+    let sol = solve(&scene, &opts, &replay(recording("s0.1_p_v0.05"))).unwrap();
     let at_p = solve_bridge(0.1, THETA.to_radians(), Control::Pressure(ex.pressure), Branch::Stable).unwrap();
     let det = bridge(&sol);
     assert_eq!(det.pressure_control, Some(PressureRoute::FixedBodyPressure));

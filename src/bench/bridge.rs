@@ -10,16 +10,21 @@
 //! bridge, the driver's estimate after that level with its actual and
 //! claimed relative error, and the pressure's error.
 //!
-//! Then, per scene, where a solve at `--tol 1e-3` stops: before #13 (the
-//! contact-line F12 under the previous rule, [`estimate_before`]: the hull
-//! of the observed and the nominal ratio, no spread) and after (the
-//! virtual-work F12 under [`crate::refine::estimate`]): the level, the
-//! evolver time to it, the claimed and the actual error.
+//! Then, per scene, where a solve at `--tol 1e-3` stops, on the same
+//! levels: before #13 (the contact-line F12 under the previous rule,
+//! [`estimate_before`]: the hull of the observed and the nominal ratio, no
+//! spread), in session 5 (the virtual-work F12 under the bracket-reach
+//! rule, [`estimate_session5`], first run levels 0..=3) and now (the
+//! virtual-work F12 under [`crate::refine::estimate`], its ratio spread
+//! calibrated on `bench calibrate`'s matrix, first run levels
+//! 0..=[`FIRST_LEVELS`]): the level, the evolver time to it, the claimed and
+//! the actual error.
 
 use std::fmt::Write as _;
 
 use crate::axisym::{solve_bridge, Branch};
-use crate::evolver::bridge::{estimate, run_levels, Level};
+use crate::bench::calibrate::estimate_session5;
+use crate::evolver::bridge::{estimate, run_levels, Level, CONVERGENCE, FIRST_LEVELS};
 use crate::evolver::EvolverOptions;
 use crate::error::Result;
 use crate::evolver::runner::ProcessRunner;
@@ -65,11 +70,11 @@ pub(crate) fn estimate_before(x: &[f64]) -> (f64, f64) {
     }
 }
 
-/// Where a solve at [`TOL`] stops on `levels` (from level 3, the first
-/// run's last): (level index, value, claimed relative error).
-fn stop(levels: &[Level], f: impl Fn(&Level) -> f64, rule: impl Fn(&[f64]) -> (f64, f64)) -> (usize, f64, f64) {
+/// Where a solve at [`TOL`] stops on `levels` (from level `first`, the
+/// first run's last): (level index, value, claimed relative error).
+fn stop(levels: &[Level], first: usize, f: impl Fn(&Level) -> f64, rule: impl Fn(&[f64]) -> (f64, f64)) -> (usize, f64, f64) {
     let mut out = (0, f64::NAN, f64::INFINITY);
-    for k in 3.min(levels.len() - 1)..levels.len() {
+    for k in first.min(levels.len() - 1)..levels.len() {
         let run = trailing(&levels[..=k], Level::converged);
         let x: Vec<f64> = run.iter().map(&f).collect();
         let (v, e) = rule(&x);
@@ -131,14 +136,16 @@ pub(crate) fn run(opts: &EvolverOptions) -> Result<String> {
                 rel(l.pressure, ex.pressure)
             );
         }
-        let before = stop(&br.levels, |l| l.f12_contact, estimate_before);
-        let after = stop(&br.levels, |l| l.f12, |x| {
+        // the first run gave levels 0..=3 before this calibration, now 0..=2
+        let before = stop(&br.levels, 3, |l| l.f12_contact, estimate_before);
+        let session5 = stop(&br.levels, 3, |l| l.f12, |x| estimate_session5(x, CONVERGENCE.forces));
+        let after = stop(&br.levels, FIRST_LEVELS as usize, |l| l.f12, |x| {
             let e = estimate(x);
             (e.value, e.error)
         });
-        for (name, (k, value, claim)) in [("before", before), ("after", after)] {
+        for (name, (k, value, claim)) in [("pre-#13", before), ("session-5", session5), ("calibrated", after)] {
             summary.push(format!(
-                "{:>5} {:>5} {:>7} {:>5} {:>8.2} {:>9.2e} {:>9.2e}{}",
+                "{:>5} {:>5} {:>10} {:>5} {:>8.2} {:>9.2e} {:>9.2e}{}",
                 gap,
                 v,
                 name,
@@ -150,8 +157,11 @@ pub(crate) fn run(opts: &EvolverOptions) -> Result<String> {
             ));
         }
     }
-    let _ = writeln!(out, "\n## stopping at --tol {TOL}: before #13 (contact-line F12, hull rule) and after (virtual-work F12, calibrated rule)");
-    let _ = writeln!(out, "{:>5} {:>5} {:>7} {:>5} {:>8} {:>9} {:>9}", "s", "V", "rule", "level", "time_s", "claimed", "actual");
+    let _ = writeln!(
+        out,
+        "\n## stopping at --tol {TOL}: before #13 (contact-line F12, hull rule), session 5 (virtual-work F12, bracket-reach rule; first run 0..=3) and now (virtual-work F12, calibrated ratio spread; first run 0..={FIRST_LEVELS})"
+    );
+    let _ = writeln!(out, "{:>5} {:>5} {:>10} {:>5} {:>8} {:>9} {:>9}", "s", "V", "rule", "level", "time_s", "claimed", "actual");
     for s in summary {
         let _ = writeln!(out, "{s}");
     }

@@ -41,8 +41,12 @@ use crate::solution::details::{BridgeEnergyRoute, Details, EstimateRule, Evolver
 use crate::evolver::stability::{self, Ensemble, NormalField, Probe, Stability};
 
 /// Levels produced by the first evolver run (0..=FIRST_LEVELS, capped by
-/// `max_refinements`).
-pub(crate) const FIRST_LEVELS: u32 = 3;
+/// `max_refinements`). 2: with the calibrated error bar three levels meet
+/// the default --tol 1e-3 at the README scene (claimed 6.3e-4, actual
+/// 4.4e-5 at level 2), and level 3 costs about as much as levels 0-2
+/// together (`trimer bench bridge`: 1.4 s to level 2, 2.6 s to level 3); a
+/// finer level is one continuation run from the level-2 dump.
+pub(crate) const FIRST_LEVELS: u32 = 2;
 
 /// One converged (or flagged) refinement level.
 #[derive(Clone, Debug)]

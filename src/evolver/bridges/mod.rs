@@ -25,7 +25,7 @@ use std::time::Instant;
 
 use nalgebra::{Point3, Vector3};
 
-use crate::evolver::bridge::{estimate, next_level_job, rule_of, Estimate, FIRST_LEVELS};
+use crate::evolver::bridge::{estimate, next_level_job, rule_of, Estimate};
 use crate::refine::{ForceScale, LevelSolver, Plan, Priors, Samples};
 use crate::evolver::{check_geometry, read_level_scalars, EvolverOptions, LevelScalars};
 use crate::evolver::bridge::datafile::{script, BridgeModel, ScriptSettings};
@@ -352,6 +352,11 @@ impl LevelSolver for BridgesSteps<'_> {
         crate::evolver::bridge::CONVERGENCE
     }
 }
+
+/// Levels produced by the first evolver run (0..=FIRST_LEVELS, capped by
+/// `max_refinements`; the two-bead bridge's first run now stops at 2, this
+/// one is left at 3: its recordings and timings were measured so).
+const FIRST_LEVELS: u32 = 3;
 
 fn first_job(scene: &Scene, opts: &EvolverOptions) -> Result<(EvolverJob, ThreeBridgesDatafile, ScriptSettings)> {
     let model = Model::for_scene(scene, opts.full);
