@@ -352,11 +352,12 @@ fn cli_solve_engine_rust() {
     assert_eq!(j["termination"], "tolerance_reached");
     let (f, err) = (j["F12"].as_f64().unwrap(), j["error_estimate"].as_f64().unwrap());
     assert!(err <= 1e-3 && rel(f, exact.force) <= err, "F12 {f} (claimed {err:e}) vs {}", exact.force);
-    assert_eq!(j["levels"].as_array().unwrap().len(), 4);
+    // levels 0-2 meet --tol 1e-3 under the calibrated bar (claimed 9.8e-5)
+    assert_eq!(j["levels"].as_array().unwrap().len(), 3);
     // the JSON reads back as the rust engine's typed details
     let sol: trimer::Solution = serde_json::from_slice(&out.stdout).unwrap();
     let d = sol.details.rust_bridge().expect("rust details");
-    assert_eq!((d.levels.len(), d.f12_last_level), (4, d.levels[3].f12));
+    assert_eq!((d.levels.len(), d.f12_last_level), (3, d.levels[2].f12));
     // the chimera is evolver's only (the trimer and dimer start from an evolver dump)
     let three = std::process::Command::new(bin).args(["solve", "--engine", "rust", "--gaps", "0.1,0,0", "--volume", "0.23", "--morphology", "chimera"]).output().unwrap();
     assert_eq!(three.status.code(), Some(2), "{}", String::from_utf8_lossy(&three.stderr));

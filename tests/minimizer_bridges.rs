@@ -152,12 +152,16 @@ fn cli_solve_engine_rust_bridges() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!((j["engine"].as_str(), j["morphology"].as_str(), j["model"].as_str()), (Some("rust"), Some("bridges"), Some("quarter")));
-    assert_eq!(j["termination"], "max_refinements");
+    // levels 0-2 meet the default --tol 1e-3 under the calibrated bar
+    assert_eq!(j["termination"], "tolerance_reached");
     let sol: Solution = serde_json::from_slice(&out.stdout).unwrap();
     let d = sol.details.rust_bridges().expect("rust three-bridge details");
     assert_eq!((d.levels.len(), sol.gaps.len()), (3, 3));
     let ex = exact(&scene([0.1, 0.05, 0.05], 5.0, Control::Volume(0.1)));
     assert!(rel(sol.f13.unwrap(), ex.f13.unwrap()) < 6e-3 && rel(sol.f12, ex.f12) < 6e-3, "{} {:?}", sol.f12, sol.f13);
+    // and cover the exact forces
+    let bars = (j["errors"]["F12"].as_f64().unwrap(), j["errors"]["F13"].as_f64().unwrap());
+    assert!(rel(sol.f12, ex.f12) <= bars.0 && rel(sol.f13.unwrap(), ex.f13.unwrap()) <= bars.1, "{} {:?} {bars:?}", sol.f12, sol.f13);
     assert!(rel(d.bridge_volumes.iter().sum(), 0.1) < 1e-9);
     // the chimera is evolver's only (the rust trimer and dimer start from an evolver dump)
     let chimera = std::process::Command::new(bin).args(["solve", "--engine", "rust", "--morphology", "chimera", "--gaps", "0.1,0,0", "--volume", "0.23"]).output().unwrap();
