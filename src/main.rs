@@ -307,6 +307,10 @@ struct BenchArgs {
     /// .png (bench bridge and minimizer). Checked before the benchmark runs.
     #[arg(long, value_name = "FILE.svg|FILE.png")]
     plot: Option<PathBuf>,
+    /// bench calibrate: re-derive the tables under the current error rule
+    /// from the `#raw` lines of an earlier run's output (no engine runs).
+    #[arg(long, value_name = "FILE")]
+    replay: Option<PathBuf>,
     #[command(flatten)]
     evolver: EvolverArgs,
 }
@@ -662,6 +666,14 @@ fn run_bench(a: &BenchArgs) -> Result<(), TrimerError> {
         (Some(p), BenchTarget::Bridge | BenchTarget::Minimizer) => Some(trimer::plot::PlotFile::create_as("plot", p)?),
         (Some(p), _) => return Err(TrimerError::invalid("plot", p.display(), "only bench bridge and bench minimizer print a time-against-error table to plot")),
     };
+    if let Some(file) = &a.replay {
+        if a.target != BenchTarget::Calibrate {
+            return Err(TrimerError::invalid("replay", file.display(), "only bench calibrate replays an earlier run's #raw lines"));
+        }
+        let text = std::fs::read_to_string(file).map_err(|e| TrimerError::io(file, e))?;
+        print!("{}", trimer::bench::replay_calibration(&text));
+        return Ok(());
+    }
     let opts = evolver_options(&a.evolver, 1e-3)?;
     let table = trimer::bench::run(a.target, &opts)?;
     print!("{table}");
