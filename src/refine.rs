@@ -229,13 +229,23 @@ fn observed_ratio(x: &[f64]) -> Option<f64> {
     PLAUSIBLE_RATIO.contains(&r).then_some(r)
 }
 
+/// The least ratio movement assumed when only one ratio is observed (three
+/// levels): a single ratio that happens to sit at the nominal 4 says nothing
+/// about how far the next one moves (rust bridge theta0 60, s 0.3, V 0.05:
+/// levels 0-2 give r = 3.96, the next ratio is 2.2, and the bar was 17x
+/// short). Chosen on the calibration matrix's replay (`bench calibrate
+/// --replay`): 0.25 brings that worst case to 0.30 of its actual error and
+/// evolver's held-out P to 95% covered, at a claimed/actual median of 8-11
+/// (0 gave 3.7-9, 0.5 gave 9-15).
+const SINGLE_RATIO_DELTA: f64 = 0.25;
+
 /// The bracket of future ratios around an observed ratio r: r -+ sigma
 /// ([`RatioSpread`]; delta = |r - r_prev| when the ratio one level back is
 /// observable and plausible, else |r - nominal|), its lower end at least
 /// the plausible range's, widened to the assumed bracket when one was
 /// measured (morphologies without a calibration matrix keep it).
 fn observed_bracket(x: &[f64], r: f64, c: Convergence) -> RatioBracket {
-    let delta = observed_ratio(&x[..x.len() - 1]).map_or((r - c.nominal).abs(), |p| (r - p).abs());
+    let delta = observed_ratio(&x[..x.len() - 1]).map_or((r - c.nominal).abs().max(SINGLE_RATIO_DELTA), |p| (r - p).abs());
     let sigma = c.spread.scale * (delta + c.spread.relative * r);
     let b = RatioBracket { lo: (r - sigma).max(*PLAUSIBLE_RATIO.start()), hi: r + sigma };
     match c.assumed {
