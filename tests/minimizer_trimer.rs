@@ -119,3 +119,108 @@ fn rust_dimer_starts_from_the_evolver_dimers_newton_level_0() {
     assert!(start.mesh.vertices.iter().all(|v| v.constraints.iter().all(|c| *c <= 5)), "guards left");
     assert_eq!(model.caps.len(), 2, "quarter model: caps on beads 2 and 3");
 }
+
+fn anchor() -> (Scene, ThreeModel, Start) {
+    let scene = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.2), Morphology::Trimer).unwrap();
+    let model = ThreeModel::for_scene(&scene, false).unwrap();
+    let d0 = recorded("three/three_L0.dmp");
+    let start = Start { mesh: without_guards(&parse_dump(&d0).unwrap()), level: 0, source: "recorded evolver level 0 dump".into(), pressure: P_EVOLVER[0], wall_s: 0.0 };
+    (scene, model, start)
+}
+
+/// Newton along the normals (the trimer's default solver, no CG warm-up)
+/// on the anchor's level-0 dump: the first round converges quadratically
+/// (measured |r|/|g| 1.1e-2, 7.9e-4, 4.3e-6, ...: each residual below 100
+/// times the previous one squared), the level ends below
+/// 1e-12, and it lands on the equilibrium the normal-line CG reaches
+/// (measured: E -1.983705801 both, F12 3.865438, F13 5.996391).
+#[test]
+fn newton_along_normals_converges_quadratically_on_the_trimer_dump() {
+    use trimer::minimizer::trimer::{minimizer_model, relax_normal, settings};
+    use trimer::minimizer::{Method, Settings};
+    let (scene, model, start) = anchor();
+    let mm = minimizer_model(&scene, &model).unwrap();
+    let (nw, _) = relax_normal(&start.mesh, &mm, &settings(), 3e-4, 0).unwrap();
+    let h = &nw.residual_history;
+    eprintln!("newton: {} steps, history {h:?}", nw.newton_iterations);
+    assert!(nw.termination.converged() && nw.relative_residual < 1e-12, "{:?} {}", nw.termination, nw.relative_residual);
+    assert!(h[0] > 1e-4, "the dump is not converged along its normals: {}", h[0]);
+    // the first round: quadratic, |r_k+1| <= 100 |r_k|^2, down to 1e-12 in
+    // at most 6 steps
+    let first: Vec<f64> = h.iter().copied().take_while(|&r| r > 1e-12).collect();
+    assert!(first.len() >= 3 && first.len() <= 6, "{h:?}");
+    for w in first.windows(2) {
+        assert!(w[1] <= 100.0 * w[0] * w[0], "not quadratic: {first:?}");
+    }
+    let cg = Settings { gradient_tol: 1e-9, method: Method::ConjugateGradient, ..Settings::default() };
+    let (c, _) = relax_normal(&start.mesh, &mm, &cg, 3e-4, 0).unwrap();
+    eprintln!("E newton {:.10} cg {:.10}; P {:.7} {:.7}", nw.energy, c.energy, nw.pressure, c.pressure);
+    assert!((nw.energy - c.energy).abs() < 1e-9, "{} vs {}", nw.energy, c.energy);
+    assert!((nw.pressure - c.pressure).abs() < 1e-5, "{} vs {}", nw.pressure, c.pressure);
+}
+
+/// The Rust stability verdict against evolver's probe on the same anchor
+/// level-0 dump (1536 facets of the quarter model), both along the surface
+/// normal (evolver's `hessian_normal` without the special field), with
+/// `linear_metric`, in both ensembles: the same index (0: stable) and the
+/// lowest eigenvalues within 3%. (The evolver trimer's own probe uses the
+/// special normal field, whose eigenvalues are lower: 26.46 on the level-1
+/// dump of tests/data/three/trimer_tol against 37.20 along the surface
+/// normal in Rust; the index is the same, 0.) Runs evolver (a few s).
+#[test]
+fn trimer_stability_matches_evolver_probe_on_the_same_dump() {
+    use trimer::evolver::runner::{Precision, ProcessRunner};
+    use trimer::evolver::stability::{probe_dump, Ensemble, NormalField, Probe};
+    use trimer::minimizer::stability::{stability, StabilityOptions};
+    use trimer::minimizer::trimer::minimizer_model;
+    let (scene, model, start) = anchor();
+    let mm = minimizer_model(&scene, &model).unwrap();
+    let text = recorded("three/three_L0.dmp");
+    let runner = ProcessRunner::locate(None, Precision::Double, None).expect("evolver is installed");
+    let mut probe = Probe::new(Control::Volume(0.2), NormalField::Surface, true);
+    probe.also_pressure = true;
+    let ev = probe_dump(&runner, "rust_vs_evolver_trimer", &text, &probe, std::time::Duration::from_secs(300)).unwrap();
+    let opts = StabilityOptions::new(true);
+    for (st, ens) in ev.iter().zip([Ensemble::Volume, Ensemble::Pressure]) {
+        let ours = stability(&start.mesh, &mm, ens, &opts).unwrap();
+        eprintln!("{ens}: evolver index {} {:?}\n  rust index {} {:?}", st.index, st.eigenvalues, ours.hessian_index, ours.eigenvalues);
+        assert_eq!(st.ensemble, ens);
+        assert_eq!((ours.hessian_index, ours.stable), (st.index, st.stable), "{ens}");
+        assert!(ours.stable, "{ens}");
+        let (a, b) = (ours.eigenvalues[0], st.eigenvalues[0]);
+        assert!((a - b).abs() < 0.03 * b.abs(), "{ens}: {:?} vs evolver {:?}", ours.eigenvalues, st.eigenvalues);
+    }
+}
+
+/// The anchor trimer in Rust with Newton, levels 0-1 from the recorded
+/// evolver level-0 dump, against evolver's recorded two-level estimates
+/// (3.90217 +- 3.9e-3, 6.02924): the differences lie within the combined
+/// error bars; the level relaxations are Newton-converged, and the stability
+/// probe (level 0) says stable with index 0. Measured: 6-8 s (level 1 is
+/// 6144 facets).
+#[test]
+#[ignore]
+fn anchor_trimer_two_levels_with_newton_agrees_with_evolver() {
+    let (scene, model, start) = anchor();
+    let r = solve_from_start(&scene, &model, &start, 1, 1e-9, trimer_shape).unwrap();
+    for l in &r.levels {
+        eprintln!("L{} facets {} E {:.9} P {:.7} F12 {:.6} F13 {:.6} newton {} res {:.2e} {:.1}s hist {:?}", l.level, l.facets, l.energy, l.pressure, l.analysis.vw_pairs.f12, l.analysis.vw_pairs.f13.unwrap(), l.newton_iterations, l.relative_residual, l.wall_s, l.residual_history);
+        assert!(l.issues.is_empty() && l.relative_residual < 1e-10, "{:?}", l.issues);
+    }
+    let e = &r.estimates;
+    let (f12, f13) = (e.f12, e.f13.unwrap());
+    eprintln!("F12 {} +- {}  F13 {} +- {}  P {:?} E {:?}", f12.value, f12.error, f13.value, f13.error, e.pressure, e.energy);
+    let d1 = recorded("three_L1/three_L1.dmp");
+    let d0 = recorded("three/three_L0.dmp");
+    let (a0, a1) = (analyse_level(&model, scene.theta0(), P_EVOLVER[0], &d0).unwrap(), analyse_level(&model, scene.theta0(), P_EVOLVER[1], &d1).unwrap());
+    let ev12 = estimate(&[a0.vw_pairs.f12, a1.vw_pairs.f12], VIRTUAL_WORK);
+    let ev13 = estimate(&[a0.vw_pairs.f13.unwrap(), a1.vw_pairs.f13.unwrap()], VIRTUAL_WORK);
+    eprintln!("evolver F12 {} +- {}  F13 {} +- {}", ev12.value, ev12.error, ev13.value, ev13.error);
+    assert!((f12.value - ev12.value).abs() <= f12.error + ev12.error, "F12");
+    assert!((f13.value - ev13.value).abs() <= f13.error + ev13.error, "F13");
+    let st = &r.stability;
+    eprintln!("{st:?}");
+    assert_eq!(st.stability_level, Some(0));
+    assert_eq!(st.verdict.as_ref().map(|v| (v.hessian_index, v.stable)), Some((0, true)));
+    assert_eq!(st.other_ensemble.as_ref().map(|v| v.hessian_index), Some(0));
+}

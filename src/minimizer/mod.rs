@@ -54,6 +54,7 @@ pub mod newton;
 pub mod squeeze;
 pub mod stability;
 pub mod trimer;
+pub mod upkeep;
 
 use nalgebra::{Matrix3, Point3, Vector3};
 

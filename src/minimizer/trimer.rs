@@ -43,22 +43,29 @@
 //! Solver: every vertex moves along its normal only ([`relax_normal`]:
 //! rounds of the minimizer on per-vertex normal lines, re-taken at the
 //! moved surface), the equilibrium evolver's Newton with `hessian_normal`
-//! converges to; the full-freedom descent slides vertices tangentially
-//! without end on these meshes (measured, see [`relax_normal`]). [`relax`]
-//! is the one call into a minimizer (today the projected CG
-//! [`super::minimize`]; the exact-Hessian Newton replaces it there). Mesh
-//! upkeep: the squeeze of evolver's scripts ([`super::squeeze`]: a free
-//! vertex closer than [`SQUEEZE_TOL_L0`] / 4^level to a bead merges into
-//! the contact line), between the rounds; no equiangulation or vertex
-//! averaging. A level whose residual stays above [`RESIDUAL_BAR`] or whose
-//! free vertex ends inside a bead says so in its issues and ends the
-//! refinement.
+//! converges to. [`relax`] is the one call into a minimizer:
+//! [`super::relax`] with [`settings`], i.e. the exact-Hessian Newton
+//! ([`super::newton`]) with one DOF per vertex, quadratically convergent
+//! (anchor dump, first round: |r|/|g| 1.1e-2, 7.9e-4, 4.3e-6, 7e-10, 3e-14).
+//! Full-DOF moves are not used: Newton on all vertex DOFs of the anchor
+//! dump does not converge (measured: 60 steps, |r|/|g| 0.12 rising to
+//! 0.6-0.9, the worst facet from area/longest^2 0.071 to 5.6e-4), and the
+//! full-DOF CG slides vertices tangentially without end. Mesh upkeep: the
+//! squeeze of evolver's scripts ([`super::squeeze`]: a free vertex closer
+//! than [`SQUEEZE_TOL_L0`] / 4^level to a bead merges into the contact
+//! line), between the rounds; equiangulation and vertex averaging
+//! ([`super::upkeep`]) are available per round but off ([`GROOM_ROUNDS`]).
+//! A level whose residual stays above [`RESIDUAL_BAR`] or whose free vertex
+//! ends inside a bead says so in its issues and ends the refinement. The
+//! finest level with at most [`super::stability::MAX_FACETS`] facets is
+//! probed for stability ([`super::stability`], both ensembles), reported
+//! as the evolver trimer's keys.
 //!
 //! Measured on the recorded anchor level-0 dump (tests/data/three/trimer_L1,
-//! s12 = 0.1, V = 0.2, 1536 facets): level 0 relaxes in 405 CG iterations
-//! (1.0 s) to E = -1.9837058 (evolver's dump: -1.9837019), F12 3.865438,
-//! F13 5.996391 (dump 3.866917, 5.997470); level 1 (6144 facets, 1025
-//! iterations, 11.7 s) E = -1.9956566 (evolver -1.9956666), P = -5.80778
+//! s12 = 0.1, V = 0.2, 1536 facets): level 0 relaxes in 9 Newton steps
+//! (0.75 s; the CG took 405 iterations, 1.0-1.4 s) to E = -1.9837058
+//! (evolver's dump: -1.9837019), F12 3.865438, F13 5.996391 (dump 3.866917,
+//! 5.997470); level 1 (6144 facets, 5.2 s; CG 11.7 s) E = -1.9956566 (evolver -1.9956666), P = -5.80778
 //! (evolver -5.81258); the two-level estimates F12 = 3.89917 +- 0.0037,
 //! F13 = 6.02428 +- 0.0031 (evolver's recorded run: 3.90217, 6.02924,
 //! error 6.5e-4 of F13 = 0.0039).
@@ -69,14 +76,15 @@ use nalgebra::Vector3;
 
 use super::bridge::refine;
 use super::squeeze::squeeze;
-use super::{minimize, Constraint, Minimized, Model as MinModel, Settings, Termination};
+use super::upkeep::{average_vertices, equiangulate};
+use super::{Constraint, Minimized, Model as MinModel, Settings, Termination};
 use crate::error::{Result, TrimerError};
 use crate::evolver::trimer::datafile::{con_guard, con_sphere, ThreeModel, CON_PLANE_X, CON_PLANE_Z};
 use crate::evolver::trimer::{analyse_mesh, mesh_model, LevelAnalysis, CONTACT_LINE, VIRTUAL_WORK};
 use crate::mesh::Mesh;
 use crate::refine::{Estimate, Estimates, ForceScale, LevelSolver, Plan, Priors, Samples};
 use crate::scene::{Control, Morphology, Scene};
-use crate::solution::details::{Details, ForceRoute, RustThreeDetails, RustThreeLevelRow, StartRelaxation};
+use crate::solution::details::{Details, ForceRoute, RustThreeDetails, RustThreeLevelRow, StabilityDetails, StartRelaxation};
 use crate::solution::{EngineKind, Provenance, Solution, Termination as SolutionTermination};
 
 /// The minimizer's model of a three-bead mesh of `model` (see the module
@@ -111,10 +119,10 @@ pub fn without_guards(mesh: &Mesh) -> Mesh {
     m
 }
 
-/// The one call into a minimizer: relaxes `mesh` under `model`. (Swap the
-/// body for the exact-Hessian Newton when it lands.)
+/// The one call into a minimizer: relaxes `mesh` under `model` by
+/// `settings.method` ([`settings`]: Newton).
 pub(crate) fn relax(mesh: &Mesh, model: &MinModel, settings: &Settings) -> Result<Minimized> {
-    minimize(mesh, model, settings)
+    super::relax(mesh, model, settings)
 }
 
 /// The finest level of `--engine rust` for the trimer and dimer unless
@@ -122,6 +130,15 @@ pub(crate) fn relax(mesh: &Mesh, model: &MinModel, settings: &Settings) -> Resul
 /// level 1 takes 12-40 s of CG at 6144 facets in the quarter, level 2
 /// (24 576) several times that, level 3 is beyond the CG.
 pub const DEFAULT_MAX_LEVEL: u32 = 2;
+
+/// Rounds of [`relax_normal`] preceded by grooming ([`super::upkeep`]:
+/// equiangulation, vertex averaging, as evolver's `relax(2)` before its
+/// Newton). None: measured on the anchor dump, two groomed rounds raise the
+/// level-0 energy by 1.4e-4 (-1.983706 to -1.983570) and worsen the worst
+/// facet (area/longest^2 0.071 to 0.051); evolver has groomed its dump
+/// already. (Two-level F12, F13 with grooming: 3.90055, 6.02295; without:
+/// 3.89917, 6.02428; both within evolver's bars.)
+pub const GROOM_ROUNDS: usize = 0;
 
 /// Rounds of normal relaxation per level at most ([`relax_normal`]).
 pub const NORMAL_ROUNDS: usize = 40;
@@ -205,10 +222,13 @@ fn on_normal_lines(mesh: &Mesh, model: &MinModel) -> Result<(Mesh, MinModel)> {
 /// stalling the CG in between); normal motion has no such modes, and the
 /// equilibrium it finds is the kind evolver's levels are. The returned
 /// mesh has the scene's constraints only; its residual is the last
-/// round's (normal components).
-pub(crate) fn relax_normal(mesh: &Mesh, model: &MinModel, settings: &Settings, squeeze_tol: f64) -> Result<(Minimized, usize)> {
+/// round's (normal components), its `residual_history` every round's
+/// Newton history in turn (each starts at the re-taken normals). `groom`:
+/// rounds preceded by [`equiangulate`] and [`average_vertices`].
+pub fn relax_normal(mesh: &Mesh, model: &MinModel, settings: &Settings, squeeze_tol: f64, groom: usize) -> Result<(Minimized, usize)> {
     let mut cur = mesh.clone();
-    let (mut iterations, mut evaluations, mut merges) = (0, 0, 0);
+    let (mut iterations, mut evaluations, mut merges, mut newton_iterations) = (0, 0, 0, 0);
+    let mut history = Vec::new();
     let mut last: Option<Minimized> = None;
     let spheres: Vec<(usize, nalgebra::Point3<f64>, f64)> = model
         .constraints
@@ -218,11 +238,22 @@ pub(crate) fn relax_normal(mesh: &Mesh, model: &MinModel, settings: &Settings, s
             Constraint::Plane { .. } => None,
         })
         .collect();
-    for _ in 0..NORMAL_ROUNDS {
+    let plane_normal = |c: usize| match model.constraint(c) {
+        Ok(Constraint::Plane { normal, .. }) => Some(*normal),
+        _ => None,
+    };
+    let is_sphere = |c: usize| matches!(model.constraint(c), Ok(Constraint::Sphere { .. }));
+    for round in 0..NORMAL_ROUNDS {
+        if round < groom {
+            equiangulate(&mut cur);
+            average_vertices(&mut cur, &plane_normal, &is_sphere);
+        }
         let (held, hm) = on_normal_lines(&cur, model)?;
         let out = relax(&held, &hm, settings)?;
         iterations += out.iterations;
         evaluations += out.evaluations;
+        newton_iterations += out.newton_iterations;
+        history.extend_from_slice(&out.residual_history);
         let moved = cur.vertices.iter().zip(&out.mesh.vertices).map(|(a, b)| (a.pos - b.pos).norm()).fold(0.0, f64::max);
         let mut next = out.mesh.clone();
         for v in next.vertices.iter_mut() {
@@ -230,7 +261,7 @@ pub(crate) fn relax_normal(mesh: &Mesh, model: &MinModel, settings: &Settings, s
         }
         let merged = squeeze(&mut next, &spheres, squeeze_tol);
         merges += merged;
-        let done = merged == 0 && (moved <= NORMAL_MOVE_TOL || !out.termination.converged());
+        let done = round + 1 >= groom && merged == 0 && (moved <= NORMAL_MOVE_TOL || !out.termination.converged());
         cur = next.clone();
         last = Some(Minimized { mesh: next, ..out });
         if done {
@@ -238,7 +269,7 @@ pub(crate) fn relax_normal(mesh: &Mesh, model: &MinModel, settings: &Settings, s
         }
     }
     let out = last.expect("at least one round");
-    Ok((Minimized { iterations, evaluations, ..out }, merges))
+    Ok((Minimized { iterations, evaluations, newton_iterations, residual_history: history, ..out }, merges))
 }
 
 /// Free vertices closer than this to a bead at level k, divided by 4^k,
@@ -249,11 +280,12 @@ pub(crate) fn relax_normal(mesh: &Mesh, model: &MinModel, settings: &Settings, s
 /// it, while the dimer's level 1 drove one to -1.4e-5.
 pub const SQUEEZE_TOL_L0: f64 = 3e-4;
 
-/// Settings of the trimer levels: the CG's defaults with a residual bar of
-/// 1e-8 (|r|/|g_E| of the normal components; met in 400-1000 iterations
-/// per round at 1536-6144 facets, measured).
+/// Settings of the trimer levels: Newton from the first step (no CG
+/// warm-up) to |r|/|g_E| <= 1e-10 of the normal components (measured on the
+/// anchor dump: level 0 in 0.7 s, level 1 in 5.2 s, against 1.4 s and 11.7 s
+/// for the CG to 1e-8, to the same E to 1e-9).
 pub fn settings() -> Settings {
-    Settings { gradient_tol: 1e-8, ..Settings::default() }
+    Settings { gradient_tol: 1e-10, method: super::Method::Newton { cg_warmup: 0 }, ..Settings::default() }
 }
 
 /// A relaxed level whose normal residual |r|/|g_E| is above this is not
@@ -303,6 +335,9 @@ pub struct ThreeLevel {
     pub merges: usize,
     pub termination: Termination,
     pub iterations: usize,
+    pub newton_iterations: usize,
+    /// |r|/|g_E| before every Newton step of every round ([`relax_normal`]).
+    pub residual_history: Vec<f64>,
     pub relative_residual: f64,
     pub wall_s: f64,
     pub issues: Vec<String>,
@@ -360,7 +395,7 @@ impl Steps<'_> {
     fn relax_level(&mut self, start: &Mesh, level: u32) -> Result<()> {
         let t = Instant::now();
         let tol = SQUEEZE_TOL_L0 / 4f64.powi(level as i32);
-        let (out, merges) = relax_normal(start, &self.min_model, &self.settings, tol)?;
+        let (out, merges) = relax_normal(start, &self.min_model, &self.settings, tol, GROOM_ROUNDS)?;
         let wall_s = t.elapsed().as_secs_f64();
         let k = self.model.kind.copies();
         let clearance = min_clearance(&out.mesh, self.model);
@@ -389,6 +424,8 @@ impl Steps<'_> {
             merges,
             termination: out.termination,
             iterations: out.iterations,
+            newton_iterations: out.newton_iterations,
+            residual_history: out.residual_history.clone(),
             relative_residual: out.relative_residual,
             wall_s,
             issues,
@@ -451,6 +488,10 @@ pub struct RustThree {
     pub termination: SolutionTermination,
     pub force_error: f64,
     pub start_relaxation: StartRelaxation,
+    /// The Rust stability probe of the finest level with at most
+    /// [`super::stability::MAX_FACETS`] facets and no issues (symmetric
+    /// modes only in the quarter and half models).
+    pub stability: StabilityDetails,
 }
 
 /// Relaxes `start` as its level and refines in Rust up to `max_level` or
@@ -468,7 +509,12 @@ pub fn solve_from_start(scene: &Scene, model: &ThreeModel, start: &Start, max_le
     let levels = crate::refine::trailing(&steps.levels, |l| l.issues.is_empty());
     let series = |f: &dyn Fn(&ThreeLevel) -> Option<f64>| crate::refine::estimate(&levels.iter().map(|l| f(l).unwrap_or(f64::NAN)).collect::<Vec<_>>(), CONTACT_LINE);
     let contact = [series(&|l| Some(l.analysis.pairs.f12)), series(&|l| l.analysis.pairs.f13), series(&|l| l.analysis.pairs.f23)];
-    Ok(RustThree { model: model.clone(), levels: steps.levels, estimates: out.estimates, contact, termination: out.termination, force_error: out.force_error, start_relaxation })
+    let symmetric_only = !matches!(model.kind, crate::evolver::trimer::datafile::ModelKind::Full);
+    let stability = match steps.levels.iter().rev().find(|l| l.issues.is_empty() && l.facets <= super::stability::MAX_FACETS) {
+        Some(l) => super::stability::details(&l.analysis.mesh, &steps.min_model, l.level, symmetric_only),
+        None => StabilityDetails::default(),
+    };
+    Ok(RustThree { model: model.clone(), levels: steps.levels, estimates: out.estimates, contact, termination: out.termination, force_error: out.force_error, start_relaxation, stability })
 }
 
 /// A [`RustThree`] as a [`Solution`] (engine `rust`, the evolver trimer's
@@ -521,6 +567,7 @@ pub(crate) fn solution(scene: &Scene, r: RustThree, start: &Start, tol: f64, wal
         pressure_last_level: last.pressure,
         energy_last_level: last.energy,
         min_clearance: last.min_clearance,
+        stability: r.stability.clone(),
         levels: r
             .levels
             .iter()

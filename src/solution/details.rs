@@ -116,7 +116,8 @@ impl Details {
             Details::EvolverBridge(d) => Some(&d.stability),
             Details::RustBridge(d) => Some(&d.stability),
             Details::RustBridges(d) => Some(&d.stability),
-            Details::AxisymBridges(_) | Details::AxisymBridge(_) | Details::RustThree(_) => None,
+            Details::RustThree(d) => Some(&d.stability),
+            Details::AxisymBridges(_) | Details::AxisymBridge(_) => None,
         }
     }
 
@@ -1052,6 +1053,10 @@ pub struct RustThreeDetails {
     pub energy_last_level: f64,
     pub min_clearance: f64,
     pub levels: Vec<RustThreeLevelRow>,
+    /// The Rust probe ([`crate::minimizer::stability`]) of the finest level
+    /// with at most [`crate::minimizer::stability::MAX_FACETS`] facets.
+    #[serde(flatten)]
+    pub stability: StabilityDetails,
 }
 
 #[cfg(test)]
