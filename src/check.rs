@@ -142,9 +142,16 @@ pub fn compare(evolver: Solution, rust: Solution) -> CrossCheck {
 pub fn run(request: &Request, evolver: &dyn Engine, rust: &dyn Engine) -> Result<CrossCheck> {
     request.options.validate()?;
     evolver.supports(request)?;
-    rust.supports(request)?;
+    // --timeout and --keep are evolver's: the rust engine gets them only
+    // where it runs evolver itself (its trimer and dimer evolver start)
+    let rust_request = if engine::runs_evolver(rust.kind(), &request.scene, request.options.full) {
+        request.clone()
+    } else {
+        Request { options: engine::Options { timeout: None, keep: None, ..request.options.clone() }, ..request.clone() }
+    };
+    rust.supports(&rust_request)?;
     let e = engine::solve(evolver, request)?;
-    let r = engine::solve(rust, request)?;
+    let r = engine::solve(rust, &rust_request)?;
     Ok(compare(e, r))
 }
 

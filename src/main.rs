@@ -540,7 +540,7 @@ fn run_solve(a: &SolveArgs) -> Result<(), TrimerError> {
     // The output files are opened first: a bad name or directory fails before any work.
     let export = a.export_mesh.as_ref().map(|p| MeshExport::create(p, ExportOptions::default())).transpose()?;
     let picture = a.render.as_ref().map(trimer::render::SvgFile::create).transpose()?;
-    if !engine::runs_evolver(a.engine, &request.scene) && (a.evolver.evolver.is_some() || a.evolver.precision != Precision::Double) {
+    if !engine::runs_evolver(a.engine, &request.scene, request.options.full) && (a.evolver.evolver.is_some() || a.evolver.precision != Precision::Double) {
         return Err(TrimerError::Unsupported {
             engine: a.engine.to_string(),
             what: "--evolver/--precision".into(),

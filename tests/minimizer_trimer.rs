@@ -224,3 +224,32 @@ fn anchor_trimer_two_levels_with_newton_agrees_with_evolver() {
     assert_eq!(st.verdict.as_ref().map(|v| (v.hessian_index, v.stable)), Some((0, true)));
     assert_eq!(st.other_ensemble.as_ref().map(|v| v.hessian_index), Some(0));
 }
+
+/// `--engine rust` at the anchor builds its own start (the generated
+/// datafile read back, the continuation in Rust: minimizer::start) and runs
+/// with no evolver on PATH; levels 0-1 agree with evolver's recorded
+/// two-level estimates (F12 3.90217 +- 3.9e-3, F13 6.02924 +- 3.5e-3) within
+/// the combined error bars, and the details say where the start came from.
+/// Measured: about 20 s (13 s of continuation, level 1 5 s).
+#[test]
+#[ignore]
+fn rust_start_runs_without_evolver_and_agrees_with_evolver_at_the_anchor() {
+    let empty = std::env::temp_dir().join(format!("trimer-no-evolver-{}", std::process::id()));
+    std::fs::create_dir_all(&empty).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_trimer"))
+        .args(["solve", "--engine", "rust", "--gaps", "0.1,0,0", "--volume", "0.2", "--max-refinements", "1", "--json"])
+        .env("PATH", &empty)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}\n{}", String::from_utf8_lossy(&out.stderr));
+    let j: serde_json::Value = serde_json::from_str(&text).unwrap();
+    eprintln!("F12 {} F13 {} P {} E {} errors {} start {} wall {}", j["F12"], j["F13"], j["pressure"], j["energy"], j["errors"], j["start"], j["wall_s"]);
+    assert!(j["start"].as_str().unwrap().contains("no evolver"), "{}", j["start"]);
+    assert!(j["evolver_version"].is_null());
+    let (f12, f13) = (j["F12"].as_f64().unwrap(), j["F13"].as_f64().unwrap());
+    let (e12, e13) = (j["F12_error"].as_f64().unwrap(), j["F13_error"].as_f64().unwrap());
+    assert!((f12 - 3.902_166_5).abs() <= e12 + 3.92e-3, "F12 {f12} +- {e12}");
+    assert!((f13 - 6.029_243).abs() <= e13 + 3.53e-3, "F13 {f13} +- {e13}");
+    assert_eq!(j["hessian_index"], 0);
+}

@@ -12,7 +12,7 @@
 //! |---|---|---|
 //! | [`Axisym`] (exact) | two-bead bridge; three separate bridges | `tol` (met to 1e-10), `branch`, `surface` (surfaces of revolution) |
 //! | [`Evolver`] | bridge, bridges, trimer, dimer, chimera | `tol`, `max_refinements`, `full`, `check_energy`, `keep`, `timeout`, `surface` (the finest level's dump) (per morphology: [`Evolver::supports`]) |
-//! | [`Rust`] (built-in minimizer) | two-bead bridge; three separate bridges; trimer, dimer (from an evolver level-0 start) | `tol`, `max_refinements`; `full` (three bridges, trimer); `keep`, `timeout` (the trimer's/dimer's evolver start); `surface` (bridge, trimer, dimer) |
+//! | [`Rust`] (built-in minimizer) | two-bead bridge; three separate bridges; trimer, dimer (from an evolver level-0 start; the trimer at the anchor gaps from its own Rust start, no evolver) | `tol`, `max_refinements`; `full` (three bridges, trimer); `keep`, `timeout` (the trimer's/dimer's evolver start); `surface` (bridge, trimer, dimer) |
 //!
 //! Adding an engine: implement [`Engine`] here (or in the engine's module),
 //! add its [`EngineKind`] and a line to [`for_kind`] and to the table above.
@@ -254,11 +254,12 @@ impl Default for Rust {
 }
 
 /// Whether the engine of `kind` runs evolver for `scene` (the evolver
-/// engine always; the rust engine for the trimer's and dimer's start).
-pub fn runs_evolver(kind: EngineKind, scene: &Scene) -> bool {
+/// engine always; the rust engine for the trimer's and dimer's start,
+/// except where the Rust start applies: [`crate::minimizer::start::applies`]).
+pub fn runs_evolver(kind: EngineKind, scene: &Scene, full: bool) -> bool {
     match kind {
         EngineKind::Evolver => true,
-        EngineKind::Rust => matches!(scene.morphology, Morphology::Trimer | Morphology::Dimer) && scene.beads.len() == 3,
+        EngineKind::Rust => matches!(scene.morphology, Morphology::Trimer | Morphology::Dimer) && scene.beads.len() == 3 && !crate::minimizer::start::applies(scene, full),
         _ => false,
     }
 }
@@ -279,6 +280,8 @@ impl Engine for Rust {
         match (scene.beads.len(), scene.morphology) {
             (2, Morphology::Bridge) => refuse_given(self.kind(), o, &["--max-refinements", SURFACE_OPTION]),
             (3, Morphology::Bridges) => refuse_given(self.kind(), o, &["--max-refinements", "--full"]),
+            // the rust start runs no evolver: --keep and --timeout do not apply
+            (3, Morphology::Trimer) if crate::minimizer::start::applies(scene, o.full) => refuse_given(self.kind(), o, &["--max-refinements", SURFACE_OPTION]),
             (3, Morphology::Trimer) => refuse_given(self.kind(), o, &["--max-refinements", "--full", "--keep", "--timeout", SURFACE_OPTION]),
             (3, Morphology::Dimer) => {
                 refuse_given(self.kind(), o, &["--max-refinements", "--keep", "--timeout", SURFACE_OPTION])?;
@@ -310,6 +313,9 @@ impl Engine for Rust {
                     Morphology::Dimer => crate::minimizer::dimer::solve_scene(&r.scene, &opts, runner),
                     _ => crate::minimizer::trimer::solve_scene(&r.scene, &opts, runner),
                 };
+                if r.scene.morphology == Morphology::Trimer && crate::minimizer::start::applies(&r.scene, r.options.full) {
+                    return crate::minimizer::trimer::solve_scene_rust_start(&r.scene, &opts);
+                }
                 match &self.evolver {
                     RunnerSource::Given(runner) => three(runner.as_ref()),
                     RunnerSource::Locate { binary, precision, keep } => {
@@ -459,7 +465,9 @@ mod tests {
         assert!(rust_ev.supports(&request(three(Morphology::Dimer, Control::Volume(0.13)), Options::default())).is_ok());
         assert_eq!(refused(&rust_ev, &request(three(Morphology::Dimer, Control::Volume(0.13)), Options { full: true, ..Options::default() })).1, "--full");
         assert!(refused(&rust_ev, &request(three(Morphology::Dimer, Control::Pressure(-4.0)), Options::default())).1.starts_with("--pressure"));
-        assert!(runs_evolver(EngineKind::Rust, &three(Morphology::Trimer, v)) && !runs_evolver(EngineKind::Rust, &three(Morphology::Bridges, v)));
+        assert!(!runs_evolver(EngineKind::Rust, &three(Morphology::Trimer, Control::Volume(0.2)), false), "the anchor gaps: the rust start");
+        assert!(runs_evolver(EngineKind::Rust, &three(Morphology::Trimer, Control::Volume(0.2)), true) && runs_evolver(EngineKind::Rust, &three(Morphology::Dimer, v), false));
+        assert!(runs_evolver(EngineKind::Rust, &three(Morphology::Trimer, Control::Pressure(-6.0)), false) && !runs_evolver(EngineKind::Rust, &three(Morphology::Bridges, v), false));
         assert_eq!(refused(&rust, &request(bridge.clone(), Options { full: true, ..Options::default() })).1, "--full");
         assert!(rust.supports(&request(bridge.clone(), Options { max_refinements: Some(3), ..Options::default() })).is_ok());
         // evolver: no unstable branch; per-morphology limits

@@ -328,6 +328,19 @@ fn constraint_list(toks: &[Tok<'_>], i: &mut usize) -> Vec<usize> {
 /// triangle, and models this crate does not handle (LAGRANGE, string model,
 /// space dimension other than 3).
 pub fn parse_dump(text: &str) -> Result<Mesh> {
+    parse_fe(text, true)
+}
+
+/// Parses a datafile this crate generated (the start surfaces of
+/// [`crate::evolver::trimer::build_job`] and the other datafile writers):
+/// the same `.fe` syntax as a dump, but its element sections end the file
+/// (the commands come in the `.cmd` script), so no `read` line is expected.
+/// All other checks are [`parse_dump`]'s.
+pub fn parse_datafile(text: &str) -> Result<Mesh> {
+    parse_fe(text, false)
+}
+
+fn parse_fe(text: &str, expect_read: bool) -> Result<Mesh> {
     let p = Parser { text };
     let lines = lex(text).map_err(|(n, why)| p.err(n, why))?;
     let mut mesh = Mesh::default();
@@ -510,7 +523,7 @@ pub fn parse_dump(text: &str) -> Result<Mesh> {
     if !seen_elements {
         return Err(p.err_end("no `vertices`/`edges`/`faces` sections: not an evolver dump"));
     }
-    if !seen_read {
+    if expect_read && !seen_read {
         return Err(p.err_end("no `read` line after the element sections: the dump is truncated"));
     }
     if mesh.vertices.is_empty() || mesh.facets.is_empty() {

@@ -30,6 +30,9 @@
 //!   with the evolver probe's definitions;
 //! - [`bridge`]: the two-bead bridge solved without evolver (start surface,
 //!   refinement, levels, F12 estimate).
+//! - [`trimer`], [`dimer`]: the three-bead levels along the normals
+//!   ([`squeeze`], [`upkeep`]), from an evolver dump or the Rust start
+//!   ([`start`]);
 //! - [`bridges`]: three separate bridges (one body, one volume constraint
 //!   whose multiplier is their common pressure), F12, F13, F23 estimates.
 //!
@@ -52,6 +55,7 @@ pub mod dimer;
 pub mod hessian;
 pub mod newton;
 pub mod squeeze;
+pub mod start;
 pub mod stability;
 pub mod trimer;
 pub mod upkeep;

@@ -14,7 +14,8 @@
 //! does, and every level checks instead that no free vertex is inside a
 //! bead (`min_clearance`).
 //!
-//! Start ([`Start`]): a parsed evolver dump of level 0 (the evolver trimer's
+//! Start ([`Start`]): at the anchor's gaps the Rust start of
+//! [`super::start`] (no evolver); otherwise a parsed evolver dump of level 0 (the evolver trimer's
 //! first job: the 50 -> 5 degree continuation at the anchor, the Newton
 //! steps in V and gaps to the scene with the squeeze, one converge cycle at
 //! 1536 facets in the quarter). So `--engine rust` for three beads needs
@@ -260,6 +261,9 @@ pub fn relax_normal(mesh: &Mesh, model: &MinModel, settings: &Settings, squeeze_
             v.constraints.retain(|&c| c < NORMAL_ID0);
         }
         let merged = squeeze(&mut next, &spheres, squeeze_tol);
+        if merged > 0 {
+            super::upkeep::remove_unused(&mut next);
+        }
         merges += merged;
         let done = round + 1 >= groom && merged == 0 && (moved <= NORMAL_MOVE_TOL || !out.termination.converged());
         cur = next.clone();
@@ -637,6 +641,16 @@ pub fn evolver_start(scene: &Scene, opts: &crate::evolver::EvolverOptions, runne
     let l0 = run.levels.first().ok_or_else(|| TrimerError::NoSolution("the evolver start job gave no level 0".into()))?;
     let mesh = without_guards(&crate::evolver::dump::parse_dump(&l0.dump)?);
     Ok((run.model.clone(), Start { mesh, level: l0.level, source: "evolver level 0 dump".into(), pressure: l0.pressure, wall_s: t.elapsed().as_secs_f64() }))
+}
+
+/// `--engine rust --morphology trimer` where the Rust start applies
+/// ([`super::start::applies`]): [`super::start::rust_start`], then
+/// [`solve_from_start`]; no evolver process.
+pub fn solve_scene_rust_start(scene: &Scene, opts: &crate::evolver::EvolverOptions) -> Result<Solution> {
+    let t = Instant::now();
+    let (model, start) = super::start::rust_start(scene)?;
+    let r = solve_from_start(scene, &model, &start, opts.max_refinements, opts.tol, trimer_shape)?;
+    Ok(solution(scene, r, &start, opts.tol, t.elapsed().as_secs_f64(), None))
 }
 
 /// `--engine rust --morphology trimer`: evolver's level 0 as the start

@@ -157,6 +157,55 @@ pub fn average_vertices(mesh: &mut Mesh, plane_normal: &dyn Fn(usize) -> Option<
     largest
 }
 
+/// Removes the edges no facet uses and the vertices no remaining edge
+/// uses (left behind by collapses next to a flipped edge: measured, three
+/// vertices on the mirror z = 0 hanging on one edge each after the Rust
+/// start's continuation; refined, such an edge's midpoint lands inside a
+/// bead). Facets and bodies are unchanged. Returns (edges, vertices) removed.
+pub fn remove_unused(mesh: &mut Mesh) -> (usize, usize) {
+    let mut edge_used = vec![false; mesh.edges.len()];
+    for f in &mesh.facets {
+        for oe in &f.edges {
+            edge_used[oe.edge] = true;
+        }
+    }
+    let mut vertex_used = vec![false; mesh.vertices.len()];
+    for (e, used) in mesh.edges.iter().zip(&edge_used) {
+        if *used {
+            vertex_used[e.v[0]] = true;
+            vertex_used[e.v[1]] = true;
+        }
+    }
+    let renumber = |used: &[bool]| {
+        let mut next = 0;
+        used.iter().map(|&u| if u { next += 1; Some(next - 1) } else { None }).collect::<Vec<Option<usize>>>()
+    };
+    let (new_e, new_v) = (renumber(&edge_used), renumber(&vertex_used));
+    let removed = (edge_used.iter().filter(|u| !**u).count(), vertex_used.iter().filter(|u| !**u).count());
+    if removed == (0, 0) {
+        return removed;
+    }
+    let mut k = 0;
+    mesh.vertices.retain(|_| {
+        k += 1;
+        vertex_used[k - 1]
+    });
+    let mut k = 0;
+    mesh.edges.retain(|_| {
+        k += 1;
+        edge_used[k - 1]
+    });
+    for e in &mut mesh.edges {
+        e.v = e.v.map(|v| new_v[v].expect("an edge's vertex is used"));
+    }
+    for f in &mut mesh.facets {
+        for oe in &mut f.edges {
+            oe.edge = new_e[oe.edge].expect("a facet's edge is used");
+        }
+    }
+    removed
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -214,6 +263,30 @@ mod tests {
         assert_eq!(equiangulate(&mut m), 0, "flip-flop");
         let mut short = quad(false);
         assert_eq!(equiangulate(&mut short), 0);
+    }
+
+    /// A dangling edge and its lone vertex go; the facets keep their loops.
+    #[test]
+    fn unused_edges_and_vertices_are_removed() {
+        let mut m = quad(true);
+        m.vertices.push(Vertex { id: 99, pos: Point3::new(5.0, 5.0, 0.0), constraints: vec![1], fixed: false });
+        m.edges.insert(0, Edge { id: 98, v: [0, 4], constraints: vec![1], fixed: false });
+        for f in &mut m.facets {
+            for oe in &mut f.edges {
+                oe.edge += 1;
+            }
+        }
+        let area = m.area();
+        assert_eq!(remove_unused(&mut m), (1, 1));
+        assert_eq!((m.vertices.len(), m.edges.len()), (4, 5));
+        assert!((m.area() - area).abs() < 1e-15);
+        for f in 0..m.facets.len() {
+            let ends: Vec<[usize; 2]> = m.facets[f].edges.iter().map(|&oe| m.oriented_ends(oe)).collect();
+            for k in 0..3 {
+                assert_eq!(ends[k][1], ends[(k + 1) % 3][0]);
+            }
+        }
+        assert_eq!(remove_unused(&mut m), (0, 0));
     }
 
     /// Vertex averaging moves a vertex of a flat mesh within the plane to the

@@ -1,0 +1,141 @@
+//! The rust trimer's own start surface: no evolver process at all.
+//!
+//! The evolver trimer's first job builds the anchor's start surface in Rust
+//! ([`crate::evolver::trimer::build_job`]: [`datafile::trimer_start`] written
+//! as a `.fe`), refines it `pre_refine` times and runs the contact-angle
+//! continuation from 50 degrees ([`datafile::continuation`]: theta0 and the
+//! volume moved together) with `relax(stage_blocks)` per stage: blocks of
+//! `g 20; u; V` (full-freedom gradient steps, equiangulation, vertex
+//! averaging) with one-sided guards keeping free vertices out of the beads.
+//! [`rust_start`] does the same on the same generated datafile, read back
+//! by [`crate::evolver::dump::parse_datafile`]:
+//!
+//! - per stage, [`STAGE_BLOCKS`] + 1 blocks of [`BLOCK_CG`] full-freedom CG
+//!   iterations ([`super::minimize`]), each followed by the squeeze
+//!   ([`super::squeeze`]), the guards ([`push_out`]: a free vertex inside a
+//!   bead goes radially back onto its surface), equiangulation, the removal
+//!   of edges and vertices no facet uses, and vertex averaging
+//!   ([`super::upkeep`]);
+//! - then Newton along the normals at the scene's theta0 and the anchor's
+//!   volume ([`super::trimer::relax_normal`]), and for another volume the
+//!   evolver trimer's volume steps ([`datafile::volume_step_targets`]), each
+//!   relaxed the same way. That is the start level 0.
+//!
+//! Scope ([`applies`]): the trimer at the anchor's gaps
+//! ([`crate::evolver::trimer`]'s `TRIMER_ANCHOR`: s12 = 0.1, bead 3
+//! touching) in the quarter model, volume control. Other gaps need the bead
+//! steps of the evolver script (not done in Rust): those scenes, the
+//! dimer, the half and full models and pressure control keep the evolver
+//! start.
+//!
+//! Measured at the anchor (1536 -> 1492 facets after the squeeze's merges):
+//! the stages take 13 s, level 0 ends at E = -1.98617, F12 3.88731, F13
+//! 6.01783 (evolver's level 0: -1.98370, 3.86692, 5.99747: a different
+//! level-0 triangulation, tangentially more relaxed, so lower E).
+
+use std::time::Instant;
+
+use nalgebra::Point3;
+
+use super::squeeze::squeeze;
+use super::trimer::{minimizer_model, relax_normal, settings, without_guards, Start, SQUEEZE_TOL_L0};
+use super::upkeep::{average_vertices, equiangulate, remove_unused};
+use super::{minimize, Constraint, Method, Model as MinModel, Settings};
+use crate::error::{Result, TrimerError};
+use crate::evolver::trimer::datafile::{self, con_sphere, ModelKind, ThreeModel};
+use crate::evolver::trimer::{build_job, ThreeSettings, TRIMER_ANCHOR};
+use crate::mesh::Mesh;
+use crate::scene::{Control, Gaps3, Morphology, Scene};
+
+/// Grooming blocks per continuation stage (evolver's `stage_blocks`).
+pub const STAGE_BLOCKS: usize = 5;
+/// Full-freedom CG iterations per block (evolver's `g 20`).
+pub const BLOCK_CG: usize = 20;
+
+/// Whether [`rust_start`] builds the start of `scene` (see the module doc);
+/// `full`: the `--full` option.
+pub fn applies(scene: &Scene, full: bool) -> bool {
+    let anchor_gaps = scene.gaps3().map(|g| g.as_array()).is_some_and(|g| (0..3).all(|k| (g[k] - TRIMER_ANCHOR.gaps[k]).abs() < 1e-9));
+    scene.beads.len() == 3 && scene.morphology == Morphology::Trimer && matches!(scene.control, Control::Volume(_)) && anchor_gaps && !full
+}
+
+/// Moves every free vertex (on no sphere) that is inside a bead radially
+/// back onto that bead's surface (evolver's one-sided guards). Returns how
+/// many moved.
+pub fn push_out(mesh: &mut Mesh, model: &ThreeModel) -> usize {
+    let spheres: Vec<usize> = (0..3).map(con_sphere).collect();
+    let mut moved = 0;
+    for v in mesh.vertices.iter_mut().filter(|v| !v.fixed && !v.constraints.iter().any(|c| spheres.contains(c))) {
+        for b in &model.beads {
+            let u = v.pos - b.center;
+            if u.norm() < b.radius {
+                v.pos = b.center + u.normalize() * b.radius;
+                moved += 1;
+            }
+        }
+    }
+    moved
+}
+
+/// The scene's model and level-0 start built and relaxed in Rust (see the
+/// module doc). Errors: [`TrimerError::Unsupported`] outside [`applies`];
+/// [`TrimerError::NotConverged`] naming the stage or volume step whose
+/// relaxation failed.
+pub fn rust_start(scene: &Scene) -> Result<(ThreeModel, Start)> {
+    if !applies(scene, false) {
+        return Err(TrimerError::Unsupported {
+            engine: "rust".into(),
+            what: "a rust start surface for this scene".into(),
+            reason: format!("the rust start covers the trimer at the anchor gaps {:?} in the quarter model at fixed volume; other scenes start from evolver", TRIMER_ANCHOR.gaps),
+        });
+    }
+    let t = Instant::now();
+    let g = TRIMER_ANCHOR.gaps;
+    let gaps = Gaps3 { s12: g[0], s13: g[1], s23: g[2] };
+    let anchor = Scene::three_beads(gaps, scene.theta0_deg, Control::Volume(TRIMER_ANCHOR.volume), Morphology::Trimer)?;
+    let set = ThreeSettings::for_scene(&anchor);
+    let job = build_job(&anchor, &crate::evolver::EvolverOptions::default(), &set)?;
+    let model = job.model.clone();
+    if model.kind != ModelKind::Quarter {
+        return Err(TrimerError::invalid("model", format!("{:?}", model.kind), "the quarter model for the rust start"));
+    }
+    let mut mesh = without_guards(&crate::evolver::dump::parse_datafile(&job.datafile)?);
+    let v_start = mesh.bodies.first().and_then(|b| b.target_volume).ok_or_else(|| TrimerError::NoSolution("the generated start datafile has no body volume".into()))?;
+    for _ in 0..set.pre_refine {
+        mesh = super::bridge::refine(&mesh);
+    }
+    let copies = model.kind.copies();
+    let spheres: Vec<(usize, Point3<f64>, f64)> = model.beads.iter().enumerate().map(|(i, b)| (con_sphere(i), b.center, b.radius)).collect();
+    let model_at = |theta_deg: f64, v_total: f64| -> Result<MinModel> { minimizer_model(&Scene::three_beads(gaps, theta_deg, Control::Volume(v_total), Morphology::Trimer)?, &model) };
+    let cg = Settings { max_iterations: BLOCK_CG, method: Method::ConjugateGradient, ..Settings::default() };
+    for (k, st) in datafile::continuation(set.theta_start_deg, v_start, scene.theta0_deg, TRIMER_ANCHOR.volume / copies, set.stages).iter().enumerate() {
+        let mm = model_at(st.theta0_deg, st.control * copies)?;
+        let plane_normal = |c: usize| match mm.constraint(c) {
+            Ok(Constraint::Plane { normal, .. }) => Some(*normal),
+            _ => None,
+        };
+        let is_sphere = |c: usize| matches!(mm.constraint(c), Ok(Constraint::Sphere { .. }));
+        for _ in 0..=STAGE_BLOCKS {
+            let out = minimize(&mesh, &mm, &cg).map_err(|e| TrimerError::NotConverged { reason: format!("rust start, continuation stage {} (theta0 {:.2} deg): {e}", k + 1, st.theta0_deg) })?;
+            mesh = out.mesh;
+            squeeze(&mut mesh, &spheres, SQUEEZE_TOL_L0);
+            push_out(&mut mesh, &model);
+            equiangulate(&mut mesh);
+            remove_unused(&mut mesh);
+            average_vertices(&mut mesh, &plane_normal, &is_sphere);
+        }
+    }
+    let Control::Volume(v_scene) = scene.control else { unreachable!("applies: volume control") };
+    let mut pressure = f64::NAN;
+    let steps = std::iter::once(TRIMER_ANCHOR.volume).chain(datafile::volume_step_targets(TRIMER_ANCHOR.volume, v_scene));
+    for v in steps {
+        let mm = model_at(scene.theta0_deg, v)?;
+        let (out, _) = relax_normal(&mesh, &mm, &settings(), SQUEEZE_TOL_L0, 0)?;
+        if !out.termination.converged() {
+            return Err(TrimerError::NotConverged { reason: format!("rust start at V = {v}: Newton along the normals ended with {:?} at |r|/|g| = {:.2e}", out.termination, out.relative_residual) });
+        }
+        pressure = out.pressure;
+        mesh = out.mesh;
+    }
+    Ok((model, Start { mesh, level: 0, source: "rust start (the generated datafile, continuation in Rust; no evolver)".into(), pressure, wall_s: t.elapsed().as_secs_f64() }))
+}
