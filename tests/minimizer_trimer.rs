@@ -253,3 +253,29 @@ fn rust_start_runs_without_evolver_and_agrees_with_evolver_at_the_anchor() {
     assert!((f13 - 6.029_243).abs() <= e13 + 3.53e-3, "F13 {f13} +- {e13}");
     assert_eq!(j["hessian_index"], 0);
 }
+
+/// The Rust start at V = 0.15 (anchor gaps, volume steps from 0.2 in Rust,
+/// no evolver), levels 0-1, against evolver's run of the same scene
+/// (`solve --cross-check`, evolver levels 0-1 measured this session: F12
+/// 3.572899 +- 2.68e-3, F13 6.106117 +- 2.48e-3, P -6.909270 +- 1.27e-2,
+/// E -1.679177 +- 8.3e-3): within the combined bars on all four. Measured:
+/// Rust F12 3.569623, F13 6.102916, P -6.908148, E -1.679162; 65 s on
+/// the loaded machine.
+#[test]
+#[ignore]
+fn rust_start_at_a_smaller_volume_agrees_with_evolver() {
+    use trimer::engine::{self, Options, Request, RunnerSource};
+    use trimer::solution::EngineKind;
+    let scene = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.15), Morphology::Trimer).unwrap();
+    assert!(!engine::runs_evolver(EngineKind::Rust, &scene, false));
+    let rust = engine::for_kind(EngineKind::Rust, RunnerSource::Locate { binary: Some("/nonexistent/evolver".into()), precision: Default::default(), keep: None }).unwrap();
+    let sol = engine::solve(rust.as_ref(), &Request { scene, options: Options { max_refinements: Some(1), ..Options::default() } }).unwrap();
+    eprintln!("F12 {} F13 {:?} P {} E {} errors {:?}", sol.f12, sol.f13, sol.pressure, sol.energy, sol.errors);
+    let within = |name: &str, v: f64, e: f64, ev: f64, eev: f64| assert!((v - ev).abs() <= e + eev, "{name}: {v} +- {e} vs evolver {ev} +- {eev}");
+    let d = sol.details.rust_three().unwrap();
+    assert!(d.start.contains("no evolver"), "{}", d.start);
+    within("F12", sol.f12, d.f12_error, 3.572_899, 2.68e-3);
+    within("F13", sol.f13.unwrap(), d.f13_error, 6.106_117, 2.48e-3);
+    within("P", sol.pressure, d.pressure_error, -6.909_270, 1.27e-2);
+    within("E", sol.energy, d.energy_error, -1.679_177, 8.3e-3);
+}

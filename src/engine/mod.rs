@@ -270,9 +270,10 @@ impl Engine for Rust {
     }
 
     /// The two-bead bridge (1/8 model), three separate bridges (the
-    /// evolver driver's quarter/half model, or `--full`), the trimer (both
-    /// controls, `--full`; `--keep`, `--timeout` apply to its evolver start
-    /// job) and the dimer (s13 = s23, volume control; `--keep`,
+    /// evolver driver's quarter/half model, or `--full`), the trimer (fixed
+    /// volume, quarter model or `--full`; `--keep`, `--timeout` apply to its
+    /// evolver start job, and are refused where its Rust start applies;
+    /// fixed pressure and the half model are refused: never run) and the dimer (s13 = s23, volume control; `--keep`,
     /// `--timeout`); the chimera is refused.
     fn supports(&self, r: &Request) -> Result<()> {
         let (scene, o) = (&r.scene, &r.options);
@@ -282,7 +283,16 @@ impl Engine for Rust {
             (3, Morphology::Bridges) => refuse_given(self.kind(), o, &["--max-refinements", "--full"]),
             // the rust start runs no evolver: --keep and --timeout do not apply
             (3, Morphology::Trimer) if crate::minimizer::start::applies(scene, o.full) => refuse_given(self.kind(), o, &["--max-refinements", SURFACE_OPTION]),
-            (3, Morphology::Trimer) => refuse_given(self.kind(), o, &["--max-refinements", "--full", "--keep", "--timeout", SURFACE_OPTION]),
+            (3, Morphology::Trimer) => {
+                refuse_given(self.kind(), o, &["--max-refinements", "--full", "--keep", "--timeout", SURFACE_OPTION])?;
+                if matches!(scene.control, Control::Pressure(_)) {
+                    refuse("--pressure", "the rust trimer at fixed pressure has never been run against evolver (use --volume, or --engine evolver)")
+                } else if !scene.mirror_x() && !o.full {
+                    refuse("s13 != s23", "the rust trimer's half model has never been run against evolver (use --engine evolver)")
+                } else {
+                    Ok(())
+                }
+            }
             (3, Morphology::Dimer) => {
                 refuse_given(self.kind(), o, &["--max-refinements", "--keep", "--timeout", SURFACE_OPTION])?;
                 if matches!(scene.control, Control::Pressure(_)) {
@@ -459,7 +469,9 @@ mod tests {
         // trimer and dimer: from an evolver start; the options that do not apply are refused
         let rust_ev = Rust { evolver: evolver().runner };
         assert!(rust_ev.supports(&request(three(Morphology::Trimer, Control::Volume(0.2)), Options { full: true, keep: Some("k".into()), timeout: Some(DEFAULT_TIMEOUT), max_refinements: Some(2), surface: true, ..Options::default() })).is_ok());
-        assert!(rust_ev.supports(&request(three(Morphology::Trimer, Control::Pressure(-6.9)), Options::default())).is_ok());
+        assert!(refused(&rust_ev, &request(three(Morphology::Trimer, Control::Pressure(-6.9)), Options::default())).1.starts_with("--pressure"));
+        let half = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.05 }, 5.0, Control::Volume(0.2), Morphology::Trimer).unwrap();
+        assert!(refused(&rust_ev, &request(half, Options::default())).1.starts_with("s13 != s23"));
         assert_eq!(refused(&rust_ev, &request(three(Morphology::Trimer, Control::Volume(0.2)), Options { check_energy: true, ..Options::default() })).1, "--check-energy");
         assert_eq!(refused(&rust_ev, &request(three(Morphology::Trimer, Control::Volume(0.2)), Options { branch: Branch::Unstable, ..Options::default() })).1, "--branch unstable");
         assert!(rust_ev.supports(&request(three(Morphology::Dimer, Control::Volume(0.13)), Options::default())).is_ok());

@@ -19,7 +19,8 @@
 //! - then Newton along the normals at the scene's theta0 and the anchor's
 //!   volume ([`super::trimer::relax_normal`]), and for another volume the
 //!   evolver trimer's volume steps ([`datafile::volume_step_targets`]), each
-//!   relaxed the same way. That is the start level 0.
+//!   groomed as a stage and then relaxed the same way. That is the start
+//!   level 0.
 //!
 //! Scope ([`applies`]): the trimer at the anchor's gaps
 //! ([`crate::evolver::trimer`]'s `TRIMER_ANCHOR`: s12 = 0.1, bead 3
@@ -108,28 +109,38 @@ pub fn rust_start(scene: &Scene) -> Result<(ThreeModel, Start)> {
     let spheres: Vec<(usize, Point3<f64>, f64)> = model.beads.iter().enumerate().map(|(i, b)| (con_sphere(i), b.center, b.radius)).collect();
     let model_at = |theta_deg: f64, v_total: f64| -> Result<MinModel> { minimizer_model(&Scene::three_beads(gaps, theta_deg, Control::Volume(v_total), Morphology::Trimer)?, &model) };
     let cg = Settings { max_iterations: BLOCK_CG, method: Method::ConjugateGradient, ..Settings::default() };
-    for (k, st) in datafile::continuation(set.theta_start_deg, v_start, scene.theta0_deg, TRIMER_ANCHOR.volume / copies, set.stages).iter().enumerate() {
-        let mm = model_at(st.theta0_deg, st.control * copies)?;
+    let groom = |mesh: &mut Mesh, mm: &MinModel, what: &str| -> Result<()> {
         let plane_normal = |c: usize| match mm.constraint(c) {
             Ok(Constraint::Plane { normal, .. }) => Some(*normal),
             _ => None,
         };
         let is_sphere = |c: usize| matches!(mm.constraint(c), Ok(Constraint::Sphere { .. }));
         for _ in 0..=STAGE_BLOCKS {
-            let out = minimize(&mesh, &mm, &cg).map_err(|e| TrimerError::NotConverged { reason: format!("rust start, continuation stage {} (theta0 {:.2} deg): {e}", k + 1, st.theta0_deg) })?;
-            mesh = out.mesh;
-            squeeze(&mut mesh, &spheres, SQUEEZE_TOL_L0);
-            push_out(&mut mesh, &model);
-            equiangulate(&mut mesh);
-            remove_unused(&mut mesh);
-            average_vertices(&mut mesh, &plane_normal, &is_sphere);
+            let out = minimize(mesh, mm, &cg).map_err(|e| TrimerError::NotConverged { reason: format!("rust start, {what}: {e}") })?;
+            *mesh = out.mesh;
+            squeeze(mesh, &spheres, SQUEEZE_TOL_L0);
+            push_out(mesh, &model);
+            equiangulate(mesh);
+            remove_unused(mesh);
+            average_vertices(mesh, &plane_normal, &is_sphere);
         }
+        Ok(())
+    };
+    for (k, st) in datafile::continuation(set.theta_start_deg, v_start, scene.theta0_deg, TRIMER_ANCHOR.volume / copies, set.stages).iter().enumerate() {
+        let mm = model_at(st.theta0_deg, st.control * copies)?;
+        groom(&mut mesh, &mm, &format!("continuation stage {} (theta0 {:.2} deg)", k + 1, st.theta0_deg))?;
     }
     let Control::Volume(v_scene) = scene.control else { unreachable!("applies: volume control") };
     let mut pressure = f64::NAN;
     let steps = std::iter::once(TRIMER_ANCHOR.volume).chain(datafile::volume_step_targets(TRIMER_ANCHOR.volume, v_scene));
-    for v in steps {
+    for (k, v) in steps.enumerate() {
         let mm = model_at(scene.theta0_deg, v)?;
+        if k > 0 {
+            // a volume step: groomed as a continuation stage first (Newton
+            // along the normals from the previous volume alone ends at
+            // |r|/|g| = 0.99, measured on the first step 0.2 -> 0.1845)
+            groom(&mut mesh, &mm, &format!("volume step to V = {v}"))?;
+        }
         let (out, _) = relax_normal(&mesh, &mm, &settings(), SQUEEZE_TOL_L0, 0)?;
         if !out.termination.converged() {
             return Err(TrimerError::NotConverged { reason: format!("rust start at V = {v}: Newton along the normals ended with {:?} at |r|/|g| = {:.2e}", out.termination, out.relative_residual) });
