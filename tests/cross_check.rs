@@ -1,7 +1,7 @@
 //! `trimer solve --cross-check` (trimer::check): the evolver and rust
 //! engines on one scene, compared within their error bars; against the
 //! recorded anchor trimer (tests/data/three/trimer_L1: evolver levels 0 and
-//! 1, whose level-0 job is also the rust engine's start) and fakes.
+//! 1; the rust engine builds its own start at the anchor) and fakes.
 
 mod common;
 
@@ -22,12 +22,12 @@ fn replay() -> RunnerSource {
     RunnerSource::Given(Box::new(ReplayRunner::new(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three/trimer_L1")).unwrap()))
 }
 
-/// The anchor, evolver replayed (levels 0-1) against rust from the same
-/// level-0 job (levels 0-1 in Rust, about 13 s): F12, F13, F23, P and E
-/// agree within the combined error bars (measured: F12 3.90217 vs
-/// 3.89917, difference 3.0e-3, combined 7.7e-3; F13 6.02924 vs 6.02428,
-/// 5.0e-3 against 6.6e-3; P -5.81258 vs -5.80778, 4.8e-3 against 5.1e-2; E
-/// -1.99567 vs -1.99566, 1e-5 against 2.4e-2), the report says so and
+/// The anchor, evolver replayed (levels 0-1) against rust from its own
+/// start (minimizer::start, no evolver job; levels 0-1 in Rust, about 16 s):
+/// F12, F13, F23, P and E agree within the combined error bars (measured:
+/// F12 3.90217 vs 3.90066, F13 6.02924 vs 6.02604, P -5.81258 vs -5.81547,
+/// E -1.99567 vs -1.99629; with the evolver start it was F12 3.89917, F13
+/// 6.02428, P -5.80778, E -1.99566), the report says so and
 /// the verdict is Ok. The same comparison with the rust F13 moved by twice
 /// the combined error disagrees: exit class CheckFailed (7), the report in
 /// the error's JSON.
@@ -48,7 +48,7 @@ fn anchor_trimer_evolver_and_rust_agree_within_their_error_bars() {
     assert!(text.contains("consistent: every difference lies within"), "{text}");
     let j = check.json();
     assert_eq!(j["cross_check"]["consistent"], true);
-    assert_eq!(j["cross_check"]["rust"]["start"], "evolver level 0 dump");
+    assert!(j["cross_check"]["rust"]["start"].as_str().unwrap().contains("no evolver"), "{}", j["cross_check"]["rust"]["start"]);
     assert_eq!(j["cross_check"]["evolver"]["engine"], "evolver");
     assert_eq!(j["cross_check"]["quantities"][1]["quantity"], "F13");
     assert!(check.clone().verdict().is_ok());
@@ -87,8 +87,7 @@ fn a_refused_or_failing_engine_stops_the_check() {
 /// The real thing (evolver installed; `cargo test --release --test
 /// cross_check -- --ignored`): `--cross-check` at the anchor, evolver run
 /// live for both engines' jobs. Asserts what the replay asserts: consistent,
-/// every quantity within its combined error bar, rust from the evolver
-/// level-0 dump.
+/// every quantity within its combined error bar, rust from its own start.
 #[test]
 #[ignore]
 fn live_anchor_cross_check_is_consistent() {
@@ -97,5 +96,5 @@ fn live_anchor_cross_check_is_consistent() {
     eprintln!("{}", check.text());
     assert!(check.consistent, "{:?}", check.reasons);
     assert!(check.quantities.iter().all(|q| q.within == Some(true)), "{:?}", check.quantities);
-    assert_eq!(check.rust.details.rust_three().map(|d| d.start.as_str()), Some("evolver level 0 dump"));
+    assert!(check.rust.details.rust_three().is_some_and(|d| d.start.contains("no evolver")));
 }
