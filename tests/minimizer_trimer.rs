@@ -279,3 +279,26 @@ fn rust_start_at_a_smaller_volume_agrees_with_evolver() {
     within("P", sol.pressure, d.pressure_error, -6.909_270, 1.27e-2);
     within("E", sol.energy, d.energy_error, -1.679_177, 8.3e-3);
 }
+
+/// Hard cases of the Rust start end with a typed termination, never a
+/// silent number: theta0 = 0 (the continuation's last Newton along the
+/// normals stalls, measured |r|/|g| 0.57 after its step cap, 17 s) and
+/// V = 3e-3 (1e-3 per bridge: the volume steps from 0.2 fail at V = 0.0986,
+/// next to the trimer's burst near V = 0.09 at s12 = 0.1, where the
+/// lamella in the throat thins; 71 s). Both are `NotConverged`, exit class
+/// solver failure, and no solution comes out.
+#[test]
+#[ignore]
+fn rust_start_hard_cases_end_typed() {
+    use trimer::engine::{self, Options, Request, RunnerSource};
+    use trimer::error::FailureClass;
+    use trimer::solution::EngineKind;
+    for (theta, v) in [(0.0, 0.2), (5.0, 3e-3)] {
+        let scene = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, theta, Control::Volume(v), Morphology::Trimer).unwrap();
+        let rust = engine::for_kind(EngineKind::Rust, RunnerSource::Locate { binary: Some("/nonexistent/evolver".into()), precision: Default::default(), keep: None }).unwrap();
+        let e = engine::solve(rust.as_ref(), &Request { scene, options: Options { max_refinements: Some(1), ..Options::default() } }).unwrap_err();
+        eprintln!("theta0 {theta}, V {v}: {e}");
+        assert!(matches!(e, trimer::TrimerError::NotConverged { .. }), "theta0 {theta}, V {v}: {e:?}");
+        assert_eq!(e.class(), FailureClass::SolverFailed);
+    }
+}
