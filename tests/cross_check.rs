@@ -98,3 +98,32 @@ fn live_anchor_cross_check_is_consistent() {
     assert!(check.quantities.iter().all(|q| q.within == Some(true)), "{:?}", check.quantities);
     assert!(check.rust.details.rust_three().is_some_and(|d| d.start.contains("no evolver")));
 }
+
+/// `--cross-check` on three more trimer scenes, evolver live for both
+/// engines' jobs (one at a time), levels 0-1 (`--max-refinements 1`), as
+/// `trimer solve ... --cross-check --max-refinements 1 --timeout 2400` ran
+/// them this session on the loaded machine (12-15 min each): all consistent.
+/// Measured (evolver / rust from the evolver level-0 dump):
+/// - s12 = 0.1, V = 0.15: F12 3.57290 +- 2.7e-3 / 3.57014 +- 1.5e-3, F13
+///   6.10612 / 6.10316 (3.0e-3 against 3.9e-3), P -6.90927 / -6.91105,
+///   E -1.679177 / -1.679189 (rust now builds its own start there:
+///   3.56962, 6.10292, -6.90815, -1.679162, also within);
+/// - s12 = 0.15, V = 0.2: F12 2.76400 +- 1.9e-3 / 2.76196 +- 6.7e-4, F13
+///   6.00761 / 6.00492 (2.7e-3 against 3.5e-3), P -5.47004 / -5.47120,
+///   E -1.829741 / -1.829747;
+/// - s12 = 0, V = 0.2: F12 5.96138 +- 3.6e-3 / 5.95900 +- 3.6e-3, F13
+///   5.96167 / 5.95968 (2.0e-3 against 3.3e-3), P -5.88844 / -5.88835,
+///   E -2.491877 / -2.491870 (27 min).
+#[test]
+#[ignore]
+fn live_cross_checks_on_more_trimer_scenes_are_consistent() {
+    let locate = || RunnerSource::Locate { binary: None, precision: Default::default(), keep: None };
+    for (s12, v) in [(0.1, 0.15), (0.15, 0.2), (0.0, 0.2)] {
+        let scene = Scene::three_beads(Gaps3 { s12, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(v), Morphology::Trimer).unwrap();
+        let options = Options { max_refinements: Some(1), timeout: Some(std::time::Duration::from_secs(2400)), ..Options::default() };
+        let check = run(&Request { scene, options }, &Evolver { runner: locate() }, &Rust { evolver: locate() }).unwrap();
+        eprintln!("s12 {s12}, V {v}:\n{}", check.text());
+        assert!(check.consistent, "s12 {s12}, V {v}: {:?}", check.reasons);
+        assert!(check.quantities.iter().all(|q| q.within == Some(true)), "{:?}", check.quantities);
+    }
+}
