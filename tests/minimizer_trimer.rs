@@ -86,7 +86,7 @@ fn dimer_level0_relaxed_in_rust() {
     let d0 = read_recorded(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three/dimer_solve_V0.13/dimer_solve/dimer_N0.dmp")).unwrap();
     let start = Start { mesh: without_guards(&parse_dump(&d0).unwrap()), level: 0, source: "recorded".into(), pressure: -4.140_612_944_238_909, wall_s: 0.0 };
     let max: u32 = std::env::var("MAXL").ok().and_then(|s| s.parse().ok()).unwrap_or(0);
-    let r = solve_from_start(&scene, &model, &start, max, 1e-9, dimer_shape).unwrap();
+    let r = trimer::minimizer::trimer::solve_from_start_with(&scene, &model, &start, max, 1e-9, dimer_shape, trimer::minimizer::dimer::settings()).unwrap();
     eprintln!("{:?}", r.start_relaxation);
     for l in &r.levels {
         eprintln!("L{} facets {} E {:.9} P {:.7} F12 {:.6} F13 {:.6} it {} res {:.2e} {:.1}s clear {:.2e} merges {} d {:?} {:?}", l.level, l.facets, l.energy, l.pressure, l.analysis.vw_pairs.f12, l.analysis.vw_pairs.f13.unwrap(), l.iterations, l.relative_residual, l.wall_s, l.min_clearance, l.merges, l.analysis.d, l.issues);

@@ -14,7 +14,7 @@
 
 use std::time::Instant;
 
-use super::trimer::{solution, solve_from_start, without_guards, Start};
+use super::trimer::{solution, solve_from_start_with, without_guards, Start};
 use crate::error::{Result, TrimerError};
 use crate::evolver::dimer::{dimer_flow, DIMER_NECK_CLOSED, DIMER_SOLVE_BLOCKS};
 use crate::evolver::runner::EvolverRunner;
@@ -47,13 +47,22 @@ pub fn evolver_start(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverR
 }
 
 /// `--engine rust --morphology dimer`: [`evolver_start`], then
-/// [`solve_from_start`] to `opts.max_refinements` or `opts.tol`.
+/// [`solve_from_start_with`] ([`settings`]) to `opts.max_refinements` or `opts.tol`.
 pub fn solve_scene(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<Solution> {
     if scene.beads.len() != 3 || scene.morphology != Morphology::Dimer || !matches!(scene.control, Control::Volume(_)) || !scene.mirror_x() {
         return Err(TrimerError::invalid("scene", scene.morphology, "three beads with morphology dimer, s13 = s23 and volume control"));
     }
     let t = Instant::now();
     let (model, start) = evolver_start(scene, opts, runner)?;
-    let r = solve_from_start(scene, &model, &start, opts.max_refinements, opts.tol, dimer_shape)?;
+    let r = solve_from_start_with(scene, &model, &start, opts.max_refinements, opts.tol, dimer_shape, settings())?;
     Ok(solution(scene, r, &start, opts.tol, t.elapsed().as_secs_f64(), runner.version()))
+}
+
+/// The dimer levels' minimizer: the normal-line CG to |r|/|g| <= 1e-8, as
+/// before Newton. Newton along the normals diverged at the dimer's level 1
+/// (measured at V = 0.13 from the evolver start: 453 squeeze merges, a free
+/// vertex 0.81 inside a bead, |r|/|g| 0.998; the CG converged there: F13
+/// 5.10834); level 0 is the same with both (F13 5.10622).
+pub fn settings() -> super::Settings {
+    super::Settings { gradient_tol: 1e-8, method: super::Method::ConjugateGradient, ..super::Settings::default() }
 }

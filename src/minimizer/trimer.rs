@@ -502,10 +502,16 @@ pub struct RustThree {
 /// until the largest force error over the largest force is at most `tol`
 /// (at least two levels). `shape` is the morphology's level check.
 pub fn solve_from_start(scene: &Scene, model: &ThreeModel, start: &Start, max_level: u32, tol: f64, shape: ShapeCheck) -> Result<RustThree> {
+    solve_from_start_with(scene, model, start, max_level, tol, shape, settings())
+}
+
+/// [`solve_from_start`] with the levels' minimizer settings given (the
+/// dimer keeps the CG: [`super::dimer::settings`]).
+pub fn solve_from_start_with(scene: &Scene, model: &ThreeModel, start: &Start, max_level: u32, tol: f64, shape: ShapeCheck, settings: Settings) -> Result<RustThree> {
     let min_model = minimizer_model(scene, model)?;
     let before = analyse_mesh(model, scene.theta0(), start.pressure, start.mesh.clone())?;
     let before_energy = model.kind.copies() * super::evaluate(&start.mesh, &min_model)?.energy;
-    let mut steps = Steps { scene, model, min_model, settings: settings(), shape, mesh: start.mesh.clone(), first_level: start.level, levels: Vec::new() };
+    let mut steps = Steps { scene, model, min_model, settings, shape, mesh: start.mesh.clone(), first_level: start.level, levels: Vec::new() };
     let plan = Plan { max_level: max_level.max(start.level), tol, scale: ForceScale::EachPair, min_levels: 2 };
     let out = crate::refine::run(&mut steps, &plan)?;
     let first = steps.levels.first().expect("the start level");
