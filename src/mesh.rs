@@ -83,6 +83,34 @@ pub struct Mesh {
 }
 
 impl Mesh {
+    /// A one-body mesh from `vertices` and triangles (vertex index triples,
+    /// in loop order), for unit tests: edges numbered and oriented as first
+    /// used, each on the constraints both its vertices share; facets and
+    /// edges on no constraint, the body bounded by every facet unreversed.
+    #[cfg(test)]
+    pub(crate) fn from_triangles(vertices: Vec<Vertex>, tris: &[[usize; 3]]) -> Mesh {
+        let mut edges: Vec<Edge> = Vec::new();
+        let mut facets = Vec::new();
+        for (f, t) in tris.iter().enumerate() {
+            let mut oes = Vec::new();
+            for k in 0..3 {
+                let (a, b) = (t[k], t[(k + 1) % 3]);
+                let oe = match edges.iter().position(|e| e.v == [a, b] || e.v == [b, a]) {
+                    Some(x) => OrientedEdge { edge: x, reversed: edges[x].v == [b, a] },
+                    None => {
+                        let shared = vertices[a].constraints.iter().filter(|c| vertices[b].constraints.contains(c)).copied().collect();
+                        edges.push(Edge { id: edges.len() + 1, v: [a, b], constraints: shared, fixed: false });
+                        OrientedEdge { edge: edges.len() - 1, reversed: false }
+                    }
+                };
+                oes.push(oe);
+            }
+            facets.push(Facet { id: f + 1, edges: oes, constraints: vec![] });
+        }
+        let body = Body { id: 1, facets: (0..facets.len()).map(|f| (f, false)).collect(), target_volume: None, volume: None, pressure: None };
+        Mesh { vertices, edges, facets, bodies: vec![body] }
+    }
+
     /// Tail and head vertex indices of an oriented edge.
     pub(crate) fn oriented_ends(&self, oe: OrientedEdge) -> [usize; 2] {
         let [a, b] = self.edges[oe.edge].v;

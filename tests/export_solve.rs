@@ -13,6 +13,9 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 use std::process::Command;
 
+mod common;
+use common::decode_png;
+
 use nalgebra::{Point3, Vector3};
 use trimer::engine::{self, Axisym, Evolver, Options, Request, RunnerSource};
 use trimer::evolver::runner::ReplayRunner;
@@ -373,15 +376,6 @@ fn docs_pictures() {
         trimer::render::PictureFile::create(&out).unwrap().finish(&pic).unwrap();
         eprintln!("{}: {} bytes, polygons {:?}", out.display(), pic.svg.len(), pic.polygons);
     }
-}
-
-/// Decodes a PNG: (width, height, RGB pixels row by row).
-fn decode_png(bytes: &[u8]) -> (u32, u32, Vec<[u8; 3]>) {
-    let mut r = png::Decoder::new(std::io::Cursor::new(bytes)).read_info().expect("a PNG header");
-    let mut buf = vec![0; r.output_buffer_size().unwrap()];
-    let info = r.next_frame(&mut buf).expect("PNG image data");
-    assert_eq!((info.color_type, info.bit_depth), (png::ColorType::Rgb, png::BitDepth::Eight));
-    (info.width, info.height, buf[..info.buffer_size()].chunks(3).map(|c| [c[0], c[1], c[2]]).collect())
 }
 
 /// Liquid pixels are blue (LIQUID shaded), bead pixels grey.

@@ -6,6 +6,9 @@
 
 use std::process::Command;
 
+mod common;
+use common::decode_png;
+
 fn trimer(args: &[&str]) -> (i32, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_trimer")).args(args).env("TRIMER_EVOLVER", "/nonexistent/evolver").output().expect("run trimer");
     (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stdout).into_owned(), String::from_utf8_lossy(&out.stderr).into_owned())
@@ -115,15 +118,6 @@ fn a_bad_output_is_refused_before_any_work() {
     let (code, out, err) = trimer(&["bench", "axisym", "--plot", d.path().join("b.svg").to_str().unwrap()]);
     assert_eq!(code, 2, "{err}");
     assert!(out.is_empty() && err.contains("bench bridge and bench minimizer"), "{err}");
-}
-
-/// Decodes a PNG: (width, height, RGB pixels).
-fn decode_png(bytes: &[u8]) -> (u32, u32, Vec<[u8; 3]>) {
-    let mut r = png::Decoder::new(std::io::Cursor::new(bytes)).read_info().expect("a PNG header");
-    let mut buf = vec![0; r.output_buffer_size().unwrap()];
-    let info = r.next_frame(&mut buf).expect("PNG image data");
-    assert_eq!((info.color_type, info.bit_depth), (png::ColorType::Rgb, png::BitDepth::Eight));
-    (info.width, info.height, buf[..info.buffer_size()].chunks(3).map(|c| [c[0], c[1], c[2]]).collect())
 }
 
 #[test]

@@ -578,8 +578,9 @@ mod tests {
     /// A slice of the matrix in the default suite (about 2 s): the rust
     /// bridge at six scenes (theta0 0-45, s 0-0.3, V 0.01-0.3, both
     /// controls), levels 0-3, every stopping point (3 and 4 levels) of F12
-    /// and P. The calibrated rule covers every one of them and is at most a
-    /// few times pessimistic (measured: median 3.8, p90 10.8); the rule it
+    /// and P. The calibrated rule covers every one of them and is at most
+    /// about ten times pessimistic (measured: median 9.6, p90 23.5, with the
+    /// single-ratio floor of refine; 3.8 and 10.8 without it); the rule it
     /// replaced, on the same levels, also covered them but claimed median
     /// 56x, p90 320x the actual error, and fails these bounds.
     #[test]
@@ -594,9 +595,9 @@ mod tests {
         let new = Summary::of(&pairs(calibrated));
         assert_eq!(new.points, 20, "{new:?}");
         assert_eq!(new.covered, new.points, "{:?}", pairs(calibrated));
-        assert!(new.median < 6.0 && new.p90 < 20.0, "{new:?} {:?}", pairs(calibrated));
+        assert!(new.median < 12.0 && new.p90 < 40.0, "{new:?} {:?}", pairs(calibrated));
         let old = Summary::of(&pairs(estimate_session5));
-        assert!(old.median > 6.0 || old.p90 > 20.0, "the previous rule passes too: {old:?}");
+        assert!(old.median > 12.0 || old.p90 > 40.0, "the previous rule passes too: {old:?}");
     }
 
     #[test]

@@ -189,7 +189,7 @@ pub fn squeeze(mesh: &mut Mesh, spheres: &[(usize, nalgebra::Point3<f64>, f64)],
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mesh::{Body, Edge, Facet, Vertex};
+    use crate::mesh::Vertex;
     use nalgebra::Point3;
 
     /// A mesh from triangles (vertex triples, counter-clockwise), edges
@@ -210,26 +210,7 @@ mod tests {
                 tris.push([v(i, j), v(i + 1, j + 1), v(i, j + 1)]);
             }
         }
-        let mut edges: Vec<Edge> = Vec::new();
-        let mut facets = Vec::new();
-        for (f, t) in tris.iter().enumerate() {
-            let mut oes = Vec::new();
-            for k in 0..3 {
-                let (a, b) = (t[k], t[(k + 1) % 3]);
-                let oe = match edges.iter().position(|e| e.v == [a, b] || e.v == [b, a]) {
-                    Some(x) => OrientedEdge { edge: x, reversed: edges[x].v == [b, a] },
-                    None => {
-                        let on = vertices[a].constraints.contains(&3) && vertices[b].constraints.contains(&3);
-                        edges.push(Edge { id: edges.len() + 1, v: [a, b], constraints: if on { vec![3] } else { vec![] }, fixed: false });
-                        OrientedEdge { edge: edges.len() - 1, reversed: false }
-                    }
-                };
-                oes.push(oe);
-            }
-            facets.push(Facet { id: f + 1, edges: oes, constraints: vec![] });
-        }
-        let body = Body { id: 1, facets: (0..facets.len()).map(|f| (f, false)).collect(), target_volume: None, volume: None, pressure: None };
-        Mesh { vertices, edges, facets, bodies: vec![body] }
+        Mesh::from_triangles(vertices, &tris)
     }
 
     /// The free vertex (1, 0.01) next to the "contact line" y = 0 merges into

@@ -209,7 +209,7 @@ pub fn remove_unused(mesh: &mut Mesh) -> (usize, usize) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mesh::{Body, Edge, Facet, Vertex};
+    use crate::mesh::{Edge, Vertex};
     use nalgebra::Point3;
 
     /// A planar quad (0,0), (1,0), (1,0.2), (0,0.2)... with the long
@@ -220,25 +220,7 @@ mod tests {
         let pos = [Point3::new(0.0, 0.0, 0.0), Point3::new(2.0, 0.0, 0.0), Point3::new(1.0, 0.3, 0.0), Point3::new(1.0, -0.3, 0.0)];
         let vertices: Vec<Vertex> = pos.iter().enumerate().map(|(k, p)| Vertex { id: k + 1, pos: *p, constraints: vec![], fixed: false }).collect();
         let tris: [[usize; 3]; 2] = if diag_long { [[0, 1, 2], [1, 0, 3]] } else { [[2, 0, 3], [3, 1, 2]] };
-        let mut edges: Vec<Edge> = Vec::new();
-        let mut facets = Vec::new();
-        for (f, t) in tris.iter().enumerate() {
-            let mut oes = Vec::new();
-            for k in 0..3 {
-                let (a, b) = (t[k], t[(k + 1) % 3]);
-                let oe = match edges.iter().position(|e| e.v == [a, b] || e.v == [b, a]) {
-                    Some(x) => OrientedEdge { edge: x, reversed: edges[x].v == [b, a] },
-                    None => {
-                        edges.push(Edge { id: edges.len() + 1, v: [a, b], constraints: vec![], fixed: false });
-                        OrientedEdge { edge: edges.len() - 1, reversed: false }
-                    }
-                };
-                oes.push(oe);
-            }
-            facets.push(Facet { id: f + 1, edges: oes, constraints: vec![] });
-        }
-        let body = Body { id: 1, facets: vec![(0, false), (1, false)], target_volume: None, volume: None, pressure: None };
-        Mesh { vertices, edges, facets, bodies: vec![body] }
+        Mesh::from_triangles(vertices, &tris)
     }
 
     /// The long diagonal of a squashed rhombus flips to the short one (the

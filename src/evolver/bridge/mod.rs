@@ -804,13 +804,15 @@ mod tests {
     }
 
     #[test]
-    fn last_level_error_claims_cover_the_truth_for_a_geometric_sequence() {
-        // three levels only: no Richardson, error = last change / (lo - 1),
-        // lo = 4 / (1 + spread): covers, within 1.3x of the truth
+    fn three_levels_of_a_geometric_sequence_extrapolate_and_cover_the_truth() {
+        // three levels: one observed ratio (4, exact here) gives Richardson's
+        // value; its bar assumes the next ratio may move by at least
+        // refine's single-ratio floor, so it is positive yet smaller than the
+        // last level's own error
         let x: Vec<f64> = (0..3).map(|k| 2.0 + 0.5 * 4f64.powi(-k)).collect();
         let e = estimate(&x);
-        assert_eq!(e.method, EstimateMethod::LastLevel);
+        assert!(matches!(e.method, EstimateMethod::Richardson { ratio } if (ratio - 4.0).abs() < 1e-9), "{e:?}");
         let truth = (e.value - 2.0).abs();
-        assert!(e.error >= truth && e.error <= 1.3 * truth, "{e:?}");
+        assert!(truth < 1e-12 && e.error >= truth && e.error > 0.0 && e.error < (x[2] - 2.0).abs(), "{e:?}");
     }
 }
