@@ -141,6 +141,7 @@ pub fn compare(evolver: Solution, rust: Solution) -> CrossCheck {
 /// first whether they support it (nothing runs otherwise), then both solve.
 pub fn run(request: &Request, evolver: &dyn Engine, rust: &dyn Engine) -> Result<CrossCheck> {
     request.options.validate()?;
+    request.scene.check_physics()?;
     evolver.supports(request)?;
     // --timeout and --keep are evolver's: the rust engine gets them only
     // where it runs evolver itself (its trimer and dimer evolver start)

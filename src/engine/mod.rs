@@ -133,13 +133,14 @@ pub trait Engine {
     fn solve(&self, request: &Request) -> Result<Solution>;
 }
 
-/// Validates the options, asks the engine whether it supports the request,
-/// then solves it: the order every caller should use.
+/// Validates the options and the scene's physics, asks the engine whether it
+/// supports the request, then solves it: the order every caller should use.
 pub fn solve(engine: &dyn Engine, request: &Request) -> Result<Solution> {
     request.options.validate()?;
-    engine.supports(request)?;
-    // physically impossible requests, refused from the physics before any work
+    // physically impossible requests, refused from the physics before any
+    // work and before any engine's own limits (the physics is the same for all)
     request.scene.check_physics()?;
+    engine.supports(request)?;
     let mut sol = engine.solve(request)?;
     // Engines whose surface costs nothing to keep always hand it out; drop it unless asked.
     if !request.options.surface {
