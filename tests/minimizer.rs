@@ -4,6 +4,8 @@
 //! dumps are stationary for it, and from a perturbed dump it finds evolver's
 //! minimum again, with the same pressure and force.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 
 use trimer::axisym::{solve_bridge, Branch};
@@ -194,22 +196,10 @@ fn script_dumps_relax_tangentially_to_evolver_full_minimum() {
     }
 }
 
-/// A fixed-seed uniform perturbation in [-a, a] of every coordinate of every
-/// non-fixed vertex (xorshift64; the minimizer projects the vertices back
-/// onto their constraints and the volume).
+/// The non-fixed vertices perturbed (the minimizer projects them back onto
+/// their constraints and the volume).
 fn perturbed(mesh: &Mesh, a: f64, seed: u64) -> Mesh {
-    let mut x = seed;
-    let mut out = mesh.clone();
-    for v in out.vertices.iter_mut().filter(|v| !v.fixed) {
-        for k in 0..3 {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            let u = (x >> 11) as f64 / (1u64 << 53) as f64;
-            v.pos[k] += a * (2.0 * u - 1.0);
-        }
-    }
-    out
+    common::perturbed(mesh, a, seed, |v| !v.fixed)
 }
 
 /// (4) From a perturbed copy (1e-2 per coordinate) of evolver's fully relaxed

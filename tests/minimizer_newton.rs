@@ -4,6 +4,8 @@
 //! quadratically to |r|/|g| <= 1e-10, and the Rust stability verdict
 //! ([`trimer::minimizer::stability`]) against the exact engine's prediction.
 
+mod common;
+
 use trimer::axisym::{solve_bridge, Branch};
 use trimer::evolver::bridge::datafile::{BridgeModel, Resolution};
 use trimer::evolver::stability::Ensemble;
@@ -22,21 +24,9 @@ fn bridge_scene(v: f64) -> Scene {
     Scene::two_beads(0.1, 5.0, Control::Volume(v)).unwrap()
 }
 
-/// A fixed-seed perturbation in [-a, a] of every coordinate (xorshift64), so
-/// that no symmetry hides an error.
+/// Every coordinate perturbed (no symmetry hides an error).
 fn perturbed(mesh: &Mesh, a: f64, seed: u64) -> Mesh {
-    let mut x = seed;
-    let mut out = mesh.clone();
-    for v in out.vertices.iter_mut() {
-        for k in 0..3 {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            let u = (x >> 11) as f64 / (1u64 << 53) as f64;
-            v.pos[k] += a * (2.0 * u - 1.0);
-        }
-    }
-    out
+    common::perturbed(mesh, a, seed, |_| true)
 }
 
 /// Worst |central difference of the gradient - Hessian column| over all 3N

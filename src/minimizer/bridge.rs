@@ -270,15 +270,13 @@ fn solve_terminated(scene: &Scene, branch: Branch, max_level: u32, tol: f64, set
         None => StabilityDetails::default(),
     };
     if branch == Branch::Unstable {
+        let asked = format!("--branch unstable (gap {}, theta0 {} deg, {})", scene.gap(0, 1), scene.theta0_deg, scene.control);
         match &stability.verdict {
             Some(v) if v.hessian_index >= 1 => {}
             Some(v) => {
                 return Err(TrimerError::NotConverged {
                     reason: format!(
-                        "--branch unstable (gap {}, theta0 {} deg, {}): the rust minimizer converged to a state with no unstable mode (Hessian index 0, lowest eigenvalue {:.4e} at level {}): not the unstable bridge",
-                        scene.gap(0, 1),
-                        scene.theta0_deg,
-                        scene.control,
+                        "{asked}: the rust minimizer converged to a state with no unstable mode (Hessian index 0, lowest eigenvalue {:.4e} at level {}): not the unstable bridge",
                         v.lowest_eigenvalue,
                         stability.stability_level.unwrap_or(0)
                     ),
@@ -287,10 +285,7 @@ fn solve_terminated(scene: &Scene, branch: Branch, max_level: u32, tol: f64, set
             None => {
                 return Err(TrimerError::NotConverged {
                     reason: format!(
-                        "--branch unstable (gap {}, theta0 {} deg, {}): the stability probe that checks the result is the unstable bridge gave no verdict ({})",
-                        scene.gap(0, 1),
-                        scene.theta0_deg,
-                        scene.control,
+                        "{asked}: the stability probe that checks the result is the unstable bridge gave no verdict ({})",
                         stability.stability_error.as_deref().unwrap_or("no level small enough to probe")
                     ),
                 });

@@ -206,3 +206,20 @@ pub fn decode_png(bytes: &[u8]) -> (u32, u32, Vec<[u8; 3]>) {
     assert_eq!((info.color_type, info.bit_depth), (png::ColorType::Rgb, png::BitDepth::Eight));
     (info.width, info.height, buf[..info.buffer_size()].chunks(3).map(|c| [c[0], c[1], c[2]]).collect())
 }
+
+/// A fixed-seed perturbation in [-a, a] of every coordinate of the vertices
+/// `which` selects (xorshift64, reproducible).
+pub fn perturbed(mesh: &trimer::mesh::Mesh, a: f64, seed: u64, which: impl Fn(&trimer::mesh::Vertex) -> bool) -> trimer::mesh::Mesh {
+    let mut x = seed;
+    let mut out = mesh.clone();
+    for v in out.vertices.iter_mut().filter(|v| which(v)) {
+        for k in 0..3 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let u = (x >> 11) as f64 / (1u64 << 53) as f64;
+            v.pos[k] += a * (2.0 * u - 1.0);
+        }
+    }
+    out
+}
