@@ -870,25 +870,57 @@ fn lock_exclusive(file: &File, path: &Path) -> Result<()> {
     }
 }
 
-/// The pid holding a `flock` on `file`'s inode, from `/proc/locks`
-/// (`N: FLOCK ADVISORY WRITE PID MAJ:MIN:INODE START END`, device in hex).
+/// The pid holding a `flock` on `file`'s inode, or `None` when it cannot
+/// be told.
+///
+/// First from `/proc/locks` (`N: FLOCK ADVISORY WRITE PID MAJ:MIN:INODE
+/// START END`, device in hex), by device and inode. On overlay and some
+/// sandboxed filesystems that line does not carry what `stat` shows (CI saw
+/// the holder go unnamed), so next a listed pid that really has the file
+/// open (one of its `/proc/PID/fd` links stats to our device and inode),
+/// and last the one other process with the file open at all.
 fn lock_holder(file: &File) -> Option<u32> {
     use std::os::unix::fs::MetadataExt;
     let m = file.metadata().ok()?;
     let dev = m.dev();
     let (major, minor) = (((dev >> 8) & 0xfff) | ((dev >> 32) & !0xfff), (dev & 0xff) | ((dev >> 12) & !0xff));
-    let locks = std::fs::read_to_string("/proc/locks").ok()?;
-    locks.lines().find_map(|l| {
-        let f: Vec<&str> = l.split_whitespace().collect();
-        // a blocked waiter's line has "->" after the number
-        let f = if f.get(1) == Some(&"->") { &f[1..] } else { &f[..] };
-        if f.get(1) != Some(&"FLOCK") {
-            return None;
-        }
-        let mut id = f.get(5)?.split(':');
-        let (maj, min, ino) = (u64::from_str_radix(id.next()?, 16).ok()?, u64::from_str_radix(id.next()?, 16).ok()?, id.next()?.parse::<u64>().ok()?);
-        ((maj, min, ino) == (major, minor, m.ino())).then(|| f.get(4)?.parse().ok()).flatten()
-    })
+    let me = std::process::id();
+    // (pid, device and inode) of every FLOCK line
+    type FileId = (u64, u64, u64);
+    let lines: Vec<(u32, Option<FileId>)> = std::fs::read_to_string("/proc/locks")
+        .map(|locks| {
+            locks
+                .lines()
+                .filter_map(|l| {
+                    let f: Vec<&str> = l.split_whitespace().collect();
+                    // a blocked waiter's line has "->" after the number
+                    let f = if f.get(1) == Some(&"->") { &f[1..] } else { &f[..] };
+                    if f.get(1) != Some(&"FLOCK") {
+                        return None;
+                    }
+                    let pid = f.get(4)?.parse().ok()?;
+                    let mut id = f.get(5).map(|s| s.split(':'));
+                    let id = id.as_mut().and_then(|id| Some((u64::from_str_radix(id.next()?, 16).ok()?, u64::from_str_radix(id.next()?, 16).ok()?, id.next()?.parse::<u64>().ok()?)));
+                    Some((pid, id))
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    if let Some(&(pid, _)) = lines.iter().find(|(_, id)| *id == Some((major, minor, m.ino()))) {
+        return Some(pid);
+    }
+    let has_open = |pid: u32| -> bool {
+        let Ok(fds) = std::fs::read_dir(format!("/proc/{pid}/fd")) else { return false };
+        fds.flatten().any(|fd| std::fs::metadata(fd.path()).is_ok_and(|f| f.dev() == m.dev() && f.ino() == m.ino()))
+    };
+    if let Some(&(pid, _)) = lines.iter().find(|&&(pid, _)| pid != me && pid != 0 && has_open(pid)) {
+        return Some(pid);
+    }
+    let mut others = std::fs::read_dir("/proc").ok()?.flatten().filter_map(|e| e.file_name().to_str()?.parse::<u32>().ok()).filter(|&pid| pid != me && has_open(pid));
+    match (others.next(), others.next()) {
+        (Some(pid), None) => Some(pid),
+        _ => None,
+    }
 }
 
 /// What a sweep did.
