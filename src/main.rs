@@ -219,7 +219,7 @@ struct SweepArgs {
     #[command(flatten)]
     evolver: EvolverArgs,
     /// Absolute tolerance of the bisection locating a decay (default 1e-6 of |to - from|).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     bisect_tol: Option<f64>,
     /// Output file; an existing file of the same sweep is resumed.
     #[arg(long)]
@@ -247,10 +247,10 @@ struct SweepArgs {
 #[derive(Args, Debug)]
 struct RuptureArgs {
     /// Liquid volume of the bridge (units of R^3, > 0).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     volume: f64,
     /// Young's contact angle in degrees, in [0, 90).
-    #[arg(long, default_value_t = 5.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 5.0)]
     theta: f64,
     /// Print one JSON object instead of a table.
     #[arg(long)]
@@ -263,16 +263,16 @@ struct ClosedFormArgs {
     #[arg(long, value_enum, default_value_t = trimer::closed_form::Model::Willett)]
     model: trimer::closed_form::Model,
     /// Full surface gap s (units of R, >= 0).
-    #[arg(long, alias = "gaps")]
+    #[arg(long, allow_negative_numbers = true, alias = "gaps")]
     gap: f64,
     /// Liquid volume of the bridge (units of R^3, > 0).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     volume: f64,
     /// Young's contact angle in degrees, in [0, 90).
-    #[arg(long, default_value_t = 5.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 5.0)]
     theta: f64,
     /// Bead radii R1,R2 (the models use R = 2 R1 R2 / (R1 + R2)).
-    #[arg(long, value_delimiter = ',', num_args = 2, default_values_t = [1.0, 1.0])]
+    #[arg(long, allow_negative_numbers = true, value_delimiter = ',', num_args = 2, default_values_t = [1.0, 1.0])]
     radii: Vec<f64>,
     /// Also solve the exact bridge (equal unit spheres only) and report the error.
     #[arg(long)]
@@ -350,7 +350,7 @@ struct EvolverArgs {
     #[arg(long)]
     keep: Option<PathBuf>,
     /// Time limit of one evolver run, in seconds [default: 600].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     timeout: Option<f64>,
     /// Model the whole surface instead of using mirror planes.
     #[arg(long)]

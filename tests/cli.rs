@@ -83,6 +83,10 @@ fn options_an_engine_cannot_honour_are_refused_before_any_work() {
     // a negative tol is the same range error, not a parse error (it used to parse only as --tol=-1)
     assert_rejected(&["solve", "--engine", "axisym", "--gaps", "0.1", "--volume", "0.05", "--tol", "-1"], &["tol", "(0, 1)"]);
     assert_rejected(&["solve", "--engine", "rust", "--gaps", "0.1", "--volume", "0.05", "--max-refinements", "0"], &["max-refinements"]);
+    // every numeric option takes a negative value as a range error naming it, not a parse error
+    assert_rejected(&["solve", "--gaps", "0.1", "--volume", "0.05", "--timeout", "-1"], &["timeout", "positive"]);
+    assert_rejected(&["rupture", "--volume", "-0.1"], &["volume", "> 0"]);
+    assert_rejected(&["sweep", "--param", "gap", "--from", "0", "--to", "0.2", "--steps", "2", "--volume", "0.05", "--bisect-tol", "-1", "--out", "/tmp/never-written.csv"], &["bisect-tol", "> 0"]);
     // the rust three-bridge solve hands out no surface yet: refused, not ignored
     assert_rejected(&["solve", "--engine", "rust", "--morphology", "bridges", "--gaps", "0.1,0.05,0.05", "--volume", "0.1", "--export-mesh", "/tmp/never-written.obj"], &["rust", "--export-mesh"]);
     assert!(!std::path::Path::new("/tmp/never-written.obj").exists());
