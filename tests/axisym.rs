@@ -356,7 +356,10 @@ fn three_bridges_volume_exchange_limit() {
     // a gap with little liquid: the gap bridge is sucked up by the bridges at
     // the contacts (volume-exchange instability), reported as such
     match three([0.05, 0.0, 0.0], Control::Volume(0.003)) {
-        Err(e @ TrimerError::VolumeExchange { bridge: 0, with: ExchangeWith::Bridges, .. }) => assert!(e.to_string().contains("sucked up"), "the message says what happened: {e}"),
+        Err(e @ TrimerError::VolumeExchange { bridge: 0, with: ExchangeWith::Bridges, .. }) => {
+            assert!(e.to_string().contains("sucked up"), "the message says what happened: {e}");
+            assert!(e.to_string().contains("at gaps [0.05, 0, 0]"), "the gaps as asked, without float noise: {e}");
+        }
         other => panic!("{other:?}"),
     }
     // just above the limit two ensembles hold the same total volume: the stable

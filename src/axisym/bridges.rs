@@ -197,8 +197,10 @@ pub fn solve(gaps: [f64; 3], theta0: f64, control: Control, branch: Branch) -> R
                     bridge: gi,
                     with: ExchangeWith::Bridges,
                     detail: format!(
-                        "no {branch} ensemble of three bridges with total volume {v} at gaps {gaps:?}{}: volume-exchange instability, the bridge at the widest gap is sucked up",
-                        ext.smallest.map(|(_, q)| format!(" (smallest total volume of the ensemble found: {q:.6e})")).unwrap_or_default()
+                        "no {branch} ensemble of three bridges with total volume {v} at gaps [{}]{}: volume-exchange instability, the bridge at the widest gap is sucked up",
+                        // the gaps as the user wrote them, not the float noise of |r_i - r_j| - 2
+                        gaps.iter().map(|g| format!("{}", (g * 1e12).round() / 1e12)).collect::<Vec<_>>().join(", "),
+                        ext.smallest.map(|(_, q)| format!(" (smallest total volume of the ensemble found: {q:.6})")).unwrap_or_default()
                     ),
                 }),
             }
