@@ -103,7 +103,9 @@ pub fn bars(sol: &Solution) -> Vec<(String, Bar)> {
         }
         Details::EvolverDimer(d) => (series(&d.levels.iter().map(|l| l.pressure).collect::<Vec<_>>()), Bar { value: d.energy_extrapolated, error: finite(d.energy_error) }),
         Details::AxisymBridge(_) | Details::AxisymBridges(_) => (Bar { value: sol.pressure, error: Some(1e-10 * sol.pressure.abs()) }, Bar { value: sol.energy, error: Some(1e-10 * sol.energy.abs()) }),
-        _ => (Bar { value: sol.pressure, error: None }, Bar { value: sol.energy, error: None }),
+        // the two-bead bridges of evolver and rust: the calibrated relative
+        // pressure bar of `errors` (see crate::refine), no energy bar
+        _ => (Bar { value: sol.pressure, error: sol.errors.pressure.and_then(|r| finite(r * sol.pressure.abs())) }, Bar { value: sol.energy, error: None }),
     };
     let pressure = match sol.control {
         Control::Pressure(p) => Bar { value: p, error: Some(0.0) },

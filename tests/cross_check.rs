@@ -127,3 +127,56 @@ fn live_cross_checks_on_more_trimer_scenes_are_consistent() {
         assert!(check.quantities.iter().all(|q| q.within == Some(true)), "{:?}", check.quantities);
     }
 }
+
+/// Exit code 7 through the binary: `trimer solve --cross-check` on the
+/// two-bead bridge (s 0.1, V 0.05) with a fake evolver that replays the
+/// recorded run (tests/data/bridge/s0.1_v0.05) against the real rust engine.
+/// As recorded, both engines agree and the pressure is compared with both
+/// calibrated bars (it used to be "no bar", left out of the verdict); with
+/// every recorded level's pressure moved by -10 (so F12's pressure term moves
+/// too), the check fails with exit 7 and the typed JSON error.
+#[test]
+fn a_disagreeing_bridge_cross_check_exits_7_through_the_binary() {
+    use std::os::unix::fs::PermissionsExt;
+    let t = tempfile::tempdir().unwrap();
+    let bin = t.path().join("evolver");
+    std::fs::write(
+        &bin,
+        r#"#!/bin/sh
+if [ "$1" = -V ]; then echo 'Surface Evolver Version fake'; exit 0; fi
+job=$(basename "$4" .fe)
+rec="$REC/$job"
+[ -d "$rec" ] || { echo "ERROR: no recording of $job"; exit 1; }
+for f in "$rec"/*.dmp "$rec"/*.dmp.gz; do
+  case "$f" in *.gz) gunzip -c "$f" > "$(basename "$f" .gz)";; *.dmp) cp "$f" .;; esac
+done 2>/dev/null
+if [ -f "$rec/$job.log" ]; then cat "$rec/$job.log"; else gunzip -c "$rec/$job.log.gz"; fi | sed "s/^TRIMER pressure_\([0-9]\) -/TRIMER pressure_\1 -$SHIFT/"
+"#,
+    )
+    .unwrap();
+    std::fs::set_permissions(&bin, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let rec = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/bridge/s0.1_v0.05");
+    let run = |shift: &str| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_trimer"))
+            .args(["solve", "--gaps", "0.1", "--volume", "0.05", "--cross-check", "--max-refinements", "2", "--json", "--evolver"])
+            .arg(&bin)
+            .env("REC", &rec)
+            .env("SHIFT", shift)
+            .env("TMPDIR", t.path())
+            .output()
+            .unwrap();
+        let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+        let j: serde_json::Value = serde_json::from_str(stdout.lines().next().unwrap_or("null")).unwrap_or_else(|e| panic!("{e}: {stdout}\n{}", String::from_utf8_lossy(&out.stderr)));
+        (out.status.code(), j)
+    };
+    let (code, j) = run("");
+    assert_eq!(code, Some(0), "{j}");
+    let q = &j["cross_check"]["quantities"];
+    assert_eq!(q[1]["quantity"], "pressure", "{j}");
+    assert_eq!(q[1]["within"], true, "the bridge's pressure is compared with its calibrated bars: {j}");
+    let (code, j) = run("1");
+    assert_eq!(code, Some(7), "{j}");
+    assert_eq!(j["error"]["kind"], "cross_check_disagrees", "{j}");
+    assert_eq!(j["error"]["exit_code"], 7, "{j}");
+    assert_eq!(j["error"]["cross_check"]["quantities"][1]["within"], false, "{j}");
+}
