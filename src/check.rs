@@ -7,10 +7,12 @@
 //! engine's absolute error claims (`F12_error`, ... of the details; the
 //! relative `error_estimate` times the largest force where an engine has no
 //! per-force claim); P and E with the rust trimer/dimer's own estimates
-//! over its levels (`pressure_error`, `energy_error`), the evolver trimer's
-//! and dimer's from their per-level tables by the rule of
-//! [`crate::refine::estimate`] (second order, no bracket: with two levels
-//! the last change is the error), the exact engine's 1e-10. A quantity an
+//! over its levels (`pressure_error`, `energy_error`); the evolver trimer's
+//! and dimer's reported P with their own bar (`errors.pressure`: the finest
+//! level against the series estimate of [`crate::refine::estimate`], second
+//! order, no bracket) and E from their per-level tables by that rule; the
+//! exact engine's 1e-10; the two-bead bridges' reported P with their
+//! calibrated relative bar (`errors.pressure`) times |P|. A quantity an
 //! engine gives no error bar for is reported but left out of the verdict
 //! (`within: null`). Under pressure control P is the imposed value for both
 //! (error 0).
@@ -78,6 +80,11 @@ fn series(x: &[f64]) -> Bar {
     Bar { value: e.value, error: finite(e.error) }
 }
 
+/// The reported pressure with the solution's relative bar (`errors.pressure`) times |P|.
+fn reported_pressure(sol: &Solution) -> Bar {
+    Bar { value: sol.pressure, error: sol.errors.pressure.and_then(|r| finite(r * sol.pressure.abs())) }
+}
+
 /// The quantities of a solution with their error bars (see the module doc).
 pub fn bars(sol: &Solution) -> Vec<(String, Bar)> {
     let largest = [Some(sol.f12), sol.f13, sol.f23].iter().flatten().fold(0.0f64, |m, f| m.max(f.abs()));
@@ -97,15 +104,16 @@ pub fn bars(sol: &Solution) -> Vec<(String, Bar)> {
     }
     let (pressure, energy) = match &sol.details {
         Details::RustThree(d) => (Bar { value: sol.pressure, error: finite(d.pressure_error) }, Bar { value: sol.energy, error: finite(d.energy_error) }),
+        // the reported (finest-level) pressure with the solution's own bar
         Details::EvolverTrimer(d) => {
             let ok: Vec<_> = d.levels.iter().filter(|l| l.issues.is_empty() || l.level == 0).collect();
-            (series(&ok.iter().map(|l| l.pressure).collect::<Vec<_>>()), series(&ok.iter().map(|l| l.energy).collect::<Vec<_>>()))
+            (reported_pressure(sol), series(&ok.iter().map(|l| l.energy).collect::<Vec<_>>()))
         }
-        Details::EvolverDimer(d) => (series(&d.levels.iter().map(|l| l.pressure).collect::<Vec<_>>()), Bar { value: d.energy_extrapolated, error: finite(d.energy_error) }),
+        Details::EvolverDimer(d) => (reported_pressure(sol), Bar { value: d.energy_extrapolated, error: finite(d.energy_error) }),
         Details::AxisymBridge(_) | Details::AxisymBridges(_) => (Bar { value: sol.pressure, error: Some(1e-10 * sol.pressure.abs()) }, Bar { value: sol.energy, error: Some(1e-10 * sol.energy.abs()) }),
         // the two-bead bridges of evolver and rust: the calibrated relative
         // pressure bar of `errors` (see crate::refine), no energy bar
-        _ => (Bar { value: sol.pressure, error: sol.errors.pressure.and_then(|r| finite(r * sol.pressure.abs())) }, Bar { value: sol.energy, error: None }),
+        _ => (reported_pressure(sol), Bar { value: sol.energy, error: None }),
     };
     let pressure = match sol.control {
         Control::Pressure(p) => Bar { value: p, error: Some(0.0) },

@@ -45,6 +45,11 @@ fn anchor_trimer_evolver_and_rust_agree_within_their_error_bars() {
         assert!(c > 0.0 && c < 0.05 * q.evolver.value.abs(), "{q:?}: bars too wide to mean anything");
     }
     assert!(check.consistent && check.reasons.is_empty(), "{:?}", check.reasons);
+    // the evolver trimer's reported pressure carries its own bar (it printed
+    // "no error estimate"), and the cross-check compares that reported value
+    let p = check.evolver.errors.pressure.expect("the evolver trimer's pressure bar");
+    assert!(p > 0.0 && p < 0.01, "{p}");
+    assert_eq!(check.quantities[3].evolver.value, check.evolver.pressure);
     assert!(text.contains("consistent: every difference lies within"), "{text}");
     let j = check.json();
     assert_eq!(j["cross_check"]["consistent"], true);

@@ -655,7 +655,7 @@ pub(crate) fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRu
         f23: Some(f23.value),
         force_vectors: a.vw_forces.iter().map(|f| [f.x, f.y, f.z]).collect(),
         error_estimate,
-        errors: if error_estimate.is_finite() { crate::refine::error_bars(&[f12, f13, f23], ForceScale::EachPair, None) } else { Default::default() },
+        errors: if error_estimate.is_finite() { crate::refine::error_bars(&[f12, f13, f23], ForceScale::EachPair, crate::evolver::trimer::pressure_bar(scene, nl.iter().map(|l| l.pressure))) } else { Default::default() },
         converged,
         termination,
         refinements: Some(level),

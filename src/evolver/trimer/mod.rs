@@ -1056,6 +1056,21 @@ impl LevelSolver for TrimerSteps<'_> {
     }
 }
 
+/// The pressure's claim for the finest level's value reported (the same
+/// second-order series estimate the cross-check uses, see [`crate::check`]):
+/// `(estimate, reported)` for [`crate::refine::error_bars`]; none under
+/// pressure control (P is the imposed value). It is the rule's bracket, not
+/// calibrated against an exact answer (none exists for three beads).
+pub(crate) fn pressure_bar(scene: &Scene, levels: impl Iterator<Item = f64>) -> Option<(Estimate, f64)> {
+    if !matches!(scene.control, crate::scene::Control::Volume(_)) {
+        return None;
+    }
+    let p: Vec<f64> = levels.collect();
+    let reported = *p.last()?;
+    let e = crate::refine::estimate(&p, crate::refine::Convergence::SECOND_ORDER);
+    (p.len() >= 2 && e.error.is_finite()).then_some((e, reported))
+}
+
 /// The result record of a finished trimer run: the finest level's state,
 /// the extrapolated virtual-work forces of `est`, and the details (model,
 /// force route, descriptors, both force routes with their errors and
@@ -1150,7 +1165,7 @@ pub(crate) fn run_result(scene: &Scene, run: &ThreeRun, est: &ForceEstimates, co
         f23: Some(est.f23.value),
         force_vectors: last.analysis.vw_forces.iter().map(|f| [f.x, f.y, f.z]).collect(),
         error_estimate: est.rel_error,
-        errors: crate::refine::error_bars(&[est.f12, est.f13, est.f23], ForceScale::EachPair, None),
+        errors: crate::refine::error_bars(&[est.f12, est.f13, est.f23], ForceScale::EachPair, pressure_bar(scene, run.levels.iter().map(|l| l.pressure))),
         converged,
         termination,
         refinements: Some(last.level),
