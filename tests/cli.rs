@@ -96,9 +96,16 @@ fn options_an_engine_cannot_honour_are_refused_before_any_work() {
         assert_eq!(j["error"]["field"], "pressure", "{stdout}");
         assert!(j["error"]["allowed"].as_str().unwrap().contains("P <= 0"), "{stdout}");
     }
-    // the refused evolver request never looked for the binary
-    let (_, _, stderr) = trimer(&["solve", "--gaps", "0.1", "--volume", "0.05", "--branch", "unstable"]);
-    assert!(stderr.contains("--branch unstable") && !stderr.contains("not found"), "{stderr}");
+    // the refused evolver requests never looked for the binary: the unstable
+    // bridge is evolver's at fixed volume in the 1/8 model, without the energy route
+    for extra in [&["--volume", "0.05", "--full"][..], &["--volume", "0.05", "--check-energy"], &["--pressure", "1.6"]] {
+        let mut args = vec!["solve", "--gaps", "0.38", "--branch", "unstable"];
+        args.extend_from_slice(extra);
+        let (code, _, stderr) = trimer(&args);
+        assert_eq!(code, 2, "{stderr}");
+        let with = format!("--branch unstable with {}", if extra[0] == "--pressure" { "--pressure" } else { extra[2] });
+        assert!(stderr.contains(&with) && stderr.contains("evolver") && !stderr.contains("not found"), "{stderr}");
+    }
 }
 
 /// `trimer --help` documents every exit code: each failure class's and the

@@ -11,7 +11,7 @@
 //! | engine | scenes | options it honours |
 //! |---|---|---|
 //! | [`Axisym`] (exact) | two-bead bridge; three separate bridges | `tol` (met to 1e-10), `branch`, `surface` (surfaces of revolution) |
-//! | [`Evolver`] | bridge, bridges, trimer, dimer, chimera | `tol`, `max_refinements`, `full`, `check_energy`, `keep`, `timeout`, `surface` (the finest level's dump) (per morphology: [`Evolver::supports`]) |
+//! | [`Evolver`] | bridge, bridges, trimer, dimer, chimera | `tol`, `max_refinements`, `full`, `check_energy`, `keep`, `timeout`, `surface` (the finest level's dump); `branch` (bridge, 1/8 model, fixed V: Newton alone from the exact unstable profile) (per morphology: [`Evolver::supports`]) |
 //! | [`Rust`] (built-in minimizer) | two-bead bridge; three separate bridges; trimer, dimer (from an evolver level-0 start; the trimer at the anchor gaps from its own Rust start, no evolver) | `tol`, `max_refinements`; `branch` (bridge: saddle-mode Newton from the exact unstable profile); `full` (three bridges, trimer); `keep`, `timeout` (the trimer's/dimer's evolver start); `surface` (bridge, trimer, dimer) |
 //!
 //! Adding an engine: implement [`Engine`] here (or in the engine's module),
@@ -201,7 +201,7 @@ fn refuse_given(engine: EngineKind, o: &Options, allowed: &[&str]) -> Result<()>
             let reason = if name == "--branch unstable" {
                 match engine {
                     EngineKind::Rust => "this morphology is relaxed to a minimum of the energy, and the unstable state is a saddle; the unstable branch is solved for the two-bead bridge only (--engine rust or axisym)",
-                    _ => "it relaxes to a minimum of the energy, and the unstable bridge is a saddle: use --engine axisym or --engine rust (two-bead bridge) for the unstable branch",
+                    _ => "it relaxes to a minimum of the energy, and the unstable state is a saddle; the unstable branch is solved for the two-bead bridge only (--engine evolver, rust or axisym)",
                 }
             } else {
                 reason
@@ -367,7 +367,9 @@ impl Engine for Evolver {
     /// trimer takes both controls, `--full`, and `--check-energy` on its
     /// mirror models; the dimer and the chimera are built for the quarter
     /// model at fixed volume only. Every evolver morphology takes `--keep`,
-    /// `--timeout` and `--max-refinements`; none takes `--branch unstable`.
+    /// `--timeout` and `--max-refinements`; the bridge takes `--branch
+    /// unstable` at fixed volume in the 1/8 model
+    /// ([`crate::evolver::bridge::unstable`]), no other morphology does.
     fn supports(&self, r: &Request) -> Result<()> {
         let (scene, o) = (&r.scene, &r.options);
         let m = scene.morphology;
@@ -377,7 +379,22 @@ impl Engine for Evolver {
             (_, m) => return Err(unsupported(self.kind(), format!("the {m} morphology"), "choose bridge (two beads), or bridges, trimer, dimer or chimera (three beads)")),
         }
         // Every evolver morphology's driver dumps its finest level: all hand out a surface.
-        refuse_given(self.kind(), o, &["--max-refinements", "--full", "--check-energy", "--keep", "--timeout", SURFACE_OPTION])?;
+        let unstable_bridge = m == Morphology::Bridge && o.branch == Branch::Unstable;
+        let allowed: &[&str] = if unstable_bridge { &["--max-refinements", "--keep", "--timeout", SURFACE_OPTION, "--branch unstable"] } else { &["--max-refinements", "--full", "--check-energy", "--keep", "--timeout", SURFACE_OPTION] };
+        if unstable_bridge {
+            let why = "the unstable bridge (a saddle) is solved by Newton alone from the exact unstable profile, in the 1/8 model at fixed volume";
+            let unstable_refuse = |what: &str, reason: &str| Err(unsupported(self.kind(), format!("--branch unstable with {what}"), format!("{why}; {reason}")));
+            if matches!(scene.control, Control::Pressure(_)) {
+                return unstable_refuse("--pressure", crate::evolver::bridge::unstable::PRESSURE_REFUSAL);
+            }
+            if o.full {
+                return unstable_refuse("--full", "the whole surface has modes the exact family's index check does not cover");
+            }
+            if o.check_energy {
+                return unstable_refuse("--check-energy", "the energy route's re-convergence descends off the saddle");
+            }
+        }
+        refuse_given(self.kind(), o, allowed)?;
         let pressure = matches!(scene.control, Control::Pressure(_));
         match m {
             Morphology::Bridges if o.check_energy => refuse("--check-energy", "the three-bridge driver has no energy route; each bridge's force is checked against the exact engine instead"),
@@ -394,14 +411,18 @@ impl Engine for Evolver {
 
     fn solve(&self, r: &Request) -> Result<Solution> {
         let opts = r.options.evolver();
+        let solve = |scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner| match r.options.branch {
+            Branch::Unstable => crate::evolver::bridge::unstable::solve(scene, opts, runner),
+            Branch::Stable => crate::evolver::solve(scene, opts, runner),
+        };
         match &self.runner {
-            RunnerSource::Given(runner) => crate::evolver::solve(&r.scene, &opts, runner.as_ref()),
+            RunnerSource::Given(runner) => solve(&r.scene, &opts, runner.as_ref()),
             RunnerSource::Locate { binary, precision, keep } => {
                 if let Some(dir) = keep {
                     std::fs::create_dir_all(dir).map_err(|e| TrimerError::io(dir, e))?;
                 }
                 let runner = ProcessRunner::locate(binary.clone(), *precision, keep.clone())?;
-                crate::evolver::solve(&r.scene, &EvolverOptions { evolver: binary.clone(), precision: *precision, ..opts }, &runner)
+                solve(&r.scene, &EvolverOptions { evolver: binary.clone(), precision: *precision, ..opts }, &runner)
             }
         }
     }
@@ -496,9 +517,15 @@ mod tests {
         assert!(runs_evolver(EngineKind::Rust, &three(Morphology::Trimer, Control::Pressure(-6.0)), false) && !runs_evolver(EngineKind::Rust, &three(Morphology::Bridges, v), false));
         assert_eq!(refused(&rust, &request(bridge.clone(), Options { full: true, ..Options::default() })).1, "--full");
         assert!(rust.supports(&request(bridge.clone(), Options { max_refinements: Some(3), ..Options::default() })).is_ok());
-        // evolver: no unstable branch; per-morphology limits
+        // evolver: the unstable bridge at fixed volume in the 1/8 model only; per-morphology limits
         let ev = evolver();
-        assert_eq!(refused(&ev, &request(bridge.clone(), Options { branch: Branch::Unstable, ..Options::default() })).1, "--branch unstable");
+        let unstable = Options { branch: Branch::Unstable, ..Options::default() };
+        assert!(ev.supports(&request(bridge.clone(), Options { keep: Some("k".into()), max_refinements: Some(3), surface: true, ..unstable.clone() })).is_ok());
+        assert_eq!(refused(&ev, &request(two(0.38, Control::Pressure(1.6)), unstable.clone())).1, "--branch unstable with --pressure");
+        assert_eq!(refused(&ev, &request(bridge.clone(), Options { full: true, ..unstable.clone() })).1, "--branch unstable with --full");
+        assert_eq!(refused(&ev, &request(bridge.clone(), Options { check_energy: true, ..unstable.clone() })).1, "--branch unstable with --check-energy");
+        assert_eq!(refused(&ev, &request(three(Morphology::Bridges, v), unstable.clone())).1, "--branch unstable");
+        assert_eq!(refused(&ev, &request(three(Morphology::Trimer, Control::Volume(0.2)), unstable)).1, "--branch unstable");
         assert!(ev.supports(&request(bridge, Options { full: true, check_energy: true, keep: Some("k".into()), timeout: Some(DEFAULT_TIMEOUT), ..Options::default() })).is_ok());
         assert!(refused(&ev, &request(three(Morphology::Dimer, Control::Pressure(-5.0)), Options::default())).1.starts_with("--pressure"));
         assert!(refused(&ev, &request(three(Morphology::Chimera, Control::Volume(0.23)), Options { full: true, ..Options::default() })).1.starts_with("--full"));

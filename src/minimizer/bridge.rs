@@ -270,7 +270,7 @@ fn solve_terminated(scene: &Scene, branch: Branch, max_level: u32, tol: f64, set
         None => StabilityDetails::default(),
     };
     if branch == Branch::Unstable {
-        let asked = format!("--branch unstable (gap {}, theta0 {} deg, {})", scene.gap(0, 1), scene.theta0_deg, scene.control);
+        let asked = crate::evolver::bridge::unstable::asked(scene);
         match &stability.verdict {
             Some(v) if v.hessian_index >= 1 => {}
             Some(v) => {
@@ -346,14 +346,12 @@ impl RustSteps<'_> {
             if self.branch == Branch::Unstable {
                 return Err(TrimerError::NotConverged {
                     reason: format!(
-                        "--branch unstable (gap {}, theta0 {} deg, {}): saddle-mode Newton did not converge to the unstable bridge at level {level} ({} facets): {:?}{}",
-                        self.scene.gap(0, 1),
-                        self.scene.theta0_deg,
-                        self.scene.control,
+                        "{}: saddle-mode Newton did not converge to the unstable bridge at level {level} ({} facets): {:?}{}",
+                        crate::evolver::bridge::unstable::asked(self.scene),
                         lv.facets,
                         lv.termination,
                         crate::axisym::solve_bridge(self.scene.gap(0, 1), self.scene.theta0(), self.scene.control, Branch::Unstable)
-                            .map(|b| format!("; the exact unstable bridge has neck radius {:.4} (thinner than the 1/8 mesh resolves; necks down to 0.04 are solved: use --engine axisym for this one)", b.neck_radius))
+                            .map(|b| format!("; {}", crate::evolver::bridge::unstable::neck_note(b.neck_radius)))
                             .unwrap_or_default()
                     ),
                 });

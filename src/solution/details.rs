@@ -410,6 +410,10 @@ pub struct EvolverBridgeDetails {
     pub energy_route: Option<BridgeEnergyRoute>,
     /// The finest level's neck radius.
     pub neck_radius: f64,
+    /// Which exact bridge the solve started from and converged to
+    /// (`--branch`; the unstable one by Newton alone).
+    #[serde(default)]
+    pub branch: Branch,
     /// Started from a neighbouring converged surface.
     pub warm_start: bool,
     #[serde(flatten)]

@@ -29,6 +29,7 @@ use crate::evolver::protocol::{LevelScalarSet, LevelReport};
 
 const FE_TEMPLATE: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/templates/bridge/bridge.fe"));
 const CMD_TEMPLATE: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/templates/bridge/bridge.cmd"));
+const SADDLE_TEMPLATE: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/templates/bridge/bridge_saddle.cmd"));
 const ENERGY_TEMPLATE: &str = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/templates/bridge/bridge_energy.cmd"));
 
 /// Constraint numbers of the bridge datafiles.
@@ -214,8 +215,15 @@ impl PatchSpec {
 }
 
 
-/// Builds the start surface and datafile for a two-bead scene.
+/// Builds the start surface and datafile for a two-bead scene (the stable bridge).
 pub fn datafile(scene: &Scene, model: BridgeModel, res: Resolution, start_theta_deg: f64) -> Result<BridgeDatafile> {
+    datafile_on(scene, model, res, start_theta_deg, crate::axisym::Branch::Stable)
+}
+
+/// [`datafile`] from the exact bridge on `branch` (the unstable one: the
+/// small-neck profile, the start of evolver's saddle solve,
+/// [`crate::evolver::bridge::unstable`]).
+pub fn datafile_on(scene: &Scene, model: BridgeModel, res: Resolution, start_theta_deg: f64, branch: crate::axisym::Branch) -> Result<BridgeDatafile> {
     if scene.beads.len() != 2 {
         return Err(TrimerError::invalid("beads", scene.beads.len(), "a bridge datafile needs two beads"));
     }
@@ -231,7 +239,7 @@ pub fn datafile(scene: &Scene, model: BridgeModel, res: Resolution, start_theta_
     let n_phi = res.n_phi;
     // volume control starts at the start angle, pressure control at the target one
     let meridian_theta = if matches!(scene.control, Control::Volume(_)) { start_theta } else { theta };
-    let (exact, meridian) = start_meridian(gap, meridian_theta, scene.control, crate::axisym::Branch::Stable, n_phi)?;
+    let (exact, meridian) = start_meridian(gap, meridian_theta, scene.control, branch, n_phi)?;
     #[cfg(not(test))]
     let _ = exact;
     let n_t = meridian.n_t();
@@ -681,6 +689,27 @@ impl ScriptSettings {
 pub fn script(s: &ScriptSettings) -> Result<String> {
     let mut stages = s.prelude.clone();
     let _ = writeln!(stages, "ctheta := cos({}*pi/180);\nrecalc;", fmt_num(s.theta0_deg));
+    let levels = level_lines(s)?;
+    let mut v = Values::new();
+    v.set("stages", stages)
+        .set("levels", levels)
+        .set("g_block", s.g_block.to_string())
+        .set("max_cycles", s.max_cycles.to_string())
+        .set("groom_cycles", s.groom_cycles.to_string())
+        .num("g_tol", s.g_tol)
+        .num("g_frac", s.g_frac)
+        .num("e_level", s.e_previous_level.unwrap_or(0.0))
+        .num("h_tol", s.h_tol)
+        .set("max_hessian", s.max_hessian.to_string())
+        .num("images", s.images)
+        .set("procedures", s.procedures.clone())
+        .set("newton_prelude", s.newton_prelude.clone())
+        .set("report_level", LevelReport::printf_lines("  ", "lev"));
+    fill("bridge.cmd", CMD_TEMPLATE, &v)
+}
+
+/// Per level of `s`: the refinements, then converge, report and dump.
+fn level_lines(s: &ScriptSettings) -> Result<String> {
     let mut levels = String::new();
     let mut done = 0u32;
     for &l in &s.levels {
@@ -698,22 +727,28 @@ pub fn script(s: &ScriptSettings) -> Result<String> {
         let _ = writeln!(levels, "report_level({label});");
         let _ = writeln!(levels, "dump \"{}\";", s.dump_name(label));
     }
+    Ok(levels)
+}
+
+/// The unstable bridge's script (`templates/bridge/bridge_saddle.cmd`):
+/// the levels of `s` as [`script`] makes them, each converged by plain
+/// Newton steps only (a descent slides off the saddle) and reporting its
+/// Hessian's negative count as `saddle_index_<level>`. Uses `h_tol`,
+/// `max_hessian`, `images`, the levels and the contact angle of `s`; a
+/// warm-start prelude, procedures or a Newton prelude are refused (the
+/// saddle solve has none).
+pub(crate) fn saddle_script(s: &ScriptSettings) -> Result<String> {
+    if !(s.prelude.is_empty() && s.procedures.is_empty() && s.newton_prelude.is_empty()) {
+        return Err(TrimerError::invalid("saddle script", "prelude/procedures", "the unstable bridge's script takes no warm start or extra procedures"));
+    }
     let mut v = Values::new();
-    v.set("stages", stages)
-        .set("levels", levels)
-        .set("g_block", s.g_block.to_string())
-        .set("max_cycles", s.max_cycles.to_string())
-        .set("groom_cycles", s.groom_cycles.to_string())
-        .num("g_tol", s.g_tol)
-        .num("g_frac", s.g_frac)
-        .num("e_level", s.e_previous_level.unwrap_or(0.0))
+    v.set("levels", level_lines(s)?)
+        .num("theta0_deg", s.theta0_deg)
         .num("h_tol", s.h_tol)
         .set("max_hessian", s.max_hessian.to_string())
         .num("images", s.images)
-        .set("procedures", s.procedures.clone())
-        .set("newton_prelude", s.newton_prelude.clone())
         .set("report_level", LevelReport::printf_lines("  ", "lev"));
-    fill("bridge.cmd", CMD_TEMPLATE, &v)
+    fill("bridge_saddle.cmd", SADDLE_TEMPLATE, &v)
 }
 
 /// Sub-steps of a warm start's move: at most this relative stretch of the

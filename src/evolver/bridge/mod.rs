@@ -20,6 +20,7 @@
 //! marked unconverged, and a solution built on one says `converged: false`.
 
 pub mod datafile;
+pub mod unstable;
 
 use std::time::Instant;
 
@@ -27,13 +28,14 @@ use nalgebra::Vector3;
 
 use crate::evolver::{check_geometry, read_level_scalars, EvolverOptions, LevelScalars};
 use crate::evolver::bridge::datafile::{
-    datafile, energy_script, script, warm_moves, BridgeModel, Resolution, ScriptSettings, C_BEAD1, C_BEAD2,
+    datafile_on, energy_script, saddle_script, script, warm_moves, BridgeModel, Resolution, ScriptSettings, C_BEAD1, C_BEAD2,
 };
 use crate::evolver::dump::{parse_dump, parse_results, Results};
 use crate::error::{Result, TrimerError};
 use crate::forces::{bead_forces, contact_edges, decompose, reassemble, Mirror};
 use crate::mesh::Mesh;
 use crate::evolver::runner::{EvolverJob, EvolverRun, EvolverRunner};
+use crate::axisym::Branch;
 use crate::scene::{Control, Scene};
 use crate::refine::{Convergence, ForceScale, LevelSolver, Plan, Priors, RatioSpread, Samples};
 use crate::solution::{EngineKind, ErrorBars, Solution, Termination};
@@ -375,6 +377,17 @@ pub fn run_levels(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunn
 /// refinement loop goes on as usual. Levels below k are not computed, so the
 /// error estimate sees fewer levels (it uses the last four).
 pub(crate) fn run_levels_from(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner, warm: Option<&WarmStart>) -> Result<BridgeRun> {
+    run_levels_on(scene, opts, runner, warm, Branch::Stable)
+}
+
+/// [`run_levels_from`] on `branch`: the unstable one starts from the exact
+/// unstable profile and converges every level by Newton alone
+/// ([`saddle_script`]; no warm start, no energy route), each level's
+/// Hessian index from its log ([`unstable::index_issue`]).
+fn run_levels_on(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner, warm: Option<&WarmStart>, branch: Branch) -> Result<BridgeRun> {
+    if branch == Branch::Unstable && (warm.is_some() || opts.check_energy) {
+        return Err(TrimerError::invalid("branch", "unstable", "the unstable bridge is solved cold, without the energy route (both descend off the saddle)"));
+    }
     if scene.beads.len() != 2 {
         return Err(TrimerError::invalid("beads", scene.beads.len(), "the bridge driver needs two beads"));
     }
@@ -385,7 +398,11 @@ pub(crate) fn run_levels_from(scene: &Scene, opts: &EvolverOptions, runner: &dyn
         return Err(TrimerError::invalid("warm start", format!("{:?} {}", w.control, if w.full { "full" } else { "eighth" }), "the warm start's model and control kind must match the scene's"));
     }
     let model = if opts.full { BridgeModel::Full } else { BridgeModel::Eighth };
-    let mut steps = BridgeSteps { scene, opts, runner, warm, model, levels: Vec::new(), level_wall_s: Vec::new(), t0: Instant::now() };
+    let saddle_index = match branch {
+        Branch::Stable => 0,
+        Branch::Unstable => unstable::expected_index(scene)?,
+    };
+    let mut steps = BridgeSteps { scene, opts, runner, warm, model, branch, saddle_index, levels: Vec::new(), level_wall_s: Vec::new(), t0: Instant::now() };
     let plan = Plan { max_level: opts.max_refinements, tol: opts.tol, scale: ForceScale::EachForce, min_levels: 1 };
     let out = crate::refine::run(&mut steps, &plan)?;
     let BridgeSteps { levels, level_wall_s, .. } = steps;
@@ -411,10 +428,39 @@ struct BridgeSteps<'a> {
     runner: &'a dyn EvolverRunner,
     warm: Option<&'a WarmStart<'a>>,
     model: BridgeModel,
+    /// Which exact bridge the start samples and which script converges it.
+    branch: Branch,
+    /// The Hessian index every unstable-branch level must have in the
+    /// scene's ensemble ([`unstable::expected_index`]).
+    saddle_index: usize,
     levels: Vec<Level>,
     /// Cumulative wall time after each level's run.
     level_wall_s: Vec<f64>,
     t0: Instant,
+}
+
+impl BridgeSteps<'_> {
+    /// The level script of the branch: relax-and-Newton ([`script`]) or
+    /// Newton alone ([`saddle_script`]).
+    fn script(&self, s: &ScriptSettings) -> Result<String> {
+        match self.branch {
+            Branch::Stable => script(s),
+            Branch::Unstable => saddle_script(s),
+        }
+    }
+
+    /// The levels a run reported; on the unstable branch each with its
+    /// Hessian index checked ([`unstable::index_issue`]).
+    fn read_levels(&self, run: &EvolverRun, s: &ScriptSettings) -> Result<Vec<Level>> {
+        let mut levels = read_levels(run, s, self.scene, self.model)?;
+        if self.branch == Branch::Unstable {
+            let res = parse_results(&run.log)?;
+            for l in &mut levels {
+                l.issues.extend(unstable::index_issue(&res, l.level, self.saddle_index, self.scene.control)?);
+            }
+        }
+        Ok(levels)
+    }
 }
 
 impl LevelSolver for BridgeSteps<'_> {
@@ -435,20 +481,20 @@ impl LevelSolver for BridgeSteps<'_> {
                 ("bridge_warm", w.dump.to_string(), st)
             }
             None => {
-                let df = datafile(scene, model, Resolution::default(), scene.theta0_deg)?;
+                let df = datafile_on(scene, model, Resolution::default(), scene.theta0_deg, self.branch)?;
                 let st = ScriptSettings::new(scene.theta0_deg, model, (0..=first).collect());
                 ("bridge", df.text, st)
             }
         };
         let job = EvolverJob {
-            name: name.into(),
+            name: if self.branch == Branch::Unstable { "bridge_saddle".into() } else { name.into() },
             datafile: datafile_text,
-            script: script(&settings)?,
+            script: self.script(&settings)?,
             outputs: settings.level_labels().iter().map(|&l| settings.dump_name(l)).collect(),
             timeout: self.opts.timeout,
         };
         let run = self.runner.run(&job)?;
-        self.levels = read_levels(&run, &settings, scene, model)?;
+        self.levels = self.read_levels(&run, &settings)?;
         self.level_wall_s = vec![self.t0.elapsed().as_secs_f64(); self.levels.len()];
         Ok(())
     }
@@ -459,8 +505,13 @@ impl LevelSolver for BridgeSteps<'_> {
         let mut s = ScriptSettings::new(self.scene.theta0_deg, self.model, vec![1]);
         s.level_offset = last.level;
         s.e_previous_level = Some(last.total_energy / self.model.images());
-        let run = self.runner.run(&next_level_job("bridge", &last.dump, &s, last.level + 1, self.opts)?)?;
-        self.levels.extend(read_levels(&run, &s, self.scene, self.model)?);
+        let job = match self.branch {
+            Branch::Stable => next_level_job("bridge", &last.dump, &s, last.level + 1, self.opts)?,
+            Branch::Unstable => EvolverJob { script: self.script(&s)?, ..next_level_job("bridge_saddle", &last.dump, &s, last.level + 1, self.opts)? },
+        };
+        let run = self.runner.run(&job)?;
+        let more = self.read_levels(&run, &s)?;
+        self.levels.extend(more);
         self.level_wall_s.push(self.t0.elapsed().as_secs_f64());
         Ok(true)
     }
@@ -487,6 +538,12 @@ impl LevelSolver for BridgeSteps<'_> {
 
     fn priors(&self) -> Priors {
         CONVERGENCE
+    }
+
+    /// The unstable branch stops at a level Newton did not settle: a finer
+    /// level from a diverged or wrong-index mesh is no closer to the saddle.
+    fn stop(&self) -> bool {
+        self.branch == Branch::Unstable && self.levels.last().is_some_and(|l| !l.converged())
     }
 }
 
@@ -640,6 +697,12 @@ pub fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -
 /// `stability_error` and there is no verdict; a timeout, a missing evolver or
 /// an I/O error is.
 pub(crate) fn solve_from(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner, warm: Option<&WarmStart>) -> Result<BridgeOutcome> {
+    solve_on(scene, opts, runner, warm, Branch::Stable)
+}
+
+/// [`solve_from`] on `branch` (the unstable one: cold, at fixed volume;
+/// [`unstable::solve`] checks the outcome).
+fn solve_on(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner, warm: Option<&WarmStart>, branch: Branch) -> Result<BridgeOutcome> {
     let t0 = Instant::now();
     let mut via_volume = None;
     // Pressure control: the exact bridge says whether one exists (else its
@@ -649,6 +712,9 @@ pub(crate) fn solve_from(scene: &Scene, opts: &EvolverOptions, runner: &dyn Evol
     // pressure and reported as such (`pressure_control: volume_secant`, its
     // volume, the probe's verdict in both ensembles).
     let br = match scene.control {
+        Control::Pressure(_) if branch == Branch::Unstable => {
+            return Err(TrimerError::Unsupported { engine: EngineKind::Evolver.to_string(), what: "--branch unstable with --pressure".into(), reason: unstable::PRESSURE_REFUSAL.into() });
+        }
         Control::Pressure(p) => {
             let exact = crate::axisym::solve_bridge(scene.gap(0, 1), scene.theta0(), scene.control, crate::axisym::Branch::Stable)?;
             if exact.dpressure_dvolume() > 0.0 {
@@ -659,7 +725,7 @@ pub(crate) fn solve_from(scene: &Scene, opts: &EvolverOptions, runner: &dyn Evol
                 br
             }
         }
-        _ => run_levels_from(scene, opts, runner, warm)?,
+        _ => run_levels_on(scene, opts, runner, warm, branch)?,
     };
     let last = br.levels.last().expect("levels");
     let converged = last.converged();
@@ -735,6 +801,7 @@ pub(crate) fn solve_from(scene: &Scene, opts: &EvolverOptions, runner: &dyn Evol
         },
         energy_route,
         neck_radius: last.neck_radius,
+        branch,
         warm_start: warm.is_some() && via_volume.is_none(),
         stability: stability_details,
         levels,
