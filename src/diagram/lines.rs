@@ -7,8 +7,12 @@
 //! volume exchange) from the fold indicator, burst from h, de-coalescence
 //! from d, the rest (coalescence, an unidentified unstable mode) from the
 //! bisection bracket. A sweep that ended because the solver lost the branch
-//! (`solver_failed`) or at the end of its grid gives no line point; its
-//! outcome in `tasks.csv` says so.
+//! (`solver_failed`) gives the family's fold ([`fold_line`]) bracketed
+//! between its last stable point and the failure when the eigenvalue trend
+//! supports it ([`locate::fold_at_failure`]; method
+//! `fold_bracketed_by_solver_failure`, `tasks.csv` says it was read so),
+//! otherwise no line point, and `tasks.csv` says which rule kept it a
+//! failure. A sweep that reached the end of its grid gives no line point.
 //!
 //! Landmarks (trimer, volume plane; families sorted by s12):
 //! - the kink: between the last family (in s12) ending in a burst and the
@@ -168,10 +172,6 @@ pub fn family(task: &Task, rows: &[Row]) -> FamilyResult {
             }
             RowKind::Event => {
                 let Some(kind) = r.decay else { continue };
-                let Some(lk) = LineKind::of(kind) else {
-                    end = ("solver_failed".into(), r.reason.clone());
-                    break;
-                };
                 let bracket = match (r.refined_stable, r.refined_failed) {
                     (Some(s), Some(f)) => Some(Bracket { stable: s, failed: f }),
                     _ => None,
@@ -183,11 +183,31 @@ pub fn family(task: &Task, rows: &[Row]) -> FamilyResult {
                     curve.push(CurvePoint { task: task.name.clone(), s12: r.s12, volume: r.volume, pressure: r.pressure, trace: t });
                 }
                 let pick = |f: fn(&PointTrace) -> Option<f64>| -> Vec<(f64, f64)> { family.iter().filter_map(|(x, t)| f(t).map(|y| (*x, y))).collect() };
-                let location = match lk {
-                    LineKind::SnapIn | LineKind::PopOut | LineKind::Rupture | LineKind::VolumeExchange => locate::fold(&pick(|t| t.lambda), bracket),
-                    LineKind::Burst => locate::zero(&pick(|t| t.h), bracket),
-                    LineKind::DeCoalescence => locate::zero(&pick(|t| t.d), bracket),
-                    LineKind::Coalescence | LineKind::Unidentified => locate::fold(&[], bracket),
+                let (lk, location) = match LineKind::of(kind) {
+                    Some(lk) => {
+                        let location = match lk {
+                            LineKind::SnapIn | LineKind::PopOut | LineKind::Rupture | LineKind::VolumeExchange => locate::fold(&pick(|t| t.lambda), bracket),
+                            LineKind::Burst => locate::zero(&pick(|t| t.h), bracket),
+                            LineKind::DeCoalescence => locate::zero(&pick(|t| t.d), bracket),
+                            LineKind::Coalescence | LineKind::Unidentified => locate::fold(&[], bracket),
+                        };
+                        (lk, location)
+                    }
+                    // a solver failure: the fold's far side when the eigenvalue trend says so
+                    None => {
+                        let read = bracket.ok_or_else(|| "no bracket (the failure is at the family's first point)".to_string()).and_then(|b| locate::fold_at_failure(&pick(|t| t.lambda), b));
+                        match read {
+                            Ok(l) => {
+                                let lk = fold_line(task);
+                                end = ("line".into(), format!("{} read as a fold (lowest eigenvalue falling towards zero, its extrapolation inside the bracket); the solver: {}", lk.name(), r.reason));
+                                (lk, Some(l))
+                            }
+                            Err(why) => {
+                                end = ("solver_failed".into(), format!("not read as a fold: {why}; the solver: {}", r.reason));
+                                break;
+                            }
+                        }
+                    }
                 };
                 let Some(location) = location else {
                     end = ("decayed_at_start".into(), r.reason.clone());
@@ -225,13 +245,26 @@ pub fn family(task: &Task, rows: &[Row]) -> FamilyResult {
                     bracket,
                     task: task.name.clone(),
                 });
-                end = ("line".into(), r.reason.clone());
+                if end.0 != "line" {
+                    end = ("line".into(), r.reason.clone());
+                }
                 break;
             }
         }
     }
     let points = rows.iter().filter(|r| r.kind == RowKind::Point).count();
     FamilyResult { line, curve, outcome: Outcome { task: task.name.clone(), fixed: task.fixed, end: end.0, points, reason: end.1 } }
+}
+
+/// The fold a family meets along its walk: the trimer's volume family
+/// (walked towards smaller V) snaps in; a dimer family walked towards larger
+/// V pops out into a trimer; a bridge's gap family ruptures.
+fn fold_line(task: &Task) -> LineKind {
+    match (task.sweep.morphology, task.sweep.param) {
+        (Morphology::Dimer, _) => LineKind::PopOut,
+        (_, Param::Gap) => LineKind::Rupture,
+        _ => LineKind::SnapIn,
+    }
 }
 
 /// The pressure-plane line point of a trimer volume family, derived from
@@ -556,9 +589,40 @@ mod tests {
         let pp = pressure_point(&f).unwrap();
         assert_eq!((pp.line, pp.located, pp.location.method), (LineKind::Burst, "pressure", Method::Interpolation));
         assert!(pp.pressure.unwrap().is_finite() && pp.volume == l.volume, "{pp:?}");
-        // a sweep that lost the branch: no line point, said so
+        // a sweep that lost the branch: no line point, said so (lambda is
+        // flat at 0.5 here: no fold in sight)
         rows.last_mut().unwrap().decay = Some(DecayKind::SolverFailed);
         let f = family(&task, &rows);
         assert!(f.line.is_none() && f.outcome.end == "solver_failed");
+        assert!(f.outcome.reason.starts_with("not read as a fold: the lowest eigenvalue is not falling"), "{}", f.outcome.reason);
+    }
+
+    /// The s12 = 0.15 family as the coarse run met it: stable at V = 0.2,
+    /// 0.18, 0.16 and (bisected) 0.1525 with lambda = 60 sqrt(V - 0.151)
+    /// (16.7, 14.1, 8.4, 3.5 measured at level 1), the solver failing at
+    /// 0.150. The family gives a snap-in bracketed by the failure, and with a
+    /// bursting family at s12 = 0.1 the kink between them.
+    #[test]
+    fn a_solver_failure_after_a_falling_eigenvalue_is_a_bracketed_snap_in() {
+        let spec = super::super::DiagramSpec { system: System::Trimer, plane: Plane::Volume, theta_deg: 5.0, resolution: super::super::Resolution::Coarse, values: Some(vec![0.15]), engine_settings: None };
+        let task = spec.tasks().unwrap().remove(0);
+        let warm = |v: f64| format!("dump=x.dmp #diag lambda={} d=0.75 h=0.2", 60.0 * f64::sqrt(v - 0.151));
+        let mut rows: Vec<Row> = (0..3).map(|i| task.sweep.value(i)).enumerate().map(|(i, v)| Row { s12: 0.15, ..row(i, RowKind::Point, i, v, warm(v)) }).collect();
+        let mut ev = Row { s12: 0.15, ..row(3, RowKind::Event, 3, 0.1525, warm(0.1525)) };
+        (ev.decay, ev.refined_stable, ev.refined_failed, ev.reason) = (Some(DecayKind::SolverFailed), Some(0.1525), Some(0.15), "warm start: evolver killed by signal 6".into());
+        rows.push(ev);
+        assert!(complete(&task, &rows));
+        let f = family(&task, &rows);
+        let l = f.line.clone().expect("read as a fold");
+        assert_eq!((l.line, l.located, l.location.method), (LineKind::SnapIn, "volume", Method::FoldBracketedBySolverFailure));
+        assert!((l.volume.unwrap() - 0.15125).abs() < 1e-12 && (l.location.uncertainty - 0.00125).abs() < 1e-12, "{l:?}");
+        assert_eq!(l.bracket, Some(Bracket { stable: 0.1525, failed: 0.15 }));
+        assert_eq!(f.outcome.end, "line");
+        assert!(f.outcome.reason.starts_with("snap_in read as a fold") && f.outcome.reason.contains("signal 6"), "{}", f.outcome.reason);
+        // with the s12 = 0.1 burst: the kink between them, at s12 = 0.125
+        let burst = pt(LineKind::Burst, 0.1, 0.0936, 4e-4);
+        let lm = landmarks(System::Trimer, Plane::Volume, &[burst, l]);
+        assert_eq!(lm.kink.s12, Some(0.125));
+        assert!((lm.kink.control.unwrap() - 0.5 * (0.0936 + 0.15125)).abs() < 1e-12, "{:?}", lm.kink);
     }
 }

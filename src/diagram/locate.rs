@@ -34,6 +34,26 @@
 //!   when the extrapolation fell outside the bracket);
 //! - a descriptor zero: the extrapolated value when it lies beyond the last
 //!   stable point; otherwise the bracket's midpoint as for a fold.
+//!
+//! A family whose sweep ended because the solver failed (no converged
+//! surface, warm or cold) is not a line point by itself: evolver's Newton
+//! also aborts far from any fold (a bad step, a mesh too coarse). But next to
+//! a fold the fixed-volume Hessian becomes singular, and a Newton that aborts
+//! there is the fold announcing itself. [`fold_at_failure`] reads the failure
+//! as the fold's far side when the eigenvalue trend says the fold is there:
+//! - at least [`TREND_POINTS`] stable points with lambda > 0, the last of
+//!   them the bracket's stable end, lambda strictly falling over them;
+//! - lambda fallen to at most [`FALLEN`] of its largest value along the
+//!   family (the fold is near, not a far forecast with a wide error bar);
+//! - the eigenvalue extrapolation ([`extrapolate_fold`]) reaching into the
+//!   bracket: value - uncertainty (towards the last stable point) no farther
+//!   than the failed point.
+//!
+//! The fold is then the bracket's midpoint with half its width as the
+//! uncertainty ([`Method::FoldBracketedBySolverFailure`]): what is known is
+//! that the branch was stable at one end and the solver lost it at the other,
+//! and the trend puts the fold between. Otherwise the family stays a solver
+//! failure, with the rule that failed as the reason.
 
 use serde::{Deserialize, Serialize};
 
@@ -56,6 +76,11 @@ pub enum Method {
     /// volume family: the fold of the pressure ensemble), from the parabola
     /// through the first discrete extremum and its two neighbours.
     ParabolaExtremum,
+    /// A fold between the last stable point and the point where the solver
+    /// failed, read so because the lowest eigenvalue was falling towards zero
+    /// and its extrapolation reaches into that bracket ([`fold_at_failure`]):
+    /// the bracket's midpoint, half its width the uncertainty.
+    FoldBracketedBySolverFailure,
     /// The other control's value at a line point located in the family's own
     /// control, interpolated linearly between the two stable points nearest
     /// to it (P at a volume-plane burst, for the pressure plane).
@@ -269,6 +294,48 @@ pub fn extremum(points: &[(f64, f64)]) -> Option<(f64, Location)> {
     Some((x, Location { value: y, uncertainty, method: Method::ParabolaExtremum }))
 }
 
+/// Stable points (lambda > 0) a solver failure needs before it is read as a
+/// fold: three, so that lambda has fallen twice in a row.
+pub const TREND_POINTS: usize = 3;
+
+/// The last stable lambda must be at most this fraction of the family's
+/// largest for a solver failure to be read as a fold.
+pub const FALLEN: f64 = 0.5;
+
+/// The fold of a family whose sweep ended in a solver failure, from its
+/// stable points (x, lowest eigenvalue) in walking order and the bracket
+/// (last stable, failed); the module docs give the rules. `Err` says which
+/// rule kept the failure a solver failure.
+pub fn fold_at_failure(points: &[(f64, f64)], bracket: Bracket) -> std::result::Result<Location, String> {
+    let p: Vec<(f64, f64)> = points.iter().copied().filter(|(x, l)| x.is_finite() && l.is_finite() && *l > 0.0).collect();
+    if p.len() < TREND_POINTS {
+        return Err(format!("{} stable point(s) with an eigenvalue > 0, {TREND_POINTS} needed for a trend", p.len()));
+    }
+    let width = (bracket.failed - bracket.stable).abs();
+    let (x_last, l_last) = p[p.len() - 1];
+    if width == 0.0 || !width.is_finite() || (x_last - bracket.stable).abs() > 1e-9 * (1.0 + x_last.abs()) {
+        return Err(format!("the last stable point with an eigenvalue (x = {x_last}) is not the bracket's stable end ({})", bracket.stable));
+    }
+    let tail = &p[p.len() - TREND_POINTS..];
+    if tail.windows(2).any(|w| w[1].1 >= w[0].1) {
+        let ls: Vec<String> = tail.iter().map(|(_, l)| format!("{l:.4}")).collect();
+        return Err(format!("the lowest eigenvalue is not falling over the last {TREND_POINTS} stable points ({})", ls.join(", ")));
+    }
+    let max = p.iter().map(|(_, l)| *l).fold(0.0, f64::max);
+    if l_last > FALLEN * max {
+        return Err(format!("the lowest eigenvalue fell only to {l_last:.4} of the family's {max:.4} (more than {FALLEN} of it: no fold near)"));
+    }
+    let Some(e) = extrapolate_fold(&p) else {
+        return Err("the eigenvalue extrapolation finds no fold ahead".into());
+    };
+    let dir = (bracket.failed - bracket.stable).signum();
+    let nearest = (e.value - bracket.stable) * dir - e.uncertainty;
+    if nearest > width {
+        return Err(format!("the eigenvalue extrapolation puts the fold at {:.5} +- {:.5}, beyond the failed point {}", e.value, e.uncertainty, bracket.failed));
+    }
+    Ok(Location { method: Method::FoldBracketedBySolverFailure, ..bracket.midpoint() })
+}
+
 fn combine(est: Option<Estimate>, bracket: Option<Bracket>, method: Method, inside: bool) -> Option<Location> {
     let extrapolated = est.map(|e| Location { value: e.value, uncertainty: e.uncertainty, method });
     let Some(b) = bracket else { return extrapolated };
@@ -341,6 +408,42 @@ mod tests {
         assert!(extremum(&pts[..3]).is_none());
         assert!(extremum(&[(0.2, 1.0), (0.18, 0.5), (0.16, 0.6)]).is_some());
         assert!(extremum(&[(0.2, 1.0), (0.18, 1.0), (0.16, 0.6)]).is_none());
+    }
+
+    /// lambda = 60 sqrt(V - 0.151) walked down from 0.2 (the s12 = 0.15
+    /// family's shape: 16.7, 14.1, 8.4, 3.5 at level 1), stable to 0.1525,
+    /// the solver failing at 0.150: the fold is the bracket, half its width
+    /// the uncertainty, and the true fold (0.151) lies in it. Each rule that
+    /// keeps a failure a failure is exercised on its own.
+    #[test]
+    fn a_solver_failure_next_to_a_falling_eigenvalue_brackets_the_fold() {
+        let vc = 0.151;
+        let lam = |v: f64| 60.0 * f64::sqrt(v - vc);
+        let walk = [0.2, 0.18, 0.16, 0.1525];
+        let pts: Vec<(f64, f64)> = walk.iter().map(|&v| (v, lam(v))).collect();
+        let b = Bracket { stable: 0.1525, failed: 0.15 };
+        let l = fold_at_failure(&pts, b).unwrap();
+        assert_eq!(l.method, Method::FoldBracketedBySolverFailure);
+        assert!((l.value - 0.15125).abs() < 1e-15 && (l.uncertainty - 0.00125).abs() < 1e-15, "{l:?}");
+        assert!((l.value - vc).abs() <= l.uncertainty);
+        // the real s12 = 0.15 family (level 1): read as a fold too
+        let real = [(0.2, 16.656774078928326), (0.18, 14.062166144942404), (0.16, 8.44480022310739), (0.1525, 3.4558374273967187)];
+        assert_eq!(fold_at_failure(&real, b).unwrap().method, Method::FoldBracketedBySolverFailure);
+        // two points only: no trend
+        assert!(fold_at_failure(&pts[2..], b).unwrap_err().contains("needed for a trend"));
+        // the eigenvalue rising again (the s12 = 0.1 family before its burst): a failure
+        let flat = [(0.16, 26.8), (0.14, 26.6), (0.12, 25.5), (0.1, 26.0)];
+        assert!(fold_at_failure(&flat, Bracket { stable: 0.1, failed: 0.0975 }).unwrap_err().contains("not falling"));
+        // falling, but barely (26.8 -> 23.9): no fold near
+        let slow = [(0.14, 26.6), (0.12, 25.5), (0.1, 23.9)];
+        assert!(fold_at_failure(&slow, Bracket { stable: 0.1, failed: 0.0975 }).unwrap_err().contains("no fold near"));
+        // falling steeply but the fold forecast far beyond the failure: a
+        // solver failure long before the fold (lambda = 60 sqrt(V - 0.05))
+        let far: Vec<(f64, f64)> = [0.2, 0.18, 0.16, 0.14].iter().map(|&v| (v, 60.0 * f64::sqrt(v - 0.05) - 15.0)).collect();
+        let e = fold_at_failure(&far, Bracket { stable: 0.14, failed: 0.1375 }).unwrap_err();
+        assert!(e.contains("beyond the failed point"), "{e}");
+        // a bracket not adjacent to the trend's last point
+        assert!(fold_at_failure(&pts, Bracket { stable: 0.155, failed: 0.15 }).unwrap_err().contains("not the bracket's stable end"));
     }
 
     #[test]
