@@ -73,6 +73,9 @@ struct ReproduceArgs {
     /// Tasks run at once [default: the number of cores].
     #[arg(long)]
     jobs: Option<usize>,
+    /// The diagram's dimer window at s12 = 0: with (default), without, only.
+    #[arg(long, value_enum, default_value_t = trimer::diagram::DimerWindow::With)]
+    dimer_window: trimer::diagram::DimerWindow,
     /// Output directory (the same options resume).
     #[arg(long)]
     out: PathBuf,
@@ -107,6 +110,11 @@ struct DiagramArgs {
     /// Tasks run at once [default: the number of cores].
     #[arg(long)]
     jobs: Option<usize>,
+    /// The dimer window (trimer, volume plane): `with` adds the dimer's two
+    /// families at s12 = 0 (from V = 0.13 up to its pop-out, down to its
+    /// de-coalescence), `only` runs them alone.
+    #[arg(long, value_enum, default_value_t = trimer::diagram::DimerWindow::Without)]
+    dimer_window: trimer::diagram::DimerWindow,
     /// Compute only shard K of N (tasks i with i % N == K - 1); join the shards with `trimer merge`.
     #[arg(long)]
     shard: Option<trimer::diagram::Shard>,
@@ -892,11 +900,12 @@ fn sweep_with_engine(a: &SweepArgs, spec: trimer::sweep::SweepSpec, meshes: Opti
 
 fn run_reproduce(a: &ReproduceArgs) -> Result<(), TrimerError> {
     use trimer::diagram::{Plane, System};
-    let d = DiagramArgs { plane: Plane::Volume, theta: 5.0, system: System::Trimer, resolution: a.resolution, values: a.values.clone(), jobs: a.jobs, shard: None, out: a.out.join("diagram"), export_mesh_dir: None, mesh_format: "vtu".into(), quiet: a.quiet, evolver: a.evolver.clone() };
+    let d = DiagramArgs { plane: Plane::Volume, theta: 5.0, system: System::Trimer, resolution: a.resolution, values: a.values.clone(), jobs: a.jobs, dimer_window: a.dimer_window, shard: None, out: a.out.join("diagram"), export_mesh_dir: None, mesh_format: "vtu".into(), quiet: a.quiet, evolver: a.evolver.clone() };
     std::fs::create_dir_all(&a.out).map_err(|e| TrimerError::io(&a.out, e))?;
     let run = if a.no_run { Ok(()) } else { run_diagram(&d) };
     let why = run.as_ref().err().map(|e| format!("the diagram run stopped ({e}); rerun to resume"));
-    let report = trimer::diagram::reproduce::report(&d.out, why.as_deref());
+    let figures = trimer::diagram::figures::compute(&a.out, &d.out, d.theta)?;
+    let report = trimer::diagram::reproduce::report(&d.out, why.as_deref(), &figures);
     let path = a.out.join("report.md");
     std::fs::write(&path, report).map_err(|e| TrimerError::io(&path, e))?;
     eprintln!("trimer reproduce: -> {}", path.display());
@@ -910,12 +919,12 @@ fn run_diagram(a: &DiagramArgs) -> Result<(), TrimerError> {
         // the diagram's default levels: level 1 (coarse) or 2 (paper)
         opts.max_refinements = diagram::default_refinements(a.resolution);
     }
-    let spec = DiagramSpec { system: a.system, plane: a.plane, theta_deg: a.theta, resolution: a.resolution, values: a.values.clone(), engine_settings: None }.validated()?;
+    let spec = DiagramSpec { system: a.system, plane: a.plane, theta_deg: a.theta, resolution: a.resolution, values: a.values.clone(), engine_settings: None, dimer_window: a.dimer_window }.validated()?;
     let mut engines = Engines::for_system(spec.system, &opts)?;
     if let Some(dir) = &a.export_mesh_dir {
         engines = engines.exporting_meshes(dir, trimer::export::MeshFormat::from_path(std::path::Path::new(&format!("point.{}", a.mesh_format)))?)?;
     }
-    let spec = DiagramSpec { engine_settings: engines.settings(), ..spec };
+    let spec = DiagramSpec { engine_settings: engines.settings(spec.dimer_window), ..spec };
     let jobs = a.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let t0 = std::time::Instant::now();
     let load0 = diagram::reproduce::loadavg();

@@ -22,7 +22,7 @@ use trimer::sweep::{self, AxisymSweep, Converged, PointFailure, SweepSolver, Swe
 use trimer::{Result, TrimerError};
 
 fn spec(plane: Plane) -> DiagramSpec {
-    DiagramSpec { system: System::Bridge, plane, theta_deg: 5.0, resolution: Resolution::Coarse, values: None, engine_settings: None }
+    DiagramSpec { system: System::Bridge, plane, theta_deg: 5.0, resolution: Resolution::Coarse, values: None, engine_settings: None, dimer_window: Default::default() }
 }
 
 fn engines() -> Engines {

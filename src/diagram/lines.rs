@@ -25,8 +25,9 @@
 //!   continuously); s12 as for the kink, V the snap-in line extrapolated
 //!   from its last two points (uncertainty: the change of V over the
 //!   bracket);
-//! - the dimer window: needs a dimer continuation at s12 = 0, which no sweep
-//!   has: reported as not computed.
+//! - the dimer window: the ends of the two dimer families at s12 = 0
+//!   ([`dimer_window`]; the diagram's `--dimer-window`), not derived in the
+//!   pressure plane.
 //!
 //! The pressure plane of the same families ([`pressure_point`]) gives line
 //! points located in P; the landmarks are read off them by the same rules.
@@ -126,6 +127,10 @@ pub struct CurvePoint {
     pub volume: Option<f64>,
     pub pressure: Option<f64>,
     pub trace: PointTrace,
+    /// The pair forces across the gap and at a contact (the paper's Fig. 8).
+    pub f12: Option<f64>,
+    pub f13: Option<f64>,
+    pub morphology: Morphology,
 }
 
 /// How a task's sweep ended (a row of `tasks.csv`).
@@ -142,6 +147,8 @@ pub struct Outcome {
 /// The family's result.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FamilyResult {
+    /// The morphology the family follows (trimer, or the dimer window's dimer).
+    pub morphology: Morphology,
     pub line: Option<LinePoint>,
     pub curve: Vec<CurvePoint>,
     pub outcome: Outcome,
@@ -167,7 +174,7 @@ pub fn family(task: &Task, rows: &[Row]) -> FamilyResult {
         match r.kind {
             RowKind::Point => {
                 let t = PointTrace::of_warm(&r.warm).unwrap_or_default();
-                curve.push(CurvePoint { task: task.name.clone(), s12: r.s12, volume: r.volume, pressure: r.pressure, trace: t });
+                curve.push(CurvePoint { task: task.name.clone(), s12: r.s12, volume: r.volume, pressure: r.pressure, trace: t, f12: r.f12, f13: r.f13, morphology: r.morphology });
                 family.push((r.param, t));
             }
             RowKind::Event => {
@@ -180,7 +187,7 @@ pub fn family(task: &Task, rows: &[Row]) -> FamilyResult {
                     && family.last().is_none_or(|(x, _)| *x != s)
                 {
                     family.push((s, t));
-                    curve.push(CurvePoint { task: task.name.clone(), s12: r.s12, volume: r.volume, pressure: r.pressure, trace: t });
+                    curve.push(CurvePoint { task: task.name.clone(), s12: r.s12, volume: r.volume, pressure: r.pressure, trace: t, f12: r.f12, f13: r.f13, morphology: r.morphology });
                 }
                 let pick = |f: fn(&PointTrace) -> Option<f64>| -> Vec<(f64, f64)> { family.iter().filter_map(|(x, t)| f(t).map(|y| (*x, y))).collect() };
                 let (lk, location) = match LineKind::of(kind) {
@@ -253,15 +260,18 @@ pub fn family(task: &Task, rows: &[Row]) -> FamilyResult {
         }
     }
     let points = rows.iter().filter(|r| r.kind == RowKind::Point).count();
-    FamilyResult { line, curve, outcome: Outcome { task: task.name.clone(), fixed: task.fixed, end: end.0, points, reason: end.1 } }
+    FamilyResult { morphology: task.sweep.morphology, line, curve, outcome: Outcome { task: task.name.clone(), fixed: task.fixed, end: end.0, points, reason: end.1 } }
 }
 
 /// The fold a family meets along its walk: the trimer's volume family
-/// (walked towards smaller V) snaps in; a dimer family walked towards larger
-/// V pops out into a trimer; a bridge's gap family ruptures.
+/// (walked towards smaller V) snaps in; the dimer walked towards larger V
+/// pops out into a trimer (the paper's dimer ends on decreasing V by
+/// de-coalescence, not by a fold: a fold there is `unidentified`); a
+/// bridge's gap family ruptures.
 fn fold_line(task: &Task) -> LineKind {
     match (task.sweep.morphology, task.sweep.param) {
-        (Morphology::Dimer, _) => LineKind::PopOut,
+        (Morphology::Dimer, _) if task.sweep.to > task.sweep.from => LineKind::PopOut,
+        (Morphology::Dimer, _) => LineKind::Unidentified,
         (_, Param::Gap) => LineKind::Rupture,
         _ => LineKind::SnapIn,
     }
@@ -284,6 +294,10 @@ fn fold_line(task: &Task) -> LineKind {
 /// only the bracket places it). A family whose P rises from its first step
 /// is unstable at fixed P from its start: no point.
 pub fn pressure_point(fam: &FamilyResult) -> Option<LinePoint> {
+    if fam.morphology != Morphology::Trimer {
+        // the dimer window in P is not derived (see `landmarks`)
+        return None;
+    }
     let mut pts: Vec<(f64, f64)> = fam.curve.iter().filter_map(|c| Some((c.volume?, c.pressure?))).collect();
     pts.dedup_by(|a, b| a.0 == b.0);
     if pts.len() >= 2 && pts[1].1 > pts[0].1 && pts[1].0 < pts[0].0 {
@@ -342,12 +356,45 @@ impl Landmark {
     }
 }
 
+/// The dimer window at s12 = 0: the control at its two ends, each as
+/// located on its dimer family, and how (or why not).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Window {
+    pub min: Option<Location>,
+    pub max: Option<Location>,
+    pub method: String,
+}
+
 /// The landmarks of a diagram, from its line points (task order).
 pub struct Landmarks {
     pub cusp: Landmark,
     pub kink: Landmark,
-    /// The dimer window's (min, max) at s12 = 0 and why it is (not) known.
-    pub dimer_window: (Option<f64>, Option<f64>, Option<f64>, String),
+    pub dimer_window: Window,
+}
+
+/// The dimer window from the dimer families' line points (volume plane):
+/// its upper end where the family walked up from
+/// [`super::DIMER_START`] ends (the pop-out into a trimer, a fold), its
+/// lower end where the family walked down ends (de-coalescence, d -> 0),
+/// each located as any line point is. In the pressure plane it is not
+/// derived: the pressure-controlled dimer's ends are the extrema of P
+/// along these families, which two coarse families do not resolve.
+fn dimer_window(plane: Plane, points: &[LinePoint], has_dimer: bool) -> Window {
+    let none = |why: &str| Window { min: None, max: None, method: why.to_string() };
+    if !has_dimer {
+        return none("not computed: the diagram has no dimer families (trimer diagram --dimer-window with|only)");
+    }
+    if plane == Plane::Pressure {
+        return none("not derived in the pressure plane: the pressure-controlled dimer ends at the extrema of P along the dimer families, which the coarse families do not resolve (the volume plane's dimer_window has the window in V)");
+    }
+    let dimer: Vec<&LinePoint> = points.iter().filter(|p| p.morphology_before == Morphology::Dimer && p.located == "volume").collect();
+    let end = |up: bool| dimer.iter().copied().find(|p| p.volume.is_some_and(|v| (v > super::DIMER_START) == up));
+    let (lo, hi) = (end(false), end(true));
+    let say = |p: Option<&LinePoint>, which: &str| match p {
+        Some(p) => format!("{which}: {} ({}, task {})", p.line.name(), p.location.method, p.task),
+        None => format!("{which}: not located (the dimer family walked {} gave no line point: tasks.csv says how it ended)", if which == "max" { "up" } else { "down" }),
+    };
+    Window { min: lo.map(|p| p.location), max: hi.map(|p| p.location), method: format!("the ends of the dimer families at s12 = 0 from V = {}: {}; {}", super::DIMER_START, say(lo, "min"), say(hi, "max")) }
 }
 
 fn control_of(p: &LinePoint, plane: Plane) -> Option<f64> {
@@ -358,13 +405,13 @@ fn control_of(p: &LinePoint, plane: Plane) -> Option<f64> {
 }
 
 /// The landmarks of `system` in `plane` from its line points.
-pub fn landmarks(system: System, plane: Plane, points: &[LinePoint]) -> Landmarks {
-    let no_dimer = (None, None, None, "not computed: the dimer window needs a dimer continuation at s12 = 0, which no sweep has (the evolver dimer Newton-converges at V = 0.13 only)".to_string());
+pub fn landmarks(system: System, plane: Plane, points: &[LinePoint], has_dimer: bool) -> Landmarks {
     if system != System::Trimer {
         let why = "not applicable: the diagram is of the two-bead bridge";
-        return Landmarks { cusp: Landmark::none(why), kink: Landmark::none(why), dimer_window: (None, None, None, why.into()) };
+        return Landmarks { cusp: Landmark::none(why), kink: Landmark::none(why), dimer_window: Window { min: None, max: None, method: why.into() } };
     }
-    let mut pts: Vec<&LinePoint> = points.iter().filter(|p| p.located != "s12" && control_of(p, plane).is_some()).collect();
+    let window = dimer_window(plane, points, has_dimer);
+    let mut pts: Vec<&LinePoint> = points.iter().filter(|p| p.morphology_before == Morphology::Trimer && p.located != "s12" && control_of(p, plane).is_some()).collect();
     pts.sort_by(|a, b| a.s12.total_cmp(&b.s12));
     let of = |k: LineKind| -> Vec<&LinePoint> { pts.iter().copied().filter(|p| p.line == k).collect() };
     let between = |lo: LineKind, hi: LineKind| pts.windows(2).find(|w| w[0].line == lo && w[1].line == hi).map(|w| (w[0], w[1]));
@@ -417,7 +464,7 @@ pub fn landmarks(system: System, plane: Plane, points: &[LinePoint]) -> Landmark
         }
         None => Landmark::none("not found: no family ending in a snap-in next (in s12) to one ending in a continuous de-coalescence"),
     };
-    Landmarks { cusp, kink, dimer_window: no_dimer }
+    Landmarks { cusp, kink, dimer_window: window }
 }
 
 /// The paper's landmark values in `plane`.
@@ -478,7 +525,7 @@ mod tests {
             pt(LineKind::SnapIn, 0.20, snap(0.20), 2e-3),
             pt(LineKind::DeCoalescence, 0.25, 0.05, 1e-3),
         ];
-        let lm = landmarks(System::Trimer, Plane::Volume, &pts);
+        let lm = landmarks(System::Trimer, Plane::Volume, &pts, false);
         let k = &lm.kink;
         assert!(k.s12 == Some(0.125) && (k.s12_uncertainty.unwrap() - 0.025).abs() < 1e-15, "{k:?}");
         let (v, u) = (k.control.unwrap(), k.control_uncertainty.unwrap());
@@ -487,18 +534,18 @@ mod tests {
         let c = &lm.cusp;
         assert_eq!(c.s12, Some(0.225));
         assert!((c.control.unwrap() - snap(0.225)).abs() < 1e-12, "{c:?}");
-        assert!(lm.dimer_window.0.is_none() && lm.dimer_window.3.starts_with("not computed"));
+        assert!(lm.dimer_window.min.is_none() && lm.dimer_window.method.starts_with("not computed"));
         // no burst next to a snap-in: no kink, said so
-        let lm = landmarks(System::Trimer, Plane::Volume, &pts[2..]);
+        let lm = landmarks(System::Trimer, Plane::Volume, &pts[2..], false);
         assert!(lm.kink.control.is_none() && lm.kink.method.starts_with("not found"));
     }
 
     fn curve(vp: &[(f64, f64)]) -> Vec<CurvePoint> {
-        vp.iter().map(|&(v, p)| CurvePoint { task: "t".into(), s12: 0.2, volume: Some(v), pressure: Some(p), trace: PointTrace::default() }).collect()
+        vp.iter().map(|&(v, p)| CurvePoint { task: "t".into(), s12: 0.2, volume: Some(v), pressure: Some(p), trace: PointTrace::default(), f12: None, f13: None, morphology: Morphology::Trimer }).collect()
     }
 
     fn fam(curve: Vec<CurvePoint>, line: Option<LinePoint>) -> FamilyResult {
-        FamilyResult { line, curve, outcome: Outcome { task: "t".into(), fixed: 0.2, end: "line".into(), points: 0, reason: String::new() } }
+        FamilyResult { morphology: Morphology::Trimer, line, curve, outcome: Outcome { task: "t".into(), fixed: 0.2, end: "line".into(), points: 0, reason: String::new() } }
     }
 
     /// The pressure plane of one volume family: P(V) = -6 + 40 (V - 0.165)^2
@@ -529,7 +576,7 @@ mod tests {
         // the landmarks read off pressure-plane points the same way (kink between burst and snap-in)
         let mk = |line, s12: f64, pr: f64| LinePoint { pressure: Some(pr), located: "pressure", location: Location { value: pr, uncertainty: 0.1, method: Method::Interpolation }, ..pt(line, s12, 0.1, 1e-3) };
         let pts = [mk(LineKind::Burst, 0.1, -8.2), mk(LineKind::SnapIn, 0.15, -7.6), mk(LineKind::DeCoalescence, 0.25, -5.0)];
-        let lm = landmarks(System::Trimer, Plane::Pressure, &pts);
+        let lm = landmarks(System::Trimer, Plane::Pressure, &pts, false);
         assert_eq!(lm.kink.s12, Some(0.125));
         assert!((lm.kink.control.unwrap() + 7.9).abs() < 1e-12, "{:?}", lm.kink);
         assert_eq!(lm.cusp.s12, Some(0.2));
@@ -568,7 +615,7 @@ mod tests {
     /// extrapolated from the last stable points, beyond the threshold bracket.
     #[test]
     fn a_burst_is_placed_where_h_reaches_zero() {
-        let spec = super::super::DiagramSpec { system: System::Trimer, plane: Plane::Volume, theta_deg: 5.0, resolution: super::super::Resolution::Coarse, values: Some(vec![0.1]), engine_settings: None };
+        let spec = super::super::DiagramSpec { system: System::Trimer, plane: Plane::Volume, theta_deg: 5.0, resolution: super::super::Resolution::Coarse, values: Some(vec![0.1]), engine_settings: None, dimer_window: Default::default() };
         let task = spec.tasks().unwrap().remove(0);
         let h = |v: f64| 1.5 * (v - 0.0937) + 4.0 * (v - 0.0937) * (v - 0.0937);
         let warm = |v: f64| format!("dump=x.dmp #diag lambda=0.5 d=0.3 h={}", h(v));
@@ -597,6 +644,60 @@ mod tests {
         assert!(f.outcome.reason.starts_with("not read as a fold: the lowest eigenvalue is not falling"), "{}", f.outcome.reason);
     }
 
+    /// The dimer window from its two synthetic families at s12 = 0 (the
+    /// paper's window, 0.115-0.15): walked up from 0.13 with lambda =
+    /// 40 sqrt(0.152 - V), the flow turning into a trimer (pop-out) at 0.16
+    /// and bisected to (0.15, 0.155); walked down with d = 2 (V - 0.1155) +
+    /// 5 (V - 0.1155)^2, the neck closing at 0.11 and bisected to (0.12,
+    /// 0.115). The window's ends are the fold (from lambda, exact) and the
+    /// zero of d (within its claim); the trimer landmarks ignore them.
+    #[test]
+    fn the_dimer_window_is_bounded_by_its_pop_out_fold_and_its_decoalescence() {
+        use super::super::{DiagramSpec, DimerWindow, Resolution};
+        let spec = DiagramSpec { system: System::Trimer, plane: Plane::Volume, theta_deg: 5.0, resolution: Resolution::Coarse, values: Some(vec![0.1]), engine_settings: None, dimer_window: DimerWindow::With };
+        let tasks = spec.clone().validated().unwrap().tasks().unwrap();
+        let names: Vec<&str> = tasks.iter().map(|t| t.name.as_str()).collect();
+        assert_eq!(names, ["000_s120.1", "001_dimer_up", "002_dimer_down"]);
+        assert!(tasks.iter().enumerate().all(|(i, t)| t.index == i));
+        let only = DiagramSpec { values: None, dimer_window: DimerWindow::Only, ..spec.clone() };
+        assert_eq!(only.clone().validated().unwrap().tasks().unwrap().len(), 2);
+        assert!(DiagramSpec { dimer_window: DimerWindow::Only, ..spec.clone() }.validated().is_err(), "--values with --dimer-window only is refused");
+        assert!(DiagramSpec { system: System::Bridge, ..only.clone() }.validated().is_err());
+        let (up, down) = (&tasks[1], &tasks[2]);
+        assert_eq!((up.sweep.morphology, up.sweep.from, up.sweep.gaps.clone()), (Morphology::Dimer, 0.13, vec![0.0, 0.0, 0.0]));
+        let mk = |task: &Task, xs: &[f64], warm: &dyn Fn(f64) -> String, decay: DecayKind, bracket: (f64, f64)| -> Vec<Row> {
+            let mut rows: Vec<Row> = xs.iter().enumerate().map(|(i, &v)| Row { s12: 0.0, morphology: Morphology::Dimer, ..row(i, RowKind::Point, i, v, warm(v)) }).collect();
+            let mut ev = Row { s12: 0.0, morphology: Morphology::Dimer, ..row(xs.len(), RowKind::Event, xs.len(), bracket.0, warm(bracket.0)) };
+            (ev.decay, ev.refined_stable, ev.refined_failed) = (Some(decay), Some(bracket.0), Some(bracket.1));
+            rows.push(ev);
+            assert!(complete(task, &rows));
+            rows
+        };
+        let lam = |v: f64| format!("dump=x #diag lambda={} d=0.05 h=none", 40.0 * f64::sqrt(0.152 - v));
+        let dd = |v: f64| format!("dump=x #diag lambda=17 d={} h=none", 2.0 * (v - 0.1155) + 5.0 * (v - 0.1155).powi(2));
+        let fu = family(up, &mk(up, &[0.13, 0.14], &lam, DecayKind::PopOut, (0.15, 0.155)));
+        let fd = family(down, &mk(down, &[0.13], &dd, DecayKind::DeCoalescence, (0.12, 0.115)));
+        let (lu, ld) = (fu.line.clone().unwrap(), fd.line.clone().unwrap());
+        assert_eq!((lu.line, lu.morphology_before, lu.morphology_after.as_str()), (LineKind::PopOut, Morphology::Dimer, "trimer"));
+        assert_eq!((ld.line, ld.location.method), (LineKind::DeCoalescence, Method::DescriptorExtrapolation));
+        // the fold exact (a sqrt law); the zero of d from two stable points: a
+        // straight line, its claimed uncertainty (half the distance) covering the curvature
+        assert!((lu.location.value - 0.152).abs() < 1e-9 && (ld.location.value - 0.1155).abs() <= ld.location.uncertainty, "{lu:?} {ld:?}");
+        assert!(pressure_point(&fu).is_none(), "the dimer window is not derived in P");
+        let burst = pt(LineKind::Burst, 0.1, 0.0936, 4e-4);
+        let lm = landmarks(System::Trimer, Plane::Volume, &[burst.clone(), lu.clone(), ld.clone()], true);
+        let w = &lm.dimer_window;
+        assert_eq!((w.min.map(|l| l.value), w.max.map(|l| l.value)), (Some(ld.location.value), Some(lu.location.value)));
+        assert!(w.method.contains("min: decoalescence") && w.method.contains("max: pop_out"), "{}", w.method);
+        assert!(lm.kink.control.is_none() && lm.cusp.control.is_none(), "dimer points are not trimer lines");
+        // a solver failure walking up after a falling lambda: the pop-out bracketed
+        let fu = family(up, &mk(up, &[0.13, 0.14, 0.15], &lam, DecayKind::SolverFailed, (0.1515, 0.1525)));
+        assert_eq!(fu.line.map(|l| (l.line, l.location.method)), Some((LineKind::PopOut, Method::FoldBracketedBySolverFailure)));
+        // one end missing: said so
+        let lm = landmarks(System::Trimer, Plane::Volume, &[burst, ld], true);
+        assert!(lm.dimer_window.max.is_none() && lm.dimer_window.method.contains("max: not located"), "{}", lm.dimer_window.method);
+    }
+
     /// The s12 = 0.15 family as the coarse run met it: stable at V = 0.2,
     /// 0.18, 0.16 and (bisected) 0.1525 with lambda = 60 sqrt(V - 0.151)
     /// (16.7, 14.1, 8.4, 3.5 measured at level 1), the solver failing at
@@ -604,7 +705,7 @@ mod tests {
     /// bursting family at s12 = 0.1 the kink between them.
     #[test]
     fn a_solver_failure_after_a_falling_eigenvalue_is_a_bracketed_snap_in() {
-        let spec = super::super::DiagramSpec { system: System::Trimer, plane: Plane::Volume, theta_deg: 5.0, resolution: super::super::Resolution::Coarse, values: Some(vec![0.15]), engine_settings: None };
+        let spec = super::super::DiagramSpec { system: System::Trimer, plane: Plane::Volume, theta_deg: 5.0, resolution: super::super::Resolution::Coarse, values: Some(vec![0.15]), engine_settings: None, dimer_window: Default::default() };
         let task = spec.tasks().unwrap().remove(0);
         let warm = |v: f64| format!("dump=x.dmp #diag lambda={} d=0.75 h=0.2", 60.0 * f64::sqrt(v - 0.151));
         let mut rows: Vec<Row> = (0..3).map(|i| task.sweep.value(i)).enumerate().map(|(i, v)| Row { s12: 0.15, ..row(i, RowKind::Point, i, v, warm(v)) }).collect();
@@ -621,7 +722,7 @@ mod tests {
         assert!(f.outcome.reason.starts_with("snap_in read as a fold") && f.outcome.reason.contains("signal 6"), "{}", f.outcome.reason);
         // with the s12 = 0.1 burst: the kink between them, at s12 = 0.125
         let burst = pt(LineKind::Burst, 0.1, 0.0936, 4e-4);
-        let lm = landmarks(System::Trimer, Plane::Volume, &[burst, l]);
+        let lm = landmarks(System::Trimer, Plane::Volume, &[burst, l], false);
         assert_eq!(lm.kink.s12, Some(0.125));
         assert!((lm.kink.control.unwrap() - 0.5 * (0.0936 + 0.15125)).abs() < 1e-12, "{:?}", lm.kink);
     }

@@ -65,9 +65,10 @@
 //! `MESHES/TASK/point-NNNN.EXT` ([`Engines::exporting_meshes`]): named by
 //! task and row, so shards may share MESHES and give an unsharded run's files.
 
+pub mod figures;
 pub mod lines;
 pub mod locate;
-mod output;
+pub(crate) mod output;
 pub mod progress;
 pub mod reproduce;
 mod svg;
@@ -133,6 +134,50 @@ pub struct DiagramSpec {
     pub values: Option<Vec<f64>>,
     /// The evolver settings that change results (the trimer sweep's), or None.
     pub engine_settings: Option<serde_json::Value>,
+    /// Whether the dimer window's families at s12 = 0 are in the diagram
+    /// (absent from `diagram.json` when not, so older diagrams resume).
+    #[serde(default, skip_serializing_if = "DimerWindow::is_without")]
+    pub dimer_window: DimerWindow,
+}
+
+/// The dimer window's families in a trimer diagram: two volume sweeps of the
+/// dimer at s12 = 0 (three touching beads), from V = [`DIMER_START`], where
+/// the evolver dimer is known stable, up to its pop-out into a trimer and
+/// down to its de-coalescence ([`dimer_grid`]). Appended after the s12
+/// families, so the trimer tasks keep their indices (and shards).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum DimerWindow {
+    /// Trimer families only.
+    #[default]
+    Without,
+    /// The trimer families and the dimer window.
+    With,
+    /// The dimer window only (no trimer families; `--values` refused).
+    Only,
+}
+
+impl DimerWindow {
+    fn is_without(&self) -> bool {
+        *self == DimerWindow::Without
+    }
+}
+
+/// The volume the dimer window's families start from: the evolver dimer
+/// converges there to level 2 and is stable (lowest eigenvalue 17.96,
+/// `tests/data/three/dimer_solve_V0.13`).
+pub const DIMER_START: f64 = 0.13;
+
+/// The dimer window's two sweeps (to, steps, bisection tolerance), up and
+/// down from [`DIMER_START`]: coarse steps 0.01 to 0.17 and 0.09 with a
+/// bisection to 0.005 (the paper's window, 0.115-0.15, is 0.035 wide);
+/// paper steps 0.005, bisection to 0.00125. Every point starts cold (about
+/// 100-300 s of evolver CPU at level 1).
+pub(crate) fn dimer_grid(resolution: Resolution) -> [(f64, usize, f64); 2] {
+    match resolution {
+        Resolution::Coarse => [(0.17, 4, 0.005), (0.09, 4, 0.005)],
+        Resolution::Paper => [(0.17, 8, 0.00125), (0.09, 8, 0.00125)],
+    }
 }
 
 /// One independent piece of a diagram: one sweep.
@@ -211,8 +256,12 @@ impl DiagramSpec {
         }
     }
 
-    /// The fixed values of the families, in task order.
+    /// The fixed values of the s12 (or bridge) families, in task order
+    /// (none with [`DimerWindow::Only`]).
     pub fn values(&self) -> Vec<f64> {
+        if self.dimer_window == DimerWindow::Only {
+            return Vec::new();
+        }
         self.values.clone().unwrap_or_else(|| self.default_values())
     }
 
@@ -229,8 +278,14 @@ impl DiagramSpec {
                 reason: "the trimer's pressure plane is derived from its volume families (no trimer pressure sweeps): run --plane volume, whose DIR/pressure/ holds the pressure-plane lines and landmarks".into(),
             });
         }
+        if self.dimer_window != DimerWindow::Without && (self.system != System::Trimer || self.plane != Plane::Volume) {
+            return Err(TrimerError::invalid("dimer-window", format!("{:?}", self.dimer_window).to_lowercase(), "only for the trimer's volume plane (--system trimer --plane volume)"));
+        }
+        if self.dimer_window == DimerWindow::Only && self.values.is_some() {
+            return Err(TrimerError::invalid("values", format!("{:?}", self.values.clone().unwrap_or_default()), "none with --dimer-window only (it runs the dimer families at s12 = 0 alone)"));
+        }
         let values = self.values();
-        if values.is_empty() {
+        if values.is_empty() && self.dimer_window != DimerWindow::Only {
             return Err(TrimerError::invalid("values", "[]", "at least one family"));
         }
         for (i, v) in values.iter().enumerate() {
@@ -314,6 +369,43 @@ impl DiagramSpec {
                 };
                 Ok(Task { index, name: format!("{index:03}_{key}{fixed}"), fixed, sweep: sweep.validated()? })
             })
+            .chain(self.dimer_tasks())
+            .enumerate()
+            .map(|(i, t)| t.map(|t| Task { index: i, ..t }))
+            .collect()
+    }
+
+    /// The dimer window's sweeps (named `NNN_dimer_up`, `NNN_dimer_down`;
+    /// their indices are set by [`DiagramSpec::tasks`]).
+    fn dimer_tasks(&self) -> Vec<Result<Task>> {
+        if self.dimer_window == DimerWindow::Without {
+            return Vec::new();
+        }
+        let first = self.values().len();
+        dimer_grid(self.resolution)
+            .into_iter()
+            .zip(["up", "down"])
+            .enumerate()
+            .map(|(k, ((to, steps, tol), way))| {
+                let sweep = SweepSpec {
+                    param: Param::Volume,
+                    from: DIMER_START,
+                    to,
+                    steps,
+                    direction: Direction::Forward,
+                    morphology: Morphology::Dimer,
+                    gaps: vec![0.0, 0.0, 0.0],
+                    pair: 0,
+                    control: None,
+                    theta_deg: self.theta_deg,
+                    engine: EngineKind::Evolver,
+                    bisect_tol: tol,
+                    format: Format::Csv,
+                    engine_settings: self.engine_settings.clone(),
+                };
+                let index = first + k;
+                Ok(Task { index, name: format!("{index:03}_dimer_{way}"), fixed: 0.0, sweep: sweep.validated()? })
+            })
             .collect()
     }
 }
@@ -393,9 +485,18 @@ impl Engines {
         crate::sweep::trimer::TrimerSweep::new(o.clone(), r.clone(), true)
     }
 
-    /// The settings that change results, for [`DiagramSpec::engine_settings`].
-    pub fn settings(&self) -> Option<serde_json::Value> {
-        self.trimer.as_ref().map(|(o, r)| self.trimer_sweep(o, r).settings())
+    /// The settings that change results, for [`DiagramSpec::engine_settings`]:
+    /// the trimer sweep's, and with the dimer window the dimer's under `dimer`.
+    pub fn settings(&self, dimer_window: DimerWindow) -> Option<serde_json::Value> {
+        self.trimer.as_ref().map(|(o, r)| {
+            let mut s = self.trimer_sweep(o, r).settings();
+            if dimer_window != DimerWindow::Without
+                && let Some(m) = s.as_object_mut()
+            {
+                m.insert("dimer".into(), crate::sweep::dimer::DimerSweep::new(o.clone(), r.clone()).settings());
+            }
+            s
+        })
     }
 }
 
@@ -405,6 +506,10 @@ impl TaskRunner for Engines {
         let meshes = meshes.as_ref();
         match (task.sweep.engine, &self.trimer) {
             (EngineKind::Axisym, _) => sweep::run_exporting(&task.sweep, &mut Traced::new(sweep::AxisymSweep, progress, &task.name), out, false, meshes),
+            (EngineKind::Evolver, Some((o, r))) if task.sweep.morphology == Morphology::Dimer => {
+                let inner = crate::sweep::dimer::DimerSweep::new(o.clone(), r.clone());
+                sweep::run_exporting(&task.sweep, &mut Traced::new(inner, progress, &task.name), out, false, meshes)
+            }
             (EngineKind::Evolver, Some((o, r))) => {
                 let inner = self.trimer_sweep(o, r);
                 sweep::run_exporting(&task.sweep, &mut Traced::new(inner, progress, &task.name), out, false, meshes)

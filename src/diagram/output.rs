@@ -22,7 +22,7 @@ pub const LINES_COLUMNS: [&str; 12] =
     ["line", "s12", "volume", "pressure", "morphology_before", "morphology_after", "located", "uncertainty", "method", "bracket_stable", "bracket_failed", "task"];
 
 /// `curves.csv` columns.
-pub const CURVES_COLUMNS: [&str; 7] = ["task", "s12", "volume", "pressure", "d", "h", "lambda"];
+pub const CURVES_COLUMNS: [&str; 10] = ["task", "s12", "volume", "pressure", "d", "h", "lambda", "F12", "F13", "morphology"];
 
 /// `tasks.csv` columns.
 pub const TASKS_COLUMNS: [&str; 5] = ["task", "fixed", "end", "points", "reason"];
@@ -58,7 +58,7 @@ fn line_row(p: &LinePoint) -> Vec<String> {
 }
 
 fn curve_row(c: &CurvePoint) -> Vec<String> {
-    vec![c.task.clone(), c.s12.to_string(), num(c.volume), num(c.pressure), num(c.trace.d), num(c.trace.h), num(c.trace.lambda)]
+    vec![c.task.clone(), c.s12.to_string(), num(c.volume), num(c.pressure), num(c.trace.d), num(c.trace.h), num(c.trace.lambda), num(c.f12), num(c.f13), c.morphology.to_string()]
 }
 
 /// Reads every task's rows; all must be complete, unless `partial` (then an
@@ -122,7 +122,7 @@ fn write_plane(dir: &Path, spec: &DiagramSpec, fams: &[FamilyResult], unfinished
         vec![o.task.clone(), o.fixed.to_string(), o.end.clone(), o.points.to_string(), o.reason.chars().take(400).collect()]
     });
     write_atomic(&dir.join("tasks.csv"), &csv_text(&TASKS_COLUMNS, outcomes))?;
-    let lm = lines::landmarks(spec.system, spec.plane, &points);
+    let lm = lines::landmarks(spec.system, spec.plane, &points, spec.dimer_window != super::DimerWindow::Without);
     write_atomic(&dir.join("landmarks.json"), &(serde_json::to_string_pretty(&landmarks_json(spec, &lm, unfinished)).expect("JSON") + "\n"))?;
     write_atomic(&dir.join("diagram.svg"), &diagram_svg(spec, &points, &lm))?;
     for (name, what, f) in [("curves_d.svg", "d", (|c: &CurvePoint| c.trace.d) as fn(&CurvePoint) -> Option<f64>), ("curves_h.svg", "h", |c: &CurvePoint| c.trace.h)] {
@@ -150,7 +150,10 @@ fn landmarks_json(spec: &DiagramSpec, lm: &lines::Landmarks, unfinished: &[Strin
             "method": l.method,
         })
     };
-    let (lo, hi, u, why) = &lm.dimer_window;
+    let w = &lm.dimer_window;
+    let (lo, hi) = (w.min.map(|l| l.value), w.max.map(|l| l.value));
+    let u = serde_json::json!({format!("{c}_min"): w.min.map(|l| l.uncertainty), format!("{c}_max"): w.max.map(|l| l.uncertainty)});
+    let why = &w.method;
     serde_json::json!({
         "system": spec.system,
         "plane": spec.plane,

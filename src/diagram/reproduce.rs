@@ -16,9 +16,9 @@
 //! (`DIR/diagram/runs.jsonl`, one [`RunRecord`] per invocation, resumed
 //! ones included) with the `--jobs` scaling model. A diagram whose run has
 //! not finished is reported from its finished families (`landmarks.json`
-//! says `partial`), and the report says which are missing. Not computed: the
-//! dimer window (no dimer continuation), the forces of trimers and three
-//! bridges against V and P, the mean curvature at trimer decay.
+//! says `partial`), and the report says which are missing. The dimer window
+//! comes from the diagram's dimer families (`--dimer-window`); the forces and
+//! the curvature at decay from [`super::figures`].
 //!
 //! # The `--jobs` model
 //! The tasks (one sweep per family) are independent and each runs its
@@ -134,7 +134,15 @@ struct Line<'a> {
     computed: Result<(f64, f64), String>,
 }
 
+/// What a landmark row's disagreement points to.
+const LANDMARK_HINT: &str = "to investigate: the located lines' methods in lines.csv, the family spacing (coarse resolution), the contact angle and the d, h thresholds of the sweep";
+
 fn verdict(l: &Line) -> (String, String, String) {
+    verdict_hinted(l, LANDMARK_HINT)
+}
+
+/// [`verdict`] with `hint` after a disagreement (empty: none).
+fn verdict_hinted(l: &Line, hint: &str) -> (String, String, String) {
     match &l.computed {
         Err(why) => ("not computed".into(), "-".into(), format!("not computed: {why}")),
         Ok((v, u)) => {
@@ -144,7 +152,7 @@ fn verdict(l: &Line) -> (String, String, String) {
             let text = if d.abs() <= allowed {
                 format!("agrees (|difference| <= {allowed:.3} = uncertainty + paper rounding)")
             } else {
-                format!("DISAGREES beyond the error bars ({:.1}x); to investigate: the located lines' methods in lines.csv, the family spacing (coarse resolution), the contact angle and the d, h thresholds of the sweep", d.abs() / allowed)
+                format!("DISAGREES beyond the error bars ({:.1}x){}", d.abs() / allowed, if hint.is_empty() { String::new() } else { format!("; {hint}") })
             };
             (format!("{v:.4} +- {u:.4}"), format!("{d:+.4}"), text)
         }
@@ -225,7 +233,7 @@ fn forecast_section(s: &mut String, dir: &Path) {
 /// The report for the diagram in `diagram_dir` (its `landmarks.json` and
 /// `pressure/landmarks.json`, if they exist; `why_missing` says why not
 /// otherwise).
-pub fn report(diagram_dir: &Path, why_missing: Option<&str>) -> String {
+pub fn report(diagram_dir: &Path, why_missing: Option<&str>, figures: &[super::figures::Claim]) -> String {
     let missing = why_missing.unwrap_or("the diagram was not computed");
     let lm = read_json(&diagram_dir.join("landmarks.json"));
     let plm = read_json(&diagram_dir.join("pressure").join("landmarks.json"));
@@ -234,7 +242,7 @@ pub fn report(diagram_dir: &Path, why_missing: Option<&str>) -> String {
     let dimer = |key: &str| -> Result<(f64, f64), String> {
         let Some(lm) = &lm else { return Err(missing.to_string()) };
         let o = &lm["dimer_window"];
-        match (o[key].as_f64(), o["uncertainty"].as_f64()) {
+        match (o[key].as_f64(), o["uncertainty"][key].as_f64()) {
             (Some(v), Some(u)) => Ok((v, u)),
             _ => Err(o["method"].as_str().unwrap_or("not in landmarks.json").to_string()),
         }
@@ -273,9 +281,21 @@ pub fn report(diagram_dir: &Path, why_missing: Option<&str>) -> String {
     table(&mut s, &rows);
     let _ = writeln!(
         s,
-        "\n## Pressure plane (Fig. 9 d-f), derived from the volume families\n\nThe pressure-controlled trimer ends at the first minimum of P along each volume family (its fold at fixed P) or where the volume-plane line ends it, whichever comes first (`diagram::lines::pressure_point`).\n"
+        "\n## Pressure plane (Fig. 8 d-f), derived from the volume families\n\nThe pressure-controlled trimer ends at the first minimum of P along each volume family (its fold at fixed P) or where the volume-plane line ends it, whichever comes first (`diagram::lines::pressure_point`).\n"
     );
     table(&mut s, &prows);
+    if !figures.is_empty() {
+        let _ = writeln!(
+            s,
+            "\n## Forces and curvature (Figs. 6c, 7, 8, 9)\n\nThree bridges from the exact engine (`forces_bridges.csv`), trimer and dimer from the diagram's stable points (`forces_trimer.csv`), H at the trimer's decay (`curvature.csv`); `diagram::figures` says how each number is formed.\n"
+        );
+        let _ = writeln!(s, "| quantity | paper | computed | difference | verdict |\n|---|---|---|---|---|");
+        for c in figures {
+            let (v, d, t) = verdict_hinted(&Line { what: &c.what, paper: &c.paper, computed: c.computed.clone() }, "");
+            let note = c.note.as_ref().map_or(String::new(), |n| format!("; {n}"));
+            let _ = writeln!(s, "| {} | {} | {v} | {d} | {t}{note} |", c.what, c.paper);
+        }
+    }
     let _ = writeln!(s, "\n## Line points\n");
     lines_section(&mut s, diagram_dir, "volume plane");
     lines_section(&mut s, &diagram_dir.join("pressure"), "pressure plane");
@@ -283,9 +303,8 @@ pub fn report(diagram_dir: &Path, why_missing: Option<&str>) -> String {
     timing_section(&mut s, diagram_dir);
     let _ = writeln!(s, "\n## Not yet computed\n");
     for what in [
-        "the pop-out line and the dimer window, in both planes (no dimer continuation: the evolver dimer Newton-converges at V = 0.13 only)",
-        "trimer and three-bridge forces against V and P (Fig. 7)",
-        "the mean curvature at trimer decay against s12 (Fig. 6c, numerical curve)",
+        "the dimer's pop-out line at s12 > 0 (dimer families exist at s12 = 0 only: the dimer window) and the dimer window in the pressure plane",
+        "the trimer at s12 = 0 (Fig. 9's matched trimer volumes)",
     ] {
         let _ = writeln!(s, "- {what}");
     }
@@ -301,7 +320,7 @@ mod tests {
         assert_eq!(rounding("0.26"), 0.005);
         assert!((rounding("0.125") - 0.0005).abs() < 1e-15);
         let t = tempfile::tempdir().unwrap();
-        let missing = report(t.path(), Some("the run stopped"));
+        let missing = report(t.path(), Some("the run stopped"), &[]);
         assert!(missing.contains("| cusp s12* | 0.22 | not computed | - | not computed: the run stopped |"), "{missing}");
         let lm = serde_json::json!({
             "cusp": {"volume": null, "s12": null, "uncertainty": {"volume": null, "s12": null}, "method": "not found: no snap-in family"},
@@ -309,7 +328,7 @@ mod tests {
             "dimer_window": {"s12": 0.0, "volume_min": null, "volume_max": null, "uncertainty": null, "method": "not computed: no dimer"},
         });
         std::fs::write(t.path().join("landmarks.json"), lm.to_string()).unwrap();
-        let r = report(t.path(), None);
+        let r = report(t.path(), None, &[]);
         assert!(r.contains("| kink s12 | 0.125 | 0.1250 +- 0.0250 | +0.0000 | agrees"), "{r}");
         // 0.0935 vs 0.09: 0.0035 > 0.002 + 0.005? no: agrees; and the cusp says why it is missing
         assert!(r.contains("| kink (snap-in meets burst) V | 0.09 | 0.0935 +- 0.0020 | +0.0035 | agrees"), "{r}");
@@ -332,7 +351,7 @@ mod tests {
         rec(400.0, 2).append(t.path()).unwrap();
         rec(200.0, 2).append(t.path()).unwrap();
         assert_eq!(RunRecord::read_all(t.path()).len(), 2);
-        let r = report(t.path(), None);
+        let r = report(t.path(), None, &[]);
         // -8.3 +- 0.2 against -8.0 (+-0.05): 0.3 > 0.25 disagrees; against -8.5: agrees
         assert!(r.contains("| kink P (first statement) | -8.0 | -8.3000 +- 0.2000 | -0.3000 | DISAGREES"), "{r}");
         assert!(r.contains("| kink P (second statement) | -8.5 | -8.3000 +- 0.2000 | +0.2000 | agrees"), "{r}");
@@ -346,10 +365,10 @@ mod tests {
             c.push_str(&format!("001_s120.15,0.15,{v},-6,0.9,0.3,{}\n", 2.0 * f64::sqrt(v - 0.1)));
         }
         std::fs::write(t.path().join("curves.csv"), c).unwrap();
-        let r = report(t.path(), None);
+        let r = report(t.path(), None, &[]);
         assert!(r.contains("| 001_s120.15 | 3 | 0.1600 | V = 0.1000 +- 0.0000 | none ahead | none ahead |"), "{r}");
         let lm2 = serde_json::json!({"kink": {"volume": 0.2, "s12": 0.125, "uncertainty": {"volume": 0.01, "s12": 0.0}}});
         std::fs::write(t.path().join("landmarks.json"), lm2.to_string()).unwrap();
-        assert!(report(t.path(), None).contains("| 0.2000 +- 0.0100 | +0.1100 | DISAGREES"));
+        assert!(report(t.path(), None, &[]).contains("| 0.2000 +- 0.0100 | +0.1100 | DISAGREES"));
     }
 }

@@ -33,13 +33,17 @@ pub struct PointTrace {
 
 impl PointTrace {
     /// The trace of a solution: the Hessian probe's lowest eigenvalue and d,
-    /// h for the evolver trimer; for the exact two-bead bridge, dV/dr_n * r_n / V
+    /// h for the evolver trimer (d for the dimer: its neck's distance from
+    /// bead 3); for the exact two-bead bridge, dV/dr_n * r_n / V
     /// in volume control (zero at the rupture fold) or dP/dr_n * r_n in
     /// pressure control (zero at the pressure fold), both > 0 on the stable
     /// branch.
     pub fn of(scene: &Scene, sol: &Solution) -> PointTrace {
         if let Some(t) = sol.details.trimer() {
             return PointTrace { lambda: t.stability.verdict.as_ref().map(|v| v.lowest_eigenvalue), d: t.d, h: t.h };
+        }
+        if let Some(d) = sol.details.dimer() {
+            return PointTrace { lambda: d.stability.verdict.as_ref().map(|v| v.lowest_eigenvalue), d: d.d, h: None };
         }
         if sol.engine == EngineKind::Axisym && scene.beads.len() == 2 {
             let b = crate::axisym::solve_bridge(sol.gaps[0], scene.theta0_deg.to_radians(), scene.control, crate::axisym::Branch::Stable).ok();

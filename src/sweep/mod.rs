@@ -31,6 +31,7 @@
 //! the hint of the last finished point is stored in its row (`warm`) so that the
 //! resumed run starts from the same state.
 
+pub mod dimer;
 pub mod evolver;
 pub mod trimer;
 
@@ -447,11 +448,11 @@ impl SweepSpec {
         }
         let beads = match self.morphology {
             Morphology::Bridge => 2,
-            Morphology::Bridges | Morphology::Trimer => 3,
+            Morphology::Bridges | Morphology::Trimer | Morphology::Dimer => 3,
             m => {
                 return Err(TrimerError::ImpossibleMorphology {
                     morphology: m.to_string(),
-                    reason: "a sweep follows a two-bead bridge (--morphology bridge), three separate bridges (--morphology bridges) or a trimer (--morphology trimer, --engine evolver)".into(),
+                    reason: "a sweep follows a two-bead bridge (--morphology bridge), three separate bridges (--morphology bridges), a trimer (--morphology trimer, --engine evolver) or, in a diagram's dimer window, a dimer".into(),
                 });
             }
         };
@@ -482,7 +483,7 @@ impl SweepSpec {
             }
             self.pair = 0;
         } else {
-            if self.gaps.len() != 3 && self.morphology == Morphology::Trimer {
+            if self.gaps.len() != 3 && matches!(self.morphology, Morphology::Trimer | Morphology::Dimer) {
                 return Err(TrimerError::ImpossibleMorphology {
                     morphology: self.morphology.to_string(),
                     reason: format!("a trimer needs three beads (--gaps s12,s13,s23), got gaps {:?}", self.gaps),

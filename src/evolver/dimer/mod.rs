@@ -52,7 +52,7 @@ pub enum DimerOutcome {
 const DIMER_DUMP: &str = "dimer_flow.dmp";
 /// Relaxation blocks of the dimer flow at level 0 (measured: at V = 0.13 the
 /// neck leaves the guards after about 50).
-pub(crate) const DIMER_SOLVE_BLOCKS: u32 = 50;
+pub const DIMER_SOLVE_BLOCKS: u32 = 50;
 /// Finest Newton level of `solve` (levels 0, 1, 2: 1536, 6144, 24576 facets
 /// in the quarter before merging), capped by `--max-refinements`.
 pub(crate) const DIMER_MAX_LEVEL: u32 = 2;
@@ -288,7 +288,7 @@ dump \"{DIMER_DUMP}\";\n",
 }
 
 /// The finest Newton level `solve` runs for `opts` (at least 1, at most [`DIMER_MAX_LEVEL`]).
-pub(crate) fn solve_level(opts: &EvolverOptions) -> u32 {
+pub fn solve_level(opts: &EvolverOptions) -> u32 {
     opts.max_refinements.clamp(1, DIMER_MAX_LEVEL)
 }
 

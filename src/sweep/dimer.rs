@@ -1,0 +1,109 @@
+//! Evolver sweeps of the dimer (three beads, the bridges 13 and 23
+//! coalesced next to bead 3, the throat empty): [`DimerSweep`], the
+//! [`SweepSolver`] over [`crate::evolver::dimer`], for the dimer window at
+//! s12 = 0 (the paper's section III.A: stable dimers between V ~ 0.115 and
+//! ~0.15 with all three beads touching).
+//!
+//! Every point starts cold (the dimer driver's continuation from 20 deg,
+//! then its level-0 gradient flow and Newton levels in one evolver job; it
+//! has no warm restart), so the hint is empty and a resumed sweep needs no
+//! stored surface. The flow's outcome says how the dimer ends (names as in
+//! the paper, which differ from the flow's own labels):
+//! - flow stationary, the finest Newton level converged, still a dimer, and
+//!   the probe stable: a point (its trace: the probe's lowest eigenvalue and
+//!   d, the distance of the coalescence neck from bead 3);
+//! - the neck closed onto bead 3 (the flow's `PopOut`: d -> 0): the two
+//!   coalesced bridges separate, [`DecayKind::DeCoalescence`] (the dimer's
+//!   end on decreasing V);
+//! - the throat meniscus ran past the line of centres 12 (the flow's
+//!   `SnapIn`): the liquid fills the throat and the dimer becomes a trimer,
+//!   the paper's pop-out, [`DecayKind::PopOut`] (its end on increasing V, a
+//!   fold);
+//! - stationary but unstable in the probe: [`DecayKind::MorphologyChanged`]
+//!   (an unidentified unstable mode), with the eigenvalue;
+//! - a flow still moving after its blocks, Newton not converging, an evolver
+//!   error: [`DecayKind::SolverFailed`] (the diagram reads such a failure as
+//!   the fold's far side when the eigenvalue trend supports it,
+//!   [`crate::diagram::locate::fold_at_failure`]);
+//! - a timeout, a missing evolver, I/O: [`PointFailure::Error`], which stops
+//!   the sweep; a rerun resumes.
+
+use super::{Converged, DecayKind, PointFailure, SweepSolver};
+use crate::error::{Result, TrimerError};
+use crate::evolver::EvolverOptions;
+use crate::evolver::dimer::DimerOutcome;
+use crate::evolver::runner::EvolverRunner;
+use crate::scene::{Morphology, Scene};
+use crate::solution::{EngineKind, Solution};
+
+/// The evolver dimer as a sweep solver (cold start at every point).
+pub struct DimerSweep<R> {
+    pub opts: EvolverOptions,
+    pub runner: R,
+}
+
+impl<R: EvolverRunner> DimerSweep<R> {
+    pub fn new(opts: EvolverOptions, runner: R) -> Self {
+        DimerSweep { opts, runner }
+    }
+
+    /// The settings that change results (for the diagram's spec).
+    pub fn settings(&self) -> serde_json::Value {
+        serde_json::json!({"levels": crate::evolver::dimer::solve_level(&self.opts), "tol": self.opts.tol, "precision": format!("{:?}", self.opts.precision).to_lowercase(), "flow_blocks": crate::evolver::dimer::DIMER_SOLVE_BLOCKS})
+    }
+}
+
+/// How a finished dimer solve ends the sweep at this point, or None when it
+/// is a stable dimer point.
+pub(crate) fn classify(sol: &Solution) -> Option<(DecayKind, String)> {
+    let Some(d) = sol.details.dimer() else {
+        return Some((DecayKind::SolverFailed, "the solve returned no dimer details".into()));
+    };
+    let lowest = d.stability.verdict.as_ref().map(|v| v.lowest_eigenvalue);
+    let at = format!("(flow d {:.4}, lowest eigenvalue {})", d.flow.d, lowest.map_or("none".to_string(), |l| format!("{l:.4}")));
+    match d.dimer_outcome {
+        DimerOutcome::PopOut => return Some((DecayKind::DeCoalescence, format!("the coalescence neck closed onto bead 3 in the flow: the dimer de-coalesces {at}"))),
+        DimerOutcome::SnapIn => return Some((DecayKind::PopOut, format!("the throat meniscus ran past the line of centres 12 in the flow: the liquid fills the throat (pop-out into a trimer) {at}"))),
+        DimerOutcome::Moving => return Some((DecayKind::SolverFailed, format!("the level-0 flow was still moving after its blocks (neither settled nor decayed) {at}"))),
+        DimerOutcome::Stationary => {}
+    }
+    if !sol.converged || sol.morphology != Morphology::Dimer {
+        return Some((DecayKind::SolverFailed, format!("not converged as a dimer ({}) {at}", sol.morphology)));
+    }
+    match d.stability.verdict.as_ref() {
+        Some(v) if v.stable => None,
+        Some(v) => Some((DecayKind::MorphologyChanged, format!("unstable: index {} in the probe {at}", v.hessian_index))),
+        None => Some((DecayKind::SolverFailed, format!("no stability verdict ({}) {at}", d.stability.stability_error.clone().unwrap_or_default()))),
+    }
+}
+
+impl<R: EvolverRunner> SweepSolver for DimerSweep<R> {
+    type Hint = ();
+
+    fn engine(&self) -> EngineKind {
+        EngineKind::Evolver
+    }
+
+    fn supports(&self, morphology: Morphology) -> Result<()> {
+        match morphology {
+            Morphology::Dimer => Ok(()),
+            m => Err(TrimerError::ImpossibleMorphology { morphology: m.to_string(), reason: "the evolver dimer sweep follows the dimer only (--morphology dimer)".into() }),
+        }
+    }
+
+    fn solve_point(&mut self, scene: &Scene, _hint: Option<&()>) -> std::result::Result<Converged<()>, PointFailure> {
+        let sol = match crate::evolver::solve(scene, &self.opts, &self.runner) {
+            Ok(s) => s,
+            // numerical trouble (as the trimer sweep's): the branch is lost here
+            Err(e @ (TrimerError::NoSolution(_) | TrimerError::NotConverged { .. } | TrimerError::BlowUp { .. } | TrimerError::AttemptsFailed { .. } | TrimerError::EvolverFailed { .. } | TrimerError::Parse { .. })) => {
+                return Err(PointFailure::Decay { kind: DecayKind::SolverFailed, reason: format!("dimer solve failed: {e}"), new_morphology: None });
+            }
+            // a timeout, a missing evolver, I/O: stop the sweep (a rerun resumes)
+            Err(e) => return Err(PointFailure::Error(e)),
+        };
+        match classify(&sol) {
+            None => Ok(Converged { solution: sol, hint: () }),
+            Some((kind, reason)) => Err(PointFailure::Decay { kind, reason, new_morphology: None }),
+        }
+    }
+}
