@@ -180,3 +180,19 @@ fn dimer_recordings_are_the_generated_jobs() {
         }
     }
 }
+
+/// The diagram's dimer sweep on the recorded V = 0.13 solve: a stable dimer
+/// point (no decay), whose diagram trace carries the probe's lowest
+/// eigenvalue (17.96 at level 2) and the neck's distance d from bead 3.
+#[test]
+fn dimer_sweep_point_replay() {
+    use trimer::sweep::SweepSolver;
+    let opts = EvolverOptions { timeout: std::time::Duration::from_secs(2400), ..EvolverOptions::default() };
+    let mut sweep = trimer::sweep::dimer::DimerSweep::new(opts, trimer::evolver::runner::ReplayRunner::new(solve_dir()).unwrap());
+    let scene = dimer_scene(0.13);
+    let c = sweep.solve_point(&scene, None).unwrap_or_else(|_| panic!("a stable dimer point"));
+    assert_eq!(trimer::sweep::dimer::classify(&c.solution), None);
+    let t = trimer::diagram::trace::PointTrace::of(&scene, &c.solution);
+    assert!((t.lambda.unwrap() - 17.96).abs() < 0.01 && t.d.unwrap() > 0.0 && t.h.is_none(), "{t:?}");
+    assert!(sweep.supports(Morphology::Trimer).is_err());
+}

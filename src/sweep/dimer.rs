@@ -55,7 +55,7 @@ impl<R: EvolverRunner> DimerSweep<R> {
 
 /// How a finished dimer solve ends the sweep at this point, or None when it
 /// is a stable dimer point.
-pub(crate) fn classify(sol: &Solution) -> Option<(DecayKind, String)> {
+pub fn classify(sol: &Solution) -> Option<(DecayKind, String)> {
     let Some(d) = sol.details.dimer() else {
         return Some((DecayKind::SolverFailed, "the solve returned no dimer details".into()));
     };
