@@ -29,7 +29,6 @@ use crate::error::{Result, TrimerError};
 use crate::evolver::bridge::run_levels;
 use crate::evolver::runner::ProcessRunner;
 use crate::evolver::EvolverOptions;
-use crate::minimizer::Settings;
 use crate::refine::{trailing, Convergence, Priors, PLAUSIBLE_RATIO};
 use crate::scene::{Control, Scene};
 
@@ -307,9 +306,11 @@ fn reference(theta: f64, gap: f64, volume: f64, pressure_control: bool) -> Resul
     }
 }
 
-/// The rust bridge's levels 0..=`max_level` of a scene.
+/// The rust bridge's levels 0..=`max_level` of a scene, by the path `solve
+/// --engine rust` takes (Newton, and the normal-mode and CG redos where it
+/// finds no step: [`crate::minimizer::bridge::solve_with_fallbacks`]).
 pub(crate) fn rust_levels(scene: &Scene, max_level: u32) -> Result<Levels> {
-    let b = crate::minimizer::bridge::solve(scene, max_level, 0.0, &Settings::default())?;
+    let (b, _) = crate::minimizer::bridge::solve_with_fallbacks(scene, max_level, 0.0)?;
     Ok(b.levels.iter().map(|l| (l.f12, l.pressure, true)).collect())
 }
 
@@ -393,7 +394,7 @@ fn print_summaries(out: &mut String, engine: CalEngine, set: &str, runs: &[&Run]
 }
 
 fn print_part(out: &mut String, engine: CalEngine, t: &Tally) {
-    let _ = writeln!(out, "\n## {} bridge: {} scenes, {} skipped (no exact stable bridge), {} refused (not stable at fixed P), {} failed", engine.name(), t.scenes, t.skipped, t.refused, t.failed.len());
+    let _ = writeln!(out, "\n## {} bridge: {} scenes, {} skipped (no exact stable bridge), {} refused (not stable at fixed P, or near its fold), {} failed", engine.name(), t.scenes, t.skipped, t.refused, t.failed.len());
     for f in &t.failed {
         let _ = writeln!(out, "#   failed: {f}");
     }
@@ -458,6 +459,7 @@ pub(crate) fn run(opts: &EvolverOptions) -> Result<String> {
     let evolver = evolver_part(opts)?;
     out.push_str(&rust_part()?);
     out.push_str(&evolver);
+    out.push_str(&super::calibrate_bridges::run(opts)?);
     Ok(out)
 }
 
@@ -478,6 +480,7 @@ pub(crate) fn replay(text: &str) -> String {
             print_part(&mut out, engine, &t);
         }
     }
+    super::calibrate_bridges::replay(text, &mut out);
     out
 }
 
@@ -497,7 +500,8 @@ pub(crate) fn rust_part() -> Result<String> {
                     match rust_levels(&scene, 3) {
                         Ok(levels) => rust.record(Run { engine: CalEngine::Rust, theta, gap, volume, pressure_control: pc, exact, levels }),
                         // refused: not stable at fixed pressure (see minimizer::bridge::start_mesh)
-                        Err(TrimerError::NoSolution(_)) => rust.refused += 1,
+                        // or too close to the pressure fold (minimizer::bridge::MIN_PRESSURE_STIFFNESS)
+                        Err(TrimerError::NoSolution(_) | TrimerError::Unsupported { .. }) => rust.refused += 1,
                         Err(e) => rust.failed.push(format!("theta {theta} s {gap} V {volume} {}: {e}", if pc { "P" } else { "V" })),
                     }
                 }
@@ -598,6 +602,40 @@ mod tests {
         assert!(new.median < 12.0 && new.p90 < 40.0, "{new:?} {:?}", pairs(calibrated));
         let old = Summary::of(&pairs(estimate_session5));
         assert!(old.median > 12.0 || old.p90 > 40.0, "the previous rule passes too: {old:?}");
+    }
+
+    /// Three of the 39 matrix scenes at theta0 45-80 that failed in session
+    /// 6 (the matrix ran Newton alone; Newton finds no step there, the
+    /// user's solve redoes it by normal-mode Newton): they solve through
+    /// the path `solve --engine rust` takes, and every stopping point's F12
+    /// and P claims cover the exact engine (about 2 s of CPU in all).
+    #[test]
+    fn former_matrix_failures_at_large_angles_solve_within_their_claims() {
+        for (theta, gap, volume) in [(60.0, 0.0, 0.05), (60.0, 0.05, 0.05), (80.0, 0.0, 0.05)] {
+            let run = rust_run(theta, gap, volume, false, 3).unwrap().expect("an exact bridge");
+            for c in run.cases(calibrated, 3) {
+                let p = c.pressure.expect("volume control");
+                assert!(c.f12.0 >= c.f12.1 && p.0 >= p.1, "{c:?}");
+            }
+        }
+    }
+
+    /// The two guards against silent wrong answers that the fallbacks made
+    /// necessary: a pressure near the fold is refused before any work
+    /// (theta0 5, s 0.05, the pressure of V = 1e-3: relative stiffness
+    /// 0.02; the matrix had F12 8% off, claimed 0.5-1.6%), and a solve that
+    /// slides to another state ends typed (theta0 0, s 0.1, V 1e-3, 2%
+    /// inside the rupture gap: F12 0.03 for the exact 0.21, P > 0).
+    #[test]
+    fn a_pressure_near_its_fold_is_refused_and_a_drift_is_an_error() {
+        let (scene, _) = reference(5.0, 0.05, 1e-3, true).unwrap().expect("an exact bridge");
+        let t = std::time::Instant::now();
+        let e = rust_levels(&scene, 3).unwrap_err();
+        assert!(matches!(e, TrimerError::Unsupported { .. }) && e.to_string().contains("pressure fold"), "{e}");
+        assert!(t.elapsed().as_secs_f64() < 0.5, "refused before any work");
+        let (scene, _) = reference(0.0, 0.1, 1e-3, false).unwrap().expect("an exact bridge");
+        let e = rust_levels(&scene, 3).unwrap_err();
+        assert!(matches!(e, TrimerError::NotConverged { .. }) && e.to_string().contains("left the bridge it started on"), "{e}");
     }
 
     #[test]

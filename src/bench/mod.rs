@@ -5,6 +5,7 @@
 pub mod axisym;
 pub(crate) mod bridge;
 pub(crate) mod calibrate;
+pub(crate) mod calibrate_bridges;
 pub(crate) mod minimizer;
 pub(crate) mod trimer;
 

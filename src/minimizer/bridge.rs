@@ -147,6 +147,20 @@ pub fn start_mesh_on(scene: &Scene, res: Resolution, branch: Branch) -> Result<M
             exact.volume
         )));
     }
+    if let Control::Pressure(p) = scene.control
+        && branch == Branch::Stable
+        && exact.volume / p.abs() * exact.dpressure_dvolume() < MIN_PRESSURE_STIFFNESS
+    {
+        return Err(TrimerError::Unsupported {
+            engine: "rust".into(),
+            what: format!("pressure control this close to the pressure fold (P = {p}, gap {}, theta0 {} deg)", scene.gap(0, 1), scene.theta0_deg),
+            reason: format!(
+                "the exact bridge's relative stiffness (V/|P|) dP/dV = {:.3} is below {MIN_PRESSURE_STIFFNESS}: near the fold the state at fixed P moves with the mesh's own fold, so the levels converge to another bridge (the calibration matrix saw F12 1.6-8% off with claims 2-10x short); its volume is V = {:.6}: solve with --volume for that state, or --engine axisym",
+                exact.volume / p.abs() * exact.dpressure_dvolume(),
+                exact.volume
+            ),
+        });
+    }
     let spec = PatchSpec::for_model(BridgeModel::Eighth, res.n_phi, meridian.n_t());
     let mut sb = SurfaceBuilder::default();
     meridian_patch(&mut sb, &meridian, scene.beads[1].center.x, &spec, &Placement::identity());
@@ -156,6 +170,22 @@ pub fn start_mesh_on(scene: &Scene, res: Resolution, branch: Branch) -> Result<M
     };
     mesh_from_builder(&sb, target)
 }
+
+/// The least relative stiffness (V/|P|) dP/dV of the exact bridge at which
+/// the rust minimizer holds a pressure (below it, the pressure fold is near:
+/// [`start_mesh_on`] refuses). On the calibration matrix every pressure-
+/// controlled scene below 0.2 ended 1.6-8% off its exact F12, outside its
+/// claim, and every one above 0.44 within it.
+pub const MIN_PRESSURE_STIFFNESS: f64 = 0.3;
+
+/// How far (relative) a level's F12 may lie from its start bridge's (the
+/// exact one the start surface is cut from) before the level is taken to
+/// have left that bridge for another state. Level 0 is exempt (its 12
+/// facets may be 120% off at theta0 80 deg, V 0.01); from level 1 on the
+/// calibration matrix's converged levels stay within 10% of it (7% away from the pressure fold), while the states
+/// the minimizer slid to (a drained bridge at theta0 45, s 0.3, P 1.18;
+/// theta0 0, s 0.1, V 1e-3 at P > 0) were 72-103% off.
+pub const MAX_START_DRIFT: f64 = 0.5;
 
 /// One relaxed level of a Rust bridge solve (whole-surface values).
 #[derive(Clone, Debug)]
@@ -262,7 +292,8 @@ fn solve_terminated(scene: &Scene, branch: Branch, max_level: u32, tol: f64, set
     };
     let saddle = Settings { method: super::Method::Saddle, ..settings.clone() };
     let settings = if branch == Branch::Unstable { &saddle } else { settings };
-    let mut steps = RustSteps { scene, model, settings, mesh, levels: Vec::new(), probe: None, branch };
+    let start_f12 = crate::axisym::solve_bridge(scene.gap(0, 1), scene.theta0(), scene.control, branch)?.force;
+    let mut steps = RustSteps { scene, model, settings, mesh, levels: Vec::new(), probe: None, branch, start_f12 };
     let plan = Plan { max_level, tol, scale: ForceScale::EachForce, min_levels: 3 };
     let out = crate::refine::run(&mut steps, &plan)?;
     let stability = match &steps.probe {
@@ -308,6 +339,8 @@ struct RustSteps<'a> {
     /// The finest level small enough for the stability probe, and its mesh.
     probe: Option<(u32, Mesh)>,
     branch: Branch,
+    /// F12 of the exact bridge the start surface is cut from.
+    start_f12: f64,
 }
 
 /// Azimuthal intervals per quarter of the unstable bridge's level 0.
@@ -360,6 +393,17 @@ impl RustSteps<'_> {
             }
             return Err(TrimerError::NotConverged { reason: format!("rust minimizer, level {level}: {:?}", lv.termination) });
         }
+        if level >= 1 && (lv.f12 - self.start_f12).abs() > MAX_START_DRIFT * self.start_f12.abs() {
+            return Err(TrimerError::NotConverged {
+                reason: format!(
+                    "rust minimizer, level {level}: F12 {:.6} is {:.0}% from the start bridge's {:.6} (more than {:.0}%): the minimizer left the bridge it started on for another state",
+                    lv.f12,
+                    100.0 * ((lv.f12 - self.start_f12) / self.start_f12).abs(),
+                    self.start_f12,
+                    100.0 * MAX_START_DRIFT
+                ),
+            });
+        }
         if lv.facets <= super::stability::MAX_FACETS {
             self.probe = Some((level, out.mesh.clone()));
         }
@@ -409,6 +453,25 @@ impl LevelSolver for RustSteps<'_> {
     }
 }
 
+/// The stable bridge as the user gets it (`solve --engine rust`; also what
+/// `trimer bench calibrate` measures): Newton first; where it finds no step
+/// on a level (coarse meshes at theta0 = 70-89 deg: the full-DOF step runs
+/// along soft tangential modes) the whole solve is redone by normal-mode
+/// Newton (Method::Saddle), kept only when its Hessian index is 0 (the
+/// stable bridge), and else by CG alone (tests/start_surfaces.rs: at s 0.2,
+/// V 0.1 the normal-mode solve takes 0.1-0.2 s where CG took 11 s at 70 deg
+/// and hit its cap at 89). The unstable branch has no such fallback: CG
+/// descends off the saddle.
+pub(crate) fn solve_with_fallbacks(scene: &Scene, max_level: u32, tol: f64) -> Result<(RustBridge, SolutionTermination)> {
+    match solve_terminated(scene, Branch::Stable, max_level, tol, &Settings::default()) {
+        Err(TrimerError::NotConverged { .. }) => match solve_terminated(scene, Branch::Stable, max_level, tol, &Settings { method: super::Method::Saddle, ..Settings::default() }) {
+            Ok(r) if r.0.stability.verdict.as_ref().is_some_and(|v| v.hessian_index == 0 && v.stable) => Ok(r),
+            _ => solve_terminated(scene, Branch::Stable, max_level, tol, &Settings { method: super::Method::ConjugateGradient, ..Settings::default() }),
+        },
+        other => other,
+    }
+}
+
 /// [`solve`] as a [`Solution`] (engine `rust`): F12 is the estimate over the
 /// levels, volume, pressure and energy the finest level's; `converged` means
 /// every level's minimization converged; `termination` says whether the
@@ -421,20 +484,9 @@ pub fn solve_scene(scene: &Scene, tol: f64, max_level: u32, branch: Branch) -> R
         return Err(TrimerError::invalid("engine", "rust", "the rust minimizer solves two-bead bridges only"));
     }
     let t = Instant::now();
-    // Newton first; where it finds no step on a level (coarse meshes at
-    // theta0 = 70-89 deg: the full-DOF step runs along soft tangential
-    // modes) the whole solve is redone by normal-mode Newton
-    // (Method::Saddle), kept only when its Hessian index is 0 (the stable
-    // bridge), and else by CG alone (tests/start_surfaces.rs: at s 0.2,
-    // V 0.1 the normal-mode solve takes 0.1-0.2 s where CG took 11 s at
-    // 70 deg and hit its cap at 89). The unstable branch has no such fallback:
-    // CG descends off the saddle.
-    let (b, termination) = match solve_terminated(scene, branch, max_level, tol, &Settings::default()) {
-        Err(TrimerError::NotConverged { .. }) if branch == Branch::Stable => match solve_terminated(scene, branch, max_level, tol, &Settings { method: super::Method::Saddle, ..Settings::default() }) {
-            Ok(r) if r.0.stability.verdict.as_ref().is_some_and(|v| v.hessian_index == 0 && v.stable) => r,
-            _ => solve_terminated(scene, branch, max_level, tol, &Settings { method: super::Method::ConjugateGradient, ..Settings::default() })?,
-        },
-        other => other?,
+    let (b, termination) = match branch {
+        Branch::Stable => solve_with_fallbacks(scene, max_level, tol)?,
+        Branch::Unstable => solve_terminated(scene, branch, max_level, tol, &Settings::default())?,
     };
     let last = b.levels.last().expect("at least level 0");
     let rel_err = b.f12.error / b.f12.value.abs();

@@ -235,9 +235,14 @@ impl LevelSolver for Steps<'_> {
     }
 
     fn priors(&self) -> Priors {
-        crate::evolver::bridge::CONVERGENCE
+        PRIORS
     }
 }
+
+/// How the three bridges' samples converge: second order, with the evolver
+/// bridge's ratio spread (the widest calibrated one; the three-bridge
+/// coverage is in `trimer bench calibrate`'s three-bridge part).
+pub(crate) const PRIORS: Priors = crate::evolver::bridge::CONVERGENCE;
 
 /// A three-bridge solve: the levels, the executor's estimates and termination.
 #[derive(Clone, Debug)]
