@@ -343,7 +343,10 @@ mod tests {
 
     /// The rust three-bridge bars cover the exact engine at two scenes of
     /// the matrix (quarter and half model, both controls; levels 0-3, every
-    /// stopping point, F12, F13, F23 and P): about 3 s.
+    /// stopping point, F12, F13, F23 and P; about 3 s of CPU) and are not
+    /// grossly pessimistic (measured median 8.5-9, p90 17-24, least 2.3);
+    /// the evolver bridge's spread the rust three bridges used before covers
+    /// them too but claims median 35x and fails the bound.
     #[test]
     fn the_rust_three_bridge_bars_cover_a_slice_of_the_matrix() {
         let opts = EvolverOptions::default();
@@ -359,6 +362,8 @@ mod tests {
         // two stopping points (3, 4 levels); four quantities under V, three under P
         assert_eq!(s.points, 2 * 2 * 4 + 2 * 2 * 3, "{cases:?}");
         assert_eq!(s.covered, s.points, "{cases:?}");
-        assert!(s.median < 50.0, "{s:?} {cases:?}");
+        assert!(s.median < 15.0 && s.p90 < 30.0, "{s:?} {cases:?}");
+        let before = overall(&runs, crate::evolver::bridge::CONVERGENCE);
+        assert!(before.covered == before.points && before.median > 15.0, "{before:?}");
     }
 }

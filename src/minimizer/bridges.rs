@@ -239,10 +239,14 @@ impl LevelSolver for Steps<'_> {
     }
 }
 
-/// How the three bridges' samples converge: second order, with the evolver
-/// bridge's ratio spread (the widest calibrated one; the three-bridge
-/// coverage is in `trimer bench calibrate`'s three-bridge part).
-pub(crate) const PRIORS: Priors = crate::evolver::bridge::CONVERGENCE;
+/// How the three bridges' samples converge: as the rust two-bead bridge's
+/// (second order, [`crate::refine::RatioSpread::RUST_BRIDGE`]): the levels
+/// are Newton-converged the same way. On `trimer bench calibrate`'s
+/// three-bridge part (14 runs, levels 0-3, F12, F13, F23 and P, every
+/// stop: 100 points) it covers every point at claimed/actual median 8.8,
+/// p90 24 (least 2.3); the evolver bridge's wider spread, used before,
+/// also covered every point but at median 35, p90 174.
+pub(crate) const PRIORS: Priors = super::bridge::PRIORS;
 
 /// A three-bridge solve: the levels, the executor's estimates and termination.
 #[derive(Clone, Debug)]
