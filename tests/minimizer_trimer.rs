@@ -128,6 +128,46 @@ fn anchor() -> (Scene, ThreeModel, Start) {
     (scene, model, start)
 }
 
+/// Fixed pressure on the trimer (E - P V, no volume constraint, Newton
+/// along the normals with the exact Hessian) from the recorded anchor
+/// dump, at the pressure the fixed-volume relaxation of the same dump
+/// finds: both controls land on the same discrete equilibrium (the volume
+/// comes out 0.2, E and the forces agree), every level is at the imposed
+/// P, and the Rust probe's fixed-P verdict (the state's own ensemble now)
+/// is the fixed-V run's other-ensemble verdict. Measured (3 s; the fixed-P
+/// level 0.3 s, 9 Newton steps to |r|/|g| 5e-14): V - 0.2 = -1.6e-11,
+/// differences in E 9e-11, F12 4e-11, F13 -1.9e-10; lowest eigenvalue at
+/// fixed P 23.6001 against the fixed-V run's other ensemble 23.6051 (the
+/// two meshes differ tangentially), both index 0.
+#[test]
+fn trimer_at_fixed_pressure_lands_on_the_fixed_volume_equilibrium() {
+    let (scene_v, model, start) = anchor();
+    let rv = solve_from_start(&scene_v, &model, &start, 0, 1e-3, trimer_shape).unwrap();
+    let lv = &rv.levels[0];
+    let scene_p = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, 5.0, Control::Pressure(lv.pressure), Morphology::Trimer).unwrap();
+    let rp = solve_from_start(&scene_p, &model, &start, 0, 1e-3, trimer_shape).unwrap();
+    let lp = &rp.levels[0];
+    let (fv, fp) = (&lv.analysis.vw_pairs, &lp.analysis.vw_pairs);
+    eprintln!(
+        "fixed V: P {:.9} E {:.10} F12 {:.8} F13 {:.8}\nfixed P: V {:.10} E {:.10} F12 {:.8} F13 {:.8}; {} Newton steps, res {:.1e}, {:.2} s",
+        lv.pressure, lv.energy, fv.f12, fv.f13.unwrap(), lp.volume, lp.energy, fp.f12, fp.f13.unwrap(), lp.newton_iterations, lp.relative_residual, lp.wall_s
+    );
+    eprintln!("differences: V {:.1e} E {:.1e} F12 {:.1e} F13 {:.1e}", lp.volume - 0.2, lp.energy - lv.energy, fp.f12 - fv.f12, fp.f13.unwrap() - fv.f13.unwrap());
+    assert!(lv.issues.is_empty() && lp.issues.is_empty(), "{:?} {:?}", lv.issues, lp.issues);
+    assert!(lp.relative_residual < 1e-10, "{}", lp.relative_residual);
+    assert_eq!(lp.pressure, lv.pressure);
+    // the volume is an output at fixed P: the fixed-V state's, to the solver's accuracy
+    assert!((lp.volume - 0.2).abs() < 1e-8, "V {}", lp.volume);
+    assert!((lp.energy - lv.energy).abs() < 1e-8, "E {} vs {}", lp.energy, lv.energy);
+    assert!((fp.f12 - fv.f12).abs() < 1e-7 && (fp.f13.unwrap() - fv.f13.unwrap()).abs() < 1e-7, "{fp:?} vs {fv:?}");
+    // the fixed-P start is not the fixed-V state: it moved (E - P V fell)
+    assert!((rp.start_relaxation.energy_relaxed - rp.start_relaxation.energy_start).abs() > 1e-7, "{:?}", rp.start_relaxation);
+    let (own, other) = (rp.stability.verdict.as_ref().expect("probed"), rv.stability.other_ensemble.as_ref().expect("probed"));
+    eprintln!("fixed P: {:?}\nfixed V, other ensemble: {:?}", own.eigenvalues, other.eigenvalues);
+    assert_eq!((own.stability_ensemble, own.hessian_index), (other.stability_ensemble, other.hessian_index));
+    assert!(own.stable && (own.lowest_eigenvalue - other.lowest_eigenvalue).abs() < 1e-3 * other.lowest_eigenvalue.abs(), "{own:?} vs {other:?}");
+}
+
 /// Newton along the normals (the trimer's default solver, no CG warm-up)
 /// on the anchor's level-0 dump: the first round converges quadratically
 /// (measured |r|/|g| 1.1e-2, 7.9e-4, 4.3e-6, ...: each residual below 100
@@ -301,4 +341,102 @@ fn rust_start_hard_cases_end_typed() {
         assert!(matches!(e, trimer::TrimerError::NotConverged { .. }), "theta0 {theta}, V {v}: {e:?}");
         assert_eq!(e.class(), FailureClass::SolverFailed);
     }
+}
+
+/// Evolver at the anchor (s12 = 0.1, bead 3 touching, theta0 5) at fixed P
+/// = -5.812582258065512, the pressure its fixed-V run reports at V = 0.2
+/// (`solve --engine evolver --pressure ... --max-refinements 1`, measured
+/// this session, 298 s wall on the loaded machine): per level (0, 1) V
+/// 0.19922247, 0.20007247 and E -1.98146479, -1.99667052; the two-level
+/// estimates F12 3.905980 +- 3.97e-3, F13 6.028147 +- 2.63e-3.
+const EV_P_LEVELS_V: [f64; 2] = [0.199_222_469_554_701_96, 0.200_072_469_210_607_26];
+const EV_P_LEVELS_E: [f64; 2] = [-1.981_464_793_756_397_4, -1.996_670_524_138_377];
+const EV_P_F12: (f64, f64) = (3.905_979_854_524_112, 3.97e-3);
+const EV_P_F13: (f64, f64) = (6.028_146_558_348_613, 2.63e-3);
+
+/// The rust trimer at fixed pressure (E - P V, no volume constraint) from
+/// its own start (no evolver on the path: the anchor's fixed-V start, then
+/// the switch to fixed P) at the anchor and the pressure of evolver's
+/// fixed-V run, levels 0-2 (1496, 5984, 23936 facets), against evolver's
+/// fixed-P run of the same scene: F12, F13, V and E agree within the
+/// combined error bars (V and E for both engines by the same rule over
+/// their levels, [`estimate`] second order). Every level is at the imposed
+/// P, no error bar is claimed for it, and the Rust probe (fixed-P ensemble,
+/// level 0) says stable. Measured (230 s on the loaded machine, level 2
+/// 134 s): F12 3.906541 +- 3.36e-3, F13 6.027574 +- 2.00e-3, E -2.003848
+/// +- 3.6e-3, V 0.200762 +- 2.2e-4 (evolver 0.200072 +- 8.5e-4, E
+/// -1.996671 +- 1.5e-2); the observed level ratios are about 2 (F12 2.4,
+/// F13 2.0, V 2.1, E 3.0), so the two-level rust claim (F13 6.024796 +-
+/// 6.6e-4) fell short of evolver's by 6e-5 beyond the combined bars, and
+/// the third level is needed to measure the ratio.
+#[test]
+#[ignore]
+fn rust_trimer_at_fixed_pressure_agrees_with_evolver_at_the_anchor() {
+    use trimer::engine::{self, Options, Request, RunnerSource};
+    use trimer::refine::Convergence;
+    use trimer::solution::EngineKind;
+    let p = -5.812_582_258_065_512;
+    let scene = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, 5.0, Control::Pressure(p), Morphology::Trimer).unwrap();
+    assert!(!engine::runs_evolver(EngineKind::Rust, &scene, false));
+    let rust = engine::for_kind(EngineKind::Rust, RunnerSource::Locate { binary: Some("/nonexistent/evolver".into()), precision: Default::default(), keep: None }).unwrap();
+    let sol = engine::solve(rust.as_ref(), &Request { scene, options: Options { max_refinements: Some(2), tol: 1e-4, ..Options::default() } }).unwrap();
+    let d = sol.details.rust_three().unwrap();
+    for l in &d.levels {
+        eprintln!("L{} {} facets V {:.9} E {:.9} F12 {:.6} F13 {:.6} res {:.1e} {:.1} s", l.level, l.facets, l.volume, l.energy, l.f12, l.f13.unwrap(), l.relative_residual, l.wall_s);
+        assert!(l.converged && l.pressure == p, "{:?}", l.issues);
+    }
+    assert_eq!(d.levels.len(), 3);
+    assert!(d.start.contains("no evolver"), "{}", d.start);
+    assert_eq!((sol.pressure, d.pressure_error, sol.errors.pressure), (p, 0.0, None));
+    let series = |x: &[f64]| estimate(x, Convergence::SECOND_ORDER);
+    let v = series(&d.levels.iter().map(|l| l.volume).collect::<Vec<_>>());
+    assert!((sol.volume - v.value).abs() < 1e-12, "reported V {} is not the estimate {v:?}", sol.volume);
+    let (ev_v, ev_e) = (series(&EV_P_LEVELS_V), series(&EV_P_LEVELS_E));
+    eprintln!("F12 {} +- {}  F13 {:?} +- {}  V {} +- {}  E {} +- {}", sol.f12, d.f12_error, sol.f13, d.f13_error, v.value, v.error, sol.energy, d.energy_error);
+    let within = |name: &str, x: f64, e: f64, ev: f64, eev: f64| {
+        eprintln!("{name}: rust {x} +- {e:.2e}, evolver {ev} +- {eev:.2e}, difference {:.2e}, combined {:.2e}", x - ev, e + eev);
+        assert!((x - ev).abs() <= e + eev, "{name}: {x} +- {e} vs evolver {ev} +- {eev}");
+    };
+    within("F12", sol.f12, d.f12_error, EV_P_F12.0, EV_P_F12.1);
+    within("F13", sol.f13.unwrap(), d.f13_error, EV_P_F13.0, EV_P_F13.1);
+    within("V", v.value, v.error, ev_v.value, ev_v.error);
+    within("E", sol.energy, d.energy_error, ev_e.value, ev_e.error);
+    let st = d.stability.verdict.as_ref().expect("probed");
+    assert_eq!((st.stability_ensemble, st.hessian_index, st.stable), (trimer::evolver::stability::Ensemble::Pressure, 0, true));
+}
+
+/// Away from the anchor's volume: the rust trimer at fixed P = -6.909270,
+/// the pressure of evolver's fixed-V run at V = 0.15 (the measured numbers
+/// of `rust_start_at_a_smaller_volume_agrees_with_evolver`: F12 3.572899 +-
+/// 2.68e-3, F13 6.106117 +- 2.48e-3, P +- 1.27e-2, E -1.679177 +- 8.3e-3).
+/// The start's secant volume steps from V = 0.2 find the pressure (no
+/// evolver), levels 0-2 relax at it, and F12, F13, E agree with evolver's
+/// fixed-V values within the combined bars; V comes out 0.15 within the
+/// rust bar plus evolver's P bar times dV/dP (0.046, measured between this
+/// scene and the anchor's fixed-P run: dV 0.0503 over dP 1.097). Measured
+/// (461 s on the loaded machine, the start's volume steps 356 s): F12
+/// 3.576150 +- 3.9e-3, F13 6.106079 +- 2.8e-3, E -1.684534 +- 3.1e-3, V
+/// 0.150425 +- 1.8e-4 (combined 7.7e-4 against a difference of 4.3e-4);
+/// level ratios F12 2.3, F13 1.8, V 2.0, E 3.0.
+#[test]
+#[ignore]
+fn rust_trimer_at_fixed_pressure_finds_the_volume_of_evolvers_fixed_volume_run() {
+    use trimer::engine::{self, Options, Request, RunnerSource};
+    use trimer::refine::Convergence;
+    use trimer::solution::EngineKind;
+    let p = -6.909_270;
+    let scene = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, 5.0, Control::Pressure(p), Morphology::Trimer).unwrap();
+    let rust = engine::for_kind(EngineKind::Rust, RunnerSource::Locate { binary: Some("/nonexistent/evolver".into()), precision: Default::default(), keep: None }).unwrap();
+    let sol = engine::solve(rust.as_ref(), &Request { scene, options: Options { max_refinements: Some(2), tol: 1e-4, ..Options::default() } }).unwrap();
+    let d = sol.details.rust_three().unwrap();
+    assert!(d.levels.len() == 3 && d.levels.iter().all(|l| l.converged && l.pressure == p), "{:?}", d.levels);
+    let v = estimate(&d.levels.iter().map(|l| l.volume).collect::<Vec<_>>(), Convergence::SECOND_ORDER);
+    let within = |name: &str, x: f64, e: f64, ev: f64, eev: f64| {
+        eprintln!("{name}: rust {x} +- {e:.2e}, evolver {ev} +- {eev:.2e}, difference {:.2e}, combined {:.2e}", x - ev, e + eev);
+        assert!((x - ev).abs() <= e + eev, "{name}: {x} +- {e} vs evolver {ev} +- {eev}");
+    };
+    within("F12", sol.f12, d.f12_error, 3.572_899, 2.68e-3);
+    within("F13", sol.f13.unwrap(), d.f13_error, 6.106_117, 2.48e-3);
+    within("E", sol.energy, d.energy_error, -1.679_177, 8.3e-3);
+    within("V", v.value, v.error, 0.15, 1.27e-2 * 0.046);
 }

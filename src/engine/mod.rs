@@ -12,7 +12,7 @@
 //! |---|---|---|
 //! | [`Axisym`] (exact) | two-bead bridge; three separate bridges | `tol` (met to 1e-10), `branch`, `surface` (surfaces of revolution) |
 //! | [`Evolver`] | bridge, bridges, trimer, dimer, chimera | `tol`, `max_refinements`, `full`, `check_energy`, `keep`, `timeout`, `surface` (the finest level's dump) (per morphology: [`Evolver::supports`]) |
-//! | [`Rust`] (built-in minimizer) | two-bead bridge; three separate bridges; trimer, dimer (from an evolver level-0 start; the trimer at the anchor gaps from its own Rust start, no evolver) | `tol`, `max_refinements`; `branch` (bridge: saddle-mode Newton from the exact unstable profile); `full` (three bridges, trimer); `keep`, `timeout` (the trimer's/dimer's evolver start); `surface` (bridge, trimer, dimer) |
+//! | [`Rust`] (built-in minimizer) | two-bead bridge; three separate bridges; trimer, dimer (from an evolver level-0 start; the trimer at the anchor gaps from its own Rust start, no evolver, either control) | `tol`, `max_refinements`; `branch` (bridge: saddle-mode Newton from the exact unstable profile); `full` (three bridges, trimer); `keep`, `timeout` (the trimer's/dimer's evolver start); `surface` (bridge, trimer, dimer) |
 //!
 //! Adding an engine: implement [`Engine`] here (or in the engine's module),
 //! add its [`EngineKind`] and a line to [`for_kind`] and to the table above.
@@ -277,7 +277,8 @@ impl Engine for Rust {
     /// evolver driver's quarter/half model, or `--full`), the trimer (fixed
     /// volume, quarter model or `--full`; `--keep`, `--timeout` apply to its
     /// evolver start job, and are refused where its Rust start applies;
-    /// fixed pressure and the half model are refused: never run) and the dimer (s13 = s23, volume control; `--keep`,
+    /// fixed pressure only where the Rust start applies, the anchor gaps in
+    /// the quarter model; the half model is refused: never run) and the dimer (s13 = s23, volume control; `--keep`,
     /// `--timeout`); the chimera is refused.
     fn supports(&self, r: &Request) -> Result<()> {
         let (scene, o) = (&r.scene, &r.options);
@@ -297,7 +298,7 @@ impl Engine for Rust {
             (3, Morphology::Trimer) => {
                 refuse_given(self.kind(), o, &["--max-refinements", "--full", "--keep", "--timeout", SURFACE_OPTION])?;
                 if matches!(scene.control, Control::Pressure(_)) {
-                    refuse("--pressure", "the rust trimer at fixed pressure has never been run against evolver (use --volume, or --engine evolver)")
+                    refuse("--pressure", "the rust trimer runs at fixed pressure from its Rust start only, at the anchor gaps 0.1,0,0 in the quarter model (use --volume, or --engine evolver)")
                 } else if !scene.mirror_x() && !o.full {
                     refuse("s13 != s23", "the rust trimer's half model has never been run against evolver (use --engine evolver)")
                 } else {
@@ -483,7 +484,12 @@ mod tests {
         // trimer and dimer: from an evolver start; the options that do not apply are refused
         let rust_ev = Rust { evolver: evolver().runner };
         assert!(rust_ev.supports(&request(three(Morphology::Trimer, Control::Volume(0.2)), Options { full: true, keep: Some("k".into()), timeout: Some(DEFAULT_TIMEOUT), max_refinements: Some(2), surface: true, ..Options::default() })).is_ok());
-        assert!(refused(&rust_ev, &request(three(Morphology::Trimer, Control::Pressure(-6.9)), Options::default())).1.starts_with("--pressure"));
+        // fixed pressure: at the anchor gaps from the Rust start; elsewhere, and with --full, refused
+        assert!(rust_ev.supports(&request(three(Morphology::Trimer, Control::Pressure(-6.9)), Options { max_refinements: Some(2), surface: true, ..Options::default() })).is_ok());
+        assert!(refused(&rust_ev, &request(three(Morphology::Trimer, Control::Pressure(-6.9)), Options { full: true, ..Options::default() })).1.starts_with("--pressure"));
+        let off_anchor = Scene::three_beads(Gaps3 { s12: 0.15, s13: 0.0, s23: 0.0 }, 5.0, Control::Pressure(-6.9), Morphology::Trimer).unwrap();
+        assert!(refused(&rust_ev, &request(off_anchor, Options::default())).1.starts_with("--pressure"));
+        assert_eq!(refused(&rust_ev, &request(three(Morphology::Trimer, Control::Pressure(-6.9)), Options { keep: Some("k".into()), ..Options::default() })).1, "--keep");
         let half = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.05 }, 5.0, Control::Volume(0.2), Morphology::Trimer).unwrap();
         assert!(refused(&rust_ev, &request(half, Options::default())).1.starts_with("s13 != s23"));
         assert_eq!(refused(&rust_ev, &request(three(Morphology::Trimer, Control::Volume(0.2)), Options { check_energy: true, ..Options::default() })).1, "--check-energy");
@@ -493,7 +499,7 @@ mod tests {
         assert!(refused(&rust_ev, &request(three(Morphology::Dimer, Control::Pressure(-4.0)), Options::default())).1.starts_with("--pressure"));
         assert!(!runs_evolver(EngineKind::Rust, &three(Morphology::Trimer, Control::Volume(0.2)), false), "the anchor gaps: the rust start");
         assert!(runs_evolver(EngineKind::Rust, &three(Morphology::Trimer, Control::Volume(0.2)), true) && runs_evolver(EngineKind::Rust, &three(Morphology::Dimer, v), false));
-        assert!(runs_evolver(EngineKind::Rust, &three(Morphology::Trimer, Control::Pressure(-6.0)), false) && !runs_evolver(EngineKind::Rust, &three(Morphology::Bridges, v), false));
+        assert!(!runs_evolver(EngineKind::Rust, &three(Morphology::Trimer, Control::Pressure(-6.0)), false) && !runs_evolver(EngineKind::Rust, &three(Morphology::Bridges, v), false));
         assert_eq!(refused(&rust, &request(bridge.clone(), Options { full: true, ..Options::default() })).1, "--full");
         assert!(rust.supports(&request(bridge.clone(), Options { max_refinements: Some(3), ..Options::default() })).is_ok());
         // evolver: no unstable branch; per-morphology limits

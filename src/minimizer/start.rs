@@ -20,14 +20,20 @@
 //!   volume ([`super::trimer::relax_normal`]), and for another volume the
 //!   evolver trimer's volume steps ([`datafile::volume_step_targets`]), each
 //!   groomed as a stage and then relaxed the same way. That is the start
-//!   level 0.
+//!   level 0;
+//! - under pressure control, from the anchor's volume the evolver script's
+//!   secant volume steps towards the pressure ([`to_pressure`]), then the
+//!   switch to fixed P: Newton along the normals on E - P V, no volume
+//!   constraint. That is the start level 0, and every level above it is
+//!   relaxed at fixed P ([`super::trimer::minimizer_model`] carries the
+//!   control).
 //!
 //! Scope ([`applies`]): the trimer at the anchor's gaps
 //! ([`crate::evolver::trimer`]'s `TRIMER_ANCHOR`: s12 = 0.1, bead 3
-//! touching) in the quarter model, volume control. Other gaps need the bead
+//! touching) in the quarter model, either control. Other gaps need the bead
 //! steps of the evolver script (not done in Rust): those scenes, the
-//! dimer, the half and full models and pressure control keep the evolver
-//! start.
+//! dimer, the half and full models keep the evolver start (and the rust
+//! engine refuses them at fixed pressure: [`crate::engine::Rust`]).
 //!
 //! Measured at the anchor (1536 -> 1492 facets after the squeeze's merges):
 //! the stages take 13 s, level 0 ends at E = -1.98617, F12 3.88731, F13
@@ -57,7 +63,7 @@ pub const BLOCK_CG: usize = 20;
 /// `full`: the `--full` option.
 pub fn applies(scene: &Scene, full: bool) -> bool {
     let anchor_gaps = scene.gaps3().map(|g| g.as_array()).is_some_and(|g| (0..3).all(|k| (g[k] - TRIMER_ANCHOR.gaps[k]).abs() < 1e-9));
-    scene.beads.len() == 3 && scene.morphology == Morphology::Trimer && matches!(scene.control, Control::Volume(_)) && anchor_gaps && !full
+    scene.beads.len() == 3 && scene.morphology == Morphology::Trimer && anchor_gaps && !full
 }
 
 /// Moves every free vertex (on no sphere) that is inside a bead radially
@@ -87,7 +93,7 @@ pub fn rust_start(scene: &Scene) -> Result<(ThreeModel, Start)> {
         return Err(TrimerError::Unsupported {
             engine: "rust".into(),
             what: "a rust start surface for this scene".into(),
-            reason: format!("the rust start covers the trimer at the anchor gaps {:?} in the quarter model at fixed volume; other scenes start from evolver", TRIMER_ANCHOR.gaps),
+            reason: format!("the rust start covers the trimer at the anchor gaps {:?} in the quarter model; other scenes start from evolver", TRIMER_ANCHOR.gaps),
         });
     }
     let t = Instant::now();
@@ -130,23 +136,80 @@ pub fn rust_start(scene: &Scene) -> Result<(ThreeModel, Start)> {
         let mm = model_at(st.theta0_deg, st.control * copies)?;
         groom(&mut mesh, &mm, &format!("continuation stage {} (theta0 {:.2} deg)", k + 1, st.theta0_deg))?;
     }
-    let Control::Volume(v_scene) = scene.control else { unreachable!("applies: volume control") };
-    let mut pressure = f64::NAN;
-    let steps = std::iter::once(TRIMER_ANCHOR.volume).chain(datafile::volume_step_targets(TRIMER_ANCHOR.volume, v_scene));
-    for (k, v) in steps.enumerate() {
+    // One volume step: groomed as a continuation stage first (Newton along
+    // the normals from the previous volume alone ends at |r|/|g| = 0.99,
+    // measured on the first step 0.2 -> 0.1845), then Newton along the
+    // normals at that volume; returns the pressure.
+    let mut step_to = |mesh: &mut Mesh, v: f64, groomed: bool| -> Result<f64> {
         let mm = model_at(scene.theta0_deg, v)?;
-        if k > 0 {
-            // a volume step: groomed as a continuation stage first (Newton
-            // along the normals from the previous volume alone ends at
-            // |r|/|g| = 0.99, measured on the first step 0.2 -> 0.1845)
-            groom(&mut mesh, &mm, &format!("volume step to V = {v}"))?;
+        if groomed {
+            groom(mesh, &mm, &format!("volume step to V = {v}"))?;
         }
-        let (out, _) = relax_normal(&mesh, &mm, &settings(), SQUEEZE_TOL_L0, 0)?;
+        let (out, _) = relax_normal(mesh, &mm, &settings(), SQUEEZE_TOL_L0, 0)?;
         if !out.termination.converged() {
             return Err(TrimerError::NotConverged { reason: format!("rust start at V = {v}: Newton along the normals ended with {:?} at |r|/|g| = {:.2e}", out.termination, out.relative_residual) });
         }
-        pressure = out.pressure;
-        mesh = out.mesh;
+        *mesh = out.mesh;
+        Ok(out.pressure)
+    };
+    let mut pressure = step_to(&mut mesh, TRIMER_ANCHOR.volume, false)?;
+    match scene.control {
+        Control::Volume(v_scene) => {
+            for v in datafile::volume_step_targets(TRIMER_ANCHOR.volume, v_scene) {
+                pressure = step_to(&mut mesh, v, true)?;
+            }
+        }
+        Control::Pressure(p) => {
+            to_pressure(&mut mesh, p, pressure, &mut step_to)?;
+            let mm = minimizer_model(scene, &model)?;
+            let (out, _) = relax_normal(&mesh, &mm, &settings(), SQUEEZE_TOL_L0, 0)?;
+            if !out.termination.converged() {
+                return Err(TrimerError::NotConverged { reason: format!("rust start at P = {p}: Newton along the normals at fixed pressure ended with {:?} at |r|/|g| = {:.2e}", out.termination, out.relative_residual) });
+            }
+            mesh = out.mesh;
+            pressure = p;
+        }
     }
     Ok((model, Start { mesh, level: 0, source: "rust start (the generated datafile, continuation in Rust; no evolver)".into(), pressure, wall_s: t.elapsed().as_secs_f64() }))
 }
+
+/// Volume steps (at most [`PRESSURE_STEPS`]) from the anchor's volume
+/// until the pressure is within [`PRESSURE_MATCH`] of `p`, as the evolver
+/// trimer's script does before it switches to fixed pressure
+/// ([`datafile::volume_step_targets`]'s step bounds): a secant in P over
+/// the branch's whole volume, the first step 2% of V towards larger V when
+/// P must rise (dP/dV > 0 on the trimer branch), each clamped to
+/// [`datafile::VOLUME_STEP`] and [`datafile::VOLUME_STEP_REL`] of V.
+/// `step_to(mesh, v, groomed)` relaxes at volume v and returns P. Returns
+/// the last step's pressure; [`TrimerError::NotConverged`] when the steps
+/// end farther than [`PRESSURE_MATCH`].
+fn to_pressure(mesh: &mut Mesh, p: f64, p0: f64, step_to: &mut dyn FnMut(&mut Mesh, f64, bool) -> Result<f64>) -> Result<f64> {
+    let (mut v, mut pv) = (TRIMER_ANCHOR.volume, p0);
+    let mut slope: Option<f64> = None; // dP/dV
+    for _ in 0..PRESSURE_STEPS {
+        if (pv - p).abs() <= PRESSURE_MATCH * p.abs() {
+            return Ok(pv);
+        }
+        let wanted = match slope {
+            Some(s) if s > 0.0 => v + (p - pv) / s,
+            _ => v * if p > pv { 1.02 } else { 0.98 },
+        };
+        let bound = datafile::VOLUME_STEP.min(datafile::VOLUME_STEP_REL * v);
+        let next = v + (wanted - v).clamp(-bound, bound);
+        let pn = step_to(mesh, next, true)?;
+        slope = Some((pn - pv) / (next - v));
+        (v, pv) = (next, pn);
+    }
+    if (pv - p).abs() <= PRESSURE_MATCH * p.abs() {
+        return Ok(pv);
+    }
+    Err(TrimerError::NotConverged { reason: format!("rust start: {PRESSURE_STEPS} volume steps towards P = {p} ended at V = {v}, P = {pv}") })
+}
+
+/// Volume steps of [`to_pressure`] at most.
+pub const PRESSURE_STEPS: usize = 40;
+
+/// [`to_pressure`] stops within this relative distance of the pressure
+/// asked for; the fixed-pressure Newton along the normals does the rest
+/// (a trimer stable at fixed P: index 0 at the anchor, eigenvalue 23.6).
+pub const PRESSURE_MATCH: f64 = 2e-3;

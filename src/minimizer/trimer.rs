@@ -624,7 +624,11 @@ pub(crate) fn solution(scene: &Scene, r: RustThree, start: &Start, tol: f64, wal
         f23: Some(f23.value),
         force_vectors: a.vw_forces.iter().map(|f| [f.x, f.y, f.z]).collect(),
         error_estimate: r.force_error,
-        errors: r.estimates.error_bars(ForceScale::EachPair),
+        // an imposed pressure has no error bar (as the evolver trimer's `errors`)
+        errors: match scene.control {
+            Control::Pressure(_) => crate::solution::ErrorBars { pressure: None, ..r.estimates.error_bars(ForceScale::EachPair) },
+            Control::Volume(_) => r.estimates.error_bars(ForceScale::EachPair),
+        },
         converged: last.issues.is_empty(),
         termination: r.termination.clone(),
         refinements: Some(last.level),
