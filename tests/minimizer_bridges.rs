@@ -171,18 +171,26 @@ fn cli_solve_engine_rust_bridges() {
 
 /// Level 3 (4608 facets quarter, 9216 half): every pair force within 1e-4 of
 /// the exact engine and within its own claimed error, at two contact angles,
-/// symmetric and asymmetric gaps, and under pressure control. Measured with
-/// Newton (CG warm-up of 30 iterations per level, then 5-6 Newton steps to
-/// |r|/|g| ~ 1e-12): 8.2 s in all (quarter scenes 1.0-1.3 s, half 2.3-2.4 s;
-/// CG alone took 170 s); errors 3.2e-7..3.8e-6, claims 2.6e-6..1.6e-5.
+/// symmetric and asymmetric gaps, under both controls (at fixed P also the
+/// volume, an output there: within 1e-4 and its claim). Newton (CG warm-up
+/// of 30 iterations per level, then 5-6 Newton steps to |r|/|g| ~ 1e-12;
+/// quarter scenes 1.0-1.3 s, half 2.3-2.4 s on a quiet machine, CG alone
+/// took 170 s for the first five). Measured with the calibrated bars:
+/// fixed V force errors 8e-7..1.0e-5 against claims 1.1e-4..2.6e-4; fixed P
+/// (P = -6 and the exact ensemble's P of V = 0.1 at theta0 30, symmetric
+/// and asymmetric) force errors 3.3e-6..9.5e-6 against claims
+/// 2.3e-4..3.5e-4, volume errors 2.4e-5..5.4e-5 against 6.1e-4..7.2e-4.
 #[test]
 fn rust_bridges_match_the_exact_engine_within_1e4_and_their_error() {
+    let at_v = |g: [f64; 3], theta: f64| scene(g, theta, Control::Pressure(exact(&scene(g, theta, Control::Volume(0.1))).pressure));
     let cases = [
         scene([0.1, 0.05, 0.05], 5.0, Control::Volume(0.1)),
         scene([0.1, 0.05, 0.05], 30.0, Control::Volume(0.1)),
         scene([0.1, 0.05, 0.0], 5.0, Control::Volume(0.1)),
         scene([0.1, 0.05, 0.0], 30.0, Control::Volume(0.1)),
         scene([0.1, 0.05, 0.05], 5.0, Control::Pressure(-6.0)),
+        at_v([0.1, 0.05, 0.05], 30.0),
+        at_v([0.1, 0.05, 0.0], 30.0),
     ];
     for sc in cases {
         let ex = exact(&sc);
@@ -194,6 +202,12 @@ fn rust_bridges_match_the_exact_engine_within_1e4_and_their_error() {
             eprintln!("{name}: {:.8} error {:.1e}, claimed {:.1e} ({:?})", est.value, rel(est.value, x), est.error / x, est.method);
             assert!(rel(est.value, x) < 1e-4, "{name} {est:?} vs {x}");
             assert!((est.value - x).abs() <= est.error, "{name} {est:?} vs {x}");
+        }
+        if let Control::Pressure(p) = sc.control {
+            assert!(b.levels.iter().all(|l| l.pressure == p));
+            let v = e.volume.expect("sampled");
+            eprintln!("V: {:.8} error {:.1e}, claimed {:.1e} ({:?})", v.value, rel(v.value, ex.volume), v.error / ex.volume, v.method);
+            assert!(rel(v.value, ex.volume) < 1e-4 && (v.value - ex.volume).abs() <= v.error, "V {v:?} vs {}", ex.volume);
         }
         eprintln!("{:?} in {:.1} s", b.termination, t.elapsed().as_secs_f64());
         // level 3 is the cap: it meets 1e-4 per pair, or the cap is the reason
