@@ -302,3 +302,70 @@ fn rust_start_hard_cases_end_typed() {
         assert_eq!(e.class(), FailureClass::SolverFailed);
     }
 }
+
+/// The Rust start at other trimer gaps (bead steps from the anchor in
+/// Rust, minimizer::start; no evolver: the engine is given a nonexistent
+/// evolver binary), levels 0-1 at V = 0.2, against evolver's levels 0-1 of
+/// the same scenes (tests/cross_check.rs, live cross-checks of session 6:
+/// s12 = 0.15: F12 2.76400 +- 1.9e-3, F13 6.00761, P -5.47004, E
+/// -1.829741; s12 = 0: F12 5.96138 +- 3.6e-3, F13 5.96167, P -5.88844, E
+/// -2.491877). Evolver's F13, P and E bars were not recorded: F13 is held
+/// to rust's bar plus evolver's F12 bar (its pair bars are alike: 3.9e-3
+/// and 3.5e-3 at the anchor), P and E to rust's bars plus 1e-3 relative.
+#[test]
+#[ignore]
+fn rust_start_at_other_gaps_runs_without_evolver_and_agrees_with_evolver() {
+    use trimer::engine::{self, Options, Request, RunnerSource};
+    use trimer::solution::EngineKind;
+    for (s12, f12, e12, f13, p, e) in [(0.15f64, 2.764_00f64, 1.9e-3f64, 6.007_61f64, -5.470_04f64, -1.829_741f64), (0.0, 5.961_38, 3.6e-3, 5.961_67, -5.888_44, -2.491_877)] {
+        let scene = Scene::three_beads(Gaps3 { s12, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.2), Morphology::Trimer).unwrap();
+        assert!(!engine::runs_evolver(EngineKind::Rust, &scene, false));
+        let rust = engine::for_kind(EngineKind::Rust, RunnerSource::Locate { binary: Some("/nonexistent/evolver".into()), precision: Default::default(), keep: None }).unwrap();
+        let t = std::time::Instant::now();
+        let sol = engine::solve(rust.as_ref(), &Request { scene, options: Options { max_refinements: Some(1), ..Options::default() } }).unwrap();
+        let d = sol.details.rust_three().unwrap();
+        eprintln!(
+            "s12 {s12}: F12 {:.6} +- {:.1e} F13 {:.6} +- {:.1e} P {:.6} +- {:.1e} E {:.7} +- {:.1e} start {:.0} s total {:.0} s",
+            sol.f12, d.f12_error, sol.f13.unwrap(), d.f13_error, sol.pressure, d.pressure_error, sol.energy, d.energy_error, d.start_wall_s, t.elapsed().as_secs_f64()
+        );
+        assert!(d.start.contains("no evolver"), "{}", d.start);
+        assert!(sol.converged, "{:?}", sol.termination);
+        let within = |name: &str, v: f64, bar: f64, ev: f64| assert!((v - ev).abs() <= bar, "s12 {s12} {name}: {v} vs evolver {ev}, bar {bar}");
+        within("F12", sol.f12, d.f12_error + e12, f12);
+        within("F13", sol.f13.unwrap(), d.f13_error + e12, f13);
+        within("P", sol.pressure, d.pressure_error + 1e-3 * p.abs(), p);
+        within("E", sol.energy, d.energy_error + 1e-3 * e.abs(), e);
+    }
+}
+
+/// Diagnosis of Newton along the normals on the dimer's level 1 (V = 0.13,
+/// s = 0, from the recorded evolver Newton level 0 relaxed in Rust by the
+/// dimer's CG): the clearance of the refined mesh before any relaxation,
+/// then one [`relax_normal`] with Newton and with the CG, each round's
+/// outcome printed. Prints only; the findings are in the commit message.
+#[test]
+#[ignore]
+fn dimer_level1_newton_diagnosis() {
+    use trimer::minimizer::dimer::settings as dimer_settings;
+    use trimer::minimizer::trimer::{min_clearance, minimizer_model, relax_normal, settings, SQUEEZE_TOL_L0};
+    let scene = Scene::three_beads(Gaps3 { s12: 0.0, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.13), Morphology::Dimer).unwrap();
+    let model = ThreeModel::for_scene(&scene, false).unwrap();
+    let mm = minimizer_model(&scene, &model).unwrap();
+    let d0 = read_recorded(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three/dimer_solve_V0.13/dimer_solve/dimer_N0.dmp")).unwrap();
+    let m0 = without_guards(&parse_dump(&d0).unwrap());
+    let (l0, _) = relax_normal(&m0, &mm, &dimer_settings(), SQUEEZE_TOL_L0, 0).unwrap();
+    eprintln!("L0: clearance {:.3e} res {:.2e} {:?}", min_clearance(&l0.mesh, &model), l0.relative_residual, l0.termination);
+    let m1 = trimer::minimizer::bridge::refine(&l0.mesh);
+    eprintln!("refined: clearance {:.3e}, facets {}", min_clearance(&m1, &model), m1.facets.len());
+    let which = std::env::var("DIAG").unwrap_or_else(|_| "newton".into());
+    let s = if which == "cg" { dimer_settings() } else { settings() };
+    let (l1, merges) = relax_normal(&m1, &mm, &s, SQUEEZE_TOL_L0 / 4.0, 0).unwrap();
+    eprintln!(
+        "{which}: clearance {:.3e} res {:.2e} {:?} merges {merges} newton {} hist {:?}",
+        min_clearance(&l1.mesh, &model),
+        l1.relative_residual,
+        l1.termination,
+        l1.newton_iterations,
+        l1.residual_history
+    );
+}

@@ -15,6 +15,8 @@
 //! some the discrete energy has tangential saddles, which cost CG bursts and
 //! shifted steps), its final |r|/|g|, the energy it still gains, and the
 //! virtual-work F12 error after. Without evolver only (a) is printed.
+//! Then the three-bead section of [`super::minimizer_trimer`]: the trimer
+//! by both engines, time against error per level, the speed statement.
 
 use std::fmt::Write as _;
 use std::time::Instant;
@@ -118,5 +120,7 @@ pub(crate) fn run(opts: &EvolverOptions) -> Result<String> {
             );
         }
     }
+    let three = super::minimizer_trimer::run(opts, runner.as_ref().ok().map(|r| r as &dyn crate::evolver::runner::EvolverRunner))?;
+    out.push_str(&three);
     Ok(out)
 }

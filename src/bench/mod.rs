@@ -6,6 +6,7 @@ pub mod axisym;
 pub(crate) mod bridge;
 pub(crate) mod calibrate;
 pub(crate) mod minimizer;
+pub(crate) mod minimizer_trimer;
 pub(crate) mod trimer;
 
 use crate::evolver::EvolverOptions;
@@ -22,7 +23,8 @@ pub enum BenchTarget {
     Bridge,
     /// Evolver on the trimer: time against error per refinement level.
     Trimer,
-    /// The built-in Rust minimizer on two-bead bridges, against evolver.
+    /// The built-in Rust minimizer against evolver: two-bead bridges, then
+    /// the trimer (time against error per level, the speed at --tol 1e-3, 1e-4).
     Minimizer,
     /// The error bars of the rust and evolver bridges against the exact
     /// engine over a test matrix: coverage and pessimism.

@@ -22,10 +22,17 @@
 //!   groomed as a stage and then relaxed the same way. That is the start
 //!   level 0.
 //!
-//! Scope ([`applies`]): the trimer at the anchor's gaps
-//! ([`crate::evolver::trimer`]'s `TRIMER_ANCHOR`: s12 = 0.1, bead 3
-//! touching) in the quarter model, volume control. Other gaps need the bead
-//! steps of the evolver script (not done in Rust): those scenes, the
+//! - then, for other gaps, the evolver trimer's bead steps
+//!   ([`gap_targets`]: gaps interpolated linearly from the anchor's, at most
+//!   [`datafile::GAP_STEP`] per step, as [`datafile`]'s `gap_step_lines`):
+//!   per step the beads move, contact-line vertices with their bead and
+//!   free vertices by the inverse-square-distance weights of the script's
+//!   `move_beads` ([`move_beads`]), and the step is groomed as a stage and
+//!   relaxed by Newton along the normals.
+//!
+//! Scope ([`applies`]): the trimer with s13 = s23 (the quarter model),
+//! volume control. The anchor ([`crate::evolver::trimer`]'s
+//! `TRIMER_ANCHOR`: s12 = 0.1, bead 3 touching) needs no bead steps. The
 //! dimer, the half and full models and pressure control keep the evolver
 //! start.
 //!
@@ -56,8 +63,43 @@ pub const BLOCK_CG: usize = 20;
 /// Whether [`rust_start`] builds the start of `scene` (see the module doc);
 /// `full`: the `--full` option.
 pub fn applies(scene: &Scene, full: bool) -> bool {
-    let anchor_gaps = scene.gaps3().map(|g| g.as_array()).is_some_and(|g| (0..3).all(|k| (g[k] - TRIMER_ANCHOR.gaps[k]).abs() < 1e-9));
-    scene.beads.len() == 3 && scene.morphology == Morphology::Trimer && matches!(scene.control, Control::Volume(_)) && anchor_gaps && !full
+    scene.beads.len() == 3 && scene.morphology == Morphology::Trimer && matches!(scene.control, Control::Volume(_)) && scene.mirror_x() && !full
+}
+
+/// The gap triples of the bead steps from `from` to `to`: linear in the
+/// gaps, at most [`datafile::GAP_STEP`] per step in any gap, the last one
+/// `to` (empty when they agree to 1e-9).
+pub fn gap_targets(from: [f64; 3], to: [f64; 3]) -> Vec<[f64; 3]> {
+    let dg = (0..3).map(|k| (to[k] - from[k]).abs()).fold(0.0, f64::max);
+    if dg < 1e-9 {
+        return Vec::new();
+    }
+    let n = (dg / datafile::GAP_STEP - 1e-9).ceil().max(1.0) as usize;
+    (1..=n).map(|k| {
+        let t = k as f64 / n as f64;
+        std::array::from_fn(|i| if k == n { to[i] } else { (from[i] + t * (to[i] - from[i])).max(0.0) })
+    }).collect()
+}
+
+/// Moves the beads of `mesh` from `from` to `to` (centres, by bead): a
+/// vertex on bead i's sphere moves with bead i; a free vertex by the
+/// displacements weighted by 1 / (d_i^2 + 1e-8), d_i its distance from
+/// bead i's surface (the evolver script's `move_beads`).
+pub fn move_beads(mesh: &mut Mesh, from: &[Point3<f64>], to: &[Point3<f64>], radius: f64) {
+    let d: Vec<_> = from.iter().zip(to).map(|(a, b)| b - a).collect();
+    for v in mesh.vertices.iter_mut().filter(|v| !v.fixed) {
+        if let Some(i) = (0..3).find(|&i| v.constraints.contains(&con_sphere(i))) {
+            v.pos += d[i];
+            continue;
+        }
+        let w: Vec<f64> = from.iter().map(|c| {
+            let di = (v.pos - c).norm() - radius;
+            1.0 / (di * di + 1e-8)
+        }).collect();
+        let ws: f64 = w.iter().sum();
+        let step = w.iter().zip(&d).map(|(wi, di)| di * *wi).fold(nalgebra::Vector3::zeros(), |a, b| a + b) / ws;
+        v.pos += step;
+    }
 }
 
 /// Moves every free vertex (on no sphere) that is inside a bead radially
@@ -87,7 +129,7 @@ pub fn rust_start(scene: &Scene) -> Result<(ThreeModel, Start)> {
         return Err(TrimerError::Unsupported {
             engine: "rust".into(),
             what: "a rust start surface for this scene".into(),
-            reason: format!("the rust start covers the trimer at the anchor gaps {:?} in the quarter model at fixed volume; other scenes start from evolver", TRIMER_ANCHOR.gaps),
+            reason: "the rust start covers the trimer with s13 = s23 (quarter model) at fixed volume; other scenes start from evolver".into(),
         });
     }
     let t = Instant::now();
@@ -106,20 +148,20 @@ pub fn rust_start(scene: &Scene) -> Result<(ThreeModel, Start)> {
         mesh = super::bridge::refine(&mesh);
     }
     let copies = model.kind.copies();
-    let spheres: Vec<(usize, Point3<f64>, f64)> = model.beads.iter().enumerate().map(|(i, b)| (con_sphere(i), b.center, b.radius)).collect();
     let model_at = |theta_deg: f64, v_total: f64| -> Result<MinModel> { minimizer_model(&Scene::three_beads(gaps, theta_deg, Control::Volume(v_total), Morphology::Trimer)?, &model) };
     let cg = Settings { max_iterations: BLOCK_CG, method: Method::ConjugateGradient, ..Settings::default() };
-    let groom = |mesh: &mut Mesh, mm: &MinModel, what: &str| -> Result<()> {
+    let groom = |mesh: &mut Mesh, mm: &MinModel, model: &ThreeModel, what: &str| -> Result<()> {
         let plane_normal = |c: usize| match mm.constraint(c) {
             Ok(Constraint::Plane { normal, .. }) => Some(*normal),
             _ => None,
         };
         let is_sphere = |c: usize| matches!(mm.constraint(c), Ok(Constraint::Sphere { .. }));
+        let spheres: Vec<(usize, Point3<f64>, f64)> = model.beads.iter().enumerate().map(|(i, b)| (con_sphere(i), b.center, b.radius)).collect();
         for _ in 0..=STAGE_BLOCKS {
             let out = minimize(mesh, mm, &cg).map_err(|e| TrimerError::NotConverged { reason: format!("rust start, {what}: {e}") })?;
             *mesh = out.mesh;
             squeeze(mesh, &spheres, SQUEEZE_TOL_L0);
-            push_out(mesh, &model);
+            push_out(mesh, model);
             equiangulate(mesh);
             remove_unused(mesh);
             average_vertices(mesh, &plane_normal, &is_sphere);
@@ -128,7 +170,7 @@ pub fn rust_start(scene: &Scene) -> Result<(ThreeModel, Start)> {
     };
     for (k, st) in datafile::continuation(set.theta_start_deg, v_start, scene.theta0_deg, TRIMER_ANCHOR.volume / copies, set.stages).iter().enumerate() {
         let mm = model_at(st.theta0_deg, st.control * copies)?;
-        groom(&mut mesh, &mm, &format!("continuation stage {} (theta0 {:.2} deg)", k + 1, st.theta0_deg))?;
+        groom(&mut mesh, &mm, &model, &format!("continuation stage {} (theta0 {:.2} deg)", k + 1, st.theta0_deg))?;
     }
     let Control::Volume(v_scene) = scene.control else { unreachable!("applies: volume control") };
     let mut pressure = f64::NAN;
@@ -139,11 +181,29 @@ pub fn rust_start(scene: &Scene) -> Result<(ThreeModel, Start)> {
             // a volume step: groomed as a continuation stage first (Newton
             // along the normals from the previous volume alone ends at
             // |r|/|g| = 0.99, measured on the first step 0.2 -> 0.1845)
-            groom(&mut mesh, &mm, &format!("volume step to V = {v}"))?;
+            groom(&mut mesh, &mm, &model, &format!("volume step to V = {v}"))?;
         }
         let (out, _) = relax_normal(&mesh, &mm, &settings(), SQUEEZE_TOL_L0, 0)?;
         if !out.termination.converged() {
             return Err(TrimerError::NotConverged { reason: format!("rust start at V = {v}: Newton along the normals ended with {:?} at |r|/|g| = {:.2e}", out.termination, out.relative_residual) });
+        }
+        pressure = out.pressure;
+        mesh = out.mesh;
+    }
+    let to = scene.gaps3().map(|g| g.as_array()).ok_or_else(|| TrimerError::invalid("beads", scene.beads.len(), "three beads"))?;
+    let mut model = model;
+    for g in gap_targets(TRIMER_ANCHOR.gaps, to) {
+        let step = Scene::three_beads(Gaps3 { s12: g[0], s13: g[1], s23: g[2] }, scene.theta0_deg, Control::Volume(v_scene), Morphology::Trimer)?;
+        let next = ThreeModel::new(&step, ModelKind::Quarter)?;
+        let centres = |m: &ThreeModel| m.beads.iter().map(|b| b.center).collect::<Vec<_>>();
+        move_beads(&mut mesh, &centres(&model), &centres(&next), model.beads[0].radius);
+        model = next;
+        let mm = minimizer_model(&step, &model)?;
+        let what = format!("bead step to gaps ({:.4}, {:.4}, {:.4})", g[0], g[1], g[2]);
+        groom(&mut mesh, &mm, &model, &what)?;
+        let (out, _) = relax_normal(&mesh, &mm, &settings(), SQUEEZE_TOL_L0, 0)?;
+        if !out.termination.converged() {
+            return Err(TrimerError::NotConverged { reason: format!("rust start, {what}: Newton along the normals ended with {:?} at |r|/|g| = {:.2e}", out.termination, out.relative_residual) });
         }
         pressure = out.pressure;
         mesh = out.mesh;

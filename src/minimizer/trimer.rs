@@ -344,7 +344,20 @@ pub struct ThreeLevel {
     pub residual_history: Vec<f64>,
     pub relative_residual: f64,
     pub wall_s: f64,
+    /// CPU time of this process over the level, s (all its threads:
+    /// [`process_cpu_s`]); wall and CPU both, because the machines are shared.
+    pub cpu_s: f64,
     pub issues: Vec<String>,
+}
+
+/// CPU time this process (all its threads, not its children) has used, s.
+pub(crate) fn process_cpu_s() -> f64 {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: clock_gettime writes one timespec through a valid pointer.
+    if unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut ts) } != 0 {
+        return f64::NAN;
+    }
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
 }
 
 /// What the relaxation of the start did to it (see [`StartRelaxation`]).
@@ -398,9 +411,11 @@ struct Steps<'a> {
 impl Steps<'_> {
     fn relax_level(&mut self, start: &Mesh, level: u32) -> Result<()> {
         let t = Instant::now();
+        let cpu0 = process_cpu_s();
         let tol = SQUEEZE_TOL_L0 / 4f64.powi(level as i32);
         let (out, merges) = relax_normal(start, &self.min_model, &self.settings, tol, GROOM_ROUNDS)?;
         let wall_s = t.elapsed().as_secs_f64();
+        let cpu_s = process_cpu_s() - cpu0;
         let k = self.model.kind.copies();
         let clearance = min_clearance(&out.mesh, self.model);
         let analysis = analyse_mesh(self.model, self.scene.theta0(), out.pressure, out.mesh.clone())?;
@@ -432,6 +447,7 @@ impl Steps<'_> {
             residual_history: out.residual_history.clone(),
             relative_residual: out.relative_residual,
             wall_s,
+            cpu_s,
             issues,
         });
         self.mesh = out.mesh;

@@ -1,0 +1,325 @@
+//! `trimer bench minimizer`, three beads: time against error per level for
+//! both engines on the same trimer, in one run, and the speed statement of
+//! issue #10 ("rust reaches evolver's error at `--tol 1e-3` in no more
+//! time than evolver; what it costs at 1e-4").
+//!
+//! Scene: the anchor trimer (s12 = 0.1, s13 = s23 = 0, theta0 = 5 deg,
+//! V = 0.2, quarter model). Rust: its own start ([`rust_start`], no
+//! evolver; its time is the first rows' time) then levels 0..=[`RUST_LEVELS`]
+//! by [`solve_from_start`]. Evolver: the path `trimer solve` takes without
+//! the stability probe: the first job (continuation, levels 0 and 1), then
+//! one job per further level ([`continue_level`]) up to [`EVOLVER_LEVELS`].
+//! Per row: cumulative wall time and CPU time (rust: this process's, all
+//! threads; evolver: its own clock; evolver's wall inside its first job is
+//! apportioned over levels 0 and 1 by that clock), the raw virtual-work
+//! F12, F13, the estimate over the levels so far with the evolver trimer's
+//! rule ([`VIRTUAL_WORK`], error each pair by [`ForceScale::EachPair`]:
+//! what `solve` reports and tests `--tol` against), its claim, and its
+//! actual error against the reference.
+//!
+//! Reference: the final estimate (all levels) of the engine whose claim is
+//! smaller; its own rows' errors are only bounded by that claim (printed).
+//! A `--tol` stop is the first row with at least the engine's minimum levels
+//! (rust 2, evolver 1, as their executors) whose claim meets it; "rust
+//! reaches evolver's error" is the first rust row whose actual error is at
+//! most that of evolver's 1e-3 stop. The logic ([`report`]) is a pure
+//! function of the rows, tested on fake rows; the timings come only from
+//! the bench.
+
+use std::fmt::Write as _;
+use std::time::Instant;
+
+use crate::error::Result;
+use crate::evolver::runner::EvolverRunner;
+use crate::evolver::trimer::{continue_level, run_levels, ThreeSettings, VIRTUAL_WORK};
+use crate::evolver::EvolverOptions;
+use crate::minimizer::start::rust_start;
+use crate::minimizer::trimer::{process_cpu_s, solve_from_start, trimer_shape};
+use crate::refine::{estimate, ForceScale};
+use crate::scene::{Control, Gaps3, Morphology, Scene};
+
+/// Finest rust level (level 3: 98 304 facets in the quarter).
+pub(crate) const RUST_LEVELS: u32 = 3;
+/// Finest evolver level (level 2: 24 576 facets; level 3 is several times
+/// the whole rust run).
+pub(crate) const EVOLVER_LEVELS: u32 = 2;
+/// The tolerances of the speed statement.
+pub(crate) const TOLS: [f64; 2] = [1e-3, 1e-4];
+
+/// One finished level: cumulative times at its end and its raw
+/// virtual-work pair forces (whole surface).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Row {
+    pub level: u32,
+    pub facets: usize,
+    pub wall_s: f64,
+    pub cpu_s: f64,
+    pub f12: f64,
+    pub f13: f64,
+    pub f23: f64,
+}
+
+/// One engine's levels.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct EngineRun {
+    pub name: &'static str,
+    /// Converged levels the engine's executor needs before `--tol` may stop it.
+    pub min_levels: usize,
+    pub rows: Vec<Row>,
+}
+
+/// The estimate over rows `..=k`: F12, F13 and the claim (largest pair
+/// error, each pair by [`ForceScale::EachPair`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Prefix {
+    pub f12: f64,
+    pub f13: f64,
+    pub claim: f64,
+}
+
+fn prefix(rows: &[Row]) -> Prefix {
+    let e = |f: &dyn Fn(&Row) -> f64| estimate(&rows.iter().map(f).collect::<Vec<_>>(), VIRTUAL_WORK);
+    let (a, b, c) = (e(&|r| r.f12), e(&|r| r.f13), e(&|r| r.f23));
+    let claim = crate::refine::error_bars(&[a, b, c], ForceScale::EachPair, None).pair_max();
+    Prefix { f12: a.value, f13: b.value, claim }
+}
+
+/// Where a run stops or reaches an error.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Stop {
+    /// Row index and level.
+    pub index: usize,
+    pub level: u32,
+    pub wall_s: f64,
+    pub cpu_s: f64,
+    pub claim: f64,
+    /// Actual error of the estimate against the reference.
+    pub error: f64,
+}
+
+/// What the table concludes.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct Verdict {
+    /// Which engine's final estimate is the reference, and its claim.
+    pub reference: (&'static str, Prefix),
+    /// Per [`TOLS`]: each engine's stop (None: not reached by its last level).
+    pub evolver_stops: [Option<Stop>; 2],
+    pub rust_stops: [Option<Stop>; 2],
+    /// The first rust row whose error is at most evolver's at its 1e-3 stop.
+    pub rust_reaches: Option<Stop>,
+    /// rust / evolver time ratios (wall, CPU) of `rust_reaches` against evolver's 1e-3 stop.
+    pub ratios: Option<(f64, f64)>,
+}
+
+/// The per-level table of both runs and the speed statement (see the
+/// module doc). Errors are the larger of F12's and F13's relative errors.
+pub(crate) fn report(evolver: &EngineRun, rust: &EngineRun) -> (String, Verdict) {
+    let finals: Vec<(&'static str, Prefix)> = [evolver, rust].iter().filter(|r| !r.rows.is_empty()).map(|r| (r.name, prefix(&r.rows))).collect();
+    let reference = finals.iter().copied().min_by(|a, b| a.1.claim.total_cmp(&b.1.claim)).unwrap_or(("none", Prefix { f12: f64::NAN, f13: f64::NAN, claim: f64::NAN }));
+    let rf = reference.1;
+    let error = |p: &Prefix| ((p.f12 - rf.f12) / rf.f12).abs().max(((p.f13 - rf.f13) / rf.f13).abs());
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "reference: {} over all its levels, F12 = {:.6}, F13 = {:.6}, claim {:.1e} (errors below it are not resolved)",
+        reference.0, rf.f12, rf.f13, rf.claim
+    );
+    let _ = writeln!(
+        out,
+        "{:>7} {:>5} {:>7} {:>8} {:>8} {:>10} {:>10} {:>10} {:>10} {:>9} {:>9}",
+        "engine", "level", "facets", "wall_s", "cpu_s", "F12_level", "F13_level", "F12_est", "F13_est", "claim", "err"
+    );
+    let mut stops = |run: &EngineRun| -> ([Option<Stop>; 2], Vec<Stop>) {
+        let mut met = [None, None];
+        let mut all = Vec::new();
+        for (k, r) in run.rows.iter().enumerate() {
+            let p = prefix(&run.rows[..=k]);
+            let s = Stop { index: k, level: r.level, wall_s: r.wall_s, cpu_s: r.cpu_s, claim: p.claim, error: error(&p) };
+            for (m, tol) in met.iter_mut().zip(TOLS) {
+                if m.is_none() && k + 1 >= run.min_levels && p.claim <= tol {
+                    *m = Some(s);
+                }
+            }
+            let _ = writeln!(
+                out,
+                "{:>7} {:>5} {:>7} {:>8.1} {:>8.1} {:>10.6} {:>10.6} {:>10.6} {:>10.6} {:>9.1e} {:>9.1e}",
+                run.name, r.level, r.facets, r.wall_s, r.cpu_s, r.f12, r.f13, p.f12, p.f13, p.claim, s.error
+            );
+            all.push(s);
+        }
+        (met, all)
+    };
+    let (evolver_stops, _) = stops(evolver);
+    let (rust_stops, rust_all) = stops(rust);
+    let rust_reaches = evolver_stops[0].and_then(|e| rust_all.iter().copied().find(|s| s.error <= e.error));
+    let ratios = evolver_stops[0].zip(rust_reaches).map(|(e, r)| (r.wall_s / e.wall_s, r.cpu_s / e.cpu_s));
+    let show = |s: &Option<Stop>, run: &EngineRun| match s {
+        Some(s) => format!("level {} at {:.1} s wall, {:.1} s CPU, claim {:.1e}, actual error {:.1e}", s.level, s.wall_s, s.cpu_s, s.claim, s.error),
+        None => format!("not reached by level {}", run.rows.last().map_or(0, |r| r.level)),
+    };
+    for (k, tol) in TOLS.iter().enumerate() {
+        let _ = writeln!(out, "--tol {tol:.0e}: evolver {}; rust {}", show(&evolver_stops[k], evolver), show(&rust_stops[k], rust));
+    }
+    match (evolver_stops[0], rust_reaches, ratios) {
+        (Some(e), Some(r), Some((w, c))) => {
+            let _ = writeln!(
+                out,
+                "rust reaches evolver's --tol 1e-3 error ({:.1e}) at level {} ({:.1e}{}): {:.1} s wall, {:.1} s CPU; rust/evolver wall {w:.2}, CPU {c:.2}: {}",
+                e.error,
+                r.level,
+                r.error,
+                if r.index + 1 == rust.rows.len() && reference.0 == rust.name { ", the reference itself" } else { "" },
+                r.wall_s,
+                r.cpu_s,
+                if w <= 1.0 { "no more wall time than evolver" } else { "more wall time than evolver" }
+            );
+        }
+        (Some(e), None, _) => {
+            let _ = writeln!(out, "rust does not reach evolver's --tol 1e-3 error ({:.1e}) by level {}", e.error, rust.rows.last().map_or(0, |r| r.level));
+        }
+        _ => {
+            let _ = writeln!(out, "evolver does not meet --tol 1e-3 by level {}: no speed statement", evolver.rows.last().map_or(0, |r| r.level));
+        }
+    }
+    (out, Verdict { reference, evolver_stops, rust_stops, rust_reaches, ratios })
+}
+
+/// The anchor trimer scene of this bench.
+pub(crate) fn scene() -> Result<Scene> {
+    Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.2), Morphology::Trimer)
+}
+
+/// The rust run: its own start, then levels 0..=[`RUST_LEVELS`] (a level
+/// with issues ends the rows; the issues are printed by [`run`]).
+fn rust_rows(scene: &Scene) -> Result<(EngineRun, Vec<String>)> {
+    let (t, c) = (Instant::now(), process_cpu_s());
+    let (model, start) = rust_start(scene)?;
+    let (mut wall, mut cpu) = (t.elapsed().as_secs_f64(), process_cpu_s() - c);
+    let r = solve_from_start(scene, &model, &start, RUST_LEVELS, 0.0, trimer_shape)?;
+    let mut rows = Vec::new();
+    let mut issues = Vec::new();
+    for l in &r.levels {
+        wall += l.wall_s;
+        cpu += l.cpu_s;
+        if !l.issues.is_empty() {
+            issues.extend(l.issues.iter().cloned());
+            break;
+        }
+        let p = &l.analysis.vw_pairs;
+        rows.push(Row { level: l.level, facets: l.facets, wall_s: wall, cpu_s: cpu, f12: p.f12, f13: p.f13.unwrap_or(f64::NAN), f23: p.f23.unwrap_or(f64::NAN) });
+    }
+    Ok((EngineRun { name: "rust", min_levels: 2, rows }, issues))
+}
+
+/// The evolver run (see the module doc).
+fn evolver_rows(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<EngineRun> {
+    let opts = EvolverOptions { check_energy: false, ..opts.clone() };
+    let base = ThreeSettings { eigen: false, ..ThreeSettings::for_scene(scene) };
+    let t = Instant::now();
+    let mut run = run_levels(scene, &opts, &ThreeSettings { levels: EVOLVER_LEVELS.min(1), ..base.clone() }, runner)?;
+    let first_wall = t.elapsed().as_secs_f64();
+    let first_clock = run.levels.last().map_or(1.0, |l| l.clock).max(1e-9);
+    let mut walls: Vec<f64> = run.levels.iter().map(|l| first_wall * l.clock / first_clock).collect();
+    while run.levels.last().is_some_and(|l| l.level < EVOLVER_LEVELS && l.issues.is_empty()) {
+        continue_level(scene, &opts, &base, &mut run, runner)?;
+        walls.push(t.elapsed().as_secs_f64());
+    }
+    let rows = run
+        .levels
+        .iter()
+        .zip(walls)
+        .take_while(|(l, _)| l.level == 0 || l.issues.is_empty())
+        .map(|(l, w)| {
+            let p = &l.analysis.vw_pairs;
+            Row { level: l.level, facets: l.analysis.facets, wall_s: w, cpu_s: l.clock, f12: p.f12, f13: p.f13.unwrap_or(f64::NAN), f23: p.f23.unwrap_or(f64::NAN) }
+        })
+        .collect();
+    Ok(EngineRun { name: "evolver", min_levels: 1, rows })
+}
+
+/// The three-bead section of `bench minimizer`: both runs, then
+/// [`report`]. Without evolver, the rust rows alone.
+pub(crate) fn run(opts: &EvolverOptions, runner: Option<&dyn EvolverRunner>) -> Result<String> {
+    let scene = scene()?;
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "\n# three beads: the trimer s12 = 0.1, s13 = s23 = 0, theta0 = 5 deg, V = 0.2, quarter model; rust levels 0..={RUST_LEVELS} from its own start, evolver levels 0..={EVOLVER_LEVELS} (no stability probe in either)"
+    );
+    let _ = writeln!(out, "# times cumulative from nothing (rust: start included; evolver: continuation included); wall and CPU, the machine may be shared");
+    let evolver = match runner {
+        Some(r) => evolver_rows(&scene, opts, r)?,
+        None => {
+            let _ = writeln!(out, "# evolver not available: rust rows only");
+            EngineRun { name: "evolver", min_levels: 1, rows: Vec::new() }
+        }
+    };
+    let (rust, issues) = rust_rows(&scene)?;
+    for i in &issues {
+        let _ = writeln!(out, "# rust level with issues (rows end before it): {i}");
+    }
+    out.push_str(&report(&evolver, &rust).0);
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Levels of a second-order sequence: x_k = limit + c / 4^k.
+    fn rows(limit: [f64; 2], c: f64, times: &[(f64, f64)]) -> Vec<Row> {
+        times
+            .iter()
+            .enumerate()
+            .map(|(k, &(w, cpu))| {
+                let d = c / 4f64.powi(k as i32);
+                Row { level: k as u32, facets: 1536 << (2 * k), wall_s: w, cpu_s: cpu, f12: limit[0] + d, f13: limit[1] + d, f23: 0.0 }
+            })
+            .collect()
+    }
+
+    /// Fake rows (no timing): evolver two levels with a larger start error,
+    /// rust four with a smaller one. The table has one row per level and
+    /// the header; the reference is rust's (smaller claim); evolver's 1e-3
+    /// stop is its level 1 (min levels 1, claim of two levels); rust stops
+    /// at 1e-3 no earlier than its level 1 (min levels 2); rust reaches
+    /// evolver's error at the first row whose error is at most it, and the
+    /// ratios are that row's times over evolver's stop's; the statement
+    /// says "no more" exactly when the wall ratio is at most 1.
+    #[test]
+    fn report_finds_stops_reach_and_ratios_on_fake_rows() {
+        let limit = [3.9, 6.0];
+        let ev = EngineRun { name: "evolver", min_levels: 1, rows: rows(limit, 0.05, &[(10.0, 8.0), (20.0, 16.0)]) };
+        let ru = EngineRun { name: "rust", min_levels: 2, rows: rows(limit, 0.02, &[(5.0, 5.0), (8.0, 8.0), (18.0, 18.0), (60.0, 60.0)]) };
+        let (text, v) = report(&ev, &ru);
+        eprintln!("{text}");
+        assert_eq!(text.lines().filter(|l| l.trim_start().starts_with("evolver ")).count(), 2, "{text}");
+        assert_eq!(text.lines().filter(|l| l.trim_start().starts_with("rust ")).count(), 4, "{text}");
+        assert_eq!(v.reference.0, "rust");
+        assert!(v.reference.1.claim < prefix(&ev.rows).claim);
+        let e = v.evolver_stops[0].expect("evolver meets 1e-3");
+        assert_eq!(e.level, 1);
+        assert!(e.claim <= 1e-3 && e.error > 0.0);
+        let r = v.rust_reaches.expect("rust reaches it");
+        // the first rust row at most evolver's error, and none before it
+        let errs: Vec<f64> = (0..4).map(|k| {
+            let p = prefix(&ru.rows[..=k]);
+            ((p.f12 - v.reference.1.f12) / v.reference.1.f12).abs().max(((p.f13 - v.reference.1.f13) / v.reference.1.f13).abs())
+        }).collect();
+        assert!(errs[r.index] <= e.error && errs[..r.index].iter().all(|x| *x > e.error), "{errs:?} vs {}", e.error);
+        let (w, c) = v.ratios.unwrap();
+        assert!((w - ru.rows[r.index].wall_s / 20.0).abs() < 1e-12 && (c - ru.rows[r.index].cpu_s / 16.0).abs() < 1e-12);
+        assert!(text.contains(if w <= 1.0 { "no more wall time" } else { "more wall time" }));
+        let rs = v.rust_stops[0].expect("rust meets 1e-3");
+        assert!(rs.index >= 1 && rs.claim <= 1e-3);
+        // one evolver level (its claim is the assumed-ratio one, far above 1e-3): no stop, said so
+        let one = EngineRun { name: "evolver", min_levels: 1, rows: ev.rows[..1].to_vec() };
+        let (text, v) = report(&one, &ru);
+        assert!(v.evolver_stops == [None, None] && v.ratios.is_none(), "{v:?}");
+        assert!(text.contains("--tol 1e-3: evolver not reached by level 0") && text.contains("evolver does not meet --tol 1e-3 by level 0"), "{text}");
+        // without evolver rows: no statement, rust's own reference
+        let (text, v) = report(&EngineRun { name: "evolver", min_levels: 1, rows: vec![] }, &ru);
+        assert!(v.ratios.is_none() && v.evolver_stops == [None, None] && text.contains("no speed statement"), "{text}");
+        assert_eq!(v.reference.0, "rust");
+    }
+}
