@@ -305,24 +305,33 @@ fn rust_start_hard_cases_end_typed() {
 
 /// The Rust start at other trimer gaps (bead steps from the anchor in
 /// Rust, minimizer::start; no evolver: the engine is given a nonexistent
-/// evolver binary), levels 0-1 at V = 0.2, against evolver's levels 0-1 of
-/// the same scenes (tests/cross_check.rs, live cross-checks of session 6:
+/// evolver binary) at V = 0.2, against evolver's levels 0-1 of
+/// the same scenes (s12 = 0.15 levels 0-2, s12 = 0 levels 0-1; tests/cross_check.rs, live cross-checks of session 6:
 /// s12 = 0.15: F12 2.76400 +- 1.9e-3, F13 6.00761, P -5.47004, E
 /// -1.829741; s12 = 0: F12 5.96138 +- 3.6e-3, F13 5.96167, P -5.88844, E
 /// -2.491877). Evolver's F13, P and E bars were not recorded: F13 is held
 /// to rust's bar plus evolver's F12 bar (its pair bars are alike: 3.9e-3
 /// and 3.5e-3 at the anchor), P and E to rust's bars plus 1e-3 relative.
+/// Measured at s12 = 0 (levels 0-1): F12 5.960627 +- 3.3e-3, F13 5.959874
+/// +- 1.0e-3, P -5.889582 +- 1.5e-2, E -2.491705 +- 1.1e-2 (levels 0, 1:
+/// F12 5.930850, 5.952907); start 991 s, whole 1009 s wall on the loaded
+/// machine (40 bead steps). At s12 = 0.15, levels 0-2, not 0-1: the rust start's F12 goes
+/// 2.756451, 2.759681, 2.761553 (ratio 1.73, not the bracket's ~4), so the
+/// two-level claim (2.760812 +- 4.8e-4) misses both the third level and
+/// evolver (3.2e-3 off); three levels measure the ratio: F12 2.761553 +-
+/// 3.2e-3, F13 6.008189 +- 2.4e-3, P -5.474440 +- 4.4e-3, E -1.831871 +-
+/// 3.7e-4; start 355 s, whole 600 s wall on the loaded machine.
 #[test]
 #[ignore]
 fn rust_start_at_other_gaps_runs_without_evolver_and_agrees_with_evolver() {
     use trimer::engine::{self, Options, Request, RunnerSource};
     use trimer::solution::EngineKind;
-    for (s12, f12, e12, f13, p, e) in [(0.15f64, 2.764_00f64, 1.9e-3f64, 6.007_61f64, -5.470_04f64, -1.829_741f64), (0.0, 5.961_38, 3.6e-3, 5.961_67, -5.888_44, -2.491_877)] {
+    for (s12, levels, f12, e12, f13, p, e) in [(0.15f64, 2, 2.764_00f64, 1.9e-3f64, 6.007_61f64, -5.470_04f64, -1.829_741f64), (0.0, 1, 5.961_38, 3.6e-3, 5.961_67, -5.888_44, -2.491_877)] {
         let scene = Scene::three_beads(Gaps3 { s12, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.2), Morphology::Trimer).unwrap();
         assert!(!engine::runs_evolver(EngineKind::Rust, &scene, false));
         let rust = engine::for_kind(EngineKind::Rust, RunnerSource::Locate { binary: Some("/nonexistent/evolver".into()), precision: Default::default(), keep: None }).unwrap();
         let t = std::time::Instant::now();
-        let sol = engine::solve(rust.as_ref(), &Request { scene, options: Options { max_refinements: Some(1), ..Options::default() } }).unwrap();
+        let sol = engine::solve(rust.as_ref(), &Request { scene, options: Options { max_refinements: Some(levels), tol: 1e-9, ..Options::default() } }).unwrap();
         let d = sol.details.rust_three().unwrap();
         eprintln!(
             "s12 {s12}: F12 {:.6} +- {:.1e} F13 {:.6} +- {:.1e} P {:.6} +- {:.1e} E {:.7} +- {:.1e} start {:.0} s total {:.0} s",

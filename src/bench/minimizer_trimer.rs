@@ -289,12 +289,15 @@ mod tests {
     #[test]
     fn report_finds_stops_reach_and_ratios_on_fake_rows() {
         let limit = [3.9, 6.0];
-        let ev = EngineRun { name: "evolver", min_levels: 1, rows: rows(limit, 0.05, &[(10.0, 8.0), (20.0, 16.0)]) };
+        let ev = EngineRun { name: "evolver", min_levels: 1, rows: rows(limit, 0.03, &[(10.0, 8.0), (20.0, 16.0)]) };
         let ru = EngineRun { name: "rust", min_levels: 2, rows: rows(limit, 0.02, &[(5.0, 5.0), (8.0, 8.0), (18.0, 18.0), (60.0, 60.0)]) };
         let (text, v) = report(&ev, &ru);
         eprintln!("{text}");
-        assert_eq!(text.lines().filter(|l| l.trim_start().starts_with("evolver ")).count(), 2, "{text}");
-        assert_eq!(text.lines().filter(|l| l.trim_start().starts_with("rust ")).count(), 4, "{text}");
+        let table_rows = |name: &str| text.lines().filter(|l| {
+            let mut w = l.split_whitespace();
+            w.next() == Some(name) && w.next().is_some_and(|x| x.parse::<u32>().is_ok())
+        }).count();
+        assert_eq!((table_rows("evolver"), table_rows("rust")), (2, 4), "{text}");
         assert_eq!(v.reference.0, "rust");
         assert!(v.reference.1.claim < prefix(&ev.rows).claim);
         let e = v.evolver_stops[0].expect("evolver meets 1e-3");

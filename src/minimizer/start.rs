@@ -40,6 +40,13 @@
 //! the stages take 13 s, level 0 ends at E = -1.98617, F12 3.88731, F13
 //! 6.01783 (evolver's level 0: -1.98370, 3.86692, 5.99747: a different
 //! level-0 triangulation, tangentially more relaxed, so lower E).
+//! Bead steps, measured at V = 0.2 on a machine at load 10-15: s12 = 0.15
+//! (20 steps) start 255-355 s wall, 1494 facets; s12 = 0 (40 steps) 991 s,
+//! 1450 facets. The levels from this start converge more slowly than the
+//! evolver path the trimer's ratio bracket was measured on: at s12 = 0.15
+//! F12 2.756451, 2.759681, 2.761553 (ratio 1.73), so its two-level claim
+//! (+- 4.8e-4) missed the third level; three levels measure the ratio
+//! (tests/minimizer_trimer.rs, `rust_start_at_other_gaps_...`).
 
 use std::time::Instant;
 
