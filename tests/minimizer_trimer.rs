@@ -347,14 +347,24 @@ fn rust_start_at_other_gaps_runs_without_evolver_and_agrees_with_evolver() {
     }
 }
 
-/// Diagnosis of Newton along the normals on the dimer's level 1 (V = 0.13,
-/// s = 0, from the recorded evolver Newton level 0 relaxed in Rust by the
-/// dimer's CG): the clearance of the refined mesh before any relaxation,
-/// then one [`relax_normal`] with Newton and with the CG, each round's
-/// outcome printed. Prints only; the findings are in the commit message.
+/// Why the dimer's levels keep the CG (minimizer::dimer::settings): Newton
+/// along the normals on the dimer's level 1 (V = 0.13, s = 0; the recorded
+/// evolver Newton level 0 relaxed in Rust by the dimer's CG, then refined:
+/// 6120 facets, closest free vertex 1.9e-4 from a bead, so refinement puts
+/// nothing inside a bead). Measured: the first round converges
+/// quadratically (|r|/|g| 2.5e-3 ... 3e-9, 2e-13); the squeeze then merges
+/// free vertices into the receding contact line on bead 3, and after the
+/// merges the next round converges only linearly (1.8e-3 falling ~15% per
+/// step for 12 steps) before turning quadratic again, and after the next
+/// merges the last round stalls at once (`EnergyStalled` at |r|/|g| =
+/// 2.1e-3, 6 merges in all, 23 Newton steps, 25 min wall at load 15):
+/// the merged vertex's distorted neighbourhood has a tangential defect
+/// the normal-only step cannot remove. The CG along the normals gets
+/// through (2 merges, session 5). The test holds that finding: when it
+/// fails, Newton has learnt to pass the merges and the dimer can move to it.
 #[test]
 #[ignore]
-fn dimer_level1_newton_diagnosis() {
+fn dimer_level1_newton_stalls_after_squeeze_merges() {
     use trimer::minimizer::dimer::settings as dimer_settings;
     use trimer::minimizer::trimer::{min_clearance, minimizer_model, relax_normal, settings, SQUEEZE_TOL_L0};
     let scene = Scene::three_beads(Gaps3 { s12: 0.0, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.13), Morphology::Dimer).unwrap();
@@ -366,15 +376,15 @@ fn dimer_level1_newton_diagnosis() {
     eprintln!("L0: clearance {:.3e} res {:.2e} {:?}", min_clearance(&l0.mesh, &model), l0.relative_residual, l0.termination);
     let m1 = trimer::minimizer::bridge::refine(&l0.mesh);
     eprintln!("refined: clearance {:.3e}, facets {}", min_clearance(&m1, &model), m1.facets.len());
-    let which = std::env::var("DIAG").unwrap_or_else(|_| "newton".into());
-    let s = if which == "cg" { dimer_settings() } else { settings() };
-    let (l1, merges) = relax_normal(&m1, &mm, &s, SQUEEZE_TOL_L0 / 4.0, 0).unwrap();
+    let (l1, merges) = relax_normal(&m1, &mm, &settings(), SQUEEZE_TOL_L0 / 4.0, 0).unwrap();
     eprintln!(
-        "{which}: clearance {:.3e} res {:.2e} {:?} merges {merges} newton {} hist {:?}",
+        "newton: clearance {:.3e} res {:.2e} {:?} merges {merges} newton {} hist {:?}",
         min_clearance(&l1.mesh, &model),
         l1.relative_residual,
         l1.termination,
         l1.newton_iterations,
         l1.residual_history
     );
+    assert!(l1.residual_history.iter().any(|r| *r < 1e-12), "a round converged quadratically");
+    assert!(merges > 0 && !l1.termination.converged() && l1.relative_residual > 1e-6, "Newton passed the merges: move the dimer to it");
 }

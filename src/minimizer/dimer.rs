@@ -59,10 +59,19 @@ pub fn solve_scene(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRun
 }
 
 /// The dimer levels' minimizer: the normal-line CG to |r|/|g| <= 1e-8, as
-/// before Newton. Newton along the normals diverged at the dimer's level 1
-/// (measured at V = 0.13 from the evolver start: 453 squeeze merges, a free
-/// vertex 0.81 inside a bead, |r|/|g| 0.998; the CG converged there: F13
-/// 5.10834); level 0 is the same with both (F13 5.10622).
+/// before Newton. Newton along the normals fails at the dimer's level 1
+/// (V = 0.13 from the evolver start; the CG converges there: F13 5.10834;
+/// level 0 is the same with both, F13 5.10622). Session 6 saw it diverge
+/// (453 squeeze merges, a free vertex 0.81 inside a bead); re-measured
+/// on the recorded start (tests/minimizer_trimer.rs,
+/// `dimer_level1_newton_stalls_after_squeeze_merges`) it does not diverge
+/// but stalls: refinement leaves every free vertex outside the beads
+/// (closest 1.9e-4), the first round converges quadratically, then each
+/// squeeze merge into the receding contact line on bead 3 leaves a
+/// neighbourhood the normal-only step cannot repair (the next round
+/// linear at ~15% per step, the last `EnergyStalled` at |r|/|g| 2.1e-3,
+/// 6 merges). A fix would regroom the merged vertex's star (or fall back
+/// to the CG for that round) before Newton goes on; not done.
 pub fn settings() -> super::Settings {
     super::Settings { gradient_tol: 1e-8, method: super::Method::ConjugateGradient, ..super::Settings::default() }
 }
