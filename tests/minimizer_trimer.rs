@@ -76,7 +76,8 @@ fn evolver_level0_relaxed_in_rust_lowers_e_keeps_v_and_moves_forces_less_than_th
 /// = 3.2e-3 with a free vertex 1.4e-5 inside bead 3) 1261 iterations, 40 s
 /// on a loaded machine, E -1.5704986 (evolver -1.5705471), P -4.14415
 /// (evolver -4.14397), F13 5.10834; two-level F13 5.10908 +- 3.2e-4
-/// against evolver's 5.10890 +- 3.9e-4.
+/// against evolver's 5.10890 +- 3.9e-4 (asserted with MAXL >= 1;
+/// re-measured in session 7: the same numbers, level 1 230 s at load 15).
 #[test]
 #[ignore]
 fn dimer_level0_relaxed_in_rust() {
@@ -95,6 +96,12 @@ fn dimer_level0_relaxed_in_rust() {
     let l0 = &r.levels[0];
     assert!(l0.issues.is_empty() && r.start_relaxation.energy_relaxed <= r.start_relaxation.energy_start + 1e-12, "{:?}", l0.issues);
     assert!((l0.volume - 0.13).abs() < 1e-12);
+    if max >= 1 {
+        // evolver's recorded dimer run, levels 0-1: F13 5.10890 +- 3.9e-4
+        let f13 = r.estimates.f13.unwrap();
+        assert!(r.levels.iter().all(|l| l.issues.is_empty()), "a level with issues");
+        assert!((f13.value - 5.108_90).abs() <= f13.error + 3.9e-4, "F13 {} +- {} against evolver's 5.10890 +- 3.9e-4", f13.value, f13.error);
+    }
 }
 
 /// The rust dimer's start: the evolver dimer job run to its Newton level 0
