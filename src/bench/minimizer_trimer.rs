@@ -25,6 +25,20 @@
 //! most that of evolver's 1e-3 stop. The logic ([`report`]) is a pure
 //! function of the rows, tested on fake rows; the timings come only from
 //! the bench.
+//!
+//! Measured (session 7, nice 10, machine at load 13-15 on 2 cores, so wall
+//! is ~10x CPU): evolver levels 0-2 at 24.1, 33.6, 77.8 s CPU (381, 531,
+//! 1029 s wall), claims inf, 1.0e-3 (just above), 3.6e-4: its `--tol 1e-3`
+//! stop is level 2, which is also the reference, so "rust reaches
+//! evolver's error" degenerates to error 0 and the bench says rust does
+//! not reach it (a limitation of this rule: the reference should be finer
+//! than either stop). Rust (own start 5.3 s CPU): levels 0-2 at 5.3, 6.1,
+//! 24.0 s CPU (43, 50, 294 s wall), claims inf, 4.2e-4, 7.4e-4; its 1e-3
+//! stop is level 1 (6.1 s CPU, actual 5.2e-4 against evolver's level 2,
+//! whose own claim is 3.6e-4); its level 2 lies 5.3e-5 from evolver's
+//! level 2 at 0.31x evolver's CPU (0.29x wall). Rust level 3 (95 744
+//! facets) fails: `EnergyStalled` at |r|/|g| = 0.19. Neither reaches 1e-4
+//! by level 2.
 
 use std::fmt::Write as _;
 use std::time::Instant;
