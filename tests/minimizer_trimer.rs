@@ -76,7 +76,8 @@ fn evolver_level0_relaxed_in_rust_lowers_e_keeps_v_and_moves_forces_less_than_th
 /// = 3.2e-3 with a free vertex 1.4e-5 inside bead 3) 1261 iterations, 40 s
 /// on a loaded machine, E -1.5704986 (evolver -1.5705471), P -4.14415
 /// (evolver -4.14397), F13 5.10834; two-level F13 5.10908 +- 3.2e-4
-/// against evolver's 5.10890 +- 3.9e-4.
+/// against evolver's 5.10890 +- 3.9e-4 (asserted with MAXL >= 1;
+/// re-measured in session 7: the same numbers, level 1 230 s at load 15).
 #[test]
 #[ignore]
 fn dimer_level0_relaxed_in_rust() {
@@ -95,6 +96,12 @@ fn dimer_level0_relaxed_in_rust() {
     let l0 = &r.levels[0];
     assert!(l0.issues.is_empty() && r.start_relaxation.energy_relaxed <= r.start_relaxation.energy_start + 1e-12, "{:?}", l0.issues);
     assert!((l0.volume - 0.13).abs() < 1e-12);
+    if max >= 1 {
+        // evolver's recorded dimer run, levels 0-1: F13 5.10890 +- 3.9e-4
+        let f13 = r.estimates.f13.unwrap();
+        assert!(r.levels.iter().all(|l| l.issues.is_empty()), "a level with issues");
+        assert!((f13.value - 5.108_90).abs() <= f13.error + 3.9e-4, "F13 {} +- {} against evolver's 5.10890 +- 3.9e-4", f13.value, f13.error);
+    }
 }
 
 /// The rust dimer's start: the evolver dimer job run to its Newton level 0
@@ -439,4 +446,90 @@ fn rust_trimer_at_fixed_pressure_finds_the_volume_of_evolvers_fixed_volume_run()
     within("F13", sol.f13.unwrap(), d.f13_error, 6.106_117, 2.48e-3);
     within("E", sol.energy, d.energy_error, -1.679_177, 8.3e-3);
     within("V", v.value, v.error, 0.15, 1.27e-2 * 0.046);
+}
+
+/// The Rust start at other trimer gaps (bead steps from the anchor in
+/// Rust, minimizer::start; no evolver: the engine is given a nonexistent
+/// evolver binary) at V = 0.2, against evolver's levels 0-1 of
+/// the same scenes (s12 = 0.15 levels 0-2, s12 = 0 levels 0-1; tests/cross_check.rs, live cross-checks of session 6:
+/// s12 = 0.15: F12 2.76400 +- 1.9e-3, F13 6.00761, P -5.47004, E
+/// -1.829741; s12 = 0: F12 5.96138 +- 3.6e-3, F13 5.96167, P -5.88844, E
+/// -2.491877). Evolver's F13, P and E bars were not recorded: F13 is held
+/// to rust's bar plus evolver's F12 bar (its pair bars are alike: 3.9e-3
+/// and 3.5e-3 at the anchor), P and E to rust's bars plus 1e-3 relative.
+/// Measured at s12 = 0 (levels 0-1): F12 5.960627 +- 3.3e-3, F13 5.959874
+/// +- 1.0e-3, P -5.889582 +- 1.5e-2, E -2.491705 +- 1.1e-2 (levels 0, 1:
+/// F12 5.930850, 5.952907); start 991 s, whole 1009 s wall on the loaded
+/// machine (40 bead steps). At s12 = 0.15, levels 0-2, not 0-1: the rust start's F12 goes
+/// 2.756451, 2.759681, 2.761553 (ratio 1.73, not the bracket's ~4), so the
+/// two-level claim (2.760812 +- 4.8e-4) misses both the third level and
+/// evolver (3.2e-3 off); three levels measure the ratio: F12 2.761553 +-
+/// 3.2e-3, F13 6.008189 +- 2.4e-3, P -5.474440 +- 4.4e-3, E -1.831871 +-
+/// 3.7e-4; start 355 s, whole 600 s wall on the loaded machine.
+#[test]
+#[ignore]
+fn rust_start_at_other_gaps_runs_without_evolver_and_agrees_with_evolver() {
+    use trimer::engine::{self, Options, Request, RunnerSource};
+    use trimer::solution::EngineKind;
+    for (s12, levels, f12, e12, f13, p, e) in [(0.15f64, 2, 2.764_00f64, 1.9e-3f64, 6.007_61f64, -5.470_04f64, -1.829_741f64), (0.0, 1, 5.961_38, 3.6e-3, 5.961_67, -5.888_44, -2.491_877)] {
+        let scene = Scene::three_beads(Gaps3 { s12, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.2), Morphology::Trimer).unwrap();
+        assert!(!engine::runs_evolver(EngineKind::Rust, &scene, false));
+        let rust = engine::for_kind(EngineKind::Rust, RunnerSource::Locate { binary: Some("/nonexistent/evolver".into()), precision: Default::default(), keep: None }).unwrap();
+        let t = std::time::Instant::now();
+        let sol = engine::solve(rust.as_ref(), &Request { scene, options: Options { max_refinements: Some(levels), tol: 1e-9, ..Options::default() } }).unwrap();
+        let d = sol.details.rust_three().unwrap();
+        eprintln!(
+            "s12 {s12}: F12 {:.6} +- {:.1e} F13 {:.6} +- {:.1e} P {:.6} +- {:.1e} E {:.7} +- {:.1e} start {:.0} s total {:.0} s",
+            sol.f12, d.f12_error, sol.f13.unwrap(), d.f13_error, sol.pressure, d.pressure_error, sol.energy, d.energy_error, d.start_wall_s, t.elapsed().as_secs_f64()
+        );
+        assert!(d.start.contains("no evolver"), "{}", d.start);
+        assert!(sol.converged, "{:?}", sol.termination);
+        let within = |name: &str, v: f64, bar: f64, ev: f64| assert!((v - ev).abs() <= bar, "s12 {s12} {name}: {v} vs evolver {ev}, bar {bar}");
+        within("F12", sol.f12, d.f12_error + e12, f12);
+        within("F13", sol.f13.unwrap(), d.f13_error + e12, f13);
+        within("P", sol.pressure, d.pressure_error + 1e-3 * p.abs(), p);
+        within("E", sol.energy, d.energy_error + 1e-3 * e.abs(), e);
+    }
+}
+
+/// Why the dimer's levels keep the CG (minimizer::dimer::settings): Newton
+/// along the normals on the dimer's level 1 (V = 0.13, s = 0; the recorded
+/// evolver Newton level 0 relaxed in Rust by the dimer's CG, then refined:
+/// 6120 facets, closest free vertex 1.9e-4 from a bead, so refinement puts
+/// nothing inside a bead). Measured: the first round converges
+/// quadratically (|r|/|g| 2.5e-3 ... 3e-9, 2e-13); the squeeze then merges
+/// free vertices into the receding contact line on bead 3, and after the
+/// merges the next round converges only linearly (1.8e-3 falling ~15% per
+/// step for 12 steps) before turning quadratic again, and after the next
+/// merges the last round stalls at once (`EnergyStalled` at |r|/|g| =
+/// 2.1e-3, 6 merges in all, 23 Newton steps, 25 min wall at load 15):
+/// the merged vertex's distorted neighbourhood has a tangential defect
+/// the normal-only step cannot remove. The CG along the normals gets
+/// through (2 merges, session 5). The test holds that finding: when it
+/// fails, Newton has learnt to pass the merges and the dimer can move to it.
+#[test]
+#[ignore]
+fn dimer_level1_newton_stalls_after_squeeze_merges() {
+    use trimer::minimizer::dimer::settings as dimer_settings;
+    use trimer::minimizer::trimer::{min_clearance, minimizer_model, relax_normal, settings, SQUEEZE_TOL_L0};
+    let scene = Scene::three_beads(Gaps3 { s12: 0.0, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.13), Morphology::Dimer).unwrap();
+    let model = ThreeModel::for_scene(&scene, false).unwrap();
+    let mm = minimizer_model(&scene, &model).unwrap();
+    let d0 = read_recorded(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three/dimer_solve_V0.13/dimer_solve/dimer_N0.dmp")).unwrap();
+    let m0 = without_guards(&parse_dump(&d0).unwrap());
+    let (l0, _) = relax_normal(&m0, &mm, &dimer_settings(), SQUEEZE_TOL_L0, 0).unwrap();
+    eprintln!("L0: clearance {:.3e} res {:.2e} {:?}", min_clearance(&l0.mesh, &model), l0.relative_residual, l0.termination);
+    let m1 = trimer::minimizer::bridge::refine(&l0.mesh);
+    eprintln!("refined: clearance {:.3e}, facets {}", min_clearance(&m1, &model), m1.facets.len());
+    let (l1, merges) = relax_normal(&m1, &mm, &settings(), SQUEEZE_TOL_L0 / 4.0, 0).unwrap();
+    eprintln!(
+        "newton: clearance {:.3e} res {:.2e} {:?} merges {merges} newton {} hist {:?}",
+        min_clearance(&l1.mesh, &model),
+        l1.relative_residual,
+        l1.termination,
+        l1.newton_iterations,
+        l1.residual_history
+    );
+    assert!(l1.residual_history.iter().any(|r| *r < 1e-12), "a round converged quadratically");
+    assert!(merges > 0 && !l1.termination.converged() && l1.relative_residual > 1e-6, "Newton passed the merges: move the dimer to it");
 }

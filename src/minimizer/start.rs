@@ -20,25 +20,36 @@
 //!   volume ([`super::trimer::relax_normal`]), and for another volume the
 //!   evolver trimer's volume steps ([`datafile::volume_step_targets`]), each
 //!   groomed as a stage and then relaxed the same way. That is the start
-//!   level 0;
-//! - under pressure control, from the anchor's volume the evolver script's
-//!   secant volume steps towards the pressure ([`to_pressure`]), then the
-//!   switch to fixed P: Newton along the normals on E - P V, no volume
-//!   constraint. That is the start level 0, and every level above it is
-//!   relaxed at fixed P ([`super::trimer::minimizer_model`] carries the
-//!   control).
+//!   level 0.
 //!
-//! Scope ([`applies`]): the trimer at the anchor's gaps
-//! ([`crate::evolver::trimer`]'s `TRIMER_ANCHOR`: s12 = 0.1, bead 3
-//! touching) in the quarter model, either control. Other gaps need the bead
-//! steps of the evolver script (not done in Rust): those scenes, the
-//! dimer, the half and full models keep the evolver start (and the rust
-//! engine refuses them at fixed pressure: [`crate::engine::Rust`]).
+//! - then, for other gaps, the evolver trimer's bead steps
+//!   ([`gap_targets`]: gaps interpolated linearly from the anchor's, at most
+//!   [`datafile::GAP_STEP`] per step, as [`datafile`]'s `gap_step_lines`):
+//!   per step the beads move, contact-line vertices with their bead and
+//!   free vertices by the inverse-square-distance weights of the script's
+//!   `move_beads` ([`move_beads`]), and the step is groomed as a stage and
+//!   relaxed by Newton along the normals;
+//! - under pressure control (the anchor's gaps only), from the anchor's
+//!   volume the evolver script's secant volume steps towards the pressure
+//!   ([`to_pressure`]), then the switch to fixed P: Newton along the normals
+//!   on E - P V, no volume constraint. That is the start level 0, and every
+//!   level above it is relaxed at fixed P
+//!   ([`super::trimer::minimizer_model`] carries the control).
 //!
-//! Measured at the anchor (1536 -> 1492 facets after the squeeze's merges):
-//! the stages take 13 s, level 0 ends at E = -1.98617, F12 3.88731, F13
-//! 6.01783 (evolver's level 0: -1.98370, 3.86692, 5.99747: a different
-//! level-0 triangulation, tangentially more relaxed, so lower E).
+//! Scope ([`applies`]): the trimer with s13 = s23 (the quarter model) at
+//! fixed volume, and at the anchor's gaps ([`crate::evolver::trimer`]'s
+//! `TRIMER_ANCHOR`: s12 = 0.1, bead 3 touching; no bead steps) also at
+//! fixed pressure. The dimer, the half and full models and pressure
+//! control at other gaps keep the evolver start (and the rust engine
+//! refuses them at fixed pressure: [`crate::engine::Rust`]).
+//!
+//! Bead steps, measured at V = 0.2 on a machine at load 10-15: s12 = 0.15
+//! (20 steps) start 255-355 s wall, 1494 facets; s12 = 0 (40 steps) 991 s,
+//! 1450 facets. The levels from this start converge more slowly than the
+//! evolver path the trimer's ratio bracket was measured on: at s12 = 0.15
+//! F12 2.756451, 2.759681, 2.761553 (ratio 1.73), so its two-level claim
+//! (+- 4.8e-4) missed the third level; three levels measure the ratio
+//! (tests/minimizer_trimer.rs, `rust_start_at_other_gaps_...`).
 
 use std::time::Instant;
 
@@ -63,7 +74,43 @@ pub const BLOCK_CG: usize = 20;
 /// `full`: the `--full` option.
 pub fn applies(scene: &Scene, full: bool) -> bool {
     let anchor_gaps = scene.gaps3().map(|g| g.as_array()).is_some_and(|g| (0..3).all(|k| (g[k] - TRIMER_ANCHOR.gaps[k]).abs() < 1e-9));
-    scene.beads.len() == 3 && scene.morphology == Morphology::Trimer && anchor_gaps && !full
+    scene.beads.len() == 3 && scene.morphology == Morphology::Trimer && scene.mirror_x() && !full && (matches!(scene.control, Control::Volume(_)) || anchor_gaps)
+}
+
+/// The gap triples of the bead steps from `from` to `to`: linear in the
+/// gaps, at most [`datafile::GAP_STEP`] per step in any gap, the last one
+/// `to` (empty when they agree to 1e-9).
+pub fn gap_targets(from: [f64; 3], to: [f64; 3]) -> Vec<[f64; 3]> {
+    let dg = (0..3).map(|k| (to[k] - from[k]).abs()).fold(0.0, f64::max);
+    if dg < 1e-9 {
+        return Vec::new();
+    }
+    let n = (dg / datafile::GAP_STEP - 1e-9).ceil().max(1.0) as usize;
+    (1..=n).map(|k| {
+        let t = k as f64 / n as f64;
+        std::array::from_fn(|i| if k == n { to[i] } else { (from[i] + t * (to[i] - from[i])).max(0.0) })
+    }).collect()
+}
+
+/// Moves the beads of `mesh` from `from` to `to` (centres, by bead): a
+/// vertex on bead i's sphere moves with bead i; a free vertex by the
+/// displacements weighted by 1 / (d_i^2 + 1e-8), d_i its distance from
+/// bead i's surface (the evolver script's `move_beads`).
+pub fn move_beads(mesh: &mut Mesh, from: &[Point3<f64>], to: &[Point3<f64>], radius: f64) {
+    let d: Vec<_> = from.iter().zip(to).map(|(a, b)| b - a).collect();
+    for v in mesh.vertices.iter_mut().filter(|v| !v.fixed) {
+        if let Some(i) = (0..3).find(|&i| v.constraints.contains(&con_sphere(i))) {
+            v.pos += d[i];
+            continue;
+        }
+        let w: Vec<f64> = from.iter().map(|c| {
+            let di = (v.pos - c).norm() - radius;
+            1.0 / (di * di + 1e-8)
+        }).collect();
+        let ws: f64 = w.iter().sum();
+        let step = w.iter().zip(&d).map(|(wi, di)| di * *wi).fold(nalgebra::Vector3::zeros(), |a, b| a + b) / ws;
+        v.pos += step;
+    }
 }
 
 /// Moves every free vertex (on no sphere) that is inside a bead radially
@@ -93,7 +140,7 @@ pub fn rust_start(scene: &Scene) -> Result<(ThreeModel, Start)> {
         return Err(TrimerError::Unsupported {
             engine: "rust".into(),
             what: "a rust start surface for this scene".into(),
-            reason: format!("the rust start covers the trimer at the anchor gaps {:?} in the quarter model; other scenes start from evolver", TRIMER_ANCHOR.gaps),
+            reason: format!("the rust start covers the trimer with s13 = s23 (quarter model) at fixed volume, and at fixed pressure at the anchor gaps {:?}; other scenes start from evolver", TRIMER_ANCHOR.gaps),
         });
     }
     let t = Instant::now();
@@ -112,20 +159,20 @@ pub fn rust_start(scene: &Scene) -> Result<(ThreeModel, Start)> {
         mesh = super::bridge::refine(&mesh);
     }
     let copies = model.kind.copies();
-    let spheres: Vec<(usize, Point3<f64>, f64)> = model.beads.iter().enumerate().map(|(i, b)| (con_sphere(i), b.center, b.radius)).collect();
     let model_at = |theta_deg: f64, v_total: f64| -> Result<MinModel> { minimizer_model(&Scene::three_beads(gaps, theta_deg, Control::Volume(v_total), Morphology::Trimer)?, &model) };
     let cg = Settings { max_iterations: BLOCK_CG, method: Method::ConjugateGradient, ..Settings::default() };
-    let groom = |mesh: &mut Mesh, mm: &MinModel, what: &str| -> Result<()> {
+    let groom = |mesh: &mut Mesh, mm: &MinModel, model: &ThreeModel, what: &str| -> Result<()> {
         let plane_normal = |c: usize| match mm.constraint(c) {
             Ok(Constraint::Plane { normal, .. }) => Some(*normal),
             _ => None,
         };
         let is_sphere = |c: usize| matches!(mm.constraint(c), Ok(Constraint::Sphere { .. }));
+        let spheres: Vec<(usize, Point3<f64>, f64)> = model.beads.iter().enumerate().map(|(i, b)| (con_sphere(i), b.center, b.radius)).collect();
         for _ in 0..=STAGE_BLOCKS {
             let out = minimize(mesh, mm, &cg).map_err(|e| TrimerError::NotConverged { reason: format!("rust start, {what}: {e}") })?;
             *mesh = out.mesh;
             squeeze(mesh, &spheres, SQUEEZE_TOL_L0);
-            push_out(mesh, &model);
+            push_out(mesh, model);
             equiangulate(mesh);
             remove_unused(mesh);
             average_vertices(mesh, &plane_normal, &is_sphere);
@@ -134,7 +181,7 @@ pub fn rust_start(scene: &Scene) -> Result<(ThreeModel, Start)> {
     };
     for (k, st) in datafile::continuation(set.theta_start_deg, v_start, scene.theta0_deg, TRIMER_ANCHOR.volume / copies, set.stages).iter().enumerate() {
         let mm = model_at(st.theta0_deg, st.control * copies)?;
-        groom(&mut mesh, &mm, &format!("continuation stage {} (theta0 {:.2} deg)", k + 1, st.theta0_deg))?;
+        groom(&mut mesh, &mm, &model, &format!("continuation stage {} (theta0 {:.2} deg)", k + 1, st.theta0_deg))?;
     }
     // One volume step: groomed as a continuation stage first (Newton along
     // the normals from the previous volume alone ends at |r|/|g| = 0.99,
@@ -143,7 +190,7 @@ pub fn rust_start(scene: &Scene) -> Result<(ThreeModel, Start)> {
     let mut step_to = |mesh: &mut Mesh, v: f64, groomed: bool| -> Result<f64> {
         let mm = model_at(scene.theta0_deg, v)?;
         if groomed {
-            groom(mesh, &mm, &format!("volume step to V = {v}"))?;
+            groom(mesh, &mm, &model, &format!("volume step to V = {v}"))?;
         }
         let (out, _) = relax_normal(mesh, &mm, &settings(), SQUEEZE_TOL_L0, 0)?;
         if !out.termination.converged() {
@@ -153,22 +200,41 @@ pub fn rust_start(scene: &Scene) -> Result<(ThreeModel, Start)> {
         Ok(out.pressure)
     };
     let mut pressure = step_to(&mut mesh, TRIMER_ANCHOR.volume, false)?;
-    match scene.control {
+    let v_scene = match scene.control {
         Control::Volume(v_scene) => {
             for v in datafile::volume_step_targets(TRIMER_ANCHOR.volume, v_scene) {
                 pressure = step_to(&mut mesh, v, true)?;
             }
+            v_scene
         }
         Control::Pressure(p) => {
+            // applies: the anchor's gaps, so no bead steps follow
             to_pressure(&mut mesh, p, pressure, &mut step_to)?;
             let mm = minimizer_model(scene, &model)?;
             let (out, _) = relax_normal(&mesh, &mm, &settings(), SQUEEZE_TOL_L0, 0)?;
             if !out.termination.converged() {
                 return Err(TrimerError::NotConverged { reason: format!("rust start at P = {p}: Newton along the normals at fixed pressure ended with {:?} at |r|/|g| = {:.2e}", out.termination, out.relative_residual) });
             }
-            mesh = out.mesh;
-            pressure = p;
+            return Ok((model, Start { mesh: out.mesh, level: 0, source: "rust start (the generated datafile, continuation in Rust; no evolver)".into(), pressure: p, wall_s: t.elapsed().as_secs_f64() }));
         }
+    };
+    let to = scene.gaps3().map(|g| g.as_array()).ok_or_else(|| TrimerError::invalid("beads", scene.beads.len(), "three beads"))?;
+    let mut model = model;
+    for g in gap_targets(TRIMER_ANCHOR.gaps, to) {
+        let step = Scene::three_beads(Gaps3 { s12: g[0], s13: g[1], s23: g[2] }, scene.theta0_deg, Control::Volume(v_scene), Morphology::Trimer)?;
+        let next = ThreeModel::new(&step, ModelKind::Quarter)?;
+        let centres = |m: &ThreeModel| m.beads.iter().map(|b| b.center).collect::<Vec<_>>();
+        move_beads(&mut mesh, &centres(&model), &centres(&next), model.beads[0].radius);
+        model = next;
+        let mm = minimizer_model(&step, &model)?;
+        let what = format!("bead step to gaps ({:.4}, {:.4}, {:.4})", g[0], g[1], g[2]);
+        groom(&mut mesh, &mm, &model, &what)?;
+        let (out, _) = relax_normal(&mesh, &mm, &settings(), SQUEEZE_TOL_L0, 0)?;
+        if !out.termination.converged() {
+            return Err(TrimerError::NotConverged { reason: format!("rust start, {what}: Newton along the normals ended with {:?} at |r|/|g| = {:.2e}", out.termination, out.relative_residual) });
+        }
+        pressure = out.pressure;
+        mesh = out.mesh;
     }
     Ok((model, Start { mesh, level: 0, source: "rust start (the generated datafile, continuation in Rust; no evolver)".into(), pressure, wall_s: t.elapsed().as_secs_f64() }))
 }
