@@ -35,10 +35,10 @@
 //! [`crate::evolver::trimer::analyse_mesh`], the evolver trimer's own level
 //! analysis; P (the volume's multiplier, or the imposed pressure) and E.
 //! Estimates over the levels by the refinement executor
-//! ([`crate::refine::run`]) with the evolver trimer's priors (virtual work:
-//! the ratio bracket [`crate::evolver::trimer::VIRTUAL_WORK_RATIO_BOUNDS`]
-//! measured on evolver's path, assumed with two levels; a third level
-//! measures the ratio on the scene), the contact-line forces with
+//! ([`crate::refine::run`]) with priors of its own for the virtual work
+//! ([`RUST_VIRTUAL_WORK`]: the ratio bracket [1.6, 6.5] measured on this
+//! path, wider than evolver's [3, 6], assumed with two levels; a third
+//! level measures the ratio on the scene), the contact-line forces with
 //! [`crate::evolver::trimer::CONTACT_LINE`].
 //!
 //! Solver: every vertex moves along its normal only ([`relax_normal`]:
@@ -83,7 +83,7 @@ use crate::error::{Result, TrimerError};
 use crate::evolver::trimer::datafile::{con_guard, con_sphere, ThreeModel, CON_PLANE_X, CON_PLANE_Z};
 use crate::evolver::trimer::{analyse_mesh, mesh_model, LevelAnalysis, CONTACT_LINE, VIRTUAL_WORK};
 use crate::mesh::Mesh;
-use crate::refine::{Estimate, Estimates, ForceScale, LevelSolver, Plan, Priors, Samples};
+use crate::refine::{Convergence, Estimate, Estimates, ForceScale, LevelSolver, Plan, Priors, RatioBracket, Samples};
 use crate::scene::{Control, Morphology, Scene};
 use crate::solution::details::{Details, ForceRoute, RustThreeDetails, RustThreeLevelRow, StabilityDetails, StartRelaxation};
 use crate::solution::{EngineKind, Provenance, Solution, Termination as SolutionTermination};
@@ -492,9 +492,19 @@ impl LevelSolver for Steps<'_> {
     }
 
     fn priors(&self) -> Priors {
-        Priors { forces: VIRTUAL_WORK, ..Priors::SECOND_ORDER }
+        Priors { forces: RUST_VIRTUAL_WORK, ..Priors::SECOND_ORDER }
     }
 }
+
+/// How the rust trimer's virtual-work forces converge on its own path
+/// (Newton along the normals, Rust starts and refinement): measured level
+/// ratios from 1.7 to 6.5 (anchor at fixed V: F12 6.5, F13 2.8; at fixed
+/// P: F12 2.3-2.4, F13 1.8-2.0; s12 = 0.15 from the bead-step start: F12
+/// 1.73), wider than the [3, 6] of evolver's path ([`VIRTUAL_WORK`]). With
+/// two levels the value keeps evolver's nominal 4 and the claim assumes
+/// [1.6, 6.5]: with [3, 6] the two-level F13 at fixed P fell short of its
+/// third level and of evolver's value. A third level measures the ratio.
+pub const RUST_VIRTUAL_WORK: Convergence = Convergence { assumed: Some(RatioBracket { lo: 1.6, hi: 6.5 }), ..VIRTUAL_WORK };
 
 /// A solve from a start: the levels, the executor's estimates and
 /// termination, the contact-line estimates and what the start's relaxation did.
