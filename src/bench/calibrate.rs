@@ -284,6 +284,18 @@ impl Summary {
     pub(crate) fn coverage(&self) -> f64 {
         self.covered as f64 / self.points.max(1) as f64
     }
+
+    /// The summary line the matrix prints after `label` (`# ENGINE ...`).
+    pub(crate) fn line(&self, label: &str) -> String {
+        format!(
+            "# {label}: {:>4} points, covered {:>5.1}%, claimed/actual median {:>7.2}, p90 {:>8.2}; actual median {:.1e}",
+            self.points,
+            100.0 * self.coverage(),
+            self.median,
+            self.p90,
+            self.actual_median
+        )
+    }
 }
 
 /// The exact reference of a matrix scene: the scene, and (F12, P); None when
@@ -379,16 +391,7 @@ fn print_summaries(out: &mut String, engine: CalEngine, set: &str, runs: &[&Run]
             if s.points == 0 {
                 continue;
             }
-            let _ = writeln!(
-                out,
-                "# {} {set} {rule_name:>10} ctl {ctl} {q:>3}: {:>4} points, covered {:>5.1}%, claimed/actual median {:>7.2}, p90 {:>8.2}; actual median {:.1e}",
-                engine.name(),
-                s.points,
-                100.0 * s.coverage(),
-                s.median,
-                s.p90,
-                s.actual_median
-            );
+            let _ = writeln!(out, "{}", s.line(&format!("{} {set} {rule_name:>10} ctl {ctl} {q:>3}", engine.name())));
         }
     }
 }

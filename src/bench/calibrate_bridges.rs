@@ -252,16 +252,7 @@ fn print_part(out: &mut String, engine: Engine3, runs: &[Run3], failed: &[String
         }
     }
     for (ctl, q, s) in summaries(runs, engine.priors()) {
-        let _ = writeln!(
-            out,
-            "# {} ctl {ctl} {q:>3}: {:>3} points, covered {:>5.1}%, claimed/actual median {:>7.2}, p90 {:>8.2}; actual median {:.1e}",
-            engine.name(),
-            s.points,
-            100.0 * s.coverage(),
-            s.median,
-            s.p90,
-            s.actual_median
-        );
+        let _ = writeln!(out, "{}", s.line(&format!("{} ctl {ctl} {q:>3}", engine.name())));
     }
     let s = overall(runs, engine.priors());
     let _ = writeln!(out, "# {} all quantities: {} points, covered {:.1}%, claimed/actual median {:.2}, p90 {:.2}", engine.name(), s.points, 100.0 * s.coverage(), s.median, s.p90);

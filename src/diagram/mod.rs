@@ -319,22 +319,7 @@ impl DiagramSpec {
                 let sweep = match self.system {
                     System::Trimer => {
                         let (from, to, steps, tol) = trimer_grid(self.resolution, fixed);
-                        SweepSpec {
-                            param: Param::Volume,
-                            from,
-                            to,
-                            steps,
-                            direction: Direction::Forward,
-                            morphology: Morphology::Trimer,
-                            gaps: vec![fixed, 0.0, 0.0],
-                            pair: 0,
-                            control: None,
-                            theta_deg: self.theta_deg,
-                            engine: EngineKind::Evolver,
-                            bisect_tol: tol,
-                            format: Format::Csv,
-                            engine_settings: self.engine_settings.clone(),
-                        }
+                        self.evolver_volume_family(Morphology::Trimer, fixed, (from, to, steps), tol)
                     }
                     System::Bridge => {
                         let (control, scale) = match self.plane {
@@ -375,6 +360,27 @@ impl DiagramSpec {
             .collect()
     }
 
+    /// An evolver volume sweep of `morphology` at s12 = `s12` (s13 = s23 =
+    /// 0) over `(from, to, steps)`, forward, bisecting to `tol`.
+    fn evolver_volume_family(&self, morphology: Morphology, s12: f64, (from, to, steps): (f64, f64, usize), tol: f64) -> SweepSpec {
+        SweepSpec {
+            param: Param::Volume,
+            from,
+            to,
+            steps,
+            direction: Direction::Forward,
+            morphology,
+            gaps: vec![s12, 0.0, 0.0],
+            pair: 0,
+            control: None,
+            theta_deg: self.theta_deg,
+            engine: EngineKind::Evolver,
+            bisect_tol: tol,
+            format: Format::Csv,
+            engine_settings: self.engine_settings.clone(),
+        }
+    }
+
     /// The dimer window's sweeps (named `NNN_dimer_up`, `NNN_dimer_down`;
     /// their indices are set by [`DiagramSpec::tasks`]).
     fn dimer_tasks(&self) -> Vec<Result<Task>> {
@@ -387,22 +393,7 @@ impl DiagramSpec {
             .zip(["up", "down"])
             .enumerate()
             .map(|(k, ((to, steps, tol), way))| {
-                let sweep = SweepSpec {
-                    param: Param::Volume,
-                    from: DIMER_START,
-                    to,
-                    steps,
-                    direction: Direction::Forward,
-                    morphology: Morphology::Dimer,
-                    gaps: vec![0.0, 0.0, 0.0],
-                    pair: 0,
-                    control: None,
-                    theta_deg: self.theta_deg,
-                    engine: EngineKind::Evolver,
-                    bisect_tol: tol,
-                    format: Format::Csv,
-                    engine_settings: self.engine_settings.clone(),
-                };
+                let sweep = self.evolver_volume_family(Morphology::Dimer, 0.0, (DIMER_START, to, steps), tol);
                 let index = first + k;
                 Ok(Task { index, name: format!("{index:03}_dimer_{way}"), fixed: 0.0, sweep: sweep.validated()? })
             })
