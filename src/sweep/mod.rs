@@ -852,11 +852,19 @@ impl SweepFile {
     }
 }
 
-/// Takes an exclusive `flock` on `file`, without waiting: held by another
-/// open file (another sweep) is [`TrimerError::OutputLocked`] with the
-/// holder's pid from `/proc/locks` when the kernel lists it.
+/// Takes an exclusive `flock` on `file`: held by another open file
+/// (another sweep) for longer than [`LOCK_GRACE`] is
+/// [`TrimerError::OutputLocked`] with the holder's pid when it can be told.
+///
+/// The grace is for a lock that outlives its file for a moment: a child
+/// forked by another thread of this process (an evolver run, a test
+/// harness's process) holds a copy of every descriptor until its `exec`
+/// closes them, so a sweep file closed and reopened at once can find its
+/// own old lock still held (seen in CI). A real second writer holds it for
+/// its whole run.
 fn lock_exclusive(file: &File, path: &Path) -> Result<()> {
     use std::os::unix::io::AsRawFd;
+    let t0 = std::time::Instant::now();
     loop {
         // SAFETY: flock on a file descriptor we own; it only takes a lock.
         if unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) } == 0 {
@@ -865,11 +873,16 @@ fn lock_exclusive(file: &File, path: &Path) -> Result<()> {
         let e = std::io::Error::last_os_error();
         match e.raw_os_error() {
             Some(libc::EINTR) => continue,
+            Some(libc::EWOULDBLOCK) if t0.elapsed() < LOCK_GRACE => std::thread::sleep(std::time::Duration::from_millis(10)),
             Some(libc::EWOULDBLOCK) => return Err(TrimerError::OutputLocked { path: path.display().to_string(), holder: lock_holder(file) }),
             _ => return Err(TrimerError::io(path, e)),
         }
     }
 }
+
+/// How long [`lock_exclusive`] waits for a held lock to go before it
+/// refuses the second writer.
+const LOCK_GRACE: std::time::Duration = std::time::Duration::from_millis(500);
 
 /// The pid holding a `flock` on `file`'s inode, or `None` when it cannot
 /// be told.
