@@ -352,9 +352,11 @@ fn solve_writes_the_mesh_and_the_picture_and_says_so() {
     assert!(text.contains("mesh      b.vtk") && text.contains("picture   b.svg"), "{text}");
 }
 
-/// Writes docs/trimer.svg and docs/dimer.svg, the README's pictures, from the
-/// recorded level-0 dumps (tests/data/three; the finer levels make pictures
-/// of megabytes), seen from above: `cargo test --release --test export_solve -- --ignored docs_pictures`.
+/// Writes docs/trimer.png and docs/dimer.png, the README's pictures, from the
+/// recorded level-1 dumps (tests/data/three), in the three views `--render`
+/// draws (from above, from the side, cut along the symmetry plane: the
+/// paper's Figs. 1a and 3b). PNG because an SVG of a level-1 surface is
+/// megabytes: `cargo test --release --test export_solve -- --ignored docs_pictures`.
 #[test]
 #[ignore]
 fn docs_pictures() {
@@ -362,19 +364,19 @@ fn docs_pictures() {
     let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three");
     let dimer = Scene::three_beads(Gaps3 { s12: 0.0, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.13), Morphology::Dimer).unwrap();
     for (name, scene, dump) in [
-        ("trimer", trimer_scene(), data.join("trimer_L1/three/three_L0.dmp")),
-        ("dimer", dimer, data.join("dimer_solve_V0.13/dimer_solve/dimer_N0.dmp")),
+        ("trimer", trimer_scene(), data.join("trimer_tol/three_L1/three_L1.dmp")),
+        ("dimer", dimer, data.join("dimer_solve_V0.13/dimer_solve/dimer_N1.dmp")),
     ] {
         let model = ThreeModel::for_scene(&scene, false).unwrap();
         let mirrors = model.mirrors.iter().map(|m| trimer::forces::Mirror::new(m.normal, 0.0)).collect();
         let text = trimer::evolver::runner::read_recorded(&dump).unwrap();
         let surface = LiquidSurface::from_dump(&text, mirrors).unwrap();
-        // The view from above only (the paper's Fig. 1a), to keep each file near 250 KB.
-        let whole = surface.whole().unwrap();
-        let pic = render_svg(&whole, &scene.beads, &[View::top()], &RenderOptions { panel_px: 400.0, bead_subdivisions: 2 }).unwrap();
-        let out = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("docs/{name}.svg"));
+        let pic = render_scene(&surface, &scene.beads, &RenderOptions { panel_px: 320.0, bead_subdivisions: 3 }).unwrap();
+        let out = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("docs/{name}.png"));
         trimer::render::PictureFile::create(&out).unwrap().finish(&pic).unwrap();
-        eprintln!("{}: {} bytes, polygons {:?}", out.display(), pic.svg.len(), pic.polygons);
+        let bytes = std::fs::metadata(&out).unwrap().len();
+        eprintln!("{}: {bytes} bytes, polygons {:?}", out.display(), pic.polygons);
+        assert!(bytes < 200_000, "{name}: {bytes} bytes; the README's pictures stay small");
     }
 }
 
