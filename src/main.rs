@@ -357,7 +357,8 @@ struct EvolverArgs {
     /// Keep the .fe, .cmd, log and dumps of every run in this directory.
     #[arg(long)]
     keep: Option<PathBuf>,
-    /// Time limit of one evolver run, in seconds [default: 600].
+    /// Time limit of one evolver run, in seconds [default: 600; diagram and
+    /// reproduce: 3000, their trimer points' cold starts take minutes].
     #[arg(long, allow_negative_numbers = true)]
     timeout: Option<f64>,
     /// Model the whole surface instead of using mirror planes.
@@ -918,6 +919,9 @@ fn run_diagram(a: &DiagramArgs) -> Result<(), TrimerError> {
     if a.evolver.max_refinements.is_none() {
         // the diagram's default levels: level 1 (coarse) or 2 (paper)
         opts.max_refinements = diagram::default_refinements(a.resolution);
+    }
+    if a.evolver.timeout.is_none() {
+        opts.timeout = diagram::DEFAULT_TIMEOUT;
     }
     let spec = DiagramSpec { system: a.system, plane: a.plane, theta_deg: a.theta, resolution: a.resolution, values: a.values.clone(), engine_settings: None, dimer_window: a.dimer_window }.validated()?;
     let mut engines = Engines::for_system(spec.system, &opts)?;

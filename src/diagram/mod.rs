@@ -406,6 +406,13 @@ impl DiagramSpec {
 /// paper. The sweep's own default (3 levels) cost 5-13 min of wall time per
 /// point on the loaded machine (load 5-11 on 2 cores); level 1 took 0.5-2 min
 /// per warm point there, 15-40 s of evolver CPU.
+/// The diagram's time limit of one evolver run when `--timeout` is not
+/// given: a cold trimer start at s12 = 0.15-0.25 and V = 0.28 took more than
+/// the solve's 600 s on a 2-core machine at load 10-15 (session 7), and a
+/// timed-out point ends its family, so the diagram waits longer than a
+/// single solve before it calls a run hung.
+pub const DEFAULT_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(3000);
+
 pub fn default_refinements(resolution: Resolution) -> u32 {
     match resolution {
         Resolution::Coarse => 1,
