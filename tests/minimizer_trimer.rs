@@ -332,7 +332,11 @@ fn rust_start_at_a_smaller_volume_agrees_with_evolver() {
 /// normals stalls, measured |r|/|g| 0.57 after its step cap, 17 s) and
 /// V = 3e-3 (1e-3 per bridge: the volume steps from 0.2 fail at V = 0.0986,
 /// next to the trimer's burst near V = 0.09 at s12 = 0.1, where the
-/// lamella in the throat thins; 71 s). Both are `NotConverged`, exit class
+/// lamella in the throat thins; 71 s), and V = 0.1 itself (the thin
+/// lamella near the burst at V = 0.0936, throat h ~ 0.03: the volume steps
+/// reach V = 0.1 and its Newton along the normals ends `MaxIterations` at
+/// |r|/|g| = 0.155; measured through `solve --engine rust --volume 0.1`,
+/// exit 4, about 90 s at load 9). All are `NotConverged`, exit class
 /// solver failure, and no solution comes out.
 #[test]
 #[ignore]
@@ -340,7 +344,7 @@ fn rust_start_hard_cases_end_typed() {
     use trimer::engine::{self, Options, Request, RunnerSource};
     use trimer::error::FailureClass;
     use trimer::solution::EngineKind;
-    for (theta, v) in [(0.0, 0.2), (5.0, 3e-3)] {
+    for (theta, v) in [(0.0, 0.2), (5.0, 3e-3), (5.0, 0.1)] {
         let scene = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, theta, Control::Volume(v), Morphology::Trimer).unwrap();
         let rust = engine::for_kind(EngineKind::Rust, RunnerSource::Locate { binary: Some("/nonexistent/evolver".into()), precision: Default::default(), keep: None }).unwrap();
         let e = engine::solve(rust.as_ref(), &Request { scene, options: Options { max_refinements: Some(1), ..Options::default() } }).unwrap_err();

@@ -24,8 +24,10 @@
 //! met). A level whose minimization did not converge, whose bridge lost its
 //! liquid (or kept less than [`DRAINED`] of its start volume: the
 //! volume-exchange instability of the exact engine, followed by the descent)
-//! or whose contact lines on a bead overlap (coalescence) ends the solve with
-//! [`SolutionTermination::NotConverged`] naming why.
+//! or whose contact lines on a bead overlap (coalescence), or a coarse level
+//! that is an unstable equilibrium (the index of the Hessian in all DOFs,
+//! [`EXCHANGE_FACETS`]: the volume-exchange saddle Newton can converge onto),
+//! ends the solve with [`SolutionTermination::NotConverged`] naming why.
 //!
 //! No mesh upkeep (equiangulation, vertex averaging): the toroid
 //! triangulation and its uniform refinements stay well shaped for bridges of
@@ -38,6 +40,7 @@ use nalgebra::Vector3;
 use super::bridge::{mesh_from_builder, refine};
 use super::{relax, Constraint, Model as MinModel, Settings, Termination};
 use crate::error::{Result, TrimerError};
+use crate::evolver::stability::Ensemble;
 use crate::evolver::bridges::datafile::{constraint_beads, pole, start_surface, Model, C_PLANE_X, C_PLANE_Z, PAIRS, PAIR_NAMES};
 use crate::evolver::bridges::{coalescence_margin, contact_angles, mirrors, modelled_bridge_volumes, whole_bridge_volumes, N_PHI};
 use crate::forces::{decompose, virtual_work_forces, PairForces};
@@ -116,6 +119,17 @@ pub struct BridgesLevel {
 /// mesh can hold), and the level is not a three-bridge state.
 pub const DRAINED: f64 = 0.01;
 
+/// Levels with at most this many facets (level 1: 288 quarter, 576 half)
+/// are checked for an unstable equilibrium by the index of the Hessian in
+/// all DOFs ([`super::stability::full_dof_index`], in the control's
+/// ensemble): the normal-DOF probe misses the volume-exchange mode, and
+/// Newton converges onto such a saddle as readily as onto a minimum (equal
+/// gaps 0.05, theta0 = 0, 1e-3 per bridge: three equal bridges, F 0.8068,
+/// reported stable before this check; the exact engine finds no stable
+/// ensemble below V = 0.00325). A nonzero index is an issue of the level,
+/// so the solve ends `NotConverged` naming it.
+pub const EXCHANGE_FACETS: usize = 600;
+
 /// The three bridges as a [`LevelSolver`].
 struct Steps<'a> {
     scene: &'a Scene,
@@ -164,6 +178,18 @@ impl Steps<'_> {
         for (b, m) in margin.iter().enumerate() {
             if *m <= 0.0 {
                 issues.push(format!("level {level}: the two contact lines on bead {} overlap (margin {:.3} deg): the bridges have coalesced", b + 1, m.to_degrees()));
+            }
+        }
+        if issues.is_empty() && out.mesh.facets.len() <= EXCHANGE_FACETS {
+            let ensemble = Ensemble::of(self.min_model.control);
+            match super::stability::full_dof_index(&out.mesh, &self.min_model, ensemble) {
+                Ok((0, _)) => {}
+                Ok((index, lowest)) => issues.push(format!(
+                    "level {level}: an unstable equilibrium at fixed {}: the Hessian in all DOFs has index {index} (lowest eigenvalue {lowest:.2e}){}",
+                    if ensemble == Ensemble::Volume { "total volume" } else { "pressure" },
+                    if ensemble == Ensemble::Volume { "; the volume-exchange instability: liquid flows from one bridge to the others, not three stable bridges" } else { ": not three stable bridges at this pressure" }
+                )),
+                Err(e) => issues.push(format!("level {level}: the exchange-stability check failed: {e}")),
             }
         }
         self.levels.push(BridgesLevel {

@@ -222,3 +222,53 @@ pub fn details(mesh: &Mesh, model: &Model, level: u32, symmetric_modes_only: boo
         Err(e) => StabilityDetails { stability_level: Some(level), stability_error: Some(e.to_string()), ..StabilityDetails::default() },
     }
 }
+
+/// Index (eigenvalues below -1e-9 of the largest in size) and lowest
+/// eigenvalue (Euclidean metric) of the constrained
+/// Hessian in all tangent DOFs (the Newton unknowns,
+/// [`super::newton::TangentBasis`]: 3 per free vertex, 2 on a sphere or
+/// plane, 1 on two), in `ensemble` (volume: restricted to c . q = 0 as
+/// [`stability`]). Dense, O(n^3) in the n DOFs: for coarse levels only
+/// ([`super::bridges::EXCHANGE_FACETS`]).
+///
+/// Why beside the normal probe: the normal DOFs miss the volume-exchange
+/// mode of three bridges. Measured at gaps 0.05 (all three), theta0 = 0,
+/// 1e-3 per bridge, quarter model (the exact engine: no stable ensemble
+/// below V = 0.00325, each bridge has dP/dV < 0; the rust levels too: P
+/// at level 3 -22.752, -22.831, -22.852 at V = 0.0027, 0.003, 0.0033): the
+/// normal probe gives index 0, lowest eigenvalue +26 to +70 in both
+/// ensembles, while all DOFs give index 1 at fixed V (lowest -4.2e-3 at
+/// level 0, -1.4e-3 at level 1) and 2 at fixed P; at V = 0.0036 and at
+/// stable scenes all DOFs give index 0.
+pub fn full_dof_index(mesh: &Mesh, model: &Model, ensemble: Ensemble) -> Result<(usize, f64)> {
+    use super::newton::{reduced_hessian, TangentBasis};
+    if ensemble == Ensemble::Volume && matches!(model.control, Control::Pressure(_)) {
+        return Err(TrimerError::invalid("stability ensemble", ensemble, "the pressure ensemble for a pressure-controlled state"));
+    }
+    let mut solver = Solver { model, cons: Constrained::new(mesh, model)?, evaluations: 0 };
+    let s = solver.settle(mesh.clone())?;
+    let tb = TangentBasis::new(&s.mesh, &solver.cons);
+    let n = tb.dof;
+    if n == 0 || n > 2 * MAX_DOF {
+        return Err(TrimerError::invalid("stability degrees of freedom", n, format!("1..={} tangent DOFs", 2 * MAX_DOF)));
+    }
+    let mut h = Mat::<f64>::zeros(n, n);
+    for t in reduced_hessian(&s, model, &solver.cons, &tb)? {
+        h[(t.row, t.col)] += t.val;
+    }
+    let h = match ensemble {
+        Ensemble::Pressure => h,
+        Ensemble::Volume => {
+            let c = tb.reduce(&s.eval.grad_volume);
+            let norm = c.iter().map(|x| x * x).sum::<f64>().sqrt();
+            let mut v = c.clone();
+            v[0] += if c[0] >= 0.0 { norm } else { -norm };
+            let beta = 2.0 / v.iter().map(|x| x * x).sum::<f64>();
+            householder_reduce(&h, &v, beta)
+        }
+    };
+    let ev = generalized_eigenvalues(&h, None)?;
+    // round-off zero modes (slithers of a full model) are not an index
+    let floor = 1e-9 * ev.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+    Ok((ev.iter().filter(|x| **x < -floor).count(), ev.first().copied().unwrap_or(f64::NAN)))
+}
