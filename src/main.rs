@@ -549,7 +549,7 @@ fn check_bench_options(a: &BenchArgs) -> Result<(), TrimerError> {
         BenchTarget::ClosedForm => ("closed-form", &[], "this benchmark compares the closed forms with the exact engine, no evolver"),
         BenchTarget::Bridge => ("evolver", &["--evolver", "--precision", "--keep", "--timeout", "--full", "--max-refinements"], "this benchmark measures the contact-line and virtual-work forces, not the energy route"),
         BenchTarget::Trimer => ("evolver", &["--evolver", "--precision", "--keep", "--timeout", "--max-refinements"], "this benchmark runs the quarter-model trimer, without the energy route"),
-        BenchTarget::Minimizer => ("rust", &["--evolver", "--precision", "--keep", "--timeout"], "this benchmark compares the 1/8 bridge models of both engines over a fixed set of levels"),
+        BenchTarget::Minimizer => ("rust", &["--evolver", "--precision", "--keep", "--timeout", "--max-refinements"], "this benchmark compares the 1/8 bridge models of both engines over a fixed set of levels"),
         BenchTarget::Calibrate => ("evolver", &["--evolver", "--precision", "--keep", "--timeout"], "this benchmark runs a fixed matrix and fixed levels"),
     };
     let refused: Vec<&str> = given.into_iter().filter(|g| !honoured.contains(g)).collect();
@@ -557,6 +557,7 @@ fn check_bench_options(a: &BenchArgs) -> Result<(), TrimerError> {
     match (a.target, a.evolver.max_refinements) {
         (BenchTarget::Bridge, Some(m)) if m > 5 => Err(TrimerError::invalid("max-refinements", m, "bench bridge runs at most 5 levels")),
         (BenchTarget::Trimer, Some(m)) if !(2..=3).contains(&m) => Err(TrimerError::invalid("max-refinements", m, "bench trimer runs 2 or 3 levels")),
+        (BenchTarget::Minimizer, Some(m)) if !(2..=3).contains(&m) => Err(TrimerError::invalid("max-refinements", m, "bench minimizer's trimer runs evolver levels 0..=2 or 0..=3 (default 3; the bridge part's levels are fixed)")),
         _ => Ok(()),
     }
 }

@@ -305,7 +305,8 @@ fn sweep_and_bench_options_that_do_not_apply_are_refused_before_any_work() {
         (&["bench", "axisym", "--full"][..], &["axisym", "--full"][..]),
         (&["bench", "closed-form", "--timeout", "5"], &["closed-form", "--timeout"]),
         (&["bench", "bridge", "--check-energy"], &["evolver", "--check-energy"]),
-        (&["bench", "minimizer", "--max-refinements", "2"], &["rust", "--max-refinements"]),
+        (&["bench", "minimizer", "--full"], &["rust", "--full"]),
+        (&["bench", "minimizer", "--max-refinements", "4"], &["max-refinements", "0..=2 or 0..=3"]),
         (&["bench", "bridge", "--max-refinements", "6"], &["max-refinements", "5"]),
         (&["bench", "trimer", "--max-refinements", "5"], &["max-refinements", "2 or 3"]),
     ] {

@@ -18,27 +18,37 @@
 //! actual error against the reference.
 //!
 //! Reference: the final estimate (all levels) of the engine whose claim is
-//! smaller; its own rows' errors are only bounded by that claim (printed).
-//! A `--tol` stop is the first row with at least the engine's minimum levels
-//! (rust 2, evolver 1, as their executors) whose claim meets it; "rust
-//! reaches evolver's error" is the first rust row whose actual error is at
-//! most that of evolver's 1e-3 stop. The logic ([`report`]) is a pure
-//! function of the rows, tested on fake rows; the timings come only from
-//! the bench.
+//! smaller. Every row's actual error against it is printed with the
+//! reference's claim as its bar (`+- claim`, "not resolved" when within
+//! it); the reference's own last row has error 0 by construction and is
+//! marked so, never compared as a number. A `--tol` stop is the first row
+//! with at least the engine's minimum levels (rust 2, evolver 1, as their
+//! executors) whose claim meets it; the two engines' 1e-3 stops are put
+//! side by side with their wall and CPU ratio; "rust reaches evolver's
+//! error" is the first rust row whose actual error is at most that of
+//! evolver's 1e-3 stop (at most the reference's claim when that stop is
+//! the reference itself, which the report then says). The logic
+//! ([`report`]) is a pure function of the rows, tested on fake rows; the
+//! timings come only from the bench.
+//!
+//! Levels: rust 0..=[`RUST_LEVELS`] (2), evolver 0..=[`EVOLVER_LEVELS`]
+//! (3, one beyond its 1e-3 stop, so that the reference is finer than both
+//! engines' 1e-3 stops); `--max-refinements 2` bounds evolver to level 2
+//! (the session-7 bench, whose reference was evolver's own stop).
 //!
 //! Measured (session 7, nice 10, machine at load 13-15 on 2 cores, so wall
-//! is ~10x CPU): evolver levels 0-2 at 24.1, 33.6, 77.8 s CPU (381, 531,
-//! 1029 s wall), claims inf, 1.0e-3 (just above), 3.6e-4: its `--tol 1e-3`
-//! stop is level 2, which is also the reference, so "rust reaches
-//! evolver's error" degenerates to error 0 and the bench says rust does
-//! not reach it (a limitation of this rule: the reference should be finer
-//! than either stop). Rust (own start 5.3 s CPU): levels 0-2 at 5.3, 6.1,
-//! 24.0 s CPU (43, 50, 294 s wall), claims inf, 4.2e-4, 7.4e-4; its 1e-3
-//! stop is level 1 (6.1 s CPU, actual 5.2e-4 against evolver's level 2,
-//! whose own claim is 3.6e-4); its level 2 lies 5.3e-5 from evolver's
-//! level 2 at 0.31x evolver's CPU (0.29x wall). Rust level 3 (95 744
-//! facets) fails: `EnergyStalled` at |r|/|g| = 0.19. Neither reaches 1e-4
-//! by level 2.
+//! is ~10x CPU; rust levels 0..=3, evolver 0..=2): evolver levels 0-2 at
+//! 24.1, 33.6, 77.8 s CPU (381, 531, 1029 s wall), claims inf, 1.0e-3
+//! (just above), 3.6e-4: its `--tol 1e-3` stop is level 2, which was also
+//! the reference, so "rust reaches evolver's error" degenerated to error
+//! 0 and the old rule said rust does not reach it (the reason for the
+//! rule above). Rust (own start 5.3 s CPU): levels 0-2 at 5.3, 6.1, 24.0 s
+//! CPU (43, 50, 294 s wall), claims inf, 4.2e-4, 7.4e-4 (before the rust
+//! trimer's ratio bracket of session 7; now its 1e-3 stop is level 2); its
+//! level 2 lies 5.3e-5 from evolver's level 2 at 0.31x evolver's CPU
+//! (0.29x wall). Rust level 3 (95 744 facets) failed: `EnergyStalled` at
+//! |r|/|g| = 0.19, and was most of the 75 min, hence [`RUST_LEVELS`] 2.
+//! Evolver level 3 has not been run in this bench yet.
 
 use std::fmt::Write as _;
 use std::time::Instant;
@@ -52,11 +62,16 @@ use crate::minimizer::trimer::{process_cpu_s, solve_from_start, trimer_shape};
 use crate::refine::{estimate, ForceScale};
 use crate::scene::{Control, Gaps3, Morphology, Scene};
 
-/// Finest rust level (level 3: 98 304 facets in the quarter).
-pub(crate) const RUST_LEVELS: u32 = 3;
-/// Finest evolver level (level 2: 24 576 facets; level 3 is several times
-/// the whole rust run).
-pub(crate) const EVOLVER_LEVELS: u32 = 2;
+/// Finest rust level (level 2: 24 576 facets; level 3, 95 744 facets,
+/// ended `EnergyStalled` at |r|/|g| = 0.19 in session 7 and was most of
+/// the bench's 75 min).
+pub(crate) const RUST_LEVELS: u32 = 2;
+/// Finest evolver level by default: one level beyond its `--tol 1e-3`
+/// stop (level 2), so that the reference is finer than every stop it
+/// judges. `bench minimizer --max-refinements 2` bounds it (the bench is
+/// then about a third as long, and the report says which stops the
+/// reference cannot resolve).
+pub(crate) const EVOLVER_LEVELS: u32 = 3;
 /// The tolerances of the speed statement.
 pub(crate) const TOLS: [f64; 2] = [1e-3, 1e-4];
 
@@ -109,6 +124,24 @@ pub(crate) struct Stop {
     pub claim: f64,
     /// Actual error of the estimate against the reference.
     pub error: f64,
+    /// The row is the reference's own last row: its error is 0 by
+    /// construction and says nothing.
+    pub is_reference: bool,
+    /// The error is resolved: above the reference's own claim (and not the
+    /// reference itself).
+    pub resolved: bool,
+}
+
+impl Stop {
+    /// "3.1e-4 +- 1.2e-4" (the reference's claim), "not resolved" added
+    /// when within it; the reference itself says so.
+    fn error_text(&self, reference_claim: f64) -> String {
+        if self.is_reference {
+            format!("0 by construction (this row is the reference; claim {reference_claim:.1e})")
+        } else {
+            format!("{:.1e} +- {reference_claim:.1e}{}", self.error, if self.resolved { "" } else { ", not resolved" })
+        }
+    }
 }
 
 /// What the table concludes.
@@ -119,23 +152,30 @@ pub(crate) struct Verdict {
     /// Per [`TOLS`]: each engine's stop (None: not reached by its last level).
     pub evolver_stops: [Option<Stop>; 2],
     pub rust_stops: [Option<Stop>; 2],
-    /// The first rust row whose error is at most evolver's at its 1e-3 stop.
+    /// The first rust row whose error is at most evolver's at its 1e-3
+    /// stop (or, when that error is not resolved, at most the reference's
+    /// claim: equal within what the reference can tell).
     pub rust_reaches: Option<Stop>,
     /// rust / evolver time ratios (wall, CPU) of `rust_reaches` against evolver's 1e-3 stop.
     pub ratios: Option<(f64, f64)>,
+    /// rust / evolver time ratios (wall, CPU) of the two engines' 1e-3 stops.
+    pub stop_ratios: Option<(f64, f64)>,
 }
 
 /// The per-level table of both runs and the speed statement (see the
 /// module doc). Errors are the larger of F12's and F13's relative errors.
 pub(crate) fn report(evolver: &EngineRun, rust: &EngineRun) -> (String, Verdict) {
-    let finals: Vec<(&'static str, Prefix)> = [evolver, rust].iter().filter(|r| !r.rows.is_empty()).map(|r| (r.name, prefix(&r.rows))).collect();
-    let reference = finals.iter().copied().min_by(|a, b| a.1.claim.total_cmp(&b.1.claim)).unwrap_or(("none", Prefix { f12: f64::NAN, f13: f64::NAN, claim: f64::NAN }));
+    let runs = [evolver, rust];
+    let finals: Vec<(usize, &'static str, Prefix)> = runs.iter().enumerate().filter(|(_, r)| !r.rows.is_empty()).map(|(k, r)| (k, r.name, prefix(&r.rows))).collect();
+    let best = finals.iter().copied().min_by(|a, b| a.2.claim.total_cmp(&b.2.claim));
+    let reference = best.map_or(("none", Prefix { f12: f64::NAN, f13: f64::NAN, claim: f64::NAN }), |b| (b.1, b.2));
+    let ref_run = best.map(|b| b.0);
     let rf = reference.1;
     let error = |p: &Prefix| ((p.f12 - rf.f12) / rf.f12).abs().max(((p.f13 - rf.f13) / rf.f13).abs());
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "reference: {} over all its levels, F12 = {:.6}, F13 = {:.6}, claim {:.1e} (errors below it are not resolved)",
+        "reference: {} over all its levels, F12 = {:.6}, F13 = {:.6}, claim {:.1e} (an error at or below it is not resolved; the reference's own last row has error 0 by construction)",
         reference.0, rf.f12, rf.f13, rf.claim
     );
     let _ = writeln!(
@@ -143,12 +183,15 @@ pub(crate) fn report(evolver: &EngineRun, rust: &EngineRun) -> (String, Verdict)
         "{:>7} {:>5} {:>7} {:>8} {:>8} {:>10} {:>10} {:>10} {:>10} {:>9} {:>9}",
         "engine", "level", "facets", "wall_s", "cpu_s", "F12_level", "F13_level", "F12_est", "F13_est", "claim", "err"
     );
-    let mut stops = |run: &EngineRun| -> ([Option<Stop>; 2], Vec<Stop>) {
+    let mut stops = |k_run: usize| -> ([Option<Stop>; 2], Vec<Stop>) {
+        let run = runs[k_run];
         let mut met = [None, None];
         let mut all = Vec::new();
         for (k, r) in run.rows.iter().enumerate() {
             let p = prefix(&run.rows[..=k]);
-            let s = Stop { index: k, level: r.level, wall_s: r.wall_s, cpu_s: r.cpu_s, claim: p.claim, error: error(&p) };
+            let is_reference = ref_run == Some(k_run) && k + 1 == run.rows.len();
+            let e = error(&p);
+            let s = Stop { index: k, level: r.level, wall_s: r.wall_s, cpu_s: r.cpu_s, claim: p.claim, error: e, is_reference, resolved: !is_reference && e > rf.claim };
             for (m, tol) in met.iter_mut().zip(TOLS) {
                 if m.is_none() && k + 1 >= run.min_levels && p.claim <= tol {
                     *m = Some(s);
@@ -156,46 +199,57 @@ pub(crate) fn report(evolver: &EngineRun, rust: &EngineRun) -> (String, Verdict)
             }
             let _ = writeln!(
                 out,
-                "{:>7} {:>5} {:>7} {:>8.1} {:>8.1} {:>10.6} {:>10.6} {:>10.6} {:>10.6} {:>9.1e} {:>9.1e}",
-                run.name, r.level, r.facets, r.wall_s, r.cpu_s, r.f12, r.f13, p.f12, p.f13, p.claim, s.error
+                "{:>7} {:>5} {:>7} {:>8.1} {:>8.1} {:>10.6} {:>10.6} {:>10.6} {:>10.6} {:>9.1e} {:>9}",
+                run.name, r.level, r.facets, r.wall_s, r.cpu_s, r.f12, r.f13, p.f12, p.f13, p.claim,
+                if is_reference { "ref".to_string() } else if s.resolved { format!("{e:.1e}") } else { format!("<{:.1e}", rf.claim) }
             );
             all.push(s);
         }
         (met, all)
     };
-    let (evolver_stops, _) = stops(evolver);
-    let (rust_stops, rust_all) = stops(rust);
-    let rust_reaches = evolver_stops[0].and_then(|e| rust_all.iter().copied().find(|s| s.error <= e.error));
+    let (evolver_stops, _) = stops(0);
+    let (rust_stops, rust_all) = stops(1);
+    // what rust must reach: evolver's 1e-3 error, or the reference's claim when that stop is the reference
+    let bound = evolver_stops[0].map(|e| if e.is_reference { rf.claim } else { e.error });
+    let rust_reaches = bound.and_then(|b| rust_all.iter().copied().find(|s| s.error <= b));
     let ratios = evolver_stops[0].zip(rust_reaches).map(|(e, r)| (r.wall_s / e.wall_s, r.cpu_s / e.cpu_s));
+    let stop_ratios = evolver_stops[0].zip(rust_stops[0]).map(|(e, r)| (r.wall_s / e.wall_s, r.cpu_s / e.cpu_s));
     let show = |s: &Option<Stop>, run: &EngineRun| match s {
-        Some(s) => format!("level {} at {:.1} s wall, {:.1} s CPU, claim {:.1e}, actual error {:.1e}", s.level, s.wall_s, s.cpu_s, s.claim, s.error),
+        Some(s) => format!("level {} at {:.1} s wall, {:.1} s CPU, claim {:.1e}, actual error {}", s.level, s.wall_s, s.cpu_s, s.claim, s.error_text(rf.claim)),
         None => format!("not reached by level {}", run.rows.last().map_or(0, |r| r.level)),
     };
     for (k, tol) in TOLS.iter().enumerate() {
         let _ = writeln!(out, "--tol {tol:.0e}: evolver {}; rust {}", show(&evolver_stops[k], evolver), show(&rust_stops[k], rust));
     }
+    if let Some((w, c)) = stop_ratios {
+        let _ = writeln!(out, "at their --tol 1e-3 stops: rust/evolver wall {w:.2}, CPU {c:.2}");
+    }
     match (evolver_stops[0], rust_reaches, ratios) {
         (Some(e), Some(r), Some((w, c))) => {
             let _ = writeln!(
                 out,
-                "rust reaches evolver's --tol 1e-3 error ({:.1e}) at level {} ({:.1e}{}): {:.1} s wall, {:.1} s CPU; rust/evolver wall {w:.2}, CPU {c:.2}: {}",
-                e.error,
+                "rust reaches evolver's --tol 1e-3 error ({}) at level {} ({}): {:.1} s wall, {:.1} s CPU; rust/evolver wall {w:.2}, CPU {c:.2}: {}",
+                e.error_text(rf.claim),
                 r.level,
-                r.error,
-                if r.index + 1 == rust.rows.len() && reference.0 == rust.name { ", the reference itself" } else { "" },
+                r.error_text(rf.claim),
                 r.wall_s,
                 r.cpu_s,
                 if w <= 1.0 { "no more wall time than evolver" } else { "more wall time than evolver" }
             );
         }
         (Some(e), None, _) => {
-            let _ = writeln!(out, "rust does not reach evolver's --tol 1e-3 error ({:.1e}) by level {}", e.error, rust.rows.last().map_or(0, |r| r.level));
+            let _ = writeln!(out, "rust does not reach evolver's --tol 1e-3 error ({}) by level {}", e.error_text(rf.claim), rust.rows.last().map_or(0, |r| r.level));
         }
         _ => {
             let _ = writeln!(out, "evolver does not meet --tol 1e-3 by level {}: no speed statement", evolver.rows.last().map_or(0, |r| r.level));
         }
     }
-    (out, Verdict { reference, evolver_stops, rust_stops, rust_reaches, ratios })
+    if evolver_stops[0].is_some_and(|e| e.is_reference) {
+        let _ = writeln!(out, "note: evolver's --tol 1e-3 stop is the reference itself: rust is asked only to come within the reference's claim; run one evolver level more (--max-refinements 3) for a reference finer than the stop");
+    } else if evolver_stops[0].is_some_and(|e| !e.resolved) {
+        let _ = writeln!(out, "note: evolver's --tol 1e-3 error is within the reference's claim: the comparison is only as fine as that claim");
+    }
+    (out, Verdict { reference, evolver_stops, rust_stops, rust_reaches, ratios, stop_ratios })
 }
 
 /// The anchor trimer scene of this bench.
@@ -226,15 +280,15 @@ fn rust_rows(scene: &Scene) -> Result<(EngineRun, Vec<String>)> {
 }
 
 /// The evolver run (see the module doc).
-fn evolver_rows(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<EngineRun> {
+fn evolver_rows(scene: &Scene, opts: &EvolverOptions, levels: u32, runner: &dyn EvolverRunner) -> Result<EngineRun> {
     let opts = EvolverOptions { check_energy: false, ..opts.clone() };
     let base = ThreeSettings { eigen: false, ..ThreeSettings::for_scene(scene) };
     let t = Instant::now();
-    let mut run = run_levels(scene, &opts, &ThreeSettings { levels: EVOLVER_LEVELS.min(1), ..base.clone() }, runner)?;
+    let mut run = run_levels(scene, &opts, &ThreeSettings { levels: levels.min(1), ..base.clone() }, runner)?;
     let first_wall = t.elapsed().as_secs_f64();
     let first_clock = run.levels.last().map_or(1.0, |l| l.clock).max(1e-9);
     let mut walls: Vec<f64> = run.levels.iter().map(|l| first_wall * l.clock / first_clock).collect();
-    while run.levels.last().is_some_and(|l| l.level < EVOLVER_LEVELS && l.issues.is_empty()) {
+    while run.levels.last().is_some_and(|l| l.level < levels && l.issues.is_empty()) {
         continue_level(scene, &opts, &base, &mut run, runner)?;
         walls.push(t.elapsed().as_secs_f64());
     }
@@ -255,14 +309,15 @@ fn evolver_rows(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner
 /// [`report`]. Without evolver, the rust rows alone.
 pub(crate) fn run(opts: &EvolverOptions, runner: Option<&dyn EvolverRunner>) -> Result<String> {
     let scene = scene()?;
+    let levels = opts.max_refinements.clamp(2, EVOLVER_LEVELS);
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "\n# three beads: the trimer s12 = 0.1, s13 = s23 = 0, theta0 = 5 deg, V = 0.2, quarter model; rust levels 0..={RUST_LEVELS} from its own start, evolver levels 0..={EVOLVER_LEVELS} (no stability probe in either)"
+        "\n# three beads: the trimer s12 = 0.1, s13 = s23 = 0, theta0 = 5 deg, V = 0.2, quarter model; rust levels 0..={RUST_LEVELS} from its own start, evolver levels 0..={levels} (no stability probe in either)"
     );
     let _ = writeln!(out, "# times cumulative from nothing (rust: start included; evolver: continuation included); wall and CPU, the machine may be shared");
     let evolver = match runner {
-        Some(r) => evolver_rows(&scene, opts, r)?,
+        Some(r) => evolver_rows(&scene, opts, levels, r)?,
         None => {
             let _ = writeln!(out, "# evolver not available: rust rows only");
             EngineRun { name: "evolver", min_levels: 1, rows: Vec::new() }
@@ -292,6 +347,64 @@ mod tests {
             .collect()
     }
 
+    /// A second-order sequence with a fourth-order part, so that a
+    /// three-level estimate is not exact: x_k = limit + c / 4^k + c / 16^k.
+    fn rows4(limit: [f64; 2], c: f64, times: &[(f64, f64)]) -> Vec<Row> {
+        let mut r = rows(limit, c, times);
+        for (k, row) in r.iter_mut().enumerate() {
+            let d = c / 16f64.powi(k as i32);
+            (row.f12, row.f13) = (row.f12 + d, row.f13 + d);
+        }
+        r
+    }
+
+    fn v_stop_ratios(ev: &EngineRun, ru: &EngineRun) -> (f64, f64) {
+        let (text, v) = report(ev, ru);
+        assert!(text.contains("at their --tol 1e-3 stops: rust/evolver wall"), "{text}");
+        v.stop_ratios.expect("both stop at 1e-3")
+    }
+
+    /// The session-7 degeneracy: evolver's 1e-3 stop is its last level and
+    /// its final estimate has the smaller claim, so it is the reference and
+    /// its own error is 0 by construction. That error is reported as not
+    /// meaningful (never as a "0" that rust could not reach); rust then
+    /// reaches evolver's error when its error is within the reference's
+    /// claim, and the report says the reference is too coarse. One evolver
+    /// level finer (a reference beyond the stop): the stop's error is
+    /// nonzero, printed with the reference's claim as its bar and marked
+    /// resolved exactly when above it.
+    #[test]
+    fn a_stop_that_is_the_reference_is_not_resolved_and_a_finer_reference_resolves_it() {
+        let limit = [3.9, 6.0];
+        let times = [(10.0, 8.0), (20.0, 16.0), (40.0, 32.0), (160.0, 128.0)];
+        // evolver: three levels; its level 2 meets 1e-3 and is its last
+        let ev = EngineRun { name: "evolver", min_levels: 1, rows: rows4(limit, 0.04, &times[..3]) };
+        // rust: three levels, larger start error, so a larger claim
+        let ru = EngineRun { name: "rust", min_levels: 2, rows: rows4(limit, 0.08, &[(2.0, 2.0), (4.0, 4.0), (12.0, 12.0)]) };
+        let (text, v) = report(&ev, &ru);
+        eprintln!("{text}");
+        assert_eq!(v.reference.0, "evolver");
+        let e = v.evolver_stops[0].expect("evolver meets 1e-3");
+        assert_eq!((e.index, e.error, e.is_reference, e.resolved), (2, 0.0, true, false), "{e:?}");
+        assert!(text.contains("0 by construction") && text.contains("note: evolver's --tol 1e-3 stop is the reference itself"), "{text}");
+        assert!(!text.contains("rust does not reach"), "{text}");
+        if let Some(r) = v.rust_reaches {
+            assert!(r.error <= v.reference.1.claim, "{r:?}");
+        }
+        // one evolver level more: the reference is its level 3, the stop (level 2) resolved
+        let ev4 = EngineRun { name: "evolver", min_levels: 1, rows: rows4(limit, 0.04, &times) };
+        let (text, v) = report(&ev4, &ru);
+        eprintln!("{text}");
+        let e = v.evolver_stops[0].expect("evolver meets 1e-3");
+        assert_eq!(e.index, 2);
+        assert!(!e.is_reference && e.error > 0.0 && e.resolved == (e.error > v.reference.1.claim), "{e:?} vs {:?}", v.reference);
+        assert!(!text.contains("the reference itself") && text.contains(&format!("{:.1e} +- {:.1e}", e.error, v.reference.1.claim)), "{text}");
+        match v.rust_reaches {
+            Some(r) => assert!(r.error <= e.error && text.contains("rust reaches")),
+            None => assert!(text.contains("rust does not reach")),
+        }
+    }
+
     /// Fake rows (no timing): evolver two levels with a larger start error,
     /// rust four with a smaller one. The table has one row per level and
     /// the header; the reference is rust's (smaller claim); evolver's 1e-3
@@ -303,8 +416,8 @@ mod tests {
     #[test]
     fn report_finds_stops_reach_and_ratios_on_fake_rows() {
         let limit = [3.9, 6.0];
-        let ev = EngineRun { name: "evolver", min_levels: 1, rows: rows(limit, 0.03, &[(10.0, 8.0), (20.0, 16.0)]) };
-        let ru = EngineRun { name: "rust", min_levels: 2, rows: rows(limit, 0.02, &[(5.0, 5.0), (8.0, 8.0), (18.0, 18.0), (60.0, 60.0)]) };
+        let ev = EngineRun { name: "evolver", min_levels: 1, rows: rows(limit, 0.01, &[(10.0, 8.0), (20.0, 16.0)]) };
+        let ru = EngineRun { name: "rust", min_levels: 2, rows: rows(limit, 0.007, &[(5.0, 5.0), (8.0, 8.0), (18.0, 18.0), (60.0, 60.0)]) };
         let (text, v) = report(&ev, &ru);
         eprintln!("{text}");
         let table_rows = |name: &str| text.lines().filter(|l| {
@@ -332,8 +445,11 @@ mod tests {
         // one evolver level (its claim is the assumed-ratio one, far above 1e-3): no stop, said so
         let one = EngineRun { name: "evolver", min_levels: 1, rows: ev.rows[..1].to_vec() };
         let (text, v) = report(&one, &ru);
-        assert!(v.evolver_stops == [None, None] && v.ratios.is_none(), "{v:?}");
+        assert!(v.evolver_stops == [None, None] && v.ratios.is_none() && v.stop_ratios.is_none(), "{v:?}");
         assert!(text.contains("--tol 1e-3: evolver not reached by level 0") && text.contains("evolver does not meet --tol 1e-3 by level 0"), "{text}");
+        // the stops' ratio line: rust's 1e-3 stop over evolver's
+        let (w, c) = v_stop_ratios(&ev, &ru);
+        assert!((w - ru.rows[rs.index].wall_s / 20.0).abs() < 1e-12 && (c - ru.rows[rs.index].cpu_s / 16.0).abs() < 1e-12);
         // without evolver rows: no statement, rust's own reference
         let (text, v) = report(&EngineRun { name: "evolver", min_levels: 1, rows: vec![] }, &ru);
         assert!(v.ratios.is_none() && v.evolver_stops == [None, None] && text.contains("no speed statement"), "{text}");
