@@ -119,3 +119,36 @@ fn exchange_unstable_small_volumes_end_typed() {
     let b = solve(&scene([0.05, 0.05, 0.05], 0.0, Control::Volume(0.0036)), 1, 0.0, false, &Settings::default()).unwrap();
     assert_eq!(b.termination, Termination::MaxRefinements, "{:?}", b.levels.iter().map(|l| &l.issues).collect::<Vec<_>>());
 }
+
+/// The all-DOF index check raises nothing on stable ensembles: the scenes
+/// of `bench calibrate`'s three-bridge matrix (theta0 5 and 30, V 0.05 to
+/// 0.116, symmetric and asymmetric gaps, s = 0 on two pairs), both
+/// controls, levels 0-1 (the levels the check runs on).
+#[test]
+fn the_exchange_check_passes_the_stable_calibration_scenes() {
+    let scenes = [
+        ([0.1, 0.05, 0.05], 5.0, 0.1),
+        ([0.1, 0.05, 0.05], 30.0, 0.1),
+        ([0.1, 0.05, 0.05], 5.0, 0.06),
+        ([0.1, 0.05, 0.05], 30.0, 0.06),
+        ([0.1, 0.05, 0.0], 5.0, 0.1),
+        ([0.1, 0.05, 0.0], 30.0, 0.1),
+        ([0.1, 0.0, 0.0], 5.0, 0.116),
+        ([0.05, 0.05, 0.05], 30.0, 0.05),
+    ];
+    for (g, theta, v) in scenes {
+        let at_v = scene(g, theta, Control::Volume(v));
+        for sc in [at_v.clone(), scene(g, theta, Control::Pressure(exact(&at_v).pressure))] {
+            let b = match solve(&sc, 1, 0.0, false, &Settings::default()) {
+                Ok(b) => b,
+                // at fixed P the toroidal start may not exist (the calibration skips these too)
+                Err(e @ trimer::TrimerError::NoSolution(_)) if matches!(sc.control, Control::Pressure(_)) => {
+                    eprintln!("{g:?} {theta} {:?}: {e}", sc.control);
+                    continue;
+                }
+                Err(e) => panic!("{g:?} {theta} {:?}: {e}", sc.control),
+            };
+            assert_eq!(b.termination, Termination::MaxRefinements, "{g:?} {theta} {:?}: {:?}", sc.control, b.levels.iter().map(|l| &l.issues).collect::<Vec<_>>());
+        }
+    }
+}
