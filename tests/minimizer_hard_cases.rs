@@ -77,11 +77,11 @@ fn zero_contact_angle_matches_the_exact_engine() {
     assert_matches_exact(&scene([0.1, 0.05, 0.05], 0.0, Control::Volume(0.1)));
 }
 
-/// The half-model hard cases (4-14 s each under load): 1e-3 per bridge with
-/// s12 = s13 = 0, s23 = 0.002 at theta0 = 0 (measured 13.7 s at load 9;
-/// level 2 F23 5.446 against 5.463 exact, level 3 within 1e-4), and
-/// theta0 = 0 at V = 0.1 with gaps 0.1, 0.05, 0 (4.6 s quiet, 9.7 s at
-/// load 9; errors 1.1e-6..1.0e-5 against claims 1.4e-5..3.9e-5).
+/// The half-model hard cases (6.5 s together at load 9, run alone):
+/// 1e-3 per bridge with s12 = s13 = 0, s23 = 0.002 at theta0 = 0 (errors
+/// 3.1e-6..3.8e-6 against claims 2.3e-5..2.6e-5; level 2 F23 was 5.446
+/// against 5.463 exact), and theta0 = 0 at V = 0.1 with gaps 0.1, 0.05, 0
+/// (errors 1.1e-6..1.0e-5 against claims 1.4e-5..3.9e-5).
 #[test]
 #[ignore]
 fn half_model_small_volume_and_zero_angle_match_the_exact_engine() {

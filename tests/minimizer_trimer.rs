@@ -336,8 +336,10 @@ fn rust_start_at_a_smaller_volume_agrees_with_evolver() {
 /// lamella near the burst at V = 0.0936, throat h ~ 0.03: the volume steps
 /// reach V = 0.1 and its Newton along the normals ends `MaxIterations` at
 /// |r|/|g| = 0.155; measured through `solve --engine rust --volume 0.1`,
-/// exit 4, about 90 s at load 9). All are `NotConverged`, exit class
-/// solver failure, and no solution comes out.
+/// exit 4, about 90 s at load 9; the three cases 78 s in this test at
+/// load 9). All are `NotConverged`, exit class solver failure, and no
+/// solution comes out. (Regrooming the stalled step twice and retrying
+/// did not help at V = 0.1: the retry's volume projection failed.)
 #[test]
 #[ignore]
 fn rust_start_hard_cases_end_typed() {
