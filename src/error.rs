@@ -114,6 +114,13 @@ pub enum TrimerError {
     #[error("not converged: {reason}")]
     NotConverged { reason: String },
 
+    /// A solve returned a result whose finest level did not converge
+    /// ([`crate::solution::Termination::NotConverged`]): the numbers are that
+    /// level's, not an equilibrium. `solution` is the whole result as
+    /// `--json` prints it, so a script still sees what was computed.
+    #[error("the solve did not converge at level {level}: {}; the numbers shown are that level's, not a converged result", issues.join("; "))]
+    UnconvergedResult { level: u32, issues: Vec<String>, solution: Box<serde_json::Value> },
+
     /// A job and its retry both failed; `reason` says what was tried (and
     /// quotes both errors), `attempts` holds the errors in the order tried.
     #[error("not converged: {reason}")]
@@ -266,7 +273,7 @@ impl TrimerError {
         match self {
             InvalidInput { .. } | ImpossibleMorphology { .. } | Unsupported { .. } => FailureClass::BadInput,
             NoSolution(_) | VolumeExchange { .. } | Burst { .. } => FailureClass::NoSolution,
-            EvolverFailed { .. } | Parse { .. } | NotConverged { .. } | AttemptsFailed { .. } | BlowUp { .. } | Template { .. } => FailureClass::SolverFailed,
+            EvolverFailed { .. } | Parse { .. } | NotConverged { .. } | UnconvergedResult { .. } | AttemptsFailed { .. } | BlowUp { .. } | Template { .. } => FailureClass::SolverFailed,
             EvolverTimeout { .. } => FailureClass::Timeout,
             EvolverNotFound { .. } | Io { .. } | OutputLocked { .. } => FailureClass::Environment,
             CrossCheckDisagrees { .. } => FailureClass::CheckFailed,
@@ -298,6 +305,7 @@ impl TrimerError {
             EvolverTimeout { .. } => "evolver_timeout",
             Parse { .. } => "parse",
             NotConverged { .. } => "not_converged",
+            UnconvergedResult { .. } => "unconverged_result",
             AttemptsFailed { .. } => "attempts_failed",
             BlowUp { .. } => "blow_up",
             Template { .. } => "template",
@@ -341,6 +349,7 @@ impl TrimerError {
             Io { path, .. } => json!({"path": path}),
             OutputLocked { path, holder } => json!({"path": path, "holder_pid": holder}),
             CrossCheckDisagrees { reasons, report } => json!({"reasons": reasons, "cross_check": report["cross_check"]}),
+            UnconvergedResult { level, issues, solution } => json!({"level": level, "issues": issues, "solution": solution}),
         };
         let mut obj = json!({"kind": self.kind(), "class": format!("{:?}", self.class()), "exit_code": self.class().exit_code(), "message": self.to_string()});
         if let (Some(o), serde_json::Value::Object(d)) = (obj.as_object_mut(), data) {

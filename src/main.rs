@@ -601,14 +601,19 @@ fn run_solve(a: &SolveArgs) -> Result<(), TrimerError> {
     if surface {
         write_surface(&mut sol, &request.scene, export, picture)?;
     }
+    // A result that did not converge is printed, then fails with exit 4
+    // (with --json the error object carries the result as `solution`).
+    let unconverged = sol.unconverged();
     if a.json {
-        println!("{}", trimer::report::json(&sol));
+        if unconverged.is_none() {
+            println!("{}", trimer::report::json(&sol));
+        }
     } else if a.verbose {
         print!("{}", trimer::report::verbose(&sol));
     } else {
         print!("{}", trimer::report::summary(&sol));
     }
-    Ok(())
+    unconverged.map_or(Ok(()), Err)
 }
 
 /// Makes the solution's surface whole and writes the mesh and the picture

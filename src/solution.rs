@@ -219,6 +219,20 @@ pub struct WrittenFile {
 }
 
 impl Solution {
+    /// [`TrimerError::UnconvergedResult`] when the finest level did not
+    /// converge (carrying this result as JSON), else `None`: what the CLI
+    /// turns into exit code 4 after printing the result.
+    pub fn unconverged(&self) -> Option<crate::TrimerError> {
+        match &self.termination {
+            Termination::NotConverged { level, issues } => Some(crate::TrimerError::UnconvergedResult {
+                level: *level,
+                issues: issues.clone(),
+                solution: Box::new(serde_json::to_value(self).expect("Solution serialises")),
+            }),
+            _ => None,
+        }
+    }
+
     /// The trimer crate version, for provenance.
     pub(crate) fn crate_version() -> String {
         env!("CARGO_PKG_VERSION").to_string()

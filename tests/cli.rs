@@ -170,6 +170,22 @@ fn exit_codes_tell_the_failure_classes_apart_and_json_reports_them() {
     // without --json, stdout stays empty on failure
     let (code, out, _) = trimer(&["solve", "--engine", "axisym", "--gaps", "2", "--volume", "0.001"]);
     assert_eq!((code, out.trim()), (3, ""));
+    // 4: a result whose level did not converge (rust, three equal bridges in
+    // the volume-exchange instability: Newton's equilibrium is a saddle):
+    // the numbers are printed, marked, and the exit says solver failure;
+    // with --json the error object carries the result
+    let args = ["solve", "--engine", "rust", "--morphology", "bridges", "--gaps", "0.05,0.05,0.05", "--volume", "0.003", "--theta", "0"];
+    let (code, out, err) = trimer(&args);
+    assert_eq!(code, 4, "{err}");
+    assert!(out.contains("NOT converged at level 0") && out.contains("F12 = "), "{out}");
+    assert!(err.contains("did not converge at level 0"), "{err}");
+    let with_json: Vec<&str> = args.iter().copied().chain(["--json"]).collect();
+    let (code, out, _) = trimer(&with_json);
+    assert_eq!(code, 4);
+    let e = json_error(&out);
+    assert_eq!((e["kind"].as_str(), e["class"].as_str(), e["level"].as_u64()), (Some("unconverged_result"), Some("SolverFailed"), Some(0)), "{e}");
+    assert!(e["issues"][0].as_str().unwrap().contains("volume-exchange"), "{e}");
+    assert!(e["solution"]["termination"]["not_converged"].is_object() && e["solution"]["F12"].is_number() && e["solution"]["converged"] == false, "{e}");
 }
 
 /// Evolver's internal message at V = 1e-9, s = 0 gets a sentence saying what
