@@ -533,3 +533,54 @@ fn dimer_level1_newton_stalls_after_squeeze_merges() {
     assert!(l1.residual_history.iter().any(|r| *r < 1e-12), "a round converged quadratically");
     assert!(merges > 0 && !l1.termination.converged() && l1.relative_residual > 1e-6, "Newton passed the merges: move the dimer to it");
 }
+
+/// The half model against the quarter model at s13 = s23: the recorded
+/// anchor level-0 dump (quarter) unfolded across x = 0
+/// (minimizer::half::unfold_across_x) is a closed half-model mesh with the
+/// quarter's energy and volume twice over before any move, and relaxed at
+/// level 0 in the half model (mirror z = 0 only, caps on all three beads,
+/// F13 and F23 each by its own virtual work and contact lines) it gives
+/// the quarter's E, P, F12 and F13 = F23, by both force routes.
+#[test]
+fn half_model_at_symmetric_gaps_gives_the_quarter_models_numbers() {
+    use trimer::evolver::trimer::datafile::ModelKind;
+    use trimer::minimizer::half::unfold_across_x;
+    let (scene, quarter, start) = anchor();
+    assert_eq!(quarter.kind, ModelKind::Quarter);
+    let half = ThreeModel::new(&scene, ModelKind::Half).unwrap();
+    let mesh = unfold_across_x(&start.mesh).unwrap();
+    let q = &start.mesh;
+    let seam = q.vertices.iter().filter(|v| v.constraints.contains(&2)).count();
+    assert_eq!(mesh.vertices.len(), 2 * q.vertices.len() - seam);
+    assert_eq!(mesh.facets.len(), 2 * q.facets.len());
+    assert!(mesh.vertices.iter().all(|v| !v.constraints.contains(&2)), "x = 0 constraint left");
+    // closed across the seam: every edge off the spheres and the z = 0 plane has two facets
+    let uses = mesh.edge_facets();
+    for (e, u) in mesh.edges.iter().zip(&uses) {
+        let boundary = e.constraints.iter().any(|c| [1, 3, 4, 5].contains(c));
+        assert_eq!(u.len(), if boundary { 1 } else { 2 }, "edge {} {:?} used by {:?}", e.id, e.constraints, u);
+    }
+    let (t0, f) = (std::time::Instant::now(), |r: &trimer::minimizer::trimer::RustThree| r.levels[0].clone());
+    let rq = solve_from_start(&scene, &quarter, &start, 0, 1e-3, trimer_shape).unwrap();
+    let t1 = t0.elapsed().as_secs_f64();
+    let hstart = Start { mesh, ..start.clone() };
+    let rh = solve_from_start(&scene, &half, &hstart, 0, 1e-3, trimer_shape).unwrap();
+    let (lq, lh) = (f(&rq), f(&rh));
+    eprintln!("quarter {t1:.2} s, half {:.2} s", t0.elapsed().as_secs_f64() - t1);
+    eprintln!("quarter E {} P {} {:?}\nhalf    E {} P {} {:?}", lq.energy, lq.pressure, lq.analysis.vw_pairs, lh.energy, lh.pressure, lh.analysis.vw_pairs);
+    // before any move: the same surface, twice the modelled part
+    assert!((rh.start_relaxation.energy_start - rq.start_relaxation.energy_start).abs() < 1e-10, "{:?} vs {:?}", rh.start_relaxation, rq.start_relaxation);
+    assert!(lh.issues.is_empty() && lq.issues.is_empty(), "{:?} {:?}", lh.issues, lq.issues);
+    assert!(lh.relative_residual < 1e-7, "{}", lh.relative_residual);
+    assert_eq!(lh.facets, 2 * lq.facets);
+    assert!((lh.volume - 0.2).abs() < 1e-12, "{}", lh.volume);
+    assert!((lh.energy - lq.energy).abs() < 1e-9, "E {} vs {}", lh.energy, lq.energy);
+    assert!((lh.pressure - lq.pressure).abs() < 1e-7, "P {} vs {}", lh.pressure, lq.pressure);
+    for (route, a, b) in [("virtual work", &lh.analysis.vw_pairs, &lq.analysis.vw_pairs), ("contact lines", &lh.analysis.pairs, &lq.analysis.pairs)] {
+        let (f13, f23) = (a.f13.unwrap(), a.f23.unwrap());
+        assert!((a.f12 - b.f12).abs() < 1e-7, "{route} F12 {} vs {}", a.f12, b.f12);
+        assert!((f13 - b.f13.unwrap()).abs() < 1e-7, "{route} F13 {f13} vs {:?}", b.f13);
+        assert!((f13 - f23).abs() < 1e-7, "{route}: F13 {f13} != F23 {f23} at s13 = s23");
+        assert!(f13 > 5.7 && f13 < 6.1, "{route} F13 {f13}");
+    }
+}

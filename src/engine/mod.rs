@@ -275,11 +275,11 @@ impl Engine for Rust {
 
     /// The two-bead bridge (1/8 model), three separate bridges (the
     /// evolver driver's quarter/half model, or `--full`), the trimer (fixed
-    /// volume, quarter model or `--full`; `--keep`, `--timeout` apply to its
-    /// evolver start job, and are refused where its Rust start applies;
-    /// fixed pressure only where the Rust start applies, the anchor gaps in
-    /// the quarter model; the half model is refused: never run) and the dimer (s13 = s23, volume control; `--keep`,
-    /// `--timeout`); the chimera is refused.
+    /// volume from its Rust start: the quarter model for s13 = s23, the
+    /// half model otherwise; `--full` from the evolver start, where
+    /// `--keep`, `--timeout` apply to its evolver job; fixed pressure only
+    /// at the anchor gaps in the quarter model) and the dimer (s13 = s23,
+    /// volume control; `--keep`, `--timeout`); the chimera is refused.
     fn supports(&self, r: &Request) -> Result<()> {
         let (scene, o) = (&r.scene, &r.options);
         let refuse = |what: &str, reason: &str| Err(unsupported(self.kind(), format!("{what} for the {} morphology", scene.morphology), reason));
@@ -298,9 +298,9 @@ impl Engine for Rust {
             (3, Morphology::Trimer) => {
                 refuse_given(self.kind(), o, &["--max-refinements", "--full", "--keep", "--timeout", SURFACE_OPTION])?;
                 if matches!(scene.control, Control::Pressure(_)) {
-                    refuse("--pressure", "the rust trimer runs at fixed pressure from its Rust start only, at the anchor gaps 0.1,0,0 in the quarter model (use --volume, or --engine evolver)")
-                } else if !scene.mirror_x() && !o.full {
-                    refuse("s13 != s23", "the rust trimer's half model has never been run against evolver (use --engine evolver)")
+                    // the half model at fixed P included: its start would need the
+                    // volume steps to P after the bead steps, never run
+                    refuse("--pressure", "the rust trimer runs at fixed pressure from its Rust start only, at the anchor gaps 0.1,0,0 in the quarter model; the half model (s13 != s23) at fixed volume only (use --volume, or --engine evolver)")
                 } else {
                     Ok(())
                 }
@@ -511,8 +511,12 @@ mod tests {
         let off_anchor = Scene::three_beads(Gaps3 { s12: 0.15, s13: 0.0, s23: 0.0 }, 5.0, Control::Pressure(-6.9), Morphology::Trimer).unwrap();
         assert!(refused(&rust_ev, &request(off_anchor, Options::default())).1.starts_with("--pressure"));
         assert_eq!(refused(&rust_ev, &request(three(Morphology::Trimer, Control::Pressure(-6.9)), Options { keep: Some("k".into()), ..Options::default() })).1, "--keep");
-        let half = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.05 }, 5.0, Control::Volume(0.2), Morphology::Trimer).unwrap();
-        assert!(refused(&rust_ev, &request(half, Options::default())).1.starts_with("s13 != s23"));
+        // the half model (s13 != s23): at fixed volume from the Rust start (no evolver: --keep refused); not at fixed pressure
+        let half = |c| Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.05 }, 5.0, c, Morphology::Trimer).unwrap();
+        assert!(rust_ev.supports(&request(half(Control::Volume(0.2)), Options { max_refinements: Some(2), surface: true, ..Options::default() })).is_ok());
+        assert!(!runs_evolver(EngineKind::Rust, &half(Control::Volume(0.2)), false));
+        assert_eq!(refused(&rust_ev, &request(half(Control::Volume(0.2)), Options { keep: Some("k".into()), ..Options::default() })).1, "--keep");
+        assert!(refused(&rust_ev, &request(half(Control::Pressure(-6.0)), Options::default())).1.starts_with("--pressure"));
         assert_eq!(refused(&rust_ev, &request(three(Morphology::Trimer, Control::Volume(0.2)), Options { check_energy: true, ..Options::default() })).1, "--check-energy");
         assert_eq!(refused(&rust_ev, &request(three(Morphology::Trimer, Control::Volume(0.2)), Options { branch: Branch::Unstable, ..Options::default() })).1, "--branch unstable");
         assert!(rust_ev.supports(&request(three(Morphology::Dimer, Control::Volume(0.13)), Options::default())).is_ok());

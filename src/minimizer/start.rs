@@ -28,7 +28,11 @@
 //!   per step the beads move, contact-line vertices with their bead and
 //!   free vertices by the inverse-square-distance weights of the script's
 //!   `move_beads` ([`move_beads`]), and the step is groomed as a stage and
-//!   relaxed by Newton along the normals;
+//!   relaxed by Newton along the normals. For s13 != s23 the steps go in
+//!   two legs: in the quarter model to the symmetric waypoint
+//!   ([`symmetric_waypoint`]: s13 = s23 = the smaller of the two), then the
+//!   mesh is unfolded across x = 0 ([`super::half::unfold_across_x`]) and
+//!   the half model's steps move the one remaining gap;
 //! - under pressure control (the anchor's gaps only), from the anchor's
 //!   volume the evolver script's secant volume steps towards the pressure
 //!   ([`to_pressure`]), then the switch to fixed P: Newton along the normals
@@ -36,12 +40,13 @@
 //!   level above it is relaxed at fixed P
 //!   ([`super::trimer::minimizer_model`] carries the control).
 //!
-//! Scope ([`applies`]): the trimer with s13 = s23 (the quarter model) at
-//! fixed volume, and at the anchor's gaps ([`crate::evolver::trimer`]'s
-//! `TRIMER_ANCHOR`: s12 = 0.1, bead 3 touching; no bead steps) also at
-//! fixed pressure. The dimer, the half and full models and pressure
-//! control at other gaps keep the evolver start (and the rust engine
-//! refuses them at fixed pressure: [`crate::engine::Rust`]).
+//! Scope ([`applies`]): the trimer at fixed volume, the quarter model for
+//! s13 = s23 and the half model otherwise, and at the anchor's gaps
+//! ([`crate::evolver::trimer`]'s `TRIMER_ANCHOR`: s12 = 0.1, bead 3
+//! touching; no bead steps) also at fixed pressure (quarter model). The
+//! dimer, the full model (`--full`) and pressure control at other gaps
+//! keep the evolver start (and the rust engine refuses them at fixed
+//! pressure: [`crate::engine::Rust`]).
 //!
 //! Bead steps, measured at V = 0.2 on a machine at load 10-15: s12 = 0.15
 //! (20 steps) start 255-355 s wall, 1494 facets; s12 = 0 (40 steps) 991 s,
@@ -74,7 +79,17 @@ pub const BLOCK_CG: usize = 20;
 /// `full`: the `--full` option.
 pub fn applies(scene: &Scene, full: bool) -> bool {
     let anchor_gaps = scene.gaps3().map(|g| g.as_array()).is_some_and(|g| (0..3).all(|k| (g[k] - TRIMER_ANCHOR.gaps[k]).abs() < 1e-9));
-    scene.beads.len() == 3 && scene.morphology == Morphology::Trimer && scene.mirror_x() && !full && (matches!(scene.control, Control::Volume(_)) || anchor_gaps)
+    let volume = matches!(scene.control, Control::Volume(_));
+    scene.beads.len() == 3 && scene.morphology == Morphology::Trimer && !full && (if scene.mirror_x() { volume || anchor_gaps } else { volume })
+}
+
+/// The symmetric gaps the quarter-model bead steps go to before the half
+/// model takes over (`to` itself when s13 = s23): s13 and s23 both at the
+/// smaller of the two, so the half model's steps move one gap only and a
+/// touching contact (s = 0) stays touching all the way.
+pub fn symmetric_waypoint(to: [f64; 3]) -> [f64; 3] {
+    let m = to[1].min(to[2]);
+    [to[0], m, m]
 }
 
 /// The gap triples of the bead steps from `from` to `to`: linear in the
@@ -140,7 +155,7 @@ pub fn rust_start(scene: &Scene) -> Result<(ThreeModel, Start)> {
         return Err(TrimerError::Unsupported {
             engine: "rust".into(),
             what: "a rust start surface for this scene".into(),
-            reason: format!("the rust start covers the trimer with s13 = s23 (quarter model) at fixed volume, and at fixed pressure at the anchor gaps {:?}; other scenes start from evolver", TRIMER_ANCHOR.gaps),
+            reason: format!("the rust start covers the trimer at fixed volume (quarter model for s13 = s23, half model otherwise), and at fixed pressure at the anchor gaps {:?} (quarter model); other scenes start from evolver", TRIMER_ANCHOR.gaps),
         });
     }
     let t = Instant::now();
@@ -220,21 +235,35 @@ pub fn rust_start(scene: &Scene) -> Result<(ThreeModel, Start)> {
     };
     let to = scene.gaps3().map(|g| g.as_array()).ok_or_else(|| TrimerError::invalid("beads", scene.beads.len(), "three beads"))?;
     let mut model = model;
-    for g in gap_targets(TRIMER_ANCHOR.gaps, to) {
-        let step = Scene::three_beads(Gaps3 { s12: g[0], s13: g[1], s23: g[2] }, scene.theta0_deg, Control::Volume(v_scene), Morphology::Trimer)?;
-        let next = ThreeModel::new(&step, ModelKind::Quarter)?;
-        let centres = |m: &ThreeModel| m.beads.iter().map(|b| b.center).collect::<Vec<_>>();
-        move_beads(&mut mesh, &centres(&model), &centres(&next), model.beads[0].radius);
-        model = next;
-        let mm = minimizer_model(&step, &model)?;
-        let what = format!("bead step to gaps ({:.4}, {:.4}, {:.4})", g[0], g[1], g[2]);
-        groom(&mut mesh, &mm, &model, &what)?;
-        let (out, _) = relax_normal(&mesh, &mm, &settings(), SQUEEZE_TOL_L0, 0)?;
-        if !out.termination.converged() {
-            return Err(TrimerError::NotConverged { reason: format!("rust start, {what}: Newton along the normals ended with {:?} at |r|/|g| = {:.2e}", out.termination, out.relative_residual) });
+    // the quarter model's steps to the symmetric waypoint, then (s13 != s23)
+    // the mesh unfolded across x = 0 and the half model's steps to `to`
+    let sym = symmetric_waypoint(to);
+    let legs = [(TRIMER_ANCHOR.gaps, sym, ModelKind::Quarter), (sym, to, ModelKind::Half)];
+    for (from, leg_to, kind) in legs {
+        if kind == ModelKind::Half {
+            if scene.mirror_x() {
+                break;
+            }
+            mesh = super::half::unfold_across_x(&mesh)?;
+            let here = Scene::three_beads(Gaps3 { s12: from[0], s13: from[1], s23: from[2] }, scene.theta0_deg, Control::Volume(v_scene), Morphology::Trimer)?;
+            model = ThreeModel::new(&here, ModelKind::Half)?;
         }
-        pressure = out.pressure;
-        mesh = out.mesh;
+        for g in gap_targets(from, leg_to) {
+            let step = Scene::three_beads(Gaps3 { s12: g[0], s13: g[1], s23: g[2] }, scene.theta0_deg, Control::Volume(v_scene), Morphology::Trimer)?;
+            let next = ThreeModel::new(&step, kind)?;
+            let centres = |m: &ThreeModel| m.beads.iter().map(|b| b.center).collect::<Vec<_>>();
+            move_beads(&mut mesh, &centres(&model), &centres(&next), model.beads[0].radius);
+            model = next;
+            let mm = minimizer_model(&step, &model)?;
+            let what = format!("bead step to gaps ({:.4}, {:.4}, {:.4})", g[0], g[1], g[2]);
+            groom(&mut mesh, &mm, &model, &what)?;
+            let (out, _) = relax_normal(&mesh, &mm, &settings(), SQUEEZE_TOL_L0, 0)?;
+            if !out.termination.converged() {
+                return Err(TrimerError::NotConverged { reason: format!("rust start, {what}: Newton along the normals ended with {:?} at |r|/|g| = {:.2e}", out.termination, out.relative_residual) });
+            }
+            pressure = out.pressure;
+            mesh = out.mesh;
+        }
     }
     Ok((model, Start { mesh, level: 0, source: "rust start (the generated datafile, continuation in Rust; no evolver)".into(), pressure, wall_s: t.elapsed().as_secs_f64() }))
 }

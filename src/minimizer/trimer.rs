@@ -14,8 +14,10 @@
 //! does, and every level checks instead that no free vertex is inside a
 //! bead (`min_clearance`).
 //!
-//! Start ([`Start`]): at the anchor's gaps the Rust start of
-//! [`super::start`] (no evolver); otherwise a parsed evolver dump of level 0 (the evolver trimer's
+//! Start ([`Start`]): at fixed volume the Rust start of [`super::start`]
+//! (no evolver; the half model for s13 != s23 from the quarter start
+//! unfolded across x = 0, [`super::half`]); otherwise (`--full`) a parsed
+//! evolver dump of level 0 (the evolver trimer's
 //! first job: the 50 -> 5 degree continuation at the anchor, the Newton
 //! steps in V and gaps to the scene with the squeeze, one converge cycle at
 //! 1536 facets in the quarter). So `--engine rust` for three beads needs
