@@ -23,9 +23,10 @@
 //! not consistent ends with [`TrimerError::CrossCheckDisagrees`] (exit 7,
 //! [`crate::error::FailureClass::CheckFailed`]), carrying the whole report.
 //!
-//! Cost: both engines run in full; the rust trimer's and dimer's start is
-//! an evolver level-0 job of its own (the evolver engine's first job runs
-//! levels 0 and 1 together and is not reused).
+//! Cost: both engines run in full; the rust trimer builds its own start
+//! (fixed volume, quarter or half model; fixed pressure at the anchor),
+//! the rust dimer's start is an evolver level-0 job of its own (the evolver
+//! engine's first job runs levels 0 and 1 together and is not reused).
 
 use serde::Serialize;
 

@@ -385,7 +385,8 @@ struct SolveArgs {
     #[arg(long, value_enum)]
     morphology: Option<Morphology>,
     /// Engine: evolver (triangulated surface), axisym (exact, bridges only) or
-    /// rust (the built-in minimizer; its trimer and dimer start from evolver).
+    /// rust (the built-in minimizer; its trimer at fixed volume builds its own
+    /// start, its dimer starts from evolver).
     #[arg(long, value_enum, default_value_t = EngineKind::Evolver)]
     engine: EngineKind,
     /// Which solution of an axisymmetric bridge (two exist below rupture).

@@ -537,46 +537,57 @@ fn dimer_level1_newton_stalls_after_squeeze_merges() {
 /// The half model against the quarter model at s13 = s23: the recorded
 /// anchor level-0 dump (quarter) unfolded across x = 0
 /// (minimizer::half::unfold_across_x) is a closed half-model mesh with the
-/// quarter's energy and volume twice over before any move, and relaxed at
-/// level 0 in the half model (mirror z = 0 only, caps on all three beads,
-/// F13 and F23 each by its own virtual work and contact lines) it gives
-/// the quarter's E, P, F12 and F13 = F23, by both force routes.
+/// quarter's energy, wetted area and volume twice over before any move,
+/// and relaxed (Newton along the normals, as every rust trimer level) in
+/// the half model (mirror z = 0 only, caps on all three beads, F13 and F23
+/// each by its own virtual work and contact lines) it gives the quarter's
+/// E, P, F12 and F13 = F23 by both routes. Measured: agreement to 1e-14 in
+/// E and P, 1e-14 in the forces; relaxation 1.3 s quarter, 1.6 s half.
 #[test]
 fn half_model_at_symmetric_gaps_gives_the_quarter_models_numbers() {
+    use trimer::evolver::trimer::analyse_mesh;
     use trimer::evolver::trimer::datafile::ModelKind;
     use trimer::minimizer::half::unfold_across_x;
+    use trimer::minimizer::trimer::{minimizer_model, relax_normal, settings, SQUEEZE_TOL_L0};
     let (scene, quarter, start) = anchor();
     assert_eq!(quarter.kind, ModelKind::Quarter);
     let half = ThreeModel::new(&scene, ModelKind::Half).unwrap();
     let mesh = unfold_across_x(&start.mesh).unwrap();
     let q = &start.mesh;
     let seam = q.vertices.iter().filter(|v| v.constraints.contains(&2)).count();
+    assert!(seam > 10, "{seam} seam vertices");
     assert_eq!(mesh.vertices.len(), 2 * q.vertices.len() - seam);
     assert_eq!(mesh.facets.len(), 2 * q.facets.len());
     assert!(mesh.vertices.iter().all(|v| !v.constraints.contains(&2)), "x = 0 constraint left");
+    assert!(mesh.vertices.iter().any(|v| v.constraints.contains(&3)), "no contact line on bead 1");
     // closed across the seam: every edge off the spheres and the z = 0 plane has two facets
-    let uses = mesh.edge_facets();
-    for (e, u) in mesh.edges.iter().zip(&uses) {
+    for (e, u) in mesh.edges.iter().zip(&mesh.edge_facets()) {
         let boundary = e.constraints.iter().any(|c| [1, 3, 4, 5].contains(c));
         assert_eq!(u.len(), if boundary { 1 } else { 2 }, "edge {} {:?} used by {:?}", e.id, e.constraints, u);
     }
-    let (t0, f) = (std::time::Instant::now(), |r: &trimer::minimizer::trimer::RustThree| r.levels[0].clone());
-    let rq = solve_from_start(&scene, &quarter, &start, 0, 1e-3, trimer_shape).unwrap();
-    let t1 = t0.elapsed().as_secs_f64();
-    let hstart = Start { mesh, ..start.clone() };
-    let rh = solve_from_start(&scene, &half, &hstart, 0, 1e-3, trimer_shape).unwrap();
-    let (lq, lh) = (f(&rq), f(&rh));
-    eprintln!("quarter {t1:.2} s, half {:.2} s", t0.elapsed().as_secs_f64() - t1);
-    eprintln!("quarter E {} P {} {:?}\nhalf    E {} P {} {:?}", lq.energy, lq.pressure, lq.analysis.vw_pairs, lh.energy, lh.pressure, lh.analysis.vw_pairs);
+    let (mq, mh) = (minimizer_model(&scene, &quarter).unwrap(), minimizer_model(&scene, &half).unwrap());
     // before any move: the same surface, twice the modelled part
-    assert!((rh.start_relaxation.energy_start - rq.start_relaxation.energy_start).abs() < 1e-10, "{:?} vs {:?}", rh.start_relaxation, rq.start_relaxation);
-    assert!(lh.issues.is_empty() && lq.issues.is_empty(), "{:?} {:?}", lh.issues, lq.issues);
-    assert!(lh.relative_residual < 1e-7, "{}", lh.relative_residual);
-    assert_eq!(lh.facets, 2 * lq.facets);
-    assert!((lh.volume - 0.2).abs() < 1e-12, "{}", lh.volume);
-    assert!((lh.energy - lq.energy).abs() < 1e-9, "E {} vs {}", lh.energy, lq.energy);
-    assert!((lh.pressure - lq.pressure).abs() < 1e-7, "P {} vs {}", lh.pressure, lq.pressure);
-    for (route, a, b) in [("virtual work", &lh.analysis.vw_pairs, &lq.analysis.vw_pairs), ("contact lines", &lh.analysis.pairs, &lq.analysis.pairs)] {
+    let (eq, eh) = (trimer::minimizer::evaluate(q, &mq).unwrap(), trimer::minimizer::evaluate(&mesh, &mh).unwrap());
+    for (name, a, b) in [("E", eq.energy, eh.energy), ("wetted area", eq.wetted_area, eh.wetted_area), ("V", eq.volume, eh.volume)] {
+        assert!((2.0 * a - b).abs() < 1e-12, "{name}: half {b} against twice the quarter's {a}");
+    }
+    let relaxed = |m: &trimer::mesh::Mesh, mm: &trimer::minimizer::Model, model: &ThreeModel| {
+        let t = std::time::Instant::now();
+        let (out, merges) = relax_normal(m, mm, &settings(), SQUEEZE_TOL_L0, 0).unwrap();
+        assert!(out.termination.converged() && out.relative_residual < 1e-9 && merges == 0, "{:?} {} {merges}", out.termination, out.relative_residual);
+        let k = model.kind.copies();
+        eprintln!("{:?}: {:.2} s", model.kind, t.elapsed().as_secs_f64());
+        (k * out.energy, k * out.volume, out.pressure, analyse_mesh(model, scene.theta0(), out.pressure, out.mesh).unwrap())
+    };
+    let (e_q, v_q, p_q, aq) = relaxed(q, &mq, &quarter);
+    let (e_h, v_h, p_h, ah) = relaxed(&mesh, &mh, &half);
+    eprintln!("quarter E {e_q} P {p_q} {:?}\nhalf    E {e_h} P {p_h} {:?}", aq.vw_pairs, ah.vw_pairs);
+    assert!(e_q <= 4.0 * eq.energy + 1e-12 && e_h <= 2.0 * eh.energy + 1e-12, "the relaxation raised E");
+    assert!((v_h - 0.2).abs() < 1e-12 && (v_q - 0.2).abs() < 1e-12, "V {v_h} {v_q}");
+    assert!((e_h - e_q).abs() < 1e-9, "E {e_h} vs {e_q}");
+    assert!((p_h - p_q).abs() < 1e-7, "P {p_h} vs {p_q}");
+    assert_eq!(ah.morphology, Morphology::Trimer);
+    for (route, a, b) in [("virtual work", &ah.vw_pairs, &aq.vw_pairs), ("contact lines", &ah.pairs, &aq.pairs)] {
         let (f13, f23) = (a.f13.unwrap(), a.f23.unwrap());
         assert!((a.f12 - b.f12).abs() < 1e-7, "{route} F12 {} vs {}", a.f12, b.f12);
         assert!((f13 - b.f13.unwrap()).abs() < 1e-7, "{route} F13 {f13} vs {:?}", b.f13);
