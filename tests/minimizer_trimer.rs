@@ -595,3 +595,58 @@ fn half_model_at_symmetric_gaps_gives_the_quarter_models_numbers() {
         assert!(f13 > 5.7 && f13 < 6.1, "{route} F13 {f13}");
     }
 }
+
+/// The rust half model (s13 != s23) from its own start at an asymmetric
+/// scene, against evolver's half model on the same scene: s12 = 0.1, s13 = 0
+/// (bead 3 touching bead 1), s23 = 0.02, V = 0.2, theta0 = 5; rust levels
+/// 0-2 (`--max-refinements 2`, no evolver process), evolver's recorded
+/// `solve --json` of the scene (tests/data/three/trimer_half_s23_0.02:
+/// default --tol 1e-3, stopped at level 1, 12 208 facets, 752 s wall and
+/// 201 s CPU at load 12). Compared as `solve --cross-check` does
+/// (trimer::check::compare): F12, F13, F23, P and E agree within the
+/// combined bars; F13 and F23 are far apart (the asymmetry is resolved,
+/// not averaged); the contact-line route agrees with the virtual work
+/// within its own bar, pair by pair; the rust probe says stable at fixed V
+/// as evolver's does.
+///
+/// EVOLVER_DOC
+#[test]
+#[ignore]
+fn rust_half_model_agrees_with_evolvers_half_model_at_asymmetric_gaps() {
+    use trimer::engine::{self, Options, Request, RunnerSource};
+    use trimer::solution::EngineKind;
+    let recorded = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three/trimer_half_s23_0.02/evolver.json")).unwrap();
+    let evolver: trimer::Solution = serde_json::from_str(&recorded).unwrap();
+    assert_eq!(evolver.gaps, [0.1, 0.0, 0.02]);
+    let scene = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.02 }, 5.0, Control::Volume(0.2), Morphology::Trimer).unwrap();
+    assert!(!engine::runs_evolver(EngineKind::Rust, &scene, false));
+    let rust = engine::for_kind(EngineKind::Rust, RunnerSource::Locate { binary: Some("/nonexistent/evolver".into()), precision: Default::default(), keep: None }).unwrap();
+    let t = std::time::Instant::now();
+    let sol = engine::solve(rust.as_ref(), &Request { scene, options: Options { max_refinements: Some(2), ..Options::default() } }).unwrap();
+    let d = sol.details.rust_three().unwrap().clone();
+    let (f13, f23) = (sol.f13.unwrap(), sol.f23.unwrap());
+    eprintln!(
+        "F12 {:.6} +- {:.1e} F13 {f13:.6} +- {:.1e} F23 {f23:.6} +- {:.1e} P {:.6} +- {:.1e} E {:.7} +- {:.1e}; contact {:.5} +- {:.1e} {:.5} +- {:.1e} {:.5} +- {:.1e}; start {:.0} s, total {:.0} s",
+        sol.f12, d.f12_error, d.f13_error, d.f23_error, sol.pressure, d.pressure_error, sol.energy, d.energy_error, d.f12_contact, d.f12_contact_error, d.f13_contact, d.f13_contact_error, d.f23_contact, d.f23_contact_error, d.start_wall_s, t.elapsed().as_secs_f64()
+    );
+    assert!(d.start.contains("no evolver"), "{}", d.start);
+    assert_eq!(serde_json::to_value(d.model).unwrap(), "half");
+    assert!(sol.converged && sol.refinements == Some(2), "{:?}", sol.termination);
+    assert!(f13 - f23 > 0.3, "F13 {f13} F23 {f23}: s23 = 0.02 must pull less than the touching pair");
+    // the two force routes of the rust run, each pair
+    for (name, vw, e, cl, ce) in [("F12", sol.f12, d.f12_error, d.f12_contact, d.f12_contact_error), ("F13", f13, d.f13_error, d.f13_contact, d.f13_contact_error), ("F23", f23, d.f23_error, d.f23_contact, d.f23_contact_error)] {
+        assert!((vw - cl).abs() <= e + ce && ce < 0.01 * vw.abs(), "{name}: virtual work {vw} +- {e}, contact lines {cl} +- {ce}");
+    }
+    // stable at fixed V, as evolver's probe of its half model says (symmetric modes: mirror z = 0 only)
+    assert_eq!(d.stability.verdict.as_ref().map(|v| v.hessian_index), Some(0), "{:?}", d.stability);
+    let check = trimer::check::compare(evolver, sol);
+    eprintln!("{}", check.text());
+    let names: Vec<&str> = check.quantities.iter().map(|q| q.quantity.as_str()).collect();
+    assert_eq!(names, ["F12", "F13", "F23", "pressure", "energy"]);
+    for q in &check.quantities {
+        let c = q.combined_error.unwrap_or_else(|| panic!("{} has no error bar", q.quantity));
+        assert!(q.within == Some(true) && q.difference.abs() <= c, "{q:?}");
+        assert!(c > 0.0 && c < 0.01 * q.evolver.value.abs(), "{q:?}: bars too wide to mean anything");
+    }
+    assert!(check.consistent, "{:?}", check.reasons);
+}

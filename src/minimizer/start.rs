@@ -55,6 +55,16 @@
 //! F12 2.756451, 2.759681, 2.761553 (ratio 1.73), so its two-level claim
 //! (+- 4.8e-4) missed the third level; three levels measure the ratio
 //! (tests/minimizer_trimer.rs, `rust_start_at_other_gaps_...`).
+//!
+//! The half model, measured at V = 0.2, s12 = 0.1, s13 = 0 at load 12
+//! (tests/minimizer_trimer.rs, `rust_half_model_agrees_...`): s23 = 0.02
+//! (8 half-model steps) start 80 s, 2984 facets, levels 0-2 278 s in all,
+//! F12 3.90450 +- 4.9e-3, F13 6.04448 +- 2.4e-3, F23 5.63846 +- 2.6e-3
+//! against evolver's half model 3.90513, 6.04422, 5.63854 (each +- 2.2e-3
+//! to 2.7e-3); s23 = 0.05 (20 steps) start 117 s, levels 0-2 307 s, F12
+//! 3.91667 +- 5.1e-3, F13 6.05825 +- 2.6e-3, F23 5.02550 +- 6.1e-4,
+//! where evolver's own half model has no answer: its 12th bead step (s23
+//! = 0.03) aborts (SIGABRT, Hessian index 5).
 
 use std::time::Instant;
 
