@@ -609,7 +609,14 @@ fn half_model_at_symmetric_gaps_gives_the_quarter_models_numbers() {
 /// within its own bar, pair by pair; the rust probe says stable at fixed V
 /// as evolver's does.
 ///
-/// EVOLVER_DOC
+/// Measured (46 s at load 6, start 19 s; 278 s at load 12), evolver against rust:
+/// F12 3.905134 +- 2.7e-3 / 3.904497 +- 4.9e-3, F13 6.044225 +- 2.4e-3 /
+/// 6.044476 +- 2.4e-3, F23 5.638536 +- 2.2e-3 / 5.638456 +- 2.6e-3, P
+/// -5.84708 +- 1.3e-2 / -5.85804 +- 3.6e-3, E -1.88001 +- 9.0e-3 /
+/// -1.883215 +- 3.9e-4 (differences 6.4e-4, 2.5e-4, 8.0e-5, 1.1e-2,
+/// 3.2e-3, each within the combined bar); rust contact lines F12 3.90977
+/// +- 1.0e-2, F13 6.05058 +- 3.0e-2, F23 5.64587 +- 2.8e-2 (evolver's
+/// 3.89054, 6.01914, 5.61719, +- 1.5e-2 to 2.9e-2).
 #[test]
 #[ignore]
 fn rust_half_model_agrees_with_evolvers_half_model_at_asymmetric_gaps() {
@@ -617,7 +624,7 @@ fn rust_half_model_agrees_with_evolvers_half_model_at_asymmetric_gaps() {
     use trimer::solution::EngineKind;
     let recorded = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three/trimer_half_s23_0.02/evolver.json")).unwrap();
     let evolver: trimer::Solution = serde_json::from_str(&recorded).unwrap();
-    assert_eq!(evolver.gaps, [0.1, 0.0, 0.02]);
+    assert!(evolver.gaps.iter().zip([0.1, 0.0, 0.02]).all(|(a, b)| (a - b).abs() < 1e-12) && serde_json::to_value(&evolver).unwrap()["model"] == "half", "{:?}", evolver.gaps);
     let scene = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.02 }, 5.0, Control::Volume(0.2), Morphology::Trimer).unwrap();
     assert!(!engine::runs_evolver(EngineKind::Rust, &scene, false));
     let rust = engine::for_kind(EngineKind::Rust, RunnerSource::Locate { binary: Some("/nonexistent/evolver".into()), precision: Default::default(), keep: None }).unwrap();
@@ -629,7 +636,7 @@ fn rust_half_model_agrees_with_evolvers_half_model_at_asymmetric_gaps() {
         "F12 {:.6} +- {:.1e} F13 {f13:.6} +- {:.1e} F23 {f23:.6} +- {:.1e} P {:.6} +- {:.1e} E {:.7} +- {:.1e}; contact {:.5} +- {:.1e} {:.5} +- {:.1e} {:.5} +- {:.1e}; start {:.0} s, total {:.0} s",
         sol.f12, d.f12_error, d.f13_error, d.f23_error, sol.pressure, d.pressure_error, sol.energy, d.energy_error, d.f12_contact, d.f12_contact_error, d.f13_contact, d.f13_contact_error, d.f23_contact, d.f23_contact_error, d.start_wall_s, t.elapsed().as_secs_f64()
     );
-    assert!(d.start.contains("no evolver"), "{}", d.start);
+    assert!(d.start.contains("no evolver") && d.start.contains("half model"), "{}", d.start);
     assert_eq!(serde_json::to_value(d.model).unwrap(), "half");
     assert!(sol.converged && sol.refinements == Some(2), "{:?}", sol.termination);
     assert!(f13 - f23 > 0.3, "F13 {f13} F23 {f23}: s23 = 0.02 must pull less than the touching pair");

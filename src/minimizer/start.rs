@@ -275,7 +275,11 @@ pub fn rust_start(scene: &Scene) -> Result<(ThreeModel, Start)> {
             mesh = out.mesh;
         }
     }
-    Ok((model, Start { mesh, level: 0, source: "rust start (the generated datafile, continuation in Rust; no evolver)".into(), pressure, wall_s: t.elapsed().as_secs_f64() }))
+    let source = match model.kind {
+        ModelKind::Half => "rust start (the generated datafile, continuation in Rust, unfolded across x = 0 into the half model; no evolver)",
+        _ => "rust start (the generated datafile, continuation in Rust; no evolver)",
+    };
+    Ok((model, Start { mesh, level: 0, source: source.into(), pressure, wall_s: t.elapsed().as_secs_f64() }))
 }
 
 /// Volume steps (at most [`PRESSURE_STEPS`]) from the anchor's volume
