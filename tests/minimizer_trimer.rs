@@ -539,3 +539,127 @@ fn dimer_level1_newton_stalls_after_squeeze_merges() {
     assert!(l1.residual_history.iter().any(|r| *r < 1e-12), "a round converged quadratically");
     assert!(merges > 0 && !l1.termination.converged() && l1.relative_residual > 1e-6, "Newton passed the merges: move the dimer to it");
 }
+
+/// The half model against the quarter model at s13 = s23: the recorded
+/// anchor level-0 dump (quarter) unfolded across x = 0
+/// (minimizer::half::unfold_across_x) is a closed half-model mesh with the
+/// quarter's energy, wetted area and volume twice over before any move,
+/// and relaxed (Newton along the normals, as every rust trimer level) in
+/// the half model (mirror z = 0 only, caps on all three beads, F13 and F23
+/// each by its own virtual work and contact lines) it gives the quarter's
+/// E, P, F12 and F13 = F23 by both routes. Measured: agreement to 1e-14 in
+/// E and P, 1e-14 in the forces; relaxation 1.3 s quarter, 1.6 s half.
+#[test]
+fn half_model_at_symmetric_gaps_gives_the_quarter_models_numbers() {
+    use trimer::evolver::trimer::analyse_mesh;
+    use trimer::evolver::trimer::datafile::ModelKind;
+    use trimer::minimizer::half::unfold_across_x;
+    use trimer::minimizer::trimer::{minimizer_model, relax_normal, settings, SQUEEZE_TOL_L0};
+    let (scene, quarter, start) = anchor();
+    assert_eq!(quarter.kind, ModelKind::Quarter);
+    let half = ThreeModel::new(&scene, ModelKind::Half).unwrap();
+    let mesh = unfold_across_x(&start.mesh).unwrap();
+    let q = &start.mesh;
+    let seam = q.vertices.iter().filter(|v| v.constraints.contains(&2)).count();
+    assert!(seam > 10, "{seam} seam vertices");
+    assert_eq!(mesh.vertices.len(), 2 * q.vertices.len() - seam);
+    assert_eq!(mesh.facets.len(), 2 * q.facets.len());
+    assert!(mesh.vertices.iter().all(|v| !v.constraints.contains(&2)), "x = 0 constraint left");
+    assert!(mesh.vertices.iter().any(|v| v.constraints.contains(&3)), "no contact line on bead 1");
+    // closed across the seam: every edge off the spheres and the z = 0 plane has two facets
+    for (e, u) in mesh.edges.iter().zip(&mesh.edge_facets()) {
+        let boundary = e.constraints.iter().any(|c| [1, 3, 4, 5].contains(c));
+        assert_eq!(u.len(), if boundary { 1 } else { 2 }, "edge {} {:?} used by {:?}", e.id, e.constraints, u);
+    }
+    let (mq, mh) = (minimizer_model(&scene, &quarter).unwrap(), minimizer_model(&scene, &half).unwrap());
+    // before any move: the same surface, twice the modelled part
+    let (eq, eh) = (trimer::minimizer::evaluate(q, &mq).unwrap(), trimer::minimizer::evaluate(&mesh, &mh).unwrap());
+    for (name, a, b) in [("E", eq.energy, eh.energy), ("wetted area", eq.wetted_area, eh.wetted_area), ("V", eq.volume, eh.volume)] {
+        assert!((2.0 * a - b).abs() < 1e-12, "{name}: half {b} against twice the quarter's {a}");
+    }
+    let relaxed = |m: &trimer::mesh::Mesh, mm: &trimer::minimizer::Model, model: &ThreeModel| {
+        let t = std::time::Instant::now();
+        let (out, merges) = relax_normal(m, mm, &settings(), SQUEEZE_TOL_L0, 0).unwrap();
+        assert!(out.termination.converged() && out.relative_residual < 1e-9 && merges == 0, "{:?} {} {merges}", out.termination, out.relative_residual);
+        let k = model.kind.copies();
+        eprintln!("{:?}: {:.2} s", model.kind, t.elapsed().as_secs_f64());
+        (k * out.energy, k * out.volume, out.pressure, analyse_mesh(model, scene.theta0(), out.pressure, out.mesh).unwrap())
+    };
+    let (e_q, v_q, p_q, aq) = relaxed(q, &mq, &quarter);
+    let (e_h, v_h, p_h, ah) = relaxed(&mesh, &mh, &half);
+    eprintln!("quarter E {e_q} P {p_q} {:?}\nhalf    E {e_h} P {p_h} {:?}", aq.vw_pairs, ah.vw_pairs);
+    assert!(e_q <= 4.0 * eq.energy + 1e-12 && e_h <= 2.0 * eh.energy + 1e-12, "the relaxation raised E");
+    assert!((v_h - 0.2).abs() < 1e-12 && (v_q - 0.2).abs() < 1e-12, "V {v_h} {v_q}");
+    assert!((e_h - e_q).abs() < 1e-9, "E {e_h} vs {e_q}");
+    assert!((p_h - p_q).abs() < 1e-7, "P {p_h} vs {p_q}");
+    assert_eq!(ah.morphology, Morphology::Trimer);
+    for (route, a, b) in [("virtual work", &ah.vw_pairs, &aq.vw_pairs), ("contact lines", &ah.pairs, &aq.pairs)] {
+        let (f13, f23) = (a.f13.unwrap(), a.f23.unwrap());
+        assert!((a.f12 - b.f12).abs() < 1e-7, "{route} F12 {} vs {}", a.f12, b.f12);
+        assert!((f13 - b.f13.unwrap()).abs() < 1e-7, "{route} F13 {f13} vs {:?}", b.f13);
+        assert!((f13 - f23).abs() < 1e-7, "{route}: F13 {f13} != F23 {f23} at s13 = s23");
+        assert!(f13 > 5.7 && f13 < 6.1, "{route} F13 {f13}");
+    }
+}
+
+/// The rust half model (s13 != s23) from its own start at an asymmetric
+/// scene, against evolver's half model on the same scene: s12 = 0.1, s13 = 0
+/// (bead 3 touching bead 1), s23 = 0.02, V = 0.2, theta0 = 5; rust levels
+/// 0-2 (`--max-refinements 2`, no evolver process), evolver's recorded
+/// `solve --json` of the scene (tests/data/three/trimer_half_s23_0.02:
+/// default --tol 1e-3, stopped at level 1, 12 208 facets, 752 s wall and
+/// 201 s CPU at load 12). Compared as `solve --cross-check` does
+/// (trimer::check::compare): F12, F13, F23, P and E agree within the
+/// combined bars; F13 and F23 are far apart (the asymmetry is resolved,
+/// not averaged); the contact-line route agrees with the virtual work
+/// within its own bar, pair by pair; the rust probe says stable at fixed V
+/// as evolver's does.
+///
+/// Measured (46 s at load 6, start 19 s; 278 s at load 12), evolver against rust:
+/// F12 3.905134 +- 2.7e-3 / 3.904497 +- 4.9e-3, F13 6.044225 +- 2.4e-3 /
+/// 6.044476 +- 2.4e-3, F23 5.638536 +- 2.2e-3 / 5.638456 +- 2.6e-3, P
+/// -5.84708 +- 1.3e-2 / -5.85804 +- 3.6e-3, E -1.88001 +- 9.0e-3 /
+/// -1.883215 +- 3.9e-4 (differences 6.4e-4, 2.5e-4, 8.0e-5, 1.1e-2,
+/// 3.2e-3, each within the combined bar); rust contact lines F12 3.90977
+/// +- 1.0e-2, F13 6.05058 +- 3.0e-2, F23 5.64587 +- 2.8e-2 (evolver's
+/// 3.89054, 6.01914, 5.61719, +- 1.5e-2 to 2.9e-2).
+#[test]
+#[ignore]
+fn rust_half_model_agrees_with_evolvers_half_model_at_asymmetric_gaps() {
+    use trimer::engine::{self, Options, Request, RunnerSource};
+    use trimer::solution::EngineKind;
+    let recorded = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three/trimer_half_s23_0.02/evolver.json")).unwrap();
+    let evolver: trimer::Solution = serde_json::from_str(&recorded).unwrap();
+    assert!(evolver.gaps.iter().zip([0.1, 0.0, 0.02]).all(|(a, b)| (a - b).abs() < 1e-12) && serde_json::to_value(&evolver).unwrap()["model"] == "half", "{:?}", evolver.gaps);
+    let scene = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.02 }, 5.0, Control::Volume(0.2), Morphology::Trimer).unwrap();
+    assert!(!engine::runs_evolver(EngineKind::Rust, &scene, false));
+    let rust = engine::for_kind(EngineKind::Rust, RunnerSource::Locate { binary: Some("/nonexistent/evolver".into()), precision: Default::default(), keep: None }).unwrap();
+    let t = std::time::Instant::now();
+    let sol = engine::solve(rust.as_ref(), &Request { scene, options: Options { max_refinements: Some(2), ..Options::default() } }).unwrap();
+    let d = sol.details.rust_three().unwrap().clone();
+    let (f13, f23) = (sol.f13.unwrap(), sol.f23.unwrap());
+    eprintln!(
+        "F12 {:.6} +- {:.1e} F13 {f13:.6} +- {:.1e} F23 {f23:.6} +- {:.1e} P {:.6} +- {:.1e} E {:.7} +- {:.1e}; contact {:.5} +- {:.1e} {:.5} +- {:.1e} {:.5} +- {:.1e}; start {:.0} s, total {:.0} s",
+        sol.f12, d.f12_error, d.f13_error, d.f23_error, sol.pressure, d.pressure_error, sol.energy, d.energy_error, d.f12_contact, d.f12_contact_error, d.f13_contact, d.f13_contact_error, d.f23_contact, d.f23_contact_error, d.start_wall_s, t.elapsed().as_secs_f64()
+    );
+    assert!(d.start.contains("no evolver") && d.start.contains("half model"), "{}", d.start);
+    assert_eq!(serde_json::to_value(d.model).unwrap(), "half");
+    assert!(sol.converged && sol.refinements == Some(2), "{:?}", sol.termination);
+    assert!(f13 - f23 > 0.3, "F13 {f13} F23 {f23}: s23 = 0.02 must pull less than the touching pair");
+    // the two force routes of the rust run, each pair
+    for (name, vw, e, cl, ce) in [("F12", sol.f12, d.f12_error, d.f12_contact, d.f12_contact_error), ("F13", f13, d.f13_error, d.f13_contact, d.f13_contact_error), ("F23", f23, d.f23_error, d.f23_contact, d.f23_contact_error)] {
+        assert!((vw - cl).abs() <= e + ce && ce < 0.01 * vw.abs(), "{name}: virtual work {vw} +- {e}, contact lines {cl} +- {ce}");
+    }
+    // stable at fixed V, as evolver's probe of its half model says (symmetric modes: mirror z = 0 only)
+    assert_eq!(d.stability.verdict.as_ref().map(|v| v.hessian_index), Some(0), "{:?}", d.stability);
+    let check = trimer::check::compare(evolver, sol);
+    eprintln!("{}", check.text());
+    let names: Vec<&str> = check.quantities.iter().map(|q| q.quantity.as_str()).collect();
+    assert_eq!(names, ["F12", "F13", "F23", "pressure", "energy"]);
+    for q in &check.quantities {
+        let c = q.combined_error.unwrap_or_else(|| panic!("{} has no error bar", q.quantity));
+        assert!(q.within == Some(true) && q.difference.abs() <= c, "{q:?}");
+        assert!(c > 0.0 && c < 0.01 * q.evolver.value.abs(), "{q:?}: bars too wide to mean anything");
+    }
+    assert!(check.consistent, "{:?}", check.reasons);
+}
