@@ -40,22 +40,52 @@
 //!   quantity). The lower end is kept in [`PLAUSIBLE_RATIO`]; a quantity
 //!   with an assumed bracket (a morphology not in the calibration matrix)
 //!   has the bracket widened to hold it. The error is
-//!   |d| * (1/(lo - 1) - 1/(r - 1)) (the farther end) plus a floor
-//!   `floor` * |value| for what does not scale with the mesh. Several
-//!   levels whose ratios agree thus give a tight bar, a ratio that still
-//!   moves (pre-asymptotic levels) a wide one.
+//!   |d| * (1/(lo - 1) - 1/(r - 1)) (the farther end) plus the floor's
+//!   noise: `floor` * |value| stands for what does not scale with the mesh
+//!   (minimizer residual, evolver's mesh-path noise) on every level, and
+//!   the value x_n + S d carries two levels' noise (1 + S) + S times, so
+//!   the term is `floor` * |value| * (1 + 2 S). (Before session 8 it was
+//!   counted once: on the validation matrix two of 30 evolver F12 stops
+//!   then claimed 0.88 and 0.97 of their actual error, both where the
+//!   limit lay behind the finest level, S < 0, which no ratio bracket
+//!   holds; carried through, all 30 are covered, and the training matrix
+//!   keeps its coverage.) Several levels whose ratios agree thus give a
+//!   tight bar, a ratio that still moves (pre-asymptotic levels) a wide
+//!   one.
 //!
 //!   Calibration (`trimer bench calibrate`, against the exact engine over
-//!   theta0 0-80, s 0-0.3, V 1e-3-0.3, both controls): `scale`, `relative`
-//!   and `floor` are fitted per engine and quantity (the constants of
-//!   [`RatioSpread`]), the evolver ones on a fit set of scenes and checked
-//!   on held-out ones. The rule this replaced (bracket from
+//!   theta0 0-80, s 0-0.3, V 1e-3-0.3, both controls; the levels are kept
+//!   in `docs/calibration/`): `scale`, `relative` and `floor` are fitted
+//!   per engine and quantity (the constants of [`RatioSpread`]) on the
+//!   training matrix, the evolver ones on a fit set of scenes and checked
+//!   on held-out ones; `--matrix validation` checks them on 64
+//!   hidden-style points no constant was chosen on (the numbers are in the
+//!   README's accuracy line). The rule this replaced (bracket from
 //!   min(r, 4)/1.15 to 2 max(r, 4), error to the farther end plus the
 //!   change from the previous extrapolation, taken whole) covered as much
 //!   but was 50-300x pessimistic once the levels were Newton-converged
 //!   (rust bridge, 4 levels: median 56); that rule is kept in the bench for
 //!   the comparison ([`crate::bench::calibrate`]). The numbers are in that
 //!   bench's output and the README's accuracy line.
+//!
+//!   **Pessimism (measured, not removed).** The bars claim a median 7-16x
+//!   the actual error and a p90 15-65x (rust and evolver, both matrices;
+//!   evolver's F12 at fixed P, 14-28 stops per set: p90 33-181).
+//!   The tail is not one defect. Of the rust training matrix's top tenth
+//!   (45 of 448 stops, claimed/actual above 29): 14 are erratic levels
+//!   (theta0 60-80, ratio outside [`PLAUSIBLE_RATIO`]: the claim is the
+//!   larger of the last two changes, no extrapolation); 12 are three-level
+//!   stops with one ratio, near 4, whose bar assumes it may move by
+//!   `SINGLE_RATIO_DELTA`; 12 are four-level stops whose ratio moved and
+//!   then held (4.28, 3.91, then 3.91); 8 are steady. In the non-erratic
+//!   part of that tail Richardson's value removed 99.6% of the finest
+//!   level's error (median; 98.6% over all stops): the actual error is
+//!   far below what any bar that also covers the few scenes whose ratio
+//!   moves by 1 (theta0 60, s 0.3, V 0.05: 3.96, then 2.2) can know from
+//!   the levels. Tried on the training matrix and not adopted: a narrower
+//!   spread (rust `scale` 1.25 / 1.0: p90 25 / 19, but F12 94.8% / 92.4%
+//!   covered) and, for erratic levels whose last change is the smaller,
+//!   that change alone (2 of its 10 stops missed, by up to 2.1x).
 //! - **Assumed** (two levels, or the ratio not yet observable): the bracket
 //!   measured for this morphology and route on other scenes
 //!   ([`Convergence::assumed`], e.g. the trimer's virtual-work forces:
@@ -269,7 +299,10 @@ fn extrapolation(x: &[f64], c: Convergence) -> Option<(f64, f64, Method)> {
             let (s_lo, s_hi) = observed_bracket(x, r, c).tail();
             let s = 1.0 / (r - 1.0);
             let value = x[n - 1] + d * s;
-            Some((value, d.abs() * (s_hi - s).max(s - s_lo) + c.spread.floor * value.abs(), Method::Richardson { ratio: r }))
+            // the floor is noise on every level, and the value x_n + s (x_n -
+            // x_(n-1)) carries the two levels' noise (1 + s) + s times
+            let noise = c.spread.floor * value.abs() * (1.0 + 2.0 * s);
+            Some((value, d.abs() * (s_hi - s).max(s - s_lo) + noise, Method::Richardson { ratio: r }))
         }
         None if n == 2 => {
             let b = c.assumed?;
@@ -572,8 +605,9 @@ mod tests {
                         let lo = (r - sigma).max(*PLAUSIBLE_RATIO.start());
                         let s = 1.0 / (r - 1.0);
                         let bound = truth_of_last * (r - 1.0) * (1.0 / (lo - 1.0) - s).max(s - 1.0 / (r + sigma - 1.0));
-                        assert!(e.error <= bound * (1.0 + 1e-9) + spread.floor * 5.0, "r {r} n {n}: {e:?} bound {bound}");
-                        assert!(e.error < 0.5 * truth_of_last + spread.floor * 5.0, "r {r} n {n}: {e:?}");
+                        let noise = spread.floor * 5.0 * (1.0 + 2.0 * s);
+                        assert!(e.error <= bound * (1.0 + 1e-9) + noise, "r {r} n {n}: {e:?} bound {bound}");
+                        assert!(e.error < 0.5 * truth_of_last + noise, "r {r} n {n}: {e:?}");
                     }
                 }
             }
@@ -595,7 +629,8 @@ mod tests {
         let three = estimate(&sequence(1.0, 0.1, &[6.0, 6.0]), c);
         let sigma = RatioSpread::RUST_BRIDGE.scale * (2.0 + RatioSpread::RUST_BRIDGE.relative * 6.0);
         let d = (three.last - sequence(1.0, 0.1, &[6.0])[1]).abs();
-        let floor = RatioSpread::RUST_BRIDGE.floor * three.value.abs();
+        // the floor's noise through the extrapolation: (1 + 2 s), s = 1/5
+        let floor = RatioSpread::RUST_BRIDGE.floor * three.value.abs() * 1.4;
         assert!((three.error - d * (1.0 / (6.0 - sigma - 1.0) - 1.0 / 5.0) - floor).abs() < 1e-12, "{three:?}");
     }
 
@@ -727,16 +762,18 @@ mod tests {
     #[test]
     fn the_executor_stops_at_the_tolerance_or_the_cap() {
         // geometric, ratio 3: relative errors of the finest level 1e-1/3^k
+        // (the priors' floor, 5e-5 per level, carried through the
+        // extrapolation: 1e-4, so the tolerance is above it)
         let seq = sequence(1.0, 0.1, &[3.0; 8]);
         let mut s = Synthetic::new(&seq, 3, &[], 9);
-        let out = run(&mut s, &plan(8, 1e-4)).unwrap();
+        let out = run(&mut s, &plan(8, 3e-4)).unwrap();
         assert_eq!(out.termination, Termination::ToleranceReached);
-        assert!(out.force_error <= 1e-4 && covers(&out.estimates.f12, 1.0), "{out:?}");
+        assert!(out.force_error <= 3e-4 && covers(&out.estimates.f12, 1.0), "{out:?}");
         let stopped = s.levels.len();
         assert!((4..9).contains(&stopped), "stopped after {stopped} levels");
         // one level fewer does not meet it
         let mut fewer = Synthetic::new(&seq[..stopped - 1], 3, &[], stopped - 1);
-        assert_eq!(run(&mut fewer, &plan(8, 1e-4)).unwrap().termination, Termination::MaxRefinements);
+        assert_eq!(run(&mut fewer, &plan(8, 3e-4)).unwrap().termination, Termination::MaxRefinements);
         // the cap
         let mut s = Synthetic::new(&seq, 3, &[], 9);
         let out = run(&mut s, &plan(3, 1e-12)).unwrap();
