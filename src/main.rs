@@ -319,6 +319,14 @@ struct BenchArgs {
     /// from the `#raw` lines of an earlier run's output (no engine runs).
     #[arg(long, value_name = "FILE")]
     replay: Option<PathBuf>,
+    /// bench calibrate: also write the runs' levels as a CSV table (gzip
+    /// for FILE.csv.gz; with --replay, the replayed runs).
+    #[arg(long, value_name = "FILE.csv|FILE.csv.gz")]
+    csv: Option<PathBuf>,
+    /// bench calibrate: the matrix to run (training: the grid the error
+    /// rule was chosen on; validation: hidden-style points it never saw).
+    #[arg(long, value_enum)]
+    matrix: Option<trimer::bench::CalibrationMatrix>,
     #[command(flatten)]
     evolver: EvolverArgs,
 }
@@ -674,17 +682,35 @@ fn run_bench(a: &BenchArgs) -> Result<(), TrimerError> {
         (Some(p), BenchTarget::Bridge | BenchTarget::Minimizer) => Some(trimer::plot::PlotFile::create_as("plot", p)?),
         (Some(p), _) => return Err(TrimerError::invalid("plot", p.display(), "only bench bridge and bench minimizer print a time-against-error table to plot")),
     };
+    if let (Some(m), true) = (a.matrix, a.target != BenchTarget::Calibrate) {
+        return Err(TrimerError::invalid("matrix", m.name_for_cli(), "only bench calibrate runs a calibration matrix"));
+    }
+    if let (Some(m), Some(_)) = (a.matrix, &a.replay) {
+        return Err(TrimerError::invalid("matrix", m.name_for_cli(), "--replay re-derives the tables of the runs in its file, whatever matrix they came from; give one of the two"));
+    }
+    if let (Some(f), true) = (&a.csv, a.target != BenchTarget::Calibrate) {
+        return Err(TrimerError::invalid("csv", f.display(), "only bench calibrate writes its runs as a table"));
+    }
+    let csv = a.csv.as_deref().map(trimer::bench::calibration_records::CsvFile::create).transpose()?;
+    let write_csv = |csv: Option<trimer::bench::calibration_records::CsvFile>, table: &str| -> Result<(), TrimerError> {
+        if let Some(c) = csv {
+            let runs = c.finish(table)?;
+            eprintln!("trimer bench: {runs} calibration runs written to {}", a.csv.as_ref().map_or(String::new(), |p| p.display().to_string()));
+        }
+        Ok(())
+    };
     if let Some(file) = &a.replay {
         if a.target != BenchTarget::Calibrate {
             return Err(TrimerError::invalid("replay", file.display(), "only bench calibrate replays an earlier run's #raw lines"));
         }
-        let text = std::fs::read_to_string(file).map_err(|e| TrimerError::io(file, e))?;
-        print!("{}", trimer::bench::replay_calibration(&text));
-        return Ok(());
+        let table = trimer::bench::replay_calibration(file)?;
+        print!("{table}");
+        return write_csv(csv, &table);
     }
     let opts = evolver_options(&a.evolver, 1e-3)?;
-    let table = trimer::bench::run(a.target, &opts)?;
+    let table = trimer::bench::run(a.target, &opts, a.matrix.unwrap_or_default())?;
     print!("{table}");
+    write_csv(csv, &table)?;
     if let Some(file) = plot {
         let name = clap::ValueEnum::to_possible_value(&a.target).map_or_else(String::new, |v| v.get_name().to_string());
         let image = trimer::plot::bench_plot(&table, &format!("trimer bench {name}: error against time"), file.format())?;

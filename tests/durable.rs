@@ -308,6 +308,9 @@ fn sweep_and_bench_options_that_do_not_apply_are_refused_before_any_work() {
         (&["bench", "minimizer", "--max-refinements", "2"], &["rust", "--max-refinements"]),
         (&["bench", "bridge", "--max-refinements", "6"], &["max-refinements", "5"]),
         (&["bench", "trimer", "--max-refinements", "5"], &["max-refinements", "2 or 3"]),
+        (&["bench", "axisym", "--matrix", "validation"], &["matrix", "bench calibrate"]),
+        (&["bench", "bridge", "--csv", o], &["csv", "bench calibrate"]),
+        (&["bench", "calibrate", "--matrix", "training", "--replay", o], &["matrix", "replay"]),
     ] {
         let (code, stdout, err) = trimer(args);
         assert_eq!(code, 2, "{args:?}: {err}");
@@ -315,5 +318,6 @@ fn sweep_and_bench_options_that_do_not_apply_are_refused_before_any_work() {
         for n in needles {
             assert!(err.contains(n), "{args:?}: {n:?} not in {err}");
         }
+        assert!(!out.exists(), "{args:?} wrote {o}");
     }
 }

@@ -1,26 +1,35 @@
 //! `trimer bench calibrate`: the error bars of the mesh engines' bridge
 //! estimates against the exact engine, over a test matrix.
 //!
+//! Two matrices ([`Matrix`], `--matrix`): **training**, the grid the rule's
+//! constants were chosen on (rust: [`THETAS`] x [`GAPS`] x [`VOLUMES`];
+//! evolver: [`EVOLVER_FIT`], plus [`EVOLVER_HELD_OUT`] run after the
+//! constants were fixed), and **validation**, hidden-style points between
+//! the grid's ([`VALIDATION`]: quasi-random over the same box, the evolver
+//! on its first [`VALIDATION_EVOLVER`]) that no constant was chosen on.
+//! Each is summarised apart, so the validation rows say how the bars do on
+//! scenes they were not fitted to.
+//!
 //! For every scene of the matrix (theta0, s, V, both controls: volume V, or
 //! the pressure of the exact bridge of volume V; scenes without an exact
 //! stable bridge are skipped), an engine is run through a fixed range of
-//! levels once (rust 0..=3 over the whole matrix; evolver 0..=3 over
-//! [`EVOLVER_FIT`] and [`EVOLVER_HELD_OUT`], on two threads), and the
+//! levels once (rust 0..=3; evolver 0..=3, on two threads), and the
 //! refinement rule ([`crate::refine::estimate`], with the engine's priors)
 //! is applied to every prefix of three or more levels (where a solve may
 //! stop). Each such point is a case: its claimed relative error of F12
 //! (and of P under volume control) against the actual one. The summary per
-//! engine, control and quantity: coverage (claimed >= actual) and the
+//! engine, set, control and quantity: coverage (claimed >= actual) and the
 //! pessimism claimed/actual (median, 90th percentile; actual errors below
 //! [`ACTUAL_FLOOR`] count as that floor, the exact engine's own accuracy
 //! being 1e-10) and the median actual error, for the rule in force and, on
 //! the same levels, for the previous rule ([`estimate_session5`], at the
 //! stopping points a solve had then: the evolver bridge's first run gave
-//! four levels); then the worst cases. The evolver
-//! rows are split into the scenes the rule's constants were fitted on and
-//! those held out. The `#raw` lines (also on stderr as they come) carry
-//! every scene's levels: `trimer bench calibrate --replay FILE` re-derives
-//! the tables from them under the current rule without running an engine.
+//! four levels); then the worst cases. The `#raw` lines (also on stderr as
+//! they come) carry every scene's levels: `--csv FILE` writes them as a
+//! table ([`super::calibration_records`]; the committed ones are in
+//! `docs/calibration/`), and `trimer bench calibrate --replay FILE`
+//! re-derives the tables from either under the current rule without
+//! running an engine.
 
 use std::fmt::Write as _;
 
@@ -32,6 +41,8 @@ use crate::evolver::EvolverOptions;
 use crate::refine::{trailing, Convergence, Priors, PLAUSIBLE_RATIO};
 use crate::scene::{Control, Scene};
 
+pub use super::CalibrationMatrix as Matrix;
+
 /// Relative errors below this count as this (the pessimism's denominator).
 pub(crate) const ACTUAL_FLOOR: f64 = 1e-8;
 
@@ -39,6 +50,40 @@ pub(crate) const ACTUAL_FLOOR: f64 = 1e-8;
 pub(crate) const THETAS: [f64; 6] = [0.0, 5.0, 30.0, 45.0, 60.0, 80.0];
 pub(crate) const GAPS: [f64; 4] = [0.0, 0.05, 0.1, 0.3];
 pub(crate) const VOLUMES: [f64; 4] = [1e-3, 0.01, 0.05, 0.3];
+
+/// A matrix point: (theta0 in degrees, s, V).
+pub(crate) type Point = (f64, f64, f64);
+
+/// The validation matrix (theta0, s, V): hidden-style points the rule was
+/// not fitted on. Point i (1..=64) of the Halton sequence in bases 2, 3, 5
+/// (u, v, w) mapped onto the box: theta0 = 80 u, s = 0.3 (8 v -
+/// 1)/7 held at 0 below v = 1/8 (9 of the 64 touching), V = 1e-3 *
+/// 300^w (log-uniform over 1e-3..0.3), rounded to 0.1 deg, 1e-3 and three
+/// digits; none is a point of the training grid ([`THETAS`], [`GAPS`],
+/// [`VOLUMES`]) or of the evolver sets. Fixed before it was first run and
+/// never used to choose a constant.
+pub(crate) const VALIDATION: [(f64, f64, f64); 64] = [
+    (40.0, 0.071, 0.00313), (20.0, 0.186, 0.00979), (60.0, 0.0, 0.0306), (10.0, 0.11, 0.0959),
+    (50.0, 0.224, 0.00126), (30.0, 0.033, 0.00393), (70.0, 0.148, 0.0123), (5.0, 0.262, 0.0385),
+    (45.0, 0.0, 0.12), (25.0, 0.084, 0.00158), (65.0, 0.198, 0.00494), (15.0, 0.008, 0.0155),
+    (55.0, 0.122, 0.0484), (35.0, 0.237, 0.151), (75.0, 0.046, 0.00198), (2.5, 0.16, 0.0062),
+    (42.5, 0.275, 0.0194), (22.5, 0.0, 0.0607), (62.5, 0.097, 0.19), (12.5, 0.211, 0.00249),
+    (52.5, 0.021, 0.00779), (32.5, 0.135, 0.0244), (72.5, 0.249, 0.0763), (7.5, 0.059, 0.239),
+    (47.5, 0.173, 0.00105), (27.5, 0.287, 0.00328), (67.5, 0.0, 0.0102), (17.5, 0.076, 0.0321),
+    (57.5, 0.19, 0.1), (37.5, 0.0, 0.00131), (77.5, 0.114, 0.00411), (1.2, 0.228, 0.0129),
+    (41.2, 0.038, 0.0403), (21.2, 0.152, 0.126), (61.2, 0.266, 0.00165), (11.2, 0.0, 0.00517),
+    (51.2, 0.088, 0.0162), (31.2, 0.203, 0.0506), (71.2, 0.012, 0.158), (6.2, 0.126, 0.00208),
+    (46.2, 0.241, 0.00649), (26.2, 0.05, 0.0203), (66.2, 0.165, 0.0636), (16.2, 0.279, 0.199),
+    (56.2, 0.0, 0.00261), (36.2, 0.101, 0.00816), (76.2, 0.215, 0.0255), (3.8, 0.025, 0.0799),
+    (43.8, 0.139, 0.25), (23.8, 0.253, 0.0011), (63.8, 0.063, 0.00343), (13.8, 0.177, 0.0107),
+    (53.8, 0.292, 0.0336), (33.8, 0.0, 0.105), (73.8, 0.08, 0.00138), (8.8, 0.194, 0.00431),
+    (48.8, 0.004, 0.0135), (28.8, 0.118, 0.0422), (68.8, 0.232, 0.132), (18.8, 0.042, 0.00173),
+    (58.8, 0.156, 0.00541), (38.8, 0.27, 0.0169), (78.8, 0.0, 0.053), (0.6, 0.093, 0.166),
+];
+
+/// The evolver bridge runs the first this many [`VALIDATION`] points (each
+/// evolver run of levels 0-3 takes seconds to a minute).
+pub(crate) const VALIDATION_EVOLVER: usize = 16;
 
 /// The evolver scenes the error rule was fitted on (theta0, s, V): a coarse
 /// cut of the matrix plus the scenes whose claims failed before (#13).
@@ -97,7 +142,7 @@ pub(crate) enum CalEngine {
 impl CalEngine {
     const ALL: [CalEngine; 3] = [CalEngine::Rust, CalEngine::Evolver, CalEngine::EvolverContactLine];
 
-    fn name(self) -> &'static str {
+    pub(crate) fn name(self) -> &'static str {
         match self {
             CalEngine::Rust => "rust",
             CalEngine::Evolver => "evolver",
@@ -106,7 +151,7 @@ impl CalEngine {
     }
 
     /// The priors the engine's bridge solve estimates with.
-    fn priors(self) -> Priors {
+    pub(crate) fn priors(self) -> Priors {
         match self {
             CalEngine::Rust => crate::minimizer::bridge::PRIORS,
             CalEngine::Evolver | CalEngine::EvolverContactLine => crate::evolver::bridge::CONVERGENCE,
@@ -178,15 +223,45 @@ pub(crate) struct Run {
     pub(crate) levels: Levels,
 }
 
+/// Which set of the calibration a scene belongs to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Set {
+    /// The training grid (rust) or [`EVOLVER_FIT`] (evolver): the rule's
+    /// constants were chosen on these.
+    Fit,
+    /// [`EVOLVER_HELD_OUT`]: evolver scenes run after the constants were fixed.
+    HeldOut,
+    /// [`VALIDATION`]: hidden-style points, never used to choose a constant.
+    Validation,
+}
+
+impl Set {
+    fn name(self, engine: CalEngine) -> &'static str {
+        match (self, engine) {
+            (Set::Fit, CalEngine::Rust) => "training",
+            (Set::Fit, _) => "fit",
+            (Set::HeldOut, _) => "held-out",
+            (Set::Validation, _) => "validation",
+        }
+    }
+}
+
 impl Run {
-    /// Whether the scene is in [`EVOLVER_HELD_OUT`].
-    fn held_out(&self) -> bool {
-        EVOLVER_HELD_OUT.contains(&(self.theta, self.gap, self.volume))
+    /// The set the scene belongs to (by its point; the sets are disjoint).
+    pub(crate) fn set(&self) -> Set {
+        let at = (self.theta, self.gap, self.volume);
+        if VALIDATION.contains(&at) {
+            Set::Validation
+        } else if self.engine != CalEngine::Rust && EVOLVER_HELD_OUT.contains(&at) {
+            Set::HeldOut
+        } else {
+            Set::Fit
+        }
     }
 
     /// The `#raw` line: engine theta0 s V V|P exact F12, P, then F12 P
     /// converged per level.
-    fn raw(&self) -> String {
+    pub(crate) fn raw(&self) -> String {
         // {:e}: the shortest form that reads back to the same f64
         let mut line = format!(
             "#raw {} {} {} {} {} {:e} {:e}",
@@ -205,7 +280,7 @@ impl Run {
     }
 
     /// A `#raw` line read back (None: not one).
-    fn parse(line: &str) -> Option<Run> {
+    pub(crate) fn parse(line: &str) -> Option<Run> {
         let t: Vec<&str> = line.strip_prefix("#raw ")?.split_whitespace().collect();
         let name = *t.first()?;
         let engine = CalEngine::ALL.into_iter().find(|e| e.name() == name)?;
@@ -428,13 +503,21 @@ fn print_part(out: &mut String, engine: CalEngine, t: &Tally) {
     for r in &t.runs {
         let _ = writeln!(out, "{}", r.raw());
     }
+    // per set (training and validation apart), then all together when
+    // there is more than one
     let runs: Vec<&Run> = t.runs.iter().collect();
-    if engine == CalEngine::Rust {
-        print_summaries(out, engine, "all", &runs);
-    } else {
-        let (held, fit): (Vec<&Run>, Vec<&Run>) = runs.iter().partition(|r| r.held_out());
-        print_summaries(out, engine, "fit", &fit);
-        print_summaries(out, engine, "held-out", &held);
+    let mut sets: Vec<Set> = Vec::new();
+    for r in &runs {
+        if !sets.contains(&r.set()) {
+            sets.push(r.set());
+        }
+    }
+    sets.sort_by_key(|s| *s as u8);
+    for set in &sets {
+        let part: Vec<&Run> = runs.iter().copied().filter(|r| r.set() == *set).collect();
+        print_summaries(out, engine, set.name(engine), &part);
+    }
+    if sets.len() > 1 {
         print_summaries(out, engine, "all", &runs);
     }
     // the worst cases: the smallest claimed/actual, F12 and P together
@@ -452,17 +535,32 @@ fn print_part(out: &mut String, engine: CalEngine, t: &Tally) {
     }
 }
 
-/// Runs the matrix: the rust bridge over the whole matrix (levels 0..=3),
-/// the evolver bridge over [`EVOLVER_FIT`] and [`EVOLVER_HELD_OUT`] (levels
-/// 0..=[`EVOLVER_MAX_LEVEL`], both controls) when evolver is found.
-pub(crate) fn run(opts: &EvolverOptions) -> Result<String> {
+/// Runs a matrix. Training: the rust bridge over the grid ([`THETAS`] x
+/// [`GAPS`] x [`VOLUMES`], levels 0..=3), the evolver bridge over
+/// [`EVOLVER_FIT`] and [`EVOLVER_HELD_OUT`]; validation: the rust bridge
+/// over [`VALIDATION`], the evolver bridge over its first
+/// [`VALIDATION_EVOLVER`] points (levels 0..=[`EVOLVER_MAX_LEVEL`], both
+/// controls, evolver only when it is found); then the matrix's three-bridge
+/// part ([`super::calibrate_bridges`]).
+pub(crate) fn run(opts: &EvolverOptions, matrix: Matrix) -> Result<String> {
     let mut out = String::new();
-    let _ = writeln!(out, "# calibration of the F12 and P error bars against the exact engine (relative errors; n = levels used)");
+    let _ = writeln!(out, "# calibration of the F12 and P error bars against the exact engine, {} matrix (relative errors; n = levels used)", matrix.name());
+    let (rust, first, second): (Vec<Point>, Vec<Point>, Vec<Point>) = match matrix {
+        Matrix::Training => {
+            let grid = THETAS.iter().flat_map(|&t| GAPS.iter().flat_map(move |&g| VOLUMES.iter().map(move |&v| (t, g, v)))).collect();
+            (grid, EVOLVER_FIT.to_vec(), EVOLVER_HELD_OUT.to_vec())
+        }
+        Matrix::Validation => {
+            let ev = &VALIDATION[..VALIDATION_EVOLVER];
+            // the evolver points alternately on the two threads
+            (VALIDATION.to_vec(), ev.iter().copied().step_by(2).collect(), ev.iter().copied().skip(1).step_by(2).collect())
+        }
+    };
     // the evolver part first: its data is the costly one (on stderr as it comes)
-    let evolver = evolver_part(opts)?;
-    out.push_str(&rust_part()?);
+    let evolver = evolver_part(opts, &first, &second)?;
+    out.push_str(&rust_part(&rust)?);
     out.push_str(&evolver);
-    out.push_str(&super::calibrate_bridges::run(opts)?);
+    out.push_str(&super::calibrate_bridges::run(opts, matrix)?);
     Ok(out)
 }
 
@@ -487,27 +585,23 @@ pub(crate) fn replay(text: &str) -> String {
     out
 }
 
-/// The rust bridge over the whole matrix.
-pub(crate) fn rust_part() -> Result<String> {
+/// The rust bridge over `scenes` (theta0, s, V), both controls.
+pub(crate) fn rust_part(scenes: &[(f64, f64, f64)]) -> Result<String> {
     let mut out = String::new();
     let mut rust = Tally::default();
-    for theta in THETAS {
-        for gap in GAPS {
-            for volume in VOLUMES {
-                for pc in [false, true] {
-                    rust.scenes += 1;
-                    let Some((scene, exact)) = reference(theta, gap, volume, pc)? else {
-                        rust.skipped += 1;
-                        continue;
-                    };
-                    match rust_levels(&scene, 3) {
-                        Ok(levels) => rust.record(Run { engine: CalEngine::Rust, theta, gap, volume, pressure_control: pc, exact, levels }),
-                        // refused: not stable at fixed pressure (see minimizer::bridge::start_mesh)
-                        // or too close to the pressure fold (minimizer::bridge::MIN_PRESSURE_STIFFNESS)
-                        Err(TrimerError::NoSolution(_) | TrimerError::Unsupported { .. }) => rust.refused += 1,
-                        Err(e) => rust.failed.push(format!("theta {theta} s {gap} V {volume} {}: {e}", if pc { "P" } else { "V" })),
-                    }
-                }
+    for &(theta, gap, volume) in scenes {
+        for pc in [false, true] {
+            rust.scenes += 1;
+            let Some((scene, exact)) = reference(theta, gap, volume, pc)? else {
+                rust.skipped += 1;
+                continue;
+            };
+            match rust_levels(&scene, 3) {
+                Ok(levels) => rust.record(Run { engine: CalEngine::Rust, theta, gap, volume, pressure_control: pc, exact, levels }),
+                // refused: not stable at fixed pressure (see minimizer::bridge::start_mesh)
+                // or too close to the pressure fold (minimizer::bridge::MIN_PRESSURE_STIFFNESS)
+                Err(TrimerError::NoSolution(_) | TrimerError::Unsupported { .. }) => rust.refused += 1,
+                Err(e) => rust.failed.push(format!("theta {theta} s {gap} V {volume} {}: {e}", if pc { "P" } else { "V" })),
             }
         }
     }
@@ -545,8 +639,9 @@ fn evolver_scenes(scenes: &[(f64, f64, f64)], o: &EvolverOptions, runner: &Proce
     Ok((ev, cl))
 }
 
-/// The evolver bridge over [`EVOLVER_FIT`] and [`EVOLVER_HELD_OUT`] (nothing without evolver).
-pub(crate) fn evolver_part(opts: &EvolverOptions) -> Result<String> {
+/// The evolver bridge over two lists of scenes, one thread each (nothing
+/// without evolver).
+pub(crate) fn evolver_part(opts: &EvolverOptions, first: &[(f64, f64, f64)], second: &[(f64, f64, f64)]) -> Result<String> {
     let mut out = String::new();
     let runner = match ProcessRunner::locate(opts.evolver.clone(), opts.precision, opts.keep.clone()) {
         Ok(r) => r,
@@ -557,12 +652,12 @@ pub(crate) fn evolver_part(opts: &EvolverOptions) -> Result<String> {
     };
     let o = EvolverOptions { tol: 1e-12, max_refinements: opts.max_refinements.min(EVOLVER_MAX_LEVEL), check_energy: false, ..opts.clone() };
     // the two sets on two threads (one evolver process each)
-    let (fit, held_out) = std::thread::scope(|sc| {
-        let fit = sc.spawn(|| evolver_scenes(&EVOLVER_FIT, &o, &runner));
-        let held_out = evolver_scenes(&EVOLVER_HELD_OUT, &o, &runner);
-        (fit.join().expect("the fit set's thread"), held_out)
+    let (a, b) = std::thread::scope(|sc| {
+        let a = sc.spawn(|| evolver_scenes(first, &o, &runner));
+        let b = evolver_scenes(second, &o, &runner);
+        (a.join().expect("the first list's thread"), b)
     });
-    let ((mut ev, mut cl), (ev2, cl2)) = (fit?, held_out?);
+    let ((mut ev, mut cl), (ev2, cl2)) = (a?, b?);
     ev.absorb(ev2);
     cl.absorb(cl2);
     print_part(&mut out, CalEngine::Evolver, &ev);
@@ -579,7 +674,7 @@ mod tests {
     #[test]
     #[ignore]
     fn evolver_part_prints() {
-        println!("{}", evolver_part(&EvolverOptions::default()).unwrap());
+        println!("{}", evolver_part(&EvolverOptions::default(), &EVOLVER_FIT, &EVOLVER_HELD_OUT).unwrap());
     }
 
     /// A slice of the matrix in the default suite (about 2 s): the rust
@@ -641,12 +736,26 @@ mod tests {
         assert!(matches!(e, TrimerError::NotConverged { .. }) && e.to_string().contains("left the bridge it started on"), "{e}");
     }
 
+    /// The validation points are none of the training grid's or the
+    /// evolver sets' (so a run's set follows from its point), and lie in
+    /// the box.
+    #[test]
+    fn validation_points_are_new_and_in_the_box() {
+        for &(t, s, v) in &VALIDATION {
+            let grid = THETAS.contains(&t) && GAPS.contains(&s) && VOLUMES.contains(&v);
+            assert!(!grid && !EVOLVER_FIT.contains(&(t, s, v)) && !EVOLVER_HELD_OUT.contains(&(t, s, v)), "{t} {s} {v}");
+            assert!((0.0..=80.0).contains(&t) && (0.0..=0.3).contains(&s) && (1e-3..=0.3).contains(&v), "{t} {s} {v}");
+        }
+        let touching = VALIDATION.iter().filter(|p| p.1 == 0.0).count();
+        assert_eq!(touching, 9);
+    }
+
     #[test]
     fn raw_lines_replay_to_the_same_runs() {
         let run = Run { engine: CalEngine::Evolver, theta: 45.0, gap: 0.15, volume: 0.05, pressure_control: true, exact: (3.1, -4.2), levels: vec![(3.0, -4.0, true), (3.05, -4.1, false), (3.0812345678901234, -4.15, true)] };
         let back = Run::parse(&run.raw()).expect("a raw line");
         assert_eq!(back, run);
-        assert!(back.held_out());
+        assert_eq!(back.set(), Set::HeldOut);
         assert_eq!(Run::parse("#raw nonsense 1 2"), None);
         let text = replay(&format!("{}\n{}\n", run.raw(), run.raw()));
         assert!(text.contains("## evolver bridge: 1 scenes"), "{text}");

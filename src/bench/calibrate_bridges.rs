@@ -37,6 +37,22 @@ pub(crate) const SCENES: [([f64; 3], f64, f64); 8] = [
     ([0.05, 0.05, 0.05], 30.0, 0.05),
 ];
 
+/// The three-bridge validation scenes: gap sets between the training
+/// ones, five of six asymmetric (s13 != s23: the half model), at contact
+/// angles and volumes the training set does not have, each with a stable
+/// exact ensemble whose caps stay 8 deg or more apart (at s = (0.05, 0.1,
+/// 0.2) the ensemble is stable only from V = 0.214 at theta0 5, where the
+/// caps on bead 1 already meet: evolver's level 2 reports them coalesced);
+/// never used to choose a constant.
+pub(crate) const VALIDATION_SCENES: [([f64; 3], f64, f64); 6] = [
+    ([0.05, 0.07, 0.1], 10.0, 0.1),
+    ([0.1, 0.05, 0.15], 20.0, 0.15),
+    ([0.02, 0.08, 0.04], 40.0, 0.1),
+    ([0.08, 0.0, 0.12], 20.0, 0.15),
+    ([0.1, 0.12, 0.08], 10.0, 0.15),
+    ([0.15, 0.07, 0.07], 40.0, 0.15),
+];
+
 /// The quantities, in the order of [`Levels3`]' arrays.
 const NAMES: [&str; 4] = ["F12", "F13", "F23", "P"];
 
@@ -53,7 +69,7 @@ pub(crate) enum Engine3 {
 impl Engine3 {
     const ALL: [Engine3; 2] = [Engine3::Rust, Engine3::Evolver];
 
-    fn name(self) -> &'static str {
+    pub(crate) fn name(self) -> &'static str {
         match self {
             Engine3::Rust => "rust-bridges",
             Engine3::Evolver => "evolver-bridges",
@@ -61,7 +77,7 @@ impl Engine3 {
     }
 
     /// The priors the engine's three-bridge solve estimates with.
-    fn priors(self) -> Priors {
+    pub(crate) fn priors(self) -> Priors {
         match self {
             Engine3::Rust => crate::minimizer::bridges::PRIORS,
             Engine3::Evolver => crate::evolver::bridge::CONVERGENCE,
@@ -92,7 +108,7 @@ pub(crate) struct Case3 {
 impl Run3 {
     /// `#raw3 engine theta0 s12 s13 s23 V V|P`, the exact four, then F12 F13
     /// F23 P converged per level.
-    fn raw(&self) -> String {
+    pub(crate) fn raw(&self) -> String {
         let mut line = format!(
             "#raw3 {} {} {} {} {} {} {}",
             self.engine.name(),
@@ -115,7 +131,7 @@ impl Run3 {
         line
     }
 
-    fn parse(line: &str) -> Option<Run3> {
+    pub(crate) fn parse(line: &str) -> Option<Run3> {
         let t: Vec<&str> = line.strip_prefix("#raw3 ")?.split_whitespace().collect();
         let name = *t.first()?;
         let engine = Engine3::ALL.into_iter().find(|e| e.name() == name)?;
@@ -150,6 +166,11 @@ impl Run3 {
                 Case3 { levels: n, errors }
             })
             .collect()
+    }
+
+    /// Whether the scene is one of [`VALIDATION_SCENES`].
+    pub(crate) fn validation(&self) -> bool {
+        VALIDATION_SCENES.contains(&(self.gaps, self.theta, self.volume))
     }
 
     fn at(&self) -> String {
@@ -191,11 +212,11 @@ fn levels(engine: Engine3, scene: &Scene, runner: Option<&ProcessRunner>, opts: 
     }
 }
 
-/// Runs one engine over [`SCENES`], both controls: the runs (their `#raw3`
+/// Runs one engine over `scenes`, both controls: the runs (their `#raw3`
 /// lines on stderr as they come) and the failures.
-fn engine_runs(engine: Engine3, runner: Option<&ProcessRunner>, opts: &EvolverOptions) -> Result<(Vec<Run3>, Vec<String>, usize)> {
+fn engine_runs(engine: Engine3, scenes: &[([f64; 3], f64, f64)], runner: Option<&ProcessRunner>, opts: &EvolverOptions) -> Result<(Vec<Run3>, Vec<String>, usize)> {
     let (mut runs, mut failed, mut skipped) = (Vec::new(), Vec::new(), 0);
-    for (gaps, theta, volume) in SCENES {
+    for &(gaps, theta, volume) in scenes {
         for pc in [false, true] {
             let Some((scene, exact)) = reference(gaps, theta, volume, pc)? else {
                 skipped += 1;
@@ -251,11 +272,17 @@ fn print_part(out: &mut String, engine: Engine3, runs: &[Run3], failed: &[String
             }
         }
     }
-    for (ctl, q, s) in summaries(runs, engine.priors()) {
-        let _ = writeln!(out, "{}", s.line(&format!("{} ctl {ctl} {q:>3}", engine.name())));
+    let (validation, training): (Vec<Run3>, Vec<Run3>) = runs.iter().cloned().partition(Run3::validation);
+    for (set, runs) in [("training", &training), ("validation", &validation)] {
+        if runs.is_empty() {
+            continue;
+        }
+        for (ctl, q, s) in summaries(runs, engine.priors()) {
+            let _ = writeln!(out, "{}", s.line(&format!("{} {set} ctl {ctl} {q:>3}", engine.name())));
+        }
+        let s = overall(runs, engine.priors());
+        let _ = writeln!(out, "# {} {set} all quantities: {} points, covered {:.1}%, claimed/actual median {:.2}, p90 {:.2}", engine.name(), s.points, 100.0 * s.coverage(), s.median, s.p90);
     }
-    let s = overall(runs, engine.priors());
-    let _ = writeln!(out, "# {} all quantities: {} points, covered {:.1}%, claimed/actual median {:.2}, p90 {:.2}", engine.name(), s.points, 100.0 * s.coverage(), s.median, s.p90);
     // the other spread on the same levels, for the comparison
     let (other, other_name) = match engine {
         Engine3::Rust => (crate::evolver::bridge::CONVERGENCE, "evolver bridge's spread"),
@@ -271,14 +298,19 @@ fn print_part(out: &mut String, engine: Engine3, runs: &[Run3], failed: &[String
     }
 }
 
-/// The three-bridge part: rust always, evolver when it is found.
-pub(crate) fn run(opts: &EvolverOptions) -> Result<String> {
+/// The three-bridge part of a matrix ([`SCENES`] or [`VALIDATION_SCENES`]):
+/// rust always, evolver when it is found.
+pub(crate) fn run(opts: &EvolverOptions, matrix: super::CalibrationMatrix) -> Result<String> {
     let mut out = String::new();
-    let (runs, failed, skipped) = engine_runs(Engine3::Rust, None, opts)?;
+    let scenes: &[([f64; 3], f64, f64)] = match matrix {
+        super::CalibrationMatrix::Training => &SCENES,
+        super::CalibrationMatrix::Validation => &VALIDATION_SCENES,
+    };
+    let (runs, failed, skipped) = engine_runs(Engine3::Rust, scenes, None, opts)?;
     print_part(&mut out, Engine3::Rust, &runs, &failed, skipped);
     match ProcessRunner::locate(opts.evolver.clone(), opts.precision, opts.keep.clone()) {
         Ok(runner) => {
-            let (runs, failed, skipped) = engine_runs(Engine3::Evolver, Some(&runner), opts)?;
+            let (runs, failed, skipped) = engine_runs(Engine3::Evolver, scenes, Some(&runner), opts)?;
             print_part(&mut out, Engine3::Evolver, &runs, &failed, skipped);
         }
         Err(e) => {
@@ -311,7 +343,25 @@ mod tests {
     #[test]
     #[ignore]
     fn three_bridge_part_prints() {
-        println!("{}", run(&EvolverOptions::default()).unwrap());
+        println!("{}", run(&EvolverOptions::default(), super::super::CalibrationMatrix::Training).unwrap());
+    }
+
+    /// The rust engine over the training scenes alone (about 1 min).
+    #[test]
+    #[ignore]
+    fn rust_three_bridge_training_part_prints() {
+        let (runs, failed, skipped) = engine_runs(Engine3::Rust, &SCENES, None, &EvolverOptions::default()).unwrap();
+        let mut out = String::new();
+        print_part(&mut out, Engine3::Rust, &runs, &failed, skipped);
+        println!("{out}");
+    }
+
+    /// The validation matrix's three-bridge part alone (evolver: 12 half-
+    /// and quarter-model runs, about a minute each at nice 10).
+    #[test]
+    #[ignore]
+    fn validation_three_bridge_part_prints() {
+        println!("{}", run(&EvolverOptions::default(), super::super::CalibrationMatrix::Validation).unwrap());
     }
 
     #[test]

@@ -6,6 +6,7 @@ pub mod axisym;
 pub(crate) mod bridge;
 pub(crate) mod calibrate;
 pub(crate) mod calibrate_bridges;
+pub mod calibration_records;
 pub(crate) mod minimizer;
 pub(crate) mod minimizer_trimer;
 pub(crate) mod trimer;
@@ -32,20 +33,50 @@ pub enum BenchTarget {
     Calibrate,
 }
 
-/// Runs one benchmark and returns its table as text.
-pub fn run(target: BenchTarget, opts: &EvolverOptions) -> Result<String> {
+/// Which matrix `bench calibrate` runs ([`calibrate`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum CalibrationMatrix {
+    /// The grid the error rule's constants were chosen on (rust: theta0 0-80,
+    /// s 0-0.3, V 1e-3-0.3, 96 points; evolver: 30 points, 10 fitted, 20
+    /// held out; three bridges: 8 gap sets).
+    #[default]
+    Training,
+    /// Hidden-style points between the training grid's, never used to choose
+    /// a constant (rust: 64 quasi-random points over the same box; evolver:
+    /// the first 16; three bridges: 6 gap sets, 5 of them asymmetric).
+    Validation,
+}
+
+impl CalibrationMatrix {
+    /// The name on the command line.
+    pub fn name_for_cli(self) -> &'static str {
+        self.name()
+    }
+
+    pub(crate) fn name(self) -> &'static str {
+        match self {
+            CalibrationMatrix::Training => "training",
+            CalibrationMatrix::Validation => "validation",
+        }
+    }
+}
+
+/// Runs one benchmark and returns its table as text (`matrix`: bench
+/// calibrate's).
+pub fn run(target: BenchTarget, opts: &EvolverOptions, matrix: CalibrationMatrix) -> Result<String> {
     match target {
         BenchTarget::Axisym => axisym::run(),
         BenchTarget::ClosedForm => axisym::closed_form_errors(),
         BenchTarget::Bridge => bridge::run(opts),
         BenchTarget::Trimer => trimer::run(opts),
         BenchTarget::Minimizer => minimizer::run(opts),
-        BenchTarget::Calibrate => calibrate::run(opts),
+        BenchTarget::Calibrate => calibrate::run(opts, matrix),
     }
 }
 
-/// `bench calibrate --replay`: the calibration tables of an earlier run's
-/// `#raw` lines under the current error rule.
-pub fn replay_calibration(raw: &str) -> String {
-    calibrate::replay(raw)
+/// `bench calibrate --replay FILE`: the calibration tables of an earlier
+/// run's `#raw` lines, or of a CSV table ([`calibration_records`]), under
+/// the current error rule.
+pub fn replay_calibration(file: &std::path::Path) -> Result<String> {
+    Ok(calibrate::replay(&calibration_records::read(file)?))
 }
