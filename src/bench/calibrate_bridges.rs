@@ -7,7 +7,8 @@
 //! The matrix ([`SCENES`]): gaps symmetric about bead 3 (s13 = s23: the
 //! quarter model) and asymmetric (the half model), theta0 5 and 30 deg, two
 //! volumes, both controls (volume V, or the exact ensemble's pressure at
-//! V). Each engine runs levels 0..=3 once (tolerance 1e-12); the rule in
+//! V); the validation matrix's ([`VALIDATION_SCENES`], `--matrix
+//! validation`): six other gap sets, five asymmetric, at theta0 10-40. Each engine runs levels 0..=3 once (tolerance 1e-12); the rule in
 //! force ([`crate::refine::estimate`] with the solver's own priors) is
 //! applied to every prefix of three or more converged levels, each prefix a
 //! case per quantity. The summary per engine, control and quantity is the
