@@ -244,3 +244,21 @@ fn rust_bridges_level_4_claims_cover_the_exact_error() {
         eprintln!("{} levels in {:.1} s", b.levels.len(), t.elapsed().as_secs_f64());
     }
 }
+
+/// At fixed P bridge 23 at gap 0.15, theta0 20 and the pressure of the
+/// exact ensemble at V = 0.15 lies near its pressure fold, where the
+/// toroidal start cannot reach P. It used to fail as "no toroidal start
+/// bridge ... (beyond rupture?)" although the bridge exists; now the scene
+/// is refused before any work, naming the gap and the volume to solve at.
+#[test]
+fn a_bridge_the_start_cannot_reach_at_fixed_pressure_is_refused_naming_the_volume() {
+    let at_v = exact(&scene([0.1, 0.05, 0.15], 20.0, Control::Volume(0.15)));
+    let sc = scene([0.1, 0.05, 0.15], 20.0, Control::Pressure(at_v.pressure));
+    match solve(&sc, 2, 0.0, false, &Settings::default()) {
+        Err(e @ trimer::TrimerError::Unsupported { .. }) => {
+            let m = e.to_string();
+            assert!(m.contains("gap 0.15:") && m.contains("V = 0.150000"), "{m}");
+        }
+        other => panic!("expected a refusal, got {:?}", other.map(|b| b.termination)),
+    }
+}

@@ -141,8 +141,8 @@ fn the_exchange_check_passes_the_stable_calibration_scenes() {
         for sc in [at_v.clone(), scene(g, theta, Control::Pressure(exact(&at_v).pressure))] {
             let b = match solve(&sc, 1, 0.0, false, &Settings::default()) {
                 Ok(b) => b,
-                // at fixed P the toroidal start may not exist (the calibration skips these too)
-                Err(e @ trimer::TrimerError::NoSolution(_)) if matches!(sc.control, Control::Pressure(_)) => {
+                // at fixed P the toroidal start may not reach P: refused (the calibration skips these too)
+                Err(e @ (trimer::TrimerError::NoSolution(_) | trimer::TrimerError::Unsupported { .. })) if matches!(sc.control, Control::Pressure(_)) => {
                     eprintln!("{g:?} {theta} {:?}: {e}", sc.control);
                     continue;
                 }

@@ -135,31 +135,8 @@ pub fn start_mesh_on(scene: &Scene, res: Resolution, branch: Branch) -> Result<M
     let (exact, meridian) = start_meridian(scene.gap(0, 1), scene.theta0(), scene.control, branch, res.n_phi)?;
     if let Control::Pressure(p) = scene.control
         && branch == Branch::Stable
-        && exact.dpressure_dvolume() <= 0.0
     {
-        // the minimizer holds the pressure: such a state drifts away (the
-        // calibration matrix saw F12 off by 93-100% at theta0 = 45-60 deg)
-        return Err(TrimerError::NoSolution(format!(
-            "the bridge at P = {p} (gap {}, theta0 {} deg) is not stable at fixed pressure (dP/dV = {:.4} <= 0 along the exact family): the rust minimizer holds the pressure and cannot converge to it; its volume is V = {:.6} (solve with --volume for that state, or --engine evolver, which solves it at its volume)",
-            scene.gap(0, 1),
-            scene.theta0_deg,
-            exact.dpressure_dvolume(),
-            exact.volume
-        )));
-    }
-    if let Control::Pressure(p) = scene.control
-        && branch == Branch::Stable
-        && exact.volume / p.abs() * exact.dpressure_dvolume() < MIN_PRESSURE_STIFFNESS
-    {
-        return Err(TrimerError::Unsupported {
-            engine: "rust".into(),
-            what: format!("pressure control this close to the pressure fold (P = {p}, gap {}, theta0 {} deg)", scene.gap(0, 1), scene.theta0_deg),
-            reason: format!(
-                "the exact bridge's relative stiffness (V/|P|) dP/dV = {:.3} is below {MIN_PRESSURE_STIFFNESS}: near the fold the state at fixed P moves with the mesh's own fold, so the levels converge to another bridge (the calibration matrix saw F12 1.6-8% off with claims 2-10x short); its volume is V = {:.6}: solve with --volume for that state, or --engine axisym",
-                exact.volume / p.abs() * exact.dpressure_dvolume(),
-                exact.volume
-            ),
-        });
+        holds_pressure(&exact, p, scene.theta0_deg)?;
     }
     let spec = PatchSpec::for_model(BridgeModel::Eighth, res.n_phi, meridian.n_t());
     let mut sb = SurfaceBuilder::default();
@@ -169,6 +146,49 @@ pub fn start_mesh_on(scene: &Scene, res: Resolution, branch: Branch) -> Result<M
         Control::Pressure(_) => None,
     };
     mesh_from_builder(&sb, target)
+}
+
+/// Refuses a pressure at which the exact stable bridge `exact` (at
+/// `theta0_deg`) is not stable against a reservoir (dP/dV <= 0): the
+/// minimizer holds the pressure, so such a state drifts away (the
+/// calibration matrix saw F12 off by 93-100% at theta0 = 45-60 deg). The
+/// message offers `state_volume` (the whole scene's exact volume at P) for
+/// `--volume`. Applies to the two-bead bridge and to each of three bridges.
+pub(crate) fn stable_at_fixed_pressure(exact: &crate::axisym::AxisymBridge, p: f64, theta0_deg: f64, state_volume: f64) -> Result<()> {
+    if exact.dpressure_dvolume() <= 0.0 {
+        return Err(TrimerError::NoSolution(format!(
+            "the bridge at P = {p} (gap {}, theta0 {theta0_deg} deg) is not stable at fixed pressure (dP/dV = {:.4} <= 0 along the exact family): the rust minimizer holds the pressure and cannot converge to it; the state's volume is V = {state_volume:.6} (solve with --volume for that state, or --engine evolver, which solves it at its volume)",
+            as_given(exact.gap),
+            exact.dpressure_dvolume(),
+        )));
+    }
+    Ok(())
+}
+
+/// A gap as the user gave it: three-bead gaps come back from the bead
+/// positions with round-off (0.1499999999999999).
+fn as_given(gap: f64) -> f64 {
+    (gap * 1e9).round() / 1e9
+}
+
+/// [`stable_at_fixed_pressure`], and for the two-bead bridge also refused
+/// too close to the pressure fold ([`MIN_PRESSURE_STIFFNESS`]). Three
+/// bridges do not take this second refusal: on their calibration scenes a
+/// bridge at stiffness 0.19 converged within its claim.
+fn holds_pressure(exact: &crate::axisym::AxisymBridge, p: f64, theta0_deg: f64) -> Result<()> {
+    stable_at_fixed_pressure(exact, p, theta0_deg, exact.volume)?;
+    let stiffness = exact.volume / p.abs() * exact.dpressure_dvolume();
+    if stiffness < MIN_PRESSURE_STIFFNESS {
+        return Err(TrimerError::Unsupported {
+            engine: "rust".into(),
+            what: format!("pressure control this close to the pressure fold (P = {p}, gap {}, theta0 {theta0_deg} deg)", as_given(exact.gap)),
+            reason: format!(
+                "the exact bridge's relative stiffness (V/|P|) dP/dV = {stiffness:.3} is below {MIN_PRESSURE_STIFFNESS}: near the fold the state at fixed P moves with the mesh's own fold, so the levels converge to another bridge (the calibration matrix saw F12 1.6-8% off with claims 2-10x short); its volume is V = {:.6}: solve with --volume for that state, or --engine axisym",
+                exact.volume
+            ),
+        });
+    }
+    Ok(())
 }
 
 /// The least relative stiffness (V/|P|) dP/dV of the exact bridge at which

@@ -73,7 +73,22 @@ pub fn minimizer_model(scene: &Scene, model: Model) -> Result<MinModel> {
 
 /// The start mesh of a model (one body of every bridge facet) and the start
 /// toroids' whole volumes (bridges 12, 13, 23).
+///
+/// At fixed P each bridge meets the reservoir alone, so each must be
+/// stable against it, as a two-bead bridge
+/// ([`crate::minimizer::bridge::stable_at_fixed_pressure`]); otherwise the
+/// request is refused before any work, naming the bridge's gap.
 pub fn start_mesh(scene: &Scene, model: Model) -> Result<(Mesh, [f64; 3])> {
+    if let Control::Pressure(p) = scene.control {
+        let exact = crate::evolver::bridges::datafile::PAIRS
+            .iter()
+            .map(|&(i, j)| crate::axisym::solve_bridge(scene.gap(i, j).max(0.0), scene.theta0(), Control::Pressure(p), crate::axisym::Branch::Stable))
+            .collect::<Result<Vec<_>>>()?;
+        let total: f64 = exact.iter().map(|b| b.volume).sum();
+        for b in &exact {
+            crate::minimizer::bridge::stable_at_fixed_pressure(b, p, scene.theta0_deg, total)?;
+        }
+    }
     let start = start_surface(scene, model, N_PHI)?;
     let target = match scene.control {
         Control::Volume(v) => Some(v / model.images()),
@@ -169,10 +184,13 @@ impl Steps<'_> {
             if *v <= 0.0 {
                 issues.push(format!("level {level}: bridge {} has no liquid left (volume {v:.3e}): not three bridges", PAIR_NAMES[b]));
             } else if *v < DRAINED * self.start_volumes[b] {
-                issues.push(format!(
-                    "level {level}: bridge {} is drained to {v:.3e} from its start volume {:.3e}: the others draw its liquid (volume-exchange instability), not three bridges",
-                    PAIR_NAMES[b], self.start_volumes[b]
-                ));
+                let why = match scene.control {
+                    Control::Volume(_) => "the others draw its liquid (volume-exchange instability), not three bridges".to_string(),
+                    // each bridge meets the reservoir alone: this mesh holds
+                    // no such bridge at P (seen near a bridge's pressure fold)
+                    Control::Pressure(p) => format!("the reservoir at P = {p} draws its liquid: this mesh holds no such bridge at that pressure (near the bridge's pressure fold the discrete fold comes first); solve at the ensemble's volume at P (--volume; --engine axisym gives it)"),
+                };
+                issues.push(format!("level {level}: bridge {} is drained to {v:.3e} from its start volume {:.3e}: {why}", PAIR_NAMES[b], self.start_volumes[b]));
             }
         }
         for (b, m) in margin.iter().enumerate() {

@@ -25,7 +25,7 @@ use std::fmt::Write as _;
 
 use nalgebra::{Point3, Vector3};
 
-use crate::evolver::bridge::datafile::{toroid_patch, PatchSpec, Placement, Toroid};
+use crate::evolver::bridge::datafile::{meridian_patch, Meridian, PatchSpec, Placement, Toroid};
 use crate::evolver::surface::{header, plane_constraint, sphere_constraint, write_body, write_elements, SphereConstraint, SurfaceBuilder};
 use crate::error::{Result, TrimerError};
 use crate::scene::{Control, Morphology, Scene};
@@ -202,6 +202,46 @@ pub(crate) fn start_bridges(scene: &Scene, theta: f64) -> Result<[Toroid; 3]> {
     }
 }
 
+/// One bridge's start: its whole volume and the meridian its patch is
+/// triangulated from.
+struct BridgeStart {
+    volume: f64,
+    meridian: Meridian,
+}
+
+/// The three bridges' starts: [`start_bridges`]' toroids. At fixed
+/// pressure the toroid's pressure range is narrower than the exact
+/// bridge's (at gap 0.15, theta0 20 deg it reaches only P = -2.56, where the
+/// exact stable bridge goes to -3.3 and beyond): a bridge whose toroid
+/// cannot reach P while the exact bridge exists there is refused before any
+/// work, naming the gap and the ensemble's exact volume at P to solve at
+/// instead. (Starting such a bridge from the exact profile was tried: evolver
+/// then failed at level 2 on a contact-line vertex, and the rust minimizer
+/// drained or blew up at level 0.) When the exact engine finds no bridge
+/// either, its error names the gap, angle and pressure.
+fn bridge_starts(scene: &Scene, theta: f64, n_phi: usize) -> Result<[BridgeStart; 3]> {
+    let of_toroid = |t: Toroid| BridgeStart { volume: t.volume(), meridian: Meridian::of_toroid(&t, PatchSpec::meridian_intervals(&t, n_phi)) };
+    if let Control::Pressure(p) = scene.control {
+        let gaps = PAIRS.map(|(i, j)| scene.gap(i, j).max(0.0));
+        let exact = |g: f64| crate::axisym::solve_bridge(g, theta, Control::Pressure(p), crate::axisym::Branch::Stable);
+        for &g in &gaps {
+            if Toroid::for_control(g, theta, Control::Pressure(p)).is_err() {
+                exact(g)?;
+                let total = gaps.iter().map(|&g| exact(g).map(|b| b.volume)).sum::<Result<f64>>()?;
+                return Err(TrimerError::Unsupported {
+                    engine: "evolver or rust".into(),
+                    what: format!("three bridges at P = {p} with a bridge at gap {}", (g * 1e9).round() / 1e9),
+                    reason: format!(
+                        "their start surface, a toroidal bridge, cannot reach that pressure at this gap and theta0 {} deg, although the exact bridge exists there (near its pressure fold); the ensemble's volume at P is V = {total:.6}: solve with --volume for that state, or --engine axisym",
+                        scene.theta0_deg
+                    ),
+                });
+            }
+        }
+    }
+    Ok(start_bridges(scene, theta)?.map(of_toroid))
+}
+
 /// Gauss-Legendre nodes and weights on [0, 1] (5 points).
 const GAUSS5: [(f64, f64); 5] = [
     (0.046_910_077_030_668, 0.118_463_442_528_094_54),
@@ -284,18 +324,18 @@ pub fn start_surface(scene: &Scene, model: Model, n_phi: usize) -> Result<StartS
         return Err(TrimerError::invalid("beads", "z != 0", "bead centres in the plane z = 0"));
     }
     let theta = scene.theta0();
-    let toroids = start_bridges(scene, theta)?;
+    let starts = bridge_starts(scene, theta, n_phi)?;
     let mut sb = SurfaceBuilder::default();
     let mut bridges = Vec::new();
     for (k, &(i, j)) in PAIRS.iter().enumerate() {
-        let t = toroids[k];
+        let start = &starts[k];
         let fraction = model.fraction(k);
-        bridges.push(StartBridge { k, volume: t.volume(), fraction });
+        bridges.push(StartBridge { k, volume: start.volume, fraction });
         if fraction == 0.0 {
             continue;
         }
         let half = 0.5 * (scene.beads[j].center - scene.beads[i].center).norm();
-        let n_t = PatchSpec::meridian_intervals(&t, n_phi);
+        let n_t = start.meridian.n_t();
         let (cap_minus, cap_plus) = (cap_constraint(k, 0), cap_constraint(k, 1));
         let spec = match (model, k) {
             (Model::Quarter, 0) => PatchSpec {
@@ -332,7 +372,7 @@ pub fn start_surface(scene: &Scene, model: Model, n_phi: usize) -> Result<StartS
                 phi_end_plane: Some(C_PLANE_Z),
             },
         };
-        toroid_patch(&mut sb, &t, half, &spec, &placement(scene, k));
+        meridian_patch(&mut sb, &start.meridian, half, &spec, &placement(scene, k));
     }
     // every free vertex outside every bead (the toroids fit their own pair;
     // a bridge reaching a third bead means the morphology does not fit)
@@ -510,6 +550,27 @@ mod tests {
 
     fn scene(g: [f64; 3], c: Control) -> Scene {
         Scene::three_beads(Gaps3 { s12: g[0], s13: g[1], s23: g[2] }, 5.0, c, Morphology::Bridges).unwrap()
+    }
+
+    /// At fixed P the gap-0.15 bridge's toroid cannot reach P = -3.322
+    /// (theta0 20 deg; the toroid stops near -2.56) although the exact stable
+    /// bridge exists there (V 0.029972; the ensemble's total 0.15): refused
+    /// naming the gap and the volume to solve at, not "beyond rupture".
+    #[test]
+    fn a_pressure_the_toroid_cannot_reach_is_refused_naming_the_volume() {
+        let p = -3.3220286579;
+        let sc = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.05, s23: 0.15 }, 20.0, Control::Pressure(p), Morphology::Bridges).unwrap();
+        assert!(Toroid::for_control(0.15, sc.theta0(), Control::Pressure(p)).is_err());
+        match start_surface(&sc, Model::Half, 4) {
+            Err(e @ TrimerError::Unsupported { .. }) => {
+                let m = e.to_string();
+                assert!(m.contains("gap 0.15:") && m.contains("V = 0.150000") && !m.contains("rupture"), "{m}");
+            }
+            other => panic!("expected a refusal, got {:?}", other.map(|s| s.bridges.len())),
+        }
+        // beyond the exact family's reach the exact engine's own error stands
+        let far = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.05, s23: 0.15 }, 20.0, Control::Pressure(2.0), Morphology::Bridges).unwrap();
+        assert!(matches!(start_surface(&far, Model::Half, 4), Err(TrimerError::NoSolution(_))));
     }
 
     #[test]
