@@ -20,11 +20,17 @@
 //!   half spacing is its uncertainty), V the burst and snap-in lines'
 //!   volumes interpolated there (uncertainty: half their difference plus
 //!   the points' own);
-//! - the cusp: where the snap-in fold ends, between the last family ending
-//!   in a snap-in and the next one ending in a de-coalescence (its d falls
-//!   continuously); s12 as for the kink, V the snap-in line extrapolated
-//!   from its last two points (uncertainty: the change of V over the
-//!   bracket);
+//! - the cusp, where the snap-in fold ends ([`landmarks_of`], volume
+//!   plane): from the minimum over V of the lowest eigenvalue along the
+//!   families past the last snap-in family (those that reached the end of
+//!   their grid or a de-coalescence without a fold), extrapolated in s12 to
+//!   zero inside the bracket (last snap-in family, first family past it)
+//!   ([`locate::cusp`]); when that finds none (no such family has an
+//!   interior minimum), and in the pressure plane: between the last family
+//!   ending in a snap-in and the next one ending in a de-coalescence (its d
+//!   falls continuously), s12 as for the kink, the control the snap-in line
+//!   extrapolated from its last two points (uncertainty: the change over
+//!   the bracket);
 //! - the dimer window: the ends of the two dimer families at s12 = 0
 //!   ([`dimer_window`]; the diagram's `--dimer-window`), not derived in the
 //!   pressure plane.
@@ -467,6 +473,48 @@ pub fn landmarks(system: System, plane: Plane, points: &[LinePoint], has_dimer: 
     Landmarks { cusp, kink, dimer_window: window }
 }
 
+/// The landmarks of `system` in `plane` from its families: [`landmarks`]
+/// of their line points, with the cusp of the volume plane located from
+/// the families' lowest eigenvalues ([`locate::cusp`]) where that finds one.
+/// Families past the cusp are those that ended without a fold: at the end
+/// of their grid or in a de-coalescence; unfinished ones and solver
+/// failures are left out (a fold may still come, or hide in the failure).
+pub fn landmarks_of(system: System, plane: Plane, fams: &[FamilyResult], has_dimer: bool) -> Landmarks {
+    let points: Vec<LinePoint> = fams.iter().filter_map(|f| f.line.clone()).collect();
+    let mut lm = landmarks(system, plane, &points, has_dimer);
+    if system != System::Trimer || plane != Plane::Volume {
+        return lm;
+    }
+    let trimer = || fams.iter().filter(|f| f.morphology == Morphology::Trimer);
+    let folds: Vec<(f64, f64)> = trimer().filter_map(|f| f.line.as_ref()).filter(|l| l.line == LineKind::SnapIn && l.located == "volume").filter_map(|l| Some((l.s12, l.volume?))).collect();
+    let unfolded: Vec<(f64, Vec<(f64, f64)>)> = trimer()
+        .filter(|f| f.outcome.end == "end_of_grid" || f.line.as_ref().is_some_and(|l| l.line == LineKind::DeCoalescence))
+        .filter_map(|f| Some((f.curve.first()?.s12, f.curve.iter().filter_map(|c| Some((c.volume?, c.trace.lambda?))).collect())))
+        .collect();
+    match locate::cusp(&folds, &unfolded) {
+        Ok(c) => {
+            let minima: Vec<String> = c.minima.iter().map(|(s, x, y)| format!("s12 = {s}: V {:.4} +- {:.4}, lowest eigenvalue {:.4} +- {:.4}", x.value, x.uncertainty, y.value, y.uncertainty)).collect();
+            let skipped: Vec<String> = c.skipped.iter().map(|(s, w)| format!("s12 = {s}: {w}")).collect();
+            let s_fold = folds.iter().map(|f| f.0).fold(f64::NEG_INFINITY, f64::max);
+            lm.cusp = Landmark {
+                control: Some(c.control.value),
+                s12: Some(c.other.value),
+                control_uncertainty: Some(c.control.uncertainty),
+                s12_uncertainty: Some(c.other.uncertainty),
+                method: format!(
+                    "{}: the minimum over V of the lowest eigenvalue along the families past the last snap-in (s12 = {s_fold}), extrapolated in s12 to zero and kept inside the bracket between that family and the next; V* where the minima's V reach that s12; minima: {}{}",
+                    c.other.method,
+                    minima.join("; "),
+                    if skipped.is_empty() { String::new() } else { format!("; left out: {}", skipped.join("; ")) }
+                ),
+            };
+        }
+        Err(why) if lm.cusp.control.is_none() => lm.cusp.method = format!("{}; from the lowest eigenvalues: {why}", lm.cusp.method),
+        Err(_) => {}
+    }
+    lm
+}
+
 /// The paper's landmark values in `plane`.
 pub(crate) fn paper_values(plane: Plane) -> serde_json::Value {
     match plane {
@@ -725,5 +773,51 @@ mod tests {
         let lm = landmarks(System::Trimer, Plane::Volume, &[burst, l], false);
         assert_eq!(lm.kink.s12, Some(0.125));
         assert!((lm.kink.control.unwrap() - 0.5 * (0.0936 + 0.15125)).abs() < 1e-12, "{:?}", lm.kink);
+    }
+
+    /// The cusp of the volume plane from the families' eigenvalues: a burst
+    /// at 0.1, snap-ins at 0.15 and 0.2, families past the cusp at 0.25 and
+    /// 0.3 that reached the end of their grid with lambda = m + 300 (V -
+    /// V_m)^2 (minima (0.29, 1.6) and (0.33, 4.2)): the cusp where the line
+    /// through the minima reaches zero, s12 = 0.25 - 1.6 / 52, V on the line
+    /// through (0.25, 0.29) and (0.3, 0.33) there. An unfinished family and
+    /// a solver failure with minima of their own are left out; the
+    /// pressure plane keeps the line-point rule.
+    #[test]
+    fn the_cusp_is_located_from_the_eigenvalue_minima_past_the_last_snap_in() {
+        let band = |s12: f64, top: f64, m: f64, vm: f64, end: &str| {
+            let curve = (0..9)
+                .map(|i| {
+                    let v = top - 0.02 * i as f64;
+                    CurvePoint { task: format!("s{s12}"), s12, volume: Some(v), pressure: Some(-4.0), trace: PointTrace { lambda: Some(m + 300.0 * (v - vm).powi(2)), d: Some(0.5), h: None }, f12: None, f13: None, morphology: Morphology::Trimer }
+                })
+                .collect();
+            FamilyResult { morphology: Morphology::Trimer, line: None, curve, outcome: Outcome { task: format!("s{s12}"), fixed: s12, end: end.into(), points: 9, reason: String::new() } }
+        };
+        let with_line = |p: LinePoint| FamilyResult { morphology: Morphology::Trimer, line: Some(p.clone()), curve: vec![], outcome: Outcome { task: p.task.clone(), fixed: p.s12, end: "line".into(), points: 3, reason: String::new() } };
+        let mut fams = vec![with_line(pt(LineKind::Burst, 0.1, 0.0936, 4e-4)), with_line(pt(LineKind::SnapIn, 0.15, 0.1513, 1.3e-3)), with_line(pt(LineKind::SnapIn, 0.2, 0.2425, 2.5e-3))];
+        fams.push(band(0.25, 0.40, 1.6, 0.29, "end_of_grid"));
+        fams.push(band(0.3, 0.46, 4.2, 0.33, "end_of_grid"));
+        let only_lines = landmarks(System::Trimer, Plane::Volume, &fams.iter().filter_map(|f| f.line.clone()).collect::<Vec<_>>(), false);
+        // these (not in the set) would move the cusp if counted
+        fams.push(band(0.23, 0.36, 0.5, 0.27, "unfinished"));
+        fams.push(band(0.35, 0.5, 9.0, 0.4, "solver_failed"));
+        let lm = landmarks_of(System::Trimer, Plane::Volume, &fams, false);
+        let c = &lm.cusp;
+        let s = 0.25 - 1.6 / 52.0;
+        assert!((c.s12.unwrap() - s).abs() < 1e-9, "{c:?}");
+        assert!((c.control.unwrap() - (0.29 + 0.8 * (s - 0.25))).abs() < 1e-9, "{c:?}");
+        assert!(c.method.starts_with("eigenvalue_minimum_extrapolation") && c.method.contains("s12 = 0.2)"), "{}", c.method);
+        // two minima: half the distance extrapolated, plus the minima's own spread over the slope
+        assert!(c.s12_uncertainty.unwrap() >= 0.5 * (0.25 - s) && c.s12_uncertainty.unwrap() < 0.03, "{c:?}");
+        // kink as before; without the curves, the line-point rule finds no cusp and says why
+        assert_eq!(lm.kink, only_lines.kink);
+        assert!(only_lines.cusp.control.is_none());
+        // the pressure plane: the line-point rule only
+        let lp = landmarks_of(System::Trimer, Plane::Pressure, &fams, false);
+        assert!(lp.cusp.control.is_none() && lp.cusp.method.starts_with("not found"), "{:?}", lp.cusp);
+        // no family past the last snap-in: no cusp, both rules' reasons given
+        let lm = landmarks_of(System::Trimer, Plane::Volume, &fams[..3], false);
+        assert!(lm.cusp.control.is_none() && lm.cusp.method.contains("no family without a fold past"), "{}", lm.cusp.method);
     }
 }

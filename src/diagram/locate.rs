@@ -54,6 +54,35 @@
 //! that the branch was stable at one end and the solver lost it at the other,
 //! and the trend puts the fold between. Otherwise the family stays a solver
 //! failure, with the rule that failed as the reason.
+//!
+//! A **cusp** (two folds of one family meeting, [`cusp`]) is located across
+//! families, from families on both sides of it. Near a cusp the family's
+//! equilibria are those of the normal form x^3 + a x + b = 0 (x the soft
+//! mode's amplitude, a and b smooth functions of the two controls), and the
+//! lowest eigenvalue is a smooth positive factor times 3 x^2 + a. Along a
+//! family walked in one control (V at fixed s12) the eigenvalue's minimum is
+//! therefore zero while the family crosses the wedge a < 0 of two folds
+//! (the walk ends in its fold), and a positive number, to leading order
+//! linear in the other control's distance from the cusp, once it passes
+//! the cusp (a > 0: no fold). So:
+//! - each family past the cusp gives its eigenvalue's interior minimum
+//!   ([`minimum`]: the parabola through the discrete minimum and its
+//!   neighbours; a family whose eigenvalue is still falling at its last
+//!   point, or rising from its first, gives none);
+//! - those minima, walked towards the families with a fold, are
+//!   extrapolated to zero as a descriptor is ([`extrapolate_zero`]: with
+//!   two minima the line through them, uncertainty half the distance
+//!   extrapolated; with three, the parabola, uncertainty its difference to
+//!   the line), plus the minima's own uncertainty over the line's slope;
+//! - the result must lie in the bracket between the last family (in the
+//!   other control) ending in a fold and the first without one, and is
+//!   intersected with it as a fold is with its bisection bracket; with one
+//!   minimum only, or outside the bracket, the bracket's midpoint (methods
+//!   [`Method::Bisection`], [`Method::BisectionExtrapolationDisagrees`]);
+//! - the cusp's control (V*) is where the minima's controls, extended
+//!   linearly in the other control, reach the cusp (with one minimum: the
+//!   midpoint of the last fold and that minimum's control), uncertain by
+//!   the line's slope times the cusp's other uncertainty plus the minima's.
 
 use serde::{Deserialize, Serialize};
 
@@ -85,6 +114,11 @@ pub enum Method {
     /// control, interpolated linearly between the two stable points nearest
     /// to it (P at a volume-plane burst, for the pressure plane).
     Interpolation,
+    /// A cusp: the minimum over the family's control of the lowest
+    /// eigenvalue, on the families past the cusp (no fold), extrapolated
+    /// across families to zero ([`cusp`]), inside the bracket between the
+    /// last family with a fold and the first without.
+    EigenvalueMinimumExtrapolation,
 }
 
 impl std::fmt::Display for Method {
@@ -336,6 +370,118 @@ pub fn fold_at_failure(points: &[(f64, f64)], bracket: Bracket) -> std::result::
     Ok(Location { method: Method::FoldBracketedBySolverFailure, ..bracket.midpoint() })
 }
 
+/// The interior minimum of y along a walk `points` (x, y) (in walking
+/// order): (x at the minimum, y there). The estimate is the vertex of the
+/// parabola through the discrete minimum and its two neighbours; its
+/// uncertainty (each of x and y) the difference to the vertex of the
+/// parabola through the next triple towards the larger of the neighbours
+/// (a measure of the cubic term), and at least the vertex's correction over
+/// the discrete minimum in y, a quarter of the sampling step in x when
+/// there is no second triple. None when the minimum is at either end of
+/// the walk (y still falling at its last point, or rising from its first:
+/// the minimum is outside the walk) or fewer than three points are finite.
+pub fn minimum(points: &[(f64, f64)]) -> Option<(Estimate, Estimate)> {
+    let p: Vec<(f64, f64)> = points.iter().copied().filter(|(x, y)| x.is_finite() && y.is_finite()).collect();
+    if p.len() < 3 {
+        return None;
+    }
+    let k = (0..p.len()).min_by(|&i, &j| p[i].1.total_cmp(&p[j].1))?;
+    if k == 0 || k == p.len() - 1 {
+        return None;
+    }
+    let vertex = |i: usize| -> Option<(f64, f64)> {
+        let ((x0, y0), (x1, y1), (x2, y2)) = (p[i - 1], p[i], p[i + 1]);
+        let (d0, d2) = (x0 - x1, x2 - x1);
+        let det = d0 * d2 * (d2 - d0);
+        if det == 0.0 {
+            return None;
+        }
+        let c = ((y2 - y1) * d0 - (y0 - y1) * d2) / det;
+        let b = ((y0 - y1) * d2 * d2 - (y2 - y1) * d0 * d0) / det;
+        if c <= 0.0 {
+            return None;
+        }
+        let dx = -b / (2.0 * c);
+        Some((x1 + dx, y1 + b * dx + c * dx * dx))
+    };
+    let (x, y) = vertex(k)?;
+    let toward = if p[k + 1].1 >= p[k - 1].1 { k + 1 } else { k - 1 };
+    let other = (toward >= 1 && toward + 1 < p.len()).then(|| vertex(toward)).flatten();
+    let step = 0.5 * (p[k + 1].0 - p[k - 1].0).abs();
+    let floor_y = (y - p[k].1).abs().max(1e-12 * y.abs());
+    let (ux, uy) = match other {
+        Some((x2, y2)) => ((x2 - x).abs().max(1e-12 * (x.abs() + 1.0)), (y2 - y).abs().max(floor_y)),
+        None => (0.25 * step, floor_y),
+    };
+    Some((Estimate { value: x, uncertainty: ux }, Estimate { value: y, uncertainty: uy }))
+}
+
+/// A located cusp: the other control (s12) and the family's control (V) at
+/// it, and the eigenvalue minima it was extrapolated from, (s12, x at the
+/// minimum, lowest eigenvalue there), in s12 order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Cusp {
+    pub other: Location,
+    pub control: Location,
+    pub minima: Vec<(f64, Estimate, Estimate)>,
+    /// The families (by their other control) past the cusp that gave no
+    /// minimum, with why.
+    pub skipped: Vec<(f64, String)>,
+}
+
+/// The cusp from the families ending in a fold, `folds` (other control,
+/// the fold's control), and the families that ended without one, `unfolded`
+/// (other control, their stable points (control, lowest eigenvalue) in
+/// walking order); the module docs give the rules. `Err` says why there is
+/// no cusp.
+pub fn cusp(folds: &[(f64, f64)], unfolded: &[(f64, Vec<(f64, f64)>)]) -> std::result::Result<Cusp, String> {
+    let Some(&(s_fold, c_fold)) = folds.iter().filter(|f| f.0.is_finite()).max_by(|a, b| a.0.total_cmp(&b.0)) else {
+        return Err("no family ends in a fold (the cusp lies past the last one)".into());
+    };
+    let mut past: Vec<&(f64, Vec<(f64, f64)>)> = unfolded.iter().filter(|(s, _)| *s > s_fold).collect();
+    past.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let Some(first) = past.first() else {
+        return Err(format!("no family without a fold past the last fold's (s12 = {s_fold})"));
+    };
+    let bracket = Bracket { stable: first.0, failed: s_fold };
+    let mut minima = Vec::new();
+    let mut skipped = Vec::new();
+    for (s, pts) in &past {
+        let pos: Vec<(f64, f64)> = pts.iter().copied().filter(|(_, l)| *l > 0.0).collect();
+        match minimum(&pos) {
+            Some((x, y)) => minima.push((*s, x, y)),
+            None => skipped.push((*s, format!("no interior minimum of the lowest eigenvalue over its {} stable points", pos.len()))),
+        }
+    }
+    // walked towards the folds: decreasing s12
+    let walk: Vec<(f64, f64)> = minima.iter().rev().map(|(s, _, y)| (*s, y.value)).collect();
+    let mid = bracket.midpoint();
+    let other = match (minima.len() >= 2).then(|| extrapolate_zero(&walk)).flatten() {
+        Some(e) => {
+            // the minima's own uncertainty, over the slope of the nearest two
+            let ((s0, y0), (s1, y1)) = ((minima[0].0, minima[0].2), (minima[1].0, minima[1].2));
+            let slope = (y1.value - y0.value) / (s1 - s0);
+            let u = e.uncertainty + y0.uncertainty.max(y1.uncertainty) / slope.abs();
+            combine(Some(Estimate { value: e.value, uncertainty: u }), Some(bracket), Method::EigenvalueMinimumExtrapolation, true).unwrap_or(mid)
+        }
+        None => mid,
+    };
+    let control = match minima.as_slice() {
+        [] => return Err(format!("no family past the last fold (s12 = {s_fold}) has an interior minimum of its lowest eigenvalue: {}", skipped.iter().map(|(s, w)| format!("s12 = {s}: {w}")).collect::<Vec<_>>().join("; "))),
+        [(s, x, _)] => {
+            let v = c_fold + (x.value - c_fold) * (other.value - s_fold) / (s - s_fold);
+            let u = 0.5 * (x.value - c_fold).abs() + x.uncertainty;
+            Location { value: v, uncertainty: u, method: other.method }
+        }
+        [(s0, x0, _), (s1, x1, _), ..] => {
+            let slope = (x1.value - x0.value) / (s1 - s0);
+            let v = x0.value + slope * (other.value - s0);
+            Location { value: v, uncertainty: slope.abs() * other.uncertainty + x0.uncertainty.max(x1.uncertainty), method: other.method }
+        }
+    };
+    Ok(Cusp { other, control, minima, skipped })
+}
+
 fn combine(est: Option<Estimate>, bracket: Option<Bracket>, method: Method, inside: bool) -> Option<Location> {
     let extrapolated = est.map(|e| Location { value: e.value, uncertainty: e.uncertainty, method });
     let Some(b) = bracket else { return extrapolated };
@@ -444,6 +590,98 @@ mod tests {
         assert!(e.contains("beyond the failed point"), "{e}");
         // a bracket not adjacent to the trend's last point
         assert!(fold_at_failure(&pts, Bracket { stable: 0.155, failed: 0.15 }).unwrap_err().contains("not the bracket's stable end"));
+    }
+
+    /// A family of the cusp normal form x^3 + a x + b = 0, with
+    /// a = 4 (s - 0.22) - (V - 0.26), b = (V - 0.26) - 0.8 (s - 0.22) (the
+    /// cusp at (V, s) = (0.26, 0.22)) and lowest eigenvalue
+    /// 10 (1 + 2 V) (3 x^2 + a), walked at fixed s down in V from `top` in
+    /// steps of 0.02 to `bottom`: the branch followed by Newton in
+    /// substeps of 1e-4, ending at its fold (the eigenvalue through zero).
+    /// Returns the grid points (V, lambda) and the fold's V, if any.
+    fn normal_form_family(s: f64, top: f64, bottom: f64) -> (Vec<(f64, f64)>, Option<f64>) {
+        let a = |v: f64| 4.0 * (s - 0.22) - (v - 0.26);
+        let b = |v: f64| (v - 0.26) - 0.8 * (s - 0.22);
+        let lam = |v: f64, x: f64| 10.0 * (1.0 + 2.0 * v) * (3.0 * x * x + a(v));
+        let newton = |v: f64, mut x: f64| {
+            for _ in 0..50 {
+                x -= (x * x * x + a(v) * x + b(v)) / (3.0 * x * x + a(v));
+            }
+            x
+        };
+        // the branch of large V (b > 0): the leftmost root
+        let mut x = newton(top, -1.0);
+        let (mut pts, n) = (Vec::new(), 100_000);
+        for i in 0..=n {
+            let v = top - (top - bottom) * i as f64 / n as f64;
+            x = newton(v, x);
+            let l = lam(v, x);
+            if l <= 0.0 || l.is_nan() {
+                return (pts, Some(v));
+            }
+            if i % (n / (((top - bottom) / 0.02).round() as usize)) == 0 {
+                pts.push((v, l));
+            }
+        }
+        (pts, None)
+    }
+
+    /// Families at s = 0.15, 0.2 (folds) and 0.25, 0.3 (past the cusp, on
+    /// the diagram's cusp-band grids 0.40 -> 0.24 and 0.46 -> 0.30): the
+    /// cusp located from the eigenvalue minima lies within its claimed
+    /// uncertainty of the true (0.26, 0.22), and the claim is a few
+    /// hundredths; with one family past the cusp it is the bracket.
+    #[test]
+    fn a_cusp_is_where_the_minimum_of_the_lowest_eigenvalue_reaches_zero() {
+        let fold_at = |s: f64, top: f64| {
+            let (pts, v) = normal_form_family(s, top, 0.04);
+            assert!(pts.len() >= 2, "{pts:?}");
+            (s, v.expect("a family below the cusp folds"))
+        };
+        let folds = [fold_at(0.15, 0.2), fold_at(0.2, 0.28)];
+        let past: Vec<(f64, Vec<(f64, f64)>)> = [(0.25, 0.40), (0.3, 0.46)]
+            .iter()
+            .map(|&(s, top)| {
+                let (pts, v) = normal_form_family(s, top, top - 0.16);
+                assert!(v.is_none(), "no fold past the cusp (s = {s})");
+                (s, pts)
+            })
+            .collect();
+        let c = cusp(&folds, &past).unwrap();
+        assert_eq!(c.other.method, Method::EigenvalueMinimumExtrapolation, "{c:?}");
+        assert_eq!(c.minima.len(), 2);
+        assert!((c.other.value - 0.22).abs() <= c.other.uncertainty && c.other.uncertainty < 0.02, "{c:?}");
+        assert!((c.control.value - 0.26).abs() <= c.control.uncertainty && c.control.uncertainty < 0.03, "{c:?}");
+        // the minima: positive, growing away from the cusp
+        assert!(c.minima[0].2.value > 0.0 && c.minima[1].2.value > c.minima[0].2.value);
+        // one family past the cusp: the bracket between it and the last fold
+        let one = cusp(&folds, &past[..1]).unwrap();
+        assert_eq!(one.other.method, Method::Bisection);
+        assert!((one.other.value - 0.225).abs() < 1e-12 && (one.other.uncertainty - 0.025).abs() < 1e-12);
+        assert!((one.control.value - 0.26).abs() <= one.control.uncertainty, "{one:?}");
+        // a band that misses the minimum (still falling at its end): skipped, said so
+        let (high, _) = normal_form_family(0.25, 0.46, 0.38);
+        let e = cusp(&folds, &[(0.25, high)]).unwrap_err();
+        assert!(e.contains("no interior minimum"), "{e}");
+        // no fold, or nothing past it: no cusp
+        assert!(cusp(&[], &past).unwrap_err().contains("no family ends in a fold"));
+        assert!(cusp(&folds, &[]).unwrap_err().contains("no family without a fold"));
+    }
+
+    /// The parabola vertex of a sampled minimum, and its claim covering a
+    /// cubic term; a minimum at the walk's end is none.
+    #[test]
+    fn the_minimum_of_a_sampled_curve_is_its_parabola_vertex() {
+        let walk: Vec<f64> = (0..9).map(|i| 0.4 - 0.02 * i as f64).collect();
+        let pts: Vec<(f64, f64)> = walk.iter().map(|&v| (v, 2.0 + 300.0 * (v - 0.313).powi(2))).collect();
+        let (x, y) = minimum(&pts).unwrap();
+        assert!((x.value - 0.313).abs() < 1e-12 && (y.value - 2.0).abs() < 1e-12, "{x:?} {y:?}");
+        let cubic: Vec<(f64, f64)> = walk.iter().map(|&v| (v, 2.0 + 300.0 * (v - 0.313).powi(2) + 3000.0 * (v - 0.313).powi(3))).collect();
+        let (x, y) = minimum(&cubic).unwrap();
+        // the true minimum of 2 + 300 e^2 + 3000 e^3: e = 0 (the other root is a maximum)
+        assert!((x.value - 0.313).abs() <= x.uncertainty && (y.value - 2.0).abs() <= y.uncertainty, "{x:?} {y:?}");
+        assert!(minimum(&pts[..4]).is_none(), "still falling at the end");
+        assert!(minimum(&pts[6..]).is_none(), "rising from the start");
     }
 
     #[test]

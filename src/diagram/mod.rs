@@ -361,7 +361,8 @@ impl DiagramSpec {
     }
 
     /// An evolver volume sweep of `morphology` at s12 = `s12` (s13 = s23 =
-    /// 0) over `(from, to, steps)`, forward, bisecting to `tol`.
+    /// 0) over `(from, to, steps)`, forward, bisecting to `tol`. Its sweep
+    /// file records the settings of its own solver only ([`task_settings`]).
     fn evolver_volume_family(&self, morphology: Morphology, s12: f64, (from, to, steps): (f64, f64, usize), tol: f64) -> SweepSpec {
         SweepSpec {
             param: Param::Volume,
@@ -377,7 +378,7 @@ impl DiagramSpec {
             engine: EngineKind::Evolver,
             bisect_tol: tol,
             format: Format::Csv,
-            engine_settings: self.engine_settings.clone(),
+            engine_settings: task_settings(self.engine_settings.as_ref(), morphology),
         }
     }
 
@@ -401,6 +402,25 @@ impl DiagramSpec {
     }
 }
 
+/// The settings a task's sweep file records, out of the diagram's
+/// ([`Engines::settings`]: the trimer sweep's, with the dimer window the
+/// dimer's under `dimer`): a trimer family the trimer's alone, a dimer
+/// family the dimer's alone. So a trimer family's file does not depend on
+/// whether the diagram also has the dimer window: adding `--dimer-window
+/// with` to a diagram (a new `--out` holding copies of its task files)
+/// resumes its finished trimer families instead of refusing them.
+fn task_settings(all: Option<&serde_json::Value>, morphology: Morphology) -> Option<serde_json::Value> {
+    let all = all?;
+    if morphology == Morphology::Dimer {
+        return Some(all.get("dimer").cloned().unwrap_or_else(|| all.clone()));
+    }
+    let mut own = all.clone();
+    if let Some(m) = own.as_object_mut() {
+        m.remove("dimer");
+    }
+    Some(own)
+}
+
 /// The finest refinement level of each trimer point when `--max-refinements`
 /// is not given: 1 (6144 facets in the quarter model) for coarse, 2 for
 /// paper. The sweep's own default (3 levels) cost 5-13 min of wall time per
@@ -422,12 +442,48 @@ pub fn default_refinements(resolution: Resolution) -> u32 {
 /// V with a bisection to 0.005 (the fold and zero extrapolations place the
 /// line inside that bracket); paper steps 0.01 from 0.28, bisection to
 /// 0.00125.
+///
+/// Coarse families above [`CUSP_BAND_FROM`] are past the cusp (no fold):
+/// they are there for the minimum over V of the lowest eigenvalue, which
+/// locates the cusp ([`locate::cusp`]). That minimum lies on the cusp's
+/// axis, the common tangent of the snap-in and pop-out lines there, which
+/// leaves the cusp (~0.26-0.28, ~0.22) with a slope dV/ds12 between the
+/// pop-out line's (~0.5, from the dimer window's top at s12 = 0) and the
+/// computed snap-in line's (1.8, from 0.15 to 0.2): at s12 = 0.25 between
+/// V ~ 0.295 and 0.33, at 0.3 between 0.32 and 0.42. A cusp-band family
+/// walks [`CUSP_BAND_STEPS`] steps of 0.02 down from [`cusp_band_top`]
+/// (0.40 -> 0.24 at s12 = 0.25, 0.46 -> 0.30 at 0.3) and only that: each
+/// point costs a solve, and the de-coalescence far below is not needed
+/// for the cusp. Its cold start is the continuation at that larger volume.
+/// At V = 0.28 the continuation's bead steps (at s12 = 0.25) aborted at
+/// s12 = 0.2225, within about 0.02 of the cusp: the smallest distance of a
+/// free vertex to a mirror plane fell from 0.012 to 0.0002 over the last 8
+/// steps, then evolver's Newton stopped with ERROR 2552 "hessian setup
+/// skipped fixed quantity" and a SIGABRT. Whether the cusp's soft mode or
+/// the mesh (a vertex sliding onto the plane) caused it is not settled; at
+/// the band's top the bead steps pass farther from the cusp.
 pub(crate) fn trimer_grid(resolution: Resolution, s12: f64) -> (f64, f64, usize, f64) {
     match resolution {
         Resolution::Paper => (0.28, 0.06, 22, 0.00125),
+        Resolution::Coarse if s12 > CUSP_BAND_FROM => {
+            let top = cusp_band_top(s12);
+            (top, round6(top - 0.02 * CUSP_BAND_STEPS as f64), CUSP_BAND_STEPS, 0.005)
+        }
         Resolution::Coarse if s12 > 0.16 => (0.28, 0.04, 12, 0.005),
         Resolution::Coarse => (0.2, 0.04, 8, 0.005),
     }
+}
+
+/// Coarse families above this s12 walk the cusp band ([`trimer_grid`]).
+pub const CUSP_BAND_FROM: f64 = 0.24;
+
+/// Steps of 0.02 in V of a cusp-band family.
+pub const CUSP_BAND_STEPS: usize = 8;
+
+/// The top of a cusp-band family: 0.34 + 1.2 (s12 - 0.2) (the middle of
+/// the two slopes' guesses plus half the band), rounded up to 0.02.
+pub fn cusp_band_top(s12: f64) -> f64 {
+    round6(((0.34 + 1.2 * (s12 - 0.2)) / 0.02 - 1e-6).ceil() * 0.02)
 }
 
 fn round6(x: f64) -> f64 {
@@ -712,4 +768,35 @@ pub fn merge_with(inputs: &[PathBuf], out: &Path, partial: bool) -> Result<()> {
         output::write_atomic(&to, &text)?;
     }
     output::write_outputs(out, &spec, &all, partial)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The coarse grids: families past s12 = 0.24 walk the cusp band (0.40
+    /// -> 0.24 at 0.25, 0.46 -> 0.30 at 0.3), the others as before.
+    #[test]
+    fn coarse_families_past_the_cusp_walk_the_cusp_band() {
+        assert_eq!(trimer_grid(Resolution::Coarse, 0.25), (0.4, 0.24, 8, 0.005));
+        assert_eq!(trimer_grid(Resolution::Coarse, 0.3), (0.46, 0.3, 8, 0.005));
+        assert_eq!(trimer_grid(Resolution::Coarse, 0.2), (0.28, 0.04, 12, 0.005));
+        assert_eq!(trimer_grid(Resolution::Coarse, 0.1), (0.2, 0.04, 8, 0.005));
+        assert_eq!(trimer_grid(Resolution::Paper, 0.25), (0.28, 0.06, 22, 0.00125));
+    }
+
+    /// With the dimer window a trimer family's sweep file records the same
+    /// settings as without it (so its finished file resumes), a dimer family
+    /// the dimer's alone.
+    #[test]
+    fn a_trimer_family_does_not_depend_on_the_dimer_window() {
+        let settings = serde_json::json!({"levels": 1, "tol": 0.001, "dimer": {"flow_blocks": 50}});
+        let spec = |w: DimerWindow, s: serde_json::Value| DiagramSpec { system: System::Trimer, plane: Plane::Volume, theta_deg: 5.0, resolution: Resolution::Coarse, values: Some(vec![0.1]), engine_settings: Some(s), dimer_window: w };
+        let without = spec(DimerWindow::Without, serde_json::json!({"levels": 1, "tol": 0.001})).tasks().unwrap();
+        let with = spec(DimerWindow::With, settings).tasks().unwrap();
+        assert_eq!(with.len(), 3);
+        assert_eq!(with[0].sweep, without[0].sweep);
+        assert_eq!(with[1].sweep.engine_settings, Some(serde_json::json!({"flow_blocks": 50})));
+        assert_eq!(with[1].sweep.morphology, Morphology::Dimer);
+    }
 }

@@ -122,7 +122,7 @@ fn write_plane(dir: &Path, spec: &DiagramSpec, fams: &[FamilyResult], unfinished
         vec![o.task.clone(), o.fixed.to_string(), o.end.clone(), o.points.to_string(), o.reason.chars().take(400).collect()]
     });
     write_atomic(&dir.join("tasks.csv"), &csv_text(&TASKS_COLUMNS, outcomes))?;
-    let lm = lines::landmarks(spec.system, spec.plane, &points, spec.dimer_window != super::DimerWindow::Without);
+    let lm = lines::landmarks_of(spec.system, spec.plane, fams, spec.dimer_window != super::DimerWindow::Without);
     write_atomic(&dir.join("landmarks.json"), &(serde_json::to_string_pretty(&landmarks_json(spec, &lm, unfinished)).expect("JSON") + "\n"))?;
     write_atomic(&dir.join("diagram.svg"), &diagram_svg(spec, &points, &lm))?;
     for (name, what, f) in [("curves_d.svg", "d", (|c: &CurvePoint| c.trace.d) as fn(&CurvePoint) -> Option<f64>), ("curves_h.svg", "h", |c: &CurvePoint| c.trace.h)] {
