@@ -477,8 +477,12 @@ pub fn landmarks(system: System, plane: Plane, points: &[LinePoint], has_dimer: 
 /// of their line points, with the cusp of the volume plane located from
 /// the families' lowest eigenvalues ([`locate::cusp`]) where that finds one.
 /// Families past the cusp are those that ended without a fold: at the end
-/// of their grid or in a de-coalescence; unfinished ones and solver
-/// failures are left out (a fold may still come, or hide in the failure).
+/// of their grid or in a de-coalescence; solver failures are left out (a
+/// fold may hide in the failure). An unfinished family (a partial merge)
+/// counts when its eigenvalue has already passed its minimum and risen over
+/// its last two points: on the trimer branch below the cusp the eigenvalue
+/// falls monotonically to the fold (the branch's 3 x^2 + a shrinks as it
+/// goes), so a minimum followed by a rise is the family passing the cusp.
 pub fn landmarks_of(system: System, plane: Plane, fams: &[FamilyResult], has_dimer: bool) -> Landmarks {
     let points: Vec<LinePoint> = fams.iter().filter_map(|f| f.line.clone()).collect();
     let mut lm = landmarks(system, plane, &points, has_dimer);
@@ -487,9 +491,14 @@ pub fn landmarks_of(system: System, plane: Plane, fams: &[FamilyResult], has_dim
     }
     let trimer = || fams.iter().filter(|f| f.morphology == Morphology::Trimer);
     let folds: Vec<(f64, f64)> = trimer().filter_map(|f| f.line.as_ref()).filter(|l| l.line == LineKind::SnapIn && l.located == "volume").filter_map(|l| Some((l.s12, l.volume?))).collect();
+    let risen = |pts: &[(f64, f64)]| {
+        let n = pts.len();
+        n >= 4 && pts[n - 3].1 < pts[n - 2].1 && pts[n - 2].1 < pts[n - 1].1 && pts[..n - 2].iter().all(|p| p.1 >= pts[n - 3].1)
+    };
     let unfolded: Vec<(f64, Vec<(f64, f64)>)> = trimer()
-        .filter(|f| f.outcome.end == "end_of_grid" || f.line.as_ref().is_some_and(|l| l.line == LineKind::DeCoalescence))
-        .filter_map(|f| Some((f.curve.first()?.s12, f.curve.iter().filter_map(|c| Some((c.volume?, c.trace.lambda?))).collect())))
+        .filter_map(|f| Some((f, f.curve.first()?.s12, f.curve.iter().filter_map(|c| Some((c.volume?, c.trace.lambda?))).collect::<Vec<_>>())))
+        .filter(|(f, _, pts)| f.outcome.end == "end_of_grid" || f.line.as_ref().is_some_and(|l| l.line == LineKind::DeCoalescence) || (f.outcome.end == "unfinished" && risen(pts)))
+        .map(|(_, s, pts)| (s, pts))
         .collect();
     match locate::cusp(&folds, &unfolded) {
         Ok(c) => {
@@ -799,8 +808,11 @@ mod tests {
         fams.push(band(0.25, 0.40, 1.6, 0.29, "end_of_grid"));
         fams.push(band(0.3, 0.46, 4.2, 0.33, "end_of_grid"));
         let only_lines = landmarks(System::Trimer, Plane::Volume, &fams.iter().filter_map(|f| f.line.clone()).collect::<Vec<_>>(), false);
-        // these (not in the set) would move the cusp if counted
-        fams.push(band(0.23, 0.36, 0.5, 0.27, "unfinished"));
+        // these (not in the set) would move the cusp if counted: an
+        // unfinished family still falling, a solver failure
+        let mut falling = band(0.23, 0.36, 0.5, 0.27, "unfinished");
+        falling.curve.truncate(5);
+        fams.push(falling);
         fams.push(band(0.35, 0.5, 9.0, 0.4, "solver_failed"));
         let lm = landmarks_of(System::Trimer, Plane::Volume, &fams, false);
         let c = &lm.cusp;
@@ -813,6 +825,16 @@ mod tests {
         // kink as before; without the curves, the line-point rule finds no cusp and says why
         assert_eq!(lm.kink, only_lines.kink);
         assert!(only_lines.cusp.control.is_none());
+        // the 0.25 family unfinished but past its minimum (0.29) and risen
+        // twice (0.28, 0.26, 0.24): counted
+        let mut part = fams.clone();
+        part[3].outcome.end = "unfinished".into();
+        let lq = landmarks_of(System::Trimer, Plane::Volume, &part, false);
+        assert!((lq.cusp.s12.unwrap() - s).abs() < 1e-9, "{:?}", lq.cusp);
+        // stopped at 0.26 (risen once): left out; 0.3 alone past the cusp: the bracket
+        part[3].curve.truncate(8);
+        let lq = landmarks_of(System::Trimer, Plane::Volume, &part, false);
+        assert!(lq.cusp.method.starts_with("bisection") && (lq.cusp.s12.unwrap() - 0.25).abs() < 1e-12, "{:?}", lq.cusp);
         // the pressure plane: the line-point rule only
         let lp = landmarks_of(System::Trimer, Plane::Pressure, &fams, false);
         assert!(lp.cusp.control.is_none() && lp.cusp.method.starts_with("not found"), "{:?}", lp.cusp);
