@@ -502,8 +502,8 @@ pub fn landmarks_of(system: System, plane: Plane, fams: &[FamilyResult], has_dim
         .collect();
     match locate::cusp(&folds, &unfolded) {
         Ok(c) => {
-            let minima: Vec<String> = c.minima.iter().map(|(s, x, y)| format!("s12 = {s}: V {:.4} +- {:.4}, lowest eigenvalue {:.4} +- {:.4}", x.value, x.uncertainty, y.value, y.uncertainty)).collect();
-            let skipped: Vec<String> = c.skipped.iter().map(|(s, w)| format!("s12 = {s}: {w}")).collect();
+            let minima: Vec<String> = c.minima.iter().map(|(s, x, y)| format!("s12 = {s:.4}: V {:.4} +- {:.4}, lowest eigenvalue {:.4} +- {:.4}", x.value, x.uncertainty, y.value, y.uncertainty)).collect();
+            let skipped: Vec<String> = c.skipped.iter().map(|(s, w)| format!("s12 = {s:.4}: {w}")).collect();
             let s_fold = folds.iter().map(|f| f.0).fold(f64::NEG_INFINITY, f64::max);
             lm.cusp = Landmark {
                 control: Some(c.control.value),
@@ -511,14 +511,25 @@ pub fn landmarks_of(system: System, plane: Plane, fams: &[FamilyResult], has_dim
                 control_uncertainty: Some(c.control.uncertainty),
                 s12_uncertainty: Some(c.other.uncertainty),
                 method: format!(
-                    "{}: the minimum over V of the lowest eigenvalue along the families past the last snap-in (s12 = {s_fold}), extrapolated in s12 to zero and kept inside the bracket between that family and the next; V* where the minima's V reach that s12; minima: {}{}",
+                    "{}: the minimum over V of the lowest eigenvalue along the families past the last snap-in (s12 = {s_fold:.4}), extrapolated in s12 to zero and kept inside the bracket between that family and the next; V* where the minima's V reach that s12; minima: {}{}",
                     c.other.method,
                     minima.join("; "),
                     if skipped.is_empty() { String::new() } else { format!("; left out: {}", skipped.join("; ")) }
                 ),
             };
         }
-        Err(why) if lm.cusp.control.is_none() => lm.cusp.method = format!("{}; from the lowest eigenvalues: {why}", lm.cusp.method),
+        Err(why) if lm.cusp.control.is_none() => {
+            // unfinished families left out, and where their eigenvalue stands
+            let waiting: Vec<String> = trimer()
+                .filter(|f| f.outcome.end == "unfinished" && !f.curve.is_empty() && !risen(&f.curve.iter().filter_map(|c| Some((c.volume?, c.trace.lambda?))).collect::<Vec<_>>()))
+                .filter_map(|f| {
+                    let l: Vec<String> = f.curve.iter().filter_map(|c| Some(format!("{:.2}", c.trace.lambda?))).collect();
+                    (!l.is_empty()).then(|| format!("s12 = {:.4} (unfinished, not past an eigenvalue minimum: {} at V {:.4} to {:.4})", f.curve[0].s12, l.join(", "), f.curve[0].volume.unwrap_or(f64::NAN), f.curve[f.curve.len() - 1].volume.unwrap_or(f64::NAN)))
+                })
+                .collect();
+            let waiting = if waiting.is_empty() { String::new() } else { format!("; left out: {}", waiting.join("; ")) };
+            lm.cusp.method = format!("{}; from the lowest eigenvalues: {why}{waiting}", lm.cusp.method);
+        }
         Err(_) => {}
     }
     lm
@@ -819,7 +830,7 @@ mod tests {
         let s = 0.25 - 1.6 / 52.0;
         assert!((c.s12.unwrap() - s).abs() < 1e-9, "{c:?}");
         assert!((c.control.unwrap() - (0.29 + 0.8 * (s - 0.25))).abs() < 1e-9, "{c:?}");
-        assert!(c.method.starts_with("eigenvalue_minimum_extrapolation") && c.method.contains("s12 = 0.2)"), "{}", c.method);
+        assert!(c.method.starts_with("eigenvalue_minimum_extrapolation") && c.method.contains("s12 = 0.2000)"), "{}", c.method);
         // two minima: half the distance extrapolated, plus the minima's own spread over the slope
         assert!(c.s12_uncertainty.unwrap() >= 0.5 * (0.25 - s) && c.s12_uncertainty.unwrap() < 0.03, "{c:?}");
         // kink as before; without the curves, the line-point rule finds no cusp and says why

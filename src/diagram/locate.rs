@@ -441,7 +441,7 @@ pub fn cusp(folds: &[(f64, f64)], unfolded: &[(f64, Vec<(f64, f64)>)]) -> std::r
     let mut past: Vec<&(f64, Vec<(f64, f64)>)> = unfolded.iter().filter(|(s, _)| *s > s_fold).collect();
     past.sort_by(|a, b| a.0.total_cmp(&b.0));
     let Some(first) = past.first() else {
-        return Err(format!("no family without a fold past the last fold's (s12 = {s_fold})"));
+        return Err(format!("no family without a fold past the last fold's (s12 = {s_fold:.4})"));
     };
     let bracket = Bracket { stable: first.0, failed: s_fold };
     let mut minima = Vec::new();
@@ -467,7 +467,7 @@ pub fn cusp(folds: &[(f64, f64)], unfolded: &[(f64, Vec<(f64, f64)>)]) -> std::r
         None => mid,
     };
     let control = match minima.as_slice() {
-        [] => return Err(format!("no family past the last fold (s12 = {s_fold}) has an interior minimum of its lowest eigenvalue: {}", skipped.iter().map(|(s, w)| format!("s12 = {s}: {w}")).collect::<Vec<_>>().join("; "))),
+        [] => return Err(format!("no family past the last fold (s12 = {s_fold:.4}) has an interior minimum of its lowest eigenvalue: {}", skipped.iter().map(|(s, w)| format!("s12 = {s:.4}: {w}")).collect::<Vec<_>>().join("; "))),
         [(s, x, _)] => {
             let v = c_fold + (x.value - c_fold) * (other.value - s_fold) / (s - s_fold);
             let u = 0.5 * (x.value - c_fold).abs() + x.uncertainty;
