@@ -43,9 +43,12 @@
 //! level-0 job from 32.7 s to 13.0 s of evolver CPU but blew up at s12 = 0.1,
 //! V 0.165 -> 0.1625 where two blocks hold: not used.
 //!
-//! What is not computed: the dimer's pop-out line and the dimer window need a
-//! dimer continuation, which no sweep has (the evolver dimer Newton-converges
-//! at V = 0.13 only). The outputs say so instead of guessing.
+//! What is not computed: the dimer's pop-out line (no dimer continuation
+//! across s12). The dimer window is two volume sweeps of the dimer at
+//! s12 = 0 from V = 0.13 (`--dimer-window`, [`DimerWindow`]); in session 8's
+//! coarse run the flow was still moving at V = 0.1325-0.14 and such points
+//! count as solver failures, so its top was not located. The outputs say
+//! what is missing instead of guessing.
 //!
 //! # Files
 //! `DIR/diagram.json` (the spec, shard and task names: a rerun with another
