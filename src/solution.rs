@@ -219,7 +219,7 @@ pub struct WrittenFile {
 }
 
 impl Solution {
-    /// [`TrimerError::UnconvergedResult`] when the finest level did not
+    /// [`crate::TrimerError::UnconvergedResult`] when the finest level did not
     /// converge (carrying this result as JSON), else `None`: what the CLI
     /// turns into exit code 4 after printing the result.
     pub fn unconverged(&self) -> Option<crate::TrimerError> {

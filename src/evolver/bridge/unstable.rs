@@ -37,7 +37,7 @@
 //! verdict.
 //!
 //! Not here: fixed pressure, `--full`, warm starts and `--check-energy`
-//! (refused by [`crate::engine::Evolver::supports`] before any work; fixed
+//! (refused by [`crate::engine::Engine::supports`] before any work; fixed
 //! pressure by [`solve`] too, [`PRESSURE_REFUSAL`]). At fixed pressure the
 //! body keeps P and there is no volume constraint; the same protocol found
 //! the saddle at theta0 5, s 0.38, P 1.5805 (F12 0.491273 at level 2 against

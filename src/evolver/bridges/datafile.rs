@@ -295,7 +295,7 @@ pub fn center_params(b: usize) -> [String; 3] {
 
 /// The start surface of a model: the toroidal bridges at one pressure
 /// ([`start_bridges`]), the modelled part of each triangulated by
-/// [`toroid_patch`] along its pair's line of centres, with this module's
+/// [`meridian_patch`] (the toroid's meridian) along its pair's line of centres, with this module's
 /// constraint numbers. Shared by the datafile and by the built-in
 /// minimizer's three bridges ([`crate::minimizer::bridges`]).
 #[derive(Clone, Debug)]
