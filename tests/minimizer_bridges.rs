@@ -9,20 +9,11 @@
 use trimer::axisym::Branch;
 use trimer::minimizer::bridges::{solve, RustBridges};
 use trimer::minimizer::Settings;
-use trimer::scene::{Control, Gaps3, Morphology, Scene};
+use trimer::scene::Control;
 use trimer::solution::{Solution, Termination};
 
-fn scene(g: [f64; 3], theta: f64, c: Control) -> Scene {
-    Scene::three_beads(Gaps3 { s12: g[0], s13: g[1], s23: g[2] }, theta, c, Morphology::Bridges).unwrap()
-}
-
-fn exact(sc: &Scene) -> Solution {
-    trimer::axisym::bridges::solve_scene(sc, Branch::Stable).unwrap()
-}
-
-fn rel(a: f64, b: f64) -> f64 {
-    ((a - b) / b).abs()
-}
+mod common;
+use common::{bridges_scene as scene, exact_bridges as exact, rel};
 
 fn print(b: &RustBridges, ex: &Solution) {
     eprintln!("exact F {:.8} {:.8} {:.8} P {:.8}", ex.f12, ex.f13.unwrap(), ex.f23.unwrap(), ex.pressure);

@@ -9,20 +9,11 @@
 use trimer::axisym::Branch;
 use trimer::minimizer::bridges::{solve, RustBridges};
 use trimer::minimizer::Settings;
-use trimer::scene::{Control, Gaps3, Morphology, Scene};
-use trimer::solution::{Solution, Termination};
+use trimer::scene::{Control, Scene};
+use trimer::solution::Termination;
 
-fn scene(g: [f64; 3], theta: f64, c: Control) -> Scene {
-    Scene::three_beads(Gaps3 { s12: g[0], s13: g[1], s23: g[2] }, theta, c, Morphology::Bridges).unwrap()
-}
-
-fn exact(sc: &Scene) -> Solution {
-    trimer::axisym::bridges::solve_scene(sc, Branch::Stable).unwrap()
-}
-
-fn rel(a: f64, b: f64) -> f64 {
-    ((a - b) / b).abs()
-}
+mod common;
+use common::{bridges_scene as scene, exact_bridges as exact, rel};
 
 /// Levels 0-3: every pair force (and at fixed P the volume) within 1e-4 of
 /// the exact engine and within its own claimed error, every level
@@ -126,17 +117,7 @@ fn exchange_unstable_small_volumes_end_typed() {
 /// controls, levels 0-1 (the levels the check runs on).
 #[test]
 fn the_exchange_check_passes_the_stable_calibration_scenes() {
-    let scenes = [
-        ([0.1, 0.05, 0.05], 5.0, 0.1),
-        ([0.1, 0.05, 0.05], 30.0, 0.1),
-        ([0.1, 0.05, 0.05], 5.0, 0.06),
-        ([0.1, 0.05, 0.05], 30.0, 0.06),
-        ([0.1, 0.05, 0.0], 5.0, 0.1),
-        ([0.1, 0.05, 0.0], 30.0, 0.1),
-        ([0.1, 0.0, 0.0], 5.0, 0.116),
-        ([0.05, 0.05, 0.05], 30.0, 0.05),
-    ];
-    for (g, theta, v) in scenes {
+    for (g, theta, v) in trimer::bench::THREE_BRIDGE_SCENES {
         let at_v = scene(g, theta, Control::Volume(v));
         for sc in [at_v.clone(), scene(g, theta, Control::Pressure(exact(&at_v).pressure))] {
             let b = match solve(&sc, 1, 0.0, false, &Settings::default()) {

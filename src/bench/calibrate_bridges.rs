@@ -27,7 +27,7 @@ use crate::refine::{trailing, Priors};
 use crate::scene::{Control, Gaps3, Morphology, Scene};
 
 /// The three-bridge matrix: (s12, s13, s23), theta0 (deg), V.
-pub(crate) const SCENES: [([f64; 3], f64, f64); 8] = [
+pub const SCENES: [([f64; 3], f64, f64); 8] = [
     ([0.1, 0.05, 0.05], 5.0, 0.1),
     ([0.1, 0.05, 0.05], 30.0, 0.1),
     ([0.1, 0.05, 0.05], 5.0, 0.06),

@@ -6,6 +6,8 @@ pub mod axisym;
 pub(crate) mod bridge;
 pub(crate) mod calibrate;
 pub(crate) mod calibrate_bridges;
+/// The three-bridge calibration scenes: (s12, s13, s23), theta0 (deg), V.
+pub use calibrate_bridges::SCENES as THREE_BRIDGE_SCENES;
 pub mod calibration_records;
 pub(crate) mod minimizer;
 pub(crate) mod minimizer_trimer;

@@ -299,6 +299,21 @@ pub fn zero(points: &[(f64, f64)], bracket: Option<Bracket>) -> Option<Location>
 /// well and a sharp one only as well as the sampling. None when y is
 /// monotonic over the points (no extremum reached) or turns at the first
 /// step (no trend to turn against).
+/// The parabola y = y1 + b (x - x1) + c (x - x1)^2 through three points
+/// (x0, y0), (x1, y1), (x2, y2): (b, c, x0 - x1, x2 - x1); None when two
+/// share their x.
+fn parabola(p: [(f64, f64); 3]) -> Option<(f64, f64, f64, f64)> {
+    let [(x0, y0), (x1, y1), (x2, y2)] = p;
+    let (d0, d2) = (x0 - x1, x2 - x1);
+    let det = d0 * d2 * (d2 - d0);
+    if det == 0.0 {
+        return None;
+    }
+    let c = ((y2 - y1) * d0 - (y0 - y1) * d2) / det;
+    let b = ((y0 - y1) * d2 * d2 - (y2 - y1) * d0 * d0) / det;
+    Some((b, c, d0, d2))
+}
+
 pub fn extremum(points: &[(f64, f64)]) -> Option<(f64, Location)> {
     if points.len() < 3 {
         return None;
@@ -309,15 +324,8 @@ pub fn extremum(points: &[(f64, f64)]) -> Option<(f64, Location)> {
     }
     let trend = step.signum();
     let k = (1..points.len() - 1).find(|&k| (points[k + 1].1 - points[k].1) * trend < 0.0)?;
-    let ((x0, y0), (x1, y1), (x2, y2)) = (points[k - 1], points[k], points[k + 1]);
-    // y = y1 + b (x - x1) + c (x - x1)^2 through the three points
-    let (d0, d2) = (x0 - x1, x2 - x1);
-    let det = d0 * d2 * (d2 - d0);
-    if det == 0.0 {
-        return None;
-    }
-    let c = ((y2 - y1) * d0 - (y0 - y1) * d2) / det;
-    let b = ((y0 - y1) * d2 * d2 - (y2 - y1) * d0 * d0) / det;
+    let (x1, y1) = points[k];
+    let (b, c, d0, d2) = parabola([points[k - 1], points[k], points[k + 1]])?;
     let (x, y) = if c != 0.0 {
         let dx = (-b / (2.0 * c)).clamp(d0.min(d2), d0.max(d2));
         (x1 + dx, y1 + b * dx + c * dx * dx)
@@ -390,14 +398,8 @@ pub fn minimum(points: &[(f64, f64)]) -> Option<(Estimate, Estimate)> {
         return None;
     }
     let vertex = |i: usize| -> Option<(f64, f64)> {
-        let ((x0, y0), (x1, y1), (x2, y2)) = (p[i - 1], p[i], p[i + 1]);
-        let (d0, d2) = (x0 - x1, x2 - x1);
-        let det = d0 * d2 * (d2 - d0);
-        if det == 0.0 {
-            return None;
-        }
-        let c = ((y2 - y1) * d0 - (y0 - y1) * d2) / det;
-        let b = ((y0 - y1) * d2 * d2 - (y2 - y1) * d0 * d0) / det;
+        let (x1, y1) = p[i];
+        let (b, c, _, _) = parabola([p[i - 1], p[i], p[i + 1]])?;
         if c <= 0.0 {
             return None;
         }

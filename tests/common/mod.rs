@@ -223,3 +223,19 @@ pub fn perturbed(mesh: &trimer::mesh::Mesh, a: f64, seed: u64, which: impl Fn(&t
     }
     out
 }
+
+/// Three separate bridges at gaps `g` = (s12, s13, s23), `theta` degrees.
+pub fn bridges_scene(g: [f64; 3], theta: f64, c: trimer::scene::Control) -> trimer::scene::Scene {
+    use trimer::scene::{Gaps3, Morphology, Scene};
+    Scene::three_beads(Gaps3 { s12: g[0], s13: g[1], s23: g[2] }, theta, c, Morphology::Bridges).unwrap()
+}
+
+/// The exact engine's three bridges (stable branch) of `sc`.
+pub fn exact_bridges(sc: &trimer::scene::Scene) -> trimer::solution::Solution {
+    trimer::axisym::bridges::solve_scene(sc, trimer::axisym::Branch::Stable).unwrap()
+}
+
+/// |a - b| / |b|.
+pub fn rel(a: f64, b: f64) -> f64 {
+    ((a - b) / b).abs()
+}
