@@ -22,7 +22,7 @@
 //! - [`mesh`], [`forces`]: the triangulated surface and the forces on beads
 //!   (contact line, virtual work, pair decomposition), shared by the mesh engines.
 //! - [`minimizer`]: the built-in Rust minimizer (discrete energy, gradient, CG descent).
-//! - [`report`], [`bench`]: output formats and speed-against-error tables.
+//! - [`report`], [`bench`](mod@bench): output formats and speed-against-error tables.
 //! - [`export`]: the whole liquid surface (mirror images unfolded) and the beads as .obj/.ply/.vtk/.vtu files.
 //! - [`engine`]: the one interface every engine implements, and its dispatch;
 //!   [`check`]: the evolver-against-rust cross-check (`solve --cross-check`).

@@ -94,7 +94,7 @@ pub struct Solution {
     /// The control that was held fixed.
     pub control: Control,
     pub theta0_deg: f64,
-    /// Surface gaps: [s12] for two beads, [s12, s13, s23] for three.
+    /// Surface gaps: `[s12]` for two beads, `[s12, s13, s23]` for three.
     pub gaps: Vec<f64>,
     /// Liquid volume (R^3).
     pub volume: f64,

@@ -406,7 +406,7 @@ pub struct SweepSpec {
     pub direction: Direction,
     /// `Bridge` (two beads) or `Bridges` (three beads).
     pub morphology: Morphology,
-    /// Fixed gaps: [s] or [s12, s13, s23]; the swept entry (param gap) is set to `from`.
+    /// Fixed gaps: `[s]` or `[s12, s13, s23]`; the swept entry (param gap) is set to `from`.
     pub gaps: Vec<f64>,
     /// Which gap a three-bead gap sweep moves (0: s12, 1: s13, 2: s23).
     pub pair: usize,

@@ -2,7 +2,7 @@
 //! (morphology `bridges`).
 //!
 //! Owns the refinement loop of the three-bridge datafile
-//! ([`crate::evolver::bridges::datafile`]): one run of the two-bead bridge's
+//! ([`crate::evolver::bridges::datafile`](mod@crate::evolver::bridges::datafile)): one run of the two-bead bridge's
 //! relaxation script (with this model's special-normal procedure) yields the
 //! first levels, further levels continue from the last dump; the refinement
 //! executor ([`crate::refine::run`], with the two-bead bridge's second-order

@@ -8,7 +8,7 @@
 //! the two-bead toroidal patch [`crate::evolver::bridge::datafile::toroid_patch`] across the 12
 //! gap, merged into one [`StartMesh`]), the start split of the volume (the
 //! exact engine at one common pressure), the start checks, and the flow
-//! script (the dimer's continuation from [`crate::evolver::trimer::datafile::script`], then the
+//! script (the dimer's continuation from [`crate::evolver::trimer::datafile::script_parts`], then the
 //! gradient-flow blocks of `templates/chimera_flow.cmd`).
 //!
 //! All facets are one evolver body: with a target volume its multiplier is the
