@@ -25,7 +25,7 @@ use std::fmt::Write as _;
 
 use nalgebra::{Point3, Vector3};
 
-use crate::evolver::bridge::datafile::{meridian_patch, Meridian, PatchSpec, Placement, Toroid};
+use crate::evolver::bridge::datafile::{toroid_patch, PatchSpec, Placement, Toroid};
 use crate::evolver::surface::{header, plane_constraint, sphere_constraint, write_body, write_elements, SphereConstraint, SurfaceBuilder};
 use crate::error::{Result, TrimerError};
 use crate::scene::{Control, Morphology, Scene};
@@ -161,7 +161,7 @@ pub(crate) fn start_bridges(scene: &Scene, theta: f64) -> Result<[Toroid; 3]> {
         }
     };
     match scene.control {
-        Control::Pressure(p) => at(p),
+        Control::Pressure(p) => at(p).map_err(|e| toroid_miss(scene, theta, p, e)),
         Control::Volume(v) => {
             let total = |t: &[Toroid; 3]| t.iter().map(|x| x.volume()).sum::<f64>();
             // bracket: p_hi with too much liquid, p_lo with too little
@@ -202,16 +202,9 @@ pub(crate) fn start_bridges(scene: &Scene, theta: f64) -> Result<[Toroid; 3]> {
     }
 }
 
-/// One bridge's start: its whole volume and the meridian its patch is
-/// triangulated from.
-struct BridgeStart {
-    volume: f64,
-    meridian: Meridian,
-}
-
-/// The three bridges' starts: [`start_bridges`]' toroids. At fixed
-/// pressure the toroid's pressure range is narrower than the exact
-/// bridge's (at gap 0.15, theta0 20 deg it reaches only P = -2.56, where the
+/// The error of [`start_bridges`] when the toroids at fixed pressure `p`
+/// failed with `missed`. The toroid's pressure range is narrower than the
+/// exact bridge's (at gap 0.15, theta0 20 deg it reaches only P = -2.56, where the
 /// exact stable bridge goes to -3.3 and beyond): a bridge whose toroid
 /// cannot reach P while the exact bridge exists there is refused before any
 /// work, naming the gap and the ensemble's exact volume at P to solve at
@@ -219,27 +212,24 @@ struct BridgeStart {
 /// then failed at level 2 on a contact-line vertex, and the rust minimizer
 /// drained or blew up at level 0.) When the exact engine finds no bridge
 /// either, its error names the gap, angle and pressure.
-fn bridge_starts(scene: &Scene, theta: f64, n_phi: usize) -> Result<[BridgeStart; 3]> {
-    let of_toroid = |t: Toroid| BridgeStart { volume: t.volume(), meridian: Meridian::of_toroid(&t, PatchSpec::meridian_intervals(&t, n_phi)) };
-    if let Control::Pressure(p) = scene.control {
-        let gaps = PAIRS.map(|(i, j)| scene.gap(i, j).max(0.0));
-        let exact = |g: f64| crate::axisym::solve_bridge(g, theta, Control::Pressure(p), crate::axisym::Branch::Stable);
-        for &g in &gaps {
-            if Toroid::for_control(g, theta, Control::Pressure(p)).is_err() {
-                exact(g)?;
-                let total = gaps.iter().map(|&g| exact(g).map(|b| b.volume)).sum::<Result<f64>>()?;
-                return Err(TrimerError::Unsupported {
-                    engine: "evolver or rust".into(),
-                    what: format!("three bridges at P = {p} with a bridge at gap {}", (g * 1e9).round() / 1e9),
-                    reason: format!(
-                        "their start surface, a toroidal bridge, cannot reach that pressure at this gap and theta0 {} deg, although the exact bridge exists there (near its pressure fold); the ensemble's volume at P is V = {total:.6}: solve with --volume for that state, or --engine axisym",
-                        scene.theta0_deg
-                    ),
-                });
-            }
-        }
+fn toroid_miss(scene: &Scene, theta: f64, p: f64, missed: TrimerError) -> TrimerError {
+    let gaps = PAIRS.map(|(i, j)| scene.gap(i, j).max(0.0));
+    let exact = |g: f64| crate::axisym::solve_bridge(g, theta, Control::Pressure(p), crate::axisym::Branch::Stable);
+    let Some(&g) = gaps.iter().find(|&&g| Toroid::for_control(g, theta, Control::Pressure(p)).is_err()) else {
+        return missed;
+    };
+    let total = match gaps.iter().map(|&g| exact(g).map(|b| b.volume)).sum::<Result<f64>>() {
+        Ok(v) => v,
+        Err(e) => return e,
+    };
+    TrimerError::Unsupported {
+        engine: "evolver or rust".into(),
+        what: format!("three bridges at P = {p} with a bridge at gap {}", (g * 1e9).round() / 1e9),
+        reason: format!(
+            "their start surface, a toroidal bridge, cannot reach that pressure at this gap and theta0 {} deg, although the exact bridge exists there (near its pressure fold); the ensemble's volume at P is V = {total:.6}: solve with --volume for that state, or --engine axisym",
+            scene.theta0_deg
+        ),
     }
-    Ok(start_bridges(scene, theta)?.map(of_toroid))
 }
 
 /// Gauss-Legendre nodes and weights on [0, 1] (5 points).
@@ -295,7 +285,7 @@ pub fn center_params(b: usize) -> [String; 3] {
 
 /// The start surface of a model: the toroidal bridges at one pressure
 /// ([`start_bridges`]), the modelled part of each triangulated by
-/// [`meridian_patch`] (the toroid's meridian) along its pair's line of centres, with this module's
+/// [`toroid_patch`] along its pair's line of centres, with this module's
 /// constraint numbers. Shared by the datafile and by the built-in
 /// minimizer's three bridges ([`crate::minimizer::bridges`]).
 #[derive(Clone, Debug)]
@@ -324,18 +314,18 @@ pub fn start_surface(scene: &Scene, model: Model, n_phi: usize) -> Result<StartS
         return Err(TrimerError::invalid("beads", "z != 0", "bead centres in the plane z = 0"));
     }
     let theta = scene.theta0();
-    let starts = bridge_starts(scene, theta, n_phi)?;
+    let toroids = start_bridges(scene, theta)?;
     let mut sb = SurfaceBuilder::default();
     let mut bridges = Vec::new();
     for (k, &(i, j)) in PAIRS.iter().enumerate() {
-        let start = &starts[k];
+        let t = toroids[k];
         let fraction = model.fraction(k);
-        bridges.push(StartBridge { k, volume: start.volume, fraction });
+        bridges.push(StartBridge { k, volume: t.volume(), fraction });
         if fraction == 0.0 {
             continue;
         }
         let half = 0.5 * (scene.beads[j].center - scene.beads[i].center).norm();
-        let n_t = start.meridian.n_t();
+        let n_t = PatchSpec::meridian_intervals(&t, n_phi);
         let (cap_minus, cap_plus) = (cap_constraint(k, 0), cap_constraint(k, 1));
         let spec = match (model, k) {
             (Model::Quarter, 0) => PatchSpec {
@@ -372,7 +362,7 @@ pub fn start_surface(scene: &Scene, model: Model, n_phi: usize) -> Result<StartS
                 phi_end_plane: Some(C_PLANE_Z),
             },
         };
-        meridian_patch(&mut sb, &start.meridian, half, &spec, &placement(scene, k));
+        toroid_patch(&mut sb, &t, half, &spec, &placement(scene, k));
     }
     // every free vertex outside every bead (the toroids fit their own pair;
     // a bridge reaching a third bead means the morphology does not fit)
