@@ -68,7 +68,7 @@ pub fn minimizer_model(scene: &Scene, model: Model) -> Result<MinModel> {
         Control::Volume(v) => Control::Volume(v / model.images()),
         p => p,
     };
-    Ok(MinModel { constraints, cos_theta: scene.theta0().cos(), control })
+    Ok(MinModel { constraints, cos_theta: scene.theta0().cos(), control, guards: Vec::new() })
 }
 
 /// The start mesh of a model (one body of every bridge facet) and the start

@@ -1,16 +1,29 @@
 //! The dimer (bridges 13 and 23 coalesced next to bead 3, throat empty;
 //! s13 = s23, quarter model, volume control) relaxed and refined by the
-//! built-in minimizer, as [`super::trimer`] does the trimer: the start is
-//! the evolver dimer's Newton level 0 (its continuation from 20 deg, the
-//! 50-block gradient flow, Newton with squeezed vertices merged; job
-//! `dimer_solve` run to level 0 only), parsed and stripped of its guards;
-//! then [`super::trimer::solve_from_start`] relaxes it in Rust (normal
-//! motion, squeezing free vertices into the receding contact lines) and
-//! refines level by level, with the dimer's level check
-//! ([`dimer_shape`]: still a dimer with an open neck). The details say
-//! `start: evolver dimer Newton level 0 dump`. Measured on the recorded
-//! V = 0.13 start: two-level F13 5.10908 +- 3.2e-4 against evolver's
-//! 5.10890 +- 3.9e-4 (tests/minimizer_trimer.rs).
+//! built-in minimizer, as [`super::trimer`] does the trimer.
+//!
+//! Starts:
+//! - `--engine rust` ([`solve_scene_rust_start`]): the rust dimer start of
+//!   [`super::start::rust_dimer_start`], no evolver process: the generated
+//!   datafile, the continuation from 20 deg, the 50-block gradient flow
+//!   with the seam crossing tracked and classified (a flow that snaps in,
+//!   pops out or does not settle ends typed before any level), Newton
+//!   along the normals with squeezed vertices merged. The details say
+//!   `start: rust dimer start (... no evolver)`.
+//! - the library's [`solve_scene`] ([`evolver_start`]): the evolver dimer's
+//!   Newton level 0 (its continuation, flow and Newton; job `dimer_solve`
+//!   run to level 0 only), parsed and stripped of its guards; the details
+//!   say `start: evolver dimer Newton level 0 dump`. Not reachable from
+//!   the CLI (no silent fallback from one start to the other).
+//!
+//! Either start is then relaxed in Rust by [`super::trimer::solve_from_start`]'s
+//! levels (normal motion, squeezing free vertices into the receding
+//! contact lines) and refined level by level, with the dimer's level check
+//! ([`dimer_shape`]: still a dimer with an open neck). Measured on the
+//! recorded evolver V = 0.13 start: two-level F13 5.10908 +- 3.2e-4
+//! against evolver's 5.10890 +- 3.9e-4 (tests/minimizer_trimer.rs); from
+//! the rust start: tests/minimizer_trimer.rs,
+//! `rust_dimer_from_its_own_start_agrees_with_evolver`.
 
 use std::time::Instant;
 
@@ -46,8 +59,10 @@ pub fn evolver_start(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverR
     Ok((flow.model.clone(), Start { mesh, level: l0.level, source: "evolver dimer Newton level 0 dump".into(), pressure: l0.pressure, wall_s: t.elapsed().as_secs_f64() }))
 }
 
-/// `--engine rust --morphology dimer`: [`evolver_start`], then
-/// [`solve_from_start_with`] ([`settings`]) to `opts.max_refinements` or `opts.tol`.
+/// The rust dimer from the evolver start: [`evolver_start`], then
+/// [`solve_from_start_with`] ([`settings`]) to `opts.max_refinements` or
+/// `opts.tol` (the library's route to "relax evolver's dimer in Rust"; the
+/// CLI's `--engine rust` runs [`solve_scene_rust_start`]).
 pub fn solve_scene(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<Solution> {
     if scene.beads.len() != 3 || scene.morphology != Morphology::Dimer || !matches!(scene.control, Control::Volume(_)) || !scene.mirror_x() {
         return Err(TrimerError::invalid("scene", scene.morphology, "three beads with morphology dimer, s13 = s23 and volume control"));
@@ -56,6 +71,18 @@ pub fn solve_scene(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRun
     let (model, start) = evolver_start(scene, opts, runner)?;
     let r = solve_from_start_with(scene, &model, &start, opts.max_refinements, opts.tol, dimer_shape, settings())?;
     Ok(solution(scene, r, &start, opts.tol, t.elapsed().as_secs_f64(), runner.version()))
+}
+
+/// `--engine rust --morphology dimer`: the rust dimer start
+/// ([`super::start::rust_dimer_start`]: continuation, gradient flow,
+/// Newton; no evolver), then [`solve_from_start_with`] ([`settings`]) to
+/// `opts.max_refinements` or `opts.tol`. A flow that snaps in, pops out or
+/// does not settle ends typed before any level ([`super::start::flow_failure`]).
+pub fn solve_scene_rust_start(scene: &Scene, opts: &EvolverOptions) -> Result<Solution> {
+    let t = Instant::now();
+    let (model, start, _flow) = super::start::rust_dimer_start(scene)?;
+    let r = solve_from_start_with(scene, &model, &start, opts.max_refinements, opts.tol, dimer_shape, settings())?;
+    Ok(solution(scene, r, &start, opts.tol, t.elapsed().as_secs_f64(), None))
 }
 
 /// The dimer levels' minimizer: the normal-line CG to |r|/|g| <= 1e-8, as

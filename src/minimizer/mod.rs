@@ -103,6 +103,13 @@ pub struct Model {
     /// Volume or pressure control, for the modelled part (a volume is the
     /// modelled part's, i.e. the whole volume divided by the number of images).
     pub(crate) control: Control,
+    /// One-sided guards (centre, radius): at every settle of the descent a
+    /// vertex on no sphere constraint that is inside one moves radially onto
+    /// its surface, as evolver's one-sided constraints 6-8 hold free
+    /// vertices out of the beads during the three-bead continuation. Empty
+    /// for every level solve; set by the rust dimer start's grooming
+    /// ([`start`]).
+    pub(crate) guards: Vec<(nalgebra::Point3<f64>, f64)>,
 }
 
 impl Model {
@@ -126,7 +133,7 @@ impl Model {
             Control::Volume(v) => Control::Volume(v / model.images()),
             p => p,
         };
-        Ok(Model { constraints, cos_theta: scene.theta0().cos(), control })
+        Ok(Model { constraints, cos_theta: scene.theta0().cos(), control, guards: Vec::new() })
     }
 
     fn constraint(&self, id: usize) -> Result<&Constraint> {
@@ -359,6 +366,77 @@ impl Constrained {
         Ok(Constrained { cons })
     }
 
+    /// Moves every vertex on no sphere constraint that is inside a guard
+    /// ([`Model::guards`]) onto the guard's surface within its planes: from
+    /// the guard centre's projection onto the vertex's planes, radially
+    /// out to the circle (one plane), the pair of points (two) or the
+    /// sphere (none) where the guard meets them. Vertices must be on their
+    /// planes already ([`Self::project_points`]).
+    fn push_out_of_guards(&self, mesh: &mut Mesh, guards: &[(nalgebra::Point3<f64>, f64)]) {
+        for (v, c) in mesh.vertices.iter_mut().zip(&self.cons) {
+            let Some(c) = c else { continue };
+            if c.iter().any(|k| matches!(k, Constraint::Sphere { .. })) {
+                continue;
+            }
+            // orthonormal normals of the vertex's planes
+            let mut normals: Vec<Vector3<f64>> = Vec::new();
+            for k in c {
+                if let Constraint::Plane { normal, .. } = k {
+                    let mut n = *normal;
+                    for m in &normals {
+                        n -= m * m.dot(&n);
+                    }
+                    if n.norm() > 1e-9 {
+                        normals.push(n.normalize());
+                    }
+                }
+            }
+            for (centre, r) in guards {
+                let off: Vector3<f64> = normals.iter().map(|n| n * n.dot(&(centre - v.pos))).sum();
+                let cp = centre - off;
+                let r2 = r * r - off.norm_squared();
+                let u = v.pos - cp;
+                if r2 > 0.0 && u.norm() < r2.sqrt() && u.norm() > 1e-12 {
+                    v.pos = cp + u.normalize() * r2.sqrt();
+                }
+            }
+        }
+    }
+
+    /// `w` (a move `sign * w`) with, at every vertex on no sphere that
+    /// rests on a guard (within 1e-9), the component into the guard removed
+    /// (within the vertex's planes), as a one-sided constraint that is hit.
+    fn off_guards(&self, mesh: &Mesh, w: &[Vector3<f64>], sign: f64, guards: &[(nalgebra::Point3<f64>, f64)]) -> Vec<Vector3<f64>> {
+        let mut out = w.to_vec();
+        for ((x, c), v) in out.iter_mut().zip(&self.cons).zip(&mesh.vertices) {
+            let Some(c) = c else { continue };
+            if c.iter().any(|k| matches!(k, Constraint::Sphere { .. })) {
+                continue;
+            }
+            for (centre, r) in guards {
+                let u = v.pos - centre;
+                if u.norm() > r + 1e-9 {
+                    continue;
+                }
+                let mut n = u.normalize();
+                for k in c {
+                    if let Constraint::Plane { normal, .. } = k {
+                        let m = normal.normalize();
+                        n -= m * m.dot(&n);
+                    }
+                }
+                if n.norm() < 1e-9 {
+                    continue;
+                }
+                let n = n.normalize();
+                if sign * x.dot(&n) < 0.0 {
+                    *x -= n * x.dot(&n);
+                }
+            }
+        }
+        out
+    }
+
     /// Moves vertex positions back onto their constraints.
     fn project_points(&self, mesh: &mut Mesh) {
         for (v, c) in mesh.vertices.iter_mut().zip(&self.cons) {
@@ -488,6 +566,9 @@ impl<'a> Solver<'a> {
     /// Projects onto the constraints, restores the volume, evaluates.
     fn settle(&mut self, mut mesh: Mesh) -> Result<State> {
         self.cons.project_points(&mut mesh);
+        if !self.model.guards.is_empty() {
+            self.cons.push_out_of_guards(&mut mesh, &self.model.guards);
+        }
         let mut eval = evaluate(&mesh, self.model)?;
         self.evaluations += 1;
         if let Control::Volume(v0) = self.model.control {
@@ -504,16 +585,28 @@ impl<'a> Solver<'a> {
                 }
                 last_miss = miss;
                 k += 1;
+                // A correction that has not met the floor after 30 steps
+                // but is within 1e-10 is a stalled floor too (measured: an
+                // unguarded rust dimer continuation on 1536 facets stalled
+                // at 1.3e-11 relative; the stage check is 1e-4).
+                if k > 30 && miss <= 1e-10 * scale {
+                    break;
+                }
                 if k > 30 || !eval.volume.is_finite() {
                     return Err(TrimerError::NotConverged { reason: format!("volume could not be restored: {} vs target {v0}", eval.volume) });
                 }
                 let mut tv = eval.grad_volume.clone();
                 self.cons.project_vectors(&mesh, &mut tv);
-                let s = (v0 - eval.volume) / dot(&tv, &tv);
-                for (v, t) in mesh.vertices.iter_mut().zip(&tv) {
+                // a vertex resting on a guard does not take the correction into it
+                let step = if self.model.guards.is_empty() { tv.clone() } else { self.cons.off_guards(&mesh, &tv, (v0 - eval.volume).signum(), &self.model.guards) };
+                let s = (v0 - eval.volume) / dot(&tv, &step);
+                for (v, t) in mesh.vertices.iter_mut().zip(&step) {
                     v.pos += t * s;
                 }
                 self.cons.project_points(&mut mesh);
+                if !self.model.guards.is_empty() {
+                    self.cons.push_out_of_guards(&mut mesh, &self.model.guards);
+                }
                 eval = evaluate(&mesh, self.model)?;
                 self.evaluations += 1;
             }

@@ -1,4 +1,4 @@
-//! The rust trimer's own start surface: no evolver process at all.
+//! The rust trimer's and dimer's own start surfaces: no evolver process at all.
 //!
 //! The evolver trimer's first job builds the anchor's start surface in Rust
 //! ([`crate::evolver::trimer::build_job`]: [`datafile::trimer_start`] written
@@ -10,12 +10,12 @@
 //! [`rust_start`] does the same on the same generated datafile, read back
 //! by [`crate::evolver::dump::parse_datafile`]:
 //!
-//! - per stage, [`STAGE_BLOCKS`] + 1 blocks of [`BLOCK_CG`] full-freedom CG
-//!   iterations ([`super::minimize`]), each followed by the squeeze
-//!   ([`super::squeeze`]), the guards ([`push_out`]: a free vertex inside a
-//!   bead goes radially back onto its surface), equiangulation, the removal
-//!   of edges and vertices no facet uses, and vertex averaging
-//!   ([`super::upkeep`]);
+//! - per stage ([`continued`], [`groom`]), `stage_blocks` blocks of
+//!   [`BLOCK_CG`] full-freedom CG iterations ([`super::minimize`]), each
+//!   followed by the squeeze ([`super::squeeze`]), the guards
+//!   ([`push_out`]: a free vertex inside a bead goes radially back onto its
+//!   surface), equiangulation, the removal of edges and vertices no facet
+//!   uses, and vertex averaging ([`super::upkeep`]), then one more CG block;
 //! - then Newton along the normals at the scene's theta0 and the anchor's
 //!   volume ([`super::trimer::relax_normal`]), and for another volume the
 //!   evolver trimer's volume steps ([`datafile::volume_step_targets`]), each
@@ -40,12 +40,32 @@
 //!   level above it is relaxed at fixed P
 //!   ([`super::trimer::minimizer_model`] carries the control).
 //!
+//! The dimer ([`rust_dimer_start`], scope [`dimer_applies`]: s13 = s23,
+//! fixed volume, the quarter model) mirrors the evolver dimer job
+//! ([`crate::evolver::dimer`]): the generated dimer datafile (narrower
+//! caps) and its continuation at the scene itself from 20 deg
+//! ([`crate::evolver::trimer::ThreeSettings::for_scene`]: 8 blocks per
+//! stage), with the beads as one-sided guards inside the descent (the
+//! minimizer model's `guards`: every settle of the CG pushes a free vertex
+//! out of a bead within its mirror planes, and the volume correction does
+//! not push a vertex resting on a guard into it; without them the first
+//! stage ran the seam through the 12 contact); then the gradient flow
+//! ([`dimer_flow`]: [`DIMER_FLOW_BLOCKS`] blocks of `relax(10)`, the seam
+//! crossing [`seam_y`] read after each, classified by the evolver flow's
+//! rule); a flow that snaps in or pops out ends
+//! [`TrimerError::ImpossibleMorphology`], one still moving
+//! [`TrimerError::NotConverged`] ([`flow_failure`]), before any level; a
+//! stationary one is converged by Newton along the normals with the
+//! squeeze (free vertices merged into the receding contact line on bead 3,
+//! a mirror vertex along its mirror: [`super::squeeze`]). The details'
+//! `start` says so, with the flow's blocks and d.
+//!
 //! Scope ([`applies`]): the trimer at fixed volume, the quarter model for
 //! s13 = s23 and the half model otherwise, and at the anchor's gaps
 //! ([`crate::evolver::trimer`]'s `TRIMER_ANCHOR`: s12 = 0.1, bead 3
-//! touching; no bead steps) also at fixed pressure (quarter model). The
-//! dimer, the full model (`--full`) and pressure control at other gaps
-//! keep the evolver start (and the rust engine refuses them at fixed
+//! touching; no bead steps) also at fixed pressure (quarter model); the
+//! dimer as above. The full model (`--full`) and pressure control at other
+//! gaps keep the evolver start (and the rust engine refuses them at fixed
 //! pressure: [`crate::engine::Rust`]).
 //!
 //! Bead steps, measured at V = 0.2 on a machine at load 10-15: s12 = 0.15
@@ -75,13 +95,12 @@ use super::trimer::{minimizer_model, relax_normal, settings, without_guards, Sta
 use super::upkeep::{average_vertices, equiangulate, remove_unused};
 use super::{minimize, Constraint, Method, Model as MinModel, Settings};
 use crate::error::{Result, TrimerError};
-use crate::evolver::trimer::datafile::{self, con_sphere, ModelKind, ThreeModel};
+use crate::evolver::dimer::{classify_flow, DimerOutcome, DIMER_NECK_CLOSED, DIMER_SOLVE_BLOCKS, DIMER_STATIONARY_TOL};
+use crate::evolver::trimer::datafile::{self, con_sphere, ModelKind, ThreeModel, CON_PLANE_X, CON_PLANE_Z};
 use crate::evolver::trimer::{build_job, ThreeSettings, TRIMER_ANCHOR};
 use crate::mesh::Mesh;
 use crate::scene::{Control, Gaps3, Morphology, Scene};
 
-/// Grooming blocks per continuation stage (evolver's `stage_blocks`).
-pub const STAGE_BLOCKS: usize = 5;
 /// Full-freedom CG iterations per block (evolver's `g 20`).
 pub const BLOCK_CG: usize = 20;
 
@@ -156,6 +175,94 @@ pub fn push_out(mesh: &mut Mesh, model: &ThreeModel) -> usize {
     moved
 }
 
+/// The minimizer's model of `job_scene`'s mesh (`model`) at contact angle
+/// `theta_deg` and total volume `v_total` (a continuation stage, a volume step).
+/// For the dimer with the beads as one-sided guards inside the descent
+/// ([`MinModel`]'s `guards`): measured without them, the first stage's CG
+/// (20 deg, touching beads) ran the seam vertex through the 12 contact (y
+/// 0.63 to -0.07) and the volume negative in 9 blocks, the grooming's
+/// [`push_out`] between blocks coming too late. The trimer's continuation
+/// from 50 deg was measured without them and keeps that.
+fn model_at(job_scene: &Scene, model: &ThreeModel, theta_deg: f64, v_total: f64) -> Result<MinModel> {
+    let gaps = job_scene.gaps3().ok_or_else(|| TrimerError::invalid("beads", job_scene.beads.len(), "three beads"))?;
+    let mut mm = minimizer_model(&Scene::three_beads(gaps, theta_deg, Control::Volume(v_total), job_scene.morphology)?, model)?;
+    if job_scene.morphology == Morphology::Dimer {
+        mm.guards = model.beads.iter().map(|b| (b.center, b.radius)).collect();
+    }
+    Ok(mm)
+}
+
+/// One grooming stage, evolver's `relax(blocks)` (`blocks` x `g 20; u; V`,
+/// then `g 20`): `blocks` blocks of [`BLOCK_CG`] full-freedom CG iterations
+/// under `mm`, each followed by the squeeze, the guards ([`push_out`]),
+/// equiangulation, the removal of unused edges and vertices, and vertex
+/// averaging, then one more CG block (so the stage ends relaxed and on its
+/// volume, as evolver's ends with `g`). `what` names the stage in the error
+/// when the CG fails ([`TrimerError::NotConverged`]).
+pub fn groom(mesh: &mut Mesh, mm: &MinModel, model: &ThreeModel, blocks: usize, what: &str) -> Result<()> {
+    let cg = Settings { max_iterations: BLOCK_CG, method: Method::ConjugateGradient, ..Settings::default() };
+    let plane_normal = |c: usize| match mm.constraint(c) {
+        Ok(Constraint::Plane { normal, .. }) => Some(*normal),
+        _ => None,
+    };
+    let is_sphere = |c: usize| matches!(mm.constraint(c), Ok(Constraint::Sphere { .. }));
+    let spheres: Vec<(usize, Point3<f64>, f64)> = model.beads.iter().enumerate().map(|(i, b)| (con_sphere(i), b.center, b.radius)).collect();
+    for k in 0..=blocks {
+        let out = minimize(mesh, mm, &cg).map_err(|e| TrimerError::NotConverged { reason: format!("rust start, {what}: {e}") })?;
+        *mesh = out.mesh;
+        if k == blocks {
+            break;
+        }
+        squeeze(mesh, &spheres, SQUEEZE_TOL_L0);
+        push_out(mesh, model);
+        equiangulate(mesh);
+        remove_unused(mesh);
+        average_vertices(mesh, &plane_normal, &is_sphere);
+    }
+    Ok(())
+}
+
+/// The start surface of `job_scene` as the evolver job builds it
+/// ([`build_job`]'s generated datafile, read back without its guards),
+/// refined `set.pre_refine` times, and the stages of its contact-angle
+/// continuation ([`datafile::continuation`]: from `set.theta_start_deg` and
+/// the start volume to `job_scene`'s theta0 and volume, `set.stages` + 1
+/// stages). Quarter model only ([`TrimerError::InvalidInput`] otherwise).
+pub(crate) fn generated(job_scene: &Scene, set: &ThreeSettings) -> Result<(ThreeModel, Mesh, Vec<datafile::Stage>)> {
+    let job = build_job(job_scene, &crate::evolver::EvolverOptions::default(), set)?;
+    let model = job.model.clone();
+    if model.kind != ModelKind::Quarter {
+        return Err(TrimerError::invalid("model", format!("{:?}", model.kind), "the quarter model for the rust start"));
+    }
+    let Control::Volume(v_total) = job_scene.control else {
+        return Err(TrimerError::invalid("control", format!("{:?}", job_scene.control), "volume control for the rust start's continuation"));
+    };
+    let mut mesh = without_guards(&crate::evolver::dump::parse_datafile(&job.datafile)?);
+    let v_start = mesh.bodies.first().and_then(|b| b.target_volume).ok_or_else(|| TrimerError::NoSolution("the generated start datafile has no body volume".into()))?;
+    for _ in 0..set.pre_refine {
+        mesh = super::bridge::refine(&mesh);
+    }
+    let stages = datafile::continuation(set.theta_start_deg, v_start, job_scene.theta0_deg, v_total / model.kind.copies(), set.stages);
+    Ok((model, mesh, stages))
+}
+
+/// Continuation stage `k` (0-based) of [`generated`]: [`groom`] of
+/// `set.stage_blocks` at the stage's theta0 and volume, as the job's
+/// script runs it (`relax(stage_blocks)`).
+fn run_stage(job_scene: &Scene, model: &ThreeModel, mesh: &mut Mesh, st: &datafile::Stage, k: usize, set: &ThreeSettings) -> Result<()> {
+    let mm = model_at(job_scene, model, st.theta0_deg, st.control * model.kind.copies())?;
+    groom(mesh, &mm, model, set.stage_blocks as usize, &format!("continuation stage {} (theta0 {:.2} deg)", k + 1, st.theta0_deg))
+}
+
+/// [`generated`] and every stage of its continuation run ([`run_stage`]).
+pub fn continued(job_scene: &Scene, set: &ThreeSettings) -> Result<(ThreeModel, Mesh)> {
+    let (model, mut mesh, stages) = generated(job_scene, set)?;
+    for (k, st) in stages.iter().enumerate() {
+        run_stage(job_scene, &model, &mut mesh, st, k, set)?;
+    }
+    Ok((model, mesh))
+}
+
 /// The scene's model and level-0 start built and relaxed in Rust (see the
 /// module doc). Errors: [`TrimerError::Unsupported`] outside [`applies`];
 /// [`TrimerError::NotConverged`] naming the stage or volume step whose
@@ -173,41 +280,9 @@ pub fn rust_start(scene: &Scene) -> Result<(ThreeModel, Start)> {
     let gaps = Gaps3 { s12: g[0], s13: g[1], s23: g[2] };
     let anchor = Scene::three_beads(gaps, scene.theta0_deg, Control::Volume(TRIMER_ANCHOR.volume), Morphology::Trimer)?;
     let set = ThreeSettings::for_scene(&anchor);
-    let job = build_job(&anchor, &crate::evolver::EvolverOptions::default(), &set)?;
-    let model = job.model.clone();
-    if model.kind != ModelKind::Quarter {
-        return Err(TrimerError::invalid("model", format!("{:?}", model.kind), "the quarter model for the rust start"));
-    }
-    let mut mesh = without_guards(&crate::evolver::dump::parse_datafile(&job.datafile)?);
-    let v_start = mesh.bodies.first().and_then(|b| b.target_volume).ok_or_else(|| TrimerError::NoSolution("the generated start datafile has no body volume".into()))?;
-    for _ in 0..set.pre_refine {
-        mesh = super::bridge::refine(&mesh);
-    }
-    let copies = model.kind.copies();
-    let model_at = |theta_deg: f64, v_total: f64| -> Result<MinModel> { minimizer_model(&Scene::three_beads(gaps, theta_deg, Control::Volume(v_total), Morphology::Trimer)?, &model) };
-    let cg = Settings { max_iterations: BLOCK_CG, method: Method::ConjugateGradient, ..Settings::default() };
-    let groom = |mesh: &mut Mesh, mm: &MinModel, model: &ThreeModel, what: &str| -> Result<()> {
-        let plane_normal = |c: usize| match mm.constraint(c) {
-            Ok(Constraint::Plane { normal, .. }) => Some(*normal),
-            _ => None,
-        };
-        let is_sphere = |c: usize| matches!(mm.constraint(c), Ok(Constraint::Sphere { .. }));
-        let spheres: Vec<(usize, Point3<f64>, f64)> = model.beads.iter().enumerate().map(|(i, b)| (con_sphere(i), b.center, b.radius)).collect();
-        for _ in 0..=STAGE_BLOCKS {
-            let out = minimize(mesh, mm, &cg).map_err(|e| TrimerError::NotConverged { reason: format!("rust start, {what}: {e}") })?;
-            *mesh = out.mesh;
-            squeeze(mesh, &spheres, SQUEEZE_TOL_L0);
-            push_out(mesh, model);
-            equiangulate(mesh);
-            remove_unused(mesh);
-            average_vertices(mesh, &plane_normal, &is_sphere);
-        }
-        Ok(())
-    };
-    for (k, st) in datafile::continuation(set.theta_start_deg, v_start, scene.theta0_deg, TRIMER_ANCHOR.volume / copies, set.stages).iter().enumerate() {
-        let mm = model_at(st.theta0_deg, st.control * copies)?;
-        groom(&mut mesh, &mm, &model, &format!("continuation stage {} (theta0 {:.2} deg)", k + 1, st.theta0_deg))?;
-    }
+    let (model, mut mesh) = continued(&anchor, &set)?;
+    let model_at = |theta_deg: f64, v_total: f64| model_at(&anchor, &model, theta_deg, v_total);
+    let groom = |mesh: &mut Mesh, mm: &MinModel, model: &ThreeModel, what: &str| groom(mesh, mm, model, set.stage_blocks as usize, what);
     // One volume step: groomed as a continuation stage first (Newton along
     // the normals from the previous volume alone ends at |r|/|g| = 0.99,
     // measured on the first step 0.2 -> 0.1845), then Newton along the
@@ -282,6 +357,133 @@ pub fn rust_start(scene: &Scene) -> Result<(ThreeModel, Start)> {
     Ok((model, Start { mesh, level: 0, source: source.into(), pressure, wall_s: t.elapsed().as_secs_f64() }))
 }
 
+/// Whether [`rust_dimer_start`] builds the start of `scene`: three beads,
+/// morphology dimer, s13 = s23 (quarter model), fixed volume, not `--full`
+/// (the scenes the evolver dimer job runs).
+pub fn dimer_applies(scene: &Scene, full: bool) -> bool {
+    scene.beads.len() == 3 && scene.morphology == Morphology::Dimer && matches!(scene.control, Control::Volume(_)) && scene.mirror_x() && !full
+}
+
+/// Blocks of the rust dimer's gradient flow (the evolver dimer flow's
+/// [`DIMER_SOLVE_BLOCKS`]), each a [`groom`] of [`DIMER_FLOW_GROOM`]
+/// (evolver's `relax(10)`), the seam crossing read after every block.
+pub const DIMER_FLOW_BLOCKS: usize = DIMER_SOLVE_BLOCKS as usize;
+/// Grooming blocks per flow block (evolver's `relax(10)`).
+pub const DIMER_FLOW_GROOM: usize = 10;
+
+/// The y of the seam crossing: the one free vertex (on no sphere) on both
+/// mirror planes z = 0 and x = 0 (the evolver flow's `seam_out`: the
+/// throat meniscus on the line from the 12 contact to bead 3's centre).
+/// None when there is none, or more than one.
+pub fn seam_y(mesh: &Mesh) -> Option<f64> {
+    let spheres: Vec<usize> = (0..3).map(con_sphere).collect();
+    let mut on_seam = mesh
+        .vertices
+        .iter()
+        .filter(|v| v.constraints.contains(&CON_PLANE_Z) && v.constraints.contains(&CON_PLANE_X) && !v.constraints.iter().any(|c| spheres.contains(c)));
+    match (on_seam.next(), on_seam.next()) {
+        (Some(v), None) => Some(v.pos.y),
+        _ => None,
+    }
+}
+
+/// The rust dimer's gradient flow: the seam crossing after every block.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DimerFlowRecord {
+    /// [`seam_y`] after every block.
+    pub seam_y: Vec<f64>,
+    /// The last crossing's distance below bead 3's surface (the paper's d).
+    pub d: f64,
+    pub outcome: DimerOutcome,
+}
+
+/// Runs `blocks` flow blocks on `mesh` (each [`groom`] with
+/// [`DIMER_FLOW_GROOM`] under `mm`), reads [`seam_y`] after each and
+/// classifies the flow as the evolver dimer's ([`classify_flow`]). A flow
+/// that has snapped in or popped out stops there (from the second block
+/// on). Errors: [`TrimerError::ImpossibleMorphology`] when the seam vertex
+/// is gone (merged into bead 3's contact line: the neck closed);
+/// the grooming's own errors.
+pub fn dimer_flow(mesh: &mut Mesh, mm: &MinModel, model: &ThreeModel, scene: &Scene, blocks: usize) -> Result<DimerFlowRecord> {
+    let mut ys = Vec::with_capacity(blocks);
+    for k in 0..blocks {
+        groom(mesh, mm, model, DIMER_FLOW_GROOM, &format!("dimer flow block {}", k + 1))?;
+        let y = seam_y(mesh).ok_or_else(|| TrimerError::ImpossibleMorphology {
+            morphology: Morphology::Dimer.to_string(),
+            reason: format!("rust dimer start: after flow block {} of {blocks} no free vertex is left on the seam (x = 0, z = 0; the last crossing {:?}): the neck closed onto bead 3 (pop-out)", k + 1, ys.last()),
+        })?;
+        ys.push(y);
+        if ys.len() >= 2 && matches!(classify_flow(scene, &ys).1, DimerOutcome::SnapIn | DimerOutcome::PopOut) {
+            break;
+        }
+    }
+    if ys.len() < 2 {
+        return Err(TrimerError::invalid("blocks", blocks, "at least 2 flow blocks"));
+    }
+    let (d, outcome) = classify_flow(scene, &ys);
+    Ok(DimerFlowRecord { seam_y: ys, d, outcome })
+}
+
+/// Why a dimer flow outcome other than stationary ends the rust dimer
+/// start: snap-in and pop-out as [`TrimerError::ImpossibleMorphology`] (the
+/// dimer decays at this scene), a flow still moving as
+/// [`TrimerError::NotConverged`]. None when stationary.
+pub fn flow_failure(flow: &DimerFlowRecord) -> Option<TrimerError> {
+    let blocks = flow.seam_y.len();
+    let last = flow.seam_y.last().copied().unwrap_or(f64::NAN);
+    let decays = |why: String| TrimerError::ImpossibleMorphology { morphology: Morphology::Dimer.to_string(), reason: format!("rust dimer start: the gradient flow {why}, so the dimer decays here") };
+    match flow.outcome {
+        DimerOutcome::Stationary => None,
+        DimerOutcome::SnapIn => Some(decays(format!("snapped in after {blocks} blocks: the throat meniscus ran past the line of centres 12 (seam y {last:.4})"))),
+        DimerOutcome::PopOut => Some(decays(format!("popped out after {blocks} blocks: the neck closed onto bead 3 (d {:.2e} < {DIMER_NECK_CLOSED:e})", flow.d))),
+        DimerOutcome::Moving => {
+            let half = &flow.seam_y[blocks / 2 - 1..];
+            let drift = half.iter().fold(0.0f64, |m, y| m.max((y - last).abs()));
+            Some(TrimerError::NotConverged { reason: format!("rust dimer start: the gradient flow did not settle in {blocks} blocks: the seam crossing moved {drift:.2e} over the second half (stationary below {DIMER_STATIONARY_TOL:e}; d {:.4})", flow.d) })
+        }
+    }
+}
+
+/// The rust dimer's start, no evolver process (see the module doc): the
+/// generated dimer datafile and its continuation from
+/// [`crate::evolver::trimer::DIMER_THETA_START_DEG`] at the scene
+/// ([`continued`], the dimer's [`ThreeSettings::for_scene`]), the gradient
+/// flow ([`dimer_flow`], [`DIMER_FLOW_BLOCKS`]), which must be stationary
+/// ([`flow_failure`] otherwise), then Newton along the normals with the
+/// squeeze ([`relax_normal`]; a squeezed mirror vertex merges along its
+/// mirror). Errors: [`TrimerError::Unsupported`] outside
+/// [`dimer_applies`]; [`flow_failure`]'s; [`TrimerError::NotConverged`]
+/// when the Newton does not converge.
+pub fn rust_dimer_start(scene: &Scene) -> Result<(ThreeModel, Start, DimerFlowRecord)> {
+    if !dimer_applies(scene, false) {
+        return Err(TrimerError::Unsupported {
+            engine: "rust".into(),
+            what: "a rust dimer start for this scene".into(),
+            reason: "the rust dimer start covers the dimer at fixed volume with s13 = s23 (quarter model)".into(),
+        });
+    }
+    let t = Instant::now();
+    let set = ThreeSettings::for_scene(scene);
+    let (model, mut mesh) = continued(scene, &set)?;
+    let Control::Volume(v) = scene.control else { unreachable!("dimer_applies: volume control") };
+    let flow = dimer_flow(&mut mesh, &model_at(scene, &model, scene.theta0_deg, v)?, &model, scene, DIMER_FLOW_BLOCKS)?;
+    let mm = minimizer_model(scene, &model)?;
+    if let Some(e) = flow_failure(&flow) {
+        return Err(e);
+    }
+    let (out, merges) = relax_normal(&mesh, &mm, &settings(), SQUEEZE_TOL_L0, 0)?;
+    if !out.termination.converged() {
+        return Err(TrimerError::NotConverged { reason: format!("rust dimer start: Newton along the normals after the flow ended with {:?} at |r|/|g| = {:.2e} ({merges} squeeze merges)", out.termination, out.relative_residual) });
+    }
+    let source = format!(
+        "rust dimer start (the generated datafile, continuation from {} deg, {}-block gradient flow stationary with d = {:.4}, Newton along the normals with {merges} squeeze merges; no evolver)",
+        set.theta_start_deg,
+        flow.seam_y.len(),
+        flow.d
+    );
+    Ok((model, Start { mesh: out.mesh, level: 0, source, pressure: out.pressure, wall_s: t.elapsed().as_secs_f64() }, flow))
+}
+
 /// Volume steps (at most [`PRESSURE_STEPS`]) from the anchor's volume
 /// until the pressure is within [`PRESSURE_MATCH`] of `p`, as the evolver
 /// trimer's script does before it switches to fixed pressure
@@ -322,3 +524,99 @@ pub const PRESSURE_STEPS: usize = 40;
 /// asked for; the fixed-pressure Newton along the normals does the rest
 /// (a trimer stable at fixed P: index 0 at the anchor, eigenvalue 23.6).
 pub const PRESSURE_MATCH: f64 = 2e-3;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn dimer(v: f64) -> Scene {
+        Scene::three_beads(Gaps3 { s12: 0.0, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(v), Morphology::Dimer).unwrap()
+    }
+
+    fn record(scene: &Scene, ys: Vec<f64>) -> DimerFlowRecord {
+        let (d, outcome) = classify_flow(scene, &ys);
+        DimerFlowRecord { seam_y: ys, d, outcome }
+    }
+
+    /// The flow verdicts on synthetic seam histories (bead 3's lowest point
+    /// on the seam at y = sqrt(3) - 1 = 0.732 for touching beads): a seam
+    /// that settles next to bead 3 is stationary and starts the dimer; one
+    /// past the line of centres 12 (y < 0) snapped in, one within 2e-3 of
+    /// bead 3 popped out (both: the dimer decays, `ImpossibleMorphology`);
+    /// one still creeping by 1e-3 per block did not settle (`NotConverged`).
+    #[test]
+    fn dimer_flow_verdicts_are_typed() {
+        let scene = dimer(0.13);
+        let y_neck = scene.beads[2].center.y - scene.beads[2].radius;
+        assert!((y_neck - (3f64.sqrt() - 1.0)).abs() < 1e-12, "{y_neck}");
+        let settle: Vec<f64> = (0..50).map(|k| 0.70 + 0.004 * (-(k as f64) / 5.0).exp()).collect();
+        let st = record(&scene, settle);
+        assert_eq!(st.outcome, DimerOutcome::Stationary);
+        assert!((st.d - (y_neck - st.seam_y[49])).abs() < 1e-15 && st.d > 0.03);
+        assert!(flow_failure(&st).is_none());
+        let snap = record(&scene, vec![0.70, 0.3, -0.01]);
+        assert_eq!(snap.outcome, DimerOutcome::SnapIn);
+        assert!(matches!(flow_failure(&snap), Some(TrimerError::ImpossibleMorphology { ref reason, .. }) if reason.contains("snapped in")));
+        let pop = record(&scene, vec![0.70, 0.72, y_neck - 1e-3]);
+        assert_eq!(pop.outcome, DimerOutcome::PopOut);
+        assert!(matches!(flow_failure(&pop), Some(TrimerError::ImpossibleMorphology { ref reason, .. }) if reason.contains("popped out")));
+        let creep = record(&scene, (0..50).map(|k| 0.65 + 1e-3 * k as f64).collect());
+        assert_eq!(creep.outcome, DimerOutcome::Moving);
+        assert!(matches!(flow_failure(&creep), Some(TrimerError::NotConverged { ref reason }) if reason.contains("did not settle")));
+    }
+
+    /// The seam crossing on the generated dimer start surface (no
+    /// refinement): exactly one free vertex on both mirrors, between the
+    /// line of centres 12 and bead 3, where the start's dimer_d puts it
+    /// (0.1 below bead 3); a second one, or the one put on a sphere, is
+    /// no seam crossing.
+    #[test]
+    fn seam_crossing_of_the_generated_dimer_surface() {
+        let scene = dimer(0.13);
+        let set = ThreeSettings { pre_refine: 0, ..ThreeSettings::for_scene(&scene) };
+        let (_, mesh, stages) = generated(&scene, &set).unwrap();
+        assert_eq!(stages.len(), set.stages + 1);
+        let y = seam_y(&mesh).expect("one seam vertex");
+        let y_neck = scene.beads[2].center.y - scene.beads[2].radius;
+        assert!(y > 0.0 && (y_neck - y - set.start.dimer_d).abs() < 0.02, "seam y {y}, d {}", y_neck - y);
+        let i = mesh.vertices.iter().position(|v| v.constraints.contains(&CON_PLANE_Z) && v.constraints.contains(&CON_PLANE_X) && v.pos.y == y).unwrap();
+        let mut two = mesh.clone();
+        two.vertices.push(mesh.vertices[i].clone());
+        assert_eq!(seam_y(&two), None);
+        let mut on_sphere = mesh.clone();
+        on_sphere.vertices[i].constraints.push(con_sphere(2));
+        assert_eq!(seam_y(&on_sphere), None);
+    }
+
+    /// The rust dimer start's first continuation stage (theta0 20 deg at
+    /// the start volume, 1536 facets in the quarter, 9 grooming blocks, a
+    /// few seconds) against evolver's recorded stage 1 of the same job
+    /// (tests/data/three/dimer_solve_V0.13: E -1.1238753, V 0.0874345, P
+    /// -5.1230637): the volume on target (evolver's stage check, 1e-4), no
+    /// free vertex inside a bead, still a dimer with an open neck, and E at
+    /// most evolver's (the stage is not converged in either; measured: E
+    /// -1.2068, seam y 0.632 -> 0.720, clearance 0: free vertices resting on
+    /// the guards).
+    #[test]
+    fn dimer_start_first_stage_matches_evolvers_stage_1() {
+        let scene = dimer(0.13);
+        let set = ThreeSettings::for_scene(&scene);
+        let (model, mut mesh, stages) = generated(&scene, &set).unwrap();
+        assert_eq!(mesh.facets.len(), 1536);
+        let y0 = seam_y(&mesh).unwrap();
+        run_stage(&scene, &model, &mut mesh, &stages[0], 0, &set).unwrap();
+        let mm = model_at(&scene, &model, stages[0].theta0_deg, stages[0].control * 4.0).unwrap();
+        let ev = crate::minimizer::evaluate(&mesh, &mm).unwrap();
+        let (e, v) = (4.0 * ev.energy, 4.0 * ev.volume);
+        let y = seam_y(&mesh).expect("the seam vertex");
+        let y_neck = scene.beads[2].center.y - scene.beads[2].radius;
+        eprintln!("stage 1: E {e:.7} (evolver -1.1238753) V {v:.7} (0.0874345) seam y {y0:.4} -> {y:.4} clearance {:.2e}", super::super::trimer::min_clearance(&mesh, &model));
+        assert!((v - 0.087_434_515_639_133_96).abs() < 1e-4 * v, "V {v}");
+        assert!(super::super::trimer::min_clearance(&mesh, &model) > -1e-3);
+        assert!(y > 0.0 && y_neck - y > DIMER_NECK_CLOSED, "seam y {y}");
+        // at least as relaxed as evolver's 9 blocks (measured without the
+        // guards in the descent: E -1.036, a free vertex 2e-2 inside bead 2)
+        let e_ev = -1.123_875_320_629_695_6;
+        assert!(e <= e_ev + 1e-3 && e > e_ev - 0.1, "E {e} against evolver's {e_ev}");
+    }
+}

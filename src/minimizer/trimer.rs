@@ -107,7 +107,7 @@ pub fn minimizer_model(scene: &Scene, model: &ThreeModel) -> Result<MinModel> {
         Control::Volume(v) => Control::Volume(v / model.kind.copies()),
         p => p,
     };
-    Ok(MinModel { constraints, cos_theta: scene.theta0().cos(), control })
+    Ok(MinModel { constraints, cos_theta: scene.theta0().cos(), control, guards: Vec::new() })
 }
 
 /// The mesh without the one-sided guard constraints (6, 7, 8) on its

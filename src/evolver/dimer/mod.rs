@@ -297,7 +297,13 @@ pub fn solve_job(scene: &Scene, opts: &EvolverOptions) -> Result<EvolverJob> {
     Ok(flow_job(scene, opts, &ThreeSettings::for_scene(scene), DIMER_SOLVE_BLOCKS, Some(solve_level(opts)))?.1)
 }
 
-fn classify_flow(scene: &Scene, seam_y: &[f64]) -> (f64, DimerOutcome) {
+/// The outcome of a dimer flow from its seam crossings (y of the interface
+/// on x = 0, z = 0 after every block, at least two): d, the last crossing's
+/// distance below bead 3's surface, and snap-in (the crossing past the line
+/// of centres 12, y < 0), pop-out (d < [`DIMER_NECK_CLOSED`]), stationary
+/// (moved less than [`DIMER_STATIONARY_TOL`] over the second half) or
+/// still moving. The evolver flow's and the rust dimer start's verdict.
+pub(crate) fn classify_flow(scene: &Scene, seam_y: &[f64]) -> (f64, DimerOutcome) {
     let y_neck = scene.beads[2].center.y - scene.beads[2].radius;
     let last = *seam_y.last().unwrap_or(&f64::NAN);
     let d = y_neck - last;
