@@ -127,27 +127,27 @@ fn rust_dimer_starts_from_the_evolver_dimers_newton_level_0() {
     assert_eq!(model.caps.len(), 2, "quarter model: caps on beads 2 and 3");
 }
 
-/// `--engine rust --morphology dimer` from its own start (no evolver: the
-/// engine is given a nonexistent evolver binary; continuation from 20 deg,
+/// The rust dimer from its own start (no evolver process;
+/// minimizer::dimer::solve_scene_rust_start: continuation from 20 deg,
 /// 50-block flow, Newton; minimizer::start) at s = 0, V = 0.13, theta0 5,
 /// levels 0-1, against the recorded evolver dimer solve of the same scene
 /// (replayed: levels 0-2, F13 5.109046 +- 6.0e-4, F12 0.027945 +- 6.9e-4,
 /// P -4.144623 (finest level) +- 5.8e-4, E extrapolated -1.571874 +-
 /// 4.6e-4): F13, F12, P and E within the combined bars, the flow
-/// stationary, the details naming the rust start. MEASURED below.
+/// stationary, the details naming the rust start. The target, not met
+/// yet: measured (session 9, through the CLI at load 13, the start 64 s) the
+/// start ends `ImpossibleMorphology`: the flow snapped in after 5 blocks
+/// (seam y -0.0186; evolver's flow stays at 0.7017-0.7042), so no levels
+/// and no numbers; that is why `--engine rust` keeps the evolver start.
 #[test]
 #[ignore]
 fn rust_dimer_from_its_own_start_agrees_with_evolver() {
-    use trimer::engine::{self, Options, Request, RunnerSource};
-    use trimer::solution::EngineKind;
     let scene = Scene::three_beads(Gaps3 { s12: 0.0, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.13), Morphology::Dimer).unwrap();
-    assert!(!engine::runs_evolver(EngineKind::Rust, &scene, false));
     let replay = trimer::evolver::runner::ReplayRunner::new(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three/dimer_solve_V0.13")).unwrap();
     let ev = trimer::evolver::solve(&scene, &trimer::evolver::EvolverOptions::default(), &replay).unwrap();
     let evd = ev.details.dimer().unwrap();
     let t = std::time::Instant::now();
-    let rust = engine::for_kind(EngineKind::Rust, RunnerSource::Locate { binary: Some("/nonexistent/evolver".into()), precision: Default::default(), keep: None }).unwrap();
-    let sol = engine::solve(rust.as_ref(), &Request { scene, options: Options { max_refinements: Some(1), ..Options::default() } }).unwrap();
+    let sol = trimer::minimizer::dimer::solve_scene_rust_start(&scene, &trimer::evolver::EvolverOptions { max_refinements: 1, ..Default::default() }).unwrap();
     let d = sol.details.rust_three().unwrap();
     for l in &d.levels {
         eprintln!("L{} {} facets E {:.9} P {:.7} F12 {:.6} F13 {:.6} merges {} res {:.1e} {:.1} s {:?}", l.level, l.facets, l.energy, l.pressure, l.f12, l.f13.unwrap(), l.merges, l.relative_residual, l.wall_s, l.issues);

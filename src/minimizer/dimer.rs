@@ -3,27 +3,31 @@
 //! built-in minimizer, as [`super::trimer`] does the trimer.
 //!
 //! Starts:
-//! - `--engine rust` ([`solve_scene_rust_start`]): the rust dimer start of
-//!   [`super::start::rust_dimer_start`], no evolver process: the generated
-//!   datafile, the continuation from 20 deg, the 50-block gradient flow
-//!   with the seam crossing tracked and classified (a flow that snaps in,
-//!   pops out or does not settle ends typed before any level), Newton
-//!   along the normals with squeezed vertices merged. The details say
-//!   `start: rust dimer start (... no evolver)`.
-//! - the library's [`solve_scene`] ([`evolver_start`]): the evolver dimer's
-//!   Newton level 0 (its continuation, flow and Newton; job `dimer_solve`
-//!   run to level 0 only), parsed and stripped of its guards; the details
-//!   say `start: evolver dimer Newton level 0 dump`. Not reachable from
-//!   the CLI (no silent fallback from one start to the other).
+//! - `--engine rust` ([`solve_scene`], [`evolver_start`]): the evolver
+//!   dimer's Newton level 0 (its continuation from 20 deg, the 50-block
+//!   gradient flow, Newton with squeezed vertices merged; job
+//!   `dimer_solve` run to level 0 only), parsed and stripped of its
+//!   guards. The details say `start: evolver dimer Newton level 0 dump`.
+//! - the rust dimer start ([`solve_scene_rust_start`],
+//!   [`super::start::rust_dimer_start`]), no evolver process: the
+//!   generated datafile, the continuation from 20 deg, the 50-block
+//!   gradient flow with the seam crossing tracked and classified (a flow
+//!   that snaps in, pops out or does not settle ends typed before any
+//!   level), Newton along the normals with squeezed vertices merged; the
+//!   details say `start: rust dimer start (... no evolver)`. Library only,
+//!   not yet the CLI's: measured at V = 0.13, s = 0 (where evolver's flow
+//!   is stationary, seam y 0.7017 -> 0.7042) its flow snaps in after 5
+//!   blocks (seam y -0.0186), so `--engine rust` keeps the evolver start
+//!   (tests/minimizer_trimer.rs,
+//!   `rust_dimer_from_its_own_start_agrees_with_evolver`, ignored, records
+//!   the target). No fallback from one start to the other.
 //!
 //! Either start is then relaxed in Rust by [`super::trimer::solve_from_start`]'s
 //! levels (normal motion, squeezing free vertices into the receding
 //! contact lines) and refined level by level, with the dimer's level check
 //! ([`dimer_shape`]: still a dimer with an open neck). Measured on the
 //! recorded evolver V = 0.13 start: two-level F13 5.10908 +- 3.2e-4
-//! against evolver's 5.10890 +- 3.9e-4 (tests/minimizer_trimer.rs); from
-//! the rust start: tests/minimizer_trimer.rs,
-//! `rust_dimer_from_its_own_start_agrees_with_evolver`.
+//! against evolver's 5.10890 +- 3.9e-4 (tests/minimizer_trimer.rs).
 
 use std::time::Instant;
 
@@ -59,10 +63,8 @@ pub fn evolver_start(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverR
     Ok((flow.model.clone(), Start { mesh, level: l0.level, source: "evolver dimer Newton level 0 dump".into(), pressure: l0.pressure, wall_s: t.elapsed().as_secs_f64() }))
 }
 
-/// The rust dimer from the evolver start: [`evolver_start`], then
-/// [`solve_from_start_with`] ([`settings`]) to `opts.max_refinements` or
-/// `opts.tol` (the library's route to "relax evolver's dimer in Rust"; the
-/// CLI's `--engine rust` runs [`solve_scene_rust_start`]).
+/// `--engine rust --morphology dimer`: [`evolver_start`], then
+/// [`solve_from_start_with`] ([`settings`]) to `opts.max_refinements` or `opts.tol`.
 pub fn solve_scene(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<Solution> {
     if scene.beads.len() != 3 || scene.morphology != Morphology::Dimer || !matches!(scene.control, Control::Volume(_)) || !scene.mirror_x() {
         return Err(TrimerError::invalid("scene", scene.morphology, "three beads with morphology dimer, s13 = s23 and volume control"));
@@ -73,7 +75,7 @@ pub fn solve_scene(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRun
     Ok(solution(scene, r, &start, opts.tol, t.elapsed().as_secs_f64(), runner.version()))
 }
 
-/// `--engine rust --morphology dimer`: the rust dimer start
+/// The rust dimer from its own start (library; see the module doc): the rust dimer start
 /// ([`super::start::rust_dimer_start`]: continuation, gradient flow,
 /// Newton; no evolver), then [`solve_from_start_with`] ([`settings`]) to
 /// `opts.max_refinements` or `opts.tol`. A flow that snaps in, pops out or

@@ -58,13 +58,15 @@
 //! stationary one is converged by Newton along the normals with the
 //! squeeze (free vertices merged into the receding contact line on bead 3,
 //! a mirror vertex along its mirror: [`super::squeeze`]). The details'
-//! `start` says so, with the flow's blocks and d.
+//! `start` says so, with the flow's blocks and d. Not yet the CLI's
+//! dimer start: measured at V = 0.13, s = 0 (evolver: stationary) the
+//! flow snaps in after 5 blocks, seam y -0.0186 ([`super::dimer`]).
 //!
 //! Scope ([`applies`]): the trimer at fixed volume, the quarter model for
 //! s13 = s23 and the half model otherwise, and at the anchor's gaps
 //! ([`crate::evolver::trimer`]'s `TRIMER_ANCHOR`: s12 = 0.1, bead 3
-//! touching; no bead steps) also at fixed pressure (quarter model); the
-//! dimer as above. The full model (`--full`) and pressure control at other
+//! touching; no bead steps) also at fixed pressure (quarter model). The
+//! CLI's dimer, the full model (`--full`) and pressure control at other
 //! gaps keep the evolver start (and the rust engine refuses them at fixed
 //! pressure: [`crate::engine::Rust`]).
 //!
@@ -200,7 +202,7 @@ fn model_at(job_scene: &Scene, model: &ThreeModel, theta_deg: f64, v_total: f64)
 /// volume, as evolver's ends with `g`). `what` names the stage in the error
 /// when the CG fails ([`TrimerError::NotConverged`]).
 pub fn groom(mesh: &mut Mesh, mm: &MinModel, model: &ThreeModel, blocks: usize, what: &str) -> Result<()> {
-    let cg = Settings { max_iterations: BLOCK_CG, method: Method::ConjugateGradient, ..Settings::default() };
+    let cg = block_settings(mm);
     let plane_normal = |c: usize| match mm.constraint(c) {
         Ok(Constraint::Plane { normal, .. }) => Some(*normal),
         _ => None,
@@ -220,6 +222,17 @@ pub fn groom(mesh: &mut Mesh, mm: &MinModel, model: &ThreeModel, blocks: usize, 
         average_vertices(mesh, &plane_normal, &is_sphere);
     }
     Ok(())
+}
+
+/// The descent of one [`groom`] block: [`BLOCK_CG`] iterations of the
+/// projected CG; for the dimer (a model with guards) steepest descent with
+/// the same line search (the CG restarted every step), evolver's `g 20`
+/// itself: the dimer's flow must follow the gradient, and the CG's longer
+/// moves take a metastable dimer over its snap-in (measured with the CG:
+/// the flow at V = 0.13 snapped in after 5 blocks).
+fn block_settings(mm: &MinModel) -> Settings {
+    let restart_every = if mm.guards.is_empty() { Settings::default().restart_every } else { 1 };
+    Settings { max_iterations: BLOCK_CG, method: Method::ConjugateGradient, restart_every, ..Settings::default() }
 }
 
 /// The start surface of `job_scene` as the evolver job builds it
@@ -254,7 +267,8 @@ fn run_stage(job_scene: &Scene, model: &ThreeModel, mesh: &mut Mesh, st: &datafi
     groom(mesh, &mm, model, set.stage_blocks as usize, &format!("continuation stage {} (theta0 {:.2} deg)", k + 1, st.theta0_deg))
 }
 
-/// [`generated`] and every stage of its continuation run ([`run_stage`]).
+/// The generated start surface of `job_scene` with every stage of its
+/// continuation run: the mesh the evolver job's script has before its levels.
 pub fn continued(job_scene: &Scene, set: &ThreeSettings) -> Result<(ThreeModel, Mesh)> {
     let (model, mut mesh, stages) = generated(job_scene, set)?;
     for (k, st) in stages.iter().enumerate() {
@@ -399,7 +413,7 @@ pub struct DimerFlowRecord {
 
 /// Runs `blocks` flow blocks on `mesh` (each [`groom`] with
 /// [`DIMER_FLOW_GROOM`] under `mm`), reads [`seam_y`] after each and
-/// classifies the flow as the evolver dimer's ([`classify_flow`]). A flow
+/// classifies the flow as the evolver dimer's (`classify_flow`). A flow
 /// that has snapped in or popped out stops there (from the second block
 /// on). Errors: [`TrimerError::ImpossibleMorphology`] when the seam vertex
 /// is gone (merged into bead 3's contact line: the neck closed);
