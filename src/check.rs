@@ -155,7 +155,7 @@ pub fn run(request: &Request, evolver: &dyn Engine, rust: &dyn Engine) -> Result
     request.scene.check_physics()?;
     evolver.supports(request)?;
     // --timeout and --keep are evolver's: the rust engine gets them only
-    // where it runs evolver itself (its trimer and dimer evolver start)
+    // where it runs evolver itself (its trimer's evolver start)
     let rust_request = if engine::runs_evolver(rust.kind(), &request.scene, request.options.full) {
         request.clone()
     } else {

@@ -128,17 +128,18 @@ fn rust_dimer_starts_from_the_evolver_dimers_newton_level_0() {
 }
 
 /// The rust dimer from its own start (no evolver process;
-/// minimizer::dimer::solve_scene_rust_start: continuation from 20 deg,
-/// 50-block flow, Newton; minimizer::start) at s = 0, V = 0.13, theta0 5,
-/// levels 0-1, against the recorded evolver dimer solve of the same scene
-/// (replayed: levels 0-2, F13 5.109046 +- 6.0e-4, F12 0.027945 +- 6.9e-4,
-/// P -4.144623 (finest level) +- 5.8e-4, E extrapolated -1.571874 +-
-/// 4.6e-4): F13, F12, P and E within the combined bars, the flow
-/// stationary, the details naming the rust start. The target, not met
-/// yet: measured (session 9, through the CLI at load 13, the start 64 s) the
-/// start ends `ImpossibleMorphology`: the flow snapped in after 5 blocks
-/// (seam y -0.0186; evolver's flow stays at 0.7017-0.7042), so no levels
-/// and no numbers; that is why `--engine rust` keeps the evolver start.
+/// minimizer::dimer::solve_scene_rust_start, what `--engine rust
+/// --morphology dimer` runs: continuation from 20 deg, 50-block flow,
+/// Newton; minimizer::start) at s = 0, V = 0.13, theta0 5, levels 0-1,
+/// against the recorded evolver dimer solve of the same scene (replayed:
+/// levels 0-2, F13 5.109046 +- 6.0e-4, F12 0.027945 +- 6.9e-4, P -4.144623
+/// (finest level) +- 5.8e-4, E extrapolated -1.571874 +- 4.6e-4): F13,
+/// F12, P and E within the combined bars, the details naming the rust
+/// start. Measured (session 9, load 13): start 255 s (flow stationary, d
+/// 0.0249, 5 squeeze merges), whole 309 s; levels 1304, 5216 facets; F13
+/// 5.109275 +- 4.2e-4 (difference 2.3e-4, combined 1.0e-3), F12 0.027599
+/// +- 2.3e-3, P -4.143858 +- 6.6e-4 (difference 7.7e-4, combined
+/// 1.2e-3), E -1.570138 +- 4.7e-3 (difference 1.7e-3, combined 5.2e-3).
 #[test]
 #[ignore]
 fn rust_dimer_from_its_own_start_agrees_with_evolver() {

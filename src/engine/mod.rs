@@ -12,7 +12,7 @@
 //! |---|---|---|
 //! | [`Axisym`] (exact) | two-bead bridge; three separate bridges | `tol` (met to 1e-10), `branch`, `surface` (surfaces of revolution) |
 //! | [`Evolver`] | bridge, bridges, trimer, dimer, chimera | `tol`, `max_refinements`, `full`, `check_energy`, `keep`, `timeout`, `surface` (the finest level's dump); `branch` (bridge, 1/8 model, fixed V: Newton alone from the exact unstable profile) (per morphology: [`Evolver::supports`]) |
-//! | [`Rust`] (built-in minimizer) | two-bead bridge; three separate bridges; trimer, dimer (from an evolver level-0 start; the trimer at the anchor gaps from its own Rust start, no evolver, either control) | `tol`, `max_refinements`; `branch` (bridge: saddle-mode Newton from the exact unstable profile); `full` (three bridges, trimer); `keep`, `timeout` (the trimer's/dimer's evolver start); `surface` (bridge, trimer, dimer) |
+//! | [`Rust`] (built-in minimizer) | two-bead bridge; three separate bridges; trimer, dimer (the trimer at fixed V and the dimer from their own Rust starts, no evolver; the trimer with `--full` from an evolver level-0 start; fixed P at the trimer's anchor gaps) | `tol`, `max_refinements`; `branch` (bridge: saddle-mode Newton from the exact unstable profile); `full` (three bridges, trimer); `keep`, `timeout` (the trimer's evolver start); `surface` (bridge, trimer, dimer) |
 //!
 //! Adding an engine: implement [`Engine`] here (or in the engine's module),
 //! add its [`EngineKind`] and a line to [`for_kind`] and to the table above.
@@ -242,16 +242,17 @@ impl Engine for Axisym {
     }
 }
 
-/// The built-in Rust minimizer ([`crate::minimizer`]). Two-bead bridges and
-/// three separate bridges run no evolver; the trimer and the dimer start
-/// from an evolver level-0 dump ([`crate::minimizer::trimer`]), run by
-/// `evolver` (the runner is located only then).
+/// The built-in Rust minimizer ([`crate::minimizer`]). Two-bead bridges,
+/// three separate bridges, the dimer and the trimer where its Rust start
+/// applies run no evolver; the trimer with `--full` starts from an evolver
+/// level-0 dump ([`crate::minimizer::trimer`]), run by `evolver` (the
+/// runner is located only then).
 pub struct Rust {
     pub evolver: RunnerSource,
 }
 
 impl Default for Rust {
-    /// Evolver (for the trimer's and dimer's start) located on PATH when needed.
+    /// Evolver (for the trimer's evolver start, `--full`) located on PATH when needed.
     fn default() -> Rust {
         Rust { evolver: RunnerSource::Locate { binary: None, precision: Precision::default(), keep: None } }
     }
@@ -259,11 +260,12 @@ impl Default for Rust {
 
 /// Whether the engine of `kind` runs evolver for `scene` (the evolver
 /// engine always; the rust engine for the trimer's and dimer's start,
-/// except where the Rust start applies: [`crate::minimizer::start::applies`]).
+/// except where a Rust start applies: [`crate::minimizer::start::applies`],
+/// [`crate::minimizer::start::dimer_applies`]; the dimer therefore never).
 pub fn runs_evolver(kind: EngineKind, scene: &Scene, full: bool) -> bool {
     match kind {
         EngineKind::Evolver => true,
-        EngineKind::Rust => matches!(scene.morphology, Morphology::Trimer | Morphology::Dimer) && scene.beads.len() == 3 && !crate::minimizer::start::applies(scene, full),
+        EngineKind::Rust => matches!(scene.morphology, Morphology::Trimer | Morphology::Dimer) && scene.beads.len() == 3 && !crate::minimizer::start::applies(scene, full) && !crate::minimizer::start::dimer_applies(scene, full),
         _ => false,
     }
 }
@@ -279,7 +281,7 @@ impl Engine for Rust {
     /// half model otherwise; `--full` from the evolver start, where
     /// `--keep`, `--timeout` apply to its evolver job; fixed pressure only
     /// at the anchor gaps in the quarter model) and the dimer (s13 = s23,
-    /// volume control; `--keep`, `--timeout`); the chimera is refused.
+    /// volume control, from its Rust start); the chimera is refused.
     fn supports(&self, r: &Request) -> Result<()> {
         let (scene, o) = (&r.scene, &r.options);
         let refuse = |what: &str, reason: &str| Err(unsupported(self.kind(), format!("{what} for the {} morphology", scene.morphology), reason));
@@ -305,12 +307,13 @@ impl Engine for Rust {
                     Ok(())
                 }
             }
+            // the rust dimer start runs no evolver either
             (3, Morphology::Dimer) => {
-                refuse_given(self.kind(), o, &["--max-refinements", "--keep", "--timeout", SURFACE_OPTION])?;
+                refuse_given(self.kind(), o, &["--max-refinements", SURFACE_OPTION])?;
                 if matches!(scene.control, Control::Pressure(_)) {
-                    refuse("--pressure", "its evolver start runs at fixed volume only (use --volume)")
+                    refuse("--pressure", "its start (continuation and gradient flow) runs at fixed volume only (use --volume)")
                 } else if !scene.mirror_x() {
-                    refuse("s13 != s23", "its evolver start is built for the quarter model, which needs s13 = s23")
+                    refuse("s13 != s23", "its start is built for the quarter model, which needs s13 = s23")
                 } else {
                     Ok(())
                 }
@@ -337,6 +340,9 @@ impl Engine for Rust {
                 };
                 if r.scene.morphology == Morphology::Trimer && crate::minimizer::start::applies(&r.scene, r.options.full) {
                     return crate::minimizer::trimer::solve_scene_rust_start(&r.scene, &opts);
+                }
+                if crate::minimizer::start::dimer_applies(&r.scene, r.options.full) {
+                    return crate::minimizer::dimer::solve_scene_rust_start(&r.scene, &opts);
                 }
                 match &self.evolver {
                     RunnerSource::Given(runner) => three(runner.as_ref()),
@@ -523,7 +529,10 @@ mod tests {
         assert_eq!(refused(&rust_ev, &request(three(Morphology::Dimer, Control::Volume(0.13)), Options { full: true, ..Options::default() })).1, "--full");
         assert!(refused(&rust_ev, &request(three(Morphology::Dimer, Control::Pressure(-4.0)), Options::default())).1.starts_with("--pressure"));
         assert!(!runs_evolver(EngineKind::Rust, &three(Morphology::Trimer, Control::Volume(0.2)), false), "the anchor gaps: the rust start");
-        assert!(runs_evolver(EngineKind::Rust, &three(Morphology::Trimer, Control::Volume(0.2)), true) && runs_evolver(EngineKind::Rust, &three(Morphology::Dimer, v), false));
+        assert!(runs_evolver(EngineKind::Rust, &three(Morphology::Trimer, Control::Volume(0.2)), true));
+        // the dimer from its own rust start: no evolver, so --keep is refused
+        assert!(!runs_evolver(EngineKind::Rust, &three(Morphology::Dimer, v), false));
+        assert_eq!(refused(&rust_ev, &request(three(Morphology::Dimer, Control::Volume(0.13)), Options { keep: Some("k".into()), ..Options::default() })).1, "--keep");
         assert!(!runs_evolver(EngineKind::Rust, &three(Morphology::Trimer, Control::Pressure(-6.0)), false) && !runs_evolver(EngineKind::Rust, &three(Morphology::Bridges, v), false));
         assert_eq!(refused(&rust, &request(bridge.clone(), Options { full: true, ..Options::default() })).1, "--full");
         assert!(rust.supports(&request(bridge.clone(), Options { max_refinements: Some(3), ..Options::default() })).is_ok());

@@ -3,24 +3,26 @@
 //! built-in minimizer, as [`super::trimer`] does the trimer.
 //!
 //! Starts:
-//! - `--engine rust` ([`solve_scene`], [`evolver_start`]): the evolver
-//!   dimer's Newton level 0 (its continuation from 20 deg, the 50-block
-//!   gradient flow, Newton with squeezed vertices merged; job
-//!   `dimer_solve` run to level 0 only), parsed and stripped of its
-//!   guards. The details say `start: evolver dimer Newton level 0 dump`.
-//! - the rust dimer start ([`solve_scene_rust_start`],
-//!   [`super::start::rust_dimer_start`]), no evolver process: the
-//!   generated datafile, the continuation from 20 deg, the 50-block
-//!   gradient flow with the seam crossing tracked and classified (a flow
-//!   that snaps in, pops out or does not settle ends typed before any
-//!   level), Newton along the normals with squeezed vertices merged; the
-//!   details say `start: rust dimer start (... no evolver)`. Library only,
-//!   not yet the CLI's: measured at V = 0.13, s = 0 (where evolver's flow
-//!   is stationary, seam y 0.7017 -> 0.7042) its flow snaps in after 5
-//!   blocks (seam y -0.0186), so `--engine rust` keeps the evolver start
-//!   (tests/minimizer_trimer.rs,
-//!   `rust_dimer_from_its_own_start_agrees_with_evolver`, ignored, records
-//!   the target). No fallback from one start to the other.
+//! - `--engine rust` ([`solve_scene_rust_start`]): the rust dimer start of
+//!   [`super::start::rust_dimer_start`], no evolver process: the generated
+//!   datafile, the continuation from 20 deg, the 50-block gradient flow
+//!   (steepest descent, as evolver's `g`) with the seam crossing tracked
+//!   and classified (a flow that snaps in, pops out or does not settle
+//!   ends typed before any level), Newton along the normals with squeezed
+//!   vertices merged. The details say `start: rust dimer start (...; no
+//!   evolver)`. Measured at V = 0.13, s = 0, levels 0-1 (1304, 5216
+//!   facets; start 255 s, whole 309 s at load 13): F13 5.109275 +- 4.2e-4,
+//!   F12 0.02760 +- 2.3e-3, P -4.143858 +- 6.6e-4, E -1.570138 +- 4.7e-3,
+//!   against evolver's recorded levels 0-2 F13 5.109046 +- 6.0e-4, F12
+//!   0.027945 +- 6.9e-4, P -4.144623 +- 5.8e-4, E -1.571874 +- 4.6e-4:
+//!   all within the combined bars (tests/minimizer_trimer.rs,
+//!   `rust_dimer_from_its_own_start_agrees_with_evolver`). With the CG
+//!   as the flow's descent the flow snapped in after 5 blocks.
+//! - the library's [`solve_scene`] ([`evolver_start`]): the evolver dimer's
+//!   Newton level 0 (its continuation, flow and Newton; job `dimer_solve`
+//!   run to level 0 only), parsed and stripped of its guards; the details
+//!   say `start: evolver dimer Newton level 0 dump`. Not reachable from
+//!   the CLI (no fallback from one start to the other).
 //!
 //! Either start is then relaxed in Rust by [`super::trimer::solve_from_start`]'s
 //! levels (normal motion, squeezing free vertices into the receding
@@ -63,7 +65,7 @@ pub fn evolver_start(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverR
     Ok((flow.model.clone(), Start { mesh, level: l0.level, source: "evolver dimer Newton level 0 dump".into(), pressure: l0.pressure, wall_s: t.elapsed().as_secs_f64() }))
 }
 
-/// `--engine rust --morphology dimer`: [`evolver_start`], then
+/// The rust dimer from the evolver start (library): [`evolver_start`], then
 /// [`solve_from_start_with`] ([`settings`]) to `opts.max_refinements` or `opts.tol`.
 pub fn solve_scene(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner) -> Result<Solution> {
     if scene.beads.len() != 3 || scene.morphology != Morphology::Dimer || !matches!(scene.control, Control::Volume(_)) || !scene.mirror_x() {
@@ -75,7 +77,7 @@ pub fn solve_scene(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRun
     Ok(solution(scene, r, &start, opts.tol, t.elapsed().as_secs_f64(), runner.version()))
 }
 
-/// The rust dimer from its own start (library; see the module doc): the rust dimer start
+/// `--engine rust --morphology dimer`: the rust dimer start
 /// ([`super::start::rust_dimer_start`]: continuation, gradient flow,
 /// Newton; no evolver), then [`solve_from_start_with`] ([`settings`]) to
 /// `opts.max_refinements` or `opts.tol`. A flow that snaps in, pops out or
