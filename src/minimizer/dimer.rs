@@ -17,7 +17,10 @@
 //!   0.027945 +- 6.9e-4, P -4.144623 +- 5.8e-4, E -1.571874 +- 4.6e-4:
 //!   all within the combined bars (tests/minimizer_trimer.rs,
 //!   `rust_dimer_from_its_own_start_agrees_with_evolver`). With the CG
-//!   as the flow's descent the flow snapped in after 5 blocks.
+//!   as the flow's descent the flow snapped in after 5 blocks. At V =
+//!   0.12 (through the CLI, 1 min) the flow pops out after 2 blocks (d
+//!   9.5e-4): `ImpossibleMorphology`, exit 2, no numbers (evolver's dimer
+//!   does not converge there either: README, known limits).
 //! - the library's [`solve_scene`] ([`evolver_start`]): the evolver dimer's
 //!   Newton level 0 (its continuation, flow and Newton; job `dimer_solve`
 //!   run to level 0 only), parsed and stripped of its guards; the details
