@@ -170,11 +170,21 @@ fn exit_codes_tell_the_failure_classes_apart_and_json_reports_them() {
     // without --json, stdout stays empty on failure
     let (code, out, _) = trimer(&["solve", "--engine", "axisym", "--gaps", "2", "--volume", "0.001"]);
     assert_eq!((code, out.trim()), (3, ""));
-    // 4: a result whose level did not converge (rust, three equal bridges in
-    // the volume-exchange instability: Newton's equilibrium is a saddle):
-    // the numbers are printed, marked, and the exit says solver failure;
-    // with --json the error object carries the result
-    let args = ["solve", "--engine", "rust", "--morphology", "bridges", "--gaps", "0.05,0.05,0.05", "--volume", "0.003", "--theta", "0"];
+    // 3: rust, three equal bridges in the volume-exchange instability
+    // (Newton's equilibrium is a saddle, the all-DOF index says so): no such
+    // solution, as the exact engine says of the same scene, never a number
+    for engine in ["rust", "axisym"] {
+        let (code, out, err) = trimer(&["solve", "--engine", engine, "--morphology", "bridges", "--gaps", "0.05,0.05,0.05", "--volume", "0.003", "--theta", "0", "--json"]);
+        assert_eq!(code, 3, "{engine}: {err}");
+        let e = json_error(&out);
+        assert_eq!((e["kind"].as_str(), e["with"].as_str()), (Some("volume_exchange"), Some("bridges")), "{engine}: {e}");
+    }
+    // 4: a result whose level did not converge (rust, three bridges at
+    // touching gaps with so much liquid that the contact lines on each bead
+    // overlap: the mesh is no three-bridge state): the numbers are printed,
+    // marked, and the exit says solver failure; with --json the error object
+    // carries the result
+    let args = ["solve", "--engine", "rust", "--morphology", "bridges", "--gaps", "0,0,0", "--volume", "0.3", "--theta", "5", "--max-refinements", "1"];
     let (code, out, err) = trimer(&args);
     assert_eq!(code, 4, "{err}");
     assert!(out.contains("NOT converged at level 0") && out.contains("F12 = "), "{out}");
@@ -184,7 +194,7 @@ fn exit_codes_tell_the_failure_classes_apart_and_json_reports_them() {
     assert_eq!(code, 4);
     let e = json_error(&out);
     assert_eq!((e["kind"].as_str(), e["class"].as_str(), e["level"].as_u64()), (Some("unconverged_result"), Some("SolverFailed"), Some(0)), "{e}");
-    assert!(e["issues"][0].as_str().unwrap().contains("volume-exchange"), "{e}");
+    assert!(e["issues"][0].as_str().unwrap().contains("contact lines on bead 1 overlap"), "{e}");
     assert!(e["solution"]["termination"]["not_converged"].is_object() && e["solution"]["F12"].is_number() && e["solution"]["converged"] == false, "{e}");
 }
 

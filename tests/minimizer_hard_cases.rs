@@ -82,7 +82,9 @@ fn half_model_small_volume_and_zero_angle_match_the_exact_engine() {
 
 /// Where the exact engine finds no stable ensemble (the volume-exchange
 /// instability) the rust solve ends `NotConverged` naming it, at any
-/// level, never with a number:
+/// level, never with a number; on the converged saddle the result is
+/// `VolumeExchange` (exit 3, as the exact engine says), where the descent
+/// diverged a solver failure (exit 4):
 /// - equal gaps 0.05, theta0 = 0, 1e-3 per bridge: three equal bridges are
 ///   an equilibrium (each dP/dV < 0: a saddle at fixed total V), which
 ///   Newton converges onto; the normal-DOF probe called it stable (lowest
@@ -105,6 +107,15 @@ fn exchange_unstable_small_volumes_end_typed() {
             t => panic!("{g:?}: expected NotConverged at level 0, got {t:?}"),
         }
         assert_eq!(b.levels.len(), 1, "no level after the unstable one");
+        // as a result: on the converged saddle the exact engine's typed
+        // answer, naming the bridge; where the descent itself diverged
+        // (bridge 23 driven through zero volume) a solver failure, the
+        // numbers marked unconverged
+        match (theta == 0.0, trimer::minimizer::bridges::solve_scene(&sc, 0.0, 2, false)) {
+            (true, Err(trimer::TrimerError::VolumeExchange { bridge: 2, with: trimer::error::ExchangeWith::Bridges, .. })) => {}
+            (false, Ok(sol)) if sol.unconverged().is_some() => {}
+            (_, other) => panic!("{g:?}: got {other:?}"),
+        }
     }
     // just above the exact engine's smallest stable ensemble (0.00325): converged, no issue
     let b = solve(&scene([0.05, 0.05, 0.05], 0.0, Control::Volume(0.0036)), 1, 0.0, false, &Settings::default()).unwrap();

@@ -39,7 +39,7 @@ use nalgebra::Vector3;
 
 use super::bridge::{mesh_from_builder, refine};
 use super::{relax, Constraint, Model as MinModel, Settings, Termination};
-use crate::error::{Result, TrimerError};
+use crate::error::{ExchangeWith, Result, TrimerError};
 use crate::evolver::stability::Ensemble;
 use crate::evolver::bridges::datafile::{constraint_beads, pole, start_surface, Model, C_PLANE_X, C_PLANE_Z, PAIRS, PAIR_NAMES};
 use crate::evolver::bridges::{coalescence_margin, contact_angles, mirrors, modelled_bridge_volumes, whole_bridge_volumes, N_PHI};
@@ -126,6 +126,13 @@ pub struct BridgesLevel {
     pub wall_s: f64,
     /// Why this level is not a converged three-bridge state (empty if it is).
     pub issues: Vec<String>,
+    /// Set at fixed total volume when the level shows the volume-exchange
+    /// instability (a bridge drained, or a nonzero all-DOF Hessian index):
+    /// the bridge sucked up (the drained one, else the widest gap's, as the
+    /// exact engine names it) and with what. [`solve_scene`] turns it into
+    /// [`TrimerError::VolumeExchange`], as the exact engine reports the same
+    /// scene (exit 3, no such solution), not a solver failure.
+    pub exchange: Option<(usize, ExchangeWith)>,
 }
 
 /// A bridge left with less than this fraction of its start volume has been
@@ -142,7 +149,8 @@ pub const DRAINED: f64 = 0.01;
 /// gaps 0.05, theta0 = 0, 1e-3 per bridge: three equal bridges, F 0.8068,
 /// reported stable before this check; the exact engine finds no stable
 /// ensemble below V = 0.00325). A nonzero index is an issue of the level,
-/// so the solve ends `NotConverged` naming it.
+/// so the levels end `NotConverged` naming it and [`solve_scene`] reports
+/// [`TrimerError::VolumeExchange`].
 pub const EXCHANGE_FACETS: usize = 600;
 
 /// The three bridges as a [`LevelSolver`].
@@ -173,6 +181,13 @@ impl Steps<'_> {
         let (filling_angles, maxr) = contact_angles(&out.mesh, scene, model);
         let margin = coalescence_margin(scene, &maxr);
         let mut issues = Vec::new();
+        // Only at fixed total volume is a drained bridge or a saddle the
+        // exact engine's verdict too (no stable ensemble); at fixed P the
+        // exact engine refuses bridges with dP/dV <= 0 before any work, so
+        // such a level is the mesh failing to hold a bridge that exists
+        // (left a solver failure).
+        let mut exchange = None;
+        let exchanges = matches!(scene.control, Control::Volume(_));
         if !out.termination.converged() {
             issues.push(format!("level {level}: the minimizer stopped with {:?} at |r|/|g| = {:.2e} after {} iterations", out.termination, out.relative_residual, out.iterations));
         }
@@ -191,6 +206,9 @@ impl Steps<'_> {
                     Control::Pressure(p) => format!("the reservoir at P = {p} draws its liquid: this mesh holds no such bridge at that pressure (near the bridge's pressure fold the discrete fold comes first); solve at the ensemble's volume at P (--volume; --engine axisym gives it)"),
                 };
                 issues.push(format!("level {level}: bridge {} is drained to {v:.3e} from its start volume {:.3e}: {why}", PAIR_NAMES[b], self.start_volumes[b]));
+                if exchanges {
+                    exchange.get_or_insert((b, ExchangeWith::Bridges));
+                }
             }
         }
         for (b, m) in margin.iter().enumerate() {
@@ -202,11 +220,18 @@ impl Steps<'_> {
             let ensemble = Ensemble::of(self.min_model.control);
             match super::stability::full_dof_index(&out.mesh, &self.min_model, ensemble) {
                 Ok((0, _)) => {}
-                Ok((index, lowest)) => issues.push(format!(
+                Ok((index, lowest)) => {
+                    // the bridge named is the exact engine's: the widest gap's
+                    let widest = (0..3).max_by(|&i, &j| scene.gap(PAIRS[i].0, PAIRS[i].1).total_cmp(&scene.gap(PAIRS[j].0, PAIRS[j].1))).unwrap_or(0);
+                    if exchanges {
+                        exchange.get_or_insert((widest, ExchangeWith::Bridges));
+                    }
+                    issues.push(format!(
                     "level {level}: an unstable equilibrium at fixed {}: the Hessian in all DOFs has index {index} (lowest eigenvalue {lowest:.2e}){}",
                     if ensemble == Ensemble::Volume { "total volume" } else { "pressure" },
                     if ensemble == Ensemble::Volume { "; the volume-exchange instability: liquid flows from one bridge to the others, not three stable bridges" } else { ": not three stable bridges at this pressure" }
-                )),
+                ))
+                }
                 Err(e) => issues.push(format!("level {level}: the exchange-stability check failed: {e}")),
             }
         }
@@ -226,6 +251,7 @@ impl Steps<'_> {
             relative_residual: out.relative_residual,
             wall_s,
             issues,
+            exchange,
         });
         if out.mesh.facets.len() <= super::stability::MAX_FACETS && self.levels.last().is_some_and(|l| l.issues.is_empty()) {
             self.probe = Some((level, out.mesh.clone()));
@@ -341,11 +367,22 @@ pub fn solve(scene: &Scene, max_level: u32, tol: f64, full: bool, settings: &Set
 /// control) the executor's estimates when the forces were extrapolated, else
 /// the finest level's; `error_estimate` the largest relative force error;
 /// morphology `bridges` while every bridge holds liquid and no contact lines
-/// overlap, else `other`. Details: [`RustBridgesDetails`].
+/// overlap, else `other`. Details: [`RustBridgesDetails`]. A finest level
+/// showing the volume-exchange instability (a drained bridge, a nonzero
+/// all-DOF index: [`BridgesLevel::exchange`]) is
+/// [`TrimerError::VolumeExchange`], the exact engine's answer for such a
+/// scene (exit 3), never a result.
 pub fn solve_scene(scene: &Scene, tol: f64, max_level: u32, full: bool) -> Result<Solution> {
     let t = Instant::now();
     let b = solve(scene, max_level, tol, full, &Settings::default())?;
     let last = b.levels.last().expect("at least level 0");
+    if let Some((bridge, with)) = last.exchange {
+        return Err(TrimerError::VolumeExchange {
+            bridge,
+            with,
+            detail: format!("no stable ensemble of three bridges (found by the rust minimizer at level {}, {} facets): {}", last.level, last.facets, last.issues.join("; ")),
+        });
+    }
     let est = &b.estimates;
     let (f12, f13, f23) = (est.f12, est.f13.expect("sampled"), est.f23.expect("sampled"));
     let pick = |e: Option<crate::refine::Estimate>| e.map_or(f64::NAN, |e| if f12.method.extrapolated() { e.value } else { e.last });
