@@ -258,7 +258,7 @@ fn expect_parse_error(text: &str, needle: &str) {
 
 #[test]
 fn truncated_dumps_are_errors() {
-    let text = std::fs::read_to_string(data("drop/drop.dmp")).unwrap();
+    let text = trimer::evolver::runner::read_recorded(&data("drop/drop.dmp")).unwrap();
     let whole = parse_dump(&text).unwrap();
     // Cut anywhere before the final `read`: never a mesh, never a panic.
     let read_at = text.find("\nread").unwrap();
@@ -302,7 +302,7 @@ fn garbage_is_an_error() {
 
 #[test]
 fn random_corruption_never_panics() {
-    let text = std::fs::read_to_string(data("drop_pressure/drop_pressure.dmp")).unwrap();
+    let text = trimer::evolver::runner::read_recorded(&data("drop_pressure/drop_pressure.dmp")).unwrap();
     let bytes = text.as_bytes();
     let mut state = 0x2545F4914F6CDD1Du64;
     let mut next = move || {

@@ -228,7 +228,7 @@ fn replay_of_a_recorded_run_fills_the_contract() {
     let (_, sc) = trimer::evolver::bridges::reference_scene().unwrap();
     let rec = recorded().join("bridges3/bridges3.fe");
     let job = trimer::evolver::bridges::build_job(&sc, &reference_opts()).unwrap();
-    assert_eq!(std::fs::read_to_string(rec).unwrap(), job.datafile, "the recording is stale: re-record with record_fixture");
+    assert_eq!(trimer::evolver::runner::read_recorded(&rec).unwrap(), job.datafile, "the recording is stale: re-record with record_fixture");
     let s = solve(&sc, &reference_opts(), &ReplayRunner::new(recorded()).unwrap()).unwrap();
     let j = serde_json::to_value(&s).unwrap();
     assert_eq!(serde_json::from_value::<trimer::Solution>(j.clone()).unwrap(), s, "the JSON reads back");

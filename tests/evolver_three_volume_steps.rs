@@ -193,7 +193,7 @@ fn burst_below_the_branch_end_is_a_typed_burst() {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/three/trimer_burst_V0.09");
     let sc = scene(0.09);
     let set = ThreeSettings { levels: 1, ..ThreeSettings::for_scene(&sc) };
-    let recorded = std::fs::read_to_string(dir.join("three/three.cmd")).unwrap();
+    let recorded = trimer::evolver::runner::read_recorded(&dir.join("three/three.cmd")).unwrap();
     let job = build_job(&sc, &EvolverOptions::default(), &ThreeSettings { levels: 0, eigen: false, ..set.clone() }).unwrap();
     assert_eq!(job.script, recorded, "the recording is stale: re-record it");
     let runner = trimer::evolver::runner::ReplayRunner::new(&dir).unwrap();

@@ -243,7 +243,7 @@ fn decompose_recovers_known_pair_forces() {
 #[test]
 fn a_free_drop_on_a_real_evolver_sphere_exerts_no_net_force() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/drop");
-    let mesh = parse_dump(&std::fs::read_to_string(dir.join("drop.dmp")).unwrap()).unwrap();
+    let mesh = parse_dump(&trimer::evolver::runner::read_recorded(&dir.join("drop.dmp")).unwrap()).unwrap();
     let beads = [bead(0.0, 0.0, 0.0)];
     let theta = f64::to_radians(60.0);
     let pressure = mesh.bodies[0].pressure.unwrap();
@@ -386,14 +386,14 @@ fn mirror_cut_force_is_length_minus_pressure_times_area() {
 #[test]
 fn any_cut_through_a_free_bubble_or_drop_transmits_no_force() {
     let data = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
-    let cube = parse_dump(&std::fs::read_to_string(data.join("cube/cube.dmp")).unwrap()).unwrap();
+    let cube = parse_dump(&trimer::evolver::runner::read_recorded(&data.join("cube/cube.dmp")).unwrap()).unwrap();
     let p = cube.bodies[0].pressure.unwrap();
     for (normal, d) in [(Vector3::x(), 0.5), (Vector3::new(1.0, 1.0, 0.3).normalize(), 0.9), (Vector3::z(), 0.2)] {
         let c = trimer::forces::plane_cut_force(&cube, Mirror::new(normal, d), &[], p).unwrap();
         eprintln!("bubble cut n={:?} d={d}: L {:.4} A {:.4} attraction {:.3e}", normal.as_slice(), c.length, c.area, c.attraction);
         assert!(c.attraction.abs() < 0.03 * c.length, "{c:?}");
     }
-    let drop = parse_dump(&std::fs::read_to_string(data.join("drop/drop.dmp")).unwrap()).unwrap();
+    let drop = parse_dump(&trimer::evolver::runner::read_recorded(&data.join("drop/drop.dmp")).unwrap()).unwrap();
     let p = drop.bodies[0].pressure.unwrap();
     let c = trimer::forces::plane_cut_force(&drop, Mirror::new(Vector3::z(), 1.05), &[], p).unwrap();
     eprintln!("drop cut z=1.05: L {:.4} A {:.4} attraction {:.3e}", c.length, c.area, c.attraction);

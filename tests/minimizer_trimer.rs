@@ -628,7 +628,7 @@ fn half_model_at_symmetric_gaps_gives_the_quarter_models_numbers() {
 fn rust_half_model_agrees_with_evolvers_half_model_at_asymmetric_gaps() {
     use trimer::engine::{self, Options, Request, RunnerSource};
     use trimer::solution::EngineKind;
-    let recorded = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three/trimer_half_s23_0.02/evolver.json")).unwrap();
+    let recorded = read_recorded(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three/trimer_half_s23_0.02/evolver.json")).unwrap();
     let evolver: trimer::Solution = serde_json::from_str(&recorded).unwrap();
     assert!(evolver.gaps.iter().zip([0.1, 0.0, 0.02]).all(|(a, b)| (a - b).abs() < 1e-12) && serde_json::to_value(&evolver).unwrap()["model"] == "half", "{:?}", evolver.gaps);
     let scene = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.02 }, 5.0, Control::Volume(0.2), Morphology::Trimer).unwrap();
