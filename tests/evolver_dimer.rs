@@ -1,7 +1,7 @@
 //! The dimer in Surface Evolver (issue 4): the paper's dimer window at
 //! s12 = 0 by gradient flow and `solve` at V = 0.13 (flow, then Newton
 //! levels 0-2 with squeezed vertices merged), real runs (ignored) and
-//! replays of recorded runs.
+//! replays of recorded runs (the solve's recording stops at level 1).
 
 use std::path::PathBuf;
 
@@ -74,34 +74,52 @@ fn solve_dir() -> PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three/dimer_solve_V0.13")
 }
 
-/// What `solve --morphology dimer` must show at V = 0.13: the level-0 flow
-/// stationary, then Newton levels 0, 1, 2 (1536, 6144, 24576 facets in the
-/// quarter before merging) each a discrete equilibrium (Newton to h_tol) of a
-/// dimer with an open neck, no free vertex inside a bead, index 0
-/// (quarter-symmetric modes); free vertices merged into the receding contact
-/// line at level 0 (without that Newton diverges); the finest level passes
-/// the trimer's confirming bar, so `converged`. Physics: F13 = F23 > 0, the
-/// level changes of F13 shrink with refinement, the error claim covers at
-/// least the extrapolation's own correction, and the independent
-/// contact-line route, extrapolated, agrees with the virtual work within
-/// the two claims.
-fn check_dimer_solve(runner: &dyn EvolverRunner) {
-    // About 5 min of CPU; the 10 min default timeout is too short on a loaded machine.
-    let opts = EvolverOptions { timeout: std::time::Duration::from_secs(2400), ..EvolverOptions::default() };
-    let sol = trimer::evolver::solve(&dimer_scene(0.13), &opts, runner).unwrap();
+/// The default solve's three levels (levels 0-2, 24405 facets at level 2;
+/// the real run of [`acceptance_dimer_solve_newton_levels`], recorded in
+/// session 8, table in `trimer::_topic::dimer`): level 2's F13 and the
+/// three-level F13 with its claim. The replay's two-level run is checked
+/// against them.
+const LEVEL2_F13: f64 = 5.108896;
+const THREE_LEVEL_F13: (f64, f64) = (5.10905, 6.9e-4);
+
+/// `solve` options with Newton levels 0..=`finest` (the 10 min default
+/// timeout is too short for the real run on a loaded machine: about 5 min
+/// of CPU for three levels).
+fn solve_opts(finest: u32) -> EvolverOptions {
+    EvolverOptions { max_refinements: finest, timeout: std::time::Duration::from_secs(2400), ..EvolverOptions::default() }
+}
+
+/// What `solve --morphology dimer` must show at V = 0.13 with Newton levels
+/// 0..=`finest` (1: the replay's recording, 2: the default): the level-0
+/// flow stationary, then Newton levels 0, 1(, 2) (1536, 6144(, 24576)
+/// facets in the quarter before merging) each a discrete equilibrium
+/// (Newton to h_tol) of a dimer with an open neck, no free vertex inside a
+/// bead, index 0 (quarter-symmetric modes); free vertices merged into the
+/// receding contact line at level 0 (without that Newton diverges); the
+/// finest level passes the trimer's confirming bar, so `converged`.
+/// Physics: F13 = F23 > 0, the energy falls with refinement, the level
+/// changes of F13 shrink with refinement (with two levels: level 1 -> 2 of
+/// the three-level run, [`LEVEL2_F13`], against the replay's 0 -> 1), the
+/// error claim covers at least the extrapolation's own correction, the
+/// independent contact-line route, extrapolated, agrees with the virtual
+/// work within the two claims, and (two levels) the two-level F13 agrees
+/// with the three-level one ([`THREE_LEVEL_F13`]) within the two claims.
+fn check_dimer_solve(runner: &dyn EvolverRunner, finest: u32) {
+    let sol = trimer::evolver::solve(&dimer_scene(0.13), &solve_opts(finest), runner).unwrap();
     eprintln!("{}", serde_json::to_string(&sol).unwrap());
     assert_eq!(sol.morphology, Morphology::Dimer);
     assert!(sol.converged, "{:?}", sol.termination);
-    assert_eq!(sol.refinements, Some(2));
+    assert_eq!(sol.refinements, Some(finest));
     let facets = sol.facets.unwrap();
-    assert!(facets <= 24576 && facets > 24000, "facets {facets}");
+    let quarter = 1536 * 4usize.pow(finest);
+    assert!(facets <= quarter && facets as f64 > 0.975 * quarter as f64, "facets {facets} (merges remove a few of {quarter})");
     assert_eq!(serde_json::from_str::<trimer::Solution>(&trimer::report::json(&sol)).unwrap(), sol, "the JSON reads back");
     let det = sol.details.dimer().expect("dimer details");
     assert_eq!(det.stability.stable(), Some(true));
     assert_eq!(det.dimer_outcome, trimer::evolver::dimer::DimerOutcome::Stationary);
     assert!((sol.volume - 0.13).abs() < 1e-12);
     let levels = &det.levels;
-    assert_eq!(levels.len(), 3);
+    assert_eq!(levels.len(), finest as usize + 1);
     for (k, l) in levels.iter().enumerate() {
         assert_eq!(l.level as usize, k, "{l:?}");
         assert_eq!(l.probe.hessian_index, Some(0), "{l:?}");
@@ -115,19 +133,22 @@ fn check_dimer_solve(runner: &dyn EvolverRunner) {
         assert!(z > 0.1, "the neck closed: z {z}");
     }
     assert!(levels[0].merges > 0, "level 0 merged nothing: {:?}", levels[0]);
-    assert!(levels[2].confirmed);
+    assert!(levels[finest as usize].confirmed);
     // The energy falls with refinement (a finer mesh approximates the minimum from above).
     let e: Vec<f64> = levels.iter().map(|l| l.energy).collect();
-    assert!(e[0] > e[1] && e[1] > e[2], "E by level {e:?}");
+    assert!(e.windows(2).all(|w| w[0] > w[1]), "E by level {e:?}");
     // Mirror symmetry: F13 = F23; beads 1, 2 touch bead 3 through the liquid, so F13 > 0.
     let (f13, f23) = (sol.f13.unwrap(), sol.f23.unwrap());
     assert!((f13 - f23).abs() < 1e-9 * f13.abs(), "F13 {f13} F23 {f23}");
     assert!(f13 > 0.0, "F13 {f13}");
     let f: Vec<f64> = levels.iter().map(|l| l.f13.unwrap()).collect();
-    assert!((f[2] - f[1]).abs() < (f[1] - f[0]).abs(), "F13 by level {f:?}");
+    // The level changes of F13 shrink (two levels: the next change is the three-level run's).
+    let next = if finest == 1 { LEVEL2_F13 } else { f[2] };
+    assert!((next - f[1]).abs() < (f[1] - f[0]).abs(), "F13 by level {f:?}, then {next}");
     // The claim covers at least the extrapolation's correction of the finest level.
+    let last = f[finest as usize];
     let scale = f13.abs().max(sol.f12.abs());
-    assert!(sol.error_estimate * scale >= (f13 - f[2]).abs() * (1.0 - 1e-12), "error {} vs correction {}", sol.error_estimate, f13 - f[2]);
+    assert!(sol.error_estimate * scale >= (f13 - last).abs() * (1.0 - 1e-12), "error {} vs correction {}", sol.error_estimate, f13 - last);
     // Per pair (ForceScale::EachPair): F13's own bar is small; the dry-gap
     // F12 (~0.03) is held to 1% of F13 as its floor, so its relative bar,
     // and with it error_estimate (the largest pair's), is larger (~1e-2).
@@ -140,23 +161,47 @@ fn check_dimer_solve(runner: &dyn EvolverRunner) {
     // Two routes: the contact-line F13, extrapolated, within both claims of the virtual work.
     let (fc, fc_err, f13_err) = (det.f13_contact, det.f13_contact_error, det.f13_error);
     assert!((fc - f13).abs() <= fc_err + f13_err, "F13 contact {fc} +- {fc_err} vs virtual work {f13} +- {f13_err}");
+    if finest == 1 {
+        // Two levels measure no ratio (the trimer's bracket is assumed); the
+        // estimate agrees with the three-level run's within both claims.
+        assert!(!det.ratio.measured, "{:?}", det.ratio);
+        let (f3, e3) = THREE_LEVEL_F13;
+        assert!((f13 - f3).abs() <= f13_err + e3, "two-level F13 {f13} +- {f13_err} vs three-level {f3} +- {e3}");
+    }
 }
 
-/// The real solve (flow and three Newton levels; about 5 min CPU, longer on
-/// the shared machine). With TRIMER_RECORD=1 the run is kept under
-/// tests/data/three/dimer_solve_V0.13 for the replay test.
+/// The real default solve (flow and three Newton levels; about 5 min CPU,
+/// longer on the shared machine). Not recorded: the replay holds levels
+/// 0-1 only ([`acceptance_dimer_solve_two_levels`]; level 2's dump alone
+/// was 1.4 MB).
 #[test]
 #[ignore]
 fn acceptance_dimer_solve_newton_levels() {
-    let keep = std::env::var_os("TRIMER_RECORD").is_some().then(solve_dir);
-    let runner = ProcessRunner::locate(None, Precision::Double, keep).expect("evolver installed");
-    check_dimer_solve(&runner);
+    let runner = ProcessRunner::locate(None, Precision::Double, None).expect("evolver installed");
+    check_dimer_solve(&runner, 2);
 }
 
-/// `solve --morphology dimer` on the recorded V = 0.13 run (default suite).
+/// The real solve stopped at level 1 (`--max-refinements 1`; about 2 min
+/// CPU, 14 min wall at load 10). With TRIMER_RECORD=1 the run is kept under
+/// tests/data/three/dimer_solve_V0.13 for the replay (then gzip its files
+/// above 4 KiB, tests/data/README.md); the CLI equivalent is `trimer solve
+/// --engine evolver --morphology dimer --gaps 0,0,0 --volume 0.13
+/// --max-refinements 1 --timeout 3000 --keep DIR`. Re-recorded in session
+/// 9: the flow and level 0-1 dumps came out byte-identical to the
+/// three-level run's.
+#[test]
+#[ignore]
+fn acceptance_dimer_solve_two_levels() {
+    let keep = std::env::var_os("TRIMER_RECORD").is_some().then(solve_dir);
+    let runner = ProcessRunner::locate(None, Precision::Double, keep).expect("evolver installed");
+    check_dimer_solve(&runner, 1);
+}
+
+/// `solve --morphology dimer --max-refinements 1` on the recorded V = 0.13
+/// run (default suite).
 #[test]
 fn dimer_solve_replay() {
-    check_dimer_solve(&trimer::evolver::runner::ReplayRunner::new(solve_dir()).unwrap());
+    check_dimer_solve(&trimer::evolver::runner::ReplayRunner::new(solve_dir()).unwrap(), 1);
 }
 
 /// The replays above are only meaningful if the recordings are of the jobs
@@ -171,7 +216,7 @@ fn dimer_recordings_are_the_generated_jobs() {
         let scene = dimer_scene(v);
         jobs.push((dimer_dir(v), flow_job(&scene, &opts, &ThreeSettings::for_scene(&scene), blocks, None).unwrap().1));
     }
-    jobs.push((solve_dir(), solve_job(&dimer_scene(0.13), &opts).unwrap()));
+    jobs.push((solve_dir(), solve_job(&dimer_scene(0.13), &solve_opts(1)).unwrap()));
     for (dir, job) in jobs {
         for (ext, text) in [("fe", &job.datafile), ("cmd", &job.script)] {
             let path = dir.join(&job.name).join(format!("{}.{ext}", job.name));
@@ -181,18 +226,18 @@ fn dimer_recordings_are_the_generated_jobs() {
     }
 }
 
-/// The diagram's dimer sweep on the recorded V = 0.13 solve: a stable dimer
-/// point (no decay), whose diagram trace carries the probe's lowest
-/// eigenvalue (17.96 at level 2) and the neck's distance d from bead 3.
+/// The diagram's dimer sweep on the recorded V = 0.13 solve (levels 0-1): a
+/// stable dimer point (no decay), whose diagram trace carries the finest
+/// probe's lowest eigenvalue (18.12 at level 1; 17.96 at level 2 in the
+/// three-level run) and the neck's distance d from bead 3.
 #[test]
 fn dimer_sweep_point_replay() {
     use trimer::sweep::SweepSolver;
-    let opts = EvolverOptions { timeout: std::time::Duration::from_secs(2400), ..EvolverOptions::default() };
-    let mut sweep = trimer::sweep::dimer::DimerSweep::new(opts, trimer::evolver::runner::ReplayRunner::new(solve_dir()).unwrap());
+    let mut sweep = trimer::sweep::dimer::DimerSweep::new(solve_opts(1), trimer::evolver::runner::ReplayRunner::new(solve_dir()).unwrap());
     let scene = dimer_scene(0.13);
     let c = sweep.solve_point(&scene, None).unwrap_or_else(|_| panic!("a stable dimer point"));
     assert_eq!(trimer::sweep::dimer::classify(&c.solution), None);
     let t = trimer::diagram::trace::PointTrace::of(&scene, &c.solution);
-    assert!((t.lambda.unwrap() - 17.96).abs() < 0.01 && t.d.unwrap() > 0.0 && t.h.is_none(), "{t:?}");
+    assert!((t.lambda.unwrap() - 18.12).abs() < 0.01 && t.d.unwrap() > 0.0 && t.h.is_none(), "{t:?}");
     assert!(sweep.supports(Morphology::Trimer).is_err());
 }

@@ -105,15 +105,15 @@ fn dimer_level0_relaxed_in_rust() {
 }
 
 /// The rust dimer's start: the evolver dimer job run to its Newton level 0
-/// only (the fake answers with the recorded V = 0.13 run, its levels 1 and
-/// 2 cut from the log), that level's dump parsed without its guards, at
+/// only (the fake answers with the recorded V = 0.13 run, its level 1 cut
+/// from the log), that level's dump parsed without its guards, at
 /// evolver's level-0 pressure.
 #[test]
 fn rust_dimer_starts_from_the_evolver_dimers_newton_level_0() {
     use trimer::minimizer::dimer::evolver_start;
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three/dimer_solve_V0.13");
     let mut fake = common::FakeEvolver::new(&dir, |_, _| common::Reply::Recorded("dimer_solve"));
-    fake.edit = Box::new(|_, _, log| log.lines().filter(|l| !l.starts_with("TRIMER dlevel 1") && !l.starts_with("TRIMER dlevel 2")).collect::<Vec<_>>().join("\n"));
+    fake.edit = Box::new(|_, _, log| log.lines().filter(|l| !l.starts_with("TRIMER dlevel 1")).collect::<Vec<_>>().join("\n"));
     let scene = Scene::three_beads(Gaps3 { s12: 0.0, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.13), Morphology::Dimer).unwrap();
     let (model, start) = evolver_start(&scene, &trimer::evolver::EvolverOptions::default(), &fake).unwrap();
     let jobs = fake.issued();

@@ -44,8 +44,8 @@
 //! most 20 steps). A single pass was not enough: at level 1 it left a mirror
 //! vertex 2.7e-4 inside and the next step diverged (E to 1e4).
 //!
-//! Recorded run (`tests/data/three/dimer_solve_V0.13`; 427 s wall on a loaded
-//! machine, about 265 s CPU):
+//! The default run, levels 0-2 (session 8; 427 s wall on a loaded machine,
+//! about 265 s CPU; the ignored `acceptance_dimer_solve_newton_levels`):
 //!
 //! | level | facets | merges | E | P | F12 (vw) | F13 = F23 (vw) | F13 contact | confirm dE | index (lowest) |
 //! |---|---|---|---|---|---|---|---|---|---|
@@ -64,6 +64,13 @@
 //!   change from the two-level estimate dominates the claim. Grooming creep
 //!   (more cycles on the recorded dumps: F13 moves by 1e-4 to 2e-4 per level)
 //!   moves the extrapolated F13 to 5.10902, well inside the claim.
+//! - The replay's recording (`tests/data/three/dimer_solve_V0.13`) is the
+//!   same solve stopped at level 1 (`--max-refinements 1`, session 9; its
+//!   flow and level 0-1 dumps byte-identical to the run above; level 2's
+//!   dump alone was 1.4 MB): F13 = 5.10982 +- 7.3e-4 on the assumed ratio
+//!   bracket (ratio not measured), 7.7e-4 from the three-level F13, within
+//!   the two claims; F12 0.02856 +- 4.2e-4; contact-line F13 5.1069 +-
+//!   0.017; `error_estimate` 8.2e-3 (F12's bar over its floor).
 //! - Not a pop-out: the neck's contact line settles with refinement (z 0.2289,
 //!   0.2210, 0.2177) and d stays 0.027-0.028.
 //! - The flow state's forces are off by more than a flow-based claim would

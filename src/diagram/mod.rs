@@ -167,8 +167,8 @@ impl DimerWindow {
 }
 
 /// The volume the dimer window's families start from: the evolver dimer
-/// converges there to level 2 and is stable (lowest eigenvalue 17.96,
-/// `tests/data/three/dimer_solve_V0.13`).
+/// converges there to level 2 and is stable (lowest eigenvalue 17.96; 18.12
+/// at level 1, the replay's `tests/data/three/dimer_solve_V0.13`).
 pub const DIMER_START: f64 = 0.13;
 
 /// The dimer window's two sweeps (to, steps, bisection tolerance), up and
