@@ -213,7 +213,6 @@ fn chimera_solve_replay() {
 /// split's volume at that P (0.2242, not the answer), 60 blocks at that
 /// volume, then 150 at fixed P (measured: the volume returns by a factor
 /// of about 0.957 per block, 0.2242 -> 0.2290 in 40 blocks).
-const PRESSURE_DIR: &str = "s12_0.1_P_of_V0.23";
 const PRESSURE_BLOCKS: u32 = 150;
 
 fn pressure_run(volume_run: &ChimeraFlow, runner: &dyn EvolverRunner) -> ChimeraFlow {
@@ -248,26 +247,19 @@ fn check_pressure(pr: &ChimeraFlow, vr: &ChimeraFlow) {
     assert_eq!(st.index, 0, "{st:?}");
 }
 
-/// Real pressure run (ignored, about 6 min; fails, see `chimera_pressure_replay`);
-/// TRIMER_RECORD=1 keeps it for the replay.
+/// Real pressure run (ignored, about 6 min). It FAILS: after 150 blocks at
+/// fixed P the volume is 0.22937, not 0.23 (0.22901 after 40), F12 3.4594
+/// against 3.4713 (claimed level error 3.8e-3), and the pressure-ensemble
+/// index is 1 (lowest -1.21; 0 with 6.65 after 40 blocks). Its recording
+/// (132 kB, replayed only by an ignored failing copy of this test) was
+/// dropped in session 9 to keep tests/ small; chimera pressure control is
+/// not offered (README: volume control only).
 #[test]
 #[ignore = "fails: the chimera's fixed-pressure flow does not give back the volume run's V (README); about 6 min"]
 fn acceptance_chimera_pressure_control() {
     let vr = chimera_flow(&scene(CASES[0].s12, CASES[0].v), &EvolverOptions::default(), &settings(&CASES[0]), &ReplayRunner::new(dir(CASES[0].name)).unwrap()).unwrap();
-    let keep = std::env::var_os("TRIMER_RECORD").is_some().then(|| dir(PRESSURE_DIR));
-    let runner = ProcessRunner::locate(None, Precision::Double, keep).expect("evolver installed");
+    let runner = ProcessRunner::locate(None, Precision::Double, None).expect("evolver installed");
     check_pressure(&pressure_run(&vr, &runner), &vr);
-}
-
-/// Replay of the recorded pressure run. It FAILS (so it is ignored): after
-/// 150 blocks at fixed P the volume is 0.22937, not 0.23 (0.22901 after 40),
-/// F12 3.4594 against 3.4713 (claimed level error 3.8e-3), and the
-/// pressure-ensemble index is 1 (lowest -1.21; 0 with 6.65 after 40 blocks).
-#[test]
-#[ignore = "fails: the chimera's fixed-pressure flow does not give back the volume run's V (README)"]
-fn chimera_pressure_replay() {
-    let vr = chimera_flow(&scene(CASES[0].s12, CASES[0].v), &EvolverOptions::default(), &settings(&CASES[0]), &ReplayRunner::new(dir(CASES[0].name)).unwrap()).unwrap();
-    check_pressure(&pressure_run(&vr, &ReplayRunner::new(dir(PRESSURE_DIR)).unwrap()), &vr);
 }
 
 /// The overlap test of the two wetted caps on bead 2, on the recorded
