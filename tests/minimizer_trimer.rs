@@ -105,15 +105,15 @@ fn dimer_level0_relaxed_in_rust() {
 }
 
 /// The rust dimer's start: the evolver dimer job run to its Newton level 0
-/// only (the fake answers with the recorded V = 0.13 run, its levels 1 and
-/// 2 cut from the log), that level's dump parsed without its guards, at
+/// only (the fake answers with the recorded V = 0.13 run, its level 1 cut
+/// from the log), that level's dump parsed without its guards, at
 /// evolver's level-0 pressure.
 #[test]
 fn rust_dimer_starts_from_the_evolver_dimers_newton_level_0() {
     use trimer::minimizer::dimer::evolver_start;
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three/dimer_solve_V0.13");
     let mut fake = common::FakeEvolver::new(&dir, |_, _| common::Reply::Recorded("dimer_solve"));
-    fake.edit = Box::new(|_, _, log| log.lines().filter(|l| !l.starts_with("TRIMER dlevel 1") && !l.starts_with("TRIMER dlevel 2")).collect::<Vec<_>>().join("\n"));
+    fake.edit = Box::new(|_, _, log| log.lines().filter(|l| !l.starts_with("TRIMER dlevel 1")).collect::<Vec<_>>().join("\n"));
     let scene = Scene::three_beads(Gaps3 { s12: 0.0, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.13), Morphology::Dimer).unwrap();
     let (model, start) = evolver_start(&scene, &trimer::evolver::EvolverOptions::default(), &fake).unwrap();
     let jobs = fake.issued();
@@ -628,7 +628,7 @@ fn half_model_at_symmetric_gaps_gives_the_quarter_models_numbers() {
 fn rust_half_model_agrees_with_evolvers_half_model_at_asymmetric_gaps() {
     use trimer::engine::{self, Options, Request, RunnerSource};
     use trimer::solution::EngineKind;
-    let recorded = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three/trimer_half_s23_0.02/evolver.json")).unwrap();
+    let recorded = read_recorded(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three/trimer_half_s23_0.02/evolver.json")).unwrap();
     let evolver: trimer::Solution = serde_json::from_str(&recorded).unwrap();
     assert!(evolver.gaps.iter().zip([0.1, 0.0, 0.02]).all(|(a, b)| (a - b).abs() < 1e-12) && serde_json::to_value(&evolver).unwrap()["model"] == "half", "{:?}", evolver.gaps);
     let scene = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.02 }, 5.0, Control::Volume(0.2), Morphology::Trimer).unwrap();
