@@ -3,6 +3,8 @@
 //! levels 0-2 with squeezed vertices merged), real runs (ignored) and
 //! replays of recorded runs.
 
+mod common;
+
 use std::path::PathBuf;
 
 use trimer::evolver::EvolverOptions;
@@ -195,4 +197,80 @@ fn dimer_sweep_point_replay() {
     let t = trimer::diagram::trace::PointTrace::of(&scene, &c.solution);
     assert!((t.lambda.unwrap() - 17.96).abs() < 0.01 && t.d.unwrap() > 0.0 && t.h.is_none(), "{t:?}");
     assert!(sweep.supports(Morphology::Trimer).is_err());
+}
+
+/// The recorded V = 0.13 solve with its log edited, through the real parser
+/// and the sweep's classification: (a) the flow's seam made to creep by
+/// 5e-3 towards its recorded last position (2.6e-3 over the second half,
+/// as session 8's flows at V = 0.1325-0.14 did after 50 blocks): the flow
+/// is `Moving`, Newton and the probe are unchanged, so the point is a
+/// converged, stable dimer with its eigenvalue (a solver failure before);
+/// (b) the same creep with Newton missing h_tol at level 2: no verdict, a
+/// typed solver failure; (c) the seam past the line of centres 12 (the
+/// flow's snap-in): the pop-out into a trimer, whatever Newton did after.
+#[test]
+fn a_creeping_flow_before_a_converged_newton_is_a_stable_dimer_point() {
+    use trimer::evolver::dimer::DimerState;
+    use trimer::sweep::DecayKind;
+    use trimer::sweep::dimer::classify;
+    fn seams(log: &str, f: impl Fn(usize, usize, f64) -> f64) -> String {
+        let n = log.lines().filter(|l| l.starts_with("TRIMER seam ")).count();
+        let mut k = 0;
+        let mut out: Vec<String> = Vec::new();
+        for l in log.lines() {
+            match l.strip_prefix("TRIMER seam ") {
+                Some(y) => {
+                    out.push(format!("TRIMER seam {}", f(k, n, y.trim().parse().unwrap())));
+                    k += 1;
+                }
+                None => out.push(l.to_string()),
+            }
+        }
+        out.join("\n") + "\n"
+    }
+    let creep = |log: String| {
+        let last: f64 = log.lines().rev().find_map(|l| l.strip_prefix("TRIMER seam ")).unwrap().trim().parse().unwrap();
+        seams(&log, |k, n, _| last - 5e-3 * (1.0 - k as f64 / (n - 1) as f64))
+    };
+    let newton_fails_at_2 = |log: String| {
+        log.lines()
+            .map(|l| match l.strip_prefix("TRIMER dlevel 2 ") {
+                Some(rest) => {
+                    let mut w: Vec<&str> = rest.split_whitespace().collect();
+                    w[11] = "1"; // hcap
+                    format!("TRIMER dlevel 2 {}\nTRIMER newton_fail 2", w.join(" "))
+                }
+                None => l.to_string(),
+            })
+            .collect::<Vec<_>>()
+            .join("\n")
+            + "\n"
+    };
+    let opts = EvolverOptions { timeout: std::time::Duration::from_secs(2400), ..EvolverOptions::default() };
+    let solve = |edit: common::LogEdit| {
+        let mut fake = common::FakeEvolver::new(&solve_dir(), |_, _| common::Reply::Recorded("dimer_solve"));
+        fake.edit = edit;
+        trimer::evolver::solve(&dimer_scene(0.13), &opts, &fake).unwrap()
+    };
+    // (a)
+    let sol = solve(Box::new(move |_, _, log| creep(log)));
+    let det = sol.details.dimer().unwrap();
+    assert_eq!((det.dimer_outcome, det.state), (DimerOutcome::Moving, DimerState::Dimer));
+    assert!(sol.converged && sol.morphology == Morphology::Dimer, "{:?}", sol.termination);
+    assert_eq!(classify(&sol), None, "a stable dimer point");
+    assert!((det.stability.verdict.as_ref().unwrap().lowest_eigenvalue - 17.96).abs() < 0.01);
+    // (b)
+    let sol = solve(Box::new(move |_, _, log| newton_fails_at_2(creep(log))));
+    let det = sol.details.dimer().unwrap();
+    assert_eq!((det.state, det.newton_failed_at), (DimerState::NotConverged, Some(2)));
+    assert!(!sol.converged);
+    let (kind, reason) = classify(&sol).unwrap();
+    assert_eq!(kind, DecayKind::SolverFailed, "{reason}");
+    assert!(reason.contains("flow still moving"), "{reason}");
+    // (c)
+    let sol = solve(Box::new(|_, _, log| seams(&log, |_, _, _| -0.05)));
+    let det = sol.details.dimer().unwrap();
+    assert_eq!((det.dimer_outcome, det.state), (DimerOutcome::SnapIn, DimerState::ThroatFilled));
+    assert_eq!(classify(&sol).map(|c| c.0), Some(DecayKind::PopOut));
+    assert_eq!(sol.morphology, Morphology::Other);
 }

@@ -766,6 +766,48 @@ mod tests {
         assert!(lm.dimer_window.max.is_none() && lm.dimer_window.method.contains("max: not located"), "{}", lm.dimer_window.method);
     }
 
+    /// The dimer walked up on the coarse grid with the level-1 eigenvalues
+    /// session 8 measured at V = 0.13, 0.135, 0.14 (18.12, 13.49, 9.01; the
+    /// 0.135 and 0.14 points then classed as failures because the flow was
+    /// still creeping): ending in a pop-out bracketed by (0.14, 0.145), the
+    /// window's top is the eigenvalue fold (0.1450 +- 0.0019 from the three
+    /// models) intersected with the bracket; ending in a solver failure
+    /// there, it is read as the fold (three stable points, lambda halved).
+    /// On session 8's grid (steps 0.01: stable 0.13 and 0.14 only) the same
+    /// failure stays a failure: two points are no trend.
+    #[test]
+    fn the_dimer_windows_top_is_the_eigenvalue_fold_of_the_walk_up() {
+        use super::super::{DiagramSpec, DimerWindow, Resolution};
+        let spec = DiagramSpec { system: System::Trimer, plane: Plane::Volume, theta_deg: 5.0, resolution: Resolution::Coarse, values: None, engine_settings: None, dimer_window: DimerWindow::Only };
+        let up = spec.validated().unwrap().tasks().unwrap().remove(0);
+        assert_eq!((up.name.as_str(), up.sweep.value(1), up.sweep.value(2)), ("000_dimer_up", 0.135, 0.14));
+        let measured = [(0.13, 18.119_975_570_198_12), (0.135, 13.485_761_247_600_836), (0.14, 9.009_442_843_525_504)];
+        let rows = |pts: &[(f64, f64)], decay: DecayKind, bracket: (f64, f64)| -> Vec<Row> {
+            let warm = |l: f64| format!("#diag lambda={l} d=0.05 h=none");
+            let mut rows: Vec<Row> = pts.iter().enumerate().map(|(i, &(v, l))| Row { s12: 0.0, morphology: Morphology::Dimer, ..row(i, RowKind::Point, i, v, warm(l)) }).collect();
+            let last = pts[pts.len() - 1];
+            let mut ev = Row { s12: 0.0, morphology: Morphology::Dimer, ..row(pts.len(), RowKind::Event, pts.len(), last.0, warm(last.1)) };
+            (ev.decay, ev.refined_stable, ev.refined_failed) = (Some(decay), Some(bracket.0), Some(bracket.1));
+            rows.push(ev);
+            rows
+        };
+        let est = locate::extrapolate_fold(&measured).unwrap();
+        assert!((est.value - 0.14496).abs() < 1e-4 && (est.uncertainty - 0.00185).abs() < 1e-4, "{est:?}");
+        let f = family(&up, &rows(&measured, DecayKind::PopOut, (0.14, 0.145)));
+        let l = f.line.clone().unwrap();
+        assert_eq!((l.line, l.location.method, l.morphology_after.as_str()), (LineKind::PopOut, Method::EigenvalueExtrapolation, "trimer"));
+        let (lo, hi) = (est.value - est.uncertainty, 0.145);
+        assert!((l.location.value - 0.5 * (lo + hi)).abs() < 1e-12 && (l.location.uncertainty - 0.5 * (hi - lo)).abs() < 1e-12, "{l:?}");
+        let lm = landmarks(System::Trimer, Plane::Volume, &[l], true);
+        assert!(lm.dimer_window.max.is_some_and(|m| (m.value - 0.5 * (lo + hi)).abs() < 1e-12), "{}", lm.dimer_window.method);
+        let failed = family(&up, &rows(&measured, DecayKind::SolverFailed, (0.14, 0.145)));
+        let l = failed.line.unwrap();
+        assert_eq!((l.line, l.location.method), (LineKind::PopOut, Method::FoldBracketedBySolverFailure));
+        assert!((l.location.value - 0.1425).abs() < 1e-12 && (l.location.uncertainty - 0.0025).abs() < 1e-12, "{l:?}");
+        let old_grid = family(&up, &rows(&[measured[0], measured[2]], DecayKind::SolverFailed, (0.14, 0.145)));
+        assert!(old_grid.line.is_none() && old_grid.outcome.reason.contains("3 needed for a trend"), "{}", old_grid.outcome.reason);
+    }
+
     /// The s12 = 0.15 family as the coarse run met it: stable at V = 0.2,
     /// 0.18, 0.16 and (bisected) 0.1525 with lambda = 60 sqrt(V - 0.151)
     /// (16.7, 14.1, 8.4, 3.5 measured at level 1), the solver failing at

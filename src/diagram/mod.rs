@@ -172,13 +172,18 @@ impl DimerWindow {
 pub const DIMER_START: f64 = 0.13;
 
 /// The dimer window's two sweeps (to, steps, bisection tolerance), up and
-/// down from [`DIMER_START`]: coarse steps 0.01 to 0.17 and 0.09 with a
-/// bisection to 0.005 (the paper's window, 0.115-0.15, is 0.035 wide);
-/// paper steps 0.005, bisection to 0.00125. Every point starts cold (about
-/// 100-300 s of evolver CPU at level 1).
+/// down from [`DIMER_START`]: coarse steps 0.005 to 0.17 and 0.09 with a
+/// bisection to 0.0025 (the paper's window, 0.115-0.15, is 0.035 wide);
+/// paper steps 0.005, bisection to 0.00125. Coarse steps were 0.01 until
+/// session 9: the top fold lies about 0.015 above the start (the level-1
+/// eigenvalue 18.1, 15.7, 13.5, 9.0 at V = 0.13, 0.1325, 0.135, 0.14), so
+/// 0.01 steps leave two stable points before it, too few for the
+/// three-point fold models and for reading a solver failure as the fold
+/// ([`locate::TREND_POINTS`]). Every point starts cold (100-150 s of
+/// evolver CPU at level 1, 5-7 min of wall time on the loaded machine).
 pub(crate) fn dimer_grid(resolution: Resolution) -> [(f64, usize, f64); 2] {
     match resolution {
-        Resolution::Coarse => [(0.17, 4, 0.005), (0.09, 4, 0.005)],
+        Resolution::Coarse => [(0.17, 8, 0.0025), (0.09, 8, 0.0025)],
         Resolution::Paper => [(0.17, 8, 0.00125), (0.09, 8, 0.00125)],
     }
 }

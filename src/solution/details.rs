@@ -699,6 +699,8 @@ pub struct DimerDetails {
     pub model: MeshModel,
     pub force_route: ForceRoute,
     pub dimer_outcome: DimerOutcome,
+    /// What the solve found (the flow's decay and the finest Newton level).
+    pub state: crate::evolver::dimer::DimerState,
     pub d: Option<f64>,
     #[serde(rename = "F12_contact")]
     pub f12_contact: f64,

@@ -7,21 +7,29 @@
 //! Every point starts cold (the dimer driver's continuation from 20 deg,
 //! then its level-0 gradient flow and Newton levels in one evolver job; it
 //! has no warm restart), so the hint is empty and a resumed sweep needs no
-//! stored surface. The flow's outcome says how the dimer ends (names as in
-//! the paper, which differ from the flow's own labels):
-//! - flow stationary, the finest Newton level converged, still a dimer, and
-//!   the probe stable: a point (its trace: the probe's lowest eigenvalue and
-//!   d, the distance of the coalescence neck from bead 3);
-//! - the neck closed onto bead 3 (the flow's `PopOut`: d -> 0): the two
-//!   coalesced bridges separate, [`DecayKind::DeCoalescence`] (the dimer's
-//!   end on decreasing V);
-//! - the throat meniscus ran past the line of centres 12 (the flow's
-//!   `SnapIn`): the liquid fills the throat and the dimer becomes a trimer,
-//!   the paper's pop-out, [`DecayKind::PopOut`] (its end on increasing V, a
-//!   fold);
-//! - stationary but unstable in the probe: [`DecayKind::MorphologyChanged`]
-//!   (an unidentified unstable mode), with the eigenvalue;
-//! - a flow still moving after its blocks, Newton not converging, an evolver
+//! stored surface. The solve's [`DimerState`] (the flow's decay, else the
+//! finest Newton level) says how the dimer ends (names as in the paper,
+//! which differ from the flow's own labels):
+//! - a dimer (the flow did not decay; every Newton level converged, still a
+//!   dimer with an open neck) and the probe stable: a point (its trace: the
+//!   probe's lowest eigenvalue and d, the distance of the coalescence neck
+//!   from bead 3). A flow still moving after its blocks does not count
+//!   against it: the flow only prepares Newton's start (session 8's run
+//!   classed V = 0.1325-0.14 as failures so, though Newton converged there
+//!   in 4-5 steps per level and the probe was stable, lowest eigenvalue
+//!   15.7, 13.5, 9.0);
+//! - the neck closed onto bead 3 (the flow's `PopOut`, or Newton converged
+//!   with d -> 0): the two coalesced bridges separate,
+//!   [`DecayKind::DeCoalescence`] (the dimer's end on decreasing V);
+//! - the throat filled (the flow's `SnapIn`: its meniscus ran past the line
+//!   of centres 12; or Newton converged to a trimer): the dimer becomes a
+//!   trimer, the paper's pop-out, [`DecayKind::PopOut`] (its end on
+//!   increasing V, a fold, located from the eigenvalue trend);
+//! - a converged dimer unstable in the probe:
+//!   [`DecayKind::MorphologyChanged`] (an unidentified unstable mode), with
+//!   the eigenvalue;
+//! - Newton not converging (missed `h_tol` or the confirming bar, a vertex
+//!   inside a bead, a state that is neither dimer nor trimer), an evolver
 //!   error: [`DecayKind::SolverFailed`] (the diagram reads such a failure as
 //!   the fold's far side when the eigenvalue trend supports it,
 //!   [`crate::diagram::locate::fold_at_failure`]);
@@ -31,7 +39,7 @@
 use super::{Converged, DecayKind, PointFailure, SweepSolver};
 use crate::error::{Result, TrimerError};
 use crate::evolver::EvolverOptions;
-use crate::evolver::dimer::DimerOutcome;
+use crate::evolver::dimer::{DimerOutcome, DimerState};
 use crate::evolver::runner::EvolverRunner;
 use crate::scene::{Morphology, Scene};
 use crate::solution::{EngineKind, Solution};
@@ -54,18 +62,27 @@ impl<R: EvolverRunner> DimerSweep<R> {
 }
 
 /// How a finished dimer solve ends the sweep at this point, or None when it
-/// is a stable dimer point.
+/// is a stable dimer point (the module doc's list; typed by
+/// [`DimerState`], never by the flow alone).
 pub fn classify(sol: &Solution) -> Option<(DecayKind, String)> {
     let Some(d) = sol.details.dimer() else {
         return Some((DecayKind::SolverFailed, "the solve returned no dimer details".into()));
     };
     let lowest = d.stability.verdict.as_ref().map(|v| v.lowest_eigenvalue);
-    let at = format!("(flow d {:.4}, lowest eigenvalue {})", d.flow.d, lowest.map_or("none".to_string(), |l| format!("{l:.4}")));
-    match d.dimer_outcome {
-        DimerOutcome::PopOut => return Some((DecayKind::DeCoalescence, format!("the coalescence neck closed onto bead 3 in the flow: the dimer de-coalesces {at}"))),
-        DimerOutcome::SnapIn => return Some((DecayKind::PopOut, format!("the throat meniscus ran past the line of centres 12 in the flow: the liquid fills the throat (pop-out into a trimer) {at}"))),
-        DimerOutcome::Moving => return Some((DecayKind::SolverFailed, format!("the level-0 flow was still moving after its blocks (neither settled nor decayed) {at}"))),
-        DimerOutcome::Stationary => {}
+    let flow = match d.dimer_outcome {
+        DimerOutcome::Stationary => "flow stationary",
+        DimerOutcome::Moving => "flow still moving after its blocks",
+        DimerOutcome::PopOut => "flow: neck closed",
+        DimerOutcome::SnapIn => "flow: throat filled",
+    };
+    let at = format!("({flow}, flow d {:.4}, d {}, lowest eigenvalue {})", d.flow.d, d.d.map_or("none".to_string(), |x| format!("{x:.4}")), lowest.map_or("none".to_string(), |l| format!("{l:.4}")));
+    match (d.state, d.dimer_outcome) {
+        (DimerState::NeckClosed, DimerOutcome::PopOut) => return Some((DecayKind::DeCoalescence, format!("the coalescence neck closed onto bead 3 in the flow: the dimer de-coalesces {at}"))),
+        (DimerState::NeckClosed, _) => return Some((DecayKind::DeCoalescence, format!("Newton converged with the coalescence neck closed onto bead 3: the dimer de-coalesces {at}"))),
+        (DimerState::ThroatFilled, DimerOutcome::SnapIn) => return Some((DecayKind::PopOut, format!("the throat meniscus ran past the line of centres 12 in the flow: the liquid fills the throat (pop-out into a trimer) {at}"))),
+        (DimerState::ThroatFilled, _) => return Some((DecayKind::PopOut, format!("Newton converged to a trimer from the flow state: the liquid fills the throat (pop-out into a trimer) {at}"))),
+        (DimerState::NotConverged, _) => return Some((DecayKind::SolverFailed, format!("Newton did not converge to a dimer (newton_failed_at {:?}) {at}", d.newton_failed_at))),
+        (DimerState::Dimer, _) => {}
     }
     if !sol.converged || sol.morphology != Morphology::Dimer {
         return Some((DecayKind::SolverFailed, format!("not converged as a dimer ({}) {at}", sol.morphology)));

@@ -49,6 +49,56 @@ pub enum DimerOutcome {
     Moving,
 }
 
+/// What a dimer solve found, from the flow's decay and the finest Newton
+/// level: the state the sweep classifies ([`crate::sweep::dimer::classify`]).
+/// A flow still [`DimerOutcome::Moving`] after its blocks is no verdict by
+/// itself: the flow only prepares Newton's start, and Newton plus the probe
+/// decide (measured at s12 = 0, V = 0.1325-0.14: the seam still crept by
+/// 2.4e-3 over the second half of the 50 blocks, Newton met `h_tol` in 4-5
+/// steps at levels 0 and 1 from that state and the probe was stable).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DimerState {
+    /// The flow did not decay and every Newton level is a converged dimer
+    /// with an open neck ([`NewtonLevel::converged`]); the probe decides
+    /// whether it is stable.
+    Dimer,
+    /// The coalescence neck closed onto bead 3: in the flow
+    /// ([`DimerOutcome::PopOut`]), or Newton converged with d below
+    /// [`DIMER_NECK_CLOSED`] (the dimer de-coalesces).
+    NeckClosed,
+    /// The liquid fills the throat: the flow's meniscus ran past the line of
+    /// centres 12 ([`DimerOutcome::SnapIn`]), or Newton converged to a trimer
+    /// (the dimer pops out into a trimer).
+    ThroatFilled,
+    /// No verdict: Newton missed `h_tol` or its confirming bar, a vertex
+    /// ended inside a bead, fewer levels than asked completed, or the
+    /// converged state is neither a dimer nor a trimer.
+    NotConverged,
+}
+
+impl DimerState {
+    /// The state of a flow's outcome and its Newton levels (`max_level`: the finest asked for).
+    pub(crate) fn of(outcome: DimerOutcome, newton: &[NewtonLevel], newton_failed_at: Option<u32>, max_level: u32) -> DimerState {
+        match outcome {
+            DimerOutcome::PopOut => return DimerState::NeckClosed,
+            DimerOutcome::SnapIn => return DimerState::ThroatFilled,
+            DimerOutcome::Stationary | DimerOutcome::Moving => {}
+        }
+        let Some(finest) = newton.last() else { return DimerState::NotConverged };
+        if newton_failed_at.is_some() || finest.level < max_level || !equilibrium_issues(finest).is_empty() {
+            return DimerState::NotConverged;
+        }
+        // the finest converged level decides what the state became
+        match (finest.analysis.morphology, finest.analysis.d) {
+            (Morphology::Trimer, _) => DimerState::ThroatFilled,
+            (Morphology::Dimer, Some(d)) if d <= DIMER_NECK_CLOSED => DimerState::NeckClosed,
+            _ if newton.iter().all(NewtonLevel::is_dimer) => DimerState::Dimer,
+            _ => DimerState::NotConverged,
+        }
+    }
+}
+
 const DIMER_DUMP: &str = "dimer_flow.dmp";
 /// Relaxation blocks of the dimer flow at level 0 (measured: at V = 0.13 the
 /// neck leaves the guards after about 50).
@@ -433,7 +483,8 @@ impl DimerSteps<'_> {
             DimerOutcome::Moving => "still moving at the end of the flow",
         };
         let mut issues = Vec::new();
-        if flow.last().outcome != DimerOutcome::Stationary {
+        // a flow still moving only prepared Newton's start (`DimerState`)
+        if matches!(flow.last().outcome, DimerOutcome::PopOut | DimerOutcome::SnapIn) {
             issues.push(format!("level-0 flow: {}", what(flow.last().outcome)));
         }
         if let Some(k) = flow.newton_failed_at {
@@ -508,7 +559,8 @@ impl LevelSolver for DimerSteps<'_> {
 /// vertices merged into the receding contact line. `converged` is true when
 /// the finest level converged ([`NewtonLevel::converged`]: Newton met
 /// `h_tol`, the confirming pass met the trimer's bar, no vertex inside a
-/// bead, still a dimer) and the flow before it was stationary. Forces are
+/// bead, still a dimer) and the flow before it did not decay (a flow still
+/// moving after its blocks is Newton's start, not a verdict: [`DimerState`]). Forces are
 /// the virtual-work F12, F13, F23 extrapolated over the Newton levels by the
 /// refinement executor with the trimer's priors ([`VIRTUAL_WORK`]: with three
 /// levels the ratio is measured on the dimer itself; with two, the trimer's
@@ -516,8 +568,9 @@ impl LevelSolver for DimerSteps<'_> {
 /// over the largest force;
 /// energy and contact-line forces likewise (in the details). `stable` is the
 /// probe of the finest Newton level (quarter-symmetric modes only). The
-/// morphology is `dimer` when the flow was stationary and every Newton level
-/// is still a dimer with an open neck, else `other`. If no Newton level
+/// morphology is `dimer` when the state is [`DimerState::Dimer`] (the flow
+/// did not decay, every Newton level converged and is still a dimer with an
+/// open neck), else `other`; `details.state` says which. If no Newton level
 /// completed, the flow state is reported (`converged: false`).
 pub(crate) fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner, t0: Instant) -> Result<Solution> {
     let max_level = solve_level(opts);
@@ -531,7 +584,8 @@ pub(crate) fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRu
     let nl = &flow.newton;
     let finest = nl.last();
     let converged = issues.is_empty() && finest.is_some_and(NewtonLevel::converged);
-    let is_dimer = fl.outcome == DimerOutcome::Stationary && !nl.is_empty() && nl.iter().all(NewtonLevel::is_dimer);
+    let state = DimerState::of(fl.outcome, nl, flow.newton_failed_at, max_level);
+    let is_dimer = state == DimerState::Dimer;
     // Values of the finest state: the finest Newton level, else the flow.
     let (a, energy, pressure, facets, level, stability) = match finest {
         Some(l) => (&l.analysis, l.energy, l.pressure, l.analysis.facets, l.level, &l.stability),
@@ -612,6 +666,7 @@ pub(crate) fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRu
         model: mesh_model(flow.model.kind),
         force_route: ForceRoute::VirtualWork,
         dimer_outcome: fl.outcome,
+        state,
         d: a.d,
         f12_contact: f12c.value,
         f13_contact: f13c.value,
@@ -668,4 +723,68 @@ pub(crate) fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRu
     };
     sol.wall_s = t0.elapsed().as_secs_f64();
     Ok(sol)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::forces::PairForces;
+
+    /// A Newton level that met `h_tol` and its confirming bar, of `morphology` with neck distance `d`.
+    fn level(level: u32, morphology: Morphology, d: f64) -> NewtonLevel {
+        let pairs = PairForces { f12: 0.03, f13: Some(5.1), f23: Some(5.1), residual: 0.0, out_of_plane: 0.0 };
+        let analysis = LevelAnalysis { forces: vec![], pairs, vw_forces: vec![], vw_pairs: pairs, d: Some(d), h: None, morphology, facets: 1536, mesh: Default::default(), mirrors: vec![] };
+        NewtonLevel {
+            level,
+            energy: -1.57,
+            volume: 0.14,
+            pressure: -4.14,
+            min_clearance: 3e-4,
+            first_steps: 4,
+            last_steps: 2,
+            last_de: 1e-13,
+            confirm_de: 8e-7,
+            cycles: 1,
+            newton_met_tol: true,
+            confirmed: true,
+            merges: 4,
+            neck_z: 0.29,
+            clock: 100.0,
+            stability: Err("not probed".into()),
+            analysis,
+        }
+    }
+
+    /// The state a dimer solve reports: a flow still moving before Newton
+    /// levels that all converged as dimers is a dimer (session 8's V =
+    /// 0.1325-0.14, classed as failures before); the flow's decays win over
+    /// Newton; Newton converging to a trimer fills the throat, to a closed
+    /// neck de-coalesces; a missed h_tol, a level short of the finest, a
+    /// vertex inside a bead or a missed confirming bar is no verdict.
+    #[test]
+    fn the_state_is_newtons_unless_the_flow_decayed() {
+        let dimer = || vec![level(0, Morphology::Dimer, 0.08), level(1, Morphology::Dimer, 0.079)];
+        for outcome in [DimerOutcome::Stationary, DimerOutcome::Moving] {
+            assert_eq!(DimerState::of(outcome, &dimer(), None, 1), DimerState::Dimer, "{outcome:?}");
+        }
+        assert_eq!(DimerState::of(DimerOutcome::PopOut, &dimer(), None, 1), DimerState::NeckClosed);
+        assert_eq!(DimerState::of(DimerOutcome::SnapIn, &dimer(), None, 1), DimerState::ThroatFilled);
+        let trimer = vec![level(0, Morphology::Dimer, 0.08), level(1, Morphology::Trimer, 0.9)];
+        assert_eq!(DimerState::of(DimerOutcome::Moving, &trimer, None, 1), DimerState::ThroatFilled);
+        let closed = vec![level(0, Morphology::Dimer, 0.01), level(1, Morphology::Dimer, 1e-3)];
+        assert_eq!(DimerState::of(DimerOutcome::Moving, &closed, None, 1), DimerState::NeckClosed);
+        // no verdict
+        assert_eq!(DimerState::of(DimerOutcome::Moving, &dimer(), Some(2), 2), DimerState::NotConverged, "Newton missed h_tol at level 2");
+        assert_eq!(DimerState::of(DimerOutcome::Stationary, &dimer()[..1], None, 1), DimerState::NotConverged, "level 1 never completed");
+        assert_eq!(DimerState::of(DimerOutcome::Stationary, &[], None, 1), DimerState::NotConverged);
+        let mut inside = dimer();
+        inside[1].min_clearance = -1e-4;
+        assert_eq!(DimerState::of(DimerOutcome::Moving, &inside, None, 1), DimerState::NotConverged);
+        let mut unconfirmed = dimer();
+        unconfirmed[1].confirmed = false;
+        assert_eq!(DimerState::of(DimerOutcome::Moving, &unconfirmed, None, 1), DimerState::NotConverged);
+        // a coarser level that lost the dimer taints the finest
+        let mixed = vec![level(0, Morphology::Other, 0.08), level(1, Morphology::Dimer, 0.079)];
+        assert_eq!(DimerState::of(DimerOutcome::Stationary, &mixed, None, 1), DimerState::NotConverged);
+    }
 }
