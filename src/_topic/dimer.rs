@@ -81,6 +81,17 @@
 //!   1.0e-3 inside bead 3, i.e. the neck closes, and the steps diverge (E to
 //!   1e11): `converged: false`. A failure of the method at a nearly closed
 //!   neck, not a proof that no dimer exists there.
+//! - V = 0.125 (session 9's diagram run): the flow settles (seam drift 1e-3
+//!   over the second half, d 0.013, flow probe index 0, lowest eigenvalue
+//!   7.4), then the squeeze merges 520 vertices at the nearly closed neck
+//!   in Newton's level 0, which diverges (E to 3e13): `converged: false`,
+//!   `state: not_converged`.
+//! - V = 0.1325-0.14: the flow still creeps after 50 blocks (seam 2.2-2.5e-3
+//!   over the second half; a 200-block flow at 0.14 plateaus by block 60,
+//!   1.4e-3 short of Newton's seam), Newton converges at levels 0 and 1 in
+//!   4-5 steps and the probe is stable (lowest eigenvalue 15.7, 13.5, 9.0):
+//!   converged dimers (`dimer_outcome: Moving`, `state: dimer`). The flow
+//!   only prepares Newton's start: Newton after 5 blocks diverges (E 1e14).
 //! - An evolver error inside Newton fails the whole job (no fallback to the
 //!   flow state); a Newton that misses its tolerance ends the job and `solve`
 //!   reports the completed levels with `converged: false`. The default

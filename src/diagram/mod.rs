@@ -45,10 +45,46 @@
 //!
 //! What is not computed: the dimer's pop-out line (no dimer continuation
 //! across s12). The dimer window is two volume sweeps of the dimer at
-//! s12 = 0 from V = 0.13 (`--dimer-window`, [`DimerWindow`]); in session 8's
-//! coarse run the flow was still moving at V = 0.1325-0.14 and such points
-//! count as solver failures, so its top was not located. The outputs say
-//! what is missing instead of guessing.
+//! s12 = 0 from V = 0.13 (`--dimer-window`, [`DimerWindow`]; `only` runs
+//! them alone), each point a cold dimer solve
+//! ([`crate::sweep::dimer`]); the top is the walk up's pop-out fold,
+//! located from the probe's lowest eigenvalue like the trimer's snap-in
+//! ([`locate::fold`], or [`locate::fold_at_failure`] when the solver fails
+//! next to it), the bottom the walk down's de-coalescence (d -> 0,
+//! [`locate::zero`]). The outputs say what is missing instead of guessing.
+//!
+//! # The dimer window (measured, session 9)
+//! Session 8's run classed V = 0.1325, 0.135, 0.14 as solver failures
+//! because the level-0 flow was still moving after its 50 blocks. It was
+//! not the fold slowing the flow down: over the second half of the 50
+//! blocks the seam crept by 1.6e-3 at V = 0.13 (under the 2e-3 bar), 2.4e-3
+//! at 0.1325, 2.2e-3 at 0.135 and 2.5e-3 at 0.14, about equally while the
+//! lowest eigenvalue halved (level 1: 18.12, 15.69, 13.49, 9.01). A 200-block
+//! flow at V = 0.14 (the generated job run by hand) settles: seam y 0.65206
+//! at block 50, 0.65223-0.65241 from block 60 to 98, a plateau 1.4e-3 short
+//! of Newton's level-0 equilibrium (0.65377; the flow holds its guards and
+//! unmerged squeezed vertices). Newton, started from the 50-block state,
+//! met `h_tol` in 4-5 steps at levels 0 and 1 at all four volumes, and the
+//! probe was stable; started after 5 blocks (the same job, edited) it
+//! diverged at level 0 (E to 1e14), so the flow is needed as Newton's start,
+//! not as the verdict. The dimer solve now reports a
+//! [`crate::evolver::dimer::DimerState`] and the sweep classifies by it.
+//! The coarse dimer steps are 0.005 ([`dimer_grid`]) so that the walk up
+//! has three stable points before its fold: from V = 0.13, 0.135, 0.14 the
+//! eigenvalue models put the fold at V = 0.1450 +- 0.0019 (level 1; the
+//! paper: 0.15).
+//!
+//! Cost of a cold dimer point (evolver CPU at level 1): continuation 13.6 s,
+//! flow with its probe and Newton level 0 68 s, level 1 with its probe
+//! 35 s (V = 0.14); 5-7 min of wall time at load 6-8, 15-20 min at load 15.
+//! A warm start from the previous point's dump (as the trimer's) would save
+//! the continuation and the flow, about two thirds of the CPU, if Newton
+//! holds after volume steps from a converged neighbour; not implemented.
+//! At the bottom, V = 0.125: the flow settles (seam drift 1e-3, d 0.013,
+//! flow probe index 0, lowest eigenvalue 7.4 at level 0), then Newton's
+//! squeeze merges 520 vertices at the nearly closed neck and diverges (E
+//! to 3e13): a solver failure, not a de-coalescence (session 7 saw the
+//! same at 0.12).
 //!
 //! # Files
 //! `DIR/diagram.json` (the spec, shard and task names: a rerun with another
