@@ -80,11 +80,24 @@
 //! A warm start from the previous point's dump (as the trimer's) would save
 //! the continuation and the flow, about two thirds of the CPU, if Newton
 //! holds after volume steps from a converged neighbour; not implemented.
-//! At the bottom, V = 0.125: the flow settles (seam drift 1e-3, d 0.013,
-//! flow probe index 0, lowest eigenvalue 7.4 at level 0), then Newton's
-//! squeeze merges 520 vertices at the nearly closed neck and diverges (E
-//! to 3e13): a solver failure, not a de-coalescence (session 7 saw the
-//! same at 0.12).
+//! Session 9's coarse run (`--dimer-window only`, level 1): the walk up is
+//! stable at V = 0.13, 0.135, 0.14 (as above, bit for bit the same points
+//! as session 8's), and from the cold start at V = 0.145 (and 0.15, by
+//! hand) the flow fills the throat (seam to y = -2.4, -3.3; flow index > 0)
+//! and Newton diverges (E to 1e20): the pop-out, bracketed by (0.14, 0.145)
+//! and bisected further; the eigenvalue fold 0.1450 +- 0.0019 (level 0:
+//! 0.1458 +- 0.0022) lies 2.6 of its bars below the paper's 0.15. A cold
+//! start near a fold may leave the shrinking basin before the fold (no
+//! warm start here), so the bracket bounds the fold from below only
+//! loosely. At the bottom, V = 0.1275 and 0.125: the flow settles (d 0.021,
+//! 0.013; flow probe index 0, lowest eigenvalue 10.2, 7.4 at level 0,
+//! against 17.9 at 0.13), then Newton's squeeze merges hundreds of
+//! vertices at the nearly closed neck (520 at 0.125) and diverges (E to
+//! 3e13-3e15): solver failures, not a de-coalescence (session 7 saw the
+//! same at 0.12), so the window's bottom is not located on this path.
+//! The sweep's bisection also ran one solve more than its tolerance asks
+//! on both walks (0.13 - 0.1275 = 0.0025000000000000022 > 0.0025): about
+//! 15 min of wall time per walk at this load.
 //!
 //! # Files
 //! `DIR/diagram.json` (the spec, shard and task names: a rerun with another
