@@ -81,15 +81,18 @@
 //! the continuation and the flow, about two thirds of the CPU, if Newton
 //! holds after volume steps from a converged neighbour; not implemented.
 //! Session 9's coarse run (`--dimer-window only`, level 1): the walk up is
-//! stable at V = 0.13, 0.135, 0.14 (as above, bit for bit the same points
-//! as session 8's), and from the cold start at V = 0.145 (and 0.15, by
-//! hand) the flow fills the throat (seam to y = -2.4, -3.3; flow index > 0)
-//! and Newton diverges (E to 1e20): the pop-out, bracketed by (0.14, 0.145)
-//! and bisected further; the eigenvalue fold 0.1450 +- 0.0019 (level 0:
-//! 0.1458 +- 0.0022) lies 2.6 of its bars below the paper's 0.15. A cold
-//! start near a fold may leave the shrinking basin before the fold (no
-//! warm start here), so the bracket bounds the fold from below only
-//! loosely. At the bottom, V = 0.1275 and 0.125: the flow settles (d 0.021,
+//! stable at V = 0.13, 0.135, 0.14 (bit for bit session 8's points) and,
+//! bisected, 0.1425 (lowest eigenvalue 18.12, 13.49, 9.01, 5.69); from the
+//! cold start at V = 0.145 (and 0.15, by hand) the flow fills the throat
+//! (seam to y = -2.4, -3.3; flow index > 0) and Newton diverges (E to
+//! 1e20): the pop-out. From the last three stable points the eigenvalue
+//! models agree on V = 0.14418 (spread 5e-5; from 0.13-0.14 alone: 0.1450
+//! +- 0.0019, level 0 0.1458 +- 0.0022), 0.006 below the paper's 0.15 and
+//! at level 1 only. A cold start near a fold may leave the shrinking basin
+//! before the fold (no warm start here), so a decayed cold start bounds
+//! the fold only loosely. The walk down is stable at 0.12875 (lowest
+//! eigenvalue 19.50, d 0.0237, against 0.0276 at 0.13). At V = 0.1275 and
+//! 0.125: the flow settles (d 0.021,
 //! 0.013; flow probe index 0, lowest eigenvalue 10.2, 7.4 at level 0,
 //! against 17.9 at 0.13), then Newton's squeeze merges hundreds of
 //! vertices at the nearly closed neck (520 at 0.125) and diverges (E to
