@@ -90,7 +90,20 @@
 //! +- 0.0019, level 0 0.1458 +- 0.0022), 0.006 below the paper's 0.15 and
 //! at level 1 only. A cold start near a fold may leave the shrinking basin
 //! before the fold (no warm start here), so a decayed cold start bounds
-//! the fold only loosely. The walk down is stable at 0.12875 (lowest
+//! the fold only loosely. The bisection's last point, V = 0.14375,
+//! converged at levels 0 and 1 with lowest eigenvalue 1.23 (level 0) and
+//! -0.53 (level 1): the sweep classes it as unstable (`unidentified`), so
+//! `landmarks.json` says volume_max 0.143125 +- 0.000625 (the bracket
+//! 0.1425-0.14375). But an index-1 dimer next to the fold is its unstable
+//! branch, which exists below the fold only: the signed eigenvalue fitted
+//! through 0.14, 0.1425, 0.14375 (x = x_c + a l^2 + b l^3) puts the level-1
+//! fold at 0.14376, the stable points alone at 0.14418, so the top is V =
+//! 0.1440 +- 0.0003 (level 1), and the bracket midpoint is 0.001 low. Not
+//! yet in the code: the event row keeps only the last stable point's
+//! trace, so the locator cannot fit through the unstable one (next step:
+//! carry the failed point's signed eigenvalue into the event's trace and
+//! read an index-1 dimer after a falling eigenvalue as the fold's far
+//! branch). The walk down is stable at 0.12875 (lowest
 //! eigenvalue 19.50, d 0.0237, against 0.0276 at 0.13). At V = 0.1275 and
 //! 0.125: the flow settles (d 0.021,
 //! 0.013; flow probe index 0, lowest eigenvalue 10.2, 7.4 at level 0,
