@@ -250,7 +250,7 @@ fn dimer_sweep_point_replay() {
 /// as session 8's flows at V = 0.1325-0.14 did after 50 blocks): the flow
 /// is `Moving`, Newton and the probe are unchanged, so the point is a
 /// converged, stable dimer with its eigenvalue (a solver failure before);
-/// (b) the same creep with Newton missing h_tol at level 2: no verdict, a
+/// (b) the same creep with Newton missing h_tol at level 1 (the recording's finest): no verdict, a
 /// typed solver failure; (c) the seam past the line of centres 12 (the
 /// flow's snap-in): the pop-out into a trimer, whatever Newton did after.
 #[test]
@@ -277,13 +277,13 @@ fn a_creeping_flow_before_a_converged_newton_is_a_stable_dimer_point() {
         let last: f64 = log.lines().rev().find_map(|l| l.strip_prefix("TRIMER seam ")).unwrap().trim().parse().unwrap();
         seams(&log, |k, n, _| last - 5e-3 * (1.0 - k as f64 / (n - 1) as f64))
     };
-    let newton_fails_at_2 = |log: String| {
+    let newton_fails_at_1 = |log: String| {
         log.lines()
-            .map(|l| match l.strip_prefix("TRIMER dlevel 2 ") {
+            .map(|l| match l.strip_prefix("TRIMER dlevel 1 ") {
                 Some(rest) => {
                     let mut w: Vec<&str> = rest.split_whitespace().collect();
                     w[11] = "1"; // hcap
-                    format!("TRIMER dlevel 2 {}\nTRIMER newton_fail 2", w.join(" "))
+                    format!("TRIMER dlevel 1 {}\nTRIMER newton_fail 1", w.join(" "))
                 }
                 None => l.to_string(),
             })
@@ -291,7 +291,7 @@ fn a_creeping_flow_before_a_converged_newton_is_a_stable_dimer_point() {
             .join("\n")
             + "\n"
     };
-    let opts = EvolverOptions { timeout: std::time::Duration::from_secs(2400), ..EvolverOptions::default() };
+    let opts = solve_opts(1);
     let solve = |edit: common::LogEdit| {
         let mut fake = common::FakeEvolver::new(&solve_dir(), |_, _| common::Reply::Recorded("dimer_solve"));
         fake.edit = edit;
@@ -303,11 +303,11 @@ fn a_creeping_flow_before_a_converged_newton_is_a_stable_dimer_point() {
     assert_eq!((det.dimer_outcome, det.state), (DimerOutcome::Moving, DimerState::Dimer));
     assert!(sol.converged && sol.morphology == Morphology::Dimer, "{:?}", sol.termination);
     assert_eq!(classify(&sol), None, "a stable dimer point");
-    assert!((det.stability.verdict.as_ref().unwrap().lowest_eigenvalue - 17.96).abs() < 0.01);
+    assert!((det.stability.verdict.as_ref().unwrap().lowest_eigenvalue - 18.12).abs() < 0.01);
     // (b)
-    let sol = solve(Box::new(move |_, _, log| newton_fails_at_2(creep(log))));
+    let sol = solve(Box::new(move |_, _, log| newton_fails_at_1(creep(log))));
     let det = sol.details.dimer().unwrap();
-    assert_eq!((det.state, det.newton_failed_at), (DimerState::NotConverged, Some(2)));
+    assert_eq!((det.state, det.newton_failed_at), (DimerState::NotConverged, Some(1)));
     assert!(!sol.converged);
     let (kind, reason) = classify(&sol).unwrap();
     assert_eq!(kind, DecayKind::SolverFailed, "{reason}");
