@@ -12,7 +12,7 @@
 //! |---|---|---|
 //! | [`Axisym`] (exact) | two-bead bridge; three separate bridges | `tol` (met to 1e-10), `branch`, `surface` (surfaces of revolution) |
 //! | [`Evolver`] | bridge, bridges, trimer, dimer, chimera | `tol`, `max_refinements`, `full`, `check_energy`, `keep`, `timeout`, `surface` (the finest level's dump); `branch` (bridge, 1/8 model, fixed V: Newton alone from the exact unstable profile) (per morphology: [`Evolver::supports`]) |
-//! | [`Rust`] (built-in minimizer) | two-bead bridge; three separate bridges; trimer, dimer (from an evolver level-0 start; the trimer at the anchor gaps from its own Rust start, no evolver, either control) | `tol`, `max_refinements`; `branch` (bridge: saddle-mode Newton from the exact unstable profile); `full` (three bridges, trimer); `keep`, `timeout` (the trimer's/dimer's evolver start); `surface` (bridge, trimer, dimer) |
+//! | [`Rust`] (built-in minimizer) | two-bead bridge; three separate bridges; trimer, dimer (the trimer in its mirror models from its own Rust start, no evolver, either control; `--full` and the dimer from an evolver level-0 start) | `tol`, `max_refinements`; `branch` (bridge: saddle-mode Newton from the exact unstable profile); `full` (three bridges, trimer); `keep`, `timeout` (the trimer's/dimer's evolver start); `surface` (bridge, trimer, dimer) |
 //!
 //! Adding an engine: implement [`Engine`] here (or in the engine's module),
 //! add its [`EngineKind`] and a line to [`for_kind`] and to the table above.
@@ -276,9 +276,9 @@ impl Engine for Rust {
     /// The two-bead bridge (1/8 model), three separate bridges (the
     /// evolver driver's quarter/half model, or `--full`), the trimer (fixed
     /// volume from its Rust start: the quarter model for s13 = s23, the
-    /// half model otherwise; `--full` from the evolver start, where
-    /// `--keep`, `--timeout` apply to its evolver job; fixed pressure only
-    /// at the anchor gaps in the quarter model) and the dimer (s13 = s23,
+    /// half model otherwise, either control; `--full` from the evolver
+    /// start at fixed volume, where `--keep`, `--timeout` apply to its
+    /// evolver job) and the dimer (s13 = s23,
     /// volume control; `--keep`, `--timeout`); the chimera is refused.
     fn supports(&self, r: &Request) -> Result<()> {
         let (scene, o) = (&r.scene, &r.options);
@@ -298,9 +298,8 @@ impl Engine for Rust {
             (3, Morphology::Trimer) => {
                 refuse_given(self.kind(), o, &["--max-refinements", "--full", "--keep", "--timeout", SURFACE_OPTION])?;
                 if matches!(scene.control, Control::Pressure(_)) {
-                    // the half model at fixed P included: its start would need the
-                    // volume steps to P after the bead steps, never run
-                    refuse("--pressure", "the rust trimer runs at fixed pressure from its Rust start only, at the anchor gaps 0.1,0,0 in the quarter model; the half model (s13 != s23) at fixed volume only (use --volume, or --engine evolver)")
+                    // here only with --full: its evolver start is the fixed-V level 0
+                    refuse("--pressure", "the rust trimer runs at fixed pressure from its Rust start, in the mirror models only (quarter or half model); --full starts from evolver's fixed-volume level 0 (drop --full, use --volume, or --engine evolver)")
                 } else {
                     Ok(())
                 }
@@ -505,18 +504,18 @@ mod tests {
         // trimer and dimer: from an evolver start; the options that do not apply are refused
         let rust_ev = Rust { evolver: evolver().runner };
         assert!(rust_ev.supports(&request(three(Morphology::Trimer, Control::Volume(0.2)), Options { full: true, keep: Some("k".into()), timeout: Some(DEFAULT_TIMEOUT), max_refinements: Some(2), surface: true, ..Options::default() })).is_ok());
-        // fixed pressure: at the anchor gaps from the Rust start; elsewhere, and with --full, refused
+        // fixed pressure: from the Rust start at every gap (bead steps, then volume steps to P); with --full refused
         assert!(rust_ev.supports(&request(three(Morphology::Trimer, Control::Pressure(-6.9)), Options { max_refinements: Some(2), surface: true, ..Options::default() })).is_ok());
         assert!(refused(&rust_ev, &request(three(Morphology::Trimer, Control::Pressure(-6.9)), Options { full: true, ..Options::default() })).1.starts_with("--pressure"));
-        let off_anchor = Scene::three_beads(Gaps3 { s12: 0.15, s13: 0.0, s23: 0.0 }, 5.0, Control::Pressure(-6.9), Morphology::Trimer).unwrap();
-        assert!(refused(&rust_ev, &request(off_anchor, Options::default())).1.starts_with("--pressure"));
+        let off_anchor = Scene::three_beads(Gaps3 { s12: 0.0, s13: 0.0, s23: 0.0 }, 5.0, Control::Pressure(-6.0), Morphology::Trimer).unwrap();
+        assert!(rust_ev.supports(&request(off_anchor.clone(), Options::default())).is_ok() && !runs_evolver(EngineKind::Rust, &off_anchor, false));
         assert_eq!(refused(&rust_ev, &request(three(Morphology::Trimer, Control::Pressure(-6.9)), Options { keep: Some("k".into()), ..Options::default() })).1, "--keep");
-        // the half model (s13 != s23): at fixed volume from the Rust start (no evolver: --keep refused); not at fixed pressure
+        // the half model (s13 != s23): from the Rust start at either control (no evolver: --keep refused)
         let half = |c| Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.05 }, 5.0, c, Morphology::Trimer).unwrap();
         assert!(rust_ev.supports(&request(half(Control::Volume(0.2)), Options { max_refinements: Some(2), surface: true, ..Options::default() })).is_ok());
         assert!(!runs_evolver(EngineKind::Rust, &half(Control::Volume(0.2)), false));
         assert_eq!(refused(&rust_ev, &request(half(Control::Volume(0.2)), Options { keep: Some("k".into()), ..Options::default() })).1, "--keep");
-        assert!(refused(&rust_ev, &request(half(Control::Pressure(-6.0)), Options::default())).1.starts_with("--pressure"));
+        assert!(rust_ev.supports(&request(half(Control::Pressure(-6.0)), Options::default())).is_ok() && !runs_evolver(EngineKind::Rust, &half(Control::Pressure(-6.0)), false));
         assert_eq!(refused(&rust_ev, &request(three(Morphology::Trimer, Control::Volume(0.2)), Options { check_energy: true, ..Options::default() })).1, "--check-energy");
         assert_eq!(refused(&rust_ev, &request(three(Morphology::Trimer, Control::Volume(0.2)), Options { branch: Branch::Unstable, ..Options::default() })).1, "--branch unstable");
         assert!(rust_ev.supports(&request(three(Morphology::Dimer, Control::Volume(0.13)), Options::default())).is_ok());

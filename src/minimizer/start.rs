@@ -33,20 +33,28 @@
 //!   ([`symmetric_waypoint`]: s13 = s23 = the smaller of the two), then the
 //!   mesh is unfolded across x = 0 ([`super::half::unfold_across_x`]) and
 //!   the half model's steps move the one remaining gap;
-//! - under pressure control (the anchor's gaps only), from the anchor's
-//!   volume the evolver script's secant volume steps towards the pressure
-//!   ([`to_pressure`]), then the switch to fixed P: Newton along the normals
-//!   on E - P V, no volume constraint. That is the start level 0, and every
-//!   level above it is relaxed at fixed P
+//! - under pressure control, the evolver trimer's order: the bead steps
+//!   at the anchor's volume, then from there the evolver script's secant
+//!   volume steps towards the pressure at the scene's gaps
+//!   ([`to_pressure`]), then the switch to fixed P: Newton along the
+//!   normals on E - P V, no volume constraint. That is the start level 0,
+//!   and every level above it is relaxed at fixed P
 //!   ([`super::trimer::minimizer_model`] carries the control).
 //!
-//! Scope ([`applies`]): the trimer at fixed volume, the quarter model for
-//! s13 = s23 and the half model otherwise, and at the anchor's gaps
-//! ([`crate::evolver::trimer`]'s `TRIMER_ANCHOR`: s12 = 0.1, bead 3
-//! touching; no bead steps) also at fixed pressure (quarter model). The
-//! dimer, the full model (`--full`) and pressure control at other gaps
-//! keep the evolver start (and the rust engine refuses them at fixed
-//! pressure: [`crate::engine::Rust`]).
+//! Scope ([`applies`]): the trimer in its mirror models, the quarter model
+//! for s13 = s23 and the half model otherwise, at fixed volume or fixed
+//! pressure. The dimer and the full model (`--full`) keep the evolver start
+//! (and the rust engine refuses them at fixed pressure:
+//! [`crate::engine::Rust`]). At fixed pressure the start ends typed where
+//! it cannot reach the pressure ([`to_pressure`]: the secant's dP/dV turns
+//! non-positive, so P lies beyond the branch's extremum or the trimer is
+//! unstable at fixed P there; [`TrimerError::NoSolution`] naming the
+//! pressure range the steps covered). That is known only after the bead
+//! steps, so it cannot be refused before any work. No stiffness refusal
+//! as the two-bead bridge's ([`super::bridge`]'s `MIN_PRESSURE_STIFFNESS`,
+//! calibrated against the exact bridge) is applied: the trimer has no exact
+//! family to calibrate one on, and the finest level's stability probe
+//! reports the fixed-P index.
 //!
 //! Bead steps, measured at V = 0.2 on a machine at load 10-15: s12 = 0.15
 //! (20 steps) start 255-355 s wall, 1494 facets; s12 = 0 (40 steps) 991 s,
@@ -88,9 +96,7 @@ pub const BLOCK_CG: usize = 20;
 /// Whether [`rust_start`] builds the start of `scene` (see the module doc);
 /// `full`: the `--full` option.
 pub fn applies(scene: &Scene, full: bool) -> bool {
-    let anchor_gaps = scene.gaps3().map(|g| g.as_array()).is_some_and(|g| (0..3).all(|k| (g[k] - TRIMER_ANCHOR.gaps[k]).abs() < 1e-9));
-    let volume = matches!(scene.control, Control::Volume(_));
-    scene.beads.len() == 3 && scene.morphology == Morphology::Trimer && !full && (if scene.mirror_x() { volume || anchor_gaps } else { volume })
+    scene.beads.len() == 3 && scene.morphology == Morphology::Trimer && !full
 }
 
 /// The symmetric gaps the quarter-model bead steps go to before the half
@@ -156,21 +162,108 @@ pub fn push_out(mesh: &mut Mesh, model: &ThreeModel) -> usize {
     moved
 }
 
+/// The minimizer's model of `model` at gaps `g`, contact angle
+/// `theta_deg` and total volume `v_total`.
+fn model_at(g: [f64; 3], theta_deg: f64, v_total: f64, model: &ThreeModel) -> Result<MinModel> {
+    minimizer_model(&Scene::three_beads(Gaps3 { s12: g[0], s13: g[1], s23: g[2] }, theta_deg, Control::Volume(v_total), Morphology::Trimer)?, model)
+}
+
+/// One continuation stage's grooming: [`STAGE_BLOCKS`] + 1 blocks of
+/// [`BLOCK_CG`] CG iterations, each followed by the squeeze, the guards,
+/// equiangulation, the removal of unused elements and vertex averaging.
+fn groom(mesh: &mut Mesh, mm: &MinModel, model: &ThreeModel, what: &str) -> Result<()> {
+    let cg = Settings { max_iterations: BLOCK_CG, method: Method::ConjugateGradient, ..Settings::default() };
+    let plane_normal = |c: usize| match mm.constraint(c) {
+        Ok(Constraint::Plane { normal, .. }) => Some(*normal),
+        _ => None,
+    };
+    let is_sphere = |c: usize| matches!(mm.constraint(c), Ok(Constraint::Sphere { .. }));
+    let spheres: Vec<(usize, Point3<f64>, f64)> = model.beads.iter().enumerate().map(|(i, b)| (con_sphere(i), b.center, b.radius)).collect();
+    for _ in 0..=STAGE_BLOCKS {
+        let out = minimize(mesh, mm, &cg).map_err(|e| TrimerError::NotConverged { reason: format!("rust start, {what}: {e}") })?;
+        *mesh = out.mesh;
+        squeeze(mesh, &spheres, SQUEEZE_TOL_L0);
+        push_out(mesh, model);
+        equiangulate(mesh);
+        remove_unused(mesh);
+        average_vertices(mesh, &plane_normal, &is_sphere);
+    }
+    Ok(())
+}
+
+/// Newton along the normals under `mm` (either control); the relaxed mesh
+/// and its pressure, or [`TrimerError::NotConverged`] naming `what`.
+fn newton_normal(mesh: &mut Mesh, mm: &MinModel, what: &str) -> Result<f64> {
+    let (out, _) = relax_normal(mesh, mm, &settings(), SQUEEZE_TOL_L0, 0)?;
+    if !out.termination.converged() {
+        return Err(TrimerError::NotConverged { reason: format!("rust start, {what}: Newton along the normals ended with {:?} at |r|/|g| = {:.2e}", out.termination, out.relative_residual) });
+    }
+    *mesh = out.mesh;
+    Ok(out.pressure)
+}
+
+/// One volume step at gaps `g`: groomed as a continuation stage first
+/// (`groomed`; Newton along the normals from the previous volume alone ends
+/// at |r|/|g| = 0.99, measured on the first step 0.2 -> 0.1845), then Newton
+/// along the normals at total volume `v`; returns the pressure.
+fn volume_step(mesh: &mut Mesh, model: &ThreeModel, g: [f64; 3], theta_deg: f64, v: f64, groomed: bool) -> Result<f64> {
+    let mm = model_at(g, theta_deg, v, model)?;
+    if groomed {
+        groom(mesh, &mm, model, &format!("volume step to V = {v}"))?;
+    }
+    newton_normal(mesh, &mm, &format!("volume step to V = {v}"))
+}
+
+/// The bead steps at total volume `v` from the anchor's gaps to `to`: the
+/// quarter model's to the symmetric waypoint, then (s13 != s23) the mesh
+/// unfolded across x = 0 and the half model's steps to `to`. Returns the
+/// model at `to` and the last step's pressure (None: no step).
+fn bead_steps(mesh: &mut Mesh, model: ThreeModel, to: [f64; 3], theta_deg: f64, v: f64) -> Result<(ThreeModel, Option<f64>)> {
+    let mut model = model;
+    let mut pressure = None;
+    let sym = symmetric_waypoint(to);
+    let legs = [(TRIMER_ANCHOR.gaps, sym, ModelKind::Quarter), (sym, to, ModelKind::Half)];
+    for (from, leg_to, kind) in legs {
+        if kind == ModelKind::Half {
+            if (to[1] - to[2]).abs() < 1e-12 {
+                break;
+            }
+            *mesh = super::half::unfold_across_x(mesh)?;
+            let here = Scene::three_beads(Gaps3 { s12: from[0], s13: from[1], s23: from[2] }, theta_deg, Control::Volume(v), Morphology::Trimer)?;
+            model = ThreeModel::new(&here, ModelKind::Half)?;
+        }
+        for g in gap_targets(from, leg_to) {
+            let step = Scene::three_beads(Gaps3 { s12: g[0], s13: g[1], s23: g[2] }, theta_deg, Control::Volume(v), Morphology::Trimer)?;
+            let next = ThreeModel::new(&step, kind)?;
+            let centres = |m: &ThreeModel| m.beads.iter().map(|b| b.center).collect::<Vec<_>>();
+            move_beads(mesh, &centres(&model), &centres(&next), model.beads[0].radius);
+            model = next;
+            let mm = minimizer_model(&step, &model)?;
+            let what = format!("bead step to gaps ({:.4}, {:.4}, {:.4})", g[0], g[1], g[2]);
+            groom(mesh, &mm, &model, &what)?;
+            pressure = Some(newton_normal(mesh, &mm, &what)?);
+        }
+    }
+    Ok((model, pressure))
+}
+
 /// The scene's model and level-0 start built and relaxed in Rust (see the
 /// module doc). Errors: [`TrimerError::Unsupported`] outside [`applies`];
-/// [`TrimerError::NotConverged`] naming the stage or volume step whose
-/// relaxation failed.
+/// [`TrimerError::NotConverged`] naming the stage, volume or bead step
+/// whose relaxation failed; under pressure control
+/// [`TrimerError::NoSolution`] when the volume steps cannot reach the
+/// pressure ([`to_pressure`]).
 pub fn rust_start(scene: &Scene) -> Result<(ThreeModel, Start)> {
     if !applies(scene, false) {
         return Err(TrimerError::Unsupported {
             engine: "rust".into(),
             what: "a rust start surface for this scene".into(),
-            reason: format!("the rust start covers the trimer at fixed volume (quarter model for s13 = s23, half model otherwise), and at fixed pressure at the anchor gaps {:?} (quarter model); other scenes start from evolver", TRIMER_ANCHOR.gaps),
+            reason: "the rust start covers the trimer in its mirror models (quarter model for s13 = s23, half model otherwise), at fixed volume or pressure; other scenes start from evolver".into(),
         });
     }
     let t = Instant::now();
-    let g = TRIMER_ANCHOR.gaps;
-    let gaps = Gaps3 { s12: g[0], s13: g[1], s23: g[2] };
+    let anchor_gaps = TRIMER_ANCHOR.gaps;
+    let gaps = Gaps3 { s12: anchor_gaps[0], s13: anchor_gaps[1], s23: anchor_gaps[2] };
     let anchor = Scene::three_beads(gaps, scene.theta0_deg, Control::Volume(TRIMER_ANCHOR.volume), Morphology::Trimer)?;
     let set = ThreeSettings::for_scene(&anchor);
     let job = build_job(&anchor, &crate::evolver::EvolverOptions::default(), &set)?;
@@ -184,97 +277,33 @@ pub fn rust_start(scene: &Scene) -> Result<(ThreeModel, Start)> {
         mesh = super::bridge::refine(&mesh);
     }
     let copies = model.kind.copies();
-    let model_at = |theta_deg: f64, v_total: f64| -> Result<MinModel> { minimizer_model(&Scene::three_beads(gaps, theta_deg, Control::Volume(v_total), Morphology::Trimer)?, &model) };
-    let cg = Settings { max_iterations: BLOCK_CG, method: Method::ConjugateGradient, ..Settings::default() };
-    let groom = |mesh: &mut Mesh, mm: &MinModel, model: &ThreeModel, what: &str| -> Result<()> {
-        let plane_normal = |c: usize| match mm.constraint(c) {
-            Ok(Constraint::Plane { normal, .. }) => Some(*normal),
-            _ => None,
-        };
-        let is_sphere = |c: usize| matches!(mm.constraint(c), Ok(Constraint::Sphere { .. }));
-        let spheres: Vec<(usize, Point3<f64>, f64)> = model.beads.iter().enumerate().map(|(i, b)| (con_sphere(i), b.center, b.radius)).collect();
-        for _ in 0..=STAGE_BLOCKS {
-            let out = minimize(mesh, mm, &cg).map_err(|e| TrimerError::NotConverged { reason: format!("rust start, {what}: {e}") })?;
-            *mesh = out.mesh;
-            squeeze(mesh, &spheres, SQUEEZE_TOL_L0);
-            push_out(mesh, model);
-            equiangulate(mesh);
-            remove_unused(mesh);
-            average_vertices(mesh, &plane_normal, &is_sphere);
-        }
-        Ok(())
-    };
     for (k, st) in datafile::continuation(set.theta_start_deg, v_start, scene.theta0_deg, TRIMER_ANCHOR.volume / copies, set.stages).iter().enumerate() {
-        let mm = model_at(st.theta0_deg, st.control * copies)?;
+        let mm = model_at(anchor_gaps, st.theta0_deg, st.control * copies, &model)?;
         groom(&mut mesh, &mm, &model, &format!("continuation stage {} (theta0 {:.2} deg)", k + 1, st.theta0_deg))?;
     }
-    // One volume step: groomed as a continuation stage first (Newton along
-    // the normals from the previous volume alone ends at |r|/|g| = 0.99,
-    // measured on the first step 0.2 -> 0.1845), then Newton along the
-    // normals at that volume; returns the pressure.
-    let mut step_to = |mesh: &mut Mesh, v: f64, groomed: bool| -> Result<f64> {
-        let mm = model_at(scene.theta0_deg, v)?;
-        if groomed {
-            groom(mesh, &mm, &model, &format!("volume step to V = {v}"))?;
-        }
-        let (out, _) = relax_normal(mesh, &mm, &settings(), SQUEEZE_TOL_L0, 0)?;
-        if !out.termination.converged() {
-            return Err(TrimerError::NotConverged { reason: format!("rust start at V = {v}: Newton along the normals ended with {:?} at |r|/|g| = {:.2e}", out.termination, out.relative_residual) });
-        }
-        *mesh = out.mesh;
-        Ok(out.pressure)
-    };
-    let mut pressure = step_to(&mut mesh, TRIMER_ANCHOR.volume, false)?;
-    let v_scene = match scene.control {
+    let theta = scene.theta0_deg;
+    let mut pressure = volume_step(&mut mesh, &model, anchor_gaps, theta, TRIMER_ANCHOR.volume, false)?;
+    let to = scene.gaps3().map(|g| g.as_array()).ok_or_else(|| TrimerError::invalid("beads", scene.beads.len(), "three beads"))?;
+    let model = match scene.control {
+        // the volume steps at the anchor's gaps, then the bead steps at the scene's volume
         Control::Volume(v_scene) => {
             for v in datafile::volume_step_targets(TRIMER_ANCHOR.volume, v_scene) {
-                pressure = step_to(&mut mesh, v, true)?;
+                pressure = volume_step(&mut mesh, &model, anchor_gaps, theta, v, true)?;
             }
-            v_scene
+            let (model, p) = bead_steps(&mut mesh, model, to, theta, v_scene)?;
+            pressure = p.unwrap_or(pressure);
+            model
         }
+        // the bead steps at the anchor's volume, the volume steps to P at the
+        // scene's gaps, then fixed P (the evolver trimer's order)
         Control::Pressure(p) => {
-            // applies: the anchor's gaps, so no bead steps follow
-            to_pressure(&mut mesh, p, pressure, &mut step_to)?;
-            let mm = minimizer_model(scene, &model)?;
-            let (out, _) = relax_normal(&mesh, &mm, &settings(), SQUEEZE_TOL_L0, 0)?;
-            if !out.termination.converged() {
-                return Err(TrimerError::NotConverged { reason: format!("rust start at P = {p}: Newton along the normals at fixed pressure ended with {:?} at |r|/|g| = {:.2e}", out.termination, out.relative_residual) });
-            }
-            return Ok((model, Start { mesh: out.mesh, level: 0, source: "rust start (the generated datafile, continuation in Rust; no evolver)".into(), pressure: p, wall_s: t.elapsed().as_secs_f64() }));
+            let (model, pb) = bead_steps(&mut mesh, model, to, theta, TRIMER_ANCHOR.volume)?;
+            let p_gaps = pb.unwrap_or(pressure);
+            to_pressure(&mut mesh, p, TRIMER_ANCHOR.volume, p_gaps, &mut |m, v, groomed| volume_step(m, &model, to, theta, v, groomed)).map_err(|e| with_gaps(e, to, theta))?;
+            pressure = newton_normal(&mut mesh, &minimizer_model(scene, &model)?, &format!("fixed pressure P = {p}"))?;
+            model
         }
     };
-    let to = scene.gaps3().map(|g| g.as_array()).ok_or_else(|| TrimerError::invalid("beads", scene.beads.len(), "three beads"))?;
-    let mut model = model;
-    // the quarter model's steps to the symmetric waypoint, then (s13 != s23)
-    // the mesh unfolded across x = 0 and the half model's steps to `to`
-    let sym = symmetric_waypoint(to);
-    let legs = [(TRIMER_ANCHOR.gaps, sym, ModelKind::Quarter), (sym, to, ModelKind::Half)];
-    for (from, leg_to, kind) in legs {
-        if kind == ModelKind::Half {
-            if scene.mirror_x() {
-                break;
-            }
-            mesh = super::half::unfold_across_x(&mesh)?;
-            let here = Scene::three_beads(Gaps3 { s12: from[0], s13: from[1], s23: from[2] }, scene.theta0_deg, Control::Volume(v_scene), Morphology::Trimer)?;
-            model = ThreeModel::new(&here, ModelKind::Half)?;
-        }
-        for g in gap_targets(from, leg_to) {
-            let step = Scene::three_beads(Gaps3 { s12: g[0], s13: g[1], s23: g[2] }, scene.theta0_deg, Control::Volume(v_scene), Morphology::Trimer)?;
-            let next = ThreeModel::new(&step, kind)?;
-            let centres = |m: &ThreeModel| m.beads.iter().map(|b| b.center).collect::<Vec<_>>();
-            move_beads(&mut mesh, &centres(&model), &centres(&next), model.beads[0].radius);
-            model = next;
-            let mm = minimizer_model(&step, &model)?;
-            let what = format!("bead step to gaps ({:.4}, {:.4}, {:.4})", g[0], g[1], g[2]);
-            groom(&mut mesh, &mm, &model, &what)?;
-            let (out, _) = relax_normal(&mesh, &mm, &settings(), SQUEEZE_TOL_L0, 0)?;
-            if !out.termination.converged() {
-                return Err(TrimerError::NotConverged { reason: format!("rust start, {what}: Newton along the normals ended with {:?} at |r|/|g| = {:.2e}", out.termination, out.relative_residual) });
-            }
-            pressure = out.pressure;
-            mesh = out.mesh;
-        }
-    }
     let source = match model.kind {
         ModelKind::Half => "rust start (the generated datafile, continuation in Rust, unfolded across x = 0 into the half model; no evolver)",
         _ => "rust start (the generated datafile, continuation in Rust; no evolver)",
@@ -282,31 +311,55 @@ pub fn rust_start(scene: &Scene) -> Result<(ThreeModel, Start)> {
     Ok((model, Start { mesh, level: 0, source: source.into(), pressure, wall_s: t.elapsed().as_secs_f64() }))
 }
 
-/// Volume steps (at most [`PRESSURE_STEPS`]) from the anchor's volume
-/// until the pressure is within [`PRESSURE_MATCH`] of `p`, as the evolver
-/// trimer's script does before it switches to fixed pressure
+/// A [`to_pressure`] refusal with the scene's gaps and contact angle named.
+fn with_gaps(e: TrimerError, g: [f64; 3], theta_deg: f64) -> TrimerError {
+    match e {
+        TrimerError::NoSolution(m) => TrimerError::NoSolution(format!("{m} (the trimer at gaps {g:?}, theta0 {theta_deg} deg)")),
+        e => e,
+    }
+}
+
+/// Volume steps (at most [`PRESSURE_STEPS`]) from volume `v0` (pressure
+/// `p0`) until the pressure is within [`PRESSURE_MATCH`] of `p`, as the
+/// evolver trimer's script does before it switches to fixed pressure
 /// ([`datafile::volume_step_targets`]'s step bounds): a secant in P over
 /// the branch's whole volume, the first step 2% of V towards larger V when
 /// P must rise (dP/dV > 0 on the trimer branch), each clamped to
 /// [`datafile::VOLUME_STEP`] and [`datafile::VOLUME_STEP_REL`] of V.
 /// `step_to(mesh, v, groomed)` relaxes at volume v and returns P. Returns
-/// the last step's pressure; [`TrimerError::NotConverged`] when the steps
-/// end farther than [`PRESSURE_MATCH`].
-fn to_pressure(mesh: &mut Mesh, p: f64, p0: f64, step_to: &mut dyn FnMut(&mut Mesh, f64, bool) -> Result<f64>) -> Result<f64> {
-    let (mut v, mut pv) = (TRIMER_ANCHOR.volume, p0);
+/// the last step's pressure.
+///
+/// A step whose secant dP/dV is not positive ends the walk with
+/// [`TrimerError::NoSolution`] naming the pressure range the steps covered:
+/// the branch has turned (P has an extremum in V there, e.g. its minimum
+/// towards the burst), so `p` lies beyond what the start reaches, or the
+/// trimer there is unstable at fixed P (dP/dV <= 0 is the fixed-P
+/// stability condition of one liquid body), where a fixed-P Newton could
+/// not hold it either. [`TrimerError::NotConverged`] when
+/// [`PRESSURE_STEPS`] steps end farther than [`PRESSURE_MATCH`].
+pub(crate) fn to_pressure(mesh: &mut Mesh, p: f64, v0: f64, p0: f64, step_to: &mut dyn FnMut(&mut Mesh, f64, bool) -> Result<f64>) -> Result<f64> {
+    let (mut v, mut pv) = (v0, p0);
     let mut slope: Option<f64> = None; // dP/dV
+    let (mut lo, mut hi) = (p0, p0);
     for _ in 0..PRESSURE_STEPS {
         if (pv - p).abs() <= PRESSURE_MATCH * p.abs() {
             return Ok(pv);
         }
         let wanted = match slope {
-            Some(s) if s > 0.0 => v + (p - pv) / s,
-            _ => v * if p > pv { 1.02 } else { 0.98 },
+            Some(s) => v + (p - pv) / s,
+            None => v * if p > pv { 1.02 } else { 0.98 },
         };
         let bound = datafile::VOLUME_STEP.min(datafile::VOLUME_STEP_REL * v);
         let next = v + (wanted - v).clamp(-bound, bound);
         let pn = step_to(mesh, next, true)?;
-        slope = Some((pn - pv) / (next - v));
+        let s = (pn - pv) / (next - v);
+        (lo, hi) = (lo.min(pn), hi.max(pn));
+        if !(s > 0.0) {
+            return Err(TrimerError::NoSolution(format!(
+                "pressure = {p} is not reached from the rust start: the volume steps from V = {v0} covered P in [{lo:.4}, {hi:.4}] and then P turned (dP/dV = {s:.3} <= 0 between V = {v:.5} and {next:.5}), so P = {p} lies beyond the branch's pressure extremum or the trimer is not stable at fixed pressure there; solve with --volume, or give a pressure in [{lo:.4}, {hi:.4}]"
+            )));
+        }
+        slope = Some(s);
         (v, pv) = (next, pn);
     }
     if (pv - p).abs() <= PRESSURE_MATCH * p.abs() {
@@ -322,3 +375,56 @@ pub const PRESSURE_STEPS: usize = 40;
 /// asked for; the fixed-pressure Newton along the normals does the rest
 /// (a trimer stable at fixed P: index 0 at the anchor, eigenvalue 23.6).
 pub const PRESSURE_MATCH: f64 = 2e-3;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A synthetic branch P(V) = -6 + 40 (V - 0.19) + 300 (V - 0.19)^2 ...
+    /// with its minimum at V = 0.1233 (P = -7.333): the walk reaches a
+    /// pressure on the rising side from V = 0.2, and a pressure below the
+    /// minimum ends typed, naming the pressure range the steps covered.
+    #[test]
+    fn volume_steps_reach_the_pressure_or_refuse_beyond_the_branch_extremum() {
+        let branch = |v: f64| -6.0 + 40.0 * (v - 0.19) + 300.0 * (v - 0.19).powi(2);
+        let mut mesh = Mesh::default();
+        let mut visited = Vec::new();
+        let mut step = |_: &mut Mesh, v: f64, groomed: bool| {
+            assert!(groomed, "every volume step is groomed");
+            visited.push(v);
+            Ok(branch(v))
+        };
+        let p = to_pressure(&mut mesh, -6.0, 0.2, branch(0.2), &mut step).unwrap();
+        assert!((p + 6.0).abs() <= PRESSURE_MATCH * 6.0, "{p}");
+        assert!(visited.len() < 10 && visited[0] < 0.2, "the first step goes down in V (P must fall): {visited:?}");
+        // -8 lies below the branch's minimum: the secant walks down in V until P turns
+        let mut step = |_: &mut Mesh, v: f64, _: bool| Ok(branch(v));
+        match to_pressure(&mut mesh, -8.0, 0.2, branch(0.2), &mut step) {
+            Err(TrimerError::NoSolution(m)) => {
+                assert!(m.starts_with("pressure = -8 is not reached") && m.contains("dP/dV") && m.contains("--volume"), "{m}");
+                // the range covered reaches down to the minimum's neighbourhood, never below it
+                let lo: f64 = m.split("P in [").nth(1).unwrap().split(',').next().unwrap().parse().unwrap();
+                assert!((-7.334..-7.0).contains(&lo), "{m}");
+            }
+            other => panic!("expected NoSolution, got {other:?}"),
+        }
+        // a branch unstable at fixed P (dP/dV < 0 from the start) is refused at its first step
+        let mut falling = |_: &mut Mesh, v: f64, _: bool| Ok(-6.0 - 10.0 * (v - 0.2));
+        assert!(matches!(to_pressure(&mut mesh, -5.0, 0.2, -6.0, &mut falling), Err(TrimerError::NoSolution(_))));
+    }
+
+    /// Every trimer in a mirror model takes the Rust start at either
+    /// control (the half model and other gaps at fixed P included); the
+    /// full model and the dimer do not.
+    #[test]
+    fn the_rust_start_applies_to_both_controls_in_the_mirror_models() {
+        let sc = |g: [f64; 3], c: Control, m: Morphology| Scene::three_beads(Gaps3 { s12: g[0], s13: g[1], s23: g[2] }, 5.0, c, m).unwrap();
+        for g in [[0.1, 0.0, 0.0], [0.0, 0.0, 0.0], [0.15, 0.0, 0.0], [0.1, 0.0, 0.02]] {
+            for c in [Control::Volume(0.2), Control::Pressure(-6.0)] {
+                assert!(applies(&sc(g, c, Morphology::Trimer), false), "{g:?} {c:?}");
+                assert!(!applies(&sc(g, c, Morphology::Trimer), true), "--full: {g:?} {c:?}");
+            }
+        }
+        assert!(!applies(&sc([0.0, 0.0, 0.0], Control::Volume(0.13), Morphology::Dimer), false));
+    }
+}
