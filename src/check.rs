@@ -15,7 +15,9 @@
 //! calibrated relative bar (`errors.pressure`) times |P|. A quantity an
 //! engine gives no error bar for is reported but left out of the verdict
 //! (`within: null`). Under pressure control P is the imposed value for both
-//! (error 0).
+//! (error 0), and V, then an output, is compared too, with the trimer's
+//! claim `errors.volume` (the finest level against the series estimate, as
+//! the pressure's under volume control).
 //!
 //! Verdict: a quantity agrees when |evolver - rust| <= e_evolver + e_rust
 //! (the two claimed intervals overlap); the check is consistent when every
@@ -24,7 +26,7 @@
 //! [`crate::error::FailureClass::CheckFailed`]), carrying the whole report.
 //!
 //! Cost: both engines run in full; the rust trimer builds its own start
-//! (fixed volume, quarter or half model; fixed pressure at the anchor),
+//! (either control, quarter or half model),
 //! the rust dimer's start is an evolver level-0 job of its own (the evolver
 //! engine's first job runs levels 0 and 1 together and is not reused).
 
@@ -47,7 +49,7 @@ pub struct Bar {
 /// One quantity of both engines.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Compared {
-    /// `F12`, `F13`, `F23`, `pressure`, `energy`.
+    /// `F12`, `F13`, `F23`, `pressure`, `energy`; `volume` under pressure control.
     pub quantity: String,
     pub evolver: Bar,
     pub rust: Bar,
@@ -122,6 +124,10 @@ pub fn bars(sol: &Solution) -> Vec<(String, Bar)> {
     };
     out.push(("pressure".to_string(), pressure));
     out.push(("energy".to_string(), energy));
+    if matches!(sol.control, Control::Pressure(_)) {
+        // V is the output: the solution's relative claim (`errors.volume`) times V
+        out.push(("volume".to_string(), Bar { value: sol.volume, error: sol.errors.volume.and_then(|r| finite(r * sol.volume.abs())) }));
+    }
     out
 }
 

@@ -938,7 +938,14 @@ fn run_reproduce(a: &ReproduceArgs) -> Result<(), TrimerError> {
     std::fs::create_dir_all(&a.out).map_err(|e| TrimerError::io(&a.out, e))?;
     let run = if a.no_run { Ok(()) } else { run_diagram(&d) };
     let why = run.as_ref().err().map(|e| format!("the diagram run stopped ({e}); rerun to resume"));
-    let figures = trimer::diagram::figures::compute(&a.out, &d.out, d.theta)?;
+    // Fig. 9's trimer at s12 = 0: evolver solves of their own at the diagram's level cap and timeout, cached in OUT/matched/
+    let mut opts = options(&a.evolver, engine::DEFAULT_TOL, Branch::Stable)?;
+    opts.max_refinements = Some(a.evolver.max_refinements.unwrap_or_else(|| trimer::diagram::default_refinements(a.resolution)));
+    opts.timeout = Some(opts.timeout.unwrap_or(trimer::diagram::DEFAULT_TIMEOUT));
+    let solver = trimer::diagram::matched::EvolverSolver { options: opts, binary: evolver_binary(&a.evolver), precision: a.evolver.precision };
+    let jobs = a.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let matched = trimer::diagram::matched::claims(&a.out, d.theta, (!a.no_run).then_some(&solver as &dyn trimer::diagram::matched::Solver), jobs)?;
+    let figures = trimer::diagram::figures::compute(&a.out, &d.out, d.theta, matched)?;
     let report = trimer::diagram::reproduce::report(&d.out, why.as_deref(), &figures);
     let path = a.out.join("report.md");
     std::fs::write(&path, report).map_err(|e| TrimerError::io(&path, e))?;

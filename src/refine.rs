@@ -445,12 +445,14 @@ impl Estimates {
 pub(crate) fn error_bars(forces: &[Estimate], scale: ForceScale, pressure: Option<(Estimate, f64)>) -> ErrorBars {
     let est = Estimates { f12: forces[0], f13: forces.get(1).copied(), f23: forces.get(2).copied(), pressure: None, energy: None, volume: None };
     let e = est.pair_errors(scale);
-    ErrorBars {
-        f12: Some(e[0]),
-        f13: e.get(1).copied(),
-        f23: e.get(2).copied(),
-        pressure: pressure.map(|(p, reported)| ((reported - p.value).abs() + p.error) / reported.abs().max(1e-300)),
-    }
+    ErrorBars { f12: Some(e[0]), f13: e.get(1).copied(), f23: e.get(2).copied(), pressure: pressure.map(relative_claim), volume: None }
+}
+
+/// The relative claim for a `reported` value of a quantity estimated as
+/// `est`: (|reported - estimate| + error) / |reported| (the finest level's
+/// value is reported when the forces are not extrapolated).
+pub fn relative_claim((est, reported): (Estimate, f64)) -> f64 {
+    ((reported - est.value).abs() + est.error) / reported.abs().max(1e-300)
 }
 
 /// How far to refine.

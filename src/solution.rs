@@ -152,6 +152,11 @@ pub struct ErrorBars {
     pub f23: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none", default)]
     pub pressure: Option<f64>,
+    /// The volume's, where the control leaves it free: the trimer (evolver
+    /// and rust) under pressure control, by the same series claim as the
+    /// pressure's under volume control ([`crate::refine::relative_claim`]).
+    #[serde(skip_serializing_if = "Option::is_none", default)]
+    pub volume: Option<f64>,
 }
 
 impl ErrorBars {

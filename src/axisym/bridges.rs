@@ -275,7 +275,7 @@ pub fn solve_scene(scene: &Scene, branch: Branch) -> Result<Solution> {
         f23: Some(f[2]),
         force_vectors: fv.to_vec(),
         error_estimate: err,
-        errors: crate::solution::ErrorBars { f12: Some(err), f13: Some(err), f23: Some(err), pressure: Some(super::FORCE_ERROR) },
+        errors: crate::solution::ErrorBars { f12: Some(err), f13: Some(err), f23: Some(err), pressure: Some(super::FORCE_ERROR), volume: None },
         converged: true,
         termination: Termination::Exact,
         refinements: None,

@@ -6,7 +6,8 @@
 //! (`fig:two_decay_modes` is 6, `fig:forces_bridges` 7, `fig:forces_trimer`
 //! 8, `fig:comparison` 9).
 //!
-//! Sources, nothing new run for the trimer:
+//! Sources, nothing new run for the trimer here (Fig. 9's trimer at
+//! s12 = 0 is solved by [`super::matched`] and handed in):
 //! - three bridges: the exact engine ([`crate::axisym::bridges`],
 //!   milliseconds a state) on a grid of s12 at fixed V and at fixed P
 //!   (s13 = s23 = 0), each walk up in s12 to where the ensemble stops being
@@ -184,8 +185,10 @@ fn ratios_at(points: &[FamilyPoint], theta0_deg: f64, p: f64) -> Vec<(f64, f64, 
 
 /// The figures' data written into `out` (`forces_bridges.csv`,
 /// `forces_trimer.csv`, `curvature.csv`) and the paper's claims about them,
-/// from the diagram in `diagram_dir` and the exact engine at `theta0_deg`.
-pub fn compute(out: &Path, diagram_dir: &Path, theta0_deg: f64) -> Result<Vec<Claim>> {
+/// from the diagram in `diagram_dir` and the exact engine at `theta0_deg`;
+/// `matched_trimer`: Fig. 9's trimer rows ([`super::matched::claims`]),
+/// placed after its three-bridge rows.
+pub fn compute(out: &Path, diagram_dir: &Path, theta0_deg: f64, matched_trimer: Vec<Claim>) -> Result<Vec<Claim>> {
     let mut claims = Vec::new();
     // Fig. 7: three bridges
     let mut csv = String::from("control,fixed,s12,volume,pressure,F12,F13,last_stable\n");
@@ -269,14 +272,7 @@ pub fn compute(out: &Path, diagram_dir: &Path, theta0_deg: f64) -> Result<Vec<Cl
         let other = volume_at(OTHER_THETA_DEG, p).ok().map(|(x, _)| format!("at theta0 = {OTHER_THETA_DEG} deg the exact engine gives V = {x:.4}: if that matches the paper's digits, Fig. 9's three-bridge curves were computed at {OTHER_THETA_DEG} deg, not {theta0_deg}"));
         claims.push(Claim { what: format!("Fig. 9: three bridges at s12 = 0 with P = {p}: V (chosen so that the V- and P-controlled curves meet at s12 = 0)"), paper: v.into(), computed: volume_at(theta0_deg, p), note: other });
     }
-    for (p, v) in [(-6.0, "0.190"), (-4.5, "0.264")] {
-        claims.push(Claim {
-            what: format!("Fig. 9: trimer at s12 = 0 with P = {p}: V"),
-            paper: v.into(),
-            computed: Err("the diagram has no trimer family at s12 = 0 (its families start at s12 = 0.05)".into()),
-            note: None,
-        });
-    }
+    claims.extend(matched_trimer);
     // Fig. 8: trimer and dimer forces along the diagram's families
     let pts = read_curves(diagram_dir);
     let mut t = String::from("task,morphology,s12,volume,pressure,F12,F13\n");
@@ -379,7 +375,7 @@ mod tests {
         );
         std::fs::write(t.path().join("curves.csv"), c).unwrap();
         std::fs::write(t.path().join("lines.csv"), "line,s12,volume,pressure,morphology_before\nburst,0.1,0.0936,-8.2,trimer\npop_out,0,0.15,-4,dimer\n").unwrap();
-        let claims = compute(t.path(), t.path(), 5.0).unwrap();
+        let claims = compute(t.path(), t.path(), 5.0, Vec::new()).unwrap();
         for f in ["forces_bridges.csv", "forces_trimer.csv", "curvature.csv"] {
             assert!(t.path().join(f).is_file(), "{f}");
         }

@@ -71,6 +71,7 @@
 pub mod figures;
 pub mod lines;
 pub mod locate;
+pub mod matched;
 pub(crate) mod output;
 pub mod progress;
 pub mod reproduce;

@@ -18,7 +18,9 @@
 //! not finished is reported from its finished families (`landmarks.json`
 //! says `partial`), and the report says which are missing. The dimer window
 //! comes from the diagram's dimer families (`--dimer-window`); the forces and
-//! the curvature at decay from [`super::figures`].
+//! the curvature at decay from [`super::figures`], Fig. 9's trimer volumes
+//! at s12 = 0 from solves of their own ([`super::matched`], cached in
+//! `DIR/matched/`).
 //!
 //! # The `--jobs` model
 //! The tasks (one sweep per family) are independent and each runs its
@@ -126,6 +128,14 @@ fn rounding(text: &str) -> f64 {
     0.5 * 10f64.powi(-(digits as i32))
 }
 
+/// Whether `value` +- `uncertainty` agrees with the paper's printed
+/// `paper`: the difference within the uncertainty plus half a unit of the
+/// paper's last digit (the module doc's rule).
+pub fn agrees(value: f64, uncertainty: f64, paper: &str) -> bool {
+    let p: f64 = paper.parse().unwrap_or(f64::NAN);
+    (value - p).abs() <= uncertainty + rounding(paper)
+}
+
 /// One row: what, the paper's printed value, the computed value and
 /// uncertainty (None: not computed, with why).
 struct Line<'a> {
@@ -149,7 +159,7 @@ fn verdict_hinted(l: &Line, hint: &str) -> (String, String, String) {
             let p: f64 = l.paper.parse().unwrap_or(f64::NAN);
             let d = v - p;
             let allowed = u + rounding(l.paper);
-            let text = if d.abs() <= allowed {
+            let text = if agrees(*v, *u, l.paper) {
                 format!("agrees (|difference| <= {allowed:.3} = uncertainty + paper rounding)")
             } else {
                 format!("DISAGREES beyond the error bars ({:.1}x){}", d.abs() / allowed, if hint.is_empty() { String::new() } else { format!("; {hint}") })
@@ -304,7 +314,6 @@ pub fn report(diagram_dir: &Path, why_missing: Option<&str>, figures: &[super::f
     let _ = writeln!(s, "\n## Not yet computed\n");
     for what in [
         "the dimer's pop-out line at s12 > 0 (dimer families exist at s12 = 0 only: the dimer window) and the dimer window in the pressure plane",
-        "the trimer at s12 = 0 (Fig. 9's matched trimer volumes)",
     ] {
         let _ = writeln!(s, "- {what}");
     }

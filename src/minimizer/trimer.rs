@@ -654,7 +654,8 @@ pub(crate) fn solution(scene: &Scene, r: RustThree, start: &Start, tol: f64, wal
         error_estimate: r.force_error,
         // an imposed pressure has no error bar (as the evolver trimer's `errors`)
         errors: match scene.control {
-            Control::Pressure(_) => crate::solution::ErrorBars { pressure: None, ..r.estimates.error_bars(ForceScale::EachPair) },
+            // V is the output: its claim for the value reported
+            Control::Pressure(_) => crate::solution::ErrorBars { pressure: None, volume: est.volume.map(|e| crate::refine::relative_claim((e, volume))), ..r.estimates.error_bars(ForceScale::EachPair) },
             Control::Volume(_) => r.estimates.error_bars(ForceScale::EachPair),
         },
         converged: last.issues.is_empty(),

@@ -514,6 +514,10 @@ pub struct TrimerLevel {
     pub facets: usize,
     pub energy: f64,
     pub pressure: f64,
+    /// The whole surface's volume (the imposed one under volume control;
+    /// None in recordings made before it was kept).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub volume: Option<f64>,
     #[serde(rename = "F12")]
     pub f12: f64,
     #[serde(rename = "F13")]

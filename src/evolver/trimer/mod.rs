@@ -1062,13 +1062,23 @@ impl LevelSolver for TrimerSteps<'_> {
 /// pressure control (P is the imposed value). It is the rule's bracket, not
 /// calibrated against an exact answer (none exists for three beads).
 pub(crate) fn pressure_bar(scene: &Scene, levels: impl Iterator<Item = f64>) -> Option<(Estimate, f64)> {
-    if !matches!(scene.control, crate::scene::Control::Volume(_)) {
-        return None;
-    }
-    let p: Vec<f64> = levels.collect();
-    let reported = *p.last()?;
-    let e = crate::refine::estimate(&p, crate::refine::Convergence::SECOND_ORDER);
-    (p.len() >= 2 && e.error.is_finite()).then_some((e, reported))
+    matches!(scene.control, crate::scene::Control::Volume(_)).then(|| series_claim(levels)).flatten()
+}
+
+/// The volume's relative claim for the finest level's value under pressure
+/// control (V is then the output), by [`pressure_bar`]'s rule; none under
+/// volume control.
+pub(crate) fn volume_bar(scene: &Scene, levels: impl Iterator<Item = f64>) -> Option<f64> {
+    matches!(scene.control, crate::scene::Control::Pressure(_)).then(|| series_claim(levels).map(crate::refine::relative_claim)).flatten()
+}
+
+/// The second-order series estimate over the levels' values and the finest
+/// level's value (None with fewer than two levels or no finite error).
+fn series_claim(levels: impl Iterator<Item = f64>) -> Option<(Estimate, f64)> {
+    let x: Vec<f64> = levels.collect();
+    let reported = *x.last()?;
+    let e = crate::refine::estimate(&x, crate::refine::Convergence::SECOND_ORDER);
+    (x.len() >= 2 && e.error.is_finite()).then_some((e, reported))
 }
 
 /// The result record of a finished trimer run: the finest level's state,
@@ -1088,6 +1098,7 @@ pub(crate) fn run_result(scene: &Scene, run: &ThreeRun, est: &ForceEstimates, co
                 facets: l.analysis.facets,
                 energy: l.energy,
                 pressure: l.pressure,
+                volume: Some(l.volume),
                 f12: a.f12,
                 f13: a.f13,
                 f23: a.f23,
@@ -1165,7 +1176,10 @@ pub(crate) fn run_result(scene: &Scene, run: &ThreeRun, est: &ForceEstimates, co
         f23: Some(est.f23.value),
         force_vectors: last.analysis.vw_forces.iter().map(|f| [f.x, f.y, f.z]).collect(),
         error_estimate: est.rel_error,
-        errors: crate::refine::error_bars(&[est.f12, est.f13, est.f23], ForceScale::EachPair, pressure_bar(scene, run.levels.iter().map(|l| l.pressure))),
+        errors: crate::solution::ErrorBars {
+            volume: volume_bar(scene, run.levels.iter().map(|l| l.volume)),
+            ..crate::refine::error_bars(&[est.f12, est.f13, est.f23], ForceScale::EachPair, pressure_bar(scene, run.levels.iter().map(|l| l.pressure)))
+        },
         converged,
         termination,
         refinements: Some(last.level),
