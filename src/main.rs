@@ -86,6 +86,11 @@ struct ReproduceArgs {
     /// --partial` snapshot), without running anything.
     #[arg(long)]
     no_run: bool,
+    /// Report DIR/diagram as it stands (no diagram run or resume), but
+    /// compute the report's own solves (Fig. 9's trimer at s12 = 0, cached
+    /// in DIR/matched/).
+    #[arg(long, conflicts_with = "no_run")]
+    no_diagram_run: bool,
     #[command(flatten)]
     evolver: EvolverArgs,
 }
@@ -936,7 +941,7 @@ fn run_reproduce(a: &ReproduceArgs) -> Result<(), TrimerError> {
     use trimer::diagram::{Plane, System};
     let d = DiagramArgs { plane: Plane::Volume, theta: 5.0, system: System::Trimer, resolution: a.resolution, values: a.values.clone(), jobs: a.jobs, dimer_window: a.dimer_window, shard: None, out: a.out.join("diagram"), export_mesh_dir: None, mesh_format: "vtu".into(), quiet: a.quiet, evolver: a.evolver.clone() };
     std::fs::create_dir_all(&a.out).map_err(|e| TrimerError::io(&a.out, e))?;
-    let run = if a.no_run { Ok(()) } else { run_diagram(&d) };
+    let run = if a.no_run || a.no_diagram_run { Ok(()) } else { run_diagram(&d) };
     let why = run.as_ref().err().map(|e| format!("the diagram run stopped ({e}); rerun to resume"));
     // Fig. 9's trimer at s12 = 0: evolver solves of their own at the diagram's level cap and timeout, cached in OUT/matched/
     let mut opts = options(&a.evolver, engine::DEFAULT_TOL, Branch::Stable)?;

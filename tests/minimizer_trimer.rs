@@ -663,3 +663,56 @@ fn rust_half_model_agrees_with_evolvers_half_model_at_asymmetric_gaps() {
     }
     assert!(check.consistent, "{:?}", check.reasons);
 }
+
+/// Fig. 9's matched trimers: the rust trimer at fixed pressure away from
+/// the anchor (its own start: 40 bead steps to s12 = 0 at V = 0.2, the
+/// secant volume steps to P there, then Newton on E - P V; no evolver) at
+/// s12 = s13 = s23 = 0, theta0 = 5 deg, P = -6 and -4.5, levels 0-2,
+/// against evolver's recorded fixed-P runs of the same scenes
+/// (tests/data/three/trimer_s12_0_P*/evolver.json: `solve --json`, default
+/// --tol 1e-3, both stopped at level 1). Compared as `--cross-check` does
+/// (trimer::check::compare): F12, F13, F23, E and V (`errors.volume` of
+/// both) agree within the combined bars, P is the imposed value. Both
+/// engines put V about 3 % above the paper's (0.190, 0.264): see the
+/// reproduce report's Fig. 9 rows (at theta0 = 10 deg rust gives V =
+/// 0.2644 at P = -4.5).
+///
+/// Measured (rust; load 11-14): P = -6: V 0.195793, F12 5.976960 +- 7.6e-3,
+/// F13 5.977285 +- 2.5e-3, E -2.470261 +- 2.0e-3, 160 s wall (start 141
+/// s); P = -4.5: V 0.271956, F12 5.691644 +- 6.4e-3, F13 5.690418 +-
+/// 2.4e-3, E -2.865725 +- 2.2e-3, 207 s (start 178 s). The comparison
+/// itself is printed by the test (`check.text()`).
+#[test]
+#[ignore]
+fn rust_trimer_at_fixed_pressure_at_touching_beads_agrees_with_evolver() {
+    use trimer::engine::{self, Options, Request, RunnerSource};
+    use trimer::solution::EngineKind;
+    for (p, paper_v, dir) in [(-6.0, 0.190, "trimer_s12_0_P-6"), (-4.5, 0.264, "trimer_s12_0_P-4.5")] {
+        let recorded = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three").join(dir).join("evolver.json")).unwrap();
+        let evolver: trimer::Solution = serde_json::from_str(&recorded).unwrap();
+        assert!(evolver.converged && evolver.gaps == [0.0; 3] && evolver.control == Control::Pressure(p) && evolver.errors.volume.is_some(), "{dir}");
+        let scene = Scene::three_beads(Gaps3 { s12: 0.0, s13: 0.0, s23: 0.0 }, 5.0, Control::Pressure(p), Morphology::Trimer).unwrap();
+        assert!(!engine::runs_evolver(EngineKind::Rust, &scene, false));
+        let rust = engine::for_kind(EngineKind::Rust, RunnerSource::Locate { binary: Some("/nonexistent/evolver".into()), precision: Default::default(), keep: None }).unwrap();
+        let t = std::time::Instant::now();
+        let sol = engine::solve(rust.as_ref(), &Request { scene, options: Options { max_refinements: Some(2), ..Options::default() } }).unwrap();
+        let d = sol.details.rust_three().unwrap().clone();
+        eprintln!("P = {p}: rust V {:.6} F12 {:.6} F13 {:.6} E {:.6}, start {:.0} s, total {:.0} s", sol.volume, sol.f12, sol.f13.unwrap(), sol.energy, d.start_wall_s, t.elapsed().as_secs_f64());
+        assert!(sol.converged && sol.refinements == Some(2) && d.levels.iter().all(|l| l.pressure == p), "{:?}", sol.termination);
+        assert!(d.start.contains("no evolver"), "{}", d.start);
+        // the matched volume: above the paper's at 5 deg, by the same few per cent for both engines
+        for v in [sol.volume, evolver.volume] {
+            assert!(v / paper_v > 1.02 && v / paper_v < 1.05, "P = {p}: V {v} against the paper's {paper_v}");
+        }
+        let check = trimer::check::compare(evolver, sol);
+        eprintln!("{}", check.text());
+        let names: Vec<&str> = check.quantities.iter().map(|q| q.quantity.as_str()).collect();
+        assert_eq!(names, ["F12", "F13", "F23", "pressure", "energy", "volume"]);
+        for q in check.quantities.iter().filter(|q| q.quantity != "pressure") {
+            let c = q.combined_error.unwrap_or_else(|| panic!("{} has no error bar", q.quantity));
+            assert!(q.within == Some(true), "P = {p}: {q:?}");
+            assert!(c > 0.0 && c < 0.01 * q.evolver.value.abs(), "{q:?}: bars too wide to mean anything");
+        }
+        assert!(check.consistent, "{:?}", check.reasons);
+    }
+}

@@ -312,11 +312,7 @@ pub fn report(diagram_dir: &Path, why_missing: Option<&str>, figures: &[super::f
     forecast_section(&mut s, diagram_dir);
     timing_section(&mut s, diagram_dir);
     let _ = writeln!(s, "\n## Not yet computed\n");
-    for what in [
-        "the dimer's pop-out line at s12 > 0 (dimer families exist at s12 = 0 only: the dimer window) and the dimer window in the pressure plane",
-    ] {
-        let _ = writeln!(s, "- {what}");
-    }
+    let _ = writeln!(s, "- the dimer's pop-out line at s12 > 0 (dimer families exist at s12 = 0 only: the dimer window) and the dimer window in the pressure plane");
     s
 }
 

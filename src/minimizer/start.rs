@@ -354,7 +354,7 @@ pub(crate) fn to_pressure(mesh: &mut Mesh, p: f64, v0: f64, p0: f64, step_to: &m
         let pn = step_to(mesh, next, true)?;
         let s = (pn - pv) / (next - v);
         (lo, hi) = (lo.min(pn), hi.max(pn));
-        if !(s > 0.0) {
+        if s.is_nan() || s <= 0.0 {
             return Err(TrimerError::NoSolution(format!(
                 "pressure = {p} is not reached from the rust start: the volume steps from V = {v0} covered P in [{lo:.4}, {hi:.4}] and then P turned (dP/dV = {s:.3} <= 0 between V = {v:.5} and {next:.5}), so P = {p} lies beyond the branch's pressure extremum or the trimer is not stable at fixed pressure there; solve with --volume, or give a pressure in [{lo:.4}, {hi:.4}]"
             )));

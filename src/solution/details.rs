@@ -546,6 +546,9 @@ pub struct TrimerLevel {
     pub newton_first_error: Option<String>,
     pub newton_first_unstable_lowest_eigenvalue: Option<f64>,
     pub regroom_error: Option<String>,
+    /// Pressure control: why the groomed-first level was redone Newton first.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub groomed_first_issue: Option<String>,
 }
 
 /// The trimer's forces by the energy route (`--check-energy`).

@@ -252,6 +252,9 @@ pub struct Level {
     /// Why the groomed redo of an unstable Newton-first level failed (the
     /// level and its probe are then the Newton-first ones).
     pub(crate) regroom_error: Option<String>,
+    /// Pressure control: why the groomed-first level was redone Newton
+    /// first (its issue), when the redo was clean ([`continue_level`]).
+    pub(crate) groomed_first_issue: Option<String>,
     pub dump: String,
 }
 
@@ -686,11 +689,27 @@ fn read_stability(scene: &Scene, run: &mut ThreeRun, log: &str) {
 /// scene after the half model's pre-Newton grooming, level 1, ERROR 2552 in
 /// hessian setup) or blows up, the level is redone from the same dump with
 /// grooming first (job `three_L{level}_groomed`; the level then says so in
-/// `groomed_first`).
+/// `groomed_first`). In pressure control the first cycle grooms first; a
+/// groomed level that leaves a free vertex inside a bead is redone Newton
+/// first from the same dump (job `three_L{level}_newton`), and the redo is
+/// kept when it has no issues (`groomed_first_issue` says why it ran):
+/// measured at s12 = 0, theta0 5, P = -6, level 1, where grooming first left
+/// a vertex 1.82e-4 inside a bead at the touching contact and Newton first
+/// ended clean (clearance 1.2e-4, V 0.195530 against 0.195384).
 pub(crate) fn continue_level(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, run: &mut ThreeRun, runner: &dyn EvolverRunner) -> Result<()> {
     let t0 = Instant::now();
     let pressure = matches!(scene.control, Control::Pressure(_));
-    let first = continue_job(scene, opts, set, run, runner, pressure);
+    let first = match continue_job(scene, opts, set, run, runner, pressure) {
+        Ok((out, level)) if pressure && level.issues.iter().any(|i| matches!(i, LevelIssue::InsideBead { .. })) => match continue_job(scene, opts, set, run, runner, false) {
+            Ok((o2, l2)) if l2.issues.is_empty() => {
+                let why = level.issues.iter().map(ToString::to_string).collect::<Vec<_>>().join("; ");
+                Ok((o2, Level { groomed_first_issue: Some(format!("grooming first left: {why}; redone Newton first")), ..l2 }))
+            }
+            // the redo is no better: the groomed level stands with its issue
+            _ => Ok((out, level)),
+        },
+        other => other,
+    };
     let (out, level) = match first {
         Ok(x) => x,
         Err(e @ (TrimerError::EvolverFailed { .. } | TrimerError::NotConverged { .. } | TrimerError::BlowUp { .. })) if !pressure => {
@@ -771,7 +790,11 @@ fn continue_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, run: 
     let spec = script_spec(&run.model, set, Vec::new(), None, scene);
     let cmd = continue_script(&run.model, &spec, level, prev.evolver_energy / copies, groom_first)?;
     let outputs = vec![ScriptSpec::dump_name(level)];
-    let name = if groom_first && !matches!(scene.control, Control::Pressure(_)) { format!("three_L{level}_groomed") } else { format!("three_L{level}") };
+    let name = match (groom_first, matches!(scene.control, Control::Pressure(_))) {
+        (true, false) => format!("three_L{level}_groomed"),
+        (false, true) => format!("three_L{level}_newton"),
+        _ => format!("three_L{level}"),
+    };
     let job = EvolverJob { name, datafile: prev.dump.clone(), script: cmd, outputs: outputs.clone(), timeout: job_timeout(opts) };
     let out = runner.run(&job)?;
     let res = parse_results(&out.log)?;
@@ -841,6 +864,7 @@ fn parse_levels(scene: &Scene, model: &ThreeModel, res: &Results, run: &crate::e
             newton_first_error: None,
             newton_first_unstable: None,
             regroom_error: None,
+            groomed_first_issue: None,
             dump,
         });
     }
@@ -1119,6 +1143,7 @@ pub(crate) fn run_result(scene: &Scene, run: &ThreeRun, est: &ForceEstimates, co
                 newton_first_error: l.newton_first_error.clone(),
                 newton_first_unstable_lowest_eigenvalue: l.newton_first_unstable,
                 regroom_error: l.regroom_error.clone(),
+                groomed_first_issue: l.groomed_first_issue.clone(),
             }
         })
         .collect();
