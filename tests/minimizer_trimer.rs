@@ -680,8 +680,13 @@ fn rust_half_model_agrees_with_evolvers_half_model_at_asymmetric_gaps() {
 /// Measured (rust; load 11-14): P = -6: V 0.195793, F12 5.976960 +- 7.6e-3,
 /// F13 5.977285 +- 2.5e-3, E -2.470261 +- 2.0e-3, 160 s wall (start 141
 /// s); P = -4.5: V 0.271956, F12 5.691644 +- 6.4e-3, F13 5.690418 +-
-/// 2.4e-3, E -2.865725 +- 2.2e-3, 207 s (start 178 s). The comparison
-/// itself is printed by the test (`check.text()`).
+/// 2.4e-3, E -2.865725 +- 2.2e-3, 207 s (start 178 s). Against evolver
+/// (this test at load 15, 272 s in all), differences and combined bars:
+/// P = -6: F12 -2.3e-3 / 1.1e-2, F13 3.7e-4 / 4.2e-3, E 5.0e-3 / 1.6e-2, V
+/// -2.6e-4 / 7.6e-4 (evolver V 0.195530 +- 6.2e-4, its level 1 redone
+/// Newton first: grooming first left a vertex inside a bead); P = -4.5:
+/// F12 4.0e-4 / 9.2e-3, F13 1.7e-3 / 3.8e-3, E 6.0e-3 / 1.6e-2, V -5.6e-4
+/// / 8.4e-4 (evolver 0.271398 +- 6.0e-4). Evolver's wall: 994 s and 1473 s.
 #[test]
 #[ignore]
 fn rust_trimer_at_fixed_pressure_at_touching_beads_agrees_with_evolver() {
@@ -691,6 +696,10 @@ fn rust_trimer_at_fixed_pressure_at_touching_beads_agrees_with_evolver() {
         let recorded = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three").join(dir).join("evolver.json")).unwrap();
         let evolver: trimer::Solution = serde_json::from_str(&recorded).unwrap();
         assert!(evolver.converged && evolver.gaps == [0.0; 3] && evolver.control == Control::Pressure(p) && evolver.errors.volume.is_some(), "{dir}");
+        if p == -6.0 {
+            let l1 = &evolver.details.trimer().expect("evolver trimer details").levels[1];
+            assert!(l1.issues.is_empty() && !l1.groomed_first && l1.groomed_first_issue.as_deref().is_some_and(|w| w.contains("inside a bead")), "{l1:?}");
+        }
         let scene = Scene::three_beads(Gaps3 { s12: 0.0, s13: 0.0, s23: 0.0 }, 5.0, Control::Pressure(p), Morphology::Trimer).unwrap();
         assert!(!engine::runs_evolver(EngineKind::Rust, &scene, false));
         let rust = engine::for_kind(EngineKind::Rust, RunnerSource::Locate { binary: Some("/nonexistent/evolver".into()), precision: Default::default(), keep: None }).unwrap();

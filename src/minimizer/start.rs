@@ -64,6 +64,14 @@
 //! (+- 4.8e-4) missed the third level; three levels measure the ratio
 //! (tests/minimizer_trimer.rs, `rust_start_at_other_gaps_...`).
 //!
+//! Fixed pressure at touching beads (s12 = s13 = s23 = 0, theta0 5, levels
+//! 0-2, load 11-14; tests/minimizer_trimer.rs,
+//! `rust_trimer_at_fixed_pressure_at_touching_beads_...`): P = -6, the 40
+//! bead steps and 2 volume steps 141 s (44 s CPU for the whole solve), V
+//! 0.195793; P = -4.5, 13 volume steps, start 178 s, V 0.271956. At
+//! theta0 = 10 deg, P = -4.5 passes (V 0.264385) and P = -6 ends not
+//! converged at level 1 (|r|/|g| 2.3e-2, energy stalled), typed.
+//!
 //! The half model, measured at V = 0.2, s12 = 0.1, s13 = 0 at load 12
 //! (tests/minimizer_trimer.rs, `rust_half_model_agrees_...`): s23 = 0.02
 //! (8 half-model steps) start 80 s, 2984 facets, levels 0-2 278 s in all,
