@@ -514,6 +514,10 @@ pub struct TrimerLevel {
     pub facets: usize,
     pub energy: f64,
     pub pressure: f64,
+    /// The whole surface's volume (the imposed one under volume control;
+    /// None in recordings made before it was kept).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub volume: Option<f64>,
     #[serde(rename = "F12")]
     pub f12: f64,
     #[serde(rename = "F13")]
@@ -542,6 +546,9 @@ pub struct TrimerLevel {
     pub newton_first_error: Option<String>,
     pub newton_first_unstable_lowest_eigenvalue: Option<f64>,
     pub regroom_error: Option<String>,
+    /// Pressure control: why the groomed-first level was redone Newton first.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub groomed_first_issue: Option<String>,
 }
 
 /// The trimer's forces by the energy route (`--check-energy`).
