@@ -156,7 +156,7 @@ pub fn run(request: &Request, evolver: &dyn Engine, rust: &dyn Engine) -> Result
     evolver.supports(request)?;
     // --timeout and --keep are evolver's: the rust engine gets them only
     // where it runs evolver itself (its trimer and dimer evolver start)
-    let rust_request = if engine::runs_evolver(rust.kind(), &request.scene, request.options.full) {
+    let rust_request = if engine::runs_evolver(rust.kind(), &request.scene, request.options.full, request.options.from_dump.is_some()) {
         request.clone()
     } else {
         Request { options: engine::Options { timeout: None, keep: None, ..request.options.clone() }, ..request.clone() }

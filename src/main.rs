@@ -429,6 +429,13 @@ struct SolveArgs {
     /// when not (with --json then an `error` object holding the report).
     #[arg(long, conflicts_with_all = ["engine", "export_mesh", "render"])]
     cross_check: bool,
+    /// Start from this evolver dump (trimer or dimer; FILE or FILE.gz) and
+    /// relax it in Rust (--engine rust): checked against the scene first
+    /// (model, beads, theta, volume within one volume step); prints how far
+    /// it moved and the Rust stability verdict of the relaxed dump. Then
+    /// --max-refinements counts refinements above the dump (0: relax only).
+    #[arg(long, value_name = "FILE", conflicts_with = "cross_check")]
+    from_dump: Option<PathBuf>,
     #[command(flatten)]
     evolver: EvolverArgs,
 }
@@ -473,7 +480,7 @@ fn scene_from(gaps: &[f64], theta: f64, control: Control, morphology: Option<Mor
 }
 
 /// The solve options as the user gave them (validated by the engine layer).
-fn options(a: &EvolverArgs, tol: f64, branch: Branch) -> Result<Options, TrimerError> {
+fn options(a: &EvolverArgs, tol: f64, branch: Branch, from_dump: Option<PathBuf>) -> Result<Options, TrimerError> {
     let timeout = match a.timeout {
         Some(t) if !(t.is_finite() && t > 0.0) => return Err(TrimerError::invalid("timeout", t, "must be a positive number of seconds")),
         t => t.map(Duration::from_secs_f64),
@@ -487,6 +494,7 @@ fn options(a: &EvolverArgs, tol: f64, branch: Branch) -> Result<Options, TrimerE
         keep: a.keep.clone(),
         timeout,
         surface: false,
+        from_dump,
     };
     o.validate()?;
     Ok(o)
@@ -494,7 +502,7 @@ fn options(a: &EvolverArgs, tol: f64, branch: Branch) -> Result<Options, TrimerE
 
 /// The evolver options of the commands that drive evolver directly (sweeps, bench).
 fn evolver_options(a: &EvolverArgs, tol: f64) -> Result<EvolverOptions, TrimerError> {
-    let o = options(a, tol, Branch::Stable)?;
+    let o = options(a, tol, Branch::Stable, None)?;
     Ok(EvolverOptions { evolver: evolver_binary(a), precision: a.precision, ..o.evolver() })
 }
 
@@ -584,14 +592,14 @@ fn process_runner(a: &EvolverArgs) -> Result<ProcessRunner, TrimerError> {
 fn run_solve(a: &SolveArgs) -> Result<(), TrimerError> {
     let scene = scene_from(&a.gaps, a.theta, a.control.control(), a.morphology)?;
     let surface = a.export_mesh.is_some() || a.render.is_some();
-    let request = Request { scene, options: Options { surface, ..options(&a.evolver, a.tol, a.branch)? } };
+    let request = Request { scene, options: Options { surface, ..options(&a.evolver, a.tol, a.branch, a.from_dump.clone())? } };
     if a.cross_check {
         return run_cross_check(a, &request);
     }
     // The output files are opened first: a bad name or directory fails before any work.
     let export = a.export_mesh.as_ref().map(|p| MeshExport::create(p, ExportOptions::default())).transpose()?;
     let picture = a.render.as_ref().map(trimer::render::PictureFile::create).transpose()?;
-    if !engine::runs_evolver(a.engine, &request.scene, request.options.full) && (a.evolver.evolver.is_some() || a.evolver.precision != Precision::Double) {
+    if !engine::runs_evolver(a.engine, &request.scene, request.options.full, request.options.from_dump.is_some()) && (a.evolver.evolver.is_some() || a.evolver.precision != Precision::Double) {
         return Err(TrimerError::Unsupported {
             engine: a.engine.to_string(),
             what: "--evolver/--precision".into(),

@@ -295,6 +295,26 @@ fn termination_text(sol: &Solution) -> String {
     }
 }
 
+/// How far the Rust relaxation moved a `--from-dump` start (dump value ->
+/// relaxed value) and the lowest eigenvalues of the relaxed dump (the
+/// stability line's ensemble), where there is one.
+fn relaxation_text(sol: &Solution) -> Option<String> {
+    let d = sol.details.rust_three()?;
+    let path = d.from_dump.as_ref()?;
+    let s = &d.start_relaxation;
+    let pair = |name: &str, a: f64, b: f64| format!("{name} {} -> {} ({:+.2e})", significant(a, 8), significant(b, 8), b - a);
+    let moved = s.max_vertex_move.map_or_else(|| "not paired (vertices merged)".to_string(), |m| format!("{m:.2e} R"));
+    let eigen = d.stability.verdict.as_ref().map_or_else(String::new, |v| format!("; lowest eigenvalues {}", v.eigenvalues.iter().map(|x| significant(*x, 5)).collect::<Vec<_>>().join(", ")));
+    Some(format!(
+        "{path}: {}, {}, {}, {}, {}; largest vertex move {moved}{eigen}",
+        pair("E", s.energy_start, s.energy_relaxed),
+        pair("P", s.pressure_start, s.pressure_relaxed),
+        pair("F12", s.f12_start, s.f12_relaxed),
+        pair("F13", s.f13_start, s.f13_relaxed),
+        pair("F23", s.f23_start, s.f23_relaxed),
+    ))
+}
+
 /// The stability verdict in words, where there is one.
 fn stability_text(sol: &Solution) -> Option<String> {
     if let Some(d) = sol.details.axisym_bridges() {
@@ -336,6 +356,9 @@ pub fn summary(sol: &Solution) -> String {
         }
     }
     out.push_str(&format!("  result    {}\n", termination_text(sol)));
+    if let Some(s) = relaxation_text(sol) {
+        out.push_str(&format!("  relaxed   {s}\n"));
+    }
     if let Some(s) = stability_text(sol) {
         out.push_str(&format!("  stability {s}\n"));
     }

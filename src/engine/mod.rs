@@ -12,7 +12,7 @@
 //! |---|---|---|
 //! | [`Axisym`] (exact) | two-bead bridge; three separate bridges | `tol` (met to 1e-10), `branch`, `surface` (surfaces of revolution) |
 //! | [`Evolver`] | bridge, bridges, trimer, dimer, chimera | `tol`, `max_refinements`, `full`, `check_energy`, `keep`, `timeout`, `surface` (the finest level's dump); `branch` (bridge, 1/8 model, fixed V: Newton alone from the exact unstable profile) (per morphology: [`Evolver::supports`]) |
-//! | [`Rust`] (built-in minimizer) | two-bead bridge; three separate bridges; trimer, dimer (from an evolver level-0 start; the trimer at the anchor gaps from its own Rust start, no evolver, either control) | `tol`, `max_refinements`; `branch` (bridge: saddle-mode Newton from the exact unstable profile); `full` (three bridges, trimer); `keep`, `timeout` (the trimer's/dimer's evolver start); `surface` (bridge, trimer, dimer) |
+//! | [`Rust`] (built-in minimizer) | two-bead bridge; three separate bridges; trimer, dimer (from an evolver level-0 start; the trimer at the anchor gaps from its own Rust start, no evolver, either control) | `tol`, `max_refinements`; `branch` (bridge: saddle-mode Newton from the exact unstable profile); `full` (three bridges, trimer); `keep`, `timeout` (the trimer's/dimer's evolver start); `surface` (bridge, trimer, dimer); `from_dump` (trimer, dimer: the start is that evolver dump, no evolver run; `max_refinements` then counts from the dump, 0 allowed) |
 //!
 //! Adding an engine: implement [`Engine`] here (or in the engine's module),
 //! add its [`EngineKind`] and a line to [`for_kind`] and to the table above.
@@ -63,11 +63,15 @@ pub struct Options {
     /// Hand out the converged liquid surface in
     /// [`crate::solution::Output::surface`] (`--export-mesh`, `--render`).
     pub surface: bool,
+    /// Start from this evolver dump, relaxed in Rust (`--from-dump`, the
+    /// rust trimer and dimer: [`crate::minimizer::from_dump`]); then
+    /// `max_refinements` counts refinements above the dump, 0 allowed.
+    pub from_dump: Option<PathBuf>,
 }
 
 impl Default for Options {
     fn default() -> Self {
-        Options { tol: DEFAULT_TOL, max_refinements: None, branch: Branch::Stable, full: false, check_energy: false, keep: None, timeout: None, surface: false }
+        Options { tol: DEFAULT_TOL, max_refinements: None, branch: Branch::Stable, full: false, check_energy: false, keep: None, timeout: None, surface: false, from_dump: None }
     }
 }
 
@@ -78,6 +82,13 @@ impl Options {
             return Err(TrimerError::invalid("tol", self.tol, "must be in (0, 1) (relative accuracy of the forces)"));
         }
         if let Some(m) = self.max_refinements
+            && self.from_dump.is_some()
+            && m > 3
+        {
+            return Err(TrimerError::invalid("max-refinements", m, "with --from-dump: refinements above the dump's level, in [0, 3] (0: relax the dump's mesh only)"));
+        }
+        if let Some(m) = self.max_refinements
+            && self.from_dump.is_none()
             && !(1..=8).contains(&m)
         {
             return Err(TrimerError::invalid("max-refinements", m, "must be in [1, 8] (an error estimate needs two levels; level 8 of a trimer does not fit in memory)"));
@@ -179,6 +190,9 @@ fn unsupported(engine: EngineKind, what: impl Into<String>, reason: impl Into<St
 /// without a surface to hand out refuses it under this name.
 pub const SURFACE_OPTION: &str = "--export-mesh/--render";
 
+/// The name [`Engine::supports`] uses for [`Options::from_dump`].
+pub const FROM_DUMP_OPTION: &str = "--from-dump";
+
 /// Refuses every option in `given` that was set (for engines that have no
 /// use for them).
 fn refuse_given(engine: EngineKind, o: &Options, allowed: &[&str]) -> Result<()> {
@@ -190,6 +204,7 @@ fn refuse_given(engine: EngineKind, o: &Options, allowed: &[&str]) -> Result<()>
         ("--timeout", o.timeout.is_some()),
         ("--branch unstable", o.branch == Branch::Unstable),
         (SURFACE_OPTION, o.surface),
+        (FROM_DUMP_OPTION, o.from_dump.is_some()),
     ];
     for (name, set) in given {
         if set && !allowed.contains(&name) {
@@ -198,7 +213,9 @@ fn refuse_given(engine: EngineKind, o: &Options, allowed: &[&str]) -> Result<()>
                 EngineKind::Rust => "the built-in minimizer relaxes its mesh in process, refining level by level",
                 _ => "not an option of this engine",
             };
-            let reason = if name == "--branch unstable" {
+            let reason = if name == FROM_DUMP_OPTION {
+                "an evolver dump is relaxed by the built-in minimizer, for the trimer and the dimer only (--engine rust)"
+            } else if name == "--branch unstable" {
                 match engine {
                     EngineKind::Rust => "this morphology is relaxed to a minimum of the energy, and the unstable state is a saddle; the unstable branch is solved for the two-bead bridge only (--engine rust or axisym)",
                     _ => "it relaxes to a minimum of the energy, and the unstable state is a saddle; the unstable branch is solved for the two-bead bridge only (--engine evolver, rust or axisym)",
@@ -260,10 +277,10 @@ impl Default for Rust {
 /// Whether the engine of `kind` runs evolver for `scene` (the evolver
 /// engine always; the rust engine for the trimer's and dimer's start,
 /// except where the Rust start applies: [`crate::minimizer::start::applies`]).
-pub fn runs_evolver(kind: EngineKind, scene: &Scene, full: bool) -> bool {
+pub fn runs_evolver(kind: EngineKind, scene: &Scene, full: bool, from_dump: bool) -> bool {
     match kind {
         EngineKind::Evolver => true,
-        EngineKind::Rust => matches!(scene.morphology, Morphology::Trimer | Morphology::Dimer) && scene.beads.len() == 3 && !crate::minimizer::start::applies(scene, full),
+        EngineKind::Rust => !from_dump && matches!(scene.morphology, Morphology::Trimer | Morphology::Dimer) && scene.beads.len() == 3 && !crate::minimizer::start::applies(scene, full),
         _ => false,
     }
 }
@@ -283,8 +300,19 @@ impl Engine for Rust {
     fn supports(&self, r: &Request) -> Result<()> {
         let (scene, o) = (&r.scene, &r.options);
         let refuse = |what: &str, reason: &str| Err(unsupported(self.kind(), format!("{what} for the {} morphology", scene.morphology), reason));
-        match (scene.beads.len(), scene.morphology) {
-            (2, Morphology::Bridge) => {
+        match (scene.beads.len(), scene.morphology, o.from_dump.is_some()) {
+            // the dump is the start: no evolver run (--keep, --timeout do not apply)
+            (3, Morphology::Trimer | Morphology::Dimer, true) => {
+                refuse_given(self.kind(), o, &["--max-refinements", "--full", FROM_DUMP_OPTION, SURFACE_OPTION])?;
+                if scene.morphology == Morphology::Dimer && matches!(scene.control, Control::Pressure(_)) {
+                    refuse("--pressure with --from-dump", "the dimer's relaxation is built and tested at fixed volume only (use --volume)")
+                } else if scene.morphology == Morphology::Dimer && (!scene.mirror_x() || o.full) {
+                    refuse("s13 != s23 or --full with --from-dump", "the dimer's model is the quarter model (s13 = s23)")
+                } else {
+                    Ok(())
+                }
+            }
+            (2, Morphology::Bridge, _) => {
                 refuse_given(self.kind(), o, &["--max-refinements", "--branch unstable", SURFACE_OPTION])?;
                 if o.branch == Branch::Unstable && matches!(scene.control, Control::Pressure(_)) {
                     // the neck-pinned pre-relaxation at fixed P slides off (index 2 there)
@@ -292,10 +320,10 @@ impl Engine for Rust {
                 }
                 Ok(())
             }
-            (3, Morphology::Bridges) => refuse_given(self.kind(), o, &["--max-refinements", "--full"]),
+            (3, Morphology::Bridges, _) => refuse_given(self.kind(), o, &["--max-refinements", "--full"]),
             // the rust start runs no evolver: --keep and --timeout do not apply
-            (3, Morphology::Trimer) if crate::minimizer::start::applies(scene, o.full) => refuse_given(self.kind(), o, &["--max-refinements", SURFACE_OPTION]),
-            (3, Morphology::Trimer) => {
+            (3, Morphology::Trimer, _) if crate::minimizer::start::applies(scene, o.full) => refuse_given(self.kind(), o, &["--max-refinements", SURFACE_OPTION]),
+            (3, Morphology::Trimer, _) => {
                 refuse_given(self.kind(), o, &["--max-refinements", "--full", "--keep", "--timeout", SURFACE_OPTION])?;
                 if matches!(scene.control, Control::Pressure(_)) {
                     // the half model at fixed P included: its start would need the
@@ -305,7 +333,7 @@ impl Engine for Rust {
                     Ok(())
                 }
             }
-            (3, Morphology::Dimer) => {
+            (3, Morphology::Dimer, _) => {
                 refuse_given(self.kind(), o, &["--max-refinements", "--keep", "--timeout", SURFACE_OPTION])?;
                 if matches!(scene.control, Control::Pressure(_)) {
                     refuse("--pressure", "its evolver start runs at fixed volume only (use --volume)")
@@ -315,7 +343,7 @@ impl Engine for Rust {
                     Ok(())
                 }
             }
-            (_, m) => Err(unsupported(
+            (_, m, _) => Err(unsupported(
                 self.kind(),
                 format!("the {m} morphology"),
                 "the built-in minimizer solves the two-bead bridge, three separate bridges (--morphology bridges), the trimer and the dimer; not the chimera (use --engine evolver)",
@@ -327,6 +355,10 @@ impl Engine for Rust {
         let max = r.options.max_refinements.unwrap_or(DEFAULT_MAX_REFINEMENTS);
         match (r.scene.beads.len(), r.scene.morphology) {
             (2, _) => crate::minimizer::bridge::solve_scene(&r.scene, r.options.tol, max, r.options.branch),
+            (_, Morphology::Trimer | Morphology::Dimer) if r.options.from_dump.is_some() => {
+                let path = r.options.from_dump.as_deref().expect("matched");
+                crate::minimizer::from_dump::solve_scene(&r.scene, path, r.options.max_refinements, r.options.tol, r.options.full)
+            }
             (_, Morphology::Trimer | Morphology::Dimer) => {
                 // the evolver start job: level 0 only; the levels above it are Rust's
                 let max = r.options.max_refinements.unwrap_or(crate::minimizer::trimer::DEFAULT_MAX_LEVEL);
@@ -514,7 +546,7 @@ mod tests {
         // the half model (s13 != s23): at fixed volume from the Rust start (no evolver: --keep refused); not at fixed pressure
         let half = |c| Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.05 }, 5.0, c, Morphology::Trimer).unwrap();
         assert!(rust_ev.supports(&request(half(Control::Volume(0.2)), Options { max_refinements: Some(2), surface: true, ..Options::default() })).is_ok());
-        assert!(!runs_evolver(EngineKind::Rust, &half(Control::Volume(0.2)), false));
+        assert!(!runs_evolver(EngineKind::Rust, &half(Control::Volume(0.2)), false, false));
         assert_eq!(refused(&rust_ev, &request(half(Control::Volume(0.2)), Options { keep: Some("k".into()), ..Options::default() })).1, "--keep");
         assert!(refused(&rust_ev, &request(half(Control::Pressure(-6.0)), Options::default())).1.starts_with("--pressure"));
         assert_eq!(refused(&rust_ev, &request(three(Morphology::Trimer, Control::Volume(0.2)), Options { check_energy: true, ..Options::default() })).1, "--check-energy");
@@ -522,9 +554,9 @@ mod tests {
         assert!(rust_ev.supports(&request(three(Morphology::Dimer, Control::Volume(0.13)), Options::default())).is_ok());
         assert_eq!(refused(&rust_ev, &request(three(Morphology::Dimer, Control::Volume(0.13)), Options { full: true, ..Options::default() })).1, "--full");
         assert!(refused(&rust_ev, &request(three(Morphology::Dimer, Control::Pressure(-4.0)), Options::default())).1.starts_with("--pressure"));
-        assert!(!runs_evolver(EngineKind::Rust, &three(Morphology::Trimer, Control::Volume(0.2)), false), "the anchor gaps: the rust start");
-        assert!(runs_evolver(EngineKind::Rust, &three(Morphology::Trimer, Control::Volume(0.2)), true) && runs_evolver(EngineKind::Rust, &three(Morphology::Dimer, v), false));
-        assert!(!runs_evolver(EngineKind::Rust, &three(Morphology::Trimer, Control::Pressure(-6.0)), false) && !runs_evolver(EngineKind::Rust, &three(Morphology::Bridges, v), false));
+        assert!(!runs_evolver(EngineKind::Rust, &three(Morphology::Trimer, Control::Volume(0.2)), false, false), "the anchor gaps: the rust start");
+        assert!(runs_evolver(EngineKind::Rust, &three(Morphology::Trimer, Control::Volume(0.2)), true, false) && runs_evolver(EngineKind::Rust, &three(Morphology::Dimer, v), false, false));
+        assert!(!runs_evolver(EngineKind::Rust, &three(Morphology::Trimer, Control::Pressure(-6.0)), false, false) && !runs_evolver(EngineKind::Rust, &three(Morphology::Bridges, v), false, false));
         assert_eq!(refused(&rust, &request(bridge.clone(), Options { full: true, ..Options::default() })).1, "--full");
         assert!(rust.supports(&request(bridge.clone(), Options { max_refinements: Some(3), ..Options::default() })).is_ok());
         // evolver: the unstable bridge at fixed volume in the 1/8 model only; per-morphology limits

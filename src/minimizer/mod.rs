@@ -52,6 +52,7 @@
 pub mod bridge;
 pub mod bridges;
 pub mod dimer;
+pub mod from_dump;
 pub mod half;
 pub mod hessian;
 pub mod newton;

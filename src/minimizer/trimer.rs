@@ -578,6 +578,7 @@ pub(crate) fn solution(scene: &Scene, r: RustThree, start: &Start, tol: f64, wal
     let details = RustThreeDetails {
         model: mesh_model(r.model.kind),
         start: start.source.clone(),
+        from_dump: None,
         start_wall_s: start.wall_s,
         start_relaxation: r.start_relaxation,
         force_route: ForceRoute::VirtualWork,

@@ -1016,6 +1016,11 @@ pub struct RustThreeDetails {
     pub model: MeshModel,
     /// Where the start surface came from (`evolver level 0 dump`).
     pub start: String,
+    /// The dump given with `--from-dump` (its path as given); the
+    /// relaxation of it is `start_relaxation`, the stability verdict the
+    /// relaxed dump's ([`crate::minimizer::from_dump`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub from_dump: Option<String>,
     /// Wall time of getting the start (the evolver job), s.
     pub start_wall_s: f64,
     pub start_relaxation: StartRelaxation,
