@@ -13,6 +13,7 @@ use trimer::evolver::stability::Ensemble;
 use trimer::evolver::trimer::analyse_mesh;
 use trimer::evolver::trimer::datafile::{volume_step_targets, ThreeModel};
 use trimer::minimizer::stability::{stability, StabilityOptions};
+use trimer::minimizer::start::groom_stage;
 use trimer::minimizer::trimer::{minimizer_model, relax_normal, settings, without_guards, SQUEEZE_TOL_L0};
 use trimer::mesh::Mesh;
 use trimer::scene::Gaps3;
@@ -104,6 +105,7 @@ struct WalkRow {
     residual: f64,
     converged: bool,
     merges: usize,
+    groomed: bool,
     morphology: String,
     relax_s: f64,
     wall_s: f64,
@@ -116,11 +118,25 @@ fn step(mesh: &Mesh, s12: f64, v: f64, level: i32) -> Option<(WalkRow, Mesh)> {
     let scene = Scene::three_beads(Gaps3 { s12, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(v), Morphology::Trimer).unwrap();
     let model = ThreeModel::for_scene(&scene, false).unwrap();
     let mm = minimizer_model(&scene, &model).unwrap();
-    let (out, merges) = match relax_normal(mesh, &mm, &settings(), SQUEEZE_TOL_L0 / 4f64.powi(level), 0) {
-        Ok(o) => o,
-        Err(e) => {
-            eprintln!("WALK V {v}: relaxation failed: {e}");
-            return None;
+    let tol = SQUEEZE_TOL_L0 / 4f64.powi(level);
+    // Newton along the normals from the previous mesh; unconverged: the
+    // rust trimer's volume step (a groomed stage, then Newton)
+    let relax = |m: &Mesh| relax_normal(m, &mm, &settings(), tol, 0).ok().filter(|(o, _)| o.termination.converged() && o.relative_residual < 1e-6);
+    let (out, merges, groomed) = match relax(mesh) {
+        Some((o, k)) => (o, k, false),
+        None => {
+            let mut m = mesh.clone();
+            if let Err(e) = groom_stage(&mut m, &mm, &model, tol, &format!("walk to V = {v}")) {
+                eprintln!("WALK V {v}: grooming failed: {e}");
+                return None;
+            }
+            match relax_normal(&m, &mm, &settings(), tol, 0) {
+                Ok((o, k)) => (o, k, true),
+                Err(e) => {
+                    eprintln!("WALK V {v}: relaxation failed: {e}");
+                    return None;
+                }
+            }
         }
     };
     let relax_s = t.elapsed().as_secs_f64();
@@ -146,11 +162,12 @@ fn step(mesh: &Mesh, s12: f64, v: f64, level: i32) -> Option<(WalkRow, Mesh)> {
         residual: out.relative_residual,
         converged,
         merges,
+        groomed,
         morphology: a.morphology.to_string(),
         relax_s,
         wall_s: t.elapsed().as_secs_f64(),
     };
-    eprintln!("WALK s12 {s12} V {:.5} lowest {:.5} index {} d {:?} h {:?} E {:.9} P {:.6} F12 {:.6} res {:.1e} {:?} merges {} {} relax {:.1}s step {:.1}s", row.volume, row.lowest, row.index, row.d, row.h, row.energy, row.pressure, row.f12, row.residual, out.termination, row.merges, row.morphology, row.relax_s, row.wall_s);
+    eprintln!("WALK s12 {s12} V {:.5} lowest {:.5} index {} d {:?} h {:?} E {:.9} P {:.6} F12 {:.6} res {:.1e} {:?} merges {} groomed {} {} relax {:.1}s step {:.1}s", row.volume, row.lowest, row.index, row.d, row.h, row.energy, row.pressure, row.f12, row.residual, out.termination, row.merges, row.groomed, row.morphology, row.relax_s, row.wall_s);
     Some((row, out.mesh))
 }
 
@@ -221,6 +238,41 @@ fn walk(mut mesh: Mesh, level: i32, s12: f64, v0: f64, v_end: f64, bisect: usize
 /// `WALK_VEND`, `WALK_OUT` (directory for the relaxed meshes). With the
 /// dump, first evolver's probe along the surface normal on it (the Rust
 /// probe's field) beside the Rust probe of the unrelaxed dump.
+///
+/// Measured (session 9, load 12-15 on 2 cores; dumps of the diagram run:
+/// s12 = 0.25 at V = 0.33, /work/runs/cusp11/keep/three_L1_groomed-4,
+/// evolver's lowest eigenvalue 3.7835 with the trimer's special normal
+/// field; s12 = 0.2 at V = 0.245, /work/runs/v5/keep/three_L1_groomed-18,
+/// evolver 3.6959; both level 1, 6080 / 6056 facets of the quarter model):
+///
+/// - Same mesh, same field, same ensemble (fixed V, symmetric modes, linear
+///   metric): evolver's probe along the surface normal on the 0.33 dump
+///   10.66437, 27.54871, 42.90571, 54.83077, 65.99400; Rust on the same
+///   unrelaxed dump 10.67144, 27.55012, 42.90907, 54.82804, 65.98758
+///   (lowest within 7e-4; evolver 11 s, the dense Rust probe of 3152 DOFs
+///   81 s). So the Rust probe is evolver's `hessian_normal` along the
+///   surface normal; the 3.78 of the diagram is the special normal field,
+///   which frees contact-line vertices that the surface normal nearly
+///   freezes at theta0 = 5 deg. The two fields' eigenvalues differ by 2.8x
+///   here, so the Rust value cannot stand in for the diagram's.
+/// - Relaxed in Rust at V = 0.33 (4.8 s, |r|/|g| 5e-11): E -2.1599494
+///   (evolver -2.1599528), P -3.227413 (evolver -3.229862), lowest 10.5645,
+///   index 0; classified dimer by the level analysis (the interface meets
+///   the seam between the line of centres 1-2 and bead 3), d 0.6524.
+///   s12 = 0.2 at V = 0.245: E -1.9332412 (evolver -1.9332440), P -4.323679
+///   (evolver -4.323082), lowest 11.148 (trimer, d 0.6822).
+/// - Steps in V, Newton along the normals from the previous relaxed mesh:
+///   s12 = 0.2, 0.245 -> 0.2401 converged (|r|/|g| 1.8e-13, 722 s): lowest
+///   9.535, E -1.9119863, P -4.346758, F12 1.81342, d 0.6613, classified
+///   dimer; the next step to 0.23530 diverged (|r|/|g| 0.89, P +1.73,
+///   index 9: not a state). s12 = 0.25: no step converged, not even the
+///   smallest: 0.325 |r|/|g| 2.9e-2 (5 squeeze merges, 227 s), 0.3275
+///   2.7e-3, 0.32875 7.5e-3, 0.329688 1.2e-3 (532 s), all `MaxIterations`.
+///   With evolver's special-field eigenvalue falling 1.5 per 0.005 in V
+///   at both families' last points and the surface-normal one falling at
+///   the same rate at s12 = 0.2 (11.15 -> 9.54 over 0.0049), the Rust
+///   walk says nothing yet about the fold: it ends typed (unconverged)
+///   before either field's eigenvalue is near zero.
 #[test]
 #[ignore]
 fn walk_in_volume_from_a_level1_dump() {

@@ -185,28 +185,10 @@ pub fn rust_start(scene: &Scene) -> Result<(ThreeModel, Start)> {
     }
     let copies = model.kind.copies();
     let model_at = |theta_deg: f64, v_total: f64| -> Result<MinModel> { minimizer_model(&Scene::three_beads(gaps, theta_deg, Control::Volume(v_total), Morphology::Trimer)?, &model) };
-    let cg = Settings { max_iterations: BLOCK_CG, method: Method::ConjugateGradient, ..Settings::default() };
-    let groom = |mesh: &mut Mesh, mm: &MinModel, model: &ThreeModel, what: &str| -> Result<()> {
-        let plane_normal = |c: usize| match mm.constraint(c) {
-            Ok(Constraint::Plane { normal, .. }) => Some(*normal),
-            _ => None,
-        };
-        let is_sphere = |c: usize| matches!(mm.constraint(c), Ok(Constraint::Sphere { .. }));
-        let spheres: Vec<(usize, Point3<f64>, f64)> = model.beads.iter().enumerate().map(|(i, b)| (con_sphere(i), b.center, b.radius)).collect();
-        for _ in 0..=STAGE_BLOCKS {
-            let out = minimize(mesh, mm, &cg).map_err(|e| TrimerError::NotConverged { reason: format!("rust start, {what}: {e}") })?;
-            *mesh = out.mesh;
-            squeeze(mesh, &spheres, SQUEEZE_TOL_L0);
-            push_out(mesh, model);
-            equiangulate(mesh);
-            remove_unused(mesh);
-            average_vertices(mesh, &plane_normal, &is_sphere);
-        }
-        Ok(())
-    };
+    let groom = groom_stage;
     for (k, st) in datafile::continuation(set.theta_start_deg, v_start, scene.theta0_deg, TRIMER_ANCHOR.volume / copies, set.stages).iter().enumerate() {
         let mm = model_at(st.theta0_deg, st.control * copies)?;
-        groom(&mut mesh, &mm, &model, &format!("continuation stage {} (theta0 {:.2} deg)", k + 1, st.theta0_deg))?;
+        groom(&mut mesh, &mm, &model, SQUEEZE_TOL_L0, &format!("continuation stage {} (theta0 {:.2} deg)", k + 1, st.theta0_deg))?;
     }
     // One volume step: groomed as a continuation stage first (Newton along
     // the normals from the previous volume alone ends at |r|/|g| = 0.99,
@@ -215,7 +197,7 @@ pub fn rust_start(scene: &Scene) -> Result<(ThreeModel, Start)> {
     let mut step_to = |mesh: &mut Mesh, v: f64, groomed: bool| -> Result<f64> {
         let mm = model_at(scene.theta0_deg, v)?;
         if groomed {
-            groom(mesh, &mm, &model, &format!("volume step to V = {v}"))?;
+            groom(mesh, &mm, &model, SQUEEZE_TOL_L0, &format!("volume step to V = {v}"))?;
         }
         let (out, _) = relax_normal(mesh, &mm, &settings(), SQUEEZE_TOL_L0, 0)?;
         if !out.termination.converged() {
@@ -266,7 +248,7 @@ pub fn rust_start(scene: &Scene) -> Result<(ThreeModel, Start)> {
             model = next;
             let mm = minimizer_model(&step, &model)?;
             let what = format!("bead step to gaps ({:.4}, {:.4}, {:.4})", g[0], g[1], g[2]);
-            groom(&mut mesh, &mm, &model, &what)?;
+            groom(&mut mesh, &mm, &model, SQUEEZE_TOL_L0, &what)?;
             let (out, _) = relax_normal(&mesh, &mm, &settings(), SQUEEZE_TOL_L0, 0)?;
             if !out.termination.converged() {
                 return Err(TrimerError::NotConverged { reason: format!("rust start, {what}: Newton along the normals ended with {:?} at |r|/|g| = {:.2e}", out.termination, out.relative_residual) });
@@ -280,6 +262,33 @@ pub fn rust_start(scene: &Scene) -> Result<(ThreeModel, Start)> {
         _ => "rust start (the generated datafile, continuation in Rust; no evolver)",
     };
     Ok((model, Start { mesh, level: 0, source: source.into(), pressure, wall_s: t.elapsed().as_secs_f64() }))
+}
+
+/// One continuation stage's grooming of the rust start (module doc):
+/// [`STAGE_BLOCKS`] + 1 blocks of [`BLOCK_CG`] full-freedom CG iterations
+/// under `mm`, each followed by the squeeze (tolerance `squeeze_tol`), the
+/// guards ([`push_out`]), equiangulation, the removal of unused elements
+/// and vertex averaging. Also the first half of a volume step (Newton along
+/// the normals alone from the previous volume does not converge); `what`
+/// names the stage in a [`TrimerError::NotConverged`].
+pub fn groom_stage(mesh: &mut Mesh, mm: &MinModel, model: &ThreeModel, squeeze_tol: f64, what: &str) -> Result<()> {
+    let cg = Settings { max_iterations: BLOCK_CG, method: Method::ConjugateGradient, ..Settings::default() };
+    let plane_normal = |c: usize| match mm.constraint(c) {
+        Ok(Constraint::Plane { normal, .. }) => Some(*normal),
+        _ => None,
+    };
+    let is_sphere = |c: usize| matches!(mm.constraint(c), Ok(Constraint::Sphere { .. }));
+    let spheres: Vec<(usize, Point3<f64>, f64)> = model.beads.iter().enumerate().map(|(i, b)| (con_sphere(i), b.center, b.radius)).collect();
+    for _ in 0..=STAGE_BLOCKS {
+        let out = minimize(mesh, mm, &cg).map_err(|e| TrimerError::NotConverged { reason: format!("rust start, {what}: {e}") })?;
+        *mesh = out.mesh;
+        squeeze(mesh, &spheres, squeeze_tol);
+        push_out(mesh, model);
+        equiangulate(mesh);
+        remove_unused(mesh);
+        average_vertices(mesh, &plane_normal, &is_sphere);
+    }
+    Ok(())
 }
 
 /// Volume steps (at most [`PRESSURE_STEPS`]) from the anchor's volume
