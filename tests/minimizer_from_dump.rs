@@ -91,6 +91,9 @@ fn from_dump_refuses_a_dump_that_is_not_the_scene() {
     assert!(code == 2 && err.contains("--from-dump"), "{code} {err}");
 }
 
+/// The level of the walk's dumps (its squeeze tolerance).
+const LEVEL: i32 = 1;
+
 /// One step of the walk.
 #[derive(Debug)]
 struct WalkRow {
@@ -171,14 +174,14 @@ fn step(mesh: &Mesh, s12: f64, v: f64, level: i32) -> Option<(WalkRow, Mesh)> {
     Some((row, out.mesh))
 }
 
-/// Walks from `mesh` (level `level`) at `v0` down in V by the rust
+/// Walks from `mesh` (level [`LEVEL`]) at `v0` down in V by the rust
 /// trimer's volume steps ([`volume_step_targets`]) to `v_end`, each step
 /// from the previous relaxed mesh; stops at an unconverged step or a
 /// non-positive eigenvalue (then bisects `bisect` times between the last
 /// good volume and it, from the last good mesh), or when the eigenvalue has
 /// risen `rises` steps in a row after a minimum. Saves each relaxed mesh
 /// as JSON in `out` when given.
-fn walk(mut mesh: Mesh, level: i32, s12: f64, v0: f64, v_end: f64, bisect: usize, rises: usize, out: Option<&Path>) -> Vec<WalkRow> {
+fn walk(mut mesh: Mesh, s12: f64, v0: f64, v_end: f64, bisect: usize, rises: usize, out: Option<&Path>) -> Vec<WalkRow> {
     let mut rows: Vec<WalkRow> = Vec::new();
     let good = |r: &WalkRow| r.converged && r.lowest > 0.0;
     let save = |m: &Mesh, v: f64| {
@@ -190,7 +193,7 @@ fn walk(mut mesh: Mesh, level: i32, s12: f64, v0: f64, v_end: f64, bisect: usize
     let mut bad: Option<f64> = None;
     let mut up = 0;
     for v in targets {
-        let Some((row, m)) = step(&mesh, s12, v, level) else {
+        let Some((row, m)) = step(&mesh, s12, v, LEVEL) else {
             bad = Some(v);
             break;
         };
@@ -214,7 +217,7 @@ fn walk(mut mesh: Mesh, level: i32, s12: f64, v0: f64, v_end: f64, bisect: usize
         let mut vg = rows.iter().rev().find(|r| good(r)).map_or(v0, |r| r.volume);
         for _ in 0..bisect {
             let vm = 0.5 * (vg + vb);
-            match step(&mesh, s12, vm, level) {
+            match step(&mesh, s12, vm, LEVEL) {
                 Some((row, m)) if good(&row) => {
                     rows.push(row);
                     save(&m, vm);
@@ -301,6 +304,6 @@ fn walk_in_volume_from_a_level1_dump() {
             mesh
         }
     };
-    let rows = walk(mesh, 1, s12, v0, num("WALK_VEND"), 4, 3, out.as_deref());
+    let rows = walk(mesh, s12, v0, num("WALK_VEND"), 4, 3, out.as_deref());
     assert!(!rows.is_empty());
 }

@@ -314,7 +314,7 @@ fn rust_start_at_a_smaller_volume_agrees_with_evolver() {
     use trimer::engine::{self, Options, Request, RunnerSource};
     use trimer::solution::EngineKind;
     let scene = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.15), Morphology::Trimer).unwrap();
-    assert!(!engine::runs_evolver(EngineKind::Rust, &scene, false));
+    assert!(!engine::runs_evolver(EngineKind::Rust, &scene, false, false));
     let rust = engine::for_kind(EngineKind::Rust, RunnerSource::Locate { binary: Some("/nonexistent/evolver".into()), precision: Default::default(), keep: None }).unwrap();
     let sol = engine::solve(rust.as_ref(), &Request { scene, options: Options { max_refinements: Some(1), ..Options::default() } }).unwrap();
     eprintln!("F12 {} F13 {:?} P {} E {} errors {:?}", sol.f12, sol.f13, sol.pressure, sol.energy, sol.errors);
@@ -390,7 +390,7 @@ fn rust_trimer_at_fixed_pressure_agrees_with_evolver_at_the_anchor() {
     use trimer::solution::EngineKind;
     let p = -5.812_582_258_065_512;
     let scene = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, 5.0, Control::Pressure(p), Morphology::Trimer).unwrap();
-    assert!(!engine::runs_evolver(EngineKind::Rust, &scene, false));
+    assert!(!engine::runs_evolver(EngineKind::Rust, &scene, false, false));
     let rust = engine::for_kind(EngineKind::Rust, RunnerSource::Locate { binary: Some("/nonexistent/evolver".into()), precision: Default::default(), keep: None }).unwrap();
     let sol = engine::solve(rust.as_ref(), &Request { scene, options: Options { max_refinements: Some(2), tol: 1e-4, ..Options::default() } }).unwrap();
     let d = sol.details.rust_three().unwrap();
@@ -479,7 +479,7 @@ fn rust_start_at_other_gaps_runs_without_evolver_and_agrees_with_evolver() {
     use trimer::solution::EngineKind;
     for (s12, levels, f12, e12, f13, p, e) in [(0.15f64, 2, 2.764_00f64, 1.9e-3f64, 6.007_61f64, -5.470_04f64, -1.829_741f64), (0.0, 1, 5.961_38, 3.6e-3, 5.961_67, -5.888_44, -2.491_877)] {
         let scene = Scene::three_beads(Gaps3 { s12, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.2), Morphology::Trimer).unwrap();
-        assert!(!engine::runs_evolver(EngineKind::Rust, &scene, false));
+        assert!(!engine::runs_evolver(EngineKind::Rust, &scene, false, false));
         let rust = engine::for_kind(EngineKind::Rust, RunnerSource::Locate { binary: Some("/nonexistent/evolver".into()), precision: Default::default(), keep: None }).unwrap();
         let t = std::time::Instant::now();
         let sol = engine::solve(rust.as_ref(), &Request { scene, options: Options { max_refinements: Some(levels), tol: 1e-9, ..Options::default() } }).unwrap();
@@ -632,7 +632,7 @@ fn rust_half_model_agrees_with_evolvers_half_model_at_asymmetric_gaps() {
     let evolver: trimer::Solution = serde_json::from_str(&recorded).unwrap();
     assert!(evolver.gaps.iter().zip([0.1, 0.0, 0.02]).all(|(a, b)| (a - b).abs() < 1e-12) && serde_json::to_value(&evolver).unwrap()["model"] == "half", "{:?}", evolver.gaps);
     let scene = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.02 }, 5.0, Control::Volume(0.2), Morphology::Trimer).unwrap();
-    assert!(!engine::runs_evolver(EngineKind::Rust, &scene, false));
+    assert!(!engine::runs_evolver(EngineKind::Rust, &scene, false, false));
     let rust = engine::for_kind(EngineKind::Rust, RunnerSource::Locate { binary: Some("/nonexistent/evolver".into()), precision: Default::default(), keep: None }).unwrap();
     let t = std::time::Instant::now();
     let sol = engine::solve(rust.as_ref(), &Request { scene, options: Options { max_refinements: Some(2), ..Options::default() } }).unwrap();
