@@ -265,9 +265,14 @@ fn walk(mut mesh: Mesh, s12: f64, v0: f64, v_end: f64, bisect: usize, rises: usi
 ///   s12 = 0.2 at V = 0.245: E -1.9332412 (evolver -1.9332440), P -4.323679
 ///   (evolver -4.323082), lowest 11.148 (trimer, d 0.6822).
 /// - Steps in V, Newton along the normals from the previous relaxed mesh:
-///   s12 = 0.2, 0.245 -> 0.2401 converged (|r|/|g| 1.8e-13, 722 s): lowest
-///   9.535, E -1.9119863, P -4.346758, F12 1.81342, d 0.6613, classified
-///   dimer; the next step to 0.23530 diverged (|r|/|g| 0.89, P +1.73,
+///   s12 = 0.2, 0.245 -> 0.2401 converged (|r|/|g| 1.8e-13, 462-722 s):
+///   lowest 9.535, E -1.9119863, P -4.346758, F12 1.81342 (from 1.91056),
+///   d 0.6613, 39 squeeze merges (the contact line receded), classified
+///   dimer (trimer at 0.245); E agrees with E(0.245) + the integral of P dV
+///   to 1.2e-5, so it is the same branch, continued to the lower end of
+///   evolver's extrapolated fold 0.2425 +- 0.0025 (surface-normal field
+///   positive there; that field is a restricted space, so this neither
+///   proves the state stable nor places the fold); the next step to 0.23530 diverged (|r|/|g| 0.89, P +1.73,
 ///   index 9: not a state). s12 = 0.25: no step converged, not even the
 ///   smallest: 0.325 |r|/|g| 2.9e-2 (5 squeeze merges, 227 s), 0.3275
 ///   2.7e-3, 0.32875 7.5e-3, 0.329688 1.2e-3 (532 s), all `MaxIterations`.
