@@ -176,10 +176,19 @@ fn model_at(g: [f64; 3], theta_deg: f64, v_total: f64, model: &ThreeModel) -> Re
     minimizer_model(&Scene::three_beads(Gaps3 { s12: g[0], s13: g[1], s23: g[2] }, theta_deg, Control::Volume(v_total), Morphology::Trimer)?, model)
 }
 
-/// One continuation stage's grooming: [`STAGE_BLOCKS`] + 1 blocks of
-/// [`BLOCK_CG`] CG iterations, each followed by the squeeze, the guards,
-/// equiangulation, the removal of unused elements and vertex averaging.
+/// [`groom_stage`] with the level-0 squeeze tolerance [`SQUEEZE_TOL_L0`].
 fn groom(mesh: &mut Mesh, mm: &MinModel, model: &ThreeModel, what: &str) -> Result<()> {
+    groom_stage(mesh, mm, model, SQUEEZE_TOL_L0, what)
+}
+
+/// One continuation stage's grooming of the rust start (module doc):
+/// [`STAGE_BLOCKS`] + 1 blocks of [`BLOCK_CG`] full-freedom CG iterations
+/// under `mm`, each followed by the squeeze (tolerance `squeeze_tol`), the
+/// guards ([`push_out`]), equiangulation, the removal of unused elements
+/// and vertex averaging. Also the first half of a volume step (Newton along
+/// the normals alone from the previous volume does not converge); `what`
+/// names the stage in a [`TrimerError::NotConverged`].
+pub fn groom_stage(mesh: &mut Mesh, mm: &MinModel, model: &ThreeModel, squeeze_tol: f64, what: &str) -> Result<()> {
     let cg = Settings { max_iterations: BLOCK_CG, method: Method::ConjugateGradient, ..Settings::default() };
     let plane_normal = |c: usize| match mm.constraint(c) {
         Ok(Constraint::Plane { normal, .. }) => Some(*normal),
@@ -190,7 +199,7 @@ fn groom(mesh: &mut Mesh, mm: &MinModel, model: &ThreeModel, what: &str) -> Resu
     for _ in 0..=STAGE_BLOCKS {
         let out = minimize(mesh, mm, &cg).map_err(|e| TrimerError::NotConverged { reason: format!("rust start, {what}: {e}") })?;
         *mesh = out.mesh;
-        squeeze(mesh, &spheres, SQUEEZE_TOL_L0);
+        squeeze(mesh, &spheres, squeeze_tol);
         push_out(mesh, model);
         equiangulate(mesh);
         remove_unused(mesh);
