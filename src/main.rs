@@ -86,6 +86,11 @@ struct ReproduceArgs {
     /// --partial` snapshot), without running anything.
     #[arg(long)]
     no_run: bool,
+    /// Report DIR/diagram as it stands (no diagram run or resume), but
+    /// compute the report's own solves (Fig. 9's trimer at s12 = 0, cached
+    /// in DIR/matched/).
+    #[arg(long, conflicts_with = "no_run")]
+    no_diagram_run: bool,
     #[command(flatten)]
     evolver: EvolverArgs,
 }
@@ -429,6 +434,13 @@ struct SolveArgs {
     /// when not (with --json then an `error` object holding the report).
     #[arg(long, conflicts_with_all = ["engine", "export_mesh", "render"])]
     cross_check: bool,
+    /// Start from this evolver dump (trimer or dimer; FILE or FILE.gz) and
+    /// relax it in Rust (--engine rust): checked against the scene first
+    /// (model, beads, theta, volume within one volume step); prints how far
+    /// it moved and the Rust stability verdict of the relaxed dump. Then
+    /// --max-refinements counts refinements above the dump (0: relax only).
+    #[arg(long, value_name = "FILE", conflicts_with = "cross_check")]
+    from_dump: Option<PathBuf>,
     #[command(flatten)]
     evolver: EvolverArgs,
 }
@@ -473,7 +485,7 @@ fn scene_from(gaps: &[f64], theta: f64, control: Control, morphology: Option<Mor
 }
 
 /// The solve options as the user gave them (validated by the engine layer).
-fn options(a: &EvolverArgs, tol: f64, branch: Branch) -> Result<Options, TrimerError> {
+fn options(a: &EvolverArgs, tol: f64, branch: Branch, from_dump: Option<PathBuf>) -> Result<Options, TrimerError> {
     let timeout = match a.timeout {
         Some(t) if !(t.is_finite() && t > 0.0) => return Err(TrimerError::invalid("timeout", t, "must be a positive number of seconds")),
         t => t.map(Duration::from_secs_f64),
@@ -487,6 +499,7 @@ fn options(a: &EvolverArgs, tol: f64, branch: Branch) -> Result<Options, TrimerE
         keep: a.keep.clone(),
         timeout,
         surface: false,
+        from_dump,
     };
     o.validate()?;
     Ok(o)
@@ -494,7 +507,7 @@ fn options(a: &EvolverArgs, tol: f64, branch: Branch) -> Result<Options, TrimerE
 
 /// The evolver options of the commands that drive evolver directly (sweeps, bench).
 fn evolver_options(a: &EvolverArgs, tol: f64) -> Result<EvolverOptions, TrimerError> {
-    let o = options(a, tol, Branch::Stable)?;
+    let o = options(a, tol, Branch::Stable, None)?;
     Ok(EvolverOptions { evolver: evolver_binary(a), precision: a.precision, ..o.evolver() })
 }
 
@@ -584,14 +597,14 @@ fn process_runner(a: &EvolverArgs) -> Result<ProcessRunner, TrimerError> {
 fn run_solve(a: &SolveArgs) -> Result<(), TrimerError> {
     let scene = scene_from(&a.gaps, a.theta, a.control.control(), a.morphology)?;
     let surface = a.export_mesh.is_some() || a.render.is_some();
-    let request = Request { scene, options: Options { surface, ..options(&a.evolver, a.tol, a.branch)? } };
+    let request = Request { scene, options: Options { surface, ..options(&a.evolver, a.tol, a.branch, a.from_dump.clone())? } };
     if a.cross_check {
         return run_cross_check(a, &request);
     }
     // The output files are opened first: a bad name or directory fails before any work.
     let export = a.export_mesh.as_ref().map(|p| MeshExport::create(p, ExportOptions::default())).transpose()?;
     let picture = a.render.as_ref().map(trimer::render::PictureFile::create).transpose()?;
-    if !engine::runs_evolver(a.engine, &request.scene, request.options.full) && (a.evolver.evolver.is_some() || a.evolver.precision != Precision::Double) {
+    if !engine::runs_evolver(a.engine, &request.scene, request.options.full, request.options.from_dump.is_some()) && (a.evolver.evolver.is_some() || a.evolver.precision != Precision::Double) {
         return Err(TrimerError::Unsupported {
             engine: a.engine.to_string(),
             what: "--evolver/--precision".into(),
@@ -936,9 +949,16 @@ fn run_reproduce(a: &ReproduceArgs) -> Result<(), TrimerError> {
     use trimer::diagram::{Plane, System};
     let d = DiagramArgs { plane: Plane::Volume, theta: 5.0, system: System::Trimer, resolution: a.resolution, values: a.values.clone(), jobs: a.jobs, dimer_window: a.dimer_window, shard: None, out: a.out.join("diagram"), export_mesh_dir: None, mesh_format: "vtu".into(), quiet: a.quiet, evolver: a.evolver.clone() };
     std::fs::create_dir_all(&a.out).map_err(|e| TrimerError::io(&a.out, e))?;
-    let run = if a.no_run { Ok(()) } else { run_diagram(&d) };
+    let run = if a.no_run || a.no_diagram_run { Ok(()) } else { run_diagram(&d) };
     let why = run.as_ref().err().map(|e| format!("the diagram run stopped ({e}); rerun to resume"));
-    let figures = trimer::diagram::figures::compute(&a.out, &d.out, d.theta)?;
+    // Fig. 9's trimer at s12 = 0: evolver solves of their own at the diagram's level cap and timeout, cached in OUT/matched/
+    let mut opts = options(&a.evolver, engine::DEFAULT_TOL, Branch::Stable, None)?;
+    opts.max_refinements = Some(a.evolver.max_refinements.unwrap_or_else(|| trimer::diagram::default_refinements(a.resolution)));
+    opts.timeout = Some(opts.timeout.unwrap_or(trimer::diagram::DEFAULT_TIMEOUT));
+    let solver = trimer::diagram::matched::EvolverSolver { options: opts, binary: evolver_binary(&a.evolver), precision: a.evolver.precision };
+    let jobs = a.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let matched = trimer::diagram::matched::claims(&a.out, d.theta, (!a.no_run).then_some(&solver as &dyn trimer::diagram::matched::Solver), jobs)?;
+    let figures = trimer::diagram::figures::compute(&a.out, &d.out, d.theta, matched)?;
     let report = trimer::diagram::reproduce::report(&d.out, why.as_deref(), &figures);
     let path = a.out.join("report.md");
     std::fs::write(&path, report).map_err(|e| TrimerError::io(&path, e))?;

@@ -105,15 +105,15 @@ fn dimer_level0_relaxed_in_rust() {
 }
 
 /// The rust dimer's start: the evolver dimer job run to its Newton level 0
-/// only (the fake answers with the recorded V = 0.13 run, its levels 1 and
-/// 2 cut from the log), that level's dump parsed without its guards, at
+/// only (the fake answers with the recorded V = 0.13 run, its level 1 cut
+/// from the log), that level's dump parsed without its guards, at
 /// evolver's level-0 pressure.
 #[test]
 fn rust_dimer_starts_from_the_evolver_dimers_newton_level_0() {
     use trimer::minimizer::dimer::evolver_start;
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three/dimer_solve_V0.13");
     let mut fake = common::FakeEvolver::new(&dir, |_, _| common::Reply::Recorded("dimer_solve"));
-    fake.edit = Box::new(|_, _, log| log.lines().filter(|l| !l.starts_with("TRIMER dlevel 1") && !l.starts_with("TRIMER dlevel 2")).collect::<Vec<_>>().join("\n"));
+    fake.edit = Box::new(|_, _, log| log.lines().filter(|l| !l.starts_with("TRIMER dlevel 1")).collect::<Vec<_>>().join("\n"));
     let scene = Scene::three_beads(Gaps3 { s12: 0.0, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.13), Morphology::Dimer).unwrap();
     let (model, start) = evolver_start(&scene, &trimer::evolver::EvolverOptions::default(), &fake).unwrap();
     let jobs = fake.issued();
@@ -355,7 +355,7 @@ fn rust_start_at_a_smaller_volume_agrees_with_evolver() {
     use trimer::engine::{self, Options, Request, RunnerSource};
     use trimer::solution::EngineKind;
     let scene = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.15), Morphology::Trimer).unwrap();
-    assert!(!engine::runs_evolver(EngineKind::Rust, &scene, false));
+    assert!(!engine::runs_evolver(EngineKind::Rust, &scene, false, false));
     let rust = engine::for_kind(EngineKind::Rust, RunnerSource::Locate { binary: Some("/nonexistent/evolver".into()), precision: Default::default(), keep: None }).unwrap();
     let sol = engine::solve(rust.as_ref(), &Request { scene, options: Options { max_refinements: Some(1), ..Options::default() } }).unwrap();
     eprintln!("F12 {} F13 {:?} P {} E {} errors {:?}", sol.f12, sol.f13, sol.pressure, sol.energy, sol.errors);
@@ -431,7 +431,7 @@ fn rust_trimer_at_fixed_pressure_agrees_with_evolver_at_the_anchor() {
     use trimer::solution::EngineKind;
     let p = -5.812_582_258_065_512;
     let scene = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, 5.0, Control::Pressure(p), Morphology::Trimer).unwrap();
-    assert!(!engine::runs_evolver(EngineKind::Rust, &scene, false));
+    assert!(!engine::runs_evolver(EngineKind::Rust, &scene, false, false));
     let rust = engine::for_kind(EngineKind::Rust, RunnerSource::Locate { binary: Some("/nonexistent/evolver".into()), precision: Default::default(), keep: None }).unwrap();
     let sol = engine::solve(rust.as_ref(), &Request { scene, options: Options { max_refinements: Some(2), tol: 1e-4, ..Options::default() } }).unwrap();
     let d = sol.details.rust_three().unwrap();
@@ -520,7 +520,7 @@ fn rust_start_at_other_gaps_runs_without_evolver_and_agrees_with_evolver() {
     use trimer::solution::EngineKind;
     for (s12, levels, f12, e12, f13, p, e) in [(0.15f64, 2, 2.764_00f64, 1.9e-3f64, 6.007_61f64, -5.470_04f64, -1.829_741f64), (0.0, 1, 5.961_38, 3.6e-3, 5.961_67, -5.888_44, -2.491_877)] {
         let scene = Scene::three_beads(Gaps3 { s12, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.2), Morphology::Trimer).unwrap();
-        assert!(!engine::runs_evolver(EngineKind::Rust, &scene, false));
+        assert!(!engine::runs_evolver(EngineKind::Rust, &scene, false, false));
         let rust = engine::for_kind(EngineKind::Rust, RunnerSource::Locate { binary: Some("/nonexistent/evolver".into()), precision: Default::default(), keep: None }).unwrap();
         let t = std::time::Instant::now();
         let sol = engine::solve(rust.as_ref(), &Request { scene, options: Options { max_refinements: Some(levels), tol: 1e-9, ..Options::default() } }).unwrap();
@@ -669,11 +669,11 @@ fn half_model_at_symmetric_gaps_gives_the_quarter_models_numbers() {
 fn rust_half_model_agrees_with_evolvers_half_model_at_asymmetric_gaps() {
     use trimer::engine::{self, Options, Request, RunnerSource};
     use trimer::solution::EngineKind;
-    let recorded = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three/trimer_half_s23_0.02/evolver.json")).unwrap();
+    let recorded = read_recorded(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three/trimer_half_s23_0.02/evolver.json")).unwrap();
     let evolver: trimer::Solution = serde_json::from_str(&recorded).unwrap();
     assert!(evolver.gaps.iter().zip([0.1, 0.0, 0.02]).all(|(a, b)| (a - b).abs() < 1e-12) && serde_json::to_value(&evolver).unwrap()["model"] == "half", "{:?}", evolver.gaps);
     let scene = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.02 }, 5.0, Control::Volume(0.2), Morphology::Trimer).unwrap();
-    assert!(!engine::runs_evolver(EngineKind::Rust, &scene, false));
+    assert!(!engine::runs_evolver(EngineKind::Rust, &scene, false, false));
     let rust = engine::for_kind(EngineKind::Rust, RunnerSource::Locate { binary: Some("/nonexistent/evolver".into()), precision: Default::default(), keep: None }).unwrap();
     let t = std::time::Instant::now();
     let sol = engine::solve(rust.as_ref(), &Request { scene, options: Options { max_refinements: Some(2), ..Options::default() } }).unwrap();
@@ -703,4 +703,66 @@ fn rust_half_model_agrees_with_evolvers_half_model_at_asymmetric_gaps() {
         assert!(c > 0.0 && c < 0.01 * q.evolver.value.abs(), "{q:?}: bars too wide to mean anything");
     }
     assert!(check.consistent, "{:?}", check.reasons);
+}
+
+/// Fig. 9's matched trimers: the rust trimer at fixed pressure away from
+/// the anchor (its own start: 40 bead steps to s12 = 0 at V = 0.2, the
+/// secant volume steps to P there, then Newton on E - P V; no evolver) at
+/// s12 = s13 = s23 = 0, theta0 = 5 deg, P = -6 and -4.5, levels 0-2,
+/// against evolver's recorded fixed-P runs of the same scenes
+/// (tests/data/three/trimer_s12_0_P*/evolver.json: `solve --json`, default
+/// --tol 1e-3, both stopped at level 1). Compared as `--cross-check` does
+/// (trimer::check::compare): F12, F13, F23, E and V (`errors.volume` of
+/// both) agree within the combined bars, P is the imposed value. Both
+/// engines put V about 3 % above the paper's (0.190, 0.264): see the
+/// reproduce report's Fig. 9 rows (at theta0 = 10 deg rust gives V =
+/// 0.2644 at P = -4.5).
+///
+/// Measured (rust; load 11-14): P = -6: V 0.195793, F12 5.976960 +- 7.6e-3,
+/// F13 5.977285 +- 2.5e-3, E -2.470261 +- 2.0e-3, 160 s wall (start 141
+/// s); P = -4.5: V 0.271956, F12 5.691644 +- 6.4e-3, F13 5.690418 +-
+/// 2.4e-3, E -2.865725 +- 2.2e-3, 207 s (start 178 s). Against evolver
+/// (this test at load 15, 272 s in all), differences and combined bars:
+/// P = -6: F12 -2.3e-3 / 1.1e-2, F13 3.7e-4 / 4.2e-3, E 5.0e-3 / 1.6e-2, V
+/// -2.6e-4 / 7.6e-4 (evolver V 0.195530 +- 6.2e-4, its level 1 redone
+/// Newton first: grooming first left a vertex inside a bead); P = -4.5:
+/// F12 4.0e-4 / 9.2e-3, F13 1.7e-3 / 3.8e-3, E 6.0e-3 / 1.6e-2, V -5.6e-4
+/// / 8.4e-4 (evolver 0.271398 +- 6.0e-4). Evolver's wall: 994 s and 1473 s.
+#[test]
+#[ignore]
+fn rust_trimer_at_fixed_pressure_at_touching_beads_agrees_with_evolver() {
+    use trimer::engine::{self, Options, Request, RunnerSource};
+    use trimer::solution::EngineKind;
+    for (p, paper_v, dir) in [(-6.0, 0.190, "trimer_s12_0_P-6"), (-4.5, 0.264, "trimer_s12_0_P-4.5")] {
+        let recorded = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three").join(dir).join("evolver.json")).unwrap();
+        let evolver: trimer::Solution = serde_json::from_str(&recorded).unwrap();
+        assert!(evolver.converged && evolver.gaps == [0.0; 3] && evolver.control == Control::Pressure(p) && evolver.errors.volume.is_some(), "{dir}");
+        if p == -6.0 {
+            let l1 = &evolver.details.trimer().expect("evolver trimer details").levels[1];
+            assert!(l1.issues.is_empty() && !l1.groomed_first && l1.groomed_first_issue.as_deref().is_some_and(|w| w.contains("inside a bead")), "{l1:?}");
+        }
+        let scene = Scene::three_beads(Gaps3 { s12: 0.0, s13: 0.0, s23: 0.0 }, 5.0, Control::Pressure(p), Morphology::Trimer).unwrap();
+        assert!(!engine::runs_evolver(EngineKind::Rust, &scene, false, false));
+        let rust = engine::for_kind(EngineKind::Rust, RunnerSource::Locate { binary: Some("/nonexistent/evolver".into()), precision: Default::default(), keep: None }).unwrap();
+        let t = std::time::Instant::now();
+        let sol = engine::solve(rust.as_ref(), &Request { scene, options: Options { max_refinements: Some(2), ..Options::default() } }).unwrap();
+        let d = sol.details.rust_three().unwrap().clone();
+        eprintln!("P = {p}: rust V {:.6} F12 {:.6} F13 {:.6} E {:.6}, start {:.0} s, total {:.0} s", sol.volume, sol.f12, sol.f13.unwrap(), sol.energy, d.start_wall_s, t.elapsed().as_secs_f64());
+        assert!(sol.converged && sol.refinements == Some(2) && d.levels.iter().all(|l| l.pressure == p), "{:?}", sol.termination);
+        assert!(d.start.contains("no evolver"), "{}", d.start);
+        // the matched volume: above the paper's at 5 deg, by the same few per cent for both engines
+        for v in [sol.volume, evolver.volume] {
+            assert!(v / paper_v > 1.02 && v / paper_v < 1.05, "P = {p}: V {v} against the paper's {paper_v}");
+        }
+        let check = trimer::check::compare(evolver, sol);
+        eprintln!("{}", check.text());
+        let names: Vec<&str> = check.quantities.iter().map(|q| q.quantity.as_str()).collect();
+        assert_eq!(names, ["F12", "F13", "F23", "pressure", "energy", "volume"]);
+        for q in check.quantities.iter().filter(|q| q.quantity != "pressure") {
+            let c = q.combined_error.unwrap_or_else(|| panic!("{} has no error bar", q.quantity));
+            assert!(q.within == Some(true), "P = {p}: {q:?}");
+            assert!(c > 0.0 && c < 0.01 * q.evolver.value.abs(), "{q:?}: bars too wide to mean anything");
+        }
+        assert!(check.consistent, "{:?}", check.reasons);
+    }
 }

@@ -44,8 +44,8 @@
 //! most 20 steps). A single pass was not enough: at level 1 it left a mirror
 //! vertex 2.7e-4 inside and the next step diverged (E to 1e4).
 //!
-//! Recorded run (`tests/data/three/dimer_solve_V0.13`; 427 s wall on a loaded
-//! machine, about 265 s CPU):
+//! The default run, levels 0-2 (session 8; 427 s wall on a loaded machine,
+//! about 265 s CPU; the ignored `acceptance_dimer_solve_newton_levels`):
 //!
 //! | level | facets | merges | E | P | F12 (vw) | F13 = F23 (vw) | F13 contact | confirm dE | index (lowest) |
 //! |---|---|---|---|---|---|---|---|---|---|
@@ -64,6 +64,13 @@
 //!   change from the two-level estimate dominates the claim. Grooming creep
 //!   (more cycles on the recorded dumps: F13 moves by 1e-4 to 2e-4 per level)
 //!   moves the extrapolated F13 to 5.10902, well inside the claim.
+//! - The replay's recording (`tests/data/three/dimer_solve_V0.13`) is the
+//!   same solve stopped at level 1 (`--max-refinements 1`, session 9; its
+//!   flow and level 0-1 dumps byte-identical to the run above; level 2's
+//!   dump alone was 1.4 MB): F13 = 5.10982 +- 7.3e-4 on the assumed ratio
+//!   bracket (ratio not measured), 7.7e-4 from the three-level F13, within
+//!   the two claims; F12 0.02856 +- 4.2e-4; contact-line F13 5.1069 +-
+//!   0.017; `error_estimate` 8.2e-3 (F12's bar over its floor).
 //! - Not a pop-out: the neck's contact line settles with refinement (z 0.2289,
 //!   0.2210, 0.2177) and d stays 0.027-0.028.
 //! - The flow state's forces are off by more than a flow-based claim would
@@ -81,6 +88,17 @@
 //!   1.0e-3 inside bead 3, i.e. the neck closes, and the steps diverge (E to
 //!   1e11): `converged: false`. A failure of the method at a nearly closed
 //!   neck, not a proof that no dimer exists there.
+//! - V = 0.125 (session 9's diagram run): the flow settles (seam drift 1e-3
+//!   over the second half, d 0.013, flow probe index 0, lowest eigenvalue
+//!   7.4), then the squeeze merges 520 vertices at the nearly closed neck
+//!   in Newton's level 0, which diverges (E to 3e13): `converged: false`,
+//!   `state: not_converged`.
+//! - V = 0.1325-0.14: the flow still creeps after 50 blocks (seam 2.2-2.5e-3
+//!   over the second half; a 200-block flow at 0.14 plateaus by block 60,
+//!   1.4e-3 short of Newton's seam), Newton converges at levels 0 and 1 in
+//!   4-5 steps and the probe is stable (lowest eigenvalue 15.7, 13.5, 9.0):
+//!   converged dimers (`dimer_outcome: Moving`, `state: dimer`). The flow
+//!   only prepares Newton's start: Newton after 5 blocks diverges (E 1e14).
 //! - An evolver error inside Newton fails the whole job (no fallback to the
 //!   flow state); a Newton that misses its tolerance ends the job and `solve`
 //!   reports the completed levels with `converged: false`. The default

@@ -45,10 +45,75 @@
 //!
 //! What is not computed: the dimer's pop-out line (no dimer continuation
 //! across s12). The dimer window is two volume sweeps of the dimer at
-//! s12 = 0 from V = 0.13 (`--dimer-window`, [`DimerWindow`]); in session 8's
-//! coarse run the flow was still moving at V = 0.1325-0.14 and such points
-//! count as solver failures, so its top was not located. The outputs say
-//! what is missing instead of guessing.
+//! s12 = 0 from V = 0.13 (`--dimer-window`, [`DimerWindow`]; `only` runs
+//! them alone), each point a cold dimer solve
+//! ([`crate::sweep::dimer`]); the top is the walk up's pop-out fold,
+//! located from the probe's lowest eigenvalue like the trimer's snap-in
+//! ([`locate::fold`], or [`locate::fold_at_failure`] when the solver fails
+//! next to it), the bottom the walk down's de-coalescence (d -> 0,
+//! [`locate::zero`]). The outputs say what is missing instead of guessing.
+//!
+//! # The dimer window (measured, session 9)
+//! Session 8's run classed V = 0.1325, 0.135, 0.14 as solver failures
+//! because the level-0 flow was still moving after its 50 blocks. It was
+//! not the fold slowing the flow down: over the second half of the 50
+//! blocks the seam crept by 1.6e-3 at V = 0.13 (under the 2e-3 bar), 2.4e-3
+//! at 0.1325, 2.2e-3 at 0.135 and 2.5e-3 at 0.14, about equally while the
+//! lowest eigenvalue halved (level 1: 18.12, 15.69, 13.49, 9.01). A 200-block
+//! flow at V = 0.14 (the generated job run by hand) settles: seam y 0.65206
+//! at block 50, 0.65223-0.65241 from block 60 to 98, a plateau 1.4e-3 short
+//! of Newton's level-0 equilibrium (0.65377; the flow holds its guards and
+//! unmerged squeezed vertices). Newton, started from the 50-block state,
+//! met `h_tol` in 4-5 steps at levels 0 and 1 at all four volumes, and the
+//! probe was stable; started after 5 blocks (the same job, edited) it
+//! diverged at level 0 (E to 1e14), so the flow is needed as Newton's start,
+//! not as the verdict. The dimer solve now reports a
+//! [`crate::evolver::dimer::DimerState`] and the sweep classifies by it.
+//! The coarse dimer steps are 0.005 ([`dimer_grid`]) so that the walk up
+//! has three stable points before its fold: from V = 0.13, 0.135, 0.14 the
+//! eigenvalue models put the fold at V = 0.1450 +- 0.0019 (level 1; the
+//! paper: 0.15).
+//!
+//! Cost of a cold dimer point (evolver CPU at level 1): continuation 13.6 s,
+//! flow with its probe and Newton level 0 68 s, level 1 with its probe
+//! 35 s (V = 0.14); 5-7 min of wall time at load 6-8, 15-20 min at load 15.
+//! A warm start from the previous point's dump (as the trimer's) would save
+//! the continuation and the flow, about two thirds of the CPU, if Newton
+//! holds after volume steps from a converged neighbour; not implemented.
+//! Session 9's coarse run (`--dimer-window only`, level 1): the walk up is
+//! stable at V = 0.13, 0.135, 0.14 (bit for bit session 8's points) and,
+//! bisected, 0.1425 (lowest eigenvalue 18.12, 13.49, 9.01, 5.69); from the
+//! cold start at V = 0.145 (and 0.15, by hand) the flow fills the throat
+//! (seam to y = -2.4, -3.3; flow index > 0) and Newton diverges (E to
+//! 1e20): the pop-out. From the last three stable points the eigenvalue
+//! models agree on V = 0.14418 (spread 5e-5; from 0.13-0.14 alone: 0.1450
+//! +- 0.0019, level 0 0.1458 +- 0.0022), 0.006 below the paper's 0.15 and
+//! at level 1 only. A cold start near a fold may leave the shrinking basin
+//! before the fold (no warm start here), so a decayed cold start bounds
+//! the fold only loosely. The bisection's last point, V = 0.14375,
+//! converged at levels 0 and 1 with lowest eigenvalue 1.23 (level 0) and
+//! -0.53 (level 1): the sweep classes it as unstable (`unidentified`), so
+//! `landmarks.json` says volume_max 0.143125 +- 0.000625 (the bracket
+//! 0.1425-0.14375). But an index-1 dimer next to the fold is its unstable
+//! branch, which exists below the fold only: the signed eigenvalue fitted
+//! through 0.14, 0.1425, 0.14375 (x = x_c + a l^2 + b l^3) puts the level-1
+//! fold at 0.14376, the stable points alone at 0.14418, so the top is V =
+//! 0.1440 +- 0.0003 (level 1), and the bracket midpoint is 0.001 low. Not
+//! yet in the code: the event row keeps only the last stable point's
+//! trace, so the locator cannot fit through the unstable one (next step:
+//! carry the failed point's signed eigenvalue into the event's trace and
+//! read an index-1 dimer after a falling eigenvalue as the fold's far
+//! branch). The walk down is stable at 0.12875 (lowest
+//! eigenvalue 19.50, d 0.0237, against 0.0276 at 0.13). At V = 0.1275 and
+//! 0.125: the flow settles (d 0.021,
+//! 0.013; flow probe index 0, lowest eigenvalue 10.2, 7.4 at level 0,
+//! against 17.9 at 0.13), then Newton's squeeze merges hundreds of
+//! vertices at the nearly closed neck (520 at 0.125) and diverges (E to
+//! 3e13-3e15): solver failures, not a de-coalescence (session 7 saw the
+//! same at 0.12), so the window's bottom is not located on this path.
+//! The sweep's bisection also ran one solve more than its tolerance asks
+//! on both walks (0.13 - 0.1275 = 0.0025000000000000022 > 0.0025): about
+//! 15 min of wall time per walk at this load.
 //!
 //! # Files
 //! `DIR/diagram.json` (the spec, shard and task names: a rerun with another
@@ -71,6 +136,7 @@
 pub mod figures;
 pub mod lines;
 pub mod locate;
+pub mod matched;
 pub(crate) mod output;
 pub mod progress;
 pub mod reproduce;
@@ -167,18 +233,23 @@ impl DimerWindow {
 }
 
 /// The volume the dimer window's families start from: the evolver dimer
-/// converges there to level 2 and is stable (lowest eigenvalue 17.96,
-/// `tests/data/three/dimer_solve_V0.13`).
+/// converges there to level 2 and is stable (lowest eigenvalue 17.96; 18.12
+/// at level 1, the replay's `tests/data/three/dimer_solve_V0.13`).
 pub const DIMER_START: f64 = 0.13;
 
 /// The dimer window's two sweeps (to, steps, bisection tolerance), up and
-/// down from [`DIMER_START`]: coarse steps 0.01 to 0.17 and 0.09 with a
-/// bisection to 0.005 (the paper's window, 0.115-0.15, is 0.035 wide);
-/// paper steps 0.005, bisection to 0.00125. Every point starts cold (about
-/// 100-300 s of evolver CPU at level 1).
+/// down from [`DIMER_START`]: coarse steps 0.005 to 0.17 and 0.09 with a
+/// bisection to 0.0025 (the paper's window, 0.115-0.15, is 0.035 wide);
+/// paper steps 0.005, bisection to 0.00125. Coarse steps were 0.01 until
+/// session 9: the top fold lies about 0.015 above the start (the level-1
+/// eigenvalue 18.1, 15.7, 13.5, 9.0 at V = 0.13, 0.1325, 0.135, 0.14), so
+/// 0.01 steps leave two stable points before it, too few for the
+/// three-point fold models and for reading a solver failure as the fold
+/// ([`locate::TREND_POINTS`]). Every point starts cold (100-150 s of
+/// evolver CPU at level 1, 5-7 min of wall time on the loaded machine).
 pub(crate) fn dimer_grid(resolution: Resolution) -> [(f64, usize, f64); 2] {
     match resolution {
-        Resolution::Coarse => [(0.17, 4, 0.005), (0.09, 4, 0.005)],
+        Resolution::Coarse => [(0.17, 8, 0.0025), (0.09, 8, 0.0025)],
         Resolution::Paper => [(0.17, 8, 0.00125), (0.09, 8, 0.00125)],
     }
 }

@@ -12,7 +12,7 @@
 //! |---|---|---|
 //! | [`Axisym`] (exact) | two-bead bridge; three separate bridges | `tol` (met to 1e-10), `branch`, `surface` (surfaces of revolution) |
 //! | [`Evolver`] | bridge, bridges, trimer, dimer, chimera | `tol`, `max_refinements`, `full`, `check_energy`, `keep`, `timeout`, `surface` (the finest level's dump); `branch` (bridge, 1/8 model, fixed V: Newton alone from the exact unstable profile) (per morphology: [`Evolver::supports`]) |
-//! | [`Rust`] (built-in minimizer) | two-bead bridge; three separate bridges; trimer, dimer (the trimer at fixed V and the dimer from their own Rust starts, no evolver; the trimer with `--full` from an evolver level-0 start; fixed P at the trimer's anchor gaps) | `tol`, `max_refinements`; `branch` (bridge: saddle-mode Newton from the exact unstable profile); `full` (three bridges, trimer); `keep`, `timeout` (the trimer's evolver start); `surface` (bridge, trimer, dimer) |
+//! | [`Rust`] (built-in minimizer) | two-bead bridge; three separate bridges; trimer, dimer (the trimer in its mirror models and the dimer from their own Rust starts, no evolver; the trimer at either control, the dimer at fixed V; the trimer with `--full` from an evolver level-0 start) | `tol`, `max_refinements`; `branch` (bridge: saddle-mode Newton from the exact unstable profile); `full` (three bridges, trimer); `keep`, `timeout` (the trimer's `--full` evolver start); `surface` (bridge, trimer, dimer) |
 //!
 //! Adding an engine: implement [`Engine`] here (or in the engine's module),
 //! add its [`EngineKind`] and a line to [`for_kind`] and to the table above.
@@ -63,11 +63,15 @@ pub struct Options {
     /// Hand out the converged liquid surface in
     /// [`crate::solution::Output::surface`] (`--export-mesh`, `--render`).
     pub surface: bool,
+    /// Start from this evolver dump, relaxed in Rust (`--from-dump`, the
+    /// rust trimer and dimer: [`crate::minimizer::from_dump`]); then
+    /// `max_refinements` counts refinements above the dump, 0 allowed.
+    pub from_dump: Option<PathBuf>,
 }
 
 impl Default for Options {
     fn default() -> Self {
-        Options { tol: DEFAULT_TOL, max_refinements: None, branch: Branch::Stable, full: false, check_energy: false, keep: None, timeout: None, surface: false }
+        Options { tol: DEFAULT_TOL, max_refinements: None, branch: Branch::Stable, full: false, check_energy: false, keep: None, timeout: None, surface: false, from_dump: None }
     }
 }
 
@@ -78,6 +82,13 @@ impl Options {
             return Err(TrimerError::invalid("tol", self.tol, "must be in (0, 1) (relative accuracy of the forces)"));
         }
         if let Some(m) = self.max_refinements
+            && self.from_dump.is_some()
+            && m > 3
+        {
+            return Err(TrimerError::invalid("max-refinements", m, "with --from-dump: refinements above the dump's level, in [0, 3] (0: relax the dump's mesh only)"));
+        }
+        if let Some(m) = self.max_refinements
+            && self.from_dump.is_none()
             && !(1..=8).contains(&m)
         {
             return Err(TrimerError::invalid("max-refinements", m, "must be in [1, 8] (an error estimate needs two levels; level 8 of a trimer does not fit in memory)"));
@@ -179,6 +190,9 @@ fn unsupported(engine: EngineKind, what: impl Into<String>, reason: impl Into<St
 /// without a surface to hand out refuses it under this name.
 pub const SURFACE_OPTION: &str = "--export-mesh/--render";
 
+/// The name [`Engine::supports`] uses for [`Options::from_dump`].
+pub const FROM_DUMP_OPTION: &str = "--from-dump";
+
 /// Refuses every option in `given` that was set (for engines that have no
 /// use for them).
 fn refuse_given(engine: EngineKind, o: &Options, allowed: &[&str]) -> Result<()> {
@@ -190,6 +204,7 @@ fn refuse_given(engine: EngineKind, o: &Options, allowed: &[&str]) -> Result<()>
         ("--timeout", o.timeout.is_some()),
         ("--branch unstable", o.branch == Branch::Unstable),
         (SURFACE_OPTION, o.surface),
+        (FROM_DUMP_OPTION, o.from_dump.is_some()),
     ];
     for (name, set) in given {
         if set && !allowed.contains(&name) {
@@ -198,7 +213,9 @@ fn refuse_given(engine: EngineKind, o: &Options, allowed: &[&str]) -> Result<()>
                 EngineKind::Rust => "the built-in minimizer relaxes its mesh in process, refining level by level",
                 _ => "not an option of this engine",
             };
-            let reason = if name == "--branch unstable" {
+            let reason = if name == FROM_DUMP_OPTION {
+                "an evolver dump is relaxed by the built-in minimizer, for the trimer and the dimer only (--engine rust)"
+            } else if name == "--branch unstable" {
                 match engine {
                     EngineKind::Rust => "this morphology is relaxed to a minimum of the energy, and the unstable state is a saddle; the unstable branch is solved for the two-bead bridge only (--engine rust or axisym)",
                     _ => "it relaxes to a minimum of the energy, and the unstable state is a saddle; the unstable branch is solved for the two-bead bridge only (--engine evolver, rust or axisym)",
@@ -261,11 +278,12 @@ impl Default for Rust {
 /// Whether the engine of `kind` runs evolver for `scene` (the evolver
 /// engine always; the rust engine for the trimer's and dimer's start,
 /// except where a Rust start applies: [`crate::minimizer::start::applies`],
-/// [`crate::minimizer::start::dimer_applies`]; the dimer therefore never).
-pub fn runs_evolver(kind: EngineKind, scene: &Scene, full: bool) -> bool {
+/// [`crate::minimizer::start::dimer_applies`]; the dimer therefore never;
+/// nor with `from_dump`).
+pub fn runs_evolver(kind: EngineKind, scene: &Scene, full: bool, from_dump: bool) -> bool {
     match kind {
         EngineKind::Evolver => true,
-        EngineKind::Rust => matches!(scene.morphology, Morphology::Trimer | Morphology::Dimer) && scene.beads.len() == 3 && !crate::minimizer::start::applies(scene, full) && !crate::minimizer::start::dimer_applies(scene, full),
+        EngineKind::Rust => !from_dump && matches!(scene.morphology, Morphology::Trimer | Morphology::Dimer) && scene.beads.len() == 3 && !crate::minimizer::start::applies(scene, full) && !crate::minimizer::start::dimer_applies(scene, full),
         _ => false,
     }
 }
@@ -278,15 +296,26 @@ impl Engine for Rust {
     /// The two-bead bridge (1/8 model), three separate bridges (the
     /// evolver driver's quarter/half model, or `--full`), the trimer (fixed
     /// volume from its Rust start: the quarter model for s13 = s23, the
-    /// half model otherwise; `--full` from the evolver start, where
-    /// `--keep`, `--timeout` apply to its evolver job; fixed pressure only
-    /// at the anchor gaps in the quarter model) and the dimer (s13 = s23,
-    /// volume control, from its Rust start); the chimera is refused.
+    /// half model otherwise, either control; `--full` from the evolver
+    /// start at fixed volume, where `--keep`, `--timeout` apply to its
+    /// evolver job) and the dimer (s13 = s23, volume control, from its Rust
+    /// start); the chimera is refused.
     fn supports(&self, r: &Request) -> Result<()> {
         let (scene, o) = (&r.scene, &r.options);
         let refuse = |what: &str, reason: &str| Err(unsupported(self.kind(), format!("{what} for the {} morphology", scene.morphology), reason));
-        match (scene.beads.len(), scene.morphology) {
-            (2, Morphology::Bridge) => {
+        match (scene.beads.len(), scene.morphology, o.from_dump.is_some()) {
+            // the dump is the start: no evolver run (--keep, --timeout do not apply)
+            (3, Morphology::Trimer | Morphology::Dimer, true) => {
+                refuse_given(self.kind(), o, &["--max-refinements", "--full", FROM_DUMP_OPTION, SURFACE_OPTION])?;
+                if scene.morphology == Morphology::Dimer && matches!(scene.control, Control::Pressure(_)) {
+                    refuse("--pressure with --from-dump", "the dimer's relaxation is built and tested at fixed volume only (use --volume)")
+                } else if scene.morphology == Morphology::Dimer && (!scene.mirror_x() || o.full) {
+                    refuse("s13 != s23 or --full with --from-dump", "the dimer's model is the quarter model (s13 = s23)")
+                } else {
+                    Ok(())
+                }
+            }
+            (2, Morphology::Bridge, _) => {
                 refuse_given(self.kind(), o, &["--max-refinements", "--branch unstable", SURFACE_OPTION])?;
                 if o.branch == Branch::Unstable && matches!(scene.control, Control::Pressure(_)) {
                     // the neck-pinned pre-relaxation at fixed P slides off (index 2 there)
@@ -294,22 +323,21 @@ impl Engine for Rust {
                 }
                 Ok(())
             }
-            (3, Morphology::Bridges) => refuse_given(self.kind(), o, &["--max-refinements", "--full"]),
+            (3, Morphology::Bridges, _) => refuse_given(self.kind(), o, &["--max-refinements", "--full"]),
             // the rust start runs no evolver: --keep and --timeout do not apply
-            (3, Morphology::Trimer) if crate::minimizer::start::applies(scene, o.full) => refuse_given(self.kind(), o, &["--max-refinements", SURFACE_OPTION]),
-            (3, Morphology::Trimer) => {
+            (3, Morphology::Trimer, _) if crate::minimizer::start::applies(scene, o.full) => refuse_given(self.kind(), o, &["--max-refinements", SURFACE_OPTION]),
+            (3, Morphology::Trimer, _) => {
                 refuse_given(self.kind(), o, &["--max-refinements", "--full", "--keep", "--timeout", SURFACE_OPTION])?;
                 if matches!(scene.control, Control::Pressure(_)) {
-                    // the half model at fixed P included: its start would need the
-                    // volume steps to P after the bead steps, never run
-                    refuse("--pressure", "the rust trimer runs at fixed pressure from its Rust start only, at the anchor gaps 0.1,0,0 in the quarter model; the half model (s13 != s23) at fixed volume only (use --volume, or --engine evolver)")
+                    // here only with --full: its evolver start is the fixed-V level 0
+                    refuse("--pressure", "the rust trimer runs at fixed pressure from its Rust start, in the mirror models only (quarter or half model); --full starts from evolver's fixed-volume level 0 (drop --full, use --volume, or --engine evolver)")
                 } else {
                     Ok(())
                 }
             }
             // the rust dimer start runs no evolver either
-            (3, Morphology::Dimer) => {
-                refuse_given(self.kind(), o, &["--max-refinements", SURFACE_OPTION])?;
+            (3, Morphology::Dimer, _) => {
+                refuse_given(self.kind(), o, &["--max-refinements", "--keep", "--timeout", SURFACE_OPTION])?;
                 if matches!(scene.control, Control::Pressure(_)) {
                     refuse("--pressure", "its start (continuation and gradient flow) runs at fixed volume only (use --volume)")
                 } else if !scene.mirror_x() {
@@ -318,7 +346,7 @@ impl Engine for Rust {
                     Ok(())
                 }
             }
-            (_, m) => Err(unsupported(
+            (_, m, _) => Err(unsupported(
                 self.kind(),
                 format!("the {m} morphology"),
                 "the built-in minimizer solves the two-bead bridge, three separate bridges (--morphology bridges), the trimer and the dimer; not the chimera (use --engine evolver)",
@@ -330,6 +358,10 @@ impl Engine for Rust {
         let max = r.options.max_refinements.unwrap_or(DEFAULT_MAX_REFINEMENTS);
         match (r.scene.beads.len(), r.scene.morphology) {
             (2, _) => crate::minimizer::bridge::solve_scene(&r.scene, r.options.tol, max, r.options.branch),
+            (_, Morphology::Trimer | Morphology::Dimer) if r.options.from_dump.is_some() => {
+                let path = r.options.from_dump.as_deref().expect("matched");
+                crate::minimizer::from_dump::solve_scene(&r.scene, path, r.options.max_refinements, r.options.tol, r.options.full)
+            }
             (_, Morphology::Trimer | Morphology::Dimer) => {
                 // the evolver start job: level 0 only; the levels above it are Rust's
                 let max = r.options.max_refinements.unwrap_or(crate::minimizer::trimer::DEFAULT_MAX_LEVEL);
@@ -511,29 +543,29 @@ mod tests {
         // trimer and dimer: from an evolver start; the options that do not apply are refused
         let rust_ev = Rust { evolver: evolver().runner };
         assert!(rust_ev.supports(&request(three(Morphology::Trimer, Control::Volume(0.2)), Options { full: true, keep: Some("k".into()), timeout: Some(DEFAULT_TIMEOUT), max_refinements: Some(2), surface: true, ..Options::default() })).is_ok());
-        // fixed pressure: at the anchor gaps from the Rust start; elsewhere, and with --full, refused
+        // fixed pressure: from the Rust start at every gap (bead steps, then volume steps to P); with --full refused
         assert!(rust_ev.supports(&request(three(Morphology::Trimer, Control::Pressure(-6.9)), Options { max_refinements: Some(2), surface: true, ..Options::default() })).is_ok());
         assert!(refused(&rust_ev, &request(three(Morphology::Trimer, Control::Pressure(-6.9)), Options { full: true, ..Options::default() })).1.starts_with("--pressure"));
-        let off_anchor = Scene::three_beads(Gaps3 { s12: 0.15, s13: 0.0, s23: 0.0 }, 5.0, Control::Pressure(-6.9), Morphology::Trimer).unwrap();
-        assert!(refused(&rust_ev, &request(off_anchor, Options::default())).1.starts_with("--pressure"));
+        let off_anchor = Scene::three_beads(Gaps3 { s12: 0.0, s13: 0.0, s23: 0.0 }, 5.0, Control::Pressure(-6.0), Morphology::Trimer).unwrap();
+        assert!(rust_ev.supports(&request(off_anchor.clone(), Options::default())).is_ok() && !runs_evolver(EngineKind::Rust, &off_anchor, false, false));
         assert_eq!(refused(&rust_ev, &request(three(Morphology::Trimer, Control::Pressure(-6.9)), Options { keep: Some("k".into()), ..Options::default() })).1, "--keep");
-        // the half model (s13 != s23): at fixed volume from the Rust start (no evolver: --keep refused); not at fixed pressure
+        // the half model (s13 != s23): from the Rust start at either control (no evolver: --keep refused)
         let half = |c| Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.05 }, 5.0, c, Morphology::Trimer).unwrap();
         assert!(rust_ev.supports(&request(half(Control::Volume(0.2)), Options { max_refinements: Some(2), surface: true, ..Options::default() })).is_ok());
-        assert!(!runs_evolver(EngineKind::Rust, &half(Control::Volume(0.2)), false));
+        assert!(!runs_evolver(EngineKind::Rust, &half(Control::Volume(0.2)), false, false));
         assert_eq!(refused(&rust_ev, &request(half(Control::Volume(0.2)), Options { keep: Some("k".into()), ..Options::default() })).1, "--keep");
-        assert!(refused(&rust_ev, &request(half(Control::Pressure(-6.0)), Options::default())).1.starts_with("--pressure"));
+        assert!(rust_ev.supports(&request(half(Control::Pressure(-6.0)), Options::default())).is_ok() && !runs_evolver(EngineKind::Rust, &half(Control::Pressure(-6.0)), false, false));
         assert_eq!(refused(&rust_ev, &request(three(Morphology::Trimer, Control::Volume(0.2)), Options { check_energy: true, ..Options::default() })).1, "--check-energy");
         assert_eq!(refused(&rust_ev, &request(three(Morphology::Trimer, Control::Volume(0.2)), Options { branch: Branch::Unstable, ..Options::default() })).1, "--branch unstable");
         assert!(rust_ev.supports(&request(three(Morphology::Dimer, Control::Volume(0.13)), Options::default())).is_ok());
         assert_eq!(refused(&rust_ev, &request(three(Morphology::Dimer, Control::Volume(0.13)), Options { full: true, ..Options::default() })).1, "--full");
         assert!(refused(&rust_ev, &request(three(Morphology::Dimer, Control::Pressure(-4.0)), Options::default())).1.starts_with("--pressure"));
-        assert!(!runs_evolver(EngineKind::Rust, &three(Morphology::Trimer, Control::Volume(0.2)), false), "the anchor gaps: the rust start");
-        assert!(runs_evolver(EngineKind::Rust, &three(Morphology::Trimer, Control::Volume(0.2)), true));
+        assert!(!runs_evolver(EngineKind::Rust, &three(Morphology::Trimer, Control::Volume(0.2)), false, false), "the anchor gaps: the rust start");
+        assert!(runs_evolver(EngineKind::Rust, &three(Morphology::Trimer, Control::Volume(0.2)), true, false));
         // the dimer from its own rust start: no evolver, so --keep is refused
-        assert!(!runs_evolver(EngineKind::Rust, &three(Morphology::Dimer, v), false));
+        assert!(!runs_evolver(EngineKind::Rust, &three(Morphology::Dimer, v), false, false));
         assert_eq!(refused(&rust_ev, &request(three(Morphology::Dimer, Control::Volume(0.13)), Options { keep: Some("k".into()), ..Options::default() })).1, "--keep");
-        assert!(!runs_evolver(EngineKind::Rust, &three(Morphology::Trimer, Control::Pressure(-6.0)), false) && !runs_evolver(EngineKind::Rust, &three(Morphology::Bridges, v), false));
+        assert!(!runs_evolver(EngineKind::Rust, &three(Morphology::Trimer, Control::Pressure(-6.0)), false, false) && !runs_evolver(EngineKind::Rust, &three(Morphology::Bridges, v), false, false));
         assert_eq!(refused(&rust, &request(bridge.clone(), Options { full: true, ..Options::default() })).1, "--full");
         assert!(rust.supports(&request(bridge.clone(), Options { max_refinements: Some(3), ..Options::default() })).is_ok());
         // evolver: the unstable bridge at fixed volume in the 1/8 model only; per-morphology limits

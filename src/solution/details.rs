@@ -514,6 +514,10 @@ pub struct TrimerLevel {
     pub facets: usize,
     pub energy: f64,
     pub pressure: f64,
+    /// The whole surface's volume (the imposed one under volume control;
+    /// None in recordings made before it was kept).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub volume: Option<f64>,
     #[serde(rename = "F12")]
     pub f12: f64,
     #[serde(rename = "F13")]
@@ -542,6 +546,9 @@ pub struct TrimerLevel {
     pub newton_first_error: Option<String>,
     pub newton_first_unstable_lowest_eigenvalue: Option<f64>,
     pub regroom_error: Option<String>,
+    /// Pressure control: why the groomed-first level was redone Newton first.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub groomed_first_issue: Option<String>,
 }
 
 /// The trimer's forces by the energy route (`--check-energy`).
@@ -699,6 +706,8 @@ pub struct DimerDetails {
     pub model: MeshModel,
     pub force_route: ForceRoute,
     pub dimer_outcome: DimerOutcome,
+    /// What the solve found (the flow's decay and the finest Newton level).
+    pub state: crate::evolver::dimer::DimerState,
     pub d: Option<f64>,
     #[serde(rename = "F12_contact")]
     pub f12_contact: f64,
@@ -1016,6 +1025,11 @@ pub struct RustThreeDetails {
     pub model: MeshModel,
     /// Where the start surface came from (`evolver level 0 dump`).
     pub start: String,
+    /// The dump given with `--from-dump` (its path as given); the
+    /// relaxation of it is `start_relaxation`, the stability verdict the
+    /// relaxed dump's ([`crate::minimizer::from_dump`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub from_dump: Option<String>,
     /// Wall time of getting the start (the evolver job), s.
     pub start_wall_s: f64,
     pub start_relaxation: StartRelaxation,

@@ -252,6 +252,9 @@ pub struct Level {
     /// Why the groomed redo of an unstable Newton-first level failed (the
     /// level and its probe are then the Newton-first ones).
     pub(crate) regroom_error: Option<String>,
+    /// Pressure control: why the groomed-first level was redone Newton
+    /// first (its issue), when the redo was clean ([`continue_level`]).
+    pub(crate) groomed_first_issue: Option<String>,
     pub dump: String,
 }
 
@@ -686,11 +689,27 @@ fn read_stability(scene: &Scene, run: &mut ThreeRun, log: &str) {
 /// scene after the half model's pre-Newton grooming, level 1, ERROR 2552 in
 /// hessian setup) or blows up, the level is redone from the same dump with
 /// grooming first (job `three_L{level}_groomed`; the level then says so in
-/// `groomed_first`).
+/// `groomed_first`). In pressure control the first cycle grooms first; a
+/// groomed level that leaves a free vertex inside a bead is redone Newton
+/// first from the same dump (job `three_L{level}_newton`), and the redo is
+/// kept when it has no issues (`groomed_first_issue` says why it ran):
+/// measured at s12 = 0, theta0 5, P = -6, level 1, where grooming first left
+/// a vertex 1.82e-4 inside a bead at the touching contact and Newton first
+/// ended clean (clearance 1.2e-4, V 0.195530 against 0.195384).
 pub(crate) fn continue_level(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, run: &mut ThreeRun, runner: &dyn EvolverRunner) -> Result<()> {
     let t0 = Instant::now();
     let pressure = matches!(scene.control, Control::Pressure(_));
-    let first = continue_job(scene, opts, set, run, runner, pressure);
+    let first = match continue_job(scene, opts, set, run, runner, pressure) {
+        Ok((out, level)) if pressure && level.issues.iter().any(|i| matches!(i, LevelIssue::InsideBead { .. })) => match continue_job(scene, opts, set, run, runner, false) {
+            Ok((o2, l2)) if l2.issues.is_empty() => {
+                let why = level.issues.iter().map(ToString::to_string).collect::<Vec<_>>().join("; ");
+                Ok((o2, Level { groomed_first_issue: Some(format!("grooming first left: {why}; redone Newton first")), ..l2 }))
+            }
+            // the redo is no better: the groomed level stands with its issue
+            _ => Ok((out, level)),
+        },
+        other => other,
+    };
     let (out, level) = match first {
         Ok(x) => x,
         Err(e @ (TrimerError::EvolverFailed { .. } | TrimerError::NotConverged { .. } | TrimerError::BlowUp { .. })) if !pressure => {
@@ -771,7 +790,11 @@ fn continue_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, run: 
     let spec = script_spec(&run.model, set, Vec::new(), None, scene);
     let cmd = continue_script(&run.model, &spec, level, prev.evolver_energy / copies, groom_first)?;
     let outputs = vec![ScriptSpec::dump_name(level)];
-    let name = if groom_first && !matches!(scene.control, Control::Pressure(_)) { format!("three_L{level}_groomed") } else { format!("three_L{level}") };
+    let name = match (groom_first, matches!(scene.control, Control::Pressure(_))) {
+        (true, false) => format!("three_L{level}_groomed"),
+        (false, true) => format!("three_L{level}_newton"),
+        _ => format!("three_L{level}"),
+    };
     let job = EvolverJob { name, datafile: prev.dump.clone(), script: cmd, outputs: outputs.clone(), timeout: job_timeout(opts) };
     let out = runner.run(&job)?;
     let res = parse_results(&out.log)?;
@@ -841,6 +864,7 @@ fn parse_levels(scene: &Scene, model: &ThreeModel, res: &Results, run: &crate::e
             newton_first_error: None,
             newton_first_unstable: None,
             regroom_error: None,
+            groomed_first_issue: None,
             dump,
         });
     }
@@ -1062,13 +1086,23 @@ impl LevelSolver for TrimerSteps<'_> {
 /// pressure control (P is the imposed value). It is the rule's bracket, not
 /// calibrated against an exact answer (none exists for three beads).
 pub(crate) fn pressure_bar(scene: &Scene, levels: impl Iterator<Item = f64>) -> Option<(Estimate, f64)> {
-    if !matches!(scene.control, crate::scene::Control::Volume(_)) {
-        return None;
-    }
-    let p: Vec<f64> = levels.collect();
-    let reported = *p.last()?;
-    let e = crate::refine::estimate(&p, crate::refine::Convergence::SECOND_ORDER);
-    (p.len() >= 2 && e.error.is_finite()).then_some((e, reported))
+    matches!(scene.control, crate::scene::Control::Volume(_)).then(|| series_claim(levels)).flatten()
+}
+
+/// The volume's relative claim for the finest level's value under pressure
+/// control (V is then the output), by [`pressure_bar`]'s rule; none under
+/// volume control.
+pub(crate) fn volume_bar(scene: &Scene, levels: impl Iterator<Item = f64>) -> Option<f64> {
+    matches!(scene.control, crate::scene::Control::Pressure(_)).then(|| series_claim(levels).map(crate::refine::relative_claim)).flatten()
+}
+
+/// The second-order series estimate over the levels' values and the finest
+/// level's value (None with fewer than two levels or no finite error).
+fn series_claim(levels: impl Iterator<Item = f64>) -> Option<(Estimate, f64)> {
+    let x: Vec<f64> = levels.collect();
+    let reported = *x.last()?;
+    let e = crate::refine::estimate(&x, crate::refine::Convergence::SECOND_ORDER);
+    (x.len() >= 2 && e.error.is_finite()).then_some((e, reported))
 }
 
 /// The result record of a finished trimer run: the finest level's state,
@@ -1088,6 +1122,7 @@ pub(crate) fn run_result(scene: &Scene, run: &ThreeRun, est: &ForceEstimates, co
                 facets: l.analysis.facets,
                 energy: l.energy,
                 pressure: l.pressure,
+                volume: Some(l.volume),
                 f12: a.f12,
                 f13: a.f13,
                 f23: a.f23,
@@ -1108,6 +1143,7 @@ pub(crate) fn run_result(scene: &Scene, run: &ThreeRun, est: &ForceEstimates, co
                 newton_first_error: l.newton_first_error.clone(),
                 newton_first_unstable_lowest_eigenvalue: l.newton_first_unstable,
                 regroom_error: l.regroom_error.clone(),
+                groomed_first_issue: l.groomed_first_issue.clone(),
             }
         })
         .collect();
@@ -1165,7 +1201,10 @@ pub(crate) fn run_result(scene: &Scene, run: &ThreeRun, est: &ForceEstimates, co
         f23: Some(est.f23.value),
         force_vectors: last.analysis.vw_forces.iter().map(|f| [f.x, f.y, f.z]).collect(),
         error_estimate: est.rel_error,
-        errors: crate::refine::error_bars(&[est.f12, est.f13, est.f23], ForceScale::EachPair, pressure_bar(scene, run.levels.iter().map(|l| l.pressure))),
+        errors: crate::solution::ErrorBars {
+            volume: volume_bar(scene, run.levels.iter().map(|l| l.volume)),
+            ..crate::refine::error_bars(&[est.f12, est.f13, est.f23], ForceScale::EachPair, pressure_bar(scene, run.levels.iter().map(|l| l.pressure)))
+        },
         converged,
         termination,
         refinements: Some(last.level),
