@@ -775,7 +775,7 @@ mod tests {
         assert_eq!(mesh.facets.len(), 1536);
         let y0 = seam_y(&mesh).unwrap();
         run_stage(&scene, &model, &mut mesh, &stages[0], 0, &set).unwrap();
-        let mm = model_at(&scene, &model, stages[0].theta0_deg, stages[0].control * 4.0).unwrap();
+        let mm = job_model_at(&scene, &model, stages[0].theta0_deg, stages[0].control * 4.0).unwrap();
         let ev = crate::minimizer::evaluate(&mesh, &mm).unwrap();
         let (e, v) = (4.0 * ev.energy, 4.0 * ev.volume);
         let y = seam_y(&mesh).expect("the seam vertex");
