@@ -98,15 +98,23 @@ fn exchange_unstable_small_volumes_end_typed() {
     for (g, theta) in [([0.05, 0.05, 0.05], 0.0), ([0.0, 0.0, 0.05], 5.0)] {
         let sc = scene(g, theta, Control::Volume(0.003));
         assert!(matches!(trimer::axisym::bridges::solve_scene(&sc, Branch::Stable), Err(trimer::TrimerError::VolumeExchange { .. })), "{g:?}");
-        let b = solve(&sc, 2, 0.0, false, &Settings::default()).unwrap();
-        match &b.termination {
-            Termination::NotConverged { level: 0, issues } => {
-                eprintln!("{g:?}: {issues:?}");
-                assert!(issues.iter().any(|i| i.contains("volume-exchange") || i.contains("bridge 23")), "{issues:?}");
+        match solve(&sc, 2, 0.0, false, &Settings::default()) {
+            Ok(b) => {
+                match &b.termination {
+                    Termination::NotConverged { level: 0, issues } => {
+                        eprintln!("{g:?}: {issues:?}");
+                        assert!(issues.iter().any(|i| i.contains("volume-exchange") || i.contains("bridge 23")), "{issues:?}");
+                    }
+                    t => panic!("{g:?}: expected NotConverged at level 0, got {t:?}"),
+                }
+                assert_eq!(b.levels.len(), 1, "no level after the unstable one");
             }
-            t => panic!("{g:?}: expected NotConverged at level 0, got {t:?}"),
+            // the diverging descent may also fail inside the volume
+            // restoration (since the restoration accepts a 1e-10 floor, the
+            // s23 = 0.05 descent runs on until a restoration fails): typed
+            Err(trimer::TrimerError::NotConverged { reason }) if theta != 0.0 => eprintln!("{g:?}: {reason}"),
+            Err(e) => panic!("{g:?}: {e}"),
         }
-        assert_eq!(b.levels.len(), 1, "no level after the unstable one");
         // as a result: on the converged saddle the exact engine's typed
         // answer, naming the bridge; where the descent itself diverged
         // (bridge 23 driven through zero volume) a solver failure, the
@@ -114,6 +122,7 @@ fn exchange_unstable_small_volumes_end_typed() {
         match (theta == 0.0, trimer::minimizer::bridges::solve_scene(&sc, 0.0, 2, false)) {
             (true, Err(trimer::TrimerError::VolumeExchange { bridge: 2, with: trimer::error::ExchangeWith::Bridges, .. })) => {}
             (false, Ok(sol)) if sol.unconverged().is_some() => {}
+            (false, Err(trimer::TrimerError::NotConverged { .. })) => {}
             (_, other) => panic!("{g:?}: got {other:?}"),
         }
     }

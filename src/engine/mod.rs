@@ -335,9 +335,9 @@ impl Engine for Rust {
                     Ok(())
                 }
             }
-            // the rust dimer start runs no evolver either
+            // the rust dimer start runs no evolver either: --keep and --timeout do not apply
             (3, Morphology::Dimer, _) => {
-                refuse_given(self.kind(), o, &["--max-refinements", "--keep", "--timeout", SURFACE_OPTION])?;
+                refuse_given(self.kind(), o, &["--max-refinements", SURFACE_OPTION])?;
                 if matches!(scene.control, Control::Pressure(_)) {
                     refuse("--pressure", "its start (continuation and gradient flow) runs at fixed volume only (use --volume)")
                 } else if !scene.mirror_x() {

@@ -215,23 +215,36 @@ fn groom(mesh: &mut Mesh, mm: &MinModel, model: &ThreeModel, what: &str) -> Resu
 /// the normals alone from the previous volume does not converge); `what`
 /// names the stage in a [`TrimerError::NotConverged`].
 pub fn groom_stage(mesh: &mut Mesh, mm: &MinModel, model: &ThreeModel, squeeze_tol: f64, what: &str) -> Result<()> {
-    let cg = Settings { max_iterations: BLOCK_CG, method: Method::ConjugateGradient, ..Settings::default() };
+    for _ in 0..=STAGE_BLOCKS {
+        cg_block(mesh, mm, what)?;
+        upkeep(mesh, mm, model, squeeze_tol);
+    }
+    Ok(())
+}
+
+/// One block of [`block_settings`]' descent under `mm`; `what` names the
+/// stage in a [`TrimerError::NotConverged`].
+fn cg_block(mesh: &mut Mesh, mm: &MinModel, what: &str) -> Result<()> {
+    let out = minimize(mesh, mm, &block_settings(mm)).map_err(|e| TrimerError::NotConverged { reason: format!("rust start, {what}: {e}") })?;
+    *mesh = out.mesh;
+    Ok(())
+}
+
+/// The mesh upkeep after a grooming block: the squeeze (tolerance
+/// `squeeze_tol`), the guards ([`push_out`]), equiangulation, the removal
+/// of unused edges and vertices, and vertex averaging.
+fn upkeep(mesh: &mut Mesh, mm: &MinModel, model: &ThreeModel, squeeze_tol: f64) {
     let plane_normal = |c: usize| match mm.constraint(c) {
         Ok(Constraint::Plane { normal, .. }) => Some(*normal),
         _ => None,
     };
     let is_sphere = |c: usize| matches!(mm.constraint(c), Ok(Constraint::Sphere { .. }));
     let spheres: Vec<(usize, Point3<f64>, f64)> = model.beads.iter().enumerate().map(|(i, b)| (con_sphere(i), b.center, b.radius)).collect();
-    for _ in 0..=STAGE_BLOCKS {
-        let out = minimize(mesh, mm, &cg).map_err(|e| TrimerError::NotConverged { reason: format!("rust start, {what}: {e}") })?;
-        *mesh = out.mesh;
-        squeeze(mesh, &spheres, squeeze_tol);
-        push_out(mesh, model);
-        equiangulate(mesh);
-        remove_unused(mesh);
-        average_vertices(mesh, &plane_normal, &is_sphere);
-    }
-    Ok(())
+    squeeze(mesh, &spheres, squeeze_tol);
+    push_out(mesh, model);
+    equiangulate(mesh);
+    remove_unused(mesh);
+    average_vertices(mesh, &plane_normal, &is_sphere);
 }
 
 /// The minimizer's model of `job_scene`'s mesh (`model`) at contact angle
@@ -259,30 +272,15 @@ fn job_model_at(job_scene: &Scene, model: &ThreeModel, theta_deg: f64, v_total: 
 /// volume, as evolver's ends with `g`). `what` names the stage in the error
 /// when the CG fails ([`TrimerError::NotConverged`]).
 pub fn groom_blocks(mesh: &mut Mesh, mm: &MinModel, model: &ThreeModel, blocks: usize, what: &str) -> Result<()> {
-    let cg = block_settings(mm);
-    let plane_normal = |c: usize| match mm.constraint(c) {
-        Ok(Constraint::Plane { normal, .. }) => Some(*normal),
-        _ => None,
-    };
-    let is_sphere = |c: usize| matches!(mm.constraint(c), Ok(Constraint::Sphere { .. }));
-    let spheres: Vec<(usize, Point3<f64>, f64)> = model.beads.iter().enumerate().map(|(i, b)| (con_sphere(i), b.center, b.radius)).collect();
-    for k in 0..=blocks {
-        let out = minimize(mesh, mm, &cg).map_err(|e| TrimerError::NotConverged { reason: format!("rust start, {what}: {e}") })?;
-        *mesh = out.mesh;
-        if k == blocks {
-            break;
-        }
-        squeeze(mesh, &spheres, SQUEEZE_TOL_L0);
-        push_out(mesh, model);
-        equiangulate(mesh);
-        remove_unused(mesh);
-        average_vertices(mesh, &plane_normal, &is_sphere);
+    for _ in 0..blocks {
+        cg_block(mesh, mm, what)?;
+        upkeep(mesh, mm, model, SQUEEZE_TOL_L0);
     }
-    Ok(())
+    cg_block(mesh, mm, what)
 }
 
-/// The descent of one [`groom_blocks`] block: [`BLOCK_CG`] iterations of the
-/// projected CG; for the dimer (a model with guards) steepest descent with
+/// The descent of one grooming block ([`groom_stage`], [`groom_blocks`]):
+/// [`BLOCK_CG`] iterations of the projected CG; for the dimer (a model with guards) steepest descent with
 /// the same line search (the CG restarted every step), evolver's `g 20`
 /// itself: the dimer's flow must follow the gradient, and the CG's longer
 /// moves take a metastable dimer over its snap-in (measured at V = 0.13:
