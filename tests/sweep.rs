@@ -461,7 +461,7 @@ impl SweepSolver for Coalescing {
         match scene.morphology {
             Morphology::Trimer => {
                 if v < DECOALESCE {
-                    return Err(PointFailure::Decay { kind: DecayKind::DeCoalescence, reason: "throat empties".into(), new_morphology: Some(Morphology::Bridges) });
+                    return Err(PointFailure::Decay { kind: DecayKind::DeCoalescence, reason: "throat empties".into(), new_morphology: Some(Morphology::Bridges), unstable: None });
                 }
                 let mut sol = self.trimer_template.clone().unwrap_or_else(|| {
                     let s = Scene { morphology: Morphology::Bridges, control: Control::Volume(0.05), ..scene.clone() };
@@ -475,7 +475,7 @@ impl SweepSolver for Coalescing {
             }
             _ => match AxisymSweep.solve_point(scene, hint) {
                 Err(PointFailure::Decay { kind: DecayKind::Coalescence, reason, .. }) => {
-                    Err(PointFailure::Decay { kind: DecayKind::Coalescence, reason, new_morphology: Some(Morphology::Trimer) })
+                    Err(PointFailure::Decay { kind: DecayKind::Coalescence, reason, new_morphology: Some(Morphology::Trimer), unstable: None })
                 }
                 other => other,
             },
@@ -962,4 +962,120 @@ fn an_evolver_sweep_exports_each_points_whole_surface() {
     // the rows are those of the sweep without meshes
     let cli = std::fs::read_to_string(sweep_recording().parent().unwrap().join("gap_v0.05_L2.csv")).unwrap();
     assert_eq!(std::fs::read_to_string(&out).unwrap().lines().skip(1).collect::<Vec<_>>(), cli.lines().skip(1).collect::<Vec<_>>());
+}
+
+/// A two-bead bridge of the exact engine that "decays" below the gap
+/// `limit` (a synthetic branch end), counting its calls; past the end it
+/// hands back the solution it rejected as `unstable` when `far` is set.
+struct EndsBelow {
+    limit: f64,
+    calls: Vec<f64>,
+    crash_after: Option<usize>,
+    far: bool,
+}
+
+impl EndsBelow {
+    fn new(limit: f64) -> Self {
+        EndsBelow { limit, calls: Vec::new(), crash_after: None, far: false }
+    }
+}
+
+impl SweepSolver for EndsBelow {
+    type Hint = AxisymHint;
+    fn engine(&self) -> EngineKind {
+        EngineKind::Axisym
+    }
+    fn supports(&self, m: Morphology) -> trimer::Result<()> {
+        AxisymSweep.supports(m)
+    }
+    fn solve_point(&mut self, scene: &Scene, hint: Option<&AxisymHint>) -> Result<Converged<AxisymHint>, PointFailure> {
+        if self.crash_after.is_some_and(|n| self.calls.len() >= n) {
+            return Err(PointFailure::Error(TrimerError::NotConverged { reason: "simulated crash".into() }));
+        }
+        let s = scene.gap(0, 1);
+        self.calls.push(s);
+        let c = AxisymSweep.solve_point(scene, hint)?;
+        if s < self.limit {
+            let unstable = self.far.then(|| Box::new(c.solution));
+            return Err(PointFailure::Decay { kind: DecayKind::Rupture, reason: format!("below {}", self.limit), new_morphology: None, unstable });
+        }
+        Ok(c)
+    }
+    fn encode_hint(&self, h: &AxisymHint) -> String {
+        AxisymSweep.encode_hint(h)
+    }
+    fn decode_hint(&self, t: &str) -> Option<AxisymHint> {
+        AxisymSweep.decode_hint(t)
+    }
+    fn describe_unstable(&self, scene: &Scene, _: &trimer::solution::Solution) -> String {
+        format!("#far-gap {}", scene.gap(0, 1))
+    }
+}
+
+/// The dimer window's walk down in miniature: grid 0.14, 0.135, 0.13,
+/// 0.125 with the branch ending below 0.1285 and a bisection tolerance of
+/// 0.0025. The bracket (0.13, 0.125) is halved once, to (0.13, 0.1275),
+/// whose width 0.0025000000000000022 equals the tolerance but for
+/// rounding: the bisection stops there (session 9's run solved 0.12875
+/// too, a cold dimer point for nothing).
+#[test]
+fn a_bracket_equal_to_the_tolerance_up_to_rounding_is_not_halved_again() {
+    let dir = tmp();
+    let spec = SweepSpec { bisect_tol: 0.0025, ..gap_spec(0.05, 5.0, 0.14, 0.125, 3, Direction::Forward) };
+    let mut s = EndsBelow::new(0.1285);
+    let path = dir.path().join("down.csv");
+    let sum = sweep::run(&spec, &mut s, &path).unwrap();
+    let ev = rows(&spec, &path).into_iter().find(|r| r.kind == RowKind::Event).unwrap();
+    let (lo, hi) = (ev.refined_stable.unwrap(), ev.refined_failed.unwrap());
+    assert!((lo - 0.13).abs() < 1e-15 && (hi - 0.1275).abs() < 1e-15, "{lo} {hi}");
+    assert!(lo - hi > 0.0025, "the case of rounding: {}", lo - hi);
+    assert_eq!(sum.solver_calls, 5, "4 grid points and one bisection step: {:?}", s.calls);
+    assert!(sweep::within_tol(lo - hi, 0.0025) && !sweep::within_tol(0.0026, 0.0025));
+}
+
+/// A sweep killed after its stable points, resumed: the bracket's stable
+/// end is not solved again (its physical columns come from its stored
+/// row), and the file is byte for byte the uninterrupted one; the same in
+/// `both` mode, whose way back starts from the out leg's stored turn.
+#[test]
+fn a_resumed_sweep_does_not_solve_its_stable_end_again() {
+    let dir = tmp();
+    for direction in [Direction::Forward, Direction::Both] {
+        let spec = SweepSpec { bisect_tol: 0.0025, ..gap_spec(0.05, 5.0, 0.14, 0.125, 3, direction) };
+        let whole = dir.path().join(format!("whole-{direction:?}.csv"));
+        let mut s = EndsBelow::new(0.1285);
+        sweep::run(&spec, &mut s, &whole).unwrap();
+        // grid 0.14, 0.135, 0.13, 0.125, bisection 0.1275; back: 0.135, 0.14
+        let expect = if direction == Direction::Both { 7 } else { 5 };
+        assert_eq!(s.calls.len(), expect, "{direction:?}: {:?}", s.calls);
+        let cut = dir.path().join(format!("cut-{direction:?}.csv"));
+        let mut first = EndsBelow { crash_after: Some(3), ..EndsBelow::new(0.1285) };
+        assert!(sweep::run(&spec, &mut first, &cut).is_err());
+        assert_eq!(rows(&spec, &cut).len(), 3);
+        let mut again = EndsBelow::new(0.1285);
+        let sum = sweep::run(&spec, &mut again, &cut).unwrap();
+        assert_eq!(sum.solver_calls, expect - 3, "{direction:?}: resumed calls {:?}", again.calls);
+        assert!(again.calls.iter().all(|g| (g - 0.13).abs() > 1e-12), "the stable end 0.13 solved again: {:?}", again.calls);
+        assert_eq!(std::fs::read(&cut).unwrap(), std::fs::read(&whole).unwrap(), "{direction:?}");
+    }
+}
+
+/// A decay that hands back the unstable solution it rejected: the event
+/// row's `warm` carries the solver's description of the one at the
+/// bracket's final failed end (0.1275, not the grid's 0.125), after the
+/// stable end's hint.
+#[test]
+fn the_event_row_describes_the_unstable_solution_at_the_failed_end() {
+    let dir = tmp();
+    let spec = SweepSpec { bisect_tol: 0.0025, ..gap_spec(0.05, 5.0, 0.14, 0.125, 3, Direction::Forward) };
+    let path = dir.path().join("far.csv");
+    sweep::run(&spec, &mut EndsBelow { far: true, ..EndsBelow::new(0.1285) }, &path).unwrap();
+    let ev = rows(&spec, &path).into_iter().find(|r| r.kind == RowKind::Event).unwrap();
+    let (hint, far) = ev.warm.split_once(" #far-gap ").unwrap_or_else(|| panic!("{}", ev.warm));
+    assert!(hint.starts_with("P="), "{}", ev.warm);
+    assert!((far.parse::<f64>().unwrap() - 0.1275).abs() < 1e-12, "{}", ev.warm);
+    // without it, the stable end's hint alone
+    let plain = dir.path().join("plain.csv");
+    sweep::run(&spec, &mut EndsBelow::new(0.1285), &plain).unwrap();
+    assert!(!rows(&spec, &plain).iter().any(|r| r.warm.contains("#far")));
 }

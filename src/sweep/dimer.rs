@@ -27,7 +27,9 @@
 //!   increasing V, a fold, located from the eigenvalue trend);
 //! - a converged dimer unstable in the probe:
 //!   [`DecayKind::MorphologyChanged`] (an unidentified unstable mode), with
-//!   the eigenvalue;
+//!   the eigenvalue, and the solution itself as the decay's `unstable` (the
+//!   diagram's trace of it, the signed lowest eigenvalue, goes into the
+//!   event row: [`crate::diagram::trace`]);
 //! - Newton not converging (missed `h_tol` or the confirming bar, a vertex
 //!   inside a bead, a state that is neither dimer nor trimer), an evolver
 //!   error: [`DecayKind::SolverFailed`] (the diagram reads such a failure as
@@ -113,14 +115,19 @@ impl<R: EvolverRunner> SweepSolver for DimerSweep<R> {
             Ok(s) => s,
             // numerical trouble (as the trimer sweep's): the branch is lost here
             Err(e @ (TrimerError::NoSolution(_) | TrimerError::NotConverged { .. } | TrimerError::BlowUp { .. } | TrimerError::AttemptsFailed { .. } | TrimerError::EvolverFailed { .. } | TrimerError::Parse { .. })) => {
-                return Err(PointFailure::Decay { kind: DecayKind::SolverFailed, reason: format!("dimer solve failed: {e}"), new_morphology: None });
+                return Err(PointFailure::Decay { kind: DecayKind::SolverFailed, reason: format!("dimer solve failed: {e}"), new_morphology: None, unstable: None });
             }
             // a timeout, a missing evolver, I/O: stop the sweep (a rerun resumes)
             Err(e) => return Err(PointFailure::Error(e)),
         };
         match classify(&sol) {
             None => Ok(Converged { solution: sol, hint: () }),
-            Some((kind, reason)) => Err(PointFailure::Decay { kind, reason, new_morphology: None }),
+            Some((kind, reason)) => {
+                // a converged dimer the probe calls unstable: the far side of the
+                // walk's stability change, handed on with its eigenvalue
+                let rejected = sol.converged && sol.morphology == Morphology::Dimer && sol.details.dimer().and_then(|d| d.stability.verdict.as_ref()).is_some_and(|v| !v.stable);
+                Err(PointFailure::Decay { kind, reason, new_morphology: None, unstable: rejected.then(|| Box::new(sol)) })
+            }
         }
     }
 }

@@ -300,7 +300,7 @@ impl<R: EvolverRunner> SweepSolver for EvolverBridgeSweep<R> {
                     None => reason,
                 };
                 record.failure = reason.clone();
-                Err(PointFailure::Decay { kind, reason, new_morphology })
+                Err(PointFailure::Decay { kind, reason, new_morphology, unstable: None })
             }
             Err(Failed::Fatal(e)) => {
                 record.failure = e.to_string();

@@ -139,6 +139,12 @@ pub enum PointFailure {
         kind: DecayKind,
         reason: String,
         new_morphology: Option<Morphology>,
+        /// The converged solution of the swept morphology that the verdict
+        /// rejected as unstable (Hessian index >= 1), when the solver reached
+        /// one: next to a fold, the branch's unstable side. The sweep hands
+        /// the one at the bracket's failed end to
+        /// [`SweepSolver::describe_unstable`] for the event row.
+        unstable: Option<Box<Solution>>,
     },
     /// The solver itself failed (I/O, evolver crash, timeout): the sweep stops
     /// with this error; finished points stay in the file and a rerun resumes.
@@ -173,6 +179,13 @@ pub trait SweepSolver {
     /// The hint back from `encode_hint`'s text.
     fn decode_hint(&self, _text: &str) -> Option<Self::Hint> {
         None
+    }
+    /// One line of text (no newline) describing the unstable solution a
+    /// decay carried ([`PointFailure::Decay`]'s `unstable`) at `scene`, the
+    /// bracket's failed end; the event row's `warm` carries it after the
+    /// stable end's hint, separated by a space. Default: nothing.
+    fn describe_unstable(&self, _scene: &Scene, _solution: &Solution) -> String {
+        String::new()
     }
     /// The hint of row `store.row()` as its one-line `warm` text; called once
     /// per stored row, before the row is written. An engine whose hint does
@@ -368,18 +381,18 @@ fn axisym_point(scene: &Scene, surface: bool) -> std::result::Result<Converged<A
         // bridge's pressure fold in pressure control: both are the
         // volume-exchange limit, the gap bridge sucked up.
         Err(TrimerError::VolumeExchange { detail, .. }) => {
-            return Err(PointFailure::Decay { kind: DecayKind::VolumeExchange, reason: detail, new_morphology: None });
+            return Err(PointFailure::Decay { kind: DecayKind::VolumeExchange, reason: detail, new_morphology: None, unstable: None });
         }
         // The bridge no longer exists (past its rupture gap, below its
         // minimum volume or its pressure fold), or no ensemble of three.
         Err(TrimerError::NoSolution(reason)) => {
-            return Err(PointFailure::Decay { kind: DecayKind::Rupture, reason, new_morphology: None });
+            return Err(PointFailure::Decay { kind: DecayKind::Rupture, reason, new_morphology: None, unstable: None });
         }
         Err(e) => return Err(PointFailure::Error(e)),
     };
     if let Some(d) = sol.details.axisym_bridges().filter(|d| !d.stable) {
         let kind = if d.coalescence_margin_deg.iter().any(|m| *m <= 0.0) { DecayKind::Coalescence } else { DecayKind::VolumeExchange };
-        return Err(PointFailure::Decay { kind, reason: d.stability.clone(), new_morphology: None });
+        return Err(PointFailure::Decay { kind, reason: d.stability.clone(), new_morphology: None, unstable: None });
     }
     let hint = AxisymHint { pressure: sol.pressure };
     Ok(Converged { solution: sol, hint })
@@ -624,6 +637,14 @@ impl Row {
         self.f13 = sol.f13;
         self.f23 = sol.f23;
         self.morphology = sol.morphology;
+    }
+
+    /// The physical columns of `other` (the stable end's stored row).
+    fn copy_physical(&mut self, other: &Row) {
+        (self.s12, self.s13, self.s23) = (other.s12, other.s13, other.s23);
+        (self.volume, self.pressure, self.energy) = (other.volume, other.pressure, other.energy);
+        (self.f12, self.f13, self.f23) = (other.f12, other.f13, other.f23);
+        self.morphology = other.morphology;
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -977,9 +998,18 @@ fn solve_as<S: SweepSolver>(solver: &mut S, scene: &Scene, hint: Option<&S::Hint
             kind: DecayKind::MorphologyChanged,
             reason: format!("asked for {morph}, the solver converged to {}", c.solution.morphology),
             new_morphology: Some(c.solution.morphology),
+            unstable: None,
         });
     }
     Ok(c)
+}
+
+/// Whether a bisection bracket of width `width` has reached the tolerance
+/// `tol`: up to a relative slack of 1e-9, so that a bracket equal to the
+/// tolerance but for rounding (0.13 - 0.1275 = 0.0025000000000000022 against
+/// 0.0025) is not halved once more (a cold point's solve for nothing).
+pub fn within_tol(width: f64, tol: f64) -> bool {
+    width.abs() <= tol * (1.0 + 1e-9)
 }
 
 /// Runs (or resumes) the sweep `spec` with `solver`, writing to `out`.
@@ -1029,7 +1059,8 @@ pub fn run_exporting<S: SweepSolver>(spec: &SweepSpec, solver: &mut S, out: &Pat
         Some(r) => r.new_morphology.unwrap_or(r.morphology),
         None => spec.morphology,
     };
-    let mut last_solution: Option<Solution> = None;
+    // the row of the last point this run solved (the stable end of a bracket)
+    let mut last_point: Option<Row> = None;
     // progress: grid points done out of those the legs will walk (a leg that
     // ends in a decay drops the rest of its points from the total)
     let per_leg = spec.steps + 1;
@@ -1084,64 +1115,63 @@ pub fn run_exporting<S: SweepSolver>(spec: &SweepSpec, solver: &mut S, out: &Pat
                     file.push(row)?;
                     summary.new_rows += 1;
                     hint = Some(c.hint);
-                    last_solution = Some(c.solution);
+                    last_point = file.rows.last().cloned();
                     last_stable = Some(i);
                     k += 1;
                     points_done += 1;
                     points(points_done, total);
                 }
                 Err(PointFailure::Error(e)) => return Err(e),
-                Err(PointFailure::Decay { kind, reason, new_morphology }) => {
+                Err(PointFailure::Decay { kind, reason, new_morphology, unstable }) => {
                     let mut row = Row::blank(file.rows.len(), leg, RowKind::Event, i, x, &scene, morph);
                     row.decay = Some(kind);
                     row.first_failed = Some(x);
                     row.reason = reason;
                     let mut next = new_morphology;
+                    // the unstable solution at the bracket's failed end, if the solver reached one
+                    let mut far = unstable.map(|u| (scene.clone(), u));
                     if let Some(j) = last_stable {
                         let mut lo = spec.value(j);
                         let mut hi = x;
                         row.last_stable = Some(lo);
-                        // the stable solution at lo (re-solved when this run has not seen it)
-                        let mut lo_sol = match last_solution.take() {
-                            Some(s) => s,
-                            None => {
-                                summary.solver_calls += 1;
-                                match solve_as(solver, &spec.scene_of(lo, morph)?, hint.as_ref(), morph, false) {
-                                    Ok(c) => c.solution,
-                                    Err(PointFailure::Error(e)) => return Err(e),
-                                    Err(PointFailure::Decay { reason, .. }) => {
-                                        return Err(TrimerError::NoSolution(format!(
-                                            "the point {lo} recorded as stable no longer solves ({reason}): the solver is not deterministic"
-                                        )));
-                                    }
-                                }
-                            }
-                        };
+                        // the physical columns of the stable end: its stored row
+                        // (also after a resume: it is not solved again)
+                        let mut lo_phys = last_point.take().filter(|r| r.step == j).or_else(|| file.rows.iter().rev().find(|r| r.kind == RowKind::Point && r.step == j).cloned()).ok_or_else(|| {
+                            TrimerError::invalid("out", out.display(), format!("no stored point at grid index {j}, the last stable one"))
+                        })?;
                         let mut lo_hint = hint.clone();
-                        while (hi - lo).abs() > spec.bisect_tol {
+                        while !within_tol(hi - lo, spec.bisect_tol) {
                             let m = 0.5 * (lo + hi);
+                            let mid = spec.scene_of(m, morph)?;
                             summary.solver_calls += 1;
-                            match solve_as(solver, &spec.scene_of(m, morph)?, lo_hint.as_ref(), morph, false) {
+                            match solve_as(solver, &mid, lo_hint.as_ref(), morph, false) {
                                 Ok(c) => {
                                     lo = m;
-                                    lo_sol = c.solution;
+                                    lo_phys.physical(&c.solution);
                                     lo_hint = Some(c.hint);
                                 }
-                                Err(PointFailure::Decay { kind, reason, new_morphology }) => {
+                                Err(PointFailure::Decay { kind, reason, new_morphology, unstable }) => {
                                     hi = m;
                                     row.decay = Some(kind);
                                     row.reason = reason;
                                     next = new_morphology;
+                                    far = unstable.map(|u| (mid, u));
                                 }
                                 Err(PointFailure::Error(e)) => return Err(e),
                             }
                         }
                         row.param = lo;
-                        row.physical(&lo_sol);
+                        row.copy_physical(&lo_phys);
                         row.refined_stable = Some(lo);
                         row.refined_failed = Some(hi);
                         if let Some(h) = &lo_hint {
                             row.warm = solver.store_hint(h, &HintStore::new(out, row.row))?;
+                        }
+                    }
+                    if let Some((sc, u)) = &far {
+                        let text = one_line(&solver.describe_unstable(sc, u));
+                        if !text.is_empty() {
+                            row.warm = if row.warm.is_empty() { text } else { format!("{} {text}", row.warm) };
                         }
                     }
                     // follow the new morphology from this grid point, when the
@@ -1167,7 +1197,7 @@ pub fn run_exporting<S: SweepSolver>(spec: &SweepSpec, solver: &mut S, out: &Pat
                         Some(m) => {
                             morph = m;
                             hint = None;
-                            last_solution = None;
+                            last_point = None;
                             last_stable = None;
                             switched_at = Some(i);
                         }

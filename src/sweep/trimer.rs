@@ -600,14 +600,14 @@ impl<R: EvolverRunner> SweepSolver for TrimerSweep<R> {
             Err(Failed::Decay { kind, reason, new_morphology }) => {
                 let reason = with_warm(reason);
                 rec.failure = reason.clone();
-                Err(PointFailure::Decay { kind, reason, new_morphology })
+                Err(PointFailure::Decay { kind, reason, new_morphology, unstable: None })
             }
             Err(Failed::Numerical(reason)) => {
                 // the solver lost the branch: no physical claim
                 let kind = DecayKind::SolverFailed;
                 let reason = with_warm(format!("{reason} (previous point: d {}, h {})", opt(pd), opt(ph)));
                 rec.failure = reason.clone();
-                Err(PointFailure::Decay { kind, reason, new_morphology: None })
+                Err(PointFailure::Decay { kind, reason, new_morphology: None, unstable: None })
             }
             Err(Failed::Fatal(e)) => {
                 rec.failure = e.to_string();
