@@ -158,6 +158,8 @@ pub struct FamilyResult {
     pub line: Option<LinePoint>,
     pub curve: Vec<CurvePoint>,
     pub outcome: Outcome,
+    /// The bracket the walk ended in (last stable, failed), line point or not.
+    pub end_bracket: Option<Bracket>,
 }
 
 /// Whether a sweep's rows are complete: ended in a decay that is not
@@ -175,6 +177,7 @@ pub fn family(task: &Task, rows: &[Row]) -> FamilyResult {
     let mut curve = Vec::new();
     let mut family: Vec<(f64, PointTrace)> = Vec::new();
     let mut line = None;
+    let mut end_bracket = None;
     let mut end = ("end_of_grid".to_string(), String::new());
     for r in rows.iter().filter(|r| r.leg == Leg::Forward) {
         match r.kind {
@@ -195,15 +198,28 @@ pub fn family(task: &Task, rows: &[Row]) -> FamilyResult {
                     family.push((s, t));
                     curve.push(CurvePoint { task: task.name.clone(), s12: r.s12, volume: r.volume, pressure: r.pressure, trace: t, f12: r.f12, f13: r.f13, morphology: r.morphology });
                 }
+                end_bracket = bracket;
                 let pick = |f: fn(&PointTrace) -> Option<f64>| -> Vec<(f64, f64)> { family.iter().filter_map(|(x, t)| f(t).map(|y| (*x, y))).collect() };
+                // the failed end's signed eigenvalue, when it is a converged unstable solution
+                let far = r.refined_failed.zip(PointTrace::far_of_warm(&r.warm).and_then(|t| t.lambda)).filter(|(_, l)| *l < 0.0);
                 let (lk, location) = match LineKind::of(kind) {
                     Some(lk) => {
-                        let location = match lk {
+                        let lambdas = pick(|t| t.lambda);
+                        let through = match lk {
+                            LineKind::SnapIn | LineKind::PopOut | LineKind::Rupture | LineKind::VolumeExchange | LineKind::Unidentified => far.and_then(|f| locate::fold_through(&lambdas, f)),
+                            _ => None,
+                        };
+                        // an unidentified unstable mode reached by a falling eigenvalue
+                        // through zero is the family's own fold
+                        let n = lambdas.len();
+                        let falling = n >= 2 && lambdas[n - 1].1 < lambdas[n - 2].1;
+                        let lk = if lk == LineKind::Unidentified && through.is_some() && falling { fold_line(task) } else { lk };
+                        let location = through.or_else(|| match lk {
                             LineKind::SnapIn | LineKind::PopOut | LineKind::Rupture | LineKind::VolumeExchange => locate::fold(&pick(|t| t.lambda), bracket),
                             LineKind::Burst => locate::zero(&pick(|t| t.h), bracket),
                             LineKind::DeCoalescence => locate::zero(&pick(|t| t.d), bracket),
                             LineKind::Coalescence | LineKind::Unidentified => locate::fold(&[], bracket),
-                        };
+                        });
                         (lk, location)
                     }
                     // a solver failure: the fold's far side when the eigenvalue trend says so
@@ -266,7 +282,57 @@ pub fn family(task: &Task, rows: &[Row]) -> FamilyResult {
         }
     }
     let points = rows.iter().filter(|r| r.kind == RowKind::Point).count();
-    FamilyResult { morphology: task.sweep.morphology, line, curve, outcome: Outcome { task: task.name.clone(), fixed: task.fixed, end: end.0, points, reason: end.1 } }
+    FamilyResult { morphology: task.sweep.morphology, line, curve, outcome: Outcome { task: task.name.clone(), fixed: task.fixed, end: end.0, points, reason: end.1 }, end_bracket }
+}
+
+/// The dimer window's bottom where the walk down ended in a solver failure:
+/// evolver's Newton diverges at the nearly closed neck before d reaches the
+/// de-coalescence threshold, so the de-coalescence (d -> 0) is read off the
+/// converged stable dimers' d(V), as a burst is off h(V): the stable points
+/// of both dimer walks at s12 = 0 (one branch, walked up and down from
+/// [`super::DIMER_START`]), in order of decreasing V, extrapolated to zero
+/// beyond the failure's stable end ([`locate::zero_at_failure`]: d falling
+/// over the last three, fallen to half its largest; [`locate::zero`]). The
+/// family then gives a `decoalescence` line point (method
+/// `descriptor_extrapolation`), and `tasks.csv` says how far the zero was
+/// extrapolated (in units of the last two points' spacing) and what the
+/// solver said; otherwise it stays a solver failure and says why.
+pub fn dimer_bottom(fams: &mut [FamilyResult]) {
+    let mut d: Vec<(f64, f64)> = fams.iter().filter(|f| f.morphology == Morphology::Dimer).flat_map(|f| f.curve.iter()).filter_map(|c| Some((c.volume?, c.trace.d?))).collect();
+    d.sort_by(|a, b| b.0.total_cmp(&a.0));
+    d.dedup_by(|a, b| a.0 == b.0);
+    for f in fams.iter_mut().filter(|f| f.morphology == Morphology::Dimer && f.line.is_none() && f.outcome.end == "solver_failed") {
+        let Some(b) = f.end_bracket.filter(|b| b.failed < b.stable) else { continue };
+        let Some(stable) = f.curve.iter().rev().find(|c| c.volume == Some(b.stable)).cloned() else { continue };
+        let pts: Vec<(f64, f64)> = d.iter().copied().filter(|(v, _)| *v >= b.stable).collect();
+        match locate::zero_at_failure(&pts, b) {
+            Ok((location, reach)) => {
+                let (v0, v1) = (pts[0].0, pts[pts.len() - 1].0);
+                f.outcome.reason = format!(
+                    "decoalescence read from d of the {} stable dimers of both walks (V {v0} to {v1}; d {:.4} at the last) extrapolated to zero: {:.5} beyond the last stable point, {reach:.1}x the spacing of the last two, uncertainty {:.5}; {}",
+                    pts.len(),
+                    pts[pts.len() - 1].1,
+                    (location.value - v1).abs(),
+                    location.uncertainty,
+                    f.outcome.reason
+                );
+                f.outcome.end = "line".into();
+                f.line = Some(LinePoint {
+                    line: LineKind::DeCoalescence,
+                    s12: stable.s12,
+                    volume: Some(location.value),
+                    pressure: stable.pressure,
+                    morphology_before: Morphology::Dimer,
+                    morphology_after: LineKind::DeCoalescence.after().into(),
+                    located: "volume",
+                    location,
+                    bracket: Some(b),
+                    task: f.outcome.task.clone(),
+                });
+            }
+            Err(why) => f.outcome.reason = format!("{}; not read as a de-coalescence either: {why}", f.outcome.reason),
+        }
+    }
 }
 
 /// The fold a family meets along its walk: the trimer's volume family
@@ -613,7 +679,7 @@ mod tests {
     }
 
     fn fam(curve: Vec<CurvePoint>, line: Option<LinePoint>) -> FamilyResult {
-        FamilyResult { morphology: Morphology::Trimer, line, curve, outcome: Outcome { task: "t".into(), fixed: 0.2, end: "line".into(), points: 0, reason: String::new() } }
+        FamilyResult { morphology: Morphology::Trimer, line, curve, outcome: Outcome { task: "t".into(), fixed: 0.2, end: "line".into(), points: 0, reason: String::new() }, end_bracket: None }
     }
 
     /// The pressure plane of one volume family: P(V) = -6 + 40 (V - 0.165)^2
@@ -808,6 +874,72 @@ mod tests {
         assert!(old_grid.line.is_none() && old_grid.outcome.reason.contains("3 needed for a trend"), "{}", old_grid.outcome.reason);
     }
 
+    /// Session 9's dimer window run (`/work/runs/window11`, level 1) as its
+    /// task files hold it, with the far end's trace the sweep now writes:
+    /// the walk up stable at V = 0.13-0.1425 (lowest eigenvalue 18.12 ->
+    /// 5.69), V = 0.14375 converged with index 1 (lowest -0.5314): the top is
+    /// the pop-out fold interpolated through the signed eigenvalue, inside
+    /// the fold models' spread (0.14376-0.14418) with an uncertainty under
+    /// half the bracket, where the bracket's midpoint (0.143125, the old
+    /// answer) sits below the index-1 point's unstable branch. The walk down
+    /// stable at 0.13 and 0.12875 (d 0.0276, 0.0237), Newton failing at
+    /// 0.1275: the bottom is d of both walks extrapolated to zero (the line's
+    /// 0.1212; the parabola through the last three turns away from zero, so
+    /// the uncertainty is the whole distance extrapolated, 6x the last
+    /// spacing, and tasks.csv says so). Without the far trace the top stays
+    /// the bracket.
+    #[test]
+    fn the_dimer_window_of_session_9s_run_from_its_task_files() {
+        use super::super::{DiagramSpec, DimerWindow, Resolution};
+        let spec = DiagramSpec { system: System::Trimer, plane: Plane::Volume, theta_deg: 5.0, resolution: Resolution::Coarse, values: None, engine_settings: None, dimer_window: DimerWindow::Only };
+        let tasks = spec.validated().unwrap().tasks().unwrap();
+        let (up, down) = (&tasks[0], &tasks[1]);
+        let warm = |l: f64, d: f64| format!("#diag lambda={l} d={d} h=none");
+        let pt = |i: usize, v: f64, w: String| Row { s12: 0.0, morphology: Morphology::Dimer, ..row(i, RowKind::Point, i, v, w) };
+        let event = |i: usize, step: usize, decay: DecayKind, (s, f): (f64, f64), w: String| {
+            let mut ev = Row { s12: 0.0, morphology: Morphology::Dimer, ..row(i, RowKind::Event, step, s, w) };
+            (ev.decay, ev.refined_stable, ev.refined_failed) = (Some(decay), Some(s), Some(f));
+            ev
+        };
+        let far = " #far lambda=-0.5314065594845001 d=none h=none";
+        let up_rows = |far: &str| {
+            vec![
+                pt(0, 0.13, warm(18.11997557019812, 0.027578947483313243)),
+                pt(1, 0.135, warm(13.485761247600836, 0.04730555639103917)),
+                pt(2, 0.14, warm(9.009442843525504, 0.0775103431298052)),
+                event(3, 3, DecayKind::MorphologyChanged, (0.14250000000000002, 0.14375000000000002), warm(5.68538533658992, 0.10413218191362628) + far),
+            ]
+        };
+        let down_rows = vec![pt(0, 0.13, warm(18.11997557019812, 0.027578947483313243)), event(1, 1, DecayKind::SolverFailed, (0.12875, 0.1275), warm(19.497016354223923, 0.023656609330022338))];
+        assert!(complete(up, &up_rows(far)) && complete(down, &down_rows));
+        let mut fams = vec![family(up, &up_rows(far)), family(down, &down_rows)];
+        assert_eq!(fams[1].outcome.end, "solver_failed");
+        dimer_bottom(&mut fams);
+        let top = fams[0].line.clone().unwrap();
+        assert_eq!((top.line, top.location.method, top.morphology_after.as_str()), (LineKind::PopOut, Method::EigenvalueInterpolation, "trimer"));
+        let (v, u) = (top.location.value, top.location.uncertainty);
+        assert!((v - 0.14382).abs() < 1e-5 && (u - 0.00036).abs() < 1e-5, "{top:?}");
+        assert!(v - u < 0.14376 && v + u > 0.14418 && u < 0.000625, "{top:?}");
+        let bottom = fams[1].line.clone().unwrap();
+        assert_eq!((bottom.line, bottom.location.method, bottom.located), (LineKind::DeCoalescence, Method::DescriptorExtrapolation, "volume"));
+        assert_eq!(bottom.bracket, Some(Bracket { stable: 0.12875, failed: 0.1275 }));
+        let (v, u) = (bottom.location.value, bottom.location.uncertainty);
+        assert!((v - 0.12121).abs() < 1e-5 && (u - (0.12875 - v)).abs() < 1e-12, "{bottom:?}");
+        assert_eq!(fams[1].outcome.end, "line");
+        assert!(fams[1].outcome.reason.contains("6.0x the spacing of the last two") && fams[1].outcome.reason.contains("the solver:"), "{}", fams[1].outcome.reason);
+        let lm = landmarks_of(System::Trimer, Plane::Volume, &fams, true);
+        let w = &lm.dimer_window;
+        assert_eq!((w.min.map(|l| l.value), w.max.map(|l| l.value)), (Some(bottom.location.value), Some(top.location.value)));
+        assert!(w.method.contains("min: decoalescence (descriptor_extrapolation") && w.method.contains("max: pop_out (eigenvalue_interpolation"), "{}", w.method);
+        // the run's own rows (no far trace): the bracket, unidentified, as before
+        let old = family(up, &up_rows("")).line.unwrap();
+        assert_eq!((old.line, old.location.method), (LineKind::Unidentified, Method::Bisection));
+        // the walk down alone (two stable points): d falls too little for a trend
+        let mut alone = vec![family(down, &down_rows)];
+        dimer_bottom(&mut alone);
+        assert!(alone[0].line.is_none() && alone[0].outcome.reason.contains("not read as a de-coalescence either"), "{}", alone[0].outcome.reason);
+    }
+
     /// The s12 = 0.15 family as the coarse run met it: stable at V = 0.2,
     /// 0.18, 0.16 and (bisected) 0.1525 with lambda = 60 sqrt(V - 0.151)
     /// (16.7, 14.1, 8.4, 3.5 measured at level 1), the solver failing at
@@ -854,9 +986,9 @@ mod tests {
                     CurvePoint { task: format!("s{s12}"), s12, volume: Some(v), pressure: Some(-4.0), trace: PointTrace { lambda: Some(m + 300.0 * (v - vm).powi(2)), d: Some(0.5), h: None }, f12: None, f13: None, morphology: Morphology::Trimer }
                 })
                 .collect();
-            FamilyResult { morphology: Morphology::Trimer, line: None, curve, outcome: Outcome { task: format!("s{s12}"), fixed: s12, end: end.into(), points: 9, reason: String::new() } }
+            FamilyResult { morphology: Morphology::Trimer, line: None, curve, outcome: Outcome { task: format!("s{s12}"), fixed: s12, end: end.into(), points: 9, reason: String::new() }, end_bracket: None }
         };
-        let with_line = |p: LinePoint| FamilyResult { morphology: Morphology::Trimer, line: Some(p.clone()), curve: vec![], outcome: Outcome { task: p.task.clone(), fixed: p.s12, end: "line".into(), points: 3, reason: String::new() } };
+        let with_line = |p: LinePoint| FamilyResult { morphology: Morphology::Trimer, line: Some(p.clone()), curve: vec![], outcome: Outcome { task: p.task.clone(), fixed: p.s12, end: "line".into(), points: 3, reason: String::new() }, end_bracket: None };
         let mut fams = vec![with_line(pt(LineKind::Burst, 0.1, 0.0936, 4e-4)), with_line(pt(LineKind::SnapIn, 0.15, 0.1513, 1.3e-3)), with_line(pt(LineKind::SnapIn, 0.2, 0.2425, 2.5e-3))];
         fams.push(band(0.25, 0.40, 1.6, 0.29, "end_of_grid"));
         fams.push(band(0.3, 0.46, 4.2, 0.33, "end_of_grid"));

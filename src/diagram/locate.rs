@@ -15,6 +15,23 @@
 //!   [`fold`] fits three such models through the last stable points
 //!   ([`extrapolate_fold`]; their spread is the uncertainty) and checks the
 //!   result against the bisection bracket;
+//! - a fold whose bracket ends in a **converged unstable solution** of the
+//!   same family (the probe's lowest eigenvalue negative, index >= 1: the
+//!   verdict changed because the eigenvalue went through zero, not because
+//!   the solver lost the branch): [`fold_through`] interpolates the zero of
+//!   the signed eigenvalue through that far point. Next to a fold the
+//!   unstable point lies on the branch's unstable side, at the same control
+//!   as stable ones, and x(lambda) is smooth through lambda = 0, so x is
+//!   interpolated in lambda: the parabola through the last two stable points
+//!   and the far one is the estimate, the straight line through the last
+//!   stable and the far one and the stable points' own extrapolation
+//!   ([`extrapolate_fold`]) its rivals, the largest difference to them the
+//!   uncertainty. Whether the eigenvalue crosses zero at a fold (the zero at
+//!   or beyond the far point) or along a branch that goes on (between the
+//!   two) the interpolation does not assume. An estimate outside the
+//!   bracket extended by its own width past the far end, or an uncertainty
+//!   of half the bracket or more (the fits disagree), gives the bracket's
+//!   midpoint with half its width ([`Method::BisectionExtrapolationDisagrees`]);
 //! - a **zero of a shape descriptor** (burst: h -> 0, de-coalescence: d ->
 //!   0): [`zero`] extrapolates the descriptor itself the same way. The
 //!   sweep's bracket there is where the descriptor crossed the solver's
@@ -26,6 +43,8 @@
 //!   whose line (or parabola) reaches zero ahead of the last point, in the
 //!   direction of the walk; with two points only, its uncertainty is half the
 //!   extrapolated distance from the last point (no second estimate to compare);
+//!   for a descriptor with three points whose parabola reaches no zero ahead,
+//!   the line's zero with the whole extrapolated distance (the fits disagree);
 //! - a fold with a bracket: when the extrapolated value lies in the
 //!   bracket, the intersection of its interval (value +- uncertainty) with
 //!   the bracket (midpoint and half width), if narrower than the bracket;
@@ -93,6 +112,10 @@ pub enum Method {
     /// The lowest eigenvalue squared extrapolated to zero (a fold), inside the
     /// bisection bracket when there is one.
     EigenvalueExtrapolation,
+    /// The signed lowest eigenvalue interpolated to zero between the last
+    /// stable points and the bracket's failed end, a converged unstable
+    /// solution (index >= 1) of the same family ([`fold_through`]).
+    EigenvalueInterpolation,
     /// A shape descriptor (d or h) extrapolated to zero.
     DescriptorExtrapolation,
     /// The midpoint of the bisection bracket (last stable, first decayed).
@@ -165,7 +188,11 @@ pub struct Estimate {
 /// Where y(x) reaches zero ahead of the last of `pts` (x, y), walking in the
 /// direction the x values go: a straight line through the last two points
 /// and a parabola through the last three (the estimate; the straight line's
-/// difference to it is the uncertainty). Points with y <= 0 or non-finite
+/// difference to it is the uncertainty). With two points only, the line,
+/// uncertain by half the distance extrapolated; with three whose parabola
+/// reaches no zero ahead (it turns away first: the two fits disagree on
+/// whether there is a zero near at all), the line, uncertain by the whole
+/// distance extrapolated. Points with y <= 0 or non-finite
 /// are skipped (they are not on the stable side). None when fewer than two
 /// points remain or no zero lies ahead.
 pub fn extrapolate_zero(pts: &[(f64, f64)]) -> Option<Estimate> {
@@ -216,6 +243,9 @@ pub fn extrapolate_zero(pts: &[(f64, f64)]) -> Option<Estimate> {
     match (quadratic, linear) {
         (Some(q), Some(l)) => Some(Estimate { value: q, uncertainty: (q - l).abs().max(1e-12 * (q.abs() + 1.0)) }),
         (Some(q), None) => Some(Estimate { value: q, uncertainty: (q - x2).abs() }),
+        // the parabola through three points reaches no zero ahead (it turns
+        // away from zero first): the line's zero is doubtful by its whole reach
+        (None, Some(l)) if n >= 3 => Some(Estimate { value: l, uncertainty: (l - x2).abs() }),
         (None, Some(l)) => Some(Estimate { value: l, uncertainty: 0.5 * (l - x2).abs() }),
         (None, None) => None,
     }
@@ -285,6 +315,44 @@ pub fn fold(points: &[(f64, f64)], bracket: Option<Bracket>) -> Option<Location>
     combine(extrapolate_fold(points), bracket, Method::EigenvalueExtrapolation, true)
 }
 
+/// The fold of a family from its stable points (x, lowest eigenvalue > 0),
+/// in walking order, the last of them the bracket's stable end, and the
+/// bracket's failed end `far` (x, lowest eigenvalue < 0), a converged
+/// unstable solution of the family; the module docs give the rules. None
+/// when `far`'s eigenvalue is not negative or no stable point has a
+/// positive one (the caller keeps its other rules).
+pub fn fold_through(points: &[(f64, f64)], far: (f64, f64)) -> Option<Location> {
+    let p: Vec<(f64, f64)> = points.iter().copied().filter(|(x, l)| x.is_finite() && l.is_finite() && *l > 0.0).collect();
+    let (xf, lf) = far;
+    if !(xf.is_finite() && lf.is_finite() && lf < 0.0) {
+        return None;
+    }
+    let &(x2, l2) = p.last()?;
+    let width = (xf - x2).abs();
+    if width == 0.0 {
+        return None;
+    }
+    let mid = Location { method: Method::BisectionExtrapolationDisagrees, ..Bracket { stable: x2, failed: xf }.midpoint() };
+    // x(lambda) at lambda = 0: the line through (l2, x2), (lf, xf) ...
+    let linear = x2 + (xf - x2) * l2 / (l2 - lf);
+    // ... and the parabola through the stable point before them too (Lagrange at 0)
+    let quadratic = (p.len() >= 2).then(|| p[p.len() - 2]).filter(|&(_, l1)| l1 != l2).map(|(x1, l1)| {
+        x1 * (l2 * lf) / ((l1 - l2) * (l1 - lf)) + x2 * (l1 * lf) / ((l2 - l1) * (l2 - lf)) + xf * (l1 * l2) / ((lf - l1) * (lf - l2))
+    });
+    let Some(value) = quadratic else {
+        // one stable point: no rival to the line; the bracket
+        return Some(mid);
+    };
+    let rivals = [Some(linear), extrapolate_fold(&p).map(|e| e.value)];
+    let uncertainty = rivals.iter().flatten().map(|r| (r - value).abs()).fold(1e-12 * (value.abs() + 1.0), f64::max);
+    let dir = (xf - x2).signum();
+    let inside = (value - x2) * dir >= 0.0 && (value - xf) * dir <= width;
+    if !value.is_finite() || !inside || uncertainty >= 0.5 * width {
+        return Some(mid);
+    }
+    Some(Location { value, uncertainty, method: Method::EigenvalueInterpolation })
+}
+
 /// Where a shape descriptor (x, d or h) of the stable points reaches zero.
 pub fn zero(points: &[(f64, f64)], bracket: Option<Bracket>) -> Option<Location> {
     combine(extrapolate_zero(points), bracket, Method::DescriptorExtrapolation, false)
@@ -349,33 +417,66 @@ pub const FALLEN: f64 = 0.5;
 /// (last stable, failed); the module docs give the rules. `Err` says which
 /// rule kept the failure a solver failure.
 pub fn fold_at_failure(points: &[(f64, f64)], bracket: Bracket) -> std::result::Result<Location, String> {
-    let p: Vec<(f64, f64)> = points.iter().copied().filter(|(x, l)| x.is_finite() && l.is_finite() && *l > 0.0).collect();
-    if p.len() < TREND_POINTS {
-        return Err(format!("{} stable point(s) with an eigenvalue > 0, {TREND_POINTS} needed for a trend", p.len()));
-    }
-    let width = (bracket.failed - bracket.stable).abs();
-    let (x_last, l_last) = p[p.len() - 1];
-    if width == 0.0 || !width.is_finite() || (x_last - bracket.stable).abs() > 1e-9 * (1.0 + x_last.abs()) {
-        return Err(format!("the last stable point with an eigenvalue (x = {x_last}) is not the bracket's stable end ({})", bracket.stable));
-    }
-    let tail = &p[p.len() - TREND_POINTS..];
-    if tail.windows(2).any(|w| w[1].1 >= w[0].1) {
-        let ls: Vec<String> = tail.iter().map(|(_, l)| format!("{l:.4}")).collect();
-        return Err(format!("the lowest eigenvalue is not falling over the last {TREND_POINTS} stable points ({})", ls.join(", ")));
-    }
-    let max = p.iter().map(|(_, l)| *l).fold(0.0, f64::max);
-    if l_last > FALLEN * max {
-        return Err(format!("the lowest eigenvalue fell only to {l_last:.4} of the family's {max:.4} (more than {FALLEN} of it: no fold near)"));
-    }
+    let p = trend(points, bracket, "an eigenvalue", "the lowest eigenvalue", "no fold near")?;
     let Some(e) = extrapolate_fold(&p) else {
         return Err("the eigenvalue extrapolation finds no fold ahead".into());
     };
     let dir = (bracket.failed - bracket.stable).signum();
     let nearest = (e.value - bracket.stable) * dir - e.uncertainty;
-    if nearest > width {
+    if nearest > (bracket.failed - bracket.stable).abs() {
         return Err(format!("the eigenvalue extrapolation puts the fold at {:.5} +- {:.5}, beyond the failed point {}", e.value, e.uncertainty, bracket.failed));
     }
     Ok(Location { method: Method::FoldBracketedBySolverFailure, ..bracket.midpoint() })
+}
+
+/// The stable points (x, y > 0) of a walk that ended in a solver failure
+/// bracketed by `bracket`, when y's trend says the walk was running into
+/// y = 0 there: at least [`TREND_POINTS`] of them, the last the bracket's
+/// stable end, y strictly falling over the last [`TREND_POINTS`] and fallen
+/// to at most [`FALLEN`] of its largest. `Err` names the rule that failed
+/// (`what`: the points' name, `quantity`: y's, `far`: what a slow fall says).
+fn trend(points: &[(f64, f64)], bracket: Bracket, what: &str, quantity: &str, far: &str) -> std::result::Result<Vec<(f64, f64)>, String> {
+    let p: Vec<(f64, f64)> = points.iter().copied().filter(|(x, l)| x.is_finite() && l.is_finite() && *l > 0.0).collect();
+    if p.len() < TREND_POINTS {
+        return Err(format!("{} stable point(s) with {what} > 0, {TREND_POINTS} needed for a trend", p.len()));
+    }
+    let width = (bracket.failed - bracket.stable).abs();
+    let (x_last, l_last) = p[p.len() - 1];
+    if width == 0.0 || !width.is_finite() || (x_last - bracket.stable).abs() > 1e-9 * (1.0 + x_last.abs()) {
+        return Err(format!("the last stable point with {what} (x = {x_last}) is not the bracket's stable end ({})", bracket.stable));
+    }
+    let tail = &p[p.len() - TREND_POINTS..];
+    if tail.windows(2).any(|w| w[1].1 >= w[0].1) {
+        let ls: Vec<String> = tail.iter().map(|(_, l)| format!("{l:.4}")).collect();
+        return Err(format!("{quantity} is not falling over the last {TREND_POINTS} stable points ({})", ls.join(", ")));
+    }
+    let max = p.iter().map(|(_, l)| *l).fold(0.0, f64::max);
+    if l_last > FALLEN * max {
+        return Err(format!("{quantity} fell only to {l_last:.4} of the family's {max:.4} (more than {FALLEN} of it: {far})"));
+    }
+    Ok(p)
+}
+
+/// A descriptor zero (de-coalescence: d -> 0) of a walk that ended in a
+/// solver failure bracketed by `bracket`, from its stable points (x, d) in
+/// walking order: read so when d's trend says the walk was running into d =
+/// 0 (the rules of [`fold_at_failure`]'s trend, for d) and [`zero`]
+/// extrapolates d to zero beyond the stable end. The second value is the
+/// extrapolation's reach: the distance from the last stable point over the
+/// spacing of the last two (the solver lost the branch before d reached
+/// zero, so the zero is only extrapolated; [`extrapolate_zero`]'s
+/// uncertainty grows with that distance, and the reach is stated beside it).
+/// `Err` says which rule kept the failure a failure.
+pub fn zero_at_failure(points: &[(f64, f64)], bracket: Bracket) -> std::result::Result<(Location, f64), String> {
+    let p = trend(points, bracket, "d", "d", "the neck is not closing")?;
+    match zero(&p, Some(bracket)) {
+        Some(l) if l.method == Method::DescriptorExtrapolation => {
+            let n = p.len();
+            let reach = (l.value - p[n - 1].0).abs() / (p[n - 1].0 - p[n - 2].0).abs();
+            Ok((l, reach))
+        }
+        _ => Err("d extrapolates to no zero beyond the last stable point".into()),
+    }
 }
 
 /// The interior minimum of y along a walk `points` (x, y) (in walking
@@ -684,6 +785,79 @@ mod tests {
         assert!((x.value - 0.313).abs() <= x.uncertainty && (y.value - 2.0).abs() <= y.uncertainty, "{x:?} {y:?}");
         assert!(minimum(&pts[..4]).is_none(), "still falling at the end");
         assert!(minimum(&pts[6..]).is_none(), "rising from the start");
+    }
+
+    /// A fold x(l) = 0.144 - 4.6e-5 l^2 + 3e-7 l^3 (the dimer window's top
+    /// in shape: lowest eigenvalue 18 at x = 0.13), walked up on the grid
+    /// 0.13, 0.135, 0.14 and bisected to (0.1425, 0.14375), where the
+    /// solver converged on the unstable branch (l < 0): the zero of l
+    /// interpolated through that point is the true fold within its claim,
+    /// the claim far below half the bracket; the stable points alone give
+    /// it less well. The same with the eigenvalue crossing zero along a
+    /// branch that goes on (l = 4000 (0.1431 - x) + 2e5 (0.1431 - x)^2,
+    /// no fold): the crossing inside the bracket, within its claim.
+    #[test]
+    fn a_fold_is_interpolated_through_its_unstable_far_side() {
+        let xc = 0.144;
+        let x_of = |l: f64| xc - 4.6e-5 * l * l + 3e-7 * l.powi(3);
+        // l on a branch at x: bisection in l (stable: l > 0, unstable: l < 0)
+        let l_at = |x: f64, stable: bool| {
+            let (mut a, mut b) = if stable { (0.0, 40.0) } else { (-40.0, 0.0) };
+            for _ in 0..200 {
+                let m = 0.5 * (a + b);
+                // x(l) rises towards l = 0 from either side
+                if (x_of(m) < x) == stable { b = m } else { a = m }
+            }
+            0.5 * (a + b)
+        };
+        let pts: Vec<(f64, f64)> = [0.13, 0.135, 0.14, 0.1425].iter().map(|&x| (x, l_at(x, true))).collect();
+        assert!((pts[0].1 - 18.0).abs() < 2.0 && pts[3].1 > 3.0, "{pts:?}");
+        let far = (0.14375, l_at(0.14375, false));
+        assert!(far.1 < 0.0 && (x_of(far.1) - 0.14375).abs() < 1e-12, "{far:?}");
+        let l = fold_through(&pts, far).unwrap();
+        assert_eq!(l.method, Method::EigenvalueInterpolation);
+        assert!((l.value - xc).abs() <= l.uncertainty && l.uncertainty < 0.5 * 0.00125, "{l:?}");
+        // the bracket's midpoint, the old answer, misses the fold by more than its half width
+        let mid = Bracket { stable: 0.1425, failed: 0.14375 }.midpoint();
+        assert!((mid.value - xc).abs() > mid.uncertainty, "{mid:?}");
+        // a crossing without a fold
+        let xs = 0.1431;
+        let lam = |x: f64| 4000.0 * (xs - x) + 2e5 * (xs - x).powi(2);
+        let pts: Vec<(f64, f64)> = [0.13, 0.135, 0.14, 0.1425].iter().map(|&x| (x, lam(x))).collect();
+        let l = fold_through(&pts, (0.14375, lam(0.14375))).unwrap();
+        assert_eq!(l.method, Method::EigenvalueInterpolation);
+        assert!((l.value - xs).abs() <= l.uncertainty && l.uncertainty < 0.5 * 0.00125, "{l:?}");
+        // the fits disagreeing by half the bracket or more: the bracket
+        let wild = [(0.13, 18.0), (0.135, 2.0), (0.1425, 1.9)];
+        let l = fold_through(&wild, (0.14375, -40.0)).unwrap();
+        assert_eq!(l.method, Method::BisectionExtrapolationDisagrees);
+        assert!((l.value - 0.143125).abs() < 1e-15 && (l.uncertainty - 0.000625).abs() < 1e-15, "{l:?}");
+        // one stable point: no rival to the line, the bracket
+        assert_eq!(fold_through(&pts[3..], (0.14375, -0.5)).unwrap().method, Method::BisectionExtrapolationDisagrees);
+        // a far end that is not unstable: nothing to interpolate through
+        assert!(fold_through(&pts, (0.14375, 0.5)).is_none() && fold_through(&[], (0.14375, -0.5)).is_none());
+    }
+
+    /// d = 3 (V - 0.121) walked down from 0.135 (stable to 0.12875, the
+    /// solver failing at 0.1275): read as a zero of d beyond the failure,
+    /// with the reach stated; a parabola that turns away from zero makes
+    /// the line's zero uncertain by its whole distance.
+    #[test]
+    fn a_solver_failure_with_d_running_to_zero_is_a_descriptor_zero() {
+        let b = Bracket { stable: 0.12875, failed: 0.1275 };
+        let pts: Vec<(f64, f64)> = [0.1425, 0.14, 0.135, 0.13, 0.12875].iter().map(|&v| (v, 3.0 * (v - 0.121))).collect();
+        let (l, reach) = zero_at_failure(&pts, b).unwrap();
+        assert_eq!(l.method, Method::DescriptorExtrapolation);
+        assert!((l.value - 0.121).abs() < 1e-12 && (reach - 6.2).abs() < 1e-9, "{l:?} {reach}");
+        // convex d, as the dimer's (its parabola through the last three has no zero)
+        let conv: Vec<(f64, f64)> = [(0.1425, 0.1041), (0.14, 0.0775), (0.135, 0.0473), (0.13, 0.0276), (0.12875, 0.0237)].to_vec();
+        let (l, _) = zero_at_failure(&conv, b).unwrap();
+        let line = 0.12875 - 0.0237 / ((0.0276 - 0.0237) / 0.00125);
+        assert!((l.value - line).abs() < 1e-12 && (l.uncertainty - (0.12875 - line)).abs() < 1e-12, "{l:?}");
+        // d not falling, or barely: a failure still
+        assert!(zero_at_failure(&[(0.135, 0.02), (0.13, 0.03), (0.12875, 0.025)], b).unwrap_err().contains("not falling"));
+        assert!(zero_at_failure(&[(0.135, 0.03), (0.13, 0.029), (0.12875, 0.028)], b).unwrap_err().contains("neck is not closing"));
+        assert!(zero_at_failure(&conv[3..], b).unwrap_err().contains("needed for a trend"));
     }
 
     #[test]

@@ -86,6 +86,7 @@ fn families(dir: &Path, tasks: &[Task], partial: bool) -> Result<(Vec<FamilyResu
         }
         fams.push(lines::family(t, &rows));
     }
+    lines::dimer_bottom(&mut fams);
     Ok((fams, unfinished))
 }
 

@@ -8,6 +8,13 @@
 //! the row, durably, and a resumed sweep reads back exactly what an
 //! uninterrupted one wrote. Each call of the inner solver is also reported to
 //! a [`Progress`] sink.
+//!
+//! An event row whose failed end is a converged but unstable solution of
+//! the swept morphology (the decay's `unstable`: Hessian index >= 1, next to
+//! a fold its unstable branch) also carries that solution's trace, after the
+//! stable end's: `... #diag <stable end> #far lambda=.. d=.. h=..`
+//! ([`PointTrace::far_of_warm`]), so the fold can be interpolated through
+//! the signed eigenvalue ([`super::locate::fold_through`]).
 
 use std::sync::Arc;
 
@@ -20,6 +27,9 @@ use super::progress::Progress;
 
 /// The marker between the inner solver's warm text and the trace.
 const MARK: &str = "#diag ";
+
+/// The marker of an event row's far-end (unstable) trace, after the trace.
+const FAR: &str = "#far ";
 
 /// The quantities of one converged point a diagram locates lines with.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -83,10 +93,25 @@ impl PointTrace {
         let (_, t) = split_warm(warm);
         PointTrace::decode(t?)
     }
+
+    /// The trace of an event row's failed end (an unstable solution of the
+    /// swept morphology), if the row carries one.
+    pub fn far_of_warm(warm: &str) -> Option<PointTrace> {
+        PointTrace::decode(split_far(warm).1?)
+    }
 }
 
-/// (inner warm text, trace text).
+/// (warm text before the far trace, far trace text).
+fn split_far(warm: &str) -> (&str, Option<&str>) {
+    match warm.rfind(FAR) {
+        Some(i) => (warm[..i].trim_end(), Some(&warm[i + FAR.len()..])),
+        None => (warm, None),
+    }
+}
+
+/// (inner warm text, trace text), without a far trace.
 fn split_warm(warm: &str) -> (&str, Option<&str>) {
+    let (warm, _) = split_far(warm);
     match warm.rfind(MARK) {
         Some(i) => (warm[..i].trim_end(), Some(&warm[i + MARK.len()..])),
         None => (warm, None),
@@ -163,6 +188,10 @@ impl<S: SweepSolver> SweepSolver for Traced<S> {
         Ok(if inner.is_empty() { format!("{MARK}{}", hint.trace.encode()) } else { format!("{inner} {MARK}{}", hint.trace.encode()) })
     }
 
+    fn describe_unstable(&self, scene: &Scene, solution: &Solution) -> String {
+        format!("{FAR}{}", PointTrace::of(scene, solution).encode())
+    }
+
     fn load_hint(&self, text: &str, store: &HintStore) -> Option<Self::Hint> {
         let (inner, trace) = split_warm(text);
         let trace = trace.and_then(PointTrace::decode)?;
@@ -183,5 +212,11 @@ mod tests {
         assert_eq!(split_warm(&warm).0, "dump=3.dmp level=0");
         assert_eq!(PointTrace::of_warm("P=-4"), None);
         assert_eq!(PointTrace::decode("lambda=x"), None);
+        // an event row: the stable end's trace, then the unstable far end's
+        let far = PointTrace { lambda: Some(-0.531_406_559_484_500_1), d: Some(0.15), h: None };
+        let event = format!("{warm} {FAR}{}", far.encode());
+        assert_eq!((PointTrace::of_warm(&event), PointTrace::far_of_warm(&event)), (Some(t), Some(far)));
+        assert_eq!(split_warm(&event).0, "dump=3.dmp level=0");
+        assert_eq!(PointTrace::far_of_warm(&warm), None);
     }
 }
