@@ -213,7 +213,13 @@ pub fn family(task: &Task, rows: &[Row]) -> FamilyResult {
                         // through zero is the family's own fold
                         let n = lambdas.len();
                         let falling = n >= 2 && lambdas[n - 1].1 < lambdas[n - 2].1;
-                        let lk = if lk == LineKind::Unidentified && through.is_some() && falling { fold_line(task) } else { lk };
+                        let lk = if lk == LineKind::Unidentified && through.is_some() && falling {
+                            let lf = far.map_or(f64::NAN, |f| f.1);
+                            end = ("line".into(), format!("{} read as the fold through the failed end's converged unstable solution (lowest eigenvalue {lf:.4}, falling from {:.4}); the solver: {}", fold_line(task).name(), lambdas[n - 1].1, r.reason));
+                            fold_line(task)
+                        } else {
+                            lk
+                        };
                         let location = through.or_else(|| match lk {
                             LineKind::SnapIn | LineKind::PopOut | LineKind::Rupture | LineKind::VolumeExchange => locate::fold(&pick(|t| t.lambda), bracket),
                             LineKind::Burst => locate::zero(&pick(|t| t.h), bracket),
@@ -916,6 +922,7 @@ mod tests {
         assert_eq!(fams[1].outcome.end, "solver_failed");
         dimer_bottom(&mut fams);
         let top = fams[0].line.clone().unwrap();
+        assert!(fams[0].outcome.reason.starts_with("pop_out read as the fold through the failed end's converged unstable solution (lowest eigenvalue -0.5314"), "{}", fams[0].outcome.reason);
         assert_eq!((top.line, top.location.method, top.morphology_after.as_str()), (LineKind::PopOut, Method::EigenvalueInterpolation, "trimer"));
         let (v, u) = (top.location.value, top.location.uncertainty);
         assert!((v - 0.14382).abs() < 1e-5 && (u - 0.00036).abs() < 1e-5, "{top:?}");

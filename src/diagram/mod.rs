@@ -98,22 +98,30 @@
 //! branch, which exists below the fold only: the signed eigenvalue fitted
 //! through 0.14, 0.1425, 0.14375 (x = x_c + a l^2 + b l^3) puts the level-1
 //! fold at 0.14376, the stable points alone at 0.14418, so the top is V =
-//! 0.1440 +- 0.0003 (level 1), and the bracket midpoint is 0.001 low. Not
-//! yet in the code: the event row keeps only the last stable point's
-//! trace, so the locator cannot fit through the unstable one (next step:
-//! carry the failed point's signed eigenvalue into the event's trace and
-//! read an index-1 dimer after a falling eigenvalue as the fold's far
-//! branch). The walk down is stable at 0.12875 (lowest
+//! 0.1440 +- 0.0003 (level 1), and the bracket midpoint is 0.001 low. The
+//! event row now carries the failed end's trace when it is a converged
+//! unstable solution ([`trace`]), and [`locate::fold_through`] interpolates
+//! the signed eigenvalue through it: the same rows give V = 0.1438 +-
+//! 0.0004 (session 10, no new solves; the run's event row was given the
+//! far end's eigenvalue from its evolver log, as it predates the field).
+//! The walk down is stable at 0.12875 (lowest
 //! eigenvalue 19.50, d 0.0237, against 0.0276 at 0.13). At V = 0.1275 and
 //! 0.125: the flow settles (d 0.021,
 //! 0.013; flow probe index 0, lowest eigenvalue 10.2, 7.4 at level 0,
 //! against 17.9 at 0.13), then Newton's squeeze merges hundreds of
 //! vertices at the nearly closed neck (520 at 0.125) and diverges (E to
 //! 3e13-3e15): solver failures, not a de-coalescence (session 7 saw the
-//! same at 0.12), so the window's bottom is not located on this path.
-//! The sweep's bisection also ran one solve more than its tolerance asks
-//! on both walks (0.13 - 0.1275 = 0.0025000000000000022 > 0.0025): about
-//! 15 min of wall time per walk at this load.
+//! same at 0.12), so the window's bottom is not reached by the solver. It
+//! is read off d(V) of the converged dimers instead ([`lines::dimer_bottom`],
+//! as a burst off h): d of both walks (0.1041 at 0.1425 down to 0.0237 at
+//! 0.12875) extrapolated to zero, V = 0.1212 +- 0.0075 (paper 0.115): the
+//! line through the last two, 0.0075 beyond the last stable point (6x
+//! their spacing); the parabola through the last three turns away from
+//! zero (d is convex, its slope 10.6, 6.0, 3.9, 3.1 falling with V), so the
+//! uncertainty is the whole distance extrapolated. The sweep's bisection
+//! also ran one solve more than its tolerance asks on both walks (0.13 -
+//! 0.1275 = 0.0025000000000000022 > 0.0025), now stopped by a relative
+//! slack ([`crate::sweep::within_tol`]).
 //!
 //! # Files
 //! `DIR/diagram.json` (the spec, shard and task names: a rerun with another
