@@ -766,3 +766,67 @@ fn rust_trimer_at_fixed_pressure_at_touching_beads_agrees_with_evolver() {
         assert!(check.consistent, "{:?}", check.reasons);
     }
 }
+
+/// The half model at fixed pressure (s13 != s23: s12 = 0.1, s13 = 0, s23 =
+/// 0.02, theta0 = 5 deg, P = -5.85, between the two engines' fixed-V
+/// pressures at V = 0.2 there: evolver -5.84708, rust -5.85804), rust from
+/// its own start (the quarter start unfolded across x = 0, the bead steps,
+/// the secant volume steps to P, then Newton on E - P V; no evolver),
+/// levels 0-2, against evolver's recorded fixed-P run of the same scene
+/// (tests/data/three/trimer_half_s23_0.02_P-5.85/evolver.json: `solve
+/// --json`, default --tol 1e-3, stopped at level 1, 12 128 facets; 631 s
+/// wall, 198 s CPU at load 2-4). Compared as `--cross-check` does
+/// (trimer::check::compare): F12, F13, F23, E and V agree within the
+/// combined bars, P is the imposed value at every rust level; F13 and F23
+/// stay apart (the asymmetry is resolved); the contact-line route agrees
+/// with the virtual work pair by pair; both probes say stable at fixed P
+/// (index 0).
+///
+/// Measured (rust 36-59 s wall at load 2-3, start 13-25 s; levels 2970, 11 880,
+/// 47 520 facets), rust against evolver: F12 3.906365 +- 6.5e-3 /
+/// 3.905575 +- 3.2e-3, F13 6.041672 +- 3.0e-3 / 6.043977 +- 2.1e-3, F23
+/// 5.638420 +- 3.0e-3 / 5.638498 +- 2.1e-3, V 0.200398 +- 2.3e-4 /
+/// 0.199837 +- 6.6e-4, E -1.885043 +- 3.5e-3 / -1.879107 +- 1.3e-2 (differences
+/// 7.9e-4, -2.3e-3, -7.8e-5, 5.6e-4, -5.9e-3); rust's lowest fixed-P
+/// eigenvalue 22.86 against evolver's 16.60 (its special normal field,
+/// lower as at the anchor: `trimer_stability_matches_evolver_probe_on_the_same_dump`).
+#[test]
+#[ignore]
+fn rust_half_model_at_fixed_pressure_agrees_with_evolver() {
+    use trimer::engine::{self, Options, Request, RunnerSource};
+    use trimer::solution::EngineKind;
+    let p = -5.85;
+    let recorded = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three/trimer_half_s23_0.02_P-5.85/evolver.json")).unwrap();
+    let evolver: trimer::Solution = serde_json::from_str(&recorded).unwrap();
+    assert!(evolver.converged && evolver.control == Control::Pressure(p) && evolver.errors.volume.is_some(), "{:?}", evolver.termination);
+    assert!(evolver.gaps.iter().zip([0.1, 0.0, 0.02]).all(|(a, b)| (a - b).abs() < 1e-12) && serde_json::to_value(&evolver).unwrap()["model"] == "half", "{:?}", evolver.gaps);
+    let scene = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.02 }, 5.0, Control::Pressure(p), Morphology::Trimer).unwrap();
+    assert!(!engine::runs_evolver(EngineKind::Rust, &scene, false, false));
+    let rust = engine::for_kind(EngineKind::Rust, RunnerSource::Locate { binary: Some("/nonexistent/evolver".into()), precision: Default::default(), keep: None }).unwrap();
+    let t = std::time::Instant::now();
+    let sol = engine::solve(rust.as_ref(), &Request { scene, options: Options { max_refinements: Some(2), ..Options::default() } }).unwrap();
+    let d = sol.details.rust_three().unwrap().clone();
+    let (f13, f23) = (sol.f13.unwrap(), sol.f23.unwrap());
+    eprintln!("rust V {:.6} F12 {:.6} F13 {f13:.6} F23 {f23:.6} E {:.6}; start {:.0} s, total {:.0} s", sol.volume, sol.f12, sol.energy, d.start_wall_s, t.elapsed().as_secs_f64());
+    assert!(d.start.contains("no evolver") && d.start.contains("half model"), "{}", d.start);
+    assert_eq!(serde_json::to_value(d.model).unwrap(), "half");
+    assert!(sol.converged && sol.refinements == Some(2) && d.levels.iter().all(|l| l.converged && l.pressure == p), "{:?}", sol.termination);
+    assert!(f13 - f23 > 0.3, "F13 {f13} F23 {f23}: s23 = 0.02 must pull less than the touching pair");
+    for (name, vw, e, cl, ce) in [("F12", sol.f12, d.f12_error, d.f12_contact, d.f12_contact_error), ("F13", f13, d.f13_error, d.f13_contact, d.f13_contact_error), ("F23", f23, d.f23_error, d.f23_contact, d.f23_contact_error)] {
+        assert!((vw - cl).abs() <= e + ce && ce < 0.01 * vw.abs(), "{name}: virtual work {vw} +- {e}, contact lines {cl} +- {ce}");
+    }
+    let st = d.stability.verdict.as_ref().expect("probed");
+    assert_eq!((st.stability_ensemble, st.hessian_index, st.stable), (trimer::evolver::stability::Ensemble::Pressure, 0, true), "{st:?}");
+    let ej = serde_json::to_value(&evolver).unwrap();
+    assert_eq!((ej["stable"].as_bool(), ej["hessian_index"].as_u64(), ej["stability_ensemble"].as_str()), (Some(true), Some(0), Some("pressure")), "evolver's probe");
+    let check = trimer::check::compare(evolver, sol);
+    eprintln!("{}", check.text());
+    let names: Vec<&str> = check.quantities.iter().map(|q| q.quantity.as_str()).collect();
+    assert_eq!(names, ["F12", "F13", "F23", "pressure", "energy", "volume"]);
+    for q in check.quantities.iter().filter(|q| q.quantity != "pressure") {
+        let c = q.combined_error.unwrap_or_else(|| panic!("{} has no error bar", q.quantity));
+        assert!(q.within == Some(true), "{q:?}");
+        assert!(c > 0.0 && c < 0.01 * q.evolver.value.abs(), "{q:?}: bars too wide to mean anything");
+    }
+    assert!(check.consistent, "{:?}", check.reasons);
+}
