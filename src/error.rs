@@ -22,6 +22,8 @@
 
 use thiserror::Error;
 
+use crate::evolver::dimer::DimerState;
+
 /// Convenience alias used across the library.
 pub type Result<T, E = TrimerError> = std::result::Result<T, E>;
 
@@ -120,6 +122,18 @@ pub enum TrimerError {
     /// `--json` prints it, so a script still sees what was computed.
     #[error("the solve did not converge at level {level}: {}; the numbers shown are that level's, not a converged result", issues.join("; "))]
     UnconvergedResult { level: u32, issues: Vec<String>, solution: Box<serde_json::Value> },
+
+    /// The dimer asked for decays at this scene (the input is valid, the
+    /// dimer does not exist here): its gradient flow, or the Newton level
+    /// after it, left the dimer, the neck closed onto bead 3
+    /// ([`DimerState::NeckClosed`], de-coalescence) or the throat filled
+    /// ([`DimerState::ThroatFilled`], pop-out into a trimer). The same state
+    /// the evolver dimer's `details.state` carries and the dimer sweep reads
+    /// as a decay ([`crate::sweep::dimer::classify`]). `solution` is the
+    /// solve's result as `--json` prints it when there is one (evolver's
+    /// dimer reports its levels; the rust dimer start stops before any).
+    #[error("no solution: {detail}")]
+    DimerDecays { state: DimerState, detail: String, solution: Option<Box<serde_json::Value>> },
 
     /// A job and its retry both failed; `reason` says what was tried (and
     /// quotes both errors), `attempts` holds the errors in the order tried.
@@ -238,7 +252,8 @@ pub enum FailureClass {
     /// a usage error of the argument parser.
     BadInput,
     /// The input is valid but no such solution exists: beyond rupture, a
-    /// burst trimer, three bridges past their volume-exchange limit. Exit 3.
+    /// burst trimer, three bridges past their volume-exchange limit, a dimer
+    /// whose flow closes its neck or fills the throat. Exit 3.
     NoSolution,
     /// The solver failed: evolver crashed or reported an error, a level did
     /// not converge or blew up, output that does not parse. Exit 4.
@@ -272,7 +287,7 @@ impl TrimerError {
         use TrimerError::*;
         match self {
             InvalidInput { .. } | ImpossibleMorphology { .. } | Unsupported { .. } => FailureClass::BadInput,
-            NoSolution(_) | VolumeExchange { .. } | Burst { .. } => FailureClass::NoSolution,
+            NoSolution(_) | VolumeExchange { .. } | Burst { .. } | DimerDecays { .. } => FailureClass::NoSolution,
             EvolverFailed { .. } | Parse { .. } | NotConverged { .. } | UnconvergedResult { .. } | AttemptsFailed { .. } | BlowUp { .. } | Template { .. } => FailureClass::SolverFailed,
             EvolverTimeout { .. } => FailureClass::Timeout,
             EvolverNotFound { .. } | Io { .. } | OutputLocked { .. } => FailureClass::Environment,
@@ -300,6 +315,7 @@ impl TrimerError {
             NoSolution(_) => "no_solution",
             VolumeExchange { .. } => "volume_exchange",
             Burst { .. } => "burst",
+            DimerDecays { .. } => "dimer_decays",
             EvolverNotFound { .. } => "evolver_not_found",
             EvolverFailed { .. } => "evolver_failed",
             EvolverTimeout { .. } => "evolver_timeout",
@@ -350,6 +366,7 @@ impl TrimerError {
             OutputLocked { path, holder } => json!({"path": path, "holder_pid": holder}),
             CrossCheckDisagrees { reasons, report } => json!({"reasons": reasons, "cross_check": report["cross_check"]}),
             UnconvergedResult { level, issues, solution } => json!({"level": level, "issues": issues, "solution": solution}),
+            DimerDecays { state, solution, .. } => json!({"state": state, "solution": solution}),
         };
         let mut obj = json!({"kind": self.kind(), "class": format!("{:?}", self.class()), "exit_code": self.class().exit_code(), "message": self.to_string()});
         if let (Some(o), serde_json::Value::Object(d)) = (obj.as_object_mut(), data) {

@@ -30,7 +30,7 @@ struct Cli {
 
 /// The exit codes, by failure class ([`trimer::error::FailureClass`]).
 const EXIT_CODES: &str = "Exit codes: 0 success; 2 bad input (an option out of range, an impossible morphology, an option the engine \
-cannot honour; also usage errors); 3 no such solution (beyond rupture, a burst trimer, a volume-exchange limit); 4 solver \
+cannot honour; also usage errors); 3 no such solution (beyond rupture, a burst trimer, a volume-exchange limit, a dimer that decays); 4 solver \
 failure (evolver crashed or reported an error, a level did not converge or blew up); 5 an evolver run timed out and was \
 killed; 6 environment (evolver not installed, a file that cannot be read or written, a sweep output another trimer is writing); \
 7 check failed (solve --cross-check: evolver and rust differ by more than their combined error bars); 130 / 143 stopped by \

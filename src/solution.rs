@@ -226,9 +226,22 @@ pub struct WrittenFile {
 impl Solution {
     /// [`crate::TrimerError::UnconvergedResult`] when the finest level did not
     /// converge (carrying this result as JSON), else `None`: what the CLI
-    /// turns into exit code 4 after printing the result.
+    /// turns into exit code 4 after printing the result. A dimer whose state
+    /// says it decayed (its neck closed or its throat filled: the evolver
+    /// dimer's `details.state`) is [`crate::TrimerError::DimerDecays`]
+    /// instead (exit 3, no such solution), as the rust dimer start's flow
+    /// ends.
     pub fn unconverged(&self) -> Option<crate::TrimerError> {
+        use crate::evolver::dimer::DimerState;
         match &self.termination {
+            Termination::NotConverged { issues, .. } if self.details.dimer().is_some_and(|d| matches!(d.state, DimerState::NeckClosed | DimerState::ThroatFilled)) => {
+                let state = self.details.dimer().expect("matched").state;
+                Some(crate::TrimerError::DimerDecays {
+                    state,
+                    detail: format!("the dimer decays here ({state:?}): {}; the numbers in the result are the decayed state's", issues.join("; ")),
+                    solution: Some(Box::new(serde_json::to_value(self).expect("Solution serialises"))),
+                })
+            }
             Termination::NotConverged { level, issues } => Some(crate::TrimerError::UnconvergedResult {
                 level: *level,
                 issues: issues.clone(),

@@ -252,7 +252,9 @@ fn dimer_sweep_point_replay() {
 /// converged, stable dimer with its eigenvalue (a solver failure before);
 /// (b) the same creep with Newton missing h_tol at level 1 (the recording's finest): no verdict, a
 /// typed solver failure; (c) the seam past the line of centres 12 (the
-/// flow's snap-in): the pop-out into a trimer, whatever Newton did after.
+/// flow's snap-in): the pop-out into a trimer, whatever Newton did after;
+/// at the CLI that is `DimerDecays` (exit 3, no such solution), where (b)
+/// stays a solver failure (exit 4).
 #[test]
 fn a_creeping_flow_before_a_converged_newton_is_a_stable_dimer_point() {
     use trimer::evolver::dimer::DimerState;
@@ -318,4 +320,14 @@ fn a_creeping_flow_before_a_converged_newton_is_a_stable_dimer_point() {
     assert_eq!((det.dimer_outcome, det.state), (DimerOutcome::SnapIn, DimerState::ThroatFilled));
     assert_eq!(classify(&sol).map(|c| c.0), Some(DecayKind::PopOut));
     assert_eq!(sol.morphology, Morphology::Other);
+    // at the CLI: no such solution (exit 3), the kind and state the rust
+    // dimer start's flow ends with, the decayed numbers kept in `solution`
+    let e = sol.unconverged().expect("a decayed dimer is no result");
+    assert!(matches!(e, trimer::TrimerError::DimerDecays { state: DimerState::ThroatFilled, solution: Some(_), .. }), "{e:?}");
+    assert_eq!(e.class().exit_code(), 3);
+    let j = e.to_json();
+    assert_eq!((j["error"]["kind"].as_str(), j["error"]["state"].as_str(), j["error"]["solution"]["morphology"].as_str()), (Some("dimer_decays"), Some("throat_filled"), Some("other")), "{j}");
+    // (b) stays a solver failure (exit 4): Newton, not the dimer, failed
+    let sol = solve(Box::new(move |_, _, log| newton_fails_at_1(creep(log))));
+    assert_eq!(sol.unconverged().map(|e| e.class().exit_code()), Some(4));
 }

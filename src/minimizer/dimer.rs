@@ -19,8 +19,12 @@
 //!   `rust_dimer_from_its_own_start_agrees_with_evolver`). With the CG
 //!   as the flow's descent the flow snapped in after 5 blocks. At V =
 //!   0.12 (through the CLI, 1 min) the flow pops out after 2 blocks (d
-//!   9.5e-4): `ImpossibleMorphology`, exit 2, no numbers (evolver's dimer
-//!   does not converge there either: README, known limits).
+//!   9.5e-4): `DimerDecays` (state `neck_closed`), exit 3 (no such
+//!   solution: the input is valid, the dimer decays there), no numbers.
+//!   Evolver's dimer gives a flow that closes its neck or fills the throat
+//!   the same kind and state, with its numbers in the error's `solution`
+//!   ([`crate::Solution::unconverged`]); at V 0.12 its Newton does not
+//!   converge at the closing neck (exit 4: README, status).
 //! - the library's [`solve_scene`] ([`evolver_start`]): the evolver dimer's
 //!   Newton level 0 (its continuation, flow and Newton; job `dimer_solve`
 //!   run to level 0 only), parsed and stripped of its guards; the details

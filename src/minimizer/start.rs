@@ -54,7 +54,8 @@
 //! ([`dimer_flow`]: [`DIMER_FLOW_BLOCKS`] blocks of `relax(10)`, the seam
 //! crossing [`seam_y`] read after each, classified by the evolver flow's
 //! rule); a flow that snaps in or pops out ends
-//! [`TrimerError::ImpossibleMorphology`], one still moving
+//! [`TrimerError::DimerDecays`] (no such solution, exit 3, with the
+//! [`DimerState`] evolver's dimer reports for the same flow), one still moving
 //! [`TrimerError::NotConverged`] ([`flow_failure`]), before any level; a
 //! stationary one is converged by Newton along the normals with the
 //! squeeze (free vertices merged into the receding contact line on bead 3,
@@ -116,7 +117,7 @@ use super::trimer::{minimizer_model, relax_normal, settings, without_guards, Sta
 use super::upkeep::{average_vertices, equiangulate, remove_unused};
 use super::{minimize, Constraint, Method, Model as MinModel, Settings};
 use crate::error::{Result, TrimerError};
-use crate::evolver::dimer::{classify_flow, DimerOutcome, DIMER_NECK_CLOSED, DIMER_SOLVE_BLOCKS, DIMER_STATIONARY_TOL};
+use crate::evolver::dimer::{classify_flow, DimerOutcome, DimerState, DIMER_NECK_CLOSED, DIMER_SOLVE_BLOCKS, DIMER_STATIONARY_TOL};
 use crate::evolver::trimer::datafile::{self, con_sphere, ModelKind, ThreeModel, CON_PLANE_X, CON_PLANE_Z};
 use crate::evolver::trimer::{build_job, ThreeSettings, TRIMER_ANCHOR};
 use crate::mesh::Mesh;
@@ -505,16 +506,17 @@ pub struct DimerFlowRecord {
 /// [`DIMER_FLOW_GROOM`] under `mm`), reads [`seam_y`] after each and
 /// classifies the flow as the evolver dimer's (`classify_flow`). A flow
 /// that has snapped in or popped out stops there (from the second block
-/// on). Errors: [`TrimerError::ImpossibleMorphology`] when the seam vertex
-/// is gone (merged into bead 3's contact line: the neck closed);
+/// on). Errors: [`TrimerError::DimerDecays`] ([`DimerState::NeckClosed`])
+/// when the seam vertex is gone (merged into bead 3's contact line: the neck closed);
 /// the grooming's own errors.
 pub fn dimer_flow(mesh: &mut Mesh, mm: &MinModel, model: &ThreeModel, scene: &Scene, blocks: usize) -> Result<DimerFlowRecord> {
     let mut ys = Vec::with_capacity(blocks);
     for k in 0..blocks {
         groom_blocks(mesh, mm, model, DIMER_FLOW_GROOM, &format!("dimer flow block {}", k + 1))?;
-        let y = seam_y(mesh).ok_or_else(|| TrimerError::ImpossibleMorphology {
-            morphology: Morphology::Dimer.to_string(),
-            reason: format!("rust dimer start: after flow block {} of {blocks} no free vertex is left on the seam (x = 0, z = 0; the last crossing {:?}): the neck closed onto bead 3 (pop-out)", k + 1, ys.last()),
+        let y = seam_y(mesh).ok_or_else(|| TrimerError::DimerDecays {
+            state: DimerState::NeckClosed,
+            detail: format!("rust dimer start: after flow block {} of {blocks} no free vertex is left on the seam (x = 0, z = 0; the last crossing {:?}): the neck closed onto bead 3 (pop-out), so the dimer decays here", k + 1, ys.last()),
+            solution: None,
         })?;
         ys.push(y);
         if ys.len() >= 2 && matches!(classify_flow(scene, &ys).1, DimerOutcome::SnapIn | DimerOutcome::PopOut) {
@@ -529,17 +531,18 @@ pub fn dimer_flow(mesh: &mut Mesh, mm: &MinModel, model: &ThreeModel, scene: &Sc
 }
 
 /// Why a dimer flow outcome other than stationary ends the rust dimer
-/// start: snap-in and pop-out as [`TrimerError::ImpossibleMorphology`] (the
-/// dimer decays at this scene), a flow still moving as
+/// start: snap-in and pop-out as [`TrimerError::DimerDecays`] (the dimer
+/// decays at this scene: exit 3, no such solution; the state is the one
+/// the evolver dimer reports for the same flow, [`DimerState::of`]), a flow still moving as
 /// [`TrimerError::NotConverged`]. None when stationary.
 pub fn flow_failure(flow: &DimerFlowRecord) -> Option<TrimerError> {
     let blocks = flow.seam_y.len();
     let last = flow.seam_y.last().copied().unwrap_or(f64::NAN);
-    let decays = |why: String| TrimerError::ImpossibleMorphology { morphology: Morphology::Dimer.to_string(), reason: format!("rust dimer start: the gradient flow {why}, so the dimer decays here") };
+    let decays = |state: DimerState, why: String| TrimerError::DimerDecays { state, detail: format!("rust dimer start: the gradient flow {why}, so the dimer decays here"), solution: None };
     match flow.outcome {
         DimerOutcome::Stationary => None,
-        DimerOutcome::SnapIn => Some(decays(format!("snapped in after {blocks} blocks: the throat meniscus ran past the line of centres 12 (seam y {last:.4})"))),
-        DimerOutcome::PopOut => Some(decays(format!("popped out after {blocks} blocks: the neck closed onto bead 3 (d {:.2e} < {DIMER_NECK_CLOSED:e})", flow.d))),
+        DimerOutcome::SnapIn => Some(decays(DimerState::ThroatFilled, format!("snapped in after {blocks} blocks: the throat meniscus ran past the line of centres 12 (seam y {last:.4})"))),
+        DimerOutcome::PopOut => Some(decays(DimerState::NeckClosed, format!("popped out after {blocks} blocks: the neck closed onto bead 3 (d {:.2e} < {DIMER_NECK_CLOSED:e})", flow.d))),
         DimerOutcome::Moving => {
             let half = &flow.seam_y[blocks / 2 - 1..];
             let drift = half.iter().fold(0.0f64, |m, y| m.max((y - last).abs()));
@@ -648,6 +651,7 @@ pub const PRESSURE_MATCH: f64 = 2e-3;
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::error::FailureClass;
 
     /// A synthetic branch P(V) = -6 + 40 (V - 0.19) + 300 (V - 0.19)^2 ...
     /// with its minimum at V = 0.1233 (P = -7.333): the walk reaches a
@@ -710,7 +714,8 @@ mod tests {
     /// on the seam at y = sqrt(3) - 1 = 0.732 for touching beads): a seam
     /// that settles next to bead 3 is stationary and starts the dimer; one
     /// past the line of centres 12 (y < 0) snapped in, one within 2e-3 of
-    /// bead 3 popped out (both: the dimer decays, `ImpossibleMorphology`);
+    /// bead 3 popped out (both: the dimer decays, `DimerDecays`, exit 3, in
+    /// the states evolver's dimer reports for those flows);
     /// one still creeping by 1e-3 per block did not settle (`NotConverged`).
     #[test]
     fn dimer_flow_verdicts_are_typed() {
@@ -724,10 +729,18 @@ mod tests {
         assert!(flow_failure(&st).is_none());
         let snap = record(&scene, vec![0.70, 0.3, -0.01]);
         assert_eq!(snap.outcome, DimerOutcome::SnapIn);
-        assert!(matches!(flow_failure(&snap), Some(TrimerError::ImpossibleMorphology { ref reason, .. }) if reason.contains("snapped in")));
+        let e = flow_failure(&snap).unwrap();
+        assert!(matches!(e, TrimerError::DimerDecays { state: DimerState::ThroatFilled, ref detail, solution: None } if detail.contains("snapped in")), "{e:?}");
+        assert_eq!((e.class(), e.class().exit_code()), (FailureClass::NoSolution, 3));
+        assert_eq!(e.to_json()["error"]["state"], "throat_filled");
         let pop = record(&scene, vec![0.70, 0.72, y_neck - 1e-3]);
         assert_eq!(pop.outcome, DimerOutcome::PopOut);
-        assert!(matches!(flow_failure(&pop), Some(TrimerError::ImpossibleMorphology { ref reason, .. }) if reason.contains("popped out")));
+        let e = flow_failure(&pop).unwrap();
+        assert!(matches!(e, TrimerError::DimerDecays { state: DimerState::NeckClosed, ref detail, solution: None } if detail.contains("popped out")), "{e:?}");
+        assert_eq!((e.class().exit_code(), e.to_json()["error"]["kind"].as_str()), (3, Some("dimer_decays")));
+        // the same state evolver's dimer gives the same flow outcomes
+        assert_eq!(DimerState::of(snap.outcome, &[], None, 1), DimerState::ThroatFilled);
+        assert_eq!(DimerState::of(pop.outcome, &[], None, 1), DimerState::NeckClosed);
         let creep = record(&scene, (0..50).map(|k| 0.65 + 1e-3 * k as f64).collect());
         assert_eq!(creep.outcome, DimerOutcome::Moving);
         assert!(matches!(flow_failure(&creep), Some(TrimerError::NotConverged { ref reason }) if reason.contains("did not settle")));
