@@ -408,19 +408,12 @@ pub fn rust_start(scene: &Scene) -> Result<(ThreeModel, Start)> {
     let anchor_gaps = TRIMER_ANCHOR.gaps;
     let gaps = Gaps3 { s12: anchor_gaps[0], s13: anchor_gaps[1], s23: anchor_gaps[2] };
     let anchor = Scene::three_beads(gaps, scene.theta0_deg, Control::Volume(TRIMER_ANCHOR.volume), Morphology::Trimer)?;
-    let set = ThreeSettings::for_scene(&anchor);
-    let job = build_job(&anchor, &crate::evolver::EvolverOptions::default(), &set)?;
-    let model = job.model.clone();
-    if model.kind != ModelKind::Quarter {
-        return Err(TrimerError::invalid("model", format!("{:?}", model.kind), "the quarter model for the rust start"));
-    }
-    let mut mesh = without_guards(&crate::evolver::dump::parse_datafile(&job.datafile)?);
-    let v_start = mesh.bodies.first().and_then(|b| b.target_volume).ok_or_else(|| TrimerError::NoSolution("the generated start datafile has no body volume".into()))?;
-    for _ in 0..set.pre_refine {
-        mesh = super::bridge::refine(&mesh);
-    }
+    // the anchor job's datafile and stages, as the dimer's (`continued`);
+    // the trimer grooms each stage by `groom_stage` (what it was measured
+    // with), the dimer by evolver's `relax(stage_blocks)`
+    let (model, mut mesh, stages) = generated(&anchor, &ThreeSettings::for_scene(&anchor))?;
     let copies = model.kind.copies();
-    for (k, st) in datafile::continuation(set.theta_start_deg, v_start, scene.theta0_deg, TRIMER_ANCHOR.volume / copies, set.stages).iter().enumerate() {
+    for (k, st) in stages.iter().enumerate() {
         let mm = model_at(anchor_gaps, st.theta0_deg, st.control * copies, &model)?;
         groom(&mut mesh, &mm, &model, &format!("continuation stage {} (theta0 {:.2} deg)", k + 1, st.theta0_deg))?;
     }
