@@ -32,13 +32,18 @@ fn perturbed(mesh: &Mesh, a: f64, seed: u64) -> Mesh {
 /// Worst |central difference of the gradient - Hessian column| over all 3N
 /// columns, relative to the largest Hessian entry, for E and V.
 fn hessian_fd_error(mesh: &Mesh, model: &Model) -> (f64, f64) {
+    hessian_fd_error_at(mesh, model, 1e-5, 1)
+}
+
+/// [`hessian_fd_error`] with difference step `step` over every
+/// `stride`-th column.
+fn hessian_fd_error_at(mesh: &Mesh, model: &Model, step: f64, stride: usize) -> (f64, f64) {
     let h = hessians(mesh, model).unwrap();
     let n = mesh.vertices.len();
     let scale = |bh: &trimer::minimizer::hessian::BlockHessian| bh.blocks.values().map(|m| m.amax()).fold(0.0, f64::max);
     let (se, sv) = (scale(&h.energy), scale(&h.volume));
-    let step = 1e-5;
     let (mut we, mut wv) = (0.0f64, 0.0f64);
-    for j in 0..3 * n {
+    for j in (0..3 * n).step_by(stride) {
         let at = |s: f64| {
             let mut p = mesh.clone();
             p.vertices[j / 3].pos[j % 3] += s;
@@ -79,6 +84,36 @@ fn hessian_matches_finite_differences_of_the_gradient() {
         let (we, wv) = hessian_fd_error(&mesh3, &m3);
         eprintln!("three bridges theta {theta}: {} vertices, worst E {we:.1e}, V {wv:.1e}", mesh3.vertices.len());
         assert!(we < 1e-6 && wv < 1e-6, "three bridges theta {theta}: E {we:e}, V {wv:e}");
+    }
+}
+
+/// The same on a trimer mesh (the trimer's own minimizer model: one body
+/// wetting three beads, caps with the throat-centre poles, mirrors z = 0
+/// and x = 0): the recorded evolver anchor level-0 dump (s12 = 0.1, V =
+/// 0.2, quarter model, 1536 facets; tests/data/three/trimer_L1) without its
+/// guards, perturbed off its constraints by 1e-2, at theta0 = 5 and 60 deg,
+/// every third column, step 1e-6: the mesh's short edges make the
+/// differences' truncation error larger than on the coarse bridge meshes
+/// (measured at theta0 5, E: 4.3e-5 at step 1e-5, 3.8e-6 at 3e-6, falling
+/// as step^2, so the analytic Hessian is what the differences converge
+/// to); at step 1e-6 measured worst E 1.8e-7, V 1.1e-10 relative to the
+/// largest entry (a sign error in any term gives O(1)); 1.7 s per angle.
+#[test]
+fn hessian_matches_finite_differences_on_the_trimer() {
+    use trimer::evolver::runner::read_recorded;
+    use trimer::evolver::trimer::datafile::ThreeModel;
+    use trimer::minimizer::trimer::{minimizer_model, without_guards};
+    let text = read_recorded(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three/trimer_L1/three/three_L0.dmp")).unwrap();
+    let dump = without_guards(&trimer::evolver::dump::parse_dump(&text).unwrap());
+    for theta in [5.0, 60.0] {
+        let sc = Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, theta, Control::Volume(0.2), Morphology::Trimer).unwrap();
+        let m = minimizer_model(&sc, &ThreeModel::for_scene(&sc, false).unwrap()).unwrap();
+        let mesh = perturbed(&dump, 1e-2, 7);
+        let t = std::time::Instant::now();
+        let (we, wv) = hessian_fd_error_at(&mesh, &m, 1e-6, 3);
+        eprintln!("trimer theta {theta}: {} vertices, {} facets, worst E {we:.1e}, V {wv:.1e}, {:.1} s", mesh.vertices.len(), mesh.facets.len(), t.elapsed().as_secs_f64());
+        assert_eq!(mesh.facets.len(), 1536);
+        assert!(we < 1e-6 && wv < 1e-6, "trimer theta {theta}: E {we:e}, V {wv:e}");
     }
 }
 
