@@ -58,8 +58,38 @@
 //! 9.3, 32.7 s wall), claims inf, 2.1e-3, 1.2e-3 under its ratio bracket:
 //! no 1e-3 stop by level 2, but level 2 is 1.2e-4 from the reference, as
 //! close as evolver's stop within the reference's claim, at 0.14x its wall
-//! and 0.39x its CPU. Neither claims 1e-4 (evolver's level 3 claims
-//! 1.3e-4 at 131 s CPU). Held by the unit test on these rows.
+//! and 0.39x its CPU. Neither claims 1e-4 (evolver's level 3 claimed
+//! 1.3e-4 at 131 s CPU; under the calibrated rule of session 8's calib13,
+//! (1 + 2S) times the noise floor, the same rows claim 1.6e-4). Held by
+//! the unit test on these rows.
+//!
+//! `--tol 1e-4`, what it costs: neither engine reaches it within the
+//! bench's levels, and the report says so with the cost reached (the
+//! finest row's level, facets, wall and CPU time and claim) and why the
+//! rows end ([`RunEnd`]: the bench's level cap, or the next level's
+//! issues, typed as the level reports them). On the session-8 rows: rust
+//! level 2 at 13.6 s CPU claims 1.2e-3 (the cap), evolver level 3 at
+//! 131.4 s CPU claims 1.6e-4 (the cap). Rust level 3 (95 744 facets in
+//! the quarter) is where a 1e-4 claim would come from (its claim falls
+//! about 2x per level: 2.1e-3, 1.2e-3 at levels 1, 2), and it is not in
+//! the bench because it does not finish in a bench's time: session 7
+//! (CG levels) measured `EnergyStalled` at |r|/|g| = 0.19; session 10
+//! ran it with the current Newton along the normals (`solve --engine rust
+//! --max-refinements 3`, load 10-13 on 2 cores) and it had not finished
+//! after 8 min CPU (38 min wall), against 13.6 s CPU for levels 0-2.
+//! Where the time goes (five gdb samples of the running level 3): always
+//! in the projected CG ([`crate::minimizer::minimize`]) called from
+//! [`crate::minimizer::relax`] inside `relax_normal`, not in Newton's
+//! factorisation. That frame is `relax`'s fallback after a `Diverged`
+//! Newton (no acceptable step; inferred from the frames, the release
+//! build has no line numbers): the full CG descent (up to 5 x 20 000
+//! iterations), which at 95 744
+//! facets stalls as it does on every fine trimer level (issue #10: its
+//! iterations grow ~3x per level). Why Newton finds no step there was not
+//! measured; a bounded fallback (a typed `NotConverged` level in bounded
+//! time) is the next step, then the bench can run level 3. So 1e-4 on the
+//! trimer is out of rust's reach today, and costs evolver more than its
+//! level 3 (131 s CPU, claim 1.6e-4).
 
 use std::fmt::Write as _;
 use std::time::Instant;
@@ -75,7 +105,8 @@ use crate::scene::{Control, Gaps3, Morphology, Scene};
 
 /// Finest rust level (level 2: 24 576 facets; level 3, 95 744 facets,
 /// ended `EnergyStalled` at |r|/|g| = 0.19 in session 7 and was most of
-/// the bench's 75 min).
+/// the bench's 75 min; in session 10 it ran > 8 min CPU in the CG
+/// fallback after Newton without finishing: the module doc).
 pub(crate) const RUST_LEVELS: u32 = 2;
 /// Finest evolver level by default: one level beyond its `--tol 1e-3`
 /// stop (level 2), so that the reference is finer than every stop it
@@ -110,6 +141,29 @@ pub(crate) struct EngineRun {
     /// bracket).
     pub rule: Convergence,
     pub rows: Vec<Row>,
+    /// Why the rows end where they do.
+    pub end: RunEnd,
+}
+
+/// Why an engine's rows end: what a `--tol` that is not met is told
+/// (with the cost its finest row reached).
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) enum RunEnd {
+    /// The bench's level cap for the engine ([`RUST_LEVELS`], the evolver
+    /// levels asked for).
+    LevelCap(u32),
+    /// The next level ended with these issues (not converged, a vertex
+    /// inside a bead, ...): its row is left out.
+    LevelIssues { level: u32, issues: Vec<String> },
+}
+
+impl std::fmt::Display for RunEnd {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RunEnd::LevelCap(l) => write!(f, "the bench's level cap {l}"),
+            RunEnd::LevelIssues { level, issues } => write!(f, "level {level} did not converge: {}", issues.join("; ")),
+        }
+    }
 }
 
 /// The estimate over rows `..=k`: F12, F13 and the claim (largest pair
@@ -233,7 +287,10 @@ pub(crate) fn report(evolver: &EngineRun, rust: &EngineRun) -> (String, Verdict)
     let stop_ratios = evolver_stops[0].zip(rust_stops[0]).map(|(e, r)| (r.wall_s / e.wall_s, r.cpu_s / e.cpu_s));
     let show = |s: &Option<Stop>, run: &EngineRun| match s {
         Some(s) => format!("level {} at {:.1} s wall, {:.1} s CPU, claim {:.1e}, actual error {}", s.level, s.wall_s, s.cpu_s, s.claim, s.error_text(rf.claim)),
-        None => format!("not reached by level {}", run.rows.last().map_or(0, |r| r.level)),
+        None => match run.rows.last() {
+            Some(r) => format!("not reached: the cost reached is level {} ({} facets) at {:.1} s wall, {:.1} s CPU, claim {:.1e}; the rows end at {}", r.level, r.facets, r.wall_s, r.cpu_s, prefix(&run.rows, run.rule).claim, run.end),
+            None => format!("not reached: no rows ({})", run.end),
+        },
     };
     for (k, tol) in TOLS.iter().enumerate() {
         let _ = writeln!(out, "--tol {tol:.0e}: evolver {}; rust {}", show(&evolver_stops[k], evolver), show(&rust_stops[k], rust));
@@ -275,25 +332,25 @@ pub(crate) fn scene() -> Result<Scene> {
 }
 
 /// The rust run: its own start, then levels 0..=[`RUST_LEVELS`] (a level
-/// with issues ends the rows; the issues are printed by [`run`]).
-fn rust_rows(scene: &Scene) -> Result<(EngineRun, Vec<String>)> {
+/// with issues ends the rows, [`RunEnd::LevelIssues`]).
+fn rust_rows(scene: &Scene) -> Result<EngineRun> {
     let (t, c) = (Instant::now(), process_cpu_s());
     let (model, start) = rust_start(scene)?;
     let (mut wall, mut cpu) = (t.elapsed().as_secs_f64(), process_cpu_s() - c);
     let r = solve_from_start(scene, &model, &start, RUST_LEVELS, 0.0, trimer_shape)?;
     let mut rows = Vec::new();
-    let mut issues = Vec::new();
+    let mut end = RunEnd::LevelCap(RUST_LEVELS);
     for l in &r.levels {
         wall += l.wall_s;
         cpu += l.cpu_s;
         if !l.issues.is_empty() {
-            issues.extend(l.issues.iter().cloned());
+            end = RunEnd::LevelIssues { level: l.level, issues: l.issues.clone() };
             break;
         }
         let p = &l.analysis.vw_pairs;
         rows.push(Row { level: l.level, facets: l.facets, wall_s: wall, cpu_s: cpu, f12: p.f12, f13: p.f13.unwrap_or(f64::NAN), f23: p.f23.unwrap_or(f64::NAN) });
     }
-    Ok((EngineRun { name: "rust", min_levels: 2, rule: RUST_VIRTUAL_WORK, rows }, issues))
+    Ok(EngineRun { name: "rust", min_levels: 2, rule: RUST_VIRTUAL_WORK, rows, end })
 }
 
 /// The evolver run (see the module doc).
@@ -309,17 +366,19 @@ fn evolver_rows(scene: &Scene, opts: &EvolverOptions, levels: u32, runner: &dyn 
         continue_level(scene, &opts, &base, &mut run, runner)?;
         walls.push(t.elapsed().as_secs_f64());
     }
+    let kept = |l: &&crate::evolver::trimer::Level| l.level == 0 || l.issues.is_empty();
+    let end = run.levels.iter().find(|l| !kept(l)).map_or(RunEnd::LevelCap(levels), |l| RunEnd::LevelIssues { level: l.level, issues: l.issues.iter().map(ToString::to_string).collect() });
     let rows = run
         .levels
         .iter()
         .zip(walls)
-        .take_while(|(l, _)| l.level == 0 || l.issues.is_empty())
+        .take_while(|(l, _)| kept(l))
         .map(|(l, w)| {
             let p = &l.analysis.vw_pairs;
             Row { level: l.level, facets: l.analysis.facets, wall_s: w, cpu_s: l.clock, f12: p.f12, f13: p.f13.unwrap_or(f64::NAN), f23: p.f23.unwrap_or(f64::NAN) }
         })
         .collect();
-    Ok(EngineRun { name: "evolver", min_levels: 1, rule: VIRTUAL_WORK, rows })
+    Ok(EngineRun { name: "evolver", min_levels: 1, rule: VIRTUAL_WORK, rows, end })
 }
 
 /// The three-bead section of `bench minimizer`: both runs, then
@@ -337,12 +396,12 @@ pub(crate) fn run(opts: &EvolverOptions, runner: Option<&dyn EvolverRunner>) -> 
         Some(r) => evolver_rows(&scene, opts, levels, r)?,
         None => {
             let _ = writeln!(out, "# evolver not available: rust rows only");
-            EngineRun { name: "evolver", min_levels: 1, rule: VIRTUAL_WORK, rows: Vec::new() }
+            EngineRun { name: "evolver", min_levels: 1, rule: VIRTUAL_WORK, rows: Vec::new(), end: RunEnd::LevelCap(levels) }
         }
     };
-    let (rust, issues) = rust_rows(&scene)?;
-    for i in &issues {
-        let _ = writeln!(out, "# rust level with issues (rows end before it): {i}");
+    let rust = rust_rows(&scene)?;
+    if let RunEnd::LevelIssues { .. } = rust.end {
+        let _ = writeln!(out, "# rust rows end before a level with issues: {}", rust.end);
     }
     out.push_str(&report(&evolver, &rust).0);
     Ok(out)
@@ -395,9 +454,9 @@ mod tests {
         let limit = [3.9, 6.0];
         let times = [(10.0, 8.0), (20.0, 16.0), (40.0, 32.0), (160.0, 128.0)];
         // evolver: three levels; its level 2 meets 1e-3 and is its last
-        let ev = EngineRun { name: "evolver", min_levels: 1, rule: VIRTUAL_WORK, rows: rows4(limit, 0.04, &times[..3]) };
+        let ev = EngineRun { name: "evolver", min_levels: 1, rule: VIRTUAL_WORK, rows: rows4(limit, 0.04, &times[..3]), end: RunEnd::LevelCap(2) };
         // rust: three levels, larger start error, so a larger claim
-        let ru = EngineRun { name: "rust", min_levels: 2, rule: RUST_VIRTUAL_WORK, rows: rows4(limit, 0.08, &[(2.0, 2.0), (4.0, 4.0), (12.0, 12.0)]) };
+        let ru = EngineRun { name: "rust", min_levels: 2, rule: RUST_VIRTUAL_WORK, rows: rows4(limit, 0.08, &[(2.0, 2.0), (4.0, 4.0), (12.0, 12.0)]), end: RunEnd::LevelCap(2) };
         let (text, v) = report(&ev, &ru);
         eprintln!("{text}");
         assert_eq!(v.reference.0, "evolver");
@@ -409,7 +468,7 @@ mod tests {
             assert!(r.error <= v.reference.1.claim, "{r:?}");
         }
         // one evolver level more: the reference is its level 3, the stop (level 2) resolved
-        let ev4 = EngineRun { name: "evolver", min_levels: 1, rule: VIRTUAL_WORK, rows: rows4(limit, 0.04, &times) };
+        let ev4 = EngineRun { name: "evolver", min_levels: 1, rule: VIRTUAL_WORK, rows: rows4(limit, 0.04, &times), end: RunEnd::LevelCap(3) };
         let (text, v) = report(&ev4, &ru);
         eprintln!("{text}");
         let e = v.evolver_stops[0].expect("evolver meets 1e-3");
@@ -435,8 +494,8 @@ mod tests {
     #[test]
     fn report_finds_stops_reach_and_ratios_on_fake_rows() {
         let limit = [3.9, 6.0];
-        let ev = EngineRun { name: "evolver", min_levels: 1, rule: VIRTUAL_WORK, rows: rows(limit, 0.01, &[(10.0, 8.0), (20.0, 16.0)]) };
-        let ru = EngineRun { name: "rust", min_levels: 2, rule: RUST_VIRTUAL_WORK, rows: rows(limit, 0.007, &[(5.0, 5.0), (8.0, 8.0), (18.0, 18.0), (60.0, 60.0)]) };
+        let ev = EngineRun { name: "evolver", min_levels: 1, rule: VIRTUAL_WORK, rows: rows(limit, 0.01, &[(10.0, 8.0), (20.0, 16.0)]), end: RunEnd::LevelCap(1) };
+        let ru = EngineRun { name: "rust", min_levels: 2, rule: RUST_VIRTUAL_WORK, rows: rows(limit, 0.007, &[(5.0, 5.0), (8.0, 8.0), (18.0, 18.0), (60.0, 60.0)]), end: RunEnd::LevelCap(3) };
         let (text, v) = report(&ev, &ru);
         eprintln!("{text}");
         let table_rows = |name: &str| text.lines().filter(|l| {
@@ -462,15 +521,15 @@ mod tests {
         let rs = v.rust_stops[0].expect("rust meets 1e-3");
         assert!(rs.index >= 1 && rs.claim <= 1e-3);
         // one evolver level (its claim is the assumed-ratio one, far above 1e-3): no stop, said so
-        let one = EngineRun { name: "evolver", min_levels: 1, rule: VIRTUAL_WORK, rows: ev.rows[..1].to_vec() };
+        let one = EngineRun { name: "evolver", min_levels: 1, rule: VIRTUAL_WORK, rows: ev.rows[..1].to_vec(), end: RunEnd::LevelCap(0) };
         let (text, v) = report(&one, &ru);
         assert!(v.evolver_stops == [None, None] && v.ratios.is_none() && v.stop_ratios.is_none(), "{v:?}");
-        assert!(text.contains("--tol 1e-3: evolver not reached by level 0") && text.contains("evolver does not meet --tol 1e-3 by level 0"), "{text}");
+        assert!(text.contains("--tol 1e-3: evolver not reached: the cost reached is level 0 (1536 facets)") && text.contains("evolver does not meet --tol 1e-3 by level 0"), "{text}");
         // the stops' ratio line: rust's 1e-3 stop over evolver's
         let (w, c) = v_stop_ratios(&ev, &ru);
         assert!((w - ru.rows[rs.index].wall_s / 20.0).abs() < 1e-12 && (c - ru.rows[rs.index].cpu_s / 16.0).abs() < 1e-12);
         // without evolver rows: no statement, rust's own reference
-        let (text, v) = report(&EngineRun { name: "evolver", min_levels: 1, rule: VIRTUAL_WORK, rows: vec![] }, &ru);
+        let (text, v) = report(&EngineRun { name: "evolver", min_levels: 1, rule: VIRTUAL_WORK, rows: vec![], end: RunEnd::LevelCap(3) }, &ru);
         assert!(v.ratios.is_none() && v.evolver_stops == [None, None] && text.contains("no speed statement"), "{text}");
         assert_eq!(v.reference.0, "rust");
     }
@@ -499,12 +558,14 @@ mod tests {
                 row(2, 24576, 236.2, 34.7, 3.900091, 6.026929),
                 row(3, 98304, 620.4, 131.4, 3.901850, 6.028428),
             ],
+            end: RunEnd::LevelCap(3),
         };
         let ru = EngineRun {
             name: "rust",
             min_levels: 2,
             rule: RUST_VIRTUAL_WORK,
             rows: vec![row(0, 1496, 7.9, 3.1, 3.886039, 6.017279), row(1, 5984, 9.3, 3.7, 3.896873, 6.023765), row(2, 23936, 32.7, 13.6, 3.900752, 6.026716)],
+            end: RunEnd::LevelCap(2),
         };
         let (text, v) = report(&ev, &ru);
         eprintln!("{text}");
@@ -519,5 +580,12 @@ mod tests {
         let (w, c) = v.ratios.unwrap();
         assert!((w - 32.7 / 236.2).abs() < 1e-9 && (c - 13.6 / 34.7).abs() < 1e-9);
         assert!(v.evolver_stops[1].is_none() && v.rust_stops[1].is_none());
+        // --tol 1e-4 not met: the cost reached and why the rows end
+        let line = text.lines().find(|l| l.starts_with("--tol 1e-4")).unwrap();
+        assert!(line.contains("rust not reached: the cost reached is level 2 (23936 facets) at 32.7 s wall, 13.6 s CPU, claim 1.2e-3; the rows end at the bench's level cap 2"), "{line}");
+        assert!(line.contains("evolver not reached: the cost reached is level 3 (98304 facets) at 620.4 s wall, 131.4 s CPU, claim 1.6e-4"), "{line}");
+        let stalled = EngineRun { end: RunEnd::LevelIssues { level: 3, issues: vec!["EnergyStalled at |r|/|g| 1.9e-1".into()] }, ..ru.clone() };
+        let (text, _) = report(&ev, &stalled);
+        assert!(text.contains("the rows end at level 3 did not converge: EnergyStalled at |r|/|g| 1.9e-1"), "{text}");
     }
 }
