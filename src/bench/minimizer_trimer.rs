@@ -69,27 +69,36 @@
 //! rows end ([`RunEnd`]: the bench's level cap, or the next level's
 //! issues, typed as the level reports them). On the session-8 rows: rust
 //! level 2 at 13.6 s CPU claims 1.2e-3 (the cap), evolver level 3 at
-//! 131.4 s CPU claims 1.6e-4 (the cap). Rust level 3 (95 744 facets in
-//! the quarter) is where a 1e-4 claim would come from (its claim falls
-//! about 2x per level: 2.1e-3, 1.2e-3 at levels 1, 2), and it is not in
-//! the bench because it does not finish in a bench's time: session 7
+//! 131.4 s CPU claims 1.6e-4 (the cap). Rust's claim falls about 2x per
+//! level (2.1e-3, 1.2e-3 at levels 1, 2), so 1e-4 needs levels beyond 3
+//! (about 6e-4 at level 3 by that ratio), and already level 3 (95 744
+//! facets in the quarter) does not converge, at most of a bench's time,
+//! so it is not in the bench: session 7
 //! (CG levels) measured `EnergyStalled` at |r|/|g| = 0.19; session 10
 //! ran it with the current Newton along the normals (`solve --engine rust
-//! --max-refinements 3`, load 10-13 on 2 cores) and it had not finished
-//! after 8 min CPU (38 min wall), against 13.6 s CPU for levels 0-2.
-//! Where the time goes (five gdb samples of the running level 3): always
-//! in the projected CG ([`crate::minimizer::minimize`]) called from
+//! --max-refinements 3`, load 10-13 on 2 cores): levels 0-2 as in the
+//! bench (level 2 at |r|/|g| 4.5e-12, closest free vertex 6.3e-5 from a
+//! bead), then level 3 (95 742 facets) ended the same way, `EnergyStalled`
+//! at |r|/|g| = 0.188 after 516 iterations, after 2301 s wall (about 8 min
+//! CPU), with one squeezed vertex merged into a contact line (closest free
+//! vertex 1.2e-5; the squeeze tolerance there is 3e-4 / 4^3 = 4.7e-6). The
+//! solve ends typed (exit 4, `unconverged_result`, the level's issue
+//! naming the residual and the stall); the bench would print that issue
+//! as the reason its rows end. Where the time goes (five gdb samples): in
+//! the projected CG ([`crate::minimizer::minimize`]) called from
 //! [`crate::minimizer::relax`] inside `relax_normal`, not in Newton's
-//! factorisation. That frame is `relax`'s fallback after a `Diverged`
-//! Newton (no acceptable step; inferred from the frames, the release
-//! build has no line numbers): the full CG descent (up to 5 x 20 000
-//! iterations), which at 95 744
-//! facets stalls as it does on every fine trimer level (issue #10: its
-//! iterations grow ~3x per level). Why Newton finds no step there was not
-//! measured; a bounded fallback (a typed `NotConverged` level in bounded
-//! time) is the next step, then the bench can run level 3. So 1e-4 on the
-//! trimer is out of rust's reach today, and costs evolver more than its
-//! level 3 (131 s CPU, claim 1.6e-4).
+//! factorisation: `relax`'s fallback after a `Diverged` Newton (no
+//! acceptable step; inferred from the frames, the release build has no
+//! line numbers), the full CG descent (up to 5 x 20 000 iterations), which
+//! stalls on this mesh. The same picture as the dimer's level 1 after its
+//! squeeze merges (`dimer_level1_newton_stalls_after_squeeze_merges` in
+//! tests/minimizer_trimer.rs: the merged vertex's neighbourhood has a
+//! tangential defect the normal-only step cannot remove); that the merge
+//! is the cause at the trimer's level 3 is likely, not measured. Not a
+//! stall criterion that is too strict: |r|/|g| 0.19 is five orders above
+//! the energy's rounding. So 1e-4 on the trimer is out of rust's reach
+//! today (the fix is mesh upkeep around a merged vertex, then Newton),
+//! and costs evolver more than its level 3 (131 s CPU, claim 1.6e-4).
 
 use std::fmt::Write as _;
 use std::time::Instant;
@@ -105,8 +114,8 @@ use crate::scene::{Control, Gaps3, Morphology, Scene};
 
 /// Finest rust level (level 2: 24 576 facets; level 3, 95 744 facets,
 /// ended `EnergyStalled` at |r|/|g| = 0.19 in session 7 and was most of
-/// the bench's 75 min; in session 10 it ran > 8 min CPU in the CG
-/// fallback after Newton without finishing: the module doc).
+/// the bench's 75 min; in session 10 the same, |r|/|g| 0.188, after 2301
+/// s wall in the CG fallback after Newton: the module doc).
 pub(crate) const RUST_LEVELS: u32 = 2;
 /// Finest evolver level by default: one level beyond its `--tol 1e-3`
 /// stop (level 2), so that the reference is finer than every stop it
