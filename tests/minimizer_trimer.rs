@@ -830,3 +830,39 @@ fn rust_half_model_at_fixed_pressure_agrees_with_evolver() {
     }
     assert!(check.consistent, "{:?}", check.reasons);
 }
+
+/// The Rust stability verdict against evolver's probe on the same dimer
+/// dump (the recorded evolver dimer's Newton level 0 at s = 0, V = 0.13,
+/// quarter model, 1530 facets, guards removed), both along the surface
+/// normal with `linear_metric`, in both ensembles: the same index and
+/// stability, the lowest eigenvalues within 3%. Runs evolver (a few s).
+/// Measured: index 0 in both; lowest at fixed V 18.351 (rust) against
+/// 18.613 (evolver), at fixed P 8.019 against 8.237. Above the lowest the
+/// spectra agree to 0.1% except one mode rust has at 43.17 (both
+/// ensembles) where evolver's next is 48.16 / 41.22: evolver's dump keeps
+/// its one-sided guards, which rust removes, so a mode against a bead is
+/// free in rust only (likely, not checked mode by mode).
+#[test]
+fn dimer_stability_matches_evolver_probe_on_the_same_dump() {
+    use trimer::evolver::runner::{Precision, ProcessRunner};
+    use trimer::evolver::stability::{probe_dump, Ensemble, NormalField, Probe};
+    use trimer::minimizer::stability::{stability, StabilityOptions};
+    use trimer::minimizer::trimer::minimizer_model;
+    let scene = Scene::three_beads(Gaps3 { s12: 0.0, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.13), Morphology::Dimer).unwrap();
+    let mm = minimizer_model(&scene, &ThreeModel::for_scene(&scene, false).unwrap()).unwrap();
+    let text = read_recorded(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/three/dimer_solve_V0.13/dimer_solve/dimer_N0.dmp")).unwrap();
+    let mesh = without_guards(&parse_dump(&text).unwrap());
+    let runner = ProcessRunner::locate(None, Precision::Double, None).expect("evolver is installed");
+    let mut probe = Probe::new(Control::Volume(0.13), NormalField::Surface, true);
+    probe.also_pressure = true;
+    let ev = probe_dump(&runner, "rust_vs_evolver_dimer", &text, &probe, std::time::Duration::from_secs(300)).unwrap();
+    let opts = StabilityOptions::new(true);
+    for (st, ens) in ev.iter().zip([Ensemble::Volume, Ensemble::Pressure]) {
+        let ours = stability(&mesh, &mm, ens, &opts).unwrap();
+        eprintln!("{ens}: evolver index {} {:?}\n  rust index {} {:?}", st.index, st.eigenvalues, ours.hessian_index, ours.eigenvalues);
+        assert_eq!(st.ensemble, ens);
+        assert_eq!((ours.hessian_index, ours.stable), (st.index, st.stable), "{ens}");
+        let (a, b) = (ours.eigenvalues[0], st.eigenvalues[0]);
+        assert!((a - b).abs() < 0.03 * b.abs(), "{ens}: {:?} vs evolver {:?}", ours.eigenvalues, st.eigenvalues);
+    }
+}
