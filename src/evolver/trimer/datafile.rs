@@ -818,6 +818,8 @@ fn common(model: &ThreeModel, g_block: u32, h_tol: f64, max_hessian: u32, max_cy
     let mut vals = Values::new();
     vals.set("images", format!("{}", model.kind.copies()))
         .set("sn_filled", if model.morphology == Morphology::Dimer { "0" } else { "1" })
+        .num("sn_margin", SN_MARGIN)
+        .set("plane_z", CON_PLANE_Z.to_string())
         .set("g_block", g_block.to_string())
         .num("h_tol", h_tol)
         .set("max_hessian", max_hessian.to_string())
@@ -1056,6 +1058,22 @@ fn unset_guards_line() -> String {
 /// 7.5e-4, 5e-4, 2.4e-4, 5.9e-5 at V = 0.195 ... 0.18, then Newton
 /// diverges); legitimate first-row clearances there are about 1e-3.
 pub(crate) const SQUEEZE_TOL: f64 = 3e-4;
+
+/// Least distance (bead radii) by which every vertex in the mirror plane
+/// z = 0 stays outside the triangle the trimer's special normal is taken from
+/// (`setsn` in `three_common.cmd` shrinks the triangle of centres about its
+/// incentre when a z = 0 vertex comes closer). Why: the outer 12 meniscus
+/// recedes through the line of centres of beads 1, 2 where the trimer folds
+/// or turns into the dimer; on the unshrunk triangle its vertices get the
+/// vertical normal, tangent to the nearly vertical meniscus. At s12 = 0.25,
+/// V = 0.33 the meniscus was 0.0015 outside and its vertices up to z = 0.05
+/// had normals 60-88 degrees off the surface normal; one volume step on,
+/// Newton's Hessian was indefinite (index 3 to 388) and evolver aborted
+/// (ERROR 2552). The meniscus profile there is vertical up to z of about 0.03
+/// and turns with a radius of about 0.15: a margin of 0.05 tilts the normal
+/// at z = 0.023 by 25 degrees instead of 88. States whose z = 0 vertices all
+/// lie 0.05 or more outside keep the unshrunk field (and their eigenvalues).
+pub(crate) const SN_MARGIN: f64 = 0.05;
 
 /// Largest change of the total volume per Newton volume step at level 0:
 /// from the converged reference trimer a step of -0.01 made the first
@@ -1387,6 +1405,48 @@ mod tests {
 
     fn reference() -> Scene {
         Scene::three_beads(Gaps3 { s12: 0.1, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.2), Morphology::Trimer).unwrap()
+    }
+
+    /// The trimer's special normal (`setsn`, real evolver) on the quarter
+    /// start at s12 = 0.25: the outer 12 meniscus's point on both mirrors,
+    /// moved 0.01 across the line of centres of beads 1, 2 (where the receding
+    /// meniscus goes at V 0.3275), keeps a normal across the meniscus, -y,
+    /// instead of the unshrunk triangle's vertical one (tangent to it and
+    /// frozen on the mirror z = 0: the ERROR 2552 abort); left where the start
+    /// has it (more than SN_MARGIN outside), its normal is the unshrunk
+    /// triangle's, and a vertex above the throat keeps the vertical.
+    #[test]
+    fn special_normal_crosses_the_line_of_centres_with_the_meniscus() {
+        use crate::evolver::runner::{EvolverJob, EvolverRunner, ProcessRunner};
+        let scene = Scene::three_beads(Gaps3 { s12: 0.25, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(0.33), Morphology::Trimer).unwrap();
+        let model = ThreeModel::new(&scene, ModelKind::Quarter).unwrap();
+        let start = TrimerStart::default();
+        let mesh = trimer_start(&model, &start).unwrap();
+        let ck = check_start(&model, &mesh, &start);
+        let spec = DatafileSpec { theta0_deg: 50.0, volume_part: Some(ck.volume_part), pressure: None, title: "sn".into(), guards: false };
+        let fe = datafile(&model, &mesh, &spec).unwrap();
+        let show = |tag: &str| format!("foreach vertex vv where on_constraint {CON_PLANE_Z} and on_constraint {CON_PLANE_X} do printf \"{tag} %.12g %.12g %.12g %.12g\\n\", vv.y, vv.snv[1], vv.snv[2], vv.snv[3];\n");
+        let top = "foreach vertex vv where vv.z > 0.2 and abs(vv.x) < 0.05 and vv.y > 0.3 and vv.y < 0.7 do printf \"TOP %.12g %.12g %.12g\\n\", vv.snv[1], vv.snv[2], vv.snv[3];\n";
+        let script = format!(
+            "{}\nsetsn();\n{}{top}set vertex y 0.01 where on_constraint {CON_PLANE_Z} and on_constraint {CON_PLANE_X};\nsetsn();\n{}{top}quit 0\n",
+            common(&model, 20, 1e-12, 10, 1, false).unwrap(),
+            show("OUT"),
+            show("IN")
+        );
+        let runner = ProcessRunner::locate(None, crate::evolver::runner::Precision::Double, None).expect("evolver is installed (apt-get install -y evolver-nox)");
+        let job = EvolverJob { name: "sn".into(), datafile: fe, script, outputs: vec![], timeout: std::time::Duration::from_secs(60) };
+        let log = runner.run(&job).unwrap().log;
+        let rows = |tag: &str| -> Vec<Vec<f64>> {
+            log.lines().filter_map(|l| l.strip_prefix(tag)).map(|r| r.split_whitespace().map(|x| x.parse().unwrap()).collect()).collect()
+        };
+        let (out, inside, top) = (rows("OUT "), rows("IN "), rows("TOP "));
+        assert!(out.len() == 1 && inside.len() == 1 && top.len() >= 2, "{out:?} {inside:?} {top:?}\n{log}");
+        // the start's meniscus point lies beyond the margin: the unshrunk field, exactly -y
+        assert!(out[0][0] < -SN_MARGIN && (out[0][2] + 1.0).abs() < 1e-12, "{out:?}");
+        assert!(inside[0][0] == 0.01 && (inside[0][2] + 1.0).abs() < 1e-12 && inside[0][3].abs() < 1e-12, "inside the triangle: {inside:?}");
+        for t in &top {
+            assert!(t[2] > 0.999, "above the throat the normal stays vertical: {t:?}");
+        }
     }
 
     #[test]
