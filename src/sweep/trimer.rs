@@ -33,6 +33,12 @@
 //!   centres of beads 1, 2): [`DecayKind::SnapIn`] (the paper's name for the
 //!   instability that ends the trimer branch by such a jump; the pop-out is
 //!   the dimer's reverse jump on increasing volume), new morphology dimer;
+//!   unless the family crossed the seam line continuously (warm from a
+//!   stable point, d moved by at most [`D_CONTINUOUS`]): then the point is
+//!   judged as a trimer point and the family goes on to its fold. Measured
+//!   at s12 = 0.25: the meniscus crossed the line of centres at V 0.33 with
+//!   lowest eigenvalue 5.05 and receded 0.14 into the throat before the fold
+//!   near V 0.30; at s12 0.3 it crossed at V 0.417 with 4.95;
 //! - the driver's burst (a Newton step's surface crossed its mirror image
 //!   z = 0: the throat lamella closed; `TRIMER burst`, the
 //!   [`TrimerError::Burst`] of [`crate::evolver::trimer::run_prepared_job`]),
@@ -331,16 +337,40 @@ fn opt(x: Option<f64>) -> String {
     x.map_or("none".into(), |v| format!("{v:.4}"))
 }
 
-/// The verdict on a finished run (see the module docs).
-fn verdict(run: &ThreeRun) -> std::result::Result<(), Failed> {
+/// Largest change of the meniscus distance d from the warm start's point to
+/// a surface that converged across the seam line (classified a dimer) for
+/// which the family crossed continuously instead of snapping in. Measured
+/// with the special normal of [`crate::evolver::trimer::datafile::SN_MARGIN`]:
+/// continuous crossings changed d by 0.014 (s12 = 0.25, V 0.33 -> 0.325,
+/// lowest eigenvalue 5.05 -> 4.67) and 0.0024 (s12 = 0.3, V 0.4175 ->
+/// 0.41625, 4.95 before); a snap-in moves the meniscus from the line of
+/// centres to the dimer's, near bead 3.
+pub(crate) const D_CONTINUOUS: f64 = 0.05;
+
+/// Whether a surface with meniscus distance `d` that converged across the
+/// seam line continues the family of `prev` (its warm start): `prev` was
+/// stable and d moved by at most [`D_CONTINUOUS`].
+fn crossed_continuously(prev: Option<&TrimerHint>, d: Option<f64>) -> bool {
+    prev.is_some_and(|p| p.stable == Some(true) && matches!((p.d, d), (Some(a), Some(b)) if (a - b).abs() <= D_CONTINUOUS))
+}
+
+/// The verdict on a finished run (see the module docs); `prev` is the point
+/// the run was warm-started from.
+fn verdict(run: &ThreeRun, prev: Option<&TrimerHint>) -> std::result::Result<(), Failed> {
     let last = run.levels.last().ok_or_else(|| Failed::Numerical("the run has no level".into()))?;
     if !last.issues.is_empty() {
         return Err(Failed::Numerical(format!("level {}: {}", last.level, issues_text(&last.issues))));
     }
     let a = &last.analysis;
     let (d, h) = (a.d, a.h);
+    // Across the seam line, warm from a stable point of the family and with d
+    // moved continuously: the family itself crossed (above the cusp, and below
+    // it before its fold); it goes on, and the fold (eigenvalue -> 0) or a
+    // jump ends it.
+    let continuous = crossed_continuously(prev, d);
     match a.morphology {
         Morphology::Trimer => {}
+        Morphology::Dimer if continuous => {}
         Morphology::Dimer => {
             return Err(Failed::Decay {
                 kind: DecayKind::SnapIn,
@@ -466,7 +496,7 @@ impl<R: EvolverRunner> TrimerSweep<R> {
         if let Some(low) = run.levels.last().and_then(|l| l.newton_first_unstable) {
             saddles.push(low);
         }
-        verdict(&run).map(|_| run)
+        verdict(&run, warm.map(|(h, _)| h)).map(|_| run)
     }
 
     /// A hint fits a scene when it is a level-0 surface of the scene's model and contact angle.
@@ -793,6 +823,22 @@ mod tests {
         assert!(warm_script(&scene, &model, &old, &set, 1).is_err());
         let s = solver();
         assert!(s.fits(&scene, &hint()) && !s.fits(&scene, &old));
+    }
+
+    /// A warm point converged across the seam line continues the family when
+    /// its warm start was stable and d moved little (s12 = 0.25, V 0.33 ->
+    /// 0.325: d 0.6519 -> 0.6376), not after an unstable or unknown start, a
+    /// cold start, or a jump of d.
+    #[test]
+    fn a_continuous_seam_crossing_is_not_a_snap_in() {
+        let prev = TrimerHint { d: Some(0.6519), stable: Some(true), ..hint() };
+        assert!(crossed_continuously(Some(&prev), Some(0.6376)));
+        assert!(!crossed_continuously(Some(&prev), Some(0.6519 - D_CONTINUOUS - 1e-3)), "a jump of d");
+        assert!(!crossed_continuously(Some(&TrimerHint { stable: Some(false), ..prev.clone() }), Some(0.6376)));
+        assert!(!crossed_continuously(Some(&TrimerHint { stable: None, ..prev.clone() }), Some(0.6376)));
+        assert!(!crossed_continuously(Some(&TrimerHint { d: None, ..prev.clone() }), Some(0.6376)));
+        assert!(!crossed_continuously(Some(&prev), None));
+        assert!(!crossed_continuously(None, Some(0.6376)), "cold");
     }
 
     #[test]
