@@ -20,6 +20,7 @@ e_level := 0; gtol_abs := 0; e_prev := 0; e_newton := 0; gafter := 0; cycles := 
 px := 0; py := 0; pz := 0; qx := 0; qy := 0; s1 := 0; s2 := 0; s3 := 0; tt := 0; ex := 0; ey := 0; best := 0;
 nx := 0; ny := 0; nz := 0; nn := 0; d1 := 0; d2 := 0; d3 := 0; w1 := 0; w2 := 0; w3 := 0; ww := 0;
 m1x := 0; m2x := 0; m3x := 0; m3y := 0;
+t1x := 0; t1y := 0; t2x := 0; t2y := 0; t3x := 0; t3y := 0; la := 0; lb := 0; lc := 0; icx := 0; icy := 0; rin := 0; osgn := 0; dinmax := 0; shrink := 1;
 ptarget := 0; vprev := 0; pprev := 0; vnew := 0; vcur := 0; pcur := 0; slope := 0; pk := 0;
 
 // Geometry checks: smallest clearance of a free vertex from a bead surface,
@@ -62,16 +63,48 @@ procedure segnear(real ax, real ay, real bx, real by) {
   if dd < best then { best := dd; qx := ex; qy := ey; };
 }
 
-// Special normal: from the nearest point of the (filled) triangle of centres,
-// or of its sides 13 and 23 only (dimer).
+// Special normal: from the nearest point of the (filled) triangle t1 t2 t3,
+// or of its sides 13 and 23 only (dimer). The trimer's triangle is that of the
+// centres, shrunk about its incentre (every side moved inwards by the same
+// amount) just enough that every vertex in the mirror plane z = 0 lies at
+// least sn_margin outside it. Unshrunk, a meniscus in z = 0 that reaches the
+// line of centres of two beads (the outer 12 meniscus receding through the
+// narrowest part of its gap) gets the vertical normal, tangent to it: on the
+// mirror its only freedom is lost, and Newton's Hessian is singular (ERROR
+// 2552, s12 = 0.25 below V = 0.33). The shrink is 0 while every z = 0 vertex
+// is sn_margin outside, so such states keep the unshrunk field.
+sn_margin := 5.00000000000000028e-2
 procedure setsn() {
+  t1x := b1x; t1y := b1y; t2x := b2x; t2y := b2y; t3x := b3x; t3y := b3y; shrink := 1;
+  if sn_filled then {
+    la := sqrt((b3x-b2x)^2 + (b3y-b2y)^2); lb := sqrt((b1x-b3x)^2 + (b1y-b3y)^2); lc := sqrt((b2x-b1x)^2 + (b2y-b1y)^2);
+    icx := (la*b1x + lb*b2x + lc*b3x)/(la + lb + lc); icy := (la*b1y + lb*b2y + lc*b3y)/(la + lb + lc);
+    s1 := (b2x-b1x)*(b3y-b1y) - (b2y-b1y)*(b3x-b1x);
+    osgn := s1 > 0 ? 1 : -1;
+    rin := abs(s1)/(la + lb + lc);
+    dinmax := -1e30;
+    foreach vertex vv where on_constraint 1 do {
+      d1 := osgn*((b2x-b1x)*(vv.y-b1y) - (b2y-b1y)*(vv.x-b1x))/lc;
+      d2 := osgn*((b3x-b2x)*(vv.y-b2y) - (b3y-b2y)*(vv.x-b2x))/la;
+      d3 := osgn*((b1x-b3x)*(vv.y-b3y) - (b1y-b3y)*(vv.x-b3x))/lb;
+      dd := minimum(d1, minimum(d2, d3));
+      if dd > dinmax then dinmax := dd;
+    };
+    if dinmax + sn_margin > 0 then {
+      shrink := 1 - (dinmax + sn_margin)/rin;
+      if shrink < 0.1 then shrink := 0.1;
+      t1x := icx + shrink*(b1x-icx); t1y := icy + shrink*(b1y-icy);
+      t2x := icx + shrink*(b2x-icx); t2y := icy + shrink*(b2y-icy);
+      t3x := icx + shrink*(b3x-icx); t3y := icy + shrink*(b3y-icy);
+    };
+  };
   foreach vertex vv do {
     px := vv.x; py := vv.y; pz := vv.z;
-    s1 := (b2x-b1x)*(py-b1y) - (b2y-b1y)*(px-b1x);
-    s2 := (b3x-b2x)*(py-b2y) - (b3y-b2y)*(px-b2x);
-    s3 := (b1x-b3x)*(py-b3y) - (b1y-b3y)*(px-b3x);
+    s1 := (t2x-t1x)*(py-t1y) - (t2y-t1y)*(px-t1x);
+    s2 := (t3x-t2x)*(py-t2y) - (t3y-t2y)*(px-t2x);
+    s3 := (t1x-t3x)*(py-t3y) - (t1y-t3y)*(px-t3x);
     if sn_filled and ((s1 >= 0 and s2 >= 0 and s3 >= 0) or (s1 <= 0 and s2 <= 0 and s3 <= 0)) then { qx := px; qy := py; }
-    else { best := 1e30; if sn_filled then segnear(b1x, b1y, b2x, b2y); segnear(b2x, b2y, b3x, b3y); segnear(b3x, b3y, b1x, b1y); };
+    else { best := 1e30; if sn_filled then segnear(t1x, t1y, t2x, t2y); segnear(t2x, t2y, t3x, t3y); segnear(t3x, t3y, t1x, t1y); };
     nx := px - qx; ny := py - qy; nz := pz; nn := sqrt(nx^2 + ny^2 + nz^2);
     if nn < 1e-9 then { nx := 0; ny := 0; nz := 1; nn := 1; };
     vv.snv[1] := nx/nn; vv.snv[2] := ny/nn; vv.snv[3] := nz/nn;
