@@ -319,3 +319,192 @@ fn a_creeping_flow_before_a_converged_newton_is_a_stable_dimer_point() {
     assert_eq!(classify(&sol).map(|c| c.0), Some(DecayKind::PopOut));
     assert_eq!(sol.morphology, Morphology::Other);
 }
+
+// --- Warm starts of the dimer sweep ---
+
+/// What a warm and a cold dimer point are compared on: F13, P, E (value,
+/// bar) and the finest probe's lowest eigenvalue (value, its level-0 ->
+/// level-1 change as the scale: the probe has no bar of its own).
+struct Compared {
+    f13: (f64, f64),
+    p: (f64, f64),
+    e: (f64, f64),
+    lambda: (f64, f64),
+}
+
+fn compared(sol: &trimer::solution::Solution) -> Compared {
+    let d = sol.details.dimer().expect("dimer details");
+    let lam = d.stability.verdict.as_ref().expect("probed").lowest_eigenvalue;
+    let lam0 = d.levels.first().and_then(|l| l.probe.lowest_eigenvalue).unwrap_or(lam);
+    Compared {
+        f13: (sol.f13.unwrap(), sol.errors.f13.unwrap()),
+        p: (sol.pressure, sol.errors.pressure.unwrap()),
+        e: (sol.energy, d.energy_error),
+        lambda: (lam, (lam - lam0).abs()),
+    }
+}
+
+/// Warm against cold dimer points at s12 = 0, levels 0-1, real evolver
+/// (about 8 min of evolver CPU; 3000 s per job allowed): V = 0.13 cold,
+/// then 0.135 and 0.14 each warm from the previous point's flow state,
+/// then both cold for the reference. The warm path must be
+/// taken (no fallback), and F13, P, E agree within the two points' combined
+/// bars, the lowest eigenvalue within its level change; the table prints
+/// wall and evolver CPU per point, cold and warm (the ratio measured in one
+/// run; recorded in `trimer::sweep::dimer`'s module doc). `TRIMER_KEEP=DIR`
+/// keeps the evolver job directories.
+#[test]
+#[ignore]
+fn acceptance_dimer_warm_starts_match_cold() {
+    use trimer::sweep::SweepSolver;
+    use trimer::sweep::dimer::DimerSweep;
+    let keep = std::env::var_os("TRIMER_KEEP").map(PathBuf::from);
+    let runner = ProcessRunner::locate(None, Precision::Double, keep).expect("evolver installed");
+    let opts = EvolverOptions { max_refinements: 1, timeout: std::time::Duration::from_secs(3000), ..EvolverOptions::default() };
+    let mut warm = DimerSweep::new(opts.clone(), runner.clone());
+    let mut cold = DimerSweep { warm: false, ..DimerSweep::new(opts, runner) };
+    let first = warm.solve_point(&dimer_scene(0.13), None).unwrap_or_else(|_| panic!("V 0.13: a stable dimer"));
+    let mut hint = first.hint;
+    // the warm chain first, then the cold references
+    let mut warm_points = Vec::new();
+    for v in [0.135, 0.14] {
+        let w = warm.solve_point(&dimer_scene(v), Some(&hint)).unwrap_or_else(|_| panic!("V {v} warm: a stable dimer"));
+        let wr = warm.log.last().unwrap().clone();
+        eprintln!("V {v} warm: {:?} wall {:.1} s CPU {:.1} s, F13 {:.6} P {:.6} E {:.6} lowest {:.4}", wr.start, wr.wall_s, wr.cpu_s, w.solution.f13.unwrap(), w.solution.pressure, w.solution.energy, compared(&w.solution).lambda.0);
+        assert_eq!(wr.start, trimer::sweep::evolver::Start::Warm, "V {v}: {:?}", wr.fallback);
+        assert_eq!(w.solution.details.dimer().unwrap().sweep.as_ref().unwrap().start, "warm");
+        hint = w.hint.clone();
+        warm_points.push((v, w, wr));
+    }
+    let mut rows = Vec::new();
+    for (v, w, wr) in warm_points {
+        let c = cold.solve_point(&dimer_scene(v), None).unwrap_or_else(|_| panic!("V {v} cold: a stable dimer"));
+        let cr = cold.log.last().unwrap().clone();
+        let (a, b) = (compared(&w.solution), compared(&c.solution));
+        for (name, x, y) in [("F13", a.f13, b.f13), ("P", a.p, b.p), ("E", a.e, b.e), ("lowest eigenvalue", a.lambda, b.lambda)] {
+            eprintln!("V {v} {name}: warm {:.6} +- {:.1e}, cold {:.6} +- {:.1e}, difference {:.1e}", x.0, x.1, y.0, y.1, (x.0 - y.0).abs());
+            assert!((x.0 - y.0).abs() <= x.1 + y.1, "V {v} {name}: warm {x:?} cold {y:?}");
+        }
+        rows.push((v, wr, cr));
+    }
+    let r0 = warm.log.first().unwrap();
+    eprintln!("V 0.13 cold: wall {:.1} s, evolver CPU {:.1} s", r0.wall_s, r0.cpu_s);
+    for (v, w, c) in &rows {
+        eprintln!("V {v}: warm wall {:.1} s CPU {:.1} s; cold wall {:.1} s CPU {:.1} s; warm/cold wall {:.2} CPU {:.2}", w.wall_s, w.cpu_s, c.wall_s, c.cpu_s, w.wall_s / c.wall_s, w.cpu_s / c.cpu_s);
+    }
+}
+
+/// The recorded V = 0.13 log cut to a warm job's short flow: its last
+/// `n` flow blocks (seam and flow records), the rest unchanged.
+fn short_flow(log: &str, n: usize) -> String {
+    let total = log.lines().filter(|l| l.starts_with("TRIMER seam ")).count();
+    let (mut seams, mut flows) = (0, 0);
+    let mut out = String::new();
+    for l in log.lines() {
+        let keep = if l.starts_with("TRIMER seam ") {
+            seams += 1;
+            seams > total - n
+        } else if l.starts_with("TRIMER flow ") {
+            flows += 1;
+            flows > total - n
+        } else {
+            true
+        };
+        if keep {
+            out.push_str(l);
+            out.push('\n');
+        }
+    }
+    out
+}
+
+/// A dimer sweep over the fake evolver answering every job with the
+/// recorded V = 0.13 solve (levels 0-1; a warm job's log cut to its short
+/// flow, then `edit_warm`), job `k` failing when `fail(k)`.
+fn fake_sweep(fail: fn(usize) -> bool, edit_warm: fn(String) -> String) -> trimer::sweep::dimer::DimerSweep<common::FakeEvolver> {
+    let mut fake = common::FakeEvolver::new(&solve_dir(), move |k, _| if fail(k) { common::Reply::Failed("killed by signal 6") } else { common::Reply::Recorded("dimer_solve") });
+    fake.edit = Box::new(move |_, name, log| if name == "dimer_warm" { edit_warm(short_flow(&log, trimer::evolver::dimer::DIMER_WARM_BLOCKS as usize)) } else { log });
+    trimer::sweep::dimer::DimerSweep::new(solve_opts(1), fake)
+}
+
+/// The warm path, through the real job builder, parser and classification
+/// (fake evolver, the recorded solve as every answer): the point after a
+/// converged one runs `dimer_warm` from that point's flow state (the
+/// recorded `dimer_flow.dmp` is the job's datafile), moves the target
+/// to the new volume (a quarter of it in the quarter model) with a
+/// 10-block flow and no continuation stages, and is a stable dimer point
+/// marked `warm` from V = 0.13. A hint two grid steps away, or warm starts
+/// off, start cold.
+#[test]
+fn a_dimer_point_after_a_converged_one_starts_warm() {
+    use trimer::evolver::template::fmt_num;
+    use trimer::sweep::SweepSolver;
+    use trimer::sweep::evolver::Start;
+    let mut sweep = fake_sweep(|_| false, |log| log);
+    let first = sweep.solve_point(&dimer_scene(0.13), None).unwrap_or_else(|_| panic!("stable"));
+    let next = sweep.solve_point(&dimer_scene(0.135), Some(&first.hint)).unwrap_or_else(|_| panic!("stable"));
+    let jobs = sweep.runner.issued();
+    assert_eq!(jobs.iter().map(|j| j.name.as_str()).collect::<Vec<_>>(), ["dimer_solve", "dimer_warm"]);
+    let flow = trimer::evolver::runner::read_recorded(&solve_dir().join("dimer_solve/dimer_flow.dmp")).unwrap();
+    assert!(jobs[1].datafile == flow, "the warm job loads the previous point's flow state");
+    let script = &jobs[1].script;
+    assert!(script.contains(&format!("body[1].target := {};", fmt_num(0.135 / 4.0))), "{script}");
+    assert!(script.contains("kk < 10;") && !jobs[0].script.contains("kk < 10;") && jobs[0].script.contains("kk < 50;"));
+    assert!(!script.contains("stage := 1;") && jobs[0].script.contains("stage := 1;"), "no continuation in the warm job");
+    // the same tail as the cold job: flow dump, probes, Newton levels
+    let tail = |s: &str| s[s.find("dump \"dimer_flow.dmp\"").unwrap()..].to_string();
+    assert_eq!(tail(script), tail(&jobs[0].script));
+    assert_eq!(jobs[1].outputs, jobs[0].outputs);
+    assert_eq!(sweep.log.iter().map(|r| r.start).collect::<Vec<_>>(), [Start::Cold, Start::Warm]);
+    let notes = next.solution.details.dimer().unwrap().sweep.clone().unwrap();
+    assert_eq!((notes.start.as_str(), notes.warm_from_volume, notes.warm_fallback), ("warm", Some(0.13), None));
+    assert_eq!(trimer::sweep::dimer::classify(&next.solution), None);
+    // too far for a warm start, or warm starts off: cold
+    let far = sweep.solve_point(&dimer_scene(0.145), Some(&next.hint)).unwrap_or_else(|_| panic!("stable"));
+    assert_eq!(far.solution.details.dimer().unwrap().sweep.as_ref().unwrap().start, "cold");
+    let mut off = fake_sweep(|_| false, |log| log);
+    off.warm = false;
+    off.solve_point(&dimer_scene(0.135), Some(&first.hint)).unwrap_or_else(|_| panic!("stable"));
+    assert_eq!(off.runner.issued()[0].name, "dimer_solve");
+}
+
+/// The fallback: a warm solve that fails (evolver killed) or changes the
+/// morphology (the short flow's seam past the line of centres 12: the
+/// throat filled, a pop-out) is redone cold; the point is then the cold
+/// answer (the recorded solve's numbers, bit for bit) with the typed reason
+/// in `details.sweep`. Warm and cold both failing is one solver failure
+/// quoting both.
+#[test]
+fn a_failed_or_decayed_warm_dimer_start_falls_back_to_cold() {
+    use trimer::sweep::dimer::WarmFallback;
+    use trimer::sweep::evolver::Start;
+    use trimer::sweep::{DecayKind, PointFailure, SweepSolver};
+    let reference = fake_sweep(|_| false, |log| log).solve_point(&dimer_scene(0.13), None).unwrap_or_else(|_| panic!("stable")).solution;
+    fn snap_in(log: String) -> String {
+        log.lines().map(|l| if l.starts_with("TRIMER seam ") { "TRIMER seam -0.05".to_string() } else { l.to_string() }).collect::<Vec<_>>().join("\n") + "\n"
+    }
+    type Case = (fn(usize) -> bool, fn(String) -> String, &'static str);
+    let cases: [Case; 2] = [(|k| k == 1, |l| l, "solver_failed"), (|_| false, snap_in, "decayed")];
+    for (fail, edit, expect) in cases {
+        let mut sweep = fake_sweep(fail, edit);
+        let first = sweep.solve_point(&dimer_scene(0.13), None).unwrap_or_else(|_| panic!("stable"));
+        let next = sweep.solve_point(&dimer_scene(0.135), Some(&first.hint)).unwrap_or_else(|_| panic!("{expect}: the cold start holds"));
+        assert_eq!(sweep.runner.issued().iter().map(|j| j.name.clone()).collect::<Vec<_>>(), ["dimer_solve", "dimer_warm", "dimer_solve"], "{expect}");
+        assert_eq!(sweep.log[1].start, Start::WarmThenCold);
+        let notes = next.solution.details.dimer().unwrap().sweep.clone().unwrap();
+        assert_eq!(notes.start, "warm_then_cold");
+        match (expect, notes.warm_fallback.unwrap()) {
+            ("solver_failed", WarmFallback::SolverFailed { reason }) => assert!(reason.contains("killed by signal 6"), "{reason}"),
+            ("decayed", WarmFallback::Decayed { decay, reason }) => assert!(decay == DecayKind::PopOut && reason.contains("throat"), "{reason}"),
+            (e, f) => panic!("{e}: {f:?}"),
+        }
+        assert_eq!((next.solution.f13, next.solution.pressure, next.solution.energy), (reference.f13, reference.pressure, reference.energy));
+    }
+    // warm and cold both fail
+    let mut sweep = fake_sweep(|k| k >= 1, |l| l);
+    let first = sweep.solve_point(&dimer_scene(0.13), None).unwrap_or_else(|_| panic!("stable"));
+    match sweep.solve_point(&dimer_scene(0.135), Some(&first.hint)) {
+        Err(PointFailure::Decay { kind: DecayKind::SolverFailed, reason, .. }) => assert!(reason.starts_with("warm start: dimer solve failed") && reason.contains("; cold start: dimer solve failed"), "{reason}"),
+        _ => panic!("a solver failure"),
+    }
+}

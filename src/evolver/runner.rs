@@ -28,6 +28,12 @@
 //! SIGTERM (then the evolver's whole process group is killed first), and, at
 //! the next start, when a `kill -9` left it behind: see [`crate::cleanup`].
 //!
+//! Every evolver process this thread ran adds its CPU time (user + system,
+//! from `wait4`'s resource usage when it is reaped) to a per-thread counter,
+//! [`thread_child_cpu_s`]: a diagram runs each task on one thread, so the
+//! difference around a point is that point's evolver CPU, also while other
+//! tasks run in parallel (the process-wide `RUSAGE_CHILDREN` cannot split it).
+//!
 //! A recording may keep any of its files gzip-compressed as `FILE.gz` (the
 //! replay reads `FILE`, else `FILE.gz`; see [`read_recorded`]): evolver dumps
 //! are text and shrink about threefold, which keeps the test recordings small.
@@ -445,7 +451,7 @@ fn run_with_timeout(mut command: Command, timeout: Duration) -> std::io::Result<
         });
     }
     // registered for the signal handler's kill (crate::cleanup)
-    let (mut child, group) = crate::cleanup::spawn_in_group(&mut command)?;
+    let (child, group) = crate::cleanup::spawn_in_group(&mut command)?;
     let pid = child.id() as libc::pid_t;
     let start = Instant::now();
     let mut pause = Duration::from_millis(1);
@@ -455,19 +461,55 @@ fn run_with_timeout(mut command: Command, timeout: Duration) -> std::io::Result<
             // still held by its unreaped zombie.
             unsafe { libc::killpg(pid, libc::SIGKILL) };
             drop(group);
-            return Ok(Outcome::Exited(child.wait()?));
+            return Ok(Outcome::Exited(reap_counting_cpu(pid, child)?));
         }
         if start.elapsed() >= timeout {
             // SAFETY: as above; the leader is alive or a zombie, so the group id is ours.
             unsafe { libc::killpg(pid, libc::SIGKILL) };
             drop(group);
-            let _ = child.wait()?;
+            let _ = reap_counting_cpu(pid, child)?;
             return Ok(Outcome::TimedOut);
         }
         let left = timeout.saturating_sub(start.elapsed());
         std::thread::sleep(pause.min(left).max(Duration::from_millis(1)));
         pause = (pause * 2).min(Duration::from_millis(50));
     }
+}
+
+thread_local! {
+    /// CPU seconds of the evolver processes this thread reaped ([`thread_child_cpu_s`]).
+    static CHILD_CPU_S: std::cell::Cell<f64> = const { std::cell::Cell::new(0.0) };
+}
+
+/// CPU time (user + system, seconds) of all evolver processes run and
+/// reaped on this thread so far; the difference around a solve is its
+/// evolver CPU (0 for replays and fakes, which start no process).
+pub fn thread_child_cpu_s() -> f64 {
+    CHILD_CPU_S.with(|c| c.get())
+}
+
+/// Reaps `child` (pid `pid`, exited or killed) with `wait4`, adding its CPU
+/// time to this thread's counter, and returns its exit status.
+fn reap_counting_cpu(pid: libc::pid_t, child: std::process::Child) -> std::io::Result<ExitStatus> {
+    let mut status: libc::c_int = 0;
+    // SAFETY: a zeroed rusage is a valid out-parameter for wait4.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    loop {
+        // SAFETY: wait4 on our own unreaped child; `child` is not waited on
+        // afterwards (std's Child neither waits nor kills on drop).
+        let r = unsafe { libc::wait4(pid, &mut status, 0, &mut usage) };
+        if r == pid {
+            break;
+        }
+        let e = std::io::Error::last_os_error();
+        if e.kind() != std::io::ErrorKind::Interrupted {
+            return Err(e);
+        }
+    }
+    drop(child);
+    let secs = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    CHILD_CPU_S.with(|c| c.set(c.get() + secs(usage.ru_utime) + secs(usage.ru_stime)));
+    Ok(ExitStatus::from_raw(status))
 }
 
 /// True once the process has exited (it stays a zombie: not reaped).

@@ -741,6 +741,9 @@ pub struct DimerDetails {
     pub stability: StabilityDetails,
     pub flow: DimerFlowDetails,
     pub levels: Vec<DimerLevelRow>,
+    /// How a sweep started the point (warm or cold, and why a warm start fell back); absent for a plain solve.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sweep: Option<crate::sweep::dimer::DimerSweepNotes>,
 }
 
 // ---------------------------------------------------------------------------

@@ -4,10 +4,27 @@
 //! s12 = 0 (the paper's section III.A: stable dimers between V ~ 0.115 and
 //! ~0.15 with all three beads touching).
 //!
-//! Every point starts cold (the dimer driver's continuation from 20 deg,
-//! then its level-0 gradient flow and Newton levels in one evolver job; it
-//! has no warm restart), so the hint is empty and a resumed sweep needs no
-//! stored surface. The solve's [`DimerState`] (the flow's decay, else the
+//! A point after a converged one starts warm ([`DimerHint`]: that point's
+//! flow state, the surface its Newton levels started from, stored in the
+//! sweep's [`HintStore`] as `<out>.warm/<row>.dmp`; not its level-0 Newton
+//! state, see [`crate::evolver::dimer::WarmStart`]): evolver loads it,
+//! moves the target volume in one step, runs a short flow ([`crate::evolver::dimer::DIMER_WARM_BLOCKS`]
+//! blocks instead of the cold [`crate::evolver::dimer::DIMER_SOLVE_BLOCKS`])
+//! and then the same Newton levels and probes as the cold job
+//! ([`crate::evolver::dimer::warm_job`]). A hint fits only at the same gaps
+//! and contact angle and at most [`WARM_MAX_VOLUME_STEP`] away in V. When
+//! the warm solve fails numerically or ends in anything but a stable dimer
+//! (any decay below, the probe's verdict included), the point is solved
+//! cold as before and the reason is kept, typed ([`WarmFallback`], in the
+//! solution's `details.sweep`), so a warm start can only add points the
+//! cold start confirms or finds itself: on the window's walk up the
+//! neighbour's state follows the branch towards the fold where the cold
+//! start may already leave its basin.
+//!
+//! Cost (measured, s12 = 0, levels 0-1, the module doc of
+//! [`crate::diagram`] has the run): see [`WARM_COST`].
+//!
+//! The solve's [`DimerState`] (the flow's decay, else the
 //! finest Newton level) says how the dimer ends (names as in the paper,
 //! which differ from the flow's own labels):
 //! - a dimer (the flow did not decay; every Newton level converged, still a
@@ -36,29 +53,129 @@
 //! - a timeout, a missing evolver, I/O: [`PointFailure::Error`], which stops
 //!   the sweep; a rerun resumes.
 
-use super::{Converged, DecayKind, PointFailure, SweepSolver};
+use std::sync::Arc;
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use super::evolver::Start;
+use super::{Converged, DecayKind, HintStore, PointFailure, SweepSolver};
 use crate::error::{Result, TrimerError};
 use crate::evolver::EvolverOptions;
-use crate::evolver::dimer::{DimerOutcome, DimerState};
-use crate::evolver::runner::EvolverRunner;
-use crate::scene::{Morphology, Scene};
+use crate::evolver::dimer::{DimerOutcome, DimerState, WarmStart};
+use crate::evolver::runner::{EvolverRunner, thread_child_cpu_s};
+use crate::scene::{Control, Morphology, Scene};
+use crate::solution::details::Details;
 use crate::solution::{EngineKind, Solution};
 
-/// The evolver dimer as a sweep solver (cold start at every point).
+/// Largest volume change a warm start takes (one coarse and paper grid step
+/// of the dimer window, [`crate::diagram`]'s `dimer_grid`; bisection steps
+/// are smaller). Farther hints are not used: the point starts cold.
+pub const WARM_MAX_VOLUME_STEP: f64 = 0.005 + 1e-9;
+
+/// Measured cost of warm against cold dimer points (see the module doc).
+pub const WARM_COST: &str = "not measured yet";
+
+/// The previous converged dimer: its flow state and where it was converged.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DimerHint {
+    /// The `dimer_flow.dmp` text.
+    pub(crate) dump: Arc<str>,
+    pub(crate) volume: f64,
+    pub(crate) gaps: [f64; 3],
+    pub(crate) theta0_deg: f64,
+}
+
+/// Why a warm-started point was solved cold after all (typed, in `details.sweep`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum WarmFallback {
+    /// The warm solve failed (evolver error, Newton not converging, output incomplete).
+    SolverFailed { reason: String },
+    /// The warm solve ended in something other than a stable dimer.
+    Decayed { decay: DecayKind, reason: String },
+}
+
+/// How the dimer sweep solved a point (`details.sweep` of its solution).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DimerSweepNotes {
+    /// `cold`, `warm` or `warm_then_cold`.
+    pub start: String,
+    /// The volume of the warm start's dump, when one was tried.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub warm_from_volume: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub warm_fallback: Option<WarmFallback>,
+}
+
+/// One solver call of a dimer sweep (for the tests and the cost record).
+#[derive(Clone, Debug, PartialEq)]
+pub struct DimerRecord {
+    pub volume: f64,
+    pub start: Start,
+    /// Wall and evolver CPU time of the whole call, and of the warm attempt alone.
+    pub wall_s: f64,
+    pub cpu_s: f64,
+    pub warm_wall_s: Option<f64>,
+    pub warm_cpu_s: Option<f64>,
+    pub fallback: Option<WarmFallback>,
+}
+
+/// The evolver dimer as a sweep solver.
 pub struct DimerSweep<R> {
     pub opts: EvolverOptions,
     pub runner: R,
+    /// Start each point from the previous converged one (false: every point cold).
+    pub warm: bool,
+    /// One record per solver call, in order.
+    pub log: Vec<DimerRecord>,
 }
 
 impl<R: EvolverRunner> DimerSweep<R> {
+    /// With warm starts.
     pub fn new(opts: EvolverOptions, runner: R) -> Self {
-        DimerSweep { opts, runner }
+        DimerSweep { opts, runner, warm: true, log: Vec::new() }
     }
 
     /// The settings that change results (for the diagram's spec).
     pub fn settings(&self) -> serde_json::Value {
-        serde_json::json!({"levels": crate::evolver::dimer::solve_level(&self.opts), "tol": self.opts.tol, "precision": format!("{:?}", self.opts.precision).to_lowercase(), "flow_blocks": crate::evolver::dimer::DIMER_SOLVE_BLOCKS})
+        let mut s = serde_json::json!({"levels": crate::evolver::dimer::solve_level(&self.opts), "tol": self.opts.tol, "precision": format!("{:?}", self.opts.precision).to_lowercase(), "flow_blocks": crate::evolver::dimer::DIMER_SOLVE_BLOCKS});
+        if self.warm {
+            s["warm_flow_blocks"] = crate::evolver::dimer::DIMER_WARM_BLOCKS.into();
+            s["warm_max_volume_step"] = WARM_MAX_VOLUME_STEP.into();
+        }
+        s
     }
+
+    /// A hint fits a scene at the same gaps and contact angle, at most [`WARM_MAX_VOLUME_STEP`] away in V.
+    fn fits(&self, scene: &Scene, hint: &DimerHint) -> bool {
+        let (Control::Volume(v), Some(g)) = (scene.control, scene.gaps3()) else { return false };
+        let g = g.as_array().map(|x| x.max(0.0));
+        !hint.dump.is_empty() && hint.theta0_deg == scene.theta0_deg && (0..3).all(|k| (g[k] - hint.gaps[k]).abs() < 1e-9) && (v - hint.volume).abs() <= WARM_MAX_VOLUME_STEP
+    }
+
+    /// One solve, cold or warm: the solution and its flow-state dump, or a typed failure.
+    fn attempt(&self, scene: &Scene, warm: Option<&DimerHint>) -> std::result::Result<(Solution, String), Attempt> {
+        let ws = warm.map(|h| WarmStart { dump: &h.dump, volume: h.volume });
+        match crate::evolver::dimer::solve_from(scene, &self.opts, &self.runner, Instant::now(), ws) {
+            Ok((sol, dump)) => match classify(&sol) {
+                None => Ok((sol, dump)),
+                Some((kind, reason)) => Err(Attempt::Decay { kind, reason }),
+            },
+            // numerical trouble (as the trimer sweep's): the branch is lost here
+            Err(e @ (TrimerError::NoSolution(_) | TrimerError::NotConverged { .. } | TrimerError::BlowUp { .. } | TrimerError::AttemptsFailed { .. } | TrimerError::EvolverFailed { .. } | TrimerError::Parse { .. })) => {
+                Err(Attempt::Decay { kind: DecayKind::SolverFailed, reason: format!("dimer solve failed: {e}") })
+            }
+            // a timeout, a missing evolver, I/O: stop the sweep (a rerun resumes)
+            Err(e) => Err(Attempt::Fatal(e)),
+        }
+    }
+}
+
+/// A failed attempt: the point's decay (or numerical failure), or fatal.
+enum Attempt {
+    Decay { kind: DecayKind, reason: String },
+    Fatal(TrimerError),
 }
 
 /// How a finished dimer solve ends the sweep at this point, or None when it
@@ -95,7 +212,7 @@ pub fn classify(sol: &Solution) -> Option<(DecayKind, String)> {
 }
 
 impl<R: EvolverRunner> SweepSolver for DimerSweep<R> {
-    type Hint = ();
+    type Hint = DimerHint;
 
     fn engine(&self) -> EngineKind {
         EngineKind::Evolver
@@ -108,19 +225,122 @@ impl<R: EvolverRunner> SweepSolver for DimerSweep<R> {
         }
     }
 
-    fn solve_point(&mut self, scene: &Scene, _hint: Option<&()>) -> std::result::Result<Converged<()>, PointFailure> {
-        let sol = match crate::evolver::solve(scene, &self.opts, &self.runner) {
-            Ok(s) => s,
-            // numerical trouble (as the trimer sweep's): the branch is lost here
-            Err(e @ (TrimerError::NoSolution(_) | TrimerError::NotConverged { .. } | TrimerError::BlowUp { .. } | TrimerError::AttemptsFailed { .. } | TrimerError::EvolverFailed { .. } | TrimerError::Parse { .. })) => {
-                return Err(PointFailure::Decay { kind: DecayKind::SolverFailed, reason: format!("dimer solve failed: {e}"), new_morphology: None });
-            }
-            // a timeout, a missing evolver, I/O: stop the sweep (a rerun resumes)
-            Err(e) => return Err(PointFailure::Error(e)),
+    fn solve_point(&mut self, scene: &Scene, hint: Option<&DimerHint>) -> std::result::Result<Converged<DimerHint>, PointFailure> {
+        let (t0, c0) = (Instant::now(), thread_child_cpu_s());
+        let Control::Volume(volume) = scene.control else {
+            return Err(PointFailure::Error(TrimerError::invalid("control", "pressure", "the dimer sweep runs in volume control")));
         };
-        match classify(&sol) {
-            None => Ok(Converged { solution: sol, hint: () }),
-            Some((kind, reason)) => Err(PointFailure::Decay { kind, reason, new_morphology: None }),
+        let warm = hint.filter(|h| self.warm && self.fits(scene, h));
+        let mut rec = DimerRecord { volume, start: if warm.is_some() { Start::Warm } else { Start::Cold }, wall_s: 0.0, cpu_s: 0.0, warm_wall_s: None, warm_cpu_s: None, fallback: None };
+        let mut result = self.attempt(scene, warm);
+        if warm.is_some() {
+            rec.warm_wall_s = Some(t0.elapsed().as_secs_f64());
+            rec.warm_cpu_s = Some(thread_child_cpu_s() - c0);
+            match &result {
+                Ok(_) | Err(Attempt::Fatal(_)) => {}
+                Err(Attempt::Decay { kind, reason }) => {
+                    rec.fallback = Some(match kind {
+                        DecayKind::SolverFailed => WarmFallback::SolverFailed { reason: reason.clone() },
+                        k => WarmFallback::Decayed { decay: *k, reason: reason.clone() },
+                    });
+                    rec.start = Start::WarmThenCold;
+                    result = self.attempt(scene, None);
+                }
+            }
         }
+        rec.wall_s = t0.elapsed().as_secs_f64();
+        rec.cpu_s = thread_child_cpu_s() - c0;
+        let fallback = rec.fallback.clone();
+        let start = rec.start;
+        self.log.push(rec);
+        let with_warm = |reason: String| match &fallback {
+            Some(WarmFallback::SolverFailed { reason: w } | WarmFallback::Decayed { reason: w, .. }) => format!("warm start: {w}; cold start: {reason}"),
+            None => reason,
+        };
+        match result {
+            Ok((mut sol, dump)) => {
+                sol.wall_s = t0.elapsed().as_secs_f64();
+                let notes = DimerSweepNotes {
+                    start: match start {
+                        Start::Cold => "cold",
+                        Start::Warm => "warm",
+                        Start::WarmThenCold => "warm_then_cold",
+                    }
+                    .into(),
+                    warm_from_volume: warm.map(|h| h.volume),
+                    warm_fallback: fallback,
+                };
+                if let Details::EvolverDimer(d) = &mut sol.details {
+                    d.sweep = Some(notes);
+                }
+                let gaps = scene.gaps3().map_or([0.0; 3], |g| g.as_array().map(|x| x.max(0.0)));
+                let hint = DimerHint { dump: Arc::from(dump.as_str()), volume, gaps, theta0_deg: scene.theta0_deg };
+                Ok(Converged { solution: sol, hint })
+            }
+            Err(Attempt::Decay { kind, reason }) => Err(PointFailure::Decay { kind, reason: with_warm(reason), new_morphology: None }),
+            Err(Attempt::Fatal(e)) => Err(PointFailure::Error(e)),
+        }
+    }
+
+    fn store_hint(&mut self, hint: &DimerHint, store: &HintStore) -> Result<String> {
+        if hint.dump.is_empty() {
+            return Ok(String::new());
+        }
+        let name = format!("{}.dmp", store.row());
+        store.write(&name, &hint.dump)?;
+        Ok(format!("dump={name} volume={} gaps={},{},{} theta={}", hint.volume, hint.gaps[0], hint.gaps[1], hint.gaps[2], hint.theta0_deg))
+    }
+
+    fn load_hint(&self, text: &str, store: &HintStore) -> Option<DimerHint> {
+        let (mut dump, mut volume, mut gaps, mut theta) = (None, None, None, None);
+        for word in text.split_whitespace() {
+            let (k, v) = word.split_once('=')?;
+            match k {
+                "dump" => dump = Some(v.to_string()),
+                "volume" => volume = v.parse().ok(),
+                "gaps" => {
+                    let g: Vec<f64> = v.split(',').map(|x| x.parse().ok()).collect::<Option<_>>()?;
+                    gaps = Some(<[f64; 3]>::try_from(g).ok()?);
+                }
+                "theta" => theta = v.parse().ok(),
+                _ => return None,
+            }
+        }
+        let dump = store.read(&dump?).ok()?;
+        Some(DimerHint { dump: Arc::from(dump.as_str()), volume: volume?, gaps: gaps?, theta0_deg: theta? })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::evolver::runner::{EvolverJob, FnRunner};
+    use crate::scene::Gaps3;
+
+    fn sweep() -> DimerSweep<impl EvolverRunner> {
+        DimerSweep::new(EvolverOptions::default(), FnRunner::new(|_: &EvolverJob| Err(TrimerError::NotConverged { reason: "no runs here".into() })))
+    }
+
+    fn scene(v: f64) -> Scene {
+        Scene::three_beads(Gaps3 { s12: 0.0, s13: 0.0, s23: 0.0 }, 5.0, Control::Volume(v), Morphology::Dimer).unwrap()
+    }
+
+    /// Hints round-trip through their file; they fit one grid step away at
+    /// the same gaps and angle only; an old row's empty text loads none.
+    #[test]
+    fn dimer_hints_round_trip_and_fit_one_step() {
+        let dir = tempfile::tempdir().unwrap();
+        let store = HintStore::new(&dir.path().join("d.csv"), 2);
+        let mut s = sweep();
+        let h = DimerHint { dump: Arc::from("// dump\nvertices\n"), volume: 0.13, gaps: [0.0; 3], theta0_deg: 5.0 };
+        let text = s.store_hint(&h, &store).unwrap();
+        assert!(text.starts_with("dump=2.dmp ") && !text.contains('\n'), "{text}");
+        assert_eq!(s.load_hint(&text, &store), Some(h.clone()));
+        assert_eq!(s.load_hint("", &store), None);
+        assert!(s.fits(&scene(0.135), &h) && s.fits(&scene(0.1275), &h));
+        assert!(!s.fits(&scene(0.14), &h), "two steps away");
+        assert!(!s.fits(&scene(0.135), &DimerHint { theta0_deg: 10.0, ..h.clone() }));
+        assert!(!s.fits(&scene(0.135), &DimerHint { gaps: [0.01, 0.0, 0.0], ..h.clone() }));
+        assert!(!s.fits(&scene(0.135), &DimerHint { dump: Arc::from(""), ..h }));
     }
 }

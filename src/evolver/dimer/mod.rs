@@ -213,6 +213,8 @@ pub struct DimerFlow {
     /// [`crate::evolver::trimer::datafile::NEWTON_SQ_MAX_STEPS`] steps (the job stopped there).
     pub(crate) newton_failed_at: Option<u32>,
     pub(crate) model: ThreeModel,
+    /// The flow state's dump (`dimer_flow.dmp`, Newton's start).
+    pub(crate) flow_dump: String,
 }
 
 impl DimerFlow {
@@ -279,23 +281,92 @@ const FLOW_PROBE_PREFIX: &str = "flow_";
 /// the job. With `newton_to = None` the script is the level-0 flow recorded
 /// for the window tests. `solve_job` is what `fe/dimer_*.fe`/`.cmd` hold.
 pub fn flow_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, blocks: u32, newton_to: Option<u32>) -> Result<(ThreeModel, EvolverJob, Vec<crate::evolver::stability::Probe>)> {
-    use crate::evolver::trimer::datafile::{CON_PLANE_X, MIRROR_SQUEEZE_TOL, NEWTON_SQ_MAX_STEPS, con_sphere, mirror_squeeze_procedures};
-    use crate::evolver::stability::{NormalField, Probe, script_fragment};
-    if scene.morphology != Morphology::Dimer || !matches!(scene.control, Control::Volume(_)) || !scene.mirror_x() || opts.full {
-        return Err(TrimerError::invalid("scene", scene.morphology, "a volume-controlled dimer with s13 = s23 (quarter model) for the dimer flow"));
-    }
+    check_flow_scene(scene, opts)?;
     let set = ThreeSettings { levels: 0, eigen: false, ..set.clone() };
     let job = build_job(scene, opts, &set)?;
     // The flow runs the generated continuation and replaces its levels.
-    let probe = Probe::new(scene.control, NormalField::Surface, true);
     let mut cmd = job.continuation.clone();
+    cmd.push_str(&flow_blocks(blocks));
+    let name = if newton_to.is_some() { "dimer_solve" } else { "dimer_flow" };
+    finish_job(scene, opts, job.model, job.datafile, cmd, newton_to, name)
+}
+
+/// A warm start of a dimer solve: the flow state (`dimer_flow.dmp`, the
+/// state Newton starts from) of a converged neighbouring dimer at the same
+/// gaps and contact angle, and the total volume it was relaxed at. Not the
+/// level-0 Newton state: Newton converts the energy to named quantities,
+/// which its dump keeps, and a flow block on that state cost 6.2 s of
+/// evolver CPU against 1.0 s on the flow state (V = 0.135 from 0.13,
+/// measured), which ate the warm start's saving.
+#[derive(Clone, Copy, Debug)]
+pub struct WarmStart<'a> {
+    pub dump: &'a str,
+    pub volume: f64,
+}
+
+/// Flow blocks of a warm start after its volume target moved (the cold
+/// start's [`DIMER_SOLVE_BLOCKS`] prepare Newton's start from the
+/// continuation's shape; from a converged neighbour 0.005 away in V the
+/// short flow only spreads the volume change before Newton).
+pub const DIMER_WARM_BLOCKS: u32 = 10;
+
+/// The warm dimer job (`dimer_warm`): the neighbour's flow-state dump
+/// loaded as the datafile (its guards still set), the script's common
+/// procedures (no continuation stages, no pre-refinement), the target
+/// volume moved to the scene's in one step, [`DIMER_WARM_BLOCKS`] flow
+/// blocks with the seam tracked; then everything after the cold start's
+/// flow unchanged: its dump, the guards released, the flow probe and
+/// Newton levels 0..=`newton_to` with their probes ([`flow_job`]). Same
+/// outputs, same records, so one parser and one classification serve both
+/// starts.
+pub fn warm_job(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, warm: WarmStart<'_>, newton_to: u32) -> Result<(ThreeModel, EvolverJob, Vec<crate::evolver::stability::Probe>)> {
+    use crate::evolver::template::fmt_num;
+    use crate::evolver::trimer::datafile::{ScriptSpec, script_parts};
+    check_flow_scene(scene, opts)?;
+    let Control::Volume(v) = scene.control else { unreachable!("check_flow_scene: volume control") };
+    if !(warm.volume.is_finite() && warm.volume > 0.0) || warm.dump.trim().is_empty() {
+        return Err(TrimerError::invalid("warm start", format!("V = {}", warm.volume), "a dimer flow-state dump and its positive volume"));
+    }
+    let set = ThreeSettings { levels: 0, eigen: false, ..set.clone() };
+    let model = ThreeModel::for_scene(scene, opts.full)?;
+    let spec = ScriptSpec { pre_refine: 0, pre_newton_blocks: 0, ..crate::evolver::trimer::script_spec(&model, &set, Vec::new(), None, scene) };
+    let mut cmd = script_parts(&model, &spec)?.continuation;
     cmd.push_str(&format!(
+        "// warm start from the dimer's flow state at V = {}: the target moved in one step, a short flow\nbody[1].target := {};\nrecalc;\n",
+        warm.volume,
+        fmt_num(v / model.kind.copies())
+    ));
+    cmd.push_str(&flow_blocks(DIMER_WARM_BLOCKS));
+    finish_job(scene, opts, model, warm.dump.to_string(), cmd, Some(newton_to), "dimer_warm")
+}
+
+/// The scenes a dimer flow runs: volume-controlled dimers of the quarter model.
+fn check_flow_scene(scene: &Scene, opts: &EvolverOptions) -> Result<()> {
+    if scene.morphology != Morphology::Dimer || !matches!(scene.control, Control::Volume(_)) || !scene.mirror_x() || opts.full {
+        return Err(TrimerError::invalid("scene", scene.morphology, "a volume-controlled dimer with s13 = s23 (quarter model) for the dimer flow"));
+    }
+    Ok(())
+}
+
+/// The flow: `blocks` blocks of `relax(10)` with the checks, each printing
+/// its record and the seam crossing, then the flow state's dump.
+fn flow_blocks(blocks: u32) -> String {
+    format!(
         "kk := 0;\nprocedure seam_out() {{ foreach vertex vv where on_constraint 1 and on_constraint 2 do {}; }}\n\
 for (kk := 0; kk < {blocks}; kk++) {{ relax(10); checks(); {}; seam_out(); }};\n\
 dump \"{DIMER_DUMP}\";\n",
         DimerSeamLine::printf(),
         DimerFlowLine::printf()
-    ));
+    )
+}
+
+/// Everything after the flow (cold or warm): the guards released, the flow
+/// probe (or, with `newton_to = None`, the only probe), the Newton levels
+/// with their dumps and probes, the job's end.
+fn finish_job(scene: &Scene, opts: &EvolverOptions, model: ThreeModel, datafile: String, mut cmd: String, newton_to: Option<u32>, name: &str) -> Result<(ThreeModel, EvolverJob, Vec<crate::evolver::stability::Probe>)> {
+    use crate::evolver::trimer::datafile::{CON_PLANE_X, MIRROR_SQUEEZE_TOL, NEWTON_SQ_MAX_STEPS, con_sphere, mirror_squeeze_procedures};
+    use crate::evolver::stability::{NormalField, Probe, script_fragment};
+    let probe = Probe::new(scene.control, NormalField::Surface, true);
     let mut probes = Vec::new();
     let mut outputs = vec![DIMER_DUMP.to_string()];
     cmd.push_str(&guard_commands(false));
@@ -309,7 +380,7 @@ dump \"{DIMER_DUMP}\";\n",
             cmd.push_str(&script_fragment(&pf)?);
             probes.push(pf);
             cmd.push_str("// Newton levels: Newton with squeezed free vertices merged into the contact line (mirrors included).\n");
-            cmd.push_str(&mirror_squeeze_procedures(&job.model, MIRROR_SQUEEZE_TOL, NEWTON_SQ_MAX_STEPS));
+            cmd.push_str(&mirror_squeeze_procedures(&model, MIRROR_SQUEEZE_TOL, NEWTON_SQ_MAX_STEPS));
             let neck = format!("on_constraint {} and on_constraint {CON_PLANE_X}", con_sphere(2));
             let mut vals = Values::new();
             vals.set("neck", neck).set("print_dlevel", DimerLevelLine::printf().to_string());
@@ -333,8 +404,8 @@ dump \"{DIMER_DUMP}\";\n",
         }
     }
     cmd.push_str("printf \"TRIMER done 1\\n\";\nquit 0\n");
-    let ej = EvolverJob { name: if newton_to.is_some() { "dimer_solve".into() } else { "dimer_flow".into() }, datafile: job.datafile, script: cmd, outputs, timeout: job_timeout(opts) };
-    Ok((job.model, ej, probes))
+    let ej = EvolverJob { name: name.into(), datafile, script: cmd, outputs, timeout: job_timeout(opts) };
+    Ok((model, ej, probes))
 }
 
 /// The finest Newton level `solve` runs for `opts` (at least 1, at most [`DIMER_MAX_LEVEL`]).
@@ -375,9 +446,15 @@ pub(crate) fn classify_flow(scene: &Scene, seam_y: &[f64]) -> (f64, DimerOutcome
 /// blocks at level 0 and, with `newton_to`, the Newton levels of
 /// [`flow_job`]. Quarter model (s13 = s23), volume control only.
 pub fn dimer_flow(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, blocks: u32, newton_to: Option<u32>, runner: &dyn EvolverRunner) -> Result<DimerFlow> {
-    use crate::evolver::stability::parse;
     let (model, ej, probes) = flow_job(scene, opts, set, blocks, newton_to)?;
-    let run = runner.run(&ej)?;
+    run_flow(scene, model, &ej, &probes, blocks, runner)
+}
+
+/// Runs a dimer job of [`flow_job`] or [`warm_job`] (`blocks`: its flow
+/// blocks) and reads its flow, Newton levels and probes.
+fn run_flow(scene: &Scene, model: ThreeModel, ej: &EvolverJob, probes: &[crate::evolver::stability::Probe], blocks: u32, runner: &dyn EvolverRunner) -> Result<DimerFlow> {
+    use crate::evolver::stability::parse;
+    let run = runner.run(ej)?;
     let res = parse_results(&run.log)?;
     let stages = stage_records(&res)?;
     if res.first::<FailLine>()?.is_some() {
@@ -435,7 +512,9 @@ pub fn dimer_flow(scene: &Scene, opts: &EvolverOptions, set: &ThreeSettings, blo
         });
     }
     let newton_failed_at = res.first::<NewtonFailLine>()?.map(|f| f.level);
-    Ok(DimerFlow { levels: vec![flow_level], newton, newton_failed_at, model })
+    // the flow state, a warm start for a neighbouring volume
+    let flow_dump = run.file(DIMER_DUMP)?.to_string();
+    Ok(DimerFlow { levels: vec![flow_level], newton, newton_failed_at, model, flow_dump })
 }
 
 /// How the dimer's energy converges: second order, from the nominal ratio 4
@@ -471,6 +550,8 @@ struct DimerSteps<'a> {
     runner: &'a dyn EvolverRunner,
     set: ThreeSettings,
     max_level: u32,
+    /// Start from a neighbour's flow state instead of the continuation.
+    warm: Option<WarmStart<'a>>,
     flow: Option<DimerFlow>,
 }
 
@@ -517,7 +598,13 @@ impl LevelSolver for DimerSteps<'_> {
     type Level = NewtonLevel;
 
     fn start(&mut self, max_level: u32) -> Result<()> {
-        self.flow = Some(dimer_flow(self.scene, self.opts, &self.set, DIMER_SOLVE_BLOCKS, Some(max_level), self.runner)?);
+        self.flow = Some(match self.warm {
+            None => dimer_flow(self.scene, self.opts, &self.set, DIMER_SOLVE_BLOCKS, Some(max_level), self.runner)?,
+            Some(w) => {
+                let (model, ej, probes) = warm_job(self.scene, self.opts, &self.set, w, max_level)?;
+                run_flow(self.scene, model, &ej, &probes, DIMER_WARM_BLOCKS, self.runner)?
+            }
+        });
         Ok(())
     }
 
@@ -579,8 +666,15 @@ impl LevelSolver for DimerSteps<'_> {
 /// open neck), else `other`; `details.state` says which. If no Newton level
 /// completed, the flow state is reported (`converged: false`).
 pub(crate) fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner, t0: Instant) -> Result<Solution> {
+    Ok(solve_from(scene, opts, runner, t0, None)?.0)
+}
+
+/// [`solve`] from the continuation (`warm` None) or warm from a neighbour's
+/// flow state ([`warm_job`]; the flow details then describe the short
+/// flow), with this solve's own flow-state dump, the next point's warm start.
+pub(crate) fn solve_from(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRunner, t0: Instant, warm: Option<WarmStart<'_>>) -> Result<(Solution, String)> {
     let max_level = solve_level(opts);
-    let mut steps = DimerSteps { scene, opts, runner, set: ThreeSettings::for_scene(scene), max_level, flow: None };
+    let mut steps = DimerSteps { scene, opts, runner, set: ThreeSettings::for_scene(scene), max_level, warm, flow: None };
     let plan = Plan { max_level, tol: opts.tol, scale: ForceScale::EachPair, min_levels: 1 };
     let out = crate::refine::run(&mut steps, &plan)?;
     let issues = steps.solve_issues();
@@ -700,6 +794,7 @@ pub(crate) fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRu
         stability: StabilityDetails { verdict, stability_error: stability.as_ref().err().cloned(), ..Default::default() },
         flow: flow_details,
         levels,
+        sweep: None,
     };
     let mut sol = Solution {
         engine: EngineKind::Evolver,
@@ -728,7 +823,7 @@ pub(crate) fn solve(scene: &Scene, opts: &EvolverOptions, runner: &dyn EvolverRu
         output: crate::solution::Output::with_surface(opts.surface.then(|| a.surface())),
     };
     sol.wall_s = t0.elapsed().as_secs_f64();
-    Ok(sol)
+    Ok((sol, flow.flow_dump))
 }
 
 #[cfg(test)]

@@ -547,7 +547,7 @@ pub(crate) fn stability_probe(scene: &Scene, model: &ThreeModel) -> Probe {
     Probe::new(scene.control, NormalField::Special, model.kind != ModelKind::Full)
 }
 
-fn script_spec(model: &ThreeModel, set: &ThreeSettings, stages: Vec<crate::evolver::trimer::datafile::Stage>, pressure_target: Option<f64>, scene: &Scene) -> ScriptSpec {
+pub(crate) fn script_spec(model: &ThreeModel, set: &ThreeSettings, stages: Vec<crate::evolver::trimer::datafile::Stage>, pressure_target: Option<f64>, scene: &Scene) -> ScriptSpec {
     ScriptSpec {
         stages,
         levels: set.levels,
