@@ -332,6 +332,10 @@ struct BenchArgs {
     /// rule was chosen on; validation: hidden-style points it never saw).
     #[arg(long, value_enum)]
     matrix: Option<trimer::bench::CalibrationMatrix>,
+    /// bench diagram: the diagram directory (`trimer diagram --out`) whose
+    /// recorded per-point times it reads (read only).
+    #[arg(long, value_name = "DIR")]
+    dir: Option<PathBuf>,
     #[command(flatten)]
     evolver: EvolverArgs,
 }
@@ -574,6 +578,7 @@ fn check_bench_options(a: &BenchArgs) -> Result<(), TrimerError> {
         BenchTarget::Trimer => ("evolver", &["--evolver", "--precision", "--keep", "--timeout", "--max-refinements"], "this benchmark runs the quarter-model trimer, without the energy route"),
         BenchTarget::Minimizer => ("rust", &["--evolver", "--precision", "--keep", "--timeout", "--max-refinements"], "this benchmark compares the 1/8 bridge models of both engines over a fixed set of levels"),
         BenchTarget::Calibrate => ("evolver", &["--evolver", "--precision", "--keep", "--timeout"], "this benchmark runs a fixed matrix and fixed levels"),
+        BenchTarget::Diagram => ("none", &[], "this benchmark reads a diagram directory's recorded times, it runs nothing"),
     };
     let refused: Vec<&str> = given.into_iter().filter(|g| !honoured.contains(g)).collect();
     refuse_first(&refused, engine, &command, why)?;
@@ -698,6 +703,18 @@ fn run_plot(a: &PlotArgs) -> Result<(), TrimerError> {
 fn run_bench(a: &BenchArgs) -> Result<(), TrimerError> {
     use trimer::bench::BenchTarget;
     check_bench_options(a)?;
+    match (&a.dir, a.target) {
+        (Some(dir), BenchTarget::Diagram) => {
+            if a.plot.is_some() || a.replay.is_some() || a.csv.is_some() || a.matrix.is_some() {
+                return Err(TrimerError::invalid("bench diagram", "--plot/--replay/--csv/--matrix", "bench diagram takes --dir DIR only"));
+            }
+            print!("{}", trimer::diagram::timing::bench_text(dir)?);
+            return Ok(());
+        }
+        (None, BenchTarget::Diagram) => return Err(TrimerError::invalid("dir", "none", "bench diagram reads a diagram directory: --dir DIR")),
+        (Some(dir), _) => return Err(TrimerError::invalid("dir", dir.display(), "only bench diagram reads a diagram directory")),
+        (None, _) => {}
+    }
     let plot = match (&a.plot, a.target) {
         (None, _) => None,
         (Some(p), BenchTarget::Bridge | BenchTarget::Minimizer) => Some(trimer::plot::PlotFile::create_as("plot", p)?),

@@ -33,14 +33,16 @@ fn run(spec: &DiagramSpec, dir: &Path, shard: Shard, jobs: usize, runner: &dyn T
     diagram::run(spec, dir, RunOptions { jobs, shard }, runner, Arc::new(Silent))
 }
 
-/// Every regular file under `dir` (relative path -> bytes), the lock file left out.
+/// Every regular file under `dir` (relative path -> bytes), the lock file
+/// and the timing records (`tasks/NAME.times.csv`: wall and CPU seconds,
+/// not outputs; a merge does not copy them) left out.
 fn files(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
     fn walk(base: &Path, d: &Path, out: &mut BTreeMap<PathBuf, Vec<u8>>) {
         for e in std::fs::read_dir(d).unwrap() {
             let p = e.unwrap().path();
             if p.is_dir() {
                 walk(base, &p, out);
-            } else if p.file_name().unwrap() != ".lock" {
+            } else if p.file_name().unwrap() != ".lock" && !p.to_str().unwrap().ends_with(".times.csv") {
                 out.insert(p.strip_prefix(base).unwrap().to_path_buf(), std::fs::read(&p).unwrap());
             }
         }
@@ -425,4 +427,33 @@ fn a_diagram_writes_one_mesh_per_point_named_by_task_and_row() {
     assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
     assert!(!t.path().join("never").exists(), "refused before any work");
     assert_eq!(go(&["diagram", "--system", "bridge", "--out", t.path().join("x").to_str().unwrap(), "--mesh-format", "obj"]).status.code(), Some(2));
+}
+
+/// Every solver call of a diagram leaves a line in its task's timing file
+/// (control value, wall and CPU seconds, outcome), and `bench diagram`
+/// reads them back into the --jobs model: one worker takes the sum of the
+/// tasks, more workers never less than the longest task.
+#[test]
+fn a_diagram_records_per_point_times_for_the_jobs_model() {
+    use trimer::diagram::timing;
+    let t = tempfile::tempdir().unwrap();
+    let sp = DiagramSpec { values: Some(vec![0.01, 0.05, 0.1]), ..spec(Plane::Volume) };
+    let s = run(&sp, t.path(), Shard::WHOLE, 2, &engines()).unwrap();
+    let names: Vec<String> = sp.tasks().unwrap().iter().map(|t| t.name.clone()).collect();
+    let mut calls = 0;
+    for n in &names {
+        let rows = timing::read(&timing::times_path(&t.path().join("tasks").join(format!("{n}.csv")))).unwrap();
+        assert!(!rows.is_empty() && rows.iter().all(|r| r.control == "volume" && r.wall_s >= 0.0 && r.cpu_s == 0.0), "{n}: {rows:?}");
+        assert!(rows.iter().any(|r| r.outcome == "point") && rows.iter().any(|r| r.outcome != "point"), "{n}: points and the decay");
+        calls += rows.len();
+    }
+    assert_eq!(calls, s.solver_calls);
+    let text = timing::bench_text(t.path()).unwrap();
+    let model: Vec<Vec<String>> = text.lines().filter(|l| l.starts_with("wall,")).map(|l| l.split(',').map(str::to_string).collect()).collect();
+    assert_eq!(model.iter().map(|r| r[1].as_str()).collect::<Vec<_>>(), ["1", "2", "4", "8"], "{text}");
+    for r in &model {
+        let (p, c, i): (f64, f64, f64) = (r[2].parse().unwrap(), r[3].parse().unwrap(), r[4].parse().unwrap());
+        assert!(p >= c && p + 0.01 >= i, "{text}");
+    }
+    assert!(text.lines().filter(|l| l.ends_with(",timing file")).count() == names.len(), "{text}");
 }

@@ -33,6 +33,9 @@ pub enum BenchTarget {
     /// The error bars of the rust and evolver bridges against the exact
     /// engine over a test matrix: coverage and pessimism.
     Calibrate,
+    /// A finished (or stopped) diagram directory's recorded per-point times
+    /// and the time they predict for --jobs 1, 2, 4, 8 (`--dir DIR`; no runs).
+    Diagram,
 }
 
 /// Which matrix `bench calibrate` runs ([`calibrate`]).
@@ -73,6 +76,7 @@ pub fn run(target: BenchTarget, opts: &EvolverOptions, matrix: CalibrationMatrix
         BenchTarget::Trimer => trimer::run(opts),
         BenchTarget::Minimizer => minimizer::run(opts),
         BenchTarget::Calibrate => calibrate::run(opts, matrix),
+        BenchTarget::Diagram => Err(crate::error::TrimerError::invalid("dir", "none", "bench diagram reads a diagram directory: --dir DIR")),
     }
 }
 

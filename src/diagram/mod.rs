@@ -46,8 +46,8 @@
 //! What is not computed: the dimer's pop-out line (no dimer continuation
 //! across s12). The dimer window is two volume sweeps of the dimer at
 //! s12 = 0 from V = 0.13 (`--dimer-window`, [`DimerWindow`]; `only` runs
-//! them alone), each point a cold dimer solve
-//! ([`crate::sweep::dimer`]); the top is the walk up's pop-out fold,
+//! them alone), each point after the first warm from its neighbour's flow
+//! state, cold when that fails ([`crate::sweep::dimer`]); the top is the walk up's pop-out fold,
 //! located from the probe's lowest eigenvalue like the trimer's snap-in
 //! ([`locate::fold`], or [`locate::fold_at_failure`] when the solver fails
 //! next to it), the bottom the walk down's de-coalescence (d -> 0,
@@ -77,9 +77,12 @@
 //! Cost of a cold dimer point (evolver CPU at level 1): continuation 13.6 s,
 //! flow with its probe and Newton level 0 68 s, level 1 with its probe
 //! 35 s (V = 0.14); 5-7 min of wall time at load 6-8, 15-20 min at load 15.
-//! A warm start from the previous point's dump (as the trimer's) would save
-//! the continuation and the flow, about two thirds of the CPU, if Newton
-//! holds after volume steps from a converged neighbour; not implemented.
+//! Since session 10 a point after a converged one starts warm from that
+//! point's flow state (the continuation and 40 of the 50 flow blocks
+//! saved; [`crate::sweep::dimer`] has the measured cost and why not from
+//! its Newton state). A diagram directory of an earlier session has no
+//! warm-start settings in its dimer tasks, so adding the dimer window to it
+//! with this version is refused as another spec: use a new `--out`.
 //! Session 9's coarse run (`--dimer-window only`, level 1): the walk up is
 //! stable at V = 0.13, 0.135, 0.14 (bit for bit session 8's points) and,
 //! bisected, 0.1425 (lowest eigenvalue 18.12, 13.49, 9.01, 5.69); from the
@@ -126,7 +129,10 @@
 //! same files for a trimer volume plane). [`merge_with`] `partial` writes them
 //! from the finished tasks of a run still going (`"partial": true`). The
 //! command line appends one timing record per invocation to `runs.jsonl`
-//! ([`reproduce::RunRecord`]). The outputs depend only on the
+//! ([`reproduce::RunRecord`]), and every solver call appends its wall and
+//! evolver CPU time to `tasks/NAME.times.csv` ([`timing`]: a record, not an
+//! output; `trimer bench diagram --dir DIR` turns it into the time for
+//! `--jobs` 1-8). The outputs depend only on the
 //! task files, which depend only on the spec, so a merge of shards writes the
 //! same bytes as an unsharded run. A run holds a `flock` on `DIR/.lock`.
 //! With `--export-mesh-dir MESHES`, every grid point's surface goes to
@@ -141,6 +147,7 @@ pub(crate) mod output;
 pub mod progress;
 pub mod reproduce;
 mod svg;
+pub mod timing;
 pub mod trace;
 
 use std::fs::OpenOptions;
@@ -245,8 +252,9 @@ pub const DIMER_START: f64 = 0.13;
 /// eigenvalue 18.1, 15.7, 13.5, 9.0 at V = 0.13, 0.1325, 0.135, 0.14), so
 /// 0.01 steps leave two stable points before it, too few for the
 /// three-point fold models and for reading a solver failure as the fold
-/// ([`locate::TREND_POINTS`]). Every point starts cold (100-150 s of
-/// evolver CPU at level 1, 5-7 min of wall time on the loaded machine).
+/// ([`locate::TREND_POINTS`]). A cold point costs 100-150 s of evolver CPU
+/// at level 1 (5-7 min of wall time on the loaded machine); the points after
+/// it start warm ([`crate::sweep::dimer`]).
 pub(crate) fn dimer_grid(resolution: Resolution) -> [(f64, usize, f64); 2] {
     match resolution {
         Resolution::Coarse => [(0.17, 8, 0.0025), (0.09, 8, 0.0025)],
@@ -633,14 +641,14 @@ impl TaskRunner for Engines {
         let meshes = self.meshes.as_ref().map(|(dir, format)| sweep::MeshDir::create(dir.join(&task.name), *format)).transpose()?;
         let meshes = meshes.as_ref();
         match (task.sweep.engine, &self.trimer) {
-            (EngineKind::Axisym, _) => sweep::run_exporting(&task.sweep, &mut Traced::new(sweep::AxisymSweep, progress, &task.name), out, false, meshes),
+            (EngineKind::Axisym, _) => sweep::run_exporting(&task.sweep, &mut Traced::new(sweep::AxisymSweep, progress, &task.name).timed(out), out, false, meshes),
             (EngineKind::Evolver, Some((o, r))) if task.sweep.morphology == Morphology::Dimer => {
                 let inner = crate::sweep::dimer::DimerSweep::new(o.clone(), r.clone());
-                sweep::run_exporting(&task.sweep, &mut Traced::new(inner, progress, &task.name), out, false, meshes)
+                sweep::run_exporting(&task.sweep, &mut Traced::new(inner, progress, &task.name).timed(out), out, false, meshes)
             }
             (EngineKind::Evolver, Some((o, r))) => {
                 let inner = self.trimer_sweep(o, r);
-                sweep::run_exporting(&task.sweep, &mut Traced::new(inner, progress, &task.name), out, false, meshes)
+                sweep::run_exporting(&task.sweep, &mut Traced::new(inner, progress, &task.name).timed(out), out, false, meshes)
             }
             (e, _) => Err(TrimerError::invalid("engine", e, "the diagram's engines were not set up for this task")),
         }

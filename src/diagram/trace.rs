@@ -106,11 +106,20 @@ pub struct Traced<S> {
     progress: Arc<dyn Progress>,
     /// What the progress lines name the task by.
     label: String,
+    /// The task's timing file ([`super::timing`]), if kept.
+    times: Option<std::path::PathBuf>,
 }
 
 impl<S> Traced<S> {
     pub fn new(inner: S, progress: Arc<dyn Progress>, label: impl Into<String>) -> Self {
-        Traced { inner, progress, label: label.into() }
+        Traced { inner, progress, label: label.into(), times: None }
+    }
+
+    /// Appends every call's wall and evolver CPU time to the timing file of
+    /// the task file `task_csv` ([`super::timing::times_path`]).
+    pub fn timed(mut self, task_csv: &std::path::Path) -> Self {
+        self.times = Some(super::timing::times_path(task_csv));
+        self
     }
 }
 
@@ -119,7 +128,28 @@ impl<S: SweepSolver> Traced<S> {
     /// to the progress sink, with its trace.
     fn traced(&mut self, scene: &Scene, hint: Option<&TracedHint<S::Hint>>, surface: bool) -> std::result::Result<Converged<TracedHint<S::Hint>>, PointFailure> {
         let inner = hint.map(|h| &h.inner);
+        let (t0, c0) = (std::time::Instant::now(), crate::evolver::runner::thread_child_cpu_s());
         let r = if surface { self.inner.solve_point_with_surface(scene, inner) } else { self.inner.solve_point(scene, inner) };
+        if let Some(path) = &self.times {
+            let (control, value) = match scene.control {
+                Control::Volume(v) => ("volume", v),
+                Control::Pressure(p) => ("pressure", p),
+            };
+            let start = match &r {
+                Ok(c) => c.solution.details.dimer().and_then(|d| d.sweep.as_ref()).map_or(String::new(), |n| n.start.clone()),
+                Err(_) => String::new(),
+            };
+            let outcome = match &r {
+                Ok(_) => "point".to_string(),
+                Err(PointFailure::Decay { kind, .. }) => serde_json::to_value(kind).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default(),
+                Err(PointFailure::Error(_)) => "error".to_string(),
+            };
+            let t = super::timing::PointTime { control, value, s12: scene.gap(0, 1).max(0.0), wall_s: t0.elapsed().as_secs_f64(), cpu_s: crate::evolver::runner::thread_child_cpu_s() - c0, start, outcome };
+            // a record, not an output: a write failure is reported, the run goes on
+            if let Err(e) = super::timing::append(path, &t) {
+                eprintln!("diagram: timing not recorded: {e}");
+            }
+        }
         let at = format!("{} s12={:.4} {}", self.label, scene.gap(0, 1).max(0.0), control_text(scene));
         self.progress.point(&self.label, &at);
         let c = r?;
