@@ -21,8 +21,42 @@
 //! neighbour's state follows the branch towards the fold where the cold
 //! start may already leave its basin.
 //!
-//! Cost (measured, s12 = 0, levels 0-1, the module doc of
-//! [`crate::diagram`] has the run): see [`WARM_COST`].
+//! # Measured (session 10, s12 = 0, levels 0-1, `/work/runs/warm12`)
+//! One run (`acceptance_dimer_warm_starts_match_cold`, load 9-11 on the
+//! shared 2-core machine): V = 0.13 cold, 0.135 and 0.14 warm, then both
+//! cold.
+//!
+//! | V | start | wall s | evolver CPU s | F13 | P | E | lowest eigenvalue |
+//! |---|---|---|---|---|---|---|---|
+//! | 0.13 | cold | 513 | 152.6 (level 0 done at 110) | 5.109821 | -4.143970 | -1.570547 | 18.120 |
+//! | 0.135 | warm | 97 | 51.0 (level 0 at 15.4) | 5.137832 +- 1.3e-4 | -4.108366 | -1.591169 | 13.475 |
+//! | 0.135 | cold | 493 | 134.8 | 5.137452 +- 9.1e-5 | -4.108665 | -1.591141 | 13.486 |
+//! | 0.14 | warm | 118 | 58.7 | 5.192615 | -4.137629 | -1.611749 | 9.083 |
+//! | 0.14 | cold | 645 (run beside the others) | 137.7 | 5.193403 +- 3.5e-5 | -4.142184 | -1.611701 | 9.009 |
+//!
+//! Warm/cold at V = 0.135 in the same run: 0.38 of the evolver CPU, 0.20
+//! of the wall time (the load varied during the run; CPU is the robust
+//! ratio: the same cold job took 109 s and 135 s of CPU in two runs). The
+//! warm start saves the continuation and 40 of the 50 flow blocks, so
+//! level 1 (about 35-40 s) is now most of a warm point.
+//!
+//! The answers: the cold points reproduce window11's bit for bit. Warm and
+//! cold agree within the cold point's level-0 -> level-1 change (F13 3.1e-3
+//! and 1.2e-3, P 4.5e-4 and 5.3e-3, the eigenvalue 0.66 and 0.82), E within
+//! the bars and lower warm (by 2.8e-5 and 4.8e-5: the warm mesh is the
+//! better relaxed one tangentially, Newton moving vertices along the
+//! normals only). But F13 differs by 3.8e-4 and 7.9e-4, 1.7 and 4.5 times
+//! the combined claimed bars, and P by 3.0e-4 and 4.6e-3, 0.4 and 2.2
+//! times: the level-1 bars do not cover the spread between two meshes with
+//! different flow histories, so the warm start does change F13 and P by
+//! more than they claim (reported, not hidden; the ignored test asserts
+//! the level-change agreement and prints the bar ratios). A first version
+//! started from the level-0 Newton dump: it landed on the warm side too
+//! (F13 5.137795 at 0.135, 3.7e-5 from the flow-state start, 3.4e-4 from
+//! cold), so the cold mesh is the outlier, not the warm path. Which one the
+//! paper's digits need is the error model's question; the cold start's
+//! 50-block flow is the same at every point, so cold points stay
+//! comparable among themselves.
 //!
 //! The solve's [`DimerState`] (the flow's decay, else the
 //! finest Newton level) says how the dimer ends (names as in the paper,
@@ -72,9 +106,6 @@ use crate::solution::{EngineKind, Solution};
 /// of the dimer window, [`crate::diagram`]'s `dimer_grid`; bisection steps
 /// are smaller). Farther hints are not used: the point starts cold.
 pub const WARM_MAX_VOLUME_STEP: f64 = 0.005 + 1e-9;
-
-/// Measured cost of warm against cold dimer points (see the module doc).
-pub const WARM_COST: &str = "not measured yet";
 
 /// The previous converged dimer: its flow state and where it was converged.
 #[derive(Clone, Debug, PartialEq)]
