@@ -29,6 +29,28 @@
 //! first row's and any difference over [`STOP_GAP_S`] (the run was stopped
 //! and resumed later) are not known and are set to the median of the
 //! task's other rows. Each task says which source it used.
+//!
+//! # Measured (session 10, `trimer bench diagram`, read-only)
+//! Both directories predate the timing file, so wall times only, taken at
+//! load 6-14 on the shared 2-core machine (two workers), not on 2 free
+//! cores:
+//! - `/work/runs/window11/out` (`--dimer-window only`, `runs.jsonl`):
+//!   dimer up 4062 s (5 calls), down 3480 s (4 calls); predicted --jobs 1
+//!   2.10 h, 2 and more 1.13 h (the walk up is the critical path; the run
+//!   itself took 1.13 h with 2 jobs).
+//! - `/work/runs/cusp11/out` (six coarse trimer families, warm-dump
+//!   mtimes; its dimer tasks have no record): s12 0.1 2763 s (7 rows), 0.15
+//!   2533 s (4), 0.2 1056 s (3), 0.25 590 s (5), 0.05 1582 s (7), 0.3 676 s
+//!   (3); --jobs 1 2.56 h, 2 1.37 h, 4 and 8 0.77 h (s12 0.1 the critical
+//!   path).
+//! - Together (the coarse diagram with the dimer window, cold dimer
+//!   points, task order as the diagram's: families, then the two walks):
+//!   --jobs 1 4.65 h, 2 2.34 h, 4 1.61 h, 8 1.13 h; 2 cores are about 8x
+//!   over the 30 min. With warm dimer points (0.38 of a cold
+//!   point's CPU, [`crate::sweep::dimer`]) the stable points get cheap, but
+//!   each walk's end (pop-out, failures) is retried cold after the warm
+//!   attempt, so the walk up falls to about 0.8 of its cold cost and the
+//!   walk down (one stable point before its failures) stays about even.
 
 use std::path::{Path, PathBuf};
 use std::time::SystemTime;
