@@ -754,16 +754,7 @@ fn rust_trimer_at_fixed_pressure_at_touching_beads_agrees_with_evolver() {
         for v in [sol.volume, evolver.volume] {
             assert!(v / paper_v > 1.02 && v / paper_v < 1.05, "P = {p}: V {v} against the paper's {paper_v}");
         }
-        let check = trimer::check::compare(evolver, sol);
-        eprintln!("{}", check.text());
-        let names: Vec<&str> = check.quantities.iter().map(|q| q.quantity.as_str()).collect();
-        assert_eq!(names, ["F12", "F13", "F23", "pressure", "energy", "volume"]);
-        for q in check.quantities.iter().filter(|q| q.quantity != "pressure") {
-            let c = q.combined_error.unwrap_or_else(|| panic!("{} has no error bar", q.quantity));
-            assert!(q.within == Some(true), "P = {p}: {q:?}");
-            assert!(c > 0.0 && c < 0.01 * q.evolver.value.abs(), "{q:?}: bars too wide to mean anything");
-        }
-        assert!(check.consistent, "{:?}", check.reasons);
+        assert_fixed_pressure_agreement(evolver, sol, &format!("P = {p}"));
     }
 }
 
@@ -819,16 +810,24 @@ fn rust_half_model_at_fixed_pressure_agrees_with_evolver() {
     assert_eq!((st.stability_ensemble, st.hessian_index, st.stable), (trimer::evolver::stability::Ensemble::Pressure, 0, true), "{st:?}");
     let ej = serde_json::to_value(&evolver).unwrap();
     assert_eq!((ej["stable"].as_bool(), ej["hessian_index"].as_u64(), ej["stability_ensemble"].as_str()), (Some(true), Some(0), Some("pressure")), "evolver's probe");
-    let check = trimer::check::compare(evolver, sol);
+    assert_fixed_pressure_agreement(evolver, sol, "half model");
+}
+
+/// A fixed-P rust solution against evolver's, as `--cross-check` compares
+/// them: F12, F13, F23, E and V each within its combined bar (P is imposed
+/// in both), every bar present and below 1% of the value so that "within"
+/// means something, and the check consistent.
+fn assert_fixed_pressure_agreement(evolver: trimer::Solution, rust: trimer::Solution, scene: &str) {
+    let check = trimer::check::compare(evolver, rust);
     eprintln!("{}", check.text());
     let names: Vec<&str> = check.quantities.iter().map(|q| q.quantity.as_str()).collect();
     assert_eq!(names, ["F12", "F13", "F23", "pressure", "energy", "volume"]);
     for q in check.quantities.iter().filter(|q| q.quantity != "pressure") {
-        let c = q.combined_error.unwrap_or_else(|| panic!("{} has no error bar", q.quantity));
-        assert!(q.within == Some(true), "{q:?}");
-        assert!(c > 0.0 && c < 0.01 * q.evolver.value.abs(), "{q:?}: bars too wide to mean anything");
+        let c = q.combined_error.unwrap_or_else(|| panic!("{scene}: {} has no error bar", q.quantity));
+        assert!(q.within == Some(true), "{scene}: {q:?}");
+        assert!(c > 0.0 && c < 0.01 * q.evolver.value.abs(), "{scene}: {q:?}: bars too wide to mean anything");
     }
-    assert!(check.consistent, "{:?}", check.reasons);
+    assert!(check.consistent, "{scene}: {:?}", check.reasons);
 }
 
 /// The Rust stability verdict against evolver's probe on the same dimer
