@@ -34,7 +34,8 @@
 //!   instability that ends the trimer branch by such a jump; the pop-out is
 //!   the dimer's reverse jump on increasing volume), new morphology dimer;
 //!   unless the family crossed the seam line continuously (warm from a
-//!   stable point, d moved by at most [`D_CONTINUOUS`]): then the point is
+//!   stable point, d moved by at most [`D_CONTINUOUS`] per
+//!   [`D_CONTINUOUS_STEP`] of volume): then the point is
 //!   judged as a trimer point and the family goes on to its fold. Measured
 //!   at s12 = 0.25: the meniscus crossed the line of centres at V 0.33 with
 //!   lowest eigenvalue 5.05 and receded 0.14 into the throat before the fold
@@ -347,16 +348,29 @@ fn opt(x: Option<f64>) -> String {
 /// centres to the dimer's, near bead 3.
 pub(crate) const D_CONTINUOUS: f64 = 0.05;
 
+/// The volume step [`D_CONTINUOUS`] was measured over (the fine walks'
+/// 0.005). A longer warm step may move d proportionally further: d(V) along
+/// the crossing family has slope 3-5 (s12 = 0.2: 0.7268 at V 0.26, 0.6813 at
+/// 0.245, 0.6567 at 0.24), so the coarse sweep's 0.02 step moves it 0.07,
+/// which a fixed bound of 0.05 read as a snap-in (session 10's rerun of the
+/// 0.2 family). A snap-in moves the meniscus to the dimer's, near bead 3 (d
+/// well below the trimer's 0.65-0.75 here), far beyond either bound.
+pub(crate) const D_CONTINUOUS_STEP: f64 = 0.005;
+
 /// Whether a surface with meniscus distance `d` that converged across the
-/// seam line continues the family of `prev` (its warm start): `prev` was
-/// stable and d moved by at most [`D_CONTINUOUS`].
-fn crossed_continuously(prev: Option<&TrimerHint>, d: Option<f64>) -> bool {
-    prev.is_some_and(|p| p.stable == Some(true) && matches!((p.d, d), (Some(a), Some(b)) if (a - b).abs() <= D_CONTINUOUS))
+/// seam line at volume `volume` continues the family of `prev` (its warm
+/// start): `prev` was stable and d moved by at most [`D_CONTINUOUS`] per
+/// [`D_CONTINUOUS_STEP`] of volume (at least [`D_CONTINUOUS`]).
+fn crossed_continuously(prev: Option<&TrimerHint>, d: Option<f64>, volume: f64) -> bool {
+    prev.is_some_and(|p| {
+        let bound = D_CONTINUOUS * ((volume - p.volume).abs() / D_CONTINUOUS_STEP).max(1.0);
+        p.stable == Some(true) && matches!((p.d, d), (Some(a), Some(b)) if (a - b).abs() <= bound)
+    })
 }
 
 /// The verdict on a finished run (see the module docs); `prev` is the point
 /// the run was warm-started from.
-fn verdict(run: &ThreeRun, prev: Option<&TrimerHint>) -> std::result::Result<(), Failed> {
+fn verdict(run: &ThreeRun, prev: Option<&TrimerHint>, volume: f64) -> std::result::Result<(), Failed> {
     let last = run.levels.last().ok_or_else(|| Failed::Numerical("the run has no level".into()))?;
     if !last.issues.is_empty() {
         return Err(Failed::Numerical(format!("level {}: {}", last.level, issues_text(&last.issues))));
@@ -367,7 +381,7 @@ fn verdict(run: &ThreeRun, prev: Option<&TrimerHint>) -> std::result::Result<(),
     // moved continuously: the family itself crossed (above the cusp, and below
     // it before its fold); it goes on, and the fold (eigenvalue -> 0) or a
     // jump ends it.
-    let continuous = crossed_continuously(prev, d);
+    let continuous = crossed_continuously(prev, d, volume);
     match a.morphology {
         Morphology::Trimer => {}
         Morphology::Dimer if continuous => {}
@@ -496,7 +510,7 @@ impl<R: EvolverRunner> TrimerSweep<R> {
         if let Some(low) = run.levels.last().and_then(|l| l.newton_first_unstable) {
             saddles.push(low);
         }
-        verdict(&run, warm.map(|(h, _)| h)).map(|_| run)
+        verdict(&run, warm.map(|(h, _)| h), volume_of(scene).map_err(Failed::Fatal)?).map(|_| run)
     }
 
     /// A hint fits a scene when it is a level-0 surface of the scene's model and contact angle.
@@ -831,14 +845,20 @@ mod tests {
     /// cold start, or a jump of d.
     #[test]
     fn a_continuous_seam_crossing_is_not_a_snap_in() {
-        let prev = TrimerHint { d: Some(0.6519), stable: Some(true), ..hint() };
-        assert!(crossed_continuously(Some(&prev), Some(0.6376)));
-        assert!(!crossed_continuously(Some(&prev), Some(0.6519 - D_CONTINUOUS - 1e-3)), "a jump of d");
-        assert!(!crossed_continuously(Some(&TrimerHint { stable: Some(false), ..prev.clone() }), Some(0.6376)));
-        assert!(!crossed_continuously(Some(&TrimerHint { stable: None, ..prev.clone() }), Some(0.6376)));
-        assert!(!crossed_continuously(Some(&TrimerHint { d: None, ..prev.clone() }), Some(0.6376)));
-        assert!(!crossed_continuously(Some(&prev), None));
-        assert!(!crossed_continuously(None, Some(0.6376)), "cold");
+        let prev = TrimerHint { d: Some(0.6519), volume: 0.33, stable: Some(true), ..hint() };
+        assert!(crossed_continuously(Some(&prev), Some(0.6376), 0.325));
+        assert!(!crossed_continuously(Some(&prev), Some(0.6519 - D_CONTINUOUS - 1e-3), 0.325), "a jump of d");
+        // a longer step may move d proportionally further (s12 = 0.2, V 0.26 -> 0.24:
+        // d 0.7268 -> 0.6567, the coarse sweep's continuous crossing), a snap-in's jump not
+        let coarse = TrimerHint { d: Some(0.7268), volume: 0.26, ..prev.clone() };
+        assert!(crossed_continuously(Some(&coarse), Some(0.6567), 0.24));
+        assert!(!crossed_continuously(Some(&coarse), Some(0.6567), 0.255), "the same move over a fine step");
+        assert!(!crossed_continuously(Some(&coarse), Some(0.7268 - 4.0 * D_CONTINUOUS - 1e-3), 0.24), "beyond the scaled bound");
+        assert!(!crossed_continuously(Some(&TrimerHint { stable: Some(false), ..prev.clone() }), Some(0.6376), 0.325));
+        assert!(!crossed_continuously(Some(&TrimerHint { stable: None, ..prev.clone() }), Some(0.6376), 0.325));
+        assert!(!crossed_continuously(Some(&TrimerHint { d: None, ..prev.clone() }), Some(0.6376), 0.325));
+        assert!(!crossed_continuously(Some(&prev), None, 0.325));
+        assert!(!crossed_continuously(None, Some(0.6376), 0.325), "cold");
     }
 
     #[test]
