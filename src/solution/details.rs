@@ -582,6 +582,12 @@ pub struct TrimerSweepNotes {
     /// Lowest eigenvalues of Newton-first states found unstable (and redone).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub newton_first_unstable_lowest_eigenvalue: Vec<f64>,
+    /// The surface converged across the seam line (its own analysis says
+    /// dimer) but the family crossed there continuously from a stable point
+    /// (`sweep::trimer`'s continuous-crossing rule): the sweep reports it
+    /// as the trimer family, `morphology: trimer`.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub crossed_seam_continuously: bool,
 }
 
 /// A three-bead trimer by Surface Evolver.

@@ -630,6 +630,12 @@ impl<R: EvolverRunner> SweepSolver for TrimerSweep<R> {
                 rec.error_estimate = Some(sol.error_estimate);
                 rec.stable = hint.stable;
                 rec.lowest_eigenvalue = hint.lowest_eigenvalue;
+                // the verdict let a seam crossing through only as the family's
+                // continuous crossing: the sweep follows it as the trimer family
+                let crossed = sol.morphology == Morphology::Dimer && last.analysis.morphology == Morphology::Dimer;
+                if crossed {
+                    sol.morphology = Morphology::Trimer;
+                }
                 rec.morphology = Some(sol.morphology);
                 if let Details::EvolverTrimer(d) = &mut sol.details {
                     d.sweep = TrimerSweepNotes {
@@ -637,6 +643,7 @@ impl<R: EvolverRunner> SweepSolver for TrimerSweep<R> {
                         warm_volume_step_split: rec.coarse_failure.is_some().then_some(FINE_VOLUME_SPLIT),
                         coarse_warm_start_failure: rec.coarse_failure.clone(),
                         newton_first_unstable_lowest_eigenvalue: rec.newton_first_unstable.clone(),
+                        crossed_seam_continuously: crossed,
                     };
                 }
                 Ok(Converged { solution: sol, hint })
