@@ -1004,6 +1004,13 @@ fn solve_as<S: SweepSolver>(solver: &mut S, scene: &Scene, hint: Option<&S::Hint
     Ok(c)
 }
 
+/// The `gaps=s12,s13,s23` word of a stored warm-start hint (trimer and
+/// dimer hints share it), or None when it is not three numbers.
+pub(crate) fn hint_gaps(v: &str) -> Option<[f64; 3]> {
+    let g: Vec<f64> = v.split(',').map(|x| x.parse().ok()).collect::<Option<_>>()?;
+    <[f64; 3]>::try_from(g).ok()
+}
+
 /// Whether a bisection bracket of width `width` has reached the tolerance
 /// `tol`: up to a relative slack of 1e-9, so that a bracket equal to the
 /// tolerance but for rounding (0.13 - 0.1275 = 0.0025000000000000022 against

@@ -691,10 +691,7 @@ impl<R: EvolverRunner> SweepSolver for TrimerSweep<R> {
             match k {
                 "dump" => dump = Some(v.to_string()),
                 "level" => level = v.parse().ok(),
-                "gaps" => {
-                    let g: Vec<f64> = v.split(',').map(|x| x.parse().ok()).collect::<Option<_>>()?;
-                    gaps = Some(<[f64; 3]>::try_from(g).ok()?);
-                }
+                "gaps" => gaps = Some(super::hint_gaps(v)?),
                 "volume" => volume = v.parse().ok(),
                 "theta" => theta = v.parse().ok(),
                 "model" => {
